@@ -1,0 +1,101 @@
+//! Forward kinematics: joint and frame placements, and the first- and
+//! second-order pass (twists and spatial accelerations).
+
+use super::joint::{motion, parent_from_joint};
+use super::{check_len, Data, DynamicsError};
+use crate::model::{FrameId, Model};
+use crate::spatial::{Motion, Se3};
+
+/// Computes `parent_from_joint` and `world_from_joint` for every joint at `q`.
+///
+/// Frames are placed on demand with [`frame_placement`].
+///
+/// ```
+/// use delayref::{dynamics, model::Model};
+/// let model = Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/planar_2link.urdf")).unwrap();
+/// let mut data = dynamics::Data::new(&model);
+/// dynamics::forward_kinematics(&model, &mut data, &[0.0, 0.0]).unwrap();
+/// let tip = model.frame_id("tip").unwrap();
+/// let pose = dynamics::frame_placement(&model, &data, tip);
+/// assert!((pose.translation.x - 1.0).abs() < 1e-12); // two 0.5 m links along x
+/// ```
+pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsError> {
+    check_len("q", q.len(), model.nv())?;
+    for i in 1..model.joints.len() {
+        let joint = &model.joints[i];
+        let x = parent_from_joint(joint, q[i - 1]);
+        data.parent_from_joint[i] = x;
+        data.world_from_joint[i] = if joint.parent == 0 {
+            x
+        } else {
+            data.world_from_joint[joint.parent].compose(&x)
+        };
+    }
+    Ok(())
+}
+
+/// `world_from_frame` from the last kinematics pass.
+#[inline]
+pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Se3 {
+    let f = &model.frames[frame.0];
+    data.world_from_joint[f.joint].compose(&f.placement)
+}
+
+/// Placements, body twists `v_i` and spatial accelerations `a_i` (joint
+/// frames) at `(q, q̇, q̈)`, **without** gravity. With `q̈ = 0` the
+/// accelerations are the bias terms behind `J̇ q̇`.
+pub fn forward_kinematics_acceleration(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    a: &[f64],
+) -> Result<(), DynamicsError> {
+    check_len("q", q.len(), model.nv())?;
+    check_len("v", v.len(), model.nv())?;
+    check_len("a", a.len(), model.nv())?;
+    first_and_second_order(model, data, q, Some(v), Some(a), Motion::zero());
+    Ok(())
+}
+
+/// The shared forward pass of RNEA and the acceleration kinematics: `a_0`
+/// is the base acceleration (−gravity for dynamics); `None` for `v` or `a`
+/// means zero. Lengths are checked by the callers.
+#[inline]
+pub(crate) fn first_and_second_order(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: Option<&[f64]>,
+    a: Option<&[f64]>,
+    a0: Motion,
+) {
+    data.v[0] = Motion::zero();
+    data.a[0] = a0;
+    for i in 1..model.joints.len() {
+        let joint = &model.joints[i];
+        let x = parent_from_joint(joint, q[i - 1]);
+        let p = joint.parent;
+        data.parent_from_joint[i] = x;
+        data.world_from_joint[i] = if p == 0 {
+            x
+        } else {
+            data.world_from_joint[p].compose(&x)
+        };
+        let mut ai = x.act_inv_motion(&data.a[p]);
+        let vi = match v {
+            Some(v) => {
+                let vj = motion(&joint.kind, v[i - 1]);
+                let vi = x.act_inv_motion(&data.v[p]) + vj;
+                ai += vi.cross_motion(&vj);
+                vi
+            }
+            None => Motion::zero(),
+        };
+        if let Some(a) = a {
+            ai += motion(&joint.kind, a[i - 1]);
+        }
+        data.v[i] = vi;
+        data.a[i] = ai;
+    }
+}

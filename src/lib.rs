@@ -1,0 +1,40 @@
+//! # delayref
+//!
+//! Force-limited robot control by **Delayed Reference Control** (DRC): the
+//! robot tracks a path `x_d = g(l)` whose path variable `l = t − T` is delayed
+//! by `T = ∫ c(F) dt`, so the reference stalls, or backs up, when contact
+//! force builds.
+//!
+//! This crate provides the foundation all of that stands on:
+//!
+//! * [`model`]: an immutable [`Model`] loaded from URDF (fixed joints merged,
+//!   joints lockable, limits and collision geometry kept);
+//! * [`dynamics`]: a preallocated [`Data`] workspace and the algorithms over
+//!   both: forward kinematics, world-aligned Jacobians and `J̇ q̇`, RNEA, CRBA,
+//!   ABA and energies;
+//! * [`spatial`]: the spatial algebra underneath.
+//!
+//! ## Conventions (used everywhere)
+//!
+//! * SI units: m, rad, kg, s, N, N·m.
+//! * Joint order is the velocity order of [`Model::joint_names`].
+//! * Jacobians are world-aligned with rows `vx vy vz wx wy wz`.
+//! * Gravity defaults to `(0, 0, −9.81)` m/s².
+//!
+//! ```
+//! use delayref::{dynamics, Data, Model};
+//! let model = Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/ur5e.urdf")).unwrap();
+//! let mut data = Data::new(&model);
+//! let q = [0.1, -1.2, 1.4, -0.3, 1.2, 0.4];
+//! let g = dynamics::gravity_torques(&model, &mut data, &q).unwrap().clone();
+//! let m = dynamics::crba(&model, &mut data, &q).unwrap();
+//! assert_eq!((m.nrows(), g.len()), (6, 6));
+//! ```
+#![warn(missing_docs)]
+
+pub mod dynamics;
+pub mod model;
+pub mod spatial;
+
+pub use dynamics::Data;
+pub use model::Model;

@@ -1,0 +1,89 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use std::path::PathBuf;
+
+use nalgebra::DMatrix;
+use serde_json::Value;
+
+/// The project root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+/// `../shared` beside the checkout. Its absence is a hard failure, not a skip.
+pub fn shared() -> PathBuf {
+    let p = root().join("../shared");
+    assert!(
+        p.join("robots").is_dir(),
+        "../shared/robots is missing beside the checkout ({}); these tests need it",
+        p.display()
+    );
+    p
+}
+
+/// URDFs bundled in `robots/`, by file stem.
+pub const BUNDLED: [&str; 4] = ["paper_sdof", "planar_2link", "ur5e", "panda_arm"];
+
+/// Every robot the identity tests run on: (name, URDF path).
+pub fn all_robots() -> Vec<(String, PathBuf)> {
+    let mut v: Vec<(String, PathBuf)> = BUNDLED
+        .iter()
+        .map(|n| (n.to_string(), root().join(format!("robots/{n}.urdf"))))
+        .collect();
+    v.push(("branched".into(), root().join("tests/data/branched.urdf")));
+    for n in ["panda", "ur5_robot"] {
+        v.push((n.to_string(), shared().join(format!("robots/{n}.urdf"))));
+    }
+    v
+}
+
+pub fn load_json(path: &std::path::Path) -> Value {
+    let text = std::fs::read_to_string(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()));
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("bad JSON {}: {e}", path.display()))
+}
+
+pub fn vec_of(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("array")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect()
+}
+
+pub fn mat_of(v: &Value) -> DMatrix<f64> {
+    let rows: Vec<Vec<f64>> = v.as_array().expect("rows").iter().map(vec_of).collect();
+    let nr = rows.len();
+    let nc = rows.first().map_or(0, |r| r.len());
+    DMatrix::from_fn(nr, nc, |i, j| rows[i][j])
+}
+
+/// `|a − b| ≤ rel·|b| + abs` element-wise, with a message naming the quantity.
+pub fn assert_close(what: &str, got: &[f64], want: &[f64], rel: f64, abs: f64) {
+    assert_eq!(got.len(), want.len(), "{what}: length");
+    for (k, (g, w)) in got.iter().zip(want).enumerate() {
+        let tol = rel * w.abs() + abs;
+        assert!(
+            (g - w).abs() <= tol,
+            "{what}[{k}]: got {g:.17e}, want {w:.17e} (diff {:.3e} > tol {tol:.3e})",
+            (g - w).abs()
+        );
+    }
+}
+
+/// A deterministic pseudo-random generator for test configurations.
+pub struct Lcg(pub u64);
+impl Lcg {
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        self.0 = self
+            .0
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let u = (self.0 >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * u
+    }
+    pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
+        (0..n).map(|_| self.uniform(lo, hi)).collect()
+    }
+}
