@@ -1,1 +1,77 @@
-fn main(){}
+//! Rigid-body dynamics timings: `rnea/<robot>`, `crba/<robot>`, `aba/<robot>`,
+//! `fk/<robot>` and `jacobian/<robot>` (forward kinematics plus the
+//! world-aligned Jacobian of the end frame, as Pinocchio's
+//! `computeFrameJacobian` does), for the shared Panda (9 DOF) and UR5 and
+//! the arms bundled in `robots/`.
+//!
+//! Run with `cargo bench --bench dynamics`.
+
+use std::hint::black_box;
+use std::path::PathBuf;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use delayref::{dynamics, Data, Model};
+use nalgebra::Matrix6xX;
+
+fn robots() -> Vec<(&'static str, PathBuf, &'static str)> {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    vec![
+        ("panda", root.join("../shared/robots/panda.urdf"), "panda_hand_tcp"),
+        ("ur5_robot", root.join("../shared/robots/ur5_robot.urdf"), "tool0"),
+        ("ur5e", root.join("robots/ur5e.urdf"), "tool0"),
+        ("panda_arm", root.join("robots/panda_arm.urdf"), "panda_flange"),
+    ]
+}
+
+fn bench(c: &mut Criterion) {
+    for (name, path, end) in robots() {
+        let model = Model::from_urdf_file(&path).expect("load robot");
+        let mut data = Data::new(&model);
+        let nv = model.nv();
+        let q: Vec<f64> = (0..nv).map(|i| 0.3 + 0.1 * i as f64).collect();
+        let v: Vec<f64> = (0..nv).map(|i| 0.5 - 0.1 * i as f64).collect();
+        let a: Vec<f64> = (0..nv).map(|i| -0.2 + 0.07 * i as f64).collect();
+        let frame = model.frame_id(end).unwrap();
+        let mut jac = Matrix6xX::zeros(nv);
+
+        c.bench_function(&format!("rnea/{name}"), |b| {
+            b.iter(|| {
+                dynamics::rnea(&model, &mut data, black_box(&q), black_box(&v), black_box(&a))
+                    .unwrap()[0]
+            })
+        });
+        c.bench_function(&format!("crba/{name}"), |b| {
+            b.iter(|| dynamics::crba(&model, &mut data, black_box(&q)).unwrap()[(0, 0)])
+        });
+        c.bench_function(&format!("aba/{name}"), |b| {
+            b.iter(|| {
+                dynamics::aba(&model, &mut data, black_box(&q), black_box(&v), black_box(&a))
+                    .unwrap()[0]
+            })
+        });
+        c.bench_function(&format!("fk/{name}"), |b| {
+            b.iter(|| {
+                dynamics::forward_kinematics(&model, &mut data, black_box(&q)).unwrap();
+                data.joint_placements()[nv].translation.x
+            })
+        });
+        c.bench_function(&format!("jacobian/{name}"), |b| {
+            b.iter(|| {
+                dynamics::forward_kinematics(&model, &mut data, black_box(&q)).unwrap();
+                dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();
+                jac[(0, 0)]
+            })
+        });
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default()
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(60);
+    targets = bench
+}
+criterion_main!(benches);

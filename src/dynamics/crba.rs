@@ -2,13 +2,17 @@
 
 use nalgebra::DMatrix;
 
-use super::joint::{motion, parent_from_joint, project};
+use super::joint::{parent_from_joint, unit_motion_in};
 use super::{check_len, Data, DynamicsError};
 use crate::model::Model;
 
-/// The joint-space mass matrix `M(q)` (full and symmetric, kg·m² / kg mixed
-/// by joint type), by the composite-rigid-body algorithm, kept in
+/// The joint-space mass matrix `M(q)` (full and symmetric; kg·m², kg·m or kg
+/// by joint types), by the composite-rigid-body algorithm, kept in
 /// [`Data::mass_matrix`]. Placements are updated on the way.
+///
+/// The composite inertias and joint axes are taken in the world frame, so
+/// that each entry `M[j, i] = S_jᵀ (Y_i S_i)` is a single 6-vector dot
+/// product, with no wrench transported up the chain.
 pub fn crba<'d>(
     model: &Model,
     data: &'d mut Data,
@@ -20,30 +24,33 @@ pub fn crba<'d>(
         let joint = &model.joints[i];
         let x = parent_from_joint(joint, q[i - 1]);
         data.parent_from_joint[i] = x;
-        data.world_from_joint[i] = if joint.parent == 0 {
+        let world = if joint.parent == 0 {
             x
         } else {
             data.world_from_joint[joint.parent].compose(&x)
         };
-        data.composite[i] = model.inertias[i];
+        data.world_from_joint[i] = world;
+        // World-frame inertia and joint motion subspace (taken at the world origin).
+        data.composite[i] = model.inertias[i].transformed(&world);
+        data.bias_accel[i] = unit_motion_in(&joint.kind, &world);
     }
-    data.mass_matrix.fill(0.0);
+    let nv = n - 1;
+    let m = data.mass_matrix.as_mut_slice(); // column-major nv × nv
+    // Entries between joints of different branches stay zero.
+    m.fill(0.0);
     for i in (1..n).rev() {
-        let kind = model.joints[i].kind;
         // Wrench needed to accelerate the composite body i along S_i.
-        let mut f = data.composite[i].mul_motion(&motion(&kind, 1.0));
-        data.mass_matrix[(i - 1, i - 1)] = project(&kind, &f);
+        let f = data.composite[i].mul_motion(&data.bias_accel[i]);
         let mut j = i;
-        while model.joints[j].parent != 0 {
-            f = data.parent_from_joint[j].act_force(&f);
+        while j != 0 {
+            let mji = data.bias_accel[j].dot(&f);
+            m[(i - 1) * nv + (j - 1)] = mji;
+            m[(j - 1) * nv + (i - 1)] = mji;
             j = model.joints[j].parent;
-            let mji = project(&model.joints[j].kind, &f);
-            data.mass_matrix[(j - 1, i - 1)] = mji;
-            data.mass_matrix[(i - 1, j - 1)] = mji;
         }
         let p = model.joints[i].parent;
         if p != 0 {
-            let y = data.composite[i].transformed(&data.parent_from_joint[i]);
+            let y = data.composite[i];
             data.composite[p].add_assign(&y);
         }
     }

@@ -31,6 +31,7 @@ pub struct Data {
     pub(crate) composite: Vec<Inertia>,
     pub(crate) articulated: Vec<Matrix6<f64>>,
     pub(crate) bias_force: Vec<Vector6<f64>>,
+    /// ABA: velocity-product accelerations `c_i`; CRBA: world-frame joint axes `S_i`.
     pub(crate) bias_accel: Vec<Motion>,
     pub(crate) u_force: Vec<Vector6<f64>>,
     pub(crate) d_inv: Vec<f64>,

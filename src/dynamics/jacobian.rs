@@ -34,7 +34,7 @@ pub fn point_jacobian(
     check_len("jacobian columns", out.ncols(), model.nv())?;
     let f = model.frames.get(frame.0).ok_or(DynamicsError::Frame(frame.0))?;
     let p = frame_placement(model, data, frame).transform_point(point);
-    out.fill(0.0);
+    out.as_mut_slice().fill(0.0);
     let mut j = f.joint;
     while j != 0 {
         let x = &data.world_from_joint[j];

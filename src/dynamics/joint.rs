@@ -83,3 +83,30 @@ fn dot_axis(axis: &JointAxis, v: &Vector3<f64>) -> f64 {
         JointAxis::Unaligned(a) => a.dot(v),
     }
 }
+
+/// The joint's unit motion `S` expressed in the frame `x` maps from
+/// (`x = world_from_joint` gives the world-frame axis taken at the world origin).
+#[inline]
+pub(crate) fn unit_motion_in(kind: &JointKind, x: &Se3) -> Motion {
+    let (axis, prismatic) = match kind {
+        JointKind::Revolute { axis } => (axis, false),
+        JointKind::Prismatic { axis } => (axis, true),
+    };
+    let w = match axis {
+        JointAxis::X => x.rotation.column(0).into_owned(),
+        JointAxis::Y => x.rotation.column(1).into_owned(),
+        JointAxis::Z => x.rotation.column(2).into_owned(),
+        JointAxis::Unaligned(a) => x.rotation * a,
+    };
+    if prismatic {
+        Motion {
+            linear: w,
+            angular: Vector3::zeros(),
+        }
+    } else {
+        Motion {
+            linear: x.translation.cross(&w),
+            angular: w,
+        }
+    }
+}

@@ -96,14 +96,20 @@ impl Inertia {
         let r = &x.rotation;
         let t = &x.translation;
         let h = r * self.first_moment;
-        let io = r * self.rotational_about_origin * r.transpose();
-        // I_o' = R I_o Rᵀ − [h']×[t]× − [t]×[h']× − m[t]×², with h' = R h.
-        let st = skew(t);
-        let sh = skew(&h);
+        let io = rotate_symmetric(r, &self.rotational_about_origin);
+        // I_o' = R I_o Rᵀ − [h']×[t]× − [t]×[h']× − m[t]×², h' = R h; with
+        // [a]×[b]× = b aᵀ − (a·b) I the last three terms are outer products:
+        // (2 h'·t + m |t|²) I − t h'ᵀ − h' tᵀ − m t tᵀ.
+        let mt = t * self.mass;
+        let diag = 2.0 * h.dot(t) + mt.dot(t);
+        let mut out = io - t * h.transpose() - (h + mt) * t.transpose();
+        out[(0, 0)] += diag;
+        out[(1, 1)] += diag;
+        out[(2, 2)] += diag;
         Inertia {
             mass: self.mass,
-            first_moment: h + t * self.mass,
-            rotational_about_origin: io - sh * st - st * sh - st * st * self.mass,
+            first_moment: h + mt,
+            rotational_about_origin: out,
         }
     }
 
@@ -127,4 +133,13 @@ impl Inertia {
             .copy_from(&self.rotational_about_origin);
         out
     }
+}
+
+/// `R S Rᵀ` for a symmetric `S`, computing only the upper triangle.
+#[inline]
+pub(crate) fn rotate_symmetric(r: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let b = r * s;
+    let e = |i: usize, j: usize| b[(i, 0)] * r[(j, 0)] + b[(i, 1)] * r[(j, 1)] + b[(i, 2)] * r[(j, 2)];
+    let (xx, xy, xz, yy, yz, zz) = (e(0, 0), e(0, 1), e(0, 2), e(1, 1), e(1, 2), e(2, 2));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
 }

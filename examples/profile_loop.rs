@@ -1,0 +1,36 @@
+//! Runs one dynamics algorithm in a loop, for profilers (`perf record`).
+//! Usage: cargo run --release --example profile_loop -- URDF ALGO [ITERS]
+//! with ALGO one of rnea, crba, aba, fk.
+use delayref::{dynamics, Data, Model};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let args: Vec<String> = std::env::args().collect();
+    if args.len() < 3 {
+        return Err("usage: profile_loop URDF rnea|crba|aba|fk [ITERS]".into());
+    }
+    let model = Model::from_urdf_file(&args[1])?;
+    let iters: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(5_000_000);
+    let mut data = Data::new(&model);
+    let nv = model.nv();
+    let q: Vec<f64> = (0..nv).map(|i| 0.3 + 0.1 * i as f64).collect();
+    let v: Vec<f64> = (0..nv).map(|i| 0.5 - 0.1 * i as f64).collect();
+    let mut acc = 0.0;
+    let t0 = std::time::Instant::now();
+    for k in 0..iters {
+        let mut qk = q.clone();
+        qk[0] += 1e-9 * k as f64;
+        acc += match args[2].as_str() {
+            "rnea" => dynamics::rnea(&model, &mut data, &qk, &v, &v)?[0],
+            "crba" => dynamics::crba(&model, &mut data, &qk)?[(0, 0)],
+            "aba" => dynamics::aba(&model, &mut data, &qk, &v, &v)?[0],
+            "fk" => {
+                dynamics::forward_kinematics(&model, &mut data, &qk)?;
+                data.joint_placements()[nv].translation.x
+            }
+            other => return Err(format!("unknown algorithm {other}").into()),
+        };
+    }
+    let dt = t0.elapsed().as_secs_f64() / iters as f64;
+    println!("{} {}: {:.1} ns per call (checksum {acc:.3})", args[1], args[2], dt * 1e9);
+    Ok(())
+}

@@ -1,0 +1,75 @@
+//! FK, Jacobians, bias accelerations, RNEA, CRBA, ABA and the energies
+//! allocate nothing once `Data` exists (a counting global allocator).
+
+mod common;
+
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+use delayref::{dynamics, Data, Model};
+use nalgebra::Matrix6xX;
+
+struct Counting;
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, l: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(l) }
+    }
+    unsafe fn dealloc(&self, p: *mut u8, l: Layout) {
+        unsafe { System.dealloc(p, l) }
+    }
+    unsafe fn realloc(&self, p: *mut u8, l: Layout, n: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(p, l, n) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations(f: impl FnOnce()) -> usize {
+    let before = ALLOCS.load(Ordering::SeqCst);
+    f();
+    ALLOCS.load(Ordering::SeqCst) - before
+}
+
+#[test]
+fn dynamics_allocate_nothing_after_data_new() {
+    // One test function: the counter is global, and other tests in this
+    // binary running in parallel would be counted too.
+    for (name, path) in common::all_robots() {
+        let model = Model::from_urdf_file(&path).unwrap();
+        let mut data = Data::new(&model);
+        let nv = model.nv();
+        let q: Vec<f64> = (0..nv).map(|i| 0.1 * i as f64).collect();
+        let v: Vec<f64> = (0..nv).map(|i| 0.2 - 0.05 * i as f64).collect();
+        let a: Vec<f64> = (0..nv).map(|i| 0.3 * i as f64 - 0.4).collect();
+        let frame = model.frame_id(&model.frames().last().unwrap().name.clone()).unwrap();
+        let mut jac = Matrix6xX::zeros(nv);
+        let mut sink = 0.0;
+        let n = allocations(|| {
+            dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+            sink += dynamics::frame_placement(&model, &data, frame).translation.x;
+            dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();
+            sink += jac[(0, 0)];
+            sink += dynamics::frame_bias_acceleration(&model, &mut data, &q, &v, frame).unwrap()[0];
+            sink += dynamics::rnea(&model, &mut data, &q, &v, &a).unwrap()[0];
+            sink += dynamics::gravity_torques(&model, &mut data, &q).unwrap()[0];
+            sink += dynamics::nonlinear_effects(&model, &mut data, &q, &v).unwrap()[0];
+            sink += dynamics::crba(&model, &mut data, &q).unwrap()[(0, 0)];
+            sink += dynamics::aba(&model, &mut data, &q, &v, &a).unwrap()[0];
+            sink += dynamics::kinetic_energy(&model, &mut data, &q, &v).unwrap();
+            sink += dynamics::potential_energy(&model, &mut data, &q).unwrap();
+        });
+        assert!(sink.is_finite());
+        assert_eq!(n, 0, "{name}: {n} allocations in the dynamics");
+        // The counter itself works: a Vec allocates.
+        let m = allocations(|| {
+            let v = vec![1.0f64; 16];
+            assert_eq!(v.len(), 16);
+        });
+        assert!(m >= 1);
+    }
+}
