@@ -17,10 +17,22 @@ use nalgebra::Matrix6xX;
 fn robots() -> Vec<(&'static str, PathBuf, &'static str)> {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     vec![
-        ("panda", root.join("../shared/robots/panda.urdf"), "panda_hand_tcp"),
-        ("ur5_robot", root.join("../shared/robots/ur5_robot.urdf"), "tool0"),
+        (
+            "panda",
+            root.join("../shared/robots/panda.urdf"),
+            "panda_hand_tcp",
+        ),
+        (
+            "ur5_robot",
+            root.join("../shared/robots/ur5_robot.urdf"),
+            "tool0",
+        ),
         ("ur5e", root.join("robots/ur5e.urdf"), "tool0"),
-        ("panda_arm", root.join("robots/panda_arm.urdf"), "panda_flange"),
+        (
+            "panda_arm",
+            root.join("robots/panda_arm.urdf"),
+            "panda_flange",
+        ),
     ]
 }
 
@@ -37,8 +49,14 @@ fn bench(c: &mut Criterion) {
 
         c.bench_function(&format!("rnea/{name}"), |b| {
             b.iter(|| {
-                dynamics::rnea(&model, &mut data, black_box(&q), black_box(&v), black_box(&a))
-                    .unwrap()[0]
+                dynamics::rnea(
+                    &model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&a),
+                )
+                .unwrap()[0]
             })
         });
         c.bench_function(&format!("crba/{name}"), |b| {
@@ -46,8 +64,14 @@ fn bench(c: &mut Criterion) {
         });
         c.bench_function(&format!("aba/{name}"), |b| {
             b.iter(|| {
-                dynamics::aba(&model, &mut data, black_box(&q), black_box(&v), black_box(&a))
-                    .unwrap()[0]
+                dynamics::aba(
+                    &model,
+                    &mut data,
+                    black_box(&q),
+                    black_box(&v),
+                    black_box(&a),
+                )
+                .unwrap()[0]
             })
         });
         c.bench_function(&format!("fk/{name}"), |b| {

@@ -9,7 +9,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         return Err("usage: profile_loop URDF rnea|crba|aba|fk [ITERS]".into());
     }
     let model = Model::from_urdf_file(&args[1])?;
-    let iters: usize = args.get(3).map(|s| s.parse()).transpose()?.unwrap_or(5_000_000);
+    let iters: usize = args
+        .get(3)
+        .map(|s| s.parse())
+        .transpose()?
+        .unwrap_or(5_000_000);
     let mut data = Data::new(&model);
     let nv = model.nv();
     let q: Vec<f64> = (0..nv).map(|i| 0.3 + 0.1 * i as f64).collect();
@@ -31,6 +35,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
     }
     let dt = t0.elapsed().as_secs_f64() / iters as f64;
-    println!("{} {}: {:.1} ns per call (checksum {acc:.3})", args[1], args[2], dt * 1e9);
+    println!(
+        "{} {}: {:.1} ns per call (checksum {acc:.3})",
+        args[1],
+        args[2],
+        dt * 1e9
+    );
     Ok(())
 }

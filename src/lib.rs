@@ -32,6 +32,7 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod cli;
 pub mod dynamics;
 pub mod model;
 pub mod spatial;

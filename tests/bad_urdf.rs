@@ -33,7 +33,10 @@ fn missing_parent_link_is_named() {
         <joint name="j" type="fixed"><parent link="ghost"/><child link="b"/></joint></robot>"#);
     match &e {
         ModelError::MissingLink { joint, role, link } => {
-            assert_eq!((joint.as_str(), *role, link.as_str()), ("j", "parent", "ghost"))
+            assert_eq!(
+                (joint.as_str(), *role, link.as_str()),
+                ("j", "parent", "ghost")
+            )
         }
         other => panic!("{other:?}"),
     }
@@ -44,7 +47,10 @@ fn missing_parent_link_is_named() {
 fn missing_child_link_is_named() {
     let e = err(r#"<robot name="t"><link name="a"/>
         <joint name="j" type="fixed"><parent link="a"/><child link="nowhere"/></joint></robot>"#);
-    assert!(matches!(&e, ModelError::MissingLink { role: "child", link, .. } if link == "nowhere"), "{e:?}");
+    assert!(
+        matches!(&e, ModelError::MissingLink { role: "child", link, .. } if link == "nowhere"),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -58,10 +64,12 @@ fn two_roots_are_both_named() {
 
 #[test]
 fn joint_cycle_is_reported_with_its_joints() {
-    let e = err(r#"<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
+    let e = err(
+        r#"<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
         <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
         <joint name="bc" type="fixed"><parent link="b"/><child link="c"/></joint>
-        <joint name="ca" type="fixed"><parent link="c"/><child link="a"/></joint></robot>"#);
+        <joint name="ca" type="fixed"><parent link="c"/><child link="a"/></joint></robot>"#,
+    );
     match &e {
         ModelError::JointCycle { cycle } => {
             let mut c = cycle.clone();
@@ -74,10 +82,15 @@ fn joint_cycle_is_reported_with_its_joints() {
 
 #[test]
 fn a_link_with_two_parents_is_an_error() {
-    let e = err(r#"<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
+    let e = err(
+        r#"<robot name="t"><link name="a"/><link name="b"/><link name="c"/>
         <joint name="ab" type="fixed"><parent link="a"/><child link="b"/></joint>
-        <joint name="cb" type="fixed"><parent link="c"/><child link="b"/></joint></robot>"#);
-    assert!(matches!(&e, ModelError::TwoParents { link, .. } if link == "b"), "{e:?}");
+        <joint name="cb" type="fixed"><parent link="c"/><child link="b"/></joint></robot>"#,
+    );
+    assert!(
+        matches!(&e, ModelError::TwoParents { link, .. } if link == "b"),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -94,8 +107,12 @@ fn unknown_joint_type_names_joint_and_type() {
 #[test]
 fn floating_and_planar_joints_are_refused_by_name() {
     for ty in ["floating", "planar"] {
-        let e = err(&two_link("", INERTIAL).replace("type=\"revolute\"", &format!("type=\"{ty}\"")));
-        assert!(matches!(&e, ModelError::UnsupportedJoint { joint, joint_type } if joint == "j" && joint_type == ty), "{e:?}");
+        let e =
+            err(&two_link("", INERTIAL).replace("type=\"revolute\"", &format!("type=\"{ty}\"")));
+        assert!(
+            matches!(&e, ModelError::UnsupportedJoint { joint, joint_type } if joint == "j" && joint_type == ty),
+            "{e:?}"
+        );
     }
 }
 
@@ -103,7 +120,10 @@ fn floating_and_planar_joints_are_refused_by_name() {
 fn negative_mass_names_the_link() {
     let body = INERTIAL.replace("value=\"1\"", "value=\"-2\"");
     let e = err(&two_link("", &body));
-    assert!(matches!(&e, ModelError::NegativeMass { link, mass } if link == "b" && *mass == -2.0), "{e:?}");
+    assert!(
+        matches!(&e, ModelError::NegativeMass { link, mass } if link == "b" && *mass == -2.0),
+        "{e:?}"
+    );
 }
 
 #[test]
@@ -123,49 +143,83 @@ fn indefinite_inertia_names_the_link() {
 fn nan_in_a_number_names_element_and_attribute() {
     let e = err(&two_link("<origin xyz=\"0 nan 0\"/>", INERTIAL));
     match &e {
-        ModelError::NonFinite { element, attribute, value } => {
+        ModelError::NonFinite {
+            element,
+            attribute,
+            value,
+        } => {
             assert!(element.contains("joint 'j' <origin>"), "{element}");
             assert_eq!(*attribute, "xyz");
             assert!(value.is_nan());
         }
         other => panic!("{other:?}"),
     }
-    let e = err(&two_link("", &INERTIAL.replace("izz=\"0.1\"", "izz=\"NaN\"")));
-    assert!(matches!(&e, ModelError::NonFinite { element, .. } if element.contains("link 'b'")), "{e:?}");
+    let e = err(&two_link(
+        "",
+        &INERTIAL.replace("izz=\"0.1\"", "izz=\"NaN\""),
+    ));
+    assert!(
+        matches!(&e, ModelError::NonFinite { element, .. } if element.contains("link 'b'")),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn missing_mesh_is_a_warning_for_dynamics_and_an_error_when_required() {
-    let body = format!(r#"{INERTIAL}<collision><geometry><mesh filename="meshes/not_there.stl"/></geometry></collision>"#);
+    let body = format!(
+        r#"{INERTIAL}<collision><geometry><mesh filename="meshes/not_there.stl"/></geometry></collision>"#
+    );
     let text = two_link("", &body);
     let model = Model::from_urdf_str(&text).expect("a missing mesh does not stop dynamics");
     assert_eq!(
         model.warnings(),
-        &[LoadWarning::MissingMesh { link: "b".into(), filename: "meshes/not_there.stl".into() }]
+        &[LoadWarning::MissingMesh {
+            link: "b".into(),
+            filename: "meshes/not_there.stl".into()
+        }]
     );
-    let e = Model::from_urdf_str_with(&text, &LoadOptions::default().require_meshes(true)).unwrap_err();
-    assert!(matches!(&e, ModelError::MissingMesh { link, filename } if link == "b" && filename.ends_with("not_there.stl")), "{e:?}");
+    let e =
+        Model::from_urdf_str_with(&text, &LoadOptions::default().require_meshes(true)).unwrap_err();
+    assert!(
+        matches!(&e, ModelError::MissingMesh { link, filename } if link == "b" && filename.ends_with("not_there.stl")),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn zero_axis_and_inverted_limits_are_errors() {
     let e = err(&two_link("", INERTIAL).replace("<axis xyz=\"0 0 1\"/>", "<axis xyz=\"0 0 0\"/>"));
-    assert!(matches!(&e, ModelError::ZeroAxis { joint } if joint == "j"), "{e:?}");
-    let e = err(&two_link("", INERTIAL).replace("lower=\"-1\" upper=\"1\"", "lower=\"1\" upper=\"-1\""));
-    assert!(matches!(&e, ModelError::InvalidLimit { joint, .. } if joint == "j"), "{e:?}");
+    assert!(
+        matches!(&e, ModelError::ZeroAxis { joint } if joint == "j"),
+        "{e:?}"
+    );
+    let e = err(
+        &two_link("", INERTIAL).replace("lower=\"-1\" upper=\"1\"", "lower=\"1\" upper=\"-1\"")
+    );
+    assert!(
+        matches!(&e, ModelError::InvalidLimit { joint, .. } if joint == "j"),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn missing_file_is_an_io_error_naming_the_path() {
     let e = Model::from_urdf_file("/definitely/not/here.urdf").unwrap_err();
-    assert!(matches!(&e, ModelError::Io { path, .. } if path.ends_with("here.urdf")), "{e:?}");
+    assert!(
+        matches!(&e, ModelError::Io { path, .. } if path.ends_with("here.urdf")),
+        "{e:?}"
+    );
 }
 
 #[test]
 fn locking_an_unknown_or_fixed_joint_or_out_of_limits_is_an_error() {
     let text = two_link("", INERTIAL);
     for (name, value) in [("nope", 0.0), ("j", 5.0), ("j", f64::NAN)] {
-        let e = Model::from_urdf_str_with(&text, &LoadOptions::default().lock(name, value)).unwrap_err();
-        assert!(matches!(&e, ModelError::Lock { joint, .. } if joint == name), "{e:?}");
+        let e = Model::from_urdf_str_with(&text, &LoadOptions::default().lock(name, value))
+            .unwrap_err();
+        assert!(
+            matches!(&e, ModelError::Lock { joint, .. } if joint == name),
+            "{e:?}"
+        );
     }
 }

@@ -36,7 +36,11 @@ fn state(model: &Model, rng: &mut Lcg) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
             rng.uniform(lo, hi)
         })
         .collect();
-    (q, rng.vec(model.nv(), -2.0, 2.0), rng.vec(model.nv(), -3.0, 3.0))
+    (
+        q,
+        rng.vec(model.nv(), -2.0, 2.0),
+        rng.vec(model.nv(), -3.0, 3.0),
+    )
 }
 
 fn rel_close(what: &str, got: &[f64], want: &[f64], tol: f64) {

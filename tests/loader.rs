@@ -24,13 +24,24 @@ fn panda_loads_with_mimic_warning_and_fingers_as_independent_joints() {
     assert_eq!(l.effort[0], 87.0);
     assert_eq!(l.effort[6], 12.0);
     assert_eq!(l.velocity[4], 2.61);
-    assert_eq!((l.position_lower[3], l.position_upper[3]), (-3.0718, -0.0698));
+    assert_eq!(
+        (l.position_lower[3], l.position_upper[3]),
+        (-3.0718, -0.0698)
+    );
     assert_eq!(l.damping[0], 0.003);
     assert_eq!(l.damping[7], 0.3);
     // joints()[0] is the universe: finger 1 is joints()[8], finger 2 joints()[9].
-    assert_eq!(model.joints()[8].kind, JointKind::Prismatic { axis: JointAxis::Y });
+    assert_eq!(
+        model.joints()[8].kind,
+        JointKind::Prismatic { axis: JointAxis::Y }
+    );
     // The negative finger axis is kept as an unaligned axis.
-    assert_eq!(model.joints()[9].kind, JointKind::Prismatic { axis: JointAxis::Unaligned(nalgebra::Vector3::new(0.0, -1.0, 0.0)) });
+    assert_eq!(
+        model.joints()[9].kind,
+        JointKind::Prismatic {
+            axis: JointAxis::Unaligned(nalgebra::Vector3::new(0.0, -1.0, 0.0))
+        }
+    );
 }
 
 #[test]
@@ -57,9 +68,19 @@ fn locking_the_fingers_gives_the_same_arm_dynamics() {
         v9.extend([0.0, 0.0]);
         let mut a9 = a7.clone();
         a9.extend([0.0, 0.0]);
-        let tf = dynamics::rnea(&full, &mut df, &q9, &v9, &a9).unwrap().clone();
-        let ta = dynamics::rnea(&arm, &mut da, &q7, &v7, &a7).unwrap().clone();
-        assert_close("locked rnea", ta.as_slice(), &tf.as_slice()[..7], 1e-12, 1e-12);
+        let tf = dynamics::rnea(&full, &mut df, &q9, &v9, &a9)
+            .unwrap()
+            .clone();
+        let ta = dynamics::rnea(&arm, &mut da, &q7, &v7, &a7)
+            .unwrap()
+            .clone();
+        assert_close(
+            "locked rnea",
+            ta.as_slice(),
+            &tf.as_slice()[..7],
+            1e-12,
+            1e-12,
+        );
         let mf = dynamics::crba(&full, &mut df, &q9).unwrap().clone();
         let ma = dynamics::crba(&arm, &mut da, &q7).unwrap().clone();
         let sub = mf.view((0, 0), (7, 7)).clone_owned();
@@ -69,23 +90,45 @@ fn locking_the_fingers_gives_the_same_arm_dynamics() {
         let id_a = arm.frame_id("panda_leftfinger").unwrap();
         let xf = dynamics::frame_placement(&full, &df, id_f);
         let xa = dynamics::frame_placement(&arm, &da, id_a);
-        assert_close("locked finger frame", xa.translation.as_slice(), xf.translation.as_slice(), 0.0, 1e-12);
+        assert_close(
+            "locked finger frame",
+            xa.translation.as_slice(),
+            xf.translation.as_slice(),
+            0.0,
+            1e-12,
+        );
     }
 }
 
 #[test]
 fn collision_geometry_is_kept_with_its_link_and_placement() {
     let model = Model::from_urdf_file(root().join("robots/paper_sdof.urdf")).unwrap();
-    let cart: Vec<_> = model.collisions().iter().filter(|c| c.link == "cart").collect();
+    let cart: Vec<_> = model
+        .collisions()
+        .iter()
+        .filter(|c| c.link == "cart")
+        .collect();
     assert_eq!(cart.len(), 1);
-    assert!(matches!(cart[0].geometry, Geometry::Box { half_extents } if (half_extents.x - 0.1).abs() < 1e-15));
-    let tool: Vec<_> = model.collisions().iter().filter(|c| c.link == "tool").collect();
+    assert!(
+        matches!(cart[0].geometry, Geometry::Box { half_extents } if (half_extents.x - 0.1).abs() < 1e-15)
+    );
+    let tool: Vec<_> = model
+        .collisions()
+        .iter()
+        .filter(|c| c.link == "tool")
+        .collect();
     assert!(matches!(tool[0].geometry, Geometry::Sphere { radius } if radius == 0.01));
     assert_eq!(tool[0].joint, 1);
     // The shared URDFs reference meshes through package:// URIs: warnings, no error.
     let ur5 = Model::from_urdf_file(shared().join("robots/ur5_robot.urdf")).unwrap();
-    assert!(ur5.collisions().iter().any(|c| matches!(c.geometry, Geometry::Mesh { .. })));
-    assert!(ur5.warnings().iter().any(|w| matches!(w, LoadWarning::MissingMesh { .. })));
+    assert!(ur5
+        .collisions()
+        .iter()
+        .any(|c| matches!(c.geometry, Geometry::Mesh { .. })));
+    assert!(ur5
+        .warnings()
+        .iter()
+        .any(|w| matches!(w, LoadWarning::MissingMesh { .. })));
 }
 
 #[test]
@@ -93,7 +136,14 @@ fn wrong_vector_lengths_are_errors_not_panics() {
     let model = Model::from_urdf_file(root().join("robots/ur5e.urdf")).unwrap();
     let mut data = Data::new(&model);
     let e = dynamics::rnea(&model, &mut data, &[0.0; 5], &[0.0; 6], &[0.0; 6]).unwrap_err();
-    assert_eq!(e, dynamics::DynamicsError::Dimension { what: "q", expected: 6, got: 5 });
+    assert_eq!(
+        e,
+        dynamics::DynamicsError::Dimension {
+            what: "q",
+            expected: 6,
+            got: 5
+        }
+    );
     assert!(dynamics::aba(&model, &mut data, &[0.0; 6], &[0.0; 7], &[0.0; 6]).is_err());
     let mut jac = nalgebra::Matrix6xX::zeros(3);
     let id = model.frame_id("tool0").unwrap();

@@ -46,12 +46,16 @@ fn dynamics_allocate_nothing_after_data_new() {
         let q: Vec<f64> = (0..nv).map(|i| 0.1 * i as f64).collect();
         let v: Vec<f64> = (0..nv).map(|i| 0.2 - 0.05 * i as f64).collect();
         let a: Vec<f64> = (0..nv).map(|i| 0.3 * i as f64 - 0.4).collect();
-        let frame = model.frame_id(&model.frames().last().unwrap().name.clone()).unwrap();
+        let frame = model
+            .frame_id(&model.frames().last().unwrap().name.clone())
+            .unwrap();
         let mut jac = Matrix6xX::zeros(nv);
         let mut sink = 0.0;
         let n = allocations(|| {
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
-            sink += dynamics::frame_placement(&model, &data, frame).translation.x;
+            sink += dynamics::frame_placement(&model, &data, frame)
+                .translation
+                .x;
             dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();
             sink += jac[(0, 0)];
             sink += dynamics::frame_bias_acceleration(&model, &mut data, &q, &v, frame).unwrap()[0];
@@ -67,8 +71,8 @@ fn dynamics_allocate_nothing_after_data_new() {
         assert_eq!(n, 0, "{name}: {n} allocations in the dynamics");
         // The counter itself works: a Vec allocates.
         let m = allocations(|| {
-            let v = vec![1.0f64; 16];
-            assert_eq!(v.len(), 16);
+            let v: Vec<f64> = Vec::with_capacity(16);
+            assert_eq!(std::hint::black_box(v).capacity(), 16);
         });
         assert!(m >= 1);
     }

@@ -37,11 +37,17 @@ fn check_golden(urdf: &Path, golden: &Path) {
         let a = vec_of(&s["a"]);
         let tag = |what: &str| format!("{} sample {k} {what}", golden.display());
 
-        let tau = dynamics::rnea(&model, &mut data, &q, &v, &a).unwrap().clone();
+        let tau = dynamics::rnea(&model, &mut data, &q, &v, &a)
+            .unwrap()
+            .clone();
         assert_close(&tag("tau"), tau.as_slice(), &vec_of(&s["tau"]), REL, ABS);
-        let gq = dynamics::gravity_torques(&model, &mut data, &q).unwrap().clone();
+        let gq = dynamics::gravity_torques(&model, &mut data, &q)
+            .unwrap()
+            .clone();
         assert_close(&tag("g"), gq.as_slice(), &vec_of(&s["g"]), REL, ABS);
-        let h = dynamics::nonlinear_effects(&model, &mut data, &q, &v).unwrap().clone();
+        let h = dynamics::nonlinear_effects(&model, &mut data, &q, &v)
+            .unwrap()
+            .clone();
         assert_close(&tag("h"), h.as_slice(), &vec_of(&s["h"]), REL, ABS);
         let m = dynamics::crba(&model, &mut data, &q).unwrap().clone();
         let m_ref = mat_of(&s["M"]);
@@ -51,9 +57,21 @@ fn check_golden(urdf: &Path, golden: &Path) {
             .clone();
         assert_close(&tag("ddq"), ddq.as_slice(), &vec_of(&s["ddq"]), REL, ABS);
         let ke = dynamics::kinetic_energy(&model, &mut data, &q, &v).unwrap();
-        assert_close(&tag("kinetic_energy"), &[ke], &[s["kinetic_energy"].as_f64().unwrap()], REL, ABS);
+        assert_close(
+            &tag("kinetic_energy"),
+            &[ke],
+            &[s["kinetic_energy"].as_f64().unwrap()],
+            REL,
+            ABS,
+        );
         let pe = dynamics::potential_energy(&model, &mut data, &q).unwrap();
-        assert_close(&tag("potential_energy"), &[pe], &[s["potential_energy"].as_f64().unwrap()], REL, ABS);
+        assert_close(
+            &tag("potential_energy"),
+            &[pe],
+            &[s["potential_energy"].as_f64().unwrap()],
+            REL,
+            ABS,
+        );
 
         let links = s["links"].as_object().unwrap();
         assert!(!links.is_empty());
@@ -62,14 +80,38 @@ fn check_golden(urdf: &Path, golden: &Path) {
             let id = model.frame_id(name).unwrap();
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
             let x = dynamics::frame_placement(&model, &data, id);
-            assert_close(&tag(&format!("{name} translation")), x.translation.as_slice(), &vec_of(&l["translation"]), REL, ABS);
+            assert_close(
+                &tag(&format!("{name} translation")),
+                x.translation.as_slice(),
+                &vec_of(&l["translation"]),
+                REL,
+                ABS,
+            );
             let r_ref = mat_of(&l["rotation"]);
-            assert_close(&tag(&format!("{name} rotation")), x.rotation.as_slice(), r_ref.as_slice(), REL, ABS);
+            assert_close(
+                &tag(&format!("{name} rotation")),
+                x.rotation.as_slice(),
+                r_ref.as_slice(),
+                REL,
+                ABS,
+            );
             dynamics::frame_jacobian(&model, &data, id, &mut jac).unwrap();
             let j_ref = mat_of(&l["jacobian"]);
-            assert_close(&tag(&format!("{name} jacobian")), jac.as_slice(), j_ref.as_slice(), REL, ABS);
+            assert_close(
+                &tag(&format!("{name} jacobian")),
+                jac.as_slice(),
+                j_ref.as_slice(),
+                REL,
+                ABS,
+            );
             let b = dynamics::frame_bias_acceleration(&model, &mut data, &q, &v, id).unwrap();
-            assert_close(&tag(&format!("{name} bias_acceleration")), b.as_slice(), &vec_of(&l["bias_acceleration"]), REL, ABS);
+            assert_close(
+                &tag(&format!("{name} bias_acceleration")),
+                b.as_slice(),
+                &vec_of(&l["bias_acceleration"]),
+                REL,
+                ABS,
+            );
         }
     }
 }
@@ -83,7 +125,10 @@ fn shared_panda_matches_pinocchio() {
 #[test]
 fn shared_ur5_matches_pinocchio() {
     let s = shared();
-    check_golden(&s.join("robots/ur5_robot.urdf"), &s.join("golden/ur5_robot.json"));
+    check_golden(
+        &s.join("robots/ur5_robot.urdf"),
+        &s.join("golden/ur5_robot.json"),
+    );
 }
 
 fn bundled(name: &str, urdf: &str) {

@@ -36,7 +36,7 @@ pub fn crba<'d>(
     }
     let nv = n - 1;
     let m = data.mass_matrix.as_mut_slice(); // column-major nv × nv
-    // Entries between joints of different branches stay zero.
+                                             // Entries between joints of different branches stay zero.
     m.fill(0.0);
     for i in (1..n).rev() {
         // Wrench needed to accelerate the composite body i along S_i.

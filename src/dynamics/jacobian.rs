@@ -32,7 +32,10 @@ pub fn point_jacobian(
     out: &mut Matrix6xX<f64>,
 ) -> Result<(), DynamicsError> {
     check_len("jacobian columns", out.ncols(), model.nv())?;
-    let f = model.frames.get(frame.0).ok_or(DynamicsError::Frame(frame.0))?;
+    let f = model
+        .frames
+        .get(frame.0)
+        .ok_or(DynamicsError::Frame(frame.0))?;
     let p = frame_placement(model, data, frame).transform_point(point);
     out.as_mut_slice().fill(0.0);
     let mut j = f.joint;
@@ -47,7 +50,8 @@ pub fn point_jacobian(
         if prismatic {
             col.fixed_rows_mut::<3>(0).copy_from(&w);
         } else {
-            col.fixed_rows_mut::<3>(0).copy_from(&w.cross(&(p - x.translation)));
+            col.fixed_rows_mut::<3>(0)
+                .copy_from(&w.cross(&(p - x.translation)));
             col.fixed_rows_mut::<3>(3).copy_from(&w);
         }
         j = model.joints[j].parent;
@@ -59,7 +63,9 @@ pub fn point_jacobian(
 #[inline]
 fn joint_from_point(model: &Model, frame: FrameId, point: &Vector3<f64>) -> (usize, Se3) {
     let f = &model.frames[frame.0];
-    let x = f.placement.compose(&Se3::new(nalgebra::Matrix3::identity(), *point));
+    let x = f
+        .placement
+        .compose(&Se3::new(nalgebra::Matrix3::identity(), *point));
     (f.joint, x)
 }
 

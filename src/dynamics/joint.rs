@@ -15,9 +15,15 @@ pub(crate) fn parent_from_joint(joint: &Joint, q: f64) -> Se3 {
             let r = &p.rotation;
             let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
             let rotation = match axis {
-                JointAxis::Z => Matrix3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()]),
-                JointAxis::X => Matrix3::from_columns(&[c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s]),
-                JointAxis::Y => Matrix3::from_columns(&[c0 * c - c2 * s, c1.into_owned(), c0 * s + c2 * c]),
+                JointAxis::Z => {
+                    Matrix3::from_columns(&[c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()])
+                }
+                JointAxis::X => {
+                    Matrix3::from_columns(&[c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s])
+                }
+                JointAxis::Y => {
+                    Matrix3::from_columns(&[c0 * c - c2 * s, c1.into_owned(), c0 * s + c2 * c])
+                }
                 JointAxis::Unaligned(a) => r * rodrigues(&a, s, c),
             };
             Se3 {

@@ -47,9 +47,7 @@ pub use jacobian::{
     frame_bias_acceleration, frame_jacobian, frame_velocity, point_bias_acceleration,
     point_jacobian,
 };
-pub use kinematics::{
-    forward_kinematics, forward_kinematics_acceleration, frame_placement,
-};
+pub use kinematics::{forward_kinematics, forward_kinematics_acceleration, frame_placement};
 pub use rnea::{gravity_torques, nonlinear_effects, rnea};
 
 /// A call with vectors or matrices of the wrong size.
@@ -72,7 +70,11 @@ pub enum DynamicsError {
 }
 
 #[inline]
-pub(crate) fn check_len(what: &'static str, got: usize, expected: usize) -> Result<(), DynamicsError> {
+pub(crate) fn check_len(
+    what: &'static str,
+    got: usize,
+    expected: usize,
+) -> Result<(), DynamicsError> {
     if got == expected {
         Ok(())
     } else {

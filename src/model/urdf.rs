@@ -283,7 +283,9 @@ fn resolve_mesh(filename: &str, base_dir: Option<&Path>) -> Option<PathBuf> {
     let raw = filename.strip_prefix("file://").unwrap_or(filename);
     let p = Path::new(raw);
     let p = if p.is_relative() {
-        base_dir.map(|b| b.join(p)).unwrap_or_else(|| p.to_path_buf())
+        base_dir
+            .map(|b| b.join(p))
+            .unwrap_or_else(|| p.to_path_buf())
     } else {
         p.to_path_buf()
     };
@@ -303,7 +305,11 @@ fn joint_limits(j: &urdf_rs::Joint, continuous: bool) -> Result<Limits, ModelErr
         if v.is_nan() {
             return Err(ModelError::NonFinite {
                 element: format!("joint '{}' <limit>", j.name),
-                attribute: if name == "effort" { "effort" } else { "velocity" },
+                attribute: if name == "effort" {
+                    "effort"
+                } else {
+                    "velocity"
+                },
                 value: v,
             });
         }
@@ -352,9 +358,7 @@ pub(crate) fn joint_motion(kind: &JointKind, q: f64) -> Se3 {
             );
             Se3::new(*r.matrix(), Vector3::zeros())
         }
-        JointKind::Prismatic { axis } => {
-            Se3::new(Matrix3::identity(), axis.vector() * q)
-        }
+        JointKind::Prismatic { axis } => Se3::new(Matrix3::identity(), axis.vector() * q),
     }
 }
 

@@ -1,0 +1,90 @@
+//! The `delayref` command line: argument definitions and the subcommands.
+//!
+//! Each subcommand lives in a file of its own and returns a [`CliError`];
+//! `main` prints it and exits with status 2.
+
+mod dynamics;
+
+use clap::{Parser, Subcommand};
+
+pub use dynamics::DynamicsArgs;
+
+/// Top-level command line.
+#[derive(Debug, Parser)]
+#[command(
+    name = "delayref",
+    version,
+    about = "Force-limited robot control by Delayed Reference Control (DRC)"
+)]
+pub struct Cli {
+    /// The subcommand.
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Kinematics and dynamics of a URDF at one state: τ, M, g, h, energies, link poses, Jacobians.
+    Dynamics(DynamicsArgs),
+}
+
+/// A failure of a subcommand, with a message for the user.
+#[derive(Debug, thiserror::Error)]
+pub enum CliError {
+    /// Loading the robot failed.
+    #[error(transparent)]
+    Model(#[from] crate::model::ModelError),
+    /// A dynamics call failed.
+    #[error(transparent)]
+    Dynamics(#[from] crate::dynamics::DynamicsError),
+    /// An argument is inconsistent with the robot.
+    #[error("{0}")]
+    Usage(String),
+    /// Writing output failed.
+    #[error("cannot write output: {0}")]
+    Io(#[from] std::io::Error),
+    /// JSON serialisation failed.
+    #[error("cannot serialise JSON: {0}")]
+    Json(#[from] serde_json::Error),
+}
+
+/// Runs a parsed command line, writing to `out`.
+pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
+    match cli.command {
+        Command::Dynamics(args) => dynamics::run(&args, out),
+    }
+}
+
+/// Parses `NAME=VALUE` (a joint lock).
+pub(crate) fn parse_lock(s: &str) -> Result<(String, f64), String> {
+    let (name, value) = s
+        .split_once('=')
+        .ok_or_else(|| format!("expected NAME=VALUE, got '{s}'"))?;
+    let v: f64 = value
+        .trim()
+        .parse()
+        .map_err(|e| format!("bad value in '{s}': {e}"))?;
+    if !v.is_finite() {
+        return Err(format!("value in '{s}' is not finite"));
+    }
+    Ok((name.trim().to_string(), v))
+}
+
+/// Rewrites negative numbers in exponent form (`-3.2e-5`) as plain decimals
+/// (`-0.000032`), exactly, because clap only recognises negative numbers
+/// without an exponent sign as values. Other arguments pass unchanged.
+pub fn normalize_numeric_args<I: IntoIterator<Item = std::ffi::OsString>>(
+    args: I,
+) -> Vec<std::ffi::OsString> {
+    args.into_iter()
+        .map(|a| match a.to_str() {
+            Some(s) if s.starts_with('-') && s.contains(['e', 'E']) => match s.parse::<f64>() {
+                // `Display` for f64 is the shortest exact round-trip, never in exponent form.
+                Ok(x) if x.is_finite() => format!("{x}").into(),
+                _ => a,
+            },
+            _ => a,
+        })
+        .collect()
+}
