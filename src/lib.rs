@@ -32,9 +32,17 @@
 //! ```
 #![warn(missing_docs)]
 
+pub mod analysis;
 pub mod cli;
+pub mod contact;
+pub mod control;
+pub mod drc;
 pub mod dynamics;
 pub mod model;
+pub mod paper;
+pub mod path;
+pub mod robots;
+pub mod sim;
 pub mod spatial;
 
 pub use dynamics::Data;

@@ -158,6 +158,14 @@ pub enum ModelError {
         /// The name asked for.
         name: String,
     },
+    /// A model parameter set through the API is invalid.
+    #[error("{what}: {reason}")]
+    Parameter {
+        /// Which parameter.
+        what: String,
+        /// Why.
+        reason: String,
+    },
     /// A gravity vector with NaN or infinite entries.
     #[error("gravity must be finite, got {0:?}")]
     Gravity([f64; 3]),

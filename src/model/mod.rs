@@ -378,6 +378,54 @@ impl Model {
         self.inertias[1..].iter().map(|i| i.mass).sum()
     }
 
+    /// Replaces the body inertia carried by joint `joint` (1..=nv; the inertia
+    /// is expressed in that joint's frame), for parameter studies.
+    pub fn set_body_inertia(&mut self, joint: usize, inertia: Inertia) -> Result<(), ModelError> {
+        if joint == 0 || joint >= self.joints.len() {
+            return Err(ModelError::Parameter {
+                what: format!("body of joint {joint}"),
+                reason: format!("joint index must be in 1..={}", self.nv()),
+            });
+        }
+        let values = [inertia.mass]
+            .into_iter()
+            .chain(inertia.first_moment.iter().copied())
+            .chain(inertia.rotational_about_origin.iter().copied());
+        if values.clone().any(|x| !x.is_finite()) || inertia.mass < 0.0 {
+            return Err(ModelError::Parameter {
+                what: format!("body of joint '{}'", self.joints[joint].name),
+                reason: format!("mass {} must be non-negative and every entry finite", inertia.mass),
+            });
+        }
+        self.inertias[joint] = inertia;
+        Ok(())
+    }
+
+    /// Sets the viscous damping of the joint at velocity index `index`
+    /// (N·m·s/rad or N·s/m, ≥ 0).
+    pub fn set_damping(&mut self, index: usize, damping: f64) -> Result<(), ModelError> {
+        if index >= self.nv() || !damping.is_finite() || damping < 0.0 {
+            return Err(ModelError::Parameter {
+                what: format!("damping of joint index {index}"),
+                reason: format!("{damping} must be finite and non-negative, index below {}", self.nv()),
+            });
+        }
+        self.limits.damping[index] = damping;
+        Ok(())
+    }
+
+    /// Sets the effort limits (joint order, N·m or N, > 0; +∞ for none).
+    pub fn set_effort_limits(&mut self, effort: &[f64]) -> Result<(), ModelError> {
+        if effort.len() != self.nv() || effort.iter().any(|e| e.is_nan() || *e <= 0.0) {
+            return Err(ModelError::Parameter {
+                what: "effort limits".into(),
+                reason: format!("need {} positive values, got {effort:?}", self.nv()),
+            });
+        }
+        self.limits.effort.copy_from_slice(effort);
+        Ok(())
+    }
+
     /// `true` if joint `ancestor` is `joint` or lies on its path to the root.
     #[inline]
     pub fn supports(&self, ancestor: usize, joint: usize) -> bool {

@@ -1,0 +1,205 @@
+//! Numerical linearisation of a closed loop: finite-difference Jacobians,
+//! Newton's method for equilibria, eigenvalues and characteristic
+//! polynomials. Generic: it sees the closed loop only through its state
+//! derivative, so the same code serves the 1-DOF rig and the arms.
+
+use nalgebra::DMatrix;
+
+use crate::control::Controller;
+use crate::sim::{SimError, Simulator};
+
+/// A failure of the analysis.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum AnalysisError {
+    /// Evaluating the closed loop failed.
+    #[error(transparent)]
+    Sim(#[from] SimError),
+    /// The controller has no DRC delay state.
+    #[error("the controller has no DRC delay state to linearise about")]
+    NoDelayState,
+    /// Newton's method did not converge.
+    #[error("no equilibrium found: residual {residual:e} after {iterations} Newton iterations")]
+    NoEquilibrium {
+        /// Final residual norm.
+        residual: f64,
+        /// Iterations made.
+        iterations: usize,
+    },
+    /// The Jacobian at the current point is singular.
+    #[error("singular Jacobian during the equilibrium search")]
+    Singular,
+}
+
+/// Central-difference Jacobian `∂f/∂x` at `x`, step `h_i = 1e-6 · max(1, |x_i|)`
+/// (error O(h²) ≈ 1e-12 relative for smooth `f`).
+pub fn jacobian<E>(
+    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    x: &[f64],
+) -> Result<DMatrix<f64>, E> {
+    let n = x.len();
+    let mut a = DMatrix::zeros(n, n);
+    let mut xp = x.to_vec();
+    let mut fp = vec![0.0; n];
+    let mut fm = vec![0.0; n];
+    for j in 0..n {
+        let h = 1e-6 * x[j].abs().max(1.0);
+        xp[j] = x[j] + h;
+        f(&xp, &mut fp)?;
+        xp[j] = x[j] - h;
+        f(&xp, &mut fm)?;
+        xp[j] = x[j];
+        for i in 0..n {
+            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    Ok(a)
+}
+
+/// Eigenvalues as `(re, im)`, sorted by decreasing real part.
+pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
+    let ev = a.complex_eigenvalues();
+    let mut v: Vec<(f64, f64)> = ev.iter().map(|c| (c.re, c.im)).collect();
+    v.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
+    v
+}
+
+/// The largest real part of the eigenvalues (the stability margin's sign).
+pub fn max_real_part(a: &DMatrix<f64>) -> f64 {
+    eigenvalues(a).first().map_or(f64::NEG_INFINITY, |e| e.0)
+}
+
+/// `det(sI − A)`, monic, highest power first (Faddeev–LeVerrier).
+pub fn characteristic_polynomial(a: &DMatrix<f64>) -> Vec<f64> {
+    let n = a.nrows();
+    let mut coeffs = vec![0.0; n + 1];
+    coeffs[0] = 1.0;
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    let eye = DMatrix::<f64>::identity(n, n);
+    for k in 1..=n {
+        m = a * &m + &eye * coeffs[k - 1];
+        coeffs[k] = -(a * &m).trace() / k as f64;
+    }
+    coeffs
+}
+
+/// Newton's method on `f(x) = 0` from `x0` with finite-difference Jacobians
+/// and a backtracking step; stops when `|f|∞ ≤ tol`.
+pub fn find_equilibrium<E: Into<AnalysisError>>(
+    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    x0: &[f64],
+    tol: f64,
+    max_iter: usize,
+) -> Result<Vec<f64>, AnalysisError> {
+    let n = x0.len();
+    let mut x = x0.to_vec();
+    let mut fx = vec![0.0; n];
+    f(&x, &mut fx).map_err(Into::into)?;
+    let norm = |v: &[f64]| v.iter().fold(0.0f64, |m, a| m.max(a.abs()));
+    for it in 0..max_iter {
+        let r = norm(&fx);
+        if r <= tol {
+            return Ok(x);
+        }
+        let j = jacobian(f, &x).map_err(Into::into)?;
+        let rhs = nalgebra::DVector::from_iterator(n, fx.iter().map(|v| -v));
+        let dx = j.lu().solve(&rhs).ok_or(AnalysisError::Singular)?;
+        let mut step = 1.0;
+        let mut xn = x.clone();
+        let mut fnew = vec![0.0; n];
+        loop {
+            for i in 0..n {
+                xn[i] = x[i] + step * dx[i];
+            }
+            f(&xn, &mut fnew).map_err(Into::into)?;
+            if norm(&fnew) < r || step < 1e-6 {
+                break;
+            }
+            step *= 0.5;
+        }
+        x.copy_from_slice(&xn);
+        fx.copy_from_slice(&fnew);
+        if it + 1 == max_iter {
+            break;
+        }
+    }
+    let r = norm(&fx);
+    if r <= tol {
+        Ok(x)
+    } else {
+        Err(AnalysisError::NoEquilibrium {
+            residual: r,
+            iterations: max_iter,
+        })
+    }
+}
+
+/// The DRC closed loop `ẇ = F(w)` in autonomous coordinates
+/// `w = (q, q̇, z)` where the delay `T` in `z` is replaced by the path
+/// variable `l = t − t₀ − T` (so that `l̇ = 1 − Ṫ` vanishes at equilibrium),
+/// evaluated at a fixed time `t` (inside the contact's time window).
+pub struct DrcClosedLoop<'a> {
+    sim: &'a mut Simulator,
+    controller: &'a mut dyn Controller,
+    t: f64,
+    delay: crate::control::DelayState,
+    offset: usize,
+    x: Vec<f64>,
+    xdot: Vec<f64>,
+}
+
+impl<'a> DrcClosedLoop<'a> {
+    /// Wraps a simulator and a controller with a DRC delay state.
+    pub fn new(sim: &'a mut Simulator, controller: &'a mut dyn Controller, t: f64) -> Result<Self, AnalysisError> {
+        let delay = controller.delay_state().ok_or(AnalysisError::NoDelayState)?;
+        let nv = sim.model().nv();
+        let n = 2 * nv + controller.state_len();
+        Ok(Self {
+            offset: 2 * nv + delay.index,
+            sim,
+            controller,
+            t,
+            delay,
+            x: vec![0.0; n],
+            xdot: vec![0.0; n],
+        })
+    }
+
+    /// Length of `w`.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Always false (a closed loop has at least the delay state).
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// Index of `l` in `w`.
+    pub fn path_variable_index(&self) -> usize {
+        self.offset
+    }
+
+    /// `F(w)` into `wdot`.
+    pub fn derivative(&mut self, w: &[f64], wdot: &mut [f64]) -> Result<(), SimError> {
+        self.x.copy_from_slice(w);
+        self.x[self.offset] = self.t - self.delay.start_time - w[self.offset];
+        self.sim
+            .closed_loop_derivative(self.controller, self.t, &self.x, &mut self.xdot)?;
+        wdot.copy_from_slice(&self.xdot);
+        wdot[self.offset] = 1.0 - self.xdot[self.offset];
+        Ok(())
+    }
+
+    /// The equilibrium near `guess` (Newton, `|F|∞ ≤ tol`).
+    pub fn equilibrium(&mut self, guess: &[f64], tol: f64) -> Result<Vec<f64>, AnalysisError> {
+        let mut f = |w: &[f64], o: &mut [f64]| self.derivative(w, o);
+        find_equilibrium(&mut f, guess, tol, 50)
+    }
+
+    /// The Jacobian `∂F/∂w` at `w`.
+    pub fn linearize(&mut self, w: &[f64]) -> Result<DMatrix<f64>, AnalysisError> {
+        let mut f = |x: &[f64], o: &mut [f64]| self.derivative(x, o);
+        Ok(jacobian(&mut f, w)?)
+    }
+}

@@ -1,0 +1,175 @@
+use nalgebra::Vector3;
+use parry3d_f64::shape::{Ball, Cuboid, Cylinder, HalfSpace, SharedShape};
+
+use super::convert::{to_vector, z_from_y};
+use super::ContactError;
+use crate::spatial::Se3;
+
+/// The shape of an environment object, in the object's frame.
+#[derive(Clone, Debug, PartialEq)]
+pub enum EnvShape {
+    /// The half-space `{p : p · n ≤ 0}` of the object frame; `normal` is the
+    /// outward unit normal (pointing into free space), e.g. `+z` for a table top
+    /// at the object origin.
+    Plane {
+        /// Outward normal in the object frame.
+        normal: Vector3<f64>,
+    },
+    /// A box centred on the frame.
+    Box {
+        /// Half extents, m.
+        half_extents: Vector3<f64>,
+    },
+    /// A sphere centred on the frame.
+    Sphere {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// A cylinder along the frame's z axis, centred on it (URDF convention).
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Full length, m.
+        length: f64,
+    },
+}
+
+/// A rigid, static object of the environment with a penalty contact law.
+///
+/// The normal force on the robot is `F = max(0, k_e·d + d_e·ḋ)` with `d`
+/// the penetration depth and `ḋ` its rate (eq. 1's `F_e = k_e x` when
+/// `d_e = 0`); friction is regularised Coulomb with coefficient `μ`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EnvObject {
+    /// Name; contacts with the tool carry it.
+    pub name: String,
+    /// Shape in the object frame.
+    pub shape: EnvShape,
+    /// `world_from_object`.
+    pub pose: Se3,
+    /// Contact stiffness `k_e`, N/m.
+    pub stiffness: f64,
+    /// Contact damping `d_e`, N·s/m.
+    pub damping: f64,
+    /// Coulomb friction coefficient `μ`.
+    pub friction: f64,
+    /// The object exists only for `start ≤ t < end` (s), if set (the paper
+    /// removes its surface at `t_ev`).
+    pub active: Option<(f64, f64)>,
+}
+
+impl EnvObject {
+    /// A frictionless, undamped object present at all times.
+    pub fn new(name: impl Into<String>, shape: EnvShape, pose: Se3, stiffness: f64) -> Self {
+        Self {
+            name: name.into(),
+            shape,
+            pose,
+            stiffness,
+            damping: 0.0,
+            friction: 0.0,
+            active: None,
+        }
+    }
+
+    /// Sets the damping `d_e`, N·s/m.
+    pub fn with_damping(mut self, damping: f64) -> Self {
+        self.damping = damping;
+        self
+    }
+
+    /// Sets the friction coefficient.
+    pub fn with_friction(mut self, mu: f64) -> Self {
+        self.friction = mu;
+        self
+    }
+
+    /// Present only for `start ≤ t < end`.
+    pub fn active_between(mut self, start: f64, end: f64) -> Self {
+        self.active = Some((start, end));
+        self
+    }
+
+    /// Whether the object exists at time `t`.
+    #[inline]
+    pub fn is_active(&self, t: f64) -> bool {
+        match self.active {
+            None => true,
+            Some((a, b)) => t >= a && t < b,
+        }
+    }
+
+    pub(crate) fn validate(&self) -> Result<(), ContactError> {
+        let bad = |what: &str, v: f64| ContactError::Parameter {
+            object: self.name.clone(),
+            reason: format!("{what} = {v} must be finite and non-negative"),
+        };
+        for (what, v) in [
+            ("stiffness", self.stiffness),
+            ("damping", self.damping),
+            ("friction", self.friction),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(bad(what, v));
+            }
+        }
+        if let Some((a, b)) = self.active {
+            if !(a.is_finite() || a == f64::NEG_INFINITY) || b.is_nan() || b < a {
+                return Err(ContactError::Parameter {
+                    object: self.name.clone(),
+                    reason: format!("active window [{a}, {b}) is not a valid interval"),
+                });
+            }
+        }
+        let positive = |what: &str, v: f64| {
+            if v.is_finite() && v > 0.0 {
+                Ok(())
+            } else {
+                Err(ContactError::Parameter {
+                    object: self.name.clone(),
+                    reason: format!("{what} = {v} must be finite and positive"),
+                })
+            }
+        };
+        match &self.shape {
+            EnvShape::Plane { normal } => {
+                if !(normal.norm() > 1e-12) || !normal.iter().all(|x| x.is_finite()) {
+                    return Err(ContactError::Parameter {
+                        object: self.name.clone(),
+                        reason: "plane normal must be a finite non-zero vector".into(),
+                    });
+                }
+            }
+            EnvShape::Box { half_extents } => {
+                for h in half_extents.iter() {
+                    positive("box half extent", *h)?;
+                }
+            }
+            EnvShape::Sphere { radius } => positive("radius", *radius)?,
+            EnvShape::Cylinder { radius, length } => {
+                positive("radius", *radius)?;
+                positive("length", *length)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// The parry shape and the pose correction `object_from_shape`.
+    pub(crate) fn parry_shape(&self) -> (SharedShape, Se3) {
+        match &self.shape {
+            EnvShape::Plane { normal } => (
+                SharedShape::new(HalfSpace::new(to_vector(&normal.normalize()))),
+                Se3::identity(),
+            ),
+            EnvShape::Box { half_extents } => (
+                SharedShape::new(Cuboid::new(to_vector(half_extents))),
+                Se3::identity(),
+            ),
+            EnvShape::Sphere { radius } => (SharedShape::new(Ball::new(*radius)), Se3::identity()),
+            EnvShape::Cylinder { radius, length } => (
+                SharedShape::new(Cylinder::new(0.5 * length, *radius)),
+                Se3::new(z_from_y(), Vector3::zeros()),
+            ),
+        }
+    }
+}

@@ -1,0 +1,200 @@
+//! The controller interface and the inner (position) loops.
+//!
+//! A [`Controller`] turns one sample of the robot state and the measured
+//! contacts into joint torques, once per control tick, into a caller-owned
+//! buffer. It may carry continuous internal states (DRC carries its delay
+//! `T`): it reports their rates and the caller integrates them, so the same
+//! controller runs inside the simulator's integrator or on a real arm (see
+//! [`Controller::update`]).
+//!
+//! # Measured contacts from a wrist force/torque sensor
+//!
+//! A [`ContactMeasurement`] needs the contact's normal force; the point,
+//! normal and full force are for information and recording. With a wrist
+//! sensor measuring the wrench `(f_s, n_s)` that the environment applies to
+//! the tool, expressed in the world frame and taken at the sensor origin:
+//! for a single point contact with known surface normal `n` (unit, pointing
+//! from the surface into the tool), `normal_force = n · f_s` (clamped at 0),
+//! `force = f_s`, and the point follows from `n_s = (p − p_s) × f_s` when
+//! the tool geometry is known. Several simultaneous contacts cannot be
+//! separated from one wrench without a model of where they are; give each
+//! its own sensor or assign the whole wrench to one contact.
+
+mod task_pd;
+mod tracker;
+
+pub use task_pd::{TaskPd, TaskPdGains};
+pub use tracker::PathTracker;
+
+use nalgebra::{DVector, Matrix3, Vector3};
+
+use crate::dynamics::DynamicsError;
+use crate::model::Model;
+use crate::Data;
+
+/// One measured (or simulated) contact, world frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ContactMeasurement {
+    /// Index of the contact in the list the controller was built for.
+    pub contact: usize,
+    /// Normal force magnitude, N (≥ 0 for a unilateral contact).
+    pub normal_force: f64,
+    /// Unit normal, from the environment into the robot (the direction of the normal force on the robot).
+    pub normal: Vector3<f64>,
+    /// Contact point on the robot, m.
+    pub point: Vector3<f64>,
+    /// Total contact force on the robot (normal plus friction), N.
+    pub force: Vector3<f64>,
+}
+
+/// One control-tick input: time and robot state (joint order, SI).
+#[derive(Clone, Copy, Debug)]
+pub struct ControlInput<'a> {
+    /// Time, s.
+    pub t: f64,
+    /// Joint positions.
+    pub q: &'a [f64],
+    /// Joint velocities.
+    pub v: &'a [f64],
+    /// Contacts in touch now (absent ones may be omitted or have zero force).
+    pub contacts: &'a [ContactMeasurement],
+}
+
+/// A controller failure. The controller still writes its safe command
+/// (documented per controller) into the torque buffer.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ControlError {
+    /// An input (sensor value) is NaN or infinite.
+    #[error("control input {what}[{index}] is not finite ({value})")]
+    NonFiniteInput {
+        /// `"q"`, `"v"`, `"t"`, `"contact force"` or `"state"`.
+        what: &'static str,
+        /// Index within it.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A buffer of the wrong size.
+    #[error(transparent)]
+    Dimension(#[from] DynamicsError),
+    /// A contact index beyond the configured contacts.
+    #[error("contact index {index} is out of range ({count} contacts configured)")]
+    UnknownContact {
+        /// The index.
+        index: usize,
+        /// How many contacts the controller knows.
+        count: usize,
+    },
+    /// A configuration error (unknown contact name, bad gain...).
+    #[error("controller configuration: {0}")]
+    Config(String),
+}
+
+/// A torque controller, updated once per control tick.
+///
+/// `update` writes `τ` (joint order) into `tau` and the rates of its
+/// continuous internal states into `state_rate`; the caller owns both
+/// buffers and the state, and integrates `state += dt · state_rate` (on
+/// hardware, once per tick; in the simulator, with its integrator).
+pub trait Controller {
+    /// Number of continuous internal states.
+    fn state_len(&self) -> usize {
+        0
+    }
+    /// Writes the initial internal state.
+    fn initial_state(&self, _state: &mut [f64]) {}
+    /// One tick. On error the safe command is still written to `tau`.
+    fn update(
+        &mut self,
+        input: &ControlInput,
+        state: &[f64],
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), ControlError>;
+    /// Signals of the last update for recorders (reference, path variable...).
+    fn signals(&self) -> ControllerSignals {
+        ControllerSignals::default()
+    }
+    /// Which internal state is a DRC delay `T` and when its path started
+    /// (`l = t − start_time − T`); `None` for controllers without one.
+    fn delay_state(&self) -> Option<DelayState> {
+        None
+    }
+}
+
+/// Where a controller keeps its DRC delay (see [`Controller::delay_state`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DelayState {
+    /// Index of `T` in the controller's internal state.
+    pub index: usize,
+    /// Path start time `t₀`, s.
+    pub start_time: f64,
+}
+
+/// What a controller exposes to recorders after an update.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ControllerSignals {
+    /// Path variable `l`, s (NaN when not applicable).
+    pub path_variable: f64,
+    /// Delay `T`, s.
+    pub delay: f64,
+    /// Total delay rate `Σ c(F)`, 1/s.
+    pub delay_rate: f64,
+    /// Reference tool position `x_d`, m.
+    pub reference_position: Vector3<f64>,
+    /// Reference tool velocity `ẋ_d`, m/s.
+    pub reference_velocity: Vector3<f64>,
+    /// Measured tool position, m.
+    pub tool_position: Vector3<f64>,
+}
+
+/// The task-space reference an inner loop tracks, as functions of time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TaskReference {
+    /// Position, m (world).
+    pub position: Vector3<f64>,
+    /// Orientation `world_from_tool`.
+    pub rotation: Matrix3<f64>,
+    /// Linear velocity, m/s.
+    pub velocity: Vector3<f64>,
+    /// Angular velocity, rad/s.
+    pub angular_velocity: Vector3<f64>,
+    /// Linear acceleration, m/s².
+    pub acceleration: Vector3<f64>,
+    /// Angular acceleration, rad/s².
+    pub angular_acceleration: Vector3<f64>,
+}
+
+/// An inner position loop: tracks a [`TaskReference`] with joint torques.
+pub trait InnerLoop: Send + std::fmt::Debug {
+    /// The tool point's current world position after the last call (m).
+    fn tool_position(&self) -> Vector3<f64>;
+    /// Writes `τ` for the reference at state `(q, v)`.
+    fn torque(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        reference: &TaskReference,
+        q: &[f64],
+        v: &[f64],
+        tau: &mut DVector<f64>,
+    ) -> Result<(), ControlError>;
+}
+
+/// Checks a slice for NaN/∞, naming the first bad entry.
+pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), ControlError> {
+    match x.iter().position(|v| !v.is_finite()) {
+        None => Ok(()),
+        Some(index) => Err(ControlError::NonFiniteInput {
+            what,
+            index,
+            value: x[index],
+        }),
+    }
+}
+
+/// The rotation vector `θ u` of `R` (log map), robust near 0 and π.
+pub(crate) fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis()
+}

@@ -1,0 +1,90 @@
+use nalgebra::DVector;
+
+use super::{check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerLoop, TaskReference};
+use crate::model::Model;
+use crate::path::Path;
+use crate::Data;
+
+/// Plain time-based tracking, `x_d = g(t − t₀)`: the baseline DRC is
+/// compared with (same inner loop, no delay). On a non-finite input it
+/// holds the last valid torque.
+#[derive(Debug)]
+pub struct PathTracker {
+    model: Model,
+    data: Data,
+    path: Box<dyn Path>,
+    inner: Box<dyn InnerLoop>,
+    start_time: f64,
+    signals: ControllerSignals,
+    last_tau: DVector<f64>,
+}
+
+impl PathTracker {
+    /// Tracks `path` from `start_time` with `inner`.
+    pub fn new(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>, start_time: f64) -> Self {
+        Self {
+            data: Data::new(model),
+            model: model.clone(),
+            path,
+            inner,
+            start_time,
+            signals: ControllerSignals::default(),
+            last_tau: DVector::zeros(model.nv()),
+        }
+    }
+}
+
+impl Controller for PathTracker {
+    fn update(
+        &mut self,
+        input: &ControlInput,
+        _state: &[f64],
+        tau: &mut DVector<f64>,
+        _state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let nv = self.model.nv();
+        crate::dynamics::check_len("q", input.q.len(), nv)?;
+        crate::dynamics::check_len("v", input.v.len(), nv)?;
+        crate::dynamics::check_len("tau", tau.len(), nv)?;
+        let r = check_finite("t", &[input.t])
+            .and_then(|_| check_finite("q", input.q))
+            .and_then(|_| check_finite("v", input.v))
+            .and_then(|_| {
+                let l = input.t - self.start_time;
+                let g = self.path.sample(l);
+                let reference = TaskReference {
+                    position: g.position,
+                    rotation: g.rotation,
+                    velocity: g.velocity,
+                    angular_velocity: g.angular_velocity,
+                    acceleration: g.acceleration,
+                    angular_acceleration: g.angular_acceleration,
+                };
+                self.inner
+                    .torque(&self.model, &mut self.data, &reference, input.q, input.v, tau)?;
+                self.signals = ControllerSignals {
+                    path_variable: l,
+                    delay: 0.0,
+                    delay_rate: 0.0,
+                    reference_position: reference.position,
+                    reference_velocity: reference.velocity,
+                    tool_position: self.inner.tool_position(),
+                };
+                Ok(())
+            });
+        match r {
+            Ok(()) => {
+                self.last_tau.copy_from(tau);
+                Ok(())
+            }
+            Err(e) => {
+                tau.copy_from(&self.last_tau);
+                Err(e)
+            }
+        }
+    }
+
+    fn signals(&self) -> ControllerSignals {
+        self.signals
+    }
+}
