@@ -41,6 +41,7 @@ pub mod dynamics;
 pub mod model;
 pub mod paper;
 pub mod path;
+pub mod plot;
 pub mod robots;
 pub mod sim;
 pub mod spatial;

@@ -120,6 +120,9 @@ pub enum PaperError {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// The linear analysis failed.
+    #[error(transparent)]
+    Analysis(Box<crate::analysis::AnalysisError>),
 }
 
 impl PaperParams {
@@ -130,26 +133,61 @@ impl PaperParams {
             if value.is_finite() && ok {
                 Ok(())
             } else {
-                Err(ParamError { name, value, reason })
+                Err(ParamError {
+                    name,
+                    value,
+                    reason,
+                })
             }
         };
         check("m", self.m, self.m > 0.0, "mass must be positive")?;
         check("c", self.c, self.c >= 0.0, "damping must be non-negative")?;
-        check("ke", self.ke, self.ke >= 0.0, "stiffness must be non-negative")?;
+        check(
+            "ke",
+            self.ke,
+            self.ke >= 0.0,
+            "stiffness must be non-negative",
+        )?;
         check("kp", self.kp, self.kp >= 0.0, "gain must be non-negative")?;
         check("kd", self.kd, self.kd >= 0.0, "gain must be non-negative")?;
-        check("speed", self.speed, self.speed > 0.0, "path speed must be positive")?;
-        check("alpha", self.alpha, self.alpha >= 0.0, "α must be non-negative")?;
-        check("dt", self.dt, self.dt > 0.0, "time step must be positive")?;
-        check("duration", self.duration, self.duration > 0.0, "duration must be positive")?;
-        check("path_duration", self.path_duration, self.path_duration > 0.0, "path duration must be positive")?;
-        check("contact_start", self.contact_start, self.contact_start >= 0.0, "must be non-negative")?;
         check(
-            "contact_end",
-            self.contact_end,
-            self.contact_end > self.contact_start,
-            "must come after contact_start",
+            "speed",
+            self.speed,
+            self.speed > 0.0,
+            "path speed must be positive",
         )?;
+        check(
+            "alpha",
+            self.alpha,
+            self.alpha >= 0.0,
+            "α must be non-negative",
+        )?;
+        check("dt", self.dt, self.dt > 0.0, "time step must be positive")?;
+        check(
+            "duration",
+            self.duration,
+            self.duration > 0.0,
+            "duration must be positive",
+        )?;
+        check(
+            "path_duration",
+            self.path_duration,
+            self.path_duration > 0.0,
+            "path duration must be positive",
+        )?;
+        check(
+            "contact_start",
+            self.contact_start,
+            self.contact_start >= 0.0,
+            "must be non-negative",
+        )?;
+        if self.contact_end.is_nan() || self.contact_end <= self.contact_start {
+            return Err(ParamError {
+                name: "contact_end",
+                value: self.contact_end,
+                reason: "must come after contact_start",
+            });
+        }
         Ok(())
     }
 
@@ -171,7 +209,10 @@ pub fn model(m: f64, c: f64) -> Result<Model, PaperError> {
     let mut model = Model::from_urdf_str(crate::robots::PAPER_SDOF_URDF)?;
     let side: f64 = 0.2;
     let i = m * 2.0 * side * side / 12.0;
-    model.set_body_inertia(1, Inertia::from_com(m, Vector3::zeros(), Matrix3::from_diagonal_element(i)))?;
+    model.set_body_inertia(
+        1,
+        Inertia::from_com(m, Vector3::zeros(), Matrix3::from_diagonal_element(i)),
+    )?;
     model.set_damping(0, c)?;
     Ok(model)
 }
@@ -180,7 +221,9 @@ pub fn model(m: f64, c: f64) -> Result<Model, PaperError> {
 pub fn surface(p: &PaperParams) -> EnvObject {
     EnvObject::new(
         SURFACE,
-        EnvShape::Plane { normal: -Vector3::x() },
+        EnvShape::Plane {
+            normal: -Vector3::x(),
+        },
         Se3::new(Matrix3::identity(), Vector3::new(TOOL_RADIUS, 0.0, 0.0)),
         p.ke,
     )
@@ -265,7 +308,13 @@ pub struct PaperRun {
 /// Runs the experiment and reduces the record.
 pub fn run(p: &PaperParams) -> Result<PaperRun, PaperError> {
     let mut setup = build(p)?;
-    let names = setup.simulator.contacts().names().iter().map(|s| s.to_string()).collect::<Vec<_>>();
+    let names = setup
+        .simulator
+        .contacts()
+        .names()
+        .iter()
+        .map(|s| s.to_string())
+        .collect::<Vec<_>>();
     let refs: Vec<&str> = names.iter().map(String::as_str).collect();
     let mut rec = Recorder::new(setup.model.nv(), &refs);
     setup.simulator.run(&mut setup.controller, &mut rec)?;
@@ -283,9 +332,16 @@ fn reduce(p: &PaperParams, rec: Recorder) -> PaperRun {
     let tau = col("tau0");
     let span = 0.1 * (p.contact_end - p.contact_start);
     let mean_over = |v: &[f64]| {
-        let (s, n) = t.iter().zip(v).filter(|(ti, _)| **ti >= p.contact_end - span && **ti < p.contact_end)
+        let (s, n) = t
+            .iter()
+            .zip(v)
+            .filter(|(ti, _)| **ti >= p.contact_end - span && **ti < p.contact_end)
             .fold((0.0, 0usize), |(s, n), (_, x)| (s + x, n + 1));
-        if n == 0 { f64::NAN } else { s / n as f64 }
+        if n == 0 {
+            f64::NAN
+        } else {
+            s / n as f64
+        }
     };
     let at = |target: f64, v: &[f64]| {
         let i = t.iter().position(|ti| *ti >= target).unwrap_or(t.len() - 1);
@@ -316,9 +372,67 @@ fn reduce(p: &PaperParams, rec: Recorder) -> PaperRun {
         delay_at_removal: at(p.contact_end, &delay),
         final_delay: *delay.last().unwrap_or(&f64::NAN),
         delay_formula: p.alpha * p.ke * integral,
-        completion_time: t.iter().zip(&l).find(|(_, li)| **li >= p.path_duration).map(|(ti, _)| *ti),
+        completion_time: t
+            .iter()
+            .zip(&l)
+            .find(|(_, li)| **li >= p.path_duration)
+            .map(|(ti, _)| *ti),
         max_force: f.iter().fold(0.0, |m: f64, x| m.max(*x)),
         max_control: tau.iter().fold(0.0, |m: f64, x| m.max(x.abs())),
         recorder: rec,
     }
+}
+
+/// The closed loop linearised at its contact equilibrium.
+#[derive(Clone, Debug)]
+pub struct Linearization {
+    /// Equilibrium `(x, ẋ, l)`.
+    pub equilibrium: Vec<f64>,
+    /// `∂F/∂w` there.
+    pub jacobian: nalgebra::DMatrix<f64>,
+    /// Its eigenvalues `(re, im)`, largest real part first.
+    pub eigenvalues: Vec<(f64, f64)>,
+    /// `det(sI − A)` scaled by `m` (eq. 13's form), highest power first.
+    pub characteristic_polynomial: Vec<f64>,
+}
+
+/// Linearises the simulated closed loop (continuous control, surface
+/// always present) at the equilibrium Newton finds from the closed-form
+/// guess `(x_eq, 0, l_eq)`.
+pub fn linearize(p: &PaperParams) -> Result<Linearization, PaperError> {
+    let q = PaperParams {
+        control: ControlRate::Continuous,
+        contact_start: 0.0,
+        contact_end: f64::INFINITY,
+        path_duration: p
+            .path_duration
+            .max(10.0 * p.sdof().equilibrium_path_variable(p.alpha)),
+        ..*p
+    };
+    let mut setup = build(&q)?;
+    let s = q.sdof();
+    let mut lin =
+        crate::analysis::DrcClosedLoop::new(&mut setup.simulator, &mut setup.controller, 1.0)
+            .map_err(|e| PaperError::Analysis(Box::new(e)))?;
+    let guess = [
+        s.equilibrium_position(p.alpha),
+        0.0,
+        s.equilibrium_path_variable(p.alpha),
+    ];
+    let w = lin
+        .equilibrium(&guess, 1e-12)
+        .map_err(|e| PaperError::Analysis(Box::new(e)))?;
+    let a = lin
+        .linearize(&w)
+        .map_err(|e| PaperError::Analysis(Box::new(e)))?;
+    let poly = crate::analysis::characteristic_polynomial(&a)
+        .into_iter()
+        .map(|c| c * p.m)
+        .collect();
+    Ok(Linearization {
+        eigenvalues: crate::analysis::eigenvalues(&a),
+        characteristic_polynomial: poly,
+        jacobian: a,
+        equilibrium: w,
+    })
 }

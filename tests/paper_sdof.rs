@@ -31,11 +31,28 @@ fn steady_force_is_one_over_alpha_whatever_the_stiffness() {
             let p = settling(alpha, ke);
             let r = paper::run(&p).unwrap();
             let s = p.sdof();
-            assert!(rel(r.steady_force, s.equilibrium_force(alpha)) <= 1e-4, "α {alpha} ke {ke}: F {} vs {}", r.steady_force, 1.0 / alpha);
-            assert!(rel(r.steady_penetration, s.equilibrium_position(alpha)) <= 1e-4, "α {alpha} ke {ke}: x {}", r.steady_penetration);
+            assert!(
+                rel(r.steady_force, s.equilibrium_force(alpha)) <= 1e-4,
+                "α {alpha} ke {ke}: F {} vs {}",
+                r.steady_force,
+                1.0 / alpha
+            );
+            assert!(
+                rel(r.steady_penetration, s.equilibrium_position(alpha)) <= 1e-4,
+                "α {alpha} ke {ke}: x {}",
+                r.steady_penetration
+            );
             // eq. 10 and 11 at the same equilibrium
-            assert!(rel(r.steady_reference, s.equilibrium_reference(alpha)) <= 1e-4, "x_d,eq {}", r.steady_reference);
-            assert!(rel(r.steady_path_variable, s.equilibrium_path_variable(alpha)) <= 1e-4, "l_eq {}", r.steady_path_variable);
+            assert!(
+                rel(r.steady_reference, s.equilibrium_reference(alpha)) <= 1e-4,
+                "x_d,eq {}",
+                r.steady_reference
+            );
+            assert!(
+                rel(r.steady_path_variable, s.equilibrium_path_variable(alpha)) <= 1e-4,
+                "l_eq {}",
+                r.steady_path_variable
+            );
         }
     }
 }
@@ -43,18 +60,44 @@ fn steady_force_is_one_over_alpha_whatever_the_stiffness() {
 fn check_delay_after_removal(p: &PaperParams, tol: f64) {
     let r = paper::run(p).unwrap();
     // eq. 8: T_ev = α k_e ∫ x dt over the contact.
-    assert!(r.delay_at_removal > 1.0, "the contact delayed the path: {}", r.delay_at_removal);
-    assert!(rel(r.delay_at_removal, r.delay_formula) <= tol, "T {} vs α k_e ∫x dt {}", r.delay_at_removal, r.delay_formula);
+    assert!(
+        r.delay_at_removal > 1.0,
+        "the contact delayed the path: {}",
+        r.delay_at_removal
+    );
+    assert!(
+        rel(r.delay_at_removal, r.delay_formula) <= tol,
+        "T {} vs α k_e ∫x dt {}",
+        r.delay_at_removal,
+        r.delay_formula
+    );
     // T is constant after the surface is gone.
     let t = r.recorder.column("t").unwrap();
     let delay = r.recorder.column("T").unwrap();
-    let after: Vec<f64> = t.iter().zip(&delay).filter(|(ti, _)| **ti > p.contact_end + 2.0 * p.dt).map(|(_, d)| *d).collect();
+    let after: Vec<f64> = t
+        .iter()
+        .zip(&delay)
+        .filter(|(ti, _)| **ti > p.contact_end + 2.0 * p.dt)
+        .map(|(_, d)| *d)
+        .collect();
     assert!(!after.is_empty());
-    assert!(after.iter().all(|d| *d == after[0]), "T changes after removal");
-    assert!((after[0] - r.delay_at_removal).abs() <= 1e-12 * r.delay_at_removal.max(1.0) + 0.0, "T at removal {} vs after {}", r.delay_at_removal, after[0]);
+    assert!(
+        after.iter().all(|d| *d == after[0]),
+        "T changes after removal"
+    );
+    assert!(
+        (after[0] - r.delay_at_removal).abs() <= 1e-12 * r.delay_at_removal.max(1.0) + 0.0,
+        "T at removal {} vs after {}",
+        r.delay_at_removal,
+        after[0]
+    );
     // The task completes at l_f + T_ev.
     let done = r.completion_time.expect("path completes");
-    assert!((done - (p.path_duration + after[0])).abs() <= 2.0 * p.dt, "completion {done} vs {}", p.path_duration + after[0]);
+    assert!(
+        (done - (p.path_duration + after[0])).abs() <= 2.0 * p.dt,
+        "completion {done} vs {}",
+        p.path_duration + after[0]
+    );
 }
 
 #[test]
@@ -65,7 +108,13 @@ fn delay_after_removal_is_alpha_ke_integral_of_x_and_stays() {
     // Continuous control: T is integrated with the plant by RK4; the surface
     // goes in the middle of a step, where RK4 sees a discontinuous integrand,
     // so the two can differ by up to about α k_e x dt = 1.1e-3 s (2e-4 of T).
-    check_delay_after_removal(&PaperParams { control: ControlRate::Continuous, ..PaperParams::default() }, 2e-4);
+    check_delay_after_removal(
+        &PaperParams {
+            control: ControlRate::Continuous,
+            ..PaperParams::default()
+        },
+        2e-4,
+    );
 }
 
 /// Linearises the simulated closed loop at its equilibrium (Newton from a
@@ -75,10 +124,22 @@ fn numeric_linearization(p: &PaperParams) -> nalgebra::DMatrix<f64> {
     let s = p.sdof();
     let t = 0.5 * (p.contact_start + p.contact_end);
     let mut lin = DrcClosedLoop::new(&mut setup.simulator, &mut setup.controller, t).unwrap();
-    let guess = [1.2 * s.equilibrium_position(p.alpha), 0.0, 0.9 * s.equilibrium_path_variable(p.alpha)];
+    let guess = [
+        1.2 * s.equilibrium_position(p.alpha),
+        0.0,
+        0.9 * s.equilibrium_path_variable(p.alpha),
+    ];
     let w = lin.equilibrium(&guess, 1e-12).unwrap();
-    assert!(rel(w[0], s.equilibrium_position(p.alpha)) < 1e-9, "Newton x_eq {}", w[0]);
-    assert!(rel(w[2], s.equilibrium_path_variable(p.alpha)) < 1e-9, "Newton l_eq {}", w[2]);
+    assert!(
+        rel(w[0], s.equilibrium_position(p.alpha)) < 1e-9,
+        "Newton x_eq {}",
+        w[0]
+    );
+    assert!(
+        rel(w[2], s.equilibrium_path_variable(p.alpha)) < 1e-9,
+        "Newton l_eq {}",
+        w[2]
+    );
     lin.linearize(&w).unwrap()
 }
 
@@ -92,26 +153,43 @@ fn cubic_roots(c: &[f64; 4]) -> Vec<(f64, f64)> {
 #[test]
 fn linearized_closed_loop_has_the_characteristic_polynomial_of_eq13() {
     for (alpha, ke, kd) in [(1.0, 10.0, 370.0), (2.0, 100.0, 370.0), (3.0, 10.0, 50.0)] {
-        let p = PaperParams { alpha, ke, kd, control: ControlRate::Continuous, ..settling(alpha, ke) };
+        let p = PaperParams {
+            alpha,
+            ke,
+            kd,
+            control: ControlRate::Continuous,
+            ..settling(alpha, ke)
+        };
         let a = numeric_linearization(&p);
         let num = analysis::characteristic_polynomial(&a);
         let closed = p.sdof().characteristic_polynomial(alpha);
         for k in 0..4 {
             let want = closed[k] / closed[0];
-            assert!(rel(num[k], want) <= 1e-6, "α {alpha} ke {ke}: coefficient {k}: {} vs {want}", num[k]);
+            assert!(
+                rel(num[k], want) <= 1e-6,
+                "α {alpha} ke {ke}: coefficient {k}: {} vs {want}",
+                num[k]
+            );
         }
         let ev = analysis::eigenvalues(&a);
         let roots = cubic_roots(&closed);
         for (e, r) in ev.iter().zip(&roots) {
             let scale = (r.0 * r.0 + r.1 * r.1).sqrt();
-            assert!(((e.0 - r.0).powi(2) + (e.1 - r.1).powi(2)).sqrt() <= 1e-6 * scale, "root {e:?} vs {r:?}");
+            assert!(
+                ((e.0 - r.0).powi(2) + (e.1 - r.1).powi(2)).sqrt() <= 1e-6 * scale,
+                "root {e:?} vs {r:?}"
+            );
         }
     }
 }
 
 /// Gains with k_D (c + k_D) < k_p m, where an α bound exists.
 fn bounded() -> PaperParams {
-    PaperParams { kd: 50.0, control: ControlRate::Continuous, ..settling(1.0, 10.0) }
+    PaperParams {
+        kd: 50.0,
+        control: ControlRate::Continuous,
+        ..settling(1.0, 10.0)
+    }
 }
 
 fn max_real_part(alpha: f64) -> f64 {
@@ -135,14 +213,22 @@ fn alpha_max_from_routh_hurwitz_equals_the_eigenvalue_crossing() {
         }
     }
     let numeric = 0.5 * (lo + hi);
-    assert!(rel(numeric, closed) <= 1e-6, "bisection {numeric} vs Routh–Hurwitz {closed}");
+    assert!(
+        rel(numeric, closed) <= 1e-6,
+        "bisection {numeric} vs Routh–Hurwitz {closed}"
+    );
 }
 
 /// Amplitude of the contact-force oscillation in a time window.
 fn force_amplitude(rec: &Recorder, from: f64, to: f64) -> f64 {
     let t = rec.column("t").unwrap();
     let f = rec.column("F_surface").unwrap();
-    let w: Vec<f64> = t.iter().zip(&f).filter(|(ti, _)| **ti >= from && **ti < to).map(|(_, x)| *x).collect();
+    let w: Vec<f64> = t
+        .iter()
+        .zip(&f)
+        .filter(|(ti, _)| **ti >= from && **ti < to)
+        .map(|(_, x)| *x)
+        .collect();
     let max = w.iter().cloned().fold(f64::MIN, f64::max);
     let min = w.iter().cloned().fold(f64::MAX, f64::min);
     max - min
@@ -152,21 +238,44 @@ fn force_amplitude(rec: &Recorder, from: f64, to: f64) -> f64 {
 fn simulations_just_below_alpha_max_decay_and_just_above_grow() {
     let alpha_max = bounded().sdof().alpha_max().unwrap();
     let run = |alpha: f64| {
-        let p = PaperParams { alpha, duration: 40.0, ..bounded() };
+        let p = PaperParams {
+            alpha,
+            duration: 40.0,
+            ..bounded()
+        };
         paper::run(&p).unwrap()
     };
     let below = run(0.9 * alpha_max);
-    let (early, late) = (force_amplitude(&below.recorder, 2.0, 4.0), force_amplitude(&below.recorder, 10.0, 12.0));
-    assert!(late < 0.5 * early, "0.9 α_max: oscillation {early} → {late} should decay");
-    assert!(force_amplitude(&below.recorder, 38.0, 40.0) < 1e-3, "0.9 α_max settles");
+    let (early, late) = (
+        force_amplitude(&below.recorder, 2.0, 4.0),
+        force_amplitude(&below.recorder, 10.0, 12.0),
+    );
+    assert!(
+        late < 0.5 * early,
+        "0.9 α_max: oscillation {early} → {late} should decay"
+    );
+    assert!(
+        force_amplitude(&below.recorder, 38.0, 40.0) < 1e-3,
+        "0.9 α_max settles"
+    );
     let above = run(1.1 * alpha_max);
-    let (early, late) = (force_amplitude(&above.recorder, 2.0, 4.0), force_amplitude(&above.recorder, 10.0, 12.0));
-    assert!(late > 1.5 * early, "1.1 α_max: oscillation {early} → {late} should grow");
+    let (early, late) = (
+        force_amplitude(&above.recorder, 2.0, 4.0),
+        force_amplitude(&above.recorder, 10.0, 12.0),
+    );
+    assert!(
+        late > 1.5 * early,
+        "1.1 α_max: oscillation {early} → {late} should grow"
+    );
     // It grows until the tool leaves the surface every cycle: a limit cycle of
     // contact lost and regained (the unilateral contact bounds it).
     let t = above.recorder.column("t").unwrap();
     let f = above.recorder.column("F_surface").unwrap();
-    let lost = t.iter().zip(&f).filter(|(ti, _)| **ti >= 30.0).any(|(_, x)| *x == 0.0);
+    let lost = t
+        .iter()
+        .zip(&f)
+        .filter(|(ti, _)| **ti >= 30.0)
+        .any(|(_, x)| *x == 0.0);
     assert!(lost, "1.1 α_max: contact should be lost and regained");
 }
 
@@ -179,7 +288,11 @@ fn the_papers_printed_gains_admit_no_alpha_bound() {
     assert_eq!(s.alpha_max(), None);
     assert!(s.is_stable(1.0) && s.is_stable(100.0) && s.is_stable(1e6));
     // The numerically linearised loop agrees at α = 100.
-    let p = PaperParams { alpha: 100.0, control: ControlRate::Continuous, ..settling(100.0, 10.0) };
+    let p = PaperParams {
+        alpha: 100.0,
+        control: ControlRate::Continuous,
+        ..settling(100.0, 10.0)
+    };
     assert!(analysis::max_real_part(&numeric_linearization(&p)) < 0.0);
     // 40.57 comes from eq. 13b as printed (k_D missing), with b ≈ 0.051 m/s.
     let b = 0.0509829;
@@ -193,39 +306,79 @@ fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
     use delayref::path::StraightLine;
     use nalgebra::{Matrix3, Vector3};
     // The surface never appears within the run.
-    let p = PaperParams { contact_start: 100.0, contact_end: 200.0, duration: 12.0, ..PaperParams::default() };
+    let p = PaperParams {
+        contact_start: 100.0,
+        contact_end: 200.0,
+        duration: 12.0,
+        ..PaperParams::default()
+    };
     let drc = paper::run(&p).unwrap();
     let delay = drc.recorder.column("T").unwrap();
     assert!(delay.iter().all(|d| *d == 0.0), "T must stay exactly 0");
     let mut setup = paper::build(&p).unwrap();
     let tool = setup.model.frame_id("tool").unwrap();
     let inner = TaskPd::new(&setup.model, tool, TaskPdGains::position(p.kp, p.kd)).unwrap();
-    let path = StraightLine::new(Vector3::zeros(), Vector3::new(p.speed * p.path_duration, 0.0, 0.0), p.path_duration, Matrix3::identity()).unwrap();
+    let path = StraightLine::new(
+        Vector3::zeros(),
+        Vector3::new(p.speed * p.path_duration, 0.0, 0.0),
+        p.path_duration,
+        Matrix3::identity(),
+    )
+    .unwrap();
     let mut plain = PathTracker::new(&setup.model, Box::new(path), Box::new(inner), 0.0);
     let mut rec = Recorder::new(1, &["surface"]);
     setup.simulator.run(&mut plain, &mut rec).unwrap();
     assert_eq!(rec.rows.len(), drc.recorder.rows.len());
     for name in ["q0", "v0", "tau0", "xd_x"] {
-        assert_eq!(rec.column(name).unwrap(), drc.recorder.column(name).unwrap(), "{name} differs");
+        assert_eq!(
+            rec.column(name).unwrap(),
+            drc.recorder.column(name).unwrap(),
+            "{name} differs"
+        );
     }
     // and the PD tracks: the steady ramp lag of a PD on a damped mass is c·b/k_p.
     let x = drc.recorder.column("q0").unwrap();
     let xd = drc.recorder.column("xd_x").unwrap();
     let t = drc.recorder.column("t").unwrap();
     let k = t.iter().position(|ti| *ti >= 8.0).unwrap();
-    assert!(rel(xd[k] - x[k], p.c * p.speed / p.kp) < 1e-3, "lag {}", xd[k] - x[k]);
+    assert!(
+        rel(xd[k] - x[k], p.c * p.speed / p.kp) < 1e-3,
+        "lag {}",
+        xd[k] - x[k]
+    );
 }
 
 #[test]
 fn bad_parameters_are_errors_not_panics() {
     let bad = [
-        PaperParams { m: -1.0, ..PaperParams::default() },
-        PaperParams { ke: -10.0, ..PaperParams::default() },
-        PaperParams { alpha: -1.0, ..PaperParams::default() },
-        PaperParams { dt: 0.0, ..PaperParams::default() },
-        PaperParams { dt: -1e-3, ..PaperParams::default() },
-        PaperParams { kp: f64::NAN, ..PaperParams::default() },
-        PaperParams { contact_end: 1.0, ..PaperParams::default() },
+        PaperParams {
+            m: -1.0,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            ke: -10.0,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            alpha: -1.0,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            dt: 0.0,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            dt: -1e-3,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            kp: f64::NAN,
+            ..PaperParams::default()
+        },
+        PaperParams {
+            contact_end: 1.0,
+            ..PaperParams::default()
+        },
     ];
     for p in bad {
         let e = paper::run(&p).unwrap_err();
@@ -235,9 +388,15 @@ fn bad_parameters_are_errors_not_panics() {
     #[derive(Debug)]
     struct Offset;
     impl delayref::drc::DelayLaw for Offset {
-        fn rate(&self, f: f64) -> f64 { 0.1 + f }
-        fn slope(&self, _: f64) -> f64 { 1.0 }
-        fn equilibrium_force(&self, _: f64) -> Option<f64> { None }
+        fn rate(&self, f: f64) -> f64 {
+            0.1 + f
+        }
+        fn slope(&self, _: f64) -> f64 {
+            1.0
+        }
+        fn equilibrium_force(&self, _: f64) -> Option<f64> {
+            None
+        }
     }
     let e = delayref::drc::check_law(&Offset, 10.0).unwrap_err();
     assert_eq!(e, delayref::drc::LawError::NonzeroAtZero(0.1));
@@ -248,6 +407,11 @@ fn bad_parameters_are_errors_not_panics() {
     let tool = model.frame_id("tool").unwrap();
     let mut s = paper::surface(&PaperParams::default());
     s.stiffness = -5.0;
-    let e = delayref::contact::ContactModel::new(&model, delayref::contact::RobotShapes::Tool(tool), vec![s]).unwrap_err();
+    let e = delayref::contact::ContactModel::new(
+        &model,
+        delayref::contact::RobotShapes::Tool(tool),
+        vec![s],
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("stiffness = -5"), "{e}");
 }

@@ -31,12 +31,12 @@ pub enum AnalysisError {
     Singular,
 }
 
+/// A vector field `f(x) → out`, as the analysis functions take it.
+pub type VectorField<'a, E> = dyn FnMut(&[f64], &mut [f64]) -> Result<(), E> + 'a;
+
 /// Central-difference Jacobian `∂f/∂x` at `x`, step `h_i = 1e-6 · max(1, |x_i|)`
 /// (error O(h²) ≈ 1e-12 relative for smooth `f`).
-pub fn jacobian<E>(
-    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<(), E>,
-    x: &[f64],
-) -> Result<DMatrix<f64>, E> {
+pub fn jacobian<E>(f: &mut VectorField<E>, x: &[f64]) -> Result<DMatrix<f64>, E> {
     let n = x.len();
     let mut a = DMatrix::zeros(n, n);
     let mut xp = x.to_vec();
@@ -86,7 +86,7 @@ pub fn characteristic_polynomial(a: &DMatrix<f64>) -> Vec<f64> {
 /// Newton's method on `f(x) = 0` from `x0` with finite-difference Jacobians
 /// and a backtracking step; stops when `|f|∞ ≤ tol`.
 pub fn find_equilibrium<E: Into<AnalysisError>>(
-    f: &mut dyn FnMut(&[f64], &mut [f64]) -> Result<(), E>,
+    f: &mut VectorField<E>,
     x0: &[f64],
     tol: f64,
     max_iter: usize,
@@ -150,8 +150,14 @@ pub struct DrcClosedLoop<'a> {
 
 impl<'a> DrcClosedLoop<'a> {
     /// Wraps a simulator and a controller with a DRC delay state.
-    pub fn new(sim: &'a mut Simulator, controller: &'a mut dyn Controller, t: f64) -> Result<Self, AnalysisError> {
-        let delay = controller.delay_state().ok_or(AnalysisError::NoDelayState)?;
+    pub fn new(
+        sim: &'a mut Simulator,
+        controller: &'a mut dyn Controller,
+        t: f64,
+    ) -> Result<Self, AnalysisError> {
+        let delay = controller
+            .delay_state()
+            .ok_or(AnalysisError::NoDelayState)?;
         let nv = sim.model().nv();
         let n = 2 * nv + controller.state_len();
         Ok(Self {

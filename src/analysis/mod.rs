@@ -6,7 +6,7 @@ pub mod linearize;
 pub mod sdof;
 
 pub use linearize::{
-    characteristic_polynomial, eigenvalues, find_equilibrium, jacobian, max_real_part, AnalysisError,
-    DrcClosedLoop,
+    characteristic_polynomial, eigenvalues, find_equilibrium, jacobian, max_real_part,
+    AnalysisError, DrcClosedLoop, VectorField,
 };
 pub use sdof::SdofDrc;

@@ -74,7 +74,12 @@ impl SdofDrc {
     /// `[m, c + k_D, k_p + k_D b α k_e + k_e, k_p b α k_e]`.
     pub fn characteristic_polynomial(&self, alpha: f64) -> [f64; 4] {
         let g = self.b * alpha * self.ke;
-        [self.m, self.c + self.kd, self.kp + self.kd * g + self.ke, self.kp * g]
+        [
+            self.m,
+            self.c + self.kd,
+            self.kp + self.kd * g + self.ke,
+            self.kp * g,
+        ]
     }
 
     /// Whether the linearised loop is stable at `alpha` (Routh–Hurwitz).

@@ -4,10 +4,12 @@
 //! `main` prints it and exits with status 2.
 
 mod dynamics;
+mod paper;
 
 use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
+pub use paper::PaperArgs;
 
 /// Top-level command line.
 #[derive(Debug, Parser)]
@@ -27,6 +29,8 @@ pub struct Cli {
 pub enum Command {
     /// Kinematics and dynamics of a URDF at one state: τ, M, g, h, energies, link poses, Jacobians.
     Dynamics(DynamicsArgs),
+    /// The paper's section-4 experiment (1-DOF DRC) through the generic simulator: figures 3–10, closed forms, stability.
+    Paper(PaperArgs),
 }
 
 /// A failure of a subcommand, with a message for the user.
@@ -53,6 +57,7 @@ pub enum CliError {
 pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
         Command::Dynamics(args) => dynamics::run(&args, out),
+        Command::Paper(args) => paper::run(&args, out),
     }
 }
 

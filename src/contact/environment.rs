@@ -133,7 +133,7 @@ impl EnvObject {
         };
         match &self.shape {
             EnvShape::Plane { normal } => {
-                if !(normal.norm() > 1e-12) || !normal.iter().all(|x| x.is_finite()) {
+                if !normal.iter().all(|x| x.is_finite()) || normal.norm() <= 1e-12 {
                     return Err(ContactError::Parameter {
                         object: self.name.clone(),
                         reason: "plane normal must be a finite non-zero vector".into(),

@@ -1,6 +1,6 @@
 //! Contact geometry and forces: the robot's collision shapes against a
 //! static environment of primitive objects, with `parry3d-f64` for the
-//! geometry (its glam types stay inside [`convert`]).
+//! geometry (its glam types stay inside the private `convert` module).
 //!
 //! # Conventions
 //!
@@ -122,7 +122,11 @@ impl std::fmt::Debug for ContactModel {
 
 impl ContactModel {
     /// Pairs the selected robot shapes with every object of `objects`.
-    pub fn new(model: &Model, robot: RobotShapes, objects: Vec<EnvObject>) -> Result<Self, ContactError> {
+    pub fn new(
+        model: &Model,
+        robot: RobotShapes,
+        objects: Vec<EnvObject>,
+    ) -> Result<Self, ContactError> {
         for (i, o) in objects.iter().enumerate() {
             o.validate()?;
             if objects[..i].iter().any(|p| p.name == o.name) {
@@ -143,7 +147,9 @@ impl ContactModel {
             let frame = model.frame(c.frame);
             let frame_from_shape = frame.placement.inverse().compose(&c.placement);
             let (shape, fix) = match &c.geometry {
-                Geometry::Sphere { radius } => (SharedShape::new(Ball::new(*radius)), Se3::identity()),
+                Geometry::Sphere { radius } => {
+                    (SharedShape::new(Ball::new(*radius)), Se3::identity())
+                }
                 Geometry::Box { half_extents } => (
                     SharedShape::new(Cuboid::new(convert::to_vector(half_extents))),
                     Se3::identity(),
@@ -166,7 +172,13 @@ impl ContactModel {
                     continue;
                 }
             };
-            robot_shapes.push((c.link.clone(), c.frame, frame_from_shape.compose(&fix), shape, is_tool));
+            robot_shapes.push((
+                c.link.clone(),
+                c.frame,
+                frame_from_shape.compose(&fix),
+                shape,
+                is_tool,
+            ));
         }
         if robot_shapes.is_empty() {
             return Err(ContactError::NoRobotShapes(tool_link));
@@ -181,7 +193,13 @@ impl ContactModel {
                 };
                 // Several tool shapes against one object: suffix an index.
                 let name = if pairs.iter().any(|p: &Pair| p.name == name) {
-                    format!("{name}#{}", pairs.iter().filter(|p: &&Pair| p.name.starts_with(&name)).count())
+                    format!(
+                        "{name}#{}",
+                        pairs
+                            .iter()
+                            .filter(|p: &&Pair| p.name.starts_with(&name))
+                            .count()
+                    )
                 } else {
                     name
                 };
@@ -281,7 +299,9 @@ impl ContactModel {
             let fn_ = (object.stiffness * depth + object.damping * depth_rate).max(0.0);
             let slip = vp - normal * normal.dot(&vp);
             let ft = if object.friction > 0.0 {
-                -slip * (object.friction * fn_ / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
+                -slip
+                    * (object.friction * fn_
+                        / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
             } else {
                 Vector3::zeros()
             };

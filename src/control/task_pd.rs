@@ -58,7 +58,10 @@ impl TaskPd {
     /// A task PD on the origin of `frame`.
     pub fn new(model: &Model, frame: FrameId, gains: TaskPdGains) -> Result<Self, ControlError> {
         let all = [gains.kp, gains.kd, gains.kr, gains.kw];
-        if all.iter().flat_map(|g| g.iter()).any(|x| !x.is_finite() || *x < 0.0)
+        if all
+            .iter()
+            .flat_map(|g| g.iter())
+            .any(|x| !x.is_finite() || *x < 0.0)
             || !(gains.joint_damping.is_finite() && gains.joint_damping >= 0.0)
         {
             return Err(ControlError::Config(format!(
@@ -66,7 +69,10 @@ impl TaskPd {
             )));
         }
         if frame.0 >= model.frames().len() {
-            return Err(ControlError::Config(format!("frame index {} out of range", frame.0)));
+            return Err(ControlError::Config(format!(
+                "frame index {} out of range",
+                frame.0
+            )));
         }
         Ok(Self {
             gains,
@@ -110,7 +116,8 @@ impl InnerLoop for TaskPd {
         let twist: Vector6<f64> = &self.jacobian * nalgebra::DVectorView::from_slice(v, v.len());
         let lin = Vector3::new(twist[0], twist[1], twist[2]);
         let ang = Vector3::new(twist[3], twist[4], twist[5]);
-        let f = g.kp.component_mul(&(r.position - x.translation)) + g.kd.component_mul(&(r.velocity - lin));
+        let f = g.kp.component_mul(&(r.position - x.translation))
+            + g.kd.component_mul(&(r.velocity - lin));
         let e_r = rotation_log(&(r.rotation * x.rotation.transpose()));
         let n = g.kr.component_mul(&e_r) + g.kw.component_mul(&(r.angular_velocity - ang));
         let w = Vector6::new(f.x, f.y, f.z, n.x, n.y, n.z);

@@ -1,6 +1,9 @@
 use nalgebra::DVector;
 
-use super::{check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerLoop, TaskReference};
+use super::{
+    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerLoop,
+    TaskReference,
+};
 use crate::model::Model;
 use crate::path::Path;
 use crate::Data;
@@ -21,7 +24,12 @@ pub struct PathTracker {
 
 impl PathTracker {
     /// Tracks `path` from `start_time` with `inner`.
-    pub fn new(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>, start_time: f64) -> Self {
+    pub fn new(
+        model: &Model,
+        path: Box<dyn Path>,
+        inner: Box<dyn InnerLoop>,
+        start_time: f64,
+    ) -> Self {
         Self {
             data: Data::new(model),
             model: model.clone(),
@@ -60,8 +68,14 @@ impl Controller for PathTracker {
                     acceleration: g.acceleration,
                     angular_acceleration: g.angular_acceleration,
                 };
-                self.inner
-                    .torque(&self.model, &mut self.data, &reference, input.q, input.v, tau)?;
+                self.inner.torque(
+                    &self.model,
+                    &mut self.data,
+                    &reference,
+                    input.q,
+                    input.v,
+                    tau,
+                )?;
                 self.signals = ControllerSignals {
                     path_variable: l,
                     delay: 0.0,

@@ -69,21 +69,28 @@ impl DrcController {
         laws: Vec<(String, Box<dyn DelayLaw>)>,
     ) -> Result<Self, ControlError> {
         if !start_time.is_finite() {
-            return Err(ControlError::Config(format!("start time {start_time} is not finite")));
+            return Err(ControlError::Config(format!(
+                "start time {start_time} is not finite"
+            )));
         }
         let mut by_index: Vec<Option<Box<dyn DelayLaw>>> =
             (0..contact_names.len()).map(|_| None).collect();
         for (name, law) in laws {
-            let i = contact_names.iter().position(|n| *n == name).ok_or_else(|| {
-                ControlError::Config(format!(
-                    "delay law for unknown contact '{name}' (contacts: {})",
-                    contact_names.join(", ")
-                ))
-            })?;
+            let i = contact_names
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| {
+                    ControlError::Config(format!(
+                        "delay law for unknown contact '{name}' (contacts: {})",
+                        contact_names.join(", ")
+                    ))
+                })?;
             check_law(law.as_ref(), 1e4)
                 .map_err(|e| ControlError::Config(format!("contact '{name}': {e}")))?;
             if by_index[i].is_some() {
-                return Err(ControlError::Config(format!("two delay laws for contact '{name}'")));
+                return Err(ControlError::Config(format!(
+                    "two delay laws for contact '{name}'"
+                )));
             }
             by_index[i] = Some(law);
         }
@@ -155,8 +162,14 @@ impl DrcController {
             acceleration: g.acceleration * (ldot * ldot),
             angular_acceleration: g.angular_acceleration * (ldot * ldot),
         };
-        self.inner
-            .torque(&self.model, &mut self.data, &reference, input.q, input.v, tau)?;
+        self.inner.torque(
+            &self.model,
+            &mut self.data,
+            &reference,
+            input.q,
+            input.v,
+            tau,
+        )?;
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),

@@ -394,7 +394,10 @@ impl Model {
         if values.clone().any(|x| !x.is_finite()) || inertia.mass < 0.0 {
             return Err(ModelError::Parameter {
                 what: format!("body of joint '{}'", self.joints[joint].name),
-                reason: format!("mass {} must be non-negative and every entry finite", inertia.mass),
+                reason: format!(
+                    "mass {} must be non-negative and every entry finite",
+                    inertia.mass
+                ),
             });
         }
         self.inertias[joint] = inertia;
@@ -407,7 +410,10 @@ impl Model {
         if index >= self.nv() || !damping.is_finite() || damping < 0.0 {
             return Err(ModelError::Parameter {
                 what: format!("damping of joint index {index}"),
-                reason: format!("{damping} must be finite and non-negative, index below {}", self.nv()),
+                reason: format!(
+                    "{damping} must be finite and non-negative, index below {}",
+                    self.nv()
+                ),
             });
         }
         self.limits.damping[index] = damping;

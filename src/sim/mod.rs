@@ -134,7 +134,11 @@ pub struct Simulator {
 
 impl Simulator {
     /// A simulator for `model` in contact with `contacts`, at rest at `q = 0`.
-    pub fn new(model: &Model, contacts: ContactModel, settings: SimSettings) -> Result<Self, SimError> {
+    pub fn new(
+        model: &Model,
+        contacts: ContactModel,
+        settings: SimSettings,
+    ) -> Result<Self, SimError> {
         if !(settings.dt.is_finite() && settings.dt > 0.0) {
             return Err(SimError::Setting {
                 name: "dt",
@@ -151,10 +155,16 @@ impl Simulator {
             ControlRate::Continuous => 1,
             ControlRate::Period(p) => {
                 let ratio = p / settings.dt;
-                if !(p.is_finite() && p > 0.0) || ratio < 0.999_999 || (ratio - ratio.round()).abs() > 1e-6 * ratio {
+                if !(p.is_finite() && p > 0.0)
+                    || ratio < 0.999_999
+                    || (ratio - ratio.round()).abs() > 1e-6 * ratio
+                {
                     return Err(SimError::Setting {
                         name: "control period",
-                        reason: format!("{p} s must be a positive whole multiple of dt = {} s", settings.dt),
+                        reason: format!(
+                            "{p} s must be a positive whole multiple of dt = {} s",
+                            settings.dt
+                        ),
                     });
                 }
                 ratio.round() as usize
@@ -242,7 +252,11 @@ impl Simulator {
     /// Runs `controller` for the configured duration from the current
     /// state, calling `observer` after every control tick (and once at the
     /// start).
-    pub fn run(&mut self, controller: &mut dyn Controller, observer: &mut dyn Observer) -> Result<(), SimError> {
+    pub fn run(
+        &mut self,
+        controller: &mut dyn Controller,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
         self.attach(controller);
         let t0 = self.t;
         let total = (self.settings.duration / self.settings.dt).round() as u64;
@@ -266,8 +280,14 @@ impl Simulator {
         let nv = self.model.nv();
         self.tau_total.fill(0.0);
         let (qv, z) = self.x.as_slice().split_at(2 * nv);
-        self.contacts
-            .evaluate(&self.model, &mut self.data, self.t, &qv[..nv], &qv[nv..], &mut self.tau_total)?;
+        self.contacts.evaluate(
+            &self.model,
+            &mut self.data,
+            self.t,
+            &qv[..nv],
+            &qv[nv..],
+            &mut self.tau_total,
+        )?;
         self.contacts.measurements(&mut self.measurements);
         let input = ControlInput {
             t: self.t,
@@ -306,7 +326,12 @@ impl Simulator {
     }
 
     /// Integrates over one control period (or one step when continuous).
-    fn advance_control_period(&mut self, controller: &mut dyn Controller, t0: f64, tick: u64) -> Result<(), SimError> {
+    fn advance_control_period(
+        &mut self,
+        controller: &mut dyn Controller,
+        t0: f64,
+        tick: u64,
+    ) -> Result<(), SimError> {
         let dt = self.settings.dt;
         for s in 0..self.steps_per_control {
             let step = tick * self.steps_per_control as u64 + s as u64;
@@ -357,10 +382,10 @@ impl Simulator {
                 .map_err(|source| SimError::Control { t, source })?;
         }
         let lim = self.model.limits();
-        for i in 0..nv {
+        for (i, vi) in v.iter().enumerate() {
             self.tau_total[i] += self.tau_cmd[i]
-                - lim.damping[i] * v[i]
-                - lim.friction[i] * (v[i] / JOINT_FRICTION_VELOCITY).tanh();
+                - lim.damping[i] * vi
+                - lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh();
         }
         let qdd = dynamics::aba(&self.model, &mut self.data, q, v, self.tau_total.as_slice())?;
         let o = self.k[out].as_mut_slice();
@@ -372,7 +397,12 @@ impl Simulator {
         Ok(())
     }
 
-    fn rk4_step(&mut self, controller: &mut dyn Controller, t: f64, dt: f64) -> Result<(), SimError> {
+    fn rk4_step(
+        &mut self,
+        controller: &mut dyn Controller,
+        t: f64,
+        dt: f64,
+    ) -> Result<(), SimError> {
         self.derivative(controller, t, false, 0)?;
         for (stage, h) in [(1usize, 0.5), (2, 0.5), (3, 1.0)] {
             self.x_stage.copy_from(&self.x);
@@ -386,7 +416,12 @@ impl Simulator {
         Ok(())
     }
 
-    fn euler_step(&mut self, controller: &mut dyn Controller, t: f64, dt: f64) -> Result<(), SimError> {
+    fn euler_step(
+        &mut self,
+        controller: &mut dyn Controller,
+        t: f64,
+        dt: f64,
+    ) -> Result<(), SimError> {
         self.derivative(controller, t, false, 0)?;
         let nv = self.model.nv();
         let k = &self.k[0];

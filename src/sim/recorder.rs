@@ -67,9 +67,19 @@ impl Recorder {
             h.extend((0..self.nv).map(|i| format!("{p}{i}")));
         }
         h.extend(
-            ["l", "T", "delay_rate", "xd_x", "xd_y", "xd_z", "x_x", "x_y", "x_z"]
-                .iter()
-                .map(|s| s.to_string()),
+            [
+                "l",
+                "T",
+                "delay_rate",
+                "xd_x",
+                "xd_y",
+                "xd_z",
+                "x_x",
+                "x_y",
+                "x_z",
+            ]
+            .iter()
+            .map(|s| s.to_string()),
         );
         for n in &self.contact_names {
             h.push(format!("F_{n}"));
@@ -93,13 +103,16 @@ impl Recorder {
     pub fn write_csv(&self, path: &Path) -> Result<(), std::io::Error> {
         let file = std::fs::File::create(path)?;
         let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
-        w.write_record(self.header()).map_err(std::io::Error::other)?;
+        w.write_record(self.header())
+            .map_err(std::io::Error::other)?;
         for r in &self.rows {
             w.write_record(r.iter().map(|x| format!("{x:.12e}")))
                 .map_err(std::io::Error::other)?;
         }
         w.flush()?;
-        let mut inner = w.into_inner().map_err(|e| std::io::Error::other(e.to_string()))?;
+        let mut inner = w
+            .into_inner()
+            .map_err(|e| std::io::Error::other(e.to_string()))?;
         inner.flush()
     }
 }
