@@ -20,9 +20,14 @@
 //! separated from one wrench without a model of where they are; give each
 //! its own sensor or assign the whole wrench to one contact.
 
+mod computed_torque;
+mod linalg;
+mod operational_space;
 mod task_pd;
 mod tracker;
 
+pub use computed_torque::{JointComputedTorque, JointCtGains};
+pub use operational_space::{OperationalSpace, OperationalSpaceGains};
 pub use task_pd::{TaskPd, TaskPdGains};
 pub use tracker::PathTracker;
 
@@ -102,8 +107,8 @@ pub trait Controller {
     fn state_len(&self) -> usize {
         0
     }
-    /// Writes the initial internal state.
-    fn initial_state(&self, _state: &mut [f64]) {}
+    /// Writes the initial internal state for a run starting at joint positions `q`.
+    fn initial_state(&self, _q: &[f64], _state: &mut [f64]) {}
     /// One tick. On error the safe command is still written to `tau`.
     fn update(
         &mut self,
@@ -147,6 +152,8 @@ pub struct ControllerSignals {
     pub reference_velocity: Vector3<f64>,
     /// Measured tool position, m.
     pub tool_position: Vector3<f64>,
+    /// Residual of the inner loop's differential IK, if it has one (m + rad).
+    pub ik_residual: f64,
 }
 
 /// The task-space reference an inner loop tracks, as functions of time.
@@ -166,19 +173,45 @@ pub struct TaskReference {
     pub angular_acceleration: Vector3<f64>,
 }
 
+/// What an inner loop is given each tick.
+#[derive(Clone, Copy, Debug)]
+pub struct InnerInput<'a> {
+    /// The reference to track.
+    pub reference: &'a TaskReference,
+    /// Joint positions.
+    pub q: &'a [f64],
+    /// Joint velocities.
+    pub v: &'a [f64],
+    /// The inner loop's own continuous states (see [`InnerLoop::state_len`]).
+    pub state: &'a [f64],
+}
+
 /// An inner position loop: tracks a [`TaskReference`] with joint torques.
+///
+/// Like a [`Controller`], it may carry continuous states (the joint-space
+/// computed torque carries its IK solution `q_d`), whose rates it writes
+/// and whose integration its owner arranges.
 pub trait InnerLoop: Send + std::fmt::Debug {
+    /// Number of continuous internal states.
+    fn state_len(&self) -> usize {
+        0
+    }
+    /// Initial internal state for a run starting at `q`.
+    fn initial_state(&self, _q: &[f64], _state: &mut [f64]) {}
     /// The tool point's current world position after the last call (m).
     fn tool_position(&self) -> Vector3<f64>;
-    /// Writes `τ` for the reference at state `(q, v)`.
+    /// Residual of a differential IK, if the loop has one (m + rad).
+    fn ik_residual(&self) -> f64 {
+        0.0
+    }
+    /// Writes `τ` (and the state rates) for the reference at state `(q, v)`.
     fn torque(
         &mut self,
         model: &Model,
         data: &mut Data,
-        reference: &TaskReference,
-        q: &[f64],
-        v: &[f64],
+        input: &InnerInput,
         tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
     ) -> Result<(), ControlError>;
 }
 
@@ -194,7 +227,34 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), ControlE
     }
 }
 
-/// The rotation vector `θ u` of `R` (log map), robust near 0 and π.
-pub(crate) fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    nalgebra::Rotation3::from_matrix_unchecked(*r).scaled_axis()
+/// The rotation vector `θ u` of `R` (the log map of SO(3)), robust near 0
+/// (where `acos` of a rounded trace slightly above 3 would give NaN) and
+/// near π.
+pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    // sin θ · u from the skew part, cos θ from the trace.
+    let s = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let sn = s.norm();
+    let theta = sn.atan2(c);
+    if c > -0.9 {
+        // θ / sin θ → 1 as θ → 0.
+        if sn < 1e-300 {
+            return Vector3::zeros();
+        }
+        return s * (theta / sn);
+    }
+    // Near π: (R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ.
+    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
+    let k = (0..3)
+        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .unwrap_or(0);
+    let mut u = b.column(k).into_owned() / (b[(k, k)] * (1.0 - c)).max(f64::MIN_POSITIVE).sqrt();
+    if u.dot(&s) < 0.0 {
+        u = -u;
+    }
+    u.normalize() * theta
 }

@@ -1,6 +1,6 @@
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
-use super::{rotation_log, ControlError, InnerLoop, TaskReference};
+use super::{rotation_log, ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
 use crate::Data;
@@ -46,6 +46,12 @@ impl TaskPdGains {
 ///
 /// For the 1-DOF rig (`J = [1 0 0 0 0 0]ᵀ`, `g = 0`) it is exactly the
 /// paper's `u = k_p (x_d − x) + k_D (ẋ_d − ẋ)` (eq. 2).
+///
+/// The gains are absolute (not scaled by inertia): with a sampled loop of
+/// period `h`, a damping `d` acting on a joint of inertia `I` is stable only
+/// if `d h / I < 2`. URDF wrist links are light (≈ 3·10⁻⁴ kg·m² for the
+/// last UR5e link, rotor inertia not modelled), so at 1 kHz the orientation
+/// damping and joint damping must stay below ≈ 0.6 N·m·s/rad there.
 #[derive(Clone, Debug)]
 pub struct TaskPd {
     gains: TaskPdGains,
@@ -97,11 +103,11 @@ impl InnerLoop for TaskPd {
         &mut self,
         model: &Model,
         data: &mut Data,
-        r: &TaskReference,
-        q: &[f64],
-        v: &[f64],
+        input: &InnerInput,
         tau: &mut DVector<f64>,
+        _state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
+        let (r, q, v) = (input.reference, input.q, input.v);
         let g = &self.gains;
         if g.gravity_compensation {
             dynamics::gravity_torques(model, data, q)?;

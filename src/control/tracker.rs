@@ -1,7 +1,7 @@
 use nalgebra::DVector;
 
 use super::{
-    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerLoop,
+    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop,
     TaskReference,
 };
 use crate::model::Model;
@@ -43,12 +43,20 @@ impl PathTracker {
 }
 
 impl Controller for PathTracker {
+    fn state_len(&self) -> usize {
+        self.inner.state_len()
+    }
+
+    fn initial_state(&self, q: &[f64], state: &mut [f64]) {
+        self.inner.initial_state(q, state);
+    }
+
     fn update(
         &mut self,
         input: &ControlInput,
-        _state: &[f64],
+        state: &[f64],
         tau: &mut DVector<f64>,
-        _state_rate: &mut [f64],
+        state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
         let nv = self.model.nv();
         crate::dynamics::check_len("q", input.q.len(), nv)?;
@@ -57,6 +65,7 @@ impl Controller for PathTracker {
         let r = check_finite("t", &[input.t])
             .and_then(|_| check_finite("q", input.q))
             .and_then(|_| check_finite("v", input.v))
+            .and_then(|_| check_finite("state", state))
             .and_then(|_| {
                 let l = input.t - self.start_time;
                 let g = self.path.sample(l);
@@ -68,14 +77,14 @@ impl Controller for PathTracker {
                     acceleration: g.acceleration,
                     angular_acceleration: g.angular_acceleration,
                 };
-                self.inner.torque(
-                    &self.model,
-                    &mut self.data,
-                    &reference,
-                    input.q,
-                    input.v,
-                    tau,
-                )?;
+                let inner = InnerInput {
+                    reference: &reference,
+                    q: input.q,
+                    v: input.v,
+                    state,
+                };
+                self.inner
+                    .torque(&self.model, &mut self.data, &inner, tau, state_rate)?;
                 self.signals = ControllerSignals {
                     path_variable: l,
                     delay: 0.0,
@@ -83,6 +92,7 @@ impl Controller for PathTracker {
                     reference_position: reference.position,
                     reference_velocity: reference.velocity,
                     tool_position: self.inner.tool_position(),
+                    ik_residual: self.inner.ik_residual(),
                 };
                 Ok(())
             });
@@ -93,6 +103,7 @@ impl Controller for PathTracker {
             }
             Err(e) => {
                 tau.copy_from(&self.last_tau);
+                state_rate.fill(0.0);
                 Err(e)
             }
         }

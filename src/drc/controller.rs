@@ -2,7 +2,7 @@ use nalgebra::{DVector, Vector3};
 
 use super::{check_law, DelayLaw, PathVariable};
 use crate::control::{
-    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerLoop,
+    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop,
     TaskReference,
 };
 use crate::model::Model;
@@ -24,7 +24,9 @@ pub type DrcSignals = ControllerSignals;
 /// 3. the inner loop turns the reference into torques.
 ///
 /// On a non-finite input the safe command is the last valid torque
-/// (held), and the delay rate is zero.
+/// (held), and every state rate is zero.
+///
+/// Internal state: `[T, inner loop states...]`.
 ///
 /// ```
 /// use delayref::{control::{TaskPd, TaskPdGains, ContactMeasurement, ControlInput, Controller},
@@ -143,6 +145,7 @@ impl DrcController {
         input: &ControlInput,
         state: &[f64],
         tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
     ) -> Result<f64, ControlError> {
         let pv = PathVariable::with_delay(self.start_time, state[0]);
         let l = pv.path_variable(input.t);
@@ -162,13 +165,18 @@ impl DrcController {
             acceleration: g.acceleration * (ldot * ldot),
             angular_acceleration: g.angular_acceleration * (ldot * ldot),
         };
+        let inner = InnerInput {
+            reference: &reference,
+            q: input.q,
+            v: input.v,
+            state: &state[1..],
+        };
         self.inner.torque(
             &self.model,
             &mut self.data,
-            &reference,
-            input.q,
-            input.v,
+            &inner,
             tau,
+            &mut state_rate[1..],
         )?;
         self.signals = DrcSignals {
             path_variable: l,
@@ -177,6 +185,7 @@ impl DrcController {
             reference_position: reference.position,
             reference_velocity: reference.velocity,
             tool_position: self.inner.tool_position(),
+            ik_residual: self.inner.ik_residual(),
         };
         Ok(rate)
     }
@@ -184,11 +193,12 @@ impl DrcController {
 
 impl Controller for DrcController {
     fn state_len(&self) -> usize {
-        1
+        1 + self.inner.state_len()
     }
 
-    fn initial_state(&self, state: &mut [f64]) {
+    fn initial_state(&self, q: &[f64], state: &mut [f64]) {
         state[0] = 0.0;
+        self.inner.initial_state(q, &mut state[1..]);
     }
 
     fn update(
@@ -202,11 +212,12 @@ impl Controller for DrcController {
         crate::dynamics::check_len("q", input.q.len(), nv)?;
         crate::dynamics::check_len("v", input.v.len(), nv)?;
         crate::dynamics::check_len("tau", tau.len(), nv)?;
-        crate::dynamics::check_len("state", state.len(), 1)?;
-        crate::dynamics::check_len("state_rate", state_rate.len(), 1)?;
+        let nz = self.state_len();
+        crate::dynamics::check_len("state", state.len(), nz)?;
+        crate::dynamics::check_len("state_rate", state_rate.len(), nz)?;
         let result = self
             .check_inputs(input, state)
-            .and_then(|_| self.tick(input, state, tau));
+            .and_then(|_| self.tick(input, state, tau, state_rate));
         match result {
             Ok(rate) => {
                 state_rate[0] = rate;
@@ -214,7 +225,7 @@ impl Controller for DrcController {
                 Ok(())
             }
             Err(e) => {
-                state_rate[0] = 0.0;
+                state_rate.fill(0.0);
                 tau.copy_from(&self.last_tau);
                 Err(e)
             }

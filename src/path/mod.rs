@@ -14,9 +14,15 @@
 //!
 //! The time derivative of the reference under DRC is `ẋ_d = g′(l) l̇`.
 
+mod curve;
 mod line;
+mod timed;
+mod timing;
 
+pub use curve::{Curve, Segment};
 pub use line::StraightLine;
+pub use timed::TimedPath;
+pub use timing::{ConstantSpeed, MinimumJerk, TimingLaw, Trapezoidal};
 
 use nalgebra::{Matrix3, Vector3};
 

@@ -246,7 +246,8 @@ impl Simulator {
     fn attach(&mut self, controller: &dyn Controller) {
         self.attach_sizes(controller);
         let nv = self.model.nv();
-        controller.initial_state(&mut self.x.as_mut_slice()[2 * nv..]);
+        let (qv, z) = self.x.as_mut_slice().split_at_mut(2 * nv);
+        controller.initial_state(&qv[..nv], z);
     }
 
     /// Runs `controller` for the configured duration from the current

@@ -1,6 +1,8 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod arms;
+
 use std::path::PathBuf;
 
 use nalgebra::DMatrix;

@@ -1,0 +1,213 @@
+use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
+
+use super::linalg::{dls_solve, mul_slice, pose_error};
+use super::{ControlError, InnerInput, InnerLoop};
+use crate::dynamics;
+use crate::model::{FrameId, Model};
+use crate::Data;
+
+/// Gains of the joint-space computed torque and its differential IK.
+///
+/// Defaults (documented choices, tuned for 1 kHz arms):
+/// `kp = 400 s⁻²`, `kd = 40 s⁻¹` (critically damped, ω = 20 rad/s);
+/// `ik_gain = 50 s⁻¹` (the IK solution converges to the reference with a
+/// 20 ms time constant); `ik_damping = 0.02` (λ of the damped least squares,
+/// m/rad: negligible away from singularities, bounded joint rates at them);
+/// `null_gain = 2 s⁻¹` (redundant arms drift slowly back to the posture).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointCtGains {
+    /// Joint stiffness per unit inertia, s⁻².
+    pub kp: f64,
+    /// Joint damping per unit inertia, s⁻¹.
+    pub kd: f64,
+    /// Closed-loop IK gain on the pose error, s⁻¹.
+    pub ik_gain: f64,
+    /// Damped-least-squares λ.
+    pub ik_damping: f64,
+    /// Null-space gain towards the posture, s⁻¹.
+    pub null_gain: f64,
+}
+
+impl Default for JointCtGains {
+    fn default() -> Self {
+        Self {
+            kp: 400.0,
+            kd: 40.0,
+            ik_gain: 50.0,
+            ik_damping: 0.02,
+            null_gain: 2.0,
+        }
+    }
+}
+
+/// Joint-space computed torque `τ = M(q) (q̈_d + K_d (q̇_d − q̇) + K_p (q_d − q)) + h(q, q̇)`
+/// with `q_d` from closed-loop differential IK of the task reference:
+///
+/// `q̇_d = J⁺ (ξ_d + K_ik e) + (I − J⁺J) k_null (q_posture − q_d)`,
+/// `q̈_d = J⁺ (ξ̇_d − J̇ q̇_d)`,
+///
+/// with `J⁺ = Jᵀ (J Jᵀ + λ² I)⁻¹` (damped least squares), `J` the
+/// world-aligned Jacobian of the tool frame at `q_d`, `e` the 6-D pose
+/// error of `q_d`, `ξ_d = (ẋ_d, ω_d)`. `q_d` is the loop's continuous
+/// state (initialised to the starting `q`).
+///
+/// **Unreachable poses and singularities** give the damped behaviour of
+/// DLS: `q_d` stops where the error can no longer be reduced, joint rates
+/// stay bounded (≤ |ξ|/(2λ)), torques stay finite, and the IK residual
+/// `|e|` is reported in [`InnerLoop::ik_residual`] (and the recorder).
+#[derive(Clone, Debug)]
+pub struct JointComputedTorque {
+    gains: JointCtGains,
+    frame: FrameId,
+    posture: DVector<f64>,
+    jacobian: Matrix6xX<f64>,
+    qd_dot: DVector<f64>,
+    qd_ddot: DVector<f64>,
+    scratch: DVector<f64>,
+    projection: DVector<f64>,
+    zeros: DVector<f64>,
+    tool: Vector3<f64>,
+    residual: f64,
+}
+
+impl JointComputedTorque {
+    /// On the origin of `frame`, with null-space posture `posture` (joint order).
+    pub fn new(
+        model: &Model,
+        frame: FrameId,
+        gains: JointCtGains,
+        posture: &[f64],
+    ) -> Result<Self, ControlError> {
+        let g = [
+            gains.kp,
+            gains.kd,
+            gains.ik_gain,
+            gains.ik_damping,
+            gains.null_gain,
+        ];
+        if g.iter().any(|x| !x.is_finite() || *x < 0.0) || gains.ik_damping == 0.0 {
+            return Err(ControlError::Config(format!(
+                "joint computed-torque gains must be finite and non-negative, with ik_damping > 0: {gains:?}"
+            )));
+        }
+        dynamics::check_len("posture", posture.len(), model.nv())?;
+        if frame.0 >= model.frames().len() {
+            return Err(ControlError::Config(format!(
+                "frame index {} out of range",
+                frame.0
+            )));
+        }
+        let nv = model.nv();
+        Ok(Self {
+            gains,
+            frame,
+            posture: DVector::from_column_slice(posture),
+            jacobian: Matrix6xX::zeros(nv),
+            qd_dot: DVector::zeros(nv),
+            qd_ddot: DVector::zeros(nv),
+            scratch: DVector::zeros(nv),
+            projection: DVector::zeros(nv),
+            zeros: DVector::zeros(nv),
+            tool: Vector3::zeros(),
+            residual: 0.0,
+        })
+    }
+}
+
+impl InnerLoop for JointComputedTorque {
+    fn state_len(&self) -> usize {
+        self.posture.len()
+    }
+
+    fn initial_state(&self, q: &[f64], state: &mut [f64]) {
+        state.copy_from_slice(q);
+    }
+
+    fn tool_position(&self) -> Vector3<f64> {
+        self.tool
+    }
+
+    fn ik_residual(&self) -> f64 {
+        self.residual
+    }
+
+    fn torque(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &InnerInput,
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let g = self.gains;
+        let r = input.reference;
+        let qd = input.state;
+        let nv = model.nv();
+        dynamics::check_len("inner state", qd.len(), nv)?;
+        // 1. Differential IK at q_d.
+        dynamics::forward_kinematics(model, data, qd)?;
+        let x = dynamics::frame_placement(model, data, self.frame);
+        dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
+        let e = pose_error(&r.position, &r.rotation, &x);
+        self.residual = e.norm();
+        let xi = Vector6::new(
+            r.velocity.x,
+            r.velocity.y,
+            r.velocity.z,
+            r.angular_velocity.x,
+            r.angular_velocity.y,
+            r.angular_velocity.z,
+        ) + e * g.ik_gain;
+        let lambda = g.ik_damping;
+        dls_solve(&self.jacobian, lambda, &xi, self.qd_dot.as_mut_slice()).ok_or_else(|| {
+            ControlError::Config("damped IK matrix is not positive definite".into())
+        })?;
+        if g.null_gain > 0.0 {
+            // (I − J⁺J) z with z = k (posture − q_d).
+            for i in 0..nv {
+                self.scratch[i] = g.null_gain * (self.posture[i] - qd[i]);
+            }
+            let jz = mul_slice(&self.jacobian, self.scratch.as_slice());
+            dls_solve(&self.jacobian, lambda, &jz, self.projection.as_mut_slice()).ok_or_else(
+                || ControlError::Config("damped IK matrix is not positive definite".into()),
+            )?;
+            for i in 0..nv {
+                self.qd_dot[i] += self.scratch[i] - self.projection[i];
+            }
+        }
+        // q̈_d = J⁺ (ξ̇_d − J̇ q̇_d) at (q_d, q̇_d).
+        dynamics::forward_kinematics_acceleration(
+            model,
+            data,
+            qd,
+            self.qd_dot.as_slice(),
+            self.zeros.as_slice(),
+        )?;
+        let jdot = dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
+        let acc = Vector6::new(
+            r.acceleration.x,
+            r.acceleration.y,
+            r.acceleration.z,
+            r.angular_acceleration.x,
+            r.angular_acceleration.y,
+            r.angular_acceleration.z,
+        ) - jdot;
+        dls_solve(&self.jacobian, lambda, &acc, self.qd_ddot.as_mut_slice()).ok_or_else(|| {
+            ControlError::Config("damped IK matrix is not positive definite".into())
+        })?;
+        state_rate.copy_from_slice(self.qd_dot.as_slice());
+        // 2. Computed torque at the measured state.
+        for i in 0..nv {
+            self.scratch[i] = self.qd_ddot[i]
+                + g.kd * (self.qd_dot[i] - input.v[i])
+                + g.kp * (qd[i] - input.q[i]);
+        }
+        dynamics::crba(model, data, input.q)?;
+        tau.gemv(1.0, data.mass_matrix(), &self.scratch, 0.0);
+        dynamics::nonlinear_effects(model, data, input.q, input.v)?;
+        *tau += data.tau();
+        // nonlinear_effects left the placements of q in `data`.
+        self.tool = dynamics::frame_placement(model, data, self.frame).translation;
+        Ok(())
+    }
+}

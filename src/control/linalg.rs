@@ -1,0 +1,113 @@
+//! Small allocation-free linear-algebra kernels for the control loops.
+
+use nalgebra::{DMatrix, Matrix6, Matrix6xX, Vector3, Vector6};
+
+use crate::spatial::Se3;
+
+/// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive
+/// definite matrix (the lower triangle is overwritten by `L`). `false` if
+/// `A` is not positive definite.
+pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
+    let n = a.nrows();
+    for j in 0..n {
+        let mut d = a[(j, j)];
+        for k in 0..j {
+            d -= a[(j, k)] * a[(j, k)];
+        }
+        if !(d > 0.0) || !d.is_finite() {
+            return false;
+        }
+        let d = d.sqrt();
+        a[(j, j)] = d;
+        for i in j + 1..n {
+            let mut s = a[(i, j)];
+            for k in 0..j {
+                s -= a[(i, k)] * a[(j, k)];
+            }
+            a[(i, j)] = s / d;
+        }
+    }
+    true
+}
+
+/// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
+pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
+    let n = l.nrows();
+    for i in 0..n {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= l[(i, k)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+    for i in (0..n).rev() {
+        let mut s = b[i];
+        for k in i + 1..n {
+            s -= l[(k, i)] * b[k];
+        }
+        b[i] = s / l[(i, i)];
+    }
+}
+
+/// The 6-vector pose error `[p_d − p; log(R_d Rᵀ)]` (world frame).
+#[inline]
+pub(crate) fn pose_error(
+    desired_p: &Vector3<f64>,
+    desired_r: &nalgebra::Matrix3<f64>,
+    x: &Se3,
+) -> Vector6<f64> {
+    let e = desired_p - x.translation;
+    let w = super::rotation_log(&(desired_r * x.rotation.transpose()));
+    Vector6::new(e.x, e.y, e.z, w.x, w.y, w.z)
+}
+
+/// `Jᵀ (J Jᵀ + λ² I)⁻¹ y` (damped least squares), or `None` if the damped
+/// matrix is not positive definite (only with λ = 0 at a singularity).
+#[inline]
+pub(crate) fn dls_solve(
+    j: &Matrix6xX<f64>,
+    lambda: f64,
+    y: &Vector6<f64>,
+    out: &mut [f64],
+) -> Option<()> {
+    let mut a = product_transpose(j, j);
+    for k in 0..6 {
+        a[(k, k)] += lambda * lambda;
+    }
+    let z = a.cholesky()?.solve(y);
+    transpose_mul(j, &z, out);
+    Some(())
+}
+
+/// `A Bᵀ` for two 6 × n matrices, without allocating.
+#[inline]
+pub(crate) fn product_transpose(a: &Matrix6xX<f64>, b: &Matrix6xX<f64>) -> Matrix6<f64> {
+    let mut out = Matrix6::zeros();
+    for k in 0..a.ncols() {
+        let (ca, cb) = (a.column(k), b.column(k));
+        for c in 0..6 {
+            for r in 0..6 {
+                out[(r, c)] += ca[r] * cb[c];
+            }
+        }
+    }
+    out
+}
+
+/// `out = Aᵀ x` for a 6 × n matrix `A`.
+#[inline]
+pub(crate) fn transpose_mul(a: &Matrix6xX<f64>, x: &Vector6<f64>, out: &mut [f64]) {
+    for (c, o) in out.iter_mut().enumerate() {
+        *o = a.column(c).dot(x);
+    }
+}
+
+/// `A x` for a 6 × n matrix `A` and an n-slice.
+#[inline]
+pub(crate) fn mul_slice(a: &Matrix6xX<f64>, x: &[f64]) -> Vector6<f64> {
+    let mut out = Vector6::zeros();
+    for (c, xc) in x.iter().enumerate() {
+        out += a.column(c) * *xc;
+    }
+    out
+}

@@ -1,0 +1,205 @@
+use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector3, Vector6};
+
+use super::linalg::{
+    cholesky_in_place, cholesky_solve_in_place, mul_slice, pose_error, transpose_mul,
+};
+use super::{ControlError, InnerInput, InnerLoop};
+use crate::dynamics;
+use crate::model::{FrameId, Model};
+use crate::Data;
+
+/// Gains of the operational-space (task-space computed torque) loop.
+///
+/// Defaults: `kp = 400 s⁻²`, `kd = 40 s⁻¹` on all six task axes
+/// (critically damped, ω = 20 rad/s, so the task behaves as a unit-mass
+/// spring-damper in every direction); null-space posture `kp_null =
+/// 25 s⁻²`, `kd_null = 10 s⁻¹`; `regularization = 1e-9`: only when
+/// `Λ⁻¹` is not numerically positive definite (a singular configuration),
+/// that fraction of its mean diagonal is added to it, keeping `Λ` finite;
+/// away from singularities `Λ` is exact and the null space is exact.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OperationalSpaceGains {
+    /// Task stiffness per unit task inertia, s⁻² (position and orientation).
+    pub kp: Vector6<f64>,
+    /// Task damping per unit task inertia, s⁻¹.
+    pub kd: Vector6<f64>,
+    /// Null-space posture stiffness, s⁻².
+    pub kp_null: f64,
+    /// Null-space posture damping, s⁻¹.
+    pub kd_null: f64,
+    /// Relative regularisation of `Λ⁻¹ = J M⁻¹ Jᵀ` (fraction of its mean diagonal).
+    pub regularization: f64,
+}
+
+impl Default for OperationalSpaceGains {
+    fn default() -> Self {
+        Self {
+            kp: Vector6::repeat(400.0),
+            kd: Vector6::repeat(40.0),
+            kp_null: 25.0,
+            kd_null: 10.0,
+            regularization: 1e-9,
+        }
+    }
+}
+
+/// Task-space computed torque (operational-space control, Khatib):
+///
+/// `τ = Jᵀ Λ (a_cmd − J̇ q̇) + h(q, q̇) + Nᵀ M (k_n (q_posture − q) − d_n q̇)`,
+/// `a_cmd = ξ̇_d + K_d (ξ_d − J q̇) + K_p e`, `Λ = (J M⁻¹ Jᵀ)⁻¹`,
+/// `Nᵀ = I − Jᵀ Λ J M⁻¹` (the dynamically consistent null-space projector),
+///
+/// with `J` the world-aligned 6-D Jacobian of the tool frame and `e` the
+/// pose error `[p_d − p; log(R_d Rᵀ)]`. The task closes as
+/// `ë = −K_d ė − K_p e` on every axis; the posture task acts only in the
+/// null space (nothing for a 6-DOF arm away from singularities).
+#[derive(Clone, Debug)]
+pub struct OperationalSpace {
+    gains: OperationalSpaceGains,
+    frame: FrameId,
+    posture: DVector<f64>,
+    jacobian: Matrix6xX<f64>,
+    /// `J M⁻¹` (6 × n).
+    jm: Matrix6xX<f64>,
+    chol: DMatrix<f64>,
+    column: DVector<f64>,
+    tau0: DVector<f64>,
+    zeros: DVector<f64>,
+    tool: Vector3<f64>,
+}
+
+impl OperationalSpace {
+    /// On the origin of `frame`, with null-space posture `posture` (joint order).
+    pub fn new(
+        model: &Model,
+        frame: FrameId,
+        gains: OperationalSpaceGains,
+        posture: &[f64],
+    ) -> Result<Self, ControlError> {
+        let all = gains.kp.iter().chain(gains.kd.iter()).copied().chain([
+            gains.kp_null,
+            gains.kd_null,
+            gains.regularization,
+        ]);
+        if all.clone().any(|x| !x.is_finite() || x < 0.0) {
+            return Err(ControlError::Config(format!(
+                "operational-space gains must be finite and non-negative: {gains:?}"
+            )));
+        }
+        dynamics::check_len("posture", posture.len(), model.nv())?;
+        if frame.0 >= model.frames().len() {
+            return Err(ControlError::Config(format!(
+                "frame index {} out of range",
+                frame.0
+            )));
+        }
+        let nv = model.nv();
+        Ok(Self {
+            gains,
+            frame,
+            posture: DVector::from_column_slice(posture),
+            jacobian: Matrix6xX::zeros(nv),
+            jm: Matrix6xX::zeros(nv),
+            chol: DMatrix::zeros(nv, nv),
+            column: DVector::zeros(nv),
+            tau0: DVector::zeros(nv),
+            zeros: DVector::zeros(nv),
+            tool: Vector3::zeros(),
+        })
+    }
+}
+
+impl InnerLoop for OperationalSpace {
+    fn tool_position(&self) -> Vector3<f64> {
+        self.tool
+    }
+
+    fn torque(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        input: &InnerInput,
+        tau: &mut DVector<f64>,
+        _state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let g = self.gains;
+        let (r, q, v) = (input.reference, input.q, input.v);
+        let nv = model.nv();
+        // J̇ q̇ (second-order kinematics at q̈ = 0), then the mass matrix.
+        dynamics::forward_kinematics_acceleration(model, data, q, v, self.zeros.as_slice())?;
+        let jdot = dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
+        let x = dynamics::frame_placement(model, data, self.frame);
+        dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
+        self.tool = x.translation;
+        dynamics::crba(model, data, q)?;
+        self.chol.copy_from(data.mass_matrix());
+        if !cholesky_in_place(&mut self.chol) {
+            return Err(ControlError::Config(
+                "mass matrix is not positive definite".into(),
+            ));
+        }
+        // J M⁻¹, row by row: (M⁻¹ Jᵢᵀ)ᵀ.
+        for row in 0..6 {
+            for c in 0..nv {
+                self.column[c] = self.jacobian[(row, c)];
+            }
+            cholesky_solve_in_place(&self.chol, self.column.as_mut_slice());
+            for c in 0..nv {
+                self.jm[(row, c)] = self.column[c];
+            }
+        }
+        let mut lambda_inv: Matrix6<f64> =
+            super::linalg::product_transpose(&self.jacobian, &self.jm);
+        let lambda_chol = match lambda_inv.cholesky() {
+            Some(c) => c,
+            None => {
+                let eps = g.regularization * lambda_inv.trace() / 6.0;
+                for k in 0..6 {
+                    lambda_inv[(k, k)] += eps;
+                }
+                lambda_inv
+                    .cholesky()
+                    .ok_or_else(|| ControlError::Config("task inertia is singular".into()))?
+            }
+        };
+        // Task acceleration command.
+        let e = pose_error(&r.position, &r.rotation, &x);
+        let twist = mul_slice(&self.jacobian, v);
+        let xi_d = Vector6::new(
+            r.velocity.x,
+            r.velocity.y,
+            r.velocity.z,
+            r.angular_velocity.x,
+            r.angular_velocity.y,
+            r.angular_velocity.z,
+        );
+        let xi_dot = Vector6::new(
+            r.acceleration.x,
+            r.acceleration.y,
+            r.acceleration.z,
+            r.angular_acceleration.x,
+            r.angular_acceleration.y,
+            r.angular_acceleration.z,
+        );
+        let a_cmd = xi_dot + g.kd.component_mul(&(xi_d - twist)) + g.kp.component_mul(&e);
+        let force = lambda_chol.solve(&(a_cmd - jdot));
+        transpose_mul(&self.jacobian, &force, tau.as_mut_slice());
+        // Null-space posture: τ₀ = M (k (q_p − q) − d q̇), projected by Nᵀ.
+        if g.kp_null > 0.0 || g.kd_null > 0.0 {
+            for i in 0..nv {
+                self.column[i] = g.kp_null * (self.posture[i] - q[i]) - g.kd_null * v[i];
+            }
+            self.tau0.gemv(1.0, data.mass_matrix(), &self.column, 0.0);
+            // Nᵀ τ₀ = τ₀ − Jᵀ Λ (J M⁻¹ τ₀)
+            let y = mul_slice(&self.jm, self.tau0.as_slice());
+            let z = lambda_chol.solve(&y);
+            transpose_mul(&self.jacobian, &z, self.column.as_mut_slice());
+            for i in 0..nv {
+                tau[i] += self.tau0[i] - self.column[i];
+            }
+        }
+        dynamics::nonlinear_effects(model, data, q, v)?;
+        *tau += data.tau();
+        Ok(())
+    }
+}
