@@ -97,3 +97,100 @@ fn operational_space_null_torque_does_not_accelerate_the_task() {
         }
     }
 }
+
+#[test]
+fn joint_computed_torque_realises_the_reference_task_acceleration_when_tracking() {
+    for arm in ARMS {
+        let model = arm.model();
+        let tool = model.frame_id(arm.tool()).unwrap();
+        let nv = model.nv();
+        let mut data = Data::new(&model);
+        let mut rng = Lcg(21);
+        let home = arm.home();
+        for _ in 0..10 {
+            let q: Vec<f64> = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
+            dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+            let x = dynamics::frame_placement(&model, &data, tool);
+            // Reference at the current pose (zero IK error), moving and accelerating.
+            let r = TaskReference {
+                position: x.translation,
+                rotation: x.rotation,
+                ..reference(&mut rng, x.translation, x.rotation)
+            };
+            let gains = JointCtGains {
+                null_gain: 0.0,
+                ..JointCtGains::default()
+            };
+            let mut ct = JointComputedTorque::new(&model, tool, gains, &home).unwrap();
+            let (mut tau, mut qd_dot) = (DVector::zeros(nv), vec![0.0; nv]);
+            let zero = vec![0.0; nv];
+            ct.torque(
+                &model,
+                &mut data,
+                &InnerInput {
+                    reference: &r,
+                    q: &q,
+                    v: &zero,
+                    state: &q,
+                },
+                &mut tau,
+                &mut qd_dot,
+            )
+            .unwrap();
+            // Now the arm moves exactly at q̇_d: q̈ from the torque must give the reference task acceleration.
+            let v = qd_dot.clone();
+            ct.torque(
+                &model,
+                &mut data,
+                &InnerInput {
+                    reference: &r,
+                    q: &q,
+                    v: &v,
+                    state: &q,
+                },
+                &mut tau,
+                &mut qd_dot,
+            )
+            .unwrap();
+            let qdd = dynamics::aba(&model, &mut data, &q, &v, tau.as_slice())
+                .unwrap()
+                .clone();
+            dynamics::forward_kinematics_acceleration(&model, &mut data, &q, &v, qdd.as_slice())
+                .unwrap();
+            let acc =
+                dynamics::point_bias_acceleration(&model, &data, tool, &Vector3::zeros()).unwrap();
+            let want = nalgebra::Vector6::new(
+                r.acceleration.x,
+                r.acceleration.y,
+                r.acceleration.z,
+                r.angular_acceleration.x,
+                r.angular_acceleration.y,
+                r.angular_acceleration.z,
+            );
+            let twist = {
+                let mut j = Matrix6xX::zeros(nv);
+                dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+                dynamics::frame_jacobian(&model, &data, tool, &mut j).unwrap();
+                DMatrix::from_column_slice(6, nv, j.as_slice()) * DVector::from_column_slice(&v)
+            };
+            let want_twist = nalgebra::Vector6::new(
+                r.velocity.x,
+                r.velocity.y,
+                r.velocity.z,
+                r.angular_velocity.x,
+                r.angular_velocity.y,
+                r.angular_velocity.z,
+            );
+            // Damped least squares trades a little accuracy (λ = 0.02) for bounded rates.
+            assert!(
+                (DVector::from_column_slice(want_twist.as_slice()) - &twist).norm()
+                    <= 2e-2 * want_twist.norm(),
+                "{arm:?}: twist {twist} vs {want_twist}"
+            );
+            assert!(
+                (acc - want).norm() <= 2e-2 * (want.norm() + 1.0),
+                "{arm:?}: task acceleration {acc} vs {want}"
+            );
+        }
+    }
+}

@@ -173,3 +173,79 @@ impl EnvObject {
         }
     }
 }
+
+/// A square hole for peg-in-hole tasks, made of four wall boxes and a
+/// bottom plate, all with the same contact parameters.
+///
+/// The hole's frame `entry` has its origin at the centre of the opening and
+/// its z axis pointing out of the hole (insertion goes along −z). The walls
+/// are `thickness` thick and `depth` deep, the clear opening is
+/// `2 half_width` wide; objects are named `<name>_wall_px`, `_wall_nx`,
+/// `_wall_py`, `_wall_ny` (by the side of the opening they stand on) and
+/// `<name>_bottom`.
+///
+/// ```
+/// use delayref::contact::hole;
+/// use delayref::spatial::Se3;
+/// let parts = hole("hole", &Se3::identity(), 0.012, 0.03, 0.01, 2e4);
+/// assert_eq!(parts.len(), 5);
+/// assert_eq!(parts[4].name, "hole_bottom");
+/// ```
+pub fn hole(
+    name: &str,
+    entry: &Se3,
+    half_width: f64,
+    depth: f64,
+    thickness: f64,
+    stiffness: f64,
+) -> Vec<EnvObject> {
+    let at = |x: f64, y: f64, z: f64| {
+        entry.compose(&Se3::new(
+            nalgebra::Matrix3::identity(),
+            Vector3::new(x, y, z),
+        ))
+    };
+    let (w, t, d) = (half_width, thickness, depth);
+    let outer = w + t;
+    let mut parts = vec![
+        (
+            "wall_px",
+            at(w + 0.5 * t, 0.0, -0.5 * d),
+            Vector3::new(0.5 * t, outer, 0.5 * d),
+        ),
+        (
+            "wall_nx",
+            at(-w - 0.5 * t, 0.0, -0.5 * d),
+            Vector3::new(0.5 * t, outer, 0.5 * d),
+        ),
+        (
+            "wall_py",
+            at(0.0, w + 0.5 * t, -0.5 * d),
+            Vector3::new(w, 0.5 * t, 0.5 * d),
+        ),
+        (
+            "wall_ny",
+            at(0.0, -w - 0.5 * t, -0.5 * d),
+            Vector3::new(w, 0.5 * t, 0.5 * d),
+        ),
+    ]
+    .into_iter()
+    .map(|(suffix, pose, half)| {
+        EnvObject::new(
+            format!("{name}_{suffix}"),
+            EnvShape::Box { half_extents: half },
+            pose,
+            stiffness,
+        )
+    })
+    .collect::<Vec<_>>();
+    parts.push(EnvObject::new(
+        format!("{name}_bottom"),
+        EnvShape::Box {
+            half_extents: Vector3::new(outer, outer, 0.5 * t),
+        },
+        at(0.0, 0.0, -d - 0.5 * t),
+        stiffness,
+    ));
+    parts
+}

@@ -18,7 +18,7 @@
 mod convert;
 mod environment;
 
-pub use environment::{EnvObject, EnvShape};
+pub use environment::{hole, EnvObject, EnvShape};
 
 use nalgebra::{DVector, Matrix6xX, Vector3};
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, SharedShape};

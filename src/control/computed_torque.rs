@@ -13,7 +13,9 @@ use crate::Data;
 /// `ik_gain = 50 s⁻¹` (the IK solution converges to the reference with a
 /// 20 ms time constant); `ik_damping = 0.02` (λ of the damped least squares,
 /// m/rad: negligible away from singularities, bounded joint rates at them);
-/// `null_gain = 2 s⁻¹` (redundant arms drift slowly back to the posture).
+/// `null_gain = 2 s⁻¹` (redundant arms drift slowly back to the posture);
+/// `max_ik_error = 0.05` (the pose error fed back is capped at 5 cm and
+/// 0.05·10 = 0.5 rad, so a far target does not ask for huge joint rates).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct JointCtGains {
     /// Joint stiffness per unit inertia, s⁻².
@@ -26,6 +28,8 @@ pub struct JointCtGains {
     pub ik_damping: f64,
     /// Null-space gain towards the posture, s⁻¹.
     pub null_gain: f64,
+    /// Cap on the fed-back position error, m (the rotation error is capped at 10× this in rad).
+    pub max_ik_error: f64,
 }
 
 impl Default for JointCtGains {
@@ -36,6 +40,7 @@ impl Default for JointCtGains {
             ik_gain: 50.0,
             ik_damping: 0.02,
             null_gain: 2.0,
+            max_ik_error: 0.05,
         }
     }
 }
@@ -51,10 +56,12 @@ impl Default for JointCtGains {
 /// error of `q_d`, `ξ_d = (ẋ_d, ω_d)`. `q_d` is the loop's continuous
 /// state (initialised to the starting `q`).
 ///
-/// **Unreachable poses and singularities** give the damped behaviour of
-/// DLS: `q_d` stops where the error can no longer be reduced, joint rates
-/// stay bounded (≤ |ξ|/(2λ)), torques stay finite, and the IK residual
-/// `|e|` is reported in [`InnerLoop::ik_residual`] (and the recorder).
+/// **Unreachable poses and singularities** give a damped behaviour: the
+/// fed-back error is capped (`max_ik_error`), DLS bounds the joint rates
+/// near singularities, and `q̇_d` is scaled down uniformly to respect the
+/// URDF velocity limits; `q_d` stops where the error can no longer be
+/// reduced, torques stay finite, and the IK residual `|e|` is reported in
+/// [`InnerLoop::ik_residual`] (and the recorder).
 #[derive(Clone, Debug)]
 pub struct JointComputedTorque {
     gains: JointCtGains,
@@ -66,6 +73,7 @@ pub struct JointComputedTorque {
     scratch: DVector<f64>,
     projection: DVector<f64>,
     zeros: DVector<f64>,
+    velocity_limit: DVector<f64>,
     tool: Vector3<f64>,
     residual: f64,
 }
@@ -108,6 +116,7 @@ impl JointComputedTorque {
             scratch: DVector::zeros(nv),
             projection: DVector::zeros(nv),
             zeros: DVector::zeros(nv),
+            velocity_limit: model.limits().velocity.clone(),
             tool: Vector3::zeros(),
             residual: 0.0,
         })
@@ -148,8 +157,16 @@ impl InnerLoop for JointComputedTorque {
         dynamics::forward_kinematics(model, data, qd)?;
         let x = dynamics::frame_placement(model, data, self.frame);
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
-        let e = pose_error(&r.position, &r.rotation, &x);
+        let mut e = pose_error(&r.position, &r.rotation, &x);
         self.residual = e.norm();
+        let (cap_p, cap_r) = (g.max_ik_error, 10.0 * g.max_ik_error);
+        let (np, nr) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
+        if np > cap_p {
+            e.fixed_rows_mut::<3>(0).scale_mut(cap_p / np);
+        }
+        if nr > cap_r {
+            e.fixed_rows_mut::<3>(3).scale_mut(cap_r / nr);
+        }
         let xi = Vector6::new(
             r.velocity.x,
             r.velocity.y,
@@ -164,8 +181,8 @@ impl InnerLoop for JointComputedTorque {
         })?;
         if g.null_gain > 0.0 {
             // (I − J⁺J) z with z = k (posture − q_d).
-            for i in 0..nv {
-                self.scratch[i] = g.null_gain * (self.posture[i] - qd[i]);
+            for (i, qdi) in qd.iter().enumerate() {
+                self.scratch[i] = g.null_gain * (self.posture[i] - qdi);
             }
             let jz = mul_slice(&self.jacobian, self.scratch.as_slice());
             dls_solve(&self.jacobian, lambda, &jz, self.projection.as_mut_slice()).ok_or_else(
@@ -174,6 +191,13 @@ impl InnerLoop for JointComputedTorque {
             for i in 0..nv {
                 self.qd_dot[i] += self.scratch[i] - self.projection[i];
             }
+        }
+        // Respect the joint velocity limits by uniform scaling.
+        let over = (0..nv).fold(1.0f64, |m, i| {
+            m.max(self.qd_dot[i].abs() / self.velocity_limit[i])
+        });
+        if over > 1.0 {
+            self.qd_dot.scale_mut(1.0 / over);
         }
         // q̈_d = J⁺ (ξ̇_d − J̇ q̇_d) at (q_d, q̇_d).
         dynamics::forward_kinematics_acceleration(
@@ -197,10 +221,9 @@ impl InnerLoop for JointComputedTorque {
         })?;
         state_rate.copy_from_slice(self.qd_dot.as_slice());
         // 2. Computed torque at the measured state.
-        for i in 0..nv {
-            self.scratch[i] = self.qd_ddot[i]
-                + g.kd * (self.qd_dot[i] - input.v[i])
-                + g.kp * (qd[i] - input.q[i]);
+        for (i, qdi) in qd.iter().enumerate() {
+            self.scratch[i] =
+                self.qd_ddot[i] + g.kd * (self.qd_dot[i] - input.v[i]) + g.kp * (qdi - input.q[i]);
         }
         dynamics::crba(model, data, input.q)?;
         tau.gemv(1.0, data.mass_matrix(), &self.scratch, 0.0);

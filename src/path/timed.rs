@@ -50,7 +50,7 @@ impl TimedPath {
             ("end_rotation", &end_rotation),
         ] {
             let err = (r.transpose() * r - Matrix3::identity()).abs().max();
-            if !(err < 1e-6) || r.determinant() < 0.0 {
+            if err.is_nan() || err >= 1e-6 || r.determinant() < 0.0 {
                 return Err(PathError::Parameter {
                     name,
                     reason: "must be a proper rotation matrix".into(),

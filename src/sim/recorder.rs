@@ -40,7 +40,8 @@ impl Observer for () {
 /// Records every signal of every tick, and writes them to CSV.
 ///
 /// Columns: `t`, `q<i>`, `v<i>`, `tau<i>` (joint order), `l`, `T`,
-/// `delay_rate`, `xd_x xd_y xd_z` (reference), `x_x x_y x_z` (tool), and per
+/// `delay_rate`, `xd_x xd_y xd_z` (reference), `x_x x_y x_z` (tool),
+/// `ik_residual`, and per
 /// contact `F_<name>` (normal force) and `depth_<name>`.
 #[derive(Clone, Debug, Default)]
 pub struct Recorder {
@@ -77,6 +78,7 @@ impl Recorder {
                 "x_x",
                 "x_y",
                 "x_z",
+                "ik_residual",
             ]
             .iter()
             .map(|s| s.to_string()),
@@ -119,7 +121,7 @@ impl Recorder {
 
 impl Observer for Recorder {
     fn observe(&mut self, s: &SimSample) {
-        let mut row = Vec::with_capacity(1 + 3 * self.nv + 9 + 2 * self.contact_names.len());
+        let mut row = Vec::with_capacity(1 + 3 * self.nv + 10 + 2 * self.contact_names.len());
         row.push(s.t);
         row.extend_from_slice(s.q);
         row.extend_from_slice(s.v);
@@ -128,6 +130,7 @@ impl Observer for Recorder {
         row.extend([g.path_variable, g.delay, g.delay_rate]);
         row.extend(g.reference_position.iter());
         row.extend(g.tool_position.iter());
+        row.push(g.ik_residual);
         for c in s.contacts.iter().take(self.contact_names.len()) {
             row.push(c.normal_force);
             row.push(c.depth);

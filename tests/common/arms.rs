@@ -36,7 +36,10 @@ impl Arm {
     /// A configuration with the tool pointing down.
     pub fn home(self) -> Vec<f64> {
         match self {
-            Arm::Ur5e => vec![0.0, -1.5707963, 1.5707963, -1.5707963, -1.5707963, 0.0],
+            Arm::Ur5e => {
+                use std::f64::consts::FRAC_PI_2 as H;
+                vec![0.0, -H, H, -H, -H, 0.0]
+            }
             Arm::Panda => vec![0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785],
         }
     }
@@ -104,6 +107,8 @@ pub struct Press {
     pub path_time: f64,
     pub duration: f64,
     pub with_drc: bool,
+    /// Also move this far along +x (into a wall), m.
+    pub corner: Option<f64>,
 }
 
 impl Press {
@@ -132,12 +137,14 @@ impl Press {
             path_time: 2.0,
             duration: 6.0,
             with_drc: true,
+            corner: None,
         }
     }
 
     pub fn path(&self, model: &Model) -> TimedPath {
         let x = home_pose(model, self.arm);
-        let end = x.translation - Vector3::new(0.0, 0.0, self.gap + self.depth);
+        let end =
+            x.translation - Vector3::new(-self.corner.unwrap_or(0.0), 0.0, self.gap + self.depth);
         let curve = Curve::line(x.translation, end).unwrap();
         let timing = MinimumJerk::new(curve.length(), self.path_time).unwrap();
         TimedPath::new(curve, Box::new(timing), x.rotation, x.rotation).unwrap()

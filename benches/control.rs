@@ -1,0 +1,119 @@
+//! One DRC controller update — kinematics, dynamics, delay law and inner
+//! loop — on the 6- and 7-DOF arms with each inner loop:
+//! `control/drc_tick/<robot>/<loop>`. Run with `cargo bench --bench control`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use delayref::control::{
+    ContactMeasurement, ControlInput, Controller, InnerLoop, JointComputedTorque, JointCtGains,
+    OperationalSpace, OperationalSpaceGains, TaskPd, TaskPdGains,
+};
+use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::path::{Curve, MinimumJerk, TimedPath};
+use delayref::{dynamics, Data, Model};
+use nalgebra::{DVector, Vector3};
+
+fn bench(c: &mut Criterion) {
+    let arms = [
+        (
+            "ur5e",
+            delayref::robots::UR5E_URDF,
+            "tool0",
+            vec![0.0, -1.57, 1.57, -1.57, -1.57, 0.0],
+        ),
+        (
+            "panda_arm",
+            delayref::robots::PANDA_ARM_URDF,
+            "panda_flange",
+            vec![0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785],
+        ),
+    ];
+    for (name, urdf, tool_name, home) in arms {
+        let model = Model::from_urdf_str(urdf).unwrap();
+        let tool = model.frame_id(tool_name).unwrap();
+        let mut data = Data::new(&model);
+        dynamics::forward_kinematics(&model, &mut data, &home).unwrap();
+        let x = dynamics::frame_placement(&model, &data, tool);
+        let loops: Vec<(&str, Box<dyn InnerLoop>)> = vec![
+            (
+                "task_pd",
+                Box::new(
+                    TaskPd::new(
+                        &model,
+                        tool,
+                        TaskPdGains {
+                            kp: Vector3::repeat(3000.0),
+                            kd: Vector3::repeat(150.0),
+                            kr: Vector3::repeat(10.0),
+                            kw: Vector3::repeat(0.2),
+                            joint_damping: 0.1,
+                            gravity_compensation: true,
+                        },
+                    )
+                    .unwrap(),
+                ),
+            ),
+            (
+                "joint_ct",
+                Box::new(
+                    JointComputedTorque::new(&model, tool, JointCtGains::default(), &home).unwrap(),
+                ),
+            ),
+            (
+                "osc",
+                Box::new(
+                    OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), &home)
+                        .unwrap(),
+                ),
+            ),
+        ];
+        for (loop_name, inner) in loops {
+            let curve =
+                Curve::line(x.translation, x.translation - Vector3::new(0.0, 0.0, 0.1)).unwrap();
+            let path = TimedPath::new(
+                curve.clone(),
+                Box::new(MinimumJerk::new(curve.length(), 2.0).unwrap()),
+                x.rotation,
+                x.rotation,
+            )
+            .unwrap();
+            let laws: Vec<(String, Box<dyn DelayLaw>)> =
+                vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
+            let mut drc =
+                DrcController::new(&model, Box::new(path), inner, 0.0, &["table"], laws).unwrap();
+            let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
+            let mut state = vec![0.0; drc.state_len()];
+            drc.initial_state(&home, &mut state);
+            let mut rate = vec![0.0; drc.state_len()];
+            let mut tau = DVector::zeros(model.nv());
+            let touch = [ContactMeasurement {
+                contact: 0,
+                normal_force: 4.0,
+                normal: Vector3::z(),
+                point: x.translation,
+                force: Vector3::z() * 4.0,
+            }];
+            c.bench_function(&format!("control/drc_tick/{name}/{loop_name}"), |b| {
+                b.iter(|| {
+                    let input = ControlInput {
+                        t: black_box(0.8),
+                        q: black_box(&home),
+                        v: black_box(&v),
+                        contacts: &touch,
+                    };
+                    drc.update(&input, &state, &mut tau, &mut rate).unwrap();
+                    tau[0]
+                })
+            });
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(60);
+    targets = bench
+}
+criterion_main!(benches);

@@ -1,0 +1,122 @@
+//! A DRC controller update (kinematics, dynamics, delay law, inner loop),
+//! with every inner loop on both arms, and a simulator control period
+//! (contacts, controller, integration) allocate nothing after construction.
+
+mod common;
+
+use common::arms::*;
+use common::counting::{allocations, Counting};
+use delayref::contact::{ContactModel, RobotShapes};
+use delayref::control::{ContactMeasurement, ControlInput, Controller};
+use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::sim::{SimSettings, Simulator};
+use nalgebra::{DVector, Vector3};
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+#[test]
+fn control_ticks_and_simulation_steps_allocate_nothing() {
+    for arm in ARMS {
+        for kind in LOOPS {
+            let model = arm.model();
+            let p = Press::new(arm, kind, 1e4, 0.1);
+            let laws: Vec<(String, Box<dyn DelayLaw>)> =
+                vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
+            let mut drc = DrcController::new(
+                &model,
+                Box::new(p.path(&model)),
+                inner(&model, arm, kind),
+                0.0,
+                &["table"],
+                laws,
+            )
+            .unwrap();
+            let q = arm.home();
+            let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
+            let mut state = vec![0.0; drc.state_len()];
+            drc.initial_state(&q, &mut state);
+            let mut rate = vec![0.0; drc.state_len()];
+            let mut tau = DVector::zeros(model.nv());
+            let touch = [ContactMeasurement {
+                contact: 0,
+                normal_force: 4.0,
+                normal: Vector3::z(),
+                point: Vector3::zeros(),
+                force: Vector3::z() * 4.0,
+            }];
+            let mut t = 0.5;
+            // one warm-up tick, then count
+            drc.update(
+                &ControlInput {
+                    t,
+                    q: &q,
+                    v: &v,
+                    contacts: &touch,
+                },
+                &state,
+                &mut tau,
+                &mut rate,
+            )
+            .unwrap();
+            let n = allocations(|| {
+                for _ in 0..100 {
+                    t += 1e-3;
+                    drc.update(
+                        &ControlInput {
+                            t,
+                            q: &q,
+                            v: &v,
+                            contacts: &touch,
+                        },
+                        &state,
+                        &mut tau,
+                        &mut rate,
+                    )
+                    .unwrap();
+                }
+            });
+            assert!(tau.iter().all(|x| x.is_finite()));
+            assert_eq!(n, 0, "{arm:?} {kind:?}: {n} allocations in 100 DRC updates");
+        }
+    }
+    // A simulator run: allocations do not grow with the number of steps
+    // (the only ones are the run's own setup and the observer's records).
+    let arm = Arm::Ur5e;
+    let model = arm.model();
+    let tool = model.frame_id(arm.tool()).unwrap();
+    let p = Press::new(arm, Loop::Osc, 1e4, 0.1);
+    let count = |duration: f64| {
+        let contacts =
+            ContactModel::new(&model, RobotShapes::Tool(tool), p.tables.clone()).unwrap();
+        let mut sim = Simulator::new(
+            &model,
+            contacts,
+            SimSettings {
+                duration,
+                ..SimSettings::default()
+            },
+        )
+        .unwrap();
+        sim.set_state(0.0, &arm.home(), &vec![0.0; model.nv()])
+            .unwrap();
+        let laws: Vec<(String, Box<dyn DelayLaw>)> =
+            vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
+        let mut drc = DrcController::new(
+            &model,
+            Box::new(p.path(&model)),
+            inner(&model, arm, Loop::Osc),
+            0.0,
+            &["table"],
+            laws,
+        )
+        .unwrap();
+        allocations(|| sim.run(&mut drc, &mut ()).unwrap())
+    };
+    let short = count(0.1);
+    let long = count(1.5);
+    assert_eq!(
+        short, long,
+        "allocations grow with simulated time: {short} for 0.1 s, {long} for 1.5 s"
+    );
+}
