@@ -43,6 +43,7 @@ pub mod paper;
 pub mod path;
 pub mod plot;
 pub mod robots;
+pub mod scenario;
 pub mod sim;
 pub mod spatial;
 

@@ -194,3 +194,67 @@ fn joint_computed_torque_realises_the_reference_task_acceleration_when_tracking(
         }
     }
 }
+
+#[test]
+fn operational_space_realises_the_commanded_task_acceleration_exactly() {
+    for arm in ARMS {
+        let model = arm.model();
+        let tool = model.frame_id(arm.tool()).unwrap();
+        let nv = model.nv();
+        let mut data = Data::new(&model);
+        let mut rng = Lcg(31);
+        let home = arm.home();
+        let x0 = home_pose(&model, arm);
+        for _ in 0..10 {
+            let q: Vec<f64> = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
+            let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.0, 1.0)).collect();
+            let r = reference(&mut rng, x0.translation, x0.rotation);
+            let gains = OperationalSpaceGains::default();
+            let mut osc = OperationalSpace::new(&model, tool, gains, &home).unwrap();
+            let mut tau = DVector::zeros(nv);
+            osc.torque(
+                &model,
+                &mut data,
+                &InnerInput {
+                    reference: &r,
+                    q: &q,
+                    v: &v,
+                    state: &[],
+                },
+                &mut tau,
+                &mut [],
+            )
+            .unwrap();
+            // The commanded task acceleration, from the definitions.
+            dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+            let x = dynamics::frame_placement(&model, &data, tool);
+            let mut j = Matrix6xX::zeros(nv);
+            dynamics::frame_jacobian(&model, &data, tool, &mut j).unwrap();
+            let twist =
+                DMatrix::from_column_slice(6, nv, j.as_slice()) * DVector::from_column_slice(&v);
+            let e_p = r.position - x.translation;
+            let e_r = delayref::control::rotation_log(&(r.rotation * x.rotation.transpose()));
+            let mut a_cmd = nalgebra::Vector6::zeros();
+            for k in 0..3 {
+                a_cmd[k] = r.acceleration[k]
+                    + gains.kd[k] * (r.velocity[k] - twist[k])
+                    + gains.kp[k] * e_p[k];
+                a_cmd[3 + k] = r.angular_acceleration[k]
+                    + gains.kd[3 + k] * (r.angular_velocity[k] - twist[3 + k])
+                    + gains.kp[3 + k] * e_r[k];
+            }
+            // What the arm does under τ: ẍ = J q̈ + J̇ q̇.
+            let qdd = dynamics::aba(&model, &mut data, &q, &v, tau.as_slice())
+                .unwrap()
+                .clone();
+            dynamics::forward_kinematics_acceleration(&model, &mut data, &q, &v, qdd.as_slice())
+                .unwrap();
+            let acc =
+                dynamics::point_bias_acceleration(&model, &data, tool, &Vector3::zeros()).unwrap();
+            assert!(
+                (acc - a_cmd).norm() <= 1e-8 * (1.0 + a_cmd.norm()),
+                "{arm:?}: ẍ {acc} vs a_cmd {a_cmd}"
+            );
+        }
+    }
+}

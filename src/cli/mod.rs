@@ -5,11 +5,13 @@
 
 mod dynamics;
 mod paper;
+mod run;
 
 use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
 pub use paper::PaperArgs;
+pub use run::{run_scenario, RunArgs};
 
 /// Top-level command line.
 #[derive(Debug, Parser)]
@@ -31,6 +33,8 @@ pub enum Command {
     Dynamics(DynamicsArgs),
     /// The paper's section-4 experiment (1-DOF DRC) through the generic simulator: figures 3–10, closed forms, stability.
     Paper(PaperArgs),
+    /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json.
+    Run(RunArgs),
 }
 
 /// A failure of a subcommand, with a message for the user.
@@ -58,6 +62,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     match cli.command {
         Command::Dynamics(args) => dynamics::run(&args, out),
         Command::Paper(args) => paper::run(&args, out),
+        Command::Run(args) => run::run(&args, out),
     }
 }
 

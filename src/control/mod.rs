@@ -21,12 +21,14 @@
 //! its own sensor or assign the whole wrench to one contact.
 
 mod computed_torque;
+mod ik;
 mod linalg;
 mod operational_space;
 mod task_pd;
 mod tracker;
 
 pub use computed_torque::{JointComputedTorque, JointCtGains};
+pub use ik::{inverse_kinematics, IkOptions, IkSolution};
 pub use operational_space::{OperationalSpace, OperationalSpaceGains};
 pub use task_pd::{TaskPd, TaskPdGains};
 pub use tracker::PathTracker;

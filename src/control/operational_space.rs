@@ -64,7 +64,6 @@ pub struct OperationalSpace {
     chol: DMatrix<f64>,
     column: DVector<f64>,
     tau0: DVector<f64>,
-    zeros: DVector<f64>,
     tool: Vector3<f64>,
 }
 
@@ -103,7 +102,6 @@ impl OperationalSpace {
             chol: DMatrix::zeros(nv, nv),
             column: DVector::zeros(nv),
             tau0: DVector::zeros(nv),
-            zeros: DVector::zeros(nv),
             tool: Vector3::zeros(),
         })
     }
@@ -125,12 +123,19 @@ impl InnerLoop for OperationalSpace {
         let g = self.gains;
         let (r, q, v) = (input.reference, input.q, input.v);
         let nv = model.nv();
-        // J̇ q̇ (second-order kinematics at q̈ = 0), then the mass matrix.
-        dynamics::forward_kinematics_acceleration(model, data, q, v, self.zeros.as_slice())?;
-        let jdot = dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
+        // h(q, q̇) by RNEA; its forward pass at q̈ = 0 also gives J̇ q̇, offset
+        // by the base acceleration −g that RNEA folds in (a linear term).
+        dynamics::nonlinear_effects(model, data, q, v)?;
+        let mut jdot =
+            dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
+        let gravity = model.gravity();
+        for k in 0..3 {
+            jdot[k] += gravity[k];
+        }
         let x = dynamics::frame_placement(model, data, self.frame);
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
         self.tool = x.translation;
+        // The mass matrix (leaves h in data.tau()).
         dynamics::crba(model, data, q)?;
         self.chol.copy_from(data.mass_matrix());
         if !cholesky_in_place(&mut self.chol) {
@@ -198,7 +203,6 @@ impl InnerLoop for OperationalSpace {
                 tau[i] += self.tau0[i] - self.column[i];
             }
         }
-        dynamics::nonlinear_effects(model, data, q, v)?;
         *tau += data.tau();
         Ok(())
     }

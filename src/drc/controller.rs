@@ -12,6 +12,26 @@ use crate::Data;
 /// What the DRC computed at its last update.
 pub type DrcSignals = ControllerSignals;
 
+/// Which part of the path the delay acts on.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum DelayMode {
+    /// The paper's DRC: the whole reference follows the delayed `l = t − t₀ − T`.
+    /// Contact stalls the path; this is what assembly needs.
+    #[default]
+    Scalar,
+    /// Directional delay (for polishing, beyond the paper): with `n` the
+    /// unit surface normal (world), the reference is
+    /// `x_d = (I − n nᵀ) g(t − t₀) + n nᵀ g(t − t₀ − T)`:
+    /// progress along the surface stays on time and only the motion along
+    /// `n` is delayed, so the normal force settles at the law's equilibrium
+    /// while the tool keeps its planned tangential speed. The orientation
+    /// follows the on-time path.
+    Directional {
+        /// Unit surface normal, world frame.
+        normal: Vector3<f64>,
+    },
+}
+
 /// The Delayed Reference Controller: an outer force loop (the delay) around
 /// an inner position loop.
 ///
@@ -53,6 +73,7 @@ pub struct DrcController {
     /// Law per contact index (None: the contact does not delay the path).
     laws: Vec<Option<Box<dyn DelayLaw>>>,
     start_time: f64,
+    mode: DelayMode,
     signals: DrcSignals,
     last_tau: DVector<f64>,
 }
@@ -103,9 +124,35 @@ impl DrcController {
             inner,
             laws: by_index,
             start_time,
+            mode: DelayMode::Scalar,
             signals: DrcSignals::default(),
             last_tau: DVector::zeros(model.nv()),
         })
+    }
+
+    /// Sets the delay mode (default [`DelayMode::Scalar`]); a directional
+    /// normal is normalised and must be non-zero and finite.
+    pub fn with_mode(mut self, mode: DelayMode) -> Result<Self, ControlError> {
+        self.mode = match mode {
+            DelayMode::Scalar => DelayMode::Scalar,
+            DelayMode::Directional { normal } => {
+                let n = normal
+                    .try_normalize(1e-12)
+                    .filter(|n| n.iter().all(|x| x.is_finite()))
+                    .ok_or_else(|| {
+                        ControlError::Config(format!(
+                            "directional delay normal {normal:?} must be finite and non-zero"
+                        ))
+                    })?;
+                DelayMode::Directional { normal: n }
+            }
+        };
+        Ok(self)
+    }
+
+    /// The delay mode.
+    pub fn mode(&self) -> DelayMode {
+        self.mode
     }
 
     /// The path being tracked.
@@ -157,7 +204,7 @@ impl DrcController {
         }
         let ldot = 1.0 - rate;
         let g = self.path.sample(l);
-        let reference = TaskReference {
+        let mut reference = TaskReference {
             position: g.position,
             rotation: g.rotation,
             velocity: g.velocity * ldot,
@@ -165,6 +212,21 @@ impl DrcController {
             acceleration: g.acceleration * (ldot * ldot),
             angular_acceleration: g.angular_acceleration * (ldot * ldot),
         };
+        if let DelayMode::Directional { normal: n } = self.mode {
+            // On-time part along the surface, delayed part along n.
+            let on = self.path.sample(input.t - self.start_time);
+            let along = |on_time: Vector3<f64>, delayed: Vector3<f64>| {
+                on_time - n * n.dot(&on_time) + n * n.dot(&delayed)
+            };
+            reference = TaskReference {
+                position: along(on.position, g.position),
+                rotation: on.rotation,
+                velocity: along(on.velocity, g.velocity * ldot),
+                angular_velocity: on.angular_velocity,
+                acceleration: along(on.acceleration, g.acceleration * (ldot * ldot)),
+                angular_acceleration: on.angular_acceleration,
+            };
+        }
         let inner = InnerInput {
             reference: &reference,
             q: input.q,

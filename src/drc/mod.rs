@@ -21,6 +21,6 @@ mod controller;
 mod law;
 mod path_variable;
 
-pub use controller::{DrcController, DrcSignals};
+pub use controller::{DelayMode, DrcController, DrcSignals};
 pub use law::{check_law, Deadband, DelayLaw, LawError, Linear, Saturating};
 pub use path_variable::PathVariable;

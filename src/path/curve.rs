@@ -244,6 +244,20 @@ impl Curve {
         height: f64,
         spacing: f64,
     ) -> Result<Self, PathError> {
+        let (pts, step) = Self::raster_waypoints(origin, u, v, width, height, spacing)?;
+        Self::polyline(&pts, 0.5 * step * (1.0 - 1e-9))
+    }
+
+    /// The corner points of [`Curve::raster`] and the actual pass spacing
+    /// (the patch height divided into whole passes).
+    pub fn raster_waypoints(
+        origin: Vector3<f64>,
+        u: Vector3<f64>,
+        v: Vector3<f64>,
+        width: f64,
+        height: f64,
+        spacing: f64,
+    ) -> Result<(Vec<Vector3<f64>>, f64), PathError> {
         finite("origin", &origin)?;
         let (u, v) = match (u.try_normalize(1e-12), v.try_normalize(1e-12)) {
             (Some(u), Some(v)) if u.dot(&v).abs() < 1e-9 => (u, v),
@@ -275,7 +289,7 @@ impl Curve {
                 pts.push(b);
             }
         }
-        Self::polyline(&pts, 0.5 * step * (1.0 - 1e-9))
+        Ok((pts, step))
     }
 
     /// Approach then insert: from `start` to a point `standoff` m above the

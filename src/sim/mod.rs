@@ -122,12 +122,18 @@ pub struct Simulator {
     settings: SimSettings,
     steps_per_control: usize,
     t: f64,
+    /// Start time of the stepped run and the number of periods done.
+    origin: (f64, u64),
     x: DVector<f64>,
     // buffers
     k: [DVector<f64>; 4],
     x_stage: DVector<f64>,
     tau_cmd: DVector<f64>,
     tau_total: DVector<f64>,
+    /// Generalised contact forces of the last control tick, valid while the
+    /// state has not moved since (the first integrator stage reuses them).
+    tau_contact: DVector<f64>,
+    contact_cache_valid: bool,
     z_rate: Vec<f64>,
     measurements: Vec<ContactMeasurement>,
 }
@@ -180,11 +186,14 @@ impl Simulator {
             settings,
             steps_per_control,
             t: 0.0,
+            origin: (0.0, 0),
             x: DVector::zeros(n),
             k: std::array::from_fn(|_| DVector::zeros(n)),
             x_stage: DVector::zeros(n),
             tau_cmd: DVector::zeros(nv),
             tau_total: DVector::zeros(nv),
+            tau_contact: DVector::zeros(nv),
+            contact_cache_valid: false,
             z_rate: Vec::new(),
         })
     }
@@ -258,21 +267,34 @@ impl Simulator {
         controller: &mut dyn Controller,
         observer: &mut dyn Observer,
     ) -> Result<(), SimError> {
-        self.attach(controller);
-        let t0 = self.t;
+        self.start(controller)?;
+        self.notify(controller, observer);
         let total = (self.settings.duration / self.settings.dt).round() as u64;
         let ticks = total / self.steps_per_control as u64;
-        // Initial tick: controller output at t0 for the observer and the hold.
-        self.control_tick(controller)?;
-        self.notify(controller, observer);
-        for k in 0..ticks {
-            self.advance_controller_state();
-            self.advance_control_period(controller, t0, k)?;
-            self.control_tick(controller)?;
+        for _ in 0..ticks {
+            self.step(controller)?;
             self.notify(controller, observer);
         }
         observer.finish();
         Ok(())
+    }
+
+    /// Prepares a stepped run: sizes the state for `controller`, writes its
+    /// initial state and runs the first control tick at the current time.
+    pub fn start(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        self.attach(controller);
+        self.origin = (self.t, 0);
+        self.control_tick(controller)
+    }
+
+    /// Advances one control period (one step when control is continuous)
+    /// and runs the next control tick. Call [`start`](Self::start) first.
+    pub fn step(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        let (t0, k) = self.origin;
+        self.advance_controller_state();
+        self.advance_control_period(controller, t0, k)?;
+        self.origin.1 += 1;
+        self.control_tick(controller)
     }
 
     /// Measures the contacts and runs the controller at the current state
@@ -289,6 +311,8 @@ impl Simulator {
             &qv[nv..],
             &mut self.tau_total,
         )?;
+        self.tau_contact.copy_from(&self.tau_total);
+        self.contact_cache_valid = true;
         self.contacts.measurements(&mut self.measurements);
         let input = ControlInput {
             t: self.t,
@@ -337,10 +361,12 @@ impl Simulator {
         for s in 0..self.steps_per_control {
             let step = tick * self.steps_per_control as u64 + s as u64;
             let t = self.t;
-            match self.settings.integrator {
-                Integrator::Rk4 => self.rk4_step(controller, t, dt)?,
-                Integrator::SemiImplicitEuler => self.euler_step(controller, t, dt)?,
-            }
+            let r = match self.settings.integrator {
+                Integrator::Rk4 => self.rk4_step(controller, t, dt),
+                Integrator::SemiImplicitEuler => self.euler_step(controller, t, dt),
+            };
+            self.contact_cache_valid = false;
+            r?;
             self.t = t0 + (step + 1) as f64 * dt;
             if !self.x.iter().all(|v| v.is_finite()) {
                 return Err(SimError::Diverged { t: self.t });
@@ -366,9 +392,14 @@ impl Simulator {
         };
         let (q, rest) = xs.split_at(nv);
         let (v, z) = rest.split_at(nv);
-        self.tau_total.fill(0.0);
-        self.contacts
-            .evaluate(&self.model, &mut self.data, t, q, v, &mut self.tau_total)?;
+        if !from_stage && self.contact_cache_valid {
+            // Same state as the control tick that just ran: reuse its contacts.
+            self.tau_total.copy_from(&self.tau_contact);
+        } else {
+            self.tau_total.fill(0.0);
+            self.contacts
+                .evaluate(&self.model, &mut self.data, t, q, v, &mut self.tau_total)?;
+        }
         let continuous = matches!(self.settings.control, ControlRate::Continuous);
         if continuous {
             self.contacts.measurements(&mut self.measurements);

@@ -1,0 +1,119 @@
+//! Scenario files: a whole cell (robot, tool, environment, path, delay
+//! laws, inner loop, limits, simulation, outputs) in TOML, loaded into the
+//! library's types. The schema is [`spec`]; every field is documented in
+//! `scenarios/README.md`.
+//!
+//! Errors name the file, the line of the table at fault and the field,
+//! e.g. `scenarios/x.toml:12: environment[0].stiffness: -5 must be finite
+//! and non-negative`. Relative paths resolve against the scenario file's
+//! folder.
+
+mod build;
+pub mod spec;
+mod summary;
+
+pub use build::Cell;
+pub use spec::ScenarioSpec;
+pub use summary::{summarize, ContactSummary, Summary, SummaryContext};
+
+use std::path::{Path, PathBuf};
+
+/// A scenario that could not be loaded or built.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("cannot read scenario {path}: {source}")]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// TOML syntax or schema error (unknown field, wrong type, missing field).
+    #[error("{path}: {message}")]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The parser's message, with line and column.
+        message: String,
+    },
+    /// A field has a bad value.
+    #[error("{}{}: {field}: {reason}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
+    Field {
+        /// The file.
+        path: PathBuf,
+        /// Line of the table (or value) at fault, 1-based, when known.
+        line: Option<usize>,
+        /// Dotted field path, e.g. `environment[1].stiffness`.
+        field: String,
+        /// What is wrong.
+        reason: String,
+    },
+}
+
+/// A loaded scenario: its spec and where it came from.
+#[derive(Debug, Clone)]
+pub struct Scenario {
+    /// The parsed file.
+    pub spec: ScenarioSpec,
+    /// The file.
+    pub path: PathBuf,
+    /// Its text (for line numbers).
+    text: String,
+}
+
+impl Scenario {
+    /// Reads and parses a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Self, ScenarioError> {
+        let path = path.as_ref().to_path_buf();
+        let text = std::fs::read_to_string(&path).map_err(|source| ScenarioError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        Self::from_str_at(&text, path)
+    }
+
+    /// Parses scenario text as if it were the file `path` (for relative paths and messages).
+    pub fn from_str_at(text: &str, path: PathBuf) -> Result<Self, ScenarioError> {
+        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            path: path.clone(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        Ok(Self {
+            spec,
+            path,
+            text: text.to_string(),
+        })
+    }
+
+    /// The folder relative paths resolve against.
+    pub fn folder(&self) -> PathBuf {
+        self.path
+            .parent()
+            .map(Path::to_path_buf)
+            .unwrap_or_else(|| PathBuf::from("."))
+    }
+
+    /// 1-based line of a byte offset.
+    pub(crate) fn line_of(&self, offset: usize) -> usize {
+        self.text[..offset.min(self.text.len())]
+            .matches('\n')
+            .count()
+            + 1
+    }
+
+    pub(crate) fn field_error(
+        &self,
+        span: Option<std::ops::Range<usize>>,
+        field: impl Into<String>,
+        reason: impl Into<String>,
+    ) -> ScenarioError {
+        ScenarioError::Field {
+            path: self.path.clone(),
+            line: span.map(|s| self.line_of(s.start)),
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}

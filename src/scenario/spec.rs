@@ -1,0 +1,488 @@
+//! The scenario file schema (TOML). Every field is documented in
+//! `scenarios/README.md`; unknown fields are errors.
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ScenarioSpec {
+    /// Free text.
+    #[serde(default)]
+    pub description: String,
+    /// The robot.
+    pub robot: RobotSpec,
+    /// Environment objects.
+    #[serde(default)]
+    pub environment: Vec<Spanned<ObjectSpec>>,
+    /// Holes made of walls (each expands to five objects).
+    #[serde(default)]
+    pub hole: Vec<Spanned<HoleSpec>>,
+    /// The path.
+    pub path: Spanned<PathSpec>,
+    /// The delay.
+    pub drc: Spanned<DrcSpec>,
+    /// The inner loop.
+    pub inner: Spanned<InnerSpec>,
+    /// Torque limits.
+    #[serde(default)]
+    pub limits: Option<Spanned<LimitsSpec>>,
+    /// Simulation settings.
+    #[serde(default)]
+    pub sim: Option<Spanned<SimSpec>>,
+    /// Outputs.
+    #[serde(default)]
+    pub output: OutputSpec,
+}
+
+/// `[robot]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// URDF path, relative to the scenario file's folder.
+    pub urdf: String,
+    /// End-effector (tool) link.
+    pub tool: String,
+    /// Joints to lock, `{ name = value }`.
+    #[serde(default)]
+    pub lock: std::collections::BTreeMap<String, f64>,
+    /// Initial joint positions (joint order after locking).
+    pub initial_q: Vec<f64>,
+    /// `"tool"` (the tool link's shapes only) or `"all"` (every link).
+    #[serde(default = "default_contact_links")]
+    pub contact_links: String,
+}
+
+fn default_contact_links() -> String {
+    "tool".into()
+}
+
+/// A shape in `[[environment]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapeSpec {
+    /// Half-space with outward normal (object frame).
+    Plane {
+        /// Outward normal.
+        normal: [f64; 3],
+    },
+    /// Box.
+    Box {
+        /// Full size, m.
+        size: [f64; 3],
+    },
+    /// Sphere.
+    Sphere {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// Cylinder along the object's z.
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Length, m.
+        length: f64,
+    },
+}
+
+/// `[[environment]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectSpec {
+    /// Name (contacts with the tool carry it).
+    pub name: String,
+    /// Shape.
+    pub shape: ShapeSpec,
+    /// Position, m (world).
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// Orientation, roll-pitch-yaw, rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Stiffness, N/m.
+    pub stiffness: f64,
+    /// Damping, N·s/m.
+    #[serde(default)]
+    pub damping: f64,
+    /// Coulomb friction coefficient.
+    #[serde(default)]
+    pub friction: f64,
+    /// `[start, end]` s, when the object exists.
+    #[serde(default)]
+    pub active: Option<[f64; 2]>,
+}
+
+/// `[[hole]]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HoleSpec {
+    /// Name prefix of its five objects.
+    pub name: String,
+    /// Centre of the opening, m.
+    pub entry: [f64; 3],
+    /// Orientation of the hole frame (z out of the hole), rpy rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Half the clear width, m.
+    pub half_width: f64,
+    /// Depth, m.
+    pub depth: f64,
+    /// Wall thickness, m.
+    #[serde(default = "default_wall")]
+    pub thickness: f64,
+    /// Stiffness, N/m.
+    pub stiffness: f64,
+    /// Damping, N·s/m.
+    #[serde(default)]
+    pub damping: f64,
+    /// Friction coefficient.
+    #[serde(default)]
+    pub friction: f64,
+}
+
+fn default_wall() -> f64 {
+    0.01
+}
+
+/// A point: coordinates, or `"tool"` for the tool's initial position.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum PointSpec {
+    /// World coordinates, m.
+    At([f64; 3]),
+    /// A named point: only `"tool"`.
+    Named(String),
+}
+
+/// `[path.timing]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum TimingSpec {
+    /// Constant speed over `duration` s.
+    Constant {
+        /// s.
+        duration: f64,
+    },
+    /// Minimum jerk over `duration` s.
+    MinJerk {
+        /// s.
+        duration: f64,
+    },
+    /// Trapezoidal velocity.
+    Trapezoidal {
+        /// m/s.
+        v_max: f64,
+        /// m/s².
+        a_max: f64,
+    },
+}
+
+/// `[path]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum PathSpec {
+    /// A straight line.
+    Line {
+        /// Start.
+        start: PointSpec,
+        /// End.
+        end: PointSpec,
+        /// Timing.
+        timing: TimingSpec,
+        /// End orientation (rpy); default: the start orientation.
+        #[serde(default)]
+        end_rpy: Option<[f64; 3]>,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
+    /// Lines through waypoints with blended corners.
+    Polyline {
+        /// Waypoints (the first may be `"tool"`).
+        waypoints: Vec<PointSpec>,
+        /// Corner blend radius, m.
+        #[serde(default)]
+        blend_radius: f64,
+        /// Timing.
+        timing: TimingSpec,
+        /// End orientation (rpy).
+        #[serde(default)]
+        end_rpy: Option<[f64; 3]>,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
+    /// A circular arc.
+    Arc {
+        /// Centre.
+        center: [f64; 3],
+        /// Axis (right-handed sweep).
+        axis: [f64; 3],
+        /// Start point.
+        start: PointSpec,
+        /// Swept angle, rad.
+        angle: f64,
+        /// Timing.
+        timing: TimingSpec,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
+    /// A boustrophedon raster, reached from the tool by an approach.
+    Raster {
+        /// First corner of the patch (on the path plane), m.
+        origin: [f64; 3],
+        /// Pass direction.
+        u: [f64; 3],
+        /// Step direction.
+        v: [f64; 3],
+        /// Pass length, m.
+        width: f64,
+        /// Patch size along v, m.
+        height: f64,
+        /// Distance between passes, m.
+        spacing: f64,
+        /// Approach from the tool's start via a point this far above the origin along u×v (m); 0: no approach.
+        #[serde(default)]
+        approach_height: f64,
+        /// Timing.
+        timing: TimingSpec,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
+    /// Approach then insert along a hole axis.
+    ApproachInsert {
+        /// Start (usually `"tool"`).
+        start: PointSpec,
+        /// Hole entry, m.
+        entry: [f64; 3],
+        /// Insertion direction.
+        axis: [f64; 3],
+        /// Approach point distance before the entry, m.
+        standoff: f64,
+        /// Insertion depth past the entry, m.
+        depth: f64,
+        /// Corner blend radius, m.
+        #[serde(default)]
+        blend_radius: f64,
+        /// Timing.
+        timing: TimingSpec,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
+}
+
+/// A delay law in `[[drc.law]]`, for one contact.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum LawSpec {
+    /// `c = αF`.
+    Linear {
+        /// The contact it applies to.
+        contact: String,
+        /// 1/(N·s).
+        alpha: f64,
+    },
+    /// `c = α max(0, F − F₀)`.
+    Deadband {
+        /// The contact it applies to.
+        contact: String,
+        /// 1/(N·s).
+        alpha: f64,
+        /// N.
+        threshold: f64,
+    },
+    /// `c = r tanh(αF/r)`.
+    Saturating {
+        /// The contact it applies to.
+        contact: String,
+        /// 1/(N·s).
+        alpha: f64,
+        /// 1.
+        max_rate: f64,
+    },
+}
+
+impl LawSpec {
+    /// The contact name.
+    pub fn contact(&self) -> &str {
+        match self {
+            LawSpec::Linear { contact, .. }
+            | LawSpec::Deadband { contact, .. }
+            | LawSpec::Saturating { contact, .. } => contact,
+        }
+    }
+}
+
+/// `[drc]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrcSpec {
+    /// `"scalar"` (the paper) or `"directional"` (polishing).
+    #[serde(default = "default_mode")]
+    pub mode: String,
+    /// Surface normal for the directional mode (world).
+    #[serde(default)]
+    pub normal: Option<[f64; 3]>,
+    /// Laws per contact.
+    #[serde(default)]
+    pub law: Vec<LawSpec>,
+}
+
+fn default_mode() -> String {
+    "scalar".into()
+}
+
+/// `[inner]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InnerSpec {
+    /// Jacobian-transpose PD plus gravity compensation.
+    TaskPd {
+        /// N/m (scalar or per axis).
+        kp: GainSpec,
+        /// N·s/m.
+        kd: GainSpec,
+        /// N·m/rad.
+        #[serde(default)]
+        kr: Option<GainSpec>,
+        /// N·m·s/rad.
+        #[serde(default)]
+        kw: Option<GainSpec>,
+        /// N·m·s/rad.
+        #[serde(default)]
+        joint_damping: f64,
+        /// Default true.
+        #[serde(default = "yes")]
+        gravity_compensation: bool,
+    },
+    /// Joint-space computed torque with differential IK.
+    JointCt {
+        /// s⁻².
+        #[serde(default)]
+        kp: Option<f64>,
+        /// s⁻¹.
+        #[serde(default)]
+        kd: Option<f64>,
+        /// s⁻¹.
+        #[serde(default)]
+        ik_gain: Option<f64>,
+        /// λ.
+        #[serde(default)]
+        ik_damping: Option<f64>,
+        /// s⁻¹.
+        #[serde(default)]
+        null_gain: Option<f64>,
+    },
+    /// Operational-space control.
+    Osc {
+        /// s⁻².
+        #[serde(default)]
+        kp: Option<GainSpec>,
+        /// s⁻¹.
+        #[serde(default)]
+        kd: Option<GainSpec>,
+        /// s⁻².
+        #[serde(default)]
+        kp_null: Option<f64>,
+        /// s⁻¹.
+        #[serde(default)]
+        kd_null: Option<f64>,
+    },
+}
+
+fn yes() -> bool {
+    true
+}
+
+/// A gain: one value for every axis, or one per axis.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum GainSpec {
+    /// The same on every axis.
+    All(f64),
+    /// Per axis (3 or 6 values).
+    Each(Vec<f64>),
+}
+
+/// `[limits]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LimitsSpec {
+    /// Torque limits per joint (overrides the URDF `effort`), N·m or N.
+    #[serde(default)]
+    pub effort: Option<Vec<f64>>,
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSpec {
+    /// Integration step, s.
+    #[serde(default = "default_dt")]
+    pub dt: f64,
+    /// Control period, s, or `"continuous"`.
+    #[serde(default)]
+    pub control_period: Option<ControlSpec>,
+    /// Simulated time, s.
+    #[serde(default = "default_duration")]
+    pub duration: f64,
+    /// `"semi_implicit_euler"` (default) or `"rk4"`.
+    #[serde(default = "default_integrator")]
+    pub integrator: String,
+}
+
+impl Default for SimSpec {
+    fn default() -> Self {
+        Self {
+            dt: default_dt(),
+            control_period: None,
+            duration: default_duration(),
+            integrator: default_integrator(),
+        }
+    }
+}
+
+fn default_dt() -> f64 {
+    1e-3
+}
+fn default_duration() -> f64 {
+    10.0
+}
+fn default_integrator() -> String {
+    "semi_implicit_euler".into()
+}
+
+/// A control period or `"continuous"`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum ControlSpec {
+    /// Period, s.
+    Period(f64),
+    /// `"continuous"`.
+    Named(String),
+}
+
+/// `[output]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Write PNG plots.
+    #[serde(default = "yes")]
+    pub plots: bool,
+    /// Write the CSV of all signals.
+    #[serde(default = "yes")]
+    pub csv: bool,
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            plots: true,
+            csv: true,
+        }
+    }
+}
