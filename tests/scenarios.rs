@@ -19,7 +19,10 @@ fn variant(name: &str, edit: impl Fn(String) -> String, tag: &str) -> PathBuf {
     let text = std::fs::read_to_string(scenario_path(name)).unwrap();
     let edited = edit(text.clone());
     assert_ne!(edited, text, "the edit must change the scenario");
-    let p = common::root().join(format!("scenarios/.test_{name}_{tag}_{}.toml", std::process::id()));
+    let p = common::root().join(format!(
+        "scenarios/.test_{name}_{tag}_{}.toml",
+        std::process::id()
+    ));
     std::fs::write(&p, edited).unwrap();
     p
 }
@@ -37,7 +40,11 @@ fn col(rec: &Recorder, n: &str) -> Vec<f64> {
 
 /// Tangential (x, y) speed of a column triple by central differences.
 fn planar_speed(rec: &Recorder, prefix: &str) -> Vec<f64> {
-    let (t, x, y) = (col(rec, "t"), col(rec, &format!("{prefix}_x")), col(rec, &format!("{prefix}_y")));
+    let (t, x, y) = (
+        col(rec, "t"),
+        col(rec, &format!("{prefix}_x")),
+        col(rec, &format!("{prefix}_y")),
+    );
     let mut s = vec![0.0; t.len()];
     for k in 1..t.len() - 1 {
         let dt = t[k + 1] - t[k - 1];
@@ -59,7 +66,11 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
     // in contact (the corners between passes and the accelerations are not
     // part of a pass).
     let on_pass = |k: usize| {
-        k > 0 && k + 1 < t.len() && plan[k] > 0.999 * v_max && f[k] > 0.0 && ((yd[k + 1] - yd[k - 1]) / (t[k + 1] - t[k - 1])).abs() < 1e-6
+        k > 0
+            && k + 1 < t.len()
+            && plan[k] > 0.999 * v_max
+            && f[k] > 0.0
+            && ((yd[k + 1] - yd[k - 1]) / (t[k + 1] - t[k - 1])).abs() < 1e-6
     };
     let mut checked = 0;
     let mut worst_speed = 0.0f64;
@@ -79,14 +90,23 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
         }
     }
     let _ = xd;
-    assert!(checked > 3000, "the passes cruise in contact for several seconds ({checked} samples)");
-    assert!(worst_speed <= 0.05, "tangential speed within 5 % of plan: worst {worst_speed:.4}");
+    assert!(
+        checked > 3000,
+        "the passes cruise in contact for several seconds ({checked} samples)"
+    );
+    assert!(
+        worst_speed <= 0.05,
+        "tangential speed within 5 % of plan: worst {worst_speed:.4}"
+    );
     // The normal force settles at 1/α = 10 N: the last second of each long cruise.
     let steady = summary.contacts["table"].steady_normal_force.unwrap();
     assert!((steady - 10.0).abs() <= 0.5, "steady force {steady}");
     let window: Vec<f64> = (last_pass_end - 500..last_pass_end).map(|k| f[k]).collect();
     for v in &window {
-        assert!((v - 10.0).abs() <= 0.5, "normal force {v} N within 5 % of 10 N at the end of the last pass");
+        assert!(
+            (v - 10.0).abs() <= 0.5,
+            "normal force {v} N within 5 % of 10 N at the end of the last pass"
+        );
     }
     // The pass completes on time.
     assert!(summary.completion_time.is_some());
@@ -94,7 +114,11 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
 
 #[test]
 fn the_same_pass_with_scalar_drc_stalls() {
-    let p = variant("polish_ur5e", |s| s.replace("mode = \"directional\"", "mode = \"scalar\""), "scalar");
+    let p = variant(
+        "polish_ur5e",
+        |s| s.replace("mode = \"directional\"", "mode = \"scalar\""),
+        "scalar",
+    );
     let _c = Cleanup(p.clone());
     let (rec, _, _) = run_scenario(&p, None).unwrap();
     let (dir, _, _) = run_scenario(&scenario_path("polish_ur5e"), None).unwrap();
@@ -109,8 +133,14 @@ fn the_same_pass_with_scalar_drc_stalls() {
         d
     };
     let (scalar, directional) = (travelled(&rec), travelled(&dir));
-    assert!(directional > 0.3, "the directional pass covers the raster ({directional} m)");
-    assert!(scalar < 0.1 * directional, "scalar DRC stalls the pass: {scalar} m vs {directional} m");
+    assert!(
+        directional > 0.3,
+        "the directional pass covers the raster ({directional} m)"
+    );
+    assert!(
+        scalar < 0.1 * directional,
+        "scalar DRC stalls the pass: {scalar} m vs {directional} m"
+    );
 }
 
 #[test]
@@ -122,7 +152,11 @@ fn peg_insertion_settles_where_the_delay_rates_sum_to_one() {
         .map(|(name, c)| c.final_normal_force * if name.ends_with("bottom") { 0.1 } else { 0.05 })
         .sum();
     assert!((sum - 1.0).abs() <= 0.02, "Σ αᵢ Fᵢ = {sum}");
-    let touched = summary.contacts.values().filter(|c| c.max_normal_force > 0.5).count();
+    let touched = summary
+        .contacts
+        .values()
+        .filter(|c| c.max_normal_force > 0.5)
+        .count();
     assert!(touched >= 2, "several contacts carry load");
     assert!(summary.contacts["hole_bottom"].final_normal_force > 1.0);
 }
@@ -131,11 +165,18 @@ fn peg_insertion_settles_where_the_delay_rates_sum_to_one() {
 fn paper_scenario_settles_at_one_over_alpha_with_a_longer_contact() {
     // As bundled the surface goes after 3 s, before the slow pole (1 s) has
     // settled; keep it 17 s instead.
-    let p = variant("paper_sdof", |s| s.replace("active = [3.0, 6.0]", "active = [3.0, 20.0]"), "long");
+    let p = variant(
+        "paper_sdof",
+        |s| s.replace("active = [3.0, 6.0]", "active = [3.0, 20.0]"),
+        "long",
+    );
     let _c = Cleanup(p.clone());
     let (_, summary, _) = run_scenario(&p, None).unwrap();
     let steady = summary.contacts["surface"].steady_normal_force.unwrap();
-    assert!((steady - 1.0).abs() <= 1e-3, "steady force {steady} vs 1/α = 1");
+    assert!(
+        (steady - 1.0).abs() <= 1e-3,
+        "steady force {steady} vs 1/α = 1"
+    );
 }
 
 #[test]
@@ -144,7 +185,11 @@ fn paper_scenario_gives_the_same_signals_as_delayref_paper() {
     let paper = delayref::paper::run(&delayref::paper::PaperParams::default()).unwrap();
     assert_eq!(rec.rows.len(), paper.recorder.rows.len());
     for name in ["t", "q0", "v0", "tau0", "l", "T", "xd_x", "F_surface"] {
-        assert_eq!(col(&rec, name), col(&paper.recorder, name), "{name} differs");
+        assert_eq!(
+            col(&rec, name),
+            col(&paper.recorder, name),
+            "{name} differs"
+        );
     }
     assert_eq!(summary.final_delay, paper.final_delay);
 }
@@ -160,28 +205,96 @@ fn error_of(edit: impl Fn(String) -> String, base: &str, tag: &str) -> String {
 
 #[test]
 fn bad_scenario_files_name_the_field() {
-    let e = error_of(|s| s.replace("stiffness = 10000.0", "stiffness = 10000.0\nstifness = 3.0"), "polish_ur5e", "unknown");
-    assert!(e.contains("unknown field `stifness`") && e.contains("line"), "{e}");
-    let e = error_of(|s| s.replace("../robots/ur5e.urdf", "../robots/ur6.urdf"), "polish_ur5e", "urdf");
+    let e = error_of(
+        |s| s.replace("stiffness = 10000.0", "stiffness = 10000.0\nstifness = 3.0"),
+        "polish_ur5e",
+        "unknown",
+    );
+    assert!(
+        e.contains("unknown field `stifness`") && e.contains("line"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| s.replace("../robots/ur5e.urdf", "../robots/ur6.urdf"),
+        "polish_ur5e",
+        "urdf",
+    );
     assert!(e.contains("robot.urdf") && e.contains("ur6.urdf"), "{e}");
-    let e = error_of(|s| s.replace("tool = \"tool0\"", "tool = \"tool9\""), "polish_ur5e", "link");
-    assert!(e.contains("robot.tool") && e.contains("unknown frame 'tool9'"), "{e}");
-    let e = error_of(|s| s.replace("initial_q = [0.0, ", "initial_q = ["), "polish_ur5e", "len");
-    assert!(e.contains("robot.initial_q") && e.contains("has 5 values but the model has 6 joints"), "{e}");
-    let e = error_of(|s| s.replace("stiffness = 10000.0", "stiffness = -10000.0"), "polish_ur5e", "stiff");
-    assert!(e.contains("environment[0].stiffness") && e.contains(":10:") || e.contains("environment[0].stiffness"), "{e}");
+    let e = error_of(
+        |s| s.replace("tool = \"tool0\"", "tool = \"tool9\""),
+        "polish_ur5e",
+        "link",
+    );
+    assert!(
+        e.contains("robot.tool") && e.contains("unknown frame 'tool9'"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| s.replace("initial_q = [0.0, ", "initial_q = ["),
+        "polish_ur5e",
+        "len",
+    );
+    assert!(
+        e.contains("robot.initial_q") && e.contains("has 5 values but the model has 6 joints"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| s.replace("stiffness = 10000.0", "stiffness = -10000.0"),
+        "polish_ur5e",
+        "stiff",
+    );
+    assert!(
+        e.contains("environment[0].stiffness") && e.contains(":10:")
+            || e.contains("environment[0].stiffness"),
+        "{e}"
+    );
     assert!(e.contains("-10000 must be finite and non-negative"), "{e}");
-    let e = error_of(|s| s.replace("origin = [-0.55, -0.20, 0.40]", "origin = [-1.55, -0.20, 0.40]"), "polish_ur5e", "reach");
-    assert!(e.contains("path") && e.contains("leaves the workspace"), "{e}");
-    let e = error_of(|s| s.replace("contact = \"table\"", "contact = \"tabel\""), "polish_ur5e", "law");
-    assert!(e.contains("drc.law[0].contact") && e.contains("no contact named 'tabel'"), "{e}");
-    let e = error_of(|s| s.replace("alpha = 0.1", "alpha = -0.1"), "polish_ur5e", "alpha");
+    let e = error_of(
+        |s| {
+            s.replace(
+                "origin = [-0.55, -0.20, 0.40]",
+                "origin = [-1.55, -0.20, 0.40]",
+            )
+        },
+        "polish_ur5e",
+        "reach",
+    );
+    assert!(
+        e.contains("path") && e.contains("leaves the workspace"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| s.replace("contact = \"table\"", "contact = \"tabel\""),
+        "polish_ur5e",
+        "law",
+    );
+    assert!(
+        e.contains("drc.law[0].contact") && e.contains("no contact named 'tabel'"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| s.replace("alpha = 0.1", "alpha = -0.1"),
+        "polish_ur5e",
+        "alpha",
+    );
     assert!(e.contains("drc.law[0].alpha"), "{e}");
-    let e = error_of(|s| s.replace("duration = 12.0", "duration = 12.0\ndt = 0.0"), "polish_ur5e", "dt");
+    let e = error_of(
+        |s| s.replace("duration = 12.0", "duration = 12.0\ndt = 0.0"),
+        "polish_ur5e",
+        "dt",
+    );
     assert!(e.contains("sim.dt"), "{e}");
-    let e = error_of(|s| s.replace("type = \"osc\"", "type = \"pid\""), "polish_ur5e", "inner");
+    let e = error_of(
+        |s| s.replace("type = \"osc\"", "type = \"pid\""),
+        "polish_ur5e",
+        "inner",
+    );
     assert!(e.contains("unknown variant `pid`"), "{e}");
-    let e = error_of(|s| s.replace("normal = [0.0, 0.0, 1.0]\n[[drc.law]]", "[[drc.law]]"), "polish_ur5e", "normal");
+    let e = error_of(
+        |s| s.replace("normal = [0.0, 0.0, 1.0]\n[[drc.law]]", "[[drc.law]]"),
+        "polish_ur5e",
+        "normal",
+    );
     assert!(e.contains("drc.normal"), "{e}");
 }
 
@@ -189,20 +302,52 @@ fn bad_scenario_files_name_the_field() {
 fn run_writes_csv_plots_and_summary() {
     let dir = std::env::temp_dir().join(format!("delayref_run_{}", std::process::id()));
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(["run", scenario_path("peg_insert_panda").to_str().unwrap(), "--out", dir.to_str().unwrap()])
+        .args([
+            "run",
+            scenario_path("peg_insert_panda").to_str().unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+        ])
         .output()
         .unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["signals.csv", "ee_position.png", "path_variable.png", "contact_forces.png", "joint_torques.png", "summary.json"] {
-        assert!(std::fs::metadata(dir.join(f)).map(|m| m.len() > 100).unwrap_or(false), "{f} missing");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "signals.csv",
+        "ee_position.png",
+        "path_variable.png",
+        "contact_forces.png",
+        "joint_torques.png",
+        "summary.json",
+    ] {
+        assert!(
+            std::fs::metadata(dir.join(f))
+                .map(|m| m.len() > 100)
+                .unwrap_or(false),
+            "{f} missing"
+        );
     }
-    let j: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
-    for k in ["completion_time", "final_path_variable", "final_delay", "contacts", "max_abs_torque", "max_path_error"] {
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap();
+    for k in [
+        "completion_time",
+        "final_path_variable",
+        "final_delay",
+        "contacts",
+        "max_abs_torque",
+        "max_path_error",
+    ] {
         assert!(j.get(k).is_some(), "summary.json lacks {k}");
     }
     assert_eq!(j["max_abs_torque"].as_array().unwrap().len(), 7);
     for k in ["max_normal_force", "steady_normal_force", "time_in_contact"] {
-        assert!(j["contacts"]["hole_bottom"].get(k).is_some(), "contact summary lacks {k}");
+        assert!(
+            j["contacts"]["hole_bottom"].get(k).is_some(),
+            "contact summary lacks {k}"
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -4,6 +4,7 @@
 
 pub mod linearize;
 pub mod sdof;
+pub mod stability;
 
 pub use linearize::{
     characteristic_polynomial, eigenvalues, find_equilibrium, jacobian, max_real_part,

@@ -6,12 +6,16 @@
 mod dynamics;
 mod paper;
 mod run;
+mod stability;
+mod sweep;
 
 use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
 pub use paper::PaperArgs;
-pub use run::{run_scenario, RunArgs};
+pub use run::{run_scenario, run_scenario_checked, RunArgs};
+pub use stability::StabilityArgs;
+pub use sweep::SweepArgs;
 
 /// Top-level command line.
 #[derive(Debug, Parser)]
@@ -35,6 +39,10 @@ pub enum Command {
     Paper(PaperArgs),
     /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json.
     Run(RunArgs),
+    /// Stability of a scenario's DRC loop: equilibrium, eigenvalues, α_max, dominant mode.
+    Stability(StabilityArgs),
+    /// Largest closed-loop real part over a grid of α and contact stiffness, in parallel.
+    Sweep(SweepArgs),
 }
 
 /// A failure of a subcommand, with a message for the user.
@@ -63,6 +71,8 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Dynamics(args) => dynamics::run(&args, out),
         Command::Paper(args) => paper::run(&args, out),
         Command::Run(args) => run::run(&args, out),
+        Command::Stability(args) => stability::run(&args, out),
+        Command::Sweep(args) => sweep::run(&args, out),
     }
 }
 

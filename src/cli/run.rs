@@ -162,11 +162,34 @@ pub(crate) fn write_plots(
     Ok(files)
 }
 
+/// A warning when the run ends at an equilibrium whose linearised loop is
+/// unstable, i.e. the configured α exceeds α_max there.
+fn stability_warning(cell: crate::scenario::Cell) -> Option<String> {
+    use crate::analysis::stability;
+    let (mut cell, eq) = stability::equilibrium_after_run(cell, false).ok()?;
+    let (_, ev) = stability::linearize_at(&mut cell, &eq).ok()?;
+    let re = stability::deciding_real_part(&ev);
+    (re > 0.0).then(|| {
+        format!(
+            "warning: the configured α is above α_max at the final contact equilibrium (largest Re λ = {re:.4} 1/s); run `delayref stability` for the bound"
+        )
+    })
+}
+
+/// What [`run_scenario_checked`] returns: record, summary, files written, stability warning.
+pub type RunOutput = (Recorder, Summary, Vec<PathBuf>, Option<String>);
+
 /// Runs a scenario, returning the record and the summary (shared with the tests).
 pub fn run_scenario(
     path: &Path,
     out: Option<&Path>,
 ) -> Result<(Recorder, Summary, Vec<PathBuf>), CliError> {
+    let (rec, summary, files, _) = run_scenario_checked(path, out)?;
+    Ok((rec, summary, files))
+}
+
+/// [`run_scenario`] plus the stability warning, if any.
+pub fn run_scenario_checked(path: &Path, out: Option<&Path>) -> Result<RunOutput, CliError> {
     let scenario = Scenario::load(path).map_err(|e| CliError::Usage(e.to_string()))?;
     let mut cell = scenario
         .build()
@@ -207,7 +230,8 @@ pub fn run_scenario(
         std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")?;
         files.push(json);
     }
-    Ok((rec, summary, files))
+    let warning = stability_warning(cell);
+    Ok((rec, summary, files, warning))
 }
 
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -219,7 +243,10 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
             .unwrap_or_else(|| "run".into());
         PathBuf::from("out").join(stem)
     });
-    let (_, summary, files) = run_scenario(&args.scenario, Some(&dir))?;
+    let (_, summary, files, warning) = run_scenario_checked(&args.scenario, Some(&dir))?;
+    if let Some(w) = warning {
+        eprintln!("{w}");
+    }
     writeln!(out, "{}", serde_json::to_string_pretty(&summary)?)?;
     for f in files {
         writeln!(out, "wrote {}", f.display())?;

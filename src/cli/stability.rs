@@ -1,0 +1,195 @@
+//! `delayref stability`: equilibrium, eigenvalues and α_max of a scenario.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Args;
+use plotters::prelude::*;
+use serde::Serialize;
+
+use super::CliError;
+use crate::analysis::stability::{self, DominantMode, StabilityOptions};
+use crate::plot::{line_plot, Series};
+use crate::scenario::Scenario;
+
+/// Arguments of `delayref stability`.
+#[derive(Debug, Args)]
+pub struct StabilityArgs {
+    /// The scenario file.
+    pub scenario: PathBuf,
+    /// α range searched for the bound, 1/(N·s) (default α/100 to 100 α).
+    #[arg(long, num_args = 2, value_names = ["A", "B"])]
+    pub alpha_range: Option<Vec<f64>>,
+    /// Output folder for the plots.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Serialize)]
+struct EquilibriumOut {
+    t: f64,
+    q: Vec<f64>,
+    path_variable: f64,
+    forces: std::collections::BTreeMap<String, f64>,
+}
+
+#[derive(Serialize)]
+struct Out {
+    equilibrium: EquilibriumOut,
+    eigenvalues: Vec<[f64; 2]>,
+    alpha: f64,
+    alpha_max: Option<f64>,
+    min_force: Option<f64>,
+    margin: Option<f64>,
+    dominant_mode: DominantMode,
+    curve: Vec<[f64; 2]>,
+}
+
+pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    let scenario = Scenario::load(&args.scenario).map_err(|e| CliError::Usage(e.to_string()))?;
+    let scenario = stability::continuous(&scenario);
+    let range = match &args.alpha_range {
+        Some(v) if v.len() == 2 && v[0] > 0.0 && v[1] > v[0] && v.iter().all(|x| x.is_finite()) => {
+            Some((v[0], v[1]))
+        }
+        Some(v) => {
+            return Err(CliError::Usage(format!(
+                "--alpha-range {v:?}: need 0 < A < B"
+            )))
+        }
+        None => None,
+    };
+    let opts = StabilityOptions {
+        alpha_range: range,
+        ..StabilityOptions::default()
+    };
+    let r = stability::analyze(&scenario, &opts)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", args.scenario.display())))?;
+    let result = Out {
+        equilibrium: EquilibriumOut {
+            t: r.equilibrium.t,
+            q: r.equilibrium.q.clone(),
+            path_variable: r.equilibrium.path_variable,
+            forces: r.equilibrium.forces.iter().cloned().collect(),
+        },
+        eigenvalues: r.eigenvalues.iter().map(|(a, b)| [*a, *b]).collect(),
+        alpha: r.alpha,
+        alpha_max: r.alpha_max,
+        min_force: r.min_force,
+        margin: r.margin,
+        dominant_mode: r.dominant_mode.clone(),
+        curve: r.curve.iter().map(|(a, b)| [*a, *b]).collect(),
+    };
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)?;
+        let (al, re): (Vec<f64>, Vec<f64>) = r.curve.iter().map(|(a, b)| (a.log10(), *b)).unzip();
+        let zero = vec![0.0; al.len()];
+        line_plot(
+            &dir.join("stability_real_part.png"),
+            "largest real part of the closed-loop eigenvalues",
+            "log10 α [1/(N·s)]",
+            "max Re λ [1/s]",
+            &[
+                Series {
+                    label: "max Re λ",
+                    x: &al,
+                    y: &re,
+                },
+                Series {
+                    label: "0",
+                    x: &al,
+                    y: &zero,
+                },
+            ],
+        )
+        .map_err(|e| CliError::Usage(e.to_string()))?;
+        root_locus(&dir.join("root_locus.png"), &r.locus).map_err(CliError::Usage)?;
+    }
+    if args.json {
+        serde_json::to_writer_pretty(&mut *out, &result)?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "equilibrium at t = {:.3} s, l = {:.4} s, forces {:?}",
+        r.equilibrium.t, r.equilibrium.path_variable, r.equilibrium.forces
+    )?;
+    writeln!(
+        out,
+        "eigenvalues (largest real part first): {:?}",
+        &r.eigenvalues[..r.eigenvalues.len().min(6)]
+    )?;
+    match r.alpha_max {
+        Some(a) => writeln!(out, "α_max = {a:.6} 1/(N·s): smallest regulable force {:.4} N; configured α = {} (margin ×{:.3})", 1.0 / a, r.alpha, a / r.alpha)?,
+        None => writeln!(out, "no α bound in the searched range: stable throughout (configured α = {})", r.alpha)?,
+    }
+    let m = &r.dominant_mode;
+    writeln!(out, "dominant mode: λ = {:.4} ± {:.4}i ({:.3} Hz, ζ = {:.3}), mostly joint '{}', tool motion {:?}", m.eigenvalue[0], m.eigenvalue[1], m.frequency_hz, m.damping_ratio, m.joint, m.task_direction)?;
+    Ok(())
+}
+
+fn root_locus(path: &std::path::Path, locus: &[(f64, Vec<(f64, f64)>)]) -> Result<(), String> {
+    let err = |e: &dyn std::fmt::Display| format!("cannot draw {}: {e}", path.display());
+    let text = crate::plot::font_available();
+    // Zoom on the slow, deciding part of the spectrum.
+    let pts: Vec<(f64, f64, f64)> = locus
+        .iter()
+        .flat_map(|(a, ev)| {
+            ev.iter()
+                .filter(|(re, im)| re.hypot(*im) > 1e-6 && re.abs() < 50.0)
+                .map(move |(re, im)| (*a, *re, *im))
+        })
+        .collect();
+    let (mut x0, mut x1, mut y0, mut y1) = (-1.0f64, 0.5f64, -1.0f64, 1.0f64);
+    for (_, re, im) in &pts {
+        x0 = x0.min(*re);
+        x1 = x1.max(*re);
+        y0 = y0.min(*im);
+        y1 = y1.max(*im);
+    }
+    let root = BitMapBackend::new(path, (800, 600)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| err(&e))?;
+    let mut b = ChartBuilder::on(&root);
+    b.margin(15);
+    if text {
+        b.caption(
+            "root locus over α (colour: log α, blue → red)",
+            ("sans-serif", 20),
+        )
+        .x_label_area_size(40)
+        .y_label_area_size(60);
+    }
+    let mut chart = b.build_cartesian_2d(x0..x1, y0..y1).map_err(|e| err(&e))?;
+    let mut mesh = chart.configure_mesh();
+    if text {
+        mesh.x_desc("Re λ [1/s]").y_desc("Im λ [1/s]");
+    } else {
+        mesh.x_labels(0).y_labels(0);
+    }
+    mesh.draw().map_err(|e| err(&e))?;
+    let (amin, amax) = pts
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), p| {
+            (a.min(p.0), b.max(p.0))
+        });
+    chart
+        .draw_series(pts.iter().map(|(a, re, im)| {
+            let s = if amax > amin {
+                (a.ln() - amin.ln()) / (amax.ln() - amin.ln())
+            } else {
+                0.5
+            };
+            let c = RGBColor((255.0 * s) as u8, 40, (255.0 * (1.0 - s)) as u8);
+            Circle::new((*re, *im), 3, c.filled())
+        }))
+        .map_err(|e| err(&e))?;
+    chart
+        .draw_series(LineSeries::new(vec![(0.0, y0), (0.0, y1)], BLACK))
+        .map_err(|e| err(&e))?;
+    root.present().map_err(|e| err(&e))?;
+    Ok(())
+}

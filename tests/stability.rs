@@ -1,0 +1,378 @@
+//! Stability analysis of scenarios: the 1-DOF bound against Appendix A,
+//! the arms' bound against simulation, and the directions it moves in.
+
+mod common;
+
+use delayref::analysis::stability::{self, StabilityError, StabilityOptions};
+use delayref::analysis::SdofDrc;
+use delayref::scenario::Scenario;
+
+fn paper_variant(kd: f64) -> Scenario {
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml")).unwrap();
+    let text = text
+        .replace("active = [3.0, 6.0]", "active = [0.0, 1000.0]")
+        .replace("kd = 370.0", &format!("kd = {kd}"))
+        .replace("duration = 25.0", "duration = 30.0")
+        .replace("end = [1.0, 0.0, 0.0]", "end = [10.0, 0.0, 0.0]")
+        .replace("duration = 10.0 }", "duration = 100.0 }")
+        .replace("control_period = 0.001", "control_period = \"continuous\"");
+    Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml")).unwrap()
+}
+
+#[test]
+fn one_dof_bound_equals_appendix_a_and_is_absent_where_routh_hurwitz_says() {
+    let closed = SdofDrc {
+        m: 19.0,
+        c: 20.0,
+        ke: 10.0,
+        kp: 4000.0,
+        kd: 50.0,
+        b: 0.1,
+    };
+    let report = stability::analyze(&paper_variant(50.0), &StabilityOptions::default()).unwrap();
+    let want = closed.alpha_max().unwrap();
+    let got = report.alpha_max.expect("a bound exists for k_D = 50");
+    assert!(
+        (got - want).abs() / want <= 1e-6,
+        "α_max {got} vs Appendix A {want}"
+    );
+    assert!((report.min_force.unwrap() - 1.0 / want).abs() <= 1e-6 / want);
+    assert!(
+        (report.margin.unwrap() - want).abs() <= 1e-5 * want,
+        "margin = α_max / α with α = 1"
+    );
+    // The equilibrium is the closed form's.
+    assert!((report.equilibrium.forces[0].1 - 1.0).abs() < 1e-9);
+    // The printed gains: no bound in the searched range (and none exists).
+    let none = stability::analyze(&paper_variant(370.0), &StabilityOptions::default()).unwrap();
+    assert_eq!(
+        SdofDrc {
+            kd: 370.0,
+            ..closed
+        }
+        .alpha_max(),
+        None
+    );
+    assert_eq!(none.alpha_max, None, "curve {:?}", none.curve);
+    assert!(none.curve.iter().all(|(_, re)| *re < 0.0));
+}
+
+#[test]
+fn no_contact_at_equilibrium_is_a_clear_error() {
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml")).unwrap();
+    // The surface is gone by the end of the run.
+    let s = Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml")).unwrap();
+    let e = stability::analyze(&s, &StabilityOptions::default()).unwrap_err();
+    assert!(matches!(e, StabilityError::NoContact { .. }), "{e}");
+    assert!(e.to_string().contains("no contact is in touch"), "{e}");
+}
+
+/// A constant-speed press into a table, as a scenario (continuous control).
+fn press(arm: &str, inner: &str, stiffness: f64, alpha: f64) -> Scenario {
+    let (urdf, tool, q, z_tool) = match arm {
+        "ur5e" => ("ur5e.urdf", "tool0", "[0.0, -1.5707963267948966, 1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 0.0]", 0.4879),
+        _ => ("panda_arm.urdf", "panda_flange", "[0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785]", 0.506193),
+    };
+    let top = z_tool - 0.02 - 0.01;
+    let text = format!(
+        r#"
+[robot]
+urdf = "../robots/{urdf}"
+tool = "{tool}"
+initial_q = {q}
+
+[[environment]]
+name = "table"
+shape = {{ type = "plane", normal = [0.0, 0.0, 1.0] }}
+position = [0.0, 0.0, {top}]
+stiffness = {stiffness}
+
+[path]
+type = "polyline"
+waypoints = ["tool", [0.0, 0.0, 0.0]]
+timing = {{ type = "constant", duration = 4.0 }}
+
+[drc]
+[[drc.law]]
+contact = "table"
+type = "linear"
+alpha = {alpha}
+
+[inner]
+{inner}
+
+[sim]
+duration = 6.0
+integrator = "rk4"
+control_period = "continuous"
+"#
+    );
+    // The path goes from the tool straight down 8 cm at 2 cm/s.
+    let text = text.replace(
+        "waypoints = [\"tool\", [0.0, 0.0, 0.0]]",
+        &format!(
+            "waypoints = [\"tool\", [{x}, {y}, {z}]]",
+            x = if arm == "ur5e" { -0.4919 } else { 0.463481 },
+            y = if arm == "ur5e" { -0.1333 } else { 0.0 },
+            z = z_tool - 0.08
+        ),
+    );
+    Scenario::from_str_at(&text, common::root().join("scenarios/press_test.toml")).unwrap()
+}
+
+fn oscillation(rec: &delayref::sim::Recorder, from: f64, to: f64) -> f64 {
+    let t = rec.column("t").unwrap();
+    let f = rec.column("F_table").unwrap();
+    let w: Vec<f64> = t
+        .iter()
+        .zip(&f)
+        .filter(|(a, _)| **a >= from && **a < to)
+        .map(|(_, x)| *x)
+        .collect();
+    w.iter().cloned().fold(f64::MIN, f64::max) - w.iter().cloned().fold(f64::MAX, f64::min)
+}
+
+fn simulate(s: &Scenario, duration: f64) -> Result<delayref::sim::Recorder, String> {
+    let text_duration = duration;
+    let mut s = s.clone();
+    if let Some(sim) = s.spec.sim.as_mut() {
+        sim.get_mut().duration = text_duration;
+    }
+    let mut cell = s.build().map_err(|e| e.to_string())?;
+    let refs: Vec<&str> = cell.contact_names.iter().map(String::as_str).collect();
+    let mut rec = delayref::sim::Recorder::new(cell.model.nv(), &refs);
+    match cell.simulator.run(&mut cell.controller, &mut rec) {
+        Ok(()) => Ok(rec),
+        Err(e) => Err(e.to_string()),
+    }
+}
+
+#[test]
+fn arm_simulations_settle_below_alpha_max_and_not_above() {
+    let mut bounds = Vec::new();
+    for arm in ["ur5e", "panda"] {
+        // Lightly damped inner loops (ζ = 0.25): as in 1-DOF, a bound on α exists
+        // only when k_p exceeds k_D² per unit mass (critically damped loops have none).
+        for inner in [
+            "type = \"osc\"\nkp = 400.0\nkd = 10.0",
+            "type = \"joint_ct\"\nkp = 400.0\nkd = 10.0",
+        ] {
+            for stiffness in [5e3, 2e4] {
+                let s = press(arm, inner, stiffness, 0.05);
+                let report = stability::analyze(&s, &StabilityOptions::default())
+                    .unwrap_or_else(|e| panic!("{arm} {inner} {stiffness}: {e}"));
+                let amax = report.alpha_max.unwrap_or_else(|| {
+                    panic!(
+                        "{arm} {inner} {stiffness}: no bound in range; curve {:?}",
+                        report.curve
+                    )
+                });
+                println!(
+                    "{arm} {inner} k {stiffness}: α_max {amax:.4} (F_min {:.3} N), mode {:?}",
+                    1.0 / amax,
+                    report.dominant_mode
+                );
+                bounds.push((arm, inner, stiffness, amax));
+                let below = simulate(&stability::scaled(&s, 0.9 * amax / 0.05), 12.0)
+                    .expect("0.9 α_max runs");
+                let (early, late) = (
+                    oscillation(&below, 6.0, 8.0),
+                    oscillation(&below, 10.0, 12.0),
+                );
+                assert!(
+                    late < 0.5 * early || late < 1e-3 * (0.05 / amax),
+                    "{arm} {inner} {stiffness}: 0.9 α_max should settle ({early} → {late})"
+                );
+                match simulate(&stability::scaled(&s, 1.1 * amax / 0.05), 12.0) {
+                    Err(_) => {} // diverged
+                    Ok(above) => {
+                        let (early, late) = (
+                            oscillation(&above, 6.0, 8.0),
+                            oscillation(&above, 10.0, 12.0),
+                        );
+                        let f = above.column("F_table").unwrap();
+                        let lost = f.iter().rev().take(4000).any(|x| *x == 0.0);
+                        assert!(late > 1.5 * early || lost, "{arm} {inner} {stiffness}: 1.1 α_max should not settle ({early} → {late})");
+                    }
+                }
+            }
+        }
+    }
+    // A stiffer contact lowers the bound, as the closed form predicts
+    // (∂α_max/∂k_e < 0 in 1-DOF).
+    for w in bounds.chunks(2) {
+        assert!(
+            w[1].3 < w[0].3,
+            "{}/{}: α_max should fall with stiffness: {} → {}",
+            w[0].0,
+            w[0].1,
+            w[0].3,
+            w[1].3
+        );
+    }
+}
+
+#[test]
+fn alpha_max_moves_with_stiffness_and_damping_as_the_closed_form_predicts() {
+    // 1-DOF closed form: α_max falls with k_e and rises with k_D.
+    let base = SdofDrc {
+        m: 19.0,
+        c: 20.0,
+        ke: 10.0,
+        kp: 4000.0,
+        kd: 50.0,
+        b: 0.1,
+    };
+    assert!(SdofDrc { ke: 20.0, ..base }.alpha_max().unwrap() < base.alpha_max().unwrap());
+    assert!(SdofDrc { kd: 60.0, ..base }.alpha_max().unwrap() > base.alpha_max().unwrap());
+    // The same directions on the 6-DOF arm (operational-space loop).
+    let amax = |stiffness: f64, kd: f64| {
+        let inner = format!("type = \"osc\"\nkp = 400.0\nkd = {kd}");
+        stability::analyze(
+            &press("ur5e", &inner, stiffness, 0.05),
+            &StabilityOptions::default(),
+        )
+        .unwrap()
+        .alpha_max
+        .unwrap()
+    };
+    let a0 = amax(5e3, 10.0);
+    let stiffer = amax(1e4, 10.0);
+    let damped = amax(5e3, 12.0);
+    assert!(stiffer < a0, "stiffer contact: {a0} → {stiffer}");
+    assert!(damped > a0, "more inner-loop damping: {a0} → {damped}");
+}
+
+fn write_variant(s: &str, tag: &str) -> std::path::PathBuf {
+    let p = common::root().join(format!(
+        "scenarios/.test_stability_{tag}_{}.toml",
+        std::process::id()
+    ));
+    std::fs::write(&p, s).unwrap();
+    p
+}
+
+#[test]
+fn stability_command_reports_the_bound_and_run_warns_above_it() {
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .replace("active = [3.0, 6.0]", "active = [0.0, 1000.0]")
+        .replace("kd = 370.0", "kd = 50.0")
+        .replace("end = [1.0, 0.0, 0.0]", "end = [10.0, 0.0, 0.0]")
+        .replace("duration = 10.0 }", "duration = 100.0 }")
+        .replace("duration = 25.0", "duration = 20.0")
+        .replace("control_period = 0.001", "control_period = \"continuous\"");
+    let stable = write_variant(&text, "stable");
+    let unstable = write_variant(&text.replace("alpha = 1.0", "alpha = 4.3"), "unstable");
+    let dir = std::env::temp_dir().join(format!("delayref_stab_{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args([
+            "stability",
+            stable.to_str().unwrap(),
+            "--json",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for k in [
+        "equilibrium",
+        "eigenvalues",
+        "alpha_max",
+        "min_force",
+        "margin",
+        "dominant_mode",
+    ] {
+        assert!(j.get(k).is_some(), "missing {k}");
+    }
+    let want = SdofDrc {
+        m: 19.0,
+        c: 20.0,
+        ke: 10.0,
+        kp: 4000.0,
+        kd: 50.0,
+        b: 0.1,
+    }
+    .alpha_max()
+    .unwrap();
+    assert!((j["alpha_max"].as_f64().unwrap() - want).abs() <= 1e-6 * want);
+    for f in ["stability_real_part.png", "root_locus.png"] {
+        assert!(
+            std::fs::metadata(dir.join(f))
+                .map(|m| m.len() > 1000)
+                .unwrap_or(false),
+            "{f}"
+        );
+    }
+    // `run` warns above the bound, and only there.
+    let (_, _, _, warn) = delayref::cli::run_scenario_checked(&unstable, None).unwrap();
+    assert!(
+        warn.as_deref().unwrap_or("").contains("above α_max"),
+        "{warn:?}"
+    );
+    let (_, _, _, none) = delayref::cli::run_scenario_checked(&stable, None).unwrap();
+    assert_eq!(none, None);
+    // A parallel sweep writes its CSV and heat map.
+    let sweep_dir = dir.join("sweep");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args([
+            "sweep",
+            stable.to_str().unwrap(),
+            "--alpha",
+            "1",
+            "8",
+            "4",
+            "--stiffness",
+            "5",
+            "20",
+            "2",
+            "--out",
+            sweep_dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let csv = std::fs::read_to_string(sweep_dir.join("sweep.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 8);
+    // Stability flips where the closed form says: α_max(k_e) from Appendix A.
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        let (alpha, ke): (f64, f64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
+        let bound = SdofDrc {
+            m: 19.0,
+            c: 20.0,
+            ke,
+            kp: 4000.0,
+            kd: 50.0,
+            b: 0.1,
+        }
+        .alpha_max()
+        .unwrap();
+        if (alpha / bound - 1.0).abs() > 0.02 {
+            assert_eq!(
+                f[3],
+                (alpha < bound).to_string(),
+                "α {alpha} k_e {ke}: bound {bound}"
+            );
+        }
+    }
+    assert!(
+        std::fs::metadata(sweep_dir.join("sweep.png"))
+            .unwrap()
+            .len()
+            > 1000
+    );
+    let _ = std::fs::remove_file(&stable);
+    let _ = std::fs::remove_file(&unstable);
+    let _ = std::fs::remove_dir_all(&dir);
+}
