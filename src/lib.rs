@@ -42,6 +42,7 @@ pub mod model;
 pub mod paper;
 pub mod path;
 pub mod plot;
+pub mod qp;
 pub mod robots;
 pub mod scenario;
 pub mod sim;

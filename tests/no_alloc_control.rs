@@ -119,4 +119,33 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         short, long,
         "allocations grow with simulated time: {short} for 0.1 s, {long} for 1.5 s"
     );
+
+    // The torque QP: the data update writes in place (no allocation);
+    // Clarabel's own solve is reported.
+    use delayref::qp::{QpInput, QpSettings, TorqueQp};
+    let n = 7;
+    let minv =
+        nalgebra::DMatrix::<f64>::from_fn(n, n, |i, j| if i == j { 1.0 + i as f64 } else { 0.1 });
+    let tau0: Vec<f64> = (0..n).map(|i| 30.0 * (i as f64 - 3.0)).collect();
+    let tau1 = vec![0.5; n];
+    let bias = vec![1.0; n];
+    let lo = vec![-40.0; n];
+    let hi = vec![40.0; n];
+    let mut qp = TorqueQp::new(&lo, &hi, QpSettings::default()).unwrap();
+    let input = QpInput {
+        mass_inverse: &minv,
+        tau0: &tau0,
+        tau1: &tau1,
+        bias: &bias,
+        rate_change_desired: 0.1,
+    };
+    let mut tau = vec![0.0; n];
+    qp.solve(&input, &mut tau);
+    let update = allocations(|| qp.update(&input).unwrap());
+    assert_eq!(update, 0, "the QP data update allocates");
+    let solve = allocations(|| {
+        qp.solve(&input, &mut tau);
+    });
+    println!("Clarabel allocations per solve (data update included): {solve}");
+    assert!(tau.iter().all(|t| t.abs() <= 40.0));
 }

@@ -201,7 +201,7 @@ pub fn run_scenario_checked(path: &Path, out: Option<&Path>) -> Result<RunOutput
     cell.simulator
         .run(&mut cell.controller, &mut Both(&mut rec, &mut progress))
         .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?;
-    let summary = summarize(
+    let mut summary = summarize(
         &rec,
         &SummaryContext {
             contact_names: &cell.contact_names,
@@ -215,6 +215,7 @@ pub fn run_scenario_checked(path: &Path, out: Option<&Path>) -> Result<RunOutput
             path_samples: &cell.path_samples,
         },
     );
+    summary.qp = cell.controller.qp_stats();
     let mut files = Vec::new();
     if let Some(out) = out {
         std::fs::create_dir_all(out)?;

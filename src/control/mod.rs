@@ -260,3 +260,13 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     }
     u.normalize() * theta
 }
+
+/// In-place Cholesky (crate-internal kernel, shared with the DRC's QP path).
+pub(crate) fn cholesky_in_place_pub(a: &mut nalgebra::DMatrix<f64>) -> bool {
+    linalg::cholesky_in_place(a)
+}
+
+/// Solve with the factor of [`cholesky_in_place_pub`].
+pub(crate) fn cholesky_solve_in_place_pub(l: &nalgebra::DMatrix<f64>, b: &mut [f64]) {
+    linalg::cholesky_solve_in_place(l, b)
+}

@@ -76,7 +76,32 @@ pub struct DrcController {
     mode: DelayMode,
     signals: DrcSignals,
     last_tau: DVector<f64>,
+    limiter: Option<Box<Limiter>>,
 }
+
+/// The torque-limiting QP inside the DRC, with its buffers.
+#[derive(Debug)]
+struct Limiter {
+    qp: crate::qp::TorqueQp,
+    timing: bool,
+    chol: nalgebra::DMatrix<f64>,
+    minv: nalgebra::DMatrix<f64>,
+    column: DVector<f64>,
+    tau0: DVector<f64>,
+    tau1: DVector<f64>,
+    bias: DVector<f64>,
+    last: Option<crate::qp::Fallback>,
+}
+
+/// Catch-up law of torque-aware timing: `ṙ_des = K_R (1 − r) + K_T T_τ`
+/// (s⁻¹, s⁻²): after the limits stop binding the path rate returns to 1 and
+/// the lost time is made up with a time constant of about 1 s. Faster
+/// catch-up pushes the arm back into its limits sooner.
+const CATCH_UP_RATE_GAIN: f64 = 1.0;
+/// See [`CATCH_UP_RATE_GAIN`].
+const CATCH_UP_DELAY_GAIN: f64 = 1.0;
+/// Largest path rate when catching up.
+const MAX_PATH_RATE: f64 = 1.5;
 
 impl DrcController {
     /// Builds a DRC for `model` tracking `path` with `inner`, the path
@@ -127,7 +152,57 @@ impl DrcController {
             mode: DelayMode::Scalar,
             signals: DrcSignals::default(),
             last_tau: DVector::zeros(model.nv()),
+            limiter: None,
         })
+    }
+
+    /// Enforces the model's effort limits with the torque QP
+    /// ([`crate::qp`]); with `path_timing` the path also slows where the
+    /// limits bind and catches up after (torque-aware timing: the path
+    /// rate `r` becomes a state, `l̇ = r − Σ c(F)`, and `ṙ` a QP variable).
+    /// Internal state becomes `[T, r, T_τ, inner...]` with timing, where
+    /// `T_τ = ∫ (1 − r) dt` is the part of the delay due to the torques.
+    pub fn with_torque_limits(
+        mut self,
+        settings: crate::qp::QpSettings,
+        path_timing: bool,
+    ) -> Result<Self, ControlError> {
+        let nv = self.model.nv();
+        let lim = self.model.limits();
+        let lo: Vec<f64> = lim.effort.iter().map(|e| -e).collect();
+        let hi: Vec<f64> = lim.effort.iter().copied().collect();
+        let qp = crate::qp::TorqueQp::new(&lo, &hi, settings)
+            .map_err(|e| ControlError::Config(e.to_string()))?;
+        self.limiter = Some(Box::new(Limiter {
+            qp,
+            timing: path_timing,
+            chol: nalgebra::DMatrix::zeros(nv, nv),
+            minv: nalgebra::DMatrix::zeros(nv, nv),
+            column: DVector::zeros(nv),
+            tau0: DVector::zeros(nv),
+            tau1: DVector::zeros(nv),
+            bias: DVector::zeros(nv),
+            last: None,
+        }));
+        Ok(self)
+    }
+
+    /// QP statistics, when the torque limits are enforced.
+    pub fn qp_stats(&self) -> Option<crate::qp::QpStats> {
+        self.limiter.as_ref().map(|l| l.qp.stats())
+    }
+
+    /// The fallback of the last tick, if the QP fell back.
+    pub fn last_qp_fallback(&self) -> Option<crate::qp::Fallback> {
+        self.limiter.as_ref().and_then(|l| l.last)
+    }
+
+    /// Number of states before the inner loop's.
+    fn own_states(&self) -> usize {
+        match &self.limiter {
+            Some(l) if l.timing => 3,
+            _ => 1,
+        }
     }
 
     /// Sets the delay mode (default [`DelayMode::Scalar`]); a directional
@@ -202,7 +277,10 @@ impl DrcController {
                 rate += law.rate(c.normal_force);
             }
         }
-        let ldot = 1.0 - rate;
+        let own = self.own_states();
+        // Path rate from torque-aware timing (1 without it).
+        let r = if own == 3 { state[1] } else { 1.0 };
+        let ldot = r - rate;
         let g = self.path.sample(l);
         let mut reference = TaskReference {
             position: g.position,
@@ -231,36 +309,104 @@ impl DrcController {
             reference: &reference,
             q: input.q,
             v: input.v,
-            state: &state[1..],
+            state: &state[own..],
         };
         self.inner.torque(
             &self.model,
             &mut self.data,
             &inner,
             tau,
-            &mut state_rate[1..],
+            &mut state_rate[own..],
         )?;
+        let delay_rate = 1.0 - ldot;
+        if let Some(lim) = self.limiter.as_mut() {
+            lim.tau0.copy_from(tau);
+            if lim.timing {
+                // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
+                let mut shifted = reference;
+                shifted.acceleration += g.velocity;
+                shifted.angular_acceleration += g.angular_velocity;
+                let again = InnerInput {
+                    reference: &shifted,
+                    ..inner
+                };
+                self.inner.torque(
+                    &self.model,
+                    &mut self.data,
+                    &again,
+                    &mut lim.tau1,
+                    &mut state_rate[own..],
+                )?;
+                lim.tau1 -= &lim.tau0;
+            } else {
+                lim.tau1.fill(0.0);
+            }
+            // M⁻¹ and h at the measured state.
+            crate::dynamics::crba(&self.model, &mut self.data, input.q)?;
+            lim.chol.copy_from(self.data.mass_matrix());
+            if !crate::control::cholesky_in_place_pub(&mut lim.chol) {
+                return Err(ControlError::Config(
+                    "mass matrix is not positive definite".into(),
+                ));
+            }
+            let nv = self.model.nv();
+            for c in 0..nv {
+                lim.column.fill(0.0);
+                lim.column[c] = 1.0;
+                crate::control::cholesky_solve_in_place_pub(&lim.chol, lim.column.as_mut_slice());
+                lim.minv.set_column(c, &lim.column);
+            }
+            crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
+            lim.bias.copy_from(self.data.tau());
+            let r_des = if lim.timing {
+                CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[2]
+            } else {
+                0.0
+            };
+            let out = lim.qp.solve(
+                &crate::qp::QpInput {
+                    mass_inverse: &lim.minv,
+                    tau0: lim.tau0.as_slice(),
+                    tau1: lim.tau1.as_slice(),
+                    bias: lim.bias.as_slice(),
+                    rate_change_desired: r_des,
+                },
+                tau.as_mut_slice(),
+            );
+            lim.last = out.fallback;
+            if lim.timing {
+                // Keep 0 ≤ r ≤ r_max.
+                let blocked = (r <= 0.0 && out.rate_change < 0.0)
+                    || (r >= MAX_PATH_RATE && out.rate_change > 0.0);
+                state_rate[1] = if blocked { 0.0 } else { out.rate_change };
+                state_rate[2] = 1.0 - r;
+            }
+        }
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),
-            delay_rate: rate,
+            delay_rate: 1.0 - ldot,
             reference_position: reference.position,
             reference_velocity: reference.velocity,
             tool_position: self.inner.tool_position(),
             ik_residual: self.inner.ik_residual(),
         };
-        Ok(rate)
+        Ok(delay_rate)
     }
 }
 
 impl Controller for DrcController {
     fn state_len(&self) -> usize {
-        1 + self.inner.state_len()
+        self.own_states() + self.inner.state_len()
     }
 
     fn initial_state(&self, q: &[f64], state: &mut [f64]) {
-        state[0] = 0.0;
-        self.inner.initial_state(q, &mut state[1..]);
+        let own = self.own_states();
+        state[..own].fill(0.0);
+        if own == 3 {
+            state[1] = 1.0; // path rate r
+        }
+        self.inner.initial_state(q, &mut state[own..]);
     }
 
     fn update(

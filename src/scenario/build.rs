@@ -334,9 +334,37 @@ impl Scenario {
             }
         };
         let refs: Vec<&str> = contact_names.iter().map(String::as_str).collect();
-        let controller = DrcController::new(&model, path, inner, start_time, &refs, laws)
+        let mut controller = DrcController::new(&model, path, inner, start_time, &refs, laws)
             .and_then(|c| c.with_mode(mode))
             .map_err(|e| err(dspan, "drc", e.to_string()))?;
+        if let Some(q) = &s.qp {
+            let qspan = Some(q.span());
+            let q = q.get_ref();
+            if q.enable {
+                let d = crate::qp::QpSettings::default();
+                let settings = crate::qp::QpSettings {
+                    regularization: q.regularization.unwrap_or(d.regularization),
+                    time_limit: q.time_limit.unwrap_or(d.time_limit),
+                    max_iter: q.max_iter.unwrap_or(d.max_iter),
+                    tolerance: q.tolerance.unwrap_or(d.tolerance),
+                    joint_acceleration_limit: q
+                        .joint_acceleration_limit
+                        .or(d.joint_acceleration_limit),
+                    path_rate_change_limit: q
+                        .path_rate_change_limit
+                        .unwrap_or(d.path_rate_change_limit),
+                };
+                controller = controller
+                    .with_torque_limits(settings, q.path_timing)
+                    .map_err(|e| err(qspan, "qp", e.to_string()))?;
+            } else if q.path_timing {
+                return Err(err(
+                    qspan,
+                    "qp.path_timing",
+                    "needs qp.enable = true".into(),
+                ));
+            }
+        }
 
         // --- simulation ------------------------------------------------------
         let sim_spec = s

@@ -28,6 +28,9 @@ pub struct ScenarioSpec {
     /// Torque limits.
     #[serde(default)]
     pub limits: Option<Spanned<LimitsSpec>>,
+    /// The torque-limiting QP.
+    #[serde(default)]
+    pub qp: Option<Spanned<QpSpec>>,
     /// Simulation settings.
     #[serde(default)]
     pub sim: Option<Spanned<SimSpec>>,
@@ -415,6 +418,36 @@ pub struct LimitsSpec {
     /// Torque limits per joint (overrides the URDF `effort`), N·m or N.
     #[serde(default)]
     pub effort: Option<Vec<f64>>,
+}
+
+/// `[qp]`.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct QpSpec {
+    /// Enforce the torque limits with the QP.
+    #[serde(default)]
+    pub enable: bool,
+    /// Torque-aware path timing.
+    #[serde(default)]
+    pub path_timing: bool,
+    /// Weight of the path-rate term.
+    #[serde(default)]
+    pub regularization: Option<f64>,
+    /// Solver time limit per tick, s.
+    #[serde(default)]
+    pub time_limit: Option<f64>,
+    /// Solver iteration limit.
+    #[serde(default)]
+    pub max_iter: Option<u32>,
+    /// Solver tolerance.
+    #[serde(default)]
+    pub tolerance: Option<f64>,
+    /// Joint-acceleration bound, rad/s².
+    #[serde(default)]
+    pub joint_acceleration_limit: Option<f64>,
+    /// Bound on the path-rate change `|ṙ|`, 1/s.
+    #[serde(default)]
+    pub path_rate_change_limit: Option<f64>,
 }
 
 /// `[sim]`.

@@ -38,6 +38,9 @@ pub struct Summary {
     pub max_path_error: f64,
     /// Largest distance from the tool to the reference `x_d`, m.
     pub max_tracking_error: f64,
+    /// Torque-QP statistics, when the QP is on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qp: Option<crate::qp::QpStats>,
 }
 
 fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -143,5 +146,6 @@ pub fn summarize(rec: &Recorder, ctx: &SummaryContext) -> Summary {
         max_abs_torque,
         max_path_error,
         max_tracking_error,
+        qp: None,
     }
 }

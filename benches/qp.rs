@@ -1,0 +1,77 @@
+//! One torque-QP tick (data update and solve) on the 6- and 7-DOF arms:
+//! `qp/torque_limits/<robot>`, with the inverse mass matrix and bias of a
+//! real configuration and a desired torque beyond the limits on some joints.
+//! Run with `cargo bench --bench qp`.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use delayref::qp::{QpInput, QpSettings, TorqueQp};
+use delayref::{dynamics, Data, Model};
+
+fn bench(c: &mut Criterion) {
+    for (name, urdf, q) in [
+        (
+            "ur5e",
+            delayref::robots::UR5E_URDF,
+            vec![0.0, -1.2, 1.4, -1.57, -1.57, 0.0],
+        ),
+        (
+            "panda_arm",
+            delayref::robots::PANDA_ARM_URDF,
+            vec![0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785],
+        ),
+    ] {
+        let model = Model::from_urdf_str(urdf).unwrap();
+        let n = model.nv();
+        let mut data = Data::new(&model);
+        let m = dynamics::crba(&model, &mut data, &q).unwrap().clone();
+        let minv = m.try_inverse().unwrap();
+        let h = dynamics::gravity_torques(&model, &mut data, &q)
+            .unwrap()
+            .clone();
+        let effort: Vec<f64> = model.limits().effort.iter().copied().collect();
+        let lo: Vec<f64> = effort.iter().map(|e| -e).collect();
+        // Desired torque: gravity plus a large acceleration demand on the first joints.
+        let tau0: Vec<f64> = (0..n)
+            .map(|i| {
+                h[i] + if i < 2 {
+                    1.5 * effort[i]
+                } else {
+                    0.2 * effort[i]
+                }
+            })
+            .collect();
+        let tau1: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
+        for (tag, timing) in [("", false), ("/timing", true)] {
+            let mut qp = TorqueQp::new(&lo, &effort, QpSettings::default()).unwrap();
+            let t1 = if timing { tau1.clone() } else { vec![0.0; n] };
+            let mut tau = vec![0.0; n];
+            c.bench_function(&format!("qp/torque_limits/{name}{tag}"), |b| {
+                b.iter(|| {
+                    let input = QpInput {
+                        mass_inverse: &minv,
+                        tau0: black_box(&tau0),
+                        tau1: &t1,
+                        bias: h.as_slice(),
+                        rate_change_desired: 0.0,
+                    };
+                    qp.solve(&input, &mut tau);
+                    tau[0]
+                })
+            });
+            let s = qp.stats();
+            // The solver's own view over every iteration criterion ran
+            // (fallbacks here are ticks that overran the 500 µs time limit).
+            eprintln!("qp/torque_limits/{name}{tag}: {s:?}");
+        }
+    }
+}
+
+criterion_group! {
+    name = benches;
+    config = Criterion::default().warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(2)).sample_size(50);
+    targets = bench
+}
+criterion_main!(benches);
