@@ -159,7 +159,9 @@ impl DrcController {
     /// Enforces the model's effort limits with the torque QP
     /// ([`crate::qp`]); with `path_timing` the path also slows where the
     /// limits bind and catches up after (torque-aware timing: the path
-    /// rate `r` becomes a state, `l̇ = r − Σ c(F)`, and `ṙ` a QP variable).
+    /// rate `r` becomes a state and `ṙ` a QP variable; the path moves at
+    /// `l̇ = min(1 − Σ c(F), r)`, the smaller of what the contacts and the
+    /// torques allow).
     /// Internal state becomes `[T, r, T_τ, inner...]` with timing, where
     /// `T_τ = ∫ (1 − r) dt` is the part of the delay due to the torques.
     pub fn with_torque_limits(
@@ -278,9 +280,11 @@ impl DrcController {
             }
         }
         let own = self.own_states();
-        // Path rate from torque-aware timing (1 without it).
+        // The path rate is the smaller of what the contacts allow (1 − Σc)
+        // and what the torques allow (r, torque-aware timing; 1 without it).
         let r = if own == 3 { state[1] } else { 1.0 };
-        let ldot = r - rate;
+        let torque_binds = r <= 1.0 - rate;
+        let ldot = (1.0 - rate).min(r);
         let g = self.path.sample(l);
         let mut reference = TaskReference {
             position: g.position,
@@ -321,7 +325,7 @@ impl DrcController {
         let delay_rate = 1.0 - ldot;
         if let Some(lim) = self.limiter.as_mut() {
             lim.tau0.copy_from(tau);
-            if lim.timing {
+            if lim.timing && torque_binds {
                 // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
                 let mut shifted = reference;
                 shifted.acceleration += g.velocity;
@@ -339,6 +343,8 @@ impl DrcController {
                 )?;
                 lim.tau1 -= &lim.tau0;
             } else {
+                // Without timing, or while the contacts set the path rate, ṙ
+                // does not move the reference.
                 lim.tau1.fill(0.0);
             }
             // M⁻¹ and h at the measured state.
