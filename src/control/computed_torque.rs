@@ -98,13 +98,7 @@ impl JointComputedTorque {
                 "joint computed-torque gains must be finite and non-negative, with ik_damping > 0: {gains:?}"
             )));
         }
-        dynamics::check_len("posture", posture.len(), model.nv())?;
-        if frame.0 >= model.frames().len() {
-            return Err(ControlError::Config(format!(
-                "frame index {} out of range",
-                frame.0
-            )));
-        }
+        super::check_setup(model, frame, Some(posture))?;
         let nv = model.nv();
         Ok(Self {
             gains,

@@ -217,6 +217,51 @@ pub trait InnerLoop: Send + std::fmt::Debug {
     ) -> Result<(), ControlError>;
 }
 
+/// Checks that a frame exists (and a posture has one value per joint)
+/// when an inner loop is built.
+pub(crate) fn check_setup(
+    model: &Model,
+    frame: crate::model::FrameId,
+    posture: Option<&[f64]>,
+) -> Result<(), ControlError> {
+    if let Some(p) = posture {
+        crate::dynamics::check_len("posture", p.len(), model.nv())?;
+    }
+    if frame.0 >= model.frames().len() {
+        return Err(ControlError::Config(format!(
+            "frame index {} out of range",
+            frame.0
+        )));
+    }
+    Ok(())
+}
+
+/// The buffer sizes of a controller update (a wrong size is a programming
+/// error reported as [`ControlError::Dimension`], before anything is written).
+pub(crate) fn check_sizes(
+    nv: usize,
+    nz: usize,
+    input: &ControlInput,
+    state: &[f64],
+    tau: &DVector<f64>,
+    state_rate: &[f64],
+) -> Result<(), ControlError> {
+    crate::dynamics::check_len("q", input.q.len(), nv)?;
+    crate::dynamics::check_len("v", input.v.len(), nv)?;
+    crate::dynamics::check_len("tau", tau.len(), nv)?;
+    crate::dynamics::check_len("state", state.len(), nz)?;
+    crate::dynamics::check_len("state_rate", state_rate.len(), nz)?;
+    Ok(())
+}
+
+/// The sensor values of a controller update: time, `q`, `q̇` and the state must be finite.
+pub(crate) fn check_values(input: &ControlInput, state: &[f64]) -> Result<(), ControlError> {
+    check_finite("t", &[input.t])?;
+    check_finite("q", input.q)?;
+    check_finite("v", input.v)?;
+    check_finite("state", state)
+}
+
 /// Checks a slice for NaN/∞, naming the first bad entry.
 pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), ControlError> {
     match x.iter().position(|v| !v.is_finite()) {

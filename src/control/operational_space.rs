@@ -85,13 +85,7 @@ impl OperationalSpace {
                 "operational-space gains must be finite and non-negative: {gains:?}"
             )));
         }
-        dynamics::check_len("posture", posture.len(), model.nv())?;
-        if frame.0 >= model.frames().len() {
-            return Err(ControlError::Config(format!(
-                "frame index {} out of range",
-                frame.0
-            )));
-        }
+        super::check_setup(model, frame, Some(posture))?;
         let nv = model.nv();
         Ok(Self {
             gains,

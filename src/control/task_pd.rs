@@ -74,12 +74,7 @@ impl TaskPd {
                 "task PD gains must be finite and non-negative: {gains:?}"
             )));
         }
-        if frame.0 >= model.frames().len() {
-            return Err(ControlError::Config(format!(
-                "frame index {} out of range",
-                frame.0
-            )));
-        }
+        super::check_setup(model, frame, None)?;
         Ok(Self {
             gains,
             frame,

@@ -1,8 +1,7 @@
 use nalgebra::DVector;
 
 use super::{
-    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop,
-    TaskReference,
+    ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop, TaskReference,
 };
 use crate::model::Model;
 use crate::path::Path;
@@ -58,44 +57,44 @@ impl Controller for PathTracker {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let nv = self.model.nv();
-        crate::dynamics::check_len("q", input.q.len(), nv)?;
-        crate::dynamics::check_len("v", input.v.len(), nv)?;
-        crate::dynamics::check_len("tau", tau.len(), nv)?;
-        let r = check_finite("t", &[input.t])
-            .and_then(|_| check_finite("q", input.q))
-            .and_then(|_| check_finite("v", input.v))
-            .and_then(|_| check_finite("state", state))
-            .and_then(|_| {
-                let l = input.t - self.start_time;
-                let g = self.path.sample(l);
-                let reference = TaskReference {
-                    position: g.position,
-                    rotation: g.rotation,
-                    velocity: g.velocity,
-                    angular_velocity: g.angular_velocity,
-                    acceleration: g.acceleration,
-                    angular_acceleration: g.angular_acceleration,
-                };
-                let inner = InnerInput {
-                    reference: &reference,
-                    q: input.q,
-                    v: input.v,
-                    state,
-                };
-                self.inner
-                    .torque(&self.model, &mut self.data, &inner, tau, state_rate)?;
-                self.signals = ControllerSignals {
-                    path_variable: l,
-                    delay: 0.0,
-                    delay_rate: 0.0,
-                    reference_position: reference.position,
-                    reference_velocity: reference.velocity,
-                    tool_position: self.inner.tool_position(),
-                    ik_residual: self.inner.ik_residual(),
-                };
-                Ok(())
-            });
+        super::check_sizes(
+            self.model.nv(),
+            self.state_len(),
+            input,
+            state,
+            tau,
+            state_rate,
+        )?;
+        let r = super::check_values(input, state).and_then(|_| {
+            let l = input.t - self.start_time;
+            let g = self.path.sample(l);
+            let reference = TaskReference {
+                position: g.position,
+                rotation: g.rotation,
+                velocity: g.velocity,
+                angular_velocity: g.angular_velocity,
+                acceleration: g.acceleration,
+                angular_acceleration: g.angular_acceleration,
+            };
+            let inner = InnerInput {
+                reference: &reference,
+                q: input.q,
+                v: input.v,
+                state,
+            };
+            self.inner
+                .torque(&self.model, &mut self.data, &inner, tau, state_rate)?;
+            self.signals = ControllerSignals {
+                path_variable: l,
+                delay: 0.0,
+                delay_rate: 0.0,
+                reference_position: reference.position,
+                reference_velocity: reference.velocity,
+                tool_position: self.inner.tool_position(),
+                ik_residual: self.inner.ik_residual(),
+            };
+            Ok(())
+        });
         match r {
             Ok(()) => {
                 self.last_tau.copy_from(tau);

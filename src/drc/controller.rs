@@ -248,10 +248,7 @@ impl DrcController {
     }
 
     fn check_inputs(&self, input: &ControlInput, state: &[f64]) -> Result<(), ControlError> {
-        check_finite("t", &[input.t])?;
-        check_finite("q", input.q)?;
-        check_finite("v", input.v)?;
-        check_finite("state", state)?;
+        crate::control::check_values(input, state)?;
         for c in input.contacts {
             if c.contact >= self.laws.len() {
                 return Err(ControlError::UnknownContact {
@@ -422,13 +419,14 @@ impl Controller for DrcController {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let nv = self.model.nv();
-        crate::dynamics::check_len("q", input.q.len(), nv)?;
-        crate::dynamics::check_len("v", input.v.len(), nv)?;
-        crate::dynamics::check_len("tau", tau.len(), nv)?;
-        let nz = self.state_len();
-        crate::dynamics::check_len("state", state.len(), nz)?;
-        crate::dynamics::check_len("state_rate", state_rate.len(), nz)?;
+        crate::control::check_sizes(
+            self.model.nv(),
+            self.state_len(),
+            input,
+            state,
+            tau,
+            state_rate,
+        )?;
         let result = self
             .check_inputs(input, state)
             .and_then(|_| self.tick(input, state, tau, state_rate));
