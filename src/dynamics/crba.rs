@@ -8,7 +8,8 @@ use crate::model::Model;
 
 /// The joint-space mass matrix `M(q)` (full and symmetric; kg·m², kg·m or kg
 /// by joint types), by the composite-rigid-body algorithm, kept in
-/// [`Data::mass_matrix`]. Placements are updated on the way.
+/// [`Data::mass_matrix`]. The world placements of the joints are updated on
+/// the way (not the parent-relative ones, which CRBA does not need).
 ///
 /// The composite inertias and joint axes are taken in the world frame, so
 /// that each entry `M[j, i] = S_jᵀ (Y_i S_i)` is a single 6-vector dot
@@ -23,7 +24,6 @@ pub fn crba<'d>(
     for i in 1..n {
         let joint = &model.joints[i];
         let x = parent_from_joint(joint, q[i - 1]);
-        data.parent_from_joint[i] = x;
         let world = if joint.parent == 0 {
             x
         } else {
