@@ -5,6 +5,7 @@ use nalgebra::DMatrix;
 use super::joint::{parent_from_joint, unit_motion_in};
 use super::{check_len, Data, DynamicsError};
 use crate::model::Model;
+use crate::spatial::Inertia;
 
 /// The joint-space mass matrix `M(q)` (full and symmetric; kg·m², kg·m or kg
 /// by joint types), by the composite-rigid-body algorithm, kept in
@@ -31,7 +32,8 @@ pub fn crba<'d>(
         };
         data.world_from_joint[i] = world;
         // World-frame inertia and joint motion subspace (taken at the world origin).
-        data.composite[i] = model.inertias[i].transformed(&world);
+        let (mass, com, ic) = &model.com_form[i];
+        data.composite[i] = Inertia::from_com_transformed(*mass, com, ic, &world);
         data.bias_accel[i] = unit_motion_in(&joint.kind, &world);
     }
     let nv = n - 1;

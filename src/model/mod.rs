@@ -278,6 +278,9 @@ pub struct Model {
     pub(crate) warnings: Vec<LoadWarning>,
     /// For each joint, the first joint index after its subtree (subtree of i = i..subtree_end[i]).
     pub(crate) subtree_end: Vec<usize>,
+    /// The body inertias in centre-of-mass form `(m, c, I_c)`, derived from
+    /// `inertias` (kept in step by every setter) for CRBA's world transform.
+    pub(crate) com_form: Vec<(f64, Vector3<f64>, nalgebra::Matrix3<f64>)>,
 }
 
 impl Model {
@@ -401,6 +404,7 @@ impl Model {
             });
         }
         self.inertias[joint] = inertia;
+        self.com_form[joint] = (inertia.mass, inertia.com(), inertia.inertia_at_com());
         Ok(())
     }
 

@@ -516,7 +516,13 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
     };
     let g = options.gravity;
     check_finite("load options", "gravity", &g).map_err(|_| ModelError::Gravity(g))?;
+    let com_form = b
+        .inertias
+        .iter()
+        .map(|y| (y.mass, y.com(), y.inertia_at_com()))
+        .collect();
     Ok(Model {
+        com_form,
         name: robot.name.clone(),
         joints: b.joints,
         inertias: b.inertias,

@@ -113,6 +113,33 @@ impl Inertia {
         }
     }
 
+    /// The inertia of a body given by mass, centre of mass `c` and
+    /// rotational inertia `I_c` about it in frame `b`, expressed about the
+    /// origin of frame `a` (`x = a_from_b`): the com-form route, cheaper
+    /// than [`Inertia::transformed`] when `c` and `I_c` are at hand.
+    #[inline]
+    pub fn from_com_transformed(
+        mass: f64,
+        com: &Vector3<f64>,
+        inertia_at_com: &Matrix3<f64>,
+        x: &Se3,
+    ) -> Inertia {
+        let cw = x.rotation * com + x.translation;
+        let mut io = rotate_symmetric(&x.rotation, inertia_at_com);
+        // I_o = I_c − m [c]×² = I_c + m (|c|² I − c cᵀ)
+        let mc = cw * mass;
+        let d = mc.dot(&cw);
+        io -= mc * cw.transpose();
+        io[(0, 0)] += d;
+        io[(1, 1)] += d;
+        io[(2, 2)] += d;
+        Inertia {
+            mass,
+            first_moment: mc,
+            rotational_about_origin: io,
+        }
+    }
+
     /// Adds another inertia expressed in the same frame.
     #[inline]
     pub fn add_assign(&mut self, other: &Inertia) {
