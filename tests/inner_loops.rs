@@ -258,3 +258,55 @@ fn operational_space_realises_the_commanded_task_acceleration_exactly() {
         }
     }
 }
+
+#[test]
+fn loops_that_say_so_leave_the_mass_matrix_and_bias_of_the_measured_state() {
+    for arm in ARMS {
+        let model = arm.model();
+        let tool = model.frame_id(arm.tool()).unwrap();
+        let nv = model.nv();
+        let home = arm.home();
+        let x0 = home_pose(&model, arm);
+        let mut rng = Lcg(41);
+        let q: Vec<f64> = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
+        let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let r = reference(&mut rng, x0.translation, x0.rotation);
+        let loops: Vec<Box<dyn InnerLoop>> = vec![
+            Box::new(
+                OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), &home)
+                    .unwrap(),
+            ),
+            Box::new(
+                JointComputedTorque::new(&model, tool, JointCtGains::default(), &home).unwrap(),
+            ),
+        ];
+        for mut l in loops {
+            assert!(l.leaves_mass_matrix_and_bias());
+            let mut data = Data::new(&model);
+            let state = home.clone();
+            let mut rate = vec![0.0; l.state_len()];
+            let st: &[f64] = if l.state_len() > 0 { &state } else { &[] };
+            l.torque(
+                &model,
+                &mut data,
+                &InnerInput {
+                    reference: &r,
+                    q: &q,
+                    v: &v,
+                    state: st,
+                },
+                &mut DVector::zeros(nv),
+                &mut rate,
+            )
+            .unwrap();
+            let (m_left, h_left) = (data.mass_matrix().clone(), data.tau().clone());
+            let mut fresh = Data::new(&model);
+            let m = dynamics::crba(&model, &mut fresh, &q).unwrap().clone();
+            let h = dynamics::nonlinear_effects(&model, &mut fresh, &q, &v)
+                .unwrap()
+                .clone();
+            assert_eq!(m_left, m);
+            assert_eq!(h_left, h);
+        }
+    }
+}

@@ -118,6 +118,10 @@ impl JointComputedTorque {
 }
 
 impl InnerLoop for JointComputedTorque {
+    fn leaves_mass_matrix_and_bias(&self) -> bool {
+        true
+    }
+
     fn state_len(&self) -> usize {
         self.posture.len()
     }

@@ -206,6 +206,13 @@ pub trait InnerLoop: Send + std::fmt::Debug {
     fn ik_residual(&self) -> f64 {
         0.0
     }
+    /// `true` if [`torque`](Self::torque) leaves `M(q)` in
+    /// [`Data::mass_matrix`](crate::Data::mass_matrix) and `h(q, q̇)` in
+    /// [`Data::tau`](crate::Data::tau) for the measured state, so that a
+    /// torque limiter after it need not compute them again.
+    fn leaves_mass_matrix_and_bias(&self) -> bool {
+        false
+    }
     /// Writes `τ` (and the state rates) for the reference at state `(q, v)`.
     fn torque(
         &mut self,

@@ -102,6 +102,10 @@ impl OperationalSpace {
 }
 
 impl InnerLoop for OperationalSpace {
+    fn leaves_mass_matrix_and_bias(&self) -> bool {
+        true
+    }
+
     fn tool_position(&self) -> Vector3<f64> {
         self.tool
     }

@@ -344,8 +344,11 @@ impl DrcController {
                 // does not move the reference.
                 lim.tau1.fill(0.0);
             }
-            // M⁻¹ and h at the measured state.
-            crate::dynamics::crba(&self.model, &mut self.data, input.q)?;
+            // M⁻¹ and h at the measured state (from the inner loop when it left them).
+            if !self.inner.leaves_mass_matrix_and_bias() {
+                crate::dynamics::crba(&self.model, &mut self.data, input.q)?;
+                crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
+            }
             lim.chol.copy_from(self.data.mass_matrix());
             if !crate::control::cholesky_in_place_pub(&mut lim.chol) {
                 return Err(ControlError::Config(
@@ -359,7 +362,6 @@ impl DrcController {
                 crate::control::cholesky_solve_in_place_pub(&lim.chol, lim.column.as_mut_slice());
                 lim.minv.set_column(c, &lim.column);
             }
-            crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
             lim.bias.copy_from(self.data.tau());
             let r_des = if lim.timing {
                 CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[2]
