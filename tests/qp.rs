@@ -68,7 +68,8 @@ impl Problem {
         )
     }
     /// The minimiser by enumerating active sets (KKT systems).
-    fn brute_force(&self) -> DVector<f64> {
+    /// `None` when no active set gives a feasible KKT point (infeasible problem).
+    fn brute_force(&self) -> Option<DVector<f64>> {
         let n = self.tau0.len();
         let nx = n + 1;
         // Hessian and gradient at 0 by finite differences of the exact quadratic.
@@ -136,7 +137,7 @@ impl Problem {
                 }
             }
         }
-        best.expect("a feasible optimum").1
+        best.map(|b| b.1)
     }
 }
 
@@ -187,17 +188,22 @@ fn solve(p: &Problem) -> (Vec<f64>, f64, Option<Fallback>, TorqueQp) {
 fn qp_matches_an_enumeration_of_active_sets() {
     let mut rng = Lcg(77);
     let mut active_cases = 0;
+    let mut infeasible_cases = 0;
     for case in 0..60 {
         let n = 2 + case % 2;
         let p = random_problem(&mut rng, n, case % 3 == 0);
         let (tau, r, fb, _) = solve(&p);
+        let want = p.brute_force();
         if fb.is_some() {
-            // Only the acceleration-bounded problems can be infeasible; the enumeration must agree.
-            let (g, h) = p.constraints();
-            let _ = (g, h);
+            // A fallback is right only where the enumeration finds the problem infeasible.
+            assert!(
+                want.is_none(),
+                "case {case}: the QP fell back ({fb:?}) on a feasible problem"
+            );
+            infeasible_cases += 1;
             continue;
         }
-        let want = p.brute_force();
+        let want = want.unwrap_or_else(|| panic!("case {case}: solved an infeasible problem"));
         let got = DVector::from_iterator(n + 1, tau.iter().copied().chain([r]));
         assert!(
             (&got - &want).norm() <= 1e-6 * (1.0 + want.norm()),
@@ -209,6 +215,7 @@ fn qp_matches_an_enumeration_of_active_sets() {
             active_cases += 1;
         }
     }
+    println!("{active_cases} cases with active torque limits, {infeasible_cases} infeasible");
     assert!(
         active_cases > 10,
         "the comparison must include active limits ({active_cases})"

@@ -60,7 +60,7 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
     let f = col(&rec, "F_table");
     let plan = planar_speed(&rec, "xd");
     let tool = planar_speed(&rec, "x");
-    let (xd, yd) = (col(&rec, "xd_x"), col(&rec, "xd_y"));
+    let yd = col(&rec, "xd_y");
     let v_max = 0.05;
     // The passes: planned motion along ±x at the cruise speed, with the tool
     // in contact (the corners between passes and the accelerations are not
@@ -89,7 +89,6 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
             checked += 1;
         }
     }
-    let _ = xd;
     assert!(
         checked > 3000,
         "the passes cruise in contact for several seconds ({checked} samples)"
@@ -243,9 +242,18 @@ fn bad_scenario_files_name_the_field() {
         "polish_ur5e",
         "stiff",
     );
+    // The error names the field and the line of its `[[environment]]` table.
+    let table_line = std::fs::read_to_string(scenario_path("polish_ur5e"))
+        .unwrap()
+        .lines()
+        .position(|l| l.trim() == "[[environment]]")
+        .unwrap()
+        + 1;
     assert!(
-        e.contains("environment[0].stiffness") && e.contains(":10:")
-            || e.contains("environment[0].stiffness"),
+        e.contains(&format!(
+            "polish_ur5e_stiff_{}.toml:{table_line}: environment[0].stiffness",
+            std::process::id()
+        )),
         "{e}"
     );
     assert!(e.contains("-10000 must be finite and non-negative"), "{e}");

@@ -16,7 +16,7 @@ use nalgebra::{DMatrix, DVector};
 use super::linearize::{eigenvalues, AnalysisError, DrcClosedLoop};
 use crate::scenario::spec::LawSpec;
 use crate::scenario::{Cell, Scenario, ScenarioError};
-use crate::sim::{ControlRate, Recorder};
+use crate::sim::Recorder;
 
 /// Why a stability analysis could not be made.
 #[derive(Debug, thiserror::Error)]
@@ -462,6 +462,5 @@ pub fn continuous(scenario: &Scenario) -> Scenario {
     sim.get_mut().control_period = Some(crate::scenario::spec::ControlSpec::Named(
         "continuous".into(),
     ));
-    let _ = ControlRate::Continuous;
     s
 }

@@ -13,6 +13,19 @@ pub trait TimingLaw: Send + Sync + std::fmt::Debug {
     fn eval(&self, l: f64) -> (f64, f64, f64);
 }
 
+/// The held ends shared by every law: `(0, 0, 0)` before the start,
+/// `(L, 0, 0)` after the end, `None` inside.
+#[inline]
+fn held_end(l: f64, duration: f64, length: f64) -> Option<(f64, f64, f64)> {
+    if l <= 0.0 {
+        Some((0.0, 0.0, 0.0))
+    } else if l >= duration {
+        Some((length, 0.0, 0.0))
+    } else {
+        None
+    }
+}
+
 fn positive(name: &'static str, v: f64) -> Result<(), PathError> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -48,10 +61,8 @@ impl TimingLaw for ConstantSpeed {
         self.length
     }
     fn eval(&self, l: f64) -> (f64, f64, f64) {
-        if l <= 0.0 {
-            (0.0, 0.0, 0.0)
-        } else if l >= self.duration {
-            (self.length, 0.0, 0.0)
+        if let Some(end) = held_end(l, self.duration, self.length) {
+            end
         } else {
             (
                 self.length * l / self.duration,
@@ -107,10 +118,8 @@ impl TimingLaw for Trapezoidal {
     }
     fn eval(&self, l: f64) -> (f64, f64, f64) {
         let (a, v, ta, d) = (self.a_max, self.v_peak, self.t_acc, self.duration);
-        if l <= 0.0 {
-            (0.0, 0.0, 0.0)
-        } else if l >= d {
-            (self.length, 0.0, 0.0)
+        if let Some(end) = held_end(l, d, self.length) {
+            end
         } else if l < ta {
             (0.5 * a * l * l, a * l, a)
         } else if l <= d - ta {
@@ -157,11 +166,8 @@ impl TimingLaw for MinimumJerk {
         self.length
     }
     fn eval(&self, l: f64) -> (f64, f64, f64) {
-        if l <= 0.0 {
-            return (0.0, 0.0, 0.0);
-        }
-        if l >= self.duration {
-            return (self.length, 0.0, 0.0);
+        if let Some(end) = held_end(l, self.duration, self.length) {
+            return end;
         }
         let (t, big_l) = (self.duration, self.length);
         let x = l / t;

@@ -349,14 +349,6 @@ impl TorqueQp {
         }
     }
 
-    /// The solver's last status and iteration count (diagnostics).
-    pub fn debug_status(&self) -> (String, u32) {
-        (
-            format!("{:?}", self.solver.solution.status),
-            self.solver.info.iterations,
-        )
-    }
-
     /// The settings.
     pub fn settings(&self) -> &QpSettings {
         &self.settings
