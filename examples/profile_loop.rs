@@ -19,11 +19,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let q: Vec<f64> = (0..nv).map(|i| 0.3 + 0.1 * i as f64).collect();
     let v: Vec<f64> = (0..nv).map(|i| 0.5 - 0.1 * i as f64).collect();
     let mut acc = 0.0;
-    let t0 = std::time::Instant::now();
-    for k in 0..iters {
-        let mut qk = q.clone();
-        qk[0] += 1e-9 * k as f64;
-        acc += match args[2].as_str() {
+    let mut qk = q.clone();
+    let mut call = |k: usize, acc: &mut f64| -> Result<(), Box<dyn std::error::Error>> {
+        qk[0] = q[0] + 1e-9 * (k % 1000) as f64;
+        *acc += match args[2].as_str() {
             "rnea" => dynamics::rnea(&model, &mut data, &qk, &v, &v)?[0],
             "crba" => dynamics::crba(&model, &mut data, &qk)?[(0, 0)],
             "aba" => dynamics::aba(&model, &mut data, &qk, &v, &v)?[0],
@@ -33,13 +32,28 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             }
             other => return Err(format!("unknown algorithm {other}").into()),
         };
+        Ok(())
+    };
+    // Batches of 10 000 calls: the minimum and median batch times are
+    // steadier than a single long loop on a shared machine.
+    let batch = 10_000.min(iters.max(1));
+    let mut times = Vec::new();
+    let mut k = 0;
+    while k < iters {
+        let t0 = std::time::Instant::now();
+        for _ in 0..batch {
+            call(k, &mut acc)?;
+            k += 1;
+        }
+        times.push(t0.elapsed().as_secs_f64() * 1e9 / batch as f64);
     }
-    let dt = t0.elapsed().as_secs_f64() / iters as f64;
+    times.sort_by(f64::total_cmp);
     println!(
-        "{} {}: {:.1} ns per call (checksum {acc:.3})",
+        "{} {}: min {:.1} ns, median {:.1} ns per call (checksum {acc:.3})",
         args[1],
         args[2],
-        dt * 1e9
+        times[0],
+        times[times.len() / 2]
     );
     Ok(())
 }

@@ -1,7 +1,7 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 use crate::model::Model;
-use crate::spatial::{Force, Inertia, Motion, Se3};
+use crate::spatial::{CompactInertia, Force, Motion, Se3};
 
 /// The preallocated workspace of one [`Model`]: every buffer the algorithms
 /// of [`dynamics`](super) need, sized once in [`Data::new`].
@@ -28,7 +28,11 @@ pub struct Data {
     pub(crate) v: Vec<Motion>,
     pub(crate) a: Vec<Motion>,
     pub(crate) f: Vec<Force>,
-    pub(crate) composite: Vec<Inertia>,
+    pub(crate) composite: Vec<CompactInertia>,
+    /// CRBA: `Y_i S_i` per joint, the wrench that accelerates composite body `i` along its axis.
+    pub(crate) axis_force: Vec<[f64; 6]>,
+    /// Joint coordinates with their sines and cosines.
+    pub(crate) joint_values: Vec<super::joint::JointValue>,
     pub(crate) articulated: Vec<Matrix6<f64>>,
     pub(crate) bias_force: Vec<Vector6<f64>>,
     /// ABA: velocity-product accelerations `c_i`; CRBA: world-frame joint axes `S_i`.
@@ -52,7 +56,9 @@ impl Data {
             v: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             f: vec![Force::zero(); n],
-            composite: vec![Inertia::zero(); n],
+            composite: vec![CompactInertia::default(); n],
+            axis_force: vec![[0.0; 6]; n],
+            joint_values: vec![Default::default(); n],
             articulated: vec![Matrix6::zeros(); n],
             bias_force: vec![Vector6::zeros(); n],
             bias_accel: vec![Motion::zero(); n],

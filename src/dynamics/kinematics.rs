@@ -1,7 +1,7 @@
 //! Forward kinematics: joint and frame placements, and the first- and
 //! second-order pass (twists and spatial accelerations).
 
-use super::joint::{motion, parent_from_joint};
+use super::joint::{motion, parent_from_joint, parent_from_joint_at, world_from_joint, JointValue};
 use super::{check_len, Data, DynamicsError};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
@@ -32,6 +32,35 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
         };
     }
     Ok(())
+}
+
+/// `world_from_joint` of every joint at `q` (whose length the caller has
+/// checked), without the parent-relative placements: CRBA's kinematics.
+/// The sines and cosines come first, in a loop of their own, so that their
+/// calls overlap; along a chain the parent's placement is taken from
+/// registers rather than read back from the store just made (measured:
+/// 351 against 376 ns for the Panda's CRBA).
+#[inline(always)]
+pub(crate) fn world_placements(model: &Model, data: &mut Data, q: &[f64]) {
+    let n = model.joints.len();
+    let values = &mut data.joint_values[..n];
+    for (value, (joint, &q)) in values[1..].iter_mut().zip(model.joints[1..].iter().zip(q)) {
+        *value = JointValue::new(&joint.kind, q);
+    }
+    let mut previous = Se3::identity();
+    #[allow(clippy::needless_range_loop)] // i also names the parent test
+    for i in 1..n {
+        let joint = &model.joints[i];
+        let world = if joint.parent == 0 {
+            parent_from_joint_at(joint, &values[i])
+        } else if joint.parent == i - 1 {
+            world_from_joint(&previous, joint, &values[i])
+        } else {
+            world_from_joint(&data.world_from_joint[joint.parent], joint, &values[i])
+        };
+        data.world_from_joint[i] = world;
+        previous = world;
+    }
 }
 
 /// `world_from_frame` from the last kinematics pass.

@@ -18,7 +18,13 @@
 //!   it, with a constant placement `joint_from_frame`.
 //! * **Joint frames** move with the child body; the joint axis is expressed
 //!   in it; `placement` maps the joint frame at `q = 0` to its parent joint
-//!   frame.
+//!   frame. A placement rotation within 1e-15 per entry of a signed
+//!   permutation (an rpy of whole quarter turns, whose cosines round to
+//!   ±6e-17 rather than 0) is stored as that exact permutation, so the
+//!   algorithms can apply it by moving columns; the change is below the
+//!   round-off of the rpy conversion itself. Other rotations, including
+//!   quarter turns written to fewer digits (`1.57079632679`, 5e-12 off), are
+//!   kept as given.
 //! * **Mimic joints** are treated as independent coordinates, as Pinocchio
 //!   does; the loader records a [`LoadWarning::MimicIgnored`] for each.
 //! * Units are SI: m, rad, kg, s, N, N·m. Gravity defaults to
@@ -116,7 +122,8 @@ pub struct Joint {
     pub name: String,
     /// Index of the parent joint (0 = universe).
     pub parent: usize,
-    /// `parent_joint_from_joint` at `q = 0`.
+    /// `parent_joint_from_joint` at `q = 0` (exact for quarter-turn
+    /// rotations: see the module conventions).
     pub placement: Se3,
     /// Revolute or prismatic, with its axis.
     pub kind: JointKind,
@@ -124,6 +131,82 @@ pub struct Joint {
     pub mimic: Option<Mimic>,
     /// `true` for URDF `continuous` joints (no position limits).
     pub continuous: bool,
+    /// `placement.rotation` as a signed permutation, when it is one.
+    pub(crate) permutation: Option<SignedPermutation>,
+}
+
+/// A rotation whose columns are signed unit axes: column `j` is
+/// `sign[j] · e_index[j]`. URDF origins with rpy in multiples of π/2 (most
+/// arms' joints) give such rotations up to round-off (cos π/2 ≈ 6e-17); the
+/// loader stores them exactly, so products with them are moves and sign
+/// flips rather than 27 multiplications.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SignedPermutation {
+    pub index: [usize; 3],
+    pub sign: [f64; 3],
+}
+
+impl SignedPermutation {
+    /// Entries within this of 0 or ±1 count as exact (a few ulps of 1:
+    /// the round-off of an rpy rotation, far below any physical meaning).
+    const TOLERANCE: f64 = 1e-15;
+
+    /// The signed permutation within [`Self::TOLERANCE`] of `r`, if any.
+    pub fn of(r: &nalgebra::Matrix3<f64>) -> Option<Self> {
+        let mut index = [0; 3];
+        let mut sign = [0.0; 3];
+        for j in 0..3 {
+            let col = r.column(j);
+            let k = (0..3).find(|&k| (col[k].abs() - 1.0).abs() <= Self::TOLERANCE)?;
+            if (0..3).any(|o| o != k && col[o].abs() > Self::TOLERANCE) {
+                return None;
+            }
+            index[j] = k;
+            sign[j] = col[k].signum();
+        }
+        let distinct = index[0] != index[1] && index[1] != index[2] && index[0] != index[2];
+        let p = SignedPermutation { index, sign };
+        // A reflection is not a rotation: keep the matrix as it is then.
+        (distinct && p.matrix().determinant() > 0.0).then_some(p)
+    }
+
+    /// The exact matrix.
+    pub fn matrix(&self) -> nalgebra::Matrix3<f64> {
+        let mut m = nalgebra::Matrix3::zeros();
+        for j in 0..3 {
+            m[(self.index[j], j)] = self.sign[j];
+        }
+        m
+    }
+
+    /// `a · P`: column `j` is `sign[j] ·` column `index[j]` of `a`. The
+    /// columns are picked with constant indices, one arm per permutation,
+    /// so that `a` can stay in registers (a load at a computed offset from
+    /// a matrix just written stalls on store forwarding).
+    #[inline(always)]
+    pub fn right_mul(&self, a: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
+        let (c0, c1, c2) = (a.column(0), a.column(1), a.column(2));
+        let [s0, s1, s2] = self.sign;
+        let cols = match self.index {
+            [0, 1, 2] => [c0 * s0, c1 * s1, c2 * s2],
+            [0, 2, 1] => [c0 * s0, c2 * s1, c1 * s2],
+            [1, 0, 2] => [c1 * s0, c0 * s1, c2 * s2],
+            [1, 2, 0] => [c1 * s0, c2 * s1, c0 * s2],
+            [2, 0, 1] => [c2 * s0, c0 * s1, c1 * s2],
+            _ => [c2 * s0, c1 * s1, c0 * s2],
+        };
+        nalgebra::Matrix3::from_columns(&cols)
+    }
+
+    /// `P · b`: row `index[j]` is `sign[j] ·` row `j` of `b`.
+    #[inline(always)]
+    pub fn left_mul(&self, b: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
+        let mut out = nalgebra::Matrix3::zeros();
+        for j in 0..3 {
+            out.set_row(self.index[j], &(b.row(j) * self.sign[j]));
+        }
+        out
+    }
 }
 
 /// A named frame: a URDF link, attached to the joint that moves it.
@@ -280,7 +363,9 @@ pub struct Model {
     pub(crate) subtree_end: Vec<usize>,
     /// The body inertias in centre-of-mass form `(m, c, I_c)`, derived from
     /// `inertias` (kept in step by every setter) for CRBA's world transform.
-    pub(crate) com_form: Vec<(f64, Vector3<f64>, nalgebra::Matrix3<f64>)>,
+    pub(crate) com_form: Vec<crate::spatial::ComInertia>,
+    /// `true` when every joint's parent is the joint before it (no branches).
+    pub(crate) is_chain: bool,
 }
 
 impl Model {
@@ -404,7 +489,7 @@ impl Model {
             });
         }
         self.inertias[joint] = inertia;
-        self.com_form[joint] = (inertia.mass, inertia.com(), inertia.inertia_at_com());
+        self.com_form[joint] = crate::spatial::ComInertia::from_inertia(&inertia);
         Ok(())
     }
 

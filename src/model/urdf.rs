@@ -8,7 +8,7 @@ use nalgebra::{DVector, Matrix3, SymmetricEigen, Vector3};
 
 use super::{
     CollisionObject, Frame, FrameId, Geometry, Joint, JointAxis, JointKind, JointLimits,
-    LoadWarning, Mimic, Model, ModelError, DEFAULT_GRAVITY,
+    LoadWarning, Mimic, Model, ModelError, SignedPermutation, DEFAULT_GRAVITY,
 };
 use crate::spatial::{Inertia, Se3};
 
@@ -480,6 +480,7 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
             kind: JointKind::Revolute { axis: JointAxis::Z },
             mimic: None,
             continuous: false,
+            permutation: None,
         }],
         inertias: vec![Inertia::zero()],
         frames: Vec::new(),
@@ -519,10 +520,17 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
     let com_form = b
         .inertias
         .iter()
-        .map(|y| (y.mass, y.com(), y.inertia_at_com()))
+        .map(crate::spatial::ComInertia::from_inertia)
         .collect();
+    let is_chain = b
+        .joints
+        .iter()
+        .enumerate()
+        .skip(1)
+        .all(|(i, j)| j.parent == i - 1);
     Ok(Model {
         com_form,
+        is_chain,
         name: robot.name.clone(),
         joints: b.joints,
         inertias: b.inertias,
@@ -674,6 +682,11 @@ impl Builder<'_> {
                 });
             }
             let index = self.joints.len();
+            let permutation = SignedPermutation::of(&placement.rotation);
+            let placement = match &permutation {
+                Some(p) => Se3::new(p.matrix(), placement.translation),
+                None => placement,
+            };
             self.joints.push(Joint {
                 name: j.name.clone(),
                 parent: body,
@@ -681,6 +694,7 @@ impl Builder<'_> {
                 kind,
                 mimic,
                 continuous,
+                permutation,
             });
             self.inertias.push(Inertia::zero());
             self.limits.push(limits);

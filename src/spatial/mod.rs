@@ -20,10 +20,12 @@
 mod inertia;
 mod motion;
 mod se3;
+mod symmetric;
 
 pub use inertia::Inertia;
 pub use motion::{Force, Motion};
 pub use se3::Se3;
+pub(crate) use symmetric::{ComInertia, CompactInertia};
 
 use nalgebra::{Matrix3, Vector3};
 
