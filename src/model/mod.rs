@@ -198,14 +198,21 @@ impl SignedPermutation {
         nalgebra::Matrix3::from_columns(&cols)
     }
 
-    /// `P · b`: row `index[j]` is `sign[j] ·` row `j` of `b`.
+    /// `P · b`: row `index[j]` is `sign[j] ·` row `j` of `b`, placed with
+    /// constant indices as in [`Self::right_mul`].
     #[inline(always)]
     pub fn left_mul(&self, b: &nalgebra::Matrix3<f64>) -> nalgebra::Matrix3<f64> {
-        let mut out = nalgebra::Matrix3::zeros();
-        for j in 0..3 {
-            out.set_row(self.index[j], &(b.row(j) * self.sign[j]));
-        }
-        out
+        let [s0, s1, s2] = self.sign;
+        let (r0, r1, r2) = (b.row(0) * s0, b.row(1) * s1, b.row(2) * s2);
+        let rows = match self.index {
+            [0, 1, 2] => [r0, r1, r2],
+            [0, 2, 1] => [r0, r2, r1],
+            [1, 0, 2] => [r1, r0, r2],
+            [1, 2, 0] => [r2, r0, r1],
+            [2, 0, 1] => [r1, r2, r0],
+            _ => [r2, r1, r0],
+        };
+        nalgebra::Matrix3::from_rows(&rows)
     }
 }
 
