@@ -49,6 +49,28 @@ pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     }
 }
 
+/// `x ← x A⁻¹` for `A = L Lᵀ` (the factor of [`cholesky_in_place`]): the
+/// six rows of `x` are six right-hand sides, solved together so that their
+/// substitution chains run side by side instead of one after another.
+pub(crate) fn cholesky_right_solve_in_place(l: &DMatrix<f64>, x: &mut Matrix6xX<f64>) {
+    let n = l.nrows();
+    // x A⁻¹ = (A⁻¹ xᵀ)ᵀ: column i of x is row i of the solution.
+    for i in 0..n {
+        let mut s: Vector6<f64> = x.column(i).into_owned();
+        for k in 0..i {
+            s -= x.column(k) * l[(i, k)];
+        }
+        x.set_column(i, &(s / l[(i, i)]));
+    }
+    for i in (0..n).rev() {
+        let mut s: Vector6<f64> = x.column(i).into_owned();
+        for k in i + 1..n {
+            s -= x.column(k) * l[(k, i)];
+        }
+        x.set_column(i, &(s / l[(i, i)]));
+    }
+}
+
 /// The 6-vector pose error `[p_d − p; log(R_d Rᵀ)]` (world frame).
 #[inline]
 pub(crate) fn pose_error(
@@ -110,4 +132,23 @@ pub(crate) fn mul_slice(a: &Matrix6xX<f64>, x: &[f64]) -> Vector6<f64> {
         out += a.column(c) * *xc;
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn right_solve_equals_the_product_with_the_inverse() {
+        let n = 7;
+        let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) % 11) as f64 * 0.1 - 0.4);
+        let a = &b * b.transpose() + DMatrix::identity(n, n) * 0.5;
+        let mut l = a.clone();
+        assert!(cholesky_in_place(&mut l));
+        let x0 = Matrix6xX::from_fn(n, |r, c| (r as f64 - 2.0) * 0.3 + c as f64 * 0.05);
+        let mut x = x0.clone();
+        cholesky_right_solve_in_place(&l, &mut x);
+        let expect = &x0 * a.clone().try_inverse().unwrap();
+        assert!((x - expect).amax() < 1e-12);
+    }
 }

@@ -1,7 +1,7 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector3, Vector6};
 
 use super::linalg::{
-    cholesky_in_place, cholesky_solve_in_place, mul_slice, pose_error, transpose_mul,
+    cholesky_in_place, cholesky_right_solve_in_place, mul_slice, pose_error, transpose_mul,
 };
 use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
@@ -141,16 +141,9 @@ impl InnerLoop for OperationalSpace {
                 "mass matrix is not positive definite".into(),
             ));
         }
-        // J M⁻¹, row by row: (M⁻¹ Jᵢᵀ)ᵀ.
-        for row in 0..6 {
-            for c in 0..nv {
-                self.column[c] = self.jacobian[(row, c)];
-            }
-            cholesky_solve_in_place(&self.chol, self.column.as_mut_slice());
-            for c in 0..nv {
-                self.jm[(row, c)] = self.column[c];
-            }
-        }
+        // J M⁻¹, its six rows solved together.
+        self.jm.copy_from(&self.jacobian);
+        cholesky_right_solve_in_place(&self.chol, &mut self.jm);
         let mut lambda_inv: Matrix6<f64> =
             super::linalg::product_transpose(&self.jacobian, &self.jm);
         let lambda_chol = match lambda_inv.cholesky() {
