@@ -1,4 +1,7 @@
-//! Runs one dynamics algorithm in a loop, for profilers (`perf record`).
+//! Runs one dynamics algorithm in a loop, for profilers (`perf record`,
+//! `valgrind --tool=callgrind`) and quick A/B checks: it prints the minimum
+//! and median time of batches of 10 000 calls. The claims stay with the
+//! criterion benchmarks in `benches/`.
 //! Usage: cargo run --release --example profile_loop -- URDF ALGO [ITERS]
 //! with ALGO one of rnea, crba, aba, fk.
 use delayref::{dynamics, Data, Model};
