@@ -22,7 +22,7 @@
 
 mod computed_torque;
 mod ik;
-mod linalg;
+pub(crate) mod linalg;
 mod operational_space;
 mod task_pd;
 mod tracker;
@@ -311,14 +311,4 @@ pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
         u = -u;
     }
     u.normalize() * theta
-}
-
-/// In-place Cholesky (crate-internal kernel, shared with the DRC's QP path).
-pub(crate) fn cholesky_in_place_pub(a: &mut nalgebra::DMatrix<f64>) -> bool {
-    linalg::cholesky_in_place(a)
-}
-
-/// Solve with the factor of [`cholesky_in_place_pub`].
-pub(crate) fn cholesky_solve_in_place_pub(l: &nalgebra::DMatrix<f64>, b: &mut [f64]) {
-    linalg::cholesky_solve_in_place(l, b)
 }

@@ -350,7 +350,7 @@ impl DrcController {
                 crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
             }
             lim.chol.copy_from(self.data.mass_matrix());
-            if !crate::control::cholesky_in_place_pub(&mut lim.chol) {
+            if !crate::control::linalg::cholesky_in_place(&mut lim.chol) {
                 return Err(ControlError::Config(
                     "mass matrix is not positive definite".into(),
                 ));
@@ -359,7 +359,10 @@ impl DrcController {
             for c in 0..nv {
                 lim.column.fill(0.0);
                 lim.column[c] = 1.0;
-                crate::control::cholesky_solve_in_place_pub(&lim.chol, lim.column.as_mut_slice());
+                crate::control::linalg::cholesky_solve_in_place(
+                    &lim.chol,
+                    lim.column.as_mut_slice(),
+                );
                 lim.minv.set_column(c, &lim.column);
             }
             lim.bias.copy_from(self.data.tau());
