@@ -9,24 +9,30 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use delayref::scenario::Scenario;
+use delayref::sim::Integrator;
 
 fn bench(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     for name in ["polish_ur5e", "peg_insert_panda"] {
-        let text = std::fs::read_to_string(root.join(format!("scenarios/{name}.toml"))).unwrap();
-        for integrator in ["semi_implicit_euler", "rk4"] {
-            let text = text.replace("[sim]", &format!("[sim]\nintegrator = \"{integrator}\""));
-            let scenario =
-                Scenario::from_str_at(&text, root.join(format!("scenarios/{name}.toml"))).unwrap();
-            let mut cell = scenario.build().unwrap();
-            cell.simulator.start(&mut cell.controller).unwrap();
+        let base = Scenario::load(root.join(format!("scenarios/{name}.toml")))
+            .unwrap()
+            .build()
+            .unwrap();
+        for (label, integrator) in [
+            ("semi_implicit_euler", Integrator::SemiImplicitEuler),
+            ("rk4", Integrator::Rk4),
+        ] {
+            let mut cell = base.clone();
+            let (sim, controller) = cell.parts_mut();
+            sim.set_integrator(integrator);
+            sim.start(controller).unwrap();
             for _ in 0..4000 {
-                cell.simulator.step(&mut cell.controller).unwrap();
+                sim.step(controller).unwrap();
             }
-            c.bench_function(&format!("sim/step/{name}/{integrator}"), |b| {
+            c.bench_function(&format!("sim/step/{name}/{label}"), |b| {
                 b.iter(|| {
-                    cell.simulator.step(&mut cell.controller).unwrap();
-                    black_box(cell.simulator.q()[0])
+                    sim.step(controller).unwrap();
+                    black_box(sim.q()[0])
                 })
             });
         }

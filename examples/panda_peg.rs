@@ -62,6 +62,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         contacts,
         SimSettings {
             duration: 6.0,
+            integrator: delayref::sim::Integrator::Rk4,
             ..SimSettings::default()
         },
     )?;

@@ -90,6 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             contacts,
             SimSettings {
                 duration: 5.0,
+                integrator: delayref::sim::Integrator::Rk4,
                 ..SimSettings::default()
             },
         )?;

@@ -33,6 +33,7 @@
 #![warn(missing_docs)]
 
 pub mod analysis;
+pub mod cell;
 pub mod cli;
 pub mod contact;
 pub mod control;

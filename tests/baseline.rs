@@ -41,7 +41,10 @@ fn signals_are_bit_identical_to_the_baseline() {
         let path = common::root().join(format!("scenarios/{name}.toml"));
         let (_, summary, _) = delayref::cli::run_scenario(&path, Some(&out)).unwrap();
         if let Some(qp) = &summary.qp {
-            assert_eq!(qp.fallbacks, 0, "{name}: the QP fell back, so the run depends on the machine");
+            assert_eq!(
+                qp.fallbacks, 0,
+                "{name}: the QP fell back, so the run depends on the machine"
+            );
         }
         let bytes = std::fs::read(out.join("signals.csv")).unwrap();
         let got = format!("{:x}", Sha256::digest(&bytes));

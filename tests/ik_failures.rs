@@ -32,6 +32,7 @@ fn run_to(arm: Arm, target: Vector3<f64>, duration: f64) -> Recorder {
         contacts,
         SimSettings {
             duration,
+            integrator: delayref::sim::Integrator::Rk4,
             ..SimSettings::default()
         },
     )

@@ -94,6 +94,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
             contacts,
             SimSettings {
                 duration,
+                integrator: delayref::sim::Integrator::Rk4,
                 ..SimSettings::default()
             },
         )

@@ -328,7 +328,7 @@ fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
     let mut plain = PathTracker::new(&setup.model, Box::new(path), Box::new(inner), 0.0);
     let mut rec = Recorder::new(1, &["surface"]);
     setup.simulator.run(&mut plain, &mut rec).unwrap();
-    assert_eq!(rec.rows.len(), drc.recorder.rows.len());
+    assert_eq!(rec.len(), drc.recorder.len());
     for name in ["q0", "v0", "tau0", "xd_x"] {
         assert_eq!(
             rec.column(name).unwrap(),
@@ -385,7 +385,7 @@ fn bad_parameters_are_errors_not_panics() {
         assert!(matches!(e, paper::PaperError::Param(_)), "{e}");
     }
     // A law with c(0) ≠ 0 is refused by the controller.
-    #[derive(Debug)]
+    #[derive(Clone, Debug)]
     struct Offset;
     impl delayref::drc::DelayLaw for Offset {
         fn rate(&self, f: f64) -> f64 {

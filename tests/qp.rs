@@ -167,7 +167,7 @@ fn solve(p: &Problem) -> (Vec<f64>, f64, Option<Fallback>, TorqueQp) {
         joint_acceleration_limit: p.alim,
         tolerance: 1e-13,
         max_iter: 100,
-        time_limit: 1.0,
+        deadline: delayref::qp::Deadline::WallClock(1.0),
     };
     let mut qp = TorqueQp::new(&p.lo, &p.hi, s).unwrap();
     let mut tau = vec![0.0; n];
@@ -269,7 +269,7 @@ fn infeasible_limits_nan_inputs_and_time_outs_fall_back_to_the_clamped_torque() 
     // A time limit no solve can meet.
     let p = random_problem(&mut rng, 3, true);
     let s = QpSettings {
-        time_limit: 1e-12,
+        deadline: delayref::qp::Deadline::WallClock(1e-12),
         joint_acceleration_limit: p.alim,
         ..QpSettings::default()
     };

@@ -42,7 +42,7 @@ fn worst_excess(rec: &Recorder, effort: &[f64]) -> f64 {
 
 fn effort_of(p: &std::path::Path) -> Vec<f64> {
     let cell = Scenario::load(p).unwrap().build().unwrap();
-    cell.model.limits().effort.iter().copied().collect()
+    cell.model().limits().effort.iter().copied().collect()
 }
 
 #[test]
@@ -125,23 +125,20 @@ fn random_states_with_the_qp_respect_the_limits() {
         .unwrap()
         .build()
         .unwrap();
-    let nv = cell.model.nv();
-    let effort: Vec<f64> = cell.model.limits().effort.iter().copied().collect();
+    let nv = cell.model().nv();
+    let effort: Vec<f64> = cell.model().limits().effort.iter().copied().collect();
     let mut rng = Lcg(99);
-    let mut state = vec![0.0; cell.controller.state_len()];
-    cell.controller.initial_state(&cell.initial_q, &mut state);
+    let q0 = cell.initial_q().to_vec();
+    let mut state = vec![0.0; cell.controller().state_len()];
+    cell.controller().initial_state(&q0, &mut state);
     let mut rate = vec![0.0; state.len()];
     let mut tau = nalgebra::DVector::zeros(nv);
     let mut binding = 0;
     for k in 0..300 {
-        let q: Vec<f64> = cell
-            .initial_q
-            .iter()
-            .map(|x| x + rng.uniform(-0.5, 0.5))
-            .collect();
+        let q: Vec<f64> = q0.iter().map(|x| x + rng.uniform(-0.5, 0.5)).collect();
         let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-2.0, 2.0)).collect();
         let t = rng.uniform(0.0, 0.5);
-        cell.controller
+        cell.controller_mut()
             .update(
                 &ControlInput {
                     t,

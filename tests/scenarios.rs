@@ -182,7 +182,7 @@ fn paper_scenario_settles_at_one_over_alpha_with_a_longer_contact() {
 fn paper_scenario_gives_the_same_signals_as_delayref_paper() {
     let (rec, summary, _) = run_scenario(&scenario_path("paper_sdof"), None).unwrap();
     let paper = delayref::paper::run(&delayref::paper::PaperParams::default()).unwrap();
-    assert_eq!(rec.rows.len(), paper.recorder.rows.len());
+    assert_eq!(rec.len(), paper.recorder.len());
     for name in ["t", "q0", "v0", "tau0", "l", "T", "xd_x", "F_surface"] {
         assert_eq!(
             col(&rec, name),

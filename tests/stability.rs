@@ -5,9 +5,10 @@ mod common;
 
 use delayref::analysis::stability::{self, StabilityError, StabilityOptions};
 use delayref::analysis::SdofDrc;
+use delayref::cell::Cell;
 use delayref::scenario::Scenario;
 
-fn paper_variant(kd: f64) -> Scenario {
+fn paper_variant(kd: f64) -> Cell {
     let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml")).unwrap();
     let text = text
         .replace("active = [3.0, 6.0]", "active = [0.0, 1000.0]")
@@ -16,7 +17,17 @@ fn paper_variant(kd: f64) -> Scenario {
         .replace("end = [1.0, 0.0, 0.0]", "end = [10.0, 0.0, 0.0]")
         .replace("duration = 10.0 }", "duration = 100.0 }")
         .replace("control_period = 0.001", "control_period = \"continuous\"");
-    Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml")).unwrap()
+    Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .build()
+        .unwrap()
+}
+
+/// `cell` with every law's α multiplied by `factor`.
+fn scaled(cell: &Cell, factor: f64) -> Cell {
+    let mut c = cell.clone();
+    c.scale_alphas(factor).unwrap();
+    c
 }
 
 #[test]
@@ -60,15 +71,20 @@ fn one_dof_bound_equals_appendix_a_and_is_absent_where_routh_hurwitz_says() {
 #[test]
 fn no_contact_at_equilibrium_is_a_clear_error() {
     let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml")).unwrap();
-    // The surface is gone by the end of the run.
-    let s = Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml")).unwrap();
+    // The surface never exists during the run. (The bundled file removes it
+    // at 6 s; the analysis now takes the last state in contact there.)
+    let text = text.replace("active = [3.0, 6.0]", "active = [100.0, 200.0]");
+    let s = Scenario::from_str_at(&text, common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .build()
+        .unwrap();
     let e = stability::analyze(&s, &StabilityOptions::default()).unwrap_err();
     assert!(matches!(e, StabilityError::NoContact { .. }), "{e}");
     assert!(e.to_string().contains("no contact is in touch"), "{e}");
 }
 
-/// A constant-speed press into a table, as a scenario (continuous control).
-fn press(arm: &str, inner: &str, stiffness: f64, alpha: f64) -> Scenario {
+/// A constant-speed press into a table, as a cell (continuous control).
+fn press(arm: &str, inner: &str, stiffness: f64, alpha: f64) -> Cell {
     let (urdf, tool, q, z_tool) = match arm {
         "ur5e" => ("ur5e.urdf", "tool0", "[0.0, -1.5707963267948966, 1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 0.0]", 0.4879),
         _ => ("panda_arm.urdf", "panda_flange", "[0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785]", 0.506193),
@@ -117,7 +133,10 @@ control_period = "continuous"
             z = z_tool - 0.08
         ),
     );
-    Scenario::from_str_at(&text, common::root().join("scenarios/press_test.toml")).unwrap()
+    Scenario::from_str_at(&text, common::root().join("scenarios/press_test.toml"))
+        .unwrap()
+        .build()
+        .unwrap()
 }
 
 fn oscillation(rec: &delayref::sim::Recorder, from: f64, to: f64) -> f64 {
@@ -132,19 +151,10 @@ fn oscillation(rec: &delayref::sim::Recorder, from: f64, to: f64) -> f64 {
     w.iter().cloned().fold(f64::MIN, f64::max) - w.iter().cloned().fold(f64::MAX, f64::min)
 }
 
-fn simulate(s: &Scenario, duration: f64) -> Result<delayref::sim::Recorder, String> {
-    let text_duration = duration;
-    let mut s = s.clone();
-    if let Some(sim) = s.spec.sim.as_mut() {
-        sim.get_mut().duration = text_duration;
-    }
-    let mut cell = s.build().map_err(|e| e.to_string())?;
-    let refs: Vec<&str> = cell.contact_names.iter().map(String::as_str).collect();
-    let mut rec = delayref::sim::Recorder::new(cell.model.nv(), &refs);
-    match cell.simulator.run(&mut cell.controller, &mut rec) {
-        Ok(()) => Ok(rec),
-        Err(e) => Err(e.to_string()),
-    }
+fn simulate(cell: &Cell, duration: f64) -> Result<delayref::sim::Recorder, String> {
+    let mut cell = cell.clone();
+    cell.simulator_mut().set_duration(duration).unwrap();
+    cell.run().map(|o| o.recorder).map_err(|e| e.to_string())
 }
 
 #[test]
@@ -173,8 +183,7 @@ fn arm_simulations_settle_below_alpha_max_and_not_above() {
                     report.dominant_mode
                 );
                 bounds.push((arm, inner, stiffness, amax));
-                let below = simulate(&stability::scaled(&s, 0.9 * amax / 0.05), 12.0)
-                    .expect("0.9 α_max runs");
+                let below = simulate(&scaled(&s, 0.9 * amax / 0.05), 12.0).expect("0.9 α_max runs");
                 let (early, late) = (
                     oscillation(&below, 6.0, 8.0),
                     oscillation(&below, 10.0, 12.0),
@@ -183,7 +192,7 @@ fn arm_simulations_settle_below_alpha_max_and_not_above() {
                     late < 0.5 * early || late < 1e-3 * (0.05 / amax),
                     "{arm} {inner} {stiffness}: 0.9 α_max should settle ({early} → {late})"
                 );
-                match simulate(&stability::scaled(&s, 1.1 * amax / 0.05), 12.0) {
+                match simulate(&scaled(&s, 1.1 * amax / 0.05), 12.0) {
                     Err(_) => {} // diverged
                     Ok(above) => {
                         let (early, late) = (
@@ -243,12 +252,18 @@ fn alpha_max_moves_with_stiffness_and_damping_as_the_closed_form_predicts() {
     assert!(damped > a0, "more inner-loop damping: {a0} → {damped}");
 }
 
+/// Writes a scenario text to a temporary file (robot paths made absolute),
+/// for the command-line tests.
 fn write_variant(s: &str, tag: &str) -> std::path::PathBuf {
-    let p = common::root().join(format!(
-        "scenarios/.test_stability_{tag}_{}.toml",
-        std::process::id()
-    ));
-    std::fs::write(&p, s).unwrap();
+    let dir = std::env::temp_dir().join(format!("delayref_stab_files_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join(format!("{tag}.toml"));
+    let robots = common::root().join("robots");
+    std::fs::write(
+        &p,
+        s.replace("../robots/", &format!("{}/", robots.display())),
+    )
+    .unwrap();
     p
 }
 

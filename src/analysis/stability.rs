@@ -9,22 +9,48 @@
 //!
 //! Neutral modes (|λ| below 1e-6 s⁻¹), such as an undamped null-space
 //! drift, do not decide stability here: they are listed but ignored.
+//!
+//! # Where the equilibrium is taken
+//!
+//! The cell is simulated (continuous control) and the state it settles in
+//! is refined by Newton's method. The state is the one at the end of the
+//! run when a contact is in touch then; otherwise the last state in which
+//! one was (a surface removed before the run ends, as in the paper's
+//! experiment); or the state at a time the caller names
+//! ([`StabilityOptions::at`]).
+//!
+//! # Friction
+//!
+//! An equilibrium has `q̇ = 0`, where regularised Coulomb friction is
+//! steepest (`μ F_n / v_ε` per m/s) and zero: the state a run settles in is
+//! held by friction at a creep speed, and Newton on the frictional field
+//! slides off to the frictionless equilibrium or stalls on a singular
+//! step. So the analysis **freezes friction at its settled value**
+//! ([`ContactModel::freeze_friction`](crate::contact::ContactModel::freeze_friction)):
+//! each contact's friction force is held constant at what it was in the
+//! settled state, and the linearisation sees it as a constant load. This
+//! keeps the settled state an equilibrium and leaves the normal loop
+//! (the one α acts on) exactly as it is; it ignores the tangential
+//! stiffness of stick, which the normal-force bound does not depend on
+//! to first order when the tangential and normal directions decouple (a
+//! flat surface). Frictionless cells are unaffected (the frozen forces are
+//! zero).
 
 use nalgebra::Complex;
 use nalgebra::{DMatrix, DVector};
 
 use super::linearize::{eigenvalues, AnalysisError, DrcClosedLoop};
-use crate::scenario::spec::LawSpec;
-use crate::scenario::{Cell, Scenario, ScenarioError};
-use crate::sim::Recorder;
+use crate::cell::{Cell, CellError};
+use crate::control::Controller;
+use crate::sim::{Observer, SimSample};
 
 /// Why a stability analysis could not be made.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum StabilityError {
-    /// The scenario could not be built.
+    /// The cell could not be changed (α out of range).
     #[error(transparent)]
-    Scenario(#[from] ScenarioError),
+    Cell(#[from] CellError),
     /// The settling simulation failed.
     #[error("the settling simulation failed: {0}")]
     Sim(#[from] crate::sim::SimError),
@@ -40,6 +66,25 @@ pub enum StabilityError {
     /// The scenario has no delay law to scale.
     #[error("the scenario has no delay law, so there is no α to analyse")]
     NoLaw,
+    /// The delay is not regulating where the run settles: `Σ c(F) < 1`, so
+    /// the path still advances (or has ended) and the force is set by the
+    /// path — its press depth or its end point — not by α. There is no DRC
+    /// equilibrium to analyse.
+    #[error("the delay is not regulating where the run settles: Σ c(F) = {total_rate:.4} < 1 at l = {path_variable:.4} s, so the force is set by the path (its press depth or its end), not by α (or the run ends before it settles); raise α, press deeper or run longer")]
+    NotRegulating {
+        /// Path variable at the settled state, s.
+        path_variable: f64,
+        /// `Σ c(F)` there.
+        total_rate: f64,
+    },
+    /// `--at` names a time the run does not reach.
+    #[error("the run ends at t = {end} s, before the requested time {at} s")]
+    TimeNotReached {
+        /// Requested time, s.
+        at: f64,
+        /// End of the run, s.
+        end: f64,
+    },
 }
 
 /// A closed-loop equilibrium in contact.
@@ -82,8 +127,11 @@ pub struct StabilityReport {
     pub eigenvalues: Vec<(f64, f64)>,
     /// The configured α of the first law.
     pub alpha: f64,
-    /// The largest stable α in the searched range (None: no bound found there).
+    /// The largest stable α in the searched range (None: no bound found
+    /// there, which says nothing about α outside it).
     pub alpha_max: Option<f64>,
+    /// The α range searched, 1/(N·s).
+    pub searched_range: (f64, f64),
     /// `1/α_max`: the smallest force the first law can regulate, N.
     pub min_force: Option<f64>,
     /// `α_max / α` (> 1: stable with that factor of margin).
@@ -106,6 +154,9 @@ pub struct StabilityOptions {
     pub scan_points: usize,
     /// Relative tolerance of the bisection. Default 1e-7.
     pub tolerance: f64,
+    /// Take the equilibrium from the state at this time, s (default: the
+    /// end of the run, or the last state in contact).
+    pub at: Option<f64>,
 }
 
 impl Default for StabilityOptions {
@@ -114,31 +165,16 @@ impl Default for StabilityOptions {
             alpha_range: None,
             scan_points: 24,
             tolerance: 1e-7,
+            at: None,
         }
     }
 }
 
-/// `α` of a law.
-pub fn law_alpha(l: &LawSpec) -> f64 {
-    match l {
-        LawSpec::Linear { alpha, .. }
-        | LawSpec::Deadband { alpha, .. }
-        | LawSpec::Saturating { alpha, .. } => *alpha,
+impl StabilityOptions {
+    /// The α range searched for a first law of gain `alpha0`.
+    pub fn range(&self, alpha0: f64) -> (f64, f64) {
+        self.alpha_range.unwrap_or((alpha0 / 100.0, alpha0 * 100.0))
     }
-}
-
-/// The scenario with every law's α multiplied by `scale`.
-pub fn scaled(scenario: &Scenario, scale: f64) -> Scenario {
-    let mut s = scenario.clone();
-    let drc = s.spec.drc.get_mut();
-    for l in &mut drc.law {
-        match l {
-            LawSpec::Linear { alpha, .. }
-            | LawSpec::Deadband { alpha, .. }
-            | LawSpec::Saturating { alpha, .. } => *alpha *= scale,
-        }
-    }
-    s
 }
 
 const NEUTRAL: f64 = 1e-6;
@@ -151,18 +187,173 @@ pub fn deciding_real_part(ev: &[(f64, f64)]) -> f64 {
         .fold(f64::NEG_INFINITY, f64::max)
 }
 
-/// Settles the scenario by simulation and refines the equilibrium by
-/// Newton; returns the built cell too (for linearisation). See
-/// [`equilibrium_after_run`] for `require_contact`.
-pub fn settle(
-    scenario: &Scenario,
-    require_contact: bool,
+/// Fraction of a settling run, at its end, over which [`Settling`] judges it.
+pub const SETTLE_WINDOW: f64 = 0.2;
+/// Largest force spread over the window, as a fraction of the first law's
+/// equilibrium force, of a run that settles.
+pub const SETTLE_SPREAD: f64 = 0.02;
+
+/// How a settling run ended, judged on the first law's contact over the
+/// last [`SETTLE_WINDOW`] of the run: it **settles** when that contact
+/// stays in touch throughout and its normal force moves by at most
+/// [`SETTLE_SPREAD`] of the law's equilibrium force (1/α for `c = αF`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Settling {
+    /// Whether the run settles (false also when it diverged).
+    pub settled: bool,
+    /// Largest minus smallest normal force over the window, N.
+    pub force_spread: f64,
+    /// `Σ c(F)` at the end of the run.
+    pub total_rate: f64,
+}
+
+/// A state of a run: `(t, q, q̇, z)`.
+#[derive(Clone, Debug, Default)]
+struct Snapshot {
+    t: f64,
+    x: Vec<f64>,
+}
+
+/// Keeps the last state in contact and the state at a requested time, and
+/// judges the run ([`Settling`]).
+struct SettleObserver {
+    at: Option<f64>,
+    at_state: Option<Snapshot>,
+    last_contact: Option<Snapshot>,
+    end: f64,
+    /// Contact index of the first law, and the window start, s.
+    judged: Option<usize>,
+    window_start: f64,
+    window: (f64, f64, bool),
+    last_forces: Vec<f64>,
+}
+
+impl SettleObserver {
+    fn new(cell: &Cell, at: Option<f64>) -> Self {
+        let judged = cell
+            .laws()
+            .first()
+            .and_then(|(n, _)| cell.contact_names().iter().position(|c| c == n));
+        let duration = cell.simulator().settings().duration;
+        Self {
+            at,
+            at_state: None,
+            last_contact: None,
+            end: 0.0,
+            judged,
+            window_start: cell.simulator().time() + (1.0 - SETTLE_WINDOW) * duration,
+            window: (f64::INFINITY, f64::NEG_INFINITY, true),
+            last_forces: Vec::new(),
+        }
+    }
+
+    fn settling(&self, cell: &Cell, finished: bool) -> Settling {
+        let total_rate = self
+            .last_forces
+            .iter()
+            .enumerate()
+            .filter_map(|(k, f)| cell.controller().law(k).map(|l| l.rate(*f)))
+            .sum();
+        let f_eq = cell
+            .laws()
+            .first()
+            .and_then(|(_, l)| l.build().ok())
+            .and_then(|l| l.equilibrium_force(1.0));
+        let (lo, hi, touching) = self.window;
+        let spread = hi - lo;
+        let settled = finished
+            && touching
+            && spread.is_finite()
+            && f_eq.is_some_and(|f| spread <= SETTLE_SPREAD * f);
+        Settling {
+            settled,
+            force_spread: spread,
+            total_rate,
+        }
+    }
+}
+
+impl SettleObserver {
+    fn keep(s: &SimSample, slot: &mut Option<Snapshot>) {
+        let snap = slot.get_or_insert_with(Snapshot::default);
+        snap.t = s.t;
+        snap.x.clear();
+        snap.x.extend_from_slice(s.q);
+        snap.x.extend_from_slice(s.v);
+        snap.x.extend_from_slice(s.controller_state);
+    }
+}
+
+impl Observer for SettleObserver {
+    fn observe(&mut self, s: &SimSample) {
+        self.end = s.t;
+        self.last_forces.clear();
+        self.last_forces.extend(
+            s.contacts
+                .iter()
+                .map(|c| if c.active { c.normal_force } else { 0.0 }),
+        );
+        if let Some(k) = self.judged {
+            if s.t >= self.window_start {
+                let f = s.contacts.get(k).map_or(0.0, |c| c.normal_force);
+                let w = &mut self.window;
+                w.0 = w.0.min(f);
+                w.1 = w.1.max(f);
+                w.2 &= f > 0.0;
+            }
+        }
+        if s.contacts.iter().any(|c| c.active && c.normal_force > 0.0) {
+            Self::keep(s, &mut self.last_contact);
+        }
+        if let Some(at) = self.at {
+            if self.at_state.is_none() && s.t >= at {
+                Self::keep(s, &mut self.at_state);
+            }
+        }
+    }
+}
+
+/// Simulates a copy of `cell` (continuous control) and refines the state
+/// it settles in by Newton (see the module docs for which state); returns
+/// the copy too, with friction frozen, for linearisation.
+pub fn settle(cell: &Cell, at: Option<f64>) -> Result<(Cell, Equilibrium), StabilityError> {
+    settle_judged(cell, at).0
+}
+
+/// [`settle`], and how the settling run ended.
+pub fn settle_judged(
+    cell: &Cell,
+    at: Option<f64>,
+) -> (Result<(Cell, Equilibrium), StabilityError>, Settling) {
+    let mut cell = cell.clone().with_continuous_control();
+    if let Err(e) = cell.reset() {
+        let none = SettleObserver::new(&cell, at).settling(&cell, false);
+        return (Err(e.into()), none);
+    }
+    let mut obs = SettleObserver::new(&cell, at);
+    let (sim, controller) = cell.parts_mut();
+    let ran = sim.run(controller, &mut obs);
+    let verdict = obs.settling(&cell, ran.is_ok());
+    let r = ran
+        .map_err(StabilityError::from)
+        .and_then(|()| equilibrium_from(cell, obs, at));
+    (r, verdict)
+}
+
+fn equilibrium_from(
+    cell: Cell,
+    obs: SettleObserver,
+    at: Option<f64>,
 ) -> Result<(Cell, Equilibrium), StabilityError> {
-    let mut cell = scenario.build()?;
-    let refs: Vec<&str> = cell.contact_names.iter().map(String::as_str).collect();
-    let mut rec = Recorder::new(cell.model.nv(), &refs);
-    cell.simulator.run(&mut cell.controller, &mut rec)?;
-    equilibrium_after_run(cell, require_contact)
+    let snap = match at {
+        Some(at) => obs
+            .at_state
+            .ok_or(StabilityError::TimeNotReached { at, end: obs.end })?,
+        None => obs
+            .last_contact
+            .ok_or(StabilityError::NoContact { t: obs.end })?,
+    };
+    refine_from_run(cell, snap.t, &snap.x)
 }
 
 /// The equilibrium near the state a finished run left the cell in (Newton
@@ -174,10 +365,10 @@ pub fn equilibrium_after_run(
     cell: Cell,
     require_contact: bool,
 ) -> Result<(Cell, Equilibrium), StabilityError> {
-    let t = cell.simulator.time();
+    let sim = cell.simulator();
+    let t = sim.time();
     if require_contact
-        && !cell
-            .simulator
+        && !sim
             .contacts()
             .states()
             .iter()
@@ -185,41 +376,101 @@ pub fn equilibrium_after_run(
     {
         return Err(StabilityError::NoContact { t });
     }
-    let nv = cell.model.nv();
-    let delay =
-        crate::control::Controller::delay_state(&cell.controller).ok_or(StabilityError::NoLaw)?;
-    let mut guess: Vec<f64> = cell.simulator.q().to_vec();
-    guess.extend_from_slice(cell.simulator.v());
-    guess.extend_from_slice(cell.simulator.controller_state());
-    // The simulation holds the delay T; the autonomous coordinates hold l = t − t₀ − T.
-    guess[2 * nv + delay.index] = t - delay.start_time - guess[2 * nv + delay.index];
-    refine(cell, t, &guess)
+    let mut x: Vec<f64> = sim.q().to_vec();
+    x.extend_from_slice(sim.v());
+    x.extend_from_slice(sim.controller_state());
+    refine_from_run(cell, t, &x)
 }
 
-/// Newton from `guess` (autonomous coordinates) at time `t`; checks that
-/// some contact carries load there.
+/// Newton from a simulated state `x = (q, q̇, z)` (with `T` in `z`) at `t`.
+fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium), StabilityError> {
+    let nv = cell.model().nv();
+    let delay = cell
+        .controller()
+        .delay_state()
+        .ok_or(StabilityError::NoLaw)?;
+    let mut guess = x.to_vec();
+    // The simulation holds the delay T; the autonomous coordinates hold l = t − t₀ − T.
+    guess[2 * nv + delay.index] = t - delay.start_time - x[2 * nv + delay.index];
+    let l = guess[2 * nv + delay.index];
+    let mut probe = cell.clone();
+    if l >= cell.path_duration() {
+        check_regulating(&mut probe, t, x, l)?;
+    }
+    match refine(cell, t, &guess) {
+        Ok(r) => Ok(r),
+        Err(e @ StabilityError::NoEquilibrium(_)) => {
+            check_regulating(&mut probe, t, x, l)?;
+            Err(e)
+        }
+        Err(e) => Err(e),
+    }
+}
+
+/// A settled state past the path's end with `Σ c < 1` is not a DRC
+/// equilibrium (the delay does not regulate there).
+fn check_regulating(cell: &mut Cell, t: f64, x: &[f64], l: f64) -> Result<(), StabilityError> {
+    let mut xdot = vec![0.0; x.len()];
+    let (sim, controller) = cell.parts_mut();
+    sim.contacts_mut().unfreeze_friction();
+    sim.closed_loop_derivative(controller, t, x, &mut xdot)?;
+    let states = cell.simulator().contacts().states();
+    let mut total = 0.0;
+    for (k, s) in states.iter().enumerate() {
+        if let Some(law) = cell.controller().law(k) {
+            if s.active {
+                total += law.rate(s.normal_force);
+            }
+        }
+    }
+    if total < 1.0 - 1e-3 {
+        return Err(StabilityError::NotRegulating {
+            path_variable: l,
+            total_rate: total,
+        });
+    }
+    Ok(())
+}
+
+/// Newton from `guess` (autonomous coordinates) at time `t`, with friction
+/// frozen at its value at `guess`; checks that some contact carries load
+/// at the equilibrium.
 fn refine(mut cell: Cell, t: f64, guess: &[f64]) -> Result<(Cell, Equilibrium), StabilityError> {
-    let nv = cell.model.nv();
-    let delay =
-        crate::control::Controller::delay_state(&cell.controller).ok_or(StabilityError::NoLaw)?;
+    let nv = cell.model().nv();
+    let delay = cell
+        .controller()
+        .delay_state()
+        .ok_or(StabilityError::NoLaw)?;
+    let to_sim = |w: &[f64]| {
+        let mut x = w.to_vec();
+        x[2 * nv + delay.index] = t - delay.start_time - w[2 * nv + delay.index];
+        x
+    };
+    let mut xdot = vec![0.0; guess.len()];
+    {
+        let (sim, controller) = cell.parts_mut();
+        sim.contacts_mut().unfreeze_friction();
+        sim.closed_loop_derivative(controller, t, &to_sim(guess), &mut xdot)?;
+        sim.contacts_mut().freeze_friction();
+    }
     let w = {
-        let mut lin = DrcClosedLoop::new(&mut cell.simulator, &mut cell.controller, t)
-            .map_err(StabilityError::NoEquilibrium)?;
+        let (sim, controller) = cell.parts_mut();
+        let mut lin =
+            DrcClosedLoop::new(sim, controller, t).map_err(StabilityError::NoEquilibrium)?;
         lin.equilibrium(guess, 1e-9)
             .map_err(StabilityError::NoEquilibrium)?
     };
     // Contact forces at the equilibrium.
-    let mut x = w.clone();
-    x[2 * nv + delay.index] = t - delay.start_time - w[2 * nv + delay.index];
-    let mut xdot = vec![0.0; w.len()];
-    cell.simulator
-        .closed_loop_derivative(&mut cell.controller, t, &x, &mut xdot)?;
+    {
+        let (sim, controller) = cell.parts_mut();
+        sim.closed_loop_derivative(controller, t, &to_sim(&w), &mut xdot)?;
+    }
     let forces: Vec<(String, f64)> = cell
-        .simulator
+        .simulator()
         .contacts()
         .states()
         .iter()
-        .zip(&cell.contact_names)
+        .zip(cell.contact_names())
         .filter(|(s, _)| s.active && s.normal_force > 0.0)
         .map(|(s, n)| (n.clone(), s.normal_force))
         .collect();
@@ -244,8 +495,9 @@ pub fn linearize_at(
     cell: &mut Cell,
     eq: &Equilibrium,
 ) -> Result<(DMatrix<f64>, Spectrum), StabilityError> {
-    let mut lin = DrcClosedLoop::new(&mut cell.simulator, &mut cell.controller, eq.t)
-        .map_err(StabilityError::NoEquilibrium)?;
+    let (sim, controller) = cell.parts_mut();
+    let mut lin =
+        DrcClosedLoop::new(sim, controller, eq.t).map_err(StabilityError::NoEquilibrium)?;
     let a = lin
         .linearize(&eq.state)
         .map_err(StabilityError::NoEquilibrium)?;
@@ -261,7 +513,7 @@ pub fn dominant_mode(
     a: &DMatrix<f64>,
     ev: &[(f64, f64)],
 ) -> DominantMode {
-    let nv = cell.model.nv();
+    let nv = cell.model().nv();
     let (re, im) = ev
         .iter()
         .copied()
@@ -300,11 +552,12 @@ pub fn dominant_mode(
     // Tool motion of the mode: J (real part of the dominant q-direction, phase-aligned).
     let phase = x[jmax].conj() / Complex::new(x[jmax].norm().max(1e-300), 0.0);
     let dq: Vec<f64> = (0..nv).map(|i| (x[i] * phase).re).collect();
-    let mut data = crate::Data::new(&cell.model);
+    let model = cell.model();
+    let mut data = crate::Data::new(model);
     let mut jac = nalgebra::Matrix6xX::zeros(nv);
     let mut dir = nalgebra::Vector6::zeros();
-    if crate::dynamics::forward_kinematics(&cell.model, &mut data, &eq.q).is_ok()
-        && crate::dynamics::frame_jacobian(&cell.model, &data, cell.tool, &mut jac).is_ok()
+    if crate::dynamics::forward_kinematics(model, &mut data, &eq.q).is_ok()
+        && crate::dynamics::frame_jacobian(model, &data, cell.tool(), &mut jac).is_ok()
     {
         for (c, d) in dq.iter().enumerate() {
             dir += jac.column(c) * *d;
@@ -318,8 +571,7 @@ pub fn dominant_mode(
         eigenvalue: [re, im.abs()],
         frequency_hz: im.abs() / (2.0 * std::f64::consts::PI),
         damping_ratio: if mag > 0.0 { -re / mag } else { 0.0 },
-        joint: cell
-            .model
+        joint: model
             .joint_names()
             .get(jmax)
             .map(|s| s.to_string())
@@ -330,46 +582,57 @@ pub fn dominant_mode(
 
 /// The largest deciding real part, the eigenvalues and the equilibrium at
 /// law scale `scale`, continuing from an equilibrium `guess` of a nearby
-/// scale (Newton only; a settling simulation when Newton fails).
+/// cell (Newton only; a settling simulation when Newton fails).
 pub fn evaluate(
-    scenario: &Scenario,
+    cell: &Cell,
     scale: f64,
     guess: &Equilibrium,
 ) -> Result<(f64, Spectrum, Equilibrium), StabilityError> {
-    let s = scaled(scenario, scale);
-    let cell = s.build()?;
-    let attempt = refine(cell, guess.t, &guess.state);
-    let (mut cell, eq) = match attempt {
-        Ok(x) => x,
-        Err(_) => settle(&s, false)?,
-    };
+    continue_from(cell, scale, guess).or_else(|_| {
+        let mut scaled = cell.clone();
+        scaled.scale_alphas(scale)?;
+        let (mut cell, eq) = settle(&scaled, None)?;
+        let (_, ev) = linearize_at(&mut cell, &eq)?;
+        Ok((deciding_real_part(&ev), ev, eq))
+    })
+}
+
+/// [`evaluate`] by Newton from `guess` only (no settling run).
+pub fn continue_from(
+    cell: &Cell,
+    scale: f64,
+    guess: &Equilibrium,
+) -> Result<(f64, Spectrum, Equilibrium), StabilityError> {
+    let mut scaled = cell.clone();
+    scaled.scale_alphas(scale)?;
+    let (mut cell, eq) = refine(scaled, guess.t, &guess.state)?;
     let (_, ev) = linearize_at(&mut cell, &eq)?;
     Ok((deciding_real_part(&ev), ev, eq))
 }
 
-/// The whole analysis: equilibrium and modes at the configured α, and the
-/// bound by a log-spaced scan then bisection.
-pub fn analyze(
-    scenario: &Scenario,
-    options: &StabilityOptions,
-) -> Result<StabilityReport, StabilityError> {
-    let alpha0 = scenario
-        .spec
-        .drc
-        .get_ref()
-        .law
+/// The configured α of the cell's first law (`NoLaw` without one).
+pub fn first_alpha(cell: &Cell) -> Result<f64, StabilityError> {
+    let a = cell
+        .laws()
         .first()
-        .map(law_alpha)
+        .map(|(_, l)| l.alpha())
         .ok_or(StabilityError::NoLaw)?;
-    if alpha0.is_nan() || alpha0 <= 0.0 {
+    if a.is_nan() || a <= 0.0 {
         return Err(StabilityError::NoLaw);
     }
-    let (mut cell, eq) = settle(scenario, true)?;
+    Ok(a)
+}
+
+/// The whole analysis of a cell (under continuous control, whatever its
+/// own rate): equilibrium and modes at the configured α, and the bound by
+/// a log-spaced scan then bisection. The cell itself is not changed.
+pub fn analyze(cell: &Cell, options: &StabilityOptions) -> Result<StabilityReport, StabilityError> {
+    let alpha0 = first_alpha(cell)?;
+    let base = &cell.clone().with_continuous_control();
+    let (mut cell, eq) = settle(base, options.at)?;
     let (a, ev) = linearize_at(&mut cell, &eq)?;
     let dominant = dominant_mode(&mut cell, &eq, &a, &ev);
-    let (lo, hi) = options
-        .alpha_range
-        .unwrap_or((alpha0 / 100.0, alpha0 * 100.0));
+    let (lo, hi) = options.range(alpha0);
     let n = options.scan_points.max(2);
     let mut curve = Vec::new();
     let mut locus = Vec::new();
@@ -384,7 +647,7 @@ pub fn analyze(
                     guess: &Equilibrium,
                     results: &mut Vec<Option<(f64, Equilibrium)>>|
      -> Option<Equilibrium> {
-        let (re, evs, e) = evaluate(scenario, grid[k] / alpha0, guess).ok()?;
+        let (re, evs, e) = evaluate(base, grid[k] / alpha0, guess).ok()?;
         results[k] = Some((re, e.clone()));
         locus.push((grid[k], evs));
         Some(e)
@@ -427,7 +690,7 @@ pub fn analyze(
                 .unwrap_or_else(|| eq.clone());
             while (b - a) / a > options.tolerance {
                 let mid = 0.5 * (a + b);
-                let (re, _, e) = evaluate(scenario, mid / alpha0, &g)?;
+                let (re, _, e) = evaluate(base, mid / alpha0, &g)?;
                 g = e;
                 if re < 0.0 {
                     a = mid;
@@ -440,6 +703,7 @@ pub fn analyze(
     };
     locus.sort_by(|x, y| x.0.total_cmp(&y.0));
     Ok(StabilityReport {
+        searched_range: (lo, hi),
         eigenvalues: ev,
         alpha: alpha0,
         min_force: alpha_max.map(|a| 1.0 / a),
@@ -450,17 +714,4 @@ pub fn analyze(
         locus,
         equilibrium: eq,
     })
-}
-
-/// Forces the scenario's control to be continuous (the analysed loop).
-pub fn continuous(scenario: &Scenario) -> Scenario {
-    let mut s = scenario.clone();
-    let sim = s
-        .spec
-        .sim
-        .get_or_insert_with(|| toml::Spanned::new(0..0, Default::default()));
-    sim.get_mut().control_period = Some(crate::scenario::spec::ControlSpec::Named(
-        "continuous".into(),
-    ));
-    s
 }

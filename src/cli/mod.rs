@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
 pub use paper::PaperArgs;
-pub use run::{run_scenario, run_scenario_checked, RunArgs};
+pub use run::{run_loaded, run_scenario, run_scenario_checked, CheckedRun, RunArgs};
 pub use stability::StabilityArgs;
 pub use sweep::SweepArgs;
 
@@ -57,6 +57,15 @@ pub enum CliError {
     /// An argument is inconsistent with the robot.
     #[error("{0}")]
     Usage(String),
+    /// A scenario could not be loaded, changed or built.
+    #[error(transparent)]
+    Scenario(#[from] crate::scenario::ScenarioError),
+    /// A cell could not be run or its outputs written.
+    #[error(transparent)]
+    Cell(#[from] crate::cell::CellError),
+    /// A stability analysis failed.
+    #[error(transparent)]
+    Stability(#[from] crate::analysis::stability::StabilityError),
     /// Writing output failed.
     #[error("cannot write output: {0}")]
     Io(#[from] std::io::Error),
@@ -74,6 +83,20 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
     }
+}
+
+/// Applies `--set PATH=VALUE` overrides in order.
+pub(crate) fn apply_sets(
+    scenario: &mut crate::scenario::Scenario,
+    sets: &[String],
+) -> Result<(), CliError> {
+    for s in sets {
+        let (path, value) = s
+            .split_once('=')
+            .ok_or_else(|| CliError::Usage(format!("--set {s}: expected PATH=VALUE")))?;
+        scenario.set(path.trim(), value.trim())?;
+    }
+    Ok(())
 }
 
 /// Parses `NAME=VALUE` (a joint lock).

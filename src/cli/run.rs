@@ -9,8 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::CliError;
-use crate::plot::{line_plot, Series};
-use crate::scenario::{summarize, Scenario, Summary, SummaryContext};
+use crate::scenario::{Scenario, Summary};
 use crate::sim::{Observer, Recorder, SimSample};
 
 /// Arguments of `delayref run`.
@@ -21,6 +20,10 @@ pub struct RunArgs {
     /// Output folder (default: `out/<scenario name>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Override a field by its dotted path, e.g. `drc.law[0].alpha=0.2` or
+    /// `environment[0].stiffness=3e4` (repeatable; applied in order).
+    #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
 }
 
 /// Shows a progress bar once a run has taken a second, on a terminal only.
@@ -69,102 +72,9 @@ impl Observer for Progress {
     }
 }
 
-/// Sends every sample to two observers.
-pub(crate) struct Both<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
-
-impl Observer for Both<'_> {
-    fn observe(&mut self, s: &SimSample) {
-        self.0.observe(s);
-        self.1.observe(s);
-    }
-    fn finish(&mut self) {
-        self.0.finish();
-        self.1.finish();
-    }
-}
-
-/// Writes the standard plots of a run; returns the files written.
-pub(crate) fn write_plots(
-    rec: &Recorder,
-    contact_names: &[String],
-    nv: usize,
-    out: &Path,
-) -> Result<Vec<PathBuf>, CliError> {
-    let col = |n: &str| rec.column(n).unwrap_or_default();
-    let t = col("t");
-    let mut files = Vec::new();
-    let plot =
-        |name: &str, title: &str, ylabel: &str, series: &[Series]| -> Result<PathBuf, CliError> {
-            let p = out.join(name);
-            line_plot(&p, title, "t [s]", ylabel, series)
-                .map_err(|e| CliError::Usage(e.to_string()))?;
-            Ok(p)
-        };
-    let axes: Vec<(String, Vec<f64>)> = ["xd_x", "x_x", "xd_y", "x_y", "xd_z", "x_z"]
-        .iter()
-        .map(|n| (n.to_string(), col(n)))
-        .collect();
-    let series: Vec<Series> = axes
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.push(plot(
-        "ee_position.png",
-        "end-effector position: desired (xd) and actual (x)",
-        "[m]",
-        &series,
-    )?);
-    let (l, d) = (col("l"), col("T"));
-    files.push(plot(
-        "path_variable.png",
-        "path variable l = t − t₀ − T and delay T",
-        "[s]",
-        &[
-            Series {
-                label: "l",
-                x: &t,
-                y: &l,
-            },
-            Series {
-                label: "T",
-                x: &t,
-                y: &d,
-            },
-        ],
-    )?);
-    let forces: Vec<(String, Vec<f64>)> = contact_names
-        .iter()
-        .map(|n| (n.clone(), col(&format!("F_{n}"))))
-        .collect();
-    let series: Vec<Series> = forces
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.push(plot(
-        "contact_forces.png",
-        "normal contact force per contact",
-        "F [N]",
-        &series,
-    )?);
-    let taus: Vec<(String, Vec<f64>)> = (0..nv)
-        .map(|j| (format!("τ{j}"), col(&format!("tau{j}"))))
-        .collect();
-    let series: Vec<Series> = taus
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.push(plot(
-        "joint_torques.png",
-        "commanded joint torques",
-        "[N·m | N]",
-        &series,
-    )?);
-    Ok(files)
-}
-
 /// A warning when the run ends at an equilibrium whose linearised loop is
 /// unstable, i.e. the configured α exceeds α_max there.
-fn stability_warning(cell: crate::scenario::Cell) -> Option<String> {
+fn stability_warning(cell: crate::cell::Cell) -> Option<String> {
     use crate::analysis::stability;
     let (mut cell, eq) = stability::equilibrium_after_run(cell, false).ok()?;
     let (_, ev) = stability::linearize_at(&mut cell, &eq).ok()?;
@@ -177,7 +87,7 @@ fn stability_warning(cell: crate::scenario::Cell) -> Option<String> {
 }
 
 /// What [`run_scenario_checked`] returns: record, summary, files written, stability warning.
-pub type RunOutput = (Recorder, Summary, Vec<PathBuf>, Option<String>);
+pub type CheckedRun = (Recorder, Summary, Vec<PathBuf>, Option<String>);
 
 /// Runs a scenario, returning the record and the summary (shared with the tests).
 pub fn run_scenario(
@@ -189,50 +99,24 @@ pub fn run_scenario(
 }
 
 /// [`run_scenario`] plus the stability warning, if any.
-pub fn run_scenario_checked(path: &Path, out: Option<&Path>) -> Result<RunOutput, CliError> {
-    let scenario = Scenario::load(path).map_err(|e| CliError::Usage(e.to_string()))?;
-    let mut cell = scenario
-        .build()
-        .map_err(|e| CliError::Usage(e.to_string()))?;
-    let nv = cell.model.nv();
-    let refs: Vec<&str> = cell.contact_names.iter().map(String::as_str).collect();
-    let mut rec = Recorder::new(nv, &refs);
-    let mut progress = Progress::new(cell.simulator.settings().duration);
-    cell.simulator
-        .run(&mut cell.controller, &mut Both(&mut rec, &mut progress))
-        .map_err(|e| CliError::Usage(format!("{}: {e}", path.display())))?;
-    let mut summary = summarize(
-        &rec,
-        &SummaryContext {
-            contact_names: &cell.contact_names,
-            nv,
-            path_duration: cell.path_duration,
-            path_start: cell.path_start,
-            directional: matches!(
-                cell.controller.mode(),
-                crate::drc::DelayMode::Directional { .. }
-            ),
-            path_samples: &cell.path_samples,
-        },
-    );
-    summary.qp = cell.controller.qp_stats();
-    let mut files = Vec::new();
-    if let Some(out) = out {
-        std::fs::create_dir_all(out)?;
-        if scenario.spec.output.csv {
-            let csv = out.join("signals.csv");
-            rec.write_csv(&csv)?;
-            files.push(csv);
-        }
-        if scenario.spec.output.plots {
-            files.extend(write_plots(&rec, &cell.contact_names, nv, out)?);
-        }
-        let json = out.join("summary.json");
-        std::fs::write(&json, serde_json::to_string_pretty(&summary)? + "\n")?;
-        files.push(json);
-    }
+pub fn run_scenario_checked(path: &Path, out: Option<&Path>) -> Result<CheckedRun, CliError> {
+    let scenario = Scenario::load(path)?;
+    run_loaded(&scenario, out)
+}
+
+/// Runs a loaded scenario (overrides applied) through its [`Cell`](crate::cell::Cell).
+pub fn run_loaded(scenario: &Scenario, out: Option<&Path>) -> Result<CheckedRun, CliError> {
+    let mut cell = scenario.build()?;
+    let mut progress = Progress::new(cell.simulator().settings().duration);
+    let output = cell
+        .run_observed(&mut progress)
+        .map_err(|e| CliError::Usage(format!("{}: {e}", scenario.path.display())))?;
+    let files = match out {
+        Some(dir) => output.write(dir, cell.output())?,
+        None => Vec::new(),
+    };
     let warning = stability_warning(cell);
-    Ok((rec, summary, files, warning))
+    Ok((output.recorder, output.summary, files, warning))
 }
 
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -244,7 +128,9 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
             .unwrap_or_else(|| "run".into());
         PathBuf::from("out").join(stem)
     });
-    let (_, summary, files, warning) = run_scenario_checked(&args.scenario, Some(&dir))?;
+    let mut scenario = Scenario::load(&args.scenario)?;
+    super::apply_sets(&mut scenario, &args.set)?;
+    let (_, summary, files, warning) = run_loaded(&scenario, Some(&dir))?;
     if let Some(w) = warning {
         eprintln!("{w}");
     }

@@ -20,6 +20,13 @@ pub struct StabilityArgs {
     /// α range searched for the bound, 1/(N·s) (default α/100 to 100 α).
     #[arg(long, num_args = 2, value_names = ["A", "B"])]
     pub alpha_range: Option<Vec<f64>>,
+    /// Take the equilibrium from the state at this time, s (default: the
+    /// end of the run, or the last state with a contact in touch).
+    #[arg(long, value_name = "T")]
+    pub at: Option<f64>,
+    /// Override a field by its dotted path (repeatable), as for `run`.
+    #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
+    pub set: Vec<String>,
     /// Output folder for the plots.
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -42,6 +49,8 @@ struct Out {
     eigenvalues: Vec<[f64; 2]>,
     alpha: f64,
     alpha_max: Option<f64>,
+    /// The α range searched, 1/(N·s): `alpha_max = null` means no bound in it.
+    alpha_range: [f64; 2],
     min_force: Option<f64>,
     margin: Option<f64>,
     dominant_mode: DominantMode,
@@ -49,8 +58,14 @@ struct Out {
 }
 
 pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let scenario = Scenario::load(&args.scenario).map_err(|e| CliError::Usage(e.to_string()))?;
-    let scenario = stability::continuous(&scenario);
+    let mut scenario = Scenario::load(&args.scenario)?;
+    super::apply_sets(&mut scenario, &args.set)?;
+    let cell = scenario.build()?;
+    if let Some(at) = args.at {
+        if !(at.is_finite() && at >= 0.0) {
+            return Err(CliError::Usage(format!("--at {at}: need a time ≥ 0 s")));
+        }
+    }
     let range = match &args.alpha_range {
         Some(v) if v.len() == 2 && v[0] > 0.0 && v[1] > v[0] && v.iter().all(|x| x.is_finite()) => {
             Some((v[0], v[1]))
@@ -64,9 +79,10 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
     };
     let opts = StabilityOptions {
         alpha_range: range,
+        at: args.at,
         ..StabilityOptions::default()
     };
-    let r = stability::analyze(&scenario, &opts)
+    let r = stability::analyze(&cell, &opts)
         .map_err(|e| CliError::Usage(format!("{}: {e}", args.scenario.display())))?;
     let result = Out {
         equilibrium: EquilibriumOut {
@@ -78,6 +94,7 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         eigenvalues: r.eigenvalues.iter().map(|(a, b)| [*a, *b]).collect(),
         alpha: r.alpha,
         alpha_max: r.alpha_max,
+        alpha_range: [r.searched_range.0, r.searched_range.1],
         min_force: r.min_force,
         margin: r.margin,
         dominant_mode: r.dominant_mode.clone(),
@@ -125,7 +142,11 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
     )?;
     match r.alpha_max {
         Some(a) => writeln!(out, "α_max = {a:.6} 1/(N·s): smallest regulable force {:.4} N; configured α = {} (margin ×{:.3})", 1.0 / a, r.alpha, a / r.alpha)?,
-        None => writeln!(out, "no α bound in the searched range: stable throughout (configured α = {})", r.alpha)?,
+        None => writeln!(
+            out,
+            "no α bound in the searched range [{:.6}, {:.6}] 1/(N·s): the linearised loop is stable at every α scanned there (configured α = {})",
+            r.searched_range.0, r.searched_range.1, r.alpha
+        )?,
     }
     let m = &r.dominant_mode;
     writeln!(out, "dominant mode: λ = {:.4} ± {:.4}i ({:.3} Hz, ζ = {:.3}), mostly joint '{}', tool motion {:?}", m.eigenvalue[0], m.eigenvalue[1], m.frequency_hz, m.damping_ratio, m.joint, m.task_direction)?;

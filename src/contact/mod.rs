@@ -62,6 +62,28 @@ pub enum ContactError {
     DuplicateObject(String),
 }
 
+/// Which links' collision shapes take part in contacts (scenario field
+/// `robot.contact_links`). Default: the tool's link only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactLinks {
+    /// Only the tool frame's link.
+    #[default]
+    Tool,
+    /// Every link (mesh shapes skipped).
+    All,
+}
+
+impl ContactLinks {
+    /// The selection for the tool frame `tool`.
+    pub fn shapes(self, tool: FrameId) -> RobotShapes {
+        match self {
+            ContactLinks::Tool => RobotShapes::Tool(tool),
+            ContactLinks::All => RobotShapes::AllLinks(tool),
+        }
+    }
+}
+
 /// Which robot shapes take part in contacts.
 #[derive(Clone, Debug, PartialEq)]
 pub enum RobotShapes {
@@ -103,7 +125,11 @@ struct Pair {
 }
 
 /// The robot–environment contact model, preallocated for a model.
+#[derive(Clone)]
 pub struct ContactModel {
+    /// Friction forces per contact held constant by
+    /// [`freeze_friction`](Self::freeze_friction), if frozen.
+    frozen_friction: Option<Vec<Vector3<f64>>>,
     objects: Vec<EnvObject>,
     object_shapes: Vec<(SharedShape, Se3)>,
     pairs: Vec<Pair>,
@@ -214,12 +240,73 @@ impl ContactModel {
         }
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         Ok(Self {
+            frozen_friction: None,
             states: vec![ContactState::default(); pairs.len()],
             jacobian: Matrix6xX::zeros(model.nv()),
             objects,
             object_shapes,
             pairs,
         })
+    }
+
+    /// Index of the environment object named `name`.
+    pub fn object_index(&self, name: &str) -> Option<usize> {
+        self.objects.iter().position(|o| o.name == name)
+    }
+
+    /// Sets the stiffness `k_e` (N/m) of object `object`; it must be
+    /// finite and non-negative.
+    pub fn set_stiffness(&mut self, object: usize, stiffness: f64) -> Result<(), ContactError> {
+        let o = self.object_mut(object)?;
+        if !(stiffness.is_finite() && stiffness >= 0.0) {
+            return Err(ContactError::Parameter {
+                object: o.name.clone(),
+                reason: format!("stiffness {stiffness} must be finite and non-negative"),
+            });
+        }
+        o.stiffness = stiffness;
+        Ok(())
+    }
+
+    fn object_mut(&mut self, object: usize) -> Result<&mut EnvObject, ContactError> {
+        let count = self.objects.len();
+        self.objects
+            .get_mut(object)
+            .ok_or_else(|| ContactError::Parameter {
+                object: format!("#{object}"),
+                reason: format!("no such object (there are {count})"),
+            })
+    }
+
+    /// Holds every contact's friction force at its value in the last
+    /// [`evaluate`](Self::evaluate) (zero for contacts not in touch then):
+    /// friction becomes a constant load that no longer answers slip. The
+    /// stability analysis uses this at a settled state, where regularised
+    /// Coulomb friction at stick is too steep for a Newton step
+    /// (`∂f_t/∂v_t = μ F_n / v_ε`). Normal forces are unaffected.
+    pub fn freeze_friction(&mut self) {
+        self.frozen_friction = Some(
+            self.states
+                .iter()
+                .map(|s| {
+                    if s.active {
+                        s.force - s.normal * s.normal_force
+                    } else {
+                        Vector3::zeros()
+                    }
+                })
+                .collect(),
+        );
+    }
+
+    /// Back to friction that answers slip (undoes [`freeze_friction`](Self::freeze_friction)).
+    pub fn unfreeze_friction(&mut self) {
+        self.frozen_friction = None;
+    }
+
+    /// Whether friction is frozen.
+    pub fn friction_frozen(&self) -> bool {
+        self.frozen_friction.is_some()
     }
 
     /// Contact names, in index order.
@@ -298,7 +385,9 @@ impl ContactModel {
             let depth_rate = -normal.dot(&vp);
             let fn_ = (object.stiffness * depth + object.damping * depth_rate).max(0.0);
             let slip = vp - normal * normal.dot(&vp);
-            let ft = if object.friction > 0.0 {
+            let ft = if let Some(frozen) = &self.frozen_friction {
+                frozen[k]
+            } else if object.friction > 0.0 {
                 -slip
                     * (object.friction * fn_
                         / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())

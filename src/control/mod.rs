@@ -21,6 +21,7 @@
 //! its own sensor or assign the whole wrench to one contact.
 
 mod computed_torque;
+mod config;
 mod ik;
 pub(crate) mod linalg;
 mod operational_space;
@@ -28,6 +29,7 @@ mod task_pd;
 mod tracker;
 
 pub use computed_torque::{JointComputedTorque, JointCtGains};
+pub use config::InnerLoopConfig;
 pub use ik::{inverse_kinematics, IkOptions, IkSolution};
 pub use operational_space::{OperationalSpace, OperationalSpaceGains};
 pub use task_pd::{TaskPd, TaskPdGains};
@@ -193,7 +195,7 @@ pub struct InnerInput<'a> {
 /// Like a [`Controller`], it may carry continuous states (the joint-space
 /// computed torque carries its IK solution `q_d`), whose rates it writes
 /// and whose integration its owner arranges.
-pub trait InnerLoop: Send + std::fmt::Debug {
+pub trait InnerLoop: Send + std::fmt::Debug + dyn_clone::DynClone {
     /// Number of continuous internal states.
     fn state_len(&self) -> usize {
         0
@@ -223,6 +225,8 @@ pub trait InnerLoop: Send + std::fmt::Debug {
         state_rate: &mut [f64],
     ) -> Result<(), ControlError>;
 }
+
+dyn_clone::clone_trait_object!(InnerLoop);
 
 /// Checks that a frame exists (and a posture has one value per joint)
 /// when an inner loop is built.

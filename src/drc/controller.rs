@@ -64,7 +64,7 @@ pub enum DelayMode {
 /// drc.update(&ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch }, &[0.0], &mut tau, &mut rate).unwrap();
 /// assert_eq!(rate[0], 0.5); // Ṫ = αF
 /// ```
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct DrcController {
     model: Model,
     data: Data,
@@ -80,7 +80,7 @@ pub struct DrcController {
 }
 
 /// The torque-limiting QP inside the DRC, with its buffers.
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 struct Limiter {
     qp: crate::qp::TorqueQp,
     timing: bool,
@@ -240,6 +240,37 @@ impl DrcController {
     /// The law of contact `i`, if any.
     pub fn law(&self, i: usize) -> Option<&dyn DelayLaw> {
         self.laws.get(i).and_then(|l| l.as_deref())
+    }
+
+    /// Back to the state of a new controller: no signals, a zero held
+    /// torque, no QP fallback and cleared QP statistics.
+    pub fn reset(&mut self) {
+        self.signals = DrcSignals::default();
+        self.last_tau.fill(0.0);
+        if let Some(l) = self.limiter.as_mut() {
+            l.last = None;
+            l.qp.reset_stats();
+        }
+    }
+
+    /// Replaces the law of contact `i` (checked with [`check_law`]); `None`
+    /// removes it. The controller's state layout does not change.
+    pub fn set_law(
+        &mut self,
+        i: usize,
+        law: Option<Box<dyn DelayLaw>>,
+    ) -> Result<(), ControlError> {
+        let count = self.laws.len();
+        let slot = self
+            .laws
+            .get_mut(i)
+            .ok_or(ControlError::UnknownContact { index: i, count })?;
+        if let Some(l) = &law {
+            check_law(l.as_ref(), 1e4)
+                .map_err(|e| ControlError::Config(format!("contact {i}: {e}")))?;
+        }
+        *slot = law;
+        Ok(())
     }
 
     /// The path start time `t₀`, s.

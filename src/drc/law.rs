@@ -14,7 +14,7 @@
 /// assert_eq!(law.rate(0.5), 1.0); // F = 1/α stalls the path
 /// assert_eq!(law.equilibrium_force(1.0), Some(0.5));
 /// ```
-pub trait DelayLaw: Send + Sync + std::fmt::Debug {
+pub trait DelayLaw: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     /// `c(F)`, 1/s.
     fn rate(&self, force: f64) -> f64;
     /// `dc/dF` at `F`, 1/(s·N) (used by the linear analysis).
@@ -22,6 +22,66 @@ pub trait DelayLaw: Send + Sync + std::fmt::Debug {
     /// The force `F` with `c(F) = total_rate`, if there is one (for
     /// `total_rate = 1` the steady force of a single contact).
     fn equilibrium_force(&self, total_rate: f64) -> Option<f64>;
+}
+
+dyn_clone::clone_trait_object!(DelayLaw);
+
+/// A built-in law and its parameters: the settings type that scenario
+/// files and the [`Cell`](crate::cell::Cell) builder use, and that analyses
+/// change in place (α).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub enum LawConfig {
+    /// [`Linear`]: `c = αF`.
+    Linear {
+        /// α, 1/(N·s).
+        alpha: f64,
+    },
+    /// [`Deadband`]: `c = α max(0, F − F₀)`.
+    Deadband {
+        /// α, 1/(N·s).
+        alpha: f64,
+        /// `F₀`, N.
+        threshold: f64,
+    },
+    /// [`Saturating`]: `c = r tanh(αF/r)`.
+    Saturating {
+        /// α, 1/(N·s).
+        alpha: f64,
+        /// `r`, 1.
+        max_rate: f64,
+    },
+}
+
+impl LawConfig {
+    /// The law's α (its slope at zero force), 1/(N·s).
+    pub fn alpha(&self) -> f64 {
+        match *self {
+            LawConfig::Linear { alpha }
+            | LawConfig::Deadband { alpha, .. }
+            | LawConfig::Saturating { alpha, .. } => alpha,
+        }
+    }
+
+    /// The same law with α replaced.
+    pub fn with_alpha(mut self, value: f64) -> Self {
+        match &mut self {
+            LawConfig::Linear { alpha }
+            | LawConfig::Deadband { alpha, .. }
+            | LawConfig::Saturating { alpha, .. } => *alpha = value,
+        }
+        self
+    }
+
+    /// The law, with its parameters checked.
+    pub fn build(&self) -> Result<Box<dyn DelayLaw>, LawError> {
+        Ok(match *self {
+            LawConfig::Linear { alpha } => Box::new(Linear::new(alpha)?),
+            LawConfig::Deadband { alpha, threshold } => Box::new(Deadband::new(alpha, threshold)?),
+            LawConfig::Saturating { alpha, max_rate } => {
+                Box::new(Saturating::new(alpha, max_rate)?)
+            }
+        })
+    }
 }
 
 /// A law that breaks the DRC requirements.

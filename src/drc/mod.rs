@@ -22,5 +22,5 @@ mod law;
 mod path_variable;
 
 pub use controller::{DelayMode, DrcController, DrcSignals};
-pub use law::{check_law, Deadband, DelayLaw, LawError, Linear, Saturating};
+pub use law::{check_law, Deadband, DelayLaw, LawConfig, LawError, Linear, Saturating};
 pub use path_variable::PathVariable;

@@ -58,12 +58,14 @@ impl PathPoint {
 }
 
 /// A task-space path `g(l)`, `l ∈ [0, duration]`.
-pub trait Path: Send + Sync + std::fmt::Debug {
+pub trait Path: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     /// The final path variable `l_f`, s.
     fn duration(&self) -> f64;
     /// The point at `l` and its derivatives; holds the ends outside `[0, l_f]`.
     fn sample(&self, l: f64) -> PathPoint;
 }
+
+dyn_clone::clone_trait_object!(Path);
 
 /// Errors in path parameters.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]

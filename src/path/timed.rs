@@ -16,7 +16,7 @@ use super::{Curve, Path, PathError, PathPoint, TimingLaw};
 /// let path = TimedPath::new(line, Box::new(timing), Matrix3::identity(), Matrix3::identity()).unwrap();
 /// assert!((path.sample(1.0).position.x - 0.15).abs() < 1e-12); // half way at half time
 /// ```
-#[derive(Debug)]
+#[derive(Clone, Debug)]
 pub struct TimedPath {
     curve: Curve,
     timing: Box<dyn TimingLaw>,

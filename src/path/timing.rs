@@ -4,7 +4,7 @@
 use super::PathError;
 
 /// A timing law `s(l)` with `ds/dl` and `d²s/dl²`.
-pub trait TimingLaw: Send + Sync + std::fmt::Debug {
+pub trait TimingLaw: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     /// Total path time, s.
     fn duration(&self) -> f64;
     /// Curve length it covers, m.
@@ -36,6 +36,8 @@ fn positive(name: &'static str, v: f64) -> Result<(), PathError> {
         })
     }
 }
+
+dyn_clone::clone_trait_object!(TimingLaw);
 
 /// Constant speed `s = L l / T` (velocity jumps at the ends).
 #[derive(Clone, Copy, Debug, PartialEq)]

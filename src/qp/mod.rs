@@ -32,18 +32,38 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DMatrix;
 
-/// QP settings. Defaults: regularisation weight `w = 1e-3` (a path-rate
-/// change costs as much as a 0.03 rad/s² acceleration error), iteration
-/// limit 50, time limit 500 µs per tick, tolerances 1e-9, path-rate
-/// change limited to ±5 s⁻¹, no joint-acceleration bounds.
+/// How a tick's solve is cut short.
+///
+/// A simulation wants [`Deadline::Iterations`]: its signals then depend
+/// only on its inputs, so two runs of the same cell are bit-identical on
+/// any machine under any load. A real-time loop wants
+/// [`Deadline::WallClock`], which falls back to the clamped torque when a
+/// solve overruns, at the cost of results that depend on the machine.
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Deadline {
+    /// Only the iteration limit [`QpSettings::max_iter`] stops a solve
+    /// (deterministic). The default, and what `delayref run` uses.
+    #[default]
+    Iterations,
+    /// The iteration limit and a wall-clock limit per solve, s.
+    WallClock(f64),
+}
+
+/// QP settings. `Default` is the one source of the defaults:
+/// regularisation weight `w = 1e-3` (a path-rate change costs as much as a
+/// 0.03 rad/s² acceleration error), iteration limit 50 (a solve on the
+/// bundled arms takes 8–15), no wall-clock deadline (deterministic, see
+/// [`Deadline`]), tolerances 1e-9, path-rate change limited to ±5 s⁻¹, no
+/// joint-acceleration bounds.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct QpSettings {
     /// Weight `w` of the path-rate term.
     pub regularization: f64,
     /// Solver iteration limit.
     pub max_iter: u32,
-    /// Solver time limit per tick, s.
-    pub time_limit: f64,
+    /// What else cuts a solve short.
+    pub deadline: Deadline,
     /// Solver feasibility and gap tolerance.
     pub tolerance: f64,
     /// Bounds on `ṙ`, 1/s.
@@ -57,7 +77,7 @@ impl Default for QpSettings {
         Self {
             regularization: 1e-3,
             max_iter: 50,
-            time_limit: 5e-4,
+            deadline: Deadline::Iterations,
             tolerance: 1e-9,
             path_rate_change_limit: 5.0,
             joint_acceleration_limit: None,
@@ -165,6 +185,11 @@ pub struct QpOutcome {
 }
 
 /// The torque-limiting QP, built once for `n` joints.
+///
+/// `Clone` builds a fresh solver from the same limits and settings (Clarabel's
+/// solver is not `Clone`; it keeps no warm start between solves, so the copy
+/// solves every later tick exactly as the original would) and keeps the
+/// statistics so far.
 pub struct TorqueQp {
     n: usize,
     solver: DefaultSolver<f64>,
@@ -186,6 +211,17 @@ impl std::fmt::Debug for TorqueQp {
             .field("n", &self.n)
             .field("settings", &self.settings)
             .finish()
+    }
+}
+
+impl Clone for TorqueQp {
+    fn clone(&self) -> Self {
+        let mut copy = Self::new(&self.tau_min, &self.tau_max, self.settings)
+            .expect("limits and settings were accepted when the original was built");
+        copy.histogram = self.histogram.clone();
+        copy.solves = self.solves;
+        copy.fallbacks = self.fallbacks;
+        copy
     }
 }
 
@@ -225,8 +261,12 @@ impl TorqueQp {
             ));
         }
         let s = settings;
+        let deadline_ok = match s.deadline {
+            Deadline::Iterations => true,
+            Deadline::WallClock(t) => t > 0.0,
+        };
         if !(s.regularization > 0.0
-            && s.time_limit > 0.0
+            && deadline_ok
             && s.tolerance > 0.0
             && s.path_rate_change_limit >= 0.0)
             || s.max_iter == 0
@@ -349,6 +389,13 @@ impl TorqueQp {
         }
     }
 
+    /// Clears the statistics (solves, fallbacks, timings).
+    pub fn reset_stats(&mut self) {
+        self.histogram = Histogram::new();
+        self.solves = 0;
+        self.fallbacks = 0;
+    }
+
     /// The settings.
     pub fn settings(&self) -> &QpSettings {
         &self.settings
@@ -461,7 +508,7 @@ impl TorqueQp {
         self.solver.solve();
         let elapsed = start.elapsed().as_secs_f64();
         self.histogram.add(elapsed * 1e6);
-        if elapsed > self.settings.time_limit {
+        if matches!(self.settings.deadline, Deadline::WallClock(limit) if elapsed > limit) {
             return self.fallback(Fallback::NotSolved, input.tau0, tau);
         }
         match self.solver.solution.status {

@@ -1,47 +1,23 @@
-//! Scenario → library objects.
+//! Scenario → [`CellBuilder`]: the spec's parts as library objects, and
+//! the builder's typed errors back as `file:line: field: reason`.
+
+use std::ops::Range;
 
 use nalgebra::{Matrix3, Vector3};
 
 use super::spec::*;
 use super::{Scenario, ScenarioError};
-use crate::contact::{hole, ContactModel, EnvObject, EnvShape, RobotShapes};
-use crate::control::{
-    inverse_kinematics, IkOptions, InnerLoop, JointComputedTorque, JointCtGains, OperationalSpace,
-    OperationalSpaceGains, TaskPd, TaskPdGains,
-};
-use crate::drc::{check_law, Deadband, DelayLaw, DelayMode, DrcController, Linear, Saturating};
-use crate::model::{FrameId, LoadOptions, Model};
+use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
+use crate::contact::{hole, EnvObject, EnvShape};
+use crate::control::{InnerLoopConfig, JointCtGains, OperationalSpaceGains, TaskPdGains};
+use crate::drc::DelayMode;
+use crate::model::{LoadOptions, Model};
 use crate::path::{
     ConstantSpeed, Curve, MinimumJerk, Path, StraightLine, TimedPath, TimingLaw, Trapezoidal,
 };
-use crate::sim::{ControlRate, Integrator, SimSettings, Simulator};
+use crate::qp::{Deadline, QpSettings};
+use crate::sim::{ControlRate, SimSettings};
 use crate::spatial::Se3;
-use crate::{dynamics, Data};
-
-/// A built cell, ready to run.
-#[derive(Debug)]
-pub struct Cell {
-    /// The robot.
-    pub model: Model,
-    /// The tool frame.
-    pub tool: FrameId,
-    /// The simulator, at the initial state.
-    pub simulator: Simulator,
-    /// The controller.
-    pub controller: DrcController,
-    /// Contact names, in index order.
-    pub contact_names: Vec<String>,
-    /// `(contact, law)` as configured.
-    pub laws: Vec<(String, LawSpec)>,
-    /// The path sampled densely (for path errors), with its duration.
-    pub path_samples: Vec<Vector3<f64>>,
-    /// `l_f`, s.
-    pub path_duration: f64,
-    /// Path start time, s.
-    pub path_start: f64,
-    /// Initial joint positions.
-    pub initial_q: Vec<f64>,
-}
 
 fn v3(a: [f64; 3]) -> Vector3<f64> {
     Vector3::new(a[0], a[1], a[2])
@@ -51,19 +27,64 @@ fn finite_all(a: &[f64]) -> bool {
     a.iter().all(|x| x.is_finite())
 }
 
+type Span = Option<Range<usize>>;
+
+/// Where each environment object of the builder came from: its table's
+/// span, the field prefix of its parameters, and the field of its shape.
+#[derive(Debug, Default)]
+pub(crate) struct Origins {
+    objects: Vec<(Span, String, String)>,
+}
+
 impl Scenario {
     /// Builds the cell: loads the URDF, checks every field, checks that the
     /// path stays inside the workspace (offline IK along it), and assembles
-    /// the simulator and the DRC controller.
+    /// the simulator and the DRC controller through [`CellBuilder`].
     pub fn build(&self) -> Result<Cell, ScenarioError> {
+        let (builder, origins) = self.builder()?;
+        builder.build().map_err(|e| self.cell_error(e, &origins))
+    }
+
+    /// The spec as a [`CellBuilder`] (every field checked that the builder
+    /// does not check itself), with where its objects came from.
+    pub(crate) fn builder(&self) -> Result<(CellBuilder, Origins), ScenarioError> {
         let s = &self.spec;
-        let err = |span: Option<std::ops::Range<usize>>, field: &str, reason: String| {
-            self.field_error(span, field, reason)
-        };
-        // --- robot ---------------------------------------------------------
+        let err = |span: Span, field: &str, reason: String| self.field_error(span, field, reason);
+        let (model, tool) = self.robot()?;
+        let builder =
+            CellBuilder::new(model, tool, &s.robot.initial_q).contact_links(s.robot.contact_links);
+        let start_pose = builder
+            .tool_start_pose()
+            .map_err(|e| err(None, "robot.initial_q", e.to_string()))?;
+        let (objects, origins) = self.objects()?;
+        let pspan = Some(s.path.span());
+        let (path, start_time) = self
+            .path(s.path.get_ref(), &start_pose)
+            .map_err(|(f, r)| err(pspan.clone(), &format!("path.{f}"), r))?;
+        let ispan = Some(s.inner.span());
+        let inner = Self::inner(s.inner.get_ref())
+            .map_err(|(f, r)| err(ispan, &format!("inner.{f}"), r))?;
+        let mut builder = builder
+            .objects(objects)
+            .path(path, start_time)
+            .inner_loop(inner)
+            .delay_mode(self.mode()?)
+            .sim(self.sim_settings())
+            .output(s.output);
+        for l in &s.drc.get_ref().law {
+            builder = builder.law(l.contact(), l.config());
+        }
+        if let Some(limits) = self.torque_limits()? {
+            builder = builder.torque_limits(limits);
+        }
+        Ok((builder, origins))
+    }
+
+    fn robot(&self) -> Result<(Model, crate::model::FrameId), ScenarioError> {
+        let s = &self.spec;
         let urdf = self.folder().join(&s.robot.urdf);
         if !urdf.is_file() {
-            return Err(err(
+            return Err(self.field_error(
                 None,
                 "robot.urdf",
                 format!("file {} does not exist", urdf.display()),
@@ -74,72 +95,28 @@ impl Scenario {
             ..LoadOptions::default()
         };
         let mut model = Model::from_urdf_file_with(&urdf, &opts)
-            .map_err(|e| err(None, "robot.urdf", e.to_string()))?;
-        let tool = model
-            .frame_id(&s.robot.tool)
-            .map_err(|e| err(None, "robot.tool", e.to_string()))?;
-        let nv = model.nv();
-        if s.robot.initial_q.len() != nv || !finite_all(&s.robot.initial_q) {
-            return Err(err(
-                None,
-                "robot.initial_q",
-                format!(
-                    "has {} values but the model has {nv} joints ({}), all finite",
-                    s.robot.initial_q.len(),
-                    model.joint_names().join(", ")
-                ),
-            ));
-        }
-        let q0 = s.robot.initial_q.clone();
+            .map_err(|e| self.field_error(None, "robot.urdf", e.to_string()))?;
         if let Some(l) = &s.limits {
             if let Some(e) = &l.get_ref().effort {
-                model
-                    .set_effort_limits(e)
-                    .map_err(|x| err(Some(l.span()), "limits.effort", x.to_string()))?;
+                model.set_effort_limits(e).map_err(|x| {
+                    self.field_error(Some(l.span()), "limits.effort", x.to_string())
+                })?;
             }
         }
-        let robot_shapes = match s.robot.contact_links.as_str() {
-            "tool" => RobotShapes::Tool(tool),
-            "all" => RobotShapes::AllLinks(tool),
-            other => {
-                return Err(err(
-                    None,
-                    "robot.contact_links",
-                    format!("'{other}' must be \"tool\" or \"all\""),
-                ))
-            }
-        };
-        let mut data = Data::new(&model);
-        dynamics::forward_kinematics(&model, &mut data, &q0)
-            .map_err(|e| err(None, "robot.initial_q", e.to_string()))?;
-        let start_pose = dynamics::frame_placement(&model, &data, tool);
+        let tool = model
+            .frame_id(&s.robot.tool)
+            .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
+        Ok((model, tool))
+    }
 
-        // --- environment -----------------------------------------------------
+    /// `[[environment]]` and `[[hole]]` as objects (a hole is five).
+    fn objects(&self) -> Result<(Vec<EnvObject>, Origins), ScenarioError> {
+        let s = &self.spec;
         let mut objects = Vec::new();
+        let mut origins = Origins::default();
         for (i, o) in s.environment.iter().enumerate() {
             let span = Some(o.span());
             let o = o.get_ref();
-            let field = |f: &str| format!("environment[{i}].{f}");
-            for (f, v) in [
-                ("stiffness", o.stiffness),
-                ("damping", o.damping),
-                ("friction", o.friction),
-            ] {
-                if !v.is_finite() || v < 0.0 {
-                    return Err(err(
-                        span.clone(),
-                        &field(f),
-                        format!("{v} must be finite and non-negative"),
-                    ));
-                }
-            }
-            if !finite_all(&o.position) || !finite_all(&o.rpy) {
-                return Err(err(
-                    span,
-                    &field("position"),
-                    "position and rpy must be finite".into(),
-                ));
-            }
             let shape = match &o.shape {
                 ShapeSpec::Plane { normal } => EnvShape::Plane {
                     normal: v3(*normal),
@@ -164,7 +141,12 @@ impl Scenario {
             if let Some([a, b]) = o.active {
                 obj = obj.active_between(a, b);
             }
-            objects.push((obj, span, field("shape")));
+            objects.push(obj);
+            origins.objects.push((
+                span,
+                format!("environment[{i}]"),
+                format!("environment[{i}].shape"),
+            ));
         }
         for (i, h) in s.hole.iter().enumerate() {
             let span = Some(h.span());
@@ -175,23 +157,10 @@ impl Scenario {
                 ("thickness", h.thickness),
             ] {
                 if !v.is_finite() || v <= 0.0 {
-                    return Err(err(
-                        span.clone(),
+                    return Err(self.field_error(
+                        span,
                         &format!("hole[{i}].{f}"),
                         format!("{v} must be finite and positive"),
-                    ));
-                }
-            }
-            for (f, v) in [
-                ("stiffness", h.stiffness),
-                ("damping", h.damping),
-                ("friction", h.friction),
-            ] {
-                if !v.is_finite() || v < 0.0 {
-                    return Err(err(
-                        span.clone(),
-                        &format!("hole[{i}].{f}"),
-                        format!("{v} must be finite and non-negative"),
                     ));
                 }
             }
@@ -204,231 +173,143 @@ impl Scenario {
                 h.thickness,
                 h.stiffness,
             ) {
-                objects.push((
-                    p.with_damping(h.damping).with_friction(h.friction),
-                    span.clone(),
-                    format!("hole[{i}]"),
-                ));
+                objects.push(p.with_damping(h.damping).with_friction(h.friction));
+                origins
+                    .objects
+                    .push((span.clone(), format!("hole[{i}]"), format!("hole[{i}]")));
             }
         }
-        let env: Vec<EnvObject> = objects.iter().map(|(o, _, _)| o.clone()).collect();
-        let contacts = ContactModel::new(&model, robot_shapes, env).map_err(|e| {
-            // Name the object's table when the message names it.
-            let at = objects
-                .iter()
-                .find(|(o, _, _)| e.to_string().contains(&format!("'{}'", o.name)));
-            match at {
-                Some((_, span, field)) => err(span.clone(), field, e.to_string()),
-                None => err(None, "environment", e.to_string()),
-            }
-        })?;
-        let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
+        Ok((objects, origins))
+    }
 
-        // --- path ------------------------------------------------------------
-        let pspan = Some(s.path.span());
-        let (path, start_time): (Box<dyn Path>, f64) = self
-            .path(s.path.get_ref(), &start_pose)
-            .map_err(|(f, r)| err(pspan.clone(), &format!("path.{f}"), r))?;
-        if !start_time.is_finite() {
-            return Err(err(
-                pspan,
-                "path.start_time",
-                format!("{start_time} must be finite"),
-            ));
-        }
-        let duration = path.duration();
-        let samples: Vec<Vector3<f64>> = (0..=2000)
-            .map(|k| path.sample(duration * k as f64 / 2000.0).position)
-            .collect();
-
-        // --- inner loop ------------------------------------------------------
-        let ispan = Some(s.inner.span());
-        let (inner, controls_orientation) = self
-            .inner(s.inner.get_ref(), &model, tool, &q0)
-            .map_err(|(f, r)| err(ispan, &format!("inner.{f}"), r))?;
-
-        // --- workspace check: offline IK along the path -------------------------
-        let weight = if controls_orientation { 0.2 } else { 0.0 };
-        let mut seed = q0.clone();
-        for k in 0..=100 {
-            let l = duration * k as f64 / 100.0;
-            let g = path.sample(l);
-            let target = Se3::new(g.rotation, g.position);
-            let opts = IkOptions {
-                orientation_weight: weight,
-                tolerance: 1e-7,
-                max_iter: 300,
-            };
-            let sol = inverse_kinematics(&model, &mut data, tool, &target, &seed, &opts)
-                .map_err(|e| err(pspan.clone(), "path", e.to_string()))?;
-            if sol.residual > 1e-3 {
-                return Err(err(
-                    pspan,
-                    "path",
-                    format!(
-                        "leaves the workspace of '{}': at l = {l:.3} s the point [{:.4}, {:.4}, {:.4}] m cannot be reached (IK residual {:.4})",
-                        s.robot.tool, g.position.x, g.position.y, g.position.z, sol.residual
-                    ),
-                ));
-            }
-            seed = sol.q;
-        }
-
-        // --- delay laws ------------------------------------------------------
-        let dspan = Some(s.drc.span());
-        let d = s.drc.get_ref();
-        let mut laws: Vec<(String, Box<dyn DelayLaw>)> = Vec::new();
-        for (i, l) in d.law.iter().enumerate() {
-            let field = format!("drc.law[{i}]");
-            if !contact_names.iter().any(|n| n == l.contact()) {
-                return Err(err(
-                    dspan,
-                    &format!("{field}.contact"),
-                    format!(
-                        "no contact named '{}' (contacts: {})",
-                        l.contact(),
-                        contact_names.join(", ")
-                    ),
-                ));
-            }
-            let law: Box<dyn DelayLaw> = match l {
-                LawSpec::Linear { alpha, .. } => {
-                    Box::new(Linear::new(*alpha).map_err(|e| {
-                        err(dspan.clone(), &format!("{field}.alpha"), e.to_string())
-                    })?)
-                }
-                LawSpec::Deadband {
-                    alpha, threshold, ..
-                } => Box::new(
-                    Deadband::new(*alpha, *threshold)
-                        .map_err(|e| err(dspan.clone(), &field, e.to_string()))?,
-                ),
-                LawSpec::Saturating {
-                    alpha, max_rate, ..
-                } => Box::new(
-                    Saturating::new(*alpha, *max_rate)
-                        .map_err(|e| err(dspan.clone(), &field, e.to_string()))?,
-                ),
-            };
-            check_law(law.as_ref(), 1e4).map_err(|e| err(dspan.clone(), &field, e.to_string()))?;
-            laws.push((l.contact().to_string(), law));
-        }
-        let mode = match d.mode.as_str() {
-            "scalar" => DelayMode::Scalar,
-            "directional" => {
-                let n = d.normal.ok_or_else(|| {
-                    err(
-                        dspan.clone(),
+    fn mode(&self) -> Result<DelayMode, ScenarioError> {
+        let d = &self.spec.drc;
+        Ok(match d.get_ref().mode {
+            ModeSpec::Scalar => DelayMode::Scalar,
+            ModeSpec::Directional => {
+                let n = d.get_ref().normal.ok_or_else(|| {
+                    self.field_error(
+                        Some(d.span()),
                         "drc.normal",
-                        "the directional mode needs the surface normal".into(),
+                        "the directional mode needs the surface normal".to_string(),
                     )
                 })?;
                 DelayMode::Directional { normal: v3(n) }
             }
-            other => {
-                return Err(err(
-                    dspan,
-                    "drc.mode",
-                    format!("'{other}' must be \"scalar\" or \"directional\""),
-                ))
-            }
+        })
+    }
+
+    fn torque_limits(&self) -> Result<Option<TorqueLimits>, ScenarioError> {
+        let Some(q) = &self.spec.qp else {
+            return Ok(None);
         };
-        let refs: Vec<&str> = contact_names.iter().map(String::as_str).collect();
-        let mut controller = DrcController::new(&model, path, inner, start_time, &refs, laws)
-            .and_then(|c| c.with_mode(mode))
-            .map_err(|e| err(dspan, "drc", e.to_string()))?;
-        if let Some(q) = &s.qp {
-            let qspan = Some(q.span());
-            let q = q.get_ref();
-            if q.enable {
-                let d = crate::qp::QpSettings::default();
-                let settings = crate::qp::QpSettings {
-                    regularization: q.regularization.unwrap_or(d.regularization),
-                    time_limit: q.time_limit.unwrap_or(d.time_limit),
-                    max_iter: q.max_iter.unwrap_or(d.max_iter),
-                    tolerance: q.tolerance.unwrap_or(d.tolerance),
-                    joint_acceleration_limit: q
-                        .joint_acceleration_limit
-                        .or(d.joint_acceleration_limit),
-                    path_rate_change_limit: q
-                        .path_rate_change_limit
-                        .unwrap_or(d.path_rate_change_limit),
-                };
-                controller = controller
-                    .with_torque_limits(settings, q.path_timing)
-                    .map_err(|e| err(qspan, "qp", e.to_string()))?;
-            } else if q.path_timing {
-                return Err(err(
+        let qspan = Some(q.span());
+        let q = q.get_ref();
+        if !q.enable {
+            if q.path_timing {
+                return Err(self.field_error(
                     qspan,
                     "qp.path_timing",
-                    "needs qp.enable = true".into(),
+                    "needs qp.enable = true".to_string(),
                 ));
             }
+            return Ok(None);
         }
+        let d = QpSettings::default();
+        let qp = QpSettings {
+            regularization: q.regularization.unwrap_or(d.regularization),
+            deadline: q.time_limit.map(Deadline::WallClock).unwrap_or(d.deadline),
+            max_iter: q.max_iter.unwrap_or(d.max_iter),
+            tolerance: q.tolerance.unwrap_or(d.tolerance),
+            joint_acceleration_limit: q.joint_acceleration_limit.or(d.joint_acceleration_limit),
+            path_rate_change_limit: q.path_rate_change_limit.unwrap_or(d.path_rate_change_limit),
+        };
+        Ok(Some(TorqueLimits {
+            qp,
+            path_timing: q.path_timing,
+        }))
+    }
 
-        // --- simulation ------------------------------------------------------
-        let sim_spec = s
+    /// `[sim]` over [`SimSettings::default`]; the control period defaults to `dt`.
+    fn sim_settings(&self) -> SimSettings {
+        let d = SimSettings::default();
+        let spec = self
+            .spec
             .sim
             .as_ref()
             .map(|x| x.get_ref().clone())
             .unwrap_or_default();
-        let sspan = s.sim.as_ref().map(|x| x.span());
-        let control = match &sim_spec.control_period {
-            None => ControlRate::Period(sim_spec.dt),
-            Some(ControlSpec::Period(p)) => ControlRate::Period(*p),
-            Some(ControlSpec::Named(n)) if n == "continuous" => ControlRate::Continuous,
-            Some(ControlSpec::Named(n)) => {
-                return Err(err(
-                    sspan,
-                    "sim.control_period",
-                    format!("'{n}' must be a period in s or \"continuous\""),
-                ))
+        let dt = spec.dt.unwrap_or(d.dt);
+        SimSettings {
+            dt,
+            duration: spec.duration.unwrap_or(d.duration),
+            integrator: spec.integrator.unwrap_or(d.integrator),
+            control: match spec.control_period {
+                None => ControlRate::Period(dt),
+                Some(ControlSpec::Period(p)) => ControlRate::Period(p),
+                Some(ControlSpec::Named(ContinuousControl::Continuous)) => ControlRate::Continuous,
+            },
+        }
+    }
+
+    /// A builder error as `file:line: field: reason`.
+    pub(crate) fn cell_error(&self, e: CellError, origins: &Origins) -> ScenarioError {
+        let s = &self.spec;
+        let origin = |i: usize| {
+            origins.objects.get(i).cloned().unwrap_or((
+                None,
+                "environment".into(),
+                "environment".into(),
+            ))
+        };
+        let (span, field, reason): (Span, String, String) = match e {
+            CellError::InitialQ(r) => (None, "robot.initial_q".into(), r),
+            CellError::Object {
+                object,
+                field,
+                reason,
+                ..
+            } => {
+                let (span, prefix, _) = origin(object);
+                (span, format!("{prefix}.{field}"), reason)
             }
-        };
-        let integrator = match sim_spec.integrator.as_str() {
-            "semi_implicit_euler" | "euler" => Integrator::SemiImplicitEuler,
-            "rk4" => Integrator::Rk4,
-            other => {
-                return Err(err(
-                    sspan,
-                    "sim.integrator",
-                    format!("'{other}' must be \"semi_implicit_euler\" or \"rk4\""),
-                ))
+            CellError::Contacts {
+                object: Some(i),
+                source,
+            } => {
+                let (span, _, shape) = origin(i);
+                (span, shape, source.to_string())
             }
+            CellError::Contacts {
+                object: None,
+                source,
+            } => (None, "environment".into(), source.to_string()),
+            CellError::Path(r) => (Some(s.path.span()), "path.start_time".into(), r),
+            CellError::Workspace(r) => (Some(s.path.span()), "path".into(), r),
+            CellError::Inner(r) => (Some(s.inner.span()), "inner.type".into(), r),
+            CellError::Law {
+                law, field, reason, ..
+            } => {
+                let f = if field == "law" {
+                    format!("drc.law[{law}]")
+                } else {
+                    format!("drc.law[{law}].{field}")
+                };
+                (Some(s.drc.span()), f, reason)
+            }
+            CellError::Mode(r) => (Some(s.drc.span()), "drc".into(), r),
+            CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
+            CellError::Sim { setting, reason } => {
+                let f = match setting {
+                    "dt" => "sim.dt",
+                    "duration" => "sim.duration",
+                    _ => "sim.control_period",
+                };
+                (s.sim.as_ref().map(|v| v.span()), f.into(), reason)
+            }
+            other => (None, "scenario".into(), other.to_string()),
         };
-        let settings = SimSettings {
-            dt: sim_spec.dt,
-            duration: sim_spec.duration,
-            integrator,
-            control,
-        };
-        let mut simulator = Simulator::new(&model, contacts, settings).map_err(|e| {
-            let field = match &e {
-                crate::sim::SimError::Setting { name, .. } if *name == "dt" => "sim.dt",
-                crate::sim::SimError::Setting { name, .. } if *name == "duration" => "sim.duration",
-                _ => "sim.control_period",
-            };
-            err(sspan.clone(), field, e.to_string())
-        })?;
-        simulator
-            .set_state(0.0, &q0, &vec![0.0; nv])
-            .map_err(|e| err(None, "robot.initial_q", e.to_string()))?;
-        Ok(Cell {
-            model,
-            tool,
-            simulator,
-            controller,
-            contact_names,
-            laws: d
-                .law
-                .iter()
-                .map(|l| (l.contact().to_string(), l.clone()))
-                .collect(),
-            path_samples: samples,
-            path_duration: duration,
-            path_start: start_time,
-            initial_q: q0,
-        })
+        self.field_error(span, field, reason)
     }
 
     fn point(
@@ -440,11 +321,7 @@ impl Scenario {
         match p {
             PointSpec::At(a) if finite_all(a) => Ok(v3(*a)),
             PointSpec::At(a) => Err((field.into(), format!("{a:?} must be finite"))),
-            PointSpec::Named(n) if n == "tool" => Ok(tool.translation),
-            PointSpec::Named(n) => Err((
-                field.into(),
-                format!("'{n}': a point is [x, y, z] or \"tool\""),
-            )),
+            PointSpec::Named(NamedPoint::Tool) => Ok(tool.translation),
         }
     }
 
@@ -592,13 +469,7 @@ impl Scenario {
         })
     }
 
-    fn inner(
-        &self,
-        i: &InnerSpec,
-        model: &Model,
-        tool: FrameId,
-        q0: &[f64],
-    ) -> Result<(Box<dyn InnerLoop>, bool), (String, String)> {
+    fn inner(i: &InnerSpec) -> Result<InnerLoopConfig, (String, String)> {
         let gain3 = |g: &GainSpec, f: &str| -> Result<Vector3<f64>, (String, String)> {
             match g {
                 GainSpec::All(x) => Ok(Vector3::repeat(*x)),
@@ -619,7 +490,6 @@ impl Scenario {
                 )),
             }
         };
-        let cfg = |e: crate::control::ControlError| ("type".to_string(), e.to_string());
         Ok(match i {
             InnerSpec::TaskPd {
                 kp,
@@ -630,19 +500,14 @@ impl Scenario {
                 gravity_compensation,
             } => {
                 let zero = GainSpec::All(0.0);
-                let kr = gain3(kr.as_ref().unwrap_or(&zero), "kr")?;
-                let gains = TaskPdGains {
+                InnerLoopConfig::TaskPd(TaskPdGains {
                     kp: gain3(kp, "kp")?,
                     kd: gain3(kd, "kd")?,
-                    kr,
+                    kr: gain3(kr.as_ref().unwrap_or(&zero), "kr")?,
                     kw: gain3(kw.as_ref().unwrap_or(&zero), "kw")?,
                     joint_damping: *joint_damping,
                     gravity_compensation: *gravity_compensation,
-                };
-                (
-                    Box::new(TaskPd::new(model, tool, gains).map_err(cfg)?),
-                    kr.norm() > 0.0,
-                )
+                })
             }
             InnerSpec::JointCt {
                 kp,
@@ -652,18 +517,14 @@ impl Scenario {
                 null_gain,
             } => {
                 let d = JointCtGains::default();
-                let gains = JointCtGains {
+                InnerLoopConfig::JointCt(JointCtGains {
                     kp: kp.unwrap_or(d.kp),
                     kd: kd.unwrap_or(d.kd),
                     ik_gain: ik_gain.unwrap_or(d.ik_gain),
                     ik_damping: ik_damping.unwrap_or(d.ik_damping),
                     null_gain: null_gain.unwrap_or(d.null_gain),
                     ..d
-                };
-                (
-                    Box::new(JointComputedTorque::new(model, tool, gains, q0).map_err(cfg)?),
-                    true,
-                )
+                })
             }
             InnerSpec::Osc {
                 kp,
@@ -672,7 +533,7 @@ impl Scenario {
                 kd_null,
             } => {
                 let d = OperationalSpaceGains::default();
-                let gains = OperationalSpaceGains {
+                InnerLoopConfig::Osc(OperationalSpaceGains {
                     kp: kp
                         .as_ref()
                         .map(|g| gain6(g, "kp"))
@@ -686,11 +547,7 @@ impl Scenario {
                     kp_null: kp_null.unwrap_or(d.kp_null),
                     kd_null: kd_null.unwrap_or(d.kd_null),
                     ..d
-                };
-                (
-                    Box::new(OperationalSpace::new(model, tool, gains, q0).map_err(cfg)?),
-                    true,
-                )
+                })
             }
         })
     }

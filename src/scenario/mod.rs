@@ -9,12 +9,11 @@
 //! folder.
 
 mod build;
+mod set;
 pub mod spec;
-mod summary;
 
-pub use build::Cell;
+pub use crate::cell::{Cell, ContactSummary, Summary};
 pub use spec::ScenarioSpec;
-pub use summary::{summarize, ContactSummary, Summary, SummaryContext};
 
 use std::path::{Path, PathBuf};
 
@@ -59,8 +58,10 @@ pub struct Scenario {
     pub spec: ScenarioSpec,
     /// The file.
     pub path: PathBuf,
-    /// Its text (for line numbers).
+    /// Its text (for line numbers), with the overrides applied.
     text: String,
+    /// Overrides applied with [`set`](Self::set), in order.
+    overrides: Vec<(String, String)>,
 }
 
 impl Scenario {
@@ -84,6 +85,7 @@ impl Scenario {
             spec,
             path,
             text: text.to_string(),
+            overrides: Vec::new(),
         })
     }
 

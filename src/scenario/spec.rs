@@ -1,11 +1,22 @@
 //! The scenario file schema (TOML). Every field is documented in
 //! `scenarios/README.md`; unknown fields are errors.
+//!
+//! Options are typed (serde enums), and every default comes from the
+//! library's own settings type (`SimSettings::default()`,
+//! `QpSettings::default()`, the gains' `Default`s, `OutputSettings`),
+//! never from a second copy here. The schema is also `Serialize`, so a
+//! field can be read back by its dotted path ([`Scenario::get`](super::Scenario::get)).
 
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
+use crate::cell::OutputSettings;
+use crate::contact::ContactLinks;
+use crate::drc::LawConfig;
+use crate::sim::Integrator;
+
 /// A whole scenario file.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
     /// Free text.
@@ -36,11 +47,11 @@ pub struct ScenarioSpec {
     pub sim: Option<Spanned<SimSpec>>,
     /// Outputs.
     #[serde(default)]
-    pub output: OutputSpec,
+    pub output: OutputSettings,
 }
 
 /// `[robot]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// URDF path, relative to the scenario file's folder.
@@ -52,17 +63,13 @@ pub struct RobotSpec {
     pub lock: std::collections::BTreeMap<String, f64>,
     /// Initial joint positions (joint order after locking).
     pub initial_q: Vec<f64>,
-    /// `"tool"` (the tool link's shapes only) or `"all"` (every link).
-    #[serde(default = "default_contact_links")]
-    pub contact_links: String,
-}
-
-fn default_contact_links() -> String {
-    "tool".into()
+    /// `"tool"` (the tool link's shapes only, the default) or `"all"` (every link).
+    #[serde(default)]
+    pub contact_links: ContactLinks,
 }
 
 /// A shape in `[[environment]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ShapeSpec {
     /// Half-space with outward normal (object frame).
@@ -90,7 +97,7 @@ pub enum ShapeSpec {
 }
 
 /// `[[environment]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// Name (contacts with the tool carry it).
@@ -117,7 +124,7 @@ pub struct ObjectSpec {
 }
 
 /// `[[hole]]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct HoleSpec {
     /// Name prefix of its five objects.
@@ -149,17 +156,25 @@ fn default_wall() -> f64 {
 }
 
 /// A point: coordinates, or `"tool"` for the tool's initial position.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a point: [x, y, z] in m, or \"tool\"")]
 pub enum PointSpec {
     /// World coordinates, m.
     At([f64; 3]),
-    /// A named point: only `"tool"`.
-    Named(String),
+    /// A named point.
+    Named(NamedPoint),
+}
+
+/// The points a path can name.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum NamedPoint {
+    /// The tool's position at the initial joint positions.
+    Tool,
 }
 
 /// `[path.timing]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TimingSpec {
     /// Constant speed over `duration` s.
@@ -182,7 +197,7 @@ pub enum TimingSpec {
 }
 
 /// `[path]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathSpec {
     /// A straight line.
@@ -279,7 +294,7 @@ pub enum PathSpec {
 }
 
 /// A delay law in `[[drc.law]]`, for one contact.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LawSpec {
     /// `c = αF`.
@@ -310,6 +325,19 @@ pub enum LawSpec {
 }
 
 impl LawSpec {
+    /// The law as the library's settings type.
+    pub fn config(&self) -> LawConfig {
+        match *self {
+            LawSpec::Linear { alpha, .. } => LawConfig::Linear { alpha },
+            LawSpec::Deadband {
+                alpha, threshold, ..
+            } => LawConfig::Deadband { alpha, threshold },
+            LawSpec::Saturating {
+                alpha, max_rate, ..
+            } => LawConfig::Saturating { alpha, max_rate },
+        }
+    }
+
     /// The contact name.
     pub fn contact(&self) -> &str {
         match self {
@@ -321,12 +349,12 @@ impl LawSpec {
 }
 
 /// `[drc]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct DrcSpec {
-    /// `"scalar"` (the paper) or `"directional"` (polishing).
-    #[serde(default = "default_mode")]
-    pub mode: String,
+    /// `"scalar"` (the paper, the default) or `"directional"` (polishing).
+    #[serde(default)]
+    pub mode: ModeSpec,
     /// Surface normal for the directional mode (world).
     #[serde(default)]
     pub normal: Option<[f64; 3]>,
@@ -335,12 +363,19 @@ pub struct DrcSpec {
     pub law: Vec<LawSpec>,
 }
 
-fn default_mode() -> String {
-    "scalar".into()
+/// `drc.mode`.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ModeSpec {
+    /// The whole reference is delayed (the paper; assembly).
+    #[default]
+    Scalar,
+    /// Only the motion along `drc.normal` is delayed (polishing).
+    Directional,
 }
 
 /// `[inner]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InnerSpec {
     /// Jacobian-transpose PD plus gravity compensation.
@@ -402,7 +437,7 @@ fn yes() -> bool {
 }
 
 /// A gain: one value for every axis, or one per axis.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(untagged)]
 pub enum GainSpec {
     /// The same on every axis.
@@ -412,7 +447,7 @@ pub enum GainSpec {
 }
 
 /// `[limits]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
     /// Torque limits per joint (overrides the URDF `effort`), N·m or N.
@@ -421,7 +456,7 @@ pub struct LimitsSpec {
 }
 
 /// `[qp]`.
-#[derive(Debug, Clone, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct QpSpec {
     /// Enforce the torque limits with the QP.
@@ -450,72 +485,38 @@ pub struct QpSpec {
     pub path_rate_change_limit: Option<f64>,
 }
 
-/// `[sim]`.
-#[derive(Debug, Clone, Deserialize)]
+/// `[sim]`. Absent fields take [`SimSettings::default`](crate::sim::SimSettings)'s values.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct SimSpec {
     /// Integration step, s.
-    #[serde(default = "default_dt")]
-    pub dt: f64,
-    /// Control period, s, or `"continuous"`.
+    #[serde(default)]
+    pub dt: Option<f64>,
+    /// Control period, s, or `"continuous"` (default: `dt`).
     #[serde(default)]
     pub control_period: Option<ControlSpec>,
     /// Simulated time, s.
-    #[serde(default = "default_duration")]
-    pub duration: f64,
-    /// `"semi_implicit_euler"` (default) or `"rk4"`.
-    #[serde(default = "default_integrator")]
-    pub integrator: String,
-}
-
-impl Default for SimSpec {
-    fn default() -> Self {
-        Self {
-            dt: default_dt(),
-            control_period: None,
-            duration: default_duration(),
-            integrator: default_integrator(),
-        }
-    }
-}
-
-fn default_dt() -> f64 {
-    1e-3
-}
-fn default_duration() -> f64 {
-    10.0
-}
-fn default_integrator() -> String {
-    "semi_implicit_euler".into()
+    #[serde(default)]
+    pub duration: Option<f64>,
+    /// `"semi_implicit_euler"` or `"rk4"`.
+    #[serde(default)]
+    pub integrator: Option<Integrator>,
 }
 
 /// A control period or `"continuous"`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(untagged)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a control period in s, or \"continuous\"")]
 pub enum ControlSpec {
     /// Period, s.
     Period(f64),
     /// `"continuous"`.
-    Named(String),
+    Named(ContinuousControl),
 }
 
-/// `[output]`.
-#[derive(Debug, Clone, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct OutputSpec {
-    /// Write PNG plots.
-    #[serde(default = "yes")]
-    pub plots: bool,
-    /// Write the CSV of all signals.
-    #[serde(default = "yes")]
-    pub csv: bool,
-}
-
-impl Default for OutputSpec {
-    fn default() -> Self {
-        Self {
-            plots: true,
-            csv: true,
-        }
-    }
+/// The keyword `"continuous"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum ContinuousControl {
+    /// The controller runs inside every integrator stage.
+    Continuous,
 }

@@ -37,28 +37,94 @@ impl Observer for () {
     fn observe(&mut self, _: &SimSample) {}
 }
 
-/// Records every signal of every tick, and writes them to CSV.
+/// One recorded signal, by meaning rather than by column name.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Signal {
+    /// Time `t`, s (column `t`).
+    Time,
+    /// Joint position `j`, rad or m (`q<j>`).
+    Q(usize),
+    /// Joint velocity `j` (`v<j>`).
+    V(usize),
+    /// Commanded torque `j`, N·m or N (`tau<j>`).
+    Tau(usize),
+    /// Path variable `l`, s (`l`).
+    PathVariable,
+    /// Delay `T`, s (`T`).
+    Delay,
+    /// `Ṫ`, 1 (`delay_rate`).
+    DelayRate,
+    /// Reference position `x_d` along axis 0, 1, 2 (`xd_x`, `xd_y`, `xd_z`), m.
+    Reference(usize),
+    /// Tool position along axis 0, 1, 2 (`x_x`, `x_y`, `x_z`), m.
+    Tool(usize),
+    /// Differential-IK residual (`ik_residual`).
+    IkResidual,
+    /// Normal force of contact `k` (index order), N (`F_<name>`).
+    Force(usize),
+    /// Penetration depth of contact `k`, m (`depth_<name>`).
+    Depth(usize),
+}
+
+/// Records the signals of every `record_every`-th control tick (the first
+/// included), and writes them to CSV.
 ///
 /// Columns: `t`, `q<i>`, `v<i>`, `tau<i>` (joint order), `l`, `T`,
 /// `delay_rate`, `xd_x xd_y xd_z` (reference), `x_x x_y x_z` (tool),
-/// `ik_residual`, and per
-/// contact `F_<name>` (normal force) and `depth_<name>`.
+/// `ik_residual`, and per contact `F_<name>` (normal force) and
+/// `depth_<name>`. Rows are stored flat, one `f64` per value.
 #[derive(Clone, Debug, Default)]
 pub struct Recorder {
     contact_names: Vec<String>,
     nv: usize,
-    /// One row per sample, columns as [`Recorder::header`].
-    pub rows: Vec<Vec<f64>>,
+    width: usize,
+    every: usize,
+    seen: u64,
+    values: Vec<f64>,
 }
 
 impl Recorder {
-    /// A recorder for `nv` joints and the named contacts.
+    /// A recorder for `nv` joints and the named contacts, recording every tick.
     pub fn new(nv: usize, contact_names: &[&str]) -> Self {
         Self {
             contact_names: contact_names.iter().map(|s| s.to_string()).collect(),
             nv,
-            rows: Vec::new(),
+            width: 1 + 3 * nv + 10 + 2 * contact_names.len(),
+            every: 1,
+            seen: 0,
+            values: Vec::new(),
         }
+    }
+
+    /// Records only every `every`-th tick (0 is taken as 1).
+    pub fn with_decimation(mut self, every: usize) -> Self {
+        self.every = every.max(1);
+        self
+    }
+
+    /// Number of recorded rows.
+    pub fn len(&self) -> usize {
+        self.values.len() / self.width.max(1)
+    }
+
+    /// Whether nothing was recorded.
+    pub fn is_empty(&self) -> bool {
+        self.values.is_empty()
+    }
+
+    /// Contact names, index order.
+    pub fn contact_names(&self) -> &[String] {
+        &self.contact_names
+    }
+
+    /// Number of joints.
+    pub fn nv(&self) -> usize {
+        self.nv
+    }
+
+    /// Row `k`, in the order of [`header`](Self::header).
+    pub fn row(&self, k: usize) -> &[f64] {
+        &self.values[k * self.width..(k + 1) * self.width]
     }
 
     /// Column names.
@@ -90,15 +156,77 @@ impl Recorder {
         h
     }
 
-    /// Index of a column by name.
+    /// The column of a signal, if the recorder has it (a joint or contact
+    /// index in range).
+    pub fn column_of(&self, s: Signal) -> Option<usize> {
+        let (nv, nc) = (self.nv, self.contact_names.len());
+        let base = 1 + 3 * nv;
+        match s {
+            Signal::Time => Some(0),
+            Signal::Q(j) => (j < nv).then_some(1 + j),
+            Signal::V(j) => (j < nv).then_some(1 + nv + j),
+            Signal::Tau(j) => (j < nv).then_some(1 + 2 * nv + j),
+            Signal::PathVariable => Some(base),
+            Signal::Delay => Some(base + 1),
+            Signal::DelayRate => Some(base + 2),
+            Signal::Reference(a) => (a < 3).then_some(base + 3 + a),
+            Signal::Tool(a) => (a < 3).then_some(base + 6 + a),
+            Signal::IkResidual => Some(base + 9),
+            Signal::Force(k) => (k < nc).then_some(base + 10 + 2 * k),
+            Signal::Depth(k) => (k < nc).then_some(base + 11 + 2 * k),
+        }
+    }
+
+    /// A signal over the recorded rows (`None`: index out of range).
+    pub fn signal(&self, s: Signal) -> Option<Vec<f64>> {
+        let c = self.column_of(s)?;
+        Some(
+            self.values
+                .iter()
+                .skip(c)
+                .step_by(self.width)
+                .copied()
+                .collect(),
+        )
+    }
+
+    /// Recorded times, s.
+    pub fn time(&self) -> Vec<f64> {
+        self.signal(Signal::Time).unwrap_or_default()
+    }
+
+    /// Path variable `l`, s.
+    pub fn path_variable(&self) -> Vec<f64> {
+        self.signal(Signal::PathVariable).unwrap_or_default()
+    }
+
+    /// Delay `T`, s.
+    pub fn delay(&self) -> Vec<f64> {
+        self.signal(Signal::Delay).unwrap_or_default()
+    }
+
+    /// Normal force of the contact named `contact`, N (`None`: no such contact).
+    pub fn force(&self, contact: &str) -> Option<Vec<f64>> {
+        let k = self.contact_names.iter().position(|n| n == contact)?;
+        self.signal(Signal::Force(k))
+    }
+
+    /// Index of a column by its CSV name.
     pub fn column_index(&self, name: &str) -> Option<usize> {
         self.header().iter().position(|h| h == name)
     }
 
-    /// A whole column by name.
+    /// A whole column by its CSV name (`None`: no such column).
     pub fn column(&self, name: &str) -> Option<Vec<f64>> {
         let i = self.column_index(name)?;
-        Some(self.rows.iter().map(|r| r[i]).collect())
+        Some(
+            self.values
+                .iter()
+                .skip(i)
+                .step_by(self.width)
+                .copied()
+                .collect(),
+        )
     }
 
     /// Writes the CSV file.
@@ -107,7 +235,7 @@ impl Recorder {
         let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
         w.write_record(self.header())
             .map_err(std::io::Error::other)?;
-        for r in &self.rows {
+        for r in self.values.chunks(self.width) {
             w.write_record(r.iter().map(|x| format!("{x:.12e}")))
                 .map_err(std::io::Error::other)?;
         }
@@ -121,7 +249,12 @@ impl Recorder {
 
 impl Observer for Recorder {
     fn observe(&mut self, s: &SimSample) {
-        let mut row = Vec::with_capacity(1 + 3 * self.nv + 10 + 2 * self.contact_names.len());
+        let keep = self.seen % self.every as u64 == 0;
+        self.seen += 1;
+        if !keep {
+            return;
+        }
+        let row = &mut self.values;
         row.push(s.t);
         row.extend_from_slice(s.q);
         row.extend_from_slice(s.v);
@@ -135,6 +268,8 @@ impl Observer for Recorder {
             row.push(c.normal_force);
             row.push(c.depth);
         }
-        self.rows.push(row);
+        for _ in s.contacts.len()..self.contact_names.len() {
+            row.extend([0.0, 0.0]);
+        }
     }
 }

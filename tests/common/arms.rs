@@ -159,6 +159,7 @@ impl Press {
         let refs: Vec<&str> = names.iter().map(String::as_str).collect();
         let settings = SimSettings {
             duration: self.duration,
+            integrator: delayref::sim::Integrator::Rk4,
             ..SimSettings::default()
         };
         let mut sim = Simulator::new(&model, contacts, settings)?;

@@ -1,0 +1,381 @@
+//! [`CellBuilder`]: a cell from library objects, with every part checked.
+
+use nalgebra::Vector3;
+
+use super::{Cell, CellError, OutputSettings, TorqueLimits};
+use crate::contact::{ContactError, ContactLinks, ContactModel, EnvObject};
+use crate::control::{inverse_kinematics, IkOptions, InnerLoopConfig, OperationalSpaceGains};
+use crate::drc::{DelayLaw, DelayMode, DrcController, LawConfig};
+use crate::model::{FrameId, Model};
+use crate::path::Path;
+use crate::sim::{SimError, SimSettings, Simulator};
+use crate::spatial::Se3;
+use crate::{dynamics, Data};
+
+/// Points at which the path geometry is sampled for the path error.
+const PATH_SAMPLES: usize = 2000;
+/// Points along the path at which the workspace check solves the IK.
+const WORKSPACE_POINTS: usize = 100;
+/// IK residual (m + weighted rad) above which a path point is out of reach.
+const WORKSPACE_RESIDUAL: f64 = 1e-3;
+/// Orientation weight of the workspace IK for loops that track orientation.
+const WORKSPACE_ORIENTATION_WEIGHT: f64 = 0.2;
+
+/// Assembles a [`Cell`]: robot, environment, path, laws, inner loop, torque
+/// limits, simulation and outputs.
+///
+/// Defaults, each the default of the library type it sets: contacts on the
+/// tool's link only ([`ContactLinks::Tool`]); the scalar delay of the paper
+/// ([`DelayMode::Scalar`]); operational-space control with
+/// [`OperationalSpaceGains::default`] (the inner loop that decouples an arm's
+/// task axes); no torque limits; [`SimSettings::default`];
+/// [`OutputSettings::default`]; the path's start time 0 s; and the
+/// workspace check on (the offline IK along the path, at
+/// 100 points, that turns an unreachable path into an error before the run).
+///
+/// ```
+/// use delayref::cell::CellBuilder;
+/// use delayref::contact::{EnvObject, EnvShape};
+/// use delayref::control::{InnerLoopConfig, TaskPdGains};
+/// use delayref::drc::LawConfig;
+/// use delayref::path::StraightLine;
+/// use delayref::spatial::Se3;
+/// use delayref::Model;
+/// use nalgebra::{Matrix3, Vector3};
+/// let model = Model::from_urdf_str(delayref::robots::PAPER_SDOF_URDF).unwrap();
+/// let tool = model.frame_id("tool").unwrap();
+/// let wall = EnvObject::new("surface", EnvShape::Plane { normal: -Vector3::x() },
+///     Se3::new(Matrix3::identity(), Vector3::new(0.03, 0.0, 0.0)), 10.0);
+/// let path = StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, Matrix3::identity()).unwrap();
+/// let mut cell = CellBuilder::new(model, tool, &[0.0])
+///     .object(wall)
+///     .path(Box::new(path), 0.0)
+///     .law("surface", LawConfig::Linear { alpha: 1.0 })
+///     .inner_loop(InnerLoopConfig::TaskPd(TaskPdGains::position(4000.0, 370.0)))
+///     .build()
+///     .unwrap();
+/// let summary = cell.summary().unwrap();
+/// assert!((summary.contacts["surface"].steady_normal_force.unwrap() - 1.0).abs() < 1e-3);
+/// ```
+#[derive(Debug)]
+pub struct CellBuilder {
+    model: Model,
+    tool: FrameId,
+    initial_q: Vec<f64>,
+    contact_links: ContactLinks,
+    objects: Vec<EnvObject>,
+    path: Option<Box<dyn Path>>,
+    path_start: f64,
+    laws: Vec<(String, LawConfig)>,
+    mode: DelayMode,
+    inner: InnerLoopConfig,
+    torque_limits: Option<TorqueLimits>,
+    sim: SimSettings,
+    output: OutputSettings,
+    check_workspace: bool,
+}
+
+impl CellBuilder {
+    /// A cell for `model`, with `tool` the controlled frame, starting at
+    /// rest at joint positions `initial_q` (joint order).
+    pub fn new(model: Model, tool: FrameId, initial_q: &[f64]) -> Self {
+        Self {
+            model,
+            tool,
+            initial_q: initial_q.to_vec(),
+            contact_links: ContactLinks::default(),
+            objects: Vec::new(),
+            path: None,
+            path_start: 0.0,
+            laws: Vec::new(),
+            mode: DelayMode::Scalar,
+            inner: InnerLoopConfig::Osc(OperationalSpaceGains::default()),
+            torque_limits: None,
+            sim: SimSettings::default(),
+            output: OutputSettings::default(),
+            check_workspace: true,
+        }
+    }
+
+    /// Which links take part in contacts.
+    pub fn contact_links(mut self, links: ContactLinks) -> Self {
+        self.contact_links = links;
+        self
+    }
+
+    /// Adds an environment object.
+    pub fn object(mut self, object: EnvObject) -> Self {
+        self.objects.push(object);
+        self
+    }
+
+    /// Adds environment objects.
+    pub fn objects(mut self, objects: impl IntoIterator<Item = EnvObject>) -> Self {
+        self.objects.extend(objects);
+        self
+    }
+
+    /// The path `g(l)` and the time `t₀` at which it starts, s.
+    pub fn path(mut self, path: Box<dyn Path>, start_time: f64) -> Self {
+        self.path = Some(path);
+        self.path_start = start_time;
+        self
+    }
+
+    /// The delay law of the contact named `contact` (an environment
+    /// object's name for the tool's contacts).
+    pub fn law(mut self, contact: impl Into<String>, law: LawConfig) -> Self {
+        self.laws.push((contact.into(), law));
+        self
+    }
+
+    /// Which part of the path the delay acts on.
+    pub fn delay_mode(mut self, mode: DelayMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// The inner loop.
+    pub fn inner_loop(mut self, inner: InnerLoopConfig) -> Self {
+        self.inner = inner;
+        self
+    }
+
+    /// Enforces the model's effort limits with the torque QP.
+    pub fn torque_limits(mut self, limits: TorqueLimits) -> Self {
+        self.torque_limits = Some(limits);
+        self
+    }
+
+    /// Simulation settings.
+    pub fn sim(mut self, settings: SimSettings) -> Self {
+        self.sim = settings;
+        self
+    }
+
+    /// Output settings.
+    pub fn output(mut self, output: OutputSettings) -> Self {
+        self.output = output;
+        self
+    }
+
+    /// Turns the offline workspace check off (for paths known to be reachable).
+    pub fn skip_workspace_check(mut self) -> Self {
+        self.check_workspace = false;
+        self
+    }
+
+    /// The tool's pose at the initial joint positions (after checking them):
+    /// what a path given relative to the tool starts from.
+    pub fn tool_start_pose(&self) -> Result<Se3, CellError> {
+        let nv = self.model.nv();
+        let q0 = &self.initial_q;
+        if q0.len() != nv || !q0.iter().all(|x| x.is_finite()) {
+            return Err(CellError::InitialQ(format!(
+                "has {} values but the model has {nv} joints ({}), all finite",
+                q0.len(),
+                self.model.joint_names().join(", ")
+            )));
+        }
+        let mut data = Data::new(&self.model);
+        dynamics::forward_kinematics(&self.model, &mut data, q0)
+            .map_err(|e| CellError::InitialQ(e.to_string()))?;
+        Ok(dynamics::frame_placement(&self.model, &data, self.tool))
+    }
+
+    /// Checks every part and assembles the cell, at rest at the initial
+    /// joint positions.
+    pub fn build(self) -> Result<Cell, CellError> {
+        self.tool_start_pose()?;
+        check_objects(&self.objects)?;
+        let contacts = ContactModel::new(
+            &self.model,
+            self.contact_links.shapes(self.tool),
+            self.objects.clone(),
+        )
+        .map_err(|source| CellError::Contacts {
+            object: object_at_fault(&self.objects, &source),
+            source,
+        })?;
+        let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
+        let path = self
+            .path
+            .ok_or_else(|| CellError::Path("the cell has no path".into()))?;
+        if !self.path_start.is_finite() {
+            return Err(CellError::Path(format!(
+                "start time {} must be finite",
+                self.path_start
+            )));
+        }
+        let duration = path.duration();
+        let samples: Vec<Vector3<f64>> = (0..=PATH_SAMPLES)
+            .map(|k| {
+                path.sample(duration * k as f64 / PATH_SAMPLES as f64)
+                    .position
+            })
+            .collect();
+        let inner = self
+            .inner
+            .build(&self.model, self.tool, &self.initial_q)
+            .map_err(|e| CellError::Inner(e.to_string()))?;
+        if self.check_workspace {
+            check_workspace(
+                &self.model,
+                self.tool,
+                &self.initial_q,
+                path.as_ref(),
+                self.inner.controls_orientation(),
+            )?;
+        }
+        let laws = build_laws(&self.laws, &contact_names)?;
+        let refs: Vec<&str> = contact_names.iter().map(String::as_str).collect();
+        let mut controller =
+            DrcController::new(&self.model, path, inner, self.path_start, &refs, laws)
+                .and_then(|c| c.with_mode(self.mode))
+                .map_err(|e| CellError::Mode(e.to_string()))?;
+        if let Some(t) = &self.torque_limits {
+            controller = controller
+                .with_torque_limits(t.qp, t.path_timing)
+                .map_err(|e| CellError::TorqueLimits(e.to_string()))?;
+        }
+        let mut simulator =
+            Simulator::new(&self.model, contacts, self.sim).map_err(|e| match e {
+                SimError::Setting { name, .. } => CellError::Sim {
+                    setting: name,
+                    reason: e.to_string(),
+                },
+                other => CellError::Run(other),
+            })?;
+        let nv = self.model.nv();
+        simulator
+            .set_state(0.0, &self.initial_q, &vec![0.0; nv])
+            .map_err(|e| CellError::InitialQ(e.to_string()))?;
+        Ok(Cell {
+            directional: matches!(controller.mode(), DelayMode::Directional { .. }),
+            model: self.model,
+            tool: self.tool,
+            simulator,
+            controller,
+            contact_names,
+            laws: self.laws,
+            path_samples: samples,
+            path_duration: duration,
+            path_start: self.path_start,
+            initial_q: self.initial_q,
+            output: self.output,
+        })
+    }
+}
+
+fn check_objects(objects: &[EnvObject]) -> Result<(), CellError> {
+    for (i, o) in objects.iter().enumerate() {
+        let bad = |field: &'static str, reason: String| CellError::Object {
+            object: i,
+            name: o.name.clone(),
+            field,
+            reason,
+        };
+        for (f, v) in [
+            ("stiffness", o.stiffness),
+            ("damping", o.damping),
+            ("friction", o.friction),
+        ] {
+            if !v.is_finite() || v < 0.0 {
+                return Err(bad(f, format!("{v} must be finite and non-negative")));
+            }
+        }
+        let pose_finite = o.pose.rotation.iter().all(|x| x.is_finite())
+            && o.pose.translation.iter().all(|x| x.is_finite());
+        if !pose_finite {
+            return Err(bad("position", "position and rpy must be finite".into()));
+        }
+    }
+    Ok(())
+}
+
+/// The object a contact error is about, by the name it carries.
+fn object_at_fault(objects: &[EnvObject], e: &ContactError) -> Option<usize> {
+    let name = match e {
+        ContactError::Parameter { object, .. } => object,
+        ContactError::DuplicateObject(name) => name,
+        _ => return None,
+    };
+    objects.iter().position(|o| &o.name == name)
+}
+
+/// Offline IK at evenly spaced points along the path, each seeded with the
+/// previous solution.
+fn check_workspace(
+    model: &Model,
+    tool: FrameId,
+    q0: &[f64],
+    path: &dyn Path,
+    controls_orientation: bool,
+) -> Result<(), CellError> {
+    let mut data = Data::new(model);
+    let weight = if controls_orientation {
+        WORKSPACE_ORIENTATION_WEIGHT
+    } else {
+        0.0
+    };
+    let duration = path.duration();
+    let mut seed = q0.to_vec();
+    for k in 0..=WORKSPACE_POINTS {
+        let l = duration * k as f64 / WORKSPACE_POINTS as f64;
+        let g = path.sample(l);
+        let target = Se3::new(g.rotation, g.position);
+        let opts = IkOptions {
+            orientation_weight: weight,
+            tolerance: 1e-7,
+            max_iter: 300,
+        };
+        let sol = inverse_kinematics(model, &mut data, tool, &target, &seed, &opts)
+            .map_err(|e| CellError::Workspace(e.to_string()))?;
+        if sol.residual > WORKSPACE_RESIDUAL {
+            return Err(CellError::Workspace(format!(
+                "leaves the workspace of '{}': at l = {l:.3} s the point [{:.4}, {:.4}, {:.4}] m cannot be reached (IK residual {:.4})",
+                model.frame(tool).name, g.position.x, g.position.y, g.position.z, sol.residual
+            )));
+        }
+        seed = sol.q;
+    }
+    Ok(())
+}
+
+type NamedLaws = Vec<(String, Box<dyn DelayLaw>)>;
+
+fn build_laws(laws: &[(String, LawConfig)], contacts: &[String]) -> Result<NamedLaws, CellError> {
+    let mut out: NamedLaws = Vec::new();
+    for (i, (contact, cfg)) in laws.iter().enumerate() {
+        let bad = |field: &'static str, reason: String| CellError::Law {
+            law: i,
+            contact: contact.clone(),
+            field,
+            reason,
+        };
+        if !contacts.iter().any(|n| n == contact) {
+            return Err(bad(
+                "contact",
+                format!(
+                    "no contact named '{contact}' (contacts: {})",
+                    contacts.join(", ")
+                ),
+            ));
+        }
+        if out.iter().any(|(n, _)| n == contact) {
+            return Err(bad(
+                "contact",
+                format!("two delay laws for contact '{contact}'"),
+            ));
+        }
+        let field = if matches!(cfg, LawConfig::Linear { .. }) {
+            "alpha"
+        } else {
+            "law"
+        };
+        let law = cfg.build().map_err(|e| bad(field, e.to_string()))?;
+        crate::drc::check_law(law.as_ref(), 1e4).map_err(|e| bad("law", e.to_string()))?;
+        out.push((contact.clone(), law));
+    }
+    Ok(out)
+}

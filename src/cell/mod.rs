@@ -1,0 +1,307 @@
+//! A **cell**: one robot with its tool, the environment it touches, the
+//! path, the delay laws, the inner loop, the torque limits, the simulator
+//! and the output settings, assembled once and then run, changed and run
+//! again.
+//!
+//! [`CellBuilder`] assembles a [`Cell`] from library objects (no TOML);
+//! scenario files ([`crate::scenario`]) are a thin layer that turns a
+//! file into a builder. Everything `delayref run`, `stability`, `sweep`
+//! and `paper` do goes through a `Cell`.
+//!
+//! A `Cell` is `Clone`: analyses copy a built cell and change one field
+//! (α, a stiffness) instead of rebuilding from text, so a sweep never parses
+//! a URDF or solves the workspace IK again. A run always starts from the
+//! initial state ([`Cell::reset`]): the same cell run twice gives the same
+//! signals, bit for bit, as long as the torque QP's deadline is
+//! [`Deadline::Iterations`](crate::qp::Deadline) (the default).
+
+mod builder;
+mod error;
+mod output;
+mod summary;
+
+pub use builder::CellBuilder;
+pub use error::CellError;
+pub use output::{OutputSettings, RunOutput};
+pub use summary::{ContactSummary, Summary, SummaryContext, SummaryObserver};
+
+use nalgebra::Vector3;
+
+use crate::control::Controller;
+use crate::drc::{DrcController, LawConfig};
+use crate::model::{FrameId, Model};
+use crate::qp::QpSettings;
+use crate::sim::{ControlRate, Observer, Recorder, Simulator};
+
+/// Torque limits enforced by the QP inside the DRC
+/// ([`DrcController::with_torque_limits`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct TorqueLimits {
+    /// The QP's settings.
+    pub qp: QpSettings,
+    /// Torque-aware path timing: the path slows where the limits bind.
+    pub path_timing: bool,
+}
+
+/// A built cell, ready to run. See the [module docs](self).
+#[derive(Clone, Debug)]
+pub struct Cell {
+    model: Model,
+    tool: FrameId,
+    simulator: Simulator,
+    controller: DrcController,
+    contact_names: Vec<String>,
+    laws: Vec<(String, LawConfig)>,
+    path_samples: Vec<Vector3<f64>>,
+    path_duration: f64,
+    path_start: f64,
+    initial_q: Vec<f64>,
+    output: OutputSettings,
+    directional: bool,
+}
+
+impl Cell {
+    /// The robot model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The tool frame.
+    pub fn tool(&self) -> FrameId {
+        self.tool
+    }
+
+    /// The simulator (its state is that of the last run, or the initial one).
+    pub fn simulator(&self) -> &Simulator {
+        &self.simulator
+    }
+
+    /// The simulator, for stepping by hand.
+    pub fn simulator_mut(&mut self) -> &mut Simulator {
+        &mut self.simulator
+    }
+
+    /// The DRC controller.
+    pub fn controller(&self) -> &DrcController {
+        &self.controller
+    }
+
+    /// The DRC controller, mutably.
+    pub fn controller_mut(&mut self) -> &mut DrcController {
+        &mut self.controller
+    }
+
+    /// Both at once, for [`Simulator::run`] or [`Simulator::step`].
+    pub fn parts_mut(&mut self) -> (&mut Simulator, &mut DrcController) {
+        (&mut self.simulator, &mut self.controller)
+    }
+
+    /// Contact names, in index order.
+    pub fn contact_names(&self) -> &[String] {
+        &self.contact_names
+    }
+
+    /// The delay laws by contact name, in the order given.
+    pub fn laws(&self) -> &[(String, LawConfig)] {
+        &self.laws
+    }
+
+    /// The path geometry sampled densely (2001 points), m.
+    pub fn path_samples(&self) -> &[Vector3<f64>] {
+        &self.path_samples
+    }
+
+    /// `l_f`, s.
+    pub fn path_duration(&self) -> f64 {
+        self.path_duration
+    }
+
+    /// Path start time `t₀`, s.
+    pub fn path_start(&self) -> f64 {
+        self.path_start
+    }
+
+    /// Initial joint positions.
+    pub fn initial_q(&self) -> &[f64] {
+        &self.initial_q
+    }
+
+    /// The output settings.
+    pub fn output(&self) -> &OutputSettings {
+        &self.output
+    }
+
+    /// Changes the output settings.
+    pub fn set_output(&mut self, output: OutputSettings) {
+        self.output = output;
+    }
+
+    /// Whether the delay is directional (polishing).
+    pub fn directional(&self) -> bool {
+        self.directional
+    }
+
+    /// What a [`SummaryObserver`] needs to know about the cell.
+    pub fn summary_context(&self) -> SummaryContext<'_> {
+        SummaryContext {
+            contact_names: &self.contact_names,
+            nv: self.model.nv(),
+            path_duration: self.path_duration,
+            path_start: self.path_start,
+            directional: self.directional,
+            path_samples: &self.path_samples,
+        }
+    }
+
+    /// Back to the initial state: the robot at rest at the initial joint
+    /// positions at t = 0, the controller as built (its QP statistics
+    /// cleared), friction not frozen.
+    pub fn reset(&mut self) -> Result<(), CellError> {
+        let nv = self.model.nv();
+        self.simulator
+            .set_state(0.0, &self.initial_q, &vec![0.0; nv])
+            .map_err(CellError::Run)?;
+        self.simulator.contacts_mut().unfreeze_friction();
+        self.controller.reset();
+        Ok(())
+    }
+
+    /// Controller evaluated inside every integrator stage (the loop the
+    /// stability analysis linearises), instead of sampled.
+    pub fn with_continuous_control(mut self) -> Self {
+        self.set_continuous_control();
+        self
+    }
+
+    /// In place: see [`with_continuous_control`](Self::with_continuous_control).
+    pub fn set_continuous_control(&mut self) {
+        // Continuous control is valid at any dt.
+        let _ = self.simulator.set_control_rate(ControlRate::Continuous);
+    }
+
+    fn law_index(&self, contact: &str) -> Result<usize, CellError> {
+        self.laws
+            .iter()
+            .position(|(n, _)| n == contact)
+            .ok_or_else(|| CellError::UnknownName {
+                what: "contact with a delay law",
+                name: contact.to_string(),
+                known: self
+                    .laws
+                    .iter()
+                    .map(|(n, _)| n.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
+    }
+
+    /// Sets α of the law of `contact`, 1/(N·s).
+    pub fn set_alpha(&mut self, contact: &str, alpha: f64) -> Result<(), CellError> {
+        let i = self.law_index(contact)?;
+        self.replace_law(i, self.laws[i].1.with_alpha(alpha))
+    }
+
+    /// Multiplies every law's α by `factor`.
+    pub fn scale_alphas(&mut self, factor: f64) -> Result<(), CellError> {
+        for i in 0..self.laws.len() {
+            let a = self.laws[i].1.alpha();
+            self.replace_law(i, self.laws[i].1.with_alpha(a * factor))?;
+        }
+        Ok(())
+    }
+
+    fn replace_law(&mut self, i: usize, cfg: LawConfig) -> Result<(), CellError> {
+        let contact = self.laws[i].0.clone();
+        let bad = |reason: String| CellError::Law {
+            law: i,
+            contact: contact.clone(),
+            field: "alpha",
+            reason,
+        };
+        let law = cfg.build().map_err(|e| bad(e.to_string()))?;
+        let index = self
+            .contact_names
+            .iter()
+            .position(|n| *n == contact)
+            .ok_or_else(|| bad(format!("no contact named '{contact}'")))?;
+        self.controller
+            .set_law(index, Some(law))
+            .map_err(|e| bad(e.to_string()))?;
+        self.laws[i].1 = cfg;
+        Ok(())
+    }
+
+    /// Sets the contact stiffness of the environment object `object`, N/m.
+    pub fn set_stiffness(&mut self, object: &str, stiffness: f64) -> Result<(), CellError> {
+        let contacts = self.simulator.contacts_mut();
+        let i = contacts
+            .object_index(object)
+            .ok_or_else(|| CellError::UnknownName {
+                what: "environment object",
+                name: object.to_string(),
+                known: contacts
+                    .objects()
+                    .iter()
+                    .map(|o| o.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?;
+        contacts
+            .set_stiffness(i, stiffness)
+            .map_err(|source| CellError::Contacts {
+                object: Some(i),
+                source,
+            })
+    }
+
+    /// Runs the configured duration from the initial state, recording at
+    /// the output settings' rate; the summary is taken from every tick.
+    pub fn run(&mut self) -> Result<RunOutput, CellError> {
+        self.run_observed(&mut ())
+    }
+
+    /// [`run`](Self::run), also showing every tick to `observer`.
+    pub fn run_observed(&mut self, observer: &mut dyn Observer) -> Result<RunOutput, CellError> {
+        let refs: Vec<&str> = self.contact_names.iter().map(String::as_str).collect();
+        let mut recorder =
+            Recorder::new(self.model.nv(), &refs).with_decimation(self.output.record_every);
+        let summary = self.run_into(&mut Tee(&mut recorder, observer))?;
+        Ok(RunOutput { recorder, summary })
+    }
+
+    /// Runs from the initial state and returns only the summary (nothing
+    /// is recorded): the cheap run for sweeps and studies.
+    pub fn summary(&mut self) -> Result<Summary, CellError> {
+        self.run_into(&mut ())
+    }
+
+    fn run_into(&mut self, observer: &mut dyn Observer) -> Result<Summary, CellError> {
+        self.reset()?;
+        let mut stats = SummaryObserver::new(&self.summary_context());
+        self.simulator
+            .run(&mut self.controller, &mut Tee(&mut stats, observer))?;
+        let mut summary = stats.finish(&self.summary_context());
+        summary.qp = self.controller.qp_stats();
+        Ok(summary)
+    }
+
+    /// The DRC delay `T` in the simulator's state (s).
+    pub fn delay(&self) -> Option<f64> {
+        let d = self.controller.delay_state()?;
+        self.simulator.controller_state().get(d.index).copied()
+    }
+}
+
+/// Shows every sample to two observers.
+pub struct Tee<'a>(pub &'a mut dyn Observer, pub &'a mut dyn Observer);
+
+impl Observer for Tee<'_> {
+    fn observe(&mut self, s: &crate::sim::SimSample) {
+        self.0.observe(s);
+        self.1.observe(s);
+    }
+    fn finish(&mut self) {
+        self.0.finish();
+        self.1.finish();
+    }
+}

@@ -1,0 +1,154 @@
+//! What a run leaves: the record, the summary, and the files `delayref run`
+//! writes from them (`signals.csv`, `summary.json`, the PNG plots).
+
+use std::path::{Path, PathBuf};
+
+use serde::{Deserialize, Serialize};
+
+use super::{CellError, Summary};
+use crate::plot::{line_plot, Series};
+use crate::sim::{Recorder, Signal};
+
+/// Output settings (scenario table `[output]`). `Default` is the one
+/// source of the defaults: plots and CSV on, every tick recorded.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSettings {
+    /// Write the PNG plots.
+    pub plots: bool,
+    /// Write `signals.csv`.
+    pub csv: bool,
+    /// Record every `record_every`-th control tick (1: all). A 300 s
+    /// polishing run at 1 kHz records 300 000 rows (about 170 MB of CSV);
+    /// 10 keeps a 100 Hz record. The summary is computed from every tick
+    /// whatever this is.
+    pub record_every: usize,
+}
+
+impl Default for OutputSettings {
+    fn default() -> Self {
+        Self {
+            plots: true,
+            csv: true,
+            record_every: 1,
+        }
+    }
+}
+
+/// The result of [`Cell::run`](super::Cell::run).
+#[derive(Clone, Debug)]
+pub struct RunOutput {
+    /// The recorded signals (at the output settings' record rate).
+    pub recorder: Recorder,
+    /// The summary, from every tick.
+    pub summary: Summary,
+}
+
+impl RunOutput {
+    /// Writes `signals.csv` and the plots (as `settings` says) and
+    /// `summary.json` into `dir` (created if needed); returns the files.
+    pub fn write(&self, dir: &Path, settings: &OutputSettings) -> Result<Vec<PathBuf>, CellError> {
+        let io = |path: &Path, e: &dyn std::fmt::Display| CellError::Write {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        };
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, &e))?;
+        let mut files = Vec::new();
+        if settings.csv {
+            let csv = dir.join("signals.csv");
+            self.recorder.write_csv(&csv).map_err(|e| io(&csv, &e))?;
+            files.push(csv);
+        }
+        if settings.plots {
+            files.extend(write_plots(&self.recorder, dir)?);
+        }
+        let json = dir.join("summary.json");
+        let text = serde_json::to_string_pretty(&self.summary).map_err(|e| io(&json, &e))?;
+        std::fs::write(&json, text + "\n").map_err(|e| io(&json, &e))?;
+        files.push(json);
+        Ok(files)
+    }
+}
+
+/// Writes the standard plots of a record into `out`; returns the files.
+pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError> {
+    let sig = |s: Signal| rec.signal(s).unwrap_or_default();
+    let t = rec.time();
+    let mut files = Vec::new();
+    let plot = |name: &str, title: &str, ylabel: &str, series: &[Series]| {
+        let p = out.join(name);
+        line_plot(&p, title, "t [s]", ylabel, series).map_err(|e| CellError::Write {
+            path: p.clone(),
+            reason: e.to_string(),
+        })?;
+        Ok::<PathBuf, CellError>(p)
+    };
+    let axes: Vec<(String, Vec<f64>)> = ["x", "y", "z"]
+        .iter()
+        .enumerate()
+        .flat_map(|(a, n)| {
+            [
+                (format!("xd_{n}"), sig(Signal::Reference(a))),
+                (format!("x_{n}"), sig(Signal::Tool(a))),
+            ]
+        })
+        .collect();
+    let series: Vec<Series> = axes
+        .iter()
+        .map(|(n, y)| Series { label: n, x: &t, y })
+        .collect();
+    files.push(plot(
+        "ee_position.png",
+        "end-effector position: desired (xd) and actual (x)",
+        "[m]",
+        &series,
+    )?);
+    let (l, d) = (rec.path_variable(), rec.delay());
+    files.push(plot(
+        "path_variable.png",
+        "path variable l = t − t₀ − T and delay T",
+        "[s]",
+        &[
+            Series {
+                label: "l",
+                x: &t,
+                y: &l,
+            },
+            Series {
+                label: "T",
+                x: &t,
+                y: &d,
+            },
+        ],
+    )?);
+    let forces: Vec<(String, Vec<f64>)> = rec
+        .contact_names()
+        .iter()
+        .enumerate()
+        .map(|(k, n)| (n.clone(), sig(Signal::Force(k))))
+        .collect();
+    let series: Vec<Series> = forces
+        .iter()
+        .map(|(n, y)| Series { label: n, x: &t, y })
+        .collect();
+    files.push(plot(
+        "contact_forces.png",
+        "normal contact force per contact",
+        "F [N]",
+        &series,
+    )?);
+    let taus: Vec<(String, Vec<f64>)> = (0..rec.nv())
+        .map(|j| (format!("τ{j}"), sig(Signal::Tau(j))))
+        .collect();
+    let series: Vec<Series> = taus
+        .iter()
+        .map(|(n, y)| Series { label: n, x: &t, y })
+        .collect();
+    files.push(plot(
+        "joint_torques.png",
+        "commanded joint torques",
+        "[N·m | N]",
+        &series,
+    )?);
+    Ok(files)
+}

@@ -1,0 +1,210 @@
+//! Reducing a run to the numbers users look at first: [`SummaryObserver`]
+//! computes them while it runs, from every tick, whatever the record rate.
+//! With the directional delay the path "completes" when its on-time
+//! (tangential) part does, at `t₀ + l_f`; with the scalar delay when the
+//! delayed path variable reaches `l_f`.
+//!
+//! Memory: the observer keeps, per contact, the history of the normal
+//! force while in touch (8 bytes a tick), because the steady force is the
+//! mean over the last 10 % of the ticks in contact, which is not known
+//! until the run ends. Everything else is a running maximum or a last value.
+
+use std::collections::BTreeMap;
+
+use nalgebra::Vector3;
+use serde::Serialize;
+
+use crate::sim::{Observer, SimSample};
+
+/// One contact over the run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct ContactSummary {
+    /// Largest normal force, N.
+    pub max_normal_force: f64,
+    /// Mean normal force over the last 10 % of the samples in contact, N
+    /// (null when the contact never touched).
+    pub steady_normal_force: Option<f64>,
+    /// Total time in contact, s.
+    pub time_in_contact: f64,
+    /// Normal force at the end of the run, N.
+    pub final_normal_force: f64,
+}
+
+/// What `delayref run` writes to `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct Summary {
+    /// First time the path variable reached `l_f`, s (null: not within the run).
+    pub completion_time: Option<f64>,
+    /// Path variable `l` at the end, s.
+    pub final_path_variable: f64,
+    /// Delay `T` at the end, s.
+    pub final_delay: f64,
+    /// Per contact.
+    pub contacts: BTreeMap<String, ContactSummary>,
+    /// Largest |commanded torque| per joint, joint order, N·m or N.
+    pub max_abs_torque: Vec<f64>,
+    /// Largest distance from the tool to the path's geometry, m.
+    pub max_path_error: f64,
+    /// Largest distance from the tool to the reference `x_d`, m.
+    pub max_tracking_error: f64,
+    /// Torque-QP statistics, when the QP is on.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub qp: Option<crate::qp::QpStats>,
+}
+
+fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    let t = if len2 > 0.0 {
+        ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p - (a + ab * t)).norm()
+}
+
+/// What [`SummaryObserver`] needs to know about the cell besides the record.
+#[derive(Clone, Copy, Debug)]
+pub struct SummaryContext<'a> {
+    /// Contact names, index order.
+    pub contact_names: &'a [String],
+    /// Number of joints.
+    pub nv: usize,
+    /// `l_f`, s.
+    pub path_duration: f64,
+    /// Path start time `t₀`, s.
+    pub path_start: f64,
+    /// Directional delay: the path completes on time (the surface part).
+    pub directional: bool,
+    /// The path geometry as a dense polyline.
+    pub path_samples: &'a [Vector3<f64>],
+}
+
+/// Computes the [`Summary`] while a run goes, from every tick.
+#[derive(Clone, Debug)]
+pub struct SummaryObserver {
+    path_duration: f64,
+    path_start: f64,
+    directional: bool,
+    path_samples: Vec<Vector3<f64>>,
+    times: (Option<f64>, Option<f64>),
+    completion: Option<f64>,
+    last: (f64, f64),
+    max_force: Vec<f64>,
+    touching: Vec<Vec<f64>>,
+    final_force: Vec<f64>,
+    max_abs_torque: Vec<f64>,
+    max_path_error: f64,
+    max_tracking_error: f64,
+}
+
+impl SummaryObserver {
+    /// An observer for a cell described by `ctx`.
+    pub fn new(ctx: &SummaryContext) -> Self {
+        let n = ctx.contact_names.len();
+        Self {
+            path_duration: ctx.path_duration,
+            path_start: ctx.path_start,
+            directional: ctx.directional,
+            path_samples: ctx.path_samples.to_vec(),
+            times: (None, None),
+            completion: None,
+            last: (f64::NAN, f64::NAN),
+            max_force: vec![0.0; n],
+            touching: vec![Vec::new(); n],
+            final_force: vec![0.0; n],
+            max_abs_torque: vec![0.0; ctx.nv],
+            max_path_error: 0.0,
+            max_tracking_error: 0.0,
+        }
+    }
+
+    /// The summary of what was observed (`ctx` gives the contact names).
+    pub fn finish(self, ctx: &SummaryContext) -> Summary {
+        let dt = match self.times {
+            (Some(a), Some(b)) => b - a,
+            _ => 0.0,
+        };
+        let mut contacts = BTreeMap::new();
+        for (k, name) in ctx.contact_names.iter().enumerate() {
+            let touching = &self.touching[k];
+            contacts.insert(
+                name.clone(),
+                ContactSummary {
+                    max_normal_force: self.max_force[k],
+                    steady_normal_force: steady(touching),
+                    time_in_contact: touching.len() as f64 * dt,
+                    final_normal_force: self.final_force[k],
+                },
+            );
+        }
+        Summary {
+            completion_time: self.completion,
+            final_path_variable: self.last.0,
+            final_delay: self.last.1,
+            contacts,
+            max_abs_torque: self.max_abs_torque,
+            max_path_error: self.max_path_error,
+            max_tracking_error: self.max_tracking_error,
+            qp: None,
+        }
+    }
+}
+
+/// Mean over the last 10 % (at least one) of the in-contact forces.
+fn steady(touching: &[f64]) -> Option<f64> {
+    let tail = touching.len() / 10;
+    (!touching.is_empty()).then(|| {
+        let part = &touching[touching.len() - tail.max(1)..];
+        part.iter().sum::<f64>() / part.len() as f64
+    })
+}
+
+/// Distance from `p` to the sampled path (∞ when there is no segment).
+fn path_distance(samples: &[Vector3<f64>], p: &Vector3<f64>) -> f64 {
+    samples
+        .windows(2)
+        .map(|w| point_segment_distance(p, &w[0], &w[1]))
+        .fold(f64::INFINITY, f64::min)
+}
+
+impl Observer for SummaryObserver {
+    fn observe(&mut self, s: &SimSample) {
+        match self.times {
+            (None, _) => self.times.0 = Some(s.t),
+            (Some(_), None) => self.times.1 = Some(s.t),
+            _ => {}
+        }
+        let g = &s.signals;
+        if self.completion.is_none() {
+            let done = if self.directional {
+                s.t - self.path_start >= self.path_duration
+            } else {
+                g.path_variable >= self.path_duration
+            };
+            if done {
+                self.completion = Some(s.t);
+            }
+        }
+        self.last = (g.path_variable, g.delay);
+        for (k, c) in s.contacts.iter().take(self.max_force.len()).enumerate() {
+            let f = c.normal_force;
+            self.max_force[k] = self.max_force[k].max(f);
+            if f > 0.0 {
+                self.touching[k].push(f);
+            }
+            self.final_force[k] = f;
+        }
+        for (m, t) in self.max_abs_torque.iter_mut().zip(s.tau) {
+            *m = m.max(t.abs());
+        }
+        let p = g.tool_position;
+        let d = path_distance(&self.path_samples, &p);
+        if d.is_finite() {
+            self.max_path_error = self.max_path_error.max(d);
+        }
+        self.max_tracking_error = self
+            .max_tracking_error
+            .max((p - g.reference_position).norm());
+    }
+}
