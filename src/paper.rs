@@ -3,8 +3,10 @@
 //! a linear delay law and a surface present between two instants.
 //!
 //! Nothing here is specific to one degree of freedom except the choice of
-//! robot: the same [`DrcController`], [`TaskPd`] and [`Simulator`] drive the
-//! arms.
+//! robot: the experiment is a [`Cell`] assembled by the same
+//! [`CellBuilder`] that assembles the arms' cells, with the same
+//! [`DrcController`](crate::drc::DrcController), [`TaskPd`](crate::control::TaskPd)
+//! and [`Simulator`](crate::sim::Simulator).
 //!
 //! The surface is a plane with outward normal `−x`, placed so that contact
 //! starts at `x = 0` (the tool is a 1 cm sphere at the cart origin, the
@@ -14,12 +16,13 @@
 use nalgebra::{Matrix3, Vector3};
 
 use crate::analysis::SdofDrc;
-use crate::contact::{ContactModel, EnvObject, EnvShape, RobotShapes};
-use crate::control::{TaskPd, TaskPdGains};
-use crate::drc::{DrcController, Linear};
+use crate::cell::{Cell, CellBuilder};
+use crate::contact::{EnvObject, EnvShape};
+use crate::control::{InnerLoopConfig, TaskPdGains};
+use crate::drc::LawConfig;
 use crate::model::Model;
 use crate::path::StraightLine;
-use crate::sim::{ControlRate, Integrator, Recorder, SimSettings, Simulator};
+use crate::sim::{ControlRate, Integrator, Recorder, SimSettings};
 use crate::spatial::{Inertia, Se3};
 
 /// Radius of the rig's tool sphere, m (in `robots/paper_sdof.urdf`).
@@ -120,6 +123,9 @@ pub enum PaperError {
     /// The simulation failed.
     #[error(transparent)]
     Sim(#[from] crate::sim::SimError),
+    /// The cell could not be built or run.
+    #[error(transparent)]
+    Cell(crate::cell::CellError),
     /// The linear analysis failed.
     #[error(transparent)]
     Analysis(Box<crate::analysis::AnalysisError>),
@@ -230,52 +236,34 @@ pub fn surface(p: &PaperParams) -> EnvObject {
     .active_between(p.contact_start, p.contact_end)
 }
 
-/// Everything the experiment needs, built but not run.
-#[derive(Debug)]
-pub struct PaperSetup {
-    /// The rig.
-    pub model: Model,
-    /// The simulator, at rest at `x = 0`, `t = 0`.
-    pub simulator: Simulator,
-    /// The DRC.
-    pub controller: DrcController,
-}
-
-/// Builds the experiment.
-pub fn build(p: &PaperParams) -> Result<PaperSetup, PaperError> {
+/// Builds the experiment as a [`Cell`], at rest at `x = 0`, `t = 0`.
+pub fn build(p: &PaperParams) -> Result<Cell, PaperError> {
     p.validate()?;
     let model = model(p.m, p.c)?;
     let tool = model.frame_id("tool")?;
-    let contacts = ContactModel::new(&model, RobotShapes::Tool(tool), vec![surface(p)])?;
-    let names: Vec<String> = contacts.names().iter().map(|s| s.to_string()).collect();
     let settings = SimSettings {
         dt: p.dt,
         duration: p.duration,
         integrator: p.integrator,
         control: p.control,
     };
-    let simulator = Simulator::new(&model, contacts, settings)?;
-    let inner = TaskPd::new(&model, tool, TaskPdGains::position(p.kp, p.kd))?;
     let path = StraightLine::new(
         Vector3::zeros(),
         Vector3::new(p.speed * p.path_duration, 0.0, 0.0),
         p.path_duration,
         Matrix3::identity(),
     )?;
-    let name_refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let controller = DrcController::new(
-        &model,
-        Box::new(path),
-        Box::new(inner),
-        0.0,
-        &name_refs,
-        vec![(SURFACE.to_string(), Box::new(Linear::new(p.alpha)?))],
-    )?;
-    Ok(PaperSetup {
-        model,
-        simulator,
-        controller,
-    })
+    // The path runs along the rig's one prismatic axis: the workspace
+    // check (an IK along the path) has nothing to find.
+    CellBuilder::new(model, tool, &[0.0])
+        .object(surface(p))
+        .path(Box::new(path), 0.0)
+        .law(SURFACE, LawConfig::Linear { alpha: p.alpha })
+        .inner_loop(InnerLoopConfig::TaskPd(TaskPdGains::position(p.kp, p.kd)))
+        .sim(settings)
+        .skip_workspace_check()
+        .build()
+        .map_err(PaperError::Cell)
 }
 
 /// What a run measured, next to the closed forms.
@@ -307,18 +295,8 @@ pub struct PaperRun {
 
 /// Runs the experiment and reduces the record.
 pub fn run(p: &PaperParams) -> Result<PaperRun, PaperError> {
-    let mut setup = build(p)?;
-    let names = setup
-        .simulator
-        .contacts()
-        .names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect::<Vec<_>>();
-    let refs: Vec<&str> = names.iter().map(String::as_str).collect();
-    let mut rec = Recorder::new(setup.model.nv(), &refs);
-    setup.simulator.run(&mut setup.controller, &mut rec)?;
-    Ok(reduce(p, rec))
+    let out = build(p)?.run().map_err(PaperError::Cell)?;
+    Ok(reduce(p, out.recorder))
 }
 
 fn reduce(p: &PaperParams, rec: Recorder) -> PaperRun {
@@ -409,11 +387,11 @@ pub fn linearize(p: &PaperParams) -> Result<Linearization, PaperError> {
             .max(10.0 * p.sdof().equilibrium_path_variable(p.alpha)),
         ..*p
     };
-    let mut setup = build(&q)?;
+    let mut cell = build(&q)?;
     let s = q.sdof();
-    let mut lin =
-        crate::analysis::DrcClosedLoop::new(&mut setup.simulator, &mut setup.controller, 1.0)
-            .map_err(|e| PaperError::Analysis(Box::new(e)))?;
+    let (sim, controller) = cell.parts_mut();
+    let mut lin = crate::analysis::DrcClosedLoop::new(sim, controller, 1.0)
+        .map_err(|e| PaperError::Analysis(Box::new(e)))?;
     let guess = [
         s.equilibrium_position(p.alpha),
         0.0,

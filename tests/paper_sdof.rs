@@ -120,10 +120,11 @@ fn delay_after_removal_is_alpha_ke_integral_of_x_and_stays() {
 /// Linearises the simulated closed loop at its equilibrium (Newton from a
 /// rough guess), in (x, ẋ, l).
 fn numeric_linearization(p: &PaperParams) -> nalgebra::DMatrix<f64> {
-    let mut setup = paper::build(p).unwrap();
+    let mut cell = paper::build(p).unwrap();
     let s = p.sdof();
     let t = 0.5 * (p.contact_start + p.contact_end);
-    let mut lin = DrcClosedLoop::new(&mut setup.simulator, &mut setup.controller, t).unwrap();
+    let (sim, controller) = cell.parts_mut();
+    let mut lin = DrcClosedLoop::new(sim, controller, t).unwrap();
     let guess = [
         1.2 * s.equilibrium_position(p.alpha),
         0.0,
@@ -315,9 +316,10 @@ fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
     let drc = paper::run(&p).unwrap();
     let delay = drc.recorder.column("T").unwrap();
     assert!(delay.iter().all(|d| *d == 0.0), "T must stay exactly 0");
-    let mut setup = paper::build(&p).unwrap();
-    let tool = setup.model.frame_id("tool").unwrap();
-    let inner = TaskPd::new(&setup.model, tool, TaskPdGains::position(p.kp, p.kd)).unwrap();
+    let mut cell = paper::build(&p).unwrap();
+    let model = cell.model().clone();
+    let tool = model.frame_id("tool").unwrap();
+    let inner = TaskPd::new(&model, tool, TaskPdGains::position(p.kp, p.kd)).unwrap();
     let path = StraightLine::new(
         Vector3::zeros(),
         Vector3::new(p.speed * p.path_duration, 0.0, 0.0),
@@ -325,9 +327,9 @@ fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
         Matrix3::identity(),
     )
     .unwrap();
-    let mut plain = PathTracker::new(&setup.model, Box::new(path), Box::new(inner), 0.0);
+    let mut plain = PathTracker::new(&model, Box::new(path), Box::new(inner), 0.0);
     let mut rec = Recorder::new(1, &["surface"]);
-    setup.simulator.run(&mut plain, &mut rec).unwrap();
+    cell.simulator_mut().run(&mut plain, &mut rec).unwrap();
     assert_eq!(rec.len(), drc.recorder.len());
     for name in ["q0", "v0", "tau0", "xd_x"] {
         assert_eq!(

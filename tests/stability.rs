@@ -391,3 +391,189 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
     let _ = std::fs::remove_file(&unstable);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+fn stability_json(scenario: &std::path::Path, extra: &[&str]) -> serde_json::Value {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .arg("stability")
+        .arg(scenario)
+        .arg("--json")
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{extra:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).unwrap()
+}
+
+#[test]
+fn the_paper_scenario_is_analysed_while_its_surface_is_there() {
+    // The surface exists for 3 s ≤ t < 6 s and the run ends at 25 s: the
+    // equilibrium is taken from the last state in contact.
+    let path = common::root().join("scenarios/paper_sdof.toml");
+    let j = stability_json(&path, &[]);
+    assert!(
+        j["alpha_max"].is_null(),
+        "the paper's gains: no finite bound, {j}"
+    );
+    let range: Vec<f64> = j["alpha_range"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(range, vec![0.01, 100.0], "α/100 to 100 α, with α = 1");
+    let t = j["equilibrium"]["t"].as_f64().unwrap();
+    assert!((3.0..6.0).contains(&t), "t = {t}");
+    let f = j["equilibrium"]["forces"]["surface"].as_f64().unwrap();
+    assert!((f - 1.0).abs() < 1e-9, "F = 1/α = 1 N: {f}");
+    // Appendix A agrees: with k_D = 370 no α makes the loop unstable.
+    assert_eq!(
+        SdofDrc {
+            m: 19.0,
+            c: 20.0,
+            ke: 10.0,
+            kp: 4000.0,
+            kd: 370.0,
+            b: 0.1
+        }
+        .alpha_max(),
+        None
+    );
+    // `--at` names the time instead; a time the run does not reach is an error.
+    let at = stability_json(&path, &["--at", "5.5"]);
+    assert!((at["equilibrium"]["t"].as_f64().unwrap() - 5.5).abs() < 1e-9);
+    assert!((at["equilibrium"]["forces"]["surface"].as_f64().unwrap() - 1.0).abs() < 1e-9);
+    let late = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args(["stability", path.to_str().unwrap(), "--at", "40"])
+        .output()
+        .unwrap();
+    assert!(!late.status.success());
+    assert!(String::from_utf8_lossy(&late.stderr).contains("before the requested time 40"));
+    // The text output states the range and never claims that no bound exists.
+    let text = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args(["stability", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let text = String::from_utf8_lossy(&text.stdout);
+    assert!(
+        text.contains("no α bound in the searched range [0.010000, 100.000000]"),
+        "{text}"
+    );
+    assert!(!text.contains("none exists"), "{text}");
+}
+
+#[test]
+fn polishing_variants_that_settle_get_an_answer() {
+    // Table stiffness × OSC gains (critically damped), with the scenario's
+    // friction μ = 0.3: each run settles at 1/α, and the analysis answers
+    // there (friction frozen at its settled value).
+    let path = common::root().join("scenarios/polish_ur5e.toml");
+    let mut points = 0;
+    for (kp, kd) in [(400.0f64, 40.0f64), (1600.0, 80.0)] {
+        for k in [3e3, 3e4, 1e5] {
+            let sets = [
+                format!("inner.kp={kp}"),
+                format!("inner.kd={kd}"),
+                format!("environment[0].stiffness={k}"),
+            ];
+            let mut s = Scenario::load(&path).unwrap();
+            for x in &sets {
+                let (p, v) = x.split_once('=').unwrap();
+                s.set(p, v).unwrap();
+            }
+            let summary = s.build().unwrap().summary().unwrap();
+            let steady = summary.contacts["table"].steady_normal_force.unwrap();
+            assert!(
+                (steady - 10.0).abs() < 0.5,
+                "kp {kp} k {k}: the run settles near 1/α = 10 N ({steady})"
+            );
+            let mut args = vec![];
+            for x in &sets {
+                args.push("--set");
+                args.push(x.as_str());
+            }
+            let j = stability_json(&path, &args);
+            let f = j["equilibrium"]["forces"]["table"].as_f64().unwrap();
+            assert!((f - 10.0).abs() < 1e-6, "kp {kp} k {k}: F = {f}");
+            assert!(
+                j["alpha_max"].is_null() || j["alpha_max"].as_f64().unwrap() > 0.0,
+                "{j}"
+            );
+            assert_eq!(j["alpha_range"][0].as_f64(), Some(0.001));
+            assert!(
+                j["eigenvalues"][0][0].as_f64().unwrap() < 0.0,
+                "stable at α = 0.1"
+            );
+            points += 1;
+        }
+    }
+    assert_eq!(points, 6);
+}
+
+#[test]
+fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
+    // Low α asks for more force than the raster's 2 cm press can give:
+    // those points are 'not_regulating', and a run shows the force short of 1/α.
+    let dir = std::env::temp_dir().join(format!("delayref_sweep_nr_{}", std::process::id()));
+    let path = common::root().join("scenarios/polish_ur5e.toml");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args([
+            "sweep",
+            path.to_str().unwrap(),
+            "--alpha",
+            "0.02",
+            "0.2",
+            "4",
+        ])
+        .args([
+            "--stiffness",
+            "3000",
+            "30000",
+            "2",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains("criteria:"), "{stdout}");
+    let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();
+    let mut labels = std::collections::BTreeMap::new();
+    for line in csv.lines().skip(1) {
+        let f: Vec<&str> = line.split(',').collect();
+        *labels.entry(f[3].to_string()).or_insert(0) += 1;
+        let (alpha, k): (f64, f64) = (f[0].parse().unwrap(), f[1].parse().unwrap());
+        if f[3] == "true" || f[3] == "false" {
+            continue;
+        }
+        let mut s = Scenario::load(&path).unwrap();
+        s.set_f64("drc.law[0].alpha", alpha).unwrap();
+        s.set_f64("environment[0].stiffness", k).unwrap();
+        let sum = s.build().unwrap().summary().unwrap();
+        let last = sum.contacts["table"].final_normal_force;
+        match f[3] {
+            "not_regulating" => assert!(
+                alpha * last < 0.98,
+                "α {alpha} k {k}: Σc = {} should be below 1",
+                alpha * last
+            ),
+            "no_equilibrium" => {} // judged by the settling run itself
+            other => panic!("α {alpha} k {k}: {other}"),
+        }
+    }
+    assert!(
+        labels.get("not_regulating").copied().unwrap_or(0) >= 1,
+        "{labels:?}"
+    );
+    assert!(labels.get("true").copied().unwrap_or(0) >= 4, "{labels:?}");
+    assert!(!labels.contains_key("unresolved"), "{labels:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

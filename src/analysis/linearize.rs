@@ -103,7 +103,7 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
         }
         let j = jacobian(f, &x).map_err(Into::into)?;
         let rhs = nalgebra::DVector::from_iterator(n, fx.iter().map(|v| -v));
-        let dx = j.lu().solve(&rhs).ok_or(AnalysisError::Singular)?;
+        let dx = newton_step(&j, &rhs).ok_or(AnalysisError::Singular)?;
         let mut step = 1.0;
         let mut xn = x.clone();
         let mut fnew = vec![0.0; n];
@@ -132,6 +132,36 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
             iterations: max_iter,
         })
     }
+}
+
+/// The Newton step `J dx = rhs`; where `J` is singular (a state that
+/// leaves contact makes the delay's column vanish), the damped
+/// least-squares step `(JᵀJ + μI) dx = Jᵀ rhs` (Levenberg–Marquardt) with
+/// `μ` from 1e-9 of the largest diagonal of `JᵀJ` up, the first that solves.
+fn newton_step(j: &DMatrix<f64>, rhs: &nalgebra::DVector<f64>) -> Option<nalgebra::DVector<f64>> {
+    let finite = |v: &nalgebra::DVector<f64>| v.iter().all(|x| x.is_finite());
+    if let Some(dx) = j.clone().lu().solve(rhs).filter(finite) {
+        return Some(dx);
+    }
+    let jtj = j.transpose() * j;
+    let jtr = j.transpose() * rhs;
+    let scale = jtj
+        .diagonal()
+        .iter()
+        .fold(0.0f64, |m, d| m.max(*d))
+        .max(1e-300);
+    let mut mu = 1e-9 * scale;
+    for _ in 0..12 {
+        let mut m = jtj.clone();
+        for k in 0..m.nrows() {
+            m[(k, k)] += mu;
+        }
+        if let Some(dx) = m.cholesky().map(|c| c.solve(&jtr)).filter(finite) {
+            return Some(dx);
+        }
+        mu *= 100.0;
+    }
+    None
 }
 
 /// The DRC closed loop `ẇ = F(w)` in autonomous coordinates

@@ -166,6 +166,60 @@ fn set_in_table(
     set_in(Slot::Item(item), rest, value, here)
 }
 
+/// Whether the document holds the path.
+fn doc_has(doc: &DocumentMut, steps: &[Step]) -> bool {
+    enum R<'a> {
+        I(&'a Item),
+        T(&'a Table),
+        V(&'a Value),
+    }
+    let mut at = R::I(doc.as_item());
+    for s in steps {
+        let table: Option<&dyn toml_edit::TableLike> = match &at {
+            R::I(i) => i.as_table_like(),
+            R::T(t) => Some(*t as &dyn toml_edit::TableLike),
+            R::V(_) => None,
+        };
+        at = match (at, s) {
+            (R::V(v), Step::Key(k)) => match v.as_inline_table().and_then(|t| t.get(k)) {
+                Some(x) => R::V(x),
+                None => return false,
+            },
+            (_, Step::Key(k)) => match table.and_then(|t| t.get(k)) {
+                Some(x) if !x.is_none() => R::I(x),
+                _ => return false,
+            },
+            (R::I(Item::ArrayOfTables(a)), Step::Index(n)) => match a.get(*n) {
+                Some(t) => R::T(t),
+                None => return false,
+            },
+            (R::I(Item::Value(v)) | R::V(v), Step::Index(n)) => {
+                match v.as_array().and_then(|a| a.get(*n)) {
+                    Some(x) => R::V(x),
+                    None => return false,
+                }
+            }
+            _ => return false,
+        };
+    }
+    true
+}
+
+fn path_text(steps: &[Step]) -> String {
+    let mut out = String::new();
+    for s in steps {
+        match s {
+            Step::Key(k) if out.is_empty() => out.push_str(k),
+            Step::Key(k) => {
+                out.push('.');
+                out.push_str(k);
+            }
+            Step::Index(i) => out.push_str(&format!("[{i}]")),
+        }
+    }
+    out
+}
+
 /// Reads a dotted path out of a TOML value tree.
 fn get_in<'a>(mut v: &'a toml::Value, steps: &[Step]) -> Option<&'a toml::Value> {
     for s in steps {
@@ -224,6 +278,18 @@ impl Scenario {
             .text
             .parse()
             .map_err(|e: toml_edit::TomlError| bad(e.to_string()))?;
+        // A list left to its default (an `rpy`, a `position`) is written
+        // out with its current value first, so that one entry can be set.
+        for i in 0..steps.len() {
+            if matches!(steps.get(i + 1), Some(Step::Index(_))) && !doc_has(&doc, &steps[..=i]) {
+                let current = self
+                    .get(&path_text(&steps[..=i]))
+                    .and_then(|v| v.to_string().parse::<Value>().ok());
+                if let Some(v) = current {
+                    set_in(Slot::Item(doc.as_item_mut()), &steps[..=i], v, "").map_err(&bad)?;
+                }
+            }
+        }
         set_in(Slot::Item(doc.as_item_mut()), &steps, value, "").map_err(&bad)?;
         let text = doc.to_string();
         let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {

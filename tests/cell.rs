@@ -1,0 +1,239 @@
+//! The `Cell` builder: a cell from library objects equals the scenario
+//! file's, runs are deterministic and repeatable, clones behave as the
+//! original, setters change what they say, and the record rate leaves the
+//! summary alone.
+
+mod common;
+
+use delayref::cell::{Cell, CellBuilder, OutputSettings};
+use delayref::contact::{EnvObject, EnvShape};
+use delayref::control::{InnerLoopConfig, OperationalSpaceGains};
+use delayref::drc::{DelayMode, LawConfig};
+use delayref::path::{Curve, TimedPath, Trapezoidal};
+use delayref::scenario::Scenario;
+use delayref::sim::SimSettings;
+use delayref::spatial::Se3;
+use delayref::Model;
+use nalgebra::{Matrix3, Vector3, Vector6};
+use sha2::{Digest, Sha256};
+
+fn scenario_cell(name: &str) -> Cell {
+    Scenario::load(common::root().join(format!("scenarios/{name}.toml")))
+        .unwrap()
+        .build()
+        .unwrap()
+}
+
+fn sha_of_csv(cell: &mut Cell, tag: &str) -> String {
+    let dir = std::env::temp_dir().join(format!("delayref-cell-{tag}-{}", std::process::id()));
+    let out = cell.run().unwrap();
+    let files = out
+        .write(
+            &dir,
+            &OutputSettings {
+                plots: false,
+                ..OutputSettings::default()
+            },
+        )
+        .unwrap();
+    assert!(files.iter().any(|f| f.ends_with("signals.csv")));
+    let bytes = std::fs::read(dir.join("signals.csv")).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    format!("{:x}", Sha256::digest(&bytes))
+}
+
+fn baseline(name: &str) -> String {
+    std::fs::read_to_string(common::root().join("tests/baseline/signals_sha256.txt"))
+        .unwrap()
+        .lines()
+        .find_map(|l| {
+            l.strip_prefix(&format!("{name} "))
+                .map(|h| h.trim().to_string())
+        })
+        .unwrap()
+}
+
+/// `scenarios/polish_ur5e.toml`, written out in Rust.
+fn polishing_in_rust() -> Cell {
+    let model = Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
+    let tool = model.frame_id("tool0").unwrap();
+    let h = std::f64::consts::FRAC_PI_2;
+    let q0 = [0.0, -h, h, -h, -h, 0.0];
+    let builder = CellBuilder::new(model, tool, &q0);
+    let start = builder.tool_start_pose().unwrap();
+    let table = EnvObject::new(
+        "table",
+        EnvShape::Plane {
+            normal: Vector3::z(),
+        },
+        Se3::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.40)),
+        1e4,
+    )
+    .with_damping(50.0)
+    .with_friction(0.3);
+    // The raster of the file: passes along +x 2.5 cm apart, reached from
+    // the tool through a point 3 cm above the patch's first corner.
+    let origin = Vector3::new(-0.55, -0.20, 0.40);
+    let (corners, step) =
+        Curve::raster_waypoints(origin, Vector3::x(), Vector3::y(), 0.12, 0.05, 0.025).unwrap();
+    let mut points = vec![start.translation, origin + Vector3::z() * 0.03];
+    points.extend(corners);
+    let blend = (0.5 * step * (1.0 - 1e-9)).min(0.5 * 0.03);
+    let curve = Curve::polyline(&points, blend).unwrap();
+    let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
+    let path = TimedPath::new(curve, Box::new(timing), start.rotation, start.rotation).unwrap();
+    builder
+        .object(table)
+        .path(Box::new(path), 0.0)
+        .law("table", LawConfig::Linear { alpha: 0.1 })
+        .delay_mode(DelayMode::Directional {
+            normal: Vector3::z(),
+        })
+        .inner_loop(InnerLoopConfig::Osc(OperationalSpaceGains {
+            kp: Vector6::repeat(1600.0),
+            kd: Vector6::repeat(80.0),
+            ..OperationalSpaceGains::default()
+        }))
+        .sim(SimSettings {
+            duration: 12.0,
+            ..SimSettings::default()
+        })
+        .build()
+        .unwrap()
+}
+
+#[test]
+fn polishing_built_in_rust_is_bit_identical_to_the_scenario_file() {
+    let mut rust = polishing_in_rust();
+    assert_eq!(
+        rust.controller().path().duration(),
+        scenario_cell("polish_ur5e").path_duration()
+    );
+    let mut file = scenario_cell("polish_ur5e");
+    let a = sha_of_csv(&mut rust, "rust");
+    let b = sha_of_csv(&mut file, "file");
+    assert_eq!(a, b, "the Rust-built cell and the scenario file differ");
+    assert_eq!(a, baseline("polish_ur5e"), "and both match the baseline");
+}
+
+#[test]
+fn runs_repeat_bit_for_bit_and_a_clone_runs_as_the_original() {
+    // The torque-limited cell: the QP's default deadline counts iterations,
+    // so nothing depends on the machine's speed.
+    let mut cell = scenario_cell("heavy_fast_panda");
+    let first = cell.run().unwrap();
+    let second = cell.run().unwrap();
+    let mut copy = cell.clone();
+    let third = copy.run().unwrap();
+    for other in [&second, &third] {
+        assert_eq!(first.recorder.len(), other.recorder.len());
+        for k in 0..first.recorder.len() {
+            assert_eq!(first.recorder.row(k), other.recorder.row(k), "row {k}");
+        }
+    }
+    let (s1, s3) = (first.summary.qp.unwrap(), third.summary.qp.unwrap());
+    assert_eq!((s1.solves, s1.fallbacks), (s3.solves, s3.fallbacks));
+    assert_eq!(s1.solves, first.recorder.len() as u64, "one solve a tick");
+    assert_eq!(baseline("heavy_fast_panda"), sha_of_csv(&mut copy, "heavy"));
+}
+
+#[test]
+fn setters_change_alpha_and_stiffness_and_back() {
+    let mut cell = scenario_cell("polish_ur5e");
+    let base = cell.summary().unwrap();
+    let f = |s: &delayref::cell::Summary| s.contacts["table"].steady_normal_force.unwrap();
+    assert!((f(&base) - 10.0).abs() < 0.3, "{}", f(&base));
+    cell.set_alpha("table", 0.2).unwrap();
+    let half = cell.summary().unwrap();
+    assert!((f(&half) - 5.0).abs() < 0.15, "1/α = 5 N: {}", f(&half));
+    cell.set_stiffness("table", 3e4).unwrap();
+    let stiff = cell.summary().unwrap();
+    assert!(
+        (f(&stiff) - 5.0).abs() < 0.15,
+        "whatever the stiffness: {}",
+        f(&stiff)
+    );
+    assert_ne!(f(&stiff), f(&half));
+    cell.set_alpha("table", 0.1).unwrap();
+    cell.set_stiffness("table", 1e4).unwrap();
+    assert_eq!(cell.summary().unwrap(), base, "back to the start exactly");
+    // Unknown names are errors that list the known ones.
+    let e = cell.set_alpha("tabel", 0.1).unwrap_err().to_string();
+    assert!(e.contains("tabel") && e.contains("table"), "{e}");
+    let e = cell.set_stiffness("wall", 1.0).unwrap_err().to_string();
+    assert!(e.contains("wall") && e.contains("table"), "{e}");
+    assert!(cell.set_stiffness("table", -1.0).is_err());
+    assert!(cell.set_alpha("table", f64::NAN).is_err());
+    assert_eq!(cell.laws()[0].1, LawConfig::Linear { alpha: 0.1 });
+}
+
+#[test]
+fn the_record_rate_thins_the_record_but_not_the_summary() {
+    let mut cell = scenario_cell("polish_ur5e");
+    let full = cell.run().unwrap();
+    cell.set_output(OutputSettings {
+        record_every: 10,
+        ..*cell.output()
+    });
+    let thin = cell.run().unwrap();
+    assert_eq!(thin.recorder.len(), full.recorder.len().div_ceil(10));
+    for k in 0..thin.recorder.len() {
+        assert_eq!(thin.recorder.row(k), full.recorder.row(10 * k));
+    }
+    assert_eq!(thin.summary, full.summary);
+    // The summary is that of every tick: the steady force is the mean over
+    // the last 10 % of the ticks in contact, recomputed here from the full record.
+    let f = full.recorder.force("table").unwrap();
+    let touching: Vec<f64> = f.into_iter().filter(|x| *x > 0.0).collect();
+    let tail = &touching[touching.len() - touching.len() / 10..];
+    let mean = tail.iter().sum::<f64>() / tail.len() as f64;
+    assert_eq!(
+        full.summary.contacts["table"].steady_normal_force,
+        Some(mean)
+    );
+    assert!(
+        full.recorder.force("tabel").is_none(),
+        "a typo is not an empty series"
+    );
+}
+
+#[test]
+fn builder_errors_name_the_part() {
+    let model = Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
+    let tool = model.frame_id("tool0").unwrap();
+    let e = CellBuilder::new(model.clone(), tool, &[0.0; 5])
+        .build()
+        .unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("has 5 values but the model has 6 joints"),
+        "{e}"
+    );
+    let bad = EnvObject::new(
+        "table",
+        EnvShape::Plane {
+            normal: Vector3::z(),
+        },
+        Se3::identity(),
+        -1.0,
+    );
+    let e = CellBuilder::new(model.clone(), tool, &[0.0; 6])
+        .object(bad)
+        .build()
+        .unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            delayref::cell::CellError::Object {
+                object: 0,
+                field: "stiffness",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+    let e = CellBuilder::new(model, tool, &[0.0; 6])
+        .build()
+        .unwrap_err();
+    assert!(e.to_string().contains("no path"), "{e}");
+}

@@ -1,0 +1,220 @@
+//! `Scenario::set` and `delayref run --set`: every numeric field can be set
+//! by its dotted path, and a bad path or value is refused with the path named.
+
+mod common;
+
+use delayref::scenario::Scenario;
+
+fn load(name: &str) -> Scenario {
+    Scenario::load(common::root().join(format!("scenarios/{name}.toml"))).unwrap()
+}
+
+/// Every numeric leaf of a TOML tree, as (dotted path, value).
+fn numeric_leaves(v: &toml::Value, at: String, out: &mut Vec<(String, toml::Value)>) {
+    match v {
+        toml::Value::Table(t) => {
+            for (k, x) in t {
+                let p = if at.is_empty() {
+                    k.clone()
+                } else {
+                    format!("{at}.{k}")
+                };
+                numeric_leaves(x, p, out);
+            }
+        }
+        toml::Value::Array(a) => {
+            for (i, x) in a.iter().enumerate() {
+                numeric_leaves(x, format!("{at}[{i}]"), out);
+            }
+        }
+        toml::Value::Float(_) | toml::Value::Integer(_) => out.push((at, v.clone())),
+        _ => {}
+    }
+}
+
+fn tree(s: &Scenario) -> toml::Value {
+    toml::Value::try_from(&s.spec).unwrap()
+}
+
+#[test]
+fn every_numeric_field_of_every_bundled_scenario_can_be_set() {
+    let mut count = 0;
+    for name in [
+        "polish_ur5e",
+        "peg_insert_panda",
+        "heavy_fast_panda",
+        "paper_sdof",
+    ] {
+        let base = load(name);
+        let mut leaves = Vec::new();
+        numeric_leaves(&tree(&base), String::new(), &mut leaves);
+        assert!(leaves.len() > 15, "{name}: {} numeric fields", leaves.len());
+        for (path, old) in &leaves {
+            let mut s = base.clone();
+            let new = match old {
+                toml::Value::Integer(i) => toml::Value::Integer(i + 1),
+                toml::Value::Float(x) => toml::Value::Float(if *x == 0.0 { 0.5 } else { 1.25 * x }),
+                _ => unreachable!(),
+            };
+            s.set(path, &new.to_string())
+                .unwrap_or_else(|e| panic!("{name}: set {path} = {new}: {e}"));
+            assert_eq!(s.get(path).as_ref(), Some(&new), "{name}: {path}");
+            // Nothing else moved.
+            let mut after = Vec::new();
+            numeric_leaves(&tree(&s), String::new(), &mut after);
+            for ((p0, v0), (p1, v1)) in leaves.iter().zip(&after) {
+                assert_eq!(p0, p1);
+                if p0 != path {
+                    assert_eq!(v0, v1, "{name}: setting {path} moved {p0}");
+                }
+            }
+            count += 1;
+        }
+    }
+    assert!(count > 100, "{count} fields");
+}
+
+#[test]
+fn fields_left_to_their_defaults_can_be_set_too() {
+    let mut s = load("polish_ur5e");
+    for (path, value) in [
+        ("sim.dt", "0.0005"),
+        ("sim.control_period", "0.001"),
+        ("sim.integrator", "rk4"),
+        ("inner.kp_null", "30.0"),
+        ("inner.kd_null", "12.0"),
+        ("environment[0].rpy[1]", "0.01"),
+        ("output.record_every", "10"),
+        ("qp.enable", "true"),
+        ("qp.max_iter", "80"),
+        ("qp.tolerance", "1e-8"),
+        ("qp.regularization", "0.002"),
+        ("qp.time_limit", "0.001"),
+        ("qp.path_rate_change_limit", "4.0"),
+        ("qp.joint_acceleration_limit", "50.0"),
+        ("path.start_time", "0.5"),
+    ] {
+        s.set(path, value)
+            .unwrap_or_else(|e| panic!("set {path} = {value}: {e}"));
+        let got = s.get(path).unwrap_or_else(|| panic!("{path} reads back"));
+        let want: toml::Value = format!("x = {value}")
+            .parse::<toml::Table>()
+            .map(|t| t["x"].clone())
+            .unwrap_or_else(|_| toml::Value::String(value.into()));
+        assert_eq!(got, want, "{path}");
+    }
+    let cell = s.build().unwrap();
+    assert_eq!(cell.simulator().settings().dt, 0.0005);
+    assert_eq!(cell.output().record_every, 10);
+    // The text keeps the file's own lines and comments.
+    assert!(s
+        .text()
+        .contains("# Table top at z = 0.40 m; the tool is a 2 cm sphere."));
+    assert_eq!(s.overrides().len(), 15);
+}
+
+#[test]
+fn a_bad_path_or_value_names_the_path() {
+    let mut s = load("polish_ur5e");
+    let text = s.text().to_string();
+    for (path, value, want) in [
+        ("environment[0].stifness", "1.0", "unknown field `stifness`"),
+        (
+            "environment[3].stiffness",
+            "1.0",
+            "environment has 1 entries",
+        ),
+        (
+            "environment[0].stiffness",
+            "\"stiff\"",
+            "invalid type: string",
+        ),
+        ("drc.law[0].alpha", "[1.0]", "invalid type"),
+        ("sim.integrator", "euler", "unknown variant `euler`"),
+        ("robot.initial_q[9]", "0.0", "robot.initial_q has 6 entries"),
+        ("drc..alpha", "1.0", "not a field name"),
+        ("drc.law[x].alpha", "1.0", "not an index"),
+        ("robot.urdf.x", "1.0", "robot.urdf is a value, not a table"),
+        ("drc.law", "1.0", "drc.law is a table"),
+    ] {
+        let e = s.set(path, value).unwrap_err().to_string();
+        assert!(
+            e.contains(path) && e.contains(want),
+            "{path} = {value}: {e}"
+        );
+        assert_eq!(
+            s.text(),
+            text,
+            "a refused change leaves the scenario as it was"
+        );
+    }
+    assert!(s.overrides().is_empty());
+    // A value of the right type but out of range is refused when the cell
+    // is built, with the field and the line of its table.
+    s.set("environment[0].stiffness", "-5").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("polish_ur5e.toml:")
+            && e.contains("environment[0].stiffness: -5 must be finite and non-negative"),
+        "{e}"
+    );
+}
+
+#[test]
+fn run_takes_repeated_set_options() {
+    let dir = std::env::temp_dir().join(format!("delayref-set-{}", std::process::id()));
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args([
+            "run",
+            common::root()
+                .join("scenarios/polish_ur5e.toml")
+                .to_str()
+                .unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            "drc.law[0].alpha=0.2",
+            "--set",
+            "output.plots=false",
+            "--set",
+            "environment[0].position[2]=0.401",
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let summary: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("summary.json")).unwrap()).unwrap();
+    let f = summary["contacts"]["table"]["steady_normal_force"]
+        .as_f64()
+        .unwrap();
+    assert!((f - 5.0).abs() < 0.15, "1/α = 5 N with α = 0.2: {f}");
+    assert!(
+        !dir.join("contact_forces.png").exists(),
+        "plots were turned off"
+    );
+    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args([
+            "run",
+            common::root()
+                .join("scenarios/polish_ur5e.toml")
+                .to_str()
+                .unwrap(),
+            "--out",
+            dir.to_str().unwrap(),
+            "--set",
+            "drc.law[0].alfa=0.2",
+        ])
+        .output()
+        .unwrap();
+    assert_eq!(bad.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        msg.contains("drc.law[0].alfa") && msg.contains("unknown field"),
+        "{msg}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
