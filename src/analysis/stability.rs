@@ -394,13 +394,14 @@ fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium),
     guess[2 * nv + delay.index] = t - delay.start_time - x[2 * nv + delay.index];
     let l = guess[2 * nv + delay.index];
     let mut probe = cell.clone();
-    if l >= cell.path_duration() {
-        check_regulating(&mut probe, t, x, l)?;
-    }
+    // Past the path's end, or clearly short of Σc = 1 (l̇ = 1 − Σc > 5 %),
+    // the settled state is no DRC equilibrium and Newton is not tried.
+    let margin = if l >= cell.path_duration() { 1e-3 } else { NOT_REGULATING_MARGIN };
+    check_regulating(&mut probe, t, x, l, margin)?;
     match refine(cell, t, &guess) {
         Ok(r) => Ok(r),
         Err(e @ StabilityError::NoEquilibrium(_)) => {
-            check_regulating(&mut probe, t, x, l)?;
+            check_regulating(&mut probe, t, x, l, 1e-3)?;
             Err(e)
         }
         Err(e) => Err(e),
@@ -409,7 +410,19 @@ fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium),
 
 /// A settled state past the path's end with `Σ c < 1` is not a DRC
 /// equilibrium (the delay does not regulate there).
-fn check_regulating(cell: &mut Cell, t: f64, x: &[f64], l: f64) -> Result<(), StabilityError> {
+/// `1 − Σc` at a settled state above which the delay is taken as not
+/// regulating without trying Newton: the path still advances at more than
+/// 5 % of its planned rate there.
+const NOT_REGULATING_MARGIN: f64 = 0.05;
+
+/// [`StabilityError::NotRegulating`] when `Σ c(F) < 1 − margin` at state `x`.
+fn check_regulating(
+    cell: &mut Cell,
+    t: f64,
+    x: &[f64],
+    l: f64,
+    margin: f64,
+) -> Result<(), StabilityError> {
     let mut xdot = vec![0.0; x.len()];
     let (sim, controller) = cell.parts_mut();
     sim.contacts_mut().unfreeze_friction();
@@ -423,7 +436,7 @@ fn check_regulating(cell: &mut Cell, t: f64, x: &[f64], l: f64) -> Result<(), St
             }
         }
     }
-    if total < 1.0 - 1e-3 {
+    if total < 1.0 - margin {
         return Err(StabilityError::NotRegulating {
             path_variable: l,
             total_rate: total,

@@ -159,7 +159,7 @@ impl Scenario {
                 if !v.is_finite() || v <= 0.0 {
                     return Err(self.field_error(
                         span,
-                        &format!("hole[{i}].{f}"),
+                        format!("hole[{i}].{f}"),
                         format!("{v} must be finite and positive"),
                     ));
                 }

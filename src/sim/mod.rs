@@ -289,6 +289,7 @@ impl Simulator {
         self.x.as_mut_slice()[..nv].copy_from_slice(q);
         self.x.as_mut_slice()[nv..2 * nv].copy_from_slice(v);
         self.t = t;
+        self.contact_cache_valid = false;
         Ok(())
     }
 
@@ -442,7 +443,10 @@ impl Simulator {
                 .evaluate(&self.model, &mut self.data, t, q, v, &mut self.tau_total)?;
         }
         let continuous = matches!(self.settings.control, ControlRate::Continuous);
-        if continuous {
+        // At the state of the control tick that just ran, its update is the
+        // one this stage needs (same t, q, q̇, z): it is not run twice.
+        let fresh = !from_stage && self.contact_cache_valid;
+        if continuous && !fresh {
             self.contacts.measurements(&mut self.measurements);
             let input = ControlInput {
                 t,
