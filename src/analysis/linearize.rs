@@ -84,7 +84,8 @@ pub fn characteristic_polynomial(a: &DMatrix<f64>) -> Vec<f64> {
 }
 
 /// Newton's method on `f(x) = 0` from `x0` with finite-difference Jacobians
-/// and a backtracking step; stops when `|f|∞ ≤ tol`.
+/// and a backtracking step; stops when `|f|∞ ≤ tol`, and gives up when no
+/// step along the Newton direction (down to 1e-6 of it) lowers `|f|∞`.
 pub fn find_equilibrium<E: Into<AnalysisError>>(
     f: &mut VectorField<E>,
     x0: &[f64],
@@ -116,6 +117,13 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
                 break;
             }
             step *= 0.5;
+        }
+        if norm(&fnew) >= r {
+            // No step along the Newton direction lowers the residual: stop.
+            return Err(AnalysisError::NoEquilibrium {
+                residual: r,
+                iterations: it + 1,
+            });
         }
         x.copy_from_slice(&xn);
         fx.copy_from_slice(&fnew);
