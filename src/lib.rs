@@ -5,14 +5,29 @@
 //! by `T = ∫ c(F) dt`, so the reference stalls, or backs up, when contact
 //! force builds.
 //!
-//! This crate provides the foundation all of that stands on:
+//! The modules, from the ground up:
 //!
+//! * [`spatial`]: the spatial algebra underneath;
 //! * [`model`]: an immutable [`Model`] loaded from URDF (fixed joints merged,
 //!   joints lockable, limits and collision geometry kept);
 //! * [`dynamics`]: a preallocated [`Data`] workspace and the algorithms over
 //!   both: forward kinematics, world-aligned Jacobians and `J̇ q̇`, RNEA, CRBA,
 //!   ABA and energies;
-//! * [`spatial`]: the spatial algebra underneath.
+//! * [`path`]: task-space paths `g(l)` in SE(3) with timing laws;
+//! * [`control`]: the [`Controller`](control::Controller) contract and the
+//!   inner loops (task PD, joint computed torque, operational space);
+//! * [`drc`]: delay laws, the path variable and the DRC controller;
+//! * [`qp`]: torque limits as a Clarabel QP;
+//! * [`contact`]: penalty contacts against an environment (parry3d);
+//! * [`sim`]: the simulator, observers and the recorder;
+//! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
+//!   changed and run again;
+//! * [`scenario`]: cells from TOML files, with dotted-path overrides;
+//! * [`analysis`]: closed forms, linearisation and the stability analysis;
+//! * [`paper`]: the paper's section-4 experiment as a cell;
+//! * [`robots`]: the bundled URDFs;
+//! * [`plot`]: PNG line plots;
+//! * [`cli`]: the `delayref` command line.
 //!
 //! ## Conventions (used everywhere)
 //!
