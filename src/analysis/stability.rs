@@ -144,6 +144,64 @@ pub struct StabilityReport {
     pub locus: Vec<(f64, Vec<(f64, f64)>)>,
 }
 
+/// A [`StabilityReport`] as `delayref stability --json` prints it (and the
+/// Python package's `Scenario.stability()` returns it).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct ReportJson {
+    /// The equilibrium: `t`, `q`, `path_variable`, `forces` by contact.
+    pub equilibrium: EquilibriumJson,
+    /// Eigenvalues `[re, im]`, largest real part first, 1/s.
+    pub eigenvalues: Vec<[f64; 2]>,
+    /// The configured α of the first law.
+    pub alpha: f64,
+    /// The bound in the searched range (null: none there).
+    pub alpha_max: Option<f64>,
+    /// The α range searched, 1/(N·s): `alpha_max = null` means no bound in it.
+    pub alpha_range: [f64; 2],
+    /// `1/α_max`, N.
+    pub min_force: Option<f64>,
+    /// `α_max / α`.
+    pub margin: Option<f64>,
+    /// The dominant mode.
+    pub dominant_mode: DominantMode,
+    /// `[α, max Re λ]` along the search.
+    pub curve: Vec<[f64; 2]>,
+}
+
+/// The equilibrium part of [`ReportJson`].
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EquilibriumJson {
+    /// s.
+    pub t: f64,
+    /// Joint positions.
+    pub q: Vec<f64>,
+    /// s.
+    pub path_variable: f64,
+    /// Normal force by contact, N.
+    pub forces: std::collections::BTreeMap<String, f64>,
+}
+
+impl From<&StabilityReport> for ReportJson {
+    fn from(r: &StabilityReport) -> Self {
+        Self {
+            equilibrium: EquilibriumJson {
+                t: r.equilibrium.t,
+                q: r.equilibrium.q.clone(),
+                path_variable: r.equilibrium.path_variable,
+                forces: r.equilibrium.forces.iter().cloned().collect(),
+            },
+            eigenvalues: r.eigenvalues.iter().map(|(a, b)| [*a, *b]).collect(),
+            alpha: r.alpha,
+            alpha_max: r.alpha_max,
+            alpha_range: [r.searched_range.0, r.searched_range.1],
+            min_force: r.min_force,
+            margin: r.margin,
+            dominant_mode: r.dominant_mode.clone(),
+            curve: r.curve.iter().map(|(a, b)| [*a, *b]).collect(),
+        }
+    }
+}
+
 /// Options of [`analyze`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StabilityOptions {
@@ -396,7 +454,11 @@ fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium),
     let mut probe = cell.clone();
     // Past the path's end, or clearly short of Σc = 1 (l̇ = 1 − Σc > 5 %),
     // the settled state is no DRC equilibrium and Newton is not tried.
-    let margin = if l >= cell.path_duration() { 1e-3 } else { NOT_REGULATING_MARGIN };
+    let margin = if l >= cell.path_duration() {
+        1e-3
+    } else {
+        NOT_REGULATING_MARGIN
+    };
     check_regulating(&mut probe, t, x, l, margin)?;
     match refine(cell, t, &guess) {
         Ok(r) => Ok(r),

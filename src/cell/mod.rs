@@ -18,11 +18,13 @@
 mod builder;
 mod error;
 mod output;
+mod progress;
 mod summary;
 
 pub use builder::CellBuilder;
 pub use error::CellError;
 pub use output::{OutputSettings, RunOutput};
+pub use progress::Progress;
 pub use summary::{ContactSummary, Summary, SummaryContext, SummaryObserver};
 
 use nalgebra::Vector3;

@@ -1,16 +1,15 @@
 //! `delayref run SCENARIO.toml`: simulate a cell, write its signals, plots
 //! and summary.
 
-use std::io::{IsTerminal, Write};
+use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
 
 use clap::Args;
-use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 
 use super::CliError;
+use crate::cell::Progress;
 use crate::scenario::{Scenario, Summary};
-use crate::sim::{Observer, Recorder, SimSample};
+use crate::sim::Recorder;
 
 /// Arguments of `delayref run`.
 #[derive(Debug, Args)]
@@ -24,52 +23,6 @@ pub struct RunArgs {
     /// `environment[0].stiffness=3e4` (repeatable; applied in order).
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
-}
-
-/// Shows a progress bar once a run has taken a second, on a terminal only.
-struct Progress {
-    bar: ProgressBar,
-    start: Instant,
-    shown: bool,
-    enabled: bool,
-    duration: f64,
-}
-
-impl Progress {
-    fn new(duration: f64) -> Self {
-        let bar = ProgressBar::with_draw_target(Some(1000), ProgressDrawTarget::hidden());
-        if let Ok(style) = ProgressStyle::with_template(
-            "{spinner} simulating [{bar:40}] {percent}% ({elapsed} elapsed, {eta} left)",
-        ) {
-            bar.set_style(style.progress_chars("=> "));
-        }
-        Self {
-            bar,
-            start: Instant::now(),
-            shown: false,
-            enabled: std::io::stderr().is_terminal(),
-            duration,
-        }
-    }
-}
-
-impl Observer for Progress {
-    fn observe(&mut self, s: &SimSample) {
-        if !self.enabled {
-            return;
-        }
-        if !self.shown && self.start.elapsed().as_secs_f64() > 1.0 {
-            self.bar.set_draw_target(ProgressDrawTarget::stderr());
-            self.shown = true;
-        }
-        if self.shown {
-            self.bar
-                .set_position((1000.0 * s.t / self.duration.max(1e-9)) as u64);
-        }
-    }
-    fn finish(&mut self) {
-        self.bar.finish_and_clear();
-    }
 }
 
 /// A warning when the run ends at an equilibrium whose linearised loop is

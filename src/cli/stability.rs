@@ -5,10 +5,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 use plotters::prelude::*;
-use serde::Serialize;
 
 use super::CliError;
-use crate::analysis::stability::{self, DominantMode, StabilityOptions};
+use crate::analysis::stability::{self, StabilityOptions};
 use crate::plot::{line_plot, Series};
 use crate::scenario::Scenario;
 
@@ -33,28 +32,6 @@ pub struct StabilityArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-#[derive(Serialize)]
-struct EquilibriumOut {
-    t: f64,
-    q: Vec<f64>,
-    path_variable: f64,
-    forces: std::collections::BTreeMap<String, f64>,
-}
-
-#[derive(Serialize)]
-struct Out {
-    equilibrium: EquilibriumOut,
-    eigenvalues: Vec<[f64; 2]>,
-    alpha: f64,
-    alpha_max: Option<f64>,
-    /// The α range searched, 1/(N·s): `alpha_max = null` means no bound in it.
-    alpha_range: [f64; 2],
-    min_force: Option<f64>,
-    margin: Option<f64>,
-    dominant_mode: DominantMode,
-    curve: Vec<[f64; 2]>,
 }
 
 pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -84,22 +61,7 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
     };
     let r = stability::analyze(&cell, &opts)
         .map_err(|e| CliError::Usage(format!("{}: {e}", args.scenario.display())))?;
-    let result = Out {
-        equilibrium: EquilibriumOut {
-            t: r.equilibrium.t,
-            q: r.equilibrium.q.clone(),
-            path_variable: r.equilibrium.path_variable,
-            forces: r.equilibrium.forces.iter().cloned().collect(),
-        },
-        eigenvalues: r.eigenvalues.iter().map(|(a, b)| [*a, *b]).collect(),
-        alpha: r.alpha,
-        alpha_max: r.alpha_max,
-        alpha_range: [r.searched_range.0, r.searched_range.1],
-        min_force: r.min_force,
-        margin: r.margin,
-        dominant_mode: r.dominant_mode.clone(),
-        curve: r.curve.iter().map(|(a, b)| [*a, *b]).collect(),
-    };
+    let result = stability::ReportJson::from(&r);
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)?;
         let (al, re): (Vec<f64>, Vec<f64>) = r.curve.iter().map(|(a, b)| (a.log10(), *b)).unzip();

@@ -195,7 +195,7 @@ pub struct InnerInput<'a> {
 /// Like a [`Controller`], it may carry continuous states (the joint-space
 /// computed torque carries its IK solution `q_d`), whose rates it writes
 /// and whose integration its owner arranges.
-pub trait InnerLoop: Send + std::fmt::Debug + dyn_clone::DynClone {
+pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     /// Number of continuous internal states.
     fn state_len(&self) -> usize {
         0

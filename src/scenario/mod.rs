@@ -60,6 +60,8 @@ pub struct Scenario {
     pub path: PathBuf,
     /// Its text (for line numbers), with the overrides applied.
     text: String,
+    /// Its text as loaded, before any override.
+    source: String,
     /// Overrides applied with [`set`](Self::set), in order.
     overrides: Vec<(String, String)>,
 }
@@ -85,8 +87,16 @@ impl Scenario {
             spec,
             path,
             text: text.to_string(),
+            source: text.to_string(),
             overrides: Vec::new(),
         })
+    }
+
+    /// The text as loaded, before any override: with [`overrides`](Self::overrides)
+    /// and [`path`](Self::path) it rebuilds the scenario (how the Python
+    /// package pickles one).
+    pub fn source_text(&self) -> &str {
+        &self.source
     }
 
     /// The folder relative paths resolve against.

@@ -153,6 +153,22 @@ fn steps_per_control(dt: f64, control: ControlRate) -> Result<usize, SimError> {
     }
 }
 
+/// The controller of [`Simulator::step_plant`]: the torque is already in
+/// `tau_cmd`, and under sampled control the integrator never asks for it.
+struct HeldTorque;
+
+impl Controller for HeldTorque {
+    fn update(
+        &mut self,
+        _: &ControlInput,
+        _: &[f64],
+        _: &mut DVector<f64>,
+        _: &mut [f64],
+    ) -> Result<(), ControlError> {
+        Ok(())
+    }
+}
+
 /// The simulator: owns the plant state and every buffer the loop needs.
 #[derive(Clone, Debug)]
 pub struct Simulator {
@@ -339,12 +355,12 @@ impl Simulator {
         self.control_tick(controller)
     }
 
-    /// Measures the contacts and runs the controller at the current state
-    /// (sampled mode: holds `τ` and advances `z` by one control period).
-    fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+    /// Evaluates the contacts at the current state and keeps their
+    /// generalised forces for the first integrator stage.
+    fn measure_contacts(&mut self) -> Result<(), SimError> {
         let nv = self.model.nv();
         self.tau_total.fill(0.0);
-        let (qv, z) = self.x.as_slice().split_at(2 * nv);
+        let qv = &self.x.as_slice()[..2 * nv];
         self.contacts.evaluate(
             &self.model,
             &mut self.data,
@@ -355,6 +371,52 @@ impl Simulator {
         )?;
         self.tau_contact.copy_from(&self.tau_total);
         self.contact_cache_valid = true;
+        Ok(())
+    }
+
+    /// Prepares stepping the plant alone with [`step_plant`](Self::step_plant),
+    /// for a controller that runs outside the simulator (a Python loop, a
+    /// co-simulation): the periods are counted from the current time, and the
+    /// contacts are measured at the current state.
+    pub fn start_plant(&mut self) -> Result<(), SimError> {
+        self.origin = (self.t, 0);
+        self.tau_cmd.fill(0.0);
+        self.measure_contacts()
+    }
+
+    /// Advances the plant one control period with `tau` (joint order) held,
+    /// then measures the contacts at the new state ([`contacts`](Self::contacts)).
+    /// With sampled control only: under continuous control the simulator
+    /// needs the controller itself. The time steps are those of
+    /// [`run`](Self::run), so a controller stepped outside against this
+    /// plant reproduces a run bit for bit. Call [`start_plant`](Self::start_plant) first.
+    pub fn step_plant(&mut self, tau: &[f64]) -> Result<(), SimError> {
+        if matches!(self.settings.control, ControlRate::Continuous) {
+            return Err(SimError::Setting {
+                name: "control period",
+                reason: "the plant alone is stepped with a held torque, which needs sampled control (a control period, not \"continuous\")".into(),
+            });
+        }
+        dynamics::check_len("tau", tau.len(), self.model.nv())?;
+        if !tau.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Setting {
+                name: "tau",
+                reason: "every torque must be finite".into(),
+            });
+        }
+        self.tau_cmd.as_mut_slice().copy_from_slice(tau);
+        let (t0, k) = self.origin;
+        self.advance_control_period(&mut HeldTorque, t0, k)?;
+        self.origin.1 += 1;
+        self.measure_contacts()
+    }
+
+    /// Measures the contacts and runs the controller at the current state
+    /// (sampled mode: holds `τ` and advances `z` by one control period).
+    fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        let nv = self.model.nv();
+        self.measure_contacts()?;
+        let (qv, z) = self.x.as_slice().split_at(2 * nv);
         self.contacts.measurements(&mut self.measurements);
         let input = ControlInput {
             t: self.t,

@@ -1,0 +1,70 @@
+"""delayref: force-limited robot control by Delayed Reference Control (DRC).
+
+The native module :mod:`delayref._core` is re-exported here; names mirror
+the Rust library. Arrays go in as anything NumPy converts to float64 and
+come out as ``numpy.ndarray``.
+
+Conventions: SI units (m, rad, kg, s, N, N·m). Joint order is velocity
+order (``Model.joint_names``). Jacobians are world-aligned, rows
+``vx vy vz wx wy wz``, at the frame origin or the given point.
+
+Threads: an object is used by one thread at a time (a second thread gets a
+``RuntimeError``); ``Scenario.run`` releases the GIL. For parallel studies
+use processes: a ``Scenario`` pickles as its text, file path and overrides.
+
+Robot clients (ur_rtde, pylibfranka, ...) run their own loop and call
+``Controller.step`` once per cycle.
+"""
+
+from ._core import (
+    ControlError,
+    Controller,
+    Model,
+    ModelError,
+    RunResult,
+    Scenario,
+    ScenarioError,
+    SimulationError,
+    Simulator,
+    __version__,
+    aba,
+    crba,
+    frame_bias_acceleration,
+    frame_jacobian,
+    frame_placement,
+    gravity_torques,
+    kinetic_energy,
+    nonlinear_effects,
+    point_jacobian,
+    potential_energy,
+    rnea,
+)
+
+__all__ = [
+    "ControlError",
+    "Controller",
+    "Model",
+    "ModelError",
+    "RunResult",
+    "Scenario",
+    "ScenarioError",
+    "SimulationError",
+    "Simulator",
+    "__version__",
+    "aba",
+    "crba",
+    "frame_bias_acceleration",
+    "frame_jacobian",
+    "frame_placement",
+    "gravity_torques",
+    "kinetic_energy",
+    "nonlinear_effects",
+    "point_jacobian",
+    "potential_energy",
+    "rnea",
+]
+
+
+def _restore_scenario(text: str, path: str, overrides: list) -> Scenario:
+    """Rebuilds a pickled :class:`Scenario` (its text, path and overrides)."""
+    return Scenario._from_state(text, path, [tuple(o) for o in overrides])

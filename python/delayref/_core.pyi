@@ -1,0 +1,160 @@
+"""Type stubs of the native module delayref._core."""
+
+from os import PathLike
+from typing import Any, Dict, List, Mapping, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import numpy.typing as npt
+
+ArrayLike = npt.ArrayLike
+Array = npt.NDArray[np.float64]
+StrPath = Union[str, "PathLike[str]"]
+
+__version__: str
+
+class ModelError(ValueError):
+    """A URDF that cannot be loaded, or a joint, frame or lock that is not in the model."""
+
+class ScenarioError(ValueError):
+    """A scenario file, field or override that is invalid (``file:line: field: reason``)."""
+
+class ControlError(ValueError):
+    """A controller input that is invalid. ``safe_torque`` is the torque the controller holds."""
+    safe_torque: Array
+
+class SimulationError(RuntimeError):
+    """A run that failed: the closed loop diverged."""
+
+class Model:
+    """A robot model loaded from URDF, with its own dynamics workspace."""
+    @staticmethod
+    def from_urdf(path: StrPath, lock: Optional[Mapping[str, float]] = None) -> "Model":
+        """Loads a URDF file; ``lock`` fixes joints at values (rad or m)."""
+    @staticmethod
+    def from_urdf_string(text: str, lock: Optional[Mapping[str, float]] = None) -> "Model":
+        """Loads URDF text."""
+    @property
+    def nv(self) -> int:
+        """Number of joints."""
+    @property
+    def joint_names(self) -> List[str]:
+        """Joint names in velocity order."""
+    @property
+    def frame_names(self) -> List[str]:
+        """Frame (link) names."""
+    @property
+    def effort_limits(self) -> Array:
+        """Effort limits, N·m or N (inf where unlimited)."""
+    @property
+    def lower_limits(self) -> Array:
+        """Lower position limits (-inf where unbounded)."""
+    @property
+    def upper_limits(self) -> Array:
+        """Upper position limits (inf where unbounded)."""
+
+def rnea(model: Model, q: ArrayLike, v: ArrayLike, a: ArrayLike) -> Array:
+    """Inverse dynamics τ = M(q) a + C(q, v) v + g(q)."""
+def crba(model: Model, q: ArrayLike) -> Array:
+    """The mass matrix M(q), nv×nv, full and symmetric."""
+def aba(model: Model, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> Array:
+    """Forward dynamics q̈ = M⁻¹ (τ − h)."""
+def gravity_torques(model: Model, q: ArrayLike) -> Array:
+    """Gravity torques g(q)."""
+def nonlinear_effects(model: Model, q: ArrayLike, v: ArrayLike) -> Array:
+    """h(q, v) = C(q, v) v + g(q)."""
+def frame_placement(model: Model, q: ArrayLike, frame: str) -> Array:
+    """The world pose of a frame, 4×4 homogeneous."""
+def frame_jacobian(model: Model, q: ArrayLike, frame: str) -> Array:
+    """World-aligned Jacobian of a frame origin, 6×nv, rows vx vy vz wx wy wz."""
+def point_jacobian(model: Model, q: ArrayLike, frame: str, point: ArrayLike) -> Array:
+    """World-aligned Jacobian of a point given in a frame (m), 6×nv."""
+def frame_bias_acceleration(model: Model, q: ArrayLike, v: ArrayLike, frame: str) -> Array:
+    """J̇q̇ of a frame origin (classical, q̈ = 0), 6 values."""
+def kinetic_energy(model: Model, q: ArrayLike, v: ArrayLike) -> float:
+    """½ vᵀ M(q) v, J."""
+def potential_energy(model: Model, q: ArrayLike) -> float:
+    """Potential energy in gravity, J."""
+
+class RunResult:
+    """What Scenario.run returns."""
+    @property
+    def summary(self) -> Dict[str, Any]:
+        """The summary, with the keys of summary.json."""
+    @property
+    def signals(self) -> Dict[str, Array]:
+        """Column name (as in signals.csv) to ndarray."""
+    def write(self, out_dir: StrPath) -> List[str]:
+        """Writes signals.csv, the plots and summary.json; returns the paths."""
+
+class Simulator:
+    """The scenario's plant, stepped one control period at a time."""
+    def reset(self) -> None:
+        """Back to rest at the initial joint positions, t = 0."""
+    def step(self, tau: ArrayLike) -> None:
+        """Advances one control period with tau held."""
+    @property
+    def t(self) -> float: ...
+    @property
+    def q(self) -> Array: ...
+    @property
+    def v(self) -> Array: ...
+    @property
+    def control_period(self) -> float: ...
+    @property
+    def joint_names(self) -> List[str]: ...
+    def contact_forces(self) -> Dict[str, float]:
+        """Normal force per contact, N (0 when not touching)."""
+
+class Controller:
+    """The scenario's DRC for a plant that is not delayref's."""
+    def reset(self, q: ArrayLike, t: float = 0.0) -> None:
+        """Starts over at q; step times count from t."""
+    def step(
+        self,
+        t: float,
+        q: ArrayLike,
+        v: ArrayLike,
+        forces: Optional[Mapping[str, float]] = None,
+        dt: Optional[float] = None,
+    ) -> Array:
+        """One tick: returns τ and advances the states by dt (default one period)."""
+    @property
+    def joint_names(self) -> List[str]: ...
+    @property
+    def contact_names(self) -> List[str]: ...
+    @property
+    def control_period(self) -> float: ...
+    @property
+    def nv(self) -> int: ...
+    @property
+    def delay(self) -> float: ...
+    @property
+    def path_variable(self) -> float: ...
+    @property
+    def reference_position(self) -> Array: ...
+    def signals(self) -> Dict[str, Any]: ...
+
+class Scenario:
+    """A whole cell in TOML, with dotted-path overrides."""
+    @staticmethod
+    def load(path: StrPath) -> "Scenario": ...
+    @staticmethod
+    def from_toml(text: str, base_dir: Optional[StrPath] = None) -> "Scenario": ...
+    @staticmethod
+    def _from_state(text: str, path: StrPath, overrides: Sequence[Tuple[str, str]]) -> "Scenario": ...
+    def set(self, field: str, value: Union[float, int, bool, str, Sequence[float]]) -> None:
+        """Sets the field at a dotted path, e.g. "drc.law[0].alpha"."""
+    def get(self, field: str) -> Any:
+        """The field's value at a dotted path (None if unset)."""
+    @property
+    def overrides(self) -> List[Tuple[str, str]]: ...
+    @property
+    def path(self) -> str: ...
+    def run(self, progress: bool = False) -> RunResult:
+        """Runs the cell (GIL released)."""
+    def stability(
+        self, alpha_range: Optional[Tuple[float, float]] = None, at: Optional[float] = None
+    ) -> Dict[str, Any]:
+        """The dict delayref stability --json prints."""
+    def simulator(self) -> Simulator: ...
+    def controller(self) -> Controller: ...

@@ -1,0 +1,56 @@
+//! Arrays in and out: any input NumPy converts to float64, checked for
+//! length with the argument's name; outputs as new `numpy.ndarray`s.
+
+use std::borrow::Cow;
+
+use numpy::{
+    AllowTypeChange, PyArray1, PyArray2, PyArrayLike1, PyArrayMethods, PyUntypedArrayMethods,
+};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+/// A 1-D float64 view of a Python argument.
+pub(crate) type Vector<'py> = PyArrayLike1<'py, f64, AllowTypeChange>;
+
+/// The values of `arr`, which must have `expected` entries.
+pub(crate) fn values<'a>(
+    name: &str,
+    arr: &'a Vector<'_>,
+    expected: usize,
+) -> PyResult<Cow<'a, [f64]>> {
+    if arr.len() != expected {
+        return Err(PyValueError::new_err(format!(
+            "{name} has length {}, expected {expected}",
+            arr.len()
+        )));
+    }
+    Ok(match arr.as_slice() {
+        Ok(s) => Cow::Borrowed(s),
+        Err(_) => Cow::Owned(arr.as_array().iter().copied().collect()),
+    })
+}
+
+/// A new 1-D array.
+pub(crate) fn vector<'py>(py: Python<'py>, v: &[f64]) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_slice(py, v)
+}
+
+/// A new `rows × cols` array from a column-major slice (nalgebra's layout).
+pub(crate) fn matrix<'py>(
+    py: Python<'py>,
+    rows: usize,
+    cols: usize,
+    column_major: &[f64],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let a = PyArray2::<f64>::zeros(py, [rows, cols], false);
+    {
+        let mut rw = a.readwrite();
+        let out = rw.as_slice_mut()?;
+        for c in 0..cols {
+            for r in 0..rows {
+                out[r * cols + c] = column_major[c * rows + r];
+            }
+        }
+    }
+    Ok(a)
+}

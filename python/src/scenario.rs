@@ -1,0 +1,283 @@
+//! `Scenario` (a TOML scenario, with dotted-path overrides) and
+//! `RunResult` (what `Scenario.run` returns).
+
+use std::path::PathBuf;
+
+use delayref::analysis::stability::{self, ReportJson, StabilityOptions};
+use delayref::cell::{Cell, OutputSettings, Progress, RunOutput};
+use delayref::scenario::Scenario;
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use crate::arrays::vector;
+use crate::controller::PyController;
+use crate::errors::{run_err, scenario_err};
+use crate::simulator::PySimulator;
+
+/// JSON text as Python objects (dicts, lists, floats, None).
+pub(crate) fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
+    py.import("json")?.call_method1("loads", (text,))
+}
+
+fn to_json<T: serde::Serialize>(value: &T) -> PyResult<String> {
+    serde_json::to_string(value).map_err(|e| PyValueError::new_err(e.to_string()))
+}
+
+/// What a `Scenario` pickles as: its text as loaded, its file path and its
+/// overrides.
+type PickleState = (String, String, Vec<(String, String)>);
+
+/// A scenario: a whole cell in TOML (see `scenarios/README.md`).
+#[pyclass(name = "Scenario", module = "delayref._core")]
+pub struct PyScenario {
+    scenario: Scenario,
+    cell: Option<Cell>,
+}
+
+impl PyScenario {
+    fn wrap(scenario: Scenario) -> Self {
+        Self {
+            scenario,
+            cell: None,
+        }
+    }
+
+    /// The built cell (built once, again after an override).
+    pub(crate) fn cell(&mut self) -> PyResult<&Cell> {
+        if self.cell.is_none() {
+            self.cell = Some(self.scenario.build().map_err(scenario_err)?);
+        }
+        Ok(self.cell.as_ref().expect("built above"))
+    }
+}
+
+/// A Python value as the text of a TOML value.
+fn toml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
+    if value.is_instance_of::<PyBool>() {
+        return Ok(value.extract::<bool>()?.to_string());
+    }
+    if value.is_instance_of::<PyInt>() {
+        return Ok(value.extract::<i64>()?.to_string());
+    }
+    if value.is_instance_of::<PyFloat>() {
+        return Ok(format!("{:?}", value.extract::<f64>()?));
+    }
+    if value.is_instance_of::<PyString>() {
+        return value.extract::<String>();
+    }
+    if value.is_instance_of::<PyList>()
+        || value.is_instance_of::<PyTuple>()
+        || value.hasattr("tolist")?
+    {
+        let items = if value.hasattr("tolist")? {
+            value.call_method0("tolist")?
+        } else {
+            value.clone()
+        };
+        if items.is_instance_of::<PyList>() || items.is_instance_of::<PyTuple>() {
+            let parts = items
+                .try_iter()?
+                .map(|x| toml_text(&x?))
+                .collect::<PyResult<Vec<_>>>()?;
+            return Ok(format!("[{}]", parts.join(", ")));
+        }
+        return toml_text(&items);
+    }
+    // Any other number (a NumPy scalar).
+    if let Ok(x) = value.extract::<f64>() {
+        return Ok(format!("{x:?}"));
+    }
+    Err(PyValueError::new_err(format!(
+        "cannot set a field to {}: use a number, bool, string or list",
+        value.repr()?
+    )))
+}
+
+#[pymethods]
+impl PyScenario {
+    /// Reads a scenario file.
+    #[staticmethod]
+    fn load(path: PathBuf) -> PyResult<Self> {
+        Ok(Self::wrap(Scenario::load(&path).map_err(scenario_err)?))
+    }
+
+    /// Parses scenario text; relative paths in it resolve against `base_dir`.
+    #[staticmethod]
+    #[pyo3(signature = (text, base_dir=None))]
+    fn from_toml(text: &str, base_dir: Option<PathBuf>) -> PyResult<Self> {
+        let path = base_dir
+            .unwrap_or_else(|| PathBuf::from("."))
+            .join("<text>.toml");
+        Ok(Self::wrap(
+            Scenario::from_str_at(text, path).map_err(scenario_err)?,
+        ))
+    }
+
+    /// Rebuilds a scenario from its text, file path and overrides (pickling).
+    #[staticmethod]
+    fn _from_state(text: &str, path: PathBuf, overrides: Vec<(String, String)>) -> PyResult<Self> {
+        let mut s = Scenario::from_str_at(text, path).map_err(scenario_err)?;
+        for (field, value) in overrides {
+            s.set(&field, &value).map_err(scenario_err)?;
+        }
+        Ok(Self::wrap(s))
+    }
+
+    fn __reduce__<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, PickleState)> {
+        let restore = py.import("delayref")?.getattr("_restore_scenario")?;
+        Ok((
+            restore,
+            (
+                self.scenario.source_text().to_string(),
+                self.scenario.path.to_string_lossy().to_string(),
+                self.scenario.overrides().to_vec(),
+            ),
+        ))
+    }
+
+    /// Sets the field at a dotted path (`"drc.law[0].alpha"`,
+    /// `"environment[1].stiffness"`) to a number, bool, string or list.
+    fn set(&mut self, field: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
+        let text = toml_text(value)?;
+        self.scenario.set(field, &text).map_err(scenario_err)?;
+        self.cell = None;
+        Ok(())
+    }
+
+    /// The value of the field at a dotted path (None if unset).
+    fn get<'py>(&self, py: Python<'py>, field: &str) -> PyResult<Bound<'py, PyAny>> {
+        match self.scenario.get(field) {
+            Some(v) => from_json(py, &to_json(&v)?),
+            None => Ok(py.None().into_bound(py)),
+        }
+    }
+
+    /// The overrides applied so far, as (path, value text).
+    #[getter]
+    fn overrides(&self) -> Vec<(String, String)> {
+        self.scenario.overrides().to_vec()
+    }
+
+    /// The scenario file's path (or `<base_dir>/<text>.toml`).
+    #[getter]
+    fn path(&self) -> String {
+        self.scenario.path.to_string_lossy().to_string()
+    }
+
+    /// Runs the cell (the GIL is released meanwhile); `progress` shows a bar
+    /// on a terminal.
+    #[pyo3(signature = (progress=false))]
+    fn run(&mut self, py: Python<'_>, progress: bool) -> PyResult<PyRunResult> {
+        let mut cell = self.cell()?.clone();
+        let settings = *cell.output();
+        let out = py.detach(move || {
+            if progress {
+                let mut bar = Progress::new(cell.simulator().settings().duration);
+                cell.run_observed(&mut bar)
+            } else {
+                cell.run()
+            }
+        });
+        Ok(PyRunResult {
+            output: out.map_err(run_err)?,
+            settings,
+        })
+    }
+
+    /// The stability analysis: the dict `delayref stability --json` prints.
+    #[pyo3(signature = (alpha_range=None, at=None))]
+    fn stability<'py>(
+        &mut self,
+        py: Python<'py>,
+        alpha_range: Option<(f64, f64)>,
+        at: Option<f64>,
+    ) -> PyResult<Bound<'py, PyAny>> {
+        if let Some((a, b)) = alpha_range {
+            if !(a > 0.0 && b > a && b.is_finite()) {
+                return Err(PyValueError::new_err(format!(
+                    "alpha_range ({a}, {b}): need 0 < a < b"
+                )));
+            }
+        }
+        if let Some(t) = at {
+            if !(t.is_finite() && t >= 0.0) {
+                return Err(PyValueError::new_err(format!(
+                    "at = {t}: need a time ≥ 0 s"
+                )));
+            }
+        }
+        let cell = self.cell()?.clone();
+        let opts = StabilityOptions {
+            alpha_range,
+            at,
+            ..StabilityOptions::default()
+        };
+        let report = py
+            .detach(move || stability::analyze(&cell, &opts))
+            .map_err(scenario_err)?;
+        from_json(py, &to_json(&ReportJson::from(&report))?)
+    }
+
+    /// The scenario's own plant, for a loop written in Python.
+    fn simulator(&mut self) -> PyResult<PySimulator> {
+        PySimulator::new(self.cell()?.clone())
+    }
+
+    /// The scenario's DRC (with its inner loop and QP), for a plant that is
+    /// not delayref's (MuJoCo, a robot).
+    fn controller(&mut self) -> PyResult<PyController> {
+        PyController::new(self.cell()?)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("Scenario('{}')", self.scenario.path.display())
+    }
+}
+
+/// What `Scenario.run` returns.
+#[pyclass(name = "RunResult", module = "delayref._core")]
+pub struct PyRunResult {
+    output: RunOutput,
+    settings: OutputSettings,
+}
+
+#[pymethods]
+impl PyRunResult {
+    /// The summary: a dict with the keys of `summary.json`.
+    #[getter]
+    fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        from_json(py, &to_json(&self.output.summary)?)
+    }
+
+    /// The recorded signals: column name (as in `signals.csv`) to ndarray.
+    #[getter]
+    fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let rec = &self.output.recorder;
+        for name in rec.header() {
+            let col = rec.column(&name).unwrap_or_default();
+            d.set_item(name, vector(py, &col))?;
+        }
+        Ok(d)
+    }
+
+    /// Writes the files `delayref run` writes (`signals.csv`, the plots as the
+    /// scenario's `[output]` says, `summary.json`) into `out_dir`; returns their paths.
+    fn write(&self, out_dir: PathBuf) -> PyResult<Vec<String>> {
+        let files = self
+            .output
+            .write(&out_dir, &self.settings)
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+        Ok(files
+            .iter()
+            .map(|f| f.to_string_lossy().to_string())
+            .collect())
+    }
+}
+
+pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<PyScenario>()?;
+    m.add_class::<PyRunResult>()?;
+    Ok(())
+}

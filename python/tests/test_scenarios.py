@@ -1,0 +1,136 @@
+"""Scenarios from Python: the same summaries as the command line, the
+controller stepped against the simulator reproduces a run bit for bit,
+the 1-DOF rig's delay rate, pickling and overrides."""
+
+import json
+import pickle
+import subprocess
+
+import numpy as np
+import pytest
+
+import delayref
+from conftest import ROOT, SCENARIOS, delayref_binary
+
+# The QP's solve times are wall-clock measurements, not results.
+TIMING = {"median_us", "p99_us", "max_us"}
+
+
+def without_timing(summary):
+    s = dict(summary)
+    if "qp" in s:
+        s["qp"] = {k: v for k, v in s["qp"].items() if k not in TIMING}
+    return s
+
+
+@pytest.mark.parametrize("path", SCENARIOS, ids=lambda p: p.stem)
+def test_run_summary_equals_the_command_line(path, tmp_path):
+    subprocess.run(
+        [str(delayref_binary()), "run", str(path), "--out", str(tmp_path), "--set", "output.plots=false"],
+        check=True,
+        capture_output=True,
+    )
+    cli = json.loads((tmp_path / "summary.json").read_text())
+    py = delayref.Scenario.load(path).run().summary
+    assert set(py) == set(cli)
+    assert without_timing(py) == without_timing(cli)
+
+
+def python_loop(scenario):
+    """The scenario's controller against its plant, stepped from Python."""
+    sim, ctrl = scenario.simulator(), scenario.controller()
+    ctrl.reset(sim.q, t=0.0)
+    ticks = round(scenario.get("sim.duration") / sim.control_period)
+    rows = {"t": [], "q0": [], "v0": [], "tau0": [], "l": [], "T": []}
+
+    def record(tau):
+        s = ctrl.signals()
+        for k, x in (("t", sim.t), ("q0", sim.q[0]), ("v0", sim.v[0]), ("tau0", tau[0]),
+                     ("l", s["path_variable"]), ("T", s["delay"])):
+            rows[k].append(x)
+
+    tau = ctrl.step(sim.t, sim.q, sim.v, sim.contact_forces())
+    record(tau)
+    for _ in range(ticks):
+        sim.step(tau)
+        tau = ctrl.step(sim.t, sim.q, sim.v, sim.contact_forces())
+        record(tau)
+    return {k: np.array(v) for k, v in rows.items()}, sim
+
+
+@pytest.mark.parametrize("name", ["polish_ur5e", "peg_insert_panda", "heavy_fast_panda", "paper_sdof"])
+def test_controller_against_simulator_reproduces_run_bit_for_bit(name):
+    s = delayref.Scenario.load(ROOT / "scenarios" / f"{name}.toml")
+    ours, sim = python_loop(s)
+    ref = s.run().signals
+    for k, v in ours.items():
+        assert v.shape == ref[k].shape, k
+        assert np.array_equal(v, ref[k]), f"{name}: {k} differs (max {np.max(np.abs(v - ref[k]))})"
+    nv = len(sim.joint_names)
+    assert np.array_equal(sim.q, [ref[f"q{j}"][-1] for j in range(nv)])
+
+
+def test_the_one_dof_rig_delays_at_alpha_times_force():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
+    alpha = s.get("drc.law[0].alpha")
+    ctrl = s.controller()
+    assert ctrl.contact_names == ["surface"] and ctrl.nv == 1
+    ctrl.reset([0.0])
+    dt = ctrl.control_period
+    t = 3.0
+    for force in [0.0, 0.5, 1.0, 2.0]:
+        before = ctrl.delay
+        ctrl.step(t, [0.0], [0.0], {"surface": force})
+        assert ctrl.signals()["delay_rate"] == pytest.approx(alpha * force, abs=1e-15)
+        assert ctrl.delay - before == pytest.approx(alpha * force * dt, rel=1e-12, abs=1e-18)
+        t += dt
+    # No force, no delay: l = t − T.
+    s2 = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
+    c2 = s2.controller()
+    c2.step(1.0, [0.0], [0.0])
+    assert c2.delay == 0.0 and c2.path_variable == 1.0
+
+
+def test_a_scenario_pickles_with_its_overrides():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.set("drc.law[0].alpha", 0.2)
+    s.set("environment[0].stiffness", 3e4)
+    back = pickle.loads(pickle.dumps(s))
+    assert back.overrides == s.overrides == [("drc.law[0].alpha", "0.2"), ("environment[0].stiffness", "30000.0")]
+    a, b = s.run().summary, back.run().summary
+    assert without_timing(a) == without_timing(b)
+    assert a["contacts"]["table"]["steady_normal_force"] == pytest.approx(5.0, abs=0.15)
+
+
+def test_set_and_get_take_python_values():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.set("environment[0].position", np.array([0.0, 0.0, 0.401]))
+    s.set("sim.integrator", "rk4")
+    s.set("output.record_every", 10)
+    s.set("output.plots", False)
+    assert s.get("environment[0].position") == [0.0, 0.0, 0.401]
+    assert s.get("sim.integrator") == "rk4"
+    assert s.get("output.record_every") == 10 and s.get("output.plots") is False
+    assert s.get("qp.max_iter") is None
+    r = s.run()
+    assert len(r.signals["t"]) == 1201
+
+
+def test_run_writes_the_same_files_as_the_command_line(tmp_path):
+    s = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml")
+    files = s.run().write(tmp_path)
+    names = sorted(p.split("/")[-1] for p in files)
+    assert names == sorted(["signals.csv", "summary.json", "ee_position.png", "path_variable.png",
+                            "contact_forces.png", "joint_torques.png"])
+    header = (tmp_path / "signals.csv").read_text().splitlines()[0].split(",")
+    assert header[0] == "t" and "F_hole_bottom" in header
+
+
+def test_stability_is_the_command_lines_dict():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
+    j = s.stability()
+    cli = json.loads(subprocess.run(
+        [str(delayref_binary()), "stability", str(ROOT / "scenarios" / "paper_sdof.toml"), "--json"],
+        check=True, capture_output=True).stdout)
+    assert j == cli
+    assert j["alpha_max"] is None and j["alpha_range"] == [0.01, 100.0]

@@ -1,0 +1,25 @@
+#!/usr/bin/env bash
+# Every test, Rust and Python: the README's one test command, and what
+# .ci/run runs. It creates (or reuses) the virtual environment .venv with
+# maturin, numpy and pytest from PyPI, installs the Python package from
+# ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+test -d ../shared/robots || { echo "../shared is missing beside the checkout" >&2; exit 1; }
+
+echo "== Rust: unit, integration and doc tests"
+cargo test --release --all-targets
+cargo test --release --doc
+
+echo "== Python: the package and its tests"
+venv="${DELAYREF_VENV:-.venv}"
+if [ ! -x "$venv/bin/python" ]; then
+    python3 -m venv "$venv"
+fi
+# maturin's build hook calls the `maturin` command of the environment.
+export PATH="$(cd "$venv/bin" && pwd):$PATH"
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest
+# The build reuses the workspace's target/ (already built by cargo test above).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+    --no-build-isolation --force-reinstall --no-deps ./python
+"$venv/bin/python" -m pytest -q python/tests
