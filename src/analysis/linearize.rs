@@ -56,6 +56,25 @@ pub fn jacobian<E>(f: &mut VectorField<E>, x: &[f64]) -> Result<DMatrix<f64>, E>
     Ok(a)
 }
 
+/// Forward-difference Jacobian at `x` given `fx = f(x)`, step
+/// `h_i = 1e-7 · max(1, |x_i|)` (error O(h)).
+fn forward_jacobian<E>(f: &mut VectorField<E>, x: &[f64], fx: &[f64]) -> Result<DMatrix<f64>, E> {
+    let n = x.len();
+    let mut a = DMatrix::zeros(n, n);
+    let mut xp = x.to_vec();
+    let mut fp = vec![0.0; n];
+    for j in 0..n {
+        let h = 1e-7 * x[j].abs().max(1.0);
+        xp[j] = x[j] + h;
+        f(&xp, &mut fp)?;
+        xp[j] = x[j];
+        for i in 0..n {
+            a[(i, j)] = (fp[i] - fx[i]) / h;
+        }
+    }
+    Ok(a)
+}
+
 /// Eigenvalues as `(re, im)`, sorted by decreasing real part.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
     let ev = a.complex_eigenvalues();
@@ -102,7 +121,10 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
         if r <= tol {
             return Ok(x);
         }
-        let j = jacobian(f, &x).map_err(Into::into)?;
+        // Forward differences from the residual already at hand: half the
+        // evaluations of the central `jacobian`, and Newton's answer is set
+        // by the residual tolerance, not by the Jacobian's accuracy.
+        let j = forward_jacobian(f, &x, &fx).map_err(Into::into)?;
         let rhs = nalgebra::DVector::from_iterator(n, fx.iter().map(|v| -v));
         let dx = newton_step(&j, &rhs).ok_or(AnalysisError::Singular)?;
         let mut step = 1.0;

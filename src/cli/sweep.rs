@@ -129,11 +129,17 @@ fn row(
     out[j0] = anchor.0;
     let mut walk = |range: &mut dyn Iterator<Item = usize>| {
         let mut guess = anchor.1.clone();
+        let mut previous = anchor.0;
         for j in range {
-            let (o, eq) = point(cell, alphas[j] / alpha0, guess.as_ref());
+            // Past a point that does not regulate, the next one along is
+            // settled directly: Newton from the last equilibrium, two or
+            // more steps back, would only spend its iterations first.
+            let from = (previous != Outcome::NotRegulating).then_some(()).and(guess.as_ref());
+            let (o, eq) = point(cell, alphas[j] / alpha0, from);
             if eq.is_some() {
                 guess = eq;
             }
+            previous = o;
             out[j] = o;
             tick();
         }
