@@ -19,6 +19,8 @@ mod simulator;
 
 use pyo3::prelude::*;
 
+/// The native module of delayref: the model and dynamics functions, scenarios,
+/// the simulator and the DRC controller (see the `delayref` package).
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
