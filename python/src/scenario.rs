@@ -219,6 +219,111 @@ impl PyScenario {
         from_json(py, &to_json(&ReportJson::from(&report))?)
     }
 
+    /// The environment objects of the built cell, holes expanded into their
+    /// walls, as dicts: `name`, `shape` (`{"type": "plane", "normal": [..]}`,
+    /// `"box"` with `half_extents`, `"sphere"` with `radius`, `"cylinder"`
+    /// with `radius` and `length`), `pose` (4×4 world pose, nested lists),
+    /// `stiffness` (N/m), `damping` (N·s/m), `friction` and `active`
+    /// (`[start, end]` s, or None).
+    fn environment<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
+        use delayref::contact::EnvShape;
+        let cell = self.cell()?;
+        let out = PyList::empty(py);
+        for o in cell.simulator().contacts().objects() {
+            let d = PyDict::new(py);
+            d.set_item("name", &o.name)?;
+            let shape = PyDict::new(py);
+            match &o.shape {
+                EnvShape::Plane { normal } => {
+                    shape.set_item("type", "plane")?;
+                    shape.set_item("normal", normal.as_slice().to_vec())?;
+                }
+                EnvShape::Box { half_extents } => {
+                    shape.set_item("type", "box")?;
+                    shape.set_item("half_extents", half_extents.as_slice().to_vec())?;
+                }
+                EnvShape::Sphere { radius } => {
+                    shape.set_item("type", "sphere")?;
+                    shape.set_item("radius", *radius)?;
+                }
+                EnvShape::Cylinder { radius, length } => {
+                    shape.set_item("type", "cylinder")?;
+                    shape.set_item("radius", *radius)?;
+                    shape.set_item("length", *length)?;
+                }
+            }
+            d.set_item("shape", shape)?;
+            let r = o.pose.rotation;
+            let t = o.pose.translation;
+            let pose: Vec<Vec<f64>> = (0..4)
+                .map(|i| {
+                    if i < 3 {
+                        vec![r[(i, 0)], r[(i, 1)], r[(i, 2)], t[i]]
+                    } else {
+                        vec![0.0, 0.0, 0.0, 1.0]
+                    }
+                })
+                .collect();
+            d.set_item("pose", pose)?;
+            d.set_item("stiffness", o.stiffness)?;
+            d.set_item("damping", o.damping)?;
+            d.set_item("friction", o.friction)?;
+            d.set_item("active", o.active.map(|(a, b)| vec![a, b]))?;
+            out.append(d)?;
+        }
+        Ok(out)
+    }
+
+    /// The robot as the cell has it: `urdf` (absolute path), `tool` (frame),
+    /// `tool_link` (the URDF link that carries the tool's shapes),
+    /// `joint_names` (joint order), `initial_q`, `contact_links`, `dt`,
+    /// `control_period` (s, or None when continuous), `duration`, `integrator`.
+    fn robot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let urdf = self
+            .scenario
+            .folder()
+            .join(&self.scenario.spec.robot.urdf);
+        let urdf = std::fs::canonicalize(&urdf).unwrap_or(urdf);
+        let spec_tool = self.scenario.spec.robot.tool.clone();
+        let links = self.scenario.spec.robot.contact_links;
+        let cell = self.cell()?;
+        let d = PyDict::new(py);
+        d.set_item("urdf", urdf.to_string_lossy().to_string())?;
+        d.set_item("tool", &spec_tool)?;
+        d.set_item("tool_link", &cell.model().frame(cell.tool()).name)?;
+        d.set_item(
+            "joint_names",
+            cell.model().joint_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+        )?;
+        d.set_item("initial_q", cell.initial_q().to_vec())?;
+        d.set_item(
+            "contact_links",
+            match links {
+                delayref::contact::ContactLinks::Tool => "tool",
+                delayref::contact::ContactLinks::All => "all",
+            },
+        )?;
+        let st = cell.simulator().settings();
+        d.set_item("dt", st.dt)?;
+        d.set_item(
+            "control_period",
+            match st.control {
+                delayref::sim::ControlRate::Period(p) => Some(p),
+                delayref::sim::ControlRate::Continuous => None,
+            },
+        )?;
+        d.set_item("duration", st.duration)?;
+        d.set_item(
+            "integrator",
+            match st.integrator {
+                delayref::sim::Integrator::Rk4 => "rk4",
+                delayref::sim::Integrator::SemiImplicitEuler => "semi_implicit_euler",
+            },
+        )?;
+        d.set_item("locked", self.scenario.spec.robot.lock.clone())?;
+        Ok(d)
+    }
+
     /// The scenario's own plant, for a loop written in Python.
     fn simulator(&mut self) -> PyResult<PySimulator> {
         PySimulator::new(self.cell()?.clone())

@@ -1,0 +1,382 @@
+"""Co-simulation of delayref's controllers against MuJoCo.
+
+``cosimulate(scenario)`` builds a MuJoCo model of the scenario's cell, with
+what delayref's own model has and nothing else, and steps it at the
+scenario's ``sim.dt`` while the scenario's DRC (``scenario.controller()``)
+runs at its control period on MuJoCo's state, mapped by joint name.
+MuJoCo is imported only when this module is used; the tests pin the
+version in :data:`MUJOCO_VERSION`.
+
+The model
+---------
+* **Robot**: the scenario's URDF through MuJoCo's URDF import, with
+  ``inertiafromgeom="false"`` (a link without ``<inertial>`` gets no mass,
+  as in delayref), ``fusestatic="false"`` (fixed links such as ``tool0``
+  stay bodies), ``discardvisual="true"``. Joint damping and ranges come
+  over from the URDF. URDF ``<dynamics friction>`` would become MuJoCo's
+  ``frictionloss`` (dry friction, a constraint), where delayref uses a
+  regularised ``tanh(q̇ / 1 mm/s)`` law; no bundled robot has joint
+  friction, and :func:`build` refuses one that does rather than map one to
+  the other silently.
+* **Contacts as in the scenario**: only the tool link's geoms collide
+  (``contact_links = "tool"``) or every link's (``"all"``); links never
+  collide with each other. Each environment object becomes a geom (plane,
+  box, sphere, cylinder; a hole is its five boxes) with the scenario's
+  friction (``condim`` 3 with friction, 1 without) and a higher
+  ``priority``, so its parameters decide the contact.
+* **Stiffness and damping in N/m and N·s/m.** MuJoCo's contact is a soft
+  constraint: with ``solref = (−K, −B)`` ("direct" stiffness and damping,
+  per unit of effective mass) and a constant impedance ``d``
+  (``solimp = (d, d, …)``), MuJoCo 4.0.1's static contact settles where
+  ``F = K r / ((1 − d) A)``, with ``A`` the constraint's inverse effective
+  mass (``efc_diagA``) and ``r`` the penetration: measured with
+  :func:`stiffness_check` (a first mapping that assumed
+  ``F = K d² r / ((1 − d) A)``, from the soft-constraint formulas, came
+  out exactly ``d²`` too stiff). So ``K = k (1 − d) A`` and, by the same
+  scaling, ``B = b (1 − d) A`` give the scenario's ``k`` and ``b``. ``A`` depends on the arm's configuration;
+  it is read from MuJoCo after each step for every touching object, and
+  the object's ``solref`` is updated for the next (``d`` =
+  :data:`IMPEDANCE`). :func:`stiffness_check` checks the mapping.
+* **Solver**: the scenario's integrator (semi-implicit Euler → MuJoCo's
+  ``Euler``, RK4 → ``RK4``), ``timestep = sim.dt``, elliptic friction
+  cones, ``impratio = 1``, Newton solver.
+* Torques go in through ``qfrc_applied``. Each contact's normal force comes
+  from ``mj_contactForce`` (contact frame, first component, ≥ 0) and is
+  summed per environment object.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import re
+from dataclasses import dataclass, field
+from typing import Dict, List, Optional
+
+import numpy as np
+
+MUJOCO_VERSION = "4.0.1"
+#: Constant impedance of every contact (solimp dmin = dmax).
+IMPEDANCE = 0.95
+
+_GEOM = {"plane", "box", "sphere", "cylinder"}
+# Collision bits: robot geoms have contype 2 and conaffinity 0, environment
+# geoms contype 1 and conaffinity 2, so robot meets environment only.
+_ENV_CONTYPE, _ENV_CONAFFINITY = 1, 2
+
+
+def _mujoco():
+    try:
+        import mujoco  # noqa: PLC0415
+    except ImportError as e:  # pragma: no cover - the test environment has it
+        raise ImportError(f"delayref.mujoco needs the mujoco package (pip install mujoco=={MUJOCO_VERSION})") from e
+    return mujoco
+
+
+def _quat_of(r: np.ndarray) -> List[float]:
+    """Unit quaternion (w, x, y, z) of a rotation matrix."""
+    r = np.asarray(r, dtype=float)
+    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
+    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
+    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
+    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
+    q = np.array([w, x, y, z])
+    return list(q / np.linalg.norm(q))
+
+
+@dataclass
+class Plant:
+    """A MuJoCo model of a scenario's cell, and how it maps to delayref's names."""
+
+    model: object
+    data: object
+    joint_names: List[str]
+    qpos: np.ndarray
+    dof: np.ndarray
+    objects: Dict[int, str]
+    stiffness: Dict[str, float]
+    damping: Dict[str, float]
+    active: Dict[str, Optional[List[float]]]
+    xml: str = ""
+
+    def set_state(self, q, v=None):
+        """Sets the joint positions (and velocities), delayref's joint order."""
+        mj = _mujoco()
+        self.data.qpos[self.qpos] = q
+        self.data.qvel[self.dof] = 0.0 if v is None else v
+        mj.mj_forward(self.model, self.data)
+
+    @property
+    def q(self) -> np.ndarray:
+        """Joint positions, delayref's joint order."""
+        return self.data.qpos[self.qpos].copy()
+
+    @property
+    def v(self) -> np.ndarray:
+        """Joint velocities, delayref's joint order."""
+        return self.data.qvel[self.dof].copy()
+
+    def contact_forces(self) -> Dict[str, float]:
+        """Normal force per environment object (summed over its contacts), N."""
+        mj = _mujoco()
+        out = {name: 0.0 for name in self.stiffness}
+        f6 = np.zeros(6)
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            name = self.objects.get(c.geom1, self.objects.get(c.geom2))
+            if name is None:
+                continue
+            mj.mj_contactForce(self.model, self.data, i, f6)
+            out[name] += max(0.0, f6[0])
+        return out
+
+    def step(self, tau=None):
+        """One MuJoCo step of `timestep` with joint torques `tau` (delayref's
+        joint order; zero when None), after updating the contacts."""
+        mj = _mujoco()
+        self.update_contacts(self.data.time)
+        self.data.qfrc_applied[:] = 0.0
+        if tau is not None:
+            self.data.qfrc_applied[self.dof] = tau
+        mj.mj_step(self.model, self.data)
+
+    def contact_depths(self) -> Dict[str, float]:
+        """Largest penetration per environment object, m."""
+        out = {name: 0.0 for name in self.stiffness}
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            name = self.objects.get(c.geom1, self.objects.get(c.geom2))
+            if name is not None:
+                out[name] = max(out[name], -c.dist)
+        return out
+
+    def update_contacts(self, t: float):
+        """Sets each object's solref from the current inverse effective mass
+        (see the module docs), and turns objects on and off by their `active` window."""
+        d = IMPEDANCE
+        seen = {}
+        for i in range(self.data.ncon):
+            c = self.data.contact[i]
+            g = c.geom1 if c.geom1 in self.objects else c.geom2
+            if g in self.objects and c.efc_address >= 0:
+                seen[g] = self.data.efc_diagA[c.efc_address]
+        for g, name in self.objects.items():
+            window = self.active[name]
+            on = window is None or (window[0] <= t < window[1])
+            self.model.geom_contype[g] = _ENV_CONTYPE if on else 0
+            self.model.geom_conaffinity[g] = _ENV_CONAFFINITY if on else 0
+            if g in seen:
+                a = seen[g]
+                self.model.geom_solref[g] = [
+                    -self.stiffness[name] * (1 - d) * a,
+                    -self.damping[name] * (1 - d) * a,
+                ]
+
+
+def build(scenario, save_xml: Optional[str] = None) -> Plant:
+    """The MuJoCo model of a scenario's cell (see the module docs)."""
+    mj = _mujoco()
+    robot = scenario.robot()
+    if robot["locked"]:
+        raise ValueError("delayref.mujoco: robot.lock is not supported (fix the joints in the URDF)")
+    urdf = pathlib.Path(robot["urdf"])
+    text = urdf.read_text()
+    if re.search(r"<dynamics[^>]*friction\s*=\s*\"(?!0(\.0*)?\")", text):
+        raise ValueError(f"{urdf}: joint <dynamics friction> has no like-for-like MuJoCo mapping (see the module docs)")
+    text = re.sub(
+        r"(<robot[^>]*>)",
+        r'\1<mujoco><compiler fusestatic="false" inertiafromgeom="false" discardvisual="true"/></mujoco>',
+        text,
+        count=1,
+    )
+    spec = mj.MjSpec.from_string(text)
+    spec.option.timestep = robot["dt"]
+    spec.option.integrator = mj.mjtIntegrator.mjINT_RK4 if robot["integrator"] == "rk4" else mj.mjtIntegrator.mjINT_EULER
+    spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
+    spec.option.impratio = 1.0
+    spec.option.solver = mj.mjtSolver.mjSOL_NEWTON
+    # Robot geoms: collide only with the environment (contype 2 / conaffinity 1
+    # never meet each other), and only on the selected links.
+    colliding = None if robot["contact_links"] == "all" else {robot["tool_link"]}
+    for body in spec.bodies:
+        for g in body.geoms:
+            on = colliding is None or body.name in colliding
+            g.contype = 2 if on else 0
+            g.conaffinity = 0
+            g.friction = [0.0, 0.0, 0.0]
+    objects, stiffness, damping, active = {}, {}, {}, {}
+    names = []
+    for o in scenario.environment():
+        shape, pose = o["shape"], np.asarray(o["pose"], dtype=float)
+        kind = shape["type"]
+        if kind not in _GEOM:
+            raise ValueError(f"environment object '{o['name']}': shape {kind} has no MuJoCo geom")
+        g = spec.worldbody.add_geom()
+        g.name = f"env_{o['name']}"
+        g.pos = list(pose[:3, 3])
+        rot = pose[:3, :3]
+        if kind == "plane":
+            # MuJoCo's plane is the z = 0 half-space of its frame; turn +z onto the normal.
+            n = rot @ np.asarray(shape["normal"], dtype=float)
+            n /= np.linalg.norm(n)
+            z = np.array([0.0, 0.0, 1.0])
+            axis = np.cross(z, n)
+            s, c = np.linalg.norm(axis), float(z @ n)
+            if s < 1e-12:
+                rot = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
+            else:
+                k = axis / s
+                kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+                rot = np.eye(3) + s * kx + (1 - c) * kx @ kx
+            g.type = mj.mjtGeom.mjGEOM_PLANE
+            g.size = [0.0, 0.0, 1.0]
+        elif kind == "box":
+            g.type = mj.mjtGeom.mjGEOM_BOX
+            g.size = list(shape["half_extents"])
+        elif kind == "sphere":
+            g.type = mj.mjtGeom.mjGEOM_SPHERE
+            g.size = [shape["radius"], 0.0, 0.0]
+        else:
+            g.type = mj.mjtGeom.mjGEOM_CYLINDER
+            g.size = [shape["radius"], shape["length"] / 2.0, 0.0]
+        g.quat = _quat_of(rot)
+        g.contype = _ENV_CONTYPE
+        g.conaffinity = _ENV_CONAFFINITY
+        g.priority = 1
+        mu = o["friction"]
+        g.condim = 3 if mu > 0 else 1
+        g.friction = [mu, 0.0, 0.0]
+        g.solimp = [IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0]
+        # A first guess; `update_contacts` sets it from the effective mass.
+        g.solref = [-o["stiffness"], -max(o["damping"], 1e-9)]
+        names.append(o["name"])
+        stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
+    model = spec.compile()
+    for name in names:
+        objects[mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, f"env_{name}")] = name
+    joint_ids = [mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, n) for n in robot["joint_names"]]
+    missing = [n for n, j in zip(robot["joint_names"], joint_ids) if j < 0]
+    if missing:
+        raise ValueError(f"MuJoCo's model has no joints {missing}")
+    xml = spec.to_xml()
+    if save_xml:
+        pathlib.Path(save_xml).write_text(xml)
+    plant = Plant(
+        model=model,
+        data=mj.MjData(model),
+        joint_names=list(robot["joint_names"]),
+        qpos=np.array([model.jnt_qposadr[j] for j in joint_ids]),
+        dof=np.array([model.jnt_dofadr[j] for j in joint_ids]),
+        objects=objects,
+        stiffness=stiffness,
+        damping=damping,
+        active=active,
+        xml=xml,
+    )
+    plant.update_contacts(0.0)
+    plant.set_state(robot["initial_q"])
+    return plant
+
+
+@dataclass
+class Result:
+    """A co-simulation's record: `signals` with the columns of `signals.csv`
+    that MuJoCo gives (t, q, v, tau, l, T, delay_rate, xd_*, x_*, F_<object>),
+    and `summary` with the keys of `summary.json` that they determine."""
+
+    signals: Dict[str, np.ndarray] = field(default_factory=dict)
+    summary: Dict[str, object] = field(default_factory=dict)
+    xml: str = ""
+
+
+def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
+    """Runs the scenario's controller against MuJoCo (see the module docs)."""
+    robot = scenario.robot()
+    plant = build(scenario, save_xml=save_xml)
+    ctrl = scenario.controller()
+    period = robot["control_period"] or robot["dt"]
+    steps = max(1, round(period / robot["dt"]))
+    duration = robot["duration"] if duration is None else duration
+    ticks = round(duration / (steps * robot["dt"]))
+    nv = len(plant.joint_names)
+    ctrl.reset(plant.q, t=0.0)
+    cols: Dict[str, list] = {k: [] for k in ["t", "l", "T", "delay_rate", "xd_x", "xd_y", "xd_z", "x_x", "x_y", "x_z"]}
+    for p in ("q", "v", "tau"):
+        for j in range(nv):
+            cols[f"{p}{j}"] = []
+    for name in plant.stiffness:
+        cols[f"F_{name}"] = []
+    t = 0.0
+    for k in range(ticks + 1):
+        forces = plant.contact_forces()
+        q, v = plant.q, plant.v
+        tau = ctrl.step(t, q, v, forces)
+        s = ctrl.signals()
+        cols["t"].append(t)
+        for j in range(nv):
+            cols[f"q{j}"].append(q[j])
+            cols[f"v{j}"].append(v[j])
+            cols[f"tau{j}"].append(tau[j])
+        cols["l"].append(s["path_variable"])
+        cols["T"].append(s["delay"])
+        cols["delay_rate"].append(s["delay_rate"])
+        for a, c in enumerate("xyz"):
+            cols[f"xd_{c}"].append(s["reference_position"][a])
+            cols[f"x_{c}"].append(s["tool_position"][a])
+        for name, f in forces.items():
+            cols[f"F_{name}"].append(f)
+        if k == ticks:
+            break
+        for _ in range(steps):
+            plant.step(tau)
+        t = (k + 1) * steps * robot["dt"]
+    signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+    return Result(signals=signals, summary=_summary(signals, plant, nv), xml=plant.xml)
+
+
+def _summary(sig, plant, nv):
+    t = sig["t"]
+    dt = t[1] - t[0] if len(t) > 1 else 0.0
+    contacts = {}
+    for name in plant.stiffness:
+        f = sig[f"F_{name}"]
+        touching = f[f > 0]
+        tail = touching[len(touching) - max(1, len(touching) // 10):] if len(touching) else touching
+        contacts[name] = {
+            "max_normal_force": float(f.max(initial=0.0)),
+            "steady_normal_force": float(tail.mean()) if len(tail) else None,
+            "time_in_contact": len(touching) * dt,
+            "final_normal_force": float(f[-1]),
+        }
+    tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
+    ref = np.stack([sig["xd_x"], sig["xd_y"], sig["xd_z"]], axis=1)
+    return {
+        "final_path_variable": float(sig["l"][-1]),
+        "final_delay": float(sig["T"][-1]),
+        "contacts": contacts,
+        "max_abs_torque": [float(np.abs(sig[f"tau{j}"]).max()) for j in range(nv)],
+        "max_tracking_error": float(np.linalg.norm(tool - ref, axis=1).max()),
+    }
+
+
+def stiffness_check(scenario, object_name: Optional[str] = None) -> float:
+    """Runs the scenario's controller against MuJoCo and returns, at the end
+    of the run, the penetration of `object_name` (default: the first object)
+    divided by F / k: 1 when the stiffness mapping gives the scenario's k.
+    Use it on a cell that settles in a static press."""
+    robot = scenario.robot()
+    plant = build(scenario)
+    ctrl = scenario.controller()
+    period = robot["control_period"] or robot["dt"]
+    steps = max(1, round(period / robot["dt"]))
+    ctrl.reset(plant.q)
+    name = object_name or next(iter(plant.stiffness))
+    ticks = round(robot["duration"] / (steps * robot["dt"]))
+    for k in range(ticks):
+        tau = ctrl.step(k * steps * robot["dt"], plant.q, plant.v, plant.contact_forces())
+        for _ in range(steps):
+            plant.step(tau)
+    force = plant.contact_forces()[name]
+    depth = plant.contact_depths()[name]
+    assert force > 0, f"'{name}' is not touched at the end of the run"
+    return depth / (force / plant.stiffness[name])
