@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It creates (or reuses) the virtual environment .venv with
-# maturin, numpy and pytest from PyPI, installs the Python package from
+# maturin, numpy, pytest and mujoco from PyPI, installs the Python package from
 # ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,7 +18,8 @@ if [ ! -x "$venv/bin/python" ]; then
 fi
 # maturin's build hook calls the `maturin` command of the environment.
 export PATH="$(cd "$venv/bin" && pwd):$PATH"
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest
+# mujoco is pinned to the version delayref.mujoco and its tests were checked with.
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest "mujoco==4.0.1"
 # The build reuses the workspace's target/ (already built by cargo test above).
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python

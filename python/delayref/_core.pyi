@@ -156,5 +156,9 @@ class Scenario:
         self, alpha_range: Optional[Tuple[float, float]] = None, at: Optional[float] = None
     ) -> Dict[str, Any]:
         """The dict delayref stability --json prints."""
+    def environment(self) -> List[Dict[str, Any]]:
+        """The environment objects of the built cell (holes expanded), as dicts."""
+    def robot(self) -> Dict[str, Any]:
+        """The robot, settings and path of the built cell, as a dict."""
     def simulator(self) -> Simulator: ...
     def controller(self) -> Controller: ...

@@ -97,6 +97,7 @@ class Plant:
     stiffness: Dict[str, float]
     damping: Dict[str, float]
     active: Dict[str, Optional[List[float]]]
+    tool_body: int = 0
     xml: str = ""
 
     def set_state(self, q, v=None):
@@ -140,6 +141,15 @@ class Plant:
             self.data.qfrc_applied[self.dof] = tau
         mj.mj_step(self.model, self.data)
 
+    def _tool_inverse_mass(self) -> float:
+        """trace(J M⁻¹ Jᵀ)/3 of the tool body's origin (translational rows), 1/kg."""
+        mj = _mujoco()
+        jac = np.zeros((3, self.model.nv))
+        mj.mj_jacBody(self.model, self.data, jac, None, self.tool_body)
+        x = np.zeros((3, self.model.nv))
+        mj.mj_solveM(self.model, self.data, x, jac)  # rows: M x_i = J_i
+        return float(np.trace(jac @ x.T) / 3.0)
+
     def contact_depths(self) -> Dict[str, float]:
         """Largest penetration per environment object, m."""
         out = {name: 0.0 for name in self.stiffness}
@@ -160,11 +170,19 @@ class Plant:
             g = c.geom1 if c.geom1 in self.objects else c.geom2
             if g in self.objects and c.efc_address >= 0:
                 seen[g] = self.data.efc_diagA[c.efc_address]
+        guess = None
         for g, name in self.objects.items():
             window = self.active[name]
             on = window is None or (window[0] <= t < window[1])
             self.model.geom_contype[g] = _ENV_CONTYPE if on else 0
             self.model.geom_conaffinity[g] = _ENV_CONAFFINITY if on else 0
+            if g not in seen:
+                # Not touching yet: the tool's mean translational inverse
+                # inertia, so that a first contact (a surface that appears
+                # with the tool inside it) already has about the right stiffness.
+                if guess is None:
+                    guess = self._tool_inverse_mass()
+                seen[g] = guess
             if g in seen:
                 a = seen[g]
                 self.model.geom_solref[g] = [
@@ -271,10 +289,11 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         stiffness=stiffness,
         damping=damping,
         active=active,
+        tool_body=mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, robot["tool_link"]),
         xml=xml,
     )
-    plant.update_contacts(0.0)
     plant.set_state(robot["initial_q"])
+    plant.update_contacts(0.0)
     return plant
 
 

@@ -277,15 +277,15 @@ impl PyScenario {
     /// The robot as the cell has it: `urdf` (absolute path), `tool` (frame),
     /// `tool_link` (the URDF link that carries the tool's shapes),
     /// `joint_names` (joint order), `initial_q`, `contact_links`, `dt`,
-    /// `control_period` (s, or None when continuous), `duration`, `integrator`.
+    /// `control_period` (s, or None when continuous), `duration`, `integrator`,
+    /// `locked`, `path_duration` (`l_f`, s), `path_start` (s), `path_samples`
+    /// (the path geometry, 2001 points, m) and `effort_limits`.
     fn robot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let urdf = self
-            .scenario
-            .folder()
-            .join(&self.scenario.spec.robot.urdf);
+        let urdf = self.scenario.folder().join(&self.scenario.spec.robot.urdf);
         let urdf = std::fs::canonicalize(&urdf).unwrap_or(urdf);
         let spec_tool = self.scenario.spec.robot.tool.clone();
         let links = self.scenario.spec.robot.contact_links;
+        let locked = self.scenario.spec.robot.lock.clone();
         let cell = self.cell()?;
         let d = PyDict::new(py);
         d.set_item("urdf", urdf.to_string_lossy().to_string())?;
@@ -293,7 +293,11 @@ impl PyScenario {
         d.set_item("tool_link", &cell.model().frame(cell.tool()).name)?;
         d.set_item(
             "joint_names",
-            cell.model().joint_names().iter().map(|s| s.to_string()).collect::<Vec<_>>(),
+            cell.model()
+                .joint_names()
+                .iter()
+                .map(|s| s.to_string())
+                .collect::<Vec<_>>(),
         )?;
         d.set_item("initial_q", cell.initial_q().to_vec())?;
         d.set_item(
@@ -320,7 +324,19 @@ impl PyScenario {
                 delayref::sim::Integrator::SemiImplicitEuler => "semi_implicit_euler",
             },
         )?;
-        d.set_item("locked", self.scenario.spec.robot.lock.clone())?;
+        d.set_item("locked", locked)?;
+        d.set_item("path_duration", cell.path_duration())?;
+        d.set_item("path_start", cell.path_start())?;
+        let samples: Vec<Vec<f64>> = cell
+            .path_samples()
+            .iter()
+            .map(|p| vec![p.x, p.y, p.z])
+            .collect();
+        d.set_item("path_samples", samples)?;
+        d.set_item(
+            "effort_limits",
+            cell.model().limits().effort.as_slice().to_vec(),
+        )?;
         Ok(d)
     }
 

@@ -79,3 +79,44 @@ def test_polishing_a_frictionless_table_settles_at_one_over_alpha(alpha):
     own = s.run().signals
     assert np.abs(r.signals["x_x"] - own["x_x"]).max() < 1e-3
     assert np.abs(r.signals["x_y"] - own["x_y"]).max() < 1e-3
+
+
+def _path_error(sig, samples):
+    tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
+    a, b = samples[:-1], samples[1:]
+    ab = b - a
+    worst = 0.0
+    for p in tool[::10]:
+        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
+        worst = max(worst, np.min(np.linalg.norm(a + ab * t[:, None] - p, axis=1)))
+    return worst
+
+
+def test_the_peg_settles_where_the_delay_rates_sum_to_one():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml")
+    r = dm.cosimulate(s)
+    laws, i = {}, 0
+    while s.get(f"drc.law[{i}].contact") is not None:
+        laws[s.get(f"drc.law[{i}].contact")] = s.get(f"drc.law[{i}].alpha")
+        i += 1
+    total = sum(alpha * r.signals[f"F_{c}"][-1] for c, alpha in laws.items())
+    assert abs(total - 1.0) < 0.03, f"Σ α F = {total:.4f}"
+
+
+def test_the_heavy_panda_keeps_its_torque_limits_under_mujoco():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "heavy_fast_panda.toml")
+    robot = s.robot()
+    r, own = dm.cosimulate(s), s.run()
+    limits = np.asarray(robot["effort_limits"])
+    for j, lim in enumerate(limits):
+        assert np.abs(r.signals[f"tau{j}"]).max() <= lim + 1e-9, f"joint {j}"
+
+    def completion(sig):
+        done = np.flatnonzero(sig["l"] >= robot["path_duration"])
+        return sig["t"][done[0]] if len(done) else None
+
+    ours, theirs = own.summary["completion_time"], completion(r.signals)
+    assert ours is not None and theirs is not None
+    assert abs(theirs - ours) <= 0.1 * ours, f"completion {theirs} vs {ours} s"
+    samples = np.asarray(robot["path_samples"])
+    assert _path_error(r.signals, samples) <= 2.0 * _path_error(own.signals, samples) + 1e-6

@@ -134,7 +134,9 @@ fn row(
             // Past a point that does not regulate, the next one along is
             // settled directly: Newton from the last equilibrium, two or
             // more steps back, would only spend its iterations first.
-            let from = (previous != Outcome::NotRegulating).then_some(()).and(guess.as_ref());
+            let from = (previous != Outcome::NotRegulating)
+                .then_some(())
+                .and(guess.as_ref());
             let (o, eq) = point(cell, alphas[j] / alpha0, from);
             if eq.is_some() {
                 guess = eq;
