@@ -393,13 +393,9 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
 }
 
 fn stability_json(scenario: &std::path::Path, extra: &[&str]) -> serde_json::Value {
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .arg("stability")
-        .arg(scenario)
-        .arg("--json")
-        .args(extra)
-        .output()
-        .unwrap();
+    let mut args = vec!["stability", scenario.to_str().unwrap(), "--json"];
+    args.extend_from_slice(extra);
+    let out = common::delayref_cli(&args);
     assert!(
         out.status.success(),
         "{extra:?}: {}",
@@ -446,17 +442,11 @@ fn the_paper_scenario_is_analysed_while_its_surface_is_there() {
     let at = stability_json(&path, &["--at", "5.5"]);
     assert!((at["equilibrium"]["t"].as_f64().unwrap() - 5.5).abs() < 1e-9);
     assert!((at["equilibrium"]["forces"]["surface"].as_f64().unwrap() - 1.0).abs() < 1e-9);
-    let late = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(["stability", path.to_str().unwrap(), "--at", "40"])
-        .output()
-        .unwrap();
+    let late = common::delayref_cli(&["stability", path.to_str().unwrap(), "--at", "40"]);
     assert!(!late.status.success());
     assert!(String::from_utf8_lossy(&late.stderr).contains("before the requested time 40"));
     // The text output states the range and never claims that no bound exists.
-    let text = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(["stability", path.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let text = common::delayref_cli(&["stability", path.to_str().unwrap()]);
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(
         text.contains("no α bound in the searched range [0.010000, 100.000000]"),

@@ -93,7 +93,7 @@ impl Scenario {
     }
 
     /// The text as loaded, before any override: with [`overrides`](Self::overrides)
-    /// and [`path`](Self::path) it rebuilds the scenario (how the Python
+    /// and the `path` field it rebuilds the scenario (how the Python
     /// package pickles one).
     pub fn source_text(&self) -> &str {
         &self.source

@@ -90,3 +90,11 @@ impl Lcg {
         (0..n).map(|_| self.uniform(lo, hi)).collect()
     }
 }
+
+/// Runs the `delayref` command with `args` and returns what it did.
+pub fn delayref_cli<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args(args)
+        .output()
+        .expect("the delayref binary runs")
+}
