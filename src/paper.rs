@@ -261,6 +261,8 @@ pub fn build(p: &PaperParams) -> Result<Cell, PaperError> {
         .law(SURFACE, LawConfig::Linear { alpha: p.alpha })
         .inner_loop(InnerLoopConfig::TaskPd(TaskPdGains::position(p.kp, p.kd)))
         .sim(settings)
+        // The paper's DRC reads the force as measured.
+        .force_filter(None)
         .skip_workspace_check()
         .build()
         .map_err(PaperError::Cell)

@@ -53,8 +53,9 @@ fn baseline(name: &str) -> String {
         .unwrap()
 }
 
-/// `scenarios/polish_ur5e.toml`, written out in Rust.
-fn polishing_in_rust() -> Cell {
+/// `scenarios/polish_ur5e.toml`, written out in Rust (`filter`: the force
+/// filter's cut-off, `Some(50.0)` being the file's default).
+fn polishing_in_rust(filter: Option<f64>) -> Cell {
     let model = Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
     let tool = model.frame_id("tool0").unwrap();
     let h = std::f64::consts::FRAC_PI_2;
@@ -98,13 +99,14 @@ fn polishing_in_rust() -> Cell {
             duration: 12.0,
             ..SimSettings::default()
         })
+        .force_filter(filter)
         .build()
         .unwrap()
 }
 
 #[test]
 fn polishing_built_in_rust_is_bit_identical_to_the_scenario_file() {
-    let mut rust = polishing_in_rust();
+    let mut rust = polishing_in_rust(None);
     assert_eq!(
         rust.controller().path().duration(),
         scenario_cell("polish_ur5e").path_duration()
@@ -114,6 +116,13 @@ fn polishing_built_in_rust_is_bit_identical_to_the_scenario_file() {
     let b = sha_of_csv(&mut file, "file");
     assert_eq!(a, b, "the Rust-built cell and the scenario file differ");
     assert_eq!(a, baseline("polish_ur5e"), "and both match the baseline");
+    // With the force filter, from Rust and from the file alike.
+    let mut filtered = polishing_in_rust(Some(delayref::drc::RECOMMENDED_FORCE_FILTER_HZ));
+    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set("drc.force_filter", "50").unwrap();
+    let c = sha_of_csv(&mut filtered, "rust50");
+    assert_eq!(c, sha_of_csv(&mut s.build().unwrap(), "file50"));
+    assert_ne!(a, c, "the filter changes the signals");
 }
 
 #[test]
@@ -236,4 +245,72 @@ fn builder_errors_name_the_part() {
         .build()
         .unwrap_err();
     assert!(e.to_string().contains("no path"), "{e}");
+}
+
+#[test]
+fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
+    use delayref::control::{ContactMeasurement, ControlInput, Controller};
+    let mut cell = scenario_cell("polish_ur5e");
+    let plain = cell.summary().unwrap();
+    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set("drc.force_filter", "50").unwrap();
+    let mut filtered = s.build().unwrap();
+    // One state more per contact, after the delay.
+    assert_eq!(
+        filtered.controller().state_len(),
+        cell.controller().state_len() + 1
+    );
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * 50.0);
+    assert_eq!(
+        filtered.controller().force_filter_time_constant(),
+        Some(tau)
+    );
+    // dF̄/dt = (F − F̄)/τ, and the law sees F̄.
+    let q0 = filtered.initial_q().to_vec();
+    let drc = filtered.controller_mut();
+    let n = drc.state_len();
+    let mut state = vec![0.0; n];
+    drc.initial_state(&q0, &mut state);
+    state[1] = 4.0; // F̄ of the table
+    let meas = [ContactMeasurement {
+        contact: 0,
+        normal_force: 10.0,
+        normal: nalgebra::Vector3::z(),
+        point: nalgebra::Vector3::zeros(),
+        force: nalgebra::Vector3::zeros(),
+    }];
+    let mut torque = nalgebra::DVector::zeros(6);
+    let mut rate = vec![0.0; n];
+    drc.update(
+        &ControlInput {
+            t: 3.0,
+            q: &q0,
+            v: &[0.0; 6],
+            contacts: &meas,
+        },
+        &state,
+        &mut torque,
+        &mut rate,
+    )
+    .unwrap();
+    assert!((rate[1] - (10.0 - 4.0) / tau).abs() < 1e-9, "{}", rate[1]);
+    assert!((rate[0] - 0.1 * 4.0).abs() < 1e-15, "Ṫ = α F̄: {}", rate[0]);
+    // The steady force is still 1/α.
+    let f = filtered.summary().unwrap();
+    let steady = |x: &delayref::cell::Summary| x.contacts["table"].steady_normal_force.unwrap();
+    assert!((steady(&f) - 10.0).abs() < 0.3, "{}", steady(&f));
+    assert!((steady(&f) - steady(&plain)).abs() < 0.1);
+    // A cut-off the control rate cannot carry is refused.
+    s.set("drc.force_filter", "400").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("drc.force_filter") && e.contains("too high"),
+        "{e}"
+    );
+    s.set("drc.force_filter", "-1").unwrap();
+    assert!(s
+        .build()
+        .unwrap_err()
+        .to_string()
+        .contains("drc.force_filter"));
 }

@@ -120,3 +120,84 @@ def test_the_heavy_panda_keeps_its_torque_limits_under_mujoco():
     assert abs(theirs - ours) <= 0.1 * ours, f"completion {theirs} vs {ours} s"
     samples = np.asarray(robot["path_samples"])
     assert _path_error(r.signals, samples) <= 2.0 * _path_error(own.signals, samples) + 1e-6
+
+
+def _chatter(f, alpha):
+    """RMS of the tick-to-tick force change over the last half of the
+    contact, relative to 1/α, and the mean there relative to 1/α."""
+    touching = np.flatnonzero(f > 0)
+    late = f[touching[len(touching) // 2]: touching[-1] + 1]
+    return np.sqrt(np.mean(np.diff(late) ** 2)) * alpha, late.mean() * alpha
+
+
+def _arc(x, y):
+    return np.sum(np.hypot(np.diff(x), np.diff(y)))
+
+
+def test_polishing_with_friction_needs_the_force_filter_under_mujoco():
+    s = polishing()  # μ = 0.3, α = 0.1
+    raw = dm.cosimulate(s).signals["F_table"]
+    chatter, _ = _chatter(raw, 0.1)
+    assert chatter > 1.0, f"unfiltered, the loop chatters against MuJoCo's table ({chatter:.3f})"
+    s.set("drc.force_filter", 50.0)  # delayref::drc::RECOMMENDED_FORCE_FILTER_HZ
+    sig = dm.cosimulate(s).signals
+    chatter, mean = _chatter(sig["F_table"], 0.1)
+    assert chatter < 0.02 and abs(mean - 1.0) < 0.03, f"chatter {chatter:.4f}, mean {mean:.4f} × 1/α"
+    # Tangential progress while in contact: the tool's arc length across
+    # the table against the reference's, within 5 %.
+    on = sig["F_table"] > 0
+    tool = _arc(sig["x_x"][on], sig["x_y"][on])
+    plan = _arc(sig["xd_x"][on], sig["xd_y"][on])
+    assert abs(tool / plan - 1.0) < 0.05, f"{tool:.4f} m against {plan:.4f} m"
+
+
+def press_scenario(alpha):
+    """The UR5e pressing straight down into the table (μ = 0.3), 2 cm/s."""
+    robots = (ROOT / "robots").as_posix()
+    text = f"""
+[robot]
+urdf = "{robots}/ur5e.urdf"
+tool = "tool0"
+initial_q = [0.0, -1.5707963267948966, 1.5707963267948966, -1.5707963267948966, -1.5707963267948966, 0.0]
+
+[[environment]]
+name = "table"
+shape = {{ type = "plane", normal = [0.0, 0.0, 1.0] }}
+position = [0.0, 0.0, 0.4579]
+stiffness = 10000.0
+damping = 50.0
+friction = 0.3
+
+[path]
+type = "line"
+start = "tool"
+end = [-0.4919, -0.1333, 0.4079]
+timing = {{ type = "constant", duration = 4.0 }}
+
+[drc]
+force_filter = 50.0
+[[drc.law]]
+contact = "table"
+type = "linear"
+alpha = {alpha}
+
+[inner]
+type = "osc"
+kp = 1600.0
+kd = 80.0
+
+[sim]
+duration = 6.0
+"""
+    return delayref.Scenario.from_toml(text)
+
+
+@pytest.mark.parametrize("force", [5.0, 20.0])
+def test_a_press_settles_at_one_over_alpha_under_mujoco(force):
+    s = press_scenario(1.0 / force)
+    sig = dm.cosimulate(s).signals
+    f, t = sig["F_table"], sig["t"]
+    steady = f[t >= 5.0].mean()
+    assert abs(steady / force - 1.0) < 0.02, f"{steady:.4f} N for 1/α = {force} N"
+    own = s.run().signals
+    assert abs(own["F_table"][own["t"] >= 5.0].mean() / force - 1.0) < 0.02

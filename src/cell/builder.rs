@@ -26,7 +26,8 @@ const WORKSPACE_ORIENTATION_WEIGHT: f64 = 0.2;
 ///
 /// Defaults, each the default of the library type it sets: contacts on the
 /// tool's link only ([`ContactLinks::Tool`]); the scalar delay of the paper
-/// ([`DelayMode::Scalar`]); operational-space control with
+/// ([`DelayMode::Scalar`]); the measured forces as they are (no low-pass;
+/// see [`CellBuilder::force_filter`]); operational-space control with
 /// [`OperationalSpaceGains::default`] (the inner loop that decouples an arm's
 /// task axes); no torque limits; [`SimSettings::default`];
 /// [`OutputSettings::default`]; the path's start time 0 s; and the
@@ -73,6 +74,7 @@ pub struct CellBuilder {
     sim: SimSettings,
     output: OutputSettings,
     check_workspace: bool,
+    force_filter: Option<f64>,
 }
 
 impl CellBuilder {
@@ -94,6 +96,7 @@ impl CellBuilder {
             sim: SimSettings::default(),
             output: OutputSettings::default(),
             check_workspace: true,
+            force_filter: None,
         }
     }
 
@@ -156,6 +159,14 @@ impl CellBuilder {
     /// Output settings.
     pub fn output(mut self, output: OutputSettings) -> Self {
         self.output = output;
+        self
+    }
+
+    /// The cut-off of the low-pass on the measured forces, Hz, or `None`
+    /// for none (the default, and the paper's DRC). See
+    /// [`RECOMMENDED_FORCE_FILTER_HZ`](crate::drc::RECOMMENDED_FORCE_FILTER_HZ).
+    pub fn force_filter(mut self, cutoff_hz: Option<f64>) -> Self {
+        self.force_filter = cutoff_hz;
         self
     }
 
@@ -233,6 +244,18 @@ impl CellBuilder {
             DrcController::new(&self.model, path, inner, self.path_start, &refs, laws)
                 .and_then(|c| c.with_mode(self.mode))
                 .map_err(|e| CellError::Mode(e.to_string()))?;
+        if let Some(fc) = self.force_filter {
+            if let crate::sim::ControlRate::Period(p) = self.sim.control {
+                if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
+                    return Err(CellError::ForceFilter(format!(
+                        "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
+                    )));
+                }
+            }
+            controller = controller
+                .with_force_filter(fc)
+                .map_err(|e| CellError::ForceFilter(e.to_string()))?;
+        }
         if let Some(t) = &self.torque_limits {
             controller = controller
                 .with_torque_limits(t.qp, t.path_timing)

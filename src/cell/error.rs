@@ -58,6 +58,9 @@ pub enum CellError {
     /// The delay mode is invalid (a directional normal that is zero).
     #[error("{0}")]
     Mode(String),
+    /// The force filter's cut-off is invalid.
+    #[error("{0}")]
+    ForceFilter(String),
     /// The torque limits or QP settings are invalid.
     #[error("{0}")]
     TorqueLimits(String),

@@ -77,6 +77,9 @@ pub struct DrcController {
     signals: DrcSignals,
     last_tau: DVector<f64>,
     limiter: Option<Box<Limiter>>,
+    /// Time constant of the first-order low-pass on the measured normal
+    /// forces, s (None: the laws see the measurement itself).
+    filter: Option<f64>,
 }
 
 /// The torque-limiting QP inside the DRC, with its buffers.
@@ -91,6 +94,36 @@ struct Limiter {
     tau1: DVector<f64>,
     bias: DVector<f64>,
     last: Option<crate::qp::Fallback>,
+}
+
+/// Where the DRC keeps its continuous states, in order: the delay `T`;
+/// with torque-aware timing the path rate `r` and the torque part of the
+/// delay `T_τ`; with the force filter one filtered force `F̄` per contact;
+/// then the inner loop's states.
+#[derive(Clone, Copy, Debug)]
+struct Layout {
+    timing: bool,
+    filtered: usize,
+}
+
+impl Layout {
+    /// Index of `T`.
+    const DELAY: usize = 0;
+    /// Index of `r` (with timing).
+    const PATH_RATE: usize = 1;
+    /// Index of `T_τ` (with timing).
+    const TORQUE_DELAY: usize = 2;
+
+    /// The filtered forces, by contact index.
+    fn filters(&self) -> std::ops::Range<usize> {
+        let start = if self.timing { 3 } else { 1 };
+        start..start + self.filtered
+    }
+
+    /// Number of states before the inner loop's.
+    fn own(&self) -> usize {
+        self.filters().end
+    }
 }
 
 /// Catch-up law of torque-aware timing: `ṙ_des = K_R (1 − r) + K_T T_τ`
@@ -153,6 +186,7 @@ impl DrcController {
             signals: DrcSignals::default(),
             last_tau: DVector::zeros(model.nv()),
             limiter: None,
+            filter: None,
         })
     }
 
@@ -199,12 +233,81 @@ impl DrcController {
         self.limiter.as_ref().and_then(|l| l.last)
     }
 
+    /// Passes every measured normal force through a first-order low-pass
+    /// of cut-off `cutoff_hz` before the delay laws see it:
+    /// `dF̄/dt = (F − F̄)/τ`, `τ = 1/(2π f_c)`, one state per contact (a
+    /// contact left out of a tick's measurements reads 0). The equilibrium
+    /// is unchanged (`F̄ = F` there); what changes is the loop from the
+    /// measured force back to itself, which a contact whose force answers
+    /// the commanded torque within a tick (a stiff, rigid-like surface, as
+    /// in MuJoCo) closes without lag: `docs/validation.md` measures the
+    /// chatter it causes and the 50 Hz cut-off that removes it.
+    pub fn with_force_filter(mut self, cutoff_hz: f64) -> Result<Self, ControlError> {
+        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) {
+            return Err(ControlError::Config(format!(
+                "force filter cut-off {cutoff_hz} Hz must be finite and positive"
+            )));
+        }
+        self.filter = Some(1.0 / (2.0 * std::f64::consts::PI * cutoff_hz));
+        Ok(self)
+    }
+
+    /// The force filter's time constant, s, when the filter is on.
+    pub fn force_filter_time_constant(&self) -> Option<f64> {
+        self.filter
+    }
+
+    /// The state layout.
+    fn layout(&self) -> Layout {
+        Layout {
+            timing: matches!(&self.limiter, Some(l) if l.timing),
+            filtered: if self.filter.is_some() {
+                self.laws.len()
+            } else {
+                0
+            },
+        }
+    }
+
     /// Number of states before the inner loop's.
     fn own_states(&self) -> usize {
-        match &self.limiter {
-            Some(l) if l.timing => 3,
-            _ => 1,
+        self.layout().own()
+    }
+
+    /// `Σ c(F)` over the contacts with a law: of the measured forces, or of
+    /// the filtered ones (whose rates it writes) when the filter is on.
+    fn delay_rate_of_forces(
+        &self,
+        input: &ControlInput,
+        state: &[f64],
+        state_rate: &mut [f64],
+    ) -> f64 {
+        let mut rate = 0.0;
+        match self.filter {
+            None => {
+                for c in input.contacts {
+                    if let Some(law) = &self.laws[c.contact] {
+                        rate += law.rate(c.normal_force);
+                    }
+                }
+            }
+            Some(tau) => {
+                let at = self.layout().filters();
+                let (filtered, rates) = (&state[at.clone()], &mut state_rate[at]);
+                for (r, f) in rates.iter_mut().zip(filtered) {
+                    *r = -f / tau;
+                }
+                for c in input.contacts {
+                    rates[c.contact] += c.normal_force / tau;
+                }
+                for (law, f) in self.laws.iter().zip(filtered) {
+                    if let Some(law) = law {
+                        rate += law.rate(*f);
+                    }
+                }
+            }
         }
+        rate
     }
 
     /// Sets the delay mode (default [`DelayMode::Scalar`]); a directional
@@ -299,18 +402,18 @@ impl DrcController {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<f64, ControlError> {
-        let pv = PathVariable::with_delay(self.start_time, state[0]);
+        let pv = PathVariable::with_delay(self.start_time, state[Layout::DELAY]);
         let l = pv.path_variable(input.t);
-        let mut rate = 0.0;
-        for c in input.contacts {
-            if let Some(law) = &self.laws[c.contact] {
-                rate += law.rate(c.normal_force);
-            }
-        }
-        let own = self.own_states();
+        let rate = self.delay_rate_of_forces(input, state, state_rate);
+        let layout = self.layout();
+        let own = layout.own();
         // The path rate is the smaller of what the contacts allow (1 − Σc)
         // and what the torques allow (r, torque-aware timing; 1 without it).
-        let r = if own == 3 { state[1] } else { 1.0 };
+        let r = if layout.timing {
+            state[Layout::PATH_RATE]
+        } else {
+            1.0
+        };
         let torque_binds = r <= 1.0 - rate;
         let ldot = (1.0 - rate).min(r);
         let g = self.path.sample(l);
@@ -398,7 +501,7 @@ impl DrcController {
             }
             lim.bias.copy_from(self.data.tau());
             let r_des = if lim.timing {
-                CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[2]
+                CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[Layout::TORQUE_DELAY]
             } else {
                 0.0
             };
@@ -417,8 +520,8 @@ impl DrcController {
                 // Keep 0 ≤ r ≤ r_max.
                 let blocked = (r <= 0.0 && out.rate_change < 0.0)
                     || (r >= MAX_PATH_RATE && out.rate_change > 0.0);
-                state_rate[1] = if blocked { 0.0 } else { out.rate_change };
-                state_rate[2] = 1.0 - r;
+                state_rate[Layout::PATH_RATE] = if blocked { 0.0 } else { out.rate_change };
+                state_rate[Layout::TORQUE_DELAY] = 1.0 - r;
             }
         }
         self.signals = DrcSignals {
@@ -440,10 +543,11 @@ impl Controller for DrcController {
     }
 
     fn initial_state(&self, q: &[f64], state: &mut [f64]) {
-        let own = self.own_states();
+        let layout = self.layout();
+        let own = layout.own();
         state[..own].fill(0.0);
-        if own == 3 {
-            state[1] = 1.0; // path rate r
+        if layout.timing {
+            state[Layout::PATH_RATE] = 1.0;
         }
         self.inner.initial_state(q, &mut state[own..]);
     }
@@ -468,7 +572,7 @@ impl Controller for DrcController {
             .and_then(|_| self.tick(input, state, tau, state_rate));
         match result {
             Ok(rate) => {
-                state_rate[0] = rate;
+                state_rate[Layout::DELAY] = rate;
                 self.last_tau.copy_from(tau);
                 Ok(())
             }

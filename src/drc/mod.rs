@@ -22,5 +22,17 @@ mod law;
 mod path_variable;
 
 pub use controller::{DelayMode, DrcController, DrcSignals};
+
+/// The recommended cut-off of the DRC's low-pass on the measured forces
+/// (`drc.force_filter`, [`DrcController::with_force_filter`]), Hz. Against
+/// MuJoCo's stiff, frictional table the unfiltered polishing loop chatters
+/// between 0 and 20 N at 10 N, and at 5 N even without friction; 50 Hz
+/// removes it (`docs/validation.md`) while staying well above the force
+/// loop's own bandwidth (the paper's loop settles in seconds) and well
+/// below the 1 kHz control rate (the filter's explicit-Euler step needs
+/// `2π f_c · period < 1`). The filter is not yet on by default: the
+/// stability analysis of the filtered loop fails on some polishing variants
+/// that it answers unfiltered, which has to be understood first.
+pub const RECOMMENDED_FORCE_FILTER_HZ: f64 = 50.0;
 pub use law::{check_law, Deadband, DelayLaw, LawConfig, LawError, Linear, Saturating};
 pub use path_variable::PathVariable;

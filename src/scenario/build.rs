@@ -74,6 +74,18 @@ impl Scenario {
         for l in &s.drc.get_ref().law {
             builder = builder.law(l.contact(), l.config());
         }
+        match s.drc.get_ref().force_filter {
+            None => {}
+            Some(0.0) => builder = builder.force_filter(None),
+            Some(f) if f.is_finite() && f > 0.0 => builder = builder.force_filter(Some(f)),
+            Some(f) => {
+                return Err(self.field_error(
+                    Some(s.drc.span()),
+                    "drc.force_filter",
+                    format!("{f} Hz must be a finite cut-off > 0, or 0 for no filter"),
+                ))
+            }
+        }
         if let Some(limits) = self.torque_limits()? {
             builder = builder.torque_limits(limits);
         }
@@ -298,6 +310,7 @@ impl Scenario {
                 (Some(s.drc.span()), f, reason)
             }
             CellError::Mode(r) => (Some(s.drc.span()), "drc".into(), r),
+            CellError::ForceFilter(r) => (Some(s.drc.span()), "drc.force_filter".into(), r),
             CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
             CellError::Sim { setting, reason } => {
                 let f = match setting {

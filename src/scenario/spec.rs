@@ -361,6 +361,10 @@ pub struct DrcSpec {
     /// Laws per contact.
     #[serde(default)]
     pub law: Vec<LawSpec>,
+    /// Cut-off of the low-pass on the measured forces, Hz; absent or 0: none.
+    /// See [`RECOMMENDED_FORCE_FILTER_HZ`](crate::drc::RECOMMENDED_FORCE_FILTER_HZ).
+    #[serde(default)]
+    pub force_filter: Option<f64>,
 }
 
 /// `drc.mode`.
