@@ -127,6 +127,18 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
         let j = forward_jacobian(f, &x, &fx).map_err(Into::into)?;
         let rhs = nalgebra::DVector::from_iterator(n, fx.iter().map(|v| -v));
         let dx = newton_step(&j, &rhs).ok_or(AnalysisError::Singular)?;
+        // The line search compares residuals with each row divided by its
+        // Jacobian row's largest entry, so that a stiff row (a fast filter
+        // state, a stiff contact) does not veto every step by its scale.
+        let scale: Vec<f64> = (0..n)
+            .map(|i| 1.0 / j.row(i).iter().fold(1e-12f64, |m, a| m.max(a.abs())))
+            .collect();
+        let merit = |v: &[f64]| {
+            v.iter()
+                .zip(&scale)
+                .fold(0.0f64, |m, (a, s)| m.max((a * s).abs()))
+        };
+        let r_merit = merit(&fx);
         let mut step = 1.0;
         let mut xn = x.clone();
         let mut fnew = vec![0.0; n];
@@ -135,12 +147,12 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
                 xn[i] = x[i] + step * dx[i];
             }
             f(&xn, &mut fnew).map_err(Into::into)?;
-            if norm(&fnew) < r || step < 1e-6 {
+            if merit(&fnew) < r_merit || step < 1e-6 {
                 break;
             }
             step *= 0.5;
         }
-        if norm(&fnew) >= r {
+        if merit(&fnew) >= r_merit {
             // No step along the Newton direction lowers the residual: stop.
             return Err(AnalysisError::NoEquilibrium {
                 residual: r,

@@ -394,7 +394,7 @@ pub fn settle_judged(
     let verdict = obs.settling(&cell, ran.is_ok());
     let r = ran
         .map_err(StabilityError::from)
-        .and_then(|()| equilibrium_from(cell, obs, at));
+        .and_then(|()| equilibrium_from(cell, obs, at, verdict.settled));
     (r, verdict)
 }
 
@@ -402,6 +402,7 @@ fn equilibrium_from(
     cell: Cell,
     obs: SettleObserver,
     at: Option<f64>,
+    settled: bool,
 ) -> Result<(Cell, Equilibrium), StabilityError> {
     let snap = match at {
         Some(at) => obs
@@ -411,7 +412,7 @@ fn equilibrium_from(
             .last_contact
             .ok_or(StabilityError::NoContact { t: obs.end })?,
     };
-    refine_from_run(cell, snap.t, &snap.x)
+    refine_from_run(cell, snap.t, &snap.x, settled)
 }
 
 /// The equilibrium near the state a finished run left the cell in (Newton
@@ -437,11 +438,19 @@ pub fn equilibrium_after_run(
     let mut x: Vec<f64> = sim.q().to_vec();
     x.extend_from_slice(sim.v());
     x.extend_from_slice(sim.controller_state());
-    refine_from_run(cell, t, &x)
+    refine_from_run(cell, t, &x, false)
 }
 
 /// Newton from a simulated state `x = (q, q̇, z)` (with `T` in `z`) at `t`.
-fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium), StabilityError> {
+/// With `settled` (the run's force is steady at its end, [`Settling`]), a
+/// state clearly short of `Σc = 1` is not regulating and Newton is not
+/// tried; an oscillating run's last instant says nothing, so Newton is.
+fn refine_from_run(
+    cell: Cell,
+    t: f64,
+    x: &[f64],
+    settled: bool,
+) -> Result<(Cell, Equilibrium), StabilityError> {
     let nv = cell.model().nv();
     let delay = cell
         .controller()
@@ -452,14 +461,14 @@ fn refine_from_run(cell: Cell, t: f64, x: &[f64]) -> Result<(Cell, Equilibrium),
     guess[2 * nv + delay.index] = t - delay.start_time - x[2 * nv + delay.index];
     let l = guess[2 * nv + delay.index];
     let mut probe = cell.clone();
-    // Past the path's end, or clearly short of Σc = 1 (l̇ = 1 − Σc > 5 %),
-    // the settled state is no DRC equilibrium and Newton is not tried.
-    let margin = if l >= cell.path_duration() {
-        1e-3
-    } else {
-        NOT_REGULATING_MARGIN
-    };
-    check_regulating(&mut probe, t, x, l, margin)?;
+    // Past the path's end, or settled clearly short of Σc = 1
+    // (l̇ = 1 − Σc > 5 %), the state is no DRC equilibrium and Newton is
+    // not tried.
+    if l >= cell.path_duration() {
+        check_regulating(&mut probe, t, x, l, 1e-3)?;
+    } else if settled {
+        check_regulating(&mut probe, t, x, l, NOT_REGULATING_MARGIN)?;
+    }
     match refine(cell, t, &guess) {
         Ok(r) => Ok(r),
         Err(e @ StabilityError::NoEquilibrium(_)) => {
