@@ -38,6 +38,7 @@ from ._core import (
     point_jacobian,
     potential_energy,
     rnea,
+    write_run,
 )
 
 __all__ = [
@@ -62,6 +63,7 @@ __all__ = [
     "point_jacobian",
     "potential_energy",
     "rnea",
+    "write_run",
 ]
 
 

@@ -75,6 +75,16 @@ def kinetic_energy(model: Model, q: ArrayLike, v: ArrayLike) -> float:
 def potential_energy(model: Model, q: ArrayLike) -> float:
     """Potential energy in gravity, J."""
 
+def write_run(
+    out_dir: StrPath,
+    signals: Mapping[str, ArrayLike],
+    summary: Mapping[str, Any],
+    nv: int,
+    contact_names: Sequence[str],
+    plots: bool = True,
+) -> List[str]:
+    """Writes a run recorded elsewhere as delayref run does: signals.csv, plots, summary.json."""
+
 class RunResult:
     """What Scenario.run returns."""
     @property

@@ -300,12 +300,20 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
 @dataclass
 class Result:
     """A co-simulation's record: `signals` with the columns of `signals.csv`
-    that MuJoCo gives (t, q, v, tau, l, T, delay_rate, xd_*, x_*, F_<object>),
-    and `summary` with the keys of `summary.json` that they determine."""
+    (`depth_<object>` is MuJoCo's largest penetration), and `summary` with
+    the keys of `summary.json` (the QP's statistics left out)."""
 
     signals: Dict[str, np.ndarray] = field(default_factory=dict)
     summary: Dict[str, object] = field(default_factory=dict)
     xml: str = ""
+    nv: int = 0
+    contact_names: List[str] = field(default_factory=list)
+
+    def write(self, out_dir, plots: bool = True) -> List[str]:
+        """Writes signals.csv, the plots and summary.json as `delayref run` does."""
+        from . import write_run  # noqa: PLC0415
+
+        return write_run(out_dir, self.signals, self.summary, self.nv, self.contact_names, plots)
 
 
 def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
@@ -319,12 +327,15 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
     ticks = round(duration / (steps * robot["dt"]))
     nv = len(plant.joint_names)
     ctrl.reset(plant.q, t=0.0)
-    cols: Dict[str, list] = {k: [] for k in ["t", "l", "T", "delay_rate", "xd_x", "xd_y", "xd_z", "x_x", "x_y", "x_z"]}
+    cols: Dict[str, list] = {
+        k: [] for k in ["t", "l", "T", "delay_rate", "xd_x", "xd_y", "xd_z", "x_x", "x_y", "x_z", "ik_residual"]
+    }
     for p in ("q", "v", "tau"):
         for j in range(nv):
             cols[f"{p}{j}"] = []
     for name in plant.stiffness:
         cols[f"F_{name}"] = []
+        cols[f"depth_{name}"] = []
     t = 0.0
     for k in range(ticks + 1):
         forces = plant.contact_forces()
@@ -342,18 +353,42 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         for a, c in enumerate("xyz"):
             cols[f"xd_{c}"].append(s["reference_position"][a])
             cols[f"x_{c}"].append(s["tool_position"][a])
+        cols["ik_residual"].append(s["ik_residual"])
+        depths = plant.contact_depths()
         for name, f in forces.items():
             cols[f"F_{name}"].append(f)
+            cols[f"depth_{name}"].append(depths[name])
         if k == ticks:
             break
         for _ in range(steps):
             plant.step(tau)
         t = (k + 1) * steps * robot["dt"]
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
-    return Result(signals=signals, summary=_summary(signals, plant, nv), xml=plant.xml)
+    return Result(
+        signals=signals,
+        summary=_summary(signals, plant, nv, robot, scenario.get("drc.mode") == "directional"),
+        xml=plant.xml,
+        nv=nv,
+        contact_names=list(plant.stiffness),
+    )
 
 
-def _summary(sig, plant, nv):
+def _path_error(sig, samples) -> float:
+    """Largest distance from the tool to the sampled path geometry, m."""
+    tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
+    a, b = samples[:-1], samples[1:]
+    ab = b - a
+    len2 = np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300)
+    worst = 0.0
+    for chunk in np.array_split(tool, max(1, len(tool) // 500)):
+        d = chunk[:, None, :] - a[None, :, :]
+        u = np.clip(np.einsum("kij,ij->ki", d, ab) / len2, 0.0, 1.0)
+        dist = np.linalg.norm(d - u[:, :, None] * ab[None, :, :], axis=2).min(axis=1)
+        worst = max(worst, float(dist.max()))
+    return worst
+
+
+def _summary(sig, plant, nv, robot, directional):
     t = sig["t"]
     dt = t[1] - t[0] if len(t) > 1 else 0.0
     contacts = {}
@@ -369,11 +404,15 @@ def _summary(sig, plant, nv):
         }
     tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
     ref = np.stack([sig["xd_x"], sig["xd_y"], sig["xd_z"]], axis=1)
+    l_f, t0 = robot["path_duration"], robot["path_start"]
+    done = np.flatnonzero(t - t0 >= l_f) if directional else np.flatnonzero(sig["l"] >= l_f)
     return {
+        "completion_time": float(t[done[0]]) if len(done) else None,
         "final_path_variable": float(sig["l"][-1]),
         "final_delay": float(sig["T"][-1]),
         "contacts": contacts,
         "max_abs_torque": [float(np.abs(sig[f"tau{j}"]).max()) for j in range(nv)],
+        "max_path_error": _path_error(sig, np.asarray(robot["path_samples"])),
         "max_tracking_error": float(np.linalg.norm(tool - ref, axis=1).max()),
     }
 

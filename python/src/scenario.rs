@@ -400,5 +400,62 @@ impl PyRunResult {
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PyRunResult>()?;
+    m.add_function(wrap_pyfunction!(write_run, m)?)?;
     Ok(())
+}
+
+/// Writes a run recorded elsewhere (a co-simulation, a robot's log) as
+/// `delayref run` writes its own: `signals.csv` (the columns of
+/// `RunResult.signals`, all of them), the PNG plots, and `summary.json`
+/// from `summary` (a dict). Returns the paths written.
+#[pyfunction]
+#[pyo3(signature = (out_dir, signals, summary, nv, contact_names, plots=true))]
+pub(crate) fn write_run(
+    py: Python<'_>,
+    out_dir: PathBuf,
+    signals: &Bound<'_, PyDict>,
+    summary: &Bound<'_, PyAny>,
+    nv: usize,
+    contact_names: Vec<String>,
+    plots: bool,
+) -> PyResult<Vec<String>> {
+    let mut columns = std::collections::HashMap::new();
+    for (k, v) in signals.iter() {
+        let values: Vec<f64> = py
+            .import("numpy")?
+            .call_method1("asarray", (v, "float64"))?
+            .call_method0("tolist")?
+            .extract()?;
+        columns.insert(k.extract::<String>()?, values);
+    }
+    let refs: Vec<&str> = contact_names.iter().map(String::as_str).collect();
+    let rec = delayref::sim::Recorder::from_columns(nv, &refs, &columns)
+        .map_err(PyValueError::new_err)?;
+    std::fs::create_dir_all(&out_dir)
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+    let io = |e: &dyn std::fmt::Display| pyo3::exceptions::PyOSError::new_err(e.to_string());
+    let mut files = Vec::new();
+    let csv = out_dir.join("signals.csv");
+    rec.write_csv(&csv).map_err(|e| io(&e))?;
+    files.push(csv);
+    if plots {
+        files.extend(delayref::cell::write_plots(&rec, &out_dir).map_err(|e| io(&e))?);
+    }
+    let text: String = py
+        .import("json")?
+        .call_method1("dumps", (summary,))?
+        .extract()?;
+    let pretty: serde_json::Value =
+        serde_json::from_str(&text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let json = out_dir.join("summary.json");
+    std::fs::write(
+        &json,
+        serde_json::to_string_pretty(&pretty).unwrap_or(text) + "\n",
+    )
+    .map_err(|e| io(&e))?;
+    files.push(json);
+    Ok(files
+        .iter()
+        .map(|f| f.to_string_lossy().to_string())
+        .collect())
 }

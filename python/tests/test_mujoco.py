@@ -201,3 +201,32 @@ def test_a_press_settles_at_one_over_alpha_under_mujoco(force):
     assert abs(steady / force - 1.0) < 0.02, f"{steady:.4f} N for 1/α = {force} N"
     own = s.run().signals
     assert abs(own["F_table"][own["t"] >= 5.0].mean() / force - 1.0) < 0.02
+
+
+def test_the_example_writes_what_delayref_run_writes(tmp_path):
+    import subprocess
+    import sys
+
+    out = tmp_path / "mj"
+    subprocess.run(
+        [sys.executable, str(ROOT / "python" / "examples" / "mujoco_cosim.py"),
+         str(ROOT / "scenarios" / "peg_insert_panda.toml"), "--out", str(out)],
+        check=True, capture_output=True,
+    )
+    names = sorted(p.name for p in out.iterdir())
+    assert names == sorted(["signals.csv", "summary.json", "model.xml", "ee_position.png",
+                            "path_variable.png", "contact_forces.png", "joint_torques.png"])
+    own = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml").run()
+    own.write(tmp_path / "own")
+    header = lambda p: (p / "signals.csv").read_text().splitlines()[0]  # noqa: E731
+    assert header(out) == header(tmp_path / "own")
+    import json
+    theirs = json.loads((out / "summary.json").read_text())
+    ours = json.loads((tmp_path / "own" / "summary.json").read_text())
+    assert set(theirs) == set(ours) - {"qp"}
+    assert abs(theirs["max_path_error"] - ours["max_path_error"]) < 2e-3
+
+
+def test_write_run_names_a_missing_column(tmp_path):
+    with pytest.raises(ValueError, match="no column 'q0'"):
+        delayref.write_run(tmp_path, {"t": [0.0]}, {}, 6, ["table"])

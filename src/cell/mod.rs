@@ -23,7 +23,7 @@ mod summary;
 
 pub use builder::CellBuilder;
 pub use error::CellError;
-pub use output::{OutputSettings, RunOutput};
+pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{ContactSummary, Summary, SummaryContext, SummaryObserver};
 

@@ -96,6 +96,39 @@ impl Recorder {
         }
     }
 
+    /// A record of columns from elsewhere (another simulator, a robot's
+    /// log), by the CSV names of [`header`](Self::header); every column must
+    /// be there, with the same length.
+    pub fn from_columns(
+        nv: usize,
+        contact_names: &[&str],
+        columns: &std::collections::HashMap<String, Vec<f64>>,
+    ) -> Result<Self, String> {
+        let mut rec = Self::new(nv, contact_names);
+        let header = rec.header();
+        let mut cols = Vec::with_capacity(header.len());
+        for name in &header {
+            cols.push(
+                columns
+                    .get(name)
+                    .ok_or_else(|| format!("signals: no column '{name}'"))?,
+            );
+        }
+        let rows = cols.first().map_or(0, |c| c.len());
+        if let Some((name, c)) = header.iter().zip(&cols).find(|(_, c)| c.len() != rows) {
+            return Err(format!(
+                "signals: column '{name}' has {} values, 't' has {rows}",
+                c.len()
+            ));
+        }
+        rec.values.reserve(rows * header.len());
+        for k in 0..rows {
+            rec.values.extend(cols.iter().map(|c| c[k]));
+        }
+        rec.seen = rows as u64;
+        Ok(rec)
+    }
+
     /// Records only every `every`-th tick (0 is taken as 1).
     pub fn with_decimation(mut self, every: usize) -> Self {
         self.every = every.max(1);
