@@ -567,3 +567,48 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
     assert!(!labels.contains_key("unresolved"), "{labels:?}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
+    // G_sliding = α k_d |n·g′(l)| m_n with m_n = 1/(nᵀ J_p M⁻¹ J_pᵀ n) at the
+    // equilibrium, for the OSC pressing along the path's descent.
+    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set("environment[0].friction", "0.0").unwrap();
+    let cell = s.build().unwrap();
+    let report = stability::analyze(&cell, &StabilityOptions::default()).unwrap();
+    let g = &report.rigid_contact_gains[0];
+    assert_eq!(g.contact, "table");
+    let eq = &report.equilibrium;
+    let model = cell.model();
+    let mut data = delayref::Data::new(model);
+    let m = delayref::dynamics::crba(model, &mut data, &eq.q)
+        .unwrap()
+        .clone();
+    delayref::dynamics::forward_kinematics(model, &mut data, &eq.q).unwrap();
+    let mut jac = nalgebra::Matrix6xX::zeros(6);
+    delayref::dynamics::frame_jacobian(model, &data, cell.tool(), &mut jac).unwrap();
+    let jp = jac.rows(0, 3).into_owned();
+    let a = &jp * m.try_inverse().unwrap() * jp.transpose();
+    let m_n = 1.0 / a[(2, 2)];
+    let slope = cell
+        .controller()
+        .path()
+        .sample(eq.path_variable)
+        .velocity
+        .z
+        .abs();
+    let want = 0.1 * 80.0 * slope * m_n;
+    assert!(
+        (g.sliding - want).abs() < 1e-3 * want,
+        "finite differences {} vs closed form {want}",
+        g.sliding
+    );
+    assert!(
+        g.sticking > g.sliding,
+        "holding the point stiffens the loop"
+    );
+    // The force filter opens the direct loop.
+    s.set("drc.force_filter", "50").unwrap();
+    let filtered = stability::analyze(&s.build().unwrap(), &StabilityOptions::default()).unwrap();
+    assert_eq!(filtered.rigid_contact_gains[0].sliding, 0.0);
+}

@@ -230,3 +230,20 @@ def test_the_example_writes_what_delayref_run_writes(tmp_path):
 def test_write_run_names_a_missing_column(tmp_path):
     with pytest.raises(ValueError, match="no column 'q0'"):
         delayref.write_run(tmp_path, {"t": [0.0]}, {}, 6, ["table"])
+
+
+def test_the_rigid_contact_gain_predicts_where_mujoco_chatters():
+    # delayref stability's sampled-data gain (sliding without friction,
+    # sticking with it) above 1 ⇔ the unfiltered loop chatters against MuJoCo.
+    for mu in (0.0, 0.3):
+        for force in (5.0, 10.0, 20.0):
+            s = polishing({"environment[0].friction": mu, "drc.law[0].alpha": 1.0 / force})
+            g = s.stability()["rigid_contact_gains"][0]
+            gain = g["sticking"] if mu > 0 else g["sliding"]
+            chatter, _ = _chatter(dm.cosimulate(s).signals["F_table"], 1.0 / force)
+            if gain > 1.1:
+                assert chatter > 0.5, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
+            elif gain < 0.95:
+                assert chatter < 0.02, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
+            else:
+                pytest.fail(f"μ {mu}, {force} N: gain {gain:.2f} too close to 1 to test")

@@ -110,6 +110,20 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
             r.searched_range.0, r.searched_range.1, r.alpha
         )?,
     }
+    for g in &r.rigid_contact_gains {
+        writeln!(
+            out,
+            "rigid-contact loop gain of '{}': {:.3} sliding, {:.3} sticking{}",
+            g.contact,
+            g.sliding,
+            g.sticking,
+            if g.sliding.max(g.sticking) >= 1.0 {
+                " — above 1: against a contact that answers within a tick (a stiff surface; MuJoCo's) the force chatters; a force filter (drc.force_filter = 50) removes the direct loop"
+            } else {
+                " (below 1: no tick-to-tick chatter against a stiff surface)"
+            }
+        )?;
+    }
     let m = &r.dominant_mode;
     writeln!(out, "dominant mode: λ = {:.4} ± {:.4}i ({:.3} Hz, ζ = {:.3}), mostly joint '{}', tool motion {:?}", m.eigenvalue[0], m.eigenvalue[1], m.frequency_hz, m.damping_ratio, m.joint, m.task_direction)?;
     Ok(())

@@ -309,6 +309,12 @@ impl ContactModel {
         self.frozen_friction.is_some()
     }
 
+    /// The robot frame of contact `k`'s shape (the frame whose point
+    /// Jacobian moves the contact point).
+    pub fn contact_frame(&self, k: usize) -> Option<FrameId> {
+        self.pairs.get(k).map(|p| p.frame)
+    }
+
     /// Contact names, in index order.
     pub fn names(&self) -> Vec<&str> {
         self.pairs.iter().map(|p| p.name.as_str()).collect()
