@@ -636,9 +636,8 @@ pub fn rigid_contact_gains(
     let z = x[2 * nv..].to_vec();
     let m = crate::dynamics::crba(&model, &mut data, q)?.clone();
     let chol = m
-        .clone()
         .cholesky()
-        .ok_or_else(|| StabilityError::NoEquilibrium(AnalysisError::Singular))?;
+        .ok_or(StabilityError::NoEquilibrium(AnalysisError::Singular))?;
     let states = cell.simulator().contacts().states().to_vec();
     let mut measurements = Vec::new();
     cell.simulator().contacts().measurements(&mut measurements);
