@@ -127,9 +127,10 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
         let j = forward_jacobian(f, &x, &fx).map_err(Into::into)?;
         let rhs = nalgebra::DVector::from_iterator(n, fx.iter().map(|v| -v));
         let dx = newton_step(&j, &rhs).ok_or(AnalysisError::Singular)?;
-        // The line search compares residuals with each row divided by its
-        // Jacobian row's largest entry, so that a stiff row (a fast filter
-        // state, a stiff contact) does not veto every step by its scale.
+        // The line search takes a step that lowers the residual, either as
+        // it is or with each row divided by its Jacobian row's largest
+        // entry, so that a stiff row (a fast filter state, a stiff
+        // contact) does not veto every step by its scale.
         let scale: Vec<f64> = (0..n)
             .map(|i| 1.0 / j.row(i).iter().fold(1e-12f64, |m, a| m.max(a.abs())))
             .collect();
@@ -147,12 +148,13 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
                 xn[i] = x[i] + step * dx[i];
             }
             f(&xn, &mut fnew).map_err(Into::into)?;
-            if merit(&fnew) < r_merit || step < 1e-6 {
+            let lower = merit(&fnew) < r_merit || norm(&fnew) < r;
+            if lower || step < 1e-6 {
                 break;
             }
             step *= 0.5;
         }
-        if merit(&fnew) >= r_merit {
+        if merit(&fnew) >= r_merit && norm(&fnew) >= r {
             // No step along the Newton direction lowers the residual: stop.
             return Err(AnalysisError::NoEquilibrium {
                 residual: r,
