@@ -163,24 +163,24 @@ fn a_bad_path_or_value_names_the_path() {
 #[test]
 fn run_takes_repeated_set_options() {
     let dir = std::env::temp_dir().join(format!("delayref-set-{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
+    let scenario = common::root().join("scenarios/polish_ur5e.toml");
+    let run = |sets: &[&str]| {
+        let mut args = vec![
             "run",
-            common::root()
-                .join("scenarios/polish_ur5e.toml")
-                .to_str()
-                .unwrap(),
+            scenario.to_str().unwrap(),
             "--out",
             dir.to_str().unwrap(),
-            "--set",
-            "drc.law[0].alpha=0.2",
-            "--set",
-            "output.plots=false",
-            "--set",
-            "environment[0].position[2]=0.401",
-        ])
-        .output()
-        .unwrap();
+        ];
+        for s in sets {
+            args.extend(["--set", s]);
+        }
+        common::delayref_cli(&args)
+    };
+    let out = run(&[
+        "drc.law[0].alpha=0.2",
+        "output.plots=false",
+        "environment[0].position[2]=0.401",
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -196,20 +196,7 @@ fn run_takes_repeated_set_options() {
         !dir.join("contact_forces.png").exists(),
         "plots were turned off"
     );
-    let bad = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
-            "run",
-            common::root()
-                .join("scenarios/polish_ur5e.toml")
-                .to_str()
-                .unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-            "--set",
-            "drc.law[0].alfa=0.2",
-        ])
-        .output()
-        .unwrap();
+    let bad = run(&["drc.law[0].alfa=0.2"]);
     assert_eq!(bad.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&bad.stderr);
     assert!(
