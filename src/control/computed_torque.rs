@@ -174,17 +174,21 @@ impl InnerLoop for JointComputedTorque {
             r.angular_velocity.z,
         ) + e * g.ik_gain;
         let lambda = g.ik_damping;
-        dls_solve(&self.jacobian, lambda, &xi, self.qd_dot.as_mut_slice()).ok_or_else(|| {
-            ControlError::Config("damped IK matrix is not positive definite".into())
-        })?;
+        dls_solve(&self.jacobian, lambda, &xi, self.qd_dot.as_mut_slice()).ok_or(
+            ControlError::NotPositiveDefinite {
+                what: "the damped IK matrix",
+            },
+        )?;
         if g.null_gain > 0.0 {
             // (I − J⁺J) z with z = k (posture − q_d).
             for (i, qdi) in qd.iter().enumerate() {
                 self.scratch[i] = g.null_gain * (self.posture[i] - qdi);
             }
             let jz = mul_slice(&self.jacobian, self.scratch.as_slice());
-            dls_solve(&self.jacobian, lambda, &jz, self.projection.as_mut_slice()).ok_or_else(
-                || ControlError::Config("damped IK matrix is not positive definite".into()),
+            dls_solve(&self.jacobian, lambda, &jz, self.projection.as_mut_slice()).ok_or(
+                ControlError::NotPositiveDefinite {
+                    what: "the damped IK matrix",
+                },
             )?;
             for i in 0..nv {
                 self.qd_dot[i] += self.scratch[i] - self.projection[i];
@@ -214,9 +218,11 @@ impl InnerLoop for JointComputedTorque {
             r.angular_acceleration.y,
             r.angular_acceleration.z,
         ) - jdot;
-        dls_solve(&self.jacobian, lambda, &acc, self.qd_ddot.as_mut_slice()).ok_or_else(|| {
-            ControlError::Config("damped IK matrix is not positive definite".into())
-        })?;
+        dls_solve(&self.jacobian, lambda, &acc, self.qd_ddot.as_mut_slice()).ok_or(
+            ControlError::NotPositiveDefinite {
+                what: "the damped IK matrix",
+            },
+        )?;
         state_rate.copy_from_slice(self.qd_dot.as_slice());
         // 2. Computed torque at the measured state.
         for (i, qdi) in qd.iter().enumerate() {

@@ -98,6 +98,14 @@ pub enum ControlError {
     /// A configuration error (unknown contact name, bad gain...).
     #[error("controller configuration: {0}")]
     Config(String),
+    /// A matrix the controller factorises at run time is not positive
+    /// definite at this state (the mass matrix, a damped-IK matrix): a
+    /// state or model problem, not a configuration one.
+    #[error("{what} is not positive definite at this state")]
+    NotPositiveDefinite {
+        /// Which matrix.
+        what: &'static str,
+    },
 }
 
 /// A torque controller, updated once per control tick.

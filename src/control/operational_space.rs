@@ -137,9 +137,9 @@ impl InnerLoop for OperationalSpace {
         dynamics::crba(model, data, q)?;
         self.chol.copy_from(data.mass_matrix());
         if !cholesky_in_place(&mut self.chol) {
-            return Err(ControlError::Config(
-                "mass matrix is not positive definite".into(),
-            ));
+            return Err(ControlError::NotPositiveDefinite {
+                what: "the mass matrix",
+            });
         }
         // J M⁻¹, its six rows solved together.
         self.jm.copy_from(&self.jacobian);

@@ -485,9 +485,9 @@ impl DrcController {
             }
             lim.chol.copy_from(self.data.mass_matrix());
             if !crate::control::linalg::cholesky_in_place(&mut lim.chol) {
-                return Err(ControlError::Config(
-                    "mass matrix is not positive definite".into(),
-                ));
+                return Err(ControlError::NotPositiveDefinite {
+                    what: "the mass matrix",
+                });
             }
             let nv = self.model.nv();
             for c in 0..nv {

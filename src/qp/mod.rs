@@ -24,9 +24,10 @@
 //! triangle of `P`, dense constraint block, explicit zeros kept) and
 //! presolve off; every tick only the values are updated in place
 //! (`update_P`, `update_q`, `update_A`, `update_b`). When the solver does
-//! not return `Solved` (or `AlmostSolved`) within its iteration and time
-//! limits, or an input is not finite, the command falls back to the
-//! unconstrained torque clamped to the limits, and the fallback is counted.
+//! not return `Solved` within its iteration limit (and its wall-clock
+//! deadline, when one is set; `AlmostSolved` is not accepted), or an input
+//! is not finite, the command falls back to the unconstrained torque
+//! clamped to the limits, and the fallback is counted.
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
@@ -169,7 +170,9 @@ pub struct QpInput<'a> {
     pub tau0: &'a [f64],
     /// `∂τ/∂ṙ` (zeros without path timing).
     pub tau1: &'a [f64],
-    /// `h − τ_contact`, for the acceleration bounds.
+    /// The bias `h(q, q̇)` for the acceleration bounds `M⁻¹ (τ − bias)`.
+    /// The DRC passes `h` alone: the controller does not measure the contact
+    /// torque `Jᵀf`, so the joint-acceleration bounds leave contact forces out.
     pub bias: &'a [f64],
     /// Desired `ṙ` (catch-up law).
     pub rate_change_desired: f64,
