@@ -18,7 +18,7 @@ static GLOBAL: Counting = Counting;
 #[test]
 fn control_ticks_and_simulation_steps_allocate_nothing() {
     for arm in ARMS {
-        for kind in LOOPS {
+        for (kind, filtered) in LOOPS.iter().flat_map(|k| [(*k, false), (*k, true)]) {
             let model = arm.model();
             let p = Press::new(arm, kind, 1e4, 0.1);
             let laws: Vec<(String, Box<dyn DelayLaw>)> =
@@ -32,6 +32,9 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                 laws,
             )
             .unwrap();
+            if filtered {
+                drc = drc.with_force_filter(50.0).unwrap();
+            }
             let q = arm.home();
             let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
             let mut state = vec![0.0; drc.state_len()];
@@ -77,7 +80,10 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                 }
             });
             assert!(tau.iter().all(|x| x.is_finite()));
-            assert_eq!(n, 0, "{arm:?} {kind:?}: {n} allocations in 100 DRC updates");
+            assert_eq!(
+                n, 0,
+                "{arm:?} {kind:?} (force filter {filtered}): {n} allocations in 100 DRC updates"
+            );
         }
     }
     // A simulator run: allocations do not grow with the number of steps

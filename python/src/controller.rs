@@ -96,7 +96,7 @@ impl PyController {
                 force: Vector3::zeros(),
             });
         }
-        self.measurements.sort_by_key(|m| m.contact);
+        self.measurements.sort_unstable_by_key(|m| m.contact);
         Ok(())
     }
 }
