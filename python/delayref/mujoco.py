@@ -47,7 +47,6 @@ The model
 
 from __future__ import annotations
 
-import math
 import pathlib
 import re
 from dataclasses import dataclass, field
@@ -71,17 +70,6 @@ def _mujoco():
     except ImportError as e:  # pragma: no cover - the test environment has it
         raise ImportError(f"delayref.mujoco needs the mujoco package (pip install mujoco=={MUJOCO_VERSION})") from e
     return mujoco
-
-
-def _quat_of(r: np.ndarray) -> List[float]:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    r = np.asarray(r, dtype=float)
-    w = math.sqrt(max(0.0, 1.0 + r[0, 0] + r[1, 1] + r[2, 2])) / 2.0
-    x = math.copysign(math.sqrt(max(0.0, 1.0 + r[0, 0] - r[1, 1] - r[2, 2])) / 2.0, r[2, 1] - r[1, 2])
-    y = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] + r[1, 1] - r[2, 2])) / 2.0, r[0, 2] - r[2, 0])
-    z = math.copysign(math.sqrt(max(0.0, 1.0 - r[0, 0] - r[1, 1] + r[2, 2])) / 2.0, r[1, 0] - r[0, 1])
-    q = np.array([w, x, y, z])
-    return list(q / np.linalg.norm(q))
 
 
 @dataclass
@@ -232,32 +220,24 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         g = spec.worldbody.add_geom()
         g.name = f"env_{o['name']}"
         g.pos = list(pose[:3, 3])
-        rot = pose[:3, :3]
+        quat = np.zeros(4)
         if kind == "plane":
-            # MuJoCo's plane is the z = 0 half-space of its frame; turn +z onto the normal.
-            n = rot @ np.asarray(shape["normal"], dtype=float)
-            n /= np.linalg.norm(n)
-            z = np.array([0.0, 0.0, 1.0])
-            axis = np.cross(z, n)
-            s, c = np.linalg.norm(axis), float(z @ n)
-            if s < 1e-12:
-                rot = np.eye(3) if c > 0 else np.diag([1.0, -1.0, -1.0])
-            else:
-                k = axis / s
-                kx = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
-                rot = np.eye(3) + s * kx + (1 - c) * kx @ kx
+            # MuJoCo's plane is the z = 0 half-space of its frame: turn +z onto the normal.
+            mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
             g.type = mj.mjtGeom.mjGEOM_PLANE
             g.size = [0.0, 0.0, 1.0]
-        elif kind == "box":
+        else:
+            mj.mju_mat2Quat(quat, np.ascontiguousarray(pose[:3, :3]).ravel())
+        if kind == "box":
             g.type = mj.mjtGeom.mjGEOM_BOX
             g.size = list(shape["half_extents"])
         elif kind == "sphere":
             g.type = mj.mjtGeom.mjGEOM_SPHERE
             g.size = [shape["radius"], 0.0, 0.0]
-        else:
+        elif kind == "cylinder":
             g.type = mj.mjtGeom.mjGEOM_CYLINDER
             g.size = [shape["radius"], shape["length"] / 2.0, 0.0]
-        g.quat = _quat_of(rot)
+        g.quat = list(quat)
         g.contype = _ENV_CONTYPE
         g.conaffinity = _ENV_CONAFFINITY
         g.priority = 1
@@ -418,23 +398,14 @@ def _summary(sig, plant, nv, robot, directional):
 
 
 def stiffness_check(scenario, object_name: Optional[str] = None) -> float:
-    """Runs the scenario's controller against MuJoCo and returns, at the end
-    of the run, the penetration of `object_name` (default: the first object)
-    divided by F / k: 1 when the stiffness mapping gives the scenario's k.
-    Use it on a cell that settles in a static press."""
-    robot = scenario.robot()
-    plant = build(scenario)
-    ctrl = scenario.controller()
-    period = robot["control_period"] or robot["dt"]
-    steps = max(1, round(period / robot["dt"]))
-    ctrl.reset(plant.q)
-    name = object_name or next(iter(plant.stiffness))
-    ticks = round(robot["duration"] / (steps * robot["dt"]))
-    for k in range(ticks):
-        tau = ctrl.step(k * steps * robot["dt"], plant.q, plant.v, plant.contact_forces())
-        for _ in range(steps):
-            plant.step(tau)
-    force = plant.contact_forces()[name]
-    depth = plant.contact_depths()[name]
+    """Runs the scenario's controller against MuJoCo (:func:`cosimulate`) and
+    returns, at the end of the run, the penetration of `object_name`
+    (default: the first object) divided by F / k: 1 when the stiffness
+    mapping gives the scenario's k. Use it on a cell that settles in a press."""
+    result = cosimulate(scenario)
+    name = object_name or result.contact_names[0]
+    force = result.signals[f"F_{name}"][-1]
+    depth = result.signals[f"depth_{name}"][-1]
     assert force > 0, f"'{name}' is not touched at the end of the run"
-    return depth / (force / plant.stiffness[name])
+    k = next(o["stiffness"] for o in scenario.environment() if o["name"] == name)
+    return depth / (force / k)

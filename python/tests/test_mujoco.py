@@ -81,17 +81,6 @@ def test_polishing_a_frictionless_table_settles_at_one_over_alpha(alpha):
     assert np.abs(r.signals["x_y"] - own["x_y"]).max() < 1e-3
 
 
-def _path_error(sig, samples):
-    tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
-    a, b = samples[:-1], samples[1:]
-    ab = b - a
-    worst = 0.0
-    for p in tool[::10]:
-        t = np.clip(np.einsum("ij,ij->i", p - a, ab) / np.maximum(np.einsum("ij,ij->i", ab, ab), 1e-300), 0, 1)
-        worst = max(worst, np.min(np.linalg.norm(a + ab * t[:, None] - p, axis=1)))
-    return worst
-
-
 def test_the_peg_settles_where_the_delay_rates_sum_to_one():
     s = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml")
     r = dm.cosimulate(s)
@@ -111,15 +100,12 @@ def test_the_heavy_panda_keeps_its_torque_limits_under_mujoco():
     for j, lim in enumerate(limits):
         assert np.abs(r.signals[f"tau{j}"]).max() <= lim + 1e-9, f"joint {j}"
 
-    def completion(sig):
-        done = np.flatnonzero(sig["l"] >= robot["path_duration"])
-        return sig["t"][done[0]] if len(done) else None
-
-    ours, theirs = own.summary["completion_time"], completion(r.signals)
-    assert ours is not None and theirs is not None
-    assert abs(theirs - ours) <= 0.1 * ours, f"completion {theirs} vs {ours} s"
-    samples = np.asarray(robot["path_samples"])
-    assert _path_error(r.signals, samples) <= 2.0 * _path_error(own.signals, samples) + 1e-6
+    ours, theirs = own.summary, r.summary
+    assert ours["completion_time"] is not None and theirs["completion_time"] is not None
+    assert abs(theirs["completion_time"] - ours["completion_time"]) <= 0.1 * ours["completion_time"]
+    # The co-simulation's path error (NumPy) against delayref's (Rust), both
+    # computed from the same 2001 path points.
+    assert theirs["max_path_error"] <= 2.0 * ours["max_path_error"]
 
 
 def _chatter(f, alpha):

@@ -274,7 +274,6 @@ impl CellBuilder {
             .set_state(0.0, &self.initial_q, &vec![0.0; nv])
             .map_err(|e| CellError::InitialQ(e.to_string()))?;
         Ok(Cell {
-            directional: matches!(controller.mode(), DelayMode::Directional { .. }),
             model: self.model,
             tool: self.tool,
             simulator,

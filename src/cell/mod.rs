@@ -59,7 +59,6 @@ pub struct Cell {
     path_start: f64,
     initial_q: Vec<f64>,
     output: OutputSettings,
-    directional: bool,
 }
 
 impl Cell {
@@ -140,7 +139,10 @@ impl Cell {
 
     /// Whether the delay is directional (polishing).
     pub fn directional(&self) -> bool {
-        self.directional
+        matches!(
+            self.controller.mode(),
+            crate::drc::DelayMode::Directional { .. }
+        )
     }
 
     /// What a [`SummaryObserver`] needs to know about the cell.
@@ -150,7 +152,7 @@ impl Cell {
             nv: self.model.nv(),
             path_duration: self.path_duration,
             path_start: self.path_start,
-            directional: self.directional,
+            directional: self.directional(),
             path_samples: &self.path_samples,
         }
     }
