@@ -12,30 +12,17 @@ use delayref::control::{
 };
 use delayref::drc::{DelayLaw, DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
-use delayref::{dynamics, Data, Model};
+use delayref::{dynamics, Data};
 use nalgebra::{DVector, Vector3};
 
 fn bench(c: &mut Criterion) {
-    let arms = [
-        (
-            "ur5e",
-            delayref::robots::UR5E_URDF,
-            "tool0",
-            vec![0.0, -1.57, 1.57, -1.57, -1.57, 0.0],
-        ),
-        (
-            "panda_arm",
-            delayref::robots::PANDA_ARM_URDF,
-            "panda_flange",
-            vec![0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785],
-        ),
-    ];
-    for (name, urdf, tool_name, home) in arms {
-        let model = Model::from_urdf_str(urdf).unwrap();
-        let tool = model.frame_id(tool_name).unwrap();
+    for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
+        let (name, home) = (robot.name, robot.home.to_vec());
+        let model = robot.model().unwrap();
+        let tool = model.frame_id(robot.tool).unwrap();
         let mut data = Data::new(&model);
         dynamics::forward_kinematics(&model, &mut data, &home).unwrap();
-        let x = dynamics::frame_placement(&model, &data, tool);
+        let x = dynamics::frame_placement(&model, &data, tool).unwrap();
         let loops: Vec<(&str, Box<dyn InnerLoop>)> = vec![
             (
                 "task_pd",

@@ -12,16 +12,16 @@ use delayref::drc::{DelayLaw, DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use delayref::spatial::Se3;
-use delayref::{dynamics, robots, Data, Model};
+use delayref::{dynamics, robots, Data};
 use nalgebra::{Matrix3, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = Model::from_urdf_str(robots::PANDA_ARM_URDF)?;
-    let tool = model.frame_id("panda_flange")?;
-    let home = [0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785];
+    let model = robots::PANDA_ARM.model()?;
+    let tool = model.frame_id(robots::PANDA_ARM.tool)?;
+    let home = robots::PANDA_ARM.home;
     let mut data = Data::new(&model);
     dynamics::forward_kinematics(&model, &mut data, &home)?;
-    let start = dynamics::frame_placement(&model, &data, tool);
+    let start = dynamics::frame_placement(&model, &data, tool)?;
     // The planned hole axis is 5 cm in front of the tool; the real hole is 3 mm off it.
     let planned_entry = start.translation + Vector3::new(0.05, 0.0, -0.12);
     let actual_entry = planned_entry + Vector3::new(0.003, 0.0, 0.0);

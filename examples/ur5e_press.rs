@@ -13,17 +13,16 @@ use delayref::drc::{DelayLaw, DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use delayref::spatial::Se3;
-use delayref::{dynamics, robots, Data, Model};
+use delayref::{dynamics, robots, Data};
 use nalgebra::{Matrix3, Vector3};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let model = Model::from_urdf_str(robots::UR5E_URDF)?;
-    let tool = model.frame_id("tool0")?;
-    use std::f64::consts::FRAC_PI_2 as H;
-    let home = [0.0, -H, H, -H, -H, 0.0];
+    let model = robots::UR5E.model()?;
+    let tool = model.frame_id(robots::UR5E.tool)?;
+    let home = robots::UR5E.home;
     let mut data = Data::new(&model);
     dynamics::forward_kinematics(&model, &mut data, &home)?;
-    let start = dynamics::frame_placement(&model, &data, tool);
+    let start = dynamics::frame_placement(&model, &data, tool)?;
     // Table top 3 cm below the 2 cm tool sphere; stiffness 10 kN/m.
     let top = start.translation.z - 0.02 - 0.03;
     let table = EnvObject::new(

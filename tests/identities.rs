@@ -150,9 +150,9 @@ proptest! {
                     qp[i] += h;
                     qm[i] -= h;
                     dynamics::forward_kinematics(model, &mut data, &qp).unwrap();
-                    let xp = dynamics::frame_placement(model, &data, id);
+                    let xp = dynamics::frame_placement(model, &data, id).unwrap();
                     dynamics::forward_kinematics(model, &mut data, &qm).unwrap();
-                    let xm = dynamics::frame_placement(model, &data, id);
+                    let xm = dynamics::frame_placement(model, &data, id).unwrap();
                     let dp = (xp.translation - xm.translation) / (2.0 * h);
                     // Small rotation: dR ≈ I + [θ]×, θ = vee(skew part); exact to O(θ³).
                     let dr = xp.rotation * xm.rotation.transpose();

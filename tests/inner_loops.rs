@@ -110,7 +110,7 @@ fn joint_computed_torque_realises_the_reference_task_acceleration_when_tracking(
         for _ in 0..10 {
             let q: Vec<f64> = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
-            let x = dynamics::frame_placement(&model, &data, tool);
+            let x = dynamics::frame_placement(&model, &data, tool).unwrap();
             // Reference at the current pose (zero IK error), moving and accelerating.
             let r = TaskReference {
                 position: x.translation,
@@ -227,13 +227,13 @@ fn operational_space_realises_the_commanded_task_acceleration_exactly() {
             .unwrap();
             // The commanded task acceleration, from the definitions.
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
-            let x = dynamics::frame_placement(&model, &data, tool);
+            let x = dynamics::frame_placement(&model, &data, tool).unwrap();
             let mut j = Matrix6xX::zeros(nv);
             dynamics::frame_jacobian(&model, &data, tool, &mut j).unwrap();
             let twist =
                 DMatrix::from_column_slice(6, nv, j.as_slice()) * DVector::from_column_slice(&v);
             let e_p = r.position - x.translation;
-            let e_r = delayref::control::rotation_log(&(r.rotation * x.rotation.transpose()));
+            let e_r = delayref::spatial::rotation_log(&(r.rotation * x.rotation.transpose()));
             let mut a_cmd = nalgebra::Vector6::zeros();
             for k in 0..3 {
                 a_cmd[k] = r.acceleration[k]

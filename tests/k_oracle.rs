@@ -38,7 +38,7 @@ fn compare(path: &std::path::Path, end_links: &[&str], seed: u64) {
                 .unwrap_or_else(|| panic!("k has no link {}", frame.name));
             let iso = node.world_transform().unwrap();
             let id = model.frame_id(&frame.name).unwrap();
-            let x = dynamics::frame_placement(&model, &data, id);
+            let x = dynamics::frame_placement(&model, &data, id).unwrap();
             let t = iso.translation.vector;
             assert_close(
                 &format!("{} position", frame.name),

@@ -88,8 +88,8 @@ fn locking_the_fingers_gives_the_same_arm_dynamics() {
         // The locked finger is still a frame, where the full model puts it.
         let id_f = full.frame_id("panda_leftfinger").unwrap();
         let id_a = arm.frame_id("panda_leftfinger").unwrap();
-        let xf = dynamics::frame_placement(&full, &df, id_f);
-        let xa = dynamics::frame_placement(&arm, &da, id_a);
+        let xf = dynamics::frame_placement(&full, &df, id_f).unwrap();
+        let xa = dynamics::frame_placement(&arm, &da, id_a).unwrap();
         assert_close(
             "locked finger frame",
             xa.translation.as_slice(),

@@ -29,6 +29,7 @@ fn dynamics_allocate_nothing_after_data_new() {
         let n = allocations(|| {
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
             sink += dynamics::frame_placement(&model, &data, frame)
+                .unwrap()
                 .translation
                 .x;
             dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();

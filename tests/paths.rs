@@ -110,7 +110,7 @@ fn paths() -> Vec<(&'static str, Box<dyn Path>)> {
 }
 
 fn vee_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    delayref::control::rotation_log(r)
+    delayref::spatial::rotation_log(r)
 }
 
 #[test]

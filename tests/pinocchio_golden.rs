@@ -79,7 +79,7 @@ fn check_golden(urdf: &Path, golden: &Path) {
         for (name, l) in links {
             let id = model.frame_id(name).unwrap();
             dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
-            let x = dynamics::frame_placement(&model, &data, id);
+            let x = dynamics::frame_placement(&model, &data, id).unwrap();
             assert_close(
                 &tag(&format!("{name} translation")),
                 x.translation.as_slice(),

@@ -222,7 +222,7 @@ fn frame_placement<'py>(
     let id = model.frame(frame)?;
     let m = &mut *model;
     dynamics::forward_kinematics(&m.model, &mut m.data, &q).map_err(model_err)?;
-    let x = dynamics::frame_placement(&m.model, &m.data, id);
+    let x = dynamics::frame_placement(&m.model, &m.data, id).map_err(model_err)?;
     let mut h = nalgebra::Matrix4::<f64>::identity();
     h.fixed_view_mut::<3, 3>(0, 0).copy_from(&x.rotation);
     h.fixed_view_mut::<3, 1>(0, 3).copy_from(&x.translation);

@@ -651,7 +651,7 @@ pub fn rigid_contact_gains(
             continue;
         };
         crate::dynamics::forward_kinematics(&model, &mut data, q)?;
-        let world = crate::dynamics::frame_placement(&model, &data, frame);
+        let world = crate::dynamics::frame_placement(&model, &data, frame)?;
         let local = world.inverse_transform_point(&s.point);
         crate::dynamics::point_jacobian(&model, &data, frame, &local, &mut jac)?;
         let jp = jac.rows(0, 3).into_owned();

@@ -191,7 +191,7 @@ impl CellBuilder {
         let mut data = Data::new(&self.model);
         dynamics::forward_kinematics(&self.model, &mut data, q0)
             .map_err(|e| CellError::InitialQ(e.to_string()))?;
-        Ok(dynamics::frame_placement(&self.model, &data, self.tool))
+        dynamics::frame_placement(&self.model, &data, self.tool).map_err(Into::into)
     }
 
     /// Checks every part and assembles the cell, at rest at the initial

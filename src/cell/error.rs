@@ -82,6 +82,9 @@ pub enum CellError {
         /// The names there are.
         known: String,
     },
+    /// A frame (the tool) that is not in the robot model.
+    #[error(transparent)]
+    Model(#[from] crate::dynamics::DynamicsError),
     /// The run failed (divergence, a controller error).
     #[error(transparent)]
     Run(#[from] crate::sim::SimError),

@@ -115,7 +115,7 @@ pub(super) fn run(args: &DynamicsArgs, out: &mut dyn Write) -> Result<(), CliErr
     let mut links = BTreeMap::new();
     for (name, id) in &frames {
         let bias = dynamics::frame_bias_acceleration(&model, &mut data, &q, &v, *id)?;
-        let x = dynamics::frame_placement(&model, &data, *id);
+        let x = dynamics::frame_placement(&model, &data, *id)?;
         dynamics::frame_jacobian(&model, &data, *id, &mut jac)?;
         let jm = DMatrix::from_column_slice(6, model.nv(), jac.as_slice());
         let rm = DMatrix::from_column_slice(3, 3, x.rotation.as_slice());

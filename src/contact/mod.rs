@@ -361,7 +361,7 @@ impl ContactModel {
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
                 continue;
             }
-            let world_from_frame = dynamics::frame_placement(model, data, pair.frame);
+            let world_from_frame = dynamics::frame_placement(model, data, pair.frame)?;
             let shape_pose = to_pose(&world_from_frame.compose(&pair.placement));
             let (oshape, ofix) = &self.object_shapes[pair.object];
             let object_pose = to_pose(&object.pose.compose(ofix));

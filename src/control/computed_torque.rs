@@ -1,9 +1,9 @@
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
-use super::linalg::{dls_solve, mul_slice, pose_error};
 use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
+use crate::spatial::linalg::{dls_solve, mul_slice, pose_error};
 use crate::Data;
 
 /// Gains of the joint-space computed torque and its differential IK.
@@ -153,7 +153,7 @@ impl InnerLoop for JointComputedTorque {
         dynamics::check_len("inner state", qd.len(), nv)?;
         // 1. Differential IK at q_d.
         dynamics::forward_kinematics(model, data, qd)?;
-        let x = dynamics::frame_placement(model, data, self.frame);
+        let x = dynamics::frame_placement(model, data, self.frame)?;
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
         let mut e = pose_error(&r.position, &r.rotation, &x);
         self.residual = e.norm();
@@ -232,9 +232,9 @@ impl InnerLoop for JointComputedTorque {
         dynamics::crba(model, data, input.q)?;
         tau.gemv(1.0, data.mass_matrix(), &self.scratch, 0.0);
         dynamics::nonlinear_effects(model, data, input.q, input.v)?;
-        *tau += data.tau();
+        *tau += data.nle();
         // nonlinear_effects left the placements of q in `data`.
-        self.tool = dynamics::frame_placement(model, data, self.frame).translation;
+        self.tool = dynamics::frame_placement(model, data, self.frame)?.translation;
         Ok(())
     }
 }

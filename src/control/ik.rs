@@ -1,8 +1,8 @@
 use nalgebra::{Matrix6xX, Vector6};
 
-use super::linalg::{dls_solve, pose_error};
 use crate::dynamics::{self, DynamicsError};
 use crate::model::{FrameId, Model};
+use crate::spatial::linalg::{dls_solve, pose_error};
 use crate::spatial::Se3;
 use crate::Data;
 
@@ -73,7 +73,7 @@ pub fn inverse_kinematics(
     let mut residual = f64::INFINITY;
     for it in 0..max_iter {
         dynamics::forward_kinematics(model, data, &q)?;
-        let x = dynamics::frame_placement(model, data, frame);
+        let x = dynamics::frame_placement(model, data, frame)?;
         let e = pose_error(&target.translation, &target.rotation, &x).component_mul(&w);
         residual = e.norm();
         if residual <= tolerance {

@@ -23,7 +23,6 @@
 mod computed_torque;
 mod config;
 mod ik;
-pub(crate) mod linalg;
 mod operational_space;
 mod task_pd;
 mod tracker;
@@ -218,7 +217,7 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     }
     /// `true` if [`torque`](Self::torque) leaves `M(q)` in
     /// [`Data::mass_matrix`](crate::Data::mass_matrix) and `h(q, q̇)` in
-    /// [`Data::tau`](crate::Data::tau) for the measured state, so that a
+    /// [`Data::nle`](crate::Data::nle) for the measured state, so that a
     /// torque limiter after it need not compute them again.
     fn leaves_mass_matrix_and_bias(&self) -> bool {
         false
@@ -291,36 +290,4 @@ pub(crate) fn check_finite(what: &'static str, x: &[f64]) -> Result<(), ControlE
             value: x[index],
         }),
     }
-}
-
-/// The rotation vector `θ u` of `R` (the log map of SO(3)), robust near 0
-/// (where `acos` of a rounded trace slightly above 3 would give NaN) and
-/// near π.
-pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
-    // sin θ · u from the skew part, cos θ from the trace.
-    let s = Vector3::new(
-        r[(2, 1)] - r[(1, 2)],
-        r[(0, 2)] - r[(2, 0)],
-        r[(1, 0)] - r[(0, 1)],
-    ) * 0.5;
-    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
-    let sn = s.norm();
-    let theta = sn.atan2(c);
-    if c > -0.9 {
-        // θ / sin θ → 1 as θ → 0.
-        if sn < 1e-300 {
-            return Vector3::zeros();
-        }
-        return s * (theta / sn);
-    }
-    // Near π: (R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ.
-    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
-    let k = (0..3)
-        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
-        .unwrap_or(0);
-    let mut u = b.column(k).into_owned() / (b[(k, k)] * (1.0 - c)).max(f64::MIN_POSITIVE).sqrt();
-    if u.dot(&s) < 0.0 {
-        u = -u;
-    }
-    u.normalize() * theta
 }

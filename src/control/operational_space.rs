@@ -1,11 +1,11 @@
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use super::linalg::{
-    cholesky_in_place, cholesky_right_solve_in_place, mul_slice, pose_error, transpose_mul,
-};
 use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
+use crate::spatial::linalg::{
+    cholesky_in_place, cholesky_right_solve_in_place, mul_slice, pose_error, transpose_mul,
+};
 use crate::Data;
 
 /// Gains of the operational-space (task-space computed torque) loop.
@@ -130,10 +130,10 @@ impl InnerLoop for OperationalSpace {
         for k in 0..3 {
             jdot[k] += gravity[k];
         }
-        let x = dynamics::frame_placement(model, data, self.frame);
+        let x = dynamics::frame_placement(model, data, self.frame)?;
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
         self.tool = x.translation;
-        // The mass matrix (leaves h in data.tau()).
+        // The mass matrix (h stays in data.nle()).
         dynamics::crba(model, data, q)?;
         self.chol.copy_from(data.mass_matrix());
         if !cholesky_in_place(&mut self.chol) {
@@ -145,7 +145,7 @@ impl InnerLoop for OperationalSpace {
         self.jm.copy_from(&self.jacobian);
         cholesky_right_solve_in_place(&self.chol, &mut self.jm);
         let mut lambda_inv: Matrix6<f64> =
-            super::linalg::product_transpose(&self.jacobian, &self.jm);
+            crate::spatial::linalg::product_transpose(&self.jacobian, &self.jm);
         let lambda_chol = match lambda_inv.cholesky() {
             Some(c) => c,
             None => {
@@ -194,7 +194,7 @@ impl InnerLoop for OperationalSpace {
                 tau[i] += self.tau0[i] - self.column[i];
             }
         }
-        *tau += data.tau();
+        *tau += data.nle();
         Ok(())
     }
 }

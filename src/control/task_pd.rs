@@ -1,8 +1,9 @@
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
-use super::{rotation_log, ControlError, InnerInput, InnerLoop};
+use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
+use crate::spatial::rotation_log;
 use crate::Data;
 
 /// Gains of the task-space PD (paper eq. 2 per task axis).
@@ -106,12 +107,12 @@ impl InnerLoop for TaskPd {
         let g = &self.gains;
         if g.gravity_compensation {
             dynamics::gravity_torques(model, data, q)?;
-            tau.copy_from(data.tau());
+            tau.copy_from(data.g());
         } else {
             dynamics::forward_kinematics(model, data, q)?;
             tau.fill(0.0);
         }
-        let x = dynamics::frame_placement(model, data, self.frame);
+        let x = dynamics::frame_placement(model, data, self.frame)?;
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
         self.tool = x.translation;
         let twist: Vector6<f64> = &self.jacobian * nalgebra::DVectorView::from_slice(v, v.len());

@@ -484,7 +484,7 @@ impl DrcController {
                 crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
             }
             lim.chol.copy_from(self.data.mass_matrix());
-            if !crate::control::linalg::cholesky_in_place(&mut lim.chol) {
+            if !crate::spatial::linalg::cholesky_in_place(&mut lim.chol) {
                 return Err(ControlError::NotPositiveDefinite {
                     what: "the mass matrix",
                 });
@@ -493,13 +493,13 @@ impl DrcController {
             for c in 0..nv {
                 lim.column.fill(0.0);
                 lim.column[c] = 1.0;
-                crate::control::linalg::cholesky_solve_in_place(
+                crate::spatial::linalg::cholesky_solve_in_place(
                     &lim.chol,
                     lim.column.as_mut_slice(),
                 );
                 lim.minv.set_column(c, &lim.column);
             }
-            lim.bias.copy_from(self.data.tau());
+            lim.bias.copy_from(self.data.nle());
             let r_des = if lim.timing {
                 CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[Layout::TORQUE_DELAY]
             } else {

@@ -2,7 +2,8 @@
 
 use nalgebra::{DVector, Matrix3, Matrix6, Vector6};
 
-use super::joint::{motion, parent_from_joint};
+use super::joint::motion;
+use super::kinematics::place_joint;
 use super::rnea::gravity_base;
 use super::{check_len, Data, DynamicsError};
 use crate::model::Model;
@@ -27,6 +28,7 @@ pub fn aba<'d>(
     v: &[f64],
     tau: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
+    data.check(model)?;
     let nv = model.nv();
     check_len("q", q.len(), nv)?;
     check_len("v", v.len(), nv)?;
@@ -36,14 +38,8 @@ pub fn aba<'d>(
     // Pass 1: kinematics, bias accelerations and the bodies' own inertias.
     for i in 1..n {
         let joint = &model.joints[i];
-        let x = parent_from_joint(joint, q[i - 1]);
+        let x = place_joint(model, data, i, q[i - 1]);
         let p = joint.parent;
-        data.parent_from_joint[i] = x;
-        data.world_from_joint[i] = if p == 0 {
-            x
-        } else {
-            data.world_from_joint[p].compose(&x)
-        };
         let vj = motion(&joint.kind, v[i - 1]);
         let vi = x.act_inv_motion(&data.v[p]) + vj;
         data.v[i] = vi;

@@ -34,6 +34,7 @@ pub fn crba<'d>(
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<&'d DMatrix<f64>, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     let n = model.joints.len();
     super::kinematics::world_placements(model, data, q);

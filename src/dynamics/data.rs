@@ -14,6 +14,19 @@ use crate::spatial::{CompactInertia, Force, Motion, Se3};
 /// spatial acceleration `a` (with gravity folded in for RNEA/ABA: `a_gf`),
 /// body wrench `f`, composite inertia (`Ycrb`), articulated inertia (`Yaba`).
 ///
+/// One buffer per result, as in Pinocchio: [`rnea`](super::rnea) writes
+/// [`tau`](Self::tau), [`gravity_torques`](super::gravity_torques) writes
+/// [`g`](Self::g), [`nonlinear_effects`](super::nonlinear_effects) writes
+/// [`nle`](Self::nle), [`crba`](super::crba) writes `M`
+/// ([`mass_matrix`](Self::mass_matrix)) and [`aba`](super::aba) writes
+/// [`ddq`](Self::ddq); no result depends on which of the others ran last.
+///
+/// A `Data` is sized for one model's joint tree. Every algorithm checks it
+/// against the model it is given and answers
+/// [`DynamicsError::DataMismatch`](super::DynamicsError::DataMismatch)
+/// rather than indexing out of range; a `Data` of another model with the
+/// same tree shape is a valid workspace for it (it holds no model values).
+///
 /// ```
 /// use delayref::{dynamics, model::Model};
 /// let model = Model::from_urdf_file(concat!(env!("CARGO_MANIFEST_DIR"), "/robots/planar_2link.urdf")).unwrap();
@@ -41,6 +54,8 @@ pub struct Data {
     pub(crate) d_inv: Vec<f64>,
     pub(crate) u: Vec<f64>,
     pub(crate) tau: DVector<f64>,
+    pub(crate) g: DVector<f64>,
+    pub(crate) nle: DVector<f64>,
     pub(crate) ddq: DVector<f64>,
     pub(crate) mass_matrix: DMatrix<f64>,
 }
@@ -66,6 +81,8 @@ impl Data {
             d_inv: vec![0.0; n],
             u: vec![0.0; n],
             tau: DVector::zeros(nv),
+            g: DVector::zeros(nv),
+            nle: DVector::zeros(nv),
             ddq: DVector::zeros(nv),
             mass_matrix: DMatrix::zeros(nv, nv),
         }
@@ -81,9 +98,33 @@ impl Data {
         &self.v
     }
 
-    /// The last result of [`rnea`](super::rnea), [`gravity_torques`](super::gravity_torques) or [`nonlinear_effects`](super::nonlinear_effects).
+    /// The last result of [`rnea`](super::rnea) (Pinocchio's `tau`).
     pub fn tau(&self) -> &DVector<f64> {
         &self.tau
+    }
+
+    /// The last result of [`gravity_torques`](super::gravity_torques) (Pinocchio's `g`).
+    pub fn g(&self) -> &DVector<f64> {
+        &self.g
+    }
+
+    /// The last result of [`nonlinear_effects`](super::nonlinear_effects) (Pinocchio's `nle`).
+    pub fn nle(&self) -> &DVector<f64> {
+        &self.nle
+    }
+
+    /// Checks that this workspace was sized for `model`'s joint tree.
+    #[inline]
+    pub(crate) fn check(&self, model: &Model) -> Result<(), super::DynamicsError> {
+        let joints = model.joints.len();
+        if self.world_from_joint.len() == joints && self.tau.len() == model.nv() {
+            Ok(())
+        } else {
+            Err(super::DynamicsError::DataMismatch {
+                model_joints: joints,
+                data_joints: self.world_from_joint.len(),
+            })
+        }
     }
 
     /// The last result of [`aba`](super::aba).

@@ -12,6 +12,7 @@ pub fn kinetic_energy(
     q: &[f64],
     v: &[f64],
 ) -> Result<f64, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     check_len("v", v.len(), model.nv())?;
     first_and_second_order(model, data, q, Some(v), None, Motion::zero());

@@ -31,12 +31,13 @@ pub fn point_jacobian(
     point: &Vector3<f64>,
     out: &mut Matrix6xX<f64>,
 ) -> Result<(), DynamicsError> {
+    data.check(model)?;
     check_len("jacobian columns", out.ncols(), model.nv())?;
     let f = model
         .frames
         .get(frame.0)
         .ok_or(DynamicsError::Frame(frame.0))?;
-    let p = frame_placement(model, data, frame).transform_point(point);
+    let p = frame_placement(model, data, frame)?.transform_point(point);
     out.as_mut_slice().fill(0.0);
     let mut j = f.joint;
     while j != 0 {
@@ -71,12 +72,13 @@ fn joint_from_point(model: &Model, frame: FrameId, point: &Vector3<f64>) -> (usi
 
 /// World-aligned velocity `[ṗ; ω]` of a point of a frame, from the velocities
 /// of the last [`forward_kinematics_acceleration`](super::forward_kinematics_acceleration).
-pub fn frame_velocity(
+pub fn point_velocity(
     model: &Model,
     data: &Data,
     frame: FrameId,
     point: &Vector3<f64>,
 ) -> Result<Vector6<f64>, DynamicsError> {
+    data.check(model)?;
     if frame.0 >= model.frames.len() {
         return Err(DynamicsError::Frame(frame.0));
     }
@@ -97,6 +99,7 @@ pub fn point_bias_acceleration(
     frame: FrameId,
     point: &Vector3<f64>,
 ) -> Result<Vector6<f64>, DynamicsError> {
+    data.check(model)?;
     if frame.0 >= model.frames.len() {
         return Err(DynamicsError::Frame(frame.0));
     }
@@ -118,6 +121,7 @@ pub fn frame_bias_acceleration(
     v: &[f64],
     frame: FrameId,
 ) -> Result<Vector6<f64>, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     check_len("v", v.len(), model.nv())?;
     super::kinematics::first_and_second_order(

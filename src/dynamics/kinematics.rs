@@ -16,22 +16,33 @@ use crate::spatial::{Motion, Se3};
 /// let mut data = dynamics::Data::new(&model);
 /// dynamics::forward_kinematics(&model, &mut data, &[0.0, 0.0]).unwrap();
 /// let tip = model.frame_id("tip").unwrap();
-/// let pose = dynamics::frame_placement(&model, &data, tip);
+/// let pose = dynamics::frame_placement(&model, &data, tip).unwrap();
 /// assert!((pose.translation.x - 1.0).abs() < 1e-12); // two 0.5 m links along x
 /// ```
 pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(), DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     for i in 1..model.joints.len() {
-        let joint = &model.joints[i];
-        let x = parent_from_joint(joint, q[i - 1]);
-        data.parent_from_joint[i] = x;
-        data.world_from_joint[i] = if joint.parent == 0 {
-            x
-        } else {
-            data.world_from_joint[joint.parent].compose(&x)
-        };
+        place_joint(model, data, i, q[i - 1]);
     }
     Ok(())
+}
+
+/// The placement pass of one joint, shared by the kinematics, RNEA and ABA:
+/// writes `parent_from_joint[i]` and `world_from_joint[i]` at the joint
+/// coordinate `qi` (the parent is placed first, joints being numbered depth
+/// first) and returns `parent_from_joint[i]`.
+#[inline(always)]
+pub(crate) fn place_joint(model: &Model, data: &mut Data, i: usize, qi: f64) -> Se3 {
+    let joint = &model.joints[i];
+    let x = parent_from_joint(joint, qi);
+    data.parent_from_joint[i] = x;
+    data.world_from_joint[i] = if joint.parent == 0 {
+        x
+    } else {
+        data.world_from_joint[joint.parent].compose(&x)
+    };
+    x
 }
 
 /// `world_from_joint` of every joint at `q` (whose length the caller has
@@ -65,9 +76,13 @@ pub(crate) fn world_placements(model: &Model, data: &mut Data, q: &[f64]) {
 
 /// `world_from_frame` from the last kinematics pass.
 #[inline]
-pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Se3 {
-    let f = &model.frames[frame.0];
-    data.world_from_joint[f.joint].compose(&f.placement)
+pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Result<Se3, DynamicsError> {
+    data.check(model)?;
+    let f = model
+        .frames
+        .get(frame.0)
+        .ok_or(DynamicsError::Frame(frame.0))?;
+    Ok(data.world_from_joint[f.joint].compose(&f.placement))
 }
 
 /// Placements, body twists `v_i` and spatial accelerations `a_i` (joint
@@ -80,6 +95,7 @@ pub fn forward_kinematics_acceleration(
     v: &[f64],
     a: &[f64],
 ) -> Result<(), DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     check_len("v", v.len(), model.nv())?;
     check_len("a", a.len(), model.nv())?;
@@ -103,14 +119,8 @@ pub(crate) fn first_and_second_order(
     data.a[0] = a0;
     for i in 1..model.joints.len() {
         let joint = &model.joints[i];
-        let x = parent_from_joint(joint, q[i - 1]);
+        let x = place_joint(model, data, i, q[i - 1]);
         let p = joint.parent;
-        data.parent_from_joint[i] = x;
-        data.world_from_joint[i] = if p == 0 {
-            x
-        } else {
-            data.world_from_joint[p].compose(&x)
-        };
         let mut ai = x.act_inv_motion(&data.a[p]);
         let vi = match v {
             Some(v) => {

@@ -8,11 +8,12 @@
 //! | [`forward_kinematics`] | joint placements; then [`frame_placement`] for any frame |
 //! | [`forward_kinematics_acceleration`] | placements, body twists and spatial accelerations |
 //! | [`frame_jacobian`], [`point_jacobian`] | world-aligned geometric Jacobian, rows `vx vy vz wx wy wz` |
+//! | [`point_velocity`] | world-aligned velocity `[ṗ; ω]` of a point of a frame, same rows |
 //! | [`frame_bias_acceleration`], [`point_bias_acceleration`] | `J̇ q̇` of a frame origin or a point, same rows |
-//! | [`rnea`] | inverse dynamics `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)` |
-//! | [`gravity_torques`], [`nonlinear_effects`] | `g(q)` and `h(q, q̇) = C q̇ + g` |
-//! | [`crba`] | the joint-space mass matrix `M(q)`, full and symmetric |
-//! | [`aba`] | forward dynamics `q̈ = M⁻¹ (τ − h)` by the articulated-body algorithm |
+//! | [`rnea`] | inverse dynamics `τ = M(q) q̈ + C(q, q̇) q̇ + g(q)`, in [`Data::tau`] |
+//! | [`gravity_torques`], [`nonlinear_effects`] | `g(q)` in [`Data::g`] and `h(q, q̇) = C q̇ + g` in [`Data::nle`] |
+//! | [`crba`] | the joint-space mass matrix `M(q)`, full and symmetric, in [`Data::mass_matrix`] |
+//! | [`aba`] | forward dynamics `q̈ = M⁻¹ (τ − h)` by the articulated-body algorithm, in [`Data::ddq`] |
 //! | [`kinetic_energy`], [`potential_energy`] | energies, J |
 //!
 //! # Conventions
@@ -28,6 +29,9 @@
 //!   of the point's world position), not spatial ones.
 //! * Joint damping and friction are not part of these rigid-body quantities;
 //!   the simulator adds them.
+//! * A [`Data`] sized for another model is a [`DynamicsError::DataMismatch`],
+//!   and a [`FrameId`](crate::model::FrameId) out of the model's range a
+//!   [`DynamicsError::Frame`].
 //! * After [`Data::new`] none of these functions allocates.
 
 mod aba;
@@ -44,8 +48,8 @@ pub use crba::crba;
 pub use data::Data;
 pub use energy::{kinetic_energy, potential_energy};
 pub use jacobian::{
-    frame_bias_acceleration, frame_jacobian, frame_velocity, point_bias_acceleration,
-    point_jacobian,
+    frame_bias_acceleration, frame_jacobian, point_bias_acceleration, point_jacobian,
+    point_velocity,
 };
 pub use kinematics::{forward_kinematics, forward_kinematics_acceleration, frame_placement};
 pub use rnea::{gravity_torques, nonlinear_effects, rnea};
@@ -67,6 +71,14 @@ pub enum DynamicsError {
     /// A frame index that is not in the model.
     #[error("frame index {0} is out of range")]
     Frame(usize),
+    /// A [`Data`] built for another model.
+    #[error("the Data workspace was built for a model with {data_joints} joints, this model has {model_joints}: build it with Data::new(&model)")]
+    DataMismatch {
+        /// Joints (with the universe) of the model given.
+        model_joints: usize,
+        /// Joints the workspace was sized for.
+        data_joints: usize,
+    },
 }
 
 #[inline]

@@ -29,38 +29,41 @@ pub fn rnea<'d>(
     v: &[f64],
     a: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     check_len("v", v.len(), model.nv())?;
     check_len("a", a.len(), model.nv())?;
     first_and_second_order(model, data, q, Some(v), Some(a), gravity_base(model));
-    backward(model, data);
+    backward(model, data, Output::Tau);
     Ok(&data.tau)
 }
 
-/// Gravity torques `g(q) = rnea(q, 0, 0)`, in [`Data::tau`].
+/// Gravity torques `g(q) = rnea(q, 0, 0)`, in [`Data::g`].
 pub fn gravity_torques<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     first_and_second_order(model, data, q, None, None, gravity_base(model));
-    backward(model, data);
-    Ok(&data.tau)
+    backward(model, data, Output::Gravity);
+    Ok(&data.g)
 }
 
-/// Nonlinear effects `h(q, q̇) = C(q, q̇) q̇ + g(q) = rnea(q, q̇, 0)`, in [`Data::tau`].
+/// Nonlinear effects `h(q, q̇) = C(q, q̇) q̇ + g(q) = rnea(q, q̇, 0)`, in [`Data::nle`].
 pub fn nonlinear_effects<'d>(
     model: &Model,
     data: &'d mut Data,
     q: &[f64],
     v: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
+    data.check(model)?;
     check_len("q", q.len(), model.nv())?;
     check_len("v", v.len(), model.nv())?;
     first_and_second_order(model, data, q, Some(v), None, gravity_base(model));
-    backward(model, data);
-    Ok(&data.tau)
+    backward(model, data, Output::NonlinearEffects);
+    Ok(&data.nle)
 }
 
 #[inline]
@@ -71,19 +74,33 @@ pub(crate) fn gravity_base(model: &Model) -> Motion {
     }
 }
 
-/// Body wrenches from the accelerations, then the backward sweep.
+/// Which result buffer the backward sweep writes.
+#[derive(Clone, Copy)]
+enum Output {
+    Tau,
+    Gravity,
+    NonlinearEffects,
+}
+
+/// Body wrenches from the accelerations, then the backward sweep into the
+/// result buffer `out` names.
 #[inline]
-fn backward(model: &Model, data: &mut Data) {
+fn backward(model: &Model, data: &mut Data, out: Output) {
     let n = model.joints.len();
     for i in 1..n {
         let inertia = &model.inertias[i];
         let vi = &data.v[i];
         data.f[i] = inertia.mul_motion(&data.a[i]) + vi.cross_force(&inertia.mul_motion(vi));
     }
+    let result = match out {
+        Output::Tau => &mut data.tau,
+        Output::Gravity => &mut data.g,
+        Output::NonlinearEffects => &mut data.nle,
+    };
     for i in (1..n).rev() {
         let joint = &model.joints[i];
         let fi = data.f[i];
-        data.tau[i - 1] = project(&joint.kind, &fi);
+        result[i - 1] = project(&joint.kind, &fi);
         if joint.parent != 0 {
             let fp = data.parent_from_joint[i].act_force(&fi);
             data.f[joint.parent] += fp;

@@ -18,6 +18,7 @@
 //! All quantities are SI: metres, radians, kilograms, seconds.
 
 mod inertia;
+pub(crate) mod linalg;
 mod motion;
 mod se3;
 mod symmetric;
@@ -33,4 +34,36 @@ use nalgebra::{Matrix3, Vector3};
 #[inline]
 pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
     Matrix3::new(0.0, -v.z, v.y, v.z, 0.0, -v.x, -v.y, v.x, 0.0)
+}
+
+/// The rotation vector `θ u` of `R` (the log map of SO(3)), robust near 0
+/// (where `acos` of a rounded trace slightly above 3 would give NaN) and
+/// near π.
+pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
+    // sin θ · u from the skew part, cos θ from the trace.
+    let s = Vector3::new(
+        r[(2, 1)] - r[(1, 2)],
+        r[(0, 2)] - r[(2, 0)],
+        r[(1, 0)] - r[(0, 1)],
+    ) * 0.5;
+    let c = ((r.trace() - 1.0) * 0.5).clamp(-1.0, 1.0);
+    let sn = s.norm();
+    let theta = sn.atan2(c);
+    if c > -0.9 {
+        // θ / sin θ → 1 as θ → 0.
+        if sn < 1e-300 {
+            return Vector3::zeros();
+        }
+        return s * (theta / sn);
+    }
+    // Near π: (R + Rᵀ)/2 − cos θ I = (1 − cos θ) u uᵀ.
+    let b = (r + r.transpose()) * 0.5 - Matrix3::identity() * c;
+    let k = (0..3)
+        .max_by(|&i, &j| b[(i, i)].total_cmp(&b[(j, j)]))
+        .unwrap_or(0);
+    let mut u = b.column(k).into_owned() / (b[(k, k)] * (1.0 - c)).max(f64::MIN_POSITIVE).sqrt();
+    if u.dot(&s) < 0.0 {
+        u = -u;
+    }
+    u.normalize() * theta
 }

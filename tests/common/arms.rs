@@ -21,27 +21,21 @@ pub enum Arm {
 
 impl Arm {
     pub fn model(self) -> Model {
-        Model::from_urdf_str(match self {
-            Arm::Ur5e => delayref::robots::UR5E_URDF,
-            Arm::Panda => delayref::robots::PANDA_ARM_URDF,
-        })
-        .unwrap()
+        self.robot().model().unwrap()
+    }
+    /// The bundled robot.
+    pub fn robot(self) -> delayref::robots::Robot {
+        match self {
+            Arm::Ur5e => delayref::robots::UR5E,
+            Arm::Panda => delayref::robots::PANDA_ARM,
+        }
     }
     pub fn tool(self) -> &'static str {
-        match self {
-            Arm::Ur5e => "tool0",
-            Arm::Panda => "panda_flange",
-        }
+        self.robot().tool
     }
     /// A configuration with the tool pointing down.
     pub fn home(self) -> Vec<f64> {
-        match self {
-            Arm::Ur5e => {
-                use std::f64::consts::FRAC_PI_2 as H;
-                vec![0.0, -H, H, -H, -H, 0.0]
-            }
-            Arm::Panda => vec![0.0, -0.3, 0.0, -2.2, 0.0, 1.9, 0.785],
-        }
+        self.robot().home.to_vec()
     }
 }
 
@@ -89,7 +83,7 @@ pub fn inner(model: &Model, arm: Arm, kind: Loop) -> Box<dyn InnerLoop> {
 pub fn home_pose(model: &Model, arm: Arm) -> Se3 {
     let mut data = Data::new(model);
     dynamics::forward_kinematics(model, &mut data, &arm.home()).unwrap();
-    dynamics::frame_placement(model, &data, model.frame_id(arm.tool()).unwrap())
+    dynamics::frame_placement(model, &data, model.frame_id(arm.tool()).unwrap()).unwrap()
 }
 
 pub const TOOL_RADIUS: f64 = 0.02;

@@ -1,8 +1,9 @@
-//! Small allocation-free linear-algebra kernels for the control loops.
+//! Small allocation-free linear-algebra kernels for the control loops and
+//! the DRC (Cholesky, damped least squares, 6 × n products).
 
 use nalgebra::{DMatrix, Matrix6, Matrix6xX, Vector3, Vector6};
 
-use crate::spatial::Se3;
+use super::Se3;
 
 /// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive
 /// definite matrix (the lower triangle is overwritten by `L`). `false` if
