@@ -1,0 +1,315 @@
+//! The [`Simulator`]: the plant state, its buffers, and the control ticks
+//! between integration periods (the module docs of [`crate::sim`] give the
+//! loop).
+
+use nalgebra::DVector;
+
+use super::settings::{check_duration, steps_per_control};
+use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSettings};
+use crate::contact::ContactModel;
+use crate::control::{ContactMeasurement, ControlError, ControlInput, Controller};
+use crate::dynamics;
+use crate::model::Model;
+use crate::Data;
+
+/// The controller of [`Simulator::step_plant`]: the torque is already in
+/// `tau_cmd`, and under sampled control the integrator never asks for it.
+pub(super) struct HeldTorque;
+
+impl Controller for HeldTorque {
+    fn update(
+        &mut self,
+        _: &ControlInput,
+        _: &[f64],
+        _: &mut DVector<f64>,
+        _: &mut [f64],
+    ) -> Result<(), ControlError> {
+        Ok(())
+    }
+}
+
+/// The simulator: owns the plant state and every buffer the loop needs.
+#[derive(Clone, Debug)]
+pub struct Simulator {
+    pub(super) model: Model,
+    pub(super) data: Data,
+    pub(super) contacts: ContactModel,
+    pub(super) settings: SimSettings,
+    pub(super) steps_per_control: usize,
+    pub(super) t: f64,
+    /// Start time of the stepped run and the number of periods done.
+    pub(super) origin: (f64, u64),
+    pub(super) x: DVector<f64>,
+    // buffers
+    pub(super) k: [DVector<f64>; 4],
+    pub(super) x_stage: DVector<f64>,
+    pub(super) tau_cmd: DVector<f64>,
+    pub(super) tau_total: DVector<f64>,
+    /// Generalised contact forces of the last control tick, valid while the
+    /// state has not moved since (the first integrator stage reuses them).
+    pub(super) tau_contact: DVector<f64>,
+    pub(super) contact_cache_valid: bool,
+    pub(super) z_rate: Vec<f64>,
+    pub(super) measurements: Vec<ContactMeasurement>,
+}
+
+impl Simulator {
+    /// A simulator for `model` in contact with `contacts`, at rest at `q = 0`.
+    pub fn new(
+        model: &Model,
+        contacts: ContactModel,
+        settings: SimSettings,
+    ) -> Result<Self, SimError> {
+        if !(settings.dt.is_finite() && settings.dt > 0.0) {
+            return Err(SimError::Setting {
+                name: "dt",
+                reason: format!("{} must be finite and positive", settings.dt),
+            });
+        }
+        check_duration(settings.duration)?;
+        let steps_per_control = steps_per_control(settings.dt, settings.control)?;
+        let nv = model.nv();
+        let n = 2 * nv;
+        Ok(Self {
+            data: Data::new(model),
+            model: model.clone(),
+            measurements: Vec::with_capacity(contacts.len()),
+            contacts,
+            settings,
+            steps_per_control,
+            t: 0.0,
+            origin: (0.0, 0),
+            x: DVector::zeros(n),
+            k: std::array::from_fn(|_| DVector::zeros(n)),
+            x_stage: DVector::zeros(n),
+            tau_cmd: DVector::zeros(nv),
+            tau_total: DVector::zeros(nv),
+            tau_contact: DVector::zeros(nv),
+            contact_cache_valid: false,
+            z_rate: Vec::new(),
+        })
+    }
+
+    /// The model simulated.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
+    /// The contact model (with the states of the last evaluation).
+    pub fn contacts(&self) -> &ContactModel {
+        &self.contacts
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &SimSettings {
+        &self.settings
+    }
+
+    /// The contact model, for changing object parameters between runs.
+    pub fn contacts_mut(&mut self) -> &mut ContactModel {
+        &mut self.contacts
+    }
+
+    /// Changes the control rate (checked as in [`new`](Self::new)).
+    pub fn set_control_rate(&mut self, control: ControlRate) -> Result<(), SimError> {
+        self.steps_per_control = steps_per_control(self.settings.dt, control)?;
+        self.settings.control = control;
+        Ok(())
+    }
+
+    /// Changes the integrator.
+    pub fn set_integrator(&mut self, integrator: Integrator) {
+        self.settings.integrator = integrator;
+    }
+
+    /// Changes the simulated duration, s (finite and non-negative).
+    pub fn set_duration(&mut self, duration: f64) -> Result<(), SimError> {
+        check_duration(duration)?;
+        self.settings.duration = duration;
+        Ok(())
+    }
+
+    /// Current time, s.
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+
+    /// Joint positions.
+    pub fn q(&self) -> &[f64] {
+        &self.x.as_slice()[..self.model.nv()]
+    }
+
+    /// Joint velocities.
+    pub fn v(&self) -> &[f64] {
+        let nv = self.model.nv();
+        &self.x.as_slice()[nv..2 * nv]
+    }
+
+    /// The controller's internal state (after [`run`](Self::run) set it up).
+    pub fn controller_state(&self) -> &[f64] {
+        &self.x.as_slice()[2 * self.model.nv()..]
+    }
+
+    /// Sets the plant state and time.
+    pub fn set_state(&mut self, t: f64, q: &[f64], v: &[f64]) -> Result<(), SimError> {
+        let nv = self.model.nv();
+        dynamics::check_len("q", q.len(), nv)?;
+        dynamics::check_len("v", v.len(), nv)?;
+        if !t.is_finite() || !q.iter().chain(v).all(|x| x.is_finite()) {
+            return Err(SimError::Setting {
+                name: "initial state",
+                reason: "t, q and v must be finite".into(),
+            });
+        }
+        self.x.as_mut_slice()[..nv].copy_from_slice(q);
+        self.x.as_mut_slice()[nv..2 * nv].copy_from_slice(v);
+        self.t = t;
+        self.contact_cache_valid = false;
+        Ok(())
+    }
+
+    /// Sizes the state for `controller` and writes its initial state.
+    fn attach(&mut self, controller: &dyn Controller) {
+        self.attach_sizes(controller);
+        let nv = self.model.nv();
+        let (qv, z) = self.x.as_mut_slice().split_at_mut(2 * nv);
+        controller.initial_state(&qv[..nv], z);
+    }
+
+    /// Runs `controller` for the configured duration from the current
+    /// state, calling `observer` after every control tick (and once at the
+    /// start).
+    pub fn run(
+        &mut self,
+        controller: &mut dyn Controller,
+        observer: &mut dyn Observer,
+    ) -> Result<(), SimError> {
+        self.start(controller)?;
+        self.notify(controller, observer);
+        let total = (self.settings.duration / self.settings.dt).round() as u64;
+        let ticks = total / self.steps_per_control as u64;
+        for _ in 0..ticks {
+            self.step(controller)?;
+            self.notify(controller, observer);
+        }
+        observer.finish();
+        Ok(())
+    }
+
+    /// Prepares a stepped run: sizes the state for `controller`, writes its
+    /// initial state and runs the first control tick at the current time.
+    pub fn start(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        self.attach(controller);
+        self.origin = (self.t, 0);
+        self.control_tick(controller)
+    }
+
+    /// Advances one control period (one step when control is continuous)
+    /// and runs the next control tick. Call [`start`](Self::start) first.
+    pub fn step(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        let (t0, k) = self.origin;
+        self.advance_controller_state();
+        self.advance_control_period(controller, t0, k)?;
+        self.origin.1 += 1;
+        self.control_tick(controller)
+    }
+
+    /// Evaluates the contacts at the current state and keeps their
+    /// generalised forces for the first integrator stage.
+    fn measure_contacts(&mut self) -> Result<(), SimError> {
+        let nv = self.model.nv();
+        self.tau_total.fill(0.0);
+        let qv = &self.x.as_slice()[..2 * nv];
+        self.contacts.evaluate(
+            &self.model,
+            &mut self.data,
+            self.t,
+            &qv[..nv],
+            &qv[nv..],
+            &mut self.tau_total,
+        )?;
+        self.tau_contact.copy_from(&self.tau_total);
+        self.contact_cache_valid = true;
+        Ok(())
+    }
+
+    /// Prepares stepping the plant alone with [`step_plant`](Self::step_plant),
+    /// for a controller that runs outside the simulator (a Python loop, a
+    /// co-simulation): the periods are counted from the current time, and the
+    /// contacts are measured at the current state.
+    pub fn start_plant(&mut self) -> Result<(), SimError> {
+        self.origin = (self.t, 0);
+        self.tau_cmd.fill(0.0);
+        self.measure_contacts()
+    }
+
+    /// Advances the plant one control period with `tau` (joint order) held,
+    /// then measures the contacts at the new state ([`contacts`](Self::contacts)).
+    /// With sampled control only: under continuous control the simulator
+    /// needs the controller itself. The time steps are those of
+    /// [`run`](Self::run), so a controller stepped outside against this
+    /// plant reproduces a run bit for bit. Call [`start_plant`](Self::start_plant) first.
+    pub fn step_plant(&mut self, tau: &[f64]) -> Result<(), SimError> {
+        if matches!(self.settings.control, ControlRate::Continuous) {
+            return Err(SimError::Setting {
+                name: "control period",
+                reason: "the plant alone is stepped with a held torque, which needs sampled control (a control period, not \"continuous\")".into(),
+            });
+        }
+        dynamics::check_len("tau", tau.len(), self.model.nv())?;
+        if !tau.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Setting {
+                name: "tau",
+                reason: "every torque must be finite".into(),
+            });
+        }
+        self.tau_cmd.as_mut_slice().copy_from_slice(tau);
+        let (t0, k) = self.origin;
+        self.advance_control_period(&mut HeldTorque, t0, k)?;
+        self.origin.1 += 1;
+        self.measure_contacts()
+    }
+
+    /// Measures the contacts and runs the controller at the current state
+    /// (sampled mode: holds `τ` and advances `z` by one control period).
+    fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        let nv = self.model.nv();
+        self.measure_contacts()?;
+        let (qv, z) = self.x.as_slice().split_at(2 * nv);
+        self.contacts.measurements(&mut self.measurements);
+        let input = ControlInput {
+            t: self.t,
+            q: &qv[..nv],
+            v: &qv[nv..],
+            contacts: &self.measurements,
+        };
+        controller
+            .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
+            .map_err(|source| SimError::Control { t: self.t, source })
+    }
+
+    /// Sampled mode: the controller's explicit-Euler state step over one period.
+    fn advance_controller_state(&mut self) {
+        if let ControlRate::Period(p) = self.settings.control {
+            let nv = self.model.nv();
+            let zs = &mut self.x.as_mut_slice()[2 * nv..];
+            for (zi, ri) in zs.iter_mut().zip(&self.z_rate) {
+                *zi += p * ri;
+            }
+        }
+    }
+
+    fn notify(&self, controller: &dyn Controller, observer: &mut dyn Observer) {
+        let nv = self.model.nv();
+        let xs = self.x.as_slice();
+        observer.observe(&SimSample {
+            t: self.t,
+            q: &xs[..nv],
+            v: &xs[nv..2 * nv],
+            controller_state: &xs[2 * nv..],
+            tau: self.tau_cmd.as_slice(),
+            contacts: self.contacts.states(),
+            signals: controller.signals(),
+        });
+    }
+}
