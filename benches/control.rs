@@ -10,7 +10,7 @@ use delayref::control::{
     ContactMeasurement, ControlInput, Controller, InnerLoop, JointComputedTorque, JointCtGains,
     OperationalSpace, OperationalSpaceGains, TaskPd, TaskPdGains,
 };
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::{dynamics, Data};
 use nalgebra::{DVector, Vector3};
@@ -66,10 +66,11 @@ fn bench(c: &mut Criterion) {
                 x.rotation,
             )
             .unwrap();
-            let laws: Vec<(String, Box<dyn DelayLaw>)> =
-                vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
-            let mut drc =
-                DrcController::new(&model, Box::new(path), inner, 0.0, &["table"], laws).unwrap();
+            let mut drc = DrcController::builder(&model, Box::new(path), inner)
+                .contacts(["table"])
+                .law("table", Box::new(Linear::new(0.1).unwrap()))
+                .build()
+                .unwrap();
             let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
             let mut state = vec![0.0; drc.state_len()];
             drc.initial_state(&home, &mut state);

@@ -8,7 +8,7 @@
 
 use delayref::contact::{hole, ContactModel, RobotShapes};
 use delayref::control::{OperationalSpace, OperationalSpaceGains};
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use delayref::spatial::Se3;
@@ -34,11 +34,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         2e4,
     );
     let names: Vec<String> = parts.iter().map(|p| p.name.clone()).collect();
-    let mut laws: Vec<(String, Box<dyn DelayLaw>)> = Vec::new();
-    for n in &names {
-        let alpha = if n.ends_with("bottom") { 0.1 } else { 0.05 };
-        laws.push((n.clone(), Box::new(Linear::new(alpha)?)));
-    }
     // Approach to 3 cm above the entry, then down the axis to 3 cm deep (the
     // sphere's lowest point would be 1 cm below the bottom).
     let curve = Curve::approach_insert(
@@ -68,7 +63,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     )?;
     sim.set_state(0.0, &home, &[0.0; 7])?;
     let inner = OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), &home)?;
-    let mut drc = DrcController::new(&model, Box::new(path), Box::new(inner), 0.0, &refs, laws)?;
+    // The bottom's law gives 10 N alone; each wall's 20 N.
+    let mut drc = DrcController::builder(&model, Box::new(path), Box::new(inner)).contacts(&refs);
+    for n in &names {
+        let alpha = if n.ends_with("bottom") { 0.1 } else { 0.05 };
+        drc = drc.law(n, Box::new(Linear::new(alpha)?));
+    }
+    let mut drc = drc.build()?;
     let mut rec = Recorder::new(model.nv(), &refs);
     sim.run(&mut drc, &mut rec)?;
     std::fs::create_dir_all("out/examples")?;

@@ -9,7 +9,7 @@ use delayref::control::{
     InnerLoop, JointComputedTorque, JointCtGains, OperationalSpace, OperationalSpaceGains, TaskPd,
     TaskPdGains,
 };
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use delayref::spatial::Se3;
@@ -94,9 +94,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             },
         )?;
         sim.set_state(0.0, &home, &[0.0; 6])?;
-        let laws: Vec<(String, Box<dyn DelayLaw>)> =
-            vec![("table".into(), Box::new(Linear::new(alpha)?))];
-        let mut drc = DrcController::new(&model, Box::new(path), inner, 0.0, &["table"], laws)?;
+        let mut drc = DrcController::builder(&model, Box::new(path), inner)
+            .contacts(["table"])
+            .law("table", Box::new(Linear::new(alpha)?))
+            .build()?;
         let mut rec = Recorder::new(model.nv(), &["table"]);
         sim.run(&mut drc, &mut rec)?;
         let f = rec.column("F_table").unwrap();

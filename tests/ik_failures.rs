@@ -5,7 +5,7 @@ mod common;
 
 use common::arms::*;
 use delayref::control::{ContactMeasurement, ControlError, ControlInput, Controller, PathTracker};
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use nalgebra::{DVector, Vector3};
@@ -102,16 +102,14 @@ fn nan_sensor_values_are_typed_errors_and_the_last_torque_is_held() {
     let arm = Arm::Ur5e;
     let model = arm.model();
     let p = Press::new(arm, Loop::Osc, 1e4, 0.1);
-    let laws: Vec<(String, Box<dyn DelayLaw>)> =
-        vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
-    let mut drc = DrcController::new(
+    let mut drc = DrcController::builder(
         &model,
         Box::new(p.path(&model)),
         inner(&model, arm, Loop::Osc),
-        0.0,
-        &["table"],
-        laws,
     )
+    .contacts(["table"])
+    .law("table", Box::new(Linear::new(0.1).unwrap()))
+    .build()
     .unwrap();
     let q = arm.home();
     let v = vec![0.0; 6];

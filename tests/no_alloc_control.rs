@@ -8,7 +8,7 @@ use common::arms::*;
 use common::counting::{allocations, Counting};
 use delayref::contact::{ContactModel, RobotShapes};
 use delayref::control::{ContactMeasurement, ControlInput, Controller};
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::sim::{SimSettings, Simulator};
 use nalgebra::{DVector, Vector3};
 
@@ -21,20 +21,14 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         for (kind, filtered) in LOOPS.iter().flat_map(|k| [(*k, false), (*k, true)]) {
             let model = arm.model();
             let p = Press::new(arm, kind, 1e4, 0.1);
-            let laws: Vec<(String, Box<dyn DelayLaw>)> =
-                vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
-            let mut drc = DrcController::new(
-                &model,
-                Box::new(p.path(&model)),
-                inner(&model, arm, kind),
-                0.0,
-                &["table"],
-                laws,
-            )
-            .unwrap();
+            let mut drc =
+                DrcController::builder(&model, Box::new(p.path(&model)), inner(&model, arm, kind))
+                    .contacts(["table"])
+                    .law("table", Box::new(Linear::new(0.1).unwrap()));
             if filtered {
-                drc = drc.with_force_filter(50.0).unwrap();
+                drc = drc.force_filter(50.0);
             }
+            let mut drc = drc.build().unwrap();
             let q = arm.home();
             let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
             let mut state = vec![0.0; drc.state_len()];
@@ -107,16 +101,14 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         .unwrap();
         sim.set_state(0.0, &arm.home(), &vec![0.0; model.nv()])
             .unwrap();
-        let laws: Vec<(String, Box<dyn DelayLaw>)> =
-            vec![("table".into(), Box::new(Linear::new(0.1).unwrap()))];
-        let mut drc = DrcController::new(
+        let mut drc = DrcController::builder(
             &model,
             Box::new(p.path(&model)),
             inner(&model, arm, Loop::Osc),
-            0.0,
-            &["table"],
-            laws,
         )
+        .contacts(["table"])
+        .law("table", Box::new(Linear::new(0.1).unwrap()))
+        .build()
         .unwrap();
         allocations(|| sim.run(&mut drc, &mut ()).unwrap())
     };

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use super::{Cell, CellError, OutputSettings, TorqueLimits};
 use crate::contact::{ContactError, ContactLinks, ContactModel, EnvObject};
 use crate::control::{inverse_kinematics, IkOptions, InnerLoopConfig, OperationalSpaceGains};
-use crate::drc::{DelayLaw, DelayMode, DrcController, LawConfig};
+use crate::drc::{DelayLaw, DelayMode, DrcController, DrcError, LawConfig};
 use crate::model::{FrameId, Model};
 use crate::path::Path;
 use crate::sim::{SimError, SimSettings, Simulator};
@@ -239,28 +239,35 @@ impl CellBuilder {
             )?;
         }
         let laws = build_laws(&self.laws, &contact_names)?;
-        let refs: Vec<&str> = contact_names.iter().map(String::as_str).collect();
-        let mut controller =
-            DrcController::new(&self.model, path, inner, self.path_start, &refs, laws)
-                .and_then(|c| c.with_mode(self.mode))
-                .map_err(|e| CellError::Mode(e.to_string()))?;
-        if let Some(fc) = self.force_filter {
-            if let crate::sim::ControlRate::Period(p) = self.sim.control {
-                if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
-                    return Err(CellError::ForceFilter(format!(
-                        "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
-                    )));
-                }
+        if let (Some(fc), crate::sim::ControlRate::Period(p)) =
+            (self.force_filter, self.sim.control)
+        {
+            if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
+                return Err(CellError::ForceFilter(format!(
+                    "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
+                )));
             }
-            controller = controller
-                .with_force_filter(fc)
-                .map_err(|e| CellError::ForceFilter(e.to_string()))?;
+        }
+        let mut drc = DrcController::builder(&self.model, path, inner)
+            .start_time(self.path_start)
+            .contacts(&contact_names)
+            .mode(self.mode);
+        for (name, law) in laws {
+            drc = drc.law(&name, law);
+        }
+        if let Some(fc) = self.force_filter {
+            drc = drc.force_filter(fc);
         }
         if let Some(t) = &self.torque_limits {
-            controller = controller
-                .with_torque_limits(t.qp, t.path_timing)
-                .map_err(|e| CellError::TorqueLimits(e.to_string()))?;
+            drc = drc.torque_limits(t.qp, t.path_timing);
         }
+        let controller = drc.build().map_err(|e| match e {
+            DrcError::StartTime(_) => CellError::Path(e.to_string()),
+            DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
+            DrcError::TorqueLimits(_) => CellError::TorqueLimits(e.to_string()),
+            // Laws are checked by name and index in `build_laws` first.
+            _ => CellError::Mode(e.to_string()),
+        })?;
         let mut simulator =
             Simulator::new(&self.model, contacts, self.sim).map_err(|e| match e {
                 SimError::Setting { name, .. } => CellError::Sim {

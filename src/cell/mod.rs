@@ -36,7 +36,7 @@ use crate::qp::QpSettings;
 use crate::sim::{ControlRate, Observer, Recorder, Simulator};
 
 /// Torque limits enforced by the QP inside the DRC
-/// ([`DrcController::with_torque_limits`]).
+/// ([`DrcBuilder::torque_limits`](crate::drc::DrcBuilder::torque_limits)).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct TorqueLimits {
     /// The QP's settings.

@@ -1,12 +1,14 @@
 use nalgebra::{DVector, Vector3};
 
+use super::builder::{DrcBuilder, LAW_CHECK_FORCE};
+use super::limiter::{Limiter, Timing};
 use super::{check_law, DelayLaw, PathVariable};
 use crate::control::{
     check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop,
     TaskReference,
 };
 use crate::model::Model;
-use crate::path::Path;
+use crate::path::{Path, PathPoint};
 use crate::Data;
 
 /// What the DRC computed at its last update.
@@ -56,8 +58,11 @@ pub enum DelayMode {
 /// let tool = model.frame_id("tool").unwrap();
 /// let inner = TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap();
 /// let path = StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, Matrix3::identity()).unwrap();
-/// let mut drc = DrcController::new(&model, Box::new(path), Box::new(inner), 0.0,
-///     &["surface"], vec![("surface".to_string(), Box::new(Linear::new(1.0).unwrap()) as _)]).unwrap();
+/// let mut drc = DrcController::builder(&model, Box::new(path), Box::new(inner))
+///     .contacts(["surface"])
+///     .law("surface", Box::new(Linear::new(1.0).unwrap()))
+///     .build()
+///     .unwrap();
 /// let touch = [ContactMeasurement { contact: 0, normal_force: 0.5, normal: -Vector3::x(),
 ///     point: Vector3::zeros(), force: -Vector3::x() * 0.5 }];
 /// let (mut tau, mut rate) = (DVector::zeros(1), [0.0]);
@@ -80,20 +85,6 @@ pub struct DrcController {
     /// Time constant of the first-order low-pass on the measured normal
     /// forces, s (None: the laws see the measurement itself).
     filter: Option<f64>,
-}
-
-/// The torque-limiting QP inside the DRC, with its buffers.
-#[derive(Clone, Debug)]
-struct Limiter {
-    qp: crate::qp::TorqueQp,
-    timing: bool,
-    chol: nalgebra::DMatrix<f64>,
-    minv: nalgebra::DMatrix<f64>,
-    column: DVector<f64>,
-    tau0: DVector<f64>,
-    tau1: DVector<f64>,
-    bias: DVector<f64>,
-    last: Option<crate::qp::Fallback>,
 }
 
 /// Where the DRC keeps its continuous states, in order: the delay `T`;
@@ -126,106 +117,33 @@ impl Layout {
     }
 }
 
-/// Catch-up law of torque-aware timing: `ṙ_des = K_R (1 − r) + K_T T_τ`
-/// (s⁻¹, s⁻²): after the limits stop binding the path rate returns to 1 and
-/// the lost time is made up with a time constant of about 1 s. Faster
-/// catch-up pushes the arm back into its limits sooner.
-const CATCH_UP_RATE_GAIN: f64 = 1.0;
-/// See [`CATCH_UP_RATE_GAIN`].
-const CATCH_UP_DELAY_GAIN: f64 = 1.0;
-/// Largest path rate when catching up.
-const MAX_PATH_RATE: f64 = 1.5;
-
 impl DrcController {
-    /// Builds a DRC for `model` tracking `path` with `inner`, the path
-    /// starting at `start_time` s. `contact_names` lists the contacts the
-    /// measurements will refer to by index; `laws` gives a law per contact
-    /// name (each checked with [`check_law`]).
-    pub fn new(
-        model: &Model,
-        path: Box<dyn Path>,
-        inner: Box<dyn InnerLoop>,
-        start_time: f64,
-        contact_names: &[&str],
-        laws: Vec<(String, Box<dyn DelayLaw>)>,
-    ) -> Result<Self, ControlError> {
-        if !start_time.is_finite() {
-            return Err(ControlError::Config(format!(
-                "start time {start_time} is not finite"
-            )));
-        }
-        let mut by_index: Vec<Option<Box<dyn DelayLaw>>> =
-            (0..contact_names.len()).map(|_| None).collect();
-        for (name, law) in laws {
-            let i = contact_names
-                .iter()
-                .position(|n| *n == name)
-                .ok_or_else(|| {
-                    ControlError::Config(format!(
-                        "delay law for unknown contact '{name}' (contacts: {})",
-                        contact_names.join(", ")
-                    ))
-                })?;
-            check_law(law.as_ref(), 1e4)
-                .map_err(|e| ControlError::Config(format!("contact '{name}': {e}")))?;
-            if by_index[i].is_some() {
-                return Err(ControlError::Config(format!(
-                    "two delay laws for contact '{name}'"
-                )));
-            }
-            by_index[i] = Some(law);
-        }
-        Ok(Self {
-            data: Data::new(model),
-            model: model.clone(),
-            path,
-            inner,
-            laws: by_index,
-            start_time,
-            mode: DelayMode::Scalar,
-            signals: DrcSignals::default(),
-            last_tau: DVector::zeros(model.nv()),
-            limiter: None,
-            filter: None,
-        })
+    /// A builder for a DRC on `model` tracking `path` with `inner`
+    /// ([`DrcBuilder`] states the defaults).
+    pub fn builder(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> DrcBuilder {
+        DrcBuilder::new(model, path, inner)
     }
 
-    /// Enforces the model's effort limits with the torque QP
-    /// ([`crate::qp`]); with `path_timing` the path also slows where the
-    /// limits bind and catches up after (torque-aware timing: the path
-    /// rate `r` becomes a state and `ṙ` a QP variable; the path moves at
-    /// `l̇ = min(1 − Σ c(F), r)`, the smaller of what the contacts and the
-    /// torques allow).
-    /// Internal state becomes `[T, r, T_τ, inner...]` with timing, where
-    /// `T_τ = ∫ (1 − r) dt` is the part of the delay due to the torques.
-    pub fn with_torque_limits(
-        mut self,
-        settings: crate::qp::QpSettings,
-        path_timing: bool,
-    ) -> Result<Self, ControlError> {
-        let nv = self.model.nv();
-        let lim = self.model.limits();
-        let lo: Vec<f64> = lim.effort.iter().map(|e| -e).collect();
-        let hi: Vec<f64> = lim.effort.iter().copied().collect();
-        let qp = crate::qp::TorqueQp::new(&lo, &hi, settings)
-            .map_err(|e| ControlError::Config(e.to_string()))?;
-        self.limiter = Some(Box::new(Limiter {
-            qp,
-            timing: path_timing,
-            chol: nalgebra::DMatrix::zeros(nv, nv),
-            minv: nalgebra::DMatrix::zeros(nv, nv),
-            column: DVector::zeros(nv),
-            tau0: DVector::zeros(nv),
-            tau1: DVector::zeros(nv),
-            bias: DVector::zeros(nv),
-            last: None,
-        }));
-        Ok(self)
+    /// The controller from options [`DrcBuilder::build`] has checked.
+    pub(super) fn from_parts(p: Parts) -> Self {
+        Self {
+            data: Data::new(&p.model),
+            last_tau: DVector::zeros(p.model.nv()),
+            model: p.model,
+            path: p.path,
+            inner: p.inner,
+            laws: p.laws,
+            start_time: p.start_time,
+            mode: p.mode,
+            signals: DrcSignals::default(),
+            limiter: p.limiter,
+            filter: p.filter,
+        }
     }
 
     /// QP statistics, when the torque limits are enforced.
     pub fn qp_stats(&self) -> Option<crate::qp::QpStats> {
-        self.limiter.as_ref().map(|l| l.qp.stats())
+        self.limiter.as_ref().map(|l| l.qp().stats())
     }
 
     /// The fallback of the last tick, if the QP fell back.
@@ -233,26 +151,15 @@ impl DrcController {
         self.limiter.as_ref().and_then(|l| l.last)
     }
 
-    /// Passes every measured normal force through a first-order low-pass
-    /// of cut-off `cutoff_hz` before the delay laws see it:
-    /// `dF̄/dt = (F − F̄)/τ`, `τ = 1/(2π f_c)`, one state per contact (a
-    /// contact left out of a tick's measurements reads 0). The equilibrium
-    /// is unchanged (`F̄ = F` there); what changes is the loop from the
-    /// measured force back to itself, which a contact whose force answers
-    /// the commanded torque within a tick (a stiff, rigid-like surface, as
-    /// in MuJoCo) closes without lag: `docs/validation.md` measures the
-    /// chatter it causes and the 50 Hz cut-off that removes it.
-    pub fn with_force_filter(mut self, cutoff_hz: f64) -> Result<Self, ControlError> {
-        if !(cutoff_hz.is_finite() && cutoff_hz > 0.0) {
-            return Err(ControlError::Config(format!(
-                "force filter cut-off {cutoff_hz} Hz must be finite and positive"
-            )));
-        }
-        self.filter = Some(1.0 / (2.0 * std::f64::consts::PI * cutoff_hz));
-        Ok(self)
-    }
-
-    /// The force filter's time constant, s, when the filter is on.
+    /// The force filter's time constant `τ = 1/(2π f_c)`, s, when the
+    /// filter is on ([`DrcBuilder::force_filter`]): `dF̄/dt = (F − F̄)/τ`,
+    /// one state per contact (a contact left out of a tick's measurements
+    /// reads 0). The equilibrium is unchanged (`F̄ = F` there); what changes
+    /// is the loop from the measured force back to itself, which a contact
+    /// whose force answers the commanded torque within a tick (a stiff,
+    /// rigid-like surface, as in MuJoCo) closes without lag:
+    /// `docs/validation.md` measures the chatter it causes and the 50 Hz
+    /// cut-off that removes it.
     pub fn force_filter_time_constant(&self) -> Option<f64> {
         self.filter
     }
@@ -310,26 +217,6 @@ impl DrcController {
         rate
     }
 
-    /// Sets the delay mode (default [`DelayMode::Scalar`]); a directional
-    /// normal is normalised and must be non-zero and finite.
-    pub fn with_mode(mut self, mode: DelayMode) -> Result<Self, ControlError> {
-        self.mode = match mode {
-            DelayMode::Scalar => DelayMode::Scalar,
-            DelayMode::Directional { normal } => {
-                let n = normal
-                    .try_normalize(1e-12)
-                    .filter(|n| n.iter().all(|x| x.is_finite()))
-                    .ok_or_else(|| {
-                        ControlError::Config(format!(
-                            "directional delay normal {normal:?} must be finite and non-zero"
-                        ))
-                    })?;
-                DelayMode::Directional { normal: n }
-            }
-        };
-        Ok(self)
-    }
-
     /// The delay mode.
     pub fn mode(&self) -> DelayMode {
         self.mode
@@ -351,8 +238,7 @@ impl DrcController {
         self.signals = DrcSignals::default();
         self.last_tau.fill(0.0);
         if let Some(l) = self.limiter.as_mut() {
-            l.last = None;
-            l.qp.reset_stats();
+            l.reset();
         }
     }
 
@@ -369,7 +255,7 @@ impl DrcController {
             .get_mut(i)
             .ok_or(ControlError::UnknownContact { index: i, count })?;
         if let Some(l) = &law {
-            check_law(l.as_ref(), 1e4)
+            check_law(l.as_ref(), LAW_CHECK_FORCE)
                 .map_err(|e| ControlError::Config(format!("contact {i}: {e}")))?;
         }
         *slot = law;
@@ -395,6 +281,8 @@ impl DrcController {
         Ok(())
     }
 
+    /// One tick: the delay rate, the reference, the inner loop, and the
+    /// limiter when there is one. Returns `Ṫ = 1 − l̇`.
     fn tick(
         &mut self,
         input: &ControlInput,
@@ -402,11 +290,11 @@ impl DrcController {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<f64, ControlError> {
-        let pv = PathVariable::with_delay(self.start_time, state[Layout::DELAY]);
-        let l = pv.path_variable(input.t);
-        let rate = self.delay_rate_of_forces(input, state, state_rate);
         let layout = self.layout();
         let own = layout.own();
+        let pv = PathVariable::with_delay(self.start_time, state[Layout::DELAY]);
+        let l = pv.path_variable(input.t);
+        let force_rate = self.delay_rate_of_forces(input, state, state_rate);
         // The path rate is the smaller of what the contacts allow (1 − Σc)
         // and what the torques allow (r, torque-aware timing; 1 without it).
         let r = if layout.timing {
@@ -414,32 +302,10 @@ impl DrcController {
         } else {
             1.0
         };
-        let torque_binds = r <= 1.0 - rate;
-        let ldot = (1.0 - rate).min(r);
-        let g = self.path.sample(l);
-        let mut reference = TaskReference {
-            position: g.position,
-            rotation: g.rotation,
-            velocity: g.velocity * ldot,
-            angular_velocity: g.angular_velocity * ldot,
-            acceleration: g.acceleration * (ldot * ldot),
-            angular_acceleration: g.angular_acceleration * (ldot * ldot),
-        };
-        if let DelayMode::Directional { normal: n } = self.mode {
-            // On-time part along the surface, delayed part along n.
-            let on = self.path.sample(input.t - self.start_time);
-            let along = |on_time: Vector3<f64>, delayed: Vector3<f64>| {
-                on_time - n * n.dot(&on_time) + n * n.dot(&delayed)
-            };
-            reference = TaskReference {
-                position: along(on.position, g.position),
-                rotation: on.rotation,
-                velocity: along(on.velocity, g.velocity * ldot),
-                angular_velocity: on.angular_velocity,
-                acceleration: along(on.acceleration, g.acceleration * (ldot * ldot)),
-                angular_acceleration: on.angular_acceleration,
-            };
-        }
+        let torque_binds = r <= 1.0 - force_rate;
+        let ldot = (1.0 - force_rate).min(r);
+        let delay_rate = 1.0 - ldot;
+        let (g, reference) = self.reference(input.t, l, ldot);
         let inner = InnerInput {
             reference: &reference,
             q: input.q,
@@ -453,81 +319,14 @@ impl DrcController {
             tau,
             &mut state_rate[own..],
         )?;
-        let delay_rate = 1.0 - ldot;
-        if let Some(lim) = self.limiter.as_mut() {
-            lim.tau0.copy_from(tau);
-            if lim.timing && torque_binds {
-                // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
-                let mut shifted = reference;
-                shifted.acceleration += g.velocity;
-                shifted.angular_acceleration += g.angular_velocity;
-                let again = InnerInput {
-                    reference: &shifted,
-                    ..inner
-                };
-                self.inner.torque(
-                    &self.model,
-                    &mut self.data,
-                    &again,
-                    &mut lim.tau1,
-                    &mut state_rate[own..],
-                )?;
-                lim.tau1 -= &lim.tau0;
-            } else {
-                // Without timing, or while the contacts set the path rate, ṙ
-                // does not move the reference.
-                lim.tau1.fill(0.0);
-            }
-            // M⁻¹ and h at the measured state (from the inner loop when it left them).
-            if !self.inner.leaves_mass_matrix_and_bias() {
-                crate::dynamics::crba(&self.model, &mut self.data, input.q)?;
-                crate::dynamics::nonlinear_effects(&self.model, &mut self.data, input.q, input.v)?;
-            }
-            lim.chol.copy_from(self.data.mass_matrix());
-            if !crate::spatial::linalg::cholesky_in_place(&mut lim.chol) {
-                return Err(ControlError::NotPositiveDefinite {
-                    what: "the mass matrix",
-                });
-            }
-            let nv = self.model.nv();
-            for c in 0..nv {
-                lim.column.fill(0.0);
-                lim.column[c] = 1.0;
-                crate::spatial::linalg::cholesky_solve_in_place(
-                    &lim.chol,
-                    lim.column.as_mut_slice(),
-                );
-                lim.minv.set_column(c, &lim.column);
-            }
-            lim.bias.copy_from(self.data.nle());
-            let r_des = if lim.timing {
-                CATCH_UP_RATE_GAIN * (1.0 - r) + CATCH_UP_DELAY_GAIN * state[Layout::TORQUE_DELAY]
-            } else {
-                0.0
-            };
-            let out = lim.qp.solve(
-                &crate::qp::QpInput {
-                    mass_inverse: &lim.minv,
-                    tau0: lim.tau0.as_slice(),
-                    tau1: lim.tau1.as_slice(),
-                    bias: lim.bias.as_slice(),
-                    rate_change_desired: r_des,
-                },
-                tau.as_mut_slice(),
-            );
-            lim.last = out.fallback;
-            if lim.timing {
-                // Keep 0 ≤ r ≤ r_max.
-                let blocked = (r <= 0.0 && out.rate_change < 0.0)
-                    || (r >= MAX_PATH_RATE && out.rate_change > 0.0);
-                state_rate[Layout::PATH_RATE] = if blocked { 0.0 } else { out.rate_change };
-                state_rate[Layout::TORQUE_DELAY] = 1.0 - r;
-            }
+        if self.limiter.is_some() {
+            let binding = layout.timing && torque_binds;
+            self.limit(input, state, (&g, &reference, binding), tau, state_rate)?;
         }
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),
-            delay_rate: 1.0 - ldot,
+            delay_rate,
             reference_position: reference.position,
             reference_velocity: reference.velocity,
             tool_position: self.inner.tool_position(),
@@ -535,6 +334,114 @@ impl DrcController {
         };
         Ok(delay_rate)
     }
+
+    /// The path sample at `l` and the inner loop's reference:
+    /// `x_d = g(l)`, `ẋ_d = g′(l) l̇`, `ẍ_d = g″(l) l̇²`, or its directional
+    /// form ([`DelayMode::Directional`]).
+    fn reference(&self, t: f64, l: f64, ldot: f64) -> (PathPoint, TaskReference) {
+        let g = self.path.sample(l);
+        let reference = match self.mode {
+            DelayMode::Scalar => TaskReference {
+                position: g.position,
+                rotation: g.rotation,
+                velocity: g.velocity * ldot,
+                angular_velocity: g.angular_velocity * ldot,
+                acceleration: g.acceleration * (ldot * ldot),
+                angular_acceleration: g.angular_acceleration * (ldot * ldot),
+            },
+            DelayMode::Directional { normal } => {
+                directional(&self.path.sample(t - self.start_time), &g, ldot, &normal)
+            }
+        };
+        (g, reference)
+    }
+
+    /// The torque limiter's part of a tick: `∂τ/∂ṙ` when the torques set
+    /// the path rate, `M⁻¹` and `h`, then the QP. `at` is the path sample,
+    /// the reference and whether the torque limits set the path rate.
+    fn limit(
+        &mut self,
+        input: &ControlInput,
+        state: &[f64],
+        at: (&PathPoint, &TaskReference, bool),
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let (g, reference, binding) = at;
+        let own = self.layout().own();
+        let Some(lim) = self.limiter.as_mut() else {
+            return Ok(());
+        };
+        lim.tau0.copy_from(tau);
+        if binding {
+            // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
+            let mut shifted = *reference;
+            shifted.acceleration += g.velocity;
+            shifted.angular_acceleration += g.angular_velocity;
+            let again = InnerInput {
+                reference: &shifted,
+                q: input.q,
+                v: input.v,
+                state: &state[own..],
+            };
+            self.inner.torque(
+                &self.model,
+                &mut self.data,
+                &again,
+                &mut lim.tau1,
+                &mut state_rate[own..],
+            )?;
+            lim.tau1 -= &lim.tau0;
+        } else {
+            // Without timing, or while the contacts set the path rate, ṙ
+            // does not move the reference.
+            lim.tau1.fill(0.0);
+        }
+        let computed = self.inner.leaves_mass_matrix_and_bias();
+        lim.load_dynamics(&self.model, &mut self.data, input.q, input.v, computed)?;
+        let timing = if lim.timing {
+            let (rest, timing_rates) = state_rate.split_at_mut(Layout::TORQUE_DELAY);
+            Some(Timing {
+                r: state[Layout::PATH_RATE],
+                torque_delay: state[Layout::TORQUE_DELAY],
+                rate_change: &mut rest[Layout::PATH_RATE],
+                torque_delay_rate: &mut timing_rates[0],
+            })
+        } else {
+            None
+        };
+        lim.solve(tau, timing);
+        Ok(())
+    }
+}
+
+/// The directional reference: the on-time sample `on` along the surface,
+/// the delayed sample `g` along the unit normal `n`; the orientation
+/// follows the on-time path.
+fn directional(on: &PathPoint, g: &PathPoint, ldot: f64, n: &Vector3<f64>) -> TaskReference {
+    let along = |on_time: Vector3<f64>, delayed: Vector3<f64>| {
+        on_time - n * n.dot(&on_time) + n * n.dot(&delayed)
+    };
+    TaskReference {
+        position: along(on.position, g.position),
+        rotation: on.rotation,
+        velocity: along(on.velocity, g.velocity * ldot),
+        angular_velocity: on.angular_velocity,
+        acceleration: along(on.acceleration, g.acceleration * (ldot * ldot)),
+        angular_acceleration: on.angular_acceleration,
+    }
+}
+
+/// What [`DrcBuilder::build`] hands to the controller.
+pub(super) struct Parts {
+    pub model: Model,
+    pub path: Box<dyn Path>,
+    pub inner: Box<dyn InnerLoop>,
+    pub laws: Vec<Option<Box<dyn DelayLaw>>>,
+    pub start_time: f64,
+    pub mode: DelayMode,
+    pub limiter: Option<Box<Limiter>>,
+    pub filter: Option<f64>,
 }
 
 impl Controller for DrcController {

@@ -17,14 +17,17 @@
 //! point with zero velocity; `T` keeps integrating, so a force at the end of
 //! the path still backs the reference up.
 
+mod builder;
 mod controller;
 mod law;
+mod limiter;
 mod path_variable;
 
+pub use builder::{DrcBuilder, DrcError, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals};
 
 /// The recommended cut-off of the DRC's low-pass on the measured forces
-/// (`drc.force_filter`, [`DrcController::with_force_filter`]), Hz. Against
+/// (`drc.force_filter`, [`DrcBuilder::force_filter`]), Hz. Against
 /// MuJoCo's stiff, frictional table the unfiltered polishing loop chatters
 /// between 0 and 20 N at 10 N, and at 5 N even without friction; 50 Hz
 /// removes it (`docs/validation.md`) while staying well above the force

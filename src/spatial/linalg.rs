@@ -50,6 +50,17 @@ pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     }
 }
 
+/// `X ← A⁻¹ X` for `A = L Lᵀ` (the factor of [`cholesky_in_place`]), every
+/// column of `x` a right-hand side, in one call; with `X = I` on entry it
+/// leaves `A⁻¹`. Each column gives the same bits as
+/// [`cholesky_solve_in_place`] on that column.
+pub(crate) fn cholesky_solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
+    let n = l.nrows();
+    for column in x.as_mut_slice().chunks_exact_mut(n) {
+        cholesky_solve_in_place(l, column);
+    }
+}
+
 /// `x ← x A⁻¹` for `A = L Lᵀ` (the factor of [`cholesky_in_place`]): the
 /// six rows of `x` are six right-hand sides, solved together so that their
 /// substitution chains run side by side instead of one after another.

@@ -6,7 +6,7 @@ use delayref::control::{
     InnerLoop, JointComputedTorque, JointCtGains, OperationalSpace, OperationalSpaceGains,
     PathTracker, TaskPd, TaskPdGains,
 };
-use delayref::drc::{DelayLaw, DrcController, Linear};
+use delayref::drc::{DrcController, Linear};
 use delayref::path::{Curve, MinimumJerk, TimedPath};
 use delayref::sim::{Recorder, SimSettings, Simulator};
 use delayref::spatial::Se3;
@@ -161,19 +161,12 @@ impl Press {
         let mut rec = Recorder::new(model.nv(), &refs);
         let inner = inner(&model, self.arm, self.inner);
         if self.with_drc {
-            let laws: Vec<(String, Box<dyn DelayLaw>)> = self
-                .alphas
-                .iter()
-                .map(|(n, a)| {
-                    (
-                        n.clone(),
-                        Box::new(Linear::new(*a).unwrap()) as Box<dyn DelayLaw>,
-                    )
-                })
-                .collect();
             let mut drc =
-                DrcController::new(&model, Box::new(self.path(&model)), inner, 0.0, &refs, laws)
-                    .unwrap();
+                DrcController::builder(&model, Box::new(self.path(&model)), inner).contacts(&refs);
+            for (n, a) in &self.alphas {
+                drc = drc.law(n, Box::new(Linear::new(*a).unwrap()));
+            }
+            let mut drc = drc.build().unwrap();
             sim.run(&mut drc, &mut rec)?;
         } else {
             let mut plain = PathTracker::new(&model, Box::new(self.path(&model)), inner, 0.0);

@@ -1,0 +1,226 @@
+//! [`DrcBuilder`]: a DRC assembled by contact name, with every option's
+//! default stated once.
+
+use super::controller::{DelayMode, DrcController};
+use super::limiter::Limiter;
+use super::{check_law, DelayLaw, LawError};
+use crate::control::InnerLoop;
+use crate::model::Model;
+use crate::path::Path;
+use crate::qp::{QpError, QpSettings};
+
+/// Largest force, N, over which a law is checked ([`check_law`]) when it
+/// is attached: beyond any contact force the bundled arms can produce.
+pub const LAW_CHECK_FORCE: f64 = 1e4;
+
+/// Why a DRC could not be built; each variant names the option at fault.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum DrcError {
+    /// The path start time is not finite.
+    #[error("start time {0} s is not finite")]
+    StartTime(f64),
+    /// A law names a contact that was not declared.
+    #[error("delay law for unknown contact '{name}' (contacts: {known})")]
+    UnknownContact {
+        /// The name given.
+        name: String,
+        /// The declared contacts, comma-separated.
+        known: String,
+    },
+    /// Two laws for one contact.
+    #[error("two delay laws for contact '{0}'")]
+    DuplicateLaw(String),
+    /// A law fails [`check_law`].
+    #[error("contact '{contact}': {source}")]
+    Law {
+        /// The contact.
+        contact: String,
+        /// What is wrong with its law.
+        source: LawError,
+    },
+    /// A directional normal that is zero or not finite.
+    #[error("directional delay normal {0:?} must be finite and non-zero")]
+    Normal([f64; 3]),
+    /// A force-filter cut-off that is not finite and positive.
+    #[error("force filter cut-off {0} Hz must be finite and positive")]
+    ForceFilter(f64),
+    /// The torque limiter's QP could not be set up.
+    #[error("torque limits: {0}")]
+    TorqueLimits(#[from] QpError),
+}
+
+/// Builds a [`DrcController`]. Start from [`DrcController::builder`].
+///
+/// Defaults, and why:
+/// * start time `t₀ = 0` s: the path starts with the run;
+/// * no contacts: a contact delays the path only once it is declared
+///   ([`contacts`](Self::contacts)) and given a law ([`law`](Self::law));
+///   the order of the declared names is the order of the measurement
+///   indices ([`ContactMeasurement::contact`](crate::control::ContactMeasurement::contact));
+/// * [`DelayMode::Scalar`]: the paper's DRC;
+/// * no force filter: the laws see the measured force, as in the paper
+///   (against stiff, rigid-like contacts a filter is needed:
+///   [`RECOMMENDED_FORCE_FILTER_HZ`](super::RECOMMENDED_FORCE_FILTER_HZ));
+/// * no torque limits: the inner loop's torque is sent as it is.
+///
+/// ```
+/// use delayref::{control::{TaskPd, TaskPdGains}, drc::{DrcController, Linear}, path::StraightLine, Model};
+/// use nalgebra::{Matrix3, Vector3};
+/// let model = Model::from_urdf_str(delayref::robots::PAPER_SDOF_URDF).unwrap();
+/// let tool = model.frame_id("tool").unwrap();
+/// let inner = TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap();
+/// let path = StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, Matrix3::identity()).unwrap();
+/// let drc = DrcController::builder(&model, Box::new(path), Box::new(inner))
+///     .contacts(["surface"])
+///     .law("surface", Box::new(Linear::new(0.1).unwrap()))
+///     .build()
+///     .unwrap();
+/// assert!(drc.law(0).is_some());
+/// let (path, inner) = (dyn_clone::clone_box(drc.path()), TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap());
+/// let unknown = DrcController::builder(&model, path, Box::new(inner))
+///     .law("wall", Box::new(Linear::new(0.1).unwrap()))
+///     .build();
+/// assert!(unknown.unwrap_err().to_string().contains("unknown contact 'wall'"));
+/// ```
+#[derive(Debug)]
+pub struct DrcBuilder {
+    model: Model,
+    path: Box<dyn Path>,
+    inner: Box<dyn InnerLoop>,
+    start_time: f64,
+    contacts: Vec<String>,
+    laws: Vec<(String, Box<dyn DelayLaw>)>,
+    mode: DelayMode,
+    force_filter_hz: Option<f64>,
+    torque_limits: Option<(QpSettings, bool)>,
+}
+
+impl DrcBuilder {
+    pub(super) fn new(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> Self {
+        Self {
+            model: model.clone(),
+            path,
+            inner,
+            start_time: 0.0,
+            contacts: Vec::new(),
+            laws: Vec::new(),
+            mode: DelayMode::Scalar,
+            force_filter_hz: None,
+            torque_limits: None,
+        }
+    }
+
+    /// The path starts at `t₀ = start_time` s.
+    pub fn start_time(mut self, start_time: f64) -> Self {
+        self.start_time = start_time;
+        self
+    }
+
+    /// Declares the contacts the measurements refer to, in index order
+    /// (replaces any declared before).
+    pub fn contacts<S: AsRef<str>>(mut self, names: impl IntoIterator<Item = S>) -> Self {
+        self.contacts = names.into_iter().map(|n| n.as_ref().to_string()).collect();
+        self
+    }
+
+    /// Gives the contact named `contact` a delay law (checked with
+    /// [`check_law`] up to [`LAW_CHECK_FORCE`] when built).
+    pub fn law(mut self, contact: &str, law: Box<dyn DelayLaw>) -> Self {
+        self.laws.push((contact.to_string(), law));
+        self
+    }
+
+    /// The delay mode; a directional normal is normalised when built.
+    pub fn mode(mut self, mode: DelayMode) -> Self {
+        self.mode = mode;
+        self
+    }
+
+    /// A first-order low-pass of cut-off `cutoff_hz` on every measured
+    /// normal force before the laws see it
+    /// ([`DrcController::force_filter_time_constant`]).
+    pub fn force_filter(mut self, cutoff_hz: f64) -> Self {
+        self.force_filter_hz = Some(cutoff_hz);
+        self
+    }
+
+    /// Enforces the model's effort limits with the torque QP
+    /// ([`crate::qp`]); with `path_timing` the path also slows where the
+    /// limits bind and catches up after (torque-aware timing: the path
+    /// rate `r` becomes a state and `ṙ` a QP variable; the path moves at
+    /// `l̇ = min(1 − Σ c(F), r)`, the smaller of what the contacts and the
+    /// torques allow).
+    pub fn torque_limits(mut self, settings: QpSettings, path_timing: bool) -> Self {
+        self.torque_limits = Some((settings, path_timing));
+        self
+    }
+
+    /// Checks every option and builds the controller.
+    pub fn build(self) -> Result<DrcController, DrcError> {
+        if !self.start_time.is_finite() {
+            return Err(DrcError::StartTime(self.start_time));
+        }
+        let laws = laws_by_index(&self.contacts, self.laws)?;
+        let mode = normalised(self.mode)?;
+        let filter = match self.force_filter_hz {
+            None => None,
+            Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
+            Some(fc) => return Err(DrcError::ForceFilter(fc)),
+        };
+        let limiter = match self.torque_limits {
+            None => None,
+            Some((settings, timing)) => {
+                Some(Box::new(Limiter::new(&self.model, settings, timing)?))
+            }
+        };
+        Ok(DrcController::from_parts(super::controller::Parts {
+            model: self.model,
+            path: self.path,
+            inner: self.inner,
+            laws,
+            start_time: self.start_time,
+            mode,
+            limiter,
+            filter,
+        }))
+    }
+}
+
+/// The laws in measurement-index order (None: that contact does not delay).
+fn laws_by_index(
+    contacts: &[String],
+    laws: Vec<(String, Box<dyn DelayLaw>)>,
+) -> Result<Vec<Option<Box<dyn DelayLaw>>>, DrcError> {
+    let mut by_index: Vec<Option<Box<dyn DelayLaw>>> = contacts.iter().map(|_| None).collect();
+    for (name, law) in laws {
+        let i =
+            contacts
+                .iter()
+                .position(|n| *n == name)
+                .ok_or_else(|| DrcError::UnknownContact {
+                    name: name.clone(),
+                    known: contacts.join(", "),
+                })?;
+        check_law(law.as_ref(), LAW_CHECK_FORCE).map_err(|source| DrcError::Law {
+            contact: name.clone(),
+            source,
+        })?;
+        if by_index[i].is_some() {
+            return Err(DrcError::DuplicateLaw(name));
+        }
+        by_index[i] = Some(law);
+    }
+    Ok(by_index)
+}
+
+fn normalised(mode: DelayMode) -> Result<DelayMode, DrcError> {
+    match mode {
+        DelayMode::Scalar => Ok(DelayMode::Scalar),
+        DelayMode::Directional { normal } => normal
+            .try_normalize(1e-12)
+            .filter(|n| n.iter().all(|x| x.is_finite()))
+            .map(|normal| DelayMode::Directional { normal })
+            .ok_or(DrcError::Normal([normal.x, normal.y, normal.z])),
+    }
+}
