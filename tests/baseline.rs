@@ -39,7 +39,9 @@ fn signals_are_bit_identical_to_the_baseline() {
     for (name, want) in baseline() {
         let out = dir.join(&name);
         let path = common::root().join(format!("scenarios/{name}.toml"));
-        let (_, summary, _) = delayref::cli::run_scenario(&path, Some(&out)).unwrap();
+        let summary = delayref::scenario::Scenario::run_file(&path, Some(&out))
+            .unwrap()
+            .summary;
         if let Some(qp) = &summary.qp {
             assert_eq!(
                 qp.fallbacks, 0,

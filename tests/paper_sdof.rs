@@ -417,3 +417,27 @@ fn bad_parameters_are_errors_not_panics() {
     .unwrap_err();
     assert!(e.to_string().contains("stiffness = -5"), "{e}");
 }
+
+#[test]
+fn defaults_come_from_the_bundled_scenario_and_are_the_papers() {
+    // Section 4 of the paper: m = 19 kg, c = 20 N·s/m, k_e = 10 N/m,
+    // k_p = 4000 N/m, k_D = 370 N·s/m, α = 1, contact from 3 s to 6 s.
+    let p = PaperParams::default();
+    assert_eq!(
+        (p.m, p.c, p.ke, p.kp, p.kd),
+        (19.0, 20.0, 10.0, 4000.0, 370.0)
+    );
+    assert_eq!((p.alpha, p.contact_start, p.contact_end), (1.0, 3.0, 6.0));
+    // Chosen in the scenario file (not in the paper): 0.1 m/s for 10 s, 25 s at 1 ms, RK4.
+    assert!((p.speed - 0.1).abs() < 1e-15);
+    assert_eq!((p.path_duration, p.duration, p.dt), (10.0, 25.0, 1e-3));
+    assert_eq!(p.integrator, delayref::sim::Integrator::Rk4);
+    assert_eq!(
+        paper::SCENARIO_TOML,
+        std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/paper_sdof.toml"
+        ))
+        .unwrap()
+    );
+}

@@ -4,29 +4,10 @@
 
 mod common;
 
-use std::path::PathBuf;
-
 use common::Lcg;
-use delayref::cli::run_scenario;
 use delayref::control::{ControlInput, Controller};
 use delayref::scenario::Scenario;
 use delayref::sim::Recorder;
-
-fn path(name: &str) -> PathBuf {
-    common::root().join(format!("scenarios/{name}.toml"))
-}
-
-fn variant(name: &str, edit: impl Fn(String) -> String, tag: &str) -> PathBuf {
-    let text = std::fs::read_to_string(path(name)).unwrap();
-    let edited = edit(text.clone());
-    assert_ne!(edited, text);
-    let p = common::root().join(format!(
-        "scenarios/.test_qp_{name}_{tag}_{}.toml",
-        std::process::id()
-    ));
-    std::fs::write(&p, edited).unwrap();
-    p
-}
 
 fn worst_excess(rec: &Recorder, effort: &[f64]) -> f64 {
     (0..effort.len())
@@ -40,15 +21,15 @@ fn worst_excess(rec: &Recorder, effort: &[f64]) -> f64 {
         .fold(f64::MIN, f64::max)
 }
 
-fn effort_of(p: &std::path::Path) -> Vec<f64> {
-    let cell = Scenario::load(p).unwrap().build().unwrap();
+fn effort_of(s: &Scenario) -> Vec<f64> {
+    let cell = s.build().unwrap();
     cell.model().limits().effort.iter().copied().collect()
 }
 
 #[test]
 fn heavy_scenario_exceeds_limits_without_the_qp_and_never_with_it() {
-    let effort = effort_of(&path("heavy_fast_panda"));
-    let (with, summary, _) = run_scenario(&path("heavy_fast_panda"), None).unwrap();
+    let effort = effort_of(&common::bundled("heavy_fast_panda"));
+    let (with, summary) = common::run(&common::bundled("heavy_fast_panda"));
     assert!(
         worst_excess(&with, &effort) <= 1e-9,
         "QP on: a commanded torque exceeds its limit by {}",
@@ -56,13 +37,10 @@ fn heavy_scenario_exceeds_limits_without_the_qp_and_never_with_it() {
     );
     let qp = summary.qp.expect("qp statistics in the summary");
     assert!(qp.solves > 2000);
-    let off = variant(
-        "heavy_fast_panda",
-        |s| s.replace("enable = true\npath_timing = true", "enable = false"),
-        "off",
-    );
-    let (without, _, _) = run_scenario(&off, None).unwrap();
-    let _ = std::fs::remove_file(&off);
+    let off = common::edited("heavy_fast_panda", |s| {
+        s.replace("enable = true\npath_timing = true", "enable = false")
+    });
+    let (without, _) = common::run(&off);
     assert!(
         worst_excess(&without, &effort) > 1.0,
         "without the QP the heavy scenario must exceed its limits ({})",
@@ -72,14 +50,11 @@ fn heavy_scenario_exceeds_limits_without_the_qp_and_never_with_it() {
 
 #[test]
 fn torque_aware_timing_stays_on_the_path_and_completes() {
-    let alone = variant(
-        "heavy_fast_panda",
-        |s| s.replace("path_timing = true", "path_timing = false"),
-        "alone",
-    );
-    let (_, qp_alone, _) = run_scenario(&alone, None).unwrap();
-    let _ = std::fs::remove_file(&alone);
-    let (_, timed, _) = run_scenario(&path("heavy_fast_panda"), None).unwrap();
+    let alone = common::edited("heavy_fast_panda", |s| {
+        s.replace("path_timing = true", "path_timing = false")
+    });
+    let (_, qp_alone) = common::run(&alone);
+    let (_, timed) = common::run(&common::bundled("heavy_fast_panda"));
     println!(
         "max path error: QP alone {:.4} m, with timing {:.4} m; completion {:?}",
         qp_alone.max_path_error, timed.max_path_error, timed.completion_time
@@ -100,16 +75,11 @@ fn torque_aware_timing_stays_on_the_path_and_completes() {
 #[test]
 fn bundled_contact_scenarios_with_the_qp_respect_their_limits() {
     for name in ["peg_insert_panda", "polish_ur5e"] {
-        let p = variant(
-            name,
-            |s| {
-                s.replace("[sim]", "[limits]\neffort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]\n\n[qp]\nenable = true\n\n[sim]").replace("effort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]", if name == "polish_ur5e" { "effort = [20.0, 20.0, 20.0, 5.0, 5.0, 5.0]" } else { "effort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]" })
-            },
-            "limits",
-        );
+        let p = common::edited(name, |s| {
+            s.replace("[sim]", "[limits]\neffort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]\n\n[qp]\nenable = true\n\n[sim]").replace("effort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]", if name == "polish_ur5e" { "effort = [20.0, 20.0, 20.0, 5.0, 5.0, 5.0]" } else { "effort = [20.0, 20.0, 20.0, 20.0, 5.0, 5.0, 5.0]" })
+        });
         let effort = effort_of(&p);
-        let (rec, summary, _) = run_scenario(&p, None).unwrap();
-        let _ = std::fs::remove_file(&p);
+        let (rec, summary) = common::run(&p);
         assert!(
             worst_excess(&rec, &effort) <= 1e-9,
             "{name}: exceeds by {}",
@@ -121,7 +91,7 @@ fn bundled_contact_scenarios_with_the_qp_respect_their_limits() {
 
 #[test]
 fn random_states_with_the_qp_respect_the_limits() {
-    let mut cell = Scenario::load(path("heavy_fast_panda"))
+    let mut cell = Scenario::load(common::scenario_path("heavy_fast_panda"))
         .unwrap()
         .build()
         .unwrap();

@@ -4,35 +4,9 @@
 
 mod common;
 
-use std::path::PathBuf;
-
-use delayref::cli::run_scenario;
-use delayref::scenario::Scenario;
 use delayref::sim::Recorder;
 
-fn scenario_path(name: &str) -> PathBuf {
-    common::root().join(format!("scenarios/{name}.toml"))
-}
-
-/// Writes a variant of a bundled scenario next to it (same folder, so relative paths hold).
-fn variant(name: &str, edit: impl Fn(String) -> String, tag: &str) -> PathBuf {
-    let text = std::fs::read_to_string(scenario_path(name)).unwrap();
-    let edited = edit(text.clone());
-    assert_ne!(edited, text, "the edit must change the scenario");
-    let p = common::root().join(format!(
-        "scenarios/.test_{name}_{tag}_{}.toml",
-        std::process::id()
-    ));
-    std::fs::write(&p, edited).unwrap();
-    p
-}
-
-struct Cleanup(PathBuf);
-impl Drop for Cleanup {
-    fn drop(&mut self) {
-        let _ = std::fs::remove_file(&self.0);
-    }
-}
+use common::scenario_path;
 
 fn col(rec: &Recorder, n: &str) -> Vec<f64> {
     rec.column(n).unwrap_or_else(|| panic!("no column {n}"))
@@ -55,7 +29,7 @@ fn planar_speed(rec: &Recorder, prefix: &str) -> Vec<f64> {
 
 #[test]
 fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
-    let (rec, summary, _) = run_scenario(&scenario_path("polish_ur5e"), None).unwrap();
+    let (rec, summary) = common::run(&common::bundled("polish_ur5e"));
     let t = col(&rec, "t");
     let f = col(&rec, "F_table");
     let plan = planar_speed(&rec, "xd");
@@ -113,14 +87,11 @@ fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {
 
 #[test]
 fn the_same_pass_with_scalar_drc_stalls() {
-    let p = variant(
-        "polish_ur5e",
-        |s| s.replace("mode = \"directional\"", "mode = \"scalar\""),
-        "scalar",
-    );
-    let _c = Cleanup(p.clone());
-    let (rec, _, _) = run_scenario(&p, None).unwrap();
-    let (dir, _, _) = run_scenario(&scenario_path("polish_ur5e"), None).unwrap();
+    let p = common::edited("polish_ur5e", |s| {
+        s.replace("mode = \"directional\"", "mode = \"scalar\"")
+    });
+    let (rec, _) = common::run(&p);
+    let (dir, _) = common::run(&common::bundled("polish_ur5e"));
     // Distance travelled along the table after first touch.
     let travelled = |r: &Recorder| {
         let (t, f, x, y) = (col(r, "t"), col(r, "F_table"), col(r, "x_x"), col(r, "x_y"));
@@ -144,7 +115,7 @@ fn the_same_pass_with_scalar_drc_stalls() {
 
 #[test]
 fn peg_insertion_settles_where_the_delay_rates_sum_to_one() {
-    let (_, summary, _) = run_scenario(&scenario_path("peg_insert_panda"), None).unwrap();
+    let (_, summary) = common::run(&common::bundled("peg_insert_panda"));
     let sum: f64 = summary
         .contacts
         .iter()
@@ -164,13 +135,10 @@ fn peg_insertion_settles_where_the_delay_rates_sum_to_one() {
 fn paper_scenario_settles_at_one_over_alpha_with_a_longer_contact() {
     // As bundled the surface goes after 3 s, before the slow pole (1 s) has
     // settled; keep it 17 s instead.
-    let p = variant(
-        "paper_sdof",
-        |s| s.replace("active = [3.0, 6.0]", "active = [3.0, 20.0]"),
-        "long",
-    );
-    let _c = Cleanup(p.clone());
-    let (_, summary, _) = run_scenario(&p, None).unwrap();
+    let p = common::edited("paper_sdof", |s| {
+        s.replace("active = [3.0, 6.0]", "active = [3.0, 20.0]")
+    });
+    let (_, summary) = common::run(&p);
     let steady = summary.contacts["surface"].steady_normal_force.unwrap();
     assert!(
         (steady - 1.0).abs() <= 1e-3,
@@ -180,7 +148,7 @@ fn paper_scenario_settles_at_one_over_alpha_with_a_longer_contact() {
 
 #[test]
 fn paper_scenario_gives_the_same_signals_as_delayref_paper() {
-    let (rec, summary, _) = run_scenario(&scenario_path("paper_sdof"), None).unwrap();
+    let (rec, summary) = common::run(&common::bundled("paper_sdof"));
     let paper = delayref::paper::run(&delayref::paper::PaperParams::default()).unwrap();
     assert_eq!(rec.len(), paper.recorder.len());
     for name in ["t", "q0", "v0", "tau0", "l", "T", "xd_x", "F_surface"] {
@@ -194,9 +162,7 @@ fn paper_scenario_gives_the_same_signals_as_delayref_paper() {
 }
 
 fn error_of(edit: impl Fn(String) -> String, base: &str, tag: &str) -> String {
-    let p = variant(base, edit, tag);
-    let _c = Cleanup(p.clone());
-    match Scenario::load(&p).and_then(|s| s.build().map(|_| ())) {
+    match common::try_edited(base, edit).and_then(|s| s.build().map(|_| ())) {
         Ok(()) => panic!("{tag}: expected an error"),
         Err(e) => e.to_string(),
     }
@@ -251,8 +217,7 @@ fn bad_scenario_files_name_the_field() {
         + 1;
     assert!(
         e.contains(&format!(
-            "polish_ur5e_stiff_{}.toml:{table_line}: environment[0].stiffness",
-            std::process::id()
+            "polish_ur5e.toml:{table_line}: environment[0].stiffness"
         )),
         "{e}"
     );

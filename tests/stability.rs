@@ -326,12 +326,14 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
         );
     }
     // `run` warns above the bound, and only there.
-    let (_, _, _, warn) = delayref::cli::run_scenario_checked(&unstable, None).unwrap();
+    let warn = Scenario::run_file(&unstable, None)
+        .unwrap()
+        .stability_warning;
     assert!(
         warn.as_deref().unwrap_or("").contains("above α_max"),
         "{warn:?}"
     );
-    let (_, _, _, none) = delayref::cli::run_scenario_checked(&stable, None).unwrap();
+    let none = Scenario::run_file(&stable, None).unwrap().stability_warning;
     assert_eq!(none, None);
     // A parallel sweep writes its CSV and heat map.
     let sweep_dir = dir.join("sweep");

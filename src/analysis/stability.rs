@@ -425,6 +425,16 @@ fn equilibrium_from(
     refine_from_run(cell, snap.t, &snap.x, settled)
 }
 
+/// The largest real part of the linearised closed loop at the state a run
+/// of `cell` ends in, when it ends in contact and an equilibrium is found
+/// there (None otherwise): positive means the configured α is above
+/// α_max at that equilibrium. What `delayref run` warns about.
+pub fn final_equilibrium_real_part(cell: Cell) -> Option<f64> {
+    let (mut cell, eq) = equilibrium_after_run(cell, false).ok()?;
+    let (_, ev) = linearize_at(&mut cell, &eq).ok()?;
+    Some(deciding_real_part(&ev))
+}
+
 /// The equilibrium near the state a finished run left the cell in (Newton
 /// from it), with the cell for linearisation. With `require_contact`, a
 /// run that ends out of contact is [`StabilityError::NoContact`] at once;

@@ -13,7 +13,7 @@ use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
 pub use paper::PaperArgs;
-pub use run::{run_loaded, run_scenario, run_scenario_checked, CheckedRun, RunArgs};
+pub use run::RunArgs;
 pub use stability::StabilityArgs;
 pub use sweep::SweepArgs;
 
@@ -60,9 +60,15 @@ pub enum CliError {
     /// A scenario could not be loaded, changed or built.
     #[error(transparent)]
     Scenario(#[from] crate::scenario::ScenarioError),
+    /// A scenario run failed.
+    #[error(transparent)]
+    Run(#[from] crate::scenario::RunError),
     /// A cell could not be run or its outputs written.
     #[error(transparent)]
     Cell(#[from] crate::cell::CellError),
+    /// The paper experiment failed.
+    #[error(transparent)]
+    Paper(#[from] crate::paper::PaperError),
     /// A stability analysis failed.
     #[error(transparent)]
     Stability(#[from] crate::analysis::stability::StabilityError),

@@ -243,7 +243,7 @@ impl Scenario {
     }
 
     /// `[sim]` over [`SimSettings::default`]; the control period defaults to `dt`.
-    fn sim_settings(&self) -> SimSettings {
+    pub fn sim_settings(&self) -> SimSettings {
         let d = SimSettings::default();
         let spec = self
             .spec

@@ -9,10 +9,12 @@
 //! folder.
 
 mod build;
+mod run;
 mod set;
 pub mod spec;
 
 pub use crate::cell::{Cell, ContactSummary, Summary};
+pub use run::{RunError, ScenarioRun};
 pub use spec::ScenarioSpec;
 
 use std::path::{Path, PathBuf};

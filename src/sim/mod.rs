@@ -1,5 +1,5 @@
-//! The simulator: forward dynamics of a [`Model`] with joint damping and
-//! friction, penalty contacts against an environment, and a [`Controller`]
+//! The simulator: forward dynamics of a [`Model`](crate::model::Model) with joint damping and
+//! friction, penalty contacts against an environment, and a [`Controller`](crate::control::Controller)
 //! at a configurable rate.
 //!
 //! # The loop

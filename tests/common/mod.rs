@@ -98,3 +98,37 @@ pub fn delayref_cli<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Outp
         .output()
         .expect("the delayref binary runs")
 }
+
+/// A bundled scenario file's path.
+pub fn scenario_path(name: &str) -> PathBuf {
+    root().join(format!("scenarios/{name}.toml"))
+}
+
+/// A bundled scenario.
+pub fn bundled(name: &str) -> delayref::scenario::Scenario {
+    delayref::scenario::Scenario::load(scenario_path(name)).unwrap()
+}
+
+/// A bundled scenario with its text edited in memory, parsed as if it were
+/// the bundled file (so relative paths hold); nothing is written into
+/// `scenarios/`. The edit must change the text.
+pub fn edited(name: &str, edit: impl Fn(String) -> String) -> delayref::scenario::Scenario {
+    try_edited(name, edit).unwrap()
+}
+
+/// [`edited`], for edits that may not parse.
+pub fn try_edited(
+    name: &str,
+    edit: impl Fn(String) -> String,
+) -> Result<delayref::scenario::Scenario, delayref::scenario::ScenarioError> {
+    let text = std::fs::read_to_string(scenario_path(name)).unwrap();
+    let changed = edit(text.clone());
+    assert_ne!(changed, text, "the edit must change the scenario");
+    delayref::scenario::Scenario::from_str_at(&changed, scenario_path(name))
+}
+
+/// Runs a scenario without writing files: its record and summary.
+pub fn run(s: &delayref::scenario::Scenario) -> (delayref::sim::Recorder, delayref::cell::Summary) {
+    let r = s.run(None).unwrap();
+    (r.recorder, r.summary)
+}

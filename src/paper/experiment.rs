@@ -1,214 +1,22 @@
-//! The paper's section-4 experiment, built from the generic parts: the
-//! 1-DOF URDF rig, a task-space PD on its tool point, a straight-line path,
-//! a linear delay law and a surface present between two instants.
-//!
-//! Nothing here is specific to one degree of freedom except the choice of
-//! robot: the experiment is a [`Cell`] assembled by the same
-//! [`CellBuilder`] that assembles the arms' cells, with the same
-//! [`DrcController`](crate::drc::DrcController), [`TaskPd`](crate::control::TaskPd)
-//! and [`Simulator`](crate::sim::Simulator).
-//!
-//! The surface is a plane with outward normal `−x`, placed so that contact
-//! starts at `x = 0` (the tool is a 1 cm sphere at the cart origin, the
-//! plane sits at `x = 1 cm`): the penetration is the paper's `x` and
-//! `F_e = k_e x`.
+//! The experiment as a [`Cell`]: the rig, its surface, a run reduced to
+//! the paper's figures of merit, and the linearised loop.
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::analysis::SdofDrc;
+use super::{PaperError, PaperParams};
 use crate::cell::{Cell, CellBuilder};
 use crate::contact::{EnvObject, EnvShape};
 use crate::control::{InnerLoopConfig, TaskPdGains};
 use crate::drc::LawConfig;
 use crate::model::Model;
 use crate::path::StraightLine;
-use crate::sim::{ControlRate, Integrator, Recorder, SimSettings};
+use crate::sim::{ControlRate, Recorder, SimSettings};
 use crate::spatial::{Inertia, Se3};
 
 /// Radius of the rig's tool sphere, m (in `robots/paper_sdof.urdf`).
 pub const TOOL_RADIUS: f64 = 0.01;
 /// Name of the surface contact.
 pub const SURFACE: &str = "surface";
-
-/// The experiment's parameters. Defaults are the paper's section 4 where it
-/// gives them; the path speed `b` and length are not given there and are
-/// chosen here (0.1 m/s for 10 s of path time).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct PaperParams {
-    /// Mass, kg (paper: 19).
-    pub m: f64,
-    /// Internal damping, N·s/m (paper: 20).
-    pub c: f64,
-    /// Surface stiffness, N/m (paper: 10).
-    pub ke: f64,
-    /// PD proportional gain, N/m (paper: 4000).
-    pub kp: f64,
-    /// PD derivative gain, N·s/m (paper: 370).
-    pub kd: f64,
-    /// Path speed `b = dg/dl`, m/s (not in the paper; 0.1).
-    pub speed: f64,
-    /// Delay law gain α, 1/(N·s) (paper: 1, and 100 for the unstable case).
-    pub alpha: f64,
-    /// Surface appears, s (paper: 3).
-    pub contact_start: f64,
-    /// Surface removed (`t_ev`), s (paper: 6).
-    pub contact_end: f64,
-    /// Path length in path time `l_f`, s (10).
-    pub path_duration: f64,
-    /// Simulated time, s (25).
-    pub duration: f64,
-    /// Integration step, s (1 ms).
-    pub dt: f64,
-    /// Control rate (1 kHz, zero-order hold).
-    pub control: ControlRate,
-    /// Integrator (RK4).
-    pub integrator: Integrator,
-}
-
-impl Default for PaperParams {
-    fn default() -> Self {
-        Self {
-            m: 19.0,
-            c: 20.0,
-            ke: 10.0,
-            kp: 4000.0,
-            kd: 370.0,
-            speed: 0.1,
-            alpha: 1.0,
-            contact_start: 3.0,
-            contact_end: 6.0,
-            path_duration: 10.0,
-            duration: 25.0,
-            dt: 1e-3,
-            control: ControlRate::Period(1e-3),
-            integrator: Integrator::Rk4,
-        }
-    }
-}
-
-/// A parameter of the experiment is invalid.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("paper experiment: {name} = {value}: {reason}")]
-pub struct ParamError {
-    /// Which parameter.
-    pub name: &'static str,
-    /// Its value.
-    pub value: f64,
-    /// The requirement.
-    pub reason: &'static str,
-}
-
-/// Any failure building or running the experiment.
-#[derive(Debug, thiserror::Error)]
-#[non_exhaustive]
-pub enum PaperError {
-    /// A parameter is invalid.
-    #[error(transparent)]
-    Param(#[from] ParamError),
-    /// The model could not be built.
-    #[error(transparent)]
-    Model(#[from] crate::model::ModelError),
-    /// Contact configuration failed.
-    #[error(transparent)]
-    Contact(#[from] crate::contact::ContactError),
-    /// Controller configuration failed.
-    #[error(transparent)]
-    Control(#[from] crate::control::ControlError),
-    /// The path is invalid.
-    #[error(transparent)]
-    Path(#[from] crate::path::PathError),
-    /// The delay law is invalid.
-    #[error(transparent)]
-    Law(#[from] crate::drc::LawError),
-    /// The simulation failed.
-    #[error(transparent)]
-    Sim(#[from] crate::sim::SimError),
-    /// The cell could not be built or run.
-    #[error(transparent)]
-    Cell(crate::cell::CellError),
-    /// The linear analysis failed.
-    #[error(transparent)]
-    Analysis(Box<crate::analysis::AnalysisError>),
-}
-
-impl PaperParams {
-    /// Checks every parameter (finite; positive masses, stiffnesses and
-    /// times; α ≥ 0; a contact window inside the run).
-    pub fn validate(&self) -> Result<(), ParamError> {
-        let check = |name, value: f64, ok: bool, reason| {
-            if value.is_finite() && ok {
-                Ok(())
-            } else {
-                Err(ParamError {
-                    name,
-                    value,
-                    reason,
-                })
-            }
-        };
-        check("m", self.m, self.m > 0.0, "mass must be positive")?;
-        check("c", self.c, self.c >= 0.0, "damping must be non-negative")?;
-        check(
-            "ke",
-            self.ke,
-            self.ke >= 0.0,
-            "stiffness must be non-negative",
-        )?;
-        check("kp", self.kp, self.kp >= 0.0, "gain must be non-negative")?;
-        check("kd", self.kd, self.kd >= 0.0, "gain must be non-negative")?;
-        check(
-            "speed",
-            self.speed,
-            self.speed > 0.0,
-            "path speed must be positive",
-        )?;
-        check(
-            "alpha",
-            self.alpha,
-            self.alpha >= 0.0,
-            "α must be non-negative",
-        )?;
-        check("dt", self.dt, self.dt > 0.0, "time step must be positive")?;
-        check(
-            "duration",
-            self.duration,
-            self.duration > 0.0,
-            "duration must be positive",
-        )?;
-        check(
-            "path_duration",
-            self.path_duration,
-            self.path_duration > 0.0,
-            "path duration must be positive",
-        )?;
-        check(
-            "contact_start",
-            self.contact_start,
-            self.contact_start >= 0.0,
-            "must be non-negative",
-        )?;
-        if self.contact_end.is_nan() || self.contact_end <= self.contact_start {
-            return Err(ParamError {
-                name: "contact_end",
-                value: self.contact_end,
-                reason: "must come after contact_start",
-            });
-        }
-        Ok(())
-    }
-
-    /// The closed-form view of these parameters.
-    pub fn sdof(&self) -> SdofDrc {
-        SdofDrc {
-            m: self.m,
-            c: self.c,
-            ke: self.ke,
-            kp: self.kp,
-            kd: self.kd,
-            b: self.speed,
-        }
-    }
-}
 
 /// The rig's model with mass `m` and damping `c`.
 pub fn model(m: f64, c: f64) -> Result<Model, PaperError> {
