@@ -1,10 +1,13 @@
 //! Analysis of the DRC closed loop: the paper's closed forms for one degree
-//! of freedom ([`sdof`]) and the generic numerical linearisation that works
-//! for any model ([`linearize`]).
+//! of freedom ([`sdof`]), the generic numerical linearisation that works
+//! for any model ([`linearize`]), the stability analysis of a cell with its
+//! report and plots ([`stability`]), and sweeps of it over α and a
+//! stiffness with their heat map ([`sweep`]).
 
 pub mod linearize;
 pub mod sdof;
 pub mod stability;
+pub mod sweep;
 
 pub use linearize::{
     characteristic_polynomial, eigenvalues, find_equilibrium, jacobian, max_real_part,

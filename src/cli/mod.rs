@@ -69,9 +69,23 @@ pub enum CliError {
     /// The paper experiment failed.
     #[error(transparent)]
     Paper(#[from] crate::paper::PaperError),
+    /// The stability analysis of a scenario failed.
+    #[error("{}: {source}", scenario.display())]
+    Analysis {
+        /// The scenario file.
+        scenario: std::path::PathBuf,
+        /// Why.
+        source: crate::analysis::stability::StabilityError,
+    },
+    /// A sweep failed.
+    #[error(transparent)]
+    Sweep(#[from] crate::analysis::sweep::SweepError),
     /// A stability analysis failed.
     #[error(transparent)]
     Stability(#[from] crate::analysis::stability::StabilityError),
+    /// A plot could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] crate::plot::PlotError),
     /// Writing output failed.
     #[error("cannot write output: {0}")]
     Io(#[from] std::io::Error),
