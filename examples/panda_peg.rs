@@ -20,7 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tool = model.frame_id(robots::PANDA_ARM.tool)?;
     let home = robots::PANDA_ARM.home;
     let mut data = Data::new(&model);
-    dynamics::forward_kinematics(&model, &mut data, &home)?;
+    dynamics::forward_kinematics(&model, &mut data, home)?;
     let start = dynamics::frame_placement(&model, &data, tool)?;
     // The planned hole axis is 5 cm in front of the tool; the real hole is 3 mm off it.
     let planned_entry = start.translation + Vector3::new(0.05, 0.0, -0.12);
@@ -61,8 +61,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             ..SimSettings::default()
         },
     )?;
-    sim.set_state(0.0, &home, &[0.0; 7])?;
-    let inner = OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), &home)?;
+    sim.set_state(0.0, home, &[0.0; 7])?;
+    let inner = OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), home)?;
     // The bottom's law gives 10 N alone; each wall's 20 N.
     let mut drc = DrcController::builder(&model, Box::new(path), Box::new(inner)).contacts(&refs);
     for n in &names {

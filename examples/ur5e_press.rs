@@ -21,7 +21,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let tool = model.frame_id(robots::UR5E.tool)?;
     let home = robots::UR5E.home;
     let mut data = Data::new(&model);
-    dynamics::forward_kinematics(&model, &mut data, &home)?;
+    dynamics::forward_kinematics(&model, &mut data, home)?;
     let start = dynamics::frame_placement(&model, &data, tool)?;
     // Table top 3 cm below the 2 cm tool sphere; stiffness 10 kN/m.
     let top = start.translation.z - 0.02 - 0.03;
@@ -59,7 +59,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &model,
                 tool,
                 JointCtGains::default(),
-                &home,
+                home,
             )?),
         ),
         (
@@ -68,7 +68,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 &model,
                 tool,
                 OperationalSpaceGains::default(),
-                &home,
+                home,
             )?),
         ),
     ];
@@ -93,7 +93,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 ..SimSettings::default()
             },
         )?;
-        sim.set_state(0.0, &home, &[0.0; 6])?;
+        sim.set_state(0.0, home, &[0.0; 6])?;
         let mut drc = DrcController::builder(&model, Box::new(path), inner)
             .contacts(["table"])
             .law("table", Box::new(Linear::new(alpha)?))

@@ -7,7 +7,8 @@
 //!
 //! The modules, from the ground up:
 //!
-//! * [`spatial`]: the spatial algebra underneath;
+//! * [`spatial`]: the spatial algebra underneath, the SO(3) log map and the
+//!   small allocation-free linear algebra the loops share;
 //! * [`model`]: an immutable [`Model`] loaded from URDF (fixed joints merged,
 //!   joints lockable, limits and collision geometry kept);
 //! * [`dynamics`]: a preallocated [`Data`] workspace and the algorithms over
@@ -23,10 +24,12 @@
 //! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
 //!   changed and run again;
 //! * [`scenario`]: cells from TOML files, with dotted-path overrides;
-//! * [`analysis`]: closed forms, linearisation and the stability analysis;
+//! * [`analysis`]: closed forms, linearisation, the stability analysis and
+//!   sweeps of it, with their plots;
 //! * [`paper`]: the paper's section-4 experiment as a cell;
-//! * [`robots`]: the bundled URDFs;
-//! * [`plot`]: PNG line plots;
+//! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
+//! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
+//!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]);
 //! * [`cli`]: the `delayref` command line.
 //!
 //! ## Conventions (used everywhere)

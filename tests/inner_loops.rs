@@ -299,7 +299,7 @@ fn loops_that_say_so_leave_the_mass_matrix_and_bias_of_the_measured_state() {
                 &mut rate,
             )
             .unwrap();
-            let (m_left, h_left) = (data.mass_matrix().clone(), data.tau().clone());
+            let (m_left, h_left) = (data.mass_matrix().clone(), data.nle().clone());
             let mut fresh = Data::new(&model);
             let m = dynamics::crba(&model, &mut fresh, &q).unwrap().clone();
             let h = dynamics::nonlinear_effects(&model, &mut fresh, &q, &v)

@@ -37,6 +37,20 @@ The model
   it is read from MuJoCo after each step for every touching object, and
   the object's ``solref`` is updated for the next (``d`` =
   :data:`IMPEDANCE`). :func:`stiffness_check` checks the mapping.
+* **Soft surfaces are spring-mounted plates.** MuJoCo's soft constraint
+  is not a spring: within a step it takes up all but ``1 − d`` of the
+  force applied to the body it holds, and only its static balance is
+  ``k`` (above). That is what a stiff table does, but not what a 10 N/m
+  surface does (the paper's rig, which then rings up to kilonewtons). A
+  plane softer than :data:`PLATE_STIFFNESS` therefore becomes a thin box
+  on a slide joint along its normal, with the scenario's stiffness and
+  damping as the joint's spring and damper (exact in MuJoCo), a mass of
+  :data:`PLATE_MASS`, and a stiff contact with the tool (``solref`` time
+  constant two steps). When such a surface appears (its ``active``
+  window opens) with the tool already inside, the plate is placed at the
+  tool's depth and moves with it, so its spring starts at ``k x`` as
+  delayref's penalty contact does; its depth is the plate's displacement
+  plus the contact's own penetration.
 * **Solver**: the scenario's integrator (semi-implicit Euler → MuJoCo's
   ``Euler``, RK4 → ``RK4``), ``timestep = sim.dt``, elliptic friction
   cones, ``impratio = 1``, Newton solver.
@@ -57,6 +71,12 @@ import numpy as np
 MUJOCO_VERSION = "4.0.1"
 #: Constant impedance of every contact (solimp dmin = dmax).
 IMPEDANCE = 0.95
+#: A plane softer than this (N/m) is a spring-mounted plate (module docs).
+PLATE_STIFFNESS = 1000.0
+#: Mass of a spring-mounted plate, kg: light beside any arm, and heavy
+#: enough for its spring to be slow against a 1 ms step at ``PLATE_STIFFNESS``
+#: (ω·dt = 0.3).
+PLATE_MASS = 0.01
 
 _GEOM = {"plane", "box", "sphere", "cylinder"}
 # Collision bits: robot geoms have contype 2 and conaffinity 0, environment
@@ -85,6 +105,9 @@ class Plant:
     stiffness: Dict[str, float]
     damping: Dict[str, float]
     active: Dict[str, Optional[List[float]]]
+    #: Spring-mounted plates: object name → (slide joint qpos address, dof
+    #: address, plate body id).
+    plates: Dict[str, tuple] = field(default_factory=dict)
     tool_body: int = 0
     xml: str = ""
 
@@ -139,14 +162,36 @@ class Plant:
         return float(np.trace(jac @ x.T) / 3.0)
 
     def contact_depths(self) -> Dict[str, float]:
-        """Largest penetration per environment object, m."""
+        """Largest penetration per environment object, m (a plate's
+        displacement added, module docs)."""
         out = {name: 0.0 for name in self.stiffness}
         for i in range(self.data.ncon):
             c = self.data.contact[i]
             name = self.objects.get(c.geom1, self.objects.get(c.geom2))
             if name is not None:
                 out[name] = max(out[name], -c.dist)
+        for name, (qa, _, _) in self.plates.items():
+            if out[name] > 0.0:
+                out[name] += self.data.qpos[qa]
         return out
+
+    def _tool_depth(self, body: int):
+        """Depth of the tool's spheres below the face of plate `body` (its
+        frame's z = outward normal, origin on the face), and the tool's
+        velocity into it."""
+        mj = _mujoco()
+        n = self.data.xmat[body].reshape(3, 3)[:, 2]
+        o = self.data.xpos[body]
+        depth, speed = 0.0, 0.0
+        for g in range(self.model.ngeom):
+            if self.model.geom_bodyid[g] != self.tool_body or self.model.geom_type[g] != mj.mjtGeom.mjGEOM_SPHERE:
+                continue
+            d = self.model.geom_size[g][0] - float(n @ (self.data.geom_xpos[g] - o))
+            if d > depth:
+                vel = np.zeros(6)
+                mj.mj_objectVelocity(self.model, self.data, mj.mjtObj.mjOBJ_GEOM, g, vel, 0)
+                depth, speed = d, -float(n @ vel[3:])
+        return depth, speed
 
     def update_contacts(self, t: float):
         """Sets each object's solref from the current inverse effective mass
@@ -162,8 +207,17 @@ class Plant:
         for g, name in self.objects.items():
             window = self.active[name]
             on = window is None or (window[0] <= t < window[1])
+            was_on = self.model.geom_contype[g] != 0
             self.model.geom_contype[g] = _ENV_CONTYPE if on else 0
             self.model.geom_conaffinity[g] = _ENV_CONAFFINITY if on else 0
+            if name in self.plates:
+                qa, da, body = self.plates[name]
+                if on and not was_on:
+                    # Appearing around the tool: the plate starts at its depth.
+                    depth, speed = self._tool_depth(body)
+                    self.data.qpos[qa], self.data.qvel[da] = depth, speed
+                    _mujoco().mj_forward(self.model, self.data)
+                continue
             if g not in seen:
                 # Not touching yet: the tool's mean translational inverse
                 # inertia, so that a first contact (a surface that appears
@@ -217,10 +271,16 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         kind = shape["type"]
         if kind not in _GEOM:
             raise ValueError(f"environment object '{o['name']}': shape {kind} has no MuJoCo geom")
+        plate = kind == "plane" and o["stiffness"] < PLATE_STIFFNESS
+        quat = np.zeros(4)
+        if plate:
+            g = _add_plate(mj, spec, o, pose, shape)
+            names.append(o["name"])
+            stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
+            continue
         g = spec.worldbody.add_geom()
         g.name = f"env_{o['name']}"
         g.pos = list(pose[:3, 3])
-        quat = np.zeros(4)
         if kind == "plane":
             # MuJoCo's plane is the z = 0 half-space of its frame: turn +z onto the normal.
             mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
@@ -259,7 +319,13 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     xml = spec.to_xml()
     if save_xml:
         pathlib.Path(save_xml).write_text(xml)
+    plates = {}
+    for name in names:
+        j = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, f"plate_{name}")
+        if j >= 0:
+            plates[name] = (model.jnt_qposadr[j], model.jnt_dofadr[j], model.jnt_bodyid[j])
     plant = Plant(
+        plates=plates,
         model=model,
         data=mj.MjData(model),
         joint_names=list(robot["joint_names"]),
@@ -275,6 +341,41 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     plant.set_state(robot["initial_q"])
     plant.update_contacts(0.0)
     return plant
+
+
+def _add_plate(mj, spec, o, pose, shape):
+    """A spring-mounted plate for a soft plane (module docs): a body whose
+    z axis is the outward normal, on a slide joint into the surface, with a
+    thin box whose top face is the plane."""
+    quat = np.zeros(4)
+    mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
+    body = spec.worldbody.add_body()
+    body.name = f"plate_{o['name']}"
+    body.pos = list(pose[:3, 3])
+    body.quat = list(quat)
+    body.mass = PLATE_MASS
+    body.inertia = [1e-6, 1e-6, 1e-6]
+    body.explicitinertial = True
+    joint = body.add_joint()
+    joint.name = f"plate_{o['name']}"
+    joint.type = mj.mjtJoint.mjJNT_SLIDE
+    joint.axis = [0.0, 0.0, -1.0]
+    joint.stiffness = o["stiffness"]
+    joint.damping = o["damping"]
+    joint.springref = 0.0
+    g = body.add_geom()
+    g.name = f"env_{o['name']}"
+    g.type = mj.mjtGeom.mjGEOM_BOX
+    g.size = [1.0, 1.0, 0.01]
+    g.pos = [0.0, 0.0, -0.01]
+    g.contype = _ENV_CONTYPE
+    g.conaffinity = _ENV_CONAFFINITY
+    g.priority = 1
+    mu = o["friction"]
+    g.condim = 3 if mu > 0 else 1
+    g.friction = [mu, 0.0, 0.0]
+    g.solref = [2.0 * spec.option.timestep, 1.0]
+    return g
 
 
 @dataclass

@@ -233,3 +233,21 @@ def test_the_rigid_contact_gain_predicts_where_mujoco_chatters():
                 assert chatter < 0.02, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
             else:
                 pytest.fail(f"μ {mu}, {force} N: gain {gain:.2f} too close to 1 to test")
+
+
+def test_the_papers_rig_agrees_with_mujoco_on_a_spring_mounted_plate():
+    # The paper's 1-DOF rig: its 10 N/m surface, present from 3 s to 6 s,
+    # is a spring-mounted plate in MuJoCo (delayref.mujoco's module docs).
+    s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
+    plant = dm.build(s)
+    assert list(plant.plates) == ["surface"]
+    r, own = dm.cosimulate(s), s.run()
+    t = r.signals["t"]
+    for key in ["F_surface", "T", "q0"]:
+        theirs, ours = r.signals[key], own.signals[key]
+        scale = max(np.abs(ours).max(), 1e-9)
+        worst = np.abs(theirs - ours).max() / scale
+        assert worst < 0.02, f"{key}: largest difference {worst:.4f} of its range"
+    # The delay at the surface's removal, which the paper's T_ev formula gives.
+    at = np.searchsorted(t, 6.0)
+    assert r.signals["T"][at] == pytest.approx(own.signals["T"][at], rel=0.01)

@@ -196,7 +196,7 @@ impl CellBuilder {
 
     /// Checks every part and assembles the cell, at rest at the initial
     /// joint positions.
-    pub fn build(self) -> Result<Cell, CellError> {
+    pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
         check_objects(&self.objects)?;
         let contacts = ContactModel::new(
@@ -211,6 +211,7 @@ impl CellBuilder {
         let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
         let path = self
             .path
+            .take()
             .ok_or_else(|| CellError::Path("the cell has no path".into()))?;
         if !self.path_start.is_finite() {
             return Err(CellError::Path(format!(
@@ -238,36 +239,7 @@ impl CellBuilder {
                 self.inner.controls_orientation(),
             )?;
         }
-        let laws = build_laws(&self.laws, &contact_names)?;
-        if let (Some(fc), crate::sim::ControlRate::Period(p)) =
-            (self.force_filter, self.sim.control)
-        {
-            if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
-                return Err(CellError::ForceFilter(format!(
-                    "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
-                )));
-            }
-        }
-        let mut drc = DrcController::builder(&self.model, path, inner)
-            .start_time(self.path_start)
-            .contacts(&contact_names)
-            .mode(self.mode);
-        for (name, law) in laws {
-            drc = drc.law(&name, law);
-        }
-        if let Some(fc) = self.force_filter {
-            drc = drc.force_filter(fc);
-        }
-        if let Some(t) = &self.torque_limits {
-            drc = drc.torque_limits(t.qp, t.path_timing);
-        }
-        let controller = drc.build().map_err(|e| match e {
-            DrcError::StartTime(_) => CellError::Path(e.to_string()),
-            DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
-            DrcError::TorqueLimits(_) => CellError::TorqueLimits(e.to_string()),
-            // Laws are checked by name and index in `build_laws` first.
-            _ => CellError::Mode(e.to_string()),
-        })?;
+        let controller = self.controller(path, inner, &contact_names)?;
         let mut simulator =
             Simulator::new(&self.model, contacts, self.sim).map_err(|e| match e {
                 SimError::Setting { name, .. } => CellError::Sim {
@@ -292,6 +264,46 @@ impl CellBuilder {
             path_start: self.path_start,
             initial_q: self.initial_q,
             output: self.output,
+        })
+    }
+
+    /// The DRC of the cell: its laws by contact name, mode, force filter
+    /// and torque limits.
+    fn controller(
+        &self,
+        path: Box<dyn Path>,
+        inner: Box<dyn crate::control::InnerLoop>,
+        contact_names: &[String],
+    ) -> Result<DrcController, CellError> {
+        let laws = build_laws(&self.laws, contact_names)?;
+        if let (Some(fc), crate::sim::ControlRate::Period(p)) =
+            (self.force_filter, self.sim.control)
+        {
+            if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
+                return Err(CellError::ForceFilter(format!(
+                    "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
+                )));
+            }
+        }
+        let mut drc = DrcController::builder(&self.model, path, inner)
+            .start_time(self.path_start)
+            .contacts(contact_names)
+            .mode(self.mode);
+        for (name, law) in laws {
+            drc = drc.law(&name, law);
+        }
+        if let Some(fc) = self.force_filter {
+            drc = drc.force_filter(fc);
+        }
+        if let Some(t) = &self.torque_limits {
+            drc = drc.torque_limits(t.qp, t.path_timing);
+        }
+        drc.build().map_err(|e| match e {
+            DrcError::StartTime(_) => CellError::Path(e.to_string()),
+            DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
+            DrcError::TorqueLimits(_) => CellError::TorqueLimits(e.to_string()),
+            // Laws are checked by name and index in `build_laws` first.
+            _ => CellError::Mode(e.to_string()),
         })
     }
 }

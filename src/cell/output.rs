@@ -71,6 +71,7 @@ impl RunOutput {
 }
 
 /// Writes the standard plots of a record into `out`; returns the files.
+// About 80 lines, mostly the table of the four plots and their series.
 pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError> {
     let sig = |s: Signal| rec.signal(s).unwrap_or_default();
     let t = rec.time();

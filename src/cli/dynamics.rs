@@ -147,11 +147,22 @@ pub(super) fn run(args: &DynamicsArgs, out: &mut dyn Write) -> Result<(), CliErr
     for w in model.warnings() {
         writeln!(out, "warning: {w}")?;
     }
+    print_text(&result, model.name(), (&q, &v, &a), out)
+}
+
+/// The human-readable form of `result`, with the state `(q, q̇, q̈)`.
+fn print_text(
+    result: &Out,
+    robot: &str,
+    (q, v, a): (&[f64], &[f64], &[f64]),
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let (ke, pe) = (result.kinetic_energy, result.potential_energy);
     writeln!(
         out,
         "robot '{}', {} joints (SI units; joint order below)",
-        model.name(),
-        model.nv()
+        robot,
+        q.len()
     )?;
     let vecline = |v: &[f64]| {
         v.iter()

@@ -1,3 +1,6 @@
+//! The environment: object shapes, poses and contact parameters, and
+//! [`hole`] for the peg tasks.
+
 use nalgebra::Vector3;
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, HalfSpace, SharedShape};
 

@@ -146,6 +146,105 @@ impl std::fmt::Debug for ContactModel {
     }
 }
 
+/// A robot collision shape that takes part in contacts: its link, frame,
+/// placement in the frame, shape, and whether it is the tool's.
+type RobotShape = (String, FrameId, Se3, SharedShape, bool);
+
+/// The robot shapes `robot` selects, in the model's collision order.
+fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, ContactError> {
+    let tool = match &robot {
+        RobotShapes::Tool(f) | RobotShapes::AllLinks(f) => *f,
+    };
+    let tool_link = model.frame(tool).name.clone();
+    let mut robot_shapes = Vec::new();
+    for c in model.collisions() {
+        let is_tool = c.frame == tool;
+        if !is_tool && matches!(robot, RobotShapes::Tool(_)) {
+            continue;
+        }
+        // Express the shape relative to its link frame.
+        let frame = model.frame(c.frame);
+        let frame_from_shape = frame.placement.inverse().compose(&c.placement);
+        let Some((shape, fix)) = parry_shape(&c.geometry) else {
+            if is_tool {
+                return Err(ContactError::RobotShape {
+                    link: c.link.clone(),
+                    reason: "mesh tool shapes are not supported; use a primitive".into(),
+                });
+            }
+            continue;
+        };
+        robot_shapes.push((
+            c.link.clone(),
+            c.frame,
+            frame_from_shape.compose(&fix),
+            shape,
+            is_tool,
+        ));
+    }
+    if robot_shapes.is_empty() {
+        return Err(ContactError::NoRobotShapes(tool_link));
+    }
+    Ok(robot_shapes)
+}
+
+/// The parry shape of a URDF primitive and the rotation from parry's
+/// convention to URDF's (a cylinder's axis: y in parry, z in URDF); None
+/// for a mesh.
+fn parry_shape(geometry: &Geometry) -> Option<(SharedShape, Se3)> {
+    Some(match geometry {
+        Geometry::Sphere { radius } => (SharedShape::new(Ball::new(*radius)), Se3::identity()),
+        Geometry::Box { half_extents } => (
+            SharedShape::new(Cuboid::new(convert::to_vector(half_extents))),
+            Se3::identity(),
+        ),
+        Geometry::Cylinder { radius, length } => (
+            SharedShape::new(Cylinder::new(0.5 * length, *radius)),
+            Se3::new(z_from_y(), Vector3::zeros()),
+        ),
+        Geometry::Capsule { radius, length } => (
+            SharedShape::new(parry3d_f64::shape::Capsule::new_z(0.5 * length, *radius)),
+            Se3::identity(),
+        ),
+        Geometry::Mesh { .. } => return None,
+    })
+}
+
+/// One pair per (object, robot shape), named by the object (tool shapes)
+/// or `link/object`.
+fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Vec<Pair> {
+    let mut pairs = Vec::new();
+    for (oi, o) in objects.iter().enumerate() {
+        for (link, frame, placement, shape, is_tool) in robot_shapes {
+            let name = if *is_tool {
+                o.name.clone()
+            } else {
+                format!("{link}/{}", o.name)
+            };
+            // Several tool shapes against one object: suffix an index.
+            let name = if pairs.iter().any(|p: &Pair| p.name == name) {
+                format!(
+                    "{name}#{}",
+                    pairs
+                        .iter()
+                        .filter(|p: &&Pair| p.name.starts_with(&name))
+                        .count()
+                )
+            } else {
+                name
+            };
+            pairs.push(Pair {
+                name,
+                frame: *frame,
+                placement: *placement,
+                shape: shape.clone(),
+                object: oi,
+            });
+        }
+    }
+    pairs
+}
+
 impl ContactModel {
     /// Pairs the selected robot shapes with every object of `objects`.
     pub fn new(
@@ -159,85 +258,8 @@ impl ContactModel {
                 return Err(ContactError::DuplicateObject(o.name.clone()));
             }
         }
-        let tool = match &robot {
-            RobotShapes::Tool(f) | RobotShapes::AllLinks(f) => *f,
-        };
-        let tool_link = model.frame(tool).name.clone();
-        let mut robot_shapes = Vec::new();
-        for c in model.collisions() {
-            let is_tool = c.frame == tool;
-            if !is_tool && matches!(robot, RobotShapes::Tool(_)) {
-                continue;
-            }
-            // Express the shape relative to its link frame.
-            let frame = model.frame(c.frame);
-            let frame_from_shape = frame.placement.inverse().compose(&c.placement);
-            let (shape, fix) = match &c.geometry {
-                Geometry::Sphere { radius } => {
-                    (SharedShape::new(Ball::new(*radius)), Se3::identity())
-                }
-                Geometry::Box { half_extents } => (
-                    SharedShape::new(Cuboid::new(convert::to_vector(half_extents))),
-                    Se3::identity(),
-                ),
-                Geometry::Cylinder { radius, length } => (
-                    SharedShape::new(Cylinder::new(0.5 * length, *radius)),
-                    Se3::new(z_from_y(), Vector3::zeros()),
-                ),
-                Geometry::Capsule { radius, length } => (
-                    SharedShape::new(parry3d_f64::shape::Capsule::new_z(0.5 * length, *radius)),
-                    Se3::identity(),
-                ),
-                Geometry::Mesh { .. } => {
-                    if is_tool {
-                        return Err(ContactError::RobotShape {
-                            link: c.link.clone(),
-                            reason: "mesh tool shapes are not supported; use a primitive".into(),
-                        });
-                    }
-                    continue;
-                }
-            };
-            robot_shapes.push((
-                c.link.clone(),
-                c.frame,
-                frame_from_shape.compose(&fix),
-                shape,
-                is_tool,
-            ));
-        }
-        if robot_shapes.is_empty() {
-            return Err(ContactError::NoRobotShapes(tool_link));
-        }
-        let mut pairs = Vec::new();
-        for (oi, o) in objects.iter().enumerate() {
-            for (link, frame, placement, shape, is_tool) in &robot_shapes {
-                let name = if *is_tool {
-                    o.name.clone()
-                } else {
-                    format!("{link}/{}", o.name)
-                };
-                // Several tool shapes against one object: suffix an index.
-                let name = if pairs.iter().any(|p: &Pair| p.name == name) {
-                    format!(
-                        "{name}#{}",
-                        pairs
-                            .iter()
-                            .filter(|p: &&Pair| p.name.starts_with(&name))
-                            .count()
-                    )
-                } else {
-                    name
-                };
-                pairs.push(Pair {
-                    name,
-                    frame: *frame,
-                    placement: *placement,
-                    shape: shape.clone(),
-                    object: oi,
-                });
-            }
-        }
+        let robot_shapes = robot_shapes(model, &robot)?;
+        let pairs = pairs(&objects, &robot_shapes);
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         Ok(Self {
             frozen_friction: None,

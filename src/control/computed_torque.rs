@@ -1,3 +1,6 @@
+//! The joint-space computed-torque inner loop, fed by differential IK of
+//! the task reference.
+
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
 use super::{ControlError, InnerInput, InnerLoop};
@@ -138,6 +141,9 @@ impl InnerLoop for JointComputedTorque {
         self.residual
     }
 
+    // Long (about 100 lines) on purpose: one tick written out in the order
+    // it runs (IK step, joint reference, dynamics, torque), with no helper
+    // calls that would pass a dozen buffers around.
     fn torque(
         &mut self,
         model: &Model,

@@ -1,3 +1,6 @@
+//! Damped-least-squares inverse kinematics, offline (the workspace check)
+//! and for the joint-space loop.
+
 use nalgebra::{Matrix6xX, Vector6};
 
 use crate::dynamics::{self, DynamicsError};

@@ -1,3 +1,6 @@
+//! The operational-space inner loop (OSC): task-space computed torque
+//! through the task inertia `Λ`, with a joint posture in the null space.
+
 use nalgebra::{DMatrix, DVector, Matrix6, Matrix6xX, Vector3, Vector6};
 
 use super::{ControlError, InnerInput, InnerLoop};
@@ -110,6 +113,8 @@ impl InnerLoop for OperationalSpace {
         self.tool
     }
 
+    // Long (about 90 lines) on purpose: the OSC tick in the order it runs
+    // (kinematics, Λ, task force, null space), each buffer used once.
     fn torque(
         &mut self,
         model: &Model,

@@ -1,3 +1,6 @@
+//! The task-space PD inner loop (the paper's eq. 2 per task axis), with
+//! optional gravity compensation.
+
 use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
 
 use super::{ControlError, InnerInput, InnerLoop};

@@ -1,3 +1,6 @@
+//! [`PathTracker`]: a controller tracking the path on time, without the
+//! delay (the baseline the DRC is compared with).
+
 use nalgebra::DVector;
 
 use super::{

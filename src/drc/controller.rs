@@ -1,3 +1,6 @@
+//! [`DrcController`]: the delay, the reference (scalar or directional) and
+//! the inner loop each tick, with the limiter when torque limits are on.
+
 use nalgebra::{DVector, Vector3};
 
 use super::builder::{DrcBuilder, LAW_CHECK_FORCE};
@@ -183,6 +186,7 @@ impl DrcController {
 
     /// `Σ c(F)` over the contacts with a law: of the measured forces, or of
     /// the filtered ones (whose rates it writes) when the filter is on.
+    #[inline]
     fn delay_rate_of_forces(
         &self,
         input: &ControlInput,
@@ -190,28 +194,25 @@ impl DrcController {
         state_rate: &mut [f64],
     ) -> f64 {
         let mut rate = 0.0;
-        match self.filter {
-            None => {
-                for c in input.contacts {
-                    if let Some(law) = &self.laws[c.contact] {
-                        rate += law.rate(c.normal_force);
-                    }
+        let Some(tau) = self.filter else {
+            for c in input.contacts {
+                if let Some(law) = &self.laws[c.contact] {
+                    rate += law.rate(c.normal_force);
                 }
             }
-            Some(tau) => {
-                let at = self.layout().filters();
-                let (filtered, rates) = (&state[at.clone()], &mut state_rate[at]);
-                for (r, f) in rates.iter_mut().zip(filtered) {
-                    *r = -f / tau;
-                }
-                for c in input.contacts {
-                    rates[c.contact] += c.normal_force / tau;
-                }
-                for (law, f) in self.laws.iter().zip(filtered) {
-                    if let Some(law) = law {
-                        rate += law.rate(*f);
-                    }
-                }
+            return rate;
+        };
+        let at = self.layout().filters();
+        let (filtered, rates) = (&state[at.clone()], &mut state_rate[at]);
+        for (r, f) in rates.iter_mut().zip(filtered) {
+            *r = -f / tau;
+        }
+        for c in input.contacts {
+            rates[c.contact] += c.normal_force / tau;
+        }
+        for (law, f) in self.laws.iter().zip(filtered) {
+            if let Some(law) = law {
+                rate += law.rate(*f);
             }
         }
         rate
@@ -338,6 +339,7 @@ impl DrcController {
     /// The path sample at `l` and the inner loop's reference:
     /// `x_d = g(l)`, `ẋ_d = g′(l) l̇`, `ẍ_d = g″(l) l̇²`, or its directional
     /// form ([`DelayMode::Directional`]).
+    #[inline]
     fn reference(&self, t: f64, l: f64, ldot: f64) -> (PathPoint, TaskReference) {
         let g = self.path.sample(l);
         let reference = match self.mode {
@@ -418,6 +420,7 @@ impl DrcController {
 /// The directional reference: the on-time sample `on` along the surface,
 /// the delayed sample `g` along the unit normal `n`; the orientation
 /// follows the on-time path.
+#[inline]
 fn directional(on: &PathPoint, g: &PathPoint, ldot: f64, n: &Vector3<f64>) -> TaskReference {
     let along = |on_time: Vector3<f64>, delayed: Vector3<f64>| {
         on_time - n * n.dot(&on_time) + n * n.dot(&delayed)

@@ -1,3 +1,5 @@
+//! [`PathVariable`]: `l = t − t₀ − T` and its bookkeeping.
+
 /// The DRC state: the delay `T` (s) and the path start time `t₀`; the path
 /// variable is `l = t − t₀ − T`.
 ///

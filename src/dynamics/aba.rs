@@ -28,11 +28,11 @@ pub fn aba<'d>(
     v: &[f64],
     tau: &[f64],
 ) -> Result<&'d DVector<f64>, DynamicsError> {
-    data.check(model)?;
     let nv = model.nv();
     check_len("q", q.len(), nv)?;
     check_len("v", v.len(), nv)?;
     check_len("tau", tau.len(), nv)?;
+    data.check(model)?;
     let n = model.joints.len();
 
     // Pass 1: kinematics, bias accelerations and the bodies' own inertias.

@@ -1,7 +1,6 @@
 //! Composite-rigid-body algorithm for the joint-space mass matrix.
 //!
-//! What makes it fast (criterion, Panda 9 DOF, 2-core VM: 480 → 355 ns;
-//! Pinocchio 4.1's `crba`, upper triangle only, takes 440–450 ns there):
+//! What makes it fast (measured against Pinocchio in `docs/performance.md`):
 //! the kinematics run as a separate pass ([`world_placements`]) whose sines
 //! and cosines are taken in a loop of their own and whose quarter-turn
 //! placements are column moves; every helper on the path is inlined, since

@@ -1,3 +1,6 @@
+//! [`Data`]: the preallocated workspace of one model, with one buffer per
+//! result.
+
 use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
 
 use crate::model::Model;
@@ -81,10 +84,10 @@ impl Data {
             d_inv: vec![0.0; n],
             u: vec![0.0; n],
             tau: DVector::zeros(nv),
-            g: DVector::zeros(nv),
-            nle: DVector::zeros(nv),
             ddq: DVector::zeros(nv),
             mass_matrix: DMatrix::zeros(nv, nv),
+            g: DVector::zeros(nv),
+            nle: DVector::zeros(nv),
         }
     }
 
@@ -114,16 +117,21 @@ impl Data {
     }
 
     /// Checks that this workspace was sized for `model`'s joint tree.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn check(&self, model: &Model) -> Result<(), super::DynamicsError> {
-        let joints = model.joints.len();
-        if self.world_from_joint.len() == joints && self.tau.len() == model.nv() {
+        if self.world_from_joint.len() == model.joints.len() && self.tau.len() == model.nv() {
             Ok(())
         } else {
-            Err(super::DynamicsError::DataMismatch {
-                model_joints: joints,
-                data_joints: self.world_from_joint.len(),
-            })
+            Err(self.mismatch(model))
+        }
+    }
+
+    #[cold]
+    #[inline(never)]
+    fn mismatch(&self, model: &Model) -> super::DynamicsError {
+        super::DynamicsError::DataMismatch {
+            model_joints: model.joints.len(),
+            data_joints: self.world_from_joint.len(),
         }
     }
 

@@ -49,8 +49,8 @@ pub(crate) fn place_joint(model: &Model, data: &mut Data, i: usize, qi: f64) -> 
 /// checked), without the parent-relative placements: CRBA's kinematics.
 /// The sines and cosines come first, in a loop of their own, so that their
 /// calls overlap; along a chain the parent's placement is taken from
-/// registers rather than read back from the store just made (measured:
-/// 351 against 376 ns for the Panda's CRBA).
+/// registers rather than read back from the store just made (the gain is
+/// measured in `docs/performance.md`).
 #[inline(always)]
 pub(crate) fn world_placements(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.joints.len();

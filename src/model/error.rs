@@ -1,3 +1,6 @@
+//! [`ModelError`]: why a URDF could not be loaded or a model changed, naming
+//! the element at fault.
+
 use std::path::PathBuf;
 
 /// Why a robot description could not be turned into a [`Model`](super::Model).

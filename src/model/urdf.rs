@@ -363,109 +363,8 @@ pub(crate) fn joint_motion(kind: &JointKind, q: f64) -> Se3 {
 }
 
 fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelError> {
-    // --- names -----------------------------------------------------------
-    let mut link_index: HashMap<&str, usize> = HashMap::new();
-    for (i, l) in robot.links.iter().enumerate() {
-        if link_index.insert(l.name.as_str(), i).is_some() {
-            return Err(ModelError::DuplicateName {
-                kind: "link",
-                name: l.name.clone(),
-            });
-        }
-    }
-    let mut joint_names: HashMap<&str, usize> = HashMap::new();
-    for (i, j) in robot.joints.iter().enumerate() {
-        if joint_names.insert(j.name.as_str(), i).is_some() {
-            return Err(ModelError::DuplicateName {
-                kind: "joint",
-                name: j.name.clone(),
-            });
-        }
-    }
-    for (name, _) in &options.locked {
-        let Some(&ji) = joint_names.get(name.as_str()) else {
-            return Err(ModelError::Lock {
-                joint: name.clone(),
-                reason: "no joint of that name".into(),
-            });
-        };
-        if !matches!(
-            robot.joints[ji].joint_type,
-            urdf_rs::JointType::Revolute
-                | urdf_rs::JointType::Continuous
-                | urdf_rs::JointType::Prismatic
-        ) {
-            return Err(ModelError::Lock {
-                joint: name.clone(),
-                reason: "only revolute, continuous and prismatic joints can be locked".into(),
-            });
-        }
-    }
-
-    // --- topology --------------------------------------------------------
-    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
-    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
-    for (ji, j) in robot.joints.iter().enumerate() {
-        let p = *link_index
-            .get(j.parent.link.as_str())
-            .ok_or_else(|| ModelError::MissingLink {
-                joint: j.name.clone(),
-                role: "parent",
-                link: j.parent.link.clone(),
-            })?;
-        let c = *link_index
-            .get(j.child.link.as_str())
-            .ok_or_else(|| ModelError::MissingLink {
-                joint: j.name.clone(),
-                role: "child",
-                link: j.child.link.clone(),
-            })?;
-        if let Some(prev) = parent_joint[c] {
-            return Err(ModelError::TwoParents {
-                link: j.child.link.clone(),
-                first: robot.joints[prev].name.clone(),
-                second: j.name.clone(),
-            });
-        }
-        parent_joint[c] = Some(ji);
-        children[p].push(ji);
-    }
-    // Cycles: follow parents from every link; with one parent per link a
-    // walk longer than the number of links has looped.
-    for start in 0..robot.links.len() {
-        let mut link = start;
-        let mut steps = 0;
-        while let Some(ji) = parent_joint[link] {
-            link = link_index[robot.joints[ji].parent.link.as_str()];
-            steps += 1;
-            if link == start || steps > robot.links.len() {
-                let mut cycle = Vec::new();
-                let mut l = link;
-                loop {
-                    let ji = parent_joint[l].expect("on a cycle");
-                    cycle.push(robot.joints[ji].name.clone());
-                    l = link_index[robot.joints[ji].parent.link.as_str()];
-                    if l == link {
-                        break;
-                    }
-                }
-                cycle.reverse();
-                return Err(ModelError::JointCycle { cycle });
-            }
-        }
-    }
-    let roots: Vec<usize> = (0..robot.links.len())
-        .filter(|&l| parent_joint[l].is_none())
-        .collect();
-    if roots.len() != 1 {
-        return Err(ModelError::Roots {
-            roots: roots.iter().map(|&l| robot.links[l].name.clone()).collect(),
-        });
-    }
-    for c in &mut children {
-        c.sort_by(|&a, &b| robot.joints[a].name.cmp(&robot.joints[b].name));
-    }
-
+    let link_index = check_names(robot, options)?;
+    let (children, root) = topology(robot, &link_index)?;
     // --- depth-first build -------------------------------------------------
     let base_dir = options.base_dir.as_deref();
     let mut b = Builder {
@@ -491,21 +390,10 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         warnings: Vec::new(),
         base_dir,
     };
-    b.visit(roots[0], 0, Se3::identity())?;
+    b.visit(root, 0, Se3::identity())?;
 
     let n = b.joints.len();
-    let mut subtree_end = vec![n; n];
-    for i in (1..n).rev() {
-        // DFS pre-order: the subtree of i is i..end where end is the next
-        // joint that is not a descendant.
-        let mut end = i + 1;
-        while end < n && is_descendant(&b.joints, end, i) {
-            end += 1;
-        }
-        subtree_end[i] = end;
-    }
-    subtree_end[0] = n;
-
+    let subtree_end = subtree_ends(&b.joints);
     let col = |f: fn(&Limits) -> f64| DVector::from_iterator(n - 1, b.limits.iter().map(f));
     let limits = JointLimits {
         position_lower: col(|l| l.lower),
@@ -543,6 +431,151 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
     })
 }
 
+/// Unique link and joint names, and locks that name a lockable joint;
+/// returns the link index by name.
+fn check_names<'r>(
+    robot: &'r urdf_rs::Robot,
+    options: &LoadOptions,
+) -> Result<HashMap<&'r str, usize>, ModelError> {
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), i).is_some() {
+            return Err(ModelError::DuplicateName {
+                kind: "link",
+                name: l.name.clone(),
+            });
+        }
+    }
+    let mut joint_names: HashMap<&str, usize> = HashMap::new();
+    for (i, j) in robot.joints.iter().enumerate() {
+        if joint_names.insert(j.name.as_str(), i).is_some() {
+            return Err(ModelError::DuplicateName {
+                kind: "joint",
+                name: j.name.clone(),
+            });
+        }
+    }
+    for (name, _) in &options.locked {
+        let Some(&ji) = joint_names.get(name.as_str()) else {
+            return Err(ModelError::Lock {
+                joint: name.clone(),
+                reason: "no joint of that name".into(),
+            });
+        };
+        if !matches!(
+            robot.joints[ji].joint_type,
+            urdf_rs::JointType::Revolute
+                | urdf_rs::JointType::Continuous
+                | urdf_rs::JointType::Prismatic
+        ) {
+            return Err(ModelError::Lock {
+                joint: name.clone(),
+                reason: "only revolute, continuous and prismatic joints can be locked".into(),
+            });
+        }
+    }
+    Ok(link_index)
+}
+
+/// Each link's parent joint and child joints (sorted by name), checked for
+/// missing links, two parents, cycles and a single root; returns the
+/// children and the root link.
+fn topology(
+    robot: &urdf_rs::Robot,
+    link_index: &HashMap<&str, usize>,
+) -> Result<(Vec<Vec<usize>>, usize), ModelError> {
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (ji, j) in robot.joints.iter().enumerate() {
+        let p = *link_index
+            .get(j.parent.link.as_str())
+            .ok_or_else(|| ModelError::MissingLink {
+                joint: j.name.clone(),
+                role: "parent",
+                link: j.parent.link.clone(),
+            })?;
+        let c = *link_index
+            .get(j.child.link.as_str())
+            .ok_or_else(|| ModelError::MissingLink {
+                joint: j.name.clone(),
+                role: "child",
+                link: j.child.link.clone(),
+            })?;
+        if let Some(prev) = parent_joint[c] {
+            return Err(ModelError::TwoParents {
+                link: j.child.link.clone(),
+                first: robot.joints[prev].name.clone(),
+                second: j.name.clone(),
+            });
+        }
+        parent_joint[c] = Some(ji);
+        children[p].push(ji);
+    }
+    if let Some(cycle) = find_cycle(robot, link_index, &parent_joint) {
+        return Err(ModelError::JointCycle { cycle });
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    if roots.len() != 1 {
+        return Err(ModelError::Roots {
+            roots: roots.iter().map(|&l| robot.links[l].name.clone()).collect(),
+        });
+    }
+    for c in &mut children {
+        c.sort_by(|&a, &b| robot.joints[a].name.cmp(&robot.joints[b].name));
+    }
+    Ok((children, roots[0]))
+}
+
+/// A cycle of joints, if any: follow parents from every link; with one
+/// parent per link a walk longer than the number of links has looped.
+fn find_cycle(
+    robot: &urdf_rs::Robot,
+    link_index: &HashMap<&str, usize>,
+    parent_joint: &[Option<usize>],
+) -> Option<Vec<String>> {
+    for start in 0..robot.links.len() {
+        let mut link = start;
+        let mut steps = 0;
+        while let Some(ji) = parent_joint[link] {
+            link = link_index[robot.joints[ji].parent.link.as_str()];
+            steps += 1;
+            if link == start || steps > robot.links.len() {
+                let mut cycle = Vec::new();
+                let mut l = link;
+                loop {
+                    let ji = parent_joint[l].expect("on a cycle");
+                    cycle.push(robot.joints[ji].name.clone());
+                    l = link_index[robot.joints[ji].parent.link.as_str()];
+                    if l == link {
+                        break;
+                    }
+                }
+                cycle.reverse();
+                return Some(cycle);
+            }
+        }
+    }
+    None
+}
+
+/// DFS pre-order: the subtree of joint `i` is `i..end[i]`, `end` being the
+/// next joint that is not a descendant.
+fn subtree_ends(joints: &[Joint]) -> Vec<usize> {
+    let n = joints.len();
+    let mut subtree_end = vec![n; n];
+    for i in (1..n).rev() {
+        let mut end = i + 1;
+        while end < n && is_descendant(joints, end, i) {
+            end += 1;
+        }
+        subtree_end[i] = end;
+    }
+    subtree_end[0] = n;
+    subtree_end
+}
+
 fn is_descendant(joints: &[Joint], mut j: usize, ancestor: usize) -> bool {
     while j > ancestor {
         j = joints[j].parent;
@@ -568,7 +601,19 @@ struct Builder<'a> {
 
 impl Builder<'_> {
     /// Adds link `li`, rigidly attached to joint `body` with `joint_from_link`.
+    /// Adds link `li` to body `body` (placed at `joint_from_link` in the
+    /// body's joint frame), then its child joints depth first.
     fn visit(&mut self, li: usize, body: usize, joint_from_link: Se3) -> Result<(), ModelError> {
+        self.add_link(li, body, joint_from_link)?;
+        for &ji in &self.children[li] {
+            self.add_joint(ji, body, joint_from_link)?;
+        }
+        Ok(())
+    }
+
+    /// The link's inertia (merged into its body), its frame and its
+    /// collision objects.
+    fn add_link(&mut self, li: usize, body: usize, joint_from_link: Se3) -> Result<(), ModelError> {
         let link = &self.robot.links[li];
         let inertia = link_inertia(link)?.transformed(&joint_from_link);
         self.inertias[body].add_assign(&inertia);
@@ -607,101 +652,117 @@ impl Builder<'_> {
                 geometry,
             });
         }
-
-        for &ji in &self.children[li] {
-            let j = &self.robot.joints[ji];
-            let origin = pose(&j.origin, &format!("joint '{}' <origin>", j.name))?;
-            let child = self.link_index[j.child.link.as_str()];
-            let placement = joint_from_link.compose(&origin);
-            use urdf_rs::JointType as T;
-            let (prismatic, continuous) = match j.joint_type {
-                T::Fixed => {
-                    self.visit(child, body, placement)?;
-                    continue;
-                }
-                T::Revolute => (false, false),
-                T::Continuous => (false, true),
-                T::Prismatic => (true, false),
-                T::Floating | T::Planar | T::Spherical => {
-                    return Err(ModelError::UnsupportedJoint {
-                        joint: j.name.clone(),
-                        joint_type: format!("{:?}", j.joint_type).to_lowercase(),
-                    })
-                }
-            };
-            let el = format!("joint '{}' <axis>", j.name);
-            check_finite(&el, "xyz", &j.axis.xyz.0)?;
-            let a = Vector3::from(j.axis.xyz.0);
-            let norm = a.norm();
-            if norm < 1e-12 {
-                return Err(ModelError::ZeroAxis {
-                    joint: j.name.clone(),
-                });
-            }
-            let axis = JointAxis::from_unit(a / norm);
-            let kind = if prismatic {
-                JointKind::Prismatic { axis }
-            } else {
-                JointKind::Revolute { axis }
-            };
-            let limits = joint_limits(j, continuous)?;
-            let (damping, friction) = match &j.dynamics {
-                Some(d) => {
-                    check_finite(
-                        &format!("joint '{}' <dynamics>", j.name),
-                        "damping/friction",
-                        &[d.damping, d.friction],
-                    )?;
-                    (d.damping, d.friction)
-                }
-                None => (0.0, 0.0),
-            };
-            if let Some(&(_, value)) = self.options.locked.iter().find(|(n, _)| *n == j.name) {
-                if !value.is_finite() || value < limits.lower || value > limits.upper {
-                    return Err(ModelError::Lock {
-                        joint: j.name.clone(),
-                        reason: format!(
-                            "value {value} is outside the limits [{}, {}]",
-                            limits.lower, limits.upper
-                        ),
-                    });
-                }
-                let fixed = placement.compose(&super::urdf::joint_motion(&kind, value));
-                self.visit(child, body, fixed)?;
-                continue;
-            }
-            let mimic = j.mimic.as_ref().map(|m| Mimic {
-                joint: m.joint.clone(),
-                multiplier: m.multiplier.unwrap_or(1.0),
-                offset: m.offset.unwrap_or(0.0),
-            });
-            if let Some(m) = &mimic {
-                self.warnings.push(LoadWarning::MimicIgnored {
-                    joint: j.name.clone(),
-                    mimicked: m.joint.clone(),
-                });
-            }
-            let index = self.joints.len();
-            let permutation = SignedPermutation::of(&placement.rotation);
-            let placement = match &permutation {
-                Some(p) => Se3::new(p.matrix(), placement.translation),
-                None => placement,
-            };
-            self.joints.push(Joint {
-                name: j.name.clone(),
-                parent: body,
-                placement,
-                kind,
-                mimic,
-                continuous,
-                permutation,
-            });
-            self.inertias.push(Inertia::zero());
-            self.limits.push(limits);
-            self.damping.push(damping);
-            self.friction.push(friction);
-            self.visit(child, index, Se3::identity())?;
-        }
         Ok(())
+    }
+
+    /// Joint `ji` below body `body`: a fixed or locked joint merges its
+    /// child into the body, a moving one starts a new body.
+    fn add_joint(
+        &mut self,
+        ji: usize,
+        body: usize,
+        joint_from_link: Se3,
+    ) -> Result<(), ModelError> {
+        let j = &self.robot.joints[ji];
+        let origin = pose(&j.origin, &format!("joint '{}' <origin>", j.name))?;
+        let child = self.link_index[j.child.link.as_str()];
+        let placement = joint_from_link.compose(&origin);
+        let Some((kind, continuous)) = joint_kind(j)? else {
+            return self.visit(child, body, placement);
+        };
+        let limits = joint_limits(j, continuous)?;
+        let (damping, friction) = joint_dynamics(j)?;
+        if let Some(&(_, value)) = self.options.locked.iter().find(|(n, _)| *n == j.name) {
+            if !value.is_finite() || value < limits.lower || value > limits.upper {
+                return Err(ModelError::Lock {
+                    joint: j.name.clone(),
+                    reason: format!(
+                        "value {value} is outside the limits [{}, {}]",
+                        limits.lower, limits.upper
+                    ),
+                });
+            }
+            let fixed = placement.compose(&super::urdf::joint_motion(&kind, value));
+            return self.visit(child, body, fixed);
+        }
+        let mimic = j.mimic.as_ref().map(|m| Mimic {
+            joint: m.joint.clone(),
+            multiplier: m.multiplier.unwrap_or(1.0),
+            offset: m.offset.unwrap_or(0.0),
+        });
+        if let Some(m) = &mimic {
+            self.warnings.push(LoadWarning::MimicIgnored {
+                joint: j.name.clone(),
+                mimicked: m.joint.clone(),
+            });
+        }
+        let index = self.joints.len();
+        let permutation = SignedPermutation::of(&placement.rotation);
+        let placement = match &permutation {
+            Some(p) => Se3::new(p.matrix(), placement.translation),
+            None => placement,
+        };
+        self.joints.push(Joint {
+            name: j.name.clone(),
+            parent: body,
+            placement,
+            kind,
+            mimic,
+            continuous,
+            permutation,
+        });
+        self.inertias.push(Inertia::zero());
+        self.limits.push(limits);
+        self.damping.push(damping);
+        self.friction.push(friction);
+        self.visit(child, index, Se3::identity())
+    }
+}
+
+/// The kind of a moving joint and whether it is continuous (None: fixed).
+fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<(JointKind, bool)>, ModelError> {
+    use urdf_rs::JointType as T;
+    let (prismatic, continuous) = match j.joint_type {
+        T::Fixed => return Ok(None),
+        T::Revolute => (false, false),
+        T::Continuous => (false, true),
+        T::Prismatic => (true, false),
+        T::Floating | T::Planar | T::Spherical => {
+            return Err(ModelError::UnsupportedJoint {
+                joint: j.name.clone(),
+                joint_type: format!("{:?}", j.joint_type).to_lowercase(),
+            })
+        }
+    };
+    let el = format!("joint '{}' <axis>", j.name);
+    check_finite(&el, "xyz", &j.axis.xyz.0)?;
+    let a = Vector3::from(j.axis.xyz.0);
+    let norm = a.norm();
+    if norm < 1e-12 {
+        return Err(ModelError::ZeroAxis {
+            joint: j.name.clone(),
+        });
+    }
+    let axis = JointAxis::from_unit(a / norm);
+    let kind = if prismatic {
+        JointKind::Prismatic { axis }
+    } else {
+        JointKind::Revolute { axis }
+    };
+    Ok(Some((kind, continuous)))
+}
+
+/// `<dynamics damping friction>`, zeros when absent.
+fn joint_dynamics(j: &urdf_rs::Joint) -> Result<(f64, f64), ModelError> {
+    match &j.dynamics {
+        Some(d) => {
+            check_finite(
+                &format!("joint '{}' <dynamics>", j.name),
+                "damping/friction",
+                &[d.damping, d.friction],
+            )?;
+            Ok((d.damping, d.friction))
+        }
+        None => Ok((0.0, 0.0)),
     }
 }

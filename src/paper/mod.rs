@@ -3,8 +3,8 @@
 //! a linear delay law and a surface present between two instants.
 //!
 //! Nothing here is specific to one degree of freedom except the choice of
-//! robot: the experiment is a [`Cell`] assembled by the same
-//! [`CellBuilder`] that assembles the arms' cells, with the same
+//! robot: the experiment is a [`Cell`](crate::cell::Cell) assembled by the same
+//! [`CellBuilder`](crate::cell::CellBuilder) that assembles the arms' cells, with the same
 //! [`DrcController`](crate::drc::DrcController), [`TaskPd`](crate::control::TaskPd)
 //! and [`Simulator`](crate::sim::Simulator).
 //!

@@ -90,6 +90,8 @@ pub fn case(p: &PaperParams, out: &Path, figs: [u32; 4]) -> Result<CaseReport, P
     })
 }
 
+// About 90 lines, mostly the table of the four figures (name, title,
+// label, series): data, not logic.
 fn write_figures(
     p: &PaperParams,
     run: &PaperRun,

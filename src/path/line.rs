@@ -1,3 +1,5 @@
+//! [`StraightLine`]: constant speed along a segment (the paper's `g(l)`).
+
 use nalgebra::{Matrix3, Vector3};
 
 use super::{Path, PathError, PathPoint};

@@ -1,3 +1,6 @@
+//! [`TimedPath`]: a geometric curve with a timing law and an orientation
+//! blend.
+
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 use super::{Curve, Path, PathError, PathPoint, TimingLaw};

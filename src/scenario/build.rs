@@ -353,6 +353,9 @@ impl Scenario {
         })
     }
 
+    // Long (about 130 lines): one match arm per `path.type`, each turning
+    // its fields into a curve; the arms share the timing and orientation
+    // closures above them.
     fn path(&self, p: &PathSpec, tool: &Se3) -> Result<(Box<dyn Path>, f64), (String, String)> {
         let geo = |x: crate::path::PathError| ("geometry".to_string(), x.to_string());
         let r0 = tool.rotation;
@@ -482,6 +485,7 @@ impl Scenario {
         })
     }
 
+    // About 80 lines: one match arm per `inner.type`.
     fn inner(i: &InnerSpec) -> Result<InnerLoopConfig, (String, String)> {
         let gain3 = |g: &GainSpec, f: &str| -> Result<Vector3<f64>, (String, String)> {
             match g {

@@ -1,3 +1,6 @@
+//! What a run records: the [`Observer`] hook, the per-tick [`SimSample`],
+//! and the [`Recorder`] with its typed columns ([`Signal`]) and CSV.
+
 use std::io::Write;
 use std::path::Path;
 

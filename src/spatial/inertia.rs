@@ -1,3 +1,5 @@
+//! Rigid-body spatial inertia about a frame origin.
+
 use nalgebra::{Matrix3, Matrix6, Vector3};
 
 use super::{skew, Force, Motion, Se3};
@@ -149,6 +151,7 @@ impl Inertia {
     }
 
     /// The 6×6 spatial inertia matrix in `(linear, angular)` order.
+    #[inline]
     pub fn to_matrix(&self) -> Matrix6<f64> {
         let mut out = Matrix6::zeros();
         let sh = skew(&self.first_moment);

@@ -8,6 +8,7 @@ use super::Se3;
 /// In-place Cholesky factorisation `A = L Lᵀ` of a symmetric positive
 /// definite matrix (the lower triangle is overwritten by `L`). `false` if
 /// `A` is not positive definite.
+#[inline]
 pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
     let n = a.nrows();
     for j in 0..n {
@@ -32,6 +33,7 @@ pub(crate) fn cholesky_in_place(a: &mut DMatrix<f64>) -> bool {
 }
 
 /// Solves `L Lᵀ x = b` in place with the factor of [`cholesky_in_place`].
+#[inline]
 pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
     let n = l.nrows();
     for i in 0..n {
@@ -54,6 +56,7 @@ pub(crate) fn cholesky_solve_in_place(l: &DMatrix<f64>, b: &mut [f64]) {
 /// column of `x` a right-hand side, in one call; with `X = I` on entry it
 /// leaves `A⁻¹`. Each column gives the same bits as
 /// [`cholesky_solve_in_place`] on that column.
+#[inline]
 pub(crate) fn cholesky_solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<f64>) {
     let n = l.nrows();
     for column in x.as_mut_slice().chunks_exact_mut(n) {
@@ -64,6 +67,7 @@ pub(crate) fn cholesky_solve_columns_in_place(l: &DMatrix<f64>, x: &mut DMatrix<
 /// `x ← x A⁻¹` for `A = L Lᵀ` (the factor of [`cholesky_in_place`]): the
 /// six rows of `x` are six right-hand sides, solved together so that their
 /// substitution chains run side by side instead of one after another.
+#[inline]
 pub(crate) fn cholesky_right_solve_in_place(l: &DMatrix<f64>, x: &mut Matrix6xX<f64>) {
     let n = l.nrows();
     // x A⁻¹ = (A⁻¹ xᵀ)ᵀ: column i of x is row i of the solution.

@@ -39,6 +39,7 @@ pub fn skew(v: &Vector3<f64>) -> Matrix3<f64> {
 /// The rotation vector `θ u` of `R` (the log map of SO(3)), robust near 0
 /// (where `acos` of a rounded trace slightly above 3 would give NaN) and
 /// near π.
+#[inline]
 pub fn rotation_log(r: &Matrix3<f64>) -> Vector3<f64> {
     // sin θ · u from the skew part, cos θ from the trace.
     let s = Vector3::new(

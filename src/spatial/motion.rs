@@ -1,3 +1,5 @@
+//! Spatial motion (twists, accelerations) and force (wrenches) vectors.
+
 use nalgebra::{Vector3, Vector6};
 use std::ops::{Add, AddAssign, Mul, Neg, Sub};
 

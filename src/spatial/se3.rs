@@ -1,3 +1,5 @@
+//! [`Se3`]: rigid transforms and their action on points, motions and forces.
+
 use nalgebra::{Isometry3, Matrix3, Rotation3, Translation3, UnitQuaternion, Vector3};
 
 use super::{Force, Motion};

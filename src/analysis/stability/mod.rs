@@ -346,6 +346,8 @@ pub fn first_alpha(cell: &Cell) -> Result<f64, StabilityError> {
 /// The whole analysis of a cell (under continuous control, whatever its
 /// own rate): equilibrium and modes at the configured α, and the bound by
 /// a log-spaced scan then bisection. The cell itself is not changed.
+// About 90 lines: settle, modes, scan, bracket and bisect are one
+// sequence whose steps share the continuation state (the last equilibrium).
 pub fn analyze(cell: &Cell, options: &StabilityOptions) -> Result<StabilityReport, StabilityError> {
     let alpha0 = first_alpha(cell)?;
     let base = &cell.clone().with_continuous_control();

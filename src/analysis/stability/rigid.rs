@@ -30,6 +30,8 @@ pub struct RigidContactGain {
 }
 
 /// [`RigidContactGain`] of every contact with a law in touch at `eq`.
+// About 80 lines: two finite-difference passes and the two closed forms
+// (sliding and sticking) over the same buffers.
 pub fn rigid_contact_gains(
     cell: &Cell,
     eq: &Equilibrium,
