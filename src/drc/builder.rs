@@ -77,8 +77,9 @@ pub enum DrcError {
 ///     .build()
 ///     .unwrap();
 /// assert!(drc.law(0).is_some());
-/// let (path, inner) = (dyn_clone::clone_box(drc.path()), TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap());
-/// let unknown = DrcController::builder(&model, path, Box::new(inner))
+/// let path = StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, Matrix3::identity()).unwrap();
+/// let inner = TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap();
+/// let unknown = DrcController::builder(&model, Box::new(path), Box::new(inner))
 ///     .law("wall", Box::new(Linear::new(0.1).unwrap()))
 ///     .build();
 /// assert!(unknown.unwrap_err().to_string().contains("unknown contact 'wall'"));
