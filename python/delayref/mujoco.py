@@ -360,8 +360,8 @@ def _add_plate(mj, spec, o, pose, shape):
     joint.name = f"plate_{o['name']}"
     joint.type = mj.mjtJoint.mjJNT_SLIDE
     joint.axis = [0.0, 0.0, -1.0]
-    joint.stiffness = o["stiffness"]
-    joint.damping = o["damping"]
+    joint.stiffness = [o["stiffness"], 0.0, 0.0]  # MuJoCo 4: the linear term of a polynomial spring
+    joint.damping = [o["damping"], 0.0, 0.0]
     joint.springref = 0.0
     g = body.add_geom()
     g.name = f"env_{o['name']}"

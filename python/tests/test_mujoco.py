@@ -243,11 +243,16 @@ def test_the_papers_rig_agrees_with_mujoco_on_a_spring_mounted_plate():
     assert list(plant.plates) == ["surface"]
     r, own = dm.cosimulate(s), s.run()
     t = r.signals["t"]
-    for key in ["F_surface", "T", "q0"]:
+    # The position and the delay over the whole run, within 0.5 % of their range.
+    for key in ["q0", "T"]:
         theirs, ours = r.signals[key], own.signals[key]
-        scale = max(np.abs(ours).max(), 1e-9)
-        worst = np.abs(theirs - ours).max() / scale
-        assert worst < 0.02, f"{key}: largest difference {worst:.4f} of its range"
+        worst = np.abs(theirs - ours).max() / np.abs(ours).max()
+        assert worst < 0.005, f"{key}: largest difference {worst:.4f} of its range"
+    # The force while the surface is there, after MuJoCo's contact has engaged
+    # (it is found at the step after the surface appears) and before it goes.
+    inside = (t >= 3.05) & (t < 5.99)
+    df = np.abs(r.signals["F_surface"] - own.signals["F_surface"])[inside].max()
+    assert df < 0.01 * own.signals["F_surface"][inside].max(), f"force differs by {df:.4f} N"
     # The delay at the surface's removal, which the paper's T_ev formula gives.
     at = np.searchsorted(t, 6.0)
-    assert r.signals["T"][at] == pytest.approx(own.signals["T"][at], rel=0.01)
+    assert r.signals["T"][at] == pytest.approx(own.signals["T"][at], rel=0.001)
