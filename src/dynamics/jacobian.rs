@@ -2,7 +2,7 @@
 
 use nalgebra::{Matrix6xX, Vector3, Vector6};
 
-use super::kinematics::frame_placement;
+use super::kinematics::placement_of;
 use super::{check_len, Data, DynamicsError};
 use crate::model::{FrameId, JointKind, Model};
 use crate::spatial::Se3;
@@ -37,7 +37,7 @@ pub fn point_jacobian(
         .frames
         .get(frame.0)
         .ok_or(DynamicsError::Frame(frame.0))?;
-    let p = frame_placement(model, data, frame)?.transform_point(point);
+    let p = placement_of(data, f).transform_point(point);
     out.as_mut_slice().fill(0.0);
     let mut j = f.joint;
     while j != 0 {

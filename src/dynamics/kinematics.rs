@@ -75,14 +75,20 @@ pub(crate) fn world_placements(model: &Model, data: &mut Data, q: &[f64]) {
 }
 
 /// `world_from_frame` from the last kinematics pass.
-#[inline]
+#[inline(always)]
 pub fn frame_placement(model: &Model, data: &Data, frame: FrameId) -> Result<Se3, DynamicsError> {
     data.check(model)?;
     let f = model
         .frames
         .get(frame.0)
         .ok_or(DynamicsError::Frame(frame.0))?;
-    Ok(data.world_from_joint[f.joint].compose(&f.placement))
+    Ok(placement_of(data, f))
+}
+
+/// `world_from_frame` of `f`, a frame of the model `data` was checked against.
+#[inline(always)]
+pub(crate) fn placement_of(data: &Data, f: &crate::model::Frame) -> Se3 {
+    data.world_from_joint[f.joint].compose(&f.placement)
 }
 
 /// Placements, body twists `v_i` and spatial accelerations `a_i` (joint
