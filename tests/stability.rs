@@ -614,3 +614,26 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     let filtered = stability::analyze(&s.build().unwrap(), &StabilityOptions::default()).unwrap();
     assert_eq!(filtered.rigid_contact_gains[0].sliding, 0.0);
 }
+
+#[test]
+fn a_sweep_without_a_stiffness_grid_reports_the_named_objects_stiffness() {
+    // A second object far from the tool, with its own stiffness.
+    let s = common::edited("polish_ur5e", |t| {
+        t.replace(
+            "friction = 0.3\n",
+            "friction = 0.3\n\n[[environment]]\nname = \"wall\"\nshape = { type = \"plane\", normal = [-1.0, 0.0, 0.0] }\nposition = [5.0, 0.0, 0.0]\nstiffness = 7000.0\n",
+        )
+    });
+    let cell = s.build().unwrap().with_continuous_control();
+    let alpha0 = stability::first_alpha(&cell).unwrap();
+    for (object, k) in [("table", 1e4), ("wall", 7e3)] {
+        let r = delayref::analysis::sweep::sweep(&cell, &[alpha0], (object, None), &|| {}).unwrap();
+        assert_eq!(r.stiffnesses, vec![k], "{object}");
+        assert_eq!(r.outcomes.len(), 1);
+        assert!(
+            matches!(r.outcomes[0][0], delayref::analysis::sweep::SweepOutcome::Equilibrium(re) if re < 0.0),
+            "{:?}",
+            r.outcomes[0][0]
+        );
+    }
+}

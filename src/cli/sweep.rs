@@ -88,7 +88,7 @@ pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError>
     );
     let done = AtomicUsize::new(0);
     let tick = || bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
-    let axis = stiffnesses.as_deref().map(|ks| (object.as_str(), ks));
+    let axis = (object.as_str(), stiffnesses.as_deref());
     let result = sweep::sweep(&base, &alphas, axis, &tick)?;
     bar.finish_and_clear();
     std::fs::create_dir_all(&args.out)?;

@@ -142,17 +142,20 @@ impl Sweep {
 }
 
 /// Sweeps `base` (continuous control, as [`stability::analyze`] uses) over
-/// `alphas` (of the first law) and, when given, the stiffnesses of the
-/// named object; `tick` is called once per point done (from any thread).
+/// `alphas` (of the first law) and, when a grid is given, the stiffnesses
+/// of the named object (`stiffness = (object, grid)`; without a grid the
+/// one row is at that object's own stiffness); `tick` is called once per
+/// point done (from any thread).
 pub fn sweep(
     base: &Cell,
     alphas: &[f64],
-    stiffness: Option<(&str, &[f64])>,
+    stiffness: (&str, Option<&[f64]>),
     tick: &(dyn Fn() + Sync),
 ) -> Result<Sweep, SweepError> {
     let alpha0 = stability::first_alpha(base)?;
-    let (row_cells, stiffnesses) = match stiffness {
-        Some((object, ks)) => {
+    let (object, grid) = stiffness;
+    let (row_cells, stiffnesses) = match grid {
+        Some(ks) => {
             let cells = ks
                 .iter()
                 .map(|k| {
@@ -167,7 +170,8 @@ pub fn sweep(
                 .simulator()
                 .contacts()
                 .objects()
-                .first()
+                .iter()
+                .find(|o| o.name == object)
                 .map(|o| o.stiffness)
                 .unwrap_or(f64::NAN);
             (vec![base.clone()], vec![k])
