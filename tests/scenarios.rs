@@ -258,6 +258,29 @@ fn bad_scenario_files_name_the_field() {
     );
     assert!(e.contains("sim.dt"), "{e}");
     let e = error_of(
+        |s| s.replace("duration = 12.0", "duration = -1.0"),
+        "polish_ur5e",
+        "duration",
+    );
+    assert!(
+        e.contains("sim.duration") && e.contains("finite and non-negative"),
+        "{e}"
+    );
+    let e = error_of(
+        |s| {
+            s.replace(
+                "duration = 12.0",
+                "duration = 12.0\ncontrol_period = 0.0015",
+            )
+        },
+        "polish_ur5e",
+        "period",
+    );
+    assert!(
+        e.contains("sim.control_period") && e.contains("whole multiple"),
+        "{e}"
+    );
+    let e = error_of(
         |s| s.replace("type = \"osc\"", "type = \"pid\""),
         "polish_ur5e",
         "inner",

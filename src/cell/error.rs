@@ -67,8 +67,8 @@ pub enum CellError {
     /// A simulation setting is invalid.
     #[error("{reason}")]
     Sim {
-        /// Which (`dt`, `duration`, `control period`).
-        setting: &'static str,
+        /// Which.
+        setting: crate::sim::SimSetting,
         /// The simulator's message.
         reason: String,
     },

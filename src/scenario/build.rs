@@ -313,9 +313,11 @@ impl Scenario {
             CellError::ForceFilter(r) => (Some(s.drc.span()), "drc.force_filter".into(), r),
             CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
             CellError::Sim { setting, reason } => {
+                use crate::sim::SimSetting;
                 let f = match setting {
-                    "dt" => "sim.dt",
-                    "duration" => "sim.duration",
+                    SimSetting::Dt => "sim.dt",
+                    SimSetting::Duration => "sim.duration",
+                    SimSetting::InitialState => "robot.initial_q",
                     _ => "sim.control_period",
                 };
                 (s.sim.as_ref().map(|v| v.span()), f.into(), reason)

@@ -3,6 +3,34 @@
 use crate::control::ControlError;
 use crate::dynamics::DynamicsError;
 
+/// Which simulation setting or input is at fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum SimSetting {
+    /// The integration step.
+    Dt,
+    /// The simulated duration.
+    Duration,
+    /// The control period.
+    ControlPeriod,
+    /// The state given to [`Simulator::set_state`](super::Simulator::set_state).
+    InitialState,
+    /// The torque given to [`Simulator::step_plant`](super::Simulator::step_plant).
+    Torque,
+}
+
+impl std::fmt::Display for SimSetting {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            SimSetting::Dt => "dt",
+            SimSetting::Duration => "duration",
+            SimSetting::ControlPeriod => "control period",
+            SimSetting::InitialState => "initial state",
+            SimSetting::Torque => "tau",
+        })
+    }
+}
+
 /// A simulation failure.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -11,7 +39,7 @@ pub enum SimError {
     #[error("simulation setting {name}: {reason}")]
     Setting {
         /// Which.
-        name: &'static str,
+        name: SimSetting,
         /// Why.
         reason: String,
     },

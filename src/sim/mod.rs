@@ -35,7 +35,7 @@ mod recorder;
 mod settings;
 mod simulator;
 
-pub use error::SimError;
+pub use error::{SimError, SimSetting};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
 pub use settings::{ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;

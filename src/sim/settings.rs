@@ -1,6 +1,6 @@
 //! Simulation settings: step, duration, integrator and control rate.
 
-use super::SimError;
+use super::{SimError, SimSetting};
 
 /// Fixed-step integration scheme.
 ///
@@ -63,7 +63,7 @@ pub(super) fn check_duration(duration: f64) -> Result<(), SimError> {
         Ok(())
     } else {
         Err(SimError::Setting {
-            name: "duration",
+            name: SimSetting::Duration,
             reason: format!("{duration} must be finite and non-negative"),
         })
     }
@@ -80,7 +80,7 @@ pub(super) fn steps_per_control(dt: f64, control: ControlRate) -> Result<usize, 
                 || (ratio - ratio.round()).abs() > 1e-6 * ratio
             {
                 return Err(SimError::Setting {
-                    name: "control period",
+                    name: SimSetting::ControlPeriod,
                     reason: format!("{p} s must be a positive whole multiple of dt = {dt} s"),
                 });
             }

@@ -5,7 +5,7 @@
 use nalgebra::DVector;
 
 use super::settings::{check_duration, steps_per_control};
-use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSettings};
+use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSetting, SimSettings};
 use crate::contact::ContactModel;
 use crate::control::{ContactMeasurement, ControlError, ControlInput, Controller};
 use crate::dynamics;
@@ -62,7 +62,7 @@ impl Simulator {
     ) -> Result<Self, SimError> {
         if !(settings.dt.is_finite() && settings.dt > 0.0) {
             return Err(SimError::Setting {
-                name: "dt",
+                name: SimSetting::Dt,
                 reason: format!("{} must be finite and positive", settings.dt),
             });
         }
@@ -157,7 +157,7 @@ impl Simulator {
         dynamics::check_len("v", v.len(), nv)?;
         if !t.is_finite() || !q.iter().chain(v).all(|x| x.is_finite()) {
             return Err(SimError::Setting {
-                name: "initial state",
+                name: SimSetting::InitialState,
                 reason: "t, q and v must be finite".into(),
             });
         }
@@ -252,14 +252,14 @@ impl Simulator {
     pub fn step_plant(&mut self, tau: &[f64]) -> Result<(), SimError> {
         if matches!(self.settings.control, ControlRate::Continuous) {
             return Err(SimError::Setting {
-                name: "control period",
+                name: SimSetting::ControlPeriod,
                 reason: "the plant alone is stepped with a held torque, which needs sampled control (a control period, not \"continuous\")".into(),
             });
         }
         dynamics::check_len("tau", tau.len(), self.model.nv())?;
         if !tau.iter().all(|x| x.is_finite()) {
             return Err(SimError::Setting {
-                name: "tau",
+                name: SimSetting::Torque,
                 reason: "every torque must be finite".into(),
             });
         }
