@@ -271,22 +271,20 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         kind = shape["type"]
         if kind not in _GEOM:
             raise ValueError(f"environment object '{o['name']}': shape {kind} has no MuJoCo geom")
-        plate = kind == "plane" and o["stiffness"] < PLATE_STIFFNESS
-        quat = np.zeros(4)
-        if plate:
-            g = _add_plate(mj, spec, o, pose, shape)
-            names.append(o["name"])
-            stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
+        names.append(o["name"])
+        stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
+        if kind == "plane" and o["stiffness"] < PLATE_STIFFNESS:
+            _collides_with_robot(_add_plate(mj, spec, o, pose, shape), o)
             continue
         g = spec.worldbody.add_geom()
         g.name = f"env_{o['name']}"
         g.pos = list(pose[:3, 3])
         if kind == "plane":
-            # MuJoCo's plane is the z = 0 half-space of its frame: turn +z onto the normal.
-            mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
+            quat = _plane_quat(mj, pose, shape)
             g.type = mj.mjtGeom.mjGEOM_PLANE
             g.size = [0.0, 0.0, 1.0]
         else:
+            quat = np.zeros(4)
             mj.mju_mat2Quat(quat, np.ascontiguousarray(pose[:3, :3]).ravel())
         if kind == "box":
             g.type = mj.mjtGeom.mjGEOM_BOX
@@ -298,17 +296,10 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
             g.type = mj.mjtGeom.mjGEOM_CYLINDER
             g.size = [shape["radius"], shape["length"] / 2.0, 0.0]
         g.quat = list(quat)
-        g.contype = _ENV_CONTYPE
-        g.conaffinity = _ENV_CONAFFINITY
-        g.priority = 1
-        mu = o["friction"]
-        g.condim = 3 if mu > 0 else 1
-        g.friction = [mu, 0.0, 0.0]
+        _collides_with_robot(g, o)
         g.solimp = [IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0]
         # A first guess; `update_contacts` sets it from the effective mass.
         g.solref = [-o["stiffness"], -max(o["damping"], 1e-9)]
-        names.append(o["name"])
-        stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
     model = spec.compile()
     for name in names:
         objects[mj.mj_name2id(model, mj.mjtObj.mjOBJ_GEOM, f"env_{name}")] = name
@@ -343,16 +334,33 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     return plant
 
 
+def _plane_quat(mj, pose, shape):
+    """MuJoCo's plane is the z = 0 half-space of its frame: the rotation that
+    turns +z onto the object's outward normal."""
+    quat = np.zeros(4)
+    mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
+    return quat
+
+
+def _collides_with_robot(g, o):
+    """An environment geom: meets the robot's geoms only, decides the
+    contact's parameters (priority), with the object's friction."""
+    g.contype = _ENV_CONTYPE
+    g.conaffinity = _ENV_CONAFFINITY
+    g.priority = 1
+    mu = o["friction"]
+    g.condim = 3 if mu > 0 else 1
+    g.friction = [mu, 0.0, 0.0]
+
+
 def _add_plate(mj, spec, o, pose, shape):
     """A spring-mounted plate for a soft plane (module docs): a body whose
     z axis is the outward normal, on a slide joint into the surface, with a
     thin box whose top face is the plane."""
-    quat = np.zeros(4)
-    mj.mju_quatZ2Vec(quat, pose[:3, :3] @ np.asarray(shape["normal"], dtype=float))
     body = spec.worldbody.add_body()
     body.name = f"plate_{o['name']}"
     body.pos = list(pose[:3, 3])
-    body.quat = list(quat)
+    body.quat = list(_plane_quat(mj, pose, shape))
     body.mass = PLATE_MASS
     body.inertia = [1e-6, 1e-6, 1e-6]
     body.explicitinertial = True
@@ -368,12 +376,6 @@ def _add_plate(mj, spec, o, pose, shape):
     g.type = mj.mjtGeom.mjGEOM_BOX
     g.size = [1.0, 1.0, 0.01]
     g.pos = [0.0, 0.0, -0.01]
-    g.contype = _ENV_CONTYPE
-    g.conaffinity = _ENV_CONAFFINITY
-    g.priority = 1
-    mu = o["friction"]
-    g.condim = 3 if mu > 0 else 1
-    g.friction = [mu, 0.0, 0.0]
     g.solref = [2.0 * spec.option.timestep, 1.0]
     return g
 

@@ -8,6 +8,8 @@ use crate::control::InnerLoop;
 use crate::model::Model;
 use crate::path::Path;
 use crate::qp::{QpError, QpSettings};
+use crate::Data;
+use nalgebra::DVector;
 
 /// Largest force, N, over which a law is checked ([`check_law`]) when it
 /// is attached: beyond any contact force the bundled arms can produce.
@@ -175,16 +177,19 @@ impl DrcBuilder {
                 Some(Box::new(Limiter::new(&self.model, settings, timing)?))
             }
         };
-        Ok(DrcController::from_parts(super::controller::Parts {
+        Ok(DrcController {
+            data: Data::new(&self.model),
+            last_tau: DVector::zeros(self.model.nv()),
             model: self.model,
             path: self.path,
             inner: self.inner,
             laws,
             start_time: self.start_time,
             mode,
+            signals: super::DrcSignals::default(),
             limiter,
             filter,
-        }))
+        })
     }
 }
 

@@ -74,20 +74,20 @@ pub enum DelayMode {
 /// ```
 #[derive(Clone, Debug)]
 pub struct DrcController {
-    model: Model,
-    data: Data,
-    path: Box<dyn Path>,
-    inner: Box<dyn InnerLoop>,
+    pub(super) model: Model,
+    pub(super) data: Data,
+    pub(super) path: Box<dyn Path>,
+    pub(super) inner: Box<dyn InnerLoop>,
     /// Law per contact index (None: the contact does not delay the path).
-    laws: Vec<Option<Box<dyn DelayLaw>>>,
-    start_time: f64,
-    mode: DelayMode,
-    signals: DrcSignals,
-    last_tau: DVector<f64>,
-    limiter: Option<Box<Limiter>>,
+    pub(super) laws: Vec<Option<Box<dyn DelayLaw>>>,
+    pub(super) start_time: f64,
+    pub(super) mode: DelayMode,
+    pub(super) signals: DrcSignals,
+    pub(super) last_tau: DVector<f64>,
+    pub(super) limiter: Option<Box<Limiter>>,
     /// Time constant of the first-order low-pass on the measured normal
     /// forces, s (None: the laws see the measurement itself).
-    filter: Option<f64>,
+    pub(super) filter: Option<f64>,
 }
 
 /// Where the DRC keeps its continuous states, in order: the delay `T`;
@@ -125,23 +125,6 @@ impl DrcController {
     /// ([`DrcBuilder`] states the defaults).
     pub fn builder(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> DrcBuilder {
         DrcBuilder::new(model, path, inner)
-    }
-
-    /// The controller from options [`DrcBuilder::build`] has checked.
-    pub(super) fn from_parts(p: Parts) -> Self {
-        Self {
-            data: Data::new(&p.model),
-            last_tau: DVector::zeros(p.model.nv()),
-            model: p.model,
-            path: p.path,
-            inner: p.inner,
-            laws: p.laws,
-            start_time: p.start_time,
-            mode: p.mode,
-            signals: DrcSignals::default(),
-            limiter: p.limiter,
-            filter: p.filter,
-        }
     }
 
     /// QP statistics, when the torque limits are enforced.
@@ -322,7 +305,7 @@ impl DrcController {
         )?;
         if self.limiter.is_some() {
             let binding = layout.timing && torque_binds;
-            self.limit(input, state, (&g, &reference, binding), tau, state_rate)?;
+            self.limit(&inner, state, (&g, binding), tau, state_rate)?;
         }
         self.signals = DrcSignals {
             path_variable: l,
@@ -359,17 +342,18 @@ impl DrcController {
     }
 
     /// The torque limiter's part of a tick: `∂τ/∂ṙ` when the torques set
-    /// the path rate, `M⁻¹` and `h`, then the QP. `at` is the path sample,
-    /// the reference and whether the torque limits set the path rate.
+    /// the path rate, `M⁻¹` and `h`, then the QP. `inner` is what the inner
+    /// loop was given, `state` the whole controller state, and `at` the path
+    /// sample and whether the torque limits set the path rate.
     fn limit(
         &mut self,
-        input: &ControlInput,
+        inner: &InnerInput,
         state: &[f64],
-        at: (&PathPoint, &TaskReference, bool),
+        at: (&PathPoint, bool),
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let (g, reference, binding) = at;
+        let (g, binding) = at;
         let own = self.layout().own();
         let Some(lim) = self.limiter.as_mut() else {
             return Ok(());
@@ -377,14 +361,12 @@ impl DrcController {
         lim.tau0.copy_from(tau);
         if binding {
             // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
-            let mut shifted = *reference;
+            let mut shifted = *inner.reference;
             shifted.acceleration += g.velocity;
             shifted.angular_acceleration += g.angular_velocity;
             let again = InnerInput {
                 reference: &shifted,
-                q: input.q,
-                v: input.v,
-                state: &state[own..],
+                ..*inner
             };
             self.inner.torque(
                 &self.model,
@@ -400,7 +382,7 @@ impl DrcController {
             lim.tau1.fill(0.0);
         }
         let computed = self.inner.leaves_mass_matrix_and_bias();
-        lim.load_dynamics(&self.model, &mut self.data, input.q, input.v, computed)?;
+        lim.load_dynamics(&self.model, &mut self.data, inner.q, inner.v, computed)?;
         let timing = if lim.timing {
             let (rest, timing_rates) = state_rate.split_at_mut(Layout::TORQUE_DELAY);
             Some(Timing {
@@ -433,18 +415,6 @@ fn directional(on: &PathPoint, g: &PathPoint, ldot: f64, n: &Vector3<f64>) -> Ta
         acceleration: along(on.acceleration, g.acceleration * (ldot * ldot)),
         angular_acceleration: on.angular_acceleration,
     }
-}
-
-/// What [`DrcBuilder::build`] hands to the controller.
-pub(super) struct Parts {
-    pub model: Model,
-    pub path: Box<dyn Path>,
-    pub inner: Box<dyn InnerLoop>,
-    pub laws: Vec<Option<Box<dyn DelayLaw>>>,
-    pub start_time: f64,
-    pub mode: DelayMode,
-    pub limiter: Option<Box<Limiter>>,
-    pub filter: Option<f64>,
 }
 
 impl Controller for DrcController {
