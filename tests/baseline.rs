@@ -1,19 +1,42 @@
 //! Bit-identity of every bundled scenario's `signals.csv` with the baseline
-//! committed before the `Cell` builder existed (`tests/baseline/`). A
-//! refactor of how cells are assembled must not move a single signal.
+//! committed before the `Cell` builder existed (`tests/baseline/`), or
+//! since a deliberate change of a scenario, which the baseline file then
+//! records with the settings that give the old signals back. A refactor of
+//! how cells are assembled must not move a single signal.
 
 mod common;
 
 use sha2::{Digest, Sha256};
 
-fn baseline() -> Vec<(String, String)> {
+/// One baseline line: a scenario, the `--set`s applied to it (`PATH=VALUE`,
+/// possibly none) and the hash.
+struct Baseline {
+    name: String,
+    sets: Vec<(String, String)>,
+    hash: String,
+}
+
+fn baseline() -> Vec<Baseline> {
     let text = std::fs::read_to_string(common::root().join("tests/baseline/signals_sha256.txt"))
         .expect("tests/baseline/signals_sha256.txt");
     text.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
         .map(|l| {
-            let (n, h) = l.split_once(' ').expect("name hash");
-            (n.to_string(), h.trim().to_string())
+            let words: Vec<&str> = l.split_whitespace().collect();
+            let (hash, rest) = words.split_last().expect("name hash");
+            let (name, sets) = rest.split_first().expect("name hash");
+            let sets = sets
+                .iter()
+                .map(|s| {
+                    let (p, v) = s.split_once('=').expect("PATH=VALUE");
+                    (p.to_string(), v.to_string())
+                })
+                .collect();
+            Baseline {
+                name: name.to_string(),
+                sets,
+                hash: hash.to_string(),
+            }
         })
         .collect()
 }
@@ -29,19 +52,26 @@ fn every_bundled_scenario_has_a_baseline() {
         })
         .collect();
     names.sort();
-    let have: Vec<String> = baseline().into_iter().map(|(n, _)| n).collect();
+    let have: Vec<String> = baseline()
+        .into_iter()
+        .filter(|b| b.sets.is_empty())
+        .map(|b| b.name)
+        .collect();
     assert_eq!(names, have);
 }
 
 #[test]
 fn signals_are_bit_identical_to_the_baseline() {
     let dir = std::env::temp_dir().join(format!("delayref-baseline-{}", std::process::id()));
-    for (name, want) in baseline() {
-        let out = dir.join(&name);
+    for (i, b) in baseline().into_iter().enumerate() {
+        let (name, want) = (&b.name, &b.hash);
+        let out = dir.join(format!("{i}-{name}"));
         let path = common::root().join(format!("scenarios/{name}.toml"));
-        let summary = delayref::scenario::Scenario::run_file(&path, Some(&out))
-            .unwrap()
-            .summary;
+        let mut scenario = delayref::scenario::Scenario::load(&path).unwrap();
+        for (p, v) in &b.sets {
+            scenario.set(p, v).unwrap();
+        }
+        let summary = scenario.run(Some(&out)).unwrap().summary;
         if let Some(qp) = &summary.qp {
             assert_eq!(
                 qp.fallbacks, 0,
@@ -50,7 +80,11 @@ fn signals_are_bit_identical_to_the_baseline() {
         }
         let bytes = std::fs::read(out.join("signals.csv")).unwrap();
         let got = format!("{:x}", Sha256::digest(&bytes));
-        assert_eq!(got, want, "{name}: signals.csv differs from the baseline");
+        assert_eq!(
+            &got, want,
+            "{name} {:?}: signals.csv differs from the baseline",
+            b.sets
+        );
     }
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -46,9 +46,9 @@ fn baseline(name: &str) -> String {
     std::fs::read_to_string(common::root().join("tests/baseline/signals_sha256.txt"))
         .unwrap()
         .lines()
-        .find_map(|l| {
-            l.strip_prefix(&format!("{name} "))
-                .map(|h| h.trim().to_string())
+        .find_map(|l| match l.split_whitespace().collect::<Vec<_>>()[..] {
+            [n, hash] if n == name => Some(hash.to_string()),
+            _ => None,
         })
         .unwrap()
 }
@@ -100,6 +100,7 @@ fn polishing_in_rust(filter: Option<f64>) -> Cell {
             ..SimSettings::default()
         })
         .force_filter(filter)
+        .rate_filter(Some(delayref::drc::RECOMMENDED_RATE_FILTER_HZ))
         .build()
         .unwrap()
 }
@@ -313,4 +314,103 @@ fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
         .unwrap_err()
         .to_string()
         .contains("drc.force_filter"));
+}
+
+#[test]
+fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
+    use delayref::control::{ContactMeasurement, ControlInput, Controller};
+    // The polishing scenario runs with the rate filter (20 Hz).
+    let mut cell = scenario_cell("polish_ur5e");
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * 20.0);
+    assert_eq!(cell.controller().rate_filter_time_constant(), Some(tau));
+    let q0 = cell.initial_q().to_vec();
+    // A time on the approach's descent, where the delayed (normal) part of
+    // the reference moves: l = t − t₀ with T = 0.
+    let t0 = cell.controller().start_time();
+    let t = (1..400)
+        .map(|i| t0 + 0.01 * f64::from(i))
+        .find(|t| cell.controller().path().sample(t - t0).velocity.z.abs() > 1e-3)
+        .expect("a descent");
+    let tick = |drc: &mut delayref::drc::DrcController, force: f64, rho: f64| {
+        let n = drc.state_len();
+        let mut state = vec![0.0; n];
+        drc.initial_state(&q0, &mut state);
+        let at = drc.rate_filter_state().unwrap();
+        assert_eq!(state[at], 1.0, "ρ̄ starts at the free-air rate");
+        state[at] = rho;
+        let meas = [ContactMeasurement {
+            contact: 0,
+            normal_force: force,
+            normal: nalgebra::Vector3::z(),
+            point: nalgebra::Vector3::zeros(),
+            force: nalgebra::Vector3::zeros(),
+        }];
+        let mut torque = nalgebra::DVector::zeros(6);
+        let mut rate = vec![0.0; n];
+        let input = ControlInput {
+            t,
+            q: &q0,
+            v: &[0.0; 6],
+            contacts: &meas,
+        };
+        drc.update(&input, &state, &mut torque, &mut rate).unwrap();
+        (torque, rate[0], rate[at])
+    };
+    let drc = cell.controller_mut();
+    let (t5, tdot5, r5) = tick(drc, 5.0, 0.3);
+    let (t15, tdot15, r15) = tick(drc, 15.0, 0.3);
+    // The force moves T and the filter, not this tick's torque.
+    assert_eq!(t5, t15);
+    assert!((tdot5 - 0.5).abs() < 1e-15 && (tdot15 - 1.5).abs() < 1e-15);
+    assert!((r5 - (0.5 - 0.3) / tau).abs() < 1e-9, "dρ̄/dt {r5}");
+    assert!((r15 - (-0.5 - 0.3) / tau).abs() < 1e-9, "dρ̄/dt {r15}");
+    // ρ̄ moves the torque.
+    let (t_other, _, _) = tick(drc, 5.0, 0.6);
+    assert_ne!(t5, t_other);
+    // Without the filter the same two forces give two torques.
+    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set("drc.rate_filter", "0").unwrap();
+    let mut plain = s.build().unwrap();
+    assert_eq!(plain.controller().rate_filter_state(), None);
+    assert_eq!(
+        plain.controller().state_len() + 1,
+        cell.controller().state_len()
+    );
+    let drc = plain.controller_mut();
+    let n = drc.state_len();
+    let torque_at = |drc: &mut delayref::drc::DrcController, force: f64| {
+        let mut state = vec![0.0; n];
+        drc.initial_state(&q0, &mut state);
+        let meas = [ContactMeasurement {
+            contact: 0,
+            normal_force: force,
+            normal: nalgebra::Vector3::z(),
+            point: nalgebra::Vector3::zeros(),
+            force: nalgebra::Vector3::zeros(),
+        }];
+        let mut torque = nalgebra::DVector::zeros(6);
+        let mut rate = vec![0.0; n];
+        let input = ControlInput {
+            t,
+            q: &q0,
+            v: &[0.0; 6],
+            contacts: &meas,
+        };
+        drc.update(&input, &state, &mut torque, &mut rate).unwrap();
+        torque
+    };
+    assert_ne!(torque_at(drc, 5.0), torque_at(drc, 15.0));
+    // Cut-offs the control rate cannot carry, or that are not cut-offs.
+    s.set("drc.rate_filter", "400").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("drc.rate_filter") && e.contains("too high"),
+        "{e}"
+    );
+    s.set("drc.rate_filter", "-1").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("drc.rate_filter") && e.contains("cut-off"),
+        "{e}"
+    );
 }

@@ -115,6 +115,13 @@ fn each_bad_option_is_its_own_error() {
     assert_eq!(e, DrcError::Normal([0.0; 3]));
     let e = builder(&model).force_filter(-50.0).build().unwrap_err();
     assert_eq!(e, DrcError::ForceFilter(-50.0));
+    let e = builder(&model)
+        .rate_filter(Some(f64::NAN))
+        .build()
+        .unwrap_err();
+    assert!(matches!(e, DrcError::RateFilter(f) if f.is_nan()), "{e:?}");
+    let e = builder(&model).rate_filter(Some(0.0)).build().unwrap_err();
+    assert_eq!(e, DrcError::RateFilter(0.0));
     let bad = QpSettings {
         max_iter: 0,
         ..QpSettings::default()
@@ -135,6 +142,7 @@ fn options_reach_the_controller() {
             normal: Vector3::new(0.0, 0.0, 2.0),
         })
         .force_filter(50.0)
+        .rate_filter(Some(20.0))
         .torque_limits(QpSettings::default(), true)
         .build()
         .unwrap();
@@ -148,6 +156,9 @@ fn options_reach_the_controller() {
     let tc = drc.force_filter_time_constant().unwrap();
     assert!((tc - 1.0 / (2.0 * std::f64::consts::PI * 50.0)).abs() < 1e-15);
     assert!(drc.qp_stats().is_some());
-    // T, r, T_τ (timing) and no filter state without contacts.
-    assert_eq!(drc.state_len(), 3);
+    let tc = drc.rate_filter_time_constant().unwrap();
+    assert!((tc - 1.0 / (2.0 * std::f64::consts::PI * 20.0)).abs() < 1e-15);
+    // T, r, T_τ (timing), no force-filter state without contacts, and ρ̄.
+    assert_eq!(drc.state_len(), 4);
+    assert_eq!(drc.rate_filter_state(), Some(3));
 }

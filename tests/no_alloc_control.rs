@@ -26,7 +26,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                     .contacts(["table"])
                     .law("table", Box::new(Linear::new(0.1).unwrap()));
             if filtered {
-                drc = drc.force_filter(50.0);
+                drc = drc.force_filter(50.0).rate_filter(Some(20.0));
             }
             let mut drc = drc.build().unwrap();
             let q = arm.home();
@@ -76,7 +76,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
             assert!(tau.iter().all(|x| x.is_finite()));
             assert_eq!(
                 n, 0,
-                "{arm:?} {kind:?} (force filter {filtered}): {n} allocations in 100 DRC updates"
+                "{arm:?} {kind:?} (force and rate filters {filtered}): {n} allocations in 100 DRC updates"
             );
         }
     }

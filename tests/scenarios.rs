@@ -287,7 +287,12 @@ fn bad_scenario_files_name_the_field() {
     );
     assert!(e.contains("unknown variant `pid`"), "{e}");
     let e = error_of(
-        |s| s.replace("normal = [0.0, 0.0, 1.0]\n[[drc.law]]", "[[drc.law]]"),
+        |s| {
+            s.replace(
+                "mode = \"directional\"\nnormal = [0.0, 0.0, 1.0]\n",
+                "mode = \"directional\"\n",
+            )
+        },
         "polish_ur5e",
         "normal",
     );

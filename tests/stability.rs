@@ -576,9 +576,11 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     // equilibrium, for the OSC pressing along the path's descent.
     let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
     s.set("environment[0].friction", "0.0").unwrap();
+    s.set("drc.rate_filter", "0").unwrap();
     let cell = s.build().unwrap();
     let report = stability::analyze(&cell, &StabilityOptions::default()).unwrap();
     let g = &report.rigid_contact_gains[0];
+    assert_eq!(g.sliding_unfiltered, g.sliding);
     assert_eq!(g.contact, "table");
     let eq = &report.equilibrium;
     let model = cell.model();
@@ -609,7 +611,35 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
         g.sticking > g.sliding,
         "holding the point stiffens the loop"
     );
-    // The force filter opens the direct loop.
+    // Where G > 1 the bound is the cut-off at which 1 − a(1 + G) = −1.
+    let g_max = g.sliding.max(g.sticking);
+    let bound = g.rate_filter_bound_hz.expect("G > 1: a bound");
+    let a = 2.0 * std::f64::consts::PI * bound * 1e-3;
+    assert!(
+        (1.0 - a * (1.0 + g_max) + 1.0).abs() < 1e-12,
+        "bound {bound} Hz"
+    );
+    // The rate filter: the same G taken through its state (∂ρ/∂F ·
+    // ∂F/∂ρ̄, another pair of finite differences), and the multiplier
+    // 1 − a(1 + G) with a = period/τ.
+    s.set("drc.rate_filter", "20").unwrap();
+    let rated = stability::analyze(&s.build().unwrap(), &StabilityOptions::default()).unwrap();
+    let r = &rated.rigid_contact_gains[0];
+    assert!(
+        (r.sliding_unfiltered - want).abs() < 1e-3 * want,
+        "through the filter {} vs closed form {want}",
+        r.sliding_unfiltered
+    );
+    let a = 1e-3 * 2.0 * std::f64::consts::PI * 20.0;
+    let multiplier = (1.0 - a * (1.0 + r.sliding_unfiltered)).abs();
+    assert!(
+        (r.sliding - multiplier).abs() < 1e-12,
+        "{} vs {multiplier}",
+        r.sliding
+    );
+    assert!(r.sliding < 1.0 && r.sticking < 1.0);
+    // The force filter alone opens the direct loop.
+    s.set("drc.rate_filter", "0").unwrap();
     s.set("drc.force_filter", "50").unwrap();
     let filtered = stability::analyze(&s.build().unwrap(), &StabilityOptions::default()).unwrap();
     assert_eq!(filtered.rigid_contact_gains[0].sliding, 0.0);

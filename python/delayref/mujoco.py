@@ -37,6 +37,16 @@ The model
   it is read from MuJoCo after each step for every touching object, and
   the object's ``solref`` is updated for the next (``d`` =
   :data:`IMPEDANCE`). :func:`stiffness_check` checks the mapping.
+* **What the impedance does.** Within a step the constraint takes up the
+  share ``d`` of the force applied against it, as a rigid surface does,
+  and the penetration follows ``r̈ = (1 − d) A (F − k r − b ṙ)``: the
+  scenario's spring and damper, but as if the tool were ``1/(1 − d)``
+  times heavier (a slow, lightly damped mode: 13 rad/s with ζ = 0.03 for
+  the polishing table at ``d`` = 0.95). :data:`IMPEDANCE` is 0.9, MuJoCo's
+  own default ``solimp`` dmin: the share that answers within a step, and
+  with it the force loop's chatter without the rate filter, is as at 0.95,
+  while the mode is 1.4 times as fast and no longer makes a light press on
+  a grippy table bounce (docs/validation.md).
 * **Soft surfaces are spring-mounted plates.** MuJoCo's soft constraint
   is not a spring: within a step it takes up all but ``1 − d`` of the
   force applied to the body it holds, and only its static balance is
@@ -69,8 +79,9 @@ from typing import Dict, List, Optional
 import numpy as np
 
 MUJOCO_VERSION = "4.0.1"
-#: Constant impedance of every contact (solimp dmin = dmax).
-IMPEDANCE = 0.95
+#: Constant impedance of every contact (solimp dmin = dmax): MuJoCo's
+#: default dmin (module docs, "What the impedance does").
+IMPEDANCE = 0.9
 #: A plane softer than this (N/m) is a spring-mounted plate (module docs).
 PLATE_STIFFNESS = 1000.0
 #: Mass of a spring-mounted plate, kg: light beside any arm, and heavy

@@ -3,7 +3,7 @@
 that was built.
 
     python python/examples/mujoco_cosim.py scenarios/polish_ur5e.toml --out out/polish_mujoco
-    python python/examples/mujoco_cosim.py scenarios/polish_ur5e.toml --set drc.force_filter=50
+    python python/examples/mujoco_cosim.py scenarios/polish_ur5e.toml --set drc.rate_filter=0  # the paper's DRC: chatters
 
 Needs `pip install ./python mujoco==4.0.1`.
 """

@@ -1,8 +1,9 @@
 """delayref against MuJoCo (the pinned version): the model MuJoCo builds is
 delayref's, the passive swing agrees, the stiffness mapping gives the
 scenario's N/m, and the DRC regulates 1/α on a frictionless table.
-(The chatter on a frictional table, issue 14's open part, is measured in
-docs/validation.md, not asserted here.)"""
+The chatter on a stiff, frictional table without the rate filter, and its
+removal by the polishing scenario's rate filter, are asserted for every
+case of docs/validation.md's table."""
 
 import numpy as np
 import pytest
@@ -120,13 +121,12 @@ def _arc(x, y):
     return np.sum(np.hypot(np.diff(x), np.diff(y)))
 
 
-def test_polishing_with_friction_needs_the_force_filter_under_mujoco():
-    s = polishing()  # μ = 0.3, α = 0.1
+def test_polishing_with_friction_chatters_without_the_rate_filter_under_mujoco():
+    s = polishing({"drc.rate_filter": 0.0})  # μ = 0.3, α = 0.1, unfiltered
     raw = dm.cosimulate(s).signals["F_table"]
     chatter, _ = _chatter(raw, 0.1)
     assert chatter > 1.0, f"unfiltered, the loop chatters against MuJoCo's table ({chatter:.3f})"
-    s.set("drc.force_filter", 50.0)  # delayref::drc::RECOMMENDED_FORCE_FILTER_HZ
-    sig = dm.cosimulate(s).signals
+    sig = dm.cosimulate(polishing()).signals  # the scenario: rate filter 20 Hz
     chatter, mean = _chatter(sig["F_table"], 0.1)
     assert chatter < 0.02 and abs(mean - 1.0) < 0.03, f"chatter {chatter:.4f}, mean {mean:.4f} × 1/α"
     # Tangential progress while in contact: the tool's arc length across
@@ -161,7 +161,7 @@ end = [-0.4919, -0.1333, 0.4079]
 timing = {{ type = "constant", duration = 4.0 }}
 
 [drc]
-force_filter = 50.0
+rate_filter = 20.0
 [[drc.law]]
 contact = "table"
 type = "linear"
@@ -218,21 +218,29 @@ def test_write_run_names_a_missing_column(tmp_path):
         delayref.write_run(tmp_path, {"t": [0.0]}, {}, 6, ["table"])
 
 
-def test_the_rigid_contact_gain_predicts_where_mujoco_chatters():
-    # delayref stability's sampled-data gain (sliding without friction,
-    # sticking with it) above 1 ⇔ the unfiltered loop chatters against MuJoCo.
-    for mu in (0.0, 0.3):
-        for force in (5.0, 10.0, 20.0):
-            s = polishing({"environment[0].friction": mu, "drc.law[0].alpha": 1.0 / force})
-            g = s.stability()["rigid_contact_gains"][0]
-            gain = g["sticking"] if mu > 0 else g["sliding"]
-            chatter, _ = _chatter(dm.cosimulate(s).signals["F_table"], 1.0 / force)
-            if gain > 1.1:
-                assert chatter > 0.5, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
-            elif gain < 0.95:
-                assert chatter < 0.02, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
-            else:
-                pytest.fail(f"μ {mu}, {force} N: gain {gain:.2f} too close to 1 to test")
+@pytest.mark.parametrize("mu", [0.0, 0.3, 0.6])
+def test_the_rigid_contact_gain_predicts_the_chatter_and_the_rate_filter_removes_it(mu):
+    # delayref stability's sampled-data gain without the rate filter
+    # (sliding without friction, sticking with it) above 1 ⇔ the unfiltered
+    # loop chatters against MuJoCo; with the scenario's rate filter the
+    # multiplier is below 1 and nothing chatters (docs/validation.md).
+    for force in (5.0, 10.0, 20.0):
+        s = polishing({"environment[0].friction": mu, "drc.law[0].alpha": 1.0 / force})
+        g = s.stability()["rigid_contact_gains"][0]
+        key = "sticking" if mu > 0 else "sliding"
+        gain = g[key + "_unfiltered"]
+        assert g[key] < 1.0, f"μ {mu}, {force} N: filtered multiplier {g[key]:.3f}"
+        chatter, mean = _chatter(dm.cosimulate(s).signals["F_table"], 1.0 / force)
+        assert chatter < 0.02 and abs(mean - 1.0) < 0.03, (
+            f"μ {mu}, {force} N, rate filter: RMS {chatter:.4f}, mean {mean:.4f} × 1/α")
+        s.set("drc.rate_filter", 0.0)
+        chatter, _ = _chatter(dm.cosimulate(s).signals["F_table"], 1.0 / force)
+        if gain > 1.1:
+            assert chatter > 0.5, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
+        elif gain < 0.95:
+            assert chatter < 0.02, f"μ {mu}, {force} N: gain {gain:.2f}, RMS {chatter:.4f}"
+        else:
+            pytest.fail(f"μ {mu}, {force} N: gain {gain:.2f} too close to 1 to test")
 
 
 def test_the_papers_rig_agrees_with_mujoco_on_a_spring_mounted_plate():

@@ -26,8 +26,9 @@ const WORKSPACE_ORIENTATION_WEIGHT: f64 = 0.2;
 ///
 /// Defaults, each the default of the library type it sets: contacts on the
 /// tool's link only ([`ContactLinks::Tool`]); the scalar delay of the paper
-/// ([`DelayMode::Scalar`]); the measured forces as they are (no low-pass;
-/// see [`CellBuilder::force_filter`]); operational-space control with
+/// ([`DelayMode::Scalar`]); the measured forces as they are, in the laws
+/// and in the reference velocity (no force filter, no rate filter: see
+/// [`CellBuilder::rate_filter`]); operational-space control with
 /// [`OperationalSpaceGains::default`] (the inner loop that decouples an arm's
 /// task axes); no torque limits; [`SimSettings::default`];
 /// [`OutputSettings::default`]; the path's start time 0 s; and the
@@ -75,6 +76,7 @@ pub struct CellBuilder {
     output: OutputSettings,
     check_workspace: bool,
     force_filter: Option<f64>,
+    rate_filter: Option<f64>,
 }
 
 impl CellBuilder {
@@ -97,6 +99,7 @@ impl CellBuilder {
             output: OutputSettings::default(),
             check_workspace: true,
             force_filter: None,
+            rate_filter: None,
         }
     }
 
@@ -167,6 +170,15 @@ impl CellBuilder {
     /// [`RECOMMENDED_FORCE_FILTER_HZ`](crate::drc::RECOMMENDED_FORCE_FILTER_HZ).
     pub fn force_filter(mut self, cutoff_hz: Option<f64>) -> Self {
         self.force_filter = cutoff_hz;
+        self
+    }
+
+    /// The cut-off of the low-pass on the contacts' path rate where it
+    /// enters the reference velocity, Hz, or `None` for none (the default,
+    /// and the paper's DRC):
+    /// [`DrcBuilder::rate_filter`](crate::drc::DrcBuilder::rate_filter).
+    pub fn rate_filter(mut self, cutoff_hz: Option<f64>) -> Self {
+        self.rate_filter = cutoff_hz;
         self
     }
 
@@ -276,13 +288,19 @@ impl CellBuilder {
         contact_names: &[String],
     ) -> Result<DrcController, CellError> {
         let laws = build_laws(&self.laws, contact_names)?;
-        if let (Some(fc), crate::sim::ControlRate::Period(p)) =
-            (self.force_filter, self.sim.control)
-        {
-            if 2.0 * std::f64::consts::PI * fc * p >= 1.0 {
-                return Err(CellError::ForceFilter(format!(
-                    "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
-                )));
+        if let crate::sim::ControlRate::Period(p) = self.sim.control {
+            for (fc, error) in [
+                (
+                    self.force_filter,
+                    CellError::ForceFilter as fn(String) -> CellError,
+                ),
+                (self.rate_filter, CellError::RateFilter),
+            ] {
+                if let Some(fc) = fc.filter(|fc| 2.0 * std::f64::consts::PI * fc * p >= 1.0) {
+                    return Err(error(format!(
+                        "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
+                    )));
+                }
             }
         }
         let mut drc = DrcController::builder(&self.model, path, inner)
@@ -295,12 +313,14 @@ impl CellBuilder {
         if let Some(fc) = self.force_filter {
             drc = drc.force_filter(fc);
         }
+        drc = drc.rate_filter(self.rate_filter);
         if let Some(t) = &self.torque_limits {
             drc = drc.torque_limits(t.qp, t.path_timing);
         }
         drc.build().map_err(|e| match e {
             DrcError::StartTime(_) => CellError::Path(e.to_string()),
             DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
+            DrcError::RateFilter(_) => CellError::RateFilter(e.to_string()),
             DrcError::TorqueLimits(_) => CellError::TorqueLimits(e.to_string()),
             // Laws are checked by name and index in `build_laws` first.
             _ => CellError::Mode(e.to_string()),

@@ -61,6 +61,9 @@ pub enum CellError {
     /// The force filter's cut-off is invalid.
     #[error("{0}")]
     ForceFilter(String),
+    /// The reference-rate filter's cut-off is invalid.
+    #[error("{0}")]
+    RateFilter(String),
     /// The torque limits or QP settings are invalid.
     #[error("{0}")]
     TorqueLimits(String),

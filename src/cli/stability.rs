@@ -92,14 +92,16 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
     for g in &r.rigid_contact_gains {
         writeln!(
             out,
-            "rigid-contact loop gain of '{}': {:.3} sliding, {:.3} sticking{}",
+            "rigid-contact loop of '{}': tick-to-tick multiplier {:.3} sliding, {:.3} sticking (direct gain without the rate filter {:.3} / {:.3}){}",
             g.contact,
             g.sliding,
             g.sticking,
+            g.sliding_unfiltered,
+            g.sticking_unfiltered,
             if g.sliding.max(g.sticking) >= 1.0 {
-                " — above 1: against a contact that answers within a tick (a stiff surface; MuJoCo's) the force chatters; a force filter (drc.force_filter = 50) removes the direct loop"
+                format!(" — above 1: against a contact that answers within a tick (a stiff surface; MuJoCo's) the force chatters; a rate filter (drc.rate_filter, 20 Hz recommended) below {:.1} Hz removes the direct loop", g.rate_filter_bound_hz.unwrap_or(f64::NAN))
             } else {
-                " (below 1: no tick-to-tick chatter against a stiff surface)"
+                " (below 1: no tick-to-tick chatter against a stiff surface)".to_string()
             }
         )?;
     }

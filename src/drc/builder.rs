@@ -47,6 +47,9 @@ pub enum DrcError {
     /// A force-filter cut-off that is not finite and positive.
     #[error("force filter cut-off {0} Hz must be finite and positive")]
     ForceFilter(f64),
+    /// A reference-rate filter cut-off that is not finite and positive.
+    #[error("reference-rate filter cut-off {0} Hz must be finite and positive")]
+    RateFilter(f64),
     /// The torque limiter's QP could not be set up.
     #[error("torque limits: {0}")]
     TorqueLimits(#[from] QpError),
@@ -61,9 +64,14 @@ pub enum DrcError {
 ///   the order of the declared names is the order of the measurement
 ///   indices ([`ContactMeasurement::contact`](crate::control::ContactMeasurement::contact));
 /// * [`DelayMode::Scalar`]: the paper's DRC;
-/// * no force filter: the laws see the measured force, as in the paper
-///   (against stiff, rigid-like contacts a filter is needed:
-///   [`RECOMMENDED_FORCE_FILTER_HZ`](super::RECOMMENDED_FORCE_FILTER_HZ));
+/// * no rate filter: the reference velocity is `g′(l) l̇` with the `l̇` of
+///   the measured force, as in the paper. Its direct path from the force to
+///   the torque is a force-rate lead that keeps undamped, soft contacts
+///   stable; against a stiff, rigid-like contact it chatters wherever
+///   `α k_d |g′_n| m_n > 1`, where [`rate_filter`](Self::rate_filter) at
+///   [`RECOMMENDED_RATE_FILTER_HZ`](super::RECOMMENDED_RATE_FILTER_HZ)
+///   removes it (docs/validation.md weighs the two);
+/// * no force filter: the laws see the measured force, as in the paper;
 /// * no torque limits: the inner loop's torque is sent as it is.
 ///
 /// ```
@@ -96,6 +104,7 @@ pub struct DrcBuilder {
     laws: Vec<(String, Box<dyn DelayLaw>)>,
     mode: DelayMode,
     force_filter_hz: Option<f64>,
+    rate_filter_hz: Option<f64>,
     torque_limits: Option<(QpSettings, bool)>,
 }
 
@@ -110,6 +119,7 @@ impl DrcBuilder {
             laws: Vec::new(),
             mode: DelayMode::Scalar,
             force_filter_hz: None,
+            rate_filter_hz: None,
             torque_limits: None,
         }
     }
@@ -148,6 +158,16 @@ impl DrcBuilder {
         self
     }
 
+    /// The rate filter's cut-off, Hz (`None`: off, the paper's DRC):
+    /// a first-order low-pass on the contacts' path rate `1 − Σ c(F)` where
+    /// it enters the reference's velocity and acceleration; `l`, `T` and
+    /// `x_d = g(l)` see the measured forces directly
+    /// ([`DrcController::rate_filter_time_constant`]).
+    pub fn rate_filter(mut self, cutoff_hz: Option<f64>) -> Self {
+        self.rate_filter_hz = cutoff_hz;
+        self
+    }
+
     /// Enforces the model's effort limits with the torque QP
     /// ([`crate::qp`]); with `path_timing` the path also slows where the
     /// limits bind and catches up after (torque-aware timing: the path
@@ -171,6 +191,11 @@ impl DrcBuilder {
             Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
             Some(fc) => return Err(DrcError::ForceFilter(fc)),
         };
+        let rate_filter = match self.rate_filter_hz {
+            None => None,
+            Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
+            Some(fc) => return Err(DrcError::RateFilter(fc)),
+        };
         let limiter = match self.torque_limits {
             None => None,
             Some((settings, timing)) => {
@@ -189,6 +214,7 @@ impl DrcBuilder {
             signals: super::DrcSignals::default(),
             limiter,
             filter,
+            rate_filter,
         })
     }
 }

@@ -88,16 +88,22 @@ pub struct DrcController {
     /// Time constant of the first-order low-pass on the measured normal
     /// forces, s (None: the laws see the measurement itself).
     pub(super) filter: Option<f64>,
+    /// Time constant of the first-order low-pass on the contacts' path rate
+    /// `1 − Σ c(F)` where it enters the reference's velocity and
+    /// acceleration, s (None: `l̇` itself).
+    pub(super) rate_filter: Option<f64>,
 }
 
 /// Where the DRC keeps its continuous states, in order: the delay `T`;
 /// with torque-aware timing the path rate `r` and the torque part of the
 /// delay `T_τ`; with the force filter one filtered force `F̄` per contact;
-/// then the inner loop's states.
+/// with the rate filter the filtered contact rate `ρ̄`; then the inner
+/// loop's states.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     timing: bool,
     filtered: usize,
+    rate_filtered: bool,
 }
 
 impl Layout {
@@ -114,9 +120,14 @@ impl Layout {
         start..start + self.filtered
     }
 
+    /// Index of the filtered contact rate `ρ̄` (with the rate filter).
+    fn rate(&self) -> usize {
+        self.filters().end
+    }
+
     /// Number of states before the inner loop's.
     fn own(&self) -> usize {
-        self.filters().end
+        self.rate() + usize::from(self.rate_filtered)
     }
 }
 
@@ -150,6 +161,30 @@ impl DrcController {
         self.filter
     }
 
+    /// The rate filter's time constant `τ = 1/(2π f_c)`, s, when it is on
+    /// ([`DrcBuilder::rate_filter`]; off by default). The path variable moves
+    /// at `l̇ = min(ρ, r)` with the contacts' rate `ρ = 1 − Σ c(F)` of the
+    /// measured forces, and `T` integrates `1 − l̇`; the reference velocity
+    /// and acceleration (`ẋ_d = g′(l) l̄̇`, `ẍ_d = g″(l) l̄̇²`) use
+    /// `l̄̇ = min(ρ̄, r)`, with `dρ̄/dt = (ρ − ρ̄)/τ` (one state, starting
+    /// at 1). The equilibrium, `x_d` and the steady force are unchanged, and
+    /// so is a run without contact; what goes is the direct path from the
+    /// measured force to the torque within a tick, which against a contact
+    /// that answers within a tick (a stiff surface; MuJoCo's) closes a loop
+    /// of gain `G = α k_d |g′_n| m_n` ([`crate::analysis::RigidContactGain`]).
+    /// With the filter the tick-to-tick multiplier is `1 − a(1 + G)`,
+    /// `a = period/τ`: stable while `G < 2/a − 1` (15 at 20 Hz and 1 kHz).
+    pub fn rate_filter_time_constant(&self) -> Option<f64> {
+        self.rate_filter
+    }
+
+    /// Index of the rate filter's state `ρ̄` in the controller's state,
+    /// when the filter is on.
+    pub fn rate_filter_state(&self) -> Option<usize> {
+        let layout = self.layout();
+        layout.rate_filtered.then(|| layout.rate())
+    }
+
     /// The state layout.
     fn layout(&self) -> Layout {
         Layout {
@@ -159,6 +194,7 @@ impl DrcController {
             } else {
                 0
             },
+            rate_filtered: self.rate_filter.is_some(),
         }
     }
 
@@ -289,7 +325,17 @@ impl DrcController {
         let torque_binds = r <= 1.0 - force_rate;
         let ldot = (1.0 - force_rate).min(r);
         let delay_rate = 1.0 - ldot;
-        let (g, reference) = self.reference(input.t, l, ldot);
+        // The reference velocity sees the contacts' rate through the rate
+        // filter when it is on; the torques' rate `r` and `l` itself not.
+        let ldot_reference = match self.rate_filter {
+            Some(tau) => {
+                let filtered = state[layout.rate()];
+                state_rate[layout.rate()] = (1.0 - force_rate - filtered) / tau;
+                filtered.min(r)
+            }
+            None => ldot,
+        };
+        let (g, reference) = self.reference(input.t, l, ldot_reference);
         let inner = InnerInput {
             reference: &reference,
             q: input.q,
@@ -428,6 +474,9 @@ impl Controller for DrcController {
         state[..own].fill(0.0);
         if layout.timing {
             state[Layout::PATH_RATE] = 1.0;
+        }
+        if layout.rate_filtered {
+            state[layout.rate()] = 1.0;
         }
         self.inner.initial_state(q, &mut state[own..]);
     }

@@ -26,16 +26,30 @@ mod path_variable;
 pub use builder::{DrcBuilder, DrcError, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals};
 
-/// The recommended cut-off of the DRC's low-pass on the measured forces
-/// (`drc.force_filter`, [`DrcBuilder::force_filter`]), Hz. Against
-/// MuJoCo's stiff, frictional table the unfiltered polishing loop chatters
-/// between 0 and 20 N at 10 N, and at 5 N even without friction; 50 Hz
-/// removes it (`docs/validation.md`) while staying well above the force
-/// loop's own bandwidth (the paper's loop settles in seconds) and well
-/// below the 1 kHz control rate (the filter's explicit-Euler step needs
-/// `2π f_c · period < 1`). The filter is not yet on by default: the
-/// stability analysis of the filtered loop fails on some polishing variants
-/// that it answers unfiltered, which has to be understood first.
+/// A cut-off for the DRC's optional low-pass on the measured forces
+/// (`drc.force_filter`, [`DrcBuilder::force_filter`]), Hz. It also removes
+/// the chatter against MuJoCo's stiff table (docs/validation.md), but its
+/// lag closes a loop of its own against a stiff, lightly damped contact
+/// (10⁶ N/m with 2000 N·s/m in delayref's simulator), which the rate filter
+/// ([`RECOMMENDED_RATE_FILTER_HZ`]) does not. The filter's explicit-Euler
+/// step needs `2π f_c · period < 1`.
 pub const RECOMMENDED_FORCE_FILTER_HZ: f64 = 50.0;
+
+/// The recommended cut-off of the rate filter ([`DrcBuilder::rate_filter`],
+/// `drc.rate_filter`) against stiff, rigid-like contacts, Hz. The filtered
+/// loop's tick-to-tick multiplier `1 − a(1 + G)`, `a = 2π f_c · period`,
+/// stays inside the unit circle for any rigid-contact gain `G` below 15 at
+/// a 1 kHz control rate (the polishing cell's worst is 3.4, which MuJoCo's
+/// table makes chatter unfiltered). The cut-off sits in a measured window
+/// (docs/validation.md): at 10 Hz and below the filter's lag takes too much
+/// of the PD's phase lead, and a Panda under task-space PD pressing into a
+/// corner of two undamped contacts bounces at 7 Hz; at 30 Hz and above the
+/// filtered loop's crossover (about `G · 2π f_c`) nears a stiff contact's
+/// resonance (10⁶ N/m with 2000 N·s/m in delayref's simulator: the tool
+/// leaves the table at 30 Hz and chatters at 50). It is not the default:
+/// any such filter also takes away the lead that keeps an undamped, soft
+/// contact stable (a 2·10⁴ N/m press without damping chatters at 5 N with
+/// it, and is stable up to 1.25 N without it).
+pub const RECOMMENDED_RATE_FILTER_HZ: f64 = 20.0;
 pub use law::{check_law, Deadband, DelayLaw, LawConfig, LawError, Linear, Saturating};
 pub use path_variable::PathVariable;

@@ -69,8 +69,10 @@ pub fn build(p: &PaperParams) -> Result<Cell, PaperError> {
         .law(SURFACE, LawConfig::Linear { alpha: p.alpha })
         .inner_loop(InnerLoopConfig::TaskPd(TaskPdGains::position(p.kp, p.kd)))
         .sim(settings)
-        // The paper's DRC reads the force as measured.
+        // The paper's DRC reads the force as measured, and its reference
+        // velocity is g′(l) l̇ with the l̇ of that force.
         .force_filter(None)
+        .rate_filter(None)
         .skip_workspace_check()
         .build()
         .map_err(PaperError::Cell)

@@ -74,17 +74,22 @@ impl Scenario {
         for l in &s.drc.get_ref().law {
             builder = builder.law(l.contact(), l.config());
         }
-        match s.drc.get_ref().force_filter {
-            None => {}
-            Some(0.0) => builder = builder.force_filter(None),
-            Some(f) if f.is_finite() && f > 0.0 => builder = builder.force_filter(Some(f)),
-            Some(f) => {
-                return Err(self.field_error(
-                    Some(s.drc.span()),
-                    "drc.force_filter",
-                    format!("{f} Hz must be a finite cut-off > 0, or 0 for no filter"),
-                ))
-            }
+        let drc = s.drc.get_ref();
+        let cutoff = |field: &str, value: Option<f64>| match value {
+            None => Ok(None),
+            Some(0.0) => Ok(Some(None)),
+            Some(f) if f.is_finite() && f > 0.0 => Ok(Some(Some(f))),
+            Some(f) => Err(self.field_error(
+                Some(s.drc.span()),
+                field,
+                format!("{f} Hz must be a finite cut-off > 0, or 0 for no filter"),
+            )),
+        };
+        if let Some(f) = cutoff("drc.force_filter", drc.force_filter)? {
+            builder = builder.force_filter(f);
+        }
+        if let Some(f) = cutoff("drc.rate_filter", drc.rate_filter)? {
+            builder = builder.rate_filter(f);
         }
         if let Some(limits) = self.torque_limits()? {
             builder = builder.torque_limits(limits);
@@ -311,6 +316,7 @@ impl Scenario {
             }
             CellError::Mode(r) => (Some(s.drc.span()), "drc".into(), r),
             CellError::ForceFilter(r) => (Some(s.drc.span()), "drc.force_filter".into(), r),
+            CellError::RateFilter(r) => (Some(s.drc.span()), "drc.rate_filter".into(), r),
             CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
             CellError::Sim { setting, reason } => {
                 use crate::sim::SimSetting;

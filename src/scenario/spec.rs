@@ -365,6 +365,12 @@ pub struct DrcSpec {
     /// See [`RECOMMENDED_FORCE_FILTER_HZ`](crate::drc::RECOMMENDED_FORCE_FILTER_HZ).
     #[serde(default)]
     pub force_filter: Option<f64>,
+    /// Cut-off of the rate filter (the low-pass on the contacts' path rate
+    /// where it enters the reference velocity), Hz; absent or 0: none (the
+    /// paper). See
+    /// [`RECOMMENDED_RATE_FILTER_HZ`](crate::drc::RECOMMENDED_RATE_FILTER_HZ).
+    #[serde(default)]
+    pub rate_filter: Option<f64>,
 }
 
 /// `drc.mode`.

@@ -103,6 +103,8 @@ pub struct Press {
     pub with_drc: bool,
     /// Also move this far along +x (into a wall), m.
     pub corner: Option<f64>,
+    /// The DRC's rate filter, Hz (none, the library's default, unless set).
+    pub rate_filter: Option<f64>,
 }
 
 impl Press {
@@ -132,6 +134,7 @@ impl Press {
             duration: 6.0,
             with_drc: true,
             corner: None,
+            rate_filter: None,
         }
     }
 
@@ -161,8 +164,9 @@ impl Press {
         let mut rec = Recorder::new(model.nv(), &refs);
         let inner = inner(&model, self.arm, self.inner);
         if self.with_drc {
-            let mut drc =
-                DrcController::builder(&model, Box::new(self.path(&model)), inner).contacts(&refs);
+            let mut drc = DrcController::builder(&model, Box::new(self.path(&model)), inner)
+                .contacts(&refs)
+                .rate_filter(self.rate_filter);
             for (n, a) in &self.alphas {
                 drc = drc.law(n, Box::new(Linear::new(*a).unwrap()));
             }

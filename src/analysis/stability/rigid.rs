@@ -17,16 +17,34 @@ use super::*;
 /// `G = −nᵀa / nᵀAn`, a sticking one (the point held in all three
 /// directions) `G = −nᵀ A⁻¹ a`. For the operational-space loop pressing
 /// along a path of normal speed `g′_n` this is `α k_d |g′_n| m_n` with
-/// `m_n` the contact point's effective mass along `n`. A force filter
-/// removes the direct dependence (`G = 0`): its lag is in the eigenvalues.
+/// `m_n` the contact point's effective mass along `n`.
+///
+/// The rate filter ([`crate::drc::DrcBuilder::rate_filter`])
+/// and the force filter remove the direct dependence: then the force
+/// reaches the torque through the filter's state `ρ̄`, and the loop's
+/// tick-to-tick multiplier is `1 − a + a G` with `a = period/τ` and `G`
+/// the same gain taken through the filter (`∂ρ/∂F · ∂F_{k+1}/∂ρ̄`), which
+/// is what [`sliding`](Self::sliding) and [`sticking`](Self::sticking)
+/// give; the `*_unfiltered` fields keep `G` itself. (A force filter's lag
+/// is left to the eigenvalues: with it alone both are 0.)
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct RigidContactGain {
     /// The contact.
     pub contact: String,
-    /// `|G|` with the contact sliding (frictionless).
+    /// The loop's tick-to-tick multiplier `|·|` with the contact sliding
+    /// (frictionless): above 1, the force chatters.
     pub sliding: f64,
-    /// `|G|` with the contact sticking.
+    /// The same with the contact sticking.
     pub sticking: f64,
+    /// `|G|` sliding, the direct loop without the rate filter.
+    pub sliding_unfiltered: f64,
+    /// `|G|` sticking, the direct loop without the rate filter.
+    pub sticking_unfiltered: f64,
+    /// Where the unfiltered loop chatters (`G > 1` sliding or sticking):
+    /// the rate filter's highest cut-off, Hz, at which the filtered
+    /// multiplier `1 − a(1 + G)` stays above −1 at this control period
+    /// (`a = 2π f_c · period`). `None` where no filter is needed.
+    pub rate_filter_bound_hz: Option<f64>,
 }
 
 /// [`RigidContactGain`] of every contact with a law in touch at `eq`.
@@ -37,8 +55,12 @@ pub fn rigid_contact_gains(
     eq: &Equilibrium,
 ) -> Result<Vec<RigidContactGain>, StabilityError> {
     use crate::control::{ControlInput, Controller};
-    use nalgebra::{Matrix3, Vector3};
+    use nalgebra::{DVector, Matrix3, Vector3};
     let mut cell = cell.clone();
+    let period = match cell.simulator().settings().control {
+        crate::sim::ControlRate::Period(p) => p,
+        crate::sim::ControlRate::Continuous => cell.simulator().settings().dt,
+    };
     let nv = cell.model().nv();
     let delay = cell
         .controller()
@@ -79,14 +101,22 @@ pub fn rigid_contact_gains(
         let jp = jac.rows(0, 3).into_owned();
         let minv_jt = chol.solve(&jp.transpose());
         let a_mat: Matrix3<f64> = (&jp * &minv_jt).fixed_view::<3, 3>(0, 0).into_owned();
-        // ∂τ/∂F by central differences of the controller.
+        // ∂τ/∂F (and the filter's ∂ρ/∂F) by central differences of the
+        // controller; with the rate filter also ∂τ/∂ρ̄.
+        let filter = cell.controller().rate_filter_state();
+        let filter_tau = cell.controller().rate_filter_time_constant();
+        let name = cell.contact_names()[k].clone();
         let h = 1e-4 * s.normal_force.max(1.0);
-        let mut torque = |df: f64| -> Result<nalgebra::DVector<f64>, StabilityError> {
+        let mut torque = |df: f64, dz: f64| -> Result<(DVector<f64>, f64), StabilityError> {
             let mut meas = measurements.clone();
             for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
                 mm.normal_force += df;
             }
-            let mut tau = nalgebra::DVector::zeros(nv);
+            let mut zz = z.clone();
+            if let Some(i) = filter {
+                zz[i] += dz;
+            }
+            let mut tau = DVector::zeros(nv);
             let mut rate = vec![0.0; z.len()];
             let input = ControlInput {
                 t: eq.t,
@@ -95,23 +125,62 @@ pub fn rigid_contact_gains(
                 contacts: &meas,
             };
             cell.controller_mut()
-                .update(&input, &z, &mut tau, &mut rate)
+                .update(&input, &zz, &mut tau, &mut rate)
                 .map_err(|source| crate::sim::SimError::Control { t: eq.t, source })?;
-            Ok(tau)
+            Ok((tau, filter.map_or(0.0, |i| rate[i])))
         };
-        let dtau = (torque(h)? - torque(-h)?) / (2.0 * h);
-        let a: Vector3<f64> = (&jp * chol.solve(&dtau)).fixed_rows::<3>(0).into_owned();
+        let (tp, rp) = torque(h, 0.0)?;
+        let (tm, rm) = torque(-h, 0.0)?;
         let n = s.normal;
-        let sliding = (n.dot(&a) / n.dot(&(a_mat * n))).abs();
-        let sticking = a_mat
-            .try_inverse()
-            .map(|ai| n.dot(&(ai * a)).abs())
-            .unwrap_or(f64::INFINITY);
-        out.push(RigidContactGain {
-            contact: cell.contact_names()[k].clone(),
-            sliding,
-            sticking,
-        });
+        // The signed gains ∂F_{k+1}/∂(·) of a torque change dτ, sliding and
+        // sticking.
+        let gains = |dtau: &DVector<f64>| -> (f64, f64) {
+            let a: Vector3<f64> = (&jp * chol.solve(dtau)).fixed_rows::<3>(0).into_owned();
+            let sliding = -n.dot(&a) / n.dot(&(a_mat * n));
+            let sticking = a_mat
+                .try_inverse()
+                .map(|ai| -n.dot(&(ai * a)))
+                .unwrap_or(f64::NEG_INFINITY);
+            (sliding, sticking)
+        };
+        let direct = gains(&((tp - tm) / (2.0 * h)));
+        let gain = match (filter, filter_tau) {
+            (Some(_), Some(tau)) => {
+                // ∂ρ/∂F from the filter's rate dρ̄/dt = (ρ − ρ̄)/τ.
+                let drho = tau * (rp - rm) / (2.0 * h);
+                let hz = 1e-6;
+                let (zp, _) = torque(0.0, hz)?;
+                let (zm, _) = torque(0.0, -hz)?;
+                let (sl, st) = gains(&((zp - zm) / (2.0 * hz)));
+                let through = (direct.0 + drho * sl, direct.1 + drho * st);
+                let a = period / tau;
+                let multiplier = |g: f64| (1.0 - a + a * g).abs();
+                RigidContactGain {
+                    contact: name,
+                    sliding: multiplier(through.0),
+                    sticking: multiplier(through.1),
+                    sliding_unfiltered: through.0.abs(),
+                    sticking_unfiltered: through.1.abs(),
+                    rate_filter_bound_hz: rate_filter_bound(through, period),
+                }
+            }
+            _ => RigidContactGain {
+                contact: name,
+                sliding: direct.0.abs(),
+                sticking: direct.1.abs(),
+                sliding_unfiltered: direct.0.abs(),
+                sticking_unfiltered: direct.1.abs(),
+                rate_filter_bound_hz: rate_filter_bound(direct, period),
+            },
+        };
+        out.push(gain);
     }
     Ok(out)
+}
+
+/// [`RigidContactGain::rate_filter_bound_hz`] from the signed gains
+/// (sliding, sticking).
+fn rate_filter_bound(gains: (f64, f64), period: f64) -> Option<f64> {
+    let g = gains.0.abs().max(gains.1.abs());
+    (g > 1.0).then(|| 2.0 / ((1.0 + g) * 2.0 * std::f64::consts::PI * period))
 }
