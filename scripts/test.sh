@@ -1,11 +1,22 @@
 #!/usr/bin/env bash
 # Every test, Rust and Python: the README's one test command, and what
-# .ci/run runs. It creates (or reuses) the virtual environment .venv with
+# .ci/run runs. It installs Debian's chromium when it is missing (the
+# replay's browser test), creates (or reuses) the virtual environment .venv with
 # maturin, numpy, pytest and mujoco from PyPI, installs the Python package from
 # ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 test -d ../shared/robots || { echo "../shared is missing beside the checkout" >&2; exit 1; }
+
+# The replay's browser test (tests/replay_browser.rs) drives Debian's
+# Chromium headless; it fails, not skips, without it.
+if [ -z "${DELAYREF_CHROMIUM:-}" ] && [ ! -x /usr/bin/chromium ]; then
+    echo "== Installing Debian's chromium for the replay's browser test"
+    sudo_=""
+    [ "$(id -u)" -eq 0 ] || sudo_="sudo"
+    $sudo_ apt-get install -y -qq chromium >/dev/null 2>&1 \
+        || { $sudo_ apt-get update -qq && $sudo_ apt-get install -y -qq chromium >/dev/null; }
+fi
 
 echo "== Rust: unit, integration and doc tests"
 cargo test --release --all-targets

@@ -62,6 +62,7 @@ pub mod paper;
 pub mod path;
 pub mod plot;
 pub mod qp;
+pub mod replay;
 pub mod robots;
 pub mod scenario;
 pub mod sim;

@@ -37,6 +37,7 @@ from ._core import (
     nonlinear_effects,
     point_jacobian,
     potential_energy,
+    replay,
     rnea,
     write_run,
 )
@@ -62,6 +63,7 @@ __all__ = [
     "nonlinear_effects",
     "point_jacobian",
     "potential_energy",
+    "replay",
     "rnea",
     "write_run",
 ]

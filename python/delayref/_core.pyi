@@ -82,8 +82,14 @@ def write_run(
     nv: int,
     contact_names: Sequence[str],
     plots: bool = True,
+    scenario: Optional[str] = None,
 ) -> List[str]:
-    """Writes a run recorded elsewhere as delayref run does: signals.csv, plots, summary.json."""
+    """Writes a run recorded elsewhere as delayref run does: signals.csv, plots,
+    summary.json, and scenario.toml from `scenario` (Scenario.resolved_toml())."""
+
+def replay(run_dir: StrPath, other: Optional[StrPath] = None, out: Optional[StrPath] = None) -> str:
+    """Writes the 3D replay page of a run folder (replay.html in it unless `out`
+    is given), with the run in `other` drawn over it; returns the page's path."""
 
 class RunResult:
     """What Scenario.run returns."""
@@ -93,8 +99,9 @@ class RunResult:
     @property
     def signals(self) -> Dict[str, Array]:
         """Column name (as in signals.csv) to ndarray."""
-    def write(self, out_dir: StrPath) -> List[str]:
-        """Writes signals.csv, the plots and summary.json; returns the paths."""
+    def write(self, out_dir: StrPath, replay: bool = False) -> List[str]:
+        """Writes signals.csv, the plots, summary.json and scenario.toml, and
+        with `replay` the 3D replay page replay.html; returns the paths."""
 
 class Simulator:
     """The scenario's plant, stepped one control period at a time."""
@@ -152,6 +159,9 @@ class Scenario:
     def from_toml(text: str, base_dir: Optional[StrPath] = None) -> "Scenario": ...
     @staticmethod
     def _from_state(text: str, path: StrPath, overrides: Sequence[Tuple[str, str]]) -> "Scenario": ...
+    def resolved_toml(self) -> str:
+        """The scenario as it runs, as a file of its own (every set applied,
+        the URDF path absolute): what delayref run writes as scenario.toml."""
     def set(self, field: str, value: Union[float, int, bool, str, Sequence[float]]) -> None:
         """Sets the field at a dotted path, e.g. "drc.law[0].alpha"."""
     def get(self, field: str) -> Any:

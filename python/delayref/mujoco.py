@@ -402,12 +402,22 @@ class Result:
     xml: str = ""
     nv: int = 0
     contact_names: List[str] = field(default_factory=list)
+    #: The scenario that ran, resolved (``Scenario.resolved_toml()``).
+    scenario_toml: str = ""
 
-    def write(self, out_dir, plots: bool = True) -> List[str]:
-        """Writes signals.csv, the plots and summary.json as `delayref run` does."""
+    def write(self, out_dir, plots: bool = True, replay: bool = False) -> List[str]:
+        """Writes signals.csv, the plots, summary.json and scenario.toml as
+        `delayref run` does, and with `replay` the 3D replay page
+        (``delayref.replay``; ``delayref replay OWN_RUN MUJOCO_RUN`` overlays
+        this run on delayref's own)."""
+        from . import replay as write_replay  # noqa: PLC0415
         from . import write_run  # noqa: PLC0415
 
-        return write_run(out_dir, self.signals, self.summary, self.nv, self.contact_names, plots)
+        files = write_run(out_dir, self.signals, self.summary, self.nv, self.contact_names, plots,
+                          scenario=self.scenario_toml or None)
+        if replay:
+            files.append(write_replay(out_dir))
+        return files
 
 
 def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
@@ -464,6 +474,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         xml=plant.xml,
         nv=nv,
         contact_names=list(plant.stiffness),
+        scenario_toml=scenario.resolved_toml(),
     )
 
 

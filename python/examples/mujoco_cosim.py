@@ -1,6 +1,6 @@
 """Runs a scenario's controller against MuJoCo and writes the same files as
 `delayref run` (signals.csv, the four plots, summary.json), plus the MJCF
-that was built.
+that was built (and with --replay the 3D replay page).
 
     python python/examples/mujoco_cosim.py scenarios/polish_ur5e.toml --out out/polish_mujoco
     python python/examples/mujoco_cosim.py scenarios/polish_ur5e.toml --set drc.rate_filter=0  # the paper's DRC: chatters
@@ -28,6 +28,8 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=pathlib.Path, default=None, help="output folder (default out/<name>_mujoco)")
     ap.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", help="override a field")
     ap.add_argument("--duration", type=float, default=None, help="simulated time, s")
+    ap.add_argument("--replay", action="store_true",
+                    help="also write replay.html (`delayref replay OWN_RUN THIS_RUN` overlays the two)")
     args = ap.parse_args(argv)
     scenario = delayref.Scenario.load(args.scenario)
     for s in args.set:
@@ -38,7 +40,7 @@ def main(argv=None) -> int:
     t0 = time.perf_counter()
     result = dm.cosimulate(scenario, duration=args.duration, save_xml=str(out / "model.xml"))
     wall = time.perf_counter() - t0
-    for f in result.write(out):
+    for f in result.write(out, replay=args.replay):
         print("wrote", f)
     print("wrote", out / "model.xml")
     simulated = float(result.signals["t"][-1])

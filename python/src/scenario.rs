@@ -159,6 +159,13 @@ impl PyScenario {
         self.scenario.overrides().to_vec()
     }
 
+    /// The scenario as it runs, as a file of its own: every `set` applied
+    /// and the URDF path absolute (what `delayref run` writes as
+    /// `scenario.toml`).
+    fn resolved_toml(&self) -> String {
+        self.scenario.resolved_toml()
+    }
+
     /// The scenario file's path (or `<base_dir>/<text>.toml`).
     #[getter]
     fn path(&self) -> String {
@@ -182,6 +189,7 @@ impl PyScenario {
         Ok(PyRunResult {
             output: out.map_err(run_err)?,
             settings,
+            resolved: self.scenario.resolved_toml(),
         })
     }
 
@@ -361,6 +369,8 @@ impl PyScenario {
 pub struct PyRunResult {
     output: RunOutput,
     settings: OutputSettings,
+    /// The scenario that ran, resolved (`scenario.toml`).
+    resolved: String,
 }
 
 #[pymethods]
@@ -384,12 +394,25 @@ impl PyRunResult {
     }
 
     /// Writes the files `delayref run` writes (`signals.csv`, the plots as the
-    /// scenario's `[output]` says, `summary.json`) into `out_dir`; returns their paths.
-    fn write(&self, out_dir: PathBuf) -> PyResult<Vec<String>> {
-        let files = self
+    /// scenario's `[output]` says, `summary.json`, `scenario.toml`) into
+    /// `out_dir`, and with `replay` the 3D replay page `replay.html`;
+    /// returns their paths.
+    #[pyo3(signature = (out_dir, replay=false))]
+    fn write(&self, out_dir: PathBuf, replay: bool) -> PyResult<Vec<String>> {
+        let io = |e: &dyn std::fmt::Display| pyo3::exceptions::PyOSError::new_err(e.to_string());
+        let mut files = self
             .output
             .write(&out_dir, &self.settings)
-            .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+            .map_err(|e| io(&e))?;
+        let resolved = out_dir.join(delayref::scenario::RESOLVED_FILE);
+        std::fs::write(&resolved, &self.resolved).map_err(|e| io(&e))?;
+        files.push(resolved);
+        if replay {
+            files.push(write_replay(
+                &[out_dir.as_path()],
+                &out_dir.join("replay.html"),
+            )?);
+        }
         Ok(files
             .iter()
             .map(|f| f.to_string_lossy().to_string())
@@ -397,19 +420,47 @@ impl PyRunResult {
     }
 }
 
+/// `delayref::replay::write` with its default options; a failure is an
+/// `OSError` naming the folder or file.
+fn write_replay(dirs: &[&std::path::Path], page: &std::path::Path) -> PyResult<PathBuf> {
+    let info = delayref::replay::write(dirs, page, &delayref::replay::ReplayOptions::default())
+        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+    Ok(info.path)
+}
+
+/// Writes the 3D replay page of the run folder `run_dir` (as `delayref run`
+/// or `RunResult.write` wrote it), with `other` drawn over it when given;
+/// `out` defaults to `replay.html` in `run_dir`. Returns the page's path.
+#[pyfunction]
+#[pyo3(signature = (run_dir, other=None, out=None))]
+pub(crate) fn replay(
+    run_dir: PathBuf,
+    other: Option<PathBuf>,
+    out: Option<PathBuf>,
+) -> PyResult<String> {
+    let page = out.unwrap_or_else(|| run_dir.join("replay.html"));
+    let mut dirs = vec![run_dir.as_path()];
+    dirs.extend(other.as_deref());
+    Ok(write_replay(&dirs, &page)?.to_string_lossy().to_string())
+}
+
 pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<PyScenario>()?;
     m.add_class::<PyRunResult>()?;
     m.add_function(wrap_pyfunction!(write_run, m)?)?;
+    m.add_function(wrap_pyfunction!(replay, m)?)?;
     Ok(())
 }
 
 /// Writes a run recorded elsewhere (a co-simulation, a robot's log) as
 /// `delayref run` writes its own: `signals.csv` (the columns of
 /// `RunResult.signals`, all of them), the PNG plots, and `summary.json`
-/// from `summary` (a dict). Returns the paths written.
+/// from `summary` (a dict), and `scenario.toml` from `scenario` (a
+/// `Scenario`'s `resolved_toml()`) when given, which `replay` needs.
+/// Returns the paths written.
 #[pyfunction]
-#[pyo3(signature = (out_dir, signals, summary, nv, contact_names, plots=true))]
+#[pyo3(signature = (out_dir, signals, summary, nv, contact_names, plots=true, scenario=None))]
+#[allow(clippy::too_many_arguments)] // mirrors the Python signature, keywords after `nv`
 pub(crate) fn write_run(
     py: Python<'_>,
     out_dir: PathBuf,
@@ -418,6 +469,7 @@ pub(crate) fn write_run(
     nv: usize,
     contact_names: Vec<String>,
     plots: bool,
+    scenario: Option<String>,
 ) -> PyResult<Vec<String>> {
     let mut columns = std::collections::HashMap::new();
     for (k, v) in signals.iter() {
@@ -454,6 +506,11 @@ pub(crate) fn write_run(
     )
     .map_err(|e| io(&e))?;
     files.push(json);
+    if let Some(text) = scenario {
+        let resolved = out_dir.join(delayref::scenario::RESOLVED_FILE);
+        std::fs::write(&resolved, text).map_err(|e| io(&e))?;
+        files.push(resolved);
+    }
     Ok(files
         .iter()
         .map(|f| f.to_string_lossy().to_string())

@@ -5,6 +5,8 @@ The chatter on a stiff, frictional table without the rate filter, and its
 removal by the polishing scenario's rate filter, are asserted for every
 case of docs/validation.md's table."""
 
+import pathlib
+
 import numpy as np
 import pytest
 
@@ -201,7 +203,8 @@ def test_the_example_writes_what_delayref_run_writes(tmp_path):
     )
     names = sorted(p.name for p in out.iterdir())
     assert names == sorted(["signals.csv", "summary.json", "model.xml", "ee_position.png",
-                            "path_variable.png", "contact_forces.png", "joint_torques.png"])
+                            "path_variable.png", "contact_forces.png", "joint_torques.png",
+                            "scenario.toml"])
     own = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml").run()
     own.write(tmp_path / "own")
     header = lambda p: (p / "signals.csv").read_text().splitlines()[0]  # noqa: E731
@@ -264,3 +267,33 @@ def test_the_papers_rig_agrees_with_mujoco_on_a_spring_mounted_plate():
     # The delay at the surface's removal, which the paper's T_ev formula gives.
     at = np.searchsorted(t, 6.0)
     assert r.signals["T"][at] == pytest.approx(own.signals["T"][at], rel=0.001)
+
+
+def _scene_of(page):
+    """The scene JSON a replay page carries."""
+    import json
+
+    html = pathlib.Path(page).read_text()
+    start = html.index('<script type="application/json" id="scene">')
+    start = html.index(">", start) + 1
+    return json.loads(html[start:html.index("</script>", start)].replace("<\\/", "</"))
+
+
+def test_a_cosimulation_replays_over_delayrefs_own_run(tmp_path):
+    s = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml")
+    s.set("sim.duration", 2.0)
+    own, mj = tmp_path / "own", tmp_path / "mujoco"
+    files = s.run().write(own, replay=True)
+    assert str(own / "replay.html") in files and str(own / "scenario.toml") in files
+    dm.cosimulate(s).write(mj, plots=False)
+    page = delayref.replay(own, mj, out=tmp_path / "both.html")
+    scene = _scene_of(page)
+    assert len(scene["runs"]) == 2
+    assert [r["label"] for r in scene["runs"]] == [str(own), str(mj)]
+    # 2 s at most 60 frames per second, in both runs.
+    import base64
+
+    frames = [len(base64.b64decode(r["t"])) // 4 for r in scene["runs"]]
+    assert all(120 <= n <= 122 for n in frames), frames
+    with pytest.raises(OSError, match="scenario.toml"):
+        delayref.replay(tmp_path)

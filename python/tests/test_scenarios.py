@@ -121,9 +121,13 @@ def test_run_writes_the_same_files_as_the_command_line(tmp_path):
     files = s.run().write(tmp_path)
     names = sorted(p.split("/")[-1] for p in files)
     assert names == sorted(["signals.csv", "summary.json", "ee_position.png", "path_variable.png",
-                            "contact_forces.png", "joint_torques.png"])
+                            "contact_forces.png", "joint_torques.png", "scenario.toml"])
     header = (tmp_path / "signals.csv").read_text().splitlines()[0].split(",")
     assert header[0] == "t" and "F_hole_bottom" in header
+    # The resolved scenario is the command line's, and builds alone.
+    resolved = delayref.Scenario.load(tmp_path / "scenario.toml")
+    assert resolved.get("drc.law[0].alpha") == s.get("drc.law[0].alpha")
+    assert (tmp_path / "scenario.toml").read_text() == s.resolved_toml()
 
 
 def test_stability_is_the_command_lines_dict():

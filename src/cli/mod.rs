@@ -5,6 +5,7 @@
 
 mod dynamics;
 mod paper;
+mod replay;
 mod run;
 mod stability;
 mod sweep;
@@ -13,6 +14,7 @@ use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
 pub use paper::PaperArgs;
+pub use replay::ReplayArgs;
 pub use run::RunArgs;
 pub use stability::StabilityArgs;
 pub use sweep::SweepArgs;
@@ -39,6 +41,8 @@ pub enum Command {
     Paper(PaperArgs),
     /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json.
     Run(RunArgs),
+    /// Rebuild a run's 3D replay page (replay.html) from its output folder, or overlay two runs.
+    Replay(ReplayArgs),
     /// Stability of a scenario's DRC loop: equilibrium, eigenvalues, α_max, dominant mode.
     Stability(StabilityArgs),
     /// Largest closed-loop real part over a grid of α and contact stiffness, in parallel.
@@ -83,6 +87,9 @@ pub enum CliError {
     /// A stability analysis failed.
     #[error(transparent)]
     Stability(#[from] crate::analysis::stability::StabilityError),
+    /// A replay page could not be written.
+    #[error(transparent)]
+    Replay(#[from] crate::replay::ReplayError),
     /// A plot could not be drawn.
     #[error(transparent)]
     Plot(#[from] crate::plot::PlotError),
@@ -100,6 +107,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Dynamics(args) => dynamics::run(&args, out),
         Command::Paper(args) => paper::run(&args, out),
         Command::Run(args) => run::run(&args, out),
+        Command::Replay(args) => replay::run(&args, out),
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
     }

@@ -1,5 +1,5 @@
-//! `delayref run SCENARIO.toml`: simulate a cell, write its signals, plots
-//! and summary.
+//! `delayref run SCENARIO.toml`: simulate a cell, write its signals, plots,
+//! summary and resolved scenario (and with `--replay` its 3D replay).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -22,6 +22,9 @@ pub struct RunArgs {
     /// `environment[0].stiffness=3e4` (repeatable; applied in order).
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
+    /// Also write the 3D replay page, `replay.html` (`delayref replay`).
+    #[arg(long)]
+    pub replay: bool,
 }
 
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -37,7 +40,15 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
     super::apply_sets(&mut scenario, &args.set)?;
     let mut progress = Progress::new(scenario.sim_settings().duration);
     let run = scenario.run_observed(Some(&dir), &mut progress)?;
-    let (summary, files) = (run.summary, run.files);
+    let (summary, mut files) = (run.summary, run.files);
+    if args.replay {
+        let page = dir.join(super::replay::PAGE);
+        let info = crate::replay::write(&[&dir], &page, &crate::replay::ReplayOptions::default())?;
+        for w in &info.warnings {
+            eprintln!("replay: {w}");
+        }
+        files.push(info.path);
+    }
     if let Some(w) = run.stability_warning {
         eprintln!("{w}");
     }

@@ -171,7 +171,7 @@ impl DrcController {
     /// so is a run without contact; what goes is the direct path from the
     /// measured force to the torque within a tick, which against a contact
     /// that answers within a tick (a stiff surface; MuJoCo's) closes a loop
-    /// of gain `G = α k_d |g′_n| m_n` ([`crate::analysis::RigidContactGain`]).
+    /// of gain `G = α k_d |g′_n| m_n` ([`crate::analysis::stability::RigidContactGain`]).
     /// With the filter the tick-to-tick multiplier is `1 − a(1 + G)`,
     /// `a = period/τ`: stable while `G < 2/a − 1` (15 at 20 Hz and 1 kHz).
     pub fn rate_filter_time_constant(&self) -> Option<f64> {

@@ -14,7 +14,7 @@ mod set;
 pub mod spec;
 
 pub use crate::cell::{Cell, ContactSummary, Summary};
-pub use run::{RunError, ScenarioRun};
+pub use run::{RunError, ScenarioRun, RESOLVED_FILE};
 pub use spec::ScenarioSpec;
 
 use std::path::{Path, PathBuf};
@@ -26,6 +26,14 @@ pub enum ScenarioError {
     /// The file could not be read.
     #[error("cannot read scenario {path}: {source}")]
     Io {
+        /// The file.
+        path: PathBuf,
+        /// Why.
+        source: std::io::Error,
+    },
+    /// A file of the scenario's run could not be written.
+    #[error("cannot write {path}: {source}")]
+    Write {
         /// The file.
         path: PathBuf,
         /// Why.

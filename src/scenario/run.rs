@@ -8,6 +8,9 @@ use super::{Scenario, ScenarioError, Summary};
 use crate::cell::CellError;
 use crate::sim::{Observer, Recorder};
 
+/// The resolved scenario's file name in a run's output folder.
+pub const RESOLVED_FILE: &str = "scenario.toml";
+
 /// A finished scenario run.
 #[derive(Debug)]
 pub struct ScenarioRun {
@@ -41,7 +44,8 @@ pub enum RunError {
 
 impl Scenario {
     /// Builds and runs the scenario, writing its files into `out` when
-    /// given ([`RunOutput::write`](crate::cell::RunOutput::write)).
+    /// given ([`RunOutput::write`](crate::cell::RunOutput::write), and the
+    /// resolved scenario, [`RESOLVED_FILE`]).
     pub fn run(&self, out: Option<&Path>) -> Result<ScenarioRun, RunError> {
         self.run_observed(out, &mut ())
     }
@@ -60,7 +64,11 @@ impl Scenario {
         let mut cell = self.build()?;
         let output = cell.run_observed(observer).map_err(at)?;
         let files = match out {
-            Some(dir) => output.write(dir, cell.output()).map_err(at)?,
+            Some(dir) => {
+                let mut files = output.write(dir, cell.output()).map_err(at)?;
+                files.push(self.write_resolved(dir)?);
+                files
+            }
             None => Vec::new(),
         };
         let stability_warning =
@@ -77,6 +85,16 @@ impl Scenario {
             files,
             stability_warning,
         })
+    }
+
+    /// Writes [`resolved_toml`](Self::resolved_toml) as `dir/scenario.toml`.
+    pub fn write_resolved(&self, dir: &Path) -> Result<PathBuf, ScenarioError> {
+        let file = dir.join(RESOLVED_FILE);
+        std::fs::write(&file, self.resolved_toml()).map_err(|source| ScenarioError::Write {
+            path: file.clone(),
+            source,
+        })?;
+        Ok(file)
     }
 
     /// Loads the file at `path` and [`run`](Self::run)s it.

@@ -319,6 +319,35 @@ impl Scenario {
     pub fn text(&self) -> &str {
         &self.text
     }
+
+    /// The scenario as it ran, as a file of its own: [`text`](Self::text)
+    /// (every override applied, comments kept) with its file paths made
+    /// absolute, under a header naming the source file and the overrides.
+    /// `delayref run` writes it as `scenario.toml`, from which
+    /// `delayref replay` rebuilds the cell without the original folder.
+    pub fn resolved_toml(&self) -> String {
+        let mut doc: DocumentMut = match self.text.parse() {
+            Ok(doc) => doc,
+            // The text parsed when it was loaded or last set.
+            Err(_) => return self.text.clone(),
+        };
+        let urdf = self.folder().join(&self.spec.robot.urdf);
+        let urdf = urdf.canonicalize().unwrap_or(urdf);
+        doc["robot"]["urdf"] = toml_edit::value(urdf.to_string_lossy().as_ref());
+        let mut header = format!(
+            "# Resolved from {} by delayref: absolute paths",
+            self.path.display()
+        );
+        if self.overrides.is_empty() {
+            header.push_str(", no overrides.\n");
+        } else {
+            header.push_str(" and these overrides applied:\n");
+            for (p, v) in &self.overrides {
+                header.push_str(&format!("#   --set {p}={v}\n"));
+            }
+        }
+        header + &doc.to_string()
+    }
 }
 
 /// The parser's message without its source excerpt (which would show the

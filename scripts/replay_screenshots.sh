@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# Regenerates docs/replay/<scenario>.png: each bundled scenario run with
+# `delayref run --replay`, its replay.html photographed by headless Chromium
+# (software WebGL) at one moment of the run. Needs Debian's chromium
+# (scripts/test.sh installs it).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+chromium="${DELAYREF_CHROMIUM:-/usr/bin/chromium}"
+cargo build --release --quiet
+mkdir -p docs/replay
+profile="$(mktemp -d)"
+trap 'rm -rf "$profile"' EXIT
+# scenario and the time shown, s
+for entry in polish_ur5e:6 peg_insert_panda:4 heavy_fast_panda:0.35 paper_sdof:4.5; do
+    name="${entry%%:*}"
+    t="${entry##*:}"
+    out="out/replay/$name"
+    ./target/release/delayref run "scenarios/$name.toml" --out "$out" --replay > /dev/null
+    "$chromium" --headless --no-sandbox --disable-gpu --use-angle=swiftshader \
+        --enable-unsafe-swiftshader --disable-quic --no-first-run \
+        --disable-background-networking --disable-component-update --disable-sync \
+        --hide-scrollbars --user-data-dir="$profile" --window-size=1280,800 \
+        --virtual-time-budget=5000 --screenshot="docs/replay/$name.png" \
+        "file://$PWD/$out/replay.html#t=$t" 2> /dev/null
+    echo "docs/replay/$name.png ($(du -h "$out/replay.html" | cut -f1) page)"
+done

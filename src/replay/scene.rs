@@ -1,0 +1,163 @@
+//! What the page draws, as the JSON the viewer reads: the robot's shapes,
+//! the environment, the planned path, and per run the frames
+//! ([`super::frames`]).
+
+use base64::Engine as _;
+use nalgebra::{UnitQuaternion, Vector3};
+use serde::Serialize;
+
+use super::mesh;
+use crate::contact::{EnvObject, EnvShape};
+use crate::model::{Geometry, Model};
+use crate::spatial::Se3;
+
+/// The whole scene.
+#[derive(Serialize)]
+pub(super) struct Scene {
+    pub title: String,
+    /// One per collision object of the model, in the model's order (the
+    /// frames' poses follow it).
+    pub shapes: Vec<Shape>,
+    pub meshes: Vec<Mesh>,
+    pub objects: Vec<Object>,
+    /// `g(l)` sampled, base64 f32 `x y z`.
+    pub planned: String,
+    /// Side of the square a plane is drawn as, m.
+    pub extent: f64,
+    /// Force arrow length per newton, m/N.
+    pub newton: f64,
+    pub warnings: Vec<String>,
+    pub runs: Vec<super::frames::RunFrames>,
+}
+
+/// A robot shape in its own frame: `kind` is `box` (half extents),
+/// `sphere` (radius), `cylinder` and `capsule` (radius, length along z),
+/// `mesh` (index into [`Scene::meshes`]) or `placeholder`.
+#[derive(Serialize)]
+pub(super) struct Shape {
+    pub link: String,
+    pub kind: &'static str,
+    pub size: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<usize>,
+}
+
+#[derive(Serialize)]
+pub(super) struct Mesh {
+    /// base64 f32, 9 per triangle.
+    pub positions: String,
+    pub triangles: usize,
+}
+
+/// An environment object as drawn: `plane` (a square of side
+/// [`Scene::extent`] whose +z is the outward normal, centred under the
+/// task), `box`, `sphere` or `cylinder`, with `world_from_object`.
+#[derive(Serialize)]
+pub(super) struct Object {
+    pub name: String,
+    pub kind: &'static str,
+    pub size: Vec<f64>,
+    pub position: [f64; 3],
+    /// `(x, y, z, w)`.
+    pub quaternion: [f64; 4],
+    /// `[start, end)` when the object exists only then, s.
+    pub active: Option<[f64; 2]>,
+}
+
+/// base64 of `values` as little-endian f32.
+pub(super) fn floats(values: impl IntoIterator<Item = f64>) -> String {
+    let bytes: Vec<u8> = values
+        .into_iter()
+        .flat_map(|v| (v as f32).to_le_bytes())
+        .collect();
+    base64::engine::general_purpose::STANDARD.encode(bytes)
+}
+
+/// `(x, y, z, w)` of a rotation matrix.
+pub(super) fn quaternion(pose: &Se3) -> [f64; 4] {
+    let q = UnitQuaternion::from_matrix(&pose.rotation);
+    [q.i, q.j, q.k, q.w]
+}
+
+/// The model's collision shapes, the meshes they name, and a warning for
+/// every mesh that is missing or unreadable (drawn as a placeholder).
+pub(super) fn shapes(model: &Model) -> (Vec<Shape>, Vec<Mesh>, Vec<String>) {
+    let (mut shapes, mut meshes, mut warnings) = (Vec::new(), Vec::new(), Vec::new());
+    for c in model.collisions() {
+        let link = c.link.clone();
+        let (kind, size, mesh) = match &c.geometry {
+            Geometry::Box { half_extents } => ("box", half_extents.as_slice().to_vec(), None),
+            Geometry::Sphere { radius } => ("sphere", vec![*radius], None),
+            Geometry::Cylinder { radius, length } => ("cylinder", vec![*radius, *length], None),
+            Geometry::Capsule { radius, length } => ("capsule", vec![*radius, *length], None),
+            Geometry::Mesh {
+                filename,
+                path,
+                scale,
+            } => match path.as_deref().map(|p| mesh::read_stl(p, scale)) {
+                Some(Ok(m)) => {
+                    meshes.push(Mesh {
+                        positions: floats(m.positions.iter().map(|x| f64::from(*x))),
+                        triangles: m.triangles(),
+                    });
+                    ("mesh", Vec::new(), Some(meshes.len() - 1))
+                }
+                Some(Err(e)) => {
+                    warnings.push(format!("link '{link}': {e}; drawn as a placeholder"));
+                    ("placeholder", Vec::new(), None)
+                }
+                None => {
+                    warnings.push(format!(
+                        "link '{link}': mesh '{filename}' not found; drawn as a placeholder"
+                    ));
+                    ("placeholder", Vec::new(), None)
+                }
+            },
+        };
+        shapes.push(Shape {
+            link,
+            kind,
+            size,
+            mesh,
+        });
+    }
+    (shapes, meshes, warnings)
+}
+
+/// The environment objects; a plane's square is centred on the projection
+/// of `centre` (the task's middle) onto it.
+pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Object> {
+    objects
+        .iter()
+        .map(|o| {
+            let (kind, size, pose) = match &o.shape {
+                EnvShape::Plane { normal } => {
+                    let n = o.pose.rotation * normal.normalize();
+                    let rotation = UnitQuaternion::rotation_between(&Vector3::z(), &n)
+                        .unwrap_or_else(|| {
+                            UnitQuaternion::from_axis_angle(
+                                &Vector3::x_axis(),
+                                std::f64::consts::PI,
+                            )
+                        });
+                    let p = centre - n * n.dot(&(centre - o.pose.translation));
+                    let pose = Se3::new(*rotation.to_rotation_matrix().matrix(), p);
+                    ("plane", Vec::new(), pose)
+                }
+                EnvShape::Box { half_extents } => ("box", half_extents.as_slice().to_vec(), o.pose),
+                EnvShape::Sphere { radius } => ("sphere", vec![*radius], o.pose),
+                EnvShape::Cylinder { radius, length } => {
+                    ("cylinder", vec![*radius, *length], o.pose)
+                }
+            };
+            Object {
+                name: o.name.clone(),
+                kind,
+                size,
+                position: pose.translation.into(),
+                quaternion: quaternion(&pose),
+                active: o.active.map(|(a, b)| [a, b]),
+            }
+        })
+        .collect()
+}

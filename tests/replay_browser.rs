@@ -1,0 +1,294 @@
+//! The replay page in a real browser: Debian's Chromium, headless, with
+//! software WebGL (SwiftShader), driven by its command line. Each page is
+//! opened at `#t=SECONDS`, where it renders that time once and writes the
+//! test hook's report into its `hook` element, which `--dump-dom` prints;
+//! `--screenshot` takes the picture.
+//!
+//! Chromium is a hard requirement of this test (`scripts/test.sh` installs
+//! Debian's `chromium`; `DELAYREF_CHROMIUM` names another binary): without
+//! it the test fails, it does not skip.
+
+mod common;
+
+use std::collections::HashSet;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+use delayref::replay::{self, ReplayOptions, TEST_HOOK};
+use delayref::scenario::Scenario;
+
+fn chromium() -> PathBuf {
+    if let Some(p) = std::env::var_os("DELAYREF_CHROMIUM") {
+        return PathBuf::from(p);
+    }
+    let found = ["/usr/bin/chromium", "/usr/bin/chromium-browser"]
+        .iter()
+        .map(PathBuf::from)
+        .find(|p| p.is_file());
+    found.expect(
+        "the replay's browser test needs Chromium: install Debian's `chromium` (scripts/test.sh does) or set DELAYREF_CHROMIUM",
+    )
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("delayref-replay-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Runs Chromium on `page` at time `t` with `mode` (`--dump-dom` or
+/// `--screenshot=…`); returns stdout, after checking that stderr has no
+/// JavaScript error.
+fn chromium_at(page: &Path, t: f64, mode: &str, profile: &Path) -> String {
+    let url = format!("file://{}#t={t}", page.display());
+    let out = Command::new(chromium())
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            "--hide-scrollbars",
+            "--enable-logging=stderr",
+            "--window-size=1280,800",
+            "--virtual-time-budget=5000",
+        ])
+        .arg(format!("--user-data-dir={}", profile.display()))
+        .arg(mode)
+        .arg(&url)
+        .output()
+        .expect("start chromium");
+    assert!(
+        out.status.success(),
+        "chromium failed on {url}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    for line in stderr.lines() {
+        assert!(
+            !(line.contains("Uncaught") || (line.contains("CONSOLE") && line.contains("Error"))),
+            "JavaScript error on {url}: {line}"
+        );
+    }
+    String::from_utf8_lossy(&out.stdout).to_string()
+}
+
+/// The hook's report at time `t`.
+fn hook(page: &Path, t: f64, profile: &Path) -> serde_json::Value {
+    let dom = chromium_at(page, t, "--dump-dom", profile);
+    let open = format!("<pre id=\"{TEST_HOOK}\">");
+    let start = dom.find(&open).expect("the hook element") + open.len();
+    let end = start + dom[start..].find("</pre>").expect("the hook's end");
+    let text = dom[start..end]
+        .replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&amp;", "&");
+    assert!(
+        !text.is_empty(),
+        "the page did not report (a script failed?):\n{dom}"
+    );
+    serde_json::from_str(&text).unwrap_or_else(|e| panic!("hook {text}: {e}"))
+}
+
+/// The screenshot at time `t`, as RGB triples.
+fn screenshot(page: &Path, t: f64, profile: &Path) -> Vec<[u8; 3]> {
+    let png = profile.with_extension(format!("{t}.png"));
+    chromium_at(page, t, &format!("--screenshot={}", png.display()), profile);
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&png).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    let channels = info.color_type.samples();
+    buf[..info.buffer_size()]
+        .chunks(channels)
+        .map(|p| [p[0], p[1], p[2]])
+        .collect()
+}
+
+/// Checks what every page must show, returns the robot's box.
+fn check_report(report: &serde_json::Value, what: &str) -> [f64; 4] {
+    assert_eq!(
+        report["errors"],
+        serde_json::json!([]),
+        "{what}: JavaScript errors"
+    );
+    let b = &report["box"];
+    let (w, h) = (
+        b["canvas"][0].as_f64().unwrap(),
+        b["canvas"][1].as_f64().unwrap(),
+    );
+    let bx = ["x0", "y0", "x1", "y1"].map(|k| b[k].as_f64().unwrap());
+    assert!(
+        bx[2] - bx[0] > 20.0 && bx[3] - bx[1] > 20.0,
+        "{what}: robot box {bx:?} is empty"
+    );
+    assert!(
+        bx[0] >= 0.0 && bx[1] >= 0.0 && bx[2] <= w && bx[3] <= h,
+        "{what}: robot box {bx:?} leaves the {w}×{h} canvas"
+    );
+    bx
+}
+
+/// A bundled scenario run into a folder, with its replay.
+fn replay_of(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    let path = common::root().join(format!("scenarios/{name}.toml"));
+    Scenario::load(&path).unwrap().run(Some(&dir)).unwrap();
+    let page = dir.join("replay.html");
+    let info = replay::write(&[&dir], &page, &ReplayOptions::default()).unwrap();
+    assert!(info.warnings.is_empty(), "{:?}", info.warnings);
+    page
+}
+
+#[test]
+fn the_polishing_and_peg_replays_draw_the_robot_and_follow_the_scrubber() {
+    for (name, times) in [
+        ("polish_ur5e", [1.0, 6.0]),
+        ("peg_insert_panda", [0.5, 4.0]),
+    ] {
+        let page = replay_of(name);
+        let size = std::fs::metadata(&page).unwrap().len();
+        assert!(size < 3_000_000, "{name}: replay.html is {size} bytes");
+        let profile = page.with_file_name("profile");
+        let mut boxes = Vec::new();
+        let mut shots = Vec::new();
+        for t in times {
+            let report = hook(&page, t, &profile);
+            assert!((report["time"].as_f64().unwrap() - t).abs() < 1e-9);
+            boxes.push(check_report(&report, &format!("{name} at {t} s")));
+            let shot = screenshot(&page, t, &profile);
+            let colours: HashSet<[u8; 3]> = shot.iter().copied().collect();
+            assert!(
+                colours.len() >= 50,
+                "{name} at {t} s: {} colours",
+                colours.len()
+            );
+            shots.push(shot);
+        }
+        let moved = boxes[0]
+            .iter()
+            .zip(&boxes[1])
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            moved > 2.0,
+            "{name}: the robot's box did not move ({boxes:?})"
+        );
+        let changed = shots[0]
+            .iter()
+            .zip(&shots[1])
+            .filter(|(a, b)| a != b)
+            .count();
+        assert!(changed > 500, "{name}: only {changed} pixels changed");
+    }
+}
+
+/// The paper's rig with a fixed shell on its cart whose collision is the
+/// mesh `shell.stl` (written only if `stl` is given), run for 4 s.
+fn rig_with_mesh(name: &str, stl: Option<&[u8]>) -> PathBuf {
+    let dir = scratch(name);
+    let urdf = r#"<?xml version="1.0"?>
+<robot name="mesh_rig">
+  <link name="rail"/>
+  <link name="cart">
+    <inertial><mass value="19"/><inertia ixx="0.13" ixy="0" ixz="0" iyy="0.13" iyz="0" izz="0.13"/></inertial>
+    <collision><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
+  </link>
+  <link name="shell">
+    <collision><origin xyz="0 0 0.2"/><geometry><mesh filename="shell.stl" scale="1 1 1"/></geometry></collision>
+  </link>
+  <link name="tool">
+    <collision><geometry><sphere radius="0.01"/></geometry></collision>
+  </link>
+  <joint name="slide" type="prismatic">
+    <parent link="rail"/><child link="cart"/><axis xyz="1 0 0"/>
+    <limit lower="-10" upper="10" effort="10000" velocity="10"/>
+    <dynamics damping="20"/>
+  </joint>
+  <joint name="shell_mount" type="fixed"><parent link="cart"/><child link="shell"/></joint>
+  <joint name="tool_mount" type="fixed"><parent link="cart"/><child link="tool"/></joint>
+</robot>
+"#;
+    std::fs::write(dir.join("mesh_rig.urdf"), urdf).unwrap();
+    if let Some(bytes) = stl {
+        std::fs::write(dir.join("shell.stl"), bytes).unwrap();
+    }
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .replace("../robots/paper_sdof.urdf", "mesh_rig.urdf");
+    let scenario_file = dir.join("rig.toml");
+    std::fs::write(&scenario_file, text).unwrap();
+    let mut s = Scenario::load(&scenario_file).unwrap();
+    s.set("sim.duration", "4.0").unwrap();
+    let run = dir.join("run");
+    s.run(Some(&run)).unwrap();
+    let page = run.join("replay.html");
+    replay::write(&[&run], &page, &ReplayOptions::default()).unwrap();
+    page
+}
+
+/// A binary STL of a tetrahedron, 0.1 m, written byte by byte (80-byte
+/// header, triangle count, then normal and three vertices per triangle).
+fn tetrahedron_stl() -> Vec<u8> {
+    let v = [
+        [0.0f32, 0.0, 0.0],
+        [0.1, 0.0, 0.0],
+        [0.0, 0.1, 0.0],
+        [0.0, 0.0, 0.1],
+    ];
+    let faces = [[0, 2, 1], [0, 1, 3], [0, 3, 2], [1, 2, 3]];
+    let mut out = vec![0u8; 80];
+    out.extend((faces.len() as u32).to_le_bytes());
+    for f in faces {
+        out.extend([0.0f32; 3].iter().flat_map(|x| x.to_le_bytes()));
+        for i in f {
+            out.extend(v[i].iter().flat_map(|x| x.to_le_bytes()));
+        }
+        out.extend([0u8; 2]);
+    }
+    out
+}
+
+#[test]
+fn a_missing_mesh_is_a_placeholder_with_a_warning_and_an_stl_mesh_is_drawn() {
+    let missing = rig_with_mesh("missing", None);
+    let profile = missing.with_file_name("profile");
+    let report = hook(&missing, 3.5, &profile);
+    check_report(&report, "missing mesh");
+    assert_eq!(report["placeholders"], 1);
+    assert_eq!(report["meshes"], 0);
+    let warning = "link 'shell': mesh 'shell.stl' not found; drawn as a placeholder";
+    assert_eq!(report["warnings"], serde_json::json!([warning]));
+    // The warning is drawn in the page, not only reported.
+    let dom = chromium_at(&missing, 3.5, "--dump-dom", &profile);
+    assert!(
+        dom.contains(&format!("<li>{warning}</li>")),
+        "the page does not show the warning"
+    );
+    let placeholder = screenshot(&missing, 3.5, &profile);
+
+    let present = rig_with_mesh("present", Some(&tetrahedron_stl()));
+    let profile = present.with_file_name("profile");
+    let report = hook(&present, 3.5, &profile);
+    check_report(&report, "STL mesh");
+    assert_eq!(report["meshes"], 1);
+    assert_eq!(report["meshTriangles"], 4);
+    assert_eq!(report["placeholders"], 0);
+    assert_eq!(report["warnings"], serde_json::json!([]));
+    let drawn = screenshot(&present, 3.5, &profile);
+    let changed = placeholder
+        .iter()
+        .zip(&drawn)
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(
+        changed > 200,
+        "the mesh draws like the placeholder ({changed} pixels differ)"
+    );
+}
