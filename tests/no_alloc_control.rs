@@ -86,38 +86,52 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     let model = arm.model();
     let tool = model.frame_id(arm.tool()).unwrap();
     let p = Press::new(arm, Loop::Osc, 1e4, 0.1);
-    let count = |duration: f64| {
-        let contacts =
-            ContactModel::new(&model, RobotShapes::Tool(tool), p.tables.clone()).unwrap();
-        let mut sim = Simulator::new(
-            &model,
-            contacts,
-            SimSettings {
-                duration,
-                integrator: delayref::sim::Integrator::Rk4,
-                ..SimSettings::default()
-            },
-        )
-        .unwrap();
-        sim.set_state(0.0, &arm.home(), &vec![0.0; model.nv()])
-            .unwrap();
-        let mut drc = DrcController::builder(
-            &model,
-            Box::new(p.path(&model)),
-            inner(&model, arm, Loop::Osc),
-        )
-        .contacts(["table"])
-        .law("table", Box::new(Linear::new(0.1).unwrap()))
-        .build()
-        .unwrap();
-        allocations(|| sim.run(&mut drc, &mut ()).unwrap())
+    // With every plant effect on too (friction, armature, actuators).
+    let full = delayref::sim::PlantSettings {
+        coulomb: vec![1.0; 6],
+        stiction: 1.2,
+        viscous: vec![0.5; 6],
+        armature: vec![0.1; 6],
+        torque_latency: 0.002,
+        torque_bandwidth: Some(200.0),
+        torque_noise: 0.01,
+        ..delayref::sim::PlantSettings::default()
     };
-    let short = count(0.1);
-    let long = count(1.5);
-    assert_eq!(
-        short, long,
-        "allocations grow with simulated time: {short} for 0.1 s, {long} for 1.5 s"
-    );
+    for plant in [delayref::sim::PlantSettings::default(), full] {
+        let count = |duration: f64| {
+            let contacts =
+                ContactModel::new(&model, RobotShapes::Tool(tool), p.tables.clone()).unwrap();
+            let mut sim = Simulator::new(
+                &model,
+                contacts,
+                SimSettings {
+                    duration,
+                    integrator: delayref::sim::Integrator::Rk4,
+                    ..SimSettings::default()
+                },
+            )
+            .unwrap();
+            sim.set_plant(plant.clone()).unwrap();
+            sim.set_state(0.0, &arm.home(), &vec![0.0; model.nv()])
+                .unwrap();
+            let mut drc = DrcController::builder(
+                &model,
+                Box::new(p.path(&model)),
+                inner(&model, arm, Loop::Osc),
+            )
+            .contacts(["table"])
+            .law("table", Box::new(Linear::new(0.1).unwrap()))
+            .build()
+            .unwrap();
+            allocations(|| sim.run(&mut drc, &mut ()).unwrap())
+        };
+        let short = count(0.1);
+        let long = count(1.5);
+        assert_eq!(
+            short, long,
+            "allocations grow with simulated time: {short} for 0.1 s, {long} for 1.5 s ({plant:?})"
+        );
+    }
 
     // The torque QP: the data update writes in place (no allocation);
     // Clarabel's own solve is reported.

@@ -110,6 +110,11 @@ def test_simulator_inputs():
 def test_a_diverging_run_is_a_simulation_error():
     s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
     s.set("inner.kp", 1e12)
+    # The plant's joint stops (the rail's ±10 m) hold the runaway cart, and
+    # the summary says so; without them the run diverges.
+    stops = s.run().summary["joint_stops"]
+    assert stops["slide"]["hits"] >= 1, stops
+    s.set("plant.joint_stops", False)
     with pytest.raises(delayref.SimulationError, match="diverged"):
         s.run()
 

@@ -5,6 +5,7 @@
 //! stiffness with their heat map ([`sweep`]).
 
 pub mod linearize;
+pub mod montecarlo;
 pub mod sdof;
 pub mod stability;
 pub mod sweep;

@@ -77,6 +77,7 @@ pub struct CellBuilder {
     check_workspace: bool,
     force_filter: Option<f64>,
     rate_filter: Option<f64>,
+    plant: (crate::sim::PlantModel, crate::sim::PlantSettings),
 }
 
 impl CellBuilder {
@@ -100,6 +101,7 @@ impl CellBuilder {
             check_workspace: true,
             force_filter: None,
             rate_filter: None,
+            plant: Default::default(),
         }
     }
 
@@ -182,6 +184,24 @@ impl CellBuilder {
         self
     }
 
+    /// The plant where it differs from the model the controller is given:
+    /// its model changes (payload, mass scale) and what the simulator adds
+    /// (joint stops, friction, armature, actuators). The default is the
+    /// model itself with its joint stops ([`crate::sim::PlantSettings`]).
+    pub fn plant(
+        mut self,
+        model: crate::sim::PlantModel,
+        settings: crate::sim::PlantSettings,
+    ) -> Self {
+        self.plant = (model, settings);
+        self
+    }
+
+    /// The controller's model.
+    pub fn model(&self) -> &Model {
+        &self.model
+    }
+
     /// Turns the offline workspace check off (for paths known to be reachable).
     pub fn skip_workspace_check(mut self) -> Self {
         self.check_workspace = false;
@@ -252,14 +272,22 @@ impl CellBuilder {
             )?;
         }
         let controller = self.controller(path, inner, &contact_names)?;
-        let mut simulator =
-            Simulator::new(&self.model, contacts, self.sim).map_err(|e| match e {
-                SimError::Setting { name, .. } => CellError::Sim {
-                    setting: name,
-                    reason: e.to_string(),
-                },
-                other => CellError::Run(other),
-            })?;
+        let plant_model = self
+            .plant
+            .0
+            .apply(&self.model)
+            .map_err(|e| CellError::Plant(e.to_string()))?;
+        let sim_error = |e: SimError| match e {
+            SimError::Setting { name, .. } => CellError::Sim {
+                setting: name,
+                reason: e.to_string(),
+            },
+            other => CellError::Run(other),
+        };
+        let mut simulator = Simulator::new(&plant_model, contacts, self.sim).map_err(sim_error)?;
+        simulator
+            .set_plant(self.plant.1.clone())
+            .map_err(sim_error)?;
         let nv = self.model.nv();
         simulator
             .set_state(0.0, &self.initial_q, &vec![0.0; nv])

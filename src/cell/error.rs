@@ -64,6 +64,10 @@ pub enum CellError {
     /// The reference-rate filter's cut-off is invalid.
     #[error("{0}")]
     RateFilter(String),
+    /// The plant's model changes are invalid (a payload on the base, a
+    /// mass scale that is not positive).
+    #[error("plant: {0}")]
+    Plant(String),
     /// The torque limits or QP settings are invalid.
     #[error("{0}")]
     TorqueLimits(String),

@@ -25,7 +25,7 @@ pub use builder::CellBuilder;
 pub use error::CellError;
 pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
-pub use summary::{ContactSummary, Summary, SummaryContext, SummaryObserver};
+pub use summary::{ContactSummary, JointStopSummary, Summary, SummaryContext, SummaryObserver};
 
 use nalgebra::Vector3;
 
@@ -279,6 +279,12 @@ impl Cell {
         self.run_into(&mut ())
     }
 
+    /// [`summary`](Self::summary) with `observer` shown every tick
+    /// (nothing is recorded): a study's own measures beside the summary.
+    pub fn summary_observed(&mut self, observer: &mut dyn Observer) -> Result<Summary, CellError> {
+        self.run_into(observer)
+    }
+
     fn run_into(&mut self, observer: &mut dyn Observer) -> Result<Summary, CellError> {
         self.reset()?;
         let mut stats = SummaryObserver::new(&self.summary_context());
@@ -286,6 +292,23 @@ impl Cell {
             .run(&mut self.controller, &mut Tee(&mut stats, observer))?;
         let mut summary = stats.finish(&self.summary_context());
         summary.qp = self.controller.qp_stats();
+        let hits = self.simulator.stop_hits();
+        for (name, (count, first)) in self
+            .model
+            .joint_names()
+            .iter()
+            .zip(hits.count.iter().zip(&hits.first))
+        {
+            if let (true, Some(first)) = (*count > 0, first) {
+                summary.joint_stops.insert(
+                    name.to_string(),
+                    JointStopSummary {
+                        hits: *count,
+                        first: *first,
+                    },
+                );
+            }
+        }
         Ok(summary)
     }
 

@@ -50,6 +50,19 @@ pub struct Summary {
     /// Torque-QP statistics, when the QP is on.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub qp: Option<crate::qp::QpStats>,
+    /// The joints that reached a stop of the plant (absent when none did):
+    /// a controller that drives a joint into its range's end.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub joint_stops: BTreeMap<String, JointStopSummary>,
+}
+
+/// One joint's stops over the run.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct JointStopSummary {
+    /// Arrivals at a stop.
+    pub hits: u64,
+    /// The first, s.
+    pub first: f64,
 }
 
 fn point_segment_distance(p: &Vector3<f64>, a: &Vector3<f64>, b: &Vector3<f64>) -> f64 {
@@ -147,6 +160,7 @@ impl SummaryObserver {
             max_path_error: self.max_path_error,
             max_tracking_error: self.max_tracking_error,
             qp: None,
+            joint_stops: BTreeMap::new(),
         }
     }
 }

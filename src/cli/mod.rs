@@ -4,6 +4,7 @@
 //! `main` prints it and exits with status 2.
 
 mod dynamics;
+mod montecarlo;
 mod paper;
 mod replay;
 mod run;
@@ -13,6 +14,7 @@ mod sweep;
 use clap::{Parser, Subcommand};
 
 pub use dynamics::DynamicsArgs;
+pub use montecarlo::{MergeArgs, MonteCarloArgs};
 pub use paper::PaperArgs;
 pub use replay::ReplayArgs;
 pub use run::RunArgs;
@@ -41,6 +43,10 @@ pub enum Command {
     Paper(PaperArgs),
     /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json.
     Run(RunArgs),
+    /// Run a scenario many times with fields drawn from a study's distributions: success rate, histogram, sensitivity.
+    Montecarlo(MonteCarloArgs),
+    /// Join the output folders of a Monte-Carlo study's shards into one study.
+    Merge(MergeArgs),
     /// Rebuild a run's 3D replay page (replay.html) from its output folder, or overlay two runs.
     Replay(ReplayArgs),
     /// Stability of a scenario's DRC loop: equilibrium, eigenvalues, α_max, dominant mode.
@@ -87,6 +93,12 @@ pub enum CliError {
     /// A stability analysis failed.
     #[error(transparent)]
     Stability(#[from] crate::analysis::stability::StabilityError),
+    /// A study file is invalid.
+    #[error(transparent)]
+    Study(#[from] crate::analysis::montecarlo::StudyError),
+    /// A study's files could not be written, read or merged.
+    #[error(transparent)]
+    Report(#[from] crate::analysis::montecarlo::report::ReportError),
     /// A replay page could not be written.
     #[error(transparent)]
     Replay(#[from] crate::replay::ReplayError),
@@ -108,6 +120,8 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Paper(args) => paper::run(&args, out),
         Command::Run(args) => run::run(&args, out),
         Command::Replay(args) => replay::run(&args, out),
+        Command::Montecarlo(args) => montecarlo::run(&args, out),
+        Command::Merge(args) => montecarlo::merge(&args, out),
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
     }

@@ -94,6 +94,10 @@ impl Scenario {
         if let Some(limits) = self.torque_limits()? {
             builder = builder.torque_limits(limits);
         }
+        if let Some(p) = &s.plant {
+            let (model, settings) = self.plant(p.get_ref(), builder.model(), Some(p.span()))?;
+            builder = builder.plant(model, settings);
+        }
         Ok((builder, origins))
     }
 
@@ -216,6 +220,104 @@ impl Scenario {
         })
     }
 
+    /// `[plant]` as the plant's model changes and settings, checked.
+    fn plant(
+        &self,
+        p: &super::spec::PlantSpec,
+        model: &crate::model::Model,
+        span: Span,
+    ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
+        use crate::sim::{Payload, PlantModel, PlantSettings};
+        let err = |field: &str, reason: String| {
+            self.field_error(span.clone(), format!("plant.{field}"), reason)
+        };
+        let nv = model.nv();
+        let payload = match &p.payload {
+            None => None,
+            Some(pl) => {
+                let name = pl
+                    .frame
+                    .clone()
+                    .unwrap_or_else(|| self.spec.robot.tool.clone());
+                let frame = model
+                    .frame_id(&name)
+                    .map_err(|e| err("payload.frame", e.to_string()))?;
+                let com = pl.com.unwrap_or([0.0; 3]);
+                let moments = pl.inertia.unwrap_or([0.0; 3]);
+                let usable = pl.mass.is_finite()
+                    && pl.mass >= 0.0
+                    && finite_all(&com)
+                    && moments.iter().all(|m| m.is_finite() && *m >= 0.0);
+                if !usable {
+                    return Err(err(
+                        "payload",
+                        "mass and moments must be finite and ≥ 0, com finite".into(),
+                    ));
+                }
+                Some(Payload {
+                    frame,
+                    mass: pl.mass,
+                    com: v3(com),
+                    inertia: nalgebra::Matrix3::from_diagonal(&v3(moments)),
+                })
+            }
+        };
+        let coulomb = match (&p.coulomb, p.coulomb_of_effort) {
+            (Some(_), Some(_)) => {
+                return Err(err(
+                    "coulomb_of_effort",
+                    "give coulomb or coulomb_of_effort, not both".into(),
+                ))
+            }
+            (Some(c), None) => c.values(nv),
+            (None, Some(f)) => {
+                if !(f.is_finite() && f >= 0.0) {
+                    return Err(err(
+                        "coulomb_of_effort",
+                        format!("{f} must be finite and ≥ 0"),
+                    ));
+                }
+                let effort = &model.limits().effort;
+                if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
+                    return Err(err(
+                        "coulomb_of_effort",
+                        format!(
+                            "joint '{}' has no effort limit in the URDF",
+                            model.joints()[j + 1].name
+                        ),
+                    ));
+                }
+                effort.iter().map(|e| f * e).collect()
+            }
+            (None, None) => Vec::new(),
+        };
+        let d = PlantSettings::default();
+        let settings = PlantSettings {
+            joint_stops: p.joint_stops.unwrap_or(d.joint_stops),
+            coulomb,
+            stiction: p.stiction.unwrap_or(d.stiction),
+            viscous: p.viscous.as_ref().map(|v| v.values(nv)).unwrap_or_default(),
+            armature: p
+                .armature
+                .as_ref()
+                .map(|v| v.values(nv))
+                .unwrap_or_default(),
+            torque_latency: p.torque_latency.unwrap_or(d.torque_latency),
+            torque_bandwidth: p.torque_bandwidth,
+            torque_noise: p.torque_noise.unwrap_or(d.torque_noise),
+            seed: p.seed.unwrap_or(d.seed),
+        };
+        settings.validate(nv).map_err(|e| err(e.field, e.reason))?;
+        let plant_model = PlantModel {
+            payload,
+            mass_scale: p.mass_scale.unwrap_or(1.0),
+        };
+        plant_model
+            .apply(model)
+            .map_err(|e| err("mass_scale", e.to_string()))?;
+        Ok((plant_model, settings))
+    }
+
     fn torque_limits(&self) -> Result<Option<TorqueLimits>, ScenarioError> {
         let Some(q) = &self.spec.qp else {
             return Ok(None);
@@ -324,6 +426,13 @@ impl Scenario {
                     SimSetting::Dt => "sim.dt",
                     SimSetting::Duration => "sim.duration",
                     SimSetting::InitialState => "robot.initial_q",
+                    SimSetting::Plant(field) => {
+                        return self.field_error(
+                            s.plant.as_ref().map(|p| p.span()),
+                            format!("plant.{field}"),
+                            reason,
+                        )
+                    }
                     _ => "sim.control_period",
                 };
                 (s.sim.as_ref().map(|v| v.span()), f.into(), reason)

@@ -45,6 +45,9 @@ pub struct ScenarioSpec {
     /// Simulation settings.
     #[serde(default)]
     pub sim: Option<Spanned<SimSpec>>,
+    /// The plant where it differs from the controller's model.
+    #[serde(default)]
+    pub plant: Option<Spanned<PlantSpec>>,
     /// Outputs.
     #[serde(default)]
     pub output: OutputSettings,
@@ -529,4 +532,87 @@ pub enum ControlSpec {
 pub enum ContinuousControl {
     /// The controller runs inside every integrator stage.
     Continuous,
+}
+
+/// `[plant]`: what the simulated arm has that the controller's model does
+/// not ([`crate::sim::plant`]). Every field is optional; without the table
+/// the plant is the model, with the joint stops on.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlantSpec {
+    /// Joint ranges as hard stops (default true).
+    #[serde(default)]
+    pub joint_stops: Option<bool>,
+    /// Every link's mass and inertia times this (default 1).
+    #[serde(default)]
+    pub mass_scale: Option<f64>,
+    /// A mass at a frame.
+    #[serde(default)]
+    pub payload: Option<PayloadSpec>,
+    /// Dry friction, N·m: one value for every joint or one per joint.
+    #[serde(default)]
+    pub coulomb: Option<PerJoint>,
+    /// Dry friction as a fraction of each joint's effort limit (instead of
+    /// `coulomb`).
+    #[serde(default)]
+    pub coulomb_of_effort: Option<f64>,
+    /// Breakaway over Coulomb friction, ≥ 1 (default 1).
+    #[serde(default)]
+    pub stiction: Option<f64>,
+    /// Viscous friction, N·m·s/rad: one value or one per joint.
+    #[serde(default)]
+    pub viscous: Option<PerJoint>,
+    /// Rotor inertia, kg·m²: one value or one per joint.
+    #[serde(default)]
+    pub armature: Option<PerJoint>,
+    /// Actuator latency, s.
+    #[serde(default)]
+    pub torque_latency: Option<f64>,
+    /// Actuator bandwidth, Hz.
+    #[serde(default)]
+    pub torque_bandwidth: Option<f64>,
+    /// Torque noise (standard deviation), N·m.
+    #[serde(default)]
+    pub torque_noise: Option<f64>,
+    /// Seed of the torque noise (default 0).
+    #[serde(default)]
+    pub seed: Option<u64>,
+}
+
+/// `plant.payload`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PayloadSpec {
+    /// kg.
+    pub mass: f64,
+    /// Centre of mass in the frame, m (default its origin).
+    #[serde(default)]
+    pub com: Option<[f64; 3]>,
+    /// The frame (default the robot's tool).
+    #[serde(default)]
+    pub frame: Option<String>,
+    /// Principal moments about the centre of mass along the frame's axes,
+    /// kg·m² (default a point mass).
+    #[serde(default)]
+    pub inertia: Option<[f64; 3]>,
+}
+
+/// One value for every joint, or one per joint (velocity order).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged, expecting = "a number, or a list of one number per joint")]
+pub enum PerJoint {
+    /// Every joint.
+    All(f64),
+    /// Per joint.
+    Each(Vec<f64>),
+}
+
+impl PerJoint {
+    /// The values for `nv` joints.
+    pub fn values(&self, nv: usize) -> Vec<f64> {
+        match self {
+            PerJoint::All(x) => vec![*x; nv],
+            PerJoint::Each(v) => v.clone(),
+        }
+    }
 }

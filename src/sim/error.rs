@@ -17,6 +17,8 @@ pub enum SimSetting {
     InitialState,
     /// The torque given to [`Simulator::step_plant`](super::Simulator::step_plant).
     Torque,
+    /// A field of the [`PlantSettings`](super::PlantSettings).
+    Plant(&'static str),
 }
 
 impl std::fmt::Display for SimSetting {
@@ -27,6 +29,7 @@ impl std::fmt::Display for SimSetting {
             SimSetting::ControlPeriod => "control period",
             SimSetting::InitialState => "initial state",
             SimSetting::Torque => "tau",
+            SimSetting::Plant(field) => field,
         })
     }
 }

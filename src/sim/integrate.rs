@@ -16,16 +16,29 @@ impl Simulator {
         tick: u64,
     ) -> Result<(), SimError> {
         let dt = self.settings.dt;
+        let nv = self.model.nv();
         for s in 0..self.steps_per_control {
             let step = tick * self.steps_per_control as u64 + s as u64;
             let t = self.t;
+            if !self.plant.ideal_actuators() {
+                self.actuator.step();
+            }
+            if !self.plant.coulomb.is_empty() {
+                self.q_start.copy_from(&self.x.rows(0, nv));
+            }
             let r = match self.settings.integrator {
                 Integrator::Rk4 => self.rk4_step(controller, t, dt),
                 Integrator::SemiImplicitEuler => self.euler_step(controller, t, dt),
             };
             self.contact_cache_valid = false;
             r?;
+            if matches!(self.settings.integrator, Integrator::Rk4) {
+                self.dry_friction(dt, true)?;
+            }
             self.t = t0 + (step + 1) as f64 * dt;
+            if self.plant.joint_stops {
+                self.joint_stops();
+            }
             if !self.x.iter().all(|v| v.is_finite()) {
                 return Err(SimError::Diverged { t: self.t });
             }
@@ -75,15 +88,45 @@ impl Simulator {
                 .map_err(|source| SimError::Control { t, source })?;
         }
         let lim = self.model.limits();
+        // The actuators' torque: the command itself unless the plant's
+        // actuators add latency, lag or noise (sampled control only).
+        let command = if self.plant.ideal_actuators() || continuous {
+            &self.tau_cmd
+        } else {
+            &self.actuator.output
+        };
         for (i, vi) in v.iter().enumerate() {
-            self.tau_total[i] += self.tau_cmd[i]
+            self.tau_total[i] += command[i]
                 - lim.damping[i] * vi
                 - lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh();
         }
-        let qdd = dynamics::aba(&self.model, &mut self.data, q, v, self.tau_total.as_slice())?;
+        for (i, b) in self.plant.viscous.iter().enumerate() {
+            self.tau_total[i] -= b * v[i];
+        }
         let o = self.k[out].as_mut_slice();
+        if self.plant.armature.is_empty() {
+            let qdd = dynamics::aba(&self.model, &mut self.data, q, v, self.tau_total.as_slice())?;
+            o[nv..2 * nv].copy_from_slice(qdd.as_slice());
+        } else {
+            // (M + diag(armature)) q̈ = τ − h, by Cholesky.
+            self.mass
+                .copy_from(dynamics::crba(&self.model, &mut self.data, q)?);
+            for (i, a) in self.plant.armature.iter().enumerate() {
+                self.mass[(i, i)] += a;
+            }
+            let h = dynamics::nonlinear_effects(&self.model, &mut self.data, q, v)?;
+            for (r, hi) in o[nv..2 * nv].iter_mut().zip(h.iter()) {
+                *r = -hi;
+            }
+            for (r, t) in o[nv..2 * nv].iter_mut().zip(self.tau_total.iter()) {
+                *r += t;
+            }
+            if !crate::spatial::linalg::cholesky_in_place(&mut self.mass) {
+                return Err(SimError::Diverged { t });
+            }
+            crate::spatial::linalg::cholesky_solve_in_place(&self.mass, &mut o[nv..2 * nv]);
+        }
         o[..nv].copy_from_slice(v);
-        o[nv..2 * nv].copy_from_slice(qdd.as_slice());
         for (zi, ri) in o[2 * nv..].iter_mut().zip(&self.z_rate) {
             *zi = if continuous { *ri } else { 0.0 };
         }
@@ -121,13 +164,81 @@ impl Simulator {
         for i in 0..nv {
             self.x[nv + i] += dt * k[nv + i];
         }
-        for i in 0..nv {
-            self.x[i] += dt * self.x[nv + i];
-        }
         for i in 2 * nv..self.x.len() {
             self.x[i] += dt * k[i];
         }
+        self.dry_friction(dt, false)?;
+        for i in 0..nv {
+            self.x[i] += dt * self.x[nv + i];
+        }
         Ok(())
+    }
+
+    /// The plant's dry friction over one step, as an impulse on each
+    /// joint's velocity (Karnopp's model, the mass matrix's diagonal for
+    /// each joint's inertia): a joint sticks when the friction impulse can
+    /// stop it (the breakaway level while it was stuck, the Coulomb level
+    /// while it slid), and otherwise slides with the Coulomb impulse taken
+    /// off. `hold_position`: the step has moved `q` already (RK4), so a
+    /// sticking joint goes back to where the step started.
+    pub(super) fn dry_friction(&mut self, dt: f64, hold_position: bool) -> Result<(), SimError> {
+        if self.plant.coulomb.is_empty() {
+            return Ok(());
+        }
+        let nv = self.model.nv();
+        let m = dynamics::crba(&self.model, &mut self.data, &self.x.as_slice()[..nv])?;
+        for j in 0..nv {
+            let inertia = m[(j, j)] + self.plant.armature.get(j).copied().unwrap_or(0.0);
+            let coulomb = self.plant.coulomb[j];
+            let hold = if self.stuck[j] {
+                coulomb * self.plant.stiction
+            } else {
+                coulomb
+            };
+            let v = self.x[nv + j];
+            if v.abs() * inertia <= dt * hold {
+                self.x[nv + j] = 0.0;
+                if hold_position {
+                    self.x[j] = self.q_start[j];
+                }
+                self.stuck[j] = coulomb > 0.0;
+            } else {
+                self.x[nv + j] = v - v.signum() * dt * coulomb / inertia;
+                self.stuck[j] = false;
+            }
+        }
+        Ok(())
+    }
+
+    /// The joint stops: a joint past its range goes back to the limit, its
+    /// velocity into the limit removed (an inelastic stop); each arrival
+    /// is counted.
+    fn joint_stops(&mut self) {
+        let nv = self.model.nv();
+        let lim = self.model.limits();
+        for j in 0..nv {
+            let (lo, hi) = (lim.position_lower[j], lim.position_upper[j]);
+            let (q, v) = (self.x[j], self.x[nv + j]);
+            let side = if q < lo {
+                self.x[j] = lo;
+                self.x[nv + j] = v.max(0.0);
+                -1
+            } else if q > hi {
+                self.x[j] = hi;
+                self.x[nv + j] = v.min(0.0);
+                1
+            } else {
+                0
+            };
+            if side != 0 && self.at_stop[j] != side {
+                self.stop_hits.count[j] += 1;
+                self.stop_hits.first[j].get_or_insert(self.t);
+            }
+            // Leaving a stop takes moving strictly inside the range.
+            if side != 0 || (q > lo && q < hi) {
+                self.at_stop[j] = side;
+            }
+        }
     }
 
     /// The closed-loop state derivative `ẋ = f(t, x)` with the controller

@@ -18,7 +18,12 @@
 //!
 //! The plant is `M q̈ + h = τ + Σ J_pᵀ f_c − b ⊙ q̇ − f_c,joint ⊙ tanh(q̇ / v_ε)`,
 //! with `b` the URDF damping and `f_c,joint` the URDF friction
-//! (`v_ε` = [`JOINT_FRICTION_VELOCITY`]).
+//! (`v_ε` = [`JOINT_FRICTION_VELOCITY`]). [`PlantSettings`] adds what the
+//! controller does not know ([`plant`]): `(M + diag(armature)) q̈`, viscous
+//! friction, dry friction with stiction as a per-joint impulse after each
+//! step (Karnopp: a joint sticks while the impulse can hold it), the
+//! actuators' latency, bandwidth and noise between `τ` and the plant, and
+//! the joint stops, applied after each step (on by default).
 //!
 //! # Files
 //!
@@ -27,15 +32,18 @@
 //! * `error.rs`: [`SimError`];
 //! * `simulator.rs`: the [`Simulator`], its state and its control ticks;
 //! * `integrate.rs`: the plant's equations of motion and the integrators;
+//! * `plant.rs`: [`PlantModel`], [`PlantSettings`] and the actuators;
 //! * `recorder.rs`: observers and the [`Recorder`].
 
 mod error;
 mod integrate;
+pub mod plant;
 mod recorder;
 mod settings;
 mod simulator;
 
 pub use error::{SimError, SimSetting};
+pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
 pub use settings::{ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;

@@ -2,8 +2,9 @@
 //! between integration periods (the module docs of [`crate::sim`] give the
 //! loop).
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
+use super::plant::{Actuator, PlantSettings, StopHits};
 use super::settings::{check_duration, steps_per_control};
 use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSetting, SimSettings};
 use crate::contact::ContactModel;
@@ -51,6 +52,18 @@ pub struct Simulator {
     pub(super) contact_cache_valid: bool,
     pub(super) z_rate: Vec<f64>,
     pub(super) measurements: Vec<ContactMeasurement>,
+    /// What the plant adds that the controller does not know.
+    pub(super) plant: PlantSettings,
+    pub(super) actuator: Actuator,
+    pub(super) stop_hits: StopHits,
+    /// Per joint: −1 at its lower stop, +1 at its upper one, 0 free.
+    pub(super) at_stop: Vec<i8>,
+    /// Per joint: held by dry friction at the last step.
+    pub(super) stuck: Vec<bool>,
+    /// `q` at the start of the current step (dry friction holds it there).
+    pub(super) q_start: DVector<f64>,
+    /// `M + diag(armature)` and its factor, with armature.
+    pub(super) mass: DMatrix<f64>,
 }
 
 impl Simulator {
@@ -87,7 +100,55 @@ impl Simulator {
             tau_contact: DVector::zeros(nv),
             contact_cache_valid: false,
             z_rate: Vec::new(),
+            actuator: Actuator::new(&PlantSettings::default(), nv, settings.dt),
+            plant: PlantSettings::default(),
+            stop_hits: StopHits {
+                count: vec![0; nv],
+                first: vec![None; nv],
+            },
+            at_stop: vec![0; nv],
+            stuck: vec![false; nv],
+            q_start: DVector::zeros(nv),
+            mass: DMatrix::zeros(nv, nv),
         })
+    }
+
+    /// What the plant adds that the controller does not know
+    /// ([`PlantSettings`]; checked against the model).
+    pub fn set_plant(&mut self, plant: PlantSettings) -> Result<(), SimError> {
+        plant
+            .validate(self.model.nv())
+            .map_err(|e| SimError::Setting {
+                name: SimSetting::Plant(e.field),
+                reason: e.reason,
+            })?;
+        self.actuator = Actuator::new(&plant, self.model.nv(), self.settings.dt);
+        self.plant = plant;
+        Ok(())
+    }
+
+    /// The plant's settings.
+    pub fn plant(&self) -> &PlantSettings {
+        &self.plant
+    }
+
+    /// The joint stops reached since the run started.
+    pub fn stop_hits(&self) -> &StopHits {
+        &self.stop_hits
+    }
+
+    /// Back to a fresh actuator (its noise from the seed again), no joint
+    /// at a stop or stuck, no stop hit counted: the start of a run.
+    fn reset_plant_state(&mut self) {
+        self.actuator = Actuator::new(&self.plant, self.model.nv(), self.settings.dt);
+        self.stop_hits.count.fill(0);
+        self.stop_hits.first.fill(None);
+        self.at_stop.fill(0);
+        // A joint at rest starts held by its dry friction.
+        let nv = self.model.nv();
+        for (s, v) in self.stuck.iter_mut().zip(&self.x.as_slice()[nv..2 * nv]) {
+            *s = *v == 0.0;
+        }
     }
 
     /// The model simulated.
@@ -201,6 +262,7 @@ impl Simulator {
     pub fn start(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
         self.attach(controller);
         self.origin = (self.t, 0);
+        self.reset_plant_state();
         self.control_tick(controller)
     }
 
@@ -240,6 +302,7 @@ impl Simulator {
     pub fn start_plant(&mut self) -> Result<(), SimError> {
         self.origin = (self.t, 0);
         self.tau_cmd.fill(0.0);
+        self.reset_plant_state();
         self.measure_contacts()
     }
 
@@ -264,6 +327,7 @@ impl Simulator {
             });
         }
         self.tau_cmd.as_mut_slice().copy_from_slice(tau);
+        self.actuator.command(&self.tau_cmd);
         let (t0, k) = self.origin;
         self.advance_control_period(&mut HeldTorque, t0, k)?;
         self.origin.1 += 1;
@@ -285,7 +349,9 @@ impl Simulator {
         };
         controller
             .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
-            .map_err(|source| SimError::Control { t: self.t, source })
+            .map_err(|source| SimError::Control { t: self.t, source })?;
+        self.actuator.command(&self.tau_cmd);
+        Ok(())
     }
 
     /// Sampled mode: the controller's explicit-Euler state step over one period.

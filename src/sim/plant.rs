@@ -1,0 +1,289 @@
+//! The plant where it is not the controller's model: what a real arm adds
+//! that the controller does not know.
+//!
+//! Two parts, applied at two places:
+//! * [`PlantModel`] changes the *model* the simulator integrates (a payload
+//!   at a frame, link masses scaled), before the simulator is built
+//!   ([`PlantModel::apply`]);
+//! * [`PlantSettings`] changes the *equations* the simulator integrates:
+//!   joint stops, dry friction with stiction, viscous friction, rotor
+//!   inertia (armature), and the actuators' latency, bandwidth and noise.
+//!
+//! Without either (the defaults, apart from the stops) the simulator is
+//! exactly as before. Units are SI and per joint in velocity order: N·m,
+//! N·m·s/rad, kg·m² (N, N·s/m, kg for prismatic joints).
+
+use nalgebra::{Matrix3, Vector3};
+
+use crate::model::{FrameId, Model, ModelError};
+use crate::spatial::Inertia;
+
+/// Below this speed, rad/s (m/s), a joint with dry friction may stick
+/// (the Karnopp model's band): a speed the integrator crosses in one step
+/// at a typical arm's accelerations, and far below any task speed.
+pub const STICK_VELOCITY: f64 = 1e-3;
+
+/// A mass the controller does not know, rigidly held at a frame.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Payload {
+    /// The frame it is held at (a tool frame, say).
+    pub frame: FrameId,
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass in that frame, m.
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, in that frame, kg·m².
+    pub inertia: Matrix3<f64>,
+}
+
+/// Changes to the plant's model. `Default`: none.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantModel {
+    /// A payload, if any.
+    pub payload: Option<Payload>,
+    /// Every link's mass and inertia times this factor (1: as in the
+    /// URDF).
+    pub mass_scale: f64,
+}
+
+impl Default for PlantModel {
+    fn default() -> Self {
+        Self {
+            payload: None,
+            mass_scale: 1.0,
+        }
+    }
+}
+
+impl PlantModel {
+    /// The plant's model: `model` with the links scaled, then the payload
+    /// added to the body that carries its frame.
+    pub fn apply(&self, model: &Model) -> Result<Model, ModelError> {
+        let mut plant = model.clone();
+        let s = self.mass_scale;
+        if !(s.is_finite() && s > 0.0) {
+            return Err(ModelError::Parameter {
+                what: "plant mass scale".into(),
+                reason: format!("{s} must be finite and positive"),
+            });
+        }
+        if s != 1.0 {
+            for j in 1..=plant.nv() {
+                let i = plant.inertias()[j];
+                plant.set_body_inertia(
+                    j,
+                    Inertia {
+                        mass: i.mass * s,
+                        first_moment: i.first_moment * s,
+                        rotational_about_origin: i.rotational_about_origin * s,
+                    },
+                )?;
+            }
+        }
+        if let Some(p) = &self.payload {
+            let frame = plant.frame(p.frame).clone();
+            if frame.joint == 0 {
+                return Err(ModelError::Parameter {
+                    what: format!("payload at '{}'", frame.name),
+                    reason: "the frame does not move (it is on the base)".into(),
+                });
+            }
+            let added = Inertia::from_com(p.mass, p.com, p.inertia).transformed(&frame.placement);
+            let mut body = plant.inertias()[frame.joint];
+            body.add_assign(&added);
+            plant.set_body_inertia(frame.joint, body)?;
+        }
+        Ok(plant)
+    }
+}
+
+/// What the simulator adds to the equations of motion. `Default`: the
+/// joint stops only (from the URDF's position ranges), an ideal actuator,
+/// and no friction or armature beyond the URDF's `<dynamics>`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlantSettings {
+    /// Joint position ranges as hard, inelastic stops: a joint that reaches
+    /// its limit stays there with its velocity into the limit removed.
+    /// On by default: a real joint has them.
+    pub joint_stops: bool,
+    /// Dry (Coulomb) friction per joint, N·m (empty: none).
+    pub coulomb: Vec<f64>,
+    /// Breakaway friction over Coulomb friction, ≥ 1: a sticking joint
+    /// starts to move only when the rest of its torque exceeds
+    /// `stiction × coulomb` (Karnopp's model, band [`STICK_VELOCITY`]).
+    pub stiction: f64,
+    /// Viscous friction per joint, N·m·s/rad, beyond the URDF's damping
+    /// (empty: none).
+    pub viscous: Vec<f64>,
+    /// Rotor inertia per joint, kg·m², added to the mass matrix's diagonal
+    /// (empty: none).
+    pub armature: Vec<f64>,
+    /// Time from a command to the torque it asks for, s (0: none). Rounded
+    /// to whole simulation steps; until the first command arrives the
+    /// actuators hold the first one.
+    pub torque_latency: f64,
+    /// First-order bandwidth of the torque the actuators deliver, Hz
+    /// (`None`: instantaneous).
+    pub torque_bandwidth: Option<f64>,
+    /// Standard deviation of white noise on each commanded torque, N·m,
+    /// drawn once per control tick from [`seed`](Self::seed) (0: none).
+    pub torque_noise: f64,
+    /// Seed of the torque noise.
+    pub seed: u64,
+}
+
+impl Default for PlantSettings {
+    fn default() -> Self {
+        Self {
+            joint_stops: true,
+            coulomb: Vec::new(),
+            stiction: 1.0,
+            viscous: Vec::new(),
+            armature: Vec::new(),
+            torque_latency: 0.0,
+            torque_bandwidth: None,
+            torque_noise: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+/// Which [`PlantSettings`] field is invalid, and why.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{field}: {reason}")]
+pub struct PlantError {
+    /// The field.
+    pub field: &'static str,
+    /// Why.
+    pub reason: String,
+}
+
+impl PlantSettings {
+    /// Checks every field against a model of `nv` joints.
+    pub fn validate(&self, nv: usize) -> Result<(), PlantError> {
+        let bad = |field, reason: String| Err(PlantError { field, reason });
+        for (field, values) in [
+            ("coulomb", &self.coulomb),
+            ("viscous", &self.viscous),
+            ("armature", &self.armature),
+        ] {
+            if !values.is_empty() && values.len() != nv {
+                return bad(field, format!("{} values for {nv} joints", values.len()));
+            }
+            if let Some(x) = values.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+                return bad(field, format!("{x} must be finite and ≥ 0"));
+            }
+        }
+        if !(self.stiction.is_finite() && self.stiction >= 1.0) {
+            return bad(
+                "stiction",
+                format!("{} must be finite and ≥ 1", self.stiction),
+            );
+        }
+        if !(self.torque_latency.is_finite() && self.torque_latency >= 0.0) {
+            return bad(
+                "torque_latency",
+                format!("{} s must be finite and ≥ 0", self.torque_latency),
+            );
+        }
+        if let Some(f) = self.torque_bandwidth {
+            if !(f.is_finite() && f > 0.0) {
+                return bad("torque_bandwidth", format!("{f} Hz must be finite and > 0"));
+            }
+        }
+        if !(self.torque_noise.is_finite() && self.torque_noise >= 0.0) {
+            return bad(
+                "torque_noise",
+                format!("{} N·m must be finite and ≥ 0", self.torque_noise),
+            );
+        }
+        Ok(())
+    }
+
+    /// Whether the actuators are ideal (no latency, bandwidth or noise).
+    pub fn ideal_actuators(&self) -> bool {
+        self.torque_latency == 0.0 && self.torque_bandwidth.is_none() && self.torque_noise == 0.0
+    }
+}
+
+/// How often, and first when, each joint reached a stop.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize)]
+pub struct StopHits {
+    /// Arrivals at a stop, per joint (velocity order).
+    pub count: Vec<u64>,
+    /// The first arrival per joint, s.
+    pub first: Vec<Option<f64>>,
+}
+
+/// The actuators between the controller's command and the plant: noise,
+/// latency and bandwidth ([`PlantSettings`]), advanced once per
+/// simulation step. Preallocated; steps allocate nothing.
+#[derive(Clone, Debug)]
+pub(crate) struct Actuator {
+    /// Commands of the last `latency_steps + 1` steps, a ring.
+    line: Vec<nalgebra::DVector<f64>>,
+    head: usize,
+    primed: bool,
+    /// The command with this tick's noise.
+    pub noisy: nalgebra::DVector<f64>,
+    /// The torque delivered during the current step.
+    pub output: nalgebra::DVector<f64>,
+    /// `1 − e^{−2π f dt}` (1: no lag).
+    lag: f64,
+    noise: f64,
+    rng: rand_xoshiro::Xoshiro256PlusPlus,
+}
+
+impl Actuator {
+    pub(crate) fn new(plant: &PlantSettings, nv: usize, dt: f64) -> Self {
+        use rand::SeedableRng;
+        let steps = (plant.torque_latency / dt).round() as usize;
+        Self {
+            line: vec![nalgebra::DVector::zeros(nv); steps + 1],
+            head: 0,
+            primed: false,
+            noisy: nalgebra::DVector::zeros(nv),
+            output: nalgebra::DVector::zeros(nv),
+            lag: plant
+                .torque_bandwidth
+                .map_or(1.0, |f| 1.0 - (-2.0 * std::f64::consts::PI * f * dt).exp()),
+            noise: plant.torque_noise,
+            rng: rand_xoshiro::Xoshiro256PlusPlus::seed_from_u64(plant.seed),
+        }
+    }
+
+    /// A new command: adds this tick's noise.
+    pub(crate) fn command(&mut self, tau: &nalgebra::DVector<f64>) {
+        use rand_distr::Distribution;
+        self.noisy.copy_from(tau);
+        if self.noise > 0.0 {
+            let normal = rand_distr::StandardNormal;
+            for x in self.noisy.iter_mut() {
+                let z: f64 = normal.sample(&mut self.rng);
+                *x += self.noise * z;
+            }
+        }
+    }
+
+    /// One simulation step: the command enters the delay line, the one
+    /// from the latency ago leaves it through the lag into `output`.
+    pub(crate) fn step(&mut self) {
+        if !self.primed {
+            // Until the first command has travelled the line, the actuators
+            // hold it (and start at it).
+            for slot in &mut self.line {
+                slot.copy_from(&self.noisy);
+            }
+            self.output.copy_from(&self.noisy);
+            self.primed = true;
+        }
+        let n = self.line.len();
+        self.line[self.head].copy_from(&self.noisy);
+        self.head = (self.head + 1) % n;
+        let delayed = &self.line[self.head];
+        let lag = self.lag;
+        for (o, d) in self.output.iter_mut().zip(delayed.iter()) {
+            *o += lag * (d - *o);
+        }
+    }
+}
