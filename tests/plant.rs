@@ -376,3 +376,33 @@ fn bad_plant_fields_are_named() {
     let e = s.build().unwrap_err().to_string();
     assert!(e.contains("not both"), "{e}");
 }
+
+#[test]
+fn a_latency_sweep_finds_the_delay_margin_of_the_papers_pd() {
+    // The paper's PD on its 19 kg cart (b = 20 N·s/m, k_p = 4000 N/m,
+    // k_D = 370 N·s/m) loses stability when the actuator latency τ
+    // reaches the delay margin of m s² + b s + (k_D s + k_p) e^{−sτ}:
+    // at the crossover ω (|k_D jω + k_p| = |−mω² + jbω|) the phase left to
+    // −180°, over ω. The sampled control's zero-order hold adds half a
+    // period, so the actuator latency at the margin is half a tick less.
+    let (m, b, kp, kd) = (19.0f64, 20.0f64, 4000.0f64, 370.0f64);
+    let a = kd * kd - b * b;
+    let w = ((a + (a * a + 4.0 * m * m * kp * kp).sqrt()) / (2.0 * m * m)).sqrt();
+    let phase = (kd * w).atan2(kp) - (b * w).atan2(-m * w * w);
+    let margin = (std::f64::consts::PI + phase) / w - 0.5e-3;
+    assert!(margin > 0.052 && margin < 0.054, "closed form {margin}");
+    // The sweep judges by the force ripple (the paper's force at the
+    // surface's removal is 1.12 N against 1/α = 1 N, so the tolerance on
+    // the mean is opened here).
+    use delayref::analysis::sweep::{sweep_fields, Axis, Measure};
+    let s = Scenario::load(common::scenario_path("paper_sdof")).unwrap();
+    let axis = Axis::parse("plant.torque_latency=0.048,0.050,0.052,0.054,0.056").unwrap();
+    let result = sweep_fields(&s, &[axis], (Measure::Runs, 0.3), &|| {});
+    assert_eq!(result.points.len(), 5);
+    assert_eq!(
+        result.boundaries(),
+        vec![(0.052, 0.054, false)],
+        "{}",
+        result.csv()
+    );
+}

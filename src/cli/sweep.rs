@@ -20,6 +20,17 @@ pub struct SweepArgs {
     /// α range and points (log-spaced) of the first law: A B N.
     #[arg(long, num_args = 3, value_names = ["A", "B", "N"], allow_negative_numbers = true)]
     pub alpha: Vec<f64>,
+    /// Sweep any field instead: `PATH=V1,V2,…` (one or two, for a grid;
+    /// e.g. `plant.torque_latency=0,0.002,0.005`).
+    #[arg(long, value_name = "PATH=V1,V2,…", allow_hyphen_values = true)]
+    pub field: Vec<String>,
+    /// How a `--field` point is judged: by a run (the default) or by the
+    /// stability analysis at its final contact equilibrium.
+    #[arg(long, value_enum, default_value_t = sweep::Measure::Runs)]
+    pub measure: sweep::Measure,
+    /// With `--measure runs`: the force error still counted as stable.
+    #[arg(long, default_value_t = 0.05)]
+    pub force_tolerance: f64,
     /// Stiffness range and points (log-spaced) of an environment object: K1 K2 N.
     #[arg(long, num_args = 3, value_names = ["K1", "K2", "N"])]
     pub stiffness: Option<Vec<f64>>,
@@ -49,6 +60,14 @@ fn grid(v: &[f64], what: &str) -> Result<Vec<f64>, CliError> {
 pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut scenario = Scenario::load(&args.scenario)?;
     super::apply_sets(&mut scenario, &args.set)?;
+    if !args.field.is_empty() {
+        return fields(args, &scenario, out);
+    }
+    if args.alpha.is_empty() {
+        return Err(CliError::Usage(
+            "give --alpha A B N (with --stiffness), or --field PATH=V1,V2,…".into(),
+        ));
+    }
     let base = scenario.build()?.with_continuous_control();
     let alphas = grid(&args.alpha, "alpha")?;
     let objects: Vec<String> = base
@@ -109,5 +128,77 @@ pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError>
         png.display()
     )?;
     writeln!(out, "criteria: stable = largest non-neutral Re λ < 0 at the equilibrium; not_regulating = the settled state has Σc(F) < 1, so the path, not α, sets the force; {}", sweep::SETTLE_CRITERION)?;
+    Ok(())
+}
+
+fn fields(args: &SweepArgs, scenario: &Scenario, out: &mut dyn Write) -> Result<(), CliError> {
+    if args.field.len() > 2 || !args.alpha.is_empty() || args.stiffness.is_some() {
+        return Err(CliError::Usage(
+            "--field: one or two of them, without --alpha or --stiffness".into(),
+        ));
+    }
+    if !(args.force_tolerance.is_finite() && args.force_tolerance > 0.0) {
+        return Err(CliError::Usage(format!(
+            "--force-tolerance {}: must be > 0",
+            args.force_tolerance
+        )));
+    }
+    let axes = args
+        .field
+        .iter()
+        .map(|f| sweep::Axis::parse(f))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(CliError::Usage)?;
+    let total: usize = axes.iter().map(|a| a.values.len()).product();
+    let bar = ProgressBar::with_draw_target(
+        Some(total as u64),
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    );
+    let result = sweep::sweep_fields(
+        scenario,
+        &axes,
+        (args.measure, args.force_tolerance),
+        &|| bar.inc(1),
+    );
+    bar.finish_and_clear();
+    std::fs::create_dir_all(&args.out)?;
+    let csv_path = args.out.join("fields.csv");
+    std::fs::write(&csv_path, result.csv())?;
+    let stable = result
+        .points
+        .iter()
+        .filter(|(_, r)| r.stable() == Some(true))
+        .count();
+    writeln!(
+        out,
+        "{} points, {stable} stable; wrote {}",
+        result.points.len(),
+        csv_path.display()
+    )?;
+    for (before, after, now_stable) in result.boundaries() {
+        writeln!(
+            out,
+            "boundary on {}: {} between {before} and {after}",
+            axes[0].field,
+            if now_stable {
+                "stable again"
+            } else {
+                "loses stability"
+            }
+        )?;
+    }
+    let criterion = match args.measure {
+        sweep::Measure::Runs => format!(
+            "stable = the run ends without error, its force ripple (RMS of the tick-to-tick change of Σ c(F) over the last half of the contact) ≤ {} and |Σ c(F̄) − 1| ≤ {}",
+            sweep::fields::RIPPLE_LIMIT,
+            args.force_tolerance
+        ),
+        sweep::Measure::Stability => "stable = largest deciding Re λ < 0 of the loop linearised at the run's final contact equilibrium (continuous control, ideal actuator)".into(),
+    };
+    writeln!(out, "criterion: {criterion}")?;
     Ok(())
 }

@@ -107,6 +107,10 @@ pub struct Figures {
     pub qp_fallbacks: u64,
     /// Arrivals at joint stops.
     pub joint_stop_hits: u64,
+    /// RMS of the tick-to-tick change of `Σ cᵢ(Fᵢ)` over the same window
+    /// (`α ΔF` for one linear law: issue 14's chatter measure, relative to
+    /// `1/α`; None: no contact touched).
+    pub ripple: Option<f64>,
 }
 
 /// What a run gave.
@@ -275,10 +279,28 @@ fn one_run(
             }
         }
     };
-    let outcome = (|| -> Result<Figures, String> {
+    let sets: Vec<(&str, f64)> = study
+        .vary
+        .iter()
+        .map(|v| v.field.as_str())
+        .zip(values.iter().copied())
+        .collect();
+    Row {
+        run: index,
+        seed: seed_i,
+        values,
+        outcome: evaluate(scenario, &sets, law_contacts),
+    }
+}
+
+/// The scenario with each `(field, value)` set, run once: its figures, or
+/// the error that stopped it. `law_contacts` are the contacts whose laws
+/// the force measure sums (the scenario's, in order).
+pub fn evaluate(scenario: &Scenario, sets: &[(&str, f64)], law_contacts: &[String]) -> Outcome {
+    let figures = (|| -> Result<Figures, String> {
         let mut s = scenario.clone();
-        for (v, x) in study.vary.iter().zip(&values) {
-            s.set_f64(&v.field, *x).map_err(|e| e.to_string())?;
+        for (field, x) in sets {
+            s.set_f64(field, *x).map_err(|e| e.to_string())?;
         }
         let mut cell = s.build().map_err(|e| e.to_string())?;
         let names = cell.contact_names().to_vec();
@@ -290,14 +312,21 @@ fn one_run(
         let summary = cell
             .summary_observed(&mut late)
             .map_err(|e| e.to_string())?;
+        let rate = |c: usize, f: f64| {
+            cell.controller()
+                .law(laws[c])
+                .map_or(0.0, |law| law.rate(f))
+        };
         let forces = late.means();
         let force_error = late.touched().then(|| {
-            laws.iter()
-                .zip(&forces)
-                .filter_map(|(k, f)| cell.controller().law(*k).map(|law| law.rate(*f)))
+            forces
+                .iter()
+                .enumerate()
+                .map(|(c, f)| rate(c, *f))
                 .sum::<f64>()
                 - 1.0
         });
+        let ripple = late.touched().then(|| late.ripple(&rate));
         Ok(Figures {
             force_error,
             forces,
@@ -311,16 +340,12 @@ fn one_run(
             peak_torque: summary.max_abs_torque.iter().copied().fold(0.0, f64::max),
             qp_fallbacks: summary.qp.map_or(0, |q| q.fallbacks),
             joint_stop_hits: summary.joint_stops.values().map(|j| j.hits).sum(),
+            ripple,
         })
     })();
-    Row {
-        run: index,
-        seed: seed_i,
-        values,
-        outcome: match outcome {
-            Ok(f) => Outcome::Finished(f),
-            Err(e) => Outcome::Error(e),
-        },
+    match figures {
+        Ok(f) => Outcome::Finished(f),
+        Err(e) => Outcome::Error(e),
     }
 }
 
@@ -356,6 +381,27 @@ impl LateHalf {
                 (from..ticks).map(|k| self.samples[k * n + c]).sum::<f64>() / m as f64
             })
             .collect()
+    }
+}
+
+impl LateHalf {
+    /// RMS of the tick-to-tick change of `Σ cᵢ(Fᵢ)` over the last half.
+    fn ripple(&self, rate: &dyn Fn(usize, f64) -> f64) -> f64 {
+        let n = self.contacts.len();
+        let ticks = self.samples.len().checked_div(n).unwrap_or(0);
+        let sum = |k: usize| {
+            (0..n)
+                .map(|c| rate(c, self.samples[k * n + c]))
+                .sum::<f64>()
+        };
+        let from = ticks / 2;
+        if ticks < from + 2 {
+            return 0.0;
+        }
+        let sq: f64 = (from + 1..ticks)
+            .map(|k| (sum(k) - sum(k - 1)).powi(2))
+            .sum();
+        (sq / (ticks - from - 1) as f64).sqrt()
     }
 }
 

@@ -216,6 +216,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
             "peak_torque",
             "qp_fallbacks",
             "joint_stop_hits",
+            "ripple",
             "error",
         ]
         .map(String::from),
@@ -236,6 +237,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
                     f.peak_torque.to_string(),
                     f.qp_fallbacks.to_string(),
                     f.joint_stop_hits.to_string(),
+                    opt(f.ripple),
                     String::new(),
                 ]);
             }
@@ -243,7 +245,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
                 cells.push("error".into());
                 cells.extend(std::iter::repeat_n(
                     String::new(),
-                    1 + mc.law_contacts.len() + 6,
+                    1 + mc.law_contacts.len() + 7,
                 ));
                 cells.push(format!("\"{}\"", e.replace('"', "'").replace('\n', " ")));
             }
@@ -355,8 +357,9 @@ pub fn read(dir: &Path) -> Result<MonteCarlo, ReportError> {
                 peak_torque: num(s + 5 + nc)?,
                 qp_fallbacks: num(s + 6 + nc)? as u64,
                 joint_stop_hits: num(s + 7 + nc)? as u64,
+                ripple: maybe(s + 8 + nc)?,
             }),
-            "error" => Outcome::Error(cell(s + 8 + nc).to_string()),
+            "error" => Outcome::Error(cell(s + 9 + nc).to_string()),
             other => return Err(at(format!("status '{other}'"))),
         };
         rows.push(Row {

@@ -8,9 +8,14 @@
 //! while Newton keeps up); then each row runs in parallel along α both ways
 //! from its anchor. Newton stays on the contact branch even where the loop
 //! is unstable and a simulation would lose contact.
+//!
+//! [`fields`] sweeps any dotted fields instead, judging each point by a run
+//! or by the stability analysis (`delayref sweep --field`).
 
+pub mod fields;
 mod plot;
 
+pub use fields::{sweep_fields, Axis, FieldSweep, Measure};
 pub use plot::heat_map;
 
 use std::path::Path;
