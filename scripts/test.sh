@@ -2,7 +2,7 @@
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It installs Debian's chromium when it is missing (the
 # replay's browser test), creates (or reuses) the virtual environment .venv with
-# maturin, numpy, pytest and mujoco from PyPI, installs the Python package from
+# maturin, numpy, pytest, mujoco and dask from PyPI, installs the Python package from
 # ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,7 +30,9 @@ fi
 # maturin's build hook calls the `maturin` command of the environment.
 export PATH="$(cd "$venv/bin" && pwd):$PATH"
 # mujoco is pinned to the version delayref.mujoco and its tests were checked with.
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest "mujoco==4.0.1"
+# dask runs the Monte-Carlo example on a local cluster (python/tests/test_dask.py).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest "mujoco==4.0.1" \
+    "dask[distributed]==2026.11.0"
 # The build reuses the workspace's target/ (already built by cargo test above).
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python

@@ -39,7 +39,9 @@ from ._core import (
     potential_energy,
     replay,
     rnea,
+    study_runs,
     write_run,
+    write_study,
 )
 
 __all__ = [
@@ -65,7 +67,9 @@ __all__ = [
     "potential_energy",
     "replay",
     "rnea",
+    "study_runs",
     "write_run",
+    "write_study",
 ]
 
 

@@ -87,6 +87,25 @@ def write_run(
     """Writes a run recorded elsewhere as delayref run does: signals.csv, plots,
     summary.json, and scenario.toml from `scenario` (Scenario.resolved_toml())."""
 
+def study_runs(scenario: Scenario, study: str, seed: int, indices: Sequence[int]) -> List[str]:
+    """Runs the runs `indices` of a Monte-Carlo study (the study file's text,
+    seeded with `seed`) one after the other in this thread, the GIL released;
+    returns each run's line of rows.csv. Run i draws from (seed, i) alone, so
+    any split of the indices over workers gives the same lines."""
+
+def write_study(
+    out_dir: StrPath,
+    scenario: Scenario,
+    study: str,
+    seed: int,
+    runs: int,
+    lines: Sequence[str],
+    name: Optional[str] = None,
+) -> List[str]:
+    """Writes what delayref montecarlo writes (rows.csv, study.json, report.md,
+    report.json, force_error.png) from every run's line (any order); `name` is
+    the scenario as the report names it (default its path)."""
+
 def replay(run_dir: StrPath, other: Optional[StrPath] = None, out: Optional[StrPath] = None) -> str:
     """Writes the 3D replay page of a run folder (replay.html in it unless `out`
     is given), with the run in `other` drawn over it; returns the page's path."""

@@ -16,6 +16,7 @@ mod errors;
 mod model;
 mod scenario;
 mod simulator;
+mod study;
 
 use pyo3::prelude::*;
 
@@ -28,6 +29,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scenario::register(m)?;
     simulator::register(m)?;
     controller::register(m)?;
+    study::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

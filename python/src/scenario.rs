@@ -36,6 +36,11 @@ pub struct PyScenario {
 }
 
 impl PyScenario {
+    /// The scenario itself (for the other native functions).
+    pub(crate) fn inner(&self) -> &Scenario {
+        &self.scenario
+    }
+
     fn wrap(scenario: Scenario) -> Self {
         Self {
             scenario,

@@ -260,6 +260,24 @@ pub fn run(
     }
 }
 
+/// Run `index` of a study seeded with `seed`, in the calling thread (a
+/// worker of a cluster runs its runs one by one, through this).
+pub fn run_one(scenario: &Scenario, study: &Study, seed: u64, index: usize) -> Row {
+    one_run(scenario, study, seed, index, &law_contacts_of(scenario))
+}
+
+/// The scenario's contacts with a law, in the order of its laws.
+pub fn law_contacts_of(scenario: &Scenario) -> Vec<String> {
+    scenario
+        .spec
+        .drc
+        .get_ref()
+        .law
+        .iter()
+        .map(|l| l.contact().to_string())
+        .collect()
+}
+
 fn one_run(
     scenario: &Scenario,
     study: &Study,

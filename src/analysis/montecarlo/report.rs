@@ -198,6 +198,36 @@ fn opt(x: Option<f64>) -> String {
     x.map_or(String::new(), |v| v.to_string())
 }
 
+/// One row as a line of `rows.csv` (no line end), for a study with
+/// `law_contacts` contacts with a law.
+pub fn row_line(r: &Row, law_contacts: usize) -> String {
+    let mut cells = vec![r.run.to_string(), r.seed.to_string()];
+    cells.extend(r.values.iter().map(|v| v.to_string()));
+    match &r.outcome {
+        Outcome::Finished(f) => {
+            cells.push("finished".into());
+            cells.push(opt(f.force_error));
+            cells.extend(f.forces.iter().map(|x| x.to_string()));
+            cells.extend([
+                opt(f.completion_time),
+                f.planned_time.to_string(),
+                f.peak_force.to_string(),
+                f.peak_torque.to_string(),
+                f.qp_fallbacks.to_string(),
+                f.joint_stop_hits.to_string(),
+                opt(f.ripple),
+                String::new(),
+            ]);
+        }
+        Outcome::Error(e) => {
+            cells.push("error".into());
+            cells.extend(std::iter::repeat_n(String::new(), 1 + law_contacts + 7));
+            cells.push(format!("\"{}\"", e.replace('"', "'").replace('\n', " ")));
+        }
+    }
+    cells.join(",")
+}
+
 /// Writes `rows.csv` and `study.json` for `mc`, then the report from the
 /// rows as read back (so that a merge of shards writes the same files).
 /// Returns the files written.
@@ -223,34 +253,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     );
     let mut text = header.join(",") + "\n";
     for r in &mc.rows {
-        let mut cells = vec![r.run.to_string(), r.seed.to_string()];
-        cells.extend(r.values.iter().map(|v| v.to_string()));
-        match &r.outcome {
-            Outcome::Finished(f) => {
-                cells.push("finished".into());
-                cells.push(opt(f.force_error));
-                cells.extend(f.forces.iter().map(|x| x.to_string()));
-                cells.extend([
-                    opt(f.completion_time),
-                    f.planned_time.to_string(),
-                    f.peak_force.to_string(),
-                    f.peak_torque.to_string(),
-                    f.qp_fallbacks.to_string(),
-                    f.joint_stop_hits.to_string(),
-                    opt(f.ripple),
-                    String::new(),
-                ]);
-            }
-            Outcome::Error(e) => {
-                cells.push("error".into());
-                cells.extend(std::iter::repeat_n(
-                    String::new(),
-                    1 + mc.law_contacts.len() + 7,
-                ));
-                cells.push(format!("\"{}\"", e.replace('"', "'").replace('\n', " ")));
-            }
-        }
-        text += &(cells.join(",") + "\n");
+        text += &(row_line(r, mc.law_contacts.len()) + "\n");
     }
     std::fs::write(&rows, text).map_err(io(&rows))?;
     let meta = dir.join(META);
@@ -316,59 +319,9 @@ pub fn read(dir: &Path) -> Result<MonteCarlo, ReportError> {
             .ok_or_else(|| bad(&meta_path, "no 'runs'".into()))? as usize,
     );
     let rows_path = dir.join(ROWS);
-    let mut reader =
-        csv::Reader::from_path(&rows_path).map_err(|e| bad(&rows_path, e.to_string()))?;
-    let nf = fields.len();
-    let nc = law_contacts.len();
-    let mut rows = Vec::new();
-    for (line, record) in reader.records().enumerate() {
-        let record = record.map_err(|e| bad(&rows_path, e.to_string()))?;
-        let at = |what: String| bad(&rows_path, format!("row {}: {what}", line + 2));
-        let cell = |i: usize| record.get(i).unwrap_or_default();
-        let num = |i: usize| {
-            cell(i)
-                .parse::<f64>()
-                .map_err(|_| at(format!("column {}: '{}' is not a number", i + 1, cell(i))))
-        };
-        let maybe = |i: usize| {
-            if cell(i).is_empty() {
-                Ok(None)
-            } else {
-                num(i).map(Some)
-            }
-        };
-        let run = cell(0)
-            .parse::<usize>()
-            .map_err(|_| at("run is not an index".into()))?;
-        let seed = cell(1)
-            .parse::<u64>()
-            .map_err(|_| at("seed is not an integer".into()))?;
-        let values = (0..nf).map(|j| num(2 + j)).collect::<Result<Vec<_>, _>>()?;
-        let s = 2 + nf;
-        let outcome = match cell(s) {
-            "finished" => Outcome::Finished(Figures {
-                force_error: maybe(s + 1)?,
-                forces: (0..nc)
-                    .map(|c| num(s + 2 + c))
-                    .collect::<Result<Vec<_>, _>>()?,
-                completion_time: maybe(s + 2 + nc)?,
-                planned_time: num(s + 3 + nc)?,
-                peak_force: num(s + 4 + nc)?,
-                peak_torque: num(s + 5 + nc)?,
-                qp_fallbacks: num(s + 6 + nc)? as u64,
-                joint_stop_hits: num(s + 7 + nc)? as u64,
-                ripple: maybe(s + 8 + nc)?,
-            }),
-            "error" => Outcome::Error(cell(s + 9 + nc).to_string()),
-            other => return Err(at(format!("status '{other}'"))),
-        };
-        rows.push(Row {
-            run,
-            seed,
-            values,
-            outcome,
-        });
-    }
+    let text = std::fs::read_to_string(&rows_path).map_err(io(&rows_path))?;
+    let body = text.split_once('\n').map_or("", |(_, rest)| rest);
+    let rows = parse_rows(body, (fields.len(), law_contacts.len()), &rows_path)?;
     Ok(MonteCarlo {
         scenario: mc_meta.0,
         fields,
@@ -553,4 +506,71 @@ fn histogram(mc: &MonteCarlo, path: &Path) -> Result<(), ReportError> {
             .map_err(|e| err(&e))?;
     }
     root.present().map_err(|e| err(&e))
+}
+
+/// Rows from lines of `rows.csv` without its header ([`row_line`]'s
+/// format), for a study of `nf` varied fields and `nc` law contacts;
+/// `origin` names the source in errors.
+pub fn parse_rows(
+    text: &str,
+    (nf, nc): (usize, usize),
+    origin: &Path,
+) -> Result<Vec<Row>, ReportError> {
+    let bad = |reason: String| ReportError::Format {
+        path: origin.to_path_buf(),
+        reason,
+    };
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(false)
+        .from_reader(text.as_bytes());
+    let mut rows = Vec::new();
+    for (line, record) in reader.records().enumerate() {
+        let record = record.map_err(|e| bad(e.to_string()))?;
+        let at = |what: String| bad(format!("row {}: {what}", line + 2));
+        let cell = |i: usize| record.get(i).unwrap_or_default();
+        let num = |i: usize| {
+            cell(i)
+                .parse::<f64>()
+                .map_err(|_| at(format!("column {}: '{}' is not a number", i + 1, cell(i))))
+        };
+        let maybe = |i: usize| {
+            if cell(i).is_empty() {
+                Ok(None)
+            } else {
+                num(i).map(Some)
+            }
+        };
+        let run = cell(0)
+            .parse::<usize>()
+            .map_err(|_| at("run is not an index".into()))?;
+        let seed = cell(1)
+            .parse::<u64>()
+            .map_err(|_| at("seed is not an integer".into()))?;
+        let values = (0..nf).map(|j| num(2 + j)).collect::<Result<Vec<_>, _>>()?;
+        let s = 2 + nf;
+        let outcome = match cell(s) {
+            "finished" => Outcome::Finished(Figures {
+                force_error: maybe(s + 1)?,
+                forces: (0..nc)
+                    .map(|c| num(s + 2 + c))
+                    .collect::<Result<Vec<_>, _>>()?,
+                completion_time: maybe(s + 2 + nc)?,
+                planned_time: num(s + 3 + nc)?,
+                peak_force: num(s + 4 + nc)?,
+                peak_torque: num(s + 5 + nc)?,
+                qp_fallbacks: num(s + 6 + nc)? as u64,
+                joint_stop_hits: num(s + 7 + nc)? as u64,
+                ripple: maybe(s + 8 + nc)?,
+            }),
+            "error" => Outcome::Error(cell(s + 9 + nc).to_string()),
+            other => return Err(at(format!("status '{other}'"))),
+        };
+        rows.push(Row {
+            run,
+            seed,
+            values,
+            outcome,
+        });
+    }
+    Ok(rows)
 }
