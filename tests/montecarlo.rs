@@ -279,3 +279,22 @@ fn the_command_line_runs_a_sharded_study_and_merges_it() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("1 ≤ K ≤ N"));
 }
+
+#[test]
+fn torque_limit_hits_are_counted() {
+    // The torque-limited Panda holds joint 1 at its 5 N·m limit for part
+    // of its motion; the polishing UR5e never reaches its limits.
+    let count = |name: &str| {
+        let s = Scenario::load(common::scenario_path(name)).unwrap();
+        match montecarlo::evaluate(&s, &[], &montecarlo::law_contacts_of(&s)) {
+            Outcome::Finished(f) => (f.limit_hits, f.peak_torque),
+            Outcome::Error(e) => panic!("{name}: {e}"),
+        }
+    };
+    let (hits, peak) = count("heavy_fast_panda");
+    assert!(
+        hits > 0,
+        "heavy_fast_panda: {hits} ticks at a limit (peak {peak} N·m)"
+    );
+    assert_eq!(count("polish_ur5e").0, 0);
+}

@@ -146,6 +146,21 @@ fn viscous_friction_armature_and_payload_enter_the_equations_of_motion() {
     .apply(&model)
     .unwrap();
     assert!((scaled.moving_mass() - 1.5 * MASS).abs() < 1e-12);
+    // One link's body scaled on top.
+    let cart_scaled = PlantModel {
+        mass_scale: 1.5,
+        link_scales: vec![(model.frame_id("cart").unwrap(), 2.0)],
+        ..PlantModel::default()
+    }
+    .apply(&model)
+    .unwrap();
+    assert!((cart_scaled.moving_mass() - 3.0 * MASS).abs() < 1e-12);
+    let on_base = PlantModel {
+        link_scales: vec![(model.frame_id("rail").unwrap(), 2.0)],
+        ..PlantModel::default()
+    }
+    .apply(&model);
+    assert!(on_base.unwrap_err().to_string().contains("rail"));
 }
 
 #[test]
@@ -371,6 +386,13 @@ fn bad_plant_fields_are_named() {
         "{e}"
     );
     let mut s = Scenario::load(common::scenario_path("polish_ur5e")).unwrap();
+    s.set("plant.link_mass_scale.no_such_link", "1.2").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(e.contains("plant.link_mass_scale.no_such_link"), "{e}");
+    let mut s = Scenario::load(common::scenario_path("polish_ur5e")).unwrap();
+    s.set("plant.link_mass_scale.wrist_3_link", "1.2").unwrap();
+    s.build().unwrap();
+    let mut s = Scenario::load(common::scenario_path("polish_ur5e")).unwrap();
     s.set("plant.coulomb", "1.0").unwrap();
     s.set("plant.coulomb_of_effort", "0.02").unwrap();
     let e = s.build().unwrap_err().to_string();
@@ -405,4 +427,59 @@ fn a_latency_sweep_finds_the_delay_margin_of_the_papers_pd() {
         "{}",
         result.csv()
     );
+}
+
+#[test]
+fn the_plant_can_have_a_urdf_of_its_own_matched_by_joint_name() {
+    // The UR5e with every link 30 % heavier in its own URDF: the polishing
+    // run differs from the ideal plant's and still settles at 1/α.
+    let text = std::fs::read_to_string(common::root().join("robots/ur5e.urdf")).unwrap();
+    let heavier = regex_free_scale_masses(&text, 1.3);
+    let dir = std::env::temp_dir().join(format!("delayref-plant-urdf-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let urdf = dir.join("ur5e_heavier.urdf");
+    std::fs::write(&urdf, heavier).unwrap();
+    let mut s = Scenario::load(common::scenario_path("polish_ur5e")).unwrap();
+    s.set("plant.urdf", &format!("\"{}\"", urdf.display()))
+        .unwrap();
+    let cell = s.build().unwrap();
+    let plant_mass = cell.simulator().model().moving_mass();
+    assert!(
+        (plant_mass / cell.model().moving_mass() - 1.3).abs() < 1e-9,
+        "{plant_mass}"
+    );
+    let sum = settled_sum(&s, "table");
+    assert!((sum - 1.0).abs() < 0.02, "Σ αF = {sum}");
+    // The resolved scenario names the plant's URDF by its absolute path.
+    assert!(s.resolved_toml().contains(&format!(
+        "urdf = \"{}\"",
+        urdf.canonicalize().unwrap().display()
+    )));
+    // Another arm's URDF is refused, naming the joints.
+    let mut s = Scenario::load(common::scenario_path("polish_ur5e")).unwrap();
+    let panda = common::root().join("robots/panda_arm.urdf");
+    s.set("plant.urdf", &format!("\"{}\"", panda.display()))
+        .unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("plant.urdf") && e.contains("shoulder_pan_joint"),
+        "{e}"
+    );
+}
+
+/// Every `<mass value="m"/>` of a URDF times `f`.
+fn regex_free_scale_masses(text: &str, f: f64) -> String {
+    let key = "<mass value=\"";
+    let mut out = String::new();
+    let mut rest = text;
+    while let Some(i) = rest.find(key) {
+        out.push_str(&rest[..i + key.len()]);
+        rest = &rest[i + key.len()..];
+        let j = rest.find('"').unwrap();
+        let m: f64 = rest[..j].parse().unwrap();
+        out.push_str(&(m * f).to_string());
+        rest = &rest[j..];
+    }
+    out.push_str(rest);
+    out
 }

@@ -231,9 +231,19 @@ impl CellBuilder {
     pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
         check_objects(&self.objects)?;
+        // The plant's model (and geometry, with a URDF of its own); its
+        // tool frame found by name.
+        let plant_model = self
+            .plant
+            .0
+            .apply(&self.model)
+            .map_err(|e| CellError::Plant(e.to_string()))?;
+        let plant_tool = plant_model
+            .frame_id(&self.model.frame(self.tool).name)
+            .map_err(|e| CellError::Plant(e.to_string()))?;
         let contacts = ContactModel::new(
-            &self.model,
-            self.contact_links.shapes(self.tool),
+            &plant_model,
+            self.contact_links.shapes(plant_tool),
             self.objects.clone(),
         )
         .map_err(|source| CellError::Contacts {
@@ -272,11 +282,6 @@ impl CellBuilder {
             )?;
         }
         let controller = self.controller(path, inner, &contact_names)?;
-        let plant_model = self
-            .plant
-            .0
-            .apply(&self.model)
-            .map_err(|e| CellError::Plant(e.to_string()))?;
         let sim_error = |e: SimError| match e {
             SimError::Setting { name, .. } => CellError::Sim {
                 setting: name,

@@ -308,13 +308,47 @@ impl Scenario {
             seed: p.seed.unwrap_or(d.seed),
         };
         settings.validate(nv).map_err(|e| err(e.field, e.reason))?;
+        let mut link_scales = Vec::new();
+        for (link, f) in p.link_mass_scale.iter().flatten() {
+            let frame = model
+                .frame_id(link)
+                .map_err(|e| err(&format!("link_mass_scale.{link}"), e.to_string()))?;
+            link_scales.push((frame, *f));
+        }
+        let own = match &p.urdf {
+            None => None,
+            Some(file) => {
+                let path = self.folder().join(file);
+                let opts = LoadOptions {
+                    locked: self
+                        .spec
+                        .robot
+                        .lock
+                        .iter()
+                        .map(|(k, v)| (k.clone(), *v))
+                        .collect(),
+                    ..LoadOptions::default()
+                };
+                Some(
+                    Model::from_urdf_file_with(&path, &opts)
+                        .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?,
+                )
+            }
+        };
         let plant_model = PlantModel {
+            model: own,
             payload,
             mass_scale: p.mass_scale.unwrap_or(1.0),
+            link_scales,
         };
-        plant_model
-            .apply(model)
-            .map_err(|e| err("mass_scale", e.to_string()))?;
+        plant_model.apply(model).map_err(|e| {
+            let field = if p.urdf.is_some() && e.to_string().contains("plant URDF") {
+                "urdf"
+            } else {
+                "mass_scale"
+            };
+            err(field, e.to_string())
+        })?;
         Ok((plant_model, settings))
     }
 

@@ -334,6 +334,16 @@ impl Scenario {
         let urdf = self.folder().join(&self.spec.robot.urdf);
         let urdf = urdf.canonicalize().unwrap_or(urdf);
         doc["robot"]["urdf"] = toml_edit::value(urdf.to_string_lossy().as_ref());
+        if let Some(plant) = self
+            .spec
+            .plant
+            .as_ref()
+            .and_then(|p| p.get_ref().urdf.as_ref())
+        {
+            let path = self.folder().join(plant);
+            let path = path.canonicalize().unwrap_or(path);
+            doc["plant"]["urdf"] = toml_edit::value(path.to_string_lossy().as_ref());
+        }
         let mut header = format!(
             "# Resolved from {} by delayref: absolute paths",
             self.path.display()

@@ -540,12 +540,19 @@ pub enum ContinuousControl {
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSpec {
+    /// The plant's own URDF (relative to the scenario's folder), its
+    /// joints those of `[robot]`'s by name, in order.
+    #[serde(default)]
+    pub urdf: Option<String>,
     /// Joint ranges as hard stops (default true).
     #[serde(default)]
     pub joint_stops: Option<bool>,
     /// Every link's mass and inertia times this (default 1).
     #[serde(default)]
     pub mass_scale: Option<f64>,
+    /// Per link name, a further factor on its body's mass and inertia.
+    #[serde(default)]
+    pub link_mass_scale: Option<std::collections::BTreeMap<String, f64>>,
     /// A mass at a frame.
     #[serde(default)]
     pub payload: Option<PayloadSpec>,

@@ -37,29 +37,55 @@ pub struct Payload {
 }
 
 /// Changes to the plant's model. `Default`: none.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug)]
 pub struct PlantModel {
+    /// The plant's own description (another URDF of the same arm: other
+    /// masses, other geometry), its joints matched to the controller's by
+    /// name; `None`: the controller's model.
+    pub model: Option<Model>,
     /// A payload, if any.
     pub payload: Option<Payload>,
     /// Every link's mass and inertia times this factor (1: as in the
     /// URDF).
     pub mass_scale: f64,
+    /// Per link, a further factor on the mass and inertia of the body that
+    /// carries it (the links fixed to it included: the URDF's fixed links
+    /// are merged into their body).
+    pub link_scales: Vec<(FrameId, f64)>,
 }
 
 impl Default for PlantModel {
     fn default() -> Self {
         Self {
+            model: None,
             payload: None,
             mass_scale: 1.0,
+            link_scales: Vec::new(),
         }
     }
 }
 
 impl PlantModel {
-    /// The plant's model: `model` with the links scaled, then the payload
-    /// added to the body that carries its frame.
+    /// The plant's model: [`model`](Self::model) or else `model`, with the
+    /// links scaled, then the payload added to the body that carries its
+    /// frame. The frames are `model`'s, found in the plant's by name.
     pub fn apply(&self, model: &Model) -> Result<Model, ModelError> {
-        let mut plant = model.clone();
+        let mut plant = match &self.model {
+            None => model.clone(),
+            Some(own) => {
+                if own.joint_names() != model.joint_names() {
+                    return Err(ModelError::Parameter {
+                        what: "plant URDF".into(),
+                        reason: format!(
+                            "its joints {:?} are not the controller's {:?} (by name, in velocity order)",
+                            own.joint_names(),
+                            model.joint_names()
+                        ),
+                    });
+                }
+                own.clone()
+            }
+        };
         let s = self.mass_scale;
         if !(s.is_finite() && s > 0.0) {
             return Err(ModelError::Parameter {
@@ -80,8 +106,31 @@ impl PlantModel {
                 )?;
             }
         }
+        let in_plant = |plant: &Model, id: FrameId| plant.frame_id(&model.frame(id).name);
+        for &(frame, f) in &self.link_scales {
+            let frame = plant.frame(in_plant(&plant, frame)?).clone();
+            if !(f.is_finite() && f > 0.0) || frame.joint == 0 {
+                return Err(ModelError::Parameter {
+                    what: format!("plant mass scale of link '{}'", frame.name),
+                    reason: if frame.joint == 0 {
+                        "the link does not move (it is on the base)".into()
+                    } else {
+                        format!("{f} must be finite and positive")
+                    },
+                });
+            }
+            let i = plant.inertias()[frame.joint];
+            plant.set_body_inertia(
+                frame.joint,
+                Inertia {
+                    mass: i.mass * f,
+                    first_moment: i.first_moment * f,
+                    rotational_about_origin: i.rotational_about_origin * f,
+                },
+            )?;
+        }
         if let Some(p) = &self.payload {
-            let frame = plant.frame(p.frame).clone();
+            let frame = plant.frame(in_plant(&plant, p.frame)?).clone();
             if frame.joint == 0 {
                 return Err(ModelError::Parameter {
                     what: format!("payload at '{}'", frame.name),

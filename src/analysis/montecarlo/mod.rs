@@ -105,6 +105,9 @@ pub struct Figures {
     pub peak_torque: f64,
     /// Ticks the torque QP fell back (0 without the QP).
     pub qp_fallbacks: u64,
+    /// Ticks at which some commanded torque was at its joint's effort
+    /// limit (within 1e-9 of it).
+    pub limit_hits: u64,
     /// Arrivals at joint stops.
     pub joint_stop_hits: u64,
     /// RMS of the tick-to-tick change of `Σ cᵢ(Fᵢ)` over the same window
@@ -327,6 +330,7 @@ pub fn evaluate(scenario: &Scenario, sets: &[(&str, f64)], law_contacts: &[Strin
             .filter_map(|c| names.iter().position(|n| n == c))
             .collect();
         let mut late = LateHalf::new(laws.clone());
+        late.effort = cell.model().limits().effort.iter().copied().collect();
         let summary = cell
             .summary_observed(&mut late)
             .map_err(|e| e.to_string())?;
@@ -357,6 +361,7 @@ pub fn evaluate(scenario: &Scenario, sets: &[(&str, f64)], law_contacts: &[Strin
                 .fold(0.0, f64::max),
             peak_torque: summary.max_abs_torque.iter().copied().fold(0.0, f64::max),
             qp_fallbacks: summary.qp.map_or(0, |q| q.fallbacks),
+            limit_hits: late.limit_hits,
             joint_stop_hits: summary.joint_stops.values().map(|j| j.hits).sum(),
             ripple,
         })
@@ -371,6 +376,9 @@ pub fn evaluate(scenario: &Scenario, sets: &[(&str, f64)], law_contacts: &[Strin
 struct LateHalf {
     contacts: Vec<usize>,
     samples: Vec<f64>,
+    /// The joints' effort limits, and the ticks some torque reached one.
+    effort: Vec<f64>,
+    limit_hits: u64,
 }
 
 impl LateHalf {
@@ -378,6 +386,8 @@ impl LateHalf {
         Self {
             contacts,
             samples: Vec::new(),
+            effort: Vec::new(),
+            limit_hits: 0,
         }
     }
 
@@ -425,6 +435,13 @@ impl LateHalf {
 
 impl Observer for LateHalf {
     fn observe(&mut self, s: &SimSample) {
+        if s.tau
+            .iter()
+            .zip(&self.effort)
+            .any(|(t, e)| e.is_finite() && t.abs() >= e * (1.0 - 1e-9))
+        {
+            self.limit_hits += 1;
+        }
         let touching = self
             .contacts
             .iter()

@@ -214,6 +214,7 @@ pub fn row_line(r: &Row, law_contacts: usize) -> String {
                 f.peak_force.to_string(),
                 f.peak_torque.to_string(),
                 f.qp_fallbacks.to_string(),
+                f.limit_hits.to_string(),
                 f.joint_stop_hits.to_string(),
                 opt(f.ripple),
                 String::new(),
@@ -221,7 +222,7 @@ pub fn row_line(r: &Row, law_contacts: usize) -> String {
         }
         Outcome::Error(e) => {
             cells.push("error".into());
-            cells.extend(std::iter::repeat_n(String::new(), 1 + law_contacts + 7));
+            cells.extend(std::iter::repeat_n(String::new(), 1 + law_contacts + 8));
             cells.push(format!("\"{}\"", e.replace('"', "'").replace('\n', " ")));
         }
     }
@@ -245,6 +246,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
             "peak_force",
             "peak_torque",
             "qp_fallbacks",
+            "limit_hits",
             "joint_stop_hits",
             "ripple",
             "error",
@@ -559,10 +561,11 @@ pub fn parse_rows(
                 peak_force: num(s + 4 + nc)?,
                 peak_torque: num(s + 5 + nc)?,
                 qp_fallbacks: num(s + 6 + nc)? as u64,
-                joint_stop_hits: num(s + 7 + nc)? as u64,
-                ripple: maybe(s + 8 + nc)?,
+                limit_hits: num(s + 7 + nc)? as u64,
+                joint_stop_hits: num(s + 8 + nc)? as u64,
+                ripple: maybe(s + 9 + nc)?,
             }),
-            "error" => Outcome::Error(cell(s + 9 + nc).to_string()),
+            "error" => Outcome::Error(cell(s + 10 + nc).to_string()),
             other => return Err(at(format!("status '{other}'"))),
         };
         rows.push(Row {
