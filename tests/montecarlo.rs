@@ -298,3 +298,58 @@ fn torque_limit_hits_are_counted() {
     );
     assert_eq!(count("polish_ur5e").0, 0);
 }
+
+#[test]
+fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
+    let dir = scratch("sweep-shards");
+    let scenario = common::scenario_path("polish_ur5e");
+    let bin = env!("CARGO_BIN_EXE_delayref");
+    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let sweep = |out: &Path, shard: Option<&str>| {
+        let mut args = vec![
+            "sweep",
+            scenario.to_str().unwrap(),
+            "--field",
+            "plant.torque_latency=0,0.004,0.008,0.012",
+            "--field",
+            "plant.payload.mass=0,1",
+            "--set",
+            "sim.duration=4",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        if let Some(s) = shard {
+            args.extend(["--shard", s]);
+        }
+        let o = run(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8_lossy(&o.stdout).to_string()
+    };
+    let whole = dir.join("whole");
+    assert!(sweep(&whole, None).starts_with("8 points"));
+    let parts: Vec<PathBuf> = (1..=3).map(|k| dir.join(format!("part{k}"))).collect();
+    for (k, p) in parts.iter().enumerate() {
+        sweep(p, Some(&format!("{}/3", k + 1)));
+    }
+    let merged = dir.join("merged");
+    let mut args = vec!["merge".to_string()];
+    args.extend(parts.iter().map(|p| p.display().to_string()));
+    args.extend(["--out".into(), merged.display().to_string()]);
+    let o = std::process::Command::new(bin)
+        .args(&args)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let read = |d: &Path| std::fs::read_to_string(d.join("fields.csv")).unwrap();
+    assert_eq!(read(&merged), read(&whole));
+    // Two of three shards do not make the sweep.
+    let o = run(&[
+        "merge",
+        parts[0].to_str().unwrap(),
+        parts[1].to_str().unwrap(),
+        "--out",
+        merged.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("8 points"));
+}

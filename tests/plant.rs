@@ -419,7 +419,8 @@ fn a_latency_sweep_finds_the_delay_margin_of_the_papers_pd() {
     use delayref::analysis::sweep::{sweep_fields, Axis, Measure};
     let s = Scenario::load(common::scenario_path("paper_sdof")).unwrap();
     let axis = Axis::parse("plant.torque_latency=0.048,0.050,0.052,0.054,0.056").unwrap();
-    let result = sweep_fields(&s, &[axis], (Measure::Runs, 0.3), &|| {});
+    let all = delayref::analysis::montecarlo::Shard::ALL;
+    let result = sweep_fields(&s, &[axis], (Measure::Runs, 0.3, all), &|| {});
     assert_eq!(result.points.len(), 5);
     assert_eq!(
         result.boundaries(),

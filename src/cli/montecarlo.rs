@@ -95,10 +95,51 @@ pub(super) fn run(args: &MonteCarloArgs, out: &mut dyn Write) -> Result<(), CliE
 }
 
 pub(super) fn merge(args: &MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    if args.shards[0].join(super::sweep::FIELDS_CSV).is_file() {
+        return merge_sweep(args, out);
+    }
     let dirs: Vec<&std::path::Path> = args.shards.iter().map(PathBuf::as_path).collect();
     let mc = report::merge(&dirs)?;
     for f in report::write(&mc, &args.out)? {
         writeln!(out, "wrote {}", f.display())?;
+    }
+    Ok(())
+}
+
+/// `delayref merge` of `delayref sweep --field … --shard K/N` folders.
+fn merge_sweep(args: &MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
+    use super::sweep::{FIELDS_CSV, FIELDS_META};
+    let meta = std::fs::read_to_string(args.shards[0].join(FIELDS_META))?;
+    let points = serde_json::from_str::<serde_json::Value>(&meta)?["points"]
+        .as_u64()
+        .ok_or_else(|| {
+            CliError::Usage(format!(
+                "{}: no 'points'",
+                args.shards[0].join(FIELDS_META).display()
+            ))
+        })? as usize;
+    let parts = args
+        .shards
+        .iter()
+        .map(|d| std::fs::read_to_string(d.join(FIELDS_CSV)))
+        .collect::<Result<Vec<_>, _>>()?;
+    let (text, boundaries) =
+        crate::analysis::sweep::fields::merge_csv(&parts, points).map_err(CliError::Usage)?;
+    std::fs::create_dir_all(&args.out)?;
+    let csv = args.out.join(FIELDS_CSV);
+    std::fs::write(&csv, text)?;
+    std::fs::write(args.out.join(FIELDS_META), meta)?;
+    writeln!(out, "wrote {}", csv.display())?;
+    for (before, after, stable) in boundaries {
+        writeln!(
+            out,
+            "boundary: {} between {before} and {after}",
+            if stable {
+                "stable again"
+            } else {
+                "loses stability"
+            }
+        )?;
     }
     Ok(())
 }

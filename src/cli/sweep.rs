@@ -31,6 +31,10 @@ pub struct SweepArgs {
     /// With `--measure runs`: the force error still counted as stable.
     #[arg(long, default_value_t = 0.05)]
     pub force_tolerance: f64,
+    /// With `--field`: only the K-th of N disjoint parts of the grid
+    /// (points i with i mod N = K − 1); `delayref merge` joins them.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<String>,
     /// Stiffness range and points (log-spaced) of an environment object: K1 K2 N.
     #[arg(long, num_args = 3, value_names = ["K1", "K2", "N"])]
     pub stiffness: Option<Vec<f64>>,
@@ -56,6 +60,11 @@ fn grid(v: &[f64], what: &str) -> Result<Vec<f64>, CliError> {
             ))
         })
 }
+
+/// A field sweep's table, and the file saying how many points the whole
+/// grid has (for `delayref merge`).
+pub(super) const FIELDS_CSV: &str = "fields.csv";
+pub(super) const FIELDS_META: &str = "fields.json";
 
 pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut scenario = Scenario::load(&args.scenario)?;
@@ -132,6 +141,9 @@ pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError>
 }
 
 fn fields(args: &SweepArgs, scenario: &Scenario, out: &mut dyn Write) -> Result<(), CliError> {
+    if args.shard.is_some() && args.field.is_empty() {
+        return Err(CliError::Usage("--shard needs --field".into()));
+    }
     if args.field.len() > 2 || !args.alpha.is_empty() || args.stiffness.is_some() {
         return Err(CliError::Usage(
             "--field: one or two of them, without --alpha or --stiffness".into(),
@@ -158,20 +170,28 @@ fn fields(args: &SweepArgs, scenario: &Scenario, out: &mut dyn Write) -> Result<
             ProgressDrawTarget::hidden()
         },
     );
+    let shard = match &args.shard {
+        None => crate::analysis::montecarlo::Shard::ALL,
+        Some(s) => crate::analysis::montecarlo::Shard::parse(s).map_err(CliError::Usage)?,
+    };
     let result = sweep::sweep_fields(
         scenario,
         &axes,
-        (args.measure, args.force_tolerance),
+        (args.measure, args.force_tolerance, shard),
         &|| bar.inc(1),
     );
     bar.finish_and_clear();
     std::fs::create_dir_all(&args.out)?;
-    let csv_path = args.out.join("fields.csv");
+    let csv_path = args.out.join(FIELDS_CSV);
     std::fs::write(&csv_path, result.csv())?;
+    std::fs::write(
+        args.out.join(FIELDS_META),
+        format!("{{\"points\": {total}}}\n"),
+    )?;
     let stable = result
         .points
         .iter()
-        .filter(|(_, r)| r.stable() == Some(true))
+        .filter(|(_, _, r)| r.stable() == Some(true))
         .count();
     writeln!(
         out,

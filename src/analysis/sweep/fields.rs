@@ -18,6 +18,10 @@ use rayon::prelude::*;
 use crate::analysis::montecarlo::{self, Outcome};
 use crate::scenario::Scenario;
 
+/// Where a one-axis sweep's verdict changes: the last value before, the
+/// first after, and whether the points from there on are stable.
+pub type Boundary = (f64, f64, bool);
+
 /// A run's ripple above this is chatter (issue 14's measure and bound).
 pub const RIPPLE_LIMIT: f64 = 0.02;
 
@@ -87,13 +91,14 @@ impl PointResult {
     }
 }
 
-/// A field sweep's points, row-major over the axes.
+/// A field sweep's points (of one shard, or all), row-major over the axes.
 #[derive(Clone, Debug, PartialEq)]
 pub struct FieldSweep {
     /// The axes.
     pub axes: Vec<Axis>,
-    /// Each point's values (one per axis) and result.
-    pub points: Vec<(Vec<f64>, PointResult)>,
+    /// Each point: its index in the grid, its values (one per axis) and
+    /// its result.
+    pub points: Vec<(usize, Vec<f64>, PointResult)>,
 }
 
 /// Sweeps `scenario` over the grid of `axes` (one or two), judging each
@@ -102,7 +107,7 @@ pub struct FieldSweep {
 pub fn sweep_fields(
     scenario: &Scenario,
     axes: &[Axis],
-    (measure, force_tolerance): (Measure, f64),
+    (measure, force_tolerance, shard): (Measure, f64, crate::analysis::montecarlo::Shard),
     tick: &(dyn Fn() + Sync),
 ) -> FieldSweep {
     let mut grid: Vec<Vec<f64>> = vec![Vec::new()];
@@ -120,9 +125,14 @@ pub fn sweep_fields(
         .iter()
         .map(|l| l.contact().to_string())
         .collect();
+    let grid: Vec<(usize, Vec<f64>)> = grid
+        .into_iter()
+        .enumerate()
+        .filter(|(i, _)| shard.contains(*i))
+        .collect();
     let points = grid
         .into_par_iter()
-        .map(|values| {
+        .map(|(index, values)| {
             let sets: Vec<(&str, f64)> = axes
                 .iter()
                 .map(|a| a.field.as_str())
@@ -153,7 +163,7 @@ pub fn sweep_fields(
                 }
             };
             tick();
-            (values, result)
+            (index, values, result)
         })
         .collect();
     FieldSweep {
@@ -166,15 +176,17 @@ impl FieldSweep {
     /// The CSV: the axes' values, `stable` (`true`, `false`, `undecided`),
     /// and per measure the run's figures or the real part.
     pub fn csv(&self) -> String {
-        let mut text = self
+        let mut text = String::from("point,");
+        text += &self
             .axes
             .iter()
             .map(|a| a.field.clone())
             .collect::<Vec<_>>()
             .join(",");
         text += ",stable,force_error,ripple,peak_force,completion_time,max_re,error\n";
-        for (values, r) in &self.points {
-            let mut cells: Vec<String> = values.iter().map(|v| v.to_string()).collect();
+        for (index, values, r) in &self.points {
+            let mut cells = vec![index.to_string()];
+            cells.extend(values.iter().map(|v| v.to_string()));
             cells.push(match r.stable() {
                 Some(s) => s.to_string(),
                 None => "undecided".into(),
@@ -213,16 +225,90 @@ impl FieldSweep {
     /// Along a one-axis sweep, each place where the verdict changes
     /// between neighbouring values: `(last value before, first after,
     /// stable after)`.
-    pub fn boundaries(&self) -> Vec<(f64, f64, bool)> {
+    pub fn boundaries(&self) -> Vec<Boundary> {
         if self.axes.len() != 1 {
             return Vec::new();
         }
-        self.points
-            .windows(2)
-            .filter_map(|w| {
-                let (a, b) = (w[0].1.stable()?, w[1].1.stable()?);
-                (a != b).then_some((w[0].0[0], w[1].0[0], b))
-            })
-            .collect()
+        let verdicts: Vec<(f64, Option<bool>)> = self
+            .points
+            .iter()
+            .map(|(_, v, r)| (v[0], r.stable()))
+            .collect();
+        boundaries_of(&verdicts)
     }
+}
+
+/// Where the verdict changes between neighbours of `(value, verdict)`s in
+/// axis order (undecided points skipped).
+fn boundaries_of(points: &[(f64, Option<bool>)]) -> Vec<Boundary> {
+    let decided: Vec<(f64, bool)> = points
+        .iter()
+        .filter_map(|(v, s)| s.map(|s| (*v, s)))
+        .collect();
+    decided
+        .windows(2)
+        .filter(|w| w[0].1 != w[1].1)
+        .map(|w| (w[0].0, w[1].0, w[1].1))
+        .collect()
+}
+
+/// Joins the `fields.csv` texts of a sweep's shards (any order) into the
+/// whole sweep's, checking one header and each of the `points` grid
+/// points once; with one axis also its boundaries.
+pub fn merge_csv(parts: &[String], points: usize) -> Result<(String, Vec<Boundary>), String> {
+    let mut header = None;
+    let mut rows: Vec<(usize, &str)> = Vec::new();
+    for text in parts {
+        let mut lines = text.lines();
+        let h = lines.next().unwrap_or_default();
+        match header {
+            None => header = Some(h),
+            Some(first) if first != h => {
+                return Err(format!(
+                    "the shards are not of one sweep (header '{h}' against '{first}')"
+                ))
+            }
+            Some(_) => {}
+        }
+        for line in lines {
+            let index = line
+                .split(',')
+                .next()
+                .and_then(|i| i.parse::<usize>().ok())
+                .ok_or_else(|| format!("a row without its point index: '{line}'"))?;
+            rows.push((index, line));
+        }
+    }
+    rows.sort_by_key(|r| r.0);
+    if rows.len() != points || rows.iter().enumerate().any(|(i, r)| r.0 != i) {
+        return Err(format!(
+            "the shards hold {} rows; the sweep's {points} points each need one",
+            rows.len()
+        ));
+    }
+    let header = header.unwrap_or_default();
+    let one_axis = header.split(',').position(|c| c == "stable") == Some(2);
+    let verdicts: Vec<(f64, Option<bool>)> = rows
+        .iter()
+        .filter_map(|(_, line)| {
+            let cells: Vec<&str> = line.split(',').collect();
+            Some((
+                cells.get(1)?.parse().ok()?,
+                cells.get(2)?.parse::<bool>().ok(),
+            ))
+        })
+        .collect();
+    let mut text = String::from(header) + "\n";
+    for (_, line) in &rows {
+        text += line;
+        text += "\n";
+    }
+    Ok((
+        text,
+        if one_axis {
+            boundaries_of(&verdicts)
+        } else {
+            Vec::new()
+        },
+    ))
 }
