@@ -61,6 +61,19 @@ fn grid(v: &[f64], what: &str) -> Result<Vec<f64>, CliError> {
         })
 }
 
+/// A progress bar of `total` points on a terminal's stderr (hidden
+/// elsewhere).
+fn progress(total: usize) -> ProgressBar {
+    ProgressBar::with_draw_target(
+        Some(total as u64),
+        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
+            ProgressDrawTarget::stderr()
+        } else {
+            ProgressDrawTarget::hidden()
+        },
+    )
+}
+
 /// A field sweep's table, and the file saying how many points the whole
 /// grid has (for `delayref merge`).
 pub(super) const FIELDS_CSV: &str = "fields.csv";
@@ -106,14 +119,7 @@ pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError>
         None => None,
     };
     let total = stiffnesses.as_ref().map_or(1, Vec::len) * alphas.len();
-    let bar = ProgressBar::with_draw_target(
-        Some(total as u64),
-        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
+    let bar = progress(total);
     let done = AtomicUsize::new(0);
     let tick = || bar.set_position(done.fetch_add(1, Ordering::Relaxed) as u64 + 1);
     let axis = (object.as_str(), stiffnesses.as_deref());
@@ -162,14 +168,7 @@ fn fields(args: &SweepArgs, scenario: &Scenario, out: &mut dyn Write) -> Result<
         .collect::<Result<Vec<_>, _>>()
         .map_err(CliError::Usage)?;
     let total: usize = axes.iter().map(|a| a.values.len()).product();
-    let bar = ProgressBar::with_draw_target(
-        Some(total as u64),
-        if std::io::IsTerminal::is_terminal(&std::io::stderr()) {
-            ProgressDrawTarget::stderr()
-        } else {
-            ProgressDrawTarget::hidden()
-        },
-    );
+    let bar = progress(total);
     let shard = match &args.shard {
         None => crate::analysis::montecarlo::Shard::ALL,
         Some(s) => crate::analysis::montecarlo::Shard::parse(s).map_err(CliError::Usage)?,

@@ -235,14 +235,7 @@ pub fn run(
     (runs, seed, shard): (usize, u64, Shard),
     tick: &(dyn Fn() + Sync),
 ) -> MonteCarlo {
-    let law_contacts: Vec<String> = scenario
-        .spec
-        .drc
-        .get_ref()
-        .law
-        .iter()
-        .map(|l| l.contact().to_string())
-        .collect();
+    let law_contacts = law_contacts_of(scenario);
     let indices: Vec<usize> = (0..runs).filter(|i| shard.contains(*i)).collect();
     let rows = indices
         .into_par_iter()

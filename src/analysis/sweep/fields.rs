@@ -117,14 +117,7 @@ pub fn sweep_fields(
             .flat_map(|p| a.values.iter().map(move |v| [p.clone(), vec![*v]].concat()))
             .collect();
     }
-    let law_contacts: Vec<String> = scenario
-        .spec
-        .drc
-        .get_ref()
-        .law
-        .iter()
-        .map(|l| l.contact().to_string())
-        .collect();
+    let law_contacts = montecarlo::law_contacts_of(scenario);
     let grid: Vec<(usize, Vec<f64>)> = grid
         .into_iter()
         .enumerate()
