@@ -444,6 +444,23 @@ impl Model {
         &self.collisions
     }
 
+    /// Replaces the collision shapes of frame `frame` (the URDF's, meshes
+    /// included) by `shapes`, each given as `(frame_from_shape, geometry)`:
+    /// a tool the user defines on a vendor's URDF.
+    pub fn set_frame_collisions(&mut self, frame: FrameId, shapes: &[(Se3, Geometry)]) {
+        let f = self.frames[frame.0].clone();
+        self.collisions.retain(|c| c.frame != frame);
+        for (frame_from_shape, geometry) in shapes {
+            self.collisions.push(CollisionObject {
+                link: f.name.clone(),
+                frame,
+                joint: f.joint,
+                placement: f.placement.compose(frame_from_shape),
+                geometry: geometry.clone(),
+            });
+        }
+    }
+
     /// Joint limits and friction parameters.
     pub fn limits(&self) -> &JointLimits {
         &self.limits

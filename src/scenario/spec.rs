@@ -48,6 +48,9 @@ pub struct ScenarioSpec {
     /// The plant where it differs from the controller's model.
     #[serde(default)]
     pub plant: Option<Spanned<PlantSpec>>,
+    /// A tool at the robot's tool frame, whatever the URDF has there.
+    #[serde(default)]
+    pub tool: Option<Spanned<ToolSpec>>,
     /// Outputs.
     #[serde(default)]
     pub output: OutputSettings,
@@ -622,4 +625,59 @@ impl PerJoint {
             PerJoint::Each(v) => v.clone(),
         }
     }
+}
+
+/// `[tool]`: the end-effector the user mounts at `[robot] tool`, which a
+/// vendor's URDF does not describe. Its shape replaces the frame's
+/// collision shapes (so the contacts use it, whatever the URDF has), and
+/// its mass enters the model as a payload, for the controller and the
+/// plant alike.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ToolSpec {
+    /// The shape, in the tool's frame.
+    pub shape: ToolShapeSpec,
+    /// The tool's frame in the robot's tool frame: position, m.
+    #[serde(default)]
+    pub position: [f64; 3],
+    /// And roll, pitch, yaw, rad.
+    #[serde(default)]
+    pub rpy: [f64; 3],
+    /// Mass, kg (default 0: no load).
+    #[serde(default)]
+    pub mass: f64,
+    /// Centre of mass in the robot's tool frame, m (default the tool's
+    /// position).
+    #[serde(default)]
+    pub com: Option<[f64; 3]>,
+}
+
+/// `tool.shape`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum ToolShapeSpec {
+    /// A sphere (a ball tool).
+    Sphere {
+        /// Radius, m.
+        radius: f64,
+    },
+    /// A box.
+    Box {
+        /// Full size, m.
+        size: [f64; 3],
+    },
+    /// A cylinder along the tool's z.
+    Cylinder {
+        /// Radius, m.
+        radius: f64,
+        /// Length, m.
+        length: f64,
+    },
+    /// A flat disc (a pad) along the tool's z: a short cylinder.
+    Disc {
+        /// Radius, m.
+        radius: f64,
+        /// Thickness, m.
+        thickness: f64,
+    },
 }

@@ -1,0 +1,154 @@
+//! `[tool]` on vendors' URDFs (the shared `ur5_robot.urdf` and
+//! `panda.urdf`, used from `../shared`): the tool's shape makes the
+//! contact whatever the URDF has at the tool frame, and its mass enters
+//! the model. A straight press into a table settles at 1/α.
+
+mod common;
+
+use delayref::scenario::Scenario;
+
+/// A press with `urdf` (absolute), its `tool` frame, `lock` and `q0`: the
+/// table 1 cm below the tool's 2 cm ball, the path 3 cm down.
+fn press(urdf: &std::path::Path, tool: &str, lock: &str, q0: &[f64], with_tool: bool) -> Scenario {
+    let mut model = delayref::Model::from_urdf_file(urdf).unwrap();
+    if !lock.is_empty() {
+        let locked = [("panda_finger_joint1", 0.0), ("panda_finger_joint2", 0.0)]
+            .map(|(n, v)| (n.to_string(), v))
+            .into_iter()
+            .collect();
+        let opts = delayref::model::LoadOptions {
+            locked,
+            ..Default::default()
+        };
+        model = delayref::Model::from_urdf_file_with(urdf, &opts).unwrap();
+    }
+    let mut data = delayref::Data::new(&model);
+    delayref::dynamics::forward_kinematics(&model, &mut data, q0).unwrap();
+    let frame = model.frame_id(tool).unwrap();
+    let x = delayref::dynamics::frame_placement(&model, &data, frame).unwrap();
+    // The ball 2 cm out along the tool's z, which points down here.
+    let ball = x.translation + x.rotation * nalgebra::Vector3::new(0.0, 0.0, 0.02);
+    assert!(
+        x.rotation[(2, 2)] < -0.99,
+        "the tool points down: {:?}",
+        x.rotation
+    );
+    let table = ball.z - 0.02 - 0.01;
+    let q: Vec<String> = q0.iter().map(|v| v.to_string()).collect();
+    let tool_section = if with_tool {
+        "[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nposition = [0.0, 0.0, 0.02]\nmass = 0.4\n"
+    } else {
+        ""
+    };
+    let text = format!(
+        r#"
+[robot]
+urdf = "{urdf}"
+tool = "{tool}"
+initial_q = [{q}]
+{lock}
+
+{tool_section}
+[[environment]]
+name = "table"
+shape = {{ type = "plane", normal = [0.0, 0.0, 1.0] }}
+position = [0.0, 0.0, {table}]
+stiffness = 10000.0
+damping = 50.0
+
+[path]
+type = "line"
+start = "tool"
+end = [{x}, {y}, {z}]
+timing = {{ type = "constant", duration = 3.0 }}
+
+[drc]
+[[drc.law]]
+contact = "table"
+type = "linear"
+alpha = 0.1
+
+[inner]
+type = "osc"
+kp = 1600.0
+kd = 80.0
+
+[sim]
+duration = 6.0
+"#,
+        urdf = urdf.display(),
+        q = q.join(", "),
+        x = x.translation.x,
+        y = x.translation.y,
+        z = x.translation.z - 0.03,
+    );
+    Scenario::from_str_at(&text, common::root().join("scenarios/press.toml")).unwrap()
+}
+
+fn settled(s: &Scenario) -> f64 {
+    let run = s.build().unwrap().run().unwrap();
+    let f = run.recorder.force("table").unwrap();
+    let t = run.recorder.column("t").unwrap();
+    let late: Vec<f64> = t
+        .iter()
+        .zip(&f)
+        .filter(|(t, _)| **t >= 5.0)
+        .map(|(_, f)| *f)
+        .collect();
+    late.iter().sum::<f64>() / late.len() as f64
+}
+
+#[test]
+fn a_ball_tool_on_the_shared_ur5_presses_at_one_over_alpha() {
+    let urdf = common::shared().join("robots/ur5_robot.urdf");
+    let h = std::f64::consts::FRAC_PI_2;
+    let q0 = [0.0, -h, h, -h, -h, 0.0];
+    // Without [tool]: the URDF has nothing at tool0 to touch with.
+    let e = press(&urdf, "tool0", "", &q0, false)
+        .build()
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("no collision shapes") && e.contains("tool0"),
+        "{e}"
+    );
+    let s = press(&urdf, "tool0", "", &q0, true);
+    let cell = s.build().unwrap();
+    let bare = delayref::Model::from_urdf_file(&urdf).unwrap();
+    assert!(
+        (cell.model().moving_mass() - bare.moving_mass() - 0.4).abs() < 1e-9,
+        "the tool's 0.4 kg"
+    );
+    let f = settled(&s);
+    assert!((f / 10.0 - 1.0).abs() < 0.02, "UR5: {f} N for 1/α = 10 N");
+}
+
+#[test]
+fn a_ball_tool_on_the_shared_panda_with_locked_fingers_presses_at_one_over_alpha() {
+    let urdf = common::shared().join("robots/panda.urdf");
+    let q0 = [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    let lock = "lock = { panda_finger_joint1 = 0.0, panda_finger_joint2 = 0.0 }";
+    let s = press(&urdf, "panda_hand_tcp", lock, &q0, true);
+    let f = settled(&s);
+    assert!((f / 10.0 - 1.0).abs() < 0.02, "Panda: {f} N for 1/α = 10 N");
+}
+
+#[test]
+fn bad_tools_are_named() {
+    let path = common::scenario_path("polish_ur5e");
+    let text = std::fs::read_to_string(&path).unwrap();
+    let with = |tool: &str| {
+        Scenario::from_str_at(&format!("{text}\n[tool]\n{tool}\n"), path.clone())
+            .unwrap()
+            .build()
+            .unwrap_err()
+            .to_string()
+    };
+    let e = with("shape = { type = \"sphere\", radius = -0.01 }");
+    assert!(e.contains("tool.shape"), "{e}");
+    let e = with("shape = { type = \"disc\", radius = 0.03, thickness = 0.005 }\nmass = -1.0");
+    assert!(e.contains("tool.mass"), "{e}");
+    let e =
+        with("shape = { type = \"box\", size = [0.01, 0.01, 0.01] }\nposition = [0.0, 0.0, nan]");
+    assert!(e.contains("tool.position"), "{e}");
+}
