@@ -65,6 +65,7 @@ pub mod qp;
 pub mod replay;
 pub mod robots;
 pub mod scenario;
+pub mod sensor;
 pub mod sim;
 pub mod spatial;
 

@@ -161,4 +161,25 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     });
     println!("Clarabel allocations per solve (data update included): {solve}");
     assert!(tau.iter().all(|t| t.abs() <= 40.0));
+
+    // The force/torque sensor chain: a processed reading allocates nothing.
+    use delayref::sensor::{ForceChain, ToolLoad, Wrench};
+    let load = ToolLoad {
+        mass: 1.0,
+        com: Vector3::new(0.0, 0.0, 0.05),
+    };
+    let g = Vector3::new(0.0, 0.0, -9.81);
+    let mut chain = ForceChain::new(load, g, 1, Some((50.0, 1000.0))).unwrap();
+    let r = nalgebra::Matrix3::identity();
+    chain.tare(&load.weight(&r, &g), &r).unwrap();
+    let reading = Wrench {
+        force: Vector3::new(0.1, 0.2, 5.0),
+        torque: Vector3::new(0.0, 0.01, 0.0),
+    };
+    let n = allocations(|| {
+        for _ in 0..100 {
+            chain.process(&reading, &r).unwrap();
+        }
+    });
+    assert_eq!(n, 0, "the sensor chain allocates");
 }
