@@ -331,13 +331,18 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
         .map(|i| t0 + 0.01 * f64::from(i))
         .find(|t| cell.controller().path().sample(t - t0).velocity.z.abs() > 1e-3)
         .expect("a descent");
-    let tick = |drc: &mut delayref::drc::DrcController, force: f64, rho: f64| {
+    // One tick at (t, q0, rest) with `force` measured on the table, and,
+    // with the rate filter, its state ρ̄ set to `rho`: the torque and the
+    // state rates.
+    let tick = |drc: &mut delayref::drc::DrcController, force: f64, rho: Option<f64>| {
         let n = drc.state_len();
         let mut state = vec![0.0; n];
         drc.initial_state(&q0, &mut state);
-        let at = drc.rate_filter_state().unwrap();
-        assert_eq!(state[at], 1.0, "ρ̄ starts at the free-air rate");
-        state[at] = rho;
+        if let Some(rho) = rho {
+            let at = drc.rate_filter_state().unwrap();
+            assert_eq!(state[at], 1.0, "ρ̄ starts at the free-air rate");
+            state[at] = rho;
+        }
         let meas = [ContactMeasurement {
             contact: 0,
             normal_force: force,
@@ -354,18 +359,20 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
             contacts: &meas,
         };
         drc.update(&input, &state, &mut torque, &mut rate).unwrap();
-        (torque, rate[0], rate[at])
+        (torque, rate)
     };
+    let at = cell.controller().rate_filter_state().unwrap();
     let drc = cell.controller_mut();
-    let (t5, tdot5, r5) = tick(drc, 5.0, 0.3);
-    let (t15, tdot15, r15) = tick(drc, 15.0, 0.3);
+    let (t5, rate5) = tick(drc, 5.0, Some(0.3));
+    let (t15, rate15) = tick(drc, 15.0, Some(0.3));
+    let (tdot5, r5, tdot15, r15) = (rate5[0], rate5[at], rate15[0], rate15[at]);
     // The force moves T and the filter, not this tick's torque.
     assert_eq!(t5, t15);
     assert!((tdot5 - 0.5).abs() < 1e-15 && (tdot15 - 1.5).abs() < 1e-15);
     assert!((r5 - (0.5 - 0.3) / tau).abs() < 1e-9, "dρ̄/dt {r5}");
     assert!((r15 - (-0.5 - 0.3) / tau).abs() < 1e-9, "dρ̄/dt {r15}");
     // ρ̄ moves the torque.
-    let (t_other, _, _) = tick(drc, 5.0, 0.6);
+    let (t_other, _) = tick(drc, 5.0, Some(0.6));
     assert_ne!(t5, t_other);
     // Without the filter the same two forces give two torques.
     let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
@@ -377,29 +384,7 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
         cell.controller().state_len()
     );
     let drc = plain.controller_mut();
-    let n = drc.state_len();
-    let torque_at = |drc: &mut delayref::drc::DrcController, force: f64| {
-        let mut state = vec![0.0; n];
-        drc.initial_state(&q0, &mut state);
-        let meas = [ContactMeasurement {
-            contact: 0,
-            normal_force: force,
-            normal: nalgebra::Vector3::z(),
-            point: nalgebra::Vector3::zeros(),
-            force: nalgebra::Vector3::zeros(),
-        }];
-        let mut torque = nalgebra::DVector::zeros(6);
-        let mut rate = vec![0.0; n];
-        let input = ControlInput {
-            t,
-            q: &q0,
-            v: &[0.0; 6],
-            contacts: &meas,
-        };
-        drc.update(&input, &state, &mut torque, &mut rate).unwrap();
-        torque
-    };
-    assert_ne!(torque_at(drc, 5.0), torque_at(drc, 15.0));
+    assert_ne!(tick(drc, 5.0, None).0, tick(drc, 15.0, None).0);
     // Cut-offs the control rate cannot carry, or that are not cut-offs.
     s.set("drc.rate_filter", "400").unwrap();
     let e = s.build().unwrap_err().to_string();

@@ -84,7 +84,9 @@ pub(crate) fn write_study(
         runs,
         rows,
     };
-    let files = report::write(&mc, &out_dir).map_err(|e| PyOSError::new_err(e.to_string()))?;
+    let files = report::write(&mc, &out_dir)
+        .map_err(|e| PyOSError::new_err(e.to_string()))?
+        .files;
     Ok(files
         .iter()
         .map(|f| f.to_string_lossy().to_string())

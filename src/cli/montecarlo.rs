@@ -75,8 +75,7 @@ pub(super) fn run(args: &MonteCarloArgs, out: &mut dyn Write) -> Result<(), CliE
         bar.inc(1)
     });
     bar.finish_and_clear();
-    let files = report::write(&mc, &dir)?;
-    let r = report::report(&report::read(&dir)?);
+    let report::Written { files, report: r } = report::write(&mc, &dir)?;
     writeln!(
         out,
         "{} runs in {:.1} s: success {:.1} % ({} of {}), 95 % Wilson interval [{:.1} %, {:.1} %]",
@@ -100,7 +99,7 @@ pub(super) fn merge(args: &MergeArgs, out: &mut dyn Write) -> Result<(), CliErro
     }
     let dirs: Vec<&std::path::Path> = args.shards.iter().map(PathBuf::as_path).collect();
     let mc = report::merge(&dirs)?;
-    for f in report::write(&mc, &args.out)? {
+    for f in report::write(&mc, &args.out)?.files {
         writeln!(out, "wrote {}", f.display())?;
     }
     Ok(())

@@ -101,6 +101,21 @@ impl Scenario {
         Ok((builder, origins))
     }
 
+    /// How `[robot]`'s URDF loads (its locked joints); a plant's own URDF
+    /// loads the same way.
+    fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            locked: self
+                .spec
+                .robot
+                .lock
+                .iter()
+                .map(|(k, v)| (k.clone(), *v))
+                .collect(),
+            ..LoadOptions::default()
+        }
+    }
+
     fn robot(&self) -> Result<(Model, crate::model::FrameId), ScenarioError> {
         let s = &self.spec;
         let urdf = self.folder().join(&s.robot.urdf);
@@ -111,11 +126,7 @@ impl Scenario {
                 format!("file {} does not exist", urdf.display()),
             ));
         }
-        let opts = LoadOptions {
-            locked: s.robot.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
-            ..LoadOptions::default()
-        };
-        let mut model = Model::from_urdf_file_with(&urdf, &opts)
+        let mut model = Model::from_urdf_file_with(&urdf, &self.load_options())
             .map_err(|e| self.field_error(None, "robot.urdf", e.to_string()))?;
         if let Some(l) = &s.limits {
             if let Some(e) = &l.get_ref().effort {
@@ -392,20 +403,20 @@ impl Scenario {
             None => None,
             Some(file) => {
                 let path = self.folder().join(file);
-                let opts = LoadOptions {
-                    locked: self
-                        .spec
-                        .robot
-                        .lock
-                        .iter()
-                        .map(|(k, v)| (k.clone(), *v))
-                        .collect(),
-                    ..LoadOptions::default()
-                };
-                Some(
-                    Model::from_urdf_file_with(&path, &opts)
-                        .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?,
-                )
+                let own = Model::from_urdf_file_with(&path, &self.load_options())
+                    .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
+                if own.joint_names() != model.joint_names() {
+                    return Err(err(
+                        "urdf",
+                        format!(
+                            "{}: its joints {:?} are not [robot]'s {:?} (by name, in velocity order)",
+                            path.display(),
+                            own.joint_names(),
+                            model.joint_names()
+                        ),
+                    ));
+                }
+                Some(own)
             }
         };
         let plant_model = PlantModel {
@@ -414,14 +425,9 @@ impl Scenario {
             mass_scale: p.mass_scale.unwrap_or(1.0),
             link_scales,
         };
-        plant_model.apply(model).map_err(|e| {
-            let field = if p.urdf.is_some() && e.to_string().contains("plant URDF") {
-                "urdf"
-            } else {
-                "mass_scale"
-            };
-            err(field, e.to_string())
-        })?;
+        plant_model
+            .apply(model)
+            .map_err(|e| err("mass_scale", e.to_string()))?;
         Ok((plant_model, settings))
     }
 

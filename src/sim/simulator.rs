@@ -327,7 +327,9 @@ impl Simulator {
             });
         }
         self.tau_cmd.as_mut_slice().copy_from_slice(tau);
-        self.actuator.command(&self.tau_cmd);
+        if !self.plant.ideal_actuators() {
+            self.actuator.command(&self.tau_cmd);
+        }
         let (t0, k) = self.origin;
         self.advance_control_period(&mut HeldTorque, t0, k)?;
         self.origin.1 += 1;
@@ -350,7 +352,9 @@ impl Simulator {
         controller
             .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
             .map_err(|source| SimError::Control { t: self.t, source })?;
-        self.actuator.command(&self.tau_cmd);
+        if !self.plant.ideal_actuators() {
+            self.actuator.command(&self.tau_cmd);
+        }
         Ok(())
     }
 

@@ -229,10 +229,18 @@ pub fn row_line(r: &Row, law_contacts: usize) -> String {
     cells.join(",")
 }
 
+/// What [`write`] wrote: the files, and the report they hold.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// The files, in the order written.
+    pub files: Vec<PathBuf>,
+    /// The report, from the rows as read back.
+    pub report: Report,
+}
+
 /// Writes `rows.csv` and `study.json` for `mc`, then the report from the
 /// rows as read back (so that a merge of shards writes the same files).
-/// Returns the files written.
-pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
+pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Written, ReportError> {
     std::fs::create_dir_all(dir).map_err(io(dir))?;
     let rows = dir.join(ROWS);
     let mut header = vec!["run".to_string(), "seed".to_string()];
@@ -274,9 +282,10 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     )
     .map_err(io(&meta))?;
     let back = read(dir)?;
+    let report = report(&back);
     let mut files = vec![rows, meta];
-    files.extend(write_report(&back, dir)?);
-    Ok(files)
+    files.extend(write_report(&back, &report, dir)?);
+    Ok(Written { files, report })
 }
 
 /// Reads a study's folder back (`rows.csv`, `study.json`).
@@ -384,8 +393,7 @@ pub fn merge(dirs: &[&Path]) -> Result<MonteCarlo, ReportError> {
 }
 
 /// `report.md`, `report.json` and `force_error.png` of `mc` into `dir`.
-fn write_report(mc: &MonteCarlo, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
-    let r = report(mc);
+fn write_report(mc: &MonteCarlo, r: &Report, dir: &Path) -> Result<Vec<PathBuf>, ReportError> {
     let json_path = dir.join("report.json");
     std::fs::write(
         &json_path,
