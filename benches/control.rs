@@ -90,6 +90,7 @@ fn bench(c: &mut Criterion) {
                         q: black_box(&home),
                         v: black_box(&v),
                         contacts: &touch,
+                        wrench: None,
                     };
                     drc.update(&input, &state, &mut tau, &mut rate).unwrap();
                     tau[0]

@@ -27,6 +27,10 @@
 //! * [`analysis`]: closed forms, linearisation, the stability analysis and
 //!   sweeps of it, with their plots;
 //! * [`paper`]: the paper's section-4 experiment as a cell;
+//! * [`sensor`]: force/torque sensor processing (tare, tool compensation,
+//!   payload identification, low-pass);
+//! * [`robot`]: a controller on a robot: the robot interface, the
+//!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
 //!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]);
@@ -63,6 +67,7 @@ pub mod path;
 pub mod plot;
 pub mod qp;
 pub mod replay;
+pub mod robot;
 pub mod robots;
 pub mod scenario;
 pub mod sensor;

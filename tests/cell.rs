@@ -288,6 +288,7 @@ fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
             q: &q0,
             v: &[0.0; 6],
             contacts: &meas,
+            wrench: None,
         },
         &state,
         &mut torque,
@@ -357,6 +358,7 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
             q: &q0,
             v: &[0.0; 6],
             contacts: &meas,
+            wrench: None,
         };
         drc.update(&input, &state, &mut torque, &mut rate).unwrap();
         (torque, rate)

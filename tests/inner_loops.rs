@@ -159,28 +159,14 @@ fn joint_computed_torque_realises_the_reference_task_acceleration_when_tracking(
                 .unwrap();
             let acc =
                 dynamics::point_bias_acceleration(&model, &data, tool, &Vector3::zeros()).unwrap();
-            let want = nalgebra::Vector6::new(
-                r.acceleration.x,
-                r.acceleration.y,
-                r.acceleration.z,
-                r.angular_acceleration.x,
-                r.angular_acceleration.y,
-                r.angular_acceleration.z,
-            );
+            let want = r.twist_rate();
             let twist = {
                 let mut j = Matrix6xX::zeros(nv);
                 dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
                 dynamics::frame_jacobian(&model, &data, tool, &mut j).unwrap();
                 DMatrix::from_column_slice(6, nv, j.as_slice()) * DVector::from_column_slice(&v)
             };
-            let want_twist = nalgebra::Vector6::new(
-                r.velocity.x,
-                r.velocity.y,
-                r.velocity.z,
-                r.angular_velocity.x,
-                r.angular_velocity.y,
-                r.angular_velocity.z,
-            );
+            let want_twist = r.twist();
             // Damped least squares trades a little accuracy (λ = 0.02) for bounded rates.
             assert!(
                 (DVector::from_column_slice(want_twist.as_slice()) - &twist).norm()

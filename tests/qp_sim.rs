@@ -115,6 +115,7 @@ fn random_states_with_the_qp_respect_the_limits() {
                     q: &q,
                     v: &v,
                     contacts: &[],
+                    wrench: None,
                 },
                 &state,
                 &mut tau,

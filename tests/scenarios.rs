@@ -6,26 +6,8 @@ mod common;
 
 use delayref::sim::Recorder;
 
+use common::passes::{col, planar_speed};
 use common::scenario_path;
-
-fn col(rec: &Recorder, n: &str) -> Vec<f64> {
-    rec.column(n).unwrap_or_else(|| panic!("no column {n}"))
-}
-
-/// Tangential (x, y) speed of a column triple by central differences.
-fn planar_speed(rec: &Recorder, prefix: &str) -> Vec<f64> {
-    let (t, x, y) = (
-        col(rec, "t"),
-        col(rec, &format!("{prefix}_x")),
-        col(rec, &format!("{prefix}_y")),
-    );
-    let mut s = vec![0.0; t.len()];
-    for k in 1..t.len() - 1 {
-        let dt = t[k + 1] - t[k - 1];
-        s[k] = ((x[k + 1] - x[k - 1]).powi(2) + (y[k + 1] - y[k - 1]).powi(2)).sqrt() / dt;
-    }
-    s
-}
 
 #[test]
 fn polishing_with_directional_delay_keeps_speed_and_settles_the_force() {

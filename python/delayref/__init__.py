@@ -13,7 +13,9 @@ Threads: an object is used by one thread at a time (a second thread gets a
 use processes: a ``Scenario`` pickles as its text, file path and overrides.
 
 Robot clients (ur_rtde, pylibfranka, ...) run their own loop and call
-``Controller.step`` once per cycle.
+``Controller.step`` once per cycle, with the robot's wrench when the
+scenario has ``[drc.sensor]``; ``Scenario.simulated_robot()`` stands in for
+the robot (``python/examples/ur_rtde_polish.py``, ``franka_press.py``).
 """
 
 from ._core import (
@@ -24,6 +26,7 @@ from ._core import (
     RunResult,
     Scenario,
     ScenarioError,
+    SimulatedRobot,
     SimulationError,
     Simulator,
     __version__,
@@ -33,6 +36,7 @@ from ._core import (
     frame_jacobian,
     frame_placement,
     gravity_torques,
+    identify_payload,
     kinetic_energy,
     nonlinear_effects,
     point_jacobian,
@@ -52,6 +56,7 @@ __all__ = [
     "RunResult",
     "Scenario",
     "ScenarioError",
+    "SimulatedRobot",
     "SimulationError",
     "Simulator",
     "__version__",
@@ -61,6 +66,7 @@ __all__ = [
     "frame_jacobian",
     "frame_placement",
     "gravity_torques",
+    "identify_payload",
     "kinetic_energy",
     "nonlinear_effects",
     "point_jacobian",

@@ -58,6 +58,14 @@ def crba(model: Model, q: ArrayLike) -> Array:
     """The mass matrix M(q), nv×nv, full and symmetric."""
 def aba(model: Model, q: ArrayLike, v: ArrayLike, tau: ArrayLike) -> Array:
     """Forward dynamics q̈ = M⁻¹ (τ − h)."""
+def identify_payload(
+    rotations: Sequence[Sequence[Sequence[float]]],
+    wrenches: Sequence[Sequence[float]],
+    gravity: Optional[Sequence[float]] = None,
+) -> Dict[str, Any]:
+    """Tool mass (kg), centre of mass (m, sensor frame) and sensor bias by
+    least squares from readings at rest: each sensor rotation
+    ``world_from_sensor`` (3×3) with its wrench (6 values)."""
 def gravity_torques(model: Model, q: ArrayLike) -> Array:
     """Gravity torques g(q)."""
 def nonlinear_effects(model: Model, q: ArrayLike, v: ArrayLike) -> Array:
@@ -122,6 +130,25 @@ class RunResult:
         """Writes signals.csv, the plots, summary.json and scenario.toml, and
         with `replay` the 3D replay page replay.html; returns the paths."""
 
+class SimulatedRobot:
+    """A scenario's plant (servo and wrist sensor included) read and
+    commanded as a robot client is."""
+    def read(self, t: float) -> Dict[str, Any]:
+        """Advances to the step nearest ``t`` (s) holding the last command:
+        ``t``, ``q``, ``v``, ``wrench`` (or None), ``wrench_time``, ``forces``."""
+    def write(self, command: ArrayLike) -> None:
+        """The command held until the next read (torques or joint targets)."""
+    @property
+    def command_kind(self) -> str: ...
+    @property
+    def joint_names(self) -> List[str]: ...
+    @property
+    def contact_names(self) -> List[str]: ...
+    @property
+    def time(self) -> float: ...
+    def applied_torque(self) -> Array:
+        """The torque the arm applies (its servo's, for a position-controlled arm)."""
+
 class Simulator:
     """The scenario's plant, stepped one control period at a time."""
     def reset(self) -> None:
@@ -152,8 +179,20 @@ class Controller:
         v: ArrayLike,
         forces: Optional[Mapping[str, float]] = None,
         dt: Optional[float] = None,
+        wrench: Optional[ArrayLike] = None,
+        wrench_time: Optional[float] = None,
     ) -> Array:
-        """One tick: returns τ and advances the states by dt (default one period)."""
+        """One tick: returns the command (τ, or joint targets for a streaming
+        loop) and advances the states by dt (default one period). With
+        ``[drc.sensor]``, ``wrench`` is the wrist sensor's
+        ``[fx, fy, fz, τx, τy, τz]`` in its frame (the wrench the tool side
+        applies to it) taken at ``wrench_time`` (default ``t``)."""
+    @property
+    def command_kind(self) -> str:
+        """``"torque"`` or ``"joint_position"``."""
+    def safety(self) -> Dict[str, Any]:
+        """``hold`` (None or ``{t, reason, trigger}``), ``triggers``,
+        ``torque_rate_hits``, ``stream``, ``tare_done``."""
     @property
     def joint_names(self) -> List[str]: ...
     @property
@@ -201,3 +240,5 @@ class Scenario:
         """The robot, settings and path of the built cell, as a dict."""
     def simulator(self) -> Simulator: ...
     def controller(self) -> Controller: ...
+    def simulated_robot(self) -> SimulatedRobot:
+        """The scenario's plant as a robot: the stand-in for a real arm."""

@@ -54,3 +54,11 @@ pub(crate) fn matrix<'py>(
     }
     Ok(a)
 }
+
+/// A controller's or robot's command kind as Python sees it.
+pub(crate) fn command_kind_name(kind: delayref::control::CommandKind) -> &'static str {
+    match kind {
+        delayref::control::CommandKind::Torque => "torque",
+        delayref::control::CommandKind::JointPosition => "joint_position",
+    }
+}

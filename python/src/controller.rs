@@ -1,11 +1,14 @@
 //! `Controller`: the scenario's DRC (inner loop and QP included) for a
 //! plant that is not delayref's. The caller owns the loop: each `step`
-//! takes the measured state and forces, returns τ, and advances the
-//! controller's own states by explicit Euler, as on hardware.
+//! takes the measured state and forces (or a wrist sensor's wrench),
+//! returns the command, and advances the controller's own states by
+//! explicit Euler, as on hardware. A Python robot client (`ur_rtde`,
+//! `pylibfranka`) runs its own fixed-rate loop and calls `step` each cycle.
 
 use delayref::cell::Cell;
 use delayref::control::{ContactMeasurement, ControlInput, Controller};
 use delayref::drc::DrcController;
+use delayref::sensor::{Wrench, WrenchSample};
 use delayref::sim::ControlRate;
 use nalgebra::{DVector, Vector3};
 use numpy::PyArray1;
@@ -117,12 +120,19 @@ impl PyController {
 
     /// One control tick at time `t` (s, from `reset`'s `t`) with the measured
     /// joint positions `q` and velocities `v` and `forces`, a dict of contact
-    /// name to normal force (N; a contact left out is not touching). Returns
-    /// τ (joint order) and advances the controller's states by `dt` (default:
-    /// one control period) by explicit Euler. On a NaN or infinite input it
-    /// raises `ControlError`, whose `.safe_torque` is the torque held (the
-    /// last valid one), and leaves the states as they were.
-    #[pyo3(signature = (t, q, v, forces=None, dt=None))]
+    /// name to normal force (N; a contact left out is not touching), or
+    /// `wrench`, a wrist sensor's `[fx, fy, fz, τx, τy, τz]` (N, N·m, in the
+    /// sensor's frame: the wrench the tool side applies to it) taken at
+    /// `wrench_time` (s, on `t`'s clock; default `t`), for a scenario with
+    /// `[drc.sensor]`, whose chain (tare, tool compensation, low-pass) turns
+    /// it into the contact's force. Returns the command (joint order): τ,
+    /// or joint-position targets when `command_kind` is `"joint_position"`;
+    /// and advances the controller's states by `dt` (default: one control
+    /// period) by explicit Euler. On a NaN or infinite input it raises
+    /// `ControlError`, whose `.safe_torque` is the command held (the last
+    /// valid one), and leaves the states as they were.
+    #[pyo3(signature = (t, q, v, forces=None, dt=None, wrench=None, wrench_time=None))]
+    #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &mut self,
         py: Python<'py>,
@@ -131,8 +141,21 @@ impl PyController {
         v: Vector<'_>,
         forces: Option<&Bound<'_, PyDict>>,
         dt: Option<f64>,
+        wrench: Option<Vector<'_>>,
+        wrench_time: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (q, v) = (values("q", &q, self.nv)?, values("v", &v, self.nv)?);
+        let wrench = match &wrench {
+            None => None,
+            Some(w) => {
+                let w = values("wrench", w, 6)?;
+                let time = wrench_time.unwrap_or(t) - self.t_start;
+                Some(WrenchSample {
+                    wrench: Wrench::from_array([w[0], w[1], w[2], w[3], w[4], w[5]]),
+                    time,
+                })
+            }
+        };
         let dt = dt.unwrap_or(self.control_period);
         if !(dt.is_finite() && dt > 0.0) {
             return Err(PyValueError::new_err(format!(
@@ -145,6 +168,7 @@ impl PyController {
             q: &q,
             v: &v,
             contacts: &self.measurements,
+            wrench,
         };
         match self
             .drc
@@ -175,6 +199,32 @@ impl PyController {
     #[getter]
     fn contact_names(&self) -> Vec<String> {
         self.contact_names.clone()
+    }
+
+    /// What `step` returns: `"torque"` (N·m, N) or `"joint_position"`
+    /// (rad, m: targets for the robot's own servo).
+    #[getter]
+    fn command_kind(&self) -> &'static str {
+        crate::arrays::command_kind_name(self.drc.command_kind())
+    }
+
+    /// The safety layer since `reset`: `hold` (None, or `{t, reason,
+    /// trigger}` once the watchdog held the path), `triggers` (ticks each
+    /// condition held), `torque_rate_hits`, `stream` (a streaming loop's
+    /// shaping counts) and `tare_done`.
+    fn safety<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let r = self.drc.safety();
+        let hold = r.watchdog.trip.map(|(t, reason)| {
+            serde_json::json!({"t": t, "reason": reason.to_string(), "trigger": reason})
+        });
+        let value = serde_json::json!({
+            "hold": hold,
+            "triggers": r.watchdog.counts,
+            "torque_rate_hits": r.torque_rate_hits,
+            "stream": r.stream,
+            "tare_done": r.tare_done,
+        });
+        crate::scenario::from_json(py, &value.to_string())
     }
 
     /// The scenario's control period, s.

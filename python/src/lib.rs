@@ -14,6 +14,7 @@ mod arrays;
 mod controller;
 mod errors;
 mod model;
+mod robot;
 mod scenario;
 mod simulator;
 mod study;
@@ -29,6 +30,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     scenario::register(m)?;
     simulator::register(m)?;
     controller::register(m)?;
+    robot::register(m)?;
     study::register(m)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())

@@ -364,6 +364,12 @@ impl PyScenario {
         PyController::new(self.cell()?)
     }
 
+    /// The scenario's plant as a robot (servo and sensor included), read
+    /// and commanded as a robot client is: the stand-in for a real arm.
+    fn simulated_robot(&mut self) -> PyResult<crate::robot::PySimulatedRobot> {
+        crate::robot::PySimulatedRobot::new(self.cell()?)
+    }
+
     fn __repr__(&self) -> String {
         format!("Scenario('{}')", self.scenario.path.display())
     }

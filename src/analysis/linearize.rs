@@ -75,9 +75,22 @@ fn forward_jacobian<E>(f: &mut VectorField<E>, x: &[f64], fx: &[f64]) -> Result<
     Ok(a)
 }
 
-/// Eigenvalues as `(re, im)`, sorted by decreasing real part.
+/// Iterations of the real Schur decomposition per state before
+/// [`eigenvalues`] gives up (nalgebra's own `complex_eigenvalues` iterates
+/// without a bound, and some matrices, stiff ones with decoupled blocks,
+/// never meet its tolerance: the run would hang).
+pub const SCHUR_ITERATIONS_PER_STATE: usize = 1000;
+
+/// Eigenvalues as `(re, im)`, sorted by decreasing real part; one
+/// `(NaN, NaN)` when the Schur decomposition does not converge within
+/// [`SCHUR_ITERATIONS_PER_STATE`] iterations per state (a margin that is not
+/// known, never a made-up one).
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
-    let ev = a.complex_eigenvalues();
+    let limit = SCHUR_ITERATIONS_PER_STATE * a.nrows().max(1);
+    let Some(schur) = nalgebra::linalg::Schur::try_new(a.clone(), f64::EPSILON, limit) else {
+        return vec![(f64::NAN, f64::NAN)];
+    };
+    let ev = schur.complex_eigenvalues();
     let mut v: Vec<(f64, f64)> = ev.iter().map(|c| (c.re, c.im)).collect();
     v.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
     v

@@ -5,7 +5,10 @@ use nalgebra::Vector3;
 use super::{Cell, CellError, OutputSettings, TorqueLimits};
 use crate::contact::{ContactError, ContactLinks, ContactModel, EnvObject};
 use crate::control::{inverse_kinematics, IkOptions, InnerLoopConfig, OperationalSpaceGains};
-use crate::drc::{DelayLaw, DelayMode, DrcController, DrcError, LawConfig};
+use crate::drc::{
+    DelayLaw, DelayMode, DrcController, DrcError, ForceSensing, LawConfig, TorqueRateLimit,
+    WatchdogSettings,
+};
 use crate::model::{FrameId, Model};
 use crate::path::Path;
 use crate::sim::{SimError, SimSettings, Simulator};
@@ -78,6 +81,10 @@ pub struct CellBuilder {
     force_filter: Option<f64>,
     rate_filter: Option<f64>,
     plant: (crate::sim::PlantModel, crate::sim::PlantSettings),
+    sensor: Option<crate::sim::SensorSettings>,
+    sensing: Option<ForceSensing>,
+    watchdog: WatchdogSettings,
+    torque_rate_limit: Option<f64>,
 }
 
 impl CellBuilder {
@@ -102,7 +109,39 @@ impl CellBuilder {
             force_filter: None,
             rate_filter: None,
             plant: Default::default(),
+            sensor: None,
+            sensing: None,
+            watchdog: WatchdogSettings::default(),
+            torque_rate_limit: None,
         }
+    }
+
+    /// A simulated wrist force/torque sensor on the plant
+    /// ([`SensorSettings`](crate::sim::SensorSettings); none by default:
+    /// the controller sees exact contact forces).
+    pub fn sensor(mut self, sensor: crate::sim::SensorSettings) -> Self {
+        self.sensor = Some(sensor);
+        self
+    }
+
+    /// The DRC takes its force from the wrist sensor through this chain
+    /// ([`ForceSensing`]; needs sampled control).
+    pub fn force_sensing(mut self, sensing: ForceSensing) -> Self {
+        self.sensing = Some(sensing);
+        self
+    }
+
+    /// The DRC's watchdog ([`WatchdogSettings`]; no trigger by default).
+    pub fn watchdog(mut self, settings: WatchdogSettings) -> Self {
+        self.watchdog = settings;
+        self
+    }
+
+    /// A torque-rate limit on the DRC's command, N·m/s (none by default;
+    /// needs sampled control).
+    pub fn torque_rate_limit(mut self, rate: Option<f64>) -> Self {
+        self.torque_rate_limit = rate;
+        self
     }
 
     /// Which links take part in contacts.
@@ -268,6 +307,12 @@ impl CellBuilder {
                     .position
             })
             .collect();
+        if let (InnerLoopConfig::PositionStream(s), crate::sim::ControlRate::Period(p)) =
+            (&mut self.inner, self.sim.control)
+        {
+            // One target per control tick.
+            s.period = p;
+        }
         let inner = self
             .inner
             .build(&self.model, self.tool, &self.initial_q)
@@ -293,6 +338,13 @@ impl CellBuilder {
         simulator
             .set_plant(self.plant.1.clone())
             .map_err(sim_error)?;
+        simulator.set_sensor(self.sensor).map_err(sim_error)?;
+        {
+            use crate::control::Controller;
+            simulator
+                .check_command(controller.command_kind())
+                .map_err(sim_error)?;
+        }
         let nv = self.model.nv();
         simulator
             .set_state(0.0, &self.initial_q, &vec![0.0; nv])
@@ -350,11 +402,36 @@ impl CellBuilder {
         if let Some(t) = &self.torque_limits {
             drc = drc.torque_limits(t.qp, t.path_timing);
         }
+        let period = match self.sim.control {
+            crate::sim::ControlRate::Period(p) => Some(p),
+            crate::sim::ControlRate::Continuous => None,
+        };
+        let sampled = |what: &str| {
+            period.ok_or_else(|| {
+                CellError::Sim {
+                    setting: crate::sim::SimSetting::ControlPeriod,
+                    reason: format!("{what} runs once per control tick, which needs sampled control (a control period, not \"continuous\")"),
+                }
+            })
+        };
+        if let Some(sensing) = &self.sensing {
+            drc = drc.force_sensor(sensing.clone(), 1.0 / sampled("a force sensor")?);
+        }
+        if let Some(rate) = self.torque_rate_limit {
+            let period = sampled("the torque-rate limit")?;
+            drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
+        }
+        drc = drc.watchdog(self.watchdog);
         drc.build().map_err(|e| match e {
             DrcError::StartTime(_) => CellError::Path(e.to_string()),
             DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
             DrcError::RateFilter(_) => CellError::RateFilter(e.to_string()),
-            DrcError::TorqueLimits(_) => CellError::TorqueLimits(e.to_string()),
+            DrcError::TorqueLimits(_) | DrcError::Streaming(_) => {
+                CellError::TorqueLimits(e.to_string())
+            }
+            DrcError::ForceSensor(_) | DrcError::Watchdog { .. } | DrcError::TorqueRate(_) => {
+                CellError::Safety(e.to_string())
+            }
             // Laws are checked by name and index in `build_laws` first.
             _ => CellError::Mode(e.to_string()),
         })

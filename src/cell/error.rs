@@ -71,6 +71,9 @@ pub enum CellError {
     /// The torque limits or QP settings are invalid.
     #[error("{0}")]
     TorqueLimits(String),
+    /// The force sensor's processing, the watchdog or the torque-rate limit.
+    #[error("{0}")]
+    Safety(String),
     /// A simulation setting is invalid.
     #[error("{reason}")]
     Sim {

@@ -25,7 +25,10 @@ pub use builder::CellBuilder;
 pub use error::CellError;
 pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
-pub use summary::{ContactSummary, JointStopSummary, Summary, SummaryContext, SummaryObserver};
+pub use summary::{
+    ContactSummary, HoldSummary, JointStopSummary, SafetySummary, Summary, SummaryContext,
+    SummaryObserver,
+};
 
 use nalgebra::Vector3;
 
@@ -290,8 +293,13 @@ impl Cell {
         let mut stats = SummaryObserver::new(&self.summary_context());
         self.simulator
             .run(&mut self.controller, &mut Tee(&mut stats, observer))?;
+        let safety = self.controller.has_safety().then(|| {
+            let limited = self.controller.torque_rate_limit().is_some();
+            stats.safety(&self.controller.safety(), limited)
+        });
         let mut summary = stats.finish(&self.summary_context());
         summary.qp = self.controller.qp_stats();
+        summary.safety = safety;
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

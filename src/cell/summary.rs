@@ -54,6 +54,47 @@ pub struct Summary {
     /// a controller that drives a joint into its range's end.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub joint_stops: BTreeMap<String, JointStopSummary>,
+    /// The safety layer (absent without a sensor, watchdog, torque-rate
+    /// limit or streaming loop).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub safety: Option<SafetySummary>,
+}
+
+/// What the safety layer did over the run: every limit hit counted.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SafetySummary {
+    /// The watchdog's hold, if it tripped.
+    pub hold: Option<HoldSummary>,
+    /// Control ticks in which each watchdog condition held.
+    pub triggers: crate::drc::TriggerCounts,
+    /// Ticks whose torque command the torque-rate limit clamped (absent
+    /// without the limit).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_rate_hits: Option<u64>,
+    /// A streaming loop's shaping counts.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stream: Option<crate::control::StreamLimitHits>,
+    /// Why the path stalled, when it did without a hold: a force the laws
+    /// saw while nothing touched (a biased sensor, an uncompensated tool)
+    /// made `Σ c(F) ≥ 1`. With the directional delay the tangential part
+    /// still completes on time, in the air.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub stall: Option<String>,
+    /// Largest force the laws saw while nothing touched, N.
+    pub free_air_force_max: f64,
+    /// Whether the sensor's tare had its readings by the end.
+    pub tare_done: bool,
+}
+
+/// The watchdog's first trip.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct HoldSummary {
+    /// s.
+    pub t: f64,
+    /// In words.
+    pub reason: String,
+    /// The trigger and its values.
+    pub trigger: crate::drc::HoldReason,
 }
 
 /// One joint's stops over the run.
@@ -109,6 +150,9 @@ pub struct SummaryObserver {
     max_abs_torque: Vec<f64>,
     max_path_error: f64,
     max_tracking_error: f64,
+    /// Largest law force with no contact touching, and the first time the
+    /// path stalled (`l̇ ≤ 0`, not held) with no contact touching.
+    free_air: (f64, Option<(f64, f64)>),
 }
 
 impl SummaryObserver {
@@ -129,6 +173,35 @@ impl SummaryObserver {
             max_abs_torque: vec![0.0; ctx.nv],
             max_path_error: 0.0,
             max_tracking_error: 0.0,
+            free_air: (0.0, None),
+        }
+    }
+
+    /// The run's safety section from the controller's report.
+    pub fn safety(
+        &self,
+        report: &crate::drc::SafetyReport,
+        torque_rate_limited: bool,
+    ) -> SafetySummary {
+        let stall = match self.free_air.1 {
+            Some((t, f)) => Some(format!(
+                "the path stalled at t = {t:.3} s with nothing in contact: the laws saw {f:.2} N there and up to {:.2} N (Σ c(F) ≥ 1); tare the sensor and compensate the tool's weight",
+                self.free_air.0
+            )),
+            _ => None,
+        };
+        SafetySummary {
+            hold: report.watchdog.trip.map(|(t, reason)| HoldSummary {
+                t,
+                reason: reason.to_string(),
+                trigger: reason,
+            }),
+            triggers: report.watchdog.counts,
+            torque_rate_hits: torque_rate_limited.then_some(report.torque_rate_hits),
+            stream: report.stream,
+            stall,
+            free_air_force_max: self.free_air.0,
+            tare_done: report.tare_done,
         }
     }
 
@@ -161,6 +234,7 @@ impl SummaryObserver {
             max_tracking_error: self.max_tracking_error,
             qp: None,
             joint_stops: BTreeMap::new(),
+            safety: None,
         }
     }
 }
@@ -192,7 +266,7 @@ impl Observer for SummaryObserver {
         let g = &s.signals;
         if self.completion.is_none() {
             let done = if self.directional {
-                s.t - self.path_start >= self.path_duration
+                s.t - g.held_time - self.path_start >= self.path_duration
             } else {
                 g.path_variable >= self.path_duration
             };
@@ -208,6 +282,13 @@ impl Observer for SummaryObserver {
                 self.touching[k].push(f);
             }
             self.final_force[k] = f;
+        }
+        if s.contacts.iter().all(|c| c.normal_force <= 0.0) {
+            self.free_air.0 = self.free_air.0.max(g.law_force);
+            let stalled = g.delay_rate >= 1.0 && !g.path_held && g.law_force > 0.0;
+            if stalled && self.free_air.1.is_none() {
+                self.free_air.1 = Some((s.t, g.law_force));
+            }
         }
         for (m, t) in self.max_abs_torque.iter_mut().zip(s.tau) {
             *m = m.max(t.abs());

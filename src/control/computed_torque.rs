@@ -1,12 +1,13 @@
 //! The joint-space computed-torque inner loop, fed by differential IK of
 //! the task reference.
 
-use nalgebra::{DVector, Matrix6xX, Vector3, Vector6};
+use nalgebra::{DVector, Vector3};
 
+use super::diff_ik::DiffIk;
 use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
-use crate::spatial::linalg::{dls_solve, mul_slice, pose_error};
+use crate::spatial::linalg::dls_solve;
 use crate::Data;
 
 /// Gains of the joint-space computed torque and its differential IK.
@@ -70,15 +71,11 @@ pub struct JointComputedTorque {
     gains: JointCtGains,
     frame: FrameId,
     posture: DVector<f64>,
-    jacobian: Matrix6xX<f64>,
-    qd_dot: DVector<f64>,
+    ik: DiffIk,
     qd_ddot: DVector<f64>,
     scratch: DVector<f64>,
-    projection: DVector<f64>,
     zeros: DVector<f64>,
-    velocity_limit: DVector<f64>,
     tool: Vector3<f64>,
-    residual: f64,
 }
 
 impl JointComputedTorque {
@@ -107,15 +104,11 @@ impl JointComputedTorque {
             gains,
             frame,
             posture: DVector::from_column_slice(posture),
-            jacobian: Matrix6xX::zeros(nv),
-            qd_dot: DVector::zeros(nv),
+            ik: DiffIk::new(model),
             qd_ddot: DVector::zeros(nv),
             scratch: DVector::zeros(nv),
-            projection: DVector::zeros(nv),
             zeros: DVector::zeros(nv),
-            velocity_limit: model.limits().velocity.clone(),
             tool: Vector3::zeros(),
-            residual: 0.0,
         })
     }
 }
@@ -138,12 +131,9 @@ impl InnerLoop for JointComputedTorque {
     }
 
     fn ik_residual(&self) -> f64 {
-        self.residual
+        self.ik.residual
     }
 
-    // Long (about 100 lines) on purpose: one tick written out in the order
-    // it runs (IK step, joint reference, dynamics, torque), with no helper
-    // calls that would pass a dozen buffers around.
     fn torque(
         &mut self,
         model: &Model,
@@ -155,85 +145,35 @@ impl InnerLoop for JointComputedTorque {
         let g = self.gains;
         let r = input.reference;
         let qd = input.state;
-        let nv = model.nv();
-        dynamics::check_len("inner state", qd.len(), nv)?;
+        dynamics::check_len("inner state", qd.len(), model.nv())?;
         // 1. Differential IK at q_d.
-        dynamics::forward_kinematics(model, data, qd)?;
-        let x = dynamics::frame_placement(model, data, self.frame)?;
-        dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
-        let mut e = pose_error(&r.position, &r.rotation, &x);
-        self.residual = e.norm();
-        let (cap_p, cap_r) = (g.max_ik_error, 10.0 * g.max_ik_error);
-        let (np, nr) = (e.fixed_rows::<3>(0).norm(), e.fixed_rows::<3>(3).norm());
-        if np > cap_p {
-            e.fixed_rows_mut::<3>(0).scale_mut(cap_p / np);
-        }
-        if nr > cap_r {
-            e.fixed_rows_mut::<3>(3).scale_mut(cap_r / nr);
-        }
-        let xi = Vector6::new(
-            r.velocity.x,
-            r.velocity.y,
-            r.velocity.z,
-            r.angular_velocity.x,
-            r.angular_velocity.y,
-            r.angular_velocity.z,
-        ) + e * g.ik_gain;
-        let lambda = g.ik_damping;
-        dls_solve(&self.jacobian, lambda, &xi, self.qd_dot.as_mut_slice()).ok_or(
-            ControlError::NotPositiveDefinite {
-                what: "the damped IK matrix",
-            },
-        )?;
-        if g.null_gain > 0.0 {
-            // (I − J⁺J) z with z = k (posture − q_d).
-            for (i, qdi) in qd.iter().enumerate() {
-                self.scratch[i] = g.null_gain * (self.posture[i] - qdi);
-            }
-            let jz = mul_slice(&self.jacobian, self.scratch.as_slice());
-            dls_solve(&self.jacobian, lambda, &jz, self.projection.as_mut_slice()).ok_or(
-                ControlError::NotPositiveDefinite {
-                    what: "the damped IK matrix",
-                },
-            )?;
-            for i in 0..nv {
-                self.qd_dot[i] += self.scratch[i] - self.projection[i];
-            }
-        }
-        // Respect the joint velocity limits by uniform scaling.
-        let over = (0..nv).fold(1.0f64, |m, i| {
-            m.max(self.qd_dot[i].abs() / self.velocity_limit[i])
-        });
-        if over > 1.0 {
-            self.qd_dot.scale_mut(1.0 / over);
-        }
+        self.ik
+            .step(model, data, self.frame, (&g, &self.posture), r, qd)?;
         // q̈_d = J⁺ (ξ̇_d − J̇ q̇_d) at (q_d, q̇_d).
         dynamics::forward_kinematics_acceleration(
             model,
             data,
             qd,
-            self.qd_dot.as_slice(),
+            self.ik.qd_dot.as_slice(),
             self.zeros.as_slice(),
         )?;
         let jdot = dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
-        let acc = Vector6::new(
-            r.acceleration.x,
-            r.acceleration.y,
-            r.acceleration.z,
-            r.angular_acceleration.x,
-            r.angular_acceleration.y,
-            r.angular_acceleration.z,
-        ) - jdot;
-        dls_solve(&self.jacobian, lambda, &acc, self.qd_ddot.as_mut_slice()).ok_or(
-            ControlError::NotPositiveDefinite {
-                what: "the damped IK matrix",
-            },
-        )?;
-        state_rate.copy_from_slice(self.qd_dot.as_slice());
+        let acc = r.twist_rate() - jdot;
+        dls_solve(
+            &self.ik.jacobian,
+            g.ik_damping,
+            &acc,
+            self.qd_ddot.as_mut_slice(),
+        )
+        .ok_or(ControlError::NotPositiveDefinite {
+            what: "the damped IK matrix",
+        })?;
+        state_rate.copy_from_slice(self.ik.qd_dot.as_slice());
         // 2. Computed torque at the measured state.
         for (i, qdi) in qd.iter().enumerate() {
-            self.scratch[i] =
-                self.qd_ddot[i] + g.kd * (self.qd_dot[i] - input.v[i]) + g.kp * (qdi - input.q[i]);
+            self.scratch[i] = self.qd_ddot[i]
+                + g.kd * (self.ik.qd_dot[i] - input.v[i])
+                + g.kp * (qdi - input.q[i]);
         }
         dynamics::crba(model, data, input.q)?;
         tau.gemv(1.0, data.mass_matrix(), &self.scratch, 0.0);

@@ -2,7 +2,7 @@
 
 use super::{
     ControlError, InnerLoop, JointComputedTorque, JointCtGains, OperationalSpace,
-    OperationalSpaceGains, TaskPd, TaskPdGains,
+    OperationalSpaceGains, PositionStream, PositionStreamSettings, TaskPd, TaskPdGains,
 };
 use crate::model::{FrameId, Model};
 
@@ -17,6 +17,8 @@ pub enum InnerLoopConfig {
     JointCt(JointCtGains),
     /// [`OperationalSpace`]: operational-space control.
     Osc(OperationalSpaceGains),
+    /// [`PositionStream`]: joint-position targets for the robot's own servo.
+    PositionStream(PositionStreamSettings),
 }
 
 impl InnerLoopConfig {
@@ -32,6 +34,9 @@ impl InnerLoopConfig {
             InnerLoopConfig::TaskPd(g) => Box::new(TaskPd::new(model, tool, *g)?),
             InnerLoopConfig::JointCt(g) => Box::new(JointComputedTorque::new(model, tool, *g, q0)?),
             InnerLoopConfig::Osc(g) => Box::new(OperationalSpace::new(model, tool, *g, q0)?),
+            InnerLoopConfig::PositionStream(s) => {
+                Box::new(PositionStream::new(model, tool, *s, q0)?)
+            }
         })
     }
 
@@ -40,7 +45,9 @@ impl InnerLoopConfig {
     pub fn controls_orientation(&self) -> bool {
         match self {
             InnerLoopConfig::TaskPd(g) => g.kr.norm() > 0.0,
-            InnerLoopConfig::JointCt(_) | InnerLoopConfig::Osc(_) => true,
+            InnerLoopConfig::JointCt(_)
+            | InnerLoopConfig::Osc(_)
+            | InnerLoopConfig::PositionStream(_) => true,
         }
     }
 }

@@ -22,8 +22,10 @@
 
 mod computed_torque;
 mod config;
+mod diff_ik;
 mod ik;
 mod operational_space;
+mod position_stream;
 mod task_pd;
 mod tracker;
 
@@ -31,13 +33,15 @@ pub use computed_torque::{JointComputedTorque, JointCtGains};
 pub use config::InnerLoopConfig;
 pub use ik::{inverse_kinematics, IkOptions, IkSolution};
 pub use operational_space::{OperationalSpace, OperationalSpaceGains};
+pub use position_stream::{PositionStream, PositionStreamSettings, StreamLimitHits};
 pub use task_pd::{TaskPd, TaskPdGains};
 pub use tracker::PathTracker;
 
-use nalgebra::{DVector, Matrix3, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3, Vector6};
 
 use crate::dynamics::DynamicsError;
 use crate::model::Model;
+use crate::sensor::WrenchSample;
 use crate::Data;
 
 /// One measured (or simulated) contact, world frame.
@@ -66,6 +70,22 @@ pub struct ControlInput<'a> {
     pub v: &'a [f64],
     /// Contacts in touch now (absent ones may be omitted or have zero force).
     pub contacts: &'a [ContactMeasurement],
+    /// The wrist force/torque sensor's latest reading, for a controller
+    /// configured with a force sensor (which then uses it in place of
+    /// `contacts`; [`crate::drc::ForceSensing`]); `None`: no reading.
+    pub wrench: Option<WrenchSample>,
+}
+
+/// What a controller's command buffer holds ([`Controller::command_kind`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandKind {
+    /// Joint torques, N·m (N for prismatic joints): a torque-controlled arm.
+    #[default]
+    Torque,
+    /// Joint position targets, rad (m): a position-controlled arm whose own
+    /// servo is the inner loop (UR servoJ, KUKA RSI, ABB EGM).
+    JointPosition,
 }
 
 /// A controller failure. The controller still writes its safe command
@@ -109,7 +129,8 @@ pub enum ControlError {
 
 /// A torque controller, updated once per control tick.
 ///
-/// `update` writes `τ` (joint order) into `tau` and the rates of its
+/// `update` writes its command (`τ` in joint order, or joint-position
+/// targets when [`command_kind`](Self::command_kind) says so) into `tau` and the rates of its
 /// continuous internal states into `state_rate`; the caller owns both
 /// buffers and the state, and integrates `state += dt · state_rate` (on
 /// hardware, once per tick; in the simulator, with its integrator).
@@ -128,6 +149,11 @@ pub trait Controller {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError>;
+    /// What the command buffer holds (torques unless the controller streams
+    /// joint positions to a servo).
+    fn command_kind(&self) -> CommandKind {
+        CommandKind::Torque
+    }
     /// Signals of the last update for recorders (reference, path variable...).
     fn signals(&self) -> ControllerSignals {
         ControllerSignals::default()
@@ -165,6 +191,15 @@ pub struct ControllerSignals {
     pub tool_position: Vector3<f64>,
     /// Residual of the inner loop's differential IK, if it has one (m + rad).
     pub ik_residual: f64,
+    /// The normal force the delay laws saw, summed over the contacts, N:
+    /// the measured contacts', or the force sensor's after its processing.
+    pub law_force: f64,
+    /// The path is held (the watchdog tripped, or the sensor's tare is
+    /// taking its readings).
+    pub path_held: bool,
+    /// How long the path has been held, s: the on-time clock of the
+    /// directional delay is `t − t₀ − held_time`.
+    pub held_time: f64,
 }
 
 /// The task-space reference an inner loop tracks, as functions of time.
@@ -182,6 +217,20 @@ pub struct TaskReference {
     pub acceleration: Vector3<f64>,
     /// Angular acceleration, rad/s².
     pub angular_acceleration: Vector3<f64>,
+}
+
+impl TaskReference {
+    /// The reference twist `ξ_d = (ẋ_d, ω_d)`, rows vx vy vz wx wy wz.
+    pub fn twist(&self) -> Vector6<f64> {
+        let (v, w) = (self.velocity, self.angular_velocity);
+        Vector6::new(v.x, v.y, v.z, w.x, w.y, w.z)
+    }
+
+    /// Its rate `ξ̇_d = (ẍ_d, ω̇_d)`, same rows.
+    pub fn twist_rate(&self) -> Vector6<f64> {
+        let (a, w) = (self.acceleration, self.angular_acceleration);
+        Vector6::new(a.x, a.y, a.z, w.x, w.y, w.z)
+    }
 }
 
 /// What an inner loop is given each tick.
@@ -222,7 +271,19 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     fn leaves_mass_matrix_and_bias(&self) -> bool {
         false
     }
-    /// Writes `τ` (and the state rates) for the reference at state `(q, v)`.
+    /// What the command buffer of [`torque`](Self::torque) holds: joint
+    /// torques (every loop but [`PositionStream`]) or joint-position targets.
+    fn command(&self) -> CommandKind {
+        CommandKind::Torque
+    }
+    /// A streaming loop's shaping counts (`None` for torque loops).
+    fn stream_hits(&self) -> Option<StreamLimitHits> {
+        None
+    }
+    /// Clears what the loop counts (a new run).
+    fn reset(&mut self) {}
+    /// Writes the command (`τ`, or the joint targets of a streaming loop)
+    /// and the state rates for the reference at state `(q, v)`.
     fn torque(
         &mut self,
         model: &Model,

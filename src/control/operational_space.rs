@@ -166,22 +166,8 @@ impl InnerLoop for OperationalSpace {
         // Task acceleration command.
         let e = pose_error(&r.position, &r.rotation, &x);
         let twist = mul_slice(&self.jacobian, v);
-        let xi_d = Vector6::new(
-            r.velocity.x,
-            r.velocity.y,
-            r.velocity.z,
-            r.angular_velocity.x,
-            r.angular_velocity.y,
-            r.angular_velocity.z,
-        );
-        let xi_dot = Vector6::new(
-            r.acceleration.x,
-            r.acceleration.y,
-            r.acceleration.z,
-            r.angular_acceleration.x,
-            r.angular_acceleration.y,
-            r.angular_acceleration.z,
-        );
+        let xi_d = r.twist();
+        let xi_dot = r.twist_rate();
         let a_cmd = xi_dot + g.kd.component_mul(&(xi_d - twist)) + g.kp.component_mul(&e);
         let force = lambda_chol.solve(&(a_cmd - jdot));
         transpose_mul(&self.jacobian, &force, tau.as_mut_slice());

@@ -95,6 +95,7 @@ impl Controller for PathTracker {
                 reference_velocity: reference.velocity,
                 tool_position: self.inner.tool_position(),
                 ik_residual: self.inner.ik_residual(),
+                ..ControllerSignals::default()
             };
             Ok(())
         });

@@ -3,8 +3,10 @@
 
 use super::controller::{DelayMode, DrcController};
 use super::limiter::Limiter;
+use super::safety::{TorqueRateLimit, Watchdog, WatchdogSettings};
+use super::sensing::{ForceSensing, Sensing};
 use super::{check_law, DelayLaw, LawError};
-use crate::control::InnerLoop;
+use crate::control::{CommandKind, InnerLoop};
 use crate::model::Model;
 use crate::path::Path;
 use crate::qp::{QpError, QpSettings};
@@ -50,6 +52,24 @@ pub enum DrcError {
     /// A reference-rate filter cut-off that is not finite and positive.
     #[error("reference-rate filter cut-off {0} Hz must be finite and positive")]
     RateFilter(f64),
+    /// The force sensor's settings.
+    #[error("force sensor: {0}")]
+    ForceSensor(String),
+    /// A watchdog limit that is not finite and positive.
+    #[error("watchdog {name}: {value} must be finite and positive")]
+    Watchdog {
+        /// The setting.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A torque-rate limit or its period that is not finite and positive,
+    /// or a torque-rate limit on joint-position targets.
+    #[error("torque-rate limit: {0}")]
+    TorqueRate(String),
+    /// An option that needs a torque-commanding inner loop, on a streaming one.
+    #[error("{0}")]
+    Streaming(&'static str),
     /// The torque limiter's QP could not be set up.
     #[error("torque limits: {0}")]
     TorqueLimits(#[from] QpError),
@@ -72,7 +92,12 @@ pub enum DrcError {
 ///   [`RECOMMENDED_RATE_FILTER_HZ`](super::RECOMMENDED_RATE_FILTER_HZ)
 ///   removes it (docs/validation.md weighs the two);
 /// * no force filter: the laws see the measured force, as in the paper;
-/// * no torque limits: the inner loop's torque is sent as it is.
+/// * no torque limits: the inner loop's torque is sent as it is;
+/// * no force sensor: the laws see the measured contacts
+///   ([`force_sensor`](Self::force_sensor));
+/// * no watchdog trigger ([`watchdog`](Self::watchdog)) and no torque-rate
+///   limit ([`torque_rate_limit`](Self::torque_rate_limit)): a simulated arm
+///   with a perfect sensor needs neither; a real cell sets both.
 ///
 /// ```
 /// use delayref::{control::{TaskPd, TaskPdGains}, drc::{DrcController, Linear}, path::StraightLine, Model};
@@ -106,6 +131,9 @@ pub struct DrcBuilder {
     force_filter_hz: Option<f64>,
     rate_filter_hz: Option<f64>,
     torque_limits: Option<(QpSettings, bool)>,
+    sensor: Option<(ForceSensing, f64)>,
+    watchdog: WatchdogSettings,
+    torque_rate: Option<TorqueRateLimit>,
 }
 
 impl DrcBuilder {
@@ -121,6 +149,9 @@ impl DrcBuilder {
             force_filter_hz: None,
             rate_filter_hz: None,
             torque_limits: None,
+            sensor: None,
+            watchdog: WatchdogSettings::default(),
+            torque_rate: None,
         }
     }
 
@@ -179,6 +210,30 @@ impl DrcBuilder {
         self
     }
 
+    /// A wrist force/torque sensor as the force signal of its contact
+    /// ([`ForceSensing`]), processed at `rate_hz` (the control rate): the
+    /// laws then see the sensor's normal force only, from
+    /// [`ControlInput::wrench`](crate::control::ControlInput::wrench), and
+    /// the measured contacts are ignored. Needs sampled control (the chain
+    /// is run once per update).
+    pub fn force_sensor(mut self, sensing: ForceSensing, rate_hz: f64) -> Self {
+        self.sensor = Some((sensing, rate_hz));
+        self
+    }
+
+    /// The watchdog's triggers ([`WatchdogSettings`]; none by default).
+    pub fn watchdog(mut self, settings: WatchdogSettings) -> Self {
+        self.watchdog = settings;
+        self
+    }
+
+    /// A torque-rate limit on the command ([`TorqueRateLimit`]; none by
+    /// default: a simulated arm takes any step).
+    pub fn torque_rate_limit(mut self, limit: Option<TorqueRateLimit>) -> Self {
+        self.torque_rate = limit;
+        self
+    }
+
     /// Checks every option and builds the controller.
     pub fn build(self) -> Result<DrcController, DrcError> {
         if !self.start_time.is_finite() {
@@ -196,10 +251,63 @@ impl DrcBuilder {
             Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
             Some(fc) => return Err(DrcError::RateFilter(fc)),
         };
+        let streaming = self.inner.command() == CommandKind::JointPosition;
         let limiter = match self.torque_limits {
             None => None,
+            Some(_) if streaming => {
+                return Err(DrcError::Streaming(
+                    "torque limits: the inner loop streams joint positions, and the robot's servo sets the torques",
+                ))
+            }
             Some((settings, timing)) => {
                 Some(Box::new(Limiter::new(&self.model, settings, timing)?))
+            }
+        };
+        check_watchdog(&self.watchdog)?;
+        if let Some(limit) = self.torque_rate {
+            if streaming {
+                return Err(DrcError::TorqueRate(
+                    "the inner loop streams joint positions (its targets have velocity and acceleration limits instead)".into(),
+                ));
+            }
+            if !(limit.rate.is_finite()
+                && limit.rate > 0.0
+                && limit.period.is_finite()
+                && limit.period > 0.0)
+            {
+                return Err(DrcError::TorqueRate(format!(
+                    "{} N·m/s at a {} s period: both must be finite and positive",
+                    limit.rate, limit.period
+                )));
+            }
+        }
+        let sensing = match self.sensor {
+            None => None,
+            Some((config, rate_hz)) => {
+                let contact = self
+                    .contacts
+                    .iter()
+                    .position(|n| *n == config.contact)
+                    .ok_or_else(|| {
+                        DrcError::ForceSensor(format!(
+                            "no contact named '{}' (contacts: {})",
+                            config.contact,
+                            self.contacts.join(", ")
+                        ))
+                    })?;
+                if config.frame.0 >= self.model.frames().len() {
+                    return Err(DrcError::ForceSensor(format!(
+                        "frame index {} out of range",
+                        config.frame.0
+                    )));
+                }
+                let normal = match mode {
+                    DelayMode::Directional { normal } => Some(normal),
+                    DelayMode::Scalar => None,
+                };
+                let s = Sensing::new(&self.model, config, contact, normal, rate_hz)
+                    .map_err(|e| DrcError::ForceSensor(e.to_string()))?;
+                Some(Box::new(s))
             }
         };
         Ok(DrcController {
@@ -215,8 +323,32 @@ impl DrcBuilder {
             limiter,
             filter,
             rate_filter,
+            sensing,
+            watchdog: Watchdog {
+                settings: self.watchdog,
+                ..Watchdog::default()
+            },
+            torque_rate: self.torque_rate,
+            torque_rate_hits: 0,
         })
     }
+}
+
+fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
+    let all = [
+        ("stale_after", w.stale_after),
+        ("sensor_range", w.sensor_range),
+        ("force_limit", w.force_limit),
+        ("ik_residual", w.ik_residual),
+    ];
+    for (name, value) in all {
+        if let Some(value) = value {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(DrcError::Watchdog { name, value });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The laws in measurement-index order (None: that contact does not delay).

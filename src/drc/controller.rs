@@ -5,10 +5,12 @@ use nalgebra::{DVector, Vector3};
 
 use super::builder::{DrcBuilder, LAW_CHECK_FORCE};
 use super::limiter::{Limiter, Timing};
+use super::safety::{HoldReason, TorqueRateLimit, Watchdog};
+use super::sensing::{Sensed, Sensing};
 use super::{check_law, DelayLaw, PathVariable};
 use crate::control::{
-    check_finite, ControlError, ControlInput, Controller, ControllerSignals, InnerInput, InnerLoop,
-    TaskReference,
+    check_finite, CommandKind, ContactMeasurement, ControlError, ControlInput, Controller,
+    ControllerSignals, InnerInput, InnerLoop, StreamLimitHits, TaskReference,
 };
 use crate::model::Model;
 use crate::path::{Path, PathPoint};
@@ -69,7 +71,7 @@ pub enum DelayMode {
 /// let touch = [ContactMeasurement { contact: 0, normal_force: 0.5, normal: -Vector3::x(),
 ///     point: Vector3::zeros(), force: -Vector3::x() * 0.5 }];
 /// let (mut tau, mut rate) = (DVector::zeros(1), [0.0]);
-/// drc.update(&ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch }, &[0.0], &mut tau, &mut rate).unwrap();
+/// drc.update(&ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None }, &[0.0], &mut tau, &mut rate).unwrap();
 /// assert_eq!(rate[0], 0.5); // Ṫ = αF
 /// ```
 #[derive(Clone, Debug)]
@@ -92,18 +94,45 @@ pub struct DrcController {
     /// `1 − Σ c(F)` where it enters the reference's velocity and
     /// acceleration, s (None: `l̇` itself).
     pub(super) rate_filter: Option<f64>,
+    /// The wrist sensor as the force signal, when configured.
+    pub(super) sensing: Option<Box<Sensing>>,
+    /// The watchdog (no trigger set: never holds).
+    pub(super) watchdog: Watchdog,
+    /// The torque-rate limit on the command, when set.
+    pub(super) torque_rate: Option<TorqueRateLimit>,
+    /// Ticks whose command the torque-rate limit clamped.
+    pub(super) torque_rate_hits: u64,
+}
+
+/// What the safety layer counted and decided since the run started
+/// ([`DrcController::safety`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SafetyReport {
+    /// The watchdog: its first trip and how often each condition held.
+    pub watchdog: Watchdog,
+    /// Ticks whose torque command the torque-rate limit clamped.
+    pub torque_rate_hits: u64,
+    /// A streaming inner loop's shaping counts.
+    pub stream: Option<StreamLimitHits>,
+    /// Whether the sensor's tare has its readings (true without a sensor or tare).
+    pub tare_done: bool,
 }
 
 /// Where the DRC keeps its continuous states, in order: the delay `T`;
 /// with torque-aware timing the path rate `r` and the torque part of the
 /// delay `T_τ`; with the force filter one filtered force `F̄` per contact;
-/// with the rate filter the filtered contact rate `ρ̄`; then the inner
-/// loop's states.
+/// with the rate filter the filtered contact rate `ρ̄`; with the
+/// torque-rate limit the previous command `τ_p` (one per joint) and a flag
+/// `s` (0 before the first tick, 1 after); with a
+/// sensor or a watchdog the held time `H` (the on-time clock stops while
+/// the path is held); then the inner loop's states.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     timing: bool,
     filtered: usize,
     rate_filtered: bool,
+    shaped: usize,
+    held: bool,
 }
 
 impl Layout {
@@ -125,9 +154,26 @@ impl Layout {
         self.filters().end
     }
 
+    /// The previous command `τ_p` (with the torque-rate limit).
+    fn previous(&self) -> std::ops::Range<usize> {
+        let start = self.rate() + usize::from(self.rate_filtered);
+        start..start + self.shaped
+    }
+
+    /// Index of the flag `s` that the first tick has run (with the
+    /// torque-rate limit).
+    fn started(&self) -> usize {
+        self.previous().end
+    }
+
+    /// Index of the held time `H` (with a sensor or a watchdog).
+    fn held(&self) -> usize {
+        self.previous().end + usize::from(self.shaped > 0)
+    }
+
     /// Number of states before the inner loop's.
     fn own(&self) -> usize {
-        self.rate() + usize::from(self.rate_filtered)
+        self.held() + usize::from(self.held)
     }
 }
 
@@ -195,6 +241,12 @@ impl DrcController {
                 0
             },
             rate_filtered: self.rate_filter.is_some(),
+            shaped: if self.torque_rate.is_some() {
+                self.model.nv()
+            } else {
+                0
+            },
+            held: self.sensing.is_some() || self.watchdog.settings != Default::default(),
         }
     }
 
@@ -208,13 +260,13 @@ impl DrcController {
     #[inline]
     fn delay_rate_of_forces(
         &self,
-        input: &ControlInput,
+        contacts: &[ContactMeasurement],
         state: &[f64],
         state_rate: &mut [f64],
     ) -> f64 {
         let mut rate = 0.0;
         let Some(tau) = self.filter else {
-            for c in input.contacts {
+            for c in contacts {
                 if let Some(law) = &self.laws[c.contact] {
                     rate += law.rate(c.normal_force);
                 }
@@ -226,7 +278,7 @@ impl DrcController {
         for (r, f) in rates.iter_mut().zip(filtered) {
             *r = -f / tau;
         }
-        for c in input.contacts {
+        for c in contacts {
             rates[c.contact] += c.normal_force / tau;
         }
         for (law, f) in self.laws.iter().zip(filtered) {
@@ -254,12 +306,49 @@ impl DrcController {
 
     /// Back to the state of a new controller: no signals, a zero held
     /// torque, no QP fallback and cleared QP statistics.
+    /// The watchdog is re-armed, the sensor's chain is as built (its tare
+    /// to take again) and the safety counts are cleared.
     pub fn reset(&mut self) {
         self.signals = DrcSignals::default();
         self.last_tau.fill(0.0);
         if let Some(l) = self.limiter.as_mut() {
             l.reset();
         }
+        if let Some(s) = self.sensing.as_mut() {
+            s.reset();
+        }
+        self.watchdog.reset();
+        self.torque_rate_hits = 0;
+        self.inner.reset();
+    }
+
+    /// What the safety layer counted and decided since the run started.
+    pub fn safety(&self) -> SafetyReport {
+        SafetyReport {
+            watchdog: self.watchdog,
+            torque_rate_hits: self.torque_rate_hits,
+            stream: self.inner.stream_hits(),
+            tare_done: self.sensing.as_ref().is_none_or(|s| s.chain().tare_done()),
+        }
+    }
+
+    /// Whether any part of the safety layer is on: a sensor, a watchdog
+    /// trigger, a torque-rate limit or a streaming inner loop.
+    pub fn has_safety(&self) -> bool {
+        self.sensing.is_some()
+            || self.watchdog.settings != Default::default()
+            || self.torque_rate.is_some()
+            || self.inner.stream_hits().is_some()
+    }
+
+    /// The sensor's processing chain, when the DRC has a sensor.
+    pub fn force_chain(&self) -> Option<&crate::sensor::ForceChain> {
+        self.sensing.as_ref().map(|s| s.chain())
+    }
+
+    /// The torque-rate limit, when set.
+    pub fn torque_rate_limit(&self) -> Option<TorqueRateLimit> {
+        self.torque_rate
     }
 
     /// Replaces the law of contact `i` (checked with [`check_law`]); `None`
@@ -301,8 +390,9 @@ impl DrcController {
         Ok(())
     }
 
-    /// One tick: the delay rate, the reference, the inner loop, and the
-    /// limiter when there is one. Returns `Ṫ = 1 − l̇`.
+    /// One tick: the force signal and the watchdog, the delay rate, the
+    /// reference, the inner loop, the limiter and the torque-rate limit
+    /// when there are some. Returns `Ṫ = 1 − l̇`.
     fn tick(
         &mut self,
         input: &ControlInput,
@@ -314,28 +404,52 @@ impl DrcController {
         let own = layout.own();
         let pv = PathVariable::with_delay(self.start_time, state[Layout::DELAY]);
         let l = pv.path_variable(input.t);
-        let force_rate = self.delay_rate_of_forces(input, state, state_rate);
+        let mut sensed = [ContactMeasurement {
+            contact: 0,
+            normal_force: 0.0,
+            normal: Vector3::zeros(),
+            point: Vector3::zeros(),
+            force: Vector3::zeros(),
+        }];
+        let (contacts, taring) = self.force_signal(input, &mut sensed)?;
+        let hold = taring || self.watchdog.holding();
+        let force_rate = self.delay_rate_of_forces(contacts, state, state_rate);
+        let law_force = contacts
+            .iter()
+            .filter(|c| self.laws[c.contact].is_some())
+            .map(|c| c.normal_force)
+            .sum();
         // The path rate is the smaller of what the contacts allow (1 − Σc)
-        // and what the torques allow (r, torque-aware timing; 1 without it).
+        // and what the torques allow (r, torque-aware timing; 1 without it);
+        // zero while the path is held.
         let r = if layout.timing {
             state[Layout::PATH_RATE]
         } else {
             1.0
         };
-        let torque_binds = r <= 1.0 - force_rate;
-        let ldot = (1.0 - force_rate).min(r);
+        let torque_binds = !hold && r <= 1.0 - force_rate;
+        let ldot = if hold { 0.0 } else { (1.0 - force_rate).min(r) };
         let delay_rate = 1.0 - ldot;
+        let held_time = if layout.held {
+            state_rate[layout.held()] = if hold { 1.0 } else { 0.0 };
+            state[layout.held()]
+        } else {
+            0.0
+        };
         // The reference velocity sees the contacts' rate through the rate
         // filter when it is on; the torques' rate `r` and `l` itself not.
         let ldot_reference = match self.rate_filter {
-            Some(tau) => {
+            Some(tau) if !hold => {
                 let filtered = state[layout.rate()];
                 state_rate[layout.rate()] = (1.0 - force_rate - filtered) / tau;
                 filtered.min(r)
             }
-            None => ldot,
+            _ => ldot,
         };
-        let (g, reference) = self.reference(input.t, l, ldot_reference);
+        let (g, mut reference) = self.reference(input.t - held_time, l, ldot_reference);
+        if hold {
+            held(&mut reference);
+        }
         let inner = InnerInput {
             reference: &reference,
             q: input.q,
@@ -353,6 +467,14 @@ impl DrcController {
             let binding = layout.timing && torque_binds;
             self.limit(&inner, state, (&g, binding), tau, state_rate)?;
         }
+        self.shape(layout, input, state, tau, state_rate)?;
+        if let Some(limit) = self.watchdog.settings.ik_residual {
+            let residual = self.inner.ik_residual();
+            if residual > limit || residual.is_nan() {
+                self.watchdog
+                    .raise(input.t, HoldReason::IkResidual { residual });
+            }
+        }
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),
@@ -361,8 +483,81 @@ impl DrcController {
             reference_velocity: reference.velocity,
             tool_position: self.inner.tool_position(),
             ik_residual: self.inner.ik_residual(),
+            law_force,
+            path_held: hold,
+            held_time,
         };
         Ok(delay_rate)
+    }
+
+    /// The contacts the laws see this tick: the measured ones, or the
+    /// sensor's (written into `sensed`); and whether the sensor's tare is
+    /// still taking readings. Raises the watchdog's force triggers.
+    fn force_signal<'a>(
+        &mut self,
+        input: &'a ControlInput,
+        sensed: &'a mut [ContactMeasurement; 1],
+    ) -> Result<(&'a [ContactMeasurement], bool), ControlError> {
+        let (contacts, taring): (&'a [ContactMeasurement], bool) = match self.sensing.as_mut() {
+            None => (input.contacts, false),
+            Some(s) => match s.read(&self.model, &mut self.data, input, &self.watchdog)? {
+                Sensed::Taring => (&[], true),
+                Sensed::Force(m) => {
+                    sensed[0] = m;
+                    (&sensed[..], false)
+                }
+                Sensed::Hold(reason) => {
+                    self.watchdog.raise(input.t, reason);
+                    (&[], false)
+                }
+            },
+        };
+        if let Some(limit) = self.watchdog.settings.force_limit {
+            if let Some(c) = contacts.iter().find(|c| c.normal_force > limit) {
+                self.watchdog.raise(
+                    input.t,
+                    HoldReason::ForceLimit {
+                        contact: c.contact,
+                        force: c.normal_force,
+                    },
+                );
+            }
+        }
+        Ok((contacts, taring))
+    }
+
+    /// The torque-rate limit on the command, against the previous command
+    /// `τ_p` (a state, whose rate it writes); on the first tick against the
+    /// gravity torque at the measured `q`, what an arm holding itself
+    /// already applies.
+    fn shape(
+        &mut self,
+        layout: Layout,
+        input: &ControlInput,
+        state: &[f64],
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        let Some(limit) = self.torque_rate else {
+            return Ok(());
+        };
+        let at = layout.previous();
+        let previous = &state[at.clone()];
+        let first = state[layout.started()] < 0.5;
+        let hit = if first {
+            let g = crate::dynamics::gravity_torques(&self.model, &mut self.data, input.q)?;
+            limit.apply(g.as_slice(), tau)
+        } else {
+            limit.apply(previous, tau)
+        };
+        if hit {
+            self.torque_rate_hits += 1;
+        }
+        for ((r, t), p) in state_rate[at].iter_mut().zip(tau.iter()).zip(previous) {
+            *r = (t - p) / limit.period;
+        }
+        state_rate[layout.started()] = if first { 1.0 / limit.period } else { 0.0 };
+        Ok(())
     }
 
     /// The path sample at `l` and the inner loop's reference:
@@ -463,6 +658,14 @@ fn directional(on: &PathPoint, g: &PathPoint, ldot: f64, n: &Vector3<f64>) -> Ta
     }
 }
 
+/// The reference held still: where it is, at zero velocity and acceleration.
+fn held(r: &mut TaskReference) {
+    r.velocity = Vector3::zeros();
+    r.angular_velocity = Vector3::zeros();
+    r.acceleration = Vector3::zeros();
+    r.angular_acceleration = Vector3::zeros();
+}
+
 impl Controller for DrcController {
     fn state_len(&self) -> usize {
         self.own_states() + self.inner.state_len()
@@ -479,6 +682,10 @@ impl Controller for DrcController {
             state[layout.rate()] = 1.0;
         }
         self.inner.initial_state(q, &mut state[own..]);
+    }
+
+    fn command_kind(&self) -> CommandKind {
+        self.inner.command()
     }
 
     fn update(

@@ -22,9 +22,13 @@ mod controller;
 mod law;
 mod limiter;
 mod path_variable;
+mod safety;
+mod sensing;
 
 pub use builder::{DrcBuilder, DrcError, LAW_CHECK_FORCE};
-pub use controller::{DelayMode, DrcController, DrcSignals};
+pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
+pub use safety::{HoldReason, TorqueRateLimit, TriggerCounts, Watchdog, WatchdogSettings};
+pub use sensing::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
 
 /// A cut-off for the DRC's optional low-pass on the measured forces
 /// (`drc.force_filter`, [`DrcBuilder::force_filter`]), Hz. It also removes

@@ -9,7 +9,9 @@ use super::spec::*;
 use super::{Scenario, ScenarioError};
 use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
 use crate::contact::{hole, EnvObject, EnvShape};
-use crate::control::{InnerLoopConfig, JointCtGains, OperationalSpaceGains, TaskPdGains};
+use crate::control::{
+    InnerLoopConfig, JointCtGains, OperationalSpaceGains, PositionStreamSettings, TaskPdGains,
+};
 use crate::drc::DelayMode;
 use crate::model::{LoadOptions, Model};
 use crate::path::{
@@ -98,6 +100,7 @@ impl Scenario {
             let (model, settings) = self.plant(p.get_ref(), builder.model(), Some(p.span()))?;
             builder = builder.plant(model, settings);
         }
+        builder = self.safety(builder)?;
         Ok((builder, origins))
     }
 
@@ -304,6 +307,135 @@ impl Scenario {
         })
     }
 
+    /// The tool's mass and centre of mass in `frame`'s axes, from `[tool]`
+    /// (mounted at `robot.tool`): what a sensor at `frame` carries.
+    fn tool_load(
+        &self,
+        model: &Model,
+        frame: crate::model::FrameId,
+    ) -> Result<crate::sensor::ToolLoad, ScenarioError> {
+        let none = crate::sensor::ToolLoad {
+            mass: 0.0,
+            com: Vector3::zeros(),
+        };
+        let Some(t) = &self.spec.tool else {
+            return Ok(none);
+        };
+        let t = t.get_ref();
+        let com_tool = v3(t.com.unwrap_or(t.position));
+        let tool = model
+            .frame_id(&self.spec.robot.tool)
+            .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
+        // Both frames at the start pose: their relative placement is fixed
+        // when they are on one body (a sensor between them moves with it).
+        let mut data = crate::Data::new(model);
+        let q0 = &self.spec.robot.initial_q;
+        let placed = crate::dynamics::forward_kinematics(model, &mut data, q0).and_then(|_| {
+            Ok((
+                crate::dynamics::frame_placement(model, &data, tool)?,
+                crate::dynamics::frame_placement(model, &data, frame)?,
+            ))
+        });
+        let (world_tool, world_sensor) =
+            placed.map_err(|e| self.field_error(None, "robot.initial_q", e.to_string()))?;
+        if model.frame(tool).joint != model.frame(frame).joint {
+            return Err(self.field_error(
+                None,
+                "sensor.frame",
+                format!(
+                    "'{}' is not on the tool's body ('{}'): the sensor must carry the tool",
+                    model.frame(frame).name,
+                    self.spec.robot.tool
+                ),
+            ));
+        }
+        let com = world_sensor.inverse_transform_point(&world_tool.transform_point(&com_tool));
+        Ok(crate::sensor::ToolLoad { mass: t.mass, com })
+    }
+
+    /// `[sensor]`, `[drc.sensor]`, `[drc.watchdog]` and
+    /// `drc.torque_rate_limit` on the builder.
+    fn safety(&self, mut builder: CellBuilder) -> Result<CellBuilder, ScenarioError> {
+        let s = &self.spec;
+        let model = builder.model().clone();
+        let frame_of = |field: &str, name: Option<&String>| {
+            let name = name.unwrap_or(&s.robot.tool);
+            model
+                .frame_id(name)
+                .map_err(|e| self.field_error(None, field, e.to_string()))
+        };
+        let sensor_frame = match &s.sensor {
+            None => None,
+            Some(spec) => {
+                let span = Some(spec.span());
+                let spec = spec.get_ref();
+                let frame = frame_of("sensor.frame", spec.frame.as_ref())?;
+                let mut settings = crate::sim::SensorSettings::new(frame);
+                settings.load = self.tool_load(&model, frame)?;
+                if let Some(b) = spec.bias {
+                    settings.bias = crate::sensor::Wrench::from_array(b);
+                }
+                settings.noise_force = spec.noise_force.unwrap_or(0.0);
+                settings.noise_torque = spec.noise_torque.unwrap_or(0.0);
+                settings.bandwidth = spec.bandwidth;
+                settings.latency = spec.latency.unwrap_or(0.0);
+                settings.rate = spec.rate;
+                settings.range = spec.range;
+                settings.seed = spec.seed.unwrap_or(0);
+                settings.dropout = spec.dropout.map(|[a, b]| (a, b));
+                settings.validate().map_err(|(field, reason)| {
+                    self.field_error(span.clone(), format!("sensor.{field}"), reason)
+                })?;
+                builder = builder.sensor(settings);
+                Some(frame)
+            }
+        };
+        let drc = s.drc.get_ref();
+        let dspan = Some(s.drc.span());
+        let err = |field: &str, reason: String| self.field_error(dspan.clone(), field, reason);
+        if let Some(ds) = &drc.sensor {
+            let contact = match (&ds.contact, drc.law.first()) {
+                (Some(c), _) => c.clone(),
+                (None, Some(l)) => l.contact().to_string(),
+                (None, None) => {
+                    return Err(err(
+                        "drc.sensor.contact",
+                        "no contact named and no law".into(),
+                    ))
+                }
+            };
+            let frame = match (&ds.frame, sensor_frame) {
+                (None, Some(f)) => f,
+                (name, _) => frame_of("drc.sensor.frame", name.as_ref())?,
+            };
+            let mut sensing = crate::drc::ForceSensing::new(&contact, frame);
+            if ds.compensate_tool.unwrap_or(true) {
+                let known = self.tool_load(&model, frame)?;
+                sensing.tool = crate::sensor::ToolLoad {
+                    mass: ds.tool_mass.unwrap_or(known.mass),
+                    com: ds.tool_com.map(v3).unwrap_or(known.com),
+                };
+            }
+            sensing.tare_samples = ds.tare_samples.unwrap_or(0);
+            sensing.lowpass_hz = match ds.lowpass {
+                None => sensing.lowpass_hz,
+                Some(0.0) => None,
+                Some(f) => Some(f),
+            };
+            sensing.normal = ds.normal.map(v3);
+            builder = builder.force_sensing(sensing);
+        }
+        if let Some(w) = &drc.watchdog {
+            builder = builder.watchdog(crate::drc::WatchdogSettings {
+                stale_after: w.stale_after,
+                sensor_range: w.sensor_range,
+                force_limit: w.force_limit,
+                ik_residual: w.ik_residual,
+            });
+        }
+        Ok(builder.torque_rate_limit(drc.torque_rate_limit))
+    }
+
     /// `[plant]` as the plant's model changes and settings, checked.
     fn plant(
         &self,
@@ -390,6 +522,15 @@ impl Scenario {
             torque_bandwidth: p.torque_bandwidth,
             torque_noise: p.torque_noise.unwrap_or(d.torque_noise),
             seed: p.seed.unwrap_or(d.seed),
+            servo: p.servo.as_ref().map(|v| {
+                let d = crate::sim::ServoSettings::default();
+                crate::sim::ServoSettings {
+                    rate: v.rate.unwrap_or(d.rate),
+                    latency: v.latency.unwrap_or(d.latency),
+                    lookahead_time: v.lookahead_time.unwrap_or(d.lookahead_time),
+                    gain: v.gain.unwrap_or(d.gain),
+                }
+            }),
         };
         settings.validate(nv).map_err(|e| err(e.field, e.reason))?;
         let mut link_scales = Vec::new();
@@ -533,6 +674,7 @@ impl Scenario {
             CellError::ForceFilter(r) => (Some(s.drc.span()), "drc.force_filter".into(), r),
             CellError::RateFilter(r) => (Some(s.drc.span()), "drc.rate_filter".into(), r),
             CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
+            CellError::Safety(r) => (Some(s.drc.span()), "drc".into(), r),
             CellError::Sim { setting, reason } => {
                 use crate::sim::SimSetting;
                 let f = match setting {
@@ -543,6 +685,13 @@ impl Scenario {
                         return self.field_error(
                             s.plant.as_ref().map(|p| p.span()),
                             format!("plant.{field}"),
+                            reason,
+                        )
+                    }
+                    SimSetting::Sensor(field) => {
+                        return self.field_error(
+                            s.sensor.as_ref().map(|p| p.span()),
+                            format!("sensor.{field}"),
                             reason,
                         )
                     }
@@ -715,7 +864,7 @@ impl Scenario {
         })
     }
 
-    // About 80 lines: one match arm per `inner.type`.
+    // About 100 lines: one match arm per `inner.type`.
     fn inner(i: &InnerSpec) -> Result<InnerLoopConfig, (String, String)> {
         let gain3 = |g: &GainSpec, f: &str| -> Result<Vector3<f64>, (String, String)> {
             match g {
@@ -770,6 +919,23 @@ impl Scenario {
                     ik_gain: ik_gain.unwrap_or(d.ik_gain),
                     ik_damping: ik_damping.unwrap_or(d.ik_damping),
                     null_gain: null_gain.unwrap_or(d.null_gain),
+                    ..d
+                })
+            }
+            InnerSpec::PositionStream {
+                ik_gain,
+                ik_damping,
+                null_gain,
+                velocity_scale,
+                acceleration_limit,
+            } => {
+                let d = PositionStreamSettings::default();
+                InnerLoopConfig::PositionStream(PositionStreamSettings {
+                    ik_gain: ik_gain.unwrap_or(d.ik_gain),
+                    ik_damping: ik_damping.unwrap_or(d.ik_damping),
+                    null_gain: null_gain.unwrap_or(d.null_gain),
+                    velocity_scale: velocity_scale.unwrap_or(d.velocity_scale),
+                    acceleration_limit: acceleration_limit.unwrap_or(d.acceleration_limit),
                     ..d
                 })
             }

@@ -51,6 +51,9 @@ pub struct ScenarioSpec {
     /// A tool at the robot's tool frame, whatever the URDF has there.
     #[serde(default)]
     pub tool: Option<Spanned<ToolSpec>>,
+    /// `[sensor]`.
+    #[serde(default)]
+    pub sensor: Option<Spanned<SensorSpec>>,
     /// Outputs.
     #[serde(default)]
     pub output: OutputSettings,
@@ -377,6 +380,122 @@ pub struct DrcSpec {
     /// [`RECOMMENDED_RATE_FILTER_HZ`](crate::drc::RECOMMENDED_RATE_FILTER_HZ).
     #[serde(default)]
     pub rate_filter: Option<f64>,
+    /// The wrist sensor as the force signal (`[drc.sensor]`; absent: the
+    /// simulator's exact contact forces).
+    #[serde(default)]
+    pub sensor: Option<DrcSensorSpec>,
+    /// `[drc.watchdog]`: when the path is held.
+    #[serde(default)]
+    pub watchdog: Option<WatchdogSpec>,
+    /// Largest torque change per second on any joint, N·m/s (absent: none).
+    #[serde(default)]
+    pub torque_rate_limit: Option<f64>,
+}
+
+/// `[drc.sensor]`: the controller's processing of the wrist sensor
+/// ([`crate::drc::ForceSensing`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DrcSensorSpec {
+    /// The contact whose force it gives (default: the first law's).
+    #[serde(default)]
+    pub contact: Option<String>,
+    /// The sensor's frame (default: `[sensor]`'s, else `robot.tool`).
+    #[serde(default)]
+    pub frame: Option<String>,
+    /// Take the tool's weight off (default true): the tool of `[tool]`, or
+    /// `tool_mass`/`tool_com` when given (identified ones, say).
+    #[serde(default)]
+    pub compensate_tool: Option<bool>,
+    /// The tool's mass as the controller knows it, kg.
+    #[serde(default)]
+    pub tool_mass: Option<f64>,
+    /// Its centre of mass in the sensor's frame, m.
+    #[serde(default)]
+    pub tool_com: Option<[f64; 3]>,
+    /// Readings averaged for the tare at the start pose (default 0: none).
+    #[serde(default)]
+    pub tare_samples: Option<usize>,
+    /// Butterworth cut-off, Hz (default
+    /// [`RECOMMENDED_SENSOR_LOWPASS_HZ`](crate::drc::RECOMMENDED_SENSOR_LOWPASS_HZ); 0: off).
+    #[serde(default)]
+    pub lowpass: Option<f64>,
+    /// Contact normal, world (default: `drc.normal`, else the force's direction).
+    #[serde(default)]
+    pub normal: Option<[f64; 3]>,
+}
+
+/// `[drc.watchdog]` ([`crate::drc::WatchdogSettings`]); every trigger off by default.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct WatchdogSpec {
+    /// s.
+    #[serde(default)]
+    pub stale_after: Option<f64>,
+    /// N.
+    #[serde(default)]
+    pub sensor_range: Option<f64>,
+    /// N.
+    #[serde(default)]
+    pub force_limit: Option<f64>,
+    /// m + rad.
+    #[serde(default)]
+    pub ik_residual: Option<f64>,
+}
+
+/// `[sensor]`: a simulated wrist force/torque sensor
+/// ([`crate::sim::SensorSettings`]). It weighs `[tool]`'s mass.
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    /// Its frame (default `robot.tool`).
+    #[serde(default)]
+    pub frame: Option<String>,
+    /// Bias `[fx, fy, fz, τx, τy, τz]`, N and N·m, in its frame.
+    #[serde(default)]
+    pub bias: Option<[f64; 6]>,
+    /// σ per force component, N.
+    #[serde(default)]
+    pub noise_force: Option<f64>,
+    /// σ per torque component, N·m.
+    #[serde(default)]
+    pub noise_torque: Option<f64>,
+    /// First-order bandwidth, Hz.
+    #[serde(default)]
+    pub bandwidth: Option<f64>,
+    /// s.
+    #[serde(default)]
+    pub latency: Option<f64>,
+    /// Hz (default: every control tick).
+    #[serde(default)]
+    pub rate: Option<f64>,
+    /// Force range, N.
+    #[serde(default)]
+    pub range: Option<f64>,
+    /// Noise seed (default 0).
+    #[serde(default)]
+    pub seed: Option<u64>,
+    /// `[from, to]`, s: no new samples.
+    #[serde(default)]
+    pub dropout: Option<[f64; 2]>,
+}
+
+/// `[plant.servo]`: a position-controlled arm ([`crate::sim::ServoSettings`]).
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ServoSpec {
+    /// Hz (default 500).
+    #[serde(default)]
+    pub rate: Option<f64>,
+    /// s (default 0).
+    #[serde(default)]
+    pub latency: Option<f64>,
+    /// s (default 0.1).
+    #[serde(default)]
+    pub lookahead_time: Option<f64>,
+    /// s⁻² (default 300).
+    #[serde(default)]
+    pub gain: Option<f64>,
 }
 
 /// `drc.mode`.
@@ -430,6 +549,24 @@ pub enum InnerSpec {
         /// s⁻¹.
         #[serde(default)]
         null_gain: Option<f64>,
+    },
+    /// Joint-position targets for the robot's own servo.
+    PositionStream {
+        /// s⁻¹.
+        #[serde(default)]
+        ik_gain: Option<f64>,
+        /// λ.
+        #[serde(default)]
+        ik_damping: Option<f64>,
+        /// s⁻¹.
+        #[serde(default)]
+        null_gain: Option<f64>,
+        /// Fraction of the URDF velocity limits.
+        #[serde(default)]
+        velocity_scale: Option<f64>,
+        /// rad/s².
+        #[serde(default)]
+        acceleration_limit: Option<f64>,
     },
     /// Operational-space control.
     Osc {
@@ -587,6 +724,9 @@ pub struct PlantSpec {
     /// Seed of the torque noise (default 0).
     #[serde(default)]
     pub seed: Option<u64>,
+    /// A position-controlled arm's servo.
+    #[serde(default)]
+    pub servo: Option<ServoSpec>,
 }
 
 /// `plant.payload`.

@@ -41,6 +41,43 @@ impl Wrench {
     }
 }
 
+/// One reading of a force/torque sensor as a controller receives it.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WrenchSample {
+    /// The wrench, in the sensor's frame ([sign convention](self)).
+    pub wrench: Wrench,
+    /// When the sensor took it, s, on the controller's clock (`ControlInput::t`):
+    /// a reading older than the watchdog's `stale_after` holds the path.
+    pub time: f64,
+}
+
+impl Wrench {
+    /// Force then torque, `[fx, fy, fz, τx, τy, τz]`.
+    pub fn to_array(&self) -> [f64; 6] {
+        [
+            self.force.x,
+            self.force.y,
+            self.force.z,
+            self.torque.x,
+            self.torque.y,
+            self.torque.z,
+        ]
+    }
+
+    /// From `[fx, fy, fz, τx, τy, τz]`.
+    pub fn from_array(w: [f64; 6]) -> Self {
+        Self {
+            force: Vector3::new(w[0], w[1], w[2]),
+            torque: Vector3::new(w[3], w[4], w[5]),
+        }
+    }
+
+    /// Whether every component is finite.
+    pub fn is_finite(&self) -> bool {
+        self.finite()
+    }
+}
+
 /// A tool's mass and centre of mass, in the sensor's frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ToolLoad {
@@ -102,10 +139,10 @@ pub struct Tare {
 }
 
 impl Tare {
-    /// A tare over `samples` readings (at least one).
+    /// A tare over `samples` readings; `0`: no tare (done at once, zero bias).
     pub fn new(samples: usize) -> Self {
         Self {
-            need: samples.max(1),
+            need: samples,
             have: 0,
             sum: Wrench::default(),
         }
@@ -133,6 +170,9 @@ impl Tare {
                 have: self.have,
                 need: self.need,
             });
+        }
+        if self.need == 0 {
+            return Ok(Wrench::default());
         }
         let n = self.need as f64;
         Ok(Wrench {
@@ -252,6 +292,27 @@ impl ForceChain {
             torque: Vector3::new(x[3], x[4], x[5]),
         };
         Ok(&self.out)
+    }
+
+    /// The last output: the contact wrench on the tool in the sensor's
+    /// frame (weight and bias off, filtered).
+    pub fn output(&self) -> &Wrench {
+        &self.out
+    }
+
+    /// Whether the tare has its samples (always, without a tare).
+    pub fn tare_done(&self) -> bool {
+        self.tare.done()
+    }
+
+    /// The bias the tare found (zero before it is done, or without a tare).
+    pub fn bias(&self) -> Wrench {
+        self.bias
+    }
+
+    /// The tool load it compensates.
+    pub fn load(&self) -> ToolLoad {
+        self.load
     }
 
     /// The last output's force in the world, `R f`.

@@ -19,6 +19,8 @@ pub enum SimSetting {
     Torque,
     /// A field of the [`PlantSettings`](super::PlantSettings).
     Plant(&'static str),
+    /// A field of the [`SensorSettings`](super::SensorSettings).
+    Sensor(&'static str),
 }
 
 impl std::fmt::Display for SimSetting {
@@ -29,7 +31,7 @@ impl std::fmt::Display for SimSetting {
             SimSetting::ControlPeriod => "control period",
             SimSetting::InitialState => "initial state",
             SimSetting::Torque => "tau",
-            SimSetting::Plant(field) => field,
+            SimSetting::Plant(field) | SimSetting::Sensor(field) => field,
         })
     }
 }

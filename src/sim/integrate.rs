@@ -15,12 +15,27 @@ impl Simulator {
         t0: f64,
         tick: u64,
     ) -> Result<(), SimError> {
+        let n = self.steps_per_control as u64;
+        self.advance_steps(controller, t0, tick * n, n)
+    }
+
+    /// Integrates `steps` steps of `dt`, the first being step `first` of
+    /// the run that started at `t0` (times are `t0 + k dt`, not sums).
+    pub(super) fn advance_steps(
+        &mut self,
+        controller: &mut dyn Controller,
+        t0: f64,
+        first: u64,
+        steps: u64,
+    ) -> Result<(), SimError> {
         let dt = self.settings.dt;
         let nv = self.model.nv();
-        for s in 0..self.steps_per_control {
-            let step = tick * self.steps_per_control as u64 + s as u64;
+        for step in first..first + steps {
             let t = self.t;
-            if !self.plant.ideal_actuators() {
+            if let Some(servo) = self.servo.as_mut() {
+                let (q, v) = self.x.as_slice()[..2 * nv].split_at(nv);
+                servo.step(step, &self.model, &mut self.data, q, v)?;
+            } else if !self.plant.ideal_actuators() {
                 self.actuator.step();
             }
             if !self.plant.coulomb.is_empty() {
@@ -82,6 +97,7 @@ impl Simulator {
                 q,
                 v,
                 contacts: &self.measurements,
+                wrench: None,
             };
             controller
                 .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
@@ -90,10 +106,10 @@ impl Simulator {
         let lim = self.model.limits();
         // The actuators' torque: the command itself unless the plant's
         // actuators add latency, lag or noise (sampled control only).
-        let command = if self.plant.ideal_actuators() || continuous {
-            &self.tau_cmd
-        } else {
-            &self.actuator.output
+        let command = match &self.servo {
+            Some(servo) => &servo.torque,
+            None if self.plant.ideal_actuators() || continuous => &self.tau_cmd,
+            None => &self.actuator.output,
         };
         for (i, vi) in v.iter().enumerate() {
             self.tau_total[i] += command[i]

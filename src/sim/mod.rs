@@ -33,18 +33,24 @@
 //! * `simulator.rs`: the [`Simulator`], its state and its control ticks;
 //! * `integrate.rs`: the plant's equations of motion and the integrators;
 //! * `plant.rs`: [`PlantModel`], [`PlantSettings`] and the actuators;
+//! * `servo.rs`: [`ServoSettings`], a position-controlled arm's servo;
+//! * `sensor.rs`: [`SensorSettings`], a wrist force/torque sensor;
 //! * `recorder.rs`: observers and the [`Recorder`].
 
 mod error;
 mod integrate;
 pub mod plant;
 mod recorder;
+pub mod sensor;
+pub mod servo;
 mod settings;
 mod simulator;
 
 pub use error::{SimError, SimSetting};
 pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
+pub use sensor::SensorSettings;
+pub use servo::ServoSettings;
 pub use settings::{ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;
 

@@ -179,6 +179,9 @@ pub struct PlantSettings {
     pub torque_noise: f64,
     /// Seed of the torque noise.
     pub seed: u64,
+    /// A position-controlled arm: its own servo turns streamed joint
+    /// targets into torques (`None`: the arm takes torques).
+    pub servo: Option<super::ServoSettings>,
 }
 
 impl Default for PlantSettings {
@@ -193,6 +196,7 @@ impl Default for PlantSettings {
             torque_bandwidth: None,
             torque_noise: 0.0,
             seed: 0,
+            servo: None,
         }
     }
 }

@@ -5,12 +5,15 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::plant::{Actuator, PlantSettings, StopHits};
+use super::sensor::{SensorModel, SensorSettings};
+use super::servo::Servo;
 use super::settings::{check_duration, steps_per_control};
 use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSetting, SimSettings};
 use crate::contact::ContactModel;
-use crate::control::{ContactMeasurement, ControlError, ControlInput, Controller};
+use crate::control::{CommandKind, ContactMeasurement, ControlError, ControlInput, Controller};
 use crate::dynamics;
 use crate::model::Model;
+use crate::sensor::WrenchSample;
 use crate::Data;
 
 /// The controller of [`Simulator::step_plant`]: the torque is already in
@@ -64,6 +67,14 @@ pub struct Simulator {
     pub(super) q_start: DVector<f64>,
     /// `M + diag(armature)` and its factor, with armature.
     pub(super) mass: DMatrix<f64>,
+    /// The arm's own servo, for a position-controlled arm.
+    pub(super) servo: Option<Servo>,
+    /// The wrist sensor, when there is one.
+    pub(super) sensor: Option<SensorModel>,
+    /// Its reading at the last control tick.
+    pub(super) wrench: Option<WrenchSample>,
+    /// Steps done by [`Simulator::advance_plant_to`] since `start_plant`.
+    pub(super) free_steps: u64,
 }
 
 impl Simulator {
@@ -110,6 +121,10 @@ impl Simulator {
             stuck: vec![false; nv],
             q_start: DVector::zeros(nv),
             mass: DMatrix::zeros(nv, nv),
+            servo: None,
+            sensor: None,
+            wrench: None,
+            free_steps: 0,
         })
     }
 
@@ -122,9 +137,71 @@ impl Simulator {
                 name: SimSetting::Plant(e.field),
                 reason: e.reason,
             })?;
+        let bad = |field, reason| SimError::Setting {
+            name: SimSetting::Plant(field),
+            reason,
+        };
+        if let Some(servo) = plant.servo {
+            servo
+                .validate(self.settings.dt)
+                .map_err(|(f, r)| bad(f, r))?;
+            if !plant.ideal_actuators() {
+                return Err(bad(
+                    "servo",
+                    "a position-controlled arm's servo sets its torques: the torque latency, bandwidth and noise do not apply".into(),
+                ));
+            }
+        }
         self.actuator = Actuator::new(&plant, self.model.nv(), self.settings.dt);
+        self.servo = plant
+            .servo
+            .map(|s| Servo::new(s, self.model.nv(), self.settings.dt));
         self.plant = plant;
         Ok(())
+    }
+
+    /// A wrist force/torque sensor ([`SensorSettings`]; `None`: none, and
+    /// the controller sees no wrench, exactly as before).
+    pub fn set_sensor(&mut self, sensor: Option<SensorSettings>) -> Result<(), SimError> {
+        if let Some(s) = &sensor {
+            s.validate().map_err(|(field, reason)| SimError::Setting {
+                name: SimSetting::Sensor(field),
+                reason,
+            })?;
+            if s.frame.0 >= self.model.frames().len() {
+                return Err(SimError::Setting {
+                    name: SimSetting::Sensor("frame"),
+                    reason: format!("frame index {} out of range", s.frame.0),
+                });
+            }
+        }
+        let period = match self.settings.control {
+            ControlRate::Period(p) => p,
+            ControlRate::Continuous => self.settings.dt,
+        };
+        self.sensor = sensor.map(|s| SensorModel::new(s, period));
+        self.wrench = None;
+        Ok(())
+    }
+
+    /// The sensor's settings, when there is one.
+    pub fn sensor(&self) -> Option<&SensorSettings> {
+        self.sensor.as_ref().map(|s| &s.settings)
+    }
+
+    /// The sensor's reading at the last control tick (or plant step).
+    pub fn sensor_reading(&self) -> Option<WrenchSample> {
+        self.wrench
+    }
+
+    /// The command the plant holds (torques, or a servo's joint targets).
+    pub fn command(&self) -> &[f64] {
+        self.tau_cmd.as_slice()
+    }
+
+    /// The servo's torque, for a position-controlled arm.
+    pub fn servo_torque(&self) -> Option<&[f64]> {
+        self.servo.as_ref().map(|s| s.torque.as_slice())
     }
 
     /// The plant's settings.
@@ -149,6 +226,30 @@ impl Simulator {
         for (s, v) in self.stuck.iter_mut().zip(&self.x.as_slice()[nv..2 * nv]) {
             *s = *v == 0.0;
         }
+        if let Some(servo) = self.servo.as_mut() {
+            servo.start(&self.x.as_slice()[..nv]);
+        }
+        if let Some(sensor) = self.sensor.as_mut() {
+            sensor.reset();
+        }
+        self.wrench = None;
+    }
+
+    /// Checks that a controller's command kind is what the plant takes:
+    /// joint targets for an arm with a servo, torques otherwise; and that a
+    /// servo has sampled control. [`start`](Self::start) checks it too.
+    pub fn check_command(&self, kind: CommandKind) -> Result<(), SimError> {
+        let servo = self.servo.is_some();
+        let reason = match (kind, servo) {
+            (CommandKind::JointPosition, false) => "the controller streams joint positions, but the plant takes torques: give the plant a servo ([plant.servo])",
+            (CommandKind::Torque, true) => "the plant is a position-controlled arm (it has a servo), but the controller commands torques: use a position-streaming inner loop",
+            _ if servo && matches!(self.settings.control, ControlRate::Continuous) => "a servo takes targets at the control ticks, which needs sampled control",
+            _ => return Ok(()),
+        };
+        Err(SimError::Setting {
+            name: SimSetting::Plant("servo"),
+            reason: reason.into(),
+        })
     }
 
     /// The model simulated.
@@ -260,6 +361,8 @@ impl Simulator {
     /// Prepares a stepped run: sizes the state for `controller`, writes its
     /// initial state and runs the first control tick at the current time.
     pub fn start(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        self.check_command(controller.command_kind())?;
+        self.measurements.reserve(self.contacts.len());
         self.attach(controller);
         self.origin = (self.t, 0);
         self.reset_plant_state();
@@ -301,9 +404,21 @@ impl Simulator {
     /// contacts are measured at the current state.
     pub fn start_plant(&mut self) -> Result<(), SimError> {
         self.origin = (self.t, 0);
+        self.free_steps = 0;
+        // A cloned simulator's lists have no spare capacity: reserve it here
+        // so that stepping allocates nothing.
+        self.measurements.reserve(self.contacts.len());
         self.tau_cmd.fill(0.0);
+        if self.servo.is_some() {
+            // A servo holds where the arm is until a target arrives.
+            let nv = self.model.nv();
+            self.tau_cmd
+                .as_mut_slice()
+                .copy_from_slice(&self.x.as_slice()[..nv]);
+        }
         self.reset_plant_state();
-        self.measure_contacts()
+        self.measure_contacts()?;
+        self.read_sensor()
     }
 
     /// Advances the plant one control period with `tau` (joint order) held,
@@ -327,13 +442,75 @@ impl Simulator {
             });
         }
         self.tau_cmd.as_mut_slice().copy_from_slice(tau);
-        if !self.plant.ideal_actuators() {
-            self.actuator.command(&self.tau_cmd);
-        }
+        self.send_command();
         let (t0, k) = self.origin;
         self.advance_control_period(&mut HeldTorque, t0, k)?;
         self.origin.1 += 1;
-        self.measure_contacts()
+        self.measure_contacts()?;
+        self.read_sensor()
+    }
+
+    /// Sets the command the plant holds (joint order: torques, or joint
+    /// targets for an arm with a servo) without advancing it: for a robot
+    /// loop that writes its command and lets the plant run until its next
+    /// read ([`advance_plant_to`](Self::advance_plant_to)). Call
+    /// [`start_plant`](Self::start_plant) first.
+    pub fn command_plant(&mut self, command: &[f64]) -> Result<(), SimError> {
+        dynamics::check_len("command", command.len(), self.model.nv())?;
+        if !command.iter().all(|x| x.is_finite()) {
+            return Err(SimError::Setting {
+                name: SimSetting::Torque,
+                reason: "every command must be finite".into(),
+            });
+        }
+        self.tau_cmd.as_mut_slice().copy_from_slice(command);
+        self.send_command();
+        Ok(())
+    }
+
+    /// Advances the plant with the held command to the simulation step
+    /// nearest `t` (whole steps of `dt` counted from
+    /// [`start_plant`](Self::start_plant), so the same times give the same
+    /// states bit for bit), then measures the contacts and the sensor there.
+    /// A `t` at or before the current step does not move the plant.
+    pub fn advance_plant_to(&mut self, t: f64) -> Result<(), SimError> {
+        if !t.is_finite() {
+            return Err(SimError::Setting {
+                name: SimSetting::Duration,
+                reason: format!("time {t} s is not finite"),
+            });
+        }
+        let (t0, _) = self.origin;
+        let target = ((t - t0) / self.settings.dt).round().max(0.0) as u64;
+        if target > self.free_steps {
+            let first = self.free_steps;
+            self.advance_steps(&mut HeldTorque, t0, first, target - first)?;
+            self.free_steps = target;
+        }
+        self.measure_contacts()?;
+        self.read_sensor()
+    }
+
+    /// The command in `tau_cmd` to the servo or the actuators.
+    fn send_command(&mut self) {
+        if let Some(servo) = self.servo.as_mut() {
+            servo.command(&self.tau_cmd);
+        } else if !self.plant.ideal_actuators() {
+            self.actuator.command(&self.tau_cmd);
+        }
+    }
+
+    /// The sensor's reading at the current state (after the contacts were
+    /// measured there).
+    fn read_sensor(&mut self) -> Result<(), SimError> {
+        let Some(sensor) = self.sensor.as_mut() else {
+            return Ok(());
+        };
+        self.contacts.measurements(&mut self.measurements);
+        let pose = dynamics::frame_placement(&self.model, &self.data, sensor.settings.frame)?;
+        let w = sensor.true_wrench(&pose, &self.measurements, &self.model.gravity());
+        self.wrench = sensor.read(self.t, &w);
+        Ok(())
     }
 
     /// Measures the contacts and runs the controller at the current state
@@ -341,6 +518,7 @@ impl Simulator {
     fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
         let nv = self.model.nv();
         self.measure_contacts()?;
+        self.read_sensor()?;
         let (qv, z) = self.x.as_slice().split_at(2 * nv);
         self.contacts.measurements(&mut self.measurements);
         let input = ControlInput {
@@ -348,13 +526,12 @@ impl Simulator {
             q: &qv[..nv],
             v: &qv[nv..],
             contacts: &self.measurements,
+            wrench: self.wrench,
         };
         controller
             .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
             .map_err(|source| SimError::Control { t: self.t, source })?;
-        if !self.plant.ideal_actuators() {
-            self.actuator.command(&self.tau_cmd);
-        }
+        self.send_command();
         Ok(())
     }
 
@@ -377,7 +554,11 @@ impl Simulator {
             q: &xs[..nv],
             v: &xs[nv..2 * nv],
             controller_state: &xs[2 * nv..],
-            tau: self.tau_cmd.as_slice(),
+            // A position-controlled arm's torque is its servo's.
+            tau: match &self.servo {
+                Some(servo) => servo.torque.as_slice(),
+                None => self.tau_cmd.as_slice(),
+            },
             contacts: self.contacts.states(),
             signals: controller.signals(),
         });

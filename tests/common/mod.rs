@@ -3,6 +3,8 @@
 
 pub mod arms;
 pub mod counting;
+pub mod passes;
+pub mod robot_loop;
 
 use std::path::PathBuf;
 

@@ -229,7 +229,7 @@ pub fn row_line(r: &Row, law_contacts: usize) -> String {
     cells.join(",")
 }
 
-/// What [`write`] wrote: the files, and the report they hold.
+/// What [`write()`] wrote: the files, and the report they hold.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Written {
     /// The files, in the order written.

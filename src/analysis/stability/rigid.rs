@@ -123,6 +123,7 @@ pub fn rigid_contact_gains(
                 q,
                 v,
                 contacts: &meas,
+                wrench: None,
             };
             cell.controller_mut()
                 .update(&input, &zz, &mut tau, &mut rate)

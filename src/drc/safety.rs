@@ -1,0 +1,171 @@
+//! The DRC's safety layer: the [`Watchdog`] that holds the path, and the
+//! torque-rate limit on its command.
+
+use nalgebra::DVector;
+
+/// When the watchdog holds the path. Each trigger is off (`None`) by
+/// default: a simulation with a perfect sensor needs none, and a cell sets
+/// the ones its hardware calls for.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct WatchdogSettings {
+    /// The force signal is stale: the sensor's latest reading is older than
+    /// this, s (or there is no reading at all), with a force sensor.
+    pub stale_after: Option<f64>,
+    /// The sensor saturates: a raw force component reaches this, N (the
+    /// sensor's range).
+    pub sensor_range: Option<f64>,
+    /// The normal force exceeds this hard limit, N (any contact).
+    pub force_limit: Option<f64>,
+    /// The inner loop's IK residual exceeds this (m + rad).
+    pub ik_residual: Option<f64>,
+}
+
+/// Why the watchdog holds the path.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+#[serde(tag = "trigger", rename_all = "snake_case")]
+pub enum HoldReason {
+    /// The force signal's latest reading is `age` s old (∞: none yet).
+    StaleForce {
+        /// s.
+        age: f64,
+    },
+    /// A raw sensor force component reached the range.
+    SensorSaturated {
+        /// 0, 1, 2 for x, y, z of the sensor frame.
+        axis: usize,
+        /// The reading, N.
+        value: f64,
+    },
+    /// A normal force above the hard limit.
+    ForceLimit {
+        /// Contact index.
+        contact: usize,
+        /// N.
+        force: f64,
+    },
+    /// The inner loop's IK residual above its limit.
+    IkResidual {
+        /// m + rad.
+        residual: f64,
+    },
+}
+
+impl std::fmt::Display for HoldReason {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            HoldReason::StaleForce { age } if age.is_infinite() => {
+                write!(f, "no force reading has arrived")
+            }
+            HoldReason::StaleForce { age } => {
+                write!(f, "the force signal is stale ({:.1} ms old)", age * 1e3)
+            }
+            HoldReason::SensorSaturated { axis, value } => write!(
+                f,
+                "the force sensor saturates ({} = {value:.1} N)",
+                ["fx", "fy", "fz"][*axis]
+            ),
+            HoldReason::ForceLimit { contact, force } => {
+                write!(
+                    f,
+                    "contact {contact} pushes {force:.1} N, above the hard limit"
+                )
+            }
+            HoldReason::IkResidual { residual } => {
+                write!(
+                    f,
+                    "the IK residual is {residual:.4} (m + rad), above its limit"
+                )
+            }
+        }
+    }
+}
+
+/// How many control ticks each trigger's condition held.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+pub struct TriggerCounts {
+    /// Stale force signal.
+    pub stale_force: u64,
+    /// Sensor saturated.
+    pub sensor_saturated: u64,
+    /// Force above the hard limit.
+    pub force_limit: u64,
+    /// IK residual above its limit.
+    pub ik_residual: u64,
+}
+
+/// The watchdog's state: latched once tripped, until
+/// [`DrcController::reset`](super::DrcController::reset) (an operator's
+/// reset on a real cell).
+///
+/// Holding the path: from the tick it trips, the path variable stops
+/// (`l̇ = 0`: the delay grows at `Ṫ = 1`, whatever the force), and the
+/// reference holds where it was, at zero velocity — in the directional mode
+/// the on-time part too. The inner loop keeps tracking that still
+/// reference. The update returns `Ok`: holding is the loop's defined safe
+/// behaviour, reported here, not a failure.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Watchdog {
+    /// The settings.
+    pub settings: WatchdogSettings,
+    /// The first trip: its time, s, and why.
+    pub trip: Option<(f64, HoldReason)>,
+    /// Ticks in which each condition held.
+    pub counts: TriggerCounts,
+}
+
+impl Watchdog {
+    /// Counts a condition and latches the first trip.
+    pub(super) fn raise(&mut self, t: f64, reason: HoldReason) {
+        let c = &mut self.counts;
+        match reason {
+            HoldReason::StaleForce { .. } => c.stale_force += 1,
+            HoldReason::SensorSaturated { .. } => c.sensor_saturated += 1,
+            HoldReason::ForceLimit { .. } => c.force_limit += 1,
+            HoldReason::IkResidual { .. } => c.ik_residual += 1,
+        }
+        self.trip.get_or_insert((t, reason));
+    }
+
+    /// Whether the path is held.
+    pub fn holding(&self) -> bool {
+        self.trip.is_some()
+    }
+
+    /// Back to untripped, counts cleared.
+    pub fn reset(&mut self) {
+        self.trip = None;
+        self.counts = TriggerCounts::default();
+    }
+}
+
+/// The torque-rate limit on the DRC's command (Franka aborts above about
+/// 1000 N·m/s): per joint, `|τ_k − τ_{k−1}| ≤ rate · period`.
+///
+/// The previous command is a continuous state of the controller, `τ_p`,
+/// with rate `(τ − τ_p)/period`: under sampled control (the
+/// simulator's, or a robot loop's `z += period · ż`) it is exactly the
+/// previous tick's command. The first tick's "previous command" is the
+/// gravity torque at the measured `q`: what an arm holding itself already
+/// applies, so the command starts from the measured state (a second state,
+/// 0 before the first tick and 1 after, tells the first tick apart).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueRateLimit {
+    /// N·m/s (N/s for prismatic joints), every joint.
+    pub rate: f64,
+    /// The control period, s.
+    pub period: f64,
+}
+
+impl TorqueRateLimit {
+    /// Clamps `tau` towards `previous`; true if any joint was clamped.
+    pub(super) fn apply(&self, previous: &[f64], tau: &mut DVector<f64>) -> bool {
+        let step = self.rate * self.period;
+        let mut hit = false;
+        for (t, p) in tau.iter_mut().zip(previous) {
+            let c = t.clamp(p - step, p + step);
+            hit |= c != *t;
+            *t = c;
+        }
+        hit
+    }
+}
