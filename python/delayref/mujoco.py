@@ -423,8 +423,18 @@ class Result:
 def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
     """Runs the scenario's controller against MuJoCo (see the module docs)."""
     robot = scenario.robot()
-    plant = build(scenario, save_xml=save_xml)
     ctrl = scenario.controller()
+    if ctrl.command_kind != "torque":
+        raise ValueError(
+            "cosimulate drives MuJoCo's joints with torques; this scenario's controller streams joint "
+            "positions to a servo ([plant.servo]), which the MuJoCo plant does not model"
+        )
+    if scenario.get("drc.sensor") is not None:
+        raise ValueError(
+            "cosimulate measures MuJoCo's contact forces; this scenario's controller takes a wrist "
+            "sensor's wrench ([drc.sensor]), which the MuJoCo plant does not model"
+        )
+    plant = build(scenario, save_xml=save_xml)
     period = robot["control_period"] or robot["dt"]
     steps = max(1, round(period / robot["dt"]))
     duration = robot["duration"] if duration is None else duration

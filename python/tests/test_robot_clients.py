@@ -116,3 +116,13 @@ def test_identify_payload_recovers_the_tool_and_the_bias():
     assert np.allclose(found["bias"], bias, atol=1e-9)
     with pytest.raises(ValueError, match="at least 3"):
         delayref.identify_payload(rotations[:2], wrenches[:2])
+
+
+def test_mujoco_cosimulation_refuses_what_its_plant_does_not_model():
+    import delayref.mujoco as dm
+
+    servo = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e_servo.toml")
+    with pytest.raises(ValueError, match="streams joint"):
+        dm.cosimulate(servo, duration=0.01)
+    with pytest.raises(ValueError, match="wrist"):
+        dm.cosimulate(sensed_polish(), duration=0.01)
