@@ -161,3 +161,92 @@ fn environment_objects_are_validated() {
     ];
     assert!(ContactModel::new(&model, RobotShapes::Tool(tool), twice).is_err());
 }
+
+/// The paper rig (a cart along x) with `geometry` at its tool, placed by
+/// `pose`, against a wall at x = 0.5 with outward normal −x, stiffness 1000.
+fn shaped_rig(geometry: delayref::model::Geometry, pose: Se3) -> (Model, ContactModel) {
+    let (mut model, tool) = rig();
+    model.set_frame_collisions(tool, &[(pose, geometry)]);
+    let wall = EnvObject::new(
+        "wall",
+        EnvShape::Plane {
+            normal: -Vector3::x(),
+        },
+        Se3::new(Matrix3::identity(), Vector3::new(0.5, 0.0, 0.0)),
+        1000.0,
+    );
+    let cm = ContactModel::new(&model, RobotShapes::Tool(tool), vec![wall]).unwrap();
+    (model, cm)
+}
+
+#[test]
+fn a_cylinder_on_its_side_touches_a_plane_along_a_line_at_its_radius() {
+    // Axis along y (URDF cylinders run along z: rotated about x), radius 3 cm.
+    let pose = Se3::from_rpy_xyz([std::f64::consts::FRAC_PI_2, 0.0, 0.0], [0.0; 3]);
+    let (model, mut cm) = shaped_rig(
+        delayref::model::Geometry::Cylinder {
+            radius: 0.03,
+            length: 0.2,
+        },
+        pose,
+    );
+    let mut data = Data::new(&model);
+    for x in [0.46, 0.471, 0.475, 0.48] {
+        let mut tau = DVector::zeros(1);
+        cm.evaluate(&model, &mut data, 0.0, &[x], &[0.0], &mut tau)
+            .unwrap();
+        let s = cm.states()[0];
+        let depth = (x + 0.03 - 0.5f64).max(0.0);
+        assert!(
+            (s.depth - depth).abs() < 1e-9,
+            "x {x}: depth {} vs {depth}",
+            s.depth
+        );
+        if depth > 0.0 {
+            assert!((s.normal + Vector3::x()).norm() < 1e-9);
+            assert!((s.normal_force - 1000.0 * depth).abs() < 1e-6);
+            // The deepest points form the line x = x + r, z = 0, |y| ≤ 0.1.
+            assert!((s.point.x - (x + 0.03)).abs() < 1e-9 && s.point.z.abs() < 1e-9);
+            assert!(s.point.y.abs() <= 0.1 + 1e-9);
+        }
+    }
+}
+
+#[test]
+fn a_tilted_disc_touches_a_plane_at_its_rim() {
+    // A 5 cm disc, 1 cm thick, its axis tilted 10° from the wall's normal:
+    // it reaches h cos θ + r sin θ past its centre, at the rim.
+    let (r, h, theta) = (0.05, 0.005, 10f64.to_radians());
+    let pose = Se3::from_rpy_xyz([0.0, std::f64::consts::FRAC_PI_2 + theta, 0.0], [0.0; 3]);
+    let (model, mut cm) = shaped_rig(
+        delayref::model::Geometry::Cylinder {
+            radius: r,
+            length: 2.0 * h,
+        },
+        pose,
+    );
+    let reach = h * theta.cos() + r * theta.sin();
+    let mut data = Data::new(&model);
+    for depth in [0.0005, 0.001, 0.002] {
+        let x = 0.5 - reach + depth;
+        let mut tau = DVector::zeros(1);
+        cm.evaluate(&model, &mut data, 0.0, &[x], &[0.0], &mut tau)
+            .unwrap();
+        let s = cm.states()[0];
+        assert!(
+            (s.depth - depth).abs() < 1e-9,
+            "depth {} vs {depth}",
+            s.depth
+        );
+        assert!((s.normal + Vector3::x()).norm() < 1e-9);
+        // The rim point: the face's edge on the side tilted towards the wall.
+        let axis = pose.rotation * Vector3::z();
+        let radial = (Vector3::x() - axis * axis.x).normalize();
+        let rim = Vector3::new(x, 0.0, 0.0) + axis * (h * axis.x.signum()) + radial * r;
+        assert!(
+            (s.point - rim).norm() < 1e-9,
+            "point {:?} vs rim {rim:?}",
+            s.point
+        );
+    }
+}

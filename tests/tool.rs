@@ -152,3 +152,39 @@ fn bad_tools_are_named() {
         with("shape = { type = \"box\", size = [0.01, 0.01, 0.01] }\nposition = [0.0, 0.0, nan]");
     assert!(e.contains("tool.position"), "{e}");
 }
+
+#[test]
+fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_one_over_alpha() {
+    // polish_ur5e.toml on UR's own description (ROS-Industrial's base_link
+    // faces the other way, so the raster is mirrored into its workspace:
+    // the same offsets from the tool's start), with a 2 cm ball as `[tool]`.
+    let urdf = common::shared().join("robots/ur5_robot.urdf");
+    let s = common::edited("polish_ur5e", |s| {
+        s.replace(
+            "urdf = \"../robots/ur5e.urdf\"",
+            &format!("urdf = \"{}\"", urdf.display()),
+        )
+        .replace(
+            "position = [0.0, 0.0, 0.40]",
+            "position = [0.0, 0.0, 0.344]",
+        )
+        .replace(
+            "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
+            "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]",
+        ) + "\n[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nmass = 0.2\n"
+    });
+    let (rec, summary) = common::run(&s);
+    let steady = summary.contacts["table"].steady_normal_force.unwrap();
+    assert!(
+        (steady - 10.0).abs() <= 0.2,
+        "steady force {steady} N, 1/α = 10 N"
+    );
+    let passes = common::passes::passes(&rec, "F_table", 0.05, 1.0);
+    assert_eq!(passes.len(), 3, "{passes:?}");
+    for p in &passes {
+        assert!(
+            (p.force.0 - 10.0).abs() <= 0.2 && (p.force.1 - 10.0).abs() <= 0.2,
+            "each pass settles within 2 % of 1/α: {p:?}"
+        );
+    }
+}
