@@ -264,6 +264,19 @@ impl PyScenario {
                     shape.set_item("radius", *radius)?;
                     shape.set_item("length", *length)?;
                 }
+                EnvShape::Mesh {
+                    mesh,
+                    source,
+                    solid,
+                } => {
+                    shape.set_item("type", "mesh")?;
+                    shape.set_item("source", source)?;
+                    shape.set_item("solid", *solid)?;
+                    let vertices: Vec<[f64; 3]> =
+                        mesh.vertices.iter().map(|v| [v.x, v.y, v.z]).collect();
+                    shape.set_item("vertices", vertices)?;
+                    shape.set_item("triangles", mesh.triangles.clone())?;
+                }
             }
             d.set_item("shape", shape)?;
             let r = o.pose.rotation;

@@ -3,6 +3,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 use parry3d_f64::math::{Mat3, Pose, Rot3, Vector};
+use parry3d_f64::shape::{SharedShape, TriMesh, TriMeshFlags};
 
 use crate::spatial::Se3;
 
@@ -35,4 +36,19 @@ pub(crate) fn from_vector(v: &Vector) -> Vector3<f64> {
 pub(crate) fn z_from_y() -> Matrix3<f64> {
     // Rx(+90°): y → z.
     Matrix3::new(1.0, 0.0, 0.0, 0.0, 0.0, -1.0, 0.0, 1.0, 0.0)
+}
+
+/// A mesh as parry's `TriMesh` (duplicate vertices merged, internal edges
+/// fixed; oriented, with pseudo-normals, when it bounds a solid). An empty
+/// mesh (refused by the object's validation) gives a degenerate ball.
+pub(crate) fn to_trimesh(mesh: &super::mesh::IndexedMesh, solid: bool) -> SharedShape {
+    let vertices = mesh.vertices.iter().map(to_vector).collect();
+    let mut flags = TriMeshFlags::FIX_INTERNAL_EDGES;
+    if solid {
+        flags |= TriMeshFlags::ORIENTED;
+    }
+    match TriMesh::with_flags(vertices, mesh.triangles.clone(), flags) {
+        Ok(t) => SharedShape::new(t),
+        Err(_) => SharedShape::new(parry3d_f64::shape::Ball::new(0.0)),
+    }
 }

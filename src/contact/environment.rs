@@ -35,6 +35,24 @@ pub enum EnvShape {
         /// Full length, m.
         length: f64,
     },
+    /// A triangle mesh, a workpiece from a file ([`read_mesh`](super::mesh::read_mesh)),
+    /// in parry's `TriMesh`. A contact is the deepest point of the robot's
+    /// shape and the closest point of the mesh: on an edge or a vertex its
+    /// normal points from that feature to the shape, so it turns smoothly
+    /// from one face's normal to the next across the edges of a tessellated
+    /// smooth surface. Internal edges of a flat region are handled by
+    /// parry's `FIX_INTERNAL_EDGES`.
+    Mesh {
+        /// The mesh, in the object frame (shared by clones of a cell).
+        mesh: std::sync::Arc<super::mesh::IndexedMesh>,
+        /// Where it came from, for errors and the replay.
+        source: String,
+        /// A closed surface bounding a solid (its triangles counter-clockwise
+        /// seen from outside; every edge shared by two triangles): a shape
+        /// inside it is in contact at any depth. `false`: a one-sided sheet
+        /// (open edges allowed), touched from its front.
+        solid: bool,
+    },
 }
 
 /// A rigid, static object of the environment with a penalty contact law.
@@ -153,6 +171,25 @@ impl EnvObject {
                 positive("radius", *radius)?;
                 positive("length", *length)?;
             }
+            EnvShape::Mesh {
+                mesh,
+                source,
+                solid,
+            } => {
+                let bad = |reason: String| ContactError::Parameter {
+                    object: self.name.clone(),
+                    reason: format!("mesh {source}: {reason}"),
+                };
+                if mesh.triangles.is_empty() {
+                    return Err(bad("no triangles".into()));
+                }
+                let open = mesh.open_edges();
+                if *solid && open > 0 {
+                    return Err(bad(format!(
+                        "{open} edges are not shared by exactly two triangles: a solid must be closed (or give solid = false for a one-sided surface)"
+                    )));
+                }
+            }
         }
         Ok(())
     }
@@ -173,6 +210,9 @@ impl EnvObject {
                 SharedShape::new(Cylinder::new(0.5 * length, *radius)),
                 Se3::new(z_from_y(), Vector3::zeros()),
             ),
+            EnvShape::Mesh { mesh, solid, .. } => {
+                (super::convert::to_trimesh(mesh, *solid), Se3::identity())
+            }
         }
     }
 }

@@ -17,6 +17,7 @@
 
 mod convert;
 mod environment;
+pub mod mesh;
 
 pub use environment::{hole, EnvObject, EnvShape};
 

@@ -149,6 +149,13 @@ pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Objec
                 EnvShape::Cylinder { radius, length } => {
                     ("cylinder", vec![*radius, *length], o.pose)
                 }
+                EnvShape::Mesh { mesh, .. } => {
+                    // Drawn as its bounding box (the page draws primitives).
+                    let (lo, hi) = mesh.bounds();
+                    let centre = o.pose.transform_point(&((lo + hi) / 2.0));
+                    let half = ((hi - lo) / 2.0).as_slice().to_vec();
+                    ("box", half, Se3::new(o.pose.rotation, centre))
+                }
             };
             Object {
                 name: o.name.clone(),

@@ -237,6 +237,37 @@ impl Scenario {
                     radius: *radius,
                     length: *length,
                 },
+                ShapeSpec::Mesh { file, scale, solid } => {
+                    let field = |f: &str| format!("environment[{i}].shape.{f}");
+                    let scale = match scale {
+                        None => Vector3::repeat(1.0),
+                        Some(GainSpec::All(x)) => Vector3::repeat(*x),
+                        Some(GainSpec::Each(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
+                        Some(GainSpec::Each(v)) => {
+                            return Err(self.field_error(
+                                span,
+                                field("scale"),
+                                format!("needs 1 or 3 values, got {}", v.len()),
+                            ))
+                        }
+                    };
+                    if !scale.iter().all(|x| x.is_finite() && *x > 0.0) {
+                        return Err(self.field_error(
+                            span,
+                            field("scale"),
+                            format!("{scale:?} must be finite and > 0"),
+                        ));
+                    }
+                    let path = self.folder().join(file);
+                    let mesh = crate::contact::mesh::read_mesh(&path, &scale).map_err(|e| {
+                        self.field_error(span.clone(), field("file"), e.to_string())
+                    })?;
+                    EnvShape::Mesh {
+                        mesh: std::sync::Arc::new(mesh),
+                        source: path.display().to_string(),
+                        solid: solid.unwrap_or(true),
+                    }
+                }
             };
             let mut obj = EnvObject::new(
                 o.name.clone(),

@@ -344,6 +344,22 @@ impl Scenario {
             let path = path.canonicalize().unwrap_or(path);
             doc["plant"]["urdf"] = toml_edit::value(path.to_string_lossy().as_ref());
         }
+        for (i, o) in self.spec.environment.iter().enumerate() {
+            if let super::spec::ShapeSpec::Mesh { file, .. } = &o.get_ref().shape {
+                let path = self.folder().join(file);
+                let path = path.canonicalize().unwrap_or(path);
+                if let Some(t) = doc["environment"]
+                    .as_array_of_tables_mut()
+                    .and_then(|a| a.get_mut(i))
+                {
+                    if let Some(shape) = t.get_mut("shape").and_then(|x| x.as_inline_table_mut()) {
+                        shape.insert("file", path.to_string_lossy().as_ref().into());
+                    } else {
+                        t["shape"]["file"] = toml_edit::value(path.to_string_lossy().as_ref());
+                    }
+                }
+            }
+        }
         let mut header = format!(
             "# Resolved from {} by delayref: absolute paths",
             self.path.display()

@@ -103,6 +103,19 @@ pub enum ShapeSpec {
         /// Length, m.
         length: f64,
     },
+    /// A triangle mesh from an STL or OBJ file.
+    Mesh {
+        /// The file, relative to the scenario's folder.
+        file: String,
+        /// Units to metres: one factor or one per axis (default 1; a mesh
+        /// in mm takes 0.001).
+        #[serde(default)]
+        scale: Option<GainSpec>,
+        /// A closed surface bounding a solid (default true); false: a
+        /// one-sided sheet.
+        #[serde(default)]
+        solid: Option<bool>,
+    },
 }
 
 /// `[[environment]]`.
