@@ -1,7 +1,9 @@
 //! One control period of a bundled scenario — contacts, controller and
 //! integration — `sim/step/<scenario>/<integrator>`, from a state in
 //! contact (the run is advanced 4 s first). At a 1 kHz control rate,
-//! real-time factor = 1 ms / (time per step). Run with `cargo bench --bench sim`.
+//! real-time factor = 1 ms / (time per step); `polish_ur5e_servo`'s control
+//! period is 2 ms (two simulation steps with its servo). Run with
+//! `cargo bench --bench sim`.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -13,7 +15,12 @@ use delayref::sim::Integrator;
 
 fn bench(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    for name in ["polish_ur5e", "peg_insert_panda"] {
+    for name in [
+        "polish_ur5e",
+        "polish_cylinder_ur5e",
+        "polish_ur5e_servo",
+        "peg_insert_panda",
+    ] {
         let base = Scenario::load(root.join(format!("scenarios/{name}.toml")))
             .unwrap()
             .build()

@@ -144,7 +144,7 @@ impl Cell {
     pub fn directional(&self) -> bool {
         matches!(
             self.controller.mode(),
-            crate::drc::DelayMode::Directional { .. }
+            crate::drc::DelayMode::Directional { .. } | crate::drc::DelayMode::SurfaceNormal
         )
     }
 

@@ -46,6 +46,9 @@ pub enum DrcError {
     /// A directional normal that is zero or not finite.
     #[error("directional delay normal {0:?} must be finite and non-zero")]
     Normal([f64; 3]),
+    /// The surface-normal delay on a path that is not on a surface.
+    #[error("the surface-normal delay needs a path planned on a surface (a surface raster)")]
+    SurfaceNormal,
     /// A force-filter cut-off that is not finite and positive.
     #[error("force filter cut-off {0} Hz must be finite and positive")]
     ForceFilter(f64),
@@ -241,6 +244,9 @@ impl DrcBuilder {
         }
         let laws = laws_by_index(&self.contacts, self.laws)?;
         let mode = normalised(self.mode)?;
+        if mode == DelayMode::SurfaceNormal && self.path.split(0.0, 0.0, 1.0).is_none() {
+            return Err(DrcError::SurfaceNormal);
+        }
         let filter = match self.force_filter_hz {
             None => None,
             Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
@@ -303,7 +309,7 @@ impl DrcBuilder {
                 }
                 let normal = match mode {
                     DelayMode::Directional { normal } => Some(normal),
-                    DelayMode::Scalar => None,
+                    DelayMode::Scalar | DelayMode::SurfaceNormal => None,
                 };
                 let s = Sensing::new(&self.model, config, contact, normal, rate_hz)
                     .map_err(|e| DrcError::ForceSensor(e.to_string()))?;
@@ -381,6 +387,7 @@ fn laws_by_index(
 fn normalised(mode: DelayMode) -> Result<DelayMode, DrcError> {
     match mode {
         DelayMode::Scalar => Ok(DelayMode::Scalar),
+        DelayMode::SurfaceNormal => Ok(DelayMode::SurfaceNormal),
         DelayMode::Directional { normal } => normal
             .try_normalize(1e-12)
             .filter(|n| n.iter().all(|x| x.is_finite()))

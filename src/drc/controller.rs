@@ -37,6 +37,16 @@ pub enum DelayMode {
         /// Unit surface normal, world frame.
         normal: Vector3<f64>,
     },
+    /// The directional delay along the local normal of a path planned on a
+    /// surface ([`SurfacePath`](crate::path::SurfacePath)): the reference's
+    /// place on the surface (its coordinates `u`, `v`) and its orientation,
+    /// the tool axis along the normal there, follow the on-time path
+    /// `t − t₀`, and only its height `h` along the normal is delayed,
+    /// `x_d = F(u(t − t₀), v(t − t₀), h(l))` ([`Path::split`]). On a flat
+    /// surface it is [`DelayMode::Directional`]; on a curved one the delayed
+    /// direction turns with the surface, where a fixed normal would push
+    /// along the wrong direction.
+    SurfaceNormal,
 }
 
 /// The Delayed Reference Controller: an outer force loop (the delay) around
@@ -577,6 +587,17 @@ impl DrcController {
             },
             DelayMode::Directional { normal } => {
                 directional(&self.path.sample(t - self.start_time), &g, ldot, &normal)
+            }
+            DelayMode::SurfaceNormal => {
+                let split = self.path.split(t - self.start_time, l, ldot).unwrap_or(g);
+                TaskReference {
+                    position: split.position,
+                    rotation: split.rotation,
+                    velocity: split.velocity,
+                    angular_velocity: split.angular_velocity,
+                    acceleration: split.acceleration,
+                    angular_acceleration: split.angular_acceleration,
+                }
             }
         };
         (g, reference)

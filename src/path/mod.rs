@@ -16,11 +16,13 @@
 
 mod curve;
 mod line;
+mod surface;
 mod timed;
 mod timing;
 
 pub use curve::{Curve, Segment};
 pub use line::StraightLine;
+pub use surface::{Surface, SurfacePath};
 pub use timed::TimedPath;
 pub use timing::{ConstantSpeed, MinimumJerk, TimingLaw, Trapezoidal};
 
@@ -63,6 +65,14 @@ pub trait Path: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     fn duration(&self) -> f64;
     /// The point at `l` and its derivatives; holds the ends outside `[0, l_f]`.
     fn sample(&self, l: f64) -> PathPoint;
+    /// For a path on a surface ([`SurfacePath`]): the point whose position
+    /// on the surface is the one at `on_time` and whose height along the
+    /// normal is the one at `delayed`, with time derivatives for
+    /// `d(on_time)/dt = 1` and `d(delayed)/dt = rate`; `None` for a path
+    /// that is not on a surface.
+    fn split(&self, _on_time: f64, _delayed: f64, _rate: f64) -> Option<PathPoint> {
+        None
+    }
 }
 
 dyn_clone::clone_trait_object!(Path);

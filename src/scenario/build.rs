@@ -325,6 +325,7 @@ impl Scenario {
         let d = &self.spec.drc;
         Ok(match d.get_ref().mode {
             ModeSpec::Scalar => DelayMode::Scalar,
+            ModeSpec::SurfaceNormal => DelayMode::SurfaceNormal,
             ModeSpec::Directional => {
                 let n = d.get_ref().normal.ok_or_else(|| {
                     self.field_error(
@@ -869,6 +870,62 @@ impl Scenario {
                     Curve::polyline(&corners, blend).map_err(geo)?
                 };
                 (timed(curve, timing, r0)?, *start_time)
+            }
+            PathSpec::SurfaceRaster {
+                surface,
+                origin,
+                width,
+                height,
+                spacing,
+                depth,
+                approach_height,
+                timing,
+                start_time,
+            } => {
+                let SurfaceSpec::Cylinder {
+                    centre,
+                    axis,
+                    up,
+                    radius,
+                } = surface;
+                let surface = crate::path::Surface::cylinder(
+                    v3(*centre),
+                    v3(*axis),
+                    v3(up.unwrap_or([0.0, 0.0, 1.0])),
+                    *radius,
+                )
+                .map_err(|e| ("surface".to_string(), e.to_string()))?;
+                if !(depth.is_finite() && approach_height.is_finite() && *approach_height > 0.0) {
+                    return Err((
+                        "approach_height".into(),
+                        "depth must be finite and approach_height finite and > 0".into(),
+                    ));
+                }
+                // The raster in surface coordinates (u, v, h): the plane h = −depth.
+                let first = Vector3::new(origin[0], origin[1], -depth);
+                let (corners, step) = Curve::raster_waypoints(
+                    first,
+                    Vector3::x(),
+                    Vector3::y(),
+                    *width,
+                    *height,
+                    *spacing,
+                )
+                .map_err(geo)?;
+                let blend = 0.5 * step * (1.0 - 1e-9);
+                let above = Vector3::new(origin[0], origin[1], *approach_height);
+                let mut pts = vec![surface.coordinates(&tool.translation), above];
+                pts.extend(corners);
+                let curve = Curve::polyline(&pts, blend.min(0.5 * (approach_height + depth)))
+                    .map_err(geo)?;
+                let timing = Self::timing(timing, curve.length())
+                    .map_err(|(f, r)| (format!("timing.{f}"), r))?;
+                let plan = TimedPath::new(curve, timing, Matrix3::identity(), Matrix3::identity())
+                    .map_err(geo)?;
+                (
+                    Box::new(crate::path::SurfacePath::new(surface, plan)) as Box<dyn Path>,
+                    *start_time,
+                )
             }
             PathSpec::ApproachInsert {
                 start,

@@ -292,6 +292,31 @@ pub enum PathSpec {
         #[serde(default)]
         start_time: f64,
     },
+    /// A raster on a curved surface, planned in its coordinates (`u` and
+    /// `v` arc lengths on it, `h` the height along its normal) with the tool
+    /// axis along the local normal.
+    SurfaceRaster {
+        /// The surface.
+        surface: SurfaceSpec,
+        /// The patch's first corner, `[u, v]` (m of arc on the surface).
+        origin: [f64; 2],
+        /// Pass length along `u`, m.
+        width: f64,
+        /// Patch size along `v`, m.
+        height: f64,
+        /// Distance between passes, m.
+        spacing: f64,
+        /// The commanded press: the tool frame this far inside the surface, m.
+        depth: f64,
+        /// Approach from the tool's start via a point this far above the
+        /// first corner along the normal, m.
+        approach_height: f64,
+        /// Timing (over the path's length in surface coordinates).
+        timing: TimingSpec,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
     /// Approach then insert along a hole axis.
     ApproachInsert {
         /// Start (usually `"tool"`).
@@ -312,6 +337,24 @@ pub enum PathSpec {
         /// Path start time, s.
         #[serde(default)]
         start_time: f64,
+    },
+}
+
+/// `path.surface`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum SurfaceSpec {
+    /// The outside of a cylinder.
+    Cylinder {
+        /// A point on the axis, m.
+        centre: [f64; 3],
+        /// The axis.
+        axis: [f64; 3],
+        /// Where `u = 0` faces (default world z).
+        #[serde(default)]
+        up: Option<[f64; 3]>,
+        /// m.
+        radius: f64,
     },
 }
 
@@ -520,6 +563,9 @@ pub enum ModeSpec {
     Scalar,
     /// Only the motion along `drc.normal` is delayed (polishing).
     Directional,
+    /// Only the height along the local normal of a `surface_raster` is
+    /// delayed (curved parts).
+    SurfaceNormal,
 }
 
 /// `[inner]`.
