@@ -14,32 +14,69 @@ use nalgebra::{Matrix3, Vector3};
 const R: f64 = 0.15;
 const CENTRE: [f64; 3] = [-0.5, -0.175, 0.25];
 
-/// Speed over the cylinder's surface of a recorded point (`prefix_x/y/z`):
-/// the angle about the axis (world x) times R, and the axial rate.
-fn surface_speed(rec: &Recorder, prefix: &str) -> Vec<f64> {
+/// The bundled cylinder's and dome's surfaces (as their scenarios give them).
+fn cylinder() -> Surface {
+    Surface::cylinder(Vector3::from(CENTRE), Vector3::x(), Vector3::z(), R).unwrap()
+}
+
+fn dome() -> Surface {
+    let axis = Vector3::new(-0.706825, -0.707388, 0.0);
+    Surface::sphere(Vector3::new(0.4635, 0.0, 0.2562), axis, Vector3::z(), 0.2).unwrap()
+}
+
+/// Surface coordinates `(u, v)` of a recorded point (`prefix_x/y/z`), and
+/// the speed over the surface of its foot point (the metric of the
+/// surface: `cos ψ` on the sphere's longitude).
+fn surface_motion(rec: &Recorder, prefix: &str, surface: &Surface) -> (Vec<f64>, Vec<f64>) {
     let t = col(rec, "t");
     let (x, y, z) = (
         col(rec, &format!("{prefix}_x")),
         col(rec, &format!("{prefix}_y")),
         col(rec, &format!("{prefix}_z")),
     );
-    let theta: Vec<f64> = (0..t.len())
-        .map(|k| (-(y[k] - CENTRE[1])).atan2(z[k] - CENTRE[2]))
+    let q: Vec<Vector3<f64>> = (0..t.len())
+        .map(|k| surface.coordinates(&Vector3::new(x[k], y[k], z[k])))
         .collect();
-    let mut s = vec![0.0; t.len()];
+    let metric = |q: &Vector3<f64>| match surface {
+        Surface::Cylinder { .. } => 1.0,
+        Surface::Sphere { radius, .. } => (q.y / radius).cos(),
+    };
+    let (mut speed, mut v_rate) = (vec![0.0; t.len()], vec![0.0; t.len()]);
     for k in 1..t.len() - 1 {
         let dt = t[k + 1] - t[k - 1];
-        let around = R * (theta[k + 1] - theta[k - 1]) / dt;
-        let along = (x[k + 1] - x[k - 1]) / dt;
-        s[k] = around.hypot(along);
+        let du = (q[k + 1].x - q[k - 1].x) / dt * metric(&q[k]);
+        let dv = (q[k + 1].y - q[k - 1].y) / dt;
+        speed[k] = du.hypot(dv);
+        v_rate[k] = dv;
     }
-    s
+    (speed, v_rate)
+}
+
+/// On the passes (the plan cruising at 5 cm/s along `u`, not stepping
+/// along `v`, in contact, after the first 0.3 s of each): the largest
+/// normal-force error relative to 1/α = 10 N, the largest tangential speed
+/// error, and how many samples.
+fn on_passes(rec: &Recorder, contact: &str, surface: &Surface) -> (f64, f64, usize) {
+    let (plan, stepping) = surface_motion(rec, "xd", surface);
+    let (tool, _) = surface_motion(rec, "x", surface);
+    let (t, f) = (col(rec, "t"), col(rec, &format!("F_{contact}")));
+    let (mut run, mut force, mut speed, mut n) = (0, 0.0f64, 0.0f64, 0);
+    for k in 1..t.len() - 1 {
+        let cruising = plan[k] > 0.99 * 0.05 && f[k] > 0.0 && stepping[k].abs() < 1e-6;
+        run = if cruising { run + 1 } else { 0 };
+        if run > 300 {
+            force = force.max((f[k] - 10.0).abs() / 10.0);
+            speed = speed.max((tool[k] - plan[k]).abs() / plan[k]);
+            n += 1;
+        }
+    }
+    (force, speed, n)
 }
 
 /// The largest |F − 10 N| / 10 N from 0.5 s after the first contact to the
-/// path's completion.
-fn force_error(rec: &Recorder, completion: f64) -> f64 {
-    let (t, f) = (col(rec, "t"), col(rec, "F_cylinder"));
+/// path's completion (corners between passes included).
+fn force_error(rec: &Recorder, contact: &str, completion: f64) -> f64 {
+    let (t, f) = (col(rec, "t"), col(rec, &format!("F_{contact}")));
     let first = t[f.iter().position(|x| *x > 0.0).expect("it touches")];
     t.iter()
         .zip(&f)
@@ -49,56 +86,44 @@ fn force_error(rec: &Recorder, completion: f64) -> f64 {
 }
 
 #[test]
-fn the_cylinder_is_polished_at_one_over_alpha_along_its_normal_and_on_time() {
-    let (rec, summary) = common::run(&common::bundled("polish_cylinder_ur5e"));
-    let completion = summary.completion_time.expect("the raster completes");
-    let err = force_error(&rec, completion);
-    assert!(
-        err <= 0.10,
-        "normal force within 10 % of 1/α over the passes: worst {err:.4}"
-    );
-    // The tangential speed over the surface on the passes (cruising at the
-    // plan's 5 cm/s, in contact, after the first 0.3 s of each): the speed
-    // of the tool's foot point on the surface (its angle about the axis
-    // times R, and its axial rate), whatever height the ball's centre rides
-    // at.
-    let (plan, tool) = (surface_speed(&rec, "xd"), surface_speed(&rec, "x"));
-    let (t, f) = (col(&rec, "t"), col(&rec, "F_cylinder"));
-    // Along a pass the plan does not move along the axis (the steps between
-    // passes, with their blended corners, are not part of one).
-    let xd = col(&rec, "xd_x");
-    let mut run = 0;
-    let mut worst = 0.0f64;
-    let mut checked = 0;
-    for k in 1..t.len() - 1 {
-        let axial = (xd[k + 1] - xd[k - 1]) / (t[k + 1] - t[k - 1]);
-        let cruising = plan[k] > 0.999 * 0.05 && f[k] > 0.0 && axial.abs() < 1e-6;
-        run = if cruising { run + 1 } else { 0 };
-        if run > 300 {
-            worst = worst.max((tool[k] - plan[k]).abs() / plan[k]);
-            checked += 1;
-        }
+fn the_cylinder_and_the_dome_are_polished_at_one_over_alpha_along_their_normals_and_on_time() {
+    for (name, contact, surface) in [
+        ("polish_cylinder_ur5e", "cylinder", cylinder()),
+        ("polish_dome_panda", "dome", dome()),
+    ] {
+        let (rec, summary) = common::run(&common::bundled(name));
+        let completion = summary.completion_time.expect("the raster completes");
+        let (force, speed, n) = on_passes(&rec, contact, &surface);
+        assert!(
+            n > 3000,
+            "{name}: the passes cruise in contact ({n} samples)"
+        );
+        assert!(
+            force <= 0.10,
+            "{name}: normal force within 10 % of 1/α on the passes: {force:.4}"
+        );
+        assert!(
+            speed <= 0.05,
+            "{name}: tangential speed within 5 % of the plan: {speed:.4}"
+        );
+        let everywhere = force_error(&rec, contact, completion);
+        assert!(
+            everywhere <= 0.10,
+            "{name}: and through the corners: {everywhere:.4}"
+        );
+        eprintln!("{name}: force error {force:.4} on the passes, {everywhere:.4} with the corners; speed error {speed:.4}");
     }
-    assert!(
-        checked > 3000,
-        "the passes cruise in contact ({checked} samples)"
-    );
-    assert!(
-        worst <= 0.05,
-        "tangential speed within 5 % of the plan: worst {worst:.4}"
-    );
-    eprintln!("surface normal: force error {err:.4}, speed error {worst:.4}");
 }
 
 #[test]
 fn a_fixed_normal_on_the_same_cylinder_does_at_least_twice_worse() {
     let (rec, summary) = common::run(&common::bundled("polish_cylinder_ur5e"));
-    let local = force_error(&rec, summary.completion_time.unwrap());
+    let local = force_error(&rec, "cylinder", summary.completion_time.unwrap());
     let mut fixed = common::bundled("polish_cylinder_ur5e");
     fixed.set("drc.mode", "directional").unwrap();
     fixed.set("drc.normal", "[0.0, 0.0, 1.0]").unwrap();
     let (rec, summary) = common::run(&fixed);
-    let world = force_error(&rec, summary.completion_time.unwrap());
+    let world = force_error(&rec, "cylinder", summary.completion_time.unwrap());
     assert!(
         world >= 2.0 * local,
         "fixed normal {world:.4} vs local normal {local:.4}: at least twice the force error"
@@ -111,7 +136,17 @@ fn a_fixed_normal_on_the_same_cylinder_does_at_least_twice_worse() {
 
 #[test]
 fn the_surface_paths_derivatives_are_its_finite_differences() {
-    let surface = Surface::cylinder(Vector3::from(CENTRE), Vector3::x(), Vector3::z(), R).unwrap();
+    let axis = Vector3::new(1.0, 1.0, 0.0);
+    for surface in [
+        cylinder(),
+        Surface::sphere(Vector3::from(CENTRE), axis, Vector3::z(), 0.2).unwrap(),
+        dome(),
+    ] {
+        check_derivatives(surface);
+    }
+}
+
+fn check_derivatives(surface: Surface) {
     // A diagonal move in (u, v, h): around, along and down at once.
     let curve = Curve::line(
         Vector3::new(-0.05, -0.02, 0.03),
@@ -149,6 +184,12 @@ fn the_surface_paths_derivatives_are_its_finite_differences() {
         assert!(
             (dr - skew * m.rotation).norm() < 1e-7,
             "l {l}: angular velocity"
+        );
+        let dw = (b.angular_velocity - a.angular_velocity) / (2.0 * h);
+        assert!(
+            (dw - m.angular_acceleration).norm() < 1e-4,
+            "l {l}: angular acceleration {} vs {dw}",
+            m.angular_acceleration
         );
         // The tool axis is the inward normal at the point's surface coordinates.
         let q = surface.coordinates(&m.position);

@@ -71,6 +71,7 @@ fn a_1000_nm_per_s_limit_holds_on_every_tick_and_changes_no_figure_beyond_2_perc
         "paper_sdof",
         "polish_ur5e",
         "polish_cylinder_ur5e",
+        "polish_dome_panda",
         "peg_insert_panda",
         "heavy_fast_panda",
     ] {

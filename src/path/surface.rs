@@ -23,6 +23,52 @@ pub enum Surface {
         /// Radius, m.
         radius: f64,
     },
+    /// A sphere's outside (a dome): `u` and `v` arc lengths along two
+    /// great circles through `up` (longitude `φ = u / radius` towards
+    /// `axis × up`, latitude `ψ = v / radius` towards `axis`), so that near
+    /// `up` they are the arc lengths of a flat raster.
+    Sphere {
+        /// The centre, m (world).
+        centre: Vector3<f64>,
+        /// The direction `v` runs towards, unit, perpendicular to `up`.
+        axis: Vector3<f64>,
+        /// Where `u = v = 0` faces (the dome's top), unit.
+        up: Vector3<f64>,
+        /// Radius, m.
+        radius: f64,
+    },
+}
+
+/// A surface's `(centre, a, b, radius)`.
+type Checked = (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64);
+
+/// `(centre, a, b, radius)` checked: a finite positive radius, a finite
+/// centre, `a` unit and `b` unit and perpendicular to it.
+fn checked(
+    centre: Vector3<f64>,
+    a: Vector3<f64>,
+    b: Vector3<f64>,
+    radius: f64,
+) -> Result<Checked, PathError> {
+    let bad = |name, reason: &str| PathError::Parameter {
+        name,
+        reason: reason.into(),
+    };
+    if !(radius.is_finite() && radius > 0.0) {
+        return Err(bad("radius", "must be finite and positive"));
+    }
+    let a = a
+        .try_normalize(1e-12)
+        .filter(|a| a.iter().all(|x| x.is_finite()))
+        .ok_or(bad("axis", "must be a finite non-zero vector"))?;
+    let b = (b - a * a.dot(&b))
+        .try_normalize(1e-9)
+        .filter(|b| b.iter().all(|x| x.is_finite()))
+        .ok_or(bad("up", "must be finite and not along the axis"))?;
+    if !centre.iter().all(|x| x.is_finite()) {
+        return Err(bad("centre", "must be finite"));
+    }
+    Ok((centre, a, b, radius))
 }
 
 /// A point of the map and its derivatives in `(u, v, h)`.
@@ -33,8 +79,17 @@ struct Mapped {
     jacobian: Matrix3<f64>,
     f_uu: Vector3<f64>,
     f_uh: Vector3<f64>,
-    /// `ω = u̇ · w_u` (the frame turns with `u` only).
+    /// `ω = u̇ · w_u + v̇ · w_v`.
     w_u: Vector3<f64>,
+    w_v: Vector3<f64>,
+    /// The remaining second derivatives, `F_uv`, `F_vv`, `F_vh` (zero on
+    /// a cylinder).
+    f_uv: Vector3<f64>,
+    f_vv: Vector3<f64>,
+    f_vh: Vector3<f64>,
+    /// The tool frame's y axis (along the cylinder's axis; along the
+    /// latitude direction on a sphere).
+    y: Vector3<f64>,
 }
 
 impl Surface {
@@ -46,24 +101,25 @@ impl Surface {
         up: Vector3<f64>,
         radius: f64,
     ) -> Result<Self, PathError> {
-        let bad = |name, reason: &str| PathError::Parameter {
-            name,
-            reason: reason.into(),
-        };
-        if !(radius.is_finite() && radius > 0.0) {
-            return Err(bad("radius", "must be finite and positive"));
-        }
-        let axis = axis
-            .try_normalize(1e-12)
-            .filter(|a| a.iter().all(|x| x.is_finite()))
-            .ok_or(bad("axis", "must be a finite non-zero vector"))?;
-        let up = (up - axis * axis.dot(&up))
-            .try_normalize(1e-9)
-            .ok_or(bad("up", "must not be along the axis"))?;
-        if !centre.iter().all(|x| x.is_finite()) {
-            return Err(bad("centre", "must be finite"));
-        }
+        let (centre, axis, up, radius) = checked(centre, axis, up, radius)?;
         Ok(Surface::Cylinder {
+            centre,
+            axis,
+            up,
+            radius,
+        })
+    }
+
+    /// A sphere, checked as [`cylinder`](Self::cylinder) (`axis` made unit
+    /// and perpendicular to `up`).
+    pub fn sphere(
+        centre: Vector3<f64>,
+        axis: Vector3<f64>,
+        up: Vector3<f64>,
+        radius: f64,
+    ) -> Result<Self, PathError> {
+        let (centre, up, axis, radius) = checked(centre, up, axis, radius)?;
+        Ok(Surface::Sphere {
             centre,
             axis,
             up,
@@ -86,6 +142,21 @@ impl Surface {
                 let side = axis.cross(&up);
                 let theta = radial.dot(&side).atan2(radial.dot(&up));
                 Vector3::new(radius * theta, v, radial.norm() - radius)
+            }
+            Surface::Sphere {
+                centre,
+                axis,
+                up,
+                radius,
+            } => {
+                let d = p - centre;
+                let side = axis.cross(&up);
+                let r = d.norm();
+                let psi = (d.dot(&axis) / r.max(f64::MIN_POSITIVE))
+                    .clamp(-1.0, 1.0)
+                    .asin();
+                let phi = d.dot(&side).atan2(d.dot(&up));
+                Vector3::new(radius * phi, radius * psi, r - radius)
             }
         }
     }
@@ -116,29 +187,92 @@ impl Surface {
                     f_uu: -n * (k / r),
                     f_uh: n_theta / r,
                     w_u: axis / r,
+                    w_v: Vector3::zeros(),
+                    f_uv: Vector3::zeros(),
+                    f_vv: Vector3::zeros(),
+                    f_vh: Vector3::zeros(),
+                    y: axis,
+                }
+            }
+            Surface::Sphere {
+                centre,
+                axis,
+                up,
+                radius: r,
+            } => {
+                let side = axis.cross(&up);
+                let (phi, psi) = (q.x / r, q.y / r);
+                let ((sf, cf), (sp, cp)) = (phi.sin_cos(), psi.sin_cos());
+                let e_r = up * cf + side * sf;
+                let e_phi = side * cf - up * sf;
+                let n = e_r * cp + axis * sp;
+                let n_phi = e_phi * cp;
+                // The latitude direction, unit: ∂n/∂ψ.
+                let e_psi = axis * cp - e_r * sp;
+                let k = (r + q.z) / r;
+                // The frame's axes: z = −n, y = e_ψ, x = y × z. Their rates
+                // per unit φ and ψ give ω = ½ Σ eᵢ × ėᵢ per unit u and v.
+                let (z, y) = (-n, e_psi);
+                let x = y.cross(&z);
+                let dz = [-n_phi, -e_psi];
+                let dy = [-e_phi * sp, -n];
+                let omega = |i: usize| {
+                    let dx = dy[i].cross(&z) + y.cross(&dz[i]);
+                    (x.cross(&dx) + y.cross(&dy[i]) + z.cross(&dz[i])) / (2.0 * r)
+                };
+                Mapped {
+                    p: centre + n * (r + q.z),
+                    normal: n,
+                    jacobian: Matrix3::from_columns(&[n_phi * k, e_psi * k, n]),
+                    f_uu: -e_r * (cp * k / r),
+                    f_uh: n_phi / r,
+                    w_u: omega(0),
+                    w_v: omega(1),
+                    f_uv: -e_phi * (sp * k / r),
+                    f_vv: -n * (k / r),
+                    f_vh: e_psi / r,
+                    y,
                 }
             }
         }
     }
 
     /// The tool frame at `q`: its z axis into the surface (`−n`), its y axis
-    /// along the cylinder's axis.
-    fn rotation(&self, m: &Mapped) -> Matrix3<f64> {
-        let Surface::Cylinder { axis, .. } = *self;
+    /// along the cylinder's axis (along the latitude direction on a sphere).
+    fn rotation(m: &Mapped) -> Matrix3<f64> {
         let z = -m.normal;
-        Matrix3::from_columns(&[axis.cross(&z), axis, z])
+        Matrix3::from_columns(&[m.y.cross(&z), m.y, z])
     }
 
     /// The path point for coordinates `q` with rates `qd`, `qdd` (in time).
+    ///
+    /// The angular acceleration is analytic on a cylinder (`ω̇ = ü w_u`);
+    /// on a sphere, where `w_u` and `w_v` turn with the point, it is the
+    /// central difference of `ω` along the motion (step 1e-6 s).
     fn point(&self, q: &Vector3<f64>, qd: &Vector3<f64>, qdd: &Vector3<f64>) -> PathPoint {
         let m = self.map(q);
+        let omega = |m: &Mapped, qd: &Vector3<f64>| m.w_u * qd.x + m.w_v * qd.y;
+        let angular_acceleration = match self {
+            Surface::Cylinder { .. } => m.w_u * qdd.x,
+            Surface::Sphere { .. } => {
+                let h = 1e-6;
+                let ahead = self.map(&(q + qd * h));
+                let behind = self.map(&(q - qd * h));
+                (omega(&ahead, &(qd + qdd * h)) - omega(&behind, &(qd - qdd * h))) / (2.0 * h)
+            }
+        };
         PathPoint {
             position: m.p,
-            rotation: self.rotation(&m),
+            rotation: Self::rotation(&m),
             velocity: m.jacobian * qd,
-            angular_velocity: m.w_u * qd.x,
-            acceleration: m.jacobian * qdd + m.f_uu * (qd.x * qd.x) + m.f_uh * (2.0 * qd.x * qd.z),
-            angular_acceleration: m.w_u * qdd.x,
+            angular_velocity: omega(&m, qd),
+            acceleration: m.jacobian * qdd
+                + m.f_uu * (qd.x * qd.x)
+                + m.f_uv * (2.0 * qd.x * qd.y)
+                + m.f_vv * (qd.y * qd.y)
+                + m.f_uh * (2.0 * qd.x * qd.z)
+                + m.f_vh * (2.0 * qd.y * qd.z),
+            angular_acceleration,
         }
     }
 }

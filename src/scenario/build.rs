@@ -882,18 +882,23 @@ impl Scenario {
                 timing,
                 start_time,
             } => {
-                let SurfaceSpec::Cylinder {
-                    centre,
-                    axis,
-                    up,
-                    radius,
-                } = surface;
-                let surface = crate::path::Surface::cylinder(
-                    v3(*centre),
-                    v3(*axis),
-                    v3(up.unwrap_or([0.0, 0.0, 1.0])),
-                    *radius,
-                )
+                let up_or_z = |up: &Option<[f64; 3]>| v3(up.unwrap_or([0.0, 0.0, 1.0]));
+                let surface = match surface {
+                    SurfaceSpec::Cylinder {
+                        centre,
+                        axis,
+                        up,
+                        radius,
+                    } => {
+                        crate::path::Surface::cylinder(v3(*centre), v3(*axis), up_or_z(up), *radius)
+                    }
+                    SurfaceSpec::Sphere {
+                        centre,
+                        axis,
+                        up,
+                        radius,
+                    } => crate::path::Surface::sphere(v3(*centre), v3(*axis), up_or_z(up), *radius),
+                }
                 .map_err(|e| ("surface".to_string(), e.to_string()))?;
                 if !(depth.is_finite() && approach_height.is_finite() && *approach_height > 0.0) {
                     return Err((

@@ -356,6 +356,18 @@ pub enum SurfaceSpec {
         /// m.
         radius: f64,
     },
+    /// The outside of a sphere (a dome).
+    Sphere {
+        /// Its centre, m.
+        centre: [f64; 3],
+        /// The direction `v` runs towards (perpendicular to `up`).
+        axis: [f64; 3],
+        /// The dome's top, where `u = v = 0` (default world z).
+        #[serde(default)]
+        up: Option<[f64; 3]>,
+        /// m.
+        radius: f64,
+    },
 }
 
 /// A delay law in `[[drc.law]]`, for one contact.
