@@ -71,9 +71,10 @@ fn a_cb3_at_125_hz_with_8_ms_latency_holds_within_5_percent() {
 }
 
 #[test]
-fn beyond_the_measured_latency_margin_the_force_does_not_settle() {
-    // docs/robustness.md: the force settles within 5 % up to 140 ms and
-    // not at 145 ms (e-Series); the margin's far side, as a run shows it.
+fn far_beyond_the_latency_margin_the_first_contact_overshoots() {
+    // docs/real_arms.md: the force settles within 5 % up to 140 ms and not
+    // at 145 ms (e-Series, by a sweep); what latency costs first, the first
+    // contact's overshoot, grows past 25 N at 200 ms (11 N without latency).
     let (_, summary) = common::run(&servo(&[("plant.servo.latency", "0.2")]));
     let peak = summary.contacts["table"].max_normal_force;
     assert!(

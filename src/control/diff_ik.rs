@@ -45,7 +45,8 @@ impl DiffIk {
     }
 
     /// `q̇_d` into [`qd_dot`](Self::qd_dot) (and `J(q_d)` into
-    /// [`jacobian`](Self::jacobian)); leaves the placements of `q_d` in `data`.
+    /// [`jacobian`](Self::jacobian)); leaves the placements of `q_d` in
+    /// `data`. Returns whether the velocity limits scaled `q̇_d` down.
     pub(crate) fn step(
         &mut self,
         model: &Model,
@@ -54,7 +55,7 @@ impl DiffIk {
         setup: (&JointCtGains, &DVector<f64>),
         r: &TaskReference,
         qd: &[f64],
-    ) -> Result<(), ControlError> {
+    ) -> Result<bool, ControlError> {
         let (g, posture) = setup;
         let nv = model.nv();
         dynamics::forward_kinematics(model, data, qd)?;
@@ -92,6 +93,6 @@ impl DiffIk {
         if over > 1.0 {
             self.qd_dot.scale_mut(1.0 / over);
         }
-        Ok(())
+        Ok(over > 1.0)
     }
 }

@@ -245,7 +245,7 @@ impl InnerLoop for PositionStream {
         let nv = model.nv();
         dynamics::check_len("inner state", input.state.len(), 2 * nv)?;
         let (qt, last) = input.state.split_at(nv);
-        self.ik.step(
+        let scaled = self.ik.step(
             model,
             data,
             self.frame,
@@ -253,11 +253,7 @@ impl InnerLoop for PositionStream {
             input.reference,
             qt,
         )?;
-        let limited = (0..nv).any(|i| {
-            (self.ik.qd_dot[i].abs() - self.ik.velocity_limit[i]).abs()
-                <= 1e-12 * self.ik.velocity_limit[i]
-        });
-        if limited {
+        if scaled {
             self.hits.velocity += 1;
         }
         self.shape(qt, last);

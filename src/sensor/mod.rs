@@ -32,15 +32,6 @@ pub struct Wrench {
     pub torque: Vector3<f64>,
 }
 
-impl Wrench {
-    fn finite(&self) -> bool {
-        self.force
-            .iter()
-            .chain(self.torque.iter())
-            .all(|x| x.is_finite())
-    }
-}
-
 /// One reading of a force/torque sensor as a controller receives it.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct WrenchSample {
@@ -74,7 +65,10 @@ impl Wrench {
 
     /// Whether every component is finite.
     pub fn is_finite(&self) -> bool {
-        self.finite()
+        self.force
+            .iter()
+            .chain(self.torque.iter())
+            .all(|x| x.is_finite())
     }
 }
 
@@ -241,7 +235,7 @@ impl ForceChain {
     }
 
     fn compensated(&self, w: &Wrench, r: &Matrix3<f64>) -> Result<Wrench, SensorError> {
-        if !w.finite() {
+        if !w.is_finite() {
             return Err(SensorError::NotFinite(*w));
         }
         let weight = self.load.weight(r, &self.gravity);
@@ -353,7 +347,7 @@ pub fn identify_payload(
     let mut a = nalgebra::DMatrix::<f64>::zeros(rows, 10);
     let mut y = nalgebra::DVector::<f64>::zeros(rows);
     for (k, (r, w)) in samples.iter().enumerate() {
-        if !w.finite() {
+        if !w.is_finite() {
             return Err(SensorError::NotFinite(*w));
         }
         let gs = r.transpose() * gravity;

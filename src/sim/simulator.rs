@@ -379,8 +379,9 @@ impl Simulator {
         self.control_tick(controller)
     }
 
-    /// Evaluates the contacts at the current state and keeps their
-    /// generalised forces for the first integrator stage.
+    /// Evaluates the contacts at the current state, keeps their generalised
+    /// forces for the first integrator stage, lists them as measurements and
+    /// reads the sensor from them.
     fn measure_contacts(&mut self) -> Result<(), SimError> {
         let nv = self.model.nv();
         self.tau_total.fill(0.0);
@@ -395,7 +396,8 @@ impl Simulator {
         )?;
         self.tau_contact.copy_from(&self.tau_total);
         self.contact_cache_valid = true;
-        Ok(())
+        self.contacts.measurements(&mut self.measurements);
+        self.read_sensor()
     }
 
     /// Prepares stepping the plant alone with [`step_plant`](Self::step_plant),
@@ -417,8 +419,7 @@ impl Simulator {
                 .copy_from_slice(&self.x.as_slice()[..nv]);
         }
         self.reset_plant_state();
-        self.measure_contacts()?;
-        self.read_sensor()
+        self.measure_contacts()
     }
 
     /// Advances the plant one control period with `tau` (joint order) held,
@@ -446,8 +447,7 @@ impl Simulator {
         let (t0, k) = self.origin;
         self.advance_control_period(&mut HeldTorque, t0, k)?;
         self.origin.1 += 1;
-        self.measure_contacts()?;
-        self.read_sensor()
+        self.measure_contacts()
     }
 
     /// Sets the command the plant holds (joint order: torques, or joint
@@ -487,8 +487,7 @@ impl Simulator {
             self.advance_steps(&mut HeldTorque, t0, first, target - first)?;
             self.free_steps = target;
         }
-        self.measure_contacts()?;
-        self.read_sensor()
+        self.measure_contacts()
     }
 
     /// The command in `tau_cmd` to the servo or the actuators.
@@ -500,13 +499,12 @@ impl Simulator {
         }
     }
 
-    /// The sensor's reading at the current state (after the contacts were
-    /// measured there).
+    /// The sensor's reading at the current state, from the contacts just
+    /// measured there (`measurements`).
     fn read_sensor(&mut self) -> Result<(), SimError> {
         let Some(sensor) = self.sensor.as_mut() else {
             return Ok(());
         };
-        self.contacts.measurements(&mut self.measurements);
         let pose = dynamics::frame_placement(&self.model, &self.data, sensor.settings.frame)?;
         let w = sensor.true_wrench(&pose, &self.measurements, &self.model.gravity());
         self.wrench = sensor.read(self.t, &w);
@@ -518,9 +516,7 @@ impl Simulator {
     fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
         let nv = self.model.nv();
         self.measure_contacts()?;
-        self.read_sensor()?;
         let (qv, z) = self.x.as_slice().split_at(2 * nv);
-        self.contacts.measurements(&mut self.measurements);
         let input = ControlInput {
             t: self.t,
             q: &qv[..nv],
