@@ -206,3 +206,64 @@ fn check_derivatives(surface: Surface) {
         (q.x - on.x).abs() < 1e-12 && (q.y - on.y).abs() < 1e-12 && (q.z - late.z).abs() < 1e-12
     );
 }
+
+#[test]
+fn the_pad_stays_within_two_degrees_of_the_cylinders_normal_while_in_contact() {
+    // Independently of the contact model's own tilt figure: the pad's axis
+    // is tool0's z (forward kinematics of the recorded q), and the
+    // cylinder's normal at the pad is radial from its axis (x) through
+    // tool0, which lies on the pad's axis.
+    let (rec, summary) = common::run(&common::bundled("polish_cylinder_ur5e"));
+    let model = delayref::Model::from_urdf_str(delayref::robots::UR5E_URDF).unwrap();
+    let tool = model.frame_id("tool0").unwrap();
+    let mut data = delayref::Data::new(&model);
+    let f = col(&rec, "F_cylinder");
+    let qs: Vec<Vec<f64>> = (0..6).map(|j| col(&rec, &format!("q{j}"))).collect();
+    let (mut worst, mut n) = (0.0f64, 0);
+    for k in 0..f.len() {
+        if f[k] <= 0.0 {
+            continue;
+        }
+        let q: Vec<f64> = qs.iter().map(|c| c[k]).collect();
+        delayref::dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+        let x = delayref::dynamics::frame_placement(&model, &data, tool).unwrap();
+        let axis = x.rotation * Vector3::z();
+        let mut radial = x.translation - Vector3::from(CENTRE);
+        radial.x = 0.0;
+        let normal = radial.normalize();
+        // The pad faces the surface: its axis points into it.
+        let tilt = (-axis.dot(&normal)).clamp(-1.0, 1.0).acos().to_degrees();
+        worst = worst.max(tilt);
+        n += 1;
+    }
+    assert!(n > 5000, "in contact for {n} ticks");
+    assert!(
+        worst < 2.0,
+        "the pad tilts up to {worst:.3}° from the normal"
+    );
+    let pad = summary.contacts["cylinder"].pad.clone().expect("a pad");
+    assert_eq!(
+        pad.max_points, 2,
+        "the flat face touches the cylinder along a chord"
+    );
+    // The summary's tilt is the angle to the contact normal, at the chord
+    // the face bears on; a flat face may also roll on the cylinder (the
+    // chord moves across the face, the normal there still the face's), so
+    // the angle to the normal through tool0 bounds it.
+    assert!(
+        pad.max_tilt_deg > 0.0 && pad.max_tilt_deg <= worst + 1e-3,
+        "the summary's tilt {:.3}° within the kinematics' {worst:.3}°",
+        pad.max_tilt_deg
+    );
+    assert!(
+        pad.max_centre_offset < 0.025,
+        "the pressure centre stays on the face"
+    );
+    eprintln!(
+        "pad: tilt ≤ {worst:.3}° (summary {:.3}°, mean {:.3}°), pressure centre ≤ {:.1} mm off the axis (mean {:.1} mm)",
+        pad.max_tilt_deg,
+        pad.mean_tilt_deg,
+        pad.max_centre_offset * 1e3,
+        pad.mean_centre_offset * 1e3
+    );
+}

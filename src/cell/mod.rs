@@ -26,8 +26,8 @@ pub use error::CellError;
 pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
-    ContactSummary, HoldSummary, JointStopSummary, SafetySummary, Summary, SummaryContext,
-    SummaryObserver,
+    ContactSummary, HoldSummary, JointStopSummary, PadSummary, SafetySummary, Summary,
+    SummaryContext, SummaryObserver,
 };
 
 use nalgebra::Vector3;

@@ -28,6 +28,44 @@ pub struct ContactSummary {
     pub time_in_contact: f64,
     /// Normal force at the end of the run, N.
     pub final_normal_force: f64,
+    /// A flat tool's seat (a pad, a peg; absent for a ball).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pad: Option<PadSummary>,
+}
+
+/// How a flat tool (a shape with an axis: a disc, cylinder or box) sat on
+/// the surface, over the ticks it pushed: its tilt (angle between its axis
+/// and the contact normal) and the distance of the pressure centre from its
+/// axis, which shows on which side it bears.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PadSummary {
+    /// Most manifold points in touch at once.
+    pub max_points: usize,
+    /// Largest tilt, degrees.
+    pub max_tilt_deg: f64,
+    /// Mean tilt, degrees.
+    pub mean_tilt_deg: f64,
+    /// Largest pressure-centre offset from the axis, m.
+    pub max_centre_offset: f64,
+    /// Mean pressure-centre offset, m.
+    pub mean_centre_offset: f64,
+}
+
+impl PadSummary {
+    /// Adds one tick of contact `c` (one that pushes and has an axis).
+    fn add(&mut self, c: &crate::contact::ContactState, ticks: usize) {
+        let (Some(tilt), Some(offset)) = (c.tilt(), c.centre_offset()) else {
+            return;
+        };
+        let tilt = tilt.to_degrees();
+        let n = ticks as f64;
+        self.max_points = self.max_points.max(c.points);
+        self.max_tilt_deg = self.max_tilt_deg.max(tilt);
+        self.max_centre_offset = self.max_centre_offset.max(offset);
+        // Running means over the `ticks` samples so far (this one included).
+        self.mean_tilt_deg += (tilt - self.mean_tilt_deg) / n;
+        self.mean_centre_offset += (offset - self.mean_centre_offset) / n;
+    }
 }
 
 /// What `delayref run` writes to `summary.json`.
@@ -147,6 +185,8 @@ pub struct SummaryObserver {
     max_force: Vec<f64>,
     touching: Vec<Vec<f64>>,
     final_force: Vec<f64>,
+    /// Per contact: the flat tool's seat, and the ticks it was seen.
+    pads: Vec<(PadSummary, usize)>,
     max_abs_torque: Vec<f64>,
     max_path_error: f64,
     max_tracking_error: f64,
@@ -169,6 +209,7 @@ impl SummaryObserver {
             last: (f64::NAN, f64::NAN),
             max_force: vec![0.0; n],
             touching: vec![Vec::new(); n],
+            pads: vec![(PadSummary::default(), 0); n],
             final_force: vec![0.0; n],
             max_abs_torque: vec![0.0; ctx.nv],
             max_path_error: 0.0,
@@ -221,6 +262,7 @@ impl SummaryObserver {
                     steady_normal_force: steady(touching),
                     time_in_contact: touching.len() as f64 * dt,
                     final_normal_force: self.final_force[k],
+                    pad: (self.pads[k].1 > 0).then(|| self.pads[k].0.clone()),
                 },
             );
         }
@@ -280,6 +322,11 @@ impl Observer for SummaryObserver {
             self.max_force[k] = self.max_force[k].max(f);
             if f > 0.0 {
                 self.touching[k].push(f);
+                if c.tilt().is_some() {
+                    let (pad, ticks) = &mut self.pads[k];
+                    *ticks += 1;
+                    pad.add(c, *ticks);
+                }
             }
             self.final_force[k] = f;
         }

@@ -14,6 +14,21 @@
 //!   `f_t = −μ F_n v_t / √(|v_t|² + v_ε²)`, `v_ε` = [`FRICTION_VELOCITY`];
 //!   it enters the dynamics as `τ = J_pᵀ f` (linear rows of the world-aligned
 //!   Jacobian at the contact point).
+//! * **Single-point and multi-point contacts.** A ball on the tool, and every
+//!   shape of a link other than the tool's, touches at one point: parry's
+//!   deepest point (`query::contact`). A tool shape with flat faces (a disc
+//!   pad, a cylinder peg, a box) touches through parry's **contact
+//!   manifolds**: every penetrating manifold point `i` carries its own
+//!   depth `d_i`, normal `n_i` and slip, and the object's stiffness and
+//!   damping are the totals for the contact, shared over its `m` points:
+//!   `F_i = max(0, (k_e d_i + d_e ḋ_i)/m)`. A flat face pressed `d` evenly
+//!   thus feels `k_e d` whatever `m` is. Friction acts per point. The forces
+//!   enter as one wrench at the link frame: `τ = J_linᵀ Σ f_i + J_angᵀ Σ r_i × f_i`.
+//! * A multi-point contact's [`ContactState`] is the resultant: the summed
+//!   normal force, the force-weighted normal, and the **pressure centre**
+//!   `Σ F_i p_i / Σ F_i` as its point (the deepest point when no point
+//!   pushes). A tilted pad shows as a pressure centre away from its axis
+//!   ([`ContactState::axis`], [`ContactState::centre`]).
 
 mod convert;
 mod environment;
@@ -29,7 +44,7 @@ use crate::dynamics;
 use crate::model::{FrameId, Geometry, Model};
 use crate::spatial::Se3;
 use crate::Data;
-use convert::{from_vector, to_pose, z_from_y};
+use convert::{from_vector, to_pose, z_from_y, Manifolds};
 
 /// Velocity scale of the friction regularisation, m/s: below it friction
 /// grows linearly with slip instead of jumping to `μ F_n`.
@@ -113,6 +128,35 @@ pub struct ContactState {
     pub force: Vector3<f64>,
     /// Slip velocity of the robot point along the surface, m/s.
     pub slip: Vector3<f64>,
+    /// Number of points in touch: 1 for a single-point contact, the
+    /// penetrating manifold points for a multi-point one.
+    pub points: usize,
+    /// The robot shape's axis (world; the URDF z of a cylinder, disc or
+    /// box), zero for a ball or a capsule.
+    pub axis: Vector3<f64>,
+    /// The robot shape's centre (world), m.
+    pub centre: Vector3<f64>,
+}
+
+impl ContactState {
+    /// Angle between the robot shape's axis and the contact normal, rad
+    /// (`acos |n·a|`, so either face counts); `None` for a shape with no
+    /// axis or a contact not in touch. A pad lying flat on the surface
+    /// reads 0.
+    pub fn tilt(&self) -> Option<f64> {
+        (self.active && self.axis != Vector3::zeros())
+            .then(|| self.normal.dot(&self.axis).abs().min(1.0).acos())
+    }
+
+    /// Distance of the contact point (a multi-point contact's pressure
+    /// centre) from the robot shape's axis, m; `None` as for
+    /// [`tilt`](Self::tilt).
+    pub fn centre_offset(&self) -> Option<f64> {
+        (self.active && self.axis != Vector3::zeros()).then(|| {
+            let r = self.point - self.centre;
+            (r - self.axis * r.dot(&self.axis)).norm()
+        })
+    }
 }
 
 #[derive(Clone)]
@@ -123,6 +167,10 @@ struct Pair {
     placement: Se3,
     shape: SharedShape,
     object: usize,
+    /// Touches through contact manifolds (a tool shape that is not a ball).
+    multi_point: bool,
+    /// The shape's axis in the frame (URDF z), if it has one.
+    axis: Option<Vector3<f64>>,
 }
 
 /// The robot–environment contact model, preallocated for a model.
@@ -134,6 +182,8 @@ pub struct ContactModel {
     objects: Vec<EnvObject>,
     object_shapes: Vec<(SharedShape, Se3)>,
     pairs: Vec<Pair>,
+    /// Per pair: its parry manifolds (used by multi-point pairs only).
+    manifolds: Vec<Manifolds>,
     states: Vec<ContactState>,
     jacobian: Matrix6xX<f64>,
 }
@@ -234,12 +284,23 @@ fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Vec<Pair> {
             } else {
                 name
             };
+            let ball = shape.as_ball().is_some();
+            let axis = if ball || shape.as_capsule().is_some() {
+                None
+            } else if shape.as_cylinder().is_some() {
+                // The parry fix turned parry's y onto URDF's z.
+                Some(placement.rotation * Vector3::y())
+            } else {
+                Some(placement.rotation * Vector3::z())
+            };
             pairs.push(Pair {
                 name,
                 frame: *frame,
                 placement: *placement,
                 shape: shape.clone(),
                 object: oi,
+                multi_point: *is_tool && !ball,
+                axis,
             });
         }
     }
@@ -265,6 +326,7 @@ impl ContactModel {
         Ok(Self {
             frozen_friction: None,
             states: vec![ContactState::default(); pairs.len()],
+            manifolds: vec![Manifolds::default(); pairs.len()],
             jacobian: Matrix6xX::zeros(model.nv()),
             objects,
             object_shapes,
@@ -379,66 +441,65 @@ impl ContactModel {
         let vv = nalgebra::DVectorView::from_slice(v, v.len());
         for (k, pair) in self.pairs.iter().enumerate() {
             let object = &self.objects[pair.object];
-            let state = &mut self.states[k];
-            *state = ContactState::default();
+            self.states[k] = ContactState::default();
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
                 continue;
             }
             let world_from_frame = dynamics::frame_placement(model, data, pair.frame)?;
-            let shape_pose = to_pose(&world_from_frame.compose(&pair.placement));
+            let world_from_shape = world_from_frame.compose(&pair.placement);
+            let shape_pose = to_pose(&world_from_shape);
             let (oshape, ofix) = &self.object_shapes[pair.object];
             let object_pose = to_pose(&object.pose.compose(ofix));
-            // The object goes first: with the robot's shape first, parry
-            // 0.31 reports ball–half-space contacts on the wrong side of the
-            // plane (checked in tests/contact.rs).
-            let Ok(Some(c)) = parry3d_f64::query::contact(
-                &object_pose,
-                oshape.as_ref(),
-                &shape_pose,
-                pair.shape.as_ref(),
-                0.0,
-            ) else {
-                continue;
+            let frozen = self.frozen_friction.as_ref().map(|f| f[k]);
+            let at = Placed {
+                model,
+                frame: pair.frame,
+                world_from_frame,
+                v: vv,
+                object,
+                frozen,
             };
-            if c.dist >= 0.0 {
-                continue;
-            }
-            let depth = -c.dist;
-            // normal1: the object's outward normal, towards the robot.
-            let normal = from_vector(&c.normal1);
-            let point = from_vector(&c.point2);
-            let local = world_from_frame.inverse_transform_point(&point);
-            dynamics::point_jacobian(model, data, pair.frame, &local, &mut self.jacobian)?;
-            let vel: nalgebra::Vector6<f64> = &self.jacobian * vv;
-            let vp = Vector3::new(vel[0], vel[1], vel[2]);
-            let depth_rate = -normal.dot(&vp);
-            let fn_ = (object.stiffness * depth + object.damping * depth_rate).max(0.0);
-            let slip = vp - normal * normal.dot(&vp);
-            let ft = if let Some(frozen) = &self.frozen_friction {
-                frozen[k]
-            } else if object.friction > 0.0 {
-                -slip
-                    * (object.friction * fn_
-                        / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
+            let state = if pair.multi_point {
+                let manifolds = &mut self.manifolds[k];
+                if !manifolds.compute(
+                    &object_pose,
+                    oshape.as_ref(),
+                    &shape_pose,
+                    pair.shape.as_ref(),
+                ) {
+                    continue;
+                }
+                at.multi_point(data, manifolds, &mut self.jacobian, tau_ext)?
             } else {
-                Vector3::zeros()
+                // The object goes first: with the robot's shape first, parry
+                // 0.31 reports ball–half-space contacts on the wrong side of
+                // the plane (checked in tests/contact.rs).
+                let Ok(Some(c)) = parry3d_f64::query::contact(
+                    &object_pose,
+                    oshape.as_ref(),
+                    &shape_pose,
+                    pair.shape.as_ref(),
+                    0.0,
+                ) else {
+                    continue;
+                };
+                if c.dist >= 0.0 {
+                    continue;
+                }
+                // normal1: the object's outward normal, towards the robot.
+                let point = TouchPoint {
+                    point: from_vector(&c.point2),
+                    normal: from_vector(&c.normal1),
+                    depth: -c.dist,
+                };
+                at.single_point(data, &point, &mut self.jacobian, tau_ext)?
             };
-            let force = normal * fn_ + ft;
-            // τ += J_linᵀ f
-            for (j, out) in tau_ext.iter_mut().enumerate() {
-                let col = self.jacobian.column(j);
-                *out += col[0] * force.x + col[1] * force.y + col[2] * force.z;
-            }
-            *state = ContactState {
-                active: true,
-                depth,
-                depth_rate,
-                normal_force: fn_,
-                normal,
-                point,
-                force,
-                slip,
-            };
+            let Some(mut state) = state else { continue };
+            state.axis = pair
+                .axis
+                .map_or(Vector3::zeros(), |a| world_from_frame.rotation * a);
+            state.centre = world_from_shape.translation;
+            self.states[k] = state;
         }
         Ok(())
     }
@@ -459,5 +520,173 @@ impl ContactModel {
             }
         }
         out.len()
+    }
+}
+
+/// A penetrating point: on the robot's shape (world), the unit normal from
+/// the object into the robot, and the depth.
+type TouchPoint = convert::ManifoldPoint;
+
+/// What one pair's force law needs: the robot frame that carries the
+/// shape, its placement and the joint velocities, the object, and the
+/// friction force when frozen.
+struct Placed<'a> {
+    model: &'a Model,
+    frame: FrameId,
+    world_from_frame: Se3,
+    v: nalgebra::DVectorView<'a, f64>,
+    object: &'a EnvObject,
+    frozen: Option<Vector3<f64>>,
+}
+
+/// The force of one point: normal force, total force, depth rate and slip.
+struct PointForce {
+    normal_force: f64,
+    force: Vector3<f64>,
+    depth_rate: f64,
+    slip: Vector3<f64>,
+}
+
+impl Placed<'_> {
+    /// The penalty law at a point moving at `vp`, with stiffness and
+    /// damping scaled by `share` (1 for a single point, 1/m for one of m
+    /// manifold points). Friction is the frozen force when frozen (whole,
+    /// for a single point; shared for a manifold's points).
+    fn law(&self, p: &TouchPoint, vp: &Vector3<f64>, share: f64) -> PointForce {
+        let o = self.object;
+        let n = p.normal;
+        let depth_rate = -n.dot(vp);
+        let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
+        let slip = vp - n * n.dot(vp);
+        let ft = if let Some(frozen) = self.frozen {
+            frozen * share
+        } else if o.friction > 0.0 {
+            -slip
+                * (o.friction * fn_
+                    / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
+        } else {
+            Vector3::zeros()
+        };
+        PointForce {
+            normal_force: fn_,
+            force: n * fn_ + ft,
+            depth_rate,
+            slip,
+        }
+    }
+
+    /// One point: `τ += J_pᵀ f` with the point Jacobian at the contact.
+    fn single_point(
+        &self,
+        data: &mut Data,
+        p: &TouchPoint,
+        jacobian: &mut Matrix6xX<f64>,
+        tau_ext: &mut DVector<f64>,
+    ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
+        let local = self.world_from_frame.inverse_transform_point(&p.point);
+        dynamics::point_jacobian(self.model, data, self.frame, &local, jacobian)?;
+        let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
+        let vp = Vector3::new(vel[0], vel[1], vel[2]);
+        let f = self.law(p, &vp, 1.0);
+        add_wrench(jacobian, &f.force, &Vector3::zeros(), tau_ext);
+        Ok(Some(ContactState {
+            active: true,
+            depth: p.depth,
+            depth_rate: f.depth_rate,
+            normal_force: f.normal_force,
+            normal: p.normal,
+            point: p.point,
+            force: f.force,
+            slip: f.slip,
+            points: 1,
+            ..ContactState::default()
+        }))
+    }
+
+    /// Every penetrating manifold point, sharing the object's stiffness
+    /// and damping; one wrench at the frame origin:
+    /// `τ += J_linᵀ Σ f_i + J_angᵀ Σ r_i × f_i`.
+    fn multi_point(
+        &self,
+        data: &mut Data,
+        manifolds: &Manifolds,
+        jacobian: &mut Matrix6xX<f64>,
+        tau_ext: &mut DVector<f64>,
+    ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
+        let m = manifolds.points().count();
+        if m == 0 {
+            return Ok(None);
+        }
+        let share = 1.0 / m as f64;
+        dynamics::point_jacobian(self.model, data, self.frame, &Vector3::zeros(), jacobian)?;
+        let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
+        let v_origin = Vector3::new(vel[0], vel[1], vel[2]);
+        let omega = Vector3::new(vel[3], vel[4], vel[5]);
+        let origin = self.world_from_frame.translation;
+        let (mut force, mut moment) = (Vector3::zeros(), Vector3::zeros());
+        let (mut fn_sum, mut weighted_normal, mut weighted_point, mut weighted_slip) =
+            (0.0, Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
+        let mut deepest: Option<(TouchPoint, f64)> = None;
+        for p in manifolds.points() {
+            let r = p.point - origin;
+            let vp = v_origin + omega.cross(&r);
+            let f = self.law(&p, &vp, share);
+            force += f.force;
+            moment += r.cross(&f.force);
+            fn_sum += f.normal_force;
+            weighted_normal += p.normal * f.normal_force;
+            weighted_point += p.point * f.normal_force;
+            weighted_slip += f.slip * f.normal_force;
+            if deepest.as_ref().is_none_or(|(d, _)| p.depth > d.depth) {
+                deepest = Some((p, f.depth_rate));
+            }
+        }
+        add_wrench(jacobian, &force, &moment, tau_ext);
+        let Some((deep, depth_rate)) = deepest else {
+            return Ok(None);
+        };
+        let pushing = fn_sum > 0.0;
+        Ok(Some(ContactState {
+            active: true,
+            depth: deep.depth,
+            depth_rate,
+            normal_force: fn_sum,
+            normal: if pushing {
+                weighted_normal.try_normalize(1e-12).unwrap_or(deep.normal)
+            } else {
+                deep.normal
+            },
+            point: if pushing {
+                weighted_point / fn_sum
+            } else {
+                deep.point
+            },
+            force,
+            slip: if pushing {
+                weighted_slip / fn_sum
+            } else {
+                Vector3::zeros()
+            },
+            points: m,
+            ..ContactState::default()
+        }))
+    }
+}
+
+/// `τ += J_linᵀ f + J_angᵀ m` for the world-aligned Jacobian `jacobian`.
+fn add_wrench(
+    jacobian: &Matrix6xX<f64>,
+    force: &Vector3<f64>,
+    moment: &Vector3<f64>,
+    tau_ext: &mut DVector<f64>,
+) {
+    for (j, out) in tau_ext.iter_mut().enumerate() {
+        let col = jacobian.column(j);
+        *out += col[0] * force.x
+            + col[1] * force.y
+            + col[2] * force.z
+            + col[3] * moment.x
+            + col[4] * moment.y
+            + col[5] * moment.z;
     }
 }
