@@ -1,6 +1,6 @@
 //! The DRC's watchdog, one test per trigger: a stale force signal, a
-//! saturated sensor, a force above the hard limit and an IK residual above
-//! its limit. Each holds the path (l stops, the reference holds still), is
+//! saturated sensor, a force above the hard limit, an IK residual above
+//! its limit, and a jam (the path stalled by force with no progress). Each holds the path (l stops, the reference holds still), is
 //! reported with its reason in the summary, and the run goes on without an
 //! error.
 
@@ -173,6 +173,8 @@ fn watchdog_limits_must_be_positive() {
         ("force_limit", "-1.0"),
         ("stale_after", "0.0"),
         ("ik_residual", "inf"),
+        ("stall", "{ force = 0.0 }"),
+        ("stall", "{ force = 10.0, window = -1.0 }"),
     ] {
         let mut s = common::bundled("polish_ur5e");
         s.set(&format!("drc.watchdog.{field}"), value).unwrap();
@@ -185,4 +187,103 @@ fn watchdog_limits_must_be_positive() {
             "{field} = {value}: {e}"
         );
     }
+}
+
+/// `peg_insert_panda` with the jam trigger at 15 N: above the 10 N that
+/// seats the peg on the hole's bottom (α = 0.1), below the 20 N at which
+/// the walls' laws (α = 0.05) stall it.
+fn peg_with_jam_trigger() -> Scenario {
+    let mut s = common::bundled("peg_insert_panda");
+    s.set("drc.watchdog.stall", "{ force = 15.0, window = 0.5 }")
+        .unwrap();
+    s
+}
+
+#[test]
+fn a_peg_on_a_hole_narrower_than_itself_is_reported_jammed() {
+    // The 2 cm-radius ball peg on a hole 1.5 cm in half width: it lands on
+    // the walls' edges and can go no deeper.
+    let mut s = peg_with_jam_trigger();
+    s.set("hole[0].half_width", "0.015").unwrap();
+    let (rec, summary) = common::run(&s);
+    assert!(summary.completion_time.is_none(), "the insertion fails");
+    let hold = summary
+        .safety
+        .unwrap()
+        .hold
+        .expect("reported, not a silent stall");
+    let HoldReason::Jammed {
+        duration,
+        force,
+        moved,
+        path_variable,
+    } = hold.trigger
+    else {
+        panic!("{hold:?}")
+    };
+    assert!((0.5..0.5 + 2e-3).contains(&duration), "{duration}");
+    assert!(force >= 15.0, "{force}");
+    assert!(moved <= 5e-4, "{moved}");
+    assert!(hold.reason.starts_with("jammed"), "{}", hold.reason);
+    // Independently of the trigger's bookkeeping: over the 0.5 s before the
+    // trip the tool moved less than 0.5 mm, and the walls pushed ≥ 15 N.
+    let t = col(&rec, "t");
+    let (x, y, z) = (col(&rec, "x_x"), col(&rec, "x_y"), col(&rec, "x_z"));
+    let walls: Vec<f64> = (0..t.len())
+        .map(|k| {
+            ["px", "nx", "py", "ny"]
+                .iter()
+                .map(|w| col(&rec, &format!("F_hole_wall_{w}"))[k])
+                .sum()
+        })
+        .collect();
+    let k1 = t.iter().position(|v| *v >= hold.t - 1e-9).unwrap();
+    let k0 = t.iter().position(|v| *v >= hold.t - 0.5 + 1e-3).unwrap();
+    for k in k0..=k1 {
+        let d = ((x[k] - x[k0]).powi(2) + (y[k] - y[k0]).powi(2) + (z[k] - z[k0]).powi(2)).sqrt();
+        assert!(
+            d < 5e-4 && walls[k] >= 15.0 - 1e-9,
+            "t {}: moved {d}, walls {}",
+            t[k],
+            walls[k]
+        );
+    }
+    assert!(
+        path_variable < 3.0,
+        "stalled before the plan's end: l = {path_variable}"
+    );
+    assert_held(&rec, hold.t, "jam");
+}
+
+#[test]
+fn seating_a_peg_and_polishing_are_not_jams() {
+    // The bundled peg reaches the bottom and rests there, the path stalled
+    // where Σ α F = 1: 0.1·F_bottom + 0.05·F_wall (it leans on one wall,
+    // 3 mm off axis), about 9.4 N and 1.2 N, under the 15 N trigger.
+    let (rec, summary) = common::run(&peg_with_jam_trigger());
+    let safety = summary.safety.expect("the watchdog is on");
+    assert!(safety.hold.is_none(), "{:?}", safety.hold);
+    let bottom = *col(&rec, "F_hole_bottom").last().unwrap();
+    let wall: f64 = ["px", "nx", "py", "ny"]
+        .iter()
+        .map(|w| *col(&rec, &format!("F_hole_wall_{w}")).last().unwrap())
+        .sum();
+    assert!(bottom > 9.0, "seated on the bottom: {bottom} N");
+    assert!(
+        (0.1 * bottom + 0.05 * wall - 1.0).abs() < 0.01,
+        "stalled where Σ α F = 1: {bottom} N, {wall} N"
+    );
+    // Polishing stalls the delayed part at 10 N for seconds, by design:
+    // the on-time part carries the tool along, which is progress.
+    let mut s = common::bundled("polish_ur5e");
+    s.set("drc.watchdog.stall", "{ force = 5.0, window = 0.5 }")
+        .unwrap();
+    let (rec, summary) = common::run(&s);
+    assert!(summary.safety.unwrap().hold.is_none());
+    assert!(summary.completion_time.is_some());
+    let f = col(&rec, "F_table");
+    assert!(
+        f.iter().filter(|x| **x > 9.0).count() > 3000,
+        "it pressed for seconds"
+    );
 }

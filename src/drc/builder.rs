@@ -346,6 +346,9 @@ fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
         ("sensor_range", w.sensor_range),
         ("force_limit", w.force_limit),
         ("ik_residual", w.ik_residual),
+        ("stall.window", w.stall.map(|s| s.window)),
+        ("stall.force", w.stall.map(|s| s.force)),
+        ("stall.distance", w.stall.map(|s| s.distance)),
     ];
     for (name, value) in all {
         if let Some(value) = value {

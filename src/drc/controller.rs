@@ -478,6 +478,17 @@ impl DrcController {
             self.limit(&inner, state, (&g, binding), tau, state_rate)?;
         }
         self.shape(layout, input, state, tau, state_rate)?;
+        let done = match self.mode {
+            DelayMode::Scalar => l >= self.path.duration(),
+            _ => input.t - held_time - self.start_time >= self.path.duration(),
+        };
+        self.watchdog.watch_stall(
+            input.t,
+            !hold && !done && ldot <= super::safety::STALLED_RATE,
+            law_force,
+            &self.inner.tool_position(),
+            l,
+        );
         if let Some(limit) = self.watchdog.settings.ik_residual {
             let residual = self.inner.ik_residual();
             if residual > limit || residual.is_nan() {

@@ -27,7 +27,10 @@ mod sensing;
 
 pub use builder::{DrcBuilder, DrcError, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
-pub use safety::{HoldReason, TorqueRateLimit, TriggerCounts, Watchdog, WatchdogSettings};
+pub use safety::{
+    HoldReason, StallSettings, TorqueRateLimit, TriggerCounts, Watchdog, WatchdogSettings,
+    STALLED_RATE,
+};
 pub use sensing::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
 
 /// A cut-off for the DRC's optional low-pass on the measured forces

@@ -18,7 +18,43 @@ pub struct WatchdogSettings {
     pub force_limit: Option<f64>,
     /// The inner loop's IK residual exceeds this (m + rad).
     pub ik_residual: Option<f64>,
+    /// A jam: the path stalled by force, with no progress ([`StallSettings`]).
+    pub stall: Option<StallSettings>,
 }
+
+/// The jam trigger: for `window` seconds the contacts have stalled the
+/// path (its rate `l̇` at most [`STALLED_RATE`], before the plan is done),
+/// their laws' force is at least `force`, and the tool has moved less than
+/// `distance` from where the stall began. A tool that moves further starts
+/// the window again: in the directional modes the delayed part stalls by
+/// design while the on-time part carries the tool on, which is progress.
+///
+/// `force` has no default (it is the task's: above the force that seats a
+/// peg, so that seating is not a jam); `Default` gives `window` = 1 s and
+/// `distance` = 0.5 mm, a fifth of a typical chamfer, with `force` = 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StallSettings {
+    /// How long the stall must last, s.
+    pub window: f64,
+    /// Least force of the laws' contacts, N.
+    pub force: f64,
+    /// Least motion of the tool that counts as progress, m.
+    pub distance: f64,
+}
+
+impl Default for StallSettings {
+    fn default() -> Self {
+        Self {
+            window: 1.0,
+            force: 0.0,
+            distance: 5e-4,
+        }
+    }
+}
+
+/// The path rate at or below which the path counts as stalled (5 % of the
+/// plan's).
+pub const STALLED_RATE: f64 = 0.05;
 
 /// Why the watchdog holds the path.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
@@ -48,6 +84,17 @@ pub enum HoldReason {
         /// m + rad.
         residual: f64,
     },
+    /// Jammed: the path stalled by force with no progress ([`StallSettings`]).
+    Jammed {
+        /// How long it had stalled, s.
+        duration: f64,
+        /// The laws' force, N.
+        force: f64,
+        /// How far the tool moved meanwhile, m.
+        moved: f64,
+        /// The path variable where it stalled, s.
+        path_variable: f64,
+    },
 }
 
 impl std::fmt::Display for HoldReason {
@@ -76,6 +123,16 @@ impl std::fmt::Display for HoldReason {
                     "the IK residual is {residual:.4} (m + rad), above its limit"
                 )
             }
+            HoldReason::Jammed {
+                duration,
+                force,
+                moved,
+                path_variable,
+            } => write!(
+                f,
+                "jammed: the path stalled at l = {path_variable:.3} s with {force:.1} N for {duration:.2} s while the tool moved {:.2} mm",
+                moved * 1e3
+            ),
         }
     }
 }
@@ -91,6 +148,8 @@ pub struct TriggerCounts {
     pub force_limit: u64,
     /// IK residual above its limit.
     pub ik_residual: u64,
+    /// Jammed.
+    pub jammed: u64,
 }
 
 /// The watchdog's state: latched once tripped, until
@@ -111,6 +170,9 @@ pub struct Watchdog {
     pub trip: Option<(f64, HoldReason)>,
     /// Ticks in which each condition held.
     pub counts: TriggerCounts,
+    /// Where and when the current stall began: its time, s, the tool's
+    /// position, m, and the path variable, s.
+    pub stall_start: Option<(f64, nalgebra::Vector3<f64>, f64)>,
 }
 
 impl Watchdog {
@@ -122,6 +184,7 @@ impl Watchdog {
             HoldReason::SensorSaturated { .. } => c.sensor_saturated += 1,
             HoldReason::ForceLimit { .. } => c.force_limit += 1,
             HoldReason::IkResidual { .. } => c.ik_residual += 1,
+            HoldReason::Jammed { .. } => c.jammed += 1,
         }
         self.trip.get_or_insert((t, reason));
     }
@@ -135,6 +198,42 @@ impl Watchdog {
     pub fn reset(&mut self) {
         self.trip = None;
         self.counts = TriggerCounts::default();
+        self.stall_start = None;
+    }
+
+    /// The jam trigger's tick at time `t`: whether the path is stalled by
+    /// force now (`stalled`: `l̇ ≤` [`STALLED_RATE`], the plan not done, not
+    /// held), the laws' force, the tool's position and the path variable.
+    pub(super) fn watch_stall(
+        &mut self,
+        t: f64,
+        stalled: bool,
+        force: f64,
+        tool: &nalgebra::Vector3<f64>,
+        l: f64,
+    ) {
+        let Some(s) = self.settings.stall else {
+            return;
+        };
+        if !(stalled && force >= s.force) {
+            self.stall_start = None;
+            return;
+        }
+        let (t0, p0, l0) = *self.stall_start.get_or_insert((t, *tool, l));
+        let moved = (tool - p0).norm();
+        if moved > s.distance {
+            self.stall_start = Some((t, *tool, l));
+        } else if t - t0 >= s.window {
+            self.raise(
+                t,
+                HoldReason::Jammed {
+                    duration: t - t0,
+                    force,
+                    moved,
+                    path_variable: l0,
+                },
+            );
+        }
     }
 }
 

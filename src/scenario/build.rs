@@ -463,6 +463,14 @@ impl Scenario {
                 sensor_range: w.sensor_range,
                 force_limit: w.force_limit,
                 ik_residual: w.ik_residual,
+                stall: w.stall.as_ref().map(|s| {
+                    let d = crate::drc::StallSettings::default();
+                    crate::drc::StallSettings {
+                        window: s.window.unwrap_or(d.window),
+                        force: s.force,
+                        distance: s.distance.unwrap_or(d.distance),
+                    }
+                }),
             });
         }
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))

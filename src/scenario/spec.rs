@@ -509,6 +509,24 @@ pub struct WatchdogSpec {
     /// m + rad.
     #[serde(default)]
     pub ik_residual: Option<f64>,
+    /// The jam trigger.
+    #[serde(default)]
+    pub stall: Option<StallSpec>,
+}
+
+/// `[drc.watchdog.stall]` ([`crate::drc::StallSettings`], whose `Default`
+/// gives the optional fields).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct StallSpec {
+    /// N (required).
+    pub force: f64,
+    /// s.
+    #[serde(default)]
+    pub window: Option<f64>,
+    /// m.
+    #[serde(default)]
+    pub distance: Option<f64>,
 }
 
 /// `[sensor]`: a simulated wrist force/torque sensor
