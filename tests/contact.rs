@@ -397,8 +397,12 @@ fn a_tilted_pad_shifts_its_pressure_centre_and_its_moment_reaches_the_joints() {
         (tau.clone() - expected.clone()).norm() < 1e-9,
         "τ {tau:?} vs Jᵀ w {expected:?}"
     );
-    // The moment matters: without it the joints would feel something else.
-    assert!((moment.y).abs() * 1e3 > 1e-9);
+    // The moment matters: the force alone, at the tip, gives other torques.
+    let force_only = j.fixed_rows::<3>(0).transpose() * force;
+    assert!(
+        (expected - force_only).norm() > 1e-2,
+        "the pressure centre's moment reaches the joints"
+    );
 }
 
 #[test]

@@ -103,7 +103,7 @@ impl Clone for Scratch {
 /// The edge radius of a robot cylinder against a convex object, m: a
 /// quarter of its half length or a tenth of its radius, at most 2 mm (a
 /// 5 cm pad 1 cm thick: 1.25 mm; a 12 mm peg: 0.6 mm).
-pub(crate) fn edge_radius(c: &parry3d_f64::shape::Cylinder) -> f64 {
+fn edge_radius(c: &parry3d_f64::shape::Cylinder) -> f64 {
     (0.25 * c.half_height).min(0.1 * c.radius).min(2e-3)
 }
 
