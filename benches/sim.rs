@@ -1,8 +1,11 @@
 //! One control period of a bundled scenario — contacts, controller and
 //! integration — `sim/step/<scenario>/<integrator>`, from a state in
-//! contact (the run is advanced 4 s first). At a 1 kHz control rate,
+//! contact (the run is advanced 4 s first; the tight peg 4.5 s, to where it
+//! slides down the bore against its wall). At a 1 kHz control rate,
 //! real-time factor = 1 ms / (time per step); `polish_ur5e_servo`'s control
-//! period is 2 ms (two simulation steps with its servo). Run with
+//! period is 2 ms (two simulation steps with its servo), and
+//! `peg_tight_panda`'s 1 ms period is two 0.5 ms steps, so its step's time
+//! in µs is its cost in ms per simulated second. Run with
 //! `cargo bench --bench sim`.
 
 use std::hint::black_box;
@@ -20,6 +23,7 @@ fn bench(c: &mut Criterion) {
         "polish_cylinder_ur5e",
         "polish_ur5e_servo",
         "peg_insert_panda",
+        "peg_tight_panda",
     ] {
         let base = Scenario::load(root.join(format!("scenarios/{name}.toml")))
             .unwrap()
@@ -33,7 +37,12 @@ fn bench(c: &mut Criterion) {
             let (sim, controller) = cell.parts_mut();
             sim.set_integrator(integrator);
             sim.start(controller).unwrap();
-            for _ in 0..4000 {
+            let warm_up = if name == "peg_tight_panda" {
+                4500
+            } else {
+                4000
+            };
+            for _ in 0..warm_up {
                 sim.step(controller).unwrap();
             }
             c.bench_function(&format!("sim/step/{name}/{label}"), |b| {

@@ -135,6 +135,28 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         );
     }
 
+    // Multi-point contacts in a bundled cell: the flat pad on the cylinder
+    // (parry's manifolds) and the tight peg in its bore (sampled rims and
+    // edges, stiction and the spiral search), once in contact.
+    for (name, warm_up) in [("polish_cylinder_ur5e", 3000), ("peg_tight_panda", 4500)] {
+        let mut cell = common::bundled(name).build().unwrap();
+        let (sim, drc) = cell.parts_mut();
+        sim.start(drc).unwrap();
+        for _ in 0..warm_up {
+            sim.step(drc).unwrap();
+        }
+        assert!(
+            sim.contacts().states().iter().any(|c| c.active),
+            "{name}: in contact after the warm-up"
+        );
+        let n = allocations(|| {
+            for _ in 0..500 {
+                sim.step(drc).unwrap();
+            }
+        });
+        assert_eq!(n, 0, "{name}: {n} allocations in 500 control periods");
+    }
+
     // The torque QP: the data update writes in place (no allocation);
     // Clarabel's own solve is reported.
     use delayref::qp::{QpInput, QpSettings, TorqueQp};

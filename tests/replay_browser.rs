@@ -151,6 +151,8 @@ fn the_polishing_and_peg_replays_draw_the_robot_and_follow_the_scrubber() {
     for (name, times) in [
         ("polish_ur5e", [1.0, 6.0]),
         ("peg_insert_panda", [0.5, 4.0]),
+        // The analytic bore, drawn as its revolved profile.
+        ("peg_tight_panda", [1.0, 6.0]),
     ] {
         let page = replay_of(name);
         let size = std::fs::metadata(&page).unwrap().len();

@@ -73,6 +73,7 @@ fn a_1000_nm_per_s_limit_holds_on_every_tick_and_changes_no_figure_beyond_2_perc
         "polish_cylinder_ur5e",
         "polish_dome_panda",
         "peg_insert_panda",
+        "peg_tight_panda",
         "heavy_fast_panda",
     ] {
         let free = common::bundled(name);

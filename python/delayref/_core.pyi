@@ -235,7 +235,10 @@ class Scenario:
     ) -> Dict[str, Any]:
         """The dict delayref stability --json prints."""
     def environment(self) -> List[Dict[str, Any]]:
-        """The environment objects of the built cell (holes expanded), as dicts."""
+        """The environment objects of the built cell (holes expanded), as dicts:
+        name, shape (type plane, box, sphere, cylinder, mesh or bore, with its
+        dimensions), pose (4x4), stiffness, damping, friction, static_friction (a bore's, or
+        None), active."""
     def robot(self) -> Dict[str, Any]:
         """The robot, settings and path of the built cell, as a dict."""
     def simulator(self) -> Simulator: ...

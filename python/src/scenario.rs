@@ -235,9 +235,11 @@ impl PyScenario {
     /// The environment objects of the built cell, holes expanded into their
     /// walls, as dicts: `name`, `shape` (`{"type": "plane", "normal": [..]}`,
     /// `"box"` with `half_extents`, `"sphere"` with `radius`, `"cylinder"`
-    /// with `radius` and `length`), `pose` (4×4 world pose, nested lists),
-    /// `stiffness` (N/m), `damping` (N·s/m), `friction` and `active`
-    /// (`[start, end]` s, or None).
+    /// with `radius` and `length`, `"mesh"` with `source`, `solid`,
+    /// `vertices` and `triangles`, `"bore"` with `radius`, `depth`,
+    /// `chamfer` and `outer_radius`), `pose` (4×4 world pose, nested lists),
+    /// `stiffness` (N/m), `damping` (N·s/m), `friction`, `static_friction`
+    /// (a bore's, or None) and `active` (`[start, end]` s, or None).
     fn environment<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         use delayref::contact::EnvShape;
         let cell = self.cell()?;
@@ -277,6 +279,13 @@ impl PyScenario {
                     shape.set_item("vertices", vertices)?;
                     shape.set_item("triangles", mesh.triangles.clone())?;
                 }
+                EnvShape::Bore(b) => {
+                    shape.set_item("type", "bore")?;
+                    shape.set_item("radius", b.radius)?;
+                    shape.set_item("depth", b.depth)?;
+                    shape.set_item("chamfer", b.chamfer)?;
+                    shape.set_item("outer_radius", b.outer_radius)?;
+                }
             }
             d.set_item("shape", shape)?;
             let r = o.pose.rotation;
@@ -294,6 +303,7 @@ impl PyScenario {
             d.set_item("stiffness", o.stiffness)?;
             d.set_item("damping", o.damping)?;
             d.set_item("friction", o.friction)?;
+            d.set_item("static_friction", o.static_friction)?;
             d.set_item("active", o.active.map(|(a, b)| vec![a, b]))?;
             out.append(d)?;
         }

@@ -297,3 +297,11 @@ def test_a_cosimulation_replays_over_delayrefs_own_run(tmp_path):
     assert all(120 <= n <= 122 for n in frames), frames
     with pytest.raises(OSError, match="scenario.toml"):
         delayref.replay(tmp_path)
+
+
+def test_a_bore_has_no_mujoco_geom_and_is_refused_by_name():
+    # delayref's bore is analytic (docs/tight_pegs.md); MuJoCo has no such
+    # geom, so the plant refuses it naming the object, before any stepping.
+    s = delayref.Scenario.load(ROOT / "scenarios" / "peg_tight_panda.toml")
+    with pytest.raises(ValueError, match=r"environment object 'bore': shape bore has no MuJoCo geom"):
+        dm.cosimulate(s)

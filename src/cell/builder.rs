@@ -84,6 +84,7 @@ pub struct CellBuilder {
     sensor: Option<crate::sim::SensorSettings>,
     sensing: Option<ForceSensing>,
     watchdog: WatchdogSettings,
+    search: Option<crate::drc::SearchSettings>,
     torque_rate_limit: Option<f64>,
 }
 
@@ -112,6 +113,7 @@ impl CellBuilder {
             sensor: None,
             sensing: None,
             watchdog: WatchdogSettings::default(),
+            search: None,
             torque_rate_limit: None,
         }
     }
@@ -128,6 +130,12 @@ impl CellBuilder {
     /// ([`ForceSensing`]; needs sampled control).
     pub fn force_sensing(mut self, sensing: ForceSensing) -> Self {
         self.sensing = Some(sensing);
+        self
+    }
+
+    /// The DRC's hole search ([`crate::drc::SpiralSearch`]; none by default).
+    pub fn search(mut self, settings: crate::drc::SearchSettings) -> Self {
+        self.search = Some(settings);
         self
     }
 
@@ -422,6 +430,9 @@ impl CellBuilder {
             drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
         }
         drc = drc.watchdog(self.watchdog);
+        if let Some(search) = self.search.clone() {
+            drc = drc.search(search);
+        }
         drc.build().map_err(|e| match e {
             DrcError::StartTime(_) => CellError::Path(e.to_string()),
             DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),

@@ -26,8 +26,8 @@ pub use error::CellError;
 pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
-    ContactSummary, HoldSummary, JointStopSummary, PadSummary, SafetySummary, Summary,
-    SummaryContext, SummaryObserver,
+    ContactSummary, HoldSummary, JointStopSummary, PadSummary, SafetySummary, SearchSummary,
+    Summary, SummaryContext, SummaryObserver,
 };
 
 use nalgebra::Vector3;
@@ -157,6 +157,7 @@ impl Cell {
             path_start: self.path_start,
             directional: self.directional(),
             path_samples: &self.path_samples,
+            search: self.controller.spiral_search().is_some(),
         }
     }
 

@@ -93,9 +93,24 @@ pub struct Summary {
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
     pub joint_stops: BTreeMap<String, JointStopSummary>,
     /// The safety layer (absent without a sensor, watchdog, torque-rate
-    /// limit or streaming loop).
+    /// limit, search or streaming loop).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub safety: Option<SafetySummary>,
+    /// The hole search (absent without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub search: Option<SearchSummary>,
+}
+
+/// Where the hole search ([`crate::drc::SpiralSearch`]) took the reference.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct SearchSummary {
+    /// The search's offset of the reference at the end (world), m: where
+    /// it found the hole, relative to the planned axis.
+    pub final_offset: [f64; 3],
+    /// Its length, m.
+    pub final_radius: f64,
+    /// The largest offset over the run, m.
+    pub max_radius: f64,
 }
 
 /// What the safety layer did over the run: every limit hit counted.
@@ -170,6 +185,8 @@ pub struct SummaryContext<'a> {
     pub directional: bool,
     /// The path geometry as a dense polyline.
     pub path_samples: &'a [Vector3<f64>],
+    /// The DRC has a hole search.
+    pub search: bool,
 }
 
 /// Computes the [`Summary`] while a run goes, from every tick.
@@ -193,6 +210,8 @@ pub struct SummaryObserver {
     /// Largest law force with no contact touching, and the first time the
     /// path stalled (`l̇ ≤ 0`, not held) with no contact touching.
     free_air: (f64, Option<(f64, f64)>),
+    /// The search's offset at the last tick and its largest length.
+    search: (Vector3<f64>, f64),
 }
 
 impl SummaryObserver {
@@ -215,6 +234,7 @@ impl SummaryObserver {
             max_path_error: 0.0,
             max_tracking_error: 0.0,
             free_air: (0.0, None),
+            search: (Vector3::zeros(), 0.0),
         }
     }
 
@@ -277,6 +297,11 @@ impl SummaryObserver {
             qp: None,
             joint_stops: BTreeMap::new(),
             safety: None,
+            search: ctx.search.then(|| SearchSummary {
+                final_offset: self.search.0.into(),
+                final_radius: self.search.0.norm(),
+                max_radius: self.search.1,
+            }),
         }
     }
 }
@@ -317,6 +342,7 @@ impl Observer for SummaryObserver {
             }
         }
         self.last = (g.path_variable, g.delay);
+        self.search = (g.search_offset, self.search.1.max(g.search_offset.norm()));
         for (k, c) in s.contacts.iter().take(self.max_force.len()).enumerate() {
             let f = c.normal_force;
             self.max_force[k] = self.max_force[k].max(f);

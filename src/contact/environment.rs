@@ -4,6 +4,7 @@
 use nalgebra::Vector3;
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, HalfSpace, SharedShape};
 
+use super::bore::Bore;
 use super::convert::{to_vector, z_from_y};
 use super::ContactError;
 use crate::spatial::Se3;
@@ -53,6 +54,12 @@ pub enum EnvShape {
         /// (open edges allowed), touched from its front.
         solid: bool,
     },
+    /// A chamfered round bore in a block, for tight pegs ([`Bore`]): an
+    /// analytic profile, so its geometry has no facet error. The frame's
+    /// origin is the mouth's centre on the top face, `z` out of the bore.
+    /// Only the tool's cylinder (the peg) touches it; it makes four
+    /// contacts, `<name>_top`, `_chamfer`, `_wall` and `_bottom`.
+    Bore(Bore),
 }
 
 /// A rigid, static object of the environment with a penalty contact law.
@@ -72,8 +79,11 @@ pub struct EnvObject {
     pub stiffness: f64,
     /// Contact damping `d_e`, N·s/m.
     pub damping: f64,
-    /// Coulomb friction coefficient `μ`.
+    /// Coulomb friction coefficient `μ` (kinetic, where there is stiction).
     pub friction: f64,
+    /// Static friction coefficient `μ_s ≥ μ` of a bore's stiction
+    /// ([`super::bore`]); `None`: `μ_s = μ`. Only bores have stiction.
+    pub static_friction: Option<f64>,
     /// The object exists only for `start ≤ t < end` (s), if set (the paper
     /// removes its surface at `t_ev`).
     pub active: Option<(f64, f64)>,
@@ -89,6 +99,7 @@ impl EnvObject {
             stiffness,
             damping: 0.0,
             friction: 0.0,
+            static_friction: None,
             active: None,
         }
     }
@@ -102,6 +113,12 @@ impl EnvObject {
     /// Sets the friction coefficient.
     pub fn with_friction(mut self, mu: f64) -> Self {
         self.friction = mu;
+        self
+    }
+
+    /// Sets the static friction coefficient of a bore's stiction.
+    pub fn with_static_friction(mut self, mu_s: f64) -> Self {
+        self.static_friction = Some(mu_s);
         self
     }
 
@@ -132,6 +149,23 @@ impl EnvObject {
         ] {
             if !v.is_finite() || v < 0.0 {
                 return Err(bad(what, v));
+            }
+        }
+        if let Some(mu_s) = self.static_friction {
+            if !matches!(self.shape, EnvShape::Bore(_)) {
+                return Err(ContactError::Parameter {
+                    object: self.name.clone(),
+                    reason: "static_friction applies to bores only (other objects have regularised Coulomb friction)".into(),
+                });
+            }
+            if !(mu_s.is_finite() && mu_s >= self.friction) {
+                return Err(ContactError::Parameter {
+                    object: self.name.clone(),
+                    reason: format!(
+                        "static_friction = {mu_s} must be finite and at least friction = {}",
+                        self.friction
+                    ),
+                });
             }
         }
         if let Some((a, b)) = self.active {
@@ -190,13 +224,18 @@ impl EnvObject {
                     )));
                 }
             }
+            EnvShape::Bore(bore) => bore.check().map_err(|reason| ContactError::Parameter {
+                object: self.name.clone(),
+                reason,
+            })?,
         }
         Ok(())
     }
 
-    /// The parry shape and the pose correction `object_from_shape`.
-    pub(crate) fn parry_shape(&self) -> (SharedShape, Se3) {
-        match &self.shape {
+    /// The parry shape and the pose correction `object_from_shape`; `None`
+    /// for a bore, whose contacts are analytic.
+    pub(crate) fn parry_shape(&self) -> Option<(SharedShape, Se3)> {
+        Some(match &self.shape {
             EnvShape::Plane { normal } => (
                 SharedShape::new(HalfSpace::new(to_vector(&normal.normalize()))),
                 Se3::identity(),
@@ -213,7 +252,8 @@ impl EnvObject {
             EnvShape::Mesh { mesh, solid, .. } => {
                 (super::convert::to_trimesh(mesh, *solid), Se3::identity())
             }
-        }
+            EnvShape::Bore(_) => return None,
+        })
     }
 }
 

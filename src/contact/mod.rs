@@ -29,11 +29,17 @@
 //!   `Σ F_i p_i / Σ F_i` as its point (the deepest point when no point
 //!   pushes). A tilted pad shows as a pressure centre away from its axis
 //!   ([`ContactState::axis`], [`ContactState::centre`]).
+//! * A **bore** ([`EnvShape::Bore`]) is analytic and touches the tool's
+//!   cylinder (a peg) only, through sampled rims and edges with friction
+//!   that sticks ([`bore`]); it makes one contact per surface (`_top`,
+//!   `_chamfer`, `_wall`, `_bottom`), so that each can have its own law.
 
+pub mod bore;
 mod convert;
 mod environment;
 pub mod mesh;
 
+pub use bore::{Bore, BoreSurface, BORE_SAMPLES};
 pub use environment::{hole, EnvObject, EnvShape};
 
 use nalgebra::{DVector, Matrix6xX, Vector3};
@@ -171,6 +177,9 @@ struct Pair {
     multi_point: bool,
     /// The shape's axis in the frame (URDF z), if it has one.
     axis: Option<Vector3<f64>>,
+    /// A bore's surface: this pair is that surface's contact (the
+    /// group's four pairs are consecutive, `Top` first).
+    bore: Option<BoreSurface>,
 }
 
 /// The robot–environment contact model, preallocated for a model.
@@ -180,10 +189,13 @@ pub struct ContactModel {
     /// [`freeze_friction`](Self::freeze_friction), if frozen.
     frozen_friction: Option<Vec<Vector3<f64>>>,
     objects: Vec<EnvObject>,
-    object_shapes: Vec<(SharedShape, Se3)>,
+    /// Parry shapes of the objects (`None`: a bore).
+    object_shapes: Vec<Option<(SharedShape, Se3)>>,
     pairs: Vec<Pair>,
     /// Per pair: its parry manifolds (used by multi-point pairs only).
     manifolds: Vec<Manifolds>,
+    /// Per pair: a bore group's samples and stiction (on its `Top` pair).
+    bores: Vec<Option<Box<bore::BoreState>>>,
     states: Vec<ContactState>,
     jacobian: Matrix6xX<f64>,
 }
@@ -262,10 +274,15 @@ fn parry_shape(geometry: &Geometry) -> Option<(SharedShape, Se3)> {
 }
 
 /// One pair per (object, robot shape), named by the object (tool shapes)
-/// or `link/object`.
-fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Vec<Pair> {
+/// or `link/object`; a bore makes four pairs with the tool's cylinder and
+/// none with other links.
+fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Result<Vec<Pair>, ContactError> {
     let mut pairs = Vec::new();
     for (oi, o) in objects.iter().enumerate() {
+        if matches!(o.shape, EnvShape::Bore(_)) {
+            bore_pairs(oi, o, robot_shapes, &mut pairs)?;
+            continue;
+        }
         for (link, frame, placement, shape, is_tool) in robot_shapes {
             let name = if *is_tool {
                 o.name.clone()
@@ -301,10 +318,49 @@ fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Vec<Pair> {
                 object: oi,
                 multi_point: *is_tool && !ball,
                 axis,
+                bore: None,
             });
         }
     }
-    pairs
+    Ok(pairs)
+}
+
+/// A bore's four pairs with the tool's cylinder (the peg).
+fn bore_pairs(
+    oi: usize,
+    o: &EnvObject,
+    robot_shapes: &[RobotShape],
+    pairs: &mut Vec<Pair>,
+) -> Result<(), ContactError> {
+    let mut pegs = robot_shapes.iter().filter(|s| s.4);
+    let peg = pegs.next();
+    let Some((_, frame, placement, shape, _)) =
+        peg.filter(|p| p.3.as_cylinder().is_some() && pegs.next().is_none())
+    else {
+        let link = peg.map_or_else(|| "the tool".to_string(), |p| p.0.clone());
+        return Err(ContactError::RobotShape {
+            link,
+            reason: format!(
+                "bore '{}' needs the tool's one shape to be a cylinder (a peg)",
+                o.name
+            ),
+        });
+    };
+    for surface in BoreSurface::ALL {
+        pairs.push(Pair {
+            name: format!("{}_{}", o.name, surface.suffix()),
+            frame: *frame,
+            placement: *placement,
+            shape: shape.clone(),
+            object: oi,
+            multi_point: true,
+            // No pad summary: a peg's axis against a wall's normal is 90°
+            // by design, not a tilt.
+            axis: None,
+            bore: Some(surface),
+        });
+    }
+    Ok(())
 }
 
 impl ContactModel {
@@ -321,12 +377,16 @@ impl ContactModel {
             }
         }
         let robot_shapes = robot_shapes(model, &robot)?;
-        let pairs = pairs(&objects, &robot_shapes);
+        let pairs = pairs(&objects, &robot_shapes)?;
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         Ok(Self {
             frozen_friction: None,
             states: vec![ContactState::default(); pairs.len()],
             manifolds: vec![Manifolds::default(); pairs.len()],
+            bores: pairs
+                .iter()
+                .map(|p| (p.bore == Some(BoreSurface::Top)).then(Box::default))
+                .collect(),
             jacobian: Matrix6xX::zeros(model.nv()),
             objects,
             object_shapes,
@@ -420,6 +480,25 @@ impl ContactModel {
         &self.objects
     }
 
+    /// Ends a simulation step at time `t`: every bore sample's stiction
+    /// stretch advances with the slip of the last
+    /// [`evaluate`](Self::evaluate) ([`bore`]). The simulator calls it after
+    /// each step; without bores it does nothing.
+    pub fn commit_step(&mut self, t: f64) {
+        for (k, group) in self.bores.iter_mut().enumerate() {
+            if let Some(group) = group {
+                group.commit(&stiction(&self.objects[self.pairs[k].object]), t);
+            }
+        }
+    }
+
+    /// Lets every bore sample's stiction go (the start of a run).
+    pub fn reset_stiction(&mut self) {
+        for group in self.bores.iter_mut().flatten() {
+            group.reset();
+        }
+    }
+
     /// Contact states of the last [`evaluate`](Self::evaluate).
     pub fn states(&self) -> &[ContactState] {
         &self.states
@@ -447,9 +526,6 @@ impl ContactModel {
             }
             let world_from_frame = dynamics::frame_placement(model, data, pair.frame)?;
             let world_from_shape = world_from_frame.compose(&pair.placement);
-            let shape_pose = to_pose(&world_from_shape);
-            let (oshape, ofix) = &self.object_shapes[pair.object];
-            let object_pose = to_pose(&object.pose.compose(ofix));
             let frozen = self.frozen_friction.as_ref().map(|f| f[k]);
             let at = Placed {
                 model,
@@ -459,40 +535,49 @@ impl ContactModel {
                 object,
                 frozen,
             };
-            let state = if pair.multi_point {
-                let manifolds = &mut self.manifolds[k];
-                if !manifolds.compute(
-                    &object_pose,
-                    oshape.as_ref(),
-                    &shape_pose,
-                    pair.shape.as_ref(),
-                ) {
+            let state = if let (Some(surface), EnvShape::Bore(bore)) = (pair.bore, &object.shape) {
+                let Some(group) = self.bores[k - surface as usize].as_deref_mut() else {
                     continue;
+                };
+                if surface == BoreSurface::Top {
+                    let peg = peg_in_bore(pair, &world_from_shape, &object.pose);
+                    bore.samples(&peg, &mut group.samples);
+                    group.begin();
+                    for s in &mut group.samples {
+                        s.point.point = object.pose.transform_point(&s.point.point);
+                        s.point.normal = object.pose.rotation * s.point.normal;
+                    }
                 }
-                at.multi_point(data, manifolds, &mut self.jacobian, tau_ext)?
+                at.bore(data, (group, surface, t), &mut self.jacobian, tau_ext)?
             } else {
-                // The object goes first: with the robot's shape first, parry
-                // 0.31 reports ball–half-space contacts on the wrong side of
-                // the plane (checked in tests/contact.rs).
-                let Ok(Some(c)) = parry3d_f64::query::contact(
-                    &object_pose,
-                    oshape.as_ref(),
-                    &shape_pose,
-                    pair.shape.as_ref(),
-                    0.0,
-                ) else {
+                let Some((oshape, ofix)) = &self.object_shapes[pair.object] else {
                     continue;
                 };
-                if c.dist >= 0.0 {
-                    continue;
+                let shape_pose = to_pose(&world_from_shape);
+                let object_pose = to_pose(&object.pose.compose(ofix));
+                let geometry = ParryPair {
+                    object_pose: &object_pose,
+                    object: oshape.as_ref(),
+                    robot_pose: &shape_pose,
+                    robot: pair.shape.as_ref(),
+                };
+                if pair.multi_point {
+                    let manifolds = &mut self.manifolds[k];
+                    if !manifolds.compute(
+                        geometry.object_pose,
+                        geometry.object,
+                        geometry.robot_pose,
+                        geometry.robot,
+                    ) {
+                        continue;
+                    }
+                    at.multi_point(data, manifolds, &mut self.jacobian, tau_ext)?
+                } else {
+                    let Some(point) = geometry.deepest() else {
+                        continue;
+                    };
+                    at.single_point(data, &point, &mut self.jacobian, tau_ext)?
                 }
-                // normal1: the object's outward normal, towards the robot.
-                let point = TouchPoint {
-                    point: from_vector(&c.point2),
-                    normal: from_vector(&c.normal1),
-                    depth: -c.dist,
-                };
-                at.single_point(data, &point, &mut self.jacobian, tau_ext)?
             };
             let Some(mut state) = state else { continue };
             state.axis = pair
@@ -526,6 +611,56 @@ impl ContactModel {
 /// A penetrating point: on the robot's shape (world), the unit normal from
 /// the object into the robot, and the depth.
 type TouchPoint = convert::ManifoldPoint;
+
+/// A pair's two parry shapes at their poses.
+struct ParryPair<'a> {
+    object_pose: &'a parry3d_f64::math::Pose,
+    object: &'a dyn parry3d_f64::shape::Shape,
+    robot_pose: &'a parry3d_f64::math::Pose,
+    robot: &'a dyn parry3d_f64::shape::Shape,
+}
+
+impl ParryPair<'_> {
+    /// The deepest point (parry's `query::contact`), if they penetrate.
+    fn deepest(&self) -> Option<TouchPoint> {
+        // The object goes first: with the robot's shape first, parry
+        // 0.31 reports ball–half-space contacts on the wrong side of
+        // the plane (checked in tests/contact.rs).
+        let Ok(Some(c)) = parry3d_f64::query::contact(
+            self.object_pose,
+            self.object,
+            self.robot_pose,
+            self.robot,
+            0.0,
+        ) else {
+            return None;
+        };
+        // normal1: the object's outward normal, towards the robot.
+        (c.dist < 0.0).then(|| TouchPoint {
+            point: from_vector(&c.point2),
+            normal: from_vector(&c.normal1),
+            depth: -c.dist,
+        })
+    }
+}
+
+/// The tool's cylinder `pair` at `world_from_shape` (parry's frame: axis
+/// y) as a peg in the frame of the bore at `world_from_bore`.
+fn peg_in_bore(pair: &Pair, world_from_shape: &Se3, world_from_bore: &Se3) -> bore::Peg {
+    let (radius, half_length) = pair
+        .shape
+        .as_cylinder()
+        .map_or((0.0, 0.0), |c| (c.radius, c.half_height));
+    let bore_from_shape = world_from_bore.inverse().compose(world_from_shape);
+    let r = &bore_from_shape.rotation;
+    bore::Peg {
+        centre: bore_from_shape.translation,
+        axis: r * Vector3::y(),
+        across: [r * Vector3::z(), r * Vector3::x()],
+        radius,
+        half_length,
+    }
+}
 
 /// What one pair's force law needs: the robot frame that carries the
 /// shape, its placement and the joint velocities, the object, and the
@@ -618,58 +753,163 @@ impl Placed<'_> {
             return Ok(None);
         }
         let share = 1.0 / m as f64;
-        dynamics::point_jacobian(self.model, data, self.frame, &Vector3::zeros(), jacobian)?;
-        let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
-        let v_origin = Vector3::new(vel[0], vel[1], vel[2]);
-        let omega = Vector3::new(vel[3], vel[4], vel[5]);
-        let origin = self.world_from_frame.translation;
-        let (mut force, mut moment) = (Vector3::zeros(), Vector3::zeros());
-        let (mut fn_sum, mut weighted_normal, mut weighted_point, mut weighted_slip) =
-            (0.0, Vector3::zeros(), Vector3::zeros(), Vector3::zeros());
-        let mut deepest: Option<(TouchPoint, f64)> = None;
+        let [origin, v_origin, omega] = self.frame_twist(data, jacobian)?;
+        let mut sum = Resultant::default();
         for p in manifolds.points() {
             let r = p.point - origin;
             let vp = v_origin + omega.cross(&r);
             let f = self.law(&p, &vp, share);
-            force += f.force;
-            moment += r.cross(&f.force);
-            fn_sum += f.normal_force;
-            weighted_normal += p.normal * f.normal_force;
-            weighted_point += p.point * f.normal_force;
-            weighted_slip += f.slip * f.normal_force;
-            if deepest.as_ref().is_none_or(|(d, _)| p.depth > d.depth) {
-                deepest = Some((p, f.depth_rate));
-            }
+            sum.add(
+                &p,
+                r.cross(&f.force),
+                &f.force,
+                (f.normal_force, f.depth_rate, f.slip),
+            );
         }
-        add_wrench(jacobian, &force, &moment, tau_ext);
-        let Some((deep, depth_rate)) = deepest else {
+        add_wrench(jacobian, &sum.force, &sum.moment, tau_ext);
+        Ok(sum.state(m))
+    }
+}
+
+impl Placed<'_> {
+    /// The frame's origin (world), its velocity and angular velocity, with
+    /// its Jacobian left in `jacobian` for the wrench.
+    fn frame_twist(
+        &self,
+        data: &mut Data,
+        jacobian: &mut Matrix6xX<f64>,
+    ) -> Result<[Vector3<f64>; 3], dynamics::DynamicsError> {
+        dynamics::point_jacobian(self.model, data, self.frame, &Vector3::zeros(), jacobian)?;
+        let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
+        Ok([
+            self.world_from_frame.translation,
+            Vector3::new(vel[0], vel[1], vel[2]),
+            Vector3::new(vel[3], vel[4], vel[5]),
+        ])
+    }
+
+    /// One surface of a bore: its samples in `group` (world, computed on
+    /// the group's `Top` pair) at time `t`, each `1/N` of the stiffness and
+    /// damping with friction that sticks ([`bore`]); one wrench at the frame
+    /// origin, and the resultant as the state (as [`multi_point`](Self::multi_point)).
+    fn bore(
+        &self,
+        data: &mut Data,
+        (group, surface, t): (&mut bore::BoreState, BoreSurface, f64),
+        jacobian: &mut Matrix6xX<f64>,
+        tau_ext: &mut DVector<f64>,
+    ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
+        let m = group
+            .samples
+            .iter()
+            .filter(|s| s.surface == surface)
+            .count();
+        if m == 0 {
             return Ok(None);
-        };
-        let pushing = fn_sum > 0.0;
-        Ok(Some(ContactState {
+        }
+        let o = self.object;
+        let share = 1.0 / BORE_SAMPLES as f64;
+        let stiction = stiction(o);
+        let [origin, v_origin, omega] = self.frame_twist(data, jacobian)?;
+        let mut sum = Resultant::default();
+        for i in 0..group.samples.len() {
+            let s = group.samples[i];
+            if s.surface != surface {
+                continue;
+            }
+            let (p, n) = (&s.point, s.point.normal);
+            let r = p.point - origin;
+            let vp = v_origin + omega.cross(&r);
+            let depth_rate = -n.dot(&vp);
+            let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
+            let slip = vp - n * n.dot(&vp);
+            let ft = match self.frozen {
+                Some(frozen) => frozen / m as f64,
+                None if o.friction > 0.0 => group.friction(&stiction, s.slot, t, &slip, &n, fn_),
+                None => Vector3::zeros(),
+            };
+            let force = n * fn_ + ft;
+            sum.add(p, r.cross(&force), &force, (fn_, depth_rate, slip));
+        }
+        add_wrench(jacobian, &sum.force, &sum.moment, tau_ext);
+        Ok(sum.state(m))
+    }
+}
+
+/// Object `o`'s stiction, per bore sample: its stiffness and damping
+/// shared over [`BORE_SAMPLES`].
+fn stiction(o: &EnvObject) -> bore::Stiction {
+    let share = 1.0 / BORE_SAMPLES as f64;
+    bore::Stiction {
+        kinetic: o.friction,
+        static_: o.static_friction.unwrap_or(o.friction),
+        stiffness: o.stiffness * share,
+        damping: o.damping * share,
+    }
+}
+
+/// A multi-point contact's sums, and its deepest point.
+#[derive(Default)]
+struct Resultant {
+    force: Vector3<f64>,
+    moment: Vector3<f64>,
+    normal_force: f64,
+    normal: Vector3<f64>,
+    point: Vector3<f64>,
+    slip: Vector3<f64>,
+    deepest: Option<(TouchPoint, f64)>,
+}
+
+impl Resultant {
+    /// Adds a point's force and moment about the frame origin, with its
+    /// normal force, depth rate and slip.
+    fn add(
+        &mut self,
+        p: &TouchPoint,
+        moment: Vector3<f64>,
+        force: &Vector3<f64>,
+        (fn_, depth_rate, slip): (f64, f64, Vector3<f64>),
+    ) {
+        self.force += force;
+        self.moment += moment;
+        self.normal_force += fn_;
+        self.normal += p.normal * fn_;
+        self.point += p.point * fn_;
+        self.slip += slip * fn_;
+        if self.deepest.as_ref().is_none_or(|(d, _)| p.depth > d.depth) {
+            self.deepest = Some((*p, depth_rate));
+        }
+    }
+
+    /// The contact's state: summed force, force-weighted normal and slip,
+    /// the pressure centre (the deepest point when nothing pushes).
+    fn state(&self, points: usize) -> Option<ContactState> {
+        let (deep, depth_rate) = self.deepest?;
+        let pushing = self.normal_force > 0.0;
+        Some(ContactState {
             active: true,
             depth: deep.depth,
             depth_rate,
-            normal_force: fn_sum,
+            normal_force: self.normal_force,
             normal: if pushing {
-                weighted_normal.try_normalize(1e-12).unwrap_or(deep.normal)
+                self.normal.try_normalize(1e-12).unwrap_or(deep.normal)
             } else {
                 deep.normal
             },
             point: if pushing {
-                weighted_point / fn_sum
+                self.point / self.normal_force
             } else {
                 deep.point
             },
-            force,
+            force: self.force,
             slip: if pushing {
-                weighted_slip / fn_sum
+                self.slip / self.normal_force
             } else {
                 Vector3::zeros()
             },
-            points: m,
+            points,
             ..ContactState::default()
-        }))
+        })
     }
 }
 

@@ -200,6 +200,9 @@ pub struct ControllerSignals {
     /// How long the path has been held, s: the on-time clock of the
     /// directional delay is `t − t₀ − held_time`.
     pub held_time: f64,
+    /// The hole search's offset of the reference across the insertion
+    /// axis, m (zero without a search).
+    pub search_offset: Vector3<f64>,
 }
 
 /// The task-space reference an inner loop tracks, as functions of time.

@@ -4,6 +4,7 @@
 use super::controller::{DelayMode, DrcController};
 use super::limiter::Limiter;
 use super::safety::{TorqueRateLimit, Watchdog, WatchdogSettings};
+use super::search::SpiralSearch;
 use super::sensing::{ForceSensing, Sensing};
 use super::{check_law, DelayLaw, LawError};
 use crate::control::{CommandKind, InnerLoop};
@@ -58,6 +59,9 @@ pub enum DrcError {
     /// The force sensor's settings.
     #[error("force sensor: {0}")]
     ForceSensor(String),
+    /// The search's settings.
+    #[error("search: {0}")]
+    Search(String),
     /// A watchdog limit that is not finite and positive.
     #[error("watchdog {name}: {value} must be finite and positive")]
     Watchdog {
@@ -137,6 +141,24 @@ pub struct DrcBuilder {
     sensor: Option<(ForceSensing, f64)>,
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
+    search: Option<SearchSettings>,
+}
+
+/// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
+/// contacts that drive it by name. No field has a default: each is the
+/// task's.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SearchSettings {
+    /// Insertion axis (world; normalised).
+    pub axis: nalgebra::Vector3<f64>,
+    /// Distance between turns, m.
+    pub pitch: f64,
+    /// Speed along the spiral, m per second of search.
+    pub speed: f64,
+    /// Largest radius, m.
+    pub radius: f64,
+    /// The contacts whose delay drives it (the face beside the hole).
+    pub contacts: Vec<String>,
 }
 
 impl DrcBuilder {
@@ -155,7 +177,15 @@ impl DrcBuilder {
             sensor: None,
             watchdog: WatchdogSettings::default(),
             torque_rate: None,
+            search: None,
         }
+    }
+
+    /// A spiral search for the hole, driven by the delay of the contacts it
+    /// names ([`SpiralSearch`]); default none.
+    pub fn search(mut self, settings: SearchSettings) -> Self {
+        self.search = Some(settings);
+        self
     }
 
     /// The path starts at `t₀ = start_time` s.
@@ -287,6 +317,34 @@ impl DrcBuilder {
                 )));
             }
         }
+        let search = match self.search {
+            None => None,
+            Some(s) => {
+                let mut contacts = Vec::with_capacity(s.contacts.len());
+                for name in &s.contacts {
+                    let k = self
+                        .contacts
+                        .iter()
+                        .position(|n| n == name)
+                        .ok_or_else(|| {
+                            DrcError::Search(format!(
+                                "no contact named '{name}' (contacts: {})",
+                                self.contacts.join(", ")
+                            ))
+                        })?;
+                    if laws[k].is_none() {
+                        return Err(DrcError::Search(format!(
+                            "contact '{name}' has no delay law, so it cannot drive the search"
+                        )));
+                    }
+                    contacts.push(k);
+                }
+                Some(
+                    SpiralSearch::new(s.axis, s.pitch, s.speed, s.radius, contacts)
+                        .map_err(DrcError::Search)?,
+                )
+            }
+        };
         let sensing = match self.sensor {
             None => None,
             Some((config, rate_hz)) => {
@@ -327,6 +385,7 @@ impl DrcBuilder {
             mode,
             signals: super::DrcSignals::default(),
             limiter,
+            search,
             filter,
             rate_filter,
             sensing,

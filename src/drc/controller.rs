@@ -6,6 +6,7 @@ use nalgebra::{DVector, Vector3};
 use super::builder::{DrcBuilder, LAW_CHECK_FORCE};
 use super::limiter::{Limiter, Timing};
 use super::safety::{HoldReason, TorqueRateLimit, Watchdog};
+use super::search::SpiralSearch;
 use super::sensing::{Sensed, Sensing};
 use super::{check_law, DelayLaw, PathVariable};
 use crate::control::{
@@ -112,6 +113,8 @@ pub struct DrcController {
     pub(super) torque_rate: Option<TorqueRateLimit>,
     /// Ticks whose command the torque-rate limit clamped.
     pub(super) torque_rate_hits: u64,
+    /// The hole search, when set.
+    pub(super) search: Option<SpiralSearch>,
 }
 
 /// What the safety layer counted and decided since the run started
@@ -134,8 +137,8 @@ pub struct SafetyReport {
 /// with the rate filter the filtered contact rate `ρ̄`; with the
 /// torque-rate limit the previous command `τ_p` (one per joint) and a flag
 /// `s` (0 before the first tick, 1 after); with a
-/// sensor or a watchdog the held time `H` (the on-time clock stops while
-/// the path is held); then the inner loop's states.
+/// sensor, a watchdog or a search the held time `H` (the on-time clock stops while
+/// the path is held); with a search its phase `σ`; then the inner loop's states.
 #[derive(Clone, Copy, Debug)]
 struct Layout {
     timing: bool,
@@ -143,6 +146,7 @@ struct Layout {
     rate_filtered: bool,
     shaped: usize,
     held: bool,
+    search: bool,
 }
 
 impl Layout {
@@ -181,9 +185,14 @@ impl Layout {
         self.previous().end + usize::from(self.shaped > 0)
     }
 
+    /// Index of the search phase `σ` (with a search).
+    fn search(&self) -> usize {
+        self.held() + usize::from(self.held)
+    }
+
     /// Number of states before the inner loop's.
     fn own(&self) -> usize {
-        self.held() + usize::from(self.held)
+        self.search() + usize::from(self.search)
     }
 }
 
@@ -256,7 +265,10 @@ impl DrcController {
             } else {
                 0
             },
-            held: self.sensing.is_some() || self.watchdog.settings != Default::default(),
+            held: self.sensing.is_some()
+                || self.watchdog.settings != Default::default()
+                || self.search.is_some(),
+            search: self.search.is_some(),
         }
     }
 
@@ -343,9 +355,11 @@ impl DrcController {
     }
 
     /// Whether any part of the safety layer is on: a sensor, a watchdog
-    /// trigger, a torque-rate limit or a streaming inner loop.
+    /// trigger, a torque-rate limit, a search (whose exhaustion holds the
+    /// path) or a streaming inner loop.
     pub fn has_safety(&self) -> bool {
         self.sensing.is_some()
+            || self.search.is_some()
             || self.watchdog.settings != Default::default()
             || self.torque_rate.is_some()
             || self.inner.stream_hits().is_some()
@@ -457,6 +471,7 @@ impl DrcController {
             _ => ldot,
         };
         let (g, mut reference) = self.reference(input.t - held_time, l, ldot_reference);
+        let search_offset = self.search(input, layout, (state, state_rate), hold, &mut reference);
         if hold {
             held(&mut reference);
         }
@@ -507,8 +522,55 @@ impl DrcController {
             law_force,
             path_held: hold,
             held_time,
+            search_offset,
         };
         Ok(delay_rate)
+    }
+
+    /// The search's part of a tick: its phase's rate, the delay rate of
+    /// the contacts that drive it (zero while held or once the spiral has
+    /// reached its radius, which trips the watchdog), and the spiral's
+    /// offset added to the reference. Returns the offset.
+    fn search(
+        &mut self,
+        input: &ControlInput,
+        layout: Layout,
+        (state, state_rate): (&[f64], &mut [f64]),
+        hold: bool,
+        reference: &mut TaskReference,
+    ) -> Vector3<f64> {
+        let Some(search) = &self.search else {
+            return Vector3::zeros();
+        };
+        let sigma = state[layout.search()];
+        let (offset, tangent) = search.offset(sigma);
+        let exhausted = search.exhausted(sigma);
+        let mut rate = 0.0;
+        if !hold && !exhausted {
+            for c in input.contacts {
+                if search.contacts.contains(&c.contact) {
+                    if let Some(law) = &self.laws[c.contact] {
+                        rate += law.rate(c.normal_force);
+                    }
+                }
+            }
+        }
+        if exhausted {
+            let reason = HoldReason::SearchExhausted {
+                radius: search.radius(),
+                searched: search.speed() * sigma,
+            };
+            self.watchdog.raise(input.t, reason);
+        }
+        state_rate[layout.search()] = rate;
+        reference.position += offset;
+        reference.velocity += tangent * (search.speed() * rate);
+        offset
+    }
+
+    /// The hole search, when set.
+    pub fn spiral_search(&self) -> Option<&SpiralSearch> {
+        self.search.as_ref()
     }
 
     /// The contacts the laws see this tick: the measured ones, or the

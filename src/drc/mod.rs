@@ -23,14 +23,16 @@ mod law;
 mod limiter;
 mod path_variable;
 mod safety;
+mod search;
 mod sensing;
 
-pub use builder::{DrcBuilder, DrcError, LAW_CHECK_FORCE};
+pub use builder::{DrcBuilder, DrcError, SearchSettings, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
 pub use safety::{
     HoldReason, StallSettings, TorqueRateLimit, TriggerCounts, Watchdog, WatchdogSettings,
     STALLED_RATE,
 };
+pub use search::SpiralSearch;
 pub use sensing::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
 
 /// A cut-off for the DRC's optional low-pass on the measured forces

@@ -95,6 +95,14 @@ pub enum HoldReason {
         /// The path variable where it stalled, s.
         path_variable: f64,
     },
+    /// The hole search reached its radius without finding the hole
+    /// ([`SpiralSearch`](super::SpiralSearch)).
+    SearchExhausted {
+        /// The spiral's radius, m.
+        radius: f64,
+        /// The length searched along it, m.
+        searched: f64,
+    },
 }
 
 impl std::fmt::Display for HoldReason {
@@ -133,6 +141,12 @@ impl std::fmt::Display for HoldReason {
                 "jammed: the path stalled at l = {path_variable:.3} s with {force:.1} N for {duration:.2} s while the tool moved {:.2} mm",
                 moved * 1e3
             ),
+            HoldReason::SearchExhausted { radius, searched } => write!(
+                f,
+                "the hole search found nothing within {:.1} mm of the planned axis ({:.0} mm searched)",
+                radius * 1e3,
+                searched * 1e3
+            ),
         }
     }
 }
@@ -150,6 +164,8 @@ pub struct TriggerCounts {
     pub ik_residual: u64,
     /// Jammed.
     pub jammed: u64,
+    /// The search exhausted.
+    pub search_exhausted: u64,
 }
 
 /// The watchdog's state: latched once tripped, until
@@ -185,6 +201,7 @@ impl Watchdog {
             HoldReason::ForceLimit { .. } => c.force_limit += 1,
             HoldReason::IkResidual { .. } => c.ik_residual += 1,
             HoldReason::Jammed { .. } => c.jammed += 1,
+            HoldReason::SearchExhausted { .. } => c.search_exhausted += 1,
         }
         self.trip.get_or_insert((t, reason));
     }

@@ -156,6 +156,11 @@ pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Objec
                     let half = ((hi - lo) / 2.0).as_slice().to_vec();
                     ("box", half, Se3::new(o.pose.rotation, centre))
                 }
+                EnvShape::Bore(b) => (
+                    "bore",
+                    vec![b.radius, b.depth, b.chamfer, b.outer_radius],
+                    o.pose,
+                ),
             };
             Object {
                 name: o.name.clone(),

@@ -91,10 +91,21 @@
       case "plane": g = new THREE.BoxGeometry(span, span, 0.004); g.translate(0, 0, -0.002); break;
       case "box": g = new THREE.BoxGeometry(2 * o.size[0], 2 * o.size[1], 2 * o.size[2]); break;
       case "sphere": g = new THREE.SphereGeometry(o.size[0], 32, 16); break;
+      case "bore": {
+        // size: radius, depth, chamfer, outer radius; the profile revolved
+        // about the bore's axis (three.js lathes about y, the bore's is z).
+        const [r, d, c, out] = o.size, base = -d - 0.005;
+        const profile = [[0, base], [out, base], [out, 0], [r + c, 0], [r, -c], [r, -d], [0, -d]]
+          .map(function (p) { return new THREE.Vector2(p[0], p[1]); });
+        g = new THREE.LatheGeometry(profile, 64);
+        g.rotateX(Math.PI / 2);
+        break;
+      }
       default: g = new THREE.CylinderGeometry(o.size[0], o.size[0], o.size[1], 32); g.rotateX(Math.PI / 2);
     }
     const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({
       color: o.kind === "plane" ? 0x9fb7c9 : 0x8c6b4f, roughness: 0.8, transparent: true, opacity: 0.7,
+      side: o.kind === "bore" ? THREE.DoubleSide : THREE.FrontSide,
     }));
     mesh.position.fromArray(o.position);
     mesh.quaternion.fromArray(o.quaternion);

@@ -31,6 +31,9 @@ fn finite_all(a: &[f64]) -> bool {
 
 type Span = Option<Range<usize>>;
 
+/// How far a bore's block reaches beyond its chamfer by default, m.
+const BORE_RIM: f64 = 0.02;
+
 /// Where each environment object of the builder came from: its table's
 /// span, the field prefix of its parameters, and the field of its shape.
 #[derive(Debug, Default)]
@@ -217,7 +220,8 @@ impl Scenario {
         Ok(model)
     }
 
-    /// `[[environment]]` and `[[hole]]` as objects (a hole is five).
+    /// `[[environment]]` and `[[hole]]` as objects (a hole is five, a bore
+    /// one).
     fn objects(&self) -> Result<(Vec<EnvObject>, Origins), ScenarioError> {
         let s = &self.spec;
         let mut objects = Vec::new();
@@ -268,6 +272,17 @@ impl Scenario {
                         solid: solid.unwrap_or(true),
                     }
                 }
+                ShapeSpec::Bore {
+                    radius,
+                    depth,
+                    chamfer,
+                    outer_radius,
+                } => EnvShape::Bore(crate::contact::Bore {
+                    radius: *radius,
+                    depth: *depth,
+                    chamfer: *chamfer,
+                    outer_radius: outer_radius.unwrap_or(radius + chamfer + BORE_RIM),
+                }),
             };
             let mut obj = EnvObject::new(
                 o.name.clone(),
@@ -277,6 +292,7 @@ impl Scenario {
             )
             .with_damping(o.damping)
             .with_friction(o.friction);
+            obj.static_friction = o.static_friction;
             if let Some([a, b]) = o.active {
                 obj = obj.active_between(a, b);
             }
@@ -471,6 +487,15 @@ impl Scenario {
                         distance: s.distance.unwrap_or(d.distance),
                     }
                 }),
+            });
+        }
+        if let Some(search) = &drc.search {
+            builder = builder.search(crate::drc::SearchSettings {
+                axis: v3(search.axis),
+                pitch: search.pitch,
+                speed: search.speed,
+                radius: search.radius,
+                contacts: search.contacts.clone(),
             });
         }
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))

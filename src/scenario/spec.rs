@@ -116,6 +116,20 @@ pub enum ShapeSpec {
         #[serde(default)]
         solid: Option<bool>,
     },
+    /// A chamfered round bore ([`crate::contact::Bore`]); the object's
+    /// position is the mouth's centre and its z points out of the bore.
+    Bore {
+        /// Bore radius, m.
+        radius: f64,
+        /// Depth below the top face, m.
+        depth: f64,
+        /// 45° chamfer width, m (0: a sharp mouth).
+        #[serde(default)]
+        chamfer: f64,
+        /// The block's outer radius, m (default: 2 cm beyond the chamfer).
+        #[serde(default)]
+        outer_radius: Option<f64>,
+    },
 }
 
 /// `[[environment]]`.
@@ -137,9 +151,12 @@ pub struct ObjectSpec {
     /// Damping, N·s/m.
     #[serde(default)]
     pub damping: f64,
-    /// Coulomb friction coefficient.
+    /// Coulomb friction coefficient (kinetic, for a bore's stiction).
     #[serde(default)]
     pub friction: f64,
+    /// A bore's static friction coefficient (default: `friction`).
+    #[serde(default)]
+    pub static_friction: Option<f64>,
     /// `[start, end]` s, when the object exists.
     #[serde(default)]
     pub active: Option<[f64; 2]>,
@@ -458,6 +475,25 @@ pub struct DrcSpec {
     /// Largest torque change per second on any joint, N·m/s (absent: none).
     #[serde(default)]
     pub torque_rate_limit: Option<f64>,
+    /// `[drc.search]`: a spiral hole search (absent: none).
+    #[serde(default)]
+    pub search: Option<SearchSpec>,
+}
+
+/// `[drc.search]` ([`crate::drc::SpiralSearch`]): every field is required.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SearchSpec {
+    /// Insertion axis (world).
+    pub axis: [f64; 3],
+    /// Distance between turns, m.
+    pub pitch: f64,
+    /// Speed along the spiral, m/s.
+    pub speed: f64,
+    /// Largest radius, m.
+    pub radius: f64,
+    /// Contacts whose delay drives it.
+    pub contacts: Vec<String>,
 }
 
 /// `[drc.sensor]`: the controller's processing of the wrist sensor

@@ -51,6 +51,8 @@ impl Simulator {
                 self.dry_friction(dt, true)?;
             }
             self.t = t0 + (step + 1) as f64 * dt;
+            // A bore's stiction advances once per step, not per stage.
+            self.contacts.commit_step(self.t);
             if self.plant.joint_stops {
                 self.joint_stops();
             }

@@ -232,6 +232,7 @@ impl Simulator {
         if let Some(sensor) = self.sensor.as_mut() {
             sensor.reset();
         }
+        self.contacts.reset_stiction();
         self.wrench = None;
     }
 
