@@ -528,3 +528,47 @@ fn bad_bore_and_search_fields_are_refused_with_their_place() {
         assert!(e.contains(want), "{e}\nwants: {want}");
     }
 }
+
+#[test]
+fn a_bore_tilted_3_degrees_jams_in_two_point_contact_and_is_reported() {
+    // The peg's orientation loop holds it 3° off the bore's axis: deeper
+    // than 0.6 mm / 3° = 11 mm it can only go on by turning, and the wall
+    // takes it at two points on opposite sides (the end rim on one, the
+    // chamfer's lower edge on the other). The DRC stalls at the wall's
+    // 20 N and the jam trigger reports it; with friction or without.
+    for mu in ["0.0", "0.5"] {
+        let mut s = scenario(&[("environment[0].rpy", "[0.05236, 0.0, 0.0]")]);
+        s.set("environment[0].friction", mu).unwrap();
+        s.set("environment[0].static_friction", mu).unwrap();
+        let mut cell = s.build().unwrap();
+        let out = cell.run().unwrap();
+        let hold = hold_of(&out.summary);
+        assert!(
+            matches!(hold.trigger, delayref::drc::HoldReason::Jammed { .. }),
+            "μ {mu}: {hold:?}"
+        );
+        let k = cell
+            .simulator()
+            .contacts()
+            .names()
+            .iter()
+            .position(|n| *n == "bore_wall")
+            .unwrap();
+        let wall = cell.simulator().contacts().states()[k];
+        // Two points pushing against each other: the normal forces add to
+        // the law's 20 N while their resultant across the bore nearly cancels.
+        // (The bore's axis is 3° from z: world x and y are across it to 0.14 %.)
+        let across = wall.force.xy().norm();
+        println!(
+            "μ {mu}: jammed with {:.1} N on the wall, {across:.2} N net across it",
+            wall.normal_force
+        );
+        assert!(
+            wall.normal_force > 19.0 && wall.normal_force < 23.0,
+            "{}",
+            wall.normal_force
+        );
+        assert!(across < 0.1 * wall.normal_force, "{across} N across");
+        assert_eq!(out.summary.contacts["bore_bottom"].max_normal_force, 0.0);
+    }
+}
