@@ -1,8 +1,10 @@
 //! Polishing a curved part: `polish_cylinder_ur5e.toml`, a raster planned
 //! on a cylinder's surface (`path.type = "surface_raster"`) with the delay
 //! along the local normal (`drc.mode = "surface_normal"`), against the same
-//! path with the fixed-normal directional delay; and the surface path's
-//! analytic derivatives against finite differences.
+//! path with the fixed-normal directional delay; the surface path's
+//! analytic derivatives against finite differences; and the same raster
+//! projected onto the cylinder as a primitive and as a tessellated mesh
+//! (`surface = { type = "projected", … }`).
 
 mod common;
 
@@ -38,7 +40,9 @@ fn surface_motion(rec: &Recorder, prefix: &str, surface: &Surface) -> (Vec<f64>,
         .map(|k| surface.coordinates(&Vector3::new(x[k], y[k], z[k])))
         .collect();
     let metric = |q: &Vector3<f64>| match surface {
-        Surface::Cylinder { .. } => 1.0,
+        // A projected part's coordinates are the plane's: its plan's speed
+        // is the speed in the plane.
+        Surface::Cylinder { .. } | Surface::Projected(_) => 1.0,
         Surface::Sphere { radius, .. } => (q.y / radius).cos(),
     };
     let (mut speed, mut v_rate) = (vec![0.0; t.len()], vec![0.0; t.len()]);
@@ -141,9 +145,175 @@ fn the_surface_paths_derivatives_are_its_finite_differences() {
         cylinder(),
         Surface::sphere(Vector3::from(CENTRE), axis, Vector3::z(), 0.2).unwrap(),
         dome(),
+        projected(None),
+        projected(Some(256)),
     ] {
         check_derivatives(surface);
     }
+}
+
+/// The bundled cylinder as a closed mesh of `n` facets around (and its two
+/// caps), written as OBJ into a fresh folder: its path.
+fn cylinder_mesh(n: usize) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("delayref-curved-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let (c, half) = (Vector3::from(CENTRE), 0.3);
+    let mut text = String::new();
+    for end in [-half, half] {
+        for k in 0..n {
+            let a = std::f64::consts::TAU * k as f64 / n as f64;
+            let p = c + Vector3::new(end, R * a.cos(), R * a.sin());
+            text += &format!("v {:.12} {:.12} {:.12}\n", p.x, p.y, p.z);
+        }
+    }
+    for end in [-half, half] {
+        text += &format!("v {:.12} {:.12} {:.12}\n", c.x + end, c.y, c.z);
+    }
+    // OBJ indices from 1; counter-clockwise seen from outside.
+    let (first, last) = (2 * n + 1, 2 * n + 2);
+    for k in 0..n {
+        let (a, b) = (k + 1, (k + 1) % n + 1);
+        text += &format!("f {a} {} {}\nf {a} {b} {}\n", n + b, n + a, n + b);
+        text += &format!("f {first} {b} {a}\nf {last} {} {}\n", n + a, n + b);
+    }
+    // One file per call: tests run in parallel.
+    static CALLS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+    let k = CALLS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+    let path = dir.join(format!("cylinder_{n}_{k}.obj"));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The bundled cylinder projected from above its top (u along −y, v along
+/// x: the surface raster's directions there), as a primitive or as a mesh
+/// of `facets` around.
+fn projected(facets: Option<usize>) -> Surface {
+    use delayref::contact::{EnvObject, EnvShape};
+    use delayref::path::{HeightField, Projection};
+    use delayref::spatial::Se3;
+    let shape = if let Some(n) = facets {
+        let m =
+            delayref::contact::mesh::read_mesh(&cylinder_mesh(n), &Vector3::repeat(1.0)).unwrap();
+        EnvShape::Mesh {
+            mesh: std::sync::Arc::new(m),
+            source: "cylinder".into(),
+            solid: true,
+        }
+    } else {
+        EnvShape::Cylinder {
+            radius: R,
+            length: 0.6,
+        }
+    };
+    let pose = if facets.is_some() {
+        Se3::identity()
+    } else {
+        Se3::from_rpy_xyz([0.0, std::f64::consts::FRAC_PI_2, 0.0], CENTRE)
+    };
+    let object = EnvObject::new("cylinder", shape, pose, 1e4);
+    let top = Vector3::from(CENTRE) + Vector3::z() * R;
+    let plane = Projection::new(top, -Vector3::y(), Vector3::x()).unwrap();
+    let field = HeightField::sample(
+        plane,
+        ([-0.07, 0.07], [-0.06, 0.06]),
+        (0.002, 1.0),
+        |p, d| object.cast_ray(p, d, 5.0),
+    )
+    .unwrap();
+    Surface::Projected(std::sync::Arc::new(field))
+}
+
+#[test]
+fn a_projected_cylinder_is_the_cylinder_within_its_samplings_resolution() {
+    // The plane point (u, v) projects onto the cylinder at
+    // (x, y, z) = centre + (v, −u, √(R² − u²)), its normal radial from the
+    // axis. The B-spline of the samples departs from it by Δ² s″/6
+    // (≤ 6 µm here); the 256-facet mesh adds its facets' sag, R (1 − cos π/256)
+    // = 11 µm, and its normal its facets' 1.4° steps, smoothed.
+    for (mesh, position, angle) in [(None, 7e-6, 0.01f64), (Some(256), 20e-6, 0.35)] {
+        let surface = projected(mesh);
+        let (mut worst_p, mut worst_n) = (0.0f64, 0.0f64);
+        for i in 0..=24 {
+            for j in 0..=10 {
+                let (u, v) = (-0.06 + 0.005 * i as f64, -0.05 + 0.01 * j as f64);
+                let q = Vector3::new(u, v, 0.0);
+                let path = SurfacePath::new(surface.clone(), still(q));
+                let p = path.sample(0.0);
+                let want = Vector3::from(CENTRE) + Vector3::new(v, -u, (R * R - u * u).sqrt());
+                let radial = (want - Vector3::from(CENTRE) - Vector3::x() * v) / R;
+                worst_p = worst_p.max((p.position - want).norm());
+                let n = -p.rotation.column(2);
+                worst_n = worst_n.max(n.dot(&radial).min(1.0).acos().to_degrees());
+            }
+        }
+        eprintln!("projected cylinder (mesh {mesh:?}): position within {:.2} µm, normal within {worst_n:.3}°", worst_p * 1e6);
+        assert!(
+            worst_p < position,
+            "mesh {mesh:?}: position off by {worst_p}"
+        );
+        assert!(worst_n < angle, "mesh {mesh:?}: normal off by {worst_n}°");
+    }
+}
+
+/// A plan that stays at `q`.
+fn still(q: Vector3<f64>) -> TimedPath {
+    let curve = Curve::line(q, q + Vector3::new(1e-9, 0.0, 0.0)).unwrap();
+    let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
+    TimedPath::new(
+        curve,
+        Box::new(timing),
+        Matrix3::identity(),
+        Matrix3::identity(),
+    )
+    .unwrap()
+}
+
+#[test]
+fn the_raster_projected_onto_a_mesh_polishes_as_on_the_primitive() {
+    // polish_cylinder_ur5e with a 1 cm ball, its raster projected onto the
+    // cylinder: as a primitive, and as a 1024-facet mesh. (At 256 facets,
+    // 1.4° apart, the ball feels each facet's normal: the tool's speed
+    // ripples at the facets' 13.5 Hz, up to 10 % at its peaks. The path
+    // itself is as smooth on either.)
+    const FACETS: usize = 1024;
+    let mesh = cylinder_mesh(FACETS);
+    let text = std::fs::read_to_string(common::scenario_path("polish_cylinder_ur5e")).unwrap();
+    let ball = text.replace(
+        "shape = { type = \"disc\", radius = 0.025, thickness = 0.01 }\nposition = [0.0, 0.0, 0.005]",
+        "shape = { type = \"sphere\", radius = 0.01 }",
+    );
+    let onto = ball.replace(
+        "surface = { type = \"cylinder\", centre = [-0.5, -0.175, 0.25], axis = [1.0, 0.0, 0.0], radius = 0.15 }",
+        "surface = { type = \"projected\", object = \"cylinder\", origin = [-0.5, -0.175, 0.4], u = [0.0, -1.0, 0.0], v = [1.0, 0.0, 0.0] }",
+    );
+    let on_mesh = onto.replace(
+        "shape = { type = \"cylinder\", radius = 0.15, length = 0.6 }\nposition = [-0.5, -0.175, 0.25]\nrpy = [0.0, 1.5707963267948966, 0.0]",
+        &format!("shape = {{ type = \"mesh\", file = \"{}\" }}", mesh.display()),
+    );
+    assert!(ball != text && onto != ball && on_mesh != onto);
+    let mut steady = Vec::new();
+    for (what, text) in [("primitive", &onto), ("mesh", &on_mesh)] {
+        let s = delayref::scenario::Scenario::from_str_at(
+            text,
+            common::scenario_path("polish_cylinder_ur5e"),
+        )
+        .unwrap();
+        let (rec, summary) = common::run(&s);
+        // Measured in the projection plane's coordinates, on the part.
+        let part = (what == "mesh").then_some(FACETS);
+        let (force, speed, n) = on_passes(&rec, "cylinder", &projected(part));
+        eprintln!("projected onto the {what}: force error {force:.4} on the passes, speed error {speed:.4} ({n} samples)");
+        assert!(n > 3000, "{what}: {n} samples on the passes");
+        assert!(force <= 0.10, "{what}: force error {force:.4}");
+        assert!(speed <= 0.05, "{what}: speed error {speed:.4}");
+        steady.push(summary.contacts["cylinder"].steady_normal_force.unwrap());
+    }
+    assert!(
+        (steady[0] - steady[1]).abs() < 0.005 * steady[0],
+        "steady force on the primitive {} vs the mesh {}",
+        steady[0],
+        steady[1]
+    );
 }
 
 fn check_derivatives(surface: Surface) {
@@ -161,7 +331,7 @@ fn check_derivatives(surface: Surface) {
         Matrix3::identity(),
     )
     .unwrap();
-    let path = SurfacePath::new(surface, plan);
+    let path = SurfacePath::new(surface.clone(), plan);
     let h = 1e-5;
     for l in [0.3, 1.0, 1.7] {
         let (a, m, b) = (path.sample(l - h), path.sample(l), path.sample(l + h));
@@ -191,9 +361,10 @@ fn check_derivatives(surface: Surface) {
             "l {l}: angular acceleration {} vs {dw}",
             m.angular_acceleration
         );
-        // The tool axis is the inward normal at the point's surface coordinates.
+        // The tool axis is the inward normal at the point's surface
+        // coordinates (found by Newton's method on a projected part).
         let q = surface.coordinates(&m.position);
-        assert!((m.rotation.column(2) + surface.normal(&q)).norm() < 1e-12);
+        assert!((m.rotation.column(2) + surface.normal(&q)).norm() < 1e-9);
     }
     // The split reference: on time on the surface, delayed in height.
     let s = path.split(1.7, 0.3, 0.5).unwrap();
@@ -203,7 +374,8 @@ fn check_derivatives(surface: Surface) {
     );
     let q = surface.coordinates(&s.position);
     assert!(
-        (q.x - on.x).abs() < 1e-12 && (q.y - on.y).abs() < 1e-12 && (q.z - late.z).abs() < 1e-12
+        (q.x - on.x).abs() < 1e-10 && (q.y - on.y).abs() < 1e-10 && (q.z - late.z).abs() < 1e-10,
+        "{q} vs {on} and {late}"
     );
 }
 
@@ -266,4 +438,36 @@ fn the_pad_stays_within_two_degrees_of_the_cylinders_normal_while_in_contact() {
         pad.max_centre_offset * 1e3,
         pad.mean_centre_offset * 1e3
     );
+}
+
+#[test]
+fn a_projection_onto_nothing_or_off_the_part_is_refused_naming_the_path() {
+    let text = std::fs::read_to_string(common::scenario_path("polish_cylinder_ur5e")).unwrap();
+    let cylinder = "surface = { type = \"cylinder\", centre = [-0.5, -0.175, 0.25], axis = [1.0, 0.0, 0.0], radius = 0.15 }";
+    for (surface, want) in [
+        (
+            "surface = { type = \"projected\", object = \"table\", origin = [-0.5, -0.175, 0.4], u = [0.0, -1.0, 0.0], v = [1.0, 0.0, 0.0] }",
+            "no environment object named 'table' (objects: cylinder)",
+        ),
+        (
+            // 0.5 m beside the cylinder: the rays miss it.
+            "surface = { type = \"projected\", object = \"cylinder\", origin = [-0.5, 0.325, 0.4], u = [0.0, -1.0, 0.0], v = [1.0, 0.0, 0.0] }",
+            "the projection misses the part at u = ",
+        ),
+        (
+            "surface = { type = \"projected\", object = \"cylinder\", origin = [-0.5, -0.175, 0.4], u = [0.0, -1.0, 0.0], v = [0.0, -2.0, 0.0] }",
+            "path parameter v is invalid: must be finite and not along u",
+        ),
+    ] {
+        let edited = text.replace(cylinder, surface);
+        assert_ne!(edited, text);
+        let e = delayref::scenario::Scenario::from_str_at(
+            &edited,
+            common::scenario_path("polish_cylinder_ur5e"),
+        )
+        .and_then(|s| s.build().map(|_| ()))
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("path.surface") && e.contains(want), "{e}\nwants: {want}");
+    }
 }

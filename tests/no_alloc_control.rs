@@ -157,6 +157,54 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         assert_eq!(n, 0, "{name}: {n} allocations in 500 control periods");
     }
 
+    // A path projected onto a part samples its height field, planned before
+    // the run: sampling it in the tick allocates nothing (and casts no ray).
+    {
+        use delayref::contact::{EnvObject, EnvShape};
+        use delayref::path::{
+            Curve, HeightField, Path, Projection, Surface, SurfacePath, TimedPath, Trapezoidal,
+        };
+        let part = EnvObject::new(
+            "part",
+            EnvShape::Sphere { radius: 0.2 },
+            delayref::spatial::Se3::identity(),
+            1e4,
+        );
+        let plane =
+            Projection::new(Vector3::new(0.0, 0.0, 0.2), Vector3::x(), Vector3::y()).unwrap();
+        let field = HeightField::sample(
+            plane,
+            ([-0.05, 0.05], [-0.05, 0.05]),
+            (0.002, 1.0),
+            |p, d| part.cast_ray(p, d, 5.0),
+        )
+        .unwrap();
+        let curve = Curve::line(
+            Vector3::new(-0.04, 0.0, 0.0),
+            Vector3::new(0.04, 0.03, -0.001),
+        )
+        .unwrap();
+        let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
+        let plan = TimedPath::new(
+            curve,
+            Box::new(timing),
+            nalgebra::Matrix3::identity(),
+            nalgebra::Matrix3::identity(),
+        )
+        .unwrap();
+        let path = SurfacePath::new(Surface::Projected(std::sync::Arc::new(field)), plan);
+        let mut sink = 0.0;
+        let n = allocations(|| {
+            for k in 0..100 {
+                let l = 0.02 * k as f64;
+                sink += path.sample(l).position.z;
+                sink += path.split(l, 0.5 * l, 0.5).unwrap().velocity.x;
+            }
+        });
+        assert!(sink.is_finite());
+        assert_eq!(n, 0, "a projected path allocates {n} times in 100 samples");
+    }
+
     // The torque QP: the data update writes in place (no allocation);
     // Clarabel's own solve is reported.
     use delayref::qp::{QpInput, QpSettings, TorqueQp};

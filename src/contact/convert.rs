@@ -294,3 +294,16 @@ fn pad_manifold(
     manifold.local_n1 = n1;
     manifold.local_n2 = n2;
 }
+
+/// The distance along the unit `direction` from `from` to the first hit on
+/// `shape` at `pose` (world), within `max` m; `None` if the ray misses.
+pub(crate) fn cast_ray(
+    shape: &dyn parry3d_f64::shape::Shape,
+    pose: &Se3,
+    from: &Vector3<f64>,
+    direction: &Vector3<f64>,
+    max: f64,
+) -> Option<f64> {
+    let ray = parry3d_f64::query::Ray::new(to_vector(from), to_vector(direction));
+    shape.cast_ray(&to_pose(pose), &ray, max, true)
+}

@@ -232,6 +232,22 @@ impl EnvObject {
         Ok(())
     }
 
+    /// The distance along the unit `direction` (world) from `from` to the
+    /// object's surface, the first hit within `max` m (a ray that starts
+    /// inside a solid hits at 0); `None` if it misses, or for a bore (whose
+    /// contacts are analytic and which has no parry shape). For planning
+    /// paths onto parts, never in the control tick.
+    pub fn cast_ray(&self, from: &Vector3<f64>, direction: &Vector3<f64>, max: f64) -> Option<f64> {
+        let (shape, fix) = self.parry_shape()?;
+        super::convert::cast_ray(
+            shape.as_ref(),
+            &self.pose.compose(&fix),
+            from,
+            direction,
+            max,
+        )
+    }
+
     /// The parry shape and the pose correction `object_from_shape`; `None`
     /// for a bore, whose contacts are analytic.
     pub(crate) fn parry_shape(&self) -> Option<(SharedShape, Se3)> {

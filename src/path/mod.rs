@@ -15,12 +15,14 @@
 //! The time derivative of the reference under DRC is `ẋ_d = g′(l) l̇`.
 
 mod curve;
+pub mod height_field;
 mod line;
 mod surface;
 mod timed;
 mod timing;
 
 pub use curve::{Curve, Segment};
+pub use height_field::{HeightField, Projection};
 pub use line::StraightLine;
 pub use surface::{Surface, SurfacePath};
 pub use timed::TimedPath;

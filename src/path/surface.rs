@@ -2,14 +2,17 @@
 //! length along it, `u` and `v`, and the height `h` along its normal — and
 //! mapped onto it analytically, with the tool axis along the local normal.
 
+use std::sync::Arc;
+
 use nalgebra::{Matrix3, Vector3};
 
-use super::{Path, PathError, PathPoint, TimedPath};
+use super::{HeightField, Path, PathError, PathPoint, TimedPath};
 
-/// A smooth surface with analytic coordinates `(u, v, h)`: `u`, `v` arc
-/// lengths on it (m), `h` the height above it along its outward normal
+/// A smooth surface with coordinates `(u, v, h)`: `u`, `v` on it (m: arc
+/// lengths on a cylinder or a sphere, the projection plane's coordinates
+/// on a projected part), `h` the height above it along its outward normal
 /// (m; negative: pressed in).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub enum Surface {
     /// A cylinder's outside: `u` around it (the angle `θ = u / radius`
     /// from `up`, towards `axis × up`), `v` along `axis`.
@@ -37,7 +40,18 @@ pub enum Surface {
         /// Radius, m.
         radius: f64,
     },
+    /// A part (a mesh or a primitive) projected along a direction
+    /// ([`HeightField`]): `u`, `v` are coordinates in the projection plane
+    /// (not arc lengths: on a slope of angle β the speed over the part is
+    /// the plan's over `cos β`), the normal is the smoothed height field's,
+    /// and the derivatives are the field's, with the ones that need its
+    /// third derivatives (the normal's second, the frame's rates) by
+    /// central differences ([`PROJECTED_STEP`]).
+    Projected(Arc<HeightField>),
 }
+
+/// Step of the central differences on a projected part, m of `u` or `v`.
+pub const PROJECTED_STEP: f64 = 1e-5;
 
 /// A surface's `(centre, a, b, radius)`.
 type Checked = (Vector3<f64>, Vector3<f64>, Vector3<f64>, f64);
@@ -127,9 +141,11 @@ impl Surface {
         })
     }
 
-    /// The surface coordinates `(u, v, h)` of a world point.
+    /// The surface coordinates `(u, v, h)` of a world point (on a projected
+    /// part: by Newton's method on the map, from the point's projection).
     pub fn coordinates(&self, p: &Vector3<f64>) -> Vector3<f64> {
         match *self {
+            Surface::Projected(ref field) => projected_coordinates(self, field, p),
             Surface::Cylinder {
                 centre,
                 axis,
@@ -168,6 +184,7 @@ impl Surface {
 
     fn map(&self, q: &Vector3<f64>) -> Mapped {
         match *self {
+            Surface::Projected(ref field) => projected_map(field, q),
             Surface::Cylinder {
                 centre,
                 axis,
@@ -254,7 +271,7 @@ impl Surface {
         let omega = |m: &Mapped, qd: &Vector3<f64>| m.w_u * qd.x + m.w_v * qd.y;
         let angular_acceleration = match self {
             Surface::Cylinder { .. } => m.w_u * qdd.x,
-            Surface::Sphere { .. } => {
+            Surface::Sphere { .. } | Surface::Projected(_) => {
                 let h = 1e-6;
                 let ahead = self.map(&(q + qd * h));
                 let behind = self.map(&(q - qd * h));
@@ -275,6 +292,102 @@ impl Surface {
             angular_acceleration,
         }
     }
+}
+
+/// The point and normal of a projected part at `(u, v)`, with the
+/// normal's first derivatives and the tangent along `v`: `P`, `P_u`, `P_v`,
+/// `N`, `N_u`, `N_v`, and the height's `s_uu`, `s_uv`, `s_vv`.
+struct Projected {
+    p: Vector3<f64>,
+    p_u: Vector3<f64>,
+    p_v: Vector3<f64>,
+    n: Vector3<f64>,
+    n_u: Vector3<f64>,
+    n_v: Vector3<f64>,
+    s2: [f64; 3],
+}
+
+fn projected(field: &HeightField, u: f64, v: f64) -> Projected {
+    let pr = field.projection();
+    let e_n = pr.normal();
+    let [s, s_u, s_v, s_uu, s_uv, s_vv] = field.height(u, v);
+    let m = e_n - pr.u * s_u - pr.v * s_v;
+    let len = m.norm();
+    let n = m / len;
+    let along = |dm: Vector3<f64>| (dm - n * n.dot(&dm)) / len;
+    Projected {
+        p: pr.origin + pr.u * u + pr.v * v + e_n * s,
+        p_u: pr.u + e_n * s_u,
+        p_v: pr.v + e_n * s_v,
+        n,
+        n_u: along(-pr.u * s_uu - pr.v * s_uv),
+        n_v: along(-pr.u * s_uv - pr.v * s_vv),
+        s2: [s_uu, s_uv, s_vv],
+    }
+}
+
+/// The tool frame's y axis on a projected part: the tangent along `v`.
+fn projected_y(p: &Projected) -> Vector3<f64> {
+    (p.p_v - p.n * p.n.dot(&p.p_v)).normalize()
+}
+
+/// The map of a projected part at `q = (u, v, h)`: `F = P + h N`.
+fn projected_map(field: &HeightField, q: &Vector3<f64>) -> Mapped {
+    let (u, v, h) = (q.x, q.y, q.z);
+    let d = PROJECTED_STEP;
+    let at = projected(field, u, v);
+    let e_n = field.projection().normal();
+    let [s_uu, s_uv, s_vv] = at.s2;
+    let (pu, mu) = (projected(field, u + d, v), projected(field, u - d, v));
+    let (pv, mv) = (projected(field, u, v + d), projected(field, u, v - d));
+    let n_uu = (pu.n_u - mu.n_u) / (2.0 * d);
+    let n_uv = (pv.n_u - mv.n_u) / (2.0 * d);
+    let n_vv = (pv.n_v - mv.n_v) / (2.0 * d);
+    // The frame (z = −N, y the tangent along v) and its rates per unit u, v.
+    let y = projected_y(&at);
+    let frame = |y: Vector3<f64>, n: Vector3<f64>| {
+        let z = -n;
+        [y.cross(&z), y, z]
+    };
+    let omega = |plus: &Projected, minus: &Projected| {
+        let e = frame(y, at.n);
+        let (a, b) = (
+            frame(projected_y(plus), plus.n),
+            frame(projected_y(minus), minus.n),
+        );
+        (0..3).fold(Vector3::zeros(), |w, i| {
+            w + e[i].cross(&((a[i] - b[i]) / (2.0 * d))) / 2.0
+        })
+    };
+    Mapped {
+        p: at.p + at.n * h,
+        normal: at.n,
+        jacobian: Matrix3::from_columns(&[at.p_u + at.n_u * h, at.p_v + at.n_v * h, at.n]),
+        f_uu: e_n * s_uu + n_uu * h,
+        f_uh: at.n_u,
+        w_u: omega(&pu, &mu),
+        w_v: omega(&pv, &mv),
+        f_uv: e_n * s_uv + n_uv * h,
+        f_vv: e_n * s_vv + n_vv * h,
+        f_vh: at.n_v,
+        y,
+    }
+}
+
+/// Newton's method on `F(q) = p` from `p`'s projection onto the plane.
+fn projected_coordinates(surface: &Surface, field: &HeightField, p: &Vector3<f64>) -> Vector3<f64> {
+    let pr = field.projection();
+    let d = p - pr.origin;
+    let (u, v) = (d.dot(&pr.u), d.dot(&pr.v));
+    let mut q = Vector3::new(u, v, d.dot(&pr.normal()) - field.height(u, v)[0]);
+    for _ in 0..8 {
+        let m = surface.map(&q);
+        match m.jacobian.try_inverse() {
+            Some(inv) => q -= inv * (m.p - p),
+            None => break,
+        }
+    }
+    q
 }
 
 /// A path planned in a surface's coordinates `(u, v, h)` (a [`TimedPath`]

@@ -31,6 +31,60 @@ fn finite_all(a: &[f64]) -> bool {
 
 type Span = Option<Range<usize>>;
 
+/// The default sample spacing of a projected part, m: the B-spline's
+/// departure from a smooth part, `Δ² s″/6`, is 4 µm on a 0.15 m
+/// cylinder, and a raster of a few dm² takes some 10⁴ rays.
+const PROJECTION_RESOLUTION: f64 = 0.002;
+
+/// Where the projection's rays start above its plane, m, and how far
+/// beyond it they reach.
+const PROJECTION_REACH: (f64, f64) = (1.0, 10.0);
+
+/// The part `name` of `objects` as a height field under the raster
+/// `rect` (u and v ranges) of the plane `(origin, u, v)`, sampled every
+/// `resolution` m, the tool's start `tool` included so that its approach
+/// is over the part too.
+fn projected_surface(
+    objects: &[EnvObject],
+    name: &str,
+    (origin, u, v): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    (rect, resolution): (([f64; 2], [f64; 2]), f64),
+    tool: &Vector3<f64>,
+) -> Result<crate::path::Surface, crate::path::PathError> {
+    use crate::path::{HeightField, PathError, Projection};
+    let object = objects
+        .iter()
+        .find(|o| o.name == name)
+        .ok_or_else(|| PathError::Parameter {
+            name: "object",
+            reason: format!(
+                "no environment object named '{name}' (objects: {})",
+                objects
+                    .iter()
+                    .map(|o| o.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+        })?;
+    if matches!(object.shape, EnvShape::Bore(_)) {
+        return Err(PathError::Parameter {
+            name: "object",
+            reason: format!("'{name}' is a bore; a path is projected onto a mesh or a primitive"),
+        });
+    }
+    let projection = Projection::new(origin, u, v)?;
+    let d = tool - projection.origin;
+    let (tu, tv) = (d.dot(&projection.u), d.dot(&projection.v));
+    let (mut ur, mut vr) = rect;
+    ur = [ur[0].min(tu), ur[1].max(tu)];
+    vr = [vr[0].min(tv), vr[1].max(tv)];
+    let (reach, beyond) = PROJECTION_REACH;
+    let field = HeightField::sample(projection, (ur, vr), (resolution, reach), |from, dir| {
+        object.cast_ray(from, dir, reach + beyond)
+    })?;
+    Ok(crate::path::Surface::Projected(std::sync::Arc::new(field)))
+}
+
 /// How far a bore's block reaches beyond its chamfer by default, m.
 const BORE_RIM: f64 = 0.02;
 
@@ -64,7 +118,7 @@ impl Scenario {
         let (objects, origins) = self.objects()?;
         let pspan = Some(s.path.span());
         let (path, start_time) = self
-            .path(s.path.get_ref(), &start_pose)
+            .path(s.path.get_ref(), &start_pose, &objects)
             .map_err(|(f, r)| err(pspan.clone(), &format!("path.{f}"), r))?;
         let ispan = Some(s.inner.span());
         let inner = Self::inner(s.inner.get_ref())
@@ -800,7 +854,12 @@ impl Scenario {
     // Long (about 130 lines): one match arm per `path.type`, each turning
     // its fields into a curve; the arms share the timing and orientation
     // closures above them.
-    fn path(&self, p: &PathSpec, tool: &Se3) -> Result<(Box<dyn Path>, f64), (String, String)> {
+    fn path(
+        &self,
+        p: &PathSpec,
+        tool: &Se3,
+        objects: &[EnvObject],
+    ) -> Result<(Box<dyn Path>, f64), (String, String)> {
         let geo = |x: crate::path::PathError| ("geometry".to_string(), x.to_string());
         let r0 = tool.rotation;
         let end_rot = |rpy: &Option<[f64; 3]>| {
@@ -931,6 +990,25 @@ impl Scenario {
                         up,
                         radius,
                     } => crate::path::Surface::sphere(v3(*centre), v3(*axis), up_or_z(up), *radius),
+                    SurfaceSpec::Projected {
+                        object,
+                        origin: plane,
+                        u,
+                        v,
+                        resolution,
+                    } => {
+                        let rect = (
+                            [origin[0], origin[0] + width],
+                            [origin[1], origin[1] + height],
+                        );
+                        projected_surface(
+                            objects,
+                            object,
+                            (v3(*plane), v3(*u), v3(*v)),
+                            (rect, resolution.unwrap_or(PROJECTION_RESOLUTION)),
+                            &tool.translation,
+                        )
+                    }
                 }
                 .map_err(|e| ("surface".to_string(), e.to_string()))?;
                 if !(depth.is_finite() && approach_height.is_finite() && *approach_height > 0.0) {

@@ -385,6 +385,22 @@ pub enum SurfaceSpec {
         /// m.
         radius: f64,
     },
+    /// An `[[environment]]` object (a mesh or a primitive) projected along
+    /// `−(u × v)` from a plane ([`crate::path::HeightField`]).
+    Projected {
+        /// The object's name.
+        object: String,
+        /// The projection plane's origin, m (above the part).
+        origin: [f64; 3],
+        /// Its `u` axis.
+        u: [f64; 3],
+        /// Its `v` axis (made perpendicular to `u`); `u × v` points from the
+        /// part towards the tool.
+        v: [f64; 3],
+        /// Sample spacing, m (default 2 mm).
+        #[serde(default)]
+        resolution: Option<f64>,
+    },
 }
 
 /// A delay law in `[[drc.law]]`, for one contact.
