@@ -294,3 +294,36 @@ fn a_missing_mesh_is_a_placeholder_with_a_warning_and_an_stl_mesh_is_drawn() {
         "the mesh draws like the placeholder ({changed} pixels differ)"
     );
 }
+
+#[test]
+fn a_mesh_workpiece_is_drawn_with_its_triangles() {
+    // The paper's rig with its wall as a closed mesh: a tetrahedron 0.1 m
+    // across, its face x = 0 towards the cart, at the wall's place.
+    let dir = scratch("workpiece");
+    std::fs::write(dir.join("part.stl"), tetrahedron_stl()).unwrap();
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .replace(
+            "../robots/paper_sdof.urdf",
+            &common::root()
+                .join("robots/paper_sdof.urdf")
+                .display()
+                .to_string(),
+        )
+        .replace(
+            "shape = { type = \"plane\", normal = [-1.0, 0.0, 0.0] }",
+            "shape = { type = \"mesh\", file = \"part.stl\" }",
+        );
+    let file = dir.join("rig.toml");
+    std::fs::write(&file, text).unwrap();
+    let mut s = Scenario::load(&file).unwrap();
+    s.set("sim.duration", "4.0").unwrap();
+    let run = dir.join("run");
+    s.run(Some(&run)).unwrap();
+    let page = run.join("replay.html");
+    replay::write(&[&run], &page, &ReplayOptions::default()).unwrap();
+    let report = hook(&page, 3.5, &page.with_file_name("profile"));
+    check_report(&report, "mesh workpiece");
+    assert_eq!(report["environmentMeshes"], 1);
+    assert_eq!(report["meshTriangles"], 4);
+}

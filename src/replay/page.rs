@@ -74,11 +74,17 @@ pub(super) fn page(
         .map(|d| d.display().to_string())
         .collect::<Vec<_>>()
         .join(" over ");
+    let mut meshes = meshes;
+    let objects = scene::objects(
+        first.cell.simulator().contacts().objects(),
+        &centre,
+        &mut meshes,
+    );
     let scene = Scene {
         title: title.clone(),
         shapes,
         meshes,
-        objects: scene::objects(first.cell.simulator().contacts().objects(), &centre),
+        objects,
         planned: scene::floats(planned),
         extent: (3.0 * reach).clamp(0.4, 2.0),
         // The largest force drawn 15 cm long.

@@ -51,12 +51,17 @@ pub(super) struct Mesh {
 
 /// An environment object as drawn: `plane` (a square of side
 /// [`Scene::extent`] whose +z is the outward normal, centred under the
-/// task), `box`, `sphere` or `cylinder`, with `world_from_object`.
+/// task), `box`, `sphere`, `cylinder`, `bore` (radius, depth, chamfer,
+/// outer radius) or `mesh` (index into [`Scene::meshes`]; a mesh of more
+/// than [`MAX_DRAWN_TRIANGLES`] is drawn as its bounding box), with
+/// `world_from_object`.
 #[derive(Serialize)]
 pub(super) struct Object {
     pub name: String,
     pub kind: &'static str,
     pub size: Vec<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mesh: Option<usize>,
     pub position: [f64; 3],
     /// `(x, y, z, w)`.
     pub quaternion: [f64; 4],
@@ -124,12 +129,22 @@ pub(super) fn shapes(model: &Model) -> (Vec<Shape>, Vec<Mesh>, Vec<String>) {
     (shapes, meshes, warnings)
 }
 
+/// The most triangles a workpiece mesh is drawn with (36 bytes each in the
+/// page, before base64): 2·10⁵ keep a page under 10 MB.
+pub(super) const MAX_DRAWN_TRIANGLES: usize = 200_000;
+
 /// The environment objects; a plane's square is centred on the projection
-/// of `centre` (the task's middle) onto it.
-pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Object> {
+/// of `centre` (the task's middle) onto it. Mesh workpieces are added to
+/// `meshes`.
+pub(super) fn objects(
+    objects: &[EnvObject],
+    centre: &Vector3<f64>,
+    meshes: &mut Vec<Mesh>,
+) -> Vec<Object> {
     objects
         .iter()
         .map(|o| {
+            let mut drawn = None;
             let (kind, size, pose) = match &o.shape {
                 EnvShape::Plane { normal } => {
                     let n = o.pose.rotation * normal.normalize();
@@ -149,8 +164,20 @@ pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Objec
                 EnvShape::Cylinder { radius, length } => {
                     ("cylinder", vec![*radius, *length], o.pose)
                 }
+                EnvShape::Mesh { mesh, .. } if mesh.triangles.len() <= MAX_DRAWN_TRIANGLES => {
+                    let positions = mesh.triangles.iter().flat_map(|t| {
+                        t.iter()
+                            .flat_map(|&i| mesh.vertices[i as usize].iter().copied())
+                    });
+                    meshes.push(Mesh {
+                        positions: floats(positions),
+                        triangles: mesh.triangles.len(),
+                    });
+                    drawn = Some(meshes.len() - 1);
+                    ("mesh", Vec::new(), o.pose)
+                }
                 EnvShape::Mesh { mesh, .. } => {
-                    // Drawn as its bounding box (the page draws primitives).
+                    // Too large for the page: its bounding box.
                     let (lo, hi) = mesh.bounds();
                     let centre = o.pose.transform_point(&((lo + hi) / 2.0));
                     let half = ((hi - lo) / 2.0).as_slice().to_vec();
@@ -166,6 +193,7 @@ pub(super) fn objects(objects: &[EnvObject], centre: &Vector3<f64>) -> Vec<Objec
                 name: o.name.clone(),
                 kind,
                 size,
+                mesh: drawn,
                 position: pose.translation.into(),
                 quaternion: quaternion(&pose),
                 active: o.active.map(|(a, b)| [a, b]),

@@ -91,6 +91,7 @@
       case "plane": g = new THREE.BoxGeometry(span, span, 0.004); g.translate(0, 0, -0.002); break;
       case "box": g = new THREE.BoxGeometry(2 * o.size[0], 2 * o.size[1], 2 * o.size[2]); break;
       case "sphere": g = new THREE.SphereGeometry(o.size[0], 32, 16); break;
+      case "mesh": g = meshes[o.mesh]; break;
       case "bore": {
         // size: radius, depth, chamfer, outer radius; the profile revolved
         // about the bore's axis (three.js lathes about y, the bore's is z).
@@ -105,7 +106,7 @@
     }
     const mesh = new THREE.Mesh(g, new THREE.MeshStandardMaterial({
       color: o.kind === "plane" ? 0x9fb7c9 : 0x8c6b4f, roughness: 0.8, transparent: true, opacity: 0.7,
-      side: o.kind === "bore" ? THREE.DoubleSide : THREE.FrontSide,
+      side: o.kind === "bore" || o.kind === "mesh" ? THREE.DoubleSide : THREE.FrontSide,
     }));
     mesh.position.fromArray(o.position);
     mesh.quaternion.fromArray(o.quaternion);
@@ -314,6 +315,7 @@
     runs: runs.length,
     meshes: scene.shapes.filter(function (s) { return s.kind === "mesh"; }).length,
     meshTriangles: scene.meshes.reduce(function (n, m) { return n + m.triangles; }, 0),
+    environmentMeshes: scene.objects.filter(function (o) { return o.kind === "mesh"; }).length,
     placeholders: scene.shapes.filter(function (s) { return s.kind === "placeholder"; }).length,
     warnings: scene.warnings,
   };
@@ -326,6 +328,7 @@
     document.getElementById("hook").textContent = JSON.stringify({
       time: now, box: robotBox(), errors: window.delayrefErrors, meshes: window.delayrefReplay.meshes,
       meshTriangles: window.delayrefReplay.meshTriangles, placeholders: window.delayrefReplay.placeholders,
+      environmentMeshes: window.delayrefReplay.environmentMeshes,
       warnings: scene.warnings, runs: runs.length, viewport: [innerWidth, innerHeight],
     });
   }
