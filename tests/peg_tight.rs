@@ -572,3 +572,41 @@ fn a_bore_tilted_3_degrees_jams_in_two_point_contact_and_is_reported() {
         assert_eq!(out.summary.contacts["bore_bottom"].max_normal_force, 0.0);
     }
 }
+
+#[test]
+fn every_hole_within_the_search_is_seated_or_its_failure_reported() {
+    // Holes on rings of 0.5 to 4.5 mm around the planned axis, eight
+    // directions each, 16 s to run: none may end silently stalled.
+    let (mut seated, mut reported, mut peak) = (0, 0, 0.0f64);
+    for r in [0.5e-3, 1.5e-3, 2.5e-3, 3.5e-3, 4.5e-3] {
+        for k in 0..8 {
+            let a = std::f64::consts::FRAC_PI_4 * k as f64;
+            let at = format!("[{}, {}, 0.38]", 0.52 + r * a.cos(), r * a.sin());
+            let s = scenario(&[("environment[0].position", &at), ("sim.duration", "16.0")]);
+            let (rec, summary) = common::run(&s);
+            let hold = summary.safety.as_ref().unwrap().hold.as_ref();
+            match (summary.completion_time, hold) {
+                (Some(_), None) => {
+                    let (lowest, _) = peg_end(&s, &rec);
+                    assert!((lowest + BORE.depth).abs() < 2e-5, "r {r}, {k}: {lowest}");
+                    seated += 1;
+                    peak = peak.max(peak_force(&rec));
+                }
+                (None, Some(h)) => {
+                    assert!(
+                        r > 3e-3,
+                        "r {r}, {k}: held ({}) within the chamfer's reach",
+                        h.reason
+                    );
+                    reported += 1;
+                }
+                (done, hold) => panic!("r {r}, {k}: completion {done:?}, hold {hold:?}"),
+            }
+        }
+    }
+    println!(
+        "{seated} of 40 holes seated, {reported} reported failed; peak contact force {peak:.1} N"
+    );
+    assert_eq!(seated + reported, 40);
+    assert!(seated >= 38, "{seated} seated");
+}

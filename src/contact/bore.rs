@@ -43,8 +43,8 @@
 //! feels the discretised line stiffness `(k_e/2π) ∫ d(θ) dθ`, which the
 //! sampling converges to as `N` grows. A sample's surface names its contact:
 //! rim points by the profile segment they are nearest; mouth points on the
-//! peg's end face belong to the top, on its side to the chamfer; lower-edge
-//! points to the wall.
+//! peg's end face belong to the top, on its side to the chamfer (to the
+//! wall when the mouth is sharp); lower-edge points to the wall.
 //!
 //! # Friction with stiction
 //!
@@ -277,10 +277,11 @@ impl Bore {
                 let (s, c) = angle(k);
                 let p = Vector3::new(rho * c, rho * s, z);
                 if let Some((depth, normal, on_face)) = peg.penetration(&p) {
+                    // A sharp mouth (no chamfer) against the peg's side is the wall.
                     let surface = match (mouth, on_face) {
                         (true, true) => BoreSurface::Top,
-                        (true, false) => BoreSurface::Chamfer,
-                        (false, _) => BoreSurface::Wall,
+                        (true, false) if self.chamfer > 0.0 => BoreSurface::Chamfer,
+                        _ => BoreSurface::Wall,
                     };
                     out.push(BoreSample {
                         slot: (2 + e) * BORE_SAMPLES + k,

@@ -471,7 +471,13 @@ impl DrcController {
             _ => ldot,
         };
         let (g, mut reference) = self.reference(input.t - held_time, l, ldot_reference);
-        let search_offset = self.search(input, layout, (state, state_rate), hold, &mut reference);
+        let search_offset = self.search(
+            (input.t, contacts),
+            layout,
+            (state, state_rate),
+            hold,
+            &mut reference,
+        );
         if hold {
             held(&mut reference);
         }
@@ -527,13 +533,14 @@ impl DrcController {
         Ok(delay_rate)
     }
 
-    /// The search's part of a tick: its phase's rate, the delay rate of
-    /// the contacts that drive it (zero while held or once the spiral has
-    /// reached its radius, which trips the watchdog), and the spiral's
-    /// offset added to the reference. Returns the offset.
+    /// The search's part of a tick at time `t`: its phase's rate, the delay
+    /// rate of the contacts that drive it among `contacts` (those the laws
+    /// see: with a wrist sensor, the sensed one), zero while held or once
+    /// the spiral has reached its radius (which trips the watchdog), and the
+    /// spiral's offset added to the reference. Returns the offset.
     fn search(
         &mut self,
-        input: &ControlInput,
+        (t, contacts): (f64, &[ContactMeasurement]),
         layout: Layout,
         (state, state_rate): (&[f64], &mut [f64]),
         hold: bool,
@@ -547,7 +554,7 @@ impl DrcController {
         let exhausted = search.exhausted(sigma);
         let mut rate = 0.0;
         if !hold && !exhausted {
-            for c in input.contacts {
+            for c in contacts {
                 if search.contacts.contains(&c.contact) {
                     if let Some(law) = &self.laws[c.contact] {
                         rate += law.rate(c.normal_force);
@@ -560,7 +567,7 @@ impl DrcController {
                 radius: search.radius(),
                 searched: search.speed() * sigma,
             };
-            self.watchdog.raise(input.t, reason);
+            self.watchdog.raise(t, reason);
         }
         state_rate[layout.search()] = rate;
         reference.position += offset;
