@@ -610,3 +610,18 @@ fn every_hole_within_the_search_is_seated_or_its_failure_reported() {
     assert_eq!(seated + reported, 40);
     assert!(seated >= 38, "{seated} seated");
 }
+
+#[test]
+fn the_bundled_peg_study_runs_and_its_first_runs_succeed() {
+    // scenarios/studies/peg_tight_panda.toml: the hole ±3 mm across, tilted
+    // 0–1.5°, μ 0.1–0.3. Its 200-run figure (99 %, seed 1) is in
+    // docs/tight_pegs.md; here its first 8 runs, each judged.
+    use delayref::analysis::montecarlo::{self, Shard, Study};
+    let study =
+        Study::load(&common::root().join("scenarios/studies/peg_tight_panda.toml")).unwrap();
+    let mc = montecarlo::run(&scenario(&[]), &study, (8, 1, Shard::ALL), &|| {});
+    let judged: Vec<_> = mc.rows.iter().map(|r| r.judge(&mc.success)).collect();
+    let ok = judged.iter().filter(|j| j.is_ok()).count();
+    println!("{ok} of 8 study runs seated and completed: {judged:?}");
+    assert_eq!(ok, 8, "{judged:?}");
+}
