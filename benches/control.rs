@@ -1,6 +1,9 @@
 //! One DRC controller update — kinematics, dynamics, delay law and inner
 //! loop — on the 6- and 7-DOF arms with each inner loop:
-//! `control/drc_tick/<robot>/<loop>`. Run with `cargo bench --bench control`.
+//! `control/drc_tick/<robot>/<loop>`; and the surface-normal delay's
+//! reference on a surface path, `control/surface_split/<surface>` (the
+//! analytic cylinder, and the same cylinder projected as a height field).
+//! Run with `cargo bench --bench control`.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -100,9 +103,63 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// The split reference of a raster-like move on the bundled cylinder,
+/// analytic and projected.
+fn surface_split(c: &mut Criterion) {
+    use delayref::contact::{EnvObject, EnvShape};
+    use delayref::path::{HeightField, Path, Projection, Surface, SurfacePath, Trapezoidal};
+    let centre = Vector3::new(-0.5, -0.175, 0.25);
+    let analytic = Surface::cylinder(centre, Vector3::x(), Vector3::z(), 0.15).unwrap();
+    let part = EnvObject::new(
+        "cylinder",
+        EnvShape::Cylinder {
+            radius: 0.15,
+            length: 0.6,
+        },
+        delayref::spatial::Se3::from_rpy_xyz(
+            [0.0, std::f64::consts::FRAC_PI_2, 0.0],
+            [centre.x, centre.y, centre.z],
+        ),
+        1e4,
+    );
+    let plane = Projection::new(centre + Vector3::z() * 0.15, -Vector3::y(), Vector3::x()).unwrap();
+    let field = HeightField::sample(
+        plane,
+        ([-0.07, 0.07], [-0.06, 0.06]),
+        (0.002, 1.0),
+        |p, d| part.cast_ray(p, d, 5.0),
+    )
+    .unwrap();
+    let projected = Surface::Projected(std::sync::Arc::new(field));
+    for (name, surface) in [("cylinder", analytic), ("projected", projected)] {
+        let curve = Curve::line(
+            Vector3::new(-0.06, -0.05, 0.0),
+            Vector3::new(0.06, 0.05, -0.001),
+        )
+        .unwrap();
+        let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
+        let plan = TimedPath::new(
+            curve,
+            Box::new(timing),
+            nalgebra::Matrix3::identity(),
+            nalgebra::Matrix3::identity(),
+        )
+        .unwrap();
+        let path = SurfacePath::new(surface, plan);
+        c.bench_function(&format!("control/surface_split/{name}"), |b| {
+            b.iter(|| {
+                path.split(black_box(1.3), black_box(0.4), 0.5)
+                    .unwrap()
+                    .position
+                    .x
+            })
+        });
+    }
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(2)).sample_size(60);
-    targets = bench
+    targets = bench, surface_split
 }
 criterion_main!(benches);

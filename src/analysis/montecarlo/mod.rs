@@ -22,8 +22,10 @@
 //! equilibrium condition (`α F̄ − 1`, the relative error of `1/α`, for one
 //! linear law). A run succeeds when it ends without error, the force error
 //! is within the tolerance, and the path completes within the factor of its
-//! planned time (its start plus its duration). There is no watchdog yet
-//! (issue 15), so nothing is judged on it.
+//! planned time (its start plus its duration). A run that the watchdog
+//! holds (a jam, an exhausted search) fails by the last: a held path does
+//! not complete. The hold's reason is in the run's own `summary.json`
+//! (`delayref run` with the row's `--set`s).
 
 pub mod report;
 mod study;
