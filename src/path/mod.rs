@@ -24,7 +24,7 @@ mod timing;
 pub use curve::{Curve, Segment};
 pub use height_field::{HeightField, Projection};
 pub use line::StraightLine;
-pub use surface::{Surface, SurfacePath};
+pub use surface::{Surface, SurfacePath, PROJECTED_STEP};
 pub use timed::TimedPath;
 pub use timing::{ConstantSpeed, MinimumJerk, TimingLaw, Trapezoidal};
 
