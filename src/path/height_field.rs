@@ -119,11 +119,21 @@ impl HeightField {
                 reason: format!("{spacing} m must be finite and positive"),
             });
         }
+        for (name, r) in [("u range", u_range), ("v range", v_range)] {
+            if !(r[0].is_finite() && r[1].is_finite() && r[0] <= r[1]) {
+                return Err(PathError::Parameter {
+                    name: "surface",
+                    reason: format!("the {name} {r:?} must be finite and ordered"),
+                });
+            }
+        }
         let margin = 2.0 * spacing;
         let start = [u_range[0] - margin, v_range[0] - margin];
-        let nodes = |r: [f64; 2]| ((r[1] - r[0] + 2.0 * margin) / spacing).ceil() as usize + 1;
+        let nodes = |r: [f64; 2]| {
+            (((r[1] - r[0] + 2.0 * margin) / spacing).ceil() as usize).saturating_add(1)
+        };
         let count = [nodes(u_range), nodes(v_range)];
-        if count[0] * count[1] > 4_000_000 {
+        if count[0].saturating_mul(count[1]) > 4_000_000 {
             return Err(PathError::Parameter {
                 name: "resolution",
                 reason: format!(
@@ -240,5 +250,19 @@ mod tests {
         })
         .unwrap_err();
         assert!(miss.to_string().contains("misses the part"), "{miss}");
+        // Bad ranges and spacings are errors, not panics.
+        let flat = |_: &Vector3<f64>, _: &Vector3<f64>| Some(1.0);
+        for (u, v, d) in [
+            ([0.0, f64::NAN], [0.0, 0.01], 0.002),
+            ([0.01, 0.0], [0.0, 0.01], 0.002),
+            ([0.0, 0.01], [0.0, 0.01], 0.0),
+            ([0.0, 1e3], [0.0, 1e3], 0.001),
+            ([0.0, 1e300], [0.0, 1e300], 0.001),
+        ] {
+            assert!(
+                HeightField::sample(p, (u, v), (d, 1.0), flat).is_err(),
+                "{u:?} {v:?} {d}"
+            );
+        }
     }
 }

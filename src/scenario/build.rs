@@ -42,8 +42,7 @@ const PROJECTION_REACH: (f64, f64) = (1.0, 10.0);
 
 /// The part `name` of `objects` as a height field under the raster
 /// `rect` (u and v ranges) of the plane `(origin, u, v)`, sampled every
-/// `resolution` m, the tool's start `tool` included so that its approach
-/// is over the part too.
+/// `resolution` m, with the tool's start `tool` when it is over the part.
 fn projected_surface(
     objects: &[EnvObject],
     name: &str,
@@ -73,12 +72,19 @@ fn projected_surface(
         });
     }
     let projection = Projection::new(origin, u, v)?;
+    let (reach, beyond) = PROJECTION_REACH;
+    // The tool's start is sampled too when it is over the part, so that
+    // its approach is over sampled ground; otherwise the approach runs
+    // over the field's edge continued.
     let d = tool - projection.origin;
     let (tu, tv) = (d.dot(&projection.u), d.dot(&projection.v));
+    let n = projection.normal();
+    let above = projection.origin + projection.u * tu + projection.v * tv + n * reach;
     let (mut ur, mut vr) = rect;
-    ur = [ur[0].min(tu), ur[1].max(tu)];
-    vr = [vr[0].min(tv), vr[1].max(tv)];
-    let (reach, beyond) = PROJECTION_REACH;
+    if object.cast_ray(&above, &-n, reach + beyond).is_some() {
+        ur = [ur[0].min(tu), ur[1].max(tu)];
+        vr = [vr[0].min(tv), vr[1].max(tv)];
+    }
     let field = HeightField::sample(projection, (ur, vr), (resolution, reach), |from, dir| {
         object.cast_ray(from, dir, reach + beyond)
     })?;
