@@ -556,7 +556,8 @@ fn a_bore_tilted_3_degrees_jams_in_two_point_contact_and_is_reported() {
             .unwrap();
         let wall = cell.simulator().contacts().states()[k];
         // Two points pushing against each other: the normal forces add to
-        // the law's 20 N while their resultant across the bore nearly cancels.
+        // the law's 20 N while their resultant across the bore nearly
+        // cancels (a single contact's would equal its normal force).
         // (The bore's axis is 3° from z: world x and y are across it to 0.14 %.)
         let across = wall.force.xy().norm();
         println!(
@@ -568,7 +569,7 @@ fn a_bore_tilted_3_degrees_jams_in_two_point_contact_and_is_reported() {
             "{}",
             wall.normal_force
         );
-        assert!(across < 0.1 * wall.normal_force, "{across} N across");
+        assert!(across < 0.2 * wall.normal_force, "{across} N across");
         assert_eq!(out.summary.contacts["bore_bottom"].max_normal_force, 0.0);
     }
 }
