@@ -471,3 +471,81 @@ fn a_projection_onto_nothing_or_off_the_part_is_refused_naming_the_path() {
         assert!(e.contains("path.surface") && e.contains(want), "{e}\nwants: {want}");
     }
 }
+
+#[test]
+fn a_tilted_tool_keeps_its_angle_to_the_normal_and_its_rates() {
+    // A 5° lead: the tool frame turned about its y by β. The position and
+    // the rates are those of the untilted path; the frame is R · Ry(β), so
+    // the tool's axis stays β from the inward normal, leaning towards x
+    // (along the passes), and dR/dl = [ω]× R still holds.
+    let beta = 5f64.to_radians();
+    let tilt = delayref::spatial::Se3::from_rpy_xyz([0.0, beta, 0.0], [0.0; 3]).rotation;
+    for surface in [cylinder(), dome(), projected(None)] {
+        let curve = Curve::line(
+            Vector3::new(-0.05, -0.02, 0.03),
+            Vector3::new(0.06, 0.04, -0.01),
+        )
+        .unwrap();
+        let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
+        let plan = TimedPath::new(
+            curve,
+            Box::new(timing),
+            Matrix3::identity(),
+            Matrix3::identity(),
+        )
+        .unwrap();
+        let plain = SurfacePath::new(surface.clone(), plan.clone());
+        let tilted = SurfacePath::new(surface.clone(), plan).with_tilt(tilt);
+        let h = 1e-5;
+        for l in [0.3, 1.0, 1.7] {
+            let (a, b) = (plain.sample(l), tilted.sample(l));
+            assert_eq!(a.position, b.position);
+            assert_eq!(a.angular_velocity, b.angular_velocity);
+            assert!((b.rotation - a.rotation * tilt).norm() < 1e-15);
+            let lean = b.rotation.column(2).dot(&a.rotation.column(2));
+            assert!((lean - beta.cos()).abs() < 1e-12, "l {l}: cos {lean}");
+            // Leaning towards the surface frame's x.
+            assert!(b.rotation.column(2).dot(&a.rotation.column(0)) > 0.0);
+            let (m, p) = (tilted.sample(l - h), tilted.sample(l + h));
+            let dr = (p.rotation - m.rotation) / (2.0 * h);
+            let w = b.angular_velocity;
+            let skew = Matrix3::new(0.0, -w.z, w.y, w.z, 0.0, -w.x, -w.y, w.x, 0.0);
+            assert!(
+                (dr - skew * b.rotation).norm() < 1e-7,
+                "l {l}: angular velocity"
+            );
+            let split = tilted.split(l, 0.5 * l, 0.5).unwrap();
+            let plain_split = plain.split(l, 0.5 * l, 0.5).unwrap();
+            assert!((split.rotation - plain_split.rotation * tilt).norm() < 1e-15);
+        }
+    }
+}
+
+#[test]
+fn the_dome_is_polished_at_one_over_alpha_with_the_tool_leaning_5_degrees() {
+    let mut s = common::bundled("polish_dome_panda");
+    s.set("path.tool_tilt", "[0.0, 0.0873, 0.0]").unwrap();
+    let (rec, summary) = common::run(&s);
+    let (force, speed, n) = on_passes(&rec, "dome", &dome());
+    eprintln!(
+        "dome, tool leaning 5°: force error {force:.4}, speed error {speed:.4} ({n} samples)"
+    );
+    assert!(summary.completion_time.is_some());
+    assert!(
+        n > 3000 && force <= 0.10 && speed <= 0.05,
+        "{force} {speed} {n}"
+    );
+    let bad = common::try_edited("polish_dome_panda", |t| {
+        t.replace(
+            "approach_height = ",
+            "tool_tilt = [0.0, nan, 0.0]\napproach_height = ",
+        )
+    })
+    .and_then(|s| s.build().map(|_| ()))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        bad.contains("path.tool_tilt") && bad.contains("must be finite"),
+        "{bad}"
+    );
+}

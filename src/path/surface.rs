@@ -399,16 +399,42 @@ fn projected_coordinates(surface: &Surface, field: &HeightField, p: &Vector3<f64
 ///
 /// It also gives the split reference of the DRC's surface-normal delay
 /// ([`Path::split`]): `u` and `v` on time, `h` delayed.
+///
+/// The tool's frame is the surface frame (z along the inward normal, y
+/// along `v`), or that frame turned by a fixed rotation
+/// ([`with_tilt`](Self::with_tilt)): a tool held at a lead or side angle
+/// to the normal. A rotation fixed in the tool frame changes neither the
+/// angular velocity nor its derivative.
 #[derive(Clone, Debug)]
 pub struct SurfacePath {
     surface: Surface,
     plan: TimedPath,
+    /// `surface_from_tool`.
+    tilt: Matrix3<f64>,
 }
 
 impl SurfacePath {
-    /// `plan` in the coordinates of `surface`.
+    /// `plan` in the coordinates of `surface`, the tool along the normal.
     pub fn new(surface: Surface, plan: TimedPath) -> Self {
-        Self { surface, plan }
+        Self {
+            surface,
+            plan,
+            tilt: Matrix3::identity(),
+        }
+    }
+
+    /// The tool turned from the surface frame by `tilt` (`surface_from_tool`,
+    /// a rotation in the surface frame's own axes: `world_from_tool =
+    /// world_from_surface · tilt`). A tilt about y by β leans the tool's
+    /// axis β from the normal towards the passes' direction (`u`).
+    pub fn with_tilt(mut self, tilt: Matrix3<f64>) -> Self {
+        self.tilt = tilt;
+        self
+    }
+
+    /// The fixed tilt, `surface_from_tool`.
+    pub fn tilt(&self) -> &Matrix3<f64> {
+        &self.tilt
     }
 
     /// The surface.
@@ -424,8 +450,11 @@ impl Path for SurfacePath {
 
     fn sample(&self, l: f64) -> PathPoint {
         let c = self.plan.sample(l);
-        self.surface
-            .point(&c.position, &c.velocity, &c.acceleration)
+        let mut p = self
+            .surface
+            .point(&c.position, &c.velocity, &c.acceleration);
+        p.rotation *= self.tilt;
+        p
     }
 
     fn split(&self, on_time: f64, delayed: f64, rate: f64) -> Option<PathPoint> {
@@ -438,6 +467,8 @@ impl Path for SurfacePath {
             a.acceleration.y,
             b.acceleration.z * rate * rate,
         );
-        Some(self.surface.point(&q, &qd, &qdd))
+        let mut p = self.surface.point(&q, &qd, &qdd);
+        p.rotation *= self.tilt;
+        Some(p)
     }
 }

@@ -977,9 +977,14 @@ impl Scenario {
                 spacing,
                 depth,
                 approach_height,
+                tool_tilt,
                 timing,
                 start_time,
             } => {
+                let tilt = tool_tilt.unwrap_or([0.0; 3]);
+                if !finite_all(&tilt) {
+                    return Err(("tool_tilt".into(), format!("{tilt:?} must be finite")));
+                }
                 let up_or_z = |up: &Option<[f64; 3]>| v3(up.unwrap_or([0.0, 0.0, 1.0]));
                 let surface = match surface {
                     SurfaceSpec::Cylinder {
@@ -1044,10 +1049,9 @@ impl Scenario {
                     .map_err(|(f, r)| (format!("timing.{f}"), r))?;
                 let plan = TimedPath::new(curve, timing, Matrix3::identity(), Matrix3::identity())
                     .map_err(geo)?;
-                (
-                    Box::new(crate::path::SurfacePath::new(surface, plan)) as Box<dyn Path>,
-                    *start_time,
-                )
+                let path = crate::path::SurfacePath::new(surface, plan)
+                    .with_tilt(Se3::from_rpy_xyz(tilt, [0.0; 3]).rotation);
+                (Box::new(path) as Box<dyn Path>, *start_time)
             }
             PathSpec::ApproachInsert {
                 start,

@@ -328,6 +328,11 @@ pub enum PathSpec {
         /// Approach from the tool's start via a point this far above the
         /// first corner along the normal, m.
         approach_height: f64,
+        /// The tool's fixed tilt from the surface frame (z along the inward
+        /// normal, y along `v`), roll-pitch-yaw in that frame, rad (default
+        /// none: the tool along the normal).
+        #[serde(default)]
+        tool_tilt: Option<[f64; 3]>,
         /// Timing (over the path's length in surface coordinates).
         timing: TimingSpec,
         /// Path start time, s.
