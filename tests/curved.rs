@@ -549,3 +549,58 @@ fn the_dome_is_polished_at_one_over_alpha_with_the_tool_leaning_5_degrees() {
         "{bad}"
     );
 }
+
+#[test]
+fn a_polyline_on_the_cylinder_is_polished_at_one_over_alpha() {
+    // polish_cylinder_ur5e's raster replaced by a polyline in surface
+    // coordinates: a diagonal across the top and back along the axis.
+    let text = std::fs::read_to_string(common::scenario_path("polish_cylinder_ur5e")).unwrap();
+    let start = text.find("[path]").unwrap();
+    let end = text[start..].find("\n[drc]").unwrap() + start;
+    let path = r#"[path]
+type = "surface_polyline"
+surface = { type = "cylinder", centre = [-0.5, -0.175, 0.25], axis = [1.0, 0.0, 0.0], radius = 0.15 }
+waypoints = [[-0.06, -0.05], [0.06, 0.0], [0.06, -0.05]]
+blend_radius = 0.005
+depth = 0.0
+approach_height = 0.03
+timing = { type = "trapezoidal", v_max = 0.05, a_max = 0.5 }
+"#;
+    let edited = format!("{}{}{}", &text[..start], path, &text[end..]);
+    let s = delayref::scenario::Scenario::from_str_at(
+        &edited,
+        common::scenario_path("polish_cylinder_ur5e"),
+    )
+    .unwrap();
+    let (rec, summary) = common::run(&s);
+    let completion = summary.completion_time.expect("the polyline completes");
+    let error = force_error(&rec, "cylinder", completion);
+    eprintln!("polyline on the cylinder: force error {error:.4} from 0.5 s after contact");
+    assert!(error <= 0.10, "{error}");
+    // Through its waypoints: the reference passes over (u, v) = (0.06, 0).
+    let plan = cylinder();
+    let (x, y, z) = (col(&rec, "xd_x"), col(&rec, "xd_y"), col(&rec, "xd_z"));
+    let nearest = (0..x.len())
+        .map(|k| {
+            let q = plan.coordinates(&Vector3::new(x[k], y[k], z[k]));
+            (q.x - 0.06).hypot(q.y)
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(nearest < 0.006, "{nearest}");
+    // Too few waypoints are refused.
+    let one = edited.replace(
+        "waypoints = [[-0.06, -0.05], [0.06, 0.0], [0.06, -0.05]]",
+        "waypoints = [[-0.06, -0.05]]",
+    );
+    let e = delayref::scenario::Scenario::from_str_at(
+        &one,
+        common::scenario_path("polish_cylinder_ur5e"),
+    )
+    .and_then(|s| s.build().map(|_| ()))
+    .unwrap_err()
+    .to_string();
+    assert!(
+        e.contains("path.waypoints") && e.contains("at least two"),
+        "{e}"
+    );
+}

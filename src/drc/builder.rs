@@ -48,7 +48,9 @@ pub enum DrcError {
     #[error("directional delay normal {0:?} must be finite and non-zero")]
     Normal([f64; 3]),
     /// The surface-normal delay on a path that is not on a surface.
-    #[error("the surface-normal delay needs a path planned on a surface (a surface raster)")]
+    #[error(
+        "the surface-normal delay needs a path planned on a surface (a surface raster or polyline)"
+    )]
     SurfaceNormal,
     /// A force-filter cut-off that is not finite and positive.
     #[error("force filter cut-off {0} Hz must be finite and positive")]

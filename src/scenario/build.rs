@@ -31,6 +31,98 @@ fn finite_all(a: &[f64]) -> bool {
 
 type Span = Option<Range<usize>>;
 
+/// A path error as the field it names and the reason.
+type FieldError = (String, String);
+
+/// `path.surface` as a surface; a projected part is sampled under the
+/// coordinates' `rect` (u and v ranges).
+fn surface_of(
+    spec: &SurfaceSpec,
+    objects: &[EnvObject],
+    rect: ([f64; 2], [f64; 2]),
+    tool: &Vector3<f64>,
+) -> Result<crate::path::Surface, FieldError> {
+    let up_or_z = |up: &Option<[f64; 3]>| v3(up.unwrap_or([0.0, 0.0, 1.0]));
+    match spec {
+        SurfaceSpec::Cylinder {
+            centre,
+            axis,
+            up,
+            radius,
+        } => crate::path::Surface::cylinder(v3(*centre), v3(*axis), up_or_z(up), *radius),
+        SurfaceSpec::Sphere {
+            centre,
+            axis,
+            up,
+            radius,
+        } => crate::path::Surface::sphere(v3(*centre), v3(*axis), up_or_z(up), *radius),
+        SurfaceSpec::Projected {
+            object,
+            origin,
+            u,
+            v,
+            resolution,
+        } => projected_surface(
+            objects,
+            object,
+            (v3(*origin), v3(*u), v3(*v)),
+            (rect, resolution.unwrap_or(PROJECTION_RESOLUTION)),
+            tool,
+        ),
+    }
+    .map_err(|e| ("surface".to_string(), e.to_string()))
+}
+
+/// The press and the approach of a path on a surface, checked.
+fn check_press(depth: f64, approach_height: f64) -> Result<(), FieldError> {
+    if depth.is_finite() && approach_height.is_finite() && approach_height > 0.0 {
+        Ok(())
+    } else {
+        Err((
+            "approach_height".into(),
+            "depth must be finite and approach_height finite and > 0".into(),
+        ))
+    }
+}
+
+/// A path on a surface in its coordinates `(u, v, h)`: from the tool's
+/// start to `approach_height` above the first waypoint, then through the
+/// waypoints (at `h = −depth`), corners blended.
+struct SurfacePlan {
+    waypoints: Vec<Vector3<f64>>,
+    blend: f64,
+    approach_height: f64,
+    depth: f64,
+    tool_tilt: Option<[f64; 3]>,
+}
+
+impl SurfacePlan {
+    fn path(
+        self,
+        surface: crate::path::Surface,
+        tool: &Vector3<f64>,
+        timing: &TimingSpec,
+    ) -> Result<crate::path::SurfacePath, FieldError> {
+        let geo = |e: crate::path::PathError| ("geometry".to_string(), e.to_string());
+        let tilt = self.tool_tilt.unwrap_or([0.0; 3]);
+        if !finite_all(&tilt) {
+            return Err(("tool_tilt".into(), format!("{tilt:?} must be finite")));
+        }
+        let first = self.waypoints[0];
+        let above = Vector3::new(first.x, first.y, self.approach_height);
+        let mut pts = vec![surface.coordinates(tool), above];
+        pts.extend(self.waypoints);
+        let blend = self.blend.min(0.5 * (self.approach_height + self.depth));
+        let curve = Curve::polyline(&pts, blend).map_err(geo)?;
+        let timing = Scenario::timing(timing, curve.length())
+            .map_err(|(f, r)| (format!("timing.{f}"), r))?;
+        let plan =
+            TimedPath::new(curve, timing, Matrix3::identity(), Matrix3::identity()).map_err(geo)?;
+        Ok(crate::path::SurfacePath::new(surface, plan)
+            .with_tilt(Se3::from_rpy_xyz(tilt, [0.0; 3]).rotation))
+    }
+}
+
 /// The default sample spacing of a projected part, m: the B-spline's
 /// departure from a smooth part, `Δ² s″/6`, is 4 µm on a 0.15 m
 /// cylinder, and a raster of a few dm² takes some 10⁴ rays.
@@ -981,53 +1073,12 @@ impl Scenario {
                 timing,
                 start_time,
             } => {
-                let tilt = tool_tilt.unwrap_or([0.0; 3]);
-                if !finite_all(&tilt) {
-                    return Err(("tool_tilt".into(), format!("{tilt:?} must be finite")));
-                }
-                let up_or_z = |up: &Option<[f64; 3]>| v3(up.unwrap_or([0.0, 0.0, 1.0]));
-                let surface = match surface {
-                    SurfaceSpec::Cylinder {
-                        centre,
-                        axis,
-                        up,
-                        radius,
-                    } => {
-                        crate::path::Surface::cylinder(v3(*centre), v3(*axis), up_or_z(up), *radius)
-                    }
-                    SurfaceSpec::Sphere {
-                        centre,
-                        axis,
-                        up,
-                        radius,
-                    } => crate::path::Surface::sphere(v3(*centre), v3(*axis), up_or_z(up), *radius),
-                    SurfaceSpec::Projected {
-                        object,
-                        origin: plane,
-                        u,
-                        v,
-                        resolution,
-                    } => {
-                        let rect = (
-                            [origin[0], origin[0] + width],
-                            [origin[1], origin[1] + height],
-                        );
-                        projected_surface(
-                            objects,
-                            object,
-                            (v3(*plane), v3(*u), v3(*v)),
-                            (rect, resolution.unwrap_or(PROJECTION_RESOLUTION)),
-                            &tool.translation,
-                        )
-                    }
-                }
-                .map_err(|e| ("surface".to_string(), e.to_string()))?;
-                if !(depth.is_finite() && approach_height.is_finite() && *approach_height > 0.0) {
-                    return Err((
-                        "approach_height".into(),
-                        "depth must be finite and approach_height finite and > 0".into(),
-                    ));
-                }
+                let rect = (
+                    [origin[0], origin[0] + width],
+                    [origin[1], origin[1] + height],
+                );
+                let surface = surface_of(surface, objects, rect, &tool.translation)?;
+                check_press(*depth, *approach_height)?;
                 // The raster in surface coordinates (u, v, h): the plane h = −depth.
                 let first = Vector3::new(origin[0], origin[1], -depth);
                 let (corners, step) = Curve::raster_waypoints(
@@ -1039,18 +1090,53 @@ impl Scenario {
                     *spacing,
                 )
                 .map_err(geo)?;
-                let blend = 0.5 * step * (1.0 - 1e-9);
-                let above = Vector3::new(origin[0], origin[1], *approach_height);
-                let mut pts = vec![surface.coordinates(&tool.translation), above];
-                pts.extend(corners);
-                let curve = Curve::polyline(&pts, blend.min(0.5 * (approach_height + depth)))
-                    .map_err(geo)?;
-                let timing = Self::timing(timing, curve.length())
-                    .map_err(|(f, r)| (format!("timing.{f}"), r))?;
-                let plan = TimedPath::new(curve, timing, Matrix3::identity(), Matrix3::identity())
-                    .map_err(geo)?;
-                let path = crate::path::SurfacePath::new(surface, plan)
-                    .with_tilt(Se3::from_rpy_xyz(tilt, [0.0; 3]).rotation);
+                let plan = SurfacePlan {
+                    waypoints: corners,
+                    blend: 0.5 * step * (1.0 - 1e-9),
+                    approach_height: *approach_height,
+                    depth: *depth,
+                    tool_tilt: *tool_tilt,
+                };
+                let path = plan.path(surface, &tool.translation, timing)?;
+                (Box::new(path) as Box<dyn Path>, *start_time)
+            }
+            PathSpec::SurfacePolyline {
+                surface,
+                waypoints,
+                blend_radius,
+                depth,
+                approach_height,
+                tool_tilt,
+                timing,
+                start_time,
+            } => {
+                if waypoints.len() < 2 || !waypoints.iter().all(|w| finite_all(w)) {
+                    return Err((
+                        "waypoints".into(),
+                        "needs at least two finite [u, v] points".into(),
+                    ));
+                }
+                let range = |k: usize| {
+                    let it = waypoints.iter().map(|w| w[k]);
+                    [
+                        it.clone().fold(f64::INFINITY, f64::min),
+                        it.fold(f64::NEG_INFINITY, f64::max),
+                    ]
+                };
+                let surface =
+                    surface_of(surface, objects, (range(0), range(1)), &tool.translation)?;
+                check_press(*depth, *approach_height)?;
+                let plan = SurfacePlan {
+                    waypoints: waypoints
+                        .iter()
+                        .map(|w| Vector3::new(w[0], w[1], -depth))
+                        .collect(),
+                    blend: *blend_radius,
+                    approach_height: *approach_height,
+                    depth: *depth,
+                    tool_tilt: *tool_tilt,
+                };
+                let path = plan.path(surface, &tool.translation, timing)?;
                 (Box::new(path) as Box<dyn Path>, *start_time)
             }
             PathSpec::ApproachInsert {

@@ -339,6 +339,30 @@ pub enum PathSpec {
         #[serde(default)]
         start_time: f64,
     },
+    /// A polyline planned on a curved surface, in its coordinates.
+    SurfacePolyline {
+        /// The surface.
+        surface: SurfaceSpec,
+        /// The waypoints, `[u, v]` (m on the surface; the plane's for a
+        /// projected part).
+        waypoints: Vec<[f64; 2]>,
+        /// Corner blend radius, m (in surface coordinates).
+        #[serde(default)]
+        blend_radius: f64,
+        /// The commanded press: the tool frame this far inside the surface, m.
+        depth: f64,
+        /// Approach from the tool's start via a point this far above the
+        /// first waypoint along the normal, m.
+        approach_height: f64,
+        /// The tool's fixed tilt from the surface frame, rpy rad (default none).
+        #[serde(default)]
+        tool_tilt: Option<[f64; 3]>,
+        /// Timing (over the path's length in surface coordinates).
+        timing: TimingSpec,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
     /// Approach then insert along a hole axis.
     ApproachInsert {
         /// Start (usually `"tool"`).
@@ -650,7 +674,7 @@ pub enum ModeSpec {
     Scalar,
     /// Only the motion along `drc.normal` is delayed (polishing).
     Directional,
-    /// Only the height along the local normal of a `surface_raster` is
+    /// Only the height along the local normal of a `surface_raster` or `surface_polyline` is
     /// delayed (curved parts).
     SurfaceNormal,
 }
