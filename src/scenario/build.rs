@@ -97,6 +97,33 @@ struct SurfacePlan {
 }
 
 impl SurfacePlan {
+    /// Waypoints `(u, v, −depth)`, a blend radius, and the press: depth,
+    /// approach height and the tool's tilt.
+    fn new(
+        waypoints: Vec<Vector3<f64>>,
+        blend: f64,
+        (depth, approach_height, tool_tilt): (f64, f64, Option<[f64; 3]>),
+    ) -> Self {
+        Self {
+            waypoints,
+            blend,
+            approach_height,
+            depth,
+            tool_tilt,
+        }
+    }
+
+    /// [`path`](Self::path) boxed with its start time.
+    fn boxed(
+        self,
+        surface: crate::path::Surface,
+        tool: &Vector3<f64>,
+        (timing, start_time): (&TimingSpec, f64),
+    ) -> Result<(Box<dyn Path>, f64), FieldError> {
+        check_press(self.depth, self.approach_height)?;
+        Ok((Box::new(self.path(surface, tool, timing)?), start_time))
+    }
+
     fn path(
         self,
         surface: crate::path::Surface,
@@ -1090,15 +1117,12 @@ impl Scenario {
                     *spacing,
                 )
                 .map_err(geo)?;
-                let plan = SurfacePlan {
-                    waypoints: corners,
-                    blend: 0.5 * step * (1.0 - 1e-9),
-                    approach_height: *approach_height,
-                    depth: *depth,
-                    tool_tilt: *tool_tilt,
-                };
-                let path = plan.path(surface, &tool.translation, timing)?;
-                (Box::new(path) as Box<dyn Path>, *start_time)
+                let press = (*depth, *approach_height, *tool_tilt);
+                SurfacePlan::new(corners, 0.5 * step * (1.0 - 1e-9), press).boxed(
+                    surface,
+                    &tool.translation,
+                    (timing, *start_time),
+                )?
             }
             PathSpec::SurfacePolyline {
                 surface,
@@ -1125,19 +1149,13 @@ impl Scenario {
                 };
                 let surface =
                     surface_of(surface, objects, (range(0), range(1)), &tool.translation)?;
-                check_press(*depth, *approach_height)?;
-                let plan = SurfacePlan {
-                    waypoints: waypoints
-                        .iter()
-                        .map(|w| Vector3::new(w[0], w[1], -depth))
-                        .collect(),
-                    blend: *blend_radius,
-                    approach_height: *approach_height,
-                    depth: *depth,
-                    tool_tilt: *tool_tilt,
-                };
-                let path = plan.path(surface, &tool.translation, timing)?;
-                (Box::new(path) as Box<dyn Path>, *start_time)
+                let points = waypoints.iter().map(|w| Vector3::new(w[0], w[1], -depth));
+                let press = (*depth, *approach_height, *tool_tilt);
+                SurfacePlan::new(points.collect(), *blend_radius, press).boxed(
+                    surface,
+                    &tool.translation,
+                    (timing, *start_time),
+                )?
             }
             PathSpec::ApproachInsert {
                 start,
