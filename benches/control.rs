@@ -107,7 +107,7 @@ fn bench(c: &mut Criterion) {
 /// analytic and projected.
 fn surface_split(c: &mut Criterion) {
     use delayref::contact::{EnvObject, EnvShape};
-    use delayref::path::{HeightField, Path, Projection, Surface, SurfacePath, Trapezoidal};
+    use delayref::path::{Path, Projection, Surface, SurfacePath, Trapezoidal};
     let centre = Vector3::new(-0.5, -0.175, 0.25);
     let analytic = Surface::cylinder(centre, Vector3::x(), Vector3::z(), 0.15).unwrap();
     let part = EnvObject::new(
@@ -123,14 +123,9 @@ fn surface_split(c: &mut Criterion) {
         1e4,
     );
     let plane = Projection::new(centre + Vector3::z() * 0.15, -Vector3::y(), Vector3::x()).unwrap();
-    let field = HeightField::sample(
-        plane,
-        ([-0.07, 0.07], [-0.06, 0.06]),
-        (0.002, 1.0),
-        |p, d| part.cast_ray(p, d, 5.0),
-    )
-    .unwrap();
-    let projected = Surface::Projected(std::sync::Arc::new(field));
+    let projected = part
+        .projected(plane, ([-0.07, 0.07], [-0.06, 0.06]), 0.002)
+        .unwrap();
     for (name, surface) in [("cylinder", analytic), ("projected", projected)] {
         let curve = Curve::line(
             Vector3::new(-0.06, -0.05, 0.0),

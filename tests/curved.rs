@@ -189,7 +189,7 @@ fn cylinder_mesh(n: usize) -> std::path::PathBuf {
 /// of `facets` around.
 fn projected(facets: Option<usize>) -> Surface {
     use delayref::contact::{EnvObject, EnvShape};
-    use delayref::path::{HeightField, Projection};
+    use delayref::path::Projection;
     use delayref::spatial::Se3;
     let shape = if let Some(n) = facets {
         let m =
@@ -213,14 +213,9 @@ fn projected(facets: Option<usize>) -> Surface {
     let object = EnvObject::new("cylinder", shape, pose, 1e4);
     let top = Vector3::from(CENTRE) + Vector3::z() * R;
     let plane = Projection::new(top, -Vector3::y(), Vector3::x()).unwrap();
-    let field = HeightField::sample(
-        plane,
-        ([-0.07, 0.07], [-0.06, 0.06]),
-        (0.002, 1.0),
-        |p, d| object.cast_ray(p, d, 5.0),
-    )
-    .unwrap();
-    Surface::Projected(std::sync::Arc::new(field))
+    object
+        .projected(plane, ([-0.07, 0.07], [-0.06, 0.06]), 0.002)
+        .unwrap()
 }
 
 #[test]
@@ -316,22 +311,25 @@ fn the_raster_projected_onto_a_mesh_polishes_as_on_the_primitive() {
     );
 }
 
-fn check_derivatives(surface: Surface) {
-    // A diagonal move in (u, v, h): around, along and down at once.
+/// A diagonal move in (u, v, h): around, along and down at once.
+fn diagonal() -> TimedPath {
     let curve = Curve::line(
         Vector3::new(-0.05, -0.02, 0.03),
         Vector3::new(0.06, 0.04, -0.01),
     )
     .unwrap();
     let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
-    let plan = TimedPath::new(
+    TimedPath::new(
         curve,
         Box::new(timing),
         Matrix3::identity(),
         Matrix3::identity(),
     )
-    .unwrap();
-    let path = SurfacePath::new(surface.clone(), plan);
+    .unwrap()
+}
+
+fn check_derivatives(surface: Surface) {
+    let path = SurfacePath::new(surface.clone(), diagonal());
     let h = 1e-5;
     for l in [0.3, 1.0, 1.7] {
         let (a, m, b) = (path.sample(l - h), path.sample(l), path.sample(l + h));
@@ -481,19 +479,7 @@ fn a_tilted_tool_keeps_its_angle_to_the_normal_and_its_rates() {
     let beta = 5f64.to_radians();
     let tilt = delayref::spatial::Se3::from_rpy_xyz([0.0, beta, 0.0], [0.0; 3]).rotation;
     for surface in [cylinder(), dome(), projected(None)] {
-        let curve = Curve::line(
-            Vector3::new(-0.05, -0.02, 0.03),
-            Vector3::new(0.06, 0.04, -0.01),
-        )
-        .unwrap();
-        let timing = Trapezoidal::new(curve.length(), 0.05, 0.5).unwrap();
-        let plan = TimedPath::new(
-            curve,
-            Box::new(timing),
-            Matrix3::identity(),
-            Matrix3::identity(),
-        )
-        .unwrap();
+        let plan = diagonal();
         let plain = SurfacePath::new(surface.clone(), plan.clone());
         let tilted = SurfacePath::new(surface.clone(), plan).with_tilt(tilt);
         let h = 1e-5;

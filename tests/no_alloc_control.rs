@@ -161,9 +161,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     // the run: sampling it in the tick allocates nothing (and casts no ray).
     {
         use delayref::contact::{EnvObject, EnvShape};
-        use delayref::path::{
-            Curve, HeightField, Path, Projection, Surface, SurfacePath, TimedPath, Trapezoidal,
-        };
+        use delayref::path::{Curve, Path, Projection, SurfacePath, TimedPath, Trapezoidal};
         let part = EnvObject::new(
             "part",
             EnvShape::Sphere { radius: 0.2 },
@@ -172,13 +170,9 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         );
         let plane =
             Projection::new(Vector3::new(0.0, 0.0, 0.2), Vector3::x(), Vector3::y()).unwrap();
-        let field = HeightField::sample(
-            plane,
-            ([-0.05, 0.05], [-0.05, 0.05]),
-            (0.002, 1.0),
-            |p, d| part.cast_ray(p, d, 5.0),
-        )
-        .unwrap();
+        let surface = part
+            .projected(plane, ([-0.05, 0.05], [-0.05, 0.05]), 0.002)
+            .unwrap();
         let curve = Curve::line(
             Vector3::new(-0.04, 0.0, 0.0),
             Vector3::new(0.04, 0.03, -0.001),
@@ -192,7 +186,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
             nalgebra::Matrix3::identity(),
         )
         .unwrap();
-        let path = SurfacePath::new(Surface::Projected(std::sync::Arc::new(field)), plan);
+        let path = SurfacePath::new(surface, plan);
         let mut sink = 0.0;
         let n = allocations(|| {
             for k in 0..100 {

@@ -9,6 +9,10 @@ use super::convert::{to_vector, z_from_y};
 use super::ContactError;
 use crate::spatial::Se3;
 
+/// Where a projection's rays start above its plane, m, and how far beyond
+/// it they reach ([`EnvObject::projected`]).
+const PROJECTION_REACH: (f64, f64) = (1.0, 10.0);
+
 /// The shape of an environment object, in the object's frame.
 #[derive(Clone, Debug, PartialEq)]
 pub enum EnvShape {
@@ -246,6 +250,43 @@ impl EnvObject {
             direction,
             max,
         )
+    }
+
+    /// The object's surface seen along `−e_n` of `projection` over the
+    /// plane's `ranges` (u, v), sampled every `spacing` m: a height field
+    /// for paths projected onto the part ([`crate::path::HeightField`]).
+    /// Planned once, before a run. A bore has no parry shape to cast on,
+    /// and is refused.
+    pub fn projected(
+        &self,
+        projection: crate::path::Projection,
+        ranges: ([f64; 2], [f64; 2]),
+        spacing: f64,
+    ) -> Result<crate::path::Surface, crate::path::PathError> {
+        if matches!(self.shape, EnvShape::Bore(_)) {
+            return Err(crate::path::PathError::Parameter {
+                name: "object",
+                reason: format!(
+                    "'{}' is a bore; a path is projected onto a mesh or a primitive",
+                    self.name
+                ),
+            });
+        }
+        let (reach, beyond) = PROJECTION_REACH;
+        let field =
+            crate::path::HeightField::sample(projection, ranges, (spacing, reach), |p, d| {
+                self.cast_ray(p, d, reach + beyond)
+            })?;
+        Ok(crate::path::Surface::Projected(std::sync::Arc::new(field)))
+    }
+
+    /// Whether the ray of `projection` through its plane's point `(u, v)`
+    /// meets the object (as [`projected`](Self::projected) casts it).
+    pub fn under(&self, projection: &crate::path::Projection, u: f64, v: f64) -> bool {
+        let (reach, beyond) = PROJECTION_REACH;
+        let n = projection.normal();
+        let above = projection.origin + projection.u * u + projection.v * v + n * reach;
+        self.cast_ray(&above, &-n, reach + beyond).is_some()
     }
 
     /// The parry shape and the pose correction `object_from_shape`; `None`

@@ -551,7 +551,7 @@ impl DrcController {
         };
         let sigma = state[layout.search()];
         let (offset, tangent) = search.offset(sigma);
-        let exhausted = search.exhausted(sigma);
+        let exhausted = offset.norm() >= search.radius();
         let mut rate = 0.0;
         if !hold && !exhausted {
             for c in contacts {

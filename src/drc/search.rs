@@ -124,7 +124,8 @@ impl SpiralSearch {
         (offset, tangent)
     }
 
-    /// Whether the spiral has reached its radius at phase `sigma`.
+    /// Whether the spiral has reached its radius at phase `sigma` (the
+    /// length of [`offset`](Self::offset) against [`radius`](Self::radius)).
     pub fn exhausted(&self, sigma: f64) -> bool {
         self.offset(sigma).0.norm() >= self.radius
     }

@@ -349,8 +349,8 @@ fn projected_map(field: &HeightField, q: &Vector3<f64>) -> Mapped {
         let z = -n;
         [y.cross(&z), y, z]
     };
+    let e = frame(y, at.n);
     let omega = |plus: &Projected, minus: &Projected| {
-        let e = frame(y, at.n);
         let (a, b) = (
             frame(projected_y(plus), plus.n),
             frame(projected_y(minus), minus.n),

@@ -120,7 +120,6 @@ impl SurfacePlan {
         tool: &Vector3<f64>,
         (timing, start_time): (&TimingSpec, f64),
     ) -> Result<(Box<dyn Path>, f64), FieldError> {
-        check_press(self.depth, self.approach_height)?;
         Ok((Box::new(self.path(surface, tool, timing)?), start_time))
     }
 
@@ -155,13 +154,11 @@ impl SurfacePlan {
 /// cylinder, and a raster of a few dm² takes some 10⁴ rays.
 const PROJECTION_RESOLUTION: f64 = 0.002;
 
-/// Where the projection's rays start above its plane, m, and how far
-/// beyond it they reach.
-const PROJECTION_REACH: (f64, f64) = (1.0, 10.0);
-
 /// The part `name` of `objects` as a height field under the raster
 /// `rect` (u and v ranges) of the plane `(origin, u, v)`, sampled every
-/// `resolution` m, with the tool's start `tool` when it is over the part.
+/// `resolution` m, with the tool's start `tool` when it is over the part
+/// (so that its approach is over sampled ground; otherwise the approach
+/// runs over the field's edge continued).
 fn projected_surface(
     objects: &[EnvObject],
     name: &str,
@@ -169,7 +166,7 @@ fn projected_surface(
     (rect, resolution): (([f64; 2], [f64; 2]), f64),
     tool: &Vector3<f64>,
 ) -> Result<crate::path::Surface, crate::path::PathError> {
-    use crate::path::{HeightField, PathError, Projection};
+    use crate::path::{PathError, Projection};
     let object = objects
         .iter()
         .find(|o| o.name == name)
@@ -184,30 +181,15 @@ fn projected_surface(
                     .join(", ")
             ),
         })?;
-    if matches!(object.shape, EnvShape::Bore(_)) {
-        return Err(PathError::Parameter {
-            name: "object",
-            reason: format!("'{name}' is a bore; a path is projected onto a mesh or a primitive"),
-        });
-    }
     let projection = Projection::new(origin, u, v)?;
-    let (reach, beyond) = PROJECTION_REACH;
-    // The tool's start is sampled too when it is over the part, so that
-    // its approach is over sampled ground; otherwise the approach runs
-    // over the field's edge continued.
     let d = tool - projection.origin;
     let (tu, tv) = (d.dot(&projection.u), d.dot(&projection.v));
-    let n = projection.normal();
-    let above = projection.origin + projection.u * tu + projection.v * tv + n * reach;
     let (mut ur, mut vr) = rect;
-    if object.cast_ray(&above, &-n, reach + beyond).is_some() {
+    if object.under(&projection, tu, tv) {
         ur = [ur[0].min(tu), ur[1].max(tu)];
         vr = [vr[0].min(tv), vr[1].max(tv)];
     }
-    let field = HeightField::sample(projection, (ur, vr), (resolution, reach), |from, dir| {
-        object.cast_ray(from, dir, reach + beyond)
-    })?;
-    Ok(crate::path::Surface::Projected(std::sync::Arc::new(field)))
+    object.projected(projection, (ur, vr), resolution)
 }
 
 /// How far a bore's block reaches beyond its chamfer by default, m.
@@ -1149,6 +1131,7 @@ impl Scenario {
                 };
                 let surface =
                     surface_of(surface, objects, (range(0), range(1)), &tool.translation)?;
+                check_press(*depth, *approach_height)?;
                 let points = waypoints.iter().map(|w| Vector3::new(w[0], w[1], -depth));
                 let press = (*depth, *approach_height, *tool_tilt);
                 SurfacePlan::new(points.collect(), *blend_radius, press).boxed(
