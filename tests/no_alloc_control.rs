@@ -157,6 +157,38 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         assert_eq!(n, 0, "{name}: {n} allocations in 500 control periods");
     }
 
+    // A stiff point contact with friction (3·10⁶ N/m, μ = 0.6): steps in
+    // touch divided into substeps, linearly implicit, with the friction's
+    // coupling to the normal force.
+    {
+        let mut s = common::bundled("polish_ur5e");
+        s.set("environment[0].stiffness", "3e6").unwrap();
+        s.set("environment[0].damping", "800").unwrap();
+        s.set("environment[0].friction", "0.6").unwrap();
+        let mut cell = s.build().unwrap();
+        let (sim, drc) = cell.parts_mut();
+        sim.start(drc).unwrap();
+        for _ in 0..3000 {
+            sim.step(drc).unwrap();
+        }
+        assert!(sim.contacts().states()[0].active, "in touch after 3 s");
+        let before = sim.numerics().substeps;
+        let n = allocations(|| {
+            for _ in 0..500 {
+                sim.step(drc).unwrap();
+            }
+        });
+        assert!(
+            sim.numerics().substeps - before > 500,
+            "{:?}",
+            sim.numerics()
+        );
+        assert_eq!(
+            n, 0,
+            "a stiff contact: {n} allocations in 500 control periods"
+        );
+    }
+
     // A path projected onto a part samples its height field, planned before
     // the run: sampling it in the tick allocates nothing (and casts no ray).
     {

@@ -373,7 +373,19 @@ fn peak_force(rec: &delayref::sim::Recorder) -> f64 {
 
 #[test]
 fn the_tight_peg_seats_to_full_depth_below_30_n_and_reports_its_completion() {
-    let s = scenario(&[]);
+    seats_to_full_depth(&[]);
+}
+
+/// The bundled bore at 5·10⁶ N/m with the simulator's default 1 ms step
+/// (the scenario's own is 0.5 ms): the stiff contacts' substeps keep every
+/// figure within the same bars.
+#[test]
+fn the_tight_peg_seats_the_same_at_the_default_1_ms_step() {
+    seats_to_full_depth(&[("sim.dt", "0.001"), ("sim.control_period", "0.001")]);
+}
+
+fn seats_to_full_depth(sets: &[(&str, &str)]) {
+    let s = scenario(sets);
     let (rec, summary) = common::run(&s);
     let (lowest, off_axis) = peg_end(&s, &rec);
     let (_, bore) = bore_of(&s);
@@ -391,7 +403,7 @@ fn the_tight_peg_seats_to_full_depth_below_30_n_and_reports_its_completion() {
     let wall = col(&rec, "depth_bore_wall");
     let deepest = wall.iter().cloned().fold(0.0, f64::max);
     println!(
-        "seated {:.4} mm from the bottom, {:.3} mm off the axis; peak {peak:.1} N; completed at {done:.3} s; wall penetration up to {:.4} mm",
+        "{sets:?}: seated {:.4} mm from the bottom, {:.3} mm off the axis; peak {peak:.1} N; completed at {done:.3} s; wall penetration up to {:.4} mm",
         (lowest + bore.depth) * 1e3,
         off_axis * 1e3,
         deepest * 1e3

@@ -24,6 +24,7 @@ fn cart(model: &delayref::Model, plant: PlantSettings, dt: f64) -> Simulator {
         control: ControlRate::Period(1e-3),
         integrator: Integrator::Rk4,
         duration: 10.0,
+        ..SimSettings::default()
     };
     let mut sim = Simulator::new(model, contacts, settings).unwrap();
     sim.set_plant(plant).unwrap();
@@ -250,6 +251,7 @@ fn joint_stops_hold_a_free_swinging_ur5e_inside_its_ranges() {
             control: ControlRate::Period(1e-3),
             integrator: Integrator::Rk4,
             duration: 2.0,
+            ..SimSettings::default()
         };
         let mut sim = Simulator::new(&model, contacts, settings).unwrap();
         sim.set_plant(plant).unwrap();

@@ -9,6 +9,7 @@ pub mod montecarlo;
 pub mod sdof;
 pub mod stability;
 pub mod sweep;
+pub mod trace;
 
 pub use linearize::{
     characteristic_polynomial, eigenvalues, find_equilibrium, jacobian, max_real_part,

@@ -26,8 +26,8 @@ pub use error::CellError;
 pub use output::{write_plots, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
-    ContactSummary, HoldSummary, JointStopSummary, PadSummary, SafetySummary, SearchSummary,
-    Summary, SummaryContext, SummaryObserver,
+    ContactSummary, HoldSummary, JointStopSummary, NumericsSummary, PadSummary, SafetySummary,
+    SearchSummary, Summary, SummaryContext, SummaryObserver,
 };
 
 use nalgebra::Vector3;
@@ -301,6 +301,10 @@ impl Cell {
         let mut summary = stats.finish(&self.summary_context());
         summary.qp = self.controller.qp_stats();
         summary.safety = safety;
+        summary.numerics = Some(summary::NumericsSummary::new(
+            self.simulator.numerics(),
+            &self.simulator.contacts().names(),
+        ));
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

@@ -99,6 +99,37 @@ pub struct Summary {
     /// The hole search (absent without one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub search: Option<SearchSummary>,
+    /// What the contacts asked of the integrator (absent when the summary
+    /// was not taken from a simulator run).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub numerics: Option<NumericsSummary>,
+}
+
+/// `summary.json`'s `numerics`: the integrator, the substeps it took, and
+/// per contact that touched the largest `ω dt`, `(b/m) dt` and
+/// `(c_f/m) dt` met, with when ([`crate::sim::Numerics`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct NumericsSummary {
+    /// The run's figures.
+    #[serde(flatten)]
+    pub run: crate::sim::Numerics,
+    /// Per contact that touched, by name.
+    pub contacts: BTreeMap<String, crate::sim::ContactNumerics>,
+}
+
+impl NumericsSummary {
+    /// The simulator's numerics with its contacts named.
+    pub fn new(numerics: &crate::sim::Numerics, names: &[&str]) -> Self {
+        Self {
+            run: numerics.clone(),
+            contacts: names
+                .iter()
+                .zip(&numerics.contacts)
+                .filter(|(_, c)| c.touched)
+                .map(|(n, c)| (n.to_string(), *c))
+                .collect(),
+        }
+    }
 }
 
 /// Where the hole search ([`crate::drc::SpiralSearch`]) took the reference.
@@ -302,6 +333,7 @@ impl SummaryObserver {
                 final_radius: self.search.0.norm(),
                 max_radius: self.search.1,
             }),
+            numerics: None,
         }
     }
 }

@@ -376,8 +376,10 @@ impl BoreState {
     }
 
     /// The friction force of sample `slot` at time `t`, slipping at `slip`
-    /// (world, tangent to `normal`) under normal force `fn_`.
-    pub fn friction(
+    /// (world, tangent to `normal`) under normal force `fn_`, and whether
+    /// the sample sticks (its force the bristle's spring and damper, not
+    /// the kinetic level).
+    pub fn friction_stuck(
         &mut self,
         law: &Stiction,
         slot: usize,
@@ -385,7 +387,7 @@ impl BoreState {
         slip: &Vector3<f64>,
         normal: &Vector3<f64>,
         fn_: f64,
-    ) -> Vector3<f64> {
+    ) -> (Vector3<f64>, bool) {
         let b = &mut self.bristles[slot];
         b.touch = Some((*slip, *normal, fn_));
         let elapsed = self.committed.map_or(0.0, |c| (t - c).max(0.0));
@@ -394,9 +396,9 @@ impl BoreState {
         let limit = if b.sliding { law.kinetic } else { law.static_ } * fn_;
         let size = f.norm();
         if size <= limit {
-            f
+            (f, true)
         } else {
-            f * (law.kinetic * fn_ / size)
+            (f * (law.kinetic * fn_ / size), false)
         }
     }
 
@@ -486,33 +488,42 @@ mod tests {
         let n = Vector3::z();
         let mut s = BoreState::default();
         s.begin();
-        s.friction(&law, 0, 0.0, &Vector3::zeros(), &n, 10.0);
+        s.friction_stuck(&law, 0, 0.0, &Vector3::zeros(), &n, 10.0)
+            .0;
         s.commit(&law, 0.0);
         // Slipping at 1 mm/s for 30 ms stretches 30 µm: 3 N, within μ_s F_n = 5 N.
         let v = Vector3::new(1e-3, 0.0, 0.0);
         for k in 1..=30 {
             s.begin();
-            s.friction(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
+            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0)
+                .0;
             s.commit(&law, k as f64 * 1e-3);
         }
         s.begin();
-        let f = s.friction(&law, 0, 0.03, &Vector3::zeros(), &n, 10.0);
+        let f = s
+            .friction_stuck(&law, 0, 0.03, &Vector3::zeros(), &n, 10.0)
+            .0;
         assert!((f - Vector3::new(-3.0, 0.0, 0.0)).norm() < 1e-9, "{f}");
         // 30 ms more: 6 N wanted, above 5 N: it slides at μ F_n = 3 N.
         for k in 31..=60 {
             s.commit(&law, (k - 1) as f64 * 1e-3);
             s.begin();
-            s.friction(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
+            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0)
+                .0;
         }
         s.commit(&law, 0.06);
         s.begin();
-        let f = s.friction(&law, 0, 0.06, &Vector3::zeros(), &n, 10.0);
+        let f = s
+            .friction_stuck(&law, 0, 0.06, &Vector3::zeros(), &n, 10.0)
+            .0;
         assert!((f - Vector3::new(-3.0, 0.0, 0.0)).norm() < 1e-9, "{f}");
         // Out of contact it lets go.
         s.begin();
         s.commit(&law, 0.061);
         s.begin();
-        let f = s.friction(&law, 0, 0.061, &Vector3::zeros(), &n, 10.0);
+        let f = s
+            .friction_stuck(&law, 0, 0.061, &Vector3::zeros(), &n, 10.0)
+            .0;
         assert_eq!(f, Vector3::zeros());
     }
 }

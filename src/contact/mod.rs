@@ -37,10 +37,12 @@
 pub mod bore;
 mod convert;
 mod environment;
+pub mod linearize;
 pub mod mesh;
 
 pub use bore::{Bore, BoreSurface, BORE_SAMPLES};
 pub use environment::{hole, EnvObject, EnvShape};
+pub use linearize::{ContactLinearization, Linearized};
 
 use nalgebra::{DVector, Matrix6xX, Vector3};
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, SharedShape};
@@ -197,8 +199,17 @@ pub struct ContactModel {
     /// Per pair: a bore group's samples and stiction (on its `Top` pair).
     bores: Vec<Option<Box<bore::BoreState>>>,
     states: Vec<ContactState>,
+    /// Per pair: its force law linearised at the last evaluation.
+    linearizations: Vec<ContactLinearization>,
+    /// The coming step, s, when near contacts are anticipated
+    /// ([`set_anticipation`](ContactModel::set_anticipation)).
+    anticipation: Option<f64>,
     jacobian: Matrix6xX<f64>,
 }
+
+/// The fastest approach, m/s, at which a contact is anticipated: parry is
+/// asked for pairs up to this speed times the step apart.
+pub const ANTICIPATION_SPEED: f64 = 2.0;
 
 impl std::fmt::Debug for ContactModel {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
@@ -382,6 +393,8 @@ impl ContactModel {
         Ok(Self {
             frozen_friction: None,
             states: vec![ContactState::default(); pairs.len()],
+            linearizations: vec![ContactLinearization::new(model.nv()); pairs.len()],
+            anticipation: None,
             manifolds: vec![Manifolds::default(); pairs.len()],
             bores: pairs
                 .iter()
@@ -454,6 +467,11 @@ impl ContactModel {
         self.frozen_friction.is_some()
     }
 
+    /// The environment object of contact `k`.
+    pub fn contact_object(&self, k: usize) -> Option<&EnvObject> {
+        self.pairs.get(k).map(|p| &self.objects[p.object])
+    }
+
     /// The robot frame of contact `k`'s shape (the frame whose point
     /// Jacobian moves the contact point).
     pub fn contact_frame(&self, k: usize) -> Option<FrameId> {
@@ -504,6 +522,21 @@ impl ContactModel {
         &self.states
     }
 
+    /// Per contact, its force law linearised at the last
+    /// [`evaluate`](Self::evaluate) ([`linearize`]).
+    pub fn linearizations(&self) -> &[ContactLinearization] {
+        &self.linearizations
+    }
+
+    /// Anticipates contacts that a step of `step` s will bring into touch
+    /// (`None`: only contacts in touch are linearised). A pair parry
+    /// queries (not a bore) that is apart by less than its approach speed
+    /// times `step` is then [`Linearized::Near`]; pairs approaching faster
+    /// than [`ANTICIPATION_SPEED`] are not seen. Forces are unchanged.
+    pub fn set_anticipation(&mut self, step: Option<f64>) {
+        self.anticipation = step.filter(|s| s.is_finite() && *s > 0.0);
+    }
+
     /// Computes every contact at `(t, q, v)` and adds the generalised contact
     /// forces `Σ J_pᵀ f` to `tau_ext`. Needs the placements of `q` in `data`
     /// (it runs forward kinematics itself).
@@ -521,6 +554,8 @@ impl ContactModel {
         for (k, pair) in self.pairs.iter().enumerate() {
             let object = &self.objects[pair.object];
             self.states[k] = ContactState::default();
+            let lin = &mut self.linearizations[k];
+            lin.clear();
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
                 continue;
             }
@@ -548,7 +583,12 @@ impl ContactModel {
                         s.point.normal = object.pose.rotation * s.point.normal;
                     }
                 }
-                at.bore(data, (group, surface, t), &mut self.jacobian, tau_ext)?
+                at.bore(
+                    data,
+                    (group, surface, t),
+                    (&mut self.jacobian, lin),
+                    tau_ext,
+                )?
             } else {
                 let Some((oshape, ofix)) = &self.object_shapes[pair.object] else {
                     continue;
@@ -561,7 +601,11 @@ impl ContactModel {
                     robot_pose: &shape_pose,
                     robot: pair.shape.as_ref(),
                 };
-                if pair.multi_point {
+                let reach = self
+                    .anticipation
+                    .map(|step| (step, ANTICIPATION_SPEED * step));
+                let mut near = None;
+                let state = if pair.multi_point {
                     let manifolds = &mut self.manifolds[k];
                     if !manifolds.compute(
                         geometry.object_pose,
@@ -571,13 +615,27 @@ impl ContactModel {
                     ) {
                         continue;
                     }
-                    at.multi_point(data, manifolds, &mut self.jacobian, tau_ext)?
+                    let state =
+                        at.multi_point(data, manifolds, (&mut self.jacobian, &mut *lin), tau_ext)?;
+                    if let (None, Some((_, distance))) = (&state, reach) {
+                        near = geometry.nearest(distance);
+                    }
+                    state
                 } else {
-                    let Some(point) = geometry.deepest() else {
-                        continue;
-                    };
-                    at.single_point(data, &point, &mut self.jacobian, tau_ext)?
+                    match geometry.nearest(reach.map_or(0.0, |r| r.1)) {
+                        Some((point, dist)) if dist < 0.0 => {
+                            at.single_point(data, &point, (&mut self.jacobian, &mut *lin), tau_ext)?
+                        }
+                        other => {
+                            near = other;
+                            None
+                        }
+                    }
+                };
+                if let (Some(near), Some((step, _))) = (near, reach) {
+                    at.anticipate(data, near, (step, &mut self.jacobian, lin))?;
                 }
+                state
             };
             let Some(mut state) = state else { continue };
             state.axis = pair
@@ -621,8 +679,10 @@ struct ParryPair<'a> {
 }
 
 impl ParryPair<'_> {
-    /// The deepest point (parry's `query::contact`), if they penetrate.
-    fn deepest(&self) -> Option<TouchPoint> {
+    /// The deepest point (parry's `query::contact`) and the signed
+    /// distance (negative: penetrating), if they are closer than
+    /// `prediction` (m).
+    fn nearest(&self, prediction: f64) -> Option<(TouchPoint, f64)> {
         // The object goes first: with the robot's shape first, parry
         // 0.31 reports ball–half-space contacts on the wrong side of
         // the plane (checked in tests/contact.rs).
@@ -631,16 +691,17 @@ impl ParryPair<'_> {
             self.object,
             self.robot_pose,
             self.robot,
-            0.0,
+            prediction,
         ) else {
             return None;
         };
         // normal1: the object's outward normal, towards the robot.
-        (c.dist < 0.0).then(|| TouchPoint {
+        let point = TouchPoint {
             point: from_vector(&c.point2),
             normal: from_vector(&c.normal1),
             depth: -c.dist,
-        })
+        };
+        (c.dist < prediction.max(0.0) || c.dist < 0.0).then_some((point, c.dist))
     }
 }
 
@@ -674,12 +735,16 @@ struct Placed<'a> {
     frozen: Option<Vector3<f64>>,
 }
 
-/// The force of one point: normal force, total force, depth rate and slip.
+/// The force of one point: normal force, total force, depth rate and
+/// slip, and the friction's slope when it answers slip.
 struct PointForce {
     normal_force: f64,
     force: Vector3<f64>,
     depth_rate: f64,
     slip: Vector3<f64>,
+    slope: Option<nalgebra::Matrix3<f64>>,
+    /// `c = μ s / √(|s|² + v_ε²)` when friction answers slip.
+    drag: Option<Vector3<f64>>,
 }
 
 impl Placed<'_> {
@@ -693,6 +758,7 @@ impl Placed<'_> {
         let depth_rate = -n.dot(vp);
         let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
         let slip = vp - n * n.dot(vp);
+        let answers = self.frozen.is_none() && o.friction > 0.0 && fn_ > 0.0;
         let ft = if let Some(frozen) = self.frozen {
             frozen * share
         } else if o.friction > 0.0 {
@@ -707,7 +773,45 @@ impl Placed<'_> {
             force: n * fn_ + ft,
             depth_rate,
             slip,
+            slope: answers
+                .then(|| linearize::coulomb_slope(o.friction * fn_, &slip, &n, FRICTION_VELOCITY)),
+            drag: answers.then(|| {
+                slip * (o.friction
+                    / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
+            }),
         }
+    }
+
+    /// The point's share of the stiffness and of the damping for the
+    /// linearisation: both zero while its force is cut off (`F_n = 0`
+    /// does not answer depth or its rate).
+    fn shares(&self, f: &PointForce, share: f64) -> (f64, f64) {
+        if f.normal_force > 0.0 {
+            (self.object.stiffness * share, self.object.damping * share)
+        } else {
+            (0.0, 0.0)
+        }
+    }
+
+    /// A pair apart by less than it approaches in `step`: kept as
+    /// [`Linearized::Near`] with its nearest point's stiffness and damping.
+    fn anticipate(
+        &self,
+        data: &mut Data,
+        (p, gap): (TouchPoint, f64),
+        (step, jacobian, lin): (f64, &mut Matrix6xX<f64>, &mut ContactLinearization),
+    ) -> Result<(), dynamics::DynamicsError> {
+        let local = self.world_from_frame.inverse_transform_point(&p.point);
+        dynamics::point_jacobian(self.model, data, self.frame, &local, jacobian)?;
+        let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
+        let approach = -p.normal.dot(&Vector3::new(vel[0], vel[1], vel[2]));
+        if gap.max(0.0) <= approach * step {
+            lin.begin(Linearized::Near, jacobian);
+            let o = self.object;
+            lin.add_point(&Vector3::zeros(), &p.normal, o.stiffness, o.damping, None);
+            lin.single_normal = Some(p.normal);
+        }
+        Ok(())
     }
 
     /// One point: `τ += J_pᵀ f` with the point Jacobian at the contact.
@@ -715,7 +819,7 @@ impl Placed<'_> {
         &self,
         data: &mut Data,
         p: &TouchPoint,
-        jacobian: &mut Matrix6xX<f64>,
+        (jacobian, lin): (&mut Matrix6xX<f64>, &mut ContactLinearization),
         tau_ext: &mut DVector<f64>,
     ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
         let local = self.world_from_frame.inverse_transform_point(&p.point);
@@ -724,6 +828,16 @@ impl Placed<'_> {
         let vp = Vector3::new(vel[0], vel[1], vel[2]);
         let f = self.law(p, &vp, 1.0);
         add_wrench(jacobian, &f.force, &Vector3::zeros(), tau_ext);
+        lin.begin(Linearized::Active, jacobian);
+        let (k, b) = self.shares(&f, 1.0);
+        lin.add_point(&Vector3::zeros(), &p.normal, k, b, f.slope.as_ref());
+        lin.single_normal = Some(p.normal);
+        lin.coupling = f.drag.map(|drag| linearize::FrictionCoupling {
+            drag,
+            normal: p.normal,
+            stiffness: k,
+            damping: b,
+        });
         Ok(Some(ContactState {
             active: true,
             depth: p.depth,
@@ -745,7 +859,7 @@ impl Placed<'_> {
         &self,
         data: &mut Data,
         manifolds: &Manifolds,
-        jacobian: &mut Matrix6xX<f64>,
+        (jacobian, lin): (&mut Matrix6xX<f64>, &mut ContactLinearization),
         tau_ext: &mut DVector<f64>,
     ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
         let m = manifolds.points().count();
@@ -754,11 +868,14 @@ impl Placed<'_> {
         }
         let share = 1.0 / m as f64;
         let [origin, v_origin, omega] = self.frame_twist(data, jacobian)?;
+        lin.begin(Linearized::Active, jacobian);
         let mut sum = Resultant::default();
         for p in manifolds.points() {
             let r = p.point - origin;
             let vp = v_origin + omega.cross(&r);
             let f = self.law(&p, &vp, share);
+            let (k, b) = self.shares(&f, share);
+            lin.add_point(&r, &p.normal, k, b, f.slope.as_ref());
             sum.add(
                 &p,
                 r.cross(&f.force),
@@ -796,7 +913,7 @@ impl Placed<'_> {
         &self,
         data: &mut Data,
         (group, surface, t): (&mut bore::BoreState, BoreSurface, f64),
-        jacobian: &mut Matrix6xX<f64>,
+        (jacobian, lin): (&mut Matrix6xX<f64>, &mut ContactLinearization),
         tau_ext: &mut DVector<f64>,
     ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
         let m = group
@@ -811,6 +928,7 @@ impl Placed<'_> {
         let share = 1.0 / BORE_SAMPLES as f64;
         let stiction = stiction(o);
         let [origin, v_origin, omega] = self.frame_twist(data, jacobian)?;
+        lin.begin(Linearized::Active, jacobian);
         let mut sum = Resultant::default();
         for i in 0..group.samples.len() {
             let s = group.samples[i];
@@ -823,11 +941,19 @@ impl Placed<'_> {
             let depth_rate = -n.dot(&vp);
             let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
             let slip = vp - n * n.dot(&vp);
-            let ft = match self.frozen {
-                Some(frozen) => frozen / m as f64,
-                None if o.friction > 0.0 => group.friction(&stiction, s.slot, t, &slip, &n, fn_),
-                None => Vector3::zeros(),
+            let (ft, stuck) = match self.frozen {
+                Some(frozen) => (frozen / m as f64, false),
+                None if o.friction > 0.0 => {
+                    group.friction_stuck(&stiction, s.slot, t, &slip, &n, fn_)
+                }
+                None => (Vector3::zeros(), false),
             };
+            if fn_ > 0.0 {
+                lin.add_point(&r, &n, o.stiffness * share, o.damping * share, None);
+            }
+            if stuck {
+                lin.add_bristle(&r, &n, stiction.stiffness, stiction.damping);
+            }
             let force = n * fn_ + ft;
             sum.add(p, r.cross(&force), &force, (fn_, depth_rate, slip));
         }

@@ -54,6 +54,7 @@ pub fn build(p: &PaperParams) -> Result<Cell, PaperError> {
         duration: p.duration,
         integrator: p.integrator,
         control: p.control,
+        ..SimSettings::default()
     };
     let path = StraightLine::new(
         Vector3::zeros(),

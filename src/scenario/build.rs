@@ -848,6 +848,9 @@ impl Scenario {
                 Some(ControlSpec::Period(p)) => ControlRate::Period(p),
                 Some(ControlSpec::Named(ContinuousControl::Continuous)) => ControlRate::Continuous,
             },
+            max_omega_h: spec.max_omega_h.unwrap_or(d.max_omega_h),
+            max_substeps: spec.max_substeps.unwrap_or(d.max_substeps),
+            contact_integration: spec.contact_integration.unwrap_or(d.contact_integration),
         }
     }
 
@@ -906,6 +909,8 @@ impl Scenario {
                 let f = match setting {
                     SimSetting::Dt => "sim.dt",
                     SimSetting::Duration => "sim.duration",
+                    SimSetting::MaxOmegaH => "sim.max_omega_h",
+                    SimSetting::MaxSubsteps => "sim.max_substeps",
                     SimSetting::InitialState => "robot.initial_q",
                     SimSetting::Plant(field) => {
                         return self.field_error(

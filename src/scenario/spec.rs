@@ -824,6 +824,15 @@ pub struct SimSpec {
     /// `"semi_implicit_euler"` or `"rk4"`.
     #[serde(default)]
     pub integrator: Option<Integrator>,
+    /// The largest `ω h` of a substep in touch.
+    #[serde(default)]
+    pub max_omega_h: Option<f64>,
+    /// The most substeps a step may take.
+    #[serde(default)]
+    pub max_substeps: Option<u32>,
+    /// `"implicit"` or `"explicit"`.
+    #[serde(default)]
+    pub contact_integration: Option<crate::sim::ContactIntegration>,
 }
 
 /// A control period or `"continuous"`.

@@ -3,7 +3,10 @@
 
 use nalgebra::DVector;
 
-use super::{ControlRate, Integrator, SimError, Simulator, JOINT_FRICTION_VELOCITY};
+use super::stiff::ImplicitParts;
+use super::{
+    ContactIntegration, ControlRate, Integrator, SimError, Simulator, JOINT_FRICTION_VELOCITY,
+};
 use crate::control::{ControlInput, Controller};
 use crate::dynamics;
 
@@ -38,23 +41,34 @@ impl Simulator {
             } else if !self.plant.ideal_actuators() {
                 self.actuator.step();
             }
-            if !self.plant.coulomb.is_empty() {
-                self.q_start.copy_from(&self.x.rows(0, nv));
-            }
-            let r = match self.settings.integrator {
-                Integrator::Rk4 => self.rk4_step(controller, t, dt),
-                Integrator::SemiImplicitEuler => self.euler_step(controller, t, dt),
-            };
-            self.contact_cache_valid = false;
-            r?;
-            if matches!(self.settings.integrator, Integrator::Rk4) {
-                self.dry_friction(dt, true)?;
-            }
-            self.t = t0 + (step + 1) as f64 * dt;
-            // A bore's stiction advances once per step, not per stage.
-            self.contacts.commit_step(self.t);
-            if self.plant.joint_stops {
-                self.joint_stops();
+            self.contacts_at_step_start(t)?;
+            let n = self.plan_substeps()?;
+            let h = dt / f64::from(n);
+            for sub in 0..n {
+                let ts = t + f64::from(sub) * h;
+                if !self.plant.coulomb.is_empty() {
+                    self.q_start.copy_from(&self.x.rows(0, nv));
+                }
+                let r = match self.settings.integrator {
+                    Integrator::Rk4 => self.rk4_step(controller, ts, h),
+                    Integrator::SemiImplicitEuler => self.euler_step(controller, ts, h),
+                };
+                self.contact_cache_valid = false;
+                r?;
+                if matches!(self.settings.integrator, Integrator::Rk4) {
+                    self.dry_friction(h, true)?;
+                }
+                // Times are t₀ + k dt at the steps, not sums of substeps.
+                self.t = if sub + 1 == n {
+                    t0 + (step + 1) as f64 * dt
+                } else {
+                    t + f64::from(sub + 1) * h
+                };
+                // A bore's stiction advances once per (sub)step, not per stage.
+                self.contacts.commit_step(self.t);
+                if self.plant.joint_stops {
+                    self.joint_stops();
+                }
             }
             if !self.x.iter().all(|v| v.is_finite()) {
                 return Err(SimError::Diverged { t: self.t });
@@ -63,14 +77,36 @@ impl Simulator {
         Ok(())
     }
 
+    /// Evaluates the contacts at the state a step starts from, unless the
+    /// control tick just did, so that the step's plan sees them (under
+    /// sampled control the first stage then reuses them).
+    fn contacts_at_step_start(&mut self, t: f64) -> Result<(), SimError> {
+        if self.contact_cache_valid {
+            return Ok(());
+        }
+        let nv = self.model.nv();
+        self.tau_contact.fill(0.0);
+        let (q, v) = self.x.as_slice()[..2 * nv].split_at(nv);
+        self.contacts
+            .evaluate(&self.model, &mut self.data, t, q, v, &mut self.tau_contact)?;
+        // Under continuous control the first stage must still run the
+        // controller, which a valid cache would skip: it evaluates again.
+        self.contact_cache_valid = !matches!(self.settings.control, ControlRate::Continuous);
+        Ok(())
+    }
+
     /// `ẋ = f(t, x)` into `k[out]`, with `x` the state (`from_stage = false`)
     /// or the stage buffer; continuous mode evaluates the controller.
+    /// `implicit`: semi-implicit Euler's substep `h`, for which a state in
+    /// touch gives `(M + h D)⁻¹ (τ − h)` instead of `q̈` ([`crate::sim`]'s
+    /// "Stiff contacts"); `None` (RK4, the analysis): `q̈`.
     fn derivative(
         &mut self,
         controller: &mut dyn Controller,
         t: f64,
         from_stage: bool,
         out: usize,
+        implicit: Option<f64>,
     ) -> Result<(), SimError> {
         let nv = self.model.nv();
         let xs = if from_stage {
@@ -121,16 +157,43 @@ impl Simulator {
         for (i, b) in self.plant.viscous.iter().enumerate() {
             self.tau_total[i] -= b * v[i];
         }
+        let implicit = implicit.filter(|_| self.contacts_touch());
+        let mut coupled = None;
+        if let Some(h) = implicit {
+            let parts = ImplicitParts {
+                model: &self.model,
+                plant: &self.plant,
+                contacts: &self.contacts,
+                thetas: &self.damping_rates,
+            };
+            let system = (&mut self.mass, &mut self.stiff_correction);
+            if !parts.system(&mut self.data, system, q, v, h)? {
+                return Err(SimError::Diverged { t });
+            }
+            for (tau, c) in self.tau_total.iter_mut().zip(self.stiff_correction.iter()) {
+                *tau -= c;
+            }
+            coupled = parts.coupling(v, h, (&mut self.stiff_u, &mut self.stiff_w));
+            if let Some(share) = coupled {
+                self.tau_total.axpy(share, &self.stiff_u, 1.0);
+            }
+        }
+        self.implicit_step = implicit.is_some();
         let o = self.k[out].as_mut_slice();
-        if self.plant.armature.is_empty() {
+        if implicit.is_none() && self.plant.armature.is_empty() {
             let qdd = dynamics::aba(&self.model, &mut self.data, q, v, self.tau_total.as_slice())?;
             o[nv..2 * nv].copy_from_slice(qdd.as_slice());
         } else {
-            // (M + diag(armature)) q̈ = τ − h, by Cholesky.
-            self.mass
-                .copy_from(dynamics::crba(&self.model, &mut self.data, q)?);
-            for (i, a) in self.plant.armature.iter().enumerate() {
-                self.mass[(i, i)] += a;
+            // (M + diag(armature) [+ h D]) q̈ = τ − h, by Cholesky.
+            if implicit.is_none() {
+                self.mass
+                    .copy_from(dynamics::crba(&self.model, &mut self.data, q)?);
+                for (i, a) in self.plant.armature.iter().enumerate() {
+                    self.mass[(i, i)] += a;
+                }
+                if !crate::spatial::linalg::cholesky_in_place(&mut self.mass) {
+                    return Err(SimError::Diverged { t });
+                }
             }
             let h = dynamics::nonlinear_effects(&self.model, &mut self.data, q, v)?;
             for (r, hi) in o[nv..2 * nv].iter_mut().zip(h.iter()) {
@@ -139,10 +202,22 @@ impl Simulator {
             for (r, t) in o[nv..2 * nv].iter_mut().zip(self.tau_total.iter()) {
                 *r += t;
             }
-            if !crate::spatial::linalg::cholesky_in_place(&mut self.mass) {
-                return Err(SimError::Diverged { t });
-            }
             crate::spatial::linalg::cholesky_solve_in_place(&self.mass, &mut o[nv..2 * nv]);
+            if coupled.is_some() {
+                // (A − u wᵀ)⁻¹ r = y + z (wᵀy) / (1 − wᵀz), y = A⁻¹r, z = A⁻¹u.
+                crate::spatial::linalg::cholesky_solve_in_place(
+                    &self.mass,
+                    self.stiff_u.as_mut_slice(),
+                );
+                let y = &mut o[nv..2 * nv];
+                let wy: f64 = self.stiff_w.iter().zip(y.iter()).map(|(a, b)| a * b).sum();
+                let wz = self.stiff_w.dot(&self.stiff_u);
+                if (1.0 - wz).abs() > 1e-9 {
+                    for (yi, zi) in y.iter_mut().zip(self.stiff_u.iter()) {
+                        *yi += zi * wy / (1.0 - wz);
+                    }
+                }
+            }
         }
         o[..nv].copy_from_slice(v);
         for (zi, ri) in o[2 * nv..].iter_mut().zip(&self.z_rate) {
@@ -157,11 +232,11 @@ impl Simulator {
         t: f64,
         dt: f64,
     ) -> Result<(), SimError> {
-        self.derivative(controller, t, false, 0)?;
+        self.derivative(controller, t, false, 0, None)?;
         for (stage, h) in [(1usize, 0.5), (2, 0.5), (3, 1.0)] {
             self.x_stage.copy_from(&self.x);
             self.x_stage.axpy(h * dt, &self.k[stage - 1], 1.0);
-            self.derivative(controller, t + h * dt, true, stage)?;
+            self.derivative(controller, t + h * dt, true, stage, None)?;
         }
         let [k0, k1, k2, k3] = &self.k;
         for i in 0..self.x.len() {
@@ -176,7 +251,11 @@ impl Simulator {
         t: f64,
         dt: f64,
     ) -> Result<(), SimError> {
-        self.derivative(controller, t, false, 0)?;
+        let implicit = match self.settings.contact_integration {
+            ContactIntegration::Implicit => Some(dt),
+            ContactIntegration::Explicit => None,
+        };
+        self.derivative(controller, t, false, 0, implicit)?;
         let nv = self.model.nv();
         let k = &self.k[0];
         for i in 0..nv {
@@ -186,8 +265,16 @@ impl Simulator {
             self.x[i] += dt * k[i];
         }
         self.dry_friction(dt, false)?;
-        for i in 0..nv {
-            self.x[i] += dt * self.x[nv + i];
+        if self.implicit_step {
+            // In touch: the trapezoidal position of the Newmark step
+            // (k[0]'s first nv entries are the velocity it started from).
+            for i in 0..nv {
+                self.x[i] += 0.5 * dt * (self.k[0][i] + self.x[nv + i]);
+            }
+        } else {
+            for i in 0..nv {
+                self.x[i] += dt * self.x[nv + i];
+            }
         }
         Ok(())
     }
@@ -277,7 +364,7 @@ impl Simulator {
         self.x_stage.as_mut_slice().copy_from_slice(x);
         let saved = self.settings.control;
         self.settings.control = ControlRate::Continuous;
-        let r = self.derivative(controller, t, true, 0);
+        let r = self.derivative(controller, t, true, 0, None);
         self.settings.control = saved;
         r?;
         xdot.copy_from_slice(self.k[0].as_slice());

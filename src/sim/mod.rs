@@ -25,6 +25,73 @@
 //! actuators' latency, bandwidth and noise between `τ` and the plant, and
 //! the joint stops, applied after each step (on by default).
 //!
+//! # Stiff contacts
+//!
+//! A penalty contact of stiffness `k` and damping `b` against an effective
+//! mass `m` is, explicitly, stable only while `ω²dt² + 2(b/m)dt < 4`
+//! (`ω² = k/m`), and regularised friction is a damper of slope
+//! `c_f = μ F_n / v_ε` (6000 N·s/m at 10 N, μ = 0.6): at 1 ms a metal
+//! part (10⁵–10⁷ N/m) is far past both. With
+//! [`ContactIntegration::Implicit`] (the default) a semi-implicit Euler
+//! step **in touch** is instead:
+//!
+//! * **divided** into the fewest substeps `h = dt/n` with `ω h ≤
+//!   max_omega_h` (0.5) for every contact touching or about to (a pair
+//!   parry finds closer than its approach speed times `dt` is planned
+//!   for before it touches: [`crate::contact::linearize`]), and as many as
+//!   its dampers' `((b + c_f)/m) h ≤ 4 max_omega_h` ask for
+//!   ([`FRICTION_RESOLUTION`]), up to
+//!   `max_substeps` (64). `ω² = λ_max(M⁻¹ Jᵀ K J)` is the contact's
+//!   stiffest mode through its Jacobian, so a pad's light rotation counts,
+//!   not only the tool's mass along the normal;
+//! * **linearly implicit**, through each contact's Jacobian
+//!   ([`ContactModel::linearizations`](crate::contact::ContactModel::linearizations)):
+//!   `(M + h Σ θ_i D_i + (h²/4) K) Δv = h (τ − h(q, q̇)) − (h²/2) K q̇`,
+//!   `q ← q + (h/2)(q̇ + q̇⁺)`. The springs `K = Σ Jᵀ K_c J` take the
+//!   trapezoidal rule (Newmark's average acceleration: second order, no
+//!   numerical damping, stable at any `ω h`). Every damper `D_i` — the
+//!   contacts' normal dampers and friction slopes, the URDF damping and
+//!   joint friction, the plant's viscous friction, as MuJoCo's
+//!   `implicitfast` treats damping — takes the θ-method with the
+//!   exponentially fitted `θ(x) = (e^{−x} − 1 + x) / (x (1 − e^{−x}))`,
+//!   `x = (c/m) h`: ½ (trapezoidal) for a light damper, → 1 (backward
+//!   Euler, which damps out instead of ringing) for friction's stiff
+//!   slope, exact for a scalar damper at any `h`. A point contact's
+//!   friction also follows its normal force within the step (`∂f_t/∂x =
+//!   μ k ŝ nᵀ`, not symmetric): it enters by Sherman–Morrison. The
+//!   contact stays a penalty spring, so its stiffness stays in N/m and its
+//!   static force is unchanged.
+//!
+//! Each part was needed on that grid (`docs/stiff_contacts.md` gives the
+//! figures): the explicit step at 1 ms peaks at 982 N for 10 N on 5·10⁶
+//! N/m (the 10 µs reference: 160 N); backward Euler in touch keeps it
+//! stable but leaves a 10⁵ N/m, ζ = 0.05 cell ringing at a seventh of its
+//! true chatter (a first-order step lags the velocity by `h/2`), which
+//! the trapezoidal springs and fitted dampers restore; and without the
+//! friction–normal coupling the stick-slip chatter of a 10⁶ N/m, μ = 0.6
+//! cell comes out 10–100× too small, an optimistic answer where the truth
+//! is a loop that chatters. Substeps alone would need `(c_f/m) dt ≈ 100`
+//! of them while a stuck tool bounces. The cost is only where a contact
+//! is stiff: out of touch, and in touch when no contact needs a substep,
+//! the step costs about what it did.
+//!
+//! **The bound.** A contact whose `ω dt / max_omega_h` exceeds
+//! `max_substeps`, that is `ω > max_substeps · max_omega_h / dt` (32 000
+//! rad/s at the defaults: `k/m ≤ 1.0·10⁹ s⁻²`, for instance 3·10⁶ N/m on
+//! 3 g or 10⁷ N/m on 10 g of effective mass), is refused with
+//! [`SimError::StiffContact`], which names the contact, its `k` and `b`,
+//! the effective mass `k/ω²`, `ω²dt² + 2(b/m)dt` and the step that needs no
+//! substep. The friction's accuracy substeps stop at the cap and never
+//! refuse: its damper is L-stable. With RK4 (explicit) the dampers and
+//! the friction count for stability too.
+//!
+//! Out of touch the step is exactly the semi-implicit Euler step it was,
+//! and [`ContactIntegration::Explicit`] keeps the contacts explicit in
+//! whole steps too (every bundled scenario's signals as before, bit for
+//! bit): for references at a fine step. [`Simulator::numerics`] (and
+//! `summary.json`'s `numerics`) gives the substeps taken and, per contact,
+//! the largest `ω dt`, `(b/m) dt` and `(c_f/m) dt` met, with when.
+//!
 //! # Files
 //!
 //! * this file: [`JOINT_FRICTION_VELOCITY`] and the re-exports;
@@ -35,6 +102,8 @@
 //! * `plant.rs`: [`PlantModel`], [`PlantSettings`] and the actuators;
 //! * `servo.rs`: [`ServoSettings`], a position-controlled arm's servo;
 //! * `sensor.rs`: [`SensorSettings`], a wrist force/torque sensor;
+//! * `stiff.rs`: the substeps of a step in touch, the implicit step's
+//!   matrix, and [`Numerics`];
 //! * `recorder.rs`: observers and the [`Recorder`].
 
 mod error;
@@ -45,14 +114,16 @@ pub mod sensor;
 pub mod servo;
 mod settings;
 mod simulator;
+mod stiff;
 
 pub use error::{SimError, SimSetting};
 pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
 pub use sensor::SensorSettings;
 pub use servo::ServoSettings;
-pub use settings::{ControlRate, Integrator, SimSettings};
+pub use settings::{ContactIntegration, ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;
+pub use stiff::{fitted_theta, ContactNumerics, Numerics, Peak, FRICTION_RESOLUTION};
 
 /// Velocity scale of the joint friction regularisation, rad/s or m/s.
 pub const JOINT_FRICTION_VELOCITY: f64 = 1e-3;

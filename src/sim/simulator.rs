@@ -7,7 +7,8 @@ use nalgebra::{DMatrix, DVector};
 use super::plant::{Actuator, PlantSettings, StopHits};
 use super::sensor::{SensorModel, SensorSettings};
 use super::servo::Servo;
-use super::settings::{check_duration, steps_per_control};
+use super::settings::{check_duration, check_substeps, steps_per_control};
+use super::stiff::Numerics;
 use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSetting, SimSettings};
 use crate::contact::ContactModel;
 use crate::control::{CommandKind, ContactMeasurement, ControlError, ControlInput, Controller};
@@ -65,8 +66,25 @@ pub struct Simulator {
     pub(super) stuck: Vec<bool>,
     /// `q` at the start of the current step (dry friction holds it there).
     pub(super) q_start: DVector<f64>,
-    /// `M + diag(armature)` and its factor, with armature.
+    /// `M + diag(armature)` and its factor, with armature (in touch: the
+    /// implicit step's `M + diag(armature) + h D`).
     pub(super) mass: DMatrix<f64>,
+    /// The factor of `M + diag(armature)` for a step's plan.
+    pub(super) mass_factor: DMatrix<f64>,
+    /// `J M⁻¹` of one contact, for its effective mass.
+    pub(super) jm: nalgebra::Matrix6xX<f64>,
+    /// What the contacts asked of the integrator since the run started.
+    pub(super) numerics: Numerics,
+    /// `(h/2) K v` of the implicit step in touch.
+    pub(super) stiff_correction: DVector<f64>,
+    /// The friction coupling's `u` (then `A⁻¹ u`) and `w`.
+    pub(super) stiff_u: DVector<f64>,
+    pub(super) stiff_w: DVector<f64>,
+    /// The last semi-implicit Euler step was the implicit one (in touch).
+    pub(super) implicit_step: bool,
+    /// Per contact: its damping rate `(b + c_f)/m` while a step is
+    /// planned, then the weight θ of its dampers in that step.
+    pub(super) damping_rates: Vec<f64>,
     /// The arm's own servo, for a position-controlled arm.
     pub(super) servo: Option<Servo>,
     /// The wrist sensor, when there is one.
@@ -91,9 +109,18 @@ impl Simulator {
             });
         }
         check_duration(settings.duration)?;
+        check_substeps(&settings)?;
         let steps_per_control = steps_per_control(settings.dt, settings.control)?;
         let nv = model.nv();
         let n = 2 * nv;
+        let mut contacts = contacts;
+        contacts.set_anticipation(Some(settings.dt));
+        let numerics = Numerics::new(
+            settings.integrator,
+            settings.dt,
+            settings.max_omega_h,
+            contacts.len(),
+        );
         Ok(Self {
             data: Data::new(model),
             model: model.clone(),
@@ -121,6 +148,14 @@ impl Simulator {
             stuck: vec![false; nv],
             q_start: DVector::zeros(nv),
             mass: DMatrix::zeros(nv, nv),
+            mass_factor: DMatrix::zeros(nv, nv),
+            jm: nalgebra::Matrix6xX::zeros(nv),
+            stiff_correction: DVector::zeros(nv),
+            stiff_u: DVector::zeros(nv),
+            stiff_w: DVector::zeros(nv),
+            implicit_step: false,
+            damping_rates: vec![0.5; numerics.contacts.len()],
+            numerics,
             servo: None,
             sensor: None,
             wrench: None,
@@ -234,6 +269,15 @@ impl Simulator {
         }
         self.contacts.reset_stiction();
         self.wrench = None;
+        self.numerics.reset();
+    }
+
+    /// What the contacts asked of the integrator since the run (or the
+    /// stepped plant) started: the substeps taken and, per contact in the
+    /// contact model's order, the largest `ω dt`, `(b/m) dt` and
+    /// `(c_f/m) dt` met ([`crate::sim`]'s "Stiff contacts").
+    pub fn numerics(&self) -> &Numerics {
+        &self.numerics
     }
 
     /// Checks that a controller's command kind is what the plant takes:
@@ -283,6 +327,7 @@ impl Simulator {
     /// Changes the integrator.
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.settings.integrator = integrator;
+        self.numerics.integrator = integrator;
     }
 
     /// Changes the simulated duration, s (finite and non-negative).
