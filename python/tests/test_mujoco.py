@@ -212,7 +212,9 @@ def test_the_example_writes_what_delayref_run_writes(tmp_path):
     import json
     theirs = json.loads((out / "summary.json").read_text())
     ours = json.loads((tmp_path / "own" / "summary.json").read_text())
-    assert set(theirs) == set(ours) - {"qp"}
+    # `numerics` is what the contacts asked of delayref's own integrator,
+    # which does not step MuJoCo's plant (nor does the QP run there).
+    assert set(theirs) == set(ours) - {"qp", "numerics"}
     assert abs(theirs["max_path_error"] - ours["max_path_error"]) < 2e-3
 
 

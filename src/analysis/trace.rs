@@ -192,21 +192,21 @@ impl TraceComparison {
         let rel = |x: f64, y: f64| (x - y).abs() / y.abs().max(f64::MIN_POSITIVE);
         let mut out = Vec::new();
         if b.settles() {
-            if !(self.rms <= bars.rms) {
+            if !within(self.rms, bars.rms) {
                 out.push(Miss::Rms);
             }
             let ratio = a.peak / b.peak;
-            if !(ratio <= bars.peak_ratio && ratio >= 1.0 / bars.peak_ratio) {
+            if !(within(ratio, bars.peak_ratio) && within(1.0 / bars.peak_ratio, ratio)) {
                 out.push(Miss::Peak);
             }
-            if !(rel(a.mean, b.mean) <= bars.mean) {
+            if !within(rel(a.mean, b.mean), bars.mean) {
                 out.push(Miss::Mean);
             }
         } else {
-            if !(rel(a.mean, b.mean) <= bars.unsettled) {
+            if !within(rel(a.mean, b.mean), bars.unsettled) {
                 out.push(Miss::Mean);
             }
-            if !(rel(a.chatter, b.chatter) <= bars.unsettled) {
+            if !within(rel(a.chatter, b.chatter), bars.unsettled) {
                 out.push(Miss::Chatter);
             }
             let off_ok = a.out_of_contact == b.out_of_contact
@@ -217,6 +217,11 @@ impl TraceComparison {
         }
         out
     }
+}
+
+/// `x ≤ bar`, false for NaN.
+fn within(x: f64, bar: f64) -> bool {
+    x <= bar
 }
 
 /// How many ticks of `t` span `span` seconds.

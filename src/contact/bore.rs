@@ -488,15 +488,13 @@ mod tests {
         let n = Vector3::z();
         let mut s = BoreState::default();
         s.begin();
-        s.friction_stuck(&law, 0, 0.0, &Vector3::zeros(), &n, 10.0)
-            .0;
+        s.friction_stuck(&law, 0, 0.0, &Vector3::zeros(), &n, 10.0);
         s.commit(&law, 0.0);
         // Slipping at 1 mm/s for 30 ms stretches 30 µm: 3 N, within μ_s F_n = 5 N.
         let v = Vector3::new(1e-3, 0.0, 0.0);
         for k in 1..=30 {
             s.begin();
-            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0)
-                .0;
+            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
             s.commit(&law, k as f64 * 1e-3);
         }
         s.begin();
@@ -508,8 +506,7 @@ mod tests {
         for k in 31..=60 {
             s.commit(&law, (k - 1) as f64 * 1e-3);
             s.begin();
-            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0)
-                .0;
+            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
         }
         s.commit(&law, 0.06);
         s.begin();

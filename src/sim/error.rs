@@ -57,43 +57,8 @@ pub enum SimError {
     /// A contact too stiff for the step: it would need more substeps than
     /// [`SimSettings::max_substeps`](super::SimSettings::max_substeps)
     /// allows ([`crate::sim`]'s "Stiff contacts" states the bound).
-    #[error(
-        "contact '{contact}' at t = {t} s: k = {stiffness:.4e} N/m, b = {damping:.4e} N·s/m against an effective mass of {effective_mass:.4e} kg \
-         (ω = {omega:.4e} rad/s): ω²dt² + 2(b/m)dt = {explicit_bound:.4e} at dt = {dt} s (explicit Euler needs < 4){}; \
-         it needs {substeps_needed} substeps of ω h ≤ {max_omega_h}, more than sim.max_substeps = {max_substeps}: \
-         a step of {resolving_step:.3e} s resolves it (sim.dt), or raise sim.max_substeps",
-        friction_note(*friction_dt)
-    )]
-    StiffContact {
-        /// The contact's name.
-        contact: String,
-        /// When it was met, s.
-        t: f64,
-        /// Its stiffness `k`, N/m.
-        stiffness: f64,
-        /// Its damping `b`, N·s/m.
-        damping: f64,
-        /// `k / ω²`, kg: the effective mass of its stiffest mode (for a
-        /// point contact `1 / (nᵀ J M⁻¹ Jᵀ n)`).
-        effective_mass: f64,
-        /// `ω`, rad/s.
-        omega: f64,
-        /// `ω² dt² + 2 (b/m) dt` at the step `dt`.
-        explicit_bound: f64,
-        /// `(c_f/m) dt`, the friction's slope, where it limits the step
-        /// (RK4, whose friction is explicit; 0 otherwise).
-        friction_dt: f64,
-        /// The step, s.
-        dt: f64,
-        /// The substeps it needs.
-        substeps_needed: u64,
-        /// The substeps allowed.
-        max_substeps: u32,
-        /// The accuracy bound per substep.
-        max_omega_h: f64,
-        /// The largest step that needs no substep: `max_omega_h / ω`, s.
-        resolving_step: f64,
-    },
+    #[error(transparent)]
+    StiffContact(Box<StiffContact>),
     /// The state became NaN or infinite (the closed loop diverged).
     #[error("the simulation diverged at t = {t} s (state not finite)")]
     Diverged {
@@ -120,4 +85,45 @@ fn friction_note(friction_dt: f64) -> String {
     } else {
         String::new()
     }
+}
+
+/// Why a contact was refused ([`SimError::StiffContact`]): everything a
+/// user needs to fix the cell, by name.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error(
+    "contact '{contact}' at t = {t} s: k = {stiffness:.4e} N/m, b = {damping:.4e} N·s/m against an effective mass of {effective_mass:.4e} kg \
+     (ω = {omega:.4e} rad/s): ω²dt² + 2(b/m)dt = {explicit_bound:.4e} at dt = {dt} s (explicit Euler needs < 4){}; \
+     it needs {substeps_needed} substeps of ω h ≤ {max_omega_h}, more than sim.max_substeps = {max_substeps}: \
+     a step of {resolving_step:.3e} s resolves it (sim.dt), or raise sim.max_substeps",
+    friction_note(*friction_dt)
+)]
+pub struct StiffContact {
+    /// The contact's name.
+    pub contact: String,
+    /// When it was met, s.
+    pub t: f64,
+    /// Its stiffness `k`, N/m.
+    pub stiffness: f64,
+    /// Its damping `b`, N·s/m.
+    pub damping: f64,
+    /// `k / ω²`, kg: the effective mass of its stiffest mode (for a point
+    /// contact `1 / (nᵀ J M⁻¹ Jᵀ n)`).
+    pub effective_mass: f64,
+    /// `ω`, rad/s.
+    pub omega: f64,
+    /// `ω² dt² + 2 (b/m) dt` at the step `dt`.
+    pub explicit_bound: f64,
+    /// `(c_f/m) dt`, the friction's slope, where it limits the step (RK4,
+    /// whose friction is explicit; 0 otherwise).
+    pub friction_dt: f64,
+    /// The step, s.
+    pub dt: f64,
+    /// The substeps it needs.
+    pub substeps_needed: u64,
+    /// The substeps allowed.
+    pub max_substeps: u32,
+    /// The accuracy bound per substep.
+    pub max_omega_h: f64,
+    /// The largest step that needs no substep: `max_omega_h / ω`, s.
+    pub resolving_step: f64,
 }

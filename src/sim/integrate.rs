@@ -54,6 +54,7 @@ impl Simulator {
                     Integrator::SemiImplicitEuler => self.euler_step(controller, ts, h),
                 };
                 self.contact_cache_valid = false;
+                self.mass_plain_valid = false;
                 r?;
                 if matches!(self.settings.integrator, Integrator::Rk4) {
                     self.dry_friction(h, true)?;
@@ -167,7 +168,8 @@ impl Simulator {
                 thetas: &self.damping_rates,
             };
             let system = (&mut self.mass, &mut self.stiff_correction);
-            if !parts.system(&mut self.data, system, q, v, h)? {
+            let planned = (!from_stage && self.mass_plain_valid).then_some(&self.mass_plain);
+            if !parts.system(&mut self.data, system, (q, v, h), planned)? {
                 return Err(SimError::Diverged { t });
             }
             for (tau, c) in self.tau_total.iter_mut().zip(self.stiff_correction.iter()) {

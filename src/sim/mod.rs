@@ -38,10 +38,10 @@
 //! * **divided** into the fewest substeps `h = dt/n` with `ω h ≤
 //!   max_omega_h` (0.5) for every contact touching or about to (a pair
 //!   parry finds closer than its approach speed times `dt` is planned
-//!   for before it touches: [`crate::contact::linearize`]), and as many as
-//!   its dampers' `((b + c_f)/m) h ≤ 4 max_omega_h` ask for
-//!   ([`FRICTION_RESOLUTION`]), up to
-//!   `max_substeps` (64). `ω² = λ_max(M⁻¹ Jᵀ K J)` is the contact's
+//!   for before it touches: [`crate::contact::linearize`]) and, where a
+//!   contact's spring needs substeps, as many as its dampers'
+//!   `((b + c_f)/m) h ≤ 4 max_omega_h` ask for ([`DAMPER_RESOLUTION`]), up
+//!   to `max_substeps` (64). `ω² = λ_max(M⁻¹ Jᵀ K J)` is the contact's
 //!   stiffest mode through its Jacobian, so a pad's light rotation counts,
 //!   not only the tool's mass along the normal;
 //! * **linearly implicit**, through each contact's Jacobian
@@ -79,11 +79,11 @@
 //! `max_substeps`, that is `ω > max_substeps · max_omega_h / dt` (32 000
 //! rad/s at the defaults: `k/m ≤ 1.0·10⁹ s⁻²`, for instance 3·10⁶ N/m on
 //! 3 g or 10⁷ N/m on 10 g of effective mass), is refused with
-//! [`SimError::StiffContact`], which names the contact, its `k` and `b`,
+//! [`SimError::StiffContact`] ([`StiffContact`]), which names the contact, its `k` and `b`,
 //! the effective mass `k/ω²`, `ω²dt² + 2(b/m)dt` and the step that needs no
-//! substep. The friction's accuracy substeps stop at the cap and never
-//! refuse: its damper is L-stable. With RK4 (explicit) the dampers and
-//! the friction count for stability too.
+//! substep. The dampers' substeps stop at the cap and never refuse: their
+//! fitted θ is exact for a scalar damper at any `h`, and L-stable. With
+//! RK4 (explicit) the dampers and the friction count for stability too.
 //!
 //! Out of touch the step is exactly the semi-implicit Euler step it was,
 //! and [`ContactIntegration::Explicit`] keeps the contacts explicit in
@@ -116,14 +116,14 @@ mod settings;
 mod simulator;
 mod stiff;
 
-pub use error::{SimError, SimSetting};
+pub use error::{SimError, SimSetting, StiffContact};
 pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
 pub use sensor::SensorSettings;
 pub use servo::ServoSettings;
 pub use settings::{ContactIntegration, ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;
-pub use stiff::{fitted_theta, ContactNumerics, Numerics, Peak, FRICTION_RESOLUTION};
+pub use stiff::{fitted_theta, ContactNumerics, Numerics, Peak, DAMPER_RESOLUTION};
 
 /// Velocity scale of the joint friction regularisation, rad/s or m/s.
 pub const JOINT_FRICTION_VELOCITY: f64 = 1e-3;

@@ -71,6 +71,10 @@ pub struct Simulator {
     pub(super) mass: DMatrix<f64>,
     /// The factor of `M + diag(armature)` for a step's plan.
     pub(super) mass_factor: DMatrix<f64>,
+    /// `M + diag(armature)` at the state the step's plan saw, valid until
+    /// its first substep moves the state.
+    pub(super) mass_plain: DMatrix<f64>,
+    pub(super) mass_plain_valid: bool,
     /// `J M⁻¹` of one contact, for its effective mass.
     pub(super) jm: nalgebra::Matrix6xX<f64>,
     /// What the contacts asked of the integrator since the run started.
@@ -149,6 +153,8 @@ impl Simulator {
             q_start: DVector::zeros(nv),
             mass: DMatrix::zeros(nv, nv),
             mass_factor: DMatrix::zeros(nv, nv),
+            mass_plain: DMatrix::zeros(nv, nv),
+            mass_plain_valid: false,
             jm: nalgebra::Matrix6xX::zeros(nv),
             stiff_correction: DVector::zeros(nv),
             stiff_u: DVector::zeros(nv),

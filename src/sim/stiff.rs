@@ -13,15 +13,16 @@ use crate::dynamics;
 use crate::spatial::linalg::{cholesky_in_place, cholesky_right_solve_in_place, product_transpose};
 
 /// How much more coarsely than a spring's period a damper's time constant
-/// is resolved: its substeps keep `(c/m) h ≤ 4 · max_omega_h`. The fitted
-/// θ ([`fitted_theta`]) is exact for a scalar damper at any `h`, so only
-/// the coupling of several is at stake. On the grid of
-/// `docs/stiff_contacts.md` a factor of 1 cost 2.5 substeps a step on the
-/// bundled polishing task (10⁴ N/m, μ = 0.3: its friction at stick) for no
-/// cell's gain over 12 s; 4 costs 1.3, and none resolves one cell (3·10⁶
-/// N/m, ζ = 0.05, μ = 0.6, a stick-slip limit cycle) 36 % off in its time
-/// out of contact over 6 s, against 30 % with 4 and 21 % with 1.
-pub const FRICTION_RESOLUTION: f64 = 4.0;
+/// is resolved in a contact whose spring already needs substeps: there
+/// the substeps also keep `(b + c_f)/m · h ≤ 4 max_omega_h`. The fitted θ
+/// ([`fitted_theta`]) is exact for a scalar damper at any `h`, so only the
+/// interplay of the friction's stick with a fast normal mode is at stake.
+/// On the grid of `docs/stiff_contacts.md` without it the 10⁷ N/m,
+/// ζ = 0.05, μ = 0.6 stick-slip cycle came out at a twelfth of its chatter
+/// and the 3·10⁶ N/m one 10.6 % off in its time out of contact; applied to
+/// every contact (soft ones too) it cost 2.5 substeps a step on the
+/// bundled polishing task for no cell's gain.
+pub const DAMPER_RESOLUTION: f64 = 4.0;
 
 /// A largest value met over a run, and when.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
@@ -122,9 +123,12 @@ impl Numerics {
 /// (backward Euler, L-stable) as `x → ∞`, so a stiff friction slope is
 /// damped out instead of ringing.
 pub fn fitted_theta(x: f64) -> f64 {
-    if !(x > 1e-4) {
-        // The series 1/2 + x/12 + O(x³) (and ½ for x ≤ 0 or NaN).
-        return 0.5 + x.max(0.0) / 12.0;
+    if x.is_nan() || x <= 0.05 {
+        // Its series, 1/2 + x/12 − x³/720 + x⁵/30240 − O(x⁷), closer than
+        // the closed form's rounding below 0.05 (and ½ for x ≤ 0 or NaN).
+        let x = x.max(0.0);
+        let x2 = x * x;
+        return 0.5 + x * (1.0 / 12.0 - x2 * (1.0 / 720.0 - x2 / 30240.0));
     }
     let em1 = (-x).exp_m1();
     (em1 + x) / (-x * em1)
@@ -135,6 +139,31 @@ struct Rates {
     omega2: f64,
     damping: f64,
     friction: f64,
+}
+
+/// A point contact's friction rate `λ_max(Λ⁻¹ F)`: its slope `G` lies in
+/// the tangent plane (`F`'s linear block), so it is the larger eigenvalue
+/// of the 2×2 product `A G` in a tangent basis (`A` the plane's block of
+/// `Λ⁻¹`), in closed form.
+fn point_friction_rate(
+    n: &nalgebra::Vector3<f64>,
+    lin: &ContactLinearization,
+    lambda_inv: &nalgebra::Matrix6<f64>,
+) -> f64 {
+    let seed = if n.x.abs() < 0.9 {
+        nalgebra::Vector3::x()
+    } else {
+        nalgebra::Vector3::y()
+    };
+    let t1 = n.cross(&seed).normalize();
+    let basis = [t1, n.cross(&t1)];
+    let a_inv = lambda_inv.fixed_view::<3, 3>(0, 0);
+    let g = lin.friction.fixed_view::<3, 3>(0, 0);
+    let a = nalgebra::Matrix2::from_fn(|i, j| basis[i].dot(&(a_inv * basis[j])));
+    let gt = nalgebra::Matrix2::from_fn(|i, j| basis[i].dot(&(g * basis[j])));
+    let p = a * gt;
+    let (tr, det) = (p.trace(), p.determinant());
+    (0.5 * tr + (0.25 * tr * tr - det).max(0.0).sqrt()).max(0.0)
 }
 
 /// The rates of `lin` with `Λ⁻¹ = J M⁻¹ Jᵀ` (`lambda_inv`).
@@ -156,6 +185,8 @@ fn rates(lin: &ContactLinearization, lambda_inv: &nalgebra::Matrix6<f64>) -> Rat
     };
     let friction = if lin.friction == nalgebra::Matrix6::zeros() {
         0.0
+    } else if let Some(n) = lin.single_normal {
+        point_friction_rate(&n, lin, lambda_inv)
     } else {
         lambda_max(lambda_inv, &lin.friction)
     };
@@ -177,12 +208,13 @@ impl Simulator {
 
     /// The substeps of the step starting now, from the contacts'
     /// linearisations at this state (touching or about to): the fewest
-    /// with `ω h ≤ max_omega_h` for every contact (with RK4 also
-    /// `(b + c_f)/m · h`), and as many as the dampers' `(b + c_f)/m · h ≤`
-    /// [`FRICTION_RESOLUTION`]` · max_omega_h` asks for, up to
-    /// `max_substeps`. Records the numerics;
-    /// refuses a contact that needs more than `max_substeps`. Explicit
-    /// contact integration records them and takes one step.
+    /// with `ω h ≤ max_omega_h` for every contact (with RK4, whose
+    /// dampers are explicit, also `(b + c_f)/m · h`), and, for a contact
+    /// whose spring needs substeps, as many as its dampers ask for
+    /// ([`DAMPER_RESOLUTION`]) up to the cap. Records the numerics;
+    /// refuses a contact that needs more than `max_substeps`.
+    /// Explicit contact integration records them and takes one step.
+    /// Leaves `M + diag(armature)` in `mass_plain` for the first substep.
     pub(super) fn plan_substeps(&mut self) -> Result<u32, SimError> {
         let lins = self.contacts.linearizations();
         if lins.iter().all(|l| l.state == Linearized::Off) {
@@ -191,11 +223,13 @@ impl Simulator {
         }
         let nv = self.model.nv();
         let q = &self.x.as_slice()[..nv];
-        self.mass_factor
+        self.mass_plain
             .copy_from(dynamics::crba(&self.model, &mut self.data, q)?);
         for (i, a) in self.plant.armature.iter().enumerate() {
-            self.mass_factor[(i, i)] += a;
+            self.mass_plain[(i, i)] += a;
         }
+        self.mass_plain_valid = true;
+        self.mass_factor.copy_from(&self.mass_plain);
         if !cholesky_in_place(&mut self.mass_factor) {
             return Err(SimError::Diverged { t: self.t });
         }
@@ -211,8 +245,8 @@ impl Simulator {
             let r = rates(lin, &product_transpose(&self.jm, &lin.jacobian));
             let omega = r.omega2.max(0.0).sqrt();
             let (stability, accuracy) = match s.integrator {
-                // The dampers are implicit: only the spring can refuse; the
-                // friction's slope asks for accuracy, up to the cap.
+                // The dampers are implicit (fitted θ): only the spring
+                // counts for stability.
                 Integrator::SemiImplicitEuler => (omega, r.damping + r.friction),
                 Integrator::Rk4 => (omega.max(r.damping + r.friction), 0.0),
             };
@@ -230,9 +264,18 @@ impl Simulator {
                     needed,
                 ));
             }
-            let wanted = (accuracy * s.dt / (FRICTION_RESOLUTION * s.max_omega_h))
-                .ceil()
-                .min(f64::from(s.max_substeps));
+            // Where the spring needs substeps the contact's own mode is
+            // fast against the step, and a stick-slip cycle there turns on
+            // the dampers' time constants too: they set the substeps as
+            // well, more coarsely, up to the cap (never a refusal: the
+            // fitted dampers stay stable).
+            let wanted = if needed > 1.0 {
+                (accuracy * s.dt / (DAMPER_RESOLUTION * s.max_omega_h))
+                    .ceil()
+                    .min(f64::from(s.max_substeps))
+            } else {
+                1.0
+            };
             substeps = substeps.max(needed.max(wanted) as u32);
             self.damping_rates[k] = r.damping + r.friction;
             if lin.state == Linearized::Active {
@@ -273,7 +316,7 @@ impl Simulator {
             .contacts
             .contact_object(k)
             .map_or((0.0, 0.0), |o| (o.stiffness, o.damping));
-        SimError::StiffContact {
+        SimError::StiffContact(Box::new(super::error::StiffContact {
             contact: self
                 .contacts
                 .names()
@@ -291,7 +334,7 @@ impl Simulator {
             max_substeps: s.max_substeps,
             max_omega_h: s.max_omega_h,
             resolving_step: s.max_omega_h / rate,
-        }
+        }))
     }
 }
 
@@ -319,11 +362,19 @@ impl ImplicitParts<'_> {
         &self,
         data: &mut crate::Data,
         (mass, correction): (&mut nalgebra::DMatrix<f64>, &mut nalgebra::DVector<f64>),
-        q: &[f64],
-        v: &[f64],
-        h: f64,
+        (q, v, h): (&[f64], &[f64], f64),
+        planned: Option<&nalgebra::DMatrix<f64>>,
     ) -> Result<bool, SimError> {
-        mass.copy_from(dynamics::crba(self.model, data, q)?);
+        match planned {
+            // The plan's `M + diag(armature)` at this very state.
+            Some(m) => mass.copy_from(m),
+            None => {
+                mass.copy_from(dynamics::crba(self.model, data, q)?);
+                for (i, a) in self.plant.armature.iter().enumerate() {
+                    mass[(i, i)] += a;
+                }
+            }
+        }
         let nv = self.model.nv();
         let lim = self.model.limits();
         for i in 0..nv {
@@ -331,8 +382,10 @@ impl ImplicitParts<'_> {
             let sech2 = 1.0 - x.tanh().powi(2);
             let mut d = lim.damping[i] + lim.friction[i] * sech2 / JOINT_FRICTION_VELOCITY;
             d += self.plant.viscous.get(i).copied().unwrap_or(0.0);
-            let m = mass[(i, i)] + self.plant.armature.get(i).copied().unwrap_or(0.0);
-            mass[(i, i)] = m + h * fitted_theta(d * h / m) * d;
+            if d > 0.0 {
+                let m = mass[(i, i)];
+                mass[(i, i)] = m + h * fitted_theta(d * h / m) * d;
+            }
         }
         correction.fill(0.0);
         let vv = nalgebra::DVectorView::from_slice(v, nv);
@@ -343,10 +396,25 @@ impl ImplicitParts<'_> {
             let j = &lin.jacobian;
             // The whole 6×6 law of the step: θ h (B + F) + (h²/4) K.
             let law = (lin.damping + lin.friction) * (theta * h) + lin.stiffness * (0.25 * h * h);
-            for c in 0..nv {
-                let w: Vector6<f64> = law * j.column(c);
-                for r in 0..nv {
-                    mass[(r, c)] += j.column(r).dot(&w);
+            if lin.single_normal.is_some() {
+                // A point contact's law is its 3×3 linear block.
+                let law3 = law.fixed_view::<3, 3>(0, 0);
+                for c in 0..nv {
+                    let w = law3 * j.fixed_view::<3, 1>(0, c);
+                    for r in c..nv {
+                        let x = j.fixed_view::<3, 1>(0, r).dot(&w);
+                        mass[(r, c)] += x;
+                        if r != c {
+                            mass[(c, r)] += x;
+                        }
+                    }
+                }
+            } else {
+                for c in 0..nv {
+                    let w: Vector6<f64> = law * j.column(c);
+                    for r in 0..nv {
+                        mass[(r, c)] += j.column(r).dot(&w);
+                    }
                 }
             }
             // (h/2) Jᵀ K J v.
@@ -396,7 +464,7 @@ mod tests {
 
     #[test]
     fn fitted_theta_decays_a_damper_exactly() {
-        for x in [1e-6, 1e-3, 0.1, 1.0, 7.5, 100.0] {
+        for x in [1e-6, 1e-3, 0.04, 0.06, 0.1, 1.0, 7.5, 100.0] {
             let theta = fitted_theta(x);
             let z = (1.0 - (1.0 - theta) * x) / (1.0 + theta * x);
             assert!((z - (-x).exp()).abs() < 1e-12, "x = {x}: {z}");
