@@ -62,8 +62,10 @@
 //!   contact stays a penalty spring, so its stiffness stays in N/m and its
 //!   static force is unchanged.
 //!
-//! Each part was needed on that grid (`docs/stiff_contacts.md` gives the
-//! figures): the explicit step at 1 ms peaks at 982 N for 10 N on 5·10⁶
+//! Each part was needed on the grid of `docs/stiff_contacts.md` (the
+//! polishing cell from 10³ to 10⁷ N/m against the explicit scheme at
+//! 10 µs, which it then matches in all but three of 36 cells, with the
+//! causes given there): the explicit step at 1 ms peaks at 982 N for 10 N on 5·10⁶
 //! N/m (the 10 µs reference: 160 N); backward Euler in touch keeps it
 //! stable but leaves a 10⁵ N/m, ζ = 0.05 cell ringing at a seventh of its
 //! true chatter (a first-order step lags the velocity by `h/2`), which
@@ -79,9 +81,9 @@
 //! `max_substeps`, that is `ω > max_substeps · max_omega_h / dt` (32 000
 //! rad/s at the defaults: `k/m ≤ 1.0·10⁹ s⁻²`, for instance 3·10⁶ N/m on
 //! 3 g or 10⁷ N/m on 10 g of effective mass), is refused with
-//! [`SimError::StiffContact`] ([`StiffContact`]), which names the contact, its `k` and `b`,
-//! the effective mass `k/ω²`, `ω²dt² + 2(b/m)dt` and the step that needs no
-//! substep. The dampers' substeps stop at the cap and never refuse: their
+//! [`SimError::StiffContact`] ([`StiffContact`]), which names the
+//! contact, its `k` and `b`, the effective mass `k/ω²`, `ω²dt² +
+//! 2(b/m)dt` and the step that needs no substep. The dampers' substeps stop at the cap and never refuse: their
 //! fitted θ is exact for a scalar damper at any `h`, and L-stable. With
 //! RK4 (explicit) the dampers and the friction count for stability too.
 //!
