@@ -102,13 +102,23 @@ fn the_grid_at_1_ms_matches_its_reference() {
     let decay = |f: &[f64]| (window(f, 4000) / window(f, 3000)).ln();
     let (a, b) = (decay(&run.force), decay(&reference.force));
     assert!(b < -1.0 && (a / b - 1.0).abs() < 0.1, "decay {a} vs {b}");
-    // Up to 3·10⁶ N/m nothing is refused, and the contacts asked for
-    // substeps where they are stiff.
+    // Nothing is refused, the planner's effective mass (where ω dt
+    // peaked, somewhere on the raster) is the first touch's from CRBA and
+    // nalgebra's inverse within the raster's spread, and the contacts asked
+    // for substeps where they are stiff.
     for (c, _, _, run, _) in &results {
         let n = run.summary.numerics.as_ref().unwrap();
         let table = n.contacts["table"];
-        let omega_dt = (c.k / table.effective_mass).sqrt() * 1e-3;
-        assert!((table.omega_dt.value - omega_dt).abs() < 1e-9 * omega_dt.max(1.0));
+        assert!(
+            (table.effective_mass / m - 1.0).abs() < 0.1,
+            "{c:?}: {} kg against {m} kg",
+            table.effective_mass
+        );
+        let omega_dt = (c.k / m).sqrt() * 1e-3;
+        assert!(
+            (table.omega_dt.value / omega_dt - 1.0).abs() < 0.1,
+            "{c:?}: {table:?}"
+        );
         if c.k >= 1e6 {
             assert!(n.run.most_substeps > 1, "{c:?}: {:?}", n.run);
         }
@@ -135,7 +145,7 @@ fn numerics_match_the_closed_form_on_the_paper_rig() {
     let mass = delayref::dynamics::crba(model, &mut data, &q).unwrap()[(0, 0)];
     let n = summary.numerics.unwrap();
     let (name, c) = n.contacts.iter().next().expect("a contact that touched");
-    let dt = n.run.dt;
+    let dt = n.settings.dt;
     assert!(
         (c.omega_dt.value - (k / mass).sqrt() * dt).abs() < 1e-9,
         "{name}: {c:?}, m = {mass}"
@@ -267,15 +277,21 @@ fn every_bundled_arm_and_tool_runs_at_3e6_n_per_m_at_1_ms() {
                     touched = Some(sim.time());
                 }
             }
-            let peak = sim
-                .numerics()
+            let n = sim.numerics();
+            let peak = n
                 .contacts
                 .iter()
                 .map(|c| c.omega_dt.value)
                 .fold(0.0, f64::max);
+            // The plan divided the stiffest step it met to ω h ≤ 0.5.
+            let resolved = peak / f64::from(n.most_substeps) <= 0.5;
             match touched {
                 None => Some(format!("{name} ζ = {zeta}: never touched")),
                 Some(_) if peak <= 0.0 => Some(format!("{name} ζ = {zeta}: no ω recorded")),
+                Some(_) if !resolved => Some(format!(
+                    "{name} ζ = {zeta}: ω dt {peak} in {} substeps",
+                    n.most_substeps
+                )),
                 Some(_) => None,
             }
         })
@@ -375,4 +391,38 @@ proptest::proptest! {
             }
         }
     }
+}
+
+/// In touch, a joint that the plant's dry friction holds (Karnopp: its
+/// velocity set to zero within the step) stays where it was, as it does
+/// out of touch: the implicit step's trapezoidal position must not move
+/// it by half the velocity it had.
+#[test]
+fn a_joint_held_by_dry_friction_does_not_creep_in_touch() {
+    let root = common::root();
+    let mut s = cells::scenario(&root);
+    s.set("plant.coulomb", "4.0").unwrap();
+    s.set("sim.duration", "5.0").unwrap();
+    let mut cell = s.build().unwrap();
+    let (sim, controller) = cell.parts_mut();
+    sim.start(controller).unwrap();
+    let (mut held, mut checked) = (0, 0);
+    while sim.time() < 5.0 {
+        let before = sim.q().to_vec();
+        let moving: Vec<bool> = sim.v().iter().map(|v| *v != 0.0).collect();
+        sim.step(controller).unwrap();
+        if !sim.contacts().states()[0].active {
+            continue;
+        }
+        checked += 1;
+        for j in 0..before.len() {
+            // Held at the end of this step after moving at its start.
+            if moving[j] && sim.v()[j] == 0.0 {
+                held += 1;
+                assert_eq!(sim.q()[j], before[j], "joint {j} crept at t = {}", sim.time());
+            }
+        }
+    }
+    assert!(checked > 1000, "{checked} steps in touch");
+    assert!(held > 10, "only {held} joints came to rest in touch");
 }

@@ -301,10 +301,7 @@ impl Cell {
         let mut summary = stats.finish(&self.summary_context());
         summary.qp = self.controller.qp_stats();
         summary.safety = safety;
-        summary.numerics = Some(summary::NumericsSummary::new(
-            self.simulator.numerics(),
-            &self.simulator.contacts().names(),
-        ));
+        summary.numerics = Some(summary::NumericsSummary::new(&self.simulator));
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

@@ -110,6 +110,9 @@ pub struct Summary {
 /// `(c_f/m) dt` met, with when ([`crate::sim::Numerics`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct NumericsSummary {
+    /// The settings it ran at.
+    #[serde(flatten)]
+    pub settings: crate::sim::NumericsSettings,
     /// The run's figures.
     #[serde(flatten)]
     pub run: crate::sim::Numerics,
@@ -118,9 +121,12 @@ pub struct NumericsSummary {
 }
 
 impl NumericsSummary {
-    /// The simulator's numerics with its contacts named.
-    pub fn new(numerics: &crate::sim::Numerics, names: &[&str]) -> Self {
+    /// The simulator's numerics with its settings and its contacts named.
+    pub fn new(sim: &crate::sim::Simulator) -> Self {
+        let numerics = sim.numerics();
+        let names = sim.contacts().names();
         Self {
+            settings: sim.settings().into(),
             run: numerics.clone(),
             contacts: names
                 .iter()

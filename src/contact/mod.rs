@@ -701,7 +701,7 @@ impl ParryPair<'_> {
             normal: from_vector(&c.normal1),
             depth: -c.dist,
         };
-        (c.dist < prediction.max(0.0) || c.dist < 0.0).then_some((point, c.dist))
+        (c.dist < prediction.max(0.0)).then_some((point, c.dist))
     }
 }
 
@@ -759,12 +759,11 @@ impl Placed<'_> {
         let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
         let slip = vp - n * n.dot(vp);
         let answers = self.frozen.is_none() && o.friction > 0.0 && fn_ > 0.0;
+        let root = (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt();
         let ft = if let Some(frozen) = self.frozen {
             frozen * share
         } else if o.friction > 0.0 {
-            -slip
-                * (o.friction * fn_
-                    / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
+            -slip * (o.friction * fn_ / root)
         } else {
             Vector3::zeros()
         };
@@ -775,10 +774,8 @@ impl Placed<'_> {
             slip,
             slope: answers
                 .then(|| linearize::coulomb_slope(o.friction * fn_, &slip, &n, FRICTION_VELOCITY)),
-            drag: answers.then(|| {
-                slip * (o.friction
-                    / (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt())
-            }),
+            // c = μ s / √(|s|² + v_ε²), so that f_t = −F_n c.
+            drag: answers.then(|| slip * (o.friction / root)),
         }
     }
 

@@ -269,9 +269,13 @@ impl Simulator {
         self.dry_friction(dt, false)?;
         if self.implicit_step {
             // In touch: the trapezoidal position of the Newmark step
-            // (k[0]'s first nv entries are the velocity it started from).
+            // (k[0]'s first nv entries are the velocity it started from);
+            // a joint that dry friction holds stays where it is.
+            let dry = !self.plant.coulomb.is_empty();
             for i in 0..nv {
-                self.x[i] += 0.5 * dt * (self.k[0][i] + self.x[nv + i]);
+                if !(dry && self.stuck[i]) {
+                    self.x[i] += 0.5 * dt * (self.k[0][i] + self.x[nv + i]);
+                }
             }
         } else {
             for i in 0..nv {

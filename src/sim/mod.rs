@@ -125,7 +125,9 @@ pub use sensor::SensorSettings;
 pub use servo::ServoSettings;
 pub use settings::{ContactIntegration, ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;
-pub use stiff::{fitted_theta, ContactNumerics, Numerics, Peak, DAMPER_RESOLUTION};
+pub use stiff::{
+    fitted_theta, ContactNumerics, Numerics, NumericsSettings, Peak, DAMPER_RESOLUTION,
+};
 
 /// Velocity scale of the joint friction regularisation, rad/s or m/s.
 pub const JOINT_FRICTION_VELOCITY: f64 = 1e-3;

@@ -119,12 +119,7 @@ impl Simulator {
         let n = 2 * nv;
         let mut contacts = contacts;
         contacts.set_anticipation(Some(settings.dt));
-        let numerics = Numerics::new(
-            settings.integrator,
-            settings.dt,
-            settings.max_omega_h,
-            contacts.len(),
-        );
+        let numerics = Numerics::new(contacts.len());
         Ok(Self {
             data: Data::new(model),
             model: model.clone(),
@@ -333,7 +328,6 @@ impl Simulator {
     /// Changes the integrator.
     pub fn set_integrator(&mut self, integrator: Integrator) {
         self.settings.integrator = integrator;
-        self.numerics.integrator = integrator;
     }
 
     /// Changes the simulated duration, s (finite and non-negative).

@@ -6,6 +6,7 @@
 use nalgebra::Vector6;
 use serde::Serialize;
 
+use super::SimSettings;
 use super::{ContactIntegration, Integrator, SimError, Simulator, JOINT_FRICTION_VELOCITY};
 use crate::contact::linearize::lambda_max;
 use crate::contact::{ContactLinearization, Linearized};
@@ -62,15 +63,10 @@ pub struct ContactNumerics {
 }
 
 /// What the contacts asked of the integrator over a run, and how many
-/// substeps it took ([`Simulator::numerics`]); `summary.json`'s `numerics`.
+/// substeps it took ([`Simulator::numerics`]); `summary.json`'s `numerics`
+/// with the settings it ran at ([`NumericsSettings`]).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Numerics {
-    /// The integrator.
-    pub integrator: Integrator,
-    /// The step, s.
-    pub dt: f64,
-    /// The accuracy bound of a substep, `ω h`.
-    pub max_omega_h: f64,
     /// Steps taken.
     pub steps: u64,
     /// Steps divided into substeps.
@@ -84,12 +80,36 @@ pub struct Numerics {
     pub contacts: Vec<ContactNumerics>,
 }
 
-impl Numerics {
-    pub(super) fn new(integrator: Integrator, dt: f64, max_omega_h: f64, contacts: usize) -> Self {
+/// The settings `numerics` ran at, as `summary.json` gives them beside it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct NumericsSettings {
+    /// The integrator.
+    pub integrator: Integrator,
+    /// The step, s.
+    pub dt: f64,
+    /// The accuracy bound of a substep, `ω h`.
+    pub max_omega_h: f64,
+    /// The most substeps allowed in a step.
+    pub max_substeps: u32,
+    /// How the contacts were integrated.
+    pub contact_integration: ContactIntegration,
+}
+
+impl From<&SimSettings> for NumericsSettings {
+    fn from(s: &SimSettings) -> Self {
         Self {
-            integrator,
-            dt,
-            max_omega_h,
+            integrator: s.integrator,
+            dt: s.dt,
+            max_omega_h: s.max_omega_h,
+            max_substeps: s.max_substeps,
+            contact_integration: s.contact_integration,
+        }
+    }
+}
+
+impl Numerics {
+    pub(super) fn new(contacts: usize) -> Self {
+        Self {
             steps: 0,
             substepped_steps: 0,
             most_substeps: 1,
