@@ -195,7 +195,10 @@ pub fn find_equilibrium<E: Into<AnalysisError>>(
 /// leaves contact makes the delay's column vanish), the damped
 /// least-squares step `(JᵀJ + μI) dx = Jᵀ rhs` (Levenberg–Marquardt) with
 /// `μ` from 1e-9 of the largest diagonal of `JᵀJ` up, the first that solves.
-fn newton_step(j: &DMatrix<f64>, rhs: &nalgebra::DVector<f64>) -> Option<nalgebra::DVector<f64>> {
+pub(crate) fn newton_step(
+    j: &DMatrix<f64>,
+    rhs: &nalgebra::DVector<f64>,
+) -> Option<nalgebra::DVector<f64>> {
     let finite = |v: &nalgebra::DVector<f64>| v.iter().all(|x| x.is_finite());
     if let Some(dx) = j.clone().lu().solve(rhs).filter(finite) {
         return Some(dx);

@@ -6,6 +6,7 @@
 
 pub mod linearize;
 pub mod montecarlo;
+pub mod sampled;
 pub mod sdof;
 pub mod stability;
 pub mod sweep;

@@ -87,6 +87,14 @@ pub enum CliError {
         /// Why.
         source: crate::analysis::stability::StabilityError,
     },
+    /// The sampled stability analysis of a scenario failed.
+    #[error("{}: {source}", scenario.display())]
+    Sampled {
+        /// The scenario file.
+        scenario: std::path::PathBuf,
+        /// Why.
+        source: crate::analysis::sampled::SampledError,
+    },
     /// A sweep failed.
     #[error(transparent)]
     Sweep(#[from] crate::analysis::sweep::SweepError),

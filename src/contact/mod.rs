@@ -190,6 +190,9 @@ pub struct ContactModel {
     /// Friction forces per contact held constant by
     /// [`freeze_friction`](Self::freeze_friction), if frozen.
     frozen_friction: Option<Vec<Vector3<f64>>>,
+    /// Per contact: the velocity its surface slides at, world, if set
+    /// ([`set_surface_velocities`](Self::set_surface_velocities)).
+    surface_velocities: Option<Vec<Vector3<f64>>>,
     objects: Vec<EnvObject>,
     /// Parry shapes of the objects (`None`: a bore).
     object_shapes: Vec<Option<(SharedShape, Se3)>>,
@@ -392,6 +395,7 @@ impl ContactModel {
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         Ok(Self {
             frozen_friction: None,
+            surface_velocities: None,
             states: vec![ContactState::default(); pairs.len()],
             linearizations: vec![ContactLinearization::new(model.nv()); pairs.len()],
             anticipation: None,
@@ -455,6 +459,19 @@ impl ContactModel {
                 })
                 .collect(),
         );
+    }
+
+    /// Lets contact `k`'s surface slide under the robot at `v[k]` (world,
+    /// m/s; only its part along the surface counts), as a conveyor would:
+    /// the friction and the damping see the robot point's velocity
+    /// relative to it. The sampled stability analysis holds a tool at
+    /// rest on a surface sliding at minus the pass's speed, so that its
+    /// frozen-time operating point slides as the pass does
+    /// ([`crate::analysis::sampled`]). A bore's walls ignore it. `None`:
+    /// every surface at rest (the default). A list of the wrong length is
+    /// ignored where it has no entry.
+    pub fn set_surface_velocities(&mut self, v: Option<Vec<Vector3<f64>>>) {
+        self.surface_velocities = v;
     }
 
     /// Back to friction that answers slip (undoes [`freeze_friction`](Self::freeze_friction)).
@@ -562,6 +579,11 @@ impl ContactModel {
             let world_from_frame = dynamics::frame_placement(model, data, pair.frame)?;
             let world_from_shape = world_from_frame.compose(&pair.placement);
             let frozen = self.frozen_friction.as_ref().map(|f| f[k]);
+            let surface = self
+                .surface_velocities
+                .as_ref()
+                .and_then(|v| v.get(k).copied())
+                .unwrap_or_else(Vector3::zeros);
             let at = Placed {
                 model,
                 frame: pair.frame,
@@ -569,6 +591,7 @@ impl ContactModel {
                 v: vv,
                 object,
                 frozen,
+                surface,
             };
             let state = if let (Some(surface), EnvShape::Bore(bore)) = (pair.bore, &object.shape) {
                 let Some(group) = self.bores[k - surface as usize].as_deref_mut() else {
@@ -733,6 +756,8 @@ struct Placed<'a> {
     v: nalgebra::DVectorView<'a, f64>,
     object: &'a EnvObject,
     frozen: Option<Vector3<f64>>,
+    /// The surface's own velocity (world; its tangential part counts).
+    surface: Vector3<f64>,
 }
 
 /// The force of one point: normal force, total force, depth rate and
@@ -755,6 +780,8 @@ impl Placed<'_> {
     fn law(&self, p: &TouchPoint, vp: &Vector3<f64>, share: f64) -> PointForce {
         let o = self.object;
         let n = p.normal;
+        let slide = self.surface - n * n.dot(&self.surface);
+        let vp = &(vp - slide);
         let depth_rate = -n.dot(vp);
         let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
         let slip = vp - n * n.dot(vp);

@@ -163,6 +163,12 @@ pub trait Controller {
     fn delay_state(&self) -> Option<DelayState> {
         None
     }
+    /// Visits, in a fixed order, every continuous state the controller
+    /// keeps itself between ticks instead of in `state` (a discrete filter
+    /// on a sensor signal, updated in [`update`](Self::update)): the
+    /// sampled stability analysis reads and perturbs them through `f`.
+    /// None by default.
+    fn visit_state(&mut self, _f: &mut dyn FnMut(&mut f64)) {}
 }
 
 /// Where a controller keeps its DRC delay (see [`Controller::delay_state`]).

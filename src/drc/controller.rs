@@ -831,6 +831,13 @@ impl Controller for DrcController {
             start_time: self.start_time,
         })
     }
+
+    fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        // The wrist sensor's Butterworth runs inside the tick.
+        if let Some(s) = self.sensing.as_mut() {
+            s.visit_state(f);
+        }
+    }
 }
 
 impl DrcController {

@@ -114,6 +114,11 @@ impl Sensing {
         self.chain.clone_from(&self.fresh);
     }
 
+    /// The chain's filter states ([`ForceChain::visit_state`]).
+    pub(super) fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        self.chain.visit_state(f);
+    }
+
     /// The chain.
     pub(super) fn chain(&self) -> &ForceChain {
         &self.chain

@@ -234,6 +234,17 @@ impl ForceChain {
         })
     }
 
+    /// Visits the low-pass filters' states (two per axis, force then
+    /// torque; none without the low-pass), for the sampled analysis.
+    pub fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        if let Some(filters) = self.filters.as_mut() {
+            for b in filters.iter_mut() {
+                f(&mut b.s1);
+                f(&mut b.s2);
+            }
+        }
+    }
+
     fn compensated(&self, w: &Wrench, r: &Matrix3<f64>) -> Result<Wrench, SensorError> {
         if !w.is_finite() {
             return Err(SensorError::NotFinite(*w));

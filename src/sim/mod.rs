@@ -106,6 +106,8 @@
 //! * `sensor.rs`: [`SensorSettings`], a wrist force/torque sensor;
 //! * `stiff.rs`: the substeps of a step in touch, the implicit step's
 //!   matrix, and [`Numerics`];
+//! * `tick_state.rs`: the state between two control ticks as one vector
+//!   ([`Simulator::visit_tick_state`]), for the sampled analysis;
 //! * `recorder.rs`: observers and the [`Recorder`].
 
 mod error;
@@ -117,6 +119,7 @@ pub mod servo;
 mod settings;
 mod simulator;
 mod stiff;
+mod tick_state;
 
 pub use error::{SimError, SimSetting, StiffContact};
 pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};

@@ -318,6 +318,17 @@ impl Actuator {
         }
     }
 
+    /// The line, one entry per control period of `per` steps, then the
+    /// lag's output ([`Simulator::visit_tick_state`](super::Simulator::visit_tick_state)).
+    pub(crate) fn visit_state(&mut self, per: usize, f: &mut dyn FnMut(&mut f64)) {
+        super::tick_state::visit_line(&mut self.line, self.head, per, f);
+        if self.lag < 1.0 {
+            for o in self.output.iter_mut() {
+                f(o);
+            }
+        }
+    }
+
     /// One simulation step: the command enters the delay line, the one
     /// from the latency ago leaves it through the lag into `output`.
     pub(crate) fn step(&mut self) {

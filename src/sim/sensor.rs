@@ -161,6 +161,27 @@ impl SensorModel {
         }
     }
 
+    /// The low-pass state, the latency line's wrenches (newest first) and
+    /// the held sample.
+    pub(crate) fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for y in self.filtered.iter_mut() {
+            f(y);
+        }
+        let n = self.ring.len();
+        for k in 1..=self.len {
+            for v in self.ring[(self.head + n - k) % n].1.iter_mut() {
+                f(v);
+            }
+        }
+        if let Some(out) = self.output.as_mut() {
+            let mut a = out.wrench.to_array();
+            for v in a.iter_mut() {
+                f(v);
+            }
+            out.wrench = crate::sensor::Wrench::from_array(a);
+        }
+    }
+
     /// Back to a sensor that has read nothing (its noise from the seed again).
     pub(crate) fn reset(&mut self) {
         *self = Self::new(self.settings, self.period);

@@ -146,6 +146,20 @@ impl Servo {
         self.ticks = 0;
     }
 
+    /// The target line, one entry per control period of `per` steps, then
+    /// the smoothed target, its previous value and the held torque.
+    pub(crate) fn visit_state(&mut self, per: usize, f: &mut dyn FnMut(&mut f64)) {
+        super::tick_state::visit_line(&mut self.line, self.head, per, f);
+        for v in self
+            .smoothed
+            .iter_mut()
+            .chain(self.previous.iter_mut())
+            .chain(self.torque.iter_mut())
+        {
+            f(v);
+        }
+    }
+
     /// A new target from the controller.
     pub(crate) fn command(&mut self, target: &DVector<f64>) {
         self.sent.copy_from(target);

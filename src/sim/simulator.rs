@@ -235,6 +235,11 @@ impl Simulator {
         self.tau_cmd.as_slice()
     }
 
+    /// The servo's rate, Hz, for a position-controlled arm.
+    pub fn servo_rate(&self) -> Option<f64> {
+        self.plant.servo.map(|s| s.rate)
+    }
+
     /// The servo's torque, for a position-controlled arm.
     pub fn servo_torque(&self) -> Option<&[f64]> {
         self.servo.as_ref().map(|s| s.torque.as_slice())
@@ -337,6 +342,18 @@ impl Simulator {
         Ok(())
     }
 
+    /// The control period, s (the step `dt` under continuous control).
+    pub fn control_period(&self) -> f64 {
+        self.steps_per_control as f64 * self.settings.dt
+    }
+
+    /// Control ticks after the first in a run of the configured duration
+    /// ([`run`](Self::run) steps this many times).
+    pub fn control_ticks(&self) -> u64 {
+        let total = (self.settings.duration / self.settings.dt).round() as u64;
+        total / self.steps_per_control as u64
+    }
+
     /// Current time, s.
     pub fn time(&self) -> f64 {
         self.t
@@ -418,10 +435,26 @@ impl Simulator {
     /// Advances one control period (one step when control is continuous)
     /// and runs the next control tick. Call [`start`](Self::start) first.
     pub fn step(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
+        self.advance_to_tick(controller)?;
+        self.control_tick(controller)
+    }
+
+    /// The first half of [`step`](Self::step): advances the controller's
+    /// state and the plant one control period with the command held, and
+    /// stops before the next control tick. The state then is the one the
+    /// sampled analysis maps ([`Simulator::visit_tick_state`]); finish the
+    /// step with [`run_tick`](Self::run_tick).
+    pub fn advance_to_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
         let (t0, k) = self.origin;
         self.advance_controller_state();
         self.advance_control_period(controller, t0, k)?;
         self.origin.1 += 1;
+        Ok(())
+    }
+
+    /// The second half of [`step`](Self::step): measures the contacts and
+    /// the sensor at the current state and runs the control tick.
+    pub fn run_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
         self.control_tick(controller)
     }
 

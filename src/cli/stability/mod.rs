@@ -1,4 +1,6 @@
-//! `delayref stability`: equilibrium, eigenvalues and α_max of a scenario.
+//! `delayref stability`: the sampled loop's multipliers, α_max and
+//! latency margin at an operating point (default), or the continuous-time
+//! analysis (`--continuous`).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -8,6 +10,8 @@ use clap::Args;
 use super::CliError;
 use crate::analysis::stability::{self, StabilityOptions};
 use crate::scenario::Scenario;
+
+mod sampled;
 
 /// Arguments of `delayref stability`.
 #[derive(Debug, Args)]
@@ -30,6 +34,14 @@ pub struct StabilityArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+    /// The continuous-time analysis (the controller evaluated
+    /// continuously) instead of the sampled loop's.
+    #[arg(long)]
+    pub continuous: bool,
+    /// Check the sampled prediction: the dominant mode's decay in the map,
+    /// and runs at 0.9× and 1.1× α_max.
+    #[arg(long, conflicts_with = "continuous")]
+    pub verify: bool,
 }
 
 pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -52,6 +64,9 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         }
         None => None,
     };
+    if !args.continuous {
+        return sampled::run(args, &cell, range, out);
+    }
     let opts = StabilityOptions {
         alpha_range: range,
         at: args.at,
@@ -71,6 +86,10 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         writeln!(out)?;
         return Ok(());
     }
+    writeln!(
+        out,
+        "continuous-time analysis (the controller evaluated continuously)"
+    )?;
     writeln!(
         out,
         "equilibrium at t = {:.3} s, l = {:.4} s, forces {:?}",

@@ -1,0 +1,704 @@
+//! Stability of a cell's loop **as it is sampled**: the map of one
+//! control period, linearised at an operating point, its multipliers
+//! `z`, `α_max` where the largest `|z|` reaches 1, and the added actuator
+//! latency the loop tolerates. What `delayref stability` reports by
+//! default; [`crate::analysis::stability`] is the continuous-time
+//! analysis (`--continuous`).
+//!
+//! # The map
+//!
+//! The state `w` is everything the next control period depends on
+//! ([`Simulator::visit_tick_state`](crate::sim::Simulator::visit_tick_state)):
+//! `q`, `q̇`, the controller's states (the delay, the force and rate
+//! filters, the search), the actuators' or the servo's delay lines and
+//! filters, the wrist sensor's low-pass, latency line and held sample, and
+//! the controller's own filter on the sensor (the Butterworth of
+//! `[drc.sensor]`). A latency enters as a whole number of steps in those
+//! lines, one state per control period and joint. `Φ(w)` is what the
+//! simulator does from `w`: the control tick (contacts and sensor
+//! measured, the command computed and held, zero-order), then the plant
+//! integrated over the period in the simulator's own steps and substeps
+//! with its integrator, and the controller's states advanced by their
+//! explicit-Euler step. Nothing in it is modelled twice: the analysis and
+//! the simulation run the same code, so where they disagree the cause is
+//! the linearisation or the operating point, not a second model. Its
+//! Jacobian comes from central differences (module `map`); its
+//! eigenvalues, the multipliers `z`, decide stability: `|z| < 1` for every
+//! non-neutral one ([`NEUTRAL_Z`]). Each is also given as the continuous
+//! `s = ln z / period`, a frequency and a damping ratio. On a linear loop
+//! (the paper's rig) with an accurate integrator, `Φ` is the exact
+//! zero-order-hold discretisation of the continuous loop
+//! (`tests/sampled_stability.rs`).
+//!
+//! When the sensor or the servo runs slower than the control loop, one
+//! map spans the periods after which their phase repeats (at most 10), and
+//! `z` is given per control period.
+//!
+//! # The operating point
+//!
+//! The cell is first simulated as configured (module `operating`). A
+//! polishing pass is not at rest: its chatter happens while the tool
+//! slides, where friction's slope across the slip is `μF_n/|v|` and its
+//! coupling to the normal force is `μ`, not the steep stick of a tool at
+//! rest (`μF_n/v_ε`, which the continuous analysis has to freeze). So,
+//! when the reference slides along the surface at mid-contact, the
+//! operating point is **frozen-time sliding**: the path's clock is held at
+//! a tick of steady sliding nearest the middle of the contact, the
+//! surface moves under the tool at minus the pass's tangential velocity
+//! ([`ContactModel::set_surface_velocities`](crate::contact::ContactModel::set_surface_velocities)),
+//! and the map's fixed point (Newton) is the tool at rest pressing while
+//! the surface slides: the steady pass seen from the tool. Friction is
+//! linearised where it slides, the tangential motion is steady, and the
+//! fixed point exists whether or not the loop is stable, so that `α_max`
+//! can be found on either side of it. This is exact for a flat surface
+//! and a straight pass as long as the arm's posture changes slowly
+//! against the loop's modes (the Jacobians of the next few periods are
+//! those of this one); a corner or a curved part is a different operating
+//! point (`--at`). Where the reference does not slide (a press, the
+//! paper's rig, a seated peg), the point is at rest: the last tick in
+//! touch, as in the continuous analysis. The report names which.
+//!
+//! Where the map has no fixed point in touch (Newton fails: a limit cycle,
+//! an intermittent contact), the report says so and gives the run's cycle
+//! ([`LimitCycle`]) instead of multipliers.
+//!
+//! # `α_max` and the latency margin
+//!
+//! Every law's α is scaled together (the first law's is reported), the
+//! fixed point is continued by Newton along a log-spaced scan of
+//! [`SampledOptions::scan_points`] from α/100 to 100 α, and the first
+//! crossing of `|z|_max = 1` is bisected to [`SampledOptions::tolerance`].
+//! The latency margin is the smallest whole number of control periods of
+//! actuator latency, added to the plant's, at which `|z|_max ≥ 1`
+//! (doubling, then bisection, up to [`SampledOptions::latency_cap`]); a
+//! position-streaming cell's servo latency is the plant's, and its margin
+//! is not computed.
+//!
+//! Every map evaluation counts against [`SampledOptions::budget`], so no
+//! input makes the analysis run unbounded ([`SampledError::Budget`]).
+
+mod map;
+mod operating;
+mod spectrum;
+mod verify;
+
+pub use map::TickMap;
+pub use operating::{LimitCycle, OperatingKind, SLIDING_SPEED};
+pub use spectrum::{multipliers, spectral_radius, Mode, Multiplier, NEUTRAL_Z};
+pub use verify::{verify, DecayCheck, RunCheck, Verification};
+
+use nalgebra::{DMatrix, Vector3};
+use serde::Serialize;
+
+use crate::analysis::stability::{first_alpha, rigid_contact_gains, RigidContactGain};
+use crate::analysis::trace::TraceStats;
+use crate::cell::{Cell, CellError};
+use operating::Run;
+
+/// Why the sampled analysis could not be made.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum SampledError {
+    /// The cell could not be changed (α or the plant out of range).
+    #[error(transparent)]
+    Cell(#[from] CellError),
+    /// A simulation step failed.
+    #[error("the simulation failed: {0}")]
+    Sim(#[from] crate::sim::SimError),
+    /// The scenario has no delay law.
+    #[error("the scenario has no delay law, so there is no α to analyse")]
+    NoLaw,
+    /// The run never touches.
+    #[error("no contact with a delay law is in touch in the run (it ends at t = {t} s): α does not matter; lengthen the run or move the surface into the path")]
+    NoContact {
+        /// The end of the run, s.
+        t: f64,
+    },
+    /// `--at` names a time the run does not reach.
+    #[error("the run ends at t = {end} s, before the requested time {at} s")]
+    TimeNotReached {
+        /// Requested time, s.
+        at: f64,
+        /// End of the run, s.
+        end: f64,
+    },
+    /// The analysis used its evaluation budget.
+    #[error("the analysis stopped after {evaluations} evaluations of the period map (its budget, SampledOptions::budget)")]
+    Budget {
+        /// Evaluations made.
+        evaluations: u64,
+    },
+    /// The stability module failed (the rigid-contact gains).
+    #[error(transparent)]
+    Continuous(#[from] crate::analysis::stability::StabilityError),
+}
+
+/// Options of [`analyze`]; [`Default`] is the one source of their defaults.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct SampledOptions {
+    /// α range searched, 1/(N·s) (default α/100 to 100 α).
+    pub alpha_range: Option<(f64, f64)>,
+    /// Points of the log-spaced scan. Default 13 (a factor 2.15 apart
+    /// over the default range).
+    pub scan_points: usize,
+    /// Relative tolerance of the bisection. Default 1e-3.
+    pub tolerance: f64,
+    /// Take the operating point at this time, s (default: module docs).
+    pub at: Option<f64>,
+    /// Largest added latency tried, control periods. Default 40.
+    pub latency_cap: usize,
+    /// Most evaluations of the period map. Default 200 000 (about 10 s of
+    /// a bundled scenario).
+    pub budget: u64,
+}
+
+impl Default for SampledOptions {
+    fn default() -> Self {
+        Self {
+            alpha_range: None,
+            scan_points: 13,
+            tolerance: 1e-3,
+            at: None,
+            latency_cap: 40,
+            budget: 200_000,
+        }
+    }
+}
+
+/// The operating point the map is linearised at.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct OperatingPoint {
+    /// Sliding or at rest.
+    #[serde(flatten)]
+    pub kind: OperatingKind,
+    /// The frozen time `t*`, s.
+    pub t: f64,
+    /// The path variable at the fixed point, s.
+    pub path_variable: f64,
+    /// Joint positions at the fixed point, joint order.
+    pub q: Vec<f64>,
+    /// Normal forces in touch there, by contact, N.
+    pub forces: Vec<(String, f64)>,
+    /// Length of the map's state, and of the part it reads.
+    pub states: [usize; 2],
+    /// Control periods one map evaluation spans.
+    pub periods_per_map: usize,
+}
+
+/// The latency margin.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct LatencyMargin {
+    /// The least added actuator latency at which `|z|_max ≥ 1`, control
+    /// periods (None: stable up to [`SampledOptions::latency_cap`]; 0:
+    /// unstable as configured).
+    pub periods: Option<usize>,
+    /// The same in seconds.
+    pub seconds: Option<f64>,
+    /// The largest latency tried, control periods.
+    pub cap: usize,
+    /// `|z|_max` at the margin (or at the cap).
+    pub spectral_radius: f64,
+}
+
+/// The analysis at one operating point.
+#[derive(Clone, Debug, Serialize)]
+pub struct PointReport {
+    /// The operating point (None: no fixed point in touch there).
+    pub operating_point: Option<OperatingPoint>,
+    /// Its tick's time in the run, s.
+    pub t: f64,
+    /// The multipliers at the configured α, largest `|z|` first.
+    pub multipliers: Vec<Multiplier>,
+    /// `|z|_max` over the non-neutral multipliers at the configured α.
+    pub spectral_radius: Option<f64>,
+    /// Whether the linearised loop is stable there at the configured α.
+    pub stable: bool,
+    /// The smallest α in the searched range where `|z|_max` reaches 1
+    /// above a stable α (None: none there).
+    pub alpha_max: Option<f64>,
+    /// `[α, |z|_max]` along the scan and the bisection.
+    pub curve: Vec<[f64; 2]>,
+    /// The dominant mode at the configured α.
+    pub dominant_mode: Option<Mode>,
+    /// The latency margin (None: not computed, or no fixed point).
+    pub latency_margin: Option<LatencyMargin>,
+    /// The rigid-contact loop gains at the fixed point ([`RigidContactGain`]).
+    pub rigid_contact_gains: Vec<RigidContactGain>,
+}
+
+/// The sampled analysis of a cell: every operating point, and the
+/// verdict of the one that decides (the largest `|z|_max`; a point
+/// without a fixed point decides first).
+#[derive(Clone, Debug, Serialize)]
+pub struct SampledReport {
+    /// Always `"sampled"` (the continuous analysis says `"continuous"`).
+    pub analysis: &'static str,
+    /// The control period, s.
+    pub period: f64,
+    /// The configured α of the first law, 1/(N·s).
+    pub alpha: f64,
+    /// The α range searched.
+    pub alpha_range: [f64; 2],
+    /// Each operating point's analysis, in the run's order.
+    pub points: Vec<PointReport>,
+    /// The index in `points` of the deciding one.
+    pub deciding: usize,
+    /// Whether every point is stable at the configured α (false where one
+    /// has no fixed point).
+    pub stable: bool,
+    /// The least `α_max` over the points (None: no bound at any).
+    pub alpha_max: Option<f64>,
+    /// `α_max / α`.
+    pub margin: Option<f64>,
+    /// The least latency margin over the points.
+    pub latency_margin: Option<LatencyMargin>,
+    /// The run's cycle where a point has no fixed point in touch
+    /// (`limit_cycle` in the JSON).
+    pub limit_cycle: Option<LimitCycle>,
+    /// The run as configured, by issue 20's criterion ([`TraceStats`]).
+    pub run: Option<TraceStats>,
+    /// Whether the run settles by that criterion.
+    pub run_settles: bool,
+    /// Map evaluations made.
+    pub evaluations: u64,
+}
+
+impl SampledReport {
+    /// The deciding point.
+    pub fn decided(&self) -> &PointReport {
+        &self.points[self.deciding]
+    }
+}
+
+/// The fixed point and the Jacobian of a map, with its multipliers.
+struct Linearized {
+    w: Vec<f64>,
+    a: DMatrix<f64>,
+    multipliers: Vec<Multiplier>,
+    radius: f64,
+}
+
+fn linearize(map: &mut TickMap, guess: &[f64]) -> Result<Option<Linearized>, SampledError> {
+    let Some((w, a)) = map.fixed_point(guess)? else {
+        return Ok(None);
+    };
+    let period = map.base().simulator().control_period();
+    let multipliers = multipliers(&a, map.span(), period);
+    let radius = spectral_radius(&multipliers);
+    Ok(Some(Linearized {
+        w,
+        a,
+        multipliers,
+        radius,
+    }))
+}
+
+/// Control periods after which a slower sensor's or servo's phase
+/// repeats (1 when both run at the control rate or faster), at most 10.
+fn periods_per_map(cell: &Cell) -> usize {
+    let sim = cell.simulator();
+    let p = sim.control_period();
+    let mut n = 1usize;
+    let mut join = |rate: Option<f64>| {
+        if let Some(r) = rate.filter(|r| r.is_finite() && *r > 0.0) {
+            let k = (1.0 / (r * p)).round().max(1.0) as usize;
+            n = n * k / gcd(n, k);
+        }
+    };
+    join(sim.sensor().and_then(|s| s.rate));
+    join(sim.servo_rate());
+    n.min(10)
+}
+
+fn gcd(a: usize, b: usize) -> usize {
+    if b == 0 {
+        a
+    } else {
+        gcd(b, a % b)
+    }
+}
+
+/// The configured α of the cell's first law.
+fn first_alpha_of(cell: &Cell) -> Result<f64, SampledError> {
+    first_alpha(cell).map_err(|_| SampledError::NoLaw)
+}
+
+/// The map at the tick `i` of `run`: the cell there, the surface sliding
+/// for a sliding point, and the state with the joints at rest.
+fn map_at(
+    run: &Run,
+    i: usize,
+    kind: OperatingKind,
+    options: &SampledOptions,
+) -> Result<(TickMap, Vec<f64>), SampledError> {
+    let mut base = run.cell_at(i)?;
+    let n = base.contact_names().len();
+    if let OperatingKind::Sliding { velocity } = kind {
+        let v = -Vector3::from(velocity);
+        base.simulator_mut()
+            .contacts_mut()
+            .set_surface_velocities(Some(vec![v; n]));
+    }
+    let ticks = periods_per_map(&base);
+    let nv = base.model().nv();
+    let mut map = TickMap::new(base, ticks, options.budget)?;
+    // A fixed point of the frozen map is at rest (sliding: relative to
+    // the tool, with the surface moving), so Newton starts with q̇ = 0.
+    let mut guess = map.state();
+    guess[nv..2 * nv].fill(0.0);
+    Ok((map, guess))
+}
+
+/// The whole sampled analysis of a cell (module docs). The cell is not changed.
+pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, SampledError> {
+    let alpha0 = first_alpha_of(cell)?;
+    let run = Run::simulate(cell, alpha0)?;
+    let period = cell.simulator().control_period();
+    let (lo, hi) = options
+        .alpha_range
+        .unwrap_or((alpha0 / 100.0, alpha0 * 100.0));
+    let mut points = Vec::new();
+    let mut evaluations = 0;
+    for (i, kind) in run.points(options.at)? {
+        let remaining = SampledOptions {
+            budget: options.budget.saturating_sub(evaluations),
+            ..*options
+        };
+        let (p, n) = analyze_point(&run, i, kind, alpha0, (lo, hi), &remaining)?;
+        evaluations += n;
+        points.push(p);
+    }
+    let key = |p: &PointReport| p.spectral_radius.unwrap_or(f64::INFINITY);
+    let deciding = (0..points.len())
+        .max_by(|&a, &b| key(&points[a]).total_cmp(&key(&points[b])))
+        .unwrap_or(0);
+    let alpha_max = points
+        .iter()
+        .filter_map(|p| p.alpha_max)
+        .min_by(f64::total_cmp);
+    let latency_margin = points
+        .iter()
+        .filter_map(|p| p.latency_margin)
+        .min_by_key(|m| m.periods.unwrap_or(usize::MAX));
+    let fixed = points.iter().all(|p| p.operating_point.is_some());
+    Ok(SampledReport {
+        analysis: "sampled",
+        period,
+        alpha: alpha0,
+        alpha_range: [lo, hi],
+        stable: fixed && points.iter().all(|p| p.stable),
+        alpha_max,
+        margin: alpha_max.map(|a| a / alpha0),
+        latency_margin,
+        limit_cycle: if fixed { None } else { run.limit_cycle() },
+        run_settles: run.stats.is_some_and(|s| s.settles()) && run.failure.is_none(),
+        run: run.stats,
+        points,
+        deciding,
+        evaluations,
+    })
+}
+
+/// The analysis at the operating point of tick `i`; and the map
+/// evaluations it made.
+fn analyze_point(
+    run: &Run,
+    i: usize,
+    kind: OperatingKind,
+    alpha0: f64,
+    (lo, hi): (f64, f64),
+    options: &SampledOptions,
+) -> Result<(PointReport, u64), SampledError> {
+    let (mut map, guess) = map_at(run, i, kind, options)?;
+    let mut report = PointReport {
+        operating_point: None,
+        t: map.time(),
+        multipliers: Vec::new(),
+        spectral_radius: None,
+        stable: false,
+        alpha_max: None,
+        curve: Vec::new(),
+        dominant_mode: None,
+        latency_margin: None,
+        rigid_contact_gains: Vec::new(),
+    };
+    let Some(lin) = robust_fixed_point(&mut map, &guess)? else {
+        return Ok((report, map.evaluations()));
+    };
+    let nv = map.base().model().nv();
+    let q = lin.w[..nv].to_vec();
+    report.operating_point = Some(operating_point(&mut map, &lin, kind));
+    report.dominant_mode =
+        spectrum::dominant_mode(map.base(), &q, &lin.a, &lin.multipliers, map.span());
+    report.spectral_radius = Some(lin.radius);
+    report.stable = lin.radius < 1.0;
+    report.rigid_contact_gains = rigid_gains(&mut map, &lin.w).unwrap_or_default();
+    let (alpha_max, curve) = alpha_bound(&mut map, &lin, alpha0, (lo, hi), options)?;
+    report.alpha_max = alpha_max;
+    report.curve = curve;
+    report.latency_margin = latency_margin(&mut map, &lin, options)?;
+    report.multipliers = lin.multipliers;
+    Ok((report, map.evaluations()))
+}
+
+/// The fixed point by Newton from `guess`; where that fails (a guess from
+/// a chattering run, out of touch), the frozen loop at a smaller α
+/// (½, ¼, ⅛ of it) is iterated to rest from `guess` (up to 3000 periods),
+/// Newton finishes there, and the fixed point is continued back to the
+/// configured α in steps of 1.25×. None when none of that reaches it.
+fn robust_fixed_point(
+    map: &mut TickMap,
+    guess: &[f64],
+) -> Result<Option<Linearized>, SampledError> {
+    if let Some(l) = linearize(map, guess)? {
+        return Ok(Some(l));
+    }
+    let base = map.base().clone();
+    let mut found = None;
+    'scales: for s in [0.5, 0.25, 0.125] {
+        let mut scaled = base.clone();
+        scaled.scale_alphas(s)?;
+        *map.base_mut() = scaled;
+        map.refresh();
+        let mut w = guess.to_vec();
+        let mut out = Vec::new();
+        for _ in 0..3000 {
+            if map.apply(&w, &mut out).is_err() {
+                continue 'scales;
+            }
+            let r = out
+                .iter()
+                .zip(&w)
+                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / b.abs().max(1.0)));
+            std::mem::swap(&mut w, &mut out);
+            if r < 1e-8 {
+                break;
+            }
+        }
+        let Some(mut l) = linearize(map, &w)? else {
+            continue;
+        };
+        let mut cur = s;
+        while cur < 1.0 {
+            cur = (cur * 1.25).min(1.0);
+            match radius_at(map, &base, cur, &l.w)? {
+                Some(next) => l = next,
+                None => continue 'scales,
+            }
+        }
+        found = Some(l);
+        break;
+    }
+    *map.base_mut() = base;
+    map.refresh();
+    Ok(found)
+}
+
+fn operating_point(map: &mut TickMap, lin: &Linearized, kind: OperatingKind) -> OperatingPoint {
+    let nv = map.base().model().nv();
+    let mut out = Vec::new();
+    // The forces at the fixed point itself.
+    let _ = map.apply(&lin.w, &mut out);
+    let names = map.base().contact_names().to_vec();
+    OperatingPoint {
+        kind,
+        t: map.time(),
+        path_variable: lin.w[map.path_index()],
+        q: lin.w[..nv].to_vec(),
+        forces: map
+            .forces()
+            .iter()
+            .map(|(k, f)| (names.get(*k).cloned().unwrap_or_default(), *f))
+            .collect(),
+        states: [lin.a.nrows(), spectrum::read_states(&lin.a).len()],
+        periods_per_map: map.ticks(),
+    }
+}
+
+/// The rigid-contact gains at the fixed point (the continuous module's
+/// closed forms, at the map's state).
+fn rigid_gains(map: &mut TickMap, w: &[f64]) -> Option<Vec<RigidContactGain>> {
+    let mut cell = map.base().clone();
+    let nv = cell.model().nv();
+    let (sim, c) = cell.parts_mut();
+    let mut x = w.to_vec();
+    x[map.path_index()] = map.time() - c.delay_state()?.start_time - w[map.path_index()];
+    sim.write_tick_state(c, &x);
+    sim.run_tick(c).ok()?;
+    let n = 2 * nv + c.state_len();
+    let eq = crate::analysis::stability::Equilibrium {
+        t: map.time(),
+        state: w[..n].to_vec(),
+        q: w[..nv].to_vec(),
+        path_variable: w[map.path_index()],
+        forces: Vec::new(),
+    };
+    rigid_contact_gains(&cell, &eq).ok()
+}
+
+use crate::control::Controller;
+
+/// `|z|_max` at law scale `scale`, continuing the fixed point from `guess`.
+fn radius_at(
+    map: &mut TickMap,
+    base: &Cell,
+    scale: f64,
+    guess: &[f64],
+) -> Result<Option<Linearized>, SampledError> {
+    let mut scaled = base.clone();
+    scaled.scale_alphas(scale)?;
+    *map.base_mut() = scaled;
+    map.refresh();
+    linearize(map, guess)
+}
+
+/// `α_max` by a scan up and down from α, continuing the fixed point, and
+/// bisection of the first crossing; the curve `[α, |z|_max]`.
+fn alpha_bound(
+    map: &mut TickMap,
+    lin: &Linearized,
+    alpha0: f64,
+    (lo, hi): (f64, f64),
+    options: &SampledOptions,
+) -> Result<(Option<f64>, Vec<[f64; 2]>), SampledError> {
+    let base = map.base().clone();
+    let n = options.scan_points.max(2);
+    let grid: Vec<f64> = (0..n)
+        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
+        .collect();
+    let mut results: Vec<Option<(f64, Vec<f64>)>> = vec![None; n];
+    let start = grid.iter().position(|a| *a >= alpha0).unwrap_or(n - 1);
+    for dir in [1i64, -1] {
+        let mut guess = lin.w.clone();
+        let mut k = if dir > 0 { start as i64 } else { start as i64 - 1 };
+        while (0..n as i64).contains(&k) {
+            let ku = k as usize;
+            match radius_at(map, &base, grid[ku] / alpha0, &guess)? {
+                Some(l) => {
+                    results[ku] = Some((l.radius, l.w.clone()));
+                    guess = l.w;
+                }
+                None => break,
+            }
+            k += dir;
+        }
+    }
+    let mut curve: Vec<[f64; 2]> = (0..n)
+        .filter_map(|k| results[k].as_ref().map(|r| [grid[k], r.0]))
+        .collect();
+    let bracket = (1..n).find(|&k| {
+        matches!((&results[k - 1], &results[k]), (Some(a), Some(b)) if a.0 < 1.0 && b.0 >= 1.0)
+    });
+    let alpha_max = match bracket {
+        None => None,
+        Some(k) => {
+            let (mut a, mut b) = (grid[k - 1], grid[k]);
+            let mut g = results[k - 1].as_ref().map(|r| r.1.clone()).unwrap_or_default();
+            while (b - a) / a > options.tolerance {
+                let mid = (a * b).sqrt();
+                match radius_at(map, &base, mid / alpha0, &g)? {
+                    Some(l) => {
+                        curve.push([mid, l.radius]);
+                        if l.radius < 1.0 {
+                            a = mid;
+                            g = l.w;
+                        } else {
+                            b = mid;
+                        }
+                    }
+                    None => b = mid,
+                }
+            }
+            Some((a * b).sqrt())
+        }
+    };
+    curve.sort_by(|x, y| x[0].total_cmp(&y[0]));
+    *map.base_mut() = base;
+    map.refresh();
+    Ok((alpha_max, curve))
+}
+
+/// `|z|_max` with `d` control periods of actuator latency added.
+fn radius_with_latency(
+    map: &mut TickMap,
+    base: &Cell,
+    w: &[f64],
+    d: usize,
+) -> Result<Option<f64>, SampledError> {
+    let mut cell = base.clone();
+    let period = cell.simulator().control_period();
+    let mut plant = cell.simulator().plant().clone();
+    plant.torque_latency += d as f64 * period;
+    cell.simulator_mut().set_plant(plant)?;
+    *map.base_mut() = cell;
+    map.refresh();
+    // The new line fills with the fixed point's command in one period,
+    // taken for real, so that the base's line is primed.
+    let mut guess = map.state();
+    guess[..w.len()].copy_from_slice(w);
+    let guess = map.advance_base(&guess)?;
+    Ok(linearize(map, &guess)?.map(|l| l.radius))
+}
+
+/// The latency margin (module docs); None for a servo cell.
+fn latency_margin(
+    map: &mut TickMap,
+    lin: &Linearized,
+    options: &SampledOptions,
+) -> Result<Option<LatencyMargin>, SampledError> {
+    if map.base().simulator().servo_rate().is_some() {
+        return Ok(None);
+    }
+    let period = map.base().simulator().control_period();
+    let base = map.base().clone();
+    let nx = 2 * base.model().nv() + base.simulator().controller_state().len();
+    let w: Vec<f64> = lin.w[..nx].to_vec();
+    let cap = options.latency_cap.max(1);
+    let margin = |d: Option<usize>, r: f64| LatencyMargin {
+        periods: d,
+        seconds: d.map(|d| d as f64 * period),
+        cap,
+        spectral_radius: r,
+    };
+    if lin.radius >= 1.0 {
+        return Ok(Some(margin(Some(0), lin.radius)));
+    }
+    // Doubling, then bisection between the last stable and the first unstable.
+    let (mut stable, mut unstable) = (0usize, None);
+    let mut d = 1;
+    let mut r_unstable = f64::NAN;
+    let mut r_cap = lin.radius;
+    while d <= cap {
+        let r = radius_with_latency(map, &base, &w, d)?.unwrap_or(f64::INFINITY);
+        if r >= 1.0 {
+            unstable = Some(d);
+            r_unstable = r;
+            break;
+        }
+        stable = d;
+        r_cap = r;
+        if d == cap {
+            break;
+        }
+        d = (2 * d).min(cap);
+    }
+    let result = match unstable {
+        None => margin(None, r_cap),
+        Some(mut u) => {
+            while u - stable > 1 {
+                let mid = (u + stable) / 2;
+                let r = radius_with_latency(map, &base, &w, mid)?.unwrap_or(f64::INFINITY);
+                if r >= 1.0 {
+                    u = mid;
+                    r_unstable = r;
+                } else {
+                    stable = mid;
+                }
+            }
+            margin(Some(u), r_unstable)
+        }
+    };
+    *map.base_mut() = base;
+    map.refresh();
+    Ok(Some(result))
+}
