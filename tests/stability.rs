@@ -580,7 +580,6 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     let cell = s.build().unwrap();
     let report = stability::analyze(&cell, &StabilityOptions::default()).unwrap();
     let g = &report.rigid_contact_gains[0];
-    assert_eq!(g.sliding_unfiltered, g.sliding);
     assert_eq!(g.contact, "table");
     let eq = &report.equilibrium;
     let model = cell.model();
@@ -603,12 +602,29 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
         .abs();
     let want = 0.1 * 80.0 * slope * m_n;
     assert!(
-        (g.sliding - want).abs() < 1e-3 * want,
+        (g.sliding_unfiltered - want).abs() < 1e-3 * want,
         "finite differences {} vs closed form {want}",
+        g.sliding_unfiltered
+    );
+    // The delay's channel: T moves the reference back along the descent
+    // by g′ per second of delay, which the OSC's k_p turns into a force
+    // on m_n a tick later; T integrates α F. The force loop's multiplier
+    // is the eigenvalue of [[−G, −k_p |g′| m_n], [P α, 1]] continued from −G.
+    let (kp, period) = (1600.0, 1e-3);
+    let m2 = nalgebra::Matrix2::new(-want, -kp * slope * m_n, period * 0.1, 1.0);
+    let ev = m2.complex_eigenvalues();
+    let closed = ev
+        .iter()
+        .min_by(|a, b| (*a + want).norm().total_cmp(&(*b + want).norm()))
+        .unwrap()
+        .norm();
+    assert!(
+        (g.sliding - closed).abs() < 1e-3 * closed,
+        "multiplier {} vs the recursion's closed form {closed}",
         g.sliding
     );
     assert!(
-        g.sticking > g.sliding,
+        g.sticking_unfiltered > g.sliding_unfiltered,
         "holding the point stiffens the loop"
     );
     // Where G > 1 the bound is the cut-off at which 1 − a(1 + G) = −1.
@@ -630,10 +646,30 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
         "through the filter {} vs closed form {want}",
         r.sliding_unfiltered
     );
-    let a = 1e-3 * 2.0 * std::f64::consts::PI * 20.0;
-    let multiplier = (1.0 - a * (1.0 + r.sliding_unfiltered)).abs();
+    // Through the filter (ρ = α F, a = P/τ): [[0, −G/α, −k_p |g′| m_n],
+    // [a α, 1 − a, 0], [P α, 0, 1]], the force loop's multiplier continued
+    // from the filter's pair.
+    let tau = r_filter_tau(&s);
+    let a = period / tau;
+    let m3 = nalgebra::Matrix3::new(
+        0.0, -want / 0.1, -kp * slope * m_n,
+        a * 0.1, 1.0 - a, 0.0,
+        period * 0.1, 0.0, 1.0,
+    );
+    let m2 = nalgebra::Matrix2::new(0.0, -want / 0.1, a * 0.1, 1.0 - a);
+    let all = m3.complex_eigenvalues();
+    let multiplier = m2
+        .complex_eigenvalues()
+        .iter()
+        .map(|l0| {
+            all.iter()
+                .min_by(|x, y| (*x - l0).norm().total_cmp(&(*y - l0).norm()))
+                .unwrap()
+                .norm()
+        })
+        .fold(0.0, f64::max);
     assert!(
-        (r.sliding - multiplier).abs() < 1e-12,
+        (r.sliding - multiplier).abs() < 2e-3 * multiplier,
         "{} vs {multiplier}",
         r.sliding
     );
@@ -643,6 +679,15 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     s.set("drc.force_filter", "50").unwrap();
     let filtered = stability::analyze(&s.build().unwrap(), &StabilityOptions::default()).unwrap();
     assert_eq!(filtered.rigid_contact_gains[0].sliding, 0.0);
+}
+
+/// The rate filter's time constant of the scenario's cell, s.
+fn r_filter_tau(s: &Scenario) -> f64 {
+    s.build()
+        .unwrap()
+        .controller()
+        .rate_filter_time_constant()
+        .expect("a rate filter")
 }
 
 #[test]

@@ -231,9 +231,14 @@ class Scenario:
     def run(self, progress: bool = False) -> RunResult:
         """Runs the cell (GIL released)."""
     def stability(
-        self, alpha_range: Optional[Tuple[float, float]] = None, at: Optional[float] = None
+        self,
+        alpha_range: Optional[Tuple[float, float]] = None,
+        at: Optional[float] = None,
+        continuous: bool = False,
     ) -> Dict[str, Any]:
-        """The dict delayref stability --json prints."""
+        """The dict delayref stability --json prints: the sampled loop's analysis
+        (points, multipliers, alpha_max, latency_margin, limit_cycle), or with
+        continuous=True the continuous-time analysis's (--continuous)."""
     def environment(self) -> List[Dict[str, Any]]:
         """The environment objects of the built cell (holes expanded), as dicts:
         name, shape (type plane, box, sphere, cylinder, mesh or bore, with its

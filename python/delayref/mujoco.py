@@ -64,6 +64,10 @@ The model
 * **Solver**: the scenario's integrator (semi-implicit Euler → MuJoCo's
   ``Euler``, RK4 → ``RK4``), ``timestep = sim.dt``, elliptic friction
   cones, ``impratio = 1``, Newton solver.
+* **Torque latency**: the scenario's ``plant.torque_latency``, rounded to
+  whole steps of ``sim.dt``, delays the torques as delayref's actuators
+  do (the first command held until it has travelled the line). The other
+  ``[plant]`` actuator settings (bandwidth, noise) are not modelled.
 * Torques go in through ``qfrc_applied``. Each contact's normal force comes
   from ``mj_contactForce`` (contact frame, first component, ≥ 0) and is
   summed per environment object.
@@ -73,6 +77,7 @@ from __future__ import annotations
 
 import pathlib
 import re
+from collections import deque
 from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
@@ -450,6 +455,9 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
     for name in plant.stiffness:
         cols[f"F_{name}"] = []
         cols[f"depth_{name}"] = []
+    latency = scenario.get("plant.torque_latency") or 0.0
+    line: Optional[deque] = None
+    lag = int(round(latency / robot["dt"]))
     t = 0.0
     for k in range(ticks + 1):
         forces = plant.contact_forces()
@@ -475,7 +483,12 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         if k == ticks:
             break
         for _ in range(steps):
-            plant.step(tau)
+            # The actuators' delay line (delayref's sim::plant): the
+            # command of `lag` steps ago, the first one until then.
+            if line is None:
+                line = deque([np.array(tau, dtype=float)] * lag)
+            line.append(np.array(tau, dtype=float))
+            plant.step(line.popleft())
         t = (k + 1) * steps * robot["dt"]
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     return Result(

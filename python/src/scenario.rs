@@ -3,6 +3,7 @@
 
 use std::path::PathBuf;
 
+use delayref::analysis::sampled::{self, SampledOptions};
 use delayref::analysis::stability::{self, ReportJson, StabilityOptions};
 use delayref::cell::{Cell, OutputSettings, Progress, RunOutput};
 use delayref::scenario::Scenario;
@@ -198,13 +199,16 @@ impl PyScenario {
         })
     }
 
-    /// The stability analysis: the dict `delayref stability --json` prints.
-    #[pyo3(signature = (alpha_range=None, at=None))]
+    /// The stability analysis: the dict `delayref stability --json` prints
+    /// (the sampled loop's), or with `continuous=True` the continuous-time
+    /// analysis's (`--continuous`).
+    #[pyo3(signature = (alpha_range=None, at=None, continuous=false))]
     fn stability<'py>(
         &mut self,
         py: Python<'py>,
         alpha_range: Option<(f64, f64)>,
         at: Option<f64>,
+        continuous: bool,
     ) -> PyResult<Bound<'py, PyAny>> {
         if let Some((a, b)) = alpha_range {
             if !(a > 0.0 && b > a && b.is_finite()) {
@@ -221,6 +225,17 @@ impl PyScenario {
             }
         }
         let cell = self.cell()?.clone();
+        if !continuous {
+            let opts = SampledOptions {
+                alpha_range,
+                at,
+                ..SampledOptions::default()
+            };
+            let report = py
+                .detach(move || sampled::analyze(&cell, &opts))
+                .map_err(scenario_err)?;
+            return from_json(py, &to_json(&report)?);
+        }
         let opts = StabilityOptions {
             alpha_range,
             at,

@@ -231,7 +231,7 @@ def test_the_rigid_contact_gain_predicts_the_chatter_and_the_rate_filter_removes
     # multiplier is below 1 and nothing chatters (docs/validation.md).
     for force in (5.0, 10.0, 20.0):
         s = polishing({"environment[0].friction": mu, "drc.law[0].alpha": 1.0 / force})
-        g = s.stability()["rigid_contact_gains"][0]
+        g = s.stability(continuous=True)["rigid_contact_gains"][0]
         key = "sticking" if mu > 0 else "sliding"
         gain = g[key + "_unfiltered"]
         assert g[key] < 1.0, f"μ {mu}, {force} N: filtered multiplier {g[key]:.3f}"

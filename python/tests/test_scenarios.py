@@ -132,9 +132,15 @@ def test_run_writes_the_same_files_as_the_command_line(tmp_path):
 
 def test_stability_is_the_command_lines_dict():
     s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
-    j = s.stability()
+    path = str(ROOT / "scenarios" / "paper_sdof.toml")
+    j = s.stability(continuous=True)
     cli = json.loads(subprocess.run(
-        [str(delayref_binary()), "stability", str(ROOT / "scenarios" / "paper_sdof.toml"), "--json"],
+        [str(delayref_binary()), "stability", path, "--continuous", "--json"],
         check=True, capture_output=True).stdout)
     assert j == cli
     assert j["alpha_max"] is None and j["alpha_range"] == [0.01, 100.0]
+    sampled = s.stability()
+    cli = json.loads(subprocess.run(
+        [str(delayref_binary()), "stability", path, "--json"], check=True, capture_output=True).stdout)
+    assert sampled == cli
+    assert sampled["analysis"] == "sampled" and sampled["points"][0]["operating_point"]["kind"] == "at_rest"

@@ -30,6 +30,10 @@ pub struct TickMap {
     buffer: Vec<f64>,
     /// Normal forces in touch at the last evaluation's first tick, by contact.
     forces: Vec<(usize, f64)>,
+    /// The least penetration in touch there, m.
+    depth: f64,
+    /// The last fixed point found had `l` held.
+    held: bool,
 }
 
 impl TickMap {
@@ -58,6 +62,8 @@ impl TickMap {
             budget,
             buffer,
             forces: Vec::new(),
+            depth: f64::INFINITY,
+            held: false,
         })
     }
 
@@ -121,6 +127,17 @@ impl TickMap {
         Ok(out)
     }
 
+    /// Whether [`fixed_point`](Self::fixed_point) tries `l` held first
+    /// (the last fixed point it found had it held).
+    pub fn prefers_held(&self) -> bool {
+        self.held
+    }
+
+    /// Tries the full fixed point first again.
+    pub fn forget_held(&mut self) {
+        self.held = false;
+    }
+
     /// Map evaluations so far.
     pub fn evaluations(&self) -> u64 {
         self.evaluations
@@ -159,9 +176,13 @@ impl TickMap {
             sim.run_tick(c)?;
             if k == 0 {
                 self.forces.clear();
+                self.depth = f64::INFINITY;
                 for (i, s) in sim.contacts().states().iter().enumerate() {
-                    if s.active && s.normal_force > 0.0 && c.law(i).is_some() {
-                        self.forces.push((i, s.normal_force));
+                    if s.active && s.normal_force > 0.0 {
+                        self.depth = self.depth.min(s.depth);
+                        if c.law(i).is_some() {
+                            self.forces.push((i, s.normal_force));
+                        }
                     }
                 }
             }
@@ -176,16 +197,32 @@ impl TickMap {
         Ok(())
     }
 
-    /// Central-difference Jacobian `∂Φ/∂w` at `w`, step
-    /// `h_j = 1e-7 · max(1, |w_j|)` (the map is linear in a contact's
-    /// spring, so the error is rounding: about 1e-9 relative).
+    /// Central-difference Jacobian `∂Φ/∂w` at `w`. The steps keep every
+    /// contact in touch and in its linear range: with `d` the least
+    /// penetration in touch at `w`, `h = min(1e-7, d/100)` for a joint
+    /// position (about 1 m of lever), `min(1e-6, d/(100 T))` for a joint
+    /// velocity over the span `T`, and `1e-7 · max(1, |w_j|)` for the rest.
+    /// The map is linear in a contact's spring, so the error is rounding:
+    /// about 1e-9 relative on a soft contact, 1e-6 on a 10⁹ N/m one.
     pub fn jacobian(&mut self, w: &[f64]) -> Result<DMatrix<f64>, SampledError> {
         let n = w.len();
+        let nv = self.base.model().nv();
+        let mut fx = Vec::with_capacity(n);
+        self.apply(w, &mut fx)?;
+        let d = self.depth;
+        let span = self.span();
         let mut a = DMatrix::zeros(n, n);
         let mut x = w.to_vec();
         let (mut fp, mut fm) = (Vec::with_capacity(n), Vec::with_capacity(n));
         for j in 0..n {
-            let h = 1e-7 * w[j].abs().max(1.0);
+            let h = if j < nv {
+                (1e-7f64).min(d / 100.0)
+            } else if j < 2 * nv {
+                (1e-6f64).min(d / (100.0 * span))
+            } else {
+                1e-7 * w[j].abs().max(1.0)
+            }
+            .max(1e-13);
             x[j] = w[j] + h;
             self.apply(&x, &mut fp)?;
             x[j] = w[j] - h;
@@ -212,10 +249,55 @@ impl TickMap {
         &mut self,
         guess: &[f64],
     ) -> Result<Option<(Vec<f64>, DMatrix<f64>)>, SampledError> {
+        if self.held {
+            // The last fixed point had `l` held (the path sets the force):
+            // a nearby cell's will too.
+            if let Some(r) = self.newton(guess, true)? {
+                return Ok(Some(r));
+            }
+        }
         if let Some(r) = self.newton(guess, false)? {
+            self.held = false;
             return Ok(Some(r));
         }
-        self.newton(guess, true)
+        // From a guess a stiff contact's transient dominates (q̇ set to
+        // zero under a 10⁷ N/m spring): let the frozen loop run 20 periods,
+        // which damps it, and start again from the least residual met.
+        let relaxed = self.relax(guess, 20)?;
+        if let Some(r) = self.newton(&relaxed, false)? {
+            return Ok(Some(r));
+        }
+        // With `l` held: whether that is a fixed point of the DRC is the
+        // caller's to judge (`Σ c` and `l`'s column).
+        let r = self.newton(&relaxed, true)?;
+        self.held = r.is_some();
+        Ok(r)
+    }
+
+    /// Up to `periods` evaluations from `guess`; the iterate with the least
+    /// scaled residual.
+    fn relax(&mut self, guess: &[f64], periods: usize) -> Result<Vec<f64>, SampledError> {
+        let unit: Vec<f64> = guess.iter().map(|g| g.abs().max(1.0)).collect();
+        let mut w = guess.to_vec();
+        let mut out = Vec::with_capacity(w.len());
+        let mut best = (f64::INFINITY, w.clone());
+        for _ in 0..periods {
+            match self.apply(&w, &mut out) {
+                Ok(()) => {}
+                Err(e @ SampledError::Budget { .. }) => return Err(e),
+                Err(_) => break,
+            }
+            let r = out
+                .iter()
+                .zip(&w)
+                .zip(&unit)
+                .fold(0.0f64, |m, ((a, b), u)| m.max((a - b).abs() / u));
+            if r < best.0 {
+                best = (r, w.clone());
+            }
+            std::mem::swap(&mut w, &mut out);
+        }
+        Ok(best.1)
     }
 
     fn newton(
@@ -228,14 +310,17 @@ impl TickMap {
         let vars: Vec<usize> = (0..n).filter(|&k| !(hold_path && k == li)).collect();
         let mut w = guess.to_vec();
         let mut fw = Vec::with_capacity(n);
+        // Residuals are scaled by the guess's magnitudes (not the
+        // iterate's, which a diverging `l` would inflate).
+        let unit: Vec<f64> = guess.iter().map(|g| g.abs().max(1.0)).collect();
         let scaled = |fw: &[f64], w: &[f64]| {
-            vars.iter().fold(0.0f64, |m, &k| {
-                m.max((fw[k] - w[k]).abs() / w[k].abs().max(1.0))
-            })
+            vars.iter()
+                .fold(0.0f64, |m, &k| m.max((fw[k] - w[k]).abs() / unit[k]))
         };
         for _ in 0..12 {
             self.apply(&w, &mut fw)?;
             let norm = scaled(&fw, &w);
+            let touching = self.forces.len();
             let j = self.jacobian(&w)?;
             if norm <= 1e-9 {
                 if self.forces.is_empty() {
@@ -250,18 +335,36 @@ impl TickMap {
             let Some(dx) = crate::analysis::linearize::newton_step(&m, &rhs) else {
                 return Ok(None);
             };
+            // A step is taken when it lowers the residual, either as it is
+            // or with each equation divided by its row of `∂Φ/∂w − I`
+            // (an estimate of the state's error, which a stiff contact's
+            // row does not swamp).
+            let rows: Vec<f64> = (0..vars.len())
+                .map(|a| 1.0 / m.row(a).iter().fold(1e-12f64, |x, v| x.max(v.abs())))
+                .collect();
+            let merit = |fw: &[f64], w: &[f64]| {
+                vars.iter()
+                    .zip(&rows)
+                    .fold(0.0f64, |x, (&k, r)| x.max((fw[k] - w[k]).abs() * r))
+            };
+            let before = merit(&fw, &w);
             let mut step = 1.0;
             let mut next = w.clone();
             loop {
                 for (a, &k) in vars.iter().enumerate() {
                     next[k] = w[k] + step * dx[a];
                 }
+                // A step that takes the law's contacts out of touch is a
+                // step off the model the Jacobian is of: never taken.
                 let ok = match self.apply(&next, &mut fw) {
-                    Ok(()) => scaled(&fw, &next) < norm,
+                    Ok(()) => {
+                        self.forces.len() >= touching
+                            && (scaled(&fw, &next) < norm || merit(&fw, &next) < before)
+                    }
                     Err(e @ SampledError::Budget { .. }) => return Err(e),
                     Err(_) => false,
                 };
-                if ok || step < 1.0 / 32.0 {
+                if ok || step < 1.0 / 1024.0 {
                     break;
                 }
                 step *= 0.5;

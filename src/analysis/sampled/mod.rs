@@ -60,7 +60,12 @@
 //!
 //! Where the map has no fixed point in touch (Newton fails: a limit cycle,
 //! an intermittent contact), the report says so and gives the run's cycle
-//! ([`LimitCycle`]) instead of multipliers.
+//! ([`LimitCycle`]) instead of multipliers. The cycle is also given where
+//! the fixed point is stable but the run does not settle: a cycle that
+//! coexists with a stable equilibrium, such as a stiff contact's first
+//! impact bouncing on under the force loop, is beyond any linearisation
+//! (issue 21's impact), and the report says that the run does not reach
+//! the fixed point rather than hide it.
 //!
 //! # `α_max` and the latency margin
 //!
@@ -147,8 +152,9 @@ pub struct SampledOptions {
     pub at: Option<f64>,
     /// Largest added latency tried, control periods. Default 40.
     pub latency_cap: usize,
-    /// Most evaluations of the period map. Default 200 000 (about 10 s of
-    /// a bundled scenario).
+    /// Most evaluations of the period map, over all the operating points.
+    /// Default 1 000 000 (about a minute at a 0.1 ms step; the bundled
+    /// polishing cell takes about 10 000).
     pub budget: u64,
 }
 
@@ -160,7 +166,7 @@ impl Default for SampledOptions {
             tolerance: 1e-3,
             at: None,
             latency_cap: 40,
-            budget: 200_000,
+            budget: 1_000_000,
         }
     }
 }
@@ -183,6 +189,10 @@ pub struct OperatingPoint {
     pub states: [usize; 2],
     /// Control periods one map evaluation spans.
     pub periods_per_map: usize,
+    /// `Σ c(F)` there: 1 where the delay regulates the force; below 1
+    /// where the path presses less than the laws' force (or has ended)
+    /// and sets the force itself, `l` drifting forward.
+    pub total_rate: f64,
 }
 
 /// The latency margin.
@@ -252,8 +262,11 @@ pub struct SampledReport {
     pub margin: Option<f64>,
     /// The least latency margin over the points.
     pub latency_margin: Option<LatencyMargin>,
-    /// The run's cycle where a point has no fixed point in touch
-    /// (`limit_cycle` in the JSON).
+    /// The run's cycle over the last half of its contact, where a point
+    /// has no fixed point in touch or the run does not settle. With
+    /// `stable` true it is a cycle the run ends in although the fixed
+    /// point is stable (an impact's bounce that sustains itself): the
+    /// linearisation cannot see it, and the text says so.
     pub limit_cycle: Option<LimitCycle>,
     /// The run as configured, by issue 20's criterion ([`TraceStats`]).
     pub run: Option<TraceStats>,
@@ -279,9 +292,19 @@ struct Linearized {
 }
 
 fn linearize(map: &mut TickMap, guess: &[f64]) -> Result<Option<Linearized>, SampledError> {
-    let Some((w, a)) = map.fixed_point(guess)? else {
+    let mut found = map.fixed_point(guess)?;
+    if !found.as_ref().is_some_and(|(_, a)| regulates(map, a)) && map.prefers_held() {
+        // A held `l` was tried first (the last point's path set its
+        // force) and is not this cell's: the full fixed point instead.
+        map.forget_held();
+        found = map.fixed_point(guess)?;
+    }
+    let Some((w, a)) = found else {
         return Ok(None);
     };
+    if !regulates(map, &a) {
+        return Ok(None);
+    }
     let period = map.base().simulator().control_period();
     let multipliers = multipliers(&a, map.span(), period);
     let radius = spectral_radius(&multipliers);
@@ -291,6 +314,29 @@ fn linearize(map: &mut TickMap, guess: &[f64]) -> Result<Option<Linearized>, Sam
         multipliers,
         radius,
     }))
+}
+
+/// Whether a fixed point is the DRC's: `Σ c(F) = 1` there (within
+/// 1e-3); or the force is the path's (`Σ c < 1`: the path presses less
+/// than `1/α`, or has ended) and nothing but `l` itself depends on `l`,
+/// which then only drifts forward, a neutral multiplier. A point held by
+/// a stretch of the path that does not move the reference along the
+/// normal while `Σ c > 1` (where `l` would back up into the descent) is
+/// not one.
+fn regulates(map: &TickMap, a: &DMatrix<f64>) -> bool {
+    let total = total_rate(map);
+    let li = map.path_index();
+    let decoupled = (0..a.nrows()).all(|i| i == li || a[(i, li)].abs() < 1e-9);
+    (total - 1.0).abs() < 1e-3 || (total < 1.0 && decoupled)
+}
+
+/// `Σ c(F)` over the forces of the map's last evaluation.
+fn total_rate(map: &TickMap) -> f64 {
+    let c = map.base().controller();
+    map.forces()
+        .iter()
+        .filter_map(|(k, f)| c.law(*k).map(|l| l.rate(*f)))
+        .sum()
 }
 
 /// Control periods after which a slower sensor's or servo's phase
@@ -318,6 +364,17 @@ fn gcd(a: usize, b: usize) -> usize {
     }
 }
 
+/// Simulates `cell` as configured and judges its first law's force trace
+/// by issue 20's criterion: whether it settles ([`TraceStats::settles`],
+/// false also when the run fails), and the figures (None: never in touch).
+pub fn simulate_verdict(cell: &Cell) -> Result<(bool, Option<TraceStats>), SampledError> {
+    let run = Run::simulate(cell, first_alpha_of(cell)?)?;
+    Ok((
+        run.failure.is_none() && run.stats.is_some_and(|s| s.settles()),
+        run.stats,
+    ))
+}
+
 /// The configured α of the cell's first law.
 fn first_alpha_of(cell: &Cell) -> Result<f64, SampledError> {
     first_alpha(cell).map_err(|_| SampledError::NoLaw)
@@ -343,9 +400,27 @@ fn map_at(
     let nv = base.model().nv();
     let mut map = TickMap::new(base, ticks, options.budget)?;
     // A fixed point of the frozen map is at rest (sliding: relative to
-    // the tool, with the surface moving), so Newton starts with q̇ = 0.
+    // the moving surface), so Newton starts from the run's q̇ less the
+    // joint rates of the pass's velocity (damped least squares through
+    // the tool Jacobian): the run's own motion across the surface, which
+    // a stiff contact's transient does not see.
     let mut guess = map.state();
-    guess[nv..2 * nv].fill(0.0);
+    let pass = match kind {
+        OperatingKind::Sliding { velocity } => Vector3::from(velocity),
+        OperatingKind::AtRest => Vector3::zeros(),
+    };
+    let q = guess[..nv].to_vec();
+    let mut rates = vec![0.0; nv];
+    let model = map.base().model().clone();
+    let mut data = crate::Data::new(&model);
+    let mut jac = nalgebra::Matrix6xX::zeros(nv);
+    let twist = nalgebra::Vector6::new(pass.x, pass.y, pass.z, 0.0, 0.0, 0.0);
+    let solved = crate::dynamics::forward_kinematics(&model, &mut data, &q).is_ok()
+        && crate::dynamics::frame_jacobian(&model, &data, map.base().tool(), &mut jac).is_ok()
+        && crate::spatial::linalg::dls_solve(&jac, 1e-6, &twist, &mut rates).is_some();
+    for i in 0..nv {
+        guess[nv + i] = if solved { guess[nv + i] - rates[i] } else { 0.0 };
+    }
     Ok((map, guess))
 }
 
@@ -381,6 +456,7 @@ pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, S
         .filter_map(|p| p.latency_margin)
         .min_by_key(|m| m.periods.unwrap_or(usize::MAX));
     let fixed = points.iter().all(|p| p.operating_point.is_some());
+    let run_settles = run.stats.is_some_and(|s| s.settles()) && run.failure.is_none();
     Ok(SampledReport {
         analysis: "sampled",
         period,
@@ -390,8 +466,12 @@ pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, S
         alpha_max,
         margin: alpha_max.map(|a| a / alpha0),
         latency_margin,
-        limit_cycle: if fixed { None } else { run.limit_cycle() },
-        run_settles: run.stats.is_some_and(|s| s.settles()) && run.failure.is_none(),
+        limit_cycle: if fixed && run_settles {
+            None
+        } else {
+            run.limit_cycle()
+        },
+        run_settles,
         run: run.stats,
         points,
         deciding,
@@ -512,6 +592,7 @@ fn operating_point(map: &mut TickMap, lin: &Linearized, kind: OperatingKind) -> 
             .collect(),
         states: [lin.a.nrows(), spectrum::read_states(&lin.a).len()],
         periods_per_map: map.ticks(),
+        total_rate: total_rate(map),
     }
 }
 

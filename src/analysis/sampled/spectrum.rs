@@ -114,19 +114,11 @@ pub struct Mode {
     pub share: [f64; 3],
 }
 
-/// The dominant mode of `a` at joint positions `q` (its eigenvector by
-/// inverse iteration on the shifted map).
-pub(super) fn dominant_mode(
-    cell: &Cell,
-    q: &[f64],
-    a: &DMatrix<f64>,
-    m: &[Multiplier],
-    span: f64,
-) -> Option<Mode> {
-    let top = *m.iter().find(|x| !x.neutral())?;
-    let nv = cell.model().nv();
+/// The eigenvector of `a` (a map over `span` s) for the multiplier `m`
+/// (upper half-plane), unit norm, by inverse iteration on the shifted map.
+pub(super) fn eigenvector(a: &DMatrix<f64>, m: &Multiplier, span: f64) -> DVector<Complex<f64>> {
     let n = a.nrows();
-    let z = (Complex::new(top.s[0], top.s[1].abs()) * span).exp();
+    let z = (Complex::new(m.s[0], m.s[1].abs()) * span).exp();
     let shift = z + Complex::new(1e-9, 1e-9) * (1.0 + z.norm());
     let mut mm = DMatrix::<Complex<f64>>::from_fn(n, n, |i, j| Complex::new(a[(i, j)], 0.0));
     for k in 0..n {
@@ -142,6 +134,22 @@ pub(super) fn dominant_mode(
             }
         }
     }
+    x
+}
+
+/// The dominant mode of `a` at joint positions `q` (its eigenvector by
+/// inverse iteration on the shifted map).
+pub(super) fn dominant_mode(
+    cell: &Cell,
+    q: &[f64],
+    a: &DMatrix<f64>,
+    m: &[Multiplier],
+    span: f64,
+) -> Option<Mode> {
+    let top = *m.iter().find(|x| !x.neutral())?;
+    let nv = cell.model().nv();
+    let n = a.nrows();
+    let x = eigenvector(a, &top, span);
     let e = |r: std::ops::Range<usize>| r.map(|i| x[i].norm_sqr()).sum::<f64>();
     let total = e(0..n).max(1e-300);
     let share = [

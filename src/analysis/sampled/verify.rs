@@ -53,12 +53,12 @@ pub fn verify(
 ) -> Result<Verification, SampledError> {
     let point = report.decided();
     let decay = match (&point.operating_point, &point.dominant_mode) {
-        (Some(_), Some(mode)) => {
+        (Some(_), Some(_)) => {
             let at = SampledOptions {
                 at: Some(point.t),
                 ..*options
             };
-            decay_check(cell, mode.multiplier.magnitude, &at)?
+            decay_check(cell, &at)?
         }
         _ => None,
     };
@@ -87,7 +87,6 @@ pub fn verify(
 /// every state (the dominant mode takes over), and measures its rate.
 fn decay_check(
     cell: &Cell,
-    magnitude: f64,
     options: &SampledOptions,
 ) -> Result<Option<DecayCheck>, SampledError> {
     let run = super::operating::Run::simulate(cell, super::first_alpha_of(cell)?)?;
@@ -99,7 +98,13 @@ fn decay_check(
         return Ok(None);
     };
     let (w, a) = (lin.w, lin.a);
-    let predicted = magnitude.ln();
+    let predicted = {
+        let period = map.base().simulator().control_period();
+        super::multipliers(&a, map.span(), period)
+            .iter()
+            .find(|m| !m.neutral())
+            .map_or(f64::NAN, |m| m.magnitude.ln())
+    };
     // Periods for the mode to grow or decay by e^±4 (20 to 2000), or 200
     // where it is neutral.
     let per_map = map.ticks();
@@ -109,12 +114,16 @@ fn decay_check(
         200
     };
     let steps = periods.div_ceil(per_map).max(4);
-    // The perturbation: a column mix of the Jacobian (it excites every
-    // mode the map reads), scaled to 1e-6 of the state.
+    // The perturbation: the dominant mode's eigenvector (its real part),
+    // scaled to 1e-6 of the state.
     let n = w.len();
-    let mut x: Vec<f64> = (0..n)
-        .map(|i| (0..n).map(|j| a[(i, j)]).sum::<f64>())
-        .collect();
+    let period = map.base().simulator().control_period();
+    let ms = super::multipliers(&a, map.span(), period);
+    let Some(top) = ms.iter().find(|m| !m.neutral()) else {
+        return Ok(None);
+    };
+    let v = super::spectrum::eigenvector(&a, top, map.span());
+    let mut x: Vec<f64> = (0..n).map(|i| v[i].re + v[i].im).collect();
     let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
     let scale = 1e-6 * w.iter().fold(1.0f64, |m, v| m.max(v.abs())) / norm;
     for (xi, wi) in x.iter_mut().zip(&w) {

@@ -3,8 +3,13 @@
 //! and inner loop), and `α_max` by bracketing and bisection.
 //!
 //! The loop analysed is the continuous-time one (controller evaluated
-//! continuously); a sampled controller at 1 kHz is close to it but not
-//! identical. Scaling α means scaling every configured law's α by the same
+//! continuously): `delayref stability --continuous`. On stiff contacts a
+//! sampled controller is **not** close to it: the contact mode sits at
+//! 100–300 Hz, where the zero-order hold, the control period, the filters
+//! and the latency decide stability, and this analysis calls cells
+//! stable that chatter (issue 20's table, `docs/stability/grid.md`). The
+//! loop as it is sampled is [`crate::analysis::sampled`], `delayref
+//! stability`'s default. Scaling α means scaling every configured law's α by the same
 //! factor; `alpha_max` is reported for the first law.
 //!
 //! Neutral modes (|λ| below 1e-6 s⁻¹), such as an undamped null-space

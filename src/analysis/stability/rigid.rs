@@ -21,12 +21,21 @@ use super::*;
 ///
 /// The rate filter ([`crate::drc::DrcBuilder::rate_filter`])
 /// and the force filter remove the direct dependence: then the force
-/// reaches the torque through the filter's state `ρ̄`, and the loop's
-/// tick-to-tick multiplier is `1 − a + a G` with `a = period/τ` and `G`
-/// the same gain taken through the filter (`∂ρ/∂F · ∂F_{k+1}/∂ρ̄`), which
-/// is what [`sliding`](Self::sliding) and [`sticking`](Self::sticking)
-/// give; the `*_unfiltered` fields keep `G` itself. (A force filter's lag
-/// is left to the eigenvalues: with it alone both are 0.)
+/// reaches the torque through the filter's state `ρ̄`, with `G` the same
+/// gain taken through the filter (`∂ρ/∂F · ∂F_{k+1}/∂ρ̄`); the
+/// `*_unfiltered` fields keep `G` itself. The multipliers
+/// [`sliding`](Self::sliding) and [`sticking`](Self::sticking) are those of
+/// the whole tick-to-tick recursion of `(F, ρ̄, T)` (the struct
+/// `Recursion` in this file): the direct path, the filter, and the
+/// delay's own channel (`T` integrates `c(F)` and moves the reference a
+/// tick later). An earlier closed form, `1 − a + a G` with `a =
+/// period/τ`, left out the delay's channel and the direct path's timing:
+/// 0.759 on the bundled polishing cell where the recursion gives 0.693,
+/// and the sampled map's force-loop multiplier on a 10⁸ N/m table 0.691
+/// (`tests/sampled_stability.rs`). With neither filter the direct loop
+/// chatters where `|G| > 1`; the multiplier then includes the delay's
+/// channel too. (A force filter's lag is left to the eigenvalues: with it
+/// alone both are 0.)
 #[derive(Clone, Debug, PartialEq, serde::Serialize)]
 pub struct RigidContactGain {
     /// The contact.
@@ -107,7 +116,8 @@ pub fn rigid_contact_gains(
         let filter_tau = cell.controller().rate_filter_time_constant();
         let name = cell.contact_names()[k].clone();
         let h = 1e-4 * s.normal_force.max(1.0);
-        let mut torque = |df: f64, dz: f64| -> Result<(DVector<f64>, f64), StabilityError> {
+        let di = delay.index;
+        let mut torque = |df: f64, dz: f64, dt: f64| -> Result<(DVector<f64>, f64, f64), StabilityError> {
             let mut meas = measurements.clone();
             for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
                 mm.normal_force += df;
@@ -116,6 +126,7 @@ pub fn rigid_contact_gains(
             if let Some(i) = filter {
                 zz[i] += dz;
             }
+            zz[di] += dt;
             let mut tau = DVector::zeros(nv);
             let mut rate = vec![0.0; z.len()];
             let input = ControlInput {
@@ -128,10 +139,10 @@ pub fn rigid_contact_gains(
             cell.controller_mut()
                 .update(&input, &zz, &mut tau, &mut rate)
                 .map_err(|source| crate::sim::SimError::Control { t: eq.t, source })?;
-            Ok((tau, filter.map_or(0.0, |i| rate[i])))
+            Ok((tau, filter.map_or(0.0, |i| rate[i]), rate[di]))
         };
-        let (tp, rp) = torque(h, 0.0)?;
-        let (tm, rm) = torque(-h, 0.0)?;
+        let (tp, rp, dp) = torque(h, 0.0, 0.0)?;
+        let (tm, rm, dm) = torque(-h, 0.0, 0.0)?;
         let n = s.normal;
         // The signed gains ∂F_{k+1}/∂(·) of a torque change dτ, sliding and
         // sticking.
@@ -145,21 +156,34 @@ pub fn rigid_contact_gains(
             (sliding, sticking)
         };
         let direct = gains(&((tp - tm) / (2.0 * h)));
+        // The delay's own channel: T moves the reference one tick later
+        // (∂F_{k+1}/∂T), and T integrates c(F) (∂Ṫ/∂F).
+        let ht = 1e-7;
+        let (dtp, _, _) = torque(0.0, 0.0, ht)?;
+        let (dtm, _, _) = torque(0.0, 0.0, -ht)?;
+        let through_delay = gains(&((dtp - dtm) / (2.0 * ht)));
+        let c_prime = (dp - dm) / (2.0 * h);
         let gain = match (filter, filter_tau) {
             (Some(_), Some(tau)) => {
                 // ∂ρ/∂F from the filter's rate dρ̄/dt = (ρ − ρ̄)/τ.
                 let drho = tau * (rp - rm) / (2.0 * h);
                 let hz = 1e-6;
-                let (zp, _) = torque(0.0, hz)?;
-                let (zm, _) = torque(0.0, -hz)?;
+                let (zp, _, _) = torque(0.0, hz, 0.0)?;
+                let (zm, _, _) = torque(0.0, -hz, 0.0)?;
                 let (sl, st) = gains(&((zp - zm) / (2.0 * hz)));
                 let through = (direct.0 + drho * sl, direct.1 + drho * st);
-                let a = period / tau;
-                let multiplier = |g: f64| (1.0 - a + a * g).abs();
+                let filtered = |gf: f64, gr: f64, gt: f64| {
+                    Recursion {
+                        direct: gf,
+                        filter: Some((gr, drho, period / tau)),
+                        delay: (gt, period * c_prime),
+                    }
+                    .multiplier()
+                };
                 RigidContactGain {
                     contact: name,
-                    sliding: multiplier(through.0),
-                    sticking: multiplier(through.1),
+                    sliding: filtered(direct.0, sl, through_delay.0),
+                    sticking: filtered(direct.1, st, through_delay.1),
                     sliding_unfiltered: through.0.abs(),
                     sticking_unfiltered: through.1.abs(),
                     rate_filter_bound_hz: rate_filter_bound(through, period),
@@ -167,8 +191,18 @@ pub fn rigid_contact_gains(
             }
             _ => RigidContactGain {
                 contact: name,
-                sliding: direct.0.abs(),
-                sticking: direct.1.abs(),
+                sliding: Recursion {
+                    direct: direct.0,
+                    filter: None,
+                    delay: (through_delay.0, period * c_prime),
+                }
+                .multiplier(),
+                sticking: Recursion {
+                    direct: direct.1,
+                    filter: None,
+                    delay: (through_delay.1, period * c_prime),
+                }
+                .multiplier(),
                 sliding_unfiltered: direct.0.abs(),
                 sticking_unfiltered: direct.1.abs(),
                 rate_filter_bound_hz: rate_filter_bound(direct, period),
@@ -177,6 +211,60 @@ pub fn rigid_contact_gains(
         out.push(gain);
     }
     Ok(out)
+}
+
+/// The tick-to-tick recursion of one contact's force through a contact
+/// that answers within a tick: with `F` the measured force, `ρ̄` the
+/// rate filter's state and `T` the delay (deviations),
+///
+/// `F_{k+1} = g_F F_k + g_ρ ρ̄_k + g_T T_k`,
+/// `ρ̄_{k+1} = (1 − a) ρ̄_k + a ρ′ F_k`,
+/// `T_{k+1} = T_k + P c′ F_k`,
+///
+/// (`a = P/τ`, `P` the period). Its eigenvalues are the force loop's
+/// multipliers and the delay's own mode, which starts at 1 and is moved
+/// by `P c′ g_T`; the force loop's are those continued from the recursion
+/// without `T`.
+struct Recursion {
+    /// `g_F`.
+    direct: f64,
+    /// `(g_ρ, ρ′, a)`, with the rate filter.
+    filter: Option<(f64, f64, f64)>,
+    /// `(g_T, P c′)`.
+    delay: (f64, f64),
+}
+
+impl Recursion {
+    /// The largest `|λ|` of the force loop's multipliers.
+    fn multiplier(&self) -> f64 {
+        use nalgebra::{Complex, DMatrix};
+        let (gt, pc) = self.delay;
+        let (with, without) = match self.filter {
+            Some((gr, rho, a)) => (
+                DMatrix::from_row_slice(3, 3, &[self.direct, gr, gt, a * rho, 1.0 - a, 0.0, pc, 0.0, 1.0]),
+                DMatrix::from_row_slice(2, 2, &[self.direct, gr, a * rho, 1.0 - a]),
+            ),
+            None => (
+                DMatrix::from_row_slice(2, 2, &[self.direct, gt, pc, 1.0]),
+                DMatrix::from_row_slice(1, 1, &[self.direct]),
+            ),
+        };
+        let eig = |m: &DMatrix<f64>| -> Vec<Complex<f64>> {
+            crate::analysis::eigenvalues(m)
+                .into_iter()
+                .map(|(re, im)| Complex::new(re, im))
+                .collect()
+        };
+        let all = eig(&with);
+        eig(&without)
+            .iter()
+            .map(|l0| {
+                all.iter()
+                    .min_by(|a, b| (*a - l0).norm().total_cmp(&(*b - l0).norm()))
+                    .map_or(f64::NAN, |l| l.norm())
+            })
+            .fold(0.0, f64::max)
+    }
 }
 
 /// [`RigidContactGain::rate_filter_bound_hz`] from the signed gains

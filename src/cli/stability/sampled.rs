@@ -71,6 +71,9 @@ fn text(r: &SampledReport, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(out, "{run}")?;
     if let Some(c) = &r.limit_cycle {
         writeln!(out, "limit cycle over the last half of the contact: amplitude {:.3} N about {:.3} N ({:.3}–{:.3} N), {:.1} Hz, chatter {:.3}, out of contact {:.1} %", c.amplitude, c.mean_force, c.min_force, c.max_force, c.frequency_hz, c.chatter, 100.0 * c.out_of_contact)?;
+        if r.stable {
+            writeln!(out, "  the fixed points below are stable, but the run does not reach them: it ends in this cycle (one the linearisation cannot see, such as a stiff contact's first impact bouncing on)")?;
+        }
     }
     for (k, p) in r.points.iter().enumerate() {
         point(p, k == r.deciding, out)?;
@@ -112,6 +115,9 @@ fn point(p: &sampled::PointReport, deciding: bool, out: &mut dyn Write) -> Resul
         "operating point{mark}: {kind} at t = {:.3} s, l = {:.4} s, forces {:?}; {} states ({} read by the next period)",
         op.t, op.path_variable, op.forces, op.states[0], op.states[1]
     )?;
+    if op.total_rate < 1.0 - 1e-3 {
+        writeln!(out, "  the delay does not regulate here: Σ c(F) = {:.4} < 1, the path presses less than the laws' force (or has ended) and sets the force itself", op.total_rate)?;
+    }
     writeln!(
         out,
         "  largest |z| = {:.6} per period: {}",

@@ -1,0 +1,217 @@
+//! The sampled-loop stability analysis (`analysis::sampled`): exact where
+//! an exact answer exists, and in agreement with the simulator on cells
+//! of the polishing task (issue 20).
+
+use delayref::analysis::sampled::{self, SampledOptions, TickMap};
+use delayref::cell::Cell;
+use delayref::paper::{self, PaperParams};
+use delayref::sim::{ControlRate, Integrator};
+use delayref::scenario::Scenario;
+use nalgebra::{Matrix2, Matrix3, Vector2};
+use proptest::prelude::*;
+
+/// The paper's rig sampled at `period` with RK4 at `period / 40`, the
+/// surface always there, as a cell stopped just before its second tick.
+fn paper_cell(p: &PaperParams) -> Cell {
+    let mut cell = paper::build(p).unwrap();
+    let (sim, c) = cell.parts_mut();
+    sim.start(c).unwrap();
+    sim.advance_to_tick(c).unwrap();
+    cell
+}
+
+/// `e^{A t}` of `A = [[0, 1], [−k/m, −c/m]]` in closed form (underdamped
+/// or overdamped), and `Γ = A⁻¹ (e^{A t} − I) B` with `B = [0, 1/m]`.
+fn zoh(m: f64, c: f64, k: f64, t: f64) -> (Matrix2<f64>, Vector2<f64>) {
+    let a = Matrix2::new(0.0, 1.0, -k / m, -c / m);
+    let s = -c / (2.0 * m);
+    let d2 = s * s - k / m;
+    let i = Matrix2::identity();
+    let shifted = a - i * s;
+    let e = if d2 < 0.0 {
+        let w = (-d2).sqrt();
+        (i * (w * t).cos() + shifted * ((w * t).sin() / w)) * (s * t).exp()
+    } else {
+        let w = d2.sqrt();
+        (i * (w * t).cosh() + shifted * ((w * t).sinh() / w)) * (s * t).exp()
+    };
+    let b = Vector2::new(0.0, 1.0 / m);
+    let gamma = a.try_inverse().unwrap() * (e - i) * b;
+    (e, gamma)
+}
+
+#[test]
+fn paper_rig_map_is_the_exact_zero_order_hold_discretisation() {
+    for (ke, period, alpha) in [(10.0, 0.01, 1.0), (2.0e4, 0.002, 0.05), (5.0e5, 0.001, 0.2)] {
+        let p = PaperParams {
+            ke,
+            alpha,
+            contact_start: 0.0,
+            contact_end: f64::INFINITY,
+            control: ControlRate::Period(period),
+            dt: period / 40.0,
+            integrator: Integrator::Rk4,
+            path_duration: 1e3,
+            duration: 1.0,
+            ..PaperParams::default()
+        };
+        let s = p.sdof();
+        let cell = paper_cell(&p);
+        let mut map = TickMap::new(cell, 1, 1_000_000).unwrap();
+        assert_eq!(map.len(), 3, "the rig's state is (x, ẋ, l)");
+        let guess = [s.equilibrium_position(alpha), 0.0, s.equilibrium_path_variable(alpha)];
+        let (w, a) = map.fixed_point(&guess).unwrap().expect("a fixed point");
+        // x = 1/(α k_e) at the fixed point, as eq. 7.
+        assert!((w[0] - 1.0 / (alpha * ke)).abs() < 1e-9 * (1.0 + w[0]), "{w:?}");
+        let (e, gamma) = zoh(p.m, p.c, ke, period);
+        let b = p.speed;
+        // u_k = k_p (b l − x) + k_D (b (1 − α k_e x) − ẋ); l⁺ = l + T (1 − α k_e x).
+        let du = [-p.kp - p.kd * b * alpha * ke, -p.kd, p.kp * b];
+        let mut exact = Matrix3::zeros();
+        for r in 0..2 {
+            for col in 0..2 {
+                exact[(r, col)] = e[(r, col)];
+            }
+            for (col, d) in du.iter().enumerate() {
+                exact[(r, col)] += gamma[r] * d;
+            }
+        }
+        exact[(2, 0)] = -period * alpha * ke;
+        exact[(2, 2)] = 1.0;
+        for r in 0..3 {
+            for col in 0..3 {
+                let scale = exact[(r, col)].abs().max(1.0);
+                assert!(
+                    (a[(r, col)] - exact[(r, col)]).abs() <= 1e-6 * scale,
+                    "k_e = {ke}: map[{r},{col}] = {} against the exact ZOH {}",
+                    a[(r, col)],
+                    exact[(r, col)]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_rigid_limit_is_the_rigid_contact_gain() {
+    // A frictionless flat table, critically damped for the tool's 2.4 kg,
+    // stiffer and stiffer: the contact answers ever more within a tick,
+    // and the map's force-loop multiplier tends to the rigid-contact
+    // recursion's (issue 14's RigidContactGain, sliding).
+    let mut errors = Vec::new();
+    for k in [1e6, 1e7, 1e8] {
+        let cell = polish(&[
+            ("environment[0].stiffness", format!("{k:e}")),
+            ("environment[0].damping", format!("{}", 2.0 * (k * 2.4f64).sqrt())),
+            ("environment[0].friction", "0".into()),
+            ("sim.duration", "4.0".into()),
+        ])
+        .build()
+        .unwrap();
+        let r = sampled::analyze(&cell, &SampledOptions { latency_cap: 1, ..Default::default() }).unwrap();
+        let p = r.decided();
+        assert!(p.operating_point.is_some(), "k = {k}: a fixed point");
+        let target = p.rigid_contact_gains[0].sliding;
+        let closest = p
+            .multipliers
+            .iter()
+            .map(|m| ((m.z[0] - target).powi(2) + m.z[1].powi(2)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        errors.push((k, closest / target));
+    }
+    assert!(errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1, "{errors:?}");
+    assert!(errors[2].1 < 0.01, "{errors:?}");
+}
+
+#[test]
+fn polish_ur5e_is_stable_with_a_latency_margin() {
+    let cell = delayref::scenario::Scenario::load("scenarios/polish_ur5e.toml")
+        .unwrap()
+        .build()
+        .unwrap();
+    let r = sampled::analyze(&cell, &SampledOptions::default()).unwrap();
+    assert!(r.run_settles && r.stable, "{r:?}");
+    let m = r.latency_margin.expect("a margin");
+    assert!(m.periods.is_some_and(|d| (2..=40).contains(&d)), "{m:?}");
+    let a = r.alpha_max.expect("a bound");
+    assert!(a > r.alpha, "{a}");
+    // The points are the two pass directions and the end at rest.
+    assert_eq!(r.points.len(), 3);
+}
+
+/// A polishing cell with `sets` applied (`path = value`).
+fn polish(sets: &[(&str, String)]) -> Scenario {
+    let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();
+    for (k, v) in sets {
+        s.set(k, v).unwrap();
+    }
+    s
+}
+
+/// Issue 20's cell: the table's k (damping 0.5 √k), μ, α and the added
+/// torque latency, at a 0.1 ms step with 1 ms control.
+fn issue_cell(k: f64, mu: f64, alpha: f64, latency: f64) -> Cell {
+    polish(&[
+        ("sim.dt", "0.0001".into()),
+        ("sim.control_period", "0.001".into()),
+        ("environment[0].stiffness", format!("{k:e}")),
+        ("environment[0].damping", format!("{}", 0.5 * k.sqrt())),
+        ("environment[0].friction", mu.to_string()),
+        ("drc.law[0].alpha", alpha.to_string()),
+        ("plant.torque_latency", latency.to_string()),
+    ])
+    .build()
+    .unwrap()
+}
+
+proptest::proptest! {
+    #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
+
+    /// Fields of the polishing cell fuzzed: each value is refused naming
+    /// its field, or the sampled analysis (on a 3 s run, within a budget of
+    /// map evaluations) returns a report or a typed error; nothing panics
+    /// and nothing runs unbounded.
+    #[test]
+    fn fuzzed_cells_are_refused_or_analysed_within_the_budget(
+        field in proptest::sample::select(vec![
+            "environment[0].stiffness",
+            "environment[0].damping",
+            "environment[0].friction",
+            "drc.law[0].alpha",
+            "drc.rate_filter",
+            "plant.torque_latency",
+            "plant.torque_bandwidth",
+            "inner.kp",
+            "inner.kd",
+            "sim.control_period",
+        ]),
+        value in proptest::prop_oneof![
+            (-1e7f64..1e7).prop_map(|x| x.to_string()),
+            (0.0f64..0.05).prop_map(|x| x.to_string()),
+            proptest::strategy::Just("nan".to_string()),
+            proptest::strategy::Just("1e300".to_string()),
+            proptest::strategy::Just("0".to_string()),
+        ],
+    ) {
+        use proptest::strategy::Strategy as _;
+        let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();
+        s.set("sim.duration", "3.0").unwrap();
+        let short = field.rsplit('.').next().unwrap().split('[').next().unwrap();
+        let refused = match s.set(field, &value) {
+            Err(e) => Some(e.to_string()),
+            Ok(()) => s.build().err().map(|e| e.to_string()),
+        };
+        if let Some(e) = refused {
+            proptest::prop_assert!(e.contains(short), "{field} = {value}: {e}");
+        } else {
+            let cell = s.build().unwrap();
+            let opts = SampledOptions { budget: 20_000, latency_cap: 8, ..Default::default() };
+            let t0 = std::time::Instant::now();
+            match sampled::analyze(&cell, &opts) {
+                Ok(r) => proptest::prop_assert!(r.evaluations <= 20_000),
+                Err(e) => proptest::prop_assert!(!e.to_string().is_empty()),
+            }
+            proptest::prop_assert!(t0.elapsed().as_secs_f64() < 60.0, "{field} = {value}");
+        }
+    }
+}
