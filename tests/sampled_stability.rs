@@ -164,6 +164,55 @@ fn issue_cell(k: f64, mu: f64, alpha: f64, latency: f64) -> Cell {
     .unwrap()
 }
 
+/// Issue 20's five cells (each chatters in simulation while the
+/// continuous analysis called it stable) and ten of `docs/stability/grid.md`'s
+/// cells, away from their bound, across the stiffness, friction and
+/// latency: `(k, μ, latency, α)`.
+const CELLS: [(f64, f64, f64, f64); 15] = [
+    (1e5, 0.6, 0.0, 0.2),
+    (3e4, 0.3, 0.006, 0.1),
+    (1e4, 0.3, 0.012, 0.1),
+    (1e6, 0.6, 0.0, 0.2),
+    (3e6, 0.6, 0.0, 0.2),
+    (1e3, 0.0, 0.0, 0.2),
+    (1e4, 0.6, 0.0, 0.05),
+    (1e4, 0.6, 0.006, 0.1435),
+    (1e5, 0.0, 0.0, 0.1585),
+    (1e5, 0.3, 0.0, 0.2),
+    (1e5, 0.6, 0.0, 0.1136),
+    (1e5, 0.0, 0.006, 0.1338),
+    (1e6, 0.6, 0.0, 0.0868),
+    (1e6, 0.3, 0.0, 0.0909),
+    (1e7, 0.0, 0.0, 0.05),
+];
+
+#[test]
+fn the_sampled_verdict_agrees_with_the_simulation_on_fifteen_cells() {
+    use rayon::prelude::*;
+    let results: Vec<_> = CELLS
+        .par_iter()
+        .map(|&(k, mu, latency, alpha)| {
+            let cell = issue_cell(k, mu, alpha, latency);
+            let r = sampled::analyze(&cell, &SampledOptions::default()).unwrap();
+            // The simulation's verdict, by issue 20's criterion, from a run
+            // of its own (not the analysis's).
+            let (settles, stats) = sampled::simulate_verdict(&cell).unwrap();
+            ((k, mu, latency, alpha), r, settles, stats)
+        })
+        .collect();
+    for (i, (spec, r, settles, stats)) in results.iter().enumerate() {
+        assert_eq!(r.stable, *settles, "{spec:?}: predicted stable = {}, simulated {stats:?}", r.stable);
+        if i < 5 {
+            // Issue 20's table: every cell chatters, and the analysis says
+            // so where the continuous one did not.
+            assert!(!settles && !r.stable, "{spec:?}");
+        }
+        if let Some(a) = r.alpha_max {
+            assert!(a > 0.0 && a.is_finite());
+        }
+    }
+}
+
 proptest::proptest! {
     #![proptest_config(proptest::prelude::ProptestConfig { cases: 24, ..Default::default() })]
 
@@ -193,7 +242,6 @@ proptest::proptest! {
             proptest::strategy::Just("0".to_string()),
         ],
     ) {
-        use proptest::strategy::Strategy as _;
         let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();
         s.set("sim.duration", "3.0").unwrap();
         let short = field.rsplit('.').next().unwrap().split('[').next().unwrap();
@@ -202,7 +250,12 @@ proptest::proptest! {
             Ok(()) => s.build().err().map(|e| e.to_string()),
         };
         if let Some(e) = refused {
-            proptest::prop_assert!(e.contains(short), "{field} = {value}: {e}");
+            // Named as a field, or in words where another field's check
+            // meets it ("control period").
+            proptest::prop_assert!(
+                e.contains(short) || e.contains(&short.replace('_', " ")),
+                "{field} = {value}: {e}"
+            );
         } else {
             let cell = s.build().unwrap();
             let opts = SampledOptions { budget: 20_000, latency_cap: 8, ..Default::default() };

@@ -284,6 +284,7 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
         .args([
             "stability",
             stable.to_str().unwrap(),
+            "--continuous",
             "--json",
             "--out",
             dir.to_str().unwrap(),
@@ -395,7 +396,7 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
 }
 
 fn stability_json(scenario: &std::path::Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["stability", scenario.to_str().unwrap(), "--json"];
+    let mut args = vec!["stability", scenario.to_str().unwrap(), "--continuous", "--json"];
     args.extend_from_slice(extra);
     let out = common::delayref_cli(&args);
     assert!(
@@ -445,10 +446,11 @@ fn the_paper_scenario_is_analysed_while_its_surface_is_there() {
     assert!((at["equilibrium"]["t"].as_f64().unwrap() - 5.5).abs() < 1e-9);
     assert!((at["equilibrium"]["forces"]["surface"].as_f64().unwrap() - 1.0).abs() < 1e-9);
     let late = common::delayref_cli(&["stability", path.to_str().unwrap(), "--at", "40"]);
+    // (The sampled analysis, the default, names the same time.)
     assert!(!late.status.success());
     assert!(String::from_utf8_lossy(&late.stderr).contains("before the requested time 40"));
     // The text output states the range and never claims that no bound exists.
-    let text = common::delayref_cli(&["stability", path.to_str().unwrap()]);
+    let text = common::delayref_cli(&["stability", path.to_str().unwrap(), "--continuous"]);
     let text = String::from_utf8_lossy(&text.stdout);
     assert!(
         text.contains("no α bound in the searched range [0.010000, 100.000000]"),
@@ -627,8 +629,9 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
         g.sticking_unfiltered > g.sliding_unfiltered,
         "holding the point stiffens the loop"
     );
-    // Where G > 1 the bound is the cut-off at which 1 − a(1 + G) = −1.
-    let g_max = g.sliding.max(g.sticking);
+    // Where G > 1 the bound is the cut-off at which the scalar form
+    // 1 − a(1 + G) = −1.
+    let g_max = g.sliding_unfiltered.max(g.sticking_unfiltered);
     let bound = g.rate_filter_bound_hz.expect("G > 1: a bound");
     let a = 2.0 * std::f64::consts::PI * bound * 1e-3;
     assert!(

@@ -166,28 +166,60 @@ fn main() {
         if (a2 - a1).abs() < 1e-9 {
             (a1, a2) = (0.05, 0.2);
         }
+        // A cell within 10 % of its predicted bound has no verdict to
+        // agree with (the growth there is too slow for a 12 s run to
+        // show): a clamped value there moves to the end of the range
+        // farther from the bound.
+        let on_bound = |a: f64| (a / am - 1.0).abs() < 0.1;
+        let far = if am < 0.1 { 0.2 } else { 0.05 };
+        if on_bound(a1) {
+            a1 = far;
+        }
+        if on_bound(a2) {
+            a2 = far;
+        }
+        if (a2 - a1).abs() < 1e-9 {
+            a1 = if far == 0.2 { 0.05 } else { 0.2 };
+        }
         for alpha in [a1, a2] {
             specs.push(Spec { alpha, ..*b });
         }
     }
     eprintln!("{} cells", specs.len());
     let rows: Vec<Row> = specs.par_iter().map(|s| row(*s)).collect();
-    // The onset on five cells whose α_max lies in range: per stiffness,
-    // the bases in range in turn until one's bracket (settles at half,
-    // not at twice the prediction) holds.
-    let onsets: Vec<(Spec, f64, f64)> = [1e3, 1e4, 1e5, 1e6, 1e7]
-        .par_iter()
-        .filter_map(|&k| {
-            bases
-                .iter()
-                .zip(&predicted)
-                .filter(|(b, a)| b.k == k && a.is_some_and(|a| (0.06..0.17).contains(&a)))
-                .find_map(|(b, a)| {
-                    let (sim, pred) = onset(*b, a.unwrap());
-                    sim.is_finite().then_some((*b, sim, pred))
-                })
-        })
+    // The onset on five cells whose α_max lies in range: every such base
+    // is bisected (those whose bracket, settling at half and not at twice
+    // the prediction, holds), and five are kept, one per stiffness first.
+    let candidates: Vec<(Spec, f64)> = bases
+        .iter()
+        .zip(&predicted)
+        .filter(|(_, a)| a.is_some_and(|a| (0.06..0.17).contains(&a)))
+        .map(|(b, a)| (*b, a.unwrap()))
         .collect();
+    let found: Vec<(Spec, f64, f64)> = candidates
+        .par_iter()
+        .map(|(b, a)| {
+            let (sim, pred) = onset(*b, *a);
+            (*b, sim, pred)
+        })
+        .filter(|(_, sim, _)| sim.is_finite())
+        .collect();
+    let mut onsets: Vec<(Spec, f64, f64)> = Vec::new();
+    for k in [1e3, 1e4, 1e5, 1e6, 1e7] {
+        if let Some(o) = found.iter().find(|o| o.0.k == k) {
+            onsets.push(*o);
+        }
+    }
+    for o in &found {
+        if onsets.len() >= 5 {
+            break;
+        }
+        let same = |x: &(Spec, f64, f64)| x.0.k == o.0.k && x.0.mu == o.0.mu && x.0.latency == o.0.latency;
+        if !onsets.iter().any(same) {
+            onsets.push(*o);
+        }
+    }
+    eprintln!("{} of {} candidates bracketed", found.len(), candidates.len());
     write(&rows, &onsets);
 }
 
@@ -206,7 +238,7 @@ fn write(rows: &[Row], onsets: &[(Spec, f64, f64)]) {
     let bounce = rows.iter().filter(|r| !r.agree && r.coexisting).count();
     let _ = writeln!(md, "Of the {} disagreements, {bounce} are cells whose fixed points are stable but whose run ends in a cycle the linearisation cannot see (the report's `limit_cycle` with `stable`: the first impact bouncing on under the force loop); the rest are listed with their figures below.\n", n - agree);
     let _ = writeln!(md, "| | simulation settles | simulation does not |\n| --- | --- | --- |\n| predicted stable | {} | {} |\n| predicted unstable | {} | {} |\n", count(true, true), count(true, false), count(false, true), count(false, false));
-    let _ = writeln!(md, "## Onset by bisection in simulation\n\n| k (N/m) | μ | latency (ms) | predicted α_max | simulated onset | ratio |\n| --- | --- | --- | --- | --- | --- |");
+    let _ = writeln!(md, "## Onset by bisection in simulation\n\nEvery base whose predicted α_max lies in 0.06–0.17 is bisected in simulation to 2 % where its bracket holds (it settles at half the prediction and not at twice); five are shown, one per stiffness first.\n\n| k (N/m) | μ | latency (ms) | predicted α_max | simulated onset | ratio |\n| --- | --- | --- | --- | --- | --- |");
     for (s, sim, pred) in onsets {
         let _ = writeln!(md, "| {:.0e} | {} | {:.0} | {:.4} | {:.4} | {:.3} |", s.k, s.mu, s.latency * 1e3, pred, sim, sim / pred);
     }

@@ -122,7 +122,7 @@ mod stiff;
 mod tick_state;
 
 pub use error::{SimError, SimSetting, StiffContact};
-pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits};
+pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits, MAX_LATENCY};
 pub use recorder::{Observer, Recorder, Signal, SimSample};
 pub use sensor::SensorSettings;
 pub use servo::ServoSettings;

@@ -211,6 +211,12 @@ pub struct PlantError {
     pub reason: String,
 }
 
+/// The longest latency accepted (the actuators', the servo's, the
+/// sensor's), s: a delay line holds one entry per simulation step or
+/// reading (a second is 10⁵ entries at 10 µs), and no force loop survives
+/// a latency near it.
+pub const MAX_LATENCY: f64 = 1.0;
+
 impl PlantSettings {
     /// Checks every field against a model of `nv` joints.
     pub fn validate(&self, nv: usize) -> Result<(), PlantError> {
@@ -233,10 +239,15 @@ impl PlantSettings {
                 format!("{} must be finite and ≥ 1", self.stiction),
             );
         }
-        if !(self.torque_latency.is_finite() && self.torque_latency >= 0.0) {
+        if !(self.torque_latency.is_finite()
+            && (0.0..=MAX_LATENCY).contains(&self.torque_latency))
+        {
             return bad(
                 "torque_latency",
-                format!("{} s must be finite and ≥ 0", self.torque_latency),
+                format!(
+                    "{} s must be finite, ≥ 0 and at most {MAX_LATENCY} s",
+                    self.torque_latency
+                ),
             );
         }
         if let Some(f) = self.torque_bandwidth {

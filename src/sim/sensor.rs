@@ -102,6 +102,10 @@ impl SensorSettings {
             if !nonneg(x) {
                 return Err((name, format!("{x} must be finite and ≥ 0")));
             }
+            let most = super::plant::MAX_LATENCY;
+            if name == "latency" && x > most {
+                return Err((name, format!("{x} s must be at most {most} s")));
+            }
         }
         for (name, x) in [
             ("bandwidth", self.bandwidth),

@@ -77,10 +77,14 @@ impl ServoSettings {
                 ),
             ));
         }
-        if !(self.latency.is_finite() && self.latency >= 0.0) {
+        if !(self.latency.is_finite() && (0.0..=super::plant::MAX_LATENCY).contains(&self.latency)) {
             return Err((
                 "servo.latency",
-                format!("{} s must be finite and ≥ 0", self.latency),
+                format!(
+                    "{} s must be finite, ≥ 0 and at most {} s",
+                    self.latency,
+                    super::plant::MAX_LATENCY
+                ),
             ));
         }
         if !positive(self.lookahead_time) {

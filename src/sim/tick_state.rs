@@ -86,18 +86,28 @@ pub(super) fn visit_line(
 ) {
     let n = line.len();
     let per = per.max(1);
-    let nv = line.first().map_or(0, |l| l.len());
     let slot = |k: usize| (head + n - 1 - k % n) % n;
     let mut g = 0;
     while g * per < n {
         let len = per.min(n - g * per);
-        for i in 0..nv {
-            let mut v = line[slot(g * per)][i];
-            f(&mut v);
-            for s in 0..len {
-                line[slot(g * per + s)][i] = v;
-            }
+        let first = slot(g * per);
+        for v in line[first].iter_mut() {
+            f(v);
+        }
+        for s in 1..len {
+            copy_slot(line, first, slot(g * per + s));
         }
         g += 1;
+    }
+}
+
+/// `line[to] = line[from]` (distinct slots).
+fn copy_slot(line: &mut [DVector<f64>], from: usize, to: usize) {
+    if from < to {
+        let (a, b) = line.split_at_mut(to);
+        b[0].copy_from(&a[from]);
+    } else if to < from {
+        let (a, b) = line.split_at_mut(from);
+        a[to].copy_from(&b[0]);
     }
 }

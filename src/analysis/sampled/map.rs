@@ -7,6 +7,12 @@ use super::SampledError;
 use crate::cell::Cell;
 use crate::control::Controller;
 
+/// A fixed point `w` of the map and its Jacobian `∂Φ/∂w` there.
+pub type FixedPoint = (Vec<f64>, DMatrix<f64>);
+
+/// Newton iterations of [`TickMap::fixed_point`] (each of its attempts).
+pub const NEWTON_ITERATIONS: usize = 20;
+
 /// The map `w_k → w_{k+1}` of `ticks` control periods of a cell held in
 /// the state just before a control tick at `t*` (module docs of
 /// [`super`]): the state is the simulator's tick state
@@ -243,12 +249,18 @@ impl TickMap {
     /// force is set by the path and not by α, `l` drifts at `1 − Σc` while
     /// nothing else moves, and its multiplier is 1 (neutral). `None` when
     /// neither reaches `|Φ(w) − w|_j ≤ 1e-9 · max(1, |w_j|)` (over the
-    /// equations kept) within 12 iterations, or the point found has no
+    /// equations kept) within [`NEWTON_ITERATIONS`], or the point found has no
     /// contact with a law in touch.
     pub fn fixed_point(
         &mut self,
         guess: &[f64],
-    ) -> Result<Option<(Vec<f64>, DMatrix<f64>)>, SampledError> {
+    ) -> Result<Option<FixedPoint>, SampledError> {
+        // The delay lines and filters of a guess from the run hold the
+        // run's recent commands; at the fixed point they hold its one
+        // command. Filled first (the rest of the state kept), Newton does
+        // not have to move them against a stiff contact's rows.
+        let primed = self.prime(guess)?;
+        let guess = primed.as_slice();
         if self.held {
             // The last fixed point had `l` held (the path sets the force):
             // a nearby cell's will too.
@@ -272,6 +284,30 @@ impl TickMap {
         let r = self.newton(&relaxed, true)?;
         self.held = r.is_some();
         Ok(r)
+    }
+
+    /// `guess` with its states beyond `(q, q̇, z)` (the delay lines, the
+    /// sensor's and the controller's filters) replaced by what the map
+    /// makes of them with the rest held, as many times as the lines are
+    /// long (at most 64).
+    fn prime(&mut self, guess: &[f64]) -> Result<Vec<f64>, SampledError> {
+        let sim = self.base.simulator();
+        let nx = 2 * sim.q().len() + sim.controller_state().len();
+        let mut w = guess.to_vec();
+        if w.len() <= nx {
+            return Ok(w);
+        }
+        let nv = sim.q().len().max(1);
+        let times = ((w.len() - nx) / nv + 1).min(64);
+        let mut out = Vec::with_capacity(w.len());
+        for _ in 0..times {
+            match self.apply(&w, &mut out) {
+                Ok(()) => w[nx..].copy_from_slice(&out[nx..]),
+                Err(e @ SampledError::Budget { .. }) => return Err(e),
+                Err(_) => return Ok(guess.to_vec()),
+            }
+        }
+        Ok(w)
     }
 
     /// Up to `periods` evaluations from `guess`; the iterate with the least
@@ -304,7 +340,7 @@ impl TickMap {
         &mut self,
         guess: &[f64],
         hold_path: bool,
-    ) -> Result<Option<(Vec<f64>, DMatrix<f64>)>, SampledError> {
+    ) -> Result<Option<FixedPoint>, SampledError> {
         let n = guess.len();
         let li = self.path_index;
         let vars: Vec<usize> = (0..n).filter(|&k| !(hold_path && k == li)).collect();
@@ -317,7 +353,7 @@ impl TickMap {
             vars.iter()
                 .fold(0.0f64, |m, &k| m.max((fw[k] - w[k]).abs() / unit[k]))
         };
-        for _ in 0..12 {
+        for _ in 0..NEWTON_ITERATIONS {
             self.apply(&w, &mut fw)?;
             let norm = scaled(&fw, &w);
             let touching = self.forces.len();
@@ -358,8 +394,9 @@ impl TickMap {
                 // step off the model the Jacobian is of: never taken.
                 let ok = match self.apply(&next, &mut fw) {
                     Ok(()) => {
+                        let r = scaled(&fw, &next);
                         self.forces.len() >= touching
-                            && (scaled(&fw, &next) < norm || merit(&fw, &next) < before)
+                            && (r < norm || (merit(&fw, &next) < before && r < 10.0 * norm))
                     }
                     Err(e @ SampledError::Budget { .. }) => return Err(e),
                     Err(_) => false,

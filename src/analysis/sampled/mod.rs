@@ -87,7 +87,7 @@ mod operating;
 mod spectrum;
 mod verify;
 
-pub use map::TickMap;
+pub use map::{FixedPoint, TickMap, NEWTON_ITERATIONS};
 pub use operating::{LimitCycle, OperatingKind, SLIDING_SPEED};
 pub use spectrum::{multipliers, spectral_radius, Mode, Multiplier, NEUTRAL_Z};
 pub use verify::{verify, DecayCheck, RunCheck, Verification};
@@ -734,7 +734,9 @@ fn latency_margin(
     let base = map.base().clone();
     let nx = 2 * base.model().nv() + base.simulator().controller_state().len();
     let w: Vec<f64> = lin.w[..nx].to_vec();
-    let cap = options.latency_cap.max(1);
+    // The plant refuses a latency past MAX_LATENCY.
+    let room = (crate::sim::MAX_LATENCY - base.simulator().plant().torque_latency) / period;
+    let cap = options.latency_cap.min(room.max(0.0).floor() as usize).max(1);
     let margin = |d: Option<usize>, r: f64| LatencyMargin {
         periods: d,
         seconds: d.map(|d| d as f64 * period),

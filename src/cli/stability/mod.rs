@@ -28,7 +28,8 @@ pub struct StabilityArgs {
     /// Override a field by its dotted path (repeatable), as for `run`.
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
-    /// Output folder for the plots.
+    /// Output folder: the continuous analysis's plots, or the sampled
+    /// analysis's report as `stability.json`.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Print JSON.

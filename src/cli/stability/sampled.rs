@@ -36,11 +36,16 @@ pub(super) fn run(
     } else {
         None
     };
+    let j = Json {
+        report: &r,
+        verification: v.as_ref(),
+    };
+    if let Some(dir) = &args.out {
+        std::fs::create_dir_all(dir)?;
+        let file = std::fs::File::create(dir.join("stability.json"))?;
+        serde_json::to_writer_pretty(std::io::BufWriter::new(file), &j)?;
+    }
     if args.json {
-        let j = Json {
-            report: &r,
-            verification: v.as_ref(),
-        };
         serde_json::to_writer_pretty(&mut *out, &j)?;
         writeln!(out)?;
         return Ok(());
