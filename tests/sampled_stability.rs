@@ -139,6 +139,20 @@ fn polish_ur5e_is_stable_with_a_latency_margin() {
     assert_eq!(r.points.len(), 3);
 }
 
+#[test]
+fn verify_measures_the_dominant_modes_decay_and_runs_either_side_of_the_bound() {
+    // Issue 20's 3·10⁴ N/m cell with 6 ms latency at α just under its bound.
+    let cell = issue_cell(3e4, 0.3, 0.08, 0.006);
+    let opts = SampledOptions::default();
+    let r = sampled::analyze(&cell, &opts).unwrap();
+    let v = sampled::verify(&cell, &r, &opts).unwrap();
+    let d = v.decay.expect("a decay check");
+    assert!(d.predicted < 0.0, "{d:?}");
+    assert!((d.measured - d.predicted).abs() <= 0.02 * d.predicted.abs(), "{d:?}");
+    assert_eq!(v.runs.len(), 2);
+    assert!(v.runs[0].factor < 1.0 && v.runs[0].settles, "{:?}", v.runs);
+}
+
 /// A polishing cell with `sets` applied (`path = value`).
 fn polish(sets: &[(&str, String)]) -> Scenario {
     let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();

@@ -11,12 +11,16 @@
 //! `delayref stability` on the same cell.
 //!
 //! The cells: `k ∈ {10³ … 10⁷}`, `μ ∈ {0, 0.3, 0.6}`, added latency
-//! `∈ {0, 6, 12} ms`; for each, α is set at 0.75× and 1.3× the α_max the
-//! analysis predicts at α = 0.1, kept within 1/20–1/5 N⁻¹s⁻¹ (5–20 N);
-//! and the five cells of issue 20's table. The onset is bisected in
-//! simulation on five cells.
+//! `∈ {0, 6, 12} ms` (45 bases); for each, two values of α at 0.75× and
+//! 1.3× (every other base: 0.6× and 1.6×) the α_max the analysis predicts
+//! for it at α = 0.1, kept within 1/20–1/5 N⁻¹s⁻¹ (5–20 N). A value that
+//! the range's clamp leaves within 10 % of that bound, where a 12 s run
+//! cannot show the verdict, moves to the end of the range farther from
+//! it. And the five cells of issue 20's table. The onset is bisected in
+//! simulation on every base whose predicted α_max is in 0.06–0.17, and
+//! five are shown.
 //!
-//! `cargo run --release --example stability_grid` (about 5 minutes on 2
+//! `cargo run --release --example stability_grid` (about 8 minutes on 2
 //! cores).
 
 use std::fmt::Write as _;
@@ -161,7 +165,7 @@ fn main() {
         .collect();
     for (i, (b, a)) in bases.iter().zip(&predicted).enumerate() {
         let am = a.unwrap_or(0.4);
-        let (f1, f2) = if i % 2 == 0 { (0.8, 1.25) } else { (0.6, 1.6) };
+        let (f1, f2) = if i % 2 == 0 { (0.75, 1.3) } else { (0.6, 1.6) };
         let (mut a1, mut a2) = ((am * f1).clamp(0.05, 0.2), (am * f2).clamp(0.05, 0.2));
         if (a2 - a1).abs() < 1e-9 {
             (a1, a2) = (0.05, 0.2);
