@@ -60,14 +60,24 @@ def run(row):
         return None, str(e)
 
 
-def cause(pred, mj):
-    """The likely cause of a disagreement (docs/validation.md)."""
+def cause(spec, pred, mj):
+    """The likely cause of a disagreement (docs/validation.md, the
+    `delayref.mujoco` module docs)."""
+    if spec["k"] < delayref.mujoco.PLATE_STIFFNESS:
+        return ("a plane this soft is, under MuJoCo, a plate of "
+                f"{delayref.mujoco.PLATE_MASS} kg on a spring-loaded slide: another plant, "
+                "with the plate's own mode in the loop")
+    if pred and not mj and spec["k"] < 1e5:
+        return ("MuJoCo's impedance makes the tool act 1/(1 − d) times heavier on the contact "
+                f"(d = {delayref.mujoco.IMPEDANCE}): on a soft table a slow, lightly damped "
+                "contact mode that rings where delayref's spring does not")
     if pred and not mj:
         return ("MuJoCo's contact takes up most of a load within a step, as a rigid surface "
                 "does: the loop's tick-to-tick gain there (rigid_contact_gains) is higher "
-                "than through delayref's penalty spring")
-    return ("MuJoCo's impedance makes the tool act heavier on the contact: a slower contact "
-            "mode, with more phase margin at the loop's crossover")
+                "than through delayref's penalty spring, and a first impact bounces")
+    return ("MuJoCo's impedance makes the tool act heavier on the contact "
+            f"(1/(1 − d), d = {delayref.mujoco.IMPEDANCE}): a slower contact mode, with "
+            "more phase margin at the loop's crossover")
 
 
 def main():
@@ -88,7 +98,7 @@ def main():
         n += 1
         agree_pred += mj == pred
         agree_sim += mj == sim
-        why = "" if mj == pred else cause(pred, mj)
+        why = "" if mj == pred else cause(s, pred, mj)
         lines.append(f"| {s['k']:.0e} | {s['mu']} | {s['latency'] * 1e3:.0f} | {s['alpha']:.4f} | "
                      f"{'stable' if pred else 'unstable'} | {'settles' if sim else 'does not'} | "
                      f"{'settles' if mj else 'does not'} | {chatter:.4f} | {100 * out:.2f} | {why} |")

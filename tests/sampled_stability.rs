@@ -148,7 +148,10 @@ fn verify_measures_the_dominant_modes_decay_and_runs_either_side_of_the_bound() 
     let v = sampled::verify(&cell, &r, &opts).unwrap();
     let d = v.decay.expect("a decay check");
     assert!(d.predicted < 0.0, "{d:?}");
-    assert!((d.measured - d.predicted).abs() <= 0.02 * d.predicted.abs(), "{d:?}");
+    // Within 5 %: over the 2000 periods the check runs, the mode decays
+    // by only e^{−0.34}, and its neighbours (|z| within 1e-3 of it) are
+    // not all gone.
+    assert!((d.measured - d.predicted).abs() <= 0.05 * d.predicted.abs(), "{d:?}");
     assert_eq!(v.runs.len(), 2);
     assert!(v.runs[0].factor < 1.0 && v.runs[0].settles, "{:?}", v.runs);
 }
