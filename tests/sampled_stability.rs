@@ -285,3 +285,30 @@ proptest::proptest! {
         }
     }
 }
+
+#[test]
+fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
+    let path = "scenarios/polish_ur5e.toml";
+    let dir = std::env::temp_dir().join(format!("delayref_sampled_{}", std::process::id()));
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        String::from_utf8(out.stdout).unwrap()
+    };
+    let text = run(&["stability", path, "--out", dir.to_str().unwrap()]);
+    assert!(text.starts_with("sampled-loop analysis"), "{text}");
+    assert!(text.contains("sliding at [0.0500") && text.contains("sliding at [-0.0500"), "{text}");
+    assert!(text.contains("at rest (the last tick in touch)"), "{text}");
+    assert!(text.contains("verdict: stable (every operating point)"), "{text}");
+    assert!(text.contains("latency margin: unstable with"), "{text}");
+    let saved: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("stability.json")).unwrap()).unwrap();
+    assert_eq!(saved["analysis"], "sampled");
+    assert_eq!(saved["points"].as_array().unwrap().len(), 3);
+    let continuous = run(&["stability", path, "--continuous"]);
+    assert!(continuous.starts_with("continuous-time analysis"), "{continuous}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
