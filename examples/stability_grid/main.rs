@@ -11,12 +11,13 @@
 //! `delayref stability` on the same cell.
 //!
 //! The cells: `k ∈ {10³ … 10⁷}`, `μ ∈ {0, 0.3, 0.6}`, added latency
-//! `∈ {0, 6, 12} ms` (45 bases); for each, two values of α at 0.75× and
-//! 1.3× (every other base: 0.6× and 1.6×) the α_max the analysis predicts
-//! for it at α = 0.1, kept within 1/20–1/5 N⁻¹s⁻¹ (5–20 N). A value that
-//! the range's clamp leaves within 10 % of that bound, where a 12 s run
-//! cannot show the verdict, moves to the end of the range farther from
-//! it. And the five cells of issue 20's table. The onset is bisected in
+//! `∈ {0, 6, 12} ms` (45 bases); for each, two values of α placed about
+//! the α_max the analysis predicts for it at α = 0.1, within 1/20–1/5
+//! N⁻¹s⁻¹ (5–20 N): one at 0.7–0.9× and one at 1.1–1.4× of it, each as
+//! far from it as the range allows, or two in the one band the range
+//! reaches, or the range's ends where it reaches neither (`alphas`);
+//! never within 10 % of the bound, where a 12 s run cannot show the
+//! verdict. And the five cells of issue 20's table. The onset is bisected in
 //! simulation on every base whose predicted α_max is in 0.06–0.17, and
 //! five are shown.
 //!
@@ -138,6 +139,27 @@ fn onset(s: Spec, predicted: f64) -> (f64, f64) {
     ((lo * hi).sqrt(), predicted)
 }
 
+/// The two α of a base whose predicted bound is `am`, within 5–20 N
+/// (0.05–0.2): one below the bound at 0.7–0.9× and one above at
+/// 1.1–1.4× (each as far from the bound as the range allows), or two on
+/// the one side the range reaches; where it reaches neither band, the
+/// range's ends. Never within 10 % of the bound, where a 12 s run cannot
+/// show the verdict.
+fn alphas(am: f64) -> [f64; 2] {
+    let (lo, hi) = (0.05, 0.2);
+    // The band's part inside the range, if any: [f_min, f_max] × am.
+    let band = |f0: f64, f1: f64| {
+        let (a0, a1) = ((f0 * am).max(lo), (f1 * am).min(hi));
+        (a0 <= a1).then_some((a0, a1))
+    };
+    match (band(0.7, 0.9), band(1.1, 1.4)) {
+        (Some((b0, _)), Some((_, a1))) => [b0, a1],
+        (Some((b0, b1)), None) => [b0, b1],
+        (None, Some((a0, a1))) => [a0, a1],
+        (None, None) => [lo, hi],
+    }
+}
+
 fn main() {
     let table = [
         (1e5, 0.6, 0.0, 0.2),
@@ -163,29 +185,8 @@ fn main() {
         .iter()
         .map(|&(k, mu, latency, alpha)| Spec { k, mu, latency, alpha, table: true })
         .collect();
-    for (i, (b, a)) in bases.iter().zip(&predicted).enumerate() {
-        let am = a.unwrap_or(0.4);
-        let (f1, f2) = if i % 2 == 0 { (0.75, 1.3) } else { (0.6, 1.6) };
-        let (mut a1, mut a2) = ((am * f1).clamp(0.05, 0.2), (am * f2).clamp(0.05, 0.2));
-        if (a2 - a1).abs() < 1e-9 {
-            (a1, a2) = (0.05, 0.2);
-        }
-        // A cell within 10 % of its predicted bound has no verdict to
-        // agree with (the growth there is too slow for a 12 s run to
-        // show): a clamped value there moves to the end of the range
-        // farther from the bound.
-        let on_bound = |a: f64| (a / am - 1.0).abs() < 0.1;
-        let far = if am < 0.1 { 0.2 } else { 0.05 };
-        if on_bound(a1) {
-            a1 = far;
-        }
-        if on_bound(a2) {
-            a2 = far;
-        }
-        if (a2 - a1).abs() < 1e-9 {
-            a1 = if far == 0.2 { 0.05 } else { 0.2 };
-        }
-        for alpha in [a1, a2] {
+    for (b, a) in bases.iter().zip(&predicted) {
+        for alpha in alphas(a.unwrap_or(0.4)) {
             specs.push(Spec { alpha, ..*b });
         }
     }
