@@ -5,8 +5,8 @@
 use delayref::analysis::sampled::{self, SampledOptions, TickMap};
 use delayref::cell::Cell;
 use delayref::paper::{self, PaperParams};
-use delayref::sim::{ControlRate, Integrator};
 use delayref::scenario::Scenario;
+use delayref::sim::{ControlRate, Integrator};
 use nalgebra::{Matrix2, Matrix3, Vector2};
 use proptest::prelude::*;
 
@@ -59,10 +59,17 @@ fn paper_rig_map_is_the_exact_zero_order_hold_discretisation() {
         let cell = paper_cell(&p);
         let mut map = TickMap::new(cell, 1, 1_000_000).unwrap();
         assert_eq!(map.len(), 3, "the rig's state is (x, ẋ, l)");
-        let guess = [s.equilibrium_position(alpha), 0.0, s.equilibrium_path_variable(alpha)];
+        let guess = [
+            s.equilibrium_position(alpha),
+            0.0,
+            s.equilibrium_path_variable(alpha),
+        ];
         let (w, a) = map.fixed_point(&guess).unwrap().expect("a fixed point");
         // x = 1/(α k_e) at the fixed point, as eq. 7.
-        assert!((w[0] - 1.0 / (alpha * ke)).abs() < 1e-9 * (1.0 + w[0]), "{w:?}");
+        assert!(
+            (w[0] - 1.0 / (alpha * ke)).abs() < 1e-9 * (1.0 + w[0]),
+            "{w:?}"
+        );
         let (e, gamma) = zoh(p.m, p.c, ke, period);
         let b = p.speed;
         // u_k = k_p (b l − x) + k_D (b (1 − α k_e x) − ẋ); l⁺ = l + T (1 − α k_e x).
@@ -102,13 +109,23 @@ fn the_rigid_limit_is_the_rigid_contact_gain() {
     for k in [1e6, 1e7, 1e8] {
         let cell = polish(&[
             ("environment[0].stiffness", format!("{k:e}")),
-            ("environment[0].damping", format!("{}", 2.0 * (k * 2.4f64).sqrt())),
+            (
+                "environment[0].damping",
+                format!("{}", 2.0 * (k * 2.4f64).sqrt()),
+            ),
             ("environment[0].friction", "0".into()),
             ("sim.duration", "4.0".into()),
         ])
         .build()
         .unwrap();
-        let r = sampled::analyze(&cell, &SampledOptions { latency_cap: 1, ..Default::default() }).unwrap();
+        let r = sampled::analyze(
+            &cell,
+            &SampledOptions {
+                latency_cap: 1,
+                ..Default::default()
+            },
+        )
+        .unwrap();
         let p = r.decided();
         assert!(p.operating_point.is_some(), "k = {k}: a fixed point");
         let target = p.rigid_contact_gains[0].sliding;
@@ -119,7 +136,10 @@ fn the_rigid_limit_is_the_rigid_contact_gain() {
             .fold(f64::INFINITY, f64::min);
         errors.push((k, closest / target));
     }
-    assert!(errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1, "{errors:?}");
+    assert!(
+        errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1,
+        "{errors:?}"
+    );
     assert!(errors[2].1 < 0.01, "{errors:?}");
 }
 
@@ -151,7 +171,10 @@ fn verify_measures_the_dominant_modes_decay_and_runs_either_side_of_the_bound() 
     // Within 5 %: over the 2000 periods the check runs, the mode decays
     // by only e^{−0.34}, and its neighbours (|z| within 1e-3 of it) are
     // not all gone.
-    assert!((d.measured - d.predicted).abs() <= 0.05 * d.predicted.abs(), "{d:?}");
+    assert!(
+        (d.measured - d.predicted).abs() <= 0.05 * d.predicted.abs(),
+        "{d:?}"
+    );
     assert_eq!(v.runs.len(), 2);
     assert!(v.runs[0].factor < 1.0 && v.runs[0].settles, "{:?}", v.runs);
 }
@@ -218,7 +241,11 @@ fn the_sampled_verdict_agrees_with_the_simulation_on_fifteen_cells() {
         })
         .collect();
     for (i, (spec, r, settles, stats)) in results.iter().enumerate() {
-        assert_eq!(r.stable, *settles, "{spec:?}: predicted stable = {}, simulated {stats:?}", r.stable);
+        assert_eq!(
+            r.stable, *settles,
+            "{spec:?}: predicted stable = {}, simulated {stats:?}",
+            r.stable
+        );
         if i < 5 {
             // Issue 20's table: every cell chatters, and the analysis says
             // so where the continuous one did not.
@@ -295,20 +322,34 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
             .args(args)
             .output()
             .unwrap();
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         String::from_utf8(out.stdout).unwrap()
     };
     let text = run(&["stability", path, "--out", dir.to_str().unwrap()]);
     assert!(text.starts_with("sampled-loop analysis"), "{text}");
-    assert!(text.contains("sliding at [0.0500") && text.contains("sliding at [-0.0500"), "{text}");
+    assert!(
+        text.contains("sliding at [0.0500") && text.contains("sliding at [-0.0500"),
+        "{text}"
+    );
     assert!(text.contains("at rest (the last tick in touch)"), "{text}");
-    assert!(text.contains("verdict: stable (every operating point)"), "{text}");
+    assert!(
+        text.contains("verdict: stable (every operating point)"),
+        "{text}"
+    );
     assert!(text.contains("latency margin: unstable with"), "{text}");
     let saved: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("stability.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("stability.json")).unwrap())
+            .unwrap();
     assert_eq!(saved["analysis"], "sampled");
     assert_eq!(saved["points"].as_array().unwrap().len(), 3);
     let continuous = run(&["stability", path, "--continuous"]);
-    assert!(continuous.starts_with("continuous-time analysis"), "{continuous}");
+    assert!(
+        continuous.starts_with("continuous-time analysis"),
+        "{continuous}"
+    );
     let _ = std::fs::remove_dir_all(&dir);
 }

@@ -396,7 +396,12 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
 }
 
 fn stability_json(scenario: &std::path::Path, extra: &[&str]) -> serde_json::Value {
-    let mut args = vec!["stability", scenario.to_str().unwrap(), "--continuous", "--json"];
+    let mut args = vec![
+        "stability",
+        scenario.to_str().unwrap(),
+        "--continuous",
+        "--json",
+    ];
     args.extend_from_slice(extra);
     let out = common::delayref_cli(&args);
     assert!(
@@ -655,9 +660,15 @@ fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     let tau = r_filter_tau(&s);
     let a = period / tau;
     let m3 = nalgebra::Matrix3::new(
-        0.0, -want / 0.1, -kp * slope * m_n,
-        a * 0.1, 1.0 - a, 0.0,
-        period * 0.1, 0.0, 1.0,
+        0.0,
+        -want / 0.1,
+        -kp * slope * m_n,
+        a * 0.1,
+        1.0 - a,
+        0.0,
+        period * 0.1,
+        0.0,
+        1.0,
     );
     let m2 = nalgebra::Matrix2::new(0.0, -want / 0.1, a * 0.1, 1.0 - a);
     let all = m3.complex_eigenvalues();

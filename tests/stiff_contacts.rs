@@ -419,7 +419,12 @@ fn a_joint_held_by_dry_friction_does_not_creep_in_touch() {
             // Held at the end of this step after moving at its start.
             if moving[j] && sim.v()[j] == 0.0 {
                 held += 1;
-                assert_eq!(sim.q()[j], before[j], "joint {j} crept at t = {}", sim.time());
+                assert_eq!(
+                    sim.q()[j],
+                    before[j],
+                    "joint {j} crept at t = {}",
+                    sim.time()
+                );
             }
         }
     }

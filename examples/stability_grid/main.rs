@@ -123,7 +123,8 @@ fn row(s: Spec) -> Row {
 /// The simulated onset: the α between a settling and an unsettled run,
 /// by bisection (geometric) to 2 %.
 fn onset(s: Spec, predicted: f64) -> (f64, f64) {
-    let settles = |a: f64| sampled::simulate_verdict(&cell(&Spec { alpha: a, ..s })).is_ok_and(|v| v.0);
+    let settles =
+        |a: f64| sampled::simulate_verdict(&cell(&Spec { alpha: a, ..s })).is_ok_and(|v| v.0);
     let (mut lo, mut hi) = (predicted / 2.0, predicted * 2.0);
     if !settles(lo) || settles(hi) {
         return (f64::NAN, predicted);
@@ -172,7 +173,13 @@ fn main() {
     for k in [1e3, 1e4, 1e5, 1e6, 1e7] {
         for mu in [0.0, 0.3, 0.6] {
             for latency in [0.0, 0.006, 0.012] {
-                bases.push(Spec { k, mu, latency, alpha: 0.1, table: false });
+                bases.push(Spec {
+                    k,
+                    mu,
+                    latency,
+                    alpha: 0.1,
+                    table: false,
+                });
             }
         }
     }
@@ -183,7 +190,13 @@ fn main() {
         .collect();
     let mut specs: Vec<Spec> = table
         .iter()
-        .map(|&(k, mu, latency, alpha)| Spec { k, mu, latency, alpha, table: true })
+        .map(|&(k, mu, latency, alpha)| Spec {
+            k,
+            mu,
+            latency,
+            alpha,
+            table: true,
+        })
         .collect();
     for (b, a) in bases.iter().zip(&predicted) {
         for alpha in alphas(a.unwrap_or(0.4)) {
@@ -219,22 +232,34 @@ fn main() {
         if onsets.len() >= 5 {
             break;
         }
-        let same = |x: &(Spec, f64, f64)| x.0.k == o.0.k && x.0.mu == o.0.mu && x.0.latency == o.0.latency;
+        let same =
+            |x: &(Spec, f64, f64)| x.0.k == o.0.k && x.0.mu == o.0.mu && x.0.latency == o.0.latency;
         if !onsets.iter().any(same) {
             onsets.push(*o);
         }
     }
-    eprintln!("{} of {} candidates bracketed", found.len(), candidates.len());
+    eprintln!(
+        "{} of {} candidates bracketed",
+        found.len(),
+        candidates.len()
+    );
     write(&rows, &onsets);
 }
 
 fn write(rows: &[Row], onsets: &[(Spec, f64, f64)]) {
     let n = rows.len();
     let agree = rows.iter().filter(|r| r.agree).count();
-    let count = |p: bool, s: bool| rows.iter().filter(|r| r.predicted_stable == p && r.settles == s).count();
+    let count = |p: bool, s: bool| {
+        rows.iter()
+            .filter(|r| r.predicted_stable == p && r.settles == s)
+            .count()
+    };
     let near = rows
         .iter()
-        .filter(|r| r.alpha_max.is_some_and(|a| (0.7..=1.4).contains(&(r.spec.alpha / a))))
+        .filter(|r| {
+            r.alpha_max
+                .is_some_and(|a| (0.7..=1.4).contains(&(r.spec.alpha / a)))
+        })
         .count();
     let mut md = String::new();
     let _ = writeln!(md, "# The sampled-loop analysis against simulation\n");
@@ -245,7 +270,16 @@ fn write(rows: &[Row], onsets: &[(Spec, f64, f64)]) {
     let _ = writeln!(md, "| | simulation settles | simulation does not |\n| --- | --- | --- |\n| predicted stable | {} | {} |\n| predicted unstable | {} | {} |\n", count(true, true), count(true, false), count(false, true), count(false, false));
     let _ = writeln!(md, "## Onset by bisection in simulation\n\nEvery base whose predicted α_max lies in 0.06–0.17 is bisected in simulation to 2 % where its bracket holds (it settles at half the prediction and not at twice); five are shown, one per stiffness first.\n\n| k (N/m) | μ | latency (ms) | predicted α_max | simulated onset | ratio |\n| --- | --- | --- | --- | --- | --- |");
     for (s, sim, pred) in onsets {
-        let _ = writeln!(md, "| {:.0e} | {} | {:.0} | {:.4} | {:.4} | {:.3} |", s.k, s.mu, s.latency * 1e3, pred, sim, sim / pred);
+        let _ = writeln!(
+            md,
+            "| {:.0e} | {} | {:.0} | {:.4} | {:.4} | {:.3} |",
+            s.k,
+            s.mu,
+            s.latency * 1e3,
+            pred,
+            sim,
+            sim / pred
+        );
     }
     let _ = writeln!(md, "\n## Cells\n\n| k (N/m) | μ | latency (ms) | α | 1/α (N) | α_max | α/α_max | predicted | simulated | chatter | off (%) | agree |\n| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |");
     for r in rows {
@@ -260,8 +294,17 @@ fn write(rows: &[Row], onsets: &[(Spec, f64, f64)]) {
             s.alpha,
             1.0 / s.alpha,
             r.alpha_max.map_or("—".into(), |a| format!("{a:.4}")),
-            r.alpha_max.map_or("—".into(), |a| format!("{:.2}", s.alpha / a)),
-            if r.predicted_stable && r.coexisting { "stable (run: cycle)" } else if r.predicted_stable { "stable" } else if r.limit_cycle { "no fixed point" } else { "unstable" },
+            r.alpha_max
+                .map_or("—".into(), |a| format!("{:.2}", s.alpha / a)),
+            if r.predicted_stable && r.coexisting {
+                "stable (run: cycle)"
+            } else if r.predicted_stable {
+                "stable"
+            } else if r.limit_cycle {
+                "no fixed point"
+            } else {
+                "unstable"
+            },
             if r.settles { "settles" } else { "does not" },
             r.chatter,
             100.0 * r.out_of_contact,
@@ -270,6 +313,10 @@ fn write(rows: &[Row], onsets: &[(Spec, f64, f64)]) {
     }
     std::fs::write("docs/stability/grid.md", md).unwrap();
     let json = serde_json::json!({ "rows": rows, "onsets": onsets.iter().map(|(s, sim, pred)| serde_json::json!({"spec": s, "simulated": sim, "predicted": pred})).collect::<Vec<_>>() });
-    std::fs::write("docs/stability/grid.json", serde_json::to_string_pretty(&json).unwrap()).unwrap();
+    std::fs::write(
+        "docs/stability/grid.json",
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
     eprintln!("agreement {agree}/{n}");
 }

@@ -239,8 +239,7 @@ impl PlantSettings {
                 format!("{} must be finite and ≥ 1", self.stiction),
             );
         }
-        if !(self.torque_latency.is_finite()
-            && (0.0..=MAX_LATENCY).contains(&self.torque_latency))
+        if !(self.torque_latency.is_finite() && (0.0..=MAX_LATENCY).contains(&self.torque_latency))
         {
             return bad(
                 "torque_latency",

@@ -77,7 +77,8 @@ impl ServoSettings {
                 ),
             ));
         }
-        if !(self.latency.is_finite() && (0.0..=super::plant::MAX_LATENCY).contains(&self.latency)) {
+        if !(self.latency.is_finite() && (0.0..=super::plant::MAX_LATENCY).contains(&self.latency))
+        {
             return Err((
                 "servo.latency",
                 format!(

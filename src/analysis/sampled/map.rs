@@ -48,10 +48,7 @@ impl TickMap {
     /// tick), allowing `budget` evaluations in all.
     pub fn new(mut base: Cell, ticks: usize, budget: u64) -> Result<Self, SampledError> {
         let nv = base.model().nv();
-        let delay = base
-            .controller()
-            .delay_state()
-            .ok_or(SampledError::NoLaw)?;
+        let delay = base.controller().delay_state().ok_or(SampledError::NoLaw)?;
         let mut buffer = Vec::new();
         let (sim, c) = base.parts_mut();
         sim.read_tick_state(c, &mut buffer);
@@ -198,7 +195,9 @@ impl TickMap {
         let t_end = self.t + self.span();
         out[self.path_index] = t_end - self.start_time - out[self.path_index];
         if out.iter().any(|x| !x.is_finite()) {
-            return Err(SampledError::Sim(crate::sim::SimError::Diverged { t: t_end }));
+            return Err(SampledError::Sim(crate::sim::SimError::Diverged {
+                t: t_end,
+            }));
         }
         Ok(())
     }
@@ -251,10 +250,7 @@ impl TickMap {
     /// neither reaches `|Φ(w) − w|_j ≤ 1e-9 · max(1, |w_j|)` (over the
     /// equations kept) within [`NEWTON_ITERATIONS`], or the point found has no
     /// contact with a law in touch.
-    pub fn fixed_point(
-        &mut self,
-        guess: &[f64],
-    ) -> Result<Option<FixedPoint>, SampledError> {
+    pub fn fixed_point(&mut self, guess: &[f64]) -> Result<Option<FixedPoint>, SampledError> {
         // The delay lines and filters of a guess from the run hold the
         // run's recent commands; at the fixed point they hold its one
         // command. Filled first (the rest of the state kept), Newton does

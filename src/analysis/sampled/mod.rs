@@ -81,7 +81,21 @@
 //!
 //! Every map evaluation counts against [`SampledOptions::budget`], so no
 //! input makes the analysis run unbounded ([`SampledError::Budget`]).
+//!
+//! # Files
+//!
+//! * this file: the options, the report, [`analyze`] and its per-point step;
+//! * `map.rs`: [`TickMap`], the frozen-time period map, its Jacobian and
+//!   Newton's method on it;
+//! * `operating.rs`: the run, its operating points and its [`LimitCycle`];
+//! * `fixed.rs`: the map at a point, the fixed point with its fallbacks,
+//!   and whether it is the DRC's;
+//! * `bound.rs`: `α_max` and the latency margin;
+//! * `spectrum.rs`: [`Multiplier`]s and the dominant [`Mode`];
+//! * `verify.rs`: `--verify` ([`verify`]).
 
+mod bound;
+mod fixed;
 mod map;
 mod operating;
 mod spectrum;
@@ -92,12 +106,14 @@ pub use operating::{LimitCycle, OperatingKind, SLIDING_SPEED};
 pub use spectrum::{multipliers, spectral_radius, Mode, Multiplier, NEUTRAL_Z};
 pub use verify::{verify, DecayCheck, RunCheck, Verification};
 
-use nalgebra::{DMatrix, Vector3};
 use serde::Serialize;
 
 use crate::analysis::stability::{first_alpha, rigid_contact_gains, RigidContactGain};
 use crate::analysis::trace::TraceStats;
 use crate::cell::{Cell, CellError};
+use crate::control::Controller;
+use bound::{alpha_bound, latency_margin};
+use fixed::{map_at, robust_fixed_point, total_rate, Linearized};
 use operating::Run;
 
 /// Why the sampled analysis could not be made.
@@ -283,87 +299,6 @@ impl SampledReport {
     }
 }
 
-/// The fixed point and the Jacobian of a map, with its multipliers.
-struct Linearized {
-    w: Vec<f64>,
-    a: DMatrix<f64>,
-    multipliers: Vec<Multiplier>,
-    radius: f64,
-}
-
-fn linearize(map: &mut TickMap, guess: &[f64]) -> Result<Option<Linearized>, SampledError> {
-    let mut found = map.fixed_point(guess)?;
-    if !found.as_ref().is_some_and(|(_, a)| regulates(map, a)) && map.prefers_held() {
-        // A held `l` was tried first (the last point's path set its
-        // force) and is not this cell's: the full fixed point instead.
-        map.forget_held();
-        found = map.fixed_point(guess)?;
-    }
-    let Some((w, a)) = found else {
-        return Ok(None);
-    };
-    if !regulates(map, &a) {
-        return Ok(None);
-    }
-    let period = map.base().simulator().control_period();
-    let multipliers = multipliers(&a, map.span(), period);
-    let radius = spectral_radius(&multipliers);
-    Ok(Some(Linearized {
-        w,
-        a,
-        multipliers,
-        radius,
-    }))
-}
-
-/// Whether a fixed point is the DRC's: `Σ c(F) = 1` there (within
-/// 1e-3); or the force is the path's (`Σ c < 1`: the path presses less
-/// than `1/α`, or has ended) and nothing but `l` itself depends on `l`,
-/// which then only drifts forward, a neutral multiplier. A point held by
-/// a stretch of the path that does not move the reference along the
-/// normal while `Σ c > 1` (where `l` would back up into the descent) is
-/// not one.
-fn regulates(map: &TickMap, a: &DMatrix<f64>) -> bool {
-    let total = total_rate(map);
-    let li = map.path_index();
-    let decoupled = (0..a.nrows()).all(|i| i == li || a[(i, li)].abs() < 1e-9);
-    (total - 1.0).abs() < 1e-3 || (total < 1.0 && decoupled)
-}
-
-/// `Σ c(F)` over the forces of the map's last evaluation.
-fn total_rate(map: &TickMap) -> f64 {
-    let c = map.base().controller();
-    map.forces()
-        .iter()
-        .filter_map(|(k, f)| c.law(*k).map(|l| l.rate(*f)))
-        .sum()
-}
-
-/// Control periods after which a slower sensor's or servo's phase
-/// repeats (1 when both run at the control rate or faster), at most 10.
-fn periods_per_map(cell: &Cell) -> usize {
-    let sim = cell.simulator();
-    let p = sim.control_period();
-    let mut n = 1usize;
-    let mut join = |rate: Option<f64>| {
-        if let Some(r) = rate.filter(|r| r.is_finite() && *r > 0.0) {
-            let k = (1.0 / (r * p)).round().max(1.0) as usize;
-            n = n * k / gcd(n, k);
-        }
-    };
-    join(sim.sensor().and_then(|s| s.rate));
-    join(sim.servo_rate());
-    n.min(10)
-}
-
-fn gcd(a: usize, b: usize) -> usize {
-    if b == 0 {
-        a
-    } else {
-        gcd(b, a % b)
-    }
-}
-
 /// Simulates `cell` as configured and judges its first law's force trace
 /// by issue 20's criterion: whether it settles ([`TraceStats::settles`],
 /// false also when the run fails), and the figures (None: never in touch).
@@ -378,50 +313,6 @@ pub fn simulate_verdict(cell: &Cell) -> Result<(bool, Option<TraceStats>), Sampl
 /// The configured α of the cell's first law.
 fn first_alpha_of(cell: &Cell) -> Result<f64, SampledError> {
     first_alpha(cell).map_err(|_| SampledError::NoLaw)
-}
-
-/// The map at the tick `i` of `run`: the cell there, the surface sliding
-/// for a sliding point, and the state with the joints at rest.
-fn map_at(
-    run: &Run,
-    i: usize,
-    kind: OperatingKind,
-    options: &SampledOptions,
-) -> Result<(TickMap, Vec<f64>), SampledError> {
-    let mut base = run.cell_at(i)?;
-    let n = base.contact_names().len();
-    if let OperatingKind::Sliding { velocity } = kind {
-        let v = -Vector3::from(velocity);
-        base.simulator_mut()
-            .contacts_mut()
-            .set_surface_velocities(Some(vec![v; n]));
-    }
-    let ticks = periods_per_map(&base);
-    let nv = base.model().nv();
-    let mut map = TickMap::new(base, ticks, options.budget)?;
-    // A fixed point of the frozen map is at rest (sliding: relative to
-    // the moving surface), so Newton starts from the run's q̇ less the
-    // joint rates of the pass's velocity (damped least squares through
-    // the tool Jacobian): the run's own motion across the surface, which
-    // a stiff contact's transient does not see.
-    let mut guess = map.state();
-    let pass = match kind {
-        OperatingKind::Sliding { velocity } => Vector3::from(velocity),
-        OperatingKind::AtRest => Vector3::zeros(),
-    };
-    let q = guess[..nv].to_vec();
-    let mut rates = vec![0.0; nv];
-    let model = map.base().model().clone();
-    let mut data = crate::Data::new(&model);
-    let mut jac = nalgebra::Matrix6xX::zeros(nv);
-    let twist = nalgebra::Vector6::new(pass.x, pass.y, pass.z, 0.0, 0.0, 0.0);
-    let solved = crate::dynamics::forward_kinematics(&model, &mut data, &q).is_ok()
-        && crate::dynamics::frame_jacobian(&model, &data, map.base().tool(), &mut jac).is_ok()
-        && crate::spatial::linalg::dls_solve(&jac, 1e-6, &twist, &mut rates).is_some();
-    for i in 0..nv {
-        guess[nv + i] = if solved { guess[nv + i] - rates[i] } else { 0.0 };
-    }
-    Ok((map, guess))
 }
 
 /// The whole sampled analysis of a cell (module docs). The cell is not changed.
@@ -521,59 +412,6 @@ fn analyze_point(
     Ok((report, map.evaluations()))
 }
 
-/// The fixed point by Newton from `guess`; where that fails (a guess from
-/// a chattering run, out of touch), the frozen loop at a smaller α
-/// (½, ¼, ⅛ of it) is iterated to rest from `guess` (up to 3000 periods),
-/// Newton finishes there, and the fixed point is continued back to the
-/// configured α in steps of 1.25×. None when none of that reaches it.
-fn robust_fixed_point(
-    map: &mut TickMap,
-    guess: &[f64],
-) -> Result<Option<Linearized>, SampledError> {
-    if let Some(l) = linearize(map, guess)? {
-        return Ok(Some(l));
-    }
-    let base = map.base().clone();
-    let mut found = None;
-    'scales: for s in [0.5, 0.25, 0.125] {
-        let mut scaled = base.clone();
-        scaled.scale_alphas(s)?;
-        *map.base_mut() = scaled;
-        map.refresh();
-        let mut w = guess.to_vec();
-        let mut out = Vec::new();
-        for _ in 0..3000 {
-            if map.apply(&w, &mut out).is_err() {
-                continue 'scales;
-            }
-            let r = out
-                .iter()
-                .zip(&w)
-                .fold(0.0f64, |m, (a, b)| m.max((a - b).abs() / b.abs().max(1.0)));
-            std::mem::swap(&mut w, &mut out);
-            if r < 1e-8 {
-                break;
-            }
-        }
-        let Some(mut l) = linearize(map, &w)? else {
-            continue;
-        };
-        let mut cur = s;
-        while cur < 1.0 {
-            cur = (cur * 1.25).min(1.0);
-            match radius_at(map, &base, cur, &l.w)? {
-                Some(next) => l = next,
-                None => continue 'scales,
-            }
-        }
-        found = Some(l);
-        break;
-    }
-    *map.base_mut() = base;
-    map.refresh();
-    Ok(found)
-}
-
 fn operating_point(map: &mut TickMap, lin: &Linearized, kind: OperatingKind) -> OperatingPoint {
     let nv = map.base().model().nv();
     let mut out = Vec::new();
@@ -615,173 +453,4 @@ fn rigid_gains(map: &mut TickMap, w: &[f64]) -> Option<Vec<RigidContactGain>> {
         forces: Vec::new(),
     };
     rigid_contact_gains(&cell, &eq).ok()
-}
-
-use crate::control::Controller;
-
-/// `|z|_max` at law scale `scale`, continuing the fixed point from `guess`.
-fn radius_at(
-    map: &mut TickMap,
-    base: &Cell,
-    scale: f64,
-    guess: &[f64],
-) -> Result<Option<Linearized>, SampledError> {
-    let mut scaled = base.clone();
-    scaled.scale_alphas(scale)?;
-    *map.base_mut() = scaled;
-    map.refresh();
-    linearize(map, guess)
-}
-
-/// `α_max` by a scan up and down from α, continuing the fixed point, and
-/// bisection of the first crossing; the curve `[α, |z|_max]`.
-fn alpha_bound(
-    map: &mut TickMap,
-    lin: &Linearized,
-    alpha0: f64,
-    (lo, hi): (f64, f64),
-    options: &SampledOptions,
-) -> Result<(Option<f64>, Vec<[f64; 2]>), SampledError> {
-    let base = map.base().clone();
-    let n = options.scan_points.max(2);
-    let grid: Vec<f64> = (0..n)
-        .map(|k| lo * (hi / lo).powf(k as f64 / (n - 1) as f64))
-        .collect();
-    let mut results: Vec<Option<(f64, Vec<f64>)>> = vec![None; n];
-    let start = grid.iter().position(|a| *a >= alpha0).unwrap_or(n - 1);
-    for dir in [1i64, -1] {
-        let mut guess = lin.w.clone();
-        let mut k = if dir > 0 { start as i64 } else { start as i64 - 1 };
-        while (0..n as i64).contains(&k) {
-            let ku = k as usize;
-            match radius_at(map, &base, grid[ku] / alpha0, &guess)? {
-                Some(l) => {
-                    results[ku] = Some((l.radius, l.w.clone()));
-                    guess = l.w;
-                }
-                None => break,
-            }
-            k += dir;
-        }
-    }
-    let mut curve: Vec<[f64; 2]> = (0..n)
-        .filter_map(|k| results[k].as_ref().map(|r| [grid[k], r.0]))
-        .collect();
-    let bracket = (1..n).find(|&k| {
-        matches!((&results[k - 1], &results[k]), (Some(a), Some(b)) if a.0 < 1.0 && b.0 >= 1.0)
-    });
-    let alpha_max = match bracket {
-        None => None,
-        Some(k) => {
-            let (mut a, mut b) = (grid[k - 1], grid[k]);
-            let mut g = results[k - 1].as_ref().map(|r| r.1.clone()).unwrap_or_default();
-            while (b - a) / a > options.tolerance {
-                let mid = (a * b).sqrt();
-                match radius_at(map, &base, mid / alpha0, &g)? {
-                    Some(l) => {
-                        curve.push([mid, l.radius]);
-                        if l.radius < 1.0 {
-                            a = mid;
-                            g = l.w;
-                        } else {
-                            b = mid;
-                        }
-                    }
-                    None => b = mid,
-                }
-            }
-            Some((a * b).sqrt())
-        }
-    };
-    curve.sort_by(|x, y| x[0].total_cmp(&y[0]));
-    *map.base_mut() = base;
-    map.refresh();
-    Ok((alpha_max, curve))
-}
-
-/// `|z|_max` with `d` control periods of actuator latency added.
-fn radius_with_latency(
-    map: &mut TickMap,
-    base: &Cell,
-    w: &[f64],
-    d: usize,
-) -> Result<Option<f64>, SampledError> {
-    let mut cell = base.clone();
-    let period = cell.simulator().control_period();
-    let mut plant = cell.simulator().plant().clone();
-    plant.torque_latency += d as f64 * period;
-    cell.simulator_mut().set_plant(plant)?;
-    *map.base_mut() = cell;
-    map.refresh();
-    // The new line fills with the fixed point's command in one period,
-    // taken for real, so that the base's line is primed.
-    let mut guess = map.state();
-    guess[..w.len()].copy_from_slice(w);
-    let guess = map.advance_base(&guess)?;
-    Ok(linearize(map, &guess)?.map(|l| l.radius))
-}
-
-/// The latency margin (module docs); None for a servo cell.
-fn latency_margin(
-    map: &mut TickMap,
-    lin: &Linearized,
-    options: &SampledOptions,
-) -> Result<Option<LatencyMargin>, SampledError> {
-    if map.base().simulator().servo_rate().is_some() {
-        return Ok(None);
-    }
-    let period = map.base().simulator().control_period();
-    let base = map.base().clone();
-    let nx = 2 * base.model().nv() + base.simulator().controller_state().len();
-    let w: Vec<f64> = lin.w[..nx].to_vec();
-    // The plant refuses a latency past MAX_LATENCY.
-    let room = (crate::sim::MAX_LATENCY - base.simulator().plant().torque_latency) / period;
-    let cap = options.latency_cap.min(room.max(0.0).floor() as usize).max(1);
-    let margin = |d: Option<usize>, r: f64| LatencyMargin {
-        periods: d,
-        seconds: d.map(|d| d as f64 * period),
-        cap,
-        spectral_radius: r,
-    };
-    if lin.radius >= 1.0 {
-        return Ok(Some(margin(Some(0), lin.radius)));
-    }
-    // Doubling, then bisection between the last stable and the first unstable.
-    let (mut stable, mut unstable) = (0usize, None);
-    let mut d = 1;
-    let mut r_unstable = f64::NAN;
-    let mut r_cap = lin.radius;
-    while d <= cap {
-        let r = radius_with_latency(map, &base, &w, d)?.unwrap_or(f64::INFINITY);
-        if r >= 1.0 {
-            unstable = Some(d);
-            r_unstable = r;
-            break;
-        }
-        stable = d;
-        r_cap = r;
-        if d == cap {
-            break;
-        }
-        d = (2 * d).min(cap);
-    }
-    let result = match unstable {
-        None => margin(None, r_cap),
-        Some(mut u) => {
-            while u - stable > 1 {
-                let mid = (u + stable) / 2;
-                let r = radius_with_latency(map, &base, &w, mid)?.unwrap_or(f64::INFINITY);
-                if r >= 1.0 {
-                    u = mid;
-                    r_unstable = r;
-                } else {
-                    stable = mid;
-                }
-            }
-            margin(Some(u), r_unstable)
-        }
-    };
-    *map.base_mut() = base;
-    map.refresh();
-    Ok(Some(result))
 }

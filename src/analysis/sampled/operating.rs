@@ -193,10 +193,7 @@ impl Run {
                 None => groups.push((v, vec![i])),
             }
         }
-        groups
-            .iter()
-            .map(|(_, g)| g[g.len() / 2])
-            .collect()
+        groups.iter().map(|(_, g)| g[g.len() / 2]).collect()
     }
 
     /// The cell at tick `i`, between `advance_to_tick` and the tick.
@@ -225,9 +222,11 @@ impl Run {
         if tail.len() < 4 {
             return None;
         }
-        let (lo, hi) = tail.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |m, k| {
-            (m.0.min(k.force), m.1.max(k.force))
-        });
+        let (lo, hi) = tail
+            .iter()
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |m, k| {
+                (m.0.min(k.force), m.1.max(k.force))
+            });
         let mean = tail.iter().map(|k| k.force).sum::<f64>() / tail.len() as f64;
         let crossings = tail
             .windows(2)

@@ -177,7 +177,9 @@ pub(super) fn dominant_mode(
             dir += jac.column(c) * (x[c] * phase).re;
         }
     }
-    let dir = dir.try_normalize(1e-300).unwrap_or_else(nalgebra::Vector6::zeros);
+    let dir = dir
+        .try_normalize(1e-300)
+        .unwrap_or_else(nalgebra::Vector6::zeros);
     Some(Mode {
         multiplier: top,
         joint: model

@@ -85,10 +85,7 @@ pub fn verify(
 
 /// Iterates the map from the fixed point plus a small perturbation along
 /// every state (the dominant mode takes over), and measures its rate.
-fn decay_check(
-    cell: &Cell,
-    options: &SampledOptions,
-) -> Result<Option<DecayCheck>, SampledError> {
+fn decay_check(cell: &Cell, options: &SampledOptions) -> Result<Option<DecayCheck>, SampledError> {
     let run = super::operating::Run::simulate(cell, super::first_alpha_of(cell)?)?;
     let Some(&(i, kind)) = run.points(options.at)?.first() else {
         return Ok(None);

@@ -117,30 +117,31 @@ pub fn rigid_contact_gains(
         let name = cell.contact_names()[k].clone();
         let h = 1e-4 * s.normal_force.max(1.0);
         let di = delay.index;
-        let mut torque = |df: f64, dz: f64, dt: f64| -> Result<(DVector<f64>, f64, f64), StabilityError> {
-            let mut meas = measurements.clone();
-            for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
-                mm.normal_force += df;
-            }
-            let mut zz = z.clone();
-            if let Some(i) = filter {
-                zz[i] += dz;
-            }
-            zz[di] += dt;
-            let mut tau = DVector::zeros(nv);
-            let mut rate = vec![0.0; z.len()];
-            let input = ControlInput {
-                t: eq.t,
-                q,
-                v,
-                contacts: &meas,
-                wrench: None,
+        let mut torque =
+            |df: f64, dz: f64, dt: f64| -> Result<(DVector<f64>, f64, f64), StabilityError> {
+                let mut meas = measurements.clone();
+                for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
+                    mm.normal_force += df;
+                }
+                let mut zz = z.clone();
+                if let Some(i) = filter {
+                    zz[i] += dz;
+                }
+                zz[di] += dt;
+                let mut tau = DVector::zeros(nv);
+                let mut rate = vec![0.0; z.len()];
+                let input = ControlInput {
+                    t: eq.t,
+                    q,
+                    v,
+                    contacts: &meas,
+                    wrench: None,
+                };
+                cell.controller_mut()
+                    .update(&input, &zz, &mut tau, &mut rate)
+                    .map_err(|source| crate::sim::SimError::Control { t: eq.t, source })?;
+                Ok((tau, filter.map_or(0.0, |i| rate[i]), rate[di]))
             };
-            cell.controller_mut()
-                .update(&input, &zz, &mut tau, &mut rate)
-                .map_err(|source| crate::sim::SimError::Control { t: eq.t, source })?;
-            Ok((tau, filter.map_or(0.0, |i| rate[i]), rate[di]))
-        };
         let (tp, rp, dp) = torque(h, 0.0, 0.0)?;
         let (tm, rm, dm) = torque(-h, 0.0, 0.0)?;
         let n = s.normal;
@@ -241,7 +242,11 @@ impl Recursion {
         let (gt, pc) = self.delay;
         let (with, without) = match self.filter {
             Some((gr, rho, a)) => (
-                DMatrix::from_row_slice(3, 3, &[self.direct, gr, gt, a * rho, 1.0 - a, 0.0, pc, 0.0, 1.0]),
+                DMatrix::from_row_slice(
+                    3,
+                    3,
+                    &[self.direct, gr, gt, a * rho, 1.0 - a, 0.0, pc, 0.0, 1.0],
+                ),
                 DMatrix::from_row_slice(2, 2, &[self.direct, gr, a * rho, 1.0 - a]),
             ),
             None => (

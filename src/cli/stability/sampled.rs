@@ -66,7 +66,11 @@ fn text(r: &SampledReport, out: &mut dyn Write) -> Result<(), CliError> {
     let run = match (&r.run, r.run_settles) {
         (Some(s), settles) => format!(
             "the run as configured {}: chatter {:.4}, out of contact {:.2} %, peak {:.3} N",
-            if settles { "settles" } else { "does not settle" },
+            if settles {
+                "settles"
+            } else {
+                "does not settle"
+            },
             s.chatter,
             100.0 * s.out_of_contact,
             s.peak
@@ -86,7 +90,11 @@ fn text(r: &SampledReport, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(
         out,
         "verdict: {}",
-        if r.stable { "stable (every operating point)" } else { "unstable" }
+        if r.stable {
+            "stable (every operating point)"
+        } else {
+            "unstable"
+        }
     )?;
     match r.alpha_max {
         Some(a) => writeln!(out, "α_max = {a:.6} 1/(N·s): smallest regulable force {:.4} N; configured α = {} (margin ×{:.3})", 1.0 / a, r.alpha, a / r.alpha)?,
