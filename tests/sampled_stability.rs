@@ -2,6 +2,8 @@
 //! an exact answer exists, and in agreement with the simulator on cells
 //! of the polishing task (issue 20).
 
+mod common;
+
 use delayref::analysis::sampled::{self, SampledOptions, TickMap};
 use delayref::cell::Cell;
 use delayref::paper::{self, PaperParams};
@@ -145,10 +147,7 @@ fn the_rigid_limit_is_the_rigid_contact_gain() {
 
 #[test]
 fn polish_ur5e_is_stable_with_a_latency_margin() {
-    let cell = delayref::scenario::Scenario::load("scenarios/polish_ur5e.toml")
-        .unwrap()
-        .build()
-        .unwrap();
+    let cell = common::bundled("polish_ur5e").build().unwrap();
     let r = sampled::analyze(&cell, &SampledOptions::default()).unwrap();
     assert!(r.run_settles && r.stable, "{r:?}");
     let m = r.latency_margin.expect("a margin");
@@ -181,7 +180,7 @@ fn verify_measures_the_dominant_modes_decay_and_runs_either_side_of_the_bound() 
 
 /// A polishing cell with `sets` applied (`path = value`).
 fn polish(sets: &[(&str, String)]) -> Scenario {
-    let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();
+    let mut s = common::bundled("polish_ur5e");
     for (k, v) in sets {
         s.set(k, v).unwrap();
     }
@@ -286,7 +285,7 @@ proptest::proptest! {
             proptest::strategy::Just("0".to_string()),
         ],
     ) {
-        let mut s = Scenario::load("scenarios/polish_ur5e.toml").unwrap();
+        let mut s = common::bundled("polish_ur5e");
         s.set("sim.duration", "3.0").unwrap();
         let short = field.rsplit('.').next().unwrap().split('[').next().unwrap();
         let refused = match s.set(field, &value) {
@@ -315,13 +314,11 @@ proptest::proptest! {
 
 #[test]
 fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
-    let path = "scenarios/polish_ur5e.toml";
+    let path = common::scenario_path("polish_ur5e");
+    let path = path.to_str().unwrap();
     let dir = std::env::temp_dir().join(format!("delayref_sampled_{}", std::process::id()));
     let run = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-            .args(args)
-            .output()
-            .unwrap();
+        let out = common::delayref_cli(args);
         assert!(
             out.status.success(),
             "{}",

@@ -157,37 +157,11 @@ pub(super) fn dominant_mode(
         e(nv..2 * nv) / total,
         e(2 * nv..n) / total,
     ];
-    let (jmax, _) = (0..nv).fold((0, -1.0), |b, i| {
-        let v = x[i].norm();
-        if v > b.1 {
-            (i, v)
-        } else {
-            b
-        }
-    });
-    let phase = x[jmax].conj() / Complex::new(x[jmax].norm().max(1e-300), 0.0);
-    let model = cell.model();
-    let mut data = crate::Data::new(model);
-    let mut jac = nalgebra::Matrix6xX::zeros(nv);
-    let mut dir = nalgebra::Vector6::zeros();
-    if crate::dynamics::forward_kinematics(model, &mut data, q).is_ok()
-        && crate::dynamics::frame_jacobian(model, &data, cell.tool(), &mut jac).is_ok()
-    {
-        for c in 0..nv {
-            dir += jac.column(c) * (x[c] * phase).re;
-        }
-    }
-    let dir = dir
-        .try_normalize(1e-300)
-        .unwrap_or_else(nalgebra::Vector6::zeros);
+    let (joint, task_direction) = crate::analysis::stability::mode_shape(cell, q, &x);
     Some(Mode {
         multiplier: top,
-        joint: model
-            .joint_names()
-            .get(jmax)
-            .map(|s| s.to_string())
-            .unwrap_or_default(),
-        task_direction: [dir[0], dir[1], dir[2], dir[3], dir[4], dir[5]],
+        joint,
+        task_direction,
         share,
     })
 }

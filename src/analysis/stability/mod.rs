@@ -238,7 +238,6 @@ pub fn dominant_mode(
     a: &DMatrix<f64>,
     ev: &[(f64, f64)],
 ) -> DominantMode {
-    let nv = cell.model().nv();
     let (re, im) = ev
         .iter()
         .copied()
@@ -268,41 +267,55 @@ pub fn dominant_mode(
             }
         }
     }
-    let qpart: Vec<f64> = (0..nv).map(|i| x[i].norm()).collect();
-    let jmax = qpart
-        .iter()
-        .enumerate()
-        .fold((0, 0.0), |b, (i, v)| if *v > b.1 { (i, *v) } else { b })
-        .0;
-    // Tool motion of the mode: J (real part of the dominant q-direction, phase-aligned).
-    let phase = x[jmax].conj() / Complex::new(x[jmax].norm().max(1e-300), 0.0);
-    let dq: Vec<f64> = (0..nv).map(|i| (x[i] * phase).re).collect();
-    let model = cell.model();
-    let mut data = crate::Data::new(model);
-    let mut jac = nalgebra::Matrix6xX::zeros(nv);
-    let mut dir = nalgebra::Vector6::zeros();
-    if crate::dynamics::forward_kinematics(model, &mut data, &eq.q).is_ok()
-        && crate::dynamics::frame_jacobian(model, &data, cell.tool(), &mut jac).is_ok()
-    {
-        for (c, d) in dq.iter().enumerate() {
-            dir += jac.column(c) * *d;
-        }
-    }
-    let dir = dir
-        .try_normalize(1e-300)
-        .unwrap_or_else(nalgebra::Vector6::zeros);
+    let (joint, task_direction) = mode_shape(cell, &eq.q, &x);
     let mag = (re * re + im * im).sqrt();
     DominantMode {
         eigenvalue: [re, im.abs()],
         frequency_hz: im.abs() / (2.0 * std::f64::consts::PI),
         damping_ratio: if mag > 0.0 { -re / mag } else { 0.0 },
-        joint: model
-            .joint_names()
-            .get(jmax)
-            .map(|s| s.to_string())
-            .unwrap_or_default(),
-        task_direction: [dir[0], dir[1], dir[2], dir[3], dir[4], dir[5]],
+        joint,
+        task_direction,
     }
+}
+
+/// Where a mode lives, from its eigenvector `x` (joint velocities or
+/// positions first, `n_v` of them) at joint positions `q`: the joint that
+/// moves most, and the tool's motion `J ẋ` of the phase-aligned real
+/// part, normalised (`[vx vy vz wx wy wz]`, world; metres and radians
+/// mixed as in the Jacobian). Shared by the continuous and the sampled
+/// analyses.
+pub(crate) fn mode_shape(cell: &Cell, q: &[f64], x: &DVector<Complex<f64>>) -> (String, [f64; 6]) {
+    let model = cell.model();
+    let nv = model.nv();
+    let jmax = (0..nv)
+        .fold((0, -1.0), |b, i| {
+            if x[i].norm() > b.1 {
+                (i, x[i].norm())
+            } else {
+                b
+            }
+        })
+        .0;
+    let phase = x[jmax].conj() / Complex::new(x[jmax].norm().max(1e-300), 0.0);
+    let mut data = crate::Data::new(model);
+    let mut jac = nalgebra::Matrix6xX::zeros(nv);
+    let mut dir = nalgebra::Vector6::zeros();
+    if crate::dynamics::forward_kinematics(model, &mut data, q).is_ok()
+        && crate::dynamics::frame_jacobian(model, &data, cell.tool(), &mut jac).is_ok()
+    {
+        for c in 0..nv {
+            dir += jac.column(c) * (x[c] * phase).re;
+        }
+    }
+    let dir = dir
+        .try_normalize(1e-300)
+        .unwrap_or_else(nalgebra::Vector6::zeros);
+    let joint = model
+        .joint_names()
+        .get(jmax)
+        .map(|s| s.to_string())
+        .unwrap_or_default();
+    (joint, [dir[0], dir[1], dir[2], dir[3], dir[4], dir[5]])
 }
 
 /// The largest deciding real part, the eigenvalues and the equilibrium at
