@@ -188,3 +188,154 @@ fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_on
         );
     }
 }
+
+/// `polish_ur5e` with a 1 kg `[tool]` 5 cm out along tool0's z, tilted by
+/// `rpy`, with principal moments `inertia` (none: a point mass).
+fn heavy_tool(rpy: [f64; 3], inertia: Option<[f64; 3]>, plant: &str) -> Scenario {
+    let inertia = inertia
+        .map(|i| format!("inertia = [{}, {}, {}]\n", i[0], i[1], i[2]))
+        .unwrap_or_default();
+    common::edited("polish_ur5e", |s| {
+        format!(
+            "{s}\n[tool]\nshape = {{ type = \"disc\", radius = 0.03, thickness = 0.01 }}\n\
+             position = [0.0, 0.0, 0.05]\nrpy = [{}, {}, {}]\nmass = 1.0\n{inertia}{plant}",
+            rpy[0], rpy[1], rpy[2]
+        )
+    })
+}
+
+#[test]
+fn the_tools_inertia_is_its_principal_moments_turned_by_its_rpy() {
+    // M(q) with the inertia minus M(q) with the point mass alone is
+    // J_ωᵀ (R_w I R_wᵀ) J_ω: the rotational inertia about the centre of
+    // mass, through the tool frame's angular Jacobian (the mass and its
+    // offset are in both and cancel), with I = R_rpy diag(I₁, I₂, I₃) R_rpyᵀ
+    // in tool0's axes.
+    let rpy = [0.4, -0.3, 0.7];
+    let moments = [0.002, 0.003, 0.004];
+    let point = heavy_tool(rpy, None, "").build().unwrap();
+    let solid = heavy_tool(rpy, Some(moments), "").build().unwrap();
+    let q = [0.3, -1.2, 1.1, -1.4, -1.3, 0.6];
+    let m = |cell: &delayref::scenario::Cell| {
+        let mut data = delayref::Data::new(cell.model());
+        delayref::dynamics::crba(cell.model(), &mut data, &q)
+            .unwrap()
+            .clone()
+    };
+    let model = solid.model();
+    let mut data = delayref::Data::new(model);
+    delayref::dynamics::forward_kinematics(model, &mut data, &q).unwrap();
+    let tool = model.frame_id("tool0").unwrap();
+    let x = delayref::dynamics::frame_placement(model, &data, tool).unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(model.nv());
+    delayref::dynamics::frame_jacobian(model, &data, tool, &mut j).unwrap();
+    let r_rpy = delayref::spatial::Se3::from_rpy_xyz(rpy, [0.0; 3]).rotation;
+    let i_tool = r_rpy * nalgebra::Matrix3::from_diagonal(&moments.into()) * r_rpy.transpose();
+    let i_world = x.rotation * i_tool * x.rotation.transpose();
+    let jw = j.fixed_rows::<3>(3).clone_owned();
+    let expected = jw.transpose() * i_world * jw;
+    let got = m(&solid) - m(&point);
+    assert!(
+        (got.clone() - &expected).abs().max() < 1e-12,
+        "{got} vs {expected}"
+    );
+    assert!(expected.abs().max() > 1e-3, "the inertia matters here");
+}
+
+#[test]
+fn bad_tool_inertias_are_named() {
+    for (inertia, mass, why) in [
+        ("[-0.001, 0.001, 0.001]", "1.0", "finite and ≥ 0"),
+        ("[0.001, 0.001, 0.005]", "1.0", "sum of the other two"),
+        ("[0.001, 0.001, 0.001]", "0.0", "needs a mass"),
+    ] {
+        let e = common::edited("polish_ur5e", |s| {
+            format!("{s}\n[tool]\nshape = {{ type = \"sphere\", radius = 0.02 }}\nmass = {mass}\ninertia = {inertia}\n")
+        })
+        .build()
+        .unwrap_err()
+        .to_string();
+        assert!(e.contains("tool.inertia") && e.contains(why), "{e}");
+    }
+}
+
+#[test]
+fn a_plants_own_urdf_carries_the_tool_too() {
+    // [plant] urdf is the same arm: the plant's model is the controller's,
+    // the tool's mass and shape included (the plant used to lose both).
+    let s = heavy_tool(
+        [0.0; 3],
+        None,
+        "\n[plant]\nurdf = \"../robots/ur5e.urdf\"\n",
+    );
+    let cell = s.build().unwrap();
+    let (controller, plant) = (cell.model(), cell.simulator().model());
+    assert!(
+        (plant.moving_mass() - controller.moving_mass()).abs() < 1e-12,
+        "{} vs {} kg",
+        plant.moving_mass(),
+        controller.moving_mass()
+    );
+    let bare = delayref::Model::from_urdf_str(delayref::robots::UR5E_URDF).unwrap();
+    assert!((plant.moving_mass() - bare.moving_mass() - 1.0).abs() < 1e-12);
+    let tool = plant.frame_id("tool0").unwrap();
+    let shapes: Vec<_> = plant
+        .collisions()
+        .iter()
+        .filter(|c| c.frame == tool)
+        .collect();
+    assert_eq!(shapes.len(), 1);
+    assert!(
+        matches!(shapes[0].geometry, delayref::model::Geometry::Cylinder { radius, length } if radius == 0.03 && length == 0.01),
+        "{:?}",
+        shapes[0].geometry
+    );
+}
+
+#[test]
+fn the_schema_is_the_parsers() {
+    // `delayref schema` prints JSON Schema with every table and field the
+    // parser accepts, unknown fields refused as the parser refuses them.
+    let out = common::delayref_cli(&["schema"]);
+    assert!(out.status.success());
+    let schema: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(schema["additionalProperties"], false);
+    let tool = &schema["$defs"]["ToolSpec"];
+    assert_eq!(tool["additionalProperties"], false);
+    for field in ["shape", "position", "rpy", "mass", "com", "inertia"] {
+        assert!(tool["properties"][field].is_object(), "tool.{field}");
+    }
+    let top: Vec<&str> = schema["properties"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(|k| k.as_str())
+        .collect();
+    for table in [
+        "robot",
+        "environment",
+        "hole",
+        "path",
+        "drc",
+        "inner",
+        "limits",
+        "qp",
+        "sim",
+        "plant",
+        "tool",
+        "sensor",
+        "output",
+    ] {
+        assert!(top.contains(&table), "{table} in {top:?}");
+        // Each table is documented where users read it.
+        let readme = std::fs::read_to_string(common::root().join("scenarios/README.md")).unwrap();
+        assert!(
+            readme.contains(&format!("[{table}]")) || readme.contains(&format!("[[{table}]]")),
+            "{table}"
+        );
+    }
+    assert_eq!(
+        schema["required"],
+        serde_json::json!(["robot", "path", "drc", "inner"])
+    );
+}

@@ -43,6 +43,7 @@ from ._core import (
     potential_energy,
     replay,
     rnea,
+    scenario_schema_json,
     study_runs,
     write_run,
     write_study,
@@ -73,6 +74,7 @@ __all__ = [
     "potential_energy",
     "replay",
     "rnea",
+    "scenario_schema",
     "study_runs",
     "write_run",
     "write_study",
@@ -82,3 +84,12 @@ __all__ = [
 def _restore_scenario(text: str, path: str, overrides: list) -> Scenario:
     """Rebuilds a pickled :class:`Scenario` (its text, path and overrides)."""
     return Scenario._from_state(text, path, [tuple(o) for o in overrides])
+
+
+def scenario_schema() -> dict:
+    """The scenario file's JSON Schema (draft 2020-12) as a dict, derived
+    from the Rust library's serde types: every table, field, variant and
+    default the parser accepts (``delayref schema`` prints the same)."""
+    import json  # noqa: PLC0415
+
+    return json.loads(scenario_schema_json())

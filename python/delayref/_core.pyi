@@ -114,6 +114,8 @@ def write_study(
     report.json, force_error.png) from every run's line (any order); `name` is
     the scenario as the report names it (default its path)."""
 
+def scenario_schema_json() -> str:
+    """The scenario file's JSON Schema as JSON text."""
 def replay(run_dir: StrPath, other: Optional[StrPath] = None, out: Optional[StrPath] = None) -> str:
     """Writes the 3D replay page of a run folder (replay.html in it unless `out`
     is given), with the run in `other` drawn over it; returns the page's path."""
@@ -246,6 +248,21 @@ class Scenario:
         None), active."""
     def robot(self) -> Dict[str, Any]:
         """The robot, settings and path of the built cell, as a dict."""
+    def tool(self) -> Optional[Dict[str, Any]]:
+        """The resolved [tool] (None without one): frame, shape (type sphere,
+        box or cylinder with its dimensions; a disc is a cylinder), pose (4x4,
+        the shape in the tool frame), mass, com (tool frame) and inertia (3x3
+        about the com, tool frame axes)."""
+    def plant(self) -> Dict[str, Any]:
+        """The resolved [plant] (defaults without one): urdf, own_urdf,
+        mass_scale, link_mass_scale, payload (frame, mass, com, inertia 3x3, or
+        None), joint_stops, and per joint coulomb, viscous, armature; stiction,
+        torque_latency, torque_bandwidth, torque_noise, seed, servo (bool)."""
+    def model(self) -> Model:
+        """The controller's model (the URDF with [tool] mounted)."""
+    def plant_model(self) -> Model:
+        """The plant's model as delayref's simulator steps it ([plant]'s URDF,
+        scales and payload over the controller's model)."""
     def simulator(self) -> Simulator: ...
     def controller(self) -> Controller: ...
     def simulated_robot(self) -> SimulatedRobot:

@@ -9,7 +9,12 @@ version in :data:`MUJOCO_VERSION`.
 
 The model
 ---------
-* **Robot**: the scenario's URDF through MuJoCo's URDF import, with
+* **Every scenario field** is mapped here or refused by name
+  (:data:`delayref.mujoco_fields.FIELDS`, walked against the scenario
+  schema by the tests); :func:`build` raises ``ValueError`` naming each
+  refused field a scenario sets.
+* **Robot**: the plant's URDF (``plant.urdf``, else ``robot.urdf``)
+  through MuJoCo's URDF import, with
   ``inertiafromgeom="false"`` (a link without ``<inertial>`` gets no mass,
   as in delayref), ``fusestatic="false"`` (fixed links such as ``tool0``
   stay bodies), ``discardvisual="true"``. Joint damping and ranges come
@@ -17,7 +22,18 @@ The model
   ``frictionloss`` (dry friction, a constraint), where delayref uses a
   regularised ``tanh(q̇ / 1 mm/s)`` law; no bundled robot has joint
   friction, and :func:`build` refuses one that does rather than map one to
-  the other silently.
+  the other silently. Mesh collision geoms are dropped: delayref never
+  collides a robot's mesh and takes no mass from geometry (and a vendor
+  URDF's ``package://`` files need not exist).
+* **Tool** (``Scenario.tool()``, resolved by delayref): its shape replaces
+  the tool body's geoms at its pose (a disc is a cylinder), and its mass,
+  centre of mass and inertia are merged into the moving body that carries
+  the tool frame, as delayref merges them.
+* **Plant** (``Scenario.plant()``): ``mass_scale`` and
+  ``link_mass_scale`` scale the bodies (the tool's merged mass with them,
+  as in delayref), the payload is merged after them, ``viscous`` adds to
+  the URDF damping, ``armature`` is MuJoCo's, ``joint_stops = false``
+  unlimits the joints.
 * **Contacts as in the scenario**: only the tool link's geoms collide
   (``contact_links = "tool"``) or every link's (``"all"``); links never
   collide with each other. Each environment object becomes a geom (plane,
@@ -36,7 +52,10 @@ The model
   scaling, ``B = b (1 − d) A`` give the scenario's ``k`` and ``b``. ``A`` depends on the arm's configuration;
   it is read from MuJoCo after each step for every touching object, and
   the object's ``solref`` is updated for the next (``d`` =
-  :data:`IMPEDANCE`). :func:`stiffness_check` checks the mapping.
+  :data:`IMPEDANCE`). The points of one object's contact share its
+  stiffness, as in delayref: ``A`` is ``1 / Σᵢ 1/Aᵢ`` over them, so a pad
+  resting on two points is ``k`` in total. :func:`stiffness_check` checks
+  the mapping.
 * **What the impedance does.** Within a step the constraint takes up the
   share ``d`` of the force applied against it, as a rigid surface does,
   and the penetration follows ``r̈ = (1 − d) A (F − k r − b ṙ)``: the
@@ -64,10 +83,11 @@ The model
 * **Solver**: the scenario's integrator (semi-implicit Euler → MuJoCo's
   ``Euler``, RK4 → ``RK4``), ``timestep = sim.dt``, elliptic friction
   cones, ``impratio = 1``, Newton solver.
-* **Torque latency**: the scenario's ``plant.torque_latency``, rounded to
+* **Actuators**: the scenario's ``plant.torque_latency``, rounded to
   whole steps of ``sim.dt``, delays the torques as delayref's actuators
-  do (the first command held until it has travelled the line). The other
-  ``[plant]`` actuator settings (bandwidth, noise) are not modelled.
+  do (the first command held until it has travelled the line), and
+  ``plant.torque_bandwidth`` lags them by the same first-order step;
+  torque noise is refused.
 * Torques go in through ``qfrc_applied``. Each contact's normal force comes
   from ``mj_contactForce`` (contact frame, first component, ≥ 0) and is
   summed per environment object.
@@ -75,6 +95,7 @@ The model
 
 from __future__ import annotations
 
+import math
 import pathlib
 import re
 from collections import deque
@@ -82,6 +103,8 @@ from dataclasses import dataclass, field
 from typing import Dict, List, Optional
 
 import numpy as np
+
+from . import mujoco_fields
 
 MUJOCO_VERSION = "4.0.1"
 #: Constant impedance of every contact (solimp dmin = dmax): MuJoCo's
@@ -213,12 +236,15 @@ class Plant:
         """Sets each object's solref from the current inverse effective mass
         (see the module docs), and turns objects on and off by their `active` window."""
         d = IMPEDANCE
-        seen = {}
+        # Per object, 1 / Σ 1/A_i over its contacts: its points share the
+        # object's stiffness, as in delayref (module docs).
+        compliance: Dict[int, float] = {}
         for i in range(self.data.ncon):
             c = self.data.contact[i]
             g = c.geom1 if c.geom1 in self.objects else c.geom2
             if g in self.objects and c.efc_address >= 0:
-                seen[g] = self.data.efc_diagA[c.efc_address]
+                compliance[g] = compliance.get(g, 0.0) + 1.0 / self.data.efc_diagA[c.efc_address]
+        seen = {g: 1.0 / x for g, x in compliance.items()}
         guess = None
         for g, name in self.objects.items():
             window = self.active[name]
@@ -250,12 +276,15 @@ class Plant:
 
 
 def build(scenario, save_xml: Optional[str] = None) -> Plant:
-    """The MuJoCo model of a scenario's cell (see the module docs)."""
+    """The MuJoCo model of a scenario's cell (see the module docs). Raises
+    ``ValueError`` naming every field the plant cannot model
+    (:data:`delayref.mujoco_fields.FIELDS`)."""
     mj = _mujoco()
-    robot = scenario.robot()
-    if robot["locked"]:
-        raise ValueError("delayref.mujoco: robot.lock is not supported (fix the joints in the URDF)")
-    urdf = pathlib.Path(robot["urdf"])
+    refused = mujoco_fields.refusals(scenario)
+    if refused:
+        raise ValueError("delayref.mujoco cannot model " + "; ".join(refused))
+    robot, plant_spec, tool = scenario.robot(), scenario.plant(), scenario.tool()
+    urdf = pathlib.Path(plant_spec["urdf"])
     text = urdf.read_text()
     if re.search(r"<dynamics[^>]*friction\s*=\s*\"(?!0(\.0*)?\")", text):
         raise ValueError(f"{urdf}: joint <dynamics friction> has no like-for-like MuJoCo mapping (see the module docs)")
@@ -271,6 +300,25 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 1.0
     spec.option.solver = mj.mjtSolver.mjSOL_NEWTON
+    # delayref never collides a robot's mesh (the tool's is refused, other
+    # links' are skipped) and takes no mass from geometry: MuJoCo drops them
+    # too, and needs no mesh files (a vendor URDF's package:// URIs).
+    for body in spec.bodies:
+        for g in list(body.geoms):
+            if g.type == mj.mjtGeom.mjGEOM_MESH:
+                spec.delete(g)
+    for mesh in list(spec.meshes):
+        spec.delete(mesh)
+    bodies = {b.name: b for b in spec.bodies}
+    if robot["tool_link"] not in bodies:
+        raise ValueError(f"robot.tool = '{robot['tool_link']}' is not a body of MuJoCo's model of {urdf}")
+    if tool is not None:
+        _mount_tool(mj, spec, bodies[robot["tool_link"]], tool)
+    _scale_masses(plant_spec, bodies)
+    payload = plant_spec["payload"]
+    if payload is not None:
+        _add_mass(mj, spec, payload["frame"], payload["mass"], payload["com"], payload["inertia"])
+    _joint_settings(mj, spec, robot["joint_names"], plant_spec)
     # Robot geoms: collide only with the environment (contype 2 / conaffinity 1
     # never meet each other), and only on the selected links.
     colliding = None if robot["contact_links"] == "all" else {robot["tool_link"]}
@@ -286,7 +334,10 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         shape, pose = o["shape"], np.asarray(o["pose"], dtype=float)
         kind = shape["type"]
         if kind not in _GEOM:
-            raise ValueError(f"environment object '{o['name']}': shape {kind} has no MuJoCo geom")
+            raise ValueError(
+                f"environment object '{o['name']}': environment.shape.type = {kind} has no MuJoCo geom "
+                "(its fields file, scale, solid, depth, chamfer, outer_radius and static_friction go with it)"
+            )
         names.append(o["name"])
         stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
         if kind == "plane" and o["stiffness"] < PLATE_STIFFNESS:
@@ -348,6 +399,127 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     plant.set_state(robot["initial_q"])
     plant.update_contacts(0.0)
     return plant
+
+
+def _quat(mj, rotation) -> List[float]:
+    quat = np.zeros(4)
+    mj.mju_mat2Quat(quat, np.ascontiguousarray(np.asarray(rotation, dtype=float)).ravel())
+    return list(quat)
+
+
+def _mount_tool(mj, spec, body, tool):
+    """`[tool]` on the tool frame's body, as delayref mounts it: its shape
+    replaces the body's geoms, its mass is a body welded to it."""
+    for g in list(body.geoms):
+        spec.delete(g)
+    shape, pose = tool["shape"], np.asarray(tool["pose"], dtype=float)
+    g = body.add_geom()
+    g.name = "delayref_tool"
+    kind = shape["type"]
+    if kind == "sphere":
+        g.type, g.size = mj.mjtGeom.mjGEOM_SPHERE, [shape["radius"], 0.0, 0.0]
+    elif kind == "box":
+        g.type, g.size = mj.mjtGeom.mjGEOM_BOX, list(shape["half_extents"])
+    elif kind == "cylinder":
+        g.type, g.size = mj.mjtGeom.mjGEOM_CYLINDER, [shape["radius"], shape["length"] / 2.0, 0.0]
+    else:
+        raise ValueError(f"tool.shape.type = {kind} has no MuJoCo geom")
+    g.pos = list(pose[:3, 3])
+    g.quat = _quat(mj, pose[:3, :3])
+    if tool["mass"] > 0.0:
+        _add_mass(mj, spec, body.name, tool["mass"], tool["com"], tool["inertia"])
+
+
+def _moving_body(body):
+    """The body that carries `body`: itself if it has a joint, else its
+    nearest ancestor with one (the world for a fixed chain)."""
+    while not body.joints and body.parent is not None and body.parent.name != "world":
+        body = body.parent
+    return body
+
+
+def _add_mass(mj, spec, frame: str, mass, com, inertia):
+    """`mass` at `com` with rotational `inertia` about it (3x3), both in
+    body `frame`'s axes, merged into the inertia of the moving body that
+    carries the frame, as delayref merges a payload into its joint's body.
+    (A welded body of its own would be exact too, but MuJoCo refuses a
+    body whose inertia is not positive definite, as a point mass's is.)"""
+    model = spec.compile()
+    target = _moving_body(next(b for b in spec.bodies if b.name == frame))
+    carrier = mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, target.name)
+    # The frame's body in the carrier's frame: its parents' placements, composed.
+    i = mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, frame)
+    rot, pos = np.eye(3), np.zeros(3)
+    while i != carrier:
+        r = np.zeros(9)
+        mj.mju_quat2Mat(r, model.body_quat[i])
+        rot, pos = r.reshape(3, 3) @ rot, r.reshape(3, 3) @ pos + model.body_pos[i]
+        i = model.body_parentid[i]
+    # Both inertias about the carrier's origin, in its axes, and summed.
+    r = np.zeros(9)
+    mj.mju_quat2Mat(r, model.body_iquat[carrier])
+    r = r.reshape(3, 3)
+    m0, c0 = model.body_mass[carrier], model.body_ipos[carrier]
+    i0 = r @ np.diag(model.body_inertia[carrier]) @ r.T
+    c1 = rot @ np.asarray(com, dtype=float) + pos
+    i1 = rot @ np.asarray(inertia, dtype=float) @ rot.T
+
+    def about_origin(m, c, i_c):
+        return i_c + m * (c @ c * np.eye(3) - np.outer(c, c))
+
+    total = m0 + mass
+    c = (m0 * c0 + mass * c1) / total
+    i_o = about_origin(m0, c0, i0) + about_origin(mass, c1, i1)
+    i_c = i_o - total * (c @ c * np.eye(3) - np.outer(c, c))
+    target.mass = total
+    target.ipos = list(c)
+    target.iquat = [1.0, 0.0, 0.0, 0.0]
+    target.fullinertia = [i_c[0, 0], i_c[1, 1], i_c[2, 2], i_c[0, 1], i_c[0, 2], i_c[1, 2]]
+    target.explicitinertial = True
+
+
+def _scale(body, factor):
+    body.mass *= factor
+    if np.isnan(body.fullinertia[0]):
+        body.inertia = list(np.asarray(body.inertia) * factor)
+    else:
+        body.fullinertia = list(np.asarray(body.fullinertia) * factor)
+
+
+def _welded(body):
+    """`body` and the bodies welded to it (no joint between), depth first."""
+    out = [body]
+    for child in body.bodies:
+        if not child.joints:
+            out += _welded(child)
+    return out
+
+
+def _scale_masses(plant_spec, bodies):
+    """`plant.mass_scale` on every body; `plant.link_mass_scale` on the
+    moving body carrying each link and the bodies welded to it (delayref
+    merges a URDF's fixed links into their body)."""
+    if plant_spec["mass_scale"] != 1.0:
+        for name, b in bodies.items():
+            if name != "world":
+                _scale(b, plant_spec["mass_scale"])
+    for link, factor in plant_spec["link_mass_scale"].items():
+        for w in _welded(_moving_body(bodies[link])):
+            _scale(w, factor)
+
+
+def _joint_settings(mj, spec, joint_names, plant_spec):
+    """`[plant]`'s joint terms: viscous friction on top of the URDF's
+    damping, armature, and the joint stops on or off."""
+    joints = {j.name: j for j in spec.joints}
+    for i, name in enumerate(joint_names):
+        j = joints[name]
+        damping = np.array(j.damping, dtype=float)
+        damping[0] += plant_spec["viscous"][i]
+        j.damping = list(damping)
+        j.armature = plant_spec["armature"][i]
+        if not plant_spec["joint_stops"]:
+            j.limited = mj.mjtLimited.mjLIMITED_FALSE
 
 
 def _plane_quat(mj, pose, shape):
@@ -425,21 +597,36 @@ class Result:
         return files
 
 
+class _Actuators:
+    """delayref's actuators (``sim::plant``) between the controller and
+    MuJoCo: ``plant.torque_latency`` in whole steps (the first command held
+    until it has travelled the line), then ``plant.torque_bandwidth``'s
+    first-order lag ``1 − exp(−2π f dt)`` per step, starting at the first
+    command."""
+
+    def __init__(self, plant_spec, dt: float):
+        self.lag = int(round(plant_spec["torque_latency"] / dt))
+        f = plant_spec["torque_bandwidth"]
+        self.gain = 1.0 if f is None else 1.0 - math.exp(-2.0 * math.pi * f * dt)
+        self.line: Optional[deque] = None
+        self.output: Optional[np.ndarray] = None
+
+    def step(self, tau) -> np.ndarray:
+        """The torque MuJoCo gets for one step while `tau` is commanded."""
+        tau = np.array(tau, dtype=float)
+        if self.line is None:
+            self.line = deque([tau] * self.lag)
+            self.output = tau.copy()
+        self.line.append(tau)
+        self.output = self.output + self.gain * (self.line.popleft() - self.output)
+        return self.output
+
+
 def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
     """Runs the scenario's controller against MuJoCo (see the module docs)."""
     robot = scenario.robot()
-    ctrl = scenario.controller()
-    if ctrl.command_kind != "torque":
-        raise ValueError(
-            "cosimulate drives MuJoCo's joints with torques; this scenario's controller streams joint "
-            "positions to a servo ([plant.servo]), which the MuJoCo plant does not model"
-        )
-    if scenario.get("drc.sensor") is not None:
-        raise ValueError(
-            "cosimulate measures MuJoCo's contact forces; this scenario's controller takes a wrist "
-            "sensor's wrench ([drc.sensor]), which the MuJoCo plant does not model"
-        )
     plant = build(scenario, save_xml=save_xml)
+    ctrl = scenario.controller()
     period = robot["control_period"] or robot["dt"]
     steps = max(1, round(period / robot["dt"]))
     duration = robot["duration"] if duration is None else duration
@@ -455,9 +642,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
     for name in plant.stiffness:
         cols[f"F_{name}"] = []
         cols[f"depth_{name}"] = []
-    latency = scenario.get("plant.torque_latency") or 0.0
-    line: Optional[deque] = None
-    lag = int(round(latency / robot["dt"]))
+    actuators = _Actuators(scenario.plant(), robot["dt"])
     t = 0.0
     for k in range(ticks + 1):
         forces = plant.contact_forces()
@@ -485,10 +670,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         for _ in range(steps):
             # The actuators' delay line (delayref's sim::plant): the
             # command of `lag` steps ago, the first one until then.
-            if line is None:
-                line = deque([np.array(tau, dtype=float)] * lag)
-            line.append(np.array(tau, dtype=float))
-            plant.step(line.popleft())
+            plant.step(actuators.step(tau))
         t = (k + 1) * steps * robot["dt"]
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     return Result(

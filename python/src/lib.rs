@@ -14,6 +14,7 @@ mod arrays;
 mod controller;
 mod errors;
 mod model;
+mod plant;
 mod robot;
 mod scenario;
 mod simulator;
@@ -27,6 +28,7 @@ use pyo3::prelude::*;
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     errors::register(m)?;
     model::register(m)?;
+    plant::register(m)?;
     scenario::register(m)?;
     simulator::register(m)?;
     controller::register(m)?;

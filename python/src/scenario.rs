@@ -391,6 +391,39 @@ impl PyScenario {
         Ok(d)
     }
 
+    /// The resolved `[tool]` (None without one): frame, shape (type sphere,
+    /// box or cylinder with its dimensions; a disc is a cylinder), pose
+    /// (4x4, the shape in the tool frame), mass, com (tool frame) and
+    /// inertia (3x3 about the com, tool frame axes).
+    fn tool<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        match self.scenario.tool().map_err(scenario_err)? {
+            None => Ok(None),
+            Some(t) => Ok(Some(crate::plant::tool_dict(py, &t)?)),
+        }
+    }
+
+    /// The resolved `[plant]` (defaults without one): what the simulated
+    /// arm has beyond the controller's model, for an engine that builds its
+    /// own plant (`delayref.mujoco`).
+    fn plant<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let parts = self.scenario.plant_parts().map_err(scenario_err)?;
+        let model = self.cell()?.model().clone();
+        crate::plant::plant_dict(py, &self.scenario, &model, &parts)
+    }
+
+    /// The controller's model (the URDF with `[tool]` mounted).
+    fn model(&mut self) -> PyResult<crate::model::PyModel> {
+        Ok(crate::model::PyModel::new(self.cell()?.model().clone()))
+    }
+
+    /// The plant's model as delayref's simulator steps it (`[plant]`'s
+    /// URDF, scales and payload over the controller's model).
+    fn plant_model(&mut self) -> PyResult<crate::model::PyModel> {
+        Ok(crate::model::PyModel::new(
+            self.cell()?.simulator().model().clone(),
+        ))
+    }
+
     /// The scenario's own plant, for a loop written in Python.
     fn simulator(&mut self) -> PyResult<PySimulator> {
         PySimulator::new(self.cell()?.clone())

@@ -305,5 +305,5 @@ def test_a_bore_has_no_mujoco_geom_and_is_refused_by_name():
     # delayref's bore is analytic (docs/tight_pegs.md); MuJoCo has no such
     # geom, so the plant refuses it naming the object, before any stepping.
     s = delayref.Scenario.load(ROOT / "scenarios" / "peg_tight_panda.toml")
-    with pytest.raises(ValueError, match=r"environment object 'bore': shape bore has no MuJoCo geom"):
+    with pytest.raises(ValueError, match=r"environment object 'bore': environment.shape.type = bore has no MuJoCo geom"):
         dm.cosimulate(s)

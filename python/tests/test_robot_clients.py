@@ -122,7 +122,7 @@ def test_mujoco_cosimulation_refuses_what_its_plant_does_not_model():
     import delayref.mujoco as dm
 
     servo = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e_servo.toml")
-    with pytest.raises(ValueError, match="streams joint"):
+    with pytest.raises(ValueError, match=r"plant\.servo = .*position-controlled arm's servo"):
         dm.cosimulate(servo, duration=0.01)
-    with pytest.raises(ValueError, match="wrist"):
+    with pytest.raises(ValueError, match=r"drc\.sensor = .*wrist sensor"):
         dm.cosimulate(sensed_polish(), duration=0.01)

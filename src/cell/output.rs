@@ -11,7 +11,7 @@ use crate::sim::{Recorder, Signal};
 
 /// Output settings (scenario table `[output]`). `Default` is the one
 /// source of the defaults: plots and CSV on, every tick recorded.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSettings {
     /// Write the PNG plots.

@@ -53,6 +53,8 @@ pub enum Command {
     Stability(StabilityArgs),
     /// Largest closed-loop real part over a grid of α and contact stiffness, in parallel.
     Sweep(SweepArgs),
+    /// Print the scenario file's JSON Schema (for an editor: taplo, VS Code's Even Better TOML).
+    Schema,
 }
 
 /// A failure of a subcommand, with a message for the user.
@@ -132,6 +134,11 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Merge(args) => montecarlo::merge(&args, out),
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
+        Command::Schema => {
+            serde_json::to_writer_pretty(&mut *out, &crate::scenario::schema())?;
+            writeln!(out)?;
+            Ok(())
+        }
     }
 }
 

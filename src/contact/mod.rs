@@ -88,7 +88,17 @@ pub enum ContactError {
 
 /// Which links' collision shapes take part in contacts (scenario field
 /// `robot.contact_links`). Default: the tool's link only.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactLinks {
     /// Only the tool frame's link.

@@ -305,80 +305,10 @@ impl Scenario {
         let tool = model
             .frame_id(&s.robot.tool)
             .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
-        if let Some(t) = &s.tool {
-            model = self.mount_tool(model, tool, t)?;
+        if let Some(t) = self.tool()? {
+            model = self.mount_tool(model, &t)?;
         }
         Ok((model, tool))
-    }
-
-    /// `[tool]` on the model: its shape as the tool frame's collision
-    /// shape, its mass as a payload there.
-    fn mount_tool(
-        &self,
-        model: Model,
-        tool: crate::model::FrameId,
-        t: &toml::Spanned<super::spec::ToolSpec>,
-    ) -> Result<Model, ScenarioError> {
-        use super::spec::ToolShapeSpec;
-        use crate::model::Geometry;
-        let span = Some(t.span());
-        let t = t.get_ref();
-        let err = |field: &str, reason: String| {
-            self.field_error(span.clone(), format!("tool.{field}"), reason)
-        };
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        let geometry = match &t.shape {
-            ToolShapeSpec::Sphere { radius } if positive(*radius) => {
-                Geometry::Sphere { radius: *radius }
-            }
-            ToolShapeSpec::Box { size } if size.iter().all(|x| positive(*x)) => Geometry::Box {
-                half_extents: v3(*size) / 2.0,
-            },
-            ToolShapeSpec::Cylinder { radius, length }
-                if positive(*radius) && positive(*length) =>
-            {
-                Geometry::Cylinder {
-                    radius: *radius,
-                    length: *length,
-                }
-            }
-            ToolShapeSpec::Disc { radius, thickness }
-                if positive(*radius) && positive(*thickness) =>
-            {
-                Geometry::Cylinder {
-                    radius: *radius,
-                    length: *thickness,
-                }
-            }
-            _ => return Err(err("shape", "every size must be finite and > 0".into())),
-        };
-        if !(finite_all(&t.position) && finite_all(&t.rpy)) {
-            return Err(err("position", "position and rpy must be finite".into()));
-        }
-        let mut model = model;
-        model.set_frame_collisions(tool, &[(Se3::from_rpy_xyz(t.rpy, t.position), geometry)]);
-        if t.mass != 0.0 {
-            let com = t.com.unwrap_or(t.position);
-            if !(t.mass.is_finite() && t.mass > 0.0 && finite_all(&com)) {
-                return Err(err(
-                    "mass",
-                    format!("{} kg must be finite and ≥ 0, com finite", t.mass),
-                ));
-            }
-            let payload = crate::sim::PlantModel {
-                payload: Some(crate::sim::Payload {
-                    frame: tool,
-                    mass: t.mass,
-                    com: v3(com),
-                    inertia: nalgebra::Matrix3::zeros(),
-                }),
-                ..Default::default()
-            };
-            model = payload
-                .apply(&model)
-                .map_err(|e| err("mass", e.to_string()))?;
-        }
-        Ok(model)
     }
 
     /// `[[environment]]` and `[[hole]]` as objects (a hole is five, a bore
@@ -527,11 +457,10 @@ impl Scenario {
             mass: 0.0,
             com: Vector3::zeros(),
         };
-        let Some(t) = &self.spec.tool else {
+        let Some(t) = self.tool()? else {
             return Ok(none);
         };
-        let t = t.get_ref();
-        let com_tool = v3(t.com.unwrap_or(t.position));
+        let com_tool = t.com;
         let tool = model
             .frame_id(&self.spec.robot.tool)
             .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
@@ -783,7 +712,11 @@ impl Scenario {
                         ),
                     ));
                 }
-                Some(own)
+                // The tool is on the plant as on the controller's model.
+                match self.tool()? {
+                    Some(t) => Some(self.mount_tool(own, &t)?),
+                    None => Some(own),
+                }
             }
         };
         let plant_model = PlantModel {
@@ -852,6 +785,35 @@ impl Scenario {
             max_substeps: spec.max_substeps.unwrap_or(d.max_substeps),
             contact_integration: spec.contact_integration.unwrap_or(d.contact_integration),
         }
+    }
+
+    /// `[plant]` resolved and checked: the plant's model changes (over the
+    /// controller's model) and its settings, [`PlantModel::default`] and
+    /// [`PlantSettings::default`] without the table. What an outside engine
+    /// (`delayref.mujoco`) builds its plant from.
+    ///
+    /// [`PlantModel::default`]: crate::sim::PlantModel
+    /// [`PlantSettings::default`]: crate::sim::PlantSettings
+    pub fn plant_parts(
+        &self,
+    ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
+        let (model, _) = self.robot()?;
+        match &self.spec.plant {
+            None => Ok(Default::default()),
+            Some(p) => self.plant(p.get_ref(), &model, Some(p.span())),
+        }
+    }
+
+    /// The plant's URDF file: `plant.urdf`, else `robot.urdf`, resolved
+    /// against the scenario's folder.
+    pub fn plant_urdf(&self) -> std::path::PathBuf {
+        let file = self
+            .spec
+            .plant
+            .as_ref()
+            .and_then(|p| p.get_ref().urdf.as_ref())
+            .unwrap_or(&self.spec.robot.urdf);
+        self.folder().join(file)
     }
 
     /// A builder error as `file:line: field: reason`.

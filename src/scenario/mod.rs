@@ -12,10 +12,12 @@ mod build;
 mod run;
 mod set;
 pub mod spec;
+mod tool;
 
 pub use crate::cell::{Cell, ContactSummary, Summary};
 pub use run::{RunError, ScenarioRun, RESOLVED_FILE};
 pub use spec::ScenarioSpec;
+pub use tool::MountedTool;
 
 use std::path::{Path, PathBuf};
 
@@ -138,4 +140,12 @@ impl Scenario {
             reason: reason.into(),
         }
     }
+}
+
+/// The scenario file's schema as JSON Schema (draft 2020-12), derived from
+/// [`ScenarioSpec`]'s serde types: every table, field, variant and
+/// default the parser accepts. Editors validate scenario files with it
+/// (`delayref schema`), and `delayref.mujoco`'s tests walk it.
+pub fn schema() -> serde_json::Value {
+    serde_json::to_value(schemars::schema_for!(ScenarioSpec)).unwrap_or(serde_json::Value::Null)
 }

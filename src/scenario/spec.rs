@@ -7,6 +7,7 @@
 //! never from a second copy here. The schema is also `Serialize`, so a
 //! field can be read back by its dotted path ([`Scenario::get`](super::Scenario::get)).
 
+use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
 use toml::Spanned;
 
@@ -16,7 +17,7 @@ use crate::drc::LawConfig;
 use crate::sim::Integrator;
 
 /// A whole scenario file.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
     /// Free text.
@@ -26,33 +27,44 @@ pub struct ScenarioSpec {
     pub robot: RobotSpec,
     /// Environment objects.
     #[serde(default)]
+    #[schemars(with = "Vec<ObjectSpec>")]
     pub environment: Vec<Spanned<ObjectSpec>>,
     /// Holes made of walls (each expands to five objects).
     #[serde(default)]
+    #[schemars(with = "Vec<HoleSpec>")]
     pub hole: Vec<Spanned<HoleSpec>>,
     /// The path.
+    #[schemars(with = "PathSpec")]
     pub path: Spanned<PathSpec>,
     /// The delay.
+    #[schemars(with = "DrcSpec")]
     pub drc: Spanned<DrcSpec>,
     /// The inner loop.
+    #[schemars(with = "InnerSpec")]
     pub inner: Spanned<InnerSpec>,
     /// Torque limits.
     #[serde(default)]
+    #[schemars(with = "Option<LimitsSpec>")]
     pub limits: Option<Spanned<LimitsSpec>>,
     /// The torque-limiting QP.
     #[serde(default)]
+    #[schemars(with = "Option<QpSpec>")]
     pub qp: Option<Spanned<QpSpec>>,
     /// Simulation settings.
     #[serde(default)]
+    #[schemars(with = "Option<SimSpec>")]
     pub sim: Option<Spanned<SimSpec>>,
     /// The plant where it differs from the controller's model.
     #[serde(default)]
+    #[schemars(with = "Option<PlantSpec>")]
     pub plant: Option<Spanned<PlantSpec>>,
     /// A tool at the robot's tool frame, whatever the URDF has there.
     #[serde(default)]
+    #[schemars(with = "Option<ToolSpec>")]
     pub tool: Option<Spanned<ToolSpec>>,
     /// `[sensor]`.
     #[serde(default)]
+    #[schemars(with = "Option<SensorSpec>")]
     pub sensor: Option<Spanned<SensorSpec>>,
     /// Outputs.
     #[serde(default)]
@@ -60,7 +72,7 @@ pub struct ScenarioSpec {
 }
 
 /// `[robot]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
     /// URDF path, relative to the scenario file's folder.
@@ -78,7 +90,7 @@ pub struct RobotSpec {
 }
 
 /// A shape in `[[environment]]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ShapeSpec {
     /// Half-space with outward normal (object frame).
@@ -133,7 +145,7 @@ pub enum ShapeSpec {
 }
 
 /// `[[environment]]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
     /// Name (contacts with the tool carry it).
@@ -163,7 +175,7 @@ pub struct ObjectSpec {
 }
 
 /// `[[hole]]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HoleSpec {
     /// Name prefix of its five objects.
@@ -195,7 +207,7 @@ fn default_wall() -> f64 {
 }
 
 /// A point: coordinates, or `"tool"` for the tool's initial position.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a point: [x, y, z] in m, or \"tool\"")]
 pub enum PointSpec {
     /// World coordinates, m.
@@ -205,7 +217,7 @@ pub enum PointSpec {
 }
 
 /// The points a path can name.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedPoint {
     /// The tool's position at the initial joint positions.
@@ -213,7 +225,7 @@ pub enum NamedPoint {
 }
 
 /// `[path.timing]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TimingSpec {
     /// Constant speed over `duration` s.
@@ -236,7 +248,7 @@ pub enum TimingSpec {
 }
 
 /// `[path]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathSpec {
     /// A straight line.
@@ -387,7 +399,7 @@ pub enum PathSpec {
 }
 
 /// `path.surface`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SurfaceSpec {
     /// The outside of a cylinder.
@@ -433,7 +445,7 @@ pub enum SurfaceSpec {
 }
 
 /// A delay law in `[[drc.law]]`, for one contact.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LawSpec {
     /// `c = αF`.
@@ -488,7 +500,7 @@ impl LawSpec {
 }
 
 /// `[drc]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DrcSpec {
     /// `"scalar"` (the paper, the default) or `"directional"` (polishing).
@@ -526,7 +538,7 @@ pub struct DrcSpec {
 }
 
 /// `[drc.search]` ([`crate::drc::SpiralSearch`]): every field is required.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SearchSpec {
     /// Insertion axis (world).
@@ -543,7 +555,7 @@ pub struct SearchSpec {
 
 /// `[drc.sensor]`: the controller's processing of the wrist sensor
 /// ([`crate::drc::ForceSensing`]).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DrcSensorSpec {
     /// The contact whose force it gives (default: the first law's).
@@ -575,7 +587,7 @@ pub struct DrcSensorSpec {
 }
 
 /// `[drc.watchdog]` ([`crate::drc::WatchdogSettings`]); every trigger off by default.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct WatchdogSpec {
     /// s.
@@ -597,7 +609,7 @@ pub struct WatchdogSpec {
 
 /// `[drc.watchdog.stall]` ([`crate::drc::StallSettings`], whose `Default`
 /// gives the optional fields).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct StallSpec {
     /// N (required).
@@ -612,7 +624,7 @@ pub struct StallSpec {
 
 /// `[sensor]`: a simulated wrist force/torque sensor
 /// ([`crate::sim::SensorSettings`]). It weighs `[tool]`'s mass.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
     /// Its frame (default `robot.tool`).
@@ -648,7 +660,7 @@ pub struct SensorSpec {
 }
 
 /// `[plant.servo]`: a position-controlled arm ([`crate::sim::ServoSettings`]).
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ServoSpec {
     /// Hz (default 500).
@@ -666,7 +678,7 @@ pub struct ServoSpec {
 }
 
 /// `drc.mode`.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ModeSpec {
     /// The whole reference is delayed (the paper; assembly).
@@ -680,7 +692,7 @@ pub enum ModeSpec {
 }
 
 /// `[inner]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InnerSpec {
     /// Jacobian-transpose PD plus gravity compensation.
@@ -760,7 +772,7 @@ fn yes() -> bool {
 }
 
 /// A gain: one value for every axis, or one per axis.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged)]
 pub enum GainSpec {
     /// The same on every axis.
@@ -770,7 +782,7 @@ pub enum GainSpec {
 }
 
 /// `[limits]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
     /// Torque limits per joint (overrides the URDF `effort`), N·m or N.
@@ -779,7 +791,7 @@ pub struct LimitsSpec {
 }
 
 /// `[qp]`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QpSpec {
     /// Enforce the torque limits with the QP.
@@ -809,7 +821,7 @@ pub struct QpSpec {
 }
 
 /// `[sim]`. Absent fields take [`SimSettings::default`](crate::sim::SimSettings)'s values.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimSpec {
     /// Integration step, s.
@@ -836,7 +848,7 @@ pub struct SimSpec {
 }
 
 /// A control period or `"continuous"`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a control period in s, or \"continuous\"")]
 pub enum ControlSpec {
     /// Period, s.
@@ -846,7 +858,7 @@ pub enum ControlSpec {
 }
 
 /// The keyword `"continuous"`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ContinuousControl {
     /// The controller runs inside every integrator stage.
@@ -856,7 +868,7 @@ pub enum ContinuousControl {
 /// `[plant]`: what the simulated arm has that the controller's model does
 /// not ([`crate::sim::plant`]). Every field is optional; without the table
 /// the plant is the model, with the joint stops on.
-#[derive(Debug, Clone, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSpec {
     /// The plant's own URDF (relative to the scenario's folder), its
@@ -909,7 +921,7 @@ pub struct PlantSpec {
 }
 
 /// `plant.payload`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadSpec {
     /// kg.
@@ -927,7 +939,7 @@ pub struct PayloadSpec {
 }
 
 /// One value for every joint, or one per joint (velocity order).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a number, or a list of one number per joint")]
 pub enum PerJoint {
     /// Every joint.
@@ -951,7 +963,7 @@ impl PerJoint {
 /// collision shapes (so the contacts use it, whatever the URDF has), and
 /// its mass enters the model as a payload, for the controller and the
 /// plant alike.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ToolSpec {
     /// The shape, in the tool's frame.
@@ -969,10 +981,14 @@ pub struct ToolSpec {
     /// position).
     #[serde(default)]
     pub com: Option<[f64; 3]>,
+    /// Principal moments of inertia about the centre of mass along the
+    /// tool's own axes (its `rpy`), kg·m² (default 0: a point mass).
+    #[serde(default)]
+    pub inertia: Option<[f64; 3]>,
 }
 
 /// `tool.shape`.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ToolShapeSpec {
     /// A sphere (a ball tool).

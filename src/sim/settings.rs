@@ -13,7 +13,17 @@ use super::{SimError, SimSetting};
 /// ([`ContactIntegration`], [`crate::sim`]'s "Stiff contacts"). RK4 is the
 /// choice for accuracy studies (energy, passive swings); in touch it is
 /// divided too, with its explicit dampers counted for stability.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum Integrator {
     /// Classical 4th-order Runge–Kutta (4 dynamics evaluations a step).
@@ -25,7 +35,17 @@ pub enum Integrator {
 
 /// How a step integrates the contacts' forces ([`crate::sim`]'s "Stiff
 /// contacts").
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
+)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactIntegration {
     /// In touch, the step is divided into substeps and the contacts'
