@@ -86,6 +86,9 @@ pub struct CellBuilder {
     watchdog: WatchdogSettings,
     search: Option<crate::drc::SearchSettings>,
     torque_rate_limit: Option<f64>,
+    /// The planned surface, the contact whose law gives the budget, and
+    /// the settings ([`approach`](Self::approach)).
+    approach: Option<(EnvObject, String, crate::drc::approach::ApproachSettings)>,
 }
 
 impl CellBuilder {
@@ -115,6 +118,7 @@ impl CellBuilder {
             watchdog: WatchdogSettings::default(),
             search: None,
             torque_rate_limit: None,
+            approach: None,
         }
     }
 
@@ -167,6 +171,20 @@ impl CellBuilder {
     /// Adds environment objects.
     pub fn objects(mut self, objects: impl IntoIterator<Item = EnvObject>) -> Self {
         self.objects.extend(objects);
+        self
+    }
+
+    /// Slows the path where it approaches `planned` (the surface as the
+    /// plan expects it, not the environment), so that the impact is at
+    /// most the force limit of `contact`'s law whatever the stiffness up
+    /// to the bound ([`crate::drc::approach`]).
+    pub fn approach(
+        mut self,
+        planned: EnvObject,
+        contact: &str,
+        settings: crate::drc::approach::ApproachSettings,
+    ) -> Self {
+        self.approach = Some((planned, contact.to_string(), settings));
         self
     }
 
@@ -308,6 +326,7 @@ impl CellBuilder {
                 self.path_start
             )));
         }
+        let (path, approach) = self.slowed(path)?;
         let duration = path.duration();
         let samples: Vec<Vector3<f64>> = (0..=PATH_SAMPLES)
             .map(|k| {
@@ -369,7 +388,53 @@ impl CellBuilder {
             path_start: self.path_start,
             initial_q: self.initial_q,
             output: self.output,
+            approach,
         })
+    }
+
+    /// The path retimed over its approach ([`approach`](Self::approach)),
+    /// and the plan; the path as it is without one.
+    fn slowed(
+        &self,
+        path: Box<dyn Path>,
+    ) -> Result<(Box<dyn Path>, Option<crate::drc::approach::ApproachPlan>), CellError> {
+        use crate::drc::approach::ApproachError;
+        let Some((planned, contact, settings)) = &self.approach else {
+            return Ok((path, None));
+        };
+        let planned_surface = ContactModel::new(
+            &self.model,
+            self.contact_links.shapes(self.tool),
+            vec![planned.clone()],
+        )
+        .map_err(|e| CellError::Approach(ApproachError::Surface(e)))?;
+        let law = self
+            .laws
+            .iter()
+            .find(|(name, _)| name == contact)
+            .ok_or_else(|| CellError::Approach(ApproachError::NoLaw(contact.clone())))?;
+        let budget = law
+            .1
+            .build()
+            .ok()
+            .and_then(|l| l.equilibrium_force(1.0))
+            .unwrap_or(f64::NAN);
+        let plan = crate::drc::approach::plan(
+            &self.model,
+            self.tool,
+            &self.initial_q,
+            path.as_ref(),
+            &planned_surface,
+            budget,
+            settings,
+        )
+        .map_err(CellError::Approach)?;
+        let Some(plan) = plan else {
+            return Ok((path, None));
+        };
+        let retimed = crate::path::Retimed::new(path, vec![plan.cap], settings.ramp)
+            .map_err(|e| CellError::Approach(ApproachError::Path(e)))?;
+        Ok((Box::new(retimed), Some(plan)))
     }
 
     /// The DRC of the cell: its laws by contact name, mode, force filter

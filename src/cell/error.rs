@@ -12,6 +12,10 @@ pub enum CellError {
     /// The initial joint positions do not fit the model.
     #[error("{0}")]
     InitialQ(String),
+    /// The approach to the expected contact cannot be planned
+    /// ([`crate::drc::approach`]).
+    #[error("approach: {0}")]
+    Approach(crate::drc::approach::ApproachError),
     /// An environment object parameter is invalid; `object` indexes the
     /// objects in the order they were added.
     #[error("environment object {object} ('{name}'): {field}: {reason}")]

@@ -62,9 +62,16 @@ pub struct Cell {
     path_start: f64,
     initial_q: Vec<f64>,
     output: OutputSettings,
+    approach: Option<crate::drc::approach::ApproachPlan>,
 }
 
 impl Cell {
+    /// The approach plan, when the cell slows its approach
+    /// ([`CellBuilder::approach`](super::CellBuilder::approach)).
+    pub fn approach(&self) -> Option<&crate::drc::approach::ApproachPlan> {
+        self.approach.as_ref()
+    }
+
     /// The robot model.
     pub fn model(&self) -> &Model {
         &self.model

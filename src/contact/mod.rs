@@ -520,6 +520,39 @@ impl ContactModel {
         self.pairs.is_empty()
     }
 
+    /// The signed distance, m (negative: penetrating), from object
+    /// `object` to the shapes of frame `frame` with that frame at
+    /// `world_from_frame`, with the object's outward normal there and the
+    /// robot shape's nearest point (world): the nearest of the frame's
+    /// pairs with it, or `None` when every one is farther than `max` m (or
+    /// the object is a bore, which has no parry shape). For planning (the
+    /// approach to an expected contact, [`crate::drc::approach`]), not the
+    /// control loop.
+    pub fn clearance(
+        &self,
+        frame: FrameId,
+        world_from_frame: &Se3,
+        object: usize,
+        max: f64,
+    ) -> Option<(f64, Vector3<f64>, Vector3<f64>)> {
+        let (oshape, ofix) = self.object_shapes.get(object)?.as_ref()?;
+        let object_pose = to_pose(&self.objects[object].pose.compose(ofix));
+        self.pairs
+            .iter()
+            .filter(|p| p.frame == frame && p.object == object)
+            .filter_map(|pair| {
+                let shape_pose = to_pose(&world_from_frame.compose(&pair.placement));
+                let geometry = ParryPair {
+                    object_pose: &object_pose,
+                    object: oshape.as_ref(),
+                    robot_pose: &shape_pose,
+                    robot: pair.shape.as_ref(),
+                };
+                geometry.nearest(max).map(|(p, d)| (d, p.normal, p.point))
+            })
+            .reduce(|a, b| if b.0 < a.0 { b } else { a })
+    }
+
     /// The environment objects.
     pub fn objects(&self) -> &[EnvObject] {
         &self.objects

@@ -17,6 +17,7 @@
 //! point with zero velocity; `T` keeps integrating, so a force at the end of
 //! the path still backs the reference up.
 
+pub mod approach;
 mod builder;
 mod controller;
 mod law;

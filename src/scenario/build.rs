@@ -264,6 +264,9 @@ impl Scenario {
             let (model, settings) = self.plant(p.get_ref(), builder.model(), Some(p.span()))?;
             builder = builder.plant(model, settings);
         }
+        if let Some(a) = &drc.approach {
+            builder = self.approach(builder, a)?;
+        }
         builder = self.safety(builder)?;
         Ok((builder, origins))
     }
@@ -591,6 +594,66 @@ impl Scenario {
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))
     }
 
+    /// `[drc.approach]`: the raster's plane as the planned surface (the
+    /// plan's own, not the environment's), the contact (default the first
+    /// law's) and the settings over [`ApproachSettings::default`].
+    ///
+    /// [`ApproachSettings::default`]: crate::drc::approach::ApproachSettings
+    fn approach(
+        &self,
+        builder: CellBuilder,
+        a: &ApproachSpec,
+    ) -> Result<CellBuilder, ScenarioError> {
+        let span = Some(self.spec.drc.span());
+        let err = |field: &str, reason: String| {
+            self.field_error(
+                span.clone(),
+                if field.is_empty() {
+                    "drc.approach".to_string()
+                } else {
+                    format!("drc.approach.{field}")
+                },
+                reason,
+            )
+        };
+        let PathSpec::Raster { origin, u, v, .. } = self.spec.path.get_ref() else {
+            return Err(err(
+                "",
+                "needs a raster path: its plane is the planned surface".into(),
+            ));
+        };
+        let normal = v3(*u).cross(&v3(*v));
+        if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
+            return Err(err("", "the raster's u and v are parallel".into()));
+        }
+        let planned = EnvObject::new(
+            "planned",
+            EnvShape::Plane {
+                normal: normal.normalize(),
+            },
+            Se3::new(Matrix3::identity(), v3(*origin)),
+            1.0,
+        );
+        let contact = match &a.contact {
+            Some(c) => c.clone(),
+            None => self
+                .spec
+                .drc
+                .get_ref()
+                .law
+                .first()
+                .map(|l| l.contact().to_string())
+                .ok_or_else(|| err("contact", "there is no delay law".into()))?,
+        };
+        let d = crate::drc::approach::ApproachSettings::default();
+        let settings = crate::drc::approach::ApproachSettings {
+            stiffness_bound: a.stiffness_bound.unwrap_or(d.stiffness_bound),
+            surface_uncertainty: a.surface_uncertainty.unwrap_or(d.surface_uncertainty),
+            ramp: a.ramp.unwrap_or(d.ramp),
+        };
+        Ok(builder.approach(planned, &contact, settings))
+    }
+
     /// `[plant]` as the plant's model changes and settings, checked.
     fn plant(
         &self,
@@ -828,6 +891,7 @@ impl Scenario {
         };
         let (span, field, reason): (Span, String, String) = match e {
             CellError::InitialQ(r) => (None, "robot.initial_q".into(), r),
+            CellError::Approach(r) => (Some(s.drc.span()), "drc.approach".into(), r.to_string()),
             CellError::Object {
                 object,
                 field,

@@ -535,6 +535,30 @@ pub struct DrcSpec {
     /// `[drc.search]`: a spiral hole search (absent: none).
     #[serde(default)]
     pub search: Option<SearchSpec>,
+    /// `[drc.approach]`: slow the approach to the planned surface so that
+    /// the impact stays within the force limit (absent: none).
+    #[serde(default)]
+    pub approach: Option<ApproachSpec>,
+}
+
+/// `[drc.approach]` ([`crate::drc::approach`]); absent fields take
+/// [`ApproachSettings::default`](crate::drc::approach::ApproachSettings)'s values.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ApproachSpec {
+    /// The hardest surface the cell may meet, N/m.
+    #[serde(default)]
+    pub stiffness_bound: Option<f64>,
+    /// How far the real surface may be from the planned one, m.
+    #[serde(default)]
+    pub surface_uncertainty: Option<f64>,
+    /// The slow stretch's ramps, s of the path.
+    #[serde(default)]
+    pub ramp: Option<f64>,
+    /// The contact whose law's force limit is the budget (default: the
+    /// first law's).
+    #[serde(default)]
+    pub contact: Option<String>,
 }
 
 /// `[drc.search]` ([`crate::drc::SpiralSearch`]): every field is required.

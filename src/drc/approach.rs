@@ -1,0 +1,261 @@
+//! The approach to an expected contact, slowed so that the impact stays
+//! within a force budget whatever the surface's stiffness up to a bound.
+//!
+//! # Why
+//!
+//! A tool that meets a surface at speed `v` is stopped by the contact's
+//! spring before any 1 ms control tick can react: the impact peaks at
+//! about `v √(k m)`, with `m` the arm's effective mass along the normal
+//! (87 N at 5 cm/s, 10⁶ N/m and 3 kg). The only remedy within the
+//! controller's reach is to arrive slowly.
+//!
+//! # What it computes ([`plan`])
+//!
+//! * **Where the plan expects the contact**: along the path, the first
+//!   time `l_c` the tool's shapes at the reference pose touch the planned
+//!   surface (a surface the plan defines, e.g. a raster's plane, not the
+//!   environment as it really is, which the controller does not know).
+//! * **The band**: the stretch of the path over which the tool's
+//!   clearance to the planned surface is within ± `surface_uncertainty`:
+//!   where the real surface may be.
+//! * **The speed**: `v = F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
+//!   at the planned contact point and pose (IK along the path), `n` the
+//!   planned surface's normal, `k_bound` the stated stiffness bound and
+//!   `F_budget` the contact's force limit (its law's force at rate 1, 1/α
+//!   for `c(F) = αF`): the impact alone at most the limit.
+//!
+//! The path is then run through [`crate::path::Retimed`] with the speed
+//! capped over the band. Only the band is slowed, not the whole approach.
+
+use nalgebra::{DMatrix, Vector3};
+
+use crate::contact::ContactModel;
+use crate::control::{inverse_kinematics, IkOptions};
+use crate::model::{FrameId, Model};
+use crate::path::{Path, SpeedCap};
+use crate::spatial::Se3;
+use crate::Data;
+
+/// How the approach is bounded (scenario table `[drc.approach]`).
+/// `Default` is the one source of the defaults.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ApproachSettings {
+    /// The hardest surface the cell may meet, N/m (default 3·10⁶: steel
+    /// on a rigid tool mount, the top of the range `docs/validation.md`
+    /// covers).
+    pub stiffness_bound: f64,
+    /// How far the real surface may be from the planned one, either way,
+    /// m (default 5 mm).
+    pub surface_uncertainty: f64,
+    /// The slow stretch's ramps in and out, s of the path (default 0.05).
+    pub ramp: f64,
+}
+
+impl Default for ApproachSettings {
+    fn default() -> Self {
+        Self {
+            stiffness_bound: 3e6,
+            surface_uncertainty: 0.005,
+            ramp: 0.05,
+        }
+    }
+}
+
+/// The approach [`plan`] chose.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ApproachPlan {
+    /// Path time of the planned first touch, s.
+    pub expected: f64,
+    /// The slowed stretch (path times) and its speed cap.
+    #[serde(skip)]
+    pub cap: SpeedCap,
+    /// The stretch's start and end, s of the original path.
+    pub band: [f64; 2],
+    /// The cap, m/s.
+    pub speed: f64,
+    /// The effective mass along the surface normal at the touch, kg.
+    pub effective_mass: f64,
+    /// The impact budget, N.
+    pub budget: f64,
+    /// The settings it used.
+    pub stiffness_bound: f64,
+    /// m.
+    pub surface_uncertainty: f64,
+}
+
+/// Why an approach cannot be planned.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ApproachError {
+    /// A setting is out of range.
+    #[error("approach setting {name}: {value} must be finite and > 0")]
+    Setting {
+        /// Which.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// The force budget is not a positive force.
+    #[error("the contact's force limit {0} N must be finite and > 0")]
+    Budget(f64),
+    /// The planned surface cannot be a contact model.
+    #[error("the planned surface: {0}")]
+    Surface(crate::contact::ContactError),
+    /// No delay law names the contact that sets the budget.
+    #[error("no delay law for the contact '{0}'")]
+    NoLaw(String),
+    /// The retimed path is invalid.
+    #[error("the slowed path: {0}")]
+    Path(crate::path::PathError),
+    /// The inverse kinematics at the touch failed.
+    #[error("no IK at the planned touch (l = {l} s): {reason}")]
+    Ik {
+        /// Path time.
+        l: f64,
+        /// Why.
+        reason: String,
+    },
+}
+
+/// The step at which the path is searched for the planned touch, s.
+const SEARCH_STEP: f64 = 1e-3;
+
+/// The approach to the first contact of `path` (the tool frame `tool` of
+/// `model` at the reference pose) with object 0 of `planned` (the planned
+/// surface), or `None` when the path never touches it. `budget` is the
+/// force the impact may reach, N.
+pub fn plan(
+    model: &Model,
+    tool: FrameId,
+    q0: &[f64],
+    path: &dyn Path,
+    planned: &ContactModel,
+    budget: f64,
+    settings: &ApproachSettings,
+) -> Result<Option<ApproachPlan>, ApproachError> {
+    for (name, value) in [
+        ("stiffness_bound", settings.stiffness_bound),
+        ("surface_uncertainty", settings.surface_uncertainty),
+    ] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ApproachError::Setting { name, value });
+        }
+    }
+    if !(settings.ramp.is_finite() && settings.ramp >= 0.0) {
+        return Err(ApproachError::Setting {
+            name: "ramp",
+            value: settings.ramp,
+        });
+    }
+    if !(budget.is_finite() && budget > 0.0) {
+        return Err(ApproachError::Budget(budget));
+    }
+    let u = settings.surface_uncertainty;
+    let far = 10.0;
+    let clearance = |l: f64| {
+        let g = path.sample(l);
+        planned
+            .clearance(tool, &Se3::new(g.rotation, g.position), 0, far)
+            .map(|(d, _, _)| d)
+            .unwrap_or(far)
+    };
+    let n = (path.duration() / SEARCH_STEP).ceil() as usize;
+    let at = |k: usize| (k as f64 * SEARCH_STEP).min(path.duration());
+    let Some(touch) = (0..=n).find(|&k| clearance(at(k)) <= 0.0) else {
+        return Ok(None);
+    };
+    let expected = at(touch);
+    let start = (0..touch)
+        .rev()
+        .find(|&k| clearance(at(k)) >= u)
+        .map_or(0.0, at);
+    let end = (touch..=n)
+        .find(|&k| clearance(at(k)) <= -u)
+        .map_or(path.duration(), at);
+    let g = path.sample(expected);
+    let pose = Se3::new(g.rotation, g.position);
+    let (_, normal, point) = planned
+        .clearance(tool, &pose, 0, far)
+        .expect("it touches there");
+    let q = ik_along(model, tool, q0, path, expected)?;
+    let effective_mass = effective_mass(
+        model,
+        tool,
+        &q,
+        &pose.inverse_transform_point(&point),
+        &normal,
+    );
+    let speed = budget / (settings.stiffness_bound * effective_mass).sqrt();
+    Ok(Some(ApproachPlan {
+        expected,
+        cap: SpeedCap { start, end, speed },
+        band: [start, end],
+        speed,
+        effective_mass,
+        budget,
+        stiffness_bound: settings.stiffness_bound,
+        surface_uncertainty: u,
+    }))
+}
+
+/// The joint positions at path time `l`: IK walked along the path from
+/// `q0` in 20 steps, each seeded with the last.
+fn ik_along(
+    model: &Model,
+    tool: FrameId,
+    q0: &[f64],
+    path: &dyn Path,
+    l: f64,
+) -> Result<Vec<f64>, ApproachError> {
+    let mut data = Data::new(model);
+    let mut q = q0.to_vec();
+    let opts = IkOptions {
+        orientation_weight: 1.0,
+        tolerance: 1e-9,
+        max_iter: 300,
+    };
+    for k in 1..=20 {
+        let g = path.sample(l * k as f64 / 20.0);
+        let sol = inverse_kinematics(
+            model,
+            &mut data,
+            tool,
+            &Se3::new(g.rotation, g.position),
+            &q,
+            &opts,
+        )
+        .map_err(|e| ApproachError::Ik {
+            l,
+            reason: e.to_string(),
+        })?;
+        q = sol.q;
+    }
+    Ok(q)
+}
+
+/// `1 / (nᵀ J M⁻¹ Jᵀ n)` for the point `point` of frame `tool` (frame
+/// coordinates), `J` its translational Jacobian (world-aligned).
+fn effective_mass(
+    model: &Model,
+    tool: FrameId,
+    q: &[f64],
+    point: &Vector3<f64>,
+    n: &Vector3<f64>,
+) -> f64 {
+    let mut data = Data::new(model);
+    let (Ok(m), Ok(_)) = (
+        crate::dynamics::crba(model, &mut data, q).cloned(),
+        crate::dynamics::forward_kinematics(model, &mut data, q),
+    ) else {
+        return f64::INFINITY;
+    };
+    let mut j = nalgebra::Matrix6xX::zeros(model.nv());
+    if crate::dynamics::point_jacobian(model, &data, tool, point, &mut j).is_err() {
+        return f64::INFINITY;
+    }
+    let jn: nalgebra::DVector<f64> = j.fixed_rows::<3>(0).transpose() * n;
+    let Some(chol) = DMatrix::cholesky(m) else {
+        return f64::INFINITY;
+    };
+    1.0 / jn.dot(&chol.solve(&jn))
+}

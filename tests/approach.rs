@@ -1,0 +1,178 @@
+//! `[drc.approach]` (`drc::approach`, `path::Retimed`): the polishing
+//! raster's approach is slowed over the band where the real table may be,
+//! at the speed whose impact on the stiffness bound is the force limit,
+//! and on a 3·10⁶ N/m table the first contact then peaks below 2/α where it
+//! peaked at 40/α, wherever the table is within the band.
+
+mod common;
+
+use delayref::scenario::Scenario;
+
+/// `polish_ur5e` with the table's stiffness `k` (b at ζ = 0.1 for 3 kg),
+/// friction `mu`, 1/α = `force`, the table `shift` m above where the plan
+/// expects it, for 20 s; with `[drc.approach]` when `approach`.
+fn cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
+    let mut s = common::bundled("polish_ur5e");
+    let b = 0.2 * (k * 3.0).sqrt();
+    for (field, value) in [
+        ("environment[0].stiffness", k.to_string()),
+        ("environment[0].damping", b.to_string()),
+        ("environment[0].friction", mu.to_string()),
+        (
+            "environment[0].position",
+            format!("[0.0, 0.0, {}]", 0.40 + shift),
+        ),
+        ("drc.law[0].alpha", (1.0 / force).to_string()),
+        ("sim.duration", "20.0".to_string()),
+    ] {
+        s.set(field, &value).unwrap();
+    }
+    if approach {
+        s.set("drc.approach.stiffness_bound", "3e6").unwrap();
+    }
+    s
+}
+
+#[test]
+fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
+    let cell = cell(1e4, 0.3, 10.0, 0.0, true).build().unwrap();
+    let plan = *cell.approach().expect("the raster touches its plane");
+    // tool0 carries the 2 cm ball at its origin: the ball touches the plane
+    // z = 0.40 when tool0 is at 0.42, and the band is tool0 in
+    // [0.415, 0.425] (± 5 mm). The original path, without the approach:
+    let plain = common::bundled("polish_ur5e").build().unwrap();
+    let z = |l: f64| plain.controller().path().sample(l).position.z;
+    assert!(
+        (z(plan.expected) - 0.42).abs() < 5e-5,
+        "{}",
+        z(plan.expected)
+    );
+    assert!(
+        (z(plan.band[0]) - 0.425).abs() < 5e-5,
+        "{}",
+        z(plan.band[0])
+    );
+    assert!(
+        (z(plan.band[1]) - 0.415).abs() < 5e-5,
+        "{}",
+        z(plan.band[1])
+    );
+    // The effective mass along the normal, independently: the ABA's
+    // acceleration of the ball's bottom under a unit force along z there,
+    // gravity and velocity off (M⁻¹ Jᵀ n by articulated bodies, not CRBA).
+    let model = {
+        let mut m = cell.model().clone();
+        m.set_gravity(nalgebra::Vector3::zeros()).unwrap();
+        m
+    };
+    let tool = model.frame_id("tool0").unwrap();
+    let q = ik_at(&model, tool, plain.initial_q(), &plain, plan.expected);
+    let mut data = delayref::Data::new(&model);
+    delayref::dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+    let x = delayref::dynamics::frame_placement(&model, &data, tool).unwrap();
+    let bottom =
+        x.inverse_transform_point(&(x.translation - nalgebra::Vector3::new(0.0, 0.0, 0.02)));
+    let mut j = nalgebra::Matrix6xX::zeros(model.nv());
+    delayref::dynamics::point_jacobian(&model, &data, tool, &bottom, &mut j).unwrap();
+    let tau: Vec<f64> = (0..model.nv()).map(|i| j[(2, i)]).collect();
+    let zero = vec![0.0; model.nv()];
+    let qdd = delayref::dynamics::aba(&model, &mut data, &q, &zero, &tau)
+        .unwrap()
+        .clone();
+    let accel: f64 = (0..model.nv()).map(|i| j[(2, i)] * qdd[i]).sum();
+    assert!(
+        (plan.effective_mass * accel - 1.0).abs() < 1e-6,
+        "{} kg vs 1/{accel}",
+        plan.effective_mass
+    );
+    // The cap: the impact at the bound is the budget, 1/α = 10 N.
+    assert!((plan.budget - 10.0).abs() < 1e-9);
+    assert!((plan.speed * (3e6 * plan.effective_mass).sqrt() - 10.0).abs() < 1e-9);
+    // The retimed path is at most that fast over the band.
+    let path = cell.controller().path();
+    let mut l = 0.0;
+    while l < path.duration() {
+        let p = path.sample(l);
+        if (0.4155..=0.4245).contains(&p.position.z) && l < 3.0 {
+            assert!(
+                p.velocity.norm() <= plan.speed * (1.0 + 1e-6),
+                "{} at {l}",
+                p.velocity.norm()
+            );
+        }
+        l += 1e-3;
+    }
+}
+
+fn ik_at(
+    model: &delayref::Model,
+    tool: delayref::model::FrameId,
+    q0: &[f64],
+    cell: &delayref::scenario::Cell,
+    l: f64,
+) -> Vec<f64> {
+    let mut data = delayref::Data::new(model);
+    let mut q = q0.to_vec();
+    for k in 1..=20 {
+        let g = cell.controller().path().sample(l * k as f64 / 20.0);
+        let target = delayref::spatial::Se3::new(g.rotation, g.position);
+        let opts = delayref::control::IkOptions {
+            orientation_weight: 1.0,
+            tolerance: 1e-10,
+            max_iter: 500,
+        };
+        q = delayref::control::inverse_kinematics(model, &mut data, tool, &target, &q, &opts)
+            .unwrap()
+            .q;
+    }
+    q
+}
+
+/// The largest force × α over the first 0.5 s after the first touch, and
+/// the time out of contact from 0.5 s after it.
+fn first_touch(s: &Scenario, force: f64) -> (f64, f64) {
+    let run = s.build().unwrap().run().unwrap();
+    let f = run.recorder.force("table").unwrap();
+    let t = run.recorder.column("t").unwrap();
+    let first = f.iter().position(|x| *x > 0.0).expect("it touches");
+    let peak = (first..f.len())
+        .filter(|&i| t[i] <= t[first] + 0.5)
+        .map(|i| f[i])
+        .fold(0.0, f64::max);
+    let dt = t[1] - t[0];
+    let off = (first..f.len())
+        .filter(|&i| t[i] > t[first] + 0.5 && f[i] <= 0.0)
+        .count() as f64
+        * dt;
+    (peak / force, off)
+}
+
+#[test]
+fn on_a_three_million_newton_per_metre_table_the_first_touch_stays_below_twice_the_limit() {
+    // 5 N on μ = 0.6: the worst cell. Without the approach the
+    // first touch peaks at about 40/α and the tool bounces off for most of
+    // the run; with it, wherever the table is within ± 5 mm.
+    let (peak, off) = first_touch(&cell(3e6, 0.6, 5.0, 0.0, false), 5.0);
+    assert!(peak > 10.0 && off > 1.0, "without: {peak}/α, {off} s off");
+    for shift in [-0.005, 0.0, 0.005] {
+        let (peak, off) = first_touch(&cell(3e6, 0.6, 5.0, shift, true), 5.0);
+        eprintln!("table {shift:+} m: first touch {peak:.3}/α, {off:.3} s off");
+        assert!(peak <= 2.0, "table {shift:+} m: {peak}/α");
+        assert!(off == 0.0, "table {shift:+} m: {off} s off");
+    }
+}
+
+#[test]
+fn an_approach_needs_a_raster_and_sane_settings() {
+    let mut s = common::bundled("peg_insert_panda");
+    s.set("drc.approach.stiffness_bound", "3e6").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(e.contains("drc.approach") && e.contains("raster"), "{e}");
+    let mut s = common::bundled("polish_ur5e");
+    s.set("drc.approach.surface_uncertainty", "-0.001").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("drc.approach") && e.contains("surface_uncertainty"),
+        "{e}"
+    );
+}
