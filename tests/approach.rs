@@ -11,7 +11,7 @@ use delayref::scenario::Scenario;
 /// `polish_ur5e` with the table's stiffness `k` (b at ζ = 0.1 for 3 kg),
 /// friction `mu`, 1/α = `force`, the table `shift` m above where the plan
 /// expects it, for 20 s; with `[drc.approach]` when `approach`.
-fn cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
+fn grid_cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
     let mut s = common::bundled("polish_ur5e");
     let b = 0.2 * (k * 3.0).sqrt();
     for (field, value) in [
@@ -35,11 +35,11 @@ fn cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
 
 #[test]
 fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
-    let cell = cell(1e4, 0.3, 10.0, 0.0, true).build().unwrap();
+    let cell = grid_cell(1e4, 0.3, 10.0, 0.0, true).build().unwrap();
     let plan = *cell.approach().expect("the raster touches its plane");
     // tool0 carries the 2 cm ball at its origin: the ball touches the plane
     // z = 0.40 when tool0 is at 0.42, and the band is tool0 in
-    // [0.415, 0.425] (± 5 mm). The original path, without the approach:
+    // [0.4125, 0.425] (+ 5 mm, − 7.5 mm). The original path, without the approach:
     let plain = common::bundled("polish_ur5e").build().unwrap();
     let z = |l: f64| plain.controller().path().sample(l).position.z;
     assert!(
@@ -53,7 +53,7 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
         z(plan.band[0])
     );
     assert!(
-        (z(plan.band[1]) - 0.415).abs() < 5e-5,
+        (z(plan.band[1]) - 0.4125).abs() < 5e-5,
         "{}",
         z(plan.band[1])
     );
@@ -88,20 +88,32 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
     // The cap: the impact at the bound is the budget, 1/α = 10 N.
     assert!((plan.budget - 10.0).abs() < 1e-9);
     assert!((plan.speed * (3e6 * plan.effective_mass).sqrt() - 10.0).abs() < 1e-9);
-    // The retimed path is at most that fast over the band.
-    let path = cell.controller().path();
-    let mut l = 0.0;
-    while l < path.duration() {
-        let p = path.sample(l);
-        if (0.4155..=0.4245).contains(&p.position.z) && l < 3.0 {
-            assert!(
-                p.velocity.norm() <= plan.speed * (1.0 + 1e-6),
-                "{} at {l}",
-                p.velocity.norm()
-            );
+    // The reference is at most that fast over the band until the touch
+    // (the recorded x_d, 1 ms apart).
+    let run = grid_cell(1e4, 0.3, 10.0, -0.004, true)
+        .build()
+        .unwrap()
+        .run()
+        .unwrap();
+    let col = |n: &str| run.recorder.column(n).unwrap();
+    let (t, x, y, zs) = (col("t"), col("xd_x"), col("xd_y"), col("xd_z"));
+    let f = run.recorder.force("table").unwrap();
+    let touch = f.iter().position(|v| *v > 0.0).unwrap();
+    let mut in_band = 0;
+    for k in 1..touch {
+        let v =
+            ((x[k] - x[k - 1]).powi(2) + (y[k] - y[k - 1]).powi(2) + (zs[k] - zs[k - 1]).powi(2))
+                .sqrt()
+                / (t[k] - t[k - 1]);
+        if (0.4125..=0.425).contains(&zs[k]) {
+            assert!(v <= plan.speed * 1.001, "{v} m/s at t = {}", t[k]);
+            in_band += 1;
         }
-        l += 1e-3;
     }
+    assert!(
+        in_band > 1000,
+        "{in_band} ticks in the band before the touch"
+    );
 }
 
 fn ik_at(
@@ -152,10 +164,10 @@ fn on_a_three_million_newton_per_metre_table_the_first_touch_stays_below_twice_t
     // 5 N on μ = 0.6: the issue's worst cell. Without the approach the
     // first touch peaks at about 40/α and the tool bounces off for most of
     // the run; with it, wherever the table is within ± 5 mm.
-    let (peak, off) = first_touch(&cell(3e6, 0.6, 5.0, 0.0, false), 5.0);
+    let (peak, off) = first_touch(&grid_cell(3e6, 0.6, 5.0, 0.0, false), 5.0);
     assert!(peak > 10.0 && off > 1.0, "without: {peak}/α, {off} s off");
     for shift in [-0.005, 0.0, 0.005] {
-        let (peak, off) = first_touch(&cell(3e6, 0.6, 5.0, shift, true), 5.0);
+        let (peak, off) = first_touch(&grid_cell(3e6, 0.6, 5.0, shift, true), 5.0);
         eprintln!("table {shift:+} m: first touch {peak:.3}/α, {off:.3} s off");
         assert!(peak <= 2.0, "table {shift:+} m: {peak}/α");
         assert!(off == 0.0, "table {shift:+} m: {off} s off");
@@ -175,4 +187,72 @@ fn an_approach_needs_a_raster_and_sane_settings() {
         e.contains("drc.approach") && e.contains("surface_uncertainty"),
         "{e}"
     );
+}
+
+#[test]
+fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
+    // 1 cm lower than planned, twice the uncertainty: the approach goes on
+    // at the slow speed to the band's end, and holds there untouched.
+    let mut held = grid_cell(3e6, 0.6, 5.0, -0.01, true).build().unwrap();
+    let plan = *held.approach().unwrap();
+    let run = held.run().unwrap();
+    let f = run.recorder.force("table").unwrap();
+    assert!(f.iter().all(|x| *x == 0.0), "it never touches");
+    let report = held.controller().safety();
+    let (t, reason) = report.watchdog.trip.expect("held");
+    assert!(
+        matches!(reason, delayref::drc::HoldReason::NoContact { band_end } if band_end == plan.band[1]),
+        "{reason:?}"
+    );
+    let json = serde_json::to_value(reason).unwrap();
+    assert_eq!(json["trigger"], "no_contact");
+    // It held where the band ends: the delayed path variable there.
+    let l = run.recorder.column("l").unwrap();
+    let ts = run.recorder.column("t").unwrap();
+    let k = ts.iter().position(|x| *x >= t).unwrap();
+    assert!(
+        (l[k] - plan.band[1]).abs() < 2e-3,
+        "{} vs {}",
+        l[k],
+        plan.band[1]
+    );
+    // Within the band it touches, early or late, and is not held.
+    for shift in [-0.005, 0.005] {
+        let mut within = grid_cell(3e6, 0.6, 5.0, shift, true).build().unwrap();
+        within.run().unwrap();
+        assert!(
+            within.controller().safety().watchdog.trip.is_none(),
+            "{shift}"
+        );
+    }
+}
+
+#[path = "../examples/polish_grid/bars.rs"]
+#[allow(dead_code)]
+mod bars;
+
+#[test]
+fn the_grid_subset_touches_within_twice_the_limit_and_stays_in_touch_at_every_stiffness() {
+    // A subset of examples/polish_grid (docs/stiff_contacts/polish_grid.md):
+    // every k, the grippy table and the smallest force (the slowest, most
+    // impact-prone cells), the table 5 mm either way. The bars the
+    // approach holds everywhere: the first touch, contact, chatter; and
+    // the later force within 2.1/α as measured (issue 21's bar is 1.3/α,
+    // which the corners on μ = 0.6 still miss: docs/stiff_contacts.md).
+    let root = common::root();
+    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+        for shift in [-0.005, 0.005] {
+            let c = bars::GridCell {
+                k,
+                mu: 0.6,
+                force: 5.0,
+                shift,
+            };
+            let f = bars::run(&root, &c, true).unwrap();
+            assert!(f.touch_peak <= 2.0, "{c:?}: {f:?}");
+            assert!(f.out_of_contact <= 0.01, "{c:?}: {f:?}");
+            assert!(f.chatter <= 0.02, "{c:?}: {f:?}");
+            assert!(f.late_peak <= 2.1, "{c:?}: {f:?}");
+        }
+    }
 }

@@ -353,7 +353,14 @@ impl CellBuilder {
                 self.inner.controls_orientation(),
             )?;
         }
-        let controller = self.controller(path, inner, &contact_names)?;
+        if let Some(plan) = &approach {
+            // Without a contact by the band's end, the path holds.
+            self.watchdog.no_contact = Some(crate::drc::NoContactSettings {
+                band_end: plan.cap.end,
+                threshold: plan.touch_threshold,
+            });
+        }
+        let controller = self.controller(path, inner, &contact_names, approach.as_ref())?;
         let sim_error = |e: SimError| match e {
             SimError::Setting { name, .. } => CellError::Sim {
                 setting: name,
@@ -392,8 +399,7 @@ impl CellBuilder {
         })
     }
 
-    /// The path retimed over its approach ([`approach`](Self::approach)),
-    /// and the plan; the path as it is without one.
+    /// The approach's plan ([`approach`](Self::approach)), with the path.
     fn slowed(
         &self,
         path: Box<dyn Path>,
@@ -432,9 +438,7 @@ impl CellBuilder {
         let Some(plan) = plan else {
             return Ok((path, None));
         };
-        let retimed = crate::path::Retimed::new(path, vec![plan.cap], settings.ramp)
-            .map_err(|e| CellError::Approach(ApproachError::Path(e)))?;
-        Ok((Box::new(retimed), Some(plan)))
+        Ok((path, Some(plan)))
     }
 
     /// The DRC of the cell: its laws by contact name, mode, force filter
@@ -444,6 +448,7 @@ impl CellBuilder {
         path: Box<dyn Path>,
         inner: Box<dyn crate::control::InnerLoop>,
         contact_names: &[String],
+        approach: Option<&crate::drc::approach::ApproachPlan>,
     ) -> Result<DrcController, CellError> {
         let laws = build_laws(&self.laws, contact_names)?;
         if let crate::sim::ControlRate::Period(p) = self.sim.control {
@@ -495,6 +500,12 @@ impl CellBuilder {
             drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
         }
         drc = drc.watchdog(self.watchdog);
+        if let (Some((_, _, settings)), Some(plan)) = (&self.approach, approach) {
+            drc = drc.approach(crate::drc::approach::Slowdown {
+                cap: plan.cap,
+                ramp: settings.ramp,
+            });
+        }
         if let Some(search) = self.search.clone() {
             drc = drc.search(search);
         }

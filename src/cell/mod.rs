@@ -309,6 +309,7 @@ impl Cell {
         summary.qp = self.controller.qp_stats();
         summary.safety = safety;
         summary.numerics = Some(summary::NumericsSummary::new(&self.simulator));
+        summary.approach = self.approach;
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

@@ -103,6 +103,9 @@ pub struct Summary {
     /// was not taken from a simulator run).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub numerics: Option<NumericsSummary>,
+    /// The slowed approach (`[drc.approach]`; absent without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub approach: Option<crate::drc::approach::ApproachPlan>,
 }
 
 /// `summary.json`'s `numerics`: the integrator, the substeps it took, and
@@ -340,6 +343,7 @@ impl SummaryObserver {
                 max_radius: self.search.1,
             }),
             numerics: None,
+            approach: None,
         }
     }
 }

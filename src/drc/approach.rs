@@ -16,25 +16,56 @@
 //!   surface (a surface the plan defines, e.g. a raster's plane, not the
 //!   environment as it really is, which the controller does not know).
 //! * **The band**: the stretch of the path over which the tool's
-//!   clearance to the planned surface is within ± `surface_uncertainty`:
-//!   where the real surface may be.
+//!   clearance to the planned surface is from `+u` to `−1.5 u`
+//!   (`u = surface_uncertainty`): where the real surface may be, and half
+//!   `u` more for a surface at `−u` to build the touch force.
+//! * **No contact**: without a law's force of [`TOUCH_FRACTION`] of the
+//!   budget by the band's end, the watchdog holds the path with the reason
+//!   `no_contact` (the surface is farther than the plan allows).
 //! * **The speed**: `v = F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
 //!   at the planned contact point and pose (IK along the path), `n` the
 //!   planned surface's normal, `k_bound` the stated stiffness bound and
 //!   `F_budget` the contact's force limit (its law's force at rate 1, 1/α
 //!   for `c(F) = αF`): the impact alone at most the limit.
 //!
-//! The path is then run through [`crate::path::Retimed`] with the speed
-//! capped over the band. Only the band is slowed, not the whole approach.
+//! # How the controller slows it ([`Slowdown`])
+//!
+//! The DRC holds the path in part over the band: on the plan's own clock
+//! (the on-time path variable `l_on = t − H − t₀`) the path advances at
+//! `r(l_on) = 1 − w (1 − min(1, v / |g′(l_on)|))` instead of 1, `w` the
+//! band's window (1 on it, a quintic smoothstep over `ramp` s of path on
+//! either side). The share `1 − r` goes into the held time `H` and the
+//! delay, as a watchdog hold does whole, so the reference crosses the band
+//! at most at `v` whatever the delay mode, and the laws' own delay acts on
+//! top once the tool touches. The slowed stretch is the band only, not the
+//! whole approach: the plan's speed returns past it.
+//!
+//! Returning to the plan's speed at the touch (or once the force had
+//! built) was tried: the on-time part then starts the first pass at once,
+//! and on a 3·10⁶ N/m, μ = 0.6 table met 5 mm late the tool lifted off at
+//! the pass's start and bounced at up to 19/α. Crossing the whole band
+//! slowly, it touched at 1.1/α and stayed in touch.
 
 use nalgebra::{DMatrix, Vector3};
 
 use crate::contact::ContactModel;
 use crate::control::{inverse_kinematics, IkOptions};
 use crate::model::{FrameId, Model};
-use crate::path::{Path, SpeedCap};
+use crate::path::Path;
 use crate::spatial::Se3;
 use crate::Data;
+
+/// A stretch `[start, end]` of the path's time where the tool's speed is
+/// at most `speed` (m/s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SpeedCap {
+    /// Start, s of path.
+    pub start: f64,
+    /// End, s of path.
+    pub end: f64,
+    /// The largest speed of the tool frame's origin, m/s.
+    pub speed: f64,
+}
 
 /// How the approach is bounded (scenario table `[drc.approach]`).
 /// `Default` is the one source of the defaults.
@@ -77,6 +108,8 @@ pub struct ApproachPlan {
     pub effective_mass: f64,
     /// The impact budget, N.
     pub budget: f64,
+    /// The force that marks the contact, N ([`TOUCH_FRACTION`] of the budget).
+    pub touch_threshold: f64,
     /// The settings it used.
     pub stiffness_bound: f64,
     /// m.
@@ -116,6 +149,12 @@ pub enum ApproachError {
         reason: String,
     },
 }
+
+/// The band's far end, in surface uncertainties past the planned surface.
+pub const FAR_END: f64 = 1.5;
+
+/// The share of the force limit at which a contact counts as made.
+pub const TOUCH_FRACTION: f64 = 0.1;
 
 /// The step at which the path is searched for the planned touch, s.
 const SEARCH_STEP: f64 = 1e-3;
@@ -169,8 +208,10 @@ pub fn plan(
         .rev()
         .find(|&k| clearance(at(k)) >= u)
         .map_or(0.0, at);
+    // The far end half the uncertainty past it: a surface at −u still has
+    // that much travel to reach the touch threshold before the hold.
     let end = (touch..=n)
-        .find(|&k| clearance(at(k)) <= -u)
+        .find(|&k| clearance(at(k)) <= -FAR_END * u)
         .map_or(path.duration(), at);
     let g = path.sample(expected);
     let pose = Se3::new(g.rotation, g.position);
@@ -193,6 +234,7 @@ pub fn plan(
         speed,
         effective_mass,
         budget,
+        touch_threshold: TOUCH_FRACTION * budget,
         stiffness_bound: settings.stiffness_bound,
         surface_uncertainty: u,
     }))
@@ -258,4 +300,48 @@ fn effective_mass(
         return f64::INFINITY;
     };
     1.0 / jn.dot(&chol.solve(&jn))
+}
+
+/// The band's slowdown as the controller applies it (module docs): the
+/// band in path time, its speed cap and its ramps.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Slowdown {
+    /// The band and its cap.
+    pub cap: SpeedCap,
+    /// The ramps, s of path.
+    pub ramp: f64,
+}
+
+impl Slowdown {
+    /// The path's rate at path time `l` where the plan's speed is `speed`
+    /// (m/s).
+    pub fn rate(&self, l: f64, speed: f64) -> f64 {
+        let ramp = self.ramp;
+        let window = |x: f64| {
+            if ramp > 0.0 {
+                smoothstep(1.0 - x / ramp)
+            } else {
+                0.0
+            }
+        };
+        let w = if l < self.cap.start {
+            window(self.cap.start - l)
+        } else if l > self.cap.end {
+            window(l - self.cap.end)
+        } else {
+            1.0
+        };
+        let band = if speed > self.cap.speed {
+            self.cap.speed / speed
+        } else {
+            1.0
+        };
+        1.0 - w * (1.0 - band)
+    }
+}
+
+/// Quintic smoothstep on [0, 1].
+fn smoothstep(x: f64) -> f64 {
+    let x = x.clamp(0.0, 1.0);
+    x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 }

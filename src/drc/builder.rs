@@ -144,6 +144,7 @@ pub struct DrcBuilder {
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
     search: Option<SearchSettings>,
+    approach: Option<super::approach::Slowdown>,
 }
 
 /// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
@@ -180,6 +181,7 @@ impl DrcBuilder {
             watchdog: WatchdogSettings::default(),
             torque_rate: None,
             search: None,
+            approach: None,
         }
     }
 
@@ -266,6 +268,14 @@ impl DrcBuilder {
     /// default: a simulated arm takes any step).
     pub fn torque_rate_limit(mut self, limit: Option<TorqueRateLimit>) -> Self {
         self.torque_rate = limit;
+        self
+    }
+
+    /// Slows the path over an approach band until a contact is marked
+    /// ([`super::approach`]); the watchdog's
+    /// [`no_contact`](super::WatchdogSettings::no_contact) trigger marks it.
+    pub fn approach(mut self, slowdown: super::approach::Slowdown) -> Self {
+        self.approach = Some(slowdown);
         self
     }
 
@@ -397,6 +407,7 @@ impl DrcBuilder {
             },
             torque_rate: self.torque_rate,
             torque_rate_hits: 0,
+            approach: self.approach,
         })
     }
 }
@@ -410,7 +421,16 @@ fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
         ("stall.window", w.stall.map(|s| s.window)),
         ("stall.force", w.stall.map(|s| s.force)),
         ("stall.distance", w.stall.map(|s| s.distance)),
+        ("no_contact.threshold", w.no_contact.map(|s| s.threshold)),
     ];
+    if let Some(n) = w.no_contact {
+        if !n.band_end.is_finite() {
+            return Err(DrcError::Watchdog {
+                name: "no_contact.band_end",
+                value: n.band_end,
+            });
+        }
+    }
     for (name, value) in all {
         if let Some(value) = value {
             if !(value.is_finite() && value > 0.0) {

@@ -109,6 +109,8 @@ pub struct DrcController {
     pub(super) sensing: Option<Box<Sensing>>,
     /// The watchdog (no trigger set: never holds).
     pub(super) watchdog: Watchdog,
+    /// The approach's slowdown ([`super::approach`]).
+    pub(super) approach: Option<super::approach::Slowdown>,
     /// The torque-rate limit on the command, when set.
     pub(super) torque_rate: Option<TorqueRateLimit>,
     /// Ticks whose command the torque-rate limit clamped.
@@ -451,11 +453,26 @@ impl DrcController {
         } else {
             1.0
         };
-        let torque_binds = !hold && r <= 1.0 - force_rate;
-        let ldot = if hold { 0.0 } else { (1.0 - force_rate).min(r) };
+        // The approach band slows the path (super::approach): the plan's
+        // own clock t − H − t₀ at r(on-time), and the delayed path
+        // variable at r(l) times the laws' rate, so that both cross the
+        // band at most at its speed.
+        let (slow_on, slow) = match (&self.approach, layout.held) {
+            (Some(a), true) if !hold => {
+                let on_time = input.t - state[layout.held()] - self.start_time;
+                (
+                    a.rate(on_time, self.path.sample(on_time).velocity.norm()),
+                    a.rate(l, self.path.sample(l).velocity.norm()),
+                )
+            }
+            _ => (1.0, 1.0),
+        };
+        let force_ldot = (1.0 - force_rate) * slow;
+        let torque_binds = !hold && r <= force_ldot;
+        let ldot = if hold { 0.0 } else { force_ldot.min(r) };
         let delay_rate = 1.0 - ldot;
         let held_time = if layout.held {
-            state_rate[layout.held()] = if hold { 1.0 } else { 0.0 };
+            state_rate[layout.held()] = if hold { 1.0 } else { 1.0 - slow_on };
             state[layout.held()]
         } else {
             0.0
@@ -466,7 +483,7 @@ impl DrcController {
             Some(tau) if !hold => {
                 let filtered = state[layout.rate()];
                 state_rate[layout.rate()] = (1.0 - force_rate - filtered) / tau;
-                filtered.min(r)
+                (filtered * slow).min(r)
             }
             _ => ldot,
         };
@@ -510,6 +527,7 @@ impl DrcController {
             &self.inner.tool_position(),
             l,
         );
+        self.watchdog.watch_contact(input.t, law_force, l);
         if let Some(limit) = self.watchdog.settings.ik_residual {
             let residual = self.inner.ik_residual();
             if residual > limit || residual.is_nan() {

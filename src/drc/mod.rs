@@ -30,8 +30,8 @@ mod sensing;
 pub use builder::{DrcBuilder, DrcError, SearchSettings, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
 pub use safety::{
-    HoldReason, StallSettings, TorqueRateLimit, TriggerCounts, Watchdog, WatchdogSettings,
-    STALLED_RATE,
+    HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, TriggerCounts, Watchdog,
+    WatchdogSettings, STALLED_RATE,
 };
 pub use search::SpiralSearch;
 pub use sensing::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};

@@ -20,6 +20,21 @@ pub struct WatchdogSettings {
     pub ik_residual: Option<f64>,
     /// A jam: the path stalled by force, with no progress ([`StallSettings`]).
     pub stall: Option<StallSettings>,
+    /// The surface did not come: no contact force reached the threshold
+    /// before the path reached the end of the approach's band
+    /// ([`NoContactSettings`], set by [`crate::drc::approach`]).
+    pub no_contact: Option<NoContactSettings>,
+}
+
+/// The no-contact trigger: the path variable reached `band_end` before
+/// any contact's normal force reached `threshold`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NoContactSettings {
+    /// The end of the slowed approach band, path time (s, of the path the
+    /// controller runs).
+    pub band_end: f64,
+    /// The force that marks the contact, N.
+    pub threshold: f64,
 }
 
 /// The jam trigger: for `window` seconds the contacts have stalled the
@@ -95,6 +110,13 @@ pub enum HoldReason {
         /// The path variable where it stalled, s.
         path_variable: f64,
     },
+    /// The approach reached the end of its band without a contact
+    /// ([`NoContactSettings`]): the surface is farther than the plan's
+    /// uncertainty.
+    NoContact {
+        /// The band's end, path time, s.
+        band_end: f64,
+    },
     /// The hole search reached its radius without finding the hole
     /// ([`SpiralSearch`](super::SpiralSearch)).
     SearchExhausted {
@@ -141,6 +163,10 @@ impl std::fmt::Display for HoldReason {
                 "jammed: the path stalled at l = {path_variable:.3} s with {force:.1} N for {duration:.2} s while the tool moved {:.2} mm",
                 moved * 1e3
             ),
+            HoldReason::NoContact { band_end } => write!(
+                f,
+                "no contact: the approach reached the end of its band (l = {band_end:.3} s) without touching"
+            ),
             HoldReason::SearchExhausted { radius, searched } => write!(
                 f,
                 "the hole search found nothing within {:.1} mm of the planned axis ({:.0} mm searched)",
@@ -166,6 +192,8 @@ pub struct TriggerCounts {
     pub jammed: u64,
     /// The search exhausted.
     pub search_exhausted: u64,
+    /// No contact by the end of the approach.
+    pub no_contact: u64,
 }
 
 /// The watchdog's state: latched once tripped, until
@@ -189,6 +217,9 @@ pub struct Watchdog {
     /// Where and when the current stall began: its time, s, the tool's
     /// position, m, and the path variable, s.
     pub stall_start: Option<(f64, nalgebra::Vector3<f64>, f64)>,
+    /// When a law's force first reached the no-contact trigger's
+    /// threshold, s (the contact mark; `None`: not yet).
+    pub touched: Option<f64>,
 }
 
 impl Watchdog {
@@ -202,6 +233,7 @@ impl Watchdog {
             HoldReason::IkResidual { .. } => c.ik_residual += 1,
             HoldReason::Jammed { .. } => c.jammed += 1,
             HoldReason::SearchExhausted { .. } => c.search_exhausted += 1,
+            HoldReason::NoContact { .. } => c.no_contact += 1,
         }
         self.trip.get_or_insert((t, reason));
     }
@@ -216,6 +248,26 @@ impl Watchdog {
         self.trip = None;
         self.counts = TriggerCounts::default();
         self.stall_start = None;
+        self.touched = None;
+    }
+
+    /// The no-contact trigger's tick: `force`, the largest measured
+    /// normal force, and the path variable `l`.
+    pub(super) fn watch_contact(&mut self, t: f64, force: f64, l: f64) {
+        let Some(s) = self.settings.no_contact else {
+            return;
+        };
+        if self.touched.is_none() && force >= s.threshold {
+            self.touched = Some(t);
+        }
+        if self.touched.is_none() && l >= s.band_end {
+            self.raise(
+                t,
+                HoldReason::NoContact {
+                    band_end: s.band_end,
+                },
+            );
+        }
     }
 
     /// The jam trigger's tick at time `t`: whether the path is stalled by

@@ -17,7 +17,6 @@
 mod curve;
 pub mod height_field;
 mod line;
-mod retimed;
 mod surface;
 mod timed;
 mod timing;
@@ -25,7 +24,6 @@ mod timing;
 pub use curve::{Curve, Segment};
 pub use height_field::{HeightField, Projection};
 pub use line::StraightLine;
-pub use retimed::{Retimed, SpeedCap, RETIME_STEP};
 pub use surface::{Surface, SurfacePath, PROJECTED_STEP};
 pub use timed::TimedPath;
 pub use timing::{ConstantSpeed, MinimumJerk, TimingLaw, Trapezoidal};

@@ -572,6 +572,7 @@ impl Scenario {
                 sensor_range: w.sensor_range,
                 force_limit: w.force_limit,
                 ik_residual: w.ik_residual,
+                no_contact: None,
                 stall: w.stall.as_ref().map(|s| {
                     let d = crate::drc::StallSettings::default();
                     crate::drc::StallSettings {

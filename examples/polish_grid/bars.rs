@@ -1,0 +1,243 @@
+//! The grid's cells and issue 21's bars (shared with `tests/approach.rs`'s
+//! subset through `#[path]`).
+
+use std::path::Path;
+
+use delayref::analysis::trace::TraceStats;
+use delayref::scenario::Scenario;
+
+/// One cell: the table's stiffness (N/m), friction, the target force 1/α
+/// (N) and the table's height above where the plan expects it (m).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct GridCell {
+    pub k: f64,
+    pub mu: f64,
+    pub force: f64,
+    pub shift: f64,
+}
+
+/// The issue's grid: 5 stiffnesses × 2 frictions × 3 forces × 3 heights,
+/// without k = 10³ N/m at 20 N (the 2 cm plan through the arm's stiffness
+/// cannot reach it there): 84 cells.
+pub fn grid() -> Vec<GridCell> {
+    let mut out = Vec::new();
+    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+        for mu in [0.3, 0.6] {
+            for force in [5.0, 10.0, 20.0] {
+                if k == 1e3 && force == 20.0 {
+                    continue;
+                }
+                for shift in [-0.005, 0.0, 0.005] {
+                    out.push(GridCell {
+                        k,
+                        mu,
+                        force,
+                        shift,
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The bundled polishing scenario with the cell's table and α, 20 s, and
+/// `[drc.approach]` at its defaults when `approach`.
+pub fn scenario(root: &Path, c: &GridCell, approach: bool) -> Scenario {
+    let mut s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("bundled");
+    let b = 0.2 * (c.k * 3.0).sqrt();
+    for (field, value) in [
+        ("environment[0].stiffness", c.k.to_string()),
+        ("environment[0].damping", b.to_string()),
+        ("environment[0].friction", c.mu.to_string()),
+        (
+            "environment[0].position",
+            format!("[0.0, 0.0, {}]", 0.40 + c.shift),
+        ),
+        ("drc.law[0].alpha", (1.0 / c.force).to_string()),
+        ("sim.duration", "20.0".to_string()),
+    ] {
+        s.set(field, &value).expect("a bundled field");
+    }
+    if approach {
+        s.set("drc.approach.contact", "\"table\"").expect("a field");
+    }
+    s
+}
+
+/// A cell's figures against the bars (all forces × α, i.e. over 1/α).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct CellFigures {
+    /// |mean over the passes' interiors · α − 1|.
+    pub passes: f64,
+    /// |mean over the last half of the contact · α − 1|.
+    pub last_half: f64,
+    /// Fraction of the time out of contact from 0.5 s after the touch.
+    pub out_of_contact: f64,
+    /// The largest force over the first 0.5 s after the touch, × α.
+    pub touch_peak: f64,
+    /// The largest force from 0.5 s after the touch, × α.
+    pub late_peak: f64,
+    /// α · RMS(ΔF) over the last half of the contact.
+    pub chatter: f64,
+    /// Completion over the plan's duration (∞: not completed).
+    pub completion: f64,
+}
+
+/// The bars, in [`CellFigures`]' order.
+pub const BARS: [(&str, f64); 7] = [
+    ("passes", 0.02),
+    ("last_half", 0.03),
+    ("out_of_contact", 0.01),
+    ("touch_peak", 2.0),
+    ("late_peak", 1.3),
+    ("chatter", 0.02),
+    ("completion", 1.5),
+];
+
+impl CellFigures {
+    fn values(&self) -> [f64; 7] {
+        [
+            self.passes,
+            self.last_half,
+            self.out_of_contact,
+            self.touch_peak,
+            self.late_peak,
+            self.chatter,
+            self.completion,
+        ]
+    }
+
+    /// The bars it misses.
+    pub fn misses(&self) -> Vec<&'static str> {
+        BARS.iter()
+            .zip(self.values())
+            .filter(|((_, bar), v)| v.is_nan() || *v > *bar)
+            .map(|((name, _), _)| *name)
+            .collect()
+    }
+
+    /// The largest figure over its bar.
+    pub fn worst(&self) -> f64 {
+        BARS.iter()
+            .zip(self.values())
+            .map(|((_, bar), v)| {
+                if v.is_finite() {
+                    v / bar
+                } else {
+                    f64::INFINITY
+                }
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
+/// The bundled plan's duration, s (without the approach).
+pub fn plan_duration(root: &Path) -> f64 {
+    let s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("bundled");
+    s.build().expect("builds").path_duration()
+}
+
+/// Runs the cell and measures it.
+pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, String> {
+    let plan = plan_duration(root);
+    let mut cell = scenario(root, c, approach)
+        .build()
+        .map_err(|e| e.to_string())?;
+    let out = cell.run().map_err(|e| e.to_string())?;
+    let rec = &out.recorder;
+    let col = |name: &str| rec.column(name).ok_or_else(|| format!("no column {name}"));
+    let (t, f) = (col("t")?, rec.force("table").ok_or("no table force")?);
+    let alpha = 1.0 / c.force;
+    let stats = TraceStats::new(&t, &f, alpha).ok_or("it never touches")?;
+    let t0 = stats.first_touch_time;
+    let touch_peak = t
+        .iter()
+        .zip(&f)
+        .filter(|(ti, _)| **ti >= t0 && **ti <= t0 + 0.5)
+        .map(|(_, f)| *f)
+        .fold(0.0, f64::max);
+    let late_peak = t
+        .iter()
+        .zip(&f)
+        .filter(|(ti, _)| **ti > t0 + 0.5)
+        .map(|(_, f)| *f)
+        .fold(0.0, f64::max);
+    // The passes' interiors: the reference cruising at the plan's 5 cm/s,
+    // in touch, from 0.3 s after each corner.
+    let (x, y) = (col("xd_x")?, col("xd_y")?);
+    let dt = t[1] - t[0];
+    let (mut run, mut sum, mut n) = (0usize, 0.0, 0usize);
+    for k in 1..t.len() {
+        let speed = ((x[k] - x[k - 1]).powi(2) + (y[k] - y[k - 1]).powi(2)).sqrt() / dt;
+        run = if speed > 0.99 * 0.05 && f[k] > 0.0 {
+            run + 1
+        } else {
+            0
+        };
+        if run as f64 * dt > 0.3 {
+            sum += f[k];
+            n += 1;
+        }
+    }
+    let passes = if n > 0 {
+        (sum / n as f64 * alpha - 1.0).abs()
+    } else {
+        f64::INFINITY
+    };
+    Ok(CellFigures {
+        passes,
+        last_half: (stats.mean * alpha - 1.0).abs(),
+        out_of_contact: stats.out_of_contact,
+        touch_peak: touch_peak * alpha,
+        late_peak: late_peak * alpha,
+        chatter: stats.chatter,
+        completion: out
+            .summary
+            .completion_time
+            .map_or(f64::INFINITY, |c| c / plan),
+    })
+}
+
+/// The report, worst cells first.
+pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
+    let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
+    let (title, setting) = if approach {
+        (
+            "with",
+            "`[drc.approach]` at its defaults (stiffness bound 3·10⁶ N/m, ± 5 mm)",
+        )
+    } else {
+        ("without", "no `[drc.approach]` (the scenario as bundled)")
+    };
+    let mut s = format!(
+        "# The polishing grid {title} `[drc.approach]` (issue 21)\n\n\
+         Written by `cargo run --release --example polish_grid`: `polish_ur5e.toml` with the table's \
+         stiffness, damping (ζ = 0.1 for 3 kg), friction and height and the law's α changed, \
+         {setting}, 20 s at the default \
+         1 ms step. Forces are over 1/α. Bars: passes ≤ 0.02, last half ≤ 0.03, out of contact ≤ 1 %, \
+         first-touch peak ≤ 2, later peak ≤ 1.3, chatter ≤ 0.02, completion ≤ 1.5× the plan's \
+         10.46 s. **{pass}/{n} cells meet every bar.**\n\n\
+         | k (N/m) | μ | 1/α (N) | table (mm) | passes | last half | out | touch peak | later peak | chatter | completion | misses |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        n = rows.len()
+    );
+    for (c, f) in rows {
+        s += &format!(
+            "| {:.0e} | {} | {} | {:+.0} | {:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {} |\n",
+            c.k,
+            c.mu,
+            c.force,
+            c.shift * 1e3,
+            f.passes,
+            f.last_half,
+            f.out_of_contact * 100.0,
+            f.touch_peak,
+            f.late_peak,
+            f.chatter,
+            f.completion,
+            f.misses().join(", ")
+        );
+    }
+    s
+}
