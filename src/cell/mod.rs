@@ -67,7 +67,7 @@ pub struct Cell {
 
 impl Cell {
     /// The approach plan, when the cell slows its approach
-    /// ([`CellBuilder::approach`](super::CellBuilder::approach)).
+    /// ([`CellBuilder::approach`](crate::cell::CellBuilder::approach)).
     pub fn approach(&self) -> Option<&crate::drc::approach::ApproachPlan> {
         self.approach.as_ref()
     }
