@@ -232,27 +232,72 @@ fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
 mod bars;
 
 #[test]
-fn the_grid_subset_touches_within_twice_the_limit_and_stays_in_touch_at_every_stiffness() {
-    // A subset of examples/polish_grid (docs/stiff_contacts/polish_grid.md):
-    // every k, the grippy table and the smallest force (the slowest, most
-    // impact-prone cells), the table 5 mm either way. The bars the
-    // approach holds everywhere: the first touch, contact, chatter; and
-    // the later force within 2.1/α as measured (issue 21's bar is 1.3/α,
-    // which the corners on μ = 0.6 still miss: docs/stiff_contacts.md).
+fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
+    // docs/stiff_contacts/polish_grid.json (examples/polish_grid, 84 cells):
+    // for every k its worst cell is run again and must give the committed
+    // figures (the simulation is deterministic) and misses; and the grid's
+    // misses are what docs/stiff_contacts.md says: completion (5 N, the
+    // table 5 mm late) and the pass means on 10³ N/m, nothing else.
     let root = common::root();
-    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
-        for shift in [-0.005, 0.005] {
-            let c = bars::GridCell {
-                k,
-                mu: 0.6,
-                force: 5.0,
-                shift,
-            };
-            let f = bars::run(&root, &c, true).unwrap();
-            assert!(f.touch_peak <= 2.0, "{c:?}: {f:?}");
-            assert!(f.out_of_contact <= 0.01, "{c:?}: {f:?}");
-            assert!(f.chatter <= 0.02, "{c:?}: {f:?}");
-            assert!(f.late_peak <= 2.1, "{c:?}: {f:?}");
+    let text = std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid.json")).unwrap();
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 84);
+    for row in &rows {
+        for m in row["misses"].as_array().unwrap() {
+            let m = m.as_str().unwrap();
+            let k = row["cell"]["k"].as_f64().unwrap();
+            assert!(
+                m == "completion" || (m == "passes" && k == 1e3),
+                "{m} in {row}"
+            );
         }
     }
+    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+        let worst = rows
+            .iter()
+            .find(|r| r["cell"]["k"].as_f64() == Some(k))
+            .expect("the rows are sorted worst first");
+        let cell = &worst["cell"];
+        let c = bars::GridCell {
+            k,
+            mu: cell["mu"].as_f64().unwrap(),
+            force: cell["force"].as_f64().unwrap(),
+            shift: cell["shift"].as_f64().unwrap(),
+        };
+        let f = bars::run(&root, &c, true).unwrap();
+        let committed = &worst["figures"];
+        for (name, value) in [
+            ("passes", f.passes),
+            ("last_half", f.last_half),
+            ("touch_peak", f.touch_peak),
+            ("late_peak", f.late_peak),
+            ("chatter", f.chatter),
+            ("completion", f.completion),
+        ] {
+            let c0 = committed[name].as_f64().unwrap();
+            assert!(
+                (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
+                "{c:?} {name}: {value} vs {c0}"
+            );
+        }
+        let misses: Vec<&str> = worst["misses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m.as_str().unwrap())
+            .collect();
+        assert_eq!(f.misses(), misses, "{c:?}");
+    }
+    // Without the approach a stiff cell fails at its first touch.
+    let c = bars::GridCell {
+        k: 1e6,
+        mu: 0.6,
+        force: 5.0,
+        shift: 0.0,
+    };
+    let f = bars::run(&root, &c, false).unwrap();
+    assert!(
+        f.touch_peak > 10.0 && f.misses().contains(&"touch_peak"),
+        "{f:?}"
+    );
 }

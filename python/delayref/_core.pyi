@@ -209,7 +209,11 @@ class Controller:
     def path_variable(self) -> float: ...
     @property
     def reference_position(self) -> Array: ...
-    def signals(self) -> Dict[str, Any]: ...
+    def signals(self) -> Dict[str, Any]:
+        """The last step's path_variable, delay, delay_rate,
+        reference_position, reference_velocity, tool_position, ik_residual and
+        held_time (s the path has been held: watchdog holds and the approach's
+        partial hold)."""
 
 class Scenario:
     """A whole cell in TOML, with dotted-path overrides."""

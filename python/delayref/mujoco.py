@@ -643,6 +643,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         cols[f"F_{name}"] = []
         cols[f"depth_{name}"] = []
     actuators = _Actuators(scenario.plant(), robot["dt"])
+    held: List[float] = []
     t = 0.0
     for k in range(ticks + 1):
         forces = plant.contact_forces()
@@ -661,6 +662,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
             cols[f"xd_{c}"].append(s["reference_position"][a])
             cols[f"x_{c}"].append(s["tool_position"][a])
         cols["ik_residual"].append(s["ik_residual"])
+        held.append(s["held_time"])
         depths = plant.contact_depths()
         for name, f in forces.items():
             cols[f"F_{name}"].append(f)
@@ -675,7 +677,7 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     return Result(
         signals=signals,
-        summary=_summary(signals, plant, nv, robot, scenario.get("drc.mode") == "directional"),
+        summary=_summary(signals, plant, nv, robot, scenario.get("drc.mode") != "scalar", np.asarray(held)),
         xml=plant.xml,
         nv=nv,
         contact_names=list(plant.stiffness),
@@ -698,7 +700,7 @@ def _path_error(sig, samples) -> float:
     return worst
 
 
-def _summary(sig, plant, nv, robot, directional):
+def _summary(sig, plant, nv, robot, directional, held):
     t = sig["t"]
     dt = t[1] - t[0] if len(t) > 1 else 0.0
     contacts = {}
@@ -715,7 +717,9 @@ def _summary(sig, plant, nv, robot, directional):
     tool = np.stack([sig["x_x"], sig["x_y"], sig["x_z"]], axis=1)
     ref = np.stack([sig["xd_x"], sig["xd_y"], sig["xd_z"]], axis=1)
     l_f, t0 = robot["path_duration"], robot["path_start"]
-    done = np.flatnonzero(t - t0 >= l_f) if directional else np.flatnonzero(sig["l"] >= l_f)
+    # Done as delayref's controller counts it: the on-time path variable
+    # (t − held time − start) in the directional mode, l otherwise.
+    done = np.flatnonzero(t - held - t0 >= l_f) if directional else np.flatnonzero(sig["l"] >= l_f)
     return {
         "completion_time": float(t[done[0]]) if len(done) else None,
         "final_path_variable": float(sig["l"][-1]),

@@ -258,7 +258,10 @@ impl PyController {
     }
 
     /// The signals of the last step: path variable, delay, delay rate,
-    /// reference position and velocity, tool position, IK residual.
+    /// reference position and velocity, tool position, IK residual, and the
+    /// time the path has been held (`held_time`, s: watchdog holds and the
+    /// approach's partial hold; the on-time path variable is
+    /// `t − held_time − path start`).
     fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.drc.signals();
         let d = PyDict::new(py);
@@ -275,6 +278,7 @@ impl PyController {
         )?;
         d.set_item("tool_position", vector(py, s.tool_position.as_slice()))?;
         d.set_item("ik_residual", s.ik_residual)?;
+        d.set_item("held_time", s.held_time)?;
         Ok(d)
     }
 }

@@ -419,12 +419,12 @@ impl CellBuilder {
             .iter()
             .find(|(name, _)| name == contact)
             .ok_or_else(|| CellError::Approach(ApproachError::NoLaw(contact.clone())))?;
-        let budget = law
-            .1
-            .build()
-            .ok()
+        let built = law.1.build().ok();
+        let budget = built
+            .as_ref()
             .and_then(|l| l.equilibrium_force(1.0))
             .unwrap_or(f64::NAN);
+        let slope = built.map_or(f64::NAN, |l| l.slope(budget));
         let plan = crate::drc::approach::plan(
             &self.model,
             self.tool,
@@ -435,10 +435,14 @@ impl CellBuilder {
             settings,
         )
         .map_err(CellError::Approach)?;
-        let Some(plan) = plan else {
-            return Ok((path, None));
-        };
-        Ok((path, Some(plan)))
+        Ok((
+            path,
+            plan.map(|p| crate::drc::approach::ApproachPlan {
+                law_slope: slope,
+                regulation_gain: settings.regulation_gain,
+                ..p
+            }),
+        ))
     }
 
     /// The DRC of the cell: its laws by contact name, mode, force filter
@@ -504,6 +508,8 @@ impl CellBuilder {
             drc = drc.approach(crate::drc::approach::Slowdown {
                 cap: plan.cap,
                 ramp: settings.ramp,
+                regulation_gain: plan.regulation_gain,
+                slope: plan.law_slope,
             });
         }
         if let Some(search) = self.search.clone() {

@@ -30,21 +30,35 @@
 //!
 //! # How the controller slows it ([`Slowdown`])
 //!
-//! The DRC holds the path in part over the band: on the plan's own clock
-//! (the on-time path variable `l_on = t − H − t₀`) the path advances at
-//! `r(l_on) = 1 − w (1 − min(1, v / |g′(l_on)|))` instead of 1, `w` the
-//! band's window (1 on it, a quintic smoothstep over `ramp` s of path on
-//! either side). The share `1 − r` goes into the held time `H` and the
-//! delay, as a watchdog hold does whole, so the reference crosses the band
-//! at most at `v` whatever the delay mode, and the laws' own delay acts on
-//! top once the tool touches. The slowed stretch is the band only, not the
-//! whole approach: the plan's speed returns past it.
+//! Over the band the DRC holds the path in part, on its two clocks: the
+//! plan's own (the on-time path variable `t − H − t₀`, which carries the
+//! passes in the directional modes) and the delayed path variable `l`
+//! (which carries the motion into the surface). Each advances at
+//! `r = 1 − w (1 − min(1, v / |g′|))` times its usual rate, `w` the band's
+//! window (1 on it, a quintic smoothstep over `ramp` s of path either
+//! side); the shares go into the held time `H` and the delay as a
+//! watchdog hold's do.
 //!
-//! Returning to the plan's speed at the touch (or once the force had
-//! built) was tried: the on-time part then starts the first pass at once,
-//! and on a 3·10⁶ N/m, μ = 0.6 table met 5 mm late the tool lifted off at
-//! the pass's start and bounced at up to 19/α. Crossing the whole band
-//! slowly, it touched at 1.1/α and stayed in touch.
+//! The first law force of [`TOUCH_FRACTION`] of the budget marks the
+//! touch. From then:
+//!
+//! * the plan's clock returns to its speed over `ramp` s (the passes start
+//!   on time after a surface met early or late);
+//! * the delayed path variable's factor becomes
+//!   `max(r, min(1, G / (c′ |g′(l)|)))`, with `c′` the law's slope at the
+//!   budget (α for `c = αF`) and `G` the `regulation_gain`: the reference
+//!   then moves into the surface at most `G` m/s per newton of force
+//!   error. With the arm's servo stiffness `K` along the normal (Λ kp,
+//!   about 4800 N/m for the bundled UR5e's OSC), `K G` is the force
+//!   loop's rate: 11 s⁻¹ at the default `G` = 2.25 mm/(N·s), where the
+//!   plan's own speed (5 cm/s at 1/α = 5 N: `K α v` = 48 s⁻¹) bounces on
+//!   10⁶–3·10⁶ N/m.
+//!
+//! `G` was set on issue 21's grid (`examples/polish_grid`): at 2.5
+//! mm/(N·s) the 10⁶ N/m, μ = 0.6, 5 N cells hop (2.1/α, 0.9 % out of
+//! contact), at 2.0 the 20 N corners on μ = 0.6 reach 1.33/α and the
+//! 10³ N/m passes are 3 % low; 2.25 meets both bars on every cell (the
+//! corners at 1.2994/α against 1.3: no margin).
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -80,6 +94,9 @@ pub struct ApproachSettings {
     pub surface_uncertainty: f64,
     /// The slow stretch's ramps in and out, s of the path (default 0.05).
     pub ramp: f64,
+    /// Once in touch, how fast the reference may move into the surface per
+    /// newton of force error, m/(N·s) (default 0.00225; module docs).
+    pub regulation_gain: f64,
 }
 
 impl Default for ApproachSettings {
@@ -88,6 +105,7 @@ impl Default for ApproachSettings {
             stiffness_bound: 3e6,
             surface_uncertainty: 0.005,
             ramp: 0.05,
+            regulation_gain: 0.00225,
         }
     }
 }
@@ -110,6 +128,10 @@ pub struct ApproachPlan {
     pub budget: f64,
     /// The force that marks the contact, N ([`TOUCH_FRACTION`] of the budget).
     pub touch_threshold: f64,
+    /// The law's slope `c′` at the budget, 1/N (NaN until the cell sets it).
+    pub law_slope: f64,
+    /// `G`, m/(N·s) (module docs).
+    pub regulation_gain: f64,
     /// The settings it used.
     pub stiffness_bound: f64,
     /// m.
@@ -175,6 +197,7 @@ pub fn plan(
     for (name, value) in [
         ("stiffness_bound", settings.stiffness_bound),
         ("surface_uncertainty", settings.surface_uncertainty),
+        ("regulation_gain", settings.regulation_gain),
     ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(ApproachError::Setting { name, value });
@@ -235,6 +258,8 @@ pub fn plan(
         effective_mass,
         budget,
         touch_threshold: TOUCH_FRACTION * budget,
+        law_slope: f64::NAN,
+        regulation_gain: settings.regulation_gain,
         stiffness_bound: settings.stiffness_bound,
         surface_uncertainty: u,
     }))
@@ -302,19 +327,49 @@ fn effective_mass(
     1.0 / jn.dot(&chol.solve(&jn))
 }
 
-/// The band's slowdown as the controller applies it (module docs): the
-/// band in path time, its speed cap and its ramps.
+/// The band's slowdown as the controller applies it (module docs).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Slowdown {
     /// The band and its cap.
     pub cap: SpeedCap,
-    /// The ramps, s of path.
+    /// The ramps, s of path (and s of time after the touch).
     pub ramp: f64,
+    /// `G`, m/s of reference per newton of force error once in touch.
+    pub regulation_gain: f64,
+    /// The law's slope `c′` at the budget, 1/N.
+    pub slope: f64,
 }
 
 impl Slowdown {
-    /// The path's rate at path time `l` where the plan's speed is `speed`
-    /// (m/s).
+    /// The plan's clock's factor at on-time path time `l` (plan speed
+    /// `speed`, m/s), `since_touch` s after the touch (`None`: not yet).
+    pub fn on_time_rate(&self, l: f64, speed: f64, since_touch: Option<f64>) -> f64 {
+        let r = self.rate(l, speed);
+        match since_touch {
+            None => r,
+            Some(_) if self.ramp <= 0.0 => 1.0,
+            Some(s) => r + (1.0 - r) * (s / self.ramp).clamp(0.0, 1.0),
+        }
+    }
+
+    /// The delayed path variable's factor at `l` (plan speed `speed`).
+    pub fn delayed_rate(&self, l: f64, speed: f64, since_touch: Option<f64>) -> f64 {
+        let r = self.rate(l, speed);
+        match since_touch {
+            None => r,
+            Some(_) => {
+                let regulated = if self.slope * speed > 0.0 {
+                    (self.regulation_gain / (self.slope * speed)).min(1.0)
+                } else {
+                    1.0
+                };
+                r.max(regulated)
+            }
+        }
+    }
+
+    /// The band's factor at path time `l` where the plan's speed is
+    /// `speed` (m/s).
     pub fn rate(&self, l: f64, speed: f64) -> f64 {
         let ramp = self.ramp;
         let window = |x: f64| {

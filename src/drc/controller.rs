@@ -454,15 +454,15 @@ impl DrcController {
             1.0
         };
         // The approach band slows the path (super::approach): the plan's
-        // own clock t − H − t₀ at r(on-time), and the delayed path
-        // variable at r(l) times the laws' rate, so that both cross the
-        // band at most at its speed.
+        // own clock t − H − t₀ and the delayed path variable (times the
+        // laws' rate) each by their factor.
         let (slow_on, slow) = match (&self.approach, layout.held) {
             (Some(a), true) if !hold => {
                 let on_time = input.t - state[layout.held()] - self.start_time;
+                let since = self.watchdog.touched.map(|t0| input.t - t0);
                 (
-                    a.rate(on_time, self.path.sample(on_time).velocity.norm()),
-                    a.rate(l, self.path.sample(l).velocity.norm()),
+                    a.on_time_rate(on_time, self.path.sample(on_time).velocity.norm(), since),
+                    a.delayed_rate(l, self.path.sample(l).velocity.norm(), since),
                 )
             }
             _ => (1.0, 1.0),

@@ -555,6 +555,10 @@ pub struct ApproachSpec {
     /// The slow stretch's ramps, s of the path.
     #[serde(default)]
     pub ramp: Option<f64>,
+    /// Once in touch, the reference's speed into the surface per newton of
+    /// force error, m/(N·s).
+    #[serde(default)]
+    pub regulation_gain: Option<f64>,
     /// The contact whose law's force limit is the budget (default: the
     /// first law's).
     #[serde(default)]

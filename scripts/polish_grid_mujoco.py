@@ -1,0 +1,102 @@
+"""Issue 21's polishing grid under MuJoCo, with `[drc.approach]`: the cells
+of `examples/polish_grid` (see `examples/polish_grid/bars.rs`) run by
+`delayref.mujoco.cosimulate` and held to the issue's bars, MuJoCo's
+first-touch bar being 3/α (its constraint takes an impact as a heavier
+tool would). Writes markdown, worst cells first; about 10 minutes:
+
+    .venv/bin/python scripts/polish_grid_mujoco.py > docs/stiff_contacts/polish_grid_mujoco.md
+"""
+
+import math
+import pathlib
+
+import numpy as np
+
+import delayref
+import delayref.mujoco
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+PLAN = 10.455410480826476  # the bundled plan's duration, s (examples/polish_grid/bars.rs)
+BARS = dict(passes=0.02, last_half=0.03, out_of_contact=0.01, touch_peak=3.0, late_peak=1.3,
+            chatter=0.02, completion=1.5)
+
+
+def grid():
+    for k in (1e3, 1e4, 1e5, 1e6, 3e6):
+        for mu in (0.3, 0.6):
+            for force in (5.0, 10.0, 20.0):
+                if k == 1e3 and force == 20.0:
+                    continue
+                for shift in (-0.005, 0.0, 0.005):
+                    yield dict(k=k, mu=mu, force=force, shift=shift)
+
+
+def scenario(c):
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.set("environment[0].stiffness", c["k"])
+    s.set("environment[0].damping", 0.2 * math.sqrt(c["k"] * 3.0))
+    s.set("environment[0].friction", c["mu"])
+    s.set("environment[0].position", [0.0, 0.0, 0.40 + c["shift"]])
+    s.set("drc.law[0].alpha", 1.0 / c["force"])
+    s.set("sim.duration", 20.0)
+    s.set("drc.approach.contact", "table")
+    return s
+
+
+def figures(res, force):
+    """bars.rs's measures on a co-simulation's record."""
+    sig = res.signals
+    t, f = sig["t"], sig["F_table"]
+    a = 1.0 / force
+    touch = np.flatnonzero(f > 0)
+    if touch.size == 0:
+        return None
+    i0, t0 = touch[0], t[touch[0]]
+    contact = f[i0:]
+    half = contact[len(contact) // 2:]
+    late = f[t >= t0 + 0.5]
+    dt = t[1] - t[0]
+    speed = np.hypot(np.diff(sig["xd_x"]), np.diff(sig["xd_y"])) / dt
+    run, keep = 0, []
+    for k in range(1, len(t)):
+        run = run + 1 if speed[k - 1] > 0.99 * 0.05 and f[k] > 0 else 0
+        if run * dt > 0.3:
+            keep.append(f[k])
+    done = res.summary["completion_time"]
+    return dict(
+        passes=abs(np.mean(keep) * a - 1.0) if keep else math.inf,
+        last_half=abs(half.mean() * a - 1.0),
+        out_of_contact=float(np.mean(late <= 0)) if late.size else 0.0,
+        touch_peak=float(f[(t >= t0) & (t <= t0 + 0.5)].max()) * a,
+        late_peak=float(late.max(initial=0.0)) * a,
+        chatter=a * math.sqrt(np.mean(np.diff(half) ** 2)),
+        completion=done / PLAN if done is not None else math.inf,
+    )
+
+
+def main():
+    rows = []
+    for c in grid():
+        fig = figures(delayref.mujoco.cosimulate(scenario(c)), c["force"])
+        misses = [k for k, bar in BARS.items() if fig is None or not fig[k] <= bar]
+        worst = math.inf if fig is None else max(fig[k] / bar for k, bar in BARS.items())
+        rows.append((worst, c, fig, misses))
+    rows.sort(key=lambda r: -r[0])
+    ok = sum(1 for r in rows if not r[3])
+    print("# The polishing grid with `[drc.approach]` under MuJoCo (issue 21)\n")
+    print("Written by `scripts/polish_grid_mujoco.py`: the cells of `examples/polish_grid` under "
+          "`delayref.mujoco.cosimulate` (MuJoCo 4.0.1, 1 ms). Bars as there, the first-touch peak's "
+          f"3/α. **{ok}/{len(rows)} cells meet every bar.**\n")
+    print("| k (N/m) | μ | 1/α (N) | table (mm) | passes | last half | out | touch peak | later peak | chatter | completion | misses |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for _, c, f, misses in rows:
+        if f is None:
+            print(f"| {c['k']:.0e} | {c['mu']} | {c['force']:g} | {c['shift'] * 1e3:+.0f} | never touches | | | | | | | all |")
+            continue
+        print(f"| {c['k']:.0e} | {c['mu']} | {c['force']:g} | {c['shift'] * 1e3:+.0f} | {f['passes']:.4f} | "
+              f"{f['last_half']:.4f} | {f['out_of_contact'] * 100:.2f} % | {f['touch_peak']:.2f} | "
+              f"{f['late_peak']:.2f} | {f['chatter']:.4f} | {f['completion']:.2f} | {', '.join(misses)} |")
+
+
+if __name__ == "__main__":
+    main()
