@@ -271,3 +271,26 @@ def test_the_pad_polishes_the_cylinder_at_one_over_alpha_on_its_normal_under_muj
     own = s.run().signals
     assert np.abs(own["F_cylinder"][on_the_passes(own, after=0.0)] / 10.0 - 1.0).max() <= 0.04
     assert worst_tilt_deg(own, s.model()) <= 2.0
+
+
+# ------------------------------------------------------ the approach (issue 21)
+
+
+def test_the_approach_bounds_the_first_touch_under_mujoco_too():
+    # scripts/polish_grid_mujoco.py's worst stiff cell, as the grid runs it:
+    # 3·10⁶ N/m, μ = 0.6, 1/α = 5 N. MuJoCo's bar for the first touch is
+    # 3/α (its constraint takes an impact as a heavier tool would).
+    import sys
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import polish_grid_mujoco as grid
+
+    cell = dict(k=3e6, mu=0.6, force=5.0, shift=0.0)
+    slowed = grid.figures(dm.cosimulate(grid.scenario(cell)), cell["force"])
+    assert slowed["touch_peak"] <= 3.0, slowed
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    for k, v in [("environment[0].stiffness", cell["k"]), ("environment[0].damping", 0.2 * math.sqrt(3e6 * 3.0)),
+                 ("environment[0].friction", cell["mu"]), ("drc.law[0].alpha", 0.2), ("sim.duration", 6.0)]:
+        s.set(k, v)
+    without = grid.figures(dm.cosimulate(s), cell["force"])
+    assert without["touch_peak"] > 3.0, without
