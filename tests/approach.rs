@@ -301,3 +301,33 @@ fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
         "{f:?}"
     );
 }
+
+#[test]
+fn the_stiff_polishing_study_succeeds_with_the_approach_and_not_without() {
+    // The first 24 runs of scenarios/studies/polish_ur5e_stiff.toml (the
+    // 200-run study is docs/stiff_contacts/montecarlo/: 200/200 with the
+    // approach, 136/200 without): stiffness log-uniform 10³–3·10⁶ N/m, μ
+    // 0.1–0.6, the table ± 5 mm; force within 2 %, completion within 1.5×.
+    use delayref::analysis::montecarlo::{self, Shard, Study};
+    let root = common::root();
+    let study = Study::load(&root.join("scenarios/studies/polish_ur5e_stiff.toml")).unwrap();
+    let scenario = |approach: bool| {
+        let mut s = common::bundled("polish_ur5e");
+        s.set("sim.duration", "20.0").unwrap();
+        if approach {
+            s.set("drc.approach.contact", "\"table\"").unwrap();
+        }
+        s
+    };
+    let failures = |s: &Scenario| {
+        let mc = montecarlo::run(s, &study, (24, 1, Shard::ALL), &|| {});
+        mc.rows
+            .iter()
+            .filter(|r| r.judge(&mc.success).is_err())
+            .map(|r| r.run)
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(failures(&scenario(true)), Vec::<usize>::new());
+    let without = failures(&scenario(false));
+    assert!(without.len() >= 5, "without the approach: {without:?}");
+}
