@@ -69,40 +69,40 @@ fn bench(c: &mut Criterion) {
                 x.rotation,
             )
             .unwrap();
-            let mut drc = DrcController::builder(&model, Box::new(path.clone()), inner.clone())
+            let plain = DrcController::builder(&model, Box::new(path.clone()), inner.clone())
                 .contacts(["table"])
                 .law("table", Box::new(Linear::new(0.1).unwrap()))
                 .build()
                 .unwrap();
             // The same with `[drc.approach]`'s slowdown over the tick's path
             // time and its no-contact trigger (issue 21: at most 1.2×).
-            let mut slowed = DrcController::builder(&model, Box::new(path), inner)
+            let plan = delayref::drc::approach::ApproachPlan {
+                expected: 1.0,
+                cap: delayref::drc::approach::SpeedCap {
+                    start: 0.5,
+                    end: 1.5,
+                    speed: 0.002,
+                },
+                effective_mass: 3.0,
+                budget: 10.0,
+                law_slope: 0.1,
+                touch_threshold: 1.0,
+                settings: Default::default(),
+            };
+            let slowed = DrcController::builder(&model, Box::new(path), inner)
                 .contacts(["table"])
                 .law("table", Box::new(Linear::new(0.1).unwrap()))
                 .watchdog(delayref::drc::WatchdogSettings {
                     no_contact: Some(delayref::drc::NoContactSettings {
-                        band_end: 1.5,
-                        threshold: 1.0,
+                        band_end: plan.cap.end,
+                        threshold: plan.touch_threshold,
                     }),
                     ..Default::default()
                 })
-                .approach(delayref::drc::approach::Slowdown {
-                    cap: delayref::drc::approach::SpeedCap {
-                        start: 0.5,
-                        end: 1.5,
-                        speed: 0.002,
-                    },
-                    ramp: 0.05,
-                    regulation_gain: 0.0025,
-                    slope: 0.1,
-                })
+                .approach(plan)
                 .build()
                 .unwrap();
             let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();
-            let mut state = vec![0.0; drc.state_len()];
-            drc.initial_state(&home, &mut state);
-            let mut rate = vec![0.0; drc.state_len()];
-            let mut tau = DVector::zeros(model.nv());
             let touch = [ContactMeasurement {
                 contact: 0,
                 normal_force: 4.0,
@@ -110,40 +110,28 @@ fn bench(c: &mut Criterion) {
                 point: x.translation,
                 force: Vector3::z() * 4.0,
             }];
-            c.bench_function(&format!("control/drc_tick/{name}/{loop_name}"), |b| {
-                b.iter(|| {
-                    let input = ControlInput {
-                        t: black_box(0.8),
-                        q: black_box(&home),
-                        v: black_box(&v),
-                        contacts: &touch,
-                        wrench: None,
-                    };
-                    drc.update(&input, &state, &mut tau, &mut rate).unwrap();
-                    tau[0]
-                })
-            });
-            let mut slowed_state = vec![0.0; slowed.state_len()];
-            slowed.initial_state(&home, &mut slowed_state);
-            let mut slowed_rate = vec![0.0; slowed.state_len()];
-            c.bench_function(
-                &format!("control/drc_tick/{name}/{loop_name}_approach"),
-                |b| {
-                    b.iter(|| {
-                        let input = ControlInput {
-                            t: black_box(0.8),
-                            q: black_box(&home),
-                            v: black_box(&v),
-                            contacts: &touch,
-                            wrench: None,
-                        };
-                        slowed
-                            .update(&input, &slowed_state, &mut tau, &mut slowed_rate)
-                            .unwrap();
-                        tau[0]
-                    })
-                },
-            );
+            for (suffix, mut drc) in [("", plain), ("_approach", slowed)] {
+                let mut state = vec![0.0; drc.state_len()];
+                drc.initial_state(&home, &mut state);
+                let mut rate = vec![0.0; drc.state_len()];
+                let mut tau = DVector::zeros(model.nv());
+                c.bench_function(
+                    &format!("control/drc_tick/{name}/{loop_name}{suffix}"),
+                    |b| {
+                        b.iter(|| {
+                            let input = ControlInput {
+                                t: black_box(0.8),
+                                q: black_box(&home),
+                                v: black_box(&v),
+                                contacts: &touch,
+                                wrench: None,
+                            };
+                            drc.update(&input, &state, &mut tau, &mut rate).unwrap();
+                            tau[0]
+                        })
+                    },
+                );
+            }
         }
     }
 }

@@ -16,7 +16,6 @@ import delayref
 import delayref.mujoco
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
-PLAN = 10.455410480826476  # the bundled plan's duration, s (examples/polish_grid/bars.rs)
 BARS = dict(passes=0.02, last_half=0.03, out_of_contact=0.01, touch_peak=3.0, late_peak=1.3,
             chatter=0.02, completion=1.5)
 
@@ -31,7 +30,8 @@ def grid():
                     yield dict(k=k, mu=mu, force=force, shift=shift)
 
 
-def scenario(c):
+def scenario(c, approach=True):
+    """The cell, as examples/polish_grid/bars.rs builds it."""
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
     s.set("environment[0].stiffness", c["k"])
     s.set("environment[0].damping", 0.2 * math.sqrt(c["k"] * 3.0))
@@ -39,12 +39,14 @@ def scenario(c):
     s.set("environment[0].position", [0.0, 0.0, 0.40 + c["shift"]])
     s.set("drc.law[0].alpha", 1.0 / c["force"])
     s.set("sim.duration", 20.0)
-    s.set("drc.approach.contact", "table")
+    if approach:
+        s.set("drc.approach.contact", "table")
     return s
 
 
-def figures(res, force):
-    """bars.rs's measures on a co-simulation's record."""
+def figures(res, force, plan):
+    """bars.rs's measures on a co-simulation's record; `plan` is the
+    path's duration, s."""
     sig = res.signals
     t, f = sig["t"], sig["F_table"]
     a = 1.0 / force
@@ -70,14 +72,15 @@ def figures(res, force):
         touch_peak=float(f[(t >= t0) & (t <= t0 + 0.5)].max()) * a,
         late_peak=float(late.max(initial=0.0)) * a,
         chatter=a * math.sqrt(np.mean(np.diff(half) ** 2)),
-        completion=done / PLAN if done is not None else math.inf,
+        completion=done / plan if done is not None else math.inf,
     )
 
 
 def main():
     rows = []
     for c in grid():
-        fig = figures(delayref.mujoco.cosimulate(scenario(c)), c["force"])
+        s = scenario(c)
+        fig = figures(delayref.mujoco.cosimulate(s), c["force"], s.robot()["path_duration"])
         misses = [k for k, bar in BARS.items() if fig is None or not fig[k] <= bar]
         worst = math.inf if fig is None else max(fig[k] / bar for k, bar in BARS.items())
         rows.append((worst, c, fig, misses))

@@ -1,36 +1,29 @@
-//! `[drc.approach]` (`drc::approach`, `path::Retimed`): the polishing
-//! raster's approach is slowed over the band where the real table may be,
-//! at the speed whose impact on the stiffness bound is the force limit,
-//! and on a 3·10⁶ N/m table the first contact then peaks below 2/α where it
-//! peaked at 40/α, wherever the table is within the band.
+//! `[drc.approach]` (`drc::approach`): the polishing raster's approach is
+//! slowed over the band where the real table may be, at the speed whose
+//! impact on the stiffness bound is the force limit, and on a 3·10⁶ N/m
+//! table the first contact then peaks below 2/α where it peaked at 40/α,
+//! wherever the table is within the band.
 
 mod common;
 
+#[path = "../examples/polish_grid/bars.rs"]
+#[allow(dead_code)]
+mod bars;
+
 use delayref::scenario::Scenario;
 
-/// `polish_ur5e` with the table's stiffness `k` (b at ζ = 0.1 for 3 kg),
-/// friction `mu`, 1/α = `force`, the table `shift` m above where the plan
-/// expects it, for 20 s; with `[drc.approach]` when `approach`.
+/// examples/polish_grid's cell: `polish_ur5e` with the table's stiffness
+/// `k` (b at ζ = 0.1 for 3 kg), friction `mu`, 1/α = `force`, the table
+/// `shift` m above where the plan expects it, for 20 s; with
+/// `[drc.approach]` when `approach`.
 fn grid_cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
-    let mut s = common::bundled("polish_ur5e");
-    let b = 0.2 * (k * 3.0).sqrt();
-    for (field, value) in [
-        ("environment[0].stiffness", k.to_string()),
-        ("environment[0].damping", b.to_string()),
-        ("environment[0].friction", mu.to_string()),
-        (
-            "environment[0].position",
-            format!("[0.0, 0.0, {}]", 0.40 + shift),
-        ),
-        ("drc.law[0].alpha", (1.0 / force).to_string()),
-        ("sim.duration", "20.0".to_string()),
-    ] {
-        s.set(field, &value).unwrap();
-    }
-    if approach {
-        s.set("drc.approach.stiffness_bound", "3e6").unwrap();
-    }
-    s
+    let c = bars::GridCell {
+        k,
+        mu,
+        force,
+        shift,
+    };
+    bars::scenario(&common::root(), &c, approach)
 }
 
 #[test]
@@ -48,14 +41,14 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
         z(plan.expected)
     );
     assert!(
-        (z(plan.band[0]) - 0.425).abs() < 5e-5,
+        (z(plan.cap.start) - 0.425).abs() < 5e-5,
         "{}",
-        z(plan.band[0])
+        z(plan.cap.start)
     );
     assert!(
-        (z(plan.band[1]) - 0.4125).abs() < 5e-5,
+        (z(plan.cap.end) - 0.4125).abs() < 5e-5,
         "{}",
-        z(plan.band[1])
+        z(plan.cap.end)
     );
     // The effective mass along the normal, independently: the ABA's
     // acceleration of the ball's bottom under a unit force along z there,
@@ -87,7 +80,7 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
     );
     // The cap: the impact at the bound is the budget, 1/α = 10 N.
     assert!((plan.budget - 10.0).abs() < 1e-9);
-    assert!((plan.speed * (3e6 * plan.effective_mass).sqrt() - 10.0).abs() < 1e-9);
+    assert!((plan.cap.speed * (3e6 * plan.effective_mass).sqrt() - 10.0).abs() < 1e-9);
     // The reference is at most that fast over the band until the touch
     // (the recorded x_d, 1 ms apart).
     let run = grid_cell(1e4, 0.3, 10.0, -0.004, true)
@@ -106,7 +99,7 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
                 .sqrt()
                 / (t[k] - t[k - 1]);
         if (0.4125..=0.425).contains(&zs[k]) {
-            assert!(v <= plan.speed * 1.001, "{v} m/s at t = {}", t[k]);
+            assert!(v <= plan.cap.speed * 1.001, "{v} m/s at t = {}", t[k]);
             in_band += 1;
         }
     }
@@ -140,37 +133,27 @@ fn ik_at(
     q
 }
 
-/// The largest force × α over the first 0.5 s after the first touch, and
-/// the time out of contact from 0.5 s after it.
-fn first_touch(s: &Scenario, force: f64) -> (f64, f64) {
-    let run = s.build().unwrap().run().unwrap();
-    let f = run.recorder.force("table").unwrap();
-    let t = run.recorder.column("t").unwrap();
-    let first = f.iter().position(|x| *x > 0.0).expect("it touches");
-    let peak = (first..f.len())
-        .filter(|&i| t[i] <= t[first] + 0.5)
-        .map(|i| f[i])
-        .fold(0.0, f64::max);
-    let dt = t[1] - t[0];
-    let off = (first..f.len())
-        .filter(|&i| t[i] > t[first] + 0.5 && f[i] <= 0.0)
-        .count() as f64
-        * dt;
-    (peak / force, off)
-}
-
 #[test]
 fn on_a_three_million_newton_per_metre_table_the_first_touch_stays_below_twice_the_limit() {
     // 5 N on μ = 0.6: the worst cell. Without the approach the
     // first touch peaks at about 40/α and the tool bounces off for most of
     // the run; with it, wherever the table is within ± 5 mm.
-    let (peak, off) = first_touch(&grid_cell(3e6, 0.6, 5.0, 0.0, false), 5.0);
-    assert!(peak > 10.0 && off > 1.0, "without: {peak}/α, {off} s off");
+    let root = common::root();
+    let cell = |shift| bars::GridCell {
+        k: 3e6,
+        mu: 0.6,
+        force: 5.0,
+        shift,
+    };
+    let without = bars::run(&root, &cell(0.0), false).unwrap();
+    assert!(
+        without.touch_peak > 10.0 && without.out_of_contact > 0.1,
+        "without: {without:?}"
+    );
     for shift in [-0.005, 0.0, 0.005] {
-        let (peak, off) = first_touch(&grid_cell(3e6, 0.6, 5.0, shift, true), 5.0);
-        eprintln!("table {shift:+} m: first touch {peak:.3}/α, {off:.3} s off");
-        assert!(peak <= 2.0, "table {shift:+} m: {peak}/α");
-        assert!(off == 0.0, "table {shift:+} m: {off} s off");
+        let f = bars::run(&root, &cell(shift), true).unwrap();
+        assert!(f.touch_peak <= 2.0, "table {shift:+} m: {f:?}");
+        assert!(f.out_of_contact == 0.0, "table {shift:+} m: {f:?}");
     }
 }
 
@@ -201,7 +184,7 @@ fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
     let report = held.controller().safety();
     let (t, reason) = report.watchdog.trip.expect("held");
     assert!(
-        matches!(reason, delayref::drc::HoldReason::NoContact { band_end } if band_end == plan.band[1]),
+        matches!(reason, delayref::drc::HoldReason::NoContact { band_end } if band_end == plan.cap.end),
         "{reason:?}"
     );
     let json = serde_json::to_value(reason).unwrap();
@@ -211,10 +194,10 @@ fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
     let ts = run.recorder.column("t").unwrap();
     let k = ts.iter().position(|x| *x >= t).unwrap();
     assert!(
-        (l[k] - plan.band[1]).abs() < 2e-3,
+        (l[k] - plan.cap.end).abs() < 2e-3,
         "{} vs {}",
         l[k],
-        plan.band[1]
+        plan.cap.end
     );
     // Within the band it touches, early or late, and is not held.
     for shift in [-0.005, 0.005] {
@@ -226,10 +209,6 @@ fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
         );
     }
 }
-
-#[path = "../examples/polish_grid/bars.rs"]
-#[allow(dead_code)]
-mod bars;
 
 #[test]
 fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {

@@ -1,5 +1,5 @@
-//! The grid's cells and issue 21's bars (shared with `tests/approach.rs`'s
-//! subset through `#[path]`).
+//! The grid's cells and issue 21's bars (shared with `tests/approach.rs`
+//! through `#[path]`).
 
 use std::path::Path;
 
@@ -132,18 +132,13 @@ impl CellFigures {
     }
 }
 
-/// The bundled plan's duration, s (without the approach).
-pub fn plan_duration(root: &Path) -> f64 {
-    let s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("bundled");
-    s.build().expect("builds").path_duration()
-}
-
 /// Runs the cell and measures it.
 pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, String> {
-    let plan = plan_duration(root);
     let mut cell = scenario(root, c, approach)
         .build()
         .map_err(|e| e.to_string())?;
+    // The plan's duration (the approach slows the run, not the path).
+    let plan = cell.path_duration();
     let out = cell.run().map_err(|e| e.to_string())?;
     let rec = &out.recorder;
     let col = |name: &str| rec.column(name).ok_or_else(|| format!("no column {name}"));

@@ -31,8 +31,9 @@ fn matrix_rows(m: &Matrix3<f64>) -> Vec<Vec<f64>> {
         .collect()
 }
 
-/// A robot collision geometry as `{"type": ..., dimensions}`; `None` for a
-/// mesh or capsule (a `[tool]` is never one).
+/// A robot collision geometry as `{"type": ..., dimensions}` (a `[tool]`
+/// is a sphere, box or cylinder; mesh and capsule are named for
+/// completeness).
 fn geometry<'py>(py: Python<'py>, g: &Geometry) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     match g {

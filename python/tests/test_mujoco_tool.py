@@ -286,11 +286,12 @@ def test_the_approach_bounds_the_first_touch_under_mujoco_too():
     import polish_grid_mujoco as grid
 
     cell = dict(k=3e6, mu=0.6, force=5.0, shift=0.0)
-    slowed = grid.figures(dm.cosimulate(grid.scenario(cell)), cell["force"])
+    measured = {}
+    for approach in (True, False):
+        s = grid.scenario(cell, approach)
+        if not approach:
+            s.set("sim.duration", 6.0)  # the first touch is at 2.3 s without it
+        measured[approach] = grid.figures(dm.cosimulate(s), cell["force"], s.robot()["path_duration"])
+    slowed, without = measured[True], measured[False]
     assert slowed["touch_peak"] <= 3.0, slowed
-    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
-    for k, v in [("environment[0].stiffness", cell["k"]), ("environment[0].damping", 0.2 * math.sqrt(3e6 * 3.0)),
-                 ("environment[0].friction", cell["mu"]), ("drc.law[0].alpha", 0.2), ("sim.duration", 6.0)]:
-        s.set(k, v)
-    without = grid.figures(dm.cosimulate(s), cell["force"])
     assert without["touch_peak"] > 3.0, without

@@ -419,30 +419,21 @@ impl CellBuilder {
             .iter()
             .find(|(name, _)| name == contact)
             .ok_or_else(|| CellError::Approach(ApproachError::NoLaw(contact.clone())))?;
-        let built = law.1.build().ok();
-        let budget = built
-            .as_ref()
-            .and_then(|l| l.equilibrium_force(1.0))
-            .unwrap_or(f64::NAN);
-        let slope = built.map_or(f64::NAN, |l| l.slope(budget));
+        let law = law
+            .1
+            .build()
+            .map_err(|e| CellError::Approach(ApproachError::Law(e)))?;
         let plan = crate::drc::approach::plan(
             &self.model,
             self.tool,
             &self.initial_q,
             path.as_ref(),
             &planned_surface,
-            budget,
+            law.as_ref(),
             settings,
         )
         .map_err(CellError::Approach)?;
-        Ok((
-            path,
-            plan.map(|p| crate::drc::approach::ApproachPlan {
-                law_slope: slope,
-                regulation_gain: settings.regulation_gain,
-                ..p
-            }),
-        ))
+        Ok((path, plan))
     }
 
     /// The DRC of the cell: its laws by contact name, mode, force filter
@@ -504,13 +495,8 @@ impl CellBuilder {
             drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
         }
         drc = drc.watchdog(self.watchdog);
-        if let (Some((_, _, settings)), Some(plan)) = (&self.approach, approach) {
-            drc = drc.approach(crate::drc::approach::Slowdown {
-                cap: plan.cap,
-                ramp: settings.ramp,
-                regulation_gain: plan.regulation_gain,
-                slope: plan.law_slope,
-            });
+        if let Some(plan) = approach {
+            drc = drc.approach(*plan);
         }
         if let Some(search) = self.search.clone() {
             drc = drc.search(search);

@@ -28,7 +28,7 @@
 //!   `F_budget` the contact's force limit (its law's force at rate 1, 1/α
 //!   for `c(F) = αF`): the impact alone at most the limit.
 //!
-//! # How the controller slows it ([`Slowdown`])
+//! # How the controller slows it ([`ApproachPlan::on_time_rate`], [`ApproachPlan::delayed_rate`])
 //!
 //! Over the band the DRC holds the path in part, on its two clocks: the
 //! plan's own (the on-time path variable `t − H − t₀`, which carries the
@@ -71,7 +71,7 @@ use crate::Data;
 
 /// A stretch `[start, end]` of the path's time where the tool's speed is
 /// at most `speed` (m/s).
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct SpeedCap {
     /// Start, s of path.
     pub start: f64,
@@ -83,7 +83,7 @@ pub struct SpeedCap {
 
 /// How the approach is bounded (scenario table `[drc.approach]`).
 /// `Default` is the one source of the defaults.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ApproachSettings {
     /// The hardest surface the cell may meet, N/m (default 3·10⁶: steel
     /// on a rigid tool mount, the top of the range `docs/validation.md`
@@ -110,32 +110,24 @@ impl Default for ApproachSettings {
     }
 }
 
-/// The approach [`plan`] chose.
+/// The approach [`plan`] chose; the DRC slows its path by it
+/// ([`DrcBuilder::approach`](super::DrcBuilder::approach), module docs).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
 pub struct ApproachPlan {
     /// Path time of the planned first touch, s.
     pub expected: f64,
-    /// The slowed stretch (path times) and its speed cap.
-    #[serde(skip)]
+    /// The band (path times) and its speed cap.
     pub cap: SpeedCap,
-    /// The stretch's start and end, s of the original path.
-    pub band: [f64; 2],
-    /// The cap, m/s.
-    pub speed: f64,
     /// The effective mass along the surface normal at the touch, kg.
     pub effective_mass: f64,
-    /// The impact budget, N.
+    /// The impact budget: the law's force at rate 1, N.
     pub budget: f64,
+    /// The law's slope `c′` at the budget, 1/N.
+    pub law_slope: f64,
     /// The force that marks the contact, N ([`TOUCH_FRACTION`] of the budget).
     pub touch_threshold: f64,
-    /// The law's slope `c′` at the budget, 1/N (NaN until the cell sets it).
-    pub law_slope: f64,
-    /// `G`, m/(N·s) (module docs).
-    pub regulation_gain: f64,
     /// The settings it used.
-    pub stiffness_bound: f64,
-    /// m.
-    pub surface_uncertainty: f64,
+    pub settings: ApproachSettings,
 }
 
 /// Why an approach cannot be planned.
@@ -153,15 +145,23 @@ pub enum ApproachError {
     /// The force budget is not a positive force.
     #[error("the contact's force limit {0} N must be finite and > 0")]
     Budget(f64),
+    /// The contact's law does not build.
+    #[error("the contact's law: {0}")]
+    Law(super::LawError),
+    /// The effective mass at the planned touch could not be computed.
+    #[error("the effective mass at the planned touch (l = {l} s): {reason}")]
+    Mass {
+        /// Path time.
+        l: f64,
+        /// Why.
+        reason: &'static str,
+    },
     /// The planned surface cannot be a contact model.
     #[error("the planned surface: {0}")]
     Surface(crate::contact::ContactError),
     /// No delay law names the contact that sets the budget.
     #[error("no delay law for the contact '{0}'")]
     NoLaw(String),
-    /// The retimed path is invalid.
-    #[error("the slowed path: {0}")]
-    Path(crate::path::PathError),
     /// The inverse kinematics at the touch failed.
     #[error("no IK at the planned touch (l = {l} s): {reason}")]
     Ik {
@@ -183,15 +183,15 @@ const SEARCH_STEP: f64 = 1e-3;
 
 /// The approach to the first contact of `path` (the tool frame `tool` of
 /// `model` at the reference pose) with object 0 of `planned` (the planned
-/// surface), or `None` when the path never touches it. `budget` is the
-/// force the impact may reach, N.
+/// surface), or `None` when the path never touches it. `law` is the
+/// contact's delay law: its force at rate 1 is the impact's budget.
 pub fn plan(
     model: &Model,
     tool: FrameId,
     q0: &[f64],
     path: &dyn Path,
     planned: &ContactModel,
-    budget: f64,
+    law: &dyn super::DelayLaw,
     settings: &ApproachSettings,
 ) -> Result<Option<ApproachPlan>, ApproachError> {
     for (name, value) in [
@@ -209,38 +209,48 @@ pub fn plan(
             value: settings.ramp,
         });
     }
+    let budget = law.equilibrium_force(1.0).unwrap_or(f64::NAN);
     if !(budget.is_finite() && budget > 0.0) {
         return Err(ApproachError::Budget(budget));
     }
     let u = settings.surface_uncertainty;
     let far = 10.0;
-    let clearance = |l: f64| {
+    let pose_at = |l: f64| {
         let g = path.sample(l);
-        planned
-            .clearance(tool, &Se3::new(g.rotation, g.position), 0, far)
-            .map(|(d, _, _)| d)
-            .unwrap_or(far)
+        Se3::new(g.rotation, g.position)
     };
+    // The clearance to the planned surface every SEARCH_STEP of path.
     let n = (path.duration() / SEARCH_STEP).ceil() as usize;
     let at = |k: usize| (k as f64 * SEARCH_STEP).min(path.duration());
-    let Some(touch) = (0..=n).find(|&k| clearance(at(k)) <= 0.0) else {
+    let clearance: Vec<f64> = (0..=n)
+        .map(|k| {
+            planned
+                .clearance(tool, &pose_at(at(k)), 0, far)
+                .map_or(far, |(d, _, _)| d)
+        })
+        .collect();
+    let Some(touch) = clearance.iter().position(|d| *d <= 0.0) else {
         return Ok(None);
     };
     let expected = at(touch);
-    let start = (0..touch)
-        .rev()
-        .find(|&k| clearance(at(k)) >= u)
+    let start = clearance[..touch]
+        .iter()
+        .rposition(|d| *d >= u)
         .map_or(0.0, at);
     // The far end half the uncertainty past it: a surface at −u still has
     // that much travel to reach the touch threshold before the hold.
-    let end = (touch..=n)
-        .find(|&k| clearance(at(k)) <= -FAR_END * u)
-        .map_or(path.duration(), at);
-    let g = path.sample(expected);
-    let pose = Se3::new(g.rotation, g.position);
+    let end = clearance[touch..]
+        .iter()
+        .position(|d| *d <= -FAR_END * u)
+        .map_or(path.duration(), |k| at(touch + k));
+    let pose = pose_at(expected);
+    let mass_error = |reason| ApproachError::Mass {
+        l: expected,
+        reason,
+    };
     let (_, normal, point) = planned
         .clearance(tool, &pose, 0, far)
-        .expect("it touches there");
+        .ok_or_else(|| mass_error("no contact point"))?;
     let q = ik_along(model, tool, q0, path, expected)?;
     let effective_mass = effective_mass(
         model,
@@ -248,20 +258,20 @@ pub fn plan(
         &q,
         &pose.inverse_transform_point(&point),
         &normal,
-    );
-    let speed = budget / (settings.stiffness_bound * effective_mass).sqrt();
+    )
+    .ok_or_else(|| mass_error("the mass matrix is not positive definite there"))?;
     Ok(Some(ApproachPlan {
         expected,
-        cap: SpeedCap { start, end, speed },
-        band: [start, end],
-        speed,
+        cap: SpeedCap {
+            start,
+            end,
+            speed: budget / (settings.stiffness_bound * effective_mass).sqrt(),
+        },
         effective_mass,
         budget,
+        law_slope: law.slope(budget),
         touch_threshold: TOUCH_FRACTION * budget,
-        law_slope: f64::NAN,
-        regulation_gain: settings.regulation_gain,
-        stiffness_bound: settings.stiffness_bound,
-        surface_uncertainty: u,
+        settings: *settings,
     }))
 }
 
@@ -301,97 +311,100 @@ fn ik_along(
 }
 
 /// `1 / (nᵀ J M⁻¹ Jᵀ n)` for the point `point` of frame `tool` (frame
-/// coordinates), `J` its translational Jacobian (world-aligned).
+/// coordinates), `J` its translational Jacobian (world-aligned); `None`
+/// when `M` is not positive definite or `n` is not reached.
 fn effective_mass(
     model: &Model,
     tool: FrameId,
     q: &[f64],
     point: &Vector3<f64>,
     n: &Vector3<f64>,
-) -> f64 {
+) -> Option<f64> {
     let mut data = Data::new(model);
-    let (Ok(m), Ok(_)) = (
-        crate::dynamics::crba(model, &mut data, q).cloned(),
-        crate::dynamics::forward_kinematics(model, &mut data, q),
-    ) else {
-        return f64::INFINITY;
-    };
+    let m = crate::dynamics::crba(model, &mut data, q).ok()?.clone();
+    crate::dynamics::forward_kinematics(model, &mut data, q).ok()?;
     let mut j = nalgebra::Matrix6xX::zeros(model.nv());
-    if crate::dynamics::point_jacobian(model, &data, tool, point, &mut j).is_err() {
-        return f64::INFINITY;
-    }
+    crate::dynamics::point_jacobian(model, &data, tool, point, &mut j).ok()?;
     let jn: nalgebra::DVector<f64> = j.fixed_rows::<3>(0).transpose() * n;
-    let Some(chol) = DMatrix::cholesky(m) else {
-        return f64::INFINITY;
-    };
-    1.0 / jn.dot(&chol.solve(&jn))
+    let inverse = jn.dot(&DMatrix::cholesky(m)?.solve(&jn));
+    (inverse.is_finite() && inverse > 0.0).then(|| 1.0 / inverse)
 }
 
-/// The band's slowdown as the controller applies it (module docs).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Slowdown {
-    /// The band and its cap.
-    pub cap: SpeedCap,
-    /// The ramps, s of path (and s of time after the touch).
-    pub ramp: f64,
-    /// `G`, m/s of reference per newton of force error once in touch.
-    pub regulation_gain: f64,
-    /// The law's slope `c′` at the budget, 1/N.
-    pub slope: f64,
-}
-
-impl Slowdown {
-    /// The plan's clock's factor at on-time path time `l` (plan speed
-    /// `speed`, m/s), `since_touch` s after the touch (`None`: not yet).
-    pub fn on_time_rate(&self, l: f64, speed: f64, since_touch: Option<f64>) -> f64 {
-        let r = self.rate(l, speed);
-        match since_touch {
-            None => r,
-            Some(_) if self.ramp <= 0.0 => 1.0,
-            Some(s) => r + (1.0 - r) * (s / self.ramp).clamp(0.0, 1.0),
-        }
-    }
-
-    /// The delayed path variable's factor at `l` (plan speed `speed`).
-    pub fn delayed_rate(&self, l: f64, speed: f64, since_touch: Option<f64>) -> f64 {
-        let r = self.rate(l, speed);
-        match since_touch {
-            None => r,
-            Some(_) => {
-                let regulated = if self.slope * speed > 0.0 {
-                    (self.regulation_gain / (self.slope * speed)).min(1.0)
-                } else {
-                    1.0
-                };
-                r.max(regulated)
-            }
-        }
-    }
-
-    /// The band's factor at path time `l` where the plan's speed is
-    /// `speed` (m/s).
-    pub fn rate(&self, l: f64, speed: f64) -> f64 {
-        let ramp = self.ramp;
-        let window = |x: f64| {
-            if ramp > 0.0 {
-                smoothstep(1.0 - x / ramp)
-            } else {
-                0.0
-            }
-        };
-        let w = if l < self.cap.start {
-            window(self.cap.start - l)
+impl ApproachPlan {
+    /// The band's window at path time `l`: 1 on the band, a quintic
+    /// smoothstep to 0 over `ramp` s of path either side.
+    fn window(&self, l: f64) -> f64 {
+        let ramp = self.settings.ramp;
+        let outside = if l < self.cap.start {
+            self.cap.start - l
         } else if l > self.cap.end {
-            window(l - self.cap.end)
+            l - self.cap.end
         } else {
-            1.0
+            return 1.0;
         };
-        let band = if speed > self.cap.speed {
+        if ramp > 0.0 {
+            smoothstep(1.0 - outside / ramp)
+        } else {
+            0.0
+        }
+    }
+
+    /// The band's factor `1 − w (1 − min(1, v / |g′|))` at path time `l`,
+    /// and whether `l` is in the window at all; `speed` gives `|g′(l)|`
+    /// (m/s), asked for only there.
+    fn band(&self, l: f64, speed: impl FnOnce() -> f64) -> (f64, bool) {
+        let w = self.window(l);
+        if w == 0.0 {
+            return (1.0, false);
+        }
+        let speed = speed();
+        let cap = if speed > self.cap.speed {
             self.cap.speed / speed
         } else {
             1.0
         };
-        1.0 - w * (1.0 - band)
+        (1.0 - w * (1.0 - cap), true)
+    }
+
+    /// The plan's clock's factor at on-time path time `l`, `since_touch` s
+    /// after the touch (`None`: not yet).
+    pub fn on_time_rate(
+        &self,
+        l: f64,
+        speed: impl FnOnce() -> f64,
+        since_touch: Option<f64>,
+    ) -> f64 {
+        let (r, _) = self.band(l, speed);
+        let ramp = self.settings.ramp;
+        match since_touch {
+            None => r,
+            Some(_) if ramp <= 0.0 => 1.0,
+            Some(s) => r + (1.0 - r) * (s / ramp).clamp(0.0, 1.0),
+        }
+    }
+
+    /// The delayed path variable's factor at `l`: the band's, and once
+    /// touched at least `min(1, G / (c′ |g′(l)|))` (module docs).
+    pub fn delayed_rate(
+        &self,
+        l: f64,
+        speed: impl FnOnce() -> f64,
+        since_touch: Option<f64>,
+    ) -> f64 {
+        let mut v = f64::NAN;
+        let (r, windowed) = self.band(l, || {
+            v = speed();
+            v
+        });
+        if since_touch.is_none() || !windowed {
+            return r;
+        }
+        let regulated = if self.law_slope * v > 0.0 {
+            (self.settings.regulation_gain / (self.law_slope * v)).min(1.0)
+        } else {
+            1.0
+        };
+        r.max(regulated)
     }
 }
 

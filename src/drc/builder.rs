@@ -144,7 +144,7 @@ pub struct DrcBuilder {
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
     search: Option<SearchSettings>,
-    approach: Option<super::approach::Slowdown>,
+    approach: Option<super::approach::ApproachPlan>,
 }
 
 /// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
@@ -274,8 +274,8 @@ impl DrcBuilder {
     /// Slows the path over an approach band until a contact is marked
     /// ([`super::approach`]); the watchdog's
     /// [`no_contact`](super::WatchdogSettings::no_contact) trigger marks it.
-    pub fn approach(mut self, slowdown: super::approach::Slowdown) -> Self {
-        self.approach = Some(slowdown);
+    pub fn approach(mut self, plan: super::approach::ApproachPlan) -> Self {
+        self.approach = Some(plan);
         self
     }
 

@@ -110,7 +110,7 @@ pub struct DrcController {
     /// The watchdog (no trigger set: never holds).
     pub(super) watchdog: Watchdog,
     /// The approach's slowdown ([`super::approach`]).
-    pub(super) approach: Option<super::approach::Slowdown>,
+    pub(super) approach: Option<super::approach::ApproachPlan>,
     /// The torque-rate limit on the command, when set.
     pub(super) torque_rate: Option<TorqueRateLimit>,
     /// Ticks whose command the torque-rate limit clamped.
@@ -460,9 +460,10 @@ impl DrcController {
             (Some(a), true) if !hold => {
                 let on_time = input.t - state[layout.held()] - self.start_time;
                 let since = self.watchdog.touched.map(|t0| input.t - t0);
+                let speed = |at: f64| self.path.sample(at).velocity.norm();
                 (
-                    a.on_time_rate(on_time, self.path.sample(on_time).velocity.norm(), since),
-                    a.delayed_rate(l, self.path.sample(l).velocity.norm(), since),
+                    a.on_time_rate(on_time, || speed(on_time), since),
+                    a.delayed_rate(l, || speed(l), since),
                 )
             }
             _ => (1.0, 1.0),
