@@ -87,6 +87,8 @@ fn bench(c: &mut Criterion) {
                 budget: 10.0,
                 law_slope: 0.1,
                 touch_threshold: 1.0,
+                normal: [0.0, 0.0, 1.0],
+                servo_stiffness: Some(4000.0),
                 settings: Default::default(),
             };
             let slowed = DrcController::builder(&model, Box::new(path), inner)

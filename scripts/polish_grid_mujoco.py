@@ -1,4 +1,4 @@
-"""Issue 21's polishing grid under MuJoCo, with `[drc.approach]`: the cells
+"""Issue 21's polishing grid under MuJoCo, the scenario as committed: the cells
 of `examples/polish_grid` (see `examples/polish_grid/bars.rs`) run by
 `delayref.mujoco.cosimulate` and held to the issue's bars, MuJoCo's
 first-touch bar being 3/α (its constraint takes an impact as a heavier
@@ -38,9 +38,10 @@ def scenario(c, approach=True):
     s.set("environment[0].friction", c["mu"])
     s.set("environment[0].position", [0.0, 0.0, 0.40 + c["shift"]])
     s.set("drc.law[0].alpha", 1.0 / c["force"])
-    s.set("sim.duration", 20.0)
-    if approach:
-        s.set("drc.approach.contact", "table")
+    if not approach:
+        # As before issue 21: no approach, the 20 Hz rate filter.
+        s.unset("drc.approach")
+        s.set("drc.rate_filter", 20.0)
     return s
 
 

@@ -43,7 +43,10 @@ def verdict(t, f, alpha):
 def run(row):
     s = row["spec"]
     sc = delayref.Scenario.load(str(ROOT / "scenarios/polish_ur5e.toml"))
+    sc.unset("drc.approach")  # as it was for issue 20 (before issue 21)
     for k, v in [
+        ("drc.rate_filter", 20.0),
+        ("sim.duration", 12.0),
         ("sim.dt", 1e-4),
         ("sim.control_period", 1e-3),
         ("environment[0].stiffness", s["k"]),

@@ -48,6 +48,10 @@ def main():
     print("| --- | --- | --- | --- | --- | --- | --- |")
     for r in rows:
         s = delayref.Scenario.load(str(ROOT / "scenarios/polish_ur5e.toml"))
+        # As it was for issue 19 (before issue 21's approach).
+        s.unset("drc.approach")
+        s.set("drc.rate_filter", 20.0)
+        s.set("sim.duration", 12.0)
         s.set("environment[0].stiffness", r["k"])
         s.set("environment[0].damping", r["damping"])
         s.set("environment[0].friction", r["mu"])

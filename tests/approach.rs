@@ -1,8 +1,10 @@
 //! `[drc.approach]` (`drc::approach`): the polishing raster's approach is
 //! slowed over the band where the real table may be, at the speed whose
-//! impact on the stiffness bound is the force limit, and on a 3·10⁶ N/m
-//! table the first contact then peaks below 2/α where it peaked at 40/α,
-//! wherever the table is within the band.
+//! impact on the stiffness bound is 1.3 times the force limit, and on a
+//! 3·10⁶ N/m table the first contact then peaks below 2/α where it peaked
+//! at 40/α, wherever the table is within the band; after the touch the
+//! force loop's rate is the same on every table (the stiffness estimated),
+//! and `drc.rate_filter = "auto"` follows it.
 
 mod common;
 
@@ -14,8 +16,8 @@ use delayref::scenario::Scenario;
 
 /// examples/polish_grid's cell: `polish_ur5e` with the table's stiffness
 /// `k` (b at ζ = 0.1 for 3 kg), friction `mu`, 1/α = `force`, the table
-/// `shift` m above where the plan expects it, for 20 s; with
-/// `[drc.approach]` when `approach`.
+/// `shift` m above where the plan expects it, as committed (with its
+/// `[drc.approach]`), or as before issue 21 without `approach`.
 fn grid_cell(k: f64, mu: f64, force: f64, shift: f64, approach: bool) -> Scenario {
     let c = bars::GridCell {
         k,
@@ -78,9 +80,9 @@ fn the_band_is_where_the_ball_is_within_the_uncertainty_of_the_planned_plane() {
         "{} kg vs 1/{accel}",
         plan.effective_mass
     );
-    // The cap: the impact at the bound is the budget, 1/α = 10 N.
+    // The cap: the impact at the bound is 1.3 times the budget, 1/α = 10 N.
     assert!((plan.budget - 10.0).abs() < 1e-9);
-    assert!((plan.cap.speed * (3e6 * plan.effective_mass).sqrt() - 10.0).abs() < 1e-9);
+    assert!((plan.cap.speed * (3e6 * plan.effective_mass).sqrt() - 13.0).abs() < 1e-9);
     // The reference is at most that fast over the band until the touch
     // (the recorded x_d, 1 ms apart).
     let run = grid_cell(1e4, 0.3, 10.0, -0.004, true)
@@ -214,22 +216,14 @@ fn a_table_farther_than_the_band_holds_the_path_with_the_reason_no_contact() {
 fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
     // docs/stiff_contacts/polish_grid.json (examples/polish_grid, 84 cells):
     // for every k its worst cell is run again and must give the committed
-    // figures (the simulation is deterministic) and misses; and the grid's
-    // misses are what docs/stiff_contacts.md says: completion (5 N, the
-    // table 5 mm late) and the pass means on 10³ N/m, nothing else.
+    // figures (the simulation is deterministic) and misses; and no cell of
+    // the committed grid misses a bar (docs/stiff_contacts.md).
     let root = common::root();
     let text = std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid.json")).unwrap();
     let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
     assert_eq!(rows.len(), 84);
     for row in &rows {
-        for m in row["misses"].as_array().unwrap() {
-            let m = m.as_str().unwrap();
-            let k = row["cell"]["k"].as_f64().unwrap();
-            assert!(
-                m == "completion" || (m == "passes" && k == 1e3),
-                "{m} in {row}"
-            );
-        }
+        assert_eq!(row["misses"].as_array().unwrap().len(), 0, "{row}");
     }
     for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
         let worst = rows
@@ -284,17 +278,17 @@ fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
 #[test]
 fn the_stiff_polishing_study_succeeds_with_the_approach_and_not_without() {
     // The first 24 runs of scenarios/studies/polish_ur5e_stiff.toml (the
-    // 200-run study is docs/stiff_contacts/montecarlo/: 200/200 with the
-    // approach, 136/200 without): stiffness log-uniform 10³–3·10⁶ N/m, μ
+    // 200-run study is docs/stiff_contacts/montecarlo/: 200/200 as
+    // committed, 138/200 as before issue 21): stiffness log-uniform 10³–3·10⁶ N/m, μ
     // 0.1–0.6, the table ± 5 mm; force within 2 %, completion within 1.5×.
     use delayref::analysis::montecarlo::{self, Shard, Study};
     let root = common::root();
     let study = Study::load(&root.join("scenarios/studies/polish_ur5e_stiff.toml")).unwrap();
     let scenario = |approach: bool| {
         let mut s = common::bundled("polish_ur5e");
-        s.set("sim.duration", "20.0").unwrap();
-        if approach {
-            s.set("drc.approach.contact", "\"table\"").unwrap();
+        if !approach {
+            s.unset("drc.approach").unwrap();
+            s.set("drc.rate_filter", "20").unwrap();
         }
         s
     };
@@ -309,4 +303,169 @@ fn the_stiff_polishing_study_succeeds_with_the_approach_and_not_without() {
     assert_eq!(failures(&scenario(true)), Vec::<usize>::new());
     let without = failures(&scenario(false));
     assert!(without.len() >= 5, "without the approach: {without:?}");
+}
+
+/// `1/(nᵀ J M⁻¹ Jᵀ n)` at tool0 along world z, by the ABA's response to a
+/// unit force (not the CRBA `plan` uses).
+fn aba_mass_along_z(model: &delayref::Model, tool: delayref::model::FrameId, q: &[f64]) -> f64 {
+    let mut model = model.clone();
+    model.set_gravity(nalgebra::Vector3::zeros()).unwrap();
+    let mut data = delayref::Data::new(&model);
+    delayref::dynamics::forward_kinematics(&model, &mut data, q).unwrap();
+    let mut j = nalgebra::Matrix6xX::zeros(model.nv());
+    let origin = nalgebra::Vector3::zeros();
+    delayref::dynamics::point_jacobian(&model, &data, tool, &origin, &mut j).unwrap();
+    let tau: Vec<f64> = (0..model.nv()).map(|i| j[(2, i)]).collect();
+    let zero = vec![0.0; model.nv()];
+    let qdd = delayref::dynamics::aba(&model, &mut data, q, &zero, &tau)
+        .unwrap()
+        .clone();
+    1.0 / (0..model.nv()).map(|i| j[(2, i)] * qdd[i]).sum::<f64>()
+}
+
+#[test]
+fn the_inner_loops_stiffness_along_the_normal_is_what_a_steady_press_shows() {
+    // The scheduling's K (InnerLoopConfig::normal_stiffness, kp m for the
+    // OSC) against the arm itself: on a frictionless 10³ N/m table, once
+    // the path has ended and the press has settled, the tool sits F/K
+    // above the reference (the ball's contact is straight below tool0, so
+    // the table's force is a pure force along z there).
+    let mut s = grid_cell(1e3, 0.0, 5.0, 0.0, true);
+    s.set("sim.duration", "20.0").unwrap();
+    let mut cell = s.build().unwrap();
+    let run = cell.run().unwrap();
+    let rec = &run.recorder;
+    let last = |n: &str| *rec.column(n).unwrap().last().unwrap();
+    let f = *rec.force("table").unwrap().last().unwrap();
+    assert!((f - 5.0).abs() < 0.01, "settled at {f} N");
+    assert!(last("v2").abs() < 1e-6, "at rest");
+    let measured = f / (last("x_z") - last("xd_z"));
+    let q: Vec<f64> = (0..6).map(|i| last(&format!("q{i}"))).collect();
+    let tool = cell.model().frame_id("tool0").unwrap();
+    let m = aba_mass_along_z(cell.model(), tool, &q);
+    let inner = delayref::control::InnerLoopConfig::Osc(delayref::control::OperationalSpaceGains {
+        kp: nalgebra::Vector6::repeat(1600.0),
+        kd: nalgebra::Vector6::repeat(80.0),
+        ..Default::default()
+    });
+    let k = inner.normal_stiffness(m, &nalgebra::Vector3::z()).unwrap();
+    assert!(
+        (measured / k - 1.0).abs() < 2e-3,
+        "{measured} N/m measured, {k} N/m"
+    );
+    // The plan's K is the same formula at the planned touch.
+    let plan = cell.approach().unwrap();
+    let k_plan = plan.servo_stiffness.unwrap();
+    assert!((k_plan - 1600.0 * plan.effective_mass).abs() < 1e-9);
+    // And "auto" chose its rate filter from it.
+    let fc = plan.auto_rate_filter().unwrap();
+    let expected = 3.0 * 0.00225 / (1.0 / k_plan + 1.0 / 3e6) / (2.0 * std::f64::consts::PI);
+    assert!((fc - expected).abs() < 1e-12, "{fc} vs {expected}");
+}
+
+#[test]
+fn the_curved_parts_at_a_million_newtons_per_metre_are_reproduced_and_meet_every_bar() {
+    // docs/stiff_contacts/other_cells.json (examples/polish_grid): the
+    // cylinder and the dome, as committed, at 10⁶ N/m, the part 5 mm
+    // either way; the worst of each scenario run again.
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("docs/stiff_contacts/other_cells.json")).unwrap();
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 6);
+    for row in &rows {
+        assert_eq!(row["misses"].as_array().unwrap().len(), 0, "{row}");
+    }
+    for (scenario, contact) in [
+        ("polish_cylinder_ur5e", "cylinder"),
+        ("polish_dome_panda", "dome"),
+    ] {
+        let figures = |r: &serde_json::Value| {
+            let f = &r["figures"];
+            [
+                "passes",
+                "last_half",
+                "touch_peak",
+                "late_peak",
+                "chatter",
+                "completion",
+            ]
+            .map(|n| f[n].as_f64().unwrap() / bars::BARS.iter().find(|b| b.0 == n).unwrap().1)
+            .into_iter()
+            .fold(0.0, f64::max)
+        };
+        let worst = rows
+            .iter()
+            .filter(|r| r["cell"]["scenario"] == scenario)
+            .max_by(|a, b| figures(a).total_cmp(&figures(b)))
+            .unwrap();
+        let c = bars::OtherCell {
+            scenario,
+            contact,
+            k: worst["cell"]["k"].as_f64().unwrap(),
+            shift: worst["cell"]["shift"].as_f64().unwrap(),
+        };
+        let f = bars::run_other(&root, &c).unwrap();
+        let committed = &worst["figures"];
+        for (name, value) in [
+            ("passes", f.passes),
+            ("touch_peak", f.touch_peak),
+            ("late_peak", f.late_peak),
+            ("completion", f.completion),
+        ] {
+            let c0 = committed[name].as_f64().unwrap();
+            assert!(
+                (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
+                "{c:?} {name}: {value} vs {c0}"
+            );
+        }
+        assert!(f.misses().is_empty(), "{c:?}: {f:?}");
+    }
+}
+
+#[test]
+fn the_sampled_analysis_predicts_every_grid_cell_stable_and_the_loop_made_to_ring_unstable() {
+    // docs/stiff_contacts/polish_grid_stability.json (`examples/polish_grid
+    // -- --stability`): every one of the 84 cells predicted stable; the
+    // smallest margin of each stiffness analysed again; and the cell whose
+    // regulated loop's gain is tripled predicted unstable, which its run is.
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_stability.json"))
+        .unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let cells = json["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 84);
+    assert!(cells.iter().all(|c| c["predicted"]["stable"] == true));
+    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+        let worst = cells
+            .iter()
+            .filter(|c| c["cell"]["k"].as_f64() == Some(k))
+            .min_by(|a, b| {
+                let m = |c: &serde_json::Value| {
+                    c["predicted"]["margin"].as_f64().unwrap_or(f64::INFINITY)
+                };
+                m(a).total_cmp(&m(b))
+            })
+            .unwrap();
+        let c = &worst["cell"];
+        let cell = bars::GridCell {
+            k,
+            mu: c["mu"].as_f64().unwrap(),
+            force: c["force"].as_f64().unwrap(),
+            shift: c["shift"].as_f64().unwrap(),
+        };
+        let p = bars::predict(&bars::scenario(&root, &cell, true)).unwrap();
+        assert!(p.stable, "{cell:?}: {p:?}");
+        let committed = worst["predicted"]["margin"].as_f64();
+        match (p.margin, committed) {
+            (Some(a), Some(b)) => assert!((a - b).abs() < 1e-9 * b, "{cell:?}: {a} vs {b}"),
+            (a, b) => assert_eq!(a, b, "{cell:?}"),
+        }
+    }
+    // G × 3 on 10⁶ N/m, μ = 0.6, 5 N: predicted unstable, and the run
+    // loses the table.
+    let s = bars::purpose_scenario(&root, 1);
+    let p = bars::predict(&s).unwrap();
+    assert!(!p.stable && p.margin.unwrap() < 1.0, "{p:?}");
+    let f = bars::measure(s, "table", 0.2).unwrap();
+    assert!(f.out_of_contact > 0.05 && f.late_peak > 2.0, "{f:?}");
 }

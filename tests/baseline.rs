@@ -8,11 +8,12 @@ mod common;
 
 use sha2::{Digest, Sha256};
 
-/// One baseline line: a scenario, the `--set`s applied to it (`PATH=VALUE`,
-/// possibly none) and the hash.
+/// One baseline line: a scenario, the changes applied to it in order
+/// (`PATH=VALUE` a `--set`, `-PATH` an `--unset`; possibly none) and the
+/// hash.
 struct Baseline {
     name: String,
-    sets: Vec<(String, String)>,
+    sets: Vec<(String, Option<String>)>,
     hash: String,
 }
 
@@ -27,9 +28,12 @@ fn baseline() -> Vec<Baseline> {
             let (name, sets) = rest.split_first().expect("name hash");
             let sets = sets
                 .iter()
-                .map(|s| {
-                    let (p, v) = s.split_once('=').expect("PATH=VALUE");
-                    (p.to_string(), v.to_string())
+                .map(|s| match s.strip_prefix('-') {
+                    Some(p) => (p.to_string(), None),
+                    None => {
+                        let (p, v) = s.split_once('=').expect("PATH=VALUE or -PATH");
+                        (p.to_string(), Some(v.to_string()))
+                    }
                 })
                 .collect();
             Baseline {
@@ -69,7 +73,10 @@ fn signals_are_bit_identical_to_the_baseline() {
         let path = common::root().join(format!("scenarios/{name}.toml"));
         let mut scenario = delayref::scenario::Scenario::load(&path).unwrap();
         for (p, v) in &b.sets {
-            scenario.set(p, v).unwrap();
+            match v {
+                Some(v) => scenario.set(p, v).unwrap(),
+                None => scenario.unset(p).unwrap(),
+            }
         }
         let summary = scenario.run(Some(&out)).unwrap().summary;
         if let Some(qp) = &summary.qp {

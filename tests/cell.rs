@@ -96,11 +96,24 @@ fn polishing_in_rust(filter: Option<f64>) -> Cell {
             ..OperationalSpaceGains::default()
         }))
         .sim(SimSettings {
-            duration: 12.0,
+            duration: 16.0,
             ..SimSettings::default()
         })
         .force_filter(filter)
-        .rate_filter(Some(delayref::drc::RECOMMENDED_RATE_FILTER_HZ))
+        .approach(
+            // The raster's plane, as the file's `[drc.approach]` plans it.
+            EnvObject::new(
+                "planned",
+                EnvShape::Plane {
+                    normal: Vector3::z(),
+                },
+                Se3::new(Matrix3::identity(), origin),
+                1.0,
+            ),
+            "table",
+            delayref::drc::approach::ApproachSettings::default(),
+        )
+        .auto_rate_filter()
         .build()
         .unwrap()
 }
@@ -320,9 +333,12 @@ fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
 #[test]
 fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
     use delayref::control::{ContactMeasurement, ControlInput, Controller};
-    // The polishing scenario runs with the rate filter (20 Hz).
+    // The polishing scenario runs with the rate filter (`"auto"`: 3 × the
+    // approach's regulated force loop's rate, 4.1 Hz).
     let mut cell = scenario_cell("polish_ur5e");
-    let tau = 1.0 / (2.0 * std::f64::consts::PI * 20.0);
+    let fc = cell.approach().unwrap().auto_rate_filter().unwrap();
+    assert!((fc - 4.08).abs() < 0.01, "{fc} Hz");
+    let tau = 1.0 / (2.0 * std::f64::consts::PI * fc);
     assert_eq!(cell.controller().rate_filter_time_constant(), Some(tau));
     let q0 = cell.initial_q().to_vec();
     // A time on the approach's descent, where the delayed (normal) part of

@@ -2,11 +2,13 @@
 //! own simulator with a contact whose force answers the motion within a
 //! control period: 10⁶ N/m with 4000 N·s/m (a time constant m/d of about a
 //! millisecond at the tool), simulated at 0.1 ms under 1 kHz control.
-//! Without a filter the loop chatters at 1/α = 5 N; the polishing
-//! scenario's rate filter (20 Hz) removes it in every case of the table,
-//! and the force filter removes it too but chatters against a lighter
-//! damper. The last test is the price of the rate filter, which
-//! `delayref stability` predicts.
+//! The polishing scenario as it was for issue 14 (before issue 21's
+//! `[drc.approach]`, with its 20 Hz rate filter): without a filter the
+//! loop chatters at 1/α = 5 N; the rate filter removes it in every case of
+//! the table, and the force filter removes it too but chatters against a
+//! lighter damper. The price of the rate filter, which `delayref
+//! stability` predicts, follows. The last test is the scenario as
+//! committed, whose regulated loop does not chatter there even unfiltered.
 
 mod common;
 
@@ -28,7 +30,7 @@ fn chatter(force: &[f64], alpha: f64) -> (f64, f64) {
 /// The polishing scenario on the fast contact, at `1/alpha` N and friction
 /// `mu`, with the other settings given as (path, value).
 fn stiff_polishing(alpha: f64, mu: f64, sets: &[(&str, &str)]) -> Scenario {
-    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    let mut s = issue_14_polishing();
     for (p, v) in [
         ("environment[0].stiffness", "1e6"),
         ("environment[0].damping", "4000.0"),
@@ -42,6 +44,16 @@ fn stiff_polishing(alpha: f64, mu: f64, sets: &[(&str, &str)]) -> Scenario {
     }
     s.set_f64("environment[0].friction", mu).unwrap();
     s.set_f64("drc.law[0].alpha", alpha).unwrap();
+    s
+}
+
+/// `polish_ur5e.toml` as it was for issue 14: no `[drc.approach]`, the 20
+/// Hz rate filter, 12 s.
+fn issue_14_polishing() -> Scenario {
+    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.unset("drc.approach").unwrap();
+    s.set("drc.rate_filter", "20").unwrap();
+    s.set("sim.duration", "12").unwrap();
     s
 }
 
@@ -119,7 +131,7 @@ fn the_rate_filter_costs_the_lead_that_holds_an_undamped_soft_contact() {
     // analysis finds α_max just above 0.2 (5 N). A run at 0.4 (2.5 N) then
     // loses the table.
     let soft = |rate_filter: &str, alpha: f64| {
-        let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+        let mut s = issue_14_polishing();
         s.set("environment[0].stiffness", "2e4").unwrap();
         s.set("environment[0].damping", "0").unwrap();
         s.set("drc.rate_filter", rate_filter).unwrap();
@@ -143,4 +155,48 @@ fn the_rate_filter_costs_the_lead_that_holds_an_undamped_soft_contact() {
         contact < 6.0,
         "filtered at 0.4: in contact {contact:.2} s of 9.66"
     );
+}
+
+#[test]
+fn the_committed_scenario_does_not_chatter_on_the_fast_contact_even_unfiltered() {
+    // polish_ur5e.toml as committed ([drc.approach], rate_filter "auto") on
+    // the same fast contact: after the touch the reference moves at most
+    // G m/s per newton of force error, so the rigid-contact loop's gain is
+    // G K_d-sized whatever α, and neither the 5 N cell that chatters above
+    // nor the others chatter, with or without the filter.
+    let committed = |alpha: f64, mu: f64, sets: &[(&str, &str)]| {
+        let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+        for (p, v) in [
+            ("environment[0].stiffness", "1e6"),
+            ("environment[0].damping", "4000.0"),
+            ("sim.dt", "1e-4"),
+            ("sim.control_period", "1e-3"),
+        ]
+        .iter()
+        .chain(sets)
+        {
+            s.set(p, v).unwrap();
+        }
+        s.set_f64("environment[0].friction", mu).unwrap();
+        s.set_f64("drc.law[0].alpha", alpha).unwrap();
+        s
+    };
+    for (mu, force, sets) in [
+        (0.0, 5.0, &[][..]),
+        (0.6, 5.0, &[("drc.rate_filter", "0")][..]),
+        (0.3, 10.0, &[][..]),
+        (0.6, 20.0, &[][..]),
+    ] {
+        let alpha = 1.0 / force;
+        let (rms, mean, contact) = run(&committed(alpha, mu, sets), alpha);
+        assert!(rms < 0.02, "μ {mu}, {force} N {sets:?}: RMS {rms:.4}");
+        assert!(
+            (mean - 1.0).abs() < 0.03,
+            "μ {mu}, {force} N: {mean:.4} × 1/α"
+        );
+        assert!(
+            contact > 9.0,
+            "μ {mu}, {force} N: in contact {contact:.2} s"
+        );
+    }
 }

@@ -138,7 +138,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     // Multi-point contacts in a bundled cell: the flat pad on the cylinder
     // (parry's manifolds) and the tight peg in its bore (sampled rims and
     // edges, stiction and the spiral search), once in contact.
-    for (name, warm_up) in [("polish_cylinder_ur5e", 3000), ("peg_tight_panda", 4500)] {
+    for (name, warm_up) in [("polish_cylinder_ur5e", 4000), ("peg_tight_panda", 4500)] {
         let mut cell = common::bundled(name).build().unwrap();
         let (sim, drc) = cell.parts_mut();
         sim.start(drc).unwrap();
@@ -168,10 +168,12 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         let mut cell = s.build().unwrap();
         let (sim, drc) = cell.parts_mut();
         sim.start(drc).unwrap();
-        for _ in 0..3000 {
+        // The scenario's approach (slowed band, then the regulated loop
+        // with its stiffness estimate) touches at about 3.3 s.
+        for _ in 0..4000 {
             sim.step(drc).unwrap();
         }
-        assert!(sim.contacts().states()[0].active, "in touch after 3 s");
+        assert!(sim.contacts().states()[0].active, "in touch after 4 s");
         let before = sim.numerics().substeps;
         let n = allocations(|| {
             for _ in 0..500 {

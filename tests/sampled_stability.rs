@@ -180,7 +180,8 @@ fn verify_measures_the_dominant_modes_decay_and_runs_either_side_of_the_bound() 
 
 /// A polishing cell with `sets` applied (`path = value`).
 fn polish(sets: &[(&str, String)]) -> Scenario {
-    let mut s = common::bundled("polish_ur5e");
+    // Issue 20's cells are the scenario as it was then.
+    let mut s = common::before_issue_21("polish_ur5e");
     for (k, v) in sets {
         s.set(k, v).unwrap();
     }
@@ -327,7 +328,17 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
         String::from_utf8(out.stdout).unwrap()
     };
     let text = run(&["stability", path, "--out", dir.to_str().unwrap()]);
-    assert!(text.starts_with("sampled-loop analysis"), "{text}");
+    // What [drc.approach] and rate_filter = "auto" chose, and why, first.
+    assert!(text.starts_with("approach: the band"), "{text}");
+    assert!(
+        text.contains("K = 3805 N/m") && text.contains("a force loop of rate 8.55 s⁻¹"),
+        "{text}"
+    );
+    assert!(
+        text.contains("rate filter \"auto\": 4.08 Hz = 3 × 8.55 s⁻¹ / 2π"),
+        "{text}"
+    );
+    assert!(text.contains("\nsampled-loop analysis"), "{text}");
     assert!(
         text.contains("sliding at [0.0500") && text.contains("sliding at [-0.0500"),
         "{text}"
@@ -345,7 +356,8 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
     assert_eq!(saved["points"].as_array().unwrap().len(), 3);
     let continuous = run(&["stability", path, "--continuous"]);
     assert!(
-        continuous.starts_with("continuous-time analysis"),
+        continuous.starts_with("approach: the band")
+            && continuous.contains("\ncontinuous-time analysis"),
         "{continuous}"
     );
     let _ = std::fs::remove_dir_all(&dir);

@@ -234,13 +234,13 @@ fn bad_scenario_files_name_the_field() {
     );
     assert!(e.contains("drc.law[0].alpha"), "{e}");
     let e = error_of(
-        |s| s.replace("duration = 12.0", "duration = 12.0\ndt = 0.0"),
+        |s| s.replace("duration = 16.0", "duration = 12.0\ndt = 0.0"),
         "polish_ur5e",
         "dt",
     );
     assert!(e.contains("sim.dt"), "{e}");
     let e = error_of(
-        |s| s.replace("duration = 12.0", "duration = -1.0"),
+        |s| s.replace("duration = 16.0", "duration = -1.0"),
         "polish_ur5e",
         "duration",
     );
@@ -251,7 +251,7 @@ fn bad_scenario_files_name_the_field() {
     let e = error_of(
         |s| {
             s.replace(
-                "duration = 12.0",
+                "duration = 16.0",
                 "duration = 12.0\ncontrol_period = 0.0015",
             )
         },

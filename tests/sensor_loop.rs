@@ -71,6 +71,12 @@ fn with_sensor_and_path(
         s.set("environment[0].position", "[0.0, 0.0, -0.6]")
             .unwrap();
     }
+    if path.is_some() {
+        // Not a raster: no planned surface for the approach, nor its
+        // "auto" rate filter.
+        s.unset("drc.approach").unwrap();
+        s.set("drc.rate_filter", "20").unwrap();
+    }
     s
 }
 

@@ -478,7 +478,7 @@ fn polishing_variants_that_settle_get_an_answer() {
                 format!("inner.kd={kd}"),
                 format!("environment[0].stiffness={k}"),
             ];
-            let mut s = Scenario::load(&path).unwrap();
+            let mut s = common::before_issue_21("polish_ur5e");
             for x in &sets {
                 let (p, v) = x.split_once('=').unwrap();
                 s.set(p, v).unwrap();
@@ -489,7 +489,7 @@ fn polishing_variants_that_settle_get_an_answer() {
                 (steady - 10.0).abs() < 0.5,
                 "kp {kp} k {k}: the run settles near 1/α = 10 N ({steady})"
             );
-            let mut args = vec![];
+            let mut args = common::BEFORE_ISSUE_21_ARGS.to_vec();
             for x in &sets {
                 args.push("--set");
                 args.push(x.as_str());
@@ -527,6 +527,7 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
             "0.2",
             "4",
         ])
+        .args(common::BEFORE_ISSUE_21_ARGS)
         .args([
             "--stiffness",
             "3000",
@@ -553,7 +554,7 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
         if f[3] == "true" || f[3] == "false" {
             continue;
         }
-        let mut s = Scenario::load(&path).unwrap();
+        let mut s = common::before_issue_21("polish_ur5e");
         s.set_f64("drc.law[0].alpha", alpha).unwrap();
         s.set_f64("environment[0].stiffness", k).unwrap();
         let sum = s.build().unwrap().summary().unwrap();
@@ -581,7 +582,7 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
 fn the_rigid_contact_gain_is_the_closed_form_for_the_operational_space_loop() {
     // G_sliding = α k_d |n·g′(l)| m_n with m_n = 1/(nᵀ J_p M⁻¹ J_pᵀ n) at the
     // equilibrium, for the OSC pressing along the path's descent.
-    let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    let mut s = common::before_issue_21("polish_ur5e");
     s.set("environment[0].friction", "0.0").unwrap();
     s.set("drc.rate_filter", "0").unwrap();
     let cell = s.build().unwrap();

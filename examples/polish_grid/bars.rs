@@ -41,8 +41,9 @@ pub fn grid() -> Vec<GridCell> {
     out
 }
 
-/// The bundled polishing scenario with the cell's table and α, 20 s, and
-/// `[drc.approach]` at its defaults when `approach`.
+/// The bundled polishing scenario as committed with the cell's table and
+/// α; without `approach`, as it was before issue 21 (no `[drc.approach]`,
+/// the 20 Hz rate filter).
 pub fn scenario(root: &Path, c: &GridCell, approach: bool) -> Scenario {
     let mut s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("bundled");
     let b = 0.2 * (c.k * 3.0).sqrt();
@@ -55,12 +56,13 @@ pub fn scenario(root: &Path, c: &GridCell, approach: bool) -> Scenario {
             format!("[0.0, 0.0, {}]", 0.40 + c.shift),
         ),
         ("drc.law[0].alpha", (1.0 / c.force).to_string()),
-        ("sim.duration", "20.0".to_string()),
     ] {
         s.set(field, &value).expect("a bundled field");
     }
-    if approach {
-        s.set("drc.approach.contact", "\"table\"").expect("a field");
+    if !approach {
+        // The scenario before issue 21: no approach, the 20 Hz rate filter.
+        s.set("drc.rate_filter", "20.0").expect("a field");
+        s.unset("drc.approach").expect("the bundled approach");
     }
     s
 }
@@ -134,16 +136,74 @@ impl CellFigures {
 
 /// Runs the cell and measures it.
 pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, String> {
-    let mut cell = scenario(root, c, approach)
-        .build()
+    measure(scenario(root, c, approach), "table", 1.0 / c.force)
+}
+
+/// One of the other torque cells on a stiff part: a bundled scenario, its
+/// part's stiffness (b at ζ = 0.1 for 3 kg) and its height shift along
+/// world z, m; friction and α as bundled.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct OtherCell {
+    pub scenario: &'static str,
+    pub contact: &'static str,
+    pub k: f64,
+    pub shift: f64,
+}
+
+/// The curved parts at 10⁶ N/m, the part where the plan expects it and
+/// 5 mm either way.
+pub fn other_cells() -> Vec<OtherCell> {
+    let mut out = Vec::new();
+    for (scenario, contact) in [
+        ("polish_cylinder_ur5e", "cylinder"),
+        ("polish_dome_panda", "dome"),
+    ] {
+        for shift in [-0.005, 0.0, 0.005] {
+            out.push(OtherCell {
+                scenario,
+                contact,
+                k: 1e6,
+                shift,
+            });
+        }
+    }
+    out
+}
+
+/// Runs an [`OtherCell`] and measures it.
+pub fn run_other(root: &Path, c: &OtherCell) -> Result<CellFigures, String> {
+    let mut s = Scenario::load(root.join(format!("scenarios/{}.toml", c.scenario)))
         .map_err(|e| e.to_string())?;
+    let z = s
+        .get("environment[0].position[2]")
+        .and_then(|v| v.as_float())
+        .ok_or("no position")?;
+    let alpha = s
+        .get("drc.law[0].alpha")
+        .and_then(|v| v.as_float())
+        .ok_or("no alpha")?;
+    for (field, value) in [
+        ("environment[0].stiffness", c.k.to_string()),
+        (
+            "environment[0].damping",
+            (0.2 * (c.k * 3.0).sqrt()).to_string(),
+        ),
+        ("environment[0].position[2]", (z + c.shift).to_string()),
+    ] {
+        s.set(field, &value).map_err(|e| e.to_string())?;
+    }
+    measure(s, c.contact, alpha)
+}
+
+/// Runs a scenario and measures contact `contact` with law slope `alpha`.
+pub fn measure(s: Scenario, contact: &str, alpha: f64) -> Result<CellFigures, String> {
+    let mut cell = s.build().map_err(|e| e.to_string())?;
     // The plan's duration (the approach slows the run, not the path).
     let plan = cell.path_duration();
     let out = cell.run().map_err(|e| e.to_string())?;
     let rec = &out.recorder;
     let col = |name: &str| rec.column(name).ok_or_else(|| format!("no column {name}"));
-    let (t, f) = (col("t")?, rec.force("table").ok_or("no table force")?);
-    let alpha = 1.0 / c.force;
+    let (t, f) = (col("t")?, rec.force(contact).ok_or("no contact force")?);
     let stats = TraceStats::new(&t, &f, alpha).ok_or("it never touches")?;
     let t0 = stats.first_touch_time;
     let touch_peak = t
@@ -160,11 +220,14 @@ pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, Str
         .fold(0.0, f64::max);
     // The passes' interiors: the reference cruising at the plan's 5 cm/s,
     // in touch, from 0.3 s after each corner.
-    let (x, y) = (col("xd_x")?, col("xd_y")?);
+    let (x, y, z) = (col("xd_x")?, col("xd_y")?, col("xd_z")?);
     let dt = t[1] - t[0];
     let (mut run, mut sum, mut n) = (0usize, 0.0, 0usize);
     for k in 1..t.len() {
-        let speed = ((x[k] - x[k - 1]).powi(2) + (y[k] - y[k - 1]).powi(2)).sqrt() / dt;
+        let speed =
+            ((x[k] - x[k - 1]).powi(2) + (y[k] - y[k - 1]).powi(2) + (z[k] - z[k - 1]).powi(2))
+                .sqrt()
+                / dt;
         run = if speed > 0.99 * 0.05 && f[k] > 0.0 {
             run + 1
         } else {
@@ -200,16 +263,20 @@ pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
     let (title, setting) = if approach {
         (
             "with",
-            "`[drc.approach]` at its defaults (stiffness bound 3·10⁶ N/m, ± 5 mm)",
+            "the scenario as committed (`[drc.approach]`: stiffness bound 3·10⁶ N/m, ± 5 mm; \
+             `drc.rate_filter = \"auto\"`)",
         )
     } else {
-        ("without", "no `[drc.approach]` (the scenario as bundled)")
+        (
+            "without",
+            "the scenario as it was before issue 21 (`[drc.approach]` removed, `drc.rate_filter = 20`)",
+        )
     };
     let mut s = format!(
         "# The polishing grid {title} `[drc.approach]` (issue 21)\n\n\
          Written by `cargo run --release --example polish_grid`: `polish_ur5e.toml` with the table's \
          stiffness, damping (ζ = 0.1 for 3 kg), friction and height and the law's α changed, \
-         {setting}, 20 s at the default \
+         {setting}, its 16 s at the default \
          1 ms step. Forces are over 1/α. Bars: passes ≤ 0.02, last half ≤ 0.03, out of contact ≤ 1 %, \
          first-touch peak ≤ 2, later peak ≤ 1.3, chatter ≤ 0.02, completion ≤ 1.5× the plan's \
          10.46 s. **{pass}/{n} cells meet every bar.**\n\n\
@@ -234,5 +301,94 @@ pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
             f.misses().join(", ")
         );
     }
+    s
+}
+
+/// The other cells' report.
+pub fn other_markdown(rows: &[(OtherCell, CellFigures)]) -> String {
+    let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
+    let mut s = format!(
+        "# The curved parts on a stiff surface (issue 21)\n\n\
+         Written by `cargo run --release --example polish_grid`: the bundled curved-part \
+         scenarios as committed, with the part's stiffness at 10⁶ N/m (damping at ζ = 0.1 for \
+         3 kg) and its height shifted along world z, friction and α as bundled, their 16 s at \
+         the default 1 ms step. Bars as for the polishing grid. **{pass}/{n} cells meet every \
+         bar.** (`peg_insert_panda.toml` is not among them: its `approach_insert` path has no \
+         planned surface for `[drc.approach]`, docs/stiff_contacts.md.)\n\n\
+         | scenario | k (N/m) | part (mm) | passes | last half | out | touch peak | later peak | chatter | completion | misses |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        n = rows.len()
+    );
+    for (c, f) in rows {
+        s += &format!(
+            "| {} | {:.0e} | {:+.0} | {:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {} |\n",
+            c.scenario,
+            c.k,
+            c.shift * 1e3,
+            f.passes,
+            f.last_half,
+            f.out_of_contact * 100.0,
+            f.touch_peak,
+            f.late_peak,
+            f.chatter,
+            f.completion,
+            f.misses().join(", ")
+        );
+    }
+    s
+}
+
+/// The sampled-loop analysis of a cell (`delayref stability`'s default).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct Predicted {
+    /// Stable at every operating point.
+    pub stable: bool,
+    /// `α_max / α` (None: no bound in the searched range).
+    pub margin: Option<f64>,
+    /// The deciding point's largest |z| per period.
+    pub radius: Option<f64>,
+    /// Whether the analysis's own run settles.
+    pub run_settles: bool,
+}
+
+/// Runs `delayref stability`'s analysis on a scenario.
+pub fn predict(s: &Scenario) -> Result<Predicted, String> {
+    use delayref::analysis::sampled::{analyze, SampledOptions};
+    let cell = s.build().map_err(|e| e.to_string())?;
+    let r = analyze(&cell, &SampledOptions::default()).map_err(|e| e.to_string())?;
+    Ok(Predicted {
+        stable: r.stable,
+        margin: r.margin,
+        radius: r.decided().spectral_radius,
+        run_settles: r.run_settles,
+    })
+}
+
+/// The cells made to ring on purpose, and the one that stays stable by
+/// design, at 10⁶ N/m, μ = 0.6, 1/α = 5 N, the table where planned: (name,
+/// field, value).
+pub const PURPOSE: [(&str, &str, &str); 2] = [
+    (
+        "α × 3 (re-planned: the regulation divides by α)",
+        "drc.law[0].alpha",
+        "0.6",
+    ),
+    (
+        "the loop's gain × 3 (regulation_gain)",
+        "drc.approach.regulation_gain",
+        "0.00675",
+    ),
+];
+
+/// The on-purpose cell `i` of [`PURPOSE`].
+pub fn purpose_scenario(root: &Path, i: usize) -> Scenario {
+    let c = GridCell {
+        k: 1e6,
+        mu: 0.6,
+        force: 5.0,
+        shift: 0.0,
+    };
+    let mut s = scenario(root, &c, true);
+    s.set(PURPOSE[i].1, PURPOSE[i].2).expect("a field");
     s
 }

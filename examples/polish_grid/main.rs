@@ -1,12 +1,17 @@
 //! Issue 21's polishing grid (`docs/stiff_contacts.md`, "The approach"):
 //! the bundled `polish_ur5e.toml` with only the table's stiffness (b at
 //! ζ = 0.1 for a 3 kg tool), friction and height and the law's α changed,
-//! with `[drc.approach]` at its defaults, run over 20 s in delayref's
-//! simulator at the default 1 ms step, and held to the issue's bars.
+//! as committed (with its `[drc.approach]` and `rate_filter = "auto"`),
+//! run over its 16 s in delayref's simulator at the default 1 ms step, and
+//! held to the issue's bars.
 //! Writes `docs/stiff_contacts/polish_grid.md` and `polish_grid.json`,
 //! worst cells first; about a minute and a half on 2 cores. Run with
 //! `cargo run --release --example polish_grid`; with `-- --without` the
-//! same grid without `[drc.approach]` (`polish_grid_without.md|json`).
+//! same grid with the scenario as it was before issue 21 (no
+//! `[drc.approach]`, the 20 Hz rate filter: `polish_grid_without.md|json`);
+//! with `-- --stability` the sampled-loop analysis of every cell, and of
+//! cells changed on purpose (`polish_grid_stability.md|json`, about two
+//! minutes).
 
 mod bars;
 
@@ -18,6 +23,9 @@ use bars::{CellFigures, GridCell};
 
 fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if std::env::args().any(|a| a == "--stability") {
+        return stability(&root);
+    }
     let approach = !std::env::args().any(|a| a == "--without");
     let name = if approach {
         "polish_grid"
@@ -50,4 +58,109 @@ fn main() {
     .unwrap();
     let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
     println!("{pass}/{} cells meet every bar", rows.len());
+    if approach {
+        other_cells(&root, &out);
+    }
+}
+
+/// The curved parts at 10⁶ N/m (`other_cells.md|json`).
+fn other_cells(root: &std::path::Path, out: &std::path::Path) {
+    let rows: Vec<(bars::OtherCell, CellFigures)> = bars::other_cells()
+        .into_par_iter()
+        .map(|c| {
+            let f = bars::run_other(root, &c).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            (c, f)
+        })
+        .collect();
+    let json: Vec<_> = rows
+        .iter()
+        .map(|(c, f)| serde_json::json!({ "cell": c, "figures": f, "misses": f.misses() }))
+        .collect();
+    std::fs::write(
+        out.join("other_cells.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    std::fs::write(out.join("other_cells.md"), bars::other_markdown(&rows)).unwrap();
+    let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
+    println!("other cells: {pass}/{} meet every bar", rows.len());
+}
+
+/// `delayref stability` (the sampled loop) on every cell, and on the cells
+/// of [`bars::PURPOSE`] with their runs' figures.
+fn stability(root: &std::path::Path) {
+    let cells: Vec<(GridCell, bars::Predicted)> = bars::grid()
+        .into_par_iter()
+        .map(|c| {
+            let p = bars::predict(&bars::scenario(root, &c, true))
+                .unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            (c, p)
+        })
+        .collect();
+    let purpose: Vec<(&str, bars::Predicted, CellFigures)> = (0..bars::PURPOSE.len())
+        .into_par_iter()
+        .map(|i| {
+            let s = bars::purpose_scenario(root, i);
+            let p = bars::predict(&s).unwrap_or_else(|e| panic!("{i}: {e}"));
+            let alpha = s
+                .get("drc.law[0].alpha")
+                .and_then(|v| v.as_float())
+                .unwrap();
+            let f = bars::measure(s, "table", alpha).unwrap_or_else(|e| panic!("{i}: {e}"));
+            (bars::PURPOSE[i].0, p, f)
+        })
+        .collect();
+    let json = serde_json::json!({
+        "cells": cells.iter().map(|(c, p)| serde_json::json!({"cell": c, "predicted": p})).collect::<Vec<_>>(),
+        "purpose": purpose.iter().map(|(n, p, f)| serde_json::json!({"change": n, "predicted": p, "figures": f, "misses": f.misses()})).collect::<Vec<_>>(),
+    });
+    let out = root.join("docs/stiff_contacts");
+    std::fs::write(
+        out.join("polish_grid_stability.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    let stable = cells.iter().filter(|(_, p)| p.stable).count();
+    let mut rows = cells.clone();
+    rows.sort_by(|a, b| {
+        let m = |p: &bars::Predicted| p.margin.unwrap_or(f64::INFINITY);
+        m(&a.1).total_cmp(&m(&b.1))
+    });
+    let mut md = format!(
+        "# `delayref stability` on the polishing grid (issue 21)\n\n\
+         Written by `cargo run --release --example polish_grid -- --stability`: the sampled-loop \
+         analysis (`delayref stability`'s default) of every cell of `polish_grid.md`, and of cells \
+         changed on purpose. **{stable}/{n} cells are predicted stable**, smallest margins first \
+         (margin: α_max over α, with the approach's plan fixed).\n\n\
+         ## Changed on purpose (10⁶ N/m, μ = 0.6, 1/α = 5 N)\n\n\
+         | change | predicted | margin | the run: out of contact | later peak | chatter | misses |\n\
+         | --- | --- | --- | --- | --- | --- | --- |\n",
+        n = cells.len()
+    );
+    for (name, p, f) in &purpose {
+        md += &format!(
+            "| {name} | {} | {} | {:.2} % | {:.2} | {:.4} | {} |\n",
+            if p.stable { "stable" } else { "unstable" },
+            p.margin.map_or("none".into(), |m| format!("{m:.3}")),
+            f.out_of_contact * 100.0,
+            f.late_peak,
+            f.chatter,
+            f.misses().join(", ")
+        );
+    }
+    md += "\n## Every cell\n\n| k (N/m) | μ | 1/α (N) | table (mm) | predicted | margin | largest abs(z) |\n| --- | --- | --- | --- | --- | --- | --- |\n";
+    for (c, p) in &rows {
+        md += &format!(
+            "| {:.0e} | {} | {} | {:+.0} | {} | {} | {} |\n",
+            c.k,
+            c.mu,
+            c.force,
+            c.shift * 1e3,
+            if p.stable { "stable" } else { "unstable" },
+            p.margin.map_or("none".into(), |m| format!("{m:.3}")),
+            p.radius.map_or("–".into(), |r| format!("{r:.6}"))
+        );
+    }
+    std::fs::write(out.join("polish_grid_stability.md"), md).unwrap();
+    println!("{stable}/{} cells predicted stable", cells.len());
 }

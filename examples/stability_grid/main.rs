@@ -60,8 +60,12 @@ struct Row {
 }
 
 fn cell(s: &Spec) -> Cell {
+    // The scenario as it was for issue 20 (before issue 21's approach).
     let mut sc = Scenario::load(Path::new("scenarios/polish_ur5e.toml")).unwrap();
+    sc.unset("drc.approach").unwrap();
     for (k, v) in [
+        ("drc.rate_filter", "20".to_string()),
+        ("sim.duration", "12".to_string()),
         ("sim.dt", "0.0001".to_string()),
         ("sim.control_period", "0.001".into()),
         ("environment[0].stiffness", format!("{:e}", s.k)),

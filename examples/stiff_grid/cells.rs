@@ -45,9 +45,15 @@ pub fn grid() -> Vec<GridCell> {
     out
 }
 
-/// The bundled polishing scenario.
+/// The bundled polishing scenario as it was for issue 19 (before issue
+/// 21's `[drc.approach]` and `rate_filter = "auto"`: the 20 Hz filter, 12
+/// s), so that this grid's committed figures stay its own.
 pub fn scenario(root: &Path) -> Scenario {
-    Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("polish_ur5e.toml")
+    let mut s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("polish_ur5e.toml");
+    s.unset("drc.approach").expect("the bundled approach");
+    s.set("drc.rate_filter", "20").expect("a field");
+    s.set("sim.duration", "12").expect("a field");
+    s
 }
 
 /// The effective mass along the normal at the first touch of the bundled

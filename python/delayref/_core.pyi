@@ -228,6 +228,9 @@ class Scenario:
         the URDF path absolute): what delayref run writes as scenario.toml."""
     def set(self, field: str, value: Union[float, int, bool, str, Sequence[float]]) -> None:
         """Sets the field at a dotted path, e.g. "drc.law[0].alpha"."""
+    def unset(self, field: str) -> None:
+        """Removes the field or table at a dotted path (e.g. "drc.approach"), so
+        that its default applies; ValueError when it is not in the text."""
     def get(self, field: str) -> Any:
         """The field's value at a dotted path (None if unset)."""
     @property

@@ -151,6 +151,14 @@ impl PyScenario {
         Ok(())
     }
 
+    /// Removes the field or table at a dotted path (`"drc.approach"`), so
+    /// that its default applies; an error when it is not in the text.
+    fn unset(&mut self, field: &str) -> PyResult<()> {
+        self.scenario.unset(field).map_err(scenario_err)?;
+        self.cell = None;
+        Ok(())
+    }
+
     /// The value of the field at a dotted path (None if unset).
     fn get<'py>(&self, py: Python<'py>, field: &str) -> PyResult<Bound<'py, PyAny>> {
         match self.scenario.get(field) {

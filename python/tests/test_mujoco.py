@@ -18,10 +18,31 @@ from conftest import ROOT
 
 
 def polishing(sets=()):
+    """polish_ur5e.toml as it was before issue 21 (no [drc.approach], the
+    20 Hz rate filter, 12 s): the loop these tests and docs/validation.md's
+    figures are about."""
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.unset("drc.approach")
+    s.set("drc.rate_filter", 20.0)
+    s.set("sim.duration", 12.0)
     for k, v in dict(sets).items():
         s.set(k, v)
     return s
+
+
+def test_the_committed_polishing_does_not_chatter_under_mujoco_even_unfiltered():
+    """polish_ur5e.toml as committed ([drc.approach], rate_filter "auto"),
+    μ = 0.3: after the touch the regulated reference moves at most G per
+    newton of force error, so the loop that chatters unfiltered above
+    (test_polishing_with_friction_chatters_without_the_rate_filter_under_mujoco)
+    does not, with or without the filter, and holds 1/α."""
+    for rate_filter in ("auto", 0.0):
+        s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+        s.set("drc.rate_filter", rate_filter)
+        f = dm.cosimulate(s).signals["F_table"]
+        chatter, mean = _chatter(f, 0.1)
+        assert chatter < 0.02, f"{rate_filter}: chatter {chatter:.4f}"
+        assert abs(mean - 1.0) < 0.01, f"{rate_filter}: {mean:.4f} × 1/α"
 
 
 def test_the_pinned_mujoco_is_installed():

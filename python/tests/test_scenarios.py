@@ -113,7 +113,7 @@ def test_set_and_get_take_python_values():
     assert s.get("output.record_every") == 10 and s.get("output.plots") is False
     assert s.get("qp.max_iter") is None
     r = s.run()
-    assert len(r.signals["t"]) == 1201
+    assert len(r.signals["t"]) == 1601  # 16 s every 10 ms, both ends
 
 
 def test_run_writes_the_same_files_as_the_command_line(tmp_path):

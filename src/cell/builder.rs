@@ -80,6 +80,8 @@ pub struct CellBuilder {
     check_workspace: bool,
     force_filter: Option<f64>,
     rate_filter: Option<f64>,
+    /// [`auto_rate_filter`](Self::auto_rate_filter) was asked for.
+    auto_rate_filter: bool,
     plant: (crate::sim::PlantModel, crate::sim::PlantSettings),
     sensor: Option<crate::sim::SensorSettings>,
     sensing: Option<ForceSensing>,
@@ -112,6 +114,7 @@ impl CellBuilder {
             check_workspace: true,
             force_filter: None,
             rate_filter: None,
+            auto_rate_filter: false,
             plant: Default::default(),
             sensor: None,
             sensing: None,
@@ -246,6 +249,17 @@ impl CellBuilder {
     /// [`DrcBuilder::rate_filter`](crate::drc::DrcBuilder::rate_filter).
     pub fn rate_filter(mut self, cutoff_hz: Option<f64>) -> Self {
         self.rate_filter = cutoff_hz;
+        self.auto_rate_filter = false;
+        self
+    }
+
+    /// The rate filter's cut-off chosen from the approach's regulated force
+    /// loop ([`ApproachPlan::auto_rate_filter`](crate::drc::approach::ApproachPlan::auto_rate_filter));
+    /// needs an [`approach`](Self::approach) and an inner loop whose
+    /// stiffness delayref knows (not a position stream).
+    pub fn auto_rate_filter(mut self) -> Self {
+        self.rate_filter = None;
+        self.auto_rate_filter = true;
         self
     }
 
@@ -326,6 +340,8 @@ impl CellBuilder {
                 self.path_start
             )));
         }
+        // The laws by name first: the approach's budget is one of them.
+        build_laws(&self.laws, &contact_names)?;
         let (path, approach) = self.slowed(path)?;
         let duration = path.duration();
         let samples: Vec<Vector3<f64>> = (0..=PATH_SAMPLES)
@@ -344,6 +360,35 @@ impl CellBuilder {
             .inner
             .build(&self.model, self.tool, &self.initial_q)
             .map_err(|e| CellError::Inner(e.to_string()))?;
+        if self.auto_rate_filter {
+            let cutoff = approach.as_ref().map(|p| p.auto_rate_filter());
+            self.rate_filter = Some(match cutoff {
+                Some(Some(f)) => {
+                    if let crate::sim::ControlRate::Period(p) = self.sim.control {
+                        if 2.0 * std::f64::consts::PI * f * p >= 1.0 {
+                            let k = approach.as_ref().and_then(|a| a.servo_stiffness);
+                            return Err(CellError::RateFilter(format!(
+                                "\"auto\" chose {f} Hz from the inner loop's stiffness along the normal (K = {} N/m, from inner.kp): too high for the control period {p} s (2π·f_c·period must be < 1)",
+                                k.unwrap_or(f64::NAN)
+                            )));
+                        }
+                    }
+                    f
+                }
+                Some(None) => {
+                    return Err(CellError::RateFilter(
+                        if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
+                            "\"auto\" needs the inner loop's stiffness along the surface's normal, which a position stream (the robot's own servo) does not state".into()
+                        } else {
+                            "\"auto\" needs the inner loop's stiffness along the surface's normal, and inner.kp gives none there (zero or not finite)".into()
+                        },
+                    ))
+                }
+                None => return Err(CellError::RateFilter(
+                    "\"auto\" is chosen from the approach's regulated force loop: it needs [drc.approach] (a path that touches its planned surface)".into(),
+                )),
+            });
+        }
         if self.check_workspace {
             check_workspace(
                 &self.model,
@@ -432,7 +477,15 @@ impl CellBuilder {
             law.as_ref(),
             settings,
         )
-        .map_err(CellError::Approach)?;
+        .map_err(CellError::Approach)?
+        .map(|p| {
+            let n = Vector3::from(p.normal);
+            p.with_servo_stiffness(
+                self.inner
+                    .normal_stiffness(p.effective_mass, &n)
+                    .unwrap_or(f64::NAN),
+            )
+        });
         Ok((path, plan))
     }
 

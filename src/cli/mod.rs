@@ -142,11 +142,15 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
     }
 }
 
-/// Applies `--set PATH=VALUE` overrides in order.
+/// Applies `--unset PATH` removals, then `--set PATH=VALUE` overrides, in order.
 pub(crate) fn apply_sets(
     scenario: &mut crate::scenario::Scenario,
+    unsets: &[String],
     sets: &[String],
 ) -> Result<(), CliError> {
+    for path in unsets {
+        scenario.unset(path.trim())?;
+    }
     for s in sets {
         let (path, value) = s
             .split_once('=')

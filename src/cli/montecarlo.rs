@@ -36,6 +36,10 @@ pub struct MonteCarloArgs {
     /// Override a field of the scenario first (repeatable).
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
+    /// Remove a field or table by its dotted path before the `--set`s, so
+    /// that its default applies, e.g. `drc.approach` (repeatable).
+    #[arg(long, value_name = "PATH")]
+    pub unset: Vec<String>,
 }
 
 /// Arguments of `delayref merge`.
@@ -58,7 +62,7 @@ pub(super) fn run(args: &MonteCarloArgs, out: &mut dyn Write) -> Result<(), CliE
         return Err(CliError::Usage("--runs must be at least 1".into()));
     }
     let mut scenario = Scenario::load(&args.scenario)?;
-    super::apply_sets(&mut scenario, &args.set)?;
+    super::apply_sets(&mut scenario, &args.unset, &args.set)?;
     let study = Study::load(&args.study)?;
     let dir = args.out.clone().unwrap_or_else(|| {
         let stem = args

@@ -22,6 +22,10 @@ pub struct RunArgs {
     /// `environment[0].stiffness=3e4` (repeatable; applied in order).
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
+    /// Remove a field or table by its dotted path before the `--set`s, so
+    /// that its default applies, e.g. `drc.approach` (repeatable).
+    #[arg(long, value_name = "PATH")]
+    pub unset: Vec<String>,
     /// Also write the 3D replay page, `replay.html` (`delayref replay`).
     #[arg(long)]
     pub replay: bool,
@@ -37,7 +41,7 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
         PathBuf::from("out").join(stem)
     });
     let mut scenario = Scenario::load(&args.scenario)?;
-    super::apply_sets(&mut scenario, &args.set)?;
+    super::apply_sets(&mut scenario, &args.unset, &args.set)?;
     let mut progress = Progress::new(scenario.sim_settings().duration);
     let run = scenario.run_observed(Some(&dir), &mut progress)?;
     let (summary, mut files) = (run.summary, run.files);

@@ -47,6 +47,10 @@ pub struct SweepArgs {
     /// Override a field by its dotted path (repeatable), as for `run`.
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
+    /// Remove a field or table by its dotted path before the `--set`s, so
+    /// that its default applies, e.g. `drc.approach` (repeatable).
+    #[arg(long, value_name = "PATH")]
+    pub unset: Vec<String>,
 }
 
 fn grid(v: &[f64], what: &str) -> Result<Vec<f64>, CliError> {
@@ -81,7 +85,7 @@ pub(super) const FIELDS_META: &str = "fields.json";
 
 pub(super) fn run(args: &SweepArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut scenario = Scenario::load(&args.scenario)?;
-    super::apply_sets(&mut scenario, &args.set)?;
+    super::apply_sets(&mut scenario, &args.unset, &args.set)?;
     if !args.field.is_empty() {
         return fields(args, &scenario, out);
     }

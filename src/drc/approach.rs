@@ -22,11 +22,13 @@
 //! * **No contact**: without a law's force of [`TOUCH_FRACTION`] of the
 //!   budget by the band's end, the watchdog holds the path with the reason
 //!   `no_contact` (the surface is farther than the plan allows).
-//! * **The speed**: `v = F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
+//! * **The speed**: `v = a F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
 //!   at the planned contact point and pose (IK along the path), `n` the
-//!   planned surface's normal, `k_bound` the stated stiffness bound and
+//!   planned surface's normal, `k_bound` the stated stiffness bound,
 //!   `F_budget` the contact's force limit (its law's force at rate 1, 1/α
-//!   for `c(F) = αF`): the impact alone at most the limit.
+//!   for `c(F) = αF`) and `a` the `impact` ratio (1.3 by default): the
+//!   impact alone at most `a` times the limit on the hardest surface
+//!   allowed, less on softer ones (`√(k/k_bound)`).
 //!
 //! # How the controller slows it ([`ApproachPlan::on_time_rate`], [`ApproachPlan::delayed_rate`])
 //!
@@ -45,20 +47,46 @@
 //! * the plan's clock returns to its speed over `ramp` s (the passes start
 //!   on time after a surface met early or late);
 //! * the delayed path variable's factor becomes
-//!   `max(r, min(1, G / (c′ |g′(l)|)))`, with `c′` the law's slope at the
-//!   budget (α for `c = αF`) and `G` the `regulation_gain`: the reference
-//!   then moves into the surface at most `G` m/s per newton of force
-//!   error. With the arm's servo stiffness `K` along the normal (Λ kp,
-//!   about 4800 N/m for the bundled UR5e's OSC), `K G` is the force
-//!   loop's rate: 11 s⁻¹ at the default `G` = 2.25 mm/(N·s), where the
-//!   plan's own speed (5 cm/s at 1/α = 5 N: `K α v` = 48 s⁻¹) bounces on
-//!   10⁶–3·10⁶ N/m.
+//!   `max(r, min(1, G_k / (c′ |g′(l)|)))`, with `c′` the law's slope at the
+//!   budget (α for `c = αF`): the reference then moves into the surface at
+//!   most `G_k` m/s per newton of force error.
+//!
+//! `G_k` keeps the force loop's rate the same on every surface. With the
+//! inner loop's stiffness along the normal `K` (`m kp`, 3805 N/m for the
+//! bundled UR5e's OSC; [`InnerLoopConfig::normal_stiffness`]) and the
+//! surface's `k`, a reference step moves the force by the series stiffness
+//! `(1/K + 1/k)⁻¹`, so the loop's rate is `G_k / (1/K + 1/k)`. The
+//! `regulation_gain` `G` (2.25 mm/(N·s)) is the gain at the stiffness
+//! bound, a rate of 8.6 s⁻¹ there on the bundled UR5e; on a softer surface
+//! `G_k = G (1 + K/k) / (1 + K/k_bound)` keeps that rate, where `G` alone
+//! would make it 4× slower at 10³ N/m. `k` is estimated from the link side
+//! ([`ApproachPlan::stiffness_estimate`]): the force's rise over the tool's
+//! travel into the surface since the touch, trusted once the travel is over
+//! [`ESTIMATE_DEPTH`] and otherwise the bound, so that a stiff or unknown
+//! surface gets the slow loop. The plan's own speed (5 cm/s at 1/α = 5 N:
+//! `K α v` = 38 s⁻¹) bounces on 10⁶–3·10⁶ N/m; the factor never exceeds 1,
+//! i.e. the regulated loop is never faster than the paper's.
 //!
 //! `G` was set on issue 21's grid (`examples/polish_grid`): at 2.5
 //! mm/(N·s) the 10⁶ N/m, μ = 0.6, 5 N cells hop (2.1/α, 0.9 % out of
-//! contact), at 2.0 the 20 N corners on μ = 0.6 reach 1.33/α and the
-//! 10³ N/m passes are 3 % low; 2.25 meets both bars on every cell (the
-//! corners at 1.2994/α against 1.3: no margin).
+//! contact), at 2.0 the 20 N corners on μ = 0.6 reach 1.33/α.
+//!
+//! # The rate filter (`drc.rate_filter = "auto"`)
+//!
+//! The rate filter (a first-order low-pass on the laws' path rate where it
+//! enters the reference velocity) keeps the force's fast part out of the
+//! reference: without it, a contact that answers within a tick (MuJoCo's
+//! constraint, a rigid part) chatters. But its lag also enters the loop of
+//! the contact's own mode: at 10⁶ N/m the bundled dome's 82 Hz tool-tilt
+//! mode has ζ = −0.04 under the 20 Hz filter and is stable without a
+//! filter or under 5 Hz (`delayref stability`, sampled). `"auto"` puts the
+//! cut-off at [`AUTO_RATE_FILTER_FACTOR`] (3) times the regulated force
+//! loop's rate ([`ApproachPlan::force_loop_rate`], 8.6–12 s⁻¹ on the
+//! bundled arms), 4.1–5.8 Hz: the filter then adds at most 18° of lag at the
+//! force loop's crossover, and cuts a mode at 50 Hz or more by 10× or more
+//! whatever the surface.
+//!
+//! [`InnerLoopConfig::normal_stiffness`]: crate::control::InnerLoopConfig::normal_stiffness
 
 use nalgebra::{DMatrix, Vector3};
 
@@ -95,8 +123,13 @@ pub struct ApproachSettings {
     /// The slow stretch's ramps in and out, s of the path (default 0.05).
     pub ramp: f64,
     /// Once in touch, how fast the reference may move into the surface per
-    /// newton of force error, m/(N·s) (default 0.00225; module docs).
+    /// newton of force error against the stiffest surface, m/(N·s)
+    /// (default 0.00225; module docs).
     pub regulation_gain: f64,
+    /// The impact the approach allows, as a multiple of the contact's
+    /// force limit (default 1.3: the first-touch bar is 2× the limit, and
+    /// the force loop's own rise after the touch adds up to 0.3×).
+    pub impact: f64,
 }
 
 impl Default for ApproachSettings {
@@ -106,6 +139,7 @@ impl Default for ApproachSettings {
             surface_uncertainty: 0.005,
             ramp: 0.05,
             regulation_gain: 0.00225,
+            impact: 1.3,
         }
     }
 }
@@ -126,6 +160,12 @@ pub struct ApproachPlan {
     pub law_slope: f64,
     /// The force that marks the contact, N ([`TOUCH_FRACTION`] of the budget).
     pub touch_threshold: f64,
+    /// The planned surface's outward normal (world).
+    pub normal: [f64; 3],
+    /// The inner loop's stiffness along the normal at the touch, N/m
+    /// (`None`: unknown, e.g. a robot's own position servo; the regulation
+    /// then keeps `G`). [`with_servo_stiffness`](Self::with_servo_stiffness).
+    pub servo_stiffness: Option<f64>,
     /// The settings it used.
     pub settings: ApproachSettings,
 }
@@ -143,7 +183,7 @@ pub enum ApproachError {
         value: f64,
     },
     /// The force budget is not a positive force.
-    #[error("the contact's force limit {0} N must be finite and > 0")]
+    #[error("the contact's law has no force limit to budget the impact by: its force at rate 1 is {0} N (a linear law needs alpha > 0)")]
     Budget(f64),
     /// The contact's law does not build.
     #[error("the contact's law: {0}")]
@@ -178,6 +218,15 @@ pub const FAR_END: f64 = 1.5;
 /// The share of the force limit at which a contact counts as made.
 pub const TOUCH_FRACTION: f64 = 0.1;
 
+/// The cut-off of `drc.rate_filter = "auto"` over the regulated force
+/// loop's rate (module docs, "The rate filter").
+pub const AUTO_RATE_FILTER_FACTOR: f64 = 3.0;
+
+/// The tool's travel into the surface after the touch below which the
+/// stiffness estimate is not trusted, m: well above joint encoders' noise
+/// at the tool (µm), and reached at 5 N on surfaces up to 2.5·10⁴ N/m.
+pub const ESTIMATE_DEPTH: f64 = 2e-4;
+
 /// The step at which the path is searched for the planned touch, s.
 const SEARCH_STEP: f64 = 1e-3;
 
@@ -198,6 +247,7 @@ pub fn plan(
         ("stiffness_bound", settings.stiffness_bound),
         ("surface_uncertainty", settings.surface_uncertainty),
         ("regulation_gain", settings.regulation_gain),
+        ("impact", settings.impact),
     ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(ApproachError::Setting { name, value });
@@ -265,12 +315,14 @@ pub fn plan(
         cap: SpeedCap {
             start,
             end,
-            speed: budget / (settings.stiffness_bound * effective_mass).sqrt(),
+            speed: settings.impact * budget / (settings.stiffness_bound * effective_mass).sqrt(),
         },
         effective_mass,
         budget,
         law_slope: law.slope(budget),
         touch_threshold: TOUCH_FRACTION * budget,
+        normal: normal.into(),
+        servo_stiffness: None,
         settings: *settings,
     }))
 }
@@ -384,12 +436,15 @@ impl ApproachPlan {
     }
 
     /// The delayed path variable's factor at `l`: the band's, and once
-    /// touched at least `min(1, G / (c′ |g′(l)|))` (module docs).
+    /// touched at least `min(1, G_k / (c′ |g′(l)|))`, `G_k` the
+    /// [`regulation`](Self::regulation) at the estimated stiffness
+    /// `stiffness` (N/m; module docs).
     pub fn delayed_rate(
         &self,
         l: f64,
         speed: impl FnOnce() -> f64,
         since_touch: Option<f64>,
+        stiffness: f64,
     ) -> f64 {
         let mut v = f64::NAN;
         let (r, windowed) = self.band(l, || {
@@ -400,11 +455,72 @@ impl ApproachPlan {
             return r;
         }
         let regulated = if self.law_slope * v > 0.0 {
-            (self.settings.regulation_gain / (self.law_slope * v)).min(1.0)
+            (self.regulation(stiffness) / (self.law_slope * v)).min(1.0)
         } else {
             1.0
         };
         r.max(regulated)
+    }
+
+    /// The regulation's gain at a surface of stiffness `k` (N/m): `G (1 +
+    /// K/k)`, `K` the servo stiffness, over `G (1 + K/k_bound)` (1 at the
+    /// bound), times `G`: the force loop's rate, `G` over the series
+    /// compliance `1/K + 1/k`, is then the same on every surface. `G`
+    /// itself without `K` or for `k` at or above the bound.
+    pub fn regulation(&self, k: f64) -> f64 {
+        let g = self.settings.regulation_gain;
+        match self.servo_stiffness {
+            Some(servo) if k < self.settings.stiffness_bound && k > 0.0 => {
+                g * (1.0 + servo / k) / (1.0 + servo / self.settings.stiffness_bound)
+            }
+            _ => g,
+        }
+    }
+
+    /// The surface's stiffness as the link side sees it since the touch:
+    /// `(F − F_touch) / d`, `d` the tool's travel into the planned surface
+    /// (along −normal) since the touch, once `d` is over [`ESTIMATE_DEPTH`]
+    /// and the force has grown; the stiffness bound until then and at most
+    /// (the regulation is then the slowest).
+    pub fn stiffness_estimate(
+        &self,
+        touch: &super::safety::Touch,
+        tool_position: &Vector3<f64>,
+        force: f64,
+    ) -> f64 {
+        let bound = self.settings.stiffness_bound;
+        let n = Vector3::from(self.normal);
+        let depth = n.dot(&(touch.tool_position - tool_position));
+        let rise = force - touch.force;
+        if depth > ESTIMATE_DEPTH && rise > 0.0 {
+            (rise / depth).min(bound)
+        } else {
+            bound
+        }
+    }
+
+    /// The regulated force loop's rate after the touch, `G / (1/K +
+    /// 1/k_bound)`, s⁻¹ (the same on every surface, module docs); `None`
+    /// without the servo stiffness `K`.
+    pub fn force_loop_rate(&self) -> Option<f64> {
+        let k = self.servo_stiffness?;
+        Some(self.settings.regulation_gain / (1.0 / k + 1.0 / self.settings.stiffness_bound))
+    }
+
+    /// The rate filter's cut-off that `drc.rate_filter = "auto"` chooses,
+    /// Hz: [`AUTO_RATE_FILTER_FACTOR`] times the
+    /// [`force_loop_rate`](Self::force_loop_rate) (module docs, "The rate
+    /// filter"); `None` without the servo stiffness.
+    pub fn auto_rate_filter(&self) -> Option<f64> {
+        Some(AUTO_RATE_FILTER_FACTOR * self.force_loop_rate()? / (2.0 * std::f64::consts::PI))
+    }
+
+    /// The plan with the inner loop's stiffness along the normal, N/m
+    /// ([`servo_stiffness`](Self::servo_stiffness)); a non-finite or
+    /// non-positive value leaves it unknown.
+    pub fn with_servo_stiffness(mut self, k: f64) -> Self {
+        self.servo_stiffness = (k.is_finite() && k > 0.0).then_some(k);
+        self
     }
 }
 
@@ -412,4 +528,70 @@ impl ApproachPlan {
 fn smoothstep(x: f64) -> f64 {
     let x = x.clamp(0.0, 1.0);
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::drc::Touch;
+
+    fn plan(servo: Option<f64>) -> ApproachPlan {
+        ApproachPlan {
+            expected: 1.0,
+            cap: SpeedCap {
+                start: 0.9,
+                end: 1.2,
+                speed: 0.002,
+            },
+            effective_mass: 2.0,
+            budget: 10.0,
+            law_slope: 0.1,
+            touch_threshold: 1.0,
+            normal: [0.0, 0.0, 1.0],
+            servo_stiffness: servo,
+            settings: ApproachSettings::default(),
+        }
+    }
+
+    #[test]
+    fn the_regulated_loop_has_one_rate_on_every_surface() {
+        // The force loop's rate is G_k over the series compliance 1/K + 1/k
+        // (a reference step δ moves the force by δ/(1/K + 1/k)).
+        let p = plan(Some(4000.0));
+        let rate = |k: f64| p.regulation(k) / (1.0 / 4000.0 + 1.0 / k);
+        let at_bound = p.settings.regulation_gain / (1.0 / 4000.0 + 1.0 / 3e6);
+        for k in [1e3, 1e4, 1e5, 1e6] {
+            assert!((rate(k) / at_bound - 1.0).abs() < 1e-12, "{k}");
+        }
+        assert_eq!(p.force_loop_rate(), Some(at_bound));
+        // At or above the bound, and without K: G itself.
+        assert_eq!(p.regulation(1e7), p.settings.regulation_gain);
+        assert_eq!(plan(None).regulation(1e3), p.settings.regulation_gain);
+        assert_eq!(plan(None).auto_rate_filter(), None);
+        let fc = p.auto_rate_filter().unwrap();
+        assert!((fc * 2.0 * std::f64::consts::PI / at_bound - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn the_stiffness_is_the_force_rise_over_the_travel_once_it_is_measurable() {
+        let p = plan(Some(4000.0));
+        let touch = Touch {
+            t: 0.0,
+            tool_position: Vector3::new(0.1, 0.2, 0.5),
+            force: 1.0,
+        };
+        // 4 mm into the surface (along −normal), 4 N more: 1000 N/m, the
+        // sideways motion not counted.
+        let at = Vector3::new(0.13, 0.2, 0.496);
+        assert!((p.stiffness_estimate(&touch, &at, 5.0) - 1000.0).abs() < 1e-9);
+        // Below ESTIMATE_DEPTH, away from the surface, or no rise: the bound.
+        let shallow = Vector3::new(0.1, 0.2, 0.5 - 0.5 * ESTIMATE_DEPTH);
+        assert_eq!(p.stiffness_estimate(&touch, &shallow, 5.0), 3e6);
+        let out = Vector3::new(0.1, 0.2, 0.51);
+        assert_eq!(p.stiffness_estimate(&touch, &out, 5.0), 3e6);
+        assert_eq!(p.stiffness_estimate(&touch, &at, 0.5), 3e6);
+        // Never above the bound.
+        let stiff = Vector3::new(0.1, 0.2, 0.5 - 2.0 * ESTIMATE_DEPTH);
+        assert_eq!(p.stiffness_estimate(&touch, &stiff, 1e6), 3e6);
+    }
 }

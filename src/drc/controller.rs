@@ -459,11 +459,17 @@ impl DrcController {
         let (slow_on, slow) = match (&self.approach, layout.held) {
             (Some(a), true) if !hold => {
                 let on_time = input.t - state[layout.held()] - self.start_time;
-                let since = self.watchdog.touched.map(|t0| input.t - t0);
+                let touch = self.watchdog.touched;
+                let since = touch.map(|m| input.t - m.t);
+                // The link side's stiffness since the touch, from the last
+                // tick's tool position (the inner loop computes this one's).
+                let k = touch.map_or(a.settings.stiffness_bound, |m| {
+                    a.stiffness_estimate(&m, &self.inner.tool_position(), law_force)
+                });
                 let speed = |at: f64| self.path.sample(at).velocity.norm();
                 (
                     a.on_time_rate(on_time, || speed(on_time), since),
-                    a.delayed_rate(l, || speed(l), since),
+                    a.delayed_rate(l, || speed(l), since, k),
                 )
             }
             _ => (1.0, 1.0),
@@ -528,7 +534,8 @@ impl DrcController {
             &self.inner.tool_position(),
             l,
         );
-        self.watchdog.watch_contact(input.t, law_force, l);
+        self.watchdog
+            .watch_contact(input.t, law_force, &self.inner.tool_position(), l);
         if let Some(limit) = self.watchdog.settings.ik_residual {
             let residual = self.inner.ik_residual();
             if residual > limit || residual.is_nan() {

@@ -30,7 +30,7 @@ mod sensing;
 pub use builder::{DrcBuilder, DrcError, SearchSettings, LAW_CHECK_FORCE};
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
 pub use safety::{
-    HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, TriggerCounts, Watchdog,
+    HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,
     WatchdogSettings, STALLED_RATE,
 };
 pub use search::SpiralSearch;

@@ -217,9 +217,20 @@ pub struct Watchdog {
     /// Where and when the current stall began: its time, s, the tool's
     /// position, m, and the path variable, s.
     pub stall_start: Option<(f64, nalgebra::Vector3<f64>, f64)>,
-    /// When a law's force first reached the no-contact trigger's
-    /// threshold, s (the contact mark; `None`: not yet).
-    pub touched: Option<f64>,
+    /// When and where a law's force first reached the no-contact
+    /// trigger's threshold (the contact mark; `None`: not yet).
+    pub touched: Option<Touch>,
+}
+
+/// The contact mark of an approach ([`crate::drc::approach`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Touch {
+    /// Its time, s.
+    pub t: f64,
+    /// The tool frame's origin then (measured, world), m.
+    pub tool_position: nalgebra::Vector3<f64>,
+    /// The law force then, N.
+    pub force: f64,
 }
 
 impl Watchdog {
@@ -252,13 +263,23 @@ impl Watchdog {
     }
 
     /// The no-contact trigger's tick: `force`, the largest measured
-    /// normal force, and the path variable `l`.
-    pub(super) fn watch_contact(&mut self, t: f64, force: f64, l: f64) {
+    /// normal force, the tool frame's origin and the path variable `l`.
+    pub(super) fn watch_contact(
+        &mut self,
+        t: f64,
+        force: f64,
+        tool_position: &nalgebra::Vector3<f64>,
+        l: f64,
+    ) {
         let Some(s) = self.settings.no_contact else {
             return;
         };
         if self.touched.is_none() && force >= s.threshold {
-            self.touched = Some(t);
+            self.touched = Some(Touch {
+                t,
+                tool_position: *tool_position,
+                force,
+            });
         }
         if self.touched.is_none() && l >= s.band_end {
             self.raise(

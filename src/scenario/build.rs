@@ -254,8 +254,14 @@ impl Scenario {
         if let Some(f) = cutoff("drc.force_filter", drc.force_filter)? {
             builder = builder.force_filter(f);
         }
-        if let Some(f) = cutoff("drc.rate_filter", drc.rate_filter)? {
-            builder = builder.rate_filter(f);
+        match drc.rate_filter {
+            Some(super::spec::RateFilterSpec::Auto(_)) => builder = builder.auto_rate_filter(),
+            Some(super::spec::RateFilterSpec::Hz(f)) => {
+                if let Some(f) = cutoff("drc.rate_filter", Some(f))? {
+                    builder = builder.rate_filter(f);
+                }
+            }
+            None => {}
         }
         if let Some(limits) = self.torque_limits()? {
             builder = builder.torque_limits(limits);
@@ -595,9 +601,75 @@ impl Scenario {
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))
     }
 
-    /// `[drc.approach]`: the raster's plane as the planned surface (the
-    /// plan's own, not the environment's), the contact (default the first
-    /// law's) and the settings over [`ApproachSettings::default`].
+    /// The surface the path is planned on, as an object (the plan's own,
+    /// not the environment's, which the grid and the real cell move): a
+    /// raster's plane, or a surface path's cylinder or sphere (1 km long:
+    /// only its face near the touch matters); a projected part's is its
+    /// object, as the scenario places it.
+    fn planned_surface(&self) -> Result<EnvObject, String> {
+        let surface = match self.spec.path.get_ref() {
+            PathSpec::Raster { origin, u, v, .. } => {
+                let normal = v3(*u).cross(&v3(*v));
+                if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
+                    return Err("the raster's u and v are parallel".into());
+                }
+                return Ok(EnvObject::new(
+                    "planned",
+                    EnvShape::Plane {
+                        normal: normal.normalize(),
+                    },
+                    Se3::new(Matrix3::identity(), v3(*origin)),
+                    1.0,
+                ));
+            }
+            PathSpec::SurfaceRaster { surface, .. } | PathSpec::SurfacePolyline { surface, .. } => {
+                surface
+            }
+            _ => {
+                return Err(
+                    "needs a raster or a path on a surface: its surface is the planned one".into(),
+                )
+            }
+        };
+        let along = |centre: &[f64; 3], axis: &[f64; 3]| {
+            let rotation = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &v3(*axis))
+                .map_or_else(
+                    || Se3::from_rpy_xyz([std::f64::consts::PI, 0.0, 0.0], [0.0; 3]).rotation,
+                    |r| r.to_rotation_matrix().into_inner(),
+                );
+            Se3::new(rotation, v3(*centre))
+        };
+        let (shape, placement) = match surface {
+            SurfaceSpec::Cylinder {
+                centre,
+                axis,
+                radius,
+                ..
+            } => (
+                EnvShape::Cylinder {
+                    radius: *radius,
+                    length: 1000.0,
+                },
+                along(centre, axis),
+            ),
+            SurfaceSpec::Sphere { centre, radius, .. } => (
+                EnvShape::Sphere { radius: *radius },
+                Se3::new(Matrix3::identity(), v3(*centre)),
+            ),
+            SurfaceSpec::Projected { object, .. } => {
+                let (objects, _) = self.objects().map_err(|e| e.to_string())?;
+                return objects
+                    .into_iter()
+                    .find(|o| o.name == *object)
+                    .ok_or_else(|| format!("no environment object '{object}' to project"));
+            }
+        };
+        Ok(EnvObject::new("planned", shape, placement, 1.0))
+    }
+
+    /// `[drc.approach]`: the planned surface ([`planned_surface`](Self::planned_surface)),
+    /// the contact (default the first law's) and the settings over
+    /// [`ApproachSettings::default`].
     ///
     /// [`ApproachSettings::default`]: crate::drc::approach::ApproachSettings
     fn approach(
@@ -617,24 +689,7 @@ impl Scenario {
                 reason,
             )
         };
-        let PathSpec::Raster { origin, u, v, .. } = self.spec.path.get_ref() else {
-            return Err(err(
-                "",
-                "needs a raster path: its plane is the planned surface".into(),
-            ));
-        };
-        let normal = v3(*u).cross(&v3(*v));
-        if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
-            return Err(err("", "the raster's u and v are parallel".into()));
-        }
-        let planned = EnvObject::new(
-            "planned",
-            EnvShape::Plane {
-                normal: normal.normalize(),
-            },
-            Se3::new(Matrix3::identity(), v3(*origin)),
-            1.0,
-        );
+        let planned = self.planned_surface().map_err(|reason| err("", reason))?;
         let contact = match &a.contact {
             Some(c) => c.clone(),
             None => self
@@ -652,6 +707,7 @@ impl Scenario {
             surface_uncertainty: a.surface_uncertainty.unwrap_or(d.surface_uncertainty),
             ramp: a.ramp.unwrap_or(d.ramp),
             regulation_gain: a.regulation_gain.unwrap_or(d.regulation_gain),
+            impact: a.impact.unwrap_or(d.impact),
         };
         Ok(builder.approach(planned, &contact, settings))
     }

@@ -205,6 +205,25 @@ fn doc_has(doc: &DocumentMut, steps: &[Step]) -> bool {
     true
 }
 
+/// Removes the item at `steps` (its last step a key) from a document.
+fn remove_in(root: &mut Item, steps: &[Step]) -> Result<(), String> {
+    let Some((Step::Key(last), parents)) = steps.split_last() else {
+        return Err("can only remove a field or a table by its name".into());
+    };
+    let mut item = root;
+    for s in parents {
+        item = match s {
+            Step::Key(k) => item.get_mut(k.as_str()),
+            Step::Index(i) => item.get_mut(*i),
+        }
+        .ok_or_else(|| "is not in the scenario's text".to_string())?;
+    }
+    item.as_table_like_mut()
+        .and_then(|t| t.remove(last))
+        .map(|_| ())
+        .ok_or_else(|| "is not in the scenario's text".to_string())
+}
+
 fn path_text(steps: &[Step]) -> String {
     let mut out = String::new();
     for s in steps {
@@ -291,6 +310,41 @@ impl Scenario {
             }
         }
         set_in(Slot::Item(doc.as_item_mut()), &steps, value, "").map_err(&bad)?;
+        let text = doc.to_string();
+        let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {
+            ScenarioError::Parse { message, .. } => bad(first_line(&message)),
+            other => other,
+        })?;
+        self.spec = next.spec;
+        self.text = text;
+        Ok(())
+    }
+
+    /// Removes the field or table at a dotted `path`, so that its default
+    /// applies (`drc.approach`: no approach; `drc.rate_filter`: none). It
+    /// is an error when the path is not in the text or the scenario no
+    /// longer parses without it; the change is kept only if it does.
+    ///
+    /// ```
+    /// let mut s = delayref::scenario::Scenario::load(
+    ///     concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/polish_ur5e.toml")).unwrap();
+    /// s.unset("drc.approach").unwrap();
+    /// assert!(s.get("drc.approach").is_none());
+    /// assert!(s.unset("drc.approach").is_err());
+    /// ```
+    pub fn unset(&mut self, path: &str) -> Result<(), ScenarioError> {
+        let bad = |reason: String| ScenarioError::Field {
+            path: self.path.clone(),
+            line: None,
+            field: path.to_string(),
+            reason,
+        };
+        let steps = parse_path(path).map_err(&bad)?;
+        let mut doc: DocumentMut = self
+            .text
+            .parse()
+            .map_err(|e: toml_edit::TomlError| bad(e.to_string()))?;
+        remove_in(doc.as_item_mut(), &steps).map_err(&bad)?;
         let text = doc.to_string();
         let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {
             ScenarioError::Parse { message, .. } => bad(first_line(&message)),

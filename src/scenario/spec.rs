@@ -517,11 +517,13 @@ pub struct DrcSpec {
     #[serde(default)]
     pub force_filter: Option<f64>,
     /// Cut-off of the rate filter (the low-pass on the contacts' path rate
-    /// where it enters the reference velocity), Hz; absent or 0: none (the
-    /// paper). See
-    /// [`RECOMMENDED_RATE_FILTER_HZ`](crate::drc::RECOMMENDED_RATE_FILTER_HZ).
+    /// where it enters the reference velocity), Hz, or `"auto"` (chosen
+    /// from `[drc.approach]`'s regulated force loop); absent or 0: none
+    /// (the paper). See
+    /// [`RECOMMENDED_RATE_FILTER_HZ`](crate::drc::RECOMMENDED_RATE_FILTER_HZ)
+    /// and [`ApproachPlan::auto_rate_filter`](crate::drc::approach::ApproachPlan::auto_rate_filter).
     #[serde(default)]
-    pub rate_filter: Option<f64>,
+    pub rate_filter: Option<RateFilterSpec>,
     /// The wrist sensor as the force signal (`[drc.sensor]`; absent: the
     /// simulator's exact contact forces).
     #[serde(default)]
@@ -539,6 +541,24 @@ pub struct DrcSpec {
     /// the impact stays within the force limit (absent: none).
     #[serde(default)]
     pub approach: Option<ApproachSpec>,
+}
+
+/// `drc.rate_filter`: a cut-off in Hz (0: none) or `"auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
+#[serde(untagged)]
+pub enum RateFilterSpec {
+    /// A cut-off, Hz (0: none).
+    Hz(f64),
+    /// Chosen from the approach ([`CellBuilder::auto_rate_filter`](crate::cell::CellBuilder::auto_rate_filter)).
+    Auto(AutoKeyword),
+}
+
+/// The word `"auto"`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum AutoKeyword {
+    /// `"auto"`.
+    Auto,
 }
 
 /// `[drc.approach]` ([`crate::drc::approach`]); absent fields take
@@ -559,6 +579,9 @@ pub struct ApproachSpec {
     /// force error, m/(N·s).
     #[serde(default)]
     pub regulation_gain: Option<f64>,
+    /// The impact allowed, as a multiple of the contact's force limit.
+    #[serde(default)]
+    pub impact: Option<f64>,
     /// The contact whose law's force limit is the budget (default: the
     /// first law's).
     #[serde(default)]

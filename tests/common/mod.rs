@@ -111,6 +111,28 @@ pub fn bundled(name: &str) -> delayref::scenario::Scenario {
     delayref::scenario::Scenario::load(scenario_path(name)).unwrap()
 }
 
+/// The `--unset`/`--set` arguments that turn `polish_ur5e.toml` (and the
+/// curved-part scenarios) back into what they were before issue 21 (no
+/// `[drc.approach]`, the 20 Hz rate filter, 12 s): for the tests of the
+/// issues before it, whose subject is that loop.
+pub const BEFORE_ISSUE_21_ARGS: [&str; 6] = [
+    "--unset",
+    "drc.approach",
+    "--set",
+    "drc.rate_filter=20",
+    "--set",
+    "sim.duration=12",
+];
+
+/// A bundled scenario as it was before issue 21 ([`BEFORE_ISSUE_21_ARGS`]).
+pub fn before_issue_21(name: &str) -> delayref::scenario::Scenario {
+    let mut s = bundled(name);
+    s.unset("drc.approach").unwrap();
+    s.set("drc.rate_filter", "20").unwrap();
+    s.set("sim.duration", "12").unwrap();
+    s
+}
+
 /// A bundled scenario with its text edited in memory, parsed as if it were
 /// the bundled file (so relative paths hold); nothing is written into
 /// `scenarios/`. The edit must change the text.

@@ -28,6 +28,10 @@ pub struct StabilityArgs {
     /// Override a field by its dotted path (repeatable), as for `run`.
     #[arg(long, value_name = "PATH=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
+    /// Remove a field or table by its dotted path before the `--set`s, so
+    /// that its default applies, e.g. `drc.approach` (repeatable).
+    #[arg(long, value_name = "PATH")]
+    pub unset: Vec<String>,
     /// Output folder: the continuous analysis's plots, or the sampled
     /// analysis's report as `stability.json`.
     #[arg(long)]
@@ -47,7 +51,7 @@ pub struct StabilityArgs {
 
 pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {
     let mut scenario = Scenario::load(&args.scenario)?;
-    super::apply_sets(&mut scenario, &args.set)?;
+    super::apply_sets(&mut scenario, &args.unset, &args.set)?;
     let cell = scenario.build()?;
     if let Some(at) = args.at {
         if !(at.is_finite() && at >= 0.0) {
@@ -65,6 +69,9 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         }
         None => None,
     };
+    if !args.json {
+        approach_lines(&scenario, &cell, out)?;
+    }
     if !args.continuous {
         return sampled::run(args, &cell, range, out);
     }
@@ -127,5 +134,54 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
     }
     let m = &r.dominant_mode;
     writeln!(out, "dominant mode: λ = {:.4} ± {:.4}i ({:.3} Hz, ζ = {:.3}), mostly joint '{}', tool motion {:?}", m.eigenvalue[0], m.eigenvalue[1], m.frequency_hz, m.damping_ratio, m.joint, m.task_direction)?;
+    Ok(())
+}
+
+/// What `[drc.approach]` and `drc.rate_filter = "auto"` chose, and why.
+fn approach_lines(
+    scenario: &Scenario,
+    cell: &crate::cell::Cell,
+    out: &mut dyn Write,
+) -> Result<(), CliError> {
+    let Some(a) = cell.approach() else {
+        return Ok(());
+    };
+    let st = &a.settings;
+    writeln!(
+        out,
+        "approach: the band l ∈ [{:.3}, {:.3}] s (± {} mm of the planned surface) at most {:.2} mm/s: an impact of {} × {:.2} N at the stiffness bound {:.3e} N/m with the effective mass {:.3} kg along the normal",
+        a.cap.start,
+        a.cap.end,
+        st.surface_uncertainty * 1e3,
+        a.cap.speed * 1e3,
+        st.impact,
+        a.budget,
+        st.stiffness_bound,
+        a.effective_mass
+    )?;
+    match (a.servo_stiffness, a.force_loop_rate()) {
+        (Some(k), Some(rate)) => writeln!(
+            out,
+            "after the touch: the reference moves into the surface at most G (1 + K/k)/(1 + K/k_bound) = {:.3} mm/s per N of force error on the stiffest surface (G = regulation_gain, K = {:.0} N/m the inner loop's stiffness along the normal, k the surface's, estimated from the force's rise over the tool's travel): a force loop of rate {:.2} s⁻¹ on every surface",
+            st.regulation_gain * 1e3,
+            k,
+            rate
+        )?,
+        _ => writeln!(
+            out,
+            "after the touch: the reference moves into the surface at most {:.3} mm/s per N of force error (the inner loop's stiffness is not known: no scheduling)",
+            st.regulation_gain * 1e3
+        )?,
+    }
+    let auto = scenario
+        .get("drc.rate_filter")
+        .is_some_and(|v| v.as_str() == Some("auto"));
+    if let (true, Some(fc), Some(rate)) = (auto, a.auto_rate_filter(), a.force_loop_rate()) {
+        writeln!(
+            out,
+            "rate filter \"auto\": {fc:.2} Hz = {} × {rate:.2} s⁻¹ / 2π, a few times the force loop's rate: it adds at most 18° of lag where that loop crosses over, and cuts the contact's modes (50 Hz and up on stiff parts) by 10× or more",
+            crate::drc::approach::AUTO_RATE_FILTER_FACTOR
+        )?;
+    }
     Ok(())
 }
