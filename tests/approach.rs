@@ -225,12 +225,31 @@ fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
     for row in &rows {
         assert_eq!(row["misses"].as_array().unwrap().len(), 0, "{row}");
     }
-    for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+    // The worst cell of every stiffness (the rows are sorted worst first),
+    // and the worst of every bar.
+    let mut picked: Vec<&serde_json::Value> = [1e3, 1e4, 1e5, 1e6, 3e6]
+        .iter()
+        .map(|k| {
+            rows.iter()
+                .find(|r| r["cell"]["k"].as_f64() == Some(*k))
+                .unwrap()
+        })
+        .collect();
+    for (bar, _) in bars::BARS {
         let worst = rows
             .iter()
-            .find(|r| r["cell"]["k"].as_f64() == Some(k))
-            .expect("the rows are sorted worst first");
+            .max_by(|a, b| {
+                let v = |r: &serde_json::Value| r["figures"][bar].as_f64().unwrap();
+                v(a).total_cmp(&v(b))
+            })
+            .unwrap();
+        if !picked.iter().any(|p| p["cell"] == worst["cell"]) {
+            picked.push(worst);
+        }
+    }
+    for worst in picked {
         let cell = &worst["cell"];
+        let k = cell["k"].as_f64().unwrap();
         let c = bars::GridCell {
             k,
             mu: cell["mu"].as_f64().unwrap(),
