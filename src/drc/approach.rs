@@ -426,12 +426,15 @@ impl ApproachPlan {
         speed: impl FnOnce() -> f64,
         since_touch: Option<f64>,
     ) -> f64 {
-        let (r, _) = self.band(l, speed);
         let ramp = self.settings.ramp;
         match since_touch {
-            None => r,
-            Some(_) if ramp <= 0.0 => 1.0,
-            Some(s) => r + (1.0 - r) * (s / ramp).clamp(0.0, 1.0),
+            // Back at its speed: the path's speed is not asked for.
+            Some(s) if s >= ramp => 1.0,
+            None => self.band(l, speed).0,
+            Some(s) => {
+                let (r, _) = self.band(l, speed);
+                r + (1.0 - r) * (s / ramp).clamp(0.0, 1.0)
+            }
         }
     }
 

@@ -456,6 +456,10 @@ impl DrcController {
         // The approach band slows the path (super::approach): the plan's
         // own clock t − H − t₀ and the delayed path variable (times the
         // laws' rate) each by their factor.
+        // The path at l, and at the plan's own clock when the approach
+        // asks for it: sampled once, shared with the reference below.
+        let g = self.path.sample(l);
+        let mut on_time_point = None;
         let (slow_on, slow) = match (&self.approach, layout.held) {
             (Some(a), true) if !hold => {
                 let on_time = input.t - state[layout.held()] - self.start_time;
@@ -466,11 +470,16 @@ impl DrcController {
                 let k = touch.map_or(a.settings.stiffness_bound, |m| {
                     a.stiffness_estimate(&m, &self.inner.tool_position(), law_force)
                 });
-                let speed = |at: f64| self.path.sample(at).velocity.norm();
-                (
-                    a.on_time_rate(on_time, || speed(on_time), since),
-                    a.delayed_rate(l, || speed(l), since, k),
-                )
+                let on_rate = a.on_time_rate(
+                    on_time,
+                    || {
+                        let p = self.path.sample(on_time);
+                        on_time_point = Some(p);
+                        p.velocity.norm()
+                    },
+                    since,
+                );
+                (on_rate, a.delayed_rate(l, || g.velocity.norm(), since, k))
             }
             _ => (1.0, 1.0),
         };
@@ -494,7 +503,8 @@ impl DrcController {
             }
             _ => ldot,
         };
-        let (g, mut reference) = self.reference(input.t - held_time, l, ldot_reference);
+        let mut reference =
+            self.reference(input.t - held_time, (l, &g), on_time_point, ldot_reference);
         let search_offset = self.search(
             (input.t, contacts),
             layout,
@@ -680,9 +690,17 @@ impl DrcController {
     /// `x_d = g(l)`, `ẋ_d = g′(l) l̇`, `ẍ_d = g″(l) l̇²`, or its directional
     /// form ([`DelayMode::Directional`]).
     #[inline]
-    fn reference(&self, t: f64, l: f64, ldot: f64) -> (PathPoint, TaskReference) {
-        let g = self.path.sample(l);
-        let reference = match self.mode {
+    /// The reference at time `t` from the path's point `g` at the delayed
+    /// path variable `l` and, when already sampled, its point at the plan's
+    /// own clock `t − t₀` (`on_time`).
+    fn reference(
+        &self,
+        t: f64,
+        (l, g): (f64, &PathPoint),
+        on_time: Option<PathPoint>,
+        ldot: f64,
+    ) -> TaskReference {
+        match self.mode {
             DelayMode::Scalar => TaskReference {
                 position: g.position,
                 rotation: g.rotation,
@@ -692,10 +710,11 @@ impl DrcController {
                 angular_acceleration: g.angular_acceleration * (ldot * ldot),
             },
             DelayMode::Directional { normal } => {
-                directional(&self.path.sample(t - self.start_time), &g, ldot, &normal)
+                let on = on_time.unwrap_or_else(|| self.path.sample(t - self.start_time));
+                directional(&on, g, ldot, &normal)
             }
             DelayMode::SurfaceNormal => {
-                let split = self.path.split(t - self.start_time, l, ldot).unwrap_or(g);
+                let split = self.path.split(t - self.start_time, l, ldot).unwrap_or(*g);
                 TaskReference {
                     position: split.position,
                     rotation: split.rotation,
@@ -705,8 +724,7 @@ impl DrcController {
                     angular_acceleration: split.angular_acceleration,
                 }
             }
-        };
-        (g, reference)
+        }
     }
 
     /// The torque limiter's part of a tick: `∂τ/∂ṙ` when the torques set
