@@ -2,7 +2,8 @@
 of `examples/polish_grid` (see `examples/polish_grid/bars.rs`) run by
 `delayref.mujoco.cosimulate` and held to the issue's bars, MuJoCo's
 first-touch bar being 3/α (its constraint takes an impact as a heavier
-tool would). Writes markdown, worst cells first; about 10 minutes:
+tool would), then the curved parts at 10⁶ N/m. Writes markdown, worst
+cells first; about 11 minutes:
 
     .venv/bin/python scripts/polish_grid_mujoco.py > docs/stiff_contacts/polish_grid_mujoco.md
 """
@@ -45,11 +46,24 @@ def scenario(c, approach=True):
     return s
 
 
-def figures(res, force, plan):
+def other_cells():
+    """bars.rs's other cells: the curved parts at 10⁶ N/m, the part at 0 and
+    ± 5 mm along z, friction and α as bundled."""
+    for name, contact in (("polish_cylinder_ur5e", "cylinder"), ("polish_dome_panda", "dome")):
+        for shift in (-0.005, 0.0, 0.005):
+            s = delayref.Scenario.load(ROOT / "scenarios" / f"{name}.toml")
+            pos = s.get("environment[0].position")
+            s.set("environment[0].stiffness", 1e6)
+            s.set("environment[0].damping", 0.2 * math.sqrt(3e6))
+            s.set("environment[0].position", [pos[0], pos[1], pos[2] + shift])
+            yield name, contact, shift, s
+
+
+def figures(res, force, plan, contact="table"):
     """bars.rs's measures on a co-simulation's record; `plan` is the
     path's duration, s."""
     sig = res.signals
-    t, f = sig["t"], sig["F_table"]
+    t, f = sig["t"], sig[f"F_{contact}"]
     a = 1.0 / force
     touch = np.flatnonzero(f > 0)
     if touch.size == 0:
@@ -59,7 +73,7 @@ def figures(res, force, plan):
     half = contact[len(contact) // 2:]
     late = f[t >= t0 + 0.5]
     dt = t[1] - t[0]
-    speed = np.hypot(np.diff(sig["xd_x"]), np.diff(sig["xd_y"])) / dt
+    speed = np.sqrt(np.diff(sig["xd_x"]) ** 2 + np.diff(sig["xd_y"]) ** 2 + np.diff(sig["xd_z"]) ** 2) / dt
     run, keep = 0, []
     for k in range(1, len(t)):
         run = run + 1 if speed[k - 1] > 0.99 * 0.05 and f[k] > 0 else 0
@@ -100,6 +114,18 @@ def main():
         print(f"| {c['k']:.0e} | {c['mu']} | {c['force']:g} | {c['shift'] * 1e3:+.0f} | {f['passes']:.4f} | "
               f"{f['last_half']:.4f} | {f['out_of_contact'] * 100:.2f} % | {f['touch_peak']:.2f} | "
               f"{f['late_peak']:.2f} | {f['chatter']:.4f} | {f['completion']:.2f} | {', '.join(misses)} |")
+    print("\n## The curved parts at 10⁶ N/m\n")
+    print("`polish_cylinder_ur5e.toml` and `polish_dome_panda.toml` as committed, the part's stiffness "
+          "10⁶ N/m (damping at ζ = 0.1 for 3 kg) and its height shifted along z (bars.rs's other cells).\n")
+    print("| scenario | part (mm) | passes | last half | out | touch peak | later peak | chatter | completion | misses |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    for name, contact, shift, s in other_cells():
+        alpha = s.get("drc.law[0].alpha")
+        f = figures(delayref.mujoco.cosimulate(s), 1.0 / alpha, s.robot()["path_duration"], contact)
+        misses = [k for k, bar in BARS.items() if f is None or not f[k] <= bar]
+        print(f"| {name} | {shift * 1e3:+.0f} | {f['passes']:.4f} | {f['last_half']:.4f} | "
+              f"{f['out_of_contact'] * 100:.2f} % | {f['touch_peak']:.2f} | {f['late_peak']:.2f} | "
+              f"{f['chatter']:.4f} | {f['completion']:.2f} | {', '.join(misses)} |")
 
 
 if __name__ == "__main__":
