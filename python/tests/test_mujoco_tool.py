@@ -295,3 +295,41 @@ def test_the_approach_bounds_the_first_touch_under_mujoco_too():
     slowed, without = measured[True], measured[False]
     assert slowed["touch_peak"] <= 3.0, slowed
     assert without["touch_peak"] > 3.0, without
+
+
+def _committed_mujoco_rows():
+    """docs/stiff_contacts/polish_grid_mujoco.md's grid rows: (cell, figures as written, misses)."""
+    rows = []
+    for line in (ROOT / "docs" / "stiff_contacts" / "polish_grid_mujoco.md").read_text().splitlines():
+        f = [x.strip() for x in line.strip().strip("|").split("|")]
+        if len(f) != 12 or not f[0][:1].isdigit():
+            continue
+        cell = dict(k=float(f[0]), mu=float(f[1]), force=float(f[2]), shift=float(f[3]) * 1e-3)
+        figs = dict(passes=float(f[4]), last_half=float(f[5]), out_of_contact=float(f[6].rstrip(" %")) / 100,
+                    touch_peak=float(f[7]), late_peak=float(f[8]), chatter=float(f[9]), completion=float(f[10]))
+        rows.append((cell, figs, [m.strip() for m in f[11].split(",") if m.strip()]))
+    return rows
+
+
+def test_the_committed_mujoco_grid_is_reproduced_on_the_worst_cell_of_every_stiffness():
+    # scripts/polish_grid_mujoco.py's table, worst cells first: each
+    # stiffness's worst cell co-simulated again gives the committed figures
+    # (to their printed digits) and misses; the stated count is the rows'.
+    import sys
+
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import polish_grid_mujoco as grid
+
+    rows = _committed_mujoco_rows()
+    assert len(rows) == 84
+    text = (ROOT / "docs" / "stiff_contacts" / "polish_grid_mujoco.md").read_text()
+    assert f"**{sum(1 for r in rows if not r[2])}/84 cells meet every bar.**" in text
+    for k in (1e3, 1e4, 1e5, 1e6, 3e6):
+        cell, committed, misses = next(r for r in rows if r[0]["k"] == k)
+        s = grid.scenario(cell)
+        f = grid.figures(dm.cosimulate(s), cell["force"], s.robot()["path_duration"])
+        for name in ("last_half", "touch_peak", "late_peak", "chatter", "completion"):
+            digits = 4 if name in ("last_half", "chatter") else 2
+            assert round(f[name], digits) == pytest.approx(committed[name], abs=1.01 * 10 ** -digits), (cell, name, f)
+        assert f["out_of_contact"] == pytest.approx(committed["out_of_contact"], abs=1e-4), (cell, f)
+        assert [m for m, bar in grid.BARS.items() if not f[m] <= bar] == misses, (cell, f)
