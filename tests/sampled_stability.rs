@@ -354,6 +354,17 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
             .unwrap();
     assert_eq!(saved["analysis"], "sampled");
     assert_eq!(saved["points"].as_array().unwrap().len(), 3);
+    // The approach and the rate filter it chose, in the JSON too.
+    let approach = &saved["approach"];
+    let rate = approach["force_loop_rate"].as_f64().unwrap();
+    assert!((rate - 8.55).abs() < 0.005, "{approach}");
+    let fc = saved["rate_filter_hz"].as_f64().unwrap();
+    assert!((fc - approach["auto_rate_filter_hz"].as_f64().unwrap()).abs() < 1e-12);
+    assert!(
+        (fc - 3.0 * rate / (2.0 * std::f64::consts::PI)).abs() < 1e-12,
+        "{fc}"
+    );
+    assert_eq!(approach["settings"]["stiffness_bound"].as_f64(), Some(3e6));
     let continuous = run(&["stability", path, "--continuous"]);
     assert!(
         continuous.starts_with("approach: the band")

@@ -6,13 +6,29 @@ use super::{CliError, StabilityArgs};
 use crate::analysis::sampled::{self, OperatingKind, SampledOptions, SampledReport, Verification};
 use crate::cell::Cell;
 
-/// The report and, with `--verify`, its check, as `--json` prints them.
+/// The report and, with `--verify`, its check, as `--json` prints them,
+/// with the approach the cell plans and the rate filter it runs.
 #[derive(serde::Serialize)]
 struct Json<'a> {
     #[serde(flatten)]
     report: &'a SampledReport,
     #[serde(skip_serializing_if = "Option::is_none")]
     verification: Option<&'a Verification>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    approach: Option<Approach<'a>>,
+    /// The rate filter's cut-off, Hz (absent: none).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    rate_filter_hz: Option<f64>,
+}
+
+/// `[drc.approach]`'s plan, its regulated force loop's rate (s⁻¹) and the
+/// cut-off `drc.rate_filter = "auto"` takes from it (Hz).
+#[derive(serde::Serialize)]
+struct Approach<'a> {
+    #[serde(flatten)]
+    plan: &'a crate::drc::approach::ApproachPlan,
+    force_loop_rate: Option<f64>,
+    auto_rate_filter_hz: Option<f64>,
 }
 
 pub(super) fn run(
@@ -39,6 +55,15 @@ pub(super) fn run(
     let j = Json {
         report: &r,
         verification: v.as_ref(),
+        approach: cell.approach().map(|plan| Approach {
+            plan,
+            force_loop_rate: plan.force_loop_rate(),
+            auto_rate_filter_hz: plan.auto_rate_filter(),
+        }),
+        rate_filter_hz: cell
+            .controller()
+            .rate_filter_time_constant()
+            .map(|tau| 1.0 / (2.0 * std::f64::consts::PI * tau)),
     };
     if let Some(dir) = &args.out {
         std::fs::create_dir_all(dir)?;
