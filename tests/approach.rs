@@ -378,7 +378,7 @@ fn the_inner_loops_stiffness_along_the_normal_is_what_a_steady_press_shows() {
     assert!((k_plan - 1600.0 * plan.effective_mass).abs() < 1e-9);
     // And "auto" chose its rate filter from it.
     let fc = plan.auto_rate_filter().unwrap();
-    let expected = 3.0 * 0.00225 / (1.0 / k_plan + 1.0 / 3e6) / (2.0 * std::f64::consts::PI);
+    let expected = 3.0 * 9.0 / (2.0 * std::f64::consts::PI);
     assert!((fc - expected).abs() < 1e-12, "{fc} vs {expected}");
 }
 

@@ -334,10 +334,13 @@ fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
 fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
     use delayref::control::{ContactMeasurement, ControlInput, Controller};
     // The polishing scenario runs with the rate filter (`"auto"`: 3 × the
-    // approach's regulated force loop's rate, 4.1 Hz).
+    // approach's regulated force loop's rate of 9 s⁻¹, over 2π).
     let mut cell = scenario_cell("polish_ur5e");
     let fc = cell.approach().unwrap().auto_rate_filter().unwrap();
-    assert!((fc - 4.08).abs() < 0.01, "{fc} Hz");
+    assert!(
+        (fc - 27.0 / (2.0 * std::f64::consts::PI)).abs() < 1e-12,
+        "{fc} Hz"
+    );
     let tau = 1.0 / (2.0 * std::f64::consts::PI * fc);
     assert_eq!(cell.controller().rate_filter_time_constant(), Some(tau));
     let q0 = cell.initial_q().to_vec();

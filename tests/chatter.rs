@@ -30,7 +30,12 @@ fn chatter(force: &[f64], alpha: f64) -> (f64, f64) {
 /// The polishing scenario on the fast contact, at `1/alpha` N and friction
 /// `mu`, with the other settings given as (path, value).
 fn stiff_polishing(alpha: f64, mu: f64, sets: &[(&str, &str)]) -> Scenario {
-    let mut s = issue_14_polishing();
+    on_fast_contact(issue_14_polishing(), alpha, mu, sets)
+}
+
+/// `s` on the fast contact at `1/alpha` N and friction `mu`, with the other
+/// settings given as (path, value).
+fn on_fast_contact(mut s: Scenario, alpha: f64, mu: f64, sets: &[(&str, &str)]) -> Scenario {
     for (p, v) in [
         ("environment[0].stiffness", "1e6"),
         ("environment[0].damping", "4000.0"),
@@ -165,21 +170,7 @@ fn the_committed_scenario_does_not_chatter_on_the_fast_contact_even_unfiltered()
     // G K_d-sized whatever α, and neither the 5 N cell that chatters above
     // nor the others chatter, with or without the filter.
     let committed = |alpha: f64, mu: f64, sets: &[(&str, &str)]| {
-        let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
-        for (p, v) in [
-            ("environment[0].stiffness", "1e6"),
-            ("environment[0].damping", "4000.0"),
-            ("sim.dt", "1e-4"),
-            ("sim.control_period", "1e-3"),
-        ]
-        .iter()
-        .chain(sets)
-        {
-            s.set(p, v).unwrap();
-        }
-        s.set_f64("environment[0].friction", mu).unwrap();
-        s.set_f64("drc.law[0].alpha", alpha).unwrap();
-        s
+        on_fast_contact(common::bundled("polish_ur5e"), alpha, mu, sets)
     };
     for (mu, force, sets) in [
         (0.0, 5.0, &[][..]),

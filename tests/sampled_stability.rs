@@ -331,11 +331,11 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
     // What [drc.approach] and rate_filter = "auto" chose, and why, first.
     assert!(text.starts_with("approach: the band"), "{text}");
     assert!(
-        text.contains("K = 3805 N/m") && text.contains("a force loop of rate 8.55 s⁻¹"),
+        text.contains("a force loop of rate 9.00 s⁻¹") && text.contains("K = 3805 N/m"),
         "{text}"
     );
     assert!(
-        text.contains("rate filter \"auto\": 4.08 Hz = 3 × 8.55 s⁻¹ / 2π"),
+        text.contains("rate filter \"auto\": 4.30 Hz = 3 × 9.00 s⁻¹ / 2π"),
         "{text}"
     );
     assert!(text.contains("\nsampled-loop analysis"), "{text}");
@@ -357,7 +357,7 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
     // The approach and the rate filter it chose, in the JSON too.
     let approach = &saved["approach"];
     let rate = approach["force_loop_rate"].as_f64().unwrap();
-    assert!((rate - 8.55).abs() < 0.005, "{approach}");
+    assert_eq!(rate, 9.0, "{approach}");
     let fc = saved["rate_filter_hz"].as_f64().unwrap();
     assert!((fc - approach["auto_rate_filter_hz"].as_f64().unwrap()).abs() < 1e-12);
     assert!(

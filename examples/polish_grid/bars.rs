@@ -110,6 +110,21 @@ impl CellFigures {
         ]
     }
 
+    /// Its markdown columns, passes to misses.
+    fn columns(&self) -> String {
+        format!(
+            "{:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {}",
+            self.passes,
+            self.last_half,
+            self.out_of_contact * 100.0,
+            self.touch_peak,
+            self.late_peak,
+            self.chatter,
+            self.completion,
+            self.misses().join(", ")
+        )
+    }
+
     /// The bars it misses.
     pub fn misses(&self) -> Vec<&'static str> {
         BARS.iter()
@@ -286,19 +301,12 @@ pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
     );
     for (c, f) in rows {
         s += &format!(
-            "| {:.0e} | {} | {} | {:+.0} | {:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {} |\n",
+            "| {:.0e} | {} | {} | {:+.0} | {} |\n",
             c.k,
             c.mu,
             c.force,
             c.shift * 1e3,
-            f.passes,
-            f.last_half,
-            f.out_of_contact * 100.0,
-            f.touch_peak,
-            f.late_peak,
-            f.chatter,
-            f.completion,
-            f.misses().join(", ")
+            f.columns()
         );
     }
     s
@@ -321,18 +329,11 @@ pub fn other_markdown(rows: &[(OtherCell, CellFigures)]) -> String {
     );
     for (c, f) in rows {
         s += &format!(
-            "| {} | {:.0e} | {:+.0} | {:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {} |\n",
+            "| {} | {:.0e} | {:+.0} | {} |\n",
             c.scenario,
             c.k,
             c.shift * 1e3,
-            f.passes,
-            f.last_half,
-            f.out_of_contact * 100.0,
-            f.touch_peak,
-            f.late_peak,
-            f.chatter,
-            f.completion,
-            f.misses().join(", ")
+            f.columns()
         );
     }
     s
@@ -374,9 +375,9 @@ pub const PURPOSE: [(&str, &str, &str); 2] = [
         "0.6",
     ),
     (
-        "the loop's gain × 3 (regulation_gain)",
-        "drc.approach.regulation_gain",
-        "0.00675",
+        "the loop's rate × 3 (force_loop_rate)",
+        "drc.approach.force_loop_rate",
+        "27",
     ),
 ];
 

@@ -341,8 +341,8 @@ impl CellBuilder {
             )));
         }
         // The laws by name first: the approach's budget is one of them.
-        build_laws(&self.laws, &contact_names)?;
-        let (path, approach) = self.slowed(path)?;
+        let laws = build_laws(&self.laws, &contact_names)?;
+        let approach = self.approach_plan(path.as_ref(), &laws)?;
         let duration = path.duration();
         let samples: Vec<Vector3<f64>> = (0..=PATH_SAMPLES)
             .map(|k| {
@@ -405,7 +405,7 @@ impl CellBuilder {
                 threshold: plan.touch_threshold,
             });
         }
-        let controller = self.controller(path, inner, &contact_names, approach.as_ref())?;
+        let controller = self.controller(path, inner, (&contact_names, laws), approach.as_ref())?;
         let sim_error = |e: SimError| match e {
             SimError::Setting { name, .. } => CellError::Sim {
                 setting: name,
@@ -441,17 +441,20 @@ impl CellBuilder {
             initial_q: self.initial_q,
             output: self.output,
             approach,
+            auto_rate_filter: self.auto_rate_filter,
         })
     }
 
-    /// The approach's plan ([`approach`](Self::approach)), with the path.
-    fn slowed(
+    /// The approach's plan ([`approach`](Self::approach)) along `path`,
+    /// its budget from `laws`.
+    fn approach_plan(
         &self,
-        path: Box<dyn Path>,
-    ) -> Result<(Box<dyn Path>, Option<crate::drc::approach::ApproachPlan>), CellError> {
+        path: &dyn Path,
+        laws: &NamedLaws,
+    ) -> Result<Option<crate::drc::approach::ApproachPlan>, CellError> {
         use crate::drc::approach::ApproachError;
         let Some((planned, contact, settings)) = &self.approach else {
-            return Ok((path, None));
+            return Ok(None);
         };
         let planned_surface = ContactModel::new(
             &self.model,
@@ -459,20 +462,15 @@ impl CellBuilder {
             vec![planned.clone()],
         )
         .map_err(|e| CellError::Approach(ApproachError::Surface(e)))?;
-        let law = self
-            .laws
+        let (_, law) = laws
             .iter()
             .find(|(name, _)| name == contact)
             .ok_or_else(|| CellError::Approach(ApproachError::NoLaw(contact.clone())))?;
-        let law = law
-            .1
-            .build()
-            .map_err(|e| CellError::Approach(ApproachError::Law(e)))?;
         let plan = crate::drc::approach::plan(
             &self.model,
             self.tool,
             &self.initial_q,
-            path.as_ref(),
+            path,
             &planned_surface,
             law.as_ref(),
             settings,
@@ -486,7 +484,7 @@ impl CellBuilder {
                     .unwrap_or(f64::NAN),
             )
         });
-        Ok((path, plan))
+        Ok(plan)
     }
 
     /// The DRC of the cell: its laws by contact name, mode, force filter
@@ -495,10 +493,9 @@ impl CellBuilder {
         &self,
         path: Box<dyn Path>,
         inner: Box<dyn crate::control::InnerLoop>,
-        contact_names: &[String],
+        (contact_names, laws): (&[String], NamedLaws),
         approach: Option<&crate::drc::approach::ApproachPlan>,
     ) -> Result<DrcController, CellError> {
-        let laws = build_laws(&self.laws, contact_names)?;
         if let crate::sim::ControlRate::Period(p) = self.sim.control {
             for (fc, error) in [
                 (

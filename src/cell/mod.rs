@@ -63,9 +63,16 @@ pub struct Cell {
     initial_q: Vec<f64>,
     output: OutputSettings,
     approach: Option<crate::drc::approach::ApproachPlan>,
+    auto_rate_filter: bool,
 }
 
 impl Cell {
+    /// Whether the rate filter's cut-off was chosen from the approach
+    /// ([`CellBuilder::auto_rate_filter`](crate::cell::CellBuilder::auto_rate_filter)).
+    pub fn rate_filter_auto(&self) -> bool {
+        self.auto_rate_filter
+    }
+
     /// The approach plan, when the cell slows its approach
     /// ([`CellBuilder::approach`](crate::cell::CellBuilder::approach)).
     pub fn approach(&self) -> Option<&crate::drc::approach::ApproachPlan> {

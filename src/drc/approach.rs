@@ -51,25 +51,30 @@
 //!   budget (α for `c = αF`): the reference then moves into the surface at
 //!   most `G_k` m/s per newton of force error.
 //!
-//! `G_k` keeps the force loop's rate the same on every surface. With the
-//! inner loop's stiffness along the normal `K` (`m kp`, 3805 N/m for the
-//! bundled UR5e's OSC; [`InnerLoopConfig::normal_stiffness`]) and the
-//! surface's `k`, a reference step moves the force by the series stiffness
-//! `(1/K + 1/k)⁻¹`, so the loop's rate is `G_k / (1/K + 1/k)`. The
-//! `regulation_gain` `G` (2.25 mm/(N·s)) is the gain at the stiffness
-//! bound, a rate of 8.6 s⁻¹ there on the bundled UR5e; on a softer surface
-//! `G_k = G (1 + K/k) / (1 + K/k_bound)` keeps that rate, where `G` alone
-//! would make it 4× slower at 10³ N/m. `k` is estimated from the link side
+//! `G_k` makes the force loop's rate the `force_loop_rate` setting on every
+//! surface and for every inner loop. A reference step moves the force by
+//! the series stiffness `(1/K + 1/k)⁻¹` of the inner loop's stiffness
+//! along the normal `K` (`m kp` for the OSC, 3805 N/m on the bundled UR5e;
+//! [`InnerLoopConfig::normal_stiffness`]) and the surface's `k`, so
+//! `G_k = rate · (1/K + 1/k)`. `k` is estimated from the link side
 //! ([`ApproachPlan::stiffness_estimate`]): the force's rise over the tool's
 //! travel into the surface since the touch, trusted once the travel is over
 //! [`ESTIMATE_DEPTH`] and otherwise the bound, so that a stiff or unknown
-//! surface gets the slow loop. The plan's own speed (5 cm/s at 1/α = 5 N:
-//! `K α v` = 38 s⁻¹) bounces on 10⁶–3·10⁶ N/m; the factor never exceeds 1,
-//! i.e. the regulated loop is never faster than the paper's.
+//! surface gets the slow loop. Without `K` (a position stream's servo) the
+//! servo counts as infinitely stiff. The factor never exceeds 1: the
+//! regulated loop is never faster than the paper's, whose rate `K α v` is
+//! 38 s⁻¹ at 5 cm/s and 1/α = 5 N on the UR5e, and bounces on 10⁶–3·10⁶
+//! N/m.
 //!
-//! `G` was set on issue 21's grid (`examples/polish_grid`): at 2.5
-//! mm/(N·s) the 10⁶ N/m, μ = 0.6, 5 N cells hop (2.1/α, 0.9 % out of
-//! contact), at 2.0 the 20 N corners on μ = 0.6 reach 1.33/α.
+//! The rate, 9 s⁻¹, was set on issue 21's grid (`examples/polish_grid`)
+//! with the bundled OSC gains, where it was first a fixed gain of 2.25
+//! mm/(N·s) (8.55 s⁻¹ there): at 2.0 mm/(N·s) the 20 N corners on μ = 0.6
+//! reach 1.33/α; from 8.5 to 9.5 s⁻¹ they sit at 1.299–1.301/α. A fixed gain
+//! did not carry over to other gains: at `kp` = 6400 s⁻² (K four times the
+//! bundled) it made the loop 34 s⁻¹ and a 10⁶ N/m table bounced (12 % out
+//! of contact), at 400 s⁻² 2.1 s⁻¹ and the pass means were 4.5 % low.
+//!
+//! [`InnerLoopConfig::normal_stiffness`]: crate::control::InnerLoopConfig::normal_stiffness
 //!
 //! # The rate filter (`drc.rate_filter = "auto"`)
 //!
@@ -81,8 +86,8 @@
 //! mode has ζ = −0.04 under the 20 Hz filter and is stable without a
 //! filter or under 5 Hz (`delayref stability`, sampled). `"auto"` puts the
 //! cut-off at [`AUTO_RATE_FILTER_FACTOR`] (3) times the regulated force
-//! loop's rate ([`ApproachPlan::force_loop_rate`], 8.6–12 s⁻¹ on the
-//! bundled arms), 4.1–5.8 Hz: the filter then adds at most 18° of lag at the
+//! loop's rate ([`ApproachPlan::force_loop_rate`], 9 s⁻¹ by default),
+//! 4.3 Hz: the filter then adds at most 18° of lag at the
 //! force loop's crossover, and cuts a mode at 50 Hz or more by 10× or more
 //! whatever the surface.
 //!
@@ -122,10 +127,10 @@ pub struct ApproachSettings {
     pub surface_uncertainty: f64,
     /// The slow stretch's ramps in and out, s of the path (default 0.05).
     pub ramp: f64,
-    /// Once in touch, how fast the reference may move into the surface per
-    /// newton of force error against the stiffest surface, m/(N·s)
-    /// (default 0.00225; module docs).
-    pub regulation_gain: f64,
+    /// Once in touch, the force loop's rate, s⁻¹ (default 9; module
+    /// docs): the reference moves into the surface at most
+    /// `rate · (1/K + 1/k)` m/s per newton of force error.
+    pub force_loop_rate: f64,
     /// The impact the approach allows, as a multiple of the contact's
     /// force limit (default 1.3: the first-touch bar is 2× the limit, and
     /// the force loop's own rise after the touch adds up to 0.3×).
@@ -138,7 +143,7 @@ impl Default for ApproachSettings {
             stiffness_bound: 3e6,
             surface_uncertainty: 0.005,
             ramp: 0.05,
-            regulation_gain: 0.00225,
+            force_loop_rate: 9.0,
             impact: 1.3,
         }
     }
@@ -185,9 +190,6 @@ pub enum ApproachError {
     /// The force budget is not a positive force.
     #[error("the contact's law has no force limit to budget the impact by: its force at rate 1 is {0} N (a linear law needs alpha > 0)")]
     Budget(f64),
-    /// The contact's law does not build.
-    #[error("the contact's law: {0}")]
-    Law(super::LawError),
     /// The effective mass at the planned touch could not be computed.
     #[error("the effective mass at the planned touch (l = {l} s): {reason}")]
     Mass {
@@ -246,7 +248,7 @@ pub fn plan(
     for (name, value) in [
         ("stiffness_bound", settings.stiffness_bound),
         ("surface_uncertainty", settings.surface_uncertainty),
-        ("regulation_gain", settings.regulation_gain),
+        ("force_loop_rate", settings.force_loop_rate),
         ("impact", settings.impact),
     ] {
         if !(value.is_finite() && value > 0.0) {
@@ -465,19 +467,16 @@ impl ApproachPlan {
         r.max(regulated)
     }
 
-    /// The regulation's gain at a surface of stiffness `k` (N/m): `G (1 +
-    /// K/k)`, `K` the servo stiffness, over `G (1 + K/k_bound)` (1 at the
-    /// bound), times `G`: the force loop's rate, `G` over the series
-    /// compliance `1/K + 1/k`, is then the same on every surface. `G`
-    /// itself without `K` or for `k` at or above the bound.
+    /// The regulation's gain at a surface of stiffness `k` (N/m), m/(N·s):
+    /// `rate · (1/K + 1/k)`, the series compliance of the servo `K` and the
+    /// surface, so that the force loop's rate is `rate` on every surface;
+    /// `k` at most the bound, and `K` infinite (the stiffest servo: the
+    /// slowest gain) when unknown.
     pub fn regulation(&self, k: f64) -> f64 {
-        let g = self.settings.regulation_gain;
-        match self.servo_stiffness {
-            Some(servo) if k < self.settings.stiffness_bound && k > 0.0 => {
-                g * (1.0 + servo / k) / (1.0 + servo / self.settings.stiffness_bound)
-            }
-            _ => g,
-        }
+        let bound = self.settings.stiffness_bound;
+        let k = if k > 0.0 { k.min(bound) } else { bound };
+        let servo = self.servo_stiffness.map_or(0.0, |servo| 1.0 / servo);
+        self.settings.force_loop_rate * (servo + 1.0 / k)
     }
 
     /// The surface's stiffness as the link side sees it since the touch:
@@ -502,12 +501,13 @@ impl ApproachPlan {
         }
     }
 
-    /// The regulated force loop's rate after the touch, `G / (1/K +
-    /// 1/k_bound)`, s⁻¹ (the same on every surface, module docs); `None`
-    /// without the servo stiffness `K`.
+    /// The regulated force loop's rate after the touch, s⁻¹ (the
+    /// `force_loop_rate` setting, the same on every surface; module docs);
+    /// `None` without the servo stiffness `K`, where the regulation assumes
+    /// an infinitely stiff servo and the rate is lower.
     pub fn force_loop_rate(&self) -> Option<f64> {
-        let k = self.servo_stiffness?;
-        Some(self.settings.regulation_gain / (1.0 / k + 1.0 / self.settings.stiffness_bound))
+        self.servo_stiffness?;
+        Some(self.settings.force_loop_rate)
     }
 
     /// The rate filter's cut-off that `drc.rate_filter = "auto"` chooses,
@@ -562,17 +562,20 @@ mod tests {
         // (a reference step δ moves the force by δ/(1/K + 1/k)).
         let p = plan(Some(4000.0));
         let rate = |k: f64| p.regulation(k) / (1.0 / 4000.0 + 1.0 / k);
-        let at_bound = p.settings.regulation_gain / (1.0 / 4000.0 + 1.0 / 3e6);
-        for k in [1e3, 1e4, 1e5, 1e6] {
-            assert!((rate(k) / at_bound - 1.0).abs() < 1e-12, "{k}");
+        for k in [1e3, 1e4, 1e5, 1e6, 3e6] {
+            assert!((rate(k) / 9.0 - 1.0).abs() < 1e-12, "{k}");
         }
-        assert_eq!(p.force_loop_rate(), Some(at_bound));
-        // At or above the bound, and without K: G itself.
-        assert_eq!(p.regulation(1e7), p.settings.regulation_gain);
-        assert_eq!(plan(None).regulation(1e3), p.settings.regulation_gain);
+        assert_eq!(p.force_loop_rate(), Some(9.0));
+        // Above the bound, or no estimate: the bound's gain.
+        assert_eq!(p.regulation(1e7), p.regulation(3e6));
+        assert_eq!(p.regulation(0.0), p.regulation(3e6));
+        // Without K the servo counts as infinitely stiff: the slowest gain.
+        assert!((plan(None).regulation(1e3) - 9.0 / 1e3).abs() < 1e-15);
+        assert!(plan(None).regulation(1e3) < p.regulation(1e3));
+        assert_eq!(plan(None).force_loop_rate(), None);
         assert_eq!(plan(None).auto_rate_filter(), None);
         let fc = p.auto_rate_filter().unwrap();
-        assert!((fc * 2.0 * std::f64::consts::PI / at_bound - 3.0).abs() < 1e-12);
+        assert!((fc * 2.0 * std::f64::consts::PI / 9.0 - 3.0).abs() < 1e-12);
     }
 
     #[test]

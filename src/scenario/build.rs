@@ -706,7 +706,7 @@ impl Scenario {
             stiffness_bound: a.stiffness_bound.unwrap_or(d.stiffness_bound),
             surface_uncertainty: a.surface_uncertainty.unwrap_or(d.surface_uncertainty),
             ramp: a.ramp.unwrap_or(d.ramp),
-            regulation_gain: a.regulation_gain.unwrap_or(d.regulation_gain),
+            force_loop_rate: a.force_loop_rate.unwrap_or(d.force_loop_rate),
             impact: a.impact.unwrap_or(d.impact),
         };
         Ok(builder.approach(planned, &contact, settings))

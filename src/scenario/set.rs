@@ -286,6 +286,31 @@ impl Scenario {
     }
 
     fn set_value(&mut self, path: &str, value: Value) -> Result<(), ScenarioError> {
+        self.edit(path, |me, doc, steps| {
+            // A list left to its default (an `rpy`, a `position`) is written
+            // out with its current value first, so that one entry can be set.
+            for i in 0..steps.len() {
+                if matches!(steps.get(i + 1), Some(Step::Index(_))) && !doc_has(doc, &steps[..=i]) {
+                    let current = me
+                        .get(&path_text(&steps[..=i]))
+                        .and_then(|v| v.to_string().parse::<Value>().ok());
+                    if let Some(v) = current {
+                        set_in(Slot::Item(doc.as_item_mut()), &steps[..=i], v, "")?;
+                    }
+                }
+            }
+            set_in(Slot::Item(doc.as_item_mut()), steps, value, "")
+        })
+    }
+
+    /// Applies `change` to the text's document at the dotted `path`, and
+    /// keeps the result only if the whole scenario still parses; errors name
+    /// `path`.
+    fn edit(
+        &mut self,
+        path: &str,
+        change: impl FnOnce(&Self, &mut DocumentMut, &[Step]) -> Result<(), String>,
+    ) -> Result<(), ScenarioError> {
         let bad = |reason: String| ScenarioError::Field {
             path: self.path.clone(),
             line: None,
@@ -297,19 +322,7 @@ impl Scenario {
             .text
             .parse()
             .map_err(|e: toml_edit::TomlError| bad(e.to_string()))?;
-        // A list left to its default (an `rpy`, a `position`) is written
-        // out with its current value first, so that one entry can be set.
-        for i in 0..steps.len() {
-            if matches!(steps.get(i + 1), Some(Step::Index(_))) && !doc_has(&doc, &steps[..=i]) {
-                let current = self
-                    .get(&path_text(&steps[..=i]))
-                    .and_then(|v| v.to_string().parse::<Value>().ok());
-                if let Some(v) = current {
-                    set_in(Slot::Item(doc.as_item_mut()), &steps[..=i], v, "").map_err(&bad)?;
-                }
-            }
-        }
-        set_in(Slot::Item(doc.as_item_mut()), &steps, value, "").map_err(&bad)?;
+        change(self, &mut doc, &steps).map_err(&bad)?;
         let text = doc.to_string();
         let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {
             ScenarioError::Parse { message, .. } => bad(first_line(&message)),
@@ -333,26 +346,7 @@ impl Scenario {
     /// assert!(s.unset("drc.approach").is_err());
     /// ```
     pub fn unset(&mut self, path: &str) -> Result<(), ScenarioError> {
-        let bad = |reason: String| ScenarioError::Field {
-            path: self.path.clone(),
-            line: None,
-            field: path.to_string(),
-            reason,
-        };
-        let steps = parse_path(path).map_err(&bad)?;
-        let mut doc: DocumentMut = self
-            .text
-            .parse()
-            .map_err(|e: toml_edit::TomlError| bad(e.to_string()))?;
-        remove_in(doc.as_item_mut(), &steps).map_err(&bad)?;
-        let text = doc.to_string();
-        let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {
-            ScenarioError::Parse { message, .. } => bad(first_line(&message)),
-            other => other,
-        })?;
-        self.spec = next.spec;
-        self.text = text;
-        Ok(())
+        self.edit(path, |_, doc, steps| remove_in(doc.as_item_mut(), steps))
     }
 
     /// The value of the field at a dotted path, with defaults filled in

@@ -575,10 +575,9 @@ pub struct ApproachSpec {
     /// The slow stretch's ramps, s of the path.
     #[serde(default)]
     pub ramp: Option<f64>,
-    /// Once in touch, the reference's speed into the surface per newton of
-    /// force error, m/(N·s).
+    /// Once in touch, the force loop's rate, s⁻¹.
     #[serde(default)]
-    pub regulation_gain: Option<f64>,
+    pub force_loop_rate: Option<f64>,
     /// The impact allowed, as a multiple of the contact's force limit.
     #[serde(default)]
     pub impact: Option<f64>,

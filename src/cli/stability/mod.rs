@@ -70,7 +70,7 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         None => None,
     };
     if !args.json {
-        approach_lines(&scenario, &cell, out)?;
+        approach_lines(&cell, out)?;
     }
     if !args.continuous {
         return sampled::run(args, &cell, range, out);
@@ -138,11 +138,7 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
 }
 
 /// What `[drc.approach]` and `drc.rate_filter = "auto"` chose, and why.
-fn approach_lines(
-    scenario: &Scenario,
-    cell: &crate::cell::Cell,
-    out: &mut dyn Write,
-) -> Result<(), CliError> {
+fn approach_lines(cell: &crate::cell::Cell, out: &mut dyn Write) -> Result<(), CliError> {
     let Some(a) = cell.approach() else {
         return Ok(());
     };
@@ -159,24 +155,28 @@ fn approach_lines(
         st.stiffness_bound,
         a.effective_mass
     )?;
-    match (a.servo_stiffness, a.force_loop_rate()) {
-        (Some(k), Some(rate)) => writeln!(
+    let bound_gain = a.regulation(st.stiffness_bound);
+    match a.servo_stiffness {
+        Some(k) => writeln!(
             out,
-            "after the touch: the reference moves into the surface at most G (1 + K/k)/(1 + K/k_bound) = {:.3} mm/s per N of force error on the stiffest surface (G = regulation_gain, K = {:.0} N/m the inner loop's stiffness along the normal, k the surface's, estimated from the force's rise over the tool's travel): a force loop of rate {:.2} s⁻¹ on every surface",
-            st.regulation_gain * 1e3,
-            k,
-            rate
+            "after the touch: a force loop of rate {:.2} s⁻¹ (force_loop_rate) on every surface: the reference moves into the surface at most rate · (1/K + 1/k) per N of force error, {:.3} mm/s per N on the stiffest (K = {:.0} N/m the inner loop's stiffness along the normal, k the surface's, estimated from the force's rise over the tool's travel)",
+            st.force_loop_rate,
+            bound_gain * 1e3,
+            k
         )?,
-        _ => writeln!(
+        None => writeln!(
             out,
-            "after the touch: the reference moves into the surface at most {:.3} mm/s per N of force error (the inner loop's stiffness is not known: no scheduling)",
-            st.regulation_gain * 1e3
+            "after the touch: the inner loop's stiffness is not known, so the servo counts as infinitely stiff: the reference moves into the surface at most {:.2} s⁻¹ / k per N of force error ({:.4} mm/s per N on the stiffest), a force loop of at most {:.2} s⁻¹",
+            st.force_loop_rate,
+            bound_gain * 1e3,
+            st.force_loop_rate
         )?,
     }
-    let auto = scenario
-        .get("drc.rate_filter")
-        .is_some_and(|v| v.as_str() == Some("auto"));
-    if let (true, Some(fc), Some(rate)) = (auto, a.auto_rate_filter(), a.force_loop_rate()) {
+    if let (true, Some(fc), Some(rate)) = (
+        cell.rate_filter_auto(),
+        a.auto_rate_filter(),
+        a.force_loop_rate(),
+    ) {
         writeln!(
             out,
             "rate filter \"auto\": {fc:.2} Hz = {} × {rate:.2} s⁻¹ / 2π, a few times the force loop's rate: it adds at most 18° of lag where that loop crosses over, and cuts the contact's modes (50 Hz and up on stiff parts) by 10× or more",
