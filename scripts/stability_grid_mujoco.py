@@ -43,10 +43,15 @@ def verdict(t, f, alpha):
 def run(row):
     s = row["spec"]
     sc = delayref.Scenario.load(str(ROOT / "scenarios/polish_ur5e.toml"))
-    sc.unset("drc.approach")  # as it was for issue 20 (before issue 21)
+    if s["approach"]:
+        # The grid's cells: the approach bounds the first impact, the force
+        # loop after the touch is the law's own (examples/stability_grid).
+        sc.set("drc.approach.regulate", False)
+    else:
+        sc.unset("drc.approach")  # as it was for issue 20 (before issue 21)
     for k, v in [
         ("drc.rate_filter", 20.0),
-        ("sim.duration", 12.0),
+        ("sim.duration", 16.0 if s["approach"] else 12.0),
         ("sim.dt", 1e-4),
         ("sim.control_period", 1e-3),
         ("environment[0].stiffness", s["k"]),
@@ -107,9 +112,10 @@ def main():
                      f"{'settles' if mj else 'does not'} | {chatter:.4f} | {100 * out:.2f} | {why} |")
     print("# The sampled-stability grid under MuJoCo (issue 20)\n")
     print(f"Written by `scripts/stability_grid_mujoco.py` with MuJoCo {delayref.mujoco.MUJOCO_VERSION}: "
-          "the cells of `docs/stability/grid.md` co-simulated at the same 0.1 ms step and 1 ms "
-          "control, judged by the same criterion. A figure to read, not a bar: MuJoCo's contact is "
-          "another model of the same table.\n")
+          "the cells of `docs/stability/grid.md` (the approach bounding the first impact, the law's "
+          "own force loop after it; issue 20's five table cells without it) co-simulated at the "
+          "same 0.1 ms step and 1 ms control, judged by the same criterion. A figure to read, not "
+          "a bar: MuJoCo's contact is another model of the same table.\n")
     print(f"**MuJoCo agrees with the sampled analysis in {agree_pred} of {n} cells "
           f"({100 * agree_pred / max(n, 1):.1f} %), and with delayref's simulation in {agree_sim} "
           f"({100 * agree_sim / max(n, 1):.1f} %).**\n")

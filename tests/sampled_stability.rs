@@ -191,7 +191,25 @@ fn polish(sets: &[(&str, String)]) -> Scenario {
 /// Issue 20's cell: the table's k (damping 0.5 √k), μ, α and the added
 /// torque latency, at a 0.1 ms step with 1 ms control.
 fn issue_cell(k: f64, mu: f64, alpha: f64, latency: f64) -> Cell {
-    polish(&[
+    polish(&cell_sets(k, mu, alpha, latency)).build().unwrap()
+}
+
+/// `docs/stability/grid.md`'s cell: [`issue_cell`] with issue 21's
+/// approach bounding the first impact but not regulating the force loop
+/// (`regulate = false`), over 16 s (`examples/stability_grid`).
+fn grid_cell(k: f64, mu: f64, alpha: f64, latency: f64) -> Cell {
+    let mut s = common::bundled("polish_ur5e");
+    s.set("drc.approach.regulate", "false").unwrap();
+    s.set("drc.rate_filter", "20").unwrap();
+    s.set("sim.duration", "16").unwrap();
+    for (k, v) in cell_sets(k, mu, alpha, latency) {
+        s.set(k, &v).unwrap();
+    }
+    s.build().unwrap()
+}
+
+fn cell_sets(k: f64, mu: f64, alpha: f64, latency: f64) -> [(&'static str, String); 7] {
+    [
         ("sim.dt", "0.0001".into()),
         ("sim.control_period", "0.001".into()),
         ("environment[0].stiffness", format!("{k:e}")),
@@ -199,31 +217,33 @@ fn issue_cell(k: f64, mu: f64, alpha: f64, latency: f64) -> Cell {
         ("environment[0].friction", mu.to_string()),
         ("drc.law[0].alpha", alpha.to_string()),
         ("plant.torque_latency", latency.to_string()),
-    ])
-    .build()
-    .unwrap()
+    ]
 }
 
 /// Issue 20's five cells (each chatters in simulation while the
-/// continuous analysis called it stable) and ten of `docs/stability/grid.md`'s
-/// cells, away from their bound, across the stiffness, friction and
-/// latency: `(k, μ, latency, α)`.
+/// continuous analysis called it stable), as the issue ran them, and ten
+/// of `docs/stability/grid.md`'s cells (issue 21's approach bounding the
+/// first impact), at most 0.7× or at least 1.4× their bound, across the
+/// stiffness, friction and latency: `(k, μ, latency, α)`. Among the ten:
+/// two stiff cells that hopped without the approach (10⁶ and 10⁷ N/m,
+/// μ = 0), and a 10⁷ N/m, μ = 0.6, 6 ms one whose +x pass Newton did not
+/// find from the run's state (the frozen loop relaxes to it).
 const CELLS: [(f64, f64, f64, f64); 15] = [
     (1e5, 0.6, 0.0, 0.2),
     (3e4, 0.3, 0.006, 0.1),
     (1e4, 0.3, 0.012, 0.1),
     (1e6, 0.6, 0.0, 0.2),
     (3e6, 0.6, 0.0, 0.2),
-    (1e3, 0.0, 0.0, 0.2),
-    (1e4, 0.6, 0.0, 0.05),
-    (1e4, 0.6, 0.006, 0.1435),
-    (1e5, 0.0, 0.0, 0.1585),
-    (1e5, 0.3, 0.0, 0.2),
-    (1e5, 0.6, 0.0, 0.1136),
-    (1e5, 0.0, 0.006, 0.1338),
-    (1e6, 0.6, 0.0, 0.0868),
-    (1e6, 0.3, 0.0, 0.0909),
-    (1e7, 0.0, 0.0, 0.05),
+    (1e3, 0.6, 0.012, 0.2),
+    (1e4, 0.3, 0.012, 0.07),
+    (1e4, 0.6, 0.0, 0.2),
+    (1e5, 0.3, 0.0, 0.1758),
+    (1e5, 0.0, 0.006, 0.0585),
+    (1e6, 0.0, 0.0, 0.1327),
+    (1e6, 0.6, 0.0, 0.076),
+    (1e7, 0.0, 0.0, 0.2),
+    (1e7, 0.6, 0.0, 0.1731),
+    (1e7, 0.6, 0.006, 0.05),
 ];
 
 #[test]
@@ -231,8 +251,13 @@ fn the_sampled_verdict_agrees_with_the_simulation_on_fifteen_cells() {
     use rayon::prelude::*;
     let results: Vec<_> = CELLS
         .par_iter()
-        .map(|&(k, mu, latency, alpha)| {
-            let cell = issue_cell(k, mu, alpha, latency);
+        .enumerate()
+        .map(|(i, &(k, mu, latency, alpha))| {
+            let cell = if i < 5 {
+                issue_cell(k, mu, alpha, latency)
+            } else {
+                grid_cell(k, mu, alpha, latency)
+            };
             let r = sampled::analyze(&cell, &SampledOptions::default()).unwrap();
             // The simulation's verdict, by issue 20's criterion, from a run
             // of its own (not the analysis's).
@@ -250,6 +275,15 @@ fn the_sampled_verdict_agrees_with_the_simulation_on_fifteen_cells() {
             // Issue 20's table: every cell chatters, and the analysis says
             // so where the continuous one did not.
             assert!(!settles && !r.stable, "{spec:?}");
+        }
+        if matches!(i, 10 | 12 | 14) {
+            // The hoppers settle with the impact bounded, and every point
+            // of the 10⁷ N/m, μ = 0.6, 6 ms cell has its fixed point.
+            assert!(*settles, "{spec:?}: {stats:?}");
+            assert!(
+                r.points.iter().all(|p| p.operating_point.is_some()),
+                "{spec:?}"
+            );
         }
         if let Some(a) = r.alpha_max {
             assert!(a > 0.0 && a.is_finite());

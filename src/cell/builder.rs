@@ -377,7 +377,9 @@ impl CellBuilder {
                 }
                 Some(None) => {
                     return Err(CellError::RateFilter(
-                        if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
+                        if approach.as_ref().is_some_and(|a| !a.settings.regulate) {
+                            "\"auto\" is chosen from the approach's regulated force loop, and [drc.approach] regulate = false keeps the law's own: give drc.rate_filter in Hz".into()
+                        } else if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
                             "\"auto\" needs the inner loop's stiffness along the surface's normal, which a position stream (the robot's own servo) does not state".into()
                         } else {
                             "\"auto\" needs the inner loop's stiffness along the surface's normal, and inner.kp gives none there (zero or not finite)".into()

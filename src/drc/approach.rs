@@ -135,6 +135,11 @@ pub struct ApproachSettings {
     /// force limit (default 1.3: the first-touch bar is 2× the limit, and
     /// the force loop's own rise after the touch adds up to 0.3×).
     pub impact: f64,
+    /// Whether the force loop is regulated to `force_loop_rate` after the
+    /// touch (default `true`). `false` keeps the delay law's own loop, the
+    /// paper's, of rate `K α |g′|` (so α_max from `delayref stability`
+    /// governs it): the approach then bounds the impact alone.
+    pub regulate: bool,
 }
 
 impl Default for ApproachSettings {
@@ -145,6 +150,7 @@ impl Default for ApproachSettings {
             ramp: 0.05,
             force_loop_rate: 9.0,
             impact: 1.3,
+            regulate: true,
         }
     }
 }
@@ -459,6 +465,10 @@ impl ApproachPlan {
         if since_touch.is_none() || !windowed {
             return r;
         }
+        if !self.settings.regulate {
+            // The law's own loop: the band's hold ends at the touch.
+            return 1.0;
+        }
         let regulated = if self.law_slope * v > 0.0 {
             (self.regulation(stiffness) / (self.law_slope * v)).min(1.0)
         } else {
@@ -504,16 +514,20 @@ impl ApproachPlan {
     /// The regulated force loop's rate after the touch, s⁻¹ (the
     /// `force_loop_rate` setting, the same on every surface; module docs);
     /// `None` without the servo stiffness `K`, where the regulation assumes
-    /// an infinitely stiff servo and the rate is lower.
+    /// an infinitely stiff servo and the rate is lower, and where the loop
+    /// is not regulated ([`ApproachSettings::regulate`]).
     pub fn force_loop_rate(&self) -> Option<f64> {
         self.servo_stiffness?;
+        if !self.settings.regulate {
+            return None;
+        }
         Some(self.settings.force_loop_rate)
     }
 
     /// The rate filter's cut-off that `drc.rate_filter = "auto"` chooses,
     /// Hz: [`AUTO_RATE_FILTER_FACTOR`] times the
     /// [`force_loop_rate`](Self::force_loop_rate) (module docs, "The rate
-    /// filter"); `None` without the servo stiffness.
+    /// filter"); `None` without the servo stiffness or the regulation.
     pub fn auto_rate_filter(&self) -> Option<f64> {
         Some(AUTO_RATE_FILTER_FACTOR * self.force_loop_rate()? / (2.0 * std::f64::consts::PI))
     }
@@ -576,6 +590,29 @@ mod tests {
         assert_eq!(plan(None).auto_rate_filter(), None);
         let fc = p.auto_rate_filter().unwrap();
         assert!((fc * 2.0 * std::f64::consts::PI / 9.0 - 3.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn unregulated_the_band_holds_until_the_touch_and_then_the_law_runs_alone() {
+        let p = ApproachPlan {
+            settings: ApproachSettings {
+                regulate: false,
+                ..Default::default()
+            },
+            ..plan(Some(4000.0))
+        };
+        // In the band at 5 cm/s of path speed the cap's share: 0.002/0.05.
+        let speed = || 0.05;
+        let before = p.delayed_rate(1.05, speed, None, 3e6);
+        assert!((before - 0.04).abs() < 1e-12, "{before}");
+        // Touched: the law's own rate (factor 1), where the regulated plan
+        // slows it to rate · (1/K + 1/k) / (c′ |g′|).
+        assert_eq!(p.delayed_rate(1.05, speed, Some(0.0), 3e6), 1.0);
+        let regulated = plan(Some(4000.0)).delayed_rate(1.05, speed, Some(0.0), 3e6);
+        let expected = 9.0 * (1.0 / 4000.0 + 1.0 / 3e6) / (0.1 * 0.05);
+        assert!((regulated - expected).abs() < 1e-12, "{regulated}");
+        assert_eq!(p.force_loop_rate(), None);
+        assert_eq!(p.auto_rate_filter(), None);
     }
 
     #[test]

@@ -708,6 +708,7 @@ impl Scenario {
             ramp: a.ramp.unwrap_or(d.ramp),
             force_loop_rate: a.force_loop_rate.unwrap_or(d.force_loop_rate),
             impact: a.impact.unwrap_or(d.impact),
+            regulate: a.regulate.unwrap_or(d.regulate),
         };
         Ok(builder.approach(planned, &contact, settings))
     }

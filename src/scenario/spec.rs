@@ -581,6 +581,10 @@ pub struct ApproachSpec {
     /// The impact allowed, as a multiple of the contact's force limit.
     #[serde(default)]
     pub impact: Option<f64>,
+    /// Whether the force loop is regulated to `force_loop_rate` after the
+    /// touch; `false` keeps the law's own loop.
+    #[serde(default)]
+    pub regulate: Option<bool>,
     /// The contact whose law's force limit is the budget (default: the
     /// first law's).
     #[serde(default)]

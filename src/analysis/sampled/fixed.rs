@@ -146,8 +146,9 @@ pub(super) fn map_at(
 }
 
 /// The fixed point by Newton from `guess`; where that fails (a guess from
-/// a chattering run, out of touch), the frozen loop at a smaller α
-/// (½, ¼, ⅛ of it) is iterated to rest from `guess` (up to 3000 periods),
+/// a chattering run, out of touch), the frozen loop at the configured α
+/// and then at a smaller one (½, ¼, ⅛ of it) is iterated to rest from
+/// `guess` (up to 3000 periods),
 /// Newton finishes there, and the fixed point is continued back to the
 /// configured α in steps of 1.25×. None when none of that reaches it.
 pub(super) fn robust_fixed_point(
@@ -159,7 +160,10 @@ pub(super) fn robust_fixed_point(
     }
     let base = map.base().clone();
     let mut found = None;
-    'scales: for s in [0.5, 0.25, 0.125] {
+    // At the configured α first: a stable loop whose Newton failed from
+    // the run's state (a stiff, rubbing contact at 10⁷ N/m and μ = 0.6)
+    // relaxes to its fixed point by itself.
+    'scales: for s in [1.0, 0.5, 0.25, 0.125] {
         let mut scaled = base.clone();
         scaled.scale_alphas(s)?;
         *map.base_mut() = scaled;

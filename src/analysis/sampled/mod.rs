@@ -63,9 +63,12 @@
 //! ([`LimitCycle`]) instead of multipliers. The cycle is also given where
 //! the fixed point is stable but the run does not settle: a cycle that
 //! coexists with a stable equilibrium, such as a stiff contact's first
-//! impact bouncing on under the force loop, is beyond any linearisation
-//! (issue 21's impact), and the report says that the run does not reach
-//! the fixed point rather than hide it.
+//! impact bouncing on under the force loop, is beyond any linearisation,
+//! and the report says that the run does not reach the fixed point rather
+//! than hide it. `[drc.approach]` bounds that impact; with `regulate =
+//! false` it leaves the law's own loop, whose α_max this analysis gives,
+//! after the touch (`docs/stability/grid.md`: 9 of 95 grid cells hop
+//! without it, 2 with it).
 //!
 //! # `α_max` and the latency margin
 //!

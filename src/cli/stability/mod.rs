@@ -157,6 +157,10 @@ fn approach_lines(cell: &crate::cell::Cell, out: &mut dyn Write) -> Result<(), C
     )?;
     let bound_gain = a.regulation(st.stiffness_bound);
     match a.servo_stiffness {
+        _ if !st.regulate => writeln!(
+            out,
+            "after the touch: the delay law's own force loop (regulate = false), as the paper's: its α_max is the analysis's below"
+        )?,
         Some(k) => writeln!(
             out,
             "after the touch: a force loop of rate {:.2} s⁻¹ (force_loop_rate) on every surface: the reference moves into the surface at most rate · (1/K + 1/k) per N of force error, {:.3} mm/s per N on the stiffest (K = {:.0} N/m the inner loop's stiffness along the normal, k the surface's, estimated from the force's rise over the tool's travel)",
