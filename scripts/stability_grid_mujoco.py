@@ -23,6 +23,8 @@ import delayref
 import delayref.mujoco
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
+# `[drc.approach]`'s default stiffness bound, N/m (ApproachSettings).
+APPROACH_BOUND = 3e6
 
 
 def verdict(t, f, alpha):
@@ -79,10 +81,17 @@ def cause(spec, pred, mj):
         return ("MuJoCo's impedance makes the tool act 1/(1 − d) times heavier on the contact "
                 f"(d = {delayref.mujoco.IMPEDANCE}): on a soft table a slow, lightly damped "
                 "contact mode that rings where delayref's spring does not")
+    rigid = ("MuJoCo's contact takes up most of a load within a step, as a rigid surface "
+             "does: the loop's tick-to-tick gain there (rigid_contact_gains) is higher "
+             "than through delayref's penalty spring")
+    if pred and not mj and spec["approach"] and spec["k"] > APPROACH_BOUND:
+        return (f"{rigid}; beyond the approach's stiffness bound ({APPROACH_BOUND:.0e} N/m) "
+                "the first impact is not held to the budget, and it bounces")
+    if pred and not mj and spec["mu"] > 0:
+        return (f"{rigid}; with friction on a stiff table MuJoCo's contact loses touch while "
+                "sliding (issue 21's MuJoCo runs, docs/stiff_contacts.md)")
     if pred and not mj:
-        return ("MuJoCo's contact takes up most of a load within a step, as a rigid surface "
-                "does: the loop's tick-to-tick gain there (rigid_contact_gains) is higher "
-                "than through delayref's penalty spring, and a first impact bounces")
+        return f"{rigid}, and a first impact bounces"
     return ("MuJoCo's impedance makes the tool act heavier on the contact "
             f"(1/(1 − d), d = {delayref.mujoco.IMPEDANCE}): a slower contact mode, with "
             "more phase margin at the loop's crossover")
