@@ -101,7 +101,7 @@ fn bench(c: &mut Criterion) {
                     }),
                     ..Default::default()
                 })
-                .approach(plan)
+                .approach(plan, "table")
                 .build()
                 .unwrap();
             let v: Vec<f64> = (0..model.nv()).map(|i| 0.1 * i as f64 - 0.2).collect();

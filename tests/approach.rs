@@ -161,10 +161,18 @@ fn on_a_three_million_newton_per_metre_table_the_first_touch_stays_below_twice_t
 
 #[test]
 fn an_approach_needs_a_raster_and_sane_settings() {
-    let mut s = common::bundled("peg_insert_panda");
+    let mut s = common::bundled("heavy_fast_panda");
     s.set("drc.approach.stiffness_bound", "3e6").unwrap();
     let e = s.build().unwrap_err().to_string();
     assert!(e.contains("drc.approach") && e.contains("raster"), "{e}");
+    // An insertion plans on its contact's object, which must exist.
+    let mut s = common::bundled("peg_insert_panda");
+    s.set("drc.approach.contact", "hole_floor").unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(
+        e.contains("drc.approach") && e.contains("'hole_floor'"),
+        "{e}"
+    );
     let mut s = common::bundled("polish_ur5e");
     s.set("drc.approach.surface_uncertainty", "-0.001").unwrap();
     let e = s.build().unwrap_err().to_string();
@@ -389,9 +397,10 @@ fn the_curved_parts_at_a_million_newtons_per_metre_are_reproduced_and_meet_every
     // either way; the worst of each scenario run again.
     let root = common::root();
     let text = std::fs::read_to_string(root.join("docs/stiff_contacts/other_cells.json")).unwrap();
-    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let rows = doc["cells"].as_array().unwrap();
     assert_eq!(rows.len(), 6);
-    for row in &rows {
+    for row in rows {
         assert_eq!(row["misses"].as_array().unwrap().len(), 0, "{row}");
     }
     for (scenario, contact) in [
@@ -487,4 +496,36 @@ fn the_sampled_analysis_predicts_every_grid_cell_stable_and_the_loop_made_to_rin
     assert!(!p.stable && p.margin.unwrap() < 1.0, "{p:?}");
     let f = bars::measure(s, "table", 0.2).unwrap();
     assert!(f.out_of_contact > 0.05 && f.late_peak > 2.0, "{f:?}");
+}
+
+#[test]
+fn the_peg_seats_on_a_stiff_hole_with_the_approach_on_its_bottom() {
+    // docs/stiff_contacts/other_cells.md: the bundled peg at 10⁶ N/m.
+    // Only the bottom's force ends its band: the wall the peg grazes on
+    // its way in (the hole is 3 mm off) no longer does, which let the
+    // bottom be met at the plan's speed (47 N against its 10 N).
+    let root = common::root();
+    let f = bars::run_peg(&root, 1e6).unwrap();
+    assert!(f.passes(), "{f:?}");
+    assert!(f.bottom_peak <= 2.0 * 10.0, "{f:?}");
+    let text = std::fs::read_to_string(root.join("docs/stiff_contacts/other_cells.json")).unwrap();
+    let doc: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let committed = doc["pegs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|p| p["k"].as_f64() == Some(1e6))
+        .unwrap();
+    for (name, value) in [
+        ("seated", f.seated),
+        ("bottom_peak", f.bottom_peak),
+        ("bottom", f.bottom),
+    ] {
+        let c0 = committed[name].as_f64().unwrap();
+        assert!(
+            (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
+            "{name}: {value} vs {c0}"
+        );
+    }
+    assert_eq!(committed["peak"][0].as_f64(), Some(f.peak.0));
 }

@@ -312,8 +312,87 @@ pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
     s
 }
 
+/// The bundled peg (`peg_insert_panda.toml`, as committed) with its hole
+/// at stiffness `k` (damping at ζ = 0.1 for 3 kg), at the default step:
+/// issue 21's bars for it are the peg seated with `Σ αᵢ Fᵢ` at the end
+/// within 2 % of 1, and the largest force on any contact at most 2× the
+/// largest `1/αᵢ`.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct PegFigures {
+    /// The hole's stiffness, N/m.
+    pub k: f64,
+    /// `Σ αᵢ Fᵢ` over the laws at the end of the run.
+    pub seated: f64,
+    /// The bottom's force at the end, N.
+    pub bottom: f64,
+    /// The largest force on any contact, N, and its contact.
+    pub peak: (f64, String),
+    /// The bottom's largest force, N.
+    pub bottom_peak: f64,
+    /// `2 max 1/αᵢ`, N.
+    pub peak_bar: f64,
+}
+
+impl PegFigures {
+    /// Whether the peg meets its bars.
+    pub fn passes(&self) -> bool {
+        self.bottom > 0.0 && (self.seated - 1.0).abs() <= 0.02 && self.peak.0 <= self.peak_bar
+    }
+}
+
+/// Runs the peg at hole stiffness `k` (see [`PegFigures`]).
+pub fn run_peg(root: &Path, k: f64) -> Result<PegFigures, String> {
+    let mut s =
+        Scenario::load(root.join("scenarios/peg_insert_panda.toml")).map_err(|e| e.to_string())?;
+    s.set("hole[0].stiffness", &k.to_string())
+        .map_err(|e| e.to_string())?;
+    s.set("hole[0].damping", &(0.2 * (k * 3.0).sqrt()).to_string())
+        .map_err(|e| e.to_string())?;
+    let mut laws = Vec::new();
+    for i in 0.. {
+        let (Some(c), Some(a)) = (
+            s.get(&format!("drc.law[{i}].contact"))
+                .and_then(|v| v.as_str().map(str::to_string)),
+            s.get(&format!("drc.law[{i}].alpha"))
+                .and_then(|v| v.as_float()),
+        ) else {
+            break;
+        };
+        laws.push((c, a));
+    }
+    let summary = s
+        .build()
+        .map_err(|e| e.to_string())?
+        .summary()
+        .map_err(|e| e.to_string())?;
+    let contact = |name: &str| {
+        summary
+            .contacts
+            .get(name)
+            .ok_or(format!("no contact {name}"))
+    };
+    let mut seated = 0.0;
+    let mut peak = (0.0, String::new());
+    for (name, alpha) in &laws {
+        let c = contact(name)?;
+        seated += alpha * c.final_normal_force;
+        if c.max_normal_force > peak.0 {
+            peak = (c.max_normal_force, name.clone());
+        }
+    }
+    let bottom = contact("hole_bottom")?;
+    Ok(PegFigures {
+        k,
+        seated,
+        bottom: bottom.final_normal_force,
+        peak,
+        bottom_peak: bottom.max_normal_force,
+        peak_bar: 2.0 / laws.iter().map(|l| l.1).fold(f64::INFINITY, f64::min),
+    })
+}
+
 /// The other cells' report.
-pub fn other_markdown(rows: &[(OtherCell, CellFigures)]) -> String {
+pub fn other_markdown(rows: &[(OtherCell, CellFigures)], pegs: &[PegFigures]) -> String {
     let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
     let mut s = format!(
         "# The curved parts on a stiff surface (issue 21)\n\n\
@@ -321,8 +400,7 @@ pub fn other_markdown(rows: &[(OtherCell, CellFigures)]) -> String {
          scenarios as committed, with the part's stiffness at 10⁶ N/m (damping at ζ = 0.1 for \
          3 kg) and its height shifted along world z, friction and α as bundled, their 16 s at \
          the default 1 ms step. Bars as for the polishing grid. **{pass}/{n} cells meet every \
-         bar.** (`peg_insert_panda.toml` is not among them: its `approach_insert` path has no \
-         planned surface for `[drc.approach]`, docs/stiff_contacts.md.)\n\n\
+         bar.**\n\n\
          | scenario | k (N/m) | part (mm) | passes | last half | out | touch peak | later peak | chatter | completion | misses |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
         n = rows.len()
@@ -334,6 +412,20 @@ pub fn other_markdown(rows: &[(OtherCell, CellFigures)]) -> String {
             c.k,
             c.shift * 1e3,
             f.columns()
+        );
+    }
+    s += "\n## The peg (`peg_insert_panda.toml`)\n\nAs committed (`[drc.approach]` on the hole's bottom), with the hole's stiffness changed (damping at ζ = 0.1 for 3 kg), at the default 1 ms step. Bars: seated, `Σ αᵢ Fᵢ` at the end within 2 % of 1, and the largest force on any contact at most 2× the largest `1/αᵢ`.\n\n| k (N/m) | Σ αᵢ Fᵢ | bottom at the end (N) | largest force (N) | on | bottom's largest (N) | bar (N) | meets |\n| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for p in pegs {
+        s += &format!(
+            "| {:.0e} | {:.4} | {:.2} | {:.2} | {} | {:.2} | {:.0} | {} |\n",
+            p.k,
+            p.seated,
+            p.bottom,
+            p.peak.0,
+            p.peak.1,
+            p.bottom_peak,
+            p.peak_bar,
+            if p.passes() { "yes" } else { "**no**" }
         );
     }
     s

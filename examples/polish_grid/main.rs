@@ -76,14 +76,26 @@ fn other_cells(root: &std::path::Path, out: &std::path::Path) {
         .iter()
         .map(|(c, f)| serde_json::json!({ "cell": c, "figures": f, "misses": f.misses() }))
         .collect();
+    let pegs: Vec<bars::PegFigures> = [2e4, 1e5, 1e6, 3e6]
+        .into_par_iter()
+        .map(|k| bars::run_peg(root, k).unwrap_or_else(|e| panic!("peg at {k}: {e}")))
+        .collect();
+    let json = serde_json::json!({ "cells": json, "pegs": pegs });
     std::fs::write(
         out.join("other_cells.json"),
         serde_json::to_string_pretty(&json).unwrap(),
     )
     .unwrap();
-    std::fs::write(out.join("other_cells.md"), bars::other_markdown(&rows)).unwrap();
+    std::fs::write(
+        out.join("other_cells.md"),
+        bars::other_markdown(&rows, &pegs),
+    )
+    .unwrap();
     let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
     println!("other cells: {pass}/{} meet every bar", rows.len());
+    for p in &pegs {
+        println!("peg at {:.0e}: {p:?}", p.k);
+    }
 }
 
 /// `delayref stability` (the sampled loop) on every cell, and on the cells

@@ -196,6 +196,10 @@ class Controller:
         """``hold`` (None or ``{t, reason, trigger}``), ``triggers``,
         ``torque_rate_hits``, ``stream``, ``tare_done``."""
     @property
+    def has_safety(self) -> bool:
+        """Whether it has a safety layer (sensor, search, watchdog trigger,
+        torque-rate limit, stream shaping): summary.json then has ``safety``."""
+    @property
     def joint_names(self) -> List[str]: ...
     @property
     def contact_names(self) -> List[str]: ...
@@ -254,7 +258,9 @@ class Scenario:
         dimensions), pose (4x4), stiffness, damping, friction, static_friction (a bore's, or
         None), active."""
     def robot(self) -> Dict[str, Any]:
-        """The robot, settings and path of the built cell, as a dict."""
+        """The robot, settings and path of the built cell, as a dict; its
+        "approach" is the [drc.approach] plan as summary.json has it (None
+        without one)."""
     def tool(self) -> Optional[Dict[str, Any]]:
         """The resolved [tool] (None without one): frame, shape (type sphere,
         box or cylinder with its dimensions; a disc is a cylinder), pose (4x4,

@@ -675,9 +675,14 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
             plant.step(actuators.step(tau))
         t = (k + 1) * steps * robot["dt"]
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
+    summary = _summary(signals, plant, nv, robot, scenario.get("drc.mode") != "scalar", np.asarray(held))
+    if ctrl.has_safety:
+        # The controller's own record (the watchdog's hold and triggers);
+        # delayref's run adds its free-air stall check, not made here.
+        summary["safety"] = ctrl.safety()
     return Result(
         signals=signals,
-        summary=_summary(signals, plant, nv, robot, scenario.get("drc.mode") != "scalar", np.asarray(held)),
+        summary=summary,
         xml=plant.xml,
         nv=nv,
         contact_names=list(plant.stiffness),
@@ -720,7 +725,7 @@ def _summary(sig, plant, nv, robot, directional, held):
     # Done as delayref's controller counts it: the on-time path variable
     # (t − held time − start) in the directional mode, l otherwise.
     done = np.flatnonzero(t - held - t0 >= l_f) if directional else np.flatnonzero(sig["l"] >= l_f)
-    return {
+    out = {
         "completion_time": float(t[done[0]]) if len(done) else None,
         "final_path_variable": float(sig["l"][-1]),
         "final_delay": float(sig["T"][-1]),
@@ -729,6 +734,9 @@ def _summary(sig, plant, nv, robot, directional, held):
         "max_path_error": _path_error(sig, np.asarray(robot["path_samples"])),
         "max_tracking_error": float(np.linalg.norm(tool - ref, axis=1).max()),
     }
+    if robot.get("approach") is not None:
+        out["approach"] = robot["approach"]
+    return out
 
 
 def stiffness_check(scenario, object_name: Optional[str] = None) -> float:

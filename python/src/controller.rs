@@ -227,6 +227,14 @@ impl PyController {
         crate::scenario::from_json(py, &value.to_string())
     }
 
+    /// Whether the controller has a safety layer (a sensor, a search, a
+    /// watchdog trigger, a torque-rate limit or a stream's shaping): where
+    /// it has, `summary.json` carries `safety`.
+    #[getter]
+    fn has_safety(&self) -> bool {
+        self.drc.has_safety()
+    }
+
     /// The scenario's control period, s.
     #[getter]
     fn control_period(&self) -> f64 {

@@ -338,7 +338,8 @@ impl PyScenario {
     /// `joint_names` (joint order), `initial_q`, `contact_links`, `dt`,
     /// `control_period` (s, or None when continuous), `duration`, `integrator`,
     /// `locked`, `path_duration` (`l_f`, s), `path_start` (s), `path_samples`
-    /// (the path geometry, 2001 points, m) and `effort_limits`.
+    /// (the path geometry, 2001 points, m), `effort_limits` and `approach`
+    /// (the `[drc.approach]` plan as `summary.json` has it, or None).
     fn robot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let urdf = self.scenario.folder().join(&self.scenario.spec.robot.urdf);
         let urdf = std::fs::canonicalize(&urdf).unwrap_or(urdf);
@@ -396,6 +397,12 @@ impl PyScenario {
             "effort_limits",
             cell.model().limits().effort.as_slice().to_vec(),
         )?;
+        // `summary.json`'s `approach`, as delayref's run writes it.
+        let approach = match cell.approach() {
+            Some(plan) => Some(from_json(py, &to_json(plan)?)?),
+            None => None,
+        };
+        d.set_item("approach", approach)?;
         Ok(d)
     }
 

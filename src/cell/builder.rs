@@ -547,8 +547,8 @@ impl CellBuilder {
             drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
         }
         drc = drc.watchdog(self.watchdog);
-        if let Some(plan) = approach {
-            drc = drc.approach(*plan);
+        if let (Some(plan), Some((_, contact, _))) = (approach, &self.approach) {
+            drc = drc.approach(*plan, contact);
         }
         if let Some(search) = self.search.clone() {
             drc = drc.search(search);

@@ -19,8 +19,8 @@
 //!   clearance to the planned surface is from `+u` to `−1.5 u`
 //!   (`u = surface_uncertainty`): where the real surface may be, and half
 //!   `u` more for a surface at `−u` to build the touch force.
-//! * **No contact**: without a law's force of [`TOUCH_FRACTION`] of the
-//!   budget by the band's end, the watchdog holds the path with the reason
+//! * **No contact**: without a force of [`TOUCH_FRACTION`] of the
+//!   budget on the approach's contact by the band's end, the watchdog holds the path with the reason
 //!   `no_contact` (the surface is farther than the plan allows).
 //! * **The speed**: `v = a F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
 //!   at the planned contact point and pose (IK along the path), `n` the
@@ -41,8 +41,11 @@
 //! side); the shares go into the held time `H` and the delay as a
 //! watchdog hold's do.
 //!
-//! The first law force of [`TOUCH_FRACTION`] of the budget marks the
-//! touch. From then:
+//! The first force of [`TOUCH_FRACTION`] of the budget on the approach's
+//! contact (the DRC builder's `approach(plan, contact)`; with a wrist
+//! sensor, the sensed force) marks the touch: a force on another contact
+//! first, such as a hole's wall grazed on the way to its bottom, does not
+//! end the band. From then:
 //!
 //! * the plan's clock returns to its speed over `ramp` s (the passes start
 //!   on time after a surface met early or late);

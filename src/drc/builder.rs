@@ -144,7 +144,7 @@ pub struct DrcBuilder {
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
     search: Option<SearchSettings>,
-    approach: Option<super::approach::ApproachPlan>,
+    approach: Option<(super::approach::ApproachPlan, String)>,
 }
 
 /// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
@@ -271,11 +271,13 @@ impl DrcBuilder {
         self
     }
 
-    /// Slows the path over an approach band until a contact is marked
-    /// ([`super::approach`]); the watchdog's
-    /// [`no_contact`](super::WatchdogSettings::no_contact) trigger marks it.
-    pub fn approach(mut self, plan: super::approach::ApproachPlan) -> Self {
-        self.approach = Some(plan);
+    /// Slows the path over an approach band until `contact`'s force
+    /// marks the touch ([`super::approach`]; the watchdog's
+    /// [`no_contact`](super::WatchdogSettings::no_contact) trigger marks
+    /// it): a force on another contact first (a peg grazing a hole's wall
+    /// on its way to the bottom) does not end the band.
+    pub fn approach(mut self, plan: super::approach::ApproachPlan, contact: &str) -> Self {
+        self.approach = Some((plan, contact.to_string()));
         self
     }
 
@@ -285,6 +287,20 @@ impl DrcBuilder {
             return Err(DrcError::StartTime(self.start_time));
         }
         let laws = laws_by_index(&self.contacts, self.laws)?;
+        let approach = match self.approach {
+            None => None,
+            Some((plan, name)) => {
+                let i = self
+                    .contacts
+                    .iter()
+                    .position(|n| *n == name)
+                    .ok_or_else(|| DrcError::UnknownContact {
+                        name,
+                        known: self.contacts.join(", "),
+                    })?;
+                Some((plan, i))
+            }
+        };
         let mode = normalised(self.mode)?;
         if mode == DelayMode::SurfaceNormal && self.path.split(0.0, 0.0, 1.0).is_none() {
             return Err(DrcError::SurfaceNormal);
@@ -407,7 +423,7 @@ impl DrcBuilder {
             },
             torque_rate: self.torque_rate,
             torque_rate_hits: 0,
-            approach: self.approach,
+            approach,
         })
     }
 }

@@ -110,7 +110,9 @@ pub struct DrcController {
     /// The watchdog (no trigger set: never holds).
     pub(super) watchdog: Watchdog,
     /// The approach's slowdown ([`super::approach`]).
-    pub(super) approach: Option<super::approach::ApproachPlan>,
+    /// The approach's plan and the index of the contact that marks its
+    /// touch.
+    pub(super) approach: Option<(super::approach::ApproachPlan, usize)>,
     /// The torque-rate limit on the command, when set.
     pub(super) torque_rate: Option<TorqueRateLimit>,
     /// Ticks whose command the torque-rate limit clamped.
@@ -445,6 +447,17 @@ impl DrcController {
             .filter(|c| self.laws[c.contact].is_some())
             .map(|c| c.normal_force)
             .sum();
+        // The approach's touch is its own contact's force (a peg grazing a
+        // wall on its way to the bottom does not end the bottom's band);
+        // with a wrist sensor, the one force it gives.
+        let touch_force = match &self.approach {
+            Some((_, i)) if self.sensing.is_none() => contacts
+                .iter()
+                .filter(|c| c.contact == *i)
+                .map(|c| c.normal_force)
+                .sum(),
+            _ => law_force,
+        };
         // The path rate is the smaller of what the contacts allow (1 − Σc)
         // and what the torques allow (r, torque-aware timing; 1 without it);
         // zero while the path is held.
@@ -461,14 +474,14 @@ impl DrcController {
         let g = self.path.sample(l);
         let mut on_time_point = None;
         let (slow_on, slow) = match (&self.approach, layout.held) {
-            (Some(a), true) if !hold => {
+            (Some((a, _)), true) if !hold => {
                 let on_time = input.t - state[layout.held()] - self.start_time;
                 let touch = self.watchdog.touched;
                 let since = touch.map(|m| input.t - m.t);
                 // The link side's stiffness since the touch, from the last
                 // tick's tool position (the inner loop computes this one's).
                 let k = touch.map_or(a.settings.stiffness_bound, |m| {
-                    a.stiffness_estimate(&m, &self.inner.tool_position(), law_force)
+                    a.stiffness_estimate(&m, &self.inner.tool_position(), touch_force)
                 });
                 let on_rate = a.on_time_rate(
                     on_time,
@@ -545,7 +558,7 @@ impl DrcController {
             l,
         );
         self.watchdog
-            .watch_contact(input.t, law_force, &self.inner.tool_position(), l);
+            .watch_contact(input.t, touch_force, &self.inner.tool_position(), l);
         if let Some(limit) = self.watchdog.settings.ik_residual {
             let residual = self.inner.ik_residual();
             if residual > limit || residual.is_nan() {

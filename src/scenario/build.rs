@@ -605,9 +605,25 @@ impl Scenario {
     /// not the environment's, which the grid and the real cell move): a
     /// raster's plane, or a surface path's cylinder or sphere (1 km long:
     /// only its face near the touch matters); a projected part's is its
-    /// object, as the scenario places it.
-    fn planned_surface(&self) -> Result<EnvObject, String> {
+    /// object, as the scenario places it, and so is an insertion's: the
+    /// object of the approach's `contact` (a hole's bottom).
+    fn planned_surface(&self, contact: &str) -> Result<EnvObject, String> {
         let surface = match self.spec.path.get_ref() {
+            PathSpec::ApproachInsert { .. } => {
+                // An insertion plans no surface of its own: the part it
+                // seats on is the approach's contact's object (a hole's
+                // bottom), as a projected raster's part is its object.
+                let (objects, _) = self.objects().map_err(|e| e.to_string())?;
+                return match objects.into_iter().find(|o| o.name == contact) {
+                    Some(o) if matches!(o.shape, EnvShape::Bore(_)) => Err(format!(
+                        "'{contact}' is a bore: an insertion's approach plans on a hole's part (e.g. its bottom), not a bore"
+                    )),
+                    Some(o) => Ok(o),
+                    None => Err(format!(
+                        "an approach_insert path plans on its contact's object, and there is no environment object '{contact}' (a hole's bottom is '<hole>_bottom')"
+                    )),
+                };
+            }
             PathSpec::Raster { origin, u, v, .. } => {
                 let normal = v3(*u).cross(&v3(*v));
                 if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
@@ -627,7 +643,7 @@ impl Scenario {
             }
             _ => {
                 return Err(
-                    "needs a raster or a path on a surface: its surface is the planned one".into(),
+                    "needs a raster, a path on a surface (its surface is the planned one) or an approach_insert path (its contact's object)".into(),
                 )
             }
         };
@@ -689,7 +705,6 @@ impl Scenario {
                 reason,
             )
         };
-        let planned = self.planned_surface().map_err(|reason| err("", reason))?;
         let contact = match &a.contact {
             Some(c) => c.clone(),
             None => self
@@ -701,6 +716,9 @@ impl Scenario {
                 .map(|l| l.contact().to_string())
                 .ok_or_else(|| err("contact", "there is no delay law".into()))?,
         };
+        let planned = self
+            .planned_surface(&contact)
+            .map_err(|reason| err("", reason))?;
         let d = crate::drc::approach::ApproachSettings::default();
         let settings = crate::drc::approach::ApproachSettings {
             stiffness_bound: a.stiffness_bound.unwrap_or(d.stiffness_bound),
