@@ -93,6 +93,35 @@ fn each_bad_option_is_its_own_error() {
         .build()
         .unwrap_err();
     assert_eq!(e, DrcError::DuplicateLaw("table".into()));
+    // The approach's touch is one contact's force, named.
+    let plan = delayref::drc::approach::ApproachPlan {
+        expected: 1.0,
+        cap: delayref::drc::approach::SpeedCap {
+            start: 0.5,
+            end: 1.5,
+            speed: 0.002,
+        },
+        effective_mass: 3.0,
+        budget: 10.0,
+        law_slope: 0.1,
+        touch_threshold: 1.0,
+        normal: [0.0, 0.0, 1.0],
+        servo_stiffness: None,
+        settings: Default::default(),
+    };
+    let e = builder(&model)
+        .contacts(["table"])
+        .law("table", law())
+        .approach(plan, "tabel")
+        .build()
+        .unwrap_err();
+    assert_eq!(
+        e,
+        DrcError::UnknownContact {
+            name: "tabel".into(),
+            known: "table".into()
+        }
+    );
     let e = builder(&model)
         .contacts(["table"])
         .law("table", Box::new(Negative))

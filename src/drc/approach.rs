@@ -19,9 +19,10 @@
 //!   clearance to the planned surface is from `+u` to `−1.5 u`
 //!   (`u = surface_uncertainty`): where the real surface may be, and half
 //!   `u` more for a surface at `−u` to build the touch force.
-//! * **No contact**: without a force of [`TOUCH_FRACTION`] of the
-//!   budget on the approach's contact by the band's end, the watchdog holds the path with the reason
-//!   `no_contact` (the surface is farther than the plan allows).
+//! * **No contact**: without a force of [`TOUCH_FRACTION`] of the budget
+//!   on the approach's contact by the band's end, the watchdog holds the
+//!   path with the reason `no_contact` (the surface is farther than the
+//!   plan allows).
 //! * **The speed**: `v = a F_budget / √(k_bound m)`, with `m = 1 / (nᵀ J M⁻¹ Jᵀ n)`
 //!   at the planned contact point and pose (IK along the path), `n` the
 //!   planned surface's normal, `k_bound` the stated stiffness bound,

@@ -67,7 +67,7 @@
 //! and the report says that the run does not reach the fixed point rather
 //! than hide it. `[drc.approach]` bounds that impact; with `regulate =
 //! false` it leaves the law's own loop, whose α_max this analysis gives,
-//! after the touch (`docs/stability/grid.md`: 9 of 95 grid cells hop
+//! after the touch (`docs/stability/grid.md`: 10 of 95 grid cells hop
 //! without it, 2 with it).
 //!
 //! # `α_max` and the latency margin
