@@ -88,15 +88,9 @@ fn the_rate_filter_removes_the_chatter_in_every_case_of_the_table() {
             } else {
                 assert!(raw < 0.02, "μ {mu}, {force} N unfiltered: RMS {raw:.4}");
             }
-            let (rms, mean, contact) = run(&stiff_polishing(alpha, mu, &[]), alpha);
-            assert!(rms < 0.02, "μ {mu}, {force} N filtered: RMS {rms:.4}");
-            assert!(
-                (mean - 1.0).abs() < 0.03,
-                "μ {mu}, {force} N: {mean:.4} × 1/α"
-            );
-            assert!(
-                contact > 9.0,
-                "μ {mu}, {force} N: in contact {contact:.2} s"
+            assert_settles(
+                &format!("μ {mu}, {force} N filtered"),
+                run(&stiff_polishing(alpha, mu, &[]), alpha),
             );
         }
     }
@@ -179,15 +173,18 @@ fn the_committed_scenario_does_not_chatter_on_the_fast_contact_even_unfiltered()
         (0.6, 20.0, &[][..]),
     ] {
         let alpha = 1.0 / force;
-        let (rms, mean, contact) = run(&committed(alpha, mu, sets), alpha);
-        assert!(rms < 0.02, "μ {mu}, {force} N {sets:?}: RMS {rms:.4}");
-        assert!(
-            (mean - 1.0).abs() < 0.03,
-            "μ {mu}, {force} N: {mean:.4} × 1/α"
-        );
-        assert!(
-            contact > 9.0,
-            "μ {mu}, {force} N: in contact {contact:.2} s"
+        assert_settles(
+            &format!("μ {mu}, {force} N {sets:?}"),
+            run(&committed(alpha, mu, sets), alpha),
         );
     }
+}
+
+/// A polishing run's `(RMS, mean, time in contact)` (`run`) within the
+/// bars: RMS below 0.02, the mean within 3 % of 1/α, more than 9 s in
+/// contact.
+fn assert_settles(what: &str, (rms, mean, contact): (f64, f64, f64)) {
+    assert!(rms < 0.02, "{what}: RMS {rms:.4}");
+    assert!((mean - 1.0).abs() < 0.03, "{what}: {mean:.4} × 1/α");
+    assert!(contact > 9.0, "{what}: in contact {contact:.2} s");
 }

@@ -289,17 +289,7 @@ impl DrcBuilder {
         let laws = laws_by_index(&self.contacts, self.laws)?;
         let approach = match self.approach {
             None => None,
-            Some((plan, name)) => {
-                let i = self
-                    .contacts
-                    .iter()
-                    .position(|n| *n == name)
-                    .ok_or_else(|| DrcError::UnknownContact {
-                        name,
-                        known: self.contacts.join(", "),
-                    })?;
-                Some((plan, i))
-            }
+            Some((plan, name)) => Some((plan, contact_index(&self.contacts, &name)?)),
         };
         let mode = normalised(self.mode)?;
         if mode == DelayMode::SurfaceNormal && self.path.split(0.0, 0.0, 1.0).is_none() {
@@ -458,20 +448,24 @@ fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
 }
 
 /// The laws in measurement-index order (None: that contact does not delay).
+/// The index of contact `name` in `contacts` (measurement order).
+fn contact_index(contacts: &[String], name: &str) -> Result<usize, DrcError> {
+    contacts
+        .iter()
+        .position(|n| n == name)
+        .ok_or_else(|| DrcError::UnknownContact {
+            name: name.to_string(),
+            known: contacts.join(", "),
+        })
+}
+
 fn laws_by_index(
     contacts: &[String],
     laws: Vec<(String, Box<dyn DelayLaw>)>,
 ) -> Result<Vec<Option<Box<dyn DelayLaw>>>, DrcError> {
     let mut by_index: Vec<Option<Box<dyn DelayLaw>>> = contacts.iter().map(|_| None).collect();
     for (name, law) in laws {
-        let i =
-            contacts
-                .iter()
-                .position(|n| *n == name)
-                .ok_or_else(|| DrcError::UnknownContact {
-                    name: name.clone(),
-                    known: contacts.join(", "),
-                })?;
+        let i = contact_index(contacts, &name)?;
         check_law(law.as_ref(), LAW_CHECK_FORCE).map_err(|source| DrcError::Law {
             contact: name.clone(),
             source,

@@ -607,21 +607,30 @@ impl Scenario {
     /// only its face near the touch matters); a projected part's is its
     /// object, as the scenario places it, and so is an insertion's: the
     /// object of the approach's `contact` (a hole's bottom).
+    /// The environment object `name`, as the scenario places it.
+    fn object_named(&self, name: &str) -> Result<EnvObject, String> {
+        let (objects, _) = self.objects().map_err(|e| e.to_string())?;
+        objects
+            .into_iter()
+            .find(|o| o.name == name)
+            .ok_or_else(|| format!("no environment object '{name}'"))
+    }
+
     fn planned_surface(&self, contact: &str) -> Result<EnvObject, String> {
         let surface = match self.spec.path.get_ref() {
             PathSpec::ApproachInsert { .. } => {
                 // An insertion plans no surface of its own: the part it
                 // seats on is the approach's contact's object (a hole's
                 // bottom), as a projected raster's part is its object.
-                let (objects, _) = self.objects().map_err(|e| e.to_string())?;
-                return match objects.into_iter().find(|o| o.name == contact) {
-                    Some(o) if matches!(o.shape, EnvShape::Bore(_)) => Err(format!(
+                let o = self.object_named(contact).map_err(|e| {
+                    format!("an approach_insert path plans on its contact's object: {e} (a hole's bottom is '<hole>_bottom')")
+                })?;
+                return if matches!(o.shape, EnvShape::Bore(_)) {
+                    Err(format!(
                         "'{contact}' is a bore: an insertion's approach plans on a hole's part (e.g. its bottom), not a bore"
-                    )),
-                    Some(o) => Ok(o),
-                    None => Err(format!(
-                        "an approach_insert path plans on its contact's object, and there is no environment object '{contact}' (a hole's bottom is '<hole>_bottom')"
-                    )),
+                    ))
+                } else {
+                    Ok(o)
                 };
             }
             PathSpec::Raster { origin, u, v, .. } => {
@@ -673,11 +682,9 @@ impl Scenario {
                 Se3::new(Matrix3::identity(), v3(*centre)),
             ),
             SurfaceSpec::Projected { object, .. } => {
-                let (objects, _) = self.objects().map_err(|e| e.to_string())?;
-                return objects
-                    .into_iter()
-                    .find(|o| o.name == *object)
-                    .ok_or_else(|| format!("no environment object '{object}' to project"));
+                return self
+                    .object_named(object)
+                    .map_err(|e| format!("{e} to project"));
             }
         };
         Ok(EnvObject::new("planned", shape, placement, 1.0))
