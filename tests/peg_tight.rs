@@ -287,7 +287,8 @@ fn a_bore_refuses_bad_dimensions_and_a_tool_that_is_not_a_peg() {
     // The paper rig's tool is a ball: a bore needs a cylinder.
     let e = ContactModel::new(&model, RobotShapes::Tool(tool), vec![make(BORE)]).unwrap_err();
     assert!(e.to_string().contains("cylinder (a peg)"), "{e}");
-    // Stiction is a bore's only, and μ_s ≥ μ.
+    // Stiction on a plane is a point contact's (the ball sticks); a flat
+    // face (the peg's cylinder) against it is refused; and μ_s ≥ μ.
     let plane = EnvObject::new(
         "table",
         EnvShape::Plane {
@@ -297,15 +298,17 @@ fn a_bore_refuses_bad_dimensions_and_a_tool_that_is_not_a_peg() {
         K,
     )
     .with_static_friction(0.5);
-    let e = ContactModel::new(&model, RobotShapes::Tool(tool), vec![plane]).unwrap_err();
+    assert!(ContactModel::new(&model, RobotShapes::Tool(tool), vec![plane.clone()]).is_ok());
+    let (peg_model, _) = peg_rig(BORE, Se3::identity());
+    let tool = peg_model.frame_id("tool").unwrap();
+    let e = ContactModel::new(&peg_model, RobotShapes::Tool(tool), vec![plane]).unwrap_err();
     assert!(
-        e.to_string()
-            .contains("static_friction applies to bores only"),
+        e.to_string().contains("'table'")
+            && e.to_string().contains("static_friction: stiction")
+            && e.to_string().contains("flat face"),
         "{e}"
     );
-    let (peg_model, _) = peg_rig(BORE, Se3::identity());
     let low = make(BORE).with_friction(0.4).with_static_friction(0.3);
-    let tool = peg_model.frame_id("tool").unwrap();
     let e = ContactModel::new(&peg_model, RobotShapes::Tool(tool), vec![low]).unwrap_err();
     assert!(e.to_string().contains("at least friction"), "{e}");
 }

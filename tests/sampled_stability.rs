@@ -101,6 +101,30 @@ fn paper_rig_map_is_the_exact_zero_order_hold_discretisation() {
     }
 }
 
+/// Issue 20's table at stiffness `k`, critically damped for the tool's
+/// 2.4 kg, with `sets` (its friction, the run's duration) added.
+fn rigid_limit_cell(k: f64, sets: &[(&'static str, &str)]) -> Cell {
+    let mut all = vec![
+        ("environment[0].stiffness", format!("{k:e}")),
+        (
+            "environment[0].damping",
+            format!("{}", 2.0 * (k * 2.4f64).sqrt()),
+        ),
+    ];
+    all.extend(sets.iter().map(|(p, v)| (*p, v.to_string())));
+    polish(&all).build().unwrap()
+}
+
+/// The distance from `z` (`[re, im]`, or its conjugate) to the nearest of
+/// `p`'s multipliers, relative to `|z|`.
+fn nearest_multiplier(p: &sampled::PointReport, z: [f64; 2]) -> f64 {
+    p.multipliers
+        .iter()
+        .map(|m| (m.z[0] - z[0]).hypot(m.z[1].abs() - z[1].abs()))
+        .fold(f64::INFINITY, f64::min)
+        / z[0].hypot(z[1])
+}
+
 #[test]
 fn the_rigid_limit_is_the_rigid_contact_gain() {
     // A frictionless flat table, critically damped for the tool's 2.4 kg,
@@ -109,40 +133,58 @@ fn the_rigid_limit_is_the_rigid_contact_gain() {
     // recursion's (issue 14's RigidContactGain, sliding).
     let mut errors = Vec::new();
     for k in [1e6, 1e7, 1e8] {
-        let cell = polish(&[
-            ("environment[0].stiffness", format!("{k:e}")),
-            (
-                "environment[0].damping",
-                format!("{}", 2.0 * (k * 2.4f64).sqrt()),
-            ),
-            ("environment[0].friction", "0".into()),
-            ("sim.duration", "4.0".into()),
-        ])
-        .build()
-        .unwrap();
-        let r = sampled::analyze(
-            &cell,
-            &SampledOptions {
-                latency_cap: 1,
-                ..Default::default()
-            },
-        )
-        .unwrap();
+        let cell = rigid_limit_cell(
+            k,
+            &[("environment[0].friction", "0"), ("sim.duration", "4.0")],
+        );
+        let r = common::analyze_quick(&cell);
         let p = r.decided();
         assert!(p.operating_point.is_some(), "k = {k}: a fixed point");
-        let target = p.rigid_contact_gains[0].sliding;
-        let closest = p
-            .multipliers
-            .iter()
-            .map(|m| ((m.z[0] - target).powi(2) + m.z[1].powi(2)).sqrt())
-            .fold(f64::INFINITY, f64::min);
-        errors.push((k, closest / target));
+        errors.push((k, nearest_multiplier(p, p.rigid_contact_gains[0].sliding_z)));
     }
     assert!(
         errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1,
         "{errors:?}"
     );
     assert!(errors[2].1 < 0.01, "{errors:?}");
+}
+
+#[test]
+fn the_sticking_rigid_limit_approaches_the_rigid_contact_gain() {
+    // The same table with stiction (`static_friction`: an anchor and a
+    // tangential spring as stiff as the normal), μ = 0.6, at the end at
+    // rest, where the tool sticks: the map's force-loop multiplier (a
+    // complex pair) against the rigid-contact recursion's, sticking. It
+    // approaches it (43 % at 10⁷, 12 % at 10⁸, 4.3 % at 10⁹ N/m) more
+    // slowly than the sliding limit does, and 10⁹ N/m is the stiffest this
+    // cell runs at its step (docs/validation.md, "Sticking, not yet within
+    // 1 %").
+    let mut errors = Vec::new();
+    for k in [1e7, 1e8, 1e9] {
+        let cell = rigid_limit_cell(
+            k,
+            &[
+                ("environment[0].friction", "0.6"),
+                ("environment[0].static_friction", "0.6"),
+                ("sim.duration", "14.0"),
+            ],
+        );
+        let r = common::analyze_quick(&cell);
+        let p = common::at_rest(&r);
+        let g = &p.rigid_contact_gains[0];
+        errors.push((
+            k,
+            nearest_multiplier(p, g.sticking_z),
+            nearest_multiplier(p, g.sliding_z),
+        ));
+    }
+    assert!(
+        errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1,
+        "{errors:?}"
+    );
+    // Within 5 % at 10⁹ N/m, and the sliding gain, 30 % away from the
+    // sticking one here, is not what it found.
+    assert!(errors[2].1 < 0.05 && errors[2].2 > 0.2, "{errors:?}");
 }
 
 #[test]

@@ -255,8 +255,8 @@ class Scenario:
     def environment(self) -> List[Dict[str, Any]]:
         """The environment objects of the built cell (holes expanded), as dicts:
         name, shape (type plane, box, sphere, cylinder, mesh or bore, with its
-        dimensions), pose (4x4), stiffness, damping, friction, static_friction (a bore's, or
-        None), active."""
+        dimensions), pose (4x4), stiffness, damping, friction, static_friction (μ_s where
+        the object sticks: a bore, or a point contact's stiction; else None), active."""
     def robot(self) -> Dict[str, Any]:
         """The robot, settings and path of the built cell, as a dict; its
         "approach" is the [drc.approach] plan as summary.json has it (None

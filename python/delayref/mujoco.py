@@ -338,6 +338,12 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
                 f"environment object '{o['name']}': environment.shape.type = {kind} has no MuJoCo geom "
                 "(its fields file, scale, solid, depth, chamfer, outer_radius and static_friction go with it)"
             )
+        if o["static_friction"] is not None:
+            raise ValueError(
+                f"environment object '{o['name']}': cannot model environment.static_friction = "
+                f"{o['static_friction']}: MuJoCo's friction has one coefficient (environment.friction), "
+                "so delayref's stiction above it has no counterpart"
+            )
         names.append(o["name"])
         stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
         if kind == "plane" and o["stiffness"] < PLATE_STIFFNESS:

@@ -70,7 +70,7 @@ FIELDS = (
     Field("environment.stiffness", "plant", "solref from k (1 − d) A each step (module docs), or a plate's spring below 1000 N/m"),
     Field("environment.damping", "plant", "solref's damping, the same way"),
     Field("environment.friction", "plant", "the geom's sliding friction (condim 3; condim 1 at 0), elliptic cones"),
-    Field("environment.static_friction", "refused", "a bore's stiction: " + _NO_GEOM),
+    Field("environment.static_friction", "refused", "stiction: MuJoCo's friction has one coefficient (a bore's also has no geom), refused by name"),
     Field("environment.active", "plant", "contype/conaffinity switched at the window's ends"),
     # [[hole]]: five boxes each
     Field("hole.name", "plant", "the five boxes' names"),

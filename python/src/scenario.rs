@@ -262,7 +262,7 @@ impl PyScenario {
     /// `vertices` and `triangles`, `"bore"` with `radius`, `depth`,
     /// `chamfer` and `outer_radius`), `pose` (4×4 world pose, nested lists),
     /// `stiffness` (N/m), `damping` (N·s/m), `friction`, `static_friction`
-    /// (a bore's, or None) and `active` (`[start, end]` s, or None).
+    /// (μ_s where the object sticks, a bore or a point contact's stiction; else None) and `active` (`[start, end]` s, or None).
     fn environment<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyList>> {
         use delayref::contact::EnvShape;
         let cell = self.cell()?;

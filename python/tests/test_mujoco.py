@@ -322,6 +322,15 @@ def test_a_cosimulation_replays_over_delayrefs_own_run(tmp_path):
         delayref.replay(tmp_path)
 
 
+def test_a_sticking_table_is_refused_by_name():
+    # A plane's stiction (static_friction, contact::stiction) has no MuJoCo
+    # counterpart: its friction has one coefficient.
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.set("environment[0].static_friction", 0.4)
+    with pytest.raises(ValueError, match=r"environment object 'table': cannot model environment\.static_friction = 0\.4"):
+        dm.build(s)
+
+
 def test_a_bore_has_no_mujoco_geom_and_is_refused_by_name():
     # delayref's bore is analytic (docs/tight_pegs.md); MuJoCo has no such
     # geom, so the plant refuses it naming the object, before any stepping.

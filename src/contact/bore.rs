@@ -48,20 +48,14 @@
 //!
 //! # Friction with stiction
 //!
-//! Each sample carries a tangential spring (an elasto-plastic bristle, as in
-//! Dahl's and the LuGre models, here without their smoothing): its
-//! stretch `z` (world, tangent to the contact) grows with the slip velocity
-//! and pulls back with `f_t = −k_t z − c_t v_t`, `k_t = k_e/N`,
-//! `c_t = d_e/N`. While `|f_t| ≤ μ_s F_n` the point sticks: the peg can
-//! hold a tangential load with no slip at all, which is what lets a peg
-//! wedge. Beyond it the point slides at `|f_t| = μ F_n` (`μ` the kinetic
-//! coefficient) until the load falls back within `μ F_n`. The stretch is a
-//! state advanced once per simulation step ([`ContactModel::commit_step`](super::ContactModel::commit_step)),
-//! so the force depends on the history, not on the integrator's stages.
+//! Each sample carries a bristle ([`super::stiction`]) with `k_t = k_e/N`,
+//! `c_t = d_e/N`: while the tangential load stays within `μ_s F_n` the
+//! sample sticks, which is what lets a peg wedge.
 
 use nalgebra::Vector3;
 
 use super::convert::ManifoldPoint;
+use super::stiction::Bristles;
 
 /// Samples per circle: each rim of the peg and each convex edge of the bore.
 /// At 64 the largest gap between samples is 5.6°; on a 6 mm peg touching a
@@ -319,119 +313,21 @@ impl Peg {
     }
 }
 
-/// Friction with stiction per sample ([module docs](self)): what one sample
-/// leaves for its stretch to become at the end of the step.
-#[derive(Clone, Copy, Debug, Default)]
-struct Bristle {
-    /// Committed stretch, m (world, tangent).
-    stretch: Vector3<f64>,
-    /// Sliding (the kinetic limit applies) at the last commit.
-    sliding: bool,
-    /// Touched in the last evaluation: its slip velocity, normal, normal
-    /// force and the time, for the commit.
-    touch: Option<(Vector3<f64>, Vector3<f64>, f64)>,
-}
-
-/// The coefficients of a bore's friction: kinetic `μ`, static `μ_s ≥ μ`,
-/// and the per-sample tangential stiffness and damping.
-#[derive(Clone, Copy, Debug)]
-pub(crate) struct Stiction {
-    pub kinetic: f64,
-    pub static_: f64,
-    pub stiffness: f64,
-    pub damping: f64,
-}
-
-/// The stiction states of one bore pair and its samples' buffer.
+/// A bore pair's samples' buffer and their bristles ([`super::stiction`]).
 #[derive(Clone, Debug)]
 pub(crate) struct BoreState {
     pub samples: Vec<BoreSample>,
-    bristles: Vec<Bristle>,
-    /// Time of the last commit (`None` before the first: no stretch grows).
-    committed: Option<f64>,
+    /// One bristle per sample slot.
+    pub bristles: Bristles,
 }
 
 impl Default for BoreState {
     fn default() -> Self {
         Self {
             samples: Vec::with_capacity(SLOTS),
-            bristles: vec![Bristle::default(); SLOTS],
-            committed: None,
+            bristles: Bristles::new(SLOTS),
         }
     }
-}
-
-impl BoreState {
-    /// Every stretch back to zero (a new run).
-    pub fn reset(&mut self) {
-        self.bristles.fill(Bristle::default());
-        self.committed = None;
-    }
-
-    /// Forgets which samples touched (before an evaluation).
-    pub fn begin(&mut self) {
-        for b in &mut self.bristles {
-            b.touch = None;
-        }
-    }
-
-    /// The friction force of sample `slot` at time `t`, slipping at `slip`
-    /// (world, tangent to `normal`) under normal force `fn_`, and whether
-    /// the sample sticks (its force the bristle's spring and damper, not
-    /// the kinetic level).
-    pub fn friction_stuck(
-        &mut self,
-        law: &Stiction,
-        slot: usize,
-        t: f64,
-        slip: &Vector3<f64>,
-        normal: &Vector3<f64>,
-        fn_: f64,
-    ) -> (Vector3<f64>, bool) {
-        let b = &mut self.bristles[slot];
-        b.touch = Some((*slip, *normal, fn_));
-        let elapsed = self.committed.map_or(0.0, |c| (t - c).max(0.0));
-        let stretch = tangent(&b.stretch, normal) + slip * elapsed;
-        let f = -stretch * law.stiffness - slip * law.damping;
-        let limit = if b.sliding { law.kinetic } else { law.static_ } * fn_;
-        let size = f.norm();
-        if size <= limit {
-            (f, true)
-        } else {
-            (f * (law.kinetic * fn_ / size), false)
-        }
-    }
-
-    /// Advances every stretch to time `t` with the slip of the last
-    /// evaluation: a point that sticks stretches with it, one that slides
-    /// stays at the kinetic level, one that left contact relaxes to zero.
-    pub fn commit(&mut self, law: &Stiction, t: f64) {
-        let elapsed = self.committed.map_or(0.0, |c| (t - c).max(0.0));
-        for b in &mut self.bristles {
-            let Some((slip, normal, fn_)) = b.touch else {
-                *b = Bristle::default();
-                continue;
-            };
-            let stretch = tangent(&b.stretch, &normal) + slip * elapsed;
-            let pull = stretch * law.stiffness;
-            let limit = if b.sliding { law.kinetic } else { law.static_ } * fn_;
-            let size = pull.norm();
-            if size <= limit || law.stiffness == 0.0 {
-                b.stretch = stretch;
-                b.sliding = false;
-            } else {
-                b.stretch = stretch * (law.kinetic * fn_ / size);
-                b.sliding = true;
-            }
-        }
-        self.committed = Some(t);
-    }
-}
-
-/// `v` with its part along the unit `n` taken off.
-#[inline]
-fn tangent(v: &Vector3<f64>, n: &Vector3<f64>) -> Vector3<f64> {
-    v - n * n.dot(v)
 }
 
 #[cfg(test)]
@@ -475,52 +371,5 @@ mod tests {
         assert!(b.penetration(&Vector3::new(7.0e-3, 0.0, -0.5e-3)).is_none());
         assert!(b.penetration(&Vector3::new(10e-3, 0.0, 1e-4)).is_none());
         assert!(b.penetration(&Vector3::new(31e-3, 0.0, -1e-4)).is_none());
-    }
-
-    #[test]
-    fn stiction_holds_below_the_static_limit_and_slides_above() {
-        let law = Stiction {
-            kinetic: 0.3,
-            static_: 0.5,
-            stiffness: 1e5,
-            damping: 0.0,
-        };
-        let n = Vector3::z();
-        let mut s = BoreState::default();
-        s.begin();
-        s.friction_stuck(&law, 0, 0.0, &Vector3::zeros(), &n, 10.0);
-        s.commit(&law, 0.0);
-        // Slipping at 1 mm/s for 30 ms stretches 30 µm: 3 N, within μ_s F_n = 5 N.
-        let v = Vector3::new(1e-3, 0.0, 0.0);
-        for k in 1..=30 {
-            s.begin();
-            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
-            s.commit(&law, k as f64 * 1e-3);
-        }
-        s.begin();
-        let f = s
-            .friction_stuck(&law, 0, 0.03, &Vector3::zeros(), &n, 10.0)
-            .0;
-        assert!((f - Vector3::new(-3.0, 0.0, 0.0)).norm() < 1e-9, "{f}");
-        // 30 ms more: 6 N wanted, above 5 N: it slides at μ F_n = 3 N.
-        for k in 31..=60 {
-            s.commit(&law, (k - 1) as f64 * 1e-3);
-            s.begin();
-            s.friction_stuck(&law, 0, (k - 1) as f64 * 1e-3, &v, &n, 10.0);
-        }
-        s.commit(&law, 0.06);
-        s.begin();
-        let f = s
-            .friction_stuck(&law, 0, 0.06, &Vector3::zeros(), &n, 10.0)
-            .0;
-        assert!((f - Vector3::new(-3.0, 0.0, 0.0)).norm() < 1e-9, "{f}");
-        // Out of contact it lets go.
-        s.begin();
-        s.commit(&law, 0.061);
-        s.begin();
-        let f = s
-            .friction_stuck(&law, 0, 0.061, &Vector3::zeros(), &n, 10.0)
-            .0;
-        assert_eq!(f, Vector3::zeros());
     }
 }

@@ -85,8 +85,11 @@ pub struct EnvObject {
     pub damping: f64,
     /// Coulomb friction coefficient `μ` (kinetic, where there is stiction).
     pub friction: f64,
-    /// Static friction coefficient `μ_s ≥ μ` of a bore's stiction
-    /// ([`super::bore`]); `None`: `μ_s = μ`. Only bores have stiction.
+    /// Static friction coefficient `μ_s ≥ μ` ([`super::stiction`]). A
+    /// bore always sticks (`None`: `μ_s = μ`); on another object, setting
+    /// it gives its point contacts stiction instead of the regularised
+    /// Coulomb law (`None`, the default). A flat tool face (a manifold
+    /// contact) against such an object is refused.
     pub static_friction: Option<f64>,
     /// The object exists only for `start ≤ t < end` (s), if set (the paper
     /// removes its surface at `t_ev`).
@@ -120,7 +123,7 @@ impl EnvObject {
         self
     }
 
-    /// Sets the static friction coefficient of a bore's stiction.
+    /// Sets the static friction coefficient `μ_s` (stiction, [`super::stiction`]).
     pub fn with_static_friction(mut self, mu_s: f64) -> Self {
         self.static_friction = Some(mu_s);
         self
@@ -156,12 +159,6 @@ impl EnvObject {
             }
         }
         if let Some(mu_s) = self.static_friction {
-            if !matches!(self.shape, EnvShape::Bore(_)) {
-                return Err(ContactError::Parameter {
-                    object: self.name.clone(),
-                    reason: "static_friction applies to bores only (other objects have regularised Coulomb friction)".into(),
-                });
-            }
             if !(mu_s.is_finite() && mu_s >= self.friction) {
                 return Err(ContactError::Parameter {
                     object: self.name.clone(),

@@ -11,7 +11,9 @@
 //!   the normal force on the robot. `depth ≥ 0` is the penetration.
 //! * The force on the robot is `f = F_n n + f_t` (world frame, N) with
 //!   `F_n = max(0, k_e d + d_e ḋ)` and regularised Coulomb friction
-//!   `f_t = −μ F_n v_t / √(|v_t|² + v_ε²)`, `v_ε` = [`FRICTION_VELOCITY`];
+//!   `f_t = −μ F_n v_t / √(|v_t|² + v_ε²)`, `v_ε` = [`FRICTION_VELOCITY`]
+//!   (or, where the object sets `static_friction`, a point contact's
+//!   bristle that sticks up to `μ_s F_n`: [`stiction`]);
 //!   it enters the dynamics as `τ = J_pᵀ f` (linear rows of the world-aligned
 //!   Jacobian at the contact point).
 //! * **Single-point and multi-point contacts.** A ball on the tool, and every
@@ -39,6 +41,7 @@ mod convert;
 mod environment;
 pub mod linearize;
 pub mod mesh;
+pub mod stiction;
 
 pub use bore::{Bore, BoreSurface, BORE_SAMPLES};
 pub use environment::{hole, EnvObject, EnvShape};
@@ -211,6 +214,9 @@ pub struct ContactModel {
     manifolds: Vec<Manifolds>,
     /// Per pair: a bore group's samples and stiction (on its `Top` pair).
     bores: Vec<Option<Box<bore::BoreState>>>,
+    /// Per pair: a single-point pair's bristle, where its object sets
+    /// `static_friction` ([`stiction`]).
+    sticks: Vec<Option<stiction::Anchor>>,
     states: Vec<ContactState>,
     /// Per pair: its force law linearised at the last evaluation.
     linearizations: Vec<ContactLinearization>,
@@ -403,7 +409,25 @@ impl ContactModel {
         let robot_shapes = robot_shapes(model, &robot)?;
         let pairs = pairs(&objects, &robot_shapes)?;
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
+        let mut sticks = Vec::with_capacity(pairs.len());
+        for p in &pairs {
+            let o = &objects[p.object];
+            sticks.push(match (p.bore, o.static_friction) {
+                (None, Some(_)) if p.multi_point => {
+                    return Err(ContactError::Parameter {
+                        object: o.name.clone(),
+                        reason: format!(
+                            "static_friction: stiction is modelled on bores and on point contacts (a ball tool, other links' shapes); contact '{}' touches through a flat face",
+                            p.name
+                        ),
+                    })
+                }
+                (None, Some(_)) => Some(stiction::Anchor::default()),
+                _ => None,
+            });
+        }
         Ok(Self {
+            sticks,
             frozen_friction: None,
             surface_velocities: None,
             states: vec![ContactState::default(); pairs.len()],
@@ -565,15 +589,40 @@ impl ContactModel {
     pub fn commit_step(&mut self, t: f64) {
         for (k, group) in self.bores.iter_mut().enumerate() {
             if let Some(group) = group {
-                group.commit(&stiction(&self.objects[self.pairs[k].object]), t);
+                group
+                    .bristles
+                    .commit(&bore_stiction(&self.objects[self.pairs[k].object]), t);
             }
         }
+        for (k, stick) in self.sticks.iter_mut().enumerate() {
+            if let Some(stick) = stick {
+                stick.commit(&point_stiction(&self.objects[self.pairs[k].object]));
+            }
+        }
+    }
+
+    /// Visits the anchor of every point contact's stiction ([`stiction`]),
+    /// three per pair whose object sets `static_friction`, in pair order:
+    /// state of the simulation between steps, for the sampled analysis
+    /// (`sim::tick_state`). A bore's bristles are not visited.
+    pub fn visit_stiction_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for stick in self.sticks.iter_mut().flatten() {
+            stick.visit_state(f);
+        }
+    }
+
+    /// How many states [`visit_stiction_state`](Self::visit_stiction_state) visits.
+    pub fn stiction_state_len(&self) -> usize {
+        3 * self.sticks.iter().flatten().count()
     }
 
     /// Lets every bore sample's stiction go (the start of a run).
     pub fn reset_stiction(&mut self) {
         for group in self.bores.iter_mut().flatten() {
-            group.reset();
+            group.bristles.reset();
+        }
+        for stick in self.sticks.iter_mut().flatten() {
+            stick.reset();
         }
     }
 
@@ -614,6 +663,9 @@ impl ContactModel {
         for (k, pair) in self.pairs.iter().enumerate() {
             let object = &self.objects[pair.object];
             self.states[k] = ContactState::default();
+            if let Some(stick) = self.sticks[k].as_mut() {
+                stick.begin();
+            }
             let lin = &mut self.linearizations[k];
             lin.clear();
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
@@ -643,7 +695,7 @@ impl ContactModel {
                 if surface == BoreSurface::Top {
                     let peg = peg_in_bore(pair, &world_from_shape, &object.pose);
                     bore.samples(&peg, &mut group.samples);
-                    group.begin();
+                    group.bristles.begin();
                     for s in &mut group.samples {
                         s.point.point = object.pose.transform_point(&s.point.point);
                         s.point.normal = object.pose.rotation * s.point.normal;
@@ -689,9 +741,12 @@ impl ContactModel {
                     state
                 } else {
                     match geometry.nearest(reach.map_or(0.0, |r| r.1)) {
-                        Some((point, dist)) if dist < 0.0 => {
-                            at.single_point(data, &point, (&mut self.jacobian, &mut *lin), tau_ext)?
-                        }
+                        Some((point, dist)) if dist < 0.0 => at.single_point(
+                            data,
+                            &point,
+                            (&mut self.jacobian, &mut *lin),
+                            (tau_ext, self.sticks[k].as_mut()),
+                        )?,
                         other => {
                             near = other;
                             None
@@ -813,6 +868,8 @@ struct PointForce {
     slope: Option<nalgebra::Matrix3<f64>>,
     /// `c = μ s / √(|s|² + v_ε²)` when friction answers slip.
     drag: Option<Vector3<f64>>,
+    /// The point's bristle holds it ([`stiction`]).
+    stuck: bool,
 }
 
 impl Placed<'_> {
@@ -820,7 +877,17 @@ impl Placed<'_> {
     /// damping scaled by `share` (1 for a single point, 1/m for one of m
     /// manifold points). Friction is the frozen force when frozen (whole,
     /// for a single point; shared for a manifold's points).
-    fn law(&self, p: &TouchPoint, vp: &Vector3<f64>, share: f64) -> PointForce {
+    ///
+    /// With `stick` (the point's anchor), friction sticks
+    /// ([`stiction`]): no regularised slope, and `stuck` says whether the
+    /// bristle holds.
+    fn law(
+        &self,
+        p: &TouchPoint,
+        vp: &Vector3<f64>,
+        share: f64,
+        stick: Option<&mut stiction::Anchor>,
+    ) -> PointForce {
         let o = self.object;
         let n = p.normal;
         let slide = self.surface - n * n.dot(&self.surface);
@@ -828,25 +895,38 @@ impl Placed<'_> {
         let depth_rate = -n.dot(vp);
         let fn_ = ((o.stiffness * p.depth + o.damping * depth_rate) * share).max(0.0);
         let slip = vp - n * n.dot(vp);
-        let answers = self.frozen.is_none() && o.friction > 0.0 && fn_ > 0.0;
-        let root = (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt();
-        let ft = if let Some(frozen) = self.frozen {
-            frozen * share
-        } else if o.friction > 0.0 {
-            -slip * (o.friction * fn_ / root)
-        } else {
-            Vector3::zeros()
-        };
-        PointForce {
+        let mut force = PointForce {
             normal_force: fn_,
-            force: n * fn_ + ft,
+            force: n * fn_,
             depth_rate,
             slip,
-            slope: answers
-                .then(|| linearize::coulomb_slope(o.friction * fn_, &slip, &n, FRICTION_VELOCITY)),
-            // c = μ s / √(|s|² + v_ε²), so that f_t = −F_n c.
-            drag: answers.then(|| slip * (o.friction / root)),
+            slope: None,
+            drag: None,
+            stuck: false,
+        };
+        if let Some(frozen) = self.frozen {
+            force.force += frozen * share;
+        } else if o.friction <= 0.0 {
+            // Frictionless.
+        } else if let Some(anchor) = stick {
+            let (ft, stuck) = anchor.friction_stuck(&point_stiction(o), &p.point, &slip, &n, fn_);
+            force.force += ft;
+            force.stuck = stuck && fn_ > 0.0;
+        } else {
+            let root = (slip.norm_squared() + FRICTION_VELOCITY * FRICTION_VELOCITY).sqrt();
+            force.force -= slip * (o.friction * fn_ / root);
+            if fn_ > 0.0 {
+                force.slope = Some(linearize::coulomb_slope(
+                    o.friction * fn_,
+                    &slip,
+                    &n,
+                    FRICTION_VELOCITY,
+                ));
+                // c = μ s / √(|s|² + v_ε²), so that f_t = −F_n c.
+                force.drag = Some(slip * (o.friction / root));
+            }
         }
+        force
     }
 
     /// The point's share of the stiffness and of the damping for the
@@ -882,22 +962,27 @@ impl Placed<'_> {
     }
 
     /// One point: `τ += J_pᵀ f` with the point Jacobian at the contact.
+    /// With `stick`, its friction sticks ([`stiction`]).
     fn single_point(
         &self,
         data: &mut Data,
         p: &TouchPoint,
         (jacobian, lin): (&mut Matrix6xX<f64>, &mut ContactLinearization),
-        tau_ext: &mut DVector<f64>,
+        (tau_ext, stick): (&mut DVector<f64>, Option<&mut stiction::Anchor>),
     ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
         let local = self.world_from_frame.inverse_transform_point(&p.point);
         dynamics::point_jacobian(self.model, data, self.frame, &local, jacobian)?;
         let vel: nalgebra::Vector6<f64> = &*jacobian * self.v;
         let vp = Vector3::new(vel[0], vel[1], vel[2]);
-        let f = self.law(p, &vp, 1.0);
+        let f = self.law(p, &vp, 1.0, stick);
         add_wrench(jacobian, &f.force, &Vector3::zeros(), tau_ext);
         lin.begin(Linearized::Active, jacobian);
         let (k, b) = self.shares(&f, 1.0);
         lin.add_point(&Vector3::zeros(), &p.normal, k, b, f.slope.as_ref());
+        if f.stuck {
+            let law = point_stiction(self.object);
+            lin.add_bristle(&Vector3::zeros(), &p.normal, law.stiffness, law.damping);
+        }
         lin.single_normal = Some(p.normal);
         lin.coupling = f.drag.map(|drag| linearize::FrictionCoupling {
             drag,
@@ -940,7 +1025,7 @@ impl Placed<'_> {
         for p in manifolds.points() {
             let r = p.point - origin;
             let vp = v_origin + omega.cross(&r);
-            let f = self.law(&p, &vp, share);
+            let f = self.law(&p, &vp, share, None);
             let (k, b) = self.shares(&f, share);
             lin.add_point(&r, &p.normal, k, b, f.slope.as_ref());
             sum.add(
@@ -993,7 +1078,7 @@ impl Placed<'_> {
         }
         let o = self.object;
         let share = 1.0 / BORE_SAMPLES as f64;
-        let stiction = stiction(o);
+        let stiction = bore_stiction(o);
         let [origin, v_origin, omega] = self.frame_twist(data, jacobian)?;
         lin.begin(Linearized::Active, jacobian);
         let mut sum = Resultant::default();
@@ -1010,9 +1095,9 @@ impl Placed<'_> {
             let slip = vp - n * n.dot(&vp);
             let (ft, stuck) = match self.frozen {
                 Some(frozen) => (frozen / m as f64, false),
-                None if o.friction > 0.0 => {
-                    group.friction_stuck(&stiction, s.slot, t, &slip, &n, fn_)
-                }
+                None if o.friction > 0.0 => group
+                    .bristles
+                    .friction_stuck(&stiction, s.slot, t, &slip, &n, fn_),
                 None => (Vector3::zeros(), false),
             };
             if fn_ > 0.0 {
@@ -1031,13 +1116,24 @@ impl Placed<'_> {
 
 /// Object `o`'s stiction, per bore sample: its stiffness and damping
 /// shared over [`BORE_SAMPLES`].
-fn stiction(o: &EnvObject) -> bore::Stiction {
+fn bore_stiction(o: &EnvObject) -> stiction::Stiction {
     let share = 1.0 / BORE_SAMPLES as f64;
-    bore::Stiction {
+    stiction::Stiction {
         kinetic: o.friction,
         static_: o.static_friction.unwrap_or(o.friction),
         stiffness: o.stiffness * share,
         damping: o.damping * share,
+    }
+}
+
+/// Object `o`'s stiction at a single-point contact: its whole stiffness
+/// and damping.
+fn point_stiction(o: &EnvObject) -> stiction::Stiction {
+    stiction::Stiction {
+        kinetic: o.friction,
+        static_: o.static_friction.unwrap_or(o.friction),
+        stiffness: o.stiffness,
+        damping: o.damping,
     }
 }
 

@@ -163,10 +163,13 @@ pub struct ObjectSpec {
     /// Damping, N·s/m.
     #[serde(default)]
     pub damping: f64,
-    /// Coulomb friction coefficient (kinetic, for a bore's stiction).
+    /// Coulomb friction coefficient (kinetic, where there is stiction).
     #[serde(default)]
     pub friction: f64,
-    /// A bore's static friction coefficient (default: `friction`).
+    /// Static friction coefficient `μ_s ≥ friction`: set, the object's
+    /// point contacts stick (a bristle as stiff as the normal,
+    /// `contact::stiction`) instead of the regularised Coulomb law. A
+    /// bore always sticks (default `μ_s = friction`).
     #[serde(default)]
     pub static_friction: Option<f64>,
     /// `[start, end]` s, when the object exists.

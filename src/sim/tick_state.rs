@@ -3,7 +3,10 @@
 //!
 //! What the next control period depends on, in this order:
 //!
-//! 1. `x = (q, q̇, z)`: the plant and the controller's states;
+//! 1. `x = (q, q̇, z)`: the plant and the controller's states, then the
+//!    anchor of each point contact's stiction
+//!    ([`crate::contact::stiction`]; a bore's bristles are held at their
+//!    value, not visited: 4 × 64 samples would triple a peg's map);
 //! 2. the actuators' delay line and lag (with a torque latency or
 //!    bandwidth), or the servo's target line and filters (a
 //!    position-controlled arm);
@@ -39,6 +42,7 @@ impl Simulator {
         for x in self.x.iter_mut() {
             f(x);
         }
+        self.contacts.visit_stiction_state(f);
         let per = self.steps_per_control;
         if let Some(servo) = self.servo.as_mut() {
             servo.visit_state(per, f);

@@ -156,3 +156,32 @@ pub fn run(s: &delayref::scenario::Scenario) -> (delayref::sim::Recorder, delayr
     let r = s.run(None).unwrap();
     (r.recorder, r.summary)
 }
+
+/// `cell`'s sampled analysis with one period of added latency tried (the
+/// latency margin left out), for tests of the multipliers themselves.
+pub fn analyze_quick(cell: &delayref::cell::Cell) -> delayref::analysis::sampled::SampledReport {
+    delayref::analysis::sampled::analyze(
+        cell,
+        &delayref::analysis::sampled::SampledOptions {
+            latency_cap: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+}
+
+/// The last operating point of `r`, which must be the end at rest.
+pub fn at_rest(
+    r: &delayref::analysis::sampled::SampledReport,
+) -> &delayref::analysis::sampled::PointReport {
+    let p = r.points.last().expect("an operating point");
+    assert!(
+        matches!(
+            p.operating_point.as_ref().map(|o| o.kind),
+            Some(delayref::analysis::sampled::OperatingKind::AtRest)
+        ),
+        "{:?}",
+        p.operating_point
+    );
+    p
+}

@@ -25,6 +25,9 @@ pub struct TickMap {
     scratch: Cell,
     /// Index of `l` in `w`.
     path_index: usize,
+    /// The stiction anchors' indices in `w` (after `x`): held in Newton's
+    /// step, as a stuck point's anchor is under the map.
+    anchors: std::ops::Range<usize>,
     start_time: f64,
     t: f64,
     ticks: usize,
@@ -52,7 +55,10 @@ impl TickMap {
         let mut buffer = Vec::new();
         let (sim, c) = base.parts_mut();
         sim.read_tick_state(c, &mut buffer);
+        let nx = 2 * nv + c.state_len();
+        let anchors = nx..nx + sim.contacts().stiction_state_len();
         Ok(Self {
+            anchors,
             t: base.simulator().time(),
             period: base.simulator().control_period(),
             path_index: 2 * nv + delay.index,
@@ -339,7 +345,13 @@ impl TickMap {
     ) -> Result<Option<FixedPoint>, SampledError> {
         let n = guess.len();
         let li = self.path_index;
-        let vars: Vec<usize> = (0..n).filter(|&k| !(hold_path && k == li)).collect();
+        // A stuck point's anchor is a fixed point for any value (the
+        // stuck positions form a family): held at the guess's, the tool's
+        // position alone balances its stretch, and `∂Φ/∂w − I` is not
+        // singular along the family.
+        let vars: Vec<usize> = (0..n)
+            .filter(|&k| !(self.anchors.contains(&k) || hold_path && k == li))
+            .collect();
         let mut w = guess.to_vec();
         let mut fw = Vec::with_capacity(n);
         // Residuals are scaled by the guess's magnitudes (not the

@@ -45,6 +45,12 @@ pub struct RigidContactGain {
     pub sliding: f64,
     /// The same with the contact sticking.
     pub sticking: f64,
+    /// The sliding multiplier itself, `[re, im]` (its modulus is
+    /// [`sliding`](Self::sliding)): with the rate filter the recursion's
+    /// force loop can be a complex pair.
+    pub sliding_z: [f64; 2],
+    /// The sticking multiplier itself, `[re, im]`.
+    pub sticking_z: [f64; 2],
     /// `|G|` sliding, the direct loop without the rate filter.
     pub sliding_unfiltered: f64,
     /// `|G|` sticking, the direct loop without the rate filter.
@@ -164,7 +170,10 @@ pub fn rigid_contact_gains(
         let (dtm, _, _) = torque(0.0, 0.0, -ht)?;
         let through_delay = gains(&((dtp - dtm) / (2.0 * ht)));
         let c_prime = (dp - dm) / (2.0 * h);
-        let gain = match (filter, filter_tau) {
+        // Per direction (sliding, sticking): the filter's channel (its gain
+        // `g_ρ`, `ρ′` and `a`) when there is one, and the direct loop's gain
+        // with the filter's path folded in.
+        let (filtered, through) = match (filter, filter_tau) {
             (Some(_), Some(tau)) => {
                 // ∂ρ/∂F from the filter's rate dρ̄/dt = (ρ − ρ̄)/τ.
                 let drho = tau * (rp - rm) / (2.0 * h);
@@ -172,42 +181,33 @@ pub fn rigid_contact_gains(
                 let (zp, _, _) = torque(0.0, hz, 0.0)?;
                 let (zm, _, _) = torque(0.0, -hz, 0.0)?;
                 let (sl, st) = gains(&((zp - zm) / (2.0 * hz)));
-                let through = (direct.0 + drho * sl, direct.1 + drho * st);
-                let filtered = |gf: f64, gr: f64, gt: f64| {
-                    Recursion {
-                        direct: gf,
-                        filter: Some((gr, drho, period / tau)),
-                        delay: (gt, period * c_prime),
-                    }
-                    .multiplier()
-                };
-                RigidContactGain {
-                    contact: name,
-                    sliding: filtered(direct.0, sl, through_delay.0),
-                    sticking: filtered(direct.1, st, through_delay.1),
-                    sliding_unfiltered: through.0.abs(),
-                    sticking_unfiltered: through.1.abs(),
-                    rate_filter_bound_hz: rate_filter_bound(through, period),
-                }
+                let a = period / tau;
+                (
+                    [Some((sl, drho, a)), Some((st, drho, a))],
+                    (direct.0 + drho * sl, direct.1 + drho * st),
+                )
             }
-            _ => RigidContactGain {
-                contact: name,
-                sliding: Recursion {
-                    direct: direct.0,
-                    filter: None,
-                    delay: (through_delay.0, period * c_prime),
-                }
-                .multiplier(),
-                sticking: Recursion {
-                    direct: direct.1,
-                    filter: None,
-                    delay: (through_delay.1, period * c_prime),
-                }
-                .multiplier(),
-                sliding_unfiltered: direct.0.abs(),
-                sticking_unfiltered: direct.1.abs(),
-                rate_filter_bound_hz: rate_filter_bound(direct, period),
-            },
+            _ => ([None, None], direct),
+        };
+        let multiplier = |gf: f64, filter: Option<(f64, f64, f64)>, gt: f64| {
+            Recursion {
+                direct: gf,
+                filter,
+                delay: (gt, period * c_prime),
+            }
+            .multiplier()
+        };
+        let sliding = multiplier(direct.0, filtered[0], through_delay.0);
+        let sticking = multiplier(direct.1, filtered[1], through_delay.1);
+        let gain = RigidContactGain {
+            contact: name,
+            sliding: sliding.norm(),
+            sticking: sticking.norm(),
+            sliding_z: [sliding.re, sliding.im],
+            sticking_z: [sticking.re, sticking.im],
+            sliding_unfiltered: through.0.abs(),
+            sticking_unfiltered: through.1.abs(),
+            rate_filter_bound_hz: rate_filter_bound(through, period),
         };
         out.push(gain);
     }
@@ -236,8 +236,8 @@ struct Recursion {
 }
 
 impl Recursion {
-    /// The largest `|λ|` of the force loop's multipliers.
-    fn multiplier(&self) -> f64 {
+    /// The force loop's multiplier of the largest `|λ|`.
+    fn multiplier(&self) -> nalgebra::Complex<f64> {
         use nalgebra::{Complex, DMatrix};
         let (gt, pc) = self.delay;
         let (with, without) = match self.filter {
@@ -266,9 +266,16 @@ impl Recursion {
             .map(|l0| {
                 all.iter()
                     .min_by(|a, b| (*a - l0).norm().total_cmp(&(*b - l0).norm()))
-                    .map_or(f64::NAN, |l| l.norm())
+                    .copied()
+                    .unwrap_or(Complex::new(f64::NAN, 0.0))
             })
-            .fold(0.0, f64::max)
+            .fold(Complex::new(0.0, 0.0), |m, l| {
+                if l.norm() > m.norm() || l.norm().is_nan() {
+                    l
+                } else {
+                    m
+                }
+            })
     }
 }
 
