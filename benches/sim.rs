@@ -6,7 +6,8 @@
 //! period is 2 ms (two simulation steps with its servo), and
 //! `peg_tight_panda`'s 1 ms period is two 0.5 ms steps, so its step's time
 //! in µs is its cost in ms per simulated second. Run with
-//! `cargo bench --bench sim`.
+//! `cargo bench --bench sim`. `sim/summary/polish_ur5e_12s` is a whole
+//! 12 s run reduced to its summary.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -55,9 +56,32 @@ fn bench(c: &mut Criterion) {
     }
 }
 
+/// `sim/summary/polish_ur5e_12s`: a whole 12 s run of the polishing cell
+/// reduced to its summary ([`delayref::cell::Cell::summary`], what a
+/// Monte-Carlo sample costs), to set beside 12 000 of its
+/// `sim/step/polish_ur5e/semi_implicit_euler`.
+fn bench_summary(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let mut s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set("sim.duration", "12").unwrap();
+    let mut cell = s.build().unwrap();
+    let mut group = c.benchmark_group("sim/summary");
+    group.sample_size(10);
+    group.bench_function("polish_ur5e_12s", |b| {
+        b.iter(|| black_box(cell.summary().unwrap().max_path_error))
+    });
+    group.finish();
+}
+
+criterion_group! {
+    name = summary;
+    config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(4));
+    targets = bench_summary
+}
+
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1)).sample_size(40);
     targets = bench
 }
-criterion_main!(benches);
+criterion_main!(benches, summary);

@@ -235,58 +235,10 @@ fn the_committed_grid_is_reproduced_on_its_worst_cell_of_every_stiffness() {
     }
     // The worst cell of every stiffness (the rows are sorted worst first),
     // and the worst of every bar.
-    let mut picked: Vec<&serde_json::Value> = [1e3, 1e4, 1e5, 1e6, 3e6]
-        .iter()
-        .map(|k| {
-            rows.iter()
-                .find(|r| r["cell"]["k"].as_f64() == Some(*k))
-                .unwrap()
-        })
-        .collect();
-    for (bar, _) in bars::BARS {
-        let worst = rows
-            .iter()
-            .max_by(|a, b| {
-                let v = |r: &serde_json::Value| r["figures"][bar].as_f64().unwrap();
-                v(a).total_cmp(&v(b))
-            })
-            .unwrap();
-        if !picked.iter().any(|p| p["cell"] == worst["cell"]) {
-            picked.push(worst);
-        }
-    }
+    let names: Vec<&str> = bars::BARS.iter().map(|(bar, _)| *bar).collect();
+    let picked = worst_rows(&rows, &[1e3, 1e4, 1e5, 1e6, 3e6], &names);
     for worst in picked {
-        let cell = &worst["cell"];
-        let k = cell["k"].as_f64().unwrap();
-        let c = bars::GridCell {
-            k,
-            mu: cell["mu"].as_f64().unwrap(),
-            force: cell["force"].as_f64().unwrap(),
-            shift: cell["shift"].as_f64().unwrap(),
-        };
-        let f = bars::run(&root, &c, true).unwrap();
-        let committed = &worst["figures"];
-        for (name, value) in [
-            ("passes", f.passes),
-            ("last_half", f.last_half),
-            ("touch_peak", f.touch_peak),
-            ("late_peak", f.late_peak),
-            ("chatter", f.chatter),
-            ("completion", f.completion),
-        ] {
-            let c0 = committed[name].as_f64().unwrap();
-            assert!(
-                (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
-                "{c:?} {name}: {value} vs {c0}"
-            );
-        }
-        let misses: Vec<&str> = worst["misses"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| m.as_str().unwrap())
-            .collect();
-        assert_eq!(f.misses(), misses, "{c:?}");
+        assert_reruns_as_committed(&root, worst, false);
     }
     // Without the approach a stiff cell fails at its first touch.
     let c = bars::GridCell {
@@ -409,17 +361,10 @@ fn the_curved_parts_at_a_million_newtons_per_metre_are_reproduced_and_meet_every
     ] {
         let figures = |r: &serde_json::Value| {
             let f = &r["figures"];
-            [
-                "passes",
-                "last_half",
-                "touch_peak",
-                "late_peak",
-                "chatter",
-                "completion",
-            ]
-            .map(|n| f[n].as_f64().unwrap() / bars::BARS.iter().find(|b| b.0 == n).unwrap().1)
-            .into_iter()
-            .fold(0.0, f64::max)
+            COMPARED
+                .map(|n| f[n].as_f64().unwrap() / bars::BARS.iter().find(|b| b.0 == n).unwrap().1)
+                .into_iter()
+                .fold(0.0, f64::max)
         };
         let worst = rows
             .iter()
@@ -433,19 +378,8 @@ fn the_curved_parts_at_a_million_newtons_per_metre_are_reproduced_and_meet_every
             shift: worst["cell"]["shift"].as_f64().unwrap(),
         };
         let f = bars::run_other(&root, &c).unwrap();
-        let committed = &worst["figures"];
-        for (name, value) in [
-            ("passes", f.passes),
-            ("touch_peak", f.touch_peak),
-            ("late_peak", f.late_peak),
-            ("completion", f.completion),
-        ] {
-            let c0 = committed[name].as_f64().unwrap();
-            assert!(
-                (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
-                "{c:?} {name}: {value} vs {c0}"
-            );
-        }
+        let names = ["passes", "touch_peak", "late_peak", "completion"];
+        assert_as_committed(&format!("{c:?}"), &worst["figures"], &f, &names);
         assert!(f.misses().is_empty(), "{c:?}: {f:?}");
     }
 }
@@ -529,3 +463,111 @@ fn the_peg_seats_on_a_stiff_hole_with_the_approach_on_its_bottom() {
     }
     assert_eq!(committed["peak"][0].as_f64(), Some(f.peak.0));
 }
+
+/// Re-runs a committed row of the polishing grid (on a sticking table with
+/// `sticking`) and checks its figures to 1e-9 and its misses.
+fn assert_reruns_as_committed(root: &std::path::Path, row: &serde_json::Value, sticking: bool) {
+    let cell = &row["cell"];
+    let c = bars::GridCell {
+        k: cell["k"].as_f64().unwrap(),
+        mu: cell["mu"].as_f64().unwrap(),
+        force: cell["force"].as_f64().unwrap(),
+        shift: cell["shift"].as_f64().unwrap(),
+    };
+    let f = if sticking {
+        bars::run_sticking(root, &c)
+    } else {
+        bars::run(root, &c, true)
+    }
+    .unwrap();
+    assert_as_committed(&format!("{c:?}"), &row["figures"], &f, &COMPARED);
+    let misses: Vec<&str> = row["misses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect();
+    assert_eq!(f.misses(), misses, "{c:?}");
+}
+
+#[test]
+fn the_grid_on_a_sticking_table_meets_every_bar() {
+    // MuJoCo's misses on stiff frictional tables (docs/stiff_contacts.md,
+    // "Under MuJoCo") are not friction that sticks as such: delayref's
+    // contact with stiction meets every bar on the 84 cells
+    // (`polish_grid -- --stiction`). Re-run: the two stiffest tables'
+    // worst cells and the worst first touch.
+    let root = common::root();
+    let text = std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_stiction.json"))
+        .unwrap();
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 84);
+    assert!(rows
+        .iter()
+        .all(|r| r["misses"].as_array().unwrap().is_empty()));
+    let picked = worst_rows(&rows, &[1e6, 3e6], &["touch_peak"]);
+    for row in picked {
+        assert_reruns_as_committed(&root, row, true);
+    }
+}
+
+/// `f`'s figures `names` against `committed`'s, to 1e-9 (relative, or
+/// absolute below 1).
+fn assert_as_committed(
+    cell: &str,
+    committed: &serde_json::Value,
+    f: &bars::CellFigures,
+    names: &[&str],
+) {
+    let ran = serde_json::to_value(f).unwrap();
+    for name in names {
+        let value = ran[*name].as_f64().unwrap();
+        let c0 = committed[*name].as_f64().unwrap();
+        assert!(
+            (value - c0).abs() <= 1e-9 * c0.abs().max(1.0),
+            "{cell} {name}: {value} vs {c0}"
+        );
+    }
+}
+
+/// Of a committed grid's rows (sorted worst first): the worst of every
+/// stiffness in `ks`, then the worst of each figure in `bars` not picked
+/// yet.
+fn worst_rows<'a>(
+    rows: &'a [serde_json::Value],
+    ks: &[f64],
+    bars: &[&str],
+) -> Vec<&'a serde_json::Value> {
+    let mut picked: Vec<&serde_json::Value> = ks
+        .iter()
+        .map(|k| {
+            rows.iter()
+                .find(|r| r["cell"]["k"].as_f64() == Some(*k))
+                .unwrap()
+        })
+        .collect();
+    for bar in bars {
+        let worst = rows
+            .iter()
+            .max_by(|a, b| {
+                let v = |r: &serde_json::Value| r["figures"][*bar].as_f64().unwrap();
+                v(a).total_cmp(&v(b))
+            })
+            .unwrap();
+        if !picked.iter().any(|p| p["cell"] == worst["cell"]) {
+            picked.push(worst);
+        }
+    }
+    picked
+}
+
+/// The figures a re-run is held to its committed row by, to 1e-9 (the
+/// time out of contact is checked through the misses).
+const COMPARED: [&str; 6] = [
+    "passes",
+    "last_half",
+    "touch_peak",
+    "late_peak",
+    "chatter",
+    "completion",
+];

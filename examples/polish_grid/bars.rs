@@ -154,6 +154,15 @@ pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, Str
     measure(scenario(root, c, approach), "table", 1.0 / c.force)
 }
 
+/// [`run`] with the approach, on a table whose friction sticks
+/// (`static_friction` = μ, `contact::stiction`).
+pub fn run_sticking(root: &Path, c: &GridCell) -> Result<CellFigures, String> {
+    let mut s = scenario(root, c, true);
+    s.set("environment[0].static_friction", &c.mu.to_string())
+        .map_err(|e| e.to_string())?;
+    measure(s, "table", 1.0 / c.force)
+}
+
 /// One of the other torque cells on a stiff part: a bundled scenario, its
 /// part's stiffness (b at ζ = 0.1 for 3 kg) and its height shift along
 /// world z, m; friction and α as bundled.
@@ -273,9 +282,16 @@ pub fn measure(s: Scenario, contact: &str, alpha: f64) -> Result<CellFigures, St
 }
 
 /// The report, worst cells first.
-pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
+pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool, stiction: bool) -> String {
     let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
-    let (title, setting) = if approach {
+    let (title, setting) = if stiction {
+        (
+            "with `[drc.approach]` on a table that sticks",
+            "the scenario as committed, the table's friction with stiction (`static_friction` = μ: \
+             an anchor and a tangential spring as stiff as the normal, `contact::stiction`; \
+             `-- --stiction`)",
+        )
+    } else if approach {
         (
             "with",
             "the scenario as committed (`[drc.approach]`: stiffness bound 3·10⁶ N/m, ± 5 mm; \
@@ -287,8 +303,12 @@ pub fn markdown(rows: &[(GridCell, CellFigures)], approach: bool) -> String {
             "the scenario as it was before issue 21 (`[drc.approach]` removed, `drc.rate_filter = 20`)",
         )
     };
+    let title = match (approach, stiction) {
+        (_, true) => title.to_string(),
+        _ => format!("{title} `[drc.approach]`"),
+    };
     let mut s = format!(
-        "# The polishing grid {title} `[drc.approach]` (issue 21)\n\n\
+        "# The polishing grid {title} (issue 21)\n\n\
          Written by `cargo run --release --example polish_grid`: `polish_ur5e.toml` with the table's \
          stiffness, damping (ζ = 0.1 for 3 kg), friction and height and the law's α changed, \
          {setting}, its 16 s at the default \

@@ -11,7 +11,10 @@
 //! `[drc.approach]`, the 20 Hz rate filter: `polish_grid_without.md|json`);
 //! with `-- --stability` the sampled-loop analysis of every cell, and of
 //! cells changed on purpose (`polish_grid_stability.md|json`, about two
-//! minutes).
+//! minutes); with `-- --stiction` the grid as committed on a table whose
+//! friction sticks (`static_friction` = μ, `contact::stiction`:
+//! `polish_grid_stiction.md|json`), the question MuJoCo's misses on stiff
+//! frictional tables raise.
 
 mod bars;
 
@@ -27,16 +30,21 @@ fn main() {
         return stability(&root);
     }
     let approach = !std::env::args().any(|a| a == "--without");
-    let name = if approach {
-        "polish_grid"
-    } else {
-        "polish_grid_without"
+    let stiction = std::env::args().any(|a| a == "--stiction");
+    let name = match (approach, stiction) {
+        (_, true) => "polish_grid_stiction",
+        (true, false) => "polish_grid",
+        (false, false) => "polish_grid_without",
     };
     let mut rows: Vec<(GridCell, CellFigures)> = bars::grid()
         .into_par_iter()
         .map(|c| {
-            let figures = bars::run(&root, &c, approach).unwrap_or_else(|e| panic!("{c:?}: {e}"));
-            (c, figures)
+            let figures = if stiction {
+                bars::run_sticking(&root, &c)
+            } else {
+                bars::run(&root, &c, approach)
+            };
+            (c, figures.unwrap_or_else(|e| panic!("{c:?}: {e}")))
         })
         .collect();
     rows.sort_by(|a, b| b.1.worst().total_cmp(&a.1.worst()));
@@ -53,12 +61,12 @@ fn main() {
     .unwrap();
     std::fs::write(
         out.join(format!("{name}.md")),
-        bars::markdown(&rows, approach),
+        bars::markdown(&rows, approach, stiction),
     )
     .unwrap();
     let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
     println!("{pass}/{} cells meet every bar", rows.len());
-    if approach {
+    if approach && !stiction {
         other_cells(&root, &out);
     }
 }

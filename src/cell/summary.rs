@@ -235,7 +235,7 @@ pub struct SummaryObserver {
     path_duration: f64,
     path_start: f64,
     directional: bool,
-    path_samples: Vec<Vector3<f64>>,
+    path_error: PathError,
     times: (Option<f64>, Option<f64>),
     completion: Option<f64>,
     last: (f64, f64),
@@ -245,7 +245,6 @@ pub struct SummaryObserver {
     /// Per contact: the flat tool's seat, and the ticks it was seen.
     pads: Vec<(PadSummary, usize)>,
     max_abs_torque: Vec<f64>,
-    max_path_error: f64,
     max_tracking_error: f64,
     /// Largest law force with no contact touching, and the first time the
     /// path stalled (`l̇ ≤ 0`, not held) with no contact touching.
@@ -262,7 +261,7 @@ impl SummaryObserver {
             path_duration: ctx.path_duration,
             path_start: ctx.path_start,
             directional: ctx.directional,
-            path_samples: ctx.path_samples.to_vec(),
+            path_error: PathError::new(ctx.path_samples),
             times: (None, None),
             completion: None,
             last: (f64::NAN, f64::NAN),
@@ -271,7 +270,6 @@ impl SummaryObserver {
             pads: vec![(PadSummary::default(), 0); n],
             final_force: vec![0.0; n],
             max_abs_torque: vec![0.0; ctx.nv],
-            max_path_error: 0.0,
             max_tracking_error: 0.0,
             free_air: (0.0, None),
             search: (Vector3::zeros(), 0.0),
@@ -332,7 +330,7 @@ impl SummaryObserver {
             final_delay: self.last.1,
             contacts,
             max_abs_torque: self.max_abs_torque,
-            max_path_error: self.max_path_error,
+            max_path_error: self.path_error.max,
             max_tracking_error: self.max_tracking_error,
             qp: None,
             joint_stops: BTreeMap::new(),
@@ -357,12 +355,108 @@ fn steady(touching: &[f64]) -> Option<f64> {
     })
 }
 
-/// Distance from `p` to the sampled path (∞ when there is no segment).
-fn path_distance(samples: &[Vector3<f64>], p: &Vector3<f64>) -> f64 {
-    samples
-        .windows(2)
-        .map(|w| point_segment_distance(p, &w[0], &w[1]))
-        .fold(f64::INFINITY, f64::min)
+/// The largest distance from the tool to the sampled path over a run,
+/// measured incrementally with the same result as scanning every segment
+/// at every tick.
+///
+/// The distance at a tick is at most its distance to the segments around
+/// the one that was nearest at the last scan ([`WINDOW`] either side).
+/// Where that bound is within the running maximum, the tick cannot raise
+/// it and no more is measured. Otherwise the path is scanned from that
+/// bound down, block by block ([`BLOCK`] segments, each with a bounding
+/// sphere): a block whose sphere is farther than the nearest segment found
+/// so far cannot hold a nearer one and is passed over. The maximum is the
+/// same number, bit for bit: a skipped tick's distance is at most the
+/// maximum already met, and a passed-over segment is farther than the one
+/// kept. (Scanning all 2000 segments of a polishing path at every tick was
+/// 77 % of a Monte-Carlo study's time.)
+#[derive(Clone, Debug)]
+struct PathError {
+    samples: Vec<Vector3<f64>>,
+    /// Per block of [`BLOCK`] segments: the centre and radius of a sphere
+    /// holding its samples.
+    blocks: Vec<(Vector3<f64>, f64)>,
+    /// The nearest segment at the last scan.
+    nearest: usize,
+    /// The largest distance so far, m (0 before any).
+    max: f64,
+}
+
+/// Segments on each side of the last nearest one that bound a tick's distance.
+const WINDOW: usize = 8;
+/// Segments per bounding sphere.
+const BLOCK: usize = 32;
+/// What a sphere's bound gives away to rounding, m: a block is passed over
+/// only when it is farther than the nearest segment by more.
+const BOUND_MARGIN: f64 = 1e-9;
+
+impl PathError {
+    fn new(samples: &[Vector3<f64>]) -> Self {
+        let segments = samples.len().saturating_sub(1);
+        let blocks = (0..segments.div_ceil(BLOCK))
+            .map(|b| {
+                let points = &samples[b * BLOCK..=((b + 1) * BLOCK).min(segments)];
+                let (lo, hi) = points.iter().fold(
+                    (points[0], points[0]),
+                    |(lo, hi): (Vector3<f64>, Vector3<f64>), p| (lo.inf(p), hi.sup(p)),
+                );
+                let centre = (lo + hi) * 0.5;
+                let radius = points
+                    .iter()
+                    .map(|p| (p - centre).norm())
+                    .fold(0.0, f64::max);
+                (centre, radius)
+            })
+            .collect();
+        Self {
+            samples: samples.to_vec(),
+            blocks,
+            nearest: 0,
+            max: 0.0,
+        }
+    }
+
+    /// Of segments `range` and `best` (a distance and its segment), the
+    /// nearer to `p`.
+    fn nearest_in(
+        &self,
+        p: &Vector3<f64>,
+        range: std::ops::Range<usize>,
+        best: (f64, usize),
+    ) -> (f64, usize) {
+        range
+            .map(|i| {
+                (
+                    point_segment_distance(p, &self.samples[i], &self.samples[i + 1]),
+                    i,
+                )
+            })
+            .fold(best, |best, (d, i)| if d < best.0 { (d, i) } else { best })
+    }
+
+    /// Takes the tool at `p` into the maximum.
+    fn observe(&mut self, p: &Vector3<f64>) {
+        let segments = self.samples.len().saturating_sub(1);
+        if segments == 0 {
+            return;
+        }
+        let lo = self.nearest.saturating_sub(WINDOW);
+        let hi = (self.nearest + WINDOW + 1).min(segments);
+        let mut best = self.nearest_in(p, lo..hi, (f64::INFINITY, self.nearest));
+        if best.0 <= self.max {
+            return;
+        }
+        for (b, (centre, radius)) in self.blocks.iter().enumerate() {
+            if (p - centre).norm() - radius - BOUND_MARGIN > best.0 {
+                continue;
+            }
+            best = self.nearest_in(p, b * BLOCK..((b + 1) * BLOCK).min(segments), best);
+        }
+        if best.0.is_finite() {
+            self.nearest = best.1;
+            self.max = self.max.max(best.0);
+        }
+    }
 }
 
 impl Observer for SummaryObserver {
@@ -409,12 +503,71 @@ impl Observer for SummaryObserver {
             *m = m.max(t.abs());
         }
         let p = g.tool_position;
-        let d = path_distance(&self.path_samples, &p);
-        if d.is_finite() {
-            self.max_path_error = self.max_path_error.max(d);
-        }
+        self.path_error.observe(&p);
         self.max_tracking_error = self
             .max_tracking_error
             .max((p - g.reference_position).norm());
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The maximum over `points` of the distance to every segment, as the
+    /// summary measured it before [`PathError`].
+    fn brute_force(samples: &[Vector3<f64>], points: &[Vector3<f64>]) -> f64 {
+        points
+            .iter()
+            .map(|p| {
+                samples
+                    .windows(2)
+                    .map(|w| point_segment_distance(p, &w[0], &w[1]))
+                    .fold(f64::INFINITY, f64::min)
+            })
+            .filter(|d| d.is_finite())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn the_incremental_path_error_is_the_full_scans_bit_for_bit() {
+        // A raster's polyline (three passes, 1 mm samples) and tools that
+        // follow it with a wobble, wander off it and jump along it.
+        let mut samples = Vec::new();
+        for pass in 0..3 {
+            for i in 0..=120 {
+                let x = if pass % 2 == 0 { i } else { 120 - i } as f64 * 1e-3;
+                samples.push(Vector3::new(x, pass as f64 * 0.025, 0.4));
+            }
+        }
+        let mut state = 12345u64;
+        let mut noise = || {
+            // A 64-bit LCG (Knuth's MMIX constants), in [−1, 1).
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        };
+        for (wobble, jump) in [(1e-4, 0), (5e-3, 0), (2e-2, 37)] {
+            let points: Vec<Vector3<f64>> = (0..2000)
+                .map(|t| {
+                    let k = (t * 363 / 2000 + jump * (t % 3)) % samples.len();
+                    samples[k] + Vector3::new(noise(), noise(), noise()) * wobble
+                })
+                .collect();
+            let mut e = PathError::new(&samples);
+            for p in &points {
+                e.observe(p);
+            }
+            assert_eq!(e.max, brute_force(&samples, &points), "wobble {wobble}");
+            assert!(e.max > 0.5 * wobble, "{} against {wobble}", e.max);
+        }
+        // No segment: nothing measured; a NaN position is skipped.
+        let mut e = PathError::new(&samples[..1]);
+        e.observe(&Vector3::zeros());
+        assert_eq!(e.max, 0.0);
+        let mut e = PathError::new(&samples);
+        e.observe(&Vector3::new(f64::NAN, 0.0, 0.0));
+        assert_eq!(e.max, 0.0);
     }
 }
