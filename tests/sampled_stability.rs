@@ -150,22 +150,24 @@ fn the_rigid_limit_is_the_rigid_contact_gain() {
 }
 
 #[test]
-fn the_sticking_rigid_limit_approaches_the_rigid_contact_gain() {
+fn the_sticking_rigid_limit_is_the_rigid_contact_gain() {
     // The same table with stiction (`static_friction`: an anchor and a
     // tangential spring as stiff as the normal), μ = 0.6, at the end at
-    // rest, where the tool sticks: the map's force-loop multiplier (a
-    // complex pair) against the rigid-contact recursion's, sticking. It
-    // approaches it (43 % at 10⁷, 12 % at 10⁸, 4.3 % at 10⁹ N/m) more
-    // slowly than the sliding limit does, and 10⁹ N/m is the stiffest this
-    // cell runs at its step (docs/validation.md, "Sticking, not yet within
-    // 1 %").
+    // rest, where the tool sticks: the map's force-loop multiplier against
+    // the rigid-contact recursion's, sticking. The recursion holds the
+    // arm's other motions still over a tick; the OSC's damping acts on
+    // them, so this cell's OSC damps at kd = 20 s⁻¹ (kd · period = 0.02).
+    // With the scenario's kd = 80 the map approaches the recursion more
+    // slowly (43 %, 12 %, 4.3 % at 10⁷, 10⁸, 10⁹ N/m; docs/validation.md,
+    // "The sticking limit").
     let mut errors = Vec::new();
-    for k in [1e7, 1e8, 1e9] {
+    for k in [1e6, 1e7, 1e8] {
         let cell = rigid_limit_cell(
             k,
             &[
                 ("environment[0].friction", "0.6"),
                 ("environment[0].static_friction", "0.6"),
+                ("inner.kd", "20"),
                 ("sim.duration", "14.0"),
             ],
         );
@@ -182,9 +184,12 @@ fn the_sticking_rigid_limit_approaches_the_rigid_contact_gain() {
         errors[0].1 > errors[1].1 && errors[1].1 > errors[2].1,
         "{errors:?}"
     );
-    // Within 5 % at 10⁹ N/m, and the sliding gain, 30 % away from the
-    // sticking one here, is not what it found.
-    assert!(errors[2].1 < 0.05 && errors[2].2 > 0.2, "{errors:?}");
+    // Within 1 % at 10⁸ N/m, where the sliding gain (5 % from the
+    // sticking one here) is not what the map shows.
+    assert!(
+        errors[2].1 < 0.01 && errors[2].2 > 4.0 * errors[2].1,
+        "{errors:?}"
+    );
 }
 
 #[test]
