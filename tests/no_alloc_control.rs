@@ -159,12 +159,16 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
 
     // A stiff point contact with friction (3·10⁶ N/m, μ = 0.6): steps in
     // touch divided into substeps, linearly implicit, with the friction's
-    // coupling to the normal force.
-    {
+    // coupling to the normal force; and the same with stiction (the
+    // point's anchor, `contact::stiction`).
+    for stiction in [false, true] {
         let mut s = common::bundled("polish_ur5e");
         s.set("environment[0].stiffness", "3e6").unwrap();
         s.set("environment[0].damping", "800").unwrap();
         s.set("environment[0].friction", "0.6").unwrap();
+        if stiction {
+            s.set("environment[0].static_friction", "0.6").unwrap();
+        }
         let mut cell = s.build().unwrap();
         let (sim, drc) = cell.parts_mut();
         sim.start(drc).unwrap();
@@ -187,7 +191,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         );
         assert_eq!(
             n, 0,
-            "a stiff contact: {n} allocations in 500 control periods"
+            "a stiff contact (stiction {stiction}): {n} allocations in 500 control periods"
         );
     }
 
