@@ -512,7 +512,7 @@ fn bad_bore_and_search_fields_are_refused_with_their_place() {
         (
             "static_friction = 0.3",
             "static_friction = 0.1",
-            "static_friction = 0.1 must be finite and at least friction = 0.2",
+            ":22: environment[0].static_friction: 0.1 must be finite and at least friction = 0.2",
         ),
         (
             "contacts = [\"bore_top\"]",

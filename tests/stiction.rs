@@ -87,24 +87,28 @@ fn a_sticking_table_slides_at_the_kinetic_level_and_holds_the_tool_at_rest() {
 
 #[test]
 fn static_friction_is_checked_and_a_flat_pad_is_refused_by_name() {
-    let mut s = polish(Some(0.2));
-    let e = s.build().unwrap_err().to_string();
-    assert!(
-        e.contains("'table'")
-            && e.contains("static_friction = 0.2")
-            && e.contains("at least friction = 0.3"),
-        "{e}"
-    );
-    s.set("environment[0].static_friction", "NaN")
-        .unwrap_or_default();
-    assert!(s.build().is_err());
+    // Named by field and line (`file:line: field: reason`), as every
+    // scenario error is.
+    for (value, want) in [
+        ("0.2", "0.2 must be finite and at least friction = 0.3"),
+        ("nan", "NaN must be finite"),
+        ("-1", "-1 must be finite"),
+    ] {
+        let mut s = polish(None);
+        s.set("environment[0].static_friction", value).unwrap();
+        let e = s.build().unwrap_err().to_string();
+        assert!(
+            e.contains(":9: environment[0].static_friction: ") && e.contains(want),
+            "{e}"
+        );
+    }
     // The cylinder's flat pad touches through a manifold.
     let mut s = common::bundled("polish_cylinder_ur5e");
     s.set("environment[0].friction", "0.3").unwrap();
     s.set("environment[0].static_friction", "0.4").unwrap();
     let e = s.build().unwrap_err().to_string();
     assert!(
-        e.contains("static_friction: stiction") && e.contains("flat face"),
+        e.contains("environment[0].static_friction: stiction") && e.contains("flat face"),
         "{e}"
     );
 }

@@ -598,7 +598,7 @@ fn check_objects(objects: &[EnvObject]) -> Result<(), CellError> {
 /// The object a contact error is about, by the name it carries.
 fn object_at_fault(objects: &[EnvObject], e: &ContactError) -> Option<usize> {
     let name = match e {
-        ContactError::Parameter { object, .. } => object,
+        ContactError::Parameter { object, .. } | ContactError::Field { object, .. } => object,
         ContactError::DuplicateObject(name) => name,
         _ => return None,
     };

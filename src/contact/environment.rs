@@ -160,10 +160,11 @@ impl EnvObject {
         }
         if let Some(mu_s) = self.static_friction {
             if !(mu_s.is_finite() && mu_s >= self.friction) {
-                return Err(ContactError::Parameter {
+                return Err(ContactError::Field {
                     object: self.name.clone(),
+                    field: "static_friction",
                     reason: format!(
-                        "static_friction = {mu_s} must be finite and at least friction = {}",
+                        "{mu_s} must be finite and at least friction = {}",
                         self.friction
                     ),
                 });

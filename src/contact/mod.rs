@@ -73,6 +73,17 @@ pub enum ContactError {
         /// What is wrong.
         reason: String,
     },
+    /// One field of an environment object is invalid (its scenario name,
+    /// such as `static_friction`).
+    #[error("environment object '{object}': {field}: {reason}")]
+    Field {
+        /// The object.
+        object: String,
+        /// The field.
+        field: &'static str,
+        /// What is wrong.
+        reason: String,
+    },
     /// A robot collision shape that cannot be used (mesh files are not loaded).
     #[error("link '{link}': {reason}")]
     RobotShape {
@@ -414,10 +425,11 @@ impl ContactModel {
             let o = &objects[p.object];
             sticks.push(match (p.bore, o.static_friction) {
                 (None, Some(_)) if p.multi_point => {
-                    return Err(ContactError::Parameter {
+                    return Err(ContactError::Field {
                         object: o.name.clone(),
+                        field: "static_friction",
                         reason: format!(
-                            "static_friction: stiction is modelled on bores and on point contacts (a ball tool, other links' shapes); contact '{}' touches through a flat face",
+                            "stiction is modelled on bores and on point contacts (a ball tool, other links' shapes); contact '{}' touches through a flat face",
                             p.name
                         ),
                     })

@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::spec::*;
 use super::{Scenario, ScenarioError};
 use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
-use crate::contact::{hole, EnvObject, EnvShape};
+use crate::contact::{hole, ContactError, EnvObject, EnvShape};
 use crate::control::{
     InnerLoopConfig, JointCtGains, OperationalSpaceGains, PositionStreamSettings, TaskPdGains,
 };
@@ -983,6 +983,13 @@ impl Scenario {
                 ..
             } => {
                 let (span, prefix, _) = origin(object);
+                (span, format!("{prefix}.{field}"), reason)
+            }
+            CellError::Contacts {
+                object: Some(i),
+                source: ContactError::Field { field, reason, .. },
+            } => {
+                let (span, prefix, _) = origin(i);
                 (span, format!("{prefix}.{field}"), reason)
             }
             CellError::Contacts {
