@@ -676,7 +676,8 @@ fn build_laws(laws: &[(String, LawConfig)], contacts: &[String]) -> Result<Named
             "law"
         };
         let law = cfg.build().map_err(|e| bad(field, e.to_string()))?;
-        crate::drc::check_law(law.as_ref(), 1e4).map_err(|e| bad("law", e.to_string()))?;
+        crate::drc::check_law(law.as_ref(), crate::drc::LAW_CHECK_FORCE)
+            .map_err(|e| bad("law", e.to_string()))?;
         out.push((contact.clone(), law));
     }
     Ok(out)
