@@ -11,11 +11,11 @@
 //! coefficient) until the load falls back within `μ F_n`. What the stretch
 //! is differs:
 //!
-//! * **A bore's samples** ([`Bristles`]): `z` integrates the slip velocity,
+//! * **A bore's samples** (`Bristles`): `z` integrates the slip velocity,
 //!   advanced once per simulation step with the slip of the step's last
 //!   evaluation ([`ContactModel::commit_step`](super::ContactModel::commit_step)),
 //!   `k_t = k_e/N`, `c_t = d_e/N` (issue 17's model, unchanged).
-//! * **A point contact** ([`Anchor`]): `z` is the tangential part of the
+//! * **A point contact** (`Anchor`): `z` is the tangential part of the
 //!   contact point's offset from an anchor on the surface, set where the
 //!   point first touched and dragged along (to the kinetic level) only
 //!   where it slides, at the step's commit. The force is then a function
