@@ -225,8 +225,8 @@ pub struct ContactModel {
     manifolds: Vec<Manifolds>,
     /// Per pair: a bore group's samples and stiction (on its `Top` pair).
     bores: Vec<Option<Box<bore::BoreState>>>,
-    /// Per pair: a single-point pair's bristle, where its object sets
-    /// `static_friction` ([`stiction`]).
+    /// Per pair: a single-point pair's stiction anchor, where its object
+    /// sets `static_friction` ([`stiction`]).
     sticks: Vec<Option<stiction::Anchor>>,
     states: Vec<ContactState>,
     /// Per pair: its force law linearised at the last evaluation.
@@ -608,7 +608,7 @@ impl ContactModel {
         }
         for (k, stick) in self.sticks.iter_mut().enumerate() {
             if let Some(stick) = stick {
-                stick.commit(&point_stiction(&self.objects[self.pairs[k].object]));
+                stick.commit(&point_stiction(&self.objects[self.pairs[k].object]), t);
             }
         }
     }
@@ -757,7 +757,7 @@ impl ContactModel {
                             data,
                             &point,
                             (&mut self.jacobian, &mut *lin),
-                            (tau_ext, self.sticks[k].as_mut()),
+                            (tau_ext, self.sticks[k].as_mut().map(|a| (a, t))),
                         )?,
                         other => {
                             near = other;
@@ -890,7 +890,7 @@ impl Placed<'_> {
     /// manifold points). Friction is the frozen force when frozen (whole,
     /// for a single point; shared for a manifold's points).
     ///
-    /// With `stick` (the point's anchor), friction sticks
+    /// With `stick` (the point's anchor and the time), friction sticks
     /// ([`stiction`]): no regularised slope, and `stuck` says whether the
     /// bristle holds.
     fn law(
@@ -898,7 +898,7 @@ impl Placed<'_> {
         p: &TouchPoint,
         vp: &Vector3<f64>,
         share: f64,
-        stick: Option<&mut stiction::Anchor>,
+        stick: Option<(&mut stiction::Anchor, f64)>,
     ) -> PointForce {
         let o = self.object;
         let n = p.normal;
@@ -920,8 +920,9 @@ impl Placed<'_> {
             force.force += frozen * share;
         } else if o.friction <= 0.0 {
             // Frictionless.
-        } else if let Some(anchor) = stick {
-            let (ft, stuck) = anchor.friction_stuck(&point_stiction(o), &p.point, &slip, &n, fn_);
+        } else if let Some((anchor, t)) = stick {
+            let law = point_stiction(o);
+            let (ft, stuck) = anchor.friction_stuck(&law, (t, &slide), &p.point, &slip, &n, fn_);
             force.force += ft;
             force.stuck = stuck && fn_ > 0.0;
         } else {
@@ -980,7 +981,7 @@ impl Placed<'_> {
         data: &mut Data,
         p: &TouchPoint,
         (jacobian, lin): (&mut Matrix6xX<f64>, &mut ContactLinearization),
-        (tau_ext, stick): (&mut DVector<f64>, Option<&mut stiction::Anchor>),
+        (tau_ext, stick): (&mut DVector<f64>, Option<(&mut stiction::Anchor, f64)>),
     ) -> Result<Option<ContactState>, dynamics::DynamicsError> {
         let local = self.world_from_frame.inverse_transform_point(&p.point);
         dynamics::point_jacobian(self.model, data, self.frame, &local, jacobian)?;

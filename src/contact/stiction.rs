@@ -143,16 +143,32 @@ fn tangent(v: &Vector3<f64>, n: &Vector3<f64>) -> Vector3<f64> {
     v - n * n.dot(v)
 }
 
+/// A point contact's last touch, for [`Anchor::commit`].
+#[derive(Clone, Copy, Debug)]
+struct Touch {
+    /// The contact point (world).
+    point: Vector3<f64>,
+    /// The contact normal.
+    normal: Vector3<f64>,
+    /// The normal force, N.
+    normal_force: f64,
+    /// The surface's tangential velocity (world), m/s.
+    surface: Vector3<f64>,
+}
+
 /// A point contact's stiction: the anchor its stretch is measured from.
+/// The anchor moves with its surface where the surface slides
+/// ([`ContactModel::set_surface_velocities`](super::ContactModel::set_surface_velocities)).
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct Anchor {
-    /// The anchor (world), `None` out of touch.
+    /// The anchor (world) at the last commit, `None` out of touch.
     anchor: Option<Vector3<f64>>,
     /// Sliding (the kinetic limit applies) at the last commit.
     sliding: bool,
-    /// Touched in the last evaluation: the contact point, normal and
-    /// normal force, for the commit.
-    touch: Option<(Vector3<f64>, Vector3<f64>, f64)>,
+    /// Time of the last commit.
+    committed: Option<f64>,
+    /// Touched in the last evaluation: what the commit needs.
+    touch: Option<Touch>,
     /// What [`visit_state`](Self::visit_state) exposes out of touch.
     scratch: Vector3<f64>,
 }
@@ -168,19 +184,33 @@ impl Anchor {
         self.touch = None;
     }
 
-    /// The friction force at contact point `p` slipping at `slip` (world,
-    /// tangent to `normal`) under normal force `fn_`, and whether the point
-    /// sticks.
+    /// The anchor at time `t` for a surface sliding at `surface`, or the
+    /// point `p` itself out of touch.
+    fn at(&self, t: f64, surface: &Vector3<f64>, p: &Vector3<f64>) -> Vector3<f64> {
+        let elapsed = self.committed.map_or(0.0, |c| (t - c).max(0.0));
+        self.anchor.map_or(*p, |a| a + surface * elapsed)
+    }
+
+    /// The friction force at time `t` at contact point `p` slipping at
+    /// `slip` (world, tangent to `normal`) under normal force `fn_`, on a
+    /// surface whose tangential velocity is `surface`; and whether the
+    /// point sticks.
     pub fn friction_stuck(
         &mut self,
         law: &Stiction,
+        (t, surface): (f64, &Vector3<f64>),
         p: &Vector3<f64>,
         slip: &Vector3<f64>,
         normal: &Vector3<f64>,
         fn_: f64,
     ) -> (Vector3<f64>, bool) {
-        self.touch = Some((*p, *normal, fn_));
-        let stretch = tangent(&(p - self.anchor.unwrap_or(*p)), normal);
+        self.touch = Some(Touch {
+            point: *p,
+            normal: *normal,
+            normal_force: fn_,
+            surface: *surface,
+        });
+        let stretch = tangent(&(p - self.at(t, surface, p)), normal);
         let f = -stretch * law.stiffness - slip * law.damping;
         let limit = if self.sliding {
             law.kinetic
@@ -195,15 +225,23 @@ impl Anchor {
         }
     }
 
-    /// Ends a step: a point that sticks keeps its anchor, one that slides
-    /// drags it to the kinetic level, one that left contact lets it go.
-    pub fn commit(&mut self, law: &Stiction) {
-        let Some((p, normal, fn_)) = self.touch else {
+    /// Ends a step at time `t`: a point that sticks keeps its anchor (moved
+    /// with its surface), one that slides drags it to the kinetic level,
+    /// one that left contact lets it go.
+    pub fn commit(&mut self, law: &Stiction, t: f64) {
+        let Some(Touch {
+            point: p,
+            normal,
+            normal_force: fn_,
+            surface,
+        }) = self.touch
+        else {
             self.anchor = None;
             self.sliding = false;
+            self.committed = Some(t);
             return;
         };
-        let a = self.anchor.unwrap_or(p);
+        let a = self.at(t, &surface, &p);
         let stretch = tangent(&(p - a), &normal);
         let pull = (stretch * law.stiffness).norm();
         let limit = if self.sliding {
@@ -218,6 +256,7 @@ impl Anchor {
             self.anchor = Some(p - stretch * (law.kinetic * fn_ / pull));
             self.sliding = true;
         }
+        self.committed = Some(t);
     }
 
     /// Visits the anchor's x, y, z (a scratch vector out of touch, so that
@@ -296,27 +335,44 @@ mod tests {
         let law = law();
         let mut a = Anchor::default();
         let still = Vector3::zeros();
-        a.friction_stuck(&law, &Vector3::zeros(), &still, &n, 10.0);
-        a.commit(&law);
+        let at_rest = (0.0, &still);
+        a.friction_stuck(&law, at_rest, &Vector3::zeros(), &still, &n, 10.0);
+        a.commit(&law, 0.0);
         // 40 µm along x (and 1 mm along the normal, which does not count):
         // 4 N back, within μ_s F_n = 6 N.
         let p = Vector3::new(40e-6, 0.0, 1e-3);
-        let (f, stuck) = a.friction_stuck(&law, &p, &still, &n, 10.0);
+        let (f, stuck) = a.friction_stuck(&law, at_rest, &p, &still, &n, 10.0);
         assert!(stuck && (f.x + 4.0).abs() < 1e-9 && f.z == 0.0, "{f:?}");
-        a.commit(&law);
+        a.commit(&law, 0.0);
         // 70 µm: 7 N asked, over 6 N: slides at 5 N, and the anchor is
         // dragged to 50 µm behind the point.
         let p = Vector3::new(70e-6, 0.0, 0.0);
-        let (f, stuck) = a.friction_stuck(&law, &p, &still, &n, 10.0);
+        let (f, stuck) = a.friction_stuck(&law, at_rest, &p, &still, &n, 10.0);
         assert!(!stuck && (f.norm() - 5.0).abs() < 1e-9, "{f:?}");
-        a.commit(&law);
+        a.commit(&law, 0.0);
         let mut s = Vec::new();
         a.visit_state(&mut |x| s.push(*x));
         assert!((s[0] - 20e-6).abs() < 1e-15, "{s:?}");
         // Left contact: no anchor.
         a.begin();
-        a.commit(&law);
+        a.commit(&law, 0.02);
         assert!(a.anchor.is_none());
+        // A surface sliding at 1 mm/s along y carries the anchor: after
+        // 10 ms a point held still is pulled 10 µm along y (1 N).
+        let mut a = Anchor::default();
+        let origin = Vector3::zeros();
+        a.friction_stuck(&law, at_rest, &origin, &still, &n, 10.0);
+        a.commit(&law, 0.0);
+        let surface = Vector3::new(0.0, 1e-3, 0.0);
+        let (f, stuck) = a.friction_stuck(&law, (0.01, &surface), &origin, &still, &n, 10.0);
+        assert!(
+            stuck && (f - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-9,
+            "{f:?}"
+        );
+        a.commit(&law, 0.01);
+        let mut s = Vec::new();
+        a.visit_state(&mut |x| s.push(*x));
+        assert!((s[1] - 10e-6).abs() < 1e-15, "{s:?}");
     }
 
     #[test]
