@@ -7,7 +7,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use delayref::qp::{QpInput, QpSettings, TorqueQp};
+use delayref::qp::{viable_acceleration_bounds, JointLimitSettings, QpInput, QpSettings, TorqueQp};
 use delayref::{dynamics, Data, Model};
 
 fn bench(c: &mut Criterion) {
@@ -44,18 +44,51 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         let tau1: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
-        for (tag, timing) in [("", false), ("/timing", true)] {
-            let mut qp = TorqueQp::new(&lo, &effort, QpSettings::default()).unwrap();
+        // The joint limits' bounds at a state moving at 1 rad/s toward
+        // each joint's upper end, 0.1 rad from it (or from q where the
+        // range is wider than that), recomputed every solve as the DRC does.
+        let limits = model.limits();
+        let jl = JointLimitSettings::default();
+        let near: Vec<f64> = (0..n)
+            .map(|i| q[i].max(limits.position_upper[i] - jl.margin - 0.1))
+            .collect();
+        let (mut a_lo, mut a_hi) = (vec![0.0; n], vec![0.0; n]);
+        for (tag, timing, joints) in [
+            ("", false, false),
+            ("/timing", true, false),
+            ("/joint_limits", false, true),
+        ] {
+            let settings = QpSettings {
+                joint_limits: joints.then_some(jl),
+                ..QpSettings::default()
+            };
+            let mut qp = TorqueQp::new(&lo, &effort, settings).unwrap();
             let t1 = if timing { tau1.clone() } else { vec![0.0; n] };
             let mut tau = vec![0.0; n];
             c.bench_function(&format!("qp/torque_limits/{name}{tag}"), |b| {
                 b.iter(|| {
+                    if joints {
+                        for i in 0..n {
+                            (a_lo[i], a_hi[i]) = viable_acceleration_bounds(
+                                black_box(near[i]),
+                                1.0,
+                                (
+                                    limits.position_lower[i] + jl.margin,
+                                    limits.position_upper[i] - jl.margin,
+                                ),
+                                limits.velocity[i],
+                                jl.acceleration,
+                                1e-3,
+                            );
+                        }
+                    }
                     let input = QpInput {
                         mass_inverse: &minv,
                         tau0: black_box(&tau0),
                         tau1: &t1,
                         bias: h.as_slice(),
                         rate_change_desired: 0.0,
+                        acceleration_bounds: joints.then_some((a_lo.as_slice(), a_hi.as_slice())),
                     };
                     qp.solve(&input, &mut tau);
                     tau[0]

@@ -255,6 +255,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         tau1: &tau1,
         bias: &bias,
         rate_change_desired: 0.1,
+        acceleration_bounds: None,
     };
     let mut tau = vec![0.0; n];
     qp.solve(&input, &mut tau);
@@ -265,6 +266,20 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     });
     println!("Clarabel allocations per solve (data update included): {solve}");
     assert!(tau.iter().all(|t| t.abs() <= 40.0));
+    // With the joint limits' acceleration rows, their bounds given per tick.
+    let settings = QpSettings {
+        joint_limits: Some(delayref::qp::JointLimitSettings::default()),
+        ..QpSettings::default()
+    };
+    let mut qp = TorqueQp::new(&lo, &hi, settings).unwrap();
+    let (a_lo, a_hi) = (vec![-5.0; n], vec![5.0; n]);
+    let bounded = QpInput {
+        acceleration_bounds: Some((&a_lo, &a_hi)),
+        ..input
+    };
+    qp.solve(&bounded, &mut tau);
+    let update = allocations(|| qp.update(&bounded).unwrap());
+    assert_eq!(update, 0, "the QP data update with joint limits allocates");
 
     // The force/torque sensor chain: a processed reading allocates nothing.
     use delayref::sensor::{ForceChain, ToolLoad, Wrench};

@@ -168,6 +168,7 @@ fn solve(p: &Problem) -> (Vec<f64>, f64, Option<Fallback>, TorqueQp) {
         tolerance: 1e-13,
         max_iter: 100,
         deadline: delayref::qp::Deadline::WallClock(1.0),
+        joint_limits: None,
     };
     let mut qp = TorqueQp::new(&p.lo, &p.hi, s).unwrap();
     let mut tau = vec![0.0; n];
@@ -178,6 +179,7 @@ fn solve(p: &Problem) -> (Vec<f64>, f64, Option<Fallback>, TorqueQp) {
             tau1: &p.tau1,
             bias: &p.bias,
             rate_change_desired: p.r_des,
+            acceleration_bounds: None,
         },
         &mut tau,
     );
@@ -282,6 +284,7 @@ fn infeasible_limits_nan_inputs_and_time_outs_fall_back_to_the_clamped_torque() 
             tau1: &p.tau1,
             bias: &p.bias,
             rate_change_desired: 0.0,
+            acceleration_bounds: None,
         },
         &mut tau,
     );

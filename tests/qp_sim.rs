@@ -139,3 +139,115 @@ fn random_states_with_the_qp_respect_the_limits() {
         "the random states must make limits bind ({binding})"
     );
 }
+
+/// `polish_ur5e.toml` for 8 s on a UR5e whose shoulder pan may only turn
+/// within [−0.5, 0.08] rad, the QP on (and its joint limits with
+/// `joint_limits`): the largest pan angle and speed, and whether the
+/// plant's joint stop was hit.
+fn narrowed_pan(joint_limits: bool) -> (f64, f64, bool) {
+    let root = common::root();
+    let urdf = std::fs::read_to_string(root.join("robots/ur5e.urdf")).unwrap();
+    let at = urdf.find("name=\"shoulder_pan_joint\"").unwrap();
+    let start = at + urdf[at..].find("<limit ").unwrap();
+    let end = start + urdf[start..].find("/>").unwrap();
+    let limit = &urdf[start..end];
+    let narrowed = limit
+        .replace("lower=\"-6.283185307179586\"", "lower=\"-0.5\"")
+        .replace("upper=\"6.283185307179586\"", "upper=\"0.08\"");
+    assert_ne!(limit, narrowed, "the pan joint's range in robots/ur5e.urdf");
+    let dir = std::env::temp_dir().join(format!("delayref_qp_pan_{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join(format!("ur5e_pan_{joint_limits}.urdf"));
+    std::fs::write(
+        &path,
+        format!("{}{narrowed}{}", &urdf[..start], &urdf[end..]),
+    )
+    .unwrap();
+    let mut s = common::bundled("polish_ur5e");
+    s.set("robot.urdf", &format!("{:?}", path.to_str().unwrap()))
+        .unwrap();
+    s.set("qp.enable", "true").unwrap();
+    if joint_limits {
+        s.set("qp.joint_limits", "true").unwrap();
+    }
+    s.set("sim.duration", "8").unwrap();
+    let (rec, summary) = common::run(&s);
+    let _ = std::fs::remove_file(&path);
+    let q = rec.column("q0").unwrap();
+    let v = rec.column("v0").unwrap();
+    (
+        q.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+        v.iter().map(|x| x.abs()).fold(0.0, f64::max),
+        summary.joint_stops.contains_key("shoulder_pan_joint"),
+    )
+}
+
+#[test]
+fn joint_limits_in_the_qp_keep_a_joint_inside_its_range_where_the_stop_would_hold_it() {
+    // The raster turns the pan from 0 to 0.147 rad: past a range that ends
+    // at 0.08 rad.
+    let (q_free, _, stopped) = narrowed_pan(false);
+    assert!(
+        stopped,
+        "without the QP's joint limits the plant's stop holds the pan"
+    );
+    assert!(q_free > 0.079, "{q_free}");
+    // With them (margin 0.02 rad, 10 rad/s²) the pan stays within the
+    // range less the margin, up to what the QP's prediction leaves out
+    // over a period (the contact's Jᵀf, the joint's own friction), and
+    // within its speed limit; the stop is never reached.
+    let (q_held, v_held, stopped) = narrowed_pan(true);
+    assert!(!stopped, "with them the stop is not reached");
+    assert!(q_held <= 0.06 + 1e-3, "{q_held}");
+    assert!(q_held > 0.05, "the pan goes up to the bound: {q_held}");
+    assert!(v_held <= std::f64::consts::PI, "{v_held}");
+}
+
+#[test]
+fn bad_joint_limit_settings_are_refused_with_their_place() {
+    for (sets, want) in [
+        (
+            vec![("qp.enable", "true"), ("qp.joint_limit_margin", "0.1")],
+            ":68: qp.joint_limit_margin: needs qp.joint_limits = true",
+        ),
+        (
+            vec![
+                ("qp.enable", "true"),
+                ("qp.joint_limits", "true"),
+                ("qp.joint_limit_margin", "-1"),
+            ],
+            ":68: qp: torque limits: QP setting joint limit margin -1 must be finite and non-negative",
+        ),
+        (
+            vec![
+                ("qp.enable", "true"),
+                ("qp.joint_limits", "true"),
+                ("qp.joint_limit_acceleration", "nan"),
+            ],
+            "joint limit acceleration NaN must be finite and positive",
+        ),
+        (
+            vec![
+                ("qp.enable", "true"),
+                ("qp.joint_limits", "true"),
+                ("qp.joint_limit_margin", "7"),
+            ],
+            "joint limit margin 7 leaves nothing of shoulder_pan_joint's range",
+        ),
+        (
+            vec![
+                ("qp.enable", "true"),
+                ("qp.joint_limits", "true"),
+                ("sim.control_period", "\"continuous\""),
+            ],
+            "joint limits: the bounds are per control period, which needs sampled control",
+        ),
+    ] {
+        let mut s = common::bundled("polish_ur5e");
+        for (p, v) in &sets {
+            s.set(p, v).unwrap();
+        }
+        let e = s.build().unwrap_err().to_string();
+        assert!(e.contains(want), "{sets:?}: {e}");
+    }
+}

@@ -527,6 +527,9 @@ impl CellBuilder {
         if let Some(t) = &self.torque_limits {
             drc = drc.torque_limits(t.qp, t.path_timing);
         }
+        if let crate::sim::ControlRate::Period(p) = self.sim.control {
+            drc = drc.control_period(p);
+        }
         let period = match self.sim.control {
             crate::sim::ControlRate::Period(p) => Some(p),
             crate::sim::ControlRate::Continuous => None,

@@ -140,6 +140,8 @@ pub struct DrcBuilder {
     force_filter_hz: Option<f64>,
     rate_filter_hz: Option<f64>,
     torque_limits: Option<(QpSettings, bool)>,
+    /// The period the controller is updated at, s, where it is sampled.
+    control_period: Option<f64>,
     sensor: Option<(ForceSensing, f64)>,
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
@@ -177,6 +179,7 @@ impl DrcBuilder {
             force_filter_hz: None,
             rate_filter_hz: None,
             torque_limits: None,
+            control_period: None,
             sensor: None,
             watchdog: WatchdogSettings::default(),
             torque_rate: None,
@@ -247,6 +250,14 @@ impl DrcBuilder {
         self
     }
 
+    /// The period the controller is updated at, s (sampled control). The
+    /// torque QP's joint limits ([`QpSettings::joint_limits`]) bound the
+    /// next period's acceleration and need it.
+    pub fn control_period(mut self, period: f64) -> Self {
+        self.control_period = Some(period);
+        self
+    }
+
     /// A wrist force/torque sensor as the force signal of its contact
     /// ([`ForceSensing`]), processed at `rate_hz` (the control rate): the
     /// laws then see the sensor's normal force only, from
@@ -313,9 +324,12 @@ impl DrcBuilder {
                     "torque limits: the inner loop streams joint positions, and the robot's servo sets the torques",
                 ))
             }
-            Some((settings, timing)) => {
-                Some(Box::new(Limiter::new(&self.model, settings, timing)?))
-            }
+            Some((settings, timing)) => Some(Box::new(Limiter::new(
+                &self.model,
+                settings,
+                timing,
+                self.control_period,
+            )?)),
         };
         check_watchdog(&self.watchdog)?;
         if let Some(limit) = self.torque_rate {

@@ -793,7 +793,7 @@ impl DrcController {
         } else {
             None
         };
-        lim.solve(tau, timing);
+        lim.solve(tau, timing, (inner.q, inner.v));
         Ok(())
     }
 }

@@ -1,11 +1,12 @@
 //! The torque limiter inside the DRC: the torque QP ([`crate::qp`]) with
-//! its buffers, and torque-aware path timing's catch-up law.
+//! its buffers, the joint limits' bounds, and torque-aware path timing's
+//! catch-up law.
 
 use nalgebra::{DMatrix, DVector};
 
 use crate::control::ControlError;
 use crate::model::Model;
-use crate::qp::{Fallback, QpInput, QpSettings, TorqueQp};
+use crate::qp::{viable_acceleration_bounds, Fallback, QpError, QpInput, QpSettings, TorqueQp};
 use crate::spatial::linalg::{cholesky_in_place, cholesky_solve_columns_in_place};
 use crate::Data;
 
@@ -32,7 +33,81 @@ pub(super) struct Limiter {
     /// `∂τ/∂ṙ`.
     pub(super) tau1: DVector<f64>,
     bias: DVector<f64>,
+    /// The joint limits' bounds, when on: the ranges and speeds, and the
+    /// per-tick `(q̈_min, q̈_max)` buffers.
+    joints: Option<JointBounds>,
     pub(super) last: Option<Fallback>,
+}
+
+/// The joints' ranges (less the margin), speeds, deceleration and period
+/// for [`viable_acceleration_bounds`], and its output.
+#[derive(Clone, Debug)]
+struct JointBounds {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    speed: Vec<f64>,
+    acceleration: f64,
+    period: f64,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+}
+
+impl JointBounds {
+    /// The model's ranges and speeds, the settings' margin and
+    /// deceleration (capped by the acceleration limit, if any), at the
+    /// control period `period`.
+    fn new(
+        model: &Model,
+        settings: &QpSettings,
+        period: Option<f64>,
+    ) -> Result<Option<Self>, QpError> {
+        let Some(j) = settings.joint_limits else {
+            return Ok(None);
+        };
+        let Some(period) = period.filter(|p| p.is_finite() && *p > 0.0) else {
+            return Err(QpError::Setting(
+                "joint limits: the bounds are per control period, which needs sampled control (a control period, not \"continuous\")".into(),
+            ));
+        };
+        let lim = model.limits();
+        let n = model.nv();
+        let lower: Vec<f64> = lim.position_lower.iter().map(|l| l + j.margin).collect();
+        let upper: Vec<f64> = lim.position_upper.iter().map(|u| u - j.margin).collect();
+        if let Some(i) = (0..n).find(|&i| lower[i] > upper[i]) {
+            return Err(QpError::Setting(format!(
+                "joint limit margin {} leaves nothing of {}'s range [{}, {}]",
+                j.margin,
+                model.joint_names()[i],
+                lim.position_lower[i],
+                lim.position_upper[i]
+            )));
+        }
+        Ok(Some(Self {
+            lower,
+            upper,
+            speed: lim.velocity.iter().copied().collect(),
+            acceleration: settings
+                .joint_acceleration_limit
+                .map_or(j.acceleration, |a| a.min(j.acceleration)),
+            period,
+            lo: vec![0.0; n],
+            hi: vec![0.0; n],
+        }))
+    }
+
+    /// The bounds at `(q, v)` into `lo` and `hi`.
+    fn update(&mut self, q: &[f64], v: &[f64]) {
+        for i in 0..self.lo.len() {
+            (self.lo[i], self.hi[i]) = viable_acceleration_bounds(
+                q[i],
+                v[i],
+                (self.lower[i], self.upper[i]),
+                self.speed[i],
+                self.acceleration,
+                self.period,
+            );
+        }
+    }
 }
 
 /// The path-timing states the limiter reads and the rates it writes.
@@ -48,17 +123,22 @@ pub(super) struct Timing<'a> {
 }
 
 impl Limiter {
-    /// A limiter for `model`'s effort limits (symmetric, `±effort`).
+    /// A limiter for `model`'s effort limits (symmetric, `±effort`), and
+    /// with [`QpSettings::joint_limits`] its ranges and speeds, bounded
+    /// once per control period `period` (which they need).
     pub(super) fn new(
         model: &Model,
         settings: QpSettings,
         timing: bool,
-    ) -> Result<Self, crate::qp::QpError> {
+        period: Option<f64>,
+    ) -> Result<Self, QpError> {
         let nv = model.nv();
         let effort = &model.limits().effort;
         let lo: Vec<f64> = effort.iter().map(|e| -e).collect();
         let hi: Vec<f64> = effort.iter().copied().collect();
+        let joints = JointBounds::new(model, &settings, period)?;
         Ok(Self {
+            joints,
             qp: TorqueQp::new(&lo, &hi, settings)?,
             timing,
             chol: DMatrix::zeros(nv, nv),
@@ -111,11 +191,20 @@ impl Limiter {
     /// Solves the QP around `tau0` and `tau1` and writes the limited torque
     /// into `tau`; with timing, also `ṙ` (kept inside `0 ≤ r ≤ r_max`) and
     /// `Ṫ_τ`.
-    pub(super) fn solve(&mut self, tau: &mut DVector<f64>, timing: Option<Timing>) {
+    /// `(q, v)` is the measured state the joint limits' bounds start from.
+    pub(super) fn solve(
+        &mut self,
+        tau: &mut DVector<f64>,
+        timing: Option<Timing>,
+        (q, v): (&[f64], &[f64]),
+    ) {
         let r_des = match &timing {
             Some(t) => CATCH_UP_RATE_GAIN * (1.0 - t.r) + CATCH_UP_DELAY_GAIN * t.torque_delay,
             None => 0.0,
         };
+        if let Some(j) = self.joints.as_mut() {
+            j.update(q, v);
+        }
         let out = self.qp.solve(
             &QpInput {
                 mass_inverse: &self.minv,
@@ -123,6 +212,10 @@ impl Limiter {
                 tau1: self.tau1.as_slice(),
                 bias: self.bias.as_slice(),
                 rate_change_desired: r_des,
+                acceleration_bounds: self
+                    .joints
+                    .as_ref()
+                    .map(|j| (j.lo.as_slice(), j.hi.as_slice())),
             },
             tau.as_mut_slice(),
         );

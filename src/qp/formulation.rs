@@ -26,6 +26,9 @@ pub struct QpInput<'a> {
     pub bias: &'a [f64],
     /// Desired `ṙ` (catch-up law).
     pub rate_change_desired: f64,
+    /// Per joint `(q̈_min, q̈_max)` for the acceleration rows (the joint
+    /// limits' viable bounds); `None`: `±` [`QpSettings::joint_acceleration_limit`].
+    pub acceleration_bounds: Option<(&'a [f64], &'a [f64])>,
 }
 
 /// A bound far beyond any torque, standing in for an infinite limit (keeps
@@ -36,7 +39,8 @@ const NO_LIMIT: f64 = 1e6;
 ///
 /// Variables `x = (τ, ṙ)`. Constraint rows `A x + s = b, s ≥ 0`, in order:
 /// `τ ≤ τ_max` (n), `−τ ≤ −τ_min` (n), `ṙ ≤ lim`, `−ṙ ≤ lim`, and with the
-/// acceleration bounds `M⁻¹ τ ≤ M⁻¹ h + a` (n) and `−M⁻¹ τ ≤ a − M⁻¹ h` (n).
+/// acceleration bounds `M⁻¹ τ ≤ M⁻¹ h + q̈_max` (n) and
+/// `−M⁻¹ τ ≤ −M⁻¹ h − q̈_min` (n).
 #[derive(Clone, Debug)]
 pub(super) struct Formulation {
     n: usize,
@@ -75,7 +79,7 @@ impl Formulation {
     ) -> (Self, CscMatrix<f64>, CscMatrix<f64>) {
         let n = tau_min.len();
         let nx = n + 1;
-        let accel = settings.joint_acceleration_limit.is_some();
+        let accel = has_acceleration_rows(settings);
         let rows = 2 * n + 2 + if accel { 2 * n } else { 0 };
         let mut colptr = vec![0];
         let mut rowval = Vec::new();
@@ -157,8 +161,18 @@ impl Formulation {
             return Err(Fallback::NonFinite);
         }
         self.write_objective(input, settings.regularization);
-        if let Some(a) = settings.joint_acceleration_limit {
-            self.write_acceleration_bounds(input, a);
+        if has_acceleration_rows(settings) {
+            let a = settings.joint_acceleration_limit.unwrap_or(NO_LIMIT);
+            match input.acceleration_bounds {
+                Some((lo, hi)) if lo.len() == n && hi.len() == n => {
+                    if !lo.iter().chain(hi).all(|x| !x.is_nan()) {
+                        return Err(Fallback::NonFinite);
+                    }
+                    self.write_acceleration_bounds(input, |r| (lo[r], hi[r]));
+                }
+                Some(_) => return Err(Fallback::NonFinite),
+                None => self.write_acceleration_bounds(input, |_| (-a, a)),
+            }
         }
         Ok(())
     }
@@ -198,8 +212,10 @@ impl Formulation {
         self.q[n] = last - regularization * input.rate_change_desired;
     }
 
-    /// The acceleration rows: `±M⁻¹ τ ≤ ±M⁻¹ h + a`.
-    fn write_acceleration_bounds(&mut self, input: &QpInput, a: f64) {
+    /// The acceleration rows: `M⁻¹ τ ≤ M⁻¹ h + q̈_max` and
+    /// `−M⁻¹ τ ≤ −M⁻¹ h − q̈_min`, with `bounds(r)` joint `r`'s
+    /// `(q̈_min, q̈_max)` (kept within [`NO_LIMIT`]).
+    fn write_acceleration_bounds(&mut self, input: &QpInput, bounds: impl Fn(usize) -> (f64, f64)) {
         let n = self.n;
         let w = input.mass_inverse;
         let mut idx = 0;
@@ -219,8 +235,15 @@ impl Formulation {
             for j in 0..n {
                 wh += w[(r, j)] * input.bias[j];
             }
-            self.b[2 * n + 2 + r] = wh + a;
-            self.b[3 * n + 2 + r] = a - wh;
+            let (lo, hi) = bounds(r);
+            self.b[2 * n + 2 + r] = wh + hi.clamp(-NO_LIMIT, NO_LIMIT);
+            self.b[3 * n + 2 + r] = -lo.clamp(-NO_LIMIT, NO_LIMIT) - wh;
         }
     }
+}
+
+/// Whether the QP has the acceleration rows (an acceleration limit or the
+/// joint limits).
+fn has_acceleration_rows(settings: &QpSettings) -> bool {
+    settings.joint_acceleration_limit.is_some() || settings.joint_limits.is_some()
 }

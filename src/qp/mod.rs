@@ -32,15 +32,18 @@
 //! # Files
 //!
 //! * this file: the settings ([`QpSettings`], [`Deadline`]) and [`QpError`];
+//! * `bounds.rs`: the joint limits as viable acceleration bounds;
 //! * `formulation.rs`: [`QpInput`] and how it becomes Clarabel's `P`, `q`,
 //!   `A`, `b` (sparsity pattern built once, values written in place);
 //! * `solver.rs`: [`TorqueQp`], the solver wrapper with its fallback;
 //! * `stats.rs`: [`QpStats`] and the solve-time histogram.
 
+mod bounds;
 mod formulation;
 mod solver;
 mod stats;
 
+pub use bounds::viable_acceleration_bounds;
 pub use formulation::QpInput;
 pub use solver::{Fallback, QpOutcome, TorqueQp};
 pub use stats::QpStats;
@@ -83,6 +86,36 @@ pub struct QpSettings {
     pub path_rate_change_limit: f64,
     /// Joint-acceleration bound `|q̈| ≤ a`, rad/s² (None: no bound).
     pub joint_acceleration_limit: Option<f64>,
+    /// Joint position and velocity limits as viable acceleration bounds
+    /// ([`JointLimitSettings`], module `bounds`); None: the torque QP does
+    /// not know the joints' ranges.
+    pub joint_limits: Option<JointLimitSettings>,
+}
+
+/// The joints' position and velocity limits in the QP, as bounds on the
+/// next control period's acceleration that stay **viable** (Del Prete,
+/// "Joint position and velocity bounds in discrete-time acceleration/torque
+/// control of robot manipulators", IEEE RA-L 3(1), 2018): the joint can
+/// always stop within its range, less `margin`, at `acceleration`. The
+/// ranges and speeds are the URDF's. `Default` is the one source of the
+/// defaults: a margin of 0.02 rad (m) and 10 rad/s² (m/s²).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JointLimitSettings {
+    /// Kept clear of each end of a joint's range, rad (m).
+    pub margin: f64,
+    /// The deceleration the bound plans to stop with, rad/s² (m/s²); it
+    /// also caps `|q̈|`. It must be within what the torque limits allow,
+    /// or the QP falls back where the bound binds.
+    pub acceleration: f64,
+}
+
+impl Default for JointLimitSettings {
+    fn default() -> Self {
+        Self {
+            margin: 0.02,
+            acceleration: 10.0,
+        }
+    }
 }
 
 impl Default for QpSettings {
@@ -94,6 +127,7 @@ impl Default for QpSettings {
             tolerance: 1e-9,
             path_rate_change_limit: 5.0,
             joint_acceleration_limit: None,
+            joint_limits: None,
         }
     }
 }
@@ -134,6 +168,20 @@ impl QpSettings {
             if a.is_nan() || a <= 0.0 {
                 return Err(QpError::Setting(format!(
                     "joint acceleration limit {a} must be positive"
+                )));
+            }
+        }
+        if let Some(j) = s.joint_limits {
+            if !(j.margin.is_finite() && j.margin >= 0.0) {
+                return Err(QpError::Setting(format!(
+                    "joint limit margin {} must be finite and non-negative",
+                    j.margin
+                )));
+            }
+            if !(j.acceleration.is_finite() && j.acceleration > 0.0) {
+                return Err(QpError::Setting(format!(
+                    "joint limit acceleration {} must be finite and positive",
+                    j.acceleration
                 )));
             }
         }

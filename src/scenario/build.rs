@@ -895,7 +895,27 @@ impl Scenario {
             return Ok(None);
         }
         let d = QpSettings::default();
+        let dj = crate::qp::JointLimitSettings::default();
+        for (field, given) in [
+            ("qp.joint_limit_margin", q.joint_limit_margin.is_some()),
+            (
+                "qp.joint_limit_acceleration",
+                q.joint_limit_acceleration.is_some(),
+            ),
+        ] {
+            if given && !q.joint_limits {
+                return Err(self.field_error(
+                    qspan,
+                    field,
+                    "needs qp.joint_limits = true".to_string(),
+                ));
+            }
+        }
         let qp = QpSettings {
+            joint_limits: q.joint_limits.then(|| crate::qp::JointLimitSettings {
+                margin: q.joint_limit_margin.unwrap_or(dj.margin),
+                acceleration: q.joint_limit_acceleration.unwrap_or(dj.acceleration),
+            }),
             regularization: q.regularization.unwrap_or(d.regularization),
             deadline: q.time_limit.map(Deadline::WallClock).unwrap_or(d.deadline),
             max_iter: q.max_iter.unwrap_or(d.max_iter),

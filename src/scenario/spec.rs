@@ -875,6 +875,16 @@ pub struct QpSpec {
     /// Bound on the path-rate change `|ṙ|`, 1/s.
     #[serde(default)]
     pub path_rate_change_limit: Option<f64>,
+    /// Keep the joints within their URDF ranges and speeds, as viable
+    /// acceleration bounds (`qp::JointLimitSettings`).
+    #[serde(default)]
+    pub joint_limits: bool,
+    /// With `joint_limits`: kept clear of each end of a range, rad (m).
+    #[serde(default)]
+    pub joint_limit_margin: Option<f64>,
+    /// With `joint_limits`: the deceleration the bounds plan with, rad/s².
+    #[serde(default)]
+    pub joint_limit_acceleration: Option<f64>,
 }
 
 /// `[sim]`. Absent fields take [`SimSettings::default`](crate::sim::SimSettings)'s values.
