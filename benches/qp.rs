@@ -44,22 +44,39 @@ fn bench(c: &mut Criterion) {
             })
             .collect();
         let tau1: Vec<f64> = (0..n).map(|i| 0.5 + 0.1 * i as f64).collect();
-        // The joint limits' bounds at a state moving at 1 rad/s toward
-        // each joint's upper end, 0.1 rad from it (or from q where the
-        // range is wider than that), recomputed every solve as the DRC does.
+        // The joint limits' bounds, recomputed every solve as the DRC does:
+        // `/joint_limits`, at a state moving at 1 rad/s toward each joint's
+        // upper end, 0.1 rad from it (or at q where the range is wider),
+        // where the demand above exceeds the bounds' 10 rad/s² and the
+        // acceleration rows are solved. `/gentle` asks 1 % of each effort
+        // limit beyond gravity, and `/gentle/joint_limits` the same at q at
+        // rest with bounds of 1000 rad/s² it stays within: a tick far from
+        // every limit, where the QP without the rows answers.
         let limits = model.limits();
         let jl = JointLimitSettings::default();
         let near: Vec<f64> = (0..n)
             .map(|i| q[i].max(limits.position_upper[i] - jl.margin - 0.1))
             .collect();
+        let clear = JointLimitSettings {
+            acceleration: 1e3,
+            ..jl
+        };
+        let gentle: Vec<f64> = (0..n).map(|i| h[i] + 0.01 * effort[i]).collect();
         let (mut a_lo, mut a_hi) = (vec![0.0; n], vec![0.0; n]);
-        for (tag, timing, joints) in [
-            ("", false, false),
-            ("/timing", true, false),
-            ("/joint_limits", false, true),
+        for (tag, timing, joints, tau0) in [
+            ("", false, None, &tau0),
+            ("/timing", true, None, &tau0),
+            ("/joint_limits", false, Some((jl, &near, 1.0)), &tau0),
+            ("/gentle", false, None, &gentle),
+            (
+                "/gentle/joint_limits",
+                false,
+                Some((clear, &q, 0.0)),
+                &gentle,
+            ),
         ] {
             let settings = QpSettings {
-                joint_limits: joints.then_some(jl),
+                joint_limits: joints.map(|j| j.0),
                 ..QpSettings::default()
             };
             let mut qp = TorqueQp::new(&lo, &effort, settings).unwrap();
@@ -67,28 +84,28 @@ fn bench(c: &mut Criterion) {
             let mut tau = vec![0.0; n];
             c.bench_function(&format!("qp/torque_limits/{name}{tag}"), |b| {
                 b.iter(|| {
-                    if joints {
+                    if let Some((j, at, speed)) = joints {
                         for i in 0..n {
                             (a_lo[i], a_hi[i]) = viable_acceleration_bounds(
-                                black_box(near[i]),
-                                1.0,
+                                black_box(at[i]),
+                                speed,
                                 (
-                                    limits.position_lower[i] + jl.margin,
-                                    limits.position_upper[i] - jl.margin,
+                                    limits.position_lower[i] + j.margin,
+                                    limits.position_upper[i] - j.margin,
                                 ),
                                 limits.velocity[i],
-                                jl.acceleration,
+                                j.acceleration,
                                 1e-3,
                             );
                         }
                     }
                     let input = QpInput {
                         mass_inverse: &minv,
-                        tau0: black_box(&tau0),
+                        tau0: black_box(tau0),
                         tau1: &t1,
                         bias: h.as_slice(),
                         rate_change_desired: 0.0,
-                        acceleration_bounds: joints.then_some((a_lo.as_slice(), a_hi.as_slice())),
+                        acceleration_bounds: joints.map(|_| (a_lo.as_slice(), a_hi.as_slice())),
                     };
                     qp.solve(&input, &mut tau);
                     tau[0]

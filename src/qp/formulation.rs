@@ -242,6 +242,37 @@ impl Formulation {
     }
 }
 
+impl Formulation {
+    /// Whether `tau` meets the acceleration bounds of `input` (as
+    /// [`write`](Self::write) would set them): `q̈_min ≤ M⁻¹ (τ − h) ≤ q̈_max`
+    /// per joint, to 1e-9 of the bound's scale plus `slack` of it (negative:
+    /// strictly inside by that much).
+    pub(super) fn accelerations_within(
+        &self,
+        input: &QpInput,
+        tau: &[f64],
+        settings: &QpSettings,
+        slack: f64,
+    ) -> bool {
+        let n = self.n;
+        let a = settings.joint_acceleration_limit.unwrap_or(NO_LIMIT);
+        let w = input.mass_inverse;
+        if w.nrows() != n || tau.len() != n || input.bias.len() != n {
+            return false;
+        }
+        (0..n).all(|r| {
+            let (lo, hi) = match input.acceleration_bounds {
+                Some((lo, hi)) if lo.len() == n && hi.len() == n => (lo[r], hi[r]),
+                Some(_) => return false,
+                None => (-a, a),
+            };
+            let acc: f64 = (0..n).map(|j| w[(r, j)] * (tau[j] - input.bias[j])).sum();
+            let slack = (1e-9 + slack) * (1.0 + lo.abs().max(hi.abs()).min(NO_LIMIT));
+            acc >= lo - slack && acc <= hi + slack
+        })
+    }
+}
+
 /// Whether the QP has the acceleration rows (an acceleration limit or the
 /// joint limits).
 fn has_acceleration_rows(settings: &QpSettings) -> bool {

@@ -29,6 +29,13 @@
 //! is not finite, the command falls back to the unconstrained torque
 //! clamped to the limits, and the fallback is counted.
 //!
+//! With the joint limits, the QP without its (dense) acceleration rows is
+//! solved first, and its optimum is kept where it meets every bound: it is
+//! then the whole QP's optimum. The whole QP is solved only where a bound
+//! binds, and at once on the tick after one where a bound was active
+//! ([`TorqueQp::solve`]). The choice depends on the inputs alone, so runs
+//! stay deterministic.
+//!
 //! # Files
 //!
 //! * this file: the settings ([`QpSettings`], [`Deadline`]) and [`QpError`];

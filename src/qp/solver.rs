@@ -40,6 +40,12 @@ pub struct TorqueQp {
     tau_max: Vec<f64>,
     settings: QpSettings,
     data: Formulation,
+    /// With the joint limits: the same QP without its acceleration rows,
+    /// tried first (see [`solve`](Self::solve)).
+    plain: Option<Box<TorqueQp>>,
+    /// The last tick's whole solve had an acceleration bound active: this
+    /// tick goes to the whole QP at once.
+    bound_last: bool,
     histogram: Histogram,
     solves: u64,
     fallbacks: u64,
@@ -59,6 +65,7 @@ impl Clone for TorqueQp {
         let mut copy = Self::new(&self.tau_min, &self.tau_max, self.settings)
             .expect("limits and settings were accepted when the original was built");
         copy.histogram = self.histogram.clone();
+        copy.bound_last = self.bound_last;
         copy.solves = self.solves;
         copy.fallbacks = self.fallbacks;
         copy
@@ -108,10 +115,24 @@ impl TorqueQp {
         };
         let solver = DefaultSolver::new(&p0, &data.q, &a, &data.b, &cones, st)
             .map_err(|e| QpError::Solver(format!("{e:?}")))?;
+        let plain = match s.joint_limits {
+            Some(_) => Some(Box::new(Self::new(
+                tau_min,
+                tau_max,
+                QpSettings {
+                    joint_limits: None,
+                    joint_acceleration_limit: None,
+                    ..s
+                },
+            )?)),
+            None => None,
+        };
         Ok(Self {
             n,
             data,
             solver,
+            plain,
+            bound_last: false,
             tau_min: tau_min.to_vec(),
             tau_max: tau_max.to_vec(),
             settings: s,
@@ -134,6 +155,10 @@ impl TorqueQp {
 
     /// Clears the statistics (solves, fallbacks, timings).
     pub fn reset_stats(&mut self) {
+        if let Some(plain) = self.plain.as_mut() {
+            plain.reset_stats();
+        }
+        self.bound_last = false;
         self.histogram = Histogram::new();
         self.solves = 0;
         self.fallbacks = 0;
@@ -179,11 +204,50 @@ impl TorqueQp {
     }
 
     /// One tick: writes the limited torque into `tau` and returns `ṙ`.
+    ///
+    /// With the joint limits ([`QpSettings::joint_limits`]) the QP without
+    /// its acceleration rows is solved first: where its optimum meets the
+    /// acceleration bounds it is the whole QP's optimum (a constraint that
+    /// holds at the optimum of the problem without it does not move it),
+    /// and the rows' dense block is solved only on the ticks where a bound
+    /// binds. A tick after one where a bound was active goes to the whole
+    /// QP at once (a joint at its bound tends to stay there), and the QP
+    /// without the rows is tried again once the whole QP's optimum is off
+    /// every bound. The time recorded is the tick's whole.
     pub fn solve(&mut self, input: &QpInput, tau: &mut [f64]) -> QpOutcome {
+        let start = std::time::Instant::now();
+        if let Some(plain) = self.plain.as_mut().filter(|_| !self.bound_last) {
+            let out = plain.solve(input, tau);
+            let within = self
+                .data
+                .accelerations_within(input, tau, &self.settings, 0.0);
+            if out.fallback.is_none() && within {
+                self.histogram.add(start.elapsed().as_secs_f64() * 1e6);
+                self.solves += 1;
+                return out;
+            }
+        }
+        let out = self.solve_whole(input, tau, start);
+        if self.plain.is_some() {
+            // Active: within a millionth of its scale of a bound.
+            self.bound_last = out.fallback.is_some()
+                || !self
+                    .data
+                    .accelerations_within(input, tau, &self.settings, -1e-6);
+        }
+        out
+    }
+
+    /// The whole QP, its acceleration rows included, timed from `start`.
+    fn solve_whole(
+        &mut self,
+        input: &QpInput,
+        tau: &mut [f64],
+        start: std::time::Instant,
+    ) -> QpOutcome {
         if let Err(why) = self.update(input) {
             return self.fallback(why, input.tau0, tau);
         }
-        let start = std::time::Instant::now();
         self.solver.solve();
         let elapsed = start.elapsed().as_secs_f64();
         self.histogram.add(elapsed * 1e6);
