@@ -47,20 +47,16 @@ fn bench(c: &mut Criterion) {
         // The joint limits' bounds, recomputed every solve as the DRC does:
         // `/joint_limits`, at a state moving at 1 rad/s toward each joint's
         // upper end, 0.1 rad from it (or at q where the range is wider),
-        // where the demand above exceeds the bounds' 10 rad/s² and the
+        // where the demand above exceeds the viable bounds and the
         // acceleration rows are solved. `/gentle` asks 1 % of each effort
         // limit beyond gravity, and `/gentle/joint_limits` the same at q at
-        // rest with bounds of 1000 rad/s² it stays within: a tick far from
-        // every limit, where the QP without the rows answers.
+        // rest, whose bounds it stays within: a tick far from every limit,
+        // where the QP without the rows answers.
         let limits = model.limits();
         let jl = JointLimitSettings::default();
         let near: Vec<f64> = (0..n)
             .map(|i| q[i].max(limits.position_upper[i] - jl.margin - 0.1))
             .collect();
-        let clear = JointLimitSettings {
-            acceleration: 1e3,
-            ..jl
-        };
         let gentle: Vec<f64> = (0..n).map(|i| h[i] + 0.01 * effort[i]).collect();
         let (mut a_lo, mut a_hi) = (vec![0.0; n], vec![0.0; n]);
         for (tag, timing, joints, tau0) in [
@@ -68,12 +64,7 @@ fn bench(c: &mut Criterion) {
             ("/timing", true, None, &tau0),
             ("/joint_limits", false, Some((jl, &near, 1.0)), &tau0),
             ("/gentle", false, None, &gentle),
-            (
-                "/gentle/joint_limits",
-                false,
-                Some((clear, &q, 0.0)),
-                &gentle,
-            ),
+            ("/gentle/joint_limits", false, Some((jl, &q, 0.0)), &gentle),
         ] {
             let settings = QpSettings {
                 joint_limits: joints.map(|j| j.0),

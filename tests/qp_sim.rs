@@ -140,24 +140,35 @@ fn random_states_with_the_qp_respect_the_limits() {
     );
 }
 
-/// `polish_ur5e.toml` for 8 s on a UR5e whose shoulder pan may only turn
-/// within [−0.5, 0.08] rad, the QP on (and its joint limits with
-/// `joint_limits`): the largest pan angle and speed, and whether the
-/// plant's joint stop was hit.
-fn narrowed_pan(joint_limits: bool) -> (f64, f64, bool) {
+/// What a run of `polish_ur5e.toml` did with one joint's range narrowed.
+struct Narrowed {
+    /// The joint's largest angle, rad.
+    top: f64,
+    /// Its largest speed, rad/s.
+    speed: f64,
+    /// The joints whose plant stop was hit.
+    stops: Vec<String>,
+    /// The QP's fallbacks.
+    fallbacks: u64,
+}
+
+/// `polish_ur5e.toml` for 8 s on a table of stiffness `k`, on a UR5e whose
+/// joint `joint` (column `col`) may only turn within [−0.5, `upper`] rad,
+/// the QP on, and its joint limits with margin `margin` if given.
+fn narrowed(joint: &str, col: &str, upper: f64, k: f64, margin: Option<f64>) -> Narrowed {
     let root = common::root();
     let urdf = std::fs::read_to_string(root.join("robots/ur5e.urdf")).unwrap();
-    let at = urdf.find("name=\"shoulder_pan_joint\"").unwrap();
+    let at = urdf.find(&format!("name=\"{joint}\"")).unwrap();
     let start = at + urdf[at..].find("<limit ").unwrap();
     let end = start + urdf[start..].find("/>").unwrap();
     let limit = &urdf[start..end];
     let narrowed = limit
         .replace("lower=\"-6.283185307179586\"", "lower=\"-0.5\"")
-        .replace("upper=\"6.283185307179586\"", "upper=\"0.08\"");
-    assert_ne!(limit, narrowed, "the pan joint's range in robots/ur5e.urdf");
-    let dir = std::env::temp_dir().join(format!("delayref_qp_pan_{}", std::process::id()));
+        .replace("upper=\"6.283185307179586\"", &format!("upper=\"{upper}\""));
+    assert_ne!(limit, narrowed, "{joint}'s range in robots/ur5e.urdf");
+    let dir = std::env::temp_dir().join(format!("delayref_qp_range_{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    let path = dir.join(format!("ur5e_pan_{joint_limits}.urdf"));
+    let path = dir.join(format!("ur5e_{joint}_{upper}_{k}_{margin:?}.urdf"));
     std::fs::write(
         &path,
         format!("{}{narrowed}{}", &urdf[..start], &urdf[end..]),
@@ -166,41 +177,66 @@ fn narrowed_pan(joint_limits: bool) -> (f64, f64, bool) {
     let mut s = common::bundled("polish_ur5e");
     s.set("robot.urdf", &format!("{:?}", path.to_str().unwrap()))
         .unwrap();
+    s.set("environment[0].stiffness", &k.to_string()).unwrap();
     s.set("qp.enable", "true").unwrap();
-    if joint_limits {
+    if let Some(m) = margin {
         s.set("qp.joint_limits", "true").unwrap();
+        s.set("qp.joint_limit_margin", &m.to_string()).unwrap();
     }
     s.set("sim.duration", "8").unwrap();
     let (rec, summary) = common::run(&s);
     let _ = std::fs::remove_file(&path);
-    let q = rec.column("q0").unwrap();
-    let v = rec.column("v0").unwrap();
-    (
-        q.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-        v.iter().map(|x| x.abs()).fold(0.0, f64::max),
-        summary.joint_stops.contains_key("shoulder_pan_joint"),
-    )
+    Narrowed {
+        top: rec
+            .column(col)
+            .unwrap()
+            .iter()
+            .copied()
+            .fold(f64::NEG_INFINITY, f64::max),
+        speed: rec
+            .column(&col.replace('q', "v"))
+            .unwrap()
+            .iter()
+            .map(|x| x.abs())
+            .fold(0.0, f64::max),
+        stops: summary.joint_stops.keys().cloned().collect(),
+        fallbacks: summary.qp.map_or(0, |q| q.fallbacks),
+    }
 }
 
 #[test]
 fn joint_limits_in_the_qp_keep_a_joint_inside_its_range_where_the_stop_would_hold_it() {
-    // The raster turns the pan from 0 to 0.147 rad: past a range that ends
-    // at 0.08 rad.
-    let (q_free, _, stopped) = narrowed_pan(false);
-    assert!(
-        stopped,
-        "without the QP's joint limits the plant's stop holds the pan"
-    );
-    assert!(q_free > 0.079, "{q_free}");
-    // With them (margin 0.02 rad, 10 rad/s²) the pan stays within the
-    // range less the margin, up to what the QP's prediction leaves out
-    // over a period (the contact's Jᵀf, the joint's own friction), and
-    // within its speed limit; the stop is never reached.
-    let (q_held, v_held, stopped) = narrowed_pan(true);
-    assert!(!stopped, "with them the stop is not reached");
-    assert!(q_held <= 0.06 + 1e-3, "{q_held}");
-    assert!(q_held > 0.05, "the pan goes up to the bound: {q_held}");
-    assert!(v_held <= std::f64::consts::PI, "{v_held}");
+    // The raster turns the pan (and wrist 3) from 0 to 0.147 rad: past a
+    // range that ends at 0.08 (0.1) rad. On the bundled 10⁴ N/m table and
+    // on a 10⁶ N/m one, and with two margins.
+    for (joint, col, upper, k, margin) in [
+        ("shoulder_pan_joint", "q0", 0.08, 1e4, 0.02),
+        ("shoulder_pan_joint", "q0", 0.08, 1e6, 0.02),
+        ("wrist_3_joint", "q5", 0.1, 1e4, 0.05),
+    ] {
+        let cell = format!("{joint} to {upper} rad on {k:e} N/m, margin {margin}");
+        let free = narrowed(joint, col, upper, k, None);
+        assert_eq!(
+            free.stops,
+            [joint],
+            "{cell}: without the QP's joint limits the plant's stop holds it"
+        );
+        assert!(free.top > upper - 1e-3, "{cell}: {}", free.top);
+        // With them the joint stays within the range less the margin, up
+        // to what the QP's prediction leaves out over a period (the
+        // contact's Jᵀf, the joint's own friction), and within its speed
+        // limit; no stop is reached, and the QP never falls back.
+        let held = narrowed(joint, col, upper, k, Some(margin));
+        assert!(held.stops.is_empty(), "{cell}: stops {:?}", held.stops);
+        assert_eq!(held.fallbacks, 0, "{cell}");
+        assert!(held.top <= upper - margin + 1e-3, "{cell}: {}", held.top);
+        assert!(
+            held.top > upper - margin - 0.01,
+            "{cell}: up to the bound: {}",
+            held.top
+        );
+        assert!(held.speed <= std::f64::consts::PI, "{cell}: {}", held.speed);
+    }
 }
 
 #[test]

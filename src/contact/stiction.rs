@@ -39,6 +39,42 @@ pub(crate) struct Stiction {
     pub damping: f64,
 }
 
+impl Stiction {
+    /// The limit of the tangential force at normal force `fn_`: static
+    /// while the point sticks, kinetic while it slides.
+    fn limit(&self, sliding: bool, fn_: f64) -> f64 {
+        let mu = if sliding { self.kinetic } else { self.static_ };
+        mu * fn_
+    }
+
+    /// The bristle's force `−k_t z − c_t v_t` at stretch `stretch` and
+    /// slip `slip`, within the limit (kinetic beyond it), and whether the
+    /// point sticks.
+    fn force(
+        &self,
+        stretch: &Vector3<f64>,
+        slip: &Vector3<f64>,
+        sliding: bool,
+        fn_: f64,
+    ) -> (Vector3<f64>, bool) {
+        let f = -stretch * self.stiffness - slip * self.damping;
+        let size = f.norm();
+        if size <= self.limit(sliding, fn_) {
+            (f, true)
+        } else {
+            (f * (self.kinetic * fn_ / size), false)
+        }
+    }
+
+    /// A step's end: the stretch kept where its spring holds within the
+    /// limit (`None`), or cut to the kinetic level where the point slides.
+    fn slid(&self, stretch: &Vector3<f64>, sliding: bool, fn_: f64) -> Option<Vector3<f64>> {
+        let pull = (stretch * self.stiffness).norm();
+        (pull > self.limit(sliding, fn_) && self.stiffness != 0.0)
+            .then(|| stretch * (self.kinetic * fn_ / pull))
+    }
+}
+
 /// One point's bristle.
 #[derive(Clone, Copy, Debug, Default)]
 struct Bristle {
@@ -101,14 +137,7 @@ impl Bristles {
         };
         b.touch = Some((*slip, *normal, fn_));
         let stretch = tangent(&b.stretch, normal) + slip * elapsed;
-        let f = -stretch * law.stiffness - slip * law.damping;
-        let limit = if b.sliding { law.kinetic } else { law.static_ } * fn_;
-        let size = f.norm();
-        if size <= limit {
-            (f, true)
-        } else {
-            (f * (law.kinetic * fn_ / size), false)
-        }
+        law.force(&stretch, slip, b.sliding, fn_)
     }
 
     /// Advances every stretch to time `t` with the slip of the last
@@ -122,16 +151,9 @@ impl Bristles {
                 continue;
             };
             let stretch = tangent(&b.stretch, &normal) + slip * elapsed;
-            let pull = stretch * law.stiffness;
-            let limit = if b.sliding { law.kinetic } else { law.static_ } * fn_;
-            let size = pull.norm();
-            if size <= limit || law.stiffness == 0.0 {
-                b.stretch = stretch;
-                b.sliding = false;
-            } else {
-                b.stretch = stretch * (law.kinetic * fn_ / size);
-                b.sliding = true;
-            }
+            let slid = law.slid(&stretch, b.sliding, fn_);
+            b.sliding = slid.is_some();
+            b.stretch = slid.unwrap_or(stretch);
         }
         self.committed = Some(t);
     }
@@ -211,18 +233,7 @@ impl Anchor {
             surface: *surface,
         });
         let stretch = tangent(&(p - self.at(t, surface, p)), normal);
-        let f = -stretch * law.stiffness - slip * law.damping;
-        let limit = if self.sliding {
-            law.kinetic
-        } else {
-            law.static_
-        } * fn_;
-        let size = f.norm();
-        if size <= limit {
-            (f, true)
-        } else {
-            (f * (law.kinetic * fn_ / size), false)
-        }
+        law.force(&stretch, slip, self.sliding, fn_)
     }
 
     /// Ends a step at time `t`: a point that sticks keeps its anchor (moved
@@ -242,20 +253,9 @@ impl Anchor {
             return;
         };
         let a = self.at(t, &surface, &p);
-        let stretch = tangent(&(p - a), &normal);
-        let pull = (stretch * law.stiffness).norm();
-        let limit = if self.sliding {
-            law.kinetic
-        } else {
-            law.static_
-        } * fn_;
-        if pull <= limit || law.stiffness == 0.0 {
-            self.anchor = Some(a);
-            self.sliding = false;
-        } else {
-            self.anchor = Some(p - stretch * (law.kinetic * fn_ / pull));
-            self.sliding = true;
-        }
+        let slid = law.slid(&tangent(&(p - a), &normal), self.sliding, fn_);
+        self.sliding = slid.is_some();
+        self.anchor = Some(slid.map_or(a, |stretch| p - stretch));
         self.committed = Some(t);
     }
 

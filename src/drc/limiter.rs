@@ -47,6 +47,8 @@ struct JointBounds {
     upper: Vec<f64>,
     speed: Vec<f64>,
     acceleration: f64,
+    /// [`QpSettings::joint_acceleration_limit`] (∞ without one).
+    cap: f64,
     period: f64,
     lo: Vec<f64>,
     hi: Vec<f64>,
@@ -89,6 +91,7 @@ impl JointBounds {
             acceleration: settings
                 .joint_acceleration_limit
                 .map_or(j.acceleration, |a| a.min(j.acceleration)),
+            cap: settings.joint_acceleration_limit.unwrap_or(f64::INFINITY),
             period,
             lo: vec![0.0; n],
             hi: vec![0.0; n],
@@ -98,7 +101,7 @@ impl JointBounds {
     /// The bounds at `(q, v)` into `lo` and `hi`.
     fn update(&mut self, q: &[f64], v: &[f64]) {
         for i in 0..self.lo.len() {
-            (self.lo[i], self.hi[i]) = viable_acceleration_bounds(
+            let (lo, hi) = viable_acceleration_bounds(
                 q[i],
                 v[i],
                 (self.lower[i], self.upper[i]),
@@ -106,6 +109,10 @@ impl JointBounds {
                 self.acceleration,
                 self.period,
             );
+            // Within the acceleration limit, where one is set; where the
+            // range needs harder braking than the limit, the braking wins.
+            self.lo[i] = lo.max(-self.cap).min(hi);
+            self.hi[i] = hi.min(self.cap).max(lo);
         }
     }
 }

@@ -13,8 +13,13 @@
 //!   deceleration `a`, `q̇⁺² ≤ 2 a (q_max − q⁺)`, whose larger root is
 //!   `q̈ ≤ −q̇/Δt − a/2 + √(a²Δt² − 4 a q̇ Δt + 8 a (q_max − q)) / (2 Δt)`
 //!   (`−a` when the root is not real: the state is past viability, and
-//!   the joint brakes);
-//! * the deceleration itself, `q̈ ≤ a`.
+//!   the joint brakes).
+//!
+//! `a` is not a cap on `|q̈|` itself: far from its limits a joint's
+//! acceleration is bounded only by its speed (capping it made a stiff
+//! contact's wrist corrections infeasible, and the QP fell back;
+//! [`QpSettings::joint_acceleration_limit`](super::QpSettings::joint_acceleration_limit)
+//! is the cap, where one is wanted).
 //!
 //! The lower bound is the same for `−q` against `−q_min`. `q_max` and
 //! `q_min` are the range less the margin. Where the state is such that the
@@ -45,7 +50,7 @@ pub fn viable_acceleration_bounds(
 
 /// The upper bound against `q_max` (module docs).
 fn upper(q: f64, v: f64, q_max: f64, speed: f64, a: f64, dt: f64) -> f64 {
-    let mut ub = a;
+    let mut ub = f64::INFINITY;
     if speed.is_finite() {
         ub = ub.min((speed - v) / dt);
     }
@@ -67,13 +72,18 @@ mod tests {
     use super::*;
 
     #[test]
-    fn far_from_the_limits_the_bound_is_the_deceleration() {
+    fn far_from_the_limits_the_bound_is_the_speed() {
+        // 2 rad from either end at 0.1 rad/s, 3 rad/s at most: the speed
+        // bounds (3 ∓ 0.1)/Δt are tighter than the range's and viability's.
         let (lo, hi) = viable_acceleration_bounds(0.0, 0.1, (-2.0, 2.0), 3.0, 10.0, 1e-3);
-        assert_eq!((lo, hi), (-10.0, 10.0));
-        // Unbounded joints: only the deceleration.
+        assert!(
+            (hi - 2900.0).abs() < 1e-9 && (lo + 3100.0).abs() < 1e-9,
+            "{lo}, {hi}"
+        );
+        // Unbounded joints without a speed limit: no bound.
         let inf = f64::INFINITY;
         let (lo, hi) = viable_acceleration_bounds(5.0, 1.0, (-inf, inf), inf, 4.0, 1e-3);
-        assert_eq!((lo, hi), (-4.0, 4.0));
+        assert_eq!((lo, hi), (-inf, inf));
     }
 
     #[test]

@@ -110,9 +110,10 @@ pub struct QpSettings {
 pub struct JointLimitSettings {
     /// Kept clear of each end of a joint's range, rad (m).
     pub margin: f64,
-    /// The deceleration the bound plans to stop with, rad/s² (m/s²); it
-    /// also caps `|q̈|`. It must be within what the torque limits allow,
-    /// or the QP falls back where the bound binds.
+    /// The deceleration the bound plans to stop with, rad/s² (m/s²). It is
+    /// not a cap on `|q̈|` ([`QpSettings::joint_acceleration_limit`] is). It
+    /// must be within what the torque limits allow, or the QP falls back
+    /// where the bound binds.
     pub acceleration: f64,
 }
 
