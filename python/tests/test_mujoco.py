@@ -337,3 +337,42 @@ def test_a_bore_has_no_mujoco_geom_and_is_refused_by_name():
     s = delayref.Scenario.load(ROOT / "scenarios" / "peg_tight_panda.toml")
     with pytest.raises(ValueError, match=r"environment object 'bore': environment.shape.type = bore has no MuJoCo geom"):
         dm.cosimulate(s)
+
+
+def _press_script():
+    """scripts/mujoco_press.py as a module (it is a script, not a package)."""
+    import importlib.util  # noqa: PLC0415
+
+    spec = importlib.util.spec_from_file_location("mujoco_press", ROOT / "scripts" / "mujoco_press.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_a_constant_press_that_slides_loses_contact_under_mujoco_and_not_in_delayref(tmp_path):
+    """Issue 21's MuJoCo misses come from MuJoCo's contact, not from a force
+    loop: a point mass pressed with a constant 5 N and dragged at 5 cm/s
+    (scripts/mujoco_press.py, no DRC) keeps exactly 5 N on a frictionless
+    3·10⁶ N/m table in both engines, and on a 10⁶ N/m table with μ = 0.6
+    bounces under MuJoCo (its convex soft contact ties slip to motion along
+    the normal) while delayref's Coulomb friction leaves the normal force
+    alone (docs/stiff_contacts/mujoco_press.md)."""
+    mp = _press_script()
+    for engine in ("mujoco", "delayref"):
+        x = mp.measures(mp.press(3e6, 0.0, 5.0, engine, tmp_path), 5.0)
+        assert x["out_of_contact"] == 0.0 and abs(x["late_peak"] - 1.0) < 1e-3, (engine, x)
+    m = mp.measures(mp.press(1e6, 0.6, 5.0, "mujoco", tmp_path), 5.0)
+    d = mp.measures(mp.press(1e6, 0.6, 5.0, "delayref", tmp_path), 5.0)
+    assert m["out_of_contact"] > 0.05 and m["chatter"] > 0.1 and m["late_peak"] > 1.3, m
+    assert d["out_of_contact"] == 0.0 and d["chatter"] < 1e-3 and d["late_peak"] < 1.001, d
+
+
+def test_mujocos_friction_stops_the_bounce_only_far_below_its_cone(tmp_path):
+    """The impratio that removes the bounce of the press above (0.01) leaves
+    MuJoCo's sliding friction at a tenth of μF or less; at 0.1 it still
+    bounces on 10⁶ N/m (docs/stiff_contacts/mujoco_press.md)."""
+    mp = _press_script()
+    x, friction = mp.impratio_row(1e6, 0.01, tmp_path)
+    assert x["out_of_contact"] == 0.0 and friction < 0.1, (x, friction)
+    x, friction = mp.impratio_row(1e6, 0.1, tmp_path)
+    assert x["out_of_contact"] > 0.05 and friction < 0.6, (x, friction)
