@@ -111,11 +111,12 @@ def planned_x(t):
     return SPEED * (SLIDE + STOP / 2), 0.0
 
 
-def press(k, mu, force, engine, workdir, impratio=None, friction=None):
+def press(k, mu, force, engine, workdir, impratio=None, friction=None, options=None):
     """The normal force per 1 ms tick over DURATION, N: `engine` is
     "delayref" or "mujoco". Under MuJoCo, `impratio` replaces
-    `delayref.mujoco`'s 1, and a list `friction` gets the tangential
-    force's magnitude per tick."""
+    `delayref.mujoco`'s 1, a list `friction` gets the tangential force's
+    magnitude per tick, and `options` sets `mjOption` fields by name
+    (`timestep` below 1 ms steps several times per tick, the torque held)."""
     d = pathlib.Path(workdir)
     urdf = d / "press_xz.urdf"
     urdf.write_text(URDF)
@@ -130,16 +131,20 @@ def press(k, mu, force, engine, workdir, impratio=None, friction=None):
         plant = dm.build(s)
         if impratio is not None:
             plant.model.opt.impratio = impratio
+        for name, value in (options or {}).items():
+            setattr(plant.model.opt, name, value)
         plant.set_state(s.get("robot.initial_q"))
         q = lambda: plant.q  # noqa: E731
         v = lambda: plant.v  # noqa: E731
     ticks = round(DURATION / 1e-3)
+    substeps = round(1e-3 / (options or {}).get("timestep", 1e-3))
     out = np.empty(ticks)
     for i in range(ticks):
         xr, vr = planned_x(i * 1e-3)
         qi, vi = q(), v()
         tau = np.array([KP * (xr - qi[0]) + KD * (vr - vi[0]), MASS * GRAVITY - force])
-        plant.step(tau)
+        for _ in range(substeps):
+            plant.step(tau)
         out[i] = plant.contact_forces()["table"]
         if friction is not None:
             friction.append(_tangential(plant))
@@ -218,7 +223,21 @@ def main():
             for ratio in IMPRATIOS:
                 x, friction = impratio_row(k, ratio, tmp)
                 print(f"| {k:.0e} | {ratio:g} | {friction:.3f} | {100 * x['out_of_contact']:.2f} % |")
+        print("\n## MuJoCo's other options\n\nThe same press on 10⁶ N/m, μ = 0.6, 1/α = 5 N.\n")
+        print("| option | out | later peak | chatter |")
+        print("| --- | --- | --- | --- |")
+        for label, options in (("as `delayref.mujoco` builds it", {}),) + OPTIONS:
+            x = measures(press(1e6, 0.6, 5.0, "mujoco", tmp, options=options), 5.0)
+            print(f"| {label} | {100 * x['out_of_contact']:.2f} % | {x['late_peak']:.2f} | {x['chatter']:.4f} |")
 
+
+#: MuJoCo's other options tried, by `mjOption` field.
+OPTIONS = (
+    ("timestep 0.1 ms", dict(timestep=1e-4)),
+    ("pyramidal cone", dict(cone=0)),
+    ("noslip_iterations 20", dict(noslip_iterations=20)),
+    ("RK4", dict(integrator=1)),
+)
 
 #: The impratio table's values.
 IMPRATIOS = (1.0, 0.3, 0.1, 0.01)
