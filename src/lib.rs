@@ -21,6 +21,8 @@
 //! * [`qp`]: torque limits as a Clarabel QP;
 //! * [`contact`]: penalty contacts against an environment (parry3d);
 //! * [`sim`]: the simulator, observers and the recorder;
+//! * [`field`]: [`field::FieldPath`], where a setting sits in a cell's
+//!   description (`drc.law[0].alpha`), carried by the errors that name one;
 //! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
 //!   changed and run again;
 //! * [`scenario`]: cells from TOML files, with dotted-path overrides;
@@ -61,6 +63,7 @@ pub mod contact;
 pub mod control;
 pub mod drc;
 pub mod dynamics;
+pub mod field;
 pub mod model;
 pub mod paper;
 pub mod path;

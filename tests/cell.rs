@@ -196,8 +196,9 @@ fn the_record_rate_thins_the_record_but_not_the_summary() {
     let full = cell.run().unwrap();
     cell.set_output(OutputSettings {
         record_every: 10,
-        ..*cell.output()
-    });
+        ..cell.output().clone()
+    })
+    .unwrap();
     let thin = cell.run().unwrap();
     assert_eq!(thin.recorder.len(), full.recorder.len().div_ceil(10));
     for k in 0..thin.recorder.len() {
@@ -244,14 +245,19 @@ fn builder_errors_name_the_part() {
         .object(bad)
         .build()
         .unwrap_err();
+    // The setting by its typed path, and the cell's own rule as the cause.
+    assert_eq!(
+        e.field().map(|f| f.to_string()).as_deref(),
+        Some("environment[0].stiffness"),
+        "{e:?}"
+    );
+    let delayref::cell::CellError::Setting { source, .. } = &e else {
+        panic!("{e:?}");
+    };
     assert!(
         matches!(
-            &e,
-            delayref::cell::CellError::Object {
-                object: 0,
-                field: "stiffness",
-                ..
-            }
+            **source,
+            delayref::cell::Fault::Rule(delayref::cell::CellRule::Negative(v)) if v == -1.0
         ),
         "{e:?}"
     );
@@ -417,6 +423,51 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
     let e = s.build().unwrap_err().to_string();
     assert!(
         e.contains("drc.rate_filter") && e.contains("cut-off"),
+        "{e}"
+    );
+}
+
+#[test]
+fn output_signals_keep_only_their_columns_and_leave_the_summary() {
+    // `output.signals` through `--set`'s path: the record keeps `t` and the
+    // listed groups, with the full record's values, and the summary is the
+    // same as without it (it is taken from every signal of every tick).
+    let mut s = common::bundled("polish_ur5e");
+    s.set("sim.duration", "2").unwrap();
+    let (full, full_summary) = common::run(&s);
+    s.set("output.signals", r#"["q", "F"]"#).unwrap();
+    let (thin, thin_summary) = common::run(&s);
+    assert_eq!(
+        thin.header(),
+        ["t", "q0", "q1", "q2", "q3", "q4", "q5", "F_table"]
+    );
+    assert_eq!(thin.len(), full.len());
+    for name in thin.header() {
+        assert_eq!(thin.column(&name), full.column(&name), "{name}");
+    }
+    assert_eq!(thin.column("tau0"), None);
+    assert_eq!(thin_summary, full_summary);
+    // The plots of dropped signals are not drawn; the others are.
+    let dir = std::env::temp_dir().join(format!("delayref-cell-signals-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let files = delayref::cell::write_plots(&thin, &dir).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+    let names: Vec<String> = files
+        .iter()
+        .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+        .collect();
+    assert_eq!(names, ["contact_forces.png"]);
+    // A group listed twice is refused at its index, with the file's line;
+    // a name that is not a group by the parser, with the names there are.
+    s.set("output.signals", r#"["q", "F", "q"]"#).unwrap();
+    let e = s.build().unwrap_err().to_string();
+    assert!(e.contains("output.signals[2]: 'q' is listed twice"), "{e}");
+    let e = s
+        .set("output.signals", r#"["q", "forces"]"#)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("unknown variant `forces`") && e.contains("`tau`"),
         "{e}"
     );
 }

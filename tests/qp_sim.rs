@@ -252,7 +252,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_margin", "-1"),
             ],
-            ":68: qp: torque limits: QP setting joint limit margin -1 must be finite and non-negative",
+            ":68: qp.joint_limit_margin: joint limit margin -1 must be finite and non-negative",
         ),
         (
             vec![
@@ -260,7 +260,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_acceleration", "nan"),
             ],
-            "joint limit acceleration NaN must be finite and positive",
+            ":68: qp.joint_limit_acceleration: joint limit acceleration NaN must be finite and positive",
         ),
         (
             vec![
@@ -268,7 +268,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_margin", "7"),
             ],
-            "joint limit margin 7 leaves nothing of shoulder_pan_joint's range",
+            ":68: qp.joint_limit_margin: joint limit margin 7 leaves nothing of shoulder_pan_joint's range",
         ),
         (
             vec![
@@ -276,7 +276,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("sim.control_period", "\"continuous\""),
             ],
-            "joint limits: the bounds are per control period, which needs sampled control",
+            "sim.control_period: joint limits: the bounds are per control period, which needs sampled control",
         ),
     ] {
         let mut s = common::bundled("polish_ur5e");

@@ -230,8 +230,10 @@ class Scenario:
     def resolved_toml(self) -> str:
         """The scenario as it runs, as a file of its own (every set applied,
         the URDF path absolute): what delayref run writes as scenario.toml."""
-    def set(self, field: str, value: Union[float, int, bool, str, Sequence[float]]) -> None:
-        """Sets the field at a dotted path, e.g. "drc.law[0].alpha"."""
+    def set(self, field: str, value: Union[float, int, bool, str, Sequence[float], Sequence[str]]) -> None:
+        """Sets the field at a dotted path, e.g. "drc.law[0].alpha". A string
+        is the value's TOML text ("auto", or "[0.0, 1.0]"); the strings of a
+        list are TOML strings (``["q", "F"]`` for ``output.signals``)."""
     def unset(self, field: str) -> None:
         """Removes the field or table at a dotted path (e.g. "drc.approach"), so
         that its default applies; ValueError when it is not in the text."""

@@ -45,7 +45,7 @@ _NO_GEOM = "a shape with no MuJoCo geom: the object is refused by name (environm
 
 FIELDS = (
     Field("description", "run", "free text"),
-    Field("output", "run", "Result.write's plots and CSV, as delayref run"),
+    Field("output", "run", "Result.write's plots and CSV, as delayref run, of every signal at every tick (record_every and signals are delayref's recorder's)"),
     # [robot]
     Field("robot.urdf", "plant", "MuJoCo's URDF importer (inertiafromgeom false, fusestatic false); plant.urdf instead when set"),
     Field("robot.tool", "plant", "the tool frame's body: its geoms are the contact shapes, [tool] goes on it"),

@@ -82,9 +82,19 @@ fn toml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
             value.clone()
         };
         if items.is_instance_of::<PyList>() || items.is_instance_of::<PyTuple>() {
+            // An item that is a string is a TOML string (quoted: JSON's
+            // escapes are TOML's); a top-level string stays the value's text.
+            let item = |x: Bound<'_, PyAny>| {
+                if x.is_instance_of::<PyString>() {
+                    serde_json::to_string(&x.extract::<String>()?)
+                        .map_err(|e| PyValueError::new_err(e.to_string()))
+                } else {
+                    toml_text(&x)
+                }
+            };
             let parts = items
                 .try_iter()?
-                .map(|x| toml_text(&x?))
+                .map(|x| item(x?))
                 .collect::<PyResult<Vec<_>>>()?;
             return Ok(format!("[{}]", parts.join(", ")));
         }
@@ -191,7 +201,7 @@ impl PyScenario {
     #[pyo3(signature = (progress=false))]
     fn run(&mut self, py: Python<'_>, progress: bool) -> PyResult<PyRunResult> {
         let mut cell = self.cell()?.clone();
-        let settings = *cell.output();
+        let settings = cell.output().clone();
         let out = py.detach(move || {
             if progress {
                 let mut bar = Progress::new(cell.simulator().settings().duration);

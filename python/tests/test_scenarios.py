@@ -144,3 +144,20 @@ def test_stability_is_the_command_lines_dict():
         [str(delayref_binary()), "stability", path, "--json"], check=True, capture_output=True).stdout)
     assert sampled == cli
     assert sampled["analysis"] == "sampled" and sampled["points"][0]["operating_point"]["kind"] == "at_rest"
+
+
+def test_output_signals_keep_only_their_groups():
+    """`output.signals` from Python: the result's signals are `t` and the
+    listed groups' columns, with the values of a full run, and a group
+    listed twice is refused at its index."""
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    s.set("sim.duration", 1.0)
+    full = s.run().signals
+    s.set("output.signals", ["tau", "F"])
+    thin = s.run().signals
+    assert list(thin) == ["t"] + [f"tau{j}" for j in range(6)] + ["F_table"]
+    for name, values in thin.items():
+        np.testing.assert_array_equal(values, full[name])
+    s.set("output.signals", ["tau", "tau"])
+    with pytest.raises(delayref.ScenarioError, match=r"output\.signals\[1\]: 'tau' is listed twice"):
+        s.run()

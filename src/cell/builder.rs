@@ -2,13 +2,14 @@
 
 use nalgebra::Vector3;
 
-use super::{Cell, CellError, OutputSettings, TorqueLimits};
+use super::{AutoMissing, Cell, CellError, CellRule, Fault, OutputSettings, TorqueLimits};
 use crate::contact::{ContactError, ContactLinks, ContactModel, EnvObject};
 use crate::control::{inverse_kinematics, IkOptions, InnerLoopConfig, OperationalSpaceGains};
 use crate::drc::{
     DelayLaw, DelayMode, DrcController, DrcError, ForceSensing, LawConfig, TorqueRateLimit,
     WatchdogSettings,
 };
+use crate::field::FieldPath;
 use crate::model::{FrameId, Model};
 use crate::path::Path;
 use crate::sim::{SimError, SimSettings, Simulator};
@@ -292,23 +293,33 @@ impl CellBuilder {
     pub fn tool_start_pose(&self) -> Result<Se3, CellError> {
         let nv = self.model.nv();
         let q0 = &self.initial_q;
+        let initial_q = || FieldPath::key("initial_q").under("robot");
         if q0.len() != nv || !q0.iter().all(|x| x.is_finite()) {
-            return Err(CellError::InitialQ(format!(
-                "has {} values but the model has {nv} joints ({}), all finite",
-                q0.len(),
-                self.model.joint_names().join(", ")
-            )));
+            return Err(CellError::setting(
+                initial_q(),
+                CellRule::InitialQ {
+                    len: q0.len(),
+                    joints: self
+                        .model
+                        .joint_names()
+                        .iter()
+                        .map(|n| n.to_string())
+                        .collect(),
+                },
+            ));
         }
         let mut data = Data::new(&self.model);
         dynamics::forward_kinematics(&self.model, &mut data, q0)
-            .map_err(|e| CellError::InitialQ(e.to_string()))?;
-        dynamics::frame_placement(&self.model, &data, self.tool).map_err(Into::into)
+            .map_err(|e| CellError::setting(initial_q(), e))?;
+        dynamics::frame_placement(&self.model, &data, self.tool)
+            .map_err(|e| CellError::setting(FieldPath::key("tool").under("robot"), e))
     }
 
     /// Checks every part and assembles the cell, at rest at the initial
     /// joint positions.
     pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
+        super::check_output(&self.output)?;
         check_objects(&self.objects)?;
         // The plant's model (and geometry, with a URDF of its own); its
         // tool frame found by name.
@@ -316,29 +327,26 @@ impl CellBuilder {
             .plant
             .0
             .apply(&self.model)
-            .map_err(|e| CellError::Plant(e.to_string()))?;
+            .map_err(|e| CellError::setting(FieldPath::key("plant"), e))?;
         let plant_tool = plant_model
             .frame_id(&self.model.frame(self.tool).name)
-            .map_err(|e| CellError::Plant(e.to_string()))?;
+            .map_err(|e| CellError::setting(FieldPath::key("urdf").under("plant"), e))?;
         let contacts = ContactModel::new(
             &plant_model,
             self.contact_links.shapes(plant_tool),
             self.objects.clone(),
         )
-        .map_err(|source| CellError::Contacts {
-            object: object_at_fault(&self.objects, &source),
-            source,
-        })?;
+        .map_err(|e| CellError::setting(object_field(&self.objects, &e), e))?;
         let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
         let path = self
             .path
             .take()
-            .ok_or_else(|| CellError::Path("the cell has no path".into()))?;
+            .ok_or_else(|| CellError::setting(FieldPath::key("path"), CellRule::NoPath))?;
         if !self.path_start.is_finite() {
-            return Err(CellError::Path(format!(
-                "start time {} must be finite",
-                self.path_start
-            )));
+            return Err(CellError::setting(
+                FieldPath::key("start_time").under("path"),
+                CellRule::NotFinite(self.path_start),
+            ));
         }
         // The laws by name first: the approach's budget is one of them.
         let laws = build_laws(&self.laws, &contact_names)?;
@@ -359,37 +367,9 @@ impl CellBuilder {
         let inner = self
             .inner
             .build(&self.model, self.tool, &self.initial_q)
-            .map_err(|e| CellError::Inner(e.to_string()))?;
+            .map_err(|e| CellError::setting(FieldPath::key("inner"), e))?;
         if self.auto_rate_filter {
-            let cutoff = approach.as_ref().map(|p| p.auto_rate_filter());
-            self.rate_filter = Some(match cutoff {
-                Some(Some(f)) => {
-                    if let crate::sim::ControlRate::Period(p) = self.sim.control {
-                        if 2.0 * std::f64::consts::PI * f * p >= 1.0 {
-                            let k = approach.as_ref().and_then(|a| a.servo_stiffness);
-                            return Err(CellError::RateFilter(format!(
-                                "\"auto\" chose {f} Hz from the inner loop's stiffness along the normal (K = {} N/m, from inner.kp): too high for the control period {p} s (2π·f_c·period must be < 1)",
-                                k.unwrap_or(f64::NAN)
-                            )));
-                        }
-                    }
-                    f
-                }
-                Some(None) => {
-                    return Err(CellError::RateFilter(
-                        if approach.as_ref().is_some_and(|a| !a.settings.regulate) {
-                            "\"auto\" is chosen from the approach's regulated force loop, and [drc.approach] regulate = false keeps the law's own: give drc.rate_filter in Hz".into()
-                        } else if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
-                            "\"auto\" needs the inner loop's stiffness along the surface's normal, which a position stream (the robot's own servo) does not state".into()
-                        } else {
-                            "\"auto\" needs the inner loop's stiffness along the surface's normal, and inner.kp gives none there (zero or not finite)".into()
-                        },
-                    ))
-                }
-                None => return Err(CellError::RateFilter(
-                    "\"auto\" is chosen from the approach's regulated force loop: it needs [drc.approach] (a path that touches its planned surface)".into(),
-                )),
-            });
+            self.rate_filter = Some(self.chosen_rate_filter(approach.as_ref())?);
         }
         if self.check_workspace {
             check_workspace(
@@ -409,10 +389,7 @@ impl CellBuilder {
         }
         let controller = self.controller(path, inner, (&contact_names, laws), approach.as_ref())?;
         let sim_error = |e: SimError| match e {
-            SimError::Setting { name, .. } => CellError::Sim {
-                setting: name,
-                reason: e.to_string(),
-            },
+            SimError::Setting { name, .. } => CellError::setting(sim_field(name), e),
             other => CellError::Run(other),
         };
         let mut simulator = Simulator::new(&plant_model, contacts, self.sim).map_err(sim_error)?;
@@ -429,7 +406,9 @@ impl CellBuilder {
         let nv = self.model.nv();
         simulator
             .set_state(0.0, &self.initial_q, &vec![0.0; nv])
-            .map_err(|e| CellError::InitialQ(e.to_string()))?;
+            .map_err(|e| {
+                CellError::setting(FieldPath::key("initial_q").under("robot"), Fault::Sim(e))
+            })?;
         Ok(Cell {
             model: self.model,
             tool: self.tool,
@@ -463,11 +442,13 @@ impl CellBuilder {
             self.contact_links.shapes(self.tool),
             vec![planned.clone()],
         )
-        .map_err(|e| CellError::Approach(ApproachError::Surface(e)))?;
+        .map_err(|e| CellError::setting(approach_field(), ApproachError::Surface(e)))?;
         let (_, law) = laws
             .iter()
             .find(|(name, _)| name == contact)
-            .ok_or_else(|| CellError::Approach(ApproachError::NoLaw(contact.clone())))?;
+            .ok_or_else(|| {
+                CellError::setting(approach_field(), ApproachError::NoLaw(contact.clone()))
+            })?;
         let plan = crate::drc::approach::plan(
             &self.model,
             self.tool,
@@ -477,7 +458,7 @@ impl CellBuilder {
             law.as_ref(),
             settings,
         )
-        .map_err(CellError::Approach)?
+        .map_err(|e| CellError::setting(approach_field(), e))?
         .map(|p| {
             let n = Vector3::from(p.normal);
             p.with_servo_stiffness(
@@ -499,17 +480,15 @@ impl CellBuilder {
         approach: Option<&crate::drc::approach::ApproachPlan>,
     ) -> Result<DrcController, CellError> {
         if let crate::sim::ControlRate::Period(p) = self.sim.control {
-            for (fc, error) in [
-                (
-                    self.force_filter,
-                    CellError::ForceFilter as fn(String) -> CellError,
-                ),
-                (self.rate_filter, CellError::RateFilter),
+            for (fc, key) in [
+                (self.force_filter, "force_filter"),
+                (self.rate_filter, "rate_filter"),
             ] {
-                if let Some(fc) = fc.filter(|fc| 2.0 * std::f64::consts::PI * fc * p >= 1.0) {
-                    return Err(error(format!(
-                        "a {fc} Hz cut-off is too high for the control period {p} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)"
-                    )));
+                if let Some(hz) = fc.filter(|fc| 2.0 * std::f64::consts::PI * fc * p >= 1.0) {
+                    return Err(CellError::setting(
+                        FieldPath::key(key).under("drc"),
+                        CellRule::CutOffTooHigh { hz, period: p },
+                    ));
                 }
             }
         }
@@ -534,12 +513,12 @@ impl CellBuilder {
             crate::sim::ControlRate::Period(p) => Some(p),
             crate::sim::ControlRate::Continuous => None,
         };
-        let sampled = |what: &str| {
+        let sampled = |what: &'static str| {
             period.ok_or_else(|| {
-                CellError::Sim {
-                    setting: crate::sim::SimSetting::ControlPeriod,
-                    reason: format!("{what} runs once per control tick, which needs sampled control (a control period, not \"continuous\")"),
-                }
+                CellError::setting(
+                    FieldPath::key("control_period").under("sim"),
+                    CellRule::NeedsSampledControl(what),
+                )
             })
         };
         if let Some(sensing) = &self.sensing {
@@ -556,29 +535,84 @@ impl CellBuilder {
         if let Some(search) = self.search.clone() {
             drc = drc.search(search);
         }
-        drc.build().map_err(|e| match e {
-            DrcError::StartTime(_) => CellError::Path(e.to_string()),
-            DrcError::ForceFilter(_) => CellError::ForceFilter(e.to_string()),
-            DrcError::RateFilter(_) => CellError::RateFilter(e.to_string()),
-            DrcError::TorqueLimits(_) | DrcError::Streaming(_) => {
-                CellError::TorqueLimits(e.to_string())
+        drc.build()
+            .map_err(|e| CellError::setting(self.drc_field(&e), Fault::from_drc(e)))
+    }
+
+    /// Where a [`DrcError`]'s setting sits in the cell's description.
+    fn drc_field(&self, e: &DrcError) -> FieldPath {
+        let drc = |key: &'static str| FieldPath::key(key).under("drc");
+        let law = |name: &str| {
+            let i = self.laws.iter().position(|(n, _)| n == name).unwrap_or(0);
+            FieldPath::root().under_index("law", i).under("drc")
+        };
+        match e {
+            DrcError::StartTime(_) => FieldPath::key("start_time").under("path"),
+            DrcError::UnknownContact { name, .. } => law(name).then("contact"),
+            DrcError::DuplicateLaw(name) => {
+                // The second law for the contact is the one at fault.
+                let i = self
+                    .laws
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, (n, _))| n == name)
+                    .nth(1)
+                    .map_or(0, |(i, _)| i);
+                FieldPath::key("contact").under_index("law", i).under("drc")
             }
-            DrcError::ForceSensor(_) | DrcError::Watchdog { .. } | DrcError::TorqueRate(_) => {
-                CellError::Safety(e.to_string())
+            DrcError::Law { contact, .. } => law(contact),
+            DrcError::Normal(_) => drc("normal"),
+            DrcError::SurfaceNormal => drc("mode"),
+            DrcError::ForceFilter(_) => drc("force_filter"),
+            DrcError::RateFilter(_) => drc("rate_filter"),
+            DrcError::ForceSensor(_) => drc("sensor"),
+            DrcError::Search(_) => drc("search"),
+            DrcError::Watchdog { name, .. } => FieldPath::key(*name).under("watchdog").under("drc"),
+            DrcError::TorqueRate(_) => drc("torque_rate_limit"),
+            DrcError::Streaming(_) => FieldPath::key("type").under("inner"),
+            DrcError::TorqueLimits(q) => qp_field(q),
+        }
+    }
+
+    /// The cut-off `rate_filter = "auto"` chooses, Hz.
+    fn chosen_rate_filter(
+        &self,
+        approach: Option<&crate::drc::approach::ApproachPlan>,
+    ) -> Result<f64, CellError> {
+        let field = || FieldPath::key("rate_filter").under("drc");
+        let missing = |m: AutoMissing| CellError::setting(field(), CellRule::AutoUnavailable(m));
+        let Some(plan) = approach else {
+            return Err(missing(AutoMissing::Approach));
+        };
+        let Some(hz) = plan.auto_rate_filter() else {
+            return Err(missing(if !plan.settings.regulate {
+                AutoMissing::Regulation
+            } else if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
+                AutoMissing::StreamStiffness
+            } else {
+                AutoMissing::Stiffness
+            }));
+        };
+        if let crate::sim::ControlRate::Period(period) = self.sim.control {
+            if 2.0 * std::f64::consts::PI * hz * period >= 1.0 {
+                return Err(CellError::setting(
+                    field(),
+                    CellRule::AutoTooHigh {
+                        hz,
+                        stiffness: plan.servo_stiffness.unwrap_or(f64::NAN),
+                        period,
+                    },
+                ));
             }
-            // Laws are checked by name and index in `build_laws` first.
-            _ => CellError::Mode(e.to_string()),
-        })
+        }
+        Ok(hz)
     }
 }
 
 fn check_objects(objects: &[EnvObject]) -> Result<(), CellError> {
     for (i, o) in objects.iter().enumerate() {
-        let bad = |field: &'static str, reason: String| CellError::Object {
-            object: i,
-            name: o.name.clone(),
-            field,
-            reason,
+        let bad = |field: &'static str, rule: CellRule| {
+            CellError::setting(FieldPath::key(field).under_index("environment", i), rule)
         };
         for (f, v) in [
             ("stiffness", o.stiffness),
@@ -586,26 +620,75 @@ fn check_objects(objects: &[EnvObject]) -> Result<(), CellError> {
             ("friction", o.friction),
         ] {
             if !v.is_finite() || v < 0.0 {
-                return Err(bad(f, format!("{v} must be finite and non-negative")));
+                return Err(bad(f, CellRule::Negative(v)));
             }
         }
         let pose_finite = o.pose.rotation.iter().all(|x| x.is_finite())
             && o.pose.translation.iter().all(|x| x.is_finite());
         if !pose_finite {
-            return Err(bad("position", "position and rpy must be finite".into()));
+            return Err(bad("position", CellRule::Pose));
         }
     }
     Ok(())
 }
 
-/// The object a contact error is about, by the name it carries.
-fn object_at_fault(objects: &[EnvObject], e: &ContactError) -> Option<usize> {
-    let name = match e {
-        ContactError::Parameter { object, .. } | ContactError::Field { object, .. } => object,
-        ContactError::DuplicateObject(name) => name,
-        _ => return None,
+/// Where the setting of a [`QpError`](crate::qp::QpError) sits: the
+/// `[qp]` table's key (its joint-limit settings flat, `joint_limit_margin`;
+/// the deadline as `time_limit`), the control period for the bounds' need
+/// of one, `qp` itself else.
+fn qp_field(e: &crate::qp::QpError) -> FieldPath {
+    use crate::qp::{QpError, QpField};
+    if matches!(e, QpError::NeedsPeriod) {
+        return FieldPath::key("control_period").under("sim");
+    }
+    let key = match e.field() {
+        Some(QpField::Regularization) => "regularization",
+        Some(QpField::MaxIter) => "max_iter",
+        Some(QpField::Deadline) => "time_limit",
+        Some(QpField::Tolerance) => "tolerance",
+        Some(QpField::PathRateChangeLimit) => "path_rate_change_limit",
+        Some(QpField::JointAccelerationLimit) => "joint_acceleration_limit",
+        Some(QpField::JointLimitMargin) => "joint_limit_margin",
+        Some(QpField::JointLimitAcceleration) => "joint_limit_acceleration",
+        _ => return FieldPath::key("qp"),
     };
-    objects.iter().position(|o| &o.name == name)
+    FieldPath::key(key).under("qp")
+}
+
+/// `drc.approach`.
+fn approach_field() -> FieldPath {
+    FieldPath::key("approach").under("drc")
+}
+
+/// Where a simulator setting sits in the cell's description.
+fn sim_field(setting: crate::sim::SimSetting) -> FieldPath {
+    use crate::sim::SimSetting;
+    match setting {
+        SimSetting::Dt => FieldPath::key("dt").under("sim"),
+        SimSetting::Duration => FieldPath::key("duration").under("sim"),
+        SimSetting::MaxOmegaH => FieldPath::key("max_omega_h").under("sim"),
+        SimSetting::MaxSubsteps => FieldPath::key("max_substeps").under("sim"),
+        SimSetting::InitialState => FieldPath::key("initial_q").under("robot"),
+        SimSetting::Plant(field) => FieldPath::key(field).under("plant"),
+        SimSetting::Sensor(field) => FieldPath::key(field).under("sensor"),
+        _ => FieldPath::key("control_period").under("sim"),
+    }
+}
+
+/// Where a contact model's error sits: the object it names
+/// (`environment[i]`, and the field where it names one), else `environment`.
+fn object_field(objects: &[EnvObject], e: &ContactError) -> FieldPath {
+    let (name, field) = match e {
+        // A shape's parameter (a radius, a mesh).
+        ContactError::Parameter { object, .. } => (object, "shape"),
+        ContactError::Field { object, field, .. } => (object, *field),
+        ContactError::DuplicateObject(name) => (name, "name"),
+        _ => return FieldPath::key("environment"),
+    };
+    match objects.iter().position(|o| &o.name == name) {
+        Some(i) => FieldPath::key(field).under_index("environment", i),
+        None => FieldPath::key("environment"),
+    }
 }
 
 /// Offline IK at evenly spaced points along the path, each seeded with the
@@ -635,12 +718,17 @@ fn check_workspace(
             max_iter: 300,
         };
         let sol = inverse_kinematics(model, &mut data, tool, &target, &seed, &opts)
-            .map_err(|e| CellError::Workspace(e.to_string()))?;
+            .map_err(|e| CellError::setting(FieldPath::key("path"), e))?;
         if sol.residual > WORKSPACE_RESIDUAL {
-            return Err(CellError::Workspace(format!(
-                "leaves the workspace of '{}': at l = {l:.3} s the point [{:.4}, {:.4}, {:.4}] m cannot be reached (IK residual {:.4})",
-                model.frame(tool).name, g.position.x, g.position.y, g.position.z, sol.residual
-            )));
+            return Err(CellError::setting(
+                FieldPath::key("path"),
+                CellRule::Unreachable {
+                    frame: model.frame(tool).name.clone(),
+                    l,
+                    point: g.position.into(),
+                    residual: sol.residual,
+                },
+            ));
         }
         seed = sol.q;
     }
@@ -649,39 +737,43 @@ fn check_workspace(
 
 type NamedLaws = Vec<(String, Box<dyn DelayLaw>)>;
 
+/// The laws by contact name, built from their settings and checked: the
+/// names against the cell's contacts, and each law by [`check_law`]. The
+/// approach plans with one of them before the DRC's builder (which checks
+/// the same for its own callers) sees them, so the cell checks first, and
+/// only one of the two can report.
+///
+/// [`check_law`]: crate::drc::check_law
 fn build_laws(laws: &[(String, LawConfig)], contacts: &[String]) -> Result<NamedLaws, CellError> {
     let mut out: NamedLaws = Vec::new();
     for (i, (contact, cfg)) in laws.iter().enumerate() {
-        let bad = |field: &'static str, reason: String| CellError::Law {
-            law: i,
-            contact: contact.clone(),
-            field,
-            reason,
-        };
+        let at = FieldPath::root().under_index("law", i).under("drc");
         if !contacts.iter().any(|n| n == contact) {
-            return Err(bad(
-                "contact",
-                format!(
-                    "no contact named '{contact}' (contacts: {})",
-                    contacts.join(", ")
-                ),
+            return Err(CellError::setting(
+                at.then("contact"),
+                CellRule::UnknownContact {
+                    name: contact.clone(),
+                    known: contacts.to_vec(),
+                },
             ));
         }
         if out.iter().any(|(n, _)| n == contact) {
-            return Err(bad(
-                "contact",
-                format!("two delay laws for contact '{contact}'"),
+            return Err(CellError::setting(
+                at.then("contact"),
+                CellRule::DuplicateLaw(contact.clone()),
             ));
         }
-        let field = if matches!(cfg, LawConfig::Linear { .. }) {
-            "alpha"
-        } else {
-            "law"
-        };
-        let law = cfg.build().map_err(|e| bad(field, e.to_string()))?;
-        crate::drc::check_law(law.as_ref(), crate::drc::LAW_CHECK_FORCE)
-            .map_err(|e| bad("law", e.to_string()))?;
-        out.push((contact.clone(), law));
+        let built = cfg.build().map_err(|e| {
+            let field = if matches!(cfg, LawConfig::Linear { .. }) {
+                at.clone().then("alpha")
+            } else {
+                at.clone()
+            };
+            CellError::setting(field, e)
+        })?;
+        crate::drc::check_law(built.as_ref(), crate::drc::LAW_CHECK_FORCE)
+            .map_err(|e| CellError::setting(at, e))?;
+        out.push((contact.clone(), built));
     }
     Ok(out)
 }

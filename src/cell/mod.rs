@@ -21,9 +21,10 @@ mod output;
 mod progress;
 mod summary;
 
+use crate::field::FieldPath;
 pub use builder::CellBuilder;
-pub use error::CellError;
-pub use output::{write_plots, OutputSettings, RunOutput};
+pub use error::{AutoMissing, CellError, CellRule, Fault};
+pub use output::{write_plots, OutputError, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
     ContactSummary, HoldSummary, JointStopSummary, NumericsSummary, PadSummary, SafetySummary,
@@ -149,9 +150,11 @@ impl Cell {
         &self.output
     }
 
-    /// Changes the output settings.
-    pub fn set_output(&mut self, output: OutputSettings) {
+    /// Changes the output settings, after checking them.
+    pub fn set_output(&mut self, output: OutputSettings) -> Result<(), CellError> {
+        check_output(&output)?;
         self.output = output;
+        Ok(())
     }
 
     /// Whether the delay is directional (polishing).
@@ -208,12 +211,7 @@ impl Cell {
             .ok_or_else(|| CellError::UnknownName {
                 what: "contact with a delay law",
                 name: contact.to_string(),
-                known: self
-                    .laws
-                    .iter()
-                    .map(|(n, _)| n.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: self.laws.iter().map(|(n, _)| n.clone()).collect(),
             })
     }
 
@@ -233,22 +231,27 @@ impl Cell {
     }
 
     fn replace_law(&mut self, i: usize, cfg: LawConfig) -> Result<(), CellError> {
-        let contact = self.laws[i].0.clone();
-        let bad = |reason: String| CellError::Law {
-            law: i,
-            contact: contact.clone(),
-            field: "alpha",
-            reason,
+        let contact = &self.laws[i].0;
+        let alpha = FieldPath::key("alpha").under_index("law", i).under("drc");
+        let law = cfg
+            .build()
+            .map_err(|e| CellError::setting(alpha.clone(), e))?;
+        let unknown = || CellError::UnknownName {
+            what: "contact",
+            name: contact.clone(),
+            known: self.contact_names.clone(),
         };
-        let law = cfg.build().map_err(|e| bad(e.to_string()))?;
         let index = self
             .contact_names
             .iter()
-            .position(|n| *n == contact)
-            .ok_or_else(|| bad(format!("no contact named '{contact}'")))?;
+            .position(|n| n == contact)
+            .ok_or_else(unknown)?;
         self.controller
             .set_law(index, Some(law))
-            .map_err(|e| bad(e.to_string()))?;
+            .map_err(|e| match e {
+                crate::drc::SetLawError::Law(e) => CellError::setting(alpha, e),
+                _ => unknown(),
+            })?;
         self.laws[i].1 = cfg;
         Ok(())
     }
@@ -261,19 +264,11 @@ impl Cell {
             .ok_or_else(|| CellError::UnknownName {
                 what: "environment object",
                 name: object.to_string(),
-                known: contacts
-                    .objects()
-                    .iter()
-                    .map(|o| o.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: contacts.objects().iter().map(|o| o.name.clone()).collect(),
             })?;
-        contacts
-            .set_stiffness(i, stiffness)
-            .map_err(|source| CellError::Contacts {
-                object: Some(i),
-                source,
-            })
+        contacts.set_stiffness(i, stiffness).map_err(|e| {
+            CellError::setting(FieldPath::key("stiffness").under_index("environment", i), e)
+        })
     }
 
     /// Runs the configured duration from the initial state, recording at
@@ -285,8 +280,9 @@ impl Cell {
     /// [`run`](Self::run), also showing every tick to `observer`.
     pub fn run_observed(&mut self, observer: &mut dyn Observer) -> Result<RunOutput, CellError> {
         let refs: Vec<&str> = self.contact_names.iter().map(String::as_str).collect();
-        let mut recorder =
-            Recorder::new(self.model.nv(), &refs).with_decimation(self.output.record_every);
+        let mut recorder = Recorder::new(self.model.nv(), &refs)
+            .with_decimation(self.output.record_every)
+            .with_signals(&self.output.signals);
         let summary = self.run_into(&mut Tee(&mut recorder, observer))?;
         Ok(RunOutput { recorder, summary })
     }
@@ -356,4 +352,11 @@ impl Observer for Tee<'_> {
         self.0.finish();
         self.1.finish();
     }
+}
+
+/// [`OutputSettings::check`], its error at `output.signals[i]`.
+pub(crate) fn check_output(output: &OutputSettings) -> Result<(), CellError> {
+    output
+        .check()
+        .map_err(|(i, e)| CellError::setting(FieldPath::key("signals").at(i).under("output"), e))
 }

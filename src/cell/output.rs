@@ -7,11 +7,12 @@ use serde::{Deserialize, Serialize};
 
 use super::{CellError, Summary};
 use crate::plot::{line_plot, Series};
-use crate::sim::{Recorder, Signal};
+use crate::sim::{Recorder, Signal, SignalGroup};
 
 /// Output settings (scenario table `[output]`). `Default` is the one
-/// source of the defaults: plots and CSV on, every tick recorded.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
+/// source of the defaults: plots and CSV on, every tick recorded, every
+/// signal kept.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSettings {
     /// Write the PNG plots.
@@ -23,6 +24,32 @@ pub struct OutputSettings {
     /// 10 keeps a 100 Hz record. The summary is computed from every tick
     /// whatever this is.
     pub record_every: usize,
+    /// The signals the record keeps, by group (`"q"`, `"tau"`, `"F"`, …:
+    /// [`SignalGroup`]); `t` is always kept. The summary is computed from
+    /// every signal whatever this is; a plot whose signals are not kept is
+    /// not drawn, and a replay needs `q` and `F`.
+    pub signals: Vec<SignalGroup>,
+}
+
+/// An output setting that is invalid.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// A signal group listed twice.
+    #[error("'{0}' is listed twice")]
+    DuplicateSignal(SignalGroup),
+}
+
+impl OutputSettings {
+    /// Checks the settings; the error names the index in `signals` at fault.
+    pub fn check(&self) -> Result<(), (usize, OutputError)> {
+        for (i, g) in self.signals.iter().enumerate() {
+            if self.signals[..i].contains(g) {
+                return Err((i, OutputError::DuplicateSignal(*g)));
+            }
+        }
+        Ok(())
+    }
 }
 
 impl Default for OutputSettings {
@@ -31,6 +58,7 @@ impl Default for OutputSettings {
             plots: true,
             csv: true,
             record_every: 1,
+            signals: SignalGroup::ALL.to_vec(),
         }
     }
 }
@@ -76,13 +104,23 @@ pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError
     let sig = |s: Signal| rec.signal(s).unwrap_or_default();
     let t = rec.time();
     let mut files = Vec::new();
+    // A plot of signals the record did not keep (`output.signals`) is
+    // not drawn.
     let plot = |name: &str, title: &str, ylabel: &str, series: &[Series]| {
+        let kept: Vec<Series> = series
+            .iter()
+            .filter(|s| s.y.len() == t.len())
+            .map(|s| Series { ..*s })
+            .collect();
+        if kept.is_empty() {
+            return Ok(None);
+        }
         let p = out.join(name);
-        line_plot(&p, title, "t [s]", ylabel, series).map_err(|e| CellError::Write {
+        line_plot(&p, title, "t [s]", ylabel, &kept).map_err(|e| CellError::Write {
             path: p.clone(),
             reason: e.to_string(),
         })?;
-        Ok::<PathBuf, CellError>(p)
+        Ok::<Option<PathBuf>, CellError>(Some(p))
     };
     let axes: Vec<(String, Vec<f64>)> = ["x", "y", "z"]
         .iter()
@@ -98,14 +136,14 @@ pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError
         .iter()
         .map(|(n, y)| Series { label: n, x: &t, y })
         .collect();
-    files.push(plot(
+    files.extend(plot(
         "ee_position.png",
         "end-effector position: desired (xd) and actual (x)",
         "[m]",
         &series,
     )?);
     let (l, d) = (rec.path_variable(), rec.delay());
-    files.push(plot(
+    files.extend(plot(
         "path_variable.png",
         "path variable l = t − t₀ − T and delay T",
         "[s]",
@@ -132,7 +170,7 @@ pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError
         .iter()
         .map(|(n, y)| Series { label: n, x: &t, y })
         .collect();
-    files.push(plot(
+    files.extend(plot(
         "contact_forces.png",
         "normal contact force per contact",
         "F [N]",
@@ -145,7 +183,7 @@ pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError
         .iter()
         .map(|(n, y)| Series { label: n, x: &t, y })
         .collect();
-    files.push(plot(
+    files.extend(plot(
         "joint_torques.png",
         "commanded joint torques",
         "[N·m | N]",

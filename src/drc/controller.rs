@@ -381,19 +381,14 @@ impl DrcController {
 
     /// Replaces the law of contact `i` (checked with [`check_law`]); `None`
     /// removes it. The controller's state layout does not change.
-    pub fn set_law(
-        &mut self,
-        i: usize,
-        law: Option<Box<dyn DelayLaw>>,
-    ) -> Result<(), ControlError> {
+    pub fn set_law(&mut self, i: usize, law: Option<Box<dyn DelayLaw>>) -> Result<(), SetLawError> {
         let count = self.laws.len();
         let slot = self
             .laws
             .get_mut(i)
-            .ok_or(ControlError::UnknownContact { index: i, count })?;
+            .ok_or(SetLawError::Index { index: i, count })?;
         if let Some(l) = &law {
-            check_law(l.as_ref(), LAW_CHECK_FORCE)
-                .map_err(|e| ControlError::Config(format!("contact {i}: {e}")))?;
+            check_law(l.as_ref(), LAW_CHECK_FORCE).map_err(SetLawError::Law)?;
         }
         *slot = law;
         Ok(())
@@ -902,4 +897,21 @@ impl DrcController {
     pub fn reference_position(&self) -> Vector3<f64> {
         self.signals.reference_position
     }
+}
+
+/// Why [`DrcController::set_law`] refused a law.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SetLawError {
+    /// No contact has that measurement index.
+    #[error("contact index {index} is out of range ({count} contacts configured)")]
+    Index {
+        /// The index given.
+        index: usize,
+        /// How many contacts the controller has.
+        count: usize,
+    },
+    /// The law fails [`check_law`].
+    #[error(transparent)]
+    Law(#[from] super::LawError),
 }

@@ -67,22 +67,19 @@ impl JointBounds {
             return Ok(None);
         };
         let Some(period) = period.filter(|p| p.is_finite() && *p > 0.0) else {
-            return Err(QpError::Setting(
-                "joint limits: the bounds are per control period, which needs sampled control (a control period, not \"continuous\")".into(),
-            ));
+            return Err(QpError::NeedsPeriod);
         };
         let lim = model.limits();
         let n = model.nv();
         let lower: Vec<f64> = lim.position_lower.iter().map(|l| l + j.margin).collect();
         let upper: Vec<f64> = lim.position_upper.iter().map(|u| u - j.margin).collect();
         if let Some(i) = (0..n).find(|&i| lower[i] > upper[i]) {
-            return Err(QpError::Setting(format!(
-                "joint limit margin {} leaves nothing of {}'s range [{}, {}]",
-                j.margin,
-                model.joint_names()[i],
-                lim.position_lower[i],
-                lim.position_upper[i]
-            )));
+            return Err(QpError::EmptyRange {
+                joint: model.joint_names()[i].to_string(),
+                margin: j.margin,
+                lower: lim.position_lower[i],
+                upper: lim.position_upper[i],
+            });
         }
         Ok(Some(Self {
             lower,

@@ -28,7 +28,7 @@ mod search;
 mod sensing;
 
 pub use builder::{DrcBuilder, DrcError, SearchSettings, LAW_CHECK_FORCE};
-pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport};
+pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport, SetLawError};
 pub use safety::{
     HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,
     WatchdogSettings, STALLED_RATE,

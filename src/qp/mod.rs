@@ -144,12 +144,98 @@ impl Default for QpSettings {
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum QpError {
-    /// A limit or setting is invalid.
-    #[error("QP setting {0}")]
-    Setting(String),
-    /// Clarabel refused the problem.
+    /// A setting out of its range.
+    #[error("{field} {value} must be {rule}")]
+    Setting {
+        /// Which.
+        field: QpField,
+        /// Its value.
+        value: f64,
+        /// Its range, in words.
+        rule: &'static str,
+    },
+    /// The torque limits' vectors differ in length, or are empty.
+    #[error("torque limits have lengths {min} and {max}")]
+    LimitLengths {
+        /// `tau_min`'s length.
+        min: usize,
+        /// `tau_max`'s length.
+        max: usize,
+    },
+    /// A torque limit with `tau_min > tau_max`, or one that is NaN.
+    #[error("every torque limit needs tau_min ≤ tau_max")]
+    LimitOrder,
+    /// The joint-limit margin leaves nothing of a joint's range.
+    #[error("joint limit margin {margin} leaves nothing of {joint}'s range [{lower}, {upper}]")]
+    EmptyRange {
+        /// The joint.
+        joint: String,
+        /// The margin, rad (m).
+        margin: f64,
+        /// Its lower limit.
+        lower: f64,
+        /// Its upper limit.
+        upper: f64,
+    },
+    /// Joint limits without a control period: their bounds are per period.
+    #[error("joint limits: the bounds are per control period, which needs sampled control (a control period, not \"continuous\")")]
+    NeedsPeriod,
+    /// Clarabel refused the problem (its error's text: Clarabel's type is
+    /// not `Clone`).
     #[error("the QP solver could not be set up: {0}")]
     Solver(String),
+}
+
+impl QpError {
+    /// The setting at fault, where one is.
+    pub fn field(&self) -> Option<QpField> {
+        match self {
+            Self::Setting { field, .. } => Some(*field),
+            Self::EmptyRange { .. } => Some(QpField::JointLimitMargin),
+            Self::LimitLengths { .. } | Self::LimitOrder => Some(QpField::TorqueLimits),
+            Self::NeedsPeriod | Self::Solver(_) => None,
+        }
+    }
+}
+
+/// A [`QpSettings`] field (or the torque limits), as [`QpError`] names it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum QpField {
+    /// [`QpSettings::regularization`].
+    Regularization,
+    /// [`QpSettings::max_iter`].
+    MaxIter,
+    /// [`QpSettings::deadline`].
+    Deadline,
+    /// [`QpSettings::tolerance`].
+    Tolerance,
+    /// [`QpSettings::path_rate_change_limit`].
+    PathRateChangeLimit,
+    /// [`QpSettings::joint_acceleration_limit`].
+    JointAccelerationLimit,
+    /// [`JointLimitSettings::margin`].
+    JointLimitMargin,
+    /// [`JointLimitSettings::acceleration`].
+    JointLimitAcceleration,
+    /// The torque limits `tau_min`, `tau_max`.
+    TorqueLimits,
+}
+
+impl std::fmt::Display for QpField {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Regularization => "regularization",
+            Self::MaxIter => "iteration limit",
+            Self::Deadline => "deadline",
+            Self::Tolerance => "tolerance",
+            Self::PathRateChangeLimit => "path-rate change limit",
+            Self::JointAccelerationLimit => "joint acceleration limit",
+            Self::JointLimitMargin => "joint limit margin",
+            Self::JointLimitAcceleration => "joint limit acceleration",
+            Self::TorqueLimits => "torque limits",
+        })
+    }
 }
 
 impl QpSettings {
@@ -158,39 +244,59 @@ impl QpSettings {
     /// acceleration bound when there is one.
     pub fn validate(&self) -> Result<(), QpError> {
         let s = self;
-        let deadline_ok = match s.deadline {
-            Deadline::Iterations => true,
-            Deadline::WallClock(t) => t > 0.0,
+        let bad = |field, value, rule| Err(QpError::Setting { field, value, rule });
+        let deadline = match s.deadline {
+            Deadline::WallClock(t) => t,
+            Deadline::Iterations => 1.0,
         };
-        if !(s.regularization > 0.0
-            && deadline_ok
-            && s.tolerance > 0.0
-            && s.path_rate_change_limit >= 0.0)
-            || s.max_iter == 0
-        {
-            return Err(QpError::Setting(format!(
-                "{s:?}: weights, limits and tolerances must be positive"
-            )));
+        // (field, value, within its range, the range in words)
+        for (field, value, ok, rule) in [
+            (
+                QpField::Regularization,
+                s.regularization,
+                s.regularization > 0.0,
+                "positive",
+            ),
+            (QpField::Deadline, deadline, deadline > 0.0, "positive (s)"),
+            (
+                QpField::Tolerance,
+                s.tolerance,
+                s.tolerance > 0.0,
+                "positive",
+            ),
+            (
+                QpField::PathRateChangeLimit,
+                s.path_rate_change_limit,
+                s.path_rate_change_limit >= 0.0,
+                "non-negative",
+            ),
+        ] {
+            if !ok {
+                return bad(field, value, rule);
+            }
+        }
+        if s.max_iter == 0 {
+            return bad(QpField::MaxIter, 0.0, "at least 1");
         }
         if let Some(a) = s.joint_acceleration_limit {
             if a.is_nan() || a <= 0.0 {
-                return Err(QpError::Setting(format!(
-                    "joint acceleration limit {a} must be positive"
-                )));
+                return bad(QpField::JointAccelerationLimit, a, "positive");
             }
         }
         if let Some(j) = s.joint_limits {
             if !(j.margin.is_finite() && j.margin >= 0.0) {
-                return Err(QpError::Setting(format!(
-                    "joint limit margin {} must be finite and non-negative",
-                    j.margin
-                )));
+                return bad(
+                    QpField::JointLimitMargin,
+                    j.margin,
+                    "finite and non-negative",
+                );
             }
             if !(j.acceleration.is_finite() && j.acceleration > 0.0) {
-                return Err(QpError::Setting(format!(
-                    "joint limit acceleration {} must be finite and positive",
-                    j.acceleration
-                )));
+                return bad(
+                    QpField::JointLimitAcceleration,
+                    j.acceleration,
+                    "finite and positive",
+                );
             }
         }
         Ok(())

@@ -78,20 +78,17 @@ impl TorqueQp {
     pub fn new(tau_min: &[f64], tau_max: &[f64], settings: QpSettings) -> Result<Self, QpError> {
         let n = tau_min.len();
         if tau_max.len() != n || n == 0 {
-            return Err(QpError::Setting(format!(
-                "limits have lengths {} and {}",
-                n,
-                tau_max.len()
-            )));
+            return Err(QpError::LimitLengths {
+                min: n,
+                max: tau_max.len(),
+            });
         }
         if tau_min
             .iter()
             .zip(tau_max)
             .any(|(a, b)| a.is_nan() || b.is_nan() || a > b)
         {
-            return Err(QpError::Setting(
-                "every torque limit needs tau_min ≤ tau_max".into(),
-            ));
+            return Err(QpError::LimitOrder);
         }
         let s = settings;
         s.validate()?;

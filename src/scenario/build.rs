@@ -8,7 +8,7 @@ use nalgebra::{Matrix3, Vector3};
 use super::spec::*;
 use super::{Scenario, ScenarioError};
 use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
-use crate::contact::{hole, ContactError, EnvObject, EnvShape};
+use crate::contact::{hole, EnvObject, EnvShape};
 use crate::control::{
     InnerLoopConfig, JointCtGains, OperationalSpaceGains, PositionStreamSettings, TaskPdGains,
 };
@@ -221,7 +221,7 @@ impl Scenario {
             CellBuilder::new(model, tool, &s.robot.initial_q).contact_links(s.robot.contact_links);
         let start_pose = builder
             .tool_start_pose()
-            .map_err(|e| err(None, "robot.initial_q", e.to_string()))?;
+            .map_err(|e| self.cell_error(e, &Origins::default()))?;
         let (objects, origins) = self.objects()?;
         let pspan = Some(s.path.span());
         let (path, start_time) = self
@@ -236,7 +236,7 @@ impl Scenario {
             .inner_loop(inner)
             .delay_mode(self.mode()?)
             .sim(self.sim_settings())
-            .output(s.output);
+            .output(s.output.clone());
         for l in &s.drc.get_ref().law {
             builder = builder.law(l.contact(), l.config());
         }
@@ -983,93 +983,48 @@ impl Scenario {
         self.folder().join(file)
     }
 
-    /// A builder error as `file:line: field: reason`.
+    /// A builder error as `file:line: field: reason`: the field is the
+    /// error's own [`FieldPath`](crate::field::FieldPath), its
+    /// `environment[i]` (the cell's object `i`) put back to the table it
+    /// came from, and the line that of the field's table.
     pub(crate) fn cell_error(&self, e: CellError, origins: &Origins) -> ScenarioError {
+        let CellError::Setting { field, source } = e else {
+            return self.field_error(None, "scenario", e.to_string());
+        };
+        let (span, field) = self.locate(field, origins);
+        self.field_error(span, field.to_string(), source.to_string())
+    }
+
+    /// The table a cell's field sits in (its span, for the line), and the
+    /// field as the file names it.
+    fn locate(
+        &self,
+        field: crate::field::FieldPath,
+        origins: &Origins,
+    ) -> (Span, crate::field::FieldPath) {
+        use crate::field::FieldPath;
         let s = &self.spec;
-        let origin = |i: usize| {
-            origins.objects.get(i).cloned().unwrap_or((
-                None,
-                "environment".into(),
-                "environment".into(),
-            ))
-        };
-        let (span, field, reason): (Span, String, String) = match e {
-            CellError::InitialQ(r) => (None, "robot.initial_q".into(), r),
-            CellError::Approach(r) => (Some(s.drc.span()), "drc.approach".into(), r.to_string()),
-            CellError::Object {
-                object,
-                field,
-                reason,
-                ..
-            } => {
-                let (span, prefix, _) = origin(object);
-                (span, format!("{prefix}.{field}"), reason)
-            }
-            CellError::Contacts {
-                object: Some(i),
-                source: ContactError::Field { field, reason, .. },
-            } => {
-                let (span, prefix, _) = origin(i);
-                (span, format!("{prefix}.{field}"), reason)
-            }
-            CellError::Contacts {
-                object: Some(i),
-                source,
-            } => {
-                let (span, _, shape) = origin(i);
-                (span, shape, source.to_string())
-            }
-            CellError::Contacts {
-                object: None,
-                source,
-            } => (None, "environment".into(), source.to_string()),
-            CellError::Path(r) => (Some(s.path.span()), "path.start_time".into(), r),
-            CellError::Workspace(r) => (Some(s.path.span()), "path".into(), r),
-            CellError::Inner(r) => (Some(s.inner.span()), "inner.type".into(), r),
-            CellError::Law {
-                law, field, reason, ..
-            } => {
-                let f = if field == "law" {
-                    format!("drc.law[{law}]")
-                } else {
-                    format!("drc.law[{law}].{field}")
+        match field.head() {
+            Some("environment") => {
+                let Some((span, prefix, _)) =
+                    field.head_index().and_then(|i| origins.objects.get(i))
+                else {
+                    return (None, field);
                 };
-                (Some(s.drc.span()), f, reason)
+                let rest = FieldPath::from_segments(field.segments()[2..].to_vec());
+                let prefix =
+                    FieldPath::parse(prefix).unwrap_or_else(|| FieldPath::key("environment"));
+                (span.clone(), rest.under_path(&prefix))
             }
-            CellError::Mode(r) => (Some(s.drc.span()), "drc".into(), r),
-            CellError::ForceFilter(r) => (Some(s.drc.span()), "drc.force_filter".into(), r),
-            CellError::RateFilter(r) => (Some(s.drc.span()), "drc.rate_filter".into(), r),
-            CellError::TorqueLimits(r) => (s.qp.as_ref().map(|q| q.span()), "qp".into(), r),
-            CellError::Safety(r) => (Some(s.drc.span()), "drc".into(), r),
-            CellError::Sim { setting, reason } => {
-                use crate::sim::SimSetting;
-                let f = match setting {
-                    SimSetting::Dt => "sim.dt",
-                    SimSetting::Duration => "sim.duration",
-                    SimSetting::MaxOmegaH => "sim.max_omega_h",
-                    SimSetting::MaxSubsteps => "sim.max_substeps",
-                    SimSetting::InitialState => "robot.initial_q",
-                    SimSetting::Plant(field) => {
-                        return self.field_error(
-                            s.plant.as_ref().map(|p| p.span()),
-                            format!("plant.{field}"),
-                            reason,
-                        )
-                    }
-                    SimSetting::Sensor(field) => {
-                        return self.field_error(
-                            s.sensor.as_ref().map(|p| p.span()),
-                            format!("sensor.{field}"),
-                            reason,
-                        )
-                    }
-                    _ => "sim.control_period",
-                };
-                (s.sim.as_ref().map(|v| v.span()), f.into(), reason)
-            }
-            other => (None, "scenario".into(), other.to_string()),
-        };
-        self.field_error(span, field, reason)
+            Some("drc") => (Some(s.drc.span()), field),
+            Some("path") => (Some(s.path.span()), field),
+            Some("inner") => (Some(s.inner.span()), field),
+            Some("qp") => (s.qp.as_ref().map(|q| q.span()), field),
+            Some("sim") => (s.sim.as_ref().map(|v| v.span()), field),
+            Some("plant") => (s.plant.as_ref().map(|p| p.span()), field),
+            Some("sensor") => (s.sensor.as_ref().map(|p| p.span()), field),
+            _ => (None, field),
+        }
     }
 
     fn point(

@@ -123,7 +123,7 @@ mod tick_state;
 
 pub use error::{SimError, SimSetting, StiffContact};
 pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits, MAX_LATENCY};
-pub use recorder::{Observer, Recorder, Signal, SimSample};
+pub use recorder::{Observer, Recorder, Signal, SignalGroup, SimSample};
 pub use sensor::SensorSettings;
 pub use servo::ServoSettings;
 pub use settings::{ContactIntegration, ControlRate, Integrator, SimSettings};

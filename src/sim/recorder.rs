@@ -69,34 +69,179 @@ pub enum Signal {
     Depth(usize),
 }
 
+/// A group of recorded columns, by the name `[output] signals` gives it
+/// (its columns' CSV prefix).
+#[derive(
+    Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+pub enum SignalGroup {
+    /// `t`: always recorded, listed or not.
+    #[serde(rename = "t")]
+    Time,
+    /// `q<i>`.
+    #[serde(rename = "q")]
+    Q,
+    /// `v<i>`.
+    #[serde(rename = "v")]
+    V,
+    /// `tau<i>`.
+    #[serde(rename = "tau")]
+    Tau,
+    /// `l`.
+    #[serde(rename = "l")]
+    PathVariable,
+    /// `T`.
+    #[serde(rename = "T")]
+    Delay,
+    /// `delay_rate`.
+    #[serde(rename = "delay_rate")]
+    DelayRate,
+    /// `xd_x xd_y xd_z`.
+    #[serde(rename = "xd")]
+    Reference,
+    /// `x_x x_y x_z`.
+    #[serde(rename = "x")]
+    Tool,
+    /// `ik_residual`.
+    #[serde(rename = "ik_residual")]
+    IkResidual,
+    /// `F_<contact>`.
+    #[serde(rename = "F")]
+    Force,
+    /// `depth_<contact>`.
+    #[serde(rename = "depth")]
+    Depth,
+}
+
+impl std::fmt::Display for SignalGroup {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::Time => "t",
+            Self::Q => "q",
+            Self::V => "v",
+            Self::Tau => "tau",
+            Self::PathVariable => "l",
+            Self::Delay => "T",
+            Self::DelayRate => "delay_rate",
+            Self::Reference => "xd",
+            Self::Tool => "x",
+            Self::IkResidual => "ik_residual",
+            Self::Force => "F",
+            Self::Depth => "depth",
+        })
+    }
+}
+
+impl SignalGroup {
+    /// Every group, in column order.
+    pub const ALL: [SignalGroup; 12] = [
+        Self::Time,
+        Self::Q,
+        Self::V,
+        Self::Tau,
+        Self::PathVariable,
+        Self::Delay,
+        Self::DelayRate,
+        Self::Reference,
+        Self::Tool,
+        Self::IkResidual,
+        Self::Force,
+        Self::Depth,
+    ];
+
+    /// The group of a signal.
+    pub fn of(s: Signal) -> Self {
+        match s {
+            Signal::Time => Self::Time,
+            Signal::Q(_) => Self::Q,
+            Signal::V(_) => Self::V,
+            Signal::Tau(_) => Self::Tau,
+            Signal::PathVariable => Self::PathVariable,
+            Signal::Delay => Self::Delay,
+            Signal::DelayRate => Self::DelayRate,
+            Signal::Reference(_) => Self::Reference,
+            Signal::Tool(_) => Self::Tool,
+            Signal::IkResidual => Self::IkResidual,
+            Signal::Force(_) => Self::Force,
+            Signal::Depth(_) => Self::Depth,
+        }
+    }
+}
+
 /// Records the signals of every `record_every`-th control tick (the first
 /// included), and writes them to CSV.
 ///
 /// Columns: `t`, `q<i>`, `v<i>`, `tau<i>` (joint order), `l`, `T`,
 /// `delay_rate`, `xd_x xd_y xd_z` (reference), `x_x x_y x_z` (tool),
 /// `ik_residual`, and per contact `F_<name>` (normal force) and
-/// `depth_<name>`. Rows are stored flat, one `f64` per value.
+/// `depth_<name>`; of those, the [`SignalGroup`]s it keeps
+/// ([`with_signals`](Self::with_signals); all by default). Rows are stored
+/// flat, one `f64` per kept value.
 #[derive(Clone, Debug, Default)]
 pub struct Recorder {
     contact_names: Vec<String>,
     nv: usize,
+    /// Per column of the full row: its index among the kept, if kept.
+    kept: Vec<Option<usize>>,
     width: usize,
     every: usize,
     seen: u64,
+    /// The full row of the tick being recorded (reused).
+    row: Vec<f64>,
     values: Vec<f64>,
 }
 
 impl Recorder {
     /// A recorder for `nv` joints and the named contacts, recording every tick.
     pub fn new(nv: usize, contact_names: &[&str]) -> Self {
+        let full = 1 + 3 * nv + 10 + 2 * contact_names.len();
         Self {
             contact_names: contact_names.iter().map(|s| s.to_string()).collect(),
             nv,
-            width: 1 + 3 * nv + 10 + 2 * contact_names.len(),
+            kept: (0..full).map(Some).collect(),
+            width: full,
             every: 1,
             seen: 0,
+            row: Vec::with_capacity(full),
             values: Vec::new(),
         }
+    }
+
+    /// Keeps only the columns of `groups` (and `t`). Call before recording.
+    pub fn with_signals(mut self, groups: &[SignalGroup]) -> Self {
+        let mut next = 0;
+        self.kept = self
+            .full_groups()
+            .into_iter()
+            .map(|g| {
+                (g == SignalGroup::Time || groups.contains(&g)).then(|| {
+                    next += 1;
+                    next - 1
+                })
+            })
+            .collect();
+        self.width = next;
+        self
+    }
+
+    /// The group of every column of the full row, in order.
+    fn full_groups(&self) -> Vec<SignalGroup> {
+        let mut g = vec![SignalGroup::Time];
+        for p in [SignalGroup::Q, SignalGroup::V, SignalGroup::Tau] {
+            g.extend(std::iter::repeat_n(p, self.nv));
+        }
+        g.extend([
+            SignalGroup::PathVariable,
+            SignalGroup::Delay,
+            SignalGroup::DelayRate,
+        ]);
+        g.extend([SignalGroup::Reference; 3]);
+        g.extend([SignalGroup::Tool; 3]);
+        g.push(SignalGroup::IkResidual);
+        for _ in &self.contact_names {
+            g.extend([SignalGroup::Force, SignalGroup::Depth]);
+        }
+        g
     }
 
     /// A record of columns from elsewhere (another simulator, a robot's
@@ -163,8 +308,16 @@ impl Recorder {
         &self.values[k * self.width..(k + 1) * self.width]
     }
 
-    /// Column names.
+    /// Column names (the kept ones).
     pub fn header(&self) -> Vec<String> {
+        self.full_header()
+            .into_iter()
+            .zip(&self.kept)
+            .filter_map(|(name, k)| k.map(|_| name))
+            .collect()
+    }
+
+    fn full_header(&self) -> Vec<String> {
         let mut h = vec!["t".to_string()];
         for p in ["q", "v", "tau"] {
             h.extend((0..self.nv).map(|i| format!("{p}{i}")));
@@ -193,8 +346,13 @@ impl Recorder {
     }
 
     /// The column of a signal, if the recorder has it (a joint or contact
-    /// index in range).
+    /// index in range, its group kept).
     pub fn column_of(&self, s: Signal) -> Option<usize> {
+        self.full_column_of(s)
+            .and_then(|c| self.kept.get(c).copied().flatten())
+    }
+
+    fn full_column_of(&self, s: Signal) -> Option<usize> {
         let (nv, nc) = (self.nv, self.contact_names.len());
         let base = 1 + 3 * nv;
         match s {
@@ -290,7 +448,8 @@ impl Observer for Recorder {
         if !keep {
             return;
         }
-        let row = &mut self.values;
+        let row = &mut self.row;
+        row.clear();
         row.push(s.t);
         row.extend_from_slice(s.q);
         row.extend_from_slice(s.v);
@@ -306,6 +465,12 @@ impl Observer for Recorder {
         }
         for _ in s.contacts.len()..self.contact_names.len() {
             row.extend([0.0, 0.0]);
+        }
+        if self.width == row.len() {
+            self.values.extend_from_slice(row);
+        } else {
+            let kept = row.iter().zip(&self.kept).filter(|(_, k)| k.is_some());
+            self.values.extend(kept.map(|(x, _)| *x));
         }
     }
 }
