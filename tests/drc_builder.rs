@@ -2,7 +2,9 @@
 //! option that can be wrong.
 
 use delayref::control::{ContactMeasurement, ControlInput, Controller, TaskPd, TaskPdGains};
-use delayref::drc::{DelayLaw, DelayMode, DrcBuilder, DrcController, DrcError, LawError, Linear};
+use delayref::drc::{
+    CutOff, DelayLaw, DelayMode, DrcBuilder, DrcController, DrcError, LawError, Linear,
+};
 use delayref::path::StraightLine;
 use delayref::qp::QpSettings;
 use delayref::{robots, Model};
@@ -144,14 +146,35 @@ fn each_bad_option_is_its_own_error() {
         .unwrap_err();
     assert_eq!(e, DrcError::Normal([0.0; 3]));
     let e = builder(&model).force_filter(-50.0).build().unwrap_err();
-    assert_eq!(e, DrcError::ForceFilter(-50.0));
+    assert_eq!(e, DrcError::ForceFilter(CutOff::NotPositive(-50.0)));
     let e = builder(&model)
         .rate_filter(Some(f64::NAN))
         .build()
         .unwrap_err();
-    assert!(matches!(e, DrcError::RateFilter(f) if f.is_nan()), "{e:?}");
+    assert!(
+        matches!(e, DrcError::RateFilter(CutOff::NotPositive(f)) if f.is_nan()),
+        "{e:?}"
+    );
     let e = builder(&model).rate_filter(Some(0.0)).build().unwrap_err();
-    assert_eq!(e, DrcError::RateFilter(0.0));
+    assert_eq!(e, DrcError::RateFilter(CutOff::NotPositive(0.0)));
+    // At a 1 ms control period a 200 Hz cut-off leaves 2π·f_c·period = 1.26.
+    let e = builder(&model)
+        .control_period(1e-3)
+        .force_filter(200.0)
+        .build()
+        .unwrap_err();
+    assert_eq!(
+        e,
+        DrcError::ForceFilter(CutOff::TooHigh {
+            hz: 200.0,
+            period: 1e-3
+        })
+    );
+    assert!(builder(&model)
+        .control_period(1e-3)
+        .force_filter(150.0)
+        .build()
+        .is_ok());
     let bad = QpSettings {
         max_iter: 0,
         ..QpSettings::default()

@@ -517,12 +517,12 @@ fn bad_bore_and_search_fields_are_refused_with_their_place() {
         (
             "contacts = [\"bore_top\"]",
             "contacts = [\"bore_lid\"]",
-            "search: no contact named 'bore_lid'",
+            "drc.search.contacts: search contact: no contact named 'bore_lid'",
         ),
         (
             "pitch = 0.002",
             "pitch = 0.0",
-            "search pitch = 0 must be finite and positive",
+            "drc.search.pitch: search pitch = 0 must be finite and positive",
         ),
         (
             "type = \"cylinder\", radius = 0.006, length = 0.05",

@@ -202,7 +202,16 @@ fn a_streaming_loop_needs_a_servo_and_a_servo_needs_a_streaming_loop() {
     limited.set("drc.torque_rate_limit", "1000").unwrap();
     let e = limited.build().unwrap_err().to_string();
     assert!(
-        e.contains("drc") && e.contains("streams joint positions"),
+        e.contains(
+            "drc.torque_rate_limit: torque-rate limit: the inner loop streams joint positions"
+        ),
+        "{e}"
+    );
+    let mut limits = common::bundled("polish_ur5e_servo");
+    limits.set("qp.enable", "true").unwrap();
+    let e = limits.build().unwrap_err().to_string();
+    assert!(
+        e.contains("qp.enable: torque limits: the inner loop streams joint positions"),
         "{e}"
     );
     let mut bad = common::bundled("polish_ur5e_servo");

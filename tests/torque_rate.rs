@@ -108,9 +108,17 @@ fn the_limit_needs_a_positive_rate_and_a_torque_loop() {
     let mut s = common::bundled("polish_ur5e");
     s.set("drc.torque_rate_limit", "0").unwrap();
     let e = s.build().unwrap_err().to_string();
-    assert!(e.contains("drc") && e.contains("torque-rate limit"), "{e}");
+    assert!(
+        e.contains("drc.torque_rate_limit: torque-rate limit 0 N·m/s at a 0.001 s period"),
+        "{e}"
+    );
     let mut s = common::bundled("polish_ur5e_servo");
     s.set("drc.torque_rate_limit", "1000").unwrap();
     let e = s.build().unwrap_err().to_string();
-    assert!(e.contains("streams joint positions"), "{e}");
+    assert!(
+        e.contains(
+            "drc.torque_rate_limit: torque-rate limit: the inner loop streams joint positions"
+        ),
+        "{e}"
+    );
 }

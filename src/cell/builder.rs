@@ -6,8 +6,8 @@ use super::{AutoMissing, Cell, CellError, CellRule, Fault, OutputSettings, Torqu
 use crate::contact::{ContactError, ContactLinks, ContactModel, EnvObject};
 use crate::control::{inverse_kinematics, IkOptions, InnerLoopConfig, OperationalSpaceGains};
 use crate::drc::{
-    DelayLaw, DelayMode, DrcController, DrcError, ForceSensing, LawConfig, TorqueRateLimit,
-    WatchdogSettings,
+    DelayLaw, DelayMode, DrcController, DrcError, ForceSensing, LawConfig, SearchFault,
+    SensorFault, TorqueRateLimit, WatchdogSettings,
 };
 use crate::field::FieldPath;
 use crate::model::{FrameId, Model};
@@ -479,19 +479,6 @@ impl CellBuilder {
         (contact_names, laws): (&[String], NamedLaws),
         approach: Option<&crate::drc::approach::ApproachPlan>,
     ) -> Result<DrcController, CellError> {
-        if let crate::sim::ControlRate::Period(p) = self.sim.control {
-            for (fc, key) in [
-                (self.force_filter, "force_filter"),
-                (self.rate_filter, "rate_filter"),
-            ] {
-                if let Some(hz) = fc.filter(|fc| 2.0 * std::f64::consts::PI * fc * p >= 1.0) {
-                    return Err(CellError::setting(
-                        FieldPath::key(key).under("drc"),
-                        CellRule::CutOffTooHigh { hz, period: p },
-                    ));
-                }
-            }
-        }
         let mut drc = DrcController::builder(&self.model, path, inner)
             .start_time(self.path_start)
             .contacts(contact_names)
@@ -565,11 +552,22 @@ impl CellBuilder {
             DrcError::SurfaceNormal => drc("mode"),
             DrcError::ForceFilter(_) => drc("force_filter"),
             DrcError::RateFilter(_) => drc("rate_filter"),
-            DrcError::ForceSensor(_) => drc("sensor"),
-            DrcError::Search(_) => drc("search"),
+            DrcError::ForceSensor(f) => FieldPath::key(match f {
+                SensorFault::UnknownContact { .. } => "contact",
+                SensorFault::Frame(_) => "frame",
+                _ => return drc("sensor"),
+            })
+            .under_path(&drc("sensor")),
+            DrcError::Search(f) => FieldPath::key(match f {
+                SearchFault::NotPositive { name, .. } => name,
+                SearchFault::Axis => "axis",
+                _ => "contacts",
+            })
+            .under_path(&drc("search")),
             DrcError::Watchdog { name, .. } => FieldPath::key(*name).under("watchdog").under("drc"),
-            DrcError::TorqueRate(_) => drc("torque_rate_limit"),
-            DrcError::Streaming(_) => FieldPath::key("type").under("inner"),
+            DrcError::TorqueRate { .. } => drc("torque_rate_limit"),
+            DrcError::Streaming(crate::drc::NeedsTorque::TorqueRate) => drc("torque_rate_limit"),
+            DrcError::Streaming(_) => FieldPath::key("enable").under("qp"),
             DrcError::TorqueLimits(q) => qp_field(q),
         }
     }

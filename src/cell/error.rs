@@ -200,14 +200,6 @@ pub enum CellRule {
     /// Two laws for one contact.
     #[error("two delay laws for contact '{0}'")]
     DuplicateLaw(String),
-    /// A filter's cut-off too high for the control period.
-    #[error("a {hz} Hz cut-off is too high for the control period {period} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)")]
-    CutOffTooHigh {
-        /// The cut-off, Hz.
-        hz: f64,
-        /// The control period, s.
-        period: f64,
-    },
     /// `rate_filter = "auto"` chose a cut-off too high for the period.
     #[error("\"auto\" chose {hz} Hz from the inner loop's stiffness along the normal (K = {stiffness} N/m, from inner.kp): too high for the control period {period} s (2π·f_c·period must be < 1)")]
     AutoTooHigh {

@@ -52,18 +52,18 @@ pub enum DrcError {
         "the surface-normal delay needs a path planned on a surface (a surface raster or polyline)"
     )]
     SurfaceNormal,
-    /// A force-filter cut-off that is not finite and positive.
-    #[error("force filter cut-off {0} Hz must be finite and positive")]
-    ForceFilter(f64),
-    /// A reference-rate filter cut-off that is not finite and positive.
-    #[error("reference-rate filter cut-off {0} Hz must be finite and positive")]
-    RateFilter(f64),
+    /// The force filter's cut-off.
+    #[error("force filter cut-off {0}")]
+    ForceFilter(CutOff),
+    /// The reference-rate filter's cut-off.
+    #[error("reference-rate filter cut-off {0}")]
+    RateFilter(CutOff),
     /// The force sensor's settings.
     #[error("force sensor: {0}")]
-    ForceSensor(String),
+    ForceSensor(SensorFault),
     /// The search's settings.
-    #[error("search: {0}")]
-    Search(String),
+    #[error("search {0}")]
+    Search(SearchFault),
     /// A watchdog limit that is not finite and positive.
     #[error("watchdog {name}: {value} must be finite and positive")]
     Watchdog {
@@ -72,16 +72,105 @@ pub enum DrcError {
         /// Its value.
         value: f64,
     },
-    /// A torque-rate limit or its period that is not finite and positive,
-    /// or a torque-rate limit on joint-position targets.
-    #[error("torque-rate limit: {0}")]
-    TorqueRate(String),
-    /// An option that needs a torque-commanding inner loop, on a streaming one.
-    #[error("{0}")]
-    Streaming(&'static str),
+    /// A torque-rate limit or its period that is not finite and positive.
+    #[error(
+        "torque-rate limit {rate} N·m/s at a {period} s period: both must be finite and positive"
+    )]
+    TorqueRate {
+        /// The limit, N·m/s.
+        rate: f64,
+        /// The control period it is applied over, s.
+        period: f64,
+    },
+    /// An option that needs a torque-commanding inner loop, on one that
+    /// streams joint positions.
+    #[error("{}", match .0 {
+        NeedsTorque::TorqueLimits => "torque limits: the inner loop streams joint positions, and the robot's servo sets the torques",
+        NeedsTorque::TorqueRate => "torque-rate limit: the inner loop streams joint positions (its targets have velocity and acceleration limits instead)",
+    })]
+    Streaming(NeedsTorque),
     /// The torque limiter's QP could not be set up.
     #[error("torque limits: {0}")]
     TorqueLimits(#[from] QpError),
+}
+
+/// The options that need a torque-commanding inner loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[non_exhaustive]
+pub enum NeedsTorque {
+    /// [`DrcBuilder::torque_limits`].
+    TorqueLimits,
+    /// [`DrcBuilder::torque_rate_limit`].
+    TorqueRate,
+}
+
+/// What is wrong with a filter's cut-off.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum CutOff {
+    /// Not finite and positive.
+    #[error("{0} Hz must be finite and positive (or no filter at all)")]
+    NotPositive(f64),
+    /// Too high for the control period: the filter's explicit-Euler step
+    /// needs `2π·f_c·period < 1`.
+    #[error("{hz} Hz is too high for the control period {period} s (the filter's explicit-Euler step needs 2π·f_c·period < 1)")]
+    TooHigh {
+        /// The cut-off, Hz.
+        hz: f64,
+        /// The control period, s.
+        period: f64,
+    },
+}
+
+/// What is wrong with the force sensor's settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SensorFault {
+    /// It names a contact the controller does not have.
+    #[error("no contact named '{name}' (contacts: {})", known.join(", "))]
+    UnknownContact {
+        /// The name given.
+        name: String,
+        /// The controller's contacts.
+        known: Vec<String>,
+    },
+    /// Its frame is not in the model.
+    #[error("frame index {0} out of range")]
+    Frame(usize),
+    /// Its processing chain refused it.
+    #[error(transparent)]
+    Chain(#[from] crate::sensor::SensorError),
+}
+
+/// What is wrong with the search's settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SearchFault {
+    /// A setting that must be finite and positive (`pitch`, `speed`, `radius`).
+    #[error("{name} = {value} must be finite and positive")]
+    NotPositive {
+        /// Which.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// An axis that is zero or not finite.
+    #[error("axis must be a finite non-zero vector")]
+    Axis,
+    /// No contact to drive it.
+    #[error("needs at least one contact to drive it")]
+    NoContacts,
+    /// A contact the controller does not have.
+    #[error("contact: no contact named '{name}' (contacts: {})", known.join(", "))]
+    UnknownContact {
+        /// The name given.
+        name: String,
+        /// The controller's contacts.
+        known: Vec<String>,
+    },
+    /// A contact without a delay law.
+    #[error("contact '{0}' has no delay law, so it cannot drive the search")]
+    NoLaw(String),
 }
 
 /// Builds a [`DrcController`]. Start from [`DrcController::builder`].
@@ -306,24 +395,14 @@ impl DrcBuilder {
         if mode == DelayMode::SurfaceNormal && self.path.split(0.0, 0.0, 1.0).is_none() {
             return Err(DrcError::SurfaceNormal);
         }
-        let filter = match self.force_filter_hz {
-            None => None,
-            Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
-            Some(fc) => return Err(DrcError::ForceFilter(fc)),
-        };
-        let rate_filter = match self.rate_filter_hz {
-            None => None,
-            Some(fc) if fc.is_finite() && fc > 0.0 => Some(1.0 / (2.0 * std::f64::consts::PI * fc)),
-            Some(fc) => return Err(DrcError::RateFilter(fc)),
-        };
+        let filter = time_constant(self.force_filter_hz, self.control_period)
+            .map_err(DrcError::ForceFilter)?;
+        let rate_filter = time_constant(self.rate_filter_hz, self.control_period)
+            .map_err(DrcError::RateFilter)?;
         let streaming = self.inner.command() == CommandKind::JointPosition;
         let limiter = match self.torque_limits {
             None => None,
-            Some(_) if streaming => {
-                return Err(DrcError::Streaming(
-                    "torque limits: the inner loop streams joint positions, and the robot's servo sets the torques",
-                ))
-            }
+            Some(_) if streaming => return Err(DrcError::Streaming(NeedsTorque::TorqueLimits)),
             Some((settings, timing)) => Some(Box::new(Limiter::new(
                 &self.model,
                 settings,
@@ -334,77 +413,29 @@ impl DrcBuilder {
         check_watchdog(&self.watchdog)?;
         if let Some(limit) = self.torque_rate {
             if streaming {
-                return Err(DrcError::TorqueRate(
-                    "the inner loop streams joint positions (its targets have velocity and acceleration limits instead)".into(),
-                ));
+                return Err(DrcError::Streaming(NeedsTorque::TorqueRate));
             }
             if !(limit.rate.is_finite()
                 && limit.rate > 0.0
                 && limit.period.is_finite()
                 && limit.period > 0.0)
             {
-                return Err(DrcError::TorqueRate(format!(
-                    "{} N·m/s at a {} s period: both must be finite and positive",
-                    limit.rate, limit.period
-                )));
+                return Err(DrcError::TorqueRate {
+                    rate: limit.rate,
+                    period: limit.period,
+                });
             }
         }
-        let search = match self.search {
+        let search = match &self.search {
             None => None,
-            Some(s) => {
-                let mut contacts = Vec::with_capacity(s.contacts.len());
-                for name in &s.contacts {
-                    let k = self
-                        .contacts
-                        .iter()
-                        .position(|n| n == name)
-                        .ok_or_else(|| {
-                            DrcError::Search(format!(
-                                "no contact named '{name}' (contacts: {})",
-                                self.contacts.join(", ")
-                            ))
-                        })?;
-                    if laws[k].is_none() {
-                        return Err(DrcError::Search(format!(
-                            "contact '{name}' has no delay law, so it cannot drive the search"
-                        )));
-                    }
-                    contacts.push(k);
-                }
-                Some(
-                    SpiralSearch::new(s.axis, s.pitch, s.speed, s.radius, contacts)
-                        .map_err(DrcError::Search)?,
-                )
-            }
+            Some(s) => Some(search(s, &self.contacts, &laws).map_err(DrcError::Search)?),
         };
-        let sensing = match self.sensor {
+        let sensing = match &self.sensor {
             None => None,
-            Some((config, rate_hz)) => {
-                let contact = self
-                    .contacts
-                    .iter()
-                    .position(|n| *n == config.contact)
-                    .ok_or_else(|| {
-                        DrcError::ForceSensor(format!(
-                            "no contact named '{}' (contacts: {})",
-                            config.contact,
-                            self.contacts.join(", ")
-                        ))
-                    })?;
-                if config.frame.0 >= self.model.frames().len() {
-                    return Err(DrcError::ForceSensor(format!(
-                        "frame index {} out of range",
-                        config.frame.0
-                    )));
-                }
-                let normal = match mode {
-                    DelayMode::Directional { normal } => Some(normal),
-                    DelayMode::Scalar | DelayMode::SurfaceNormal => None,
-                };
-                let s = Sensing::new(&self.model, config, contact, normal, rate_hz)
-                    .map_err(|e| DrcError::ForceSensor(e.to_string()))?;
-                Some(Box::new(s))
-            }
+            Some((config, rate_hz)) => Some(Box::new(
+                sensing(&self.model, config, *rate_hz, &self.contacts, mode)
+                    .map_err(DrcError::ForceSensor)?,
+            )),
         };
         Ok(DrcController {
             data: Data::new(&self.model),
@@ -459,6 +490,78 @@ fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
         }
     }
     Ok(())
+}
+
+/// A filter's time constant from its cut-off (`None`: no filter), checked
+/// against the control period when there is one.
+fn time_constant(hz: Option<f64>, period: Option<f64>) -> Result<Option<f64>, CutOff> {
+    let Some(hz) = hz else {
+        return Ok(None);
+    };
+    if !(hz.is_finite() && hz > 0.0) {
+        return Err(CutOff::NotPositive(hz));
+    }
+    if let Some(period) = period {
+        if 2.0 * std::f64::consts::PI * hz * period >= 1.0 {
+            return Err(CutOff::TooHigh { hz, period });
+        }
+    }
+    Ok(Some(1.0 / (2.0 * std::f64::consts::PI * hz)))
+}
+
+/// The search, its contacts by index.
+fn search(
+    s: &SearchSettings,
+    contacts: &[String],
+    laws: &[Option<Box<dyn DelayLaw>>],
+) -> Result<SpiralSearch, SearchFault> {
+    let mut by_index = Vec::with_capacity(s.contacts.len());
+    for name in &s.contacts {
+        let k =
+            contacts
+                .iter()
+                .position(|n| n == name)
+                .ok_or_else(|| SearchFault::UnknownContact {
+                    name: name.clone(),
+                    known: contacts.to_vec(),
+                })?;
+        if laws[k].is_none() {
+            return Err(SearchFault::NoLaw(name.clone()));
+        }
+        by_index.push(k);
+    }
+    SpiralSearch::new(s.axis, s.pitch, s.speed, s.radius, by_index)
+}
+
+/// The force sensor's processing, its contact by index.
+fn sensing(
+    model: &Model,
+    config: &ForceSensing,
+    rate_hz: f64,
+    contacts: &[String],
+    mode: DelayMode,
+) -> Result<Sensing, SensorFault> {
+    let contact = contacts
+        .iter()
+        .position(|n| *n == config.contact)
+        .ok_or_else(|| SensorFault::UnknownContact {
+            name: config.contact.clone(),
+            known: contacts.to_vec(),
+        })?;
+    if config.frame.0 >= model.frames().len() {
+        return Err(SensorFault::Frame(config.frame.0));
+    }
+    let normal = match mode {
+        DelayMode::Directional { normal } => Some(normal),
+        DelayMode::Scalar | DelayMode::SurfaceNormal => None,
+    };
+    Ok(Sensing::new(
+        model,
+        config.clone(),
+        contact,
+        normal,
+        rate_hz,
+    )?)
 }
 
 /// The laws in measurement-index order (None: that contact does not delay).

@@ -27,7 +27,10 @@ mod safety;
 mod search;
 mod sensing;
 
-pub use builder::{DrcBuilder, DrcError, SearchSettings, LAW_CHECK_FORCE};
+pub use builder::{
+    CutOff, DrcBuilder, DrcError, NeedsTorque, SearchFault, SearchSettings, SensorFault,
+    LAW_CHECK_FORCE,
+};
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport, SetLawError};
 pub use safety::{
     HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,

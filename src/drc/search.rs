@@ -2,6 +2,7 @@
 //!
 //! (how it works is on the type).
 
+use super::builder::SearchFault;
 use nalgebra::Vector3;
 
 /// A spiral hole search across the insertion axis, driven by the delay.
@@ -55,18 +56,18 @@ impl SpiralSearch {
         speed: f64,
         radius: f64,
         contacts: Vec<usize>,
-    ) -> Result<Self, String> {
+    ) -> Result<Self, SearchFault> {
         let axis = axis
             .try_normalize(1e-12)
             .filter(|a| a.iter().all(|x| x.is_finite()))
-            .ok_or("search axis must be a finite non-zero vector")?;
-        for (what, v) in [("pitch", pitch), ("speed", speed), ("radius", radius)] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("search {what} = {v} must be finite and positive"));
+            .ok_or(SearchFault::Axis)?;
+        for (name, value) in [("pitch", pitch), ("speed", speed), ("radius", radius)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(SearchFault::NotPositive { name, value });
             }
         }
         if contacts.is_empty() {
-            return Err("search needs at least one contact to drive it".into());
+            return Err(SearchFault::NoContacts);
         }
         let seed = if axis.x.abs() < 0.9 {
             Vector3::x()

@@ -241,26 +241,14 @@ impl Scenario {
             builder = builder.law(l.contact(), l.config());
         }
         let drc = s.drc.get_ref();
-        let cutoff = |field: &str, value: Option<f64>| match value {
-            None => Ok(None),
-            Some(0.0) => Ok(Some(None)),
-            Some(f) if f.is_finite() && f > 0.0 => Ok(Some(Some(f))),
-            Some(f) => Err(self.field_error(
-                Some(s.drc.span()),
-                field,
-                format!("{f} Hz must be a finite cut-off > 0, or 0 for no filter"),
-            )),
-        };
-        if let Some(f) = cutoff("drc.force_filter", drc.force_filter)? {
-            builder = builder.force_filter(f);
+        // A cut-off of 0 is no filter; the DRC's builder checks the others.
+        let cutoff = |value: f64| (value != 0.0).then_some(value);
+        if let Some(f) = drc.force_filter {
+            builder = builder.force_filter(cutoff(f));
         }
         match drc.rate_filter {
             Some(super::spec::RateFilterSpec::Auto(_)) => builder = builder.auto_rate_filter(),
-            Some(super::spec::RateFilterSpec::Hz(f)) => {
-                if let Some(f) = cutoff("drc.rate_filter", Some(f))? {
-                    builder = builder.rate_filter(f);
-                }
-            }
+            Some(super::spec::RateFilterSpec::Hz(f)) => builder = builder.rate_filter(cutoff(f)),
             None => {}
         }
         if let Some(limits) = self.torque_limits()? {
