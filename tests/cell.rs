@@ -254,10 +254,15 @@ fn builder_errors_name_the_part() {
     let delayref::cell::CellError::Setting { source, .. } = &e else {
         panic!("{e:?}");
     };
+    // The contact model owns the check, and its typed fault comes through.
     assert!(
         matches!(
-            **source,
-            delayref::cell::Fault::Rule(delayref::cell::CellRule::Negative(v)) if v == -1.0
+            &**source,
+            delayref::cell::Fault::Contact(delayref::contact::ContactError::Object {
+                field: "stiffness",
+                fault: delayref::contact::ObjectFault::Negative(v),
+                ..
+            }) if *v == -1.0
         ),
         "{e:?}"
     );

@@ -320,7 +320,6 @@ impl CellBuilder {
     pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
         super::check_output(&self.output)?;
-        check_objects(&self.objects)?;
         // The plant's model (and geometry, with a URDF of its own); its
         // tool frame found by name.
         let plant_model = self
@@ -607,29 +606,6 @@ impl CellBuilder {
     }
 }
 
-fn check_objects(objects: &[EnvObject]) -> Result<(), CellError> {
-    for (i, o) in objects.iter().enumerate() {
-        let bad = |field: &'static str, rule: CellRule| {
-            CellError::setting(FieldPath::key(field).under_index("environment", i), rule)
-        };
-        for (f, v) in [
-            ("stiffness", o.stiffness),
-            ("damping", o.damping),
-            ("friction", o.friction),
-        ] {
-            if !v.is_finite() || v < 0.0 {
-                return Err(bad(f, CellRule::Negative(v)));
-            }
-        }
-        let pose_finite = o.pose.rotation.iter().all(|x| x.is_finite())
-            && o.pose.translation.iter().all(|x| x.is_finite());
-        if !pose_finite {
-            return Err(bad("position", CellRule::Pose));
-        }
-    }
-    Ok(())
-}
-
 /// Where the setting of a [`QpError`](crate::qp::QpError) sits: the
 /// `[qp]` table's key (its joint-limit settings flat, `joint_limit_margin`;
 /// the deadline as `time_limit`), the control period for the bounds' need
@@ -677,9 +653,7 @@ fn sim_field(setting: crate::sim::SimSetting) -> FieldPath {
 /// (`environment[i]`, and the field where it names one), else `environment`.
 fn object_field(objects: &[EnvObject], e: &ContactError) -> FieldPath {
     let (name, field) = match e {
-        // A shape's parameter (a radius, a mesh).
-        ContactError::Parameter { object, .. } => (object, "shape"),
-        ContactError::Field { object, field, .. } => (object, *field),
+        ContactError::Object { object, field, .. } => (object, *field),
         ContactError::DuplicateObject(name) => (name, "name"),
         _ => return FieldPath::key("environment"),
     };

@@ -127,9 +127,7 @@ fault_from!(DrcError => Drc, LawError => Law, ControlError => Control, ContactEr
 
 fn contact_reason(e: &ContactError) -> String {
     match e {
-        ContactError::Parameter { reason, .. } | ContactError::Field { reason, .. } => {
-            reason.clone()
-        }
+        ContactError::Object { fault, .. } => fault.to_string(),
         other => other.to_string(),
     }
 }
@@ -171,12 +169,6 @@ pub enum CellRule {
     /// A value that must be finite.
     #[error("{0} must be finite")]
     NotFinite(f64),
-    /// A value that must be finite and non-negative.
-    #[error("{0} must be finite and non-negative")]
-    Negative(f64),
-    /// An object's pose with a value that is not finite.
-    #[error("position and rpy must be finite")]
-    Pose,
     /// The path leaves the robot's workspace.
     #[error("leaves the workspace of '{frame}': at l = {l:.3} s the point [{:.4}, {:.4}, {:.4}] m cannot be reached (IK residual {residual:.4})", point[0], point[1], point[2])]
     Unreachable {

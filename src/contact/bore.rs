@@ -63,6 +63,31 @@ use super::stiction::Bristles;
 /// deepest by at most `e (1 − cos 2.8°)` = 0.36 µm, 0.1 % of the clearance.
 pub const BORE_SAMPLES: usize = 64;
 
+/// What is wrong with a bore's dimensions ([`Bore::check`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum BoreFault {
+    /// A dimension that must be finite and positive.
+    #[error("bore {name} = {value} must be finite and positive")]
+    NotPositive {
+        /// Which (`radius`, `depth`, `outer_radius`).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// A chamfer that is negative or not finite.
+    #[error("bore chamfer = {0} must be finite and non-negative")]
+    Chamfer(f64),
+    /// An outer radius within the bore and its chamfer.
+    #[error("bore outer_radius = {outer_radius} must exceed radius + chamfer = {inner}")]
+    Outer {
+        /// The outer radius, m.
+        outer_radius: f64,
+        /// The radius plus the chamfer, m.
+        inner: f64,
+    },
+}
+
 /// A chamfered round bore in a cylindrical block (bore frame: origin at the
 /// mouth's centre, `z` out of the bore).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -107,28 +132,24 @@ impl BoreSurface {
 
 impl Bore {
     /// Why the bore's dimensions are invalid, if they are.
-    pub fn check(&self) -> Result<(), String> {
-        for (what, v) in [
+    pub fn check(&self) -> Result<(), BoreFault> {
+        for (name, value) in [
             ("radius", self.radius),
             ("depth", self.depth),
             ("outer_radius", self.outer_radius),
         ] {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(format!("bore {what} = {v} must be finite and positive"));
+            if !(value.is_finite() && value > 0.0) {
+                return Err(BoreFault::NotPositive { name, value });
             }
         }
         if !(self.chamfer.is_finite() && self.chamfer >= 0.0) {
-            return Err(format!(
-                "bore chamfer = {} must be finite and non-negative",
-                self.chamfer
-            ));
+            return Err(BoreFault::Chamfer(self.chamfer));
         }
         if self.outer_radius <= self.radius + self.chamfer {
-            return Err(format!(
-                "bore outer_radius = {} must exceed radius + chamfer = {}",
-                self.outer_radius,
-                self.radius + self.chamfer
-            ));
+            return Err(BoreFault::Outer {
+                outer_radius: self.outer_radius,
+                inner: self.radius + self.chamfer,
+            });
         }
         Ok(())
     }

@@ -6,7 +6,7 @@ use parry3d_f64::shape::{Ball, Cuboid, Cylinder, HalfSpace, SharedShape};
 
 use super::bore::Bore;
 use super::convert::{to_vector, z_from_y};
-use super::ContactError;
+use super::{ContactError, ObjectFault};
 use crate::spatial::Se3;
 
 /// Where a projection's rays start above its plane, m, and how far beyond
@@ -145,9 +145,10 @@ impl EnvObject {
     }
 
     pub(crate) fn validate(&self) -> Result<(), ContactError> {
-        let bad = |what: &str, v: f64| ContactError::Parameter {
+        let bad = |field: &'static str, fault: ObjectFault| ContactError::Object {
             object: self.name.clone(),
-            reason: format!("{what} = {v} must be finite and non-negative"),
+            field,
+            fault,
         };
         for (what, v) in [
             ("stiffness", self.stiffness),
@@ -155,46 +156,41 @@ impl EnvObject {
             ("friction", self.friction),
         ] {
             if !v.is_finite() || v < 0.0 {
-                return Err(bad(what, v));
+                return Err(bad(what, ObjectFault::Negative(v)));
             }
         }
         if let Some(mu_s) = self.static_friction {
             if !(mu_s.is_finite() && mu_s >= self.friction) {
-                return Err(ContactError::Field {
-                    object: self.name.clone(),
-                    field: "static_friction",
-                    reason: format!(
-                        "{mu_s} must be finite and at least friction = {}",
-                        self.friction
-                    ),
-                });
+                return Err(bad(
+                    "static_friction",
+                    ObjectFault::BelowFriction {
+                        value: mu_s,
+                        friction: self.friction,
+                    },
+                ));
             }
         }
         if let Some((a, b)) = self.active {
             if !(a.is_finite() || a == f64::NEG_INFINITY) || b.is_nan() || b < a {
-                return Err(ContactError::Parameter {
-                    object: self.name.clone(),
-                    reason: format!("active window [{a}, {b}) is not a valid interval"),
-                });
+                return Err(bad("active", ObjectFault::Window(a, b)));
             }
         }
-        let positive = |what: &str, v: f64| {
-            if v.is_finite() && v > 0.0 {
+        let pose_finite = self.pose.rotation.iter().all(|x| x.is_finite())
+            && self.pose.translation.iter().all(|x| x.is_finite());
+        if !pose_finite {
+            return Err(bad("position", ObjectFault::Pose));
+        }
+        let positive = |name: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
                 Ok(())
             } else {
-                Err(ContactError::Parameter {
-                    object: self.name.clone(),
-                    reason: format!("{what} = {v} must be finite and positive"),
-                })
+                Err(bad("shape", ObjectFault::NotPositive { name, value }))
             }
         };
         match &self.shape {
             EnvShape::Plane { normal } => {
                 if !normal.iter().all(|x| x.is_finite()) || normal.norm() <= 1e-12 {
-                    return Err(ContactError::Parameter {
-                        object: self.name.clone(),
-                        reason: "plane normal must be a finite non-zero vector".into(),
-                    });
+                    return Err(bad("shape", ObjectFault::Normal));
                 }
             }
             EnvShape::Box { half_extents } => {
@@ -212,24 +208,21 @@ impl EnvObject {
                 source,
                 solid,
             } => {
-                let bad = |reason: String| ContactError::Parameter {
-                    object: self.name.clone(),
-                    reason: format!("mesh {source}: {reason}"),
-                };
                 if mesh.triangles.is_empty() {
-                    return Err(bad("no triangles".into()));
+                    return Err(bad("shape", ObjectFault::EmptyMesh(source.clone())));
                 }
                 let open = mesh.open_edges();
                 if *solid && open > 0 {
-                    return Err(bad(format!(
-                        "{open} edges are not shared by exactly two triangles: a solid must be closed (or give solid = false for a one-sided surface)"
-                    )));
+                    return Err(bad(
+                        "shape",
+                        ObjectFault::OpenMesh {
+                            file: source.clone(),
+                            open,
+                        },
+                    ));
                 }
             }
-            EnvShape::Bore(bore) => bore.check().map_err(|reason| ContactError::Parameter {
-                object: self.name.clone(),
-                reason,
-            })?,
+            EnvShape::Bore(bore) => bore.check().map_err(|f| bad("shape", f.into()))?,
         }
         Ok(())
     }

@@ -43,7 +43,7 @@ pub mod linearize;
 pub mod mesh;
 pub mod stiction;
 
-pub use bore::{Bore, BoreSurface, BORE_SAMPLES};
+pub use bore::{Bore, BoreFault, BoreSurface, BORE_SAMPLES};
 pub use environment::{hole, EnvObject, EnvShape};
 pub use linearize::{ContactLinearization, Linearized};
 
@@ -61,28 +61,80 @@ use convert::{from_vector, to_pose, z_from_y, Manifolds};
 /// grows linearly with slip instead of jumping to `μ F_n`.
 pub const FRICTION_VELOCITY: f64 = 1e-3;
 
+/// What is wrong with a setting of an environment object
+/// ([`ContactError::Object`]).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ObjectFault {
+    /// A value that must be finite and non-negative.
+    #[error("{0} must be finite and non-negative")]
+    Negative(f64),
+    /// A shape's size that must be finite and positive.
+    #[error("{name} = {value} must be finite and positive")]
+    NotPositive {
+        /// Which (`radius`, `length`, `box half extent`).
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// Static friction below the kinetic, or not finite.
+    #[error("{value} must be finite and at least friction = {friction}")]
+    BelowFriction {
+        /// `static_friction`.
+        value: f64,
+        /// `friction`.
+        friction: f64,
+    },
+    /// An `active` window that is not an interval.
+    #[error("[{0}, {1}) is not a valid interval")]
+    Window(f64, f64),
+    /// A plane's normal that is zero or not finite.
+    #[error("plane normal must be a finite non-zero vector")]
+    Normal,
+    /// A pose with a value that is not finite.
+    #[error("position and rpy must be finite")]
+    Pose,
+    /// A mesh without triangles.
+    #[error("mesh {0}: no triangles")]
+    EmptyMesh(String),
+    /// A solid mesh that is not closed.
+    #[error("mesh {file}: {open} edges are not shared by exactly two triangles: a solid must be closed (or give solid = false for a one-sided surface)")]
+    OpenMesh {
+        /// The mesh's file.
+        file: String,
+        /// How many edges are open.
+        open: usize,
+    },
+    /// A bore's dimensions.
+    #[error(transparent)]
+    Bore(#[from] bore::BoreFault),
+    /// Stiction on a contact that touches through a flat face.
+    #[error("stiction is modelled on bores and on point contacts (a ball tool, other links' shapes); contact '{0}' touches through a flat face")]
+    FlatFace(String),
+}
+
 /// Bad contact configuration.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum ContactError {
-    /// An environment object parameter is invalid.
-    #[error("environment object '{object}': {reason}")]
-    Parameter {
+    /// A setting of an environment object is invalid.
+    #[error("environment object '{object}': {field}: {fault}")]
+    Object {
         /// The object.
         object: String,
-        /// What is wrong.
-        reason: String,
-    },
-    /// One field of an environment object is invalid (its scenario name,
-    /// such as `static_friction`).
-    #[error("environment object '{object}': {field}: {reason}")]
-    Field {
-        /// The object.
-        object: String,
-        /// The field.
+        /// The setting, by its scenario name (`stiffness`, `shape`,
+        /// `static_friction`, `active`, `position`).
         field: &'static str,
         /// What is wrong.
-        reason: String,
+        fault: ObjectFault,
+    },
+    /// No object has that index.
+    #[error("no environment object {index} (there are {count})")]
+    NoObject {
+        /// The index asked for.
+        index: usize,
+        /// How many there are.
+        count: usize,
     },
     /// A robot collision shape that cannot be used (mesh files are not loaded).
     #[error("link '{link}': {reason}")]
@@ -425,13 +477,10 @@ impl ContactModel {
             let o = &objects[p.object];
             sticks.push(match (p.bore, o.static_friction) {
                 (None, Some(_)) if p.multi_point => {
-                    return Err(ContactError::Field {
+                    return Err(ContactError::Object {
                         object: o.name.clone(),
                         field: "static_friction",
-                        reason: format!(
-                            "stiction is modelled on bores and on point contacts (a ball tool, other links' shapes); contact '{}' touches through a flat face",
-                            p.name
-                        ),
+                        fault: ObjectFault::FlatFace(p.name.clone()),
                     })
                 }
                 (None, Some(_)) => Some(stiction::Anchor::default()),
@@ -467,9 +516,10 @@ impl ContactModel {
     pub fn set_stiffness(&mut self, object: usize, stiffness: f64) -> Result<(), ContactError> {
         let o = self.object_mut(object)?;
         if !(stiffness.is_finite() && stiffness >= 0.0) {
-            return Err(ContactError::Parameter {
+            return Err(ContactError::Object {
                 object: o.name.clone(),
-                reason: format!("stiffness {stiffness} must be finite and non-negative"),
+                field: "stiffness",
+                fault: ObjectFault::Negative(stiffness),
             });
         }
         o.stiffness = stiffness;
@@ -480,9 +530,9 @@ impl ContactModel {
         let count = self.objects.len();
         self.objects
             .get_mut(object)
-            .ok_or_else(|| ContactError::Parameter {
-                object: format!("#{object}"),
-                reason: format!("no such object (there are {count})"),
+            .ok_or(ContactError::NoObject {
+                index: object,
+                count,
             })
     }
 
