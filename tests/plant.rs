@@ -486,3 +486,30 @@ fn regex_free_scale_masses(text: &str, f: f64) -> String {
     out.push_str(rest);
     out
 }
+
+#[test]
+fn a_bad_plant_model_names_its_field() {
+    // `PlantModel::apply` owns these checks; its typed error names the field.
+    for (path, value, want) in [
+        (
+            "plant.mass_scale",
+            "-1.0",
+            "plant.mass_scale: -1 must be finite and positive",
+        ),
+        (
+            "plant.link_mass_scale",
+            "{ wrist_3_link = 0.0 }",
+            "plant.link_mass_scale: link 'wrist_3_link': 0 must be finite and positive",
+        ),
+        (
+            "plant.link_mass_scale",
+            "{ base_link = 2.0 }",
+            "plant.link_mass_scale: link 'base_link' does not move (it is on the base)",
+        ),
+    ] {
+        let mut s = common::bundled("polish_ur5e");
+        s.set(path, value).unwrap();
+        let e = s.build().unwrap_err().to_string();
+        assert!(e.contains(want), "{path} = {value}: {e}");
+    }
+}

@@ -326,7 +326,7 @@ impl CellBuilder {
             .plant
             .0
             .apply(&self.model)
-            .map_err(|e| CellError::setting(FieldPath::key("plant"), e))?;
+            .map_err(|e| CellError::setting(plant_field(&e), e))?;
         let plant_tool = plant_model
             .frame_id(&self.model.frame(self.tool).name)
             .map_err(|e| CellError::setting(FieldPath::key("urdf").under("plant"), e))?;
@@ -627,6 +627,14 @@ fn qp_field(e: &crate::qp::QpError) -> FieldPath {
         _ => return FieldPath::key("qp"),
     };
     FieldPath::key(key).under("qp")
+}
+
+/// Where a plant model's error sits in the cell's description.
+fn plant_field(e: &crate::sim::PlantModelError) -> FieldPath {
+    match e.field() {
+        Some(f) => FieldPath::key(f).under("plant"),
+        None => FieldPath::key("plant"),
+    }
 }
 
 /// `drc.approach`.

@@ -96,8 +96,11 @@ pub enum Fault {
     #[error(transparent)]
     Approach(ApproachError),
     /// The plant's model change (`PlantModel::apply`) refused it.
+    #[error(transparent)]
+    Plant(crate::sim::PlantModelError),
+    /// A model lookup refused it (a frame that is not in the plant's model).
     #[error("{0}")]
-    Plant(std::sync::Arc<crate::model::ModelError>),
+    Model(std::sync::Arc<crate::model::ModelError>),
     /// Kinematics refused it (a frame that is not in the model).
     #[error(transparent)]
     Dynamics(DynamicsError),
@@ -123,7 +126,7 @@ macro_rules! fault_from {
 }
 fault_from!(DrcError => Drc, LawError => Law, ControlError => Control, ContactError => Contact,
     ApproachError => Approach, DynamicsError => Dynamics, SimError => Sim, CellRule => Rule,
-    super::OutputError => Output, crate::qp::QpError => Qp);
+    super::OutputError => Output, crate::qp::QpError => Qp, crate::sim::PlantModelError => Plant);
 
 fn contact_reason(e: &ContactError) -> String {
     match e {
@@ -147,7 +150,7 @@ impl Fault {
 
 impl From<crate::model::ModelError> for Fault {
     fn from(e: crate::model::ModelError) -> Self {
-        Fault::Plant(std::sync::Arc::new(e))
+        Fault::Model(std::sync::Arc::new(e))
     }
 }
 

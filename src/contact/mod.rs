@@ -528,12 +528,10 @@ impl ContactModel {
 
     fn object_mut(&mut self, object: usize) -> Result<&mut EnvObject, ContactError> {
         let count = self.objects.len();
-        self.objects
-            .get_mut(object)
-            .ok_or(ContactError::NoObject {
-                index: object,
-                count,
-            })
+        self.objects.get_mut(object).ok_or(ContactError::NoObject {
+            index: object,
+            count,
+        })
     }
 
     /// Holds every contact's friction force at its value in the last

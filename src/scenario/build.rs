@@ -836,17 +836,6 @@ impl Scenario {
                 let path = self.folder().join(file);
                 let own = Model::from_urdf_file_with(&path, &self.load_options())
                     .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
-                if own.joint_names() != model.joint_names() {
-                    return Err(err(
-                        "urdf",
-                        format!(
-                            "{}: its joints {:?} are not [robot]'s {:?} (by name, in velocity order)",
-                            path.display(),
-                            own.joint_names(),
-                            model.joint_names()
-                        ),
-                    ));
-                }
                 // The tool is on the plant as on the controller's model.
                 match self.tool()? {
                     Some(t) => Some(self.mount_tool(own, &t)?),
@@ -860,9 +849,11 @@ impl Scenario {
             mass_scale: p.mass_scale.unwrap_or(1.0),
             link_scales,
         };
+        // Applied here too for `plant_parts` (the MuJoCo plant's build),
+        // which builds no cell; the error names its own field.
         plant_model
             .apply(model)
-            .map_err(|e| err("mass_scale", e.to_string()))?;
+            .map_err(|e| err(e.field().unwrap_or("urdf"), e.to_string()))?;
         Ok((plant_model, settings))
     }
 

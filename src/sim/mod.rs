@@ -122,7 +122,9 @@ mod stiff;
 mod tick_state;
 
 pub use error::{SimError, SimSetting, StiffContact};
-pub use plant::{Payload, PlantError, PlantModel, PlantSettings, StopHits, MAX_LATENCY};
+pub use plant::{
+    Payload, PlantError, PlantModel, PlantModelError, PlantSettings, StopHits, MAX_LATENCY,
+};
 pub use recorder::{Observer, Recorder, Signal, SignalGroup, SimSample};
 pub use sensor::SensorSettings;
 pub use servo::ServoSettings;

@@ -15,7 +15,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use crate::model::{FrameId, Model, ModelError};
+use crate::model::{FrameId, Model};
 use crate::spatial::Inertia;
 
 /// Below this speed, rad/s (m/s), a joint with dry friction may stick
@@ -69,18 +69,15 @@ impl PlantModel {
     /// The plant's model: [`model`](Self::model) or else `model`, with the
     /// links scaled, then the payload added to the body that carries its
     /// frame. The frames are `model`'s, found in the plant's by name.
-    pub fn apply(&self, model: &Model) -> Result<Model, ModelError> {
+    pub fn apply(&self, model: &Model) -> Result<Model, PlantModelError> {
         let mut plant = match &self.model {
             None => model.clone(),
             Some(own) => {
                 if own.joint_names() != model.joint_names() {
-                    return Err(ModelError::Parameter {
-                        what: "plant URDF".into(),
-                        reason: format!(
-                            "its joints {:?} are not the controller's {:?} (by name, in velocity order)",
-                            own.joint_names(),
-                            model.joint_names()
-                        ),
+                    let names = |m: &Model| m.joint_names().iter().map(|n| n.to_string()).collect();
+                    return Err(PlantModelError::Joints {
+                        own: names(own),
+                        controller: names(model),
                     });
                 }
                 own.clone()
@@ -88,10 +85,7 @@ impl PlantModel {
         };
         let s = self.mass_scale;
         if !(s.is_finite() && s > 0.0) {
-            return Err(ModelError::Parameter {
-                what: "plant mass scale".into(),
-                reason: format!("{s} must be finite and positive"),
-            });
+            return Err(PlantModelError::MassScale(s));
         }
         if s != 1.0 {
             for j in 1..=plant.nv() {
@@ -109,14 +103,13 @@ impl PlantModel {
         let in_plant = |plant: &Model, id: FrameId| plant.frame_id(&model.frame(id).name);
         for &(frame, f) in &self.link_scales {
             let frame = plant.frame(in_plant(&plant, frame)?).clone();
-            if !(f.is_finite() && f > 0.0) || frame.joint == 0 {
-                return Err(ModelError::Parameter {
-                    what: format!("plant mass scale of link '{}'", frame.name),
-                    reason: if frame.joint == 0 {
-                        "the link does not move (it is on the base)".into()
-                    } else {
-                        format!("{f} must be finite and positive")
-                    },
+            if frame.joint == 0 {
+                return Err(PlantModelError::LinkOnBase(frame.name));
+            }
+            if !(f.is_finite() && f > 0.0) {
+                return Err(PlantModelError::LinkScale {
+                    link: frame.name,
+                    value: f,
                 });
             }
             let i = plant.inertias()[frame.joint];
@@ -132,10 +125,7 @@ impl PlantModel {
         if let Some(p) = &self.payload {
             let frame = plant.frame(in_plant(&plant, p.frame)?).clone();
             if frame.joint == 0 {
-                return Err(ModelError::Parameter {
-                    what: format!("payload at '{}'", frame.name),
-                    reason: "the frame does not move (it is on the base)".into(),
-                });
+                return Err(PlantModelError::PayloadOnBase(frame.name));
             }
             let added = Inertia::from_com(p.mass, p.com, p.inertia).transformed(&frame.placement);
             let mut body = plant.inertias()[frame.joint];
@@ -143,6 +133,63 @@ impl PlantModel {
             plant.set_body_inertia(frame.joint, body)?;
         }
         Ok(plant)
+    }
+}
+
+/// Why a [`PlantModel`] cannot be applied.
+#[derive(Debug, Clone, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlantModelError {
+    /// The plant's own URDF has other joints than the controller's.
+    #[error(
+        "its joints {own:?} are not the controller's {controller:?} (by name, in velocity order)"
+    )]
+    Joints {
+        /// The plant's joints.
+        own: Vec<String>,
+        /// The controller's.
+        controller: Vec<String>,
+    },
+    /// A whole-arm mass scale that is not finite and positive.
+    #[error("{0} must be finite and positive")]
+    MassScale(f64),
+    /// A link's mass scale that is not finite and positive.
+    #[error("link '{link}': {value} must be finite and positive")]
+    LinkScale {
+        /// The link.
+        link: String,
+        /// The scale.
+        value: f64,
+    },
+    /// A mass scale on a link that does not move.
+    #[error("link '{0}' does not move (it is on the base)")]
+    LinkOnBase(String),
+    /// A payload on a frame that does not move.
+    #[error("payload at '{0}': the frame does not move (it is on the base)")]
+    PayloadOnBase(String),
+    /// A frame the plant's model does not have, or an inertia it refuses
+    /// (shared: [`ModelError`](crate::model::ModelError) is not `Clone`).
+    #[error("{0}")]
+    Model(std::sync::Arc<crate::model::ModelError>),
+}
+
+impl PlantModelError {
+    /// The [`PlantModel`] field at fault, by its scenario name under
+    /// `[plant]` (`urdf`, `mass_scale`, `link_mass_scale`, `payload`), if one.
+    pub fn field(&self) -> Option<&'static str> {
+        match self {
+            Self::Joints { .. } => Some("urdf"),
+            Self::MassScale(_) => Some("mass_scale"),
+            Self::LinkScale { .. } | Self::LinkOnBase(_) => Some("link_mass_scale"),
+            Self::PayloadOnBase(_) => Some("payload"),
+            Self::Model(_) => None,
+        }
+    }
+}
+
+impl From<crate::model::ModelError> for PlantModelError {
+    fn from(e: crate::model::ModelError) -> Self {
+        Self::Model(std::sync::Arc::new(e))
     }
 }
 
