@@ -320,22 +320,7 @@ impl CellBuilder {
     pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
         super::check_output(&self.output)?;
-        // The plant's model (and geometry, with a URDF of its own); its
-        // tool frame found by name.
-        let plant_model = self
-            .plant
-            .0
-            .apply(&self.model)
-            .map_err(|e| CellError::setting(plant_field(&e), e))?;
-        let plant_tool = plant_model
-            .frame_id(&self.model.frame(self.tool).name)
-            .map_err(|e| CellError::setting(FieldPath::key("urdf").under("plant"), e))?;
-        let contacts = ContactModel::new(
-            &plant_model,
-            self.contact_links.shapes(plant_tool),
-            self.objects.clone(),
-        )
-        .map_err(|e| CellError::setting(object_field(&self.objects, &e), e))?;
+        let (plant_model, contacts) = self.plant_and_contacts()?;
         let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
         let path = self
             .path
@@ -387,27 +372,10 @@ impl CellBuilder {
             });
         }
         let controller = self.controller(path, inner, (&contact_names, laws), approach.as_ref())?;
-        let sim_error = |e: SimError| match e {
-            SimError::Setting { name, .. } => CellError::setting(sim_field(name), e),
-            other => CellError::Run(other),
-        };
-        let mut simulator = Simulator::new(&plant_model, contacts, self.sim).map_err(sim_error)?;
-        simulator
-            .set_plant(self.plant.1.clone())
-            .map_err(sim_error)?;
-        simulator.set_sensor(self.sensor).map_err(sim_error)?;
-        {
+        let simulator = {
             use crate::control::Controller;
-            simulator
-                .check_command(controller.command_kind())
-                .map_err(sim_error)?;
-        }
-        let nv = self.model.nv();
-        simulator
-            .set_state(0.0, &self.initial_q, &vec![0.0; nv])
-            .map_err(|e| {
-                CellError::setting(FieldPath::key("initial_q").under("robot"), Fault::Sim(e))
-            })?;
+            self.simulator(&plant_model, contacts, controller.command_kind())?
+        };
         Ok(Cell {
             model: self.model,
             tool: self.tool,
@@ -423,6 +391,52 @@ impl CellBuilder {
             approach,
             auto_rate_filter: self.auto_rate_filter,
         })
+    }
+
+    /// The plant's model (and geometry, with a URDF of its own) and its
+    /// contacts, the tool frame found in it by name.
+    fn plant_and_contacts(&self) -> Result<(Model, ContactModel), CellError> {
+        let plant_model = self
+            .plant
+            .0
+            .apply(&self.model)
+            .map_err(|e| CellError::setting(plant_field(&e), e))?;
+        let plant_tool = plant_model
+            .frame_id(&self.model.frame(self.tool).name)
+            .map_err(|e| CellError::setting(FieldPath::key("urdf").under("plant"), e))?;
+        let contacts = ContactModel::new(
+            &plant_model,
+            self.contact_links.shapes(plant_tool),
+            self.objects.clone(),
+        )
+        .map_err(|e| CellError::setting(object_field(&self.objects, &e), e))?;
+        Ok((plant_model, contacts))
+    }
+
+    /// The simulator of the plant, at rest at the initial joint positions.
+    fn simulator(
+        &self,
+        plant_model: &Model,
+        contacts: ContactModel,
+        command: crate::control::CommandKind,
+    ) -> Result<Simulator, CellError> {
+        let sim_error = |e: SimError| match e {
+            SimError::Setting { name, .. } => CellError::setting(sim_field(name), e),
+            other => CellError::Run(other),
+        };
+        let mut simulator = Simulator::new(plant_model, contacts, self.sim).map_err(sim_error)?;
+        simulator
+            .set_plant(self.plant.1.clone())
+            .map_err(sim_error)?;
+        simulator.set_sensor(self.sensor).map_err(sim_error)?;
+        simulator.check_command(command).map_err(sim_error)?;
+        let nv = self.model.nv();
+        simulator
+            .set_state(0.0, &self.initial_q, &vec![0.0; nv])
+            .map_err(|e| {
+                CellError::setting(FieldPath::key("initial_q").under("robot"), Fault::Sim(e))
+            })?;
+        Ok(simulator)
     }
 
     /// The approach's plan ([`approach`](Self::approach)) along `path`,

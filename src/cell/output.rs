@@ -99,29 +99,11 @@ impl RunOutput {
 }
 
 /// Writes the standard plots of a record into `out`; returns the files.
-// About 80 lines, mostly the table of the four plots and their series.
+/// A plot of signals the record did not keep (`output.signals`) is not
+/// drawn.
 pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError> {
     let sig = |s: Signal| rec.signal(s).unwrap_or_default();
     let t = rec.time();
-    let mut files = Vec::new();
-    // A plot of signals the record did not keep (`output.signals`) is
-    // not drawn.
-    let plot = |name: &str, title: &str, ylabel: &str, series: &[Series]| {
-        let kept: Vec<Series> = series
-            .iter()
-            .filter(|s| s.y.len() == t.len())
-            .map(|s| Series { ..*s })
-            .collect();
-        if kept.is_empty() {
-            return Ok(None);
-        }
-        let p = out.join(name);
-        line_plot(&p, title, "t [s]", ylabel, &kept).map_err(|e| CellError::Write {
-            path: p.clone(),
-            reason: e.to_string(),
-        })?;
-        Ok::<Option<PathBuf>, CellError>(Some(p))
-    };
     let axes: Vec<(String, Vec<f64>)> = ["x", "y", "z"]
         .iter()
         .enumerate()
@@ -132,62 +114,61 @@ pub fn write_plots(rec: &Recorder, out: &Path) -> Result<Vec<PathBuf>, CellError
             ]
         })
         .collect();
-    let series: Vec<Series> = axes
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.extend(plot(
-        "ee_position.png",
-        "end-effector position: desired (xd) and actual (x)",
-        "[m]",
-        &series,
-    )?);
-    let (l, d) = (rec.path_variable(), rec.delay());
-    files.extend(plot(
-        "path_variable.png",
-        "path variable l = t − t₀ − T and delay T",
-        "[s]",
-        &[
-            Series {
-                label: "l",
-                x: &t,
-                y: &l,
-            },
-            Series {
-                label: "T",
-                x: &t,
-                y: &d,
-            },
-        ],
-    )?);
+    let path = vec![
+        ("l".to_string(), rec.path_variable()),
+        ("T".to_string(), rec.delay()),
+    ];
     let forces: Vec<(String, Vec<f64>)> = rec
         .contact_names()
         .iter()
         .enumerate()
         .map(|(k, n)| (n.clone(), sig(Signal::Force(k))))
         .collect();
-    let series: Vec<Series> = forces
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.extend(plot(
-        "contact_forces.png",
-        "normal contact force per contact",
-        "F [N]",
-        &series,
-    )?);
     let taus: Vec<(String, Vec<f64>)> = (0..rec.nv())
         .map(|j| (format!("τ{j}"), sig(Signal::Tau(j))))
         .collect();
-    let series: Vec<Series> = taus
-        .iter()
-        .map(|(n, y)| Series { label: n, x: &t, y })
-        .collect();
-    files.extend(plot(
-        "joint_torques.png",
-        "commanded joint torques",
-        "[N·m | N]",
-        &series,
-    )?);
+    let plots = [
+        (
+            "ee_position.png",
+            "end-effector position: desired (xd) and actual (x)",
+            "[m]",
+            &axes,
+        ),
+        (
+            "path_variable.png",
+            "path variable l = t − t₀ − T and delay T",
+            "[s]",
+            &path,
+        ),
+        (
+            "contact_forces.png",
+            "normal contact force per contact",
+            "F [N]",
+            &forces,
+        ),
+        (
+            "joint_torques.png",
+            "commanded joint torques",
+            "[N·m | N]",
+            &taus,
+        ),
+    ];
+    let mut files = Vec::new();
+    for (name, title, ylabel, series) in plots {
+        let kept: Vec<Series> = series
+            .iter()
+            .filter(|(_, y)| y.len() == t.len())
+            .map(|(label, y)| Series { label, x: &t, y })
+            .collect();
+        if kept.is_empty() && !series.is_empty() {
+            continue;
+        }
+        let p = out.join(name);
+        line_plot(&p, title, "t [s]", ylabel, &kept).map_err(|e| CellError::Write {
+            path: p.clone(),
+            reason: e.to_string(),
+        })?;
+        files.push(p);
+    }
     Ok(files)
 }
