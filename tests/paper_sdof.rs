@@ -415,7 +415,21 @@ fn bad_parameters_are_errors_not_panics() {
         vec![s],
     )
     .unwrap_err();
-    assert!(e.to_string().contains("stiffness = -5"), "{e}");
+    assert!(
+        matches!(
+            &e,
+            delayref::contact::ContactError::Object {
+                field: "stiffness",
+                fault: delayref::contact::ObjectFault::Negative(k),
+                ..
+            } if *k == -5.0
+        ),
+        "{e:?}"
+    );
+    assert_eq!(
+        e.to_string(),
+        "environment object 'surface': stiffness: -5 must be finite and non-negative"
+    );
 }
 
 #[test]
