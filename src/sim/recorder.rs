@@ -423,6 +423,27 @@ impl Recorder {
         )
     }
 
+    /// Appends the full row of a tick: the columns of
+    /// [`header`](Self::header) with every signal kept.
+    fn push_row(row: &mut Vec<f64>, s: &SimSample, contacts: usize) {
+        row.push(s.t);
+        row.extend_from_slice(s.q);
+        row.extend_from_slice(s.v);
+        row.extend_from_slice(s.tau);
+        let g = &s.signals;
+        row.extend([g.path_variable, g.delay, g.delay_rate]);
+        row.extend(g.reference_position.iter());
+        row.extend(g.tool_position.iter());
+        row.push(g.ik_residual);
+        for c in s.contacts.iter().take(contacts) {
+            row.push(c.normal_force);
+            row.push(c.depth);
+        }
+        for _ in s.contacts.len()..contacts {
+            row.extend([0.0, 0.0]);
+        }
+    }
+
     /// Writes the CSV file.
     pub fn write_csv(&self, path: &Path) -> Result<(), std::io::Error> {
         let file = std::fs::File::create(path)?;
@@ -448,28 +469,14 @@ impl Observer for Recorder {
         if !keep {
             return;
         }
-        let row = &mut self.row;
-        row.clear();
-        row.push(s.t);
-        row.extend_from_slice(s.q);
-        row.extend_from_slice(s.v);
-        row.extend_from_slice(s.tau);
-        let g = &s.signals;
-        row.extend([g.path_variable, g.delay, g.delay_rate]);
-        row.extend(g.reference_position.iter());
-        row.extend(g.tool_position.iter());
-        row.push(g.ik_residual);
-        for c in s.contacts.iter().take(self.contact_names.len()) {
-            row.push(c.normal_force);
-            row.push(c.depth);
-        }
-        for _ in s.contacts.len()..self.contact_names.len() {
-            row.extend([0.0, 0.0]);
-        }
-        if self.width == row.len() {
-            self.values.extend_from_slice(row);
+        let full = self.kept.len();
+        if self.width == full {
+            // Every signal kept (the default): straight into the record.
+            Self::push_row(&mut self.values, s, self.contact_names.len());
         } else {
-            let kept = row.iter().zip(&self.kept).filter(|(_, k)| k.is_some());
+            self.row.clear();
+            Self::push_row(&mut self.row, s, self.contact_names.len());
+            let kept = self.row.iter().zip(&self.kept).filter(|(_, k)| k.is_some());
             self.values.extend(kept.map(|(x, _)| *x));
         }
     }
