@@ -85,7 +85,7 @@ fn each_bad_option_is_its_own_error() {
         e,
         DrcError::UnknownContact {
             name: "wall".into(),
-            known: "table".into()
+            known: vec!["table".to_string()]
         }
     );
     let e = builder(&model)
@@ -121,7 +121,7 @@ fn each_bad_option_is_its_own_error() {
         e,
         DrcError::UnknownContact {
             name: "tabel".into(),
-            known: "table".into()
+            known: vec!["table".to_string()]
         }
     );
     let e = builder(&model)

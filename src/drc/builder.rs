@@ -26,12 +26,12 @@ pub enum DrcError {
     #[error("start time {0} s is not finite")]
     StartTime(f64),
     /// A law names a contact that was not declared.
-    #[error("delay law for unknown contact '{name}' (contacts: {known})")]
+    #[error("delay law for unknown contact '{name}' (contacts: {})", known.join(", "))]
     UnknownContact {
         /// The name given.
         name: String,
-        /// The declared contacts, comma-separated.
-        known: String,
+        /// The declared contacts.
+        known: Vec<String>,
     },
     /// Two laws for one contact.
     #[error("two delay laws for contact '{0}'")]
@@ -572,7 +572,7 @@ fn contact_index(contacts: &[String], name: &str) -> Result<usize, DrcError> {
         .position(|n| n == name)
         .ok_or_else(|| DrcError::UnknownContact {
             name: name.to_string(),
-            known: contacts.join(", "),
+            known: contacts.to_vec(),
         })
 }
 

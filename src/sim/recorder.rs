@@ -481,3 +481,43 @@ impl Observer for Recorder {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::contact::ContactState;
+
+    fn sample<'a>(t: f64, q: &'a [f64], contacts: &'a [ContactState]) -> SimSample<'a> {
+        SimSample {
+            t,
+            q,
+            v: q,
+            controller_state: &[],
+            tau: q,
+            contacts,
+            signals: ControllerSignals::default(),
+        }
+    }
+
+    #[test]
+    fn kept_signals_are_the_full_records_columns() {
+        let contacts = [ContactState::default()];
+        let mut full = Recorder::new(2, &["table"]);
+        let mut thin =
+            Recorder::new(2, &["table"]).with_signals(&[SignalGroup::Tau, SignalGroup::Depth]);
+        for k in 0..3 {
+            let q = [k as f64, 10.0 + k as f64];
+            full.observe(&sample(0.1 * k as f64, &q, &contacts));
+            thin.observe(&sample(0.1 * k as f64, &q, &contacts));
+        }
+        assert_eq!(thin.header(), ["t", "tau0", "tau1", "depth_table"]);
+        for name in thin.header() {
+            assert_eq!(thin.column(&name), full.column(&name), "{name}");
+        }
+        assert_eq!(thin.row(2), &[0.2, 2.0, 12.0, 0.0]);
+        assert_eq!(thin.column_of(Signal::Tau(1)), Some(2));
+        assert_eq!(thin.column_of(Signal::Q(0)), None);
+        assert_eq!(thin.signal(Signal::Force(0)), None);
+        assert_eq!(full.header().len(), 1 + 3 * 2 + 10 + 2);
+    }
+}
