@@ -334,3 +334,49 @@ fn run_writes_csv_plots_and_summary() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn bad_values_are_named_by_their_own_dotted_path() {
+    // Each error names the field that was set, as `--set` names it, and
+    // says the owner's rule once.
+    for (name, path, value, want) in [
+        ("polish_ur5e", "inner.kp", "nan", "inner.kp: kp = NaN must be finite and non-negative"),
+        ("polish_ur5e", "inner.kd_null", "-1", "inner.kd_null: kd_null = -1 must be finite and non-negative"),
+        (
+            "polish_ur5e_servo",
+            "inner.ik_damping",
+            "0",
+            "inner.ik_damping: ik_damping = 0 must be finite and positive",
+        ),
+        (
+            "polish_ur5e",
+            "drc.approach.stiffness_bound",
+            "nan",
+            "drc.approach.stiffness_bound: approach setting stiffness_bound: NaN must be finite and > 0",
+        ),
+        ("polish_ur5e", "robot.initial_q[2]", "nan", "robot.initial_q[2]: NaN must be finite"),
+        (
+            "polish_ur5e",
+            "environment[0].friction",
+            "-0.1",
+            "environment[0].friction: -0.1 must be finite and non-negative",
+        ),
+        (
+            "polish_ur5e",
+            "drc.rate_filter",
+            "-3",
+            "drc.rate_filter: reference-rate filter cut-off -3 Hz must be finite and positive",
+        ),
+        (
+            "polish_ur5e",
+            "drc.force_filter",
+            "400",
+            "drc.force_filter: force filter cut-off 400 Hz is too high for the control period 0.001 s",
+        ),
+    ] {
+        let mut s = common::bundled(name);
+        s.set(path, value).unwrap();
+        let e = s.build().unwrap_err().to_string();
+        assert!(e.contains(want), "{name}: {path} = {value}: {e}");
+    }
+}

@@ -294,7 +294,17 @@ impl CellBuilder {
         let nv = self.model.nv();
         let q0 = &self.initial_q;
         let initial_q = || FieldPath::key("initial_q").under("robot");
-        if q0.len() != nv || !q0.iter().all(|x| x.is_finite()) {
+        if let Some(i) = q0
+            .iter()
+            .position(|x| !x.is_finite())
+            .filter(|_| q0.len() == nv)
+        {
+            return Err(CellError::setting(
+                initial_q().at(i),
+                CellRule::NotFinite(q0[i]),
+            ));
+        }
+        if q0.len() != nv {
             return Err(CellError::setting(
                 initial_q(),
                 CellRule::InitialQ {
@@ -351,7 +361,15 @@ impl CellBuilder {
         let inner = self
             .inner
             .build(&self.model, self.tool, &self.initial_q)
-            .map_err(|e| CellError::setting(FieldPath::key("inner"), e))?;
+            .map_err(|e| {
+                let field = match &e {
+                    crate::control::ControlError::Gain { name, .. } => {
+                        FieldPath::key(*name).under("inner")
+                    }
+                    _ => FieldPath::key("inner"),
+                };
+                CellError::setting(field, e)
+            })?;
         if self.auto_rate_filter {
             self.rate_filter = Some(self.chosen_rate_filter(approach.as_ref())?);
         }
@@ -471,7 +489,13 @@ impl CellBuilder {
             law.as_ref(),
             settings,
         )
-        .map_err(|e| CellError::setting(approach_field(), e))?
+        .map_err(|e| {
+            let field = match &e {
+                ApproachError::Setting { name, .. } => approach_field().then(*name),
+                _ => approach_field(),
+            };
+            CellError::setting(field, e)
+        })?
         .map(|p| {
             let n = Vector3::from(p.normal);
             p.with_servo_stiffness(

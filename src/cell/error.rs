@@ -159,7 +159,7 @@ impl From<crate::model::ModelError> for Fault {
 #[non_exhaustive]
 pub enum CellRule {
     /// The initial joint positions do not fit the model.
-    #[error("has {len} values but the model has {} joints ({}), all finite", joints.len(), joints.join(", "))]
+    #[error("has {len} values but the model has {} joints ({})", joints.len(), joints.join(", "))]
     InitialQ {
         /// How many were given.
         len: usize,

@@ -86,18 +86,15 @@ impl JointComputedTorque {
         gains: JointCtGains,
         posture: &[f64],
     ) -> Result<Self, ControlError> {
-        let g = [
-            gains.kp,
-            gains.kd,
-            gains.ik_gain,
-            gains.ik_damping,
-            gains.null_gain,
-        ];
-        if g.iter().any(|x| !x.is_finite() || *x < 0.0) || gains.ik_damping == 0.0 {
-            return Err(ControlError::Config(format!(
-                "joint computed-torque gains must be finite and non-negative, with ik_damping > 0: {gains:?}"
-            )));
-        }
+        super::check_gains(
+            &[
+                ("kp", &[gains.kp]),
+                ("kd", &[gains.kd]),
+                ("ik_gain", &[gains.ik_gain]),
+                ("null_gain", &[gains.null_gain]),
+            ],
+            &[("ik_damping", gains.ik_damping)],
+        )?;
         super::check_setup(model, frame, Some(posture))?;
         let nv = model.nv();
         Ok(Self {

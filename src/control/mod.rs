@@ -114,6 +114,17 @@ pub enum ControlError {
         /// How many contacts the controller knows.
         count: usize,
     },
+    /// A gain or setting of an inner loop out of its range; `name` is its
+    /// field (`kp`, `ik_damping`), as the loop's settings and `[inner]` name it.
+    #[error("{name} = {value} must be {rule}")]
+    Gain {
+        /// The field.
+        name: &'static str,
+        /// The value at fault (the first, of a per-axis gain).
+        value: f64,
+        /// Its range, in words.
+        rule: &'static str,
+    },
     /// A configuration error (unknown contact name, bad gain...).
     #[error("controller configuration: {0}")]
     Config(String),
@@ -125,6 +136,34 @@ pub enum ControlError {
         /// Which matrix.
         what: &'static str,
     },
+}
+
+/// The first of `gains` (field name, values) with a value that is not
+/// finite and non-negative, as [`ControlError::Gain`]; then `positive`'s
+/// fields must also be non-zero.
+pub(crate) fn check_gains(
+    gains: &[(&'static str, &[f64])],
+    positive: &[(&'static str, f64)],
+) -> Result<(), ControlError> {
+    for (name, values) in gains {
+        if let Some(&value) = values.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+            return Err(ControlError::Gain {
+                name,
+                value,
+                rule: "finite and non-negative",
+            });
+        }
+    }
+    for &(name, value) in positive {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(ControlError::Gain {
+                name,
+                value,
+                rule: "finite and positive",
+            });
+        }
+    }
+    Ok(())
 }
 
 /// A torque controller, updated once per control tick.

@@ -78,16 +78,16 @@ impl OperationalSpace {
         gains: OperationalSpaceGains,
         posture: &[f64],
     ) -> Result<Self, ControlError> {
-        let all = gains.kp.iter().chain(gains.kd.iter()).copied().chain([
-            gains.kp_null,
-            gains.kd_null,
-            gains.regularization,
-        ]);
-        if all.clone().any(|x| !x.is_finite() || x < 0.0) {
-            return Err(ControlError::Config(format!(
-                "operational-space gains must be finite and non-negative: {gains:?}"
-            )));
-        }
+        super::check_gains(
+            &[
+                ("kp", gains.kp.as_slice()),
+                ("kd", gains.kd.as_slice()),
+                ("kp_null", &[gains.kp_null]),
+                ("kd_null", &[gains.kd_null]),
+                ("regularization", &[gains.regularization]),
+            ],
+            &[],
+        )?;
         super::check_setup(model, frame, Some(posture))?;
         let nv = model.nv();
         Ok(Self {

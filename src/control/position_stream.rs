@@ -104,12 +104,14 @@ impl PositionStream {
     ) -> Result<Self, ControlError> {
         let s = &settings;
         let nv = model.nv();
-        let scalars = [s.ik_gain, s.ik_damping, s.null_gain, s.max_ik_error];
-        if scalars.iter().any(|x| !x.is_finite() || *x < 0.0) || s.ik_damping == 0.0 {
-            return Err(ControlError::Config(format!(
-                "position stream: ik gains must be finite and non-negative, with ik_damping > 0: {s:?}"
-            )));
-        }
+        super::check_gains(
+            &[
+                ("ik_gain", &[s.ik_gain]),
+                ("null_gain", &[s.null_gain]),
+                ("max_ik_error", &[s.max_ik_error]),
+            ],
+            &[("ik_damping", s.ik_damping)],
+        )?;
         if !(s.velocity_scale.is_finite() && s.velocity_scale > 0.0) {
             return Err(ControlError::Config(format!(
                 "position stream: velocity_scale {} must be finite and positive",

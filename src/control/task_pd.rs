@@ -67,17 +67,16 @@ pub struct TaskPd {
 impl TaskPd {
     /// A task PD on the origin of `frame`.
     pub fn new(model: &Model, frame: FrameId, gains: TaskPdGains) -> Result<Self, ControlError> {
-        let all = [gains.kp, gains.kd, gains.kr, gains.kw];
-        if all
-            .iter()
-            .flat_map(|g| g.iter())
-            .any(|x| !x.is_finite() || *x < 0.0)
-            || !(gains.joint_damping.is_finite() && gains.joint_damping >= 0.0)
-        {
-            return Err(ControlError::Config(format!(
-                "task PD gains must be finite and non-negative: {gains:?}"
-            )));
-        }
+        super::check_gains(
+            &[
+                ("kp", gains.kp.as_slice()),
+                ("kd", gains.kd.as_slice()),
+                ("kr", gains.kr.as_slice()),
+                ("kw", gains.kw.as_slice()),
+                ("joint_damping", &[gains.joint_damping]),
+            ],
+            &[],
+        )?;
         super::check_setup(model, frame, None)?;
         Ok(Self {
             gains,
