@@ -369,6 +369,12 @@ fn bad_values_are_named_by_their_own_dotted_path() {
         ),
         (
             "polish_ur5e",
+            "drc.approach.force_loop_rate",
+            "400",
+            "drc.rate_filter: \"auto\" chose 190.98593171027",
+        ),
+        (
+            "polish_ur5e",
             "drc.force_filter",
             "400",
             "drc.force_filter: force filter cut-off 400 Hz is too high for the control period 0.001 s",

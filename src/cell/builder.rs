@@ -294,16 +294,6 @@ impl CellBuilder {
         let nv = self.model.nv();
         let q0 = &self.initial_q;
         let initial_q = || FieldPath::key("initial_q").under("robot");
-        if let Some(i) = q0
-            .iter()
-            .position(|x| !x.is_finite())
-            .filter(|_| q0.len() == nv)
-        {
-            return Err(CellError::setting(
-                initial_q().at(i),
-                CellRule::NotFinite(q0[i]),
-            ));
-        }
         if q0.len() != nv {
             return Err(CellError::setting(
                 initial_q(),
@@ -316,6 +306,12 @@ impl CellBuilder {
                         .map(|n| n.to_string())
                         .collect(),
                 },
+            ));
+        }
+        if let Some(i) = q0.iter().position(|x| !x.is_finite()) {
+            return Err(CellError::setting(
+                initial_q().at(i),
+                CellRule::NotFinite(q0[i]),
             ));
         }
         let mut data = Data::new(&self.model);
@@ -559,16 +555,42 @@ impl CellBuilder {
         if let Some(search) = self.search.clone() {
             drc = drc.search(search);
         }
-        drc.build()
-            .map_err(|e| CellError::setting(self.drc_field(&e), Fault::from_drc(e)))
+        drc.build().map_err(|e| {
+            let field = self.drc_field(&e);
+            CellError::setting(field, self.drc_fault(e, approach))
+        })
+    }
+
+    /// A [`DrcError`] as the cell's fault: a cut-off that `"auto"` chose and
+    /// the DRC's builder found too high for the period says where it came
+    /// from.
+    fn drc_fault(
+        &self,
+        e: DrcError,
+        approach: Option<&crate::drc::approach::ApproachPlan>,
+    ) -> Fault {
+        match e {
+            DrcError::RateFilter(crate::drc::CutOff::TooHigh { hz, period })
+                if self.auto_rate_filter =>
+            {
+                Fault::Rule(CellRule::AutoTooHigh {
+                    hz,
+                    rate: approach
+                        .and_then(|a| a.force_loop_rate())
+                        .unwrap_or(f64::NAN),
+                    period,
+                })
+            }
+            other => Fault::from_drc(other),
+        }
     }
 
     /// Where a [`DrcError`]'s setting sits in the cell's description.
     fn drc_field(&self, e: &DrcError) -> FieldPath {
         let drc = |key: &'static str| FieldPath::key(key).under("drc");
-        let law = |name: &str| {
-            let i = self.laws.iter().position(|(n, _)| n == name).unwrap_or(0);
-            FieldPath::root().under_index("law", i).under("drc")
+        let law = |name: &str| match self.laws.iter().position(|(n, _)| n == name) {
+            Some(i) => FieldPath::root().under_index("law", i).under("drc"),
+            None => drc("law"),
         };
         match e {
             DrcError::StartTime(_) => FieldPath::key("start_time").under("path"),
@@ -590,7 +612,7 @@ impl CellBuilder {
             DrcError::ForceFilter(_) => drc("force_filter"),
             DrcError::RateFilter(_) => drc("rate_filter"),
             DrcError::ForceSensor(f) => FieldPath::key(match f {
-                SensorFault::UnknownContact { .. } => "contact",
+                SensorFault::UnknownContact(_) => "contact",
                 SensorFault::Frame(_) => "frame",
                 _ => return drc("sensor"),
             })
@@ -619,28 +641,17 @@ impl CellBuilder {
         let Some(plan) = approach else {
             return Err(missing(AutoMissing::Approach));
         };
-        let Some(hz) = plan.auto_rate_filter() else {
-            return Err(missing(if !plan.settings.regulate {
+        // Whether the period allows it, the DRC's builder checks
+        // (`drc_fault` says that "auto" chose it).
+        plan.auto_rate_filter().ok_or_else(|| {
+            missing(if !plan.settings.regulate {
                 AutoMissing::Regulation
             } else if matches!(self.inner, InnerLoopConfig::PositionStream(_)) {
                 AutoMissing::StreamStiffness
             } else {
                 AutoMissing::Stiffness
-            }));
-        };
-        if let crate::sim::ControlRate::Period(period) = self.sim.control {
-            if 2.0 * std::f64::consts::PI * hz * period >= 1.0 {
-                return Err(CellError::setting(
-                    field(),
-                    CellRule::AutoTooHigh {
-                        hz,
-                        stiffness: plan.servo_stiffness.unwrap_or(f64::NAN),
-                        period,
-                    },
-                ));
-            }
-        }
-        Ok(hz)
+            })
+        })
     }
 }
 
@@ -766,15 +777,9 @@ fn build_laws(laws: &[(String, LawConfig)], contacts: &[String]) -> Result<Named
     let mut out: NamedLaws = Vec::new();
     for (i, (contact, cfg)) in laws.iter().enumerate() {
         let at = FieldPath::root().under_index("law", i).under("drc");
-        if !contacts.iter().any(|n| n == contact) {
-            return Err(CellError::setting(
-                at.then("contact"),
-                CellRule::UnknownContact {
-                    name: contact.clone(),
-                    known: contacts.to_vec(),
-                },
-            ));
-        }
+        crate::drc::find_contact(contacts, contact).map_err(|u| {
+            CellError::setting(at.clone().then("contact"), CellRule::UnknownContact(u))
+        })?;
         if out.iter().any(|(n, _)| n == contact) {
             return Err(CellError::setting(
                 at.then("contact"),

@@ -185,23 +185,18 @@ pub enum CellRule {
         residual: f64,
     },
     /// A law for a contact the cell does not have.
-    #[error("no contact named '{name}' (contacts: {})", known.join(", "))]
-    UnknownContact {
-        /// The name given.
-        name: String,
-        /// The cell's contacts.
-        known: Vec<String>,
-    },
+    #[error(transparent)]
+    UnknownContact(crate::drc::UnknownContact),
     /// Two laws for one contact.
     #[error("two delay laws for contact '{0}'")]
     DuplicateLaw(String),
     /// `rate_filter = "auto"` chose a cut-off too high for the period.
-    #[error("\"auto\" chose {hz} Hz from the inner loop's stiffness along the normal (K = {stiffness} N/m, from inner.kp): too high for the control period {period} s (2π·f_c·period must be < 1)")]
+    #[error("\"auto\" chose {hz} Hz from the approach's force-loop rate (drc.approach.force_loop_rate = {rate} s⁻¹): too high for the control period {period} s (2π·f_c·period must be < 1)")]
     AutoTooHigh {
         /// The cut-off chosen, Hz.
         hz: f64,
-        /// The inner loop's stiffness along the normal, N/m.
-        stiffness: f64,
+        /// The force loop's rate it was chosen from, s⁻¹.
+        rate: f64,
         /// The control period, s.
         period: f64,
     },

@@ -122,18 +122,34 @@ pub enum CutOff {
     },
 }
 
+/// A contact name that is not among the controller's contacts.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("no contact named '{name}' (contacts: {})", known.join(", "))]
+pub struct UnknownContact {
+    /// The name given.
+    pub name: String,
+    /// The contacts there are, in measurement order.
+    pub known: Vec<String>,
+}
+
+/// The measurement index of contact `name` in `contacts`.
+pub(crate) fn find_contact(contacts: &[String], name: &str) -> Result<usize, UnknownContact> {
+    contacts
+        .iter()
+        .position(|n| n == name)
+        .ok_or_else(|| UnknownContact {
+            name: name.to_string(),
+            known: contacts.to_vec(),
+        })
+}
+
 /// What is wrong with the force sensor's settings.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum SensorFault {
     /// It names a contact the controller does not have.
-    #[error("no contact named '{name}' (contacts: {})", known.join(", "))]
-    UnknownContact {
-        /// The name given.
-        name: String,
-        /// The controller's contacts.
-        known: Vec<String>,
-    },
+    #[error(transparent)]
+    UnknownContact(UnknownContact),
     /// Its frame is not in the model.
     #[error("frame index {0} out of range")]
     Frame(usize),
@@ -161,13 +177,8 @@ pub enum SearchFault {
     #[error("needs at least one contact to drive it")]
     NoContacts,
     /// A contact the controller does not have.
-    #[error("contact: no contact named '{name}' (contacts: {})", known.join(", "))]
-    UnknownContact {
-        /// The name given.
-        name: String,
-        /// The controller's contacts.
-        known: Vec<String>,
-    },
+    #[error("contact: {0}")]
+    UnknownContact(UnknownContact),
     /// A contact without a delay law.
     #[error("contact '{0}' has no delay law, so it cannot drive the search")]
     NoLaw(String),
@@ -517,14 +528,7 @@ fn search(
 ) -> Result<SpiralSearch, SearchFault> {
     let mut by_index = Vec::with_capacity(s.contacts.len());
     for name in &s.contacts {
-        let k =
-            contacts
-                .iter()
-                .position(|n| n == name)
-                .ok_or_else(|| SearchFault::UnknownContact {
-                    name: name.clone(),
-                    known: contacts.to_vec(),
-                })?;
+        let k = find_contact(contacts, name).map_err(SearchFault::UnknownContact)?;
         if laws[k].is_none() {
             return Err(SearchFault::NoLaw(name.clone()));
         }
@@ -541,13 +545,7 @@ fn sensing(
     contacts: &[String],
     mode: DelayMode,
 ) -> Result<Sensing, SensorFault> {
-    let contact = contacts
-        .iter()
-        .position(|n| *n == config.contact)
-        .ok_or_else(|| SensorFault::UnknownContact {
-            name: config.contact.clone(),
-            known: contacts.to_vec(),
-        })?;
+    let contact = find_contact(contacts, &config.contact).map_err(SensorFault::UnknownContact)?;
     if config.frame.0 >= model.frames().len() {
         return Err(SensorFault::Frame(config.frame.0));
     }
@@ -567,13 +565,10 @@ fn sensing(
 /// The laws in measurement-index order (None: that contact does not delay).
 /// The index of contact `name` in `contacts` (measurement order).
 fn contact_index(contacts: &[String], name: &str) -> Result<usize, DrcError> {
-    contacts
-        .iter()
-        .position(|n| n == name)
-        .ok_or_else(|| DrcError::UnknownContact {
-            name: name.to_string(),
-            known: contacts.to_vec(),
-        })
+    find_contact(contacts, name).map_err(|u| DrcError::UnknownContact {
+        name: u.name,
+        known: u.known,
+    })
 }
 
 fn laws_by_index(

@@ -27,9 +27,10 @@ mod safety;
 mod search;
 mod sensing;
 
+pub(crate) use builder::find_contact;
 pub use builder::{
     CutOff, DrcBuilder, DrcError, NeedsTorque, SearchFault, SearchSettings, SensorFault,
-    LAW_CHECK_FORCE,
+    UnknownContact, LAW_CHECK_FORCE,
 };
 pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport, SetLawError};
 pub use safety::{

@@ -199,7 +199,9 @@ const BORE_RIM: f64 = 0.02;
 /// span, the field prefix of its parameters, and the field of its shape.
 #[derive(Debug, Default)]
 pub(crate) struct Origins {
-    objects: Vec<(Span, String, String)>,
+    /// Per cell object: its table's span and path (`environment[i]`, or
+    /// `hole[i]` for each of a hole's parts).
+    objects: Vec<(Span, crate::field::FieldPath)>,
 }
 
 impl Scenario {
@@ -387,8 +389,7 @@ impl Scenario {
             objects.push(obj);
             origins.objects.push((
                 span,
-                format!("environment[{i}]"),
-                format!("environment[{i}].shape"),
+                crate::field::FieldPath::root().under_index("environment", i),
             ));
         }
         for (i, h) in s.hole.iter().enumerate() {
@@ -417,9 +418,10 @@ impl Scenario {
                 h.stiffness,
             ) {
                 objects.push(p.with_damping(h.damping).with_friction(h.friction));
-                origins
-                    .objects
-                    .push((span.clone(), format!("hole[{i}]"), format!("hole[{i}]")));
+                origins.objects.push((
+                    span.clone(),
+                    crate::field::FieldPath::root().under_index("hole", i),
+                ));
             }
         }
         Ok((objects, origins))
@@ -985,15 +987,12 @@ impl Scenario {
         let s = &self.spec;
         match field.head() {
             Some("environment") => {
-                let Some((span, prefix, _)) =
-                    field.head_index().and_then(|i| origins.objects.get(i))
+                let Some((span, table)) = field.head_index().and_then(|i| origins.objects.get(i))
                 else {
                     return (None, field);
                 };
                 let rest = FieldPath::from_segments(field.segments()[2..].to_vec());
-                let prefix =
-                    FieldPath::parse(prefix).unwrap_or_else(|| FieldPath::key("environment"));
-                (span.clone(), rest.under_path(&prefix))
+                (span.clone(), rest.under_path(table))
             }
             Some("drc") => (Some(s.drc.span()), field),
             Some("path") => (Some(s.path.span()), field),
