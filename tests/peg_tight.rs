@@ -507,7 +507,7 @@ fn bad_bore_and_search_fields_are_refused_with_their_place() {
         (
             "chamfer = 0.0015",
             "chamfer = -0.0015",
-            ":22: environment[0].shape: bore chamfer = -0.0015 must be finite and non-negative",
+            ":22: environment[0].shape.chamfer: bore chamfer = -0.0015 must be finite and non-negative",
         ),
         (
             "static_friction = 0.3",

@@ -260,7 +260,15 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_acceleration", "nan"),
             ],
-            ":68: qp.joint_limit_acceleration: joint limit acceleration NaN must be finite and positive",
+            ":71: qp.joint_limit_acceleration: NaN must be finite",
+        ),
+        (
+            vec![
+                ("qp.enable", "true"),
+                ("qp.joint_limits", "true"),
+                ("qp.joint_limit_acceleration", "0"),
+            ],
+            ":68: qp.joint_limit_acceleration: joint limit acceleration 0 must be finite and positive",
         ),
         (
             vec![
@@ -279,11 +287,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
             "sim.control_period: joint limits: the bounds are per control period, which needs sampled control",
         ),
     ] {
-        let mut s = common::bundled("polish_ur5e");
-        for (p, v) in &sets {
-            s.set(p, v).unwrap();
-        }
-        let e = s.build().unwrap_err().to_string();
+        let e = common::refusal(common::bundled("polish_ur5e"), &sets);
         assert!(e.contains(want), "{sets:?}: {e}");
     }
 }

@@ -340,7 +340,14 @@ fn bad_values_are_named_by_their_own_dotted_path() {
     // Each error names the field that was set, as `--set` names it, and
     // says the owner's rule once.
     for (name, path, value, want) in [
-        ("polish_ur5e", "inner.kp", "nan", "inner.kp: kp = NaN must be finite and non-negative"),
+        ("polish_ur5e", "inner.kp", "nan", "inner.kp: NaN must be finite"),
+        ("polish_ur5e", "inner.kp", "-1", "inner.kp: kp = -1 must be finite and non-negative"),
+        (
+            "polish_ur5e",
+            "inner.kd",
+            "[80.0, 80.0, -2.0, 8.0, 8.0, 8.0]",
+            "inner.kd[2]: kd = -2 must be finite and non-negative",
+        ),
         ("polish_ur5e", "inner.kd_null", "-1", "inner.kd_null: kd_null = -1 must be finite and non-negative"),
         (
             "polish_ur5e_servo",
@@ -351,10 +358,28 @@ fn bad_values_are_named_by_their_own_dotted_path() {
         (
             "polish_ur5e",
             "drc.approach.stiffness_bound",
-            "nan",
-            "drc.approach.stiffness_bound: approach setting stiffness_bound: NaN must be finite and > 0",
+            "0",
+            "drc.approach.stiffness_bound: approach setting stiffness_bound: 0 must be finite and > 0",
         ),
         ("polish_ur5e", "robot.initial_q[2]", "nan", "robot.initial_q[2]: NaN must be finite"),
+        (
+            "polish_ur5e",
+            "limits.effort",
+            "[150.0, 150.0, 150.0, -5.0, 28.0, 28.0]",
+            "limits.effort[3]: effort limit -5 must be positive",
+        ),
+        (
+            "polish_ur5e",
+            "path.width",
+            "-0.1",
+            "path.width: path parameter width is invalid: -0.1 must be finite and positive",
+        ),
+        (
+            "polish_ur5e_servo",
+            "sim.control_period",
+            "-1",
+            "sim.control_period: period = -1 must be finite and positive",
+        ),
         (
             "polish_ur5e",
             "environment[0].friction",
@@ -380,9 +405,8 @@ fn bad_values_are_named_by_their_own_dotted_path() {
             "drc.force_filter: force filter cut-off 400 Hz is too high for the control period 0.001 s",
         ),
     ] {
-        let mut s = common::bundled(name);
-        s.set(path, value).unwrap();
-        let e = s.build().unwrap_err().to_string();
+        let e = common::refusal(common::bundled(name), &[(path, value)]);
         assert!(e.contains(want), "{name}: {path} = {value}: {e}");
+        assert!(e.matches(" must ").count() <= 1, "one rule, once: {e}");
     }
 }

@@ -94,13 +94,15 @@ fn static_friction_is_checked_and_a_flat_pad_is_refused_by_name() {
         ("nan", "NaN must be finite"),
         ("-1", "-1 must be finite"),
     ] {
-        let mut s = polish(None);
-        s.set("environment[0].static_friction", value).unwrap();
-        let e = s.build().unwrap_err().to_string();
+        let e = common::refusal(polish(None), &[("environment[0].static_friction", value)]);
         assert!(
-            e.contains(":9: environment[0].static_friction: ") && e.contains(want),
+            e.contains("environment[0].static_friction: ") && e.contains(want),
             "{e}"
         );
+        // The line: of the object's table for a range, of the value for
+        // the parser's rule.
+        let line = if value == "nan" { ":16: " } else { ":9: " };
+        assert!(e.contains(line), "{e}");
     }
     // The cylinder's flat pad touches through a manifold.
     let mut s = common::bundled("polish_cylinder_ur5e");

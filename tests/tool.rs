@@ -137,20 +137,28 @@ fn a_ball_tool_on_the_shared_panda_with_locked_fingers_presses_at_one_over_alpha
 fn bad_tools_are_named() {
     let path = common::scenario_path("polish_ur5e");
     let text = std::fs::read_to_string(&path).unwrap();
+    // Refused by the parser (a NaN) or by the build (a range).
     let with = |tool: &str| {
         Scenario::from_str_at(&format!("{text}\n[tool]\n{tool}\n"), path.clone())
-            .unwrap()
-            .build()
+            .and_then(|s| s.build().map(|_| ()))
             .unwrap_err()
             .to_string()
     };
     let e = with("shape = { type = \"sphere\", radius = -0.01 }");
-    assert!(e.contains("tool.shape"), "{e}");
+    assert!(
+        e.contains("tool.shape.radius: -0.01 m must be finite and > 0"),
+        "{e}"
+    );
+    let e = with("shape = { type = \"box\", size = [0.01, 0.0, 0.01] }");
+    assert!(
+        e.contains("tool.shape.size[1]: 0 m must be finite and > 0"),
+        "{e}"
+    );
     let e = with("shape = { type = \"disc\", radius = 0.03, thickness = 0.005 }\nmass = -1.0");
     assert!(e.contains("tool.mass"), "{e}");
     let e =
         with("shape = { type = \"box\", size = [0.01, 0.01, 0.01] }\nposition = [0.0, 0.0, nan]");
-    assert!(e.contains("tool.position"), "{e}");
+    assert!(e.contains("tool.position[2]: NaN must be finite"), "{e}");
 }
 
 #[test]

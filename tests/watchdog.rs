@@ -172,7 +172,7 @@ fn watchdog_limits_must_be_positive() {
     for (field, value) in [
         ("force_limit", "-1.0"),
         ("stale_after", "0.0"),
-        ("ik_residual", "inf"),
+        ("ik_residual", "-1e-3"),
         ("stall", "{ force = 0.0 }"),
         ("stall", "{ force = 10.0, window = -1.0 }"),
     ] {
@@ -187,6 +187,15 @@ fn watchdog_limits_must_be_positive() {
             "{field} = {value}: {e}"
         );
     }
+    // An infinite limit is refused by the file's rule for numbers, by path.
+    let e = common::refusal(
+        common::bundled("polish_ur5e"),
+        &[("drc.watchdog.ik_residual", "inf")],
+    );
+    assert!(
+        e.contains("drc.watchdog.ik_residual: inf must be finite"),
+        "{e}"
+    );
 }
 
 /// `peg_insert_panda` with the jam trigger at 15 N: above the 10 N that

@@ -67,7 +67,16 @@ fn toml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
         return Ok(value.extract::<i64>()?.to_string());
     }
     if value.is_instance_of::<PyFloat>() {
-        return Ok(format!("{:?}", value.extract::<f64>()?));
+        // TOML's spellings of the non-finite floats (Rust's `{:?}` writes
+        // `NaN`, which TOML would read as text); the scenario refuses them
+        // by the field's path.
+        let x = value.extract::<f64>()?;
+        return Ok(match x {
+            x if x.is_nan() => "nan".to_string(),
+            f64::INFINITY => "inf".to_string(),
+            f64::NEG_INFINITY => "-inf".to_string(),
+            x => format!("{x:?}"),
+        });
     }
     if value.is_instance_of::<PyString>() {
         return value.extract::<String>();

@@ -54,6 +54,17 @@ def test_scenario_errors_keep_file_line_field_reason(tmp_path):
         s.set("drc.law[0].alfa", 0.2)
     with pytest.raises(delayref.ScenarioError, match="invalid type"):
         s.set("environment[0].stiffness", "stiff")
+    # A non-finite float is refused by the entry's own path, and the
+    # scenario is left as it was.
+    with pytest.raises(delayref.ScenarioError, match=r"environment\[0\]\.position\[1\]: NaN must be finite"):
+        s.set("environment[0].position[1]", math.nan)
+    with pytest.raises(delayref.ScenarioError, match=r"inner\.kd\[0\]: -inf must be finite"):
+        s.set("inner.kd", [-math.inf] + [100.0] * 5)
+    assert all(math.isfinite(x) for x in s.get("environment[0].position"))
+    # A value out of the owner's range names its entry when the cell is built.
+    s.set("inner.kp", [4000.0, 4000.0, -1.0, 100.0, 100.0, 100.0])
+    with pytest.raises(delayref.ScenarioError, match=r"inner\.kp\[2\]: kp = -1 must be finite and non-negative"):
+        s.run()
     with pytest.raises(ValueError, match="cannot set a field"):
         s.set("environment[0].stiffness", {"a": 1})
     with pytest.raises(delayref.ScenarioError, match="cannot read scenario"):

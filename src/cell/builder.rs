@@ -338,6 +338,16 @@ impl CellBuilder {
                 CellRule::NotFinite(self.path_start),
             ));
         }
+        // The path inside the workspace first: the approach plans along it.
+        if self.check_workspace {
+            check_workspace(
+                &self.model,
+                self.tool,
+                &self.initial_q,
+                path.as_ref(),
+                self.inner.controls_orientation(),
+            )?;
+        }
         // The laws by name first: the approach's budget is one of them.
         let laws = build_laws(&self.laws, &contact_names)?;
         let approach = self.approach_plan(path.as_ref(), &laws)?;
@@ -359,8 +369,16 @@ impl CellBuilder {
             .build(&self.model, self.tool, &self.initial_q)
             .map_err(|e| {
                 let field = match &e {
-                    crate::control::ControlError::Gain { name, .. } => {
-                        FieldPath::key(*name).under("inner")
+                    // The stream's period is the cell's control period.
+                    crate::control::ControlError::Gain { name: "period", .. } => {
+                        FieldPath::key("control_period").under("sim")
+                    }
+                    crate::control::ControlError::Gain { name, index, .. } => {
+                        let gain = FieldPath::key(*name).under("inner");
+                        match index {
+                            Some(i) => gain.at(*i),
+                            None => gain,
+                        }
                     }
                     _ => FieldPath::key("inner"),
                 };
@@ -368,15 +386,6 @@ impl CellBuilder {
             })?;
         if self.auto_rate_filter {
             self.rate_filter = Some(self.chosen_rate_filter(approach.as_ref())?);
-        }
-        if self.check_workspace {
-            check_workspace(
-                &self.model,
-                self.tool,
-                &self.initial_q,
-                path.as_ref(),
-                self.inner.controls_orientation(),
-            )?;
         }
         if let Some(plan) = &approach {
             // Without a contact by the band's end, the path holds.
@@ -709,13 +718,42 @@ fn sim_field(setting: crate::sim::SimSetting) -> FieldPath {
 /// Where a contact model's error sits: the object it names
 /// (`environment[i]`, and the field where it names one), else `environment`.
 fn object_field(objects: &[EnvObject], e: &ContactError) -> FieldPath {
+    use crate::contact::{BoreFault, ObjectFault};
     let (name, field) = match e {
-        ContactError::Object { object, field, .. } => (object, *field),
-        ContactError::DuplicateObject(name) => (name, "name"),
+        ContactError::Object {
+            object,
+            field,
+            fault,
+        } => {
+            // A shape's fault names the shape's own setting.
+            let field = match fault {
+                ObjectFault::NotPositive {
+                    name: "box half extent",
+                    ..
+                } => FieldPath::key("size").under(*field),
+                ObjectFault::NotPositive { name, .. }
+                | ObjectFault::Bore(BoreFault::NotPositive { name, .. }) => {
+                    FieldPath::key(*name).under(*field)
+                }
+                ObjectFault::Bore(BoreFault::Chamfer(_)) => FieldPath::key("chamfer").under(*field),
+                ObjectFault::Bore(BoreFault::Outer { .. }) => {
+                    FieldPath::key("outer_radius").under(*field)
+                }
+                ObjectFault::Normal => FieldPath::key("normal").under(*field),
+                // The start, unless it is a start and the end comes before it.
+                ObjectFault::Window(a, _) if !(a.is_finite() || *a == f64::NEG_INFINITY) => {
+                    FieldPath::key(*field).at(0)
+                }
+                ObjectFault::Window(..) => FieldPath::key(*field).at(1),
+                _ => FieldPath::key(*field),
+            };
+            (object, field)
+        }
+        ContactError::DuplicateObject(name) => (name, FieldPath::key("name")),
         _ => return FieldPath::key("environment"),
     };
     match objects.iter().position(|o| &o.name == name) {
-        Some(i) => FieldPath::key(field).under_index("environment", i),
+        Some(i) => field.under_index("environment", i),
         None => FieldPath::key("environment"),
     }
 }

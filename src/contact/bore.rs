@@ -133,17 +133,20 @@ impl BoreSurface {
 impl Bore {
     /// Why the bore's dimensions are invalid, if they are.
     pub fn check(&self) -> Result<(), BoreFault> {
-        for (name, value) in [
-            ("radius", self.radius),
-            ("depth", self.depth),
-            ("outer_radius", self.outer_radius),
-        ] {
+        for (name, value) in [("radius", self.radius), ("depth", self.depth)] {
             if !(value.is_finite() && value > 0.0) {
                 return Err(BoreFault::NotPositive { name, value });
             }
         }
+        // The chamfer before the outer radius, whose default it sets.
         if !(self.chamfer.is_finite() && self.chamfer >= 0.0) {
             return Err(BoreFault::Chamfer(self.chamfer));
+        }
+        if !(self.outer_radius.is_finite() && self.outer_radius > 0.0) {
+            return Err(BoreFault::NotPositive {
+                name: "outer_radius",
+                value: self.outer_radius,
+            });
         }
         if self.outer_radius <= self.radius + self.chamfer {
             return Err(BoreFault::Outer {

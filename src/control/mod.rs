@@ -120,6 +120,9 @@ pub enum ControlError {
     Gain {
         /// The field.
         name: &'static str,
+        /// The entry at fault, of a per-axis gain (`None`: a scalar
+        /// setting).
+        index: Option<usize>,
         /// The value at fault (the first, of a per-axis gain).
         value: f64,
         /// Its range, in words.
@@ -146,9 +149,14 @@ pub(crate) fn check_gains(
     positive: &[(&'static str, f64)],
 ) -> Result<(), ControlError> {
     for (name, values) in gains {
-        if let Some(&value) = values.iter().find(|x| !(x.is_finite() && **x >= 0.0)) {
+        if let Some((i, &value)) = values
+            .iter()
+            .enumerate()
+            .find(|(_, x)| !(x.is_finite() && **x >= 0.0))
+        {
             return Err(ControlError::Gain {
                 name,
+                index: Some(i),
                 value,
                 rule: "finite and non-negative",
             });
@@ -158,6 +166,7 @@ pub(crate) fn check_gains(
         if !(value.is_finite() && value > 0.0) {
             return Err(ControlError::Gain {
                 name,
+                index: None,
                 value,
                 rule: "finite and positive",
             });

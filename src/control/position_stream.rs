@@ -110,26 +110,13 @@ impl PositionStream {
                 ("null_gain", &[s.null_gain]),
                 ("max_ik_error", &[s.max_ik_error]),
             ],
-            &[("ik_damping", s.ik_damping)],
+            &[
+                ("ik_damping", s.ik_damping),
+                ("velocity_scale", s.velocity_scale),
+                ("period", s.period),
+                ("acceleration_limit", s.acceleration_limit),
+            ],
         )?;
-        if !(s.velocity_scale.is_finite() && s.velocity_scale > 0.0) {
-            return Err(ControlError::Config(format!(
-                "position stream: velocity_scale {} must be finite and positive",
-                s.velocity_scale
-            )));
-        }
-        if !(s.period.is_finite() && s.period > 0.0) {
-            return Err(ControlError::Config(format!(
-                "position stream: period {} s must be finite and positive",
-                s.period
-            )));
-        }
-        if !(s.acceleration_limit.is_finite() && s.acceleration_limit > 0.0) {
-            return Err(ControlError::Config(format!(
-                "position stream: acceleration_limit {} must be finite and positive",
-                s.acceleration_limit
-            )));
-        }
         let acceleration = DVector::from_element(nv, s.acceleration_limit);
         super::check_setup(model, frame, Some(posture))?;
         let mut ik = DiffIk::new(model);

@@ -242,6 +242,11 @@ pub const ESTIMATE_DEPTH: f64 = 2e-4;
 /// The step at which the path is searched for the planned touch, s.
 const SEARCH_STEP: f64 = 1e-3;
 
+/// The most samples the search takes: a path longer than 1000 s is
+/// searched at a coarser step, so that a long (or absurd) duration costs
+/// bounded time.
+const MAX_SEARCH_STEPS: f64 = 1e6;
+
 /// The approach to the first contact of `path` (the tool frame `tool` of
 /// `model` at the reference pose) with object 0 of `planned` (the planned
 /// surface), or `None` when the path never touches it. `law` is the
@@ -281,30 +286,33 @@ pub fn plan(
         let g = path.sample(l);
         Se3::new(g.rotation, g.position)
     };
-    // The clearance to the planned surface every SEARCH_STEP of path.
-    let n = (path.duration() / SEARCH_STEP).ceil() as usize;
-    let at = |k: usize| (k as f64 * SEARCH_STEP).min(path.duration());
-    let clearance: Vec<f64> = (0..=n)
-        .map(|k| {
-            planned
-                .clearance(tool, &pose_at(at(k)), 0, far)
-                .map_or(far, |(d, _, _)| d)
-        })
-        .collect();
-    let Some(touch) = clearance.iter().position(|d| *d <= 0.0) else {
+    // The clearance to the planned surface every `step` of path, scanned
+    // lazily (nothing stored, and it stops at the band's far end).
+    let step = SEARCH_STEP.max(path.duration() / MAX_SEARCH_STEPS);
+    let n = (path.duration() / step).ceil() as usize;
+    let at = |k: usize| (k as f64 * step).min(path.duration());
+    let clearance = |k: usize| {
+        planned
+            .clearance(tool, &pose_at(at(k)), 0, far)
+            .map_or(far, |(d, _, _)| d)
+    };
+    // The last sample at least u above the surface before the touch.
+    let mut start = 0.0;
+    let Some(touch) = (0..=n).find(|&k| {
+        let d = clearance(k);
+        if d >= u {
+            start = at(k);
+        }
+        d <= 0.0
+    }) else {
         return Ok(None);
     };
     let expected = at(touch);
-    let start = clearance[..touch]
-        .iter()
-        .rposition(|d| *d >= u)
-        .map_or(0.0, at);
     // The far end half the uncertainty past it: a surface at −u still has
     // that much travel to reach the touch threshold before the hold.
-    let end = clearance[touch..]
-        .iter()
-        .position(|d| *d <= -FAR_END * u)
-        .map_or(path.duration(), |k| at(touch + k));
+    let end = (touch..=n)
+        .find(|&k| clearance(k) <= -FAR_END * u)
+        .map_or(path.duration(), at);
     let pose = pose_at(expected);
     let mass_error = |reason| ApproachError::Mass {
         l: expected,

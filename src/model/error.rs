@@ -161,6 +161,22 @@ pub enum ModelError {
         /// The name asked for.
         name: String,
     },
+    /// Effort limits of the wrong length.
+    #[error("effort limits: need {expected} values (one per velocity), got {got}")]
+    EffortLimitCount {
+        /// The model's velocity count.
+        expected: usize,
+        /// How many were given.
+        got: usize,
+    },
+    /// An effort limit that is NaN or not positive (`inf` is no limit).
+    #[error("effort limit {value} must be positive")]
+    EffortLimit {
+        /// Its velocity index.
+        index: usize,
+        /// The value.
+        value: f64,
+    },
     /// A model parameter set through the API is invalid.
     #[error("{what}: {reason}")]
     Parameter {

@@ -535,11 +535,18 @@ impl Model {
 
     /// Sets the effort limits (joint order, N·m or N, > 0; +∞ for none).
     pub fn set_effort_limits(&mut self, effort: &[f64]) -> Result<(), ModelError> {
-        if effort.len() != self.nv() || effort.iter().any(|e| e.is_nan() || *e <= 0.0) {
-            return Err(ModelError::Parameter {
-                what: "effort limits".into(),
-                reason: format!("need {} positive values, got {effort:?}", self.nv()),
+        if effort.len() != self.nv() {
+            return Err(ModelError::EffortLimitCount {
+                expected: self.nv(),
+                got: effort.len(),
             });
+        }
+        if let Some((index, &value)) = effort
+            .iter()
+            .enumerate()
+            .find(|(_, e)| e.is_nan() || **e <= 0.0)
+        {
+            return Err(ModelError::EffortLimit { index, value });
         }
         self.limits.effort.copy_from_slice(effort);
         Ok(())

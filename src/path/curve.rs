@@ -76,6 +76,10 @@ pub struct Curve {
     length: f64,
 }
 
+/// The most passes a raster takes (a larger count is a unit mistake, and
+/// its waypoints would not fit in memory).
+const MAX_RASTER_PASSES: f64 = 1e5;
+
 fn finite(name: &'static str, v: &Vector3<f64>) -> Result<(), PathError> {
     if v.iter().all(|x| x.is_finite()) {
         Ok(())
@@ -259,15 +263,21 @@ impl Curve {
         spacing: f64,
     ) -> Result<(Vec<Vector3<f64>>, f64), PathError> {
         finite("origin", &origin)?;
-        let (u, v) = match (u.try_normalize(1e-12), v.try_normalize(1e-12)) {
-            (Some(u), Some(v)) if u.dot(&v).abs() < 1e-9 => (u, v),
-            _ => {
-                return Err(PathError::Parameter {
-                    name: "raster axes",
-                    reason: "u and v must be non-zero and perpendicular".into(),
+        let axis = |name, a: Vector3<f64>| {
+            a.try_normalize(1e-12)
+                .filter(|a| a.iter().all(|x| x.is_finite()))
+                .ok_or_else(|| PathError::Parameter {
+                    name,
+                    reason: format!("{a:?} must be finite and non-zero"),
                 })
-            }
         };
+        let (u, v) = (axis("u", u)?, axis("v", v)?);
+        if u.dot(&v).abs() >= 1e-9 {
+            return Err(PathError::Parameter {
+                name: "v",
+                reason: "must be perpendicular to u".into(),
+            });
+        }
         for (name, x) in [("width", width), ("height", height), ("spacing", spacing)] {
             if !(x.is_finite() && x > 0.0) {
                 return Err(PathError::Parameter {
@@ -276,7 +286,16 @@ impl Curve {
                 });
             }
         }
-        let rows = (height / spacing).round().max(1.0) as usize + 1;
+        let passes = (height / spacing).round().max(1.0);
+        if passes > MAX_RASTER_PASSES {
+            return Err(PathError::Parameter {
+                name: "spacing",
+                reason: format!(
+                    "{height} m / {spacing} m is {passes} passes; at most {MAX_RASTER_PASSES}"
+                ),
+            });
+        }
+        let rows = passes as usize + 1;
         let step = height / (rows - 1) as f64;
         let mut pts = Vec::with_capacity(2 * rows);
         for r in 0..rows {
@@ -307,6 +326,18 @@ impl Curve {
             name: "axis",
             reason: "must be non-zero".into(),
         })?;
+        if !(standoff.is_finite() && standoff >= 0.0) {
+            return Err(PathError::Parameter {
+                name: "standoff",
+                reason: format!("{standoff} m must be finite and non-negative"),
+            });
+        }
+        if !(depth.is_finite() && depth > 0.0) {
+            return Err(PathError::Parameter {
+                name: "depth",
+                reason: format!("{depth} m must be finite and positive"),
+            });
+        }
         let above = entry - a * standoff;
         let bottom = entry + a * depth;
         Self::polyline(&[start, above, bottom], blend_radius)

@@ -92,3 +92,13 @@ pub enum PathError {
         reason: String,
     },
 }
+
+impl PathError {
+    /// The parameter at fault, as the constructor names it (`width`,
+    /// `blend_radius`, `u`).
+    pub fn name(&self) -> &'static str {
+        match self {
+            Self::Parameter { name, .. } => name,
+        }
+    }
+}

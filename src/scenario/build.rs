@@ -70,18 +70,36 @@ fn surface_of(
             tool,
         ),
     }
-    .map_err(|e| ("surface".to_string(), e.to_string()))
+    .map_err(|e| {
+        // Up along the axis is the axis's fault when up is the default.
+        let up_given = matches!(
+            spec,
+            SurfaceSpec::Cylinder { up: Some(_), .. } | SurfaceSpec::Sphere { up: Some(_), .. }
+        );
+        let name = match e.name() {
+            "up" if !up_given => "axis",
+            name => name,
+        };
+        (format!("surface.{name}"), e.to_string())
+    })
 }
 
 /// The press and the approach of a path on a surface, checked.
 fn check_press(depth: f64, approach_height: f64) -> Result<(), FieldError> {
-    if depth.is_finite() && approach_height.is_finite() && approach_height > 0.0 {
-        Ok(())
-    } else {
+    if !(approach_height.is_finite() && approach_height > 0.0) {
         Err((
             "approach_height".into(),
-            "depth must be finite and approach_height finite and > 0".into(),
+            format!("{approach_height} m must be finite and > 0"),
         ))
+    } else if !(depth.is_finite() && depth > -approach_height) {
+        // A negative depth presses short of the surface, but below the
+        // approach point.
+        Err((
+            "depth".into(),
+            format!("{depth} m must be finite and above -approach_height = -{approach_height} m"),
+        ))
+    } else {
+        Ok(())
     }
 }
 
@@ -129,7 +147,7 @@ impl SurfacePlan {
         tool: &Vector3<f64>,
         timing: &TimingSpec,
     ) -> Result<crate::path::SurfacePath, FieldError> {
-        let geo = |e: crate::path::PathError| ("geometry".to_string(), e.to_string());
+        let geo = |e: crate::path::PathError| (e.name().to_string(), e.to_string());
         let tilt = self.tool_tilt.unwrap_or([0.0; 3]);
         if !finite_all(&tilt) {
             return Err(("tool_tilt".into(), format!("{tilt:?} must be finite")));
@@ -140,8 +158,7 @@ impl SurfacePlan {
         pts.extend(self.waypoints);
         let blend = self.blend.min(0.5 * (self.approach_height + self.depth));
         let curve = Curve::polyline(&pts, blend).map_err(geo)?;
-        let timing = Scenario::timing(timing, curve.length())
-            .map_err(|(f, r)| (format!("timing.{f}"), r))?;
+        let timing = Scenario::timing(timing, curve.length())?;
         let plan =
             TimedPath::new(curve, timing, Matrix3::identity(), Matrix3::identity()).map_err(geo)?;
         Ok(crate::path::SurfacePath::new(surface, plan)
@@ -226,9 +243,21 @@ impl Scenario {
             .map_err(|e| self.cell_error(e, &Origins::default()))?;
         let (objects, origins) = self.objects()?;
         let pspan = Some(s.path.span());
-        let (path, start_time) = self
-            .path(s.path.get_ref(), &start_pose, &objects)
-            .map_err(|(f, r)| err(pspan.clone(), &format!("path.{f}"), r))?;
+        let (path, start_time) =
+            self.path(s.path.get_ref(), &start_pose, &objects)
+                .map_err(|(f, r)| {
+                    // The constructor's parameter where the file has it, else
+                    // the nearest table that holds it: a parameter derived
+                    // from several (a raster's waypoints) is the path's.
+                    let mut field = format!("path.{f}");
+                    while self.get(&field).is_none() {
+                        match field.rsplit_once('.') {
+                            Some((parent, _)) => field = parent.to_string(),
+                            None => break,
+                        }
+                    }
+                    err(pspan.clone(), &field, r)
+                })?;
         let ispan = Some(s.inner.span());
         let inner = Self::inner(s.inner.get_ref())
             .map_err(|(f, r)| err(ispan, &format!("inner.{f}"), r))?;
@@ -297,7 +326,13 @@ impl Scenario {
         if let Some(l) = &s.limits {
             if let Some(e) = &l.get_ref().effort {
                 model.set_effort_limits(e).map_err(|x| {
-                    self.field_error(Some(l.span()), "limits.effort", x.to_string())
+                    let field = match &x {
+                        crate::model::ModelError::EffortLimit { index, .. } => {
+                            format!("limits.effort[{index}]")
+                        }
+                        _ => "limits.effort".to_string(),
+                    };
+                    self.field_error(Some(l.span()), field, x.to_string())
                 })?;
             }
         }
@@ -983,8 +1018,23 @@ impl Scenario {
         field: crate::field::FieldPath,
         origins: &Origins,
     ) -> (Span, crate::field::FieldPath) {
-        use crate::field::FieldPath;
+        use crate::field::{FieldPath, Segment};
         let s = &self.spec;
+        // An entry of a per-axis setting written as one number (`kp =
+        // 4000`) is that number.
+        let field = match field.segments().split_last() {
+            Some((Segment::Index(_), parent)) => {
+                let parent = FieldPath::from_segments(parent.to_vec());
+                let scalar = self.get(&field.to_string()).is_none()
+                    && self.get(&parent.to_string()).is_some_and(|v| !v.is_array());
+                if scalar {
+                    parent
+                } else {
+                    field
+                }
+            }
+            _ => field,
+        };
         match field.head() {
             Some("environment") => {
                 let Some((span, table)) = field.head_index().and_then(|i| origins.objects.get(i))
@@ -1019,7 +1069,7 @@ impl Scenario {
     }
 
     fn timing(t: &TimingSpec, length: f64) -> Result<Box<dyn TimingLaw>, (String, String)> {
-        let e = |x: crate::path::PathError| ("timing".to_string(), x.to_string());
+        let e = |x: crate::path::PathError| (format!("timing.{}", x.name()), x.to_string());
         Ok(match t {
             TimingSpec::Constant { duration } => {
                 Box::new(ConstantSpeed::new(length, *duration).map_err(e)?)
@@ -1042,7 +1092,7 @@ impl Scenario {
         tool: &Se3,
         objects: &[EnvObject],
     ) -> Result<(Box<dyn Path>, f64), (String, String)> {
-        let geo = |x: crate::path::PathError| ("geometry".to_string(), x.to_string());
+        let geo = |x: crate::path::PathError| (x.name().to_string(), x.to_string());
         let r0 = tool.rotation;
         let end_rot = |rpy: &Option<[f64; 3]>| {
             rpy.map(|a| Se3::from_rpy_xyz(a, [0.0; 3]).rotation)
@@ -1070,8 +1120,12 @@ impl Scenario {
                 // A constant-speed line with fixed orientation is the paper's g(l) = b·l exactly.
                 if let (TimingSpec::Constant { duration }, None) = (timing, end_rpy) {
                     (
-                        Box::new(StraightLine::new(a, b, *duration, r0).map_err(geo)?)
-                            as Box<dyn Path>,
+                        Box::new(StraightLine::new(a, b, *duration, r0).map_err(
+                            |e| match e.name() {
+                                "duration" => ("timing.duration".to_string(), e.to_string()),
+                                _ => geo(e),
+                            },
+                        )?) as Box<dyn Path>,
                         *start_time,
                     )
                 } else {

@@ -9,6 +9,7 @@
 //! folder.
 
 mod build;
+mod numbers;
 mod run;
 mod set;
 pub mod spec;
@@ -95,13 +96,20 @@ impl Scenario {
             path: path.clone(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        Ok(Self {
+        let me = Self {
             spec,
             path,
             text: text.to_string(),
             source: text.to_string(),
             overrides: Vec::new(),
-        })
+        };
+        // The text parsed above, so it parses here too.
+        if let Ok(doc) = toml_edit::Document::parse(text) {
+            if let Some((field, span, x)) = numbers::first_non_finite(&doc) {
+                return Err(me.field_error(span, field, format!("{x} must be finite")));
+            }
+        }
+        Ok(me)
     }
 
     /// The text as loaded, before any override: with [`overrides`](Self::overrides)

@@ -46,31 +46,38 @@ impl Scenario {
         let err = |field: &str, reason: String| {
             self.field_error(span.clone(), format!("tool.{field}"), reason)
         };
-        let positive = |x: f64| x.is_finite() && x > 0.0;
-        let geometry = match &t.shape {
-            ToolShapeSpec::Sphere { radius } if positive(*radius) => {
-                Geometry::Sphere { radius: *radius }
+        // Each size by its own name: `tool.shape.radius`, `tool.shape.size[1]`.
+        let sizes: Vec<(String, f64)> = match &t.shape {
+            ToolShapeSpec::Sphere { radius } => vec![("radius".into(), *radius)],
+            ToolShapeSpec::Box { size } => {
+                (0..3).map(|i| (format!("size[{i}]"), size[i])).collect()
             }
-            ToolShapeSpec::Box { size } if size.iter().all(|x| positive(*x)) => Geometry::Box {
+            ToolShapeSpec::Cylinder { radius, length } => {
+                vec![("radius".into(), *radius), ("length".into(), *length)]
+            }
+            ToolShapeSpec::Disc { radius, thickness } => {
+                vec![("radius".into(), *radius), ("thickness".into(), *thickness)]
+            }
+        };
+        if let Some((name, x)) = sizes.iter().find(|(_, x)| !(x.is_finite() && *x > 0.0)) {
+            return Err(err(
+                &format!("shape.{name}"),
+                format!("{x} m must be finite and > 0"),
+            ));
+        }
+        let geometry = match &t.shape {
+            ToolShapeSpec::Sphere { radius } => Geometry::Sphere { radius: *radius },
+            ToolShapeSpec::Box { size } => Geometry::Box {
                 half_extents: v3(*size) / 2.0,
             },
-            ToolShapeSpec::Cylinder { radius, length }
-                if positive(*radius) && positive(*length) =>
-            {
-                Geometry::Cylinder {
-                    radius: *radius,
-                    length: *length,
-                }
-            }
-            ToolShapeSpec::Disc { radius, thickness }
-                if positive(*radius) && positive(*thickness) =>
-            {
-                Geometry::Cylinder {
-                    radius: *radius,
-                    length: *thickness,
-                }
-            }
-            _ => return Err(err("shape", "every size must be finite and > 0".into())),
+            ToolShapeSpec::Cylinder { radius, length } => Geometry::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            ToolShapeSpec::Disc { radius, thickness } => Geometry::Cylinder {
+                radius: *radius,
+                length: *thickness,
+            },
         };
         let finite = |a: &[f64]| a.iter().all(|x| x.is_finite());
         if !(finite(&t.position) && finite(&t.rpy)) {

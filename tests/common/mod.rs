@@ -106,6 +106,22 @@ pub fn scenario_path(name: &str) -> PathBuf {
     root().join(format!("scenarios/{name}.toml"))
 }
 
+/// The message of the first refusal of `sets` applied to `s` in order,
+/// then of building it: by the parser (`set`: a wrong type, a non-finite
+/// number) or by the setting's owner (`build`: a range). Panics if the
+/// cell builds.
+pub fn refusal(mut s: delayref::scenario::Scenario, sets: &[(&str, &str)]) -> String {
+    for (path, value) in sets {
+        if let Err(e) = s.set(path, value) {
+            return e.to_string();
+        }
+    }
+    match s.build() {
+        Err(e) => e.to_string(),
+        Ok(_) => panic!("{sets:?} was accepted"),
+    }
+}
+
 /// A bundled scenario.
 pub fn bundled(name: &str) -> delayref::scenario::Scenario {
     delayref::scenario::Scenario::load(scenario_path(name)).unwrap()
