@@ -358,32 +358,7 @@ impl CellBuilder {
                     .position
             })
             .collect();
-        if let (InnerLoopConfig::PositionStream(s), crate::sim::ControlRate::Period(p)) =
-            (&mut self.inner, self.sim.control)
-        {
-            // One target per control tick.
-            s.period = p;
-        }
-        let inner = self
-            .inner
-            .build(&self.model, self.tool, &self.initial_q)
-            .map_err(|e| {
-                let field = match &e {
-                    // The stream's period is the cell's control period.
-                    crate::control::ControlError::Gain { name: "period", .. } => {
-                        FieldPath::key("control_period").under("sim")
-                    }
-                    crate::control::ControlError::Gain { name, index, .. } => {
-                        let gain = FieldPath::key(*name).under("inner");
-                        match index {
-                            Some(i) => gain.at(*i),
-                            None => gain,
-                        }
-                    }
-                    _ => FieldPath::key("inner"),
-                };
-                CellError::setting(field, e)
-            })?;
+        let inner = self.built_inner_loop()?;
         if self.auto_rate_filter {
             self.rate_filter = Some(self.chosen_rate_filter(approach.as_ref())?);
         }
@@ -414,6 +389,35 @@ impl CellBuilder {
             approach,
             auto_rate_filter: self.auto_rate_filter,
         })
+    }
+
+    /// The inner loop, built; its gains' errors name `inner.<gain>[i]`.
+    fn built_inner_loop(&mut self) -> Result<Box<dyn crate::control::InnerLoop>, CellError> {
+        if let (InnerLoopConfig::PositionStream(s), crate::sim::ControlRate::Period(p)) =
+            (&mut self.inner, self.sim.control)
+        {
+            // One target per control tick.
+            s.period = p;
+        }
+        self.inner
+            .build(&self.model, self.tool, &self.initial_q)
+            .map_err(|e| {
+                let field = match &e {
+                    // The stream's period is the cell's control period.
+                    crate::control::ControlError::Gain { name: "period", .. } => {
+                        FieldPath::key("control_period").under("sim")
+                    }
+                    crate::control::ControlError::Gain { name, index, .. } => {
+                        let gain = FieldPath::key(*name).under("inner");
+                        match index {
+                            Some(i) => gain.at(*i),
+                            None => gain,
+                        }
+                    }
+                    _ => FieldPath::key("inner"),
+                };
+                CellError::setting(field, e)
+            })
     }
 
     /// The plant's model (and geometry, with a URDF of its own) and its

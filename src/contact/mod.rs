@@ -709,6 +709,9 @@ impl ContactModel {
     /// Computes every contact at `(t, q, v)` and adds the generalised contact
     /// forces `Σ J_pᵀ f` to `tau_ext`. Needs the placements of `q` in `data`
     /// (it runs forward kinematics itself).
+    // About 110 lines: one pass over the contact pairs, whose three kinds
+    // (bore, manifold, point) share the pair's buffers and the running
+    // sums; it runs every substep and allocates nothing.
     pub fn evaluate(
         &mut self,
         model: &Model,

@@ -416,6 +416,10 @@ impl DrcController {
     /// One tick: the force signal and the watchdog, the delay rate, the
     /// reference, the inner loop, the limiter and the torque-rate limit
     /// when there are some. Returns `Ṫ = 1 − l̇`.
+    // About 140 lines: the control tick, in the order its stages feed
+    // each other, over the controller's own buffers. Issue 30 makes the
+    // stages types of their own; a split into functions before that would
+    // pass a dozen borrowed fields to each.
     fn tick(
         &mut self,
         input: &ControlInput,

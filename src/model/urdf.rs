@@ -25,7 +25,7 @@ use crate::spatial::{Inertia, Se3};
 ///     .lock("panda_finger_joint2", 0.02);
 /// assert_eq!(opts.locked.len(), 2);
 /// ```
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LoadOptions {
     /// Joints to lock (name, value in rad or m): each becomes a fixed joint at
     /// that value and is merged into its parent body.

@@ -20,6 +20,8 @@ const VIEWER: &str = include_str!("viewer.js");
 pub const TEST_HOOK: &str = "hook";
 
 /// The page's text, the first run's frame count and the warnings.
+// About 80 lines: the page assembled in its order (runs, meshes, frames,
+// warnings, the script), each part a call; what remains is the glue.
 pub(super) fn page(
     dirs: &[&Path],
     options: &ReplayOptions,

@@ -209,6 +209,45 @@ fn projected_surface(
     object.projected(projection, (ur, vr), resolution)
 }
 
+/// `plant.coulomb`, or `plant.coulomb_of_effort` times the URDF's effort
+/// limits (empty: none).
+fn coulomb(
+    p: &super::spec::PlantSpec,
+    model: &crate::model::Model,
+    err: &dyn Fn(&str, String) -> ScenarioError,
+) -> Result<Vec<f64>, ScenarioError> {
+    let nv = model.nv();
+    Ok(match (&p.coulomb, p.coulomb_of_effort) {
+        (Some(_), Some(_)) => {
+            return Err(err(
+                "coulomb_of_effort",
+                "give coulomb or coulomb_of_effort, not both".into(),
+            ))
+        }
+        (Some(c), None) => c.values(nv),
+        (None, Some(f)) => {
+            if !(f.is_finite() && f >= 0.0) {
+                return Err(err(
+                    "coulomb_of_effort",
+                    format!("{f} must be finite and ≥ 0"),
+                ));
+            }
+            let effort = &model.limits().effort;
+            if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
+                return Err(err(
+                    "coulomb_of_effort",
+                    format!(
+                        "joint '{}' has no effort limit in the URDF",
+                        model.joints()[j + 1].name
+                    ),
+                ));
+            }
+            effort.iter().map(|e| f * e).collect()
+        }
+        (None, None) => Vec::new(),
+    })
+}
+
 /// How far a bore's block reaches beyond its chamfer by default, m.
 const BORE_RIM: f64 = 0.02;
 
@@ -321,7 +360,9 @@ impl Scenario {
                 format!("file {} does not exist", urdf.display()),
             ));
         }
-        let mut model = Model::from_urdf_file_with(&urdf, &self.load_options())
+        let mut model = self
+            .loaded
+            .get(&urdf, &self.load_options())
             .map_err(|e| self.field_error(None, "robot.urdf", e.to_string()))?;
         if let Some(l) = &s.limits {
             if let Some(e) = &l.get_ref().effort {
@@ -354,61 +395,7 @@ impl Scenario {
         for (i, o) in s.environment.iter().enumerate() {
             let span = Some(o.span());
             let o = o.get_ref();
-            let shape = match &o.shape {
-                ShapeSpec::Plane { normal } => EnvShape::Plane {
-                    normal: v3(*normal),
-                },
-                ShapeSpec::Box { size } => EnvShape::Box {
-                    half_extents: v3(*size) * 0.5,
-                },
-                ShapeSpec::Sphere { radius } => EnvShape::Sphere { radius: *radius },
-                ShapeSpec::Cylinder { radius, length } => EnvShape::Cylinder {
-                    radius: *radius,
-                    length: *length,
-                },
-                ShapeSpec::Mesh { file, scale, solid } => {
-                    let field = |f: &str| format!("environment[{i}].shape.{f}");
-                    let scale = match scale {
-                        None => Vector3::repeat(1.0),
-                        Some(GainSpec::All(x)) => Vector3::repeat(*x),
-                        Some(GainSpec::Each(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
-                        Some(GainSpec::Each(v)) => {
-                            return Err(self.field_error(
-                                span,
-                                field("scale"),
-                                format!("needs 1 or 3 values, got {}", v.len()),
-                            ))
-                        }
-                    };
-                    if !scale.iter().all(|x| x.is_finite() && *x > 0.0) {
-                        return Err(self.field_error(
-                            span,
-                            field("scale"),
-                            format!("{scale:?} must be finite and > 0"),
-                        ));
-                    }
-                    let path = self.folder().join(file);
-                    let mesh = crate::contact::mesh::read_mesh(&path, &scale).map_err(|e| {
-                        self.field_error(span.clone(), field("file"), e.to_string())
-                    })?;
-                    EnvShape::Mesh {
-                        mesh: std::sync::Arc::new(mesh),
-                        source: path.display().to_string(),
-                        solid: solid.unwrap_or(true),
-                    }
-                }
-                ShapeSpec::Bore {
-                    radius,
-                    depth,
-                    chamfer,
-                    outer_radius,
-                } => EnvShape::Bore(crate::contact::Bore {
-                    radius: *radius,
-                    depth: *depth,
-                    chamfer: *chamfer,
-                    outer_radius: outer_radius.unwrap_or(radius + chamfer + BORE_RIM),
-                }),
-            };
+            let shape = self.shape(&o.shape, i, span.clone())?;
             let mut obj = EnvObject::new(
                 o.name.clone(),
                 shape,
@@ -427,6 +414,75 @@ impl Scenario {
                 crate::field::FieldPath::root().under_index("environment", i),
             ));
         }
+        self.holes(&mut objects, &mut origins)?;
+        Ok((objects, origins))
+    }
+
+    /// `environment[i].shape` as the contact model's shape.
+    fn shape(&self, shape: &ShapeSpec, i: usize, span: Span) -> Result<EnvShape, ScenarioError> {
+        Ok(match shape {
+            ShapeSpec::Plane { normal } => EnvShape::Plane {
+                normal: v3(*normal),
+            },
+            ShapeSpec::Box { size } => EnvShape::Box {
+                half_extents: v3(*size) * 0.5,
+            },
+            ShapeSpec::Sphere { radius } => EnvShape::Sphere { radius: *radius },
+            ShapeSpec::Cylinder { radius, length } => EnvShape::Cylinder {
+                radius: *radius,
+                length: *length,
+            },
+            ShapeSpec::Mesh { file, scale, solid } => {
+                let field = |f: &str| format!("environment[{i}].shape.{f}");
+                let scale = match scale {
+                    None => Vector3::repeat(1.0),
+                    Some(GainSpec::All(x)) => Vector3::repeat(*x),
+                    Some(GainSpec::Each(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
+                    Some(GainSpec::Each(v)) => {
+                        return Err(self.field_error(
+                            span,
+                            field("scale"),
+                            format!("needs 1 or 3 values, got {}", v.len()),
+                        ))
+                    }
+                };
+                if !scale.iter().all(|x| x.is_finite() && *x > 0.0) {
+                    return Err(self.field_error(
+                        span,
+                        field("scale"),
+                        format!("{scale:?} must be finite and > 0"),
+                    ));
+                }
+                let path = self.folder().join(file);
+                let mesh = crate::contact::mesh::read_mesh(&path, &scale)
+                    .map_err(|e| self.field_error(span.clone(), field("file"), e.to_string()))?;
+                EnvShape::Mesh {
+                    mesh: std::sync::Arc::new(mesh),
+                    source: path.display().to_string(),
+                    solid: solid.unwrap_or(true),
+                }
+            }
+            ShapeSpec::Bore {
+                radius,
+                depth,
+                chamfer,
+                outer_radius,
+            } => EnvShape::Bore(crate::contact::Bore {
+                radius: *radius,
+                depth: *depth,
+                chamfer: *chamfer,
+                outer_radius: outer_radius.unwrap_or(radius + chamfer + BORE_RIM),
+            }),
+        })
+    }
+
+    /// Each `[[hole]]` as its five wall objects.
+    fn holes(
+        &self,
+        objects: &mut Vec<EnvObject>,
+        origins: &mut Origins,
+    ) -> Result<(), ScenarioError> {
+        let s = &self.spec;
         for (i, h) in s.hole.iter().enumerate() {
             let span = Some(h.span());
             let h = h.get_ref();
@@ -459,7 +515,7 @@ impl Scenario {
                 ));
             }
         }
-        Ok((objects, origins))
+        Ok(())
     }
 
     fn mode(&self) -> Result<DelayMode, ScenarioError> {
@@ -525,25 +581,39 @@ impl Scenario {
         Ok(crate::sensor::ToolLoad { mass: t.mass, com })
     }
 
-    /// `[sensor]`, `[drc.sensor]`, `[drc.watchdog]` and
-    /// `drc.torque_rate_limit` on the builder.
-    fn safety(&self, mut builder: CellBuilder) -> Result<CellBuilder, ScenarioError> {
+    /// The frame `name` of `model` (the tool frame without one), its
+    /// error naming `field`.
+    fn frame_of(
+        &self,
+        model: &Model,
+        field: &str,
+        name: Option<&String>,
+    ) -> Result<crate::model::FrameId, ScenarioError> {
+        model
+            .frame_id(name.unwrap_or(&self.spec.robot.tool))
+            .map_err(|e| self.field_error(None, field, e.to_string()))
+    }
+
+    /// `[sensor]`: the simulated wrist sensor's settings and frame.
+    fn wrist_sensor(
+        &self,
+        model: &Model,
+    ) -> Result<
+        (
+            Option<crate::sim::SensorSettings>,
+            Option<crate::model::FrameId>,
+        ),
+        ScenarioError,
+    > {
         let s = &self.spec;
-        let model = builder.model().clone();
-        let frame_of = |field: &str, name: Option<&String>| {
-            let name = name.unwrap_or(&s.robot.tool);
-            model
-                .frame_id(name)
-                .map_err(|e| self.field_error(None, field, e.to_string()))
-        };
-        let sensor_frame = match &s.sensor {
-            None => None,
+        Ok(match &s.sensor {
+            None => (None, None),
             Some(spec) => {
                 let span = Some(spec.span());
                 let spec = spec.get_ref();
-                let frame = frame_of("sensor.frame", spec.frame.as_ref())?;
+                let frame = self.frame_of(model, "sensor.frame", spec.frame.as_ref())?;
                 let mut settings = crate::sim::SensorSettings::new(frame);
-                settings.load = self.tool_load(&model, frame)?;
+                settings.load = self.tool_load(model, frame)?;
                 if let Some(b) = spec.bias {
                     settings.bias = crate::sensor::Wrench::from_array(b);
                 }
@@ -558,43 +628,68 @@ impl Scenario {
                 settings.validate().map_err(|(field, reason)| {
                     self.field_error(span.clone(), format!("sensor.{field}"), reason)
                 })?;
-                builder = builder.sensor(settings);
-                Some(frame)
+                (Some(settings), Some(frame))
             }
-        };
+        })
+    }
+
+    /// `[drc.sensor]`: the DRC's force from the wrist sensor, its frame
+    /// `[sensor]`'s unless it names one.
+    fn force_sensing(
+        &self,
+        model: &Model,
+        sensor_frame: Option<crate::model::FrameId>,
+    ) -> Result<Option<crate::drc::ForceSensing>, ScenarioError> {
+        let s = &self.spec;
         let drc = s.drc.get_ref();
         let dspan = Some(s.drc.span());
         let err = |field: &str, reason: String| self.field_error(dspan.clone(), field, reason);
-        if let Some(ds) = &drc.sensor {
-            let contact = match (&ds.contact, drc.law.first()) {
-                (Some(c), _) => c.clone(),
-                (None, Some(l)) => l.contact().to_string(),
-                (None, None) => {
-                    return Err(err(
-                        "drc.sensor.contact",
-                        "no contact named and no law".into(),
-                    ))
-                }
-            };
-            let frame = match (&ds.frame, sensor_frame) {
-                (None, Some(f)) => f,
-                (name, _) => frame_of("drc.sensor.frame", name.as_ref())?,
-            };
-            let mut sensing = crate::drc::ForceSensing::new(&contact, frame);
-            if ds.compensate_tool.unwrap_or(true) {
-                let known = self.tool_load(&model, frame)?;
-                sensing.tool = crate::sensor::ToolLoad {
-                    mass: ds.tool_mass.unwrap_or(known.mass),
-                    com: ds.tool_com.map(v3).unwrap_or(known.com),
-                };
+        let Some(ds) = &drc.sensor else {
+            return Ok(None);
+        };
+        let contact = match (&ds.contact, drc.law.first()) {
+            (Some(c), _) => c.clone(),
+            (None, Some(l)) => l.contact().to_string(),
+            (None, None) => {
+                return Err(err(
+                    "drc.sensor.contact",
+                    "no contact named and no law".into(),
+                ))
             }
-            sensing.tare_samples = ds.tare_samples.unwrap_or(0);
-            sensing.lowpass_hz = match ds.lowpass {
-                None => sensing.lowpass_hz,
-                Some(0.0) => None,
-                Some(f) => Some(f),
+        };
+        let frame = match (&ds.frame, sensor_frame) {
+            (None, Some(f)) => f,
+            (name, _) => self.frame_of(model, "drc.sensor.frame", name.as_ref())?,
+        };
+        let mut sensing = crate::drc::ForceSensing::new(&contact, frame);
+        if ds.compensate_tool.unwrap_or(true) {
+            let known = self.tool_load(model, frame)?;
+            sensing.tool = crate::sensor::ToolLoad {
+                mass: ds.tool_mass.unwrap_or(known.mass),
+                com: ds.tool_com.map(v3).unwrap_or(known.com),
             };
-            sensing.normal = ds.normal.map(v3);
+        }
+        sensing.tare_samples = ds.tare_samples.unwrap_or(0);
+        sensing.lowpass_hz = match ds.lowpass {
+            None => sensing.lowpass_hz,
+            Some(0.0) => None,
+            Some(f) => Some(f),
+        };
+        sensing.normal = ds.normal.map(v3);
+        Ok(Some(sensing))
+    }
+
+    /// `[sensor]`, `[drc.sensor]`, `[drc.watchdog]` and
+    /// `drc.torque_rate_limit` on the builder.
+    fn safety(&self, mut builder: CellBuilder) -> Result<CellBuilder, ScenarioError> {
+        let s = &self.spec;
+        let model = builder.model().clone();
+        let (sensor, sensor_frame) = self.wrist_sensor(&model)?;
+        if let Some(settings) = sensor {
+            builder = builder.sensor(settings);
+        }
+        let drc = s.drc.get_ref();
+        if let Some(sensing) = self.force_sensing(&model, sensor_frame)? {
             builder = builder.force_sensing(sensing);
         }
         if let Some(w) = &drc.watchdog {
@@ -763,19 +858,15 @@ impl Scenario {
         Ok(builder.approach(planned, &contact, settings))
     }
 
-    /// `[plant]` as the plant's model changes and settings, checked.
-    fn plant(
+    /// `[plant.payload]`, its frame found in `model`.
+    fn payload(
         &self,
         p: &super::spec::PlantSpec,
         model: &crate::model::Model,
-        span: Span,
-    ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
-        use crate::sim::{Payload, PlantModel, PlantSettings};
-        let err = |field: &str, reason: String| {
-            self.field_error(span.clone(), format!("plant.{field}"), reason)
-        };
-        let nv = model.nv();
-        let payload = match &p.payload {
+        err: &dyn Fn(&str, String) -> ScenarioError,
+    ) -> Result<Option<crate::sim::Payload>, ScenarioError> {
+        use crate::sim::Payload;
+        Ok(match &p.payload {
             None => None,
             Some(pl) => {
                 let name = pl
@@ -804,36 +895,23 @@ impl Scenario {
                     inertia: nalgebra::Matrix3::from_diagonal(&v3(moments)),
                 })
             }
+        })
+    }
+
+    /// `[plant]` as the plant's model changes and settings, checked.
+    fn plant(
+        &self,
+        p: &super::spec::PlantSpec,
+        model: &crate::model::Model,
+        span: Span,
+    ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
+        use crate::sim::{PlantModel, PlantSettings};
+        let err = |field: &str, reason: String| {
+            self.field_error(span.clone(), format!("plant.{field}"), reason)
         };
-        let coulomb = match (&p.coulomb, p.coulomb_of_effort) {
-            (Some(_), Some(_)) => {
-                return Err(err(
-                    "coulomb_of_effort",
-                    "give coulomb or coulomb_of_effort, not both".into(),
-                ))
-            }
-            (Some(c), None) => c.values(nv),
-            (None, Some(f)) => {
-                if !(f.is_finite() && f >= 0.0) {
-                    return Err(err(
-                        "coulomb_of_effort",
-                        format!("{f} must be finite and ≥ 0"),
-                    ));
-                }
-                let effort = &model.limits().effort;
-                if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
-                    return Err(err(
-                        "coulomb_of_effort",
-                        format!(
-                            "joint '{}' has no effort limit in the URDF",
-                            model.joints()[j + 1].name
-                        ),
-                    ));
-                }
-                effort.iter().map(|e| f * e).collect()
-            }
-            (None, None) => Vec::new(),
-        };
+        let nv = model.nv();
+        let payload = self.payload(p, model, &err)?;
+        let coulomb = coulomb(p, model, &err)?;
         let d = PlantSettings::default();
         let settings = PlantSettings {
             joint_stops: p.joint_stops.unwrap_or(d.joint_stops),
@@ -871,7 +949,9 @@ impl Scenario {
             None => None,
             Some(file) => {
                 let path = self.folder().join(file);
-                let own = Model::from_urdf_file_with(&path, &self.load_options())
+                let own = self
+                    .loaded
+                    .get(&path, &self.load_options())
                     .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
                 // The tool is on the plant as on the controller's model.
                 match self.tool()? {

@@ -77,6 +77,58 @@ pub struct Scenario {
     source: String,
     /// Overrides applied with [`set`](Self::set), in order.
     overrides: Vec<(String, String)>,
+    /// URDFs read by this scenario and its clones (Monte-Carlo samples,
+    /// sweep cells), shared: see [`LoadedModels`].
+    loaded: std::sync::Arc<LoadedModels>,
+}
+
+/// The URDFs a scenario and its clones have read, each with what it was
+/// read with (the file, its modification time, the load options), as
+/// read: before `[limits]` and `[tool]`, which every build applies to its
+/// copy. A sample that changes the locks, or a file that changed on disk,
+/// reads the URDF again. The lock is taken once per build, never in a
+/// control loop.
+#[derive(Debug, Default)]
+pub(crate) struct LoadedModels(std::sync::Mutex<Vec<(LoadKey, crate::model::Model)>>);
+
+/// What a URDF was read with.
+type LoadKey = (
+    PathBuf,
+    Option<std::time::SystemTime>,
+    crate::model::LoadOptions,
+);
+
+/// The most URDFs kept (the robot's and a plant's own, with room to spare).
+const LOADED_MODELS: usize = 4;
+
+impl LoadedModels {
+    /// The model of `path` read with `options`, from the store or read now.
+    pub(crate) fn get(
+        &self,
+        path: &Path,
+        options: &crate::model::LoadOptions,
+    ) -> Result<crate::model::Model, crate::model::ModelError> {
+        let modified = std::fs::metadata(path).and_then(|m| m.modified()).ok();
+        let key = (path.to_path_buf(), modified, options.clone());
+        // A poisoned store (a panic elsewhere while it was held) is read
+        // past: each entry was pushed whole.
+        let mut store = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some((_, m)) = store.iter().find(|(k, _)| *k == key) {
+            return Ok(m.clone());
+        }
+        let model = crate::model::Model::from_urdf_file_with(path, options)?;
+        if store.len() >= LOADED_MODELS {
+            store.remove(0);
+        }
+        store.push((key, model.clone()));
+        Ok(model)
+    }
+
+    /// How many URDFs are kept.
+    #[cfg(test)]
+    pub(crate) fn len(&self) -> usize {
+        self.0.lock().map_or(0, |s| s.len())
+    }
 }
 
 impl Scenario {
@@ -102,6 +154,7 @@ impl Scenario {
             text: text.to_string(),
             source: text.to_string(),
             overrides: Vec::new(),
+            loaded: Default::default(),
         };
         // The text parsed above, so it parses here too.
         if let Ok(doc) = toml_edit::Document::parse(text) {
@@ -156,4 +209,37 @@ impl Scenario {
 /// (`delayref schema`), and `delayref.mujoco`'s tests walk it.
 pub fn schema() -> serde_json::Value {
     serde_json::to_value(schemars::schema_for!(ScenarioSpec)).unwrap_or(serde_json::Value::Null)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Scenario;
+
+    #[test]
+    fn clones_share_the_urdf_they_read_and_a_new_lock_reads_it_again() {
+        let s = Scenario::load(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/scenarios/polish_ur5e.toml"
+        ))
+        .unwrap();
+        assert_eq!(s.loaded.len(), 0);
+        let mut a = s.clone();
+        a.set("environment[0].stiffness", "2e4").unwrap();
+        let cell_a = a.build().unwrap();
+        assert_eq!(s.loaded.len(), 1, "the clone's read is the original's");
+        let cell_b = s.clone().build().unwrap();
+        assert_eq!(s.loaded.len(), 1, "read once for both");
+        // The copies are the same model, each with its own buffers.
+        assert_eq!(cell_a.model().nv(), cell_b.model().nv());
+        assert_eq!(
+            cell_a.model().limits().effort,
+            cell_b.model().limits().effort
+        );
+        // Locking a joint is another model: read again (the build then
+        // stops at the initial q's length).
+        let mut c = s.clone();
+        c.set("robot.lock.wrist_3_joint", "0.0").unwrap();
+        assert!(c.build().is_err());
+        assert_eq!(s.loaded.len(), 2);
+    }
 }

@@ -101,6 +101,9 @@ impl Simulator {
     /// `implicit`: semi-implicit Euler's substep `h`, for which a state in
     /// touch gives `(M + h D)⁻¹ (τ − h)` instead of `q̈` ([`crate::sim`]'s
     /// "Stiff contacts"); `None` (RK4, the analysis): `q̈`.
+    // About 110 lines: one substep's derivative in the order the
+    // dynamics need it (kinematics, contacts, bias, the implicit solve),
+    // over the integrator's buffers; it runs every substep.
     fn derivative(
         &mut self,
         controller: &mut dyn Controller,

@@ -120,6 +120,47 @@ struct StudyFile {
     success: Option<SuccessFile>,
 }
 
+impl VaryFile {
+    /// The entry checked; `err(field, reason)` names one of its fields.
+    fn checked(&self, err: &dyn Fn(&str, String) -> StudyError) -> Result<Vary, StudyError> {
+        let need = |x: Option<f64>, what: &str| {
+            x.filter(|x| x.is_finite())
+                .ok_or_else(|| err(what, "a finite number is needed".into()))
+        };
+        let dist = match self.dist {
+            DistName::Uniform | DistName::Loguniform => {
+                let (low, high) = (need(self.low, "low")?, need(self.high, "high")?);
+                if high < low {
+                    return Err(err("high", format!("{high} is below low = {low}")));
+                }
+                if matches!(self.dist, DistName::Loguniform) {
+                    if low <= 0.0 {
+                        return Err(err("low", format!("{low} must be > 0 for loguniform")));
+                    }
+                    Distribution::LogUniform { low, high }
+                } else {
+                    Distribution::Uniform { low, high }
+                }
+            }
+            DistName::Normal => {
+                let (mean, std) = (need(self.mean, "mean")?, need(self.std, "std")?);
+                if std < 0.0 {
+                    return Err(err("std", format!("{std} must be ≥ 0")));
+                }
+                Distribution::Normal { mean, std }
+            }
+        };
+        if self.field.trim().is_empty() {
+            return Err(err("field", "empty".into()));
+        }
+        Ok(Vary {
+            field: self.field.clone(),
+            dist,
+            apply: self.apply,
+        })
+    }
+}
+
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct VaryFile {
@@ -180,60 +221,10 @@ impl Study {
         let mut vary = Vec::new();
         for (i, v) in file.vary.iter().enumerate() {
             let line = line_of(v.span().start);
-            let v = v.get_ref();
-            let name = format!("vary[{i}]");
-            let need = |x: Option<f64>, what: &str| {
-                x.filter(|x| x.is_finite()).ok_or_else(|| {
-                    field_error(
-                        line,
-                        &format!("{name}.{what}"),
-                        "a finite number is needed".into(),
-                    )
-                })
+            let err = |what: &str, reason: String| {
+                field_error(line, &format!("vary[{i}].{what}"), reason)
             };
-            let dist = match v.dist {
-                DistName::Uniform | DistName::Loguniform => {
-                    let (low, high) = (need(v.low, "low")?, need(v.high, "high")?);
-                    if high < low {
-                        return Err(field_error(
-                            line,
-                            &format!("{name}.high"),
-                            format!("{high} is below low = {low}"),
-                        ));
-                    }
-                    if matches!(v.dist, DistName::Loguniform) {
-                        if low <= 0.0 {
-                            return Err(field_error(
-                                line,
-                                &format!("{name}.low"),
-                                format!("{low} must be > 0 for loguniform"),
-                            ));
-                        }
-                        Distribution::LogUniform { low, high }
-                    } else {
-                        Distribution::Uniform { low, high }
-                    }
-                }
-                DistName::Normal => {
-                    let (mean, std) = (need(v.mean, "mean")?, need(v.std, "std")?);
-                    if std < 0.0 {
-                        return Err(field_error(
-                            line,
-                            &format!("{name}.std"),
-                            format!("{std} must be ≥ 0"),
-                        ));
-                    }
-                    Distribution::Normal { mean, std }
-                }
-            };
-            if v.field.trim().is_empty() {
-                return Err(field_error(line, &format!("{name}.field"), "empty".into()));
-            }
-            vary.push(Vary {
-                field: v.field.clone(),
-                dist,
-                apply: v.apply,
-            });
+            vary.push(v.get_ref().checked(&err)?);
         }
         let d = Success::default();
         let success = match file.success {

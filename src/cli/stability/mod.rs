@@ -94,6 +94,11 @@ pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliEr
         writeln!(out)?;
         return Ok(());
     }
+    continuous_lines(&r, out)
+}
+
+/// The continuous-time report as text.
+fn continuous_lines(r: &stability::StabilityReport, out: &mut dyn Write) -> Result<(), CliError> {
     writeln!(
         out,
         "continuous-time analysis (the controller evaluated continuously)"
