@@ -5,8 +5,12 @@ use nalgebra::DVector;
 
 /// When the watchdog holds the path. Each trigger is off (`None`) by
 /// default: a simulation with a perfect sensor needs none, and a cell sets
-/// the ones its hardware calls for.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// the ones its hardware calls for. The scenario file's `[drc.watchdog]`
+/// reads this type itself (without `no_contact`, which the approach sets).
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(deny_unknown_fields, default)]
 pub struct WatchdogSettings {
     /// The force signal is stale: the sensor's latest reading is older than
     /// this, s (or there is no reading at all), with a force sensor.
@@ -23,6 +27,7 @@ pub struct WatchdogSettings {
     /// The surface did not come: no contact force reached the threshold
     /// before the path reached the end of the approach's band
     /// ([`NoContactSettings`], set by [`crate::drc::approach`]).
+    #[serde(skip)]
     pub no_contact: Option<NoContactSettings>,
 }
 
@@ -46,8 +51,13 @@ pub struct NoContactSettings {
 ///
 /// `force` has no default (it is the task's: above the force that seats a
 /// peg, so that seating is not a jam); `Default` gives `window` = 1 s and
-/// `distance` = 0.5 mm, a fifth of a typical chamfer, with `force` = 0.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `distance` = 0.5 mm, a fifth of a typical chamfer, with `force` = 0
+/// (which the watchdog's check refuses: a file that leaves `force` out is
+/// told so by `drc.watchdog.stall.force`).
+#[derive(
+    Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(deny_unknown_fields, default)]
 pub struct StallSettings {
     /// How long the stall must last, s.
     pub window: f64,

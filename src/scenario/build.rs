@@ -692,22 +692,8 @@ impl Scenario {
         if let Some(sensing) = self.force_sensing(&model, sensor_frame)? {
             builder = builder.force_sensing(sensing);
         }
-        if let Some(w) = &drc.watchdog {
-            builder = builder.watchdog(crate::drc::WatchdogSettings {
-                stale_after: w.stale_after,
-                sensor_range: w.sensor_range,
-                force_limit: w.force_limit,
-                ik_residual: w.ik_residual,
-                no_contact: None,
-                stall: w.stall.as_ref().map(|s| {
-                    let d = crate::drc::StallSettings::default();
-                    crate::drc::StallSettings {
-                        window: s.window.unwrap_or(d.window),
-                        force: s.force,
-                        distance: s.distance.unwrap_or(d.distance),
-                    }
-                }),
-            });
+        if let Some(w) = drc.watchdog {
+            builder = builder.watchdog(w);
         }
         if let Some(search) = &drc.search {
             builder = builder.search(crate::drc::SearchSettings {
@@ -927,15 +913,7 @@ impl Scenario {
             torque_bandwidth: p.torque_bandwidth,
             torque_noise: p.torque_noise.unwrap_or(d.torque_noise),
             seed: p.seed.unwrap_or(d.seed),
-            servo: p.servo.as_ref().map(|v| {
-                let d = crate::sim::ServoSettings::default();
-                crate::sim::ServoSettings {
-                    rate: v.rate.unwrap_or(d.rate),
-                    latency: v.latency.unwrap_or(d.latency),
-                    lookahead_time: v.lookahead_time.unwrap_or(d.lookahead_time),
-                    gain: v.gain.unwrap_or(d.gain),
-                }
-            }),
+            servo: p.servo,
         };
         settings.validate(nv).map_err(|e| err(e.field, e.reason))?;
         let mut link_scales = Vec::new();

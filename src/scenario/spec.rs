@@ -533,7 +533,7 @@ pub struct DrcSpec {
     pub sensor: Option<DrcSensorSpec>,
     /// `[drc.watchdog]`: when the path is held.
     #[serde(default)]
-    pub watchdog: Option<WatchdogSpec>,
+    pub watchdog: Option<crate::drc::WatchdogSettings>,
     /// Largest torque change per second on any joint, N·m/s (absent: none).
     #[serde(default)]
     pub torque_rate_limit: Option<f64>,
@@ -643,42 +643,6 @@ pub struct DrcSensorSpec {
     pub normal: Option<[f64; 3]>,
 }
 
-/// `[drc.watchdog]` ([`crate::drc::WatchdogSettings`]); every trigger off by default.
-#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct WatchdogSpec {
-    /// s.
-    #[serde(default)]
-    pub stale_after: Option<f64>,
-    /// N.
-    #[serde(default)]
-    pub sensor_range: Option<f64>,
-    /// N.
-    #[serde(default)]
-    pub force_limit: Option<f64>,
-    /// m + rad.
-    #[serde(default)]
-    pub ik_residual: Option<f64>,
-    /// The jam trigger.
-    #[serde(default)]
-    pub stall: Option<StallSpec>,
-}
-
-/// `[drc.watchdog.stall]` ([`crate::drc::StallSettings`], whose `Default`
-/// gives the optional fields).
-#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct StallSpec {
-    /// N (required).
-    pub force: f64,
-    /// s.
-    #[serde(default)]
-    pub window: Option<f64>,
-    /// m.
-    #[serde(default)]
-    pub distance: Option<f64>,
-}
-
 /// `[sensor]`: a simulated wrist force/torque sensor
 /// ([`crate::sim::SensorSettings`]). It weighs `[tool]`'s mass.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
@@ -714,24 +678,6 @@ pub struct SensorSpec {
     /// `[from, to]`, s: no new samples.
     #[serde(default)]
     pub dropout: Option<[f64; 2]>,
-}
-
-/// `[plant.servo]`: a position-controlled arm ([`crate::sim::ServoSettings`]).
-#[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
-#[serde(deny_unknown_fields)]
-pub struct ServoSpec {
-    /// Hz (default 500).
-    #[serde(default)]
-    pub rate: Option<f64>,
-    /// s (default 0).
-    #[serde(default)]
-    pub latency: Option<f64>,
-    /// s (default 0.1).
-    #[serde(default)]
-    pub lookahead_time: Option<f64>,
-    /// s⁻² (default 300).
-    #[serde(default)]
-    pub gain: Option<f64>,
 }
 
 /// `drc.mode`.
@@ -984,7 +930,7 @@ pub struct PlantSpec {
     pub seed: Option<u64>,
     /// A position-controlled arm's servo.
     #[serde(default)]
-    pub servo: Option<ServoSpec>,
+    pub servo: Option<crate::sim::ServoSettings>,
 }
 
 /// `plant.payload`.

@@ -32,8 +32,12 @@ use crate::Data;
 
 /// `[plant.servo]`: a position-controlled arm. Defaults are URScript's
 /// `servoj` defaults and the e-Series rate: `rate = 500 Hz`,
-/// `latency = 0`, `lookahead_time = 0.1 s`, `gain = 300`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// `latency = 0`, `lookahead_time = 0.1 s`, `gain = 300`. The scenario
+/// file reads this type itself; a field left out takes its `Default`.
+#[derive(
+    Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
+#[serde(deny_unknown_fields, default)]
 pub struct ServoSettings {
     /// The servo's rate, Hz.
     pub rate: f64,
