@@ -8,7 +8,14 @@ use nalgebra::DVector;
 /// the ones its hardware calls for. The scenario file's `[drc.watchdog]`
 /// reads this type itself (without `no_contact`, which the approach sets).
 #[derive(
-    Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    serde::Serialize,
+    serde::Deserialize,
+    schemars::JsonSchema,
 )]
 #[serde(deny_unknown_fields, default)]
 pub struct WatchdogSettings {
