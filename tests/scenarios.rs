@@ -364,6 +364,12 @@ fn bad_values_are_named_by_their_own_dotted_path() {
         ("polish_ur5e", "robot.initial_q[2]", "nan", "robot.initial_q[2]: NaN must be finite"),
         (
             "polish_ur5e",
+            "robot.initial_q[5]",
+            "7.0",
+            "robot.initial_q[5]: 7 is outside joint 'wrist_3_joint''s range [-6.283185307179586, 6.283185307179586]",
+        ),
+        (
+            "polish_ur5e",
             "limits.effort",
             "[150.0, 150.0, 150.0, -5.0, 28.0, 28.0]",
             "limits.effort[3]: effort limit -5 must be positive",

@@ -16,6 +16,10 @@ use crate::sim::{SimError, SimSettings, Simulator};
 use crate::spatial::Se3;
 use crate::{dynamics, Data};
 
+/// How far past a joint's range an initial position may be (rounding in
+/// a file's written angles), rad or m.
+const RANGE_TOLERANCE: f64 = 1e-9;
+
 /// Points at which the path geometry is sampled for the path error.
 const PATH_SAMPLES: usize = 2000;
 /// Points along the path at which the workspace check solves the IK.
@@ -312,6 +316,24 @@ impl CellBuilder {
             return Err(CellError::setting(
                 initial_q().at(i),
                 CellRule::NotFinite(q0[i]),
+            ));
+        }
+        // A start outside a joint's URDF range is a start the arm cannot
+        // take (its own limits, or the plant's joint stops, would fight
+        // it from the first tick).
+        let limits = self.model.limits();
+        let outside = (0..nv).find(|&i| {
+            q0[i] < limits.position_lower[i] - RANGE_TOLERANCE
+                || q0[i] > limits.position_upper[i] + RANGE_TOLERANCE
+        });
+        if let Some(i) = outside {
+            return Err(CellError::setting(
+                initial_q().at(i),
+                CellRule::OutsideRange {
+                    joint: self.model.joint_names()[i].to_string(),
+                    q: q0[i],
+                    range: [limits.position_lower[i], limits.position_upper[i]],
+                },
             ));
         }
         let mut data = Data::new(&self.model);

@@ -166,6 +166,16 @@ pub enum CellRule {
         /// The model's joints, in velocity order.
         joints: Vec<String>,
     },
+    /// An initial joint position outside the joint's URDF range.
+    #[error("{q} is outside joint '{joint}''s range [{}, {}]", range[0], range[1])]
+    OutsideRange {
+        /// The joint.
+        joint: String,
+        /// The position given, rad or m.
+        q: f64,
+        /// Its `[lower, upper]`, rad or m.
+        range: [f64; 2],
+    },
     /// No path was given.
     #[error("the cell has no path")]
     NoPath,
