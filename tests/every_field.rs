@@ -19,12 +19,12 @@ const SCENARIOS: [&str; 8] = [
 ];
 
 /// Fields whose every finite value is a setting: coordinates, angles,
-/// directions (any non-zero), the joints' start, the path's start time,
-/// an object's window and the effort limits (`inf`: none). A far or
+/// directions (any non-zero), the path's start time, an object's window
+/// and the effort limits (`inf`: none). A far or
 /// extreme value of one is accepted, or refused by what it makes
 /// impossible: the path leaves the workspace (`path`), or the
 /// approach's force loop is too fast for "auto" (`drc.rate_filter`).
-const UNBOUNDED: [&str; 16] = [
+const UNBOUNDED: [&str; 15] = [
     "position",
     "rpy",
     "normal",
@@ -36,7 +36,6 @@ const UNBOUNDED: [&str; 16] = [
     "centre",
     "u",
     "v",
-    "initial_q",
     "start_time",
     "active",
     "effort",
