@@ -128,9 +128,17 @@ pub enum ControlError {
         /// Its range, in words.
         rule: &'static str,
     },
-    /// A configuration error (unknown contact name, bad gain...).
-    #[error("controller configuration: {0}")]
-    Config(String),
+    /// A frame index the model does not have.
+    #[error("frame index {index} is out of range ({count} frames)")]
+    UnknownFrame {
+        /// The index.
+        index: usize,
+        /// How many frames the model has.
+        count: usize,
+    },
+    /// The wrist sensor's processing refused a reading or its tare.
+    #[error("force sensor: {0}")]
+    Sensor(#[from] crate::sensor::SensorError),
     /// A matrix the controller factorises at run time is not positive
     /// definite at this state (the mass matrix, a damped-IK matrix): a
     /// state or model problem, not a configuration one.
@@ -364,10 +372,10 @@ pub(crate) fn check_setup(
         crate::dynamics::check_len("posture", p.len(), model.nv())?;
     }
     if frame.0 >= model.frames().len() {
-        return Err(ControlError::Config(format!(
-            "frame index {} out of range",
-            frame.0
-        )));
+        return Err(ControlError::UnknownFrame {
+            index: frame.0,
+            count: model.frames().len(),
+        });
     }
     Ok(())
 }

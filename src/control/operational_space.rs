@@ -160,7 +160,9 @@ impl InnerLoop for OperationalSpace {
                 }
                 lambda_inv
                     .cholesky()
-                    .ok_or_else(|| ControlError::Config("task inertia is singular".into()))?
+                    .ok_or(ControlError::NotPositiveDefinite {
+                        what: "the task inertia",
+                    })?
             }
         };
         // Task acceleration command.

@@ -163,12 +163,11 @@ impl Sensing {
         dynamics::forward_kinematics(model, data, input.q)?;
         let pose = dynamics::frame_placement(model, data, self.config.frame)?;
         let r = pose.rotation;
-        let bad = |e: SensorError| ControlError::Config(format!("force sensor: {e}"));
         if !self.chain.tare_done() {
-            self.chain.tare(&w, &r).map_err(bad)?;
+            self.chain.tare(&w, &r).map_err(ControlError::Sensor)?;
             return Ok(Sensed::Taring);
         }
-        self.chain.process(&w, &r).map_err(bad)?;
+        self.chain.process(&w, &r).map_err(ControlError::Sensor)?;
         let force = self.chain.world_force(&r);
         let normal_force = self.chain.normal_force(&r, self.normal.as_ref()).max(0.0);
         let normal = match self.normal {
