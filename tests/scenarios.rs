@@ -366,7 +366,7 @@ fn bad_values_are_named_by_their_own_dotted_path() {
             "polish_ur5e",
             "robot.initial_q[5]",
             "7.0",
-            "robot.initial_q[5]: 7 is outside joint 'wrist_3_joint''s range [-6.283185307179586, 6.283185307179586]",
+            ":3: robot.initial_q[5]: 7 is outside joint 'wrist_3_joint''s range [-6.283185307179586, 6.283185307179586]",
         ),
         (
             "polish_ur5e",

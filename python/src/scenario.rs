@@ -360,11 +360,14 @@ impl PyScenario {
     /// (the path geometry, 2001 points, m), `effort_limits` and `approach`
     /// (the `[drc.approach]` plan as `summary.json` has it, or None).
     fn robot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let urdf = self.scenario.folder().join(&self.scenario.spec.robot.urdf);
+        let urdf = self
+            .scenario
+            .folder()
+            .join(&self.scenario.spec.robot.get_ref().urdf);
         let urdf = std::fs::canonicalize(&urdf).unwrap_or(urdf);
-        let spec_tool = self.scenario.spec.robot.tool.clone();
-        let links = self.scenario.spec.robot.contact_links;
-        let locked = self.scenario.spec.robot.lock.clone();
+        let spec_tool = self.scenario.spec.robot.get_ref().tool.clone();
+        let links = self.scenario.spec.robot.get_ref().contact_links;
+        let locked = self.scenario.spec.robot.get_ref().lock.clone();
         let cell = self.cell()?;
         let d = PyDict::new(py);
         d.set_item("urdf", urdf.to_string_lossy().to_string())?;

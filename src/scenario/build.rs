@@ -275,8 +275,8 @@ impl Scenario {
         let s = &self.spec;
         let err = |span: Span, field: &str, reason: String| self.field_error(span, field, reason);
         let (model, tool) = self.robot()?;
-        let builder =
-            CellBuilder::new(model, tool, &s.robot.initial_q).contact_links(s.robot.contact_links);
+        let builder = CellBuilder::new(model, tool, &s.robot.get_ref().initial_q)
+            .contact_links(s.robot.get_ref().contact_links);
         let start_pose = builder
             .tool_start_pose()
             .map_err(|e| self.cell_error(e, &Origins::default()))?;
@@ -342,6 +342,7 @@ impl Scenario {
             locked: self
                 .spec
                 .robot
+                .get_ref()
                 .lock
                 .iter()
                 .map(|(k, v)| (k.clone(), *v))
@@ -352,18 +353,17 @@ impl Scenario {
 
     fn robot(&self) -> Result<(Model, crate::model::FrameId), ScenarioError> {
         let s = &self.spec;
-        let urdf = self.folder().join(&s.robot.urdf);
+        let urdf = self.folder().join(&s.robot.get_ref().urdf);
         if !urdf.is_file() {
             return Err(self.field_error(
-                None,
+                Some(s.robot.span()),
                 "robot.urdf",
                 format!("file {} does not exist", urdf.display()),
             ));
         }
-        let mut model = self
-            .loaded
-            .get(&urdf, &self.load_options())
-            .map_err(|e| self.field_error(None, "robot.urdf", e.to_string()))?;
+        let mut model = self.loaded.get(&urdf, &self.load_options()).map_err(|e| {
+            self.field_error(Some(self.spec.robot.span()), "robot.urdf", e.to_string())
+        })?;
         if let Some(l) = &s.limits {
             if let Some(e) = &l.get_ref().effort {
                 model.set_effort_limits(e).map_err(|x| {
@@ -377,9 +377,9 @@ impl Scenario {
                 })?;
             }
         }
-        let tool = model
-            .frame_id(&s.robot.tool)
-            .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
+        let tool = model.frame_id(&s.robot.get_ref().tool).map_err(|e| {
+            self.field_error(Some(self.spec.robot.span()), "robot.tool", e.to_string())
+        })?;
         if let Some(t) = self.tool()? {
             model = self.mount_tool(model, &t)?;
         }
@@ -552,20 +552,27 @@ impl Scenario {
         };
         let com_tool = t.com;
         let tool = model
-            .frame_id(&self.spec.robot.tool)
-            .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
+            .frame_id(&self.spec.robot.get_ref().tool)
+            .map_err(|e| {
+                self.field_error(Some(self.spec.robot.span()), "robot.tool", e.to_string())
+            })?;
         // Both frames at the start pose: their relative placement is fixed
         // when they are on one body (a sensor between them moves with it).
         let mut data = crate::Data::new(model);
-        let q0 = &self.spec.robot.initial_q;
+        let q0 = &self.spec.robot.get_ref().initial_q;
         let placed = crate::dynamics::forward_kinematics(model, &mut data, q0).and_then(|_| {
             Ok((
                 crate::dynamics::frame_placement(model, &data, tool)?,
                 crate::dynamics::frame_placement(model, &data, frame)?,
             ))
         });
-        let (world_tool, world_sensor) =
-            placed.map_err(|e| self.field_error(None, "robot.initial_q", e.to_string()))?;
+        let (world_tool, world_sensor) = placed.map_err(|e| {
+            self.field_error(
+                Some(self.spec.robot.span()),
+                "robot.initial_q",
+                e.to_string(),
+            )
+        })?;
         if model.frame(tool).joint != model.frame(frame).joint {
             return Err(self.field_error(
                 None,
@@ -573,7 +580,7 @@ impl Scenario {
                 format!(
                     "'{}' is not on the tool's body ('{}'): the sensor must carry the tool",
                     model.frame(frame).name,
-                    self.spec.robot.tool
+                    self.spec.robot.get_ref().tool
                 ),
             ));
         }
@@ -590,7 +597,7 @@ impl Scenario {
         name: Option<&String>,
     ) -> Result<crate::model::FrameId, ScenarioError> {
         model
-            .frame_id(name.unwrap_or(&self.spec.robot.tool))
+            .frame_id(name.unwrap_or(&self.spec.robot.get_ref().tool))
             .map_err(|e| self.field_error(None, field, e.to_string()))
     }
 
@@ -858,7 +865,7 @@ impl Scenario {
                 let name = pl
                     .frame
                     .clone()
-                    .unwrap_or_else(|| self.spec.robot.tool.clone());
+                    .unwrap_or_else(|| self.spec.robot.get_ref().tool.clone());
                 let frame = model
                     .frame_id(&name)
                     .map_err(|e| err("payload.frame", e.to_string()))?;
@@ -1053,7 +1060,7 @@ impl Scenario {
             .plant
             .as_ref()
             .and_then(|p| p.get_ref().urdf.as_ref())
-            .unwrap_or(&self.spec.robot.urdf);
+            .unwrap_or(&self.spec.robot.get_ref().urdf);
         self.folder().join(file)
     }
 
@@ -1102,6 +1109,7 @@ impl Scenario {
                 let rest = FieldPath::from_segments(field.segments()[2..].to_vec());
                 (span.clone(), rest.under_path(table))
             }
+            Some("robot") => (Some(s.robot.span()), field),
             Some("drc") => (Some(s.drc.span()), field),
             Some("path") => (Some(s.path.span()), field),
             Some("inner") => (Some(s.inner.span()), field),

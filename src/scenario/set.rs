@@ -379,7 +379,7 @@ impl Scenario {
             // The text parsed when it was loaded or last set.
             Err(_) => return self.text.clone(),
         };
-        let urdf = self.folder().join(&self.spec.robot.urdf);
+        let urdf = self.folder().join(&self.spec.robot.get_ref().urdf);
         let urdf = urdf.canonicalize().unwrap_or(urdf);
         doc["robot"]["urdf"] = toml_edit::value(urdf.to_string_lossy().as_ref());
         if let Some(plant) = self

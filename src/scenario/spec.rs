@@ -24,7 +24,8 @@ pub struct ScenarioSpec {
     #[serde(default)]
     pub description: String,
     /// The robot.
-    pub robot: RobotSpec,
+    #[schemars(with = "RobotSpec")]
+    pub robot: Spanned<RobotSpec>,
     /// Environment objects.
     #[serde(default)]
     #[schemars(with = "Vec<ObjectSpec>")]

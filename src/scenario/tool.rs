@@ -112,7 +112,7 @@ impl Scenario {
         }
         let r = placement.rotation;
         Ok(Some(MountedTool {
-            frame: self.spec.robot.tool.clone(),
+            frame: self.spec.robot.get_ref().tool.clone(),
             placement,
             geometry,
             mass: t.mass,
