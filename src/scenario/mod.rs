@@ -88,8 +88,18 @@ pub struct Scenario {
 /// copy. A sample that changes the locks, or a file that changed on disk,
 /// reads the URDF again. The lock is taken once per build, never in a
 /// control loop.
-#[derive(Debug, Default)]
+#[derive(Default)]
 pub(crate) struct LoadedModels(std::sync::Mutex<Vec<(LoadKey, crate::model::Model)>>);
+
+impl std::fmt::Debug for LoadedModels {
+    /// The files kept, not their models (a scenario's `Debug` stays short).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let store = self.0.lock().unwrap_or_else(|p| p.into_inner());
+        f.debug_list()
+            .entries(store.iter().map(|(k, _)| &k.0))
+            .finish()
+    }
+}
 
 /// What a URDF was read with.
 type LoadKey = (
@@ -159,7 +169,7 @@ impl Scenario {
         // The text parsed above, so it parses here too.
         if let Ok(doc) = toml_edit::Document::parse(text) {
             if let Some((field, span, x)) = numbers::first_non_finite(&doc) {
-                return Err(me.field_error(span, field, format!("{x} must be finite")));
+                return Err(me.field_error(span, field.to_string(), format!("{x} must be finite")));
             }
         }
         Ok(me)

@@ -11,40 +11,33 @@
 
 use toml_edit::{Document, Item, Value};
 
+use crate::field::FieldPath;
+
 /// The keys under which an infinite number is a setting.
 const INFINITY_ALLOWED: [&str; 2] = ["active", "effort"];
 
-/// The first number of `doc` that breaks the rule: its dotted path, its
-/// byte span, and the value.
-pub(super) fn first_non_finite(
-    doc: &Document<&str>,
-) -> Option<(String, Option<std::ops::Range<usize>>, f64)> {
+/// A number that breaks the rule: its dotted path, its byte span, and the
+/// value.
+type Found = Option<(FieldPath, Option<std::ops::Range<usize>>, f64)>;
+
+/// The first number of `doc` that breaks the rule.
+pub(super) fn first_non_finite(doc: &Document<&str>) -> Found {
     let mut found = None;
-    walk_table(doc.as_table(), "", false, &mut found);
+    walk_table(doc.as_table(), &FieldPath::root(), false, &mut found);
     found
 }
 
-type Found = Option<(String, Option<std::ops::Range<usize>>, f64)>;
-
-fn join(at: &str, key: &str) -> String {
-    if at.is_empty() {
-        key.to_string()
-    } else {
-        format!("{at}.{key}")
-    }
-}
-
-fn walk_table(t: &dyn toml_edit::TableLike, at: &str, inf_ok: bool, found: &mut Found) {
+fn walk_table(t: &dyn toml_edit::TableLike, at: &FieldPath, inf_ok: bool, found: &mut Found) {
     for (k, item) in t.iter() {
         if found.is_some() {
             return;
         }
-        let here = join(at, k);
+        let here = at.clone().then(k.to_string());
         walk_item(item, here, inf_ok || INFINITY_ALLOWED.contains(&k), found);
     }
 }
 
-fn walk_item(item: &Item, at: String, inf_ok: bool, found: &mut Found) {
+fn walk_item(item: &Item, at: FieldPath, inf_ok: bool, found: &mut Found) {
     match item {
         Item::Value(v) => walk_value(v, at, inf_ok, found),
         Item::Table(t) => walk_table(t, &at, inf_ok, found),
@@ -53,14 +46,14 @@ fn walk_item(item: &Item, at: String, inf_ok: bool, found: &mut Found) {
                 if found.is_some() {
                     return;
                 }
-                walk_table(t, &format!("{at}[{i}]"), inf_ok, found);
+                walk_table(t, &at.clone().at(i), inf_ok, found);
             }
         }
         Item::None => {}
     }
 }
 
-fn walk_value(v: &Value, at: String, inf_ok: bool, found: &mut Found) {
+fn walk_value(v: &Value, at: FieldPath, inf_ok: bool, found: &mut Found) {
     match v {
         Value::Float(f) => {
             let x = *f.value();
@@ -73,7 +66,7 @@ fn walk_value(v: &Value, at: String, inf_ok: bool, found: &mut Found) {
                 if found.is_some() {
                     return;
                 }
-                walk_value(x, format!("{at}[{i}]"), inf_ok, found);
+                walk_value(x, at.clone().at(i), inf_ok, found);
             }
         }
         Value::InlineTable(t) => walk_table(t, &at, inf_ok, found),
@@ -87,7 +80,7 @@ mod tests {
 
     fn first(text: &str) -> Option<(String, f64)> {
         let doc = Document::parse(text).unwrap();
-        first_non_finite(&doc).map(|(p, _, x)| (p, x))
+        first_non_finite(&doc).map(|(p, _, x)| (p.to_string(), x))
     }
 
     #[test]
