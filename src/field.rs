@@ -21,6 +21,26 @@ pub enum Segment {
     Index(usize),
 }
 
+/// Why a dotted path does not parse ([`FieldPath::parse`]); each names the
+/// part of the path at fault.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PathSyntax {
+    /// An empty key, or one with characters a key does not have.
+    #[error("'{0}' is not a field name")]
+    NotAName(String),
+    /// An index not written `[N]`.
+    #[error("'{0}': an index is written [N]")]
+    Unclosed(String),
+    /// What is between the brackets is not a number.
+    #[error("'{part}': '{index}' is not an index")]
+    NotAnIndex {
+        /// The path's part (`law[x]`).
+        part: String,
+        /// What stood between the brackets.
+        index: String,
+    },
+}
+
 /// Where a setting sits, from the top of the cell's description.
 ///
 /// ```
@@ -48,29 +68,37 @@ impl FieldPath {
         Self(vec![Segment::Key(key.into())])
     }
 
-    /// Parses the dotted form (`drc.law[0].alpha`); `None` for an empty
-    /// segment or an index that is not a number.
-    pub fn parse(text: &str) -> Option<Self> {
+    /// Parses the dotted form (`drc.law[0].alpha`), as `--set` and
+    /// `Scenario.set` take it. A key is ASCII letters, digits, `_` and `-`.
+    pub fn parse(text: &str) -> Result<Self, PathSyntax> {
         let mut out = Vec::new();
         for part in text.split('.') {
             let (key, mut rest) = match part.find('[') {
                 Some(i) => (&part[..i], &part[i..]),
                 None => (part, ""),
             };
-            if key.is_empty() {
-                return None;
+            let key_ok = !key.is_empty()
+                && key
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
+            if !key_ok {
+                return Err(PathSyntax::NotAName(part.to_string()));
             }
             out.push(Segment::Key(Cow::Owned(key.to_string())));
-            while let Some(r) = rest.strip_prefix('[') {
-                let end = r.find(']')?;
-                out.push(Segment::Index(r[..end].parse().ok()?));
-                rest = &r[end + 1..];
-            }
-            if !rest.is_empty() {
-                return None;
+            while !rest.is_empty() {
+                let Some(end) = rest.strip_prefix('[').and_then(|r| r.find(']')) else {
+                    return Err(PathSyntax::Unclosed(part.to_string()));
+                };
+                let index = &rest[1..=end];
+                let n = index.parse().map_err(|_| PathSyntax::NotAnIndex {
+                    part: part.to_string(),
+                    index: index.to_string(),
+                })?;
+                out.push(Segment::Index(n));
+                rest = &rest[end + 2..];
             }
         }
-        Some(Self(out))
+        Ok(Self(out))
     }
 
     /// This path below the key `key`: `alpha` under `law` is `law.alpha`.
@@ -156,8 +184,8 @@ mod tests {
         ] {
             assert_eq!(FieldPath::parse(text).unwrap().to_string(), text);
         }
-        for bad in ["", "a..b", "a[x]", "a[1", "[0]", "a[1]b"] {
-            assert_eq!(FieldPath::parse(bad), None, "{bad}");
+        for bad in ["", "a..b", "a[x]", "a[1", "[0]", "a[1]b", "a b", "a[-1]"] {
+            assert!(FieldPath::parse(bad).is_err(), "{bad}");
         }
     }
 

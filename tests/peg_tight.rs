@@ -507,12 +507,13 @@ fn bad_bore_and_search_fields_are_refused_with_their_place() {
         (
             "chamfer = 0.0015",
             "chamfer = -0.0015",
-            ":22: environment[0].shape.chamfer: bore chamfer = -0.0015 must be finite and non-negative",
+            // The line of the value (the bore's shape, on line 24).
+            ":24: environment[0].shape.chamfer: bore chamfer = -0.0015 must be finite and non-negative",
         ),
         (
             "static_friction = 0.3",
             "static_friction = 0.1",
-            ":22: environment[0].static_friction: 0.1 must be finite and at least friction = 0.2",
+            ":30: environment[0].static_friction: 0.1 must be finite and at least friction = 0.2",
         ),
         (
             "contacts = [\"bore_top\"]",

@@ -241,10 +241,12 @@ fn joint_limits_in_the_qp_keep_a_joint_inside_its_range_where_the_stop_would_hol
 
 #[test]
 fn bad_joint_limit_settings_are_refused_with_their_place() {
+    // The file has no `[qp]`: the error names the field and no line (the
+    // line of a table that `--set` added would be no line of the file).
     for (sets, want) in [
         (
             vec![("qp.enable", "true"), ("qp.joint_limit_margin", "0.1")],
-            ":68: qp.joint_limit_margin: needs qp.joint_limits = true",
+            ".toml: qp.joint_limit_margin: needs qp.joint_limits = true",
         ),
         (
             vec![
@@ -252,7 +254,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_margin", "-1"),
             ],
-            ":68: qp.joint_limit_margin: joint limit margin -1 must be finite and non-negative",
+            ".toml: qp.joint_limit_margin: joint limit margin -1 must be finite and non-negative",
         ),
         (
             vec![
@@ -260,7 +262,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_acceleration", "nan"),
             ],
-            ":71: qp.joint_limit_acceleration: NaN must be finite",
+            ".toml: qp.joint_limit_acceleration: NaN must be finite",
         ),
         (
             vec![
@@ -268,7 +270,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_acceleration", "0"),
             ],
-            ":68: qp.joint_limit_acceleration: joint limit acceleration 0 must be finite and positive",
+            ".toml: qp.joint_limit_acceleration: joint limit acceleration 0 must be finite and positive",
         ),
         (
             vec![
@@ -276,7 +278,7 @@ fn bad_joint_limit_settings_are_refused_with_their_place() {
                 ("qp.joint_limits", "true"),
                 ("qp.joint_limit_margin", "7"),
             ],
-            ":68: qp.joint_limit_margin: joint limit margin 7 leaves nothing of shoulder_pan_joint's range",
+            ".toml: qp.joint_limit_margin: joint limit margin 7 leaves nothing of shoulder_pan_joint's range",
         ),
         (
             vec![

@@ -205,3 +205,59 @@ fn run_takes_repeated_set_options() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn the_text_written_back_reads_as_the_spec_and_keeps_the_file() {
+    for path in std::fs::read_dir(common::root().join("scenarios"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+    {
+        let name = path.display().to_string();
+        let mut s = Scenario::load(&path).unwrap();
+        let source = s.source_text().to_string();
+        // Unchanged, it is the file byte for byte.
+        assert_eq!(s.text(), source, "{name}");
+        // Every number changed, a default written, an option removed.
+        let mut leaves = Vec::new();
+        numeric_leaves(&tree(&s), String::new(), &mut leaves);
+        for (field, old) in &leaves {
+            let new = match old {
+                toml::Value::Integer(i) => toml::Value::Integer(i + 1),
+                toml::Value::Float(x) if x.is_finite() => toml::Value::Float(1.25 * x + 0.5),
+                _ => continue,
+            };
+            s.set_value(field, new).unwrap();
+        }
+        s.set("qp.tolerance", "1e-7").unwrap();
+        let reads_back = |s: &Scenario| {
+            let text = s.text();
+            let back = Scenario::from_str_at(&text, path.clone())
+                .unwrap_or_else(|e| panic!("{name}: {e}\n{text}"));
+            assert_eq!(tree(&back), tree(s), "{name}: the text reads as the spec");
+            text
+        };
+        let text = reads_back(&s);
+        // The file's comments and tables stay, in order.
+        let kept = |t: &str| -> Vec<String> {
+            t.lines()
+                .filter(|l| l.trim_start().starts_with('#') || l.trim_start().starts_with('['))
+                .map(str::to_string)
+                .collect()
+        };
+        let mut have = kept(&text).into_iter();
+        for l in kept(&source) {
+            assert!(have.any(|h| h == l), "{name}: lost or moved: {l}");
+        }
+        assert!(
+            s.get("qp.tolerance").and_then(|v| v.as_float()) == Some(1e-7)
+                && text.lines().any(|l| l.starts_with("tolerance = ")),
+            "{name}: a default written: {text}"
+        );
+        if s.get("drc.approach").is_some() {
+            s.unset("drc.approach").unwrap();
+            let text = reads_back(&s);
+            assert!(!text.contains("[drc.approach]"), "{name}");
+        }
+    }
+}

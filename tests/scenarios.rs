@@ -190,16 +190,16 @@ fn bad_scenario_files_name_the_field() {
         "polish_ur5e",
         "stiff",
     );
-    // The error names the field and the line of its `[[environment]]` table.
-    let table_line = std::fs::read_to_string(scenario_path("polish_ur5e"))
+    // The error names the field and the line the file writes it on.
+    let value_line = std::fs::read_to_string(scenario_path("polish_ur5e"))
         .unwrap()
         .lines()
-        .position(|l| l.trim() == "[[environment]]")
+        .position(|l| l.trim() == "stiffness = 10000.0")
         .unwrap()
         + 1;
     assert!(
         e.contains(&format!(
-            "polish_ur5e.toml:{table_line}: environment[0].stiffness"
+            "polish_ur5e.toml:{value_line}: environment[0].stiffness"
         )),
         "{e}"
     );
@@ -366,7 +366,7 @@ fn bad_values_are_named_by_their_own_dotted_path() {
             "polish_ur5e",
             "robot.initial_q[5]",
             "7.0",
-            ":3: robot.initial_q[5]: 7 is outside joint 'wrist_3_joint''s range [-6.283185307179586, 6.283185307179586]",
+            ":6: robot.initial_q[5]: 7 is outside joint 'wrist_3_joint''s range [-6.283185307179586, 6.283185307179586]",
         ),
         (
             "polish_ur5e",

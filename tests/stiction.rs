@@ -99,10 +99,9 @@ fn static_friction_is_checked_and_a_flat_pad_is_refused_by_name() {
             e.contains("environment[0].static_friction: ") && e.contains(want),
             "{e}"
         );
-        // The line: of the object's table for a range, of the value for
-        // the parser's rule.
-        let line = if value == "nan" { ":16: " } else { ":9: " };
-        assert!(e.contains(line), "{e}");
+        // The file does not write `static_friction`: the line is that of
+        // its object's table, whichever rule refuses the value.
+        assert!(e.contains("polish_ur5e.toml:9: "), "{e}");
     }
     // The cylinder's flat pad touches through a manifold.
     let mut s = common::bundled("polish_cylinder_ur5e");

@@ -226,7 +226,7 @@ class Scenario:
     @staticmethod
     def from_toml(text: str, base_dir: Optional[StrPath] = None) -> "Scenario": ...
     @staticmethod
-    def _from_state(text: str, path: StrPath, overrides: Sequence[Tuple[str, str]]) -> "Scenario": ...
+    def _from_state(text: str, path: StrPath, overrides: Sequence[Tuple[str, Optional[str]]]) -> "Scenario": ...
     def resolved_toml(self) -> str:
         """The scenario as it runs, as a file of its own (every set applied,
         the URDF path absolute): what delayref run writes as scenario.toml."""
@@ -236,11 +236,13 @@ class Scenario:
         list are TOML strings (``["q", "F"]`` for ``output.signals``)."""
     def unset(self, field: str) -> None:
         """Removes the field or table at a dotted path (e.g. "drc.approach"), so
-        that its default applies; ValueError when it is not in the text."""
+        that its default applies; ValueError when it is not set, or is required."""
     def get(self, field: str) -> Any:
         """The field's value at a dotted path (None if unset)."""
     @property
-    def overrides(self) -> List[Tuple[str, str]]: ...
+    def overrides(self) -> List[Tuple[str, Optional[str]]]:
+        """The overrides so far, in order: (path, value as a TOML literal), or (path, None) for an unset."""
+        ...
     @property
     def path(self) -> str: ...
     def run(self, progress: bool = False) -> RunResult:

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use delayref::analysis::sampled::{self, SampledOptions};
 use delayref::analysis::stability::{self, ReportJson, StabilityOptions};
 use delayref::cell::{Cell, OutputSettings, Progress, RunOutput};
-use delayref::scenario::Scenario;
+use delayref::scenario::{Override, Scenario};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
@@ -26,8 +26,20 @@ fn to_json<T: serde::Serialize>(value: &T) -> PyResult<String> {
 }
 
 /// What a `Scenario` pickles as: its text as loaded, its file path and its
-/// overrides.
-type PickleState = (String, String, Vec<(String, String)>);
+/// overrides (see [`overrides_of`]).
+type PickleState = (String, String, Vec<(String, Option<String>)>);
+
+/// The overrides as Python sees them: (path, value as a TOML literal), or
+/// (path, None) for an unset.
+fn overrides_of(s: &Scenario) -> Vec<(String, Option<String>)> {
+    s.overrides()
+        .iter()
+        .map(|o| match o {
+            Override::Set { path, value } => (path.clone(), Some(value.clone())),
+            Override::Unset { path } => (path.clone(), None),
+        })
+        .collect()
+}
 
 /// A scenario: a whole cell in TOML (see `scenarios/README.md`).
 #[pyclass(name = "Scenario", module = "delayref._core")]
@@ -58,28 +70,22 @@ impl PyScenario {
     }
 }
 
-/// A Python value as the text of a TOML value.
-fn toml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
+/// A Python value as a TOML value: a bool, an int (64-bit), a float
+/// (NaN and ±inf too: the scenario refuses them by the field's path), a
+/// string, or a list, tuple or array of these. No text is made or parsed.
+fn toml_value(value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
+    use toml::Value;
     if value.is_instance_of::<PyBool>() {
-        return Ok(value.extract::<bool>()?.to_string());
+        return Ok(Value::Boolean(value.extract()?));
     }
     if value.is_instance_of::<PyInt>() {
-        return Ok(value.extract::<i64>()?.to_string());
+        return Ok(Value::Integer(value.extract()?));
     }
     if value.is_instance_of::<PyFloat>() {
-        // TOML's spellings of the non-finite floats (Rust's `{:?}` writes
-        // `NaN`, which TOML would read as text); the scenario refuses them
-        // by the field's path.
-        let x = value.extract::<f64>()?;
-        return Ok(match x {
-            x if x.is_nan() => "nan".to_string(),
-            f64::INFINITY => "inf".to_string(),
-            f64::NEG_INFINITY => "-inf".to_string(),
-            x => format!("{x:?}"),
-        });
+        return Ok(Value::Float(value.extract()?));
     }
     if value.is_instance_of::<PyString>() {
-        return value.extract::<String>();
+        return Ok(Value::String(value.extract()?));
     }
     if value.is_instance_of::<PyList>()
         || value.is_instance_of::<PyTuple>()
@@ -91,27 +97,17 @@ fn toml_text(value: &Bound<'_, PyAny>) -> PyResult<String> {
             value.clone()
         };
         if items.is_instance_of::<PyList>() || items.is_instance_of::<PyTuple>() {
-            // An item that is a string is a TOML string (quoted: JSON's
-            // escapes are TOML's); a top-level string stays the value's text.
-            let item = |x: Bound<'_, PyAny>| {
-                if x.is_instance_of::<PyString>() {
-                    serde_json::to_string(&x.extract::<String>()?)
-                        .map_err(|e| PyValueError::new_err(e.to_string()))
-                } else {
-                    toml_text(&x)
-                }
-            };
-            let parts = items
+            return items
                 .try_iter()?
-                .map(|x| item(x?))
-                .collect::<PyResult<Vec<_>>>()?;
-            return Ok(format!("[{}]", parts.join(", ")));
+                .map(|x| toml_value(&x?))
+                .collect::<PyResult<Vec<_>>>()
+                .map(Value::Array);
         }
-        return toml_text(&items);
+        return toml_value(&items);
     }
     // Any other number (a NumPy scalar).
     if let Ok(x) = value.extract::<f64>() {
-        return Ok(format!("{x:?}"));
+        return Ok(Value::Float(x));
     }
     Err(PyValueError::new_err(format!(
         "cannot set a field to {}: use a number, bool, string or list",
@@ -141,10 +137,18 @@ impl PyScenario {
 
     /// Rebuilds a scenario from its text, file path and overrides (pickling).
     #[staticmethod]
-    fn _from_state(text: &str, path: PathBuf, overrides: Vec<(String, String)>) -> PyResult<Self> {
+    fn _from_state(
+        text: &str,
+        path: PathBuf,
+        overrides: Vec<(String, Option<String>)>,
+    ) -> PyResult<Self> {
         let mut s = Scenario::from_str_at(text, path).map_err(scenario_err)?;
         for (field, value) in overrides {
-            s.set(&field, &value).map_err(scenario_err)?;
+            match value {
+                Some(v) => s.set(&field, &v),
+                None => s.unset(&field),
+            }
+            .map_err(scenario_err)?;
         }
         Ok(Self::wrap(s))
     }
@@ -156,16 +160,23 @@ impl PyScenario {
             (
                 self.scenario.source_text().to_string(),
                 self.scenario.path.to_string_lossy().to_string(),
-                self.scenario.overrides().to_vec(),
+                overrides_of(&self.scenario),
             ),
         ))
     }
 
     /// Sets the field at a dotted path (`"drc.law[0].alpha"`,
-    /// `"environment[1].stiffness"`) to a number, bool, string or list.
+    /// `"environment[1].stiffness"`) to a number, bool, string or list. A
+    /// string is read as a TOML literal when it is one (`"[0.0, 1.0]"`),
+    /// else as the string, as `--set` reads it.
     fn set(&mut self, field: &str, value: &Bound<'_, PyAny>) -> PyResult<()> {
-        let text = toml_text(value)?;
-        self.scenario.set(field, &text).map_err(scenario_err)?;
+        if value.is_instance_of::<PyString>() {
+            let text: String = value.extract()?;
+            self.scenario.set(field, &text)
+        } else {
+            self.scenario.set_value(field, toml_value(value)?)
+        }
+        .map_err(scenario_err)?;
         self.cell = None;
         Ok(())
     }
@@ -186,10 +197,11 @@ impl PyScenario {
         }
     }
 
-    /// The overrides applied so far, as (path, value text).
+    /// The overrides applied so far, in order: (path, value as a TOML
+    /// literal), or (path, None) for an unset.
     #[getter]
-    fn overrides(&self) -> Vec<(String, String)> {
-        self.scenario.overrides().to_vec()
+    fn overrides(&self) -> Vec<(String, Option<String>)> {
+        overrides_of(&self.scenario)
     }
 
     /// The scenario as it runs, as a file of its own: every `set` applied
@@ -360,14 +372,11 @@ impl PyScenario {
     /// (the path geometry, 2001 points, m), `effort_limits` and `approach`
     /// (the `[drc.approach]` plan as `summary.json` has it, or None).
     fn robot<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let urdf = self
-            .scenario
-            .folder()
-            .join(&self.scenario.spec.robot.get_ref().urdf);
+        let urdf = self.scenario.folder().join(&self.scenario.spec.robot.urdf);
         let urdf = std::fs::canonicalize(&urdf).unwrap_or(urdf);
-        let spec_tool = self.scenario.spec.robot.get_ref().tool.clone();
-        let links = self.scenario.spec.robot.get_ref().contact_links;
-        let locked = self.scenario.spec.robot.get_ref().lock.clone();
+        let spec_tool = self.scenario.spec.robot.tool.clone();
+        let links = self.scenario.spec.robot.contact_links;
+        let locked = self.scenario.spec.robot.lock.clone();
         let cell = self.cell()?;
         let d = PyDict::new(py);
         d.set_item("urdf", urdf.to_string_lossy().to_string())?;

@@ -95,8 +95,17 @@ def test_a_scenario_pickles_with_its_overrides():
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
     s.set("drc.law[0].alpha", 0.2)
     s.set("environment[0].stiffness", 3e4)
+    s.unset("drc.approach")
+    s.set("drc.rate_filter", 20.0)  # "auto" needs the approach
     back = pickle.loads(pickle.dumps(s))
-    assert back.overrides == s.overrides == [("drc.law[0].alpha", "0.2"), ("environment[0].stiffness", "30000.0")]
+    assert back.overrides == s.overrides == [
+        ("drc.law[0].alpha", "0.2"),
+        ("environment[0].stiffness", "30000.0"),
+        ("drc.approach", None),
+        ("drc.rate_filter", "20.0"),
+    ]
+    # The unset is replayed too: the copy has no approach.
+    assert back.get("drc.approach") is None and back.get("drc.law[0].alpha") == 0.2
     a, b = s.run().summary, back.run().summary
     assert without_timing(a) == without_timing(b)
     assert a["contacts"]["table"]["steady_normal_force"] == pytest.approx(5.0, abs=0.15)

@@ -1,8 +1,6 @@
 //! Scenario → [`CellBuilder`]: the spec's parts as library objects, and
 //! the builder's typed errors back as `file:line: field: reason`.
 
-use std::ops::Range;
-
 use nalgebra::{Matrix3, Vector3};
 
 use super::spec::*;
@@ -28,8 +26,6 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 fn finite_all(a: &[f64]) -> bool {
     a.iter().all(|x| x.is_finite())
 }
-
-type Span = Option<Range<usize>>;
 
 /// A path error as the field it names and the reason.
 type FieldError = (String, String);
@@ -257,7 +253,7 @@ const BORE_RIM: f64 = 0.02;
 pub(crate) struct Origins {
     /// Per cell object: its table's span and path (`environment[i]`, or
     /// `hole[i]` for each of a hole's parts).
-    objects: Vec<(Span, crate::field::FieldPath)>,
+    objects: Vec<crate::field::FieldPath>,
 }
 
 impl Scenario {
@@ -273,33 +269,30 @@ impl Scenario {
     /// does not check itself), with where its objects came from.
     pub(crate) fn builder(&self) -> Result<(CellBuilder, Origins), ScenarioError> {
         let s = &self.spec;
-        let err = |span: Span, field: &str, reason: String| self.field_error(span, field, reason);
         let (model, tool) = self.robot()?;
-        let builder = CellBuilder::new(model, tool, &s.robot.get_ref().initial_q)
-            .contact_links(s.robot.get_ref().contact_links);
+        let builder =
+            CellBuilder::new(model, tool, &s.robot.initial_q).contact_links(s.robot.contact_links);
         let start_pose = builder
             .tool_start_pose()
             .map_err(|e| self.cell_error(e, &Origins::default()))?;
         let (objects, origins) = self.objects()?;
-        let pspan = Some(s.path.span());
-        let (path, start_time) =
-            self.path(s.path.get_ref(), &start_pose, &objects)
-                .map_err(|(f, r)| {
-                    // The constructor's parameter where the file has it, else
-                    // the nearest table that holds it: a parameter derived
-                    // from several (a raster's waypoints) is the path's.
-                    let mut field = format!("path.{f}");
-                    while self.get(&field).is_none() {
-                        match field.rsplit_once('.') {
-                            Some((parent, _)) => field = parent.to_string(),
-                            None => break,
-                        }
+        let (path, start_time) = self
+            .path(&s.path, &start_pose, &objects)
+            .map_err(|(f, r)| {
+                // The constructor's parameter where the file has it, else
+                // the nearest table that holds it: a parameter derived
+                // from several (a raster's waypoints) is the path's.
+                let mut field = format!("path.{f}");
+                while self.get(&field).is_none() {
+                    match field.rsplit_once('.') {
+                        Some((parent, _)) => field = parent.to_string(),
+                        None => break,
                     }
-                    err(pspan.clone(), &field, r)
-                })?;
-        let ispan = Some(s.inner.span());
-        let inner = Self::inner(s.inner.get_ref())
-            .map_err(|(f, r)| err(ispan, &format!("inner.{f}"), r))?;
+                }
+                self.field_error(&field, r)
+            })?;
+        let inner =
+            Self::inner(&s.inner).map_err(|(f, r)| self.field_error(format!("inner.{f}"), r))?;
         let mut builder = builder
             .objects(objects)
             .path(path, start_time)
@@ -307,10 +300,10 @@ impl Scenario {
             .delay_mode(self.mode()?)
             .sim(self.sim_settings())
             .output(s.output.clone());
-        for l in &s.drc.get_ref().law {
+        for l in &s.drc.law {
             builder = builder.law(l.contact(), l.config());
         }
-        let drc = s.drc.get_ref();
+        let drc = &s.drc;
         // A cut-off of 0 is no filter; the DRC's builder checks the others.
         let cutoff = |value: f64| (value != 0.0).then_some(value);
         if let Some(f) = drc.force_filter {
@@ -325,7 +318,7 @@ impl Scenario {
             builder = builder.torque_limits(limits);
         }
         if let Some(p) = &s.plant {
-            let (model, settings) = self.plant(p.get_ref(), builder.model(), Some(p.span()))?;
+            let (model, settings) = self.plant(p, builder.model())?;
             builder = builder.plant(model, settings);
         }
         if let Some(a) = &drc.approach {
@@ -342,7 +335,6 @@ impl Scenario {
             locked: self
                 .spec
                 .robot
-                .get_ref()
                 .lock
                 .iter()
                 .map(|(k, v)| (k.clone(), *v))
@@ -353,19 +345,19 @@ impl Scenario {
 
     fn robot(&self) -> Result<(Model, crate::model::FrameId), ScenarioError> {
         let s = &self.spec;
-        let urdf = self.folder().join(&s.robot.get_ref().urdf);
+        let urdf = self.folder().join(&s.robot.urdf);
         if !urdf.is_file() {
             return Err(self.field_error(
-                Some(s.robot.span()),
                 "robot.urdf",
                 format!("file {} does not exist", urdf.display()),
             ));
         }
-        let mut model = self.loaded.get(&urdf, &self.load_options()).map_err(|e| {
-            self.field_error(Some(self.spec.robot.span()), "robot.urdf", e.to_string())
-        })?;
+        let mut model = self
+            .loaded
+            .get(&urdf, &self.load_options())
+            .map_err(|e| self.field_error("robot.urdf", e.to_string()))?;
         if let Some(l) = &s.limits {
-            if let Some(e) = &l.get_ref().effort {
+            if let Some(e) = &l.effort {
                 model.set_effort_limits(e).map_err(|x| {
                     let field = match &x {
                         crate::model::ModelError::EffortLimit { index, .. } => {
@@ -373,13 +365,13 @@ impl Scenario {
                         }
                         _ => "limits.effort".to_string(),
                     };
-                    self.field_error(Some(l.span()), field, x.to_string())
+                    self.field_error(field, x.to_string())
                 })?;
             }
         }
-        let tool = model.frame_id(&s.robot.get_ref().tool).map_err(|e| {
-            self.field_error(Some(self.spec.robot.span()), "robot.tool", e.to_string())
-        })?;
+        let tool = model
+            .frame_id(&s.robot.tool)
+            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
         if let Some(t) = self.tool()? {
             model = self.mount_tool(model, &t)?;
         }
@@ -393,9 +385,7 @@ impl Scenario {
         let mut objects = Vec::new();
         let mut origins = Origins::default();
         for (i, o) in s.environment.iter().enumerate() {
-            let span = Some(o.span());
-            let o = o.get_ref();
-            let shape = self.shape(&o.shape, i, span.clone())?;
+            let shape = self.shape(&o.shape, i)?;
             let mut obj = EnvObject::new(
                 o.name.clone(),
                 shape,
@@ -409,17 +399,16 @@ impl Scenario {
                 obj = obj.active_between(a, b);
             }
             objects.push(obj);
-            origins.objects.push((
-                span,
-                crate::field::FieldPath::root().under_index("environment", i),
-            ));
+            origins
+                .objects
+                .push(crate::field::FieldPath::root().under_index("environment", i));
         }
         self.holes(&mut objects, &mut origins)?;
         Ok((objects, origins))
     }
 
     /// `environment[i].shape` as the contact model's shape.
-    fn shape(&self, shape: &ShapeSpec, i: usize, span: Span) -> Result<EnvShape, ScenarioError> {
+    fn shape(&self, shape: &ShapeSpec, i: usize) -> Result<EnvShape, ScenarioError> {
         Ok(match shape {
             ShapeSpec::Plane { normal } => EnvShape::Plane {
                 normal: v3(*normal),
@@ -440,22 +429,18 @@ impl Scenario {
                     Some(GainSpec::Each(v)) if v.len() == 3 => Vector3::new(v[0], v[1], v[2]),
                     Some(GainSpec::Each(v)) => {
                         return Err(self.field_error(
-                            span,
                             field("scale"),
                             format!("needs 1 or 3 values, got {}", v.len()),
                         ))
                     }
                 };
                 if !scale.iter().all(|x| x.is_finite() && *x > 0.0) {
-                    return Err(self.field_error(
-                        span,
-                        field("scale"),
-                        format!("{scale:?} must be finite and > 0"),
-                    ));
+                    return Err(self
+                        .field_error(field("scale"), format!("{scale:?} must be finite and > 0")));
                 }
                 let path = self.folder().join(file);
                 let mesh = crate::contact::mesh::read_mesh(&path, &scale)
-                    .map_err(|e| self.field_error(span.clone(), field("file"), e.to_string()))?;
+                    .map_err(|e| self.field_error(field("file"), e.to_string()))?;
                 EnvShape::Mesh {
                     mesh: std::sync::Arc::new(mesh),
                     source: path.display().to_string(),
@@ -484,8 +469,6 @@ impl Scenario {
     ) -> Result<(), ScenarioError> {
         let s = &self.spec;
         for (i, h) in s.hole.iter().enumerate() {
-            let span = Some(h.span());
-            let h = h.get_ref();
             for (f, v) in [
                 ("half_width", h.half_width),
                 ("depth", h.depth),
@@ -493,7 +476,6 @@ impl Scenario {
             ] {
                 if !v.is_finite() || v <= 0.0 {
                     return Err(self.field_error(
-                        span,
                         format!("hole[{i}].{f}"),
                         format!("{v} must be finite and positive"),
                     ));
@@ -509,10 +491,9 @@ impl Scenario {
                 h.stiffness,
             ) {
                 objects.push(p.with_damping(h.damping).with_friction(h.friction));
-                origins.objects.push((
-                    span.clone(),
-                    crate::field::FieldPath::root().under_index("hole", i),
-                ));
+                origins
+                    .objects
+                    .push(crate::field::FieldPath::root().under_index("hole", i));
             }
         }
         Ok(())
@@ -520,13 +501,12 @@ impl Scenario {
 
     fn mode(&self) -> Result<DelayMode, ScenarioError> {
         let d = &self.spec.drc;
-        Ok(match d.get_ref().mode {
+        Ok(match d.mode {
             ModeSpec::Scalar => DelayMode::Scalar,
             ModeSpec::SurfaceNormal => DelayMode::SurfaceNormal,
             ModeSpec::Directional => {
-                let n = d.get_ref().normal.ok_or_else(|| {
+                let n = d.normal.ok_or_else(|| {
                     self.field_error(
-                        Some(d.span()),
                         "drc.normal",
                         "the directional mode needs the surface normal".to_string(),
                     )
@@ -552,35 +532,27 @@ impl Scenario {
         };
         let com_tool = t.com;
         let tool = model
-            .frame_id(&self.spec.robot.get_ref().tool)
-            .map_err(|e| {
-                self.field_error(Some(self.spec.robot.span()), "robot.tool", e.to_string())
-            })?;
+            .frame_id(&self.spec.robot.tool)
+            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
         // Both frames at the start pose: their relative placement is fixed
         // when they are on one body (a sensor between them moves with it).
         let mut data = crate::Data::new(model);
-        let q0 = &self.spec.robot.get_ref().initial_q;
+        let q0 = &self.spec.robot.initial_q;
         let placed = crate::dynamics::forward_kinematics(model, &mut data, q0).and_then(|_| {
             Ok((
                 crate::dynamics::frame_placement(model, &data, tool)?,
                 crate::dynamics::frame_placement(model, &data, frame)?,
             ))
         });
-        let (world_tool, world_sensor) = placed.map_err(|e| {
-            self.field_error(
-                Some(self.spec.robot.span()),
-                "robot.initial_q",
-                e.to_string(),
-            )
-        })?;
+        let (world_tool, world_sensor) =
+            placed.map_err(|e| self.field_error("robot.initial_q", e.to_string()))?;
         if model.frame(tool).joint != model.frame(frame).joint {
             return Err(self.field_error(
-                None,
                 "sensor.frame",
                 format!(
                     "'{}' is not on the tool's body ('{}'): the sensor must carry the tool",
                     model.frame(frame).name,
-                    self.spec.robot.get_ref().tool
+                    self.spec.robot.tool
                 ),
             ));
         }
@@ -597,8 +569,8 @@ impl Scenario {
         name: Option<&String>,
     ) -> Result<crate::model::FrameId, ScenarioError> {
         model
-            .frame_id(name.unwrap_or(&self.spec.robot.get_ref().tool))
-            .map_err(|e| self.field_error(None, field, e.to_string()))
+            .frame_id(name.unwrap_or(&self.spec.robot.tool))
+            .map_err(|e| self.field_error(field, e.to_string()))
     }
 
     /// `[sensor]`: the simulated wrist sensor's settings and frame.
@@ -616,8 +588,6 @@ impl Scenario {
         Ok(match &s.sensor {
             None => (None, None),
             Some(spec) => {
-                let span = Some(spec.span());
-                let spec = spec.get_ref();
                 let frame = self.frame_of(model, "sensor.frame", spec.frame.as_ref())?;
                 let mut settings = crate::sim::SensorSettings::new(frame);
                 settings.load = self.tool_load(model, frame)?;
@@ -633,7 +603,7 @@ impl Scenario {
                 settings.seed = spec.seed.unwrap_or(0);
                 settings.dropout = spec.dropout.map(|[a, b]| (a, b));
                 settings.validate().map_err(|(field, reason)| {
-                    self.field_error(span.clone(), format!("sensor.{field}"), reason)
+                    self.field_error(format!("sensor.{field}"), reason)
                 })?;
                 (Some(settings), Some(frame))
             }
@@ -648,9 +618,8 @@ impl Scenario {
         sensor_frame: Option<crate::model::FrameId>,
     ) -> Result<Option<crate::drc::ForceSensing>, ScenarioError> {
         let s = &self.spec;
-        let drc = s.drc.get_ref();
-        let dspan = Some(s.drc.span());
-        let err = |field: &str, reason: String| self.field_error(dspan.clone(), field, reason);
+        let drc = &s.drc;
+        let err = |field: &str, reason: String| self.field_error(field, reason);
         let Some(ds) = &drc.sensor else {
             return Ok(None);
         };
@@ -695,7 +664,7 @@ impl Scenario {
         if let Some(settings) = sensor {
             builder = builder.sensor(settings);
         }
-        let drc = s.drc.get_ref();
+        let drc = &s.drc;
         if let Some(sensing) = self.force_sensing(&model, sensor_frame)? {
             builder = builder.force_sensing(sensing);
         }
@@ -730,7 +699,7 @@ impl Scenario {
     }
 
     fn planned_surface(&self, contact: &str) -> Result<EnvObject, String> {
-        let surface = match self.spec.path.get_ref() {
+        let surface = match &self.spec.path {
             PathSpec::ApproachInsert { .. } => {
                 // An insertion plans no surface of its own: the part it
                 // seats on is the approach's contact's object (a hole's
@@ -813,10 +782,8 @@ impl Scenario {
         builder: CellBuilder,
         a: &ApproachSpec,
     ) -> Result<CellBuilder, ScenarioError> {
-        let span = Some(self.spec.drc.span());
         let err = |field: &str, reason: String| {
             self.field_error(
-                span.clone(),
                 if field.is_empty() {
                     "drc.approach".to_string()
                 } else {
@@ -830,7 +797,6 @@ impl Scenario {
             None => self
                 .spec
                 .drc
-                .get_ref()
                 .law
                 .first()
                 .map(|l| l.contact().to_string())
@@ -865,7 +831,7 @@ impl Scenario {
                 let name = pl
                     .frame
                     .clone()
-                    .unwrap_or_else(|| self.spec.robot.get_ref().tool.clone());
+                    .unwrap_or_else(|| self.spec.robot.tool.clone());
                 let frame = model
                     .frame_id(&name)
                     .map_err(|e| err("payload.frame", e.to_string()))?;
@@ -896,12 +862,9 @@ impl Scenario {
         &self,
         p: &super::spec::PlantSpec,
         model: &crate::model::Model,
-        span: Span,
     ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
         use crate::sim::{PlantModel, PlantSettings};
-        let err = |field: &str, reason: String| {
-            self.field_error(span.clone(), format!("plant.{field}"), reason)
-        };
+        let err = |field: &str, reason: String| self.field_error(format!("plant.{field}"), reason);
         let nv = model.nv();
         let payload = self.payload(p, model, &err)?;
         let coulomb = coulomb(p, model, &err)?;
@@ -963,15 +926,11 @@ impl Scenario {
         let Some(q) = &self.spec.qp else {
             return Ok(None);
         };
-        let qspan = Some(q.span());
-        let q = q.get_ref();
         if !q.enable {
             if q.path_timing {
-                return Err(self.field_error(
-                    qspan,
-                    "qp.path_timing",
-                    "needs qp.enable = true".to_string(),
-                ));
+                return Err(
+                    self.field_error("qp.path_timing", "needs qp.enable = true".to_string())
+                );
             }
             return Ok(None);
         }
@@ -985,11 +944,7 @@ impl Scenario {
             ),
         ] {
             if given && !q.joint_limits {
-                return Err(self.field_error(
-                    qspan,
-                    field,
-                    "needs qp.joint_limits = true".to_string(),
-                ));
+                return Err(self.field_error(field, "needs qp.joint_limits = true".to_string()));
             }
         }
         let qp = QpSettings {
@@ -1013,12 +968,7 @@ impl Scenario {
     /// `[sim]` over [`SimSettings::default`]; the control period defaults to `dt`.
     pub fn sim_settings(&self) -> SimSettings {
         let d = SimSettings::default();
-        let spec = self
-            .spec
-            .sim
-            .as_ref()
-            .map(|x| x.get_ref().clone())
-            .unwrap_or_default();
+        let spec = self.spec.sim.clone().unwrap_or_default();
         let dt = spec.dt.unwrap_or(d.dt);
         SimSettings {
             dt,
@@ -1048,7 +998,7 @@ impl Scenario {
         let (model, _) = self.robot()?;
         match &self.spec.plant {
             None => Ok(Default::default()),
-            Some(p) => self.plant(p.get_ref(), &model, Some(p.span())),
+            Some(p) => self.plant(p, &model),
         }
     }
 
@@ -1059,32 +1009,25 @@ impl Scenario {
             .spec
             .plant
             .as_ref()
-            .and_then(|p| p.get_ref().urdf.as_ref())
-            .unwrap_or(&self.spec.robot.get_ref().urdf);
+            .and_then(|p| p.urdf.as_ref())
+            .unwrap_or(&self.spec.robot.urdf);
         self.folder().join(file)
     }
 
     /// A builder error as `file:line: field: reason`: the field is the
     /// error's own [`FieldPath`](crate::field::FieldPath), its
     /// `environment[i]` (the cell's object `i`) put back to the table it
-    /// came from, and the line that of the field's table.
+    /// came from, and the line that of the field (or of what holds it).
     pub(crate) fn cell_error(&self, e: CellError, origins: &Origins) -> ScenarioError {
         let CellError::Setting { field, source } = e else {
-            return self.field_error(None, "scenario", e.to_string());
+            return self.field_error("scenario", e.to_string());
         };
-        let (span, field) = self.locate(field, origins);
-        self.field_error(span, field.to_string(), source.to_string())
+        self.field_error(self.locate(field, origins).to_string(), source.to_string())
     }
 
-    /// The table a cell's field sits in (its span, for the line), and the
-    /// field as the file names it.
-    fn locate(
-        &self,
-        field: crate::field::FieldPath,
-        origins: &Origins,
-    ) -> (Span, crate::field::FieldPath) {
+    /// A cell's field as the file names it.
+    fn locate(&self, field: crate::field::FieldPath, origins: &Origins) -> crate::field::FieldPath {
         use crate::field::{FieldPath, Segment};
-        let s = &self.spec;
         // An entry of a per-axis setting written as one number (`kp =
         // 4000`) is that number.
         let field = match field.segments().split_last() {
@@ -1100,24 +1043,14 @@ impl Scenario {
             }
             _ => field,
         };
-        match field.head() {
-            Some("environment") => {
-                let Some((span, table)) = field.head_index().and_then(|i| origins.objects.get(i))
-                else {
-                    return (None, field);
-                };
-                let rest = FieldPath::from_segments(field.segments()[2..].to_vec());
-                (span.clone(), rest.under_path(table))
+        if field.head() != Some("environment") {
+            return field;
+        }
+        match field.head_index().and_then(|i| origins.objects.get(i)) {
+            Some(table) => {
+                FieldPath::from_segments(field.segments()[2..].to_vec()).under_path(table)
             }
-            Some("robot") => (Some(s.robot.span()), field),
-            Some("drc") => (Some(s.drc.span()), field),
-            Some("path") => (Some(s.path.span()), field),
-            Some("inner") => (Some(s.inner.span()), field),
-            Some("qp") => (s.qp.as_ref().map(|q| q.span()), field),
-            Some("sim") => (s.sim.as_ref().map(|v| v.span()), field),
-            Some("plant") => (s.plant.as_ref().map(|p| p.span()), field),
-            Some("sensor") => (s.sensor.as_ref().map(|p| p.span()), field),
-            _ => (None, field),
+            None => field,
         }
     }
 

@@ -9,14 +9,17 @@
 //! folder.
 
 mod build;
+mod lines;
 mod numbers;
 mod run;
 mod set;
 pub mod spec;
 mod tool;
+mod write;
 
 pub use crate::cell::{Cell, ContactSummary, Summary};
 pub use run::{RunError, ScenarioRun, RESOLVED_FILE};
+pub use set::Override;
 pub use spec::ScenarioSpec;
 pub use tool::MountedTool;
 
@@ -55,7 +58,9 @@ pub enum ScenarioError {
     Field {
         /// The file.
         path: PathBuf,
-        /// Line of the table (or value) at fault, 1-based, when known.
+        /// Line of the value at fault, 1-based, or of the table that holds
+        /// it when the file does not write it; `None` when neither is in
+        /// the file.
         line: Option<usize>,
         /// Dotted field path, e.g. `environment[1].stiffness`.
         field: String,
@@ -64,19 +69,26 @@ pub enum ScenarioError {
     },
 }
 
-/// A loaded scenario: its spec and where it came from.
+/// A loaded scenario: its typed spec, edited in memory, and where it came
+/// from.
+///
+/// The file is parsed once. [`set`](Self::set) and [`unset`](Self::unset)
+/// change [`spec`](Self::spec) itself, never the text; the text is
+/// written again only as output ([`text`](Self::text),
+/// [`resolved_toml`](Self::resolved_toml)). A clone (a Monte-Carlo sample,
+/// a sweep's cell) copies the spec and shares the rest.
 #[derive(Debug, Clone)]
 pub struct Scenario {
-    /// The parsed file.
+    /// The typed spec, every override applied.
     pub spec: ScenarioSpec,
     /// The file.
     pub path: PathBuf,
-    /// Its text (for line numbers), with the overrides applied.
-    text: String,
     /// Its text as loaded, before any override.
-    source: String,
-    /// Overrides applied with [`set`](Self::set), in order.
-    overrides: Vec<(String, String)>,
+    source: std::sync::Arc<str>,
+    /// The line of each field the file writes (for `file:line`).
+    lines: std::sync::Arc<lines::Lines>,
+    /// Overrides applied with [`set`](Self::set) and [`unset`](Self::unset), in order.
+    overrides: Vec<Override>,
     /// URDFs read by this scenario and its clones (Monte-Carlo samples,
     /// sweep cells), shared: see [`LoadedModels`].
     loaded: std::sync::Arc<LoadedModels>,
@@ -154,23 +166,24 @@ impl Scenario {
 
     /// Parses scenario text as if it were the file `path` (for relative paths and messages).
     pub fn from_str_at(text: &str, path: PathBuf) -> Result<Self, ScenarioError> {
-        let spec: ScenarioSpec = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let parse_error = |e: toml::de::Error| ScenarioError::Parse {
             path: path.clone(),
             message: e.to_string().trim_end().to_string(),
-        })?;
+        };
+        let spec: ScenarioSpec = toml::from_str(text).map_err(parse_error)?;
         let me = Self {
             spec,
-            path,
-            text: text.to_string(),
-            source: text.to_string(),
+            path: path.clone(),
+            source: text.into(),
+            lines: std::sync::Arc::new(lines::Lines::of(text)),
             overrides: Vec::new(),
             loaded: Default::default(),
         };
-        // The text parsed above, so it parses here too.
-        if let Ok(doc) = toml_edit::Document::parse(text) {
-            if let Some((field, span, x)) = numbers::first_non_finite(&doc) {
-                return Err(me.field_error(span, field.to_string(), format!("{x} must be finite")));
-            }
+        let tree: toml::Table = text.parse().map_err(parse_error)?;
+        let tree = toml::Value::Table(tree);
+        if let Some((field, x)) = numbers::first_non_finite(&tree, &crate::field::FieldPath::root())
+        {
+            return Err(me.field_error(field.to_string(), format!("{x} must be finite")));
         }
         Ok(me)
     }
@@ -190,24 +203,18 @@ impl Scenario {
             .unwrap_or_else(|| PathBuf::from("."))
     }
 
-    /// 1-based line of a byte offset.
-    pub(crate) fn line_of(&self, offset: usize) -> usize {
-        self.text[..offset.min(self.text.len())]
-            .matches('\n')
-            .count()
-            + 1
-    }
-
+    /// A bad value of `field` (the dotted form), at the line the file
+    /// writes it or the table that holds it.
     pub(crate) fn field_error(
         &self,
-        span: Option<std::ops::Range<usize>>,
         field: impl Into<String>,
         reason: impl Into<String>,
     ) -> ScenarioError {
+        let field = field.into();
         ScenarioError::Field {
             path: self.path.clone(),
-            line: span.map(|s| self.line_of(s.start)),
-            field: field.into(),
+            line: self.lines.line(&field),
+            field,
             reason: reason.into(),
         }
     }

@@ -9,68 +9,36 @@
 //! the owners see the value. The owners keep their range checks for the
 //! library's users, who build cells without a file.
 
-use toml_edit::{Document, Item, Value};
+use toml::Value;
 
-use crate::field::FieldPath;
+use crate::field::{FieldPath, Segment};
 
 /// The keys under which an infinite number is a setting.
 const INFINITY_ALLOWED: [&str; 2] = ["active", "effort"];
 
-/// A number that breaks the rule: its dotted path, its byte span, and the
-/// value.
-type Found = Option<(FieldPath, Option<std::ops::Range<usize>>, f64)>;
-
-/// The first number of `doc` that breaks the rule.
-pub(super) fn first_non_finite(doc: &Document<&str>) -> Found {
-    let mut found = None;
-    walk_table(doc.as_table(), &FieldPath::root(), false, &mut found);
-    found
+/// The first number in `v`, which sits at `at`, that breaks the rule: its
+/// dotted path and the value. The whole file is checked when it is loaded,
+/// and each value [`set`](super::Scenario::set) writes before it is kept.
+pub(super) fn first_non_finite(v: &Value, at: &FieldPath) -> Option<(FieldPath, f64)> {
+    let inf_ok = at
+        .segments()
+        .iter()
+        .any(|s| matches!(s, Segment::Key(k) if INFINITY_ALLOWED.contains(&k.as_ref())));
+    walk(v, at, inf_ok)
 }
 
-fn walk_table(t: &dyn toml_edit::TableLike, at: &FieldPath, inf_ok: bool, found: &mut Found) {
-    for (k, item) in t.iter() {
-        if found.is_some() {
-            return;
-        }
-        let here = at.clone().then(k.to_string());
-        walk_item(item, here, inf_ok || INFINITY_ALLOWED.contains(&k), found);
-    }
-}
-
-fn walk_item(item: &Item, at: FieldPath, inf_ok: bool, found: &mut Found) {
-    match item {
-        Item::Value(v) => walk_value(v, at, inf_ok, found),
-        Item::Table(t) => walk_table(t, &at, inf_ok, found),
-        Item::ArrayOfTables(a) => {
-            for (i, t) in a.iter().enumerate() {
-                if found.is_some() {
-                    return;
-                }
-                walk_table(t, &at.clone().at(i), inf_ok, found);
-            }
-        }
-        Item::None => {}
-    }
-}
-
-fn walk_value(v: &Value, at: FieldPath, inf_ok: bool, found: &mut Found) {
+fn walk(v: &Value, at: &FieldPath, inf_ok: bool) -> Option<(FieldPath, f64)> {
     match v {
-        Value::Float(f) => {
-            let x = *f.value();
-            if x.is_nan() || (x.is_infinite() && !inf_ok) {
-                *found = Some((at, f.span(), x));
-            }
-        }
-        Value::Array(a) => {
-            for (i, x) in a.iter().enumerate() {
-                if found.is_some() {
-                    return;
-                }
-                walk_value(x, at.clone().at(i), inf_ok, found);
-            }
-        }
-        Value::InlineTable(t) => walk_table(t, &at, inf_ok, found),
-        _ => {}
+        Value::Float(x) if x.is_nan() || (x.is_infinite() && !inf_ok) => Some((at.clone(), *x)),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| walk(x, &at.clone().at(i), inf_ok)),
+        Value::Table(t) => t.iter().find_map(|(k, x)| {
+            let ok = inf_ok || INFINITY_ALLOWED.contains(&k.as_str());
+            walk(x, &at.clone().then(k.clone()), ok)
+        }),
+        _ => None,
     }
 }
 
@@ -79,8 +47,8 @@ mod tests {
     use super::*;
 
     fn first(text: &str) -> Option<(String, f64)> {
-        let doc = Document::parse(text).unwrap();
-        first_non_finite(&doc).map(|(p, _, x)| (p.to_string(), x))
+        let doc = Value::Table(text.parse().unwrap());
+        first_non_finite(&doc, &FieldPath::root()).map(|(p, x)| (p.to_string(), x))
     }
 
     #[test]
@@ -98,5 +66,9 @@ mod tests {
         assert!(first("[[e]]\nactive = [nan, 1.0]\n").is_some());
         assert_eq!(first("[limits]\neffort = [inf, 2.0]\n"), None);
         assert_eq!(first("a = 1.0\nb = 2\n"), None);
+        // A value set below an `active` window may be infinite.
+        let at = FieldPath::key("environment").at(0).then("active");
+        assert_eq!(first_non_finite(&Value::Float(f64::INFINITY), &at), None);
+        assert!(first_non_finite(&Value::Float(f64::NAN), &at).is_some());
     }
 }

@@ -1,253 +1,141 @@
 //! Dotted-path access to a scenario's fields: `drc.law[0].alpha`,
 //! `environment[1].stiffness`, `robot.initial_q[2]`, `sim.integrator` — the
-//! same paths that error messages print.
+//! same paths that error messages print ([`FieldPath`]'s dotted form).
 //!
-//! [`Scenario::set`] edits the scenario's TOML document in place (with
-//! `toml_edit`, so comments, order and every other line stay as they were
-//! and line numbers in later errors still match the file), then parses the
-//! whole document into the typed spec again: a wrong type or an unknown
-//! field is refused with the path named, and the scenario is left as it
-//! was. Values are range-checked when the cell is built.
+//! [`Scenario::set`] edits the typed spec in memory. The path resolves
+//! against the spec's own tree (its `Serialize` form, with every default
+//! filled in), the value goes in there, and the tree is read back into the
+//! typed spec: a wrong type or an unknown field is refused naming the
+//! path, and the scenario is left as it was. No text is printed or parsed
+//! again. Values are range-checked by their owners when the cell is built.
+//!
+//! Text is only output: [`Scenario::text`] is the file as loaded, with the
+//! fields the overrides changed written into it by `toml_edit`, so that
+//! comments, order and every other line stay as they were.
 
-use toml_edit::{DocumentMut, Item, Table, Value};
+use serde::Deserialize;
+use toml::Value;
+use toml_edit::DocumentMut;
 
-use super::{Scenario, ScenarioError};
+use super::{numbers, Scenario, ScenarioError, ScenarioSpec};
+use crate::field::{FieldPath, Segment};
 
-/// One step of a dotted path.
-#[derive(Clone, Debug, PartialEq)]
-enum Step {
-    Key(String),
-    Index(usize),
+/// One change made to a loaded scenario, as the command line writes it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Override {
+    /// `--set PATH=VALUE`.
+    Set {
+        /// The field's dotted path.
+        path: String,
+        /// The value, a TOML literal.
+        value: String,
+    },
+    /// `--unset PATH`.
+    Unset {
+        /// The field's dotted path.
+        path: String,
+    },
 }
 
-fn parse_path(path: &str) -> Result<Vec<Step>, String> {
-    let mut steps = Vec::new();
-    for part in path.split('.') {
-        let (key, mut rest) = match part.find('[') {
-            Some(i) => (&part[..i], &part[i..]),
-            None => (part, ""),
-        };
-        let key_ok = !key.is_empty()
-            && key
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-');
-        if !key_ok {
-            return Err(format!("'{part}' is not a field name"));
-        }
-        steps.push(Step::Key(key.to_string()));
-        while !rest.is_empty() {
-            let close = rest
-                .find(']')
-                .filter(|_| rest.starts_with('['))
-                .ok_or_else(|| format!("'{part}': an index is written [N]"))?;
-            let n: usize = rest[1..close]
-                .parse()
-                .map_err(|_| format!("'{part}': '{}' is not an index", &rest[1..close]))?;
-            steps.push(Step::Index(n));
-            rest = &rest[close + 1..];
+impl std::fmt::Display for Override {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Set { path, value } => write!(f, "--set {path}={value}"),
+            Self::Unset { path } => write!(f, "--unset {path}"),
         }
     }
-    Ok(steps)
 }
 
-/// Where the walk is: a table item, a table of an array of tables, or a value.
-enum Slot<'a> {
-    Item(&'a mut Item),
-    Table(&'a mut Table),
-    Value(&'a mut Value),
+/// The kind of a tree node, for "is a table, not a value".
+fn is_table(v: &Value) -> bool {
+    match v {
+        Value::Table(_) => true,
+        Value::Array(a) => !a.is_empty() && a.iter().all(Value::is_table),
+        _ => false,
+    }
 }
 
-/// Replaces `old` by `new`, keeping the whitespace and comments around it.
-fn replace_value(old: &mut Value, mut new: Value) {
-    *new.decor_mut() = old.decor().clone();
-    *old = new;
-}
-
-fn set_in(slot: Slot<'_>, steps: &[Step], value: Value, at: &str) -> Result<(), String> {
+/// Puts `value` at `steps` below `v` (which sits at `at`), creating the
+/// tables on the way that are missing.
+fn set_in(v: &mut Value, steps: &[Segment], value: Value, at: &FieldPath) -> Result<(), String> {
     let Some((step, rest)) = steps.split_first() else {
-        return Err("empty path".into());
+        if is_table(v) && !is_table(&value) {
+            return Err(format!("{at} is a table, not a value"));
+        }
+        *v = value;
+        return Ok(());
     };
     match step {
-        Step::Key(k) => {
-            let here = if at.is_empty() {
-                k.clone()
-            } else {
-                format!("{at}.{k}")
-            };
-            match slot {
-                Slot::Value(v) => {
-                    let t = v
-                        .as_inline_table_mut()
-                        .ok_or_else(|| format!("{at} is a value, not a table"))?;
-                    match (t.get_mut(k), rest.is_empty()) {
-                        (Some(old), true) => replace_value(old, value),
-                        (Some(old), false) => return set_in(Slot::Value(old), rest, value, &here),
-                        (None, true) => {
-                            t.insert(k, value);
-                        }
-                        (None, false) => {
-                            t.insert(k, Value::InlineTable(Default::default()));
-                            let new = t.get_mut(k).ok_or("insert failed")?;
-                            return set_in(Slot::Value(new), rest, value, &here);
-                        }
+        Segment::Key(k) => {
+            let here = at.clone().then(k.clone());
+            let t = v
+                .as_table_mut()
+                .ok_or_else(|| format!("{at} is a value, not a table"))?;
+            if !t.contains_key(k.as_ref()) {
+                match rest.first() {
+                    None => {
+                        t.insert(k.to_string(), value);
+                        return Ok(());
                     }
-                    Ok(())
-                }
-                Slot::Item(item) => {
-                    if item.is_none() {
-                        *item = Item::Table(Table::new());
+                    Some(Segment::Key(_)) => {
+                        t.insert(k.to_string(), Value::Table(Default::default()));
                     }
-                    let t = item
-                        .as_table_like_mut()
-                        .ok_or_else(|| format!("{at} is a value, not a table"))?;
-                    set_in_table(t, k, rest, value, &here)
+                    Some(Segment::Index(_)) => {
+                        return Err(format!("{here} does not exist, so it has no entries"))
+                    }
                 }
-                Slot::Table(t) => set_in_table(t, k, rest, value, &here),
             }
+            let next = t.get_mut(k.as_ref()).ok_or("insert failed")?;
+            set_in(next, rest, value, &here)
         }
-        Step::Index(i) => {
-            let here = format!("{at}[{i}]");
-            let out_of_range =
-                |len: usize| format!("{at} has {len} entries, so there is no {here}");
-            match slot {
-                Slot::Item(Item::ArrayOfTables(a)) => {
-                    let len = a.len();
-                    let t = a.get_mut(*i).ok_or_else(|| out_of_range(len))?;
-                    if rest.is_empty() {
-                        return Err(format!("{here} is a table; name one of its fields"));
-                    }
-                    set_in(Slot::Table(t), rest, value, &here)
-                }
-                Slot::Item(Item::Value(v)) | Slot::Value(v) => {
-                    let a = v
-                        .as_array_mut()
-                        .ok_or_else(|| format!("{at} is not a list"))?;
-                    let len = a.len();
-                    let e = a.get_mut(*i).ok_or_else(|| out_of_range(len))?;
-                    if rest.is_empty() {
-                        replace_value(e, value);
-                        Ok(())
-                    } else {
-                        set_in(Slot::Value(e), rest, value, &here)
-                    }
-                }
-                _ => Err(format!("{at} is not a list")),
-            }
+        Segment::Index(i) => {
+            let here = at.clone().at(*i);
+            let a = v
+                .as_array_mut()
+                .ok_or_else(|| format!("{at} is not a list"))?;
+            let len = a.len();
+            let e = a
+                .get_mut(*i)
+                .ok_or_else(|| format!("{at} has {len} entries, so there is no {here}"))?;
+            set_in(e, rest, value, &here)
         }
     }
 }
 
-fn set_in_table(
-    t: &mut dyn toml_edit::TableLike,
-    k: &str,
-    rest: &[Step],
-    value: Value,
-    here: &str,
-) -> Result<(), String> {
-    if rest.is_empty() {
-        match t.get_mut(k) {
-            Some(Item::Value(old)) => replace_value(old, value),
-            Some(Item::None) | None => {
-                t.insert(k, Item::Value(value));
-            }
-            Some(_) => return Err(format!("{here} is a table, not a value")),
-        }
-        return Ok(());
-    }
-    if t.get(k).is_none_or(|i| i.is_none()) {
-        match rest.first() {
-            Some(Step::Key(_)) => {
-                t.insert(k, Item::Table(Table::new()));
-            }
-            _ => return Err(format!("{here} does not exist, so it has no entries")),
-        }
-    }
-    let item = t.get_mut(k).ok_or("insert failed")?;
-    set_in(Slot::Item(item), rest, value, here)
-}
-
-/// Whether the document holds the path.
-fn doc_has(doc: &DocumentMut, steps: &[Step]) -> bool {
-    enum R<'a> {
-        I(&'a Item),
-        T(&'a Table),
-        V(&'a Value),
-    }
-    let mut at = R::I(doc.as_item());
-    for s in steps {
-        let table: Option<&dyn toml_edit::TableLike> = match &at {
-            R::I(i) => i.as_table_like(),
-            R::T(t) => Some(*t as &dyn toml_edit::TableLike),
-            R::V(_) => None,
-        };
-        at = match (at, s) {
-            (R::V(v), Step::Key(k)) => match v.as_inline_table().and_then(|t| t.get(k)) {
-                Some(x) => R::V(x),
-                None => return false,
-            },
-            (_, Step::Key(k)) => match table.and_then(|t| t.get(k)) {
-                Some(x) if !x.is_none() => R::I(x),
-                _ => return false,
-            },
-            (R::I(Item::ArrayOfTables(a)), Step::Index(n)) => match a.get(*n) {
-                Some(t) => R::T(t),
-                None => return false,
-            },
-            (R::I(Item::Value(v)) | R::V(v), Step::Index(n)) => {
-                match v.as_array().and_then(|a| a.get(*n)) {
-                    Some(x) => R::V(x),
-                    None => return false,
-                }
-            }
-            _ => return false,
-        };
-    }
-    true
-}
-
-/// Removes the item at `steps` (its last step a key) from a document.
-fn remove_in(root: &mut Item, steps: &[Step]) -> Result<(), String> {
-    let Some((Step::Key(last), parents)) = steps.split_last() else {
+/// Removes the field at `steps` (its last step a key) from `v`.
+fn remove_in(v: &mut Value, steps: &[Segment]) -> Result<(), String> {
+    let Some((Segment::Key(last), parents)) = steps.split_last() else {
         return Err("can only remove a field or a table by its name".into());
     };
-    let mut item = root;
+    let not_set = || "is not set".to_string();
+    let mut at = v;
     for s in parents {
-        item = match s {
-            Step::Key(k) => item.get_mut(k.as_str()),
-            Step::Index(i) => item.get_mut(*i),
+        at = match s {
+            Segment::Key(k) => at.get_mut(k.as_ref()),
+            Segment::Index(i) => at.get_mut(*i),
         }
-        .ok_or_else(|| "is not in the scenario's text".to_string())?;
+        .ok_or_else(not_set)?;
     }
-    item.as_table_like_mut()
-        .and_then(|t| t.remove(last))
+    at.as_table_mut()
+        .and_then(|t| t.remove(last.as_ref()))
         .map(|_| ())
-        .ok_or_else(|| "is not in the scenario's text".to_string())
-}
-
-fn path_text(steps: &[Step]) -> String {
-    let mut out = String::new();
-    for s in steps {
-        match s {
-            Step::Key(k) if out.is_empty() => out.push_str(k),
-            Step::Key(k) => {
-                out.push('.');
-                out.push_str(k);
-            }
-            Step::Index(i) => out.push_str(&format!("[{i}]")),
-        }
-    }
-    out
+        .ok_or_else(not_set)
 }
 
 /// Reads a dotted path out of a TOML value tree.
-fn get_in<'a>(mut v: &'a toml::Value, steps: &[Step]) -> Option<&'a toml::Value> {
+fn get_in<'a>(mut v: &'a Value, steps: &[Segment]) -> Option<&'a Value> {
     for s in steps {
         v = match s {
-            Step::Key(k) => v.as_table()?.get(k)?,
-            Step::Index(i) => v.as_array()?.get(*i)?,
+            Segment::Key(k) => v.as_table()?.get(k.as_ref())?,
+            Segment::Index(i) => v.as_array()?.get(*i)?,
         };
     }
     Some(v)
+}
+
+/// The spec as its tree, every default filled in.
+fn tree_of(spec: &ScenarioSpec) -> Result<Value, String> {
+    Value::try_from(spec).map_err(|e| format!("the spec has no TOML form: {e}"))
 }
 
 impl Scenario {
@@ -256,7 +144,7 @@ impl Scenario {
     /// literal is taken as a string, so `sim.integrator=rk4` works on a
     /// command line. Missing tables and fields are created (a field with a
     /// default can be set without being in the file). The change is kept
-    /// only if the whole scenario still parses.
+    /// only if the whole spec still reads.
     ///
     /// ```
     /// let mut s = delayref::scenario::Scenario::load(
@@ -271,72 +159,36 @@ impl Scenario {
         let parsed = value
             .trim()
             .parse::<Value>()
-            .unwrap_or_else(|_| Value::from(value));
-        self.set_value(path, parsed)?;
-        self.overrides.push((path.to_string(), value.to_string()));
-        Ok(())
+            .unwrap_or_else(|_| Value::String(value.to_string()));
+        self.set_value(path, parsed)
     }
 
     /// [`set`](Self::set) with a number.
     pub fn set_f64(&mut self, path: &str, value: f64) -> Result<(), ScenarioError> {
-        let v = Value::from(value);
-        self.set_value(path, v)?;
-        self.overrides.push((path.to_string(), value.to_string()));
-        Ok(())
+        self.set_value(path, Value::Float(value))
     }
 
-    fn set_value(&mut self, path: &str, value: Value) -> Result<(), ScenarioError> {
-        self.edit(path, |me, doc, steps| {
-            // A list left to its default (an `rpy`, a `position`) is written
-            // out with its current value first, so that one entry can be set.
-            for i in 0..steps.len() {
-                if matches!(steps.get(i + 1), Some(Step::Index(_))) && !doc_has(doc, &steps[..=i]) {
-                    let current = me
-                        .get(&path_text(&steps[..=i]))
-                        .and_then(|v| v.to_string().parse::<Value>().ok());
-                    if let Some(v) = current {
-                        set_in(Slot::Item(doc.as_item_mut()), &steps[..=i], v, "")?;
-                    }
-                }
+    /// [`set`](Self::set) with a value already typed (how Python's
+    /// `Scenario.set` passes numbers, lists and tables).
+    pub fn set_value(&mut self, path: &str, value: Value) -> Result<(), ScenarioError> {
+        let literal = value.to_string();
+        self.edit(path, |tree, field| {
+            if let Some((at, x)) = numbers::first_non_finite(&value, field) {
+                return Err(At(Some(at), format!("{x} must be finite")));
             }
-            set_in(Slot::Item(doc.as_item_mut()), steps, value, "")
-        })
-    }
-
-    /// Applies `change` to the text's document at the dotted `path`, and
-    /// keeps the result only if the whole scenario still parses; errors name
-    /// `path`.
-    fn edit(
-        &mut self,
-        path: &str,
-        change: impl FnOnce(&Self, &mut DocumentMut, &[Step]) -> Result<(), String>,
-    ) -> Result<(), ScenarioError> {
-        let bad = |reason: String| ScenarioError::Field {
-            path: self.path.clone(),
-            line: None,
-            field: path.to_string(),
-            reason,
-        };
-        let steps = parse_path(path).map_err(&bad)?;
-        let mut doc: DocumentMut = self
-            .text
-            .parse()
-            .map_err(|e: toml_edit::TomlError| bad(e.to_string()))?;
-        change(self, &mut doc, &steps).map_err(&bad)?;
-        let text = doc.to_string();
-        let next = Scenario::from_str_at(&text, self.path.clone()).map_err(|e| match e {
-            ScenarioError::Parse { message, .. } => bad(first_line(&message)),
-            other => other,
+            set_in(tree, field.segments(), value, &FieldPath::root()).map_err(At::here)
         })?;
-        self.spec = next.spec;
-        self.text = text;
+        self.overrides.push(Override::Set {
+            path: path.to_string(),
+            value: literal,
+        });
         Ok(())
     }
 
     /// Removes the field or table at a dotted `path`, so that its default
     /// applies (`drc.approach`: no approach; `drc.rate_filter`: none). It
-    /// is an error when the path is not in the text or the scenario no
-    /// longer parses without it; the change is kept only if it does.
+    /// is an error when the field is not set, or the spec no longer reads
+    /// without it (a required field); the change is kept only if it does.
     ///
     /// ```
     /// let mut s = delayref::scenario::Scenario::load(
@@ -346,26 +198,72 @@ impl Scenario {
     /// assert!(s.unset("drc.approach").is_err());
     /// ```
     pub fn unset(&mut self, path: &str) -> Result<(), ScenarioError> {
-        self.edit(path, |_, doc, steps| remove_in(doc.as_item_mut(), steps))
+        self.edit(path, |tree, field| {
+            remove_in(tree, field.segments()).map_err(At::here)
+        })?;
+        self.overrides.push(Override::Unset {
+            path: path.to_string(),
+        });
+        Ok(())
+    }
+
+    /// Applies `change` to the spec's tree at the dotted `path`, and keeps
+    /// the result only if it reads back into the typed spec; errors name
+    /// `path`, or the field below it that `change` blames.
+    fn edit(
+        &mut self,
+        path: &str,
+        change: impl FnOnce(&mut Value, &FieldPath) -> Result<(), At>,
+    ) -> Result<(), ScenarioError> {
+        let bad = |field: &str, reason: String| self.field_error(field, reason);
+        let field = FieldPath::parse(path).map_err(|e| bad(path, e.to_string()))?;
+        let mut tree = tree_of(&self.spec).map_err(|r| bad(path, r))?;
+        change(&mut tree, &field).map_err(|At(at, reason)| match at {
+            Some(at) => bad(&at.to_string(), reason),
+            None => bad(path, reason),
+        })?;
+        let spec =
+            ScenarioSpec::deserialize(tree).map_err(|e| bad(path, e.message().to_string()))?;
+        self.spec = spec;
+        Ok(())
     }
 
     /// The value of the field at a dotted path, with defaults filled in
     /// where the schema has them as values (`None`: no such field, or an
     /// option left unset).
-    pub fn get(&self, path: &str) -> Option<toml::Value> {
-        let steps = parse_path(path).ok()?;
-        let tree = toml::Value::try_from(&self.spec).ok()?;
-        get_in(&tree, &steps).cloned()
+    pub fn get(&self, path: &str) -> Option<Value> {
+        let field = FieldPath::parse(path).ok()?;
+        let tree = tree_of(&self.spec).ok()?;
+        get_in(&tree, field.segments()).cloned()
     }
 
-    /// The `--set` overrides applied so far, in order, as (path, value text).
-    pub fn overrides(&self) -> &[(String, String)] {
+    /// The overrides applied so far, in order.
+    pub fn overrides(&self) -> &[Override] {
         &self.overrides
     }
 
-    /// The scenario's TOML text, with every override applied.
-    pub fn text(&self) -> &str {
-        &self.text
+    /// The scenario's TOML text: the file as loaded, with every field the
+    /// overrides changed written in (comments, order and the other lines
+    /// kept). Parsed again, it gives the same spec.
+    pub fn text(&self) -> String {
+        self.document().to_string()
+    }
+
+    /// The file's document with the spec written into it: where the spec
+    /// differs from the file's own, the field is replaced (keeping its
+    /// comments), added, or removed.
+    fn document(&self) -> DocumentMut {
+        let Ok(mut doc) = self.source.parse::<DocumentMut>() else {
+            // The source parsed when it was loaded.
+            return DocumentMut::new();
+        };
+        let base = toml::from_str::<ScenarioSpec>(&self.source)
+            .ok()
+            .and_then(|s| tree_of(&s).ok());
+        if let (Some(base), Ok(now)) = (base, tree_of(&self.spec)) {
+            super::write::table(doc.as_table_mut(), &base, &now);
+        }
+        doc
     }
 
     /// The scenario as it ran, as a file of its own: [`text`](Self::text)
@@ -374,36 +272,27 @@ impl Scenario {
     /// `delayref run` writes it as `scenario.toml`, from which
     /// `delayref replay` rebuilds the cell without the original folder.
     pub fn resolved_toml(&self) -> String {
-        let mut doc: DocumentMut = match self.text.parse() {
-            Ok(doc) => doc,
-            // The text parsed when it was loaded or last set.
-            Err(_) => return self.text.clone(),
-        };
-        let urdf = self.folder().join(&self.spec.robot.get_ref().urdf);
-        let urdf = urdf.canonicalize().unwrap_or(urdf);
-        doc["robot"]["urdf"] = toml_edit::value(urdf.to_string_lossy().as_ref());
-        if let Some(plant) = self
-            .spec
-            .plant
-            .as_ref()
-            .and_then(|p| p.get_ref().urdf.as_ref())
-        {
-            let path = self.folder().join(plant);
+        let mut doc = self.document();
+        let absolute = |file: &str| {
+            let path = self.folder().join(file);
             let path = path.canonicalize().unwrap_or(path);
-            doc["plant"]["urdf"] = toml_edit::value(path.to_string_lossy().as_ref());
+            path.to_string_lossy().into_owned()
+        };
+        doc["robot"]["urdf"] = toml_edit::value(absolute(&self.spec.robot.urdf));
+        if let Some(plant) = self.spec.plant.as_ref().and_then(|p| p.urdf.as_ref()) {
+            doc["plant"]["urdf"] = toml_edit::value(absolute(plant));
         }
         for (i, o) in self.spec.environment.iter().enumerate() {
-            if let super::spec::ShapeSpec::Mesh { file, .. } = &o.get_ref().shape {
-                let path = self.folder().join(file);
-                let path = path.canonicalize().unwrap_or(path);
+            if let super::spec::ShapeSpec::Mesh { file, .. } = &o.shape {
+                let file = absolute(file);
                 if let Some(t) = doc["environment"]
                     .as_array_of_tables_mut()
                     .and_then(|a| a.get_mut(i))
                 {
                     if let Some(shape) = t.get_mut("shape").and_then(|x| x.as_inline_table_mut()) {
-                        shape.insert("file", path.to_string_lossy().as_ref().into());
+                        shape.insert("file", file.as_str().into());
                     } else {
-                        t["shape"]["file"] = toml_edit::value(path.to_string_lossy().as_ref());
+                        t["shape"]["file"] = toml_edit::value(file);
                     }
                 }
             }
@@ -416,46 +305,63 @@ impl Scenario {
             header.push_str(", no overrides.\n");
         } else {
             header.push_str(" and these overrides applied:\n");
-            for (p, v) in &self.overrides {
-                header.push_str(&format!("#   --set {p}={v}\n"));
+            for o in &self.overrides {
+                header.push_str(&format!("#   {o}\n"));
             }
         }
         header + &doc.to_string()
     }
 }
 
-/// The parser's message without its source excerpt (which would show the
-/// edited document, not the user's file).
-fn first_line(message: &str) -> String {
-    let mut lines = message.lines().filter(|l| !l.trim().is_empty());
-    let first = lines.next().unwrap_or_default();
-    // toml's messages start with "TOML parse error at line …" then the
-    // excerpt and the reason last.
-    let last = message
-        .lines()
-        .rev()
-        .find(|l| !l.trim().is_empty() && !l.trim_start().starts_with('|') && !l.contains("-->"))
-        .unwrap_or(first);
-    last.trim().to_string()
+/// Why a change was refused, and the field below the set path it blames
+/// (`None`: the path itself).
+struct At(Option<FieldPath>, String);
+
+impl At {
+    fn here(reason: String) -> Self {
+        Self(None, reason)
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    fn tree(text: &str) -> Value {
+        Value::Table(text.parse().unwrap())
+    }
+
+    fn set(v: &mut Value, path: &str, x: Value) -> Result<(), String> {
+        set_in(
+            v,
+            FieldPath::parse(path).unwrap().segments(),
+            x,
+            &FieldPath::root(),
+        )
+    }
+
     #[test]
-    fn paths_parse_into_steps() {
+    fn a_set_walks_the_tree_and_creates_what_is_missing() {
+        let mut v = tree("[a]\nb = [1.0, 2.0]\n[[e]]\nx = 1\n");
+        set(&mut v, "a.b[1]", Value::Float(3.0)).unwrap();
+        set(&mut v, "a.c.d", Value::Integer(4)).unwrap();
+        set(&mut v, "e[0].x", Value::Integer(5)).unwrap();
         assert_eq!(
-            parse_path("drc.law[0].alpha").unwrap(),
-            vec![
-                Step::Key("drc".into()),
-                Step::Key("law".into()),
-                Step::Index(0),
-                Step::Key("alpha".into())
-            ]
+            v,
+            tree("[a]\nb = [1.0, 3.0]\nc = { d = 4 }\n[[e]]\nx = 5\n")
         );
-        assert!(parse_path("a..b").is_err());
-        assert!(parse_path("a[x]").is_err());
-        assert!(parse_path("a[1").is_err());
+        for (path, want) in [
+            ("a.b[2]", "a.b has 2 entries, so there is no a.b[2]"),
+            ("a.b.x", "a.b is a value, not a table"),
+            ("a.z[0]", "a.z does not exist, so it has no entries"),
+            ("a[0]", "a is not a list"),
+            ("e", "e is a table, not a value"),
+        ] {
+            assert_eq!(set(&mut v, path, Value::Integer(0)).unwrap_err(), want);
+        }
+        let e = FieldPath::parse("a.c").unwrap();
+        remove_in(&mut v, e.segments()).unwrap();
+        assert_eq!(remove_in(&mut v, e.segments()).unwrap_err(), "is not set");
+        assert_eq!(get_in(&v, e.segments()), None);
     }
 }

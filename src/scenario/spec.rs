@@ -9,7 +9,6 @@
 
 use schemars::JsonSchema;
 use serde::{Deserialize, Serialize};
-use toml::Spanned;
 
 use crate::cell::OutputSettings;
 use crate::contact::ContactLinks;
@@ -24,49 +23,37 @@ pub struct ScenarioSpec {
     #[serde(default)]
     pub description: String,
     /// The robot.
-    #[schemars(with = "RobotSpec")]
-    pub robot: Spanned<RobotSpec>,
+    pub robot: RobotSpec,
     /// Environment objects.
     #[serde(default)]
-    #[schemars(with = "Vec<ObjectSpec>")]
-    pub environment: Vec<Spanned<ObjectSpec>>,
+    pub environment: Vec<ObjectSpec>,
     /// Holes made of walls (each expands to five objects).
     #[serde(default)]
-    #[schemars(with = "Vec<HoleSpec>")]
-    pub hole: Vec<Spanned<HoleSpec>>,
+    pub hole: Vec<HoleSpec>,
     /// The path.
-    #[schemars(with = "PathSpec")]
-    pub path: Spanned<PathSpec>,
+    pub path: PathSpec,
     /// The delay.
-    #[schemars(with = "DrcSpec")]
-    pub drc: Spanned<DrcSpec>,
+    pub drc: DrcSpec,
     /// The inner loop.
-    #[schemars(with = "InnerSpec")]
-    pub inner: Spanned<InnerSpec>,
+    pub inner: InnerSpec,
     /// Torque limits.
     #[serde(default)]
-    #[schemars(with = "Option<LimitsSpec>")]
-    pub limits: Option<Spanned<LimitsSpec>>,
+    pub limits: Option<LimitsSpec>,
     /// The torque-limiting QP.
     #[serde(default)]
-    #[schemars(with = "Option<QpSpec>")]
-    pub qp: Option<Spanned<QpSpec>>,
+    pub qp: Option<QpSpec>,
     /// Simulation settings.
     #[serde(default)]
-    #[schemars(with = "Option<SimSpec>")]
-    pub sim: Option<Spanned<SimSpec>>,
+    pub sim: Option<SimSpec>,
     /// The plant where it differs from the controller's model.
     #[serde(default)]
-    #[schemars(with = "Option<PlantSpec>")]
-    pub plant: Option<Spanned<PlantSpec>>,
+    pub plant: Option<PlantSpec>,
     /// A tool at the robot's tool frame, whatever the URDF has there.
     #[serde(default)]
-    #[schemars(with = "Option<ToolSpec>")]
-    pub tool: Option<Spanned<ToolSpec>>,
+    pub tool: Option<ToolSpec>,
     /// `[sensor]`.
     #[serde(default)]
-    #[schemars(with = "Option<SensorSpec>")]
-    pub sensor: Option<Spanned<SensorSpec>>,
+    pub sensor: Option<SensorSpec>,
     /// Outputs.
     #[serde(default)]
     pub output: OutputSettings,

@@ -6,7 +6,7 @@
 
 use nalgebra::{Matrix3, Vector3};
 
-use super::spec::{ToolShapeSpec, ToolSpec};
+use super::spec::ToolShapeSpec;
 use super::{Scenario, ScenarioError};
 use crate::model::{FrameId, Geometry, Model};
 use crate::spatial::Se3;
@@ -38,14 +38,10 @@ fn v3(a: [f64; 3]) -> Vector3<f64> {
 impl Scenario {
     /// `[tool]` resolved and checked (`None` without the table).
     pub fn tool(&self) -> Result<Option<MountedTool>, ScenarioError> {
-        let Some(spanned) = &self.spec.tool else {
+        let Some(t) = &self.spec.tool else {
             return Ok(None);
         };
-        let span = Some(spanned.span());
-        let t: &ToolSpec = spanned.get_ref();
-        let err = |field: &str, reason: String| {
-            self.field_error(span.clone(), format!("tool.{field}"), reason)
-        };
+        let err = |field: &str, reason: String| self.field_error(format!("tool.{field}"), reason);
         // Each size by its own name: `tool.shape.radius`, `tool.shape.size[1]`.
         let sizes: Vec<(String, f64)> = match &t.shape {
             ToolShapeSpec::Sphere { radius } => vec![("radius".into(), *radius)],
@@ -112,7 +108,7 @@ impl Scenario {
         }
         let r = placement.rotation;
         Ok(Some(MountedTool {
-            frame: self.spec.robot.get_ref().tool.clone(),
+            frame: self.spec.robot.tool.clone(),
             placement,
             geometry,
             mass: t.mass,
@@ -129,13 +125,10 @@ impl Scenario {
         mut model: Model,
         tool: &MountedTool,
     ) -> Result<Model, ScenarioError> {
-        let span = self.spec.tool.as_ref().map(|t| t.span());
-        let err = |field: &str, reason: String| {
-            self.field_error(span.clone(), format!("tool.{field}"), reason)
-        };
+        let err = |field: &str, reason: String| self.field_error(format!("tool.{field}"), reason);
         let frame: FrameId = model
             .frame_id(&tool.frame)
-            .map_err(|e| self.field_error(None, "robot.tool", e.to_string()))?;
+            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
         model.set_frame_collisions(frame, &[(tool.placement, tool.geometry.clone())]);
         if tool.mass == 0.0 {
             return Ok(model);

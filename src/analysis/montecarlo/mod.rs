@@ -269,7 +269,6 @@ pub fn law_contacts_of(scenario: &Scenario) -> Vec<String> {
     scenario
         .spec
         .drc
-        .get_ref()
         .law
         .iter()
         .map(|l| l.contact().to_string())
