@@ -73,6 +73,32 @@ fn bench_summary(c: &mut Criterion) {
     group.finish();
 }
 
+/// `sim/sample/polish_ur5e/*`: what a Monte-Carlo sample costs before it
+/// runs: a copy of the loaded scenario with a study's three draws set
+/// (`set`), and the cell built from it (`build`, the URDF shared).
+fn bench_sample(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let base = Scenario::load(root.join("scenarios/polish_ur5e.toml")).unwrap();
+    let draws = [
+        ("environment[0].stiffness", "31250.5"),
+        ("environment[0].position[2]", "0.4003"),
+        ("drc.law[0].alpha", "0.105"),
+    ];
+    let sample = || {
+        let mut s = base.clone();
+        for (path, value) in draws {
+            s.set(path, value).unwrap();
+        }
+        s
+    };
+    c.bench_function("sim/sample/polish_ur5e/set", |b| {
+        b.iter(|| black_box(sample()))
+    });
+    c.bench_function("sim/sample/polish_ur5e/build", |b| {
+        b.iter(|| black_box(sample().build().unwrap()))
+    });
+}
+
 criterion_group! {
     name = summary;
     config = Criterion::default().warm_up_time(Duration::from_millis(500)).measurement_time(Duration::from_secs(4));
@@ -82,6 +108,6 @@ criterion_group! {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1)).sample_size(40);
-    targets = bench
+    targets = bench, bench_sample
 }
 criterion_main!(benches, summary);

@@ -1,6 +1,6 @@
 //! Where each field of a scenario file is written: the line of every key,
 //! table header and list entry, by dotted path, read once when the file is
-//! loaded.
+//! loaded (from the spans of `toml`'s own parse; `toml_edit` only writes).
 //!
 //! The typed spec holds no spans: it is edited in memory (`--set`,
 //! samples, Python), so a span could only describe the text it was parsed
@@ -11,7 +11,8 @@
 
 use std::collections::HashMap;
 
-use toml_edit::{Document, Item, TableLike, Value};
+use toml::de::{DeTable, DeValue};
+use toml::Spanned;
 
 /// The lines of the fields a scenario file writes.
 #[derive(Debug, Default)]
@@ -22,9 +23,9 @@ impl Lines {
     /// the parser's own message has the line).
     pub(crate) fn of(text: &str) -> Self {
         let mut out = Self::default();
-        if let Ok(doc) = Document::parse(text) {
+        if let Ok(doc) = DeTable::parse(text) {
             let line = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
-            out.table(doc.as_table(), "", &line);
+            out.table(doc.get_ref(), "", &line);
         }
         out
     }
@@ -41,57 +42,32 @@ impl Lines {
         }
     }
 
-    fn put(
-        &mut self,
-        path: String,
-        span: Option<std::ops::Range<usize>>,
-        line: &impl Fn(usize) -> usize,
-    ) {
-        if let Some(s) = span {
-            self.0.entry(path).or_insert_with(|| line(s.start));
-        }
-    }
-
-    fn table(&mut self, t: &dyn TableLike, at: &str, line: &impl Fn(usize) -> usize) {
-        for (k, item) in t.iter() {
+    fn table(&mut self, t: &DeTable<'_>, at: &str, line: &impl Fn(usize) -> usize) {
+        for (k, v) in t.iter() {
             let here = if at.is_empty() {
-                k.to_string()
+                k.get_ref().to_string()
             } else {
-                format!("{at}.{k}")
+                format!("{at}.{}", k.get_ref())
             };
-            let key_span = t.key(k).and_then(|k| k.span());
-            match item {
-                Item::Value(v) => {
-                    self.put(here.clone(), key_span.or_else(|| v.span()), line);
-                    self.value(v, &here, line);
-                }
-                Item::Table(sub) => {
-                    self.put(here.clone(), sub.span().or(key_span), line);
-                    self.table(sub, &here, line);
-                }
-                Item::ArrayOfTables(a) => {
-                    for (i, sub) in a.iter().enumerate() {
-                        let entry = format!("{here}[{i}]");
-                        self.put(here.clone(), sub.span(), line);
-                        self.put(entry.clone(), sub.span(), line);
-                        self.table(sub, &entry, line);
-                    }
-                }
-                Item::None => {}
-            }
+            self.0
+                .entry(here.clone())
+                .or_insert_with(|| line(k.span().start));
+            self.value(v, &here, line);
         }
     }
 
-    fn value(&mut self, v: &Value, at: &str, line: &impl Fn(usize) -> usize) {
-        match v {
-            Value::Array(a) => {
+    fn value(&mut self, v: &Spanned<DeValue<'_>>, at: &str, line: &impl Fn(usize) -> usize) {
+        match v.get_ref() {
+            DeValue::Array(a) => {
                 for (i, x) in a.iter().enumerate() {
                     let here = format!("{at}[{i}]");
-                    self.put(here.clone(), x.span(), line);
+                    self.0
+                        .entry(here.clone())
+                        .or_insert_with(|| line(x.span().start));
                     self.value(x, &here, line);
                 }
             }
-            Value::InlineTable(t) => self.table(t, at, line),
+            DeValue::Table(t) => self.table(t, at, line),
             _ => {}
         }
     }

@@ -15,7 +15,6 @@
 
 use serde::Deserialize;
 use toml::Value;
-use toml_edit::DocumentMut;
 
 use super::{numbers, Scenario, ScenarioError, ScenarioSpec};
 use crate::field::{FieldPath, Segment};
@@ -156,11 +155,11 @@ impl Scenario {
     /// assert!(e.contains("environment[0].stifness") && e.contains("unknown field"), "{e}");
     /// ```
     pub fn set(&mut self, path: &str, value: &str) -> Result<(), ScenarioError> {
-        let parsed = value
-            .trim()
+        let text = value.trim();
+        let parsed = text
             .parse::<Value>()
             .unwrap_or_else(|_| Value::String(value.to_string()));
-        self.set_value(path, parsed)
+        self.put(path, parsed, text.to_string())
     }
 
     /// [`set`](Self::set) with a number.
@@ -172,6 +171,11 @@ impl Scenario {
     /// `Scenario.set` passes numbers, lists and tables).
     pub fn set_value(&mut self, path: &str, value: Value) -> Result<(), ScenarioError> {
         let literal = value.to_string();
+        self.put(path, value, literal)
+    }
+
+    /// Sets `path` to `value`, recorded as the override `path=literal`.
+    fn put(&mut self, path: &str, value: Value, literal: String) -> Result<(), ScenarioError> {
         self.edit(path, |tree, field| {
             if let Some((at, x)) = numbers::first_non_finite(&value, field) {
                 return Err(At(Some(at), format!("{x} must be finite")));
@@ -246,24 +250,7 @@ impl Scenario {
     /// overrides changed written in (comments, order and the other lines
     /// kept). Parsed again, it gives the same spec.
     pub fn text(&self) -> String {
-        self.document().to_string()
-    }
-
-    /// The file's document with the spec written into it: where the spec
-    /// differs from the file's own, the field is replaced (keeping its
-    /// comments), added, or removed.
-    fn document(&self) -> DocumentMut {
-        let Ok(mut doc) = self.source.parse::<DocumentMut>() else {
-            // The source parsed when it was loaded.
-            return DocumentMut::new();
-        };
-        let base = toml::from_str::<ScenarioSpec>(&self.source)
-            .ok()
-            .and_then(|s| tree_of(&s).ok());
-        if let (Some(base), Ok(now)) = (base, tree_of(&self.spec)) {
-            super::write::table(doc.as_table_mut(), &base, &now);
-        }
-        doc
+        super::write::document(&self.source, &self.spec)
     }
 
     /// The scenario as it ran, as a file of its own: [`text`](Self::text)
@@ -272,29 +259,19 @@ impl Scenario {
     /// `delayref run` writes it as `scenario.toml`, from which
     /// `delayref replay` rebuilds the cell without the original folder.
     pub fn resolved_toml(&self) -> String {
-        let mut doc = self.document();
-        let absolute = |file: &str| {
-            let path = self.folder().join(file);
+        let absolute = |file: &mut String| {
+            let path = self.folder().join(&*file);
             let path = path.canonicalize().unwrap_or(path);
-            path.to_string_lossy().into_owned()
+            *file = path.to_string_lossy().into_owned();
         };
-        doc["robot"]["urdf"] = toml_edit::value(absolute(&self.spec.robot.urdf));
-        if let Some(plant) = self.spec.plant.as_ref().and_then(|p| p.urdf.as_ref()) {
-            doc["plant"]["urdf"] = toml_edit::value(absolute(plant));
+        let mut spec = self.spec.clone();
+        absolute(&mut spec.robot.urdf);
+        if let Some(plant) = spec.plant.as_mut().and_then(|p| p.urdf.as_mut()) {
+            absolute(plant);
         }
-        for (i, o) in self.spec.environment.iter().enumerate() {
-            if let super::spec::ShapeSpec::Mesh { file, .. } = &o.shape {
-                let file = absolute(file);
-                if let Some(t) = doc["environment"]
-                    .as_array_of_tables_mut()
-                    .and_then(|a| a.get_mut(i))
-                {
-                    if let Some(shape) = t.get_mut("shape").and_then(|x| x.as_inline_table_mut()) {
-                        shape.insert("file", file.as_str().into());
-                    } else {
-                        t["shape"]["file"] = toml_edit::value(file);
-                    }
-                }
+        for o in &mut spec.environment {
+            if let super::spec::ShapeSpec::Mesh { file, .. } = &mut o.shape {
+                absolute(file);
             }
         }
         let mut header = format!(
@@ -309,7 +286,7 @@ impl Scenario {
                 header.push_str(&format!("#   {o}\n"));
             }
         }
-        header + &doc.to_string()
+        header + &super::write::document(&self.source, &spec)
     }
 }
 

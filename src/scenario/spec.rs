@@ -16,6 +16,12 @@ use crate::drc::LawConfig;
 use crate::sim::Integrator;
 
 /// A whole scenario file.
+///
+/// The file itself: the one typed description of a cell that `--set`,
+/// samples and Python edit in memory ([`Scenario`](super::Scenario)). Its
+/// parts below are file types only where the file says something the
+/// library's types do not (a name to resolve, a keyword, a default taken
+/// from another field); each says which.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ScenarioSpec {
@@ -60,6 +66,9 @@ pub struct ScenarioSpec {
 }
 
 /// `[robot]`.
+///
+/// File form: a URDF *path* and frame *names*, resolved when the cell is
+/// built (the library takes a loaded `Model` and a `FrameId`).
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
@@ -78,6 +87,9 @@ pub struct RobotSpec {
 }
 
 /// A shape in `[[environment]]`.
+///
+/// File form: full box sizes and mesh *files* (the contact model takes half
+/// extents and a loaded mesh).
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ShapeSpec {
@@ -133,6 +145,9 @@ pub enum ShapeSpec {
 }
 
 /// `[[environment]]`.
+///
+/// File form: a pose as `position` and `rpy` (the library takes an `Se3`),
+/// and an `active` window of two numbers.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ObjectSpec {
@@ -166,6 +181,9 @@ pub struct ObjectSpec {
 }
 
 /// `[[hole]]`.
+///
+/// File form: one table that expands to five wall objects; the library has
+/// no hole type.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct HoleSpec {
@@ -198,6 +216,8 @@ fn default_wall() -> f64 {
 }
 
 /// A point: coordinates, or `"tool"` for the tool's initial position.
+///
+/// File form: the keyword `"tool"`, resolved at the start pose.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a point: [x, y, z] in m, or \"tool\"")]
 pub enum PointSpec {
@@ -208,6 +228,8 @@ pub enum PointSpec {
 }
 
 /// The points a path can name.
+///
+/// File form: the keyword itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum NamedPoint {
@@ -216,6 +238,9 @@ pub enum NamedPoint {
 }
 
 /// `[path.timing]`.
+///
+/// File form: a tagged table; the library's timing laws are constructors
+/// that check their arguments.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum TimingSpec {
@@ -239,6 +264,9 @@ pub enum TimingSpec {
 }
 
 /// `[path]`.
+///
+/// File form: points that may name the tool's start, surfaces that name
+/// objects; the library's paths are built from resolved geometry.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum PathSpec {
@@ -390,6 +418,9 @@ pub enum PathSpec {
 }
 
 /// `path.surface`.
+///
+/// File form: a surface by parameters or by an object's name, resolved
+/// against `[[environment]]`.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum SurfaceSpec {
@@ -436,6 +467,10 @@ pub enum SurfaceSpec {
 }
 
 /// A delay law in `[[drc.law]]`, for one contact.
+///
+/// File form: [`LawConfig`] with the contact's *name* in each variant: a
+/// struct holding the contact and a flattened `LawConfig` could not deny
+/// unknown fields (serde's `flatten`).
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum LawSpec {
@@ -491,6 +526,10 @@ impl LawSpec {
 }
 
 /// `[drc]`.
+///
+/// File form: one table for what the library sets through several builder
+/// calls (laws, filters, the approach, the search, the watchdog), with a
+/// cut-off of 0 for "no filter" and `"auto"` for the chosen one.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DrcSpec {
@@ -535,6 +574,8 @@ pub struct DrcSpec {
 }
 
 /// `drc.rate_filter`: a cut-off in Hz (0: none) or `"auto"`.
+///
+/// File form: the number-or-keyword union.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged)]
 pub enum RateFilterSpec {
@@ -545,6 +586,8 @@ pub enum RateFilterSpec {
 }
 
 /// The word `"auto"`.
+///
+/// File form: the keyword itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum AutoKeyword {
@@ -554,6 +597,9 @@ pub enum AutoKeyword {
 
 /// `[drc.approach]` ([`crate::drc::approach`]); absent fields take
 /// [`ApproachSettings::default`](crate::drc::approach::ApproachSettings)'s values.
+///
+/// File form: the contact by name and the settings' fields as options over
+/// their `Default`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ApproachSpec {
@@ -583,6 +629,8 @@ pub struct ApproachSpec {
 }
 
 /// `[drc.search]` ([`crate::drc::SpiralSearch`]): every field is required.
+///
+/// File form: the contacts by name.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SearchSpec {
@@ -600,6 +648,8 @@ pub struct SearchSpec {
 
 /// `[drc.sensor]`: the controller's processing of the wrist sensor
 /// ([`crate::drc::ForceSensing`]).
+///
+/// File form: the frame and contact by name.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct DrcSensorSpec {
@@ -633,6 +683,9 @@ pub struct DrcSensorSpec {
 
 /// `[sensor]`: a simulated wrist force/torque sensor
 /// ([`crate::sim::SensorSettings`]). It weighs `[tool]`'s mass.
+///
+/// File form: the frame by name, the dropout window as two numbers; the
+/// tool's weight is taken from `[tool]`.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SensorSpec {
@@ -669,6 +722,9 @@ pub struct SensorSpec {
 }
 
 /// `drc.mode`.
+///
+/// File form: the mode without its normal, which the file gives as
+/// `drc.normal`.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ModeSpec {
@@ -683,6 +739,9 @@ pub enum ModeSpec {
 }
 
 /// `[inner]`.
+///
+/// File form: gains as one number or one per axis; the library's inner
+/// loops are built on the loaded model.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum InnerSpec {
@@ -763,6 +822,8 @@ fn yes() -> bool {
 }
 
 /// A gain: one value for every axis, or one per axis.
+///
+/// File form: the scalar-or-list union.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged)]
 pub enum GainSpec {
@@ -773,6 +834,9 @@ pub enum GainSpec {
 }
 
 /// `[limits]`.
+///
+/// File form: an override of the URDF's `effort`, applied to the loaded
+/// model.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct LimitsSpec {
@@ -782,6 +846,10 @@ pub struct LimitsSpec {
 }
 
 /// `[qp]`.
+///
+/// File form: one table for [`QpSettings`](crate::qp::QpSettings), the
+/// joint-limit bounds and the torque-aware timing, each field an option
+/// over its owner's `Default`.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct QpSpec {
@@ -822,6 +890,10 @@ pub struct QpSpec {
 }
 
 /// `[sim]`. Absent fields take [`SimSettings::default`](crate::sim::SimSettings)'s values.
+///
+/// File form: `control_period` defaults to `dt` (a default taken from
+/// another field), and `"continuous"` is a keyword; the library's
+/// `ControlRate` has neither.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct SimSpec {
@@ -849,6 +921,8 @@ pub struct SimSpec {
 }
 
 /// A control period or `"continuous"`.
+///
+/// File form: the number-or-keyword union.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a control period in s, or \"continuous\"")]
 pub enum ControlSpec {
@@ -859,6 +933,8 @@ pub enum ControlSpec {
 }
 
 /// The keyword `"continuous"`.
+///
+/// File form: the keyword itself.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ContinuousControl {
@@ -869,6 +945,9 @@ pub enum ContinuousControl {
 /// `[plant]`: what the simulated arm has that the controller's model does
 /// not ([`crate::sim::plant`]). Every field is optional; without the table
 /// the plant is the model, with the joint stops on.
+///
+/// File form: a URDF path and joints by name; the plant's model changes are
+/// resolved against the loaded model.
 #[derive(Debug, Clone, Default, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PlantSpec {
@@ -922,6 +1001,8 @@ pub struct PlantSpec {
 }
 
 /// `plant.payload`.
+///
+/// File form: the frame by name and the inertia as principal moments.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PayloadSpec {
@@ -940,6 +1021,8 @@ pub struct PayloadSpec {
 }
 
 /// One value for every joint, or one per joint (velocity order).
+///
+/// File form: the scalar-or-list union.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(untagged, expecting = "a number, or a list of one number per joint")]
 pub enum PerJoint {
@@ -964,6 +1047,9 @@ impl PerJoint {
 /// collision shapes (so the contacts use it, whatever the URDF has), and
 /// its mass enters the model as a payload, for the controller and the
 /// plant alike.
+///
+/// File form: the shape, mass and pose as numbers; mounted on the loaded
+/// model's frame at build.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ToolSpec {
@@ -989,6 +1075,8 @@ pub struct ToolSpec {
 }
 
 /// `tool.shape`.
+///
+/// File form: sizes by their names.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ToolShapeSpec {

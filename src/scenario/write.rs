@@ -11,7 +11,27 @@
 //! [`Serialize`]: serde::Serialize
 
 use toml::Value;
-use toml_edit::{Item, TableLike};
+use toml_edit::{DocumentMut, Item, TableLike};
+
+use super::ScenarioSpec;
+
+/// `spec` written into the document of `source` (the text it was loaded
+/// from, which parsed then): `source` itself where nothing changed.
+pub(super) fn document(source: &str, spec: &ScenarioSpec) -> String {
+    let tree = |s: &ScenarioSpec| Value::try_from(s).ok();
+    let (Ok(mut doc), Some(base), Some(now)) = (
+        source.parse::<DocumentMut>(),
+        toml::from_str::<ScenarioSpec>(source)
+            .ok()
+            .as_ref()
+            .and_then(tree),
+        tree(spec),
+    ) else {
+        return source.to_string();
+    };
+    table(doc.as_table_mut(), &base, &now);
+    doc.to_string()
+}
 
 /// Writes into `doc` (a table of the file, read as `base`) each field where
 /// `now` differs from `base`.
