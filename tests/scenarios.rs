@@ -388,6 +388,12 @@ fn bad_values_are_named_by_their_own_dotted_path() {
         ),
         (
             "polish_ur5e",
+            "environment[0].shape",
+            "{ type = \"box\", size = [0.5, -0.1, 0.2] }",
+            "environment[0].shape.size[1]: box half extent = -0.05 must be finite and positive",
+        ),
+        (
+            "polish_ur5e",
             "environment[0].friction",
             "-0.1",
             "environment[0].friction: -0.1 must be finite and non-negative",

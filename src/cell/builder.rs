@@ -753,10 +753,10 @@ fn object_field(objects: &[EnvObject], e: &ContactError) -> FieldPath {
         } => {
             // A shape's fault names the shape's own setting.
             let field = match fault {
-                ObjectFault::NotPositive {
-                    name: "box half extent",
-                    ..
-                } => FieldPath::key("size").under(*field),
+                // The file writes the box's full size along the same axis.
+                ObjectFault::HalfExtent { axis, .. } => {
+                    FieldPath::key("size").at(*axis).under(*field)
+                }
                 ObjectFault::NotPositive { name, .. }
                 | ObjectFault::Bore(BoreFault::NotPositive { name, .. }) => {
                     FieldPath::key(*name).under(*field)

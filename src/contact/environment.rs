@@ -194,8 +194,12 @@ impl EnvObject {
                 }
             }
             EnvShape::Box { half_extents } => {
-                for h in half_extents.iter() {
-                    positive("box half extent", *h)?;
+                if let Some((axis, &value)) = half_extents
+                    .iter()
+                    .enumerate()
+                    .find(|(_, h)| !(h.is_finite() && **h > 0.0))
+                {
+                    return Err(bad("shape", ObjectFault::HalfExtent { axis, value }));
                 }
             }
             EnvShape::Sphere { radius } => positive("radius", *radius)?,

@@ -72,9 +72,18 @@ pub enum ObjectFault {
     /// A shape's size that must be finite and positive.
     #[error("{name} = {value} must be finite and positive")]
     NotPositive {
-        /// Which (`radius`, `length`, `box half extent`).
+        /// Which (`radius`, `length`).
         name: &'static str,
         /// Its value.
+        value: f64,
+    },
+    /// A box's half extent along its axis `axis` (0 to 2) that is not
+    /// finite and positive.
+    #[error("box half extent = {value} must be finite and positive")]
+    HalfExtent {
+        /// The axis, 0 to 2 (x, y, z of the box's frame).
+        axis: usize,
+        /// Its value, m.
         value: f64,
     },
     /// Static friction below the kinetic, or not finite.
