@@ -422,3 +422,50 @@ fn bad_values_are_named_by_their_own_dotted_path() {
         assert!(e.matches(" must ").count() <= 1, "one rule, once: {e}");
     }
 }
+
+#[test]
+fn a_refusal_keeps_the_owners_error_typed() {
+    use delayref::cell::Fault;
+    use delayref::field::PathSyntax;
+    use delayref::scenario::{Reason, ScenarioError};
+    // The cell's fault, as the law's owner said it.
+    let mut s = common::bundled("polish_ur5e");
+    s.set("drc.law[0].alpha", "-1").unwrap();
+    match s.build().err() {
+        Some(ScenarioError::Field {
+            field,
+            reason: Reason::Cell(f),
+            ..
+        }) => {
+            assert_eq!(field, "drc.law[0].alpha");
+            assert!(matches!(*f, Fault::Law(_) | Fault::Drc(_)), "{f:?}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The model's, for a frame it does not have.
+    let mut s = common::bundled("polish_ur5e");
+    s.set("robot.tool", "no_such_frame").unwrap();
+    match s.build().err() {
+        Some(e @ ScenarioError::Field { .. }) => {
+            let ScenarioError::Field { field, reason, .. } = &e else {
+                unreachable!()
+            };
+            assert_eq!(field, "robot.tool");
+            assert!(matches!(reason, Reason::Model(_)), "{reason:?}");
+            assert!(e.to_string().contains("no_such_frame"), "{e}");
+        }
+        other => panic!("{other:?}"),
+    }
+    // The path's syntax.
+    let e = common::bundled("polish_ur5e").set("a..b", "1").unwrap_err();
+    assert!(
+        matches!(
+            &e,
+            ScenarioError::Field {
+                reason: Reason::Path(PathSyntax::NotAName(_)),
+                ..
+            }
+        ),
+        "{e:?}"
+    );
+}

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::spec::*;
-use super::{Scenario, ScenarioError};
+use super::{Reason, Scenario, ScenarioError};
 use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
 use crate::contact::{hole, EnvObject, EnvShape};
 use crate::control::{
@@ -355,7 +355,7 @@ impl Scenario {
         let mut model = self
             .loaded
             .get(&urdf, &self.load_options())
-            .map_err(|e| self.field_error("robot.urdf", e.to_string()))?;
+            .map_err(|e| self.field_error("robot.urdf", e))?;
         if let Some(l) = &s.limits {
             if let Some(e) = &l.effort {
                 model.set_effort_limits(e).map_err(|x| {
@@ -365,13 +365,13 @@ impl Scenario {
                         }
                         _ => "limits.effort".to_string(),
                     };
-                    self.field_error(field, x.to_string())
+                    self.field_error(field, x)
                 })?;
             }
         }
         let tool = model
             .frame_id(&s.robot.tool)
-            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
+            .map_err(|e| self.field_error("robot.tool", e))?;
         if let Some(t) = self.tool()? {
             model = self.mount_tool(model, &t)?;
         }
@@ -440,7 +440,7 @@ impl Scenario {
                 }
                 let path = self.folder().join(file);
                 let mesh = crate::contact::mesh::read_mesh(&path, &scale)
-                    .map_err(|e| self.field_error(field("file"), e.to_string()))?;
+                    .map_err(|e| self.field_error(field("file"), e))?;
                 EnvShape::Mesh {
                     mesh: std::sync::Arc::new(mesh),
                     source: path.display().to_string(),
@@ -533,7 +533,7 @@ impl Scenario {
         let com_tool = t.com;
         let tool = model
             .frame_id(&self.spec.robot.tool)
-            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
+            .map_err(|e| self.field_error("robot.tool", e))?;
         // Both frames at the start pose: their relative placement is fixed
         // when they are on one body (a sensor between them moves with it).
         let mut data = crate::Data::new(model);
@@ -545,7 +545,7 @@ impl Scenario {
             ))
         });
         let (world_tool, world_sensor) =
-            placed.map_err(|e| self.field_error("robot.initial_q", e.to_string()))?;
+            placed.map_err(|e| self.field_error("robot.initial_q", e))?;
         if model.frame(tool).joint != model.frame(frame).joint {
             return Err(self.field_error(
                 "sensor.frame",
@@ -570,7 +570,7 @@ impl Scenario {
     ) -> Result<crate::model::FrameId, ScenarioError> {
         model
             .frame_id(name.unwrap_or(&self.spec.robot.tool))
-            .map_err(|e| self.field_error(field, e.to_string()))
+            .map_err(|e| self.field_error(field, e))
     }
 
     /// `[sensor]`: the simulated wrist sensor's settings and frame.
@@ -834,7 +834,7 @@ impl Scenario {
                     .unwrap_or_else(|| self.spec.robot.tool.clone());
                 let frame = model
                     .frame_id(&name)
-                    .map_err(|e| err("payload.frame", e.to_string()))?;
+                    .map_err(|e| self.field_error("plant.payload.frame", e))?;
                 let com = pl.com.unwrap_or([0.0; 3]);
                 let moments = pl.inertia.unwrap_or([0.0; 3]);
                 let usable = pl.mass.is_finite()
@@ -890,7 +890,7 @@ impl Scenario {
         for (link, f) in p.link_mass_scale.iter().flatten() {
             let frame = model
                 .frame_id(link)
-                .map_err(|e| err(&format!("link_mass_scale.{link}"), e.to_string()))?;
+                .map_err(|e| self.field_error(format!("plant.link_mass_scale.{link}"), e))?;
             link_scales.push((frame, *f));
         }
         let own = match &p.urdf {
@@ -916,9 +916,10 @@ impl Scenario {
         };
         // Applied here too for `plant_parts` (the MuJoCo plant's build),
         // which builds no cell; the error names its own field.
-        plant_model
-            .apply(model)
-            .map_err(|e| err(e.field().unwrap_or("urdf"), e.to_string()))?;
+        plant_model.apply(model).map_err(|e| {
+            let field = format!("plant.{}", e.field().unwrap_or("urdf"));
+            self.field_error(field, e)
+        })?;
         Ok((plant_model, settings))
     }
 
@@ -1020,9 +1021,9 @@ impl Scenario {
     /// came from, and the line that of the field (or of what holds it).
     pub(crate) fn cell_error(&self, e: CellError, origins: &Origins) -> ScenarioError {
         let CellError::Setting { field, source } = e else {
-            return self.field_error("scenario", e.to_string());
+            return self.field_error("scenario", Reason::Build(Box::new(e)));
         };
-        self.field_error(self.locate(field, origins).to_string(), source.to_string())
+        self.field_error(self.locate(field, origins).to_string(), source)
     }
 
     /// A cell's field as the file names it.

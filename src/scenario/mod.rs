@@ -45,13 +45,14 @@ pub enum ScenarioError {
         /// Why.
         source: std::io::Error,
     },
-    /// TOML syntax or schema error (unknown field, wrong type, missing field).
-    #[error("{path}: {message}")]
+    /// TOML syntax or schema error (unknown field, wrong type, missing
+    /// field); the parser's message has the line and column.
+    #[error("{}: {}", path.display(), source.to_string().trim_end())]
     Parse {
         /// The file.
         path: PathBuf,
-        /// The parser's message, with line and column.
-        message: String,
+        /// The parser's error.
+        source: toml::de::Error,
     },
     /// A field has a bad value.
     #[error("{}{}: {field}: {reason}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -64,9 +65,62 @@ pub enum ScenarioError {
         line: Option<usize>,
         /// Dotted field path, e.g. `environment[1].stiffness`.
         field: String,
-        /// What is wrong.
-        reason: String,
+        /// What is wrong: the owner's error, unchanged, or the file's rule.
+        reason: Reason,
     },
+}
+
+/// Why a field of a scenario is refused: the error of the part that owns
+/// the value, unchanged (match on it, or follow
+/// [`source`](std::error::Error::source)), or a rule of the file's own.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum Reason {
+    /// The cell's builder refused the setting: the owner's
+    /// [`Fault`](crate::cell::Fault).
+    #[error(transparent)]
+    Cell(Box<crate::cell::Fault>),
+    /// The cell could not be built for a reason that is no one setting's.
+    #[error(transparent)]
+    Build(Box<crate::cell::CellError>),
+    /// The robot model refused it (a URDF, a frame name, a limit).
+    #[error(transparent)]
+    Model(crate::model::ModelError),
+    /// Kinematics refused it.
+    #[error(transparent)]
+    Dynamics(crate::dynamics::DynamicsError),
+    /// A mesh file could not be read.
+    #[error(transparent)]
+    Mesh(crate::contact::mesh::MeshError),
+    /// The plant's model change refused it.
+    #[error(transparent)]
+    Plant(crate::sim::PlantModelError),
+    /// A dotted path that does not parse (`--set`, `Scenario.set`).
+    #[error(transparent)]
+    Path(crate::field::PathSyntax),
+    /// A rule of the file's own, in words: a type or field the parser
+    /// refused, a name it resolves, a rule between two of its fields.
+    #[error("{0}")]
+    File(String),
+}
+
+macro_rules! reason_from {
+    ($($t:ty => $v:ident),* $(,)?) => {$(
+        impl From<$t> for Reason {
+            fn from(e: $t) -> Self {
+                Reason::$v(e)
+            }
+        }
+    )*};
+}
+reason_from!(Box<crate::cell::Fault> => Cell, crate::model::ModelError => Model,
+    crate::dynamics::DynamicsError => Dynamics, crate::contact::mesh::MeshError => Mesh,
+    crate::sim::PlantModelError => Plant, crate::field::PathSyntax => Path, String => File);
+
+impl From<&str> for Reason {
+    fn from(e: &str) -> Self {
+        Reason::File(e.to_string())
+    }
 }
 
 /// A loaded scenario: its typed spec, edited in memory, and where it came
@@ -166,9 +220,9 @@ impl Scenario {
 
     /// Parses scenario text as if it were the file `path` (for relative paths and messages).
     pub fn from_str_at(text: &str, path: PathBuf) -> Result<Self, ScenarioError> {
-        let parse_error = |e: toml::de::Error| ScenarioError::Parse {
+        let parse_error = |source| ScenarioError::Parse {
             path: path.clone(),
-            message: e.to_string().trim_end().to_string(),
+            source,
         };
         let spec: ScenarioSpec = toml::from_str(text).map_err(parse_error)?;
         let me = Self {
@@ -208,7 +262,7 @@ impl Scenario {
     pub(crate) fn field_error(
         &self,
         field: impl Into<String>,
-        reason: impl Into<String>,
+        reason: impl Into<Reason>,
     ) -> ScenarioError {
         let field = field.into();
         ScenarioError::Field {

@@ -220,7 +220,7 @@ impl Scenario {
         change: impl FnOnce(&mut Value, &FieldPath) -> Result<(), At>,
     ) -> Result<(), ScenarioError> {
         let bad = |field: &str, reason: String| self.field_error(field, reason);
-        let field = FieldPath::parse(path).map_err(|e| bad(path, e.to_string()))?;
+        let field = FieldPath::parse(path).map_err(|e| self.field_error(path, e))?;
         let mut tree = tree_of(&self.spec).map_err(|r| bad(path, r))?;
         change(&mut tree, &field).map_err(|At(at, reason)| match at {
             Some(at) => bad(&at.to_string(), reason),

@@ -125,10 +125,9 @@ impl Scenario {
         mut model: Model,
         tool: &MountedTool,
     ) -> Result<Model, ScenarioError> {
-        let err = |field: &str, reason: String| self.field_error(format!("tool.{field}"), reason);
         let frame: FrameId = model
             .frame_id(&tool.frame)
-            .map_err(|e| self.field_error("robot.tool", e.to_string()))?;
+            .map_err(|e| self.field_error("robot.tool", e))?;
         model.set_frame_collisions(frame, &[(tool.placement, tool.geometry.clone())]);
         if tool.mass == 0.0 {
             return Ok(model);
@@ -144,6 +143,6 @@ impl Scenario {
         };
         payload
             .apply(&model)
-            .map_err(|e| err("mass", e.to_string()))
+            .map_err(|e| self.field_error("tool.mass", e))
     }
 }
