@@ -458,14 +458,11 @@ fn a_refusal_keeps_the_owners_error_typed() {
     }
     // The path's syntax.
     let e = common::bundled("polish_ur5e").set("a..b", "1").unwrap_err();
-    assert!(
-        matches!(
-            &e,
-            ScenarioError::Field {
-                reason: Reason::Path(PathSyntax::NotAName(_)),
-                ..
-            }
-        ),
-        "{e:?}"
-    );
+    match &e {
+        ScenarioError::Field {
+            reason: Reason::Path(p),
+            ..
+        } => assert!(matches!(**p, PathSyntax::NotAName(_)), "{p:?}"),
+        other => panic!("{other:?}"),
+    }
 }

@@ -51,8 +51,8 @@ pub enum ScenarioError {
     Parse {
         /// The file.
         path: PathBuf,
-        /// The parser's error.
-        source: toml::de::Error,
+        /// The parser's error (boxed, as [`Reason`]'s are).
+        source: Box<toml::de::Error>,
     },
     /// A field has a bad value.
     #[error("{}{}: {field}: {reason}", path.display(), line.map(|l| format!(":{l}")).unwrap_or_default())]
@@ -85,19 +85,19 @@ pub enum Reason {
     Build(Box<crate::cell::CellError>),
     /// The robot model refused it (a URDF, a frame name, a limit).
     #[error(transparent)]
-    Model(crate::model::ModelError),
+    Model(Box<crate::model::ModelError>),
     /// Kinematics refused it.
     #[error(transparent)]
-    Dynamics(crate::dynamics::DynamicsError),
+    Dynamics(Box<crate::dynamics::DynamicsError>),
     /// A mesh file could not be read.
     #[error(transparent)]
-    Mesh(crate::contact::mesh::MeshError),
+    Mesh(Box<crate::contact::mesh::MeshError>),
     /// The plant's model change refused it.
     #[error(transparent)]
-    Plant(crate::sim::PlantModelError),
+    Plant(Box<crate::sim::PlantModelError>),
     /// A dotted path that does not parse (`--set`, `Scenario.set`).
     #[error(transparent)]
-    Path(crate::field::PathSyntax),
+    Path(Box<crate::field::PathSyntax>),
     /// A rule of the file's own, in words: a type or field the parser
     /// refused, a name it resolves, a rule between two of its fields.
     #[error("{0}")]
@@ -113,9 +113,22 @@ macro_rules! reason_from {
         }
     )*};
 }
-reason_from!(Box<crate::cell::Fault> => Cell, crate::model::ModelError => Model,
-    crate::dynamics::DynamicsError => Dynamics, crate::contact::mesh::MeshError => Mesh,
-    crate::sim::PlantModelError => Plant, crate::field::PathSyntax => Path, String => File);
+reason_from!(Box<crate::cell::Fault> => Cell, String => File);
+
+/// The owners' errors are boxed: a [`ScenarioError`] stays small on the
+/// `Ok` path of every `Result` that carries it.
+macro_rules! reason_from_boxed {
+    ($($t:ty => $v:ident),* $(,)?) => {$(
+        impl From<$t> for Reason {
+            fn from(e: $t) -> Self {
+                Reason::$v(Box::new(e))
+            }
+        }
+    )*};
+}
+reason_from_boxed!(crate::model::ModelError => Model, crate::dynamics::DynamicsError => Dynamics,
+    crate::contact::mesh::MeshError => Mesh, crate::sim::PlantModelError => Plant,
+    crate::field::PathSyntax => Path);
 
 impl From<&str> for Reason {
     fn from(e: &str) -> Self {
@@ -222,7 +235,7 @@ impl Scenario {
     pub fn from_str_at(text: &str, path: PathBuf) -> Result<Self, ScenarioError> {
         let parse_error = |source| ScenarioError::Parse {
             path: path.clone(),
-            source,
+            source: Box::new(source),
         };
         let spec: ScenarioSpec = toml::from_str(text).map_err(parse_error)?;
         let me = Self {
