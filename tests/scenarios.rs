@@ -460,7 +460,7 @@ fn a_refusal_keeps_the_owners_error_typed() {
     let e = common::bundled("polish_ur5e").set("a..b", "1").unwrap_err();
     match &e {
         ScenarioError::Field {
-            reason: Reason::Path(p),
+            reason: Reason::Syntax(p),
             ..
         } => assert!(matches!(**p, PathSyntax::NotAName(_)), "{p:?}"),
         other => panic!("{other:?}"),

@@ -28,7 +28,8 @@ fn finite_all(a: &[f64]) -> bool {
 }
 
 /// A path error as the field it names and the reason.
-type FieldError = (String, String);
+/// A field below the table being read, and why it is refused.
+type FieldError = (String, Reason);
 
 /// `path.surface` as a surface; a projected part is sampled under the
 /// coordinates' `rect` (u and v ranges).
@@ -76,7 +77,7 @@ fn surface_of(
             "up" if !up_given => "axis",
             name => name,
         };
-        (format!("surface.{name}"), e.to_string())
+        (format!("surface.{name}"), e.into())
     })
 }
 
@@ -85,14 +86,15 @@ fn check_press(depth: f64, approach_height: f64) -> Result<(), FieldError> {
     if !(approach_height.is_finite() && approach_height > 0.0) {
         Err((
             "approach_height".into(),
-            format!("{approach_height} m must be finite and > 0"),
+            format!("{approach_height} m must be finite and > 0").into(),
         ))
     } else if !(depth.is_finite() && depth > -approach_height) {
         // A negative depth presses short of the surface, but below the
         // approach point.
         Err((
             "depth".into(),
-            format!("{depth} m must be finite and above -approach_height = -{approach_height} m"),
+            format!("{depth} m must be finite and above -approach_height = -{approach_height} m")
+                .into(),
         ))
     } else {
         Ok(())
@@ -143,10 +145,13 @@ impl SurfacePlan {
         tool: &Vector3<f64>,
         timing: &TimingSpec,
     ) -> Result<crate::path::SurfacePath, FieldError> {
-        let geo = |e: crate::path::PathError| (e.name().to_string(), e.to_string());
+        let geo = |e: crate::path::PathError| (e.name().to_string(), Reason::from(e));
         let tilt = self.tool_tilt.unwrap_or([0.0; 3]);
         if !finite_all(&tilt) {
-            return Err(("tool_tilt".into(), format!("{tilt:?} must be finite")));
+            return Err((
+                "tool_tilt".into(),
+                format!("{tilt:?} must be finite").into(),
+            ));
         }
         let first = self.waypoints[0];
         let above = Vector3::new(first.x, first.y, self.approach_height);
@@ -683,34 +688,32 @@ impl Scenario {
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))
     }
 
+    /// The environment object `name`, as the scenario places it.
+    fn object_named(&self, name: &str) -> Result<Option<EnvObject>, ScenarioError> {
+        Ok(self.objects()?.0.into_iter().find(|o| o.name == name))
+    }
+
     /// The surface the path is planned on, as an object (the plan's own,
     /// not the environment's, which the grid and the real cell move): a
     /// raster's plane, or a surface path's cylinder or sphere (1 km long:
     /// only its face near the touch matters); a projected part's is its
     /// object, as the scenario places it, and so is an insertion's: the
-    /// object of the approach's `contact` (a hole's bottom).
-    /// The environment object `name`, as the scenario places it.
-    fn object_named(&self, name: &str) -> Result<EnvObject, String> {
-        let (objects, _) = self.objects().map_err(|e| e.to_string())?;
-        objects
-            .into_iter()
-            .find(|o| o.name == name)
-            .ok_or_else(|| format!("no environment object '{name}'"))
-    }
-
-    fn planned_surface(&self, contact: &str) -> Result<EnvObject, String> {
+    /// object of the approach's `contact` (a hole's bottom). Its errors
+    /// name `drc.approach`.
+    fn planned_surface(&self, contact: &str) -> Result<EnvObject, ScenarioError> {
+        let err = |reason: String| self.field_error("drc.approach", reason);
         let surface = match &self.spec.path {
             PathSpec::ApproachInsert { .. } => {
                 // An insertion plans no surface of its own: the part it
                 // seats on is the approach's contact's object (a hole's
                 // bottom), as a projected raster's part is its object.
-                let o = self.object_named(contact).map_err(|e| {
-                    format!("an approach_insert path plans on its contact's object: {e} (a hole's bottom is '<hole>_bottom')")
+                let o = self.object_named(contact)?.ok_or_else(|| {
+                    err(format!("an approach_insert path plans on its contact's object: no environment object '{contact}' (a hole's bottom is '<hole>_bottom')"))
                 })?;
                 return if matches!(o.shape, EnvShape::Bore(_)) {
-                    Err(format!(
+                    Err(err(format!(
                         "'{contact}' is a bore: an insertion's approach plans on a hole's part (e.g. its bottom), not a bore"
-                    ))
+                    )))
                 } else {
                     Ok(o)
                 };
@@ -718,7 +721,7 @@ impl Scenario {
             PathSpec::Raster { origin, u, v, .. } => {
                 let normal = v3(*u).cross(&v3(*v));
                 if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
-                    return Err("the raster's u and v are parallel".into());
+                    return Err(err("the raster's u and v are parallel".into()));
                 }
                 return Ok(EnvObject::new(
                     "planned",
@@ -733,9 +736,9 @@ impl Scenario {
                 surface
             }
             _ => {
-                return Err(
+                return Err(err(
                     "needs a raster, a path on a surface (its surface is the planned one) or an approach_insert path (its contact's object)".into(),
-                )
+                ))
             }
         };
         let along = |centre: &[f64; 3], axis: &[f64; 3]| {
@@ -765,8 +768,8 @@ impl Scenario {
             ),
             SurfaceSpec::Projected { object, .. } => {
                 return self
-                    .object_named(object)
-                    .map_err(|e| format!("{e} to project"));
+                    .object_named(object)?
+                    .ok_or_else(|| err(format!("no environment object '{object}' to project")));
             }
         };
         Ok(EnvObject::new("planned", shape, placement, 1.0))
@@ -802,9 +805,7 @@ impl Scenario {
                 .map(|l| l.contact().to_string())
                 .ok_or_else(|| err("contact", "there is no delay law".into()))?,
         };
-        let planned = self
-            .planned_surface(&contact)
-            .map_err(|reason| err("", reason))?;
+        let planned = self.planned_surface(&contact)?;
         let d = crate::drc::approach::ApproachSettings::default();
         let settings = crate::drc::approach::ApproachSettings {
             stiffness_bound: a.stiffness_bound.unwrap_or(d.stiffness_bound),
@@ -1055,21 +1056,16 @@ impl Scenario {
         }
     }
 
-    fn point(
-        &self,
-        p: &PointSpec,
-        tool: &Se3,
-        field: &str,
-    ) -> Result<Vector3<f64>, (String, String)> {
+    fn point(&self, p: &PointSpec, tool: &Se3, field: &str) -> Result<Vector3<f64>, FieldError> {
         match p {
             PointSpec::At(a) if finite_all(a) => Ok(v3(*a)),
-            PointSpec::At(a) => Err((field.into(), format!("{a:?} must be finite"))),
+            PointSpec::At(a) => Err((field.into(), format!("{a:?} must be finite").into())),
             PointSpec::Named(NamedPoint::Tool) => Ok(tool.translation),
         }
     }
 
-    fn timing(t: &TimingSpec, length: f64) -> Result<Box<dyn TimingLaw>, (String, String)> {
-        let e = |x: crate::path::PathError| (format!("timing.{}", x.name()), x.to_string());
+    fn timing(t: &TimingSpec, length: f64) -> Result<Box<dyn TimingLaw>, FieldError> {
+        let e = |x: crate::path::PathError| (format!("timing.{}", x.name()), Reason::from(x));
         Ok(match t {
             TimingSpec::Constant { duration } => {
                 Box::new(ConstantSpeed::new(length, *duration).map_err(e)?)
@@ -1091,8 +1087,8 @@ impl Scenario {
         p: &PathSpec,
         tool: &Se3,
         objects: &[EnvObject],
-    ) -> Result<(Box<dyn Path>, f64), (String, String)> {
-        let geo = |x: crate::path::PathError| (x.name().to_string(), x.to_string());
+    ) -> Result<(Box<dyn Path>, f64), FieldError> {
+        let geo = |x: crate::path::PathError| (x.name().to_string(), Reason::from(x));
         let r0 = tool.rotation;
         let end_rot = |rpy: &Option<[f64; 3]>| {
             rpy.map(|a| Se3::from_rpy_xyz(a, [0.0; 3]).rotation)
@@ -1101,7 +1097,7 @@ impl Scenario {
         let timed = |curve: Curve,
                      timing: &TimingSpec,
                      r1: Matrix3<f64>|
-         -> Result<Box<dyn Path>, (String, String)> {
+         -> Result<Box<dyn Path>, FieldError> {
             let t = Self::timing(timing, curve.length())?;
             Ok(Box::new(TimedPath::new(curve, t, r0, r1).map_err(geo)?))
         };
@@ -1122,7 +1118,7 @@ impl Scenario {
                     (
                         Box::new(StraightLine::new(a, b, *duration, r0).map_err(
                             |e| match e.name() {
-                                "duration" => ("timing.duration".to_string(), e.to_string()),
+                                "duration" => ("timing.duration".to_string(), e.into()),
                                 _ => geo(e),
                             },
                         )?) as Box<dyn Path>,
@@ -1295,24 +1291,24 @@ impl Scenario {
     }
 
     // About 100 lines: one match arm per `inner.type`.
-    fn inner(i: &InnerSpec) -> Result<InnerLoopConfig, (String, String)> {
-        let gain3 = |g: &GainSpec, f: &str| -> Result<Vector3<f64>, (String, String)> {
+    fn inner(i: &InnerSpec) -> Result<InnerLoopConfig, FieldError> {
+        let gain3 = |g: &GainSpec, f: &str| -> Result<Vector3<f64>, FieldError> {
             match g {
                 GainSpec::All(x) => Ok(Vector3::repeat(*x)),
                 GainSpec::Each(v) if v.len() == 3 => Ok(Vector3::new(v[0], v[1], v[2])),
                 GainSpec::Each(v) => Err((
                     f.to_string(),
-                    format!("needs 1 or 3 values, got {}", v.len()),
+                    format!("needs 1 or 3 values, got {}", v.len()).into(),
                 )),
             }
         };
-        let gain6 = |g: &GainSpec, f: &str| -> Result<nalgebra::Vector6<f64>, (String, String)> {
+        let gain6 = |g: &GainSpec, f: &str| -> Result<nalgebra::Vector6<f64>, FieldError> {
             match g {
                 GainSpec::All(x) => Ok(nalgebra::Vector6::repeat(*x)),
                 GainSpec::Each(v) if v.len() == 6 => Ok(nalgebra::Vector6::from_column_slice(v)),
                 GainSpec::Each(v) => Err((
                     f.to_string(),
-                    format!("needs 1 or 6 values, got {}", v.len()),
+                    format!("needs 1 or 6 values, got {}", v.len()).into(),
                 )),
             }
         };

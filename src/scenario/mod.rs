@@ -97,7 +97,10 @@ pub enum Reason {
     Plant(Box<crate::sim::PlantModelError>),
     /// A dotted path that does not parse (`--set`, `Scenario.set`).
     #[error(transparent)]
-    Path(Box<crate::field::PathSyntax>),
+    Syntax(Box<crate::field::PathSyntax>),
+    /// A path's or timing law's constructor refused its parameter.
+    #[error(transparent)]
+    Path(Box<crate::path::PathError>),
     /// A rule of the file's own, in words: a type or field the parser
     /// refused, a name it resolves, a rule between two of its fields.
     #[error("{0}")]
@@ -128,7 +131,7 @@ macro_rules! reason_from_boxed {
 }
 reason_from_boxed!(crate::model::ModelError => Model, crate::dynamics::DynamicsError => Dynamics,
     crate::contact::mesh::MeshError => Mesh, crate::sim::PlantModelError => Plant,
-    crate::field::PathSyntax => Path);
+    crate::field::PathSyntax => Syntax, crate::path::PathError => Path);
 
 impl From<&str> for Reason {
     fn from(e: &str) -> Self {
