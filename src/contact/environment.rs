@@ -96,6 +96,58 @@ pub struct EnvObject {
     pub active: Option<(f64, f64)>,
 }
 
+impl EnvShape {
+    /// The shape's own sizes checked: each fault names the size at fault.
+    fn check(&self) -> Result<(), ObjectFault> {
+        let positive = |name: &'static str, value: f64| {
+            if value.is_finite() && value > 0.0 {
+                Ok(())
+            } else {
+                Err(ObjectFault::NotPositive { name, value })
+            }
+        };
+        match self {
+            EnvShape::Plane { normal } => {
+                if !normal.iter().all(|x| x.is_finite()) || normal.norm() <= 1e-12 {
+                    return Err(ObjectFault::Normal);
+                }
+            }
+            EnvShape::Box { half_extents } => {
+                if let Some((axis, &value)) = half_extents
+                    .iter()
+                    .enumerate()
+                    .find(|(_, h)| !(h.is_finite() && **h > 0.0))
+                {
+                    return Err(ObjectFault::HalfExtent { axis, value });
+                }
+            }
+            EnvShape::Sphere { radius } => positive("radius", *radius)?,
+            EnvShape::Cylinder { radius, length } => {
+                positive("radius", *radius)?;
+                positive("length", *length)?;
+            }
+            EnvShape::Mesh {
+                mesh,
+                source,
+                solid,
+            } => {
+                if mesh.triangles.is_empty() {
+                    return Err(ObjectFault::EmptyMesh(source.clone()));
+                }
+                let open = mesh.open_edges();
+                if *solid && open > 0 {
+                    return Err(ObjectFault::OpenMesh {
+                        file: source.clone(),
+                        open,
+                    });
+                }
+            }
+            EnvShape::Bore(bore) => bore.check()?,
+        }
+        Ok(())
+    }
+}
+
 impl EnvObject {
     /// A frictionless, undamped object present at all times.
     pub fn new(name: impl Into<String>, shape: EnvShape, pose: Se3, stiffness: f64) -> Self {
@@ -180,55 +232,7 @@ impl EnvObject {
         if !pose_finite {
             return Err(bad("position", ObjectFault::Pose));
         }
-        let positive = |name: &'static str, value: f64| {
-            if value.is_finite() && value > 0.0 {
-                Ok(())
-            } else {
-                Err(bad("shape", ObjectFault::NotPositive { name, value }))
-            }
-        };
-        match &self.shape {
-            EnvShape::Plane { normal } => {
-                if !normal.iter().all(|x| x.is_finite()) || normal.norm() <= 1e-12 {
-                    return Err(bad("shape", ObjectFault::Normal));
-                }
-            }
-            EnvShape::Box { half_extents } => {
-                if let Some((axis, &value)) = half_extents
-                    .iter()
-                    .enumerate()
-                    .find(|(_, h)| !(h.is_finite() && **h > 0.0))
-                {
-                    return Err(bad("shape", ObjectFault::HalfExtent { axis, value }));
-                }
-            }
-            EnvShape::Sphere { radius } => positive("radius", *radius)?,
-            EnvShape::Cylinder { radius, length } => {
-                positive("radius", *radius)?;
-                positive("length", *length)?;
-            }
-            EnvShape::Mesh {
-                mesh,
-                source,
-                solid,
-            } => {
-                if mesh.triangles.is_empty() {
-                    return Err(bad("shape", ObjectFault::EmptyMesh(source.clone())));
-                }
-                let open = mesh.open_edges();
-                if *solid && open > 0 {
-                    return Err(bad(
-                        "shape",
-                        ObjectFault::OpenMesh {
-                            file: source.clone(),
-                            open,
-                        },
-                    ));
-                }
-            }
-            EnvShape::Bore(bore) => bore.check().map_err(|f| bad("shape", f.into()))?,
-        }
-        Ok(())
+        self.shape.check().map_err(|f| bad("shape", f))
     }
 
     /// The distance along the unit `direction` (world) from `from` to the
