@@ -3,10 +3,11 @@
 //! library's types. The schema is [`spec`]; every field is documented in
 //! `scenarios/README.md`.
 //!
-//! Errors name the file, the line of the table at fault and the field,
-//! e.g. `scenarios/x.toml:12: environment[0].stiffness: -5 must be finite
-//! and non-negative`. Relative paths resolve against the scenario file's
-//! folder.
+//! Errors name the file, a line and the field, e.g.
+//! `scenarios/x.toml:12: environment[0].stiffness: -5 must be finite and
+//! non-negative`: the line the file writes the value on, else that of the
+//! table holding it. The cause stays typed ([`Reason`]).
+//! Relative paths resolve against the scenario file's folder.
 
 mod build;
 mod lines;
