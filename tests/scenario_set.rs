@@ -261,3 +261,62 @@ fn the_text_written_back_reads_as_the_spec_and_keeps_the_file() {
         }
     }
 }
+
+#[test]
+fn a_file_laid_out_its_own_way_is_written_back_in_its_layout() {
+    // A user's file need not look like the bundled ones: the shape as a
+    // sub-table, dotted keys, integers where floats are read, a second
+    // object added, the law written inline.
+    let path = common::root().join("scenarios/polish_ur5e.toml");
+    let source = std::fs::read_to_string(&path)
+        .unwrap()
+        .replace(
+            "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]\nstiffness = 10000.0\n",
+            "position = [0, 0, 0.40]\nstiffness = 20000\n",
+        )
+        .replace(
+            "friction = 0.3\n\n",
+            "friction = 0.3\n[environment.shape]\ntype = \"plane\" # the table's top\nnormal = [0, 0, 1]\n\n\
+             [[environment]]\nname = \"wall\"\nshape.type = \"box\"\nshape.size = [0.1, 0.1, 0.1]\n\
+             position = [1.0, 0.0, 0.5]\nstiffness = 1e5\n\n",
+        );
+    let mut s = Scenario::from_str_at(&source, path.clone()).unwrap();
+    assert_eq!(s.text(), source, "unchanged, the file as it is");
+    s.set("environment[0].shape.normal[2]", "0.5").unwrap();
+    s.set("environment[1].shape.size[1]", "0.3").unwrap();
+    s.set("environment[0].stiffness", "30000").unwrap();
+    s.set("drc.law[0].alpha", "0.2").unwrap();
+    let text = s.text();
+    let back = Scenario::from_str_at(&text, path).unwrap();
+    assert_eq!(tree(&back), tree(&s), "{text}");
+    // Each change is made where the file has the field, in its layout.
+    assert!(
+        text.contains(
+            "[environment.shape]\ntype = \"plane\" # the table's top\nnormal = [0, 0, 0.5]\n"
+        ),
+        "{text}"
+    );
+    assert!(text.contains("shape.size = [0.1, 0.3, 0.1]\n"), "{text}");
+    // The value is written as the spec types it (a float); the untouched
+    // integers stay as the file has them.
+    assert!(
+        text.contains("stiffness = 30000.0\n") && text.contains("position = [0, 0, 0.40]\n"),
+        "{text}"
+    );
+    assert_eq!(text.matches("[[environment]]").count(), 2, "{text}");
+    // An error points at the line of the value in this layout too: the
+    // dotted `shape.size` line, and the sub-table's `normal`.
+    let line_of = |needle: &str| source.lines().position(|l| l.starts_with(needle)).unwrap() + 1;
+    for (field, value, needle) in [
+        ("environment[1].shape.size[1]", "-0.3", "shape.size = "),
+        (
+            "environment[0].shape.normal",
+            "[0.0, 0.0, 0.0]",
+            "normal = [0, 0, 1]",
+        ),
+    ] {
+        let e = common::refusal(back.clone(), &[(field, value)]);
+        let want = format!("polish_ur5e.toml:{}: {field}: ", line_of(needle));
+        assert!(e.contains(&want), "{e}\nwants {want}");
+    }
+}

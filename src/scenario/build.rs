@@ -1024,7 +1024,10 @@ impl Scenario {
         let CellError::Setting { field, source } = e else {
             return self.field_error("scenario", Reason::Build(Box::new(e)));
         };
-        self.field_error(self.locate(field, origins).to_string(), source)
+        self.field_error(
+            self.locate(field, origins).to_string(),
+            Reason::Cell(source),
+        )
     }
 
     /// A cell's field as the file names it.

@@ -24,7 +24,11 @@ impl Lines {
     pub(crate) fn of(text: &str) -> Self {
         let mut out = Self::default();
         if let Ok(doc) = DeTable::parse(text) {
-            let line = |offset: usize| text[..offset.min(text.len())].matches('\n').count() + 1;
+            // The byte offset each line starts at, searched once per field.
+            let starts: Vec<usize> = std::iter::once(0)
+                .chain(text.match_indices('\n').map(|(i, _)| i + 1))
+                .collect();
+            let line = |offset: usize| starts.partition_point(|&s| s <= offset);
             out.table(doc.get_ref(), "", &line);
         }
         out

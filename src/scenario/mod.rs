@@ -108,17 +108,6 @@ pub enum Reason {
     File(String),
 }
 
-macro_rules! reason_from {
-    ($($t:ty => $v:ident),* $(,)?) => {$(
-        impl From<$t> for Reason {
-            fn from(e: $t) -> Self {
-                Reason::$v(e)
-            }
-        }
-    )*};
-}
-reason_from!(Box<crate::cell::Fault> => Cell, String => File);
-
 /// The owners' errors are boxed: a [`ScenarioError`] stays small on the
 /// `Ok` path of every `Result` that carries it.
 macro_rules! reason_from_boxed {
@@ -133,6 +122,12 @@ macro_rules! reason_from_boxed {
 reason_from_boxed!(crate::model::ModelError => Model, crate::dynamics::DynamicsError => Dynamics,
     crate::contact::mesh::MeshError => Mesh, crate::sim::PlantModelError => Plant,
     crate::field::PathSyntax => Syntax, crate::path::PathError => Path);
+
+impl From<String> for Reason {
+    fn from(e: String) -> Self {
+        Reason::File(e)
+    }
+}
 
 impl From<&str> for Reason {
     fn from(e: &str) -> Self {
@@ -250,8 +245,8 @@ impl Scenario {
             overrides: Vec::new(),
             loaded: Default::default(),
         };
-        let tree: toml::Table = text.parse().map_err(parse_error)?;
-        let tree = toml::Value::Table(tree);
+        // The spec's tree has the file's paths (and finite defaults).
+        let tree = set::tree_of(&me.spec).map_err(|r| me.field_error("scenario", r))?;
         if let Some((field, x)) = numbers::first_non_finite(&tree, &crate::field::FieldPath::root())
         {
             return Err(me.field_error(field.to_string(), format!("{x} must be finite")));

@@ -17,7 +17,7 @@ use crate::field::{FieldPath, Segment};
 const INFINITY_ALLOWED: [&str; 2] = ["active", "effort"];
 
 /// The first number in `v`, which sits at `at`, that breaks the rule: its
-/// dotted path and the value. The whole file is checked when it is loaded,
+/// dotted path and the value. The whole spec is checked when its file is loaded,
 /// and each value [`set`](super::Scenario::set) writes before it is kept.
 pub(super) fn first_non_finite(v: &Value, at: &FieldPath) -> Option<(FieldPath, f64)> {
     let inf_ok = at

@@ -133,7 +133,7 @@ fn get_in<'a>(mut v: &'a Value, steps: &[Segment]) -> Option<&'a Value> {
 }
 
 /// The spec as its tree, every default filled in.
-fn tree_of(spec: &ScenarioSpec) -> Result<Value, String> {
+pub(super) fn tree_of(spec: &ScenarioSpec) -> Result<Value, String> {
     Value::try_from(spec).map_err(|e| format!("the spec has no TOML form: {e}"))
 }
 

@@ -13,19 +13,18 @@
 use toml::Value;
 use toml_edit::{DocumentMut, Item, TableLike};
 
+use super::set::tree_of;
 use super::ScenarioSpec;
 
 /// `spec` written into the document of `source` (the text it was loaded
 /// from, which parsed then): `source` itself where nothing changed.
 pub(super) fn document(source: &str, spec: &ScenarioSpec) -> String {
-    let tree = |s: &ScenarioSpec| Value::try_from(s).ok();
-    let (Ok(mut doc), Some(base), Some(now)) = (
+    let (Ok(mut doc), Ok(base), Ok(now)) = (
         source.parse::<DocumentMut>(),
         toml::from_str::<ScenarioSpec>(source)
-            .ok()
-            .as_ref()
-            .and_then(tree),
-        tree(spec),
+            .map_err(|e| e.to_string())
+            .and_then(|s| tree_of(&s)),
+        tree_of(spec),
     ) else {
         return source.to_string();
     };
@@ -35,7 +34,7 @@ pub(super) fn document(source: &str, spec: &ScenarioSpec) -> String {
 
 /// Writes into `doc` (a table of the file, read as `base`) each field where
 /// `now` differs from `base`.
-pub(super) fn table(doc: &mut dyn TableLike, base: &Value, now: &Value) {
+fn table(doc: &mut dyn TableLike, base: &Value, now: &Value) {
     let (Some(b), Some(n)) = (base.as_table(), now.as_table()) else {
         return;
     };
