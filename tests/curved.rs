@@ -586,7 +586,7 @@ timing = { type = "trapezoidal", v_max = 0.05, a_max = 0.5 }
     .unwrap_err()
     .to_string();
     assert!(
-        e.contains("path.waypoints") && e.contains("at least two"),
+        e.contains("path.waypoints") && e.contains("needs at least 2 entries, got 1"),
         "{e}"
     );
 }

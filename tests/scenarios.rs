@@ -427,7 +427,7 @@ fn bad_values_are_named_by_their_own_dotted_path() {
 fn a_refusal_keeps_the_owners_error_typed() {
     use delayref::cell::Fault;
     use delayref::field::PathSyntax;
-    use delayref::scenario::{Reason, ScenarioError};
+    use delayref::scenario::{Reason, Rule, ScenarioError};
     // The cell's fault, as the law's owner said it.
     let mut s = common::bundled("polish_ur5e");
     s.set("drc.law[0].alpha", "-1").unwrap();
@@ -465,4 +465,41 @@ fn a_refusal_keeps_the_owners_error_typed() {
         } => assert!(matches!(**p, PathSyntax::NotAName(_)), "{p:?}"),
         other => panic!("{other:?}"),
     }
+    // The file's own rules, each with its values.
+    let refusal = |name: &str, path: &str, value: &str| {
+        let mut s = common::bundled(name);
+        match s.set(path, value).and_then(|_| s.build().map(|_| ())) {
+            Err(ScenarioError::Field {
+                field,
+                reason: Reason::Rule(r),
+                ..
+            }) => (field, *r),
+            other => panic!("{path} = {value}: {other:?}"),
+        }
+    };
+    let (field, rule) = refusal("polish_ur5e", "inner.kp", "[1.0, 2.0]");
+    assert_eq!(field, "inner.kp");
+    assert_eq!(
+        rule,
+        Rule::Count {
+            allowed: &[1, 6],
+            got: 2
+        }
+    ); // OSC: one per task axis
+    let (field, rule) = refusal("polish_ur5e", "robot.initial_q[9]", "0.0");
+    assert_eq!(field, "robot.initial_q[9]");
+    assert!(
+        matches!(
+            rule,
+            Rule::NoEntry {
+                len: 6,
+                index: 9,
+                ..
+            }
+        ),
+        "{rule:?}"
+    );
+    let (field, rule) = refusal("polish_ur5e", "drc.law[0].alpha", "\"a\"");
+    assert_eq!(field, "drc.law[0].alpha");
+    assert!(matches!(rule, Rule::Schema(_)), "{rule:?}");
 }

@@ -255,7 +255,7 @@ fn bad_tool_inertias_are_named() {
     for (inertia, mass, why) in [
         ("[-0.001, 0.001, 0.001]", "1.0", "finite and ≥ 0"),
         ("[0.001, 0.001, 0.005]", "1.0", "sum of the other two"),
-        ("[0.001, 0.001, 0.001]", "0.0", "needs a mass"),
+        ("[0.001, 0.001, 0.001]", "0.0", "needs tool.mass > 0"),
     ] {
         let e = common::edited("polish_ur5e", |s| {
             format!("{s}\n[tool]\nshape = {{ type = \"sphere\", radius = 0.02 }}\nmass = {mass}\ninertia = {inertia}\n")

@@ -4,7 +4,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::spec::*;
-use super::{Reason, Scenario, ScenarioError};
+use super::{Bound, Reason, Rule, Scenario, ScenarioError};
 use crate::cell::{Cell, CellBuilder, CellError, TorqueLimits};
 use crate::contact::{hole, EnvObject, EnvShape};
 use crate::control::{
@@ -86,15 +86,22 @@ fn check_press(depth: f64, approach_height: f64) -> Result<(), FieldError> {
     if !(approach_height.is_finite() && approach_height > 0.0) {
         Err((
             "approach_height".into(),
-            format!("{approach_height} m must be finite and > 0").into(),
+            Rule::range(approach_height, " m", Bound::Positive).into(),
         ))
     } else if !(depth.is_finite() && depth > -approach_height) {
         // A negative depth presses short of the surface, but below the
         // approach point.
         Err((
             "depth".into(),
-            format!("{depth} m must be finite and above -approach_height = -{approach_height} m")
-                .into(),
+            Rule::range(
+                depth,
+                " m",
+                Bound::Above {
+                    name: "-approach_height",
+                    value: -approach_height,
+                },
+            )
+            .into(),
         ))
     } else {
         Ok(())
@@ -150,7 +157,10 @@ impl SurfacePlan {
         if !finite_all(&tilt) {
             return Err((
                 "tool_tilt".into(),
-                format!("{tilt:?} must be finite").into(),
+                Rule::NotFinite {
+                    values: tilt.to_vec(),
+                }
+                .into(),
             ));
         }
         let first = self.waypoints[0];
@@ -210,19 +220,51 @@ fn projected_surface(
     object.projected(projection, (ur, vr), resolution)
 }
 
+/// The first of a rigid body's mass (kg, finite and ≥ 0), centre of mass
+/// (finite) and principal moments (kg·m², finite and ≥ 0) that is not
+/// one, by its field name (`mass`, `com`, `inertia`).
+pub(super) fn body_fault(
+    mass: f64,
+    com: [f64; 3],
+    moments: [f64; 3],
+) -> Option<(&'static str, Rule)> {
+    if !(mass.is_finite() && mass >= 0.0) {
+        Some(("mass", Rule::range(mass, " kg", Bound::NonNegative)))
+    } else if !finite_all(&com) {
+        Some((
+            "com",
+            Rule::NotFinite {
+                values: com.to_vec(),
+            },
+        ))
+    } else if !moments.iter().all(|m| m.is_finite() && *m >= 0.0) {
+        let values = moments.to_vec();
+        Some((
+            "inertia",
+            Rule::Range {
+                values,
+                unit: " kg·m²",
+                bound: Bound::NonNegative,
+            },
+        ))
+    } else {
+        None
+    }
+}
+
 /// `plant.coulomb`, or `plant.coulomb_of_effort` times the URDF's effort
 /// limits (empty: none).
 fn coulomb(
     p: &super::spec::PlantSpec,
     model: &crate::model::Model,
-    err: &dyn Fn(&str, String) -> ScenarioError,
+    err: &dyn Fn(&str, Reason) -> ScenarioError,
 ) -> Result<Vec<f64>, ScenarioError> {
     let nv = model.nv();
     Ok(match (&p.coulomb, p.coulomb_of_effort) {
         (Some(_), Some(_)) => {
             return Err(err(
                 "coulomb_of_effort",
-                "give coulomb or coulomb_of_effort, not both".into(),
+                Rule::Exclusive("coulomb", "coulomb_of_effort").into(),
             ))
         }
         (Some(c), None) => c.values(nv),
@@ -230,17 +272,17 @@ fn coulomb(
             if !(f.is_finite() && f >= 0.0) {
                 return Err(err(
                     "coulomb_of_effort",
-                    format!("{f} must be finite and ≥ 0"),
+                    Rule::range(f, "", Bound::NonNegative).into(),
                 ));
             }
             let effort = &model.limits().effort;
             if let Some(j) = effort.iter().position(|e| !e.is_finite()) {
                 return Err(err(
                     "coulomb_of_effort",
-                    format!(
-                        "joint '{}' has no effort limit in the URDF",
-                        model.joints()[j + 1].name
-                    ),
+                    Rule::NoEffortLimit {
+                        joint: model.joints()[j + 1].name.clone(),
+                    }
+                    .into(),
                 ));
             }
             effort.iter().map(|e| f * e).collect()
@@ -352,10 +394,7 @@ impl Scenario {
         let s = &self.spec;
         let urdf = self.folder().join(&s.robot.urdf);
         if !urdf.is_file() {
-            return Err(self.field_error(
-                "robot.urdf",
-                format!("file {} does not exist", urdf.display()),
-            ));
+            return Err(self.field_error("robot.urdf", Rule::NoFile(urdf.clone())));
         }
         let mut model = self
             .loaded
@@ -435,13 +474,21 @@ impl Scenario {
                     Some(GainSpec::Each(v)) => {
                         return Err(self.field_error(
                             field("scale"),
-                            format!("needs 1 or 3 values, got {}", v.len()),
+                            Rule::Count {
+                                allowed: &[1, 3],
+                                got: v.len(),
+                            },
                         ))
                     }
                 };
                 if !scale.iter().all(|x| x.is_finite() && *x > 0.0) {
-                    return Err(self
-                        .field_error(field("scale"), format!("{scale:?} must be finite and > 0")));
+                    let values = scale.iter().copied().collect();
+                    let rule = Rule::Range {
+                        values,
+                        unit: "",
+                        bound: Bound::Positive,
+                    };
+                    return Err(self.field_error(field("scale"), rule));
                 }
                 let path = self.folder().join(file);
                 let mesh = crate::contact::mesh::read_mesh(&path, &scale)
@@ -482,7 +529,7 @@ impl Scenario {
                 if !v.is_finite() || v <= 0.0 {
                     return Err(self.field_error(
                         format!("hole[{i}].{f}"),
-                        format!("{v} must be finite and positive"),
+                        Rule::range(v, " m", Bound::Positive),
                     ));
                 }
             }
@@ -511,10 +558,7 @@ impl Scenario {
             ModeSpec::SurfaceNormal => DelayMode::SurfaceNormal,
             ModeSpec::Directional => {
                 let n = d.normal.ok_or_else(|| {
-                    self.field_error(
-                        "drc.normal",
-                        "the directional mode needs the surface normal".to_string(),
-                    )
+                    self.field_error("drc.normal", Rule::RequiredBy("drc.mode = \"directional\""))
                 })?;
                 DelayMode::Directional { normal: v3(n) }
             }
@@ -554,11 +598,10 @@ impl Scenario {
         if model.frame(tool).joint != model.frame(frame).joint {
             return Err(self.field_error(
                 "sensor.frame",
-                format!(
-                    "'{}' is not on the tool's body ('{}'): the sensor must carry the tool",
-                    model.frame(frame).name,
-                    self.spec.robot.tool
-                ),
+                Rule::OffTool {
+                    frame: model.frame(frame).name.clone(),
+                    tool: self.spec.robot.tool.clone(),
+                },
             ));
         }
         let com = world_sensor.inverse_transform_point(&world_tool.transform_point(&com_tool));
@@ -607,8 +650,12 @@ impl Scenario {
                 settings.range = spec.range;
                 settings.seed = spec.seed.unwrap_or(0);
                 settings.dropout = spec.dropout.map(|[a, b]| (a, b));
-                settings.validate().map_err(|(field, reason)| {
-                    self.field_error(format!("sensor.{field}"), reason)
+                settings.validate().map_err(|e| {
+                    let field = match &e {
+                        crate::sim::SimError::Setting { name, .. } => format!("sensor.{name}"),
+                        _ => "sensor".to_string(),
+                    };
+                    self.field_error(field, e)
                 })?;
                 (Some(settings), Some(frame))
             }
@@ -624,19 +671,14 @@ impl Scenario {
     ) -> Result<Option<crate::drc::ForceSensing>, ScenarioError> {
         let s = &self.spec;
         let drc = &s.drc;
-        let err = |field: &str, reason: String| self.field_error(field, reason);
+        let err = |field: &str, reason: Rule| self.field_error(field, reason);
         let Some(ds) = &drc.sensor else {
             return Ok(None);
         };
         let contact = match (&ds.contact, drc.law.first()) {
             (Some(c), _) => c.clone(),
             (None, Some(l)) => l.contact().to_string(),
-            (None, None) => {
-                return Err(err(
-                    "drc.sensor.contact",
-                    "no contact named and no law".into(),
-                ))
-            }
+            (None, None) => return Err(err("drc.sensor.contact", Rule::NoLaw)),
         };
         let frame = match (&ds.frame, sensor_frame) {
             (None, Some(f)) => f,
@@ -701,19 +743,30 @@ impl Scenario {
     /// object of the approach's `contact` (a hole's bottom). Its errors
     /// name `drc.approach`.
     fn planned_surface(&self, contact: &str) -> Result<EnvObject, ScenarioError> {
-        let err = |reason: String| self.field_error("drc.approach", reason);
+        let err = |reason: Rule| self.field_error("drc.approach", reason);
+        let no_object = |name: &str| {
+            err(Rule::NoObject {
+                name: name.to_string(),
+                known: self
+                    .spec
+                    .environment
+                    .iter()
+                    .map(|o| o.name.clone())
+                    .collect(),
+            })
+        };
         let surface = match &self.spec.path {
             PathSpec::ApproachInsert { .. } => {
                 // An insertion plans no surface of its own: the part it
                 // seats on is the approach's contact's object (a hole's
                 // bottom), as a projected raster's part is its object.
-                let o = self.object_named(contact)?.ok_or_else(|| {
-                    err(format!("an approach_insert path plans on its contact's object: no environment object '{contact}' (a hole's bottom is '<hole>_bottom')"))
-                })?;
+                let o = self
+                    .object_named(contact)?
+                    .ok_or_else(|| no_object(contact))?;
                 return if matches!(o.shape, EnvShape::Bore(_)) {
-                    Err(err(format!(
-                        "'{contact}' is a bore: an insertion's approach plans on a hole's part (e.g. its bottom), not a bore"
-                    )))
+                    Err(err(Rule::Bore {
+                        object: contact.to_string(),
+                    }))
                 } else {
                     Ok(o)
                 };
@@ -721,7 +774,7 @@ impl Scenario {
             PathSpec::Raster { origin, u, v, .. } => {
                 let normal = v3(*u).cross(&v3(*v));
                 if !(normal.norm() > 0.0 && normal.norm().is_finite()) {
-                    return Err(err("the raster's u and v are parallel".into()));
+                    return Err(err(Rule::Parallel));
                 }
                 return Ok(EnvObject::new(
                     "planned",
@@ -735,11 +788,7 @@ impl Scenario {
             PathSpec::SurfaceRaster { surface, .. } | PathSpec::SurfacePolyline { surface, .. } => {
                 surface
             }
-            _ => {
-                return Err(err(
-                    "needs a raster, a path on a surface (its surface is the planned one) or an approach_insert path (its contact's object)".into(),
-                ))
-            }
+            _ => return Err(err(Rule::NoPlannedSurface)),
         };
         let along = |centre: &[f64; 3], axis: &[f64; 3]| {
             let rotation = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &v3(*axis))
@@ -767,9 +816,7 @@ impl Scenario {
                 Se3::new(Matrix3::identity(), v3(*centre)),
             ),
             SurfaceSpec::Projected { object, .. } => {
-                return self
-                    .object_named(object)?
-                    .ok_or_else(|| err(format!("no environment object '{object}' to project")));
+                return self.object_named(object)?.ok_or_else(|| no_object(object));
             }
         };
         Ok(EnvObject::new("planned", shape, placement, 1.0))
@@ -785,7 +832,7 @@ impl Scenario {
         builder: CellBuilder,
         a: &ApproachSpec,
     ) -> Result<CellBuilder, ScenarioError> {
-        let err = |field: &str, reason: String| {
+        let err = |field: &str, reason: Rule| {
             self.field_error(
                 if field.is_empty() {
                     "drc.approach".to_string()
@@ -803,7 +850,7 @@ impl Scenario {
                 .law
                 .first()
                 .map(|l| l.contact().to_string())
-                .ok_or_else(|| err("contact", "there is no delay law".into()))?,
+                .ok_or_else(|| err("contact", Rule::NoLaw))?,
         };
         let planned = self.planned_surface(&contact)?;
         let d = crate::drc::approach::ApproachSettings::default();
@@ -823,7 +870,7 @@ impl Scenario {
         &self,
         p: &super::spec::PlantSpec,
         model: &crate::model::Model,
-        err: &dyn Fn(&str, String) -> ScenarioError,
+        err: &dyn Fn(&str, Reason) -> ScenarioError,
     ) -> Result<Option<crate::sim::Payload>, ScenarioError> {
         use crate::sim::Payload;
         Ok(match &p.payload {
@@ -838,15 +885,8 @@ impl Scenario {
                     .map_err(|e| self.field_error("plant.payload.frame", e))?;
                 let com = pl.com.unwrap_or([0.0; 3]);
                 let moments = pl.inertia.unwrap_or([0.0; 3]);
-                let usable = pl.mass.is_finite()
-                    && pl.mass >= 0.0
-                    && finite_all(&com)
-                    && moments.iter().all(|m| m.is_finite() && *m >= 0.0);
-                if !usable {
-                    return Err(err(
-                        "payload",
-                        "mass and moments must be finite and ≥ 0, com finite".into(),
-                    ));
+                if let Some((f, rule)) = body_fault(pl.mass, com, moments) {
+                    return Err(err(&format!("payload.{f}"), rule.into()));
                 }
                 Some(Payload {
                     frame,
@@ -865,7 +905,7 @@ impl Scenario {
         model: &crate::model::Model,
     ) -> Result<(crate::sim::PlantModel, crate::sim::PlantSettings), ScenarioError> {
         use crate::sim::{PlantModel, PlantSettings};
-        let err = |field: &str, reason: String| self.field_error(format!("plant.{field}"), reason);
+        let err = |field: &str, reason: Reason| self.field_error(format!("plant.{field}"), reason);
         let nv = model.nv();
         let payload = self.payload(p, model, &err)?;
         let coulomb = coulomb(p, model, &err)?;
@@ -886,7 +926,7 @@ impl Scenario {
             seed: p.seed.unwrap_or(d.seed),
             servo: p.servo,
         };
-        settings.validate(nv).map_err(|e| err(e.field, e.reason))?;
+        settings.validate(nv).map_err(|e| err(e.field, e.into()))?;
         let mut link_scales = Vec::new();
         for (link, f) in p.link_mass_scale.iter().flatten() {
             let frame = model
@@ -901,7 +941,7 @@ impl Scenario {
                 let own = self
                     .loaded
                     .get(&path, &self.load_options())
-                    .map_err(|e| err("urdf", format!("{}: {e}", path.display())))?;
+                    .map_err(|e| err("urdf", e.into()))?;
                 // The tool is on the plant as on the controller's model.
                 match self.tool()? {
                     Some(t) => Some(self.mount_tool(own, &t)?),
@@ -930,9 +970,7 @@ impl Scenario {
         };
         if !q.enable {
             if q.path_timing {
-                return Err(
-                    self.field_error("qp.path_timing", "needs qp.enable = true".to_string())
-                );
+                return Err(self.field_error("qp.path_timing", Rule::Requires("qp.enable = true")));
             }
             return Ok(None);
         }
@@ -946,7 +984,7 @@ impl Scenario {
             ),
         ] {
             if given && !q.joint_limits {
-                return Err(self.field_error(field, "needs qp.joint_limits = true".to_string()));
+                return Err(self.field_error(field, Rule::Requires("qp.joint_limits = true")));
             }
         }
         let qp = QpSettings {
@@ -1062,7 +1100,7 @@ impl Scenario {
     fn point(&self, p: &PointSpec, tool: &Se3, field: &str) -> Result<Vector3<f64>, FieldError> {
         match p {
             PointSpec::At(a) if finite_all(a) => Ok(v3(*a)),
-            PointSpec::At(a) => Err((field.into(), format!("{a:?} must be finite").into())),
+            PointSpec::At(a) => Err((field.into(), Rule::NotFinite { values: a.to_vec() }.into())),
             PointSpec::Named(NamedPoint::Tool) => Ok(tool.translation),
         }
     }
@@ -1244,11 +1282,13 @@ impl Scenario {
                 timing,
                 start_time,
             } => {
-                if waypoints.len() < 2 || !waypoints.iter().all(|w| finite_all(w)) {
-                    return Err((
-                        "waypoints".into(),
-                        "needs at least two finite [u, v] points".into(),
-                    ));
+                if waypoints.len() < 2 {
+                    let got = waypoints.len();
+                    return Err(("waypoints".into(), Rule::TooFew { need: 2, got }.into()));
+                }
+                if let Some(i) = waypoints.iter().position(|w| !finite_all(w)) {
+                    let values = waypoints[i].to_vec();
+                    return Err((format!("waypoints[{i}]"), Rule::NotFinite { values }.into()));
                 }
                 let range = |k: usize| {
                     let it = waypoints.iter().map(|w| w[k]);
@@ -1301,7 +1341,11 @@ impl Scenario {
                 GainSpec::Each(v) if v.len() == 3 => Ok(Vector3::new(v[0], v[1], v[2])),
                 GainSpec::Each(v) => Err((
                     f.to_string(),
-                    format!("needs 1 or 3 values, got {}", v.len()).into(),
+                    Rule::Count {
+                        allowed: &[1, 3],
+                        got: v.len(),
+                    }
+                    .into(),
                 )),
             }
         };
@@ -1311,7 +1355,11 @@ impl Scenario {
                 GainSpec::Each(v) if v.len() == 6 => Ok(nalgebra::Vector6::from_column_slice(v)),
                 GainSpec::Each(v) => Err((
                     f.to_string(),
-                    format!("needs 1 or 6 values, got {}", v.len()).into(),
+                    Rule::Count {
+                        allowed: &[1, 6],
+                        got: v.len(),
+                    }
+                    .into(),
                 )),
             }
         };

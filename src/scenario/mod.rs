@@ -12,6 +12,7 @@
 mod build;
 mod lines;
 mod numbers;
+pub mod rule;
 mod run;
 mod set;
 pub mod spec;
@@ -19,6 +20,7 @@ mod tool;
 mod write;
 
 pub use crate::cell::{Cell, ContactSummary, Summary};
+pub use rule::{Bound, Rule};
 pub use run::{RunError, ScenarioRun, RESOLVED_FILE};
 pub use set::Override;
 pub use spec::ScenarioSpec;
@@ -99,13 +101,21 @@ pub enum Reason {
     /// A dotted path that does not parse (`--set`, `Scenario.set`).
     #[error(transparent)]
     Syntax(Box<crate::field::PathSyntax>),
+    /// The simulator refused it (a sensor setting): said without the
+    /// setting's name, which the field gives.
+    #[error("{}", sim_reason(.0))]
+    Sim(Box<crate::sim::SimError>),
+    /// The plant's settings refused it: said without the setting's name,
+    /// which the field gives.
+    #[error("{}", .0.reason)]
+    PlantSetting(Box<crate::sim::PlantError>),
     /// A path's or timing law's constructor refused its parameter.
     #[error(transparent)]
     Path(Box<crate::path::PathError>),
-    /// A rule of the file's own, in words: a type or field the parser
-    /// refused, a name it resolves, a rule between two of its fields.
-    #[error("{0}")]
-    File(String),
+    /// A rule of the file's own: a type or field the parser refused, a
+    /// name it resolves, a rule between two of its fields ([`Rule`]).
+    #[error(transparent)]
+    Rule(Box<Rule>),
 }
 
 /// The owners' errors are boxed: a [`ScenarioError`] stays small on the
@@ -121,17 +131,13 @@ macro_rules! reason_from_boxed {
 }
 reason_from_boxed!(crate::model::ModelError => Model, crate::dynamics::DynamicsError => Dynamics,
     crate::contact::mesh::MeshError => Mesh, crate::sim::PlantModelError => Plant,
-    crate::field::PathSyntax => Syntax, crate::path::PathError => Path);
+    crate::field::PathSyntax => Syntax, crate::path::PathError => Path,
+    crate::sim::SimError => Sim, crate::sim::PlantError => PlantSetting, Rule => Rule);
 
-impl From<String> for Reason {
-    fn from(e: String) -> Self {
-        Reason::File(e)
-    }
-}
-
-impl From<&str> for Reason {
-    fn from(e: &str) -> Self {
-        Reason::File(e.to_string())
+fn sim_reason(e: &crate::sim::SimError) -> String {
+    match e {
+        crate::sim::SimError::Setting { reason, .. } => reason.clone(),
+        other => other.to_string(),
     }
 }
 
@@ -249,7 +255,7 @@ impl Scenario {
         let tree = set::tree_of(&me.spec).map_err(|r| me.field_error("scenario", r))?;
         if let Some((field, x)) = numbers::first_non_finite(&tree, &crate::field::FieldPath::root())
         {
-            return Err(me.field_error(field.to_string(), format!("{x} must be finite")));
+            return Err(me.field_error(field.to_string(), Rule::not_finite(x)));
         }
         Ok(me)
     }

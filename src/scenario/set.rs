@@ -16,7 +16,7 @@
 use serde::Deserialize;
 use toml::Value;
 
-use super::{numbers, Scenario, ScenarioError, ScenarioSpec};
+use super::{numbers, Rule, Scenario, ScenarioError, ScenarioSpec};
 use crate::field::{FieldPath, Segment};
 
 /// One change made to a loaded scenario, as the command line writes it.
@@ -56,10 +56,10 @@ fn is_table(v: &Value) -> bool {
 
 /// Puts `value` at `steps` below `v` (which sits at `at`), creating the
 /// tables on the way that are missing.
-fn set_in(v: &mut Value, steps: &[Segment], value: Value, at: &FieldPath) -> Result<(), String> {
+fn set_in(v: &mut Value, steps: &[Segment], value: Value, at: &FieldPath) -> Result<(), Rule> {
     let Some((step, rest)) = steps.split_first() else {
         if is_table(v) && !is_table(&value) {
-            return Err(format!("{at} is a table, not a value"));
+            return Err(Rule::IsTable(at.clone()));
         }
         *v = value;
         return Ok(());
@@ -67,9 +67,7 @@ fn set_in(v: &mut Value, steps: &[Segment], value: Value, at: &FieldPath) -> Res
     match step {
         Segment::Key(k) => {
             let here = at.clone().then(k.clone());
-            let t = v
-                .as_table_mut()
-                .ok_or_else(|| format!("{at} is a value, not a table"))?;
+            let t = v.as_table_mut().ok_or_else(|| Rule::IsValue(at.clone()))?;
             if !t.contains_key(k.as_ref()) {
                 match rest.first() {
                     None => {
@@ -79,34 +77,34 @@ fn set_in(v: &mut Value, steps: &[Segment], value: Value, at: &FieldPath) -> Res
                     Some(Segment::Key(_)) => {
                         t.insert(k.to_string(), Value::Table(Default::default()));
                     }
-                    Some(Segment::Index(_)) => {
-                        return Err(format!("{here} does not exist, so it has no entries"))
-                    }
+                    Some(Segment::Index(_)) => return Err(Rule::NoList(here)),
                 }
             }
-            let next = t.get_mut(k.as_ref()).ok_or("insert failed")?;
+            let next = t
+                .get_mut(k.as_ref())
+                .ok_or_else(|| Rule::IsValue(at.clone()))?;
             set_in(next, rest, value, &here)
         }
         Segment::Index(i) => {
             let here = at.clone().at(*i);
-            let a = v
-                .as_array_mut()
-                .ok_or_else(|| format!("{at} is not a list"))?;
+            let a = v.as_array_mut().ok_or_else(|| Rule::NotList(at.clone()))?;
             let len = a.len();
-            let e = a
-                .get_mut(*i)
-                .ok_or_else(|| format!("{at} has {len} entries, so there is no {here}"))?;
+            let e = a.get_mut(*i).ok_or_else(|| Rule::NoEntry {
+                list: at.clone(),
+                len,
+                index: *i,
+            })?;
             set_in(e, rest, value, &here)
         }
     }
 }
 
 /// Removes the field at `steps` (its last step a key) from `v`.
-fn remove_in(v: &mut Value, steps: &[Segment]) -> Result<(), String> {
+fn remove_in(v: &mut Value, steps: &[Segment]) -> Result<(), Rule> {
     let Some((Segment::Key(last), parents)) = steps.split_last() else {
-        return Err("can only remove a field or a table by its name".into());
+        return Err(Rule::RemoveEntry);
     };
-    let not_set = || "is not set".to_string();
+    let not_set = || Rule::NotSet;
     let mut at = v;
     for s in parents {
         at = match s {
@@ -133,8 +131,8 @@ fn get_in<'a>(mut v: &'a Value, steps: &[Segment]) -> Option<&'a Value> {
 }
 
 /// The spec as its tree, every default filled in.
-pub(super) fn tree_of(spec: &ScenarioSpec) -> Result<Value, String> {
-    Value::try_from(spec).map_err(|e| format!("the spec has no TOML form: {e}"))
+pub(super) fn tree_of(spec: &ScenarioSpec) -> Result<Value, Rule> {
+    Value::try_from(spec).map_err(|e| Rule::NoToml(Box::new(e)))
 }
 
 impl Scenario {
@@ -178,7 +176,7 @@ impl Scenario {
     fn put(&mut self, path: &str, value: Value, literal: String) -> Result<(), ScenarioError> {
         self.edit(path, |tree, field| {
             if let Some((at, x)) = numbers::first_non_finite(&value, field) {
-                return Err(At(Some(at), format!("{x} must be finite")));
+                return Err(At(Some(at), Rule::not_finite(x)));
             }
             set_in(tree, field.segments(), value, &FieldPath::root()).map_err(At::here)
         })?;
@@ -219,7 +217,7 @@ impl Scenario {
         path: &str,
         change: impl FnOnce(&mut Value, &FieldPath) -> Result<(), At>,
     ) -> Result<(), ScenarioError> {
-        let bad = |field: &str, reason: String| self.field_error(field, reason);
+        let bad = |field: &str, reason: Rule| self.field_error(field, reason);
         let field = FieldPath::parse(path).map_err(|e| self.field_error(path, e))?;
         let mut tree = tree_of(&self.spec).map_err(|r| bad(path, r))?;
         change(&mut tree, &field).map_err(|At(at, reason)| match at {
@@ -227,7 +225,7 @@ impl Scenario {
             None => bad(path, reason),
         })?;
         let spec =
-            ScenarioSpec::deserialize(tree).map_err(|e| bad(path, e.message().to_string()))?;
+            ScenarioSpec::deserialize(tree).map_err(|e| bad(path, Rule::Schema(Box::new(e))))?;
         self.spec = spec;
         Ok(())
     }
@@ -292,10 +290,10 @@ impl Scenario {
 
 /// Why a change was refused, and the field below the set path it blames
 /// (`None`: the path itself).
-struct At(Option<FieldPath>, String);
+struct At(Option<FieldPath>, Rule);
 
 impl At {
-    fn here(reason: String) -> Self {
+    fn here(reason: Rule) -> Self {
         Self(None, reason)
     }
 }
@@ -308,7 +306,7 @@ mod tests {
         Value::Table(text.parse().unwrap())
     }
 
-    fn set(v: &mut Value, path: &str, x: Value) -> Result<(), String> {
+    fn set(v: &mut Value, path: &str, x: Value) -> Result<(), Rule> {
         set_in(
             v,
             FieldPath::parse(path).unwrap().segments(),
@@ -334,11 +332,24 @@ mod tests {
             ("a[0]", "a is not a list"),
             ("e", "e is a table, not a value"),
         ] {
-            assert_eq!(set(&mut v, path, Value::Integer(0)).unwrap_err(), want);
+            assert_eq!(
+                set(&mut v, path, Value::Integer(0))
+                    .unwrap_err()
+                    .to_string(),
+                want
+            );
         }
         let e = FieldPath::parse("a.c").unwrap();
         remove_in(&mut v, e.segments()).unwrap();
-        assert_eq!(remove_in(&mut v, e.segments()).unwrap_err(), "is not set");
+        assert!(matches!(
+            set(&mut v, "a.b[5]", Value::Integer(0)),
+            Err(Rule::NoEntry {
+                len: 2,
+                index: 5,
+                ..
+            })
+        ));
+        assert_eq!(remove_in(&mut v, e.segments()).unwrap_err(), Rule::NotSet);
         assert_eq!(get_in(&v, e.segments()), None);
     }
 }

@@ -7,7 +7,7 @@
 use nalgebra::{Matrix3, Vector3};
 
 use super::spec::ToolShapeSpec;
-use super::{Scenario, ScenarioError};
+use super::{Bound, Rule, Scenario, ScenarioError};
 use crate::model::{FrameId, Geometry, Model};
 use crate::spatial::Se3;
 
@@ -41,7 +41,7 @@ impl Scenario {
         let Some(t) = &self.spec.tool else {
             return Ok(None);
         };
-        let err = |field: &str, reason: String| self.field_error(format!("tool.{field}"), reason);
+        let err = |field: &str, reason: Rule| self.field_error(format!("tool.{field}"), reason);
         // Each size by its own name: `tool.shape.radius`, `tool.shape.size[1]`.
         let sizes: Vec<(String, f64)> = match &t.shape {
             ToolShapeSpec::Sphere { radius } => vec![("radius".into(), *radius)],
@@ -58,7 +58,7 @@ impl Scenario {
         if let Some((name, x)) = sizes.iter().find(|(_, x)| !(x.is_finite() && *x > 0.0)) {
             return Err(err(
                 &format!("shape.{name}"),
-                format!("{x} m must be finite and > 0"),
+                Rule::range(*x, " m", Bound::Positive),
             ));
         }
         let geometry = match &t.shape {
@@ -75,36 +75,25 @@ impl Scenario {
                 length: *thickness,
             },
         };
-        let finite = |a: &[f64]| a.iter().all(|x| x.is_finite());
-        if !(finite(&t.position) && finite(&t.rpy)) {
-            return Err(err("position", "position and rpy must be finite".into()));
+        for (name, a) in [("position", t.position), ("rpy", t.rpy)] {
+            if !a.iter().all(|x| x.is_finite()) {
+                return Err(err(name, Rule::NotFinite { values: a.to_vec() }));
+            }
         }
         let placement = Se3::from_rpy_xyz(t.rpy, t.position);
         let com = t.com.unwrap_or(t.position);
-        if !(t.mass.is_finite() && t.mass >= 0.0 && finite(&com)) {
-            return Err(err(
-                "mass",
-                format!("{} kg must be finite and ≥ 0, com finite", t.mass),
-            ));
-        }
         let moments = t.inertia.unwrap_or([0.0; 3]);
-        if !moments.iter().all(|m| m.is_finite() && *m >= 0.0) {
-            return Err(err(
-                "inertia",
-                format!("{moments:?} kg·m² must be finite and ≥ 0"),
-            ));
+        if let Some((name, rule)) = super::build::body_fault(t.mass, com, moments) {
+            return Err(err(name, rule));
         }
         // A body's principal moments obey the triangle inequality (a rigid
         // body has no moment above the sum of the other two).
         let [a, b, c] = moments;
         if a > b + c + 1e-12 || b > a + c + 1e-12 || c > a + b + 1e-12 {
-            return Err(err(
-                "inertia",
-                format!("{moments:?} kg·m²: no moment may exceed the sum of the other two"),
-            ));
+            return Err(err("inertia", Rule::Triangle { moments }));
         }
         if t.mass == 0.0 && moments != [0.0; 3] {
-            return Err(err("inertia", "a tool with inertia needs a mass".into()));
+            return Err(err("inertia", Rule::Requires("tool.mass > 0")));
         }
         let r = placement.rotation;
         Ok(Some(MountedTool {

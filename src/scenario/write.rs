@@ -22,8 +22,9 @@ pub(super) fn document(source: &str, spec: &ScenarioSpec) -> String {
     let (Ok(mut doc), Ok(base), Ok(now)) = (
         source.parse::<DocumentMut>(),
         toml::from_str::<ScenarioSpec>(source)
-            .map_err(|e| e.to_string())
-            .and_then(|s| tree_of(&s)),
+            .ok()
+            .and_then(|s| tree_of(&s).ok())
+            .ok_or(()),
         tree_of(spec),
     ) else {
         return source.to_string();

@@ -78,8 +78,20 @@ impl SensorSettings {
         }
     }
 
-    /// Checks every field; returns the one at fault and why.
-    pub(crate) fn validate(&self) -> Result<(), (&'static str, String)> {
+    /// Checks every field: [`SimError::Setting`] names the one at fault
+    /// ([`SimSetting::Sensor`]) and why.
+    ///
+    /// [`SimError::Setting`]: super::SimError::Setting
+    /// [`SimSetting::Sensor`]: super::SimSetting::Sensor
+    pub(crate) fn validate(&self) -> Result<(), super::SimError> {
+        self.check()
+            .map_err(|(field, reason)| super::SimError::Setting {
+                name: super::SimSetting::Sensor(field),
+                reason,
+            })
+    }
+
+    fn check(&self) -> Result<(), (&'static str, String)> {
         let nonneg = |x: f64| x.is_finite() && x >= 0.0;
         let positive = |x: f64| x.is_finite() && x > 0.0;
         if !self.bias.is_finite() {

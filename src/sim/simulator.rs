@@ -200,10 +200,7 @@ impl Simulator {
     /// the controller sees no wrench, exactly as before).
     pub fn set_sensor(&mut self, sensor: Option<SensorSettings>) -> Result<(), SimError> {
         if let Some(s) = &sensor {
-            s.validate().map_err(|(field, reason)| SimError::Setting {
-                name: SimSetting::Sensor(field),
-                reason,
-            })?;
+            s.validate()?;
             if s.frame.0 >= self.model.frames().len() {
                 return Err(SimError::Setting {
                     name: SimSetting::Sensor("frame"),
