@@ -28,15 +28,30 @@
 //! * [`scenario`]: cells from TOML files, with dotted-path overrides;
 //! * [`analysis`]: closed forms, linearisation, the stability analysis and
 //!   sweeps of it, with their plots;
-//! * [`paper`]: the paper's section-4 experiment as a cell;
+//! * [`paper`]: the paper's section-4 experiment as a cell (its report,
+//!   the figures and the JSON, is the application crate's, `app/`);
 //! * [`sensor`]: force/torque sensor processing (tare, tool compensation,
 //!   payload identification, low-pass);
 //! * [`robot`]: a controller on a robot: the robot interface, the
 //!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
-//!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]);
-//! * [`cli`]: the `delayref` command line.
+//!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]).
+//!
+//! The `delayref` command, the replay page and the paper's report are the
+//! application crate's (`app/`, `delayref-app`); the Python package is
+//! `python/`'s.
+//!
+//! ## Features
+//! All on by default; `default-features = false` leaves the control,
+//! dynamics, simulation and analysis core:
+//! * `plot`: PNG plots (plotters); without it every plot returns
+//!   [`plot::PlotError::no_plot_feature`];
+//! * `progress`: [`cell::Progress`], a progress bar (indicatif);
+//! * `parallel`: sweeps and Monte-Carlo studies on all cores (rayon), with
+//!   the same results as in order;
+//! * `mesh`: STL and OBJ files (stl_io, tobj); without it reading one is
+//!   [`contact::mesh::MeshError::NoMeshFeature`].
 //!
 //! ## Conventions (used everywhere)
 //!
@@ -58,7 +73,6 @@
 
 pub mod analysis;
 pub mod cell;
-pub mod cli;
 pub mod contact;
 pub mod control;
 pub mod drc;
@@ -69,7 +83,6 @@ pub mod paper;
 pub mod path;
 pub mod plot;
 pub mod qp;
-pub mod replay;
 pub mod robot;
 pub mod robots;
 pub mod scenario;

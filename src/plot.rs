@@ -1,12 +1,16 @@
-//! PNG line plots (plotters, bitmap backend).
+//! PNG line plots (plotters, bitmap backend), with the `plot` feature.
+//! Without it, [`line_plot`] and every plot of the analyses return a
+//! [`PlotError`] saying so, and [`font_available`] is `false`.
 //!
 //! Text needs a TrueType font: the first of `$DELAYREF_FONT`, DejaVu Sans
 //! or Liberation Sans found on the system is used. Without one the plots
 //! are still drawn, without titles, labels or legends.
 
 use std::path::Path;
+#[cfg(feature = "plot")]
 use std::sync::OnceLock;
 
+#[cfg(feature = "plot")]
 use plotters::prelude::*;
 
 /// One curve.
@@ -30,6 +34,35 @@ pub struct PlotError {
     pub message: String,
 }
 
+impl PlotError {
+    /// The error of every plot in a build without the `plot` feature.
+    pub fn no_plot_feature(path: &Path) -> Self {
+        PlotError {
+            path: path.display().to_string(),
+            message: "this build of delayref draws no plots (its `plot` feature is off)".into(),
+        }
+    }
+}
+
+/// Without the `plot` feature: no font is registered.
+#[cfg(not(feature = "plot"))]
+pub fn font_available() -> bool {
+    false
+}
+
+/// Without the `plot` feature: [`PlotError::no_plot_feature`].
+#[cfg(not(feature = "plot"))]
+pub fn line_plot(
+    path: &Path,
+    _title: &str,
+    _x_label: &str,
+    _y_label: &str,
+    _series: &[Series],
+) -> Result<(), PlotError> {
+    Err(PlotError::no_plot_feature(path))
+}
+
+#[cfg(feature = "plot")]
 const FONT_PATHS: [&str; 5] = [
     "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
     "/usr/share/fonts/TTF/DejaVuSans.ttf",
@@ -39,6 +72,7 @@ const FONT_PATHS: [&str; 5] = [
 ];
 
 /// Registers a system font once; `false` if none was found.
+#[cfg(feature = "plot")]
 pub fn font_available() -> bool {
     static FONT: OnceLock<bool> = OnceLock::new();
     *FONT.get_or_init(|| {
@@ -55,6 +89,7 @@ pub fn font_available() -> bool {
     })
 }
 
+#[cfg(feature = "plot")]
 const COLORS: [RGBColor; 6] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -64,6 +99,7 @@ const COLORS: [RGBColor; 6] = [
     RGBColor(140, 86, 75),
 ];
 
+#[cfg(feature = "plot")]
 fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| v.is_finite()) {
@@ -84,6 +120,7 @@ fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// Draws curves against a common x axis into a 900×500 PNG.
+#[cfg(feature = "plot")]
 pub fn line_plot(
     path: &Path,
     title: &str,

@@ -213,18 +213,25 @@ impl PyController {
     /// condition held), `torque_rate_hits`, `stream` (a streaming loop's
     /// shaping counts) and `tare_done`.
     fn safety<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        use crate::scenario::to_py;
         let r = self.drc.safety();
-        let hold = r.watchdog.trip.map(|(t, reason)| {
-            serde_json::json!({"t": t, "reason": reason.to_string(), "trigger": reason})
-        });
-        let value = serde_json::json!({
-            "hold": hold,
-            "triggers": r.watchdog.counts,
-            "torque_rate_hits": r.torque_rate_hits,
-            "stream": r.stream,
-            "tare_done": r.tare_done,
-        });
-        crate::scenario::from_json(py, &value.to_string())
+        let hold = match r.watchdog.trip {
+            None => py.None().into_bound(py),
+            Some((t, reason)) => {
+                let d = PyDict::new(py);
+                d.set_item("t", t)?;
+                d.set_item("reason", reason.to_string())?;
+                d.set_item("trigger", to_py(py, &reason)?)?;
+                d.into_any()
+            }
+        };
+        let d = PyDict::new(py);
+        d.set_item("hold", hold)?;
+        d.set_item("triggers", to_py(py, &r.watchdog.counts)?)?;
+        d.set_item("torque_rate_hits", r.torque_rate_hits)?;
+        d.set_item("stream", to_py(py, &r.stream)?)?;
+        d.set_item("tare_done", r.tare_done)?;
+        Ok(d.into_any())
     }
 
     /// Whether the controller has a safety layer (a sensor, a search, a

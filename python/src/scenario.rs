@@ -16,13 +16,18 @@ use crate::controller::PyController;
 use crate::errors::{run_err, scenario_err};
 use crate::simulator::PySimulator;
 
-/// JSON text as Python objects (dicts, lists, floats, None).
-pub(crate) fn from_json<'py>(py: Python<'py>, text: &str) -> PyResult<Bound<'py, PyAny>> {
-    py.import("json")?.call_method1("loads", (text,))
-}
-
-fn to_json<T: serde::Serialize>(value: &T) -> PyResult<String> {
-    serde_json::to_string(value).map_err(|e| PyValueError::new_err(e.to_string()))
+/// A result as Python objects (dicts, lists, floats, None) equal to what
+/// its file (`summary.json`, `stability --json`) holds, with no JSON text
+/// in between: its serde form as a `serde_json::Value` tree, which makes
+/// every sequence a list (serde writes a fixed array as a tuple) and a
+/// non-finite float `None`, as the file does; `pythonize` then builds the
+/// Python objects from that tree.
+pub(crate) fn to_py<'py, T: serde::Serialize + ?Sized>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let tree = serde_json::to_value(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    pythonize::pythonize(py, &tree).map_err(PyErr::from)
 }
 
 /// What a `Scenario` pickles as: its text as loaded, its file path and its
@@ -192,7 +197,7 @@ impl PyScenario {
     /// The value of the field at a dotted path (None if unset).
     fn get<'py>(&self, py: Python<'py>, field: &str) -> PyResult<Bound<'py, PyAny>> {
         match self.scenario.get(field) {
-            Some(v) => from_json(py, &to_json(&v)?),
+            Some(v) => to_py(py, &v),
             None => Ok(py.None().into_bound(py)),
         }
     }
@@ -273,7 +278,7 @@ impl PyScenario {
             let report = py
                 .detach(move || sampled::analyze(&cell, &opts))
                 .map_err(scenario_err)?;
-            return from_json(py, &to_json(&report)?);
+            return to_py(py, &report);
         }
         let opts = StabilityOptions {
             alpha_range,
@@ -283,7 +288,7 @@ impl PyScenario {
         let report = py
             .detach(move || stability::analyze(&cell, &opts))
             .map_err(scenario_err)?;
-        from_json(py, &to_json(&ReportJson::from(&report))?)
+        to_py(py, &ReportJson::from(&report))
     }
 
     /// The environment objects of the built cell, holes expanded into their
@@ -430,7 +435,7 @@ impl PyScenario {
         )?;
         // `summary.json`'s `approach`, as delayref's run writes it.
         let approach = match cell.approach() {
-            Some(plan) => Some(from_json(py, &to_json(plan)?)?),
+            Some(plan) => Some(to_py(py, plan)?),
             None => None,
         };
         d.set_item("approach", approach)?;
@@ -506,7 +511,7 @@ impl PyRunResult {
     /// The summary: a dict with the keys of `summary.json`.
     #[getter]
     fn summary<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        from_json(py, &to_json(&self.output.summary)?)
+        to_py(py, &self.output.summary)
     }
 
     /// The recorded signals: column name (as in `signals.csv`) to ndarray.
@@ -548,11 +553,12 @@ impl PyRunResult {
     }
 }
 
-/// `delayref::replay::write` with its default options; a failure is an
+/// `delayref_app::replay::write` with its default options; a failure is an
 /// `OSError` naming the folder or file.
 fn write_replay(dirs: &[&std::path::Path], page: &std::path::Path) -> PyResult<PathBuf> {
-    let info = delayref::replay::write(dirs, page, &delayref::replay::ReplayOptions::default())
-        .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+    let info =
+        delayref_app::replay::write(dirs, page, &delayref_app::replay::ReplayOptions::default())
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
     Ok(info.path)
 }
 

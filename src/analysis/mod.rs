@@ -4,6 +4,21 @@
 //! report and plots ([`stability`]), and sweeps of it over α and a
 //! stiffness with their heat map ([`sweep`]).
 
+/// `rayon`'s `into_par_iter` with the `parallel` feature, `into_iter`
+/// without: a study's runs and a sweep's points go on all cores, or in
+/// order, with the same results (each is computed alone and the results
+/// are collected in order).
+macro_rules! par_iter {
+    ($e:expr) => {{
+        #[cfg(feature = "parallel")]
+        let it = rayon::iter::IntoParallelIterator::into_par_iter($e);
+        #[cfg(not(feature = "parallel"))]
+        let it = IntoIterator::into_iter($e);
+        it
+    }};
+}
+pub(crate) use par_iter;
+
 pub mod linearize;
 pub mod montecarlo;
 pub mod sampled;

@@ -18,6 +18,7 @@
 mod builder;
 mod error;
 mod output;
+#[cfg(feature = "progress")]
 mod progress;
 mod summary;
 
@@ -25,6 +26,7 @@ use crate::field::FieldPath;
 pub use builder::CellBuilder;
 pub use error::{AutoMissing, CellError, CellRule, Fault};
 pub use output::{write_plots, OutputError, OutputSettings, RunOutput};
+#[cfg(feature = "progress")]
 pub use progress::Progress;
 pub use summary::{
     ContactSummary, HoldSummary, JointStopSummary, NumericsSummary, PadSummary, SafetySummary,

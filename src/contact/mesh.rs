@@ -55,6 +55,9 @@ pub enum MeshError {
     /// Neither an STL nor an OBJ file (by its extension).
     #[error("mesh {0}: only STL and OBJ meshes are read")]
     Unsupported(PathBuf),
+    /// An STL or OBJ file, and a library built without its `mesh` feature.
+    #[error("mesh {0}: this build of delayref reads no mesh files (its `mesh` feature is off)")]
+    NoMeshFeature(PathBuf),
     /// The file holds no triangle.
     #[error("mesh {0}: no triangles")]
     Empty(PathBuf),
@@ -75,53 +78,14 @@ pub fn read_mesh(path: &Path, scale: &Vector3<f64>) -> Result<IndexedMesh, MeshE
     let ext = path
         .extension()
         .map(|e| e.to_string_lossy().to_ascii_lowercase());
+    let (raw, triangles) = match ext.as_deref() {
+        Some("stl") => files::stl(path)?,
+        Some("obj") => files::obj(path)?,
+        _ => return Err(MeshError::Unsupported(path.to_path_buf())),
+    };
     let invalid = |reason: String| MeshError::Invalid {
         path: path.to_path_buf(),
         reason,
-    };
-    let (raw, triangles): (Vec<[f64; 3]>, Vec<[u32; 3]>) = match ext.as_deref() {
-        Some("stl") => {
-            let io = |source| MeshError::Io {
-                path: path.to_path_buf(),
-                source,
-            };
-            let mut file = std::fs::File::open(path).map_err(io)?;
-            let mesh = stl_io::read_stl(&mut file).map_err(io)?;
-            let vertices = mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect();
-            let mut tris = Vec::with_capacity(mesh.faces.len());
-            for face in &mesh.faces {
-                let [a, b, c] = face.vertices;
-                tris.push([a as u32, b as u32, c as u32]);
-            }
-            (vertices, tris)
-        }
-        Some("obj") => {
-            if !path.is_file() {
-                return Err(MeshError::Io {
-                    path: path.to_path_buf(),
-                    source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
-                });
-            }
-            let options = tobj::LoadOptions {
-                triangulate: true,
-                single_index: true,
-                ..Default::default()
-            };
-            let (models, _) = tobj::load_obj(path, &options).map_err(|e| invalid(e.to_string()))?;
-            let mut vertices = Vec::new();
-            let mut tris = Vec::new();
-            for m in &models {
-                let base = vertices.len() as u32;
-                for p in m.mesh.positions.chunks_exact(3) {
-                    vertices.push([p[0], p[1], p[2]]);
-                }
-                for t in m.mesh.indices.chunks_exact(3) {
-                    tris.push([base + t[0], base + t[1], base + t[2]]);
-                }
-            }
-            (vertices, tris)
-        }
-        _ => return Err(MeshError::Unsupported(path.to_path_buf())),
     };
     if triangles.is_empty() {
         return Err(MeshError::Empty(path.to_path_buf()));
@@ -142,4 +106,77 @@ pub fn read_mesh(path: &Path, scale: &Vector3<f64>) -> Result<IndexedMesh, MeshE
         vertices,
         triangles,
     })
+}
+
+/// The two file readers: `stl_io` and `tobj` behind the `mesh` feature,
+/// and without it a [`MeshError::NoMeshFeature`].
+#[cfg(feature = "mesh")]
+mod files {
+    use super::MeshError;
+    use std::path::Path;
+
+    /// Vertices and triangles, as the file has them.
+    pub(super) type Raw = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+    pub(super) fn stl(path: &Path) -> Result<Raw, MeshError> {
+        let io = |source| MeshError::Io {
+            path: path.to_path_buf(),
+            source,
+        };
+        let mut file = std::fs::File::open(path).map_err(io)?;
+        let mesh = stl_io::read_stl(&mut file).map_err(io)?;
+        let vertices = mesh.vertices.iter().map(|v| v.0.map(f64::from)).collect();
+        let mut tris = Vec::with_capacity(mesh.faces.len());
+        for face in &mesh.faces {
+            let [a, b, c] = face.vertices;
+            tris.push([a as u32, b as u32, c as u32]);
+        }
+        Ok((vertices, tris))
+    }
+
+    pub(super) fn obj(path: &Path) -> Result<Raw, MeshError> {
+        if !path.is_file() {
+            return Err(MeshError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such file"),
+            });
+        }
+        let options = tobj::LoadOptions {
+            triangulate: true,
+            single_index: true,
+            ..Default::default()
+        };
+        let (models, _) = tobj::load_obj(path, &options).map_err(|e| MeshError::Invalid {
+            path: path.to_path_buf(),
+            reason: e.to_string(),
+        })?;
+        let mut vertices = Vec::new();
+        let mut tris = Vec::new();
+        for m in &models {
+            let base = vertices.len() as u32;
+            for p in m.mesh.positions.chunks_exact(3) {
+                vertices.push([p[0], p[1], p[2]]);
+            }
+            for t in m.mesh.indices.chunks_exact(3) {
+                tris.push([base + t[0], base + t[1], base + t[2]]);
+            }
+        }
+        Ok((vertices, tris))
+    }
+}
+
+#[cfg(not(feature = "mesh"))]
+mod files {
+    use super::MeshError;
+    use std::path::Path;
+
+    pub(super) type Raw = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
+    pub(super) fn stl(path: &Path) -> Result<Raw, MeshError> {
+        Err(MeshError::NoMeshFeature(path.to_path_buf()))
+    }
+
+    pub(super) fn obj(path: &Path) -> Result<Raw, MeshError> {
+        Err(MeshError::NoMeshFeature(path.to_path_buf()))
+    }
 }

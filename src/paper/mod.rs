@@ -26,16 +26,16 @@
 //!
 //! * this file: [`PaperParams`] and its defaults, [`PaperError`];
 //! * `experiment.rs`: the cell ([`build`]), a reduced run ([`run`]) and the
-//!   linearisation ([`linearize`]);
-//! * `report.rs`: one case as the CLI prints it, with the figures 3–10.
+//!   linearisation ([`linearize`]).
+//!
+//! One case as `delayref paper` prints it, with the figures 3–10, is the
+//! application crate's (`app/src/paper_report.rs`).
 
 mod experiment;
-mod report;
 
 pub use experiment::{
     build, linearize, model, run, surface, Linearization, PaperRun, SURFACE, TOOL_RADIUS,
 };
-pub use report::{case, CaseReport, SimReport};
 
 use crate::analysis::SdofDrc;
 use crate::scenario::Scenario;

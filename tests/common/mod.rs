@@ -11,9 +11,15 @@ use std::path::PathBuf;
 use nalgebra::DMatrix;
 use serde_json::Value;
 
-/// The project root.
+/// The project root: the workspace's (the app crate's tests, in `app/`,
+/// share this module).
 pub fn root() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+    let here = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    if here.join("scenarios").is_dir() {
+        here
+    } else {
+        here.join("..")
+    }
 }
 
 /// `../shared` beside the checkout. Its absence is a hard failure, not a skip.
@@ -91,14 +97,6 @@ impl Lcg {
     pub fn vec(&mut self, n: usize, lo: f64, hi: f64) -> Vec<f64> {
         (0..n).map(|_| self.uniform(lo, hi)).collect()
     }
-}
-
-/// Runs the `delayref` command with `args` and returns what it did.
-pub fn delayref_cli<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
-    std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(args)
-        .output()
-        .expect("the delayref binary runs")
 }
 
 /// A bundled scenario file's path.

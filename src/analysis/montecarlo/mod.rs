@@ -32,6 +32,7 @@ mod study;
 
 use rand::{RngExt as _, SeedableRng};
 use rand_distr::Distribution as _;
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 pub use study::{Apply, Distribution, Study, StudyError, Success, Vary};
@@ -239,8 +240,7 @@ pub fn run(
 ) -> MonteCarlo {
     let law_contacts = law_contacts_of(scenario);
     let indices: Vec<usize> = (0..runs).filter(|i| shard.contains(*i)).collect();
-    let rows = indices
-        .into_par_iter()
+    let rows = super::par_iter!(indices)
         .map(|i| {
             let row = one_run(scenario, study, seed, i, &law_contacts);
             tick();

@@ -4,6 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
+#[cfg(feature = "plot")]
 use plotters::prelude::*;
 
 use super::{Figures, MonteCarlo, Outcome, Row, Success};
@@ -440,12 +441,21 @@ fn write_report(mc: &MonteCarlo, r: &Report, dir: &Path) -> Result<Vec<PathBuf>,
     }
     let md_path = dir.join("report.md");
     std::fs::write(&md_path, md).map_err(io(&md_path))?;
-    let png = dir.join("force_error.png");
-    histogram(mc, &png)?;
-    Ok(vec![json_path, md_path, png])
+    // The histogram is a plot: without the `plot` feature the study's
+    // files are the report's two, and the list returned says so.
+    #[cfg(feature = "plot")]
+    let files = {
+        let png = dir.join("force_error.png");
+        histogram(mc, &png)?;
+        vec![json_path, md_path, png]
+    };
+    #[cfg(not(feature = "plot"))]
+    let files = vec![json_path, md_path];
+    Ok(files)
 }
 
 /// The histogram of the finished runs' force errors, %.
+#[cfg(feature = "plot")]
 fn histogram(mc: &MonteCarlo, path: &Path) -> Result<(), ReportError> {
     let err = |e: &dyn std::fmt::Display| ReportError::Plot(format!("{}: {e}", path.display()));
     let errors: Vec<f64> = mc

@@ -49,12 +49,23 @@ use crate::cell::{Cell, CellError};
 use crate::control::Controller;
 use crate::sim::{Observer, SimSample};
 
+#[cfg(feature = "plot")]
 mod plot;
 mod report;
 mod rigid;
 mod settle;
 
+#[cfg(feature = "plot")]
 pub use plot::write_plots;
+
+/// Without the `plot` feature: [`PlotError::no_plot_feature`](crate::plot::PlotError::no_plot_feature).
+#[cfg(not(feature = "plot"))]
+pub fn write_plots(
+    _report: &StabilityReport,
+    dir: &std::path::Path,
+) -> Result<Vec<std::path::PathBuf>, crate::plot::PlotError> {
+    Err(crate::plot::PlotError::no_plot_feature(dir))
+}
 pub use report::{EquilibriumJson, ReportJson};
 pub use rigid::{rigid_contact_gains, RigidContactGain};
 use settle::refine;

@@ -13,6 +13,7 @@
 //!   loop linearised at the run's final contact equilibrium (continuous
 //!   control, an ideal actuator): stable below 0.
 
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 use crate::analysis::montecarlo::{self, Outcome};
@@ -57,13 +58,40 @@ impl Axis {
     }
 }
 
-/// How a point is judged.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+/// How a point is judged; read from `runs` or `stability` (the command
+/// line's `--measure`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Measure {
     /// Run it and judge the run.
     Runs,
     /// Linearise at its final contact equilibrium.
     Stability,
+}
+
+/// A name that is not a [`Measure`]'s.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("'{0}' is not a measure (runs, stability)")]
+pub struct UnknownMeasure(pub String);
+
+impl std::str::FromStr for Measure {
+    type Err = UnknownMeasure;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        match s {
+            "runs" => Ok(Measure::Runs),
+            "stability" => Ok(Measure::Stability),
+            other => Err(UnknownMeasure(other.to_string())),
+        }
+    }
+}
+
+impl std::fmt::Display for Measure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Measure::Runs => "runs",
+            Measure::Stability => "stability",
+        })
+    }
 }
 
 /// What one point gave.
@@ -123,8 +151,7 @@ pub fn sweep_fields(
         .enumerate()
         .filter(|(i, _)| shard.contains(*i))
         .collect();
-    let points = grid
-        .into_par_iter()
+    let points = crate::analysis::par_iter!(grid)
         .map(|(index, values)| {
             let sets: Vec<(&str, f64)> = axes
                 .iter()

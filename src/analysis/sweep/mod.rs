@@ -13,13 +13,22 @@
 //! or by the stability analysis (`delayref sweep --field`).
 
 pub mod fields;
+#[cfg(feature = "plot")]
 mod plot;
 
 pub use fields::{sweep_fields, Axis, FieldSweep, Measure};
+#[cfg(feature = "plot")]
 pub use plot::heat_map;
+
+/// Without the `plot` feature: [`PlotError::no_plot_feature`](crate::plot::PlotError::no_plot_feature).
+#[cfg(not(feature = "plot"))]
+pub fn heat_map(_sweep: &Sweep, path: &std::path::Path) -> Result<(), crate::plot::PlotError> {
+    Err(crate::plot::PlotError::no_plot_feature(path))
+}
 
 use std::path::Path;
 
+#[cfg(feature = "parallel")]
 use rayon::prelude::*;
 
 use super::stability::{self, StabilityError};
@@ -198,9 +207,8 @@ pub fn sweep(
         anchors.push((o, eq));
         tick();
     }
-    let outcomes: Vec<Vec<SweepOutcome>> = row_cells
-        .into_par_iter()
-        .zip(anchors.into_par_iter())
+    let outcomes: Vec<Vec<SweepOutcome>> = super::par_iter!(row_cells)
+        .zip(super::par_iter!(anchors))
         .map(|(cell, anchor)| row(&cell, alphas, alpha0, j0, anchor, tick))
         .collect();
     Ok(Sweep {

@@ -9,9 +9,9 @@ use nalgebra::{DMatrix, Matrix6xX};
 use serde::Serialize;
 
 use super::{parse_lock, CliError};
-use crate::dynamics;
-use crate::model::{LoadOptions, Model};
-use crate::Data;
+use delayref::dynamics;
+use delayref::model::{LoadOptions, Model};
+use delayref::Data;
 
 /// Arguments of `delayref dynamics`.
 #[derive(Debug, Args)]

@@ -9,8 +9,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget};
 
 use super::CliError;
-use crate::analysis::sweep::{self, SweepOutcome};
-use crate::scenario::Scenario;
+use delayref::analysis::sweep::{self, SweepOutcome};
+use delayref::scenario::Scenario;
 
 /// Arguments of `delayref sweep`.
 #[derive(Debug, Args)]
@@ -26,7 +26,7 @@ pub struct SweepArgs {
     pub field: Vec<String>,
     /// How a `--field` point is judged: by a run (the default) or by the
     /// stability analysis at its final contact equilibrium.
-    #[arg(long, value_enum, default_value_t = sweep::Measure::Runs)]
+    #[arg(long, default_value_t = sweep::Measure::Runs)]
     pub measure: sweep::Measure,
     /// With `--measure runs`: the force error still counted as stable.
     #[arg(long, default_value_t = 0.05)]
@@ -174,8 +174,8 @@ fn fields(args: &SweepArgs, scenario: &Scenario, out: &mut dyn Write) -> Result<
     let total: usize = axes.iter().map(|a| a.values.len()).product();
     let bar = progress(total);
     let shard = match &args.shard {
-        None => crate::analysis::montecarlo::Shard::ALL,
-        Some(s) => crate::analysis::montecarlo::Shard::parse(s).map_err(CliError::Usage)?,
+        None => delayref::analysis::montecarlo::Shard::ALL,
+        Some(s) => delayref::analysis::montecarlo::Shard::parse(s).map_err(CliError::Usage)?,
     };
     let result = sweep::sweep_fields(
         scenario,

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::CliError;
-use crate::cell::Progress;
-use crate::scenario::Scenario;
+use delayref::cell::Progress;
+use delayref::scenario::Scenario;
 
 /// Arguments of `delayref run`.
 #[derive(Debug, Args)]

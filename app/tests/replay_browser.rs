@@ -14,8 +14,8 @@ use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use delayref::replay::{self, ReplayOptions, TEST_HOOK};
 use delayref::scenario::Scenario;
+use delayref_app::replay::{self, ReplayOptions, TEST_HOOK};
 
 fn chromium() -> PathBuf {
     if let Some(p) = std::env::var_os("DELAYREF_CHROMIUM") {

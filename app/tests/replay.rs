@@ -7,7 +7,7 @@ mod common;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-use delayref::replay::{self, ReplayError, ReplayOptions};
+use delayref_app::replay::{self, ReplayError, ReplayOptions};
 use sha2::{Digest, Sha256};
 
 fn scratch(name: &str) -> PathBuf {

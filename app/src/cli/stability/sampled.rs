@@ -3,8 +3,10 @@
 use std::io::Write;
 
 use super::{CliError, StabilityArgs};
-use crate::analysis::sampled::{self, OperatingKind, SampledOptions, SampledReport, Verification};
-use crate::cell::Cell;
+use delayref::analysis::sampled::{
+    self, OperatingKind, SampledOptions, SampledReport, Verification,
+};
+use delayref::cell::Cell;
 
 /// The report and, with `--verify`, its check, as `--json` prints them,
 /// with the approach the cell plans and the rate filter it runs.
@@ -26,7 +28,7 @@ struct Json<'a> {
 #[derive(serde::Serialize)]
 struct Approach<'a> {
     #[serde(flatten)]
-    plan: &'a crate::drc::approach::ApproachPlan,
+    plan: &'a delayref::drc::approach::ApproachPlan,
     force_loop_rate: Option<f64>,
     auto_rate_filter_hz: Option<f64>,
 }

@@ -62,32 +62,32 @@ pub enum Command {
 pub enum CliError {
     /// Loading the robot failed.
     #[error(transparent)]
-    Model(#[from] crate::model::ModelError),
+    Model(#[from] delayref::model::ModelError),
     /// A dynamics call failed.
     #[error(transparent)]
-    Dynamics(#[from] crate::dynamics::DynamicsError),
+    Dynamics(#[from] delayref::dynamics::DynamicsError),
     /// An argument is inconsistent with the robot.
     #[error("{0}")]
     Usage(String),
     /// A scenario could not be loaded, changed or built.
     #[error(transparent)]
-    Scenario(#[from] crate::scenario::ScenarioError),
+    Scenario(#[from] delayref::scenario::ScenarioError),
     /// A scenario run failed.
     #[error(transparent)]
-    Run(#[from] crate::scenario::RunError),
+    Run(#[from] delayref::scenario::RunError),
     /// A cell could not be run or its outputs written.
     #[error(transparent)]
-    Cell(#[from] crate::cell::CellError),
+    Cell(#[from] delayref::cell::CellError),
     /// The paper experiment failed.
     #[error(transparent)]
-    Paper(#[from] crate::paper::PaperError),
+    Paper(#[from] delayref::paper::PaperError),
     /// The stability analysis of a scenario failed.
     #[error("{}: {source}", scenario.display())]
     Analysis {
         /// The scenario file.
         scenario: std::path::PathBuf,
         /// Why.
-        source: crate::analysis::stability::StabilityError,
+        source: delayref::analysis::stability::StabilityError,
     },
     /// The sampled stability analysis of a scenario failed.
     #[error("{}: {source}", scenario.display())]
@@ -95,26 +95,26 @@ pub enum CliError {
         /// The scenario file.
         scenario: std::path::PathBuf,
         /// Why.
-        source: crate::analysis::sampled::SampledError,
+        source: delayref::analysis::sampled::SampledError,
     },
     /// A sweep failed.
     #[error(transparent)]
-    Sweep(#[from] crate::analysis::sweep::SweepError),
+    Sweep(#[from] delayref::analysis::sweep::SweepError),
     /// A stability analysis failed.
     #[error(transparent)]
-    Stability(#[from] crate::analysis::stability::StabilityError),
+    Stability(#[from] delayref::analysis::stability::StabilityError),
     /// A study file is invalid.
     #[error(transparent)]
-    Study(#[from] crate::analysis::montecarlo::StudyError),
+    Study(#[from] delayref::analysis::montecarlo::StudyError),
     /// A study's files could not be written, read or merged.
     #[error(transparent)]
-    Report(#[from] crate::analysis::montecarlo::report::ReportError),
+    Report(#[from] delayref::analysis::montecarlo::report::ReportError),
     /// A replay page could not be written.
     #[error(transparent)]
     Replay(#[from] crate::replay::ReplayError),
     /// A plot could not be drawn.
     #[error(transparent)]
-    Plot(#[from] crate::plot::PlotError),
+    Plot(#[from] delayref::plot::PlotError),
     /// Writing output failed.
     #[error("cannot write output: {0}")]
     Io(#[from] std::io::Error),
@@ -135,7 +135,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
         Command::Schema => {
-            serde_json::to_writer_pretty(&mut *out, &crate::scenario::schema())?;
+            serde_json::to_writer_pretty(&mut *out, &delayref::scenario::schema())?;
             writeln!(out)?;
             Ok(())
         }
@@ -144,7 +144,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
 
 /// Applies `--unset PATH` removals, then `--set PATH=VALUE` overrides, in order.
 pub(crate) fn apply_sets(
-    scenario: &mut crate::scenario::Scenario,
+    scenario: &mut delayref::scenario::Scenario,
     unsets: &[String],
     sets: &[String],
 ) -> Result<(), CliError> {

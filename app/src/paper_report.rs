@@ -5,8 +5,8 @@ use std::path::Path;
 
 use serde::Serialize;
 
-use super::{PaperError, PaperParams, PaperRun};
-use crate::plot::{line_plot, Series};
+use delayref::paper::{PaperError, PaperParams, PaperRun};
+use delayref::plot::{line_plot, Series};
 
 /// A simulated case's figures of merit (see [`PaperRun`]).
 #[derive(Clone, Debug, Serialize)]
@@ -63,8 +63,8 @@ pub struct CaseReport {
 /// paper's numbering: 3–6 for the stable case, 7–10 for the unstable one)
 /// into `out`, and reports it.
 pub fn case(p: &PaperParams, out: &Path, figs: [u32; 4]) -> Result<CaseReport, PaperError> {
-    let run = super::run(p)?;
-    let lin = super::linearize(p)?;
+    let run = delayref::paper::run(p)?;
+    let lin = delayref::paper::linearize(p)?;
     let s = p.sdof();
     let files = write_figures(p, &run, out, figs)?;
     Ok(CaseReport {

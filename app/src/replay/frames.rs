@@ -10,10 +10,10 @@ use serde::Serialize;
 
 use super::scene::{floats, quaternion};
 use super::{ReplayError, ReplayOptions};
-use crate::cell::Cell;
-use crate::scenario::{Scenario, RESOLVED_FILE};
-use crate::sim::Recorder;
-use crate::spatial::Se3;
+use delayref::cell::Cell;
+use delayref::scenario::{Scenario, RESOLVED_FILE};
+use delayref::sim::Recorder;
+use delayref::spatial::Se3;
 
 /// A run as the viewer reads it (base64 f32 arrays).
 #[derive(Serialize)]
@@ -101,10 +101,10 @@ impl Run {
         let model = self.cell.model();
         let nv = model.nv();
         let mut contacts = self.cell.simulator().contacts().clone();
-        let mut data = crate::Data::new(model);
+        let mut data = delayref::Data::new(model);
         let mut scratch = DVector::zeros(nv);
         // frame_from_shape of every collision object, constant.
-        let shapes: Vec<(crate::model::FrameId, Se3)> = model
+        let shapes: Vec<(delayref::model::FrameId, Se3)> = model
             .collisions()
             .iter()
             .map(|c| {
@@ -124,9 +124,9 @@ impl Run {
         for &k in &rows {
             let q: Vec<f64> = qs.iter().map(|c| c[k]).collect();
             let v: Vec<f64> = vs.iter().map(|c| c[k]).collect();
-            crate::dynamics::forward_kinematics(model, &mut data, &q).map_err(dynamics)?;
+            delayref::dynamics::forward_kinematics(model, &mut data, &q).map_err(dynamics)?;
             for (frame, frame_from_shape) in &shapes {
-                let world = crate::dynamics::frame_placement(model, &data, *frame)
+                let world = delayref::dynamics::frame_placement(model, &data, *frame)
                     .map_err(dynamics)?
                     .compose(frame_from_shape);
                 poses.extend(world.translation.iter().copied());

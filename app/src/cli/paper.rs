@@ -8,7 +8,8 @@ use clap::Args;
 use serde::Serialize;
 
 use super::CliError;
-use crate::paper::{self, CaseReport, PaperParams};
+use crate::paper_report::{self as report, CaseReport};
+use delayref::paper::{self, PaperParams};
 
 /// Arguments of `delayref paper`.
 #[derive(Debug, Args)]
@@ -76,15 +77,15 @@ pub(super) fn run(args: &PaperArgs, out: &mut dyn Write) -> Result<(), CliError>
     unstable.validate().map_err(paper::PaperError::from)?;
     std::fs::create_dir_all(&args.out)?;
     let result = Out {
-        main: paper::case(&stable, &args.out, [3, 4, 5, 6])?,
-        unstable_case: paper::case(&unstable, &args.out, [7, 8, 9, 10])?,
+        main: report::case(&stable, &args.out, [3, 4, 5, 6])?,
+        unstable_case: report::case(&unstable, &args.out, [7, 8, 9, 10])?,
     };
     if args.json {
         serde_json::to_writer_pretty(&mut *out, &result)?;
         writeln!(out)?;
         return Ok(());
     }
-    if !crate::plot::font_available() {
+    if !delayref::plot::font_available() {
         writeln!(
             out,
             "note: no TrueType font found; plots have no text (set DELAYREF_FONT)"

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::CliError;
-use crate::analysis::stability::{self, StabilityOptions};
-use crate::scenario::Scenario;
+use delayref::analysis::stability::{self, StabilityOptions};
+use delayref::scenario::Scenario;
 
 mod sampled;
 
@@ -143,7 +143,7 @@ fn continuous_lines(r: &stability::StabilityReport, out: &mut dyn Write) -> Resu
 }
 
 /// What `[drc.approach]` and `drc.rate_filter = "auto"` chose, and why.
-fn approach_lines(cell: &crate::cell::Cell, out: &mut dyn Write) -> Result<(), CliError> {
+fn approach_lines(cell: &delayref::cell::Cell, out: &mut dyn Write) -> Result<(), CliError> {
     let Some(a) = cell.approach() else {
         return Ok(());
     };
@@ -189,7 +189,7 @@ fn approach_lines(cell: &crate::cell::Cell, out: &mut dyn Write) -> Result<(), C
         writeln!(
             out,
             "rate filter \"auto\": {fc:.2} Hz = {} × {rate:.2} s⁻¹ / 2π, a few times the force loop's rate: it adds at most 18° of lag where that loop crosses over, and cuts the contact's modes (50 Hz and up on stiff parts) by 10× or more",
-            crate::drc::approach::AUTO_RATE_FILTER_FACTOR
+            delayref::drc::approach::AUTO_RATE_FILTER_FACTOR
         )?;
     }
     Ok(())

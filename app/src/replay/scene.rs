@@ -7,9 +7,9 @@ use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
 use super::mesh;
-use crate::contact::{EnvObject, EnvShape};
-use crate::model::{Geometry, Model};
-use crate::spatial::Se3;
+use delayref::contact::{EnvObject, EnvShape};
+use delayref::model::{Geometry, Model};
+use delayref::spatial::Se3;
 
 /// The whole scene.
 #[derive(Serialize)]

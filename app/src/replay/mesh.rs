@@ -1,5 +1,5 @@
 //! Triangle meshes as the replay draws them: a triangle soup in the mesh's
-//! own frame, scaled (read by [`crate::contact::mesh`]).
+//! own frame, scaled (read by [`delayref::contact::mesh`]).
 
 use std::path::Path;
 
@@ -19,12 +19,12 @@ impl TriangleMesh {
     }
 }
 
-pub use crate::contact::mesh::MeshError;
+pub use delayref::contact::mesh::MeshError;
 
 /// Reads the STL or OBJ file at `path`, scaled per axis by `scale`, as a
-/// triangle soup ([`crate::contact::mesh::read_mesh`]).
+/// triangle soup ([`delayref::contact::mesh::read_mesh`]).
 pub fn read_stl(path: &Path, scale: &Vector3<f64>) -> Result<TriangleMesh, MeshError> {
-    let mesh = crate::contact::mesh::read_mesh(path, scale)?;
+    let mesh = delayref::contact::mesh::read_mesh(path, scale)?;
     let mut positions = Vec::with_capacity(9 * mesh.triangles.len());
     for t in &mesh.triangles {
         for &i in t {

@@ -85,7 +85,7 @@ pub enum ReplayError {
         /// The run folder.
         dir: PathBuf,
         /// Why.
-        source: crate::scenario::ScenarioError,
+        source: delayref::scenario::ScenarioError,
     },
     /// `signals.csv` is missing, unreadable or lacks a column.
     #[error("{path}: {reason}")]
@@ -113,7 +113,7 @@ pub enum ReplayError {
         /// The run folder.
         dir: PathBuf,
         /// Why.
-        source: crate::dynamics::DynamicsError,
+        source: delayref::dynamics::DynamicsError,
     },
     /// The page could not be written.
     #[error("cannot write {path}: {source}")]

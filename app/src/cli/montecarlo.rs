@@ -9,8 +9,8 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressDrawTarget};
 
 use super::CliError;
-use crate::analysis::montecarlo::{self, report, Shard, Study};
-use crate::scenario::Scenario;
+use delayref::analysis::montecarlo::{self, report, Shard, Study};
+use delayref::scenario::Scenario;
 
 /// Arguments of `delayref montecarlo`.
 #[derive(Debug, Args)]
@@ -127,7 +127,7 @@ fn merge_sweep(args: &MergeArgs, out: &mut dyn Write) -> Result<(), CliError> {
         .map(|d| std::fs::read_to_string(d.join(FIELDS_CSV)))
         .collect::<Result<Vec<_>, _>>()?;
     let (text, boundaries) =
-        crate::analysis::sweep::fields::merge_csv(&parts, points).map_err(CliError::Usage)?;
+        delayref::analysis::sweep::fields::merge_csv(&parts, points).map_err(CliError::Usage)?;
     std::fs::create_dir_all(&args.out)?;
     let csv = args.out.join(FIELDS_CSV);
     std::fs::write(&csv, text)?;

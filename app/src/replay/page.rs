@@ -8,8 +8,8 @@ use super::scene::{self, Scene};
 use super::{ReplayError, ReplayOptions};
 
 const TEMPLATE: &str = include_str!("page.html");
-const THREE: &str = include_str!("../../vendor/three-0.147.0/three.min.js");
-const ORBIT: &str = include_str!("../../vendor/three-0.147.0/OrbitControls.js");
+const THREE: &str = include_str!("../../../vendor/three-0.147.0/three.min.js");
+const ORBIT: &str = include_str!("../../../vendor/three-0.147.0/OrbitControls.js");
 const VIEWER: &str = include_str!("viewer.js");
 
 /// The element whose text the page sets, when opened with `#t=SECONDS`, to

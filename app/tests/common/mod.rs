@@ -1,0 +1,16 @@
+//! The library's test helpers (`tests/common`), and the one that needs
+//! this crate's binary.
+#![allow(dead_code, unused_imports)]
+
+#[path = "../../../tests/common/mod.rs"]
+mod library;
+
+pub use library::*;
+
+/// Runs the `delayref` command with `args` and returns what it did.
+pub fn delayref_cli<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
+        .args(args)
+        .output()
+        .expect("the delayref binary runs")
+}
