@@ -22,6 +22,15 @@ echo "== Rust: unit, integration and doc tests"
 cargo test --release --all-targets
 cargo test --release --doc
 
+echo "== The library without its optional parts (what a robot process embeds)"
+cargo check --release -p delayref --no-default-features --lib
+# None of the application's or the optional parts' crates may come in.
+if cargo tree -p delayref --no-default-features -e normal --prefix none \
+    | grep -E '^(clap|plotters|indicatif|rayon|stl_io|tobj) '; then
+    echo "the library without default features depends on the crates above" >&2
+    exit 1
+fi
+
 echo "== Python: the package and its tests"
 venv="${DELAYREF_VENV:-.venv}"
 if [ ! -x "$venv/bin/python" ]; then

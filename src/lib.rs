@@ -47,7 +47,7 @@
 //! dynamics, simulation and analysis core:
 //! * `plot`: PNG plots (plotters); without it every plot returns
 //!   [`plot::PlotError::no_plot_feature`];
-//! * `progress`: [`cell::Progress`], a progress bar (indicatif);
+//! * `progress`: `cell::Progress`, a progress bar (indicatif);
 //! * `parallel`: sweeps and Monte-Carlo studies on all cores (rayon), with
 //!   the same results as in order;
 //! * `mesh`: STL and OBJ files (stl_io, tobj); without it reading one is

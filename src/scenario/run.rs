@@ -51,7 +51,7 @@ impl Scenario {
     }
 
     /// [`run`](Self::run) with `observer` called after every control tick
-    /// (a progress bar, [`crate::cell::Progress`]).
+    /// (a progress bar, `cell::Progress` with the `progress` feature).
     pub fn run_observed(
         &self,
         out: Option<&Path>,
