@@ -166,13 +166,27 @@ fn an_approach_needs_a_raster_and_sane_settings() {
     let e = s.build().unwrap_err().to_string();
     assert!(e.contains("drc.approach") && e.contains("raster"), "{e}");
     // An insertion plans on its contact's object, which must exist.
+    // The refusal lists the objects there are, the hole's parts among them.
     let mut s = common::bundled("peg_insert_panda");
     s.set("drc.approach.contact", "hole_floor").unwrap();
-    let e = s.build().unwrap_err().to_string();
-    assert!(
-        e.contains("drc.approach") && e.contains("'hole_floor'"),
-        "{e}"
-    );
+    match s.build().err() {
+        Some(delayref::scenario::ScenarioError::Field {
+            field,
+            reason: delayref::scenario::Reason::Rule(r),
+            ..
+        }) => {
+            assert_eq!(field, "drc.approach");
+            match *r {
+                delayref::scenario::Rule::NoObject { name, known } => {
+                    assert_eq!(name, "hole_floor");
+                    assert!(known.iter().any(|k| k == "hole_bottom"), "{known:?}");
+                    assert!(known.iter().any(|k| k == "hole_wall_px"), "{known:?}");
+                }
+                other => panic!("{other:?}"),
+            }
+        }
+        other => panic!("{other:?}"),
+    }
     let mut s = common::bundled("polish_ur5e");
     s.set("drc.approach.surface_uncertainty", "-0.001").unwrap();
     let e = s.build().unwrap_err().to_string();

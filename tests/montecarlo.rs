@@ -10,41 +10,8 @@ use std::path::{Path, PathBuf};
 use delayref::analysis::montecarlo::{self, report, Outcome, Shard, Study};
 use delayref::scenario::Scenario;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("delayref-mc-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A small study of the polishing scenario.
-const STUDY: &str = r#"
-[[vary]]
-field = "plant.payload.mass"
-dist = "uniform"
-low = 0.0
-high = 2.0
-
-[[vary]]
-field = "environment[0].stiffness"
-dist = "loguniform"
-low = 0.3
-high = 3.0
-apply = "scale"
-
-[[vary]]
-field = "environment[0].position[2]"
-dist = "normal"
-mean = 0.0
-std = 0.002
-apply = "offset"
-
-[success]
-force_tolerance = 0.002
-"#;
-
 fn study() -> Study {
-    Study::parse(STUDY, Path::new("study.toml")).unwrap()
+    Study::parse(common::MC_STUDY, Path::new("study.toml")).unwrap()
 }
 
 fn polishing() -> Scenario {
@@ -68,7 +35,7 @@ fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 fn shards_merged_equal_the_whole_study_bit_for_bit() {
     let (s, mut st) = (polishing(), study());
     let runs = 8;
-    let whole = scratch("whole");
+    let whole = common::scratch("whole");
     // The tolerance at the median force error: about half the runs fail.
     let first = montecarlo::run(&s, &st, (runs, 11, Shard::ALL), &|| {});
     let mut errors: Vec<f64> = first
@@ -89,7 +56,7 @@ fn shards_merged_equal_the_whole_study_bit_for_bit() {
     for n in [2, 4] {
         let dirs: Vec<PathBuf> = (1..=n)
             .map(|k| {
-                let d = scratch(&format!("shard{k}of{n}"));
+                let d = common::scratch(&format!("shard{k}of{n}"));
                 let part =
                     montecarlo::run(&s, &st, (runs, 11, Shard { index: k, count: n }), &|| {});
                 assert_eq!(part.rows.len(), runs / n);
@@ -97,7 +64,7 @@ fn shards_merged_equal_the_whole_study_bit_for_bit() {
                 d
             })
             .collect();
-        let merged = scratch(&format!("merged{n}"));
+        let merged = common::scratch(&format!("merged{n}"));
         let refs: Vec<&Path> = dirs.iter().map(PathBuf::as_path).collect();
         report::write(&report::merge(&refs).unwrap(), &merged).unwrap();
         for ((name, a), (_, b)) in want.iter().zip(files(&merged)) {
@@ -124,7 +91,7 @@ fn shards_merged_equal_the_whole_study_bit_for_bit() {
 #[test]
 fn a_run_is_repeated_from_its_row() {
     let (s, st) = (polishing(), study());
-    let dir = scratch("repeat");
+    let dir = common::scratch("repeat");
     let mc = montecarlo::run(&s, &st, (3, 5, Shard::ALL), &|| {});
     report::write(&mc, &dir).unwrap();
     let back = report::read(&dir).unwrap();

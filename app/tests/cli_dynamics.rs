@@ -3,16 +3,7 @@
 
 mod common;
 
-use std::process::Command;
-
 use common::*;
-
-fn delayref(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(args)
-        .output()
-        .expect("run delayref")
-}
 
 #[test]
 fn dynamics_json_matches_pinocchio_golden_for_ur5() {
@@ -31,7 +22,7 @@ fn dynamics_json_matches_pinocchio_golden_for_ur5() {
     args.push("--a");
     args.extend(a.iter().map(String::as_str));
     args.extend(["--link", "tool0", "--link", "forearm_link"]);
-    let out = delayref(&args);
+    let out = delayref_cli(&args);
     assert!(
         out.status.success(),
         "{}",
@@ -94,7 +85,7 @@ fn dynamics_json_matches_pinocchio_golden_for_ur5() {
 #[test]
 fn dynamics_with_locked_fingers_has_seven_joints() {
     let urdf = shared().join("robots/panda.urdf");
-    let out = delayref(&[
+    let out = delayref_cli(&[
         "dynamics",
         urdf.to_str().unwrap(),
         "--lock",
@@ -125,14 +116,14 @@ fn dynamics_with_locked_fingers_has_seven_joints() {
 fn wrong_vector_length_and_unknown_link_are_clear_errors() {
     let urdf = root().join("robots/ur5e.urdf");
     let u = urdf.to_str().unwrap();
-    let out = delayref(&["dynamics", u, "--q", "0", "0"]);
+    let out = delayref_cli(&["dynamics", u, "--q", "0", "0"]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("--q has 2 values but the model has 6 joints"),
         "{err}"
     );
-    let out = delayref(&[
+    let out = delayref_cli(&[
         "dynamics",
         u,
         "--q",
@@ -147,10 +138,10 @@ fn wrong_vector_length_and_unknown_link_are_clear_errors() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("unknown frame 'elbow_of_nowhere'"));
-    let out = delayref(&[
+    let out = delayref_cli(&[
         "dynamics", u, "--q", "0", "0", "0", "0", "0", "0", "--v", "1",
     ]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--v has 1 values"));
-    let out = delayref(&["dynamics", "/no/such.urdf", "--q", "0"]);
+    let out = delayref_cli(&["dynamics", "/no/such.urdf", "--q", "0"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read URDF file /no/such.urdf"));
 }

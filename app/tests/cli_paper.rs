@@ -1,14 +1,11 @@
 //! `delayref paper` end to end: JSON keys, closed forms, files.
 
-use std::process::Command;
+mod common;
 
 #[test]
 fn paper_command_writes_figures_and_reports_the_closed_forms() {
     let dir = std::env::temp_dir().join(format!("delayref_paper_{}", std::process::id()));
-    let out = Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(["paper", "--json", "--out", dir.to_str().unwrap()])
-        .output()
-        .unwrap();
+    let out = common::delayref_cli(&["paper", "--json", "--out", dir.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
@@ -88,12 +85,11 @@ fn paper_command_rejects_bad_parameters() {
         ["--alpha", "-1"],
         ["--kp", "nan"],
     ] {
-        let out = Command::new(env!("CARGO_BIN_EXE_delayref"))
-            .arg("paper")
-            .args(args)
-            .args(["--out", std::env::temp_dir().to_str().unwrap()])
-            .output()
-            .unwrap();
+        let tmp = std::env::temp_dir();
+        let mut all = vec!["paper"];
+        all.extend(args);
+        all.extend(["--out", tmp.to_str().unwrap()]);
+        let out = common::delayref_cli(&all);
         assert_eq!(out.status.code(), Some(2), "{args:?}");
         let err = String::from_utf8_lossy(&out.stderr);
         assert!(

@@ -5,47 +5,13 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("delayref-mc-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-/// A small study of the polishing scenario.
-const STUDY: &str = r#"
-[[vary]]
-field = "plant.payload.mass"
-dist = "uniform"
-low = 0.0
-high = 2.0
-
-[[vary]]
-field = "environment[0].stiffness"
-dist = "loguniform"
-low = 0.3
-high = 3.0
-apply = "scale"
-
-[[vary]]
-field = "environment[0].position[2]"
-dist = "normal"
-mean = 0.0
-std = 0.002
-apply = "offset"
-
-[success]
-force_tolerance = 0.002
-"#;
-
 #[test]
 fn the_command_line_runs_a_sharded_study_and_merges_it() {
-    let dir = scratch("cli");
+    let dir = common::scratch("cli");
     let study = dir.join("study.toml");
-    std::fs::write(&study, STUDY).unwrap();
+    std::fs::write(&study, common::MC_STUDY).unwrap();
     let scenario = common::scenario_path("polish_ur5e");
-    let bin = env!("CARGO_BIN_EXE_delayref");
-    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let run = |args: &[&str]| common::delayref_cli(args);
     let mut shards = Vec::new();
     for k in 1..=2 {
         let out = dir.join(format!("part{k}"));
@@ -94,10 +60,9 @@ fn the_command_line_runs_a_sharded_study_and_merges_it() {
 
 #[test]
 fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
-    let dir = scratch("sweep-shards");
+    let dir = common::scratch("sweep-shards");
     let scenario = common::scenario_path("polish_ur5e");
-    let bin = env!("CARGO_BIN_EXE_delayref");
-    let run = |args: &[&str]| std::process::Command::new(bin).args(args).output().unwrap();
+    let run = |args: &[&str]| common::delayref_cli(args);
     let sweep = |out: &Path, shard: Option<&str>| {
         let mut args = vec![
             "sweep",
@@ -128,10 +93,7 @@ fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
     let mut args = vec!["merge".to_string()];
     args.extend(parts.iter().map(|p| p.display().to_string()));
     args.extend(["--out".into(), merged.display().to_string()]);
-    let o = std::process::Command::new(bin)
-        .args(&args)
-        .output()
-        .unwrap();
+    let o = common::delayref_cli(&args);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let read = |d: &Path| std::fs::read_to_string(d.join("fields.csv")).unwrap();
     assert_eq!(read(&merged), read(&whole));

@@ -4,26 +4,10 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
-use std::process::Command;
+use std::path::Path;
 
 use delayref_app::replay::{self, ReplayError, ReplayOptions};
 use sha2::{Digest, Sha256};
-
-fn scratch(name: &str) -> PathBuf {
-    let dir =
-        std::env::temp_dir().join(format!("delayref-replay-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn delayref(args: &[&str]) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args(args)
-        .output()
-        .unwrap()
-}
 
 fn sha(path: &Path) -> String {
     format!("{:x}", Sha256::digest(std::fs::read(path).unwrap()))
@@ -41,10 +25,10 @@ fn scene_of(page: &Path) -> serde_json::Value {
 #[test]
 fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone() {
     let root = common::root();
-    let dir = scratch("resolved");
+    let dir = common::scratch("resolved");
     let scenario = root.join("scenarios/peg_insert_panda.toml");
     let first = dir.join("first");
-    let out = delayref(&[
+    let out = common::delayref_cli(&[
         "run",
         scenario.to_str().unwrap(),
         "--out",
@@ -75,7 +59,7 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
     let moved = dir.join("elsewhere.toml");
     std::fs::write(&moved, &resolved).unwrap();
     let second = dir.join("second");
-    let out = delayref(&[
+    let out = common::delayref_cli(&[
         "run",
         moved.to_str().unwrap(),
         "--out",
@@ -93,7 +77,7 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
     // The page, and the same page rebuilt from the folder alone.
     let page = first.join("replay.html");
     let before = sha(&page);
-    let out = delayref(&["replay", first.to_str().unwrap()]);
+    let out = common::delayref_cli(&["replay", first.to_str().unwrap()]);
     assert!(
         out.status.success(),
         "{}",
@@ -121,7 +105,7 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
 #[test]
 fn two_runs_overlay_and_two_robots_are_refused() {
     let root = common::root();
-    let dir = scratch("overlay");
+    let dir = common::scratch("overlay");
     let run = |name: &str, folder: &str, sets: &[&str]| {
         let out = dir.join(folder);
         let mut s = delayref::scenario::Scenario::load(root.join(format!("scenarios/{name}.toml")))
@@ -152,7 +136,7 @@ fn two_runs_overlay_and_two_robots_are_refused() {
     assert!(matches!(e, ReplayError::DifferentRobots { .. }), "{e}");
     assert!(e.to_string().contains("not runs of the same robot"), "{e}");
     // Through the command line too, with the folders named.
-    let out = delayref(&["replay", polish.to_str().unwrap(), peg.to_str().unwrap()]);
+    let out = common::delayref_cli(&["replay", polish.to_str().unwrap(), peg.to_str().unwrap()]);
     assert!(!out.status.success());
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -164,7 +148,7 @@ fn two_runs_overlay_and_two_robots_are_refused() {
 #[test]
 fn bad_run_folders_are_named() {
     let root = common::root();
-    let dir = scratch("bad");
+    let dir = common::scratch("bad");
     let e = replay::write(&[&dir], &dir.join("r.html"), &ReplayOptions::default()).unwrap_err();
     assert!(
         e.to_string().contains("scenario.toml") && e.to_string().contains(dir.to_str().unwrap()),

@@ -30,13 +30,6 @@ fn chromium() -> PathBuf {
     )
 }
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("delayref-replay-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// Runs Chromium on `page` at time `t` with `mode` (`--dump-dom` or
 /// `--screenshot=…`); returns stdout, after checking that stderr has no
 /// JavaScript error.
@@ -137,7 +130,7 @@ fn check_report(report: &serde_json::Value, what: &str) -> [f64; 4] {
 
 /// A bundled scenario run into a folder, with its replay.
 fn replay_of(name: &str) -> PathBuf {
-    let dir = scratch(name);
+    let dir = common::scratch(name);
     let path = common::root().join(format!("scenarios/{name}.toml"));
     Scenario::load(&path).unwrap().run(Some(&dir)).unwrap();
     let page = dir.join("replay.html");
@@ -194,7 +187,7 @@ fn the_polishing_and_peg_replays_draw_the_robot_and_follow_the_scrubber() {
 /// The paper's rig with a fixed shell on its cart whose collision is the
 /// mesh `shell.stl` (written only if `stl` is given), run for 4 s.
 fn rig_with_mesh(name: &str, stl: Option<&[u8]>) -> PathBuf {
-    let dir = scratch(name);
+    let dir = common::scratch(name);
     let urdf = r#"<?xml version="1.0"?>
 <robot name="mesh_rig">
   <link name="rail"/>
@@ -299,7 +292,7 @@ fn a_missing_mesh_is_a_placeholder_with_a_warning_and_an_stl_mesh_is_drawn() {
 fn a_mesh_workpiece_is_drawn_with_its_triangles() {
     // The paper's rig with its wall as a closed mesh: a tetrahedron 0.1 m
     // across, its face x = 0 towards the cart, at the wall's place.
-    let dir = scratch("workpiece");
+    let dir = common::scratch("workpiece");
     std::fs::write(dir.join("part.stl"), tetrahedron_stl()).unwrap();
     let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml"))
         .unwrap()

@@ -8,15 +8,12 @@ use common::scenario_path;
 #[test]
 fn run_writes_csv_plots_and_summary() {
     let dir = std::env::temp_dir().join(format!("delayref_run_{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
-            "run",
-            scenario_path("peg_insert_panda").to_str().unwrap(),
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = common::delayref_cli(&[
+        "run",
+        scenario_path("peg_insert_panda").to_str().unwrap(),
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(
         out.status.success(),
         "{}",

@@ -19,17 +19,14 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
     let stable = write_variant(&text, "stable");
     let unstable = write_variant(&text.replace("alpha = 1.0", "alpha = 4.3"), "unstable");
     let dir = std::env::temp_dir().join(format!("delayref_stab_{}", std::process::id()));
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
-            "stability",
-            stable.to_str().unwrap(),
-            "--continuous",
-            "--json",
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = common::delayref_cli(&[
+        "stability",
+        stable.to_str().unwrap(),
+        "--continuous",
+        "--json",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -77,23 +74,20 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
     assert_eq!(none, None);
     // A parallel sweep writes its CSV and heat map.
     let sweep_dir = dir.join("sweep");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
-            "sweep",
-            stable.to_str().unwrap(),
-            "--alpha",
-            "1",
-            "8",
-            "4",
-            "--stiffness",
-            "5",
-            "20",
-            "2",
-            "--out",
-            sweep_dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let out = common::delayref_cli(&[
+        "sweep",
+        stable.to_str().unwrap(),
+        "--alpha",
+        "1",
+        "8",
+        "4",
+        "--stiffness",
+        "5",
+        "20",
+        "2",
+        "--out",
+        sweep_dir.to_str().unwrap(),
+    ]);
     assert!(
         out.status.success(),
         "{}",
@@ -209,26 +203,24 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
     // those points are 'not_regulating', and a run shows the force short of 1/α.
     let dir = std::env::temp_dir().join(format!("delayref_sweep_nr_{}", std::process::id()));
     let path = common::root().join("scenarios/polish_ur5e.toml");
-    let out = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"))
-        .args([
-            "sweep",
-            path.to_str().unwrap(),
-            "--alpha",
-            "0.02",
-            "0.2",
-            "4",
-        ])
-        .args(common::BEFORE_ISSUE_21_ARGS)
-        .args([
-            "--stiffness",
-            "3000",
-            "30000",
-            "2",
-            "--out",
-            dir.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap();
+    let mut args = vec![
+        "sweep",
+        path.to_str().unwrap(),
+        "--alpha",
+        "0.02",
+        "0.2",
+        "4",
+    ];
+    args.extend(common::BEFORE_ISSUE_21_ARGS);
+    args.extend([
+        "--stiffness",
+        "3000",
+        "30000",
+        "2",
+        "--out",
+        dir.to_str().unwrap(),
+    ]);
+    let out = common::delayref_cli(&args);
     assert!(
         out.status.success(),
         "{}",

@@ -1,6 +1,6 @@
 //! Triangle meshes from STL (`stl_io`) and OBJ (`tobj`) files: the
 //! workpieces of [`EnvShape::Mesh`](super::EnvShape::Mesh), and the robot
-//! meshes the replay draws.
+//! meshes the replay (the application crate's) draws.
 
 use std::path::{Path, PathBuf};
 
@@ -110,13 +110,13 @@ pub fn read_mesh(path: &Path, scale: &Vector3<f64>) -> Result<IndexedMesh, MeshE
 
 /// The two file readers: `stl_io` and `tobj` behind the `mesh` feature,
 /// and without it a [`MeshError::NoMeshFeature`].
+/// Vertices and triangles, as the file has them.
+type Raw = (Vec<[f64; 3]>, Vec<[u32; 3]>);
+
 #[cfg(feature = "mesh")]
 mod files {
-    use super::MeshError;
+    use super::{MeshError, Raw};
     use std::path::Path;
-
-    /// Vertices and triangles, as the file has them.
-    pub(super) type Raw = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
     pub(super) fn stl(path: &Path) -> Result<Raw, MeshError> {
         let io = |source| MeshError::Io {
@@ -167,10 +167,8 @@ mod files {
 
 #[cfg(not(feature = "mesh"))]
 mod files {
-    use super::MeshError;
+    use super::{MeshError, Raw};
     use std::path::Path;
-
-    pub(super) type Raw = (Vec<[f64; 3]>, Vec<[u32; 3]>);
 
     pub(super) fn stl(path: &Path) -> Result<Raw, MeshError> {
         Err(MeshError::NoMeshFeature(path.to_path_buf()))

@@ -730,9 +730,16 @@ impl Scenario {
         Ok(builder.torque_rate_limit(drc.torque_rate_limit))
     }
 
-    /// The environment object `name`, as the scenario places it.
-    fn object_named(&self, name: &str) -> Result<Option<EnvObject>, ScenarioError> {
-        Ok(self.objects()?.0.into_iter().find(|o| o.name == name))
+    /// The environment object `name`, as the scenario places it (a hole's
+    /// parts among them); else a [`Rule::NoObject`] of `drc.approach`
+    /// that lists every object there is.
+    fn object_named(&self, name: &str) -> Result<EnvObject, ScenarioError> {
+        let objects = self.objects()?.0;
+        let known = objects.iter().map(|o| o.name.clone()).collect();
+        objects.into_iter().find(|o| o.name == name).ok_or_else(|| {
+            let name = name.to_string();
+            self.field_error("drc.approach", Rule::NoObject { name, known })
+        })
     }
 
     /// The surface the path is planned on, as an object (the plan's own,
@@ -744,25 +751,12 @@ impl Scenario {
     /// name `drc.approach`.
     fn planned_surface(&self, contact: &str) -> Result<EnvObject, ScenarioError> {
         let err = |reason: Rule| self.field_error("drc.approach", reason);
-        let no_object = |name: &str| {
-            err(Rule::NoObject {
-                name: name.to_string(),
-                known: self
-                    .spec
-                    .environment
-                    .iter()
-                    .map(|o| o.name.clone())
-                    .collect(),
-            })
-        };
         let surface = match &self.spec.path {
             PathSpec::ApproachInsert { .. } => {
                 // An insertion plans no surface of its own: the part it
                 // seats on is the approach's contact's object (a hole's
                 // bottom), as a projected raster's part is its object.
-                let o = self
-                    .object_named(contact)?
-                    .ok_or_else(|| no_object(contact))?;
+                let o = self.object_named(contact)?;
                 return if matches!(o.shape, EnvShape::Bore(_)) {
                     Err(err(Rule::Bore {
                         object: contact.to_string(),
@@ -816,7 +810,7 @@ impl Scenario {
                 Se3::new(Matrix3::identity(), v3(*centre)),
             ),
             SurfaceSpec::Projected { object, .. } => {
-                return self.object_named(object)?.ok_or_else(|| no_object(object));
+                return self.object_named(object);
             }
         };
         Ok(EnvObject::new("planned", shape, placement, 1.0))

@@ -86,11 +86,12 @@ pub enum Rule {
     #[error("file {} does not exist", .0.display())]
     NoFile(PathBuf),
     /// An environment object the scenario names that it does not have.
-    #[error("no environment object '{name}' (objects: {}; a hole's bottom is '<hole>_bottom')", .known.join(", "))]
+    #[error("no environment object '{name}' (objects: {})", .known.join(", "))]
     NoObject {
         /// The name given.
         name: String,
-        /// The objects there are.
+        /// The objects there are, a hole's parts (`<hole>_bottom`, …) among
+        /// them.
         known: Vec<String>,
     },
     /// An insertion's approach that names a bore for the part it seats on.

@@ -199,3 +199,39 @@ pub fn at_rest(
     );
     p
 }
+
+/// An empty folder of its own for a test's files (`name` tells the
+/// tests apart), emptied first.
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("delayref-test-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// A small Monte-Carlo study of the polishing scenario (three fields: a
+/// payload, the table's stiffness, its height).
+pub const MC_STUDY: &str = r#"
+[[vary]]
+field = "plant.payload.mass"
+dist = "uniform"
+low = 0.0
+high = 2.0
+
+[[vary]]
+field = "environment[0].stiffness"
+dist = "loguniform"
+low = 0.3
+high = 3.0
+apply = "scale"
+
+[[vary]]
+field = "environment[0].position[2]"
+dist = "normal"
+mean = 0.0
+std = 0.002
+apply = "offset"
+
+[success]
+force_tolerance = 0.002
+"#;
