@@ -9,7 +9,7 @@
 //! `RobotInterface` takes `SimulatedRobot`'s place; this example has not
 //! been run on hardware.
 
-use delayref::robot::{LoopRunner, LoopSettings, RealClock, ReplayClock, SimulatedRobot};
+use delayref::robot_interface::{LoopRunner, LoopSettings, RealClock, ReplayClock, SimulatedRobot};
 use delayref::scenario::Scenario;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -31,7 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     };
     // Each tick's joint state and command, recorded after the run's buffers
     // are allocated (the runner itself allocates nothing per tick).
-    let run = |clock: &mut dyn delayref::robot::Clock, times: &mut Vec<f64>| {
+    let run = |clock: &mut dyn delayref::robot_interface::Clock, times: &mut Vec<f64>| {
         let mut robot = SimulatedRobot::from_cell(&cell)?;
         let mut controller = cell.controller().clone();
         controller.reset();
@@ -88,7 +88,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     Ok(())
 }
 
-fn report(file: &str, name: &str, period: f64, stats: &delayref::robot::DeadlineStats) {
+fn report(file: &str, name: &str, period: f64, stats: &delayref::robot_interface::DeadlineStats) {
     println!(
         "{file}, {name}: {} ticks at {:.0} Hz in real time against SimulatedRobot",
         stats.ticks,

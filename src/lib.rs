@@ -17,10 +17,13 @@
 //! * [`path`]: task-space paths `g(l)` in SE(3) with timing laws;
 //! * [`control`]: the [`Controller`](control::Controller) contract and the
 //!   inner loops (task PD, joint computed torque, operational space);
-//! * [`drc`]: delay laws, the path variable and the DRC controller;
+//! * [`drc`]: delay laws, the path variable and the DRC controller, as a
+//!   sequence of stages that each own a block of its state ([`drc::stage`]);
 //! * [`qp`]: torque limits as a Clarabel QP;
 //! * [`contact`]: penalty contacts against an environment (parry3d);
-//! * [`sim`]: the simulator, observers and the recorder;
+//! * [`sim`]: the simulator, observers and the recorder, with the plant
+//!   model ([`sim::plant`]) and the wrist sensor's model
+//!   ([`sim::sensor_model`]: what a real sensor would read);
 //! * [`field`]: [`field::FieldPath`], where a setting sits in a cell's
 //!   description (`drc.law[0].alpha`), carried by the errors that name one;
 //! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
@@ -30,9 +33,10 @@
 //!   sweeps of it, with their plots;
 //! * [`paper`]: the paper's section-4 experiment as a cell (its report,
 //!   the figures and the JSON, is the application crate's, `app/`);
-//! * [`sensor`]: force/torque sensor processing (tare, tool compensation,
-//!   payload identification, low-pass);
-//! * [`robot`]: a controller on a robot: the robot interface, the
+//! * [`sensor_processing`]: what a cell does to a wrist sensor's reading
+//!   (tool compensation, tare, payload identification, low-pass); the DRC
+//!   runs it as its force-sensing stage;
+//! * [`robot_interface`]: a controller on a robot: the robot interface, the
 //!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
@@ -83,10 +87,10 @@ pub mod paper;
 pub mod path;
 pub mod plot;
 pub mod qp;
-pub mod robot;
+pub mod robot_interface;
 pub mod robots;
 pub mod scenario;
-pub mod sensor;
+pub mod sensor_processing;
 pub mod sim;
 pub mod spatial;
 

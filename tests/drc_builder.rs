@@ -1,6 +1,8 @@
 //! `DrcController::builder`: contacts by name, and one typed error per
 //! option that can be wrong.
 
+mod common;
+
 use delayref::control::{ContactMeasurement, ControlInput, Controller, TaskPd, TaskPdGains};
 use delayref::drc::{
     CutOff, DelayLaw, DelayMode, DrcBuilder, DrcController, DrcError, LawError, Linear,
@@ -214,4 +216,44 @@ fn options_reach_the_controller() {
     // T, r, T_τ (timing), no force-filter state without contacts, and ρ̄.
     assert_eq!(drc.state_len(), 4);
     assert_eq!(drc.rate_filter_state(), Some(3));
+}
+
+/// While the path is held the rate filter's `ρ̄` stays where it is: its
+/// rate is written as 0 (not left as the caller's buffer had it), and it
+/// moves at `(1 − αF − ρ̄)/τ` before the hold.
+#[test]
+fn the_rate_filter_stands_still_while_the_path_is_held() {
+    let model = robots::PAPER_SDOF.model().unwrap();
+    let alpha = 0.1;
+    let mut drc = builder(&model)
+        .contacts(["surface"])
+        .law("surface", Box::new(Linear::new(alpha).unwrap()))
+        .rate_filter(Some(20.0))
+        .watchdog(delayref::drc::WatchdogSettings {
+            force_limit: Some(5.0),
+            ..Default::default()
+        })
+        .build()
+        .unwrap();
+    let at = drc.rate_filter_state().unwrap();
+    let tau_f = drc.rate_filter_time_constant().unwrap();
+    let mut state = vec![0.0; drc.state_len()];
+    drc.initial_state(&[0.0], &mut state);
+    let mut tau = DVector::zeros(1);
+    for (force, want) in [
+        (2.0, (1.0 - alpha * 2.0 - 1.0) / tau_f),
+        (8.0, 0.0), // over the limit: the watchdog holds the path
+        (2.0, 0.0), // and keeps holding it
+    ] {
+        let touch = common::press_x(0, force);
+        let mut rate = vec![f64::NAN; drc.state_len()];
+        drc.update(&common::sdof_input(&touch), &state, &mut tau, &mut rate)
+            .unwrap();
+        assert!(
+            (rate[at] - want).abs() < 1e-12,
+            "F = {force}: ρ̄ rate {}, want {want}",
+            rate[at]
+        );
+    }
+    assert!(drc.safety().watchdog.holding());
 }

@@ -282,7 +282,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     assert_eq!(update, 0, "the QP data update with joint limits allocates");
 
     // The force/torque sensor chain: a processed reading allocates nothing.
-    use delayref::sensor::{ForceChain, ToolLoad, Wrench};
+    use delayref::sensor_processing::{ForceChain, ToolLoad, Wrench};
     let load = ToolLoad {
         mass: 1.0,
         com: Vector3::new(0.0, 0.0, 0.05),

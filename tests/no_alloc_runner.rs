@@ -6,7 +6,7 @@
 mod common;
 
 use common::counting::{allocations, Counting};
-use delayref::robot::{ReplayClock, SimulatedRobot};
+use delayref::robot_interface::{ReplayClock, SimulatedRobot};
 
 #[global_allocator]
 static GLOBAL: Counting = Counting;

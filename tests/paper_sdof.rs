@@ -2,6 +2,8 @@
 //! pipeline: the URDF rig, the task-space PD, the DRC controller, the
 //! parry contact and the simulator. Golden values are the closed forms.
 
+mod common;
+
 use delayref::analysis::{self, DrcClosedLoop, SdofDrc};
 use delayref::paper::{self, PaperParams};
 use delayref::sim::{ControlRate, Recorder};
@@ -10,19 +12,7 @@ fn rel(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
 
-/// A surface present from t = 0 (contact planned at l = 0, as in section 2)
-/// for long enough to settle.
-fn settling(alpha: f64, ke: f64) -> PaperParams {
-    PaperParams {
-        alpha,
-        ke,
-        contact_start: 0.0,
-        contact_end: 40.0,
-        duration: 40.0,
-        path_duration: 100.0,
-        ..PaperParams::default()
-    }
-}
+use common::paper_settling as settling;
 
 #[test]
 fn steady_force_is_one_over_alpha_whatever_the_stiffness() {
@@ -303,9 +293,7 @@ fn the_papers_printed_gains_admit_no_alpha_bound() {
 
 #[test]
 fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
-    use delayref::control::{PathTracker, TaskPd, TaskPdGains};
-    use delayref::path::StraightLine;
-    use nalgebra::{Matrix3, Vector3};
+    use delayref::control::PathTracker;
     // The surface never appears within the run.
     let p = PaperParams {
         contact_start: 100.0,
@@ -317,17 +305,8 @@ fn without_contact_drc_is_plain_pd_tracking_and_t_stays_zero() {
     let delay = drc.recorder.column("T").unwrap();
     assert!(delay.iter().all(|d| *d == 0.0), "T must stay exactly 0");
     let mut cell = paper::build(&p).unwrap();
-    let model = cell.model().clone();
-    let tool = model.frame_id("tool").unwrap();
-    let inner = TaskPd::new(&model, tool, TaskPdGains::position(p.kp, p.kd)).unwrap();
-    let path = StraightLine::new(
-        Vector3::zeros(),
-        Vector3::new(p.speed * p.path_duration, 0.0, 0.0),
-        p.path_duration,
-        Matrix3::identity(),
-    )
-    .unwrap();
-    let mut plain = PathTracker::new(&model, Box::new(path), Box::new(inner), 0.0);
+    let (model, path, inner) = common::paper_parts(&p);
+    let mut plain = PathTracker::new(&model, path, inner, 0.0);
     let mut rec = Recorder::new(1, &["surface"]);
     cell.simulator_mut().run(&mut plain, &mut rec).unwrap();
     assert_eq!(rec.len(), drc.recorder.len());

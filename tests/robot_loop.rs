@@ -9,7 +9,7 @@ mod common;
 
 use delayref::cell::Cell;
 use delayref::control::{CommandKind, Controller};
-use delayref::robot::{
+use delayref::robot_interface::{
     Clock, LoopRunner, LoopSettings, RealClock, ReplayClock, RobotError, RobotInterface,
     RobotState, RunnerError,
 };

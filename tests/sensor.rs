@@ -1,8 +1,8 @@
-//! The force/torque sensor chain (`delayref::sensor`) against closed forms:
+//! The force/torque sensor chain (`delayref::sensor_processing`) against closed forms:
 //! the tool's weight rotated with the wrist, the tare, the payload found by
 //! least squares, the Butterworth low-pass's gain, and the normal force.
 
-use delayref::sensor::{identify_payload, ForceChain, SensorError, ToolLoad, Wrench};
+use delayref::sensor_processing::{identify_payload, ForceChain, SensorError, ToolLoad, Wrench};
 use nalgebra::{Matrix3, Rotation3, Vector3};
 
 const G: Vector3<f64> = Vector3::new(0.0, 0.0, -9.81);

@@ -83,7 +83,7 @@ fn with_sensor_and_path(
 #[test]
 fn at_rest_the_sensor_reads_the_tools_weight_plus_its_bias() {
     // f = Rᵀ m g + b, τ = c × (Rᵀ m g) + b_τ: the sign convention of
-    // delayref::sensor (the wrench the tool side applies to the sensor).
+    // delayref::sensor_processing (the wrench the tool side applies to the sensor).
     let s = with_sensor(
         0.5,
         "bias = [0.5, -0.4, 3.0, 0.02, -0.03, 0.01]",

@@ -1,5 +1,6 @@
-//! Arrays in and out: any input NumPy converts to float64, checked for
-//! length with the argument's name; outputs as new `numpy.ndarray`s.
+//! Values in and out: any input NumPy converts to float64, checked for
+//! length with the argument's name; outputs as new `numpy.ndarray`s, and
+//! results as Python objects ([`to_py`]).
 
 use std::borrow::Cow;
 
@@ -61,4 +62,18 @@ pub(crate) fn command_kind_name(kind: delayref::control::CommandKind) -> &'stati
         delayref::control::CommandKind::Torque => "torque",
         delayref::control::CommandKind::JointPosition => "joint_position",
     }
+}
+
+/// A result as Python objects (dicts, lists, floats, None) equal to what
+/// its file (`summary.json`, `stability --json`) holds, with no JSON text
+/// in between: its serde form as a `serde_json::Value` tree, which makes
+/// every sequence a list (serde writes a fixed array as a tuple) and a
+/// non-finite float `None`, as the file does; `pythonize` then builds the
+/// Python objects from that tree.
+pub(crate) fn to_py<'py, T: serde::Serialize + ?Sized>(
+    py: Python<'py>,
+    value: &T,
+) -> PyResult<Bound<'py, PyAny>> {
+    let tree = serde_json::to_value(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
+    pythonize::pythonize(py, &tree).map_err(PyErr::from)
 }

@@ -8,7 +8,7 @@
 use delayref::cell::Cell;
 use delayref::control::{ContactMeasurement, ControlInput, Controller};
 use delayref::drc::DrcController;
-use delayref::sensor::{Wrench, WrenchSample};
+use delayref::sensor_processing::{Wrench, WrenchSample};
 use delayref::sim::ControlRate;
 use nalgebra::{DVector, Vector3};
 use numpy::PyArray1;
@@ -213,7 +213,7 @@ impl PyController {
     /// condition held), `torque_rate_hits`, `stream` (a streaming loop's
     /// shaping counts) and `tare_done`.
     fn safety<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
-        use crate::scenario::to_py;
+        use crate::arrays::to_py;
         let r = self.drc.safety();
         let hold = match r.watchdog.trip {
             None => py.None().into_bound(py),

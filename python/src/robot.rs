@@ -2,8 +2,8 @@
 //! Python loop (the robot-client examples' `--simulate`), and
 //! `identify_payload`.
 
-use delayref::robot::{RobotInterface, RobotState, SimulatedRobot};
-use delayref::sensor::Wrench;
+use delayref::robot_interface::{RobotInterface, RobotState, SimulatedRobot};
+use delayref::sensor_processing::Wrench;
 use numpy::PyArray1;
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -161,8 +161,9 @@ pub(crate) fn identify_payload<'py>(
         samples.push((m, Wrench::from_array([w[0], w[1], w[2], w[3], w[4], w[5]])));
     }
     let g = gravity.unwrap_or([0.0, 0.0, -9.81]);
-    let (load, bias) = delayref::sensor::identify_payload(&samples, &nalgebra::Vector3::from(g))
-        .map_err(|e| PyValueError::new_err(e.to_string()))?;
+    let (load, bias) =
+        delayref::sensor_processing::identify_payload(&samples, &nalgebra::Vector3::from(g))
+            .map_err(|e| PyValueError::new_err(e.to_string()))?;
     let d = PyDict::new(py);
     d.set_item("mass", load.mass)?;
     d.set_item("com", vector(py, load.com.as_slice()))?;

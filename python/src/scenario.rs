@@ -11,24 +11,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use crate::arrays::vector;
+use crate::arrays::{to_py, vector};
 use crate::controller::PyController;
 use crate::errors::{run_err, scenario_err};
 use crate::simulator::PySimulator;
-
-/// A result as Python objects (dicts, lists, floats, None) equal to what
-/// its file (`summary.json`, `stability --json`) holds, with no JSON text
-/// in between: its serde form as a `serde_json::Value` tree, which makes
-/// every sequence a list (serde writes a fixed array as a tuple) and a
-/// non-finite float `None`, as the file does; `pythonize` then builds the
-/// Python objects from that tree.
-pub(crate) fn to_py<'py, T: serde::Serialize + ?Sized>(
-    py: Python<'py>,
-    value: &T,
-) -> PyResult<Bound<'py, PyAny>> {
-    let tree = serde_json::to_value(value).map_err(|e| PyValueError::new_err(e.to_string()))?;
-    pythonize::pythonize(py, &tree).map_err(PyErr::from)
-}
 
 /// What a `Scenario` pickles as: its text as loaded, its file path and its
 /// overrides (see [`overrides_of`]).

@@ -15,9 +15,6 @@ pub enum AnalysisError {
     /// Evaluating the closed loop failed.
     #[error(transparent)]
     Sim(#[from] SimError),
-    /// The controller has no DRC delay state.
-    #[error("the controller has no DRC delay state to linearise about")]
-    NoDelayState,
     /// Newton's method did not converge.
     #[error("no equilibrium found: residual {residual:e} after {iterations} Newton iterations")]
     NoEquilibrium {
@@ -230,9 +227,9 @@ pub(crate) fn newton_step(
 /// evaluated at a fixed time `t` (inside the contact's time window).
 pub struct DrcClosedLoop<'a> {
     sim: &'a mut Simulator,
-    controller: &'a mut dyn Controller,
+    controller: &'a mut crate::drc::DrcController,
     t: f64,
-    delay: crate::control::DelayState,
+    delay: crate::drc::DelayState,
     offset: usize,
     x: Vec<f64>,
     xdot: Vec<f64>,
@@ -242,12 +239,10 @@ impl<'a> DrcClosedLoop<'a> {
     /// Wraps a simulator and a controller with a DRC delay state.
     pub fn new(
         sim: &'a mut Simulator,
-        controller: &'a mut dyn Controller,
+        controller: &'a mut crate::drc::DrcController,
         t: f64,
     ) -> Result<Self, AnalysisError> {
-        let delay = controller
-            .delay_state()
-            .ok_or(AnalysisError::NoDelayState)?;
+        let delay = controller.delay_state();
         let nv = sim.model().nv();
         let n = 2 * nv + controller.state_len();
         Ok(Self {

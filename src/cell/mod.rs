@@ -35,7 +35,6 @@ pub use summary::{
 
 use nalgebra::Vector3;
 
-use crate::control::Controller;
 use crate::drc::{DrcController, LawConfig};
 use crate::model::{FrameId, Model};
 use crate::qp::QpSettings;
@@ -337,7 +336,7 @@ impl Cell {
 
     /// The DRC delay `T` in the simulator's state (s).
     pub fn delay(&self) -> Option<f64> {
-        let d = self.controller.delay_state()?;
+        let d = self.controller.delay_state();
         self.simulator.controller_state().get(d.index).copied()
     }
 }

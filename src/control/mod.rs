@@ -41,7 +41,7 @@ use nalgebra::{DVector, Matrix3, Vector3, Vector6};
 
 use crate::dynamics::DynamicsError;
 use crate::model::Model;
-use crate::sensor::WrenchSample;
+use crate::sensor_processing::WrenchSample;
 use crate::Data;
 
 /// One measured (or simulated) contact, world frame.
@@ -138,7 +138,7 @@ pub enum ControlError {
     },
     /// The wrist sensor's processing refused a reading or its tare.
     #[error("force sensor: {0}")]
-    Sensor(#[from] crate::sensor::SensorError),
+    Sensor(#[from] crate::sensor_processing::SensorError),
     /// A matrix the controller factorises at run time is not positive
     /// definite at this state (the mass matrix, a damped-IK matrix): a
     /// state or model problem, not a configuration one.
@@ -210,14 +210,17 @@ pub trait Controller {
     fn command_kind(&self) -> CommandKind {
         CommandKind::Torque
     }
-    /// Signals of the last update for recorders (reference, path variable...).
+    /// Signals of the last update for recorders: the row the simulator's
+    /// recorder and the loop runner write for any controller, so that a
+    /// run of a plain tracker and of the DRC have the same columns. The
+    /// reference and the tool are every controller's; the path variable,
+    /// the delay and the hold are the DRC's, and a controller without them
+    /// leaves them at NaN or zero ([`ControllerSignals`]). The DRC's own
+    /// state (where `T` sits, its stages) is on the DRC
+    /// ([`DrcController::delay_state`](crate::drc::DrcController::delay_state)),
+    /// not here.
     fn signals(&self) -> ControllerSignals {
         ControllerSignals::default()
-    }
-    /// Which internal state is a DRC delay `T` and when its path started
-    /// (`l = t − start_time − T`); `None` for controllers without one.
-    fn delay_state(&self) -> Option<DelayState> {
-        None
     }
     /// Visits, in a fixed order, every continuous state the controller
     /// keeps itself between ticks instead of in `state` (a discrete filter
@@ -225,15 +228,6 @@ pub trait Controller {
     /// sampled stability analysis reads and perturbs them through `f`.
     /// None by default.
     fn visit_state(&mut self, _f: &mut dyn FnMut(&mut f64)) {}
-}
-
-/// Where a controller keeps its DRC delay (see [`Controller::delay_state`]).
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct DelayState {
-    /// Index of `T` in the controller's internal state.
-    pub index: usize,
-    /// Path start time `t₀`, s.
-    pub start_time: f64,
 }
 
 /// What a controller exposes to recorders after an update.

@@ -559,6 +559,64 @@ fn smoothstep(x: f64) -> f64 {
     x * x * x * (10.0 - 15.0 * x + 6.0 * x * x)
 }
 
+/// The approach's slowdown as a DRC stage: the plan, and the contact
+/// whose force marks the touch. It keeps no state of its own: the plan's
+/// own clock is the hold clock's (`t − t₀ − H`).
+#[derive(Clone, Debug)]
+pub(super) struct Approach {
+    pub(super) plan: ApproachPlan,
+    pub(super) contact: usize,
+}
+
+/// What the approach reads in a tick.
+pub(super) struct ApproachTick<'a> {
+    /// The controller's time, s.
+    pub(super) t: f64,
+    /// The plan's own clock `t − t₀ − H`, s.
+    pub(super) on_time: f64,
+    /// The delayed path variable `l`, s, and the path's point there.
+    pub(super) at: (f64, &'a crate::path::PathPoint),
+    /// The touch, once the watchdog has seen it.
+    pub(super) touched: Option<super::safety::Touch>,
+    /// The tool's position the inner loop computed last, m (world).
+    pub(super) tool_position: Vector3<f64>,
+    /// The touch force this tick, N.
+    pub(super) touch_force: f64,
+}
+
+impl Approach {
+    /// The factors of the plan's own clock and of the delayed path
+    /// variable, `(slow_on, slow)`. The path's point at the plan's own clock
+    /// is sampled only when the band needs its speed, and then kept in
+    /// `on_time_point` for the reference.
+    pub(super) fn factors(
+        &self,
+        tick: &ApproachTick,
+        path: &dyn crate::path::Path,
+        on_time_point: &mut Option<crate::path::PathPoint>,
+    ) -> (f64, f64) {
+        let a = &self.plan;
+        let (l, g) = tick.at;
+        let since = tick.touched.map(|m| tick.t - m.t);
+        // The link side's stiffness since the touch, from the last tick's
+        // tool position (the inner loop computes this one's).
+        let k = tick.touched.map_or(a.settings.stiffness_bound, |m| {
+            a.stiffness_estimate(&m, &tick.tool_position, tick.touch_force)
+        });
+        let on_time = tick.on_time;
+        let on_rate = a.on_time_rate(
+            on_time,
+            || {
+                let p = path.sample(on_time);
+                *on_time_point = Some(p);
+                p.velocity.norm()
+            },
+            since,
+        );
+        (on_rate, a.delayed_rate(l, || g.velocity.norm(), since, k))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

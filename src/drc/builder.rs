@@ -1,22 +1,24 @@
 //! [`DrcBuilder`]: a DRC assembled by contact name, with every option's
 //! default stated once.
 
-use super::controller::{DelayMode, DrcController};
+use super::approach::Approach;
+use super::contact_name::{find_contact, UnknownContact};
+use super::controller::DrcController;
+use super::filter::{ForceFilter, RateFilter};
+use super::force_source::{ForceSensing, Sensing};
 use super::limiter::Limiter;
-use super::safety::{TorqueRateLimit, Watchdog, WatchdogSettings};
-use super::search::SpiralSearch;
-use super::sensing::{ForceSensing, Sensing};
-use super::{check_law, DelayLaw, LawError};
+use super::path_variable::Delay;
+use super::reference::{DelayMode, Reference};
+use super::safety::{HoldClock, Safety, TorqueRate, TorqueRateLimit, Watchdog, WatchdogSettings};
+use super::search::{Search, SearchFault, SpiralSearch};
+use super::stage::{ForceStage, Placed, StateLayout};
+use super::{check_law, DelayLaw, LawError, LAW_CHECK_FORCE};
 use crate::control::{CommandKind, InnerLoop};
 use crate::model::Model;
 use crate::path::Path;
 use crate::qp::{QpError, QpSettings};
 use crate::Data;
 use nalgebra::DVector;
-
-/// Largest force, N, over which a law is checked ([`check_law`]) when it
-/// is attached: beyond any contact force the bundled arms can produce.
-pub const LAW_CHECK_FORCE: f64 = 1e4;
 
 /// Why a DRC could not be built; each variant names the option at fault.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -122,27 +124,6 @@ pub enum CutOff {
     },
 }
 
-/// A contact name that is not among the controller's contacts.
-#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
-#[error("no contact named '{name}' (contacts: {})", known.join(", "))]
-pub struct UnknownContact {
-    /// The name given.
-    pub name: String,
-    /// The contacts there are, in measurement order.
-    pub known: Vec<String>,
-}
-
-/// The measurement index of contact `name` in `contacts`.
-pub(crate) fn find_contact(contacts: &[String], name: &str) -> Result<usize, UnknownContact> {
-    contacts
-        .iter()
-        .position(|n| n == name)
-        .ok_or_else(|| UnknownContact {
-            name: name.to_string(),
-            known: contacts.to_vec(),
-        })
-}
-
 /// What is wrong with the force sensor's settings.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[non_exhaustive]
@@ -155,33 +136,7 @@ pub enum SensorFault {
     Frame(usize),
     /// Its processing chain refused it.
     #[error(transparent)]
-    Chain(#[from] crate::sensor::SensorError),
-}
-
-/// What is wrong with the search's settings.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[non_exhaustive]
-pub enum SearchFault {
-    /// A setting that must be finite and positive (`pitch`, `speed`, `radius`).
-    #[error("{name} = {value} must be finite and positive")]
-    NotPositive {
-        /// Which.
-        name: &'static str,
-        /// Its value.
-        value: f64,
-    },
-    /// An axis that is zero or not finite.
-    #[error("axis must be a finite non-zero vector")]
-    Axis,
-    /// No contact to drive it.
-    #[error("needs at least one contact to drive it")]
-    NoContacts,
-    /// A contact the controller does not have.
-    #[error("contact: {0}")]
-    UnknownContact(UnknownContact),
-    /// A contact without a delay law.
-    #[error("contact '{0}' has no delay law, so it cannot drive the search")]
-    NoLaw(String),
+    Chain(#[from] crate::sensor_processing::SensorError),
 }
 
 /// Builds a [`DrcController`]. Start from [`DrcController::builder`].
@@ -247,6 +202,7 @@ pub struct DrcBuilder {
     torque_rate: Option<TorqueRateLimit>,
     search: Option<SearchSettings>,
     approach: Option<(super::approach::ApproachPlan, String)>,
+    stages: Vec<Box<dyn ForceStage>>,
 }
 
 /// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
@@ -266,8 +222,16 @@ pub struct SearchSettings {
     pub contacts: Vec<String>,
 }
 
+impl DrcController {
+    /// A builder for a DRC on `model` tracking `path` with `inner`
+    /// ([`DrcBuilder`] states the defaults).
+    pub fn builder(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> DrcBuilder {
+        DrcBuilder::new(model, path, inner)
+    }
+}
+
 impl DrcBuilder {
-    pub(super) fn new(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> Self {
+    fn new(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> Self {
         Self {
             model: model.clone(),
             path,
@@ -285,7 +249,16 @@ impl DrcBuilder {
             torque_rate: None,
             search: None,
             approach: None,
+            stages: Vec::new(),
         }
+    }
+
+    /// Adds a stage in front of the delay laws ([`ForceStage`]), after the
+    /// ones added before it; none by default. Its states are a block of
+    /// the controller's after the built-in stages' ([`super::stage`]).
+    pub fn force_stage(mut self, stage: Box<dyn ForceStage>) -> Self {
+        self.stages.push(stage);
+        self
     }
 
     /// A spiral search for the hole, driven by the delay of the contacts it
@@ -393,34 +366,57 @@ impl DrcBuilder {
     }
 
     /// Checks every option and builds the controller.
-    pub fn build(self) -> Result<DrcController, DrcError> {
+    pub fn build(mut self) -> Result<DrcController, DrcError> {
         if !self.start_time.is_finite() {
             return Err(DrcError::StartTime(self.start_time));
         }
-        let laws = laws_by_index(&self.contacts, self.laws)?;
-        let approach = match self.approach {
+        let laws = laws_by_index(&self.contacts, std::mem::take(&mut self.laws))?;
+        let approach = match &self.approach {
             None => None,
-            Some((plan, name)) => Some((plan, contact_index(&self.contacts, &name)?)),
+            Some((plan, name)) => Some(Approach {
+                plan: *plan,
+                contact: contact_index(&self.contacts, name)?,
+            }),
         };
         let mode = normalised(self.mode)?;
         if mode == DelayMode::SurfaceNormal && self.path.split(0.0, 0.0, 1.0).is_none() {
             return Err(DrcError::SurfaceNormal);
         }
-        let filter = time_constant(self.force_filter_hz, self.control_period)
-            .map_err(DrcError::ForceFilter)?;
-        let rate_filter = time_constant(self.rate_filter_hz, self.control_period)
-            .map_err(DrcError::RateFilter)?;
-        let streaming = self.inner.command() == CommandKind::JointPosition;
-        let limiter = match self.torque_limits {
+        let filters = (
+            time_constant(self.force_filter_hz, self.control_period)
+                .map_err(DrcError::ForceFilter)?,
+            time_constant(self.rate_filter_hz, self.control_period)
+                .map_err(DrcError::RateFilter)?,
+        );
+        self.check_safety()?;
+        let spiral = match &self.search {
             None => None,
-            Some(_) if streaming => return Err(DrcError::Streaming(NeedsTorque::TorqueLimits)),
-            Some((settings, timing)) => Some(Box::new(Limiter::new(
-                &self.model,
-                settings,
-                timing,
-                self.control_period,
-            )?)),
+            Some(s) => Some(search(s, &self.contacts, &laws).map_err(DrcError::Search)?),
         };
+        let sensing = match &self.sensor {
+            None => None,
+            Some((config, rate_hz)) => Some(Box::new(
+                sensing(&self.model, config, *rate_hz, &self.contacts, mode)
+                    .map_err(DrcError::ForceSensor)?,
+            )),
+        };
+        self.assemble(Checked {
+            laws,
+            approach,
+            mode,
+            filters,
+            spiral,
+            sensing,
+        })
+    }
+
+    /// The torque limits and the torque-rate limit need a torque command;
+    /// the watchdog's and the torque-rate limit's numbers.
+    fn check_safety(&self) -> Result<(), DrcError> {
+        let streaming = self.inner.command() == CommandKind::JointPosition;
+        if self.torque_limits.is_some() && streaming {
+            return Err(DrcError::Streaming(NeedsTorque::TorqueLimits));
+        }
         check_watchdog(&self.watchdog)?;
         if let Some(limit) = self.torque_rate {
             if streaming {
@@ -437,41 +433,88 @@ impl DrcBuilder {
                 });
             }
         }
-        let search = match &self.search {
+        Ok(())
+    }
+
+    /// The stages from the checked options, each given its state block in
+    /// the order of the declarations ([`super::stage`]: the order a saved
+    /// state's indices keep), and the controller from them.
+    fn assemble(self, c: Checked) -> Result<DrcController, DrcError> {
+        let mut layout = StateLayout::default();
+        let contacts = c.laws.len();
+        let delay = Delay::new(self.start_time, c.laws, &mut layout);
+        let limiter = match self.torque_limits {
             None => None,
-            Some(s) => Some(search(s, &self.contacts, &laws).map_err(DrcError::Search)?),
+            Some((settings, timing)) => Some(Box::new(Limiter::new(
+                &self.model,
+                settings,
+                timing,
+                self.control_period,
+                &mut layout,
+            )?)),
         };
-        let sensing = match &self.sensor {
-            None => None,
-            Some((config, rate_hz)) => Some(Box::new(
-                sensing(&self.model, config, *rate_hz, &self.contacts, mode)
-                    .map_err(DrcError::ForceSensor)?,
-            )),
-        };
+        let (force_filter, rate_filter) = c.filters;
+        let filter = force_filter.map(|tau| ForceFilter::new(tau, contacts, &mut layout));
+        let rate_filter = rate_filter.map(|tau| RateFilter::new(tau, &mut layout));
+        let nv = self.model.nv();
+        let torque_rate = self
+            .torque_rate
+            .map(|limit| TorqueRate::new(limit, nv, &mut layout));
+        let holds = c.sensing.is_some()
+            || self.watchdog != WatchdogSettings::default()
+            || c.spiral.is_some()
+            || c.approach.is_some();
+        let clock = holds.then(|| HoldClock::new(&mut layout));
+        let search = c.spiral.map(|s| Search::new(s, &mut layout));
+        let stages = self
+            .stages
+            .into_iter()
+            .map(|stage| {
+                let block = layout.block(stage.state_len());
+                Placed { stage, block }
+            })
+            .collect();
         Ok(DrcController {
             data: Data::new(&self.model),
-            last_tau: DVector::zeros(self.model.nv()),
+            last_tau: DVector::zeros(nv),
             model: self.model,
-            path: self.path,
-            inner: self.inner,
-            laws,
-            start_time: self.start_time,
-            mode,
-            signals: super::DrcSignals::default(),
+            reference: Reference {
+                path: self.path,
+                mode: c.mode,
+                start_time: self.start_time,
+            },
+            delay,
             limiter,
-            search,
+            sensing: c.sensing,
+            stages,
             filter,
             rate_filter,
-            sensing,
-            watchdog: Watchdog {
-                settings: self.watchdog,
-                ..Watchdog::default()
+            safety: Safety {
+                watchdog: Watchdog {
+                    settings: self.watchdog,
+                    ..Watchdog::default()
+                },
+                clock,
+                torque_rate,
             },
-            torque_rate: self.torque_rate,
-            torque_rate_hits: 0,
-            approach,
+            search,
+            approach: c.approach,
+            inner: self.inner,
+            inner_start: layout.len(),
+            signals: super::DrcSignals::default(),
         })
     }
+}
+
+/// What [`DrcBuilder::build`] checked, for the stages.
+struct Checked {
+    laws: Vec<Option<Box<dyn DelayLaw>>>,
+    approach: Option<Approach>,
+    mode: DelayMode,
+    /// The force filter's and the rate filter's time constants, s.
+    filters: (Option<f64>, Option<f64>),
+    spiral: Option<SpiralSearch>,
+    sensing: Option<Box<Sensing>>,
 }
 
 fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {

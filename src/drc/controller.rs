@@ -1,14 +1,19 @@
-//! [`DrcController`]: the delay, the reference (scalar or directional) and
-//! the inner loop each tick, with the limiter when torque limits are on.
+//! [`DrcController`]: the DRC's stages ([`super::stage`]) in the order of
+//! a tick, over the controller's own buffers.
 
 use nalgebra::{DVector, Vector3};
 
-use super::builder::{DrcBuilder, LAW_CHECK_FORCE};
-use super::limiter::{Limiter, Timing};
-use super::safety::{HoldReason, TorqueRateLimit, Watchdog};
-use super::search::SpiralSearch;
-use super::sensing::{Sensed, Sensing};
-use super::{check_law, DelayLaw, PathVariable};
+use super::approach::{Approach, ApproachTick};
+use super::filter::{ForceFilter, RateFilter};
+use super::force_source::{self, Sensing};
+use super::forces::{Forces, Walk};
+use super::limiter::Limiter;
+use super::path_variable::{Delay, DelayState};
+use super::reference::{held, Reference};
+use super::safety::{HoldReason, Safety, TorqueRateLimit, Watchdog};
+use super::search::{Search, SpiralSearch};
+use super::stage::Placed;
+use super::{check_law, DelayLaw, DelayMode, LAW_CHECK_FORCE};
 use crate::control::{
     check_finite, CommandKind, ContactMeasurement, ControlError, ControlInput, Controller,
     ControllerSignals, InnerInput, InnerLoop, StreamLimitHits, TaskReference,
@@ -20,34 +25,30 @@ use crate::Data;
 /// What the DRC computed at its last update.
 pub type DrcSignals = ControllerSignals;
 
-/// Which part of the path the delay acts on.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub enum DelayMode {
-    /// The paper's DRC: the whole reference follows the delayed `l = t − t₀ − T`.
-    /// Contact stalls the path; this is what assembly needs.
-    #[default]
-    Scalar,
-    /// Directional delay (for polishing, beyond the paper): with `n` the
-    /// unit surface normal (world), the reference is
-    /// `x_d = (I − n nᵀ) g(t − t₀) + n nᵀ g(t − t₀ − T)`:
-    /// progress along the surface stays on time and only the motion along
-    /// `n` is delayed, so the normal force settles at the law's equilibrium
-    /// while the tool keeps its planned tangential speed. The orientation
-    /// follows the on-time path.
-    Directional {
-        /// Unit surface normal, world frame.
-        normal: Vector3<f64>,
-    },
-    /// The directional delay along the local normal of a path planned on a
-    /// surface ([`SurfacePath`](crate::path::SurfacePath)): the reference's
-    /// place on the surface (its coordinates `u`, `v`) and its orientation,
-    /// the tool axis along the normal there, follow the on-time path
-    /// `t − t₀`, and only its height `h` along the normal is delayed,
-    /// `x_d = F(u(t − t₀), v(t − t₀), h(l))` ([`Path::split`]). On a flat
-    /// surface it is [`DelayMode::Directional`]; on a curved one the delayed
-    /// direction turns with the surface, where a fixed normal would push
-    /// along the wrong direction.
-    SurfaceNormal,
+/// The force-sensing buffer's value before a reading.
+const NO_MEASUREMENT: ContactMeasurement = ContactMeasurement {
+    contact: 0,
+    normal_force: 0.0,
+    normal: Vector3::new(0.0, 0.0, 0.0),
+    point: Vector3::new(0.0, 0.0, 0.0),
+    force: Vector3::new(0.0, 0.0, 0.0),
+};
+
+/// The path's pace in a tick ([`DrcController`]'s `pace`).
+struct Pace {
+    /// `l̇`.
+    ldot: f64,
+    /// The path rate the reference's velocity and acceleration use (the
+    /// rate filter's, when on).
+    ldot_reference: f64,
+    /// Whether the torques set the path rate.
+    torque_binds: bool,
+    /// The hold clock `H`, s.
+    held_time: f64,
+    /// The on-time clock `t − H`, s.
+    on_clock: f64,
+    /// The path's point at the plan's own clock, when already sampled.
+    on_time_point: Option<PathPoint>,
 }
 
 /// The Delayed Reference Controller: an outer force loop (the delay) around
@@ -64,7 +65,8 @@ pub enum DelayMode {
 /// On a non-finite input the safe command is the last valid torque
 /// (held), and every state rate is zero.
 ///
-/// Internal state: `[T, inner loop states...]`.
+/// Internal state: `[T, the stages' blocks..., inner loop states...]`
+/// ([`super::stage`]: the stages and the layout their blocks make).
 ///
 /// ```
 /// use delayref::{control::{TaskPd, TaskPdGains, ContactMeasurement, ControlInput, Controller},
@@ -89,36 +91,32 @@ pub enum DelayMode {
 pub struct DrcController {
     pub(super) model: Model,
     pub(super) data: Data,
-    pub(super) path: Box<dyn Path>,
+    /// The path, its start time and the delay mode.
+    pub(super) reference: Reference,
+    /// The path variable and delay: `T` and the laws.
+    pub(super) delay: Delay,
+    /// The torque limiter, when torque limits are on.
+    pub(super) limiter: Option<Box<Limiter>>,
+    /// Force sensing: the wrist sensor, when it is the force signal (else
+    /// the exact contacts).
+    pub(super) sensing: Option<Box<Sensing>>,
+    /// The force stages in front of the laws.
+    pub(super) stages: Vec<Placed>,
+    /// The force filter, when on.
+    pub(super) filter: Option<ForceFilter>,
+    /// The rate filter, when on.
+    pub(super) rate_filter: Option<RateFilter>,
+    /// Safety: the watchdog, the hold clock and the torque-rate limit.
+    pub(super) safety: Safety,
+    /// The hole search, when set.
+    pub(super) search: Option<Search>,
+    /// The approach's slowdown, when set.
+    pub(super) approach: Option<Approach>,
+    /// The inner loop, and where its states start.
     pub(super) inner: Box<dyn InnerLoop>,
-    /// Law per contact index (None: the contact does not delay the path).
-    pub(super) laws: Vec<Option<Box<dyn DelayLaw>>>,
-    pub(super) start_time: f64,
-    pub(super) mode: DelayMode,
+    pub(super) inner_start: usize,
     pub(super) signals: DrcSignals,
     pub(super) last_tau: DVector<f64>,
-    pub(super) limiter: Option<Box<Limiter>>,
-    /// Time constant of the first-order low-pass on the measured normal
-    /// forces, s (None: the laws see the measurement itself).
-    pub(super) filter: Option<f64>,
-    /// Time constant of the first-order low-pass on the contacts' path rate
-    /// `1 − Σ c(F)` where it enters the reference's velocity and
-    /// acceleration, s (None: `l̇` itself).
-    pub(super) rate_filter: Option<f64>,
-    /// The wrist sensor as the force signal, when configured.
-    pub(super) sensing: Option<Box<Sensing>>,
-    /// The watchdog (no trigger set: never holds).
-    pub(super) watchdog: Watchdog,
-    /// The approach's slowdown ([`super::approach`]).
-    /// The approach's plan and the index of the contact that marks its
-    /// touch.
-    pub(super) approach: Option<(super::approach::ApproachPlan, usize)>,
-    /// The torque-rate limit on the command, when set.
-    pub(super) torque_rate: Option<TorqueRateLimit>,
-    /// Ticks whose command the torque-rate limit clamped.
-    pub(super) torque_rate_hits: u64,
-    /// The hole search, when set.
-    pub(super) search: Option<SpiralSearch>,
 }
 
 /// What the safety layer counted and decided since the run started
@@ -135,78 +133,7 @@ pub struct SafetyReport {
     pub tare_done: bool,
 }
 
-/// Where the DRC keeps its continuous states, in order: the delay `T`;
-/// with torque-aware timing the path rate `r` and the torque part of the
-/// delay `T_τ`; with the force filter one filtered force `F̄` per contact;
-/// with the rate filter the filtered contact rate `ρ̄`; with the
-/// torque-rate limit the previous command `τ_p` (one per joint) and a flag
-/// `s` (0 before the first tick, 1 after); with a
-/// sensor, a watchdog or a search the held time `H` (the on-time clock stops while
-/// the path is held); with a search its phase `σ`; then the inner loop's states.
-#[derive(Clone, Copy, Debug)]
-struct Layout {
-    timing: bool,
-    filtered: usize,
-    rate_filtered: bool,
-    shaped: usize,
-    held: bool,
-    search: bool,
-}
-
-impl Layout {
-    /// Index of `T`.
-    const DELAY: usize = 0;
-    /// Index of `r` (with timing).
-    const PATH_RATE: usize = 1;
-    /// Index of `T_τ` (with timing).
-    const TORQUE_DELAY: usize = 2;
-
-    /// The filtered forces, by contact index.
-    fn filters(&self) -> std::ops::Range<usize> {
-        let start = if self.timing { 3 } else { 1 };
-        start..start + self.filtered
-    }
-
-    /// Index of the filtered contact rate `ρ̄` (with the rate filter).
-    fn rate(&self) -> usize {
-        self.filters().end
-    }
-
-    /// The previous command `τ_p` (with the torque-rate limit).
-    fn previous(&self) -> std::ops::Range<usize> {
-        let start = self.rate() + usize::from(self.rate_filtered);
-        start..start + self.shaped
-    }
-
-    /// Index of the flag `s` that the first tick has run (with the
-    /// torque-rate limit).
-    fn started(&self) -> usize {
-        self.previous().end
-    }
-
-    /// Index of the held time `H` (with a sensor or a watchdog).
-    fn held(&self) -> usize {
-        self.previous().end + usize::from(self.shaped > 0)
-    }
-
-    /// Index of the search phase `σ` (with a search).
-    fn search(&self) -> usize {
-        self.held() + usize::from(self.held)
-    }
-
-    /// Number of states before the inner loop's.
-    fn own(&self) -> usize {
-        self.search() + usize::from(self.search)
-    }
-}
-
 impl DrcController {
-    /// A builder for a DRC on `model` tracking `path` with `inner`
-    /// ([`DrcBuilder`] states the defaults).
-    pub fn builder(model: &Model, path: Box<dyn Path>, inner: Box<dyn InnerLoop>) -> DrcBuilder {
-        DrcBuilder::new(model, path, inner)
-    }
-
     /// QP statistics, when the torque limits are enforced.
     pub fn qp_stats(&self) -> Option<crate::qp::QpStats> {
         self.limiter.as_ref().map(|l| l.qp().stats())
@@ -218,7 +145,7 @@ impl DrcController {
     }
 
     /// The force filter's time constant `τ = 1/(2π f_c)`, s, when the
-    /// filter is on ([`DrcBuilder::force_filter`]): `dF̄/dt = (F − F̄)/τ`,
+    /// filter is on ([`DrcBuilder::force_filter`](super::DrcBuilder::force_filter)): `dF̄/dt = (F − F̄)/τ`,
     /// one state per contact (a contact left out of a tick's measurements
     /// reads 0). The equilibrium is unchanged (`F̄ = F` there); what changes
     /// is the loop from the measured force back to itself, which a contact
@@ -227,11 +154,11 @@ impl DrcController {
     /// `docs/validation.md` measures the chatter it causes and the 50 Hz
     /// cut-off that removes it.
     pub fn force_filter_time_constant(&self) -> Option<f64> {
-        self.filter
+        self.filter.map(|f| f.tau)
     }
 
     /// The rate filter's time constant `τ = 1/(2π f_c)`, s, when it is on
-    /// ([`DrcBuilder::rate_filter`]; off by default). The path variable moves
+    /// ([`DrcBuilder::rate_filter`](super::DrcBuilder::rate_filter); off by default). The path variable moves
     /// at `l̇ = min(ρ, r)` with the contacts' rate `ρ = 1 − Σ c(F)` of the
     /// measured forces, and `T` integrates `1 − l̇`; the reference velocity
     /// and acceleration (`ẋ_d = g′(l) l̄̇`, `ẍ_d = g″(l) l̄̇²`) use
@@ -244,90 +171,42 @@ impl DrcController {
     /// With the filter the tick-to-tick multiplier is `1 − a(1 + G)`,
     /// `a = period/τ`: stable while `G < 2/a − 1` (15 at 20 Hz and 1 kHz).
     pub fn rate_filter_time_constant(&self) -> Option<f64> {
-        self.rate_filter
+        self.rate_filter.map(|f| f.tau)
     }
 
     /// Index of the rate filter's state `ρ̄` in the controller's state,
     /// when the filter is on.
     pub fn rate_filter_state(&self) -> Option<usize> {
-        let layout = self.layout();
-        layout.rate_filtered.then(|| layout.rate())
+        self.rate_filter.map(|f| f.block.start())
     }
 
-    /// The state layout.
-    fn layout(&self) -> Layout {
-        Layout {
-            timing: matches!(&self.limiter, Some(l) if l.timing),
-            filtered: if self.filter.is_some() {
-                self.laws.len()
-            } else {
-                0
-            },
-            rate_filtered: self.rate_filter.is_some(),
-            shaped: if self.torque_rate.is_some() {
-                self.model.nv()
-            } else {
-                0
-            },
-            held: self.sensing.is_some()
-                || self.watchdog.settings != Default::default()
-                || self.search.is_some(),
-            search: self.search.is_some(),
+    /// Where the delay `T` sits in the controller's state, and the path's
+    /// start time: what the DRC's analysis ([`crate::analysis`]) reads.
+    pub fn delay_state(&self) -> DelayState {
+        DelayState {
+            index: self.delay.block.start(),
+            start_time: self.delay.start_time,
         }
     }
 
     /// Number of states before the inner loop's.
     fn own_states(&self) -> usize {
-        self.layout().own()
-    }
-
-    /// `Σ c(F)` over the contacts with a law: of the measured forces, or of
-    /// the filtered ones (whose rates it writes) when the filter is on.
-    #[inline]
-    fn delay_rate_of_forces(
-        &self,
-        contacts: &[ContactMeasurement],
-        state: &[f64],
-        state_rate: &mut [f64],
-    ) -> f64 {
-        let mut rate = 0.0;
-        let Some(tau) = self.filter else {
-            for c in contacts {
-                if let Some(law) = &self.laws[c.contact] {
-                    rate += law.rate(c.normal_force);
-                }
-            }
-            return rate;
-        };
-        let at = self.layout().filters();
-        let (filtered, rates) = (&state[at.clone()], &mut state_rate[at]);
-        for (r, f) in rates.iter_mut().zip(filtered) {
-            *r = -f / tau;
-        }
-        for c in contacts {
-            rates[c.contact] += c.normal_force / tau;
-        }
-        for (law, f) in self.laws.iter().zip(filtered) {
-            if let Some(law) = law {
-                rate += law.rate(*f);
-            }
-        }
-        rate
+        self.inner_start
     }
 
     /// The delay mode.
     pub fn mode(&self) -> DelayMode {
-        self.mode
+        self.reference.mode
     }
 
     /// The path being tracked.
     pub fn path(&self) -> &dyn Path {
-        self.path.as_ref()
+        self.reference.path.as_ref()
     }
 
     /// The law of contact `i`, if any.
     pub fn law(&self, i: usize) -> Option<&dyn DelayLaw> {
-        self.laws.get(i).and_then(|l| l.as_deref())
+        self.delay.laws.get(i).and_then(|l| l.as_deref())
     }
 
     /// Back to the state of a new controller: no signals, a zero held
@@ -343,16 +222,18 @@ impl DrcController {
         if let Some(s) = self.sensing.as_mut() {
             s.reset();
         }
-        self.watchdog.reset();
-        self.torque_rate_hits = 0;
+        self.safety.watchdog.reset();
+        if let Some(t) = self.safety.torque_rate.as_mut() {
+            t.hits = 0;
+        }
         self.inner.reset();
     }
 
     /// What the safety layer counted and decided since the run started.
     pub fn safety(&self) -> SafetyReport {
         SafetyReport {
-            watchdog: self.watchdog,
-            torque_rate_hits: self.torque_rate_hits,
+            watchdog: self.safety.watchdog,
+            torque_rate_hits: self.safety.torque_rate.as_ref().map_or(0, |t| t.hits),
             stream: self.inner.stream_hits(),
             tare_done: self.sensing.as_ref().is_none_or(|s| s.chain().tare_done()),
         }
@@ -364,26 +245,32 @@ impl DrcController {
     pub fn has_safety(&self) -> bool {
         self.sensing.is_some()
             || self.search.is_some()
-            || self.watchdog.settings != Default::default()
-            || self.torque_rate.is_some()
+            || self.safety.watchdog.settings != Default::default()
+            || self.safety.torque_rate.is_some()
             || self.inner.stream_hits().is_some()
     }
 
     /// The sensor's processing chain, when the DRC has a sensor.
-    pub fn force_chain(&self) -> Option<&crate::sensor::ForceChain> {
+    pub fn force_chain(&self) -> Option<&crate::sensor_processing::ForceChain> {
         self.sensing.as_ref().map(|s| s.chain())
     }
 
     /// The torque-rate limit, when set.
     pub fn torque_rate_limit(&self) -> Option<TorqueRateLimit> {
-        self.torque_rate
+        self.safety.torque_rate.as_ref().map(|t| t.limit)
+    }
+
+    /// The hole search, when set.
+    pub fn spiral_search(&self) -> Option<&SpiralSearch> {
+        self.search.as_ref().map(|s| &s.spiral)
     }
 
     /// Replaces the law of contact `i` (checked with [`check_law`]); `None`
     /// removes it. The controller's state layout does not change.
     pub fn set_law(&mut self, i: usize, law: Option<Box<dyn DelayLaw>>) -> Result<(), SetLawError> {
-        let count = self.laws.len();
+        let count = self.delay.laws.len();
         let slot = self
+            .delay
             .laws
             .get_mut(i)
             .ok_or(SetLawError::Index { index: i, count })?;
@@ -396,16 +283,22 @@ impl DrcController {
 
     /// The path start time `t₀`, s.
     pub fn start_time(&self) -> f64 {
-        self.start_time
+        self.delay.start_time
+    }
+
+    /// Reference position of the last update (m).
+    pub fn reference_position(&self) -> Vector3<f64> {
+        self.signals.reference_position
     }
 
     fn check_inputs(&self, input: &ControlInput, state: &[f64]) -> Result<(), ControlError> {
         crate::control::check_values(input, state)?;
+        let count = self.delay.laws.len();
         for c in input.contacts {
-            if c.contact >= self.laws.len() {
+            if c.contact >= count {
                 return Err(ControlError::UnknownContact {
                     index: c.contact,
-                    count: self.laws.len(),
+                    count,
                 });
             }
             check_finite("contact force", &[c.normal_force])?;
@@ -413,13 +306,12 @@ impl DrcController {
         Ok(())
     }
 
-    /// One tick: the force signal and the watchdog, the delay rate, the
-    /// reference, the inner loop, the limiter and the torque-rate limit
-    /// when there are some. Returns `Ṫ = 1 − l̇`.
-    // About 140 lines: the control tick, in the order its stages feed
-    // each other, over the controller's own buffers. Issue 30 makes the
-    // stages types of their own; a split into functions before that would
-    // pass a dozen borrowed fields to each.
+    /// One tick, the stages in order ([`super::stage`]): the path variable,
+    /// force sensing and the one walk over its contacts, the pace (the
+    /// approach, the limiter's timing, the hold clock, the rate filter),
+    /// the reference with the search's offset, the torques (the inner loop,
+    /// the limiter, the torque-rate limit), the watchdog. Returns
+    /// `Ṫ = 1 − l̇`.
     fn tick(
         &mut self,
         input: &ControlInput,
@@ -427,400 +319,246 @@ impl DrcController {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<f64, ControlError> {
-        let layout = self.layout();
-        let own = layout.own();
-        let pv = PathVariable::with_delay(self.start_time, state[Layout::DELAY]);
+        let pv = self.delay.at(state);
         let l = pv.path_variable(input.t);
-        let mut sensed = [ContactMeasurement {
-            contact: 0,
-            normal_force: 0.0,
-            normal: Vector3::zeros(),
-            point: Vector3::zeros(),
-            force: Vector3::zeros(),
-        }];
-        let (contacts, taring) = self.force_signal(input, &mut sensed)?;
-        let hold = taring || self.watchdog.holding();
-        let force_rate = self.delay_rate_of_forces(contacts, state, state_rate);
-        let law_force = contacts
-            .iter()
-            .filter(|c| self.laws[c.contact].is_some())
-            .map(|c| c.normal_force)
-            .sum();
-        // The approach's touch is its own contact's force (a peg grazing a
-        // wall on its way to the bottom does not end the bottom's band);
-        // with a wrist sensor, the one force it gives.
-        let touch_force = match &self.approach {
-            Some((_, i)) if self.sensing.is_none() => contacts
-                .iter()
-                .filter(|c| c.contact == *i)
-                .map(|c| c.normal_force)
-                .sum(),
-            _ => law_force,
-        };
-        // The path rate is the smaller of what the contacts allow (1 − Σc)
-        // and what the torques allow (r, torque-aware timing; 1 without it);
-        // zero while the path is held.
-        let r = if layout.timing {
-            state[Layout::PATH_RATE]
-        } else {
-            1.0
-        };
-        // The approach band slows the path (super::approach): the plan's
-        // own clock t − H − t₀ and the delayed path variable (times the
-        // laws' rate) each by their factor.
-        // The path at l, and at the plan's own clock when the approach
-        // asks for it: sampled once, shared with the reference below.
-        let g = self.path.sample(l);
-        let mut on_time_point = None;
-        let (slow_on, slow) = match (&self.approach, layout.held) {
-            (Some((a, _)), true) if !hold => {
-                let on_time = input.t - state[layout.held()] - self.start_time;
-                let touch = self.watchdog.touched;
-                let since = touch.map(|m| input.t - m.t);
-                // The link side's stiffness since the touch, from the last
-                // tick's tool position (the inner loop computes this one's).
-                let k = touch.map_or(a.settings.stiffness_bound, |m| {
-                    a.stiffness_estimate(&m, &self.inner.tool_position(), touch_force)
-                });
-                let on_rate = a.on_time_rate(
-                    on_time,
-                    || {
-                        let p = self.path.sample(on_time);
-                        on_time_point = Some(p);
-                        p.velocity.norm()
-                    },
-                    since,
-                );
-                (on_rate, a.delayed_rate(l, || g.velocity.norm(), since, k))
-            }
-            _ => (1.0, 1.0),
-        };
-        let force_ldot = (1.0 - force_rate) * slow;
-        let torque_binds = !hold && r <= force_ldot;
-        let ldot = if hold { 0.0 } else { force_ldot.min(r) };
-        let delay_rate = 1.0 - ldot;
-        let held_time = if layout.held {
-            state_rate[layout.held()] = if hold { 1.0 } else { 1.0 - slow_on };
-            state[layout.held()]
-        } else {
-            0.0
-        };
-        // The reference velocity sees the contacts' rate through the rate
-        // filter when it is on; the torques' rate `r` and `l` itself not.
-        let ldot_reference = match self.rate_filter {
-            Some(tau) if !hold => {
-                let filtered = state[layout.rate()];
-                state_rate[layout.rate()] = (1.0 - force_rate - filtered) / tau;
-                (filtered * slow).min(r)
-            }
-            _ => ldot,
-        };
-        let mut reference =
-            self.reference(input.t - held_time, (l, &g), on_time_point, ldot_reference);
-        let search_offset = self.search(
-            (input.t, contacts),
-            layout,
-            (state, state_rate),
-            hold,
-            &mut reference,
-        );
-        if hold {
-            held(&mut reference);
-        }
-        let inner = InnerInput {
-            reference: &reference,
-            q: input.q,
-            v: input.v,
-            state: &state[own..],
-        };
-        self.inner.torque(
-            &self.model,
-            &mut self.data,
-            &inner,
-            tau,
-            &mut state_rate[own..],
+        let mut sensed = [NO_MEASUREMENT];
+        let (contacts, taring) = force_source::read(
+            self.sensing.as_deref_mut(),
+            (&self.model, &mut self.data),
+            input,
+            &mut self.safety.watchdog,
+            &mut sensed,
         )?;
-        if self.limiter.is_some() {
-            let binding = layout.timing && torque_binds;
-            self.limit(&inner, state, (&g, binding), tau, state_rate)?;
-        }
-        self.shape(layout, input, state, tau, state_rate)?;
-        let done = match self.mode {
-            DelayMode::Scalar => l >= self.path.duration(),
-            _ => input.t - held_time - self.start_time >= self.path.duration(),
-        };
-        self.watchdog.watch_stall(
-            input.t,
-            !hold && !done && ldot <= super::safety::STALLED_RATE,
-            law_force,
-            &self.inner.tool_position(),
-            l,
-        );
-        self.watchdog
-            .watch_contact(input.t, touch_force, &self.inner.tool_position(), l);
-        if let Some(limit) = self.watchdog.settings.ik_residual {
-            let residual = self.inner.ik_residual();
-            if residual > limit || residual.is_nan() {
-                self.watchdog
-                    .raise(input.t, HoldReason::IkResidual { residual });
-            }
-        }
+        let forces = self.walk(input.t, contacts, state, state_rate);
+        let hold = taring || self.safety.watchdog.holding();
+        let g = self.reference.path.sample(l);
+        let pace = self.pace((input.t, l, &g), &forces, hold, state, state_rate);
+        let (reference, search_offset) =
+            self.reference_at((input.t, l, &g), &pace, &forces, hold, state, state_rate);
+        self.torques(
+            input,
+            &reference,
+            (&g, pace.torque_binds),
+            state,
+            tau,
+            state_rate,
+        )?;
+        let stalled = !hold
+            && !self.reference.done(l, pace.on_clock)
+            && pace.ldot <= super::safety::STALLED_RATE;
+        self.watch(input.t, stalled, &forces, l);
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),
-            delay_rate,
+            delay_rate: 1.0 - pace.ldot,
             reference_position: reference.position,
             reference_velocity: reference.velocity,
             tool_position: self.inner.tool_position(),
             ik_residual: self.inner.ik_residual(),
-            law_force,
+            law_force: forces.law_force,
             path_held: hold,
-            held_time,
+            held_time: pace.held_time,
             search_offset,
         };
-        Ok(delay_rate)
+        Ok(1.0 - pace.ldot)
     }
 
-    /// The search's part of a tick at time `t`: its phase's rate, the delay
-    /// rate of the contacts that drive it among `contacts` (those the laws
-    /// see: with a wrist sensor, the sensed one), zero while held or once
-    /// the spiral has reached its radius (which trips the watchdog), and the
-    /// spiral's offset added to the reference. Returns the offset.
-    fn search(
-        &mut self,
-        (t, contacts): (f64, &[ContactMeasurement]),
-        layout: Layout,
-        (state, state_rate): (&[f64], &mut [f64]),
+    /// The path's pace at `(t, l, g(l))`: the path rate is the smaller of
+    /// what the contacts allow (`1 − Σc`, times the approach's factor) and
+    /// what the torques allow (`r`, torque-aware timing; 1 without it),
+    /// zero while the path is held; the hold clock's and the rate filter's
+    /// rates are written.
+    fn pace(
+        &self,
+        (t, l, g): (f64, f64, &PathPoint),
+        forces: &Forces,
         hold: bool,
-        reference: &mut TaskReference,
-    ) -> Vector3<f64> {
-        let Some(search) = &self.search else {
-            return Vector3::zeros();
+        state: &[f64],
+        state_rate: &mut [f64],
+    ) -> Pace {
+        let mut on_time_point = None;
+        let (slow_on, slow) = self.slowdown(t, (l, g), forces, hold, state, &mut on_time_point);
+        let r = self
+            .limiter
+            .as_ref()
+            .map_or(1.0, |lim| lim.path_rate(state));
+        let force_ldot = (1.0 - forces.delay_rate) * slow;
+        let ldot = if hold { 0.0 } else { force_ldot.min(r) };
+        let held_time = self
+            .safety
+            .clock
+            .map_or(0.0, |c| c.tick(hold, slow_on, state, state_rate));
+        // The reference velocity sees the contacts' rate through the rate
+        // filter when it is on; the torques' rate `r` and `l` itself not.
+        let ldot_reference = match &self.rate_filter {
+            Some(f) => f.reference_rate(
+                (forces.delay_rate, slow, r),
+                (hold, ldot),
+                state,
+                state_rate,
+            ),
+            None => ldot,
         };
-        let sigma = state[layout.search()];
-        let (offset, tangent) = search.offset(sigma);
-        let exhausted = offset.norm() >= search.radius();
-        let mut rate = 0.0;
-        if !hold && !exhausted {
-            for c in contacts {
-                if search.contacts.contains(&c.contact) {
-                    if let Some(law) = &self.laws[c.contact] {
-                        rate += law.rate(c.normal_force);
-                    }
-                }
-            }
+        Pace {
+            ldot,
+            ldot_reference,
+            torque_binds: !hold && r <= force_ldot,
+            held_time,
+            on_clock: t - held_time,
+            on_time_point,
         }
-        if exhausted {
-            let reason = HoldReason::SearchExhausted {
-                radius: search.radius(),
-                searched: search.speed() * sigma,
-            };
-            self.watchdog.raise(t, reason);
-        }
-        state_rate[layout.search()] = rate;
-        reference.position += offset;
-        reference.velocity += tangent * (search.speed() * rate);
-        offset
     }
 
-    /// The hole search, when set.
-    pub fn spiral_search(&self) -> Option<&SpiralSearch> {
-        self.search.as_ref()
-    }
-
-    /// The contacts the laws see this tick: the measured ones, or the
-    /// sensor's (written into `sensed`); and whether the sensor's tare is
-    /// still taking readings. Raises the watchdog's force triggers.
-    fn force_signal<'a>(
+    /// The inner loop's reference at `(t, l, g(l))` with the search's
+    /// offset (which it returns), held still while the path is held.
+    fn reference_at(
         &mut self,
-        input: &'a ControlInput,
-        sensed: &'a mut [ContactMeasurement; 1],
-    ) -> Result<(&'a [ContactMeasurement], bool), ControlError> {
-        let (contacts, taring): (&'a [ContactMeasurement], bool) = match self.sensing.as_mut() {
-            None => (input.contacts, false),
-            Some(s) => match s.read(&self.model, &mut self.data, input, &self.watchdog)? {
-                Sensed::Taring => (&[], true),
-                Sensed::Force(m) => {
-                    sensed[0] = m;
-                    (&sensed[..], false)
-                }
-                Sensed::Hold(reason) => {
-                    self.watchdog.raise(input.t, reason);
-                    (&[], false)
-                }
-            },
-        };
-        if let Some(limit) = self.watchdog.settings.force_limit {
-            if let Some(c) = contacts.iter().find(|c| c.normal_force > limit) {
-                self.watchdog.raise(
-                    input.t,
-                    HoldReason::ForceLimit {
-                        contact: c.contact,
-                        force: c.normal_force,
-                    },
-                );
-            }
+        (t, l, g): (f64, f64, &PathPoint),
+        pace: &Pace,
+        forces: &Forces,
+        hold: bool,
+        state: &[f64],
+        state_rate: &mut [f64],
+    ) -> (TaskReference, Vector3<f64>) {
+        let mut reference = self.reference.at(
+            pace.on_clock,
+            (l, g),
+            pace.on_time_point,
+            pace.ldot_reference,
+        );
+        let offset = self.search.as_ref().map_or(Vector3::zeros(), |s| {
+            s.apply(
+                (t, forces.search_rate, hold),
+                (state, state_rate),
+                &mut reference,
+                &mut self.safety.watchdog,
+            )
+        });
+        if hold {
+            held(&mut reference);
         }
-        Ok((contacts, taring))
+        (reference, offset)
     }
 
-    /// The torque-rate limit on the command, against the previous command
-    /// `τ_p` (a state, whose rate it writes); on the first tick against the
-    /// gravity torque at the measured `q`, what an arm holding itself
-    /// already applies.
-    fn shape(
+    /// The torques for `reference`: the inner loop, then the limiter (with
+    /// the path's point `g` and whether the torques set the path rate) and
+    /// the torque-rate limit, when they are on.
+    fn torques(
         &mut self,
-        layout: Layout,
         input: &ControlInput,
+        reference: &TaskReference,
+        (g, torque_binds): (&PathPoint, bool),
         state: &[f64],
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
-        let Some(limit) = self.torque_rate else {
-            return Ok(());
+        let own = self.inner_start;
+        let inner = InnerInput {
+            reference,
+            q: input.q,
+            v: input.v,
+            state: &state[own..],
         };
-        let at = layout.previous();
-        let previous = &state[at.clone()];
-        let first = state[layout.started()] < 0.5;
-        let hit = if first {
-            let g = crate::dynamics::gravity_torques(&self.model, &mut self.data, input.q)?;
-            limit.apply(g.as_slice(), tau)
-        } else {
-            limit.apply(previous, tau)
-        };
-        if hit {
-            self.torque_rate_hits += 1;
+        let rates = &mut state_rate[own..];
+        self.inner
+            .torque(&self.model, &mut self.data, &inner, tau, rates)?;
+        if let Some(lim) = self.limiter.as_mut() {
+            lim.apply(
+                (&self.model, &mut self.data, self.inner.as_mut()),
+                (&inner, own),
+                (g, torque_binds),
+                state,
+                tau,
+                state_rate,
+            )?;
         }
-        for ((r, t), p) in state_rate[at].iter_mut().zip(tau.iter()).zip(previous) {
-            *r = (t - p) / limit.period;
+        if let Some(t) = self.safety.torque_rate.as_mut() {
+            let dynamics = (&self.model, &mut self.data);
+            t.shape(dynamics, input.q, state, tau, state_rate)?;
         }
-        state_rate[layout.started()] = if first { 1.0 / limit.period } else { 0.0 };
         Ok(())
     }
 
-    /// The path sample at `l` and the inner loop's reference:
-    /// `x_d = g(l)`, `ẋ_d = g′(l) l̇`, `ẍ_d = g″(l) l̇²`, or its directional
-    /// form ([`DelayMode::Directional`]).
-    #[inline]
-    /// The reference at time `t` from the path's point `g` at the delayed
-    /// path variable `l` and, when already sampled, its point at the plan's
-    /// own clock `t − t₀` (`on_time`).
-    fn reference(
+    /// The one walk over the contacts the laws see ([`super::forces`]),
+    /// raising the watchdog's force limit.
+    fn walk(
+        &mut self,
+        t: f64,
+        contacts: &[ContactMeasurement],
+        state: &[f64],
+        state_rate: &mut [f64],
+    ) -> Forces {
+        let forces = Walk {
+            laws: &self.delay.laws,
+            stages: &mut self.stages,
+            filter: self.filter.as_ref(),
+            search: self.search.as_ref().map_or(&[], |s| &s.spiral.contacts),
+            // The approach's touch is its own contact's force (a peg grazing
+            // a wall on its way to the bottom does not end the bottom's
+            // band); with a wrist sensor, the one force it gives.
+            touch: self
+                .approach
+                .as_ref()
+                .filter(|_| self.sensing.is_none())
+                .map(|a| a.contact),
+            force_limit: self.safety.watchdog.settings.force_limit,
+        }
+        .run(t, contacts, state, state_rate);
+        if let Some((contact, force)) = forces.over_limit {
+            self.safety
+                .watchdog
+                .raise(t, HoldReason::ForceLimit { contact, force });
+        }
+        forces
+    }
+
+    /// The approach's factors of the plan's own clock and of the delayed
+    /// path variable (1 and 1 without an approach, and while held).
+    fn slowdown(
         &self,
         t: f64,
-        (l, g): (f64, &PathPoint),
-        on_time: Option<PathPoint>,
-        ldot: f64,
-    ) -> TaskReference {
-        match self.mode {
-            DelayMode::Scalar => TaskReference {
-                position: g.position,
-                rotation: g.rotation,
-                velocity: g.velocity * ldot,
-                angular_velocity: g.angular_velocity * ldot,
-                acceleration: g.acceleration * (ldot * ldot),
-                angular_acceleration: g.angular_acceleration * (ldot * ldot),
-            },
-            DelayMode::Directional { normal } => {
-                let on = on_time.unwrap_or_else(|| self.path.sample(t - self.start_time));
-                directional(&on, g, ldot, &normal)
-            }
-            DelayMode::SurfaceNormal => {
-                let split = self.path.split(t - self.start_time, l, ldot).unwrap_or(*g);
-                TaskReference {
-                    position: split.position,
-                    rotation: split.rotation,
-                    velocity: split.velocity,
-                    angular_velocity: split.angular_velocity,
-                    acceleration: split.acceleration,
-                    angular_acceleration: split.angular_acceleration,
-                }
-            }
-        }
-    }
-
-    /// The torque limiter's part of a tick: `∂τ/∂ṙ` when the torques set
-    /// the path rate, `M⁻¹` and `h`, then the QP. `inner` is what the inner
-    /// loop was given, `state` the whole controller state, and `at` the path
-    /// sample and whether the torque limits set the path rate.
-    fn limit(
-        &mut self,
-        inner: &InnerInput,
+        at: (f64, &PathPoint),
+        forces: &Forces,
+        hold: bool,
         state: &[f64],
-        at: (&PathPoint, bool),
-        tau: &mut DVector<f64>,
-        state_rate: &mut [f64],
-    ) -> Result<(), ControlError> {
-        let (g, binding) = at;
-        let own = self.layout().own();
-        let Some(lim) = self.limiter.as_mut() else {
-            return Ok(());
+        on_time_point: &mut Option<PathPoint>,
+    ) -> (f64, f64) {
+        let (Some(a), Some(clock)) = (&self.approach, &self.safety.clock) else {
+            return (1.0, 1.0);
         };
-        lim.tau0.copy_from(tau);
-        if binding {
-            // ∂τ/∂ṙ: the inner loop again with the reference accelerated by g′(l)·1.
-            let mut shifted = *inner.reference;
-            shifted.acceleration += g.velocity;
-            shifted.angular_acceleration += g.angular_velocity;
-            let again = InnerInput {
-                reference: &shifted,
-                ..*inner
-            };
-            self.inner.torque(
-                &self.model,
-                &mut self.data,
-                &again,
-                &mut lim.tau1,
-                &mut state_rate[own..],
-            )?;
-            lim.tau1 -= &lim.tau0;
-        } else {
-            // Without timing, or while the contacts set the path rate, ṙ
-            // does not move the reference.
-            lim.tau1.fill(0.0);
+        if hold {
+            return (1.0, 1.0);
         }
-        let computed = self.inner.leaves_mass_matrix_and_bias();
-        lim.load_dynamics(&self.model, &mut self.data, inner.q, inner.v, computed)?;
-        let timing = if lim.timing {
-            let (rest, timing_rates) = state_rate.split_at_mut(Layout::TORQUE_DELAY);
-            Some(Timing {
-                r: state[Layout::PATH_RATE],
-                torque_delay: state[Layout::TORQUE_DELAY],
-                rate_change: &mut rest[Layout::PATH_RATE],
-                torque_delay_rate: &mut timing_rates[0],
-            })
-        } else {
-            None
+        let tick = ApproachTick {
+            t,
+            on_time: t - clock.held_time(state) - self.delay.start_time,
+            at,
+            touched: self.safety.watchdog.touched,
+            tool_position: self.inner.tool_position(),
+            touch_force: forces.touch_force,
         };
-        lim.solve(tau, timing, (inner.q, inner.v));
-        Ok(())
+        a.factors(&tick, self.reference.path.as_ref(), on_time_point)
     }
-}
 
-/// The directional reference: the on-time sample `on` along the surface,
-/// the delayed sample `g` along the unit normal `n`; the orientation
-/// follows the on-time path.
-#[inline]
-fn directional(on: &PathPoint, g: &PathPoint, ldot: f64, n: &Vector3<f64>) -> TaskReference {
-    let along = |on_time: Vector3<f64>, delayed: Vector3<f64>| {
-        on_time - n * n.dot(&on_time) + n * n.dot(&delayed)
-    };
-    TaskReference {
-        position: along(on.position, g.position),
-        rotation: on.rotation,
-        velocity: along(on.velocity, g.velocity * ldot),
-        angular_velocity: on.angular_velocity,
-        acceleration: along(on.acceleration, g.acceleration * (ldot * ldot)),
-        angular_acceleration: on.angular_acceleration,
+    /// The watchdog's end of a tick: the jam (`stalled`: stopped by force
+    /// with the plan not done), the no-contact band, the IK residual.
+    fn watch(&mut self, t: f64, stalled: bool, forces: &Forces, l: f64) {
+        let tool = self.inner.tool_position();
+        self.safety
+            .watchdog
+            .watch_stall(t, stalled, forces.law_force, &tool, l);
+        self.safety
+            .watchdog
+            .watch_contact(t, forces.touch_force, &tool, l);
+        if let Some(limit) = self.safety.watchdog.settings.ik_residual {
+            let residual = self.inner.ik_residual();
+            if residual > limit || residual.is_nan() {
+                self.safety
+                    .watchdog
+                    .raise(t, HoldReason::IkResidual { residual });
+            }
+        }
     }
-}
-
-/// The reference held still: where it is, at zero velocity and acceleration.
-fn held(r: &mut TaskReference) {
-    r.velocity = Vector3::zeros();
-    r.angular_velocity = Vector3::zeros();
-    r.acceleration = Vector3::zeros();
-    r.angular_acceleration = Vector3::zeros();
 }
 
 impl Controller for DrcController {
@@ -829,14 +567,16 @@ impl Controller for DrcController {
     }
 
     fn initial_state(&self, q: &[f64], state: &mut [f64]) {
-        let layout = self.layout();
-        let own = layout.own();
+        let own = self.own_states();
         state[..own].fill(0.0);
-        if layout.timing {
-            state[Layout::PATH_RATE] = 1.0;
+        if let Some(lim) = &self.limiter {
+            lim.initial_state(state);
         }
-        if layout.rate_filtered {
-            state[layout.rate()] = 1.0;
+        if let Some(f) = &self.rate_filter {
+            f.initial_state(state);
+        }
+        for p in &self.stages {
+            p.stage.initial_state(p.block.of_mut(state));
         }
         self.inner.initial_state(q, &mut state[own..]);
     }
@@ -865,7 +605,7 @@ impl Controller for DrcController {
             .and_then(|_| self.tick(input, state, tau, state_rate));
         match result {
             Ok(rate) => {
-                state_rate[Layout::DELAY] = rate;
+                self.delay.set_rate(rate, state_rate);
                 self.last_tau.copy_from(tau);
                 Ok(())
             }
@@ -881,25 +621,11 @@ impl Controller for DrcController {
         self.signals
     }
 
-    fn delay_state(&self) -> Option<crate::control::DelayState> {
-        Some(crate::control::DelayState {
-            index: 0,
-            start_time: self.start_time,
-        })
-    }
-
     fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
         // The wrist sensor's Butterworth runs inside the tick.
         if let Some(s) = self.sensing.as_mut() {
             s.visit_state(f);
         }
-    }
-}
-
-impl DrcController {
-    /// Reference position of the last update (m).
-    pub fn reference_position(&self) -> Vector3<f64> {
-        self.signals.reference_position
     }
 }
 

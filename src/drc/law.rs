@@ -1,5 +1,9 @@
 //! Delay laws `c(F)`: how fast the delay grows with a contact's normal force.
 
+/// Largest force, N, over which a law is checked ([`check_law`]) when it
+/// is attached: beyond any contact force the bundled arms can produce.
+pub const LAW_CHECK_FORCE: f64 = 1e4;
+
 /// A delay law `c(F)` (1/s per N of normal force … in general 1/s): the rate
 /// at which contact force `F` (N, normal, ≥ 0) delays the path.
 ///

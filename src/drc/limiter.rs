@@ -4,8 +4,10 @@
 
 use nalgebra::{DMatrix, DVector};
 
-use crate::control::ControlError;
+use super::stage::{Block, StateLayout};
+use crate::control::{ControlError, InnerInput, InnerLoop};
 use crate::model::Model;
+use crate::path::PathPoint;
 use crate::qp::{viable_acceleration_bounds, Fallback, QpError, QpInput, QpSettings, TorqueQp};
 use crate::spatial::linalg::{cholesky_in_place, cholesky_solve_columns_in_place};
 use crate::Data;
@@ -37,6 +39,9 @@ pub(super) struct Limiter {
     /// per-tick `(q̈_min, q̈_max)` buffers.
     joints: Option<JointBounds>,
     pub(super) last: Option<Fallback>,
+    /// Torque-aware timing's states: the path rate `r` and the torque part
+    /// of the delay `T_τ` (empty without timing).
+    block: Block,
 }
 
 /// The joints' ranges (less the margin), speeds, deceleration and period
@@ -135,6 +140,7 @@ impl Limiter {
         settings: QpSettings,
         timing: bool,
         period: Option<f64>,
+        layout: &mut StateLayout,
     ) -> Result<Self, QpError> {
         let nv = model.nv();
         let effort = &model.limits().effort;
@@ -151,6 +157,7 @@ impl Limiter {
             tau1: DVector::zeros(nv),
             bias: DVector::zeros(nv),
             last: None,
+            block: layout.block(if timing { 2 } else { 0 }),
         })
     }
 
@@ -230,5 +237,83 @@ impl Limiter {
             *t.rate_change = if blocked { 0.0 } else { out.rate_change };
             *t.torque_delay_rate = 1.0 - t.r;
         }
+    }
+}
+
+impl Limiter {
+    /// The torques' path rate `r` (1 without timing).
+    #[inline]
+    pub(super) fn path_rate(&self, state: &[f64]) -> f64 {
+        if self.timing {
+            self.block.of(state)[0]
+        } else {
+            1.0
+        }
+    }
+
+    /// Its initial states: `r = 1`, `T_τ = 0`.
+    pub(super) fn initial_state(&self, state: &mut [f64]) {
+        if self.timing {
+            self.block.of_mut(state).copy_from_slice(&[1.0, 0.0]);
+        }
+    }
+
+    /// The limiter's part of a tick: `∂τ/∂ṙ` when the torques set the path
+    /// rate (`binding`: the inner loop again, its reference accelerated by
+    /// the path's `g′(l)`), `M⁻¹` and `h`, then the QP on `tau`. `inner` is
+    /// what the inner loop was given and `inner_start` where its states
+    /// begin in the controller's; `state` and `state_rate` are the
+    /// controller's.
+    pub(super) fn apply(
+        &mut self,
+        (model, data, inner_loop): (&Model, &mut Data, &mut dyn InnerLoop),
+        (inner, inner_start): (&InnerInput, usize),
+        (g, binding): (&PathPoint, bool),
+        state: &[f64],
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), ControlError> {
+        self.tau0.copy_from(tau);
+        if binding {
+            let mut shifted = *inner.reference;
+            shifted.acceleration += g.velocity;
+            shifted.angular_acceleration += g.angular_velocity;
+            let again = InnerInput {
+                reference: &shifted,
+                ..*inner
+            };
+            // The inner loop writes its state rates again, for the shifted
+            // reference: the same as the first call's, since no inner loop's
+            // state rate depends on the reference's acceleration (the IK
+            // integrators follow its velocity).
+            inner_loop.torque(
+                model,
+                data,
+                &again,
+                &mut self.tau1,
+                &mut state_rate[inner_start..],
+            )?;
+            self.tau1 -= &self.tau0;
+        } else {
+            // Without timing, or while the contacts set the path rate, ṙ
+            // does not move the reference.
+            self.tau1.fill(0.0);
+        }
+        let computed = inner_loop.leaves_mass_matrix_and_bias();
+        self.load_dynamics(model, data, inner.q, inner.v, computed)?;
+        let timing = if self.timing {
+            let (r, torque_delay) = (self.block.of(state)[0], self.block.of(state)[1]);
+            let (rate_change, torque_delay_rate) = self.block.of_mut(state_rate).split_at_mut(1);
+            Some(Timing {
+                r,
+                torque_delay,
+                rate_change: &mut rate_change[0],
+                torque_delay_rate: &mut torque_delay_rate[0],
+            })
+        } else {
+            None
+        };
+        self.solve(tau, timing, (inner.q, inner.v));
+        Ok(())
     }
 }

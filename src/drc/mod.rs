@@ -16,29 +16,58 @@
 //! its start) and after it ends (`l ≥ l_f`) the reference holds the end
 //! point with zero velocity; `T` keeps integrating, so a force at the end of
 //! the path still backs the reference up.
+//!
+//! # Files
+//!
+//! The controller is a sequence of stages, each in its file with its state
+//! block ([`stage`] has the table, the order and how to add one):
+//! * `controller.rs`: [`DrcController`], its tick as the stages' calls,
+//!   and the [`Controller`](crate::control::Controller) contract;
+//! * `builder.rs`: [`DrcBuilder`], every option's default and check, and
+//!   the stages' blocks laid out in their order;
+//! * `stage.rs`: [`stage::Block`], the layout, and [`ForceStage`], a
+//!   user's stage in front of the laws;
+//! * `path_variable.rs`: [`PathVariable`] and the delay stage (`T`, the laws);
+//! * `law.rs`: the [`DelayLaw`]s and [`check_law`];
+//! * `force_source.rs`: force sensing, the exact contacts or the wrist
+//!   sensor ([`ForceSensing`]);
+//! * `forces.rs`: the tick's one walk over the contacts;
+//! * `filter.rs`: the force filter and the rate filter;
+//! * `reference.rs`: [`DelayMode`] and the inner loop's reference;
+//! * `approach.rs`: the approach's plan and its slowdown;
+//! * `search.rs`: the hole search ([`SpiralSearch`]);
+//! * `safety.rs`: the watchdog, the hold clock and the torque-rate limit;
+//! * `limiter.rs`: the torque limiter (the QP and torque-aware timing);
+//! * `contact_name.rs`: contacts by name ([`UnknownContact`]).
 
 pub mod approach;
 mod builder;
+mod contact_name;
 mod controller;
+mod filter;
+mod force_source;
+mod forces;
 mod law;
 mod limiter;
 mod path_variable;
+mod reference;
 mod safety;
 mod search;
-mod sensing;
+pub mod stage;
 
-pub(crate) use builder::find_contact;
-pub use builder::{
-    CutOff, DrcBuilder, DrcError, NeedsTorque, SearchFault, SearchSettings, SensorFault,
-    UnknownContact, LAW_CHECK_FORCE,
-};
-pub use controller::{DelayMode, DrcController, DrcSignals, SafetyReport, SetLawError};
+pub use builder::{CutOff, DrcBuilder, DrcError, NeedsTorque, SearchSettings, SensorFault};
+pub(crate) use contact_name::find_contact;
+pub use contact_name::UnknownContact;
+pub use controller::{DrcController, DrcSignals, SafetyReport, SetLawError};
+pub use force_source::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
+pub use reference::DelayMode;
 pub use safety::{
     HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,
     WatchdogSettings, STALLED_RATE,
 };
+pub use search::SearchFault;
 pub use search::SpiralSearch;
-pub use sensing::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
+pub use stage::ForceStage;
 
 /// A cut-off for the DRC's optional low-pass on the measured forces
 /// (`drc.force_filter`, [`DrcBuilder::force_filter`]), Hz. It also removes
@@ -65,5 +94,7 @@ pub const RECOMMENDED_FORCE_FILTER_HZ: f64 = 50.0;
 /// contact stable (a 2·10⁴ N/m press without damping chatters at 5 N with
 /// it, and is stable up to 1.25 N without it).
 pub const RECOMMENDED_RATE_FILTER_HZ: f64 = 20.0;
-pub use law::{check_law, Deadband, DelayLaw, LawConfig, LawError, Linear, Saturating};
-pub use path_variable::PathVariable;
+pub use law::{
+    check_law, Deadband, DelayLaw, LawConfig, LawError, Linear, Saturating, LAW_CHECK_FORCE,
+};
+pub use path_variable::{DelayState, PathVariable};

@@ -62,3 +62,50 @@ impl PathVariable {
         self.delay += rate * dt;
     }
 }
+
+/// The path variable and delay as the DRC's first stage: the path's start
+/// time `t₀`, the delay law of each contact (by contact index; `None`: the
+/// contact does not delay the path), and its state block, the delay `T`.
+#[derive(Clone, Debug)]
+pub(super) struct Delay {
+    pub(super) start_time: f64,
+    pub(super) laws: Vec<Option<Box<dyn super::DelayLaw>>>,
+    pub(super) block: super::stage::Block,
+}
+
+impl Delay {
+    /// The stage, with `T` the next state of `layout`.
+    pub(super) fn new(
+        start_time: f64,
+        laws: Vec<Option<Box<dyn super::DelayLaw>>>,
+        layout: &mut super::stage::StateLayout,
+    ) -> Self {
+        Self {
+            start_time,
+            laws,
+            block: layout.block(1),
+        }
+    }
+
+    /// The path variable at the controller's `state`.
+    #[inline]
+    pub(super) fn at(&self, state: &[f64]) -> PathVariable {
+        PathVariable::with_delay(self.start_time, self.block.of(state)[0])
+    }
+
+    /// Writes `Ṫ`.
+    #[inline]
+    pub(super) fn set_rate(&self, rate: f64, state_rate: &mut [f64]) {
+        self.block.of_mut(state_rate)[0] = rate;
+    }
+}
+
+/// Where the DRC keeps its delay `T` and when its path started
+/// (`l = t − start_time − T`): [`DrcController::delay_state`](super::DrcController::delay_state).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DelayState {
+    /// Index of `T` in the controller's internal state.
+    pub index: usize,
+    /// Path start time `t₀`, s.
+    pub start_time: f64,
+}

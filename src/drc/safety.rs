@@ -375,3 +375,110 @@ impl TorqueRateLimit {
         hit
     }
 }
+
+/// The torque-rate limit as a DRC stage: the limit, its state block (the
+/// previous command `τ_p`, one per joint, then the started flag `s`) and
+/// the ticks it clamped.
+#[derive(Clone, Debug)]
+pub(super) struct TorqueRate {
+    pub(super) limit: TorqueRateLimit,
+    pub(super) hits: u64,
+    block: super::stage::Block,
+}
+
+impl TorqueRate {
+    /// The stage on `nv` joints, its `nv + 1` states next in `layout`.
+    pub(super) fn new(
+        limit: TorqueRateLimit,
+        nv: usize,
+        layout: &mut super::stage::StateLayout,
+    ) -> Self {
+        Self {
+            limit,
+            hits: 0,
+            block: layout.block(nv + 1),
+        }
+    }
+
+    /// The limit on the command `tau`, against the previous command `τ_p`
+    /// (whose rate it writes); on the first tick against the gravity torque
+    /// at the measured `q`, what an arm holding itself already applies.
+    pub(super) fn shape(
+        &mut self,
+        (model, data): (&crate::model::Model, &mut crate::Data),
+        q: &[f64],
+        state: &[f64],
+        tau: &mut DVector<f64>,
+        state_rate: &mut [f64],
+    ) -> Result<(), crate::control::ControlError> {
+        let limit = self.limit;
+        let (previous, started) = self.block.of(state).split_at(tau.len());
+        let first = started[0] < 0.5;
+        let hit = if first {
+            let g = crate::dynamics::gravity_torques(model, data, q)?;
+            limit.apply(g.as_slice(), tau)
+        } else {
+            limit.apply(previous, tau)
+        };
+        if hit {
+            self.hits += 1;
+        }
+        let (rates, started_rate) = self.block.of_mut(state_rate).split_at_mut(tau.len());
+        for ((r, t), p) in rates.iter_mut().zip(tau.iter()).zip(previous) {
+            *r = (t - p) / limit.period;
+        }
+        started_rate[0] = if first { 1.0 / limit.period } else { 0.0 };
+        Ok(())
+    }
+}
+
+/// The hold clock as a DRC stage: its one state, the held time `H` (the
+/// on-time clock `t − t₀ − H` stops while the path is held, and runs
+/// slower in the approach's band). Declared when anything can hold or
+/// slow the path: a wrist sensor, a watchdog trigger, a hole search or an
+/// approach.
+#[derive(Clone, Copy, Debug)]
+pub(super) struct HoldClock {
+    block: super::stage::Block,
+}
+
+impl HoldClock {
+    /// The clock, `H` the next state of `layout`.
+    pub(super) fn new(layout: &mut super::stage::StateLayout) -> Self {
+        Self {
+            block: layout.block(1),
+        }
+    }
+
+    /// `H` at `state`.
+    #[inline]
+    pub(super) fn held_time(&self, state: &[f64]) -> f64 {
+        self.block.of(state)[0]
+    }
+
+    /// Writes `Ḣ`: 1 while held, else `1 − slow_on`, the approach's
+    /// slowdown of the plan's own clock. Returns `H`.
+    #[inline]
+    pub(super) fn tick(
+        &self,
+        hold: bool,
+        slow_on: f64,
+        state: &[f64],
+        state_rate: &mut [f64],
+    ) -> f64 {
+        self.block.of_mut(state_rate)[0] = if hold { 1.0 } else { 1.0 - slow_on };
+        self.held_time(state)
+    }
+}
+
+/// The safety stage: the watchdog, the hold clock (when anything can hold
+/// or slow the path) and the torque-rate limit (when set).
+#[derive(Clone, Debug)]
+pub(super) struct Safety {
+    /// The watchdog (no trigger set: never holds).
+    pub(super) watchdog: Watchdog,
+    /// The hold clock `H`.
+    pub(super) clock: Option<HoldClock>,
+    /// The torque-rate limit.
+    pub(super) torque_rate: Option<TorqueRate>,
+}

@@ -2,7 +2,7 @@
 //!
 //! (how it works is on the type).
 
-use super::builder::SearchFault;
+use super::contact_name::UnknownContact;
 use nalgebra::Vector3;
 
 /// A spiral hole search across the insertion axis, driven by the delay.
@@ -36,6 +36,32 @@ pub struct SpiralSearch {
     radius: f64,
     /// The contacts whose delay drives the search, by index.
     pub(super) contacts: Vec<usize>,
+}
+
+/// What is wrong with the search's settings.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum SearchFault {
+    /// A setting that must be finite and positive (`pitch`, `speed`, `radius`).
+    #[error("{name} = {value} must be finite and positive")]
+    NotPositive {
+        /// Which.
+        name: &'static str,
+        /// Its value.
+        value: f64,
+    },
+    /// An axis that is zero or not finite.
+    #[error("axis must be a finite non-zero vector")]
+    Axis,
+    /// No contact to drive it.
+    #[error("needs at least one contact to drive it")]
+    NoContacts,
+    /// A contact the controller does not have.
+    #[error("contact: {0}")]
+    UnknownContact(UnknownContact),
+    /// A contact without a delay law.
+    #[error("contact '{0}' has no delay law, so it cannot drive the search")]
+    NoLaw(String),
 }
 
 /// Newton steps of the arc-length inversion (from above on a convex
@@ -134,6 +160,55 @@ impl SpiralSearch {
     /// Its speed along the spiral, m/s of search.
     pub fn speed(&self) -> f64 {
         self.speed
+    }
+}
+
+/// The hole search as a DRC stage: the spiral and its state block, the
+/// phase `σ`.
+#[derive(Clone, Debug)]
+pub(super) struct Search {
+    pub(super) spiral: SpiralSearch,
+    block: super::stage::Block,
+}
+
+impl Search {
+    /// The stage, with `σ` the next state of `layout`.
+    pub(super) fn new(spiral: SpiralSearch, layout: &mut super::stage::StateLayout) -> Self {
+        Self {
+            spiral,
+            block: layout.block(1),
+        }
+    }
+
+    /// The search's part of a tick at time `t`: `σ̇` is `rate`, the delay
+    /// rate of the contacts that drive it (those the laws see: with a wrist
+    /// sensor, the sensed one; with the force filter, their filtered
+    /// forces'), zero while held or once the spiral has reached its radius
+    /// (which trips `watchdog`); the spiral's offset is added to the
+    /// reference. Returns the offset.
+    pub(super) fn apply(
+        &self,
+        (t, rate, hold): (f64, f64, bool),
+        (state, state_rate): (&[f64], &mut [f64]),
+        reference: &mut crate::control::TaskReference,
+        watchdog: &mut super::safety::Watchdog,
+    ) -> Vector3<f64> {
+        let search = &self.spiral;
+        let sigma = self.block.of(state)[0];
+        let (offset, tangent) = search.offset(sigma);
+        let exhausted = offset.norm() >= search.radius();
+        let rate = if !hold && !exhausted { rate } else { 0.0 };
+        if exhausted {
+            let reason = super::HoldReason::SearchExhausted {
+                radius: search.radius(),
+                searched: search.speed() * sigma,
+            };
+            watchdog.raise(t, reason);
+        }
+        self.block.of_mut(state_rate)[0] = rate;
+        reference.position += offset;
+        reference.velocity += tangent * (search.speed() * rate);
+        offset
     }
 }
 

@@ -571,8 +571,8 @@ impl Scenario {
         &self,
         model: &Model,
         frame: crate::model::FrameId,
-    ) -> Result<crate::sensor::ToolLoad, ScenarioError> {
-        let none = crate::sensor::ToolLoad {
+    ) -> Result<crate::sensor_processing::ToolLoad, ScenarioError> {
+        let none = crate::sensor_processing::ToolLoad {
             mass: 0.0,
             com: Vector3::zeros(),
         };
@@ -605,7 +605,7 @@ impl Scenario {
             ));
         }
         let com = world_sensor.inverse_transform_point(&world_tool.transform_point(&com_tool));
-        Ok(crate::sensor::ToolLoad { mass: t.mass, com })
+        Ok(crate::sensor_processing::ToolLoad { mass: t.mass, com })
     }
 
     /// The frame `name` of `model` (the tool frame without one), its
@@ -640,7 +640,7 @@ impl Scenario {
                 let mut settings = crate::sim::SensorSettings::new(frame);
                 settings.load = self.tool_load(model, frame)?;
                 if let Some(b) = spec.bias {
-                    settings.bias = crate::sensor::Wrench::from_array(b);
+                    settings.bias = crate::sensor_processing::Wrench::from_array(b);
                 }
                 settings.noise_force = spec.noise_force.unwrap_or(0.0);
                 settings.noise_torque = spec.noise_torque.unwrap_or(0.0);
@@ -687,7 +687,7 @@ impl Scenario {
         let mut sensing = crate::drc::ForceSensing::new(&contact, frame);
         if ds.compensate_tool.unwrap_or(true) {
             let known = self.tool_load(model, frame)?;
-            sensing.tool = crate::sensor::ToolLoad {
+            sensing.tool = crate::sensor_processing::ToolLoad {
                 mass: ds.tool_mass.unwrap_or(known.mass),
                 com: ds.tool_com.map(v3).unwrap_or(known.com),
             };

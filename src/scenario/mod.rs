@@ -252,7 +252,7 @@ impl Scenario {
             loaded: Default::default(),
         };
         // The spec's tree has the file's paths (and finite defaults).
-        let tree = set::tree_of(&me.spec).map_err(|r| me.field_error("scenario", r))?;
+        let tree = write::tree_of(&me.spec).map_err(|r| me.field_error("scenario", r))?;
         if let Some((field, x)) = numbers::first_non_finite(&tree, &crate::field::FieldPath::root())
         {
             return Err(me.field_error(field.to_string(), Rule::not_finite(x)));

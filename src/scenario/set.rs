@@ -16,6 +16,7 @@
 use serde::Deserialize;
 use toml::Value;
 
+use super::write::tree_of;
 use super::{numbers, Rule, Scenario, ScenarioError, ScenarioSpec};
 use crate::field::{FieldPath, Segment};
 
@@ -128,11 +129,6 @@ fn get_in<'a>(mut v: &'a Value, steps: &[Segment]) -> Option<&'a Value> {
         };
     }
     Some(v)
-}
-
-/// The spec as its tree, every default filled in.
-pub(super) fn tree_of(spec: &ScenarioSpec) -> Result<Value, Rule> {
-    Value::try_from(spec).map_err(|e| Rule::NoToml(Box::new(e)))
 }
 
 impl Scenario {

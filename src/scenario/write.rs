@@ -13,8 +13,7 @@
 use toml::Value;
 use toml_edit::{DocumentMut, Item, TableLike};
 
-use super::set::tree_of;
-use super::ScenarioSpec;
+use super::{Rule, ScenarioSpec};
 
 /// `spec` written into the document of `source` (the text it was loaded
 /// from, which parsed then): `source` itself where nothing changed.
@@ -138,6 +137,11 @@ fn value_of(v: &Value) -> toml_edit::Value {
             t.iter().map(|(k, x)| (k.as_str(), value_of(x))).collect(),
         ),
     }
+}
+
+/// The spec as its tree, every default filled in.
+pub(super) fn tree_of(spec: &ScenarioSpec) -> Result<Value, Rule> {
+    Value::try_from(spec).map_err(|e| Rule::NoToml(Box::new(e)))
 }
 
 #[cfg(test)]

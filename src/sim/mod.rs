@@ -114,7 +114,7 @@ mod error;
 mod integrate;
 pub mod plant;
 mod recorder;
-pub mod sensor;
+pub mod sensor_model;
 pub mod servo;
 mod settings;
 mod simulator;
@@ -126,7 +126,7 @@ pub use plant::{
     Payload, PlantError, PlantModel, PlantModelError, PlantSettings, StopHits, MAX_LATENCY,
 };
 pub use recorder::{Observer, Recorder, Signal, SignalGroup, SimSample};
-pub use sensor::SensorSettings;
+pub use sensor_model::SensorSettings;
 pub use servo::ServoSettings;
 pub use settings::{ContactIntegration, ControlRate, Integrator, SimSettings};
 pub use simulator::Simulator;

@@ -5,7 +5,7 @@
 use nalgebra::{DMatrix, DVector};
 
 use super::plant::{Actuator, PlantSettings, StopHits};
-use super::sensor::{SensorModel, SensorSettings};
+use super::sensor_model::{SensorModel, SensorSettings};
 use super::servo::Servo;
 use super::settings::{check_duration, check_substeps, steps_per_control};
 use super::stiff::Numerics;
@@ -14,7 +14,7 @@ use crate::contact::ContactModel;
 use crate::control::{CommandKind, ContactMeasurement, ControlError, ControlInput, Controller};
 use crate::dynamics;
 use crate::model::Model;
-use crate::sensor::WrenchSample;
+use crate::sensor_processing::WrenchSample;
 use crate::Data;
 
 /// The controller of [`Simulator::step_plant`]: the torque is already in

@@ -235,3 +235,66 @@ apply = "offset"
 [success]
 force_tolerance = 0.002
 "#;
+
+/// The paper's rig with the surface there from the start (contact planned
+/// at l = 0, as in its section 2) for long enough to settle.
+pub fn paper_settling(alpha: f64, ke: f64) -> delayref::paper::PaperParams {
+    delayref::paper::PaperParams {
+        alpha,
+        ke,
+        contact_start: 0.0,
+        contact_end: 40.0,
+        duration: 40.0,
+        path_duration: 100.0,
+        ..delayref::paper::PaperParams::default()
+    }
+}
+
+/// One frictionless press of `force` N on contact `contact`, whose outward
+/// normal is −x (the paper rig's surface), at the origin.
+pub fn press_x(contact: usize, force: f64) -> [delayref::control::ContactMeasurement; 1] {
+    [delayref::control::ContactMeasurement {
+        contact,
+        normal_force: force,
+        normal: -nalgebra::Vector3::x(),
+        point: nalgebra::Vector3::zeros(),
+        force: -nalgebra::Vector3::x() * force,
+    }]
+}
+
+/// The paper's rig, its path (`speed · path_duration` along x from the
+/// origin) and its task-space PD, as library objects.
+pub fn paper_parts(
+    p: &delayref::paper::PaperParams,
+) -> (
+    delayref::Model,
+    Box<dyn delayref::path::Path>,
+    Box<dyn delayref::control::InnerLoop>,
+) {
+    use delayref::control::{TaskPd, TaskPdGains};
+    let model = delayref::paper::model(p.m, p.c).unwrap();
+    let tool = model.frame_id("tool").unwrap();
+    let inner = TaskPd::new(&model, tool, TaskPdGains::position(p.kp, p.kd)).unwrap();
+    let path = delayref::path::StraightLine::new(
+        nalgebra::Vector3::zeros(),
+        nalgebra::Vector3::new(p.speed * p.path_duration, 0.0, 0.0),
+        p.path_duration,
+        nalgebra::Matrix3::identity(),
+    )
+    .unwrap();
+    (model, Box::new(path), Box::new(inner))
+}
+
+/// The paper rig's controller input at t = 1 s, q = q̇ = 0.1, with
+/// `contacts` and no wrench.
+pub fn sdof_input(
+    contacts: &[delayref::control::ContactMeasurement],
+) -> delayref::control::ControlInput<'_> {
+    delayref::control::ControlInput {
+        t: 1.0,
+        q: &[0.1],
+        v: &[0.1],
+        contacts,
+        wrench: None,
+    }
+}

@@ -3,7 +3,7 @@
 use delayref::cell::Cell;
 use delayref::control::Controller;
 use delayref::drc::DrcController;
-use delayref::robot::{LoopRunner, LoopSettings, SimulatedRobot};
+use delayref::robot_interface::{LoopRunner, LoopSettings, SimulatedRobot};
 
 /// A fresh simulated robot, a reset copy of the cell's DRC and a runner
 /// for `ticks` ticks at 1 kHz sized for both.

@@ -8,7 +8,7 @@ use std::path::{Path, PathBuf};
 use nalgebra::{DVector, Vector3};
 use serde::Serialize;
 
-use super::scene::{floats, quaternion};
+use super::encode::{floats, quaternion};
 use super::{ReplayError, ReplayOptions};
 use delayref::cell::Cell;
 use delayref::scenario::{Scenario, RESOLVED_FILE};

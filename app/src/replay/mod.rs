@@ -24,6 +24,7 @@
 //! `vendor/three-0.147.0` (its README says why that release), inlined with
 //! the viewer (`viewer.js`) and the scene as JSON.
 
+mod encode;
 mod frames;
 pub mod mesh;
 mod page;

@@ -3,6 +3,7 @@
 
 use std::path::Path;
 
+use super::encode;
 use super::frames::Run;
 use super::scene::{self, Scene};
 use super::{ReplayError, ReplayOptions};
@@ -87,7 +88,7 @@ pub(super) fn page(
         shapes,
         meshes,
         objects,
-        planned: scene::floats(planned),
+        planned: encode::floats(planned),
         extent: (3.0 * reach).clamp(0.4, 2.0),
         // The largest force drawn 15 cm long.
         newton: if peak > 0.0 { 0.15 / peak } else { 0.01 },

@@ -2,10 +2,10 @@
 //! the environment, the planned path, and per run the frames
 //! ([`super::frames`]).
 
-use base64::Engine as _;
 use nalgebra::{UnitQuaternion, Vector3};
 use serde::Serialize;
 
+use super::encode::{floats, quaternion};
 use super::mesh;
 use delayref::contact::{EnvObject, EnvShape};
 use delayref::model::{Geometry, Model};
@@ -67,21 +67,6 @@ pub(super) struct Object {
     pub quaternion: [f64; 4],
     /// `[start, end)` when the object exists only then, s.
     pub active: Option<[f64; 2]>,
-}
-
-/// base64 of `values` as little-endian f32.
-pub(super) fn floats(values: impl IntoIterator<Item = f64>) -> String {
-    let bytes: Vec<u8> = values
-        .into_iter()
-        .flat_map(|v| (v as f32).to_le_bytes())
-        .collect();
-    base64::engine::general_purpose::STANDARD.encode(bytes)
-}
-
-/// `(x, y, z, w)` of a rotation matrix.
-pub(super) fn quaternion(pose: &Se3) -> [f64; 4] {
-    let q = UnitQuaternion::from_matrix(&pose.rotation);
-    [q.i, q.j, q.k, q.w]
 }
 
 /// The model's collision shapes, the meshes they name, and a warning for

@@ -1,23 +1,9 @@
 //! `α_max` and the latency margin: the fixed point continued along α and
 //! along an added actuator latency, and where `|z|_max` reaches 1.
 
-use super::fixed::{linearize, Linearized};
+use super::fixed::{linearize, radius_at, Linearized};
 use super::{LatencyMargin, SampledError, SampledOptions, TickMap};
 use crate::cell::Cell;
-
-/// `|z|_max` at law scale `scale`, continuing the fixed point from `guess`.
-pub(super) fn radius_at(
-    map: &mut TickMap,
-    base: &Cell,
-    scale: f64,
-    guess: &[f64],
-) -> Result<Option<Linearized>, SampledError> {
-    let mut scaled = base.clone();
-    scaled.scale_alphas(scale)?;
-    *map.base_mut() = scaled;
-    map.refresh();
-    linearize(map, guess)
-}
 
 /// `α_max` by a scan up and down from α, continuing the fixed point, and
 /// bisection of the first crossing; the curve `[α, |z|_max]`.

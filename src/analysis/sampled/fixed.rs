@@ -4,7 +4,6 @@
 
 use nalgebra::{DMatrix, Vector3};
 
-use super::bound::radius_at;
 use super::operating::{OperatingKind, Run};
 use super::{multipliers, spectral_radius, Multiplier, SampledError, SampledOptions, TickMap};
 use crate::cell::Cell;
@@ -200,4 +199,18 @@ pub(super) fn robust_fixed_point(
     *map.base_mut() = base;
     map.refresh();
     Ok(found)
+}
+
+/// `|z|_max` at law scale `scale`, continuing the fixed point from `guess`.
+pub(super) fn radius_at(
+    map: &mut TickMap,
+    base: &Cell,
+    scale: f64,
+    guess: &[f64],
+) -> Result<Option<Linearized>, SampledError> {
+    let mut scaled = base.clone();
+    scaled.scale_alphas(scale)?;
+    *map.base_mut() = scaled;
+    map.refresh();
+    linearize(map, guess)
 }

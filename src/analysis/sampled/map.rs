@@ -51,7 +51,7 @@ impl TickMap {
     /// tick), allowing `budget` evaluations in all.
     pub fn new(mut base: Cell, ticks: usize, budget: u64) -> Result<Self, SampledError> {
         let nv = base.model().nv();
-        let delay = base.controller().delay_state().ok_or(SampledError::NoLaw)?;
+        let delay = base.controller().delay_state();
         let mut buffer = Vec::new();
         let (sim, c) = base.parts_mut();
         sim.read_tick_state(c, &mut buffer);

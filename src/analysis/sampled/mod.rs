@@ -444,7 +444,7 @@ fn rigid_gains(map: &mut TickMap, w: &[f64]) -> Option<Vec<RigidContactGain>> {
     let nv = cell.model().nv();
     let (sim, c) = cell.parts_mut();
     let mut x = w.to_vec();
-    x[map.path_index()] = map.time() - c.delay_state()?.start_time - w[map.path_index()];
+    x[map.path_index()] = map.time() - c.delay_state().start_time - w[map.path_index()];
     sim.write_tick_state(c, &x);
     sim.run_tick(c).ok()?;
     let n = 2 * nv + c.state_len();

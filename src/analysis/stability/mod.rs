@@ -46,7 +46,6 @@ use nalgebra::{DMatrix, DVector};
 
 use super::linearize::{eigenvalues, AnalysisError, DrcClosedLoop};
 use crate::cell::{Cell, CellError};
-use crate::control::Controller;
 use crate::sim::{Observer, SimSample};
 
 #[cfg(feature = "plot")]

@@ -77,10 +77,7 @@ pub fn rigid_contact_gains(
         crate::sim::ControlRate::Continuous => cell.simulator().settings().dt,
     };
     let nv = cell.model().nv();
-    let delay = cell
-        .controller()
-        .delay_state()
-        .ok_or(StabilityError::NoLaw)?;
+    let delay = cell.controller().delay_state();
     let mut x = eq.state.clone();
     x[2 * nv + delay.index] = eq.t - delay.start_time - eq.state[2 * nv + delay.index];
     let mut xdot = vec![0.0; x.len()];

@@ -221,10 +221,7 @@ fn refine_from_run(
     settled: bool,
 ) -> Result<(Cell, Equilibrium), StabilityError> {
     let nv = cell.model().nv();
-    let delay = cell
-        .controller()
-        .delay_state()
-        .ok_or(StabilityError::NoLaw)?;
+    let delay = cell.controller().delay_state();
     let mut guess = x.to_vec();
     // The simulation holds the delay T; the autonomous coordinates hold l = t − t₀ − T.
     guess[2 * nv + delay.index] = t - delay.start_time - x[2 * nv + delay.index];
@@ -294,10 +291,7 @@ pub(super) fn refine(
     guess: &[f64],
 ) -> Result<(Cell, Equilibrium), StabilityError> {
     let nv = cell.model().nv();
-    let delay = cell
-        .controller()
-        .delay_state()
-        .ok_or(StabilityError::NoLaw)?;
+    let delay = cell.controller().delay_state();
     let to_sim = |w: &[f64]| {
         let mut x = w.to_vec();
         x[2 * nv + delay.index] = t - delay.start_time - w[2 * nv + delay.index];

@@ -2,7 +2,7 @@
 //! sensor would report, with its bias, noise, bandwidth, latency, rate and
 //! range.
 //!
-//! **Sign convention** (that of [`crate::sensor`], ATI's and UR's): the
+//! **Sign convention** (that of [`crate::sensor_processing`], ATI's and UR's): the
 //! reading is the wrench the tool side applies to the sensor, in the
 //! sensor's frame, torques about its origin. With `R` the sensor's
 //! `world_from_sensor` rotation, `p_s` its origin, the contact forces `f_i`
@@ -24,7 +24,7 @@ use nalgebra::Vector3;
 
 use crate::control::ContactMeasurement;
 use crate::model::FrameId;
-use crate::sensor::{ToolLoad, Wrench, WrenchSample};
+use crate::sensor_processing::{ToolLoad, Wrench, WrenchSample};
 use crate::spatial::Se3;
 
 /// `[sensor]`: a wrist force/torque sensor. Defaults ([`SensorSettings::new`]):
@@ -194,7 +194,7 @@ impl SensorModel {
             for v in a.iter_mut() {
                 f(v);
             }
-            out.wrench = crate::sensor::Wrench::from_array(a);
+            out.wrench = crate::sensor_processing::Wrench::from_array(a);
         }
     }
 

@@ -1,5 +1,7 @@
-//! A wrist force/torque sensor as the DRC's force signal: the processing
-//! chain of [`crate::sensor`] run inside the controller's tick.
+//! The force-sensing stage: the force the DRC's laws see, from the exact
+//! contacts the caller measured or from a wrist force/torque sensor, whose
+//! processing chain ([`crate::sensor_processing`]) runs inside the
+//! controller's tick. A future joint-torque estimate is a third source.
 
 use nalgebra::Vector3;
 
@@ -7,7 +9,7 @@ use super::safety::{HoldReason, Watchdog};
 use crate::control::{ContactMeasurement, ControlError, ControlInput};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
-use crate::sensor::{ForceChain, SensorError, ToolLoad};
+use crate::sensor_processing::{ForceChain, SensorError, ToolLoad};
 use crate::Data;
 
 /// How the DRC turns a wrist sensor's wrench into a contact's normal force
@@ -182,4 +184,31 @@ impl Sensing {
             force,
         }))
     }
+}
+
+/// The force-sensing stage's tick: the contacts the laws see (the measured
+/// ones, or the sensor's one, written into `sensed`) and whether the
+/// sensor's tare is still taking readings. A sensor's reason to hold is
+/// raised on `watchdog`.
+pub(super) fn read<'a>(
+    sensing: Option<&mut Sensing>,
+    (model, data): (&Model, &mut Data),
+    input: &'a ControlInput,
+    watchdog: &mut Watchdog,
+    sensed: &'a mut [ContactMeasurement; 1],
+) -> Result<(&'a [ContactMeasurement], bool), ControlError> {
+    let Some(s) = sensing else {
+        return Ok((input.contacts, false));
+    };
+    Ok(match s.read(model, data, input, watchdog)? {
+        Sensed::Taring => (&[], true),
+        Sensed::Force(m) => {
+            sensed[0] = m;
+            (&sensed[..], false)
+        }
+        Sensed::Hold(reason) => {
+            watchdog.raise(input.t, reason);
+            (&[], false)
+        }
+    })
 }

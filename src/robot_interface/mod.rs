@@ -30,7 +30,7 @@ pub use runner::{DeadlineStats, LoopRunner, LoopSettings, RunnerError, TickSampl
 pub use simulated::SimulatedRobot;
 
 use crate::control::{CommandKind, ContactMeasurement};
-use crate::sensor::WrenchSample;
+use crate::sensor_processing::WrenchSample;
 
 /// What a robot reports each cycle (joint order, SI). Preallocated by its
 /// owner ([`RobotState::new`]); reading into it allocates nothing.
