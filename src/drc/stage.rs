@@ -119,6 +119,39 @@ impl StateLayout {
 /// `state` and `state_rate` are that block's. It must write every rate of
 /// its block each tick (in [`begin`](Self::begin)), allocate nothing and be
 /// deterministic, as the rest of the controller.
+///
+/// A stage that halves every force, added in one line:
+/// ```
+/// use delayref::control::{ContactMeasurement, ControlInput, Controller, TaskPd, TaskPdGains};
+/// use delayref::drc::{DrcController, ForceStage, Linear};
+/// use delayref::path::StraightLine;
+/// use nalgebra::{DVector, Matrix3, Vector3};
+///
+/// #[derive(Clone, Debug)]
+/// struct Half;
+/// impl ForceStage for Half {
+///     fn force(&mut self, _: &ContactMeasurement, f: f64, _: &[f64], _: &mut [f64]) -> f64 {
+///         0.5 * f
+///     }
+/// }
+///
+/// let model = delayref::Model::from_urdf_str(delayref::robots::PAPER_SDOF_URDF).unwrap();
+/// let tool = model.frame_id("tool").unwrap();
+/// let inner = TaskPd::new(&model, tool, TaskPdGains::position(4000.0, 370.0)).unwrap();
+/// let path = StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, Matrix3::identity()).unwrap();
+/// let mut drc = DrcController::builder(&model, Box::new(path), Box::new(inner))
+///     .contacts(["surface"])
+///     .law("surface", Box::new(Linear::new(1.0).unwrap()))
+///     .force_stage(Box::new(Half))
+///     .build()
+///     .unwrap();
+/// let touch = [ContactMeasurement { contact: 0, normal_force: 0.5, normal: -Vector3::x(),
+///     point: Vector3::zeros(), force: -Vector3::x() * 0.5 }];
+/// let (mut tau, mut rate) = (DVector::zeros(1), [0.0]);
+/// let input = ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None };
+/// drc.update(&input, &[0.0], &mut tau, &mut rate).unwrap();
+/// assert_eq!(rate[0], 0.25); // Ṫ = α · F/2
+/// ```
 pub trait ForceStage: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     /// The number of continuous states it keeps (none by default).
     fn state_len(&self) -> usize {

@@ -81,6 +81,83 @@ fn surface_of(
     })
 }
 
+/// A path's own error at the field it names.
+fn geo(x: crate::path::PathError) -> FieldError {
+    (x.name().to_string(), Reason::from(x))
+}
+
+/// The end orientation of `end_rpy` (roll, pitch, yaw about x, y, z), or
+/// `r0` when there is none.
+fn end_rot(rpy: &Option<[f64; 3]>, r0: Matrix3<f64>) -> Matrix3<f64> {
+    rpy.map(|a| Se3::from_rpy_xyz(a, [0.0; 3]).rotation)
+        .unwrap_or(r0)
+}
+
+/// `curve` timed by `timing`, its orientation from `r0` to `r1`.
+fn timed(
+    curve: Curve,
+    timing: &TimingSpec,
+    r0: Matrix3<f64>,
+    r1: Matrix3<f64>,
+) -> Result<Box<dyn Path>, FieldError> {
+    let t = Scenario::timing(timing, curve.length())?;
+    Ok(Box::new(TimedPath::new(curve, t, r0, r1).map_err(geo)?))
+}
+
+/// `path.type = "raster"`: the rows in the plane `(origin, u, v)` of
+/// `(width, height, spacing)`, blended at the corners, and from the tool
+/// down to the first corner when `approach_height` is positive.
+fn raster(
+    (origin, u, v): (Vector3<f64>, Vector3<f64>, Vector3<f64>),
+    (width, height, spacing): (f64, f64, f64),
+    approach_height: f64,
+    tool: &Se3,
+) -> Result<Curve, FieldError> {
+    let (corners, step) =
+        Curve::raster_waypoints(origin, u, v, width, height, spacing).map_err(geo)?;
+    let blend = 0.5 * step * (1.0 - 1e-9);
+    if approach_height > 0.0 {
+        let n = u.cross(&v).normalize();
+        let mut pts = vec![tool.translation, origin + n * approach_height];
+        pts.extend(corners);
+        Curve::polyline(&pts, blend.min(0.5 * approach_height)).map_err(geo)
+    } else {
+        Curve::polyline(&corners, blend).map_err(geo)
+    }
+}
+
+/// `path.type = "surface_polyline"`: the waypoints `(u, v)` on the surface
+/// named `surface` among `objects` (the tool at `tool`), pressed
+/// `(depth, approach_height, tool_tilt)`, timed by `(timing, start_time)`.
+fn surface_polyline(
+    (surface, objects, tool): (&SurfaceSpec, &[EnvObject], &Vector3<f64>),
+    waypoints: &[[f64; 2]],
+    blend_radius: f64,
+    press: (f64, f64, Option<[f64; 3]>),
+    timing: (&TimingSpec, f64),
+) -> Result<(Box<dyn Path>, f64), FieldError> {
+    if waypoints.len() < 2 {
+        let got = waypoints.len();
+        return Err(("waypoints".into(), Rule::TooFew { need: 2, got }.into()));
+    }
+    if let Some(i) = waypoints.iter().position(|w| !finite_all(w)) {
+        let values = waypoints[i].to_vec();
+        return Err((format!("waypoints[{i}]"), Rule::NotFinite { values }.into()));
+    }
+    let range = |k: usize| {
+        let it = waypoints.iter().map(|w| w[k]);
+        [
+            it.clone().fold(f64::INFINITY, f64::min),
+            it.fold(f64::NEG_INFINITY, f64::max),
+        ]
+    };
+    let surface = surface_of(surface, objects, (range(0), range(1)), tool)?;
+    let (depth, approach_height, _) = press;
+    check_press(depth, approach_height)?;
+    let points = waypoints.iter().map(|w| Vector3::new(w[0], w[1], -depth));
+    SurfacePlan::new(points.collect(), blend_radius, press).boxed(surface, tool, timing)
+}
+
 /// The press and the approach of a path on a surface, checked.
 fn check_press(depth: f64, approach_height: f64) -> Result<(), FieldError> {
     if !(approach_height.is_finite() && approach_height > 0.0) {
@@ -1114,28 +1191,16 @@ impl Scenario {
         })
     }
 
-    // Long (about 130 lines): one match arm per `path.type`, each turning
-    // its fields into a curve; the arms share the timing and orientation
-    // closures above them.
+    /// The path of `p` from the tool's pose `tool`, and its start time; a
+    /// surface path's surface among `objects`. One arm per `path.type`;
+    /// the longer ones are methods of their own.
     fn path(
         &self,
         p: &PathSpec,
         tool: &Se3,
         objects: &[EnvObject],
     ) -> Result<(Box<dyn Path>, f64), FieldError> {
-        let geo = |x: crate::path::PathError| (x.name().to_string(), Reason::from(x));
         let r0 = tool.rotation;
-        let end_rot = |rpy: &Option<[f64; 3]>| {
-            rpy.map(|a| Se3::from_rpy_xyz(a, [0.0; 3]).rotation)
-                .unwrap_or(r0)
-        };
-        let timed = |curve: Curve,
-                     timing: &TimingSpec,
-                     r1: Matrix3<f64>|
-         -> Result<Box<dyn Path>, FieldError> {
-            let t = Self::timing(timing, curve.length())?;
-            Ok(Box::new(TimedPath::new(curve, t, r0, r1).map_err(geo)?))
-        };
         Ok(match p {
             PathSpec::Line {
                 start,
@@ -1143,29 +1208,7 @@ impl Scenario {
                 timing,
                 end_rpy,
                 start_time,
-            } => {
-                let (a, b) = (
-                    self.point(start, tool, "start")?,
-                    self.point(end, tool, "end")?,
-                );
-                // A constant-speed line with fixed orientation is the paper's g(l) = b·l exactly.
-                if let (TimingSpec::Constant { duration }, None) = (timing, end_rpy) {
-                    (
-                        Box::new(StraightLine::new(a, b, *duration, r0).map_err(
-                            |e| match e.name() {
-                                "duration" => ("timing.duration".to_string(), e.into()),
-                                _ => geo(e),
-                            },
-                        )?) as Box<dyn Path>,
-                        *start_time,
-                    )
-                } else {
-                    (
-                        timed(Curve::line(a, b).map_err(geo)?, timing, end_rot(end_rpy))?,
-                        *start_time,
-                    )
-                }
-            }
+            } => (self.line((start, end), tool, timing, end_rpy)?, *start_time),
             PathSpec::Polyline {
                 waypoints,
                 blend_radius,
@@ -1178,14 +1221,8 @@ impl Scenario {
                     .enumerate()
                     .map(|(i, w)| self.point(w, tool, &format!("waypoints[{i}]")))
                     .collect::<Result<Vec<_>, _>>()?;
-                (
-                    timed(
-                        Curve::polyline(&pts, *blend_radius).map_err(geo)?,
-                        timing,
-                        end_rot(end_rpy),
-                    )?,
-                    *start_time,
-                )
+                let curve = Curve::polyline(&pts, *blend_radius).map_err(geo)?;
+                (timed(curve, timing, r0, end_rot(end_rpy, r0))?, *start_time)
             }
             PathSpec::Arc {
                 center,
@@ -1196,14 +1233,8 @@ impl Scenario {
                 start_time,
             } => {
                 let a = self.point(start, tool, "start")?;
-                (
-                    timed(
-                        Curve::arc(v3(*center), v3(*axis), a, *angle).map_err(geo)?,
-                        timing,
-                        r0,
-                    )?,
-                    *start_time,
-                )
+                let curve = Curve::arc(v3(*center), v3(*axis), a, *angle).map_err(geo)?;
+                (timed(curve, timing, r0, r0)?, *start_time)
             }
             PathSpec::Raster {
                 origin,
@@ -1216,19 +1247,9 @@ impl Scenario {
                 timing,
                 start_time,
             } => {
-                let (corners, step) =
-                    Curve::raster_waypoints(v3(*origin), v3(*u), v3(*v), *width, *height, *spacing)
-                        .map_err(geo)?;
-                let blend = 0.5 * step * (1.0 - 1e-9);
-                let curve = if *approach_height > 0.0 {
-                    let n = v3(*u).cross(&v3(*v)).normalize();
-                    let mut pts = vec![tool.translation, v3(*origin) + n * *approach_height];
-                    pts.extend(corners);
-                    Curve::polyline(&pts, blend.min(0.5 * approach_height)).map_err(geo)?
-                } else {
-                    Curve::polyline(&corners, blend).map_err(geo)?
-                };
-                (timed(curve, timing, r0)?, *start_time)
+                let plane = (v3(*origin), v3(*u), v3(*v));
+                let curve = raster(plane, (*width, *height, *spacing), *approach_height, tool)?;
+                (timed(curve, timing, r0, r0)?, *start_time)
             }
             PathSpec::SurfaceRaster {
                 surface,
@@ -1276,31 +1297,9 @@ impl Scenario {
                 timing,
                 start_time,
             } => {
-                if waypoints.len() < 2 {
-                    let got = waypoints.len();
-                    return Err(("waypoints".into(), Rule::TooFew { need: 2, got }.into()));
-                }
-                if let Some(i) = waypoints.iter().position(|w| !finite_all(w)) {
-                    let values = waypoints[i].to_vec();
-                    return Err((format!("waypoints[{i}]"), Rule::NotFinite { values }.into()));
-                }
-                let range = |k: usize| {
-                    let it = waypoints.iter().map(|w| w[k]);
-                    [
-                        it.clone().fold(f64::INFINITY, f64::min),
-                        it.fold(f64::NEG_INFINITY, f64::max),
-                    ]
-                };
-                let surface =
-                    surface_of(surface, objects, (range(0), range(1)), &tool.translation)?;
-                check_press(*depth, *approach_height)?;
-                let points = waypoints.iter().map(|w| Vector3::new(w[0], w[1], -depth));
                 let press = (*depth, *approach_height, *tool_tilt);
-                SurfacePlan::new(points.collect(), *blend_radius, press).boxed(
-                    surface,
-                    &tool.translation,
-                    (timing, *start_time),
-                )?
+                let on = (surface, objects, &tool.translation);
+                surface_polyline(on, waypoints, *blend_radius, press, (timing, *start_time))?
             }
             PathSpec::ApproachInsert {
                 start,
@@ -1322,9 +1321,40 @@ impl Scenario {
                     *blend_radius,
                 )
                 .map_err(geo)?;
-                (timed(c, timing, r0)?, *start_time)
+                (timed(c, timing, r0, r0)?, *start_time)
             }
         })
+    }
+
+    /// `path.type = "line"`: a constant-speed line with fixed orientation is
+    /// the paper's `g(l) = b·l` exactly ([`StraightLine`]); any other timing
+    /// or an end orientation makes it a timed curve.
+    fn line(
+        &self,
+        (start, end): (&PointSpec, &PointSpec),
+        tool: &Se3,
+        timing: &TimingSpec,
+        end_rpy: &Option<[f64; 3]>,
+    ) -> Result<Box<dyn Path>, FieldError> {
+        let (a, b) = (
+            self.point(start, tool, "start")?,
+            self.point(end, tool, "end")?,
+        );
+        let r0 = tool.rotation;
+        if let (TimingSpec::Constant { duration }, None) = (timing, end_rpy) {
+            let line = StraightLine::new(a, b, *duration, r0).map_err(|e| match e.name() {
+                "duration" => ("timing.duration".to_string(), e.into()),
+                _ => geo(e),
+            })?;
+            Ok(Box::new(line))
+        } else {
+            timed(
+                Curve::line(a, b).map_err(geo)?,
+                timing,
+                r0,
+                end_rot(end_rpy, r0),
+            )
+        }
     }
 
     // About 100 lines: one match arm per `inner.type`.
