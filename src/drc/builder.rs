@@ -481,7 +481,6 @@ impl DrcBuilder {
             reference: Reference {
                 path: self.path,
                 mode: c.mode,
-                start_time: self.start_time,
             },
             delay,
             limiter,

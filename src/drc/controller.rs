@@ -45,8 +45,8 @@ struct Pace {
     torque_binds: bool,
     /// The hold clock `H`, s.
     held_time: f64,
-    /// The on-time clock `t − H`, s.
-    on_clock: f64,
+    /// The plan's own clock `t − H − t₀`, s.
+    on_time: f64,
     /// The path's point at the plan's own clock, when already sampled.
     on_time_point: Option<PathPoint>,
 }
@@ -344,7 +344,7 @@ impl DrcController {
             state_rate,
         )?;
         let stalled = !hold
-            && !self.reference.done(l, pace.on_clock)
+            && !self.reference.done(l, pace.on_time)
             && pace.ldot <= super::safety::STALLED_RATE;
         self.watch(input.t, stalled, &forces, l);
         self.signals = DrcSignals {
@@ -404,7 +404,7 @@ impl DrcController {
             ldot_reference,
             torque_binds: !hold && r <= force_ldot,
             held_time,
-            on_clock: t - held_time,
+            on_time: t - held_time - self.delay.start_time,
             on_time_point,
         }
     }
@@ -421,7 +421,7 @@ impl DrcController {
         state_rate: &mut [f64],
     ) -> (TaskReference, Vector3<f64>) {
         let mut reference = self.reference.at(
-            pace.on_clock,
+            pace.on_time,
             (l, g),
             pace.on_time_point,
             pace.ldot_reference,

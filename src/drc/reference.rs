@@ -37,26 +37,26 @@ pub enum DelayMode {
     SurfaceNormal,
 }
 
-/// The path, its start time and the delay mode.
+/// The path and the delay mode (the path's start time is the delay
+/// stage's, [`super::path_variable`]).
 #[derive(Clone, Debug)]
 pub(super) struct Reference {
     pub(super) path: Box<dyn Path>,
     pub(super) mode: DelayMode,
-    pub(super) start_time: f64,
 }
 
 impl Reference {
-    /// The reference at time `t` (the on-time clock: the hold's time taken
-    /// off) from the path's point `g` at the delayed path variable `l` and,
-    /// when already sampled, its point at the plan's own clock `t − t₀`
-    /// (`on_time`), with the path rate `ldot`: `x_d = g(l)`,
+    /// The reference at the plan's own clock `on_time = t − H − t₀` (the
+    /// hold's time taken off) from the path's point `g` at the delayed path
+    /// variable `l` and, when already sampled, its point at `on_time`
+    /// (`on_time_point`), with the path rate `ldot`: `x_d = g(l)`,
     /// `ẋ_d = g′(l) l̇`, `ẍ_d = g″(l) l̇²`, or its directional form.
     #[inline]
     pub(super) fn at(
         &self,
-        t: f64,
+        on_time: f64,
         (l, g): (f64, &PathPoint),
-        on_time: Option<PathPoint>,
+        on_time_point: Option<PathPoint>,
         ldot: f64,
     ) -> TaskReference {
         match self.mode {
@@ -69,11 +69,11 @@ impl Reference {
                 angular_acceleration: g.angular_acceleration * (ldot * ldot),
             },
             DelayMode::Directional { normal } => {
-                let on = on_time.unwrap_or_else(|| self.path.sample(t - self.start_time));
+                let on = on_time_point.unwrap_or_else(|| self.path.sample(on_time));
                 directional(&on, g, ldot, &normal)
             }
             DelayMode::SurfaceNormal => {
-                let split = self.path.split(t - self.start_time, l, ldot).unwrap_or(*g);
+                let split = self.path.split(on_time, l, ldot).unwrap_or(*g);
                 TaskReference {
                     position: split.position,
                     rotation: split.rotation,
@@ -86,13 +86,13 @@ impl Reference {
         }
     }
 
-    /// Whether the path is done at `l` and the on-time clock `t`: the
-    /// delayed path's end in the scalar mode, the plan's own in the
+    /// Whether the path is done at `l` and the plan's own clock `on_time`:
+    /// the delayed path's end in the scalar mode, the plan's own in the
     /// directional ones.
-    pub(super) fn done(&self, l: f64, t: f64) -> bool {
+    pub(super) fn done(&self, l: f64, on_time: f64) -> bool {
         match self.mode {
             DelayMode::Scalar => l >= self.path.duration(),
-            _ => t - self.start_time >= self.path.duration(),
+            _ => on_time >= self.path.duration(),
         }
     }
 }

@@ -63,91 +63,160 @@ pub struct RigidContactGain {
 }
 
 /// [`RigidContactGain`] of every contact with a law in touch at `eq`.
-// About 80 lines: two finite-difference passes and the two closed forms
-// (sliding and sticking) over the same buffers.
 pub fn rigid_contact_gains(
     cell: &Cell,
     eq: &Equilibrium,
 ) -> Result<Vec<RigidContactGain>, StabilityError> {
-    use crate::control::{ControlInput, Controller};
-    use nalgebra::{DVector, Matrix3, Vector3};
-    let mut cell = cell.clone();
-    let period = match cell.simulator().settings().control {
-        crate::sim::ControlRate::Period(p) => p,
-        crate::sim::ControlRate::Continuous => cell.simulator().settings().dt,
-    };
-    let nv = cell.model().nv();
-    let delay = cell.controller().delay_state();
-    let mut x = eq.state.clone();
-    x[2 * nv + delay.index] = eq.t - delay.start_time - eq.state[2 * nv + delay.index];
-    let mut xdot = vec![0.0; x.len()];
-    {
-        let (sim, controller) = cell.parts_mut();
-        sim.closed_loop_derivative(controller, eq.t, &x, &mut xdot)?;
-    }
-    let model = cell.model().clone();
-    let mut data = crate::Data::new(&model);
-    let q = &x[..nv];
-    let v = &x[nv..2 * nv];
-    let z = x[2 * nv..].to_vec();
-    let m = crate::dynamics::crba(&model, &mut data, q)?.clone();
-    let chol = m
-        .cholesky()
-        .ok_or(StabilityError::NoEquilibrium(AnalysisError::Singular))?;
-    let states = cell.simulator().contacts().states().to_vec();
-    let mut measurements = Vec::new();
-    cell.simulator().contacts().measurements(&mut measurements);
+    let mut probe = Probe::at(cell, eq)?;
+    let states = probe.cell.simulator().contacts().states().to_vec();
     let mut out = Vec::new();
-    let mut jac = nalgebra::Matrix6xX::zeros(nv);
     for (k, s) in states.iter().enumerate() {
-        if !(s.active && s.normal_force > 0.0) || cell.controller().law(k).is_none() {
+        if !(s.active && s.normal_force > 0.0) || probe.cell.controller().law(k).is_none() {
             continue;
         }
-        let Some(frame) = cell.simulator().contacts().contact_frame(k) else {
+        let Some(frame) = probe.cell.simulator().contacts().contact_frame(k) else {
             continue;
         };
-        crate::dynamics::forward_kinematics(&model, &mut data, q)?;
-        let world = crate::dynamics::frame_placement(&model, &data, frame)?;
+        out.push(probe.gain(k, s, frame)?);
+    }
+    Ok(out)
+}
+
+/// The cell at an equilibrium, with what the finite differences of its
+/// controller need: the state (the delay as `T` again), the mass matrix's
+/// factor, the contacts' measurements there and the rate filter's state.
+struct Probe {
+    cell: Cell,
+    model: crate::Model,
+    data: crate::Data,
+    /// `(q, q̇, z)`, the controller's `T` as the simulation holds it.
+    x: Vec<f64>,
+    t: f64,
+    period: f64,
+    chol: nalgebra::Cholesky<f64, nalgebra::Dyn>,
+    measurements: Vec<crate::control::ContactMeasurement>,
+    delay_index: usize,
+    filter: Option<(usize, f64)>,
+    jac: nalgebra::Matrix6xX<f64>,
+}
+
+impl Probe {
+    /// The probe at `eq` (the closed loop evaluated there once, so that the
+    /// simulator's contacts are those of `eq`'s state).
+    fn at(cell: &Cell, eq: &Equilibrium) -> Result<Self, StabilityError> {
+        let mut cell = cell.clone();
+        let period = match cell.simulator().settings().control {
+            crate::sim::ControlRate::Period(p) => p,
+            crate::sim::ControlRate::Continuous => cell.simulator().settings().dt,
+        };
+        let nv = cell.model().nv();
+        let delay = cell.controller().delay_state();
+        let mut x = eq.state.clone();
+        x[2 * nv + delay.index] = eq.t - delay.start_time - eq.state[2 * nv + delay.index];
+        let mut xdot = vec![0.0; x.len()];
+        {
+            let (sim, controller) = cell.parts_mut();
+            sim.closed_loop_derivative(controller, eq.t, &x, &mut xdot)?;
+        }
+        let model = cell.model().clone();
+        let mut data = crate::Data::new(&model);
+        let m = crate::dynamics::crba(&model, &mut data, &x[..nv])?.clone();
+        let chol = m
+            .cholesky()
+            .ok_or(StabilityError::NoEquilibrium(AnalysisError::Singular))?;
+        let mut measurements = Vec::new();
+        cell.simulator().contacts().measurements(&mut measurements);
+        let filter = cell
+            .controller()
+            .rate_filter_state()
+            .zip(cell.controller().rate_filter_time_constant());
+        Ok(Self {
+            jac: nalgebra::Matrix6xX::zeros(nv),
+            cell,
+            model,
+            data,
+            x,
+            t: eq.t,
+            period,
+            chol,
+            measurements,
+            delay_index: delay.index,
+            filter,
+        })
+    }
+
+    /// The controller's torque, the rate filter's rate and `Ṫ` with contact
+    /// `k`'s force moved by `df`, `ρ̄` by `dz` and `T` by `dt`.
+    fn torque(
+        &mut self,
+        k: usize,
+        (df, dz, dt): (f64, f64, f64),
+    ) -> Result<(nalgebra::DVector<f64>, f64, f64), StabilityError> {
+        use crate::control::{ControlInput, Controller};
+        let nv = self.model.nv();
+        let mut meas = self.measurements.clone();
+        for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
+            mm.normal_force += df;
+        }
+        let (qv, z) = self.x.split_at(2 * nv);
+        let mut zz = z.to_vec();
+        if let Some((i, _)) = self.filter {
+            zz[i] += dz;
+        }
+        zz[self.delay_index] += dt;
+        let mut tau = nalgebra::DVector::zeros(nv);
+        let mut rate = vec![0.0; z.len()];
+        let input = ControlInput {
+            t: self.t,
+            q: &qv[..nv],
+            v: &qv[nv..],
+            contacts: &meas,
+            wrench: None,
+        };
+        let t = self.t;
+        self.cell
+            .controller_mut()
+            .update(&input, &zz, &mut tau, &mut rate)
+            .map_err(|source| crate::sim::SimError::Control { t, source })?;
+        let filter_rate = self.filter.map_or(0.0, |(i, _)| rate[i]);
+        Ok((tau, filter_rate, rate[self.delay_index]))
+    }
+
+    /// The contact point's `J_p` (its linear rows) and `A = J_p M⁻¹ J_pᵀ`.
+    fn point(
+        &mut self,
+        s: &crate::contact::ContactState,
+        frame: crate::model::FrameId,
+    ) -> Result<(nalgebra::DMatrix<f64>, nalgebra::Matrix3<f64>), StabilityError> {
+        let q = &self.x[..self.model.nv()];
+        crate::dynamics::forward_kinematics(&self.model, &mut self.data, q)?;
+        let world = crate::dynamics::frame_placement(&self.model, &self.data, frame)?;
         let local = world.inverse_transform_point(&s.point);
-        crate::dynamics::point_jacobian(&model, &data, frame, &local, &mut jac)?;
-        let jp = jac.rows(0, 3).into_owned();
-        let minv_jt = chol.solve(&jp.transpose());
-        let a_mat: Matrix3<f64> = (&jp * &minv_jt).fixed_view::<3, 3>(0, 0).into_owned();
+        crate::dynamics::point_jacobian(&self.model, &self.data, frame, &local, &mut self.jac)?;
+        let jp = self.jac.rows(0, 3).into_owned();
+        let minv_jt = self.chol.solve(&jp.transpose());
+        let a_mat = (&jp * &minv_jt).fixed_view::<3, 3>(0, 0).into_owned();
+        Ok((jp, a_mat))
+    }
+
+    /// Contact `k`'s gain, in touch with state `s` on `frame`.
+    fn gain(
+        &mut self,
+        k: usize,
+        s: &crate::contact::ContactState,
+        frame: crate::model::FrameId,
+    ) -> Result<RigidContactGain, StabilityError> {
+        use nalgebra::{DVector, Vector3};
+        let (jp, a_mat) = self.point(s, frame)?;
+        let period = self.period;
+        let name = self.cell.contact_names()[k].clone();
         // ∂τ/∂F (and the filter's ∂ρ/∂F) by central differences of the
         // controller; with the rate filter also ∂τ/∂ρ̄.
-        let filter = cell.controller().rate_filter_state();
-        let filter_tau = cell.controller().rate_filter_time_constant();
-        let name = cell.contact_names()[k].clone();
         let h = 1e-4 * s.normal_force.max(1.0);
-        let di = delay.index;
-        let mut torque =
-            |df: f64, dz: f64, dt: f64| -> Result<(DVector<f64>, f64, f64), StabilityError> {
-                let mut meas = measurements.clone();
-                for mm in meas.iter_mut().filter(|mm| mm.contact == k) {
-                    mm.normal_force += df;
-                }
-                let mut zz = z.clone();
-                if let Some(i) = filter {
-                    zz[i] += dz;
-                }
-                zz[di] += dt;
-                let mut tau = DVector::zeros(nv);
-                let mut rate = vec![0.0; z.len()];
-                let input = ControlInput {
-                    t: eq.t,
-                    q,
-                    v,
-                    contacts: &meas,
-                    wrench: None,
-                };
-                cell.controller_mut()
-                    .update(&input, &zz, &mut tau, &mut rate)
-                    .map_err(|source| crate::sim::SimError::Control { t: eq.t, source })?;
-                Ok((tau, filter.map_or(0.0, |i| rate[i]), rate[di]))
-            };
-        let (tp, rp, dp) = torque(h, 0.0, 0.0)?;
-        let (tm, rm, dm) = torque(-h, 0.0, 0.0)?;
+        let (tp, rp, dp) = self.torque(k, (h, 0.0, 0.0))?;
+        let (tm, rm, dm) = self.torque(k, (-h, 0.0, 0.0))?;
         let n = s.normal;
+        let chol = self.chol.clone();
         // The signed gains ∂F_{k+1}/∂(·) of a torque change dτ, sliding and
         // sticking.
         let gains = |dtau: &DVector<f64>| -> (f64, f64) {
@@ -163,20 +232,20 @@ pub fn rigid_contact_gains(
         // The delay's own channel: T moves the reference one tick later
         // (∂F_{k+1}/∂T), and T integrates c(F) (∂Ṫ/∂F).
         let ht = 1e-7;
-        let (dtp, _, _) = torque(0.0, 0.0, ht)?;
-        let (dtm, _, _) = torque(0.0, 0.0, -ht)?;
+        let (dtp, _, _) = self.torque(k, (0.0, 0.0, ht))?;
+        let (dtm, _, _) = self.torque(k, (0.0, 0.0, -ht))?;
         let through_delay = gains(&((dtp - dtm) / (2.0 * ht)));
         let c_prime = (dp - dm) / (2.0 * h);
         // Per direction (sliding, sticking): the filter's channel (its gain
         // `g_ρ`, `ρ′` and `a`) when there is one, and the direct loop's gain
         // with the filter's path folded in.
-        let (filtered, through) = match (filter, filter_tau) {
-            (Some(_), Some(tau)) => {
+        let (filtered, through) = match self.filter {
+            Some((_, tau)) => {
                 // ∂ρ/∂F from the filter's rate dρ̄/dt = (ρ − ρ̄)/τ.
                 let drho = tau * (rp - rm) / (2.0 * h);
                 let hz = 1e-6;
-                let (zp, _, _) = torque(0.0, hz, 0.0)?;
-                let (zm, _, _) = torque(0.0, -hz, 0.0)?;
+                let (zp, _, _) = self.torque(k, (0.0, hz, 0.0))?;
+                let (zm, _, _) = self.torque(k, (0.0, -hz, 0.0))?;
                 let (sl, st) = gains(&((zp - zm) / (2.0 * hz)));
                 let a = period / tau;
                 (
@@ -184,7 +253,7 @@ pub fn rigid_contact_gains(
                     (direct.0 + drho * sl, direct.1 + drho * st),
                 )
             }
-            _ => ([None, None], direct),
+            None => ([None, None], direct),
         };
         let multiplier = |gf: f64, filter: Option<(f64, f64, f64)>, gt: f64| {
             Recursion {
@@ -196,7 +265,7 @@ pub fn rigid_contact_gains(
         };
         let sliding = multiplier(direct.0, filtered[0], through_delay.0);
         let sticking = multiplier(direct.1, filtered[1], through_delay.1);
-        let gain = RigidContactGain {
+        Ok(RigidContactGain {
             contact: name,
             sliding: sliding.norm(),
             sticking: sticking.norm(),
@@ -205,10 +274,8 @@ pub fn rigid_contact_gains(
             sliding_unfiltered: through.0.abs(),
             sticking_unfiltered: through.1.abs(),
             rate_filter_bound_hz: rate_filter_bound(through, period),
-        };
-        out.push(gain);
+        })
     }
-    Ok(out)
 }
 
 /// The tick-to-tick recursion of one contact's force through a contact
