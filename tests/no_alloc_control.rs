@@ -1,5 +1,6 @@
 //! A DRC controller update (kinematics, dynamics, delay law, inner loop),
-//! with every inner loop on both arms, and a simulator control period
+//! with every inner loop on both arms (and, filtered, a user's force
+//! stage), and a simulator control period
 //! (contacts, controller, integration) allocate nothing after construction.
 
 mod common;
@@ -15,6 +16,24 @@ use nalgebra::{DVector, Vector3};
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
+/// A force stage with a state of its own (the force it took off,
+/// integrated), so that a user's stage is in the counted tick.
+#[derive(Clone, Debug)]
+struct Offset(f64);
+
+impl delayref::drc::ForceStage for Offset {
+    fn state_len(&self) -> usize {
+        1
+    }
+    fn begin(&mut self, _t: f64, _state: &[f64], state_rate: &mut [f64]) {
+        state_rate[0] = 0.0;
+    }
+    fn force(&mut self, _: &ContactMeasurement, f: f64, _: &[f64], rate: &mut [f64]) -> f64 {
+        rate[0] += self.0.min(f);
+        (f - self.0).max(0.0)
+    }
+}
+
 #[test]
 fn control_ticks_and_simulation_steps_allocate_nothing() {
     for arm in ARMS {
@@ -26,7 +45,10 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                     .contacts(["table"])
                     .law("table", Box::new(Linear::new(0.1).unwrap()));
             if filtered {
-                drc = drc.force_filter(50.0).rate_filter(Some(20.0));
+                drc = drc
+                    .force_filter(50.0)
+                    .rate_filter(Some(20.0))
+                    .force_stage(Box::new(Offset(0.5)));
             }
             let mut drc = drc.build().unwrap();
             let q = arm.home();

@@ -22,12 +22,7 @@ fn dynamics_json_matches_pinocchio_golden_for_ur5() {
     args.push("--a");
     args.extend(a.iter().map(String::as_str));
     args.extend(["--link", "tool0", "--link", "forearm_link"]);
-    let out = delayref_cli(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = delayref_ok(&args);
     let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(got["joint_names"], golden["joint_names"]);
     for key in ["tau", "g", "h"] {
@@ -85,7 +80,7 @@ fn dynamics_json_matches_pinocchio_golden_for_ur5() {
 #[test]
 fn dynamics_with_locked_fingers_has_seven_joints() {
     let urdf = shared().join("robots/panda.urdf");
-    let out = delayref_cli(&[
+    let out = delayref_ok(&[
         "dynamics",
         urdf.to_str().unwrap(),
         "--lock",
@@ -102,11 +97,6 @@ fn dynamics_with_locked_fingers_has_seven_joints() {
         "0.8",
         "--json",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let got: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(got["joint_names"].as_array().unwrap().len(), 7);
     assert_eq!(got["M"].as_array().unwrap().len(), 7);

@@ -5,12 +5,7 @@ mod common;
 #[test]
 fn paper_command_writes_figures_and_reports_the_closed_forms() {
     let dir = std::env::temp_dir().join(format!("delayref_paper_{}", std::process::id()));
-    let out = common::delayref_cli(&["paper", "--json", "--out", dir.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = common::delayref_ok(&["paper", "--json", "--out", dir.to_str().unwrap()]);
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for key in [
         "F_eq",

@@ -11,11 +11,10 @@ fn the_command_line_runs_a_sharded_study_and_merges_it() {
     let study = dir.join("study.toml");
     std::fs::write(&study, common::MC_STUDY).unwrap();
     let scenario = common::scenario_path("polish_ur5e");
-    let run = |args: &[&str]| common::delayref_cli(args);
     let mut shards = Vec::new();
     for k in 1..=2 {
         let out = dir.join(format!("part{k}"));
-        let o = run(&[
+        let o = common::delayref_ok(&[
             "montecarlo",
             scenario.to_str().unwrap(),
             "--study",
@@ -29,22 +28,20 @@ fn the_command_line_runs_a_sharded_study_and_merges_it() {
             "--out",
             out.to_str().unwrap(),
         ]);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
         assert!(String::from_utf8_lossy(&o.stdout).starts_with("2 runs in"));
         shards.push(out);
     }
     let merged = dir.join("merged");
-    let o = run(&[
+    common::delayref_ok(&[
         "merge",
         shards[0].to_str().unwrap(),
         shards[1].to_str().unwrap(),
         "--out",
         merged.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let rows = std::fs::read_to_string(merged.join("rows.csv")).unwrap();
     assert_eq!(rows.lines().count(), 5, "{rows}");
-    let o = run(&[
+    let o = common::delayref_cli(&[
         "montecarlo",
         scenario.to_str().unwrap(),
         "--study",
@@ -62,7 +59,6 @@ fn the_command_line_runs_a_sharded_study_and_merges_it() {
 fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
     let dir = common::scratch("sweep-shards");
     let scenario = common::scenario_path("polish_ur5e");
-    let run = |args: &[&str]| common::delayref_cli(args);
     let sweep = |out: &Path, shard: Option<&str>| {
         let mut args = vec![
             "sweep",
@@ -79,8 +75,7 @@ fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
         if let Some(s) = shard {
             args.extend(["--shard", s]);
         }
-        let o = run(&args);
-        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let o = common::delayref_ok(&args);
         String::from_utf8_lossy(&o.stdout).to_string()
     };
     let whole = dir.join("whole");
@@ -93,12 +88,11 @@ fn a_field_sweep_runs_in_shards_and_merges_to_the_whole() {
     let mut args = vec!["merge".to_string()];
     args.extend(parts.iter().map(|p| p.display().to_string()));
     args.extend(["--out".into(), merged.display().to_string()]);
-    let o = common::delayref_cli(&args);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    common::delayref_ok(&args);
     let read = |d: &Path| std::fs::read_to_string(d.join("fields.csv")).unwrap();
     assert_eq!(read(&merged), read(&whole));
     // Two of three shards do not make the sweep.
-    let o = run(&[
+    let o = common::delayref_cli(&[
         "merge",
         parts[0].to_str().unwrap(),
         parts[1].to_str().unwrap(),

@@ -28,7 +28,7 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
     let dir = common::scratch("resolved");
     let scenario = root.join("scenarios/peg_insert_panda.toml");
     let first = dir.join("first");
-    let out = common::delayref_cli(&[
+    common::delayref_ok(&[
         "run",
         scenario.to_str().unwrap(),
         "--out",
@@ -39,11 +39,6 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
         "sim.duration=2.0",
         "--replay",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let resolved = std::fs::read_to_string(first.join("scenario.toml")).unwrap();
     assert!(
         resolved.contains("--set drc.law[0].alpha=0.15"),
@@ -59,17 +54,12 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
     let moved = dir.join("elsewhere.toml");
     std::fs::write(&moved, &resolved).unwrap();
     let second = dir.join("second");
-    let out = common::delayref_cli(&[
+    common::delayref_ok(&[
         "run",
         moved.to_str().unwrap(),
         "--out",
         second.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert_eq!(
         sha(&first.join("signals.csv")),
         sha(&second.join("signals.csv"))
@@ -77,12 +67,7 @@ fn run_writes_the_resolved_scenario_which_reruns_bit_for_bit_and_replays_alone()
     // The page, and the same page rebuilt from the folder alone.
     let page = first.join("replay.html");
     let before = sha(&page);
-    let out = common::delayref_cli(&["replay", first.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = common::delayref_ok(&["replay", first.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&out.stdout).contains("121 frames"));
     assert_eq!(
         sha(&page),

@@ -9,12 +9,7 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
     let path = path.to_str().unwrap();
     let dir = std::env::temp_dir().join(format!("delayref_sampled_{}", std::process::id()));
     let run = |args: &[&str]| {
-        let out = common::delayref_cli(args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        let out = common::delayref_ok(args);
         String::from_utf8(out.stdout).unwrap()
     };
     let text = run(&["stability", path, "--out", dir.to_str().unwrap()]);

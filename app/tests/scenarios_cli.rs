@@ -8,17 +8,12 @@ use common::scenario_path;
 #[test]
 fn run_writes_csv_plots_and_summary() {
     let dir = std::env::temp_dir().join(format!("delayref_run_{}", std::process::id()));
-    let out = common::delayref_cli(&[
+    common::delayref_ok(&[
         "run",
         scenario_path("peg_insert_panda").to_str().unwrap(),
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     for f in [
         "signals.csv",
         "ee_position.png",

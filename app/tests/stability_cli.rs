@@ -19,7 +19,7 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
     let stable = write_variant(&text, "stable");
     let unstable = write_variant(&text.replace("alpha = 1.0", "alpha = 4.3"), "unstable");
     let dir = std::env::temp_dir().join(format!("delayref_stab_{}", std::process::id()));
-    let out = common::delayref_cli(&[
+    let out = common::delayref_ok(&[
         "stability",
         stable.to_str().unwrap(),
         "--continuous",
@@ -27,11 +27,6 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     for k in [
         "equilibrium",
@@ -74,7 +69,7 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
     assert_eq!(none, None);
     // A parallel sweep writes its CSV and heat map.
     let sweep_dir = dir.join("sweep");
-    let out = common::delayref_cli(&[
+    common::delayref_ok(&[
         "sweep",
         stable.to_str().unwrap(),
         "--alpha",
@@ -88,11 +83,6 @@ fn stability_command_reports_the_bound_and_run_warns_above_it() {
         "--out",
         sweep_dir.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let csv = std::fs::read_to_string(sweep_dir.join("sweep.csv")).unwrap();
     assert_eq!(csv.lines().count(), 1 + 8);
     // Stability flips where the closed form says: α_max(k_e) from Appendix A.
@@ -220,12 +210,7 @@ fn sweep_points_without_an_equilibrium_are_explained_by_their_runs() {
         "--out",
         dir.to_str().unwrap(),
     ]);
-    let out = common::delayref_cli(&args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    let out = common::delayref_ok(&args);
     let stdout = String::from_utf8_lossy(&out.stdout);
     assert!(stdout.contains("criteria:"), "{stdout}");
     let csv = std::fs::read_to_string(dir.join("sweep.csv")).unwrap();

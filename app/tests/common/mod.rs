@@ -14,3 +14,17 @@ pub fn delayref_cli<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> std::process::Outp
         .output()
         .expect("the delayref binary runs")
 }
+
+/// Runs the `delayref` command with `args`, which must succeed (its
+/// stderr is the failure's message), and returns what it did.
+pub fn delayref_ok<S: AsRef<std::ffi::OsStr> + std::fmt::Debug>(
+    args: &[S],
+) -> std::process::Output {
+    let out = delayref_cli(args);
+    assert!(
+        out.status.success(),
+        "delayref {args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
