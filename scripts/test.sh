@@ -2,7 +2,7 @@
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It installs Debian's chromium when it is missing (the
 # replay's browser test), creates (or reuses) the virtual environment .venv with
-# maturin, numpy, pytest, mujoco and dask from PyPI, installs the Python package from
+# maturin, numpy, pytest, mujoco, dask and example-robot-data from PyPI, installs the Python package from
 # ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -18,20 +18,7 @@ if [ -z "${DELAYREF_CHROMIUM:-}" ] && [ ! -x /usr/bin/chromium ]; then
         || { $sudo_ apt-get update -qq && $sudo_ apt-get install -y -qq chromium >/dev/null; }
 fi
 
-echo "== Rust: unit, integration and doc tests"
-cargo test --release --all-targets
-cargo test --release --doc
-
-echo "== The library without its optional parts (what a robot process embeds)"
-cargo check --release -p delayref --no-default-features --lib
-# None of the application's or the optional parts' crates may come in.
-if cargo tree -p delayref --no-default-features -e normal --prefix none \
-    | grep -E '^(clap|plotters|indicatif|rayon|stl_io|tobj) '; then
-    echo "the library without default features depends on the crates above" >&2
-    exit 1
-fi
-
-echo "== Python: the package and its tests"
+echo "== Python: the virtual environment and the packages the tests use"
 venv="${DELAYREF_VENV:-.venv}"
 if [ ! -x "$venv/bin/python" ]; then
     python3 -m venv "$venv"
@@ -40,8 +27,30 @@ fi
 export PATH="$(cd "$venv/bin" && pwd):$PATH"
 # mujoco is pinned to the version delayref.mujoco and its tests were checked with.
 # dask runs the Monte-Carlo example on a local cluster (python/tests/test_dask.py).
+# example-robot-data (131 MB) lays out the shared URDFs' ROS package with its
+# real meshes, for python/tests/test_packages.py.
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest "mujoco==4.0.1" \
-    "dask[distributed]==2026.11.0"
+    "dask[distributed]==2026.11.0" \
+    "example-robot-data==6.0.0"
+
+echo "== Rust: unit, integration and doc tests"
+# The vendor meshes of example-robot-data, installed above, for the tests
+# of robots from ROS packages (app/tests/replay_browser.rs).
+DELAYREF_ROBOT_DATA="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/cmeel.prefix"
+export DELAYREF_ROBOT_DATA
+cargo test --release --all-targets
+cargo test --release --doc
+
+echo "== The library without its optional parts (what a robot process embeds)"
+cargo check --release -p delayref --no-default-features --lib
+# None of the application's or the optional parts' crates may come in.
+if cargo tree -p delayref --no-default-features -e normal --prefix none \
+    | grep -E '^(clap|plotters|indicatif|rayon|mesh-loader|roxmltree) '; then
+    echo "the library without default features depends on the crates above" >&2
+    exit 1
+fi
+
+echo "== Python: the package and its tests"
 # The build reuses the workspace's target/ (already built by cargo test above).
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python

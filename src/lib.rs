@@ -54,7 +54,7 @@
 //! * `progress`: `cell::Progress`, a progress bar (indicatif);
 //! * `parallel`: sweeps and Monte-Carlo studies on all cores (rayon), with
 //!   the same results as in order;
-//! * `mesh`: STL and OBJ files (stl_io, tobj); without it reading one is
+//! * `mesh`: STL, OBJ and Collada files (mesh-loader); without it reading one is
 //!   [`contact::mesh::MeshError::NoMeshFeature`].
 //!
 //! ## Conventions (used everywhere)

@@ -1,7 +1,8 @@
 //! Every malformed robot description gets a typed error that names the
 //! element at fault; none panics.
 
-use delayref::model::{LoadOptions, LoadWarning, Model, ModelError};
+use delayref::model::package::{PackageSource, SearchedPlace};
+use delayref::model::{GeometryRole, LoadOptions, LoadWarning, Model, ModelError};
 
 const INERTIAL: &str = r#"<inertial><mass value="1"/><inertia ixx="0.1" iyy="0.1" izz="0.1" ixy="0" ixz="0" iyz="0"/></inertial>"#;
 
@@ -171,18 +172,29 @@ fn missing_mesh_is_a_warning_for_dynamics_and_an_error_when_required() {
     );
     let text = two_link("", &body);
     let model = Model::from_urdf_str(&text).expect("a missing mesh does not stop dynamics");
+    // A string's relative paths resolve against the current folder.
     assert_eq!(
         model.warnings(),
         &[LoadWarning::MissingMesh {
             link: "b".into(),
-            filename: "meshes/not_there.stl".into()
+            role: GeometryRole::Collision,
+            filename: "meshes/not_there.stl".into(),
+            searched: vec![SearchedPlace {
+                via: PackageSource::File,
+                path: "meshes/not_there.stl".into()
+            }],
         }]
     );
     let e =
         Model::from_urdf_str_with(&text, &LoadOptions::default().require_meshes(true)).unwrap_err();
     assert!(
-        matches!(&e, ModelError::MissingMesh { link, filename } if link == "b" && filename.ends_with("not_there.stl")),
+        matches!(&e, ModelError::MissingMesh { link, filename, .. } if link == "b" && filename.ends_with("not_there.stl")),
         "{e:?}"
+    );
+    assert!(
+        e.to_string()
+            .contains("searched file: meshes/not_there.stl"),
+        "{e}"
     );
 }
 
@@ -221,5 +233,103 @@ fn locking_an_unknown_or_fixed_joint_or_out_of_limits_is_an_error() {
             matches!(&e, ModelError::Lock { joint, .. } if joint == name),
             "{e:?}"
         );
+    }
+}
+
+mod fuzz {
+    //! URDFs with arbitrary mesh references (`package://` URIs among them)
+    //! and mesh attributes: each loads, with a warning per mesh not found,
+    //! or is refused with an error naming its link; nothing panics.
+
+    use super::*;
+    use delayref::model::{Geometry, PackageSearch};
+    use proptest::prelude::*;
+
+    /// Mesh file names: `package://` with odd names and paths, `file://`,
+    /// relative and absolute paths, and junk.
+    fn filename() -> impl Strategy<Value = String> {
+        let name = prop_oneof![
+            Just(String::new()),
+            Just("pkg".to_string()),
+            Just("..".to_string()),
+            "[a-z_ .é/\\\\]{0,12}",
+        ];
+        let rest = prop_oneof![
+            Just(String::new()),
+            Just("meshes/a.stl".to_string()),
+            Just("/etc/passwd".to_string()),
+            Just("../../x.dae".to_string()),
+            "[a-zA-Z0-9_./ ]{0,20}",
+        ];
+        prop_oneof![
+            (name, rest).prop_map(|(n, r)| format!("package://{n}/{r}")),
+            Just("package://".to_string()),
+            Just("package:///".to_string()),
+            "[a-z/.]{0,16}".prop_map(|p| format!("file://{p}")),
+            "[a-zA-Z0-9_./:&<>]{0,24}",
+        ]
+    }
+
+    fn scale() -> impl Strategy<Value = String> {
+        prop_oneof![
+            Just(String::new()),
+            Just(" scale=\"1 1 1\"".to_string()),
+            Just(" scale=\"NaN 1 1\"".to_string()),
+            Just(" scale=\"0 0 0\"".to_string()),
+            Just(" scale=\"-1 2\"".to_string()),
+            Just(" scale=\"x\"".to_string()),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+        #[test]
+        fn any_mesh_reference_loads_with_warnings_or_is_refused_by_name(
+            meshes in proptest::collection::vec((filename(), scale(), any::<bool>()), 1..4),
+            strict in any::<bool>(),
+            named in any::<bool>(),
+        ) {
+            let body: String = meshes
+                .iter()
+                .map(|(f, s, visual)| {
+                    let f = f.replace('&', "&amp;").replace('<', "&lt;").replace('"', "&quot;");
+                    let tag = if *visual { "visual" } else { "collision" };
+                    format!("<{tag}><geometry><mesh filename=\"{f}\"{s}/></geometry></{tag}>")
+                })
+                .collect();
+            let text = two_link("", &format!("{INERTIAL}{body}"));
+            let mut packages = PackageSearch {
+                ros_package_path: vec![std::env::temp_dir().join("delayref-fuzz-no-such-ws")],
+                ament_prefix_path: vec![std::env::temp_dir()],
+                ..PackageSearch::none()
+            };
+            if named {
+                packages = packages.package("pkg", std::env::temp_dir());
+            }
+            let options = LoadOptions { packages, require_meshes: strict, ..LoadOptions::default() };
+            match Model::from_urdf_str_with(&text, &options) {
+                Ok(model) => {
+                    let missing = model
+                        .collisions()
+                        .iter()
+                        .chain(model.visuals())
+                        .filter(|o| matches!(o.geometry, Geometry::Mesh { path: None, .. }))
+                        .count();
+                    prop_assert_eq!(model.unresolved_meshes().count(), missing);
+                    prop_assert!(!strict || missing == 0);
+                    for w in model.unresolved_meshes() {
+                        prop_assert!(w.to_string().starts_with("link 'b': "), "{}", w);
+                    }
+                }
+                Err(e) => {
+                    let text = e.to_string();
+                    prop_assert!(
+                        text.contains("link 'b'") || matches!(e, ModelError::Xml { .. }),
+                        "{}", text
+                    );
+                }
+            }
+        }
     }
 }

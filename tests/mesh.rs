@@ -8,6 +8,10 @@ mod common;
 
 use std::path::{Path, PathBuf};
 
+#[path = "common/meshes.rs"]
+mod meshes;
+use meshes::{box_mesh, icosphere, write_obj, write_stl};
+
 use delayref::contact::mesh::{read_mesh, IndexedMesh};
 use delayref::contact::{ContactModel, EnvObject, EnvShape, RobotShapes};
 use delayref::spatial::Se3;
@@ -18,129 +22,6 @@ fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("delayref-mesh-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     dir
-}
-
-/// A box's 12 triangles, counter-clockwise seen from outside.
-fn box_mesh(half: Vector3<f64>) -> IndexedMesh {
-    let mut vertices = Vec::new();
-    for k in 0..8 {
-        let s = |bit: usize| if k & bit != 0 { 1.0 } else { -1.0 };
-        vertices.push(Vector3::new(s(1) * half.x, s(2) * half.y, s(4) * half.z));
-    }
-    // Faces by corner indices (bit 1: +x, 2: +y, 4: +z), outward.
-    let quads = [
-        [0, 4, 6, 2], // −x
-        [1, 3, 7, 5], // +x
-        [0, 1, 5, 4], // −y
-        [2, 6, 7, 3], // +y
-        [0, 2, 3, 1], // −z
-        [4, 5, 7, 6], // +z
-    ];
-    let mut triangles = Vec::new();
-    for q in quads {
-        triangles.push([q[0], q[1], q[2]]);
-        triangles.push([q[0], q[2], q[3]]);
-    }
-    IndexedMesh {
-        vertices,
-        triangles,
-    }
-}
-
-/// An icosphere of `radius` subdivided `levels` times, vertices on the sphere.
-fn icosphere(radius: f64, levels: usize) -> IndexedMesh {
-    let t = (1.0 + 5f64.sqrt()) / 2.0;
-    let mut v: Vec<Vector3<f64>> = [
-        [-1.0, t, 0.0],
-        [1.0, t, 0.0],
-        [-1.0, -t, 0.0],
-        [1.0, -t, 0.0],
-        [0.0, -1.0, t],
-        [0.0, 1.0, t],
-        [0.0, -1.0, -t],
-        [0.0, 1.0, -t],
-        [t, 0.0, -1.0],
-        [t, 0.0, 1.0],
-        [-t, 0.0, -1.0],
-        [-t, 0.0, 1.0],
-    ]
-    .iter()
-    .map(|p| Vector3::new(p[0], p[1], p[2]).normalize())
-    .collect();
-    let mut f: Vec<[u32; 3]> = vec![
-        [0, 11, 5],
-        [0, 5, 1],
-        [0, 1, 7],
-        [0, 7, 10],
-        [0, 10, 11],
-        [1, 5, 9],
-        [5, 11, 4],
-        [11, 10, 2],
-        [10, 7, 6],
-        [7, 1, 8],
-        [3, 9, 4],
-        [3, 4, 2],
-        [3, 2, 6],
-        [3, 6, 8],
-        [3, 8, 9],
-        [4, 9, 5],
-        [2, 4, 11],
-        [6, 2, 10],
-        [8, 6, 7],
-        [9, 8, 1],
-    ];
-    for _ in 0..levels {
-        let mut mid = std::collections::HashMap::new();
-        let mut next = Vec::new();
-        let mut midpoint = |a: u32, b: u32, v: &mut Vec<Vector3<f64>>| -> u32 {
-            *mid.entry((a.min(b), a.max(b))).or_insert_with(|| {
-                v.push(((v[a as usize] + v[b as usize]) / 2.0).normalize());
-                (v.len() - 1) as u32
-            })
-        };
-        for [a, b, c] in f {
-            let (ab, bc, ca) = (
-                midpoint(a, b, &mut v),
-                midpoint(b, c, &mut v),
-                midpoint(c, a, &mut v),
-            );
-            next.extend([[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]);
-        }
-        f = next;
-    }
-    IndexedMesh {
-        vertices: v.into_iter().map(|p| p * radius).collect(),
-        triangles: f,
-    }
-}
-
-fn write_stl(path: &Path, mesh: &IndexedMesh) {
-    let tris: Vec<stl_io::Triangle> = mesh
-        .triangles
-        .iter()
-        .map(|t| {
-            let p = t.map(|i| mesh.vertices[i as usize]);
-            let n = (p[1] - p[0]).cross(&(p[2] - p[0])).normalize();
-            let v = |x: Vector3<f64>| stl_io::Vertex::new([x.x as f32, x.y as f32, x.z as f32]);
-            stl_io::Triangle {
-                normal: stl_io::Normal::new([n.x as f32, n.y as f32, n.z as f32]),
-                vertices: [v(p[0]), v(p[1]), v(p[2])],
-            }
-        })
-        .collect();
-    let mut file = std::fs::File::create(path).unwrap();
-    stl_io::write_stl(&mut file, tris.iter()).unwrap();
-}
-
-fn write_obj(path: &Path, mesh: &IndexedMesh) {
-    let mut text = String::new();
-    for v in &mesh.vertices {
-        text += &format!("v {} {} {}\n", v.x, v.y, v.z);
-    }
-    for t in &mesh.triangles {
-        text += &format!("f {} {} {}\n", t[0] + 1, t[1] + 1, t[2] + 1);
-    }
-    std::fs::write(path, text).unwrap();
 }
 
 /// The paper rig's 1 cm tool sphere on the cart (along x) against `shape`
@@ -218,12 +99,15 @@ fn a_sphere_on_a_tessellated_sphere_equals_the_sphere_within_the_facet_error() {
         })
         .fold(0.0, f64::max);
     assert!(facet > 1e-5 && facet < 1e-3, "facet error {facet} m");
+    // The reader gives single-precision vertices (as STL stores them), so
+    // a vertex may stand outside the sphere by its rounding.
+    let rounding = r * f64::from(f32::EPSILON);
     for x in [0.4915, 0.495, 0.498] {
         let (d, n, _, f) = press(mesh_shape(read.clone()), x);
         let (d0, n0, _, f0) = press(EnvShape::Sphere { radius: r }, x);
         assert!(d0 > 0.0 && d > 0.0);
         assert!(
-            d <= d0 + 1e-9 && d0 - d <= facet + 1e-9,
+            d <= d0 + rounding && d0 - d <= facet + rounding,
             "x {x}: depth {d} vs {d0} (facet {facet})"
         );
         assert!((f - f0).abs() <= 1000.0 * facet + 1e-6);
@@ -327,7 +211,7 @@ fn missing_empty_open_and_unknown_meshes_are_refused_by_name() {
         .unwrap_err()
         .to_string();
     assert!(
-        e.contains("part.step") && e.contains("only STL and OBJ"),
+        e.contains("part.step") && e.contains("only STL, OBJ and Collada"),
         "{e}"
     );
 }

@@ -135,3 +135,78 @@ fn wrong_vector_length_and_unknown_link_are_clear_errors() {
     let out = delayref_cli(&["dynamics", "/no/such.urdf", "--q", "0"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read URDF file /no/such.urdf"));
 }
+
+#[path = "../../tests/common/meshes.rs"]
+mod meshes;
+
+/// `delayref dynamics URDF --json` for the 1-DOF cart, with the
+/// environment's ROS variables as `env` gives them (the others removed).
+fn cart_meshes(
+    urdf: &std::path::Path,
+    extra: &[&str],
+    env: &[(&str, &std::path::Path)],
+) -> (Vec<serde_json::Value>, String) {
+    let mut cmd = std::process::Command::new(env!("CARGO_BIN_EXE_delayref"));
+    cmd.args(["dynamics", urdf.to_str().unwrap(), "--json", "--q", "0"])
+        .args(extra)
+        .env_remove("ROS_PACKAGE_PATH")
+        .env_remove("AMENT_PREFIX_PATH");
+    for (k, v) in env {
+        cmd.env(k, v);
+    }
+    let out = cmd.output().unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(out.status.success(), "{stderr}");
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    (json["meshes"].as_array().unwrap().clone(), stderr)
+}
+
+#[test]
+fn the_command_resolves_package_uris_from_the_environment_and_its_options() {
+    let tree = meshes::package_tree("cli");
+    let share = tree.prefix.join("share").join(meshes::PACKAGE);
+    let ws = tree.workspace.as_path();
+    let prefix = tree.prefix.as_path();
+    let package_arg = format!("{}={}", meshes::PACKAGE, tree.package.display());
+    // (extra arguments, environment, the folder the meshes come from)
+    type Case<'a> = (
+        &'a [&'a str],
+        Vec<(&'a str, &'a std::path::Path)>,
+        &'a std::path::Path,
+    );
+    let cases: [Case; 3] = [
+        (&[], vec![("ROS_PACKAGE_PATH", ws)], &tree.package),
+        (&[], vec![("AMENT_PREFIX_PATH", prefix)], &share),
+        (&["--package", &package_arg], vec![], &tree.package),
+    ];
+    for (extra, env, dir) in cases {
+        let (meshes, stderr) = cart_meshes(&tree.urdf, extra, &env);
+        assert!(stderr.is_empty(), "{env:?}: {stderr}");
+        let files: Vec<&str> = meshes.iter().map(|m| m["file"].as_str().unwrap()).collect();
+        let want: Vec<String> = ["cart.stl", "tool.obj", "cart.dae"]
+            .iter()
+            .map(|f| dir.join("meshes").join(f).display().to_string())
+            .collect();
+        assert_eq!(files, want, "{env:?} {extra:?}");
+        assert_eq!(meshes[2]["role"], "visual");
+    }
+    // Nothing given: each mesh is a warning on stderr naming its link and
+    // that nothing was searched; --require-meshes makes it an error.
+    let (meshes, stderr) = cart_meshes(&tree.urdf, &[], &[]);
+    assert!(meshes.iter().all(|m| m["file"].is_null()));
+    assert_eq!(stderr.matches("warning: link '").count(), 3, "{stderr}");
+    assert!(
+        stderr.contains("ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are unset"),
+        "{stderr}"
+    );
+    let out = delayref_cli(&[
+        "dynamics",
+        tree.urdf.to_str().unwrap(),
+        "--q",
+        "0",
+        "--require-meshes",
+    ]);
+    assert!(!out.status.success());
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("link 'cart': collision mesh"), "{stderr}");
+}

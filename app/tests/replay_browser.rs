@@ -184,8 +184,8 @@ fn the_polishing_and_peg_replays_draw_the_robot_and_follow_the_scrubber() {
     }
 }
 
-/// The paper's rig with a fixed shell on its cart whose collision is the
-/// mesh `shell.stl` (written only if `stl` is given), run for 4 s.
+/// The paper's rig with a fixed shell 0.2 m above its cart whose collision
+/// is the mesh `shell.stl` (written only if `stl` is given), run for 4 s.
 fn rig_with_mesh(name: &str, stl: Option<&[u8]>) -> PathBuf {
     let dir = common::scratch(name);
     let urdf = r#"<?xml version="1.0"?>
@@ -196,7 +196,7 @@ fn rig_with_mesh(name: &str, stl: Option<&[u8]>) -> PathBuf {
     <collision><geometry><box size="0.2 0.2 0.2"/></geometry></collision>
   </link>
   <link name="shell">
-    <collision><origin xyz="0 0 0.2"/><geometry><mesh filename="shell.stl" scale="1 1 1"/></geometry></collision>
+    <collision><geometry><mesh filename="shell.stl" scale="1 1 1"/></geometry></collision>
   </link>
   <link name="tool">
     <collision><geometry><sphere radius="0.01"/></geometry></collision>
@@ -206,7 +206,7 @@ fn rig_with_mesh(name: &str, stl: Option<&[u8]>) -> PathBuf {
     <limit lower="-10" upper="10" effort="10000" velocity="10"/>
     <dynamics damping="20"/>
   </joint>
-  <joint name="shell_mount" type="fixed"><parent link="cart"/><child link="shell"/></joint>
+  <joint name="shell_mount" type="fixed"><parent link="cart"/><child link="shell"/><origin xyz="0 0 0.2"/></joint>
   <joint name="tool_mount" type="fixed"><parent link="cart"/><child link="tool"/></joint>
 </robot>
 "#;
@@ -251,22 +251,37 @@ fn tetrahedron_stl() -> Vec<u8> {
 }
 
 #[test]
-fn a_missing_mesh_is_a_placeholder_with_a_warning_and_an_stl_mesh_is_drawn() {
+fn a_missing_mesh_is_a_skeleton_with_one_collapsed_line_and_an_stl_mesh_is_drawn() {
     let missing = rig_with_mesh("missing", None);
     let profile = missing.with_file_name("profile");
     let report = hook(&missing, 3.5, &profile);
     check_report(&report, "missing mesh");
-    assert_eq!(report["placeholders"], 1);
+    // The skeleton's one bone: the cart's joint to the shell's frame.
+    assert_eq!(
+        (report["placeholders"].as_u64(), report["bones"].as_u64()),
+        (Some(0), Some(1))
+    );
     assert_eq!(report["meshes"], 0);
-    let warning = "link 'shell': mesh 'shell.stl' not found; drawn as a placeholder";
-    assert_eq!(report["warnings"], serde_json::json!([warning]));
-    // The warning is drawn in the page, not only reported.
+    let warnings = report["warnings"].as_array().unwrap();
+    assert_eq!(warnings.len(), 1);
+    let warning = warnings[0].as_str().unwrap();
+    assert!(
+        warning.starts_with("link 'shell': collision mesh 'shell.stl' not found (searched file: ")
+            && warning.contains("shell.stl"),
+        "{warning}"
+    );
+    // One line over the scene, collapsed; the details inside it.
     let dom = chromium_at(&missing, 3.5, "--dump-dom", &profile);
     assert!(
-        dom.contains(&format!("<li>{warning}</li>")),
-        "the page does not show the warning"
+        dom.contains("<details id=\"warnings\" style=\"display: block;\"><summary>1 mesh not found</summary><ul><li>"),
+        "the page does not show the collapsed line:\n{}",
+        &dom[dom.find("<details").unwrap_or(0)..][..300.min(dom.len())]
     );
-    let placeholder = screenshot(&missing, 3.5, &profile);
+    assert!(
+        !dom.contains("<details id=\"warnings\" open"),
+        "the details start collapsed"
+    );
+    let skeleton = screenshot(&missing, 3.5, &profile);
 
     let present = rig_with_mesh("present", Some(&tetrahedron_stl()));
     let profile = present.with_file_name("profile");
@@ -274,17 +289,16 @@ fn a_missing_mesh_is_a_placeholder_with_a_warning_and_an_stl_mesh_is_drawn() {
     check_report(&report, "STL mesh");
     assert_eq!(report["meshes"], 1);
     assert_eq!(report["meshTriangles"], 4);
-    assert_eq!(report["placeholders"], 0);
+    assert_eq!(
+        (report["placeholders"].as_u64(), report["bones"].as_u64()),
+        (Some(0), Some(0))
+    );
     assert_eq!(report["warnings"], serde_json::json!([]));
     let drawn = screenshot(&present, 3.5, &profile);
-    let changed = placeholder
-        .iter()
-        .zip(&drawn)
-        .filter(|(a, b)| a != b)
-        .count();
+    let changed = skeleton.iter().zip(&drawn).filter(|(a, b)| a != b).count();
     assert!(
         changed > 200,
-        "the mesh draws like the placeholder ({changed} pixels differ)"
+        "the mesh draws like the skeleton ({changed} pixels differ)"
     );
 }
 
@@ -319,4 +333,191 @@ fn a_mesh_workpiece_is_drawn_with_its_triangles() {
     check_report(&report, "mesh workpiece");
     assert_eq!(report["environmentMeshes"], 1);
     assert_eq!(report["meshTriangles"], 4);
+}
+
+#[path = "../../tests/common/meshes.rs"]
+mod meshes;
+
+#[test]
+fn a_ros_packages_collada_visual_is_drawn_with_its_triangles() {
+    // The generated package's cart: its link draws its Collada visual (a
+    // 12-triangle box) instead of its STL collision box, and the tool its
+    // collision icosphere (1280 triangles; it has no visual).
+    let tree = meshes::package_tree("replay");
+    let text = std::fs::read_to_string(common::root().join("scenarios/paper_sdof.toml"))
+        .unwrap()
+        .replace(
+            "urdf = \"../robots/paper_sdof.urdf\"",
+            &format!(
+                "urdf = \"cart.urdf\"\npackages = {{ {} = \"ws/src/cart_description_folder\" }}",
+                meshes::PACKAGE
+            ),
+        );
+    let file = tree.root.join("cart.toml");
+    std::fs::write(&file, text).unwrap();
+    let mut s = Scenario::load(&file).unwrap();
+    s.set("sim.duration", "4.0").unwrap();
+    let run = tree.root.join("run");
+    s.run(Some(&run)).unwrap();
+    let page = run.join("replay.html");
+    replay::write(&[&run], &page, &ReplayOptions::default()).unwrap();
+    let profile = tree.root.join("profile");
+    let report = hook(&page, 3.5, &profile);
+    check_report(&report, "Collada visual");
+    assert_eq!(report["warnings"], serde_json::json!([]));
+    assert_eq!(
+        (report["meshes"].as_u64(), report["meshTriangles"].as_u64()),
+        (Some(2), Some(12 + 1280))
+    );
+    assert_eq!(
+        (report["placeholders"].as_u64(), report["bones"].as_u64()),
+        (Some(0), Some(0))
+    );
+}
+
+/// example-robot-data's install prefix (`cmeel.prefix`), which
+/// `scripts/test.sh` installs and names in `DELAYREF_ROBOT_DATA`.
+fn robot_data() -> PathBuf {
+    let p = PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
+        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh installs it and sets it",
+    ));
+    assert!(
+        p.join("share/example-robot-data/package.xml").is_file(),
+        "{}: not example-robot-data's prefix",
+        p.display()
+    );
+    p
+}
+
+/// `polish_ur5e.toml` on the shared UR5 (a UR5, not the bundled UR5e: its
+/// base is turned, so the raster moves to its front) with a 2 cm ball
+/// tool and the vendor package named in `[robot] packages`.
+pub fn vendor_ur5_scenario(dir: &Path, prefix: &Path) -> PathBuf {
+    let text = std::fs::read_to_string(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    let ur5 = common::shared().join("robots/ur5_robot.urdf");
+    let package = prefix.join("share/example-robot-data");
+    let edited = text
+        .replace(
+            "urdf = \"../robots/ur5e.urdf\"",
+            &format!(
+                "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}",
+                ur5.display(),
+                package.display()
+            ),
+        )
+        .replace(
+            "# Table top at z = 0.40 m",
+            "[tool]\nshape = { type = \"sphere\", radius = 0.02 }\n\n# Table top at z = 0.40 m",
+        )
+        .replace(
+            "origin = [-0.55, -0.20, 0.40]",
+            "origin = [0.43, 0.05, 0.40]",
+        );
+    assert!(
+        edited.contains("[0.43, 0.05, 0.40]"),
+        "polish_ur5e.toml changed"
+    );
+    let file = dir.join("polish_ur5_vendor.toml");
+    std::fs::write(&file, edited).unwrap();
+    file
+}
+
+#[test]
+fn the_ur5s_vendor_collada_visuals_are_drawn_with_coals_triangle_counts() {
+    let prefix = robot_data();
+    let dir = common::scratch("vendor_ur5");
+    let mut s = Scenario::load(vendor_ur5_scenario(&dir, &prefix)).unwrap();
+    s.set("sim.duration", "3.0").unwrap();
+    let run = dir.join("run");
+    let out = s.run(Some(&run)).unwrap();
+    assert!(out.summary.unresolved_meshes.is_empty());
+    let page = run.join("replay.html");
+    replay::write(&[&run], &page, &ReplayOptions::default()).unwrap();
+    let report = hook(&page, 2.0, &dir.join("profile"));
+    check_report(&report, "vendor UR5");
+    // The page draws every triangle of the seven visuals as the library
+    // reads them.
+    let model = delayref::Model::from_urdf_file_with(
+        common::shared().join("robots/ur5_robot.urdf"),
+        &delayref::model::LoadOptions::default().package(
+            "example-robot-data",
+            prefix.join("share/example-robot-data"),
+        ),
+    )
+    .unwrap();
+    let read: usize = model
+        .visuals()
+        .iter()
+        .map(|v| match &v.geometry {
+            delayref::model::Geometry::Mesh {
+                path: Some(p),
+                scale,
+                ..
+            } => delayref::contact::mesh::read_mesh(p, scale)
+                .unwrap()
+                .triangles
+                .len(),
+            g => panic!("a UR5 visual that is not a found mesh: {g:?}"),
+        })
+        .sum();
+    assert_eq!(
+        (report["meshes"].as_u64(), report["meshTriangles"].as_u64()),
+        (Some(7), Some(read as u64))
+    );
+    // Each Collada visual is the vendor's model of its link, as its STL
+    // collision mesh is: their surface areas agree within 1 % (they do to
+    // 0.4 %). A file of several meshes merged wrongly (mesh-loader's own
+    // merge) left the upper arm and the forearm at 60 %.
+    let area = |g: &delayref::model::Geometry| match g {
+        delayref::model::Geometry::Mesh {
+            path: Some(p),
+            scale,
+            ..
+        } => {
+            let m = delayref::contact::mesh::read_mesh(p, scale).unwrap();
+            m.triangles
+                .iter()
+                .map(|t| {
+                    let v = t.map(|i| m.vertices[i as usize]);
+                    0.5 * (v[1] - v[0]).cross(&(v[2] - v[0])).norm()
+                })
+                .sum::<f64>()
+        }
+        g => panic!("not a found mesh: {g:?}"),
+    };
+    for v in model.visuals() {
+        let c = model
+            .collisions()
+            .iter()
+            .find(|c| c.link == v.link)
+            .unwrap();
+        let (a, b) = (area(&v.geometry), area(&c.geometry));
+        assert!(
+            (a / b - 1.0).abs() < 0.01,
+            "{}: visual {a} m², collision {b} m²",
+            v.link
+        );
+    }
+    // Pinocchio's geometry model of the same URDF and package
+    // (python/tests/data/packages_pinocchio.json): its visuals' triangles
+    // as coal reads them through assimp, which also joins vertices within
+    // its own tolerance and so drops a few slivers more (4 of 95 672 on
+    // this arm, slivers with an edge under a micrometre).
+    let reference =
+        common::load_json(&common::root().join("python/tests/data/packages_pinocchio.json"));
+    let visuals = reference["robots"]["ur5"]["visual"].as_array().unwrap();
+    let coal: usize = visuals
+        .iter()
+        .map(|v| v["triangles"].as_u64().unwrap() as usize)
+        .sum();
+    assert_eq!(visuals.len(), 7);
+    assert!(
+        read >= coal && read - coal <= coal / 10_000,
+        "{read} triangles read, coal {coal}"
+    );
+    assert_eq!(report["warnings"], serde_json::json!([]));
+    assert_eq!(
+        (report["placeholders"].as_u64(), report["bones"].as_u64()),
+        (Some(0), Some(0))
+    );
 }

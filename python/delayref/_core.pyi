@@ -28,11 +28,34 @@ class SimulationError(RuntimeError):
 class Model:
     """A robot model loaded from URDF, with its own dynamics workspace."""
     @staticmethod
-    def from_urdf(path: StrPath, lock: Optional[Mapping[str, float]] = None) -> "Model":
-        """Loads a URDF file; ``lock`` fixes joints at values (rad or m)."""
+    def from_urdf(
+        path: StrPath,
+        lock: Optional[Mapping[str, float]] = None,
+        package_dirs: Optional[Union[StrPath, Sequence[StrPath]]] = None,
+        require_meshes: bool = False,
+    ) -> "Model":
+        """Loads a URDF file; ``lock`` fixes joints at values (rad or m).
+
+        ``package_dirs`` (Pinocchio's keyword): folders holding ROS packages,
+        searched for ``package://NAME/...`` meshes before ``ROS_PACKAGE_PATH``
+        and ``AMENT_PREFIX_PATH``. A mesh not found is a ``UserWarning`` naming
+        the places searched, or with ``require_meshes`` a ``ModelError``."""
     @staticmethod
-    def from_urdf_string(text: str, lock: Optional[Mapping[str, float]] = None) -> "Model":
-        """Loads URDF text."""
+    def from_urdf_string(
+        text: str,
+        lock: Optional[Mapping[str, float]] = None,
+        package_dirs: Optional[Union[StrPath, Sequence[StrPath]]] = None,
+        require_meshes: bool = False,
+    ) -> "Model":
+        """Loads URDF text (relative mesh paths against the current folder)."""
+    @property
+    def meshes(self) -> List[Tuple[str, str, str, Optional[PathLike[str]]]]:
+        """``(link, role, filename, file)`` per mesh; role ``"collision"`` or
+        ``"visual"``; ``file`` the path it resolved to, or None."""
+    @property
+    def collision_meshes(self) -> List[Dict[str, Any]]:
+        """The collision meshes found: ``link``, ``filename``, ``file``, ``scale``
+        (3) and ``pose`` (4×4 ``link_from_mesh``), what ``delayref.mujoco`` collides."""
     @property
     def nv(self) -> int:
         """Number of joints."""
@@ -82,6 +105,11 @@ def kinetic_energy(model: Model, q: ArrayLike, v: ArrayLike) -> float:
     """½ vᵀ M(q) v, J."""
 def potential_energy(model: Model, q: ArrayLike) -> float:
     """Potential energy in gravity, J."""
+def read_mesh(path: StrPath, scale: Optional[Sequence[float]] = None) -> Tuple[Array, Array]:
+    """An STL, OBJ or Collada file as delayref reads it: ``(vertices, triangles)``,
+    ``(n, 3)`` float64 in m (times ``scale``: one factor or three) and ``(m, 3)``
+    int64 indices, counter-clockwise seen from outside. ``ValueError`` naming the
+    file when it cannot be read."""
 
 def write_run(
     out_dir: StrPath,

@@ -22,9 +22,12 @@ The model
   ``frictionloss`` (dry friction, a constraint), where delayref uses a
   regularised ``tanh(q̇ / 1 mm/s)`` law; no bundled robot has joint
   friction, and :func:`build` refuses one that does rather than map one to
-  the other silently. Mesh collision geoms are dropped: delayref never
-  collides a robot's mesh and takes no mass from geometry (and a vendor
-  URDF's ``package://`` files need not exist).
+  the other silently. MuJoCo's own meshes are dropped (it resolves no
+  ``package://`` and reads no Collada); the collision meshes delayref
+  resolved (``[robot] packages``, ``ROS_PACKAGE_PATH``,
+  ``AMENT_PREFIX_PATH``) come back as mesh geoms made of delayref's own
+  vertices, with no mass (``inertiafromgeom="false"``). MuJoCo collides a
+  mesh by its convex hull, as delayref does.
 * **Tool** (``Scenario.tool()``, resolved by delayref): its shape replaces
   the tool body's geoms at its pose (a disc is a cylinder), and its mass,
   centre of mass and inertia are merged into the moving body that carries
@@ -104,7 +107,7 @@ from typing import Dict, List, Optional
 
 import numpy as np
 
-from . import mujoco_fields
+from . import _core, mujoco_fields
 
 MUJOCO_VERSION = "4.0.1"
 #: Constant impedance of every contact (solimp dmin = dmax): MuJoCo's
@@ -215,17 +218,26 @@ class Plant:
         return out
 
     def _tool_depth(self, body: int):
-        """Depth of the tool's spheres below the face of plate `body` (its
-        frame's z = outward normal, origin on the face), and the tool's
-        velocity into it."""
+        """Depth of the tool's spheres and meshes (their deepest vertex)
+        below the face of plate `body` (its frame's z = outward normal,
+        origin on the face), and the tool's velocity into it."""
         mj = _mujoco()
         n = self.data.xmat[body].reshape(3, 3)[:, 2]
         o = self.data.xpos[body]
         depth, speed = 0.0, 0.0
         for g in range(self.model.ngeom):
-            if self.model.geom_bodyid[g] != self.tool_body or self.model.geom_type[g] != mj.mjtGeom.mjGEOM_SPHERE:
+            kind = self.model.geom_type[g]
+            if self.model.geom_bodyid[g] != self.tool_body:
                 continue
-            d = self.model.geom_size[g][0] - float(n @ (self.data.geom_xpos[g] - o))
+            if kind == mj.mjtGeom.mjGEOM_SPHERE:
+                d = self.model.geom_size[g][0] - float(n @ (self.data.geom_xpos[g] - o))
+            elif kind == mj.mjtGeom.mjGEOM_MESH:
+                m = self.model.geom_dataid[g]
+                a, k = self.model.mesh_vertadr[m], self.model.mesh_vertnum[m]
+                world = self.model.mesh_vert[a:a + k] @ self.data.geom_xmat[g].reshape(3, 3).T + self.data.geom_xpos[g]
+                d = float(-((world - o) @ n).min())
+            else:
+                continue
             if d > depth:
                 vel = np.zeros(6)
                 mj.mj_objectVelocity(self.model, self.data, mj.mjtObj.mjOBJ_GEOM, g, vel, 0)
@@ -300,9 +312,9 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     spec.option.cone = mj.mjtCone.mjCONE_ELLIPTIC
     spec.option.impratio = 1.0
     spec.option.solver = mj.mjtSolver.mjSOL_NEWTON
-    # delayref never collides a robot's mesh (the tool's is refused, other
-    # links' are skipped) and takes no mass from geometry: MuJoCo drops them
-    # too, and needs no mesh files (a vendor URDF's package:// URIs).
+    # MuJoCo's own reading of the URDF's meshes goes: it resolves no
+    # package:// URI and reads no Collada. delayref's resolved collision
+    # meshes come back instead, as the vertices delayref reads.
     for body in spec.bodies:
         for g in list(body.geoms):
             if g.type == mj.mjtGeom.mjGEOM_MESH:
@@ -310,6 +322,7 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     for mesh in list(spec.meshes):
         spec.delete(mesh)
     bodies = {b.name: b for b in spec.bodies}
+    _add_meshes(mj, spec, bodies, scenario.plant_model())
     if robot["tool_link"] not in bodies:
         raise ValueError(f"robot.tool = '{robot['tool_link']}' is not a body of MuJoCo's model of {urdf}")
     if tool is not None:
@@ -405,6 +418,30 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     plant.set_state(robot["initial_q"])
     plant.update_contacts(0.0)
     return plant
+
+
+def _add_meshes(mj, spec, bodies, model):
+    """Each collision mesh delayref found (``Model.collision_meshes``) as a
+    MuJoCo mesh geom on its link's body, at its ``<collision>`` origin. The
+    vertices and triangles are delayref's (:func:`delayref.read_mesh`), so
+    STL, OBJ and Collada all come over, and MuJoCo and delayref collide one
+    shape: MuJoCo collides a mesh by its convex hull, as delayref does. A
+    mesh that was not found is left out, as delayref leaves it out."""
+    for k, m in enumerate(model.collision_meshes):
+        body = bodies.get(m["link"])
+        if body is None:
+            raise ValueError(f"link '{m['link']}' has a collision mesh but is not a body of MuJoCo's model")
+        vertices, triangles = _core.read_mesh(m["file"], m["scale"])
+        mesh = spec.add_mesh()
+        mesh.name = f"delayref_mesh_{k}"
+        mesh.uservert = np.ascontiguousarray(vertices, dtype=float).ravel().tolist()
+        mesh.userface = np.ascontiguousarray(triangles, dtype=np.int32).ravel().tolist()
+        g = body.add_geom()
+        g.type = mj.mjtGeom.mjGEOM_MESH
+        g.meshname = mesh.name
+        pose = np.asarray(m["pose"], dtype=float)
+        g.pos = list(pose[:3, 3])
+        g.quat = _quat(mj, pose[:3, :3])
 
 
 def _quat(mj, rotation) -> List[float]:

@@ -52,6 +52,8 @@ FIELDS = (
     Field("robot.lock", "refused", "locked joints: fix them in the URDF"),
     Field("robot.initial_q", "plant", "the initial qpos, by joint name"),
     Field("robot.contact_links", "plant", "which bodies' geoms collide (the tool body's, or every body's)"),
+    Field("robot.packages", "plant", "where package:// meshes resolve; the collision meshes delayref finds become mesh geoms"),
+    Field("robot.require_meshes", "plant", "a mesh not found refuses the build, in delayref before MuJoCo"),
     # [[environment]]
     Field("environment.name", "plant", "the geom's name env_<name>, the force column F_<name>"),
     Field("environment.shape.type", "plant", "plane, box, sphere, cylinder as MuJoCo's geoms; mesh and bore refused by name"),

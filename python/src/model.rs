@@ -41,8 +41,82 @@ impl PyModel {
     }
 }
 
-fn options(lock: Option<&Bound<'_, PyDict>>) -> PyResult<LoadOptions> {
-    let mut opts = LoadOptions::default();
+/// A mesh as NumPy arrays: vertices `(n, 3)` and triangles `(m, 3)`.
+type MeshArrays<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<i64>>);
+
+/// Reads an STL, OBJ or Collada file as delayref reads it (vertices at
+/// one position welded into one, single precision as the files store
+/// them): `(vertices, triangles)`, `(n, 3)` float64 in m (times `scale`,
+/// one factor or three) and `(m, 3)` int64 indices, counter-clockwise from
+/// outside. A file that cannot be read is a `ValueError` naming it.
+#[pyfunction]
+#[pyo3(signature = (path, scale=None))]
+pub(crate) fn read_mesh<'py>(
+    py: Python<'py>,
+    path: std::path::PathBuf,
+    scale: Option<Vec<f64>>,
+) -> PyResult<MeshArrays<'py>> {
+    let scale = match scale.as_deref() {
+        None => Vector3::repeat(1.0),
+        Some([s]) => Vector3::repeat(*s),
+        Some([x, y, z]) => Vector3::new(*x, *y, *z),
+        Some(other) => {
+            return Err(pyo3::exceptions::PyValueError::new_err(format!(
+                "scale has {} values: give one or three",
+                other.len()
+            )))
+        }
+    };
+    if !scale.iter().all(|s| s.is_finite() && *s > 0.0) {
+        return Err(pyo3::exceptions::PyValueError::new_err(format!(
+            "scale {:?} must be finite and positive",
+            scale.as_slice()
+        )));
+    }
+    let mesh = delayref::contact::mesh::read_mesh(&path, &scale)
+        .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+    let vertices: Vec<Vec<f64>> = mesh
+        .vertices
+        .iter()
+        .map(|v| v.as_slice().to_vec())
+        .collect();
+    let triangles: Vec<Vec<i64>> = mesh
+        .triangles
+        .iter()
+        .map(|t| t.iter().map(|&i| i64::from(i)).collect())
+        .collect();
+    Ok((
+        PyArray2::from_vec2(py, &vertices)?,
+        PyArray2::from_vec2(py, &triangles)?,
+    ))
+}
+
+/// `package_dirs` as Pinocchio takes it: one folder or a sequence of
+/// folders, each holding ROS packages by name.
+fn package_dirs(dirs: Option<&Bound<'_, PyAny>>) -> PyResult<Vec<std::path::PathBuf>> {
+    let Some(d) = dirs else {
+        return Ok(Vec::new());
+    };
+    if let Ok(one) = d.extract::<std::path::PathBuf>() {
+        return Ok(vec![one]);
+    }
+    d.extract::<Vec<std::path::PathBuf>>().map_err(|_| {
+        pyo3::exceptions::PyTypeError::new_err(
+            "package_dirs: a folder (str or os.PathLike) or a sequence of folders",
+        )
+    })
+}
+
+fn options(
+    lock: Option<&Bound<'_, PyDict>>,
+    dirs: Option<&Bound<'_, PyAny>>,
+    require_meshes: bool,
+) -> PyResult<LoadOptions> {
+    let mut opts = LoadOptions {
+        require_meshes,
+        ..LoadOptions::default()
+    };
+    opts.packages.package_dirs = package_dirs(dirs)?;
     if let Some(d) = lock {
         let mut locked: Vec<(String, f64)> = d.extract::<Vec<(String, f64)>>().or_else(|_| {
             d.iter()
@@ -62,23 +136,109 @@ fn options(lock: Option<&Bound<'_, PyDict>>) -> PyResult<LoadOptions> {
     Ok(opts)
 }
 
+/// Each mesh the load did not find, as a Python `UserWarning` (what the
+/// CLI writes to stderr).
+pub(crate) fn warn_unresolved(py: Python<'_>, model: &Model) -> PyResult<()> {
+    let category = py.get_type::<pyo3::exceptions::PyUserWarning>();
+    for w in model.unresolved_meshes() {
+        let text = std::ffi::CString::new(w.to_string().replace('\0', " "))
+            .map_err(|e| model_err(e.to_string()))?;
+        PyErr::warn(py, &category, &text, 2)?;
+    }
+    Ok(())
+}
+
 #[pymethods]
 impl PyModel {
     /// Loads a URDF file. `lock` maps joint names to the values at which
-    /// they are fixed (rad or m).
+    /// they are fixed (rad or m). `package_dirs` (Pinocchio's keyword): a
+    /// folder or folders holding ROS packages, searched for
+    /// `package://NAME/…` meshes before `ROS_PACKAGE_PATH` and
+    /// `AMENT_PREFIX_PATH`. A mesh not found is a `UserWarning`, or with
+    /// `require_meshes` a `ModelError`.
     #[staticmethod]
-    #[pyo3(signature = (path, lock=None))]
-    fn from_urdf(path: std::path::PathBuf, lock: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let model = Model::from_urdf_file_with(&path, &options(lock)?).map_err(model_err)?;
+    #[pyo3(signature = (path, lock=None, package_dirs=None, require_meshes=false))]
+    fn from_urdf(
+        py: Python<'_>,
+        path: std::path::PathBuf,
+        lock: Option<&Bound<'_, PyDict>>,
+        package_dirs: Option<&Bound<'_, PyAny>>,
+        require_meshes: bool,
+    ) -> PyResult<Self> {
+        let opts = options(lock, package_dirs, require_meshes)?;
+        let model = Model::from_urdf_file_with(&path, &opts).map_err(model_err)?;
+        warn_unresolved(py, &model)?;
         Ok(Self::new(model))
     }
 
-    /// Loads URDF text (mesh paths resolve against the current folder).
+    /// Loads URDF text (mesh paths resolve against the current folder);
+    /// the keywords as for `from_urdf`.
     #[staticmethod]
-    #[pyo3(signature = (text, lock=None))]
-    fn from_urdf_string(text: &str, lock: Option<&Bound<'_, PyDict>>) -> PyResult<Self> {
-        let model = Model::from_urdf_str_with(text, &options(lock)?).map_err(model_err)?;
+    #[pyo3(signature = (text, lock=None, package_dirs=None, require_meshes=false))]
+    fn from_urdf_string(
+        py: Python<'_>,
+        text: &str,
+        lock: Option<&Bound<'_, PyDict>>,
+        package_dirs: Option<&Bound<'_, PyAny>>,
+        require_meshes: bool,
+    ) -> PyResult<Self> {
+        let opts = options(lock, package_dirs, require_meshes)?;
+        let model = Model::from_urdf_str_with(text, &opts).map_err(model_err)?;
+        warn_unresolved(py, &model)?;
         Ok(Self::new(model))
+    }
+
+    /// The collision meshes that were found, each as a dict: `link`,
+    /// `filename` (as the URDF writes it), `file` (the path it resolved
+    /// to), `scale` (3) and `pose`, the 4×4 `link_from_mesh` (the
+    /// `<collision>` origin in its link's frame). What an engine that
+    /// builds its own plant collides (`delayref.mujoco`).
+    #[getter]
+    fn collision_meshes<'py>(&self, py: Python<'py>) -> PyResult<Vec<Bound<'py, PyDict>>> {
+        let mut out = Vec::new();
+        for o in self.model.collisions() {
+            let delayref::model::Geometry::Mesh {
+                filename,
+                path: Some(path),
+                scale,
+            } = &o.geometry
+            else {
+                continue;
+            };
+            let frame = self.model.frame(o.frame);
+            let pose = frame.placement.inverse().compose(&o.placement);
+            let d = PyDict::new(py);
+            d.set_item("link", &o.link)?;
+            d.set_item("filename", filename)?;
+            d.set_item("file", path)?;
+            d.set_item("scale", scale.as_slice().to_vec())?;
+            let mut h = nalgebra::Matrix4::<f64>::identity();
+            h.fixed_view_mut::<3, 3>(0, 0).copy_from(&pose.rotation);
+            h.fixed_view_mut::<3, 1>(0, 3).copy_from(&pose.translation);
+            d.set_item("pose", matrix(py, 4, 4, h.as_slice())?)?;
+            out.push(d);
+        }
+        Ok(out)
+    }
+
+    /// The model's meshes: `(link, role, filename, file)` with role
+    /// `"collision"` or `"visual"`, and `file` the path it resolved to
+    /// (None: not found).
+    #[getter]
+    fn meshes(&self) -> Vec<(String, &'static str, String, Option<std::path::PathBuf>)> {
+        let roles = [
+            ("collision", self.model.collisions()),
+            ("visual", self.model.visuals()),
+        ];
+        let mut out = Vec::new();
+        for (role, objects) in roles {
+            for o in objects {
+                if let delayref::model::Geometry::Mesh { filename, path, .. } = &o.geometry {
+                    out.push((o.link.clone(), role, filename.clone(), path.clone()));
+                }
+            }
+        }
+        out
     }
 
     /// Number of joints (degrees of freedom).
@@ -324,5 +484,6 @@ pub(crate) fn register(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frame_bias_acceleration, m)?)?;
     m.add_function(wrap_pyfunction!(kinetic_energy, m)?)?;
     m.add_function(wrap_pyfunction!(potential_energy, m)?)?;
+    m.add_function(wrap_pyfunction!(read_mesh, m)?)?;
     Ok(())
 }

@@ -55,7 +55,10 @@ impl PyScenario {
     /// The built cell (built once, again after an override).
     pub(crate) fn cell(&mut self) -> PyResult<&Cell> {
         if self.cell.is_none() {
-            self.cell = Some(self.scenario.build().map_err(scenario_err)?);
+            let cell = self.scenario.build().map_err(scenario_err)?;
+            // The robot's meshes not found: once, when the cell is built.
+            Python::attach(|py| crate::model::warn_unresolved(py, cell.model()))?;
+            self.cell = Some(cell);
         }
         Ok(self.cell.as_ref().expect("built above"))
     }

@@ -30,7 +30,7 @@ pub use output::{write_plots, OutputError, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
     ContactSummary, HoldSummary, JointStopSummary, NumericsSummary, PadSummary, SafetySummary,
-    SearchSummary, Summary, SummaryContext, SummaryObserver,
+    SearchSummary, Summary, SummaryContext, SummaryObserver, UnresolvedMesh,
 };
 
 use nalgebra::Vector3;
@@ -314,6 +314,7 @@ impl Cell {
         summary.safety = safety;
         summary.numerics = Some(summary::NumericsSummary::new(&self.simulator));
         summary.approach = self.approach;
+        summary.unresolved_meshes = summary::UnresolvedMesh::of(&self.model);
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

@@ -106,6 +106,67 @@ pub struct Summary {
     /// The slowed approach (`[drc.approach]`; absent without one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub approach: Option<crate::drc::approach::ApproachPlan>,
+    /// The robot's meshes its URDF's load did not find (absent when it
+    /// found every one): those links' contacts and drawing go without them.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub unresolved_meshes: Vec<UnresolvedMesh>,
+}
+
+/// `summary.json`'s record of a mesh that was not found
+/// ([`crate::model::LoadWarning::MissingMesh`]).
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct UnresolvedMesh {
+    /// The link.
+    pub link: String,
+    /// `"collision"` or `"visual"`.
+    pub role: String,
+    /// The file name as the URDF writes it.
+    pub filename: String,
+    /// Each place searched, as `"mechanism: path"`.
+    pub searched: Vec<String>,
+}
+
+impl std::fmt::Display for UnresolvedMesh {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "link '{}': {} mesh '{}' not found (searched {})",
+            self.link,
+            self.role,
+            self.filename,
+            if self.searched.is_empty() {
+                "nothing: no package given, ROS_PACKAGE_PATH and AMENT_PREFIX_PATH unset".into()
+            } else {
+                self.searched.join("; ")
+            }
+        )
+    }
+}
+
+impl UnresolvedMesh {
+    /// The model's unresolved meshes.
+    pub fn of(model: &crate::model::Model) -> Vec<Self> {
+        model
+            .unresolved_meshes()
+            .filter_map(|w| match w {
+                crate::model::LoadWarning::MissingMesh {
+                    link,
+                    role,
+                    filename,
+                    searched,
+                } => Some(Self {
+                    link: link.clone(),
+                    role: role.to_string(),
+                    filename: filename.clone(),
+                    searched: searched
+                        .iter()
+                        .map(|p| format!("{}: {}", p.via, p.path.display()))
+                        .collect(),
+                }),
+                _ => None,
+            })
+            .collect()
+    }
 }
 
 /// `summary.json`'s `numerics`: the integrator, the substeps it took, and
@@ -342,6 +403,7 @@ impl SummaryObserver {
             }),
             numerics: None,
             approach: None,
+            unresolved_meshes: Vec::new(),
         }
     }
 }

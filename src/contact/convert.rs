@@ -53,6 +53,21 @@ pub(crate) fn to_trimesh(mesh: &super::mesh::IndexedMesh, solid: bool) -> Shared
     }
 }
 
+/// A robot link's mesh as the convex hull of its vertices (parry's
+/// `ConvexPolyhedron`), scaled; None when the vertices span no volume.
+/// The hull, not the triangles: a link is a solid, and a hull has an
+/// inside, so a penetration has a depth and a normal; a triangle soup
+/// has neither. It over-covers a link's concave parts, as MuJoCo's mesh
+/// geoms do.
+pub(crate) fn to_convex_hull(mesh: &super::mesh::IndexedMesh) -> Option<SharedShape> {
+    let points: Vec<_> = mesh.vertices.iter().map(to_vector).collect();
+    let hull = SharedShape::convex_hull(&points)?;
+    // Coplanar points give parry a hull of zero volume: no inside.
+    let (lo, hi) = mesh.bounds();
+    let volume = hull.mass_properties(1.0).mass();
+    (volume > 1e-9 * (hi - lo).norm().powi(3)).then_some(hull)
+}
+
 /// One penetrating point of a contact manifold, in world coordinates.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct ManifoldPoint {

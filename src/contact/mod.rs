@@ -145,7 +145,8 @@ pub enum ContactError {
         /// How many there are.
         count: usize,
     },
-    /// A robot collision shape that cannot be used (mesh files are not loaded).
+    /// A robot collision shape that cannot be used with an object (a bore
+    /// needs a cylinder peg).
     #[error("link '{link}': {reason}")]
     RobotShape {
         /// The link.
@@ -153,12 +154,36 @@ pub enum ContactError {
         /// Why.
         reason: String,
     },
+    /// A robot link's collision mesh that cannot be used.
+    #[error("link '{link}': collision mesh: {fault}")]
+    RobotMesh {
+        /// The link.
+        link: String,
+        /// What is wrong.
+        fault: RobotMeshFault,
+    },
     /// No robot shape was selected.
     #[error("no collision shapes on the selected links ({0})")]
     NoRobotShapes(String),
     /// Two objects share a name.
     #[error("two environment objects are named '{0}'")]
     DuplicateObject(String),
+}
+
+/// Why a robot link's collision mesh cannot take part in contacts.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RobotMeshFault {
+    /// The tool's mesh was not found when the model was loaded (its load
+    /// warning names the places searched).
+    #[error("'{0}' was not found when the model was loaded")]
+    NotFound(String),
+    /// The file could not be read.
+    #[error(transparent)]
+    Read(#[from] mesh::MeshError),
+    /// Its vertices span no volume: no convex hull.
+    #[error("{0}: its vertices span no volume")]
+    Flat(std::path::PathBuf),
 }
 
 /// Which links' collision shapes take part in contacts (scenario field
@@ -179,7 +204,7 @@ pub enum ContactLinks {
     /// Only the tool frame's link.
     #[default]
     Tool,
-    /// Every link (mesh shapes skipped).
+    /// Every link (a mesh that was not found skipped).
     All,
 }
 
@@ -330,12 +355,16 @@ fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, C
         // Express the shape relative to its link frame.
         let frame = model.frame(c.frame);
         let frame_from_shape = frame.placement.inverse().compose(&c.placement);
-        let Some((shape, fix)) = parry_shape(&c.geometry) else {
+        let mesh_fault = |fault| ContactError::RobotMesh {
+            link: c.link.clone(),
+            fault,
+        };
+        let Some((shape, fix)) = parry_shape(&c.geometry).map_err(mesh_fault)? else {
             if is_tool {
-                return Err(ContactError::RobotShape {
-                    link: c.link.clone(),
-                    reason: "mesh tool shapes are not supported; use a primitive".into(),
-                });
+                let Geometry::Mesh { filename, .. } = &c.geometry else {
+                    unreachable!("only a mesh gives no shape")
+                };
+                return Err(mesh_fault(RobotMeshFault::NotFound(filename.clone())));
             }
             continue;
         };
@@ -353,11 +382,12 @@ fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, C
     Ok(robot_shapes)
 }
 
-/// The parry shape of a URDF primitive and the rotation from parry's
-/// convention to URDF's (a cylinder's axis: y in parry, z in URDF); None
-/// for a mesh.
-fn parry_shape(geometry: &Geometry) -> Option<(SharedShape, Se3)> {
-    Some(match geometry {
+/// The parry shape of a URDF geometry and the rotation from parry's
+/// convention to URDF's (a cylinder's axis: y in parry, z in URDF). A mesh
+/// is read and becomes its convex hull ([`convert::to_convex_hull`]); one
+/// that was not found gives None.
+fn parry_shape(geometry: &Geometry) -> Result<Option<(SharedShape, Se3)>, RobotMeshFault> {
+    Ok(Some(match geometry {
         Geometry::Sphere { radius } => (SharedShape::new(Ball::new(*radius)), Se3::identity()),
         Geometry::Box { half_extents } => (
             SharedShape::new(Cuboid::new(convert::to_vector(half_extents))),
@@ -371,8 +401,17 @@ fn parry_shape(geometry: &Geometry) -> Option<(SharedShape, Se3)> {
             SharedShape::new(parry3d_f64::shape::Capsule::new_z(0.5 * length, *radius)),
             Se3::identity(),
         ),
-        Geometry::Mesh { .. } => return None,
-    })
+        Geometry::Mesh {
+            path: Some(path),
+            scale,
+            ..
+        } => {
+            let m = mesh::read_mesh(path, scale)?;
+            let hull = convert::to_convex_hull(&m).ok_or(RobotMeshFault::Flat(path.clone()))?;
+            (hull, Se3::identity())
+        }
+        Geometry::Mesh { path: None, .. } => return Ok(None),
+    }))
 }
 
 /// One pair per (object, robot shape), named by the object (tool shapes)

@@ -122,22 +122,32 @@ pub enum ModelError {
         reason: String,
     },
     /// A geometry with a negative or zero size.
-    #[error("link '{link}': collision geometry {index} has an invalid size: {reason}")]
+    #[error("link '{link}': {role} geometry {index} has an invalid size: {reason}")]
     InvalidGeometry {
         /// The link.
         link: String,
-        /// Index of the `<collision>` element within the link.
+        /// `<collision>` or `<visual>`.
+        role: super::GeometryRole,
+        /// Index of the element within the link's of its kind.
         index: usize,
         /// What is wrong.
         reason: String,
     },
-    /// A collision mesh file was not found, and meshes were required.
-    #[error("link '{link}': collision mesh '{filename}' not found")]
+    /// A mesh file was not found, and meshes were required
+    /// ([`LoadOptions::require_meshes`](super::LoadOptions::require_meshes)).
+    #[error(
+        "link '{link}': {role} mesh '{filename}' not found (searched {})",
+        super::package::Searched(searched)
+    )]
     MissingMesh {
         /// The link.
         link: String,
+        /// Its `<collision>` or its `<visual>`.
+        role: super::GeometryRole,
         /// The file name as written.
         filename: String,
+        /// Every place it was looked for.
+        searched: Vec<super::package::SearchedPlace>,
     },
     /// A joint to lock does not exist or is not movable.
     #[error("cannot lock joint '{joint}': {reason}")]

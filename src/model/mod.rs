@@ -34,9 +34,11 @@
 //! [`Model::joint_index`]; the algorithms take indices.
 
 mod error;
+pub mod package;
 mod urdf;
 
 pub use error::ModelError;
+pub use package::PackageSearch;
 pub use urdf::LoadOptions;
 
 use nalgebra::{DVector, Vector3};
@@ -269,9 +271,10 @@ pub enum Geometry {
     },
 }
 
-/// A collision shape attached to a joint's body.
+/// A link's `<collision>` or `<visual>` geometry, attached to a joint's
+/// body (Pinocchio's `GeometryObject`).
 #[derive(Clone, Debug)]
-pub struct CollisionObject {
+pub struct GeometryObject {
     /// The link it was declared on.
     pub link: String,
     /// The frame of that link.
@@ -282,6 +285,25 @@ pub struct CollisionObject {
     pub placement: Se3,
     /// The shape.
     pub geometry: Geometry,
+}
+
+/// Which of a link's geometries: `<collision>` (contacts) or `<visual>`
+/// (drawing).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GeometryRole {
+    /// A `<collision>` element.
+    Collision,
+    /// A `<visual>` element.
+    Visual,
+}
+
+impl std::fmt::Display for GeometryRole {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            GeometryRole::Collision => "collision",
+            GeometryRole::Visual => "visual",
+        })
+    }
 }
 
 /// Something the loader accepted but the user should know about.
@@ -295,12 +317,17 @@ pub enum LoadWarning {
         /// The joint it mimics.
         mimicked: String,
     },
-    /// A collision mesh file could not be found (dynamics do not need it).
+    /// A mesh file could not be found (dynamics do not need it): the
+    /// contacts and the replay go without it.
     MissingMesh {
         /// The link.
         link: String,
+        /// Its `<collision>` or its `<visual>`.
+        role: GeometryRole,
         /// The file name as written.
         filename: String,
+        /// Every place it was looked for.
+        searched: Vec<package::SearchedPlace>,
     },
 }
 
@@ -311,9 +338,16 @@ impl std::fmt::Display for LoadWarning {
                 f,
                 "joint '{joint}' mimics '{mimicked}': treated as an independent coordinate (as in Pinocchio)"
             ),
-            LoadWarning::MissingMesh { link, filename } => write!(
+            LoadWarning::MissingMesh {
+                link,
+                role,
+                filename,
+                searched,
+            } => write!(
                 f,
-                "link '{link}': collision mesh '{filename}' not found (ignored for dynamics)"
+                "link '{link}': {role} mesh '{filename}' not found (searched {}); \
+                 the link goes without it",
+                package::Searched(searched)
             ),
         }
     }
@@ -362,7 +396,8 @@ pub struct Model {
     /// Body inertia of each joint, in its joint frame (index 0: the fixed base).
     pub(crate) inertias: Vec<Inertia>,
     pub(crate) frames: Vec<Frame>,
-    pub(crate) collisions: Vec<CollisionObject>,
+    pub(crate) collisions: Vec<GeometryObject>,
+    pub(crate) visuals: Vec<GeometryObject>,
     pub(crate) limits: JointLimits,
     pub(crate) gravity: Vector3<f64>,
     pub(crate) warnings: Vec<LoadWarning>,
@@ -440,8 +475,20 @@ impl Model {
     }
 
     /// Collision shapes of all links.
-    pub fn collisions(&self) -> &[CollisionObject] {
+    pub fn collisions(&self) -> &[GeometryObject] {
         &self.collisions
+    }
+
+    /// Visual shapes of all links (what the replay draws).
+    pub fn visuals(&self) -> &[GeometryObject] {
+        &self.visuals
+    }
+
+    /// The meshes the load did not find ([`LoadWarning::MissingMesh`]).
+    pub fn unresolved_meshes(&self) -> impl Iterator<Item = &LoadWarning> {
+        self.warnings
+            .iter()
+            .filter(|w| matches!(w, LoadWarning::MissingMesh { .. }))
     }
 
     /// Replaces the collision shapes of frame `frame` (the URDF's, meshes
@@ -451,7 +498,7 @@ impl Model {
         let f = self.frames[frame.0].clone();
         self.collisions.retain(|c| c.frame != frame);
         for (frame_from_shape, geometry) in shapes {
-            self.collisions.push(CollisionObject {
+            self.collisions.push(GeometryObject {
                 link: f.name.clone(),
                 frame,
                 joint: f.joint,

@@ -6,16 +6,18 @@ use std::path::{Path, PathBuf};
 
 use nalgebra::{DVector, Matrix3, SymmetricEigen, Vector3};
 
+use super::package::{split_package_uri, PackageSearch, PackageSource, Resolver, SearchedPlace};
 use super::{
-    CollisionObject, Frame, FrameId, Geometry, Joint, JointAxis, JointKind, JointLimits,
-    LoadWarning, Mimic, Model, ModelError, SignedPermutation, DEFAULT_GRAVITY,
+    Frame, FrameId, Geometry, GeometryObject, GeometryRole, Joint, JointAxis, JointKind,
+    JointLimits, LoadWarning, Mimic, Model, ModelError, SignedPermutation, DEFAULT_GRAVITY,
 };
 use crate::spatial::{Inertia, Se3};
 
 /// Options for loading a URDF.
 ///
-/// The defaults load every movable joint, accept missing collision meshes
-/// with a warning (dynamics do not need them) and use gravity
+/// The defaults load every movable joint, resolve `package://` meshes from
+/// the environment ([`PackageSearch::from_env`]), accept a mesh that is not
+/// found with a warning (dynamics do not need it) and use gravity
 /// [`DEFAULT_GRAVITY`].
 ///
 /// ```
@@ -30,12 +32,15 @@ pub struct LoadOptions {
     /// Joints to lock (name, value in rad or m): each becomes a fixed joint at
     /// that value and is merged into its parent body.
     pub locked: Vec<(String, f64)>,
-    /// Turn a missing collision mesh into an error instead of a warning
+    /// Turn a mesh that is not found (collision or visual) into
+    /// [`ModelError::MissingMesh`] instead of a [`LoadWarning::MissingMesh`]
     /// (the contact layer needs the file; dynamics do not).
     pub require_meshes: bool,
     /// Folder against which relative mesh paths resolve. Defaults to the
     /// URDF file's folder, or the current folder for a string.
     pub base_dir: Option<PathBuf>,
+    /// Where `package://` meshes are looked for ([`super::package`]).
+    pub packages: PackageSearch,
     /// Gravity, world frame, m/s².
     pub gravity: [f64; 3],
 }
@@ -46,6 +51,7 @@ impl Default for LoadOptions {
             locked: Vec::new(),
             require_meshes: false,
             base_dir: None,
+            packages: PackageSearch::default(),
             gravity: DEFAULT_GRAVITY,
         }
     }
@@ -58,9 +64,16 @@ impl LoadOptions {
         self
     }
 
-    /// Requires collision mesh files to exist.
+    /// Requires mesh files to exist.
     pub fn require_meshes(mut self, yes: bool) -> Self {
         self.require_meshes = yes;
+        self
+    }
+
+    /// Adds package `name` at `dir` (its own directory), searched before
+    /// the environment.
+    pub fn package(mut self, name: impl Into<String>, dir: impl Into<PathBuf>) -> Self {
+        self.packages = self.packages.package(name, dir);
         self
     }
 }
@@ -213,19 +226,33 @@ fn link_inertia(link: &urdf_rs::Link) -> Result<Inertia, ModelError> {
     Ok(Inertia::from_com(m, origin.translation, ic_link))
 }
 
-fn geometry(
-    link: &str,
+/// Where a link's geometry is: its link, `<collision>` or `<visual>`,
+/// and its index among those.
+#[derive(Clone, Copy)]
+struct GeometryAt<'a> {
+    link: &'a str,
+    role: GeometryRole,
     index: usize,
+}
+
+/// A geometry, validated; a mesh resolved or, with the places searched,
+/// not.
+fn geometry(
+    at: GeometryAt<'_>,
     g: &urdf_rs::Geometry,
     base_dir: Option<&Path>,
-) -> Result<Geometry, ModelError> {
-    let el = format!("link '{link}' <collision> {index} <geometry>");
+    resolver: &mut Resolver<'_>,
+) -> Result<(Geometry, Vec<SearchedPlace>), ModelError> {
+    let GeometryAt { link, role, index } = at;
+    let el = format!("link '{link}' <{role}> {index} <geometry>");
     let bad = |reason: String| ModelError::InvalidGeometry {
         link: link.to_string(),
+        role,
         index,
         reason,
     };
-    Ok(match g {
+    let mut searched = Vec::new();
+    let shape = match g {
         urdf_rs::Geometry::Box { size } => {
             check_finite(&el, "size", &size.0)?;
             if size.0.iter().any(|&s| s <= 0.0) {
@@ -265,20 +292,27 @@ fn geometry(
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let scale = scale.map(|s| s.0).unwrap_or([1.0; 3]);
             check_finite(&el, "scale", &scale)?;
+            let path = resolve_mesh(filename, base_dir, resolver).map_err(|s| searched = s);
             Geometry::Mesh {
                 filename: filename.clone(),
-                path: resolve_mesh(filename, base_dir),
+                path: path.ok(),
                 scale: Vector3::from(scale),
             }
         }
-    })
+    };
+    Ok((shape, searched))
 }
 
-/// Resolves a mesh file name: `file://` and plain paths (relative to
-/// `base_dir`). `package://` URIs need a ROS workspace and are not resolved.
-fn resolve_mesh(filename: &str, base_dir: Option<&Path>) -> Option<PathBuf> {
-    if filename.starts_with("package://") {
-        return None;
+/// Resolves a mesh file name: a `package://` URI by `resolver`, and
+/// `file://` or plain paths (relative to `base_dir`) as files. Not found:
+/// every place tried.
+fn resolve_mesh(
+    filename: &str,
+    base_dir: Option<&Path>,
+    resolver: &mut Resolver<'_>,
+) -> Result<PathBuf, Vec<SearchedPlace>> {
+    if let Some((name, rest)) = split_package_uri(filename) {
+        return resolver.resolve(name, rest);
     }
     let raw = filename.strip_prefix("file://").unwrap_or(filename);
     let p = Path::new(raw);
@@ -289,7 +323,13 @@ fn resolve_mesh(filename: &str, base_dir: Option<&Path>) -> Option<PathBuf> {
     } else {
         p.to_path_buf()
     };
-    p.is_file().then_some(p)
+    if p.is_file() {
+        return Ok(p);
+    }
+    Err(vec![SearchedPlace {
+        via: PackageSource::File,
+        path: p,
+    }])
 }
 
 struct Limits {
@@ -384,11 +424,13 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         inertias: vec![Inertia::zero()],
         frames: Vec::new(),
         collisions: Vec::new(),
+        visuals: Vec::new(),
         limits: Vec::new(),
         damping: Vec::new(),
         friction: Vec::new(),
         warnings: Vec::new(),
         base_dir,
+        resolver: Resolver::new(&options.packages),
     };
     b.visit(root, 0, Se3::identity())?;
 
@@ -424,6 +466,7 @@ fn build(robot: &urdf_rs::Robot, options: &LoadOptions) -> Result<Model, ModelEr
         inertias: b.inertias,
         frames: b.frames,
         collisions: b.collisions,
+        visuals: b.visuals,
         limits,
         gravity: Vector3::from(g),
         warnings: b.warnings,
@@ -591,12 +634,14 @@ struct Builder<'a> {
     joints: Vec<Joint>,
     inertias: Vec<Inertia>,
     frames: Vec<Frame>,
-    collisions: Vec<CollisionObject>,
+    collisions: Vec<GeometryObject>,
+    visuals: Vec<GeometryObject>,
     limits: Vec<Limits>,
     damping: Vec<f64>,
     friction: Vec<f64>,
     warnings: Vec<LoadWarning>,
     base_dir: Option<&'a Path>,
+    resolver: Resolver<'a>,
 }
 
 impl Builder<'_> {
@@ -623,36 +668,71 @@ impl Builder<'_> {
             joint: body,
             placement: joint_from_link,
         });
-        for (ci, c) in link.collision.iter().enumerate() {
-            let el = format!("link '{}' <collision> {ci} <origin>", link.name);
-            let origin = pose(&c.origin, &el)?;
-            let geometry = geometry(&link.name, ci, &c.geometry, self.base_dir)?;
-            if let Geometry::Mesh {
-                filename,
-                path: None,
-                ..
-            } = &geometry
-            {
-                if self.options.require_meshes {
-                    return Err(ModelError::MissingMesh {
-                        link: link.name.clone(),
-                        filename: filename.clone(),
-                    });
+        let collisions = link.collision.iter().map(|c| (&c.origin, &c.geometry));
+        let visuals = link.visual.iter().map(|v| (&v.origin, &v.geometry));
+        for (role, list) in [
+            (GeometryRole::Collision, collisions.collect::<Vec<_>>()),
+            (GeometryRole::Visual, visuals.collect()),
+        ] {
+            for (index, (origin, g)) in list.into_iter().enumerate() {
+                let at = GeometryAt {
+                    link: &link.name,
+                    role,
+                    index,
+                };
+                let object = self.geometry_object(at, origin, g, frame, body, joint_from_link)?;
+                match role {
+                    GeometryRole::Collision => self.collisions.push(object),
+                    GeometryRole::Visual => self.visuals.push(object),
                 }
-                self.warnings.push(LoadWarning::MissingMesh {
-                    link: link.name.clone(),
-                    filename: filename.clone(),
-                });
             }
-            self.collisions.push(CollisionObject {
-                link: link.name.clone(),
-                frame,
-                joint: body,
-                placement: joint_from_link.compose(&origin),
-                geometry,
-            });
         }
         Ok(())
+    }
+
+    /// One `<collision>` or `<visual>` of a link, placed on its body; a
+    /// mesh not found is a warning, or with `require_meshes` an error.
+    fn geometry_object(
+        &mut self,
+        at: GeometryAt<'_>,
+        origin: &urdf_rs::Pose,
+        g: &urdf_rs::Geometry,
+        frame: FrameId,
+        body: usize,
+        joint_from_link: Se3,
+    ) -> Result<GeometryObject, ModelError> {
+        let el = format!("link '{}' <{}> {} <origin>", at.link, at.role, at.index);
+        let origin = pose(origin, &el)?;
+        let (geometry, searched) = geometry(at, g, self.base_dir, &mut self.resolver)?;
+        if let Geometry::Mesh {
+            filename,
+            path: None,
+            ..
+        } = &geometry
+        {
+            let (link, role, filename) = (at.link.to_string(), at.role, filename.clone());
+            if self.options.require_meshes {
+                return Err(ModelError::MissingMesh {
+                    link,
+                    role,
+                    filename,
+                    searched,
+                });
+            }
+            self.warnings.push(LoadWarning::MissingMesh {
+                link,
+                role,
+                filename,
+                searched,
+            });
+        }
+        Ok(GeometryObject {
+            link: at.link.to_string(),
+            frame,
+            joint: body,
+            placement: joint_from_link.compose(&origin),
+            geometry,
+        })
     }
 
     /// Joint `ji` below body `body`: a fixed or locked joint merges its

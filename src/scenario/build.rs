@@ -455,16 +455,16 @@ impl Scenario {
     /// How `[robot]`'s URDF loads (its locked joints); a plant's own URDF
     /// loads the same way.
     fn load_options(&self) -> LoadOptions {
-        LoadOptions {
-            locked: self
-                .spec
-                .robot
-                .lock
-                .iter()
-                .map(|(k, v)| (k.clone(), *v))
-                .collect(),
+        let r = &self.spec.robot;
+        let mut options = LoadOptions {
+            locked: r.lock.iter().map(|(k, v)| (k.clone(), *v)).collect(),
+            require_meshes: r.require_meshes,
             ..LoadOptions::default()
+        };
+        for (name, dir) in &r.packages {
+            options = options.package(name, self.folder().join(dir));
         }
+        options
     }
 
     fn robot(&self) -> Result<(Model, crate::model::FrameId), ScenarioError> {

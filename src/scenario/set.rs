@@ -260,6 +260,7 @@ impl Scenario {
         };
         let mut spec = self.spec.clone();
         absolute(&mut spec.robot.urdf);
+        spec.robot.packages.values_mut().for_each(absolute);
         if let Some(plant) = spec.plant.as_mut().and_then(|p| p.urdf.as_mut()) {
             absolute(plant);
         }

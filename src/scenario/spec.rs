@@ -84,6 +84,15 @@ pub struct RobotSpec {
     /// `"tool"` (the tool link's shapes only, the default) or `"all"` (every link).
     #[serde(default)]
     pub contact_links: ContactLinks,
+    /// ROS packages by name, `{ NAME = "dir" }`, each dir relative to the
+    /// scenario's folder: where `package://NAME/…` meshes are looked for
+    /// first, before `ROS_PACKAGE_PATH` and `AMENT_PREFIX_PATH`
+    /// ([`crate::model::package`]).
+    #[serde(default)]
+    pub packages: std::collections::BTreeMap<String, String>,
+    /// A mesh that is not found is an error, not a warning (default false).
+    #[serde(default)]
+    pub require_meshes: bool,
 }
 
 /// A shape in `[[environment]]`.

@@ -36,6 +36,36 @@ pub struct DynamicsArgs {
     /// Print JSON (keys as in ../shared/golden) instead of text.
     #[arg(long)]
     pub json: bool,
+    /// Where ROS package NAME is (its own folder), for `package://NAME/…`
+    /// meshes; searched before ROS_PACKAGE_PATH and AMENT_PREFIX_PATH;
+    /// repeatable.
+    #[arg(long = "package", value_name = "NAME=DIR", value_parser = parse_package)]
+    pub packages: Vec<(String, PathBuf)>,
+    /// A folder that holds ROS packages (Pinocchio's `package_dirs`);
+    /// repeatable.
+    #[arg(long = "package-dir", value_name = "DIR")]
+    pub package_dirs: Vec<PathBuf>,
+    /// A mesh that is not found is an error, not a warning.
+    #[arg(long)]
+    pub require_meshes: bool,
+}
+
+fn parse_package(s: &str) -> Result<(String, PathBuf), String> {
+    match s.split_once('=') {
+        Some((name, dir)) if !name.is_empty() && !dir.is_empty() => {
+            Ok((name.to_string(), PathBuf::from(dir)))
+        }
+        _ => Err(format!("expected NAME=DIR, got '{s}'")),
+    }
+}
+
+/// One of the model's meshes, and the file it resolved to (None: not found).
+#[derive(Serialize)]
+struct MeshOut {
+    link: String,
+    role: &'static str,
+    filename: String,
+    file: Option<PathBuf>,
 }
 
 #[derive(Serialize)]
@@ -57,6 +87,29 @@ struct Out {
     kinetic_energy: f64,
     potential_energy: f64,
     links: BTreeMap<String, LinkOut>,
+    meshes: Vec<MeshOut>,
+}
+
+/// Every collision and visual mesh of `model`.
+fn meshes(model: &Model) -> Vec<MeshOut> {
+    let roles = [
+        ("collision", model.collisions()),
+        ("visual", model.visuals()),
+    ];
+    let mut out = Vec::new();
+    for (role, objects) in roles {
+        for o in objects {
+            if let delayref::model::Geometry::Mesh { filename, path, .. } = &o.geometry {
+                out.push(MeshOut {
+                    link: o.link.clone(),
+                    role,
+                    filename: filename.clone(),
+                    file: path.clone(),
+                });
+            }
+        }
+    }
+    out
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
@@ -89,11 +142,19 @@ fn check_arg(what: &str, v: &[f64], model: &Model) -> Result<(), CliError> {
 }
 
 pub(super) fn run(args: &DynamicsArgs, out: &mut dyn Write) -> Result<(), CliError> {
-    let opts = LoadOptions {
+    let mut opts = LoadOptions {
         locked: args.lock.clone(),
+        require_meshes: args.require_meshes,
         ..LoadOptions::default()
     };
+    opts.packages.package_dirs = args.package_dirs.clone();
+    for (name, dir) in &args.packages {
+        opts = opts.package(name, dir);
+    }
     let model = Model::from_urdf_file_with(&args.urdf, &opts)?;
+    for w in model.warnings() {
+        eprintln!("warning: {w}");
+    }
     check_arg("--q", &args.q, &model)?;
     let q = args.q.clone();
     let v = vector_arg("--v", &args.v, &model)?;
@@ -138,14 +199,12 @@ pub(super) fn run(args: &DynamicsArgs, out: &mut dyn Write) -> Result<(), CliErr
         kinetic_energy: ke,
         potential_energy: pe,
         links,
+        meshes: meshes(&model),
     };
     if args.json {
         serde_json::to_writer_pretty(&mut *out, &result)?;
         writeln!(out)?;
         return Ok(());
-    }
-    for w in model.warnings() {
-        writeln!(out, "warning: {w}")?;
     }
     print_text(&result, model.name(), (&q, &v, &a), out)
 }

@@ -56,6 +56,9 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
     if let Some(w) = run.stability_warning {
         eprintln!("{w}");
     }
+    for m in &summary.unresolved_meshes {
+        eprintln!("warning: {m}");
+    }
     writeln!(out, "{}", serde_json::to_string_pretty(&summary)?)?;
     for f in files {
         writeln!(out, "wrote {}", f.display())?;

@@ -93,8 +93,14 @@ impl Run {
             .fold(0.0, f64::max)
     }
 
-    /// The frames: at most `options.max_fps` per simulated second.
-    pub fn frames(&self, options: &ReplayOptions) -> Result<(RunFrames, usize), ReplayError> {
+    /// The frames: at most `options.max_fps` per simulated second, with
+    /// the pose of each drawn part (`(frame, frame_from_shape)`, the
+    /// robot's [`super::scene::Robot::parts`]).
+    pub fn frames(
+        &self,
+        options: &ReplayOptions,
+        shapes: &[(delayref::model::FrameId, Se3)],
+    ) -> Result<(RunFrames, usize), ReplayError> {
         let column = |name: &str| self.record.column(name).unwrap_or_default();
         let t = column("t");
         let rows = decimate_by_time(&t, 1.0 / options.max_fps);
@@ -103,15 +109,6 @@ impl Run {
         let mut contacts = self.cell.simulator().contacts().clone();
         let mut data = delayref::Data::new(model);
         let mut scratch = DVector::zeros(nv);
-        // frame_from_shape of every collision object, constant.
-        let shapes: Vec<(delayref::model::FrameId, Se3)> = model
-            .collisions()
-            .iter()
-            .map(|c| {
-                let frame = model.frame(c.frame);
-                (c.frame, frame.placement.inverse().compose(&c.placement))
-            })
-            .collect();
         let names: Vec<String> = self.cell.contact_names().to_vec();
         let forces: Vec<Vec<f64>> = names.iter().map(|n| column(&format!("F_{n}"))).collect();
         let qs: Vec<Vec<f64>> = (0..nv).map(|j| column(&format!("q{j}"))).collect();
@@ -125,7 +122,7 @@ impl Run {
             let q: Vec<f64> = qs.iter().map(|c| c[k]).collect();
             let v: Vec<f64> = vs.iter().map(|c| c[k]).collect();
             delayref::dynamics::forward_kinematics(model, &mut data, &q).map_err(dynamics)?;
-            for (frame, frame_from_shape) in &shapes {
+            for (frame, frame_from_shape) in shapes {
                 let world = delayref::dynamics::frame_placement(model, &data, *frame)
                     .map_err(dynamics)?
                     .compose(frame_from_shape);

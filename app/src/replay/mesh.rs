@@ -21,9 +21,9 @@ impl TriangleMesh {
 
 pub use delayref::contact::mesh::MeshError;
 
-/// Reads the STL or OBJ file at `path`, scaled per axis by `scale`, as a
-/// triangle soup ([`delayref::contact::mesh::read_mesh`]).
-pub fn read_stl(path: &Path, scale: &Vector3<f64>) -> Result<TriangleMesh, MeshError> {
+/// Reads the STL, OBJ or Collada file at `path`, scaled per axis by
+/// `scale`, as a triangle soup ([`delayref::contact::mesh::read_mesh`]).
+pub fn read_triangles(path: &Path, scale: &Vector3<f64>) -> Result<TriangleMesh, MeshError> {
     let mesh = delayref::contact::mesh::read_mesh(path, scale)?;
     let mut positions = Vec::with_capacity(9 * mesh.triangles.len());
     for t in &mesh.triangles {

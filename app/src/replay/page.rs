@@ -47,7 +47,7 @@ pub(super) fn page(
             });
         }
     }
-    let (shapes, meshes, warnings) = scene::shapes(first.cell.model());
+    let robot = scene::robot(first.cell.model(), first.cell.tool());
     let centre = first.centre();
     let path = first.cell.controller().path();
     let n = options.path_samples.max(2);
@@ -66,7 +66,7 @@ pub(super) fn page(
     let mut frames = Vec::new();
     let mut count = 0;
     for (k, run) in runs.iter().enumerate() {
-        let (f, n) = run.frames(options)?;
+        let (f, n) = run.frames(options, &robot.parts)?;
         if k == 0 {
             count = n;
         }
@@ -77,7 +77,7 @@ pub(super) fn page(
         .map(|d| d.display().to_string())
         .collect::<Vec<_>>()
         .join(" over ");
-    let mut meshes = meshes;
+    let (shapes, mut meshes, warnings) = (robot.shapes, robot.meshes, robot.warnings);
     let objects = scene::objects(
         first.cell.simulator().contacts().objects(),
         &centre,

@@ -8,15 +8,14 @@ use serde::Serialize;
 use super::encode::{floats, quaternion};
 use super::mesh;
 use delayref::contact::{EnvObject, EnvShape};
-use delayref::model::{Geometry, Model};
+use delayref::model::{FrameId, Geometry, GeometryObject, Model};
 use delayref::spatial::Se3;
 
 /// The whole scene.
 #[derive(Serialize)]
 pub(super) struct Scene {
     pub title: String,
-    /// One per collision object of the model, in the model's order (the
-    /// frames' poses follow it).
+    /// The robot's shapes ([`robot`]), in the order of the frames' poses.
     pub shapes: Vec<Shape>,
     pub meshes: Vec<Mesh>,
     pub objects: Vec<Object>,
@@ -32,7 +31,9 @@ pub(super) struct Scene {
 
 /// A robot shape in its own frame: `kind` is `box` (half extents),
 /// `sphere` (radius), `cylinder` and `capsule` (radius, length along z),
-/// `mesh` (index into [`Scene::meshes`]) or `placeholder`.
+/// `mesh` (index into [`Scene::meshes`]), `segment` (a bone of the
+/// kinematic skeleton: radius and length along z) or `placeholder` (a mesh
+/// that could not be read).
 #[derive(Serialize)]
 pub(super) struct Shape {
     pub link: String,
@@ -69,49 +70,135 @@ pub(super) struct Object {
     pub active: Option<[f64; 2]>,
 }
 
-/// The model's collision shapes, the meshes they name, and a warning for
-/// every mesh that is missing or unreadable (drawn as a placeholder).
-pub(super) fn shapes(model: &Model) -> (Vec<Shape>, Vec<Mesh>, Vec<String>) {
-    let (mut shapes, mut meshes, mut warnings) = (Vec::new(), Vec::new(), Vec::new());
-    for c in model.collisions() {
-        let link = c.link.clone();
-        let (kind, size, mesh) = match &c.geometry {
+/// The robot as drawn: its shapes, each with the frame that carries it
+/// and its placement there (`frame_from_shape`, constant), the meshes they
+/// draw, and a warning per mesh not found or not readable.
+pub(super) struct Robot {
+    pub shapes: Vec<Shape>,
+    pub parts: Vec<(FrameId, Se3)>,
+    pub meshes: Vec<Mesh>,
+    pub warnings: Vec<String>,
+}
+
+/// The skeleton's bones' radius, m.
+const BONE_RADIUS: f64 = 0.006;
+
+/// What the page draws of `model`. Each link draws its `<visual>`s where
+/// it has one that was found, and else its `<collision>` shapes; the tool
+/// frame `tool` draws its collision shapes too (what touches, a scenario's
+/// `[tool]` among them). When a mesh is missing, the kinematic skeleton is
+/// drawn as well: one bone from each joint to each of its children.
+pub(super) fn robot(model: &Model, tool: FrameId) -> Robot {
+    let mut robot = Robot {
+        shapes: Vec::new(),
+        parts: Vec::new(),
+        meshes: Vec::new(),
+        warnings: model.unresolved_meshes().map(|w| w.to_string()).collect(),
+    };
+    let found = |o: &&GeometryObject| !matches!(o.geometry, Geometry::Mesh { path: None, .. });
+    for (f, frame) in model.frames().iter().enumerate() {
+        let id = FrameId(f);
+        let visuals: Vec<_> = model
+            .visuals()
+            .iter()
+            .filter(|o| o.frame == id)
+            .filter(found)
+            .collect();
+        let collisions = model
+            .collisions()
+            .iter()
+            .filter(|o| o.frame == id)
+            .filter(found);
+        let draw_collisions = visuals.is_empty() || id == tool;
+        for o in visuals
+            .into_iter()
+            .chain(collisions.filter(|_| draw_collisions))
+        {
+            let shape = robot.shape(o);
+            robot.shapes.push(shape);
+            robot
+                .parts
+                .push((id, frame.placement.inverse().compose(&o.placement)));
+        }
+    }
+    if model.unresolved_meshes().next().is_some() {
+        robot.skeleton(model);
+    }
+    robot
+}
+
+impl Robot {
+    /// One geometry as a shape; a mesh file read now (a placeholder, with a
+    /// warning, when it cannot be).
+    fn shape(&mut self, o: &GeometryObject) -> Shape {
+        let link = o.link.clone();
+        let (kind, size, mesh) = match &o.geometry {
             Geometry::Box { half_extents } => ("box", half_extents.as_slice().to_vec(), None),
             Geometry::Sphere { radius } => ("sphere", vec![*radius], None),
             Geometry::Cylinder { radius, length } => ("cylinder", vec![*radius, *length], None),
             Geometry::Capsule { radius, length } => ("capsule", vec![*radius, *length], None),
-            Geometry::Mesh {
-                filename,
-                path,
-                scale,
-            } => match path.as_deref().map(|p| mesh::read_stl(p, scale)) {
-                Some(Ok(m)) => {
-                    meshes.push(Mesh {
-                        positions: floats(m.positions.iter().map(|x| f64::from(*x))),
-                        triangles: m.triangles(),
-                    });
-                    ("mesh", Vec::new(), Some(meshes.len() - 1))
+            Geometry::Mesh { path, scale, .. } => {
+                match path.as_deref().map(|p| mesh::read_triangles(p, scale)) {
+                    Some(Ok(m)) => {
+                        self.meshes.push(Mesh {
+                            positions: floats(m.positions.iter().map(|x| f64::from(*x))),
+                            triangles: m.triangles(),
+                        });
+                        ("mesh", Vec::new(), Some(self.meshes.len() - 1))
+                    }
+                    Some(Err(e)) => {
+                        self.warnings
+                            .push(format!("link '{link}': {e}; drawn as a placeholder"));
+                        ("placeholder", Vec::new(), None)
+                    }
+                    None => ("placeholder", Vec::new(), None),
                 }
-                Some(Err(e)) => {
-                    warnings.push(format!("link '{link}': {e}; drawn as a placeholder"));
-                    ("placeholder", Vec::new(), None)
-                }
-                None => {
-                    warnings.push(format!(
-                        "link '{link}': mesh '{filename}' not found; drawn as a placeholder"
-                    ));
-                    ("placeholder", Vec::new(), None)
-                }
-            },
+            }
         };
-        shapes.push(Shape {
+        Shape {
             link,
             kind,
             size,
             mesh,
-        });
+        }
     }
-    (shapes, meshes, warnings)
+
+    /// A bone from every joint's origin to each child joint's, and to each
+    /// frame away from it (a link merged over a fixed joint, a flange),
+    /// carried by the joint's first frame.
+    fn skeleton(&mut self, model: &Model) {
+        let carrier = |joint: usize| model.frames().iter().position(|fr| fr.joint == joint);
+        let joints = model.joints().iter().skip(1);
+        let to_joints = joints.map(|j| (j.parent, j.placement.translation, j.name.as_str()));
+        let to_frames = model
+            .frames()
+            .iter()
+            .map(|f| (f.joint, f.placement.translation, f.name.as_str()));
+        for (parent, to, name) in to_joints.chain(to_frames) {
+            let Some(f) = carrier(parent) else {
+                continue;
+            };
+            let length = to.norm();
+            if length < 1e-6 {
+                continue;
+            }
+            // z along the bone, centred on it.
+            let rotation =
+                UnitQuaternion::rotation_between(&Vector3::z(), &to).unwrap_or_else(|| {
+                    UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::PI)
+                });
+            let bone = Se3::new(*rotation.to_rotation_matrix().matrix(), 0.5 * to);
+            self.shapes.push(Shape {
+                link: format!("bone:{name}"),
+                kind: "segment",
+                size: vec![BONE_RADIUS, length],
+                mesh: None,
+            });
+            let frame = &model.frames()[f];
+            self.parts
+                .push((FrameId(f), frame.placement.inverse().compose(&bone)));
+        }
+    }
 }
 
 /// The most triangles a workpiece mesh is drawn with (36 bytes each in the

@@ -56,6 +56,12 @@
         g.rotateX(Math.PI / 2);
         return g;
       }
+      case "segment": {
+        // A bone of the skeleton, drawn where a mesh is missing.
+        const g = new THREE.CylinderGeometry(s.size[0], s.size[0], s.size[1], 12);
+        g.rotateX(Math.PI / 2);
+        return g;
+      }
       case "mesh": return meshes[s.mesh];
       default: return new THREE.OctahedronGeometry(0.03); // placeholder
     }
@@ -66,8 +72,9 @@
     const group = new THREE.Group();
     const parts = scene.shapes.map(function (s, i) {
       const placeholder = s.kind === "placeholder";
+      const bone = s.kind === "segment";
       const mat = new THREE.MeshStandardMaterial({
-        color: ghost ? 0x3aa655 : placeholder ? 0xd02090 : palette[i % 2],
+        color: ghost ? 0x3aa655 : placeholder ? 0xd02090 : bone ? 0x39424e : palette[i % 2],
         roughness: 0.55,
         metalness: 0.1,
         transparent: ghost,
@@ -317,17 +324,27 @@
     meshTriangles: scene.meshes.reduce(function (n, m) { return n + m.triangles; }, 0),
     environmentMeshes: scene.objects.filter(function (o) { return o.kind === "mesh"; }).length,
     placeholders: scene.shapes.filter(function (s) { return s.kind === "placeholder"; }).length,
+    bones: scene.shapes.filter(function (s) { return s.kind === "segment"; }).length,
     warnings: scene.warnings,
   };
 
+  // One collapsed line over the scene; the details open on a click.
   const notes = document.getElementById("warnings");
-  scene.warnings.forEach(function (w) { const li = document.createElement("li"); li.textContent = w; notes.appendChild(li); });
+  const list = notes.querySelector("ul");
+  scene.warnings.forEach(function (w) { const li = document.createElement("li"); li.textContent = w; list.appendChild(li); });
+  const missing = scene.warnings.filter(function (w) { return w.indexOf(" not found ") >= 0; }).length;
+  const other = scene.warnings.length - missing;
+  const parts = [];
+  if (missing) parts.push(missing + (missing === 1 ? " mesh" : " meshes") + " not found");
+  if (other) parts.push(other + (other === 1 ? " mesh" : " meshes") + " not readable");
+  notes.querySelector("summary").textContent = parts.join(", ");
   notes.style.display = scene.warnings.length ? "block" : "none";
 
   function report() {
     document.getElementById("hook").textContent = JSON.stringify({
       time: now, box: robotBox(), errors: window.delayrefErrors, meshes: window.delayrefReplay.meshes,
       meshTriangles: window.delayrefReplay.meshTriangles, placeholders: window.delayrefReplay.placeholders,
+      bones: window.delayrefReplay.bones,
       environmentMeshes: window.delayrefReplay.environmentMeshes,
       warnings: scene.warnings, runs: runs.length, viewport: [innerWidth, innerHeight],
     });
