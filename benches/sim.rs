@@ -7,7 +7,10 @@
 //! `peg_tight_panda`'s 1 ms period is two 0.5 ms steps, so its step's time
 //! in µs is its cost in ms per simulated second. Run with
 //! `cargo bench --bench sim`. `sim/summary/polish_ur5e_12s` is a whole
-//! 12 s run reduced to its summary.
+//! 12 s run reduced to its summary. `sim/step/whole_arm/{tool,all}`:
+//! `polish_ur5e` with its table as a box top (`tests/whole_arm.rs`), the
+//! tool's shapes in contact or every link's: the step cost of whole-arm
+//! contacts where no other link touches.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -53,6 +56,37 @@ fn bench(c: &mut Criterion) {
                 })
             });
         }
+    }
+}
+
+/// `sim/step/whole_arm/{tool,all}` (module docs).
+fn bench_whole_arm(c: &mut Criterion) {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let file = root.join("scenarios/polish_ur5e.toml");
+    let text = std::fs::read_to_string(&file).unwrap().replace(
+        "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
+        "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]",
+    );
+    for links in ["tool", "all"] {
+        let with = text.replace(
+            "tool = \"tool0\"",
+            &format!("tool = \"tool0\"\ncontact_links = \"{links}\""),
+        );
+        let mut cell = Scenario::from_str_at(&with, file.clone())
+            .unwrap()
+            .build()
+            .unwrap();
+        let (sim, controller) = cell.parts_mut();
+        sim.start(controller).unwrap();
+        for _ in 0..4000 {
+            sim.step(controller).unwrap();
+        }
+        c.bench_function(&format!("sim/step/whole_arm/{links}"), |b| {
+            b.iter(|| {
+                sim.step(controller).unwrap();
+                black_box(sim.q()[0])
+            })
+        });
     }
 }
 
@@ -108,6 +142,6 @@ criterion_group! {
 criterion_group! {
     name = benches;
     config = Criterion::default().warm_up_time(Duration::from_millis(300)).measurement_time(Duration::from_secs(1)).sample_size(40);
-    targets = bench, bench_sample
+    targets = bench, bench_sample, bench_whole_arm
 }
 criterion_main!(benches, summary);

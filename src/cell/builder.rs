@@ -350,6 +350,7 @@ impl CellBuilder {
         super::check_output(&self.output)?;
         let (plant_model, contacts) = self.plant_and_contacts()?;
         let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
+        let unexpected = self.unexpected(&plant_model, &contacts);
         let path = self
             .path
             .take()
@@ -391,7 +392,12 @@ impl CellBuilder {
                 threshold: plan.touch_threshold,
             });
         }
-        let controller = self.controller(path, inner, (&contact_names, laws), approach.as_ref())?;
+        let controller = self.controller(
+            path,
+            inner,
+            (&contact_names, laws, &unexpected),
+            approach.as_ref(),
+        )?;
         let simulator = {
             use crate::control::Controller;
             self.simulator(&plant_model, contacts, controller.command_kind())?
@@ -410,7 +416,29 @@ impl CellBuilder {
             output: self.output,
             approach,
             auto_rate_filter: self.auto_rate_filter,
+            unexpected,
         })
+    }
+
+    /// The contacts on links that carry no delay law, by index: on a link
+    /// other than the tool's and those of the contacts with a law (frames
+    /// by name: a plant's own URDF numbers them its way).
+    fn unexpected(&self, plant: &Model, contacts: &ContactModel) -> Vec<usize> {
+        let link = |k: usize| {
+            contacts
+                .contact_frame(k)
+                .map(|f| plant.frame(f).name.as_str())
+        };
+        let names = contacts.names();
+        let mut expected = vec![self.model.frame(self.tool).name.as_str()];
+        for (contact, _) in &self.laws {
+            if let Some(k) = names.iter().position(|n| n == contact) {
+                expected.extend(link(k));
+            }
+        }
+        (0..contacts.len())
+            .filter(|&k| link(k).is_some_and(|l| !expected.contains(&l)))
+            .collect()
     }
 
     /// The inner loop, built; its gains' errors name `inner.<gain>[i]`.
@@ -544,12 +572,18 @@ impl CellBuilder {
         &self,
         path: Box<dyn Path>,
         inner: Box<dyn crate::control::InnerLoop>,
-        (contact_names, laws): (&[String], NamedLaws),
+        (contact_names, laws, unexpected): (&[String], NamedLaws, &[usize]),
         approach: Option<&crate::drc::approach::ApproachPlan>,
     ) -> Result<DrcController, CellError> {
         let mut drc = DrcController::builder(&self.model, path, inner)
             .start_time(self.path_start)
             .contacts(contact_names)
+            .unexpected_contacts(
+                unexpected
+                    .iter()
+                    .map(|&k| contact_names[k].clone())
+                    .collect(),
+            )
             .mode(self.mode);
         for (name, law) in laws {
             drc = drc.law(&name, law);

@@ -30,7 +30,7 @@ pub use output::{write_plots, OutputError, OutputSettings, RunOutput};
 pub use progress::Progress;
 pub use summary::{
     ContactSummary, HoldSummary, JointStopSummary, NumericsSummary, PadSummary, SafetySummary,
-    SearchSummary, Summary, SummaryContext, SummaryObserver, UnresolvedMesh,
+    SearchSummary, Summary, SummaryContext, SummaryObserver, UnexpectedContact, UnresolvedMesh,
 };
 
 use nalgebra::Vector3;
@@ -66,6 +66,8 @@ pub struct Cell {
     output: OutputSettings,
     approach: Option<crate::drc::approach::ApproachPlan>,
     auto_rate_filter: bool,
+    /// The contacts on links with no delay law, by index (unexpected).
+    unexpected: Vec<usize>,
 }
 
 impl Cell {
@@ -176,6 +178,7 @@ impl Cell {
             directional: self.directional(),
             path_samples: &self.path_samples,
             search: self.controller.spiral_search().is_some(),
+            unexpected: &self.unexpected,
         }
     }
 

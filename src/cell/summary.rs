@@ -110,6 +110,20 @@ pub struct Summary {
     /// found every one): those links' contacts and drawing go without them.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub unresolved_meshes: Vec<UnresolvedMesh>,
+    /// The unexpected contacts that pushed (absent when none did): on
+    /// links that carry no delay law, with `robot.contact_links = "all"`.
+    #[serde(skip_serializing_if = "BTreeMap::is_empty")]
+    pub unexpected_contacts: BTreeMap<String, UnexpectedContact>,
+}
+
+/// `summary.json`'s record of an unexpected contact: one on a link that
+/// carries no delay law (a forearm on a fixture).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct UnexpectedContact {
+    /// When it first pushed, s.
+    pub first_time: f64,
+    /// Its largest normal force, N.
+    pub peak_force: f64,
 }
 
 /// `summary.json`'s record of a mesh that was not found
@@ -288,6 +302,8 @@ pub struct SummaryContext<'a> {
     pub path_samples: &'a [Vector3<f64>],
     /// The DRC has a hole search.
     pub search: bool,
+    /// The contacts on links that carry no delay law, by index.
+    pub unexpected: &'a [usize],
 }
 
 /// Computes the [`Summary`] while a run goes, from every tick.
@@ -301,6 +317,10 @@ pub struct SummaryObserver {
     completion: Option<f64>,
     last: (f64, f64),
     max_force: Vec<f64>,
+    /// Per contact: when it first pushed, s.
+    first_touch: Vec<Option<f64>>,
+    /// The contacts on links with no delay law.
+    unexpected: Vec<usize>,
     touching: Vec<Vec<f64>>,
     final_force: Vec<f64>,
     /// Per contact: the flat tool's seat, and the ticks it was seen.
@@ -327,6 +347,8 @@ impl SummaryObserver {
             completion: None,
             last: (f64::NAN, f64::NAN),
             max_force: vec![0.0; n],
+            first_touch: vec![None; n],
+            unexpected: ctx.unexpected.to_vec(),
             touching: vec![Vec::new(); n],
             pads: vec![(PadSummary::default(), 0); n],
             final_force: vec![0.0; n],
@@ -404,6 +426,18 @@ impl SummaryObserver {
             numerics: None,
             approach: None,
             unresolved_meshes: Vec::new(),
+            unexpected_contacts: self
+                .unexpected
+                .iter()
+                .filter_map(|&k| {
+                    let first_time = self.first_touch.get(k).copied().flatten()?;
+                    let contact = UnexpectedContact {
+                        first_time,
+                        peak_force: self.max_force[k],
+                    };
+                    Some((ctx.contact_names[k].clone(), contact))
+                })
+                .collect(),
         }
     }
 }
@@ -546,6 +580,7 @@ impl Observer for SummaryObserver {
             self.max_force[k] = self.max_force[k].max(f);
             if f > 0.0 {
                 self.touching[k].push(f);
+                self.first_touch[k].get_or_insert(s.t);
                 if c.tilt().is_some() {
                     let (pad, ticks) = &mut self.pads[k];
                     *ticks += 1;

@@ -203,6 +203,7 @@ pub struct DrcBuilder {
     search: Option<SearchSettings>,
     approach: Option<(super::approach::ApproachPlan, String)>,
     stages: Vec<Box<dyn ForceStage>>,
+    unexpected: Vec<String>,
 }
 
 /// A spiral hole search ([`SpiralSearch`]) as the builder takes it: the
@@ -250,6 +251,7 @@ impl DrcBuilder {
             search: None,
             approach: None,
             stages: Vec::new(),
+            unexpected: Vec::new(),
         }
     }
 
@@ -348,6 +350,15 @@ impl DrcBuilder {
         self
     }
 
+    /// The contacts, by name, that are unexpected: on links that carry no
+    /// delay law (the cell's, with every link in contact). The watchdog's
+    /// [`unexpected_contact`](WatchdogSettings::unexpected_contact) holds
+    /// the path on them; without it they do nothing.
+    pub fn unexpected_contacts(mut self, names: Vec<String>) -> Self {
+        self.unexpected = names;
+        self
+    }
+
     /// A torque-rate limit on the command ([`TorqueRateLimit`]; none by
     /// default: a simulated arm takes any step).
     pub fn torque_rate_limit(mut self, limit: Option<TorqueRateLimit>) -> Self {
@@ -440,6 +451,11 @@ impl DrcBuilder {
     /// the order of the declarations ([`super::stage`]: the order a saved
     /// state's indices keep), and the controller from them.
     fn assemble(self, c: Checked) -> Result<DrcController, DrcError> {
+        let unexpected = self
+            .unexpected
+            .iter()
+            .map(|name| contact_index(&self.contacts, name))
+            .collect::<Result<Vec<_>, _>>()?;
         let mut layout = StateLayout::default();
         let contacts = c.laws.len();
         let delay = Delay::new(self.start_time, c.laws, &mut layout);
@@ -495,6 +511,7 @@ impl DrcBuilder {
                 },
                 clock,
                 torque_rate,
+                unexpected,
             },
             search,
             approach: c.approach,
@@ -521,6 +538,7 @@ fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
         ("stale_after", w.stale_after),
         ("sensor_range", w.sensor_range),
         ("force_limit", w.force_limit),
+        ("unexpected_contact", w.unexpected_contact),
         ("ik_residual", w.ik_residual),
         ("stall.window", w.stall.map(|s| s.window)),
         ("stall.force", w.stall.map(|s| s.force)),

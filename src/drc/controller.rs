@@ -502,12 +502,21 @@ impl DrcController {
                 .filter(|_| self.sensing.is_none())
                 .map(|a| a.contact),
             force_limit: self.safety.watchdog.settings.force_limit,
+            unexpected: (
+                &self.safety.unexpected,
+                self.safety.watchdog.settings.unexpected_contact,
+            ),
         }
         .run(t, contacts, state, state_rate);
         if let Some((contact, force)) = forces.over_limit {
             self.safety
                 .watchdog
                 .raise(t, HoldReason::ForceLimit { contact, force });
+        }
+        if let Some((contact, force)) = forces.unexpected {
+            self.safety
+                .watchdog
+                .raise(t, HoldReason::UnexpectedContact { contact, force });
         }
         forces
     }

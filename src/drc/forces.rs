@@ -25,6 +25,9 @@ pub(super) struct Forces {
     /// The first measurement over the watchdog's force limit, before the
     /// stages: its contact and force.
     pub(super) over_limit: Option<(usize, f64)>,
+    /// The first unexpected contact over the watchdog's limit for them:
+    /// its contact and force.
+    pub(super) unexpected: Option<(usize, f64)>,
 }
 
 /// The parts of the controller the walk reads.
@@ -41,6 +44,9 @@ pub(super) struct Walk<'a> {
     pub(super) touch: Option<usize>,
     /// The watchdog's force limit, N.
     pub(super) force_limit: Option<f64>,
+    /// The contacts on links with no delay law, and the watchdog's limit
+    /// for them, N.
+    pub(super) unexpected: (&'a [usize], Option<f64>),
 }
 
 impl Walk<'_> {
@@ -68,10 +74,16 @@ impl Walk<'_> {
             touch_force: -0.0,
             search_rate: 0.0,
             over_limit: None,
+            unexpected: None,
         };
         for c in contacts {
             if out.over_limit.is_none() && self.force_limit.is_some_and(|l| c.normal_force > l) {
                 out.over_limit = Some((c.contact, c.normal_force));
+            }
+            if let (None, Some(limit)) = (out.unexpected, self.unexpected.1) {
+                if c.normal_force > limit && self.unexpected.0.contains(&c.contact) {
+                    out.unexpected = Some((c.contact, c.normal_force));
+                }
             }
             let mut force = c.normal_force;
             for p in self.stages.iter_mut() {

@@ -27,6 +27,12 @@ pub struct WatchdogSettings {
     pub sensor_range: Option<f64>,
     /// The normal force exceeds this hard limit, N (any contact).
     pub force_limit: Option<f64>,
+    /// An unexpected contact pushes more than this, N: a contact on a link
+    /// that carries no delay law (with `robot.contact_links = "all"`, a
+    /// forearm on a fixture; [`DrcBuilder::unexpected_contacts`]).
+    ///
+    /// [`DrcBuilder::unexpected_contacts`]: super::DrcBuilder::unexpected_contacts
+    pub unexpected_contact: Option<f64>,
     /// The inner loop's IK residual exceeds this (m + rad).
     pub ik_residual: Option<f64>,
     /// A jam: the path stalled by force, with no progress ([`StallSettings`]).
@@ -111,6 +117,14 @@ pub enum HoldReason {
         /// N.
         force: f64,
     },
+    /// An unexpected contact (on a link with no delay law) pushing above
+    /// [`WatchdogSettings::unexpected_contact`].
+    UnexpectedContact {
+        /// Contact index.
+        contact: usize,
+        /// N.
+        force: f64,
+    },
     /// The inner loop's IK residual above its limit.
     IkResidual {
         /// m + rad.
@@ -164,6 +178,10 @@ impl std::fmt::Display for HoldReason {
                     "contact {contact} pushes {force:.1} N, above the hard limit"
                 )
             }
+            HoldReason::UnexpectedContact { contact, force } => write!(
+                f,
+                "contact {contact}, on a link with no delay law, pushes {force:.1} N"
+            ),
             HoldReason::IkResidual { residual } => {
                 write!(
                     f,
@@ -203,6 +221,8 @@ pub struct TriggerCounts {
     pub sensor_saturated: u64,
     /// Force above the hard limit.
     pub force_limit: u64,
+    /// An unexpected contact pushing.
+    pub unexpected_contact: u64,
     /// IK residual above its limit.
     pub ik_residual: u64,
     /// Jammed.
@@ -258,6 +278,7 @@ impl Watchdog {
             HoldReason::StaleForce { .. } => c.stale_force += 1,
             HoldReason::SensorSaturated { .. } => c.sensor_saturated += 1,
             HoldReason::ForceLimit { .. } => c.force_limit += 1,
+            HoldReason::UnexpectedContact { .. } => c.unexpected_contact += 1,
             HoldReason::IkResidual { .. } => c.ik_residual += 1,
             HoldReason::Jammed { .. } => c.jammed += 1,
             HoldReason::SearchExhausted { .. } => c.search_exhausted += 1,
@@ -481,4 +502,6 @@ pub(super) struct Safety {
     pub(super) clock: Option<HoldClock>,
     /// The torque-rate limit.
     pub(super) torque_rate: Option<TorqueRate>,
+    /// The contacts on links with no delay law, by index.
+    pub(super) unexpected: Vec<usize>,
 }

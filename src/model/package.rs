@@ -94,7 +94,7 @@ impl std::fmt::Display for Searched<'_> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         if self.0.is_empty() {
             return f.write_str(
-                "nothing to search: no [robot] packages or package_dirs given, \
+                "nothing: no [robot] packages or package_dirs given, \
                  and ROS_PACKAGE_PATH and AMENT_PREFIX_PATH are unset",
             );
         }

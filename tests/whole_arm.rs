@@ -1,0 +1,295 @@
+//! Contacts on the whole arm (issue 25's second part, and issue 37's
+//! vendor meshes): with `robot.contact_links = "all"` every link's shapes
+//! touch the environment; a contact on a link that carries no delay law is
+//! unexpected: listed in `summary.json` with its first time and peak force,
+//! and with `drc.watchdog.unexpected_contact` the path holds on it.
+//!
+//! A table is a box here, not a half-space: the arm's base stands below a
+//! table top, inside the half-space of its plane.
+
+mod common;
+
+use std::f64::consts::FRAC_PI_2;
+
+use delayref::scenario::Scenario;
+
+/// `polish_ur5e.toml` with its table as a 30 × 30 × 4 cm top under the
+/// raster, every link in contact, run for `duration` s, with `edit` applied
+/// to its text.
+fn polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
+    let mut s = common::edited("polish_ur5e", |text| {
+        let text = text
+            .replace(
+                "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
+                "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]",
+            )
+            .replace("tool = \"tool0\"", "tool = \"tool0\"\ncontact_links = \"all\"");
+        assert_eq!(text.matches("contact_links").count(), 1);
+        assert!(
+            text.contains("size = [0.3, 0.3, 0.04]"),
+            "polish_ur5e.toml changed"
+        );
+        edit(text)
+    });
+    s.set("sim.duration", &duration.to_string()).unwrap();
+    s
+}
+
+/// A 2 cm thick box across the UR5e's forearm at its start pose: 40 cm
+/// long across the forearm's axis, its top 3 mm into the forearm's
+/// cylinder from below.
+fn with_fixture(text: String) -> String {
+    let model = delayref::Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
+    let mut data = delayref::Data::new(&model);
+    let q0 = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+    delayref::dynamics::forward_kinematics(&model, &mut data, &q0).unwrap();
+    let forearm = model.frame_id("forearm_link").unwrap();
+    let x = delayref::dynamics::frame_placement(&model, &data, forearm).unwrap();
+    // The collision cylinder's centre (robots/ur5e.urdf: at (−0.1961, 0,
+    // 0.02), radius 5 cm, along the frame's x).
+    let centre = x.transform_point(&nalgebra::Vector3::new(-0.1961, 0.0, 0.02));
+    let axis = x.rotation * nalgebra::Vector3::x();
+    assert!(
+        axis.z.abs() < 0.1,
+        "the forearm lies level at the start: {axis:?}"
+    );
+    let top = centre.z - 0.05 + 0.003;
+    let yaw = axis.y.atan2(axis.x);
+    text.replace(
+        "[path]",
+        &format!(
+            "[[environment]]\nname = \"fixture\"\nshape = {{ type = \"box\", size = [0.02, 0.4, 0.02] }}\n\
+             position = [{}, {}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
+            centre.x,
+            centre.y,
+            top - 0.01
+        ),
+    )
+}
+
+#[test]
+fn polishing_with_every_link_in_contact_meets_nothing_unexpected_and_runs_as_with_the_tool_alone() {
+    let all = polishing(4.0, |t| t).run(None).unwrap();
+    assert!(
+        all.summary.unexpected_contacts.is_empty(),
+        "{:?}",
+        all.summary.unexpected_contacts
+    );
+    // The other links' contacts are there, and never push.
+    let names = all.recorder.contact_names();
+    let others: Vec<&String> = names.iter().filter(|n| n.contains('/')).collect();
+    assert!(others.len() >= 5, "every link against the table: {names:?}");
+    for n in &others {
+        let f = all.recorder.column(&format!("F_{n}")).unwrap();
+        assert!(f.iter().all(|x| *x == 0.0), "{n} pushes");
+    }
+    // Where no other link touches, the run is the tool-only run's, bit
+    // for bit.
+    let tool = polishing(4.0, |t| t.replace("contact_links = \"all\"\n", ""))
+        .run(None)
+        .unwrap();
+    for column in ["F_table", "q0", "q3", "q5", "l", "T"] {
+        assert_eq!(
+            all.recorder.column(column),
+            tool.recorder.column(column),
+            "{column}"
+        );
+    }
+}
+
+#[test]
+fn a_fixture_across_the_forearm_is_an_unexpected_contact_and_the_watchdog_holds_on_it() {
+    let run = polishing(2.0, with_fixture).run(None).unwrap();
+    let hit = &run.summary.unexpected_contacts;
+    assert_eq!(
+        hit.keys().collect::<Vec<_>>(),
+        ["forearm_link/fixture"],
+        "{hit:?}"
+    );
+    let f = &hit["forearm_link/fixture"];
+    // 3 mm into a 10⁴ N/m box: tens of newtons, from the first tick.
+    assert!(f.first_time < 0.01 && f.peak_force > 10.0, "{f:?}");
+    assert!(run.summary.safety.as_ref().is_none_or(|s| s.hold.is_none()));
+
+    let held = polishing(2.0, |t| {
+        with_fixture(t).replace(
+            "[drc]\n",
+            "[drc.watchdog]\nunexpected_contact = 5.0\n\n[drc]\n",
+        )
+    });
+    let run = held.run(None).unwrap();
+    let safety = run.summary.safety.expect("a watchdog");
+    let hold = safety.hold.expect("the watchdog tripped");
+    let forearm = run
+        .recorder
+        .contact_names()
+        .iter()
+        .position(|n| n == "forearm_link/fixture")
+        .unwrap();
+    assert!(
+        matches!(hold.trigger, delayref::drc::HoldReason::UnexpectedContact { contact, force } if contact == forearm && force > 5.0),
+        "{hold:?}"
+    );
+    assert!(hold.t < 0.01, "{hold:?}");
+    // Held: the path variable stays where it was from the trip on.
+    let l = run.recorder.column("l").unwrap();
+    assert!(
+        l.last().unwrap().abs() < 0.01,
+        "the path moved on: l = {}",
+        l.last().unwrap()
+    );
+}
+
+/// example-robot-data's install prefix (`cmeel.prefix`), which
+/// `scripts/test.sh` installs and names in `DELAYREF_ROBOT_DATA`.
+fn robot_data() -> std::path::PathBuf {
+    let p = std::path::PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
+        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh installs it and sets it",
+    ));
+    assert!(
+        p.join("share/example-robot-data/package.xml").is_file(),
+        "{}",
+        p.display()
+    );
+    p
+}
+
+/// The polishing task on the shared UR5 with its vendor meshes (the
+/// replay's `vendor_ur5_scenario`: the raster moved to the UR5's front, a
+/// 2 cm ball tool), its table a box top, every link in contact.
+fn vendor_polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
+    let package = robot_data().join("share/example-robot-data");
+    let ur5 = common::shared().join("robots/ur5_robot.urdf");
+    let s = polishing(duration, |text| {
+        let text = text
+            .replace(
+                "urdf = \"../robots/ur5e.urdf\"",
+                &format!(
+                    "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}\nrequire_meshes = true",
+                    ur5.display(),
+                    package.display()
+                ),
+            )
+            .replace(
+                "# Table top at z = 0.40 m",
+                "[tool]\nshape = { type = \"sphere\", radius = 0.02 }\n\n# Table top at z = 0.40 m",
+            )
+            .replace("origin = [-0.55, -0.20, 0.40]", "origin = [0.43, 0.05, 0.40]")
+            .replace("position = [-0.49, -0.175, 0.38]", "position = [0.49, 0.075, 0.38]");
+        assert!(text.contains("position = [0.49, 0.075, 0.38]"));
+        edit(text)
+    });
+    s
+}
+
+/// A 2 cm box across the middle of the UR5's forearm mesh at the start
+/// pose, its top at least 3 mm into the mesh's hull.
+fn with_vendor_fixture(text: String) -> String {
+    let options = delayref::model::LoadOptions::default().package(
+        "example-robot-data",
+        robot_data().join("share/example-robot-data"),
+    );
+    let model = delayref::Model::from_urdf_file_with(
+        common::shared().join("robots/ur5_robot.urdf"),
+        &options,
+    )
+    .unwrap();
+    let mut data = delayref::Data::new(&model);
+    let q0 = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+    delayref::dynamics::forward_kinematics(&model, &mut data, &q0).unwrap();
+    let mesh = model
+        .collisions()
+        .iter()
+        .find(|c| c.link == "forearm_link")
+        .unwrap();
+    let delayref::model::Geometry::Mesh {
+        path: Some(file),
+        scale,
+        ..
+    } = &mesh.geometry
+    else {
+        panic!("the forearm's collision is a found mesh");
+    };
+    let m = delayref::contact::mesh::read_mesh(file, scale).unwrap();
+    let frame = model.frame(mesh.frame);
+    let world = delayref::dynamics::frame_placement(&model, &data, mesh.frame)
+        .unwrap()
+        .compose(&frame.placement.inverse().compose(&mesh.placement));
+    let points: Vec<_> = m
+        .vertices
+        .iter()
+        .map(|v| world.transform_point(v))
+        .collect();
+    let mid = points.iter().sum::<nalgebra::Vector3<f64>>() / points.len() as f64;
+    let wrist = model.frame_id("wrist_1_link").unwrap();
+    let elbow = model.frame_id("forearm_link").unwrap();
+    let axis = (delayref::dynamics::frame_placement(&model, &data, wrist)
+        .unwrap()
+        .translation
+        - delayref::dynamics::frame_placement(&model, &data, elbow)
+            .unwrap()
+            .translation)
+        .normalize();
+    // The hull's bottom under the middle: at most the segment between
+    // the lowest vertex of each half (a tube's vertices are at its ends).
+    let lowest = |side: f64| {
+        points
+            .iter()
+            .filter(|p| side * (*p - mid).dot(&axis) > 0.0)
+            .min_by(|a, b| a.z.total_cmp(&b.z))
+            .copied()
+            .unwrap()
+    };
+    let (a, b) = (lowest(-1.0), lowest(1.0));
+    let (sa, sb) = ((a - mid).dot(&axis), (b - mid).dot(&axis));
+    let low = a.z + (b.z - a.z) * (0.0 - sa) / (sb - sa);
+    let yaw = axis.y.atan2(axis.x);
+    text.replace(
+        "[path]",
+        &format!(
+            "[[environment]]\nname = \"fixture\"\nshape = {{ type = \"box\", size = [0.02, 0.4, 0.02] }}\n\
+             position = [{}, {}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
+            mid.x,
+            mid.y,
+            low + 0.003 - 0.01
+        ),
+    )
+}
+
+#[test]
+fn the_vendor_ur5s_meshes_meet_nothing_unexpected_polishing_and_its_forearm_meets_a_fixture() {
+    let run = vendor_polishing(4.0, |t| t).run(None).unwrap();
+    assert!(run.summary.unresolved_meshes.is_empty());
+    assert!(
+        run.summary.unexpected_contacts.is_empty(),
+        "{:?}",
+        run.summary.unexpected_contacts
+    );
+    let links: Vec<&String> = run
+        .recorder
+        .contact_names()
+        .iter()
+        .filter(|n| n.contains('/'))
+        .collect();
+    assert!(
+        links.len() >= 6,
+        "every link's mesh against the table: {links:?}"
+    );
+    let steady = run.summary.contacts["table"].steady_normal_force.unwrap();
+    assert!((steady - 10.0).abs() < 0.2, "{steady} N");
+
+    let run = vendor_polishing(1.0, with_vendor_fixture)
+        .run(None)
+        .unwrap();
+    let hit = &run.summary.unexpected_contacts;
+    assert_eq!(
+        hit.keys().collect::<Vec<_>>(),
+        ["forearm_link/fixture"],
+        "{hit:?}"
+    );
+    println!(
+        "the UR5's forearm mesh on the fixture: {:?}",
+        hit["forearm_link/fixture"]
+    );
+    assert!(hit["forearm_link/fixture"].peak_force > 10.0, "{hit:?}");
+}
