@@ -197,6 +197,57 @@ fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_on
     }
 }
 
+#[test]
+fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_unexpected() {
+    // The task above with the UR5's own meshes (example-robot-data, which
+    // scripts/test.sh installs and names in DELAYREF_ROBOT_DATA), every
+    // link in contact, and the table as a 30 × 30 × 4 cm top under the
+    // raster (a half-space would hold the arm's base).
+    let prefix = std::path::PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
+        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh sets it",
+    ));
+    let package = prefix.join("share/example-robot-data");
+    let urdf = common::shared().join("robots/ur5_robot.urdf");
+    let s = common::edited("polish_ur5e", |s| {
+        s.replace(
+            "urdf = \"../robots/ur5e.urdf\"",
+            &format!(
+                "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}\n\
+                 require_meshes = true\ncontact_links = \"all\"",
+                urdf.display(),
+                package.display()
+            ),
+        )
+        .replace(
+            "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
+            "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [0.485, 0.151, 0.324]",
+        )
+        .replace(
+            "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
+            "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]",
+        ) + "\n[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nmass = 0.2\n"
+    });
+    let (rec, summary) = common::run(&s);
+    assert!(summary.unresolved_meshes.is_empty());
+    let links = rec
+        .contact_names()
+        .iter()
+        .filter(|n| n.contains('/'))
+        .count();
+    assert!(
+        links >= 7,
+        "every link's mesh against the table: {:?}",
+        rec.contact_names()
+    );
+    assert!(
+        summary.unexpected_contacts.is_empty(),
+        "{:?}",
+        summary.unexpected_contacts
+    );
+    let steady = summary.contacts["table"].steady_normal_force.unwrap();
+    assert!((steady - 10.0).abs() <= 0.2, "steady force {steady} N");
+}
+
 /// `polish_ur5e` with a 1 kg `[tool]` 5 cm out along tool0's z, tilted by
 /// `rpy`, with principal moments `inertia` (none: a point mass).
 fn heavy_tool(rpy: [f64; 3], inertia: Option<[f64; 3]>, plant: &str) -> Scenario {
