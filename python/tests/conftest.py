@@ -21,3 +21,16 @@ def delayref_binary() -> pathlib.Path:
 def shared() -> pathlib.Path:
     assert (SHARED / "robots").is_dir(), f"{SHARED} is missing beside the checkout"
     return SHARED
+
+
+def pytest_configure(config):
+    # The shared URDFs name their meshes package://example-robot-data/...;
+    # most tests load them for their dynamics alone, with no package given,
+    # and each load warns once per mesh (as it should). Those warnings are
+    # expected here and left out of the summary; test_packages.py checks
+    # them (pytest.warns and warnings.catch_warnings override this filter).
+    config.addinivalue_line(
+        "filterwarnings",
+        # (The filter's fields are split at colons: "." stands for the URI's.)
+        r"ignore:link '.*'. (collision|visual) mesh 'package.//example-robot-data/.*' not found:UserWarning",
+    )
