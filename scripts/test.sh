@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It installs Debian's chromium when it is missing (the
-# replay's browser test), creates (or reuses) the virtual environment .venv with
-# maturin, numpy, pytest, mujoco, dask and example-robot-data from PyPI, installs the Python package from
-# ./python into it, and runs pytest. Set DELAYREF_VENV to use another folder.
+# replay's browser test), creates (or reuses) the virtual environment .venv
+# with maturin, numpy, pytest, mujoco, dask and example-robot-data from PyPI
+# (before the Rust tests: some read example-robot-data's meshes), runs the
+# Rust tests, installs the Python package from ./python into .venv, and runs
+# pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 test -d ../shared/robots || { echo "../shared is missing beside the checkout" >&2; exit 1; }
