@@ -10,19 +10,22 @@ cargo build --release --quiet
 mkdir -p docs/replay
 profile="$(mktemp -d)"
 trap 'rm -rf "$profile"' EXIT
-# scenario and the time shown, s
-for entry in polish_ur5e:6 peg_insert_panda:4 heavy_fast_panda:0.35 paper_sdof:4.5; do
-    name="${entry%%:*}"
-    t="${entry##*:}"
-    out="out/replay/$name"
-    ./target/release/delayref run "scenarios/$name.toml" --out "$out" --replay > /dev/null
+# shoot SCENARIO_FILE NAME T: run the scenario with its replay into
+# out/replay/NAME and photograph the page at T s as docs/replay/NAME.png.
+shoot() {
+    local out="out/replay/$2"
+    ./target/release/delayref run "$1" --out "$out" --replay > /dev/null
     "$chromium" --headless --no-sandbox --disable-gpu --use-angle=swiftshader \
         --enable-unsafe-swiftshader --disable-quic --no-first-run \
         --disable-background-networking --disable-component-update --disable-sync \
         --hide-scrollbars --user-data-dir="$profile" --window-size=1280,800 \
-        --virtual-time-budget=5000 --screenshot="docs/replay/$name.png" \
-        "file://$PWD/$out/replay.html#t=$t" 2> /dev/null
-    echo "docs/replay/$name.png ($(du -h "$out/replay.html" | cut -f1) page)"
+        --virtual-time-budget=5000 --screenshot="docs/replay/$2.png" \
+        "file://$PWD/$out/replay.html#t=$3" 2> /dev/null
+    echo "docs/replay/$2.png ($(du -h "$out/replay.html" | cut -f1) page)"
+}
+# scenario and the time shown, s
+for entry in polish_ur5e:6 peg_insert_panda:4 heavy_fast_panda:0.35 paper_sdof:4.5; do
+    shoot "scenarios/${entry%%:*}.toml" "${entry%%:*}" "${entry##*:}"
 done
 
 # The shared UR5 with its vendor meshes (issue 37): polish_ur5e.toml edited
@@ -35,11 +38,4 @@ sed -e "s|urdf = \"../robots/ur5e.urdf\"|urdf = \"$(cd .. && pwd)/shared/robots/
     -e 's|^# Table top at z = 0.40 m|[tool]\nshape = { type = "sphere", radius = 0.02 }\n\n# Table top at z = 0.40 m|' \
     -e 's|origin = \[-0.55, -0.20, 0.40\]|origin = [0.43, 0.05, 0.40]|' \
     scenarios/polish_ur5e.toml > "$vendor"
-./target/release/delayref run "$vendor" --out out/replay/polish_ur5_vendor --replay > /dev/null
-"$chromium" --headless --no-sandbox --disable-gpu --use-angle=swiftshader \
-    --enable-unsafe-swiftshader --disable-quic --no-first-run \
-    --disable-background-networking --disable-component-update --disable-sync \
-    --hide-scrollbars --user-data-dir="$profile" --window-size=1280,800 \
-    --virtual-time-budget=5000 --screenshot="docs/replay/polish_ur5_vendor.png" \
-    "file://$PWD/out/replay/polish_ur5_vendor/replay.html#t=6" 2> /dev/null
-echo "docs/replay/polish_ur5_vendor.png ($(du -h out/replay/polish_ur5_vendor/replay.html | cut -f1) page)"
+shoot "$vendor" polish_ur5_vendor 6

@@ -56,19 +56,13 @@ fn load(urdf: &Path, packages: PackageSearch) -> Model {
 
 /// The files a model's meshes resolved to, collision then visual.
 fn mesh_files(model: &Model) -> Vec<(GeometryRole, PathBuf)> {
-    let roles = [
-        (GeometryRole::Collision, model.collisions()),
-        (GeometryRole::Visual, model.visuals()),
-    ];
-    let mut out = Vec::new();
-    for (role, objects) in roles {
-        for o in objects {
-            if let Geometry::Mesh { path, .. } = &o.geometry {
-                out.push((role, path.clone().expect("resolved")));
-            }
-        }
-    }
-    out
+    model
+        .geometries()
+        .filter_map(|(role, o)| match &o.geometry {
+            Geometry::Mesh { path, .. } => Some((role, path.clone().expect("resolved"))),
+            _ => None,
+        })
+        .collect()
 }
 
 #[test]

@@ -203,10 +203,7 @@ fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_un
     // scripts/test.sh installs and names in DELAYREF_ROBOT_DATA), every
     // link in contact, and the table as a 30 × 30 × 4 cm top under the
     // raster (a half-space would hold the arm's base).
-    let prefix = std::path::PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
-        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh sets it",
-    ));
-    let package = prefix.join("share/example-robot-data");
+    let package = common::robot_data().join("share/example-robot-data");
     let urdf = common::shared().join("robots/ur5_robot.urdf");
     let s = common::edited("polish_ur5e", |s| {
         s.replace(

@@ -13,6 +13,9 @@ use std::f64::consts::FRAC_PI_2;
 
 use delayref::scenario::Scenario;
 
+/// `polish_ur5e.toml`'s `initial_q`, the UR arms' home pose.
+const HOME: [f64; 6] = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
+
 /// `polish_ur5e.toml` with its table as a 30 × 30 × 4 cm top under the
 /// raster, every link in contact, run for `duration` s, with `edit` applied
 /// to its text.
@@ -41,8 +44,7 @@ fn polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
 fn with_fixture(text: String) -> String {
     let model = delayref::Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
     let mut data = delayref::Data::new(&model);
-    let q0 = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
-    delayref::dynamics::forward_kinematics(&model, &mut data, &q0).unwrap();
+    delayref::dynamics::forward_kinematics(&model, &mut data, &HOME).unwrap();
     let forearm = model.frame_id("forearm_link").unwrap();
     let x = delayref::dynamics::frame_placement(&model, &data, forearm).unwrap();
     // The collision cylinder's centre (robots/ur5e.urdf: at (−0.1961, 0,
@@ -54,14 +56,18 @@ fn with_fixture(text: String) -> String {
         "the forearm lies level at the start: {axis:?}"
     );
     let top = centre.z - 0.05 + 0.003;
-    let yaw = axis.y.atan2(axis.x);
+    fixture(text, centre.x, centre.y, top, axis.y.atan2(axis.x))
+}
+
+/// `text` with a fixture before its `[path]`: a 2 × 40 × 2 cm box of
+/// 10⁴ N/m, its top face's centre at `(x, y, top)`, its 2 cm side along
+/// the world's yaw `yaw` (rad), so that it lies across a link along it.
+fn fixture(text: String, x: f64, y: f64, top: f64, yaw: f64) -> String {
     text.replace(
         "[path]",
         &format!(
             "[[environment]]\nname = \"fixture\"\nshape = {{ type = \"box\", size = [0.02, 0.4, 0.02] }}\n\
-             position = [{}, {}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
-            centre.x,
-            centre.y,
+             position = [{x}, {y}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
             top - 0.01
         ),
     )
@@ -69,31 +75,42 @@ fn with_fixture(text: String) -> String {
 
 #[test]
 fn polishing_with_every_link_in_contact_meets_nothing_unexpected_and_runs_as_with_the_tool_alone() {
-    let all = polishing(4.0, |t| t).run(None).unwrap();
-    assert!(
-        all.summary.unexpected_contacts.is_empty(),
-        "{:?}",
-        all.summary.unexpected_contacts
-    );
-    // The other links' contacts are there, and never push.
-    let names = all.recorder.contact_names();
-    let others: Vec<&String> = names.iter().filter(|n| n.contains('/')).collect();
-    assert!(others.len() >= 5, "every link against the table: {names:?}");
-    for n in &others {
-        let f = all.recorder.column(&format!("F_{n}")).unwrap();
-        assert!(f.iter().all(|x| *x == 0.0), "{n} pushes");
-    }
-    // Where no other link touches, the run is the tool-only run's, bit
-    // for bit.
-    let tool = polishing(4.0, |t| t.replace("contact_links = \"all\"\n", ""))
-        .run(None)
-        .unwrap();
-    for column in ["F_table", "q0", "q3", "q5", "l", "T"] {
-        assert_eq!(
-            all.recorder.column(column),
-            tool.recorder.column(column),
-            "{column}"
+    // The scenario's 10⁴ N/m table, and a steel one (3·10⁶ N/m, within
+    // its approach's bound).
+    for stiffness in ["10000.0", "3e6"] {
+        let run = |edit: fn(String) -> String| {
+            let mut s = polishing(4.0, edit);
+            s.set("environment[0].stiffness", stiffness).unwrap();
+            s.run(None).unwrap()
+        };
+        let all = run(|t| t);
+        assert!(
+            all.summary.unexpected_contacts.is_empty(),
+            "{stiffness}: {:?}",
+            all.summary.unexpected_contacts
         );
+        // The other links' contacts are there, and never push.
+        let names = all.recorder.contact_names();
+        let others: Vec<&String> = names.iter().filter(|n| n.contains('/')).collect();
+        assert!(others.len() >= 5, "every link against the table: {names:?}");
+        for n in &others {
+            let f = all.recorder.column(&format!("F_{n}")).unwrap();
+            assert!(f.iter().all(|x| *x == 0.0), "{stiffness}: {n} pushes");
+        }
+        assert!(
+            all.summary.contacts["table"].max_normal_force > 5.0,
+            "{stiffness}: the tool presses"
+        );
+        // Where no other link touches, the run is the tool-only run's, bit
+        // for bit.
+        let tool = run(|t| t.replace("contact_links = \"all\"\n", ""));
+        for column in ["F_table", "q0", "q3", "q5", "l", "T"] {
+            assert_eq!(
+                all.recorder.column(column),
+                tool.recorder.column(column),
+                "{stiffness}: {column}"
+            );
+        }
     }
 }
 
@@ -140,25 +157,11 @@ fn a_fixture_across_the_forearm_is_an_unexpected_contact_and_the_watchdog_holds_
     );
 }
 
-/// example-robot-data's install prefix (`cmeel.prefix`), which
-/// `scripts/test.sh` installs and names in `DELAYREF_ROBOT_DATA`.
-fn robot_data() -> std::path::PathBuf {
-    let p = std::path::PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
-        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh installs it and sets it",
-    ));
-    assert!(
-        p.join("share/example-robot-data/package.xml").is_file(),
-        "{}",
-        p.display()
-    );
-    p
-}
-
 /// The polishing task on the shared UR5 with its vendor meshes (the
 /// replay's `vendor_ur5_scenario`: the raster moved to the UR5's front, a
 /// 2 cm ball tool), its table a box top, every link in contact.
 fn vendor_polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
-    let package = robot_data().join("share/example-robot-data");
+    let package = common::robot_data().join("share/example-robot-data");
     let ur5 = common::shared().join("robots/ur5_robot.urdf");
     let s = polishing(duration, |text| {
         let text = text
@@ -187,7 +190,7 @@ fn vendor_polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario 
 fn with_vendor_fixture(text: String) -> String {
     let options = delayref::model::LoadOptions::default().package(
         "example-robot-data",
-        robot_data().join("share/example-robot-data"),
+        common::robot_data().join("share/example-robot-data"),
     );
     let model = delayref::Model::from_urdf_file_with(
         common::shared().join("robots/ur5_robot.urdf"),
@@ -195,8 +198,7 @@ fn with_vendor_fixture(text: String) -> String {
     )
     .unwrap();
     let mut data = delayref::Data::new(&model);
-    let q0 = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
-    delayref::dynamics::forward_kinematics(&model, &mut data, &q0).unwrap();
+    delayref::dynamics::forward_kinematics(&model, &mut data, &HOME).unwrap();
     let mesh = model
         .collisions()
         .iter()
@@ -243,17 +245,7 @@ fn with_vendor_fixture(text: String) -> String {
     let (a, b) = (lowest(-1.0), lowest(1.0));
     let (sa, sb) = ((a - mid).dot(&axis), (b - mid).dot(&axis));
     let low = a.z + (b.z - a.z) * (0.0 - sa) / (sb - sa);
-    let yaw = axis.y.atan2(axis.x);
-    text.replace(
-        "[path]",
-        &format!(
-            "[[environment]]\nname = \"fixture\"\nshape = {{ type = \"box\", size = [0.02, 0.4, 0.02] }}\n\
-             position = [{}, {}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
-            mid.x,
-            mid.y,
-            low + 0.003 - 0.01
-        ),
-    )
+    fixture(text, mid.x, mid.y, low + 0.003, axis.y.atan2(axis.x))
 }
 
 #[test]

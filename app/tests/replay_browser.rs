@@ -375,20 +375,6 @@ fn a_ros_packages_collada_visual_is_drawn_with_its_triangles() {
     );
 }
 
-/// example-robot-data's install prefix (`cmeel.prefix`), which
-/// `scripts/test.sh` installs and names in `DELAYREF_ROBOT_DATA`.
-fn robot_data() -> PathBuf {
-    let p = PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
-        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh installs it and sets it",
-    ));
-    assert!(
-        p.join("share/example-robot-data/package.xml").is_file(),
-        "{}: not example-robot-data's prefix",
-        p.display()
-    );
-    p
-}
-
 /// `polish_ur5e.toml` on the shared UR5 (a UR5, not the bundled UR5e: its
 /// base is turned, so the raster moves to its front) with a 2 cm ball
 /// tool and the vendor package named in `[robot] packages`.
@@ -424,7 +410,7 @@ pub fn vendor_ur5_scenario(dir: &Path, prefix: &Path) -> PathBuf {
 
 #[test]
 fn the_ur5s_vendor_collada_visuals_are_drawn_with_coals_triangle_counts() {
-    let prefix = robot_data();
+    let prefix = common::robot_data();
     let dir = common::scratch("vendor_ur5");
     let mut s = Scenario::load(vendor_ur5_scenario(&dir, &prefix)).unwrap();
     s.set("sim.duration", "3.0").unwrap();

@@ -226,19 +226,15 @@ impl PyModel {
     /// (None: not found).
     #[getter]
     fn meshes(&self) -> Vec<(String, &'static str, String, Option<std::path::PathBuf>)> {
-        let roles = [
-            ("collision", self.model.collisions()),
-            ("visual", self.model.visuals()),
-        ];
-        let mut out = Vec::new();
-        for (role, objects) in roles {
-            for o in objects {
-                if let delayref::model::Geometry::Mesh { filename, path, .. } = &o.geometry {
-                    out.push((o.link.clone(), role, filename.clone(), path.clone()));
+        self.model
+            .geometries()
+            .filter_map(|(role, o)| match &o.geometry {
+                delayref::model::Geometry::Mesh { filename, path, .. } => {
+                    Some((o.link.clone(), role.name(), filename.clone(), path.clone()))
                 }
-            }
-        }
-        out
+                _ => None,
+            })
+            .collect()
     }
 
     /// Number of joints (degrees of freedom).

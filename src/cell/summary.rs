@@ -149,7 +149,8 @@ impl std::fmt::Display for UnresolvedMesh {
             self.role,
             self.filename,
             if self.searched.is_empty() {
-                "nothing: no package given, ROS_PACKAGE_PATH and AMENT_PREFIX_PATH unset".into()
+                // The model's own words for an empty search.
+                crate::model::package::Searched(&[]).to_string()
             } else {
                 self.searched.join("; ")
             }
@@ -174,7 +175,9 @@ impl UnresolvedMesh {
                     filename: filename.clone(),
                     searched: searched
                         .iter()
-                        .map(|p| format!("{}: {}", p.via, p.path.display()))
+                        .map(|p| {
+                            crate::model::package::Searched(std::slice::from_ref(p)).to_string()
+                        })
                         .collect(),
                 }),
                 _ => None,

@@ -359,15 +359,20 @@ fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, C
             link: c.link.clone(),
             fault,
         };
-        let Some((shape, fix)) = parry_shape(&c.geometry).map_err(mesh_fault)? else {
+        if let Geometry::Mesh {
+            filename,
+            path: None,
+            ..
+        } = &c.geometry
+        {
+            // Not found when the model was loaded: the tool needs its
+            // shape; another link goes without it.
             if is_tool {
-                let Geometry::Mesh { filename, .. } = &c.geometry else {
-                    unreachable!("only a mesh gives no shape")
-                };
                 return Err(mesh_fault(RobotMeshFault::NotFound(filename.clone())));
             }
             continue;
-        };
+        }
+        let (shape, fix) = parry_shape(&c.geometry).map_err(mesh_fault)?;
         robot_shapes.push((
             c.link.clone(),
             c.frame,
@@ -385,9 +390,9 @@ fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, C
 /// The parry shape of a URDF geometry and the rotation from parry's
 /// convention to URDF's (a cylinder's axis: y in parry, z in URDF). A mesh
 /// is read and becomes its convex hull ([`convert::to_convex_hull`]); one
-/// that was not found gives None.
-fn parry_shape(geometry: &Geometry) -> Result<Option<(SharedShape, Se3)>, RobotMeshFault> {
-    Ok(Some(match geometry {
+/// that was not found is [`RobotMeshFault::NotFound`].
+fn parry_shape(geometry: &Geometry) -> Result<(SharedShape, Se3), RobotMeshFault> {
+    Ok(match geometry {
         Geometry::Sphere { radius } => (SharedShape::new(Ball::new(*radius)), Se3::identity()),
         Geometry::Box { half_extents } => (
             SharedShape::new(Cuboid::new(convert::to_vector(half_extents))),
@@ -410,8 +415,12 @@ fn parry_shape(geometry: &Geometry) -> Result<Option<(SharedShape, Se3)>, RobotM
             let hull = convert::to_convex_hull(&m).ok_or(RobotMeshFault::Flat(path.clone()))?;
             (hull, Se3::identity())
         }
-        Geometry::Mesh { path: None, .. } => return Ok(None),
-    }))
+        Geometry::Mesh {
+            path: None,
+            filename,
+            ..
+        } => return Err(RobotMeshFault::NotFound(filename.clone())),
+    })
 }
 
 /// One pair per (object, robot shape), named by the object (tool shapes)

@@ -297,12 +297,19 @@ pub enum GeometryRole {
     Visual,
 }
 
-impl std::fmt::Display for GeometryRole {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
+impl GeometryRole {
+    /// `"collision"` or `"visual"`, as the URDF's element is named.
+    pub fn name(self) -> &'static str {
+        match self {
             GeometryRole::Collision => "collision",
             GeometryRole::Visual => "visual",
-        })
+        }
+    }
+}
+
+impl std::fmt::Display for GeometryRole {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
     }
 }
 
@@ -482,6 +489,12 @@ impl Model {
     /// Visual shapes of all links (what the replay draws).
     pub fn visuals(&self) -> &[GeometryObject] {
         &self.visuals
+    }
+
+    /// Every geometry with its role: the collisions, then the visuals.
+    pub fn geometries(&self) -> impl Iterator<Item = (GeometryRole, &GeometryObject)> {
+        let collisions = self.collisions.iter().map(|o| (GeometryRole::Collision, o));
+        collisions.chain(self.visuals.iter().map(|o| (GeometryRole::Visual, o)))
     }
 
     /// The meshes the load did not find ([`LoadWarning::MissingMesh`]).

@@ -154,10 +154,12 @@ pub(super) fn split_package_uri(uri: &str) -> Option<(&str, &str)> {
     Some((name, path.trim_start_matches('/')))
 }
 
-/// One load's resolver: the search, with each crawled package found once.
+/// One load's resolver: the search, with each `ROS_PACKAGE_PATH` entry
+/// crawled once, its packages' names read once.
 pub(super) struct Resolver<'a> {
     search: &'a PackageSearch,
-    crawled: HashMap<String, Vec<PathBuf>>,
+    /// Per entry: its packages as `(name, folder)`.
+    crawled: HashMap<PathBuf, Vec<(String, PathBuf)>>,
 }
 
 impl<'a> Resolver<'a> {
@@ -193,24 +195,20 @@ impl<'a> Resolver<'a> {
             return Ok(p);
         }
         for entry in &s.ros_package_path {
-            let found = self
-                .crawled
-                .entry(entry.display().to_string())
-                .or_insert_with(|| crawl(entry));
-            let packages: Vec<PathBuf> = found
-                .iter()
-                .filter(|d| package_name(d).as_deref() == Some(name))
-                .cloned()
-                .collect();
-            if packages.is_empty() {
+            let found = self.crawled.entry(entry.clone()).or_insert_with(|| {
+                crawl(entry)
+                    .into_iter()
+                    .filter_map(|d| Some((package_name(&d)?, d)))
+                    .collect()
+            });
+            let mut packages = found.iter().filter(|(n, _)| n == name).peekable();
+            if packages.peek().is_none() {
                 searched.push(SearchedPlace {
                     via: PackageSource::RosPackagePath,
                     path: entry.clone(),
                 });
             }
-            let c = packages
-                .into_iter()
-                .map(|d| (PackageSource::RosPackagePath, d));
+            let c = packages.map(|(_, d)| (PackageSource::RosPackagePath, d.clone()));
             if let Some(p) = first_file(c, rest, &mut searched) {
                 return Ok(p);
             }

@@ -292,10 +292,16 @@ fn geometry(
         urdf_rs::Geometry::Mesh { filename, scale } => {
             let scale = scale.map(|s| s.0).unwrap_or([1.0; 3]);
             check_finite(&el, "scale", &scale)?;
-            let path = resolve_mesh(filename, base_dir, resolver).map_err(|s| searched = s);
+            let path = match resolve_mesh(filename, base_dir, resolver) {
+                Ok(path) => Some(path),
+                Err(tried) => {
+                    searched = tried;
+                    None
+                }
+            };
             Geometry::Mesh {
                 filename: filename.clone(),
-                path: path.ok(),
+                path,
                 scale: Vector3::from(scale),
             }
         }

@@ -298,3 +298,18 @@ pub fn sdof_input(
         wrench: None,
     }
 }
+
+/// example-robot-data's install prefix (`cmeel.prefix`): the shared URDFs'
+/// ROS package with its real meshes, which `scripts/test.sh` installs and
+/// names in `DELAYREF_ROBOT_DATA`. The tests that need it fail without it.
+pub fn robot_data() -> PathBuf {
+    let p = PathBuf::from(std::env::var_os("DELAYREF_ROBOT_DATA").expect(
+        "DELAYREF_ROBOT_DATA must name example-robot-data's cmeel.prefix: scripts/test.sh installs it and sets it",
+    ));
+    assert!(
+        p.join("share/example-robot-data/package.xml").is_file(),
+        "{}: not example-robot-data's prefix",
+        p.display()
+    );
+    p
+}

@@ -92,24 +92,18 @@ struct Out {
 
 /// Every collision and visual mesh of `model`.
 fn meshes(model: &Model) -> Vec<MeshOut> {
-    let roles = [
-        ("collision", model.collisions()),
-        ("visual", model.visuals()),
-    ];
-    let mut out = Vec::new();
-    for (role, objects) in roles {
-        for o in objects {
-            if let delayref::model::Geometry::Mesh { filename, path, .. } = &o.geometry {
-                out.push(MeshOut {
-                    link: o.link.clone(),
-                    role,
-                    filename: filename.clone(),
-                    file: path.clone(),
-                });
-            }
-        }
-    }
-    out
+    model
+        .geometries()
+        .filter_map(|(role, o)| match &o.geometry {
+            delayref::model::Geometry::Mesh { filename, path, .. } => Some(MeshOut {
+                link: o.link.clone(),
+                role: role.name(),
+                filename: filename.clone(),
+                file: path.clone(),
+            }),
+            _ => None,
+        })
+        .collect()
 }
 
 fn rows(m: &DMatrix<f64>) -> Vec<Vec<f64>> {
