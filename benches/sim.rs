@@ -8,7 +8,7 @@
 //! in µs is its cost in ms per simulated second. Run with
 //! `cargo bench --bench sim`. `sim/summary/polish_ur5e_12s` is a whole
 //! 12 s run reduced to its summary. `sim/step/whole_arm/{tool,all}`:
-//! `polish_ur5e` with its table as a box top (`tests/whole_arm.rs`), the
+//! `polish_ur5e` (its table a box top), the
 //! tool's shapes in contact or every link's: the step cost of whole-arm
 //! contacts where no other link touches.
 
@@ -63,10 +63,9 @@ fn bench(c: &mut Criterion) {
 fn bench_whole_arm(c: &mut Criterion) {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let file = root.join("scenarios/polish_ur5e.toml");
-    let text = std::fs::read_to_string(&file).unwrap().replace(
-        "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
-        "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]",
-    );
+    // The bundled table is the 30 × 30 × 4 cm top (issue 32).
+    let text = std::fs::read_to_string(&file).unwrap();
+    assert!(text.contains("size = [0.3, 0.3, 0.04]"));
     for links in ["tool", "all"] {
         let with = text.replace(
             "tool = \"tool0\"",
@@ -115,7 +114,7 @@ fn bench_sample(c: &mut Criterion) {
     let base = Scenario::load(root.join("scenarios/polish_ur5e.toml")).unwrap();
     let draws = [
         ("environment[0].stiffness", "31250.5"),
-        ("environment[0].position[2]", "0.4003"),
+        ("environment[0].position[2]", "0.3803"),
         ("drc.law[0].alpha", "0.105"),
     ];
     let sample = || {

@@ -37,7 +37,8 @@ def scenario(c, approach=True):
     s.set("environment[0].stiffness", c["k"])
     s.set("environment[0].damping", 0.2 * math.sqrt(c["k"] * 3.0))
     s.set("environment[0].friction", c["mu"])
-    s.set("environment[0].position", [0.0, 0.0, 0.40 + c["shift"]])
+    pos = s.get("environment[0].position")  # the plate's centre, 2 cm under its top
+    s.set("environment[0].position", [pos[0], pos[1], 0.38 + c["shift"]])
     s.set("drc.law[0].alpha", 1.0 / c["force"])
     if not approach:
         # As before issue 21: no approach, the 20 Hz rate filter.

@@ -29,6 +29,8 @@
 //! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
 //!   changed and run again;
 //! * [`scenario`]: cells from TOML files, with dotted-path overrides;
+//! * [`plan_check`]: the plan checked before a run (reach, ranges, speeds,
+//!   accelerations, singularities, torques, collisions), nothing simulated;
 //! * [`analysis`]: closed forms, linearisation, the stability analysis and
 //!   sweeps of it, with their plots;
 //! * [`paper`]: the paper's section-4 experiment as a cell (its report,
@@ -85,6 +87,7 @@ pub mod field;
 pub mod model;
 pub mod paper;
 pub mod path;
+pub mod plan_check;
 pub mod plot;
 pub mod qp;
 pub mod robot_interface;

@@ -62,12 +62,13 @@ fn polishing_in_rust(filter: Option<f64>) -> Cell {
     let q0 = [0.0, -h, h, -h, -h, 0.0];
     let builder = CellBuilder::new(model, tool, &q0);
     let start = builder.tool_start_pose().unwrap();
+    // The file's table: a 30 × 30 × 4 cm plate, its top at 0.40 m.
     let table = EnvObject::new(
         "table",
-        EnvShape::Plane {
-            normal: Vector3::z(),
+        EnvShape::Box {
+            half_extents: Vector3::new(0.15, 0.15, 0.02),
         },
-        Se3::new(Matrix3::identity(), Vector3::new(0.0, 0.0, 0.40)),
+        Se3::new(Matrix3::identity(), Vector3::new(-0.49, -0.175, 0.38)),
         1e4,
     )
     .with_damping(50.0)

@@ -53,9 +53,19 @@ fn on_fast_contact(mut s: Scenario, alpha: f64, mu: f64, sets: &[(&str, &str)]) 
 }
 
 /// `polish_ur5e.toml` as it was for issue 14: no `[drc.approach]`, the 20
-/// Hz rate filter, 12 s.
+/// Hz rate filter, 12 s, and its table the half-space z < 0.40 m (the
+/// plate of issue 32 gives the same signals to rounding, which the
+/// force-filtered loop on 10⁶ N/m below, lightly damped, grows into a
+/// different run: 6.0 s in contact instead of 8.4 s).
 fn issue_14_polishing() -> Scenario {
     let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
+    s.set(
+        "environment[0].shape",
+        "{type=\"plane\",normal=[0.0,0.0,1.0]}",
+    )
+    .unwrap();
+    s.set("environment[0].position", "[0.0, 0.0, 0.40]")
+        .unwrap();
     s.unset("drc.approach").unwrap();
     s.set("drc.rate_filter", "20").unwrap();
     s.set("sim.duration", "12").unwrap();

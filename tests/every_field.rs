@@ -92,6 +92,11 @@ fn try_value(s: &Scenario, path: &str, value: &str) -> Outcome {
     let mut t = s.clone();
     let (at_set, e) = match t.set(path, value) {
         Err(e) => (true, e),
+        // The plan check's settings are the check's: it refuses them.
+        Ok(()) if path.starts_with("check.") => match t.check() {
+            Ok(_) => return Outcome::Accepted,
+            Err(e) => (false, e),
+        },
         Ok(()) => match t.build() {
             Ok(_) => return Outcome::Accepted,
             Err(e) => (false, e),

@@ -130,7 +130,7 @@ fn scenario_with_mesh(
             &format!("urdf = \"{}\"", urdf.display()),
         )
         .replace(
-            "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
+            "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]",
             &format!("{shape}\nposition = [-0.5, -0.2, 0.35]"),
         );
     let file = dir.join("polish_mesh.toml");

@@ -109,7 +109,7 @@ fn fields_left_to_their_defaults_can_be_set_too() {
     // The text keeps the file's own lines and comments.
     assert!(s
         .text()
-        .contains("# Table top at z = 0.40 m; the tool is a 2 cm sphere."));
+        .contains("# Table top at z = 0.40 m: a 30 × 30 × 4 cm plate under the raster (a"));
     assert_eq!(s.overrides().len(), 15);
 }
 
@@ -225,7 +225,7 @@ fn a_file_laid_out_its_own_way_is_written_back_in_its_layout() {
     let source = std::fs::read_to_string(&path)
         .unwrap()
         .replace(
-            "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]\nstiffness = 10000.0\n",
+            "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]\nstiffness = 10000.0\n",
             "position = [0, 0, 0.40]\nstiffness = 20000\n",
         )
         .replace(

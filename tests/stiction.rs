@@ -101,7 +101,7 @@ fn static_friction_is_checked_and_a_flat_pad_is_refused_by_name() {
         );
         // The file does not write `static_friction`: the line is that of
         // its object's table, whichever rule refuses the value.
-        assert!(e.contains("polish_ur5e.toml:9: "), "{e}");
+        assert!(e.contains("polish_ur5e.toml:11: "), "{e}");
     }
     // The cylinder's flat pad touches through a manifold.
     let mut s = common::bundled("polish_cylinder_ur5e");

@@ -172,9 +172,10 @@ fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_on
             "urdf = \"../robots/ur5e.urdf\"",
             &format!("urdf = \"{}\"", urdf.display()),
         )
+        // The plate under the vendor arm's raster, its top at 0.344 m.
         .replace(
-            "position = [0.0, 0.0, 0.40]",
-            "position = [0.0, 0.0, 0.344]",
+            "position = [-0.49, -0.175, 0.38]",
+            "position = [0.485, 0.151, 0.324]",
         )
         .replace(
             "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
@@ -201,7 +202,7 @@ fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_on
 fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_unexpected() {
     // The task above with the UR5's own meshes (example-robot-data, which
     // scripts/test.sh installs and names in DELAYREF_ROBOT_DATA), every
-    // link in contact, and the table as a 30 × 30 × 4 cm top under the
+    // link in contact, and the table's 30 × 30 × 4 cm top moved under the
     // raster (a half-space would hold the arm's base).
     let package = common::robot_data().join("share/example-robot-data");
     let urdf = common::shared().join("robots/ur5_robot.urdf");
@@ -216,8 +217,8 @@ fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_un
             ),
         )
         .replace(
-            "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
-            "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [0.485, 0.151, 0.324]",
+            "position = [-0.49, -0.175, 0.38]",
+            "position = [0.485, 0.151, 0.324]",
         )
         .replace(
             "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",

@@ -16,17 +16,15 @@ use delayref::scenario::Scenario;
 /// `polish_ur5e.toml`'s `initial_q`, the UR arms' home pose.
 const HOME: [f64; 6] = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
 
-/// `polish_ur5e.toml` with its table as a 30 × 30 × 4 cm top under the
-/// raster, every link in contact, run for `duration` s, with `edit` applied
+/// `polish_ur5e.toml` (its table a 30 × 30 × 4 cm top under the raster)
+/// with every link in contact, run for `duration` s, with `edit` applied
 /// to its text.
 fn polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
     let mut s = common::edited("polish_ur5e", |text| {
-        let text = text
-            .replace(
-                "shape = { type = \"plane\", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]",
-                "shape = { type = \"box\", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]",
-            )
-            .replace("tool = \"tool0\"", "tool = \"tool0\"\ncontact_links = \"all\"");
+        let text = text.replace(
+            "tool = \"tool0\"",
+            "tool = \"tool0\"\ncontact_links = \"all\"",
+        );
         assert_eq!(text.matches("contact_links").count(), 1);
         assert!(
             text.contains("size = [0.3, 0.3, 0.04]"),
@@ -36,41 +34,6 @@ fn polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
     });
     s.set("sim.duration", &duration.to_string()).unwrap();
     s
-}
-
-/// A 2 cm thick box across the UR5e's forearm at its start pose: 40 cm
-/// long across the forearm's axis, its top 3 mm into the forearm's
-/// cylinder from below.
-fn with_fixture(text: String) -> String {
-    let model = delayref::Model::from_urdf_file(common::root().join("robots/ur5e.urdf")).unwrap();
-    let mut data = delayref::Data::new(&model);
-    delayref::dynamics::forward_kinematics(&model, &mut data, &HOME).unwrap();
-    let forearm = model.frame_id("forearm_link").unwrap();
-    let x = delayref::dynamics::frame_placement(&model, &data, forearm).unwrap();
-    // The collision cylinder's centre (robots/ur5e.urdf: at (−0.1961, 0,
-    // 0.02), radius 5 cm, along the frame's x).
-    let centre = x.transform_point(&nalgebra::Vector3::new(-0.1961, 0.0, 0.02));
-    let axis = x.rotation * nalgebra::Vector3::x();
-    assert!(
-        axis.z.abs() < 0.1,
-        "the forearm lies level at the start: {axis:?}"
-    );
-    let top = centre.z - 0.05 + 0.003;
-    fixture(text, centre.x, centre.y, top, axis.y.atan2(axis.x))
-}
-
-/// `text` with a fixture before its `[path]`: a 2 × 40 × 2 cm box of
-/// 10⁴ N/m, its top face's centre at `(x, y, top)`, its 2 cm side along
-/// the world's yaw `yaw` (rad), so that it lies across a link along it.
-fn fixture(text: String, x: f64, y: f64, top: f64, yaw: f64) -> String {
-    text.replace(
-        "[path]",
-        &format!(
-            "[[environment]]\nname = \"fixture\"\nshape = {{ type = \"box\", size = [0.02, 0.4, 0.02] }}\n\
-             position = [{x}, {y}, {}]\nrpy = [0.0, 0.0, {yaw}]\nstiffness = 10000.0\ndamping = 50.0\n\n[path]",
-            top - 0.01
-        ),
-    )
 }
 
 #[test]
@@ -103,7 +66,12 @@ fn polishing_with_every_link_in_contact_meets_nothing_unexpected_and_runs_as_wit
         );
         // Where no other link touches, the run is the tool-only run's, bit
         // for bit.
-        let tool = run(|t| t.replace("contact_links = \"all\"\n", ""));
+        let tool = {
+            let mut s = common::bundled("polish_ur5e");
+            s.set("sim.duration", "4.0").unwrap();
+            s.set("environment[0].stiffness", stiffness).unwrap();
+            s.run(None).unwrap()
+        };
         for column in ["F_table", "q0", "q3", "q5", "l", "T"] {
             assert_eq!(
                 all.recorder.column(column),
@@ -116,7 +84,9 @@ fn polishing_with_every_link_in_contact_meets_nothing_unexpected_and_runs_as_wit
 
 #[test]
 fn a_fixture_across_the_forearm_is_an_unexpected_contact_and_the_watchdog_holds_on_it() {
-    let run = polishing(2.0, with_fixture).run(None).unwrap();
+    let run = polishing(2.0, common::fixtures::across_forearm)
+        .run(None)
+        .unwrap();
     let hit = &run.summary.unexpected_contacts;
     assert_eq!(
         hit.keys().collect::<Vec<_>>(),
@@ -129,11 +99,23 @@ fn a_fixture_across_the_forearm_is_an_unexpected_contact_and_the_watchdog_holds_
     assert!(run.summary.safety.as_ref().is_none_or(|s| s.hold.is_none()));
 
     let held = polishing(2.0, |t| {
-        with_fixture(t).replace(
+        common::fixtures::across_forearm(t).replace(
             "[drc]\n",
             "[drc.watchdog]\nunexpected_contact = 5.0\n\n[drc]\n",
         )
     });
+    // The plan check sees the same forearm against the fixture, from the
+    // start: `delayref run` refuses the plan unless given `--no-check`,
+    // and with it the simulator holds on the contact.
+    let report = held.check().unwrap();
+    let v = report
+        .violation(delayref::plan_check::FindingKind::Collision)
+        .unwrap_or_else(|| panic!("{report}"));
+    assert!(
+        matches!(&v.finding, delayref::plan_check::Finding::Collision { link, object, .. } if link == "forearm_link" && object == "fixture"),
+        "{report}"
+    );
+    assert_eq!(v.place.l, 0.0);
     let run = held.run(None).unwrap();
     let safety = run.summary.safety.expect("a watchdog");
     let hold = safety.hold.expect("the watchdog tripped");
@@ -245,7 +227,7 @@ fn with_vendor_fixture(text: String) -> String {
     let (a, b) = (lowest(-1.0), lowest(1.0));
     let (sa, sb) = ((a - mid).dot(&axis), (b - mid).dot(&axis));
     let low = a.z + (b.z - a.z) * (0.0 - sa) / (sb - sa);
-    fixture(text, mid.x, mid.y, low + 0.003, axis.y.atan2(axis.x))
+    common::fixtures::fixture(text, mid.x, mid.y, low + 0.003, axis.y.atan2(axis.x))
 }
 
 #[test]

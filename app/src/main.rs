@@ -9,6 +9,6 @@ fn main() {
     let mut out = stdout.lock();
     if let Err(e) = delayref_app::cli::run(cli, &mut out) {
         eprintln!("error: {e}");
-        std::process::exit(2);
+        std::process::exit(e.exit_code());
     }
 }

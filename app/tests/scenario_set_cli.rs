@@ -22,7 +22,7 @@ fn run_takes_repeated_set_options() {
     let out = run(&[
         "drc.law[0].alpha=0.2",
         "output.plots=false",
-        "environment[0].position[2]=0.401",
+        "environment[0].position[2]=0.381",
     ]);
     assert!(
         out.status.success(),

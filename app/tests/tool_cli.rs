@@ -36,6 +36,7 @@ fn the_schema_is_the_parsers() {
         "tool",
         "sensor",
         "output",
+        "check",
     ] {
         assert!(top.contains(&table), "{table} in {top:?}");
         // Each table is documented where users read it.

@@ -51,10 +51,8 @@ pub fn scenario(root: &Path, c: &GridCell, approach: bool) -> Scenario {
         ("environment[0].stiffness", c.k.to_string()),
         ("environment[0].damping", b.to_string()),
         ("environment[0].friction", c.mu.to_string()),
-        (
-            "environment[0].position",
-            format!("[0.0, 0.0, {}]", 0.40 + c.shift),
-        ),
+        // The plate's centre, 2 cm under its top at 0.40 m.
+        ("environment[0].position[2]", (0.38 + c.shift).to_string()),
         ("drc.law[0].alpha", (1.0 / c.force).to_string()),
     ] {
         s.set(field, &value).expect("a bundled field");

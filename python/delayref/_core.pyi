@@ -275,6 +275,12 @@ class Scenario:
     def path(self) -> str: ...
     def run(self, progress: bool = False) -> RunResult:
         """Runs the cell (GIL released)."""
+    def check(self) -> Dict[str, Any]:
+        """The plan check without a simulation (``delayref check --json``'s
+        dict): ``violations`` (the first of each kind, with ``l``, ``time``,
+        ``pose``, ``position``, ``rpy``, ``q``, ``finding``, ``reason``),
+        ``timing_binds``, ``not_checked``, ``margins`` and ``settings``. The
+        plan passes when ``violations`` is empty."""
     def stability(
         self,
         alpha_range: Optional[Tuple[float, float]] = None,

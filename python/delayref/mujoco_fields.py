@@ -45,6 +45,7 @@ _NO_GEOM = "a shape with no MuJoCo geom: the object is refused by name (environm
 
 FIELDS = (
     Field("description", "run", "free text"),
+    Field("check", "run", "the plan check's settings (delayref check, Scenario.check()): nothing is simulated"),
     Field("output", "run", "Result.write's plots and CSV, as delayref run, of every signal at every tick (record_every and signals are delayref's recorder's)"),
     # [robot]
     Field("robot.urdf", "plant", "MuJoCo's URDF importer (inertiafromgeom false, fusestatic false); plant.urdf instead when set"),
@@ -54,6 +55,7 @@ FIELDS = (
     Field("robot.contact_links", "plant", "which bodies' geoms collide (the tool body's, or every body's)"),
     Field("robot.packages", "plant", "where package:// meshes resolve; the collision meshes delayref finds become mesh geoms"),
     Field("robot.require_meshes", "plant", "a mesh not found refuses the build, in delayref before MuJoCo"),
+    Field("robot.allowed_collisions", "none", "the plan check's allowed self-contacts; MuJoCo's robot geoms never meet each other (collision bits)"),
     # [[environment]]
     Field("environment.name", "plant", "the geom's name env_<name>, the force column F_<name>"),
     Field("environment.shape.type", "plant", "plane, box, sphere, cylinder as MuJoCo's geoms; mesh and bore refused by name"),

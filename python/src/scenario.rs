@@ -232,6 +232,17 @@ impl PyScenario {
         })
     }
 
+    /// The plan check before a run, without simulating (`delayref check
+    /// --json`'s dict): `violations` (the first of each kind, with `l`,
+    /// `time`, `pose`, `position`, `rpy`, `q`, `finding` and `reason`),
+    /// `timing_binds`, `not_checked`, `margins` per sample and the
+    /// `settings` used. The plan passes when `violations` is empty.
+    fn check<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyAny>> {
+        let scenario = self.scenario.clone();
+        let report = py.detach(move || scenario.check()).map_err(scenario_err)?;
+        to_py(py, &report)
+    }
+
     /// The stability analysis: the dict `delayref stability --json` prints
     /// (the sampled loop's), or with `continuous=True` the continuous-time
     /// analysis's (`--continuous`).

@@ -198,7 +198,7 @@ def vendor_polishing(shared):
     urdf = shared / "robots" / "ur5_robot.urdf"
     text = (ROOT / "scenarios" / "polish_ur5e.toml").read_text()
     for a, b in [('urdf = "../robots/ur5e.urdf"', f'urdf = "{urdf}"'),
-                 ("position = [0.0, 0.0, 0.40]", "position = [0.0, 0.0, 0.344]"),
+                 ("position = [-0.49, -0.175, 0.38]", "position = [0.485, 0.151, 0.324]"),  # the plate under the raster, top at 0.344 m
                  ("origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
                   "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]")]:
         assert a in text

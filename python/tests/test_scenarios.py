@@ -113,11 +113,11 @@ def test_a_scenario_pickles_with_its_overrides():
 
 def test_set_and_get_take_python_values():
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
-    s.set("environment[0].position", np.array([0.0, 0.0, 0.401]))
+    s.set("environment[0].position", np.array([-0.49, -0.175, 0.381]))
     s.set("sim.integrator", "rk4")
     s.set("output.record_every", 10)
     s.set("output.plots", False)
-    assert s.get("environment[0].position") == [0.0, 0.0, 0.401]
+    assert s.get("environment[0].position") == [-0.49, -0.175, 0.381]
     assert s.get("sim.integrator") == "rk4"
     assert s.get("output.record_every") == 10 and s.get("output.plots") is False
     assert s.get("qp.max_iter") is None
@@ -153,6 +153,37 @@ def test_stability_is_the_command_lines_dict():
         [str(delayref_binary()), "stability", path, "--json"], check=True, capture_output=True).stdout)
     assert sampled == cli
     assert sampled["analysis"] == "sampled" and sampled["points"][0]["operating_point"]["kind"] == "at_rest"
+
+
+def test_check_is_the_command_lines_dict_and_its_exit_status():
+    path = str(ROOT / "scenarios" / "polish_ur5e.toml")
+    s = delayref.Scenario.load(path)
+    ok = s.check()
+    assert ok["violations"] == [] and ok["samples"] == len(ok["margins"]) > 100
+    cli = subprocess.run([str(delayref_binary()), "check", path, "--json"], capture_output=True)
+    assert cli.returncode == 0 and json.loads(cli.stdout) == ok
+    # A sixth of the effort limits: the wrists' torques exceed them.
+    effort = [25.0, 25.0, 25.0, 4.667, 4.667, 4.667]
+    s.set("limits.effort", effort)
+    bad = s.check()
+    assert [v["finding"]["kind"] for v in bad["violations"]] == ["torque"]
+    v = bad["violations"][0]
+    assert v["finding"]["torque"] > v["finding"]["limit"] and v["pose"] == "planned" and len(v["q"]) == 6
+    cli = subprocess.run(
+        [str(delayref_binary()), "check", path, "--json", "--set", f"limits.effort={effort}"],
+        capture_output=True)
+    assert cli.returncode == 1 and json.loads(cli.stdout) == bad
+    # `run` refuses the plan, unless told not to check.
+    run = subprocess.run(
+        [str(delayref_binary()), "run", path, "--set", f"limits.effort={effort}", "--set", "sim.duration=0.05",
+         "--set", "output.plots=false", "--out", str(ROOT / "target" / "check_refused")],
+        capture_output=True, text=True)
+    assert run.returncode == 1 and "torque" in run.stderr and "--no-check" in run.stderr
+    run = subprocess.run(
+        [str(delayref_binary()), "run", path, "--no-check", "--set", f"limits.effort={effort}",
+         "--set", "sim.duration=0.05", "--set", "output.plots=false", "--out", str(ROOT / "target" / "check_refused")],
+        capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr
 
 
 def test_output_signals_keep_only_their_groups():

@@ -417,6 +417,8 @@ impl CellBuilder {
             approach,
             auto_rate_filter: self.auto_rate_filter,
             unexpected,
+            torque_limits: self.torque_limits,
+            controls_orientation: self.inner.controls_orientation(),
         })
     }
 

@@ -68,6 +68,10 @@ pub struct Cell {
     auto_rate_filter: bool,
     /// The contacts on links with no delay law, by index (unexpected).
     unexpected: Vec<usize>,
+    /// The torque limits, if the DRC enforces them.
+    torque_limits: Option<TorqueLimits>,
+    /// Whether the inner loop tracks the reference orientation.
+    controls_orientation: bool,
 }
 
 impl Cell {
@@ -81,6 +85,18 @@ impl Cell {
     /// ([`CellBuilder::approach`](crate::cell::CellBuilder::approach)).
     pub fn approach(&self) -> Option<&crate::drc::approach::ApproachPlan> {
         self.approach.as_ref()
+    }
+
+    /// The torque limits the DRC enforces, if any
+    /// ([`CellBuilder::torque_limits`](crate::cell::CellBuilder::torque_limits)).
+    pub fn torque_limits(&self) -> Option<&TorqueLimits> {
+        self.torque_limits.as_ref()
+    }
+
+    /// Whether the inner loop tracks the reference orientation
+    /// ([`InnerLoopConfig::controls_orientation`](crate::control::InnerLoopConfig::controls_orientation)).
+    pub fn controls_orientation(&self) -> bool {
+        self.controls_orientation
     }
 
     /// The robot model.

@@ -41,11 +41,13 @@ mod convert;
 mod environment;
 pub mod linearize;
 pub mod mesh;
+mod self_collision;
 pub mod stiction;
 
 pub use bore::{Bore, BoreFault, BoreSurface, BORE_SAMPLES};
 pub use environment::{hole, EnvObject, EnvShape};
 pub use linearize::{ContactLinearization, Linearized};
+pub use self_collision::{SelfCollision, SelfCollisionError, UnknownLink};
 
 use nalgebra::{DVector, Matrix6xX, Vector3};
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, SharedShape};

@@ -10,6 +10,7 @@
 //! Relative paths resolve against the scenario file's folder.
 
 mod build;
+mod check;
 mod lines;
 mod numbers;
 pub mod rule;
@@ -112,6 +113,11 @@ pub enum Reason {
     /// A path's or timing law's constructor refused its parameter.
     #[error(transparent)]
     Path(Box<crate::path::PathError>),
+    /// The plan check could not check the plan (its settings, or a path
+    /// with no length): a setting's said without its name, which the
+    /// field gives.
+    #[error("{}", check_reason(.0))]
+    Check(Box<crate::plan_check::CheckError>),
     /// A rule of the file's own: a type or field the parser refused, a
     /// name it resolves, a rule between two of its fields ([`Rule`]).
     #[error(transparent)]
@@ -132,7 +138,15 @@ macro_rules! reason_from_boxed {
 reason_from_boxed!(crate::model::ModelError => Model, crate::dynamics::DynamicsError => Dynamics,
     crate::contact::mesh::MeshError => Mesh, crate::sim::PlantModelError => Plant,
     crate::field::PathSyntax => Syntax, crate::path::PathError => Path,
-    crate::sim::SimError => Sim, crate::sim::PlantError => PlantSetting, Rule => Rule);
+    crate::sim::SimError => Sim, crate::sim::PlantError => PlantSetting, Rule => Rule,
+    crate::plan_check::CheckError => Check);
+
+fn check_reason(e: &crate::plan_check::CheckError) -> String {
+    match e {
+        crate::plan_check::CheckError::Settings(s) => format!("{} {}", s.value, s.rule),
+        other => other.to_string(),
+    }
+}
 
 fn sim_reason(e: &crate::sim::SimError) -> String {
     match e {

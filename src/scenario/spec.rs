@@ -63,6 +63,9 @@ pub struct ScenarioSpec {
     /// Outputs.
     #[serde(default)]
     pub output: OutputSettings,
+    /// The plan check's settings (`delayref check`).
+    #[serde(default)]
+    pub check: crate::plan_check::CheckSettings,
 }
 
 /// `[robot]`.
@@ -93,6 +96,12 @@ pub struct RobotSpec {
     /// A mesh that is not found is an error, not a warning (default false).
     #[serde(default)]
     pub require_meshes: bool,
+    /// Link pairs allowed to touch (MoveIt's SRDF `disable_collisions`):
+    /// the plan check does not report them. Adjacent links are never
+    /// checked. Default: the bundled robot's list (`robots::Robot`), for a
+    /// robot of `robots/`, and none for another.
+    #[serde(default)]
+    pub allowed_collisions: Option<Vec<[String; 2]>>,
 }
 
 /// A shape in `[[environment]]`.

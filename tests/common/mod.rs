@@ -3,6 +3,7 @@
 
 pub mod arms;
 pub mod counting;
+pub mod fixtures;
 pub mod passes;
 pub mod robot_loop;
 

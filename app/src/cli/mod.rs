@@ -3,6 +3,7 @@
 //! Each subcommand lives in a file of its own and returns a [`CliError`];
 //! `main` prints it and exits with status 2.
 
+mod check;
 mod dynamics;
 mod montecarlo;
 mod paper;
@@ -13,6 +14,7 @@ mod sweep;
 
 use clap::{Parser, Subcommand};
 
+pub use check::CheckArgs;
 pub use dynamics::DynamicsArgs;
 pub use montecarlo::{MergeArgs, MonteCarloArgs};
 pub use paper::PaperArgs;
@@ -41,8 +43,10 @@ pub enum Command {
     Dynamics(DynamicsArgs),
     /// The paper's section-4 experiment (1-DOF DRC) through the generic simulator: figures 3–10, closed forms, stability.
     Paper(PaperArgs),
-    /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json.
+    /// Simulate a scenario file: CSV of all signals, PNG plots and summary.json (after the plan check).
     Run(RunArgs),
+    /// Check a scenario's plan without simulating it: reach, joint ranges, speeds, accelerations, singularities, torques, collisions.
+    Check(CheckArgs),
     /// Run a scenario many times with fields drawn from a study's distributions: success rate, histogram, sensitivity.
     Montecarlo(MonteCarloArgs),
     /// Join the output folders of a Monte-Carlo study's shards into one study.
@@ -118,9 +122,28 @@ pub enum CliError {
     /// Writing output failed.
     #[error("cannot write output: {0}")]
     Io(#[from] std::io::Error),
+    /// The plan check found violations (the report is already printed).
+    #[error("{}: the plan check found {violations} kind(s) of violation (run `delayref check` for the report; `run --no-check` runs it anyway)", scenario.display())]
+    PlanCheck {
+        /// The scenario file.
+        scenario: std::path::PathBuf,
+        /// Kinds of violation found.
+        violations: usize,
+    },
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),
+}
+
+impl CliError {
+    /// The process's exit status for this error: 1 for a plan that fails
+    /// its check, 2 for every other failure.
+    pub fn exit_code(&self) -> i32 {
+        match self {
+            CliError::PlanCheck { .. } => 1,
+            _ => 2,
+        }
+    }
 }
 
 /// Runs a parsed command line, writing to `out`.
@@ -129,6 +152,7 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Dynamics(args) => dynamics::run(&args, out),
         Command::Paper(args) => paper::run(&args, out),
         Command::Run(args) => run::run(&args, out),
+        Command::Check(args) => check::run(&args, out),
         Command::Replay(args) => replay::run(&args, out),
         Command::Montecarlo(args) => montecarlo::run(&args, out),
         Command::Merge(args) => montecarlo::merge(&args, out),

@@ -1,4 +1,5 @@
-//! `delayref run SCENARIO.toml`: simulate a cell, write its signals, plots,
+//! `delayref run SCENARIO.toml`: check the plan (unless `--no-check`), then
+//! simulate the cell and write its signals, plots,
 //! summary and resolved scenario (and with `--replay` its 3D replay).
 
 use std::io::Write;
@@ -29,6 +30,10 @@ pub struct RunArgs {
     /// Also write the 3D replay page, `replay.html` (`delayref replay`).
     #[arg(long)]
     pub replay: bool,
+    /// Run without the plan check (`delayref check`), which otherwise runs
+    /// first and refuses a plan with a violation.
+    #[arg(long)]
+    pub no_check: bool,
 }
 
 pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
@@ -42,6 +47,16 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
     });
     let mut scenario = Scenario::load(&args.scenario)?;
     super::apply_sets(&mut scenario, &args.unset, &args.set)?;
+    if !args.no_check {
+        let report = scenario.check()?;
+        if !report.passed() {
+            eprint!("{}: {report}", args.scenario.display());
+            return Err(CliError::PlanCheck {
+                scenario: args.scenario.clone(),
+                violations: report.violations.len(),
+            });
+        }
+    }
     let mut progress = Progress::new(scenario.sim_settings().duration);
     let run = scenario.run_observed(Some(&dir), &mut progress)?;
     let (summary, mut files) = (run.summary, run.files);
