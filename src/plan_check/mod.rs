@@ -237,6 +237,154 @@ struct Checker<'a> {
     margins: Vec<Margin>,
 }
 
+/// The laws' contacts as `contacts` numbers them, with their planned
+/// forces; a law on a bore (no distance query) is noted as not checked.
+fn law_contacts(
+    cell: &Cell,
+    contacts: &ContactModel,
+    not_checked: &mut Vec<NotChecked>,
+) -> Vec<LawContact> {
+    let names = contacts.names();
+    let mut laws = Vec::new();
+    for (i, (name, _)) in cell.laws().iter().enumerate() {
+        let Some(k) = names.iter().position(|n| n == name) else {
+            continue;
+        };
+        let (Some(frame), Some(object)) = (contacts.contact_frame(k), contacts.contact_object(k))
+        else {
+            continue;
+        };
+        if object.parry_shape().is_none() {
+            not_checked.push(NotChecked {
+                kind: FindingKind::Torque,
+                reason: format!(
+                    "contact '{name}' is on a bore, which has no distance query: the torques omit its planned force"
+                ),
+            });
+            continue;
+        }
+        let force = cell
+            .controller()
+            .law(i)
+            .and_then(|law| law.equilibrium_force(1.0))
+            .unwrap_or(0.0);
+        laws.push(LawContact {
+            frame,
+            object: contacts.object_index(&object.name).unwrap_or(0),
+            force,
+        });
+    }
+    laws
+}
+
+/// The (moving link, object) groups that must keep clear: every pair but
+/// the laws' own, the tool body's with its laws' objects, a fixed link's,
+/// a bore's, and a link's under a plane at the start (noted).
+fn keep_clear(
+    cell: &Cell,
+    contacts: &ContactModel,
+    not_checked: &mut Vec<NotChecked>,
+) -> Result<Vec<Keep>, CheckError> {
+    let model = cell.model();
+    let law_names: Vec<&str> = cell.laws().iter().map(|(n, _)| n.as_str()).collect();
+    let names = contacts.names();
+    // The objects the laws press on, which the tool's body may touch.
+    let law_objects: Vec<usize> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| law_names.contains(n))
+        .filter_map(|(k, _)| contacts.contact_object(k))
+        .filter_map(|o| contacts.object_index(&o.name))
+        .collect();
+    let tool_body = model.frame(cell.tool()).joint;
+    let mut keep: Vec<Keep> = Vec::new();
+    for (k, name) in names.iter().enumerate() {
+        let (Some(frame), Some(object)) = (contacts.contact_frame(k), contacts.contact_object(k))
+        else {
+            continue;
+        };
+        let body = model.frame(frame).joint;
+        let index = contacts.object_index(&object.name).unwrap_or(0);
+        let expected =
+            law_names.contains(name) || (body == tool_body && law_objects.contains(&index));
+        let bore = object.parry_shape().is_none();
+        let listed = keep.iter().any(|g| g.frame == frame && g.object == index);
+        if body == 0 || expected || bore || listed {
+            continue;
+        }
+        keep.push(Keep {
+            frame,
+            object: index,
+            link: model.frame(frame).name.clone(),
+            object_name: object.name.clone(),
+        });
+    }
+    // A plane is a surface without extent: a link already under it at the
+    // start (an arm mounted below the table's top) is on its other side,
+    // not in it, and is not checked against it.
+    let mut data = Data::new(model);
+    dynamics::forward_kinematics(model, &mut data, cell.initial_q())?;
+    let mut under = Vec::new();
+    keep.retain(|k| {
+        let plane = matches!(
+            contacts.objects()[k.object].shape,
+            crate::contact::EnvShape::Plane { .. }
+        );
+        let inside = plane
+            && dynamics::frame_placement(model, &data, k.frame).is_ok_and(|p| {
+                contacts
+                    .clearance(k.frame, &p, k.object, 0.0)
+                    .is_some_and(|(d, _, _)| d < 0.0)
+            });
+        if inside {
+            under.push(format!("'{}' under '{}'", k.link, k.object_name));
+        }
+        !inside
+    });
+    if !under.is_empty() {
+        not_checked.push(NotChecked {
+            kind: FindingKind::Collision,
+            reason: format!(
+                "links under a plane at the start, on its other side: {}",
+                under.join(", ")
+            ),
+        });
+    }
+    Ok(keep)
+}
+
+/// The acceleration limits: the settings', else the bundled robot's by its
+/// URDF name; none is noted as not checked.
+fn acceleration_limits(
+    model: &Model,
+    settings: &CheckSettings,
+    not_checked: &mut Vec<NotChecked>,
+) -> Option<AccelerationLimits> {
+    let limits = match &settings.acceleration_limits {
+        Some(a) => Some(AccelerationLimits {
+            limits: a.clone(),
+            source: "the scenario's [check] acceleration_limits".to_string(),
+        }),
+        None => crate::robots::by_robot_name(model.name())
+            .and_then(|r| r.acceleration)
+            .filter(|(a, _)| a.len() == model.nv())
+            .map(|(a, source)| AccelerationLimits {
+                limits: a.to_vec(),
+                source: source.to_string(),
+            }),
+    };
+    if limits.is_none() {
+        not_checked.push(NotChecked {
+            kind: FindingKind::JointAcceleration,
+            reason: format!(
+                "no acceleration limits for robot '{}': give [check] acceleration_limits",
+                model.name()
+            ),
+        });
+    }
+    limits
+}
+
 impl<'a> Checker<'a> {
     fn new(
         cell: &'a Cell,
@@ -247,135 +395,16 @@ impl<'a> Checker<'a> {
         let tool = cell.tool();
         let objects = cell.simulator().contacts().objects().to_vec();
         let contacts = ContactModel::new(model, RobotShapes::AllLinks(tool), objects)?;
-        let law_names: Vec<&str> = cell.laws().iter().map(|(n, _)| n.as_str()).collect();
-        let names = contacts.names();
-        let mut laws = Vec::new();
         let mut not_checked = Vec::new();
-        for (i, (name, _)) in cell.laws().iter().enumerate() {
-            let Some(k) = names.iter().position(|n| n == name) else {
-                continue;
-            };
-            let (Some(frame), Some(object)) =
-                (contacts.contact_frame(k), contacts.contact_object(k))
-            else {
-                continue;
-            };
-            let index = contacts.object_index(&object.name).unwrap_or(0);
-            if object.parry_shape().is_none() {
-                not_checked.push(NotChecked {
-                    kind: FindingKind::Torque,
-                    reason: format!(
-                        "contact '{name}' is on a bore, which has no distance query: the torques omit its planned force"
-                    ),
-                });
-                continue;
-            }
-            let force = cell
-                .controller()
-                .law(i)
-                .and_then(|law| law.equilibrium_force(1.0))
-                .unwrap_or(0.0);
-            laws.push(LawContact {
-                frame,
-                object: index,
-                force,
-            });
-        }
-        // The objects the laws press on, which the tool's body may touch.
-        let law_objects: Vec<usize> = names
-            .iter()
-            .enumerate()
-            .filter(|(_, n)| law_names.contains(n))
-            .filter_map(|(k, _)| contacts.contact_object(k))
-            .filter_map(|o| contacts.object_index(&o.name))
-            .collect();
-        let tool_body = model.frame(tool).joint;
-        let mut keep: Vec<Keep> = Vec::new();
-        for (k, name) in names.iter().enumerate() {
-            let (Some(frame), Some(object)) =
-                (contacts.contact_frame(k), contacts.contact_object(k))
-            else {
-                continue;
-            };
-            let moves = model.frame(frame).joint != 0;
-            let index = contacts.object_index(&object.name).unwrap_or(0);
-            let expected = law_names.contains(name)
-                || (model.frame(frame).joint == tool_body && law_objects.contains(&index));
-            let bore = object.parry_shape().is_none();
-            if !moves
-                || expected
-                || bore
-                || keep.iter().any(|g| g.frame == frame && g.object == index)
-            {
-                continue;
-            }
-            keep.push(Keep {
-                frame,
-                object: index,
-                link: model.frame(frame).name.clone(),
-                object_name: object.name.clone(),
-            });
-        }
-        // A plane is a surface without extent: a link already under it at
-        // the start (an arm mounted below the table's top) is on its other
-        // side, not in it, and is not checked against it.
-        let mut data = Data::new(model);
-        dynamics::forward_kinematics(model, &mut data, cell.initial_q())?;
-        let mut under = Vec::new();
-        keep.retain(|k| {
-            let plane = matches!(
-                contacts.objects()[k.object].shape,
-                crate::contact::EnvShape::Plane { .. }
-            );
-            let pose = dynamics::frame_placement(model, &data, k.frame);
-            let inside = plane
-                && pose.is_ok_and(|p| {
-                    contacts
-                        .clearance(k.frame, &p, k.object, 0.0)
-                        .is_some_and(|(d, _, _)| d < 0.0)
-                });
-            if inside {
-                under.push(format!("'{}' under '{}'", k.link, k.object_name));
-            }
-            !inside
-        });
-        if !under.is_empty() {
-            not_checked.push(NotChecked {
-                kind: FindingKind::Collision,
-                reason: format!(
-                    "links under a plane at the start, on its other side: {}",
-                    under.join(", ")
-                ),
-            });
-        }
+        let laws = law_contacts(cell, &contacts, &mut not_checked);
+        let keep = keep_clear(cell, &contacts, &mut not_checked)?;
         not_checked.extend(bare_links(model).into_iter().map(|(link, why)| NotChecked {
             kind: FindingKind::Collision,
             reason: format!(
                 "link '{link}' {why}: its collisions with the objects and the other links are not checked"
             ),
         }));
-        let acceleration = match &settings.acceleration_limits {
-            Some(a) => Some(AccelerationLimits {
-                limits: a.clone(),
-                source: "the scenario's [check] acceleration_limits".to_string(),
-            }),
-            None => crate::robots::by_robot_name(model.name())
-                .and_then(|r| r.acceleration)
-                .filter(|(a, _)| a.len() == model.nv())
-                .map(|(a, source)| AccelerationLimits {
-                    limits: a.to_vec(),
-                    source: source.to_string(),
-                }),
-        };
-        if acceleration.is_none() {
-            not_checked.push(NotChecked {
-                kind: FindingKind::JointAcceleration,
-                reason: format!(
-                    "no acceleration limits for robot '{}': give [check] acceleration_limits",
-                    model.name()
-                ),
-            });
-        }
+        let acceleration = acceleration_limits(model, settings, &mut not_checked);
         let orientation = cell.controls_orientation();
         Ok(Self {
             model,
