@@ -59,13 +59,7 @@ fn on_fast_contact(mut s: Scenario, alpha: f64, mu: f64, sets: &[(&str, &str)]) 
 /// different run: 6.0 s in contact instead of 8.4 s).
 fn issue_14_polishing() -> Scenario {
     let mut s = Scenario::load(common::root().join("scenarios/polish_ur5e.toml")).unwrap();
-    s.set(
-        "environment[0].shape",
-        "{type=\"plane\",normal=[0.0,0.0,1.0]}",
-    )
-    .unwrap();
-    s.set("environment[0].position", "[0.0, 0.0, 0.40]")
-        .unwrap();
+    common::with_half_space_table(&mut s);
     s.unset("drc.approach").unwrap();
     s.set("drc.rate_filter", "20").unwrap();
     s.set("sim.duration", "12").unwrap();

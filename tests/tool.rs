@@ -161,27 +161,33 @@ fn bad_tools_are_named() {
     assert!(e.contains("tool.position[2]: NaN must be finite"), "{e}");
 }
 
+/// `polish_ur5e.toml` on UR's own description, its `urdf = …` line
+/// replaced by `robot` (ROS-Industrial's base_link faces the other way, so
+/// the raster and the plate under it are mirrored into its workspace: the
+/// same offsets from the tool's start), with a 2 cm ball as `[tool]`.
+fn on_the_vendors_ur5(robot: &str) -> delayref::scenario::Scenario {
+    common::edited("polish_ur5e", |s| {
+        s.replace("urdf = \"../robots/ur5e.urdf\"", robot)
+            // The plate, its top at 0.344 m.
+            .replace(
+                "position = [-0.49, -0.175, 0.38]",
+                "position = [0.485, 0.151, 0.324]",
+            )
+            .replace(
+                "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
+                "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]",
+            )
+            + "\n[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nmass = 0.2\n"
+    })
+}
+
 #[test]
 fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_one_over_alpha() {
     // polish_ur5e.toml on UR's own description (ROS-Industrial's base_link
     // faces the other way, so the raster is mirrored into its workspace:
     // the same offsets from the tool's start), with a 2 cm ball as `[tool]`.
     let urdf = common::shared().join("robots/ur5_robot.urdf");
-    let s = common::edited("polish_ur5e", |s| {
-        s.replace(
-            "urdf = \"../robots/ur5e.urdf\"",
-            &format!("urdf = \"{}\"", urdf.display()),
-        )
-        // The plate under the vendor arm's raster, its top at 0.344 m.
-        .replace(
-            "position = [-0.49, -0.175, 0.38]",
-            "position = [0.485, 0.151, 0.324]",
-        )
-        .replace(
-            "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
-            "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]",
-        ) + "\n[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nmass = 0.2\n"
-    });
+    let s = on_the_vendors_ur5(&format!("urdf = \"{}\"", urdf.display()));
     let (rec, summary) = common::run(&s);
     let steady = summary.contacts["table"].steady_normal_force.unwrap();
     assert!(
@@ -206,25 +212,12 @@ fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_un
     // raster (a half-space would hold the arm's base).
     let package = common::robot_data().join("share/example-robot-data");
     let urdf = common::shared().join("robots/ur5_robot.urdf");
-    let s = common::edited("polish_ur5e", |s| {
-        s.replace(
-            "urdf = \"../robots/ur5e.urdf\"",
-            &format!(
-                "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}\n\
-                 require_meshes = true\ncontact_links = \"all\"",
-                urdf.display(),
-                package.display()
-            ),
-        )
-        .replace(
-            "position = [-0.49, -0.175, 0.38]",
-            "position = [0.485, 0.151, 0.324]",
-        )
-        .replace(
-            "origin = [-0.55, -0.20, 0.40]\nu = [1.0, 0.0, 0.0]\nv = [0.0, 1.0, 0.0]",
-            "origin = [0.545, 0.176, 0.344]\nu = [-1.0, 0.0, 0.0]\nv = [0.0, -1.0, 0.0]",
-        ) + "\n[tool]\nshape = { type = \"sphere\", radius = 0.02 }\nmass = 0.2\n"
-    });
+    let s = on_the_vendors_ur5(&format!(
+        "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}\n\
+         require_meshes = true\ncontact_links = \"all\"",
+        urdf.display(),
+        package.display()
+    ));
     let (rec, summary) = common::run(&s);
     assert!(summary.unresolved_meshes.is_empty());
     let links = rec

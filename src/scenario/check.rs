@@ -26,6 +26,11 @@ impl Scenario {
                 CheckError::SelfCollision(crate::contact::SelfCollisionError::UnknownLink(u)) => {
                     format!("robot.allowed_collisions[{}]", u.index)
                 }
+                // The arm's shapes (a link's mesh) and its kinematics are
+                // the robot's; a path without length is the path's.
+                CheckError::Contact(_) | CheckError::SelfCollision(_) | CheckError::Dynamics(_) => {
+                    "robot".to_string()
+                }
                 _ => "path".to_string(),
             };
             self.field_error(field, e)

@@ -121,6 +121,18 @@ pub fn refusal(mut s: delayref::scenario::Scenario, sets: &[(&str, &str)]) -> St
     }
 }
 
+/// `polish_ur5e`'s table as it was before issue 32: the half-space
+/// z < 0.40 m (the bundled file's is a 30 × 30 × 4 cm plate since).
+pub fn with_half_space_table(s: &mut delayref::scenario::Scenario) {
+    s.set(
+        "environment[0].shape",
+        "{type=\"plane\",normal=[0.0,0.0,1.0]}",
+    )
+    .unwrap();
+    s.set("environment[0].position", "[0.0, 0.0, 0.40]")
+        .unwrap();
+}
+
 /// A bundled scenario.
 pub fn bundled(name: &str) -> delayref::scenario::Scenario {
     delayref::scenario::Scenario::load(scenario_path(name)).unwrap()
