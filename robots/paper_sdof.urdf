@@ -9,7 +9,7 @@
       <inertia ixx="0.12666666666666668" ixy="0" ixz="0" iyy="0.12666666666666668" iyz="0" izz="0.12666666666666668"/>
     </inertial>
     <collision>
-      <origin xyz="-0.11 0 0" rpy="0 0 0"/>
+      <origin xyz="-0.6 0 0" rpy="0 0 0"/>
       <geometry><box size="0.2 0.2 0.2"/></geometry>
     </collision>
   </link>

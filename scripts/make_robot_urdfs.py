@@ -84,10 +84,11 @@ def paper_sdof():
     i = m * (2 * side * side) / 12.0
     s = HEADER + '<robot name="paper_sdof">\n'
     s += link("rail")
-    # Its collision box sits behind the tool's contact sphere (face at x = −0.01 m),
-    # so that only the tool meets a surface ahead of it.
+    # Its collision box sits 0.5 m behind the tool's contact sphere (face at x = −0.5 m),
+    # so that only the tool meets a surface ahead of it: the paper's 10 N/m surface lets
+    # the tool in by up to 0.3 m (about 3 N).
     s += link("cart", inertial(m, (0, 0, 0), np.diag([i, i, i]))
-              + collision(f'<box size="{vec((side, side, side))}"/>', (-(side / 2 + 0.01), 0, 0)))
+              + collision(f'<box size="{vec((side, side, side))}"/>', (-(side / 2 + 0.5), 0, 0)))
     s += link("tool", collision('<sphere radius="0.01"/>'))
     s += joint("slide", "prismatic", "rail", "cart", (0, 0, 0), (0, 0, 0), axis=(1, 0, 0),
                limit=(-10, 10, 1e4, 10), damping=20.0)

@@ -255,11 +255,11 @@ fn the_packages_collision_meshes_touch_as_their_primitives_within_the_facet_erro
     let facet = facet_error(&icosphere(TOOL_RADIUS, 3), TOOL_RADIUS);
     // Vertices are read in single precision (as STL stores them).
     let rounding = 4.0 * CART_HALF * f64::from(f32::EPSILON);
-    // A slab 5 mm behind the cart's back face (the box spans x from −0.21
-    // to −0.01 m, behind the tool): the cart's box touches it as the cart
+    // A slab 5 mm behind the cart's back face (the box spans x from −0.7
+    // to −0.5 m, behind the tool): the cart's box touches it as the cart
     // backs up, the tool does not. The box's hull is the box: depths agree
     // to the rounding.
-    let object = slab(Vector3::new(-0.265, 0.0, 0.0));
+    let object = slab(Vector3::new(-0.755, 0.0, 0.0));
     for x in [-0.008, -0.012, -0.02] {
         let m = press(&meshes, &object, x);
         let p = press(&primitives, &object, x);

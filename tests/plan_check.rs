@@ -610,7 +610,7 @@ fn a_plane_table_holds_no_link_that_starts_under_it_and_any_that_dips_into_it() 
         .find(|n| n.reason.starts_with("links under a plane"))
         .unwrap_or_else(|| panic!("{report}"));
     assert!(
-        under.reason.contains("'shoulder_link' under 'table'"),
+        under.reason.contains("shoulder_link/table"),
         "{}",
         under.reason
     );

@@ -208,27 +208,24 @@ fn the_polishing_task_runs_on_the_vendors_ur5_urdf_with_a_tool_and_settles_at_on
 fn the_same_polishing_task_with_the_vendor_meshes_on_every_link_meets_nothing_unexpected() {
     // The task above with the UR5's own meshes (example-robot-data, which
     // scripts/test.sh installs and names in DELAYREF_ROBOT_DATA), every
-    // link in contact, and the table's 30 × 30 × 4 cm top moved under the
-    // raster (a half-space would hold the arm's base).
+    // link in contact (the default), and the table's 30 × 30 × 4 cm top
+    // moved under the raster.
     let package = common::robot_data().join("share/example-robot-data");
     let urdf = common::shared().join("robots/ur5_robot.urdf");
     let s = on_the_vendors_ur5(&format!(
         "urdf = \"{}\"\npackages = {{ example-robot-data = \"{}\" }}\n\
-         require_meshes = true\ncontact_links = \"all\"",
+         require_meshes = true",
         urdf.display(),
         package.display()
     ));
-    let (rec, summary) = common::run(&s);
+    let (_, summary) = common::run(&s);
     assert!(summary.unresolved_meshes.is_empty());
-    let links = rec
-        .contact_names()
-        .iter()
-        .filter(|n| n.contains('/'))
-        .count();
+    let links = common::other_links(&s);
+    // shoulder, upper arm, forearm, the three wrists and ee_link (base_link
+    // is fixed to the world).
     assert!(
-        links >= 7,
-        "every link's mesh against the table: {:?}",
-        rec.contact_names()
+        links.len() >= 7,
+        "every moving link's mesh against the table: {links:?}"
     );
     assert!(
         summary.unexpected_contacts.is_empty(),

@@ -1,11 +1,13 @@
 //! Contacts on the whole arm (issue 25's second part, and issue 37's
-//! vendor meshes): with `robot.contact_links = "all"` every link's shapes
-//! touch the environment; a contact on a link that carries no delay law is
-//! unexpected: listed in `summary.json` with its first time and peak force,
-//! and with `drc.watchdog.unexpected_contact` the path holds on it.
+//! vendor meshes): with `robot.contact_links = "all"`, the default, every
+//! moving link's shapes touch the environment; a contact on a link that
+//! carries no delay law is unexpected: listed in `summary.json` with its
+//! first time and peak force (not in `signals.csv`), and with
+//! `drc.watchdog.unexpected_contact` the path holds on it.
 //!
-//! A table is a box here, not a half-space: the arm's base stands below a
-//! table top, inside the half-space of its plane.
+//! A table is a box here, as in the bundled scenarios. A link under a
+//! plane at the start (the arm's base below a half-space's top) is set
+//! aside, as `tests/plan_check.rs` shows for the check.
 
 mod common;
 
@@ -17,15 +19,11 @@ use delayref::scenario::Scenario;
 const HOME: [f64; 6] = [0.0, -FRAC_PI_2, FRAC_PI_2, -FRAC_PI_2, -FRAC_PI_2, 0.0];
 
 /// `polish_ur5e.toml` (its table a 30 × 30 × 4 cm top under the raster)
-/// with every link in contact, run for `duration` s, with `edit` applied
-/// to its text.
+/// as bundled, every link in contact, run for `duration` s, with `edit`
+/// applied to its text.
 fn polishing(duration: f64, edit: impl Fn(String) -> String) -> Scenario {
     let mut s = common::edited("polish_ur5e", |text| {
-        let text = text.replace(
-            "tool = \"tool0\"",
-            "tool = \"tool0\"\ncontact_links = \"all\"",
-        );
-        assert_eq!(text.matches("contact_links").count(), 1);
+        assert!(!text.contains("contact_links"), "the default, every link");
         assert!(
             text.contains("size = [0.3, 0.3, 0.04]"),
             "polish_ur5e.toml changed"
@@ -41,44 +39,54 @@ fn polishing_with_every_link_in_contact_meets_nothing_unexpected_and_runs_as_wit
     // The scenario's 10⁴ N/m table, and a steel one (3·10⁶ N/m, within
     // its approach's bound).
     for stiffness in ["10000.0", "3e6"] {
-        let run = |edit: fn(String) -> String| {
-            let mut s = polishing(4.0, edit);
+        let scenario = |links: Option<&str>| {
+            let mut s = common::bundled("polish_ur5e");
+            s.set("sim.duration", "4.0").unwrap();
             s.set("environment[0].stiffness", stiffness).unwrap();
-            s.run(None).unwrap()
+            if let Some(links) = links {
+                s.set("robot.contact_links", links).unwrap();
+            }
+            s
         };
-        let all = run(|t| t);
+        let all = scenario(None).run(None).unwrap();
+        // The other links' contacts are there (the six moving links' against
+        // the table; not the base, fixed to the world), and none touched.
+        let others = common::other_links(&scenario(None));
+        assert_eq!(
+            others.len(),
+            6,
+            "every moving link against the table: {others:?}"
+        );
+        assert!(
+            !others.iter().any(|n| n.starts_with("base_link")),
+            "{others:?}"
+        );
         assert!(
             all.summary.unexpected_contacts.is_empty(),
             "{stiffness}: {:?}",
             all.summary.unexpected_contacts
         );
-        // The other links' contacts are there, and never push.
-        let names = all.recorder.contact_names();
-        let others: Vec<&String> = names.iter().filter(|n| n.contains('/')).collect();
-        assert!(others.len() >= 5, "every link against the table: {names:?}");
-        for n in &others {
-            let f = all.recorder.column(&format!("F_{n}")).unwrap();
-            assert!(f.iter().all(|x| *x == 0.0), "{stiffness}: {n} pushes");
-        }
         assert!(
             all.summary.contacts["table"].max_normal_force > 5.0,
             "{stiffness}: the tool presses"
         );
         // Where no other link touches, the run is the tool-only run's, bit
-        // for bit.
-        let tool = {
-            let mut s = common::bundled("polish_ur5e");
-            s.set("sim.duration", "4.0").unwrap();
-            s.set("environment[0].stiffness", stiffness).unwrap();
-            s.run(None).unwrap()
-        };
-        for column in ["F_table", "q0", "q3", "q5", "l", "T"] {
+        // for bit: the same columns, every one equal.
+        let tool = scenario(Some("\"tool\"")).run(None).unwrap();
+        let header = all.recorder.header();
+        assert_eq!(header, tool.recorder.header(), "{stiffness}");
+        assert!(header.iter().all(|c| !c.contains('/')), "{header:?}");
+        for column in &header {
             assert_eq!(
                 all.recorder.column(column),
                 tool.recorder.column(column),
                 "{stiffness}: {column}"
             );
         }
+        assert_eq!(
+            all.summary.contacts.keys().collect::<Vec<_>>(),
+            tool.summary.contacts.keys().collect::<Vec<_>>()
+        );
     }
 }
 
@@ -119,8 +127,9 @@ fn a_fixture_across_the_forearm_is_an_unexpected_contact_and_the_watchdog_holds_
     let run = held.run(None).unwrap();
     let safety = run.summary.safety.expect("a watchdog");
     let hold = safety.hold.expect("the watchdog tripped");
-    let forearm = run
-        .recorder
+    let forearm = held
+        .build()
+        .unwrap()
         .contact_names()
         .iter()
         .position(|n| n == "forearm_link/fixture")
@@ -232,19 +241,15 @@ fn with_vendor_fixture(text: String) -> String {
 
 #[test]
 fn the_vendor_ur5s_meshes_meet_nothing_unexpected_polishing_and_its_forearm_meets_a_fixture() {
-    let run = vendor_polishing(4.0, |t| t).run(None).unwrap();
+    let scenario = vendor_polishing(4.0, |t| t);
+    let run = scenario.run(None).unwrap();
     assert!(run.summary.unresolved_meshes.is_empty());
     assert!(
         run.summary.unexpected_contacts.is_empty(),
         "{:?}",
         run.summary.unexpected_contacts
     );
-    let links: Vec<&String> = run
-        .recorder
-        .contact_names()
-        .iter()
-        .filter(|n| n.contains('/'))
-        .collect();
+    let links = common::other_links(&scenario);
     assert!(
         links.len() >= 6,
         "every link's mesh against the table: {links:?}"
@@ -266,4 +271,50 @@ fn the_vendor_ur5s_meshes_meet_nothing_unexpected_polishing_and_its_forearm_meet
         hit["forearm_link/fixture"]
     );
     assert!(hit["forearm_link/fixture"].peak_force > 10.0, "{hit:?}");
+}
+
+#[test]
+fn links_under_a_plane_table_at_the_start_are_set_aside_and_the_run_is_the_tools() {
+    // polish_ur5e as it was, its table the half-space z < 0.40 m, which
+    // holds the shoulder and the upper arm from the start. They are on the
+    // plane's other side: set aside (listed in summary.json), and the run
+    // is the tool-only run's bit for bit. The forearm, above the plane at
+    // the start, still meets it.
+    let scenario = |links: &str| {
+        let mut s = common::bundled("polish_ur5e");
+        common::with_half_space_table(&mut s);
+        s.set("sim.duration", "3.0").unwrap();
+        s.set("robot.contact_links", links).unwrap();
+        s
+    };
+    let all = scenario("\"all\"");
+    let cell = all.build().unwrap();
+    assert_eq!(
+        cell.contacts_under_planes(),
+        [
+            ["shoulder_link".to_string(), "table".to_string()],
+            ["upper_arm_link".to_string(), "table".to_string()]
+        ]
+    );
+    assert!(cell
+        .contact_names()
+        .iter()
+        .any(|n| n == "forearm_link/table"));
+    let (all, tool) = (
+        all.run(None).unwrap(),
+        scenario("\"tool\"").run(None).unwrap(),
+    );
+    assert_eq!(
+        all.summary.under_planes,
+        ["shoulder_link/table", "upper_arm_link/table"]
+    );
+    assert!(tool.summary.under_planes.is_empty());
+    assert!(all.summary.unexpected_contacts.is_empty());
+    for column in all.recorder.header() {
+        assert_eq!(
+            all.recorder.column(&column),
+            tool.recorder.column(&column),
+            "{column}"
+        );
+    }
 }

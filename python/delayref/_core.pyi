@@ -298,7 +298,8 @@ class Scenario:
     def robot(self) -> Dict[str, Any]:
         """The robot, settings and path of the built cell, as a dict; its
         "approach" is the [drc.approach] plan as summary.json has it (None
-        without one)."""
+        without one), and "under_planes" the [link, object] pairs set aside
+        because the link starts under that plane."""
     def tool(self) -> Optional[Dict[str, Any]]:
         """The resolved [tool] (None without one): frame, shape (type sphere,
         box or cylinder with its dimensions; a disc is a cylinder), pose (4x4,

@@ -38,7 +38,9 @@ The model
   the URDF damping, ``armature`` is MuJoCo's, ``joint_stops = false``
   unlimits the joints.
 * **Contacts as in the scenario**: only the tool link's geoms collide
-  (``contact_links = "tool"``) or every link's (``"all"``); links never
+  (``contact_links = "tool"``) or every link's (``"all"``, the default),
+  except with a plane that the link starts under, which delayref sets
+  aside too (each such plane gets a collision bit of its own); links never
   collide with each other. Each environment object becomes a geom (plane,
   box, sphere, cylinder; a hole is its five boxes) with the scenario's
   friction (``condim`` 3 with friction, 1 without) and a higher
@@ -150,6 +152,9 @@ class Plant:
     #: Spring-mounted plates: object name → (slide joint qpos address, dof
     #: address, plate body id).
     plates: Dict[str, tuple] = field(default_factory=dict)
+    #: The collision bit of each plane that some link starts under, by
+    #: object name (the others have bit 2).
+    affinity: Dict[str, int] = field(default_factory=dict)
     tool_body: int = 0
     xml: str = ""
 
@@ -263,7 +268,7 @@ class Plant:
             on = window is None or (window[0] <= t < window[1])
             was_on = self.model.geom_contype[g] != 0
             self.model.geom_contype[g] = _ENV_CONTYPE if on else 0
-            self.model.geom_conaffinity[g] = _ENV_CONAFFINITY if on else 0
+            self.model.geom_conaffinity[g] = self.affinity.get(name, _ENV_CONAFFINITY) if on else 0
             if name in self.plates:
                 qa, da, body = self.plates[name]
                 if on and not was_on:
@@ -335,10 +340,11 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
     # Robot geoms: collide only with the environment (contype 2 / conaffinity 1
     # never meet each other), and only on the selected links.
     colliding = None if robot["contact_links"] == "all" else {robot["tool_link"]}
+    affinity = _plane_bits(robot["under_planes"])
     for body in spec.bodies:
         for g in body.geoms:
             on = colliding is None or body.name in colliding
-            g.contype = 2 if on else 0
+            g.contype = _robot_contype(body.name, robot["under_planes"], affinity) if on else 0
             g.conaffinity = 0
             g.friction = [0.0, 0.0, 0.0]
     objects, stiffness, damping, active = {}, {}, {}, {}
@@ -360,7 +366,7 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         names.append(o["name"])
         stiffness[o["name"]], damping[o["name"]], active[o["name"]] = o["stiffness"], o["damping"], o["active"]
         if kind == "plane" and o["stiffness"] < PLATE_STIFFNESS:
-            _collides_with_robot(_add_plate(mj, spec, o, pose, shape), o)
+            _collides_with_robot(_add_plate(mj, spec, o, pose, shape), o, affinity)
             continue
         g = spec.worldbody.add_geom()
         g.name = f"env_{o['name']}"
@@ -382,7 +388,7 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
             g.type = mj.mjtGeom.mjGEOM_CYLINDER
             g.size = [shape["radius"], shape["length"] / 2.0, 0.0]
         g.quat = list(quat)
-        _collides_with_robot(g, o)
+        _collides_with_robot(g, o, affinity)
         g.solimp = [IMPEDANCE, IMPEDANCE, 0.001, 0.5, 2.0]
         # A first guess; `update_contacts` sets it from the effective mass.
         g.solref = [-o["stiffness"], -max(o["damping"], 1e-9)]
@@ -412,6 +418,7 @@ def build(scenario, save_xml: Optional[str] = None) -> Plant:
         stiffness=stiffness,
         damping=damping,
         active=active,
+        affinity=affinity,
         tool_body=mj.mj_name2id(model, mj.mjtObj.mjOBJ_BODY, robot["tool_link"]),
         xml=xml,
     )
@@ -573,11 +580,29 @@ def _plane_quat(mj, pose, shape):
     return quat
 
 
-def _collides_with_robot(g, o):
-    """An environment geom: meets the robot's geoms only, decides the
-    contact's parameters (priority), with the object's friction."""
+def _plane_bits(under_planes) -> Dict[str, int]:
+    """A collision bit of its own (4, 8, …) for each plane that some link
+    starts under (delayref sets those pairs aside: ``Scenario.robot()``'s
+    ``under_planes``), by object name; every other object has bit 2."""
+    planes = sorted({o for _, o in under_planes})
+    if len(planes) > 29:
+        raise ValueError(f"{len(planes)} planes with links under them: MuJoCo's collision masks hold 29")
+    return {o: 1 << (2 + i) for i, o in enumerate(planes)}
+
+
+def _robot_contype(body: str, under_planes, affinity: Dict[str, int]) -> int:
+    """A robot geom's contype: bit 2 (every object but the planes of
+    ``affinity``) and the bit of each such plane its body is not under."""
+    under = {o for link, o in under_planes if link == body}
+    return 2 | sum(bit for o, bit in affinity.items() if o not in under)
+
+
+def _collides_with_robot(g, o, affinity: Dict[str, int]):
+    """An environment geom: meets the robot's geoms only (those not set
+    aside from it, ``_plane_bits``), decides the contact's parameters
+    (priority), with the object's friction."""
     g.contype = _ENV_CONTYPE
-    g.conaffinity = _ENV_CONAFFINITY
+    g.conaffinity = affinity.get(o["name"], _ENV_CONAFFINITY)
     g.priority = 1
     mu = o["friction"]
     g.condim = 3 if mu > 0 else 1

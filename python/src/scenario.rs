@@ -371,7 +371,9 @@ impl PyScenario {
 
     /// The robot as the cell has it: `urdf` (absolute path), `tool` (frame),
     /// `tool_link` (the URDF link that carries the tool's shapes),
-    /// `joint_names` (joint order), `initial_q`, `contact_links`, `dt`,
+    /// `joint_names` (joint order), `initial_q`, `contact_links`,
+    /// `under_planes` (the `[link, object]` pairs set aside: links under a
+    /// plane at the start, on its other side), `dt`,
     /// `control_period` (s, or None when continuous), `duration`, `integrator`,
     /// `locked`, `path_duration` (`l_f`, s), `path_start` (s), `path_samples`
     /// (the path geometry, 2001 points, m), `effort_limits` and `approach`
@@ -403,6 +405,7 @@ impl PyScenario {
                 delayref::contact::ContactLinks::All => "all",
             },
         )?;
+        d.set_item("under_planes", cell.contacts_under_planes().to_vec())?;
         let st = cell.simulator().settings();
         d.set_item("dt", st.dt)?;
         d.set_item(

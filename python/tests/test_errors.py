@@ -81,7 +81,7 @@ def test_controller_inputs():
     good = c.step(0.0, q0, np.zeros(6), {"table": 0.0})
     with pytest.raises(ValueError, match="q has length 5, expected 6"):
         c.step(0.001, q0[:5], np.zeros(6))
-    with pytest.raises(ValueError, match=r"no contact named 'tabel' \(contacts: table\)"):
+    with pytest.raises(ValueError, match=r"no contact named 'tabel' \(contacts: table, shoulder_link/table, "):
         c.step(0.001, q0, np.zeros(6), {"tabel": 1.0})
     with pytest.raises(ValueError, match="must be a number"):
         c.step(0.001, q0, np.zeros(6), {"table": "x"})

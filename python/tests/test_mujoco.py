@@ -62,9 +62,16 @@ def test_mujocos_model_is_delayrefs():
         mujoco.mj_fullM(plant.model, plant.data, m_full)
         assert np.allclose(m_full[np.ix_(plant.dof, plant.dof)], delayref.crba(model, q), atol=1e-12)
         assert np.allclose(plant.data.qfrc_bias[plant.dof], delayref.nonlinear_effects(model, q, v), atol=1e-10)
-    # Only the tool's sphere can touch the table.
+    # Every link's geoms can touch the table (contact_links = "all", the
+    # default), the tool's sphere among them; with "tool" only the sphere.
     env = [g for g in plant.objects]
     colliding = [g for g in range(plant.model.ngeom) if plant.model.geom_contype[g] and g not in env]
+    bodies = {mujoco.mj_id2name(plant.model, mujoco.mjtObj.mjOBJ_BODY, plant.model.geom_bodyid[g]) for g in colliding}
+    assert {"shoulder_link", "forearm_link", "wrist_3_link"} <= bodies, bodies
+    assert plant.tool_body in {plant.model.geom_bodyid[g] for g in colliding}
+    s.set("robot.contact_links", "tool")
+    plant = dm.build(s)
+    colliding = [g for g in range(plant.model.ngeom) if plant.model.geom_contype[g] and g not in plant.objects]
     assert len(colliding) == 1 and plant.model.geom_size[colliding[0]][0] == pytest.approx(0.02)
 
 

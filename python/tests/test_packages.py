@@ -168,11 +168,14 @@ def test_mujoco_touches_with_the_packages_mesh_tool_as_delayref_does(tmp_path):
     tool = [g for g in range(plant.model.ngeom) if plant.model.geom_bodyid[g] == plant.tool_body
             and plant.model.geom_type[g] == mesh]
     assert len(tool) == 1 and plant.model.geom_contype[tool[0]] != 0, "the tool's mesh collides"
-    # With every link in contact the cart's box mesh comes over too (with
-    # the tool's links only, MuJoCo drops a geom that collides with nothing).
-    every = delayref.Scenario.from_toml(text.replace('tool = "tool"', 'tool = "tool"\ncontact_links = "all"'), base_dir=tmp_path)
-    kinds = [int(t) for t in dm.build(every).model.geom_type]
+    # With every link in contact (the default) the cart's box mesh comes
+    # over too; with the tool's link only, MuJoCo drops a geom that
+    # collides with nothing.
+    kinds = [int(t) for t in plant.model.geom_type]
     assert kinds.count(mesh) == 2, "the cart's and the tool's meshes"
+    only = delayref.Scenario.from_toml(text.replace('tool = "tool"', 'tool = "tool"\ncontact_links = "tool"'), base_dir=tmp_path)
+    kinds = [int(t) for t in dm.build(only).model.geom_type]
+    assert kinds.count(mesh) == 1, "the tool's mesh alone"
     r, own = dm.cosimulate(s), s.run()
     t = r.signals["t"]
     inside = (t >= 3.05) & (t < 5.99)

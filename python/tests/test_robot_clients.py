@@ -86,8 +86,10 @@ def test_simulated_robot_reads_its_sensor_and_takes_commands():
     first = robot.read(0.0)
     # The bias is the only reading at rest without a tool mass.
     assert np.allclose(first["wrench"], [0.0, 0.0, 3.0, 0.0, 0.0, 0.0], atol=1e-12)
-    assert first["forces"] == {"table": 0.0}
     c = s.controller()
+    # Every contact's exact force, the other links' with the tool's.
+    assert list(first["forces"]) == c.contact_names and c.contact_names[0] == "table"
+    assert all(f == 0.0 for f in first["forces"].values())
     for k in range(50):
         state = robot.read(k * 1e-3)
         robot.write(c.step(k * 1e-3, state["q"], state["v"], wrench=state["wrench"]))

@@ -74,7 +74,8 @@ def test_the_one_dof_rig_delays_at_alpha_times_force():
     s = delayref.Scenario.load(ROOT / "scenarios" / "paper_sdof.toml")
     alpha = s.get("drc.law[0].alpha")
     ctrl = s.controller()
-    assert ctrl.contact_names == ["surface"] and ctrl.nv == 1
+    # The tool's contact and the cart's box (every moving link touches).
+    assert ctrl.contact_names == ["surface", "cart/surface"] and ctrl.nv == 1
     ctrl.reset([0.0])
     dt = ctrl.control_period
     t = 3.0

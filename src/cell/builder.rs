@@ -348,7 +348,7 @@ impl CellBuilder {
     pub fn build(mut self) -> Result<Cell, CellError> {
         self.tool_start_pose()?;
         super::check_output(&self.output)?;
-        let (plant_model, contacts) = self.plant_and_contacts()?;
+        let (plant_model, contacts, under_planes) = self.plant_and_contacts()?;
         let contact_names: Vec<String> = contacts.names().iter().map(|n| n.to_string()).collect();
         let unexpected = self.unexpected(&plant_model, &contacts);
         let path = self
@@ -417,6 +417,7 @@ impl CellBuilder {
             approach,
             auto_rate_filter: self.auto_rate_filter,
             unexpected,
+            under_planes,
             torque_limits: self.torque_limits,
             controls_orientation: self.inner.controls_orientation(),
         })
@@ -474,7 +475,7 @@ impl CellBuilder {
 
     /// The plant's model (and geometry, with a URDF of its own) and its
     /// contacts, the tool frame found in it by name.
-    fn plant_and_contacts(&self) -> Result<(Model, ContactModel), CellError> {
+    fn plant_and_contacts(&self) -> Result<(Model, ContactModel, Vec<[String; 2]>), CellError> {
         let plant_model = self
             .plant
             .0
@@ -483,13 +484,21 @@ impl CellBuilder {
         let plant_tool = plant_model
             .frame_id(&self.model.frame(self.tool).name)
             .map_err(|e| CellError::setting(FieldPath::key("urdf").under("plant"), e))?;
-        let contacts = ContactModel::new(
+        let mut contacts = ContactModel::new(
             &plant_model,
             self.contact_links.shapes(plant_tool),
             self.objects.clone(),
         )
         .map_err(|e| CellError::setting(object_field(&self.objects, &e), e))?;
-        Ok((plant_model, contacts))
+        let aside = contacts
+            .set_aside_under_planes(&plant_model, &self.initial_q)
+            .map_err(|e| {
+                CellError::setting(
+                    FieldPath::key("initial_q").under("robot"),
+                    Fault::Dynamics(e),
+                )
+            })?;
+        Ok((plant_model, contacts, aside))
     }
 
     /// The simulator of the plant, at rest at the initial joint positions.
@@ -529,9 +538,10 @@ impl CellBuilder {
         let Some((planned, contact, settings)) = &self.approach else {
             return Ok(None);
         };
+        // Only the tool's clearance is asked of it.
         let planned_surface = ContactModel::new(
             &self.model,
-            self.contact_links.shapes(self.tool),
+            crate::contact::RobotShapes::Tool(self.tool),
             vec![planned.clone()],
         )
         .map_err(|e| CellError::setting(approach_field(), ApproachError::Surface(e)))?;

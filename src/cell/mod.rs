@@ -68,6 +68,9 @@ pub struct Cell {
     auto_rate_filter: bool,
     /// The contacts on links with no delay law, by index (unexpected).
     unexpected: Vec<usize>,
+    /// The pairs set aside: links under a plane at the start
+    /// ([`ContactModel::set_aside_under_planes`](crate::contact::ContactModel::set_aside_under_planes)).
+    under_planes: Vec<[String; 2]>,
     /// The torque limits, if the DRC enforces them.
     torque_limits: Option<TorqueLimits>,
     /// Whether the inner loop tracks the reference orientation.
@@ -291,6 +294,25 @@ impl Cell {
         })
     }
 
+    /// The contacts set aside because their link was under a plane at the
+    /// start, as (link, object): on its other side, not in it.
+    pub fn contacts_under_planes(&self) -> &[[String; 2]] {
+        &self.under_planes
+    }
+
+    /// The contacts a run records (`signals.csv`'s `F_`/`depth_` columns)
+    /// and summarises by name, with their indices: every contact but the
+    /// unexpected ones, which `summary.json` lists apart
+    /// ([`Summary::unexpected_contacts`]) only if they touched.
+    pub fn expected_contacts(&self) -> Vec<(usize, &str)> {
+        self.contact_names
+            .iter()
+            .enumerate()
+            .filter(|(k, _)| !self.unexpected.contains(k))
+            .map(|(k, n)| (k, n.as_str()))
+            .collect()
+    }
+
     /// Runs the configured duration from the initial state, recording at
     /// the output settings' rate; the summary is taken from every tick.
     pub fn run(&mut self) -> Result<RunOutput, CellError> {
@@ -299,8 +321,7 @@ impl Cell {
 
     /// [`run`](Self::run), also showing every tick to `observer`.
     pub fn run_observed(&mut self, observer: &mut dyn Observer) -> Result<RunOutput, CellError> {
-        let refs: Vec<&str> = self.contact_names.iter().map(String::as_str).collect();
-        let mut recorder = Recorder::new(self.model.nv(), &refs)
+        let mut recorder = Recorder::of_contacts(self.model.nv(), &self.expected_contacts())
             .with_decimation(self.output.record_every)
             .with_signals(&self.output.signals);
         let summary = self.run_into(&mut Tee(&mut recorder, observer))?;
@@ -334,6 +355,11 @@ impl Cell {
         summary.numerics = Some(summary::NumericsSummary::new(&self.simulator));
         summary.approach = self.approach;
         summary.unresolved_meshes = summary::UnresolvedMesh::of(&self.model);
+        summary.under_planes = self
+            .under_planes
+            .iter()
+            .map(|[link, object]| format!("{link}/{object}"))
+            .collect();
         let hits = self.simulator.stop_hits();
         for (name, (count, first)) in self
             .model

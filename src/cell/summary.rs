@@ -77,7 +77,8 @@ pub struct Summary {
     pub final_path_variable: f64,
     /// Delay `T` at the end, s.
     pub final_delay: f64,
-    /// Per contact.
+    /// Per expected contact (the unexpected ones are
+    /// [`unexpected_contacts`](Self::unexpected_contacts)).
     pub contacts: BTreeMap<String, ContactSummary>,
     /// Largest |commanded torque| per joint, joint order, N·m or N.
     pub max_abs_torque: Vec<f64>,
@@ -110,6 +111,11 @@ pub struct Summary {
     /// found every one): those links' contacts and drawing go without them.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub unresolved_meshes: Vec<UnresolvedMesh>,
+    /// The contacts set aside because their link was under a plane at the
+    /// start (`<link>/<object>`; absent when none was): on the plane's
+    /// other side, not in it.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub under_planes: Vec<String>,
     /// The unexpected contacts that pushed (absent when none did): on
     /// links that carry no delay law, with `robot.contact_links = "all"`.
     #[serde(skip_serializing_if = "BTreeMap::is_empty")]
@@ -398,6 +404,9 @@ impl SummaryObserver {
         };
         let mut contacts = BTreeMap::new();
         for (k, name) in ctx.contact_names.iter().enumerate() {
+            if self.unexpected.contains(&k) {
+                continue;
+            }
             let touching = &self.touching[k];
             contacts.insert(
                 name.clone(),
@@ -429,6 +438,7 @@ impl SummaryObserver {
             numerics: None,
             approach: None,
             unresolved_meshes: Vec::new(),
+            under_planes: Vec::new(),
             unexpected_contacts: self
                 .unexpected
                 .iter()

@@ -89,7 +89,8 @@ pub struct EnvObject {
     /// bore always sticks (`None`: `μ_s = μ`); on another object, setting
     /// it gives its point contacts stiction instead of the regularised
     /// Coulomb law (`None`, the default). A flat tool face (a manifold
-    /// contact) against such an object is refused.
+    /// contact) against such an object is refused. The tool's contacts
+    /// only: another link's keep the regularised Coulomb law.
     pub static_friction: Option<f64>,
     /// The object exists only for `start ≤ t < end` (s), if set (the paper
     /// removes its surface at `t_ev`).

@@ -164,8 +164,8 @@ pub enum ContactError {
         /// What is wrong.
         fault: RobotMeshFault,
     },
-    /// No robot shape was selected.
-    #[error("no collision shapes on the selected links ({0})")]
+    /// The tool's link has no collision shape.
+    #[error("no collision shapes on the tool's link ({0})")]
     NoRobotShapes(String),
     /// Two objects share a name.
     #[error("two environment objects are named '{0}'")]
@@ -189,7 +189,9 @@ pub enum RobotMeshFault {
 }
 
 /// Which links' collision shapes take part in contacts (scenario field
-/// `robot.contact_links`). Default: the tool's link only.
+/// `robot.contact_links`). Default: every link's, so that a forearm that
+/// meets a fixture is seen (an unexpected contact, [`crate::cell`]); the
+/// links fixed to the world take no part.
 #[derive(
     Clone,
     Copy,
@@ -204,9 +206,10 @@ pub enum RobotMeshFault {
 #[serde(rename_all = "snake_case")]
 pub enum ContactLinks {
     /// Only the tool frame's link.
-    #[default]
     Tool,
-    /// Every link (a mesh that was not found skipped).
+    /// Every link that moves, and the tool's (a mesh that was not found
+    /// skipped).
+    #[default]
     All,
 }
 
@@ -225,8 +228,18 @@ impl ContactLinks {
 pub enum RobotShapes {
     /// Only the collision shapes of the tool frame's link.
     Tool(FrameId),
-    /// The tool's and every other link's collision shapes (meshes skipped).
+    /// The tool's and every other moving link's collision shapes (a mesh
+    /// not found skipped; links fixed to the world take no part).
     AllLinks(FrameId),
+}
+
+impl RobotShapes {
+    /// The tool frame.
+    pub fn tool(&self) -> FrameId {
+        match self {
+            RobotShapes::Tool(f) | RobotShapes::AllLinks(f) => *f,
+        }
+    }
 }
 
 /// The state of one contact at one instant.
@@ -294,6 +307,12 @@ struct Pair {
     /// A bore's surface: this pair is that surface's contact (the
     /// group's four pairs are consecutive, `Top` first).
     bore: Option<BoreSurface>,
+    /// The tool's shape (not another link's).
+    tool: bool,
+    /// A sphere bounding the shape, its centre in the frame (m) and its
+    /// radius: a link other than the tool's skips parry's query while the
+    /// sphere is clear of the object ([`ContactModel::evaluate`]).
+    bound: (Vector3<f64>, f64),
 }
 
 /// The robot–environment contact model, preallocated for a model.
@@ -344,10 +363,7 @@ type RobotShape = (String, FrameId, Se3, SharedShape, bool);
 
 /// The robot shapes `robot` selects, in the model's collision order.
 fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, ContactError> {
-    let tool = match &robot {
-        RobotShapes::Tool(f) | RobotShapes::AllLinks(f) => *f,
-    };
-    let tool_link = model.frame(tool).name.clone();
+    let tool = robot.tool();
     let mut robot_shapes = Vec::new();
     for c in model.collisions() {
         let is_tool = c.frame == tool;
@@ -382,9 +398,6 @@ fn robot_shapes(model: &Model, robot: &RobotShapes) -> Result<Vec<RobotShape>, C
             shape,
             is_tool,
         ));
-    }
-    if robot_shapes.is_empty() {
-        return Err(ContactError::NoRobotShapes(tool_link));
     }
     Ok(robot_shapes)
 }
@@ -435,46 +448,74 @@ fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Result<Vec<Pair>
             bore_pairs(oi, o, robot_shapes, &mut pairs)?;
             continue;
         }
-        for (link, frame, placement, shape, is_tool) in robot_shapes {
-            let name = if *is_tool {
-                o.name.clone()
-            } else {
-                format!("{link}/{}", o.name)
-            };
-            // Several tool shapes against one object: suffix an index.
-            let name = if pairs.iter().any(|p: &Pair| p.name == name) {
-                format!(
-                    "{name}#{}",
-                    pairs
-                        .iter()
-                        .filter(|p: &&Pair| p.name.starts_with(&name))
-                        .count()
-                )
-            } else {
-                name
-            };
-            let ball = shape.as_ball().is_some();
-            let axis = if ball || shape.as_capsule().is_some() {
-                None
-            } else if shape.as_cylinder().is_some() {
-                // The parry fix turned parry's y onto URDF's z.
-                Some(placement.rotation * Vector3::y())
-            } else {
-                Some(placement.rotation * Vector3::z())
-            };
-            pairs.push(Pair {
-                name,
-                frame: *frame,
-                placement: *placement,
-                shape: shape.clone(),
-                object: oi,
-                multi_point: *is_tool && !ball,
-                axis,
-                bore: None,
-            });
+        let tool_shapes = robot_shapes.iter().filter(|s| s.4);
+        shape_pairs(oi, o, tool_shapes, &mut pairs);
+    }
+    // The other links' pairs after all of the tool's: a contact keeps its
+    // index whichever links take part.
+    for (oi, o) in objects.iter().enumerate() {
+        if !matches!(o.shape, EnvShape::Bore(_)) {
+            let others = robot_shapes.iter().filter(|s| !s.4);
+            shape_pairs(oi, o, others, &mut pairs);
         }
     }
     Ok(pairs)
+}
+
+/// The pairs of object `o` (index `oi`) with `shapes`, appended to `pairs`.
+fn shape_pairs<'a>(
+    oi: usize,
+    o: &EnvObject,
+    shapes: impl Iterator<Item = &'a RobotShape>,
+    pairs: &mut Vec<Pair>,
+) {
+    for (link, frame, placement, shape, is_tool) in shapes {
+        let name = if *is_tool {
+            o.name.clone()
+        } else {
+            format!("{link}/{}", o.name)
+        };
+        // Several tool shapes against one object: suffix an index.
+        let name = if pairs.iter().any(|p: &Pair| p.name == name) {
+            format!(
+                "{name}#{}",
+                pairs
+                    .iter()
+                    .filter(|p: &&Pair| p.name.starts_with(&name))
+                    .count()
+            )
+        } else {
+            name
+        };
+        let ball = shape.as_ball().is_some();
+        let axis = if ball || shape.as_capsule().is_some() {
+            None
+        } else if shape.as_cylinder().is_some() {
+            // The parry fix turned parry's y onto URDF's z.
+            Some(placement.rotation * Vector3::y())
+        } else {
+            Some(placement.rotation * Vector3::z())
+        };
+        pairs.push(Pair {
+            name,
+            frame: *frame,
+            placement: *placement,
+            shape: shape.clone(),
+            object: oi,
+            multi_point: *is_tool && !ball,
+            axis,
+            bore: None,
+            tool: *is_tool,
+            bound: bounding_sphere(placement, shape),
+        });
+    }
+}
+
+/// A sphere bounding `shape` at `placement` in its frame: centre (m) and
+/// radius (m).
+fn bounding_sphere(placement: &Se3, shape: &SharedShape) -> (Vector3<f64>, f64) {
+    let b = shape.compute_local_bounding_sphere();
+    (placement.transform_point(&from_vector(&b.center)), b.radius)
 }
 
 /// A bore's four pairs with the tool's cylinder (the peg).
@@ -510,6 +551,8 @@ fn bore_pairs(
             // by design, not a tilt.
             axis: None,
             bore: Some(surface),
+            tool: true,
+            bound: bounding_sphere(placement, shape),
         });
     }
     Ok(())
@@ -528,13 +571,24 @@ impl ContactModel {
                 return Err(ContactError::DuplicateObject(o.name.clone()));
             }
         }
-        let robot_shapes = robot_shapes(model, &robot)?;
+        // A link fixed to the world (the base) is moved by no contact
+        // force: it takes no part.
+        let mut robot_shapes = robot_shapes(model, &robot)?;
+        robot_shapes.retain(|s| s.4 || model.frame(s.1).joint != 0);
+        // The tool touches, whichever links do besides.
+        if !robot_shapes.iter().any(|s| s.4) {
+            let tool = model.frame(robot.tool()).name.clone();
+            return Err(ContactError::NoRobotShapes(tool));
+        }
         let pairs = pairs(&objects, &robot_shapes)?;
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         let mut sticks = Vec::with_capacity(pairs.len());
         for p in &pairs {
             let o = &objects[p.object];
+            // Stiction on the tool's contacts only: another link's touch is
+            // unexpected, and Coulomb friction is enough to see it.
             sticks.push(match (p.bore, o.static_friction) {
+                (None, Some(_)) if !p.tool => None,
                 (None, Some(_)) if p.multi_point => {
                     return Err(ContactError::Object {
                         object: o.name.clone(),
@@ -563,6 +617,58 @@ impl ContactModel {
             object_shapes,
             pairs,
         })
+    }
+
+    /// Sets aside the pairs of links other than the tool's with a plane
+    /// that they are under at the joint positions `q` (penetrating it: an
+    /// arm mounted below a table's top), and returns them as (link,
+    /// object) names. A plane
+    /// is a surface without extent: such a link is on its other side, not
+    /// in it. Call before the first evaluation; the contacts after a
+    /// removed one move down by one index.
+    pub fn set_aside_under_planes(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+    ) -> Result<Vec<[String; 2]>, dynamics::DynamicsError> {
+        let mut data = Data::new(model);
+        dynamics::forward_kinematics(model, &mut data, q)?;
+        let mut keep = Vec::with_capacity(self.pairs.len());
+        for pair in &self.pairs {
+            let plane = matches!(self.objects[pair.object].shape, EnvShape::Plane { .. });
+            let under = !pair.tool
+                && plane
+                && self
+                    .clearance(
+                        pair.frame,
+                        &dynamics::frame_placement(model, &data, pair.frame)?,
+                        pair.object,
+                        0.0,
+                    )
+                    .is_some_and(|(d, _, _)| d < 0.0);
+            keep.push(!under);
+        }
+        let aside = self
+            .pairs
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| !**k)
+            .map(|(p, _)| {
+                let object = self.objects[p.object].name.clone();
+                [model.frame(p.frame).name.clone(), object]
+            })
+            .collect();
+        fn retain<T>(v: &mut Vec<T>, keep: &[bool]) {
+            let mut k = keep.iter();
+            v.retain(|_| *k.next().unwrap_or(&true));
+        }
+        retain(&mut self.pairs, &keep);
+        retain(&mut self.manifolds, &keep);
+        retain(&mut self.bores, &keep);
+        retain(&mut self.sticks, &keep);
+        retain(&mut self.states, &keep);
+        retain(&mut self.linearizations, &keep);
+        Ok(aside)
     }
 
     /// Index of the environment object named `name`.
@@ -833,6 +939,18 @@ impl ContactModel {
                 let Some((oshape, ofix)) = &self.object_shapes[pair.object] else {
                     continue;
                 };
+                let reach = self
+                    .anticipation
+                    .map(|step| (step, ANTICIPATION_SPEED * step));
+                if !pair.multi_point
+                    && clear_of(
+                        &world_from_frame.transform_point(&pair.bound.0),
+                        pair.bound.1 + reach.map_or(0.0, |r| r.1),
+                        object,
+                    )
+                {
+                    continue;
+                }
                 let shape_pose = to_pose(&world_from_shape);
                 let object_pose = to_pose(&object.pose.compose(ofix));
                 let geometry = ParryPair {
@@ -841,9 +959,6 @@ impl ContactModel {
                     robot_pose: &shape_pose,
                     robot: pair.shape.as_ref(),
                 };
-                let reach = self
-                    .anticipation
-                    .map(|step| (step, ANTICIPATION_SPEED * step));
                 let mut near = None;
                 let state = if pair.multi_point {
                     let manifolds = &mut self.manifolds[k];
@@ -907,6 +1022,26 @@ impl ContactModel {
         }
         out.len()
     }
+}
+
+/// Whether a ball of radius `radius` at `centre` (world) is clear of
+/// `object` (farther than zero from it): checked for a plane, box and
+/// sphere, whose distance to a point is closed-form; `false` for any other
+/// shape (not known to be clear). Used to skip parry's query for a single-
+/// point pair whose bounding sphere, grown by the anticipation distance,
+/// is clear, so the query would find nothing.
+fn clear_of(centre: &Vector3<f64>, radius: f64, object: &EnvObject) -> bool {
+    let local = object.pose.inverse_transform_point(centre);
+    let distance = match &object.shape {
+        EnvShape::Plane { normal } => local.dot(&normal.normalize()),
+        EnvShape::Box { half_extents } => {
+            let outside = local.abs() - half_extents;
+            outside.map(|d| d.max(0.0)).norm()
+        }
+        EnvShape::Sphere { radius } => local.norm() - radius,
+        _ => return false,
+    };
+    distance > radius
 }
 
 /// A penetrating point: on the robot's shape (world), the unit normal from

@@ -79,11 +79,7 @@ impl SelfCollision {
                 .into());
             }
         }
-        let shapes = match robot_shapes(model, &RobotShapes::AllLinks(tool)) {
-            Ok(s) => s,
-            Err(ContactError::NoRobotShapes(_)) => Vec::new(),
-            Err(e) => return Err(e.into()),
-        };
+        let shapes = robot_shapes(model, &RobotShapes::AllLinks(tool))?;
         let body = |s: &RobotShape| model.frame(s.1).joint;
         let adjacent = |a: usize, b: usize| {
             a == b || model.joints[a].parent == b || model.joints[b].parent == a

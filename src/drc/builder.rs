@@ -457,7 +457,6 @@ impl DrcBuilder {
             .map(|name| contact_index(&self.contacts, name))
             .collect::<Result<Vec<_>, _>>()?;
         let mut layout = StateLayout::default();
-        let contacts = c.laws.len();
         let delay = Delay::new(self.start_time, c.laws, &mut layout);
         let limiter = match self.torque_limits {
             None => None,
@@ -470,7 +469,8 @@ impl DrcBuilder {
             )?)),
         };
         let (force_filter, rate_filter) = c.filters;
-        let filter = force_filter.map(|tau| ForceFilter::new(tau, contacts, &mut layout));
+        let filter = force_filter
+            .map(|tau| ForceFilter::new(tau, delay.laws.iter().map(Option::is_some), &mut layout));
         let rate_filter = rate_filter.map(|tau| RateFilter::new(tau, &mut layout));
         let nv = self.model.nv();
         let torque_rate = self

@@ -154,7 +154,7 @@ impl DrcController {
     /// `docs/validation.md` measures the chatter it causes and the 50 Hz
     /// cut-off that removes it.
     pub fn force_filter_time_constant(&self) -> Option<f64> {
-        self.filter.map(|f| f.tau)
+        self.filter.as_ref().map(|f| f.tau)
     }
 
     /// The rate filter's time constant `τ = 1/(2π f_c)`, s, when it is on

@@ -10,18 +10,36 @@ use super::stage::{Block, StateLayout};
 
 /// The force filter: `dF̄ₖ/dt = (Fₖ − F̄ₖ)/τ` per contact `k`, `Fₖ` the
 /// sum of the tick's measurements of contact `k` (0 when it has none).
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub(super) struct ForceFilter {
     pub(super) tau: f64,
     block: Block,
+    /// Per contact: its slot in the block, if it has a law (a contact
+    /// without one delays nothing, and its force is not filtered).
+    slots: Box<[Option<usize>]>,
 }
 
 impl ForceFilter {
-    /// A filter of time constant `tau` on `contacts` contacts.
-    pub(super) fn new(tau: f64, contacts: usize, layout: &mut StateLayout) -> Self {
+    /// A filter of time constant `tau` on the contacts that have a law
+    /// (`has_law`, by contact index).
+    pub(super) fn new(
+        tau: f64,
+        has_law: impl Iterator<Item = bool>,
+        layout: &mut StateLayout,
+    ) -> Self {
+        let mut n = 0;
+        let slots = has_law
+            .map(|law| {
+                law.then(|| {
+                    n += 1;
+                    n - 1
+                })
+            })
+            .collect();
         Self {
             tau,
-            block: layout.block(contacts),
+            block: layout.block(n),
+            slots,
         }
     }
 
@@ -35,16 +53,20 @@ impl ForceFilter {
         }
     }
 
-    /// One measurement of `force` on contact `k`.
+    /// One measurement of `force` on contact `k` (nothing for a contact
+    /// without a law).
     #[inline]
     pub(super) fn add(&self, k: usize, force: f64, state_rate: &mut [f64]) {
-        self.block.of_mut(state_rate)[k] += force / self.tau;
+        if let Some(Some(slot)) = self.slots.get(k) {
+            self.block.of_mut(state_rate)[*slot] += force / self.tau;
+        }
     }
 
-    /// The filtered forces `F̄`, by contact index.
+    /// The filtered force `F̄` of contact `k`, if it has a law.
     #[inline]
-    pub(super) fn filtered<'a>(&self, state: &'a [f64]) -> &'a [f64] {
-        self.block.of(state)
+    pub(super) fn filtered(&self, k: usize, state: &[f64]) -> Option<f64> {
+        let slot = (*self.slots.get(k)?)?;
+        Some(self.block.of(state)[slot])
     }
 }
 

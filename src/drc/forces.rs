@@ -63,7 +63,7 @@ impl Walk<'_> {
             p.stage
                 .begin(t, p.block.of(state), p.block.of_mut(state_rate));
         }
-        if let Some(f) = self.filter {
+        if let Some(f) = &self.filter {
             f.begin(state, state_rate);
         }
         // The sums of forces start at −0, the neutral element of f64's
@@ -94,8 +94,8 @@ impl Walk<'_> {
             if self.touch == Some(c.contact) {
                 out.touch_force += force;
             }
-            if let Some(f) = self.filter {
-                // Every contact's force is filtered, a law's or not.
+            if let Some(f) = &self.filter {
+                // Every law's force is filtered (the others delay nothing).
                 f.add(c.contact, force, state_rate);
             }
             let Some(law) = &self.laws[c.contact] else {
@@ -110,10 +110,10 @@ impl Walk<'_> {
                 }
             }
         }
-        if let Some(f) = self.filter {
-            for (k, (law, force)) in self.laws.iter().zip(f.filtered(state)).enumerate() {
-                if let Some(law) = law {
-                    let rate = law.rate(*force);
+        if let Some(f) = &self.filter {
+            for (k, law) in self.laws.iter().enumerate() {
+                if let (Some(law), Some(force)) = (law, f.filtered(k, state)) {
+                    let rate = law.rate(force);
                     out.delay_rate += rate;
                     if self.search.contains(&k) {
                         out.search_rate += rate;

@@ -278,13 +278,10 @@ fn law_contacts(
 }
 
 /// The (moving link, object) groups that must keep clear: every pair but
-/// the laws' own, the tool body's with its laws' objects, a fixed link's,
-/// a bore's, and a link's under a plane at the start (noted).
-fn keep_clear(
-    cell: &Cell,
-    contacts: &ContactModel,
-    not_checked: &mut Vec<NotChecked>,
-) -> Result<Vec<Keep>, CheckError> {
+/// the laws' own, the tool body's with its laws' objects, a fixed link's
+/// and a bore's (the links under a plane at the start are set aside
+/// before, [`ContactModel::set_aside_under_planes`]).
+fn keep_clear(cell: &Cell, contacts: &ContactModel) -> Vec<Keep> {
     let model = cell.model();
     let law_names: Vec<&str> = cell.laws().iter().map(|(n, _)| n.as_str()).collect();
     let names = contacts.names();
@@ -319,38 +316,7 @@ fn keep_clear(
             object_name: object.name.clone(),
         });
     }
-    // A plane is a surface without extent: a link already under it at the
-    // start (an arm mounted below the table's top) is on its other side,
-    // not in it, and is not checked against it.
-    let mut data = Data::new(model);
-    dynamics::forward_kinematics(model, &mut data, cell.initial_q())?;
-    let mut under = Vec::new();
-    keep.retain(|k| {
-        let plane = matches!(
-            contacts.objects()[k.object].shape,
-            crate::contact::EnvShape::Plane { .. }
-        );
-        let inside = plane
-            && dynamics::frame_placement(model, &data, k.frame).is_ok_and(|p| {
-                contacts
-                    .clearance(k.frame, &p, k.object, 0.0)
-                    .is_some_and(|(d, _, _)| d < 0.0)
-            });
-        if inside {
-            under.push(format!("'{}' under '{}'", k.link, k.object_name));
-        }
-        !inside
-    });
-    if !under.is_empty() {
-        not_checked.push(NotChecked {
-            kind: FindingKind::Collision,
-            reason: format!(
-                "links under a plane at the start, on its other side: {}",
-                under.join(", ")
-            ),
-        });
-    }
-    Ok(keep)
+    keep
 }
 
 /// The acceleration limits: the settings', else the bundled robot's by its
@@ -394,10 +360,27 @@ impl<'a> Checker<'a> {
         let model = cell.model();
         let tool = cell.tool();
         let objects = cell.simulator().contacts().objects().to_vec();
-        let contacts = ContactModel::new(model, RobotShapes::AllLinks(tool), objects)?;
+        let mut contacts = ContactModel::new(model, RobotShapes::AllLinks(tool), objects)?;
         let mut not_checked = Vec::new();
+        // As the simulator does: a plane is a surface without extent, and a
+        // link already under it at the start (an arm mounted below the
+        // table's top) is on its other side, not in it.
+        let under = contacts.set_aside_under_planes(model, cell.initial_q())?;
+        if !under.is_empty() {
+            not_checked.push(NotChecked {
+                kind: FindingKind::Collision,
+                reason: format!(
+                    "links under a plane at the start, on its other side: {}",
+                    under
+                        .iter()
+                        .map(|[link, object]| format!("{link}/{object}"))
+                        .collect::<Vec<_>>()
+                        .join(", ")
+                ),
+            });
+        }
         let laws = law_contacts(cell, &contacts, &mut not_checked);
-        let keep = keep_clear(cell, &contacts, &mut not_checked)?;
+        let keep = keep_clear(cell, &contacts);
         not_checked.extend(bare_links(model).into_iter().map(|(link, why)| NotChecked {
             kind: FindingKind::Collision,
             reason: format!(

@@ -180,6 +180,8 @@ impl SignalGroup {
 #[derive(Clone, Debug, Default)]
 pub struct Recorder {
     contact_names: Vec<String>,
+    /// Per recorded contact: its index among the simulator's contacts.
+    contacts: Vec<usize>,
     nv: usize,
     /// Per column of the full row: its index among the kept, if kept.
     kept: Vec<Option<usize>>,
@@ -192,11 +194,21 @@ pub struct Recorder {
 }
 
 impl Recorder {
-    /// A recorder for `nv` joints and the named contacts, recording every tick.
+    /// A recorder for `nv` joints and the named contacts (the simulator's
+    /// contacts `0..`, in order), recording every tick.
     pub fn new(nv: usize, contact_names: &[&str]) -> Self {
-        let full = 1 + 3 * nv + 10 + 2 * contact_names.len();
+        let contacts: Vec<(usize, &str)> = contact_names.iter().copied().enumerate().collect();
+        Self::of_contacts(nv, &contacts)
+    }
+
+    /// A recorder for `nv` joints and some of the simulator's contacts,
+    /// each given by its index and name (a cell records the contacts it
+    /// expects, not those of the other links), recording every tick.
+    pub fn of_contacts(nv: usize, contacts: &[(usize, &str)]) -> Self {
+        let full = 1 + 3 * nv + 10 + 2 * contacts.len();
         Self {
-            contact_names: contact_names.iter().map(|s| s.to_string()).collect(),
+            contact_names: contacts.iter().map(|(_, s)| s.to_string()).collect(),
+            contacts: contacts.iter().map(|(k, _)| *k).collect(),
             nv,
             kept: (0..full).map(Some).collect(),
             width: full,
@@ -425,7 +437,7 @@ impl Recorder {
 
     /// Appends the full row of a tick: the columns of
     /// [`header`](Self::header) with every signal kept.
-    fn push_row(row: &mut Vec<f64>, s: &SimSample, contacts: usize) {
+    fn push_row(row: &mut Vec<f64>, s: &SimSample, contacts: &[usize]) {
         row.push(s.t);
         row.extend_from_slice(s.q);
         row.extend_from_slice(s.v);
@@ -435,12 +447,11 @@ impl Recorder {
         row.extend(g.reference_position.iter());
         row.extend(g.tool_position.iter());
         row.push(g.ik_residual);
-        for c in s.contacts.iter().take(contacts) {
-            row.push(c.normal_force);
-            row.push(c.depth);
-        }
-        for _ in s.contacts.len()..contacts {
-            row.extend([0.0, 0.0]);
+        for &k in contacts {
+            match s.contacts.get(k) {
+                Some(c) => row.extend([c.normal_force, c.depth]),
+                None => row.extend([0.0, 0.0]),
+            }
         }
     }
 
@@ -472,10 +483,10 @@ impl Observer for Recorder {
         let full = self.kept.len();
         if self.width == full {
             // Every signal kept (the default): straight into the record.
-            Self::push_row(&mut self.values, s, self.contact_names.len());
+            Self::push_row(&mut self.values, s, &self.contacts);
         } else {
             self.row.clear();
-            Self::push_row(&mut self.row, s, self.contact_names.len());
+            Self::push_row(&mut self.row, s, &self.contacts);
             let kept = self.row.iter().zip(&self.kept).filter(|(_, k)| k.is_some());
             self.values.extend(kept.map(|(x, _)| *x));
         }

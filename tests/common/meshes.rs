@@ -294,7 +294,7 @@ pub fn cart_urdf() -> String {
             r#"<geometry><mesh filename="{}"/></geometry>
     </collision>
     <visual>
-      <origin xyz="-0.11 0 0" rpy="0 0 0"/>
+      <origin xyz="-0.6 0 0" rpy="0 0 0"/>
       <geometry><mesh filename="{}"/></geometry>
     </visual>"#,
             uri("cart.stl"),

@@ -133,6 +133,14 @@ pub fn with_half_space_table(s: &mut delayref::scenario::Scenario) {
         .unwrap();
 }
 
+/// The contacts of `scenario`'s cell on links other than the tool's
+/// (`<link>/<object>`).
+pub fn other_links(scenario: &delayref::scenario::Scenario) -> Vec<String> {
+    let cell = scenario.build().unwrap();
+    let names = cell.contact_names().iter();
+    names.filter(|n| n.contains('/')).cloned().collect()
+}
+
 /// A bundled scenario.
 pub fn bundled(name: &str) -> delayref::scenario::Scenario {
     delayref::scenario::Scenario::load(scenario_path(name)).unwrap()

@@ -86,9 +86,9 @@ impl Run {
     /// The largest recorded contact force, N.
     pub fn peak_force(&self) -> f64 {
         self.cell
-            .contact_names()
+            .expected_contacts()
             .iter()
-            .filter_map(|n| self.record.force(n))
+            .filter_map(|(_, n)| self.record.force(n))
             .flatten()
             .fold(0.0, f64::max)
     }
@@ -109,7 +109,10 @@ impl Run {
         let mut contacts = self.cell.simulator().contacts().clone();
         let mut data = delayref::Data::new(model);
         let mut scratch = DVector::zeros(nv);
-        let names: Vec<String> = self.cell.contact_names().to_vec();
+        // The recorded contacts (signals.csv has no column of an
+        // unexpected one's force).
+        let expected = self.cell.expected_contacts();
+        let names: Vec<String> = expected.iter().map(|(_, n)| n.to_string()).collect();
         let forces: Vec<Vec<f64>> = names.iter().map(|n| column(&format!("F_{n}"))).collect();
         let qs: Vec<Vec<f64>> = (0..nv).map(|j| column(&format!("q{j}"))).collect();
         let vs: Vec<Vec<f64>> = (0..nv).map(|j| column(&format!("v{j}"))).collect();
@@ -133,7 +136,8 @@ impl Run {
             contacts
                 .evaluate(model, &mut data, t[k], &q, &v, &mut scratch)
                 .map_err(dynamics)?;
-            for (c, state) in contacts.states().iter().enumerate() {
+            for (c, &(index, _)) in expected.iter().enumerate() {
+                let state = &contacts.states()[index];
                 // The run's own force, where the contact model finds the
                 // touch at the recorded state (a co-simulation's contact
                 // may differ by a hair).
@@ -219,7 +223,7 @@ fn read_signals(path: &Path, cell: &Cell) -> Result<Recorder, ReplayError> {
             }
         }
     }
-    let names: Vec<&str> = cell.contact_names().iter().map(String::as_str).collect();
+    let names: Vec<&str> = cell.expected_contacts().iter().map(|(_, n)| *n).collect();
     let record = Recorder::from_columns(cell.model().nv(), &names, &columns).map_err(bad)?;
     if record.column("t").is_none_or(|t| t.is_empty()) {
         return Err(bad("no rows".into()));
