@@ -2,7 +2,8 @@
 //! `fk/<robot>` and `jacobian/<robot>` (forward kinematics plus the
 //! world-aligned Jacobian of the end frame, as Pinocchio's
 //! `computeFrameJacobian` does), for the shared Panda (9 DOF) and UR5 and
-//! the arms bundled in `robots/`.
+//! the arms bundled in `robots/`; `observer/<robot>`, one sample of the
+//! momentum observer and its contact force.
 //!
 //! Run with `cargo bench --bench dynamics`.
 
@@ -85,6 +86,24 @@ fn bench(c: &mut Criterion) {
                 dynamics::forward_kinematics(&model, &mut data, black_box(&q)).unwrap();
                 dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();
                 jac[(0, 0)]
+            })
+        });
+        // One momentum-observer sample while moving (three CRBAs and an
+        // RNEA: M q̇, and Ṁ q̇ by a central difference) and the contact
+        // force at the end frame.
+        let friction = delayref::force_estimate::ObserverFriction::default();
+        let mut observer =
+            delayref::force_estimate::MomentumObserver::new(&model, 50.0, 1e-3, friction).unwrap();
+        let point = nalgebra::Vector3::zeros();
+        c.bench_function(&format!("observer/{name}"), |b| {
+            b.iter(|| {
+                observer
+                    .update(&model, black_box(&q), black_box(&v), black_box(&a))
+                    .unwrap();
+                observer
+                    .contact_force(&model, &q, frame, &point, 1e-3)
+                    .unwrap()
+                    .x
             })
         });
     }

@@ -38,6 +38,8 @@
 //! * [`sensor_processing`]: what a cell does to a wrist sensor's reading
 //!   (tool compensation, tare, payload identification, low-pass); the DRC
 //!   runs it as its force-sensing stage;
+//! * [`force_estimate`]: the contact force without a wrist sensor, from
+//!   measured joint torques (the generalized-momentum observer);
 //! * [`robot_interface`]: a controller on a robot: the robot interface, the
 //!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
@@ -84,6 +86,7 @@ pub mod control;
 pub mod drc;
 pub mod dynamics;
 pub mod field;
+pub mod force_estimate;
 pub mod model;
 pub mod paper;
 pub mod path;

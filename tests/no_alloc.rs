@@ -1,5 +1,6 @@
 //! FK, Jacobians, bias accelerations, RNEA, CRBA, ABA and the energies
-//! allocate nothing once `Data` exists (a counting global allocator).
+//! allocate nothing once `Data` exists, nor the momentum observer once
+//! built (a counting global allocator).
 
 mod common;
 
@@ -45,6 +46,26 @@ fn dynamics_allocate_nothing_after_data_new() {
         });
         assert!(sink.is_finite());
         assert_eq!(n, 0, "{name}: {n} allocations in the dynamics");
+        // The momentum observer's sample and force, moving (Ṁ q̇ taken).
+        let friction = delayref::force_estimate::ObserverFriction {
+            viscous: vec![0.1; nv],
+            coulomb: vec![0.5; nv],
+            coulomb_velocity: 0.01,
+        };
+        let mut observer =
+            delayref::force_estimate::MomentumObserver::new(&model, 50.0, 1e-3, friction).unwrap();
+        let n = allocations(|| {
+            for _ in 0..3 {
+                sink += observer.update(&model, &q, &v, &a).unwrap()[0];
+            }
+            let point = nalgebra::Vector3::zeros();
+            sink += observer
+                .contact_force(&model, &q, frame, &point, 1e-3)
+                .unwrap()
+                .x;
+        });
+        assert!(sink.is_finite());
+        assert_eq!(n, 0, "{name}: {n} allocations in the momentum observer");
         // The counter itself works: a Vec allocates.
         let m = allocations(|| {
             let v: Vec<f64> = Vec::with_capacity(16);

@@ -1,0 +1,363 @@
+//! External joint torques and a contact force without a wrist sensor: the
+//! generalized-momentum observer (De Luca and Mattone, ICRA 2003;
+//! Haddadin, De Luca and Albu-Schäffer, IEEE T-RO 33(6), 2017).
+//!
+//! # The discrete update implemented
+//!
+//! With the generalized momentum `p = M(q) q̇`, the rigid arm obeys
+//! `ṗ = τ + β(q, q̇) + τ_ext` with `β = Cᵀ(q, q̇) q̇ − g(q) − τ_f(q̇)`: `τ` the
+//! measured joint torque, `τ_f` the friction between where it is measured
+//! and the link ([`ObserverFriction`]). Each sample `k`, `dt` apart:
+//!
+//! ```text
+//! p_k     = M(q_k) q̇_k
+//! r_k     = K (p_k − p̂_k)
+//! p̂_{k+1} = p̂_k + dt (τ_k + β_k + r_k),    p̂_0 = p_0  (so r_0 = 0)
+//! ```
+//!
+//! The residual `r` estimates `τ_ext` without `q̈`. For a constant `τ_ext`
+//! from sample 0 on, and a model and plant for which `p_k − p_{k−1}` is
+//! exactly `dt (τ + β + τ_ext)` (a constant-torque free mass), it is
+//! `r_k = (1 − (1 − K dt)^k) τ_ext`: a first-order lag of bandwidth `K`
+//! (rad/s) in discrete time, stable for `0 < K dt < 2`
+//! (`tests/observer.rs` checks the form to 1e-12).
+//!
+//! `Cᵀ q̇` is computed as `Ṁ q̇ − C q̇`: `C q̇ + g` is RNEA's nonlinear
+//! effects, and `Ṁ q̇` a central difference of the CRBA along `q̇`
+//! (`M(q ± h q̇)`, `h ‖q̇‖ = 1e-6 rad`; exact where `M` is constant, as on
+//! the paper's rail). So `β = Ṁ q̇ − h(q, q̇) − τ_f`.
+//!
+//! # The contact force
+//!
+//! [`MomentumObserver::contact_force`] maps the residual to a force at a
+//! point of a frame by the damped pseudo-inverse of the point's Jacobian:
+//! `f = (J_v J_vᵀ + λ² I)⁻¹ J_v r` with `J_v` the world-aligned linear rows
+//! (vx vy vz). It assumes the whole of `τ_ext` comes from that one
+//! contact: several simultaneous contacts cannot be told apart from joint
+//! torques alone.
+//!
+//! # Real-time shape
+//!
+//! Every buffer is sized by [`MomentumObserver::new`];
+//! [`MomentumObserver::update`] and [`MomentumObserver::contact_force`]
+//! allocate nothing (`tests/no_alloc.rs`) and are deterministic. Joint
+//! order is the model's velocity order.
+
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Vector3};
+
+use crate::dynamics::{self, DynamicsError};
+use crate::model::{FrameId, Model};
+use crate::Data;
+
+/// The friction the observer subtracts: between where the torque is
+/// measured and the link. A link-side torque sensor (after the gear, as
+/// on the Panda and the iiwa) sees none of the gear's friction, so none is
+/// needed; a torque from motor currents sees all of it.
+///
+/// `τ_f = viscous ∘ q̇ + coulomb ∘ tanh(q̇ / coulomb_velocity)` per joint
+/// (N·m or N), the Coulomb part smoothed over `coulomb_velocity` (rad/s or
+/// m/s). `Default` is no friction.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObserverFriction {
+    /// Viscous coefficient per joint, N·m·s/rad or N·s/m (empty: none).
+    #[serde(default)]
+    pub viscous: Vec<f64>,
+    /// Coulomb level per joint, N·m or N (empty: none).
+    #[serde(default)]
+    pub coulomb: Vec<f64>,
+    /// The velocity over which the Coulomb part changes sign, rad/s or
+    /// m/s (0 is taken as 1e-3).
+    #[serde(default)]
+    pub coulomb_velocity: f64,
+}
+
+/// Why an observer cannot be built, or a sample cannot be taken.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum ObserverError {
+    /// The gain is not finite and positive, or `K dt` is not below 2
+    /// (the discrete update diverges).
+    #[error("observer gain K = {gain} 1/s at dt = {dt} s: K must be positive and K·dt below 2")]
+    Gain {
+        /// `K`, 1/s.
+        gain: f64,
+        /// The sample period, s.
+        dt: f64,
+    },
+    /// The sample period is not finite and positive.
+    #[error("observer period dt = {0} s: must be finite and positive")]
+    Period(f64),
+    /// A friction list has the wrong length or a value that is negative
+    /// or not finite.
+    #[error("observer friction {field}: {reason}")]
+    Friction {
+        /// `viscous`, `coulomb` or `coulomb_velocity`.
+        field: &'static str,
+        /// What is wrong.
+        reason: FrictionFault,
+    },
+    /// A measurement is not finite: its name (`q`, `v`, `tau`) and joint.
+    #[error("observer input {what}[{joint}] = {value}: not finite")]
+    NotFinite {
+        /// `q`, `v` or `tau`.
+        what: &'static str,
+        /// The joint (velocity order).
+        joint: usize,
+        /// The value.
+        value: f64,
+    },
+    /// A measurement has the wrong length.
+    #[error("observer input {what} has length {got}, expected {expected}")]
+    Length {
+        /// `q`, `v` or `tau`.
+        what: &'static str,
+        /// Its length.
+        got: usize,
+        /// The model's `nv`.
+        expected: usize,
+    },
+    /// The dynamics refused the model or a frame.
+    #[error(transparent)]
+    Dynamics(#[from] DynamicsError),
+}
+
+/// What is wrong with an [`ObserverFriction`] field.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum FrictionFault {
+    /// The list is neither empty nor one value per joint.
+    #[error("{got} values for {nv} joints (give none or one per joint)")]
+    Length {
+        /// Its length.
+        got: usize,
+        /// The model's `nv`.
+        nv: usize,
+    },
+    /// A value is negative or not finite.
+    #[error("[{index}] = {value}: must be finite and non-negative")]
+    Value {
+        /// Its index (0 for `coulomb_velocity`).
+        index: usize,
+        /// The value.
+        value: f64,
+    },
+}
+
+impl ObserverFriction {
+    fn check(&self, nv: usize) -> Result<(), ObserverError> {
+        for (field, list) in [("viscous", &self.viscous), ("coulomb", &self.coulomb)] {
+            if !list.is_empty() && list.len() != nv {
+                let reason = FrictionFault::Length {
+                    got: list.len(),
+                    nv,
+                };
+                return Err(ObserverError::Friction { field, reason });
+            }
+            if let Some((index, &value)) = list
+                .iter()
+                .enumerate()
+                .find(|(_, v)| !(v.is_finite() && **v >= 0.0))
+            {
+                let reason = FrictionFault::Value { index, value };
+                return Err(ObserverError::Friction { field, reason });
+            }
+        }
+        let value = self.coulomb_velocity;
+        if !(value.is_finite() && value >= 0.0) {
+            let reason = FrictionFault::Value { index: 0, value };
+            let field = "coulomb_velocity";
+            return Err(ObserverError::Friction { field, reason });
+        }
+        Ok(())
+    }
+
+    /// `τ_f` of joint `j` at velocity `v`.
+    #[inline]
+    fn torque(&self, j: usize, v: f64) -> f64 {
+        let viscous = self.viscous.get(j).map_or(0.0, |c| c * v);
+        let smooth = if self.coulomb_velocity > 0.0 {
+            self.coulomb_velocity
+        } else {
+            1e-3
+        };
+        let coulomb = self.coulomb.get(j).map_or(0.0, |c| c * (v / smooth).tanh());
+        viscous + coulomb
+    }
+}
+
+/// The generalized-momentum observer of one arm, sampled every `dt`
+/// (module docs).
+#[derive(Clone, Debug)]
+pub struct MomentumObserver {
+    gain: f64,
+    dt: f64,
+    friction: ObserverFriction,
+    data: Data,
+    /// `p̂`, the integrated momentum.
+    estimate: DVector<f64>,
+    /// `r`, the external-torque estimate.
+    residual: DVector<f64>,
+    /// `β_k + τ_k` of the last sample (the next `p̂` step).
+    drive: DVector<f64>,
+    /// `p_k`, and scratch for the displaced configurations.
+    momentum: DVector<f64>,
+    q_shift: DVector<f64>,
+    mass_ahead: DMatrix<f64>,
+    jacobian: Matrix6xX<f64>,
+    started: bool,
+}
+
+/// The displacement `h ‖q̇‖` of the central difference for `Ṁ q̇`, rad or m.
+const MDOT_STEP: f64 = 1e-6;
+
+impl MomentumObserver {
+    /// An observer of `model` with gain `gain` (`K`, 1/s: the bandwidth of
+    /// its first-order lag, rad/s) sampled every `dt` s, subtracting
+    /// `friction`.
+    pub fn new(
+        model: &Model,
+        gain: f64,
+        dt: f64,
+        friction: ObserverFriction,
+    ) -> Result<Self, ObserverError> {
+        if !(dt.is_finite() && dt > 0.0) {
+            return Err(ObserverError::Period(dt));
+        }
+        if !(gain.is_finite() && gain > 0.0 && gain * dt < 2.0) {
+            return Err(ObserverError::Gain { gain, dt });
+        }
+        let nv = model.nv();
+        friction.check(nv)?;
+        Ok(Self {
+            gain,
+            dt,
+            friction,
+            data: Data::new(model),
+            estimate: DVector::zeros(nv),
+            residual: DVector::zeros(nv),
+            drive: DVector::zeros(nv),
+            momentum: DVector::zeros(nv),
+            q_shift: DVector::zeros(nv),
+            mass_ahead: DMatrix::zeros(nv, nv),
+            jacobian: Matrix6xX::zeros(nv),
+            started: false,
+        })
+    }
+
+    /// The gain `K`, 1/s.
+    pub fn gain(&self) -> f64 {
+        self.gain
+    }
+
+    /// Forgets the past: the next [`update`](Self::update) starts the
+    /// observer (`p̂_0 = p_0`, `r_0 = 0`).
+    pub fn reset(&mut self) {
+        self.started = false;
+        self.residual.fill(0.0);
+    }
+
+    /// The external-torque estimate `r` of the last sample, joint order.
+    pub fn residual(&self) -> &DVector<f64> {
+        &self.residual
+    }
+
+    /// Takes sample `k`: the joint positions `q`, velocities `v` and the
+    /// measured torques `tau` (joint order) at that instant; returns `r_k`.
+    pub fn update(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        v: &[f64],
+        tau: &[f64],
+    ) -> Result<&DVector<f64>, ObserverError> {
+        let nv = model.nv();
+        for (what, x) in [("q", q), ("v", v), ("tau", tau)] {
+            if x.len() != nv {
+                return Err(ObserverError::Length {
+                    what,
+                    got: x.len(),
+                    expected: nv,
+                });
+            }
+            if let Some((joint, &value)) = x.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+                return Err(ObserverError::NotFinite { what, joint, value });
+            }
+        }
+        // p_k = M(q_k) q̇_k.
+        let m = dynamics::crba(model, &mut self.data, q)?;
+        let vv = nalgebra::DVectorView::from_slice(v, nv);
+        self.momentum.gemv(1.0, m, &vv, 0.0);
+        if self.started {
+            // p̂_k = p̂_{k−1} + dt (τ + β + r)_{k−1}.
+            self.estimate.axpy(self.dt, &self.drive, 1.0);
+            self.estimate.axpy(self.dt, &self.residual, 1.0);
+        } else {
+            self.estimate.copy_from(&self.momentum);
+            self.started = true;
+        }
+        self.residual.copy_from(&self.momentum);
+        self.residual -= &self.estimate;
+        self.residual *= self.gain;
+        self.beta(model, q, v)?;
+        for (d, t) in self.drive.iter_mut().zip(tau) {
+            *d += t;
+        }
+        Ok(&self.residual)
+    }
+
+    /// `drive ← β(q, q̇) = Ṁ q̇ − h(q, q̇) − τ_f(q̇)`.
+    fn beta(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), ObserverError> {
+        let nv = model.nv();
+        let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        self.drive.fill(0.0);
+        if speed > 0.0 {
+            let h = MDOT_STEP / speed;
+            let vv = nalgebra::DVectorView::from_slice(v, nv);
+            for (j, s) in self.q_shift.iter_mut().enumerate() {
+                *s = q[j] + h * v[j];
+            }
+            let ahead = dynamics::crba(model, &mut self.data, self.q_shift.as_slice())?;
+            self.mass_ahead.copy_from(ahead);
+            for (j, s) in self.q_shift.iter_mut().enumerate() {
+                *s = q[j] - h * v[j];
+            }
+            let behind = dynamics::crba(model, &mut self.data, self.q_shift.as_slice())?;
+            self.mass_ahead -= behind;
+            self.drive.gemv(0.5 / h, &self.mass_ahead, &vv, 0.0);
+        }
+        let nle = dynamics::nonlinear_effects(model, &mut self.data, q, v)?;
+        self.drive -= nle;
+        for (j, d) in self.drive.iter_mut().enumerate() {
+            *d -= self.friction.torque(j, v[j]);
+        }
+        Ok(())
+    }
+
+    /// The force (world, N) at `point` of `frame` (in the frame's
+    /// coordinates) that explains the last residual, by the damped
+    /// pseudo-inverse of the point's linear Jacobian rows (damping
+    /// `lambda`, N·m per N: 1e-3 is a few millimetres' worth at the arm's
+    /// reach), at the joint positions `q` of the last sample.
+    pub fn contact_force(
+        &mut self,
+        model: &Model,
+        q: &[f64],
+        frame: FrameId,
+        point: &Vector3<f64>,
+        lambda: f64,
+    ) -> Result<Vector3<f64>, ObserverError> {
+        dynamics::forward_kinematics(model, &mut self.data, q)?;
+        dynamics::point_jacobian(model, &self.data, frame, point, &mut self.jacobian)?;
+        // J_v J_vᵀ + λ² I and J_v r, column by column (a transposed view
+        // would be copied).
+        let mut a = Matrix3::identity() * (lambda * lambda);
+        let mut b = Vector3::zeros();
+        for (c, r) in self.jacobian.column_iter().zip(self.residual.iter()) {
+            let jc = Vector3::new(c[0], c[1], c[2]);
+            a += jc * jc.transpose();
+            b += jc * *r;
+        }
+        Ok(a.cholesky().map_or_else(Vector3::zeros, |c| c.solve(&b)))
+    }
+}
