@@ -383,3 +383,30 @@ def test_mujocos_friction_stops_the_bounce_only_far_below_its_cone(tmp_path):
     assert x["out_of_contact"] == 0.0 and friction < 0.1, (x, friction)
     x, friction = mp.impratio_row(1e6, 0.1, tmp_path)
     assert x["out_of_contact"] > 0.05 and friction < 0.6, (x, friction)
+
+
+def test_links_under_a_plane_table_collide_with_every_object_but_that_plane():
+    # polish_ur5e with its table the half-space z < 0.40 m: the shoulder and
+    # the upper arm start under it, and delayref sets those pairs aside; in
+    # MuJoCo their geoms lack the plane's collision bit and keep bit 2 (any
+    # other object), while the forearm's keep both.
+    text = (ROOT / "scenarios" / "polish_ur5e.toml").read_text()
+    old = 'shape = { type = "box", size = [0.3, 0.3, 0.04] }\nposition = [-0.49, -0.175, 0.38]'
+    assert old in text
+    text = text.replace(old, 'shape = { type = "plane", normal = [0.0, 0.0, 1.0] }\nposition = [0.0, 0.0, 0.40]')
+    s = delayref.Scenario.from_toml(text, base_dir=ROOT / "scenarios")
+    assert s.robot()["under_planes"] == [["shoulder_link", "table"], ["upper_arm_link", "table"]]
+    plant = dm.build(s)
+    table = next(g for g, name in plant.objects.items() if name == "table")
+    bit = int(plant.model.geom_conaffinity[table])
+    assert bit == 4 and plant.affinity == {"table": 4}
+    def contype(body):
+        b = mujoco.mj_name2id(plant.model, mujoco.mjtObj.mjOBJ_BODY, body)
+        types = {int(plant.model.geom_contype[g]) for g in range(plant.model.ngeom) if plant.model.geom_bodyid[g] == b}
+        assert len(types) == 1, (body, types)
+        return types.pop()
+    assert contype("shoulder_link") == 2 and contype("upper_arm_link") == 2
+    assert contype("forearm_link") == 2 | 4
+    # Out of contact at the start: the plane's bit is the one that decides.
+    plant.update_contacts(0.0)
+    assert int(plant.model.geom_conaffinity[table]) == 4

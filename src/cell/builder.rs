@@ -32,8 +32,8 @@ const WORKSPACE_ORIENTATION_WEIGHT: f64 = 0.2;
 /// Assembles a [`Cell`]: robot, environment, path, laws, inner loop, torque
 /// limits, simulation and outputs.
 ///
-/// Defaults, each the default of the library type it sets: contacts on the
-/// tool's link only ([`ContactLinks::Tool`]); the scalar delay of the paper
+/// Defaults, each the default of the library type it sets: contacts on
+/// every moving link ([`ContactLinks::All`]); the scalar delay of the paper
 /// ([`DelayMode::Scalar`]); the measured forces as they are, in the laws
 /// and in the reference velocity (no force filter, no rate filter: see
 /// [`CellBuilder::rate_filter`]); operational-space control with

@@ -84,7 +84,8 @@ pub struct RobotSpec {
     pub lock: std::collections::BTreeMap<String, f64>,
     /// Initial joint positions (joint order after locking).
     pub initial_q: Vec<f64>,
-    /// `"tool"` (the tool link's shapes only, the default) or `"all"` (every link).
+    /// `"all"` (every moving link's shapes, the default) or `"tool"` (the
+    /// tool link's only).
     #[serde(default)]
     pub contact_links: ContactLinks,
     /// ROS packages by name, `{ NAME = "dir" }`, each dir relative to the
