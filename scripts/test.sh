@@ -2,7 +2,7 @@
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It installs Debian's chromium when it is missing (the
 # replay's browser test), creates (or reuses) the virtual environment .venv
-# with maturin, numpy, pytest, mujoco, dask and example-robot-data from PyPI
+# with maturin, numpy, pytest (and pytest-xdist), mujoco, dask and example-robot-data from PyPI
 # (before the Rust tests: some read example-robot-data's meshes), runs the
 # Rust tests, installs the Python package from ./python into .venv, and runs
 # pytest. Set DELAYREF_VENV to use another folder.
@@ -31,7 +31,10 @@ export PATH="$(cd "$venv/bin" && pwd):$PATH"
 # dask runs the Monte-Carlo example on a local cluster (python/tests/test_dask.py).
 # example-robot-data (131 MB) lays out the shared URDFs' ROS package with its
 # real meshes, for python/tests/test_packages.py.
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest "mujoco==4.0.1" \
+# pytest-xdist runs the Python tests on every core (they are independent
+# processes' worth of MuJoCo and simulator runs; 157 s on one core, 80 s on two).
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest \
+    "pytest-xdist==3.9.0" "mujoco==4.0.1" \
     "dask[distributed]==2026.11.0" \
     "example-robot-data==6.0.0"
 
@@ -56,4 +59,4 @@ echo "== Python: the package and its tests"
 # The build reuses the workspace's target/ (already built by cargo test above).
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
     --no-build-isolation --force-reinstall --no-deps ./python
-"$venv/bin/python" -m pytest -q python/tests
+"$venv/bin/python" -m pytest -q -n auto python/tests

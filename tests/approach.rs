@@ -6,7 +6,7 @@
 //! force loop's rate is the same on every table (the stiffness estimated),
 //! and `drc.rate_filter = "auto"` follows it.
 
-mod common;
+use crate::common;
 
 #[path = "../examples/polish_grid/bars.rs"]
 #[allow(dead_code)]

@@ -1,6 +1,6 @@
 //! DRC on the 6- and 7-DOF arms with each inner loop.
 
-mod common;
+use crate::common;
 
 use common::arms::*;
 

@@ -4,7 +4,7 @@
 //! records with the settings that give the old signals back. A refactor of
 //! how cells are assembled must not move a single signal.
 
-mod common;
+use crate::common;
 
 use sha2::{Digest, Sha256};
 

@@ -3,7 +3,7 @@
 //! original, setters change what they say, and the record rate leaves the
 //! summary alone.
 
-mod common;
+use crate::common;
 
 use delayref::cell::{Cell, CellBuilder, OutputSettings};
 use delayref::contact::{EnvObject, EnvShape};

@@ -10,7 +10,7 @@
 //! stability` predicts, follows. The last test is the scenario as
 //! committed, whose regulated loop does not chatter there even unfiltered.
 
-mod common;
+use crate::common;
 
 use delayref::analysis::stability::{self, StabilityOptions};
 use delayref::scenario::Scenario;

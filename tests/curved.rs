@@ -6,7 +6,7 @@
 //! projected onto the cylinder as a primitive and as a tessellated mesh
 //! (`surface = { type = "projected", … }`).
 
-mod common;
+use crate::common;
 
 use common::passes::col;
 use delayref::path::{Curve, Path, Surface, SurfacePath, TimedPath, Trapezoidal};

@@ -1,7 +1,7 @@
 //! `DrcController::builder`: contacts by name, and one typed error per
 //! option that can be wrong.
 
-mod common;
+use crate::common;
 
 use delayref::control::{ContactMeasurement, ControlInput, Controller, TaskPd, TaskPdGains};
 use delayref::drc::{

@@ -2,7 +2,7 @@
 //! wrong type and to values out of any range: each is refused naming its
 //! own dotted path, once, or (for a field with no range) accepted.
 
-mod common;
+use crate::common;
 
 use delayref::scenario::{Scenario, ScenarioError};
 

@@ -10,7 +10,7 @@
 //!   `Cᵀ q̇ = ∂T/∂q` of Lagrange's equations), at random moving states;
 //! * bad input is a typed error naming what and where.
 
-mod common;
+use crate::common;
 
 use delayref::force_estimate::{MomentumObserver, ObserverError, ObserverFriction};
 use delayref::{dynamics, Data, Model};

@@ -8,7 +8,7 @@
 //! has spent inside the band `0 < F < b`, to show that a stage's block
 //! sits after the built-in stages' and that its rates are the tick's.
 
-mod common;
+use crate::common;
 
 use delayref::control::{ContactMeasurement, Controller};
 use delayref::drc::{DrcController, ForceStage, Linear};

@@ -4,7 +4,7 @@
 //! aba inverts rnea, Jacobian and J̇q̇ against finite differences of
 //! kinematics, and the power balance dE/dt = q̇ᵀτ without gravity.
 
-mod common;
+use crate::common;
 
 use common::*;
 use delayref::{dynamics, Data, Model};

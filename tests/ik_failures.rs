@@ -1,7 +1,7 @@
 //! Differential-IK failures and bad sensor values: damped behaviour or
 //! typed errors, never NaN torques.
 
-mod common;
+use crate::common;
 
 use common::arms::*;
 use delayref::control::{ContactMeasurement, ControlError, ControlInput, Controller, PathTracker};

@@ -1,6 +1,6 @@
 //! Inner loops against their defining equations, on random states.
 
-mod common;
+use crate::common;
 
 use common::arms::*;
 use common::Lcg;

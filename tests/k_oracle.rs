@@ -1,7 +1,7 @@
 //! Forward kinematics and Jacobians against the independent `k` crate
 //! (openrr), which parses the same URDFs with its own code.
 
-mod common;
+use crate::common;
 
 use common::*;
 use delayref::{dynamics, Data, Model};

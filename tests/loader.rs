@@ -1,7 +1,7 @@
 //! What the URDF loader keeps: merged fixed links as frames, locked joints,
 //! mimic warnings, limits, damping and collision geometry.
 
-mod common;
+use crate::common;
 
 use common::*;
 use delayref::model::{Geometry, JointAxis, JointKind, LoadOptions, LoadWarning, Model};

@@ -4,12 +4,11 @@
 //! tessellated sphere; missing, empty and open meshes are refused by name;
 //! and the polishing task on a mesh table settles as on the plane.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 
-#[path = "common/meshes.rs"]
-mod meshes;
+use crate::common::meshes;
 use meshes::{box_mesh, icosphere, write_obj, write_stl};
 
 use delayref::contact::mesh::{read_mesh, IndexedMesh};

@@ -3,7 +3,7 @@
 //! its row, the Wilson interval and Spearman's ρ against textbook values,
 //! and bad study files named.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

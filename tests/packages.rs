@@ -3,8 +3,7 @@
 //! shapes against the same shapes as primitives, and bad meshes refused by
 //! name. The package tree is generated here (`common/meshes.rs`).
 
-#[path = "common/meshes.rs"]
-mod meshes;
+use crate::common::meshes;
 
 use std::path::{Path, PathBuf};
 

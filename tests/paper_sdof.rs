@@ -2,7 +2,7 @@
 //! pipeline: the URDF rig, the task-space PD, the DRC controller, the
 //! parry contact and the simulator. Golden values are the closed forms.
 
-mod common;
+use crate::common;
 
 use delayref::analysis::{self, DrcClosedLoop, SdofDrc};
 use delayref::paper::{self, PaperParams};

@@ -1,7 +1,7 @@
 //! Task-space paths: analytic derivatives against finite differences,
 //! proper rotations, raster coverage and timing-law limits.
 
-mod common;
+use crate::common;
 
 use common::Lcg;
 use delayref::path::{

@@ -4,7 +4,7 @@
 //! reach, found by the spiral search; a bore narrower than the peg,
 //! reported jammed; a hole beyond the search, reported as exhausted).
 
-mod common;
+use crate::common;
 
 use common::passes::col;
 use delayref::contact::{Bore, ContactModel, EnvObject, EnvShape, RobotShapes};

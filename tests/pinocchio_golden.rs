@@ -4,7 +4,7 @@
 //! `../shared/golden` covers the public Panda and UR5 URDFs; `tests/golden`
 //! covers the URDFs bundled in `robots/` (made by `scripts/pinocchio_golden.py`).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

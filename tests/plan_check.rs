@@ -6,7 +6,7 @@
 //! test itself (a closed form where there is one: the forearm's lowest
 //! point, the effort ratio from RNEA).
 
-mod common;
+use crate::common;
 
 use delayref::control::{inverse_kinematics, IkOptions};
 use delayref::plan_check::{CheckReport, Finding, FindingKind};

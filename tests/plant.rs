@@ -3,7 +3,7 @@
 //! 1-DOF cart, the joint stops on a free-swinging UR5e, and the bundled
 //! tasks against a plant the controller does not know.
 
-mod common;
+use crate::common;
 
 use delayref::scenario::Scenario;
 use delayref::sim::{

@@ -2,7 +2,7 @@
 //! The torque QP against an independent solution (enumeration of active
 //! sets on small random problems), its unconstrained limit, and its fallbacks.
 
-mod common;
+use crate::common;
 
 use common::Lcg;
 use delayref::qp::{Fallback, QpInput, QpSettings, TorqueQp};

@@ -2,7 +2,7 @@
 //! scenarios and random states), exceeded without it on the heavy scenario,
 //! and torque-aware timing keeping the arm on its path.
 
-mod common;
+use crate::common;
 
 use common::Lcg;
 use delayref::control::{ControlInput, Controller};

@@ -5,7 +5,7 @@
 //! with the tick named. The deadline statistics themselves come from
 //! `examples/realtime_loop.rs`, not from a timed test.
 
-mod common;
+use crate::common;
 
 use delayref::cell::Cell;
 use delayref::control::{CommandKind, Controller};

@@ -2,7 +2,7 @@
 //! an exact answer exists, and in agreement with the simulator on cells
 //! of the polishing task (issue 20).
 
-mod common;
+use crate::common;
 
 use delayref::analysis::sampled::{self, SampledOptions, TickMap};
 use delayref::cell::Cell;

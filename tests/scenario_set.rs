@@ -1,7 +1,7 @@
 //! `Scenario::set` and `delayref run --set`: every numeric field can be set
 //! by its dotted path, and a bad path or value is refused with the path named.
 
-mod common;
+use crate::common;
 
 use delayref::scenario::Scenario;
 

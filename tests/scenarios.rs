@@ -2,7 +2,7 @@
 //! against the DRC equilibrium; bad scenario files; `paper_sdof.toml`
 //! against `delayref paper`.
 
-mod common;
+use crate::common;
 
 use delayref::sim::Recorder;
 

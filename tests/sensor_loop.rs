@@ -3,7 +3,7 @@
 //! DRC's processing chain (`[drc.sensor]`: tare, tool compensation,
 //! low-pass) on the polishing task.
 
-mod common;
+use crate::common;
 
 use common::passes::{col, passes};
 use delayref::scenario::Scenario;

@@ -4,7 +4,7 @@
 //! the servo's stiffness against a closed form, the streamed targets'
 //! shaping, and the combinations that are refused.
 
-mod common;
+use crate::common;
 
 use common::passes::passes;
 use delayref::scenario::Scenario;

@@ -1,7 +1,7 @@
 //! Stability analysis of scenarios: the 1-DOF bound against Appendix A,
 //! the arms' bound against simulation, and the directions it moves in.
 
-mod common;
+use crate::common;
 
 use delayref::analysis::stability::{self, StabilityError, StabilityOptions};
 use delayref::analysis::SdofDrc;

@@ -3,7 +3,7 @@
 //! lets it slide at the kinetic level; the sampled analysis carries its
 //! anchor in the map's state.
 
-mod common;
+use crate::common;
 
 use delayref::analysis::sampled;
 use delayref::scenario::Scenario;

@@ -5,7 +5,7 @@
 //! `numerics` against closed forms, and every bundled arm and tool at
 //! 3·10⁶ N/m.
 
-mod common;
+use crate::common;
 
 #[path = "../examples/stiff_grid/cells.rs"]
 #[allow(dead_code)]

@@ -3,7 +3,7 @@
 //! contact whatever the URDF has at the tool frame, and its mass enters
 //! the model. A straight press into a table settles at 1/α.
 
-mod common;
+use crate::common;
 
 use delayref::scenario::Scenario;
 

@@ -5,7 +5,7 @@
 //! torques, and the limit is refused there; its targets have velocity and
 //! acceleration limits instead, tests/servo_stream.rs.)
 
-mod common;
+use crate::common;
 
 use common::passes::col;
 use delayref::cell::Summary;

@@ -4,7 +4,7 @@
 //! reported with its reason in the summary, and the run goes on without an
 //! error.
 
-mod common;
+use crate::common;
 
 use common::passes::col;
 use delayref::drc::HoldReason;

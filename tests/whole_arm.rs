@@ -9,7 +9,7 @@
 //! plane at the start (the arm's base below a half-space's top) is set
 //! aside, as `tests/plan_check.rs` shows for the check.
 
-mod common;
+use crate::common;
 
 use std::f64::consts::FRAC_PI_2;
 

@@ -1,7 +1,7 @@
 //! `delayref dynamics` end to end: its JSON equals Pinocchio's golden values,
 //! and bad arguments give clear errors.
 
-mod common;
+use crate::common;
 
 use common::*;
 
@@ -136,8 +136,7 @@ fn wrong_vector_length_and_unknown_link_are_clear_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read URDF file /no/such.urdf"));
 }
 
-#[path = "../../tests/common/meshes.rs"]
-mod meshes;
+use crate::common::meshes;
 
 /// `delayref dynamics URDF --json` for the 1-DOF cart, with the
 /// environment's ROS variables as `env` gives them (the others removed).

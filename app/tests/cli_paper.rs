@@ -1,6 +1,6 @@
 //! `delayref paper` end to end: JSON keys, closed forms, files.
 
-mod common;
+use crate::common;
 
 #[test]
 fn paper_command_writes_figures_and_reports_the_closed_forms() {

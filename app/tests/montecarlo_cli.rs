@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/montecarlo.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 use std::path::{Path, PathBuf};
 

@@ -2,7 +2,7 @@
 //! `scenario.toml` they rest on, without a browser (tests/replay_browser.rs
 //! opens the pages).
 
-mod common;
+use crate::common;
 
 use std::path::Path;
 

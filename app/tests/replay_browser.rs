@@ -8,7 +8,7 @@
 //! Debian's `chromium`; `DELAYREF_CHROMIUM` names another binary): without
 //! it the test fails, it does not skip.
 
-mod common;
+use crate::common;
 
 use std::collections::HashSet;
 use std::path::{Path, PathBuf};
@@ -335,8 +335,7 @@ fn a_mesh_workpiece_is_drawn_with_its_triangles() {
     assert_eq!(report["meshTriangles"], 4);
 }
 
-#[path = "../../tests/common/meshes.rs"]
-mod meshes;
+use crate::common::meshes;
 
 #[test]
 fn a_ros_packages_collada_visual_is_drawn_with_its_triangles() {

@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/sampled_stability.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 #[test]
 fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {

@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/scenario_set.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 #[test]
 fn run_takes_repeated_set_options() {

@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/scenarios.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 use common::scenario_path;
 

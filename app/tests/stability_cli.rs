@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/stability.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 use delayref::analysis::SdofDrc;
 use delayref::scenario::Scenario;

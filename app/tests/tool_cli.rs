@@ -1,7 +1,7 @@
 //! The `delayref` command's part of `tests/tool.rs`: the tests that run the
 //! binary, which is this crate's.
 
-mod common;
+use crate::common;
 
 #[test]
 fn the_schema_is_the_parsers() {

@@ -4,6 +4,7 @@
 pub mod arms;
 pub mod counting;
 pub mod fixtures;
+pub mod meshes;
 pub mod passes;
 pub mod robot_loop;
 
