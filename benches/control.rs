@@ -1,6 +1,8 @@
 //! One DRC controller update — kinematics, dynamics, delay law and inner
 //! loop — on the 6- and 7-DOF arms with each inner loop:
-//! `control/drc_tick/<robot>/<loop>`; and the surface-normal delay's
+//! `control/drc_tick/<robot>/<loop>` (`_estimate`: the force from the
+//! joint torques' momentum observer; `_approach`: with the approach's
+//! slowdown); and the surface-normal delay's
 //! reference on a surface path, `control/surface_split/<surface>` (the
 //! analytic cylinder, and the same cylinder projected as a height field).
 //! Run with `cargo bench --bench control`.
@@ -91,6 +93,16 @@ fn bench(c: &mut Criterion) {
                 servo_stiffness: Some(4000.0),
                 settings: Default::default(),
             };
+            // The same with its force estimated from joint torques (issue
+            // 33: at most 1.3× the exact forces' tick).
+            let mut estimate = delayref::drc::ForceEstimation::new("table", tool);
+            estimate.tare_samples = 0;
+            let estimating = DrcController::builder(&model, Box::new(path.clone()), inner.clone())
+                .contacts(["table"])
+                .law("table", Box::new(Linear::new(0.1).unwrap()))
+                .force_estimate(estimate, 1000.0)
+                .build()
+                .unwrap();
             let slowed = DrcController::builder(&model, Box::new(path), inner)
                 .contacts(["table"])
                 .law("table", Box::new(Linear::new(0.1).unwrap()))
@@ -112,11 +124,32 @@ fn bench(c: &mut Criterion) {
                 point: x.translation,
                 force: Vector3::z() * 4.0,
             }];
-            for (suffix, mut drc) in [("", plain), ("_approach", slowed)] {
+            let measured: Vec<f64> = (0..model.nv()).map(|i| 2.0 - 0.5 * i as f64).collect();
+            for (suffix, mut drc) in [
+                ("", plain),
+                ("_estimate", estimating),
+                ("_approach", slowed),
+            ] {
                 let mut state = vec![0.0; drc.state_len()];
                 drc.initial_state(&home, &mut state);
                 let mut rate = vec![0.0; drc.state_len()];
                 let mut tau = DVector::zeros(model.nv());
+                let reading = delayref::control::TorqueSample {
+                    tau: &measured,
+                    time: 0.8,
+                };
+                // Past the estimate's settling (5/K), to its steady tick.
+                for _ in 0..100 {
+                    let input = ControlInput {
+                        t: 0.8,
+                        q: &home,
+                        v: &v,
+                        contacts: &touch,
+                        wrench: None,
+                        joint_torque: Some(reading),
+                    };
+                    drc.update(&input, &state, &mut tau, &mut rate).unwrap();
+                }
                 c.bench_function(
                     &format!("control/drc_tick/{name}/{loop_name}{suffix}"),
                     |b| {
@@ -127,6 +160,7 @@ fn bench(c: &mut Criterion) {
                                 v: black_box(&v),
                                 contacts: &touch,
                                 wrench: None,
+                                joint_torque: Some(reading),
                             };
                             drc.update(&input, &state, &mut tau, &mut rate).unwrap();
                             tau[0]

@@ -10,31 +10,42 @@
 //! and the link ([`ObserverFriction`]). Each sample `k`, `dt` apart:
 //!
 //! ```text
-//! p_k     = M(q_k) q̇_k
-//! r_k     = K (p_k − p̂_k)
-//! p̂_{k+1} = p̂_k + dt (τ_k + β_k + r_k),    p̂_0 = p_0  (so r_0 = 0)
+//! p_k = M(q_k) q̇_k
+//! p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}),    p̂_0 = p_0
+//! r_k = K (p_k − p̂_k)                             (so r_0 = 0)
 //! ```
+//!
+//! with `τ_k` the torque measured at sample `k`, taken as the torque
+//! applied since sample `k − 1`: what a sensor reads at a tick when the
+//! command is held between ticks (the simulator's
+//! [`crate::sim::torque_sensor`], a real arm's 1 kHz torque reading). An
+//! observer that paired `τ_k` with the step from `k` to `k + 1` would be a
+//! tick late on every torque change, and a 37 N step of the paper's PD
+//! would read as a `K dt × 37` N external force.
 //!
 //! The residual `r` estimates `τ_ext` without `q̈`. For a constant `τ_ext`
 //! from sample 0 on, and a model and plant for which `p_k − p_{k−1}` is
 //! exactly `dt (τ + β + τ_ext)` (a constant-torque free mass), it is
 //! `r_k = (1 − (1 − K dt)^k) τ_ext`: a first-order lag of bandwidth `K`
 //! (rad/s) in discrete time, stable for `0 < K dt < 2`
-//! (`tests/observer.rs` checks the form to 1e-12).
+//! (`tests/force_estimate.rs` checks the form to 1e-9).
 //!
 //! `Cᵀ q̇` is computed as `Ṁ q̇ − C q̇`: `C q̇ + g` is RNEA's nonlinear
-//! effects, and `Ṁ q̇` a central difference of the CRBA along `q̇`
-//! (`M(q ± h q̇)`, `h ‖q̇‖ = 1e-6 rad`; exact where `M` is constant, as on
-//! the paper's rail). So `β = Ṁ q̇ − h(q, q̇) − τ_f`.
+//! effects, and `Ṁ q̇` a central difference along `q̇` of the product
+//! `M(q) q̇` ([`dynamics::mass_times`], one O(n) sweep each:
+//! `(M(q + h q̇) − M(q − h q̇)) q̇ / 2h`, `h ‖q̇‖ = 1e-6 rad`; exact where `M`
+//! is constant, as on the paper's rail). So `β = Ṁ q̇ − h(q, q̇) − τ_f`.
 //!
 //! # The contact force
 //!
-//! [`MomentumObserver::contact_force`] maps the residual to a force at a
-//! point of a frame by the damped pseudo-inverse of the point's Jacobian:
-//! `f = (J_v J_vᵀ + λ² I)⁻¹ J_v r` with `J_v` the world-aligned linear rows
-//! (vx vy vz). It assumes the whole of `τ_ext` comes from that one
-//! contact: several simultaneous contacts cannot be told apart from joint
-//! torques alone.
+//! [`MomentumObserver::contact_force`] maps the residual to a wrench at a
+//! point of a frame by the damped pseudo-inverse of the point's Jacobian,
+//! `w = (J Jᵀ + λ² I)⁻¹ J r` with `J` the world-aligned 6 × n Jacobian
+//! (rows vx vy vz wx wy wz), and returns its force: a moment about the
+//! point (a payload's weight off the point, a tool's lever) goes into the
+//! wrench's moment rows, not into the force. It assumes the whole of
+//! `τ_ext` comes from that one contact: several simultaneous contacts
+//! cannot be told apart from joint torques alone.
 //!
 //! # Real-time shape
 //!
@@ -43,7 +54,7 @@
 //! allocate nothing (`tests/no_alloc.rs`) and are deterministic. Joint
 //! order is the model's velocity order.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6xX, Vector3};
+use nalgebra::{DVector, Matrix6, Matrix6xX, Vector3, Vector6};
 
 use crate::dynamics::{self, DynamicsError};
 use crate::model::{FrameId, Model};
@@ -57,7 +68,9 @@ use crate::Data;
 /// `τ_f = viscous ∘ q̇ + coulomb ∘ tanh(q̇ / coulomb_velocity)` per joint
 /// (N·m or N), the Coulomb part smoothed over `coulomb_velocity` (rad/s or
 /// m/s). `Default` is no friction.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(
+    Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize, schemars::JsonSchema,
+)]
 #[serde(deny_unknown_fields)]
 pub struct ObserverFriction {
     /// Viscous coefficient per joint, N·m·s/rad or N·s/m (empty: none).
@@ -198,12 +211,12 @@ pub struct MomentumObserver {
     estimate: DVector<f64>,
     /// `r`, the external-torque estimate.
     residual: DVector<f64>,
-    /// `β_k + τ_k` of the last sample (the next `p̂` step).
+    /// `β` of the last sample (the next `p̂` step's).
     drive: DVector<f64>,
     /// `p_k`, and scratch for the displaced configurations.
     momentum: DVector<f64>,
     q_shift: DVector<f64>,
-    mass_ahead: DMatrix<f64>,
+    ahead: DVector<f64>,
     jacobian: Matrix6xX<f64>,
     started: bool,
 }
@@ -239,7 +252,7 @@ impl MomentumObserver {
             drive: DVector::zeros(nv),
             momentum: DVector::zeros(nv),
             q_shift: DVector::zeros(nv),
-            mass_ahead: DMatrix::zeros(nv, nv),
+            ahead: DVector::zeros(nv),
             jacobian: Matrix6xX::zeros(nv),
             started: false,
         })
@@ -262,8 +275,10 @@ impl MomentumObserver {
         &self.residual
     }
 
-    /// Takes sample `k`: the joint positions `q`, velocities `v` and the
-    /// measured torques `tau` (joint order) at that instant; returns `r_k`.
+    /// Takes sample `k`: the joint positions `q` and velocities `v` at that
+    /// instant and the measured torques `tau` (joint order), taken as the
+    /// torque applied since the last sample (ignored at the first);
+    /// returns `r_k`.
     pub fn update(
         &mut self,
         model: &Model,
@@ -285,13 +300,15 @@ impl MomentumObserver {
             }
         }
         // p_k = M(q_k) q̇_k.
-        let m = dynamics::crba(model, &mut self.data, q)?;
-        let vv = nalgebra::DVectorView::from_slice(v, nv);
-        self.momentum.gemv(1.0, m, &vv, 0.0);
+        self.momentum
+            .copy_from(dynamics::mass_times(model, &mut self.data, q, v)?);
         if self.started {
-            // p̂_k = p̂_{k−1} + dt (τ + β + r)_{k−1}.
+            // p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}).
             self.estimate.axpy(self.dt, &self.drive, 1.0);
             self.estimate.axpy(self.dt, &self.residual, 1.0);
+            for (e, t) in self.estimate.iter_mut().zip(tau) {
+                *e += self.dt * t;
+            }
         } else {
             self.estimate.copy_from(&self.momentum);
             self.started = true;
@@ -300,31 +317,26 @@ impl MomentumObserver {
         self.residual -= &self.estimate;
         self.residual *= self.gain;
         self.beta(model, q, v)?;
-        for (d, t) in self.drive.iter_mut().zip(tau) {
-            *d += t;
-        }
         Ok(&self.residual)
     }
 
     /// `drive ← β(q, q̇) = Ṁ q̇ − h(q, q̇) − τ_f(q̇)`.
     fn beta(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), ObserverError> {
-        let nv = model.nv();
         let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
         self.drive.fill(0.0);
         if speed > 0.0 {
             let h = MDOT_STEP / speed;
-            let vv = nalgebra::DVectorView::from_slice(v, nv);
             for (j, s) in self.q_shift.iter_mut().enumerate() {
                 *s = q[j] + h * v[j];
             }
-            let ahead = dynamics::crba(model, &mut self.data, self.q_shift.as_slice())?;
-            self.mass_ahead.copy_from(ahead);
+            let ahead = dynamics::mass_times(model, &mut self.data, self.q_shift.as_slice(), v)?;
+            self.ahead.copy_from(ahead);
             for (j, s) in self.q_shift.iter_mut().enumerate() {
                 *s = q[j] - h * v[j];
             }
-            let behind = dynamics::crba(model, &mut self.data, self.q_shift.as_slice())?;
-            self.mass_ahead -= behind;
-            self.drive.gemv(0.5 / h, &self.mass_ahead, &vv, 0.0);
+            let behind = dynamics::mass_times(model, &mut self.data, self.q_shift.as_slice(), v)?;
+            self.ahead -= behind;
+            self.drive.axpy(0.5 / h, &self.ahead, 0.0);
         }
         let nle = dynamics::nonlinear_effects(model, &mut self.data, q, v)?;
         self.drive -= nle;
@@ -335,10 +347,11 @@ impl MomentumObserver {
     }
 
     /// The force (world, N) at `point` of `frame` (in the frame's
-    /// coordinates) that explains the last residual, by the damped
-    /// pseudo-inverse of the point's linear Jacobian rows (damping
-    /// `lambda`, N·m per N: 1e-3 is a few millimetres' worth at the arm's
-    /// reach), at the joint positions `q` of the last sample.
+    /// coordinates) that explains the last residual: the force of the
+    /// wrench given by the damped pseudo-inverse of the point's Jacobian
+    /// (damping `lambda`, which biases the force by `λ²/(σ² + λ²)` along a
+    /// direction of singular value `σ`), at the joint positions `q` of the
+    /// last sample.
     pub fn contact_force(
         &mut self,
         model: &Model,
@@ -349,15 +362,40 @@ impl MomentumObserver {
     ) -> Result<Vector3<f64>, ObserverError> {
         dynamics::forward_kinematics(model, &mut self.data, q)?;
         dynamics::point_jacobian(model, &self.data, frame, point, &mut self.jacobian)?;
-        // J_v J_vᵀ + λ² I and J_v r, column by column (a transposed view
-        // would be copied).
-        let mut a = Matrix3::identity() * (lambda * lambda);
-        let mut b = Vector3::zeros();
+        // J Jᵀ + λ² I and J r, column by column (a transposed view would
+        // be copied).
+        let mut a = Matrix6::identity() * (lambda * lambda);
+        let mut b = Vector6::zeros();
         for (c, r) in self.jacobian.column_iter().zip(self.residual.iter()) {
-            let jc = Vector3::new(c[0], c[1], c[2]);
+            let jc = Vector6::from_column_slice(c.as_slice());
             a += jc * jc.transpose();
             b += jc * *r;
         }
-        Ok(a.cholesky().map_or_else(Vector3::zeros, |c| c.solve(&b)))
+        let w = a.cholesky().map_or_else(Vector6::zeros, |c| c.solve(&b));
+        Ok(Vector3::new(w[0], w[1], w[2]))
+    }
+
+    /// The placement (world) of `frame` at the joint positions of the last
+    /// [`contact_force`](Self::contact_force), from its kinematics (none
+    /// computed again).
+    pub fn frame_placement(
+        &self,
+        model: &Model,
+        frame: FrameId,
+    ) -> Result<crate::spatial::Se3, ObserverError> {
+        Ok(dynamics::frame_placement(model, &self.data, frame)?)
+    }
+
+    /// The states one sample carries to the next (`p̂`, `β` and `r`), for the sampled-loop analysis
+    /// ([`crate::sim::Simulator::visit_tick_state`]).
+    pub fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
+        for x in self
+            .estimate
+            .iter_mut()
+            .chain(self.drive.iter_mut())
+            .chain(self.residual.iter_mut())
+        {
+            f(x);
+        }
     }
 }

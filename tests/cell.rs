@@ -314,6 +314,7 @@ fn the_force_filter_is_a_first_order_lag_and_keeps_the_equilibrium() {
             v: &[0.0; 6],
             contacts: &meas,
             wrench: None,
+            joint_torque: None,
         },
         &state,
         &mut torque,
@@ -390,6 +391,7 @@ fn the_rate_filter_keeps_the_measured_force_out_of_the_ticks_torque() {
             v: &[0.0; 6],
             contacts: &meas,
             wrench: None,
+            joint_torque: None,
         };
         drc.update(&input, &state, &mut torque, &mut rate).unwrap();
         (torque, rate)

@@ -66,6 +66,7 @@ fn laws_are_attached_by_contact_name_in_measurement_order() {
             v: &[0.0],
             contacts: &[touch(contact)],
             wrench: None,
+            joint_torque: None,
         };
         drc.update(&input, &[0.0], &mut tau, &mut rate).unwrap();
         assert_eq!(rate[0], want, "contact {contact}");

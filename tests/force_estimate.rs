@@ -204,3 +204,33 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
     let r = observer.update(&model, &q, &q, &q).unwrap();
     assert_eq!(r.amax(), 0.0);
 }
+
+#[test]
+fn the_mass_product_is_the_crba_matrix_times_the_vector_on_both_arms() {
+    // `dynamics::mass_times` (one RNEA sweep without gravity), which the
+    // observer's momentum and `Ṁ q̇` use, against the CRBA's matrix: two
+    // different algorithms for the same M.
+    let mut rng = common::Lcg(7);
+    for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
+        let model = robot.model().unwrap();
+        let nv = model.nv();
+        let mut data = Data::new(&model);
+        for _ in 0..10 {
+            let q = rng.vec(nv, -2.5, 2.5);
+            let x = rng.vec(nv, -3.0, 3.0);
+            let want =
+                dynamics::crba(&model, &mut data, &q).unwrap() * DVector::from_column_slice(&x);
+            let got = dynamics::mass_times(&model, &mut data, &q, &x)
+                .unwrap()
+                .clone();
+            let gap = (&got - &want).amax();
+            assert!(
+                gap < 1e-12 * want.amax().max(1.0),
+                "{}: {gap:e}",
+                robot.name
+            );
+        }
+        let e = dynamics::mass_times(&model, &mut data, &vec![0.0; nv], &[1.0]).unwrap_err();
+        assert!(e.to_string().contains('x'), "{e}");
+    }
+}

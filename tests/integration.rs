@@ -44,6 +44,7 @@ mod scenario_set;
 mod scenarios;
 mod sensor;
 mod sensor_loop;
+mod sensorless;
 mod servo_stream;
 mod stability;
 mod stiction;

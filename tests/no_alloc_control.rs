@@ -1,6 +1,7 @@
 //! A DRC controller update (kinematics, dynamics, delay law, inner loop),
 //! with every inner loop on both arms (and, filtered, a user's force
-//! stage), and a simulator control period
+//! stage and the force estimated from joint torques), and a simulator
+//! control period (with a joint-torque measurement among the plant's effects)
 //! (contacts, controller, integration) allocate nothing after construction.
 
 mod common;
@@ -49,6 +50,10 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                     .force_filter(50.0)
                     .rate_filter(Some(20.0))
                     .force_stage(Box::new(Offset(0.5)));
+                let tool = model.frame_id(arm.tool()).unwrap();
+                let mut estimate = delayref::drc::ForceEstimation::new("table", tool);
+                estimate.tare_samples = 10;
+                drc = drc.force_estimate(estimate, 1000.0);
             }
             let mut drc = drc.build().unwrap();
             let q = arm.home();
@@ -64,8 +69,16 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                 point: Vector3::zeros(),
                 force: Vector3::z() * 4.0,
             }];
+            let measured: Vec<f64> = (0..model.nv()).map(|i| 1.0 - 0.3 * i as f64).collect();
+            let reading = |t: f64| {
+                filtered.then_some(delayref::control::TorqueSample {
+                    tau: &measured,
+                    time: t,
+                })
+            };
             let mut t = 0.5;
-            // one warm-up tick, then count
+            // one warm-up tick, then count (the estimate's settling and
+            // tare, then its force)
             drc.update(
                 &ControlInput {
                     t,
@@ -73,6 +86,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                     v: &v,
                     contacts: &touch,
                     wrench: None,
+                    joint_torque: reading(t),
                 },
                 &state,
                 &mut tau,
@@ -89,6 +103,7 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
                             v: &v,
                             contacts: &touch,
                             wrench: None,
+                            joint_torque: reading(t),
                         },
                         &state,
                         &mut tau,
@@ -119,6 +134,11 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
         torque_latency: 0.002,
         torque_bandwidth: Some(200.0),
         torque_noise: 0.01,
+        torque_sensor: Some(delayref::sim::TorqueSensorSettings {
+            noise: 0.05,
+            bandwidth: Some(300.0),
+            ..Default::default()
+        }),
         ..delayref::sim::PlantSettings::default()
     };
     for plant in [delayref::sim::PlantSettings::default(), full] {

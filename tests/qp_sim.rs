@@ -116,6 +116,7 @@ fn random_states_with_the_qp_respect_the_limits() {
                     v: &v,
                     contacts: &[],
                     wrench: None,
+                    joint_torque: None,
                 },
                 &state,
                 &mut tau,

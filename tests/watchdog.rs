@@ -93,6 +93,7 @@ fn no_reading_at_all_holds_the_path_from_the_first_tick() {
         v: &v,
         contacts: &[],
         wrench: None,
+        joint_torque: None,
     };
     drc.update(&input, &z, &mut tau, &mut rate).unwrap();
     assert_eq!(rate[0], 1.0, "the path holds: Ṫ = 1");

@@ -197,6 +197,10 @@ class Simulator:
     def joint_names(self) -> List[str]: ...
     def contact_forces(self) -> Dict[str, float]:
         """Normal force per contact, N (0 when not touching)."""
+    def measured_torques(self) -> Optional[Array]:
+        """The joint torques measured at the current state
+        (``[plant.torque_sensor]``, or a perfect link-side sensor with
+        ``[drc.force_estimate]``), N·m, joint order; None without one."""
 
 class Controller:
     """The scenario's DRC for a plant that is not delayref's."""
@@ -211,12 +215,17 @@ class Controller:
         dt: Optional[float] = None,
         wrench: Optional[ArrayLike] = None,
         wrench_time: Optional[float] = None,
+        tau_measured: Optional[ArrayLike] = None,
+        tau_time: Optional[float] = None,
     ) -> Array:
         """One tick: returns the command (τ, or joint targets for a streaming
         loop) and advances the states by dt (default one period). With
         ``[drc.sensor]``, ``wrench`` is the wrist sensor's
         ``[fx, fy, fz, τx, τy, τz]`` in its frame (the wrench the tool side
-        applies to it) taken at ``wrench_time`` (default ``t``)."""
+        applies to it) taken at ``wrench_time`` (default ``t``). With
+        ``[drc.force_estimate]``, ``tau_measured`` is the measured joint
+        torques (N·m, joint order) taken at ``tau_time`` (default ``t``); a
+        NaN in it, or a missing or stale reading, holds the path."""
     @property
     def command_kind(self) -> str:
         """``"torque"`` or ``"joint_position"``."""

@@ -90,6 +90,7 @@ FIELDS = (
     Field("path", "controller", "the reference"),
     Field("drc", "controller", "the delay laws, filters, watchdog, torque-rate limit, search"),
     Field("drc.sensor", "refused", "the controller would read a wrist sensor; the co-simulation gives it MuJoCo's contact forces"),
+    Field("drc.force_estimate", "refused", "the controller would estimate its force from measured joint torques; the co-simulation gives it MuJoCo's contact forces and measures no torques yet"),
     Field("inner", "controller", "the inner loop"),
     Field("limits", "controller", "the torque limits the controller and QP respect"),
     Field("qp", "controller", "the torque-limit QP"),
@@ -120,6 +121,7 @@ FIELDS = (
     Field("plant.torque_noise", "refused", "torque noise: MuJoCo's run could not draw delayref's sequence"),
     Field("plant.seed", "none", "seeds plant.torque_noise only, which is refused"),
     Field("plant.servo", "refused", "a position-controlled arm's servo: the MuJoCo plant takes torques"),
+    Field("plant.torque_sensor", "refused", "the joint-torque measurement for drc.force_estimate: the MuJoCo plant measures no torques yet"),
     # [tool]
     Field("tool.shape.type", "plant", "sphere, box, cylinder as MuJoCo's geoms; a disc is a cylinder"),
     Field("tool.shape.radius", "plant", "the geom's radius"),

@@ -6,7 +6,7 @@
 //! `pylibfranka`) runs its own fixed-rate loop and calls `step` each cycle.
 
 use delayref::cell::Cell;
-use delayref::control::{ContactMeasurement, ControlInput, Controller};
+use delayref::control::{ContactMeasurement, ControlInput, Controller, TorqueSample};
 use delayref::drc::DrcController;
 use delayref::sensor_processing::{Wrench, WrenchSample};
 use delayref::sim::ControlRate;
@@ -125,13 +125,18 @@ impl PyController {
     /// sensor's frame: the wrench the tool side applies to it) taken at
     /// `wrench_time` (s, on `t`'s clock; default `t`), for a scenario with
     /// `[drc.sensor]`, whose chain (tare, tool compensation, low-pass) turns
-    /// it into the contact's force. Returns the command (joint order): τ,
+    /// it into the contact's force, or `tau_measured`, the joint torques
+    /// measured (N·m, joint order: link-side sensors, or motor currents times
+    /// their torque constants) taken at `tau_time` (default `t`), for a
+    /// scenario with `[drc.force_estimate]`, whose observer estimates the
+    /// contact's force from them (a NaN in it holds the path, with a
+    /// reason, as a missing or stale reading does). Returns the command (joint order): τ,
     /// or joint-position targets when `command_kind` is `"joint_position"`;
     /// and advances the controller's states by `dt` (default: one control
     /// period) by explicit Euler. On a NaN or infinite input it raises
     /// `ControlError`, whose `.safe_torque` is the command held (the last
     /// valid one), and leaves the states as they were.
-    #[pyo3(signature = (t, q, v, forces=None, dt=None, wrench=None, wrench_time=None))]
+    #[pyo3(signature = (t, q, v, forces=None, dt=None, wrench=None, wrench_time=None, tau_measured=None, tau_time=None))]
     #[allow(clippy::too_many_arguments)]
     fn step<'py>(
         &mut self,
@@ -143,8 +148,19 @@ impl PyController {
         dt: Option<f64>,
         wrench: Option<Vector<'_>>,
         wrench_time: Option<f64>,
+        tau_measured: Option<Vector<'_>>,
+        tau_time: Option<f64>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
         let (q, v) = (values("q", &q, self.nv)?, values("v", &v, self.nv)?);
+        // A NaN passes: the watchdog holds the path on it, with a reason.
+        let tau_measured = match &tau_measured {
+            None => None,
+            Some(x) => Some(values("tau_measured", x, self.nv)?),
+        };
+        let joint_torque = tau_measured.as_deref().map(|tau| TorqueSample {
+            tau,
+            time: tau_time.unwrap_or(t) - self.t_start,
+        });
         let wrench = match &wrench {
             None => None,
             Some(w) => {
@@ -169,6 +185,7 @@ impl PyController {
             v: &v,
             contacts: &self.measurements,
             wrench,
+            joint_torque,
         };
         match self
             .drc

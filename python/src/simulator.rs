@@ -96,6 +96,16 @@ impl PySimulator {
             .collect()
     }
 
+    /// The joint torques measured at the current state (`[plant.torque_sensor]`,
+    /// or a perfect link-side sensor in a scenario with `[drc.force_estimate]`),
+    /// joint order, N·m; `None` without a measurement.
+    fn measured_torques<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<f64>>> {
+        self.cell
+            .simulator()
+            .torque_reading()
+            .map(|r| vector(py, r.tau))
+    }
+
     /// Normal force per contact at the current state, N (0 when not touching).
     fn contact_forces<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);

@@ -37,7 +37,8 @@ def test_run_summary_equals_the_command_line(path, tmp_path):
 
 
 def python_loop(scenario):
-    """The scenario's controller against its plant, stepped from Python."""
+    """The scenario's controller against its plant, stepped from Python (with
+    the plant's measured joint torques, for a scenario that estimates its force)."""
     sim, ctrl = scenario.simulator(), scenario.controller()
     ctrl.reset(sim.q, t=0.0)
     ticks = round(scenario.get("sim.duration") / sim.control_period)
@@ -49,16 +50,21 @@ def python_loop(scenario):
                      ("l", s["path_variable"]), ("T", s["delay"])):
             rows[k].append(x)
 
-    tau = ctrl.step(sim.t, sim.q, sim.v, sim.contact_forces())
+    def tick():
+        return ctrl.step(sim.t, sim.q, sim.v, sim.contact_forces(), tau_measured=sim.measured_torques())
+
+    tau = tick()
     record(tau)
     for _ in range(ticks):
         sim.step(tau)
-        tau = ctrl.step(sim.t, sim.q, sim.v, sim.contact_forces())
+        tau = tick()
         record(tau)
     return {k: np.array(v) for k, v in rows.items()}, sim
 
 
-@pytest.mark.parametrize("name", ["polish_ur5e", "peg_insert_panda", "heavy_fast_panda", "paper_sdof"])
+@pytest.mark.parametrize(
+    "name", ["polish_ur5e", "peg_insert_panda", "heavy_fast_panda", "paper_sdof", "polish_panda_sensorless"]
+)
 def test_controller_against_simulator_reproduces_run_bit_for_bit(name):
     s = delayref.Scenario.load(ROOT / "scenarios" / f"{name}.toml")
     ours, sim = python_loop(s)
@@ -68,6 +74,27 @@ def test_controller_against_simulator_reproduces_run_bit_for_bit(name):
         assert np.array_equal(v, ref[k]), f"{name}: {k} differs (max {np.max(np.abs(v - ref[k]))})"
     nv = len(sim.joint_names)
     assert np.array_equal(sim.q, [ref[f"q{j}"][-1] for j in range(nv)])
+
+
+def test_a_nan_measured_torque_holds_the_estimating_controller_with_its_reason():
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_panda_sensorless.toml")
+    sim, ctrl = s.simulator(), s.controller()
+    ctrl.reset(sim.q, t=0.0)
+    assert sim.measured_torques() is not None and len(sim.measured_torques()) == 7
+    tau = ctrl.step(sim.t, sim.q, sim.v, tau_measured=sim.measured_torques())
+    for _ in range(20):
+        sim.step(tau)
+        measured = sim.measured_torques()
+        measured[4] = float("nan")
+        tau = ctrl.step(sim.t, sim.q, sim.v, tau_measured=measured)
+    assert np.all(np.isfinite(tau))
+    hold = ctrl.safety()["hold"]
+    assert hold["trigger"]["trigger"] == "bad_torque" and hold["trigger"]["joint"] == 4, hold
+    assert "joint 4" in hold["reason"]
+    # No reading at all holds it too.
+    ctrl.reset(sim.q, t=sim.t)
+    ctrl.step(sim.t, sim.q, sim.v)
+    assert ctrl.safety()["hold"]["trigger"]["trigger"] == "stale_force"
 
 
 def test_the_one_dof_rig_delays_at_alpha_times_force():

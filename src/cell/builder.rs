@@ -90,6 +90,7 @@ pub struct CellBuilder {
     plant: (crate::sim::PlantModel, crate::sim::PlantSettings),
     sensor: Option<crate::sim::SensorSettings>,
     sensing: Option<ForceSensing>,
+    estimate: Option<crate::drc::ForceEstimation>,
     watchdog: WatchdogSettings,
     search: Option<crate::drc::SearchSettings>,
     torque_rate_limit: Option<f64>,
@@ -123,6 +124,7 @@ impl CellBuilder {
             plant: Default::default(),
             sensor: None,
             sensing: None,
+            estimate: None,
             watchdog: WatchdogSettings::default(),
             search: None,
             torque_rate_limit: None,
@@ -142,6 +144,15 @@ impl CellBuilder {
     /// ([`ForceSensing`]; needs sampled control).
     pub fn force_sensing(mut self, sensing: ForceSensing) -> Self {
         self.sensing = Some(sensing);
+        self
+    }
+
+    /// The DRC estimates its force from the measured joint torques
+    /// ([`crate::drc::ForceEstimation`]; needs sampled control). The plant
+    /// measures them as its [`torque_sensor`](crate::sim::PlantSettings::torque_sensor)
+    /// says, or with a perfect link-side sensor when it says nothing.
+    pub fn force_estimate(mut self, estimate: crate::drc::ForceEstimation) -> Self {
+        self.estimate = Some(estimate);
         self
     }
 
@@ -513,9 +524,12 @@ impl CellBuilder {
             other => CellError::Run(other),
         };
         let mut simulator = Simulator::new(plant_model, contacts, self.sim).map_err(sim_error)?;
-        simulator
-            .set_plant(self.plant.1.clone())
-            .map_err(sim_error)?;
+        let mut plant = self.plant.1.clone();
+        if self.estimate.is_some() && plant.torque_sensor.is_none() {
+            // The estimate needs measured torques: a perfect link-side sensor.
+            plant.torque_sensor = Some(Default::default());
+        }
+        simulator.set_plant(plant).map_err(sim_error)?;
         simulator.set_sensor(self.sensor).map_err(sim_error)?;
         simulator.check_command(command).map_err(sim_error)?;
         let nv = self.model.nv();
@@ -625,6 +639,9 @@ impl CellBuilder {
         if let Some(sensing) = &self.sensing {
             drc = drc.force_sensor(sensing.clone(), 1.0 / sampled("a force sensor")?);
         }
+        if let Some(estimate) = &self.estimate {
+            drc = drc.force_estimate(estimate.clone(), 1.0 / sampled("a force estimate")?);
+        }
         if let Some(rate) = self.torque_rate_limit {
             let period = sampled("the torque-rate limit")?;
             drc = drc.torque_rate_limit(Some(TorqueRateLimit { rate, period }));
@@ -698,6 +715,17 @@ impl CellBuilder {
                 _ => return drc("sensor"),
             })
             .under_path(&drc("sensor")),
+            DrcError::ForceEstimate(f) => FieldPath::key(match f {
+                crate::drc::EstimateFault::UnknownContact(_) => "contact",
+                crate::drc::EstimateFault::Frame(_) => "frame",
+                crate::drc::EstimateFault::Observer(o) => match o {
+                    crate::force_estimate::ObserverError::Gain { .. } => "gain",
+                    crate::force_estimate::ObserverError::Friction { .. } => "friction",
+                    _ => return drc("force_estimate"),
+                },
+                _ => return drc("force_estimate"),
+            })
+            .under_path(&drc("force_estimate")),
             DrcError::Search(f) => FieldPath::key(match f {
                 SearchFault::NotPositive { name, .. } => name,
                 SearchFault::Axis => "axis",

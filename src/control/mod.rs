@@ -74,6 +74,22 @@ pub struct ControlInput<'a> {
     /// configured with a force sensor (which then uses it in place of
     /// `contacts`; [`crate::drc::ForceSensing`]); `None`: no reading.
     pub wrench: Option<WrenchSample>,
+    /// The measured joint torques' latest reading, for a controller that
+    /// estimates the contact force from them ([`crate::drc::ForceEstimation`]);
+    /// `None`: no reading.
+    pub joint_torque: Option<TorqueSample<'a>>,
+}
+
+/// One reading of the joint torques as a controller receives it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TorqueSample<'a> {
+    /// Per joint, N·m (N), velocity order: what the arm's torque sensors
+    /// (or its motor currents times their torque constants) report.
+    pub tau: &'a [f64],
+    /// When they were taken, s, on the controller's clock
+    /// (`ControlInput::t`): a reading older than the watchdog's
+    /// `stale_after` holds the path.
+    pub time: f64,
 }
 
 /// What a controller's command buffer holds ([`Controller::command_kind`]).
@@ -139,6 +155,10 @@ pub enum ControlError {
     /// The wrist sensor's processing refused a reading or its tare.
     #[error("force sensor: {0}")]
     Sensor(#[from] crate::sensor_processing::SensorError),
+    /// The joint-torque force estimate refused a sample (the lengths, or a
+    /// frame; a torque that is not finite holds the path instead).
+    #[error("force estimate: {0}")]
+    Estimate(#[from] crate::force_estimate::ObserverError),
     /// A matrix the controller factorises at run time is not positive
     /// definite at this state (the mass matrix, a damped-IK matrix): a
     /// state or model problem, not a configuration one.

@@ -5,7 +5,7 @@ use super::approach::Approach;
 use super::contact_name::{find_contact, UnknownContact};
 use super::controller::DrcController;
 use super::filter::{ForceFilter, RateFilter};
-use super::force_source::{ForceSensing, Sensing};
+use super::force_source::{Estimating, ForceEstimation, ForceSensing, Sensing, Source};
 use super::limiter::Limiter;
 use super::path_variable::Delay;
 use super::reference::{DelayMode, Reference};
@@ -63,6 +63,9 @@ pub enum DrcError {
     /// The force sensor's settings.
     #[error("force sensor: {0}")]
     ForceSensor(SensorFault),
+    /// The joint-torque force estimate's settings.
+    #[error("force estimate: {0}")]
+    ForceEstimate(EstimateFault),
     /// The search's settings.
     #[error("search {0}")]
     Search(SearchFault),
@@ -139,6 +142,34 @@ pub enum SensorFault {
     Chain(#[from] crate::sensor_processing::SensorError),
 }
 
+/// Why the joint-torque force estimate ([`ForceEstimation`]) was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum EstimateFault {
+    /// It names a contact the controller does not have.
+    #[error(transparent)]
+    UnknownContact(UnknownContact),
+    /// Its frame is not in the model.
+    #[error("frame index {0} out of range")]
+    Frame(usize),
+    /// The observer refused its gain, period or friction.
+    #[error(transparent)]
+    Observer(#[from] crate::force_estimate::ObserverError),
+    /// A DRC with other than one law: several simultaneous contacts cannot
+    /// be told apart from joint torques alone.
+    #[error("it needs exactly one contact with a law ({laws} have one): several contacts cannot be told apart from joint torques alone")]
+    Laws {
+        /// How many contacts have a law.
+        laws: usize,
+    },
+    /// Its contact has no law.
+    #[error("contact '{0}' has no law")]
+    NoLaw(String),
+    /// A wrist sensor is the force signal too.
+    #[error("a wrist sensor is the force signal already: give one of the two")]
+    WithSensor,
+}
+
 /// Builds a [`DrcController`]. Start from [`DrcController::builder`].
 ///
 /// Defaults, and why:
@@ -198,6 +229,7 @@ pub struct DrcBuilder {
     /// The period the controller is updated at, s, where it is sampled.
     control_period: Option<f64>,
     sensor: Option<(ForceSensing, f64)>,
+    estimate: Option<(ForceEstimation, f64)>,
     watchdog: WatchdogSettings,
     torque_rate: Option<TorqueRateLimit>,
     search: Option<SearchSettings>,
@@ -246,6 +278,7 @@ impl DrcBuilder {
             torque_limits: None,
             control_period: None,
             sensor: None,
+            estimate: None,
             watchdog: WatchdogSettings::default(),
             torque_rate: None,
             search: None,
@@ -344,6 +377,17 @@ impl DrcBuilder {
         self
     }
 
+    /// The contact force estimated from the measured joint torques as the
+    /// force signal of its contact ([`ForceEstimation`]), sampled at
+    /// `rate_hz` (the control rate): the laws then see the estimate only,
+    /// from [`ControlInput::joint_torque`](crate::control::ControlInput::joint_torque),
+    /// and the measured contacts are ignored. For a DRC with one law, and
+    /// no wrist sensor; needs sampled control.
+    pub fn force_estimate(mut self, estimate: ForceEstimation, rate_hz: f64) -> Self {
+        self.estimate = Some((estimate, rate_hz));
+        self
+    }
+
     /// The watchdog's triggers ([`WatchdogSettings`]; none by default).
     pub fn watchdog(mut self, settings: WatchdogSettings) -> Self {
         self.watchdog = settings;
@@ -404,12 +448,17 @@ impl DrcBuilder {
             None => None,
             Some(s) => Some(search(s, &self.contacts, &laws).map_err(DrcError::Search)?),
         };
-        let sensing = match &self.sensor {
-            None => None,
-            Some((config, rate_hz)) => Some(Box::new(
+        let sensing = match (&self.sensor, &self.estimate) {
+            (None, None) => None,
+            (Some((config, rate_hz)), None) => Some(Box::new(Source::Wrist(
                 sensing(&self.model, config, *rate_hz, &self.contacts, mode)
                     .map_err(DrcError::ForceSensor)?,
-            )),
+            ))),
+            (None, Some((config, rate_hz))) => Some(Box::new(Source::Estimate(
+                estimating(&self.model, config, *rate_hz, (&self.contacts, &laws), mode)
+                    .map_err(DrcError::ForceEstimate)?,
+            ))),
+            (Some(_), Some(_)) => return Err(DrcError::ForceEstimate(EstimateFault::WithSensor)),
         };
         self.assemble(Checked {
             laws,
@@ -530,7 +579,7 @@ struct Checked {
     /// The force filter's and the rate filter's time constants, s.
     filters: (Option<f64>, Option<f64>),
     spiral: Option<SpiralSearch>,
-    sensing: Option<Box<Sensing>>,
+    sensing: Option<Box<Source>>,
 }
 
 fn check_watchdog(w: &WatchdogSettings) -> Result<(), DrcError> {
@@ -609,11 +658,50 @@ fn sensing(
     if config.frame.0 >= model.frames().len() {
         return Err(SensorFault::Frame(config.frame.0));
     }
-    let normal = match mode {
+    let normal = directional_normal(mode);
+    Ok(Sensing::new(
+        model,
+        config.clone(),
+        contact,
+        normal,
+        rate_hz,
+    )?)
+}
+
+/// The directional delay's normal, which a force source projects on when
+/// it is given none of its own.
+fn directional_normal(mode: DelayMode) -> Option<nalgebra::Vector3<f64>> {
+    match mode {
         DelayMode::Directional { normal } => Some(normal),
         DelayMode::Scalar | DelayMode::SurfaceNormal => None,
-    };
-    Ok(Sensing::new(
+    }
+}
+
+/// A contact's law, in measurement-index order (None: it does not delay).
+type Law = Option<Box<dyn DelayLaw>>;
+
+/// The joint-torque estimate, its contact by index: the one contact with
+/// a law.
+fn estimating(
+    model: &Model,
+    config: &ForceEstimation,
+    rate_hz: f64,
+    (contacts, laws): (&[String], &[Law]),
+    mode: DelayMode,
+) -> Result<Estimating, EstimateFault> {
+    let contact = find_contact(contacts, &config.contact).map_err(EstimateFault::UnknownContact)?;
+    if config.frame.0 >= model.frames().len() {
+        return Err(EstimateFault::Frame(config.frame.0));
+    }
+    let with_law = laws.iter().filter(|l| l.is_some()).count();
+    if with_law != 1 {
+        return Err(EstimateFault::Laws { laws: with_law });
+    }
+    if laws[contact].is_none() {
+        return Err(EstimateFault::NoLaw(config.contact.clone()));
+    }
+    let normal = directional_normal(mode);
+    Ok(Estimating::new(
         model,
         config.clone(),
         contact,

@@ -5,7 +5,7 @@ use nalgebra::{DVector, Vector3};
 
 use super::approach::{Approach, ApproachTick};
 use super::filter::{ForceFilter, RateFilter};
-use super::force_source::{self, Sensing};
+use super::force_source::{self, Source};
 use super::forces::{Forces, Walk};
 use super::limiter::Limiter;
 use super::path_variable::{Delay, DelayState};
@@ -84,7 +84,7 @@ struct Pace {
 /// let touch = [ContactMeasurement { contact: 0, normal_force: 0.5, normal: -Vector3::x(),
 ///     point: Vector3::zeros(), force: -Vector3::x() * 0.5 }];
 /// let (mut tau, mut rate) = (DVector::zeros(1), [0.0]);
-/// drc.update(&ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None }, &[0.0], &mut tau, &mut rate).unwrap();
+/// drc.update(&ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None, joint_torque: None }, &[0.0], &mut tau, &mut rate).unwrap();
 /// assert_eq!(rate[0], 0.5); // Ṫ = αF
 /// ```
 #[derive(Clone, Debug)]
@@ -97,9 +97,9 @@ pub struct DrcController {
     pub(super) delay: Delay,
     /// The torque limiter, when torque limits are on.
     pub(super) limiter: Option<Box<Limiter>>,
-    /// Force sensing: the wrist sensor, when it is the force signal (else
-    /// the exact contacts).
-    pub(super) sensing: Option<Box<Sensing>>,
+    /// Force sensing: the wrist sensor or the joint-torque estimate, when
+    /// one is the force signal (else the exact contacts).
+    pub(super) sensing: Option<Box<Source>>,
     /// The force stages in front of the laws.
     pub(super) stages: Vec<Placed>,
     /// The force filter, when on.
@@ -235,11 +235,12 @@ impl DrcController {
             watchdog: self.safety.watchdog,
             torque_rate_hits: self.safety.torque_rate.as_ref().map_or(0, |t| t.hits),
             stream: self.inner.stream_hits(),
-            tare_done: self.sensing.as_ref().is_none_or(|s| s.chain().tare_done()),
+            tare_done: self.sensing.as_ref().is_none_or(|s| s.tare_done()),
         }
     }
 
-    /// Whether any part of the safety layer is on: a sensor, a watchdog
+    /// Whether any part of the safety layer is on: a sensor or a force
+    /// estimate, a watchdog
     /// trigger, a torque-rate limit, a search (whose exhaustion holds the
     /// path) or a streaming inner loop.
     pub fn has_safety(&self) -> bool {
@@ -252,7 +253,19 @@ impl DrcController {
 
     /// The sensor's processing chain, when the DRC has a sensor.
     pub fn force_chain(&self) -> Option<&crate::sensor_processing::ForceChain> {
-        self.sensing.as_ref().map(|s| s.chain())
+        self.sensing
+            .as_ref()
+            .and_then(|s| s.wrist())
+            .map(|s| s.chain())
+    }
+
+    /// The joint-torque force estimate's observer, when the DRC's force
+    /// is estimated ([`DrcBuilder::force_estimate`](super::DrcBuilder::force_estimate)).
+    pub fn force_observer(&self) -> Option<&crate::force_estimate::MomentumObserver> {
+        self.sensing
+            .as_ref()
+            .and_then(|s| s.estimate())
+            .map(|e| e.observer())
     }
 
     /// The torque-rate limit, when set.
@@ -495,7 +508,7 @@ impl DrcController {
             search: self.search.as_ref().map_or(&[], |s| &s.spiral.contacts),
             // The approach's touch is its own contact's force (a peg grazing
             // a wall on its way to the bottom does not end the bottom's
-            // band); with a wrist sensor, the one force it gives.
+            // band); with a wrist sensor or an estimate, the one force it gives.
             touch: self
                 .approach
                 .as_ref()
@@ -631,7 +644,8 @@ impl Controller for DrcController {
     }
 
     fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
-        // The wrist sensor's Butterworth runs inside the tick.
+        // The wrist sensor's Butterworth and the estimate's observer run
+        // inside the tick.
         if let Some(s) = self.sensing.as_mut() {
             s.visit_state(f);
         }

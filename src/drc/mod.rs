@@ -55,11 +55,16 @@ mod safety;
 mod search;
 pub mod stage;
 
-pub use builder::{CutOff, DrcBuilder, DrcError, NeedsTorque, SearchSettings, SensorFault};
+pub use builder::{
+    CutOff, DrcBuilder, DrcError, EstimateFault, NeedsTorque, SearchSettings, SensorFault,
+};
 pub(crate) use contact_name::find_contact;
 pub use contact_name::UnknownContact;
 pub use controller::{DrcController, DrcSignals, SafetyReport, SetLawError};
-pub use force_source::{ForceSensing, RECOMMENDED_SENSOR_LOWPASS_HZ};
+pub use force_source::{
+    ForceEstimation, ForceSensing, RECOMMENDED_ESTIMATE_TARE, RECOMMENDED_OBSERVER_GAIN,
+    RECOMMENDED_SENSOR_LOWPASS_HZ,
+};
 pub use reference::DelayMode;
 pub use safety::{
     HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,

@@ -103,6 +103,14 @@ pub enum HoldReason {
         /// s.
         age: f64,
     },
+    /// A measured joint torque that the force estimate reads is not finite
+    /// (a NaN from a driver, a dropped field).
+    BadTorque {
+        /// The joint, velocity order.
+        joint: usize,
+        /// The reading.
+        value: f64,
+    },
     /// A raw sensor force component reached the range.
     SensorSaturated {
         /// 0, 1, 2 for x, y, z of the sensor frame.
@@ -167,6 +175,9 @@ impl std::fmt::Display for HoldReason {
             HoldReason::StaleForce { age } => {
                 write!(f, "the force signal is stale ({:.1} ms old)", age * 1e3)
             }
+            HoldReason::BadTorque { joint, value } => {
+                write!(f, "the measured torque of joint {joint} is {value}")
+            }
             HoldReason::SensorSaturated { axis, value } => write!(
                 f,
                 "the force sensor saturates ({} = {value:.1} N)",
@@ -217,6 +228,8 @@ impl std::fmt::Display for HoldReason {
 pub struct TriggerCounts {
     /// Stale force signal.
     pub stale_force: u64,
+    /// A measured joint torque not finite.
+    pub bad_torque: u64,
     /// Sensor saturated.
     pub sensor_saturated: u64,
     /// Force above the hard limit.
@@ -276,6 +289,7 @@ impl Watchdog {
         let c = &mut self.counts;
         match reason {
             HoldReason::StaleForce { .. } => c.stale_force += 1,
+            HoldReason::BadTorque { .. } => c.bad_torque += 1,
             HoldReason::SensorSaturated { .. } => c.sensor_saturated += 1,
             HoldReason::ForceLimit { .. } => c.force_limit += 1,
             HoldReason::UnexpectedContact { .. } => c.unexpected_contact += 1,

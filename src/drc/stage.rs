@@ -148,7 +148,7 @@ impl StateLayout {
 /// let touch = [ContactMeasurement { contact: 0, normal_force: 0.5, normal: -Vector3::x(),
 ///     point: Vector3::zeros(), force: -Vector3::x() * 0.5 }];
 /// let (mut tau, mut rate) = (DVector::zeros(1), [0.0]);
-/// let input = ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None };
+/// let input = ControlInput { t: 1.0, q: &[0.1], v: &[0.1], contacts: &touch, wrench: None, joint_torque: None };
 /// drc.update(&input, &[0.0], &mut tau, &mut rate).unwrap();
 /// assert_eq!(rate[0], 0.25); // Ṫ = α · F/2
 /// ```

@@ -222,6 +222,7 @@ impl LoopRunner {
                 v: &self.state.v,
                 contacts: &self.state.contacts,
                 wrench: self.state.wrench,
+                joint_torque: None,
             };
             if controller
                 .update(&input, &self.z, &mut self.command, &mut self.z_rate)

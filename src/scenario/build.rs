@@ -779,7 +779,31 @@ impl Scenario {
         Ok(Some(sensing))
     }
 
-    /// `[sensor]`, `[drc.sensor]`, `[drc.watchdog]` and
+    /// `[drc.force_estimate]`: the DRC's force from the joint torques.
+    fn force_estimate(
+        &self,
+        model: &Model,
+    ) -> Result<Option<crate::drc::ForceEstimation>, ScenarioError> {
+        let drc = &self.spec.drc;
+        let Some(fe) = &drc.force_estimate else {
+            return Ok(None);
+        };
+        let contact = match (&fe.contact, drc.law.first()) {
+            (Some(c), _) => c.clone(),
+            (None, Some(l)) => l.contact().to_string(),
+            (None, None) => return Err(self.field_error("drc.force_estimate.contact", Rule::NoLaw)),
+        };
+        let frame = self.frame_of(model, "drc.force_estimate.frame", fe.frame.as_ref())?;
+        let mut e = crate::drc::ForceEstimation::new(&contact, frame);
+        e.point = fe.point.map(v3).unwrap_or(e.point);
+        e.gain = fe.gain.unwrap_or(e.gain);
+        e.friction = fe.friction.clone().unwrap_or(e.friction);
+        e.tare_samples = fe.tare_samples.unwrap_or(e.tare_samples);
+        e.normal = fe.normal.map(v3);
+        Ok(Some(e))
+    }
+
+    /// `[sensor]`, `[drc.sensor]`, `[drc.force_estimate]`, `[drc.watchdog]` and
     /// `drc.torque_rate_limit` on the builder.
     fn safety(&self, mut builder: CellBuilder) -> Result<CellBuilder, ScenarioError> {
         let s = &self.spec;
@@ -791,6 +815,9 @@ impl Scenario {
         let drc = &s.drc;
         if let Some(sensing) = self.force_sensing(&model, sensor_frame)? {
             builder = builder.force_sensing(sensing);
+        }
+        if let Some(estimate) = self.force_estimate(&model)? {
+            builder = builder.force_estimate(estimate);
         }
         if let Some(w) = drc.watchdog {
             builder = builder.watchdog(w);
@@ -996,6 +1023,7 @@ impl Scenario {
             torque_noise: p.torque_noise.unwrap_or(d.torque_noise),
             seed: p.seed.unwrap_or(d.seed),
             servo: p.servo,
+            torque_sensor: p.torque_sensor.clone(),
         };
         settings.validate(nv).map_err(|e| err(e.field, e.into()))?;
         let mut link_scales = Vec::new();

@@ -577,6 +577,11 @@ pub struct DrcSpec {
     /// simulator's exact contact forces).
     #[serde(default)]
     pub sensor: Option<DrcSensorSpec>,
+    /// The contact force estimated from the measured joint torques as the
+    /// force signal (`[drc.force_estimate]`; absent: the exact forces, or
+    /// `[drc.sensor]`'s).
+    #[serde(default)]
+    pub force_estimate: Option<ForceEstimateSpec>,
     /// `[drc.watchdog]`: when the path is held.
     #[serde(default)]
     pub watchdog: Option<crate::drc::WatchdogSettings>,
@@ -695,6 +700,43 @@ pub struct DrcSensorSpec {
     /// [`RECOMMENDED_SENSOR_LOWPASS_HZ`](crate::drc::RECOMMENDED_SENSOR_LOWPASS_HZ); 0: off).
     #[serde(default)]
     pub lowpass: Option<f64>,
+    /// Contact normal, world (default: `drc.normal`, else the force's direction).
+    #[serde(default)]
+    pub normal: Option<[f64; 3]>,
+}
+
+/// `[drc.force_estimate]`: the DRC's force from the measured joint torques
+/// by the momentum observer ([`crate::drc::ForceEstimation`]), for an arm
+/// without a wrist sensor. The plant measures the torques as
+/// `[plant.torque_sensor]` says (absent: a perfect link-side sensor).
+///
+/// File form: the frame and contact by name.
+#[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ForceEstimateSpec {
+    /// The contact whose force it estimates (default: the first law's; the
+    /// DRC must have exactly one law).
+    #[serde(default)]
+    pub contact: Option<String>,
+    /// The frame the contact is on (default `robot.tool`).
+    #[serde(default)]
+    pub frame: Option<String>,
+    /// The contact point in that frame, m (default its origin; the force of
+    /// the estimated wrench does not depend on it).
+    #[serde(default)]
+    pub point: Option<[f64; 3]>,
+    /// The observer's gain K, 1/s (default
+    /// [`RECOMMENDED_OBSERVER_GAIN`](crate::drc::RECOMMENDED_OBSERVER_GAIN)).
+    #[serde(default)]
+    pub gain: Option<f64>,
+    /// The friction between where the torques are measured and the link,
+    /// as the controller knows it (default none: link-side sensors).
+    #[serde(default)]
+    pub friction: Option<crate::force_estimate::ObserverFriction>,
+    /// Readings averaged for the tare at the start pose (default
+    /// [`RECOMMENDED_ESTIMATE_TARE`](crate::drc::RECOMMENDED_ESTIMATE_TARE); 0: none).
+    #[serde(default)]
+    pub tare_samples: Option<usize>,
     /// Contact normal, world (default: `drc.normal`, else the force's direction).
     #[serde(default)]
     pub normal: Option<[f64; 3]>,
@@ -1017,6 +1059,11 @@ pub struct PlantSpec {
     /// A position-controlled arm's servo.
     #[serde(default)]
     pub servo: Option<crate::sim::ServoSettings>,
+    /// `[plant.torque_sensor]`: the joint torques measured for a force
+    /// estimate (`[drc.force_estimate]`; absent: none, or a perfect
+    /// link-side one when the DRC estimates its force).
+    #[serde(default)]
+    pub torque_sensor: Option<crate::sim::TorqueSensorSettings>,
 }
 
 /// `plant.payload`.

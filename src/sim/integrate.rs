@@ -42,6 +42,10 @@ impl Simulator {
                 self.actuator.step();
             }
             self.contacts_at_step_start(t)?;
+            if let Some(sensor) = self.torque_sensor.as_mut() {
+                sensor.v_start.copy_from(&self.x.rows(nv, nv));
+                sensor.motor_side.fill(0.0);
+            }
             let n = self.plan_substeps()?;
             let h = dt / f64::from(n);
             for sub in 0..n {
@@ -74,8 +78,34 @@ impl Simulator {
             if !self.x.iter().all(|v| v.is_finite()) {
                 return Err(SimError::Diverged { t: self.t });
             }
+            self.torque_sensor_step(dt);
         }
         Ok(())
+    }
+
+    /// The joint-torque measurement's record of the step just taken: the
+    /// torque the actuators delivered, and (link side) the dry friction's
+    /// impulses and the rotors' `I_a q̈` over it as torques.
+    fn torque_sensor_step(&mut self, dt: f64) {
+        let nv = self.model.nv();
+        let continuous = matches!(self.settings.control, ControlRate::Continuous);
+        let Some(sensor) = self.torque_sensor.as_mut() else {
+            return;
+        };
+        let command = match &self.servo {
+            Some(servo) => &servo.torque,
+            None if self.plant.ideal_actuators() || continuous => &self.tau_cmd,
+            None => &self.actuator.output,
+        };
+        sensor.delivered.copy_from(command);
+        if !sensor.link_side() {
+            return;
+        }
+        for j in 0..nv {
+            let a = self.plant.armature.get(j).copied().unwrap_or(0.0);
+            let qdd = (self.x[nv + j] - sensor.v_start[j]) / dt;
+            sensor.motor_side[j] = sensor.motor_side[j] / dt + a * qdd;
+        }
     }
 
     /// Evaluates the contacts at the state a step starts from, unless the
@@ -140,6 +170,7 @@ impl Simulator {
                 v,
                 contacts: &self.measurements,
                 wrench: None,
+                joint_torque: None,
             };
             controller
                 .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
@@ -310,6 +341,15 @@ impl Simulator {
                 coulomb
             };
             let v = self.x[nv + j];
+            if let Some(s) = self.torque_sensor.as_mut() {
+                // The impulse taken off, for the link-side reading.
+                let after = if v.abs() * inertia <= dt * hold {
+                    0.0
+                } else {
+                    v - v.signum() * dt * coulomb / inertia
+                };
+                s.motor_side[j] += (v - after) * inertia;
+            }
             if v.abs() * inertia <= dt * hold {
                 self.x[nv + j] = 0.0;
                 if hold_position {

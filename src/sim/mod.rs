@@ -120,6 +120,7 @@ mod settings;
 mod simulator;
 mod stiff;
 mod tick_state;
+pub mod torque_sensor;
 
 pub use error::{SimError, SimSetting, StiffContact};
 pub use plant::{
@@ -133,6 +134,7 @@ pub use simulator::Simulator;
 pub use stiff::{
     fitted_theta, ContactNumerics, Numerics, NumericsSettings, Peak, DAMPER_RESOLUTION,
 };
+pub use torque_sensor::{TorqueSensing, TorqueSensorSettings};
 
 /// Velocity scale of the joint friction regularisation, rad/s or m/s.
 pub const JOINT_FRICTION_VELOCITY: f64 = 1e-3;

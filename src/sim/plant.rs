@@ -229,6 +229,9 @@ pub struct PlantSettings {
     /// A position-controlled arm: its own servo turns streamed joint
     /// targets into torques (`None`: the arm takes torques).
     pub servo: Option<super::ServoSettings>,
+    /// The joint torques measured for the controller (`None`: none, and
+    /// the controller sees no joint torques).
+    pub torque_sensor: Option<super::TorqueSensorSettings>,
 }
 
 impl Default for PlantSettings {
@@ -244,6 +247,7 @@ impl Default for PlantSettings {
             torque_noise: 0.0,
             seed: 0,
             servo: None,
+            torque_sensor: None,
         }
     }
 }
@@ -300,6 +304,10 @@ impl PlantSettings {
             if !(f.is_finite() && f > 0.0) {
                 return bad("torque_bandwidth", format!("{f} Hz must be finite and > 0"));
             }
+        }
+        if let Some(t) = &self.torque_sensor {
+            t.check(nv)
+                .map_err(|(field, reason)| PlantError { field, reason })?;
         }
         if !(self.torque_noise.is_finite() && self.torque_noise >= 0.0) {
             return bad(

@@ -9,9 +9,12 @@ use super::sensor_model::{SensorModel, SensorSettings};
 use super::servo::Servo;
 use super::settings::{check_duration, check_substeps, steps_per_control};
 use super::stiff::Numerics;
+use super::torque_sensor::{TorqueSensor, TorqueSensorSettings};
 use super::{ControlRate, Integrator, Observer, SimError, SimSample, SimSetting, SimSettings};
 use crate::contact::ContactModel;
-use crate::control::{CommandKind, ContactMeasurement, ControlError, ControlInput, Controller};
+use crate::control::{
+    CommandKind, ContactMeasurement, ControlError, ControlInput, Controller, TorqueSample,
+};
 use crate::dynamics;
 use crate::model::Model;
 use crate::sensor_processing::WrenchSample;
@@ -95,6 +98,8 @@ pub struct Simulator {
     pub(super) sensor: Option<SensorModel>,
     /// Its reading at the last control tick.
     pub(super) wrench: Option<WrenchSample>,
+    /// The joint-torque measurement, when there is one.
+    pub(super) torque_sensor: Option<TorqueSensor>,
     /// Steps done by [`Simulator::advance_plant_to`] since `start_plant`.
     pub(super) free_steps: u64,
 }
@@ -160,6 +165,7 @@ impl Simulator {
             servo: None,
             sensor: None,
             wrench: None,
+            torque_sensor: None,
             free_steps: 0,
         })
     }
@@ -189,6 +195,12 @@ impl Simulator {
             }
         }
         self.actuator = Actuator::new(&plant, self.model.nv(), self.settings.dt);
+        // Its low-pass runs at the control period.
+        let period = self.control_period();
+        self.torque_sensor = plant
+            .torque_sensor
+            .clone()
+            .map(|s| TorqueSensor::new(s, self.model.nv(), period));
         self.servo = plant
             .servo
             .map(|s| Servo::new(s, self.model.nv(), self.settings.dt));
@@ -215,6 +227,24 @@ impl Simulator {
         self.sensor = sensor.map(|s| SensorModel::new(s, period));
         self.wrench = None;
         Ok(())
+    }
+
+    /// The joint-torque measurement's settings, when the plant has one
+    /// ([`PlantSettings::torque_sensor`]).
+    pub fn torque_sensor(&self) -> Option<&TorqueSensorSettings> {
+        self.torque_sensor.as_ref().map(|s| &s.settings)
+    }
+
+    /// The joint torques' reading at the last control tick (or plant
+    /// step), when there is a measurement.
+    pub fn torque_reading(&self) -> Option<TorqueSample<'_>> {
+        self.torque_sensor
+            .as_ref()
+            .filter(|s| s.time.is_finite())
+            .map(|s| TorqueSample {
+                tau: s.reading.as_slice(),
+                time: s.time,
+            })
     }
 
     /// The sensor's settings, when there is one.
@@ -268,6 +298,9 @@ impl Simulator {
             servo.start(&self.x.as_slice()[..nv]);
         }
         if let Some(sensor) = self.sensor.as_mut() {
+            sensor.reset();
+        }
+        if let Some(sensor) = self.torque_sensor.as_mut() {
             sensor.reset();
         }
         self.contacts.reset_stiction();
@@ -473,6 +506,7 @@ impl Simulator {
         self.tau_contact.copy_from(&self.tau_total);
         self.contact_cache_valid = true;
         self.contacts.measurements(&mut self.measurements);
+        self.read_torques();
         self.read_sensor()
     }
 
@@ -587,6 +621,24 @@ impl Simulator {
         Ok(())
     }
 
+    /// The joint torques' reading at the current state: the torque the
+    /// last step delivered, less (link side) the plant's friction at the
+    /// current velocity and the last step's dry-friction and rotor torques.
+    fn read_torques(&mut self) {
+        let Some(sensor) = self.torque_sensor.as_mut() else {
+            return;
+        };
+        let nv = self.model.nv();
+        let v = &self.x.as_slice()[nv..2 * nv];
+        let lim = self.model.limits();
+        let viscous = &self.plant.viscous;
+        sensor.read(self.t, |j| {
+            lim.damping[j] * v[j]
+                + lim.friction[j] * (v[j] / super::JOINT_FRICTION_VELOCITY).tanh()
+                + viscous.get(j).map_or(0.0, |b| b * v[j])
+        });
+    }
+
     /// Measures the contacts and runs the controller at the current state
     /// (sampled mode: holds `τ` and advances `z` by one control period).
     fn control_tick(&mut self, controller: &mut dyn Controller) -> Result<(), SimError> {
@@ -599,6 +651,10 @@ impl Simulator {
             v: &qv[nv..],
             contacts: &self.measurements,
             wrench: self.wrench,
+            joint_torque: self.torque_sensor.as_ref().map(|s| TorqueSample {
+                tau: s.reading.as_slice(),
+                time: s.time,
+            }),
         };
         controller
             .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)

@@ -52,6 +52,9 @@ impl Simulator {
         if let Some(sensor) = self.sensor.as_mut() {
             sensor.visit_state(f);
         }
+        if let Some(sensor) = self.torque_sensor.as_mut() {
+            sensor.visit_state(f);
+        }
         controller.visit_state(f);
         // The contact forces of the last tick no longer hold.
         self.contact_cache_valid = false;

@@ -318,6 +318,7 @@ pub fn sdof_input(
         v: &[0.1],
         contacts,
         wrench: None,
+        joint_torque: None,
     }
 }
 

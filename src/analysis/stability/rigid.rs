@@ -172,6 +172,7 @@ impl Probe {
             v: &qv[nv..],
             contacts: &meas,
             wrench: None,
+            joint_torque: None,
         };
         let t = self.t;
         self.cell

@@ -1,0 +1,244 @@
+//! The DRC with its force estimated from joint torques (`[drc.force_estimate]`,
+//! issue 33) in closed loop:
+//! * on the paper's rig with the estimate in place of the exact force and
+//!   the model exact, the steady estimate equals the exact contact force;
+//! * the bundled sensorless Panda (link-side torque sensors; a plant with
+//!   friction, noise and a payload its model does not know) holds 1/α
+//!   within 5 % over the pass interiors, and without its tare it is off by
+//!   the payload's weight;
+//! * the sampled analysis maps the observer's states: its error's pole
+//!   `1 − K dt` is among the loop's multipliers;
+//! * missing, stale and non-finite torques hold the path with a reason;
+//! * a DRC with several laws, or a wrist sensor as well, is refused.
+
+use crate::common;
+
+use delayref::control::{ControlInput, Controller, TorqueSample};
+use delayref::drc::{DrcController, DrcError, EstimateFault, ForceEstimation, HoldReason, Linear};
+
+#[test]
+fn on_the_paper_rig_the_steady_estimate_is_the_exact_contact_force() {
+    // The surface in touch for the whole run (the paper's is for 3 s), the
+    // rail's model exact and no tare (nothing on the rail to take off).
+    let mut s = common::bundled("paper_sdof");
+    s.set("environment[0].active", "[0.0, 100.0]").unwrap();
+    s.set("drc.force_estimate.tare_samples", "0").unwrap();
+    s.set("sim.duration", "40").unwrap();
+    let (rec, _) = common::run(&s);
+    let col = |n: &str| rec.column(n).unwrap();
+    let (rate, force) = (col("delay_rate"), col("F_surface"));
+    let n = rate.len() - 1;
+    // α = 1: the delay rate is the force the law sees.
+    let estimate = rate[n];
+    assert!(
+        (estimate - force[n]).abs() < 1e-9,
+        "estimate {estimate} N, contact {} N",
+        force[n]
+    );
+    assert!((force[n] - 1.0).abs() < 1e-6, "{} N, not 1/α", force[n]);
+}
+
+#[test]
+fn the_sensorless_panda_holds_one_over_alpha_within_five_percent_and_needs_its_tare() {
+    let s = common::bundled("polish_panda_sensorless");
+    let (rec, summary) = common::run(&s);
+    let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+    assert!(passes.len() >= 2, "{passes:?}");
+    for p in &passes {
+        let (lo, hi) = p.force;
+        assert!(
+            lo > 9.5 && hi < 10.5,
+            "pass {:.2}–{:.2} s: force {lo:.3}–{hi:.3} N",
+            p.start,
+            p.end
+        );
+    }
+    assert!(summary.completion_time.is_some(), "{summary:?}");
+    // Without the tare the payload the model does not know (0.3 kg) reads
+    // as its weight, a pull into the table that cancels part of the push:
+    // the true force settles about m g higher.
+    let mut untared = s.clone();
+    untared.set("drc.force_estimate.tare_samples", "0").unwrap();
+    let (rec, _) = common::run(&untared);
+    let off = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+    let weight = 0.3 * 9.81;
+    for p in &off {
+        let mid = 0.5 * (p.force.0 + p.force.1);
+        assert!(
+            (mid - (10.0 + weight)).abs() < 0.5,
+            "untared pass {:.2} s: {mid:.3} N",
+            p.start
+        );
+    }
+    assert!(!off.is_empty());
+}
+
+/// The paper rig's DRC with the estimate as its force, at 1 kHz.
+fn estimating_drc(stale_after: Option<f64>) -> DrcController {
+    let p = delayref::paper::PaperParams::default();
+    let (model, path, inner) = common::paper_parts(&p);
+    let tool = model.frame_id("tool").unwrap();
+    let mut estimate = ForceEstimation::new("surface", tool);
+    estimate.tare_samples = 0;
+    let watchdog = delayref::drc::WatchdogSettings {
+        stale_after,
+        ..Default::default()
+    };
+    DrcController::builder(&model, path, inner)
+        .contacts(["surface"])
+        .law("surface", Box::new(Linear::new(1.0).unwrap()))
+        .force_estimate(estimate, 1000.0)
+        .watchdog(watchdog)
+        .build()
+        .unwrap()
+}
+
+/// Runs `drc` for `ticks` at rest with torques `tau(k)`; the trip.
+fn hold_after(
+    drc: &mut DrcController,
+    ticks: usize,
+    tau: impl Fn(usize) -> Option<(f64, f64)>,
+) -> (Option<(f64, HoldReason)>, f64) {
+    let mut state = vec![0.0; drc.state_len()];
+    drc.initial_state(&[0.0], &mut state);
+    let (mut out, mut rate) = (nalgebra::DVector::zeros(1), vec![0.0; drc.state_len()]);
+    for k in 0..ticks {
+        let t = k as f64 * 1e-3;
+        let reading = tau(k).map(|(value, time)| [value, time]);
+        let input = ControlInput {
+            t,
+            q: &[0.0],
+            v: &[0.0],
+            contacts: &[],
+            wrench: None,
+            joint_torque: reading.as_ref().map(|r| TorqueSample {
+                tau: &r[..1],
+                time: r[1],
+            }),
+        };
+        drc.update(&input, &state, &mut out, &mut rate).unwrap();
+        assert!(out[0].is_finite());
+        for (x, r) in state.iter_mut().zip(&rate) {
+            *x += 1e-3 * r;
+        }
+    }
+    (drc.safety().watchdog.trip, rate[0])
+}
+
+#[test]
+fn missing_stale_and_non_finite_torques_hold_the_path_with_a_reason() {
+    // Fresh readings: no hold, the path runs (Ṫ = 0 at rest, no force).
+    let mut drc = estimating_drc(Some(0.005));
+    let (trip, t_rate) = hold_after(&mut drc, 200, |k| Some((0.0, k as f64 * 1e-3)));
+    assert_eq!(trip, None);
+    assert!(t_rate.abs() < 1e-12, "{t_rate}");
+    // None at all.
+    let mut drc = estimating_drc(None);
+    let (trip, t_rate) = hold_after(&mut drc, 10, |_| None);
+    assert!(
+        matches!(trip, Some((_, HoldReason::StaleForce { age })) if age.is_infinite()),
+        "{trip:?}"
+    );
+    assert_eq!(t_rate, 1.0, "held: Ṫ = 1");
+    // Readings that stop arriving at t = 0.1 s: held once 5 ms old.
+    let mut drc = estimating_drc(Some(0.005));
+    let (trip, _) = hold_after(&mut drc, 200, |k| Some((0.0, (k.min(100)) as f64 * 1e-3)));
+    match trip {
+        Some((t, HoldReason::StaleForce { age })) => {
+            assert!(
+                (t - 0.106).abs() < 1e-9 && (age - 0.006).abs() < 1e-9,
+                "{t} {age}"
+            )
+        }
+        other => panic!("{other:?}"),
+    }
+    // A NaN from the driver at tick 150: held, naming the joint.
+    let mut drc = estimating_drc(Some(0.005));
+    let (trip, _) = hold_after(&mut drc, 200, |k| {
+        Some((if k == 150 { f64::NAN } else { 0.0 }, k as f64 * 1e-3))
+    });
+    match trip {
+        Some((t, HoldReason::BadTorque { joint: 0, value })) => {
+            assert!((t - 0.150).abs() < 1e-9 && value.is_nan())
+        }
+        other => panic!("{other:?}"),
+    }
+    let reason = HoldReason::BadTorque {
+        joint: 3,
+        value: f64::NAN,
+    };
+    assert_eq!(reason.to_string(), "the measured torque of joint 3 is NaN");
+}
+
+#[test]
+fn several_laws_or_a_wrist_sensor_as_well_are_refused_with_the_reason() {
+    let p = delayref::paper::PaperParams::default();
+    let (model, path, inner) = common::paper_parts(&p);
+    let tool = model.frame_id("tool").unwrap();
+    let two = DrcController::builder(&model, path.clone(), inner.clone())
+        .contacts(["surface", "wall"])
+        .law("surface", Box::new(Linear::new(1.0).unwrap()))
+        .law("wall", Box::new(Linear::new(1.0).unwrap()))
+        .force_estimate(ForceEstimation::new("surface", tool), 1000.0)
+        .build()
+        .unwrap_err();
+    assert_eq!(
+        two,
+        DrcError::ForceEstimate(EstimateFault::Laws { laws: 2 })
+    );
+    assert!(two.to_string().contains("cannot be told apart"), "{two}");
+    let both = DrcController::builder(&model, path, inner)
+        .contacts(["surface"])
+        .law("surface", Box::new(Linear::new(1.0).unwrap()))
+        .force_estimate(ForceEstimation::new("surface", tool), 1000.0)
+        .force_sensor(delayref::drc::ForceSensing::new("surface", tool), 1000.0)
+        .build()
+        .unwrap_err();
+    assert_eq!(both, DrcError::ForceEstimate(EstimateFault::WithSensor));
+    // In a scenario, a gain the discrete update cannot take names its field.
+    let e = common::refusal(
+        common::bundled("polish_panda_sensorless"),
+        &[("drc.force_estimate.gain", "2500")],
+    );
+    assert!(e.contains("drc.force_estimate.gain"), "{e}");
+    let e = common::refusal(
+        common::bundled("polish_panda_sensorless"),
+        &[("plant.torque_sensor.noise", "-1")],
+    );
+    assert!(e.contains("plant.torque_sensor.noise"), "{e}");
+}
+
+#[test]
+fn the_sampled_analysis_maps_the_observers_states_and_finds_its_pole() {
+    use delayref::analysis::sampled::{self, SampledOptions};
+    // The sensorless cell with its model exact apart from the viscous
+    // friction (which link-side sensors do not see) and noise-free sensors.
+    let mut s = common::bundled("polish_panda_sensorless");
+    s.unset("plant.payload").unwrap();
+    s.set("plant.torque_sensor.noise", "0").unwrap();
+    let mut exact = s.clone();
+    exact.unset("drc.force_estimate").unwrap();
+    let opts = SampledOptions::default();
+    let with = sampled::analyze(&s.build().unwrap(), &opts).unwrap();
+    let without = sampled::analyze(&exact.build().unwrap(), &opts).unwrap();
+    assert!(with.stable && without.stable, "{with:?}");
+    let nv = 7;
+    let (a, b) = (
+        &with.points[with.deciding],
+        &without.points[without.deciding],
+    );
+    // The states the next period reads: the observer's p̂, β and r, and the
+    // torque sensor's delivered and motor-side torques (which only the
+    // estimate reads), 5 nv more.
+    assert_eq!(a.multipliers.len(), b.multipliers.len() + 5 * nv);
+    // Its error decays as (1 − K dt)^k, K dt = 100 · 1e-3: the multiplier
+    // 0.9 for every direction of the joint torques but the one the force
+    // loop feeds back (the estimate's error along the normal moves the
+    // reference, and that mode moves with the loop's).
+    let at_pole = a
+        .multipliers
+        .iter()
+        .filter(|m| (m.z[0] - 0.9).abs() < 1e-6 && m.z[1].abs() < 1e-9)
+        .count();
+    assert_eq!(at_pole, nv - 1, "multipliers: {:?}", a.multipliers);
+}
