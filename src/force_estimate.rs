@@ -30,11 +30,9 @@
 //! (rad/s) in discrete time, stable for `0 < K dt < 2`
 //! (`tests/force_estimate.rs` checks the form to 1e-9).
 //!
-//! `Cᵀ q̇` is computed as `Ṁ q̇ − C q̇`: `C q̇ + g` is RNEA's nonlinear
-//! effects, and `Ṁ q̇` a central difference along `q̇` of the product
-//! `M(q) q̇` ([`dynamics::mass_times`], one O(n) sweep each:
-//! `(M(q + h q̇) − M(q − h q̇)) q̇ / 2h`, `h ‖q̇‖ = 1e-6 rad`; exact where `M`
-//! is constant, as on the paper's rail). So `β = Ṁ q̇ − h(q, q̇) − τ_f`.
+//! `p` and `Cᵀ q̇` come from one O(n) pass ([`dynamics::momentum_terms`]:
+//! the subtrees' spatial momenta, `(Cᵀ q̇)ᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`), exact, with
+//! no difference quotient; `g` from RNEA's gravity pass.
 //!
 //! # The contact force
 //!
@@ -215,14 +213,11 @@ pub struct MomentumObserver {
     drive: DVector<f64>,
     /// `p_k`, and scratch for the displaced configurations.
     momentum: DVector<f64>,
-    q_shift: DVector<f64>,
-    ahead: DVector<f64>,
+    /// `Cᵀ q̇` of the last sample.
+    coriolis: DVector<f64>,
     jacobian: Matrix6xX<f64>,
     started: bool,
 }
-
-/// The displacement `h ‖q̇‖` of the central difference for `Ṁ q̇`, rad or m.
-const MDOT_STEP: f64 = 1e-6;
 
 impl MomentumObserver {
     /// An observer of `model` with gain `gain` (`K`, 1/s: the bandwidth of
@@ -251,8 +246,7 @@ impl MomentumObserver {
             residual: DVector::zeros(nv),
             drive: DVector::zeros(nv),
             momentum: DVector::zeros(nv),
-            q_shift: DVector::zeros(nv),
-            ahead: DVector::zeros(nv),
+            coriolis: DVector::zeros(nv),
             jacobian: Matrix6xX::zeros(nv),
             started: false,
         })
@@ -299,9 +293,15 @@ impl MomentumObserver {
                 return Err(ObserverError::NotFinite { what, joint, value });
             }
         }
-        // p_k = M(q_k) q̇_k.
-        self.momentum
-            .copy_from(dynamics::mass_times(model, &mut self.data, q, v)?);
+        // p_k = M(q_k) q̇_k, and Cᵀ q̇ for this sample's β.
+        dynamics::momentum_terms(
+            model,
+            &mut self.data,
+            q,
+            v,
+            self.momentum.as_mut_slice(),
+            self.coriolis.as_mut_slice(),
+        )?;
         if self.started {
             // p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}).
             self.estimate.axpy(self.dt, &self.drive, 1.0);
@@ -320,26 +320,11 @@ impl MomentumObserver {
         Ok(&self.residual)
     }
 
-    /// `drive ← β(q, q̇) = Ṁ q̇ − h(q, q̇) − τ_f(q̇)`.
+    /// `drive ← β(q, q̇) = Cᵀ q̇ − g(q) − τ_f(q̇)`, with `Cᵀ q̇` from
+    /// this sample's [`dynamics::momentum_terms`].
     fn beta(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), ObserverError> {
-        let speed = v.iter().map(|x| x * x).sum::<f64>().sqrt();
-        self.drive.fill(0.0);
-        if speed > 0.0 {
-            let h = MDOT_STEP / speed;
-            for (j, s) in self.q_shift.iter_mut().enumerate() {
-                *s = q[j] + h * v[j];
-            }
-            let ahead = dynamics::mass_times(model, &mut self.data, self.q_shift.as_slice(), v)?;
-            self.ahead.copy_from(ahead);
-            for (j, s) in self.q_shift.iter_mut().enumerate() {
-                *s = q[j] - h * v[j];
-            }
-            let behind = dynamics::mass_times(model, &mut self.data, self.q_shift.as_slice(), v)?;
-            self.ahead -= behind;
-            self.drive.axpy(0.5 / h, &self.ahead, 0.0);
-        }
-        let nle = dynamics::nonlinear_effects(model, &mut self.data, q, v)?;
-        self.drive -= nle;
+        self.drive.copy_from(&self.coriolis);
+        self.drive -= dynamics::gravity_torques(model, &mut self.data, q)?;
         for (j, d) in self.drive.iter_mut().enumerate() {
             *d -= self.friction.torque(j, v[j]);
         }

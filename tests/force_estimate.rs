@@ -207,9 +207,9 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
 
 #[test]
 fn the_mass_product_is_the_crba_matrix_times_the_vector_on_both_arms() {
-    // `dynamics::mass_times` (one RNEA sweep without gravity), which the
-    // observer's momentum and `Ṁ q̇` use, against the CRBA's matrix: two
-    // different algorithms for the same M.
+    // `dynamics::mass_times` (one RNEA sweep without gravity) and the
+    // observer's momentum (`dynamics::momentum_terms`) against the CRBA's
+    // matrix: different algorithms for the same M.
     let mut rng = common::Lcg(7);
     for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
         let model = robot.model().unwrap();
@@ -227,6 +227,16 @@ fn the_mass_product_is_the_crba_matrix_times_the_vector_on_both_arms() {
             assert!(
                 gap < 1e-12 * want.amax().max(1.0),
                 "{}: {gap:e}",
+                robot.name
+            );
+            // And the momentum of `dynamics::momentum_terms` (the subtrees'
+            // spatial momenta, another pass) is the same product.
+            let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
+            dynamics::momentum_terms(&model, &mut data, &q, &x, &mut p, &mut ct).unwrap();
+            let gap = (DVector::from_column_slice(&p) - &want).amax();
+            assert!(
+                gap < 1e-12 * want.amax().max(1.0),
+                "{}: p off by {gap:e}",
                 robot.name
             );
         }

@@ -165,7 +165,9 @@ class SimulatedRobot:
     commanded as a robot client is."""
     def read(self, t: float) -> Dict[str, Any]:
         """Advances to the step nearest ``t`` (s) holding the last command:
-        ``t``, ``q``, ``v``, ``wrench`` (or None), ``wrench_time``, ``forces``."""
+        ``t``, ``q``, ``v``, ``wrench`` (or None), ``wrench_time``,
+        ``tau_measured`` (the measured joint torques, or None), ``tau_time``,
+        ``forces``."""
     def write(self, command: ArrayLike) -> None:
         """The command held until the next read (torques or joint targets)."""
     @property
@@ -252,9 +254,10 @@ class Controller:
     def reference_position(self) -> Array: ...
     def signals(self) -> Dict[str, Any]:
         """The last step's path_variable, delay, delay_rate,
-        reference_position, reference_velocity, tool_position, ik_residual and
+        reference_position, reference_velocity, tool_position, ik_residual,
         held_time (s the path has been held: watchdog holds and the approach's
-        partial hold)."""
+        partial hold) and law_force (N: the normal force the laws saw, summed,
+        from the exact forces, the wrist sensor or the estimate)."""
 
 class Scenario:
     """A whole cell in TOML, with dotted-path overrides."""

@@ -1,14 +1,21 @@
 """A force-limited press on a Franka arm through pylibfranka's torque
 control loop: the DRC (computed torque, 1 kHz, 1000 N·m/s torque-rate
-limit) presses a 2 cm ball tool into a table at 1/α = 10 N, with Franka's
-external-wrench estimate in place of a wrist sensor.
+limit) presses a 2 cm ball tool into a table at 1/α = 10 N, with no wrist
+sensor. Its force is one of two estimates (``--force``):
 
-    python python/examples/franka_press.py --simulate               # delayref's simulated Panda
-    python python/examples/franka_press.py --robot 172.16.0.2       # a real arm (pip install pylibfranka)
+* ``franka`` (the default): libfranka's own external-wrench estimate
+  ``O_F_ext_hat_K``, which the robot compensates for its payload;
+* ``observer``: delayref's momentum observer (``[drc.force_estimate]``) on
+  the link-side joint torques ``tau_J``, tared at the start pose, for a
+  controller that wants its own model, gain and tare.
+
+    python python/examples/franka_press.py --simulate                    # delayref's simulated Panda
+    python python/examples/franka_press.py --simulate --force observer
+    python python/examples/franka_press.py --robot 172.16.0.2            # a real arm (pip install pylibfranka)
 
 NOT RUN ON HARDWARE. It is written against pylibfranka's documented API
 (Robot, start_torque_control, readOnce → (state, duration), writeOnce with
-Torques and motion_finished; RobotState q, dq, O_F_ext_hat_K), and CI runs
+Torques and motion_finished; RobotState q, dq, O_F_ext_hat_K, tau_J), and CI runs
 it with --simulate, where SimulatedFranka plays those calls over
 delayref.SimulatedRobot. Before a real run, check the assumptions marked
 ASSUMPTION below on your robot.
@@ -88,6 +95,30 @@ duration = 6.0
 """
 
 
+# `--force observer`: the same cell with the observer in place of the
+# sensor chain; the simulated arm measures its link-side torques with
+# Franka-like noise.
+OBSERVER = """
+[drc.force_estimate]
+gain = 100.0
+tare_samples = 100
+
+[plant.torque_sensor]
+kind = "link"
+noise = 0.05
+seed = 3
+"""
+
+
+def cell(force):
+    """The press's scenario text with the chosen force source."""
+    if force == "franka":
+        return CELL
+    head, rest = CELL.split("[drc.sensor]", 1)
+    rest = rest.split("[drc.watchdog]", 1)[1]
+    return head + OBSERVER + "\n[drc.watchdog]" + rest
+
+
 class ControlException(RuntimeError):
     """The simulated arm's reflex (pylibfranka raises its own)."""
 
@@ -103,8 +134,9 @@ class _Torques:
 class _State:
     """pylibfranka.RobotState's fields used here."""
 
-    def __init__(self, q, dq, wrench):
+    def __init__(self, q, dq, wrench, tau_j):
         self.q, self.dq, self.O_F_ext_hat_K = list(q), list(dq), list(wrench)
+        self.tau_J = list(tau_j)
 
 
 class SimulatedFranka:
@@ -137,11 +169,12 @@ class SimulatedFranka:
         if self.reflex_at is not None and self.t >= self.reflex_at:
             raise ControlException("cartesian_reflex: the simulated arm stopped itself")
         r = delayref.frame_placement(self.model, s["q"], self.tool)[:3, :3]
-        w = s["wrench"]
+        w = s["wrench"] if s["wrench"] is not None else np.zeros(6)
         env = np.concatenate([r @ w[:3] - np.array([0.0, 0.0, -9.81]) * self.payload, r @ w[3:]])
         self._q = s["q"]
         self.true_force.append(s["forces"]["table"])
-        return _State(s["q"], s["v"], -env), 1e-3
+        tau_j = s["tau_measured"] if s["tau_measured"] is not None else np.full(len(s["q"]), np.nan)
+        return _State(s["q"], s["v"], -env, tau_j), 1e-3
 
     def writeOnce(self, torques):
         g = delayref.gravity_torques(self.model, self._q)
@@ -156,7 +189,7 @@ def connect(ip):
     return pylibfranka.Robot(ip), pylibfranka.Torques, getattr(pylibfranka, "ControlException", RuntimeError)
 
 
-def press(robot, torques_type, errors, controller, model, tool, seconds):
+def press(robot, torques_type, errors, controller, model, tool, seconds, force="franka"):
     """The torque loop, the same for the real and the simulated arm."""
     n = int(round(seconds / 1e-3))
     log = {"t": [], "force": [], "tau_rate": []}
@@ -171,14 +204,20 @@ def press(robot, torques_type, errors, controller, model, tool, seconds):
             # environment as positive; the DRC needs the environment's push
             # on the tool, in the sensor (flange) frame.
             f = -np.array(state.O_F_ext_hat_K)
-            r = delayref.frame_placement(model, q, tool)[:3, :3]
-            tau = controller.step(k * 1e-3, q, dq, wrench=np.concatenate([r.T @ f[:3], r.T @ f[3:]]))
+            if force == "observer":
+                # ASSUMPTION: tau_J is the measured link-side torque, gravity
+                # included (the torque the link sees), joint order.
+                tau = controller.step(k * 1e-3, q, dq, tau_measured=np.array(state.tau_J))
+            else:
+                r = delayref.frame_placement(model, q, tool)[:3, :3]
+                tau = controller.step(k * 1e-3, q, dq, wrench=np.concatenate([r.T @ f[:3], r.T @ f[3:]]))
             # Franka adds its own gravity model: command τ − g(q).
             command = torques_type(list(tau - delayref.gravity_torques(model, q)))
             command.motion_finished = k == n - 1
             control.writeOnce(command)
             log["t"].append(k * 1e-3)
-            log["force"].append(float(f[2]))
+            # The force the DRC's law saw: Franka's estimate, or the observer's.
+            log["force"].append(float(f[2]) if force == "franka" else float(controller.signals()["law_force"]))
             log["tau_rate"].append(0.0 if last is None else float(np.max(np.abs(tau - last)) / 1e-3))
             last = tau
     except errors as e:
@@ -193,8 +232,10 @@ def main(argv=None):
     where.add_argument("--robot", metavar="IP", help="the robot's address")
     ap.add_argument("--seconds", type=float, default=6.0)
     ap.add_argument("--reflex-at", type=float, default=None, help="with --simulate: a reflex stops the arm at this time, s")
+    ap.add_argument("--force", choices=["franka", "observer"], default="franka",
+                    help="the force estimate: libfranka's O_F_ext_hat_K (default) or delayref's momentum observer on tau_J")
     args = ap.parse_args(argv)
-    scenario = delayref.Scenario.from_toml(CELL, base_dir=ROOT / "scenarios")
+    scenario = delayref.Scenario.from_toml(cell(args.force), base_dir=ROOT / "scenarios")
     controller = scenario.controller()
     robot = scenario.robot()
     model = delayref.Model.from_urdf(robot["urdf"])
@@ -203,7 +244,7 @@ def main(argv=None):
         torques_type, errors = SimulatedFranka.Torques, ControlException
     else:
         arm, torques_type, errors = connect(args.robot)
-    log, ended = press(arm, torques_type, errors, controller, model, robot["tool"], args.seconds)
+    log, ended = press(arm, torques_type, errors, controller, model, robot["tool"], args.seconds, args.force)
     late = log["force"][log["t"] > 0.75 * args.seconds] if len(log["t"]) else np.array([])
     print(f"{ended}; {len(log['t'])} cycles at 1 kHz")
     if late.size:

@@ -293,7 +293,8 @@ impl PyController {
     /// reference position and velocity, tool position, IK residual, and the
     /// time the path has been held (`held_time`, s: watchdog holds and the
     /// approach's partial hold; the on-time path variable is
-    /// `t − held_time − path start`).
+    /// `t − held_time − path start`), and the force the laws saw
+    /// (`law_force`, N).
     fn signals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let s = self.drc.signals();
         let d = PyDict::new(py);
@@ -311,6 +312,7 @@ impl PyController {
         d.set_item("tool_position", vector(py, s.tool_position.as_slice()))?;
         d.set_item("ik_residual", s.ik_residual)?;
         d.set_item("held_time", s.held_time)?;
+        d.set_item("law_force", s.law_force)?;
         Ok(d)
     }
 }

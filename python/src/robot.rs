@@ -48,9 +48,10 @@ impl PySimulatedRobot {
 impl PySimulatedRobot {
     /// The state at `t` (s from the start): a dict with `t`, `q`, `v`,
     /// `wrench` (the wrist sensor's `[fx, fy, fz, τx, τy, τz]` in its frame,
-    /// or None without `[sensor]`), `wrench_time` (when it was sampled) and
-    /// `forces` (contact name → exact normal force, which only a simulated
-    /// robot has).
+    /// or None without `[sensor]`), `wrench_time` (when it was sampled),
+    /// `tau_measured` (the joint torques `[plant.torque_sensor]` measures, or
+    /// None without one), `tau_time`, and `forces` (contact name → exact
+    /// normal force, which only a simulated robot has).
     fn read<'py>(&mut self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyDict>> {
         if !t.is_finite() {
             return Err(PyValueError::new_err(format!("t = {t}: must be finite")));
@@ -70,6 +71,16 @@ impl PySimulatedRobot {
             None => {
                 d.set_item("wrench", py.None())?;
                 d.set_item("wrench_time", py.None())?;
+            }
+        }
+        match self.state.torque_time {
+            Some(time) => {
+                d.set_item("tau_measured", vector(py, &self.state.torque))?;
+                d.set_item("tau_time", time)?;
+            }
+            None => {
+                d.set_item("tau_measured", py.None())?;
+                d.set_item("tau_time", py.None())?;
             }
         }
         let forces = PyDict::new(py);

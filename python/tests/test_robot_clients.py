@@ -47,6 +47,17 @@ def test_franka_press_settles_within_the_torque_rate_limit():
     assert r["safety"]["hold"] is None
 
 
+def test_franka_press_with_delayrefs_own_observer_on_tau_j_settles_too():
+    r = example("franka_press").main(["--simulate", "--force", "observer"])
+    assert r["ended"] == "done"
+    true_force = np.array(r["arm"].true_force)
+    assert abs(true_force[-500:].mean() - 10.0) < 0.5, true_force[-500:].mean()
+    # The law saw the observer's force, not Franka's: its mean is 1/α too.
+    assert abs(r["log"]["force"][-500:].mean() - 10.0) < 0.5
+    assert r["log"]["tau_rate"].max() <= 1000.0 * (1 + 1e-9)
+    assert r["safety"]["hold"] is None and r["safety"]["tare_done"]
+
+
 def test_franka_press_ends_at_a_reflex():
     r = example("franka_press").main(["--simulate", "--reflex-at", "1.0", "--seconds", "3"])
     assert r["ended"].startswith("stopped by the robot: cartesian_reflex")

@@ -268,7 +268,8 @@ pub struct ControllerSignals {
     /// Residual of the inner loop's differential IK, if it has one (m + rad).
     pub ik_residual: f64,
     /// The normal force the delay laws saw, summed over the contacts, N:
-    /// the measured contacts', or the force sensor's after its processing.
+    /// the measured contacts', the force sensor's after its processing,
+    /// or the joint-torque estimate's.
     pub law_force: f64,
     /// The path is held (the watchdog tripped, or the sensor's tare is
     /// taking its readings).

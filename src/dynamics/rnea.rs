@@ -84,6 +84,48 @@ pub fn mass_times<'d>(
     Ok(&data.tau)
 }
 
+/// The generalized momentum `p = M(q) q̇` and `Cᵀ(q, q̇) q̇` (with `C` the
+/// Christoffel factorisation, `Ṁ = C + Cᵀ`), joint order, into `momentum`
+/// and `coriolis_transpose`: what the momentum observer
+/// ([`crate::force_estimate`]) integrates, `ṗ = τ + Cᵀ q̇ − g + τ_ext`.
+///
+/// One O(n) pass, exact: with `hᶜᵢ = Σ_{j in the subtree of i} I_j v_j`
+/// the spatial momentum of the subtree at joint `i`, `pᵢ = Sᵢᵀ hᶜᵢ`, and
+/// `Ṁ q̇ = Ṡᵀ hᶜ + C q̇` with `Ṡᵢ = vᵢ × Sᵢ` (the axis is fixed in body
+/// `i`), so `(Cᵀ q̇)ᵢ = (Ṁ q̇ − C q̇)ᵢ = (vᵢ × Sᵢ)ᵀ hᶜᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`.
+/// Placements and twists in `data` are updated on the way.
+pub fn momentum_terms(
+    model: &Model,
+    data: &mut Data,
+    q: &[f64],
+    v: &[f64],
+    momentum: &mut [f64],
+    coriolis_transpose: &mut [f64],
+) -> Result<(), DynamicsError> {
+    data.check(model)?;
+    let nv = model.nv();
+    check_len("q", q.len(), nv)?;
+    check_len("v", v.len(), nv)?;
+    check_len("momentum", momentum.len(), nv)?;
+    check_len("coriolis_transpose", coriolis_transpose.len(), nv)?;
+    first_and_second_order(model, data, q, Some(v), None, Motion::zero());
+    let n = model.joints.len();
+    for i in 1..n {
+        data.f[i] = model.inertias[i].mul_motion(&data.v[i]);
+    }
+    for i in (1..n).rev() {
+        let joint = &model.joints[i];
+        let h = data.f[i];
+        momentum[i - 1] = project(&joint.kind, &h);
+        coriolis_transpose[i - 1] = -project(&joint.kind, &data.v[i].cross_force(&h));
+        if joint.parent != 0 {
+            let hp = data.parent_from_joint[i].act_force(&h);
+            data.f[joint.parent] += hp;
+        }
+    }
+    Ok(())
+}
+
 #[inline]
 pub(crate) fn gravity_base(model: &Model) -> Motion {
     Motion {

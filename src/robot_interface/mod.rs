@@ -46,6 +46,13 @@ pub struct RobotState {
     /// Exact contact measurements, which only a simulated robot has (a
     /// real one leaves this empty; its force comes from `wrench`).
     pub contacts: Vec<ContactMeasurement>,
+    /// The measured joint torques (link-side sensors, or motor currents
+    /// times their torque constants), N·m, joint order, for a controller
+    /// that estimates its force from them; valid when `torque_time` is set.
+    pub torque: Vec<f64>,
+    /// When `torque` was measured, on the runner's clock (`None`: no
+    /// reading).
+    pub torque_time: Option<f64>,
 }
 
 impl RobotState {
@@ -56,6 +63,8 @@ impl RobotState {
             v: vec![0.0; dof],
             wrench: None,
             contacts: Vec::with_capacity(contacts),
+            torque: vec![0.0; dof],
+            torque_time: None,
         }
     }
 }

@@ -222,7 +222,13 @@ impl LoopRunner {
                 v: &self.state.v,
                 contacts: &self.state.contacts,
                 wrench: self.state.wrench,
-                joint_torque: None,
+                joint_torque: self
+                    .state
+                    .torque_time
+                    .map(|time| crate::control::TorqueSample {
+                        tau: &self.state.torque,
+                        time,
+                    }),
             };
             if controller
                 .update(&input, &self.z, &mut self.command, &mut self.z_rate)

@@ -57,6 +57,13 @@ impl RobotInterface for SimulatedRobot {
         state.q.copy_from_slice(self.sim.q());
         state.v.copy_from_slice(self.sim.v());
         state.wrench = self.sim.sensor_reading();
+        state.torque_time = match self.sim.torque_reading() {
+            Some(r) => {
+                state.torque.copy_from_slice(r.tau);
+                Some(r.time)
+            }
+            None => None,
+        };
         self.sim.contacts().measurements(&mut state.contacts);
         Ok(())
     }
