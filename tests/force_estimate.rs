@@ -206,33 +206,23 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
 }
 
 #[test]
-fn the_mass_product_is_the_crba_matrix_times_the_vector_on_both_arms() {
-    // `dynamics::mass_times` (one RNEA sweep without gravity) and the
-    // observer's momentum (`dynamics::momentum_terms`) against the CRBA's
-    // matrix: different algorithms for the same M.
+fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
+    // `dynamics::momentum_terms`' `p` (the subtrees' spatial momenta, one
+    // pass) against the CRBA's matrix times `q̇`: two algorithms for the
+    // same `M`. Its `Cᵀ q̇` is checked against the kinetic energy's
+    // gradient through `β` above.
     let mut rng = common::Lcg(7);
     for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
         let model = robot.model().unwrap();
         let nv = model.nv();
         let mut data = Data::new(&model);
+        let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
         for _ in 0..10 {
             let q = rng.vec(nv, -2.5, 2.5);
-            let x = rng.vec(nv, -3.0, 3.0);
+            let v = rng.vec(nv, -3.0, 3.0);
             let want =
-                dynamics::crba(&model, &mut data, &q).unwrap() * DVector::from_column_slice(&x);
-            let got = dynamics::mass_times(&model, &mut data, &q, &x)
-                .unwrap()
-                .clone();
-            let gap = (&got - &want).amax();
-            assert!(
-                gap < 1e-12 * want.amax().max(1.0),
-                "{}: {gap:e}",
-                robot.name
-            );
-            // And the momentum of `dynamics::momentum_terms` (the subtrees'
-            // spatial momenta, another pass) is the same product.
-            let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
-            dynamics::momentum_terms(&model, &mut data, &q, &x, &mut p, &mut ct).unwrap();
+                dynamics::crba(&model, &mut data, &q).unwrap() * DVector::from_column_slice(&v);
+            dynamics::momentum_terms(&model, &mut data, &q, &v, &mut p, &mut ct).unwrap();
             let gap = (DVector::from_column_slice(&p) - &want).amax();
             assert!(
                 gap < 1e-12 * want.amax().max(1.0),
@@ -240,7 +230,9 @@ fn the_mass_product_is_the_crba_matrix_times_the_vector_on_both_arms() {
                 robot.name
             );
         }
-        let e = dynamics::mass_times(&model, &mut data, &vec![0.0; nv], &[1.0]).unwrap_err();
-        assert!(e.to_string().contains('x'), "{e}");
+        let q = vec![0.0; nv];
+        let e =
+            dynamics::momentum_terms(&model, &mut data, &q, &q, &mut [0.0], &mut ct).unwrap_err();
+        assert!(e.to_string().contains("momentum"), "{e}");
     }
 }

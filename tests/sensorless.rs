@@ -5,7 +5,8 @@
 //! * the bundled sensorless Panda (link-side torque sensors; a plant with
 //!   friction, noise and a payload its model does not know) holds 1/α
 //!   within 5 % over the pass interiors, and without its tare it is off by
-//!   the payload's weight;
+//!   the payload's weight; it holds 5 % on a stiffer and a rougher table,
+//!   with twice the payload, three times the noise and at 5 N too;
 //! * the sampled analysis maps the observer's states: its error's pole
 //!   `1 − K dt` is among the loop's multipliers;
 //! * missing, stale and non-finite torques hold the path with a reason;
@@ -71,6 +72,34 @@ fn the_sensorless_panda_holds_one_over_alpha_within_five_percent_and_needs_its_t
         );
     }
     assert!(!off.is_empty());
+}
+
+#[test]
+fn the_sensorless_polish_holds_on_parts_and_plants_it_was_not_tuned_for() {
+    // A steel-like table, a rough one, twice the unknown payload, three
+    // times the torque noise, and 5 N: each pass interior within 5 % of 1/α.
+    for (field, value, target) in [
+        ("environment[0].stiffness", "1e6", 10.0),
+        ("environment[0].friction", "0.6", 10.0),
+        ("plant.payload.mass", "0.6", 10.0),
+        ("plant.torque_sensor.noise", "0.15", 10.0),
+        ("drc.law[0].alpha", "0.2", 5.0),
+    ] {
+        let mut s = common::bundled("polish_panda_sensorless");
+        s.set(field, value).unwrap();
+        let (rec, summary) = common::run(&s);
+        let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+        assert!(passes.len() >= 2, "{field} = {value}: {passes:?}");
+        for p in &passes {
+            let (lo, hi) = p.force;
+            assert!(
+                lo > 0.95 * target && hi < 1.05 * target,
+                "{field} = {value}: pass {:.2} s: {lo:.3}–{hi:.3} N",
+                p.start
+            );
+        }
+        assert!(summary.completion_time.is_some(), "{field} = {value}");
+    }
 }
 
 /// The paper rig's DRC with the estimate as its force, at 1 kHz.

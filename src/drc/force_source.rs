@@ -228,11 +228,8 @@ impl Sensing {
                 });
             }
         }
-        let age = input.t - sample.time;
-        if let Some(limit) = settings.stale_after {
-            if age > limit || !age.is_finite() {
-                return Ok(Sensed::Hold(HoldReason::StaleForce { age }));
-            }
+        if let Some(stale) = watchdog.stale(input.t, sample.time) {
+            return Ok(Sensed::Hold(stale));
         }
         if let Some(range) = settings.sensor_range {
             if let Some(axis) = (0..3).find(|&i| w.force[i].abs() >= range) {
@@ -348,12 +345,9 @@ impl Estimating {
             self.restart();
             return Ok(Sensed::Hold(HoldReason::BadTorque { joint, value }));
         }
-        let age = input.t - sample.time;
-        if let Some(limit) = watchdog.settings.stale_after {
-            if age > limit || !age.is_finite() {
-                self.restart();
-                return Ok(Sensed::Hold(HoldReason::StaleForce { age }));
-            }
+        if let Some(stale) = watchdog.stale(input.t, sample.time) {
+            self.restart();
+            return Ok(Sensed::Hold(stale));
         }
         self.observer
             .update(model, input.q, input.v, sample.tau)

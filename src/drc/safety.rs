@@ -301,6 +301,14 @@ impl Watchdog {
         self.trip.get_or_insert((t, reason));
     }
 
+    /// The stale-signal reason to hold for a reading taken at `time`, at
+    /// `t` (`stale_after`; none without it).
+    pub(super) fn stale(&self, t: f64, time: f64) -> Option<HoldReason> {
+        let age = t - time;
+        let limit = self.settings.stale_after?;
+        (age > limit || !age.is_finite()).then_some(HoldReason::StaleForce { age })
+    }
+
     /// Whether the path is held.
     pub fn holding(&self) -> bool {
         self.trip.is_some()

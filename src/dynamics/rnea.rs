@@ -66,24 +66,6 @@ pub fn nonlinear_effects<'d>(
     Ok(&data.nle)
 }
 
-/// The product `M(q) x` with the joint-space mass matrix, N·m (N), joint
-/// order: `rnea(q, 0, x)` without gravity, in [`Data::tau`]. One O(n)
-/// sweep, for a product where the matrix itself is not needed (the
-/// generalized momentum `M q̇`, say).
-pub fn mass_times<'d>(
-    model: &Model,
-    data: &'d mut Data,
-    q: &[f64],
-    x: &[f64],
-) -> Result<&'d DVector<f64>, DynamicsError> {
-    data.check(model)?;
-    check_len("q", q.len(), model.nv())?;
-    check_len("x", x.len(), model.nv())?;
-    first_and_second_order(model, data, q, None, Some(x), Motion::zero());
-    backward(model, data, Output::Tau);
-    Ok(&data.tau)
-}
-
 /// The generalized momentum `p = M(q) q̇` and `Cᵀ(q, q̇) q̇` (with `C` the
 /// Christoffel factorisation, `Ṁ = C + Cᵀ`), joint order, into `momentum`
 /// and `coriolis_transpose`: what the momentum observer

@@ -739,6 +739,16 @@ impl Scenario {
         })
     }
 
+    /// The contact a section names at `field`, or else the first law's (a
+    /// cell with no law: [`Rule::NoLaw`] at `field`).
+    fn law_contact(&self, given: Option<&String>, field: &str) -> Result<String, ScenarioError> {
+        match (given, self.spec.drc.law.first()) {
+            (Some(c), _) => Ok(c.clone()),
+            (None, Some(l)) => Ok(l.contact().to_string()),
+            (None, None) => Err(self.field_error(field, Rule::NoLaw)),
+        }
+    }
+
     /// `[drc.sensor]`: the DRC's force from the wrist sensor, its frame
     /// `[sensor]`'s unless it names one.
     fn force_sensing(
@@ -748,15 +758,10 @@ impl Scenario {
     ) -> Result<Option<crate::drc::ForceSensing>, ScenarioError> {
         let s = &self.spec;
         let drc = &s.drc;
-        let err = |field: &str, reason: Rule| self.field_error(field, reason);
         let Some(ds) = &drc.sensor else {
             return Ok(None);
         };
-        let contact = match (&ds.contact, drc.law.first()) {
-            (Some(c), _) => c.clone(),
-            (None, Some(l)) => l.contact().to_string(),
-            (None, None) => return Err(err("drc.sensor.contact", Rule::NoLaw)),
-        };
+        let contact = self.law_contact(ds.contact.as_ref(), "drc.sensor.contact")?;
         let frame = match (&ds.frame, sensor_frame) {
             (None, Some(f)) => f,
             (name, _) => self.frame_of(model, "drc.sensor.frame", name.as_ref())?,
@@ -788,11 +793,7 @@ impl Scenario {
         let Some(fe) = &drc.force_estimate else {
             return Ok(None);
         };
-        let contact = match (&fe.contact, drc.law.first()) {
-            (Some(c), _) => c.clone(),
-            (None, Some(l)) => l.contact().to_string(),
-            (None, None) => return Err(self.field_error("drc.force_estimate.contact", Rule::NoLaw)),
-        };
+        let contact = self.law_contact(fe.contact.as_ref(), "drc.force_estimate.contact")?;
         let frame = self.frame_of(model, "drc.force_estimate.frame", fe.frame.as_ref())?;
         let mut e = crate::drc::ForceEstimation::new(&contact, frame);
         e.point = fe.point.map(v3).unwrap_or(e.point);
@@ -930,26 +931,7 @@ impl Scenario {
         builder: CellBuilder,
         a: &ApproachSpec,
     ) -> Result<CellBuilder, ScenarioError> {
-        let err = |field: &str, reason: Rule| {
-            self.field_error(
-                if field.is_empty() {
-                    "drc.approach".to_string()
-                } else {
-                    format!("drc.approach.{field}")
-                },
-                reason,
-            )
-        };
-        let contact = match &a.contact {
-            Some(c) => c.clone(),
-            None => self
-                .spec
-                .drc
-                .law
-                .first()
-                .map(|l| l.contact().to_string())
-                .ok_or_else(|| err("contact", Rule::NoLaw))?,
-        };
+        let contact = self.law_contact(a.contact.as_ref(), "drc.approach.contact")?;
         let planned = self.planned_surface(&contact)?;
         let d = crate::drc::approach::ApproachSettings::default();
         let settings = crate::drc::approach::ApproachSettings {

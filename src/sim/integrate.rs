@@ -88,16 +88,10 @@ impl Simulator {
     /// impulses and the rotors' `I_a q̈` over it as torques.
     fn torque_sensor_step(&mut self, dt: f64) {
         let nv = self.model.nv();
-        let continuous = matches!(self.settings.control, ControlRate::Continuous);
-        let Some(sensor) = self.torque_sensor.as_mut() else {
+        let Some(mut sensor) = self.torque_sensor.take() else {
             return;
         };
-        let command = match &self.servo {
-            Some(servo) => &servo.torque,
-            None if self.plant.ideal_actuators() || continuous => &self.tau_cmd,
-            None => &self.actuator.output,
-        };
-        sensor.delivered.copy_from(command);
+        sensor.delivered.copy_from(self.delivered_torque());
         if !sensor.link_side() {
             return;
         }
@@ -106,6 +100,31 @@ impl Simulator {
             let qdd = (self.x[nv + j] - sensor.v_start[j]) / dt;
             sensor.motor_side[j] = sensor.motor_side[j] / dt + a * qdd;
         }
+        self.torque_sensor = Some(sensor);
+    }
+
+    /// The torque the actuators deliver during the current step: the
+    /// command itself unless the plant's actuators add latency, lag or
+    /// noise (sampled control only), or the servo's for a
+    /// position-controlled arm.
+    pub(super) fn delivered_torque(&self) -> &DVector<f64> {
+        let continuous = matches!(self.settings.control, ControlRate::Continuous);
+        match &self.servo {
+            Some(servo) => &servo.torque,
+            None if self.plant.ideal_actuators() || continuous => &self.tau_cmd,
+            None => &self.actuator.output,
+        }
+    }
+
+    /// Joint `j`'s smooth friction at velocity `v`, as the equations of
+    /// motion apply it: the URDF's damping and (tanh-smoothed) friction,
+    /// and the plant's viscous friction. The dry friction of
+    /// `plant.coulomb` acts as an impulse ([`Self::dry_friction`]).
+    pub(super) fn smooth_friction(&self, j: usize, v: f64) -> f64 {
+        let lim = self.model.limits();
+        lim.damping[j] * v
+            + lim.friction[j] * (v / JOINT_FRICTION_VELOCITY).tanh()
+            + self.plant.viscous.get(j).map_or(0.0, |b| b * v)
     }
 
     /// Evaluates the contacts at the state a step starts from, unless the
@@ -177,15 +196,10 @@ impl Simulator {
                 .map_err(|source| SimError::Control { t, source })?;
         }
         let lim = self.model.limits();
-        // The actuators' torque: the command itself unless the plant's
-        // actuators add latency, lag or noise (sampled control only).
-        let command = match &self.servo {
-            Some(servo) => &servo.torque,
-            None if self.plant.ideal_actuators() || continuous => &self.tau_cmd,
-            None => &self.actuator.output,
-        };
+        // In this order (not through `smooth_friction`): the runs' signals
+        // stay bit for bit those of the baseline.
         for (i, vi) in v.iter().enumerate() {
-            self.tau_total[i] += command[i]
+            self.tau_total[i] += self.delivered_torque()[i]
                 - lim.damping[i] * vi
                 - lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh();
         }
@@ -341,15 +355,6 @@ impl Simulator {
                 coulomb
             };
             let v = self.x[nv + j];
-            if let Some(s) = self.torque_sensor.as_mut() {
-                // The impulse taken off, for the link-side reading.
-                let after = if v.abs() * inertia <= dt * hold {
-                    0.0
-                } else {
-                    v - v.signum() * dt * coulomb / inertia
-                };
-                s.motor_side[j] += (v - after) * inertia;
-            }
             if v.abs() * inertia <= dt * hold {
                 self.x[nv + j] = 0.0;
                 if hold_position {
@@ -359,6 +364,10 @@ impl Simulator {
             } else {
                 self.x[nv + j] = v - v.signum() * dt * coulomb / inertia;
                 self.stuck[j] = false;
+            }
+            if let Some(s) = self.torque_sensor.as_mut() {
+                // The impulse taken off, for the link-side reading.
+                s.motor_side[j] += (v - self.x[nv + j]) * inertia;
             }
         }
         Ok(())

@@ -238,13 +238,7 @@ impl Simulator {
     /// The joint torques' reading at the last control tick (or plant
     /// step), when there is a measurement.
     pub fn torque_reading(&self) -> Option<TorqueSample<'_>> {
-        self.torque_sensor
-            .as_ref()
-            .filter(|s| s.time.is_finite())
-            .map(|s| TorqueSample {
-                tau: s.reading.as_slice(),
-                time: s.time,
-            })
+        self.torque_sensor.as_ref().and_then(TorqueSensor::sample)
     }
 
     /// The sensor's settings, when there is one.
@@ -625,18 +619,13 @@ impl Simulator {
     /// last step delivered, less (link side) the plant's friction at the
     /// current velocity and the last step's dry-friction and rotor torques.
     fn read_torques(&mut self) {
-        let Some(sensor) = self.torque_sensor.as_mut() else {
+        let Some(mut sensor) = self.torque_sensor.take() else {
             return;
         };
         let nv = self.model.nv();
         let v = &self.x.as_slice()[nv..2 * nv];
-        let lim = self.model.limits();
-        let viscous = &self.plant.viscous;
-        sensor.read(self.t, |j| {
-            lim.damping[j] * v[j]
-                + lim.friction[j] * (v[j] / super::JOINT_FRICTION_VELOCITY).tanh()
-                + viscous.get(j).map_or(0.0, |b| b * v[j])
-        });
+        sensor.read(self.t, |j| self.smooth_friction(j, v[j]));
+        self.torque_sensor = Some(sensor);
     }
 
     /// Measures the contacts and runs the controller at the current state
@@ -651,10 +640,7 @@ impl Simulator {
             v: &qv[nv..],
             contacts: &self.measurements,
             wrench: self.wrench,
-            joint_torque: self.torque_sensor.as_ref().map(|s| TorqueSample {
-                tau: s.reading.as_slice(),
-                time: s.time,
-            }),
+            joint_torque: self.torque_sensor.as_ref().and_then(TorqueSensor::sample),
         };
         controller
             .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)

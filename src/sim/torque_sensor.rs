@@ -148,6 +148,14 @@ impl TorqueSensor {
         *self = Self::new(self.settings.clone(), self.delivered.len(), self.period);
     }
 
+    /// The last reading, once there is one.
+    pub(crate) fn sample(&self) -> Option<crate::control::TorqueSample<'_>> {
+        self.time.is_finite().then(|| crate::control::TorqueSample {
+            tau: self.reading.as_slice(),
+            time: self.time,
+        })
+    }
+
     /// Whether the reading subtracts the plant's friction (link side).
     pub(crate) fn link_side(&self) -> bool {
         self.settings.kind == TorqueSensing::Link
