@@ -7,8 +7,14 @@
 //!   within 5 % over the pass interiors, and without its tare it is off by
 //!   the payload's weight; it holds 5 % on a stiffer and a rougher table,
 //!   with twice the payload, three times the noise and at 5 N too;
+//! * the tare waits for the arm to be still (an unknown 3 kg payload);
+//! * motor currents read the delivered torque, and a held joint's friction
+//!   biases their force;
+//! * the committed Monte-Carlo studies (docs/robustness/sensorless) are
+//!   reproduced from their seeds;
 //! * the sampled analysis maps the observer's states: its error's pole
-//!   `1 − K dt` is among the loop's multipliers;
+//!   `1 − K dt` is among the loop's multipliers; on the bundled cell it
+//!   leaves the noise out and finds it stable;
 //! * missing, stale and non-finite torques hold the path with a reason;
 //! * a DRC with several laws, or a wrist sensor as well, is refused.
 
@@ -77,12 +83,18 @@ fn the_sensorless_panda_holds_one_over_alpha_within_five_percent_and_needs_its_t
 #[test]
 fn the_sensorless_polish_holds_on_parts_and_plants_it_was_not_tuned_for() {
     // A steel-like table, a rough one, twice the unknown payload, three
-    // times the torque noise, and 5 N: each pass interior within 5 % of 1/α.
+    // times the torque noise, dry joint friction, and 5 N: each pass
+    // interior within 5 % of 1/α.
     for (field, value, target) in [
         ("environment[0].stiffness", "1e6", 10.0),
         ("environment[0].friction", "0.6", 10.0),
         ("plant.payload.mass", "0.6", 10.0),
         ("plant.torque_sensor.noise", "0.15", 10.0),
+        // Dry friction, 2 % of each effort limit, which link-side sensors
+        // do not see: the friction's torques are each joint's own (a
+        // friction impulse on one joint's velocity alone would be a
+        // generalized impulse at the others, read as a force of ~1.6 N).
+        ("plant.coulomb_of_effort", "0.02", 10.0),
         ("drc.law[0].alpha", "0.2", 5.0),
     ] {
         let mut s = common::bundled("polish_panda_sensorless");
@@ -99,6 +111,52 @@ fn the_sensorless_polish_holds_on_parts_and_plants_it_was_not_tuned_for() {
             );
         }
         assert!(summary.completion_time.is_some(), "{field} = {value}");
+    }
+}
+
+#[test]
+fn motor_currents_read_the_delivered_torque_and_a_stuck_joints_friction_biases_the_force() {
+    // Motor-current sensing, noise-free: the reading at each tick is the
+    // torque the actuators delivered over the step before it, the command
+    // of the tick before (ideal actuators).
+    let mut s = common::bundled("polish_panda_sensorless");
+    s.set("plant.torque_sensor.kind", "\"motor_current\"")
+        .unwrap();
+    s.set("plant.torque_sensor.noise", "0").unwrap();
+    s.set("plant.coulomb_of_effort", "0.02").unwrap();
+    let mut cell = s.build().unwrap();
+    let (sim, controller) = cell.parts_mut();
+    sim.start(controller).unwrap();
+    let mut previous = sim.command().to_vec();
+    for _ in 0..300 {
+        sim.step(controller).unwrap();
+        let reading = sim.torque_reading().expect("a motor-current reading");
+        assert!((reading.time - sim.time()).abs() < 1e-12);
+        for (r, c) in reading.tau.iter().zip(&previous) {
+            assert!((r - c).abs() < 1e-12, "t = {}: {r} against {c}", sim.time());
+        }
+        previous = sim.command().to_vec();
+    }
+    // In closed loop, with the Coulomb levels known exactly to the
+    // observer: joints that the pass leaves still hold any friction within
+    // ±their level, which no model of the velocity sees (docs/robustness.md):
+    // the true force settles well above 1/α, never held.
+    let levels = "[1.74, 1.74, 1.74, 1.74, 0.24, 0.24, 0.24]";
+    s.set("drc.force_estimate.friction.coulomb", levels)
+        .unwrap();
+    let (rec, summary) = common::run(&s);
+    let safety = summary.safety.as_ref().unwrap();
+    assert!(safety.hold.is_none(), "{:?}", safety.hold);
+    assert!(summary.completion_time.is_some());
+    let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+    assert!(passes.len() >= 2, "{passes:?}");
+    for p in &passes {
+        let mid = 0.5 * (p.force.0 + p.force.1);
+        assert!(
+            mid > 11.5 && mid < 15.0,
+            "pass {:.2} s: {mid:.3} N",
+            p.start
+        );
     }
 }
 
@@ -270,4 +328,98 @@ fn the_sampled_analysis_maps_the_observers_states_and_finds_its_pole() {
         .filter(|m| (m.z[0] - 0.9).abs() < 1e-6 && m.z[1].abs() < 1e-9)
         .count();
     assert_eq!(at_pole, nv - 1, "multipliers: {:?}", a.multipliers);
+}
+
+/// docs/robustness/sensorless (`scripts/sensorless_study.py`): runs of the
+/// committed Monte-Carlo studies, run again from their seeds with each
+/// cell's recorded overrides, give their rows back exactly; and the
+/// studies say what docs/robustness.md says of them: link-side sensing and
+/// the wrist sensor hold 5 % on every one of the 200 plants, motor
+/// currents on almost none.
+#[test]
+fn the_committed_sensorless_studies_are_reproduced() {
+    use delayref::analysis::montecarlo::{self, report, Shard, Study};
+    let root = common::root();
+    let study = Study::load(&root.join("scenarios/studies/polish_panda_sensorless.toml")).unwrap();
+    for (cell, again, rate) in [
+        ("link", [0, 117], 1.0..=1.0),
+        ("motor_current", [0, 1], 0.0..=0.05),
+        ("wrist", [0, 42], 1.0..=1.0),
+    ] {
+        let dir = root.join("docs/robustness/sensorless").join(cell);
+        let committed = report::read(&dir).unwrap();
+        assert_eq!(committed.runs, 200);
+        let mut s = common::bundled("polish_panda_sensorless");
+        for o in &committed.overrides {
+            match o.split_once(' ').unwrap() {
+                ("--set", pv) => {
+                    let (p, v) = pv.split_once('=').unwrap();
+                    s.set(p, v).unwrap()
+                }
+                ("--unset", p) => s.unset(p).unwrap(),
+                other => panic!("{cell}: override {other:?}"),
+            }
+        }
+        for i in again {
+            let shard = Shard {
+                index: i + 1,
+                count: committed.runs,
+            };
+            let mc = montecarlo::run(&s, &study, (committed.runs, committed.seed, shard), &|| {});
+            assert_eq!(mc.rows.len(), 1);
+            assert_eq!(mc.rows[0], committed.rows[i], "{cell}: run {i}");
+        }
+        let r = report::report(&committed).rate.rate;
+        assert!(rate.contains(&r), "{cell}: success rate {r}");
+    }
+}
+
+/// The tare waits for the arm to be still: an unknown 3 kg payload (the
+/// Panda's rating) makes the arm sag at the start, and a tare taken while
+/// it sags holds that mass's `ΔM q̈` with its weight.
+#[test]
+fn the_tare_waits_for_the_arm_to_be_still() {
+    let mut s = common::bundled("polish_panda_sensorless");
+    s.set("plant.payload.mass", "3.0").unwrap();
+    s.set("plant.torque_sensor.noise", "0").unwrap();
+    let (rec, summary) = common::run(&s);
+    let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+    assert!(passes.len() >= 2 && summary.completion_time.is_some());
+    for p in &passes {
+        assert!(p.force.0 > 9.5 && p.force.1 < 10.5, "still tare: {:?}", p.force);
+    }
+    // Tared at once, as the arm sags: the table held well below 1/α.
+    s.set("drc.force_estimate.tare_speed", "1e300").unwrap();
+    let (rec, _) = common::run(&s);
+    let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
+    assert!(!passes.is_empty());
+    for p in &passes {
+        assert!(p.force.1 < 9.0, "tared while sagging: {:?}", p.force);
+    }
+    let e = common::refusal(
+        common::bundled("polish_panda_sensorless"),
+        &[("drc.force_estimate.tare_speed", "0")],
+    );
+    assert!(e.contains("drc.force_estimate.tare_speed"), "{e}");
+}
+
+/// The sampled analysis of the bundled sensorless cell, payload and noise
+/// as bundled: the noise left out (and said so), a fixed point at every
+/// operating point, stable, with α_max above the configured α.
+#[test]
+fn the_sampled_analysis_of_the_bundled_sensorless_cell_leaves_its_noise_out() {
+    use delayref::analysis::sampled::{self, SampledOptions};
+    let s = common::bundled("polish_panda_sensorless");
+    let r = sampled::analyze(&s.build().unwrap(), &SampledOptions::default()).unwrap();
+    assert!(r.noise_removed);
+    assert!(r.points.iter().all(|p| p.operating_point.is_some()), "{r:?}");
+    assert!(r.stable, "{r:?}");
+    let alpha_max = r.alpha_max.unwrap();
+    assert!(alpha_max > 0.2 && alpha_max < 1.0, "α_max {alpha_max}");
+    // Noise-free already: nothing to leave out.
+    let mut quiet = s.clone();
+    quiet.set("plant.torque_sensor.noise", "0").unwrap();
+    let q = sampled::analyze(&quiet.build().unwrap(), &SampledOptions::default()).unwrap();
+    assert!(!q.noise_removed);
+    assert_eq!(q.alpha_max, r.alpha_max);
 }

@@ -401,7 +401,7 @@ proptest::proptest! {
 fn a_joint_held_by_dry_friction_does_not_creep_in_touch() {
     let root = common::root();
     let mut s = cells::scenario(&root);
-    s.set("plant.coulomb", "4.0").unwrap();
+    s.set("plant.coulomb", "2.0").unwrap();
     s.set("sim.duration", "5.0").unwrap();
     let mut cell = s.build().unwrap();
     let (sim, controller) = cell.parts_mut();

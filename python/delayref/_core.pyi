@@ -321,7 +321,9 @@ class Scenario:
         """The resolved [plant] (defaults without one): urdf, own_urdf,
         mass_scale, link_mass_scale, payload (frame, mass, com, inertia 3x3, or
         None), joint_stops, and per joint coulomb, viscous, armature; stiction,
-        torque_latency, torque_bandwidth, torque_noise, seed, servo (bool)."""
+        torque_latency, torque_bandwidth, torque_noise, seed, servo (bool), and
+        torque_sensor ([plant.torque_sensor]: kind "link" or "motor_current",
+        noise, bias per joint, bandwidth or None, seed; or None)."""
     def model(self) -> Model:
         """The controller's model (the URDF with [tool] mounted)."""
     def plant_model(self) -> Model:

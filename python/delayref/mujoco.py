@@ -96,6 +96,16 @@ The model
 * Torques go in through ``qfrc_applied``. Each contact's normal force comes
   from ``mj_contactForce`` (contact frame, first component, ≥ 0) and is
   summed per environment object.
+* **Measured joint torques** (``[drc.force_estimate]``): the controller's
+  observer reads, at each tick, the torque ``qfrc_applied`` held over the
+  last step, as delayref's ``[plant.torque_sensor]`` reads the delivered
+  torque. Link side (the default, and a perfect one without
+  ``[plant.torque_sensor]``, as in delayref) it is less the joints' damping
+  at the tick's velocity and the rotors' ``armature × q̈`` over the last
+  step (MuJoCo's ``dof_damping``, which holds ``plant.viscous``, and
+  ``dof_armature``); motor currents read it as it is. Then the sensor's
+  bias, first-order lag and white noise: NumPy's ``default_rng(seed)``,
+  the same σ as delayref's but other draws (:class:`_TorqueSensor`).
 """
 
 from __future__ import annotations
@@ -690,6 +700,38 @@ class _Actuators:
         return self.output
 
 
+class _TorqueSensor:
+    """``[plant.torque_sensor]`` on the MuJoCo plant (module docs, "Measured
+    joint torques"): `spec` is ``Scenario.plant()["torque_sensor"]`` (None:
+    a perfect link-side sensor), `period` the control period."""
+
+    def __init__(self, spec, plant: "Plant", period: float):
+        spec = spec or {"kind": "link", "noise": 0.0, "bias": None, "bandwidth": None, "seed": 0}
+        n = len(plant.dof)
+        self.link = spec["kind"] == "link"
+        self.damping = np.asarray(plant.model.dof_damping[plant.dof], dtype=float)
+        self.armature = np.asarray(plant.model.dof_armature[plant.dof], dtype=float)
+        self.bias = np.zeros(n) if spec["bias"] is None else np.asarray(spec["bias"], dtype=float)
+        f = spec["bandwidth"]
+        self.gain = 1.0 if f is None else 1.0 - math.exp(-2.0 * math.pi * f * period)
+        self.noise = float(spec["noise"])
+        self.rng = np.random.default_rng(int(spec["seed"]))
+        self.filtered: Optional[np.ndarray] = None
+
+    def read(self, applied, v, v_before, dt: float) -> np.ndarray:
+        """The reading at a tick: `applied` held over the last step of `dt`,
+        the joint velocities `v` now and `v_before` at that step's start."""
+        x = np.array(applied, dtype=float)
+        if self.link:
+            x -= self.damping * v + self.armature * (v - v_before) / dt
+        x += self.bias
+        if self.filtered is None:
+            self.filtered = x
+        self.filtered = self.filtered + self.gain * (x - self.filtered)
+        z = self.rng.standard_normal(len(x)) if self.noise > 0.0 else 0.0
+        return self.filtered + self.noise * z
+
+
 def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[str] = None) -> Result:
     """Runs the scenario's controller against MuJoCo (see the module docs)."""
     robot = scenario.robot()
@@ -710,13 +752,22 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
     for name in plant.stiffness:
         cols[f"F_{name}"] = []
         cols[f"depth_{name}"] = []
-    actuators = _Actuators(scenario.plant(), robot["dt"])
+    plant_spec = scenario.plant()
+    actuators = _Actuators(plant_spec, robot["dt"])
+    sensor = None
+    if scenario.get("drc.force_estimate") is not None:
+        sensor = _TorqueSensor(plant_spec["torque_sensor"], plant, steps * robot["dt"])
+    applied, v_before = np.zeros(nv), plant.v
     held: List[float] = []
     t = 0.0
     for k in range(ticks + 1):
         forces = plant.contact_forces()
         q, v = plant.q, plant.v
-        tau = ctrl.step(t, q, v, forces)
+        if sensor is None:
+            tau = ctrl.step(t, q, v, forces)
+        else:
+            measured = sensor.read(applied, v, v_before, robot["dt"])
+            tau = ctrl.step(t, q, v, forces, tau_measured=measured, tau_time=t)
         s = ctrl.signals()
         cols["t"].append(t)
         for j in range(nv):
@@ -740,7 +791,9 @@ def cosimulate(scenario, duration: Optional[float] = None, save_xml: Optional[st
         for _ in range(steps):
             # The actuators' delay line (delayref's sim::plant): the
             # command of `lag` steps ago, the first one until then.
-            plant.step(actuators.step(tau))
+            v_before = plant.v
+            applied = actuators.step(tau)
+            plant.step(applied)
         t = (k + 1) * steps * robot["dt"]
     signals = {k: np.asarray(v, dtype=float) for k, v in cols.items()}
     summary = _summary(signals, plant, nv, robot, scenario.get("drc.mode") != "scalar", np.asarray(held))

@@ -124,6 +124,22 @@ pub(crate) fn plant_dict<'py>(
     d.set_item("torque_noise", s.torque_noise)?;
     d.set_item("seed", s.seed)?;
     d.set_item("servo", s.servo.is_some())?;
+    match &s.torque_sensor {
+        None => d.set_item("torque_sensor", py.None())?,
+        Some(t) => {
+            let td = PyDict::new(py);
+            let kind = match t.kind {
+                delayref::sim::TorqueSensing::Link => "link",
+                delayref::sim::TorqueSensing::MotorCurrent => "motor_current",
+            };
+            td.set_item("kind", kind)?;
+            td.set_item("noise", t.noise)?;
+            td.set_item("bias", per_joint(&t.bias))?;
+            td.set_item("bandwidth", t.bandwidth)?;
+            td.set_item("seed", t.seed)?;
+            d.set_item("torque_sensor", td)?;
+        }
+    }
     Ok(d)
 }
 

@@ -77,6 +77,7 @@ pub(crate) fn write_study(
     }
     let mc = MonteCarlo {
         scenario: name.unwrap_or_else(|| s.path.display().to_string()),
+        overrides: montecarlo::overrides_of(s),
         fields: st.vary.iter().map(|v| v.field.clone()).collect(),
         law_contacts,
         success: st.success,

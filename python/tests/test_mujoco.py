@@ -410,3 +410,71 @@ def test_links_under_a_plane_table_collide_with_every_object_but_that_plane():
     # Out of contact at the start: the plane's bit is the one that decides.
     plant.update_contacts(0.0)
     assert int(plant.model.geom_conaffinity[table]) == 4
+
+
+def _pass_interiors(sig, speed=0.05, settle=0.5):
+    """Normal forces over each raster pass along x, from `settle` s after
+    it starts: the reference moving at the pass speed, in touch."""
+    t, f = sig["t"], sig["F_table"]
+    vx, vy = np.gradient(sig["xd_x"], t), np.gradient(sig["xd_y"], t)
+    on = (np.abs(vx) > 0.999 * speed) & (np.abs(vy) < 1e-6) & (f > 0)
+    out, k, n = [], 0, len(t)
+    while k < n:
+        if not on[k]:
+            k += 1
+            continue
+        a = k
+        while k < n and on[k]:
+            k += 1
+        if t[k - 1] - t[a] >= 1.0:
+            out.append(f[a:k][t[a:k] >= t[a] + settle])
+    return out
+
+
+def test_the_sensorless_polish_holds_under_mujoco_from_the_torques_it_applies():
+    """scenarios/polish_panda_sensorless.toml co-simulated: the controller's
+    only force is its estimate from the torques MuJoCo is given
+    (qfrc_applied, link side, with the scenario's 0.05 N·m of noise), on a
+    plant with the payload and the viscous friction its model does not
+    know. Every pass sample within 5 % of 1/α, nothing held; and without
+    the tare the payload's weight (0.3 kg, 2.9 N) reads as a pull the law
+    pushes against: MuJoCo's contact force is not what the law sees."""
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_panda_sensorless.toml")
+    r = dm.cosimulate(s)
+    assert r.summary["safety"]["hold"] is None, r.summary["safety"]
+    passes = _pass_interiors(r.signals)
+    assert len(passes) == 3, [len(p) for p in passes]
+    for p in passes:
+        assert 9.5 < p.min() and p.max() < 10.5, (p.min(), p.max())
+    s.set("drc.force_estimate.tare_samples", 0)
+    untared = _pass_interiors(dm.cosimulate(s).signals)
+    for p in untared:
+        assert abs(p.mean() - (10.0 + 0.3 * 9.81)) < 0.5, p.mean()
+
+
+def test_the_torque_reading_is_the_applied_torque_less_damping_and_rotor():
+    """dm._TorqueSensor against its definition, on the sensorless Panda's
+    MuJoCo plant with armature: link side, the applied torque less
+    dof_damping × q̇ and dof_armature × q̈ over the step; motor currents,
+    the applied torque itself; with a bias and a 20 Hz lag, the lag's
+    first-order step from the first reading."""
+    s = delayref.Scenario.load(ROOT / "scenarios" / "polish_panda_sensorless.toml")
+    s.set("plant.armature", 0.2)
+    plant = dm.build(s)
+    nv = len(plant.dof)
+    assert np.all(plant.model.dof_damping[plant.dof] >= 0.3)
+    applied = np.linspace(1.0, 7.0, nv)
+    v0, v1 = np.full(nv, 0.1), np.full(nv, 0.3)
+    spec = {"kind": "link", "noise": 0.0, "bias": None, "bandwidth": None, "seed": 0}
+    link = dm._TorqueSensor(spec, plant, 1e-3).read(applied, v1, v0, 1e-3)
+    damping = plant.model.dof_damping[plant.dof]
+    want = applied - damping * 0.3 - 0.2 * (0.2 / 1e-3)
+    assert np.allclose(link, want, rtol=0, atol=1e-12)
+    motor = dm._TorqueSensor({**spec, "kind": "motor_current"}, plant, 1e-3)
+    assert np.array_equal(motor.read(applied, v1, v0, 1e-3), applied)
+    lagged = dm._TorqueSensor({**spec, "kind": "motor_current", "bias": [0.5] * nv, "bandwidth": 20.0}, plant, 1e-3)
+    first = lagged.read(applied, v1, v0, 1e-3)
+    assert np.allclose(first, applied + 0.5, atol=1e-12)
+    second = lagged.read(np.zeros(nv), v1, v0, 1e-3)
+    g = 1.0 - np.exp(-2.0 * np.pi * 20.0 * 1e-3)
+    assert np.allclose(second, (applied + 0.5) + g * (0.5 - (applied + 0.5)), atol=1e-12)

@@ -62,13 +62,11 @@ def test_a_stale_entry_is_reported():
 REFUSED_EXAMPLES = {
     "robot.lock": ("robot.lock.shoulder_pan_joint", 0.0),
     "drc.sensor": ("drc.sensor.lowpass", 100.0),
-    "drc.force_estimate": ("drc.force_estimate.gain", 50.0),
     "plant.coulomb": ("plant.coulomb", 0.5),
     "plant.coulomb_of_effort": ("plant.coulomb_of_effort", 0.01),
     "plant.stiction": ("plant.stiction", 1.5),
     "plant.torque_noise": ("plant.torque_noise", 0.1),
     "plant.servo": ("plant.servo.rate", 500.0),
-    "plant.torque_sensor": ("plant.torque_sensor.noise", 0.05),
     "sensor": ("sensor.noise_force", 0.1),
 }
 

@@ -718,6 +718,7 @@ impl CellBuilder {
             DrcError::ForceEstimate(f) => FieldPath::key(match f {
                 crate::drc::EstimateFault::UnknownContact(_) => "contact",
                 crate::drc::EstimateFault::Frame(_) => "frame",
+                crate::drc::EstimateFault::TareSpeed(_) => "tare_speed",
                 crate::drc::EstimateFault::Observer(o) => match o {
                     crate::force_estimate::ObserverError::Gain { .. } => "gain",
                     crate::force_estimate::ObserverError::Friction { .. } => "friction",

@@ -168,6 +168,9 @@ pub enum EstimateFault {
     /// A wrist sensor is the force signal too.
     #[error("a wrist sensor is the force signal already: give one of the two")]
     WithSensor,
+    /// The tare's speed is not finite and positive.
+    #[error("tare speed {0} rad/s: must be finite and positive")]
+    TareSpeed(f64),
 }
 
 /// Builds a [`DrcController`]. Start from [`DrcController::builder`].
@@ -699,6 +702,9 @@ fn estimating(
     }
     if laws[contact].is_none() {
         return Err(EstimateFault::NoLaw(config.contact.clone()));
+    }
+    if !(config.tare_speed.is_finite() && config.tare_speed > 0.0) {
+        return Err(EstimateFault::TareSpeed(config.tare_speed));
     }
     let normal = directional_normal(mode);
     Ok(Estimating::new(

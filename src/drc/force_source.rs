@@ -85,9 +85,12 @@ impl ForceSensing {
 ///   Panda's, the iiwa's), which see none of the gear's; torques from motor
 ///   currents need the gear's friction here;
 /// * a tare of [`RECOMMENDED_ESTIMATE_TARE`] readings at the start pose,
-///   after the observer has settled (`5/K`): a payload or a link mass the
-///   model does not know reads as a force (0.3 kg is 2.9 N) until it is
-///   taken off;
+///   after the observer has settled (`5/K`) and while the arm is still
+///   (every joint slower than [`RECOMMENDED_TARE_SPEED`]): a payload or a
+///   link mass the model does not know reads as a force (0.3 kg is 2.9 N)
+///   until it is taken off, and while the arm still sags under it the
+///   reading holds that mass's `ΔM q̈` too (3 kg unknown, tared as it
+///   sagged, read 1.7 N in free air);
 /// * the point at the frame's origin, and the normal as for the wrist
 ///   sensor: the directional delay's normal, or the force's magnitude.
 #[derive(Clone, Debug, PartialEq)]
@@ -105,6 +108,9 @@ pub struct ForceEstimation {
     /// Readings averaged for the tare at the start pose, out of contact
     /// (0: none).
     pub tare_samples: usize,
+    /// The tare counts only readings at which every joint is slower than
+    /// this, rad/s or m/s; a faster one starts the tare's readings again.
+    pub tare_speed: f64,
     /// The damping `λ` of the Jacobian's pseudo-inverse: it biases the
     /// force by `λ²/(σ² + λ²)` along a direction of singular value `σ`
     /// (m), so it stays far below an arm's `σ` (1e-5: 1e-8 at σ = 0.1 m).
@@ -124,6 +130,11 @@ pub const RECOMMENDED_OBSERVER_GAIN: f64 = 100.0;
 /// [`ForceEstimation`]'s default tare: readings averaged at the start pose.
 pub const RECOMMENDED_ESTIMATE_TARE: usize = 100;
 
+/// [`ForceEstimation`]'s default joint speed below which the tare takes
+/// its readings, rad/s: 1 mm/s at half a metre's lever. Choose it above
+/// the arm's velocity noise, or the tare waits.
+pub const RECOMMENDED_TARE_SPEED: f64 = 2e-3;
+
 impl ForceEstimation {
     /// An estimate of contact `contact`'s force at the origin of `frame`,
     /// with the defaults.
@@ -135,6 +146,7 @@ impl ForceEstimation {
             gain: RECOMMENDED_OBSERVER_GAIN,
             friction: ObserverFriction::default(),
             tare_samples: RECOMMENDED_ESTIMATE_TARE,
+            tare_speed: RECOMMENDED_TARE_SPEED,
             damping: 1e-5,
             normal: None,
         }
@@ -362,6 +374,13 @@ impl Estimating {
             return Ok(Sensed::Taring);
         }
         if self.tared < c.tare_samples {
+            if input.v.iter().any(|v| v.abs() >= c.tare_speed) {
+                // Still moving (settling under a load the model does not
+                // know): the readings so far are not the load's alone.
+                self.tared = 0;
+                self.tare_sum = Vector3::zeros();
+                return Ok(Sensed::Taring);
+            }
             self.tare_sum += force;
             self.tared += 1;
             return Ok(Sensed::Taring);

@@ -63,7 +63,7 @@ pub use contact_name::UnknownContact;
 pub use controller::{DrcController, DrcSignals, SafetyReport, SetLawError};
 pub use force_source::{
     ForceEstimation, ForceSensing, RECOMMENDED_ESTIMATE_TARE, RECOMMENDED_OBSERVER_GAIN,
-    RECOMMENDED_SENSOR_LOWPASS_HZ,
+    RECOMMENDED_SENSOR_LOWPASS_HZ, RECOMMENDED_TARE_SPEED,
 };
 pub use reference::DelayMode;
 pub use safety::{

@@ -800,6 +800,7 @@ impl Scenario {
         e.gain = fe.gain.unwrap_or(e.gain);
         e.friction = fe.friction.clone().unwrap_or(e.friction);
         e.tare_samples = fe.tare_samples.unwrap_or(e.tare_samples);
+        e.tare_speed = fe.tare_speed.unwrap_or(e.tare_speed);
         e.normal = fe.normal.map(v3);
         Ok(Some(e))
     }

@@ -737,6 +737,10 @@ pub struct ForceEstimateSpec {
     /// [`RECOMMENDED_ESTIMATE_TARE`](crate::drc::RECOMMENDED_ESTIMATE_TARE); 0: none).
     #[serde(default)]
     pub tare_samples: Option<usize>,
+    /// The joint speed below which the tare takes its readings, rad/s
+    /// (default [`RECOMMENDED_TARE_SPEED`](crate::drc::RECOMMENDED_TARE_SPEED)).
+    #[serde(default)]
+    pub tare_speed: Option<f64>,
     /// Contact normal, world (default: `drc.normal`, else the force's direction).
     #[serde(default)]
     pub normal: Option<[f64; 3]>,

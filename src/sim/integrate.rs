@@ -92,13 +92,12 @@ impl Simulator {
             return;
         };
         sensor.delivered.copy_from(self.delivered_torque());
-        if !sensor.link_side() {
-            return;
-        }
-        for j in 0..nv {
-            let a = self.plant.armature.get(j).copied().unwrap_or(0.0);
-            let qdd = (self.x[nv + j] - sensor.v_start[j]) / dt;
-            sensor.motor_side[j] = sensor.motor_side[j] / dt + a * qdd;
+        if sensor.link_side() {
+            for j in 0..nv {
+                let a = self.plant.armature.get(j).copied().unwrap_or(0.0);
+                let qdd = (self.x[nv + j] - sensor.v_start[j]) / dt;
+                sensor.motor_side[j] = sensor.motor_side[j] / dt + a * qdd;
+            }
         }
         self.torque_sensor = Some(sensor);
     }
@@ -328,46 +327,6 @@ impl Simulator {
         } else {
             for i in 0..nv {
                 self.x[i] += dt * self.x[nv + i];
-            }
-        }
-        Ok(())
-    }
-
-    /// The plant's dry friction over one step, as an impulse on each
-    /// joint's velocity (Karnopp's model, the mass matrix's diagonal for
-    /// each joint's inertia): a joint sticks when the friction impulse can
-    /// stop it (the breakaway level while it was stuck, the Coulomb level
-    /// while it slid), and otherwise slides with the Coulomb impulse taken
-    /// off. `hold_position`: the step has moved `q` already (RK4), so a
-    /// sticking joint goes back to where the step started.
-    pub(super) fn dry_friction(&mut self, dt: f64, hold_position: bool) -> Result<(), SimError> {
-        if self.plant.coulomb.is_empty() {
-            return Ok(());
-        }
-        let nv = self.model.nv();
-        let m = dynamics::crba(&self.model, &mut self.data, &self.x.as_slice()[..nv])?;
-        for j in 0..nv {
-            let inertia = m[(j, j)] + self.plant.armature.get(j).copied().unwrap_or(0.0);
-            let coulomb = self.plant.coulomb[j];
-            let hold = if self.stuck[j] {
-                coulomb * self.plant.stiction
-            } else {
-                coulomb
-            };
-            let v = self.x[nv + j];
-            if v.abs() * inertia <= dt * hold {
-                self.x[nv + j] = 0.0;
-                if hold_position {
-                    self.x[j] = self.q_start[j];
-                }
-                self.stuck[j] = coulomb > 0.0;
-            } else {
-                self.x[nv + j] = v - v.signum() * dt * coulomb / inertia;
-                self.stuck[j] = false;
-            }
-            if let Some(s) = self.torque_sensor.as_mut() {
-                // The impulse taken off, for the link-side reading.
-                s.motor_side[j] += (v - self.x[nv + j]) * inertia;
             }
         }
         Ok(())

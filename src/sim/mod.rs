@@ -20,8 +20,9 @@
 //! with `b` the URDF damping and `f_c,joint` the URDF friction
 //! (`v_ε` = [`JOINT_FRICTION_VELOCITY`]). [`PlantSettings`] adds what the
 //! controller does not know ([`plant`]): `(M + diag(armature)) q̈`, viscous
-//! friction, dry friction with stiction as a per-joint impulse after each
-//! step (Karnopp: a joint sticks while the impulse can hold it), the
+//! friction, dry friction with stiction as joint impulses after each step
+//! (Karnopp's law, the joints coupled through `M`: a joint sticks while
+//! its impulse can hold it; `dry_friction.rs`), the
 //! actuators' latency, bandwidth and noise between `τ` and the plant, and
 //! the joint stops, applied after each step (on by default).
 //!
@@ -101,6 +102,7 @@
 //! * `error.rs`: [`SimError`];
 //! * `simulator.rs`: the [`Simulator`], its state and its control ticks;
 //! * `integrate.rs`: the plant's equations of motion and the integrators;
+//! * `dry_friction.rs`: the joints' coupled stick-slip friction over a step;
 //! * `plant.rs`: [`PlantModel`], [`PlantSettings`] and the actuators;
 //! * `servo.rs`: [`ServoSettings`], a position-controlled arm's servo;
 //! * `sensor.rs`: [`SensorSettings`], a wrist force/torque sensor;
@@ -110,6 +112,7 @@
 //!   ([`Simulator::visit_tick_state`]), for the sampled analysis;
 //! * `recorder.rs`: observers and the [`Recorder`].
 
+mod dry_friction;
 mod error;
 mod integrate;
 pub mod plant;

@@ -69,6 +69,8 @@ pub struct Simulator {
     pub(super) stuck: Vec<bool>,
     /// `q` at the start of the current step (dry friction holds it there).
     pub(super) q_start: DVector<f64>,
+    /// The dry friction's buffers.
+    pub(super) dry: super::dry_friction::DryFriction,
     /// `M + diag(armature)` and its factor, with armature (in touch: the
     /// implicit step's `M + diag(armature) + h D`).
     pub(super) mass: DMatrix<f64>,
@@ -151,6 +153,7 @@ impl Simulator {
             at_stop: vec![0; nv],
             stuck: vec![false; nv],
             q_start: DVector::zeros(nv),
+            dry: super::dry_friction::DryFriction::new(nv),
             mass: DMatrix::zeros(nv, nv),
             mass_factor: DMatrix::zeros(nv, nv),
             mass_plain: DMatrix::zeros(nv, nv),
@@ -269,6 +272,28 @@ impl Simulator {
     /// The plant's settings.
     pub fn plant(&self) -> &PlantSettings {
         &self.plant
+    }
+
+    /// Turns every noise source off (σ = 0): the actuators', the wrist
+    /// sensor's and the joint-torque sensor's, their other effects (bias,
+    /// lag, latency) kept. Returns whether any was on. Takes effect from
+    /// the next [`start`](Self::start) or reset. The sampled analysis
+    /// linearises the noise-free loop: noise disturbs the loop and is not
+    /// part of its dynamics, and a map that draws new noise at each
+    /// period has no fixed point.
+    pub fn silence_noise(&mut self) -> bool {
+        let mut any = self.plant.torque_noise > 0.0;
+        self.plant.torque_noise = 0.0;
+        if let Some(s) = self.sensor.as_mut() {
+            any |= s.settings.noise_force > 0.0 || s.settings.noise_torque > 0.0;
+            s.settings.noise_force = 0.0;
+            s.settings.noise_torque = 0.0;
+        }
+        if let Some(s) = self.torque_sensor.as_mut() {
+            any |= s.settings.noise > 0.0;
+            s.settings.noise = 0.0;
+        }
+        any
     }
 
     /// The joint stops reached since the run started.

@@ -173,6 +173,9 @@ impl Row {
 pub struct MonteCarlo {
     /// The scenario file.
     pub scenario: String,
+    /// The scenario's overrides before the study's draws, as command-line
+    /// words (`--set PATH=VALUE`, `--unset PATH`), in order.
+    pub overrides: Vec<String>,
     /// The study's varied fields.
     pub fields: Vec<String>,
     /// The contacts with a law, in the rows' force order.
@@ -249,6 +252,7 @@ pub fn run(
         .collect();
     MonteCarlo {
         scenario: scenario.path.display().to_string(),
+        overrides: overrides_of(scenario),
         fields: study.vary.iter().map(|v| v.field.clone()).collect(),
         law_contacts,
         success: study.success,
@@ -256,6 +260,16 @@ pub fn run(
         runs,
         rows,
     }
+}
+
+/// The scenario's overrides as command-line words, for the study's record
+/// and the command that repeats a run.
+pub fn overrides_of(scenario: &Scenario) -> Vec<String> {
+    scenario
+        .overrides()
+        .iter()
+        .map(ToString::to_string)
+        .collect()
 }
 
 /// Run `index` of a study seeded with `seed`, in the calling thread (a

@@ -270,6 +270,7 @@ pub fn write(mc: &MonteCarlo, dir: &Path) -> Result<Written, ReportError> {
     let meta = dir.join(META);
     let json = serde_json::json!({
         "scenario": mc.scenario,
+        "overrides": mc.overrides,
         "fields": mc.fields,
         "law_contacts": mc.law_contacts,
         "force_tolerance": mc.success.force_tolerance,
@@ -312,6 +313,12 @@ pub fn read(dir: &Path) -> Result<MonteCarlo, ReportError> {
             .collect()
     };
     let (fields, law_contacts) = (strings("fields")?, strings("law_contacts")?);
+    // A folder written before overrides were recorded has none.
+    let overrides = if meta.get("overrides").is_some() {
+        strings("overrides")?
+    } else {
+        Vec::new()
+    };
     let number = |k: &str| {
         meta[k]
             .as_f64()
@@ -336,6 +343,7 @@ pub fn read(dir: &Path) -> Result<MonteCarlo, ReportError> {
     let rows = parse_rows(body, (fields.len(), law_contacts.len()), &rows_path)?;
     Ok(MonteCarlo {
         scenario: mc_meta.0,
+        overrides,
         fields,
         law_contacts,
         success: mc_meta.1,
@@ -357,6 +365,7 @@ pub fn merge(dirs: &[&Path]) -> Result<MonteCarlo, ReportError> {
         .ok_or_else(|| ReportError::Merge("no folder to merge".into()))?;
     for (p, d) in parts.iter().zip(dirs).skip(1) {
         let same = p.scenario == first.scenario
+            && p.overrides == first.overrides
             && p.fields == first.fields
             && p.law_contacts == first.law_contacts
             && p.success == first.success
@@ -364,7 +373,7 @@ pub fn merge(dirs: &[&Path]) -> Result<MonteCarlo, ReportError> {
             && p.runs == first.runs;
         if !same {
             return Err(ReportError::Merge(format!(
-                "{} is not a shard of the study in {} (scenario, fields, tolerances, seed or run count differ)",
+                "{} is not a shard of the study in {} (scenario, overrides, fields, tolerances, seed or run count differ)",
                 d.display(),
                 dirs[0].display()
             )));
@@ -409,6 +418,9 @@ fn write_report(mc: &MonteCarlo, r: &Report, dir: &Path) -> Result<Vec<PathBuf>,
         100.0 * mc.success.force_tolerance,
         mc.success.completion_factor
     );
+    if !mc.overrides.is_empty() {
+        md += &format!("The scenario with `{}`.\n\n", mc.overrides.join(" "));
+    }
     md += &format!(
         "**Success rate {:.1} %** ({} of {}), 95 % Wilson interval [{:.1} %, {:.1} %].\n\n",
         100.0 * r.rate.rate,
@@ -428,10 +440,15 @@ fn write_report(mc: &MonteCarlo, r: &Report, dir: &Path) -> Result<Vec<PathBuf>,
     for (run, seed, why) in &r.failures {
         let row = &mc.rows[mc.rows.iter().position(|x| x.run == *run).unwrap_or(0)];
         let sets: Vec<String> = mc
-            .fields
+            .overrides
             .iter()
-            .zip(&row.values)
-            .map(|(f, v)| format!("--set {f}={v}"))
+            .cloned()
+            .chain(
+                mc.fields
+                    .iter()
+                    .zip(&row.values)
+                    .map(|(f, v)| format!("--set {f}={v}")),
+            )
             .collect();
         md += &format!(
             "* run {run} (seed {seed}): {why}. Reproduce: `delayref run {} {}`\n",

@@ -36,7 +36,12 @@
 //!
 //! # The operating point
 //!
-//! The cell is first simulated as configured (module `operating`). A
+//! The cell is first simulated as configured (module `operating`), with
+//! its noise left out (the actuators', the wrist sensor's, the joint
+//! torques': [`Simulator::silence_noise`](crate::sim::Simulator::silence_noise),
+//! and the report says so): noise disturbs the loop but is not part of
+//! its dynamics, and a map that draws new noise each period has no fixed
+//! point. A
 //! polishing pass is not at rest: its chatter happens while the tool
 //! slides, where friction's slope across the slip is `μF_n/|v|` and its
 //! coupling to the normal force is `μ`, not the steep stick of a tool at
@@ -291,6 +296,9 @@ pub struct SampledReport {
     pub run: Option<TraceStats>,
     /// Whether the run settles by that criterion.
     pub run_settles: bool,
+    /// The cell had noise (actuators, wrist sensor, joint torques): the
+    /// run and the map are of the noise-free loop.
+    pub noise_removed: bool,
     /// Map evaluations made.
     pub evaluations: u64,
 }
@@ -366,6 +374,7 @@ pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, S
             run.limit_cycle()
         },
         run_settles,
+        noise_removed: run.noise_removed,
         run: run.stats,
         points,
         deciding,

@@ -46,12 +46,16 @@ pub(super) struct Run {
     pub stats: Option<TraceStats>,
     /// The run failed at its end (diverged, refused): the error.
     pub failure: Option<crate::sim::SimError>,
+    /// The cell had noise, which the run and the map leave out
+    /// ([`Simulator::silence_noise`](crate::sim::Simulator::silence_noise)).
+    pub noise_removed: bool,
 }
 
 impl Run {
     /// Simulates `cell` from its initial state, keeping about 64 cells along the way.
     pub(super) fn simulate(cell: &Cell, alpha: f64) -> Result<Self, SampledError> {
         let mut cell = cell.clone();
+        let noise_removed = cell.simulator_mut().silence_noise();
         cell.reset()?;
         let judged = judged_contact(&cell);
         let n = cell.simulator().control_ticks() as usize;
@@ -94,6 +98,7 @@ impl Run {
             ticks,
             snapshots,
             failure,
+            noise_removed,
         })
     }
 

@@ -90,6 +90,12 @@ fn text(r: &SampledReport, out: &mut dyn Write) -> Result<(), CliError> {
         "sampled-loop analysis: the map of one control period ({} ms), as the simulator runs it",
         r.period * 1e3
     )?;
+    if r.noise_removed {
+        writeln!(
+            out,
+            "noise left out (actuators, wrist sensor, joint torques): the run and the map are of the noise-free loop"
+        )?;
+    }
     let run = match (&r.run, r.run_settles) {
         (Some(s), settles) => format!(
             "the run as configured {}: chatter {:.4}, out of contact {:.2} %, peak {:.3} N",
