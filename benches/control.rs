@@ -2,7 +2,10 @@
 //! loop — on the 6- and 7-DOF arms with each inner loop:
 //! `control/drc_tick/<robot>/<loop>` (`_estimate`: the force from the
 //! joint torques' momentum observer; `_approach`: with the approach's
-//! slowdown); and the surface-normal delay's
+//! slowdown); `control/estimate_interleaved/<robot>/<loop>`, the estimate's
+//! tick and the exact forces' tick in turn, which prints the per-sample
+//! ratio of the two (the machine's drift, ±30 % and more between runs here,
+//! falls on both); and the surface-normal delay's
 //! reference on a surface path, `control/surface_split/<surface>` (the
 //! analytic cylinder, and the same cylinder projected as a height field).
 //! Run with `cargo bench --bench control`.
@@ -125,6 +128,12 @@ fn bench(c: &mut Criterion) {
                 force: Vector3::z() * 4.0,
             }];
             let measured: Vec<f64> = (0..model.nv()).map(|i| 2.0 - 0.5 * i as f64).collect();
+            interleaved(
+                c,
+                &format!("{name}/{loop_name}"),
+                [plain.clone(), estimating.clone()],
+                (&home, &v, &touch, &measured),
+            );
             for (suffix, mut drc) in [
                 ("", plain),
                 ("_estimate", estimating),
@@ -170,6 +179,81 @@ fn bench(c: &mut Criterion) {
             }
         }
     }
+}
+
+/// The estimate's tick (`drcs[1]`) and the exact forces' (`drcs[0]`) in
+/// turn, one each per iteration, each timed alone: the bench's time is
+/// the estimate's, and each sample's ratio of the two is printed as the
+/// median and 10th–90th percentiles.
+fn interleaved(
+    c: &mut Criterion,
+    name: &str,
+    mut drcs: [DrcController; 2],
+    (q, v, touch, measured): (&[f64], &[f64], &[ContactMeasurement], &[f64]),
+) {
+    use std::time::Instant;
+    let nv = q.len();
+    let mut states: Vec<Vec<f64>> = drcs
+        .iter()
+        .map(|d| {
+            let mut s = vec![0.0; d.state_len()];
+            d.initial_state(q, &mut s);
+            s
+        })
+        .collect();
+    let mut rates: Vec<Vec<f64>> = states.iter().map(|s| vec![0.0; s.len()]).collect();
+    let mut tau = DVector::zeros(nv);
+    let reading = delayref::control::TorqueSample {
+        tau: measured,
+        time: 0.8,
+    };
+    let input = ControlInput {
+        t: 0.8,
+        q,
+        v,
+        contacts: touch,
+        wrench: None,
+        joint_torque: Some(reading),
+    };
+    // Past the estimate's settling (5/K), to its steady tick.
+    for _ in 0..100 {
+        for (k, d) in drcs.iter_mut().enumerate() {
+            d.update(&input, &states[k], &mut tau, &mut rates[k])
+                .unwrap();
+        }
+    }
+    let ratios = std::cell::RefCell::new(Vec::new());
+    c.bench_function(&format!("control/estimate_interleaved/{name}"), |b| {
+        b.iter_custom(|iters| {
+            let mut spent = [Duration::ZERO; 2];
+            for _ in 0..iters {
+                for (k, d) in drcs.iter_mut().enumerate() {
+                    let start = Instant::now();
+                    d.update(black_box(&input), &states[k], &mut tau, &mut rates[k])
+                        .unwrap();
+                    spent[k] += start.elapsed();
+                    black_box(tau[0]);
+                }
+            }
+            ratios
+                .borrow_mut()
+                .push(spent[1].as_secs_f64() / spent[0].as_secs_f64().max(1e-12));
+            spent[1]
+        })
+    });
+    let mut r = ratios.into_inner();
+    if r.len() > 2 {
+        r.sort_by(f64::total_cmp);
+        let at = |p: f64| r[((r.len() - 1) as f64 * p).round() as usize];
+        eprintln!(
+            "control/estimate_interleaved/{name}: estimate / exact = {:.2}× median ({:.2}–{:.2}×, 10th–90th percentile of {} samples)",
+            at(0.5),
+            at(0.1),
+            at(0.9),
+            r.len()
+        );
+    }
+    states.clear();
 }
 
 /// The split reference of a raster-like move on the bundled cylinder,

@@ -30,9 +30,10 @@
 //! (rad/s) in discrete time, stable for `0 < K dt < 2`
 //! (`tests/force_estimate.rs` checks the form to 1e-9).
 //!
-//! `p` and `Cᵀ q̇` come from one O(n) pass ([`dynamics::momentum_terms`]:
-//! the subtrees' spatial momenta, `(Cᵀ q̇)ᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`), exact, with
-//! no difference quotient; `g` from RNEA's gravity pass.
+//! `p`, `Cᵀ q̇` and `g` come from one O(n) pass ([`dynamics::momentum_terms`]:
+//! the subtrees' spatial momenta, `(Cᵀ q̇)ᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`, and
+//! gravity's wrenches in the same sweeps), exact, with no difference
+//! quotient; the contact force's Jacobian uses that pass's placements.
 //!
 //! # The contact force
 //!
@@ -215,6 +216,8 @@ pub struct MomentumObserver {
     momentum: DVector<f64>,
     /// `Cᵀ q̇` of the last sample.
     coriolis: DVector<f64>,
+    /// `q` of the last sample, at which `data`'s placements are.
+    placed_at: DVector<f64>,
     jacobian: Matrix6xX<f64>,
     started: bool,
 }
@@ -247,6 +250,7 @@ impl MomentumObserver {
             drive: DVector::zeros(nv),
             momentum: DVector::zeros(nv),
             coriolis: DVector::zeros(nv),
+            placed_at: DVector::from_element(nv, f64::NAN),
             jacobian: Matrix6xX::zeros(nv),
             started: false,
         })
@@ -293,7 +297,8 @@ impl MomentumObserver {
                 return Err(ObserverError::NotFinite { what, joint, value });
             }
         }
-        // p_k = M(q_k) q̇_k, and Cᵀ q̇ for this sample's β.
+        // p_k = M(q_k) q̇_k, and Cᵀ q̇ and g for this sample's β, in one
+        // pass that leaves the placements at q_k.
         dynamics::momentum_terms(
             model,
             &mut self.data,
@@ -302,6 +307,7 @@ impl MomentumObserver {
             self.momentum.as_mut_slice(),
             self.coriolis.as_mut_slice(),
         )?;
+        self.placed_at.copy_from_slice(q);
         if self.started {
             // p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}).
             self.estimate.axpy(self.dt, &self.drive, 1.0);
@@ -316,19 +322,18 @@ impl MomentumObserver {
         self.residual.copy_from(&self.momentum);
         self.residual -= &self.estimate;
         self.residual *= self.gain;
-        self.beta(model, q, v)?;
+        self.beta(v);
         Ok(&self.residual)
     }
 
-    /// `drive ← β(q, q̇) = Cᵀ q̇ − g(q) − τ_f(q̇)`, with `Cᵀ q̇` from
-    /// this sample's [`dynamics::momentum_terms`].
-    fn beta(&mut self, model: &Model, q: &[f64], v: &[f64]) -> Result<(), ObserverError> {
+    /// `drive ← β(q, q̇) = Cᵀ q̇ − g(q) − τ_f(q̇)`, with `Cᵀ q̇` and `g`
+    /// from this sample's [`dynamics::momentum_terms`].
+    fn beta(&mut self, v: &[f64]) {
         self.drive.copy_from(&self.coriolis);
-        self.drive -= dynamics::gravity_torques(model, &mut self.data, q)?;
+        self.drive -= self.data.g();
         for (j, d) in self.drive.iter_mut().enumerate() {
             *d -= self.friction.torque(j, v[j]);
         }
-        Ok(())
     }
 
     /// The force (world, N) at `point` of `frame` (in the frame's
@@ -345,7 +350,11 @@ impl MomentumObserver {
         point: &Vector3<f64>,
         lambda: f64,
     ) -> Result<Vector3<f64>, ObserverError> {
-        dynamics::forward_kinematics(model, &mut self.data, q)?;
+        // The last sample's pass placed the joints; other q, again.
+        if self.placed_at.as_slice() != q {
+            dynamics::forward_kinematics(model, &mut self.data, q)?;
+            self.placed_at.copy_from_slice(q);
+        }
         dynamics::point_jacobian(model, &self.data, frame, point, &mut self.jacobian)?;
         // J Jᵀ + λ² I and J r, column by column (a transposed view would
         // be copied).

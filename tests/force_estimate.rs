@@ -209,8 +209,9 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
 fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
     // `dynamics::momentum_terms`' `p` (the subtrees' spatial momenta, one
     // pass) against the CRBA's matrix times `q̇`: two algorithms for the
-    // same `M`. Its `Cᵀ q̇` is checked against the kinetic energy's
-    // gradient through `β` above.
+    // same `M`; its `g`, carried in the same sweeps, against RNEA's
+    // gravity pass, value for value. Its `Cᵀ q̇` is checked against the
+    // kinetic energy's gradient through `β` above.
     let mut rng = common::Lcg(7);
     for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
         let model = robot.model().unwrap();
@@ -229,6 +230,13 @@ fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
                 "{}: p off by {gap:e}",
                 robot.name
             );
+            let g = data.g().clone();
+            let mut other = Data::new(&model);
+            assert_eq!(
+                &g,
+                dynamics::gravity_torques(&model, &mut other, &q).unwrap()
+            );
+            assert!(g.amax() > 1.0, "{}: g = {g}", robot.name);
         }
         let q = vec![0.0; nv];
         let e =

@@ -386,7 +386,11 @@ fn the_tare_waits_for_the_arm_to_be_still() {
     let passes = common::passes::passes(&rec, "F_table", 0.05, 0.5);
     assert!(passes.len() >= 2 && summary.completion_time.is_some());
     for p in &passes {
-        assert!(p.force.0 > 9.5 && p.force.1 < 10.5, "still tare: {:?}", p.force);
+        assert!(
+            p.force.0 > 9.5 && p.force.1 < 10.5,
+            "still tare: {:?}",
+            p.force
+        );
     }
     // Tared at once, as the arm sags: the table held well below 1/α.
     s.set("drc.force_estimate.tare_speed", "1e300").unwrap();
@@ -412,7 +416,10 @@ fn the_sampled_analysis_of_the_bundled_sensorless_cell_leaves_its_noise_out() {
     let s = common::bundled("polish_panda_sensorless");
     let r = sampled::analyze(&s.build().unwrap(), &SampledOptions::default()).unwrap();
     assert!(r.noise_removed);
-    assert!(r.points.iter().all(|p| p.operating_point.is_some()), "{r:?}");
+    assert!(
+        r.points.iter().all(|p| p.operating_point.is_some()),
+        "{r:?}"
+    );
     assert!(r.stable, "{r:?}");
     let alpha_max = r.alpha_max.unwrap();
     assert!(alpha_max > 0.2 && alpha_max < 1.0, "α_max {alpha_max}");
