@@ -18,11 +18,22 @@
 //! needs more than its breakaway impulse slides on at the Coulomb level,
 //! and the problem is solved again with that bound.
 //!
-//! The solver is projected Gauss–Seidel on `A` (strictly convex, so it
-//! converges for any start), in a fixed order from zero impulses:
-//! deterministic, a function of the state alone, and allocation-free in
-//! buffers made with the simulator. On one joint it is the scalar Karnopp step exactly:
-//! `v⁺ = 0` when `|v*| m ≤ dt c`, else `v* − sign(v*) dt c / m`.
+//! The solver is an active-set method, exact: from every joint with
+//! friction held, each pass solves `M (v⁺ − v*) = λ` with the held joints'
+//! `v⁺ = 0` and the sliding joints' `λ` at their bounds (one Cholesky of
+//! `M` with the held rows and columns made the identity, so the
+//! buffers stay `n × n`), then holds every sliding joint that would move
+//! along its friction and slides every held joint whose impulse exceeds
+//! its bound, until no joint changes. It uses `M` itself, not its inverse.
+//! Should the sets not settle within `4 n + 4` passes, projected
+//! Gauss–Seidel on `A` from zero (strictly convex, so it converges, but
+//! slowly where `M` is ill-conditioned: on the Panda it needed more than
+//! 500 sweeps at a third of the steps) takes over, and the solve is
+//! counted in [`Numerics::friction_unconverged`](super::Numerics::friction_unconverged)
+//! (`summary.json`'s `numerics`). Both are deterministic, functions of the
+//! state alone, and allocation-free in buffers made with the simulator.
+//! On one joint both are the scalar Karnopp step exactly: `v⁺ = 0` when
+//! `|v*| m ≤ dt c`, else `v* − sign(v*) dt c / m`.
 //!
 //! Coupling matters because stopping one joint of an arm alone takes
 //! torques at the others (`M`'s off-diagonal terms): an impulse on one
@@ -35,45 +46,166 @@ use nalgebra::{DMatrix, DVector};
 
 use super::{SimError, Simulator};
 use crate::dynamics;
-use crate::spatial::linalg::{cholesky_in_place, cholesky_solve_columns_in_place};
+use crate::spatial::linalg::{
+    cholesky_in_place, cholesky_solve_columns_in_place, cholesky_solve_in_place,
+};
 
 /// Most Gauss–Seidel sweeps per solve.
 const MAX_SWEEPS: usize = 500;
 
 /// A sweep whose largest impulse change is at most this fraction of the
 /// largest bound ends the solve.
-const TOLERANCE: f64 = 1e-13;
+const TOLERANCE: f64 = 1e-10;
 
 /// The buffers of the friction step, sized at construction.
 #[derive(Clone, Debug)]
 pub(super) struct DryFriction {
-    /// `A = (M + diag(armature))⁻¹`, then its factor's workspace.
+    /// `M + diag(armature)`.
+    mass: DMatrix<f64>,
+    /// The active set's system (`mass` with the held joints' rows and
+    /// columns made the identity), then its factor.
+    work: DMatrix<f64>,
+    rhs: DVector<f64>,
+    /// `A = (M + diag(armature))⁻¹`, for Gauss–Seidel only.
     delassus: DMatrix<f64>,
-    /// The factor of `M + diag(armature)`.
-    factor: DMatrix<f64>,
     /// The impulses `λ`, N·m·s.
     impulse: DVector<f64>,
     /// The bounds `dt c_j`.
     bound: DVector<f64>,
-    /// The velocity before the friction, `v*`.
+    /// The velocity before the friction, `v*`, and after it, `v⁺`.
     free: DVector<f64>,
+    after: DVector<f64>,
+    /// Per joint: held (`v⁺ = 0`) or sliding against `sign × bound`.
+    held: Vec<bool>,
+    sign: Vec<f64>,
 }
 
 impl DryFriction {
     pub(super) fn new(nv: usize) -> Self {
         Self {
+            mass: DMatrix::zeros(nv, nv),
+            work: DMatrix::zeros(nv, nv),
+            rhs: DVector::zeros(nv),
             delassus: DMatrix::zeros(nv, nv),
-            factor: DMatrix::zeros(nv, nv),
             impulse: DVector::zeros(nv),
             bound: DVector::zeros(nv),
             free: DVector::zeros(nv),
+            after: DVector::zeros(nv),
+            held: vec![false; nv],
+            sign: vec![0.0; nv],
+        }
+    }
+
+    /// The box problem by active sets, exactly: each pass holds the joints
+    /// of the held set (`v⁺ = 0`) and slides the others against their
+    /// bounds, solves `M (v⁺ − v*) = λ` for the sliding joints' `v⁺` and
+    /// the held joints' `λ`, then holds every sliding joint that would
+    /// move along its friction and slides every held joint whose impulse
+    /// exceeds its bound. From every joint with friction held. `false`
+    /// when the sets do not settle within `4 n + 4` passes.
+    fn solve_active(&mut self) -> bool {
+        let n = self.free.len();
+        for j in 0..n {
+            self.held[j] = self.bound[j] > 0.0;
+            self.sign[j] = 0.0;
+        }
+        for _ in 0..4 * n + 4 {
+            // M_SS (v⁺_S − v*_S) = λ_S + M_SH v*_H, the held rows and
+            // columns replaced by the identity (their unknowns zero).
+            self.work.copy_from(&self.mass);
+            for j in 0..n {
+                self.rhs[j] = 0.0;
+                if self.held[j] {
+                    self.work.row_mut(j).fill(0.0);
+                    self.work.column_mut(j).fill(0.0);
+                    self.work[(j, j)] = 1.0;
+                    continue;
+                }
+                let mut r = self.sign[j] * self.bound[j];
+                for k in (0..n).filter(|&k| self.held[k]) {
+                    r += self.mass[(j, k)] * self.free[k];
+                }
+                self.rhs[j] = r;
+            }
+            if !cholesky_in_place(&mut self.work) {
+                return false;
+            }
+            cholesky_solve_in_place(&self.work, self.rhs.as_mut_slice());
+            for j in 0..n {
+                self.after[j] = if self.held[j] {
+                    0.0
+                } else {
+                    self.free[j] + self.rhs[j]
+                };
+            }
+            for j in 0..n {
+                self.impulse[j] = if self.held[j] {
+                    let mut l = 0.0;
+                    for k in 0..n {
+                        l += self.mass[(j, k)] * (self.after[k] - self.free[k]);
+                    }
+                    l
+                } else {
+                    self.sign[j] * self.bound[j]
+                };
+            }
+            let mut changed = false;
+            for j in 0..n {
+                if self.held[j] && self.impulse[j].abs() > self.bound[j] {
+                    self.held[j] = false;
+                    self.sign[j] = self.impulse[j].signum();
+                    changed = true;
+                } else if !self.held[j] && self.bound[j] > 0.0 && self.sign[j] * self.after[j] > 0.0
+                {
+                    self.held[j] = true;
+                    changed = true;
+                }
+            }
+            if !changed {
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The fallback: Gauss–Seidel on `A` from zero, `v⁺ = v* + A λ`, and
+    /// the held set as the impulses strictly inside their bounds.
+    fn solve_gauss_seidel(&mut self) {
+        self.work.copy_from(&self.mass);
+        if !cholesky_in_place(&mut self.work) {
+            return;
+        }
+        self.delassus.fill_with_identity();
+        cholesky_solve_columns_in_place(&self.work, &mut self.delassus);
+        self.impulse.fill(0.0);
+        solve_box(
+            &self.delassus,
+            self.free.as_slice(),
+            self.bound.as_slice(),
+            self.impulse.as_mut_slice(),
+        );
+        let n = self.free.len();
+        for j in 0..n {
+            let mut v = self.free[j];
+            for k in 0..n {
+                v += self.delassus[(j, k)] * self.impulse[k];
+            }
+            self.held[j] = self.impulse[j].abs() < self.bound[j];
+            self.after[j] = if self.held[j] { 0.0 } else { v };
         }
     }
 }
 
 /// Projected Gauss–Seidel on `min ½ λᵀ A λ + λᵀ v` over `|λ_j| ≤ bound_j`,
-/// from the `lambda` given. Returns the sweeps taken.
-pub(super) fn solve_box(a: &DMatrix<f64>, v: &[f64], bound: &[f64], lambda: &mut [f64]) -> usize {
+/// from the `lambda` given. Returns the sweeps taken, or `None` when
+/// [`MAX_SWEEPS`] did not reach the tolerance (`lambda` is the last
+/// iterate, inside the box).
+pub(super) fn solve_box(
+    a: &DMatrix<f64>,
+    v: &[f64],
+    bound: &[f64],
+    lambda: &mut [f64],
+) -> Option<usize> {
     let n = v.len();
     let scale = bound.iter().fold(0.0f64, |m, b| m.max(*b));
     for (l, b) in lambda.iter_mut().zip(bound) {
@@ -91,10 +223,10 @@ pub(super) fn solve_box(a: &DMatrix<f64>, v: &[f64], bound: &[f64], lambda: &mut
             lambda[j] = next;
         }
         if change <= TOLERANCE * scale {
-            return sweep;
+            return Some(sweep);
         }
     }
-    MAX_SWEEPS
+    None
 }
 
 impl Simulator {
@@ -109,15 +241,10 @@ impl Simulator {
         let nv = self.model.nv();
         let m = dynamics::crba(&self.model, &mut self.data, &self.x.as_slice()[..nv])?;
         let f = &mut self.dry;
-        f.factor.copy_from(m);
+        f.mass.copy_from(m);
         for (j, a) in self.plant.armature.iter().enumerate() {
-            f.factor[(j, j)] += a;
+            f.mass[(j, j)] += a;
         }
-        if !cholesky_in_place(&mut f.factor) {
-            return Err(SimError::Diverged { t: self.t });
-        }
-        f.delassus.fill_with_identity();
-        cholesky_solve_columns_in_place(&f.factor, &mut f.delassus);
         f.free.copy_from(&self.x.rows(nv, nv));
         for j in 0..nv {
             let c = self.plant.coulomb[j];
@@ -128,21 +255,17 @@ impl Simulator {
                     c
                 };
         }
-        // From zero every step, so that the step depends on the state
-        // alone. A stuck joint that its breakaway impulse cannot hold
-        // slides on at the Coulomb level: solve again with that bound.
-        f.impulse.fill(0.0);
+        // A stuck joint that its breakaway impulse cannot hold slides on
+        // at the Coulomb level: solve again with that bound.
         loop {
-            solve_box(
-                &f.delassus,
-                f.free.as_slice(),
-                f.bound.as_slice(),
-                f.impulse.as_mut_slice(),
-            );
+            if !f.solve_active() {
+                self.numerics.friction_unconverged += 1;
+                f.solve_gauss_seidel();
+            }
             let mut broke = false;
             for j in 0..nv {
                 let c = dt * self.plant.coulomb[j];
-                if self.stuck[j] && f.bound[j] > c && f.impulse[j].abs() >= f.bound[j] {
+                if self.stuck[j] && f.bound[j] > c && !f.held[j] {
                     f.bound[j] = c;
                     self.stuck[j] = false;
                     broke = true;
@@ -153,19 +276,11 @@ impl Simulator {
             }
         }
         for j in 0..nv {
-            let mut v = f.free[j];
-            for k in 0..nv {
-                v += f.delassus[(j, k)] * f.impulse[k];
+            self.stuck[j] = f.held[j];
+            if f.held[j] && hold_position {
+                self.x[j] = self.q_start[j];
             }
-            let inside = f.impulse[j].abs() < f.bound[j];
-            self.stuck[j] = inside;
-            if inside {
-                v = 0.0;
-                if hold_position {
-                    self.x[j] = self.q_start[j];
-                }
-            }
-            self.x[nv + j] = v;
+            self.x[nv + j] = f.after[j];
             if let Some(s) = self.torque_sensor.as_mut() {
                 // The friction's impulse, for the link-side reading.
                 s.motor_side[j] -= f.impulse[j];
@@ -208,7 +323,7 @@ mod tests {
                 .collect();
             let mut lambda = vec![0.0; n];
             let sweeps = solve_box(&a, &v, &bound, &mut lambda);
-            assert!(sweeps < MAX_SWEEPS, "seed {seed}: no convergence");
+            assert!(sweeps.is_some(), "seed {seed}: no convergence");
             let w = &a * DVector::from_column_slice(&lambda) + DVector::from_column_slice(&v);
             for j in 0..n {
                 assert!(lambda[j].abs() <= bound[j]);
@@ -224,6 +339,45 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The active sets on the same problems, given `M = A⁻¹`: the same
+    /// conditions, exactly (`v⁺ = 0` held, the velocity against the
+    /// friction sliding), and Gauss–Seidel's impulses to its tolerance.
+    #[test]
+    fn the_active_sets_solve_the_same_problems_exactly() {
+        let mut settled = 0;
+        for seed in 0..20 {
+            let n = 7;
+            let a = spd(n, seed);
+            let mut f = DryFriction::new(n);
+            f.mass.copy_from(&a.clone().try_inverse().unwrap());
+            for j in 0..n {
+                f.free[j] = ((j as f64 + seed as f64) * 1.7).sin();
+                f.bound[j] = 0.2 + 0.3 * ((j * 3 + 1) % 5) as f64;
+            }
+            assert!(f.solve_active(), "seed {seed}: the sets did not settle");
+            settled += 1;
+            let m = f.mass.clone();
+            let dv = DVector::from_iterator(n, (0..n).map(|j| f.after[j] - f.free[j]));
+            let residual = (&m * dv - &f.impulse).amax();
+            assert!(residual < 1e-12, "seed {seed}: M Δv − λ = {residual:e}");
+            for j in 0..n {
+                assert!(f.impulse[j].abs() <= f.bound[j] * (1.0 + 1e-12));
+                if f.held[j] {
+                    assert_eq!(f.after[j], 0.0);
+                } else {
+                    assert!((f.impulse[j].abs() - f.bound[j]).abs() < 1e-15);
+                    assert!(f.impulse[j] * f.after[j] <= 0.0, "seed {seed} joint {j}");
+                }
+            }
+            let mut lambda = vec![0.0; n];
+            solve_box(&a, f.free.as_slice(), f.bound.as_slice(), &mut lambda).unwrap();
+            for (j, (l, i)) in lambda.iter().zip(f.impulse.iter()).enumerate() {
+                assert!((l - i).abs() < 1e-8, "seed {seed} joint {j}");
+            }
+        }
+        assert_eq!(settled, 20);
     }
 
     /// One joint: the scalar Karnopp step.

@@ -75,6 +75,9 @@ pub struct Numerics {
     pub most_substeps: u32,
     /// Substeps taken in all (a step not divided counts one).
     pub substeps: u64,
+    /// Dry-friction solves (`plant.coulomb`) that reached the solver's
+    /// sweep cap before its tolerance: their last iterate was used.
+    pub friction_unconverged: u64,
     /// Per contact, in the contact model's order.
     #[serde(skip)]
     pub contacts: Vec<ContactNumerics>,
@@ -114,6 +117,7 @@ impl Numerics {
             substepped_steps: 0,
             most_substeps: 1,
             substeps: 0,
+            friction_unconverged: 0,
             contacts: vec![ContactNumerics::default(); contacts],
         }
     }
@@ -123,6 +127,7 @@ impl Numerics {
         self.substepped_steps = 0;
         self.most_substeps = 1;
         self.substeps = 0;
+        self.friction_unconverged = 0;
         self.contacts.fill(ContactNumerics::default());
     }
 
