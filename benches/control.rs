@@ -193,7 +193,7 @@ fn interleaved(
 ) {
     use std::time::Instant;
     let nv = q.len();
-    let mut states: Vec<Vec<f64>> = drcs
+    let states: Vec<Vec<f64>> = drcs
         .iter()
         .map(|d| {
             let mut s = vec![0.0; d.state_len()];
@@ -253,7 +253,6 @@ fn interleaved(
             r.len()
         );
     }
-    states.clear();
 }
 
 /// The split reference of a raster-like move on the bundled cylinder,

@@ -341,10 +341,12 @@ fn the_committed_sensorless_studies_are_reproduced() {
     use delayref::analysis::montecarlo::{self, report, Shard, Study};
     let root = common::root();
     let study = Study::load(&root.join("scenarios/studies/polish_panda_sensorless.toml")).unwrap();
-    for (cell, again, rate) in [
-        ("link", [0, 117], 1.0..=1.0),
-        ("motor_current", [0, 1], 0.0..=0.05),
-        ("wrist", [0, 42], 1.0..=1.0),
+    // Each cell's runs run again must also meet (or, for motor currents,
+    // miss) the 5 % bar themselves: the physics, not only the record.
+    for (cell, again, rate, within) in [
+        ("link", [0, 117], 1.0..=1.0, true),
+        ("motor_current", [0, 1], 0.0..=0.05, false),
+        ("wrist", [0, 42], 1.0..=1.0, true),
     ] {
         let dir = root.join("docs/robustness/sensorless").join(cell);
         let committed = report::read(&dir).unwrap();
@@ -368,6 +370,15 @@ fn the_committed_sensorless_studies_are_reproduced() {
             let mc = montecarlo::run(&s, &study, (committed.runs, committed.seed, shard), &|| {});
             assert_eq!(mc.rows.len(), 1);
             assert_eq!(mc.rows[0], committed.rows[i], "{cell}: run {i}");
+            let montecarlo::Outcome::Finished(f) = &mc.rows[0].outcome else {
+                panic!("{cell}: run {i} did not finish: {:?}", mc.rows[0].outcome)
+            };
+            let error = f.force_error.unwrap().abs();
+            assert_eq!(
+                error <= 0.05,
+                within,
+                "{cell}: run {i}: force error {error}"
+            );
         }
         let r = report::report(&committed).rate.rate;
         assert!(rate.contains(&r), "{cell}: success rate {r}");

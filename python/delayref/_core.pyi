@@ -322,8 +322,10 @@ class Scenario:
         mass_scale, link_mass_scale, payload (frame, mass, com, inertia 3x3, or
         None), joint_stops, and per joint coulomb, viscous, armature; stiction,
         torque_latency, torque_bandwidth, torque_noise, seed, servo (bool), and
-        torque_sensor ([plant.torque_sensor]: kind "link" or "motor_current",
-        noise, bias per joint, bandwidth or None, seed; or None)."""
+        torque_sensor (the cell's joint-torque measurement: [plant.torque_sensor],
+        or a perfect link-side one with [drc.force_estimate] and none; kind
+        "link" or "motor_current", noise, bias per joint, bandwidth or None,
+        seed; None without a measurement)."""
     def model(self) -> Model:
         """The controller's model (the URDF with [tool] mounted)."""
     def plant_model(self) -> Model:

@@ -702,11 +702,12 @@ class _Actuators:
 
 class _TorqueSensor:
     """``[plant.torque_sensor]`` on the MuJoCo plant (module docs, "Measured
-    joint torques"): `spec` is ``Scenario.plant()["torque_sensor"]`` (None:
-    a perfect link-side sensor), `period` the control period."""
+    joint torques"): `spec` is ``Scenario.plant()["torque_sensor"]`` (the
+    cell's measurement: a perfect link-side one for a scenario with
+    ``[drc.force_estimate]`` and no ``[plant.torque_sensor]``), `period` the
+    control period."""
 
     def __init__(self, spec, plant: "Plant", period: float):
-        spec = spec or {"kind": "link", "noise": 0.0, "bias": None, "bandwidth": None, "seed": 0}
         n = len(plant.dof)
         self.link = spec["kind"] == "link"
         self.damping = np.asarray(plant.model.dof_damping[plant.dof], dtype=float)

@@ -82,6 +82,7 @@ pub(crate) fn plant_dict<'py>(
     scenario: &Scenario,
     model: &Model,
     parts: &(PlantModel, PlantSettings),
+    torque_sensor: Option<&delayref::sim::TorqueSensorSettings>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let (m, s) = parts;
     let d = PyDict::new(py);
@@ -124,7 +125,7 @@ pub(crate) fn plant_dict<'py>(
     d.set_item("torque_noise", s.torque_noise)?;
     d.set_item("seed", s.seed)?;
     d.set_item("servo", s.servo.is_some())?;
-    match &s.torque_sensor {
+    match torque_sensor {
         None => d.set_item("torque_sensor", py.None())?,
         Some(t) => {
             let td = PyDict::new(py);

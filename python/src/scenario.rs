@@ -461,8 +461,12 @@ impl PyScenario {
     /// own plant (`delayref.mujoco`).
     fn plant<'py>(&mut self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let parts = self.scenario.plant_parts().map_err(scenario_err)?;
-        let model = self.cell()?.model().clone();
-        crate::plant::plant_dict(py, &self.scenario, &model, &parts)
+        let cell = self.cell()?;
+        let model = cell.model().clone();
+        // The measurement the cell's simulator has: the scenario's, or the
+        // perfect link-side one a cell with `[drc.force_estimate]` gets.
+        let torque_sensor = cell.simulator().torque_sensor().cloned();
+        crate::plant::plant_dict(py, &self.scenario, &model, &parts, torque_sensor.as_ref())
     }
 
     /// The controller's model (the URDF with `[tool]` mounted).

@@ -459,6 +459,15 @@ def test_the_torque_reading_is_the_applied_torque_less_damping_and_rotor():
     the applied torque itself; with a bias and a 20 Hz lag, the lag's
     first-order step from the first reading."""
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_panda_sensorless.toml")
+    # The cell's measurement: the scenario's; without one, the perfect
+    # link-side sensor the estimate's cell gets; none without the estimate.
+    bundled = s.plant()["torque_sensor"]
+    assert (bundled["kind"], bundled["noise"], bundled["seed"]) == ("link", 0.05, 7)
+    s.unset("plant.torque_sensor")
+    perfect = s.plant()["torque_sensor"]
+    assert (perfect["kind"], perfect["noise"], perfect["bandwidth"]) == ("link", 0.0, None)
+    exact = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e.toml")
+    assert exact.plant()["torque_sensor"] is None
     s.set("plant.armature", 0.2)
     plant = dm.build(s)
     nv = len(plant.dof)
