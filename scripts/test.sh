@@ -2,7 +2,8 @@
 # Every test, Rust and Python: the README's one test command, and what
 # .ci/run runs. It installs Debian's chromium when it is missing (the
 # replay's browser test), creates (or reuses) the virtual environment .venv
-# with maturin, numpy, pytest (and pytest-xdist), mujoco, dask and example-robot-data from PyPI
+# with maturin, numpy, pytest (and pytest-xdist), mujoco, dask, example-robot-data,
+# ur-rtde, pylibfranka, mcap and mcap-ros2-support from PyPI
 # (before the Rust tests: some read example-robot-data's meshes), runs the
 # Rust tests, installs the Python package from ./python into .venv, and runs
 # pytest. Set DELAYREF_VENV to use another folder.
@@ -33,10 +34,17 @@ export PATH="$(cd "$venv/bin" && pwd):$PATH"
 # real meshes, for python/tests/test_packages.py.
 # pytest-xdist runs the Python tests on every core (they are independent
 # processes' worth of MuJoCo and simulator runs; 157 s on one core, 80 s on two).
+# ur-rtde and pylibfranka are the real robot clients, whose APIs
+# python/tests/test_client_api.py checks the examples against (their
+# manylinux wheels for CPython 3.11 on x86-64 exist; nothing connects).
+# mcap and mcap-ros2-support are Foxglove's readers, which
+# python/tests/test_mcap.py reads run.mcap back with.
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest \
     "pytest-xdist==3.9.0" "mujoco==4.0.1" \
     "dask[distributed]==2026.11.0" \
-    "example-robot-data==6.0.0"
+    "example-robot-data==6.0.0" \
+    "ur-rtde==1.6.5" "pylibfranka==0.21.3" \
+    "mcap==1.6.0" "mcap-ros2-support==0.6.0"
 
 echo "== Rust: unit, integration and doc tests"
 # The vendor meshes of example-robot-data, installed above, for the tests
@@ -50,7 +58,7 @@ echo "== The library without its optional parts (what a robot process embeds)"
 cargo check --release -p delayref --no-default-features --lib
 # None of the application's or the optional parts' crates may come in.
 if cargo tree -p delayref --no-default-features -e normal --prefix none \
-    | grep -E '^(clap|plotters|indicatif|rayon|mesh-loader|roxmltree) '; then
+    | grep -E '^(clap|plotters|indicatif|rayon|mesh-loader|roxmltree|mcap|cdr-encoding) '; then
     echo "the library without default features depends on the crates above" >&2
     exit 1
 fi

@@ -43,6 +43,8 @@
 //! * [`robot_interface`]: a controller on a robot: the robot interface, the
 //!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
+//! * [`mcap`]: a run as an MCAP file of ROS 2 messages (Foxglove, `ros2
+//!   bag`);
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
 //!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]).
 //!
@@ -59,7 +61,9 @@
 //! * `parallel`: sweeps and Monte-Carlo studies on all cores (rayon), with
 //!   the same results as in order;
 //! * `mesh`: STL, OBJ and Collada files (mesh-loader); without it reading one is
-//!   [`contact::mesh::MeshError::NoMeshFeature`].
+//!   [`contact::mesh::MeshError::NoMeshFeature`];
+//! * `mcap`: runs as MCAP files (mcap, cdr-encoding); without it writing
+//!   one is [`mcap::McapError::NoMcapFeature`].
 //!
 //! ## Conventions (used everywhere)
 //!
@@ -87,6 +91,7 @@ pub mod drc;
 pub mod dynamics;
 pub mod field;
 pub mod force_estimate;
+pub mod mcap;
 pub mod model;
 pub mod paper;
 pub mod path;

@@ -6,8 +6,6 @@
 
 use crate::common;
 
-use sha2::{Digest, Sha256};
-
 /// One baseline line: a scenario, the changes applied to it in order
 /// (`PATH=VALUE` a `--set`, `-PATH` an `--unset`; possibly none) and the
 /// hash.
@@ -85,8 +83,7 @@ fn signals_are_bit_identical_to_the_baseline() {
                 "{name}: the QP fell back, so the run depends on the machine"
             );
         }
-        let bytes = std::fs::read(out.join("signals.csv")).unwrap();
-        let got = format!("{:x}", Sha256::digest(&bytes));
+        let got = common::legacy_csv_sha(&out.join("signals.csv"));
         assert_eq!(
             &got, want,
             "{name} {:?}: signals.csv differs from the baseline",

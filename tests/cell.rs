@@ -15,7 +15,6 @@ use delayref::sim::SimSettings;
 use delayref::spatial::Se3;
 use delayref::Model;
 use nalgebra::{Matrix3, Vector3, Vector6};
-use sha2::{Digest, Sha256};
 
 fn scenario_cell(name: &str) -> Cell {
     Scenario::load(common::root().join(format!("scenarios/{name}.toml")))
@@ -37,9 +36,9 @@ fn sha_of_csv(cell: &mut Cell, tag: &str) -> String {
         )
         .unwrap();
     assert!(files.iter().any(|f| f.ends_with("signals.csv")));
-    let bytes = std::fs::read(dir.join("signals.csv")).unwrap();
+    let sha = common::legacy_csv_sha(&dir.join("signals.csv"));
     let _ = std::fs::remove_dir_all(&dir);
-    format!("{:x}", Sha256::digest(&bytes))
+    sha
 }
 
 fn baseline(name: &str) -> String {

@@ -156,9 +156,13 @@ class RunResult:
     @property
     def signals(self) -> Dict[str, Array]:
         """Column name (as in signals.csv) to ndarray."""
-    def write(self, out_dir: StrPath, replay: bool = False) -> List[str]:
-        """Writes signals.csv, the plots, summary.json and scenario.toml, and
-        with `replay` the 3D replay page replay.html; returns the paths."""
+    def write(self, out_dir: StrPath, replay: bool = False, mcap: bool = False) -> List[str]:
+        """Writes signals.csv, the plots, summary.json and scenario.toml, with
+        `mcap` (or the scenario's output.mcap) run.mcap, and with `replay` the
+        3D replay page replay.html; returns the paths."""
+    def write_mcap(self, path: StrPath) -> str:
+        """Writes the record as ROS 2 messages (CDR) in one MCAP file at
+        `path`, as delayref run --mcap writes run.mcap; returns the path."""
 
 class SimulatedRobot:
     """A scenario's plant (servo and wrist sensor included) read and

@@ -15,7 +15,9 @@ sensor. Its force is one of two estimates (``--force``):
 
 NOT RUN ON HARDWARE. It is written against pylibfranka's documented API
 (Robot, start_torque_control, readOnce → (state, duration), writeOnce with
-Torques and motion_finished; RobotState q, dq, O_F_ext_hat_K, tau_J), and CI runs
+Torques and motion_finished; RobotState q, dq, O_F_ext_hat_K, tau_J),
+python/tests/test_client_api.py checks every one of those against the
+installed pylibfranka package (0.21.3, from PyPI; nothing connects), and CI runs
 it with --simulate, where SimulatedFranka plays those calls over
 delayref.SimulatedRobot. Before a real run, check the assumptions marked
 ASSUMPTION below on your robot.
@@ -186,10 +188,11 @@ def connect(ip):
     """A real arm: pylibfranka (imported only here)."""
     import pylibfranka
 
-    return pylibfranka.Robot(ip), pylibfranka.Torques, getattr(pylibfranka, "ControlException", RuntimeError)
+    return pylibfranka.Robot(ip), pylibfranka.Torques, pylibfranka.ControlException
 
 
-def press(robot, torques_type, errors, controller, model, tool, seconds, force="franka"):
+def press(robot: "pylibfranka.Robot", torques_type: "type[pylibfranka.Torques]", errors, controller, model, tool,
+          seconds, force="franka"):
     """The torque loop, the same for the real and the simulated arm."""
     n = int(round(seconds / 1e-3))
     log = {"t": [], "force": [], "tau_rate": []}

@@ -8,7 +8,9 @@ robot's built-in F/T sensor (getActualTCPForce).
 NOT RUN ON HARDWARE. It is written against ur_rtde's documented API
 (RTDEControlInterface: initPeriod, servoJ, waitPeriod, zeroFtSensor,
 servoStop, stopScript; RTDEReceiveInterface: getActualQ, getActualQd,
-getActualTCPForce, isProtectiveStopped), and CI runs it with --simulate,
+getActualTCPForce, isProtectiveStopped), python/tests/test_client_api.py
+checks every one of those calls against the installed ur_rtde package
+(1.6.5, from PyPI; nothing connects), and CI runs it with --simulate,
 where SimulatedUR plays those calls over delayref.SimulatedRobot (the
 scenario's position-controlled arm and wrist sensor). Before a real run,
 check the assumptions marked ASSUMPTION below on your robot.
@@ -117,7 +119,8 @@ def connect(ip):
     return rtde_control.RTDEControlInterface(ip), rtde_receive.RTDEReceiveInterface(ip)
 
 
-def polish(control, receive, controller, model, tool, seconds, servo):
+def polish(control: "rtde_control.RTDEControlInterface", receive: "rtde_receive.RTDEReceiveInterface",
+           controller, model, tool, seconds, servo):
     """The loop, the same for the real and the simulated robot. Returns the
     per-tick log and why it ended."""
     period = controller.control_period

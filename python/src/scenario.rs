@@ -535,15 +535,17 @@ impl PyRunResult {
 
     /// Writes the files `delayref run` writes (`signals.csv`, the plots as the
     /// scenario's `[output]` says, `summary.json`, `scenario.toml`) into
-    /// `out_dir`, and with `replay` the 3D replay page `replay.html`;
-    /// returns their paths.
-    #[pyo3(signature = (out_dir, replay=false))]
-    fn write(&self, out_dir: PathBuf, replay: bool) -> PyResult<Vec<String>> {
+    /// `out_dir`, with `mcap` (or the scenario's `output.mcap`) the record
+    /// as ROS 2 messages `run.mcap`, and with `replay` the 3D replay page
+    /// `replay.html`; returns their paths.
+    #[pyo3(signature = (out_dir, replay=false, mcap=false))]
+    fn write(&self, out_dir: PathBuf, replay: bool, mcap: bool) -> PyResult<Vec<String>> {
         let io = |e: &dyn std::fmt::Display| pyo3::exceptions::PyOSError::new_err(e.to_string());
-        let mut files = self
-            .output
-            .write(&out_dir, &self.settings)
-            .map_err(|e| io(&e))?;
+        let settings = OutputSettings {
+            mcap: self.settings.mcap || mcap,
+            ..self.settings.clone()
+        };
+        let mut files = self.output.write(&out_dir, &settings).map_err(|e| io(&e))?;
         let resolved = out_dir.join(delayref::scenario::RESOLVED_FILE);
         std::fs::write(&resolved, &self.resolved).map_err(|e| io(&e))?;
         files.push(resolved);
@@ -557,6 +559,16 @@ impl PyRunResult {
             .iter()
             .map(|f| f.to_string_lossy().to_string())
             .collect())
+    }
+
+    /// Writes the record as ROS 2 messages in one MCAP file at `path`
+    /// (`delayref run --mcap`'s `run.mcap`); returns the path.
+    fn write_mcap(&self, path: PathBuf) -> PyResult<String> {
+        let written = self
+            .output
+            .write_mcap(&path)
+            .map_err(|e| pyo3::exceptions::PyOSError::new_err(e.to_string()))?;
+        Ok(written.to_string_lossy().to_string())
     }
 }
 

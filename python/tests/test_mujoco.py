@@ -235,8 +235,12 @@ def test_the_example_writes_what_delayref_run_writes(tmp_path):
                             "scenario.toml"])
     own = delayref.Scenario.load(ROOT / "scenarios" / "peg_insert_panda.toml").run()
     own.write(tmp_path / "own")
-    header = lambda p: (p / "signals.csv").read_text().splitlines()[0]  # noqa: E731
-    assert header(out) == header(tmp_path / "own")
+    header = lambda p: (p / "signals.csv").read_text().splitlines()[0].split(",")  # noqa: E731
+    # MuJoCo's record leaves out the groups only delayref's own simulator
+    # records (the orientations, the plan's pose, the contacts' wrenches).
+    own_only = ("x_q", "xd_q", "xp_", "fx_", "fy_", "fz_", "mx_", "my_", "mz_")
+    assert header(out) == [c for c in header(tmp_path / "own") if not c.startswith(own_only)]
+    assert len(header(out)) < len(header(tmp_path / "own"))
     import json
     theirs = json.loads((out / "summary.json").read_text())
     ours = json.loads((tmp_path / "own" / "summary.json").read_text())

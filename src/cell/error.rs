@@ -51,6 +51,9 @@ pub enum CellError {
         /// is `Clone`).
         reason: String,
     },
+    /// Writing `run.mcap` failed (shared: the error is not `Clone`).
+    #[error(transparent)]
+    Mcap(std::sync::Arc<crate::mcap::McapError>),
 }
 
 impl CellError {

@@ -325,7 +325,16 @@ impl Cell {
             .with_decimation(self.output.record_every)
             .with_signals(&self.output.signals);
         let summary = self.run_into(&mut Tee(&mut recorder, observer))?;
-        Ok(RunOutput { recorder, summary })
+        Ok(RunOutput {
+            recorder,
+            summary,
+            joint_names: self
+                .model
+                .joint_names()
+                .iter()
+                .map(|n| n.to_string())
+                .collect(),
+        })
     }
 
     /// Runs from the initial state and returns only the summary (nothing

@@ -10,8 +10,8 @@ use crate::plot::{line_plot, Series};
 use crate::sim::{Recorder, Signal, SignalGroup};
 
 /// Output settings (scenario table `[output]`). `Default` is the one
-/// source of the defaults: plots and CSV on, every tick recorded, every
-/// signal kept.
+/// source of the defaults: plots and CSV on, MCAP off, every tick
+/// recorded, every signal kept.
 #[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize, schemars::JsonSchema)]
 #[serde(deny_unknown_fields, default)]
 pub struct OutputSettings {
@@ -19,6 +19,9 @@ pub struct OutputSettings {
     pub plots: bool,
     /// Write `signals.csv`.
     pub csv: bool,
+    /// Write `run.mcap`, the record as ROS 2 messages ([`crate::mcap`];
+    /// `delayref run --mcap` sets it).
+    pub mcap: bool,
     /// Record every `record_every`-th control tick (1: all). A 300 s
     /// polishing run at 1 kHz records 300 000 rows (about 170 MB of CSV);
     /// 10 keeps a 100 Hz record. The summary is computed from every tick
@@ -57,6 +60,7 @@ impl Default for OutputSettings {
         Self {
             plots: true,
             csv: true,
+            mcap: false,
             record_every: 1,
             signals: SignalGroup::ALL.to_vec(),
         }
@@ -70,11 +74,14 @@ pub struct RunOutput {
     pub recorder: Recorder,
     /// The summary, from every tick.
     pub summary: Summary,
+    /// The model's joint names, velocity order (the record's `q<i>`).
+    pub joint_names: Vec<String>,
 }
 
 impl RunOutput {
-    /// Writes `signals.csv` and the plots (as `settings` says) and
-    /// `summary.json` into `dir` (created if needed); returns the files.
+    /// Writes `signals.csv`, the plots and `run.mcap` (as `settings`
+    /// says) and `summary.json` into `dir` (created if needed); returns the
+    /// files.
     pub fn write(&self, dir: &Path, settings: &OutputSettings) -> Result<Vec<PathBuf>, CellError> {
         let io = |path: &Path, e: &dyn std::fmt::Display| CellError::Write {
             path: path.to_path_buf(),
@@ -90,11 +97,24 @@ impl RunOutput {
         if settings.plots {
             files.extend(write_plots(&self.recorder, dir)?);
         }
+        if settings.mcap {
+            files.push(self.write_mcap(&dir.join(crate::mcap::FILE))?);
+        }
         let json = dir.join("summary.json");
         let text = serde_json::to_string_pretty(&self.summary).map_err(|e| io(&json, &e))?;
         std::fs::write(&json, text + "\n").map_err(|e| io(&json, &e))?;
         files.push(json);
         Ok(files)
+    }
+}
+
+impl RunOutput {
+    /// Writes the run as MCAP to `path` ([`crate::mcap::write_run`]);
+    /// returns the path.
+    pub fn write_mcap(&self, path: &Path) -> Result<PathBuf, CellError> {
+        crate::mcap::write_run(path, self, &self.joint_names)
+            .map_err(|e| CellError::Mcap(std::sync::Arc::new(e)))?;
+        Ok(path.to_path_buf())
     }
 }
 

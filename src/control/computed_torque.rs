@@ -8,6 +8,7 @@ use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
 use crate::spatial::linalg::dls_solve;
+use crate::spatial::Se3;
 use crate::Data;
 
 /// Gains of the joint-space computed torque and its differential IK.
@@ -75,7 +76,7 @@ pub struct JointComputedTorque {
     qd_ddot: DVector<f64>,
     scratch: DVector<f64>,
     zeros: DVector<f64>,
-    tool: Vector3<f64>,
+    tool: Se3,
 }
 
 impl JointComputedTorque {
@@ -105,7 +106,7 @@ impl JointComputedTorque {
             qd_ddot: DVector::zeros(nv),
             scratch: DVector::zeros(nv),
             zeros: DVector::zeros(nv),
-            tool: Vector3::zeros(),
+            tool: Se3::identity(),
         })
     }
 }
@@ -123,7 +124,7 @@ impl InnerLoop for JointComputedTorque {
         state.copy_from_slice(q);
     }
 
-    fn tool_position(&self) -> Vector3<f64> {
+    fn tool_placement(&self) -> Se3 {
         self.tool
     }
 
@@ -177,7 +178,7 @@ impl InnerLoop for JointComputedTorque {
         dynamics::nonlinear_effects(model, data, input.q, input.v)?;
         *tau += data.nle();
         // nonlinear_effects left the placements of q in `data`.
-        self.tool = dynamics::frame_placement(model, data, self.frame)?.translation;
+        self.tool = dynamics::frame_placement(model, data, self.frame)?;
         Ok(())
     }
 }

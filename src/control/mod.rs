@@ -42,6 +42,7 @@ use nalgebra::{DVector, Matrix3, Vector3, Vector6};
 use crate::dynamics::DynamicsError;
 use crate::model::Model;
 use crate::sensor_processing::WrenchSample;
+use crate::spatial::Se3;
 use crate::Data;
 
 /// One measured (or simulated) contact, world frame.
@@ -250,8 +251,9 @@ pub trait Controller {
     fn visit_state(&mut self, _f: &mut dyn FnMut(&mut f64)) {}
 }
 
-/// What a controller exposes to recorders after an update.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+/// What a controller exposes to recorders after an update. Its default
+/// is zero throughout, with identity rotations.
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ControllerSignals {
     /// Path variable `l`, s (NaN when not applicable).
     pub path_variable: f64,
@@ -263,8 +265,18 @@ pub struct ControllerSignals {
     pub reference_position: Vector3<f64>,
     /// Reference tool velocity `ẋ_d`, m/s.
     pub reference_velocity: Vector3<f64>,
+    /// Reference tool orientation `world_from_tool` (zero when not set).
+    pub reference_rotation: Matrix3<f64>,
+    /// The plan's own reference, undelayed: the path at the plan's clock
+    /// `t − t₀ − H` (the hold's time `H` taken off), position, m (what
+    /// `x_d` would be with no contact force).
+    pub planned_position: Vector3<f64>,
+    /// Its orientation `world_from_tool`.
+    pub planned_rotation: Matrix3<f64>,
     /// Measured tool position, m.
     pub tool_position: Vector3<f64>,
+    /// Measured tool orientation `world_from_tool`.
+    pub tool_rotation: Matrix3<f64>,
     /// Residual of the inner loop's differential IK, if it has one (m + rad).
     pub ik_residual: f64,
     /// The normal force the delay laws saw, summed over the contacts, N:
@@ -280,6 +292,28 @@ pub struct ControllerSignals {
     /// The hole search's offset of the reference across the insertion
     /// axis, m (zero without a search).
     pub search_offset: Vector3<f64>,
+}
+
+impl Default for ControllerSignals {
+    fn default() -> Self {
+        Self {
+            path_variable: 0.0,
+            delay: 0.0,
+            delay_rate: 0.0,
+            reference_position: Vector3::zeros(),
+            reference_velocity: Vector3::zeros(),
+            reference_rotation: Matrix3::identity(),
+            planned_position: Vector3::zeros(),
+            planned_rotation: Matrix3::identity(),
+            tool_position: Vector3::zeros(),
+            tool_rotation: Matrix3::identity(),
+            ik_residual: 0.0,
+            law_force: 0.0,
+            path_held: false,
+            held_time: 0.0,
+            search_offset: Vector3::zeros(),
+        }
+    }
 }
 
 /// The task-space reference an inner loop tracks, as functions of time.
@@ -338,8 +372,12 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     }
     /// Initial internal state for a run starting at `q`.
     fn initial_state(&self, _q: &[f64], _state: &mut [f64]) {}
+    /// The tool frame's world placement after the last call.
+    fn tool_placement(&self) -> Se3;
     /// The tool point's current world position after the last call (m).
-    fn tool_position(&self) -> Vector3<f64>;
+    fn tool_position(&self) -> Vector3<f64> {
+        self.tool_placement().translation
+    }
     /// Residual of a differential IK, if the loop has one (m + rad).
     fn ik_residual(&self) -> f64 {
         0.0

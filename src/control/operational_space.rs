@@ -9,6 +9,7 @@ use crate::model::{FrameId, Model};
 use crate::spatial::linalg::{
     cholesky_in_place, cholesky_right_solve_in_place, mul_slice, pose_error, transpose_mul,
 };
+use crate::spatial::Se3;
 use crate::Data;
 
 /// Gains of the operational-space (task-space computed torque) loop.
@@ -67,7 +68,7 @@ pub struct OperationalSpace {
     chol: DMatrix<f64>,
     column: DVector<f64>,
     tau0: DVector<f64>,
-    tool: Vector3<f64>,
+    tool: Se3,
 }
 
 impl OperationalSpace {
@@ -99,7 +100,7 @@ impl OperationalSpace {
             chol: DMatrix::zeros(nv, nv),
             column: DVector::zeros(nv),
             tau0: DVector::zeros(nv),
-            tool: Vector3::zeros(),
+            tool: Se3::identity(),
         })
     }
 }
@@ -109,7 +110,7 @@ impl InnerLoop for OperationalSpace {
         true
     }
 
-    fn tool_position(&self) -> Vector3<f64> {
+    fn tool_placement(&self) -> Se3 {
         self.tool
     }
 
@@ -137,7 +138,7 @@ impl InnerLoop for OperationalSpace {
         }
         let x = dynamics::frame_placement(model, data, self.frame)?;
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
-        self.tool = x.translation;
+        self.tool = x;
         // The mass matrix (h stays in data.nle()).
         dynamics::crba(model, data, q)?;
         self.chol.copy_from(data.mass_matrix());

@@ -1,12 +1,13 @@
 //! The position-streaming inner loop: joint targets for an arm whose own
 //! servo is the inner loop (UR servoJ, KUKA RSI, ABB EGM).
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::DVector;
 
 use super::diff_ik::DiffIk;
 use super::{CommandKind, ControlError, InnerInput, InnerLoop, JointCtGains};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
+use crate::spatial::Se3;
 use crate::Data;
 
 /// Settings of [`PositionStream`]. Defaults (documented choices):
@@ -90,7 +91,7 @@ pub struct PositionStream {
     acceleration: DVector<f64>,
     lower: DVector<f64>,
     upper: DVector<f64>,
-    tool: Vector3<f64>,
+    tool: Se3,
     hits: StreamLimitHits,
 }
 
@@ -137,7 +138,7 @@ impl PositionStream {
             acceleration,
             lower: lim.position_lower.clone(),
             upper: lim.position_upper.clone(),
-            tool: Vector3::zeros(),
+            tool: Se3::identity(),
             hits: StreamLimitHits::default(),
         })
     }
@@ -203,7 +204,7 @@ impl InnerLoop for PositionStream {
         state[nv..].fill(0.0);
     }
 
-    fn tool_position(&self) -> Vector3<f64> {
+    fn tool_placement(&self) -> Se3 {
         self.tool
     }
 
@@ -256,7 +257,7 @@ impl InnerLoop for PositionStream {
             v_rate[i] = (rate - last[i]) / p;
         }
         dynamics::forward_kinematics(model, data, input.q)?;
-        self.tool = dynamics::frame_placement(model, data, self.frame)?.translation;
+        self.tool = dynamics::frame_placement(model, data, self.frame)?;
         Ok(())
     }
 }

@@ -7,6 +7,7 @@ use super::{ControlError, InnerInput, InnerLoop};
 use crate::dynamics;
 use crate::model::{FrameId, Model};
 use crate::spatial::rotation_log;
+use crate::spatial::Se3;
 use crate::Data;
 
 /// Gains of the task-space PD (paper eq. 2 per task axis).
@@ -61,7 +62,7 @@ pub struct TaskPd {
     gains: TaskPdGains,
     frame: FrameId,
     jacobian: Matrix6xX<f64>,
-    tool: Vector3<f64>,
+    tool: Se3,
 }
 
 impl TaskPd {
@@ -82,7 +83,7 @@ impl TaskPd {
             gains,
             frame,
             jacobian: Matrix6xX::zeros(model.nv()),
-            tool: Vector3::zeros(),
+            tool: Se3::identity(),
         })
     }
 
@@ -93,7 +94,7 @@ impl TaskPd {
 }
 
 impl InnerLoop for TaskPd {
-    fn tool_position(&self) -> Vector3<f64> {
+    fn tool_placement(&self) -> Se3 {
         self.tool
     }
 
@@ -116,7 +117,7 @@ impl InnerLoop for TaskPd {
         }
         let x = dynamics::frame_placement(model, data, self.frame)?;
         dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
-        self.tool = x.translation;
+        self.tool = x;
         let twist: Vector6<f64> = &self.jacobian * nalgebra::DVectorView::from_slice(v, v.len());
         let lin = Vector3::new(twist[0], twist[1], twist[2]);
         let ang = Vector3::new(twist[3], twist[4], twist[5]);

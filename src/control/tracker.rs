@@ -87,13 +87,18 @@ impl Controller for PathTracker {
             };
             self.inner
                 .torque(&self.model, &mut self.data, &inner, tau, state_rate)?;
+            let tool = self.inner.tool_placement();
             self.signals = ControllerSignals {
                 path_variable: l,
                 delay: 0.0,
                 delay_rate: 0.0,
                 reference_position: reference.position,
                 reference_velocity: reference.velocity,
-                tool_position: self.inner.tool_position(),
+                reference_rotation: reference.rotation,
+                planned_position: reference.position,
+                planned_rotation: reference.rotation,
+                tool_position: tool.translation,
+                tool_rotation: tool.rotation,
                 ik_residual: self.inner.ik_residual(),
                 ..ControllerSignals::default()
             };

@@ -346,7 +346,7 @@ impl DrcController {
         let hold = taring || self.safety.watchdog.holding();
         let g = self.reference.path.sample(l);
         let pace = self.pace((input.t, l, &g), &forces, hold, state, state_rate);
-        let (reference, search_offset) =
+        let (reference, search_offset, planned) =
             self.reference_at((input.t, l, &g), &pace, &forces, hold, state, state_rate);
         self.torques(
             input,
@@ -360,13 +360,18 @@ impl DrcController {
             && !self.reference.done(l, pace.on_time)
             && pace.ldot <= super::safety::STALLED_RATE;
         self.watch(input.t, stalled, &forces, l);
+        let tool = self.inner.tool_placement();
         self.signals = DrcSignals {
             path_variable: l,
             delay: pv.delay(),
             delay_rate: 1.0 - pace.ldot,
             reference_position: reference.position,
             reference_velocity: reference.velocity,
-            tool_position: self.inner.tool_position(),
+            reference_rotation: reference.rotation,
+            planned_position: planned.position,
+            planned_rotation: planned.rotation,
+            tool_position: tool.translation,
+            tool_rotation: tool.rotation,
             ik_residual: self.inner.ik_residual(),
             law_force: forces.law_force,
             path_held: hold,
@@ -423,7 +428,9 @@ impl DrcController {
     }
 
     /// The inner loop's reference at `(t, l, g(l))` with the search's
-    /// offset (which it returns), held still while the path is held.
+    /// offset, held still while the path is held; returned with the offset
+    /// and the plan's own point at its clock (the recorded `planned`
+    /// pose, sampled once and shared with the directional modes).
     fn reference_at(
         &mut self,
         (t, l, g): (f64, f64, &PathPoint),
@@ -432,13 +439,13 @@ impl DrcController {
         hold: bool,
         state: &[f64],
         state_rate: &mut [f64],
-    ) -> (TaskReference, Vector3<f64>) {
-        let mut reference = self.reference.at(
-            pace.on_time,
-            (l, g),
-            pace.on_time_point,
-            pace.ldot_reference,
-        );
+    ) -> (TaskReference, Vector3<f64>, PathPoint) {
+        let planned = pace
+            .on_time_point
+            .unwrap_or_else(|| self.reference.path.sample(pace.on_time));
+        let mut reference =
+            self.reference
+                .at(pace.on_time, (l, g), Some(planned), pace.ldot_reference);
         let offset = self.search.as_ref().map_or(Vector3::zeros(), |s| {
             s.apply(
                 (t, forces.search_rate, hold),
@@ -450,7 +457,7 @@ impl DrcController {
         if hold {
             held(&mut reference);
         }
-        (reference, offset)
+        (reference, offset, planned)
     }
 
     /// The torques for `reference`: the inner loop, then the limiter (with

@@ -67,6 +67,21 @@ pub enum Signal {
     Force(usize),
     /// Penetration depth of contact `k`, m (`depth_<name>`).
     Depth(usize),
+    /// Measured tool orientation `world_from_tool` as a unit quaternion,
+    /// component 0..4 = x, y, z, w with w ≥ 0 (`x_qx x_qy x_qz x_qw`).
+    ToolOrientation(usize),
+    /// Reference orientation, the same components (`xd_qx` … `xd_qw`).
+    ReferenceOrientation(usize),
+    /// The plan's own, undelayed pose at its clock
+    /// ([`ControllerSignals::planned_position`]): component 0..3 the
+    /// position, m, 3..7 the quaternion x y z w (`xp_x xp_y xp_z xp_qx xp_qy
+    /// xp_qz xp_qw`).
+    Planned(usize),
+    /// The wrench of contact `k` on the robot, world frame, about the
+    /// world origin (Pinocchio's convention for a world-frame force),
+    /// component 0..6 = fx fy fz (N) mx my mz (N·m): its total force
+    /// applied at its contact point (`fx_<name>` … `mz_<name>`).
+    Wrench(usize, usize),
 }
 
 /// A group of recorded columns, by the name `[output] signals` gives it
@@ -111,6 +126,18 @@ pub enum SignalGroup {
     /// `depth_<contact>`.
     #[serde(rename = "depth")]
     Depth,
+    /// `x_qx x_qy x_qz x_qw`.
+    #[serde(rename = "x_q")]
+    ToolOrientation,
+    /// `xd_qx xd_qy xd_qz xd_qw`.
+    #[serde(rename = "xd_q")]
+    ReferenceOrientation,
+    /// `xp_x xp_y xp_z xp_qx xp_qy xp_qz xp_qw`.
+    #[serde(rename = "xp")]
+    Planned,
+    /// `fx_<contact> fy_ fz_ mx_ my_ mz_`.
+    #[serde(rename = "wrench")]
+    Wrench,
 }
 
 impl std::fmt::Display for SignalGroup {
@@ -128,13 +155,17 @@ impl std::fmt::Display for SignalGroup {
             Self::IkResidual => "ik_residual",
             Self::Force => "F",
             Self::Depth => "depth",
+            Self::ToolOrientation => "x_q",
+            Self::ReferenceOrientation => "xd_q",
+            Self::Planned => "xp",
+            Self::Wrench => "wrench",
         })
     }
 }
 
 impl SignalGroup {
     /// Every group, in column order.
-    pub const ALL: [SignalGroup; 12] = [
+    pub const ALL: [SignalGroup; 16] = [
         Self::Time,
         Self::Q,
         Self::V,
@@ -147,6 +178,21 @@ impl SignalGroup {
         Self::IkResidual,
         Self::Force,
         Self::Depth,
+        Self::ToolOrientation,
+        Self::ReferenceOrientation,
+        Self::Planned,
+        Self::Wrench,
+    ];
+
+    /// The groups a record from another simulator may leave out
+    /// ([`Recorder::from_columns`]): those that only delayref's own
+    /// simulator and controller record (the orientations, the plan's own
+    /// pose, the contacts' wrenches).
+    pub const OPTIONAL: [SignalGroup; 4] = [
+        Self::ToolOrientation,
+        Self::ReferenceOrientation,
+        Self::Planned,
+        Self::Wrench,
     ];
 
     /// The group of a signal.
@@ -164,6 +210,10 @@ impl SignalGroup {
             Signal::IkResidual => Self::IkResidual,
             Signal::Force(_) => Self::Force,
             Signal::Depth(_) => Self::Depth,
+            Signal::ToolOrientation(_) => Self::ToolOrientation,
+            Signal::ReferenceOrientation(_) => Self::ReferenceOrientation,
+            Signal::Planned(_) => Self::Planned,
+            Signal::Wrench(..) => Self::Wrench,
         }
     }
 }
@@ -173,8 +223,10 @@ impl SignalGroup {
 ///
 /// Columns: `t`, `q<i>`, `v<i>`, `tau<i>` (joint order), `l`, `T`,
 /// `delay_rate`, `xd_x xd_y xd_z` (reference), `x_x x_y x_z` (tool),
-/// `ik_residual`, and per contact `F_<name>` (normal force) and
-/// `depth_<name>`; of those, the [`SignalGroup`]s it keeps
+/// `ik_residual`, per contact `F_<name>` (normal force) and
+/// `depth_<name>`, then the tool's and the reference's orientation
+/// (`x_q*`, `xd_q*`), the plan's own pose (`xp_*`), and per contact its
+/// wrench (`fx_<name>` … `mz_<name>`); of those, the [`SignalGroup`]s it keeps
 /// ([`with_signals`](Self::with_signals); all by default). Rows are stored
 /// flat, one `f64` per kept value.
 #[derive(Clone, Debug, Default)]
@@ -205,7 +257,7 @@ impl Recorder {
     /// each given by its index and name (a cell records the contacts it
     /// expects, not those of the other links), recording every tick.
     pub fn of_contacts(nv: usize, contacts: &[(usize, &str)]) -> Self {
-        let full = 1 + 3 * nv + 10 + 2 * contacts.len();
+        let full = Self::full_width(nv, contacts.len());
         Self {
             contact_names: contacts.iter().map(|(_, s)| s.to_string()).collect(),
             contacts: contacts.iter().map(|(k, _)| *k).collect(),
@@ -217,6 +269,13 @@ impl Recorder {
             row: Vec::with_capacity(full),
             values: Vec::new(),
         }
+    }
+
+    /// The width of the full row: `t`, three blocks of `nv`, the ten path
+    /// and pose columns, two per contact, the fifteen orientation and
+    /// plan columns, six per contact.
+    fn full_width(nv: usize, contacts: usize) -> usize {
+        1 + 3 * nv + 10 + 2 * contacts + 15 + 6 * contacts
     }
 
     /// Keeps only the columns of `groups` (and `t`). Call before recording.
@@ -253,18 +312,40 @@ impl Recorder {
         for _ in &self.contact_names {
             g.extend([SignalGroup::Force, SignalGroup::Depth]);
         }
+        g.extend([SignalGroup::ToolOrientation; 4]);
+        g.extend([SignalGroup::ReferenceOrientation; 4]);
+        g.extend([SignalGroup::Planned; 7]);
+        for _ in &self.contact_names {
+            g.extend([SignalGroup::Wrench; 6]);
+        }
         g
     }
 
     /// A record of columns from elsewhere (another simulator, a robot's
     /// log), by the CSV names of [`header`](Self::header); every column must
-    /// be there, with the same length.
+    /// be there, with the same length, except that a group of
+    /// [`SignalGroup::OPTIONAL`] may be left out whole (the record then
+    /// does not keep it).
     pub fn from_columns(
         nv: usize,
         contact_names: &[&str],
         columns: &std::collections::HashMap<String, Vec<f64>>,
     ) -> Result<Self, String> {
-        let mut rec = Self::new(nv, contact_names);
+        let full = Self::new(nv, contact_names);
+        let names = full.full_header();
+        let groups = full.full_groups();
+        let absent = |g: SignalGroup| {
+            SignalGroup::OPTIONAL.contains(&g)
+                && names
+                    .iter()
+                    .zip(&groups)
+                    .all(|(n, h)| *h != g || !columns.contains_key(n))
+        };
+        let kept: Vec<SignalGroup> = SignalGroup::ALL
+            .into_iter()
+            .filter(|g| !absent(*g))
+            .collect();
+        let mut rec = full.with_signals(&kept);
         let header = rec.header();
         let mut cols = Vec::with_capacity(header.len());
         for name in &header {
@@ -354,6 +435,13 @@ impl Recorder {
             h.push(format!("F_{n}"));
             h.push(format!("depth_{n}"));
         }
+        for p in ["x_q", "xd_q"] {
+            h.extend(["x", "y", "z", "w"].map(|c| format!("{p}{c}")));
+        }
+        h.extend(["x", "y", "z", "qx", "qy", "qz", "qw"].map(|c| format!("xp_{c}")));
+        for n in &self.contact_names {
+            h.extend(["fx", "fy", "fz", "mx", "my", "mz"].map(|c| format!("{c}_{n}")));
+        }
         h
     }
 
@@ -380,6 +468,10 @@ impl Recorder {
             Signal::IkResidual => Some(base + 9),
             Signal::Force(k) => (k < nc).then_some(base + 10 + 2 * k),
             Signal::Depth(k) => (k < nc).then_some(base + 11 + 2 * k),
+            Signal::ToolOrientation(i) => (i < 4).then_some(base + 10 + 2 * nc + i),
+            Signal::ReferenceOrientation(i) => (i < 4).then_some(base + 14 + 2 * nc + i),
+            Signal::Planned(i) => (i < 7).then_some(base + 18 + 2 * nc + i),
+            Signal::Wrench(k, i) => (k < nc && i < 6).then_some(base + 25 + 2 * nc + 6 * k + i),
         }
     }
 
@@ -453,16 +545,31 @@ impl Recorder {
                 None => row.extend([0.0, 0.0]),
             }
         }
+        row.extend(quaternion(&g.tool_rotation));
+        row.extend(quaternion(&g.reference_rotation));
+        row.extend(g.planned_position.iter());
+        row.extend(quaternion(&g.planned_rotation));
+        for &k in contacts {
+            match s.contacts.get(k) {
+                Some(c) => {
+                    let m = c.point.cross(&c.force);
+                    row.extend(c.force.iter().chain(m.iter()));
+                }
+                None => row.extend([0.0; 6]),
+            }
+        }
     }
 
-    /// Writes the CSV file.
+    /// Writes the CSV file. Each value is written in the shortest form that
+    /// reads back as the same `f64` (Rust's `{:e}`), so the file is the
+    /// record exactly.
     pub fn write_csv(&self, path: &Path) -> Result<(), std::io::Error> {
         let file = std::fs::File::create(path)?;
         let mut w = csv::Writer::from_writer(std::io::BufWriter::new(file));
         w.write_record(self.header())
             .map_err(std::io::Error::other)?;
         for r in self.values.chunks(self.width) {
-            w.write_record(r.iter().map(|x| format!("{x:.12e}")))
+            w.write_record(r.iter().map(|x| format!("{x:e}")))
                 .map_err(std::io::Error::other)?;
         }
         w.flush()?;
@@ -470,6 +577,21 @@ impl Recorder {
             .into_inner()
             .map_err(|e| std::io::Error::other(e.to_string()))?;
         inner.flush()
+    }
+}
+
+/// A rotation as the unit quaternion `[x, y, z, w]` with `w ≥ 0` (one of
+/// the two that give it), by Shepperd's method (nalgebra's), so a rotation
+/// has one recorded form.
+fn quaternion(r: &nalgebra::Matrix3<f64>) -> [f64; 4] {
+    let q = nalgebra::UnitQuaternion::from_rotation_matrix(
+        &nalgebra::Rotation3::from_matrix_unchecked(*r),
+    );
+    let c = q.coords;
+    if c.w < 0.0 {
+        [-c.x, -c.y, -c.z, -c.w]
+    } else {
+        [c.x, c.y, c.z, c.w]
     }
 }
 
@@ -529,6 +651,122 @@ mod tests {
         assert_eq!(thin.column_of(Signal::Tau(1)), Some(2));
         assert_eq!(thin.column_of(Signal::Q(0)), None);
         assert_eq!(thin.signal(Signal::Force(0)), None);
-        assert_eq!(full.header().len(), 1 + 3 * 2 + 10 + 2);
+        assert_eq!(full.header().len(), 1 + 3 * 2 + 10 + 2 + 15 + 6);
+    }
+
+    #[test]
+    fn every_signal_has_the_column_its_name_says() {
+        let rec = Recorder::new(2, &["a", "b"]);
+        let header = rec.header();
+        let named = |s: Signal| header[rec.column_of(s).unwrap()].clone();
+        assert_eq!(named(Signal::Depth(1)), "depth_b");
+        assert_eq!(named(Signal::ToolOrientation(0)), "x_qx");
+        assert_eq!(named(Signal::ReferenceOrientation(3)), "xd_qw");
+        assert_eq!(named(Signal::Planned(0)), "xp_x");
+        assert_eq!(named(Signal::Planned(6)), "xp_qw");
+        assert_eq!(named(Signal::Wrench(0, 0)), "fx_a");
+        assert_eq!(named(Signal::Wrench(1, 5)), "mz_b");
+        assert_eq!(rec.column_of(Signal::Wrench(2, 0)), None);
+        assert_eq!(rec.column_of(Signal::Planned(7)), None);
+        let groups = rec.full_groups();
+        assert_eq!(groups.len(), header.len());
+        let first_wrench = rec.column_of(Signal::Wrench(0, 0)).unwrap();
+        for (i, name) in header.iter().enumerate() {
+            // A wrench's columns are named by component (`fx_a`).
+            let g = match groups[i] {
+                SignalGroup::Wrench => {
+                    ["fx_", "fy_", "fz_", "mx_", "my_", "mz_"][(i - first_wrench) % 6].to_string()
+                }
+                g => g.to_string(),
+            };
+            assert!(name.starts_with(&g), "{name} in group {g}");
+        }
+    }
+
+    #[test]
+    fn a_recorded_contact_wrench_is_its_force_at_its_point() {
+        let contact = ContactState {
+            active: true,
+            normal_force: 3.0,
+            point: nalgebra::Vector3::new(1.0, 2.0, 0.5),
+            force: nalgebra::Vector3::new(0.5, -0.25, 3.0),
+            ..ContactState::default()
+        };
+        let mut rec = Recorder::new(1, &["table"]);
+        rec.observe(&sample(0.0, &[0.1], &[contact]));
+        let w: Vec<f64> = (0..6)
+            .map(|i| rec.signal(Signal::Wrench(0, i)).unwrap()[0])
+            .collect();
+        // (1, 2, 0.5) × (0.5, −0.25, 3) by hand.
+        assert_eq!(w, [0.5, -0.25, 3.0, 6.125, -2.75, -1.25]);
+        // Identity rotations by default: the quaternion (0, 0, 0, 1).
+        let quat: Vec<f64> = (0..4)
+            .map(|i| rec.signal(Signal::ToolOrientation(i)).unwrap()[0])
+            .collect();
+        assert_eq!(quat, [0.0, 0.0, 0.0, 1.0]);
+    }
+
+    #[test]
+    fn quaternions_are_the_rotation_with_w_not_negative() {
+        // A half turn about (1, 1, 0)/√2 and a 300° turn about z (whose
+        // quaternion from the matrix could come out with w < 0).
+        let half = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Unit::new_normalize(nalgebra::Vector3::new(1.0, 1.0, 0.0)),
+            std::f64::consts::PI,
+        );
+        let q = quaternion(half.matrix());
+        let s = std::f64::consts::FRAC_1_SQRT_2;
+        assert!((q[0] - s).abs() < 1e-15 && (q[1] - s).abs() < 1e-15);
+        assert!(q[2].abs() < 1e-15 && q[3].abs() < 1e-15);
+        let turn = nalgebra::Rotation3::from_axis_angle(
+            &nalgebra::Vector3::z_axis(),
+            5.0 * std::f64::consts::FRAC_PI_3,
+        );
+        let q = quaternion(turn.matrix());
+        // cos(150°) < 0, so the other sign: (0, 0, −sin 150°, −cos 150°).
+        assert!(
+            (q[2] + 0.5).abs() < 1e-15 && (q[3] - 0.75f64.sqrt()).abs() < 1e-15,
+            "{q:?}"
+        );
+    }
+
+    #[test]
+    fn columns_from_elsewhere_may_leave_out_the_optional_groups_whole() {
+        let full = Recorder::new(1, &["table"]);
+        let header = full.header();
+        let all: std::collections::HashMap<String, Vec<f64>> =
+            header.iter().map(|n| (n.clone(), vec![1.0, 2.0])).collect();
+        assert_eq!(
+            Recorder::from_columns(1, &["table"], &all)
+                .unwrap()
+                .header(),
+            header
+        );
+        let optional = |n: &str| {
+            [
+                "x_q", "xd_q", "xp_", "fx_", "fy_", "fz_", "mx_", "my_", "mz_",
+            ]
+            .iter()
+            .any(|p| n.starts_with(p))
+        };
+        let legacy: std::collections::HashMap<String, Vec<f64>> = all
+            .iter()
+            .filter(|(n, _)| !optional(n))
+            .map(|(n, v)| (n.clone(), v.clone()))
+            .collect();
+        let rec = Recorder::from_columns(1, &["table"], &legacy).unwrap();
+        assert_eq!(rec.header().len(), 1 + 3 + 10 + 2);
+        assert_eq!(rec.column_of(Signal::Planned(0)), None);
+        // Part of a group is an error that names the missing column.
+        let mut part = legacy.clone();
+        part.insert("xp_x".into(), vec![0.0, 0.0]);
+        let e = Recorder::from_columns(1, &["table"], &part).unwrap_err();
+        assert!(e.contains("'xp_y'"), "{e}");
+        // A required column is never optional.
+        let mut short = legacy;
+        short.remove("F_table");
+        assert!(Recorder::from_columns(1, &["table"], &short)
+            .unwrap_err()
+            .contains("'F_table'"));
     }
 }

@@ -336,3 +336,34 @@ pub fn robot_data() -> PathBuf {
     );
     p
 }
+
+/// The SHA-256 of `signals.csv` as the baseline (`tests/baseline/`) was
+/// written: the columns of the record before its orientations, plan and
+/// wrench groups came in, each value at 13 significant digits (`{:.12e}`).
+/// `signals.csv` now holds every value in its shortest exact form, so the
+/// old file is rebuilt from it byte for byte (a value read back is the
+/// recorded `f64`), and every committed hash still checks the same
+/// signals.
+pub fn legacy_csv_sha(path: &std::path::Path) -> String {
+    use sha2::{Digest, Sha256};
+    let mut r = csv::Reader::from_path(path).expect("signals.csv");
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    let newer = [
+        "x_q", "xd_q", "xp_", "fx_", "fy_", "fz_", "mx_", "my_", "mz_",
+    ];
+    let kept: Vec<usize> = (0..header.len())
+        .filter(|&i| !newer.iter().any(|p| header[i].starts_with(p)))
+        .collect();
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(kept.iter().map(|&i| &header[i])).unwrap();
+    for row in r.records() {
+        let row = row.unwrap();
+        w.write_record(kept.iter().map(|&i| {
+            let x: f64 = row[i].parse().expect("a number");
+            format!("{x:.12e}")
+        }))
+        .unwrap();
+    }
+    let bytes = w.into_inner().unwrap();
+    format!("{:x}", Sha256::digest(&bytes))
+}

@@ -1,6 +1,7 @@
 //! `delayref run SCENARIO.toml`: check the plan (unless `--no-check`), then
 //! simulate the cell and write its signals, plots,
-//! summary and resolved scenario (and with `--replay` its 3D replay).
+//! summary and resolved scenario (and with `--replay` its 3D replay, with
+//! `--mcap` its MCAP file).
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -30,6 +31,10 @@ pub struct RunArgs {
     /// Also write the 3D replay page, `replay.html` (`delayref replay`).
     #[arg(long)]
     pub replay: bool,
+    /// Also write the run as `run.mcap`, ROS 2 messages for Foxglove and
+    /// `ros2 bag` (the same as `--set output.mcap=true`).
+    #[arg(long)]
+    pub mcap: bool,
     /// Run without the plan check (`delayref check`), which otherwise runs
     /// first and refuses a plan with a violation.
     #[arg(long)]
@@ -47,6 +52,9 @@ pub(super) fn run(args: &RunArgs, out: &mut dyn Write) -> Result<(), CliError> {
     });
     let mut scenario = Scenario::load(&args.scenario)?;
     super::apply_sets(&mut scenario, &args.unset, &args.set)?;
+    if args.mcap {
+        scenario.set("output.mcap", "true")?;
+    }
     if !args.no_check {
         let report = scenario.check()?;
         if !report.passed() {

@@ -1,0 +1,223 @@
+//! The ROS 2 messages a run is written as, and their definitions in ROS's
+//! `.msg` syntax as the MCAP schemas carry them (encoding `ros2msg`: the
+//! type's own fields, then each type it uses after a line of `=`s and
+//! `MSG: package/Type`).
+//!
+//! The structs are the messages' fields in their declared order, which is
+//! their CDR layout (serde serialises fields in order): `string` as
+//! `String`, `T[]` as `Vec<T>`, `float64` as `f64`. The definitions list
+//! the fields of `sensor_msgs`, `geometry_msgs`, `std_msgs` and
+//! `builtin_interfaces` (ROS 2 Jazzy) and nothing else; the DRC's own
+//! message is the committed `ros/delayref_msgs/msg/DrcState.msg`.
+
+use serde::Serialize;
+
+/// `builtin_interfaces/msg/Time`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct Time {
+    /// Whole seconds.
+    pub sec: i32,
+    /// Nanoseconds past `sec`, below 10⁹.
+    pub nanosec: u32,
+}
+
+impl Time {
+    /// `t` seconds, to the nearest nanosecond (`t ≥ 0`, below 2³¹ s), and
+    /// that count of nanoseconds (MCAP's log time).
+    pub fn from_seconds(t: f64) -> (Self, u64) {
+        let ns = (t * 1e9).round().max(0.0) as u64;
+        let time = Self {
+            sec: (ns / 1_000_000_000) as i32,
+            nanosec: (ns % 1_000_000_000) as u32,
+        };
+        (time, ns)
+    }
+}
+
+/// `std_msgs/msg/Header`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Header {
+    /// The sample's time.
+    pub stamp: Time,
+    /// The frame its values are in (`world`, or empty for joint states).
+    pub frame_id: String,
+}
+
+/// `sensor_msgs/msg/JointState`: joints by name, in velocity order.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct JointState {
+    /// Stamp; no frame.
+    pub header: Header,
+    /// Joint names ([`Model::joint_names`](crate::Model::joint_names)).
+    pub name: Vec<String>,
+    /// `q`, rad or m.
+    pub position: Vec<f64>,
+    /// `q̇`, rad/s or m/s.
+    pub velocity: Vec<f64>,
+    /// The commanded torque, N·m or N.
+    pub effort: Vec<f64>,
+}
+
+/// `geometry_msgs/msg/Point`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Point {
+    /// m.
+    pub x: f64,
+    /// m.
+    pub y: f64,
+    /// m.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Quaternion` (`w` last, as ROS orders it).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Quaternion {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+    /// w.
+    pub w: f64,
+}
+
+/// `geometry_msgs/msg/Pose`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Pose {
+    /// Position.
+    pub position: Point,
+    /// Orientation.
+    pub orientation: Quaternion,
+}
+
+/// `geometry_msgs/msg/PoseStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PoseStamped {
+    /// Stamp and frame (`world`).
+    pub header: Header,
+    /// The pose of the tool frame in it.
+    pub pose: Pose,
+}
+
+/// `geometry_msgs/msg/Vector3`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Vector3 {
+    /// x.
+    pub x: f64,
+    /// y.
+    pub y: f64,
+    /// z.
+    pub z: f64,
+}
+
+/// `geometry_msgs/msg/Wrench`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+pub struct Wrench {
+    /// N.
+    pub force: Vector3,
+    /// N·m.
+    pub torque: Vector3,
+}
+
+/// `geometry_msgs/msg/WrenchStamped`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct WrenchStamped {
+    /// Stamp and frame (`world`: the wrench about the world origin).
+    pub header: Header,
+    /// The wrench.
+    pub wrench: Wrench,
+}
+
+/// `delayref_msgs/msg/DrcState` (`ros/delayref_msgs/msg/DrcState.msg`).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct DrcState {
+    /// Stamp; no frame.
+    pub header: Header,
+    /// `t`, s.
+    pub time: f64,
+    /// `l`, s.
+    pub path_variable: f64,
+    /// `T`, s.
+    pub delay: f64,
+    /// `l̇ = 1 − Ṫ`.
+    pub path_rate: f64,
+    /// `Ṫ`.
+    pub delay_rate: f64,
+    /// The differential IK's residual, m + rad.
+    pub ik_residual: f64,
+    /// The recorded contacts.
+    pub contacts: Vec<String>,
+    /// Their normal forces, N.
+    pub normal_force: Vec<f64>,
+    /// Their depths, m.
+    pub depth: Vec<f64>,
+}
+
+const TIME: &str = "int32 sec\nuint32 nanosec\n";
+const HEADER: &str = "builtin_interfaces/Time stamp\nstring frame_id\n";
+const POINT: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const QUATERNION: &str = "float64 x 0\nfloat64 y 0\nfloat64 z 0\nfloat64 w 1\n";
+const POSE: &str = "Point position\nQuaternion orientation\n";
+const VECTOR3: &str = "float64 x\nfloat64 y\nfloat64 z\n";
+const WRENCH: &str = "Vector3 force\nVector3 torque\n";
+
+/// A schema: the type's fields, then its dependencies' (`MSG:` blocks).
+fn schema(own: &str, uses: &[(&str, &str)]) -> String {
+    let mut s = own.to_string();
+    for (name, fields) in uses {
+        s.push_str(&"=".repeat(80));
+        s.push_str(&format!("\nMSG: {name}\n{fields}"));
+    }
+    s
+}
+
+/// The MCAP schema name (`package/msg/Type`) and `ros2msg` text of each
+/// message written.
+pub fn schemas() -> [(&'static str, String); 4] {
+    let header = [
+        ("std_msgs/Header", HEADER),
+        ("builtin_interfaces/Time", TIME),
+    ];
+    [
+        (
+            "sensor_msgs/msg/JointState",
+            schema(
+                "std_msgs/Header header\nstring[] name\nfloat64[] position\nfloat64[] velocity\nfloat64[] effort\n",
+                &header,
+            ),
+        ),
+        (
+            "geometry_msgs/msg/PoseStamped",
+            schema(
+                "std_msgs/Header header\nPose pose\n",
+                &[
+                    header[0],
+                    header[1],
+                    ("geometry_msgs/Pose", POSE),
+                    ("geometry_msgs/Point", POINT),
+                    ("geometry_msgs/Quaternion", QUATERNION),
+                ],
+            ),
+        ),
+        (
+            "geometry_msgs/msg/WrenchStamped",
+            schema(
+                "std_msgs/Header header\nWrench wrench\n",
+                &[
+                    header[0],
+                    header[1],
+                    ("geometry_msgs/Wrench", WRENCH),
+                    ("geometry_msgs/Vector3", VECTOR3),
+                ],
+            ),
+        ),
+        (
+            "delayref_msgs/msg/DrcState",
+            schema(
+                include_str!("../../ros/delayref_msgs/msg/DrcState.msg"),
+                &header,
+            ),
+        ),
+    ]
+}
