@@ -36,6 +36,7 @@ mod peg_tight;
 mod pinocchio_golden;
 mod plan_check;
 mod plant;
+mod poses;
 mod qp;
 mod qp_sim;
 mod robot_loop;

@@ -19,6 +19,32 @@ fn paths() -> Vec<(&'static str, Box<dyn Path>)> {
     let mk = |c: Curve, t: Box<dyn TimingLaw>, a: Matrix3<f64>, b: Matrix3<f64>| -> Box<dyn Path> {
         Box::new(TimedPath::new(c, t, a, b).unwrap())
     };
+    // A pose list turning by up to 2.3 rad from its first pose: by its
+    // stamps, and by a timing law over its chord length.
+    let poses: Vec<delayref::path::Pose> = (0..15)
+        .map(|k| {
+            let s = k as f64 / 14.0;
+            delayref::path::Pose {
+                position: Vector3::new(0.4 + 0.2 * s, 0.1 * (5.0 * s).sin(), 0.3 + 0.05 * s * s),
+                rotation: rot([0.1 + 1.5 * s, -0.2 + 0.8 * s * s, 0.3 - 1.2 * s]),
+            }
+        })
+        .collect();
+    let stamped = delayref::path::PoseList {
+        times: Some(
+            (0..15)
+                .map(|k| 0.3 * k as f64 + 0.02 * (k * k) as f64)
+                .collect(),
+        ),
+        lines: (2..17).collect(),
+        poses,
+    };
+    let unstamped = delayref::path::PoseList {
+        times: None,
+        ..stamped.clone()
+    };
+    let chord = delayref::path::PosePath::chord_length(&unstamped);
+    let law: Box<dyn TimingLaw> = Box::new(MinimumJerk::new(chord, 4.0).unwrap());
     let line = Curve::line(Vector3::new(0.3, 0.1, 0.5), Vector3::new(0.5, -0.2, 0.2)).unwrap();
     let arc = Curve::arc(
         Vector3::new(0.4, 0.0, 0.3),
@@ -56,6 +82,14 @@ fn paths() -> Vec<(&'static str, Box<dyn Path>)> {
     )
     .unwrap();
     vec![
+        (
+            "poses, stamped",
+            Box::new(delayref::path::PosePath::new(&stamped, None).unwrap()),
+        ),
+        (
+            "poses, min jerk",
+            Box::new(delayref::path::PosePath::new(&unstamped, Some(law)).unwrap()),
+        ),
         (
             "straight line (paper)",
             Box::new(StraightLine::new(Vector3::zeros(), Vector3::x(), 10.0, r0).unwrap())

@@ -17,6 +17,7 @@
 mod curve;
 pub mod height_field;
 mod line;
+pub mod poses;
 mod surface;
 mod timed;
 mod timing;
@@ -24,6 +25,7 @@ mod timing;
 pub use curve::{Curve, Segment};
 pub use height_field::{HeightField, Projection};
 pub use line::StraightLine;
+pub use poses::{Pose, PoseList, PoseListError, PosePath};
 pub use surface::{Surface, SurfacePath, PROJECTED_STEP};
 pub use timed::TimedPath;
 pub use timing::{ConstantSpeed, MinimumJerk, TimingLaw, Trapezoidal};

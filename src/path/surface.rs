@@ -408,19 +408,38 @@ fn projected_coordinates(surface: &Surface, field: &HeightField, p: &Vector3<f64
 #[derive(Clone, Debug)]
 pub struct SurfacePath {
     surface: Surface,
-    plan: TimedPath,
+    plan: Box<dyn Path>,
     /// `surface_from_tool`.
     tilt: Matrix3<f64>,
+    /// The tool's orientation is the plan's own (world), not the
+    /// surface frame's.
+    plan_orientation: bool,
 }
 
 impl SurfacePath {
     /// `plan` in the coordinates of `surface`, the tool along the normal.
     pub fn new(surface: Surface, plan: TimedPath) -> Self {
+        Self::of_plan(surface, Box::new(plan))
+    }
+
+    /// Any path whose positions are `(u, v, h)` coordinates of `surface`,
+    /// the tool along the normal.
+    pub fn of_plan(surface: Surface, plan: Box<dyn Path>) -> Self {
         Self {
             surface,
             plan,
             tilt: Matrix3::identity(),
+            plan_orientation: false,
         }
+    }
+
+    /// The tool's orientation taken from the plan's own rotation (world
+    /// `world_from_tool`, with its angular velocity and rate) instead of
+    /// the surface frame: a pose list's orientations, kept as the file
+    /// gives them. The tilt is then unused.
+    pub fn with_plan_orientation(mut self) -> Self {
+        self.plan_orientation = true;
+        self
     }
 
     /// The tool turned from the surface frame by `tilt` (`surface_from_tool`,
@@ -453,7 +472,7 @@ impl Path for SurfacePath {
         let mut p = self
             .surface
             .point(&c.position, &c.velocity, &c.acceleration);
-        p.rotation *= self.tilt;
+        self.orient(&mut p, &c);
         p
     }
 
@@ -468,7 +487,22 @@ impl Path for SurfacePath {
             b.acceleration.z * rate * rate,
         );
         let mut p = self.surface.point(&q, &qd, &qdd);
-        p.rotation *= self.tilt;
+        // The orientation follows the on-time plan.
+        self.orient(&mut p, &a);
         Some(p)
+    }
+}
+
+impl SurfacePath {
+    /// The tool's orientation at a point mapped from the plan's point
+    /// `plan`: the surface frame turned by the tilt, or the plan's own.
+    fn orient(&self, p: &mut PathPoint, plan: &PathPoint) {
+        if self.plan_orientation {
+            p.rotation = plan.rotation;
+            p.angular_velocity = plan.angular_velocity;
+            p.angular_acceleration = plan.angular_acceleration;
+        } else {
+            p.rotation *= self.tilt;
+        }
     }
 }

@@ -13,7 +13,8 @@ use crate::control::{
 use crate::drc::DelayMode;
 use crate::model::{LoadOptions, Model};
 use crate::path::{
-    ConstantSpeed, Curve, MinimumJerk, Path, StraightLine, TimedPath, TimingLaw, Trapezoidal,
+    ConstantSpeed, Curve, MinimumJerk, Path, PoseList, PosePath, StraightLine, TimedPath,
+    TimingLaw, Trapezoidal,
 };
 use crate::qp::{Deadline, QpSettings};
 use crate::sim::{ControlRate, SimSettings};
@@ -156,6 +157,46 @@ fn surface_polyline(
     check_press(depth, approach_height)?;
     let points = waypoints.iter().map(|w| Vector3::new(w[0], w[1], -depth));
     SurfacePlan::new(points.collect(), blend_radius, press).boxed(surface, tool, timing)
+}
+
+/// A pose list's fit, run by its stamps or by `timing` (one of the two).
+fn pose_fit(list: &PoseList, timing: Option<&TimingSpec>) -> Result<PosePath, FieldError> {
+    let law = match (timing, &list.times) {
+        (Some(_), Some(_)) => {
+            return Err((
+                "timing".into(),
+                Rule::Exclusive("time stamps (a 't' column in the file)", "path.timing").into(),
+            ))
+        }
+        (None, None) => {
+            return Err((
+                "timing".into(),
+                Rule::RequiredBy("a pose list without time stamps (no 't' column)").into(),
+            ))
+        }
+        (Some(t), None) => Some(Scenario::timing(t, PosePath::chord_length(list))?),
+        (None, Some(_)) => None,
+    };
+    Ok(PosePath::new(list, law)
+        .expect("stamps xor a timing law over the chord length, checked above"))
+}
+
+/// A projected surface's `[u, v]` ranges over a pose list's positions (its
+/// plane's coordinates); the curved surfaces take none.
+fn spec_plane_ranges(spec: &SurfaceSpec, list: &PoseList) -> ([f64; 2], [f64; 2]) {
+    let SurfaceSpec::Projected { origin, u, v, .. } = spec else {
+        return ([0.0, 0.0], [0.0, 0.0]);
+    };
+    let (o, u, v) = (v3(*origin), v3(*u).normalize(), v3(*v).normalize());
+    let range = |axis: &Vector3<f64>| {
+        list.poses
+            .iter()
+            .fold([f64::INFINITY, f64::NEG_INFINITY], |[lo, hi], p| {
+                let x = (p.position - o).dot(axis);
+                [lo.min(x), hi.max(x)]
+            })
+    };
+    (range(&u), range(&v))
 }
 
 /// The press and the approach of a path on a surface, checked.
@@ -885,9 +926,12 @@ impl Scenario {
                     1.0,
                 ));
             }
-            PathSpec::SurfaceRaster { surface, .. } | PathSpec::SurfacePolyline { surface, .. } => {
-                surface
-            }
+            PathSpec::SurfaceRaster { surface, .. }
+            | PathSpec::SurfacePolyline { surface, .. }
+            | PathSpec::Poses {
+                surface: Some(surface),
+                ..
+            } => surface,
             _ => return Err(err(Rule::NoPlannedSurface)),
         };
         let along = |centre: &[f64; 3], axis: &[f64; 3]| {
@@ -1312,6 +1356,15 @@ impl Scenario {
                 let on = (surface, objects, &tool.translation);
                 surface_polyline(on, waypoints, *blend_radius, press, (timing, *start_time))?
             }
+            PathSpec::Poses {
+                file,
+                timing,
+                surface,
+                start_time,
+            } => {
+                let on = (surface.as_ref(), objects);
+                (self.poses(file, timing.as_ref(), on, tool)?, *start_time)
+            }
             PathSpec::ApproachInsert {
                 start,
                 entry,
@@ -1335,6 +1388,66 @@ impl Scenario {
                 (timed(c, timing, r0, r0)?, *start_time)
             }
         })
+    }
+
+    /// `path.type = "poses"`: the file read and checked to start at the
+    /// tool's pose `tool`, fitted in world coordinates or, with a surface,
+    /// in the surface's (the tool keeping the file's orientations), run by
+    /// its stamps or by `timing`.
+    fn poses(
+        &self,
+        file: &str,
+        timing: Option<&TimingSpec>,
+        (surface, objects): (Option<&SurfaceSpec>, &[EnvObject]),
+        tool: &Se3,
+    ) -> Result<Box<dyn Path>, FieldError> {
+        let path = self.folder().join(file);
+        if !path.is_file() {
+            return Err(("file".into(), Rule::NoFile(path).into()));
+        }
+        let list = PoseList::from_csv_file(&path)
+            .map_err(|e| ("file".to_string(), Reason::Poses(Box::new(e))))?;
+        let first = list.poses[0];
+        let distance = (first.position - tool.translation).norm();
+        let turn =
+            crate::spatial::rotation_log(&(tool.rotation.transpose() * first.rotation)).norm();
+        if !(distance <= 1e-3 && turn <= 1f64.to_radians()) {
+            let degrees = turn.to_degrees();
+            let line = list.lines[0];
+            return Err((
+                "file".into(),
+                Rule::PoseStart {
+                    line,
+                    distance,
+                    degrees,
+                }
+                .into(),
+            ));
+        }
+        let list = match surface {
+            None => list,
+            Some(spec) => {
+                let (u, v) = spec_plane_ranges(spec, &list);
+                let surface = surface_of(spec, objects, (u, v), &tool.translation)?;
+                let coordinates = list
+                    .poses
+                    .iter()
+                    .map(|p| crate::path::Pose {
+                        position: surface.coordinates(&p.position),
+                        rotation: p.rotation,
+                    })
+                    .collect();
+                let plan = PoseList {
+                    poses: coordinates,
+                    ..list
+                };
+                let fit = pose_fit(&plan, timing)?;
+                let path = crate::path::SurfacePath::of_plan(surface, Box::new(fit))
+                    .with_plan_orientation();
+                return Ok(Box::new(path));
+            }
+        };
+        Ok(Box::new(pose_fit(&list, timing)?))
     }
 
     /// `path.type = "line"`: a constant-speed line with fixed orientation is

@@ -113,6 +113,9 @@ pub enum Reason {
     /// A path's or timing law's constructor refused its parameter.
     #[error(transparent)]
     Path(Box<crate::path::PathError>),
+    /// A pose list's file is malformed (`file:line: reason`).
+    #[error(transparent)]
+    Poses(Box<crate::path::PoseListError>),
     /// The plan check could not check the plan (its settings, or a path
     /// with no length): a setting's said without its name, which the
     /// field gives.

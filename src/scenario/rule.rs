@@ -104,8 +104,18 @@ pub enum Rule {
     #[error("the raster's u and v are parallel")]
     Parallel,
     /// An approach on a path that plans no surface to approach.
-    #[error("needs a raster, a path on a surface (its surface is the planned one) or an approach_insert path (its contact's object)")]
+    #[error("needs a raster, a path on a surface (its surface is the planned one), a pose list with a surface, or an approach_insert path (its contact's object)")]
     NoPlannedSurface,
+    /// A pose list that does not start at the tool's start pose.
+    #[error("the first pose (line {line}) is {distance:.4} m and {degrees:.2}° from the tool's start pose; a pose list starts at the tool (within 1 mm and 1°)")]
+    PoseStart {
+        /// The first pose's line.
+        line: u64,
+        /// Its distance from the tool's start position, m.
+        distance: f64,
+        /// Its angle from the tool's start orientation, degrees.
+        degrees: f64,
+    },
     /// A joint that needs an effort limit the URDF does not give.
     #[error("joint '{joint}' has no effort limit in the URDF")]
     NoEffortLimit {

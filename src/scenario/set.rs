@@ -264,6 +264,9 @@ impl Scenario {
         if let Some(plant) = spec.plant.as_mut().and_then(|p| p.urdf.as_mut()) {
             absolute(plant);
         }
+        if let super::spec::PathSpec::Poses { file, .. } = &mut spec.path {
+            absolute(file);
+        }
         for o in &mut spec.environment {
             if let super::spec::ShapeSpec::Mesh { file, .. } = &mut o.shape {
                 absolute(file);

@@ -413,6 +413,28 @@ pub enum PathSpec {
         #[serde(default)]
         start_time: f64,
     },
+    /// A list of tool poses from a CSV file, as CAM software writes them
+    /// ([`crate::path::poses`]: position, then a quaternion or
+    /// roll-pitch-yaw, with time stamps or run by `timing`), fitted C² in
+    /// position and smooth in orientation. It starts at the tool's start
+    /// pose.
+    Poses {
+        /// The CSV file, relative to the scenario's folder.
+        file: String,
+        /// Timing over the poses' chord length, for a file without time
+        /// stamps (a `t` column); a stamped file takes none.
+        #[serde(default)]
+        timing: Option<TimingSpec>,
+        /// The surface the poses lie on: the path is then planned in its
+        /// coordinates (the DRC's `surface_normal` mode delays only the
+        /// height along its local normal) and it is the planned surface of
+        /// `[drc.approach]`. The tool keeps the file's orientations.
+        #[serde(default)]
+        surface: Option<SurfaceSpec>,
+        /// Path start time, s.
+        #[serde(default)]
+        start_time: f64,
+    },
     /// Approach then insert along a hole axis.
     ApproachInsert {
         /// Start (usually `"tool"`).
