@@ -3,10 +3,10 @@
 # .ci/run runs. It installs Debian's chromium when it is missing (the
 # replay's browser test), creates (or reuses) the virtual environment .venv
 # with maturin, numpy, pytest (and pytest-xdist), mujoco, dask, example-robot-data,
-# ur-rtde, pylibfranka, mcap and mcap-ros2-support from PyPI
+# ur-rtde, pylibfranka, mcap, mcap-ros2-support and cyclonedds from PyPI
 # (before the Rust tests: some read example-robot-data's meshes), runs the
-# Rust tests, installs the Python package from ./python into .venv, and runs
-# pytest. Set DELAYREF_VENV to use another folder.
+# Rust tests (the ROS 2 crate's against Cyclone DDS among them), installs
+# the Python package from ./python into .venv, and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 test -d ../shared/robots || { echo "../shared is missing beside the checkout" >&2; exit 1; }
@@ -39,20 +39,27 @@ export PATH="$(cd "$venv/bin" && pwd):$PATH"
 # manylinux wheels for CPython 3.11 on x86-64 exist; nothing connects).
 # mcap and mcap-ros2-support are Foxglove's readers, which
 # python/tests/test_mcap.py reads run.mcap back with.
+# cyclonedds is the other DDS (rmw_cyclonedds's) that ros2/tests/ talk to.
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check maturin numpy pytest \
     "pytest-xdist==3.9.0" "mujoco==4.0.1" \
     "dask[distributed]==2026.11.0" \
     "example-robot-data==6.0.0" \
     "ur-rtde==1.6.5" "pylibfranka==0.21.3" \
-    "mcap==1.6.0" "mcap-ros2-support==0.6.0"
+    "mcap==1.6.0" "mcap-ros2-support==0.6.0" \
+    "cyclonedds==11.0.1"
 
 echo "== Rust: unit, integration and doc tests"
 # The vendor meshes of example-robot-data, installed above, for the tests
 # of robots from ROS packages (app/tests/replay_browser.rs).
 DELAYREF_ROBOT_DATA="$("$venv/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/cmeel.prefix"
 export DELAYREF_ROBOT_DATA
-cargo test --release --all-targets
-cargo test --release --doc
+# With them, delayref-ros2's test against Cyclone DDS on loopback: its peer
+# runs on this virtual environment's cyclonedds, with
+# ros2/cyclonedds-loopback.xml (no multicast, 127.0.0.1 only). One cargo
+# invocation for the three crates, so the library is built once.
+DELAYREF_VENV="$(cd "$venv" && pwd)" \
+    cargo test --release --all-targets -p delayref -p delayref-app -p delayref-ros2
+cargo test --release --doc -p delayref -p delayref-app -p delayref-ros2
 
 echo "== The library without its optional parts (what a robot process embeds)"
 cargo check --release -p delayref --no-default-features --lib

@@ -45,6 +45,8 @@
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
 //! * [`mcap`]: a run as an MCAP file of ROS 2 messages (Foxglove, `ros2
 //!   bag`);
+//! * [`ros2_msgs`]: the ROS 2 messages delayref writes and reads, with
+//!   their `.msg` definitions;
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
 //!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]).
 //!
@@ -100,6 +102,7 @@ pub mod plot;
 pub mod qp;
 pub mod robot_interface;
 pub mod robots;
+pub mod ros2_msgs;
 pub mod scenario;
 pub mod sensor_processing;
 pub mod sim;

@@ -570,6 +570,7 @@ impl DrcBuilder {
             inner: self.inner,
             inner_start: layout.len(),
             signals: super::DrcSignals::default(),
+            plan_clock: 0.0,
         })
     }
 }

@@ -1,7 +1,7 @@
 //! [`DrcController`]: the DRC's stages ([`super::stage`]) in the order of
 //! a tick, over the controller's own buffers.
 
-use nalgebra::{DVector, Vector3};
+use nalgebra::{DVector, Matrix3, Vector3};
 
 use super::approach::{Approach, ApproachTick};
 use super::filter::{ForceFilter, RateFilter};
@@ -116,6 +116,10 @@ pub struct DrcController {
     pub(super) inner: Box<dyn InnerLoop>,
     pub(super) inner_start: usize,
     pub(super) signals: DrcSignals,
+    /// The plan's own clock `t − t₀ − H` at the last tick: the recorded
+    /// `planned` pose is the path there, sampled when the signals are
+    /// asked for ([`Controller::signals`]), not in the tick.
+    pub(super) plan_clock: f64,
     pub(super) last_tau: DVector<f64>,
 }
 
@@ -215,6 +219,7 @@ impl DrcController {
     /// to take again) and the safety counts are cleared.
     pub fn reset(&mut self) {
         self.signals = DrcSignals::default();
+        self.plan_clock = 0.0;
         self.last_tau.fill(0.0);
         if let Some(l) = self.limiter.as_mut() {
             l.reset();
@@ -346,7 +351,7 @@ impl DrcController {
         let hold = taring || self.safety.watchdog.holding();
         let g = self.reference.path.sample(l);
         let pace = self.pace((input.t, l, &g), &forces, hold, state, state_rate);
-        let (reference, search_offset, planned) =
+        let (reference, search_offset) =
             self.reference_at((input.t, l, &g), &pace, &forces, hold, state, state_rate);
         self.torques(
             input,
@@ -368,8 +373,9 @@ impl DrcController {
             reference_position: reference.position,
             reference_velocity: reference.velocity,
             reference_rotation: reference.rotation,
-            planned_position: planned.position,
-            planned_rotation: planned.rotation,
+            // The plan's pose: filled in by `signals`.
+            planned_position: Vector3::zeros(),
+            planned_rotation: Matrix3::identity(),
             tool_position: tool.translation,
             tool_rotation: tool.rotation,
             ik_residual: self.inner.ik_residual(),
@@ -378,6 +384,7 @@ impl DrcController {
             held_time: pace.held_time,
             search_offset,
         };
+        self.plan_clock = pace.on_time;
         Ok(1.0 - pace.ldot)
     }
 
@@ -428,9 +435,7 @@ impl DrcController {
     }
 
     /// The inner loop's reference at `(t, l, g(l))` with the search's
-    /// offset, held still while the path is held; returned with the offset
-    /// and the plan's own point at its clock (the recorded `planned`
-    /// pose, sampled once and shared with the directional modes).
+    /// offset (which it returns), held still while the path is held.
     fn reference_at(
         &mut self,
         (t, l, g): (f64, f64, &PathPoint),
@@ -439,13 +444,13 @@ impl DrcController {
         hold: bool,
         state: &[f64],
         state_rate: &mut [f64],
-    ) -> (TaskReference, Vector3<f64>, PathPoint) {
-        let planned = pace
-            .on_time_point
-            .unwrap_or_else(|| self.reference.path.sample(pace.on_time));
-        let mut reference =
-            self.reference
-                .at(pace.on_time, (l, g), Some(planned), pace.ldot_reference);
+    ) -> (TaskReference, Vector3<f64>) {
+        let mut reference = self.reference.at(
+            pace.on_time,
+            (l, g),
+            pace.on_time_point,
+            pace.ldot_reference,
+        );
         let offset = self.search.as_ref().map_or(Vector3::zeros(), |s| {
             s.apply(
                 (t, forces.search_rate, hold),
@@ -457,7 +462,7 @@ impl DrcController {
         if hold {
             held(&mut reference);
         }
-        (reference, offset, planned)
+        (reference, offset)
     }
 
     /// The torques for `reference`: the inner loop, then the limiter (with
@@ -646,8 +651,15 @@ impl Controller for DrcController {
         }
     }
 
+    /// The last tick's signals, with the plan's own pose at its clock
+    /// sampled now (one path sample, kept out of the tick).
     fn signals(&self) -> ControllerSignals {
-        self.signals
+        let planned = self.reference.path.sample(self.plan_clock);
+        ControllerSignals {
+            planned_position: planned.position,
+            planned_rotation: planned.rotation,
+            ..self.signals
+        }
     }
 
     fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {

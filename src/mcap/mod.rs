@@ -3,10 +3,10 @@
 //!
 //! ## What it holds
 //!
-//! One message per recorded row of the [`Recorder`] (its rate is
+//! One message per recorded row of the [`crate::sim::Recorder`] (its rate is
 //! `output.record_every`'s), on these channels, each a ROS 2 message in
 //! CDR (little-endian, `message_encoding = "cdr"`) with its `ros2msg`
-//! schema ([`messages`]):
+//! schema ([`crate::ros2_msgs`]):
 //!
 //! | topic | type | from the record's columns |
 //! | --- | --- | --- |
@@ -32,8 +32,6 @@
 //!
 //! Chunks are zstd-compressed. Without the `mcap` feature,
 //! [`write_run`] is [`McapError::NoMcapFeature`].
-
-pub mod messages;
 
 use std::path::{Path, PathBuf};
 

@@ -8,10 +8,10 @@ use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{Compression, WriteOptions, Writer};
 use serde::Serialize;
 
-use super::messages::{self, DrcState, Header, JointState, Point, Pose, PoseStamped, Quaternion};
-use super::messages::{Time, Vector3, Wrench, WrenchStamped};
 use super::{topic_name, Columns, McapError, McapReport};
 use crate::cell::RunOutput;
+use crate::ros2_msgs::{self as messages, DrcState, Header, JointState, Point, Pose, PoseStamped};
+use crate::ros2_msgs::{Quaternion, Time, Vector3, Wrench, WrenchStamped};
 use crate::sim::{Signal, SignalGroup};
 
 /// How a row becomes a channel's message: the record's columns it reads.

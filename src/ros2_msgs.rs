@@ -1,7 +1,7 @@
-//! The ROS 2 messages a run is written as, and their definitions in ROS's
-//! `.msg` syntax as the MCAP schemas carry them (encoding `ros2msg`: the
-//! type's own fields, then each type it uses after a line of `=`s and
-//! `MSG: package/Type`).
+//! The ROS 2 messages delayref speaks (a run's MCAP record, [`crate::mcap`];
+//! DDS peers), and their definitions in ROS's `.msg` syntax as MCAP
+//! schemas carry them (encoding `ros2msg`: the type's own fields, then each
+//! type it uses after a line of `=`s and `MSG: package/Type`).
 //!
 //! The structs are the messages' fields in their declared order, which is
 //! their CDR layout (serde serialises fields in order): `string` as
@@ -10,10 +10,10 @@
 //! `builtin_interfaces` (ROS 2 Jazzy) and nothing else; the DRC's own
 //! message is the committed `ros/delayref_msgs/msg/DrcState.msg`.
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 /// `builtin_interfaces/msg/Time`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Time {
     /// Whole seconds.
     pub sec: i32,
@@ -35,7 +35,7 @@ impl Time {
 }
 
 /// `std_msgs/msg/Header`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Header {
     /// The sample's time.
     pub stamp: Time,
@@ -44,7 +44,7 @@ pub struct Header {
 }
 
 /// `sensor_msgs/msg/JointState`: joints by name, in velocity order.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct JointState {
     /// Stamp; no frame.
     pub header: Header,
@@ -59,7 +59,7 @@ pub struct JointState {
 }
 
 /// `geometry_msgs/msg/Point`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Point {
     /// m.
     pub x: f64,
@@ -70,7 +70,7 @@ pub struct Point {
 }
 
 /// `geometry_msgs/msg/Quaternion` (`w` last, as ROS orders it).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Quaternion {
     /// x.
     pub x: f64,
@@ -83,7 +83,7 @@ pub struct Quaternion {
 }
 
 /// `geometry_msgs/msg/Pose`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Pose {
     /// Position.
     pub position: Point,
@@ -92,7 +92,7 @@ pub struct Pose {
 }
 
 /// `geometry_msgs/msg/PoseStamped`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseStamped {
     /// Stamp and frame (`world`).
     pub header: Header,
@@ -101,7 +101,7 @@ pub struct PoseStamped {
 }
 
 /// `geometry_msgs/msg/Vector3`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Vector3 {
     /// x.
     pub x: f64,
@@ -112,7 +112,7 @@ pub struct Vector3 {
 }
 
 /// `geometry_msgs/msg/Wrench`.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Wrench {
     /// N.
     pub force: Vector3,
@@ -121,7 +121,7 @@ pub struct Wrench {
 }
 
 /// `geometry_msgs/msg/WrenchStamped`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct WrenchStamped {
     /// Stamp and frame (`world`: the wrench about the world origin).
     pub header: Header,
@@ -130,7 +130,7 @@ pub struct WrenchStamped {
 }
 
 /// `delayref_msgs/msg/DrcState` (`ros/delayref_msgs/msg/DrcState.msg`).
-#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DrcState {
     /// Stamp; no frame.
     pub header: Header,
@@ -215,7 +215,7 @@ pub fn schemas() -> [(&'static str, String); 4] {
         (
             "delayref_msgs/msg/DrcState",
             schema(
-                include_str!("../../ros/delayref_msgs/msg/DrcState.msg"),
+                include_str!("../ros/delayref_msgs/msg/DrcState.msg"),
                 &header,
             ),
         ),

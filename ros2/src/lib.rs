@@ -1,0 +1,142 @@
+//! # delayref-ros2
+//!
+//! delayref on ROS 2's wire: the messages of [`delayref::ros2_msgs`] as
+//! ROS 2 topics over DDS, through `ros2-client` (RustDDS, ROS 2 Jazzy's
+//! naming: topic `/joint_states` is DDS topic `rt/joint_states`, type
+//! `sensor_msgs/msg/JointState` is `sensor_msgs::msg::dds_::JointState_`,
+//! CDR little-endian). Its own crate, so that the library does not depend
+//! on DDS.
+//!
+//! What is here is the transport layer of the ROS 2 node (issue 35): the
+//! messages' ROS types ([`RosMessage`]), the QoS profiles the node will use
+//! ([`sensor_data`], [`reliable`]) and typed publishers and subscriptions
+//! ([`publisher`], [`subscription`]). `tests/preflight.rs` sends one
+//! message each way between it and Cyclone DDS (PyPI's `cyclonedds`, the
+//! DDS of `rmw_cyclonedds`), so that a discovery failure is reported as
+//! such before any control runs over it. The node itself (`delayref ros2
+//! SCENARIO`) is not built yet.
+#![warn(missing_docs)]
+
+use delayref::ros2_msgs::{DrcState, JointState, PoseStamped, WrenchStamped};
+use ros2_client::{
+    names::NameError,
+    qos::{Durability, History, Reliability, WhenFull},
+    MessageTypeName, Name, Node, Publisher, QosProfile, Subscription,
+};
+
+/// A message with its ROS 2 type, `package/msg/Name`.
+pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned + 'static {
+    /// The package, e.g. `sensor_msgs`.
+    const PACKAGE: &'static str;
+    /// The type's name, e.g. `JointState`.
+    const NAME: &'static str;
+}
+
+impl RosMessage for JointState {
+    const PACKAGE: &'static str = "sensor_msgs";
+    const NAME: &'static str = "JointState";
+}
+
+impl RosMessage for PoseStamped {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "PoseStamped";
+}
+
+impl RosMessage for WrenchStamped {
+    const PACKAGE: &'static str = "geometry_msgs";
+    const NAME: &'static str = "WrenchStamped";
+}
+
+impl RosMessage for DrcState {
+    const PACKAGE: &'static str = "delayref_msgs";
+    const NAME: &'static str = "DrcState";
+}
+
+/// ROS 2's sensor-data profile (`rmw_qos_profile_sensor_data`): best
+/// effort, volatile, the last 5 kept. The node's inputs (joint states, the
+/// wrench) take it, as ros2_control's broadcasters publish them.
+pub fn sensor_data() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability(Reliability::BestEffort)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 5 })
+}
+
+/// ROS 2's default profile (`rmw_qos_profile_default`): reliable,
+/// volatile, the last 10 kept. The node's commands and its state take it,
+/// as ros2_control's forward command controllers subscribe.
+pub fn reliable() -> QosProfile {
+    QosProfile::publisher_default()
+        .reliability_reliable(WhenFull::DEFAULT)
+        .durability(Durability::Volatile)
+        .history(History::KeepLast { depth: 10 })
+}
+
+/// Why a topic could not be opened: its name, or DDS.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum TopicError {
+    /// Not a ROS 2 topic name (`/a/b`, `[A-Za-z0-9_]` between slashes).
+    Name(NameError),
+    /// DDS refused the topic, writer or reader.
+    Dds(ros2_client::CreateError),
+}
+
+impl std::fmt::Display for TopicError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Name(e) => write!(f, "not a ROS 2 topic name: {e:?}"),
+            Self::Dds(e) => write!(f, "DDS: {e:?}"),
+        }
+    }
+}
+
+impl std::error::Error for TopicError {}
+
+/// `name` (absolute, e.g. `/joint_states` or `/delayref/state`) as
+/// ros2-client's namespace and base name.
+fn ros_name(name: &str) -> Result<Name, TopicError> {
+    let (namespace, base) = match name.rsplit_once('/') {
+        Some(("", base)) => ("/", base),
+        Some((ns, base)) => (ns, base),
+        None => ("/", name),
+    };
+    Name::new(namespace, base).map_err(TopicError::Name)
+}
+
+/// The ROS 2 topic `name` of `M`'s type.
+fn topic<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    qos: &QosProfile,
+) -> Result<rustdds::Topic, TopicError> {
+    node.create_topic(
+        &ros_name(name)?,
+        MessageTypeName::new(M::PACKAGE, M::NAME),
+        qos,
+    )
+    .map_err(TopicError::Dds)
+}
+
+/// A publisher of `M` on the ROS 2 topic `name` (absolute, e.g.
+/// `/joint_states`).
+pub fn publisher<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    qos: QosProfile,
+) -> Result<Publisher<M>, TopicError> {
+    let t = topic::<M>(node, name, &qos)?;
+    node.create_publisher::<M>(&t, Some(qos))
+        .map_err(TopicError::Dds)
+}
+
+/// A subscription to `M` on the ROS 2 topic `name`.
+pub fn subscription<M: RosMessage>(
+    node: &mut Node,
+    name: &str,
+    qos: QosProfile,
+) -> Result<Subscription<M>, TopicError> {
+    let t = topic::<M>(node, name, &qos)?;
+    node.create_subscription::<M>(&t, Some(qos))
+        .map_err(TopicError::Dds)
+}
