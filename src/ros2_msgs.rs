@@ -129,6 +129,38 @@ pub struct WrenchStamped {
     pub wrench: Wrench,
 }
 
+/// `std_msgs/msg/MultiArrayDimension`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayDimension {
+    /// The dimension's name.
+    pub label: String,
+    /// Its length.
+    pub size: u32,
+    /// Its stride.
+    pub stride: u32,
+}
+
+/// `std_msgs/msg/MultiArrayLayout`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MultiArrayLayout {
+    /// The dimensions (none for a plain vector, as ros2_control's forward
+    /// command controllers take it).
+    pub dim: Vec<MultiArrayDimension>,
+    /// Where the data start.
+    pub data_offset: u32,
+}
+
+/// `std_msgs/msg/Float64MultiArray`: the command of ros2_control's
+/// forward command controllers (efforts or positions, in their joints'
+/// order).
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Float64MultiArray {
+    /// The layout.
+    pub layout: MultiArrayLayout,
+    /// The values.
+    pub data: Vec<f64>,
+}
+
 /// `delayref_msgs/msg/DrcState` (`ros/delayref_msgs/msg/DrcState.msg`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DrcState {

@@ -10,14 +10,15 @@
 //! What is here is the transport layer of the ROS 2 node (issue 35): the
 //! messages' ROS types ([`RosMessage`]), the QoS profiles the node will use
 //! ([`sensor_data`], [`reliable`]) and typed publishers and subscriptions
-//! ([`publisher`], [`subscription`]). `tests/preflight.rs` sends one
-//! message each way between it and Cyclone DDS (PyPI's `cyclonedds`, the
+//! ([`publisher`], [`subscription`]). `tests/preflight.rs` sends the
+//! node's message types (joint states, a wrench, a forward command) each
+//! way between it and Cyclone DDS (PyPI's `cyclonedds`, the
 //! DDS of `rmw_cyclonedds`), so that a discovery failure is reported as
 //! such before any control runs over it. The node itself (`delayref ros2
 //! SCENARIO`) is not built yet.
 #![warn(missing_docs)]
 
-use delayref::ros2_msgs::{DrcState, JointState, PoseStamped, WrenchStamped};
+use delayref::ros2_msgs::{DrcState, Float64MultiArray, JointState, PoseStamped, WrenchStamped};
 use ros2_client::{
     names::NameError,
     qos::{Durability, History, Reliability, WhenFull},
@@ -45,6 +46,11 @@ impl RosMessage for PoseStamped {
 impl RosMessage for WrenchStamped {
     const PACKAGE: &'static str = "geometry_msgs";
     const NAME: &'static str = "WrenchStamped";
+}
+
+impl RosMessage for Float64MultiArray {
+    const PACKAGE: &'static str = "std_msgs";
+    const NAME: &'static str = "Float64MultiArray";
 }
 
 impl RosMessage for DrcState {
