@@ -36,8 +36,6 @@
 use std::path::{Path, PathBuf};
 
 use crate::cell::RunOutput;
-#[cfg(feature = "mcap")]
-use crate::sim::{Recorder, Signal};
 
 /// The file name `delayref run --mcap` writes in the run's folder.
 pub const FILE: &str = "run.mcap";
@@ -127,17 +125,3 @@ pub fn topic_name(contact: &str) -> String {
 
 #[cfg(feature = "mcap")]
 mod writer;
-
-/// The columns of a record row as typed signals ([`Recorder::column_of`]).
-#[cfg(feature = "mcap")]
-struct Columns<'a> {
-    rec: &'a Recorder,
-}
-
-#[cfg(feature = "mcap")]
-impl Columns<'_> {
-    /// The columns of `signals`, if every one is kept.
-    fn of(&self, signals: impl IntoIterator<Item = Signal>) -> Option<Vec<usize>> {
-        signals.into_iter().map(|s| self.rec.column_of(s)).collect()
-    }
-}

@@ -8,11 +8,11 @@ use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{Compression, WriteOptions, Writer};
 use serde::Serialize;
 
-use super::{topic_name, Columns, McapError, McapReport};
+use super::{topic_name, McapError, McapReport};
 use crate::cell::RunOutput;
 use crate::ros2_msgs::{self as messages, DrcState, Header, JointState, Point, Pose, PoseStamped};
 use crate::ros2_msgs::{Quaternion, Time, Vector3, Wrench, WrenchStamped};
-use crate::sim::{Signal, SignalGroup};
+use crate::sim::{Recorder, Signal, SignalGroup};
 
 /// How a row becomes a channel's message: the record's columns it reads.
 enum Kind {
@@ -36,7 +36,6 @@ struct Channel {
 /// it lacks.
 fn plan(run: &RunOutput) -> (Vec<Channel>, Vec<(String, SignalGroup)>) {
     let rec = &run.recorder;
-    let cols = Columns { rec };
     let (nv, nc) = (rec.nv(), rec.contact_names().len());
     let mut want: Vec<(String, &'static str, Vec<Signal>)> = Vec::new();
     let joints: Vec<Signal> = [Signal::Q, Signal::V, Signal::Tau]
@@ -88,7 +87,7 @@ fn plan(run: &RunOutput) -> (Vec<Channel>, Vec<(String, SignalGroup)>) {
     let mut channels = Vec::new();
     let mut left_out = Vec::new();
     for (topic, schema, signals) in want {
-        let Some(c) = cols.of(signals.iter().copied()) else {
+        let Some(c) = columns_of(rec, &signals) else {
             let missing = signals
                 .iter()
                 .find(|s| rec.column_of(**s).is_none())
@@ -113,6 +112,11 @@ fn plan(run: &RunOutput) -> (Vec<Channel>, Vec<(String, SignalGroup)>) {
         });
     }
     (channels, left_out)
+}
+
+/// The record's columns of `signals`, if every one is kept.
+fn columns_of(rec: &Recorder, signals: &[Signal]) -> Option<Vec<usize>> {
+    signals.iter().map(|s| rec.column_of(*s)).collect()
 }
 
 /// A message as ROS 2 sends it: the CDR little-endian encapsulation
