@@ -4,9 +4,10 @@
 # replay's browser test), creates (or reuses) the virtual environment .venv
 # with maturin, numpy, pytest (and pytest-xdist), mujoco, dask, example-robot-data,
 # ur-rtde, pylibfranka, mcap, mcap-ros2-support and cyclonedds from PyPI
-# (before the Rust tests: some read example-robot-data's meshes), runs the
-# Rust tests (the ROS 2 crate's against Cyclone DDS among them), installs
-# the Python package from ./python into .venv, and runs pytest. Set DELAYREF_VENV to use another folder.
+# (before the Rust tests: some read example-robot-data's meshes), installs
+# the Python package from ./python into .venv, runs the Rust tests (the
+# ROS 2 crate's against Cyclone DDS among them, whose peer uses that
+# package), and runs pytest. Set DELAYREF_VENV to use another folder.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 test -d ../shared/robots || { echo "../shared is missing beside the checkout" >&2; exit 1; }
@@ -48,6 +49,13 @@ export PATH="$(cd "$venv/bin" && pwd):$PATH"
     "mcap==1.6.0" "mcap-ros2-support==0.6.0" \
     "cyclonedds==11.0.1"
 
+echo "== Python: the package from ./python"
+# Before the Rust tests: the ROS 2 node's test runs its Cyclone DDS peer on
+# it (ros2/peers/robot.py plays delayref.SimulatedRobot). The build uses
+# the workspace's target/, as the Rust tests do.
+"$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
+    --no-build-isolation --force-reinstall --no-deps ./python
+
 echo "== Rust: unit, integration and doc tests"
 # The vendor meshes of example-robot-data, installed above, for the tests
 # of robots from ROS packages (app/tests/replay_browser.rs).
@@ -70,8 +78,5 @@ if cargo tree -p delayref --no-default-features -e normal --prefix none \
     exit 1
 fi
 
-echo "== Python: the package and its tests"
-# The build reuses the workspace's target/ (already built by cargo test above).
-"$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
-    --no-build-isolation --force-reinstall --no-deps ./python
+echo "== Python: the package's tests"
 "$venv/bin/python" -m pytest -q -n auto python/tests

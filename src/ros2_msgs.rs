@@ -184,6 +184,14 @@ pub struct DrcState {
     pub normal_force: Vec<f64>,
     /// Their depths, m.
     pub depth: Vec<f64>,
+    /// The delayed reference's pose, world frame.
+    pub reference_pose: Pose,
+    /// Per contact, its law's delay rate `c(F)`, 1/s (empty in a recording).
+    pub contact_delay_rate: Vec<f64>,
+    /// Whether the path is held.
+    pub held: bool,
+    /// Why, in words (empty when it is not).
+    pub hold_reason: String,
 }
 
 const TIME: &str = "int32 sec\nuint32 nanosec\n";
@@ -248,7 +256,13 @@ pub fn schemas() -> [(&'static str, String); 4] {
             "delayref_msgs/msg/DrcState",
             schema(
                 include_str!("../ros/delayref_msgs/msg/DrcState.msg"),
-                &header,
+                &[
+                    header[0],
+                    header[1],
+                    ("geometry_msgs/Pose", POSE),
+                    ("geometry_msgs/Point", POINT),
+                    ("geometry_msgs/Quaternion", QUATERNION),
+                ],
             ),
         ),
     ]

@@ -11,6 +11,8 @@ mod cli_paper;
 mod montecarlo_cli;
 mod replay;
 mod replay_browser;
+#[cfg(feature = "ros2")]
+mod ros2_cli;
 mod sampled_stability_cli;
 mod scenario_set_cli;
 mod scenarios_cli;

@@ -46,6 +46,7 @@ _NO_GEOM = "a shape with no MuJoCo geom: the object is refused by name (environm
 FIELDS = (
     Field("description", "run", "free text"),
     Field("check", "run", "the plan check's settings (delayref check, Scenario.check()): nothing is simulated"),
+    Field("ros2", "run", "the ROS 2 node's topics and watchdog (delayref ros2): not the cell, nothing is simulated"),
     Field("output", "run", "Result.write's plots and CSV, as delayref run, of every signal at every tick (record_every and signals are delayref's recorder's)"),
     # [robot]
     Field("robot.urdf", "plant", "MuJoCo's URDF importer (inertiafromgeom false, fusestatic false); plant.urdf instead when set"),

@@ -120,6 +120,7 @@ def check_round_trip(run_dir, scenario, every):
         assert np.array_equal(w, col(*[f"{a}_{c}" for a in ("fx", "fy", "fz", "mx", "my", "mz")]))
 
     st = msgs("/delayref/state")
+    summary_hold = (json.loads((run_dir / "summary.json").read_text()).get("safety") or {}).get("hold")
     assert all(m.contacts == contacts for m in st)
     for field, column in [("time", "t"), ("path_variable", "l"), ("delay", "T"),
                           ("delay_rate", "delay_rate"), ("ik_residual", "ik_residual")]:
@@ -127,6 +128,14 @@ def check_round_trip(run_dir, scenario, every):
     assert np.array_equal([m.path_rate for m in st], 1.0 - sig["delay_rate"])
     assert np.array_equal([m.normal_force for m in st], col(*[f"F_{c}" for c in contacts]))
     assert np.array_equal([m.depth for m in st], col(*[f"depth_{c}" for c in contacts]))
+    rp = np.array([[m.reference_pose.position.x, m.reference_pose.position.y,
+                    m.reference_pose.position.z, m.reference_pose.orientation.x,
+                    m.reference_pose.orientation.y, m.reference_pose.orientation.z,
+                    m.reference_pose.orientation.w] for m in st])
+    assert np.array_equal(rp, col("xd_x", "xd_y", "xd_z", "xd_qx", "xd_qy", "xd_qz", "xd_qw"))
+    # Not in signals.csv, so not in the recording; no hold in these runs.
+    assert all(len(m.contact_delay_rate) == 0 for m in st)
+    assert summary_hold is None and not any(m.held or m.hold_reason for m in st)
 
     # The summary as metadata: every key of summary.json, its value as JSON.
     summary = json.loads((run_dir / "summary.json").read_text())

@@ -17,83 +17,14 @@ ros2/cyclonedds-loopback.xml."""
 import argparse
 import sys
 import time
-from dataclasses import dataclass
 
-import cyclonedds.idl.annotations as annotate
 from cyclonedds.core import Policy, Qos
 from cyclonedds.domain import DomainParticipant
-from cyclonedds.idl import IdlStruct, types
 from cyclonedds.pub import DataWriter
 from cyclonedds.sub import DataReader
 from cyclonedds.topic import Topic
 
-
-@dataclass
-@annotate.final
-class Time_(IdlStruct, typename="builtin_interfaces::msg::dds_::Time_"):
-    sec: types.int32
-    nanosec: types.uint32
-
-
-@dataclass
-@annotate.final
-class Header_(IdlStruct, typename="std_msgs::msg::dds_::Header_"):
-    stamp: Time_
-    frame_id: str
-
-
-@dataclass
-@annotate.final
-class JointState_(IdlStruct, typename="sensor_msgs::msg::dds_::JointState_"):
-    header: Header_
-    name: types.sequence[str]
-    position: types.sequence[types.float64]
-    velocity: types.sequence[types.float64]
-    effort: types.sequence[types.float64]
-
-
-@dataclass
-@annotate.final
-class Vector3_(IdlStruct, typename="geometry_msgs::msg::dds_::Vector3_"):
-    x: types.float64
-    y: types.float64
-    z: types.float64
-
-
-@dataclass
-@annotate.final
-class Wrench_(IdlStruct, typename="geometry_msgs::msg::dds_::Wrench_"):
-    force: Vector3_
-    torque: Vector3_
-
-
-@dataclass
-@annotate.final
-class WrenchStamped_(IdlStruct, typename="geometry_msgs::msg::dds_::WrenchStamped_"):
-    header: Header_
-    wrench: Wrench_
-
-
-@dataclass
-@annotate.final
-class MultiArrayDimension_(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayDimension_"):
-    label: str
-    size: types.uint32
-    stride: types.uint32
-
-
-@dataclass
-@annotate.final
-class MultiArrayLayout_(IdlStruct, typename="std_msgs::msg::dds_::MultiArrayLayout_"):
-    dim: types.sequence[MultiArrayDimension_]
-    data_offset: types.uint32
-
-
-@dataclass
-@annotate.final
-class Float64MultiArray_(IdlStruct, typename="std_msgs::msg::dds_::Float64MultiArray_"):
-    layout: MultiArrayLayout_
-    data: types.sequence[types.float64]
+from ros2_types import Float64MultiArray_, JointState_, MultiArrayDimension_, Vector3_, WrenchStamped_
 
 
 def joint_state(m):

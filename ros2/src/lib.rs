@@ -7,16 +7,28 @@
 //! CDR little-endian). Its own crate, so that the library does not depend
 //! on DDS.
 //!
-//! What is here is the transport layer of the ROS 2 node (issue 35): the
-//! messages' ROS types ([`RosMessage`]), the QoS profiles the node will use
-//! ([`sensor_data`], [`reliable`]) and typed publishers and subscriptions
-//! ([`publisher`], [`subscription`]). `tests/preflight.rs` sends the
-//! node's message types (joint states, a wrench, a forward command) each
-//! way between it and Cyclone DDS (PyPI's `cyclonedds`, the
-//! DDS of `rmw_cyclonedds`), so that a discovery failure is reported as
-//! such before any control runs over it. The node itself (`delayref ros2
-//! SCENARIO`) is not built yet.
+//! # Files
+//!
+//! * this file: the transport: the messages' ROS types ([`RosMessage`]),
+//!   the QoS profiles ([`sensor_data`], [`reliable`]) and typed publishers
+//!   and subscriptions ([`publisher`], [`subscription`]);
+//! * `core.rs`: [`NodeCore`], the node's own work without DDS: the inputs
+//!   checked, the holds ([`NodeHold`]), the DRC's tick;
+//! * `node.rs`: [`RosNode`], the core on its topics and timer
+//!   (`delayref ros2 SCENARIO`).
+//!
+//! `tests/preflight.rs` sends the node's message types each way between
+//! RustDDS and Cyclone DDS (PyPI's `cyclonedds`, the DDS of
+//! `rmw_cyclonedds`), so that a discovery failure is reported as such;
+//! `tests/node.rs` runs the node against a Cyclone DDS peer that plays the
+//! simulated robot (`peers/robot.py`). `docs/ros2.md` says how to run it.
 #![warn(missing_docs)]
+
+pub mod core;
+pub mod node;
+
+pub use crate::core::{NodeCore, NodeHold, Operator};
+pub use node::{NodeError, NodeReport, RosNode, RunFor};
 
 use delayref::ros2_msgs::{DrcState, Float64MultiArray, JointState, PoseStamped, WrenchStamped};
 use ros2_client::{
@@ -24,6 +36,18 @@ use ros2_client::{
     qos::{Durability, History, Reliability, WhenFull},
     MessageTypeName, Name, Node, Publisher, QosProfile, Subscription,
 };
+
+/// `std_msgs/msg/String`: the operator's commands on `/delayref/command`.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Text {
+    /// The text.
+    pub data: String,
+}
+
+impl RosMessage for Text {
+    const PACKAGE: &'static str = "std_msgs";
+    const NAME: &'static str = "String";
+}
 
 /// A message with its ROS 2 type, `package/msg/Name`.
 pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned + 'static {

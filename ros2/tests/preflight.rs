@@ -9,7 +9,9 @@
 //! encoders and both decoders took part. A failure says it is
 //! discovery's, not a control failure.
 
-use std::path::PathBuf;
+mod common;
+
+use common::{crate_dir, python};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -19,24 +21,6 @@ use delayref::ros2_msgs::{
 };
 use delayref_ros2::{publisher, reliable, subscription};
 use ros2_client::{Context, NodeName, NodeOptions};
-
-fn crate_dir() -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-}
-
-/// The test command's Python (`$DELAYREF_VENV`, else the workspace's `.venv`).
-fn python() -> PathBuf {
-    let venv = std::env::var_os("DELAYREF_VENV")
-        .map(PathBuf::from)
-        .unwrap_or_else(|| crate_dir().join("../.venv"));
-    let py = venv.join("bin/python");
-    assert!(
-        py.is_file(),
-        "{} is missing: scripts/test.sh creates it, with cyclonedds",
-        py.display()
-    );
-    py
-}
 
 #[test]
 fn the_nodes_messages_go_to_cyclone_dds_and_back() {

@@ -6,7 +6,7 @@ use nalgebra::{DVector, Matrix3, Vector3};
 use super::approach::{Approach, ApproachTick};
 use super::filter::{ForceFilter, RateFilter};
 use super::force_source::{self, Source};
-use super::forces::{Forces, Walk};
+use super::forces::{ContactDelay, Forces, Walk};
 use super::limiter::Limiter;
 use super::path_variable::{Delay, DelayState};
 use super::reference::{held, Reference};
@@ -213,12 +213,43 @@ impl DrcController {
         self.delay.laws.get(i).and_then(|l| l.as_deref())
     }
 
+    /// The signals of the last update as the tick wrote them, without the
+    /// plan's own pose ([`Controller::signals`] samples the path for it;
+    /// here `planned_*` are as the tick left them): for a caller that
+    /// reads them every tick.
+    pub fn tick_signals(&self) -> &DrcSignals {
+        &self.signals
+    }
+
+    /// Each contact's force and delay rate `c(F)` at the last update, by
+    /// contact index (the builder's contact order).
+    pub fn contact_delays(&self) -> &[ContactDelay] {
+        &self.delay.seen
+    }
+
+    /// Advances `state` over `dt` s in which the controller was not
+    /// updated (its caller held: no valid measurement, or an operator's
+    /// hold), holding the path where it was: the delay `T` and the hold
+    /// clock `H` grow by `dt`, so that `l = t − t₀ − T` and the plan's own
+    /// clock `t − t₀ − H` stay; every other state stays. The next update
+    /// then goes on from the same reference.
+    pub fn hold_over(&self, dt: f64, state: &mut [f64]) {
+        if !(dt.is_finite() && dt > 0.0) || state.len() != self.state_len() {
+            return;
+        }
+        state[self.delay.block.start()] += dt;
+        if let Some(c) = &self.safety.clock {
+            c.hold_over(dt, state);
+        }
+    }
+
     /// Back to the state of a new controller: no signals, a zero held
     /// torque, no QP fallback and cleared QP statistics.
     /// The watchdog is re-armed, the sensor's chain is as built (its tare
     /// to take again) and the safety counts are cleared.
     pub fn reset(&mut self) {
         self.signals = DrcSignals::default();
+        self.delay.seen.fill(ContactDelay::default());
         self.plan_clock = 0.0;
         self.last_tau.fill(0.0);
         if let Some(l) = self.limiter.as_mut() {
@@ -515,6 +546,7 @@ impl DrcController {
     ) -> Forces {
         let forces = Walk {
             laws: &self.delay.laws,
+            seen: &mut self.delay.seen,
             stages: &mut self.stages,
             filter: self.filter.as_ref(),
             search: self.search.as_ref().map_or(&[], |s| &s.spiral.contacts),

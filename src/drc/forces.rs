@@ -10,6 +10,20 @@ use super::stage::Placed;
 use super::DelayLaw;
 use crate::control::ContactMeasurement;
 
+/// One contact's part in a tick's delay: the force its law saw and the
+/// rate `c(F)` the law gave (both 0 for a contact without a law, or not
+/// measured this tick) ([`DrcController::contact_delays`]).
+///
+/// [`DrcController::contact_delays`]: super::DrcController::contact_delays
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct ContactDelay {
+    /// The force the law saw, N: the measurements' sum, after the force
+    /// stages (with the force filter, its filtered force).
+    pub force: f64,
+    /// Its delay rate `c(F)`, 1/s.
+    pub rate: f64,
+}
+
 /// What the walk gives.
 #[derive(Clone, Copy, Debug)]
 pub(super) struct Forces {
@@ -34,6 +48,9 @@ pub(super) struct Forces {
 pub(super) struct Walk<'a> {
     /// The laws by contact index.
     pub(super) laws: &'a [Option<Box<dyn DelayLaw>>],
+    /// Each contact's force and rate, written by the walk (as long as
+    /// `laws`).
+    pub(super) seen: &'a mut [ContactDelay],
     /// The force stages, in order.
     pub(super) stages: &'a mut [Placed],
     /// The force filter, when on.
@@ -66,6 +83,7 @@ impl Walk<'_> {
         if let Some(f) = &self.filter {
             f.begin(state, state_rate);
         }
+        self.seen.fill(ContactDelay::default());
         // The sums of forces start at −0, the neutral element of f64's
         // `Sum`, as the iterator sums before them did.
         let mut out = Forces {
@@ -102,8 +120,10 @@ impl Walk<'_> {
                 continue;
             };
             out.law_force += force;
+            self.seen[c.contact].force += force;
             if self.filter.is_none() {
                 let rate = law.rate(force);
+                self.seen[c.contact].rate += rate;
                 out.delay_rate += rate;
                 if self.search.contains(&c.contact) {
                     out.search_rate += rate;
@@ -114,6 +134,7 @@ impl Walk<'_> {
             for (k, law) in self.laws.iter().enumerate() {
                 if let (Some(law), Some(force)) = (law, f.filtered(k, state)) {
                     let rate = law.rate(force);
+                    self.seen[k] = ContactDelay { force, rate };
                     out.delay_rate += rate;
                     if self.search.contains(&k) {
                         out.search_rate += rate;

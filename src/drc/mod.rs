@@ -65,6 +65,7 @@ pub use force_source::{
     ForceEstimation, ForceSensing, RECOMMENDED_ESTIMATE_TARE, RECOMMENDED_OBSERVER_GAIN,
     RECOMMENDED_SENSOR_LOWPASS_HZ, RECOMMENDED_TARE_SPEED,
 };
+pub use forces::ContactDelay;
 pub use reference::DelayMode;
 pub use safety::{
     HoldReason, NoContactSettings, StallSettings, TorqueRateLimit, Touch, TriggerCounts, Watchdog,

@@ -70,6 +70,8 @@ impl PathVariable {
 pub(super) struct Delay {
     pub(super) start_time: f64,
     pub(super) laws: Vec<Option<Box<dyn super::DelayLaw>>>,
+    /// Each contact's force and rate at the last tick.
+    pub(super) seen: Vec<super::forces::ContactDelay>,
     pub(super) block: super::stage::Block,
 }
 
@@ -82,6 +84,7 @@ impl Delay {
     ) -> Self {
         Self {
             start_time,
+            seen: vec![super::forces::ContactDelay::default(); laws.len()],
             laws,
             block: layout.block(1),
         }

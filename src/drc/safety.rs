@@ -499,6 +499,11 @@ impl HoldClock {
         self.block.of(state)[0]
     }
 
+    /// Adds `dt` to `H` (a hold outside the controller's updates).
+    pub(super) fn hold_over(&self, dt: f64, state: &mut [f64]) {
+        self.block.of_mut(state)[0] += dt;
+    }
+
     /// Writes `Ḣ`: 1 while held, else `1 − slow_on`, the approach's
     /// slowdown of the plan's own clock. Returns `H`.
     #[inline]

@@ -22,7 +22,7 @@ enum Kind {
     Pose(Vec<usize>),
     /// `fx fy fz mx my mz` columns.
     Wrench(Vec<usize>),
-    /// `t l T Ṫ ik`, then the forces, then the depths.
+    /// `t l T Ṫ ik`, then the forces, the depths and the reference pose.
     State(Vec<usize>),
 }
 
@@ -78,6 +78,7 @@ fn plan(run: &RunOutput) -> (Vec<Channel>, Vec<(String, SignalGroup)>) {
     ];
     state.extend((0..nc).map(Signal::Force));
     state.extend((0..nc).map(Signal::Depth));
+    state.extend(pose(Signal::Reference, Signal::ReferenceOrientation));
     want.push((
         "/delayref/state".into(),
         "delayref_msgs/msg/DrcState",
@@ -190,6 +191,14 @@ fn message(
         Kind::State(c) => {
             let s = at(c);
             let nc = run.recorder.contact_names().len();
+            let x = &s[5 + 2 * nc..];
+            // The watchdog's hold, from its first trip on (it latches).
+            let hold = run
+                .summary
+                .safety
+                .as_ref()
+                .and_then(|r| r.hold.as_ref())
+                .filter(|h| s[0] >= h.t);
             cdr(&DrcState {
                 header: Header {
                     stamp,
@@ -203,7 +212,23 @@ fn message(
                 ik_residual: s[4],
                 contacts: run.recorder.contact_names().to_vec(),
                 normal_force: s[5..5 + nc].to_vec(),
-                depth: s[5 + nc..].to_vec(),
+                depth: s[5 + nc..5 + 2 * nc].to_vec(),
+                reference_pose: Pose {
+                    position: Point {
+                        x: x[0],
+                        y: x[1],
+                        z: x[2],
+                    },
+                    orientation: Quaternion {
+                        x: x[3],
+                        y: x[4],
+                        z: x[5],
+                        w: x[6],
+                    },
+                },
+                contact_delay_rate: Vec::new(),
+                held: hold.is_some(),
+                hold_reason: hold.map_or_else(String::new, |h| h.reason.clone()),
             })
         }
     }

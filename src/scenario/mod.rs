@@ -13,6 +13,7 @@ mod build;
 mod check;
 mod lines;
 mod numbers;
+pub mod ros2;
 pub mod rule;
 mod run;
 mod set;

@@ -100,6 +100,19 @@ pub enum Rule {
         /// The object named.
         object: String,
     },
+    /// Not a ROS 2 name (`[ros2]`): a topic is absolute, `/` then tokens
+    /// of `[A-Za-z0-9_]` not starting with a digit; a node name one token.
+    #[error("'{name}' is not a ROS 2 name: a topic is '/' then tokens of letters, digits and '_', none starting with a digit, one '/' between them (e.g. /joint_states); a node name is one such token")]
+    RosName {
+        /// The name given.
+        name: String,
+    },
+    /// A DDS domain beyond what one host allows.
+    #[error("domain {id}: DDS allows 0 to 232 on one host")]
+    DomainId {
+        /// The domain given.
+        id: u16,
+    },
     /// A raster whose two directions are parallel: it spans no plane.
     #[error("the raster's u and v are parallel")]
     Parallel,

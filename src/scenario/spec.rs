@@ -66,6 +66,10 @@ pub struct ScenarioSpec {
     /// The plan check's settings (`delayref check`).
     #[serde(default)]
     pub check: crate::plan_check::CheckSettings,
+    /// The ROS 2 node's topics and watchdog (`delayref ros2`), when the
+    /// file sets them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ros2: Option<super::ros2::Ros2Settings>,
 }
 
 /// `[robot]`.

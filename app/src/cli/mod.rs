@@ -8,6 +8,8 @@ mod dynamics;
 mod montecarlo;
 mod paper;
 mod replay;
+#[cfg(feature = "ros2")]
+mod ros2;
 mod run;
 mod stability;
 mod sweep;
@@ -19,6 +21,8 @@ pub use dynamics::DynamicsArgs;
 pub use montecarlo::{MergeArgs, MonteCarloArgs};
 pub use paper::PaperArgs;
 pub use replay::ReplayArgs;
+#[cfg(feature = "ros2")]
+pub use ros2::Ros2Args;
 pub use run::RunArgs;
 pub use stability::StabilityArgs;
 pub use sweep::SweepArgs;
@@ -57,6 +61,9 @@ pub enum Command {
     Stability(StabilityArgs),
     /// Largest closed-loop real part over a grid of α and contact stiffness, in parallel.
     Sweep(SweepArgs),
+    /// Run the scenario's DRC as a ROS 2 node over DDS (held until 'start'); the topics are listed below.
+    #[cfg(feature = "ros2")]
+    Ros2(ros2::Ros2Args),
     /// Print the scenario file's JSON Schema (for an editor: taplo, VS Code's Even Better TOML).
     Schema,
 }
@@ -130,6 +137,13 @@ pub enum CliError {
         /// Kinds of violation found.
         violations: usize,
     },
+    /// The ROS 2 node could not start.
+    #[cfg(feature = "ros2")]
+    #[error(transparent)]
+    Ros2(#[from] delayref_ros2::NodeError),
+    /// `delayref ros2 --duration` not finite and > 0.
+    #[error("--duration {0}: must be finite and > 0 s")]
+    Ros2Duration(f64),
     /// JSON serialisation failed.
     #[error("cannot serialise JSON: {0}")]
     Json(#[from] serde_json::Error),
@@ -158,6 +172,8 @@ pub fn run(cli: Cli, out: &mut dyn std::io::Write) -> Result<(), CliError> {
         Command::Merge(args) => montecarlo::merge(&args, out),
         Command::Stability(args) => stability::run(&args, out),
         Command::Sweep(args) => sweep::run(&args, out),
+        #[cfg(feature = "ros2")]
+        Command::Ros2(args) => ros2::run(&args, out),
         Command::Schema => {
             serde_json::to_writer_pretty(&mut *out, &delayref::scenario::schema())?;
             writeln!(out)?;

@@ -1,10 +1,13 @@
 # The state of a Delayed Reference Control loop at one control tick, as
-# delayref records it (`delayref run --mcap`, topic /delayref/state).
+# delayref records it (`delayref run --mcap`) and as its ROS 2 node
+# publishes it (`delayref ros2`), on topic /delayref/state.
 # SI units. Contacts are listed in the record's order (signals.csv's).
 
+# In a recording, the stamp is t to the nearest nanosecond; from the node,
+# the stamp of the joint state the tick acted on (ROS time).
 std_msgs/Header header
 
-# The tick's time t, s (the stamp is t to the nearest nanosecond).
+# The tick's time t, s from the start.
 float64 time
 # The path variable l = t - t0 - T, s.
 float64 path_variable
@@ -22,3 +25,15 @@ float64 ik_residual
 string[] contacts
 float64[] normal_force
 float64[] depth
+
+# The delayed reference x_d = g(l): the tool's pose it asks for, world frame.
+geometry_msgs/Pose reference_pose
+# Per contact, the rate c(F) its delay law gave, 1/s (0 without a law).
+# Empty in a recording, whose signals.csv does not keep it.
+float64[] contact_delay_rate
+
+# Whether the path is held, and why in words (empty when it is not): the
+# DRC's watchdog, or the node's own holds (not started, an operator's hold,
+# a stale, missing, malformed or mismatched input).
+bool held
+string hold_reason

@@ -1,0 +1,386 @@
+//! [`RosNode`]: a scenario's DRC as a ROS 2 node over DDS. It wires a
+//! [`NodeCore`] to its topics ([`Ros2Settings`]) and runs it on a timer
+//! at the scenario's control rate, not on message arrival, so that a
+//! silent sensor is noticed. Each tick it takes every message waiting,
+//! ticks the core, and publishes the command (when there is one) and the
+//! state.
+//!
+//! The core's tick allocates nothing; this layer does: ros2-client takes
+//! the messages it sends by value and decodes the ones it receives into
+//! new ones.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use delayref::control::CommandKind;
+use delayref::ros2_msgs::{
+    DrcState, Float64MultiArray, Header, JointState, Point, Pose, Quaternion, Time, WrenchStamped,
+};
+use delayref::scenario::ros2::Ros2Settings;
+use delayref::scenario::{Scenario, ScenarioError};
+use nalgebra::{Rotation3, UnitQuaternion};
+use ros2_client::{Context, ContextOptions, NodeName, NodeOptions, Publisher, Subscription};
+
+use crate::core::{CoreError, Input, NodeCore, Operator};
+use crate::{publisher, reliable, sensor_data, subscription, Text, TopicError};
+
+/// Why the node could not start.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum NodeError {
+    /// The scenario, or its `[ros2]`.
+    #[error(transparent)]
+    Scenario(#[from] Box<ScenarioError>),
+    /// The cell cannot run on a robot.
+    #[error(transparent)]
+    Core(#[from] CoreError),
+    /// DDS: the participant or the node.
+    #[error("DDS: {0}")]
+    Dds(String),
+    /// A topic.
+    #[error("topic {topic}: {source}")]
+    Topic {
+        /// Its name.
+        topic: String,
+        /// What failed.
+        source: TopicError,
+    },
+}
+
+/// How long to run, and a flag that stops the node from another thread
+/// (a signal handler, a test).
+#[derive(Debug)]
+pub struct RunFor<'a> {
+    /// Stop after this long (None: until `stop`).
+    pub duration: Option<Duration>,
+    /// Set to stop.
+    pub stop: &'a AtomicBool,
+}
+
+/// A hold as the node reported it: when, and why.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct HoldEvent {
+    /// Node clock, s.
+    pub t: f64,
+    /// In words (empty: the hold ended).
+    pub reason: String,
+}
+
+/// What a run did.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct NodeReport {
+    /// The core's counts.
+    pub counts: crate::core::NodeCounts,
+    /// Every change of the hold, in order.
+    pub holds: Vec<HoldEvent>,
+    /// The node's own work from message in to command out, per tick
+    /// (the messages waiting taken and decoded, the core's tick, the
+    /// command encoded and sent), s: p50, p99 and the longest.
+    pub command_p50: f64,
+    /// p99, s.
+    pub command_p99: f64,
+    /// The longest, s.
+    pub command_max: f64,
+    /// The whole tick's work (the state sent too), s: p50.
+    pub tick_p50: f64,
+    /// p99, s.
+    pub tick_p99: f64,
+    /// Ticks whose work ended after the next deadline.
+    pub missed: u64,
+    /// Operator commands that were not `start`, `hold` or `resume`.
+    pub unknown_commands: u64,
+}
+
+/// The `p` quantile of `sorted` (nearest rank; 0 when empty).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    sorted
+        .get(((sorted.len() as f64 - 1.0) * p).round() as usize)
+        .copied()
+        .unwrap_or(0.0)
+}
+
+/// ROS time now, as (s, ns) since the epoch.
+fn ros_now() -> (i64, u32) {
+    let d = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap_or_default();
+    (d.as_secs() as i64, d.subsec_nanos())
+}
+
+/// The node's clock: ROS time less its start.
+#[derive(Clone, Copy, Debug)]
+struct NodeClock {
+    start: (i64, u32),
+}
+
+impl NodeClock {
+    fn of(&self, sec: i64, nanosec: u32) -> f64 {
+        (sec - self.start.0) as f64 + (f64::from(nanosec) - f64::from(self.start.1)) * 1e-9
+    }
+    fn stamp(&self, t: Time) -> f64 {
+        self.of(i64::from(t.sec), t.nanosec)
+    }
+    fn now(&self) -> f64 {
+        let (s, n) = ros_now();
+        self.of(s, n)
+    }
+}
+
+/// The node's topics.
+struct Io {
+    joint_states: Subscription<JointState>,
+    wrench: Option<Subscription<WrenchStamped>>,
+    command_in: Subscription<Text>,
+    command_out: Publisher<Float64MultiArray>,
+    state: Publisher<DrcState>,
+}
+
+/// A scenario's DRC as a ROS 2 node: see the [module](self).
+pub struct RosNode {
+    core: NodeCore,
+    settings: Ros2Settings,
+    contacts: Vec<String>,
+    io: Io,
+    // Kept alive for the topics' sake.
+    _node: ros2_client::Node,
+    _context: Context,
+}
+
+fn topic_error(topic: &str) -> impl FnOnce(TopicError) -> NodeError + '_ {
+    move |source| NodeError::Topic {
+        topic: topic.to_string(),
+        source,
+    }
+}
+
+impl RosNode {
+    /// The node for `scenario`, with its `[ros2]` settings as given
+    /// (`settings`: the scenario's, from [`Scenario::ros2`], perhaps renamed
+    /// on the command line).
+    pub fn new(scenario: &Scenario, settings: Ros2Settings) -> Result<Self, NodeError> {
+        let cell = scenario.build().map_err(Box::new)?;
+        let core = NodeCore::from_cell(&cell, settings.stale_after)?;
+        let context = Context::with_options(ContextOptions::new().domain_id(settings.domain_id))
+            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
+        let name = NodeName::new("/", &settings.node)
+            .map_err(|e| NodeError::Dds(format!("node name: {e:?}")))?;
+        let mut node = context
+            .new_node(name, NodeOptions::new())
+            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
+        let t = &settings.topics;
+        let command_topic = match core.command_kind() {
+            CommandKind::Torque => &t.effort_commands,
+            CommandKind::JointPosition => &t.position_commands,
+        };
+        let io = Io {
+            joint_states: subscription(&mut node, &t.joint_states, sensor_data())
+                .map_err(topic_error(&t.joint_states))?,
+            wrench: match core.uses_wrench() {
+                true => Some(
+                    subscription(&mut node, &t.wrench, sensor_data())
+                        .map_err(topic_error(&t.wrench))?,
+                ),
+                false => None,
+            },
+            command_in: subscription(&mut node, &t.command, reliable())
+                .map_err(topic_error(&t.command))?,
+            command_out: publisher(&mut node, command_topic, reliable())
+                .map_err(topic_error(command_topic))?,
+            state: publisher(&mut node, &t.state, reliable()).map_err(topic_error(&t.state))?,
+        };
+        Ok(Self {
+            contacts: cell.contact_names().to_vec(),
+            core,
+            settings,
+            io,
+            _node: node,
+            _context: context,
+        })
+    }
+
+    /// The core (its controller, counts and hold).
+    pub fn core(&self) -> &NodeCore {
+        &self.core
+    }
+
+    /// The settings it runs with.
+    pub fn settings(&self) -> &Ros2Settings {
+        &self.settings
+    }
+
+    /// Takes every message waiting into the core. Returns the stamp of the
+    /// latest joint state it accepted, and counts unknown commands.
+    fn take(&mut self, clock: &NodeClock, stamp: &mut Time, unknown: &mut u64) {
+        loop {
+            match self.io.joint_states.take() {
+                Ok(Some((m, _))) => {
+                    let t = clock.stamp(m.header.stamp);
+                    self.core.joint_state(&m, t);
+                    if self.core.joint_state_stamp() == Some(t) {
+                        *stamp = m.header.stamp;
+                    }
+                }
+                Ok(None) => break,
+                Err(_) => self.core.malformed(Input::JointStates),
+            }
+        }
+        if let Some(w) = &self.io.wrench {
+            loop {
+                match w.take() {
+                    Ok(Some((m, _))) => self.core.wrench(&m, clock.stamp(m.header.stamp)),
+                    Ok(None) => break,
+                    Err(_) => self.core.malformed(Input::Wrench),
+                }
+            }
+        }
+        loop {
+            match self.io.command_in.take() {
+                Ok(Some((m, _))) => match Operator::parse(&m.data) {
+                    Some(c) => self.core.operator(c),
+                    None => *unknown += 1,
+                },
+                Ok(None) => break,
+                Err(_) => *unknown += 1,
+            }
+        }
+    }
+
+    /// The state message of the last tick, stamped `stamp`.
+    fn state(&self, stamp: Time, hold_reason: &mut String) -> DrcState {
+        let drc = self.core.controller();
+        let s = drc.tick_signals();
+        hold_reason.clear();
+        let held = match self.core.hold_text() {
+            Some(text) => {
+                use std::fmt::Write;
+                let _ = write!(hold_reason, "{text}");
+                true
+            }
+            None => match drc.safety().watchdog.trip {
+                Some((_, reason)) => {
+                    use std::fmt::Write;
+                    let _ = write!(hold_reason, "{reason}");
+                    true
+                }
+                None if s.path_held => {
+                    hold_reason.push_str("taring the wrist sensor");
+                    true
+                }
+                None => false,
+            },
+        };
+        // A path with no orientation leaves the rotation zero: identity.
+        let rotation = match s.reference_rotation.determinant() > 0.5 {
+            true => s.reference_rotation,
+            false => nalgebra::Matrix3::identity(),
+        };
+        let r = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(rotation));
+        let mut q = *r.quaternion();
+        if q.w < 0.0 {
+            q = -q;
+        }
+        let p = s.reference_position;
+        let delays = drc.contact_delays();
+        DrcState {
+            header: Header {
+                stamp,
+                frame_id: String::new(),
+            },
+            time: self.core.controller_time().unwrap_or(0.0),
+            path_variable: s.path_variable,
+            delay: s.delay,
+            path_rate: 1.0 - s.delay_rate,
+            delay_rate: s.delay_rate,
+            ik_residual: s.ik_residual,
+            contacts: self.contacts.clone(),
+            normal_force: delays.iter().map(|d| d.force).collect(),
+            depth: Vec::new(),
+            reference_pose: Pose {
+                position: Point {
+                    x: p.x,
+                    y: p.y,
+                    z: p.z,
+                },
+                orientation: Quaternion {
+                    x: q.i,
+                    y: q.j,
+                    z: q.k,
+                    w: q.w,
+                },
+            },
+            contact_delay_rate: delays.iter().map(|d| d.rate).collect(),
+            held,
+            hold_reason: hold_reason.clone(),
+        }
+    }
+
+    /// Runs the node's timer until `run` says stop.
+    pub fn run(&mut self, run: RunFor<'_>) -> NodeReport {
+        let clock = NodeClock { start: ros_now() };
+        let period = Duration::from_secs_f64(self.core.period());
+        let begin = Instant::now();
+        let mut work = Vec::with_capacity(1 << 16);
+        let mut whole = Vec::with_capacity(1 << 16);
+        let mut report = NodeReport {
+            counts: Default::default(),
+            holds: Vec::new(),
+            command_p50: 0.0,
+            command_p99: 0.0,
+            command_max: 0.0,
+            tick_p50: 0.0,
+            tick_p99: 0.0,
+            missed: 0,
+            unknown_commands: 0,
+        };
+        let mut stamp = Time::default();
+        let mut reason = String::with_capacity(256);
+        let mut last_hold = String::new();
+        for k in 1u32.. {
+            if run.stop.load(Ordering::Relaxed)
+                || run.duration.is_some_and(|d| begin.elapsed() >= d)
+            {
+                break;
+            }
+            let deadline = begin + period * k;
+            if let Some(wait) = deadline.checked_duration_since(Instant::now()) {
+                std::thread::sleep(wait);
+            }
+            let woke = Instant::now();
+            self.take(&clock, &mut stamp, &mut report.unknown_commands);
+            let now = clock.now();
+            if let Some(command) = self.core.tick(now) {
+                let _ = self.io.command_out.publish(Float64MultiArray {
+                    layout: Default::default(),
+                    data: command.to_vec(),
+                });
+            }
+            let commanded = Instant::now();
+            let state = self.state(stamp, &mut reason);
+            let _ = self.io.state.publish(state);
+            let done = Instant::now();
+            if reason != last_hold {
+                report.holds.push(HoldEvent {
+                    t: now,
+                    reason: reason.clone(),
+                });
+                last_hold.clone_from(&reason);
+            }
+            if work.len() < work.capacity() {
+                work.push((commanded - woke).as_secs_f64());
+                whole.push((done - woke).as_secs_f64());
+            }
+            if done > deadline + period {
+                report.missed += 1;
+            }
+        }
+        work.sort_by(f64::total_cmp);
+        whole.sort_by(f64::total_cmp);
+        report.command_p50 = percentile(&work, 0.5);
+        report.command_p99 = percentile(&work, 0.99);
+        report.command_max = work.last().copied().unwrap_or(0.0);
+        report.tick_p50 = percentile(&whole, 0.5);
+        report.tick_p99 = percentile(&whole, 0.99);
+        report.counts = self.core.counts();
+        report
+    }
+}
