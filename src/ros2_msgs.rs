@@ -161,6 +161,13 @@ pub struct Float64MultiArray {
     pub data: Vec<f64>,
 }
 
+/// `std_msgs/msg/String`: the ROS 2 node's operator commands.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Text {
+    /// The text.
+    pub data: String,
+}
+
 /// `delayref_msgs/msg/DrcState` (`ros/delayref_msgs/msg/DrcState.msg`).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct DrcState {
@@ -214,7 +221,7 @@ fn schema(own: &str, uses: &[(&str, &str)]) -> String {
 
 /// The MCAP schema name (`package/msg/Type`) and `ros2msg` text of each
 /// message written.
-pub fn schemas() -> [(&'static str, String); 4] {
+pub fn schemas() -> [(&'static str, String); 6] {
     let header = [
         ("std_msgs/Header", HEADER),
         ("builtin_interfaces/Time", TIME),
@@ -252,6 +259,23 @@ pub fn schemas() -> [(&'static str, String); 4] {
                 ],
             ),
         ),
+        (
+            "std_msgs/msg/Float64MultiArray",
+            schema(
+                "std_msgs/MultiArrayLayout layout\nfloat64[] data\n",
+                &[
+                    (
+                        "std_msgs/MultiArrayLayout",
+                        "MultiArrayDimension[] dim\nuint32 data_offset\n",
+                    ),
+                    (
+                        "std_msgs/MultiArrayDimension",
+                        "string label\nuint32 size\nuint32 stride\n",
+                    ),
+                ],
+            ),
+        ),
+        ("std_msgs/msg/String", "string data\n".to_string()),
         (
             "delayref_msgs/msg/DrcState",
             schema(

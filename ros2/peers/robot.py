@@ -22,6 +22,7 @@ CYCLONEDDS_URI pointing at ros2/cyclonedds-loopback.xml."""
 import argparse
 import json
 import math
+import os
 import sys
 import time
 
@@ -33,7 +34,8 @@ from cyclonedds.topic import Topic
 
 import delayref
 from ros2_types import (DrcState_, Float64MultiArray_, Header_, JointState_, MalformedJointState_,
-                        String_, Time_, TruncatedJointState_, Vector3_, Wrench_, WrenchStamped_)
+                        String_, Time_, Trigger_Request_, Trigger_Response_, TruncatedJointState_, Vector3_,
+                        Wrench_, WrenchStamped_)
 
 
 STEP = 0.002  # s: 500 Hz
@@ -69,6 +71,14 @@ class Peer:
             p = DomainParticipant(0)
             bad.append(DataWriter(p, Topic(p, "rt/joint_states", cls), qos=sensor))
         self.truncated, self.malformed = bad
+        # The Trigger services' clients, as rmw_cyclonedds makes them.
+        self.services = {}
+        for word in ("start", "hold", "resume"):
+            rq = DataWriter(dp, Topic(dp, f"rq/delayref/{word}Request", Trigger_Request_), qos=reliable)
+            rr = DataReader(dp, Topic(dp, f"rr/delayref/{word}Reply", Trigger_Response_), qos=reliable)
+            self.services[word] = (rq, rr)
+        self.client = list(os.urandom(8))
+        self.sequence = 0
         self.command = None
         self.t = 0.0
         self.st = self.robot.read(0.0)
@@ -161,13 +171,31 @@ class Peer:
     def send(self, text):
         self.cmd.write(String_(text))
 
-    def resume(self, fault):
-        self.send("resume")
+    def trigger(self, word, seconds=2.0):
+        """Calls the node's Trigger service `word`, stepping meanwhile;
+        returns its (success, message), or None without an answer."""
+        rq, rr = self.services[word]
+        self.sequence += 1
+        rq.write(Trigger_Request_(self.client, 0, self.sequence, 0))
+        end = time.monotonic() + seconds
+        while time.monotonic() < end:
+            for m in rr.take(N=10):
+                if isinstance(m, Trigger_Response_) and m.sequence_low == self.sequence:
+                    return [m.success, m.message]
+            self.pace()
+            self.step()
+        return None
+
+    def resume(self, fault, service=False):
+        if service:
+            fault["service"] = self.trigger("resume")
+        else:
+            self.send("resume")
         m, _ = self.wait_state(lambda m: not m.held, 2.0)
         fault["resumed"] = m is not None
         fault["l_after"] = m.path_variable if m is not None else None
 
-    def fault(self, kind, act):
+    def fault(self, kind, act, service=False):
         """Plays one fault, then resumes."""
         before = self.last_state
         f = {"kind": kind, "l_before": before.path_variable if before else None}
@@ -184,7 +212,7 @@ class Peer:
             self.step()
             l_held.append(self.last_state.path_variable)
         f["l_held"] = l_held
-        self.resume(f)
+        self.resume(f, service)
         self.report["faults"].append(f)
 
     def silence(self, seconds):
@@ -217,7 +245,12 @@ class Peer:
         if m is None:
             return
         self.report["first_reason"] = m.hold_reason
-        self.send("start")
+        # Before the start, resume is refused; then start by the service
+        # (the String command is the fallback when it does not answer).
+        self.report["early_resume"] = self.trigger("resume")
+        self.report["start_service"] = self.trigger("start")
+        if self.report["start_service"] is None:
+            self.send("start")
         m, _ = self.wait_state(lambda m: not m.held or "not started" not in m.hold_reason, 2.0)
         self.report["started"] = m is not None
         # Let the tare finish and the approach begin.
@@ -227,7 +260,7 @@ class Peer:
             self.step()
         wrong = list(self.joints)
         wrong[2] = wrong[2] + "_x"
-        self.fault("joint_name", lambda: (self.pace(), self.step(names=wrong)))
+        self.fault("joint_name", lambda: (self.pace(), self.step(names=wrong)), service=True)
         nan = list(self.st["q"])
         nan[1] = math.nan
         self.fault("nan", lambda: (self.pace(), self.step(position=nan)))
@@ -254,6 +287,8 @@ def main(argv=None):
     peer = Peer(args.scenario, args.contact, args.answer_timeout)
     peer.run(args.polish_seconds, args.discovery_seconds)
     peer.send("hold")
+    m, _ = peer.wait_state(lambda m: m.held and "operator" in m.hold_reason, 1.0, keep_stepping=False)
+    peer.report["final_hold"] = m.hold_reason if m else None
     with open(args.report, "w") as f:
         json.dump(peer.report, f)
     print(f"peer done: {peer.report['steps']} steps, {peer.report['unanswered']} unanswered", flush=True)

@@ -140,3 +140,26 @@ class DrcState_(IdlStruct, typename="delayref_msgs::msg::dds_::DrcState_"):
     contact_delay_rate: types.sequence[types.float64]
     held: bool
     hold_reason: str
+
+
+# std_srvs/srv/Trigger as rmw_cyclonedds puts it on the wire: each request
+# and reply starts with the client's id (the last 8 bytes of its GUID) and
+# the request's sequence number (high, low); an empty request has ROS 2's
+# one placeholder byte.
+@dataclass
+@annotate.final
+class Trigger_Request_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Request_"):
+    client: types.array[types.uint8, 8]
+    sequence_high: types.int32
+    sequence_low: types.uint32
+    structure_needs_at_least_one_member: types.uint8
+
+
+@dataclass
+@annotate.final
+class Trigger_Response_(IdlStruct, typename="std_srvs::srv::dds_::Trigger_Response_"):
+    client: types.array[types.uint8, 8]
+    sequence_high: types.int32
+    sequence_low: types.uint32
+    success: bool
+    message: str

@@ -218,6 +218,15 @@ impl Operator {
     }
 }
 
+/// What an operator's command did (a Trigger service's answer).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OperatorReply {
+    /// Whether it was taken.
+    pub success: bool,
+    /// What it did, in words.
+    pub message: &'static str,
+}
+
 /// What the node counted.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 pub struct NodeCounts {
@@ -470,21 +479,28 @@ impl NodeCore {
     }
 
     /// The operator's command. `start` starts a node not started yet
-    /// (later, it resumes); `resume` clears a hold; `hold` holds.
-    pub fn operator(&mut self, command: Operator) {
-        match command {
+    /// (later, it resumes); `resume` clears a hold (not before `start`);
+    /// `hold` holds. Says what it did, as a Trigger service answers.
+    pub fn operator(&mut self, command: Operator) -> OperatorReply {
+        let (success, message) = match command {
             Operator::Hold => {
                 if self.hold.is_none() {
                     self.counts.holds += 1;
                 }
                 self.hold = Some(NodeHold::Operator);
+                (true, "held")
             }
-            Operator::Start | Operator::Resume => {
-                if self.started.is_some() || command == Operator::Start {
-                    self.hold = None;
-                }
+            Operator::Start if self.started.is_none() => {
+                self.hold = None;
+                (true, "started")
             }
-        }
+            Operator::Start | Operator::Resume if self.started.is_some() => {
+                self.hold = None;
+                (true, "resumed")
+            }
+            _ => (false, "not started: send start first"),
+        };
+        OperatorReply { success, message }
     }
 
     /// The inputs' state at `now`: the first reason they give to hold.

@@ -30,6 +30,7 @@ pub mod node;
 pub use crate::core::{NodeCore, NodeHold, Operator};
 pub use node::{NodeError, NodeReport, RosNode, RunFor};
 
+pub use delayref::ros2_msgs::Text;
 use delayref::ros2_msgs::{DrcState, Float64MultiArray, JointState, PoseStamped, WrenchStamped};
 use ros2_client::{
     names::NameError,
@@ -37,17 +38,29 @@ use ros2_client::{
     MessageTypeName, Name, Node, Publisher, QosProfile, Subscription,
 };
 
-/// `std_msgs/msg/String`: the operator's commands on `/delayref/command`.
-#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Text {
-    /// The text.
-    pub data: String,
-}
-
 impl RosMessage for Text {
     const PACKAGE: &'static str = "std_msgs";
     const NAME: &'static str = "String";
 }
+
+/// `std_srvs/srv/Trigger`'s request: empty, so ROS 2 gives it one byte.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TriggerRequest {
+    /// ROS 2's placeholder in an empty message.
+    pub structure_needs_at_least_one_member: u8,
+}
+
+/// `std_srvs/srv/Trigger`'s response.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct TriggerResponse {
+    /// Whether the command was taken.
+    pub success: bool,
+    /// What it did, in words.
+    pub message: String,
+}
+
+impl ros2_client::Message for TriggerRequest {}
+impl ros2_client::Message for TriggerResponse {}
 
 /// A message with its ROS 2 type, `package/msg/Name`.
 pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned + 'static {
@@ -125,7 +138,7 @@ impl std::error::Error for TopicError {}
 
 /// `name` (absolute, e.g. `/joint_states` or `/delayref/state`) as
 /// ros2-client's namespace and base name.
-fn ros_name(name: &str) -> Result<Name, TopicError> {
+pub(crate) fn ros_name(name: &str) -> Result<Name, TopicError> {
     let (namespace, base) = match name.rsplit_once('/') {
         Some(("", base)) => ("/", base),
         Some((ns, base)) => (ns, base),

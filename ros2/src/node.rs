@@ -16,13 +16,19 @@ use delayref::control::CommandKind;
 use delayref::ros2_msgs::{
     DrcState, Float64MultiArray, Header, JointState, Point, Pose, Quaternion, Time, WrenchStamped,
 };
-use delayref::scenario::ros2::Ros2Settings;
+use delayref::scenario::ros2::{Ros2Services, Ros2Settings};
 use delayref::scenario::{Scenario, ScenarioError};
 use nalgebra::{Rotation3, UnitQuaternion};
-use ros2_client::{Context, ContextOptions, NodeName, NodeOptions, Publisher, Subscription};
+use ros2_client::{
+    Context, ContextOptions, NodeName, NodeOptions, Publisher, Server, ServiceMapping,
+    ServiceTypeName, Subscription,
+};
 
 use crate::core::{CoreError, Input, NodeCore, Operator};
-use crate::{publisher, reliable, sensor_data, subscription, Text, TopicError};
+use crate::{
+    publisher, reliable, ros_name, sensor_data, subscription, Text, TopicError, TriggerRequest,
+    TriggerResponse,
+};
 
 /// Why the node could not start.
 #[derive(Debug, thiserror::Error)]
@@ -107,6 +113,20 @@ fn ros_now() -> (i64, u32) {
     (d.as_secs() as i64, d.subsec_nanos())
 }
 
+/// ROS time now, ns since the epoch (MCAP's log time).
+fn ns_now() -> u64 {
+    let (s, n) = ros_now();
+    ns_of(Time {
+        sec: s as i32,
+        nanosec: n,
+    })
+}
+
+/// A stamp as ns since the epoch (0 before it).
+fn ns_of(t: Time) -> u64 {
+    (i64::from(t.sec).max(0) as u64) * 1_000_000_000 + u64::from(t.nanosec)
+}
+
 /// The node's clock: ROS time less its start.
 #[derive(Clone, Copy, Debug)]
 struct NodeClock {
@@ -126,6 +146,89 @@ impl NodeClock {
     }
 }
 
+/// One message for the session's log: its log and publish times (ns,
+/// ROS time) and the message.
+enum Entry {
+    Joints(u64, u64, JointState),
+    Wrench(u64, u64, WrenchStamped),
+    Text(u64, Text),
+    Command(u64, Float64MultiArray),
+    State(u64, DrcState),
+}
+
+/// What the session's log wrote.
+#[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
+pub struct Recording {
+    /// The file.
+    pub path: std::path::PathBuf,
+    /// Messages written.
+    pub messages: u64,
+    /// Messages the log's queue had no room for (not written).
+    pub dropped: u64,
+}
+
+/// The session's log: a writer thread with its queue, so that the tick
+/// never waits on the file.
+struct Log {
+    tx: std::sync::mpsc::SyncSender<Entry>,
+    thread: std::thread::JoinHandle<Result<u64, delayref::mcap::McapError>>,
+    path: std::path::PathBuf,
+    dropped: u64,
+}
+
+/// The queue's room: two seconds of a 1 kHz tick's messages.
+const LOG_QUEUE: usize = 8192;
+
+impl Log {
+    fn start(
+        path: &std::path::Path,
+        t: &delayref::scenario::ros2::Ros2Topics,
+        command_topic: &str,
+        wrench: bool,
+    ) -> Result<Self, delayref::mcap::McapError> {
+        use delayref::mcap::McapLog;
+        let mut log = McapLog::create(path)?;
+        let joints = log.channel::<JointState>(&t.joint_states)?;
+        let wrench = match wrench {
+            true => Some(log.channel::<WrenchStamped>(&t.wrench)?),
+            false => None,
+        };
+        let text = log.channel::<Text>(&t.command)?;
+        let command = log.channel::<Float64MultiArray>(command_topic)?;
+        let state = log.channel::<DrcState>(&t.state)?;
+        let (tx, rx) = std::sync::mpsc::sync_channel::<Entry>(LOG_QUEUE);
+        let thread = std::thread::spawn(move || {
+            let mut n = 0u64;
+            for e in rx {
+                match (e, wrench) {
+                    (Entry::Joints(l, p, m), _) => log.write(joints, l, p, &m)?,
+                    (Entry::Wrench(l, p, m), Some(w)) => log.write(w, l, p, &m)?,
+                    (Entry::Wrench(..), None) => continue,
+                    (Entry::Text(l, m), _) => log.write(text, l, l, &m)?,
+                    (Entry::Command(l, m), _) => log.write(command, l, l, &m)?,
+                    (Entry::State(l, m), _) => log.write(state, l, l, &m)?,
+                }
+                n += 1;
+            }
+            let meta = std::collections::BTreeMap::from([("messages".to_string(), n.to_string())]);
+            log.finish("session", meta)?;
+            Ok(n)
+        });
+        Ok(Self {
+            tx,
+            thread,
+            path: path.to_path_buf(),
+            dropped: 0,
+        })
+    }
+
+    fn push(&mut self, e: Entry) {
+        if self.tx.try_send(e).is_err() {
+            self.dropped += 1;
+        }
+    }
+}
+
 /// The node's topics.
 struct Io {
     joint_states: Subscription<JointState>,
@@ -133,6 +236,42 @@ struct Io {
     command_in: Subscription<Text>,
     command_out: Publisher<Float64MultiArray>,
     state: Publisher<DrcState>,
+    /// `/<node>/start`, `/hold` and `/resume`, unless `services = "off"`.
+    services: Vec<(Operator, Trigger)>,
+}
+
+/// A `std_srvs/srv/Trigger` server.
+type Trigger = Server<TriggerRequest, TriggerResponse>;
+
+/// The node's Trigger services, `/<node>/<command>`.
+fn services(
+    node: &mut ros2_client::Node,
+    settings: &Ros2Settings,
+) -> Result<Vec<(Operator, Trigger)>, NodeError> {
+    let mapping = match settings.services {
+        Ros2Services::Off => return Ok(Vec::new()),
+        Ros2Services::Cyclone => ServiceMapping::Cyclone,
+        Ros2Services::Enhanced => ServiceMapping::Enhanced,
+    };
+    let mut out = Vec::with_capacity(3);
+    for (op, word) in [
+        (Operator::Start, "start"),
+        (Operator::Hold, "hold"),
+        (Operator::Resume, "resume"),
+    ] {
+        let name = format!("/{}/{word}", settings.node);
+        let server = node
+            .create_server(
+                mapping,
+                &ros_name(&name).map_err(topic_error(&name))?,
+                &ServiceTypeName::new("std_srvs", "Trigger"),
+                reliable(),
+                reliable(),
+            )
+            .map_err(|e| topic_error(&name)(TopicError::Dds(e)))?;
+        out.push((op, server));
+    }
+    Ok(out)
 }
 
 /// A scenario's DRC as a ROS 2 node: see the [module](self).
@@ -141,6 +280,8 @@ pub struct RosNode {
     settings: Ros2Settings,
     contacts: Vec<String>,
     io: Io,
+    /// The session's log, when recording.
+    log: Option<Log>,
     // Kept alive for the topics' sake.
     _node: ros2_client::Node,
     _context: Context,
@@ -187,14 +328,56 @@ impl RosNode {
             command_out: publisher(&mut node, command_topic, reliable())
                 .map_err(topic_error(command_topic))?,
             state: publisher(&mut node, &t.state, reliable()).map_err(topic_error(&t.state))?,
+            services: services(&mut node, &settings)?,
         };
         Ok(Self {
             contacts: cell.contact_names().to_vec(),
             core,
             settings,
             io,
+            log: None,
             _node: node,
             _context: context,
+        })
+    }
+
+    /// Records the session to `path` as MCAP: every message taken (joint
+    /// states and wrenches at their arrival, published at their stamps;
+    /// the operator's commands) and sent (commands, states), in CDR with
+    /// their ROS 2 schemas. A writer thread writes it, so that a tick
+    /// never waits on the file; [`finish_recording`](Self::finish_recording)
+    /// ends it.
+    pub fn record(&mut self, path: &std::path::Path) -> Result<(), delayref::mcap::McapError> {
+        let t = &self.settings.topics;
+        let command = match self.core.command_kind() {
+            CommandKind::Torque => &t.effort_commands,
+            CommandKind::JointPosition => &t.position_commands,
+        };
+        self.log = Some(Log::start(path, t, command, self.core.uses_wrench())?);
+        Ok(())
+    }
+
+    /// Ends the recording (None: there was none): what it wrote.
+    pub fn finish_recording(&mut self) -> Option<Result<Recording, delayref::mcap::McapError>> {
+        let log = self.log.take()?;
+        let Log {
+            tx,
+            thread,
+            path,
+            dropped,
+        } = log;
+        drop(tx);
+        Some(match thread.join() {
+            Ok(Ok(messages)) => Ok(Recording {
+                path,
+                messages,
+                dropped,
+            }),
+            Ok(Err(e)) => Err(e),
+            Err(_) => Err(delayref::mcap::McapError::Create {
+                path,
+                source: std::io::Error::other("the log's writer thread panicked"),
+            }),
         })
     }
 
@@ -219,6 +402,9 @@ impl RosNode {
                     if self.core.joint_state_stamp() == Some(t) {
                         *stamp = m.header.stamp;
                     }
+                    if let Some(log) = &mut self.log {
+                        log.push(Entry::Joints(ns_now(), ns_of(m.header.stamp), m));
+                    }
                 }
                 Ok(None) => break,
                 Err(_) => self.core.malformed(Input::JointStates),
@@ -227,18 +413,42 @@ impl RosNode {
         if let Some(w) = &self.io.wrench {
             loop {
                 match w.take() {
-                    Ok(Some((m, _))) => self.core.wrench(&m, clock.stamp(m.header.stamp)),
+                    Ok(Some((m, _))) => {
+                        self.core.wrench(&m, clock.stamp(m.header.stamp));
+                        if let Some(log) = &mut self.log {
+                            log.push(Entry::Wrench(ns_now(), ns_of(m.header.stamp), m));
+                        }
+                    }
                     Ok(None) => break,
                     Err(_) => self.core.malformed(Input::Wrench),
                 }
             }
         }
+        for (op, server) in &self.io.services {
+            while let Ok(Some((id, _))) = server.receive_request() {
+                let reply = self.core.operator(*op);
+                let _ = server.send_response(
+                    id,
+                    TriggerResponse {
+                        success: reply.success,
+                        message: reply.message.into(),
+                    },
+                );
+            }
+        }
         loop {
             match self.io.command_in.take() {
-                Ok(Some((m, _))) => match Operator::parse(&m.data) {
-                    Some(c) => self.core.operator(c),
-                    None => *unknown += 1,
-                },
+                Ok(Some((m, _))) => {
+                    match Operator::parse(&m.data) {
+                        Some(c) => {
+                            self.core.operator(c);
+                        }
+                        None => *unknown += 1,
+                    }
+                    if let Some(log) = &mut self.log {
+                        log.push(Entry::Text(ns_now(), m));
+                    }
+                }
                 Ok(None) => break,
                 Err(_) => *unknown += 1,
             }
@@ -349,13 +559,20 @@ impl RosNode {
             self.take(&clock, &mut stamp, &mut report.unknown_commands);
             let now = clock.now();
             if let Some(command) = self.core.tick(now) {
-                let _ = self.io.command_out.publish(Float64MultiArray {
+                let command = Float64MultiArray {
                     layout: Default::default(),
                     data: command.to_vec(),
-                });
+                };
+                if let Some(log) = &mut self.log {
+                    log.push(Entry::Command(ns_now(), command.clone()));
+                }
+                let _ = self.io.command_out.publish(command);
             }
             let commanded = Instant::now();
             let state = self.state(stamp, &mut reason);
+            if let Some(log) = &mut self.log {
+                log.push(Entry::State(ns_now(), state.clone()));
+            }
             let _ = self.io.state.publish(state);
             let done = Instant::now();
             if reason != last_hold {

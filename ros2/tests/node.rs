@@ -5,7 +5,9 @@
 //! cell's joint states and wrist wrench at 500 Hz and applies the node's
 //! torques in lockstep; before the polish it plays the faults. This test
 //! checks, from both sides:
-//! * the node starts held, and starts on `start` (the String fallback);
+//! * the node starts held, and starts on its `start` Trigger service
+//!   (rmw_cyclonedds's mapping); the first fault resumes by the service,
+//!   the others by the String commands, the fallback;
 //! * a wrong joint name, a NaN, a truncated and a malformed message are
 //!   each reported with their reason, the path holds, and `resume` goes on
 //!   from where it held;
@@ -42,18 +44,22 @@ fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
     let settings = scenario.ros2().unwrap();
     let stale_after = settings.stale_after;
     let mut node = RosNode::new(&scenario, settings).unwrap();
+    let log_file =
+        std::env::temp_dir().join(format!("delayref_ros2_session_{}.mcap", std::process::id()));
+    node.record(&log_file).unwrap();
     let joints = node.core().joint_names().to_vec();
     let stop = AtomicBool::new(false);
     let report_file =
         std::env::temp_dir().join(format!("delayref_ros2_peer_{}.json", std::process::id()));
     let config = crate_dir().join("cyclonedds-loopback.xml");
 
-    let (node_report, peer_status, said) = std::thread::scope(|s| {
+    let (node_report, recording, peer_status, said) = std::thread::scope(|s| {
         let runner = s.spawn(|| {
-            node.run(RunFor {
+            let report = node.run(RunFor {
                 duration: Some(Duration::from_secs(120)),
                 stop: &stop,
-            })
+            });
+            (report, node.finish_recording())
         });
         let mut peer = Command::new(python())
             .arg(crate_dir().join("peers/robot.py"))
@@ -85,7 +91,8 @@ fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
             String::from_utf8_lossy(&out.stdout),
             String::from_utf8_lossy(&out.stderr)
         );
-        (runner.join().unwrap(), status, said)
+        let (report, recording) = runner.join().unwrap();
+        (report, recording, status, said)
     });
     eprintln!("the peer said: {said}");
     let text = std::fs::read_to_string(&report_file)
@@ -102,6 +109,21 @@ fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
     let first = peer["first_reason"].as_str().unwrap();
     assert!(first.contains("not started"), "{first}");
     assert_eq!(peer["started"], true);
+    // The Trigger services, in rmw_cyclonedds's mapping: resume before the
+    // start is refused; start, and the first fault's resume, are taken.
+    let said_by = |v: &serde_json::Value| -> (bool, String) {
+        assert!(v.is_array(), "the Trigger service did not answer: {v}");
+        (v[0].as_bool().unwrap(), v[1].as_str().unwrap().to_string())
+    };
+    assert_eq!(
+        said_by(&peer["early_resume"]),
+        (false, "not started: send start first".into())
+    );
+    assert_eq!(said_by(&peer["start_service"]), (true, "started".into()));
+    assert_eq!(
+        said_by(&peer["faults"][0]["service"]),
+        (true, "resumed".into())
+    );
 
     // Each fault: reported, the path held, and resumed from where it held.
     let faults = peer["faults"].as_array().unwrap();
@@ -234,6 +256,8 @@ fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
     let c = node_report.counts;
     assert!(c.refused >= 4, "{c:?}");
     assert!(c.updates > 8000, "{c:?}");
+    check_session_log(&log_file, recording, &node_report);
+
     // The node's own record of its holds names every reason the peer saw.
     for (_, words) in &expect {
         assert!(
@@ -245,4 +269,80 @@ fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
             node_report.holds
         );
     }
+}
+
+/// The session's MCAP log, read back with the mcap crate: every message the
+/// node took and sent, none dropped, each decoding as its type.
+fn check_session_log(
+    path: &std::path::Path,
+    recording: Option<Result<delayref_ros2::node::Recording, delayref::mcap::McapError>>,
+    report: &delayref_ros2::NodeReport,
+) {
+    use byteorder::LittleEndian;
+    use delayref::ros2_msgs::{DrcState, Float64MultiArray, JointState, Text};
+    let r = recording.expect("recording").expect("the log is written");
+    let bytes = std::fs::read(path).unwrap();
+    let _ = std::fs::remove_file(path);
+    assert_eq!(r.dropped, 0, "{r:?}");
+    let mut count = std::collections::BTreeMap::<String, u64>::new();
+    let (mut last_state, mut texts, mut refused_names) = (None, Vec::new(), false);
+    for m in mcap::MessageStream::new(&bytes).unwrap() {
+        let m = m.unwrap();
+        let topic = m.channel.topic.clone();
+        *count.entry(topic.clone()).or_default() += 1;
+        let schema = m.channel.schema.as_ref().unwrap();
+        assert_eq!(m.channel.message_encoding, "cdr");
+        assert_eq!(schema.encoding, "ros2msg");
+        let body = &m.data[4..];
+        match schema.name.as_str() {
+            "sensor_msgs/msg/JointState" => {
+                let (js, _) = cdr_encoding::from_bytes::<JointState, LittleEndian>(body).unwrap();
+                let stamp =
+                    js.header.stamp.sec as u64 * 1_000_000_000 + js.header.stamp.nanosec as u64;
+                assert_eq!(m.publish_time, stamp);
+                refused_names |= js.name.iter().any(|n| n.ends_with("_x"));
+            }
+            "std_msgs/msg/Float64MultiArray" => {
+                let (c, _) =
+                    cdr_encoding::from_bytes::<Float64MultiArray, LittleEndian>(body).unwrap();
+                assert_eq!(c.data.len(), 6);
+                assert!(c.data.iter().all(|x| x.is_finite()));
+            }
+            "std_msgs/msg/String" => {
+                texts.push(
+                    cdr_encoding::from_bytes::<Text, LittleEndian>(body)
+                        .unwrap()
+                        .0
+                        .data,
+                );
+            }
+            "delayref_msgs/msg/DrcState" => {
+                last_state = Some(
+                    cdr_encoding::from_bytes::<DrcState, LittleEndian>(body)
+                        .unwrap()
+                        .0,
+                );
+            }
+            _ => {}
+        }
+    }
+    eprintln!("session log: {} bytes, {count:?}", bytes.len());
+    assert_eq!(count.values().sum::<u64>(), r.messages);
+    let c = report.counts;
+    // The valid and the refused joint states (the truncated and malformed
+    // ones never decoded, so there was nothing to log).
+    assert_eq!(count["/joint_states"], c.joint_states);
+    assert_eq!(count["/force_torque_sensor_broadcaster/wrench"], c.wrenches);
+    assert_eq!(count["/delayref/state"], c.ticks);
+    assert!(count["/forward_effort_controller/commands"] >= c.updates);
+    assert!(refused_names, "the wrong joint name is in the log");
+    assert!(
+        texts.iter().filter(|t| *t == "resume").count() >= 4 && texts.contains(&"hold".to_string()),
+        "{texts:?}"
+    );
+    let last = last_state.unwrap();
+    assert!(
+        last.held && last.hold_reason.contains("held by the operator"),
+        "{last:?}"
+    );
 }

@@ -32,6 +32,9 @@
 //!
 //! Chunks are zstd-compressed. Without the `mcap` feature,
 //! [`write_run`] is [`McapError::NoMcapFeature`].
+//!
+//! `McapLog` (with the feature) writes a live log instead, one message at
+//! a time: the ROS 2 node's session (`delayref ros2 --mcap`).
 
 use std::path::{Path, PathBuf};
 
@@ -124,4 +127,9 @@ pub fn topic_name(contact: &str) -> String {
 }
 
 #[cfg(feature = "mcap")]
+mod log;
+#[cfg(feature = "mcap")]
 mod writer;
+
+#[cfg(feature = "mcap")]
+pub use log::{LogChannel, Logged, McapLog};

@@ -122,7 +122,7 @@ fn columns_of(rec: &Recorder, signals: &[Signal]) -> Option<Vec<usize>> {
 
 /// A message as ROS 2 sends it: the CDR little-endian encapsulation
 /// header (`00 01 00 00`), then the fields, aligned from after it.
-fn cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
+pub(super) fn cdr<T: Serialize>(msg: &T) -> Result<Vec<u8>, cdr_encoding::Error> {
     let body = cdr_encoding::to_vec::<T, byteorder::LittleEndian>(msg)?;
     let mut data = Vec::with_capacity(4 + body.len());
     data.extend_from_slice(&[0x00, 0x01, 0x00, 0x00]);

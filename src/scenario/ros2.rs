@@ -43,6 +43,22 @@ impl Default for Ros2Topics {
     }
 }
 
+/// How the node's `std_srvs/srv/Trigger` services (`/<node>/start`,
+/// `/hold`, `/resume`) map onto DDS: each ROS 2 middleware has its own.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, JsonSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Ros2Services {
+    /// rmw_cyclonedds's: a header of the client's id and sequence number
+    /// before the request and the reply.
+    #[default]
+    Cyclone,
+    /// RPC over DDS's enhanced mapping (the request's identity in the
+    /// sample's metadata), as Fast DDS's rmw uses it.
+    Enhanced,
+    /// No services: only the String commands on `topics.command`.
+    Off,
+}
+
 /// `[ros2]`: the node's name, topics and input watchdog.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, JsonSchema)]
 #[serde(deny_unknown_fields, default)]
@@ -54,6 +70,9 @@ pub struct Ros2Settings {
     pub domain_id: u16,
     /// The topics.
     pub topics: Ros2Topics,
+    /// The services' mapping onto DDS (the String commands on
+    /// `topics.command` work with every middleware).
+    pub services: Ros2Services,
     /// An input is stale when its latest message's stamp is older than
     /// this on the node's clock (ROS time), s: the node holds.
     pub stale_after: f64,
@@ -65,6 +84,7 @@ impl Default for Ros2Settings {
             node: "delayref".into(),
             domain_id: 0,
             topics: Ros2Topics::default(),
+            services: Ros2Services::default(),
             // Ten periods of a 500 Hz broadcaster.
             stale_after: 0.02,
         }

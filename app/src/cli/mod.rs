@@ -141,6 +141,10 @@ pub enum CliError {
     #[cfg(feature = "ros2")]
     #[error(transparent)]
     Ros2(#[from] delayref_ros2::NodeError),
+    /// The ROS 2 node's session log could not be written.
+    #[cfg(feature = "ros2")]
+    #[error(transparent)]
+    Mcap(#[from] delayref::mcap::McapError),
     /// `delayref ros2 --duration` not finite and > 0.
     #[error("--duration {0}: must be finite and > 0 s")]
     Ros2Duration(f64),

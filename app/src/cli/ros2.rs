@@ -64,7 +64,8 @@ pub fn topics_help() -> String {
     }
     s.push_str(&format!(
         "QoS: the inputs sensor-data (best effort, last 5), the outputs and commands reliable (last 10).\n\
-         The node starts held: send 'start' on {} (ros2 topic pub --once {} std_msgs/msg/String \"{{data: start}}\").\n\
+         Services (std_srvs/srv/Trigger, ros2.services' mapping): /<node>/start, /<node>/hold, /<node>/resume.\n\
+         The node starts held: call /<node>/start, or send 'start' on {} (ros2 topic pub --once {} std_msgs/msg/String \"{{data: start}}\").\n\
          It holds, and says why on {}, when an input is older than stale_after ({} s by default), malformed, not finite or has other joints.",
         t.command, t.command, t.state, d.stale_after
     ));
@@ -107,6 +108,9 @@ pub struct Ros2Args {
     /// Stop after this long, s (default: run until killed).
     #[arg(long, value_name = "S")]
     pub duration: Option<f64>,
+    /// Record the session (every message taken and sent) to this MCAP file.
+    #[arg(long, value_name = "FILE.mcap")]
+    pub mcap: Option<PathBuf>,
     /// Write the run's report (counts, holds, the node's work per tick) as JSON here.
     #[arg(long, value_name = "FILE.json")]
     pub report: Option<PathBuf>,
@@ -169,6 +173,9 @@ pub(super) fn run(args: &Ros2Args, out: &mut dyn Write) -> Result<(), CliError> 
         node.settings().topics.command
     )?;
     out.flush()?;
+    if let Some(p) = &args.mcap {
+        node.record(p)?;
+    }
     let stop = AtomicBool::new(false);
     let duration = match args.duration {
         Some(d) if d.is_finite() && d > 0.0 => Some(Duration::from_secs_f64(d)),
@@ -179,6 +186,16 @@ pub(super) fn run(args: &Ros2Args, out: &mut dyn Write) -> Result<(), CliError> 
         duration,
         stop: &stop,
     });
+    if let Some(done) = node.finish_recording() {
+        let r = done?;
+        writeln!(
+            out,
+            "wrote {} ({} messages, {} dropped)",
+            r.path.display(),
+            r.messages,
+            r.dropped
+        )?;
+    }
     let json = serde_json::to_string_pretty(&report)?;
     match &args.report {
         Some(p) => {

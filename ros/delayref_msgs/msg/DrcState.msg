@@ -21,7 +21,8 @@ float64 delay_rate
 float64 ik_residual
 
 # The recorded contacts' names, and per contact its normal force, N, and
-# its penetration depth, m.
+# its penetration depth, m (empty from the node: a robot does not measure
+# it).
 string[] contacts
 float64[] normal_force
 float64[] depth
