@@ -28,7 +28,8 @@
 //!   description (`drc.law[0].alpha`), carried by the errors that name one;
 //! * [`cell`]: a whole cell assembled once ([`cell::CellBuilder`]), run,
 //!   changed and run again;
-//! * [`scenario`]: cells from TOML files, with dotted-path overrides;
+//! * [`scenario`]: cells from TOML files, with dotted-path overrides (and
+//!   `[ros2]`, the ROS 2 node's settings: [`scenario::ros2`]);
 //! * [`plan_check`]: the plan checked before a run (reach, ranges, speeds,
 //!   accelerations, singularities, torques, collisions), nothing simulated;
 //! * [`analysis`]: closed forms, linearisation, the stability analysis and
@@ -44,15 +45,15 @@
 //!   fixed-rate loop runner and the simulated robot;
 //! * [`robots`]: the bundled URDFs, each with its tool frame and home pose;
 //! * [`mcap`]: a run as an MCAP file of ROS 2 messages (Foxglove, `ros2
-//!   bag`);
+//!   bag`), or a live log of them (the ROS 2 node's session);
 //! * [`ros2_msgs`]: the ROS 2 messages delayref writes and reads, with
 //!   their `.msg` definitions;
 //! * [`plot`]: PNG line plots (the drawing toolkit; each output's own plots
 //!   sit with it: a run's in [`cell`], the analysis's in [`analysis`]).
 //!
 //! The `delayref` command, the replay page and the paper's report are the
-//! application crate's (`app/`, `delayref-app`); the Python package is
-//! `python/`'s.
+//! application crate's (`app/`, `delayref-app`); the ROS 2 node over DDS
+//! is `ros2/`'s (`delayref-ros2`); the Python package is `python/`'s.
 //!
 //! ## Features
 //! All on by default; `default-features = false` leaves the control,
