@@ -1,7 +1,7 @@
 //! `delayref ros2`: its help lists every topic with its default and type,
 //! from the settings' one `Default`; a bad topic name and a cell with no
 //! force a robot can measure are refused before any DDS starts. (The node
-//! on the wire is tested in `ros2/tests/node.rs`.)
+//! on the wire is tested in `ros2/tests/node_tests/wire.rs`.)
 
 use crate::common::{delayref_cli, root};
 use delayref::scenario::ros2::Ros2Settings;

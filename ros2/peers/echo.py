@@ -1,4 +1,4 @@
-"""A Cyclone DDS peer for delayref-ros2's preflight (tests/preflight.rs).
+"""A Cyclone DDS peer for delayref-ros2's preflight (tests/node_tests/preflight.rs).
 For each of three message types it reads /delayref/preflight/<kind>/out as
 a ROS 2 node on rmw_cyclonedds would (DDS topic rt/..., type
 <pkg>::msg::dds_::<Name>_, @final, XCDR1) and writes each message back on

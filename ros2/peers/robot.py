@@ -1,5 +1,5 @@
 """A Cyclone DDS peer that plays delayref's SimulatedRobot for the ROS 2
-node (tests/node.rs), as a ros2_control robot would look on the wire: it
+node (tests/node_tests/wire.rs), as a ros2_control robot would look on the wire: it
 publishes sensor_msgs/msg/JointState on rt/joint_states and the wrist
 sensor's geometry_msgs/msg/WrenchStamped on
 rt/force_torque_sensor_broadcaster/wrench at 500 Hz (sensor-data QoS),

@@ -17,10 +17,10 @@
 //! * `node.rs`: [`RosNode`], the core on its topics and timer
 //!   (`delayref ros2 SCENARIO`).
 //!
-//! `tests/preflight.rs` sends the node's message types each way between
+//! `tests/node_tests/preflight.rs` sends the node's message types each way between
 //! RustDDS and Cyclone DDS (PyPI's `cyclonedds`, the DDS of
 //! `rmw_cyclonedds`), so that a discovery failure is reported as such;
-//! `tests/node.rs` runs the node against a Cyclone DDS peer that plays the
+//! `tests/node_tests/wire.rs` runs the node against a Cyclone DDS peer that plays the
 //! simulated robot (`peers/robot.py`). `docs/ros2.md` says how to run it.
 #![warn(missing_docs)]
 

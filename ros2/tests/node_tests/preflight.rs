@@ -9,9 +9,7 @@
 //! encoders and both decoders took part. A failure says it is
 //! discovery's, not a control failure.
 
-mod common;
-
-use common::{crate_dir, python};
+use crate::common::{crate_dir, python};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -24,6 +22,7 @@ use ros2_client::{Context, NodeName, NodeOptions};
 
 #[test]
 fn the_nodes_messages_go_to_cyclone_dds_and_back() {
+    let _turn = crate::dds_turn();
     let config = crate_dir().join("cyclonedds-loopback.xml");
     let mut peer = Command::new(python())
         .arg(crate_dir().join("peers/echo.py"))

@@ -17,9 +17,7 @@
 //!   clock, and the node's own work per tick, printed (not asserted: a
 //!   benchmark's claim, `benches/node_tick.rs`).
 
-mod common;
-
-use common::{crate_dir, python};
+use crate::common::{crate_dir, python};
 use std::process::{Command, Stdio};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -39,6 +37,7 @@ fn number(s: &Scenario, path: &str) -> f64 {
 
 #[test]
 fn the_node_polishes_holds_and_resumes_against_a_cyclone_dds_robot() {
+    let _turn = crate::dds_turn();
     let path = crate_dir().join("scenarios/polish_ur5e_ros2.toml");
     let scenario = Scenario::load(&path).unwrap();
     let settings = scenario.ros2().unwrap();
