@@ -12,6 +12,34 @@
 
 use serde::{Deserialize, Serialize};
 
+/// A message's ROS 2 type, `PACKAGE/msg/NAME`: how DDS names it
+/// (`PACKAGE::msg::dds_::NAME_`) and the MCAP schema it is logged with
+/// ([`schemas`]).
+pub trait RosType {
+    /// The package, e.g. `sensor_msgs`.
+    const PACKAGE: &'static str;
+    /// The type's name, e.g. `JointState`.
+    const NAME: &'static str;
+}
+
+macro_rules! ros_type {
+    ($($t:ty => $package:literal / $name:literal),* $(,)?) => {
+        $(impl RosType for $t {
+            const PACKAGE: &'static str = $package;
+            const NAME: &'static str = $name;
+        })*
+    };
+}
+
+ros_type! {
+    JointState => "sensor_msgs" / "JointState",
+    PoseStamped => "geometry_msgs" / "PoseStamped",
+    WrenchStamped => "geometry_msgs" / "WrenchStamped",
+    Float64MultiArray => "std_msgs" / "Float64MultiArray",
+    Text => "std_msgs" / "String",
+    DrcState => "delayref_msgs" / "DrcState",
+}
+
 /// `builtin_interfaces/msg/Time`.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Time {

@@ -27,15 +27,6 @@ fn stamp(t: f64) -> Time {
     }
 }
 
-/// The model's joint names, as a robot's JointState lists them.
-fn core_joints(cell: &delayref::cell::Cell) -> Vec<String> {
-    cell.model()
-        .joint_names()
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
-}
-
 fn main() {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
@@ -44,8 +35,8 @@ fn main() {
     let scenario = Scenario::load(path).expect("the scenario loads");
     let settings = scenario.ros2().expect("its [ros2]");
     let cell = scenario.build().expect("the cell builds");
-    let joints: Vec<String> = core_joints(&cell);
     let mut core = NodeCore::from_cell(&cell, settings.stale_after).expect("a sensor cell");
+    let joints = core.joint_names().to_vec();
     let mut robot = SimulatedRobot::from_cell(&cell).expect("the simulated robot");
     let mut state = RobotState::new(cell.model().nv(), robot.contact_count());
     core.operator(Operator::Start);

@@ -332,11 +332,7 @@ impl NodeCore {
     /// The node's work for a built `cell` (its controller, model and
     /// control period), holding an input stale after `stale_after` s.
     pub fn from_cell(cell: &delayref::cell::Cell, stale_after: f64) -> Result<Self, CoreError> {
-        let sim = cell.simulator().settings();
-        let period = match sim.control {
-            delayref::sim::ControlRate::Period(p) => p,
-            delayref::sim::ControlRate::Continuous => sim.dt,
-        };
+        let period = cell.simulator().control_period();
         let joints = cell
             .model()
             .joint_names()

@@ -31,17 +31,11 @@ pub use crate::core::{NodeCore, NodeHold, Operator};
 pub use node::{NodeError, NodeReport, RosNode, RunFor};
 
 pub use delayref::ros2_msgs::Text;
-use delayref::ros2_msgs::{DrcState, Float64MultiArray, JointState, PoseStamped, WrenchStamped};
 use ros2_client::{
     names::NameError,
     qos::{Durability, History, Reliability, WhenFull},
     MessageTypeName, Name, Node, Publisher, QosProfile, Subscription,
 };
-
-impl RosMessage for Text {
-    const PACKAGE: &'static str = "std_msgs";
-    const NAME: &'static str = "String";
-}
 
 /// `std_srvs/srv/Trigger`'s request: empty, so ROS 2 gives it one byte.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -62,37 +56,16 @@ pub struct TriggerResponse {
 impl ros2_client::Message for TriggerRequest {}
 impl ros2_client::Message for TriggerResponse {}
 
-/// A message with its ROS 2 type, `package/msg/Name`.
-pub trait RosMessage: serde::Serialize + serde::de::DeserializeOwned + 'static {
-    /// The package, e.g. `sensor_msgs`.
-    const PACKAGE: &'static str;
-    /// The type's name, e.g. `JointState`.
-    const NAME: &'static str;
+/// A message the node sends or takes: its ROS 2 type
+/// ([`RosType`](delayref::ros2_msgs::RosType), the library's) and serde.
+pub trait RosMessage:
+    delayref::ros2_msgs::RosType + serde::Serialize + serde::de::DeserializeOwned + 'static
+{
 }
 
-impl RosMessage for JointState {
-    const PACKAGE: &'static str = "sensor_msgs";
-    const NAME: &'static str = "JointState";
-}
-
-impl RosMessage for PoseStamped {
-    const PACKAGE: &'static str = "geometry_msgs";
-    const NAME: &'static str = "PoseStamped";
-}
-
-impl RosMessage for WrenchStamped {
-    const PACKAGE: &'static str = "geometry_msgs";
-    const NAME: &'static str = "WrenchStamped";
-}
-
-impl RosMessage for Float64MultiArray {
-    const PACKAGE: &'static str = "std_msgs";
-    const NAME: &'static str = "Float64MultiArray";
-}
-
-impl RosMessage for DrcState {
-    const PACKAGE: &'static str = "delayref_msgs";
-    const NAME: &'static str = "DrcState";
+impl<M> RosMessage for M where
+    M: delayref::ros2_msgs::RosType + serde::Serialize + serde::de::DeserializeOwned + 'static
+{
 }
 
 /// ROS 2's sensor-data profile (`rmw_qos_profile_sensor_data`): best
@@ -116,25 +89,16 @@ pub fn reliable() -> QosProfile {
 }
 
 /// Why a topic could not be opened: its name, or DDS.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum TopicError {
     /// Not a ROS 2 topic name (`/a/b`, `[A-Za-z0-9_]` between slashes).
+    #[error("not a ROS 2 topic name: {0:?}")]
     Name(NameError),
     /// DDS refused the topic, writer or reader.
+    #[error("DDS: {0:?}")]
     Dds(ros2_client::CreateError),
 }
-
-impl std::fmt::Display for TopicError {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        match self {
-            Self::Name(e) => write!(f, "not a ROS 2 topic name: {e:?}"),
-            Self::Dds(e) => write!(f, "DDS: {e:?}"),
-        }
-    }
-}
-
-impl std::error::Error for TopicError {}
 
 /// `name` (absolute, e.g. `/joint_states` or `/delayref/state`) as
 /// ros2-client's namespace and base name.

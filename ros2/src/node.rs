@@ -40,9 +40,15 @@ pub enum NodeError {
     /// The cell cannot run on a robot.
     #[error(transparent)]
     Core(#[from] CoreError),
-    /// DDS: the participant or the node.
-    #[error("DDS: {0}")]
-    Dds(String),
+    /// DDS refused the participant.
+    #[error("DDS: {0:?}")]
+    Dds(ros2_client::CreateError),
+    /// DDS refused the node.
+    #[error("DDS: the node: {0:?}")]
+    Node(ros2_client::NodeCreateError),
+    /// Not a ROS 2 node name (`ros2.node`).
+    #[error("node name: {0:?}")]
+    NodeName(ros2_client::names::NameError),
     /// A topic.
     #[error("topic {topic}: {source}")]
     Topic {
@@ -176,6 +182,11 @@ struct Log {
     dropped: u64,
 }
 
+/// The most messages a tick takes from one topic: a broadcaster at 50
+/// times the node's rate. The rest wait for the next tick (the sensor-data
+/// inputs keep their last 5 anyway).
+const TAKE_PER_TICK: usize = 50;
+
 /// The queue's room: two seconds of a 1 kHz tick's messages.
 const LOG_QUEUE: usize = 8192;
 
@@ -302,12 +313,11 @@ impl RosNode {
         let cell = scenario.build().map_err(Box::new)?;
         let core = NodeCore::from_cell(&cell, settings.stale_after)?;
         let context = Context::with_options(ContextOptions::new().domain_id(settings.domain_id))
-            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
-        let name = NodeName::new("/", &settings.node)
-            .map_err(|e| NodeError::Dds(format!("node name: {e:?}")))?;
+            .map_err(NodeError::Dds)?;
+        let name = NodeName::new("/", &settings.node).map_err(NodeError::NodeName)?;
         let mut node = context
             .new_node(name, NodeOptions::new())
-            .map_err(|e| NodeError::Dds(format!("{e:?}")))?;
+            .map_err(NodeError::Node)?;
         let t = &settings.topics;
         let command_topic = match core.command_kind() {
             CommandKind::Torque => &t.effort_commands,
@@ -391,10 +401,12 @@ impl RosNode {
         &self.settings
     }
 
-    /// Takes every message waiting into the core. Returns the stamp of the
-    /// latest joint state it accepted, and counts unknown commands.
+    /// Takes the messages waiting into the core, at most [`TAKE_PER_TICK`]
+    /// per topic (a tick's work stays bounded whatever arrives, and an
+    /// error that repeats cannot hold the tick). Sets `stamp` to the stamp
+    /// of the latest joint state accepted, and counts unknown commands.
     fn take(&mut self, clock: &NodeClock, stamp: &mut Time, unknown: &mut u64) {
-        loop {
+        for _ in 0..TAKE_PER_TICK {
             match self.io.joint_states.take() {
                 Ok(Some((m, _))) => {
                     let t = clock.stamp(m.header.stamp);
@@ -411,7 +423,7 @@ impl RosNode {
             }
         }
         if let Some(w) = &self.io.wrench {
-            loop {
+            for _ in 0..TAKE_PER_TICK {
                 match w.take() {
                     Ok(Some((m, _))) => {
                         self.core.wrench(&m, clock.stamp(m.header.stamp));
@@ -425,7 +437,10 @@ impl RosNode {
             }
         }
         for (op, server) in &self.io.services {
-            while let Ok(Some((id, _))) = server.receive_request() {
+            for _ in 0..TAKE_PER_TICK {
+                let Ok(Some((id, _))) = server.receive_request() else {
+                    break;
+                };
                 let reply = self.core.operator(*op);
                 let _ = server.send_response(
                     id,
@@ -436,7 +451,7 @@ impl RosNode {
                 );
             }
         }
-        loop {
+        for _ in 0..TAKE_PER_TICK {
             match self.io.command_in.take() {
                 Ok(Some((m, _))) => {
                     match Operator::parse(&m.data) {

@@ -5,46 +5,17 @@
 //! (The messages themselves are built outside the count: ros2-client
 //! decodes each into a new one.)
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+#[path = "../../tests/common/counting.rs"]
+mod counting;
 
+use counting::{allocations, Counting};
 use delayref::robot_interface::{RobotInterface, RobotState, SimulatedRobot};
-use delayref::ros2_msgs::{Header, JointState, Time, Vector3, Wrench, WrenchStamped};
+use delayref::ros2_msgs::{Header, JointState, Vector3, Wrench, WrenchStamped};
 use delayref::scenario::Scenario;
 use delayref_ros2::{NodeCore, Operator};
 
-struct Counting;
-
-static COUNTING: AtomicBool = AtomicBool::new(false);
-static COUNT: AtomicUsize = AtomicUsize::new(0);
-
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        if COUNTING.load(Ordering::Relaxed) {
-            COUNT.fetch_add(1, Ordering::Relaxed);
-        }
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-}
-
 #[global_allocator]
 static GLOBAL: Counting = Counting;
-
-fn counted<R>(f: impl FnOnce() -> R) -> R {
-    COUNTING.store(true, Ordering::Relaxed);
-    let r = f();
-    COUNTING.store(false, Ordering::Relaxed);
-    r
-}
 
 #[test]
 fn the_nodes_own_work_allocates_nothing() {
@@ -60,15 +31,12 @@ fn the_nodes_own_work_allocates_nothing() {
     let mut state = RobotState::new(cell.model().nv(), robot.contact_count());
     let mut wrong = joints.clone();
     wrong[0].push('x');
-    let (mut updates, mut holds, mut force) = (0, 0, 0.0_f64);
+    let (mut updates, mut holds, mut force, mut n) = (0, 0, 0.0_f64, 0);
     for k in 0..8000 {
         let t = k as f64 * 1e-3;
         robot.read(t, &mut state).unwrap();
         let mut js = JointState {
-            header: Header {
-                stamp: Time::default(),
-                frame_id: String::new(),
-            },
+            header: Header::default(),
             name: joints.clone(),
             position: state.q.clone(),
             velocity: state.v.clone(),
@@ -97,7 +65,8 @@ fn the_nodes_own_work_allocates_nothing() {
             },
         };
         let wrench_time = state.wrench.unwrap().time;
-        let command = counted(|| {
+        let mut command = None;
+        n += allocations(|| {
             if k == 0 {
                 core.operator(Operator::Start);
             }
@@ -108,7 +77,7 @@ fn the_nodes_own_work_allocates_nothing() {
                 core.joint_state(&js, t);
                 core.wrench(&w, wrench_time);
             }
-            core.tick(t).map(|c| c[0])
+            command = core.tick(t).map(|c| c[0]);
         });
         if let Some(c) = command {
             assert!(c.is_finite());
@@ -122,7 +91,6 @@ fn the_nodes_own_work_allocates_nothing() {
         updates = core.counts().updates;
         force = force.max(core.controller().contact_delays()[0].force);
     }
-    let n = COUNT.load(Ordering::Relaxed);
     assert!(
         holds >= 100 && updates > 7000,
         "holds {holds}, updates {updates}"

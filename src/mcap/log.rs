@@ -1,7 +1,7 @@
 //! [`McapLog`]: a live log of ROS 2 messages as MCAP, one message at a
 //! time, as a node takes and sends them (`delayref ros2 --mcap`). Each
-//! channel is a topic of one [`Logged`] type, in CDR with its `ros2msg`
-//! schema, like [`write_run`](super::write_run)'s.
+//! channel is a topic of one message type ([`RosType`]), in CDR with its
+//! `ros2msg` schema, like [`write_run`](super::write_run)'s.
 
 use std::collections::BTreeMap;
 use std::io::BufWriter;
@@ -12,33 +12,7 @@ use mcap::{Compression, WriteOptions, Writer};
 
 use super::writer::cdr;
 use super::McapError;
-use crate::ros2_msgs as messages;
-
-/// A message the log can hold: its MCAP schema name, one of
-/// [`messages::schemas`]'.
-pub trait Logged: serde::Serialize {
-    /// `package/msg/Type`.
-    const SCHEMA: &'static str;
-}
-
-impl Logged for messages::JointState {
-    const SCHEMA: &'static str = "sensor_msgs/msg/JointState";
-}
-impl Logged for messages::WrenchStamped {
-    const SCHEMA: &'static str = "geometry_msgs/msg/WrenchStamped";
-}
-impl Logged for messages::PoseStamped {
-    const SCHEMA: &'static str = "geometry_msgs/msg/PoseStamped";
-}
-impl Logged for messages::Float64MultiArray {
-    const SCHEMA: &'static str = "std_msgs/msg/Float64MultiArray";
-}
-impl Logged for messages::Text {
-    const SCHEMA: &'static str = "std_msgs/msg/String";
-}
-impl Logged for messages::DrcState {
-    const SCHEMA: &'static str = "delayref_msgs/msg/DrcState";
-}
+use crate::ros2_msgs::{self as messages, RosType};
 
 /// A channel of a [`McapLog`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -52,7 +26,8 @@ pub struct LogChannel {
 pub struct McapLog {
     path: PathBuf,
     out: Writer<BufWriter<std::fs::File>>,
-    schemas: Vec<(&'static str, u16)>,
+    /// The schemas added: `package/msg/Type` and its id.
+    schemas: Vec<(String, u16)>,
     sequence: Vec<u32>,
     topics: Vec<String>,
 }
@@ -90,18 +65,19 @@ impl McapLog {
     }
 
     /// A channel for `M` on `topic`.
-    pub fn channel<M: Logged>(&mut self, topic: &str) -> Result<LogChannel, McapError> {
-        let schema = match self.schemas.iter().find(|(n, _)| *n == M::SCHEMA) {
+    pub fn channel<M: RosType>(&mut self, topic: &str) -> Result<LogChannel, McapError> {
+        let type_name = format!("{}/msg/{}", M::PACKAGE, M::NAME);
+        let schema = match self.schemas.iter().find(|(n, _)| *n == type_name) {
             Some(&(_, id)) => id,
             None => {
                 let all = messages::schemas();
                 let (name, text) = all
                     .iter()
-                    .find(|(n, _)| *n == M::SCHEMA)
-                    .expect("every Logged type's schema is in messages::schemas");
+                    .find(|(n, _)| *n == type_name)
+                    .expect("every RosType's schema is in messages::schemas");
                 let r = self.out.add_schema(name, "ros2msg", text.as_bytes());
                 let id = r.map_err(|e| self.failed(e))?;
-                self.schemas.push((M::SCHEMA, id));
+                self.schemas.push((type_name, id));
                 id
             }
         };
@@ -117,7 +93,7 @@ impl McapLog {
 
     /// `message` on `channel`, logged at `log_time` and published at
     /// `publish_time` (ns since the epoch: ROS time).
-    pub fn write<M: Logged>(
+    pub fn write<M: RosType + serde::Serialize>(
         &mut self,
         channel: LogChannel,
         log_time: u64,

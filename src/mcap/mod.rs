@@ -132,4 +132,4 @@ mod log;
 mod writer;
 
 #[cfg(feature = "mcap")]
-pub use log::{LogChannel, Logged, McapLog};
+pub use log::{LogChannel, McapLog};

@@ -30,6 +30,20 @@ pub struct Ros2Topics {
     pub command: String,
 }
 
+impl Ros2Topics {
+    /// Each topic with its field's name (`wrench`), in the table's order.
+    pub fn named(&self) -> [(&'static str, &str); 6] {
+        [
+            ("joint_states", &self.joint_states),
+            ("wrench", &self.wrench),
+            ("effort_commands", &self.effort_commands),
+            ("position_commands", &self.position_commands),
+            ("state", &self.state),
+            ("command", &self.command),
+        ]
+    }
+}
+
 impl Default for Ros2Topics {
     fn default() -> Self {
         Self {
@@ -130,19 +144,11 @@ impl Scenario {
                 Rule::range(s.stale_after, " s", Bound::Positive),
             ));
         }
-        let t = &s.topics;
-        for (field, name) in [
-            ("joint_states", &t.joint_states),
-            ("wrench", &t.wrench),
-            ("effort_commands", &t.effort_commands),
-            ("position_commands", &t.position_commands),
-            ("state", &t.state),
-            ("command", &t.command),
-        ] {
+        for (field, name) in s.topics.named() {
             if !is_topic_name(name) {
                 return Err(self.field_error(
                     format!("ros2.topics.{field}"),
-                    Rule::RosName { name: name.clone() },
+                    Rule::RosName { name: name.into() },
                 ));
             }
         }

@@ -23,11 +23,8 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use delayref::scenario::Scenario;
+use delayref_ros2::node::percentile;
 use delayref_ros2::{RosNode, RunFor};
-
-fn percentile(sorted: &[f64], p: f64) -> f64 {
-    sorted[((sorted.len() as f64 - 1.0) * p).round() as usize]
-}
 
 fn number(s: &Scenario, path: &str) -> f64 {
     s.get(path)
