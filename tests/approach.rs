@@ -585,3 +585,69 @@ const COMPARED: [&str; 6] = [
     "chatter",
     "completion",
 ];
+
+#[test]
+fn on_elastic_joints_the_soft_tables_meet_every_bar_and_the_analysis_calls_every_miss() {
+    // docs/stiff_contacts/polish_grid_elastic.json (`polish_grid --
+    // --elastic`, issue 31: polish_ur5e_elastic.toml over 28 cells): every
+    // cell that misses a bar is predicted unstable by the sampled-loop
+    // analysis and every other predicted stable. Re-run: the worst cell of
+    // every stiffness; re-analysed: the worst cell that passes and the
+    // failing cell nearest the unit circle.
+    let root = common::root();
+    let text =
+        std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_elastic.json")).unwrap();
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 28);
+    let misses = |r: &serde_json::Value| !r["misses"].as_array().unwrap().is_empty();
+    for r in &rows {
+        assert_eq!(
+            r["predicted"]["stable"].as_bool(),
+            Some(!misses(r)),
+            "{}",
+            r["cell"]
+        );
+    }
+    let cell_of = |r: &serde_json::Value| bars::GridCell {
+        k: r["cell"]["k"].as_f64().unwrap(),
+        mu: r["cell"]["mu"].as_f64().unwrap(),
+        force: r["cell"]["force"].as_f64().unwrap(),
+        shift: 0.0,
+    };
+    for row in worst_rows(&rows, &[1e3, 1e4, 1e5, 1e6, 3e6], &[]) {
+        let c = cell_of(row);
+        let f = bars::run_elastic(&root, &c).unwrap();
+        // A failing cell's `passes` may be infinite (JSON null): the finite ones.
+        let finite: Vec<&str> = COMPARED
+            .iter()
+            .copied()
+            .filter(|n| row["figures"][*n].is_f64())
+            .collect();
+        assert_as_committed(&format!("{c:?}"), &row["figures"], &f, &finite);
+        let want: Vec<&str> = row["misses"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|m| m.as_str().unwrap())
+            .collect();
+        assert_eq!(f.misses(), want, "{c:?}");
+    }
+    let radius = |r: &serde_json::Value| r["predicted"]["radius"].as_f64().unwrap_or(f64::INFINITY);
+    let worst_pass = rows.iter().find(|r| !misses(r)).unwrap();
+    let nearest_fail = rows
+        .iter()
+        .filter(|r| misses(r))
+        .min_by(|a, b| radius(a).total_cmp(&radius(b)))
+        .unwrap();
+    for (row, stable) in [(worst_pass, true), (nearest_fail, false)] {
+        let c = cell_of(row);
+        let p = bars::predict(&bars::scenario_of(&root, "polish_ur5e_elastic", &c, true)).unwrap();
+        assert_eq!(p.stable, stable, "{c:?}");
+        let r = p.radius.unwrap();
+        assert!(
+            (r - radius(row)).abs() < 1e-3,
+            "{c:?}: radius {r} vs {}",
+            radius(row)
+        );
+    }
+}

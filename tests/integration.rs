@@ -19,6 +19,7 @@ mod contact;
 mod curved;
 mod data;
 mod drc_builder;
+mod elastic;
 mod every_field;
 mod force_estimate;
 mod force_stage;

@@ -45,7 +45,13 @@ pub fn grid() -> Vec<GridCell> {
 /// α; without `approach`, as it was before issue 21 (no `[drc.approach]`,
 /// the 20 Hz rate filter).
 pub fn scenario(root: &Path, c: &GridCell, approach: bool) -> Scenario {
-    let mut s = Scenario::load(root.join("scenarios/polish_ur5e.toml")).expect("bundled");
+    scenario_of(root, "polish_ur5e", c, approach)
+}
+
+/// [`scenario`] of the bundled scenario `name` (`polish_ur5e` or
+/// `polish_ur5e_elastic`).
+pub fn scenario_of(root: &Path, name: &str, c: &GridCell, approach: bool) -> Scenario {
+    let mut s = Scenario::load(root.join(format!("scenarios/{name}.toml"))).expect("bundled");
     let b = 0.2 * (c.k * 3.0).sqrt();
     for (field, value) in [
         ("environment[0].stiffness", c.k.to_string()),
@@ -109,7 +115,7 @@ impl CellFigures {
     }
 
     /// Its markdown columns, passes to misses.
-    fn columns(&self) -> String {
+    pub fn columns(&self) -> String {
         format!(
             "{:.4} | {:.4} | {:.2} % | {:.2} | {:.2} | {:.4} | {:.2} | {}",
             self.passes,
@@ -150,6 +156,21 @@ impl CellFigures {
 /// Runs the cell and measures it.
 pub fn run(root: &Path, c: &GridCell, approach: bool) -> Result<CellFigures, String> {
     measure(scenario(root, c, approach), "table", 1.0 / c.force)
+}
+
+/// Issue 31's grid: the stiffnesses, frictions and forces of [`grid`], the
+/// table where planned (29 cells).
+pub fn elastic_grid() -> Vec<GridCell> {
+    grid().into_iter().filter(|c| c.shift == 0.0).collect()
+}
+
+/// [`run`] of `polish_ur5e_elastic.toml` (the UR5e with elastic joints).
+pub fn run_elastic(root: &Path, c: &GridCell) -> Result<CellFigures, String> {
+    measure(
+        scenario_of(root, "polish_ur5e_elastic", c, true),
+        "table",
+        1.0 / c.force,
+    )
 }
 
 /// [`run`] with the approach, on a table whose friction sticks

@@ -14,7 +14,9 @@
 //! minutes); with `-- --stiction` the grid as committed on a table whose
 //! friction sticks (`static_friction` = μ, `contact::stiction`:
 //! `polish_grid_stiction.md|json`), the question MuJoCo's misses on stiff
-//! frictional tables raise.
+//! frictional tables raise; with `-- --elastic` issue 31's grid on
+//! `polish_ur5e_elastic.toml` (elastic joints), each cell with the
+//! sampled-loop analysis's verdict (`polish_grid_elastic.md|json`).
 
 mod bars;
 
@@ -28,6 +30,9 @@ fn main() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     if std::env::args().any(|a| a == "--stability") {
         return stability(&root);
+    }
+    if std::env::args().any(|a| a == "--elastic") {
+        return elastic(&root);
     }
     let approach = !std::env::args().any(|a| a == "--without");
     let stiction = std::env::args().any(|a| a == "--stiction");
@@ -183,4 +188,72 @@ fn stability(root: &std::path::Path) {
     }
     std::fs::write(out.join("polish_grid_stability.md"), md).unwrap();
     println!("{stable}/{} cells predicted stable", cells.len());
+}
+
+/// Issue 31's grid on the UR5e with elastic joints, each cell run and
+/// analysed (`polish_grid_elastic.md|json`).
+fn elastic(root: &std::path::Path) {
+    let mut rows: Vec<_> = bars::elastic_grid()
+        .into_par_iter()
+        .map(|c| {
+            let f = bars::run_elastic(root, &c).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            let s = bars::scenario_of(root, "polish_ur5e_elastic", &c, true);
+            let p = bars::predict(&s);
+            (c, f, p)
+        })
+        .collect();
+    rows.sort_by(|a, b| b.1.worst().total_cmp(&a.1.worst()));
+    let out = root.join("docs/stiff_contacts");
+    let json: Vec<_> = rows
+        .iter()
+        .map(|(c, f, p)| {
+            serde_json::json!({
+                "cell": c,
+                "figures": f,
+                "misses": f.misses(),
+                "predicted": p.as_ref().ok(),
+                "analysis_error": p.as_ref().err(),
+            })
+        })
+        .collect();
+    std::fs::write(
+        out.join("polish_grid_elastic.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    let pass = rows
+        .iter()
+        .filter(|(_, f, _)| f.misses().is_empty())
+        .count();
+    let mut md = format!(
+        "# The polishing grid on elastic joints (issue 31)\n\n\
+         Written by `cargo run --release --example polish_grid -- --elastic`: \
+         `polish_ur5e_elastic.toml` (the UR5e with the catalogue joint springs and motor \
+         inertias of `robots/README.md`, which the controller does not know) with the table's \
+         stiffness, damping (ζ = 0.1 for 3 kg), friction and the law's α changed, the table where \
+         planned, its 16 s at its 50 µs step and 1 kHz control. Forces are over 1/α; the bars are \
+         `polish_grid.md`'s. The last columns are the sampled-loop analysis of the same cell \
+         (`delayref stability`). **{pass}/{n} cells meet every bar.**\n\n\
+         | k (N/m) | μ | 1/α (N) | passes | last half | out | touch peak | later peak | chatter | completion | misses | predicted | radius |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        n = rows.len()
+    );
+    for (c, f, p) in &rows {
+        let (verdict, radius) = match p {
+            Ok(p) => (
+                if p.stable { "stable" } else { "unstable" }.to_string(),
+                p.radius.map_or("–".into(), |r| format!("{r:.4}")),
+            ),
+            Err(e) => (format!("no verdict: {e}"), "–".into()),
+        };
+        md += &format!(
+            "| {:.0e} | {} | {} | {} | {verdict} | {radius} |\n",
+            c.k,
+            c.mu,
+            c.force,
+            f.columns()
+        );
+    }
+    std::fs::write(out.join("polish_grid_elastic.md"), md).unwrap();
+    println!("{pass}/{} cells meet every bar", rows.len());
 }

@@ -122,6 +122,7 @@ FIELDS = (
     Field("plant.torque_noise", "refused", "torque noise: MuJoCo's run could not draw delayref's sequence"),
     Field("plant.seed", "none", "seeds plant.torque_noise only, which is refused"),
     Field("plant.servo", "refused", "a position-controlled arm's servo: the MuJoCo plant takes torques"),
+    Field("plant.elasticity", "refused", "elastic joints: cosimulate drives the links; python/tests/test_elastic.py builds the rotor bodies and spring tendons of its free-swing check itself"),
     Field("plant.torque_sensor.kind", "plant", "link: the torque qfrc_applied held over the last step less dof_damping × q̇ and dof_armature × q̈ (delayref's link side); motor_current: that torque as it is"),
     Field("plant.torque_sensor.bias", "plant", "added to each joint's reading, as in delayref"),
     Field("plant.torque_sensor.bandwidth", "plant", "the first-order lag 1 − exp(−2π f period) per control tick, as in delayref"),

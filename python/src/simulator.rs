@@ -76,6 +76,17 @@ impl PySimulator {
         vector(py, self.cell.simulator().v())
     }
 
+    /// The elastic joints' motors (`[plant.elasticity]`): their angles θ
+    /// and velocities θ̇ at the link side, rad and rad/s, in joint order
+    /// of the elastic joints; two empty arrays for a rigid arm.
+    fn motor_state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (theta, omega) = self.cell.simulator().motor_state();
+        (vector(py, theta), vector(py, omega))
+    }
+
     /// The control period, s.
     #[getter]
     fn control_period(&self) -> f64 {

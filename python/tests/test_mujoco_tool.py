@@ -67,6 +67,9 @@ REFUSED_EXAMPLES = {
     "plant.stiction": ("plant.stiction", 1.5),
     "plant.torque_noise": ("plant.torque_noise", 0.1),
     "plant.servo": ("plant.servo.rate", 500.0),
+    # A table by joint name, which Scenario.set does not take: the bundled
+    # scenario that has one.
+    "plant.elasticity": (None, "polish_ur5e_elastic"),
     "sensor": ("sensor.noise_force", 0.1),
 }
 
@@ -75,7 +78,7 @@ def test_every_refused_field_is_refused_by_name():
     refused = {f.path for f in mf.FIELDS if f.kind == "refused" and not f.path.startswith("environment.")}
     assert refused == set(REFUSED_EXAMPLES), "give every refused field an example"
     for path, (field, value) in REFUSED_EXAMPLES.items():
-        s = scenario("polish_ur5e", {field: value})
+        s = scenario("polish_ur5e", {field: value}) if field else scenario(value, {})
         with pytest.raises(ValueError, match=rf"cannot model {path.replace('.', '[.]')} = "):
             dm.build(s)
     s = scenario("polish_ur5e", {"sim.control_period": "continuous", "sim.integrator": "rk4"})

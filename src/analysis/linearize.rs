@@ -244,7 +244,8 @@ impl<'a> DrcClosedLoop<'a> {
     ) -> Result<Self, AnalysisError> {
         let delay = controller.delay_state();
         let nv = sim.model().nv();
-        let n = 2 * nv + controller.state_len();
+        // x = (q, q̇, z, θ, θ̇): the motors of elastic joints last.
+        let n = 2 * nv + controller.state_len() + 2 * sim.elastic_joints().len();
         Ok(Self {
             offset: 2 * nv + delay.index,
             sim,

@@ -1023,6 +1023,30 @@ impl Scenario {
         })
     }
 
+    /// `[plant.elasticity]`, its joints found in `model` by name (checked
+    /// by [`PlantSettings::validate`](crate::sim::PlantSettings::validate)).
+    fn elasticity(
+        &self,
+        p: &super::spec::PlantSpec,
+        model: &crate::model::Model,
+    ) -> Result<Vec<crate::sim::ElasticJoint>, ScenarioError> {
+        let mut joints = Vec::new();
+        for (name, e) in p.elasticity.iter().flatten() {
+            let joint = model
+                .joint_index(name)
+                .map_err(|err| self.field_error(format!("plant.elasticity.{name}"), err))?;
+            joints.push(crate::sim::ElasticJoint {
+                joint,
+                stiffness: e.stiffness,
+                damping: e.damping,
+                motor_inertia: e.motor_inertia,
+            });
+        }
+        // Velocity order, whatever the table's.
+        joints.sort_by_key(|j| j.joint);
+        Ok(joints)
+    }
+
     /// `[plant]` as the plant's model changes and settings, checked.
     fn plant(
         &self,
@@ -1051,8 +1075,18 @@ impl Scenario {
             seed: p.seed.unwrap_or(d.seed),
             servo: p.servo,
             torque_sensor: p.torque_sensor.clone(),
+            elasticity: self.elasticity(p, model)?,
         };
-        settings.validate(nv).map_err(|e| err(e.field, e.into()))?;
+        settings.validate(nv).map_err(|e| {
+            // An elastic joint's field sits under its name.
+            let field = match (e.joint, e.field.strip_prefix("elasticity")) {
+                (Some(j), Some(leaf)) => {
+                    format!("elasticity.{}{leaf}", model.joint_names()[j])
+                }
+                _ => e.field.to_string(),
+            };
+            err(&field, e.into())
+        })?;
         let mut link_scales = Vec::new();
         for (link, f) in p.link_mass_scale.iter().flatten() {
             let frame = model

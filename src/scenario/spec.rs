@@ -1094,6 +1094,26 @@ pub struct PlantSpec {
     /// link-side one when the DRC estimates its force).
     #[serde(default)]
     pub torque_sensor: Option<crate::sim::TorqueSensorSettings>,
+    /// `[plant.elasticity.<joint>]`: elastic joints by name, each a spring
+    /// and damper between its motor and its link
+    /// ([`crate::sim::elastic`]); a joint not named is rigid.
+    #[serde(default)]
+    pub elasticity: Option<std::collections::BTreeMap<String, ElasticJointSpec>>,
+}
+
+/// `plant.elasticity.<joint>`: one elastic joint.
+///
+/// File form: the joint by its name (the table's key); link-side SI units.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, JsonSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ElasticJointSpec {
+    /// The spring's stiffness, N·m/rad.
+    pub stiffness: f64,
+    /// The damper across it, N·m·s/rad (default 0).
+    #[serde(default)]
+    pub damping: f64,
+    /// The motor's inertia at the link (rotor × ratio²), kg·m².
+    pub motor_inertia: f64,
 }
 
 /// `plant.payload`.

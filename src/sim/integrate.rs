@@ -168,6 +168,7 @@ impl Simulator {
         };
         let (q, rest) = xs.split_at(nv);
         let (v, z) = rest.split_at(nv);
+        let (z, motor) = z.split_at(self.z_rate.len());
         if !from_stage && self.contact_cache_valid {
             // Same state as the control tick that just ran: reuse its contacts.
             self.tau_total.copy_from(&self.tau_contact);
@@ -194,11 +195,24 @@ impl Simulator {
                 .update(&input, z, &mut self.tau_cmd, &mut self.z_rate)
                 .map_err(|source| SimError::Control { t, source })?;
         }
+        // Elastic joints: the links are driven by their springs, the
+        // motors by the actuators.
+        let elastic = self.motors.len() > 0;
+        if elastic {
+            let mut motors = std::mem::take(&mut self.motors);
+            motors.evaluate(q, v, motor, self.delivered_torque());
+            self.motors = motors;
+        }
         let lim = self.model.limits();
         // In this order (not through `smooth_friction`): the runs' signals
         // stay bit for bit those of the baseline.
         for (i, vi) in v.iter().enumerate() {
-            self.tau_total[i] += self.delivered_torque()[i]
+            let drive = if elastic {
+                self.motors.drive[i]
+            } else {
+                self.delivered_torque()[i]
+            };
+            self.tau_total[i] += drive
                 - lim.damping[i] * vi
                 - lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh();
         }
@@ -272,6 +286,12 @@ impl Simulator {
         for (zi, ri) in o[2 * nv..].iter_mut().zip(&self.z_rate) {
             *zi = if continuous { *ri } else { 0.0 };
         }
+        if elastic {
+            let ne = self.motors.len();
+            let m = &mut o[2 * nv + z.len()..];
+            m[..ne].copy_from_slice(&motor[ne..]);
+            m[ne..2 * ne].copy_from_slice(&self.motors.accel);
+        }
         Ok(())
     }
 
@@ -310,8 +330,14 @@ impl Simulator {
         for i in 0..nv {
             self.x[nv + i] += dt * k[nv + i];
         }
-        for i in 2 * nv..self.x.len() {
+        let (off, ne) = self.motor_offset();
+        for i in 2 * nv..off {
             self.x[i] += dt * k[i];
+        }
+        // The motors: θ̇ first, then θ with the new θ̇.
+        for j in off..off + ne {
+            self.x[j + ne] += dt * k[j + ne];
+            self.x[j] += dt * self.x[j + ne];
         }
         self.dry_friction(dt, false)?;
         if self.implicit_step {
@@ -389,15 +415,22 @@ impl Simulator {
     }
 
     pub(super) fn attach_sizes(&mut self, controller: &dyn Controller) {
+        self.size_state(controller.state_len());
+    }
+
+    /// Sizes `x = (q, q̇, z, θ, θ̇)` for `nz` controller states and the
+    /// plant's motors, keeping `q` and `q̇` (the motors start at rest in
+    /// [`Simulator::start`]).
+    pub(super) fn size_state(&mut self, nz: usize) {
         let nv = self.model.nv();
-        let n = 2 * nv + controller.state_len();
-        if self.x_stage.len() != n {
+        let n = 2 * nv + nz + 2 * self.motors.len();
+        if self.x_stage.len() != n || self.z_rate.len() != nz {
             let mut x = DVector::zeros(n);
             x.rows_mut(0, 2 * nv).copy_from(&self.x.rows(0, 2 * nv));
             self.x = x;
             self.k = std::array::from_fn(|_| DVector::zeros(n));
             self.x_stage = DVector::zeros(n);
-            self.z_rate = vec![0.0; controller.state_len()];
+            self.z_rate = vec![0.0; nz];
         }
     }
 }

@@ -5,7 +5,8 @@
 //! # The loop
 //!
 //! The full state is `x = (q, q̇, z)` with `z` the controller's internal
-//! states (the DRC delay `T`). Each step of `dt`:
+//! states (the DRC delay `T`), followed by the motors' `(θ, θ̇)` when the
+//! plant has elastic joints ([`elastic`]). Each step of `dt`:
 //!
 //! * **sampled control** ([`ControlRate::Period`]): at each control tick
 //!   the contacts are measured, the controller computes `τ` (held, zero-order,
@@ -24,7 +25,9 @@
 //! (Karnopp's law, the joints coupled through `M`: a joint sticks while
 //! its impulse can hold it; `dry_friction.rs`), the
 //! actuators' latency, bandwidth and noise between `τ` and the plant, and
-//! the joint stops, applied after each step (on by default).
+//! the joint stops, applied after each step (on by default), and elastic
+//! joints ([`elastic`]: each listed joint's torque reaches its link through
+//! a spring, from a motor with its own inertia and state).
 //!
 //! # Stiff contacts
 //!
@@ -103,6 +106,8 @@
 //! * `simulator.rs`: the [`Simulator`], its state and its control ticks;
 //! * `integrate.rs`: the plant's equations of motion and the integrators;
 //! * `dry_friction.rs`: the joints' coupled stick-slip friction over a step;
+//! * `elastic.rs`: [`ElasticJoint`], a spring and damper between a motor
+//!   and its link, and the motors' state;
 //! * `plant.rs`: [`PlantModel`], [`PlantSettings`] and the actuators;
 //! * `servo.rs`: [`ServoSettings`], a position-controlled arm's servo;
 //! * `sensor.rs`: [`SensorSettings`], a wrist force/torque sensor;
@@ -113,6 +118,7 @@
 //! * `recorder.rs`: observers and the [`Recorder`].
 
 mod dry_friction;
+pub mod elastic;
 mod error;
 mod integrate;
 pub mod plant;
@@ -125,6 +131,7 @@ mod stiff;
 mod tick_state;
 pub mod torque_sensor;
 
+pub use elastic::{ElasticJoint, ELASTIC_STEP_BOUND};
 pub use error::{SimError, SimSetting, StiffContact};
 pub use plant::{
     Payload, PlantError, PlantModel, PlantModelError, PlantSettings, StopHits, MAX_LATENCY,

@@ -232,6 +232,9 @@ pub struct PlantSettings {
     /// The joint torques measured for the controller (`None`: none, and
     /// the controller sees no joint torques).
     pub torque_sensor: Option<super::TorqueSensorSettings>,
+    /// Elastic joints, a spring and damper between each listed joint's
+    /// motor and its link ([`super::elastic`]; empty: every joint rigid).
+    pub elasticity: Vec<super::ElasticJoint>,
 }
 
 impl Default for PlantSettings {
@@ -248,16 +251,20 @@ impl Default for PlantSettings {
             seed: 0,
             servo: None,
             torque_sensor: None,
+            elasticity: Vec::new(),
         }
     }
 }
 
 /// Which [`PlantSettings`] field is invalid, and why.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-#[error("{field}: {reason}")]
+#[error("{field}{}: {reason}", joint.map(|j| format!(" (joint {j})")).unwrap_or_default())]
 pub struct PlantError {
-    /// The field.
+    /// The field (for an elastic joint's, `elasticity.<field>`).
     pub field: &'static str,
+    /// The joint (velocity index) the field is given for, when it is one
+    /// joint's (an [`ElasticJoint`](super::ElasticJoint)'s).
+    pub joint: Option<usize>,
     /// Why.
     pub reason: String,
 }
@@ -271,7 +278,13 @@ pub const MAX_LATENCY: f64 = 1.0;
 impl PlantSettings {
     /// Checks every field against a model of `nv` joints.
     pub fn validate(&self, nv: usize) -> Result<(), PlantError> {
-        let bad = |field, reason: String| Err(PlantError { field, reason });
+        let bad = |field, reason: String| {
+            Err(PlantError {
+                field,
+                joint: None,
+                reason,
+            })
+        };
         for (field, values) in [
             ("coulomb", &self.coulomb),
             ("viscous", &self.viscous),
@@ -306,13 +319,70 @@ impl PlantSettings {
             }
         }
         if let Some(t) = &self.torque_sensor {
-            t.check(nv)
-                .map_err(|(field, reason)| PlantError { field, reason })?;
+            t.check(nv).map_err(|(field, reason)| PlantError {
+                field,
+                joint: None,
+                reason,
+            })?;
         }
         if !(self.torque_noise.is_finite() && self.torque_noise >= 0.0) {
             return bad(
                 "torque_noise",
                 format!("{} N·m must be finite and ≥ 0", self.torque_noise),
+            );
+        }
+        self.validate_elasticity(nv)
+    }
+
+    /// The elastic joints: each in the model once, with a finite positive
+    /// stiffness and motor inertia and a finite damping ≥ 0, and neither
+    /// a rigid joint's armature nor a joint-torque sensor beside them.
+    fn validate_elasticity(&self, nv: usize) -> Result<(), PlantError> {
+        let Some(first) = self.elasticity.first() else {
+            return Ok(());
+        };
+        let at = |field, joint, reason: String| {
+            Err(PlantError {
+                field,
+                joint: Some(joint),
+                reason,
+            })
+        };
+        for (k, e) in self.elasticity.iter().enumerate() {
+            let j = e.joint;
+            if j >= nv {
+                return at(
+                    "elasticity",
+                    j,
+                    format!("the model has {nv} joints (velocity indices 0..{nv})"),
+                );
+            }
+            if self.elasticity[..k].iter().any(|o| o.joint == j) {
+                return at("elasticity", j, "the joint is listed twice".into());
+            }
+            for (field, x, zero_ok, unit) in [
+                ("elasticity.stiffness", e.stiffness, false, "N·m/rad"),
+                ("elasticity.damping", e.damping, true, "N·m·s/rad"),
+                ("elasticity.motor_inertia", e.motor_inertia, false, "kg·m²"),
+            ] {
+                if !(x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0))) {
+                    let sign = if zero_ok { "≥ 0" } else { "> 0" };
+                    return at(field, j, format!("{x} {unit} must be finite and {sign}"));
+                }
+            }
+        }
+        if !self.armature.is_empty() {
+            return at(
+                "armature",
+                first.joint,
+                "with elastic joints the rotor's inertia is elasticity's motor_inertia, on the motor side: give it there, once".into(),
+            );
+        }
+        if self.torque_sensor.is_some() {
+            return at(
+                "torque_sensor",
+                first.joint,
+                "joint-torque sensing is not modelled on elastic joints".into(),
             );
         }
         Ok(())

@@ -104,6 +104,8 @@ pub struct Simulator {
     pub(super) torque_sensor: Option<TorqueSensor>,
     /// Steps done by [`Simulator::advance_plant_to`] since `start_plant`.
     pub(super) free_steps: u64,
+    /// The elastic joints' motors (none: a rigid arm).
+    pub(super) motors: super::elastic::Motors,
 }
 
 impl Simulator {
@@ -170,6 +172,7 @@ impl Simulator {
             wrench: None,
             torque_sensor: None,
             free_steps: 0,
+            motors: super::elastic::Motors::default(),
         })
     }
 
@@ -180,7 +183,10 @@ impl Simulator {
             .validate(self.model.nv())
             .map_err(|e| SimError::Setting {
                 name: SimSetting::Plant(e.field),
-                reason: e.reason,
+                reason: match e.joint {
+                    Some(j) => format!("joint {j}: {}", e.reason),
+                    None => e.reason,
+                },
             })?;
         let bad = |field, reason| SimError::Setting {
             name: SimSetting::Plant(field),
@@ -207,7 +213,65 @@ impl Simulator {
         self.servo = plant
             .servo
             .map(|s| Servo::new(s, self.model.nv(), self.settings.dt));
+        self.motors = super::elastic::Motors::new(&plant.elasticity, self.model.nv());
         self.plant = plant;
+        self.size_state(self.z_rate.len());
+        Ok(())
+    }
+
+    /// The length of the state `x = (q, q̇, z, θ, θ̇)`: the joints, the
+    /// controller's states and the elastic joints' motors.
+    pub fn state_len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// The elastic joints ([`PlantSettings::elasticity`]; empty: a rigid arm).
+    pub fn elastic_joints(&self) -> &[super::ElasticJoint] {
+        &self.motors.joints
+    }
+
+    /// The motors' angles `θ` and velocities `θ̇` (link side, in the order
+    /// of [`elastic_joints`](Self::elastic_joints); empty for a rigid arm).
+    pub fn motor_state(&self) -> (&[f64], &[f64]) {
+        let (off, ne) = self.motor_offset();
+        let m = &self.x.as_slice()[off..off + 2 * ne];
+        m.split_at(ne)
+    }
+
+    /// Where the motors' state starts in `x = (q, q̇, z, θ, θ̇)`, and how
+    /// many elastic joints there are.
+    pub(super) fn motor_offset(&self) -> (usize, usize) {
+        (2 * self.model.nv() + self.z_rate.len(), self.motors.len())
+    }
+
+    /// The motors at rest in their springs' static equilibrium under
+    /// gravity at the current `q` ([`super::elastic`]), and the step
+    /// checked against the springs' stiffest mode there.
+    fn motors_at_rest(&mut self) -> Result<(), SimError> {
+        if self.motors.len() == 0 {
+            return Ok(());
+        }
+        let nv = self.model.nv();
+        let nz = self.z_rate.len();
+        let (qv, rest) = self.x.as_mut_slice().split_at_mut(2 * nv);
+        let (q, v) = qv.split_at(nv);
+        let g = dynamics::gravity_torques(&self.model, &mut self.data, q)?;
+        self.motors.rest(q, v, g, &mut rest[nz..]);
+        let mass = dynamics::crba(&self.model, &mut self.data, q)?;
+        let dt = self.settings.dt;
+        let (omega, c) = super::elastic::step_bound(&self.motors.joints, mass);
+        let measure = omega * omega * dt * dt + 2.0 * c * dt;
+        if measure > super::ELASTIC_STEP_BOUND {
+            // ω² h² + 2 c h = bound.
+            let b = super::ELASTIC_STEP_BOUND;
+            let passing = b / (c + (c * c + b * omega * omega).sqrt());
+            return Err(SimError::Setting {
+                name: SimSetting::Plant("elasticity"),
+                reason: format!(
+                    "the joints' springs (stiffest mode ω ≤ {omega:.4e} rad/s, damping rate ≤ {c:.4e} 1/s) give ω²dt² + 2c·dt = {measure:.3} at dt = {dt:e} s, above {b}: a step of at most {passing:.3e} s resolves them"
+                ),
+            });
+        }
         Ok(())
     }
 
@@ -421,7 +485,8 @@ impl Simulator {
 
     /// The controller's internal state (after [`run`](Self::run) set it up).
     pub fn controller_state(&self) -> &[f64] {
-        &self.x.as_slice()[2 * self.model.nv()..]
+        let nv = self.model.nv();
+        &self.x.as_slice()[2 * nv..2 * nv + self.z_rate.len()]
     }
 
     /// Sets the plant state and time.
@@ -446,8 +511,9 @@ impl Simulator {
     fn attach(&mut self, controller: &dyn Controller) {
         self.attach_sizes(controller);
         let nv = self.model.nv();
+        let nz = self.z_rate.len();
         let (qv, z) = self.x.as_mut_slice().split_at_mut(2 * nv);
-        controller.initial_state(&qv[..nv], z);
+        controller.initial_state(&qv[..nv], &mut z[..nz]);
     }
 
     /// Runs `controller` for the configured duration from the current
@@ -478,6 +544,7 @@ impl Simulator {
         self.attach(controller);
         self.origin = (self.t, 0);
         self.reset_plant_state();
+        self.motors_at_rest()?;
         self.control_tick(controller)
     }
 
@@ -548,6 +615,7 @@ impl Simulator {
                 .copy_from_slice(&self.x.as_slice()[..nv]);
         }
         self.reset_plant_state();
+        self.motors_at_rest()?;
         self.measure_contacts()
     }
 
@@ -659,6 +727,7 @@ impl Simulator {
         let nv = self.model.nv();
         self.measure_contacts()?;
         let (qv, z) = self.x.as_slice().split_at(2 * nv);
+        let z = &z[..self.z_rate.len()];
         let input = ControlInput {
             t: self.t,
             q: &qv[..nv],
@@ -692,7 +761,7 @@ impl Simulator {
             t: self.t,
             q: &xs[..nv],
             v: &xs[nv..2 * nv],
-            controller_state: &xs[2 * nv..],
+            controller_state: &xs[2 * nv..2 * nv + self.z_rate.len()],
             // A position-controlled arm's torque is its servo's.
             tau: match &self.servo {
                 Some(servo) => servo.torque.as_slice(),

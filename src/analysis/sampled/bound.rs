@@ -111,7 +111,7 @@ pub(super) fn latency_margin(
     }
     let period = map.base().simulator().control_period();
     let base = map.base().clone();
-    let nx = 2 * base.model().nv() + base.simulator().controller_state().len();
+    let nx = base.simulator().state_len();
     let w: Vec<f64> = lin.w[..nx].to_vec();
     // The plant refuses a latency past MAX_LATENCY.
     let room = (crate::sim::MAX_LATENCY - base.simulator().plant().torque_latency) / period;

@@ -55,7 +55,7 @@ impl TickMap {
         let mut buffer = Vec::new();
         let (sim, c) = base.parts_mut();
         sim.read_tick_state(c, &mut buffer);
-        let nx = 2 * nv + c.state_len();
+        let nx = 2 * nv + c.state_len() + 2 * sim.elastic_joints().len();
         let anchors = nx..nx + sim.contacts().stiction_state_len();
         Ok(Self {
             anchors,
@@ -288,13 +288,13 @@ impl TickMap {
         Ok(r)
     }
 
-    /// `guess` with its states beyond `(q, q̇, z)` (the delay lines, the
+    /// `guess` with its states beyond `(q, q̇, z, θ, θ̇)` (the delay lines, the
     /// sensor's and the controller's filters) replaced by what the map
     /// makes of them with the rest held, as many times as the lines are
     /// long (at most 64).
     fn prime(&mut self, guess: &[f64]) -> Result<Vec<f64>, SampledError> {
         let sim = self.base.simulator();
-        let nx = 2 * sim.q().len() + sim.controller_state().len();
+        let nx = sim.state_len();
         let mut w = guess.to_vec();
         if w.len() <= nx {
             return Ok(w);

@@ -456,7 +456,7 @@ fn rigid_gains(map: &mut TickMap, w: &[f64]) -> Option<Vec<RigidContactGain>> {
     x[map.path_index()] = map.time() - c.delay_state().start_time - w[map.path_index()];
     sim.write_tick_state(c, &x);
     sim.run_tick(c).ok()?;
-    let n = 2 * nv + c.state_len();
+    let n = 2 * nv + c.state_len() + 2 * sim.elastic_joints().len();
     let eq = crate::analysis::stability::Equilibrium {
         t: map.time(),
         state: w[..n].to_vec(),

@@ -207,10 +207,14 @@ pub fn equilibrium_after_run(
     let mut x: Vec<f64> = sim.q().to_vec();
     x.extend_from_slice(sim.v());
     x.extend_from_slice(sim.controller_state());
+    let (theta, omega) = sim.motor_state();
+    x.extend_from_slice(theta);
+    x.extend_from_slice(omega);
     refine_from_run(cell, t, &x, false)
 }
 
-/// Newton from a simulated state `x = (q, q̇, z)` (with `T` in `z`) at `t`.
+/// Newton from a simulated state `x = (q, q̇, z, θ, θ̇)` (with `T` in `z`;
+/// the motors' `θ, θ̇` only with elastic joints) at `t`.
 /// With `settled` (the run's force is steady at its end, [`Settling`]), a
 /// state clearly short of `Σc = 1` is not regulating and Newton is not
 /// tried; an oscillating run's last instant says nothing, so Newton is.

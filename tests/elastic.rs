@@ -1,0 +1,259 @@
+//! Elastic joints (`[plant.elasticity]`, `delayref::sim::elastic`): the
+//! paper's cart on a spring against the linear system's matrix
+//! exponential, a UR5e at rest in its springs' static deflection, and bad
+//! input named by field. The free swing against MuJoCo is
+//! `python/tests/test_elastic.py`.
+
+use crate::common;
+
+use delayref::scenario::Scenario;
+use delayref::sim::{ControlRate, ElasticJoint, Integrator, PlantSettings, SimSettings, Simulator};
+use nalgebra::{DMatrix, DVector};
+
+const MASS: f64 = 19.0;
+const DAMPING: f64 = 20.0;
+
+fn cart(plant: PlantSettings, dt: f64, integrator: Integrator) -> Simulator {
+    let model = delayref::robots::PAPER_SDOF.model().unwrap();
+    let contacts = delayref::contact::ContactModel::new(
+        &model,
+        delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
+        Vec::new(),
+    )
+    .unwrap();
+    let settings = SimSettings {
+        dt,
+        control: ControlRate::Period(1e-3),
+        integrator,
+        duration: 10.0,
+        ..SimSettings::default()
+    };
+    let mut sim = Simulator::new(&model, contacts, settings).unwrap();
+    sim.set_plant(plant).unwrap();
+    sim.set_state(0.0, &[0.0], &[0.0]).unwrap();
+    sim.start_plant().unwrap();
+    sim
+}
+
+/// The cart (mass `m`, the URDF's damping `b`) on a spring `K`, `D` from a
+/// motor of mass `B` pushed by `F` from rest: `ṡ = A s + u` with `s = (q,
+/// θ, q̇, θ̇)`, solved as `exp(Ā t)` of the system with the constant
+/// appended (nalgebra's Padé matrix exponential: no simulator code).
+fn cart_exact(k: f64, d: f64, b: f64, force: f64, t: f64) -> DVector<f64> {
+    let mut a = DMatrix::<f64>::zeros(5, 5);
+    a[(0, 2)] = 1.0;
+    a[(1, 3)] = 1.0;
+    // m q̈ = K (θ − q) + D (θ̇ − q̇) − b q̇
+    a[(2, 0)] = -k / MASS;
+    a[(2, 1)] = k / MASS;
+    a[(2, 2)] = -(d + DAMPING) / MASS;
+    a[(2, 3)] = d / MASS;
+    // B θ̈ = F − K (θ − q) − D (θ̇ − q̇)
+    a[(3, 0)] = k / b;
+    a[(3, 1)] = -k / b;
+    a[(3, 2)] = d / b;
+    a[(3, 3)] = -d / b;
+    a[(3, 4)] = force / b;
+    let s0 = DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, 1.0]);
+    (a * t).exp() * s0
+}
+
+fn spring(k: f64, d: f64, b: f64) -> PlantSettings {
+    PlantSettings {
+        elasticity: vec![ElasticJoint {
+            joint: 0,
+            stiffness: k,
+            damping: d,
+            motor_inertia: b,
+        }],
+        ..PlantSettings::default()
+    }
+}
+
+#[test]
+fn the_cart_on_a_spring_follows_the_matrix_exponential() {
+    // ω = √(K (1/m + 1/B)) = 145 rad/s, the spring's damping ratio 0.1.
+    let (k, d, b, force) = (2e4, 30.0, 1.0, 10.0);
+    // Semi-implicit Euler is first order: its position runs ahead by about
+    // dt·v/2, with v ≤ F t / (m + B) = 0.25 m/s here; RK4 is exact to
+    // rounding at this ω dt = 0.015.
+    for (integrator, dt, tol) in [
+        (Integrator::Rk4, 1e-4, 1e-11),
+        (Integrator::SemiImplicitEuler, 1e-5, 1e-5 * 0.25),
+    ] {
+        let mut sim = cart(spring(k, d, b), dt, integrator);
+        assert_eq!(
+            sim.motor_state(),
+            (&[0.0][..], &[0.0][..]),
+            "at rest, no gravity along the rail"
+        );
+        let (mut worst_q, mut worst_theta, mut deflection) = (0.0f64, 0.0f64, 0.0f64);
+        for tick in 1..=500 {
+            sim.step_plant(&[force]).unwrap();
+            let exact = cart_exact(k, d, b, force, tick as f64 * 1e-3);
+            worst_q = worst_q.max((sim.q()[0] - exact[0]).abs());
+            worst_theta = worst_theta.max((sim.motor_state().0[0] - exact[1]).abs());
+            deflection = deflection.max((exact[1] - exact[0]).abs());
+        }
+        // The spring's deflection peaks near 2 F m / (K (m + B)) = 0.95 mm.
+        assert!(deflection > 5e-4, "{deflection}");
+        assert!(
+            worst_q < tol && worst_theta < tol,
+            "{integrator:?} at {dt} s: link {worst_q:.2e} m, motor {worst_theta:.2e} m off the exact solution"
+        );
+    }
+}
+
+fn elastic_ur5e() -> Scenario {
+    Scenario::load(common::root().join("scenarios/polish_ur5e_elastic.toml")).unwrap()
+}
+
+#[test]
+fn a_ur5e_held_at_its_gravity_torque_stays_still_in_its_springs() {
+    let s = elastic_ur5e();
+    let mut cell = s.build().unwrap();
+    let model = cell.model().clone();
+    let sim = cell.simulator_mut();
+    sim.start_plant().unwrap();
+    let q0 = sim.q().to_vec();
+    let mut data = delayref::Data::new(&model);
+    let g = delayref::dynamics::gravity_torques(&model, &mut data, &q0)
+        .unwrap()
+        .clone();
+    // The motors start deflected by g/K: the wrists' springs, the softest,
+    // by up to |g|/K.
+    let (theta, _) = sim.motor_state();
+    let stiffness: Vec<f64> = sim.elastic_joints().iter().map(|e| e.stiffness).collect();
+    for i in 0..6 {
+        assert!((theta[i] - q0[i] - g[i] / stiffness[i]).abs() < 1e-15);
+    }
+    let mut drift = 0.0f64;
+    for _ in 0..500 {
+        sim.step_plant(g.as_slice()).unwrap();
+        let q = sim.q();
+        drift = drift.max(
+            q.iter()
+                .zip(&q0)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+        );
+    }
+    assert!(drift < 1e-9, "drift {drift:.2e} rad over 0.5 s");
+    // Mutation check: a motor that started undeflected lets the arm sag.
+    let sim = cell.simulator_mut();
+    sim.set_state(0.0, &q0, &[0.0; 6]).unwrap();
+    sim.start_plant().unwrap();
+    let mut sag = 0.0f64;
+    for _ in 0..50 {
+        sim.step_plant(&[0.0; 6]).unwrap();
+        let q = sim.q();
+        sag = sag.max(
+            q.iter()
+                .zip(&q0)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max),
+        );
+    }
+    assert!(
+        sag > 1e-4,
+        "with no torque the arm falls: {sag:.2e} rad in 50 ms; g = {g:?}, θ = {:?}",
+        cell.simulator().motor_state()
+    );
+}
+
+/// The error `text` gives for the polishing scenario with `table` added.
+fn refused(table: &str) -> String {
+    let path = common::root().join("scenarios/polish_ur5e.toml");
+    let text = std::fs::read_to_string(&path).unwrap() + table;
+    match Scenario::from_str_at(&text, path).and_then(|s| s.build().map(|_| ())) {
+        Ok(()) => panic!("accepted:\n{table}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn bad_elasticity_is_refused_naming_the_joint_and_field() {
+    let joint = |body: &str| format!("\n[plant.elasticity.wrist_1_joint]\n{body}\n");
+    for (table, field, says) in [
+        (
+            joint("stiffness = -1.0\nmotor_inertia = 0.2"),
+            "plant.elasticity.wrist_1_joint.stiffness",
+            "must be finite and > 0",
+        ),
+        (
+            joint("stiffness = nan\nmotor_inertia = 0.2"),
+            "plant.elasticity.wrist_1_joint.stiffness",
+            "NaN",
+        ),
+        (
+            joint("stiffness = 1e4\nmotor_inertia = 0.0"),
+            "plant.elasticity.wrist_1_joint.motor_inertia",
+            "> 0",
+        ),
+        (
+            joint("stiffness = 1e4\ndamping = -2.0\nmotor_inertia = 0.2"),
+            "plant.elasticity.wrist_1_joint.damping",
+            "≥ 0",
+        ),
+        (
+            "\n[plant.elasticity.wrist_9_joint]\nstiffness = 1e4\nmotor_inertia = 0.2\n".into(),
+            "plant.elasticity.wrist_9_joint",
+            "wrist_9_joint",
+        ),
+        (
+            joint("stiffness = 1e4\nmotor_inertia = 0.2\ninertia = 1.0"),
+            "inertia",
+            "unknown field",
+        ),
+    ] {
+        let e = refused(&table);
+        assert!(e.contains(field) && e.contains(says), "{table}\n→ {e}");
+    }
+}
+
+#[test]
+fn elasticity_and_armature_cannot_count_the_rotor_twice() {
+    let sim_plant = |plant: PlantSettings| {
+        let model = delayref::robots::PAPER_SDOF.model().unwrap();
+        let contacts = delayref::contact::ContactModel::new(
+            &model,
+            delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
+            Vec::new(),
+        )
+        .unwrap();
+        let mut sim = Simulator::new(&model, contacts, SimSettings::default()).unwrap();
+        sim.set_plant(plant).map(|_| ()).unwrap_err().to_string()
+    };
+    let e = sim_plant(PlantSettings {
+        armature: vec![0.1],
+        ..spring(1e4, 0.0, 1.0)
+    });
+    assert!(e.contains("armature") && e.contains("once"), "{e}");
+    let mut twice = spring(1e4, 0.0, 1.0);
+    twice.elasticity.push(twice.elasticity[0]);
+    let e = sim_plant(twice);
+    assert!(e.contains("elasticity") && e.contains("twice"), "{e}");
+    let e = sim_plant(PlantSettings {
+        elasticity: vec![ElasticJoint {
+            joint: 3,
+            ..spring(1e4, 0.0, 1.0).elasticity[0]
+        }],
+        ..PlantSettings::default()
+    });
+    assert!(
+        e.contains("elasticity: joint 3") && e.contains("1 joints"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_step_too_long_for_the_springs_is_refused_with_the_step_that_passes() {
+    let mut s = elastic_ur5e();
+    s.set("sim.dt", "1e-3").unwrap();
+    let mut cell = s.build().unwrap();
+    let e = cell.simulator_mut().start_plant().unwrap_err().to_string();
+    assert!(
+        e.contains("elasticity") && e.contains("a step of at most"),
+        "{e}"
+    );
+}
