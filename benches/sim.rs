@@ -10,7 +10,10 @@
 //! 12 s run reduced to its summary. `sim/step/whole_arm/{tool,all}`:
 //! `polish_ur5e` (its table a box top), the
 //! tool's shapes in contact or every link's: the step cost of whole-arm
-//! contacts where no other link touches.
+//! contacts where no other link touches. `polish_ur5e_elastic` (elastic
+//! joints) steps 50 µs twenty times per 1 ms period:
+//! `sim/step/polish_ur5e_rigid_50us` is the rigid `polish_ur5e` at the same
+//! step and rate, the cost of the springs alone.
 
 use std::hint::black_box;
 use std::path::PathBuf;
@@ -28,11 +31,19 @@ fn bench(c: &mut Criterion) {
         "polish_ur5e_servo",
         "peg_insert_panda",
         "peg_tight_panda",
+        "polish_ur5e_elastic",
+        "polish_ur5e_rigid_50us",
     ] {
-        let base = Scenario::load(root.join(format!("scenarios/{name}.toml")))
-            .unwrap()
-            .build()
-            .unwrap();
+        let file = match name {
+            "polish_ur5e_rigid_50us" => "polish_ur5e",
+            other => other,
+        };
+        let mut scenario = Scenario::load(root.join(format!("scenarios/{file}.toml"))).unwrap();
+        if name == "polish_ur5e_rigid_50us" {
+            scenario.set("sim.dt", "5e-5").unwrap();
+            scenario.set("sim.control_period", "1e-3").unwrap();
+        }
+        let base = scenario.build().unwrap();
         for (label, integrator) in [
             ("semi_implicit_euler", Integrator::SemiImplicitEuler),
             ("rk4", Integrator::Rk4),

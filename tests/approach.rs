@@ -495,12 +495,7 @@ fn assert_reruns_as_committed(root: &std::path::Path, row: &serde_json::Value, s
     }
     .unwrap();
     assert_as_committed(&format!("{c:?}"), &row["figures"], &f, &COMPARED);
-    let misses: Vec<&str> = row["misses"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|m| m.as_str().unwrap())
-        .collect();
+    let misses = committed_misses(row);
     assert_eq!(f.misses(), misses, "{c:?}");
 }
 
@@ -587,26 +582,27 @@ const COMPARED: [&str; 6] = [
 ];
 
 #[test]
-fn on_elastic_joints_the_soft_tables_meet_every_bar_and_the_analysis_calls_every_miss() {
+fn on_elastic_joints_the_analysis_calls_every_cell_that_loses_contact() {
     // docs/stiff_contacts/polish_grid_elastic.json (`polish_grid --
-    // --elastic`, issue 31: polish_ur5e_elastic.toml over 28 cells): every
-    // cell that misses a bar is predicted unstable by the sampled-loop
-    // analysis and every other predicted stable. Re-run: the worst cell of
-    // every stiffness; re-analysed: the worst cell that passes and the
-    // failing cell nearest the unit circle.
+    // --elastic`, issue 31: polish_ur5e_elastic.toml over 28 cells). The
+    // sampled-loop analysis predicts unstable exactly the cells that lose
+    // contact (more than 1 % of the time); the others miss at most the
+    // later-peak bar, by transients. Re-run: the worst cell of every
+    // stiffness; re-analysed: the worst stable cell and the unstable cell
+    // nearest the unit circle.
     let root = common::root();
     let text =
         std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_elastic.json")).unwrap();
     let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
     assert_eq!(rows.len(), 28);
-    let misses = |r: &serde_json::Value| !r["misses"].as_array().unwrap().is_empty();
+    let loses = |r: &serde_json::Value| r["figures"]["out_of_contact"].as_f64().unwrap() > 0.01;
+    let stable = |r: &serde_json::Value| r["predicted"]["stable"].as_bool().unwrap();
     for r in &rows {
-        assert_eq!(
-            r["predicted"]["stable"].as_bool(),
-            Some(!misses(r)),
-            "{}",
-            r["cell"]
-        );
+        assert_eq!(stable(r), !loses(r), "{}", r["cell"]);
+        if stable(r) {
+            let misses = r["misses"].as_array().unwrap();
+            assert!(misses.iter().all(|m| m == "late_peak"), "{}", r["cell"]);
+        }
     }
     let cell_of = |r: &serde_json::Value| bars::GridCell {
         k: r["cell"]["k"].as_f64().unwrap(),
@@ -624,25 +620,20 @@ fn on_elastic_joints_the_soft_tables_meet_every_bar_and_the_analysis_calls_every
             .filter(|n| row["figures"][*n].is_f64())
             .collect();
         assert_as_committed(&format!("{c:?}"), &row["figures"], &f, &finite);
-        let want: Vec<&str> = row["misses"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .map(|m| m.as_str().unwrap())
-            .collect();
+        let want = committed_misses(row);
         assert_eq!(f.misses(), want, "{c:?}");
     }
     let radius = |r: &serde_json::Value| r["predicted"]["radius"].as_f64().unwrap_or(f64::INFINITY);
-    let worst_pass = rows.iter().find(|r| !misses(r)).unwrap();
-    let nearest_fail = rows
+    let worst_stable = rows.iter().find(|r| stable(r)).unwrap();
+    let nearest_unstable = rows
         .iter()
-        .filter(|r| misses(r))
+        .filter(|r| !stable(r))
         .min_by(|a, b| radius(a).total_cmp(&radius(b)))
         .unwrap();
-    for (row, stable) in [(worst_pass, true), (nearest_fail, false)] {
+    for (row, want) in [(worst_stable, true), (nearest_unstable, false)] {
         let c = cell_of(row);
         let p = bars::predict(&bars::scenario_of(&root, "polish_ur5e_elastic", &c, true)).unwrap();
-        assert_eq!(p.stable, stable, "{c:?}");
+        assert_eq!(p.stable, want, "{c:?}");
         let r = p.radius.unwrap();
         assert!(
             (r - radius(row)).abs() < 1e-3,
@@ -650,4 +641,129 @@ fn on_elastic_joints_the_soft_tables_meet_every_bar_and_the_analysis_calls_every
             radius(row)
         );
     }
+}
+
+#[test]
+fn the_elastic_polishing_study_reproduces_its_committed_rows() {
+    // docs/elastic_joints/montecarlo/ (scenarios/studies/polish_ur5e_elastic.toml,
+    // 200 runs, seed 1): 200/200 by the study's success (force within 2 %
+    // over the last half of the contact, completion within 1.5×), and the 7
+    // runs that peak above 2/α all on tables of 9.7·10⁵ N/m and stiffer
+    // with μ ≥ 0.43, as the grid's unstable cells. Re-run: the first 6
+    // runs and the highest peak.
+    use delayref::analysis::montecarlo::{self, Outcome, Shard, Study};
+    let root = common::root();
+    let text =
+        std::fs::read_to_string(root.join("docs/elastic_joints/montecarlo/rows.csv")).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<String>> = lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    assert_eq!(rows.len(), 200);
+    let num = |r: &Vec<String>, name: &str| r[col(name)].parse::<f64>().unwrap();
+    assert!(rows.iter().all(|r| r[col("status")] == "finished"));
+    let high: Vec<&Vec<String>> = rows
+        .iter()
+        .filter(|r| num(r, "peak_force") > 20.0)
+        .collect();
+    assert_eq!(high.len(), 7);
+    assert!(high
+        .iter()
+        .all(|r| num(r, "environment[0].stiffness") > 9.7e5
+            && num(r, "environment[0].friction") >= 0.43));
+    let study = Study::load(&root.join("scenarios/studies/polish_ur5e_elastic.toml")).unwrap();
+    let scenario = common::bundled("polish_ur5e_elastic");
+    let worst = rows
+        .iter()
+        .max_by(|a, b| num(a, "peak_force").total_cmp(&num(b, "peak_force")))
+        .unwrap();
+    let worst_run = num(worst, "run") as usize;
+    let first = montecarlo::run(&scenario, &study, (6, 1, Shard::ALL), &|| {});
+    // The worst run alone: the one shard of `worst_run + 1` that holds it.
+    let shard = Shard {
+        index: worst_run + 1,
+        count: worst_run + 1,
+    };
+    let alone = montecarlo::run(&scenario, &study, (worst_run + 1, 1, shard), &|| {});
+    assert_eq!(alone.rows.len(), 1);
+    for (row, mc) in first
+        .rows
+        .iter()
+        .map(|r| (r, &first))
+        .chain(alone.rows.iter().map(|r| (r, &alone)))
+    {
+        let committed = &rows[row.run];
+        let Outcome::Finished(f) = &row.outcome else {
+            panic!("run {}: {:?}", row.run, row.outcome)
+        };
+        assert!(row.judge(&mc.success).is_ok(), "run {}", row.run);
+        for (name, value) in [
+            ("peak_force", f.peak_force),
+            ("force_error", f.force_error.unwrap()),
+        ] {
+            let c = num(committed, name);
+            assert!(
+                (value - c).abs() <= 1e-9 * c.abs().max(1.0),
+                "run {} {name}: {value} vs {c}",
+                row.run
+            );
+        }
+    }
+}
+
+#[test]
+fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo() {
+    // docs/stiff_contacts/polish_grid_servo.json (`polish_grid -- --servo`,
+    // issue 31): polish_ur5e_servo.toml as committed (issue 21's approach,
+    // unregulated) at 10⁴–10⁶ N/m with the 500 Hz / 2 ms and 125 Hz / 8 ms
+    // servos, all six re-run; and the latency sweep of the 500 Hz servo on
+    // 10⁶ N/m: the bars hold to 64 ms and fail from 96 ms, the sampled
+    // analysis calls 32 ms stable and 64 ms unstable (a margin on the safe
+    // side of the simulated one).
+    let root = common::root();
+    let text =
+        std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_servo.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let cells = json["cells"].as_array().unwrap();
+    assert_eq!(cells.len(), 6);
+    let servo_cell = |r: &serde_json::Value| bars::ServoCell {
+        k: r["cell"]["k"].as_f64().unwrap(),
+        rate: r["cell"]["rate"].as_f64().unwrap(),
+        latency: r["cell"]["latency"].as_f64().unwrap(),
+    };
+    let sweep = json["sweep"].as_array().unwrap();
+    let at = |ms: f64| {
+        sweep
+            .iter()
+            .find(|r| (r["cell"]["latency"].as_f64().unwrap() - ms * 1e-3).abs() < 1e-9)
+            .unwrap()
+    };
+    let first_failing = at(96.0);
+    for row in cells.iter().chain([first_failing]) {
+        let c = servo_cell(row);
+        let f = bars::run_servo(&root, &c).unwrap();
+        assert_as_committed(&format!("{c:?}"), &row["figures"], &f, &COMPARED);
+        let misses = f.misses();
+        let want = committed_misses(row);
+        assert_eq!(misses, want, "{c:?}");
+    }
+    assert!(cells
+        .iter()
+        .all(|r| r["misses"].as_array().unwrap().is_empty()));
+    assert!(at(64.0)["misses"].as_array().unwrap().is_empty());
+    assert!(!first_failing["misses"].as_array().unwrap().is_empty());
+    assert_eq!(at(32.0)["predicted"]["stable"].as_bool(), Some(true));
+    assert_eq!(at(64.0)["predicted"]["stable"].as_bool(), Some(false));
+}
+
+/// A committed grid row's misses.
+fn committed_misses(row: &serde_json::Value) -> Vec<&str> {
+    row["misses"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap())
+        .collect()
 }

@@ -257,3 +257,158 @@ fn a_step_too_long_for_the_springs_is_refused_with_the_step_that_passes() {
         "{e}"
     );
 }
+
+/// A constant torque (the gravity torque at the operating point): the arm
+/// free of any feedback.
+struct HoldTorque(DVector<f64>);
+
+impl delayref::control::Controller for HoldTorque {
+    fn update(
+        &mut self,
+        _input: &delayref::control::ControlInput,
+        _state: &[f64],
+        tau: &mut DVector<f64>,
+        _state_rate: &mut [f64],
+    ) -> Result<(), delayref::control::ControlError> {
+        tau.copy_from(&self.0);
+        Ok(())
+    }
+}
+
+/// The oscillatory modes' frequencies, Hz, ascending, of continuous
+/// eigenvalues `s` (one per conjugate pair; real ones left out).
+fn frequencies(s: impl Iterator<Item = nalgebra::Complex<f64>>) -> Vec<f64> {
+    let mut f: Vec<f64> = s
+        .filter(|z| z.im > 1e-3)
+        .map(|z| z.im / (2.0 * std::f64::consts::PI))
+        .collect();
+    f.sort_by(f64::total_cmp);
+    f
+}
+
+#[test]
+fn the_tick_map_has_the_free_arms_resonances_of_the_plants_eigen_analysis() {
+    // The UR5e with its joints' springs, held by the constant gravity
+    // torque at its start: the one-period map the sampled analysis
+    // linearises (Simulator::{write,read}_tick_state around a tick),
+    // differentiated, against an eigen-analysis of the plant linearised by
+    // hand: M δq̈ = K (δθ − δq) + D (δθ̇ − δq̇) − G δq, B δθ̈ = −K (δθ − δq)
+    // − D (δθ̇ − δq̇), with G = ∂g/∂q by central differences.
+    let mut s = elastic_ur5e();
+    // The table out of the way: the free arm.
+    s.set("environment[0].active", "[100.0, 200.0]").unwrap();
+    let mut cell = s.build().unwrap();
+    let model = cell.model().clone();
+    let mut base = cell.simulator_mut().clone();
+    let q0 = base.q().to_vec();
+    let nv = model.nv();
+    let mut data = delayref::Data::new(&model);
+    let g0 = delayref::dynamics::gravity_torques(&model, &mut data, &q0)
+        .unwrap()
+        .clone();
+    let mut hold = HoldTorque(g0.clone());
+    base.start(&mut hold).unwrap();
+    let mut w0 = Vec::new();
+    base.read_tick_state(&mut hold, &mut w0);
+    let n = w0.len();
+    assert_eq!(n, 4 * nv, "q, q̇, θ, θ̇: no other state");
+    let period = base.control_period();
+    let map = |w: &[f64]| {
+        let mut sim = base.clone();
+        let mut c = HoldTorque(g0.clone());
+        sim.write_tick_state(&mut c, w);
+        sim.run_tick(&mut c).unwrap();
+        sim.advance_to_tick(&mut c).unwrap();
+        let mut out = Vec::new();
+        sim.read_tick_state(&mut c, &mut out);
+        out
+    };
+    let mut a = DMatrix::zeros(n, n);
+    for j in 0..n {
+        let h = 1e-7;
+        let (mut wp, mut wm) = (w0.clone(), w0.clone());
+        wp[j] += h;
+        wm[j] -= h;
+        let (fp, fm) = (map(&wp), map(&wm));
+        for i in 0..n {
+            a[(i, j)] = (fp[i] - fm[i]) / (2.0 * h);
+        }
+    }
+    let sampled = frequencies(a.complex_eigenvalues().iter().map(|z| z.ln() / period));
+    // The plant by hand.
+    let m = delayref::dynamics::crba(&model, &mut data, &q0)
+        .unwrap()
+        .clone();
+    let mut gq = DMatrix::zeros(nv, nv);
+    for j in 0..nv {
+        let (mut qp, mut qm) = (q0.clone(), q0.clone());
+        qp[j] += 1e-6;
+        qm[j] -= 1e-6;
+        let gp = delayref::dynamics::gravity_torques(&model, &mut data, &qp)
+            .unwrap()
+            .clone();
+        let gm = delayref::dynamics::gravity_torques(&model, &mut data, &qm)
+            .unwrap()
+            .clone();
+        gq.set_column(j, &((gp - gm) / 2e-6));
+    }
+    let joints = base.elastic_joints().to_vec();
+    let (k, d, b) = (
+        DMatrix::from_diagonal(&DVector::from_iterator(
+            nv,
+            joints.iter().map(|e| e.stiffness),
+        )),
+        DMatrix::from_diagonal(&DVector::from_iterator(
+            nv,
+            joints.iter().map(|e| e.damping),
+        )),
+        DVector::from_iterator(nv, joints.iter().map(|e| e.motor_inertia)),
+    );
+    let mut mass = DMatrix::zeros(2 * nv, 2 * nv);
+    mass.view_mut((0, 0), (nv, nv)).copy_from(&m);
+    for i in 0..nv {
+        mass[(nv + i, nv + i)] = b[i];
+    }
+    let block = |x: &DMatrix<f64>| {
+        let mut o = DMatrix::zeros(2 * nv, 2 * nv);
+        o.view_mut((0, 0), (nv, nv)).copy_from(x);
+        o.view_mut((0, nv), (nv, nv)).copy_from(&-x);
+        o.view_mut((nv, 0), (nv, nv)).copy_from(&-x);
+        o.view_mut((nv, nv), (nv, nv)).copy_from(x);
+        o
+    };
+    let mut stiff = block(&k);
+    let mut top = stiff.view_mut((0, 0), (nv, nv));
+    top += &gq;
+    let damp = block(&d);
+    let mi = mass.try_inverse().unwrap();
+    let mut ac = DMatrix::zeros(4 * nv, 4 * nv);
+    for i in 0..2 * nv {
+        ac[(i, 2 * nv + i)] = 1.0;
+    }
+    ac.view_mut((2 * nv, 0), (2 * nv, 2 * nv))
+        .copy_from(&(-&mi * stiff));
+    ac.view_mut((2 * nv, 2 * nv), (2 * nv, 2 * nv))
+        .copy_from(&(-&mi * damp));
+    let eigen = frequencies(ac.complex_eigenvalues().iter().copied());
+    assert_eq!(sampled.len(), eigen.len(), "{sampled:?} vs {eigen:?}");
+    // Below 1 Hz the arm swings as a pendulum on the constant torque (the
+    // gravity stiffness G); the first resonance of its springs is the first
+    // mode above, for a cobot at 10–30 Hz.
+    let first = eigen.iter().position(|f| *f > 1.0).unwrap();
+    assert!((10.0..30.0).contains(&eigen[first]), "{eigen:?}");
+    assert!(
+        (sampled[first] - eigen[first]).abs() < 0.02 * eigen[first],
+        "first resonance: the tick map's {:.3} Hz, the eigen-analysis's {:.3} Hz",
+        sampled[first],
+        eigen[first]
+    );
+    // Up to a tenth of the sampling rate every mode agrees too.
+    for (fs, fe) in sampled
+        .iter()
+        .zip(&eigen)
+        .filter(|(_, fe)| **fe < 0.1 / period)
+    {
+        assert!((fs - fe).abs() < 0.02 * fe, "{fs:.3} Hz vs {fe:.3} Hz");
+    }
+}

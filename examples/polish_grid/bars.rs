@@ -173,6 +173,49 @@ pub fn run_elastic(root: &Path, c: &GridCell) -> Result<CellFigures, String> {
     )
 }
 
+/// A position-streaming cell of issue 31: `polish_ur5e_servo.toml` as
+/// committed on a table of stiffness `k` (damping at ζ = 0.1 for 3 kg),
+/// its servo at `rate` Hz with `latency` s.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ServoCell {
+    pub k: f64,
+    pub rate: f64,
+    pub latency: f64,
+}
+
+/// k ∈ {10⁴, 10⁵, 10⁶} N/m × the 500 Hz / 2 ms and 125 Hz / 8 ms servos.
+pub fn servo_grid() -> Vec<ServoCell> {
+    let mut out = Vec::new();
+    for k in [1e4, 1e5, 1e6] {
+        for (rate, latency) in [(500.0, 0.002), (125.0, 0.008)] {
+            out.push(ServoCell { k, rate, latency });
+        }
+    }
+    out
+}
+
+/// The servo cell's scenario.
+pub fn servo_scenario(root: &Path, c: &ServoCell) -> Scenario {
+    let mut s = Scenario::load(root.join("scenarios/polish_ur5e_servo.toml")).expect("bundled");
+    for (field, value) in [
+        ("environment[0].stiffness", c.k.to_string()),
+        (
+            "environment[0].damping",
+            (0.2 * (c.k * 3.0).sqrt()).to_string(),
+        ),
+        ("plant.servo.rate", c.rate.to_string()),
+        ("plant.servo.latency", c.latency.to_string()),
+    ] {
+        s.set(field, &value).expect("a bundled field");
+    }
+    s
+}
+
+/// [`run`] of a servo cell (1/α = 10 N, the scenario's).
+pub fn run_servo(root: &Path, c: &ServoCell) -> Result<CellFigures, String> {
+    measure(servo_scenario(root, c), "table", 0.1)
+}
+
 /// [`run`] with the approach, on a table whose friction sticks
 /// (`static_friction` = μ, `contact::stiction`).
 pub fn run_sticking(root: &Path, c: &GridCell) -> Result<CellFigures, String> {

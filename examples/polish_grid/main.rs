@@ -16,7 +16,9 @@
 //! `polish_grid_stiction.md|json`), the question MuJoCo's misses on stiff
 //! frictional tables raise; with `-- --elastic` issue 31's grid on
 //! `polish_ur5e_elastic.toml` (elastic joints), each cell with the
-//! sampled-loop analysis's verdict (`polish_grid_elastic.md|json`).
+//! sampled-loop analysis's verdict (`polish_grid_elastic.md|json`); with
+//! `-- --servo` the position-streaming cells of issue 31 and a latency
+//! sweep (`polish_grid_servo.md|json`).
 
 mod bars;
 
@@ -33,6 +35,9 @@ fn main() {
     }
     if std::env::args().any(|a| a == "--elastic") {
         return elastic(&root);
+    }
+    if std::env::args().any(|a| a == "--servo") {
+        return servo(&root);
     }
     let approach = !std::env::args().any(|a| a == "--without");
     let stiction = std::env::args().any(|a| a == "--stiction");
@@ -239,13 +244,7 @@ fn elastic(root: &std::path::Path) {
         n = rows.len()
     );
     for (c, f, p) in &rows {
-        let (verdict, radius) = match p {
-            Ok(p) => (
-                if p.stable { "stable" } else { "unstable" }.to_string(),
-                p.radius.map_or("–".into(), |r| format!("{r:.4}")),
-            ),
-            Err(e) => (format!("no verdict: {e}"), "–".into()),
-        };
+        let (verdict, radius) = verdict(p);
         md += &format!(
             "| {:.0e} | {} | {} | {} | {verdict} | {radius} |\n",
             c.k,
@@ -256,4 +255,93 @@ fn elastic(root: &std::path::Path) {
     }
     std::fs::write(out.join("polish_grid_elastic.md"), md).unwrap();
     println!("{pass}/{} cells meet every bar", rows.len());
+}
+
+/// Issue 31's position-streaming cells, and the 500 Hz servo's latency
+/// swept on the stiffest table until a bar fails (`polish_grid_servo.md|json`).
+fn servo(root: &std::path::Path) {
+    let rows: Vec<_> = bars::servo_grid()
+        .into_par_iter()
+        .map(|c| {
+            let f = bars::run_servo(root, &c).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            (c, f)
+        })
+        .collect();
+    let sweep: Vec<_> = [
+        0.002, 0.008, 0.016, 0.032, 0.064, 0.096, 0.128, 0.192, 0.256, 0.384,
+    ]
+    .into_par_iter()
+    .map(|latency| {
+        let c = bars::ServoCell {
+            k: 1e6,
+            rate: 500.0,
+            latency,
+        };
+        let p = bars::predict(&bars::servo_scenario(root, &c));
+        (c, bars::run_servo(root, &c), p)
+    })
+    .collect();
+    let out = root.join("docs/stiff_contacts");
+    let json = serde_json::json!({
+        "cells": rows.iter().map(|(c, f)| serde_json::json!({"cell": c, "figures": f, "misses": f.misses()})).collect::<Vec<_>>(),
+        "sweep": sweep.iter().map(|(c, f, p)| match f {
+            Ok(f) => serde_json::json!({"cell": c, "figures": f, "misses": f.misses(), "predicted": p.as_ref().ok(), "analysis_error": p.as_ref().err()}),
+            Err(e) => serde_json::json!({"cell": c, "error": e}),
+        }).collect::<Vec<_>>(),
+    });
+    std::fs::write(
+        out.join("polish_grid_servo.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    let pass = rows.iter().filter(|(_, f)| f.misses().is_empty()).count();
+    let mut md = format!(
+        "# Position-streaming cells on stiff tables (issue 31)\n\n\
+         Written by `cargo run --release --example polish_grid -- --servo`: `polish_ur5e_servo.toml` \
+         as committed (issue 21's `[drc.approach]`, unregulated) with the table's stiffness and \
+         damping (ζ = 0.1 for 3 kg) and the servo's rate and latency changed; μ = 0.3, 1/α = 10 N, \
+         its 12 s. The bars are `polish_grid.md`'s. **{pass}/{n} cells meet every bar.**\n\n\
+         | k (N/m) | servo | passes | last half | out | touch peak | later peak | chatter | completion | misses |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        n = rows.len()
+    );
+    for (c, f) in &rows {
+        md += &format!(
+            "| {:.0e} | {} Hz, {} ms | {} |\n",
+            c.k,
+            c.rate,
+            c.latency * 1e3,
+            f.columns()
+        );
+    }
+    md += "\n## The 500 Hz servo's latency on 10⁶ N/m\n\n\
+           The last columns are the sampled-loop analysis of the same cell.\n\n\
+           | latency (ms) | passes | last half | out | touch peak | later peak | chatter | completion | misses | predicted | radius |\n\
+           | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    for (c, f, p) in &sweep {
+        let (verdict, radius) = verdict(p);
+        match f {
+            Ok(f) => {
+                md += &format!(
+                    "| {} | {} | {verdict} | {radius} |\n",
+                    c.latency * 1e3,
+                    f.columns()
+                )
+            }
+            Err(e) => md += &format!("| {} | {e} |\n", c.latency * 1e3),
+        }
+    }
+    std::fs::write(out.join("polish_grid_servo.md"), md).unwrap();
+    println!("{pass}/{} cells meet every bar", rows.len());
+}
+
+/// The analysis's verdict and spectral radius as table cells.
+fn verdict(p: &Result<bars::Predicted, String>) -> (String, String) {
+    match p {
+        Ok(p) => (
+            if p.stable { "stable" } else { "unstable" }.to_string(),
+            p.radius.map_or("–".into(), |r| format!("{r:.4}")),
+        ),
+        Err(e) => (format!("no verdict: {e}"), "–".into()),
+    }
 }
