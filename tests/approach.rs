@@ -717,11 +717,11 @@ fn the_elastic_polishing_study_reproduces_its_committed_rows() {
 fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo() {
     // docs/stiff_contacts/polish_grid_servo.json (`polish_grid -- --servo`,
     // issue 31): polish_ur5e_servo.toml as committed (issue 21's approach,
-    // unregulated) at 10⁴–10⁶ N/m with the 500 Hz / 2 ms and 125 Hz / 8 ms
-    // servos, all six re-run; and the latency sweep of the 500 Hz servo on
-    // 10⁶ N/m: the bars hold to 64 ms and fail from 96 ms, the sampled
-    // analysis calls 32 ms stable and 64 ms unstable (a margin on the safe
-    // side of the simulated one).
+    // its regulation through the servo's stiffness) at 10⁴–10⁶ N/m with the
+    // 500 Hz / 2 ms and 125 Hz / 8 ms servos, all six re-run; and the
+    // latency sweep of the 500 Hz servo on 10⁶ N/m: the bars hold to 128 ms
+    // and fail from 192 ms, the sampled analysis calls 64 ms stable and
+    // 96 ms unstable (a margin on the safe side of the simulated one).
     let root = common::root();
     let text =
         std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_servo.json")).unwrap();
@@ -740,7 +740,7 @@ fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo
             .find(|r| (r["cell"]["latency"].as_f64().unwrap() - ms * 1e-3).abs() < 1e-9)
             .unwrap()
     };
-    let first_failing = at(96.0);
+    let first_failing = at(192.0);
     for row in cells.iter().chain([first_failing]) {
         let c = servo_cell(row);
         let f = bars::run_servo(&root, &c).unwrap();
@@ -752,10 +752,10 @@ fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo
     assert!(cells
         .iter()
         .all(|r| r["misses"].as_array().unwrap().is_empty()));
-    assert!(at(64.0)["misses"].as_array().unwrap().is_empty());
+    assert!(at(128.0)["misses"].as_array().unwrap().is_empty());
     assert!(!first_failing["misses"].as_array().unwrap().is_empty());
-    assert_eq!(at(32.0)["predicted"]["stable"].as_bool(), Some(true));
-    assert_eq!(at(64.0)["predicted"]["stable"].as_bool(), Some(false));
+    assert_eq!(at(64.0)["predicted"]["stable"].as_bool(), Some(true));
+    assert_eq!(at(96.0)["predicted"]["stable"].as_bool(), Some(false));
 }
 
 /// A committed grid row's misses.

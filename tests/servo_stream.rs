@@ -75,7 +75,11 @@ fn far_beyond_the_latency_margin_the_first_contact_overshoots() {
     // docs/real_arms.md: the force settles within 5 % up to 140 ms and not
     // at 145 ms (e-Series, by a sweep); what latency costs first, the first
     // contact's overshoot, grows past 25 N at 200 ms (11 N without latency).
-    let (_, summary) = common::run(&servo(&[("plant.servo.latency", "0.2")]));
+    // That is the scenario before issue 31's approach, which slows the
+    // first touch (docs/elastic_joints.md has the sweep with it).
+    let mut s = servo(&[("plant.servo.latency", "0.2")]);
+    s.unset("drc.approach").unwrap();
+    let (_, summary) = common::run(&s);
     let peak = summary.contacts["table"].max_normal_force;
     assert!(
         peak > 25.0,

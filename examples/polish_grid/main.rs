@@ -298,7 +298,7 @@ fn servo(root: &std::path::Path) {
     let mut md = format!(
         "# Position-streaming cells on stiff tables (issue 31)\n\n\
          Written by `cargo run --release --example polish_grid -- --servo`: `polish_ur5e_servo.toml` \
-         as committed (issue 21's `[drc.approach]`, unregulated) with the table's stiffness and \
+         as committed (issue 21's `[drc.approach]`) with the table's stiffness and \
          damping (ζ = 0.1 for 3 kg) and the servo's rate and latency changed; μ = 0.3, 1/α = 10 N, \
          its 12 s. The bars are `polish_grid.md`'s. **{pass}/{n} cells meet every bar.**\n\n\
          | k (N/m) | servo | passes | last half | out | touch peak | later peak | chatter | completion | misses |\n\

@@ -583,11 +583,15 @@ impl CellBuilder {
         })?
         .map(|p| {
             let n = Vector3::from(p.normal);
-            p.with_servo_stiffness(
-                self.inner
-                    .normal_stiffness(p.effective_mass, &n)
-                    .unwrap_or(f64::NAN),
-            )
+            // A position-streaming inner loop is the arm's own servo:
+            // `τ = M (gain (q_s − q) + …)`, so along the normal its
+            // stiffness is the effective mass times its gain (the gain a
+            // servoJ-like call is given).
+            let stiffness = self
+                .inner
+                .normal_stiffness(p.effective_mass, &n)
+                .or_else(|| self.plant.1.servo.map(|s| p.effective_mass * s.gain));
+            p.with_servo_stiffness(stiffness.unwrap_or(f64::NAN))
         });
         Ok(plan)
     }
