@@ -7,7 +7,7 @@
 use crate::common;
 
 use delayref::scenario::Scenario;
-use delayref::sim::{ControlRate, ElasticJoint, Integrator, PlantSettings, SimSettings, Simulator};
+use delayref::sim::{ElasticJoint, Integrator, PlantSettings, Simulator};
 use nalgebra::{DMatrix, DVector};
 
 const MASS: f64 = 19.0;
@@ -15,20 +15,7 @@ const DAMPING: f64 = 20.0;
 
 fn cart(plant: PlantSettings, dt: f64, integrator: Integrator) -> Simulator {
     let model = delayref::robots::PAPER_SDOF.model().unwrap();
-    let contacts = delayref::contact::ContactModel::new(
-        &model,
-        delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
-        Vec::new(),
-    )
-    .unwrap();
-    let settings = SimSettings {
-        dt,
-        control: ControlRate::Period(1e-3),
-        integrator,
-        duration: 10.0,
-        ..SimSettings::default()
-    };
-    let mut sim = Simulator::new(&model, contacts, settings).unwrap();
+    let mut sim = common::paper_cart(&model, dt, integrator);
     sim.set_plant(plant).unwrap();
     sim.set_state(0.0, &[0.0], &[0.0]).unwrap();
     sim.start_plant().unwrap();
@@ -215,13 +202,7 @@ fn bad_elasticity_is_refused_naming_the_joint_and_field() {
 fn elasticity_and_armature_cannot_count_the_rotor_twice() {
     let sim_plant = |plant: PlantSettings| {
         let model = delayref::robots::PAPER_SDOF.model().unwrap();
-        let contacts = delayref::contact::ContactModel::new(
-            &model,
-            delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
-            Vec::new(),
-        )
-        .unwrap();
-        let mut sim = Simulator::new(&model, contacts, SimSettings::default()).unwrap();
+        let mut sim = common::paper_cart(&model, 1e-3, Integrator::SemiImplicitEuler);
         sim.set_plant(plant).map(|_| ()).unwrap_err().to_string()
     };
     let e = sim_plant(PlantSettings {

@@ -180,7 +180,12 @@ fn control_ticks_and_simulation_steps_allocate_nothing() {
     // Multi-point contacts in a bundled cell: the flat pad on the cylinder
     // (parry's manifolds) and the tight peg in its bore (sampled rims and
     // edges, stiction and the spiral search), once in contact.
-    for (name, warm_up) in [("polish_cylinder_ur5e", 4000), ("peg_tight_panda", 4500)] {
+    // And the UR5e with elastic joints (the motors' states in every step).
+    for (name, warm_up) in [
+        ("polish_cylinder_ur5e", 4000),
+        ("peg_tight_panda", 4500),
+        ("polish_ur5e_elastic", 4000),
+    ] {
         let mut cell = common::bundled(name).build().unwrap();
         let (sim, drc) = cell.parts_mut();
         sim.start(drc).unwrap();

@@ -13,20 +13,7 @@ use nalgebra::{Matrix3, Vector3};
 
 /// The paper's cart (19 kg on a rail, 20 N·s/m of damping), no contact.
 fn cart(model: &delayref::Model, plant: PlantSettings, dt: f64) -> Simulator {
-    let contacts = delayref::contact::ContactModel::new(
-        model,
-        delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
-        Vec::new(),
-    )
-    .unwrap();
-    let settings = SimSettings {
-        dt,
-        control: ControlRate::Period(1e-3),
-        integrator: Integrator::Rk4,
-        duration: 10.0,
-        ..SimSettings::default()
-    };
-    let mut sim = Simulator::new(model, contacts, settings).unwrap();
+    let mut sim = common::paper_cart(model, dt, Integrator::Rk4);
     sim.set_plant(plant).unwrap();
     sim.set_state(0.0, &[0.0], &[0.0]).unwrap();
     sim.start_plant().unwrap();

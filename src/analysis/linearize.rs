@@ -5,7 +5,6 @@
 
 use nalgebra::DMatrix;
 
-use crate::control::Controller;
 use crate::sim::{SimError, Simulator};
 
 /// A failure of the analysis.
@@ -244,8 +243,7 @@ impl<'a> DrcClosedLoop<'a> {
     ) -> Result<Self, AnalysisError> {
         let delay = controller.delay_state();
         let nv = sim.model().nv();
-        // x = (q, q̇, z, θ, θ̇): the motors of elastic joints last.
-        let n = 2 * nv + controller.state_len() + 2 * sim.elastic_joints().len();
+        let n = sim.state_len_for(controller);
         Ok(Self {
             offset: 2 * nv + delay.index,
             sim,

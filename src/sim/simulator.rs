@@ -225,6 +225,12 @@ impl Simulator {
         self.x.len()
     }
 
+    /// [`state_len`](Self::state_len) with `controller`'s states, before a
+    /// run has sized the state for it.
+    pub fn state_len_for(&self, controller: &dyn Controller) -> usize {
+        2 * self.model.nv() + controller.state_len() + 2 * self.motors.len()
+    }
+
     /// The elastic joints ([`PlantSettings::elasticity`]; empty: a rigid arm).
     pub fn elastic_joints(&self) -> &[super::ElasticJoint] {
         &self.motors.joints

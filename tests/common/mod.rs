@@ -367,3 +367,27 @@ pub fn legacy_csv_sha(path: &std::path::Path) -> String {
     let bytes = w.into_inner().unwrap();
     format!("{:x}", Sha256::digest(&bytes))
 }
+
+/// The paper's 1-DOF cart (`robots/paper_sdof.urdf`) with no contact, at
+/// step `dt` with a 1 ms control period and `integrator`, at rest at
+/// `q = 0`; no plant settings and not started.
+pub fn paper_cart(
+    model: &delayref::Model,
+    dt: f64,
+    integrator: delayref::sim::Integrator,
+) -> delayref::sim::Simulator {
+    let contacts = delayref::contact::ContactModel::new(
+        model,
+        delayref::contact::RobotShapes::Tool(model.frame_id("tool").unwrap()),
+        Vec::new(),
+    )
+    .unwrap();
+    let settings = delayref::sim::SimSettings {
+        dt,
+        control: delayref::sim::ControlRate::Period(1e-3),
+        integrator,
+        duration: 10.0,
+        ..delayref::sim::SimSettings::default()
+    };
+    delayref::sim::Simulator::new(model, contacts, settings).unwrap()
+}

@@ -5,7 +5,6 @@ use nalgebra::{DMatrix, DVector};
 
 use super::SampledError;
 use crate::cell::Cell;
-use crate::control::Controller;
 
 /// A fixed point `w` of the map and its Jacobian `∂Φ/∂w` there.
 pub type FixedPoint = (Vec<f64>, DMatrix<f64>);
@@ -55,7 +54,7 @@ impl TickMap {
         let mut buffer = Vec::new();
         let (sim, c) = base.parts_mut();
         sim.read_tick_state(c, &mut buffer);
-        let nx = 2 * nv + c.state_len() + 2 * sim.elastic_joints().len();
+        let nx = sim.state_len_for(c);
         let anchors = nx..nx + sim.contacts().stiction_state_len();
         Ok(Self {
             anchors,

@@ -119,7 +119,6 @@ use serde::Serialize;
 use crate::analysis::stability::{first_alpha, rigid_contact_gains, RigidContactGain};
 use crate::analysis::trace::TraceStats;
 use crate::cell::{Cell, CellError};
-use crate::control::Controller;
 use bound::{alpha_bound, latency_margin};
 use fixed::{map_at, robust_fixed_point, total_rate, Linearized};
 use operating::Run;
@@ -456,7 +455,7 @@ fn rigid_gains(map: &mut TickMap, w: &[f64]) -> Option<Vec<RigidContactGain>> {
     x[map.path_index()] = map.time() - c.delay_state().start_time - w[map.path_index()];
     sim.write_tick_state(c, &x);
     sim.run_tick(c).ok()?;
-    let n = 2 * nv + c.state_len() + 2 * sim.elastic_joints().len();
+    let n = sim.state_len_for(c);
     let eq = crate::analysis::stability::Equilibrium {
         t: map.time(),
         state: w[..n].to_vec(),
