@@ -581,38 +581,39 @@ const COMPARED: [&str; 6] = [
     "completion",
 ];
 
-#[test]
-fn on_elastic_joints_the_analysis_calls_every_cell_that_loses_contact() {
-    // docs/stiff_contacts/polish_grid_elastic.json (`polish_grid --
-    // --elastic`, issue 31: polish_ur5e_elastic.toml over 28 cells). The
-    // sampled-loop analysis predicts unstable exactly the cells that lose
-    // contact (more than 1 % of the time); the others miss at most the
-    // later-peak bar, by transients. Re-run: the worst cell of every
-    // stiffness; re-analysed: the worst stable cell and the unstable cell
-    // nearest the unit circle.
+fn elastic_rows(name: &str) -> Vec<serde_json::Value> {
     let root = common::root();
     let text =
-        std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_elastic.json")).unwrap();
+        std::fs::read_to_string(root.join(format!("docs/stiff_contacts/{name}.json"))).unwrap();
     let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
     assert_eq!(rows.len(), 28);
-    let loses = |r: &serde_json::Value| r["figures"]["out_of_contact"].as_f64().unwrap() > 0.01;
-    let stable = |r: &serde_json::Value| r["predicted"]["stable"].as_bool().unwrap();
-    for r in &rows {
-        assert_eq!(stable(r), !loses(r), "{}", r["cell"]);
-        if stable(r) {
-            let misses = r["misses"].as_array().unwrap();
-            assert!(misses.iter().all(|m| m == "late_peak"), "{}", r["cell"]);
-        }
-    }
-    let cell_of = |r: &serde_json::Value| bars::GridCell {
+    rows
+}
+
+fn elastic_cell(r: &serde_json::Value) -> bars::GridCell {
+    bars::GridCell {
         k: r["cell"]["k"].as_f64().unwrap(),
         mu: r["cell"]["mu"].as_f64().unwrap(),
         force: r["cell"]["force"].as_f64().unwrap(),
         shift: 0.0,
-    };
-    for row in worst_rows(&rows, &[1e3, 1e4, 1e5, 1e6, 3e6], &[]) {
-        let c = cell_of(row);
-        let f = bars::run_elastic(&root, &c).unwrap();
+    }
+}
+
+fn predicted_stable(r: &serde_json::Value) -> bool {
+    r["predicted"]["stable"].as_bool().unwrap()
+}
+
+fn predicted_radius(r: &serde_json::Value) -> f64 {
+    r["predicted"]["radius"].as_f64().unwrap_or(f64::INFINITY)
+}
+
+/// Re-runs the worst committed cell of every stiffness of an elastic grid
+/// and holds it to its row.
+fn rerun_worst_elastic(rows: &[serde_json::Value], bare: bool) {
+    let root = common::root();
+    for row in worst_rows(rows, &[1e3, 1e4, 1e5, 1e6, 3e6], &[]) {
+        let c = elastic_cell(row);
+        let f = bars::run_elastic(&root, &c, bare).unwrap();
         // A failing cell's `passes` may be infinite (JSON null): the finite ones.
         let finite: Vec<&str> = COMPARED
             .iter()
@@ -623,34 +624,81 @@ fn on_elastic_joints_the_analysis_calls_every_cell_that_loses_contact() {
         let want = committed_misses(row);
         assert_eq!(f.misses(), want, "{c:?}");
     }
-    let radius = |r: &serde_json::Value| r["predicted"]["radius"].as_f64().unwrap_or(f64::INFINITY);
-    let worst_stable = rows.iter().find(|r| stable(r)).unwrap();
+}
+
+/// Re-analyses a committed elastic cell: its verdict and spectral radius.
+fn reanalyse_elastic(row: &serde_json::Value, bare: bool, want: bool) {
+    let root = common::root();
+    let c = elastic_cell(row);
+    let p = bars::predict(&bars::elastic_scenario(&root, &c, bare)).unwrap();
+    assert_eq!(p.stable, want, "{c:?}");
+    let r = p.radius.unwrap();
+    assert!(
+        (r - predicted_radius(row)).abs() < 1e-3,
+        "{c:?}: radius {r} vs {}",
+        predicted_radius(row)
+    );
+}
+
+#[test]
+fn with_torque_controlled_drives_every_elastic_cell_meets_every_bar() {
+    // docs/stiff_contacts/polish_grid_elastic.json (`polish_grid --
+    // --elastic`, issue 31): polish_ur5e_elastic.toml as committed, each
+    // drive closing its loop on the joint's torque, the force loop at the
+    // approach's default rate, over 28 cells. Every cell meets every bar and
+    // is predicted stable. Re-run: the worst cell of every stiffness;
+    // re-analysed: the cell nearest the unit circle.
+    let rows = elastic_rows("polish_grid_elastic");
+    for r in &rows {
+        assert!(r["misses"].as_array().unwrap().is_empty(), "{}", r["cell"]);
+        assert!(predicted_stable(r), "{}", r["cell"]);
+    }
+    rerun_worst_elastic(&rows, false);
+    let nearest = rows
+        .iter()
+        .max_by(|a, b| predicted_radius(a).total_cmp(&predicted_radius(b)))
+        .unwrap();
+    reanalyse_elastic(nearest, false, true);
+}
+
+#[test]
+fn on_bare_elastic_drives_the_analysis_calls_every_cell_that_loses_contact() {
+    // docs/stiff_contacts/polish_grid_elastic_bare.json (`polish_grid --
+    // --elastic-bare`): the same grid with no torque loop in the drives and
+    // the force loop at 4.5 s⁻¹. The sampled-loop analysis predicts
+    // unstable exactly the cells that lose contact (more than 1 % of the
+    // time); the others miss at most the later-peak bar, by transients.
+    // Re-run: the worst cell of every stiffness; re-analysed: the worst
+    // stable cell and the unstable cell nearest the unit circle.
+    let rows = elastic_rows("polish_grid_elastic_bare");
+    let loses = |r: &serde_json::Value| r["figures"]["out_of_contact"].as_f64().unwrap() > 0.01;
+    for r in &rows {
+        assert_eq!(predicted_stable(r), !loses(r), "{}", r["cell"]);
+        if predicted_stable(r) {
+            let misses = r["misses"].as_array().unwrap();
+            assert!(misses.iter().all(|m| m == "late_peak"), "{}", r["cell"]);
+        }
+    }
+    assert_eq!(rows.iter().filter(|r| loses(r)).count(), 6);
+    rerun_worst_elastic(&rows, true);
+    let worst_stable = rows.iter().find(|r| predicted_stable(r)).unwrap();
     let nearest_unstable = rows
         .iter()
-        .filter(|r| !stable(r))
-        .min_by(|a, b| radius(a).total_cmp(&radius(b)))
+        .filter(|r| !predicted_stable(r))
+        .min_by(|a, b| predicted_radius(a).total_cmp(&predicted_radius(b)))
         .unwrap();
-    for (row, want) in [(worst_stable, true), (nearest_unstable, false)] {
-        let c = cell_of(row);
-        let p = bars::predict(&bars::scenario_of(&root, "polish_ur5e_elastic", &c, true)).unwrap();
-        assert_eq!(p.stable, want, "{c:?}");
-        let r = p.radius.unwrap();
-        assert!(
-            (r - radius(row)).abs() < 1e-3,
-            "{c:?}: radius {r} vs {}",
-            radius(row)
-        );
-    }
+    reanalyse_elastic(worst_stable, true, true);
+    reanalyse_elastic(nearest_unstable, true, false);
 }
 
 #[test]
 fn the_elastic_polishing_study_reproduces_its_committed_rows() {
     // docs/elastic_joints/montecarlo/ (scenarios/studies/polish_ur5e_elastic.toml,
     // 200 runs, seed 1): 200/200 by the study's success (force within 2 %
-    // over the last half of the contact, completion within 1.5×), and the 7
-    // runs that peak above 2/α all on tables of 9.7·10⁵ N/m and stiffer
-    // with μ ≥ 0.43, as the grid's unstable cells. Re-run: the first 6
-    // runs and the highest peak.
+    // over the last half of the contact, completion within 1.5×), and no
+    // run peaks above 2/α (10 N here), the grid's first-contact bar: with
+    // bare drives 7 runs did, at up to 67 N. Re-run: the first 6 runs and
+    // the highest peak.
     use delayref::analysis::montecarlo::{self, Outcome, Shard, Study};
     let root = common::root();
     let text =
@@ -668,11 +716,7 @@ fn the_elastic_polishing_study_reproduces_its_committed_rows() {
         .iter()
         .filter(|r| num(r, "peak_force") > 20.0)
         .collect();
-    assert_eq!(high.len(), 7);
-    assert!(high
-        .iter()
-        .all(|r| num(r, "environment[0].stiffness") > 9.7e5
-            && num(r, "environment[0].friction") >= 0.43));
+    assert!(high.is_empty(), "{high:?}");
     let study = Study::load(&root.join("scenarios/studies/polish_ur5e_elastic.toml")).unwrap();
     let scenario = common::bundled("polish_ur5e_elastic");
     let worst = rows

@@ -23,10 +23,13 @@ fn cart(plant: PlantSettings, dt: f64, integrator: Integrator) -> Simulator {
 }
 
 /// The cart (mass `m`, the URDF's damping `b`) on a spring `K`, `D` from a
-/// motor of mass `B` pushed by `F` from rest: `ṡ = A s + u` with `s = (q,
-/// θ, q̇, θ̇)`, solved as `exp(Ā t)` of the system with the constant
-/// appended (nalgebra's Padé matrix exponential: no simulator code).
-fn cart_exact(k: f64, d: f64, b: f64, force: f64, t: f64) -> DVector<f64> {
+/// motor of mass `B` pushed by `F` from rest, through a drive's torque loop
+/// `k_τ`, `d_τ`: `ṡ = A s + u` with `s = (q, θ, q̇, θ̇)`, solved as `exp(Ā
+/// t)` of the system with the constant appended (nalgebra's Padé matrix
+/// exponential: no simulator code).
+fn cart_exact(e: &ElasticJoint, force: f64, t: f64) -> DVector<f64> {
+    let (k, d, b) = (e.stiffness, e.damping, e.motor_inertia);
+    let (gain, rate) = (e.torque_gain, e.torque_damping);
     let mut a = DMatrix::<f64>::zeros(5, 5);
     a[(0, 2)] = 1.0;
     a[(1, 3)] = 1.0;
@@ -35,24 +38,22 @@ fn cart_exact(k: f64, d: f64, b: f64, force: f64, t: f64) -> DVector<f64> {
     a[(2, 1)] = k / MASS;
     a[(2, 2)] = -(d + DAMPING) / MASS;
     a[(2, 3)] = d / MASS;
-    // B θ̈ = F − K (θ − q) − D (θ̇ − q̇)
-    a[(3, 0)] = k / b;
-    a[(3, 1)] = -k / b;
-    a[(3, 2)] = d / b;
-    a[(3, 3)] = -d / b;
-    a[(3, 4)] = force / b;
+    // B θ̈ = τ_m − K (θ − q) − D (θ̇ − q̇), τ_m = F + k_τ (F − K (θ − q)) −
+    // d_τ K (θ̇ − q̇)
+    let stiff = (1.0 + gain) * k;
+    let damp = d + rate * k;
+    a[(3, 0)] = stiff / b;
+    a[(3, 1)] = -stiff / b;
+    a[(3, 2)] = damp / b;
+    a[(3, 3)] = -damp / b;
+    a[(3, 4)] = (1.0 + gain) * force / b;
     let s0 = DVector::from_vec(vec![0.0, 0.0, 0.0, 0.0, 1.0]);
     (a * t).exp() * s0
 }
 
 fn spring(k: f64, d: f64, b: f64) -> PlantSettings {
     PlantSettings {
-        elasticity: vec![ElasticJoint {
-            joint: 0,
-            stiffness: k,
-            damping: d,
-            motor_inertia: b,
-        }],
+        elasticity: vec![ElasticJoint::new(0, k, d, b)],
         ..PlantSettings::default()
     }
 }
@@ -61,14 +62,29 @@ fn spring(k: f64, d: f64, b: f64) -> PlantSettings {
 fn the_cart_on_a_spring_follows_the_matrix_exponential() {
     // ω = √(K (1/m + 1/B)) = 145 rad/s, the spring's damping ratio 0.1.
     let (k, d, b, force) = (2e4, 30.0, 1.0, 10.0);
+    let plain = ElasticJoint::new(0, k, d, b);
+    // The drive's torque loop: the motor's inertia seen by the link 1/5 of
+    // B, ω = 280 rad/s, and its spring damped.
+    let looped = ElasticJoint {
+        torque_gain: 4.0,
+        torque_damping: 2e-3,
+        ..plain
+    };
     // Semi-implicit Euler is first order: its position runs ahead by about
-    // dt·v/2, with v ≤ F t / (m + B) = 0.25 m/s here; RK4 is exact to
-    // rounding at this ω dt = 0.015.
-    for (integrator, dt, tol) in [
-        (Integrator::Rk4, 1e-4, 1e-11),
-        (Integrator::SemiImplicitEuler, 1e-5, 1e-5 * 0.25),
+    // dt·v/2, with v ≤ F t / (m + B) = 0.25 m/s here. RK4's error goes as
+    // (ω dt)⁵: about 1e-12 at ω dt = 0.015, and 2⁵ times more with the loop
+    // (the motor's mode at √((1 + k_τ) K / B) = 316 rad/s).
+    for (joint, integrator, dt, tol) in [
+        (plain, Integrator::Rk4, 1e-4, 1e-11),
+        (plain, Integrator::SemiImplicitEuler, 1e-5, 1e-5 * 0.25),
+        (looped, Integrator::Rk4, 1e-4, 5e-11),
+        (looped, Integrator::SemiImplicitEuler, 1e-5, 1e-5 * 0.25),
     ] {
-        let mut sim = cart(spring(k, d, b), dt, integrator);
+        let plant = PlantSettings {
+            elasticity: vec![joint],
+            ..PlantSettings::default()
+        };
+        let mut sim = cart(plant, dt, integrator);
         assert_eq!(
             sim.motor_state(),
             (&[0.0][..], &[0.0][..]),
@@ -77,16 +93,18 @@ fn the_cart_on_a_spring_follows_the_matrix_exponential() {
         let (mut worst_q, mut worst_theta, mut deflection) = (0.0f64, 0.0f64, 0.0f64);
         for tick in 1..=500 {
             sim.step_plant(&[force]).unwrap();
-            let exact = cart_exact(k, d, b, force, tick as f64 * 1e-3);
+            let exact = cart_exact(&joint, force, tick as f64 * 1e-3);
             worst_q = worst_q.max((sim.q()[0] - exact[0]).abs());
             worst_theta = worst_theta.max((sim.motor_state().0[0] - exact[1]).abs());
             deflection = deflection.max((exact[1] - exact[0]).abs());
         }
-        // The spring's deflection peaks near 2 F m / (K (m + B)) = 0.95 mm.
-        assert!(deflection > 5e-4, "{deflection}");
+        // The spring's deflection peaks near 2 F m / (K (m + B)) = 0.95 mm
+        // without the loop; the loop's damping keeps it nearer F m / (K (m
+        // + B)).
+        assert!(deflection > 4e-4, "{deflection}");
         assert!(
             worst_q < tol && worst_theta < tol,
-            "{integrator:?} at {dt} s: link {worst_q:.2e} m, motor {worst_theta:.2e} m off the exact solution"
+            "{integrator:?} at {dt} s, {joint:?}: link {worst_q:.2e} m, motor {worst_theta:.2e} m off the exact solution"
         );
     }
 }
@@ -183,6 +201,16 @@ fn bad_elasticity_is_refused_naming_the_joint_and_field() {
             "≥ 0",
         ),
         (
+            joint("stiffness = 1e4\nmotor_inertia = 0.2\ntorque_gain = -0.5"),
+            "plant.elasticity.wrist_1_joint.torque_gain",
+            "-0.5 must be finite and ≥ 0",
+        ),
+        (
+            joint("stiffness = 1e4\nmotor_inertia = 0.2\ntorque_damping = inf"),
+            "plant.elasticity.wrist_1_joint.torque_damping",
+            "inf must be finite",
+        ),
+        (
             "\n[plant.elasticity.wrist_9_joint]\nstiffness = 1e4\nmotor_inertia = 0.2\n".into(),
             "plant.elasticity.wrist_9_joint",
             "wrist_9_joint",
@@ -217,7 +245,7 @@ fn elasticity_and_armature_cannot_count_the_rotor_twice() {
     let e = sim_plant(PlantSettings {
         elasticity: vec![ElasticJoint {
             joint: 3,
-            ..spring(1e4, 0.0, 1.0).elasticity[0]
+            ..ElasticJoint::new(0, 1e4, 0.0, 1.0)
         }],
         ..PlantSettings::default()
     });
@@ -267,15 +295,9 @@ fn frequencies(s: impl Iterator<Item = nalgebra::Complex<f64>>) -> Vec<f64> {
     f
 }
 
-#[test]
-fn the_tick_map_has_the_free_arms_resonances_of_the_plants_eigen_analysis() {
-    // The UR5e with its joints' springs, held by the constant gravity
-    // torque at its start: the one-period map the sampled analysis
-    // linearises (Simulator::{write,read}_tick_state around a tick),
-    // differentiated, against an eigen-analysis of the plant linearised by
-    // hand: M δq̈ = K (δθ − δq) + D (δθ̇ − δq̇) − G δq, B δθ̈ = −K (δθ − δq)
-    // − D (δθ̇ − δq̇), with G = ∂g/∂q by central differences.
-    let mut s = elastic_ur5e();
+/// The free arm's resonances, Hz: the tick map's and the eigen-analysis's
+/// (see the test below), and the control period.
+fn resonances(mut s: Scenario) -> (Vec<f64>, Vec<f64>, f64) {
     // The table out of the way: the free arm.
     s.set("environment[0].active", "[100.0, 200.0]").unwrap();
     let mut cell = s.build().unwrap();
@@ -350,18 +372,31 @@ fn the_tick_map_has_the_free_arms_resonances_of_the_plants_eigen_analysis() {
     for i in 0..nv {
         mass[(nv + i, nv + i)] = b[i];
     }
-    let block = |x: &DMatrix<f64>| {
+    // The drive's loop scales the motor's rows: (1 + k_τ) K, D + d_τ K.
+    let (k_motor, d_motor) = (
+        DMatrix::from_diagonal(&DVector::from_iterator(
+            nv,
+            joints.iter().map(|e| (1.0 + e.torque_gain) * e.stiffness),
+        )),
+        DMatrix::from_diagonal(&DVector::from_iterator(
+            nv,
+            joints
+                .iter()
+                .map(|e| e.damping + e.torque_damping * e.stiffness),
+        )),
+    );
+    let block = |link: &DMatrix<f64>, motor: &DMatrix<f64>| {
         let mut o = DMatrix::zeros(2 * nv, 2 * nv);
-        o.view_mut((0, 0), (nv, nv)).copy_from(x);
-        o.view_mut((0, nv), (nv, nv)).copy_from(&-x);
-        o.view_mut((nv, 0), (nv, nv)).copy_from(&-x);
-        o.view_mut((nv, nv), (nv, nv)).copy_from(x);
+        o.view_mut((0, 0), (nv, nv)).copy_from(link);
+        o.view_mut((0, nv), (nv, nv)).copy_from(&-link);
+        o.view_mut((nv, 0), (nv, nv)).copy_from(&-motor);
+        o.view_mut((nv, nv), (nv, nv)).copy_from(motor);
         o
     };
-    let mut stiff = block(&k);
+    let mut stiff = block(&k, &k_motor);
     let mut top = stiff.view_mut((0, 0), (nv, nv));
     top += &gq;
-    let damp = block(&d);
+    let damp = block(&d, &d_motor);
     let mi = mass.try_inverse().unwrap();
     let mut ac = DMatrix::zeros(4 * nv, 4 * nv);
     for i in 0..2 * nv {
@@ -372,24 +407,62 @@ fn the_tick_map_has_the_free_arms_resonances_of_the_plants_eigen_analysis() {
     ac.view_mut((2 * nv, 2 * nv), (2 * nv, 2 * nv))
         .copy_from(&(-&mi * damp));
     let eigen = frequencies(ac.complex_eigenvalues().iter().copied());
-    assert_eq!(sampled.len(), eigen.len(), "{sampled:?} vs {eigen:?}");
+    (sampled, eigen, period)
+}
+
+#[test]
+fn the_tick_map_has_the_free_arms_resonances_of_the_plants_eigen_analysis() {
+    // The UR5e with its joints' springs, held by the constant gravity
+    // torque at its start: the one-period map the sampled analysis
+    // linearises (Simulator::{write,read}_tick_state around a tick),
+    // differentiated, against an eigen-analysis of the plant linearised by
+    // hand: M δq̈ = K (δθ − δq) + D (δθ̇ − δq̇) − G δq, B δθ̈ = −(1 + k_τ) K
+    // (δθ − δq) − (D + d_τ K) (δθ̇ − δq̇), with G = ∂g/∂q by central
+    // differences. Once with the scenario's drives (their torque loops) and
+    // once with bare drives (k_τ = d_τ = 0), whose first resonance is a
+    // cobot's 10–30 Hz.
+    let mut bare = elastic_ur5e();
+    let model = bare.build().unwrap().model().clone();
+    for j in model.joint_names() {
+        bare.set(&format!("plant.elasticity.{j}.torque_gain"), "0")
+            .unwrap();
+        bare.set(&format!("plant.elasticity.{j}.torque_damping"), "0")
+            .unwrap();
+    }
+    let mut firsts = Vec::new();
+    for s in [bare, elastic_ur5e()] {
+        let (sampled, eigen, period) = resonances(s);
+        check_resonances(&sampled, &eigen, period);
+        firsts.push(eigen[eigen.iter().position(|f| *f > 1.0).unwrap()]);
+    }
+    assert!((10.0..30.0).contains(&firsts[0]), "{firsts:?}");
+    // The loop lightens the motors seen through the springs: the first
+    // resonance rises.
+    assert!(firsts[1] > 1.1 * firsts[0], "{firsts:?}");
+}
+
+fn check_resonances(sampled: &[f64], eigen: &[f64], period: f64) {
     // Below 1 Hz the arm swings as a pendulum on the constant torque (the
-    // gravity stiffness G); the first resonance of its springs is the first
-    // mode above, for a cobot at 10–30 Hz.
-    let first = eigen.iter().position(|f| *f > 1.0).unwrap();
-    assert!((10.0..30.0).contains(&eigen[first]), "{eigen:?}");
+    // gravity stiffness G), and near-zero real pairs may split off the real
+    // axis by the map's finite differences; above a tenth of the sampling
+    // rate the map aliases. The springs' resonances lie between: the same
+    // modes in both, the first of them the first resonance.
+    let band = |f: &[f64]| -> Vec<f64> {
+        f.iter()
+            .copied()
+            .filter(|f| *f > 1.0 && *f < 0.1 / period)
+            .collect()
+    };
+    let (sampled, eigen) = (band(sampled), band(eigen));
+    assert!(!eigen.is_empty());
+    assert_eq!(sampled.len(), eigen.len(), "{sampled:?} vs {eigen:?}");
     assert!(
-        (sampled[first] - eigen[first]).abs() < 0.02 * eigen[first],
+        (sampled[0] - eigen[0]).abs() < 0.02 * eigen[0],
         "first resonance: the tick map's {:.3} Hz, the eigen-analysis's {:.3} Hz",
-        sampled[first],
-        eigen[first]
+        sampled[0],
+        eigen[0]
     );
-    // Up to a tenth of the sampling rate every mode agrees too.
-    for (fs, fe) in sampled
-        .iter()
-        .zip(&eigen)
-        .filter(|(_, fe)| **fe < 0.1 / period)
-    {
+    for (fs, fe) in sampled.iter().zip(&eigen) {
         assert!((fs - fe).abs() < 0.02 * fe, "{fs:.3} Hz vs {fe:.3} Hz");
     }
 }

@@ -164,13 +164,38 @@ pub fn elastic_grid() -> Vec<GridCell> {
     grid().into_iter().filter(|c| c.shift == 0.0).collect()
 }
 
-/// [`run`] of `polish_ur5e_elastic.toml` (the UR5e with elastic joints).
-pub fn run_elastic(root: &Path, c: &GridCell) -> Result<CellFigures, String> {
-    measure(
-        scenario_of(root, "polish_ur5e_elastic", c, true),
-        "table",
-        1.0 / c.force,
-    )
+/// The elastic UR5e's joints, whose drives [`elastic_scenario`] strips.
+pub const UR5E_JOINTS: [&str; 6] = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+];
+
+/// `polish_ur5e_elastic.toml` on cell `c`: as committed (drives with their
+/// joint-torque loops), or with `bare` drives (no torque loop, `k_τ = d_τ
+/// = 0`) and the force loop at half its rate, 4.5 s⁻¹, which is what bare
+/// drives need (`docs/elastic_joints.md`).
+pub fn elastic_scenario(root: &Path, c: &GridCell, bare: bool) -> Scenario {
+    let mut s = scenario_of(root, "polish_ur5e_elastic", c, true);
+    if bare {
+        for j in UR5E_JOINTS {
+            for field in ["torque_gain", "torque_damping"] {
+                s.set(&format!("plant.elasticity.{j}.{field}"), "0")
+                    .expect("a bundled joint");
+            }
+        }
+        s.set("drc.approach.force_loop_rate", "4.5")
+            .expect("the bundled approach");
+    }
+    s
+}
+
+/// [`run`] of [`elastic_scenario`].
+pub fn run_elastic(root: &Path, c: &GridCell, bare: bool) -> Result<CellFigures, String> {
+    measure(elastic_scenario(root, c, bare), "table", 1.0 / c.force)
 }
 
 /// A position-streaming cell of issue 31: `polish_ur5e_servo.toml` as

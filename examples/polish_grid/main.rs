@@ -17,6 +17,8 @@
 //! frictional tables raise; with `-- --elastic` issue 31's grid on
 //! `polish_ur5e_elastic.toml` (elastic joints), each cell with the
 //! sampled-loop analysis's verdict (`polish_grid_elastic.md|json`); with
+//! `-- --elastic-bare` the same on bare drives, without their joint-torque
+//! loops (`polish_grid_elastic_bare.md|json`); with
 //! `-- --servo` the position-streaming cells of issue 31 and a latency
 //! sweep (`polish_grid_servo.md|json`).
 
@@ -34,7 +36,10 @@ fn main() {
         return stability(&root);
     }
     if std::env::args().any(|a| a == "--elastic") {
-        return elastic(&root);
+        return elastic(&root, false);
+    }
+    if std::env::args().any(|a| a == "--elastic-bare") {
+        return elastic(&root, true);
     }
     if std::env::args().any(|a| a == "--servo") {
         return servo(&root);
@@ -196,19 +201,24 @@ fn stability(root: &std::path::Path) {
 }
 
 /// Issue 31's grid on the UR5e with elastic joints, each cell run and
-/// analysed (`polish_grid_elastic.md|json`).
-fn elastic(root: &std::path::Path) {
+/// analysed (`polish_grid_elastic.md|json`; with `bare` drives,
+/// `polish_grid_elastic_bare.md|json`).
+fn elastic(root: &std::path::Path, bare: bool) {
     let mut rows: Vec<_> = bars::elastic_grid()
         .into_par_iter()
         .map(|c| {
-            let f = bars::run_elastic(root, &c).unwrap_or_else(|e| panic!("{c:?}: {e}"));
-            let s = bars::scenario_of(root, "polish_ur5e_elastic", &c, true);
-            let p = bars::predict(&s);
+            let f = bars::run_elastic(root, &c, bare).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            let p = bars::predict(&bars::elastic_scenario(root, &c, bare));
             (c, f, p)
         })
         .collect();
     rows.sort_by(|a, b| b.1.worst().total_cmp(&a.1.worst()));
     let out = root.join("docs/stiff_contacts");
+    let name = if bare {
+        "polish_grid_elastic_bare"
+    } else {
+        "polish_grid_elastic"
+    };
     let json: Vec<_> = rows
         .iter()
         .map(|(c, f, p)| {
@@ -222,7 +232,7 @@ fn elastic(root: &std::path::Path) {
         })
         .collect();
     std::fs::write(
-        out.join("polish_grid_elastic.json"),
+        out.join(format!("{name}.json")),
         serde_json::to_string_pretty(&json).unwrap(),
     )
     .unwrap();
@@ -230,15 +240,29 @@ fn elastic(root: &std::path::Path) {
         .iter()
         .filter(|(_, f, _)| f.misses().is_empty())
         .count();
+    let (flag, drives) = if bare {
+        (
+            "--elastic-bare",
+            "on **bare drives**: each joint's `torque_gain` and `torque_damping` set to 0, so the \
+             motor gets the commanded torque as it is, and `drc.approach.force_loop_rate` at 4.5 \
+             s⁻¹, half the default, which bare drives need",
+        )
+    } else {
+        (
+            "--elastic",
+            "as committed: each drive closes its loop on the joint's torque, and the force loop \
+             runs at the approach's default rate",
+        )
+    };
     let mut md = format!(
         "# The polishing grid on elastic joints (issue 31)\n\n\
-         Written by `cargo run --release --example polish_grid -- --elastic`: \
+         Written by `cargo run --release --example polish_grid -- {flag}`: \
          `polish_ur5e_elastic.toml` (the UR5e with the catalogue joint springs and motor \
-         inertias of `robots/README.md`, which the controller does not know) with the table's \
-         stiffness, damping (ζ = 0.1 for 3 kg), friction and the law's α changed, the table where \
-         planned, its 16 s at its 50 µs step and 1 kHz control. Forces are over 1/α; the bars are \
-         `polish_grid.md`'s. The last columns are the sampled-loop analysis of the same cell \
-         (`delayref stability`). **{pass}/{n} cells meet every bar.**\n\n\
+         inertias of `robots/README.md`, which the controller does not know) {drives}; with the \
+         table's stiffness, damping (ζ = 0.1 for 3 kg), friction and the law's α changed, the \
+         table where planned, its 16 s at its 50 µs step and 1 kHz control. Forces are over 1/α; \
+         the bars are `polish_grid.md`'s. The last columns are the sampled-loop analysis of the \
+         same cell (`delayref stability`). **{pass}/{n} cells meet every bar.**\n\n\
          | k (N/m) | μ | 1/α (N) | passes | last half | out | touch peak | later peak | chatter | completion | misses | predicted | radius |\n\
          | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
         n = rows.len()
@@ -253,7 +277,7 @@ fn elastic(root: &std::path::Path) {
             f.columns()
         );
     }
-    std::fs::write(out.join("polish_grid_elastic.md"), md).unwrap();
+    std::fs::write(out.join(format!("{name}.md")), md).unwrap();
     println!("{pass}/{} cells meet every bar", rows.len());
 }
 

@@ -9,12 +9,19 @@ tendon `L = θ − q` whose stiffness and damping are the joint's spring and
 damper. The tendon's force `−K L − D L̇` is then `K (θ − q) + D (θ̇ − q̇)` on
 the link and its opposite on the rotor: delayref's equations, which leave
 the rotor's coupling to the links' rotation out (Spong's model), as a
-rotor on the world does."""
+rotor on the world does.
+
+The scenario's drives close a loop on each joint's torque `K (θ − q)`:
+with no command the motor gets `−k_τ K (θ − q) − d_τ K (θ̇ − q̇)`, which
+this test adds to the rotor's passive force in MuJoCo's `mjcb_passive`
+callback, from MuJoCo's own state at every stage of its RK4 step, as its
+springs' forces are."""
 
 import pathlib
 import tempfile
 
 import numpy as np
+import pytest
 
 import mujoco  # a hard requirement of the test environment (scripts/test.sh installs it)
 
@@ -25,8 +32,16 @@ from conftest import ROOT
 DT = 5e-5
 
 
-def elastic_scenario():
+JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
+
+
+def elastic_scenario(bare=False):
+    """The elastic UR5e, free; with `bare` drives (no torque loops)."""
     s = delayref.Scenario.load(ROOT / "scenarios" / "polish_ur5e_elastic.toml")
+    if bare:
+        for j in JOINTS:
+            s.set(f"plant.elasticity.{j}.torque_gain", 0.0)
+            s.set(f"plant.elasticity.{j}.torque_damping", 0.0)
     s.set("environment[0].active", [100.0, 200.0])
     s.set("robot.initial_q", [0.3, -1.2, 1.0, -1.0, -1.2, 0.4])
     for k, v in {"sim.dt": DT, "sim.control_period": DT, "sim.integrator": "rk4"}.items():
@@ -73,8 +88,9 @@ def mujoco_elastic(s, folder):
     return model, elastic
 
 
-def test_the_elastic_arm_swings_as_mujocos_motor_and_spring_model():
-    s = elastic_scenario()
+@pytest.mark.parametrize("bare", [False, True], ids=["drive_loops", "bare_drives"])
+def test_the_elastic_arm_swings_as_mujocos_motor_and_spring_model(bare):
+    s = elastic_scenario(bare)
     sim = s.simulator()
     robot = delayref.Model.from_urdf(ROOT / "robots" / "ur5e.urdf")
     names = robot.joint_names
@@ -94,11 +110,31 @@ def test_the_elastic_arm_swings_as_mujocos_motor_and_spring_model():
     assert np.allclose(theta, [data.qpos[motor[n]] for n in names], atol=1e-15)
     # No torque on the motors: the arm falls through its springs.
     worst, swing = 0.0, 0.0
-    for _ in range(int(round(0.5 / DT))):
-        sim.step(np.zeros(6))
-        mujoco.mj_step(model, data)
-        worst = max(worst, np.abs(sim.q - data.qpos[link]).max())
-        swing = max(swing, np.abs(sim.q - q0).max())
+    dof = {n: model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, f"motor_{n}")] for n in elastic}
+    link_dof = [model.jnt_dofadr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_JOINT, n)] for n in names]
+    gains = [elastic[n].get("torque_gain", 0.0) for n in names]
+    assert (max(gains) == 0.0) if bare else (min(gains) > 0.0), gains
+
+    def drive_loops(m, d):
+        # The drives' loops with no command (module docs), on the rotors.
+        for i, n in enumerate(names):
+            e = elastic[n]
+            deflection = d.qpos[motor[n]] - d.qpos[link[i]]
+            rate = d.qvel[dof[n]] - d.qvel[link_dof[i]]
+            d.qfrc_passive[dof[n]] -= e["stiffness"] * (
+                e.get("torque_gain", 0.0) * deflection + e.get("torque_damping", 0.0) * rate
+            )
+
+    assert model.opt.integrator == mujoco.mjtIntegrator.mjINT_RK4
+    mujoco.set_mjcb_passive(drive_loops)
+    try:
+        for _ in range(int(round(0.5 / DT))):
+            sim.step(np.zeros(6))
+            mujoco.mj_step(model, data)
+            worst = max(worst, np.abs(sim.q - data.qpos[link]).max())
+            swing = max(swing, np.abs(sim.q - q0).max())
+    finally:
+        mujoco.set_mjcb_passive(None)
     theta, omega = sim.motor_state()
     motor_gap = np.abs(np.asarray(theta) - [data.qpos[motor[n]] for n in names]).max()
     assert swing > 0.1, f"the arm moved only {swing:.3f} rad: no swing to compare"

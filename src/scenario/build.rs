@@ -1040,6 +1040,8 @@ impl Scenario {
                 stiffness: e.stiffness,
                 damping: e.damping,
                 motor_inertia: e.motor_inertia,
+                torque_gain: e.torque_gain,
+                torque_damping: e.torque_damping,
             });
         }
         // Velocity order, whatever the table's.

@@ -1114,6 +1114,13 @@ pub struct ElasticJointSpec {
     pub damping: f64,
     /// The motor's inertia at the link (rotor × ratio²), kg·m².
     pub motor_inertia: f64,
+    /// The drive's joint-torque loop gain `k_τ` (dimensionless, default 0:
+    /// no loop; [`crate::sim::elastic`]).
+    #[serde(default)]
+    pub torque_gain: f64,
+    /// The drive's damping on the joint torque's rate `d_τ`, s (default 0).
+    #[serde(default)]
+    pub torque_damping: f64,
 }
 
 /// `plant.payload`.

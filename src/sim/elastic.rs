@@ -36,6 +36,22 @@
 //! * **Start**: at rest in the springs' static equilibrium under gravity at
 //!   the initial `q`, `θ = q + g(q)/K`, `θ̇ = q̇`: the state of a real arm
 //!   standing still.
+//! * **The drive's torque loop** (optional, off by default): a joint whose
+//!   drive measures its spring's torque `τ_J = K (θ − q)` (a joint-torque
+//!   sensor, or motor and output encoders and the known `K`) can close a
+//!   loop on it inside the drive, as the DLR/KUKA and Franka arms do
+//!   (Albu-Schäffer, Ott and Hirzinger, *IJRR* 26(1), 2007, §3):
+//!
+//!   ```text
+//!   τ_m = τ_a + k_τ (τ_a − τ_J) − d_τ τ̇_J,   τ̇_J = K (θ̇ − q̇)
+//!   ```
+//!
+//!   with `τ_a` the actuator's torque as above. At rest `τ_J = τ_a`, so the
+//!   link gets the torque it was commanded, as without the loop; in motion
+//!   the gain `k_τ` scales the motor's inertia seen by the link down by
+//!   `1 + k_τ` and `d_τ` damps the spring. The loop runs in the drive,
+//!   continuously here (a drive's current loop runs at 10–40 kHz); the
+//!   controller still knows nothing of it.
 //! * **Step**: the springs are explicit (semi-implicit Euler: `θ̇` then
 //!   `θ`; RK4: in every stage). An explicit spring–damper is stable while
 //!   `ω² h² + 2 c h < 4`; [`Simulator::start`](super::Simulator::start)
@@ -62,6 +78,36 @@ pub struct ElasticJoint {
     pub damping: f64,
     /// The motor's inertia at the link `B` (rotor × ratio²), kg·m² (kg), > 0.
     pub motor_inertia: f64,
+    /// The drive's joint-torque loop gain `k_τ` ([module docs](self)),
+    /// dimensionless, ≥ 0; 0 for a drive that applies the actuator's
+    /// torque to the motor as it is.
+    pub torque_gain: f64,
+    /// The drive's joint-torque damping `d_τ`, s, ≥ 0 (0 for none).
+    pub torque_damping: f64,
+}
+
+impl ElasticJoint {
+    /// A joint with no torque loop in its drive.
+    pub fn new(joint: usize, stiffness: f64, damping: f64, motor_inertia: f64) -> Self {
+        Self {
+            joint,
+            stiffness,
+            damping,
+            motor_inertia,
+            torque_gain: 0.0,
+            torque_damping: 0.0,
+        }
+    }
+
+    /// The stiffness the motor sees, `(1 + k_τ) K`.
+    pub(crate) fn motor_stiffness(&self) -> f64 {
+        (1.0 + self.torque_gain) * self.stiffness
+    }
+
+    /// The damping the motor sees, `D + d_τ K`.
+    pub(crate) fn motor_damping(&self) -> f64 {
+        self.damping + self.torque_damping * self.stiffness
+    }
 }
 
 /// The motors of the elastic joints: their spring torques and
@@ -99,8 +145,14 @@ impl Motors {
         let (theta, omega) = motor.split_at(n);
         for (k, j) in self.joints.iter().enumerate() {
             let i = j.joint;
-            let spring = j.stiffness * (theta[k] - q[i]) + j.damping * (omega[k] - v[i]);
-            self.accel[k] = (actuator[i] - spring) / j.motor_inertia;
+            let deflection = theta[k] - q[i];
+            let rate = omega[k] - v[i];
+            let spring = j.stiffness * deflection + j.damping * rate;
+            // The drive's loop on τ_J = K (θ − q); with k_τ = d_τ = 0 the
+            // motor gets τ_a.
+            let motor = actuator[i] + j.torque_gain * (actuator[i] - j.stiffness * deflection)
+                - j.torque_damping * j.stiffness * rate;
+            self.accel[k] = (motor - spring) / j.motor_inertia;
             self.drive[i] = spring;
         }
     }
@@ -119,10 +171,13 @@ impl Motors {
 /// Upper bounds `(ω, c)` of the joints' stiffest mode and its damping
 /// rate at mass matrix `mass` (the link side): the coupled stiffness
 /// `[[K, −K], [−K, K]]` is at most `2 diag(K, K)`, so `ω² ≤ 2
-/// max(λ_max(M⁻¹K), max K/B)`, and likewise `c` with `D`. Allocates
-/// (once per run, at the start).
+/// max(λ_max(M⁻¹K), max K/B')`, and likewise `c` with `D`. The drive's
+/// loop leaves the undamped motion that of a motor of inertia `B' = B /
+/// (1 + k_τ)` on the same spring (divide its equation by `1 + k_τ`), and
+/// adds `d_τ K` to the damping the motor sees. Allocates (once per run, at
+/// the start).
 pub(crate) fn step_bound(joints: &[ElasticJoint], mass: &DMatrix<f64>) -> (f64, f64) {
-    let top = |pick: fn(&ElasticJoint) -> f64| {
+    let top = |pick: fn(&ElasticJoint) -> f64, pick_motor: fn(&ElasticJoint) -> f64| {
         let n = mass.nrows();
         let mut s = DMatrix::zeros(n, n);
         for j in joints {
@@ -139,9 +194,12 @@ pub(crate) fn step_bound(joints: &[ElasticJoint], mass: &DMatrix<f64>) -> (f64, 
             .unwrap_or(f64::INFINITY);
         let motor = joints
             .iter()
-            .map(|j| pick(j) / j.motor_inertia)
+            .map(|j| pick_motor(j) / j.motor_inertia)
             .fold(0.0, f64::max);
         2.0 * link.max(motor)
     };
-    (top(|j| j.stiffness).sqrt(), top(|j| j.damping))
+    (
+        top(|j| j.stiffness, ElasticJoint::motor_stiffness).sqrt(),
+        top(|j| j.damping, ElasticJoint::motor_damping),
+    )
 }

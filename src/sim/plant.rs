@@ -364,10 +364,17 @@ impl PlantSettings {
                 ("elasticity.stiffness", e.stiffness, false, "N·m/rad"),
                 ("elasticity.damping", e.damping, true, "N·m·s/rad"),
                 ("elasticity.motor_inertia", e.motor_inertia, false, "kg·m²"),
+                ("elasticity.torque_gain", e.torque_gain, true, ""),
+                ("elasticity.torque_damping", e.torque_damping, true, "s"),
             ] {
                 if !(x.is_finite() && (x > 0.0 || (zero_ok && x == 0.0))) {
                     let sign = if zero_ok { "≥ 0" } else { "> 0" };
-                    return at(field, j, format!("{x} {unit} must be finite and {sign}"));
+                    let x = format!("{x} {unit}");
+                    return at(
+                        field,
+                        j,
+                        format!("{} must be finite and {sign}", x.trim_end()),
+                    );
                 }
             }
         }
