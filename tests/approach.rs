@@ -802,6 +802,69 @@ fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo
     assert_eq!(at(96.0)["predicted"]["stable"].as_bool(), Some(false));
 }
 
+#[test]
+fn position_streaming_on_elastic_joints_needs_the_drives_torque_loops() {
+    // docs/stiff_contacts/polish_grid_servo_elastic.json (`polish_grid --
+    // --servo-elastic`, issue 31): the six servo cells on the elastic UR5e.
+    // With the drives' joint-torque loops every cell meets every bar and
+    // the analysed one is stable; with bare drives every cell at 10⁵ N/m
+    // and stiffer bounces (more than a third of the time out of contact)
+    // and the analysed one is unstable. Re-run: the 500 Hz servo on 10⁶ N/m,
+    // both drives, and the bare 125 Hz servo on 10⁵ N/m.
+    let root = common::root();
+    let text =
+        std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_servo_elastic.json"))
+            .unwrap();
+    let rows: Vec<serde_json::Value> = serde_json::from_str(&text).unwrap();
+    assert_eq!(rows.len(), 12);
+    let bare = |r: &serde_json::Value| r["bare"].as_bool().unwrap();
+    let k = |r: &serde_json::Value| r["cell"]["k"].as_f64().unwrap();
+    let rate = |r: &serde_json::Value| r["cell"]["rate"].as_f64().unwrap();
+    let out = |r: &serde_json::Value| r["figures"]["out_of_contact"].as_f64().unwrap();
+    for r in &rows {
+        if !bare(r) {
+            assert!(r["misses"].as_array().unwrap().is_empty(), "{}", r["cell"]);
+        } else if k(r) >= 1e5 {
+            assert!(out(r) > 0.33, "{}", r["cell"]);
+        }
+    }
+    // The analysed pair: the looped cell stable, the bare one not (its run
+    // never settles: no operating point to linearise about).
+    let analysed: Vec<_> = rows.iter().filter(|r| r["predicted"].is_object()).collect();
+    assert_eq!(analysed.len(), 2);
+    for r in analysed {
+        assert_eq!(
+            r["predicted"]["stable"].as_bool(),
+            Some(!bare(r)),
+            "{}",
+            r["cell"]
+        );
+        assert_eq!(r["predicted"]["run_settles"].as_bool(), Some(!bare(r)));
+    }
+    for row in rows.iter().filter(|r| {
+        (k(r) == 1e6 && rate(r) == 500.0) || (bare(r) && k(r) == 1e5 && rate(r) == 125.0)
+    }) {
+        let c = bars::ServoCell {
+            k: k(row),
+            rate: rate(row),
+            latency: row["cell"]["latency"].as_f64().unwrap(),
+        };
+        let f = bars::run_servo_elastic(&root, &c, bare(row)).unwrap();
+        let finite: Vec<&str> = COMPARED
+            .iter()
+            .copied()
+            .filter(|n| row["figures"][*n].is_f64())
+            .collect();
+        assert_as_committed(
+            &format!("{c:?}, bare {}", bare(row)),
+            &row["figures"],
+            &f,
+            &finite,
+        );
+        assert_eq!(f.misses(), committed_misses(row), "{c:?}");
+    }
+}
+
 /// A committed grid row's misses.
 fn committed_misses(row: &serde_json::Value) -> Vec<&str> {
     row["misses"]

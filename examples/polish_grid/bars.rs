@@ -241,6 +241,34 @@ pub fn run_servo(root: &Path, c: &ServoCell) -> Result<CellFigures, String> {
     measure(servo_scenario(root, c), "table", 0.1)
 }
 
+/// A servo cell on elastic joints: [`servo_scenario`] with
+/// `polish_ur5e_elastic.toml`'s `[plant.elasticity]` (its drives' torque
+/// loops, or `bare` drives without them) and its 50 µs step.
+pub fn servo_elastic_scenario(root: &Path, c: &ServoCell, bare: bool) -> Scenario {
+    let mut s = servo_scenario(root, c);
+    let elastic = elastic_scenario(
+        root,
+        &GridCell {
+            k: c.k,
+            mu: 0.3,
+            force: 10.0,
+            shift: 0.0,
+        },
+        bare,
+    );
+    let springs = elastic.get("plant.elasticity").expect("bundled springs");
+    s.set_value("plant.elasticity", springs)
+        .expect("the servo scenario takes springs");
+    let dt = elastic.get("sim.dt").expect("the elastic step");
+    s.set_value("sim.dt", dt).expect("a step");
+    s
+}
+
+/// [`run`] of [`servo_elastic_scenario`].
+pub fn run_servo_elastic(root: &Path, c: &ServoCell, bare: bool) -> Result<CellFigures, String> {
+    measure(servo_elastic_scenario(root, c, bare), "table", 0.1)
+}
+
 /// [`run`] with the approach, on a table whose friction sticks
 /// (`static_friction` = μ, `contact::stiction`).
 pub fn run_sticking(root: &Path, c: &GridCell) -> Result<CellFigures, String> {

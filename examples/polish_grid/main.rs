@@ -20,7 +20,9 @@
 //! `-- --elastic-bare` the same on bare drives, without their joint-torque
 //! loops (`polish_grid_elastic_bare.md|json`); with
 //! `-- --servo` the position-streaming cells of issue 31 and a latency
-//! sweep (`polish_grid_servo.md|json`).
+//! sweep (`polish_grid_servo.md|json`); with `-- --servo-elastic` the
+//! position-streaming cells on the elastic joints, with and without the
+//! drives' torque loops (`polish_grid_servo_elastic.md|json`).
 
 mod bars;
 
@@ -43,6 +45,9 @@ fn main() {
     }
     if std::env::args().any(|a| a == "--servo") {
         return servo(&root);
+    }
+    if std::env::args().any(|a| a == "--servo-elastic") {
+        return servo_elastic(&root);
     }
     let approach = !std::env::args().any(|a| a == "--without");
     let stiction = std::env::args().any(|a| a == "--stiction");
@@ -360,6 +365,77 @@ fn servo(root: &std::path::Path) {
 }
 
 /// The analysis's verdict and spectral radius as table cells.
+/// The position-streaming cells on elastic joints, the drives with and
+/// without their torque loops, the stiffest table's cells analysed
+/// (`polish_grid_servo_elastic.md|json`).
+fn servo_elastic(root: &std::path::Path) {
+    let cells: Vec<(bars::ServoCell, bool)> = bars::servo_grid()
+        .into_iter()
+        .flat_map(|c| [(c, false), (c, true)])
+        .collect();
+    let rows: Vec<_> = cells
+        .into_par_iter()
+        .map(|(c, bare)| {
+            let f =
+                bars::run_servo_elastic(root, &c, bare).unwrap_or_else(|e| panic!("{c:?}: {e}"));
+            let p = (c.k == 1e6 && c.rate == 500.0)
+                .then(|| bars::predict(&bars::servo_elastic_scenario(root, &c, bare)));
+            (c, bare, f, p)
+        })
+        .collect();
+    let out = root.join("docs/stiff_contacts");
+    let json: Vec<_> = rows
+        .iter()
+        .map(|(c, bare, f, p)| {
+            serde_json::json!({
+                "cell": c,
+                "bare": bare,
+                "figures": f,
+                "misses": f.misses(),
+                "predicted": p.as_ref().and_then(|p| p.as_ref().ok()),
+                "analysis_error": p.as_ref().and_then(|p| p.as_ref().err()),
+            })
+        })
+        .collect();
+    std::fs::write(
+        out.join("polish_grid_servo_elastic.json"),
+        serde_json::to_string_pretty(&json).unwrap(),
+    )
+    .unwrap();
+    let pass = |b: bool| {
+        rows.iter()
+            .filter(|(_, bare, f, _)| *bare == b && f.misses().is_empty())
+            .count()
+    };
+    let mut md = format!(
+        "# Position-streaming cells on elastic joints (issue 31)\n\n\
+         Written by `cargo run --release --example polish_grid -- --servo-elastic`: the cells of \
+         `polish_grid_servo.md` (`polish_ur5e_servo.toml` as committed, the table's stiffness and \
+         damping and the servo's rate and latency changed; μ = 0.3, 1/α = 10 N, its 12 s) on the \
+         UR5e with `polish_ur5e_elastic.toml`'s joint springs and its 50 µs step: the drives with \
+         their joint-torque loops, and bare. The servo's torque is the motors'. The bars are \
+         `polish_grid.md`'s; the 500 Hz cells on 10⁶ N/m get the sampled-loop analysis. \
+         **With the drives' loops {} of 6 cells meet every bar; with bare drives {} of 6.**\n\n\
+         | k (N/m) | servo | drives | passes | last half | out | touch peak | later peak | chatter | completion | misses | predicted | radius |\n\
+         | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n",
+        pass(false),
+        pass(true)
+    );
+    for (c, bare, f, p) in &rows {
+        let (verdict, radius) = p.as_ref().map_or((String::new(), String::new()), verdict);
+        md += &format!(
+            "| {:.0e} | {} Hz, {} ms | {} | {} | {verdict} | {radius} |\n",
+            c.k,
+            c.rate,
+            c.latency * 1e3,
+            if *bare { "bare" } else { "torque loops" },
+            f.columns()
+        );
+    }
+    std::fs::write(out.join("polish_grid_servo_elastic.md"), md).unwrap();
+    println!("loops {}/6, bare {}/6", pass(false), pass(true));
+}
+
 fn verdict(p: &Result<bars::Predicted, String>) -> (String, String) {
     match p {
         Ok(p) => (
