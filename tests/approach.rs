@@ -767,9 +767,7 @@ fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo
     // and fail from 192 ms, the sampled analysis calls 64 ms stable and
     // 96 ms unstable (a margin on the safe side of the simulated one).
     let root = common::root();
-    let text =
-        std::fs::read_to_string(root.join("docs/stiff_contacts/polish_grid_servo.json")).unwrap();
-    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let json = servo_grid_json();
     let cells = json["cells"].as_array().unwrap();
     assert_eq!(cells.len(), 6);
     let servo_cell = |r: &serde_json::Value| bars::ServoCell {
@@ -777,13 +775,7 @@ fn the_position_streaming_cells_meet_every_bar_on_stiff_tables_with_either_servo
         rate: r["cell"]["rate"].as_f64().unwrap(),
         latency: r["cell"]["latency"].as_f64().unwrap(),
     };
-    let sweep = json["sweep"].as_array().unwrap();
-    let at = |ms: f64| {
-        sweep
-            .iter()
-            .find(|r| (r["cell"]["latency"].as_f64().unwrap() - ms * 1e-3).abs() < 1e-9)
-            .unwrap()
-    };
+    let at = |ms: f64| sweep_row(&json, ms);
     let first_failing = at(192.0);
     for row in cells.iter().chain([first_failing]) {
         let c = servo_cell(row);
@@ -863,6 +855,68 @@ fn position_streaming_on_elastic_joints_needs_the_drives_torque_loops() {
         );
         assert_eq!(f.misses(), committed_misses(row), "{c:?}");
     }
+}
+
+#[test]
+fn a_servo_cells_latency_margin_lies_between_the_committed_analyses_that_bracket_it() {
+    // The sampled analysis's own latency search on a position-streaming
+    // cell (the servo's latency raised, each latency analysed from a run of
+    // its own). polish_grid_servo.json's full analyses of the 500 Hz servo
+    // on 10⁶ N/m call 64 ms stable and 96 ms unstable; from 84 ms, with the
+    // search capped at 96 ms, the margin must fall in between: above 84 ms
+    // would contradict the unstable 96 ms, none found likewise.
+    use delayref::analysis::sampled::{analyze, SampledOptions};
+    let root = common::root();
+    let json = servo_grid_json();
+    let stable_at = |ms: f64| {
+        sweep_row(&json, ms)["predicted"]["stable"]
+            .as_bool()
+            .unwrap()
+    };
+    assert!(stable_at(64.0) && !stable_at(96.0));
+    let c = bars::ServoCell {
+        k: 1e6,
+        rate: 500.0,
+        latency: 0.084,
+    };
+    let cell = bars::servo_scenario(&root, &c).build().unwrap();
+    let period = cell.simulator().control_period();
+    let options = SampledOptions {
+        latency_cap: 6,
+        ..SampledOptions::default()
+    };
+    let r = analyze(&cell, &options).unwrap();
+    let m = r.latency_margin.expect("a servo cell's margin");
+    assert_eq!(m.cap, 6);
+    let d = m
+        .periods
+        .expect("unstable by 96 ms, as the committed analysis");
+    let total = c.latency + d as f64 * period;
+    assert!(
+        d == 0 || r.stable,
+        "a margin above zero only for a stable cell"
+    );
+    assert!(
+        total > 0.064 && total <= 0.096 + 1e-12,
+        "the margin's latency {total} s outside (64, 96] ms"
+    );
+    assert!(m.spectral_radius >= 1.0, "{m:?}");
+}
+
+/// docs/stiff_contacts/polish_grid_servo.json.
+fn servo_grid_json() -> serde_json::Value {
+    let path = common::root().join("docs/stiff_contacts/polish_grid_servo.json");
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+/// The latency sweep's row at `ms` milliseconds.
+fn sweep_row(json: &serde_json::Value, ms: f64) -> &serde_json::Value {
+    json["sweep"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| (r["cell"]["latency"].as_f64().unwrap() - ms * 1e-3).abs() < 1e-9)
+        .unwrap()
 }
 
 /// A committed grid row's misses.

@@ -100,7 +100,8 @@ fn radius_with_latency(
     Ok(linearize(map, &guess)?.map(|l| l.radius))
 }
 
-/// The latency margin (module docs); None for a servo cell.
+/// The latency margin (module docs); None for a servo cell, whose margin
+/// is [`servo_latency_margin`].
 pub(super) fn latency_margin(
     map: &mut TickMap,
     lin: &Linearized,
@@ -113,29 +114,52 @@ pub(super) fn latency_margin(
     let base = map.base().clone();
     let nx = base.simulator().state_len();
     let w: Vec<f64> = lin.w[..nx].to_vec();
-    // The plant refuses a latency past MAX_LATENCY.
-    let room = (crate::sim::MAX_LATENCY - base.simulator().plant().torque_latency) / period;
-    let cap = options
+    let cap = latency_cap(base.simulator().plant().torque_latency, period, options);
+    let result = search(cap, period, (lin.radius < 1.0, lin.radius), |d| {
+        let r = radius_with_latency(map, &base, &w, d)?.unwrap_or(f64::INFINITY);
+        Ok((r < 1.0, r))
+    });
+    *map.base_mut() = base;
+    map.refresh();
+    Ok(Some(result?))
+}
+
+/// The largest latency tried, control periods: the option's cap, within
+/// what the plant accepts (it refuses a latency past MAX_LATENCY) beyond
+/// the `latency` it has, and at least 1.
+fn latency_cap(latency: f64, period: f64, options: &SampledOptions) -> usize {
+    let room = (crate::sim::MAX_LATENCY - latency) / period;
+    options
         .latency_cap
         .min(room.max(0.0).floor() as usize)
-        .max(1);
+        .max(1)
+}
+
+/// The margin's search: `trial(d)` gives whether the loop is stable with
+/// `d` periods added and its largest `|z|`; `own` is the cell's as
+/// configured. Doubling, then bisection between the last stable and the
+/// first unstable, up to `cap`.
+fn search(
+    cap: usize,
+    period: f64,
+    own: (bool, f64),
+    mut trial: impl FnMut(usize) -> Result<(bool, f64), SampledError>,
+) -> Result<LatencyMargin, SampledError> {
     let margin = |d: Option<usize>, r: f64| LatencyMargin {
         periods: d,
         seconds: d.map(|d| d as f64 * period),
         cap,
         spectral_radius: r,
     };
-    if lin.radius >= 1.0 {
-        return Ok(Some(margin(Some(0), lin.radius)));
+    if !own.0 {
+        return Ok(margin(Some(0), own.1));
     }
-    // Doubling, then bisection between the last stable and the first unstable.
     let (mut stable, mut unstable) = (0usize, None);
+    let (mut r_unstable, mut r_cap) = (f64::NAN, own.1);
     let mut d = 1;
-    let mut r_unstable = f64::NAN;
-    let mut r_cap = lin.radius;
     while d <= cap {
-        let r = radius_with_latency(map, &base, &w, d)?.unwrap_or(f64::INFINITY);
-        if r >= 1.0 {
+        let (ok, r) = trial(d)?;
+        if !ok {
             unstable = Some(d);
             r_unstable = r;
             break;
@@ -147,23 +171,56 @@ pub(super) fn latency_margin(
         }
         d = (2 * d).min(cap);
     }
-    let result = match unstable {
-        None => margin(None, r_cap),
-        Some(mut u) => {
-            while u - stable > 1 {
-                let mid = (u + stable) / 2;
-                let r = radius_with_latency(map, &base, &w, mid)?.unwrap_or(f64::INFINITY);
-                if r >= 1.0 {
-                    u = mid;
-                    r_unstable = r;
-                } else {
-                    stable = mid;
-                }
-            }
-            margin(Some(u), r_unstable)
-        }
+    let Some(mut u) = unstable else {
+        return Ok(margin(None, r_cap));
     };
-    *map.base_mut() = base;
-    map.refresh();
-    Ok(Some(result))
+    while u - stable > 1 {
+        let mid = (u + stable) / 2;
+        let (ok, r) = trial(mid)?;
+        if ok {
+            stable = mid;
+        } else {
+            u = mid;
+            r_unstable = r;
+        }
+    }
+    Ok(margin(Some(u), r_unstable))
+}
+
+/// A position-streaming cell's latency margin (module docs of
+/// [`super`]): the cell analysed again, without its bounds, with the
+/// servo's latency raised by whole control periods; `stable` and `radius`
+/// are the cell's own verdict and largest `|z|`. Returns the margin and
+/// the map evaluations it made.
+pub(super) fn servo_latency_margin(
+    cell: &Cell,
+    options: &SampledOptions,
+    stable: bool,
+    radius: f64,
+) -> Result<(LatencyMargin, u64), SampledError> {
+    let period = cell.simulator().control_period();
+    let latency = cell.simulator().plant().servo.map_or(0.0, |s| s.latency);
+    let cap = latency_cap(latency, period, options);
+    let mut evaluations = 0;
+    // An error of the analysis (a budget) is the caller's; no fixed point
+    // is unstable.
+    let result = search(cap, period, (stable, radius), |d| {
+        let mut c = cell.clone();
+        let mut plant = c.simulator().plant().clone();
+        if let Some(s) = plant.servo.as_mut() {
+            s.latency += d as f64 * period;
+        }
+        c.simulator_mut().set_plant(plant)?;
+        let o = SampledOptions {
+            budget: options.budget.saturating_sub(evaluations),
+            ..*options
+        };
+        let r = super::analyze_with(&c, &o, false)?;
+        evaluations += r.evaluations;
+        Ok((
+            r.stable,
+            r.decided().spectral_radius.unwrap_or(f64::INFINITY),
+        ))
+    })?;
+    Ok((result, evaluations))
 }

@@ -82,10 +82,13 @@
 //! [`SampledOptions::scan_points`] from α/100 to 100 α, and the first
 //! crossing of `|z|_max = 1` is bisected to [`SampledOptions::tolerance`].
 //! The latency margin is the smallest whole number of control periods of
-//! actuator latency, added to the plant's, at which `|z|_max ≥ 1`
-//! (doubling, then bisection, up to [`SampledOptions::latency_cap`]); a
-//! position-streaming cell's servo latency is the plant's, and its margin
-//! is not computed.
+//! latency, added to the plant's, at which `|z|_max ≥ 1` (doubling, then
+//! bisection, up to [`SampledOptions::latency_cap`]): the actuators'
+//! latency, the fixed point continued along it; for a position-streaming
+//! cell the servo's (`plant.servo.latency`, the targets' way to the servo),
+//! each latency tried analysed from a run of its own (the servo's line and
+//! smoothing filter do not continue from the last fixed point), so that
+//! the margin costs a dozen analyses.
 //!
 //! Every map evaluation counts against [`SampledOptions::budget`], so no
 //! input makes the analysis run unbounded ([`SampledError::Budget`]).
@@ -119,7 +122,7 @@ use serde::Serialize;
 use crate::analysis::stability::{first_alpha, rigid_contact_gains, RigidContactGain};
 use crate::analysis::trace::TraceStats;
 use crate::cell::{Cell, CellError};
-use bound::{alpha_bound, latency_margin};
+use bound::{alpha_bound, latency_margin, servo_latency_margin};
 use fixed::{map_at, robust_fixed_point, total_rate, Linearized};
 use operating::Run;
 
@@ -221,8 +224,8 @@ pub struct OperatingPoint {
 /// The latency margin.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct LatencyMargin {
-    /// The least added actuator latency at which `|z|_max ≥ 1`, control
-    /// periods (None: stable up to [`SampledOptions::latency_cap`]; 0:
+    /// The least added latency (the actuators', or a servo's) at which
+    /// `|z|_max ≥ 1`, control periods (None: stable up to [`SampledOptions::latency_cap`]; 0:
     /// unstable as configured).
     pub periods: Option<usize>,
     /// The same in seconds.
@@ -327,6 +330,17 @@ fn first_alpha_of(cell: &Cell) -> Result<f64, SampledError> {
 
 /// The whole sampled analysis of a cell (module docs). The cell is not changed.
 pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, SampledError> {
+    analyze_with(cell, options, true)
+}
+
+/// [`analyze`], with the α bound and the latency margin only when
+/// `bounds` (a servo cell's margin analyses the cell again at each latency
+/// it tries, without them).
+fn analyze_with(
+    cell: &Cell,
+    options: &SampledOptions,
+    bounds: bool,
+) -> Result<SampledReport, SampledError> {
     let alpha0 = first_alpha_of(cell)?;
     let run = Run::simulate(cell, alpha0)?;
     let period = cell.simulator().control_period();
@@ -340,7 +354,7 @@ pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, S
             budget: options.budget.saturating_sub(evaluations),
             ..*options
         };
-        let (p, n) = analyze_point(&run, i, kind, alpha0, (lo, hi), &remaining)?;
+        let (p, n) = analyze_point(&run, i, kind, alpha0, (lo, hi), &remaining, bounds)?;
         evaluations += n;
         points.push(p);
     }
@@ -352,18 +366,35 @@ pub fn analyze(cell: &Cell, options: &SampledOptions) -> Result<SampledReport, S
         .iter()
         .filter_map(|p| p.alpha_max)
         .min_by(f64::total_cmp);
-    let latency_margin = points
-        .iter()
-        .filter_map(|p| p.latency_margin)
-        .min_by_key(|m| m.periods.unwrap_or(usize::MAX));
     let fixed = points.iter().all(|p| p.operating_point.is_some());
+    let stable = fixed && points.iter().all(|p| p.stable);
+    let latency_margin = if !bounds {
+        None
+    } else if cell.simulator().plant().servo.is_some() {
+        let radius = points
+            .iter()
+            .filter_map(|p| p.spectral_radius)
+            .fold(0.0, f64::max);
+        let remaining = SampledOptions {
+            budget: options.budget.saturating_sub(evaluations),
+            ..*options
+        };
+        let (margin, n) = servo_latency_margin(cell, &remaining, stable, radius)?;
+        evaluations += n;
+        Some(margin)
+    } else {
+        points
+            .iter()
+            .filter_map(|p| p.latency_margin)
+            .min_by_key(|m| m.periods.unwrap_or(usize::MAX))
+    };
     let run_settles = run.stats.is_some_and(|s| s.settles()) && run.failure.is_none();
     Ok(SampledReport {
         analysis: "sampled",
         period,
         alpha: alpha0,
         alpha_range: [lo, hi],
-        stable: fixed && points.iter().all(|p| p.stable),
+        stable,
         alpha_max,
         margin: alpha_max.map(|a| a / alpha0),
         latency_margin,
@@ -390,6 +421,7 @@ fn analyze_point(
     alpha0: f64,
     (lo, hi): (f64, f64),
     options: &SampledOptions,
+    bounds: bool,
 ) -> Result<(PointReport, u64), SampledError> {
     let (mut map, guess) = map_at(run, i, kind, options)?;
     let mut report = PointReport {
@@ -415,10 +447,12 @@ fn analyze_point(
     report.spectral_radius = Some(lin.radius);
     report.stable = lin.radius < 1.0;
     report.rigid_contact_gains = rigid_gains(&mut map, &lin.w).unwrap_or_default();
-    let (alpha_max, curve) = alpha_bound(&mut map, &lin, alpha0, (lo, hi), options)?;
-    report.alpha_max = alpha_max;
-    report.curve = curve;
-    report.latency_margin = latency_margin(&mut map, &lin, options)?;
+    if bounds {
+        let (alpha_max, curve) = alpha_bound(&mut map, &lin, alpha0, (lo, hi), options)?;
+        report.alpha_max = alpha_max;
+        report.curve = curve;
+        report.latency_margin = latency_margin(&mut map, &lin, options)?;
+    }
     report.multipliers = lin.multipliers;
     Ok((report, map.evaluations()))
 }

@@ -136,7 +136,7 @@ fn text(r: &SampledReport, out: &mut dyn Write) -> Result<(), CliError> {
     if let Some(l) = &r.latency_margin {
         match l.periods {
             Some(0) => writeln!(out, "latency margin: none (unstable as configured)")?,
-            Some(d) => writeln!(out, "latency margin: unstable with {d} control periods ({:.1} ms) of actuator latency added (|z| = {:.4} there)", l.seconds.unwrap_or(f64::NAN) * 1e3, l.spectral_radius)?,
+            Some(d) => writeln!(out, "latency margin: unstable with {d} control periods ({:.1} ms) of latency added (the actuators', or a position-streaming arm's servo's; |z| = {:.4} there)", l.seconds.unwrap_or(f64::NAN) * 1e3, l.spectral_radius)?,
             None => writeln!(out, "latency margin: stable up to {} control periods of added latency (the cap; |z| = {:.4} there)", l.cap, l.spectral_radius)?,
         }
     }
