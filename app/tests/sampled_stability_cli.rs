@@ -50,6 +50,16 @@ fn the_command_line_defaults_to_the_sampled_analysis_and_names_each() {
         "{fc}"
     );
     assert_eq!(approach["settings"]["stiffness_bound"].as_f64(), Some(3e6));
+    // --latency-cap bounds the margin's search: capped at one period, the
+    // cell is reported stable up to it when its margin is longer.
+    let margin = saved["latency_margin"]["periods"].as_u64().unwrap();
+    let capped = run(&["stability", path, "--latency-cap", "1"]);
+    let want = if margin > 1 {
+        "latency margin: stable up to 1 control periods"
+    } else {
+        "latency margin: unstable with 1 control periods"
+    };
+    assert!(capped.contains(want), "margin {margin}: {capped}");
     let continuous = run(&["stability", path, "--continuous"]);
     assert!(
         continuous.starts_with("approach: the band")

@@ -47,6 +47,12 @@ pub struct StabilityArgs {
     /// and runs at 0.9× and 1.1× α_max.
     #[arg(long, conflicts_with = "continuous")]
     pub verify: bool,
+    /// The largest latency the latency margin's search adds, control
+    /// periods (default `SampledOptions::latency_cap`'s; at least 1 is
+    /// tried): the actuators' latency, or a position-streaming arm's
+    /// servo's.
+    #[arg(long, value_name = "N", conflicts_with = "continuous")]
+    pub latency_cap: Option<usize>,
 }
 
 pub(super) fn run(args: &StabilityArgs, out: &mut dyn Write) -> Result<(), CliError> {

@@ -39,11 +39,14 @@ pub(super) fn run(
     range: Option<(f64, f64)>,
     out: &mut dyn Write,
 ) -> Result<(), CliError> {
-    let opts = SampledOptions {
+    let mut opts = SampledOptions {
         alpha_range: range,
         at: args.at,
         ..SampledOptions::default()
     };
+    if let Some(cap) = args.latency_cap {
+        opts.latency_cap = cap;
+    }
     let analysis = |source| CliError::Sampled {
         scenario: args.scenario.clone(),
         source,
