@@ -164,16 +164,6 @@ pub fn elastic_grid() -> Vec<GridCell> {
     grid().into_iter().filter(|c| c.shift == 0.0).collect()
 }
 
-/// The elastic UR5e's joints, whose drives [`elastic_scenario`] strips.
-pub const UR5E_JOINTS: [&str; 6] = [
-    "shoulder_pan_joint",
-    "shoulder_lift_joint",
-    "elbow_joint",
-    "wrist_1_joint",
-    "wrist_2_joint",
-    "wrist_3_joint",
-];
-
 /// `polish_ur5e_elastic.toml` on cell `c`: as committed (drives with their
 /// joint-torque loops), or with `bare` drives (no torque loop, `k_τ = d_τ
 /// = 0`) and the force loop at half its rate, 4.5 s⁻¹, which is what bare
@@ -181,7 +171,15 @@ pub const UR5E_JOINTS: [&str; 6] = [
 pub fn elastic_scenario(root: &Path, c: &GridCell, bare: bool) -> Scenario {
     let mut s = scenario_of(root, "polish_ur5e_elastic", c, true);
     if bare {
-        for j in UR5E_JOINTS {
+        // Every joint the scenario's `[plant.elasticity]` names.
+        let springs = s.get("plant.elasticity").expect("bundled springs");
+        let joints: Vec<String> = springs
+            .as_table()
+            .expect("a table by joint")
+            .keys()
+            .cloned()
+            .collect();
+        for j in joints {
             for field in ["torque_gain", "torque_damping"] {
                 s.set(&format!("plant.elasticity.{j}.{field}"), "0")
                     .expect("a bundled joint");
