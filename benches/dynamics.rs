@@ -88,9 +88,10 @@ fn bench(c: &mut Criterion) {
                 jac[(0, 0)]
             })
         });
-        // One momentum-observer sample while moving (one pass of
-        // `dynamics::momentum_terms`: M q̇, Cᵀ q̇ and g) and the contact
-        // force at the end frame (a point Jacobian and a 6 × 6 solve).
+        // One momentum-observer sample while moving, on its own (one RNEA
+        // pass for `M Δq̇/dt + h`; with an inner loop's M and h it needs
+        // none) and the contact force at the end frame (a point Jacobian
+        // and a 6 × 6 solve).
         let friction = delayref::force_estimate::ObserverFriction::default();
         let mut observer =
             delayref::force_estimate::MomentumObserver::new(&model, 50.0, 1e-3, friction).unwrap();

@@ -7,12 +7,18 @@
 //! With the generalized momentum `p = M(q) q̇`, the rigid arm obeys
 //! `ṗ = τ + β(q, q̇) + τ_ext` with `β = Cᵀ(q, q̇) q̇ − g(q) − τ_f(q̇)`: `τ` the
 //! measured joint torque, `τ_f` the friction between where it is measured
-//! and the link ([`ObserverFriction`]). Each sample `k`, `dt` apart:
+//! and the link ([`ObserverFriction`]). The observer `r = K (p − p̂)`,
+//! `p̂̇ = τ + β + r`, is the first-order lag `ṙ = K (τ_ext − r)`.
+//!
+//! In discrete time the momentum's increment splits as
+//! `p_k − p_{k−1} = M_k (q̇_k − q̇_{k−1}) + (M_k − M_{k−1}) q̇_{k−1}`, and with
+//! `Cᵀ q̇ = Ṁ q̇ − C q̇` (`Ṁ = C + Cᵀ`) the second part is the discrete
+//! `∫ Ṁ q̇ dt` inside `∫ β dt`: the two cancel, and what is left needs only
+//! `M` and `h = C q̇ + g` at the sample. Each sample `k`, `dt` apart:
 //!
 //! ```text
-//! p_k = M(q_k) q̇_k
-//! p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}),    p̂_0 = p_0
-//! r_k = K (p_k − p̂_k)                             (so r_0 = 0)
+//! u_k = M(q_k) (q̇_k − q̇_{k−1}) / dt + h(q_k, q̇_k)    (inverse dynamics, q̈ by the difference)
+//! r_k = r_{k−1} + K dt (u_k + τ_f(q̇_k) − τ_k − r_{k−1}),    r_0 = 0
 //! ```
 //!
 //! with `τ_k` the torque measured at sample `k`, taken as the torque
@@ -23,17 +29,23 @@
 //! tick late on every torque change, and a 37 N step of the paper's PD
 //! would read as a `K dt × 37` N external force.
 //!
-//! The residual `r` estimates `τ_ext` without `q̈`. For a constant `τ_ext`
-//! from sample 0 on, and a model and plant for which `p_k − p_{k−1}` is
-//! exactly `dt (τ + β + τ_ext)` (a constant-torque free mass), it is
-//! `r_k = (1 − (1 − K dt)^k) τ_ext`: a first-order lag of bandwidth `K`
-//! (rad/s) in discrete time, stable for `0 < K dt < 2`
-//! (`tests/force_estimate.rs` checks the form to 1e-9).
+//! The velocity's difference is never divided by `dt` alone: it enters
+//! `r` as `K M (q̇_k − q̇_{k−1})`, so a velocity error `δ` moves `r` by
+//! `K M δ`, as in the momentum form `K (M q̇ − p̂)`; no `q̈` is measured.
+//! It is the momentum observer written as a first-order filter of the
+//! inverse dynamics' residual, sampled so that it needs nothing the inner
+//! loop has not computed: an operational-space or
+//! computed-torque loop leaves `M` and `h` at the measured state
+//! ([`crate::control::InnerLoop::prepare`]), and
+//! [`MomentumObserver::update_from_dynamics`] takes them; without them,
+//! [`MomentumObserver::update`] gets `u_k` from one RNEA pass.
 //!
-//! `p`, `Cᵀ q̇` and `g` come from one O(n) pass ([`dynamics::momentum_terms`]:
-//! the subtrees' spatial momenta, `(Cᵀ q̇)ᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`, and
-//! gravity's wrenches in the same sweeps), exact, with no difference
-//! quotient; the contact force's Jacobian uses that pass's placements.
+//! For a constant `τ_ext` from sample 0 on, and a plant for which
+//! `M (q̇_k − q̇_{k−1}) = dt (τ_k − h + τ_ext)` exactly (a constant-torque
+//! free mass), `r_k = (1 − (1 − K dt)^k) τ_ext`: a first-order lag of
+//! bandwidth `K` (rad/s) in discrete time, stable for `0 < K dt < 2`
+//! (`tests/force_estimate.rs` checks the form to 1e-9). Held still, `r`
+//! settles on `g(q) − τ`, the external torque, exactly.
 //!
 //! # The contact force
 //!
@@ -205,18 +217,16 @@ pub struct MomentumObserver {
     gain: f64,
     dt: f64,
     friction: ObserverFriction,
+    /// Its own dynamics, for [`update`](Self::update)'s RNEA pass.
     data: Data,
-    /// `p̂`, the integrated momentum.
-    estimate: DVector<f64>,
     /// `r`, the external-torque estimate.
     residual: DVector<f64>,
-    /// `β` of the last sample (the next `p̂` step's).
-    drive: DVector<f64>,
-    /// `p_k`, and scratch for the displaced configurations.
-    momentum: DVector<f64>,
-    /// `Cᵀ q̇` of the last sample.
-    coriolis: DVector<f64>,
-    /// `q` of the last sample, at which `data`'s placements are.
+    /// `q̇` of the last sample.
+    last_velocity: DVector<f64>,
+    /// `u_k`, and the difference of the velocities before it.
+    inverse_dynamics: DVector<f64>,
+    acceleration: DVector<f64>,
+    /// `q` of the last sample, if `data`'s placements are at it.
     placed_at: DVector<f64>,
     jacobian: Matrix6xX<f64>,
     started: bool,
@@ -245,11 +255,10 @@ impl MomentumObserver {
             dt,
             friction,
             data: Data::new(model),
-            estimate: DVector::zeros(nv),
             residual: DVector::zeros(nv),
-            drive: DVector::zeros(nv),
-            momentum: DVector::zeros(nv),
-            coriolis: DVector::zeros(nv),
+            last_velocity: DVector::zeros(nv),
+            inverse_dynamics: DVector::zeros(nv),
+            acceleration: DVector::zeros(nv),
             placed_at: DVector::from_element(nv, f64::NAN),
             jacobian: Matrix6xX::zeros(nv),
             started: false,
@@ -262,7 +271,7 @@ impl MomentumObserver {
     }
 
     /// Forgets the past: the next [`update`](Self::update) starts the
-    /// observer (`p̂_0 = p_0`, `r_0 = 0`).
+    /// observer (`r_0 = 0`).
     pub fn reset(&mut self) {
         self.started = false;
         self.residual.fill(0.0);
@@ -276,7 +285,9 @@ impl MomentumObserver {
     /// Takes sample `k`: the joint positions `q` and velocities `v` at that
     /// instant and the measured torques `tau` (joint order), taken as the
     /// torque applied since the last sample (ignored at the first);
-    /// returns `r_k`.
+    /// returns `r_k`. `u_k` comes from one RNEA pass in the observer's own
+    /// `Data`, which leaves its placements at `q` for
+    /// [`contact_force`](Self::contact_force).
     pub fn update(
         &mut self,
         model: &Model,
@@ -285,55 +296,77 @@ impl MomentumObserver {
         tau: &[f64],
     ) -> Result<&DVector<f64>, ObserverError> {
         let nv = model.nv();
-        for (what, x) in [("q", q), ("v", v), ("tau", tau)] {
-            if x.len() != nv {
-                return Err(ObserverError::Length {
-                    what,
-                    got: x.len(),
-                    expected: nv,
-                });
+        check_input(nv, [("q", q), ("v", v), ("tau", tau)])?;
+        if self.start(v) {
+            for ((a, vk), vl) in self.acceleration.iter_mut().zip(v).zip(&self.last_velocity) {
+                *a = (vk - vl) / self.dt;
             }
-            if let Some((joint, &value)) = x.iter().enumerate().find(|(_, x)| !x.is_finite()) {
-                return Err(ObserverError::NotFinite { what, joint, value });
-            }
-        }
-        // p_k = M(q_k) q̇_k, and Cᵀ q̇ and g for this sample's β, in one
-        // pass that leaves the placements at q_k.
-        dynamics::momentum_terms(
-            model,
-            &mut self.data,
-            q,
-            v,
-            self.momentum.as_mut_slice(),
-            self.coriolis.as_mut_slice(),
-        )?;
-        self.placed_at.copy_from_slice(q);
-        if self.started {
-            // p̂_k = p̂_{k−1} + dt (τ_k + β_{k−1} + r_{k−1}).
-            self.estimate.axpy(self.dt, &self.drive, 1.0);
-            self.estimate.axpy(self.dt, &self.residual, 1.0);
-            for (e, t) in self.estimate.iter_mut().zip(tau) {
-                *e += self.dt * t;
-            }
+            let u = dynamics::rnea(model, &mut self.data, q, v, self.acceleration.as_slice())?;
+            self.inverse_dynamics.copy_from(u);
+            self.filter(v, tau);
         } else {
-            self.estimate.copy_from(&self.momentum);
-            self.started = true;
+            dynamics::forward_kinematics(model, &mut self.data, q)?;
         }
-        self.residual.copy_from(&self.momentum);
-        self.residual -= &self.estimate;
-        self.residual *= self.gain;
-        self.beta(v);
+        self.placed_at.copy_from_slice(q);
         Ok(&self.residual)
     }
 
-    /// `drive ← β(q, q̇) = Cᵀ q̇ − g(q) − τ_f(q̇)`, with `Cᵀ q̇` and `g`
-    /// from this sample's [`dynamics::momentum_terms`].
-    fn beta(&mut self, v: &[f64]) {
-        self.drive.copy_from(&self.coriolis);
-        self.drive -= self.data.g();
-        for (j, d) in self.drive.iter_mut().enumerate() {
-            *d -= self.friction.torque(j, v[j]);
+    /// Takes sample `k` as [`update`](Self::update) does, from the mass
+    /// matrix `mass` = `M(q_k)` and the bias `bias` = `h(q_k, q̇_k)` that the
+    /// caller has computed at the sample (an inner loop's
+    /// [`prepare`](crate::control::InnerLoop::prepare)): no dynamics of its
+    /// own. The contact force then needs placements at `q_k`
+    /// ([`contact_force_in`](Self::contact_force_in)).
+    pub fn update_from_dynamics(
+        &mut self,
+        mass: &nalgebra::DMatrix<f64>,
+        bias: &DVector<f64>,
+        v: &[f64],
+        tau: &[f64],
+    ) -> Result<&DVector<f64>, ObserverError> {
+        let nv = self.residual.len();
+        check_input(nv, [("v", v), ("tau", tau), ("bias", bias.as_slice())])?;
+        if mass.nrows() != nv || mass.ncols() != nv {
+            return Err(ObserverError::Length {
+                what: "mass",
+                got: mass.nrows() * mass.ncols(),
+                expected: nv * nv,
+            });
         }
+        if self.start(v) {
+            for ((a, vk), vl) in self.acceleration.iter_mut().zip(v).zip(&self.last_velocity) {
+                *a = vk - vl;
+            }
+            self.inverse_dynamics
+                .gemv(1.0 / self.dt, mass, &self.acceleration, 0.0);
+            self.inverse_dynamics += bias;
+            self.filter(v, tau);
+        }
+        self.placed_at.fill(f64::NAN);
+        Ok(&self.residual)
+    }
+
+    /// `false` at the first sample (which only starts the observer: `r_0 =
+    /// 0`, `q̇_0` kept); `true` after it, with `q̇_{k−1}` still kept.
+    fn start(&mut self, v: &[f64]) -> bool {
+        if self.started {
+            return true;
+        }
+        self.residual.fill(0.0);
+        self.last_velocity.copy_from_slice(v);
+        self.started = true;
+        false
+    }
+
+    /// `r_k = r_{k−1} + K dt (u_k + τ_f(q̇_k) − τ_k − r_{k−1})`, and `q̇_k`
+    /// kept for the next sample.
+    fn filter(&mut self, v: &[f64], tau: &[f64]) {
+        let step = self.gain * self.dt;
+        for (j, r) in self.residual.iter_mut().enumerate() {
+            let u = self.inverse_dynamics[j] + self.friction.torque(j, v[j]);
+            *r += step * (u - tau[j] - *r);
+        }
+        self.last_velocity.copy_from_slice(v);
     }
 
     /// The force (world, N) at `point` of `frame` (in the frame's
@@ -356,17 +389,22 @@ impl MomentumObserver {
             self.placed_at.copy_from_slice(q);
         }
         dynamics::point_jacobian(model, &self.data, frame, point, &mut self.jacobian)?;
-        // J Jᵀ + λ² I and J r, column by column (a transposed view would
-        // be copied).
-        let mut a = Matrix6::identity() * (lambda * lambda);
-        let mut b = Vector6::zeros();
-        for (c, r) in self.jacobian.column_iter().zip(self.residual.iter()) {
-            let jc = Vector6::from_column_slice(c.as_slice());
-            a += jc * jc.transpose();
-            b += jc * *r;
-        }
-        let w = a.cholesky().map_or_else(Vector6::zeros, |c| c.solve(&b));
-        Ok(Vector3::new(w[0], w[1], w[2]))
+        Ok(damped_force(&self.jacobian, &self.residual, lambda))
+    }
+
+    /// [`contact_force`](Self::contact_force) with the point's Jacobian
+    /// from `placed`, a `Data` whose placements are at the last sample's
+    /// `q` (the inner loop's, after [`update_from_dynamics`](Self::update_from_dynamics)).
+    pub fn contact_force_in(
+        &mut self,
+        model: &Model,
+        placed: &Data,
+        frame: FrameId,
+        point: &Vector3<f64>,
+        lambda: f64,
+    ) -> Result<Vector3<f64>, ObserverError> {
+        dynamics::point_jacobian(model, placed, frame, point, &mut self.jacobian)?;
+        Ok(damped_force(&self.jacobian, &self.residual, lambda))
     }
 
     /// The placement (world) of `frame` at the joint positions of the last
@@ -380,16 +418,51 @@ impl MomentumObserver {
         Ok(dynamics::frame_placement(model, &self.data, frame)?)
     }
 
-    /// The states one sample carries to the next (`p̂`, `β` and `r`), for the sampled-loop analysis
+    /// The states one sample carries to the next (`r` and `q̇_{k−1}`), for
+    /// the sampled-loop analysis
     /// ([`crate::sim::Simulator::visit_tick_state`]).
     pub fn visit_state(&mut self, f: &mut dyn FnMut(&mut f64)) {
         for x in self
-            .estimate
+            .residual
             .iter_mut()
-            .chain(self.drive.iter_mut())
-            .chain(self.residual.iter_mut())
+            .chain(self.last_velocity.iter_mut())
         {
             f(x);
         }
     }
+}
+
+/// Lengths and finiteness of the sample's inputs.
+fn check_input<const N: usize>(
+    nv: usize,
+    inputs: [(&'static str, &[f64]); N],
+) -> Result<(), ObserverError> {
+    for (what, x) in inputs {
+        if x.len() != nv {
+            return Err(ObserverError::Length {
+                what,
+                got: x.len(),
+                expected: nv,
+            });
+        }
+        if let Some((joint, &value)) = x.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(ObserverError::NotFinite { what, joint, value });
+        }
+    }
+    Ok(())
+}
+
+/// The force of `w = (J Jᵀ + λ² I)⁻¹ J r`.
+fn damped_force(jacobian: &Matrix6xX<f64>, residual: &DVector<f64>, lambda: f64) -> Vector3<f64> {
+    // J Jᵀ + λ² I and J r, column by column (a transposed view would be
+    // copied).
+    let mut a = Matrix6::identity() * (lambda * lambda);
+    let mut b = Vector6::zeros();
+    for (c, r) in jacobian.column_iter().zip(residual.iter()) {
+        let jc = Vector6::from_column_slice(c.as_slice());
+        a += jc * jc.transpose();
+        b += jc * *r;
+    }
+    let w = a.cholesky().map_or_else(Vector6::zeros, |c| c.solve(&b));
+    Vector3::new(w[0], w[1], w[2])
 }

@@ -5,16 +5,19 @@
 //!   the closed form of the discrete update the module documents;
 //! * on the UR5e held still against a force, the residual settles on
 //!   `Jᵀ f` and the force comes back through the Jacobian;
-//! * its `β = Cᵀ q̇ − g − τ_f` equals `∂T/∂q − g − τ_f` with `∂T/∂q` a
-//!   central difference of the kinetic energy (the identity
-//!   `Cᵀ q̇ = ∂T/∂q` of Lagrange's equations), at random moving states;
+//! * a sample after the first is Pinocchio's inverse dynamics of the
+//!   shared URDFs (`../shared/golden`) less the measured torque, from the
+//!   observer's own RNEA pass and from `M` and `h` given to it;
+//! * `dynamics::momentum_terms`' `Cᵀ q̇` equals `∂T/∂q`, a central
+//!   difference of the kinetic energy (the identity of Lagrange's
+//!   equations), at random moving states;
 //! * bad input is a typed error naming what and where.
 
 use crate::common;
 
 use delayref::force_estimate::{MomentumObserver, ObserverError, ObserverFriction};
 use delayref::{dynamics, Data, Model};
-use nalgebra::{DVector, Matrix6xX, Vector3};
+use nalgebra::{DMatrix, DVector, Matrix6xX, Vector3};
 
 #[test]
 fn on_the_paper_rail_the_residual_after_a_force_step_follows_the_discrete_first_order_form() {
@@ -24,7 +27,8 @@ fn on_the_paper_rail_the_residual_after_a_force_step_follows_the_discrete_first_
     assert_eq!(mass, 19.0, "the paper's cart");
     // A free mass (no friction in the observer, none in this plant), the
     // motor pushing 3 N and the surface 5 N from sample 0 on: the plant's
-    // momentum grows by exactly dt (τ + τ_ext) per sample.
+    // momentum grows by exactly dt (τ + τ_ext) per sample, so
+    // M (q̇_k − q̇_{k−1}) = dt (τ_k − h + τ_ext) with h = 0.
     let (tau, external, dt) = (3.0, 5.0, 1e-3);
     for gain in [20.0, 150.0, 1900.0] {
         let mut observer =
@@ -99,7 +103,9 @@ fn kinetic_gradient(model: &Model, q: &[f64], v: &[f64]) -> DVector<f64> {
 }
 
 #[test]
-fn its_beta_is_the_kinetic_energy_gradient_less_gravity_and_friction_on_both_arms() {
+fn the_momentum_terms_coriolis_transpose_is_the_kinetic_energy_gradient_on_both_arms() {
+    // `dynamics::momentum_terms`' `Cᵀ q̇` against `∂T/∂q`, a central
+    // difference of the kinetic energy (Lagrange: `Cᵀ q̇ = ∂T/∂q`).
     let mut rng = common::Lcg(33);
     for urdf in [
         delayref::robots::UR5E_URDF,
@@ -108,41 +114,90 @@ fn its_beta_is_the_kinetic_energy_gradient_less_gravity_and_friction_on_both_arm
         let model = Model::from_urdf_str(urdf).unwrap();
         let nv = model.nv();
         let mut data = Data::new(&model);
+        let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
+        for _ in 0..5 {
+            let q: Vec<f64> = (0..nv).map(|_| rng.uniform(-2.0, 2.0)).collect();
+            let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.5, 1.5)).collect();
+            dynamics::momentum_terms(&model, &mut data, &q, &v, &mut p, &mut ct).unwrap();
+            let oracle = kinetic_gradient(&model, &q, &v);
+            let gap = (DVector::from_column_slice(&ct) - &oracle).amax();
+            assert!(
+                gap < 1e-5 * oracle.amax().max(1.0),
+                "{}: Cᵀq̇ off the energy gradient by {gap:e}",
+                model.name()
+            );
+        }
+    }
+}
+
+/// Pinocchio's `[q, v, a, tau = ID(q, v, a)]` of one sample.
+type Sample = [Vec<f64>; 4];
+
+/// The shared URDFs' Pinocchio samples, and `M(q)` of each.
+fn pinocchio_samples(robot: &str) -> (Model, Vec<Sample>, Vec<DMatrix<f64>>) {
+    let shared = common::shared();
+    let model = Model::from_urdf_file(shared.join(format!("robots/{robot}.urdf"))).unwrap();
+    let golden = common::load_json(&shared.join(format!("golden/{robot}.json")));
+    let samples = golden["samples"].as_array().unwrap();
+    assert!(!samples.is_empty());
+    let field = |s: &serde_json::Value, k: &str| common::vec_of(&s[k]);
+    let vectors = samples
+        .iter()
+        .map(|s| [field(s, "q"), field(s, "v"), field(s, "a"), field(s, "tau")])
+        .collect();
+    let masses = samples.iter().map(|s| common::mat_of(&s["M"])).collect();
+    (model, vectors, masses)
+}
+
+#[test]
+fn a_sample_after_the_first_is_pinocchios_inverse_dynamics_less_the_measured_torque() {
+    // With q̇_0 = v − dt a and sample 1 at Pinocchio's (q, v), the update's
+    // u_1 = M(q) (q̇_1 − q̇_0)/dt + h(q, q̇_1) is Pinocchio's ID(q, v, a), so
+    // r_1 = K dt (ID + τ_f(v) − τ): from the observer's own RNEA pass, and
+    // from Pinocchio's M and h given to `update_from_dynamics`.
+    let mut rng = common::Lcg(34);
+    for robot in ["panda", "ur5_robot"] {
+        let (model, samples, masses) = pinocchio_samples(robot);
+        let nv = model.nv();
+        let mut data = Data::new(&model);
         let friction = ObserverFriction {
             viscous: (0..nv).map(|j| 0.2 + 0.1 * j as f64).collect(),
             coulomb: vec![1.5; nv],
             coulomb_velocity: 0.05,
         };
         let (gain, dt) = (80.0, 1e-3);
-        for _ in 0..5 {
-            let q0: Vec<f64> = (0..nv).map(|_| rng.uniform(-2.0, 2.0)).collect();
-            let v0: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.5, 1.5)).collect();
-            let tau0: Vec<f64> = (0..nv).map(|_| rng.uniform(-5.0, 5.0)).collect();
-            let q1: Vec<f64> = q0.iter().zip(&v0).map(|(q, v)| q + dt * v).collect();
-            let v1: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.5, 1.5)).collect();
-            let mut observer = MomentumObserver::new(&model, gain, dt, friction.clone()).unwrap();
-            observer.update(&model, &q0, &v0, &tau0).unwrap();
-            let r1 = observer.update(&model, &q1, &v1, &tau0).unwrap().clone();
-            // r_1 = K (p_1 − p_0 − dt (τ_0 + β_0)): β_0 recovered.
-            let momentum = |data: &mut Data, q: &[f64], v: &[f64]| {
-                dynamics::crba(&model, data, q).unwrap() * DVector::from_column_slice(v)
-            };
-            let p0 = momentum(&mut data, &q0, &v0);
-            let p1 = momentum(&mut data, &q1, &v1);
-            let beta = (p1 - p0 - r1 / gain) / dt - DVector::from_column_slice(&tau0);
-            let g = dynamics::gravity_torques(&model, &mut data, &q0)
-                .unwrap()
-                .clone();
+        for ([q, v, a, id], mass) in samples.iter().zip(&masses) {
+            let tau = rng.vec(nv, -5.0, 5.0);
+            let v0: Vec<f64> = v.iter().zip(a).map(|(v, a)| v - dt * a).collect();
             let tau_f = DVector::from_fn(nv, |j, _| {
-                friction.viscous[j] * v0[j] + 1.5 * (v0[j] / 0.05).tanh()
+                friction.viscous[j] * v[j] + 1.5 * (v[j] / 0.05).tanh()
             });
-            let oracle = kinetic_gradient(&model, &q0, &v0) - g - tau_f;
-            let gap = (&beta - &oracle).amax();
-            assert!(
-                gap < 1e-5 * oracle.amax().max(1.0),
-                "{}: β off the energy gradient by {gap:e}: {beta:?} vs {oracle:?}",
-                model.name()
-            );
+            let want = (DVector::from_column_slice(id) + tau_f - DVector::from_column_slice(&tau))
+                * (gain * dt);
+            let scale = gain * dt * DVector::from_column_slice(id).amax().max(1.0);
+            let mut own = MomentumObserver::new(&model, gain, dt, friction.clone()).unwrap();
+            own.update(&model, q, &v0, &tau).unwrap();
+            let r = own.update(&model, q, v, &tau).unwrap();
+            let gap = (r - &want).amax();
+            assert!(gap < 1e-8 * scale, "{robot}: own pass off by {gap:e}");
+            // Pinocchio's M, and its h as ID(q, v, 0) = τ − M a.
+            let h = DVector::from_column_slice(id) - mass * DVector::from_column_slice(a);
+            let mut given = MomentumObserver::new(&model, gain, dt, friction.clone()).unwrap();
+            given.update_from_dynamics(mass, &h, &v0, &tau).unwrap();
+            let r = given.update_from_dynamics(mass, &h, v, &tau).unwrap();
+            let gap = (r - &want).amax();
+            assert!(gap < 1e-8 * scale, "{robot}: given M, h off by {gap:e}");
+            // And the contact force from the caller's placements is the
+            // one from the observer's own.
+            dynamics::forward_kinematics(&model, &mut data, q).unwrap();
+            let frame = model.frames().len() - 1;
+            let frame = delayref::model::FrameId(frame);
+            let point = Vector3::new(0.01, 0.0, 0.05);
+            let theirs = given
+                .contact_force_in(&model, &data, frame, &point, 1e-3)
+                .unwrap();
+            let ours = own.contact_force(&model, q, frame, &point, 1e-3).unwrap();
+            assert!((theirs - ours).amax() < 1e-9 * ours.amax().max(1.0));
         }
     }
 }
@@ -211,7 +266,7 @@ fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
     // pass) against the CRBA's matrix times `q̇`: two algorithms for the
     // same `M`; its `g`, carried in the same sweeps, against RNEA's
     // gravity pass, value for value. Its `Cᵀ q̇` is checked against the
-    // kinetic energy's gradient through `β` above.
+    // kinetic energy's gradient above.
     let mut rng = common::Lcg(7);
     for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
         let model = robot.model().unwrap();

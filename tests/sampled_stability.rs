@@ -393,3 +393,42 @@ proptest::proptest! {
         }
     }
 }
+
+/// tests/data/schur_stall_map.json: a one-period map of the sensorless
+/// polishing cell (45 states, 7 exact zero multipliers) on which
+/// nalgebra's Schur iteration never meets machine epsilon. The
+/// analysis's eigenvalues still come out, and they are LAPACK's (numpy's
+/// `eigvals`, committed with the matrix) to 1e-10.
+#[test]
+fn eigenvalues_where_nalgebras_schur_stalls_are_lapacks() {
+    let j = common::load_json(&common::root().join("tests/data/schur_stall_map.json"));
+    let a = common::mat_of(&j["matrix"]);
+    let n = a.nrows();
+    assert_eq!(n, 45);
+    let limit = delayref::analysis::linearize::SCHUR_ITERATIONS_PER_STATE * n;
+    assert!(
+        nalgebra::linalg::Schur::try_new(a.clone(), f64::EPSILON, limit).is_none(),
+        "the stored case no longer stalls nalgebra: it tests nothing"
+    );
+    let ours = delayref::analysis::linearize::eigenvalues(&a);
+    assert_eq!(ours.len(), n);
+    let mut lapack: Vec<(f64, f64)> = j["eigenvalues"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|z| (z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
+        .collect();
+    // Each of LAPACK's matched to the nearest of ours, used once.
+    let mut left = ours.clone();
+    lapack.sort_by(|x, y| y.0.hypot(y.1).total_cmp(&x.0.hypot(x.1)));
+    for (re, im) in lapack {
+        let (k, gap) = left
+            .iter()
+            .enumerate()
+            .map(|(k, z)| (k, (z.0 - re).hypot(z.1 - im)))
+            .min_by(|x, y| x.1.total_cmp(&y.1))
+            .unwrap();
+        assert!(gap < 1e-10, "({re}, {im}): nearest of ours {gap:e} away");
+        left.swap_remove(k);
+    }
+}

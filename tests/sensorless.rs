@@ -314,10 +314,10 @@ fn the_sampled_analysis_maps_the_observers_states_and_finds_its_pole() {
         &with.points[with.deciding],
         &without.points[without.deciding],
     );
-    // The states the next period reads: the observer's p̂, β and r, and the
-    // torque sensor's delivered and motor-side torques (which only the
-    // estimate reads), 5 nv more.
-    assert_eq!(a.multipliers.len(), b.multipliers.len() + 5 * nv);
+    // The states the next period reads: the observer's r and last q̇, and
+    // the torque sensor's delivered and motor-side torques (which only the
+    // estimate reads), 4 nv more.
+    assert_eq!(a.multipliers.len(), b.multipliers.len() + 4 * nv);
     // Its error decays as (1 − K dt)^k, K dt = 100 · 1e-3: the multiplier
     // 0.9 for every direction of the joint torques but the one the force
     // loop feeds back (the estimate's error along the normal moves the

@@ -81,15 +81,87 @@ pub const SCHUR_ITERATIONS_PER_STATE: usize = 1000;
 /// `(NaN, NaN)` when the Schur decomposition does not converge within
 /// [`SCHUR_ITERATIONS_PER_STATE`] iterations per state (a margin that is not
 /// known, never a made-up one).
+///
+/// nalgebra's QR iteration deflates only where a subdiagonal entry is
+/// below `ε` times its two diagonal neighbours, with no absolute floor
+/// (LAPACK's has one) and no exceptional shifts. A map with a cluster of
+/// exact zero multipliers (an observer's copy of the last velocity beside
+/// a sensor's delay line: 7 of them, nilpotent) can then iterate without
+/// end. Where `a` itself does not converge at `ε` = machine epsilon, the
+/// matrix is balanced (a diagonal similarity by powers of two, as
+/// LAPACK's `gebal` does: exact, the eigenvalues unchanged) and tried at
+/// the tolerances [`SCHUR_FALLBACK_TOLERANCES`], each as it is and shifted
+/// by `2 I` (the eigenvalues moved by 2 and moved back). A tolerance of
+/// `1e-12` moves an eigenvalue by about `1e-12 ‖A‖`, far below the
+/// margins a verdict rests on.
 pub fn eigenvalues(a: &DMatrix<f64>) -> Vec<(f64, f64)> {
     let limit = SCHUR_ITERATIONS_PER_STATE * a.nrows().max(1);
-    let Some(schur) = nalgebra::linalg::Schur::try_new(a.clone(), f64::EPSILON, limit) else {
+    let schur = |m: DMatrix<f64>, eps: f64, shift: f64| {
+        nalgebra::linalg::Schur::try_new(m, eps, limit).map(|s| {
+            s.complex_eigenvalues()
+                .iter()
+                .map(|c| (c.re - shift, c.im))
+                .collect::<Vec<_>>()
+        })
+    };
+    let found = schur(a.clone(), f64::EPSILON, 0.0).or_else(|| {
+        let balanced = balance(a);
+        let n = balanced.nrows();
+        SCHUR_FALLBACK_TOLERANCES.iter().find_map(|&eps| {
+            schur(balanced.clone(), eps, 0.0)
+                .or_else(|| schur(&balanced + DMatrix::identity(n, n) * 2.0, eps, 2.0))
+        })
+    });
+    let Some(mut v) = found else {
         return vec![(f64::NAN, f64::NAN)];
     };
-    let ev = schur.complex_eigenvalues();
-    let mut v: Vec<(f64, f64)> = ev.iter().map(|c| (c.re, c.im)).collect();
     v.sort_by(|x, y| y.0.total_cmp(&x.0).then(y.1.total_cmp(&x.1)));
     v
+}
+
+/// The relative tolerances [`eigenvalues`] tries, in turn, on the balanced
+/// matrix when the plain one does not converge.
+pub const SCHUR_FALLBACK_TOLERANCES: [f64; 4] = [f64::EPSILON, 1e-14, 1e-13, 1e-12];
+
+/// `D⁻¹ A D` with `D` diagonal, powers of two, that brings each state's
+/// row and column sums (off the diagonal) within a factor of 2 of each
+/// other (Parlett and Reinsch, 1969): exact in floating point.
+fn balance(a: &DMatrix<f64>) -> DMatrix<f64> {
+    let mut b = a.clone();
+    let n = b.nrows();
+    for _ in 0..100 {
+        let mut done = true;
+        for i in 0..n {
+            let (mut c, mut r) = (0.0, 0.0);
+            for j in (0..n).filter(|&j| j != i) {
+                c += b[(j, i)].abs();
+                r += b[(i, j)].abs();
+            }
+            if c == 0.0 || r == 0.0 {
+                continue;
+            }
+            let (sum, mut f) = (c + r, 1.0);
+            while c < r / 2.0 {
+                c *= 2.0;
+                r /= 2.0;
+                f *= 2.0;
+            }
+            while c >= r * 2.0 {
+                c /= 2.0;
+                r *= 2.0;
+                f /= 2.0;
+            }
+            if c + r < 0.95 * sum {
+                done = false;
+                b.row_mut(i).scale_mut(1.0 / f);
+                b.column_mut(i).scale_mut(f);
+            }
+        }
+        if done {
+            break;
+        }
+    }
+    b
 }
 
 /// The largest real part of the eigenvalues (the stability margin's sign).

@@ -77,6 +77,7 @@ pub struct JointComputedTorque {
     scratch: DVector<f64>,
     zeros: DVector<f64>,
     tool: Se3,
+    prepared: super::PreparedAt,
 }
 
 impl JointComputedTorque {
@@ -107,7 +108,23 @@ impl JointComputedTorque {
             scratch: DVector::zeros(nv),
             zeros: DVector::zeros(nv),
             tool: Se3::identity(),
+            prepared: super::PreparedAt::new(nv),
         })
+    }
+
+    /// `M(q)` and `h(q, q̇)` at the measured state, into `data`, and the
+    /// tool's placement from the placements `h`'s pass leaves.
+    fn measure(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<(), ControlError> {
+        dynamics::crba(model, data, q)?;
+        dynamics::nonlinear_effects(model, data, q, v)?;
+        self.tool = dynamics::frame_placement(model, data, self.frame)?;
+        Ok(())
     }
 }
 
@@ -132,6 +149,18 @@ impl InnerLoop for JointComputedTorque {
         self.ik.residual
     }
 
+    fn prepare(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<bool, ControlError> {
+        self.measure(model, data, q, v)?;
+        self.prepared.mark(q, v);
+        Ok(true)
+    }
+
     fn torque(
         &mut self,
         model: &Model,
@@ -140,6 +169,7 @@ impl InnerLoop for JointComputedTorque {
         tau: &mut DVector<f64>,
         state_rate: &mut [f64],
     ) -> Result<(), ControlError> {
+        let prepared = self.prepared.take(input.q, input.v);
         let g = self.gains;
         let r = input.reference;
         let qd = input.state;
@@ -173,12 +203,13 @@ impl InnerLoop for JointComputedTorque {
                 + g.kd * (self.ik.qd_dot[i] - input.v[i])
                 + g.kp * (qdi - input.q[i]);
         }
-        dynamics::crba(model, data, input.q)?;
+        // M and h at the measured state: from `prepare` (before the IK
+        // moved the placements to q_d), or now. The IK touches neither.
+        if !prepared {
+            self.measure(model, data, input.q, input.v)?;
+        }
         tau.gemv(1.0, data.mass_matrix(), &self.scratch, 0.0);
-        dynamics::nonlinear_effects(model, data, input.q, input.v)?;
         *tau += data.nle();
-        // nonlinear_effects left the placements of q in `data`.
-        self.tool = dynamics::frame_placement(model, data, self.frame)?;
         Ok(())
     }
 }

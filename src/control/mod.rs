@@ -389,6 +389,25 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
     fn leaves_mass_matrix_and_bias(&self) -> bool {
         false
     }
+    /// Computes, ahead of [`torque`](Self::torque), what the command takes
+    /// from the measured state `(q, v)` alone, so that a stage before the
+    /// command can read it: the DRC's joint-torque force estimate
+    /// ([`crate::force_estimate`]) takes `M` and `h` from here, and needs no
+    /// dynamics of its own. Returns `true` if it left `M(q)` in
+    /// [`Data::mass_matrix`](crate::Data::mass_matrix), `h(q, q̇)` in
+    /// [`Data::nle`](crate::Data::nle) and the placements of `q` in `data`;
+    /// the next [`torque`](Self::torque) at the same `(q, v)` then uses what
+    /// it computed, bit for bit the same command as without it. `false`
+    /// (the default): nothing computed ahead.
+    fn prepare(
+        &mut self,
+        _model: &Model,
+        _data: &mut Data,
+        _q: &[f64],
+        _v: &[f64],
+    ) -> Result<bool, ControlError> {
+        Ok(false)
+    }
     /// What the command buffer of [`torque`](Self::torque) holds: joint
     /// torques (every loop but [`PositionStream`]) or joint-position targets.
     fn command(&self) -> CommandKind {
@@ -413,6 +432,40 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
 }
 
 dyn_clone::clone_trait_object!(InnerLoop);
+
+/// The measured state an inner loop's [`InnerLoop::prepare`] computed at,
+/// consumed by the next [`InnerLoop::torque`] if that is at the same
+/// `(q, v)`: any other call computes again.
+#[derive(Clone, Debug)]
+pub(crate) struct PreparedAt {
+    q: DVector<f64>,
+    v: DVector<f64>,
+    valid: bool,
+}
+
+impl PreparedAt {
+    pub(crate) fn new(nv: usize) -> Self {
+        Self {
+            q: DVector::zeros(nv),
+            v: DVector::zeros(nv),
+            valid: false,
+        }
+    }
+
+    /// What was computed is at `(q, v)`.
+    pub(crate) fn mark(&mut self, q: &[f64], v: &[f64]) {
+        self.q.copy_from_slice(q);
+        self.v.copy_from_slice(v);
+        self.valid = true;
+    }
+
+    /// Whether what was computed is at `(q, v)`; either way, it is used up.
+    pub(crate) fn take(&mut self, q: &[f64], v: &[f64]) -> bool {
+        let at = self.valid && self.q.as_slice() == q && self.v.as_slice() == v;
+        self.valid = false;
+        at
+    }
+}
 
 /// Checks that a frame exists (and a posture has one value per joint)
 /// when an inner loop is built.

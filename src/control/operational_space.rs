@@ -69,6 +69,9 @@ pub struct OperationalSpace {
     column: DVector<f64>,
     tau0: DVector<f64>,
     tool: Se3,
+    /// `J̇ q̇` of the tool frame (gravity's offset taken out).
+    jdot: Vector6<f64>,
+    prepared: super::PreparedAt,
 }
 
 impl OperationalSpace {
@@ -101,7 +104,43 @@ impl OperationalSpace {
             column: DVector::zeros(nv),
             tau0: DVector::zeros(nv),
             tool: Se3::identity(),
+            jdot: Vector6::zeros(),
+            prepared: super::PreparedAt::new(nv),
         })
+    }
+
+    /// What the command takes from the measured state alone: `h` (left in
+    /// `data.nle()`), `J̇ q̇`, the tool's placement and Jacobian, `M` (left
+    /// in `data.mass_matrix()`), its Cholesky factor and `J M⁻¹`.
+    fn measure(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<(), ControlError> {
+        // h(q, q̇) by RNEA; its forward pass at q̈ = 0 also gives J̇ q̇, offset
+        // by the base acceleration −g that RNEA folds in (a linear term).
+        dynamics::nonlinear_effects(model, data, q, v)?;
+        self.jdot = dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
+        let gravity = model.gravity();
+        for k in 0..3 {
+            self.jdot[k] += gravity[k];
+        }
+        self.tool = dynamics::frame_placement(model, data, self.frame)?;
+        dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
+        // The mass matrix (h stays in data.nle()).
+        dynamics::crba(model, data, q)?;
+        self.chol.copy_from(data.mass_matrix());
+        if !cholesky_in_place(&mut self.chol) {
+            return Err(ControlError::NotPositiveDefinite {
+                what: "the mass matrix",
+            });
+        }
+        // J M⁻¹, its six rows solved together.
+        self.jm.copy_from(&self.jacobian);
+        cholesky_right_solve_in_place(&self.chol, &mut self.jm);
+        Ok(())
     }
 }
 
@@ -114,8 +153,20 @@ impl InnerLoop for OperationalSpace {
         self.tool
     }
 
-    // Long (about 90 lines) on purpose: the OSC tick in the order it runs
-    // (kinematics, Λ, task force, null space), each buffer used once.
+    fn prepare(
+        &mut self,
+        model: &Model,
+        data: &mut Data,
+        q: &[f64],
+        v: &[f64],
+    ) -> Result<bool, ControlError> {
+        self.measure(model, data, q, v)?;
+        self.prepared.mark(q, v);
+        Ok(true)
+    }
+
+    // The OSC tick in the order it runs (the measured state's terms, Λ,
+    // task force, null space), each buffer used once.
     fn torque(
         &mut self,
         model: &Model,
@@ -127,29 +178,10 @@ impl InnerLoop for OperationalSpace {
         let g = self.gains;
         let (r, q, v) = (input.reference, input.q, input.v);
         let nv = model.nv();
-        // h(q, q̇) by RNEA; its forward pass at q̈ = 0 also gives J̇ q̇, offset
-        // by the base acceleration −g that RNEA folds in (a linear term).
-        dynamics::nonlinear_effects(model, data, q, v)?;
-        let mut jdot =
-            dynamics::point_bias_acceleration(model, data, self.frame, &Vector3::zeros())?;
-        let gravity = model.gravity();
-        for k in 0..3 {
-            jdot[k] += gravity[k];
+        if !self.prepared.take(q, v) {
+            self.measure(model, data, q, v)?;
         }
-        let x = dynamics::frame_placement(model, data, self.frame)?;
-        dynamics::frame_jacobian(model, data, self.frame, &mut self.jacobian)?;
-        self.tool = x;
-        // The mass matrix (h stays in data.nle()).
-        dynamics::crba(model, data, q)?;
-        self.chol.copy_from(data.mass_matrix());
-        if !cholesky_in_place(&mut self.chol) {
-            return Err(ControlError::NotPositiveDefinite {
-                what: "the mass matrix",
-            });
-        }
-        // J M⁻¹, its six rows solved together.
-        self.jm.copy_from(&self.jacobian);
-        cholesky_right_solve_in_place(&self.chol, &mut self.jm);
+        let (x, jdot) = (self.tool, self.jdot);
         let mut lambda_inv: Matrix6<f64> =
             crate::spatial::linalg::product_transpose(&self.jacobian, &self.jm);
         let lambda_chol = match lambda_inv.cholesky() {

@@ -373,7 +373,7 @@ impl DrcController {
         let mut sensed = [NO_MEASUREMENT];
         let (contacts, taring) = force_source::read(
             self.sensing.as_deref_mut(),
-            (&self.model, &mut self.data),
+            (&self.model, &mut self.data, self.inner.as_mut()),
             input,
             &mut self.safety.watchdog,
             &mut sensed,

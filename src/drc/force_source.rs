@@ -11,7 +11,7 @@
 use nalgebra::Vector3;
 
 use super::safety::{HoldReason, Watchdog};
-use crate::control::{ContactMeasurement, ControlError, ControlInput};
+use crate::control::{ContactMeasurement, ControlError, ControlInput, InnerLoop};
 use crate::dynamics;
 use crate::force_estimate::{MomentumObserver, ObserverError, ObserverFriction};
 use crate::model::{FrameId, Model};
@@ -345,7 +345,7 @@ impl Estimating {
     /// the force.
     fn read(
         &mut self,
-        model: &Model,
+        (model, data, inner): (&Model, &mut Data, &mut dyn InnerLoop),
         input: &ControlInput,
         watchdog: &Watchdog,
     ) -> Result<Sensed, ControlError> {
@@ -361,14 +361,26 @@ impl Estimating {
             self.restart();
             return Ok(Sensed::Hold(stale));
         }
-        self.observer
-            .update(model, input.q, input.v, sample.tau)
-            .map_err(ControlError::Estimate)?;
+        // The inner loop's M and h at the measured state when it computes
+        // them (its `prepare`, which its command then uses): the observer
+        // needs no dynamics of its own.
+        let prepared = inner.prepare(model, data, input.q, input.v)?;
         let c = &self.config;
-        let force = self
-            .observer
-            .contact_force(model, input.q, c.frame, &c.point, c.damping)
-            .map_err(ControlError::Estimate)?;
+        let force = if prepared {
+            let (m, h) = (data.mass_matrix(), data.nle());
+            self.observer
+                .update_from_dynamics(m, h, input.v, sample.tau)
+                .map_err(ControlError::Estimate)?;
+            self.observer
+                .contact_force_in(model, data, c.frame, &c.point, c.damping)
+        } else {
+            self.observer
+                .update(model, input.q, input.v, sample.tau)
+                .map_err(ControlError::Estimate)?;
+            self.observer
+                .contact_force(model, input.q, c.frame, &c.point, c.damping)
+        }
+        .map_err(ControlError::Estimate)?;
         if self.settling > 0 {
             self.settling -= 1;
             return Ok(Sensed::Taring);
@@ -398,10 +410,13 @@ impl Estimating {
                 force.try_normalize(1e-12).unwrap_or_else(Vector3::zeros),
             ),
         };
-        let pose = self
-            .observer
-            .frame_placement(model, c.frame)
-            .map_err(ControlError::Estimate)?;
+        let pose = if prepared {
+            dynamics::frame_placement(model, data, c.frame)?
+        } else {
+            self.observer
+                .frame_placement(model, c.frame)
+                .map_err(ControlError::Estimate)?
+        };
         Ok(Sensed::Force(ContactMeasurement {
             contact: self.contact,
             normal_force,
@@ -478,7 +493,7 @@ impl Source {
 /// raised on `watchdog`.
 pub(super) fn read<'a>(
     sensing: Option<&mut Source>,
-    (model, data): (&Model, &mut Data),
+    (model, data, inner): (&Model, &mut Data, &mut dyn InnerLoop),
     input: &'a ControlInput,
     watchdog: &mut Watchdog,
     sensed: &'a mut [ContactMeasurement; 1],
@@ -488,7 +503,7 @@ pub(super) fn read<'a>(
     };
     let sensed_now = match s {
         Source::Wrist(w) => w.read(model, data, input, watchdog)?,
-        Source::Estimate(e) => e.read(model, input, watchdog)?,
+        Source::Estimate(e) => e.read((model, data, inner), input, watchdog)?,
     };
     Ok(match sensed_now {
         Sensed::Taring => (&[], true),
