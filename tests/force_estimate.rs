@@ -8,6 +8,8 @@
 //! * a sample after the first is Pinocchio's inverse dynamics of the
 //!   shared URDFs (`../shared/golden`) less the measured torque, from the
 //!   observer's own RNEA pass and from `M` and `h` given to it;
+//! * a velocity error at one sample moves the residual by `K M δ` (to
+//!   first order), and back by the next: no `1/dt` gain on `q̇`'s noise;
 //! * `dynamics::momentum_terms`' `Cᵀ q̇` equals `∂T/∂q`, a central
 //!   difference of the kinetic energy (the identity of Lagrange's
 //!   equations), at random moving states;
@@ -298,4 +300,57 @@ fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
             dynamics::momentum_terms(&model, &mut data, &q, &q, &mut [0.0], &mut ct).unwrap_err();
         assert!(e.to_string().contains("momentum"), "{e}");
     }
+}
+
+#[test]
+fn a_velocity_error_moves_the_residual_by_k_m_delta_and_then_decays() {
+    // The module's claim that q̇'s difference is never divided by dt
+    // alone: on the UR5e held still, a velocity error δ at one sample moves
+    // r by K (M(q) δ + dt C(q, δ) δ) there, K M δ to first order, and by
+    // (1 − K dt) times that less K M δ at the next (the difference back),
+    // −K² dt M δ to first order, as K (M q̇ − p̂) does in the momentum form.
+    let model = Model::from_urdf_str(delayref::robots::UR5E_URDF).unwrap();
+    let nv = model.nv();
+    let mut data = Data::new(&model);
+    let q = [0.2, -1.3, 1.5, -1.8, -1.5, 0.3];
+    let tau = dynamics::gravity_torques(&model, &mut data, &q)
+        .unwrap()
+        .clone();
+    let mass = dynamics::crba(&model, &mut data, &q).unwrap().clone();
+    let (gain, dt) = (100.0, 1e-3);
+    let delta = DVector::from_fn(nv, |j, _| 1e-3 * (j as f64 + 1.0));
+    let coriolis =
+        dynamics::nonlinear_effects(&model, &mut data, &q, delta.as_slice()).unwrap() - &tau;
+    let run = |error_at: Option<usize>| {
+        let mut observer =
+            MomentumObserver::new(&model, gain, dt, ObserverFriction::default()).unwrap();
+        (0..12)
+            .map(|k| {
+                let v: Vec<f64> = (0..nv)
+                    .map(|j| if Some(k) == error_at { delta[j] } else { 0.0 })
+                    .collect();
+                observer
+                    .update(&model, &q, &v, tau.as_slice())
+                    .unwrap()
+                    .clone()
+            })
+            .collect::<Vec<_>>()
+    };
+    let (clean, noisy) = (run(None), run(Some(10)));
+    let m_delta = &mass * &delta;
+    let jump = &noisy[10] - &clean[10];
+    let want = (&m_delta + &coriolis * dt) * gain;
+    assert!(
+        (&jump - &want).amax() < 1e-9 * want.amax(),
+        "{jump:?} against K (M δ + dt C δ) = {want:?}"
+    );
+    // The quadratic part is small: K M δ to 1e-4.
+    assert!((&jump - &m_delta * gain).amax() < 1e-4 * want.amax());
+    let next = &noisy[11] - &clean[11];
+    let want = &want * (1.0 - gain * dt) - &m_delta * gain;
+    assert!(
+        (&next - &want).amax() < 1e-9 * want.amax(),
+        "{next:?} against {want:?}"
+    );
+    assert!((&next + &m_delta * (gain * gain * dt)).amax() < 1e-3 * want.amax());
 }
