@@ -10,9 +10,6 @@
 //!   observer's own RNEA pass and from `M` and `h` given to it;
 //! * a velocity error at one sample moves the residual by `K M δ` (to
 //!   first order), and back by the next: no `1/dt` gain on `q̇`'s noise;
-//! * `dynamics::momentum_terms`' `Cᵀ q̇` equals `∂T/∂q`, a central
-//!   difference of the kinetic energy (the identity of Lagrange's
-//!   equations), at random moving states;
 //! * bad input is a typed error naming what and where.
 
 use crate::common;
@@ -87,49 +84,6 @@ fn the_ur5e_held_against_a_force_settles_on_j_transpose_f_and_gives_the_force_ba
         .unwrap();
     assert!((damped - force).norm() < 0.01 * force.norm(), "{damped:?}");
     assert!(damped != back);
-}
-
-/// `∂T/∂q` by central differences of the kinetic energy.
-fn kinetic_gradient(model: &Model, q: &[f64], v: &[f64]) -> DVector<f64> {
-    let mut data = Data::new(model);
-    let h = 1e-6;
-    DVector::from_fn(q.len(), |i, _| {
-        let mut plus = q.to_vec();
-        let mut minus = q.to_vec();
-        plus[i] += h;
-        minus[i] -= h;
-        let tp = dynamics::kinetic_energy(model, &mut data, &plus, v).unwrap();
-        let tm = dynamics::kinetic_energy(model, &mut data, &minus, v).unwrap();
-        (tp - tm) / (2.0 * h)
-    })
-}
-
-#[test]
-fn the_momentum_terms_coriolis_transpose_is_the_kinetic_energy_gradient_on_both_arms() {
-    // `dynamics::momentum_terms`' `Cᵀ q̇` against `∂T/∂q`, a central
-    // difference of the kinetic energy (Lagrange: `Cᵀ q̇ = ∂T/∂q`).
-    let mut rng = common::Lcg(33);
-    for urdf in [
-        delayref::robots::UR5E_URDF,
-        delayref::robots::PANDA_ARM_URDF,
-    ] {
-        let model = Model::from_urdf_str(urdf).unwrap();
-        let nv = model.nv();
-        let mut data = Data::new(&model);
-        let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
-        for _ in 0..5 {
-            let q: Vec<f64> = (0..nv).map(|_| rng.uniform(-2.0, 2.0)).collect();
-            let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.5, 1.5)).collect();
-            dynamics::momentum_terms(&model, &mut data, &q, &v, &mut p, &mut ct).unwrap();
-            let oracle = kinetic_gradient(&model, &q, &v);
-            let gap = (DVector::from_column_slice(&ct) - &oracle).amax();
-            assert!(
-                gap < 1e-5 * oracle.amax().max(1.0),
-                "{}: Cᵀq̇ off the energy gradient by {gap:e}",
-                model.name()
-            );
-        }
-    }
 }
 
 /// Pinocchio's `[q, v, a, tau = ID(q, v, a)]` of one sample.
@@ -260,46 +214,6 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
     // next good one.
     let r = observer.update(&model, &q, &q, &q).unwrap();
     assert_eq!(r.amax(), 0.0);
-}
-
-#[test]
-fn the_momentum_is_the_crba_matrix_times_the_velocity_on_both_arms() {
-    // `dynamics::momentum_terms`' `p` (the subtrees' spatial momenta, one
-    // pass) against the CRBA's matrix times `q̇`: two algorithms for the
-    // same `M`; its `g`, carried in the same sweeps, against RNEA's
-    // gravity pass, value for value. Its `Cᵀ q̇` is checked against the
-    // kinetic energy's gradient above.
-    let mut rng = common::Lcg(7);
-    for robot in [delayref::robots::UR5E, delayref::robots::PANDA_ARM] {
-        let model = robot.model().unwrap();
-        let nv = model.nv();
-        let mut data = Data::new(&model);
-        let (mut p, mut ct) = (vec![0.0; nv], vec![0.0; nv]);
-        for _ in 0..10 {
-            let q = rng.vec(nv, -2.5, 2.5);
-            let v = rng.vec(nv, -3.0, 3.0);
-            let want =
-                dynamics::crba(&model, &mut data, &q).unwrap() * DVector::from_column_slice(&v);
-            dynamics::momentum_terms(&model, &mut data, &q, &v, &mut p, &mut ct).unwrap();
-            let gap = (DVector::from_column_slice(&p) - &want).amax();
-            assert!(
-                gap < 1e-12 * want.amax().max(1.0),
-                "{}: p off by {gap:e}",
-                robot.name
-            );
-            let g = data.g().clone();
-            let mut other = Data::new(&model);
-            assert_eq!(
-                &g,
-                dynamics::gravity_torques(&model, &mut other, &q).unwrap()
-            );
-            assert!(g.amax() > 1.0, "{}: g = {g}", robot.name);
-        }
-        let q = vec![0.0; nv];
-        let e =
-            dynamics::momentum_terms(&model, &mut data, &q, &q, &mut [0.0], &mut ct).unwrap_err();
-        assert!(e.to_string().contains("momentum"), "{e}");
-    }
 }
 
 #[test]

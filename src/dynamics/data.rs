@@ -44,8 +44,6 @@ pub struct Data {
     pub(crate) v: Vec<Motion>,
     pub(crate) a: Vec<Motion>,
     pub(crate) f: Vec<Force>,
-    /// [`momentum_terms`](super::momentum_terms): gravity's body wrenches.
-    pub(crate) f_gravity: Vec<Force>,
     pub(crate) composite: Vec<CompactInertia>,
     /// CRBA: `Y_i S_i` per joint, the wrench that accelerates composite body `i` along its axis.
     pub(crate) axis_force: Vec<[f64; 6]>,
@@ -76,7 +74,6 @@ impl Data {
             v: vec![Motion::zero(); n],
             a: vec![Motion::zero(); n],
             f: vec![Force::zero(); n],
-            f_gravity: vec![Force::zero(); n],
             composite: vec![CompactInertia::default(); n],
             axis_force: vec![[0.0; 6]; n],
             joint_values: vec![Default::default(); n],

@@ -52,7 +52,7 @@ pub use jacobian::{
     point_velocity,
 };
 pub use kinematics::{forward_kinematics, forward_kinematics_acceleration, frame_placement};
-pub use rnea::{gravity_torques, momentum_terms, nonlinear_effects, rnea};
+pub use rnea::{gravity_torques, nonlinear_effects, rnea};
 
 /// A call with vectors or matrices of the wrong size.
 #[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]

@@ -66,65 +66,6 @@ pub fn nonlinear_effects<'d>(
     Ok(&data.nle)
 }
 
-/// The generalized momentum `p = M(q) q̇` and `Cᵀ(q, q̇) q̇` (with `C` the
-/// Christoffel factorisation, `Ṁ = C + Cᵀ`), joint order, into `momentum`
-/// and `coriolis_transpose`, and the gravity torques `g(q)` into
-/// [`Data::g`](super::Data::g): what the momentum observer
-/// ([`crate::force_estimate`]) integrates, `ṗ = τ + Cᵀ q̇ − g + τ_ext`.
-///
-/// One O(n) pass, exact: with `hᶜᵢ = Σ_{j in the subtree of i} I_j v_j`
-/// the spatial momentum of the subtree at joint `i`, `pᵢ = Sᵢᵀ hᶜᵢ`, and
-/// `Ṁ q̇ = Ṡᵀ hᶜ + C q̇` with `Ṡᵢ = vᵢ × Sᵢ` (the axis is fixed in body
-/// `i`), so `(Cᵀ q̇)ᵢ = (Ṁ q̇ − C q̇)ᵢ = (vᵢ × Sᵢ)ᵀ hᶜᵢ = −Sᵢᵀ (vᵢ ×* hᶜᵢ)`.
-/// The same sweeps carry gravity's acceleration out and its wrenches
-/// back, so `g` is [`gravity_torques`]' to the bit, without a second
-/// placement pass. Placements, twists and accelerations (gravity's) in
-/// `data` are updated on the way.
-pub fn momentum_terms(
-    model: &Model,
-    data: &mut Data,
-    q: &[f64],
-    v: &[f64],
-    momentum: &mut [f64],
-    coriolis_transpose: &mut [f64],
-) -> Result<(), DynamicsError> {
-    data.check(model)?;
-    let nv = model.nv();
-    check_len("q", q.len(), nv)?;
-    check_len("v", v.len(), nv)?;
-    check_len("momentum", momentum.len(), nv)?;
-    check_len("coriolis_transpose", coriolis_transpose.len(), nv)?;
-    let n = model.joints.len();
-    data.v[0] = Motion::zero();
-    data.a[0] = gravity_base(model);
-    for i in 1..n {
-        let joint = &model.joints[i];
-        let x = crate::dynamics::kinematics::place_joint(model, data, i, q[i - 1]);
-        let p = joint.parent;
-        data.v[i] = x.act_inv_motion(&data.v[p]) + super::joint::motion(&joint.kind, v[i - 1]);
-        data.a[i] = x.act_inv_motion(&data.a[p]);
-    }
-    for i in 1..n {
-        let inertia = &model.inertias[i];
-        data.f[i] = inertia.mul_motion(&data.v[i]);
-        data.f_gravity[i] = inertia.mul_motion(&data.a[i]);
-    }
-    for i in (1..n).rev() {
-        let joint = &model.joints[i];
-        let (h, w) = (data.f[i], data.f_gravity[i]);
-        momentum[i - 1] = project(&joint.kind, &h);
-        coriolis_transpose[i - 1] = -project(&joint.kind, &data.v[i].cross_force(&h));
-        data.g[i - 1] = project(&joint.kind, &w);
-        if joint.parent != 0 {
-            let x = &data.parent_from_joint[i];
-            let (hp, wp) = (x.act_force(&h), x.act_force(&w));
-            data.f[joint.parent] += hp;
-            data.f_gravity[joint.parent] += wp;
-        }
-    }
-    Ok(())
-}
-
 #[inline]
 pub(crate) fn gravity_base(model: &Model) -> Motion {
     Motion {
