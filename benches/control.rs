@@ -8,7 +8,10 @@
 //! falls on both); and the surface-normal delay's
 //! reference on a surface path, `control/surface_split/<surface>` (the
 //! analytic cylinder, and the same cylinder projected as a height field).
-//! Run with `cargo bench --bench control`.
+//! The ticks alternate between two joint positions 1e-9 rad apart: a
+//! `Data` keeps each joint's last sine and cosine for the next pass at the
+//! same `q`, which a fixed input would hit on every tick, and a loop on
+//! every tick but the first pass. Run with `cargo bench --bench control`.
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -159,13 +162,18 @@ fn bench(c: &mut Criterion) {
                     };
                     drc.update(&input, &state, &mut tau, &mut rate).unwrap();
                 }
+                // `home` and a position 1e-9 rad from it in turn: each tick
+                // takes its own joint sines, as in a loop (module docs).
+                let qs = [home.clone(), nudged(&home)];
+                let mut turn = 0usize;
                 c.bench_function(
                     &format!("control/drc_tick/{name}/{loop_name}{suffix}"),
                     |b| {
                         b.iter(|| {
+                            turn ^= 1;
                             let input = ControlInput {
                                 t: black_box(0.8),
-                                q: black_box(&home),
+                                q: black_box(&qs[turn]),
                                 v: black_box(&v),
                                 contacts: &touch,
                                 wrench: None,
@@ -223,13 +231,22 @@ fn interleaved(
         }
     }
     let ratios = std::cell::RefCell::new(Vec::new());
+    let nudged_q = nudged(q);
+    let inputs = [
+        input,
+        ControlInput {
+            q: &nudged_q,
+            ..input
+        },
+    ];
     c.bench_function(&format!("control/estimate_interleaved/{name}"), |b| {
         b.iter_custom(|iters| {
             let mut spent = [Duration::ZERO; 2];
-            for _ in 0..iters {
+            for i in 0..iters {
+                let input = &inputs[(i % 2) as usize];
                 for (k, d) in drcs.iter_mut().enumerate() {
                     let start = Instant::now();
-                    d.update(black_box(&input), &states[k], &mut tau, &mut rates[k])
+                    d.update(black_box(input), &states[k], &mut tau, &mut rates[k])
                         .unwrap();
                     spent[k] += start.elapsed();
                     black_box(tau[0]);
@@ -253,6 +270,12 @@ fn interleaved(
             r.len()
         );
     }
+}
+
+/// `q` moved by 1e-9 rad per joint: a tick at it takes new joint sines
+/// (a `Data` keeps the last ones for the next pass at the same `q`).
+fn nudged(q: &[f64]) -> Vec<f64> {
+    q.iter().map(|x| x + 1e-9).collect()
 }
 
 /// The split reference of a raster-like move on the bundled cylinder,

@@ -42,7 +42,13 @@ fn bench(c: &mut Criterion) {
         let model = Model::from_urdf_file(&path).expect("load robot");
         let mut data = Data::new(&model);
         let nv = model.nv();
+        // Two joint positions 1e-9 rad apart, taken in turn: a `Data` keeps
+        // each joint's last sine and cosine for the next pass at the same
+        // `q` (`JointValue::cached`), while a loop sees a new `q` every tick;
+        // so every call here takes its own, as in a loop.
         let q: Vec<f64> = (0..nv).map(|i| 0.3 + 0.1 * i as f64).collect();
+        let qs = [q.clone(), q.iter().map(|x| x + 1e-9).collect::<Vec<_>>()];
+        let mut turn = 0usize;
         let v: Vec<f64> = (0..nv).map(|i| 0.5 - 0.1 * i as f64).collect();
         let a: Vec<f64> = (0..nv).map(|i| -0.2 + 0.07 * i as f64).collect();
         let frame = model.frame_id(end).unwrap();
@@ -50,10 +56,11 @@ fn bench(c: &mut Criterion) {
 
         c.bench_function(&format!("rnea/{name}"), |b| {
             b.iter(|| {
+                turn ^= 1;
                 dynamics::rnea(
                     &model,
                     &mut data,
-                    black_box(&q),
+                    black_box(&qs[turn]),
                     black_box(&v),
                     black_box(&a),
                 )
@@ -61,14 +68,18 @@ fn bench(c: &mut Criterion) {
             })
         });
         c.bench_function(&format!("crba/{name}"), |b| {
-            b.iter(|| dynamics::crba(&model, &mut data, black_box(&q)).unwrap()[(0, 0)])
+            b.iter(|| {
+                turn ^= 1;
+                dynamics::crba(&model, &mut data, black_box(&qs[turn])).unwrap()[(0, 0)]
+            })
         });
         c.bench_function(&format!("aba/{name}"), |b| {
             b.iter(|| {
+                turn ^= 1;
                 dynamics::aba(
                     &model,
                     &mut data,
-                    black_box(&q),
+                    black_box(&qs[turn]),
                     black_box(&v),
                     black_box(&a),
                 )
@@ -77,13 +88,15 @@ fn bench(c: &mut Criterion) {
         });
         c.bench_function(&format!("fk/{name}"), |b| {
             b.iter(|| {
-                dynamics::forward_kinematics(&model, &mut data, black_box(&q)).unwrap();
+                turn ^= 1;
+                dynamics::forward_kinematics(&model, &mut data, black_box(&qs[turn])).unwrap();
                 data.joint_placements()[nv].translation.x
             })
         });
         c.bench_function(&format!("jacobian/{name}"), |b| {
             b.iter(|| {
-                dynamics::forward_kinematics(&model, &mut data, black_box(&q)).unwrap();
+                turn ^= 1;
+                dynamics::forward_kinematics(&model, &mut data, black_box(&qs[turn])).unwrap();
                 dynamics::frame_jacobian(&model, &data, frame, &mut jac).unwrap();
                 jac[(0, 0)]
             })
@@ -98,11 +111,13 @@ fn bench(c: &mut Criterion) {
         let point = nalgebra::Vector3::zeros();
         c.bench_function(&format!("observer/{name}"), |b| {
             b.iter(|| {
+                turn ^= 1;
+                let q = &qs[turn];
                 observer
-                    .update(&model, black_box(&q), black_box(&v), black_box(&a))
+                    .update(&model, black_box(q), black_box(&v), black_box(&a))
                     .unwrap();
                 observer
-                    .contact_force(&model, &q, frame, &point, 1e-3)
+                    .contact_force(&model, q, frame, &point, 1e-3)
                     .unwrap()
                     .x
             })

@@ -24,7 +24,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut acc = 0.0;
     let mut qk = q.clone();
     let mut call = |k: usize, acc: &mut f64| -> Result<(), Box<dyn std::error::Error>> {
-        qk[0] = q[0] + 1e-9 * (k % 1000) as f64;
+        // Every joint moves (a Data reuses a joint's sine at the same q).
+        for (qi, q0) in qk.iter_mut().zip(&q) {
+            *qi = q0 + 1e-9 * (k % 1000) as f64;
+        }
         *acc += match args[2].as_str() {
             "rnea" => dynamics::rnea(&model, &mut data, &qk, &v, &v)?[0],
             "crba" => dynamics::crba(&model, &mut data, &qk)?[(0, 0)],

@@ -64,9 +64,11 @@ def bench_controller():
     forces = {"table": 10.0}
     c.reset(q)
     t = [3.0]
+    # Two positions 1e-9 rad apart in turn (as in bench_dynamics).
+    qs = [q, q + 1e-9]
 
     def tick():
-        c.step(t[0], q, v, forces)
+        c.step(t[0], qs[int(t[0] * 1000) % 2], v, forces)
         t[0] += 0.001
 
     return per_call_us(tick)
@@ -77,10 +79,21 @@ def bench_dynamics():
     m = delayref.Model.from_urdf(urdf)
     rng = np.random.default_rng(1)
     q, v, a = (rng.uniform(-1, 1, m.nv) for _ in range(3))
+    # Two positions 1e-9 rad apart, taken in turn: delayref keeps each
+    # joint's last sine and cosine for the next pass at the same q, and a
+    # loop sees a new q every tick, so each call takes its own (Pinocchio
+    # gets the same inputs).
+    qs = [q, q + 1e-9]
+    turn = [0]
+
+    def next_q():
+        turn[0] ^= 1
+        return qs[turn[0]]
+
     out = {
-        "rnea": per_call_us(lambda: delayref.rnea(m, q, v, a), calls=5000),
-        "crba": per_call_us(lambda: delayref.crba(m, q), calls=5000),
-        "aba": per_call_us(lambda: delayref.aba(m, q, v, a), calls=5000),
+        "rnea": per_call_us(lambda: delayref.rnea(m, next_q(), v, a), calls=5000),
+        "crba": per_call_us(lambda: delayref.crba(m, next_q()), calls=5000),
+        "aba": per_call_us(lambda: delayref.aba(m, next_q(), v, a), calls=5000),
     }
     ref = {}
     try:
@@ -92,9 +105,9 @@ def bench_dynamics():
         pd = pm.createData()
         assert pm.nv == m.nv
         ref = {
-            "rnea": per_call_us(lambda: pin.rnea(pm, pd, q, v, a), calls=5000),
-            "crba": per_call_us(lambda: pin.crba(pm, pd, q), calls=5000),
-            "aba": per_call_us(lambda: pin.aba(pm, pd, q, v, a), calls=5000),
+            "rnea": per_call_us(lambda: pin.rnea(pm, pd, next_q(), v, a), calls=5000),
+            "crba": per_call_us(lambda: pin.crba(pm, pd, next_q()), calls=5000),
+            "aba": per_call_us(lambda: pin.aba(pm, pd, next_q(), v, a), calls=5000),
         }
     return out, ref
 

@@ -491,8 +491,12 @@ struct PathError {
     max: f64,
 }
 
-/// Segments on each side of the last nearest one that bound a tick's distance.
-const WINDOW: usize = 8;
+/// Segments on each side of the last nearest one, scanned first: when they
+/// hold a segment no farther than the maximum so far, the tick changes
+/// nothing, and otherwise every block is scanned. So the maximum does not
+/// depend on this width, only the time does: at a polishing speed the
+/// nearest segment moves about one every few ticks.
+const WINDOW: usize = 3;
 /// Segments per bounding sphere.
 const BLOCK: usize = 32;
 /// What a sphere's bound gives away to rounding, m: a block is passed over

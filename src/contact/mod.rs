@@ -309,6 +309,9 @@ struct Pair {
     bore: Option<BoreSurface>,
     /// The tool's shape (not another link's).
     tool: bool,
+    /// The bound's centre in its frame's joint frame, and that joint: the
+    /// cull before the frame is placed ([`ContactModel::evaluate`]).
+    joint_bound: (usize, Vector3<f64>),
     /// A sphere bounding the shape, its centre in the frame (m) and its
     /// radius: a link other than the tool's skips parry's query while the
     /// sphere is clear of the object ([`ContactModel::evaluate`]).
@@ -507,6 +510,7 @@ fn shape_pairs<'a>(
             bore: None,
             tool: *is_tool,
             bound: bounding_sphere(placement, shape),
+            joint_bound: (0, Vector3::zeros()),
         });
     }
 }
@@ -553,6 +557,7 @@ fn bore_pairs(
             bore: Some(surface),
             tool: true,
             bound: bounding_sphere(placement, shape),
+            joint_bound: (0, Vector3::zeros()),
         });
     }
     Ok(())
@@ -580,7 +585,11 @@ impl ContactModel {
             let tool = model.frame(robot.tool()).name.clone();
             return Err(ContactError::NoRobotShapes(tool));
         }
-        let pairs = pairs(&objects, &robot_shapes)?;
+        let mut pairs = pairs(&objects, &robot_shapes)?;
+        for p in &mut pairs {
+            let f = model.frame(p.frame);
+            p.joint_bound = (f.joint, f.placement.transform_point(&p.bound.0));
+        }
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         let mut sticks = Vec::with_capacity(pairs.len());
         for p in &pairs {
@@ -899,6 +908,21 @@ impl ContactModel {
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
                 continue;
             }
+            let reach = self
+                .anticipation
+                .map(|step| (step, ANTICIPATION_SPEED * step));
+            // A far single-point pair (most of a whole arm's) is culled
+            // before its frame is placed: its bound, placed from the joint
+            // and grown by `CULL_MARGIN` against rounding, is clear only
+            // where the placed bound below would be too.
+            if !pair.multi_point && pair.bore.is_none() {
+                let (joint, centre) = &pair.joint_bound;
+                let centre = data.world_from_joint[*joint].transform_point(centre);
+                let radius = pair.bound.1 + reach.map_or(0.0, |r| r.1) + CULL_MARGIN;
+                if clear_of(&centre, radius, object) {
+                    continue;
+                }
+            }
             let world_from_frame = dynamics::frame_placement(model, data, pair.frame)?;
             let world_from_shape = world_from_frame.compose(&pair.placement);
             let frozen = self.frozen_friction.as_ref().map(|f| f[k]);
@@ -939,9 +963,6 @@ impl ContactModel {
                 let Some((oshape, ofix)) = &self.object_shapes[pair.object] else {
                     continue;
                 };
-                let reach = self
-                    .anticipation
-                    .map(|step| (step, ANTICIPATION_SPEED * step));
                 if !pair.multi_point
                     && clear_of(
                         &world_from_frame.transform_point(&pair.bound.0),
@@ -1023,6 +1044,12 @@ impl ContactModel {
         out.len()
     }
 }
+
+/// What the cull in [`ContactModel::evaluate`] adds to a bound placed from
+/// its joint (m): far more than the rounding by which that placement and
+/// the frame's differ (~1e-16 m at arm scale), so that the cull skips only
+/// pairs that the frame's own test would skip too.
+const CULL_MARGIN: f64 = 1e-9;
 
 /// Whether a ball of radius `radius` at `centre` (world) is clear of
 /// `object` (farther than zero from it): checked for a plane, box and

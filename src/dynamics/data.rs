@@ -49,6 +49,9 @@ pub struct Data {
     pub(crate) axis_force: Vec<[f64; 6]>,
     /// Joint coordinates with their sines and cosines.
     pub(crate) joint_values: Vec<super::joint::JointValue>,
+    /// The last sine and cosine of each joint's coordinate, reused at the
+    /// same coordinate by the next placement pass.
+    pub(crate) sin_cos: Vec<super::joint::SinCos>,
     pub(crate) articulated: Vec<Matrix6<f64>>,
     pub(crate) bias_force: Vec<Vector6<f64>>,
     /// ABA: velocity-product accelerations `c_i`; CRBA: world-frame joint axes `S_i`.
@@ -77,6 +80,7 @@ impl Data {
             composite: vec![CompactInertia::default(); n],
             axis_force: vec![[0.0; 6]; n],
             joint_values: vec![Default::default(); n],
+            sin_cos: vec![Default::default(); n],
             articulated: vec![Matrix6::zeros(); n],
             bias_force: vec![Vector6::zeros(); n],
             bias_accel: vec![Motion::zero(); n],

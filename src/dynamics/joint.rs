@@ -17,7 +17,8 @@ pub(crate) struct JointValue {
 }
 
 impl JointValue {
-    #[inline]
+    /// Without a cache: the reference that [`cached`](Self::cached) is tested against.
+    #[cfg(test)]
     pub fn new(kind: &JointKind, q: f64) -> Self {
         let (sin, cos) = match kind {
             JointKind::Revolute { .. } => q.sin_cos(),
@@ -25,11 +26,57 @@ impl JointValue {
         };
         JointValue { q, sin, cos }
     }
+
+    /// [`new`](Self::new), the sine and cosine taken from `cache` when it
+    /// holds them for these very bits of `q` (and stored there otherwise):
+    /// the passes of one step (contacts, CRBA, RNEA or ABA) place the
+    /// joints at the same `q`, and `sin_cos` is the largest part of a
+    /// placement. The values are those `new` gives, bit for bit.
+    #[inline(always)]
+    pub fn cached(kind: &JointKind, q: f64, cache: &mut SinCos) -> Self {
+        let (sin, cos) = match kind {
+            JointKind::Revolute { .. } => {
+                if cache.q_bits != q.to_bits() {
+                    let (sin, cos) = q.sin_cos();
+                    *cache = SinCos {
+                        q_bits: q.to_bits(),
+                        sin,
+                        cos,
+                    };
+                }
+                (cache.sin, cache.cos)
+            }
+            JointKind::Prismatic { .. } => (0.0, 1.0),
+        };
+        JointValue { q, sin, cos }
+    }
+}
+
+/// One joint's last `sin_cos`: the bits of the coordinate it was taken of,
+/// and the sine and cosine ([`JointValue::cached`]). It holds no model
+/// values, so a [`Data`](super::Data) stays a valid workspace for any
+/// model of its tree's shape.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SinCos {
+    q_bits: u64,
+    sin: f64,
+    cos: f64,
+}
+
+impl Default for SinCos {
+    /// Empty: a NaN's bits, whose sine and cosine are NaN too.
+    fn default() -> Self {
+        SinCos {
+            q_bits: f64::NAN.to_bits(),
+            sin: f64::NAN,
+            cos: f64::NAN,
+        }
+    }
 }
 
 /// `parent_from_joint(q) = placement · X_J(q)`, specialised for aligned axes
 /// and signed-permutation placements.
-#[inline]
+#[cfg(test)]
 pub(crate) fn parent_from_joint(joint: &Joint, q: f64) -> Se3 {
     parent_from_joint_at(joint, &JointValue::new(&joint.kind, q))
 }
@@ -278,6 +325,39 @@ mod tests {
                     }
                 }
             }
+        }
+    }
+
+    /// The cache gives `sin_cos`'s own bits for every coordinate, however
+    /// the coordinates follow one another: repeated, changed by one ulp,
+    /// a zero of either sign (whose sines differ in sign), NaN, and a
+    /// prismatic joint between revolute ones.
+    #[test]
+    fn cached_sines_are_those_of_the_coordinate_given() {
+        let revolute = JointKind::Revolute { axis: JointAxis::Z };
+        let prismatic = JointKind::Prismatic { axis: JointAxis::Z };
+        let mut cache = SinCos::default();
+        let qs = [
+            0.7,
+            0.7,
+            f64::from_bits(0.7f64.to_bits() + 1),
+            0.0,
+            -0.0,
+            -0.0,
+            f64::NAN,
+            f64::NAN,
+            -2.5,
+        ];
+        for (k, &q) in qs.iter().enumerate() {
+            let kind = if k == 7 { prismatic } else { revolute };
+            let value = JointValue::cached(&kind, q, &mut cache);
+            let (sin, cos) = match kind {
+                JointKind::Revolute { .. } => q.sin_cos(),
+                JointKind::Prismatic { .. } => (0.0, 1.0),
+            };
+            assert_eq!(value.q.to_bits(), q.to_bits(), "q #{k}");
+            assert_eq!(value.sin.to_bits(), sin.to_bits(), "sin #{k} ({q})");
+            assert_eq!(value.cos.to_bits(), cos.to_bits(), "cos #{k} ({q})");
         }
     }
 

@@ -1,7 +1,7 @@
 //! Forward kinematics: joint and frame placements, and the first- and
 //! second-order pass (twists and spatial accelerations).
 
-use super::joint::{motion, parent_from_joint, parent_from_joint_at, world_from_joint, JointValue};
+use super::joint::{motion, parent_from_joint_at, world_from_joint, JointValue};
 use super::{check_len, Data, DynamicsError};
 use crate::model::{FrameId, Model};
 use crate::spatial::{Motion, Se3};
@@ -35,7 +35,8 @@ pub fn forward_kinematics(model: &Model, data: &mut Data, q: &[f64]) -> Result<(
 #[inline(always)]
 pub(crate) fn place_joint(model: &Model, data: &mut Data, i: usize, qi: f64) -> Se3 {
     let joint = &model.joints[i];
-    let x = parent_from_joint(joint, qi);
+    let value = JointValue::cached(&joint.kind, qi, &mut data.sin_cos[i]);
+    let x = parent_from_joint_at(joint, &value);
     data.parent_from_joint[i] = x;
     data.world_from_joint[i] = if joint.parent == 0 {
         x
@@ -55,8 +56,13 @@ pub(crate) fn place_joint(model: &Model, data: &mut Data, i: usize, qi: f64) -> 
 pub(crate) fn world_placements(model: &Model, data: &mut Data, q: &[f64]) {
     let n = model.joints.len();
     let values = &mut data.joint_values[..n];
-    for (value, (joint, &q)) in values[1..].iter_mut().zip(model.joints[1..].iter().zip(q)) {
-        *value = JointValue::new(&joint.kind, q);
+    let cache = &mut data.sin_cos[1..n];
+    for ((value, cache), (joint, &q)) in values[1..]
+        .iter_mut()
+        .zip(cache)
+        .zip(model.joints[1..].iter().zip(q))
+    {
+        *value = JointValue::cached(&joint.kind, q, cache);
     }
     let mut previous = Se3::identity();
     #[allow(clippy::needless_range_loop)] // i also names the parent test

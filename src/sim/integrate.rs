@@ -212,9 +212,12 @@ impl Simulator {
             } else {
                 self.delivered_torque()[i]
             };
-            self.tau_total[i] += drive
-                - lim.damping[i] * vi
-                - lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh();
+            // A joint without the URDF's friction (most) takes no `tanh`.
+            let friction = match lim.friction[i] {
+                0.0 => 0.0,
+                f => f * (vi / JOINT_FRICTION_VELOCITY).tanh(),
+            };
+            self.tau_total[i] += drive - lim.damping[i] * vi - friction;
         }
         for (i, b) in self.plant.viscous.iter().enumerate() {
             self.tau_total[i] -= b * v[i];

@@ -403,9 +403,12 @@ impl ImplicitParts<'_> {
         let nv = self.model.nv();
         let lim = self.model.limits();
         for i in 0..nv {
-            let x = v[i] / JOINT_FRICTION_VELOCITY;
-            let sech2 = 1.0 - x.tanh().powi(2);
-            let mut d = lim.damping[i] + lim.friction[i] * sech2 / JOINT_FRICTION_VELOCITY;
+            let mut d = lim.damping[i];
+            if lim.friction[i] != 0.0 {
+                let x = v[i] / JOINT_FRICTION_VELOCITY;
+                let sech2 = 1.0 - x.tanh().powi(2);
+                d += lim.friction[i] * sech2 / JOINT_FRICTION_VELOCITY;
+            }
             d += self.plant.viscous.get(i).copied().unwrap_or(0.0);
             if d > 0.0 {
                 let m = mass[(i, i)];
