@@ -455,12 +455,17 @@ fn check_input<const N: usize>(
 /// The force of `w = (J Jᵀ + λ² I)⁻¹ J r`.
 fn damped_force(jacobian: &Matrix6xX<f64>, residual: &DVector<f64>, lambda: f64) -> Vector3<f64> {
     // J Jᵀ + λ² I and J r, column by column (a transposed view would be
-    // copied).
+    // copied). Only the lower triangle of J Jᵀ, the one nalgebra's Cholesky
+    // reads: 21 of the 36 products.
     let mut a = Matrix6::identity() * (lambda * lambda);
     let mut b = Vector6::zeros();
     for (c, r) in jacobian.column_iter().zip(residual.iter()) {
         let jc = Vector6::from_column_slice(c.as_slice());
-        a += jc * jc.transpose();
+        for col in 0..6 {
+            for row in col..6 {
+                a[(row, col)] += jc[row] * jc[col];
+            }
+        }
         b += jc * *r;
     }
     let w = a.cholesky().map_or_else(Vector6::zeros, |c| c.solve(&b));
