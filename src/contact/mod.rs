@@ -444,22 +444,26 @@ fn parry_shape(geometry: &Geometry) -> Result<(SharedShape, Se3), RobotMeshFault
 /// One pair per (object, robot shape), named by the object (tool shapes)
 /// or `link/object`; a bore makes four pairs with the tool's cylinder and
 /// none with other links.
-fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Result<Vec<Pair>, ContactError> {
+fn pairs(
+    model: &Model,
+    objects: &[EnvObject],
+    robot_shapes: &[RobotShape],
+) -> Result<Vec<Pair>, ContactError> {
     let mut pairs = Vec::new();
     for (oi, o) in objects.iter().enumerate() {
         if matches!(o.shape, EnvShape::Bore(_)) {
-            bore_pairs(oi, o, robot_shapes, &mut pairs)?;
+            bore_pairs(model, oi, o, robot_shapes, &mut pairs)?;
             continue;
         }
         let tool_shapes = robot_shapes.iter().filter(|s| s.4);
-        shape_pairs(oi, o, tool_shapes, &mut pairs);
+        shape_pairs(model, oi, o, tool_shapes, &mut pairs);
     }
     // The other links' pairs after all of the tool's: a contact keeps its
     // index whichever links take part.
     for (oi, o) in objects.iter().enumerate() {
         if !matches!(o.shape, EnvShape::Bore(_)) {
             let others = robot_shapes.iter().filter(|s| !s.4);
-            shape_pairs(oi, o, others, &mut pairs);
+            shape_pairs(model, oi, o, others, &mut pairs);
         }
     }
     Ok(pairs)
@@ -467,6 +471,7 @@ fn pairs(objects: &[EnvObject], robot_shapes: &[RobotShape]) -> Result<Vec<Pair>
 
 /// The pairs of object `o` (index `oi`) with `shapes`, appended to `pairs`.
 fn shape_pairs<'a>(
+    model: &Model,
     oi: usize,
     o: &EnvObject,
     shapes: impl Iterator<Item = &'a RobotShape>,
@@ -490,6 +495,7 @@ fn shape_pairs<'a>(
         } else {
             name
         };
+        let (bound, joint_bound) = bounds(model, *frame, placement, shape);
         let ball = shape.as_ball().is_some();
         let axis = if ball || shape.as_capsule().is_some() {
             None
@@ -509,21 +515,33 @@ fn shape_pairs<'a>(
             axis,
             bore: None,
             tool: *is_tool,
-            bound: bounding_sphere(placement, shape),
-            joint_bound: (0, Vector3::zeros()),
+            bound,
+            joint_bound,
         });
     }
 }
 
-/// A sphere bounding `shape` at `placement` in its frame: centre (m) and
-/// radius (m).
-fn bounding_sphere(placement: &Se3, shape: &SharedShape) -> (Vector3<f64>, f64) {
+/// A sphere bounding `shape` at `placement` in `frame`: centre (m) and
+/// radius (m); and the joint that moves the frame, with the centre in that
+/// joint's frame (the cull in [`ContactModel::evaluate`]).
+fn bounds(
+    model: &Model,
+    frame: FrameId,
+    placement: &Se3,
+    shape: &SharedShape,
+) -> ((Vector3<f64>, f64), (usize, Vector3<f64>)) {
     let b = shape.compute_local_bounding_sphere();
-    (placement.transform_point(&from_vector(&b.center)), b.radius)
+    let centre = placement.transform_point(&from_vector(&b.center));
+    let f = model.frame(frame);
+    (
+        (centre, b.radius),
+        (f.joint, f.placement.transform_point(&centre)),
+    )
 }
 
 /// A bore's four pairs with the tool's cylinder (the peg).
 fn bore_pairs(
+    model: &Model,
     oi: usize,
     o: &EnvObject,
     robot_shapes: &[RobotShape],
@@ -543,6 +561,7 @@ fn bore_pairs(
             ),
         });
     };
+    let (bound, joint_bound) = bounds(model, *frame, placement, shape);
     for surface in BoreSurface::ALL {
         pairs.push(Pair {
             name: format!("{}_{}", o.name, surface.suffix()),
@@ -556,8 +575,8 @@ fn bore_pairs(
             axis: None,
             bore: Some(surface),
             tool: true,
-            bound: bounding_sphere(placement, shape),
-            joint_bound: (0, Vector3::zeros()),
+            bound,
+            joint_bound,
         });
     }
     Ok(())
@@ -585,11 +604,7 @@ impl ContactModel {
             let tool = model.frame(robot.tool()).name.clone();
             return Err(ContactError::NoRobotShapes(tool));
         }
-        let mut pairs = pairs(&objects, &robot_shapes)?;
-        for p in &mut pairs {
-            let f = model.frame(p.frame);
-            p.joint_bound = (f.joint, f.placement.transform_point(&p.bound.0));
-        }
+        let pairs = pairs(model, &objects, &robot_shapes)?;
         let object_shapes = objects.iter().map(|o| o.parry_shape()).collect();
         let mut sticks = Vec::with_capacity(pairs.len());
         for p in &pairs {
@@ -1502,5 +1517,69 @@ fn add_wrench(
             + col[3] * moment.x
             + col[4] * moment.y
             + col[5] * moment.z;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The cull's bound, placed from its joint, is the frame's placed bound
+    /// (to rounding), and the cull skips a pair only where the test on the
+    /// frame's placement would skip it too: over 2 000 UR5e configurations
+    /// around the polishing pose, every link against a box under the tool.
+    #[test]
+    fn the_cull_skips_only_pairs_that_the_placed_bound_would_skip() {
+        let robot = crate::robots::UR5E;
+        let model = robot.model().unwrap();
+        let tool = model.frame_id(robot.tool).unwrap();
+        let top = EnvObject::new(
+            "table",
+            EnvShape::Box {
+                half_extents: Vector3::new(0.15, 0.15, 0.02),
+            },
+            Se3::from_rpy_xyz([0.0; 3], [-0.49, -0.175, 0.38]),
+            1e4,
+        );
+        let contacts = ContactModel::new(&model, RobotShapes::AllLinks(tool), vec![top]).unwrap();
+        assert!(contacts.pairs.len() > 1, "every link's pair");
+        let mut data = Data::new(&model);
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut uniform = || {
+            seed = seed
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut culled, mut clear) = (0usize, 0usize);
+        for _ in 0..2000 {
+            let q: Vec<f64> = robot
+                .home
+                .iter()
+                .map(|h| h + 3.0 * (uniform() - 0.5))
+                .collect();
+            dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+            for pair in contacts
+                .pairs
+                .iter()
+                .filter(|p| !p.multi_point && p.bore.is_none())
+            {
+                let object = &contacts.objects[pair.object];
+                let (joint, centre) = &pair.joint_bound;
+                let by_joint = data.world_from_joint[*joint].transform_point(centre);
+                let frame = dynamics::frame_placement(&model, &data, pair.frame).unwrap();
+                let by_frame = frame.transform_point(&pair.bound.0);
+                assert!((by_joint - by_frame).norm() < 1e-12, "{}", pair.name);
+                let cull = clear_of(&by_joint, pair.bound.1 + CULL_MARGIN, object);
+                let placed = clear_of(&by_frame, pair.bound.1, object);
+                assert!(!cull || placed, "{} culled at q = {q:?}", pair.name);
+                culled += usize::from(cull);
+                clear += usize::from(placed);
+            }
+        }
+        // It tests something: most pairs are clear, and the margin costs
+        // (almost) none of them.
+        assert!(clear > 5000, "{clear} clear pairs");
+        assert!(culled as f64 >= 0.999 * clear as f64, "{culled} of {clear}");
     }
 }
