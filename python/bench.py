@@ -66,9 +66,11 @@ def bench_controller():
     t = [3.0]
     # Two positions 1e-9 rad apart in turn (as in bench_dynamics).
     qs = [q, q + 1e-9]
+    turn = [0]
 
     def tick():
-        c.step(t[0], qs[int(t[0] * 1000) % 2], v, forces)
+        turn[0] ^= 1
+        c.step(t[0], qs[turn[0]], v, forces)
         t[0] += 0.001
 
     return per_call_us(tick)
