@@ -134,7 +134,7 @@ pub enum ObserverError {
     /// A measurement has the wrong length.
     #[error("observer input {what} has length {got}, expected {expected}")]
     Length {
-        /// `q`, `v` or `tau`.
+        /// `q`, `v`, `tau` or `jacobian columns`.
         what: &'static str,
         /// Its length.
         got: usize,
@@ -405,6 +405,26 @@ impl MomentumObserver {
     ) -> Result<Vector3<f64>, ObserverError> {
         dynamics::point_jacobian(model, placed, frame, point, &mut self.jacobian)?;
         Ok(damped_force(&self.jacobian, &self.residual, lambda))
+    }
+
+    /// [`contact_force`](Self::contact_force) with the point's Jacobian
+    /// given: `jacobian` (6 × nv, world-aligned, rows `vx vy vz wx wy wz`)
+    /// at the last sample's `q`, which the caller already holds (an
+    /// operational-space loop's tool Jacobian,
+    /// [`crate::control::InnerLoop::prepared_jacobian`]).
+    pub fn contact_force_from_jacobian(
+        &self,
+        jacobian: &Matrix6xX<f64>,
+        lambda: f64,
+    ) -> Result<Vector3<f64>, ObserverError> {
+        if jacobian.ncols() != self.residual.len() {
+            return Err(ObserverError::Length {
+                what: "jacobian columns",
+                got: jacobian.ncols(),
+                expected: self.residual.len(),
+            });
+        }
+        Ok(damped_force(jacobian, &self.residual, lambda))
     }
 
     /// The placement (world) of `frame` at the joint positions of the last

@@ -154,6 +154,16 @@ fn a_sample_after_the_first_is_pinocchios_inverse_dynamics_less_the_measured_tor
                 .unwrap();
             let ours = own.contact_force(&model, q, frame, &point, 1e-3).unwrap();
             assert!((theirs - ours).amax() < 1e-9 * ours.amax().max(1.0));
+            // A Jacobian the caller holds (an OSC loop's, at the frame's
+            // origin) gives the force `contact_force_in` builds, bit for bit.
+            let origin = given
+                .contact_force_in(&model, &data, frame, &Vector3::zeros(), 1e-3)
+                .unwrap();
+            let mut jacobian = Matrix6xX::zeros(nv);
+            dynamics::frame_jacobian(&model, &data, frame, &mut jacobian).unwrap();
+            let held = given.contact_force_from_jacobian(&jacobian, 1e-3).unwrap();
+            assert_eq!(held.map(f64::to_bits), origin.map(f64::to_bits), "{robot}");
+            assert!(origin.amax() > 0.0, "{robot}: a force to compare");
         }
     }
 }
@@ -214,6 +224,16 @@ fn bad_settings_and_measurements_are_typed_errors_naming_what_and_where() {
     // next good one.
     let r = observer.update(&model, &q, &q, &q).unwrap();
     assert_eq!(r.amax(), 0.0);
+    assert_eq!(
+        observer
+            .contact_force_from_jacobian(&Matrix6xX::zeros(5), 1e-3)
+            .unwrap_err(),
+        ObserverError::Length {
+            what: "jacobian columns",
+            got: 5,
+            expected: 6
+        }
+    );
 }
 
 #[test]

@@ -245,6 +245,14 @@ fn operational_space_realises_the_commanded_task_acceleration_exactly() {
     }
 }
 
+/// A measured state near `home`: q within ±0.3 rad, q̇ within ±1 rad/s.
+fn measured_state(seed: u64, home: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let mut rng = Lcg(seed);
+    let q = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
+    let v = home.iter().map(|_| rng.uniform(-1.0, 1.0)).collect();
+    (q, v)
+}
+
 #[test]
 fn loops_that_say_so_leave_the_mass_matrix_and_bias_of_the_measured_state() {
     for arm in ARMS {
@@ -253,9 +261,8 @@ fn loops_that_say_so_leave_the_mass_matrix_and_bias_of_the_measured_state() {
         let nv = model.nv();
         let home = arm.home();
         let x0 = home_pose(&model, arm);
-        let mut rng = Lcg(41);
-        let q: Vec<f64> = home.iter().map(|h| h + rng.uniform(-0.3, 0.3)).collect();
-        let v: Vec<f64> = (0..nv).map(|_| rng.uniform(-1.0, 1.0)).collect();
+        let (q, v) = measured_state(41, &home);
+        let mut rng = Lcg(42);
         let r = reference(&mut rng, x0.translation, x0.rotation);
         let loops: Vec<Box<dyn InnerLoop>> = vec![
             Box::new(
@@ -294,5 +301,51 @@ fn loops_that_say_so_leave_the_mass_matrix_and_bias_of_the_measured_state() {
             assert_eq!(m_left, m);
             assert_eq!(h_left, h);
         }
+    }
+}
+
+#[test]
+fn the_osc_lends_the_jacobian_and_placement_of_its_prepared_state_bit_for_bit() {
+    // The force estimate reuses the loop's tool Jacobian (and placement)
+    // in place of its own: they must be the dynamics' own at the prepared
+    // q, to the bit, or the sensorless cells would drift from their hashes.
+    for arm in ARMS {
+        let model = arm.model();
+        let tool = model.frame_id(arm.tool()).unwrap();
+        let nv = model.nv();
+        let home = arm.home();
+        let (q, v) = measured_state(43, &home);
+        let mut osc =
+            OperationalSpace::new(&model, tool, OperationalSpaceGains::default(), &home).unwrap();
+        let mut data = Data::new(&model);
+        assert!(osc.prepare(&model, &mut data, &q, &v).unwrap());
+        let (frame, lent) = osc.prepared_jacobian().unwrap();
+        assert_eq!(frame, tool);
+        let mut fresh = Data::new(&model);
+        dynamics::forward_kinematics(&model, &mut fresh, &q).unwrap();
+        let mut own = Matrix6xX::zeros(nv);
+        dynamics::frame_jacobian(&model, &fresh, tool, &mut own).unwrap();
+        assert!(own.amax() > 0.0);
+        assert_eq!(
+            lent.map(f64::to_bits),
+            own.map(f64::to_bits),
+            "{}",
+            arm.tool()
+        );
+        let placed = dynamics::frame_placement(&model, &fresh, tool).unwrap();
+        let held = osc.tool_placement();
+        assert_eq!(
+            held.translation.map(f64::to_bits),
+            placed.translation.map(f64::to_bits)
+        );
+        assert_eq!(
+            held.rotation.map(f64::to_bits),
+            placed.rotation.map(f64::to_bits)
+        );
+        // A loop that keeps no Jacobian of the measured state says so.
+        let mut ct =
+            JointComputedTorque::new(&model, tool, JointCtGains::default(), &home).unwrap();
+        ct.prepare(&model, &mut data, &q, &v).unwrap();
+        assert!(ct.prepared_jacobian().is_none());
     }
 }

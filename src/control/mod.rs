@@ -37,10 +37,10 @@ pub use position_stream::{PositionStream, PositionStreamSettings, StreamLimitHit
 pub use task_pd::{TaskPd, TaskPdGains};
 pub use tracker::PathTracker;
 
-use nalgebra::{DVector, Matrix3, Vector3, Vector6};
+use nalgebra::{DVector, Matrix3, Matrix6xX, Vector3, Vector6};
 
 use crate::dynamics::DynamicsError;
-use crate::model::Model;
+use crate::model::{FrameId, Model};
 use crate::sensor_processing::WrenchSample;
 use crate::spatial::Se3;
 use crate::Data;
@@ -407,6 +407,15 @@ pub trait InnerLoop: Send + Sync + std::fmt::Debug + dyn_clone::DynClone {
         _v: &[f64],
     ) -> Result<bool, ControlError> {
         Ok(false)
+    }
+    /// After a [`prepare`](Self::prepare) that returned `true`: the frame
+    /// the loop tracks and the world-aligned Jacobian of its origin (6 × nv,
+    /// rows `vx vy vz wx wy wz`) at the prepared `q`, bit for bit what
+    /// [`crate::dynamics::frame_jacobian`] gives there, so that the force
+    /// estimate need not build it again. `None` (the default): the loop
+    /// keeps no Jacobian of the measured state.
+    fn prepared_jacobian(&self) -> Option<(FrameId, &Matrix6xX<f64>)> {
+        None
     }
     /// What the command buffer of [`torque`](Self::torque) holds: joint
     /// torques (every loop but [`PositionStream`]) or joint-position targets.

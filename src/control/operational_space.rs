@@ -153,6 +153,10 @@ impl InnerLoop for OperationalSpace {
         self.tool
     }
 
+    fn prepared_jacobian(&self) -> Option<(FrameId, &Matrix6xX<f64>)> {
+        Some((self.frame, &self.jacobian))
+    }
+
     fn prepare(
         &mut self,
         model: &Model,

@@ -366,13 +366,26 @@ impl Estimating {
         // needs no dynamics of its own.
         let prepared = inner.prepare(model, data, input.q, input.v)?;
         let c = &self.config;
+        // The loop's own Jacobian when it is the estimate's point's: the
+        // frame's origin (`+0` bits, the zeros `frame_jacobian` passes).
+        let at_origin = c.point.iter().all(|x| x.to_bits() == 0);
+        let loop_jacobian = inner
+            .prepared_jacobian()
+            .filter(|(frame, _)| prepared && at_origin && *frame == c.frame);
+        let shared = loop_jacobian.is_some();
         let force = if prepared {
             let (m, h) = (data.mass_matrix(), data.nle());
             self.observer
                 .update_from_dynamics(m, h, input.v, sample.tau)
                 .map_err(ControlError::Estimate)?;
-            self.observer
-                .contact_force_in(model, data, c.frame, &c.point, c.damping)
+            match loop_jacobian {
+                Some((_, jacobian)) => self
+                    .observer
+                    .contact_force_from_jacobian(jacobian, c.damping),
+                None => self
+                    .observer
+                    .contact_force_in(model, data, c.frame, &c.point, c.damping),
+            }
         } else {
             self.observer
                 .update(model, input.q, input.v, sample.tau)
@@ -410,7 +423,10 @@ impl Estimating {
                 force.try_normalize(1e-12).unwrap_or_else(Vector3::zeros),
             ),
         };
-        let pose = if prepared {
+        let pose = if shared {
+            // The loop's frame is the estimate's: its placement at `q`.
+            inner.tool_placement()
+        } else if prepared {
             dynamics::frame_placement(model, data, c.frame)?
         } else {
             self.observer
