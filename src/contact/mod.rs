@@ -912,6 +912,9 @@ impl ContactModel {
     ) -> Result<(), dynamics::DynamicsError> {
         dynamics::forward_kinematics(model, data, q)?;
         let vv = nalgebra::DVectorView::from_slice(v, v.len());
+        let reach = self
+            .anticipation
+            .map(|step| (step, ANTICIPATION_SPEED * step));
         for (k, pair) in self.pairs.iter().enumerate() {
             let object = &self.objects[pair.object];
             self.states[k] = ContactState::default();
@@ -923,9 +926,6 @@ impl ContactModel {
             if !object.is_active(t) || (object.stiffness == 0.0 && object.damping == 0.0) {
                 continue;
             }
-            let reach = self
-                .anticipation
-                .map(|step| (step, ANTICIPATION_SPEED * step));
             // A far single-point pair (most of a whole arm's) is culled
             // before its frame is placed: its bound, placed from the joint
             // and grown by `CULL_MARGIN` against rounding, is clear only
@@ -1526,24 +1526,66 @@ mod tests {
 
     /// The cull's bound, placed from its joint, is the frame's placed bound
     /// (to rounding), and the cull skips a pair only where the test on the
-    /// frame's placement would skip it too: over 2 000 UR5e configurations
-    /// around the polishing pose, every link against a box under the tool.
+    /// frame's placement would skip it too: over 1 000 configurations of
+    /// each bundled arm around its home pose, every link against each shape
+    /// the cull knows (a plate, a half-space and a ball under the tool).
     #[test]
     fn the_cull_skips_only_pairs_that_the_placed_bound_would_skip() {
-        let robot = crate::robots::UR5E;
-        let model = robot.model().unwrap();
-        let tool = model.frame_id(robot.tool).unwrap();
-        let top = EnvObject::new(
-            "table",
-            EnvShape::Box {
-                half_extents: Vector3::new(0.15, 0.15, 0.02),
-            },
-            Se3::from_rpy_xyz([0.0; 3], [-0.49, -0.175, 0.38]),
-            1e4,
-        );
-        let contacts = ContactModel::new(&model, RobotShapes::AllLinks(tool), vec![top]).unwrap();
-        assert!(contacts.pairs.len() > 1, "every link's pair");
-        let mut data = Data::new(&model);
+        for robot in [crate::robots::UR5E, crate::robots::PANDA_ARM] {
+            let model = robot.model().unwrap();
+            let tool = model.frame_id(robot.tool).unwrap();
+            let mut data = Data::new(&model);
+            dynamics::forward_kinematics(&model, &mut data, robot.home).unwrap();
+            let below = dynamics::frame_placement(&model, &data, tool)
+                .unwrap()
+                .translation
+                - Vector3::new(0.0, 0.0, 0.05);
+            let at = |z: f64| Se3::from_rpy_xyz([0.0; 3], [below.x, below.y, below.z - z]);
+            let objects = [
+                EnvShape::Box {
+                    half_extents: Vector3::new(0.15, 0.15, 0.02),
+                },
+                EnvShape::Plane {
+                    normal: Vector3::z(),
+                },
+                EnvShape::Sphere { radius: 0.1 },
+            ]
+            .map(|shape| {
+                let depth = match &shape {
+                    EnvShape::Box { half_extents } => half_extents.z,
+                    EnvShape::Sphere { radius } => *radius,
+                    _ => 0.0,
+                };
+                EnvObject::new("part", shape, at(depth), 1e4)
+            });
+            for object in objects {
+                let shape = format!("{} / {:?}", robot.tool, object.shape);
+                let contacts =
+                    ContactModel::new(&model, RobotShapes::AllLinks(tool), vec![object]).unwrap();
+                let (culled, clear) = cull_against_placed(&model, &contacts, robot.home, &shape);
+                // It tests something: many pairs are clear, and the margin
+                // costs (almost) none of them.
+                assert!(clear > 1000, "{shape}: {clear} clear pairs");
+                assert!(
+                    culled as f64 >= 0.999 * clear as f64,
+                    "{shape}: {culled} of {clear}"
+                );
+            }
+        }
+    }
+
+    /// Over 1 000 configurations within ±1.5 rad of `home`: asserts that
+    /// each single-point pair's bound placed from its joint is the one
+    /// placed from its frame, and that the cull skips no pair the placed
+    /// test keeps; returns how many the cull skipped and how many the placed
+    /// test found clear.
+    fn cull_against_placed(
+        model: &Model,
+        contacts: &ContactModel,
+        home: &[f64],
+        shape: &str,
+    ) -> (usize, usize) {
+        let mut data = Data::new(model);
         let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
         let mut uniform = || {
             seed = seed
@@ -1552,13 +1594,9 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         let (mut culled, mut clear) = (0usize, 0usize);
-        for _ in 0..2000 {
-            let q: Vec<f64> = robot
-                .home
-                .iter()
-                .map(|h| h + 3.0 * (uniform() - 0.5))
-                .collect();
-            dynamics::forward_kinematics(&model, &mut data, &q).unwrap();
+        for _ in 0..1000 {
+            let q: Vec<f64> = home.iter().map(|h| h + 3.0 * (uniform() - 0.5)).collect();
+            dynamics::forward_kinematics(model, &mut data, &q).unwrap();
             for pair in contacts
                 .pairs
                 .iter()
@@ -1567,19 +1605,24 @@ mod tests {
                 let object = &contacts.objects[pair.object];
                 let (joint, centre) = &pair.joint_bound;
                 let by_joint = data.world_from_joint[*joint].transform_point(centre);
-                let frame = dynamics::frame_placement(&model, &data, pair.frame).unwrap();
+                let frame = dynamics::frame_placement(model, &data, pair.frame).unwrap();
                 let by_frame = frame.transform_point(&pair.bound.0);
-                assert!((by_joint - by_frame).norm() < 1e-12, "{}", pair.name);
+                assert!(
+                    (by_joint - by_frame).norm() < 1e-12,
+                    "{shape}: {}",
+                    pair.name
+                );
                 let cull = clear_of(&by_joint, pair.bound.1 + CULL_MARGIN, object);
                 let placed = clear_of(&by_frame, pair.bound.1, object);
-                assert!(!cull || placed, "{} culled at q = {q:?}", pair.name);
+                assert!(
+                    !cull || placed,
+                    "{shape}: {} culled at q = {q:?}",
+                    pair.name
+                );
                 culled += usize::from(cull);
                 clear += usize::from(placed);
             }
         }
-        // It tests something: most pairs are clear, and the margin costs
-        // (almost) none of them.
-        assert!(clear > 5000, "{clear} clear pairs");
-        assert!(culled as f64 >= 0.999 * clear as f64, "{culled} of {clear}");
+        (culled, clear)
     }
 }

@@ -738,9 +738,10 @@ pub struct DrcSensorSpec {
 ///
 /// The observer needs `M(q)` and `h(q, q̇)` at the measured state: under
 /// `inner.type = "osc"` or `"joint_ct"` it takes the loop's own (and,
-/// under OSC at the tool frame's origin, its Jacobian), adding about a fifth to the
-/// tick; under the task-space PD, which computes neither, it computes them
-/// itself and more than doubles the tick (`docs/performance.md`).
+/// under OSC at the tool frame's origin, its Jacobian), adding about a
+/// fifth to the tick; under the task-space PD, which computes neither, it
+/// computes them itself and more than doubles the tick
+/// (`docs/performance.md`).
 ///
 /// File form: the frame and contact by name.
 #[derive(Debug, Clone, Serialize, Deserialize, JsonSchema)]

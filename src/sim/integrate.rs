@@ -213,9 +213,10 @@ impl Simulator {
                 self.delivered_torque()[i]
             };
             // A joint without the URDF's friction (most) takes no `tanh`.
-            let friction = match lim.friction[i] {
-                0.0 => 0.0,
-                f => f * (vi / JOINT_FRICTION_VELOCITY).tanh(),
+            let friction = if lim.friction[i] == 0.0 {
+                0.0
+            } else {
+                lim.friction[i] * (vi / JOINT_FRICTION_VELOCITY).tanh()
             };
             self.tau_total[i] += drive - lim.damping[i] * vi - friction;
         }
